@@ -1,0 +1,28 @@
+# nirtrack_common: what every process shares, without DDS (status values,
+# logging, clocks, config, command line, signals).
+configure_file(version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/nirtrack/common/version.h @ONLY)
+
+add_library(nirtrack_common STATIC
+  src/clock.cpp
+  src/cli.cpp
+  src/config.cpp
+  src/log.cpp
+  src/signals.cpp)
+target_include_directories(nirtrack_common PUBLIC include ${CMAKE_CURRENT_BINARY_DIR}/include)
+target_link_libraries(nirtrack_common PUBLIC Threads::Threads PRIVATE yaml-cpp nirtrack_warnings)
+
+# nirtrack_dds: the DDS layer (participant, typed readers/writers, generic
+# readers for tools, JSON of messages, service runtime and ServiceStatus).
+add_library(nirtrack_dds STATIC
+  src/dds/endpoint.cpp
+  src/dds/generic_reader.cpp
+  src/dds/message_json.cpp
+  src/dds/participant.cpp
+  src/dds/service.cpp
+  src/dds/status_reporter.cpp
+  src/dds/topics.cpp
+  src/dds/type_registry.cpp)
+target_include_directories(nirtrack_dds PUBLIC include)
+target_link_libraries(nirtrack_dds PUBLIC nirtrack_common nirtrack_msgs fastrtps fastcdr
+                      nlohmann_json::nlohmann_json PRIVATE nirtrack_warnings)
+target_compile_definitions(nirtrack_dds PRIVATE NIRTRACK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -1,0 +1,259 @@
+#include "nirtrack/dds/participant.h"
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
+#include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastrtps/rtps/participant/ParticipantDiscoveryInfo.h>
+#include <fastrtps/rtps/reader/ReaderDiscoveryInfo.h>
+#include <fastrtps/rtps/writer/WriterDiscoveryInfo.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <sstream>
+
+#include "nirtrack/common/log.h"
+
+namespace nirtrack::dds {
+
+namespace fdds = eprosima::fastdds::dds;
+namespace rtps = eprosima::fastrtps::rtps;
+using RetCode = eprosima::fastrtps::types::ReturnCode_t;
+
+namespace {
+
+std::string guid_text(const rtps::GUID_t& guid) {
+    std::ostringstream os;
+    os << guid;
+    return os.str();
+}
+
+std::string prefix_text(const rtps::GuidPrefix_t& prefix) {
+    std::ostringstream os;
+    os << prefix;
+    return os.str();
+}
+
+std::mutex g_profiles_mutex;
+std::string g_loaded_profiles;
+
+}  // namespace
+
+Result<std::string> find_profiles_file(const std::string& explicit_path) {
+    namespace fs = std::filesystem;
+    if (!explicit_path.empty()) {
+        if (!fs::exists(explicit_path)) {
+            return Result<std::string>::error("DDS profiles file '" + explicit_path + "' does not exist");
+        }
+        return explicit_path;
+    }
+    if (const char* env = std::getenv("FASTRTPS_DEFAULT_PROFILES_FILE"); env && *env) {
+        if (!fs::exists(env)) {
+            return Result<std::string>::error("FASTRTPS_DEFAULT_PROFILES_FILE='" + std::string(env) +
+                                              "' does not exist");
+        }
+        return std::string(env);
+    }
+    std::error_code ec;
+    const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+    std::vector<fs::path> candidates;
+    if (!ec) {
+        candidates.push_back(exe.parent_path() / "../share/nirtrack/dds/profiles.xml");
+    }
+    candidates.push_back(fs::path(NIRTRACK_SOURCE_DIR) / "deploy/dds/profiles.xml");
+    for (const auto& c : candidates) {
+        if (fs::exists(c)) return fs::weakly_canonical(c).string();
+    }
+    return Result<std::string>::error(
+        "no DDS profiles file found (looked for ../share/nirtrack/dds/profiles.xml next to the "
+        "binary and " NIRTRACK_SOURCE_DIR "/deploy/dds/profiles.xml); set dds.profiles_file");
+}
+
+class Participant::Listener : public fdds::DomainParticipantListener {
+public:
+    explicit Listener(Participant& owner) : owner_(owner) {}
+
+    void on_participant_discovery(fdds::DomainParticipant*,
+                                  rtps::ParticipantDiscoveryInfo&& info) override {
+        const std::string prefix = prefix_text(info.info.m_guid.guidPrefix);
+        std::lock_guard<std::mutex> lock(owner_.mutex_);
+        using S = rtps::ParticipantDiscoveryInfo::DISCOVERY_STATUS;
+        if (info.status == S::DISCOVERED_PARTICIPANT || info.status == S::CHANGED_QOS_PARTICIPANT) {
+            owner_.participant_names_[prefix] = info.info.m_participantName.to_string();
+        } else {
+            owner_.participant_names_.erase(prefix);
+            // Endpoints of a participant that left go with it.
+            for (auto it = owner_.discovered_.begin(); it != owner_.discovered_.end();) {
+                it = it->first.rfind(prefix, 0) == 0 ? owner_.discovered_.erase(it) : std::next(it);
+            }
+        }
+    }
+
+    void on_publisher_discovery(fdds::DomainParticipant*, rtps::WriterDiscoveryInfo&& info) override {
+        using S = rtps::WriterDiscoveryInfo::DISCOVERY_STATUS;
+        const auto& d = info.info;
+        update(guid_text(d.guid()), d.guid().guidPrefix, info.status == S::REMOVED_WRITER,
+               [&](DiscoveredEndpoint& e) {
+                   e.topic = d.topicName().to_string();
+                   e.type_name = d.typeName().to_string();
+                   e.is_writer = true;
+                   e.reliable = d.m_qos.m_reliability.kind == fdds::RELIABLE_RELIABILITY_QOS;
+                   e.transient_local = d.m_qos.m_durability.kind != fdds::VOLATILE_DURABILITY_QOS;
+                   e.keyed = d.topicKind() == rtps::WITH_KEY;
+               });
+    }
+
+    void on_subscriber_discovery(fdds::DomainParticipant*, rtps::ReaderDiscoveryInfo&& info) override {
+        using S = rtps::ReaderDiscoveryInfo::DISCOVERY_STATUS;
+        const auto& d = info.info;
+        update(guid_text(d.guid()), d.guid().guidPrefix, info.status == S::REMOVED_READER,
+               [&](DiscoveredEndpoint& e) {
+                   e.topic = d.topicName().to_string();
+                   e.type_name = d.typeName().to_string();
+                   e.is_writer = false;
+                   e.reliable = d.m_qos.m_reliability.kind == fdds::RELIABLE_RELIABILITY_QOS;
+                   e.transient_local = d.m_qos.m_durability.kind != fdds::VOLATILE_DURABILITY_QOS;
+                   e.keyed = d.topicKind() == rtps::WITH_KEY;
+               });
+    }
+
+private:
+    template <class Fill>
+    void update(const std::string& guid, const rtps::GuidPrefix_t& prefix, bool removed, Fill fill) {
+        if (!owner_.options_.track_discovery) return;
+        std::lock_guard<std::mutex> lock(owner_.mutex_);
+        if (removed) {
+            owner_.discovered_.erase(guid);
+            return;
+        }
+        DiscoveredEndpoint& e = owner_.discovered_[guid];
+        e.guid = guid;
+        fill(e);
+        const auto name = owner_.participant_names_.find(prefix_text(prefix));
+        if (name != owner_.participant_names_.end()) e.participant = name->second;
+    }
+
+    Participant& owner_;
+};
+
+Participant::Participant(const ParticipantOptions& options) : options_(options) {}
+
+Result<std::unique_ptr<Participant>> Participant::create(const ParticipantOptions& options) {
+    using R = Result<std::unique_ptr<Participant>>;
+    if (options.domain_id < 0 || options.domain_id > 232) {
+        return R::error("DDS domain id " + std::to_string(options.domain_id) + " is outside [0, 232]");
+    }
+    Result<std::string> profiles = find_profiles_file(options.profiles_file);
+    if (!profiles) return R(profiles.status());
+
+    auto* factory = fdds::DomainParticipantFactory::get_instance();
+    {
+        std::lock_guard<std::mutex> lock(g_profiles_mutex);
+        if (g_loaded_profiles != *profiles) {
+            if (factory->load_XML_profiles_file(*profiles) != RetCode::RETCODE_OK) {
+                return R::error("DDS profiles file '" + *profiles + "' could not be parsed (see the "
+                                "Fast DDS messages above)");
+            }
+            g_loaded_profiles = *profiles;
+        }
+    }
+    std::unique_ptr<Participant> p(new Participant(options));
+    p->profiles_file_ = *profiles;
+    fdds::DomainParticipantQos qos;
+    if (factory->get_participant_qos_from_profile(options.participant_profile, qos) !=
+        RetCode::RETCODE_OK) {
+        return R::error("participant profile '" + options.participant_profile + "' not found in " +
+                        *profiles);
+    }
+    qos.name(options.name);
+    p->listener_ = std::make_unique<Listener>(*p);
+    p->participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(options.domain_id), qos,
+                                                  p->listener_.get(), fdds::StatusMask::none());
+    if (p->participant_ == nullptr) {
+        return R::error("could not create the DDS participant on domain " +
+                        std::to_string(options.domain_id) + " with profile '" +
+                        options.participant_profile + "'");
+    }
+    p->publisher_ = p->participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+    p->subscriber_ = p->participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+    if (p->publisher_ == nullptr || p->subscriber_ == nullptr) {
+        return R::error("could not create the DDS publisher/subscriber");
+    }
+    return R(std::move(p));
+}
+
+Participant::~Participant() {
+    if (participant_ != nullptr) {
+        participant_->set_listener(nullptr);
+        participant_->delete_contained_entities();
+        fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+    }
+}
+
+Result<fdds::Topic*> Participant::topic(const std::string& dds_name, fdds::TopicDataType* type) {
+    using R = Result<fdds::Topic*>;
+    fdds::TypeSupport support(type);  // owns `type` from here on
+    std::lock_guard<std::mutex> lock(mutex_);
+    const std::string type_name = support.get_type_name();
+    auto it = topics_.find(dds_name);
+    if (it != topics_.end()) {
+        if (it->second->get_type_name() != type_name) {
+            return R::error("topic '" + dds_name + "' exists with type " + it->second->get_type_name() +
+                            ", not " + type_name);
+        }
+        return it->second;
+    }
+    if (!participant_->find_type(type_name).empty()) {
+        // already registered (maybe by another topic); keep that one
+    } else if (support.register_type(participant_) != RetCode::RETCODE_OK) {
+        return R::error("could not register type " + type_name);
+    }
+    fdds::Topic* topic = participant_->create_topic(dds_name, type_name, fdds::TOPIC_QOS_DEFAULT);
+    if (topic == nullptr) return R::error("could not create topic '" + dds_name + "'");
+    topics_[dds_name] = topic;
+    return topic;
+}
+
+void Participant::register_endpoint(Endpoint* endpoint) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    endpoints_.push_back(endpoint);
+}
+
+void Participant::unregister_endpoint(Endpoint* endpoint) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    endpoints_.erase(std::remove(endpoints_.begin(), endpoints_.end(), endpoint), endpoints_.end());
+}
+
+std::vector<Endpoint*> Participant::endpoints() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return endpoints_;
+}
+
+std::vector<DiscoveredEndpoint> Participant::discovered() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::vector<DiscoveredEndpoint> out;
+    for (const auto& [guid, e] : discovered_) {
+        DiscoveredEndpoint copy = e;
+        if (copy.participant.empty()) {
+            const auto name = participant_names_.find(guid.substr(0, guid.rfind('|')));
+            if (name != participant_names_.end()) copy.participant = name->second;
+        }
+        out.push_back(std::move(copy));
+    }
+    return out;
+}
+
+std::vector<std::string> Participant::discovered_participants() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::vector<std::string> out;
+    for (const auto& [prefix, name] : participant_names_) out.push_back(name);
+    return out;
+}
+
+}  // namespace nirtrack::dds

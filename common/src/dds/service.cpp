@@ -1,0 +1,99 @@
+#include "nirtrack/dds/service.h"
+
+#include <iostream>
+
+#include "nirtrack/common/log.h"
+#include "nirtrack/common/signals.h"
+
+namespace nirtrack::dds {
+
+void ServiceOptions::declare(ConfigSchema& schema) {
+    schema.add("service.instance", &instance,
+               "unique instance name in system/status (default: the executable name)");
+    schema.add("service.status_period_ms", &status_period_ms,
+               "period of the system/status sample, ms", 100, 60000);
+    schema.add("log.level", &log_level, "least severe log level printed",
+               {"debug", "info", "warn", "error", "off"});
+    schema.add("dds.domain_id", &domain_id, "DDS domain of the whole system", 0, 232);
+    schema.add("dds.profiles_file", &profiles_file,
+               "Fast DDS XML profiles (empty: $FASTRTPS_DEFAULT_PROFILES_FILE, then the installed "
+               "deploy/dds/profiles.xml)");
+    schema.add("dds.participant_profile", &participant_profile,
+               "participant profile in the profiles file (transports, discovery)");
+}
+
+int run_service(int argc, char** argv, const ServiceDefinition& def) {
+    install_stop_signals();
+
+    ServiceOptions options;
+    ConfigSchema schema;
+    options.declare(schema);
+    if (def.declare) def.declare(schema);
+
+    std::string config_path;
+    std::vector<std::string> assignments;
+    bool print_config = false;
+    ArgParser args(def.name, def.summary);
+    args.option("--config", &config_path, "FILE", "YAML config file of this instance");
+    args.repeated("--set", &assignments, "KEY=VALUE",
+                  "override one config key (repeatable; applied after --config)");
+    args.flag("--print-config", &print_config,
+              "print every config key with its documentation and the effective value, then exit");
+    args.alias_for_key("--instance", "service.instance", &assignments, "NAME", "instance name");
+    args.alias_for_key("--domain", "dds.domain_id", &assignments, "N", "DDS domain id");
+    args.alias_for_key("--log-level", "log.level", &assignments, "LEVEL", "log level");
+    if (def.add_arguments) def.add_arguments(args, assignments);
+    args.epilog("Config keys are listed by --print-config and in docs/configuration.md.");
+    switch (args.parse(argc, argv, std::cout, std::cerr)) {
+        case ArgParser::Outcome::kExitOk: return 0;
+        case ArgParser::Outcome::kExitError: return 2;
+        case ArgParser::Outcome::kRun: break;
+    }
+
+    if (Status s = load_config(schema, config_path, assignments); !s) {
+        std::cerr << def.name << ": " << s.message() << "\n";
+        return 2;
+    }
+    if (options.instance.empty()) options.instance = def.name;
+    if (print_config) {
+        std::cout << "# " << def.name << " configuration (effective values)\n" << schema.describe();
+        return 0;
+    }
+    if (def.validate) {
+        if (Status s = def.validate(); !s) {
+            std::cerr << def.name << ": " << (config_path.empty() ? "config" : config_path) << ": "
+                      << s.message() << "\n";
+            return 2;
+        }
+    }
+    LogLevel level = LogLevel::kInfo;
+    parse_log_level(options.log_level, level);
+    set_log_level(level);
+    set_log_tag(options.instance);
+
+    ParticipantOptions popts;
+    popts.domain_id = options.domain_id;
+    popts.profiles_file = options.profiles_file;
+    popts.participant_profile = options.participant_profile;
+    popts.name = options.instance;
+    auto participant = Participant::create(popts);
+    if (!participant) {
+        log_error(participant.message());
+        return 1;
+    }
+    StatusReporter status(**participant, def.name, options);
+    if (Status s = status.start(); !s) {
+        log_error("cannot publish system/status: " + s.message());
+        return 1;
+    }
+    log_info(version_string(def.name) + " started on domain " + std::to_string(options.domain_id) +
+             " (profiles " + (*participant)->profiles_file() + ")");
+
+    ServiceContext context{**participant, status, options};
+    int code = def.run ? def.run(context) : 0;
+    status.stop();
+    log_info(std::string("stopped") + (stop_signal() ? " on signal " + std::to_string(stop_signal()) : ""));
+    return code;
+}
+
+}  // namespace nirtrack::dds

@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package nirtrack needs to build, test and run.
+#
+# Idempotent: packages already present are left alone, and apt is only asked
+# for the missing ones. Safe to run as root on a fresh Debian 12 machine, and
+# through sudo otherwise.
+#
+#   deploy/install-deps.sh           # build + runtime + test dependencies
+#   deploy/install-deps.sh --check   # only report what is missing (exit 1 if any)
+set -euo pipefail
+
+packages=(
+  # toolchain
+  build-essential cmake ninja-build ccache pkg-config git python3
+  # DDS: Fast DDS 2.9 (fastrtps), Fast CDR, the IDL code generator and CLI tools
+  libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools default-jre-headless
+  # vision, geometry, serialisation, cameras
+  libopencv-dev libpcl-dev libeigen3-dev libprotobuf-dev protobuf-compiler
+  libaravis-dev aravis-tools
+  # small libraries: config files (YAML) and JSON output
+  libyaml-cpp-dev nlohmann-json3-dev
+  # tests and benchmarks
+  libgtest-dev libgmock-dev libbenchmark-dev
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [[ ${#missing[@]} -eq 0 ]]; then
+  echo "install-deps: all ${#packages[@]} packages present"
+  exit 0
+fi
+if [[ "${1:-}" == "--check" ]]; then
+  echo "install-deps: missing: ${missing[*]}"
+  exit 1
+fi
+
+echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
+sudo_cmd=()
+[[ $(id -u) -eq 0 ]] || sudo_cmd=(sudo)
+export DEBIAN_FRONTEND=noninteractive
+"${sudo_cmd[@]}" apt-get update -qq
+"${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
+echo "install-deps: done"

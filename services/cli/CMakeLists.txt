@@ -1,0 +1,3 @@
+add_executable(nirtrack main.cpp)
+target_link_libraries(nirtrack PRIVATE nirtrack_dds nirtrack_warnings)
+install(TARGETS nirtrack)

@@ -1,0 +1,376 @@
+// nirtrack: the command line tool for a running system.
+//   nirtrack topics            discovered topics, types, writers and readers
+//   nirtrack echo TOPIC        samples as readable text, or JSON lines (--json)
+//   nirtrack hz TOPIC          rate, jitter and bandwidth
+//   nirtrack status            one row per service from system/status; dead ones flagged
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <set>
+
+#include "nirtrack/common/cli.h"
+#include "nirtrack/common/clock.h"
+#include "nirtrack/common/log.h"
+#include "nirtrack/common/signals.h"
+#include "nirtrack/dds/endpoint.h"
+#include "nirtrack/dds/generic_reader.h"
+#include "nirtrack/dds/message_json.h"
+#include "nirtrack/dds/participant.h"
+#include "nirtrack/dds/type_registry.h"
+
+namespace {
+
+using namespace nirtrack;
+using namespace nirtrack::dds;
+
+struct Common {
+    int domain = 0;
+    std::string profiles;
+    std::string participant_profile = "nirtrack.participant";
+    double wait_s = 2.0;
+    bool json = false;
+};
+
+void add_common(ArgParser& args, Common& c) {
+    args.option("--domain", &c.domain, "N", "DDS domain id (default 0)");
+    args.option("--profiles", &c.profiles, "FILE", "Fast DDS profiles XML (default: the installed one)");
+    args.option("--participant-profile", &c.participant_profile, "NAME",
+                "participant profile (default nirtrack.participant)");
+    args.flag("--json", &c.json, "print JSON (one object per line)");
+}
+
+Result<std::unique_ptr<Participant>> make_participant(const Common& c, const std::string& what) {
+    ParticipantOptions o;
+    o.domain_id = c.domain;
+    o.profiles_file = c.profiles;
+    o.participant_profile = c.participant_profile;
+    o.name = "nirtrack-cli-" + what;
+    o.track_discovery = true;
+    return Participant::create(o);
+}
+
+// Waits until a writer of `topic` is discovered; returns it.
+std::optional<DiscoveredEndpoint> find_writer(Participant& p, const std::string& topic, double wait_s) {
+    const int64_t deadline = monotonic_ns() + static_cast<int64_t>(wait_s * 1e9);
+    do {
+        for (const auto& e : p.discovered()) {
+            if (e.is_writer && e.topic == topic) return e;
+        }
+    } while (!wait_for_stop(std::chrono::milliseconds(50)) && monotonic_ns() < deadline);
+    return std::nullopt;
+}
+
+int cmd_topics(int argc, char** argv) {
+    Common c;
+    ArgParser args("nirtrack topics", "Lists the topics discovered in the domain: type, writers and readers.");
+    add_common(args, c);
+    args.option("--wait", &c.wait_s, "SECONDS", "how long to listen for discovery (default 2)");
+    switch (args.parse(argc, argv, std::cout, std::cerr, 2)) {
+        case ArgParser::Outcome::kExitOk: return 0;
+        case ArgParser::Outcome::kExitError: return 2;
+        case ArgParser::Outcome::kRun: break;
+    }
+    auto p = make_participant(c, "topics");
+    if (!p) return std::cerr << "nirtrack topics: " << p.message() << "\n", 1;
+    wait_for_stop(std::chrono::milliseconds(static_cast<int64_t>(c.wait_s * 1000)));
+    struct Row {
+        std::string type;
+        int writers = 0, readers = 0;
+        std::set<std::string> participants;
+    };
+    std::map<std::string, Row> rows;
+    for (const auto& e : (*p)->discovered()) {
+        Row& r = rows[e.topic];
+        r.type = e.type_name;
+        (e.is_writer ? r.writers : r.readers)++;
+        if (!e.participant.empty()) r.participants.insert(e.participant);
+    }
+    if (c.json) {
+        for (const auto& [topic, r] : rows) {
+            Json j;
+            j["topic"] = topic;
+            j["type"] = r.type;
+            j["writers"] = r.writers;
+            j["readers"] = r.readers;
+            j["participants"] = r.participants;
+            const TopicInfo* info = find_topic(topic);
+            j["qos_class"] = info ? qos_class_name(info->qos) : nullptr;
+            std::cout << j.dump() << "\n";
+        }
+        return 0;
+    }
+    std::printf("%-34s %-38s %7s %7s  %s\n", "TOPIC", "TYPE", "WRITERS", "READERS", "PARTICIPANTS");
+    for (const auto& [topic, r] : rows) {
+        std::string who;
+        for (const auto& n : r.participants) who += (who.empty() ? "" : ", ") + n;
+        std::printf("%-34s %-38s %7d %7d  %s\n", topic.c_str(), r.type.c_str(), r.writers, r.readers, who.c_str());
+    }
+    if (rows.empty()) std::printf("(no topics discovered in %.1f s on domain %d)\n", c.wait_s, c.domain);
+    return 0;
+}
+
+int cmd_echo(int argc, char** argv) {
+    Common c;
+    std::string topic_arg;
+    int count = 0;
+    bool full = false;
+    ArgParser args("nirtrack echo", "Prints the samples of a topic as readable text, or JSON lines with --json.\n"
+                                     "Long arrays (pixels) are summarised unless --full.");
+    args.positional("TOPIC", &topic_arg, "topic name, e.g. tracking/markers (prefix nirtrack/ optional)");
+    add_common(args, c);
+    args.option("--count", &count, "N", "exit after N samples (default: until Ctrl-C)");
+    args.option("--wait", &c.wait_s, "SECONDS", "how long to wait for a writer (default 5)");
+    args.flag("--full", &full, "print arrays in full");
+    c.wait_s = 5.0;
+    switch (args.parse(argc, argv, std::cout, std::cerr, 2)) {
+        case ArgParser::Outcome::kExitOk: return 0;
+        case ArgParser::Outcome::kExitError: return 2;
+        case ArgParser::Outcome::kRun: break;
+    }
+    const std::string topic = dds_topic_name(topic_arg);
+    auto p = make_participant(c, "echo");
+    if (!p) return std::cerr << "nirtrack echo: " << p.message() << "\n", 1;
+    auto writer = find_writer(**p, topic, c.wait_s);
+    if (!writer) {
+        std::cerr << "nirtrack echo: no writer of '" << topic << "' found in " << c.wait_s << " s\n";
+        return 1;
+    }
+    const MessageType* type = find_message_type(writer->type_name);
+    if (type == nullptr) {
+        std::cerr << "nirtrack echo: type '" << writer->type_name << "' of '" << topic
+                  << "' is not a nirtrack type (try nirtrack hz)\n";
+        return 1;
+    }
+    JsonOptions jo;
+    if (full) jo.max_array_items = 0;
+    std::mutex mutex;
+    int printed = 0;
+    ExplicitReaderQos qos{writer->reliable, writer->transient_local, 16};
+    auto reader = GenericReader::create(
+        **p, topic, type->make_type_support, qos, [&](const void* sample, const SampleMeta&) {
+            std::lock_guard<std::mutex> lock(mutex);
+            if (count > 0 && printed >= count) return;
+            const Json j = type->to_json(sample, jo);
+            if (c.json) {
+                std::cout << j.dump() << std::endl;
+            } else {
+                std::cout << "--- " << topic << " (" << type->name << ")\n" << json_to_text(j) << std::flush;
+            }
+            if (++printed == count) request_stop();
+        });
+    if (!reader) return std::cerr << "nirtrack echo: " << reader.message() << "\n", 1;
+    while (!wait_for_stop(std::chrono::milliseconds(100))) {}
+    reader->reset();
+    return 0;
+}
+
+int cmd_hz(int argc, char** argv) {
+    Common c;
+    std::string topic_arg;
+    double window_s = 1.0;
+    double duration_s = 0.0;
+    ArgParser args("nirtrack hz", "Measures the rate, inter-arrival jitter and bandwidth of a topic, once\n"
+                                   "per window. Works for any type (it reads the serialized bytes).");
+    args.positional("TOPIC", &topic_arg, "topic name");
+    add_common(args, c);
+    args.option("--window", &window_s, "SECONDS", "report period (default 1)");
+    args.option("--duration", &duration_s, "SECONDS", "exit after this long (default: until Ctrl-C)");
+    args.option("--wait", &c.wait_s, "SECONDS", "how long to wait for a writer (default 5)");
+    c.wait_s = 5.0;
+    switch (args.parse(argc, argv, std::cout, std::cerr, 2)) {
+        case ArgParser::Outcome::kExitOk: return 0;
+        case ArgParser::Outcome::kExitError: return 2;
+        case ArgParser::Outcome::kRun: break;
+    }
+    const std::string topic = dds_topic_name(topic_arg);
+    auto p = make_participant(c, "hz");
+    if (!p) return std::cerr << "nirtrack hz: " << p.message() << "\n", 1;
+    auto writer = find_writer(**p, topic, c.wait_s);
+    if (!writer) {
+        std::cerr << "nirtrack hz: no writer of '" << topic << "' found in " << c.wait_s << " s\n";
+        return 1;
+    }
+    std::mutex mutex;
+    std::vector<int64_t> arrivals;
+    uint64_t bytes = 0;
+    std::string type_name = writer->type_name;
+    bool keyed = writer->keyed;
+    ExplicitReaderQos qos{writer->reliable, writer->transient_local, 16};
+    auto reader = GenericReader::create(
+        **p, topic, [type_name, keyed] { return make_raw_type(type_name, keyed); }, qos,
+        [&](const void* sample, const SampleMeta&) {
+            std::lock_guard<std::mutex> lock(mutex);
+            arrivals.push_back(monotonic_ns());
+            bytes += static_cast<const RawSample*>(sample)->bytes.size();
+        });
+    if (!reader) return std::cerr << "nirtrack hz: " << reader.message() << "\n", 1;
+    const int64_t start = monotonic_ns();
+    int64_t window_start = start;
+    while (!wait_for_stop(std::chrono::milliseconds(static_cast<int64_t>(window_s * 1000)))) {
+        std::vector<int64_t> a;
+        uint64_t b = 0;
+        {
+            std::lock_guard<std::mutex> lock(mutex);
+            a.swap(arrivals);
+            b = bytes;
+            bytes = 0;
+            if (!a.empty()) arrivals.push_back(a.back());  // interval continuity
+        }
+        const int64_t now = monotonic_ns();
+        const double span_s = static_cast<double>(now - window_start) * 1e-9;
+        window_start = now;
+        std::vector<double> intervals;
+        for (size_t i = 1; i < a.size(); ++i) intervals.push_back(static_cast<double>(a[i] - a[i - 1]) * 1e-6);
+        double mean = 0, sd = 0, mn = 0, mx = 0;
+        if (!intervals.empty()) {
+            for (double v : intervals) mean += v;
+            mean /= static_cast<double>(intervals.size());
+            for (double v : intervals) sd += (v - mean) * (v - mean);
+            sd = std::sqrt(sd / static_cast<double>(intervals.size()));
+            mn = *std::min_element(intervals.begin(), intervals.end());
+            mx = *std::max_element(intervals.begin(), intervals.end());
+        }
+        const double rate = mean > 0 ? 1000.0 / mean : 0.0;
+        const double mbps = static_cast<double>(b) / span_s / 1e6;
+        if (c.json) {
+            Json j;
+            j["topic"] = topic;
+            j["rate_hz"] = rate;
+            j["samples"] = intervals.size();
+            j["interval_mean_ms"] = mean;
+            j["jitter_sd_ms"] = sd;
+            j["interval_min_ms"] = mn;
+            j["interval_max_ms"] = mx;
+            j["bandwidth_mb_s"] = mbps;
+            std::cout << j.dump() << std::endl;
+        } else {
+            std::printf("%s: rate %.2f Hz  interval mean %.3f ms  jitter (sd) %.3f ms  min %.3f  max %.3f  %.2f MB/s\n",
+                        topic.c_str(), rate, mean, sd, mn, mx, mbps);
+            std::fflush(stdout);
+        }
+        if (duration_s > 0 && static_cast<double>(now - start) * 1e-9 >= duration_s) break;
+    }
+    reader->reset();
+    return 0;
+}
+
+int cmd_status(int argc, char** argv) {
+    Common c;
+    bool watch = false;
+    double stale_s = 3.0;
+    ArgParser args("nirtrack status",
+                   "One row per service instance from system/status. A service is DEAD when its\n"
+                   "status writer lost liveliness, left, or its last status is older than --stale.");
+    add_common(args, c);
+    args.option("--wait", &c.wait_s, "SECONDS", "how long to collect statuses (default 2.5)");
+    args.option("--stale", &stale_s, "SECONDS", "status age that counts as dead (default 3)");
+    args.flag("--watch", &watch, "keep printing the table every second until Ctrl-C");
+    c.wait_s = 2.5;
+    switch (args.parse(argc, argv, std::cout, std::cerr, 2)) {
+        case ArgParser::Outcome::kExitOk: return 0;
+        case ArgParser::Outcome::kExitError: return 2;
+        case ArgParser::Outcome::kRun: break;
+    }
+    auto p = make_participant(c, "status");
+    if (!p) return std::cerr << "nirtrack status: " << p.message() << "\n", 1;
+    struct Entry {
+        msg::ServiceStatus status;
+        int64_t received_mono_ns = 0;
+        std::string writer;
+    };
+    std::mutex mutex;
+    std::map<std::string, Entry> entries;
+    auto reader = Reader<msg::ServiceStatus>::create(
+        **p, "system/status", QosClass::kStatus, [&](const msg::ServiceStatus& s, const SampleMeta& meta) {
+            std::lock_guard<std::mutex> lock(mutex);
+            Entry& e = entries[s.instance().to_string()];
+            e.status = s;
+            e.received_mono_ns = monotonic_ns();
+            e.writer = meta.writer_guid;
+        });
+    if (!reader) return std::cerr << "nirtrack status: " << reader.message() << "\n", 1;
+
+    auto print = [&] {
+        std::set<std::string> alive_writers;
+        for (const auto& d : (*p)->discovered()) {
+            if (d.is_writer && d.topic == dds_topic_name("system/status")) alive_writers.insert(d.guid);
+        }
+        std::lock_guard<std::mutex> lock(mutex);
+        const int64_t now = monotonic_ns();
+        if (!c.json) {
+            std::printf("%-22s %-20s %-16s %7s %-9s %-8s %8s %8s  %s\n", "INSTANCE", "SERVICE", "HOST", "PID",
+                        "STATE", "ALIVE", "AGE_S", "P99_MS", "LAST ERROR");
+        }
+        for (const auto& [name, e] : entries) {
+            const double age = static_cast<double>(now - e.received_mono_ns) * 1e-9;
+            std::string alive = "yes";
+            if (e.status.state() == msg::SERVICE_STOPPING) {
+                alive = "stopped";
+            } else if (!alive_writers.count(e.writer)) {
+                alive = "DEAD";
+            } else if (age > stale_s) {
+                alive = "DEAD";
+            }
+            std::string state = to_string(e.status.state());
+            state = state.substr(std::string("SERVICE_").size());
+            if (c.json) {
+                Json j = to_json(e.status);
+                j["alive"] = alive;
+                j["age_s"] = age;
+                std::cout << j.dump() << "\n";
+            } else {
+                std::printf("%-22s %-20s %-16s %7u %-9s %-8s %8.1f %8.2f  %s\n", name.c_str(),
+                            e.status.service().c_str(), e.status.host().c_str(), e.status.pid(), state.c_str(),
+                            alive.c_str(), age, e.status.latency_p99_ms(), e.status.last_error().c_str());
+            }
+        }
+        if (entries.empty() && !c.json) std::printf("(no service status received on domain %d)\n", c.domain);
+        std::fflush(stdout);
+    };
+    if (!watch) {
+        wait_for_stop(std::chrono::milliseconds(static_cast<int64_t>(c.wait_s * 1000)));
+        print();
+    } else {
+        while (!wait_for_stop(std::chrono::seconds(1))) {
+            if (!c.json) std::printf("--- %s\n", format_utc(realtime_ns()).c_str());
+            print();
+        }
+    }
+    reader->reset();
+    return 0;
+}
+
+void usage(std::ostream& out) {
+    out << "usage: nirtrack COMMAND [options]\n\n"
+           "The command line tool of a running nirtrack system.\n\n"
+           "commands:\n"
+           "  topics        topics discovered in the domain: type, writers, readers\n"
+           "  echo TOPIC    print samples as text, or JSON lines (--json)\n"
+           "  hz TOPIC      rate, jitter and bandwidth of a topic\n"
+           "  status        one row per service from system/status; dead ones flagged\n\n"
+           "'nirtrack COMMAND --help' shows the options of a command.\n";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    nirtrack::install_stop_signals();
+    nirtrack::set_log_tag("nirtrack");
+    nirtrack::set_log_level(nirtrack::LogLevel::kWarn);
+    if (argc < 2) {
+        usage(std::cerr);
+        return 2;
+    }
+    const std::string cmd = argv[1];
+    if (cmd == "--help" || cmd == "-h" || cmd == "help") return usage(std::cout), 0;
+    if (cmd == "--version") return std::cout << nirtrack::version_string("nirtrack") << "\n", 0;
+    if (cmd == "topics") return cmd_topics(argc, argv);
+    if (cmd == "echo") return cmd_echo(argc, argv);
+    if (cmd == "hz") return cmd_hz(argc, argv);
+    if (cmd == "status") return cmd_status(argc, argv);
+    std::cerr << "nirtrack: unknown command '" << cmd << "' (see nirtrack --help)\n";
+    return 2;
+}
