@@ -1,1 +1,34 @@
+# Test tree mirrors the source tree. Labels: unit (plain data, in-process),
+# integration (real separate processes over DDS), slow (> 30 s).
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+function(nirtrack_unit_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE GTest::gtest_main nirtrack_warnings ${NIRTRACK_TEST_LIBS})
+  target_compile_definitions(${name} PRIVATE NIRTRACK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  gtest_discover_tests(${name} PROPERTIES LABELS unit TIMEOUT 60)
+endfunction()
+
+set(NIRTRACK_TEST_LIBS nirtrack_common)
+nirtrack_unit_test(common_test common/config_test.cpp common/cli_test.cpp common/result_test.cpp)
+set(NIRTRACK_TEST_LIBS nirtrack_dds)
+nirtrack_unit_test(dds_test dds/topics_test.cpp dds/message_json_test.cpp dds/endpoint_test.cpp
+                   dds/status_reporter_test.cpp)
+set(NIRTRACK_TEST_LIBS nirtrack_probe_core)
+nirtrack_unit_test(probe_test probe/probe_traffic_test.cpp)
+
+# Integration tests: shell scripts that start real processes.
+set(bin_env "NIRTRACK_BIN=${CMAKE_BINARY_DIR}/services"
+            "FASTRTPS_DEFAULT_PROFILES_FILE=${CMAKE_SOURCE_DIR}/deploy/dds/profiles.xml")
+function(nirtrack_script_test name domain labels)
+  add_test(NAME ${name} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/${name}.sh)
+  set_tests_properties(${name} PROPERTIES LABELS "${labels}" TIMEOUT 120
+                       ENVIRONMENT "${bin_env};NIRTRACK_TEST_DOMAIN=${domain}")
+endfunction()
+nirtrack_script_test(cli_help 10 integration)
+nirtrack_script_test(two_process_exchange 11 integration)
+nirtrack_script_test(late_joiner_state 12 integration)
+nirtrack_script_test(qos_mismatch 13 integration)
+nirtrack_script_test(status_flags_dead 14 integration)
+nirtrack_script_test(cli_tools 15 integration)

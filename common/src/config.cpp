@@ -188,6 +188,7 @@ void ConfigSchema::add_entry(Entry entry) { entries_.push_back(std::move(entry))
 
 void ConfigSchema::add(const std::string& key, bool* target, std::string doc) {
     add_entry({key, std::move(doc), "true or false", *target ? "true" : "false", false,
+               [target] { return std::string(*target ? "true" : "false"); },
                [target](const std::vector<std::string>& items) {
                    Status s = scalar_only(items);
                    if (!s) return s;
@@ -207,7 +208,7 @@ void ConfigSchema::add(const std::string& key, int64_t* target, std::string doc,
                        int64_t max) {
     add_entry({key, std::move(doc),
                "integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]",
-               std::to_string(*target), false,
+               std::to_string(*target), false, [target] { return std::to_string(*target); },
                [target, min, max](const std::vector<std::string>& items) {
                    return int_assign(items, min, max, *target);
                }});
@@ -216,7 +217,7 @@ void ConfigSchema::add(const std::string& key, int64_t* target, std::string doc,
 void ConfigSchema::add(const std::string& key, int* target, std::string doc, int min, int max) {
     add_entry({key, std::move(doc),
                "integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]",
-               std::to_string(*target), false,
+               std::to_string(*target), false, [target] { return std::to_string(*target); },
                [target, min, max](const std::vector<std::string>& items) {
                    int64_t v = 0;
                    Status s = int_assign(items, min, max, v);
@@ -229,7 +230,7 @@ void ConfigSchema::add(const std::string& key, uint32_t* target, std::string doc
                        uint32_t max) {
     add_entry({key, std::move(doc),
                "integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]",
-               std::to_string(*target), false,
+               std::to_string(*target), false, [target] { return std::to_string(*target); },
                [target, min, max](const std::vector<std::string>& items) {
                    int64_t v = 0;
                    Status s = int_assign(items, min, max, v);
@@ -241,7 +242,7 @@ void ConfigSchema::add(const std::string& key, uint32_t* target, std::string doc
 void ConfigSchema::add(const std::string& key, double* target, std::string doc, double min,
                        double max) {
     add_entry({key, std::move(doc), "number in [" + number_text(min) + ", " + number_text(max) + "]",
-               number_text(*target), false,
+               number_text(*target), false, [target] { return number_text(*target); },
                [target, min, max](const std::vector<std::string>& items) {
                    Status s = scalar_only(items);
                    if (!s) return s;
@@ -266,6 +267,7 @@ void ConfigSchema::add(const std::string& key, std::string* target, std::string 
         for (const auto& a : allowed) type_text += " " + a;
     }
     add_entry({key, std::move(doc), type_text, quote_yaml(*target), false,
+               [target] { return quote_yaml(*target); },
                [target, allowed](const std::vector<std::string>& items) {
                    Status s = scalar_only(items);
                    if (!s) return s;
@@ -281,10 +283,12 @@ void ConfigSchema::add(const std::string& key, std::string* target, std::string 
 }
 
 void ConfigSchema::add(const std::string& key, std::vector<std::string>* target, std::string doc) {
-    std::string def = "[";
-    for (size_t i = 0; i < target->size(); ++i) def += (i ? ", " : "") + quote_yaml((*target)[i]);
-    def += "]";
-    add_entry({key, std::move(doc), "list of text", def, true,
+    auto show = [target] {
+        std::string text = "[";
+        for (size_t i = 0; i < target->size(); ++i) text += (i ? ", " : "") + quote_yaml((*target)[i]);
+        return text + "]";
+    };
+    add_entry({key, std::move(doc), "list of text", show(), true, show,
                [target](const std::vector<std::string>& items) {
                    *target = items;
                    return Status::ok();
@@ -350,8 +354,10 @@ std::string ConfigSchema::describe() const {
             open.push_back(parts[i]);
         }
         const std::string indent(2 * (parts.size() - 1), ' ');
-        out << indent << "# " << e.doc << " (" << e.type_text << ")\n";
-        out << indent << parts.back() << ": " << e.default_text << "\n";
+        const std::string value = e.show();
+        out << indent << "# " << e.doc << " (" << e.type_text;
+        if (value != e.default_text) out << "; default " << e.default_text;
+        out << ")\n" << indent << parts.back() << ": " << value << "\n";
     }
     return out.str();
 }

@@ -57,8 +57,8 @@ public:
     // targets of keys not yet applied keep their defaults.
     Status apply(const ConfigValues& values) const;
 
-    // A YAML document with every key, its default and its documentation as
-    // comments, grouped by the first path component.
+    // A YAML document with every key, its current value, and its documentation
+    // (and the default, where it differs) as comments.
     std::string describe() const;
 
     bool has_key(const std::string& key) const;
@@ -71,6 +71,7 @@ private:
         std::string type_text;     // "integer in [0, 232]", ...
         std::string default_text;  // YAML text of the default
         bool is_list = false;
+        std::function<std::string()> show;  // YAML text of the current value
         std::function<Status(const std::vector<std::string>&)> assign;
     };
     void add_entry(Entry entry);

@@ -1,0 +1,141 @@
+// In-process tests of the typed readers/writers over real Fast DDS (one
+// participant per test; separate domains so parallel test runs do not mix).
+#include "nirtrack/dds/endpoint.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <thread>
+
+namespace nirtrack::dds {
+namespace {
+
+using namespace std::chrono_literals;
+
+std::unique_ptr<Participant> make(int domain) {
+    ParticipantOptions o;
+    o.domain_id = domain;
+    o.profiles_file = std::string(NIRTRACK_SOURCE_DIR) + "/deploy/dds/profiles.xml";
+    o.name = "endpoint_test";
+    auto p = Participant::create(o);
+    EXPECT_TRUE(p) << p.message();
+    return p ? std::move(*p) : nullptr;
+}
+
+template <class Pred>
+bool eventually(Pred pred, std::chrono::milliseconds timeout = 5000ms) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < end) {
+        if (pred()) return true;
+        std::this_thread::sleep_for(5ms);
+    }
+    return pred();
+}
+
+TEST(Endpoint, WriterAssignsSeqAndReaderReceivesInOrder) {
+    auto p = make(40);
+    std::atomic<int> received{0};
+    std::atomic<bool> in_order{true};
+    auto reader = Reader<msg::MarkerArray>::create(*p, "tracking/markers", QosClass::kTelemetry,
+                                                   [&](const msg::MarkerArray& m, const SampleMeta&) {
+                                                       if (m.header().seq() != uint64_t(received)) in_order = false;
+                                                       ++received;
+                                                   });
+    ASSERT_TRUE(reader) << reader.message();
+    auto writer = Writer<msg::MarkerArray>::create(*p, "tracking/markers", QosClass::kTelemetry);
+    ASSERT_TRUE(writer) << writer.message();
+    ASSERT_TRUE((*writer)->wait_for_readers(1, 5000ms));
+    msg::MarkerArray m;
+    for (int i = 0; i < 20; ++i) {
+        ASSERT_TRUE((*writer)->write(m));
+        std::this_thread::sleep_for(2ms);
+    }
+    EXPECT_TRUE(eventually([&] { return received == 20; }));
+    EXPECT_TRUE(in_order);
+    EXPECT_EQ((*reader)->stats().lost.load(), 0u);
+    EXPECT_EQ((*writer)->stats().samples.load(), 20u);
+}
+
+TEST(Endpoint, SeqGapsAreCountedAsLost) {
+    auto p = make(41);
+    EndpointOptions deep;
+    deep.history_depth = 16;  // keep all six until we take them
+    auto reader = Reader<msg::Image>::create(*p, "nir/image", QosClass::kStream, {}, deep);
+    ASSERT_TRUE(reader);
+    EndpointOptions manual;
+    manual.assign_seq = false;  // we set seq ourselves, skipping some
+    auto writer = Writer<msg::Image>::create(*p, "nir/image", QosClass::kStream, manual);
+    ASSERT_TRUE(writer);
+    ASSERT_TRUE((*writer)->wait_for_readers(1, 5000ms));
+    msg::Image image;
+    for (uint64_t seq : {0, 1, 2, 5, 6, 10}) {
+        image.header().seq(seq);
+        ASSERT_TRUE((*writer)->write(image));
+    }
+    int got = 0;
+    ASSERT_TRUE(eventually([&] {
+        msg::Image in;
+        while ((*reader)->take(in)) ++got;
+        return got == 6;
+    }));
+    EXPECT_EQ((*reader)->stats().lost.load(), 2u + 3u);  // 3,4 and 7,8,9
+}
+
+TEST(Endpoint, IncompatibleQosIsCountedOnBothSides) {
+    auto p = make(42);
+    // A VOLATILE stream writer cannot serve a TRANSIENT_LOCAL state reader.
+    EndpointOptions state_reader;
+    state_reader.profile_override = "nirtrack.state.reader";
+    auto reader = Reader<msg::Image>::create(*p, "nir/image", QosClass::kStream, {}, state_reader);
+    ASSERT_TRUE(reader);
+    auto writer = Writer<msg::Image>::create(*p, "nir/image", QosClass::kStream);
+    ASSERT_TRUE(writer);
+    EXPECT_TRUE(eventually([&] { return (*reader)->stats().incompatible_qos.load() > 0; }));
+    EXPECT_TRUE(eventually([&] { return (*writer)->stats().incompatible_qos.load() > 0; }));
+    EXPECT_EQ((*writer)->matched_readers(), 0);
+}
+
+TEST(Endpoint, LateJoinerGetsLastStateSample) {
+    auto p = make(43);
+    auto writer = Writer<msg::Registration>::create(*p, "calibration/registration", QosClass::kState);
+    ASSERT_TRUE(writer);
+    msg::Registration r;
+    r.name("nir_T_plenoptic");
+    r.residual_rms_mm(0.1);
+    ASSERT_TRUE((*writer)->write(r));
+    r.residual_rms_mm(0.05);  // the newer one must win (KEEP_LAST 1)
+    ASSERT_TRUE((*writer)->write(r));
+    auto reader = Reader<msg::Registration>::create(*p, "calibration/registration", QosClass::kState);
+    ASSERT_TRUE(reader);
+    msg::Registration got;
+    ASSERT_TRUE(eventually([&] { return (*reader)->take(got); }));
+    EXPECT_EQ(got.name().to_string(), "nir_T_plenoptic");
+    EXPECT_DOUBLE_EQ(got.residual_rms_mm(), 0.05);
+}
+
+TEST(Endpoint, MissingProfileIsAClearError) {
+    auto p = make(44);
+    EndpointOptions o;
+    o.profile_override = "nirtrack.nonexistent.writer";
+    auto writer = Writer<msg::Image>::create(*p, "nir/image", QosClass::kStream, o);
+    ASSERT_FALSE(writer);
+    EXPECT_NE(writer.message().find("'nirtrack.nonexistent.writer' not found"), std::string::npos)
+        << writer.message();
+}
+
+TEST(Participant, RejectsBadDomainAndMissingProfiles) {
+    ParticipantOptions o;
+    o.domain_id = 300;
+    auto p = Participant::create(o);
+    ASSERT_FALSE(p);
+    EXPECT_NE(p.message().find("outside [0, 232]"), std::string::npos);
+    o.domain_id = 0;
+    o.profiles_file = "/nonexistent/profiles.xml";
+    p = Participant::create(o);
+    ASSERT_FALSE(p);
+    EXPECT_NE(p.message().find("/nonexistent/profiles.xml"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace nirtrack::dds

@@ -1,0 +1,30 @@
+# Every executable answers --help and --version; bad options and bad config
+# are errors (exit 2) that name the option, file and key.
+source "$(dirname "$0")/lib.sh"
+for exe in "$CLI" "$PROBE"; do
+  "$exe" --help >"$WORK/help.txt" || fail "$exe --help failed"
+  grep -q "usage:" "$WORK/help.txt" || fail "$exe --help prints no usage"
+  "$exe" --version | grep -q "0\.[0-9]" || fail "$exe --version"
+done
+for sub in topics echo hz status; do
+  "$CLI" $sub --help | grep -q "usage: nirtrack $sub" || fail "nirtrack $sub --help"
+done
+set +e
+"$PROBE" --bogus 2>"$WORK/err.txt"; rc=$?
+set -e
+[[ $rc == 2 ]] && grep -q "unknown option '--bogus'" "$WORK/err.txt" || fail "bad option not rejected"
+printf 'probe:\n  mode: publish\n  widht_px: 10\n' >"$WORK/bad.yaml"
+set +e
+"$PROBE" --config "$WORK/bad.yaml" 2>"$WORK/err.txt"; rc=$?
+set -e
+cat "$WORK/err.txt"
+[[ $rc == 2 ]] || fail "bad config did not exit 2"
+grep -q "$WORK/bad.yaml:3: unknown key 'probe.widht_px' (did you mean 'probe.width_px'?)" "$WORK/err.txt" \
+  || fail "bad key not named"
+set +e
+"$PROBE" --set probe.image_rate_hz=-1 2>"$WORK/err.txt"; rc=$?
+set -e
+[[ $rc == 2 ]] && grep -q "key 'probe.image_rate_hz': -1 is outside" "$WORK/err.txt" || fail "bad value not named"
+"$PROBE" --print-config --set probe.count=5 >"$WORK/config.txt"
+grep -q "^  count: 5" "$WORK/config.txt" || fail "--print-config"
+echo PASS
