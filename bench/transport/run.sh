@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Transport benchmark: two processes on this host, publish -> callback latency
+# (p50/p99/max) and loss for
+#   2048x1088 mono8 at 20 Hz, 2048x1088 at 100 Hz, 4080x3068 at 5 Hz.
+#
+#   bench/transport/run.sh [BUILD_DIR] [SECONDS]     (default: build, 120)
+#
+# Prints one Markdown table row per case; raw JSON reports in $OUT (default
+# build/bench-transport).
+set -euo pipefail
+here=$(cd "$(dirname "$0")/../.." && pwd)
+build=${1:-$here/build}
+seconds=${2:-120}
+probe=$build/services/probe/nirtrack-probe
+out=${OUT:-$build/bench-transport}
+mkdir -p "$out"
+domain=${NIRTRACK_BENCH_DOMAIN:-60}
+export FASTRTPS_DEFAULT_PROFILES_FILE=$here/deploy/dds/profiles.xml
+
+run_case() {  # name width height rate
+  local name=$1 w=$2 h=$3 rate=$4
+  local count
+  count=$(python3 -c "print(int($rate * $seconds))")
+  "$probe" --mode subscribe --domain $domain --instance bench-sub --count "$count" \
+    --set probe.width_px=$w --set probe.height_px=$h --set probe.image_rate_hz=$rate \
+    --set probe.marker_rate_hz=0 --set probe.wait_timeout_s=30 --report "$out/$name.json" \
+    --log-level warn &
+  local sub=$!
+  "$probe" --mode publish --domain $domain --instance bench-pub --count "$count" \
+    --set probe.width_px=$w --set probe.height_px=$h --set probe.image_rate_hz=$rate \
+    --set probe.marker_rate_hz=0 --set probe.wait_readers=1 --log-level warn
+  wait $sub || true
+  python3 - "$out/$name.json" "$name" "$count" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))["images"]
+print(f"| {sys.argv[2]} | {sys.argv[3]} | {d['received']} | {d['lost']} | {d['corrupt']} | "
+      f"{d['latency_p50_ms']:.3f} | {d['latency_p99_ms']:.3f} | {d['latency_max_ms']:.3f} |")
+PY
+}
+
+echo "| case | sent | received | lost | corrupt | p50 ms | p99 ms | max ms |"
+echo "|---|---|---|---|---|---|---|---|"
+run_case "2048x1088 mono8 @ 20 Hz" 2048 1088 20
+run_case "2048x1088 mono8 @ 100 Hz" 2048 1088 100
+run_case "4080x3068 mono8 @ 5 Hz" 4080 3068 5
