@@ -5,7 +5,8 @@
 #
 #   bench/transport/run.sh [BUILD_DIR] [SECONDS]     (default: build, 120)
 #
-# Prints one Markdown table row per case; raw JSON reports in $OUT (default
+# NIRTRACK_BENCH_UDP=1 adds the same frames over the UDP-only profile on
+# loopback (what crosses between hosts). Prints one Markdown table row per case; raw JSON reports in $OUT (default
 # build/bench-transport).
 set -euo pipefail
 here=$(cd "$(dirname "$0")/../.." && pwd)
@@ -17,18 +18,19 @@ mkdir -p "$out"
 domain=${NIRTRACK_BENCH_DOMAIN:-60}
 export FASTRTPS_DEFAULT_PROFILES_FILE=$here/deploy/dds/profiles.xml
 
-run_case() {  # name width height rate
-  local name=$1 w=$2 h=$3 rate=$4
+run_case() {  # name width height rate [participant profile]
+  local name=$1 w=$2 h=$3 rate=$4 profile=${5:-nirtrack.participant}
   local count
   count=$(python3 -c "print(int($rate * $seconds))")
   "$probe" --mode subscribe --domain $domain --instance bench-sub --count "$count" \
     --set probe.width_px=$w --set probe.height_px=$h --set probe.image_rate_hz=$rate \
     --set probe.marker_rate_hz=0 --set probe.wait_timeout_s=30 --report "$out/$name.json" \
-    --log-level warn &
+    --set dds.participant_profile="$profile" --log-level warn &
   local sub=$!
   "$probe" --mode publish --domain $domain --instance bench-pub --count "$count" \
     --set probe.width_px=$w --set probe.height_px=$h --set probe.image_rate_hz=$rate \
-    --set probe.marker_rate_hz=0 --set probe.wait_readers=1 --log-level warn
+    --set probe.marker_rate_hz=0 --set probe.wait_readers=1 --set dds.participant_profile="$profile" \
+    --log-level warn
   wait $sub || true
   python3 - "$out/$name.json" "$name" "$count" <<'PY'
 import json, sys
@@ -43,3 +45,7 @@ echo "|---|---|---|---|---|---|---|---|"
 run_case "2048x1088 mono8 @ 20 Hz" 2048 1088 20
 run_case "2048x1088 mono8 @ 100 Hz" 2048 1088 100
 run_case "4080x3068 mono8 @ 5 Hz" 4080 3068 5
+if [[ "${NIRTRACK_BENCH_UDP:-0}" == 1 ]]; then
+  run_case "2048x1088 mono8 @ 20 Hz, UDP loopback" 2048 1088 20 nirtrack.participant.udp
+  run_case "4080x3068 mono8 @ 5 Hz, UDP loopback" 4080 3068 5 nirtrack.participant.udp
+fi

@@ -144,6 +144,12 @@ bool WriterBase::wait_for_readers(int count, std::chrono::milliseconds timeout) 
     return wait_matched(stats_.matched, count, timeout);
 }
 
+bool WriterBase::wait_for_acknowledgments(std::chrono::milliseconds timeout) {
+    const auto ms = timeout.count();
+    eprosima::fastrtps::Duration_t d(static_cast<int32_t>(ms / 1000), static_cast<uint32_t>((ms % 1000) * 1'000'000));
+    return writer_->wait_for_acknowledgments(d) == RetCode::RETCODE_OK;
+}
+
 // ---------------------------------------------------------------- reader
 
 class ReaderBase::Listener : public fdds::DataReaderListener {

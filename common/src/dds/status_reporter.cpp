@@ -53,8 +53,8 @@ void StatusReporter::stop() {
     set_state(msg::SERVICE_STOPPING);
     msg::ServiceStatus final_status = snapshot();
     writer_->write(final_status);
-    // Give reliable readers a moment to get the last sample before we leave.
-    writer_->wait_for_readers(1, std::chrono::milliseconds(0));
+    // Let reliable readers (nirtrack status, supervisors) get the goodbye.
+    writer_->wait_for_acknowledgments(std::chrono::milliseconds(500));
 }
 
 void StatusReporter::run() {

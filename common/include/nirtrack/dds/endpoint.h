@@ -69,6 +69,9 @@ public:
     int matched_readers() const { return stats_.matched.load(); }
     // Blocks up to `timeout` until at least `count` readers matched.
     bool wait_for_readers(int count, std::chrono::milliseconds timeout) const;
+    // Blocks up to `timeout` until every matched reliable reader acknowledged
+    // everything written so far (use before leaving, so the last sample lands).
+    bool wait_for_acknowledgments(std::chrono::milliseconds timeout);
 
 protected:
     WriterBase(Participant& participant, std::string topic);
