@@ -1,5 +1,7 @@
 cmake_minimum_required(VERSION 3.22)
-project(nirtrack VERSION 0.1.0 LANGUAGES CXX)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/VERSION NIRTRACK_VERSION_FILE)
+string(STRIP "${NIRTRACK_VERSION_FILE}" NIRTRACK_VERSION_FILE)
+project(nirtrack VERSION ${NIRTRACK_VERSION_FILE} LANGUAGES CXX)
 
 # ---------------------------------------------------------------- options
 option(NIRTRACK_BUILD_TESTS "Build the test suite" ON)

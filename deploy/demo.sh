@@ -7,6 +7,10 @@
 # loss/latency summary.
 #   deploy/demo.sh [SECONDS]        (default 10)
 set -euo pipefail
+case "${1:-}" in
+  -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; exit 0 ;;
+  --version) echo "$(basename "$0") (nirtrack $(cat "$(dirname "$0")/../VERSION" 2>/dev/null || echo unknown))"; exit 0 ;;
+esac
 root=$(cd "$(dirname "$0")/.." && pwd)
 seconds=${1:-10}
 "$root/deploy/install-deps.sh"

@@ -8,6 +8,10 @@
 #   deploy/install-deps.sh           # build + runtime + test dependencies
 #   deploy/install-deps.sh --check   # only report what is missing (exit 1 if any)
 set -euo pipefail
+case "${1:-}" in
+  -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; exit 0 ;;
+  --version) echo "$(basename "$0") (nirtrack $(cat "$(dirname "$0")/../VERSION" 2>/dev/null || echo unknown))"; exit 0 ;;
+esac
 
 packages=(
   # toolchain

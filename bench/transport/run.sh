@@ -9,6 +9,10 @@
 # loopback (what crosses between hosts). Prints one Markdown table row per case; raw JSON reports in $OUT (default
 # build/bench-transport).
 set -euo pipefail
+case "${1:-}" in
+  -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; exit 0 ;;
+  --version) echo "$(basename "$0") (nirtrack $(cat "$(dirname "$0")/../../VERSION" 2>/dev/null || echo unknown))"; exit 0 ;;
+esac
 here=$(cd "$(dirname "$0")/../.." && pwd)
 build=${1:-$here/build}
 seconds=${2:-120}

@@ -6,6 +6,12 @@ for exe in "$CLI" "$PROBE"; do
   grep -q "usage:" "$WORK/help.txt" || fail "$exe --help prints no usage"
   "$exe" --version | grep -q "0\.[0-9]" || fail "$exe --version"
 done
+root=$(cd "$(dirname "$0")/../.." && pwd)
+for script in deploy/build.sh deploy/test.sh deploy/demo.sh deploy/install-deps.sh deploy/tune-network.sh \
+              bench/transport/run.sh; do
+  "$root/$script" --help | grep -q . || fail "$script --help"
+  "$root/$script" --version | grep -q "nirtrack 0\." || fail "$script --version"
+done
 for sub in topics echo hz status; do
   "$CLI" $sub --help | grep -q "usage: nirtrack $sub" || fail "nirtrack $sub --help"
 done
