@@ -26,3 +26,11 @@ target_include_directories(nirtrack_dds PUBLIC include)
 target_link_libraries(nirtrack_dds PUBLIC nirtrack_common nirtrack_msgs fastrtps fastcdr
                       nlohmann_json::nlohmann_json PRIVATE nirtrack_warnings)
 target_compile_definitions(nirtrack_dds PRIVATE NIRTRACK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# nirtrack_geometry: camera models and rigid transforms (Eigen), no DDS.
+add_library(nirtrack_geometry STATIC
+  src/geometry/pinhole_camera.cpp
+  src/geometry/plenoptic_geometry.cpp
+  src/geometry/rigid.cpp)
+target_include_directories(nirtrack_geometry PUBLIC include)
+target_link_libraries(nirtrack_geometry PUBLIC Eigen3::Eigen PRIVATE nirtrack_warnings)
