@@ -2,3 +2,4 @@
 # DDS) and a thin main that wires topics to it; tools have only a main.
 add_subdirectory(cli)
 add_subdirectory(probe)
+add_subdirectory(sim)

@@ -14,6 +14,8 @@ set(NIRTRACK_TEST_LIBS nirtrack_common)
 nirtrack_unit_test(common_test common/config_test.cpp common/cli_test.cpp common/result_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_geometry)
 nirtrack_unit_test(geometry_test geometry/pinhole_camera_test.cpp geometry/plenoptic_geometry_test.cpp)
+set(NIRTRACK_TEST_LIBS nirtrack_sim_core)
+nirtrack_unit_test(sim_test sim/nir_renderer_test.cpp sim/scene_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_dds)
 nirtrack_unit_test(dds_test dds/topics_test.cpp dds/message_json_test.cpp dds/endpoint_test.cpp
                    dds/status_reporter_test.cpp)

@@ -1,0 +1,270 @@
+#include "nir_renderer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+namespace nirtrack::sim {
+
+namespace {
+constexpr int kBackgroundFrames = 16;
+constexpr double kOpticsSigmaPx = 0.5;
+constexpr float kShaftRefDn = 12.0f;
+
+// Separable Gaussian blur of a w x h float image, in place (zero outside).
+void gaussian_blur(std::vector<float>& img, std::vector<float>& tmp, int w, int h, double sigma) {
+    if (sigma < 0.05) return;
+    const int radius = static_cast<int>(std::ceil(3.0 * sigma));
+    std::vector<float> k(2 * radius + 1);
+    double sum = 0;
+    for (int i = -radius; i <= radius; ++i) sum += k[i + radius] = static_cast<float>(std::exp(-0.5 * i * i / (sigma * sigma)));
+    for (float& v : k) v = static_cast<float>(v / sum);
+    tmp.assign(img.size(), 0.0f);
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            float acc = 0;
+            for (int i = -radius; i <= radius; ++i) {
+                const int xx = x + i;
+                if (xx >= 0 && xx < w) acc += k[i + radius] * img[y * w + xx];
+            }
+            tmp[y * w + x] = acc;
+        }
+    }
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            float acc = 0;
+            for (int i = -radius; i <= radius; ++i) {
+                const int yy = y + i;
+                if (yy >= 0 && yy < h) acc += k[i + radius] * tmp[yy * w + x];
+            }
+            img[y * w + x] = acc;
+        }
+    }
+}
+}  // namespace
+
+NirRenderer::NirRenderer(const ScenarioOptions& scenario, const Rig& rig)
+    : scenario_(scenario), rig_(rig), noise_(static_cast<uint64_t>(scenario.seed) * 31 + 1) {
+    // Static background texture in image space, mean background_dn.
+    Texture tex(static_cast<uint64_t>(scenario.seed) + 101, 512, 2048.0, 300.0);
+    const int w = rig_.nir.width_px, h = rig_.nir.height_px;
+    background_ref_.resize(static_cast<size_t>(w) * h);
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            const float t = tex.sample(x, y);
+            background_ref_[static_cast<size_t>(y) * w + x] =
+                static_cast<float>(scenario.background_dn * (0.55 + 0.9 * t));
+        }
+    }
+}
+
+float NirRenderer::noisy(float mean_ref_dn, float n) const {
+    // mean_ref_dn: reference signal; returns the DN after exposure/gain and noise.
+    const double electrons = std::max(0.0, static_cast<double>(mean_ref_dn)) * electrons_per_ref_dn_;
+    double dn = electrons * dn_per_e_;
+    if (scenario_.nir_noise) {
+        const double sigma_e = std::sqrt(electrons + scenario_.read_noise_e * scenario_.read_noise_e);
+        dn += n * sigma_e * dn_per_e_;
+    }
+    return static_cast<float>(std::clamp(std::round(dn), 0.0, 255.0));
+}
+
+void NirRenderer::prepare_background(double exposure_us, double gain, double transmission) {
+    if (exposure_us == cached_exposure_ && gain == cached_gain_ && transmission == cached_transmission_) return;
+    cached_exposure_ = exposure_us;
+    cached_gain_ = gain;
+    cached_transmission_ = transmission;
+    dn_per_e_ = scenario_.dn_per_e_at_gain_40 * gain / 40.0;
+    electrons_per_ref_dn_ = (exposure_us / 50000.0) / scenario_.dn_per_e_at_gain_40;
+    signal_scale_ = (exposure_us / 50000.0) * (gain / 40.0);
+    const size_t n = background_ref_.size();
+    const int frames = scenario_.nir_noise ? kBackgroundFrames : 1;
+    background_frames_.assign(frames, std::vector<uint8_t>(n));
+    for (int f = 0; f < frames; ++f) {
+        const uint64_t off = NoiseTable::offset_for(scenario_.seed, f, 1);
+        uint8_t* dst = background_frames_[f].data();
+        for (size_t i = 0; i < n; ++i) {
+            dst[i] = static_cast<uint8_t>(noisy(static_cast<float>(background_ref_[i] * transmission), noise_.at(off, i)));
+        }
+    }
+}
+
+NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, double gain, uint64_t frame_index,
+                                  uint8_t* out, int stride) {
+    const int w = rig_.nir.width_px, h = rig_.nir.height_px;
+    const double transmission = scene.layer_transmission;
+    prepare_background(exposure_us, gain, transmission);
+    // Background: each row from one of the pre-noised realisations.
+    const uint64_t row_seed = NoiseTable::offset_for(scenario_.seed, frame_index, 2);
+    for (int y = 0; y < h; ++y) {
+        const size_t f = (row_seed + static_cast<uint64_t>(y) * 0x9e3779b97f4a7c15ULL) >> 60;
+        std::memcpy(out + static_cast<size_t>(y) * stride,
+                    background_frames_[f % background_frames_.size()].data() + static_cast<size_t>(y) * w, w);
+    }
+    const Transform nir_T_world = rig_.world_T_nir.inverse();
+    const uint64_t marker_noise = NoiseTable::offset_for(scenario_.seed, frame_index, 3);
+
+    // Shaft in the image: a line with a projected radius.
+    bool shaft = false;
+    Eigen::Vector2d sa, sb;
+    double shaft_r_px = 0;
+    if (scene.shaft_present) {
+        const Eigen::Vector3d p0 = nir_T_world * scene.shaft_point_world;
+        const Eigen::Vector3d p1 = nir_T_world * (scene.shaft_point_world + scene.shaft_direction_world * 40.0);
+        if (rig_.nir.project(p0, sa) && rig_.nir.project(p1, sb) && (sb - sa).norm() > 1e-6) {
+            shaft = true;
+            shaft_r_px = rig_.nir.fx_px * scene.shaft_radius_mm / p0.z();
+        }
+    }
+    auto shaft_distance = [&](const Eigen::Vector2d& p) {
+        const Eigen::Vector2d d = (sb - sa).normalized();
+        const Eigen::Vector2d q = p - sa;
+        return std::abs(d.x() * q.y() - d.y() * q.x());
+    };
+
+    NirFrameTruth truth;
+    for (const SceneMarker& m : scene.markers) {
+        MarkerTruth mt;
+        mt.id = m.id;
+        mt.position_nir_mm = nir_T_world * m.position_world_mm;
+        mt.in_view = rig_.nir.project(mt.position_nir_mm, mt.pixel) && mt.pixel.x() >= 0 && mt.pixel.y() >= 0 &&
+                     mt.pixel.x() <= w - 1 && mt.pixel.y() <= h - 1;
+        if (!mt.in_view) {
+            mt.visibility = 0;
+            truth.markers.push_back(mt);
+            continue;
+        }
+        const double z = mt.position_nir_mm.z();
+        const double r_px = rig_.nir.fx_px * scenario_.marker_radius_mm / z;
+        const double blur_px = rig_.nir.fx_px * scene.layer_blur_mm / z;
+        const double sigma = std::sqrt(kOpticsSigmaPx * kOpticsSigmaPx + blur_px * blur_px);
+        const int half = static_cast<int>(std::ceil(r_px + 3.0 * sigma + 2.0));
+        const int x0 = static_cast<int>(std::floor(mt.pixel.x())) - half;
+        const int y0 = static_cast<int>(std::floor(mt.pixel.y())) - half;
+        const int ww = 2 * half + 2;
+        window_.assign(static_cast<size_t>(ww) * ww, 0.0f);
+        // Pixel-integrated dome, 4 x 4 samples per pixel.
+        const double inv_r2 = 1.0 / (r_px * r_px);
+        for (int y = 0; y < ww; ++y) {
+            for (int x = 0; x < ww; ++x) {
+                double acc = 0;
+                for (int sy = 0; sy < 4; ++sy) {
+                    const double dy = (y0 + y) + (sy + 0.5) / 4.0 - 0.5 - mt.pixel.y();
+                    for (int sx = 0; sx < 4; ++sx) {
+                        const double dx = (x0 + x) + (sx + 0.5) / 4.0 - 0.5 - mt.pixel.x();
+                        const double rho2 = (dx * dx + dy * dy) * inv_r2;
+                        if (rho2 < 1.0) acc += std::sqrt(1.0 - rho2);
+                    }
+                }
+                window_[static_cast<size_t>(y) * ww + x] = static_cast<float>(acc / 16.0);
+            }
+        }
+        gaussian_blur(window_, scratch_, ww, ww, sigma);
+        const double amplitude = scenario_.marker_peak_dn * m.brightness * transmission;
+        float peak = 0;
+        for (float v : window_) peak = std::max(peak, v);
+        mt.peak_dn = std::min(255.0, peak * amplitude * signal_scale_);
+        // Visibility: share of the dome's disk not under the shaft.
+        if (shaft) {
+            int covered = 0, total = 0;
+            for (int k = 0; k < 64; ++k) {
+                const double a = k * 2.399963, rr = r_px * std::sqrt((k + 0.5) / 64.0);
+                const Eigen::Vector2d p = mt.pixel + rr * Eigen::Vector2d(std::cos(a), std::sin(a));
+                ++total;
+                if (shaft_distance(p) < shaft_r_px) ++covered;
+            }
+            mt.visibility = 1.0 - static_cast<double>(covered) / total;
+        }
+        // Compose with the background (fluorescence adds), with fresh noise.
+        for (int y = 0; y < ww; ++y) {
+            const int iy = y0 + y;
+            if (iy < 0 || iy >= h) continue;
+            for (int x = 0; x < ww; ++x) {
+                const int ix = x0 + x;
+                if (ix < 0 || ix >= w) continue;
+                const float v = window_[static_cast<size_t>(y) * ww + x];
+                if (v < 1e-4f) continue;
+                const size_t i = static_cast<size_t>(iy) * w + ix;
+                const float ref = static_cast<float>(background_ref_[i] * transmission + amplitude * v);
+                out[static_cast<size_t>(iy) * stride + ix] =
+                    static_cast<uint8_t>(noisy(ref, noise_.at(marker_noise, i)));
+            }
+        }
+        truth.markers.push_back(mt);
+    }
+
+    // The shaft is opaque and in front of everything.
+    if (shaft) {
+        const uint64_t shaft_noise = NoiseTable::offset_for(scenario_.seed, frame_index, 4);
+        for (int y = 0; y < h; ++y) {
+            // Distance is linear in x along a row: find the covered interval.
+            const Eigen::Vector2d d = (sb - sa).normalized();
+            if (std::abs(d.y()) < 1e-9) {
+                if (std::abs(y - sa.y()) >= shaft_r_px) continue;
+                for (int x = 0; x < w; ++x) {
+                    out[static_cast<size_t>(y) * stride + x] = static_cast<uint8_t>(noisy(kShaftRefDn, noise_.at(shaft_noise, static_cast<size_t>(y) * w + x)));
+                }
+                continue;
+            }
+            // signed distance s(x) = d.x*(y - sa.y) - d.y*(x - sa.x); |s| < r
+            const double c = d.x() * (y - sa.y()) + d.y() * sa.x();
+            double xa = (c - shaft_r_px) / d.y(), xb = (c + shaft_r_px) / d.y();
+            if (xa > xb) std::swap(xa, xb);
+            const int from = std::max(0, static_cast<int>(std::ceil(xa)));
+            const int to = std::min(w - 1, static_cast<int>(std::floor(xb)));
+            for (int x = from; x <= to; ++x) {
+                out[static_cast<size_t>(y) * stride + x] = static_cast<uint8_t>(noisy(kShaftRefDn, noise_.at(shaft_noise, static_cast<size_t>(y) * w + x)));
+            }
+        }
+    }
+
+    // Calibration board (in front of the fixture when shown).
+    if (scene.board_visible) {
+        const Transform board_T_nir = scene.world_T_board.inverse() * rig_.world_T_nir;
+        const uint64_t board_noise = NoiseTable::offset_for(scenario_.seed, frame_index, 5);
+        // Projected bounding box of the board (11 x 10 squares of 5 mm).
+        const double hw = 27.5, hh = 25.0;
+        double umin = w, umax = 0, vmin = h, vmax = 0;
+        for (double sx : {-1.0, 1.0}) {
+            for (double sy : {-1.0, 1.0}) {
+                Eigen::Vector2d px;
+                if (rig_.nir.project(nir_T_world * (scene.world_T_board * Eigen::Vector3d(sx * hw, sy * hh, 0)), px)) {
+                    umin = std::min(umin, px.x());
+                    umax = std::max(umax, px.x());
+                    vmin = std::min(vmin, px.y());
+                    vmax = std::max(vmax, px.y());
+                }
+            }
+        }
+        const int u0 = std::max(0, static_cast<int>(umin) - 2), u1 = std::min(w - 1, static_cast<int>(umax) + 2);
+        const int v0 = std::max(0, static_cast<int>(vmin) - 2), v1 = std::min(h - 1, static_cast<int>(vmax) + 2);
+        const Eigen::Vector3d origin = board_T_nir.translation();
+        for (int y = v0; y <= v1; ++y) {
+            for (int x = u0; x <= u1; ++x) {
+                double acc = 0;
+                int hits = 0;
+                for (int s = 0; s < 9; ++s) {
+                    const Eigen::Vector2d px(x + (s % 3 - 1) / 3.0, y + (s / 3 - 1) / 3.0);
+                    const Eigen::Vector3d dir = board_T_nir.linear() * rig_.nir.ray(px);
+                    if (std::abs(dir.z()) < 1e-9) continue;
+                    const double t = -origin.z() / dir.z();
+                    if (t <= 0) continue;
+                    const Eigen::Vector3d p = origin + t * dir;
+                    if (std::abs(p.x()) > hw || std::abs(p.y()) > hh) continue;
+                    const int cx = static_cast<int>(std::floor((p.x() + hw) / 5.0));
+                    const int cy = static_cast<int>(std::floor((p.y() + hh) / 5.0));
+                    acc += ((cx + cy) & 1) ? 0.08 : 0.9;
+                    ++hits;
+                }
+                if (hits == 0) continue;
+                const size_t i = static_cast<size_t>(y) * w + x;
+                const double frac = hits / 9.0;
+                const double ref = 220.0 * acc / 9.0 + (1.0 - frac) * background_ref_[i];
+                out[static_cast<size_t>(y) * stride + x] = static_cast<uint8_t>(noisy(static_cast<float>(ref), noise_.at(board_noise, i)));
+            }
+        }
+    }
+    return truth;
+}
+
+}  // namespace nirtrack::sim

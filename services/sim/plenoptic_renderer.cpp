@@ -1,0 +1,201 @@
+#include "plenoptic_renderer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace nirtrack::sim {
+
+namespace {
+constexpr double kPlateHalfMm = 22.0;  // fixture plate / tissue patch half size
+constexpr double kTableBelowMm = 40.0;
+constexpr double kLightDn = 200.0;     // white Lambertian surface at reference settings
+constexpr double kRefExposureUs = 20000.0;
+constexpr double kRefGain = 10.0;
+constexpr double kDnPerE = 0.08;       // at the reference gain
+
+// Vignetting across a micro-image (cos^4-like roll-off to the rim).
+float micro_vignette(double rho_over_radius) {
+    if (rho_over_radius >= 1.0) return 0.0f;
+    const double c = 1.0 - rho_over_radius * rho_over_radius;
+    return static_cast<float>(0.35 + 0.65 * c * c);
+}
+}  // namespace
+
+PlenopticRenderer::PlenopticRenderer(const ScenarioOptions& scenario, const Rig& rig)
+    : scenario_(scenario),
+      rig_(rig),
+      noise_(static_cast<uint64_t>(scenario.seed) * 131 + 7),
+      plate_texture_(static_cast<uint64_t>(scenario.seed) + 202, 1024, 64.0, 3.0),
+      table_texture_(static_cast<uint64_t>(scenario.seed) + 303, 512, 256.0, 8.0) {
+    const auto& g = rig_.plenoptic;
+    if (static_cast<int64_t>(g.sensor_width_px) * g.sensor_height_px > 2'000'000) return;  // full: on the fly
+    rays_.resize(static_cast<size_t>(g.sensor_width_px) * g.sensor_height_px);
+    for (int y = 0; y < g.sensor_height_px; ++y) {
+        for (int x = 0; x < g.sensor_width_px; ++x) {
+            PixelRay& r = rays_[static_cast<size_t>(y) * g.sensor_width_px + x];
+            int i, j;
+            const Eigen::Vector2d px(x, y);
+            if (!g.nearest_lens(px, i, j)) {
+                r.vignette = 0;
+                continue;
+            }
+            const double rho = (px - g.micro_image_center_px(i, j)).norm() / (0.5 * g.micro_image_diameter_px);
+            r.vignette = micro_vignette(rho);
+            if (r.vignette == 0) continue;
+            Eigen::Vector3d o, d;
+            g.pixel_ray(px, i, j, o, d);
+            const Eigen::Vector3d ow = rig_.world_T_plenoptic * o;
+            const Eigen::Vector3d dw = rig_.world_T_plenoptic.linear() * d;
+            r = {static_cast<float>(ow.x()), static_cast<float>(ow.y()), static_cast<float>(ow.z()),
+                 static_cast<float>(dw.x()), static_cast<float>(dw.y()), static_cast<float>(dw.z()), r.vignette};
+        }
+    }
+}
+
+float PlenopticRenderer::shade(const SceneState& scene, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
+                               double* hit_z) const {
+    const Transform plen_T_world = rig_.world_T_plenoptic.inverse();
+    double best_t = std::numeric_limits<double>::max();
+    float albedo = 0.0f;
+    // Shaft (cylinder along its axis direction), in front of everything.
+    if (scene.shaft_present) {
+        const Eigen::Vector3d a = scene.shaft_direction_world.normalized();
+        const Eigen::Vector3d w0 = origin - scene.shaft_point_world;
+        const Eigen::Vector3d dp = dir - dir.dot(a) * a, wp = w0 - w0.dot(a) * a;
+        const double A = dp.squaredNorm(), B = 2 * dp.dot(wp), C = wp.squaredNorm() - scene.shaft_radius_mm * scene.shaft_radius_mm;
+        const double disc = B * B - 4 * A * C;
+        if (A > 1e-12 && disc >= 0) {
+            const double t = (-B - std::sqrt(disc)) / (2 * A);
+            if (t > 0 && t < best_t) {
+                best_t = t;
+                albedo = 0.12f;
+            }
+        }
+    }
+    // Board.
+    if (scene.board_visible) {
+        const Transform board_T_world = scene.world_T_board.inverse();
+        const Eigen::Vector3d o = board_T_world * origin, d = board_T_world.linear() * dir;
+        if (std::abs(d.z()) > 1e-9) {
+            const double t = -o.z() / d.z();
+            const Eigen::Vector3d p = o + t * d;
+            if (t > 0 && t < best_t && std::abs(p.x()) <= 27.5 && std::abs(p.y()) <= 25.0) {
+                best_t = t;
+                const int cx = static_cast<int>(std::floor((p.x() + 27.5) / 5.0));
+                const int cy = static_cast<int>(std::floor((p.y() + 25.0) / 5.0));
+                albedo = ((cx + cy) & 1) ? 0.06f : 0.92f;
+            }
+        }
+    }
+    if (best_t == std::numeric_limits<double>::max()) {
+        // Fixture plate / tissue surface (height field in the tool frame).
+        const Transform tool_T_world = scene.world_T_tool.inverse();
+        const Eigen::Vector3d o = tool_T_world * origin, d = tool_T_world.linear() * dir;
+        if (d.z() < -1e-9) {
+            double t = -o.z() / d.z();
+            // Newton iterations on z(t) - h(x(t), y(t)) = 0 (smooth surface + domes).
+            const double r = scenario_.marker_radius_mm;
+            auto height = [&](double x, double y) {
+                double hgt = surface_height_mm(scenario_, x, y, scene.t_s);
+                return hgt;
+            };
+            for (int it = 0; it < 3 && scenario_.scene_kind == "tissue"; ++it) {
+                const Eigen::Vector3d p = o + t * d;
+                const double f = p.z() - height(p.x(), p.y());
+                const double e = 1e-3;
+                const double hx = (height(p.x() + e, p.y()) - height(p.x() - e, p.y())) / (2 * e);
+                const double hy = (height(p.x(), p.y() + e) - height(p.x(), p.y() - e)) / (2 * e);
+                const double df = d.z() - hx * d.x() - hy * d.y();
+                if (std::abs(df) < 1e-12) break;
+                t -= f / df;
+            }
+            Eigen::Vector3d p = o + t * d;
+            if (std::abs(p.x()) <= kPlateHalfMm && std::abs(p.y()) <= kPlateHalfMm) {
+                albedo = 0.25f + 0.5f * plate_texture_.sample(p.x(), p.y());
+                // Marker domes: sphere caps of radius r on the surface.
+                for (const SceneMarker& m : scene.markers) {
+                    const Eigen::Vector3d c = tool_T_world * m.position_world_mm;
+                    const Eigen::Vector3d oc = o - c;
+                    const double b = oc.dot(d), cc = oc.squaredNorm() - r * r;
+                    const double disc = b * b - cc;
+                    if (disc < 0) continue;
+                    const double tm = -b - std::sqrt(disc);
+                    if (tm > 0 && tm <= t + 1e-6) {
+                        t = tm;
+                        p = o + t * d;
+                        // Translucent whitish dome, with a little texture.
+                        albedo = 0.8f + 0.15f * plate_texture_.sample(p.x() * 3.0, p.y() * 3.0);
+                    }
+                }
+                best_t = t;
+            } else {
+                const double tt = (-kTableBelowMm - o.z()) / d.z();
+                if (tt > 0) {
+                    const Eigen::Vector3d q = o + tt * d;
+                    best_t = tt;
+                    albedo = 0.15f + 0.35f * table_texture_.sample(q.x(), q.y());
+                }
+            }
+        }
+    }
+    if (hit_z != nullptr) {
+        *hit_z = best_t == std::numeric_limits<double>::max() ? std::nan("")
+                                                              : (plen_T_world * (origin + best_t * dir)).z();
+    }
+    return albedo;
+}
+
+void PlenopticRenderer::render(const SceneState& scene, double exposure_us, double gain, uint64_t frame_index,
+                               uint8_t* out, int stride, std::vector<float>* depth_mm) {
+    const auto& g = rig_.plenoptic;
+    const int w = g.sensor_width_px, h = g.sensor_height_px;
+    if (depth_mm) depth_mm->assign(static_cast<size_t>(w) * h, std::nanf(""));
+    const double electrons_per_ref = (exposure_us / kRefExposureUs) / kDnPerE;
+    const double dn_per_e = kDnPerE * gain / kRefGain;
+    const uint64_t off = NoiseTable::offset_for(scenario_.seed, frame_index, 11);
+    const double read2 = scenario_.read_noise_e * scenario_.read_noise_e;
+    for (int y = 0; y < h; ++y) {
+        uint8_t* row = out + static_cast<size_t>(y) * stride;
+        for (int x = 0; x < w; ++x) {
+            Eigen::Vector3d o, d;
+            float vignette;
+            if (!rays_.empty()) {
+                const PixelRay& r = rays_[static_cast<size_t>(y) * w + x];
+                vignette = r.vignette;
+                if (vignette == 0) {
+                    row[x] = 0;
+                    continue;
+                }
+                o = {r.ox, r.oy, r.oz};
+                d = {r.dx, r.dy, r.dz};
+            } else {
+                int i, j;
+                const Eigen::Vector2d px(x, y);
+                if (!g.nearest_lens(px, i, j)) {
+                    row[x] = 0;
+                    continue;
+                }
+                vignette = micro_vignette((px - g.micro_image_center_px(i, j)).norm() / (0.5 * g.micro_image_diameter_px));
+                if (vignette == 0) {
+                    row[x] = 0;
+                    continue;
+                }
+                g.pixel_ray(px, i, j, o, d);
+                o = rig_.world_T_plenoptic * o;
+                d = rig_.world_T_plenoptic.linear() * d;
+            }
+            double z = 0;
+            const float albedo = shade(scene, o, d, depth_mm ? &z : nullptr);
+            if (depth_mm) (*depth_mm)[static_cast<size_t>(y) * w + x] = static_cast<float>(z);
+            const double electrons = kLightDn * albedo * vignette * electrons_per_ref;
+            double dn = electrons * dn_per_e;
+            if (scenario_.plenoptic_noise) {
+                dn += noise_.at(off, static_cast<size_t>(y) * w + x) * std::sqrt(electrons + read2) * dn_per_e;
+            }
+            row[x] = static_cast<uint8_t>(std::clamp(std::round(dn), 0.0, 255.0));
+        }
+    }
+}
+
+}  // namespace nirtrack::sim

@@ -1,0 +1,86 @@
+// The bench scene at a given simulation time: camera rig, fixture / tissue
+// pose and shape, markers, occluders, board. Pure functions of the scenario
+// and the time, so a run is reproducible and any frame can be rendered out of
+// order.
+//
+// World frame = robot base. The work volume (the paper's 50 x 50 x 30 mm,
+// axes aligned with the plenoptic camera so that the paper path's diagonals
+// are maximally misaligned with them) is centred at kWorkCenter. The
+// plenoptic camera looks straight down at it from 200 mm; the NIR camera from
+// 257 mm, 13.5 degrees off to the side.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <vector>
+
+#include "nirtrack/geometry/pinhole_camera.h"
+#include "nirtrack/geometry/plenoptic_geometry.h"
+#include "nirtrack/geometry/rigid.h"
+#include "scenario.h"
+
+namespace nirtrack::sim {
+
+using geometry::Transform;
+
+inline const Eigen::Vector3d kWorkCenter{500.0, 0.0, 200.0};
+
+struct Rig {
+    Transform world_T_nir;
+    Transform world_T_plenoptic;
+    geometry::PinholeCamera nir;
+    geometry::PlenopticGeometry plenoptic;
+};
+
+// The fixed bench rig for a scenario (cameras, presets).
+Rig make_rig(const ScenarioOptions& scenario);
+// Plenoptic presets: "bench" (1020 x 767, 22 um pixels, 11.66 px micro-images:
+// an R12 binned 4 x 4 with 2x lenses) and "full" (R12: 4080 x 3068, 5.5 um,
+// 23.31 px micro-images, 176 x 152 lenses).
+geometry::PlenopticGeometry plenoptic_preset(const std::string& name);
+
+// Offset of the fixture from the work centre at time t (mm, world), and its
+// velocity (mm/s). world_T_tool = translation(kWorkCenter + offset).
+struct MotionSample {
+    Eigen::Vector3d offset_mm;
+    Eigen::Vector3d velocity_mm_s;
+};
+MotionSample motion_at(const ScenarioOptions& scenario, const Rig& rig, double t_s);
+// Length of one loop of the paper path (mm): 4 diagonals, each centre ->
+// corner -> opposite corner -> centre.
+double paper_path_length_mm();
+
+struct SceneMarker {
+    uint32_t id = 0;
+    Eigen::Vector3d position_world_mm;  // centre of the dome's base on the surface
+    Eigen::Vector3d normal_world;       // surface normal (towards the cameras)
+    double brightness = 1.0;            // relative emission (age decay)
+};
+
+struct SceneState {
+    double t_s = 0.0;
+    Transform world_T_tool;
+    std::vector<SceneMarker> markers;
+    bool board_visible = false;
+    Transform world_T_board;            // board centre, board z towards the cameras
+    bool shaft_present = false;         // tool_pass occluder
+    Eigen::Vector3d shaft_point_world;  // a point on the shaft axis
+    Eigen::Vector3d shaft_direction_world;
+    double shaft_radius_mm = 0.0;
+    // Occlusion layer over the markers (blood / tissue).
+    double layer_transmission = 1.0;
+    double layer_blur_mm = 0.0;
+};
+
+// Marker layout in the tool frame (grid, centred).
+std::vector<Eigen::Vector2d> marker_layout(const ScenarioOptions& scenario);
+// Height of the tissue surface above the tool plane at (x, y) (tool frame).
+double surface_height_mm(const ScenarioOptions& scenario, double x_mm, double y_mm, double t_s);
+
+SceneState scene_at(const ScenarioOptions& scenario, const Rig& rig, double t_s);
+
+// Parses "x y z rx ry rz" (mm, degrees; rotation = Rz Ry Rx) into a pose.
+bool parse_pose(const std::string& text, Transform& pose);
+
+}  // namespace nirtrack::sim

@@ -1,0 +1,175 @@
+#include "nir_renderer.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace nirtrack::sim {
+namespace {
+
+struct Frame {
+    std::vector<uint8_t> pixels;
+    NirFrameTruth truth;
+};
+
+Frame render(ScenarioOptions s, double t, double exposure = 50000, double gain = 40, bool markers = true,
+             uint64_t frame = 0) {
+    const Rig rig = make_rig(s);
+    NirRenderer r(s, rig);
+    SceneState scene = scene_at(s, rig, t);
+    if (!markers) scene.markers.clear();
+    Frame f;
+    f.pixels.resize(static_cast<size_t>(r.width()) * r.height());
+    f.truth = r.render(scene, exposure, gain, frame, f.pixels.data(), r.width());
+    return f;
+}
+
+ScenarioOptions noise_free() {
+    ScenarioOptions s;
+    s.nir_noise = false;
+    return s;
+}
+
+// Background-subtracted intensity-weighted centroid and second moment.
+struct Blob {
+    double u = 0, v = 0, sum = 0, spread = 0, peak = 0;
+};
+Blob measure(const Frame& with, const Frame& without, const Eigen::Vector2d& around, int half = 40) {
+    Blob b;
+    const int w = 2048;
+    for (int y = static_cast<int>(around.y()) - half; y <= static_cast<int>(around.y()) + half; ++y) {
+        for (int x = static_cast<int>(around.x()) - half; x <= static_cast<int>(around.x()) + half; ++x) {
+            const double d = double(with.pixels[y * w + x]) - double(without.pixels[y * w + x]);
+            b.sum += d;
+            b.u += d * x;
+            b.v += d * y;
+            b.peak = std::max(b.peak, double(with.pixels[y * w + x]));
+        }
+    }
+    b.u /= b.sum;
+    b.v /= b.sum;
+    for (int y = static_cast<int>(around.y()) - half; y <= static_cast<int>(around.y()) + half; ++y) {
+        for (int x = static_cast<int>(around.x()) - half; x <= static_cast<int>(around.x()) + half; ++x) {
+            const double d = double(with.pixels[y * w + x]) - double(without.pixels[y * w + x]);
+            b.spread += d * ((x - b.u) * (x - b.u) + (y - b.v) * (y - b.v));
+        }
+    }
+    b.spread /= b.sum;
+    return b;
+}
+
+TEST(NirRenderer, TruthIsTheAnalyticProjection) {
+    const ScenarioOptions s;
+    const Rig rig = make_rig(s);
+    const Frame f = render(s, 3.0);
+    const SceneState scene = scene_at(s, rig, 3.0);
+    ASSERT_EQ(f.truth.markers.size(), 4u);
+    for (size_t k = 0; k < 4; ++k) {
+        const Eigen::Vector3d p = rig.world_T_nir.inverse() * scene.markers[k].position_world_mm;
+        Eigen::Vector2d expected;
+        ASSERT_TRUE(rig.nir.project(p, expected));
+        EXPECT_NEAR((f.truth.markers[k].pixel - expected).norm(), 0.0, 1e-9);
+        EXPECT_TRUE(f.truth.markers[k].in_view);
+        EXPECT_NEAR(f.truth.markers[k].position_nir_mm.z(), 257, 20);
+    }
+}
+
+TEST(NirRenderer, NoiseFreeCentroidIsWithinFiveHundredthsOfAPixel) {
+    ScenarioOptions s = noise_free();
+    s.motion_path = "paper";
+    s.speed_mm_s = 7.3;  // sweep sub-pixel positions
+    for (double t : {0.0, 0.37, 1.1, 2.9, 5.3}) {
+        const Frame with = render(s, t), without = render(s, t, 50000, 40, false);
+        for (const MarkerTruth& m : with.truth.markers) {
+            const Blob b = measure(with, without, m.pixel);
+            EXPECT_LT(std::hypot(b.u - m.pixel.x(), b.v - m.pixel.y()), 0.05) << "t=" << t << " marker " << m.id;
+        }
+    }
+}
+
+TEST(NirRenderer, MarkersAreBrightAndBackgroundDarkAtThePapersSettings) {
+    const ScenarioOptions s;
+    const Frame f = render(s, 1.0);
+    double bg = 0;
+    for (int x = 0; x < 2048; ++x) bg += f.pixels[10 * 2048 + x];
+    bg /= 2048;
+    EXPECT_LT(bg, 100.0);  // tissue well under the threshold of 100
+    for (const MarkerTruth& m : f.truth.markers) {
+        EXPECT_GE(m.peak_dn, 165.0);  // markers 165 or more (seed paper II.D)
+        EXPECT_GE(f.pixels[std::lround(m.pixel.y()) * 2048 + std::lround(m.pixel.x())], 150);
+    }
+}
+
+TEST(NirRenderer, OcclusionReducesIntensityAndWidensBlur) {
+    ScenarioOptions clear = noise_free(), blood = noise_free(), tissue = noise_free();
+    blood.occlusion = "blood";
+    tissue.occlusion = "tissue";
+    const Frame c = render(clear, 1.0), cb = render(clear, 1.0, 50000, 40, false);
+    const Frame b = render(blood, 1.0), bb = render(blood, 1.0, 50000, 40, false);
+    const Frame t = render(tissue, 1.0), tb = render(tissue, 1.0, 50000, 40, false);
+    const Eigen::Vector2d at = c.truth.markers[0].pixel;
+    const Blob mc = measure(c, cb, at), mb = measure(b, bb, at), mt = measure(t, tb, at);
+    EXPECT_LT(b.truth.markers[0].peak_dn, c.truth.markers[0].peak_dn);
+    EXPECT_LT(t.truth.markers[0].peak_dn, b.truth.markers[0].peak_dn);
+    EXPECT_LT(mb.sum, mc.sum);
+    EXPECT_LT(mt.sum, mb.sum);
+    EXPECT_GT(mb.spread, mc.spread);
+    EXPECT_GT(mt.spread, 1.5 * mc.spread);
+    // Still above the paper's threshold of 100 under 1.3 mm tissue.
+    EXPECT_GT(t.truth.markers[0].peak_dn, 100.0);
+}
+
+TEST(NirRenderer, ExposureAndGainScaleTheSignal) {
+    const ScenarioOptions s = noise_free();
+    const Frame base = render(s, 1.0, 25000, 40), longer = render(s, 1.0, 50000, 40), more_gain = render(s, 1.0, 25000, 80);
+    const Frame bg = render(s, 1.0, 25000, 40, false), bg2 = render(s, 1.0, 50000, 40, false);
+    const Eigen::Vector2d at = base.truth.markers[1].pixel;
+    const double a = measure(base, bg, at).sum, b = measure(longer, bg2, at).sum;
+    EXPECT_NEAR(b / a, 2.0, 0.1);
+    EXPECT_NEAR(more_gain.truth.markers[1].peak_dn / base.truth.markers[1].peak_dn, 2.0, 0.05);
+    // 8-bit saturation.
+    const Frame saturated = render(s, 1.0, 500000, 40);
+    EXPECT_EQ(saturated.pixels[std::lround(at.y()) * 2048 + std::lround(at.x())], 255);
+}
+
+TEST(NirRenderer, ShotNoiseGrowsWithSignalAndRunsAreDeterministic) {
+    const ScenarioOptions s;
+    const Frame a = render(s, 1.0, 50000, 40, true, 7), b = render(s, 1.0, 50000, 40, true, 7);
+    EXPECT_EQ(a.pixels, b.pixels);
+    const Frame c = render(s, 1.0, 50000, 40, true, 8);
+    EXPECT_NE(a.pixels, c.pixels);
+    ScenarioOptions other = s;
+    other.seed = 99;
+    EXPECT_NE(render(other, 1.0, 50000, 40, true, 7).pixels, a.pixels);
+}
+
+TEST(NirRenderer, PassingShaftHidesMarkers) {
+    ScenarioOptions s = noise_free();
+    s.occlusion = "tool_pass";
+    s.motion_path = "static";
+    s.tool_pass_start_s = 0.0;
+    s.tool_pass_speed_mm_s = 20.0;
+    // The shaft starts 60 mm to the -x side and crosses the markers around
+    // t = 3 s: every marker is fully hidden at some moment, and free before and after.
+    const Frame before = render(s, 0.2), after = render(s, 6.5);
+    for (const auto& m : before.truth.markers) EXPECT_EQ(m.visibility, 1.0);
+    for (const auto& m : after.truth.markers) EXPECT_EQ(m.visibility, 1.0);
+    std::vector<double> min_visibility(4, 1.0);
+    const Rig rig = make_rig(s);
+    NirRenderer renderer(s, rig);
+    for (double t = 2.0; t <= 4.0; t += 0.1) {
+        Frame during;
+        during.pixels.resize(2048 * 1088);
+        during.truth = renderer.render(scene_at(s, rig, t), 50000, 40, 0, during.pixels.data(), 2048);
+        for (const auto& m : during.truth.markers) {
+            min_visibility[m.id] = std::min(min_visibility[m.id], m.visibility);
+            if (m.visibility == 0.0) {
+                EXPECT_LT(during.pixels[std::lround(m.pixel.y()) * 2048 + std::lround(m.pixel.x())], 30);
+            }
+        }
+    }
+    for (double v : min_visibility) EXPECT_EQ(v, 0.0);
+}
+
+}  // namespace
+}  // namespace nirtrack::sim

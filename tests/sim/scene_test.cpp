@@ -1,0 +1,102 @@
+#include "scene.h"
+
+#include <gtest/gtest.h>
+
+#include "plenoptic_renderer.h"
+
+namespace nirtrack::sim {
+namespace {
+
+TEST(Motion, PaperPathStaysInTheVolumeAtTheConfiguredSpeed) {
+    ScenarioOptions s;
+    s.motion_path = "paper";
+    s.speed_mm_s = 10.0;
+    const Rig rig = make_rig(s);
+    const Eigen::Matrix3d plen_R_world = rig.world_T_plenoptic.linear().transpose();
+    const double loop_s = paper_path_length_mm() / s.speed_mm_s;
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo;
+    for (double t = 0; t < loop_s; t += 0.01) {
+        const MotionSample m = motion_at(s, rig, t);
+        const Eigen::Vector3d p = plen_R_world * m.offset_mm;
+        lo = lo.cwiseMin(p);
+        hi = hi.cwiseMax(p);
+        EXPECT_NEAR(m.velocity_mm_s.norm(), 10.0, 1e-9);
+        const Eigen::Vector3d next = motion_at(s, rig, t + 1e-4).offset_mm;
+        if ((next - m.offset_mm).norm() > 1e-6) {  // not at a turn
+            EXPECT_NEAR((next - m.offset_mm).norm() / 1e-4, 10.0, 0.05);
+        }
+    }
+    EXPECT_NEAR(hi.x() - lo.x(), 50.0, 0.1);
+    EXPECT_NEAR(hi.y() - lo.y(), 50.0, 0.1);
+    EXPECT_NEAR(hi.z() - lo.z(), 30.0, 0.1);
+    // Each segment is a space diagonal: all three plenoptic axes move at once.
+    const Eigen::Vector3d v = plen_R_world * motion_at(s, rig, 1.0).velocity_mm_s;
+    EXPECT_GT(std::abs(v.x()), 1.0);
+    EXPECT_GT(std::abs(v.y()), 1.0);
+    EXPECT_GT(std::abs(v.z()), 1.0);
+}
+
+TEST(Motion, CardiacReachesAbout100MmPerSecond) {
+    ScenarioOptions s;
+    s.motion_path = "cardiac";
+    const Rig rig = make_rig(s);
+    double peak = 0;
+    for (double t = 0; t < 1.6; t += 0.001) peak = std::max(peak, motion_at(s, rig, t).velocity_mm_s.norm());
+    EXPECT_GT(peak, 70.0);
+    EXPECT_LT(peak, 160.0);
+}
+
+TEST(Scene, MarkersAreSpacedAndAgeDecaysBrightness) {
+    ScenarioOptions s;
+    s.marker_count = 4;
+    s.marker_age_days = 7.0;
+    const Rig rig = make_rig(s);
+    const SceneState st = scene_at(s, rig, 0.0);
+    ASSERT_EQ(st.markers.size(), 4u);
+    EXPECT_NEAR(st.markers[0].brightness, 0.74, 1e-12);  // -26 % in 7 days
+    for (size_t a = 0; a < 4; ++a) {
+        for (size_t b = a + 1; b < 4; ++b) {
+            EXPECT_GE((st.markers[a].position_world_mm - st.markers[b].position_world_mm).norm(), 5.0);
+        }
+    }
+    s.marker_count = 64;
+    EXPECT_EQ(scene_at(s, rig, 0.0).markers.size(), 64u);
+}
+
+TEST(Scene, BoardPosesParse) {
+    Transform pose;
+    ASSERT_TRUE(parse_pose("500 0 200 10 -5 90", pose));
+    EXPECT_NEAR(pose.translation().x(), 500, 1e-12);
+    EXPECT_FALSE(parse_pose("1 2 3", pose));
+    EXPECT_FALSE(parse_pose("1 2 3 4 5 6 7", pose));
+}
+
+TEST(PlenopticRenderer, RawImageHasMicroImagesAndTrueDepthOfThePlate) {
+    ScenarioOptions s;
+    s.motion_path = "static";
+    s.plenoptic_noise = false;
+    const Rig rig = make_rig(s);
+    PlenopticRenderer r(s, rig);
+    std::vector<uint8_t> raw(static_cast<size_t>(r.width()) * r.height());
+    std::vector<float> depth;
+    r.render(scene_at(s, rig, 0.0), 20000, 10, 0, raw.data(), r.width(), &depth);
+    const auto& g = rig.plenoptic;
+    // Centre of a micro-image near the middle is lit; the gap between three
+    // micro-images is dark.
+    int i, j;
+    ASSERT_TRUE(g.nearest_lens({r.width() / 2.0, r.height() / 2.0}, i, j));
+    const Eigen::Vector2d c = g.micro_image_center_px(i, j);
+    EXPECT_GT(raw[std::lround(c.y()) * r.width() + std::lround(c.x())], 20);
+    const int below = (j & 1) ? i + 1 : i;  // odd rows are shifted right
+    const Eigen::Vector2d gap = (g.micro_image_center_px(i, j) + g.micro_image_center_px(i + 1, j) +
+                                 g.micro_image_center_px(below, j + 1)) / 3.0;
+    EXPECT_EQ(raw[std::lround(gap.y()) * r.width() + std::lround(gap.x())], 0);
+    // The plate is 200 mm in front of the plenoptic camera at the work centre.
+    const float z = depth[std::lround(c.y()) * r.width() + std::lround(c.x())];
+    EXPECT_NEAR(z, 200.0, 2.0);
+    // Virtual depth there is within the volume's range (|v| >= 2).
+    EXPECT_GT(g.virtual_depth_of_z(z), 2.0);
+}
+
+}  // namespace
+}  // namespace nirtrack::sim
