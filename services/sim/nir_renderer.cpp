@@ -11,33 +11,36 @@ constexpr int kBackgroundFrames = 16;
 constexpr double kOpticsSigmaPx = 0.5;
 constexpr float kShaftRefDn = 12.0f;
 
-// Separable Gaussian blur of a w x h float image, in place (zero outside).
+// Separable Gaussian blur of a w x h float image, in place; zero outside. The
+// rows are padded so the inner loops have no bounds checks.
 void gaussian_blur(std::vector<float>& img, std::vector<float>& tmp, int w, int h, double sigma) {
     if (sigma < 0.05) return;
     const int radius = static_cast<int>(std::ceil(3.0 * sigma));
-    std::vector<float> k(2 * radius + 1);
+    float k[2 * 64 + 1];
+    const int r = std::min(radius, 64);
     double sum = 0;
-    for (int i = -radius; i <= radius; ++i) sum += k[i + radius] = static_cast<float>(std::exp(-0.5 * i * i / (sigma * sigma)));
-    for (float& v : k) v = static_cast<float>(v / sum);
+    for (int i = -r; i <= r; ++i) sum += k[i + r] = static_cast<float>(std::exp(-0.5 * i * i / (sigma * sigma)));
+    for (int i = 0; i <= 2 * r; ++i) k[i] = static_cast<float>(k[i] / sum);
+    const int pw = w + 2 * r;
+    std::vector<float> line(static_cast<size_t>(std::max(pw, h + 2 * r)), 0.0f);
     tmp.assign(img.size(), 0.0f);
     for (int y = 0; y < h; ++y) {
+        std::copy(img.begin() + static_cast<ptrdiff_t>(y) * w, img.begin() + static_cast<ptrdiff_t>(y + 1) * w, line.begin() + r);
         for (int x = 0; x < w; ++x) {
+            const float* src = &line[static_cast<size_t>(x)];
             float acc = 0;
-            for (int i = -radius; i <= radius; ++i) {
-                const int xx = x + i;
-                if (xx >= 0 && xx < w) acc += k[i + radius] * img[y * w + xx];
-            }
-            tmp[y * w + x] = acc;
+            for (int i = 0; i <= 2 * r; ++i) acc += k[i] * src[i];
+            tmp[static_cast<size_t>(y) * w + x] = acc;
         }
     }
-    for (int y = 0; y < h; ++y) {
-        for (int x = 0; x < w; ++x) {
+    std::fill(line.begin(), line.end(), 0.0f);
+    for (int x = 0; x < w; ++x) {
+        for (int y = 0; y < h; ++y) line[static_cast<size_t>(y + r)] = tmp[static_cast<size_t>(y) * w + x];
+        for (int y = 0; y < h; ++y) {
+            const float* src = &line[static_cast<size_t>(y)];
             float acc = 0;
-            for (int i = -radius; i <= radius; ++i) {
-                const int yy = y + i;
-                if (yy >= 0 && yy < h) acc += k[i + radius] * tmp[yy * w + x];
-            }
-            img[y * w + x] = acc;
+            for (int i = 0; i <= 2 * r; ++i) acc += k[i] * src[i];
+            img[static_cast<size_t>(y) * w + x] = acc;
         }
     }
 }
@@ -66,7 +69,7 @@ float NirRenderer::noisy(float mean_ref_dn, float n) const {
         const double sigma_e = std::sqrt(electrons + scenario_.read_noise_e * scenario_.read_noise_e);
         dn += n * sigma_e * dn_per_e_;
     }
-    return static_cast<float>(std::clamp(std::round(dn), 0.0, 255.0));
+    return static_cast<float>(static_cast<int>(std::clamp(dn, 0.0, 255.0) + 0.5));
 }
 
 void NirRenderer::prepare_background(double exposure_us, double gain, double transmission) {
@@ -143,10 +146,12 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
         const int y0 = static_cast<int>(std::floor(mt.pixel.y())) - half;
         const int ww = 2 * half + 2;
         window_.assign(static_cast<size_t>(ww) * ww, 0.0f);
-        // Pixel-integrated dome, 4 x 4 samples per pixel.
+        // Pixel-integrated dome, 4 x 4 samples per pixel (only where it is).
         const double inv_r2 = 1.0 / (r_px * r_px);
-        for (int y = 0; y < ww; ++y) {
-            for (int x = 0; x < ww; ++x) {
+        const int dome_from = std::max(0, half - static_cast<int>(std::ceil(r_px)) - 2);
+        const int dome_to = std::min(ww - 1, half + static_cast<int>(std::ceil(r_px)) + 2);
+        for (int y = dome_from; y <= dome_to; ++y) {
+            for (int x = dome_from; x <= dome_to; ++x) {
                 double acc = 0;
                 for (int sy = 0; sy < 4; ++sy) {
                     const double dy = (y0 + y) + (sy + 0.5) / 4.0 - 0.5 - mt.pixel.y();

@@ -55,7 +55,6 @@ PlenopticRenderer::PlenopticRenderer(const ScenarioOptions& scenario, const Rig&
 
 float PlenopticRenderer::shade(const SceneState& scene, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
                                double* hit_z) const {
-    const Transform plen_T_world = rig_.world_T_plenoptic.inverse();
     double best_t = std::numeric_limits<double>::max();
     float albedo = 0.0f;
     // Shaft (cylinder along its axis direction), in front of everything.
@@ -75,7 +74,7 @@ float PlenopticRenderer::shade(const SceneState& scene, const Eigen::Vector3d& o
     }
     // Board.
     if (scene.board_visible) {
-        const Transform board_T_world = scene.world_T_board.inverse();
+        const Transform& board_T_world = frame_.board_T_world;
         const Eigen::Vector3d o = board_T_world * origin, d = board_T_world.linear() * dir;
         if (std::abs(d.z()) > 1e-9) {
             const double t = -o.z() / d.z();
@@ -90,7 +89,7 @@ float PlenopticRenderer::shade(const SceneState& scene, const Eigen::Vector3d& o
     }
     if (best_t == std::numeric_limits<double>::max()) {
         // Fixture plate / tissue surface (height field in the tool frame).
-        const Transform tool_T_world = scene.world_T_tool.inverse();
+        const Transform& tool_T_world = frame_.tool_T_world;
         const Eigen::Vector3d o = tool_T_world * origin, d = tool_T_world.linear() * dir;
         if (d.z() < -1e-9) {
             double t = -o.z() / d.z();
@@ -100,7 +99,7 @@ float PlenopticRenderer::shade(const SceneState& scene, const Eigen::Vector3d& o
                 double hgt = surface_height_mm(scenario_, x, y, scene.t_s);
                 return hgt;
             };
-            for (int it = 0; it < 3 && scenario_.scene_kind == "tissue"; ++it) {
+            for (int it = 0; it < 3 && frame_.tissue; ++it) {
                 const Eigen::Vector3d p = o + t * d;
                 const double f = p.z() - height(p.x(), p.y());
                 const double e = 1e-3;
@@ -114,8 +113,7 @@ float PlenopticRenderer::shade(const SceneState& scene, const Eigen::Vector3d& o
             if (std::abs(p.x()) <= kPlateHalfMm && std::abs(p.y()) <= kPlateHalfMm) {
                 albedo = 0.25f + 0.5f * plate_texture_.sample(p.x(), p.y());
                 // Marker domes: sphere caps of radius r on the surface.
-                for (const SceneMarker& m : scene.markers) {
-                    const Eigen::Vector3d c = tool_T_world * m.position_world_mm;
+                for (const Eigen::Vector3d& c : frame_.markers_tool) {
                     const Eigen::Vector3d oc = o - c;
                     const double b = oc.dot(d), cc = oc.squaredNorm() - r * r;
                     const double disc = b * b - cc;
@@ -141,7 +139,7 @@ float PlenopticRenderer::shade(const SceneState& scene, const Eigen::Vector3d& o
     }
     if (hit_z != nullptr) {
         *hit_z = best_t == std::numeric_limits<double>::max() ? std::nan("")
-                                                              : (plen_T_world * (origin + best_t * dir)).z();
+                                                              : (frame_.plenoptic_T_world * (origin + best_t * dir)).z();
     }
     return albedo;
 }
@@ -150,6 +148,13 @@ void PlenopticRenderer::render(const SceneState& scene, double exposure_us, doub
                                uint8_t* out, int stride, std::vector<float>* depth_mm) {
     const auto& g = rig_.plenoptic;
     const int w = g.sensor_width_px, h = g.sensor_height_px;
+    // Per-frame constants of the scene, hoisted out of the per-pixel code.
+    frame_.tool_T_world = scene.world_T_tool.inverse();
+    frame_.board_T_world = scene.world_T_board.inverse();
+    frame_.plenoptic_T_world = rig_.world_T_plenoptic.inverse();
+    frame_.tissue = scenario_.scene_kind == "tissue";
+    frame_.markers_tool.clear();
+    for (const SceneMarker& m : scene.markers) frame_.markers_tool.push_back(frame_.tool_T_world * m.position_world_mm);
     if (depth_mm) depth_mm->assign(static_cast<size_t>(w) * h, std::nanf(""));
     const double electrons_per_ref = (exposure_us / kRefExposureUs) / kDnPerE;
     const double dn_per_e = kDnPerE * gain / kRefGain;
@@ -193,7 +198,7 @@ void PlenopticRenderer::render(const SceneState& scene, double exposure_us, doub
             if (scenario_.plenoptic_noise) {
                 dn += noise_.at(off, static_cast<size_t>(y) * w + x) * std::sqrt(electrons + read2) * dn_per_e;
             }
-            row[x] = static_cast<uint8_t>(std::clamp(std::round(dn), 0.0, 255.0));
+            row[x] = static_cast<uint8_t>(static_cast<int>(std::clamp(dn, 0.0, 255.0) + 0.5));
         }
     }
 }

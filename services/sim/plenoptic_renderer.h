@@ -47,7 +47,13 @@ private:
     Rig rig_;
     NoiseTable noise_;
     Texture plate_texture_, table_texture_;
-    std::vector<PixelRay> rays_;  // precomputed for the bench preset (empty: computed on the fly)
+    std::vector<PixelRay> rays_;
+    struct FrameConstants {
+        Transform tool_T_world, board_T_world, plenoptic_T_world;
+        bool tissue = false;
+        std::vector<Eigen::Vector3d> markers_tool;
+    };
+    FrameConstants frame_;  // precomputed for the bench preset (empty: computed on the fly)
 };
 
 }  // namespace nirtrack::sim

@@ -1,0 +1,47 @@
+// Render-time benchmark of the virtual bench (Google Benchmark), one core:
+// NIR frame (2048 x 1088, 4 markers, with noise), plenoptic bench preset
+// (1020 x 767) and full preset (4080 x 3068). Targets (issue 3): NIR <= 5 ms,
+// bench raw <= 100 ms; full preset reported.
+#include <benchmark/benchmark.h>
+
+#include "nir_renderer.h"
+#include "plenoptic_renderer.h"
+
+namespace nirtrack::sim {
+namespace {
+
+void BM_NirFrame(benchmark::State& state) {
+    ScenarioOptions s;
+    s.marker_count = static_cast<int>(state.range(0));
+    s.occlusion = state.range(1) ? "tissue" : "none";
+    const Rig rig = make_rig(s);
+    NirRenderer r(s, rig);
+    std::vector<uint8_t> frame(static_cast<size_t>(r.width()) * r.height());
+    uint64_t i = 0;
+    for (auto _ : state) {
+        const SceneState scene = scene_at(s, rig, 0.05 * static_cast<double>(i));
+        benchmark::DoNotOptimize(r.render(scene, 50000, 40, i++, frame.data(), r.width()));
+    }
+}
+BENCHMARK(BM_NirFrame)->Args({4, 0})->Args({4, 1})->Args({10, 0})->Args({64, 0})->Unit(benchmark::kMillisecond);
+
+void BM_PlenopticFrame(benchmark::State& state, const char* preset) {
+    ScenarioOptions s;
+    s.plenoptic_preset = preset;
+    const Rig rig = make_rig(s);
+    PlenopticRenderer r(s, rig);
+    std::vector<uint8_t> frame(static_cast<size_t>(r.width()) * r.height());
+    uint64_t i = 0;
+    for (auto _ : state) {
+        const SceneState scene = scene_at(s, rig, 0.2 * static_cast<double>(i));
+        r.render(scene, 20000, 10, i++, frame.data(), r.width());
+        benchmark::DoNotOptimize(frame.data());
+    }
+}
+BENCHMARK_CAPTURE(BM_PlenopticFrame, bench, "bench")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PlenopticFrame, full, "full")->Unit(benchmark::kMillisecond)->Iterations(3);
+
+}  // namespace
+}  // namespace nirtrack::sim
+
+BENCHMARK_MAIN();
