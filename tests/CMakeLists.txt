@@ -37,3 +37,13 @@ nirtrack_script_test(qos_mismatch 13 integration)
 nirtrack_script_test(status_flags_dead 14 integration)
 nirtrack_script_test(cli_tools 15 integration)
 nirtrack_script_test(two_process_udp 16 integration)
+nirtrack_script_test(bench_gige 17 integration)
+set_tests_properties(bench_gige PROPERTIES SKIP_RETURN_CODE 77)
+nirtrack_script_test(ground_truth_isolation 18 integration)
+nirtrack_script_test(bench_direct 19 integration)
+
+# Aravis client used by the bench integration tests.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ARAVIS_CLIENT REQUIRED IMPORTED_TARGET aravis-0.8)
+add_executable(aravis_grab integration/aravis_grab.cpp)
+target_link_libraries(aravis_grab PRIVATE PkgConfig::ARAVIS_CLIENT)

@@ -32,6 +32,7 @@ struct Common {
     std::string participant_profile = "nirtrack.participant";
     double wait_s = 2.0;
     bool json = false;
+    std::string log_level = "warn";
 };
 
 void add_common(ArgParser& args, Common& c) {
@@ -40,9 +41,15 @@ void add_common(ArgParser& args, Common& c) {
     args.option("--participant-profile", &c.participant_profile, "NAME",
                 "participant profile (default nirtrack.participant)");
     args.flag("--json", &c.json, "print JSON (one object per line)");
+    args.option("--log-level", &c.log_level, "LEVEL", "debug, info, warn (default), error, off");
 }
 
 Result<std::unique_ptr<Participant>> make_participant(const Common& c, const std::string& what) {
+    LogLevel level = LogLevel::kWarn;
+    if (!parse_log_level(c.log_level, level)) {
+        return Result<std::unique_ptr<Participant>>::error("--log-level: '" + c.log_level + "' is not a level");
+    }
+    set_log_level(level);
     ParticipantOptions o;
     o.domain_id = c.domain;
     o.profiles_file = c.profiles;
@@ -121,8 +128,11 @@ int cmd_echo(int argc, char** argv) {
                                      "Long arrays (pixels) are summarised unless --full.");
     args.positional("TOPIC", &topic_arg, "topic name, e.g. tracking/markers (prefix nirtrack/ optional)");
     add_common(args, c);
+    double timeout_s = 0.0;
     args.option("--count", &count, "N", "exit after N samples (default: until Ctrl-C)");
     args.option("--wait", &c.wait_s, "SECONDS", "how long to wait for a writer (default 5)");
+    args.option("--timeout", &timeout_s, "SECONDS",
+                "give up (exit 1) if --count samples have not arrived after this long (default: never)");
     args.flag("--full", &full, "print arrays in full");
     c.wait_s = 5.0;
     switch (args.parse(argc, argv, std::cout, std::cerr, 2)) {
@@ -162,7 +172,17 @@ int cmd_echo(int argc, char** argv) {
             if (++printed == count) request_stop();
         });
     if (!reader) return std::cerr << "nirtrack echo: " << reader.message() << "\n", 1;
-    while (!wait_for_stop(std::chrono::milliseconds(100))) {}
+    const int64_t give_up = timeout_s > 0 ? monotonic_ns() + static_cast<int64_t>(timeout_s * 1e9) : INT64_MAX;
+    while (!wait_for_stop(std::chrono::milliseconds(100))) {
+        if (monotonic_ns() > give_up) {
+            reader->reset();
+            std::lock_guard<std::mutex> lock(mutex);
+            std::cerr << "nirtrack echo: " << printed << " of " << count << " samples of '" << topic << "' in "
+                      << timeout_s << " s (" << writer->guid << ", " << (writer->reliable ? "reliable" : "best effort")
+                      << (writer->transient_local ? ", transient local" : ", volatile") << ")\n";
+            return 1;
+        }
+    }
     reader->reset();
     return 0;
 }

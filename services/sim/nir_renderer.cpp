@@ -73,22 +73,28 @@ float NirRenderer::noisy(float mean_ref_dn, float n) const {
 }
 
 void NirRenderer::prepare_background(double exposure_us, double gain, double transmission) {
-    if (exposure_us == cached_exposure_ && gain == cached_gain_ && transmission == cached_transmission_) return;
-    cached_exposure_ = exposure_us;
-    cached_gain_ = gain;
-    cached_transmission_ = transmission;
-    dn_per_e_ = scenario_.dn_per_e_at_gain_40 * gain / 40.0;
-    electrons_per_ref_dn_ = (exposure_us / 50000.0) / scenario_.dn_per_e_at_gain_40;
-    signal_scale_ = (exposure_us / 50000.0) * (gain / 40.0);
-    const size_t n = background_ref_.size();
-    const int frames = scenario_.nir_noise ? kBackgroundFrames : 1;
-    background_frames_.assign(frames, std::vector<uint8_t>(n));
-    for (int f = 0; f < frames; ++f) {
+    if (exposure_us != cached_exposure_ || gain != cached_gain_ || transmission != cached_transmission_) {
+        cached_exposure_ = exposure_us;
+        cached_gain_ = gain;
+        cached_transmission_ = transmission;
+        dn_per_e_ = scenario_.dn_per_e_at_gain_40 * gain / 40.0;
+        electrons_per_ref_dn_ = (exposure_us / 50000.0) / scenario_.dn_per_e_at_gain_40;
+        signal_scale_ = (exposure_us / 50000.0) * (gain / 40.0);
+        const int frames = scenario_.nir_noise ? kBackgroundFrames : 1;
+        background_frames_.resize(frames);
+        valid_background_frames_ = 0;
+    }
+    // Re-noise one realisation per call, so a change of exposure or gain (an
+    // auto-exposure loop) costs one realisation per frame, not a stall.
+    if (valid_background_frames_ < background_frames_.size()) {
+        const size_t f = valid_background_frames_;
+        const size_t n = background_ref_.size();
+        background_frames_[f].resize(n);
         const uint64_t off = NoiseTable::offset_for(scenario_.seed, f, 1);
         uint8_t* dst = background_frames_[f].data();
-        for (size_t i = 0; i < n; ++i) {
-            dst[i] = static_cast<uint8_t>(noisy(static_cast<float>(background_ref_[i] * transmission), noise_.at(off, i)));
-        }
+        const float t = static_cast<float>(cached_transmission_);
+        for (size_t i = 0; i < n; ++i) dst[i] = static_cast<uint8_t>(noisy(background_ref_[i] * t, noise_.at(off, i)));
+        ++valid_background_frames_;
     }
 }
 
@@ -102,7 +108,7 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
     for (int y = 0; y < h; ++y) {
         const size_t f = (row_seed + static_cast<uint64_t>(y) * 0x9e3779b97f4a7c15ULL) >> 60;
         std::memcpy(out + static_cast<size_t>(y) * stride,
-                    background_frames_[f % background_frames_.size()].data() + static_cast<size_t>(y) * w, w);
+                    background_frames_[f % valid_background_frames_].data() + static_cast<size_t>(y) * w, w);
     }
     const Transform nir_T_world = rig_.world_T_nir.inverse();
     const uint64_t marker_noise = NoiseTable::offset_for(scenario_.seed, frame_index, 3);

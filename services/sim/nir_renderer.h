@@ -64,6 +64,7 @@ private:
     std::vector<float> background_ref_;     // S_ref of the background, DN
     // Cache of pre-noised background frames for the current settings.
     std::vector<std::vector<uint8_t>> background_frames_;
+    size_t valid_background_frames_ = 0;    // realisations made for the current settings
     double cached_exposure_ = -1, cached_gain_ = -1, cached_transmission_ = -1;
     double signal_scale_ = 1.0;             // DN per reference DN (exposure x gain)
     double electrons_per_ref_dn_ = 1.0;     // electrons per reference DN at this exposure

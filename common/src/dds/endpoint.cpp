@@ -236,6 +236,7 @@ Status ReaderBase::init(fdds::TopicDataType* type, QosClass qos, const EndpointO
         rqos.history().depth = e.depth;
         rqos.endpoint().history_memory_policy =
             eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+        rqos.data_sharing().off();
     } else if (participant_.subscriber()->get_datareader_qos_from_profile(profile, rqos) !=
                RetCode::RETCODE_OK) {
         return Status::error("reader " + topic_ + ": QoS profile '" + profile + "' not found in " +

@@ -1,0 +1,129 @@
+#include "bench_outputs.h"
+
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+namespace nirtrack::sim {
+
+msg::PlenopticDescription plenoptic_description(const Rig& rig) {
+    const auto& g = rig.plenoptic;
+    msg::PlenopticDescription d;
+    d.header().frame_id("plenoptic");
+    d.camera("plenoptic");
+    d.sensor_width_px(g.sensor_width_px);
+    d.sensor_height_px(g.sensor_height_px);
+    d.pixel_size_mm(g.pixel_size_mm);
+    d.mla_columns(g.mla_columns);
+    d.mla_rows(g.mla_rows);
+    d.micro_image_pitch_px(g.micro_image_pitch_px);
+    d.micro_image_diameter_px(g.micro_image_diameter_px);
+    d.mla_rotation_rad(g.mla_rotation_rad);
+    d.mla_offset_x_px(g.mla_offset_x_px);
+    d.mla_offset_y_px(g.mla_offset_y_px);
+    d.odd_rows_shifted_right(true);
+    for (uint32_t t = 0; t < 3; ++t) {
+        msg::MicroLensType type;
+        type.type_index(t);
+        type.focal_length_mm(g.lens_focal_mm[t]);
+        // Thin-lens sharp range of each type around its focus (informative).
+        const double v_focus = 1.0 / (1.0 - g.mla_to_sensor_mm / g.lens_focal_mm[t]);
+        type.virtual_depth_min(std::abs(v_focus) * 0.6);
+        type.virtual_depth_max(std::abs(v_focus) * 1.6);
+        d.lens_types().push_back(type);
+    }
+    const double F = g.main_lens_focal_mm, D = g.main_lens_to_mla_mm, dd = g.mla_to_sensor_mm;
+    d.main_lens_focal_mm(F);
+    d.main_lens_to_mla_mm(D);
+    d.mla_to_sensor_mm(dd);
+    d.metric().kind("thin_lens");
+    d.metric().alpha(F * dd / (D - F));
+    d.metric().beta(F * D / (D - F));
+    d.metric().gamma(dd / (D - F));
+    d.metric().valid_z_min_mm(185.0);
+    d.metric().valid_z_max_mm(215.0);
+    d.metric().fit_rms_mm(0.0);
+    d.virtual_width_px(g.sensor_width_px);
+    d.virtual_height_px(g.sensor_height_px);
+    d.virtual_fx_px((D + dd) / g.pixel_size_mm);
+    d.virtual_fy_px((D + dd) / g.pixel_size_mm);
+    d.virtual_cx_px(g.sensor_center_u());
+    d.virtual_cy_px(g.sensor_center_v());
+    return d;
+}
+
+std::string plenoptic_description_yaml(const msg::PlenopticDescription& d) {
+    std::ostringstream o;
+    o << std::setprecision(12);
+    o << "# nirtrack plenoptic camera description (written by nirtrack-sim; keys = IDL PlenopticDescription)\n";
+    o << "camera: " << d.camera().to_string() << "\n";
+    o << "sensor_width_px: " << d.sensor_width_px() << "\nsensor_height_px: " << d.sensor_height_px() << "\n";
+    o << "pixel_size_mm: " << d.pixel_size_mm() << "\n";
+    o << "mla_columns: " << d.mla_columns() << "\nmla_rows: " << d.mla_rows() << "\n";
+    o << "micro_image_pitch_px: " << d.micro_image_pitch_px() << "\n";
+    o << "micro_image_diameter_px: " << d.micro_image_diameter_px() << "\n";
+    o << "mla_rotation_rad: " << d.mla_rotation_rad() << "\n";
+    o << "mla_offset_x_px: " << d.mla_offset_x_px() << "\nmla_offset_y_px: " << d.mla_offset_y_px() << "\n";
+    o << "odd_rows_shifted_right: " << (d.odd_rows_shifted_right() ? "true" : "false") << "\n";
+    o << "lens_types:\n";
+    for (const auto& t : d.lens_types()) {
+        o << "  - {type_index: " << t.type_index() << ", focal_length_mm: " << t.focal_length_mm()
+          << ", virtual_depth_min: " << t.virtual_depth_min() << ", virtual_depth_max: " << t.virtual_depth_max()
+          << "}\n";
+    }
+    o << "main_lens_focal_mm: " << d.main_lens_focal_mm() << "\n";
+    o << "main_lens_to_mla_mm: " << d.main_lens_to_mla_mm() << "\n";
+    o << "mla_to_sensor_mm: " << d.mla_to_sensor_mm() << "\n";
+    o << "metric:\n  kind: " << d.metric().kind().to_string() << "\n  alpha: " << d.metric().alpha()
+      << "\n  beta: " << d.metric().beta() << "\n  gamma: " << d.metric().gamma()
+      << "\n  valid_z_min_mm: " << d.metric().valid_z_min_mm() << "\n  valid_z_max_mm: " << d.metric().valid_z_max_mm()
+      << "\n  fit_rms_mm: " << d.metric().fit_rms_mm() << "\n";
+    o << "virtual_width_px: " << d.virtual_width_px() << "\nvirtual_height_px: " << d.virtual_height_px() << "\n";
+    o << "virtual_fx_px: " << d.virtual_fx_px() << "\nvirtual_fy_px: " << d.virtual_fy_px() << "\n";
+    o << "virtual_cx_px: " << d.virtual_cx_px() << "\nvirtual_cy_px: " << d.virtual_cy_px() << "\n";
+    return o.str();
+}
+
+namespace {
+void write_matrix(std::ostringstream& o, const std::string& name, const Transform& t) {
+    o << name << ": [";
+    const Eigen::Matrix4d m = t.matrix();
+    for (int r = 0; r < 4; ++r) {
+        for (int c = 0; c < 4; ++c) o << m(r, c) << (r == 3 && c == 3 ? "" : ", ");
+    }
+    o << "]\n";
+}
+}  // namespace
+
+std::string truth_yaml(const Rig& rig, const ScenarioOptions& s) {
+    std::ostringstream o;
+    o << std::setprecision(15);
+    o << "# True bench parameters (nirtrack-sim). Only tests and evaluation may read this file.\n";
+    o << "seed: " << s.seed << "\n";
+    o << "nir:\n  width_px: " << rig.nir.width_px << "\n  height_px: " << rig.nir.height_px << "\n  fx_px: "
+      << rig.nir.fx_px << "\n  fy_px: " << rig.nir.fy_px << "\n  cx_px: " << rig.nir.cx_px << "\n  cy_px: "
+      << rig.nir.cy_px << "\n  distortion_plumb_bob: [" << rig.nir.k1 << ", " << rig.nir.k2 << ", " << rig.nir.p1
+      << ", " << rig.nir.p2 << ", " << rig.nir.k3 << "]\n";
+    write_matrix(o, "world_T_nir", rig.world_T_nir);
+    write_matrix(o, "world_T_plenoptic", rig.world_T_plenoptic);
+    write_matrix(o, "nir_T_plenoptic", rig.world_T_nir.inverse() * rig.world_T_plenoptic);
+    return o.str();
+}
+
+Status write_text_file(const std::string& path, const std::string& text) {
+    const std::filesystem::path p(path);
+    std::error_code ec;
+    if (p.has_parent_path()) std::filesystem::create_directories(p.parent_path(), ec);
+    const std::string tmp = path + ".tmp";
+    {
+        std::ofstream out(tmp);
+        out << text;
+        if (!out) return Status::error("cannot write " + tmp);
+    }
+    std::filesystem::rename(tmp, path, ec);  // atomic: readers never see half a file
+    if (ec) return Status::error("cannot rename " + tmp + " to " + path + ": " + ec.message());
+    return Status::ok();
+}
+
+}  // namespace nirtrack::sim

@@ -1,0 +1,25 @@
+// Files and messages the bench gives to the rest of the system: the plenoptic
+// camera description (all the depth service may know about the camera) and
+// the true calibration (only tests and evaluation may read it).
+#pragma once
+
+#include <string>
+
+#include "nirtrack/common/result.h"
+#include "nirtrack/msg/calibration.h"
+#include "scene.h"
+
+namespace nirtrack::sim {
+
+// The description message of the rig's plenoptic camera, with the true
+// thin-lens metric model z = (alpha v + beta) / (gamma v + 1).
+msg::PlenopticDescription plenoptic_description(const Rig& rig);
+// YAML with the description's fields (keys = IDL field names).
+std::string plenoptic_description_yaml(const msg::PlenopticDescription& d);
+// YAML with the true NIR intrinsics and distortion, world_T_nir,
+// world_T_plenoptic and nir_T_plenoptic (4x4 row-major, mm).
+std::string truth_yaml(const Rig& rig, const ScenarioOptions& scenario);
+
+Status write_text_file(const std::string& path, const std::string& text);
+
+}  // namespace nirtrack::sim

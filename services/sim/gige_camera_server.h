@@ -1,0 +1,70 @@
+// One virtual camera served as a real GigE Vision device on a loopback
+// address, through Aravis's fake GigE Vision camera (ArvGvFakeCamera) with
+// the bench's own GenICam description (genicam/nirtrack_bench_camera.xml).
+//
+// Clients (nirtrack-capture, arv-viewer, any GenICam tool) discover it and set
+// Width, Height, OffsetX/Y, PixelFormat (Mono8, Mono16), ExposureTime, Gain,
+// AcquisitionFrameRate and TriggerMode/Source like on the real camera; each
+// frame is rendered when Aravis asks for it, with the exposure and gain the
+// client set. The frame's time stamp is the middle of its exposure on the
+// simulation clock. Aravis's fake camera paces frames on multiples of the
+// frame period, so cameras at 20 Hz and 5 Hz expose together every 4th NIR
+// frame.
+//
+// Several cameras need several loopback addresses (127.0.0.1, 127.0.0.2, ...;
+// GVCP listens on port 3956 of each). deploy/bench-network.sh adds them (root).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "nirtrack/common/result.h"
+
+namespace nirtrack::sim {
+
+struct GigeCameraOptions {
+    std::string address = "127.0.0.1";   // loopback address to serve on
+    std::string serial = "NIR";          // Aravis device id: "nirtrack-<model>-<serial>"
+    std::string model = "bench-nir";     // DeviceModelName (no spaces: it is part of the id)
+    std::string info;                    // DeviceManufacturerInfo (scenario, seed)
+    int sensor_width_px = 2048;
+    int sensor_height_px = 1088;
+    double frame_rate_hz = 20.0;         // wall-clock rate (simulation rate x speed factor)
+    double exposure_us = 50000.0;
+    double gain = 40.0;
+};
+
+// What the server needs from the bench to fill a frame.
+struct FrameRequest {
+    uint8_t* data;           // width x height pixels of `bytes_per_pixel`
+    int width_px, height_px;
+    int offset_x_px, offset_y_px;
+    int bytes_per_pixel;     // 1 (Mono8) or 2 (Mono16, little endian)
+    double exposure_us;
+    double gain;
+    int64_t wall_ns;         // host real time when the frame was triggered
+};
+// Fills the frame; returns the frame's exposure-middle stamp (ns) for the
+// buffer time stamp.
+using FrameRenderer = std::function<int64_t(const FrameRequest&)>;
+
+class GigeCameraServer {
+public:
+    static Result<std::unique_ptr<GigeCameraServer>> start(const GigeCameraOptions& options, FrameRenderer render);
+    ~GigeCameraServer();
+    const GigeCameraOptions& options() const;
+    uint64_t frames_served() const;
+
+    struct Impl;
+
+private:
+    explicit GigeCameraServer(std::unique_ptr<Impl> impl);
+    std::unique_ptr<Impl> impl_;
+};
+
+// The GenICam XML (embedded at build time).
+const char* bench_camera_genicam_xml();
+
+}  // namespace nirtrack::sim

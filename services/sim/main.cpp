@@ -1,0 +1,389 @@
+// nirtrack-sim: the virtual bench. Renders the NIR and plenoptic cameras of a
+// scenario and serves them as GigE Vision cameras on loopback (and/or
+// publishes the frames straight on DDS), and publishes the references the
+// paper used -- robot pose (100 Hz), optical tracker (60 Hz) -- and the
+// ground truth per NIR frame on sim/* topics. Writes the plenoptic camera
+// description (the only thing the depth service gets from the bench) and the
+// true calibration (tests and evaluation only).
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstring>
+#include <cmath>
+#include <mutex>
+#include <random>
+#include <thread>
+
+#include "bench_outputs.h"
+#include "gige_camera_server.h"
+#include "nir_renderer.h"
+#include "nirtrack/common/clock.h"
+#include "nirtrack/common/log.h"
+#include "nirtrack/common/signals.h"
+#include "nirtrack/dds/endpoint.h"
+#include "nirtrack/dds/service.h"
+#include "nirtrack/geometry/msg_conversions.h"
+#include "plenoptic_renderer.h"
+
+namespace {
+
+using namespace nirtrack;
+using namespace nirtrack::sim;
+using namespace nirtrack::dds;
+using geometry::to_msg;
+
+struct SimOptions {
+    ScenarioOptions scenario;
+    std::vector<std::string> gige_cameras{"nir", "plenoptic"};
+    std::string nir_address = "127.0.0.1";
+    std::string plenoptic_address = "127.0.0.2";
+    std::string nir_serial = "NIR";
+    std::string plenoptic_serial = "PLENOPTIC";
+    bool publish_frames = false;
+    bool references = true;
+    std::string output_dir = "bench-out";
+    double robot_rate_hz = 100.0;
+    double robot_noise_mm = 0.05;   // KUKA LWR 4+ repeatability
+    double tracker_rate_hz = 60.0;
+    double tracker_rms_mm = 0.35;   // NDI Polaris Hybrid
+
+    void declare(ConfigSchema& s) {
+        scenario.declare(s);
+        s.add("sim.gige_cameras", &gige_cameras, "cameras served over GigE Vision: nir, plenoptic (empty: none)");
+        s.add("sim.nir_address", &nir_address, "loopback address of the NIR camera");
+        s.add("sim.plenoptic_address", &plenoptic_address, "loopback address of the plenoptic camera");
+        s.add("sim.nir_serial", &nir_serial, "serial number of the NIR camera (device id Aravis-Fake-<serial>)");
+        s.add("sim.plenoptic_serial", &plenoptic_serial, "serial number of the plenoptic camera");
+        s.add("sim.publish_frames", &publish_frames, "also publish frames straight on nir/image and plenoptic/raw");
+        s.add("sim.references", &references, "publish sim/robot, sim/optical_tracker, sim/ground_truth");
+        s.add("sim.output_dir", &output_dir, "where plenoptic_description.yaml and truth.yaml are written");
+        s.add("sim.robot_rate_hz", &robot_rate_hz, "robot reference rate, Hz (paper: 100)", 1.0, 1000.0);
+        s.add("sim.robot_noise_mm", &robot_noise_mm, "robot repeatability, mm rms (paper: 0.05)", 0.0, 5.0);
+        s.add("sim.tracker_rate_hz", &tracker_rate_hz, "optical tracker rate, Hz (paper: 60)", 1.0, 1000.0);
+        s.add("sim.tracker_rms_mm", &tracker_rms_mm, "optical tracker accuracy, mm rms (paper: 0.35)", 0.0, 5.0);
+    }
+    Status validate() const {
+        if (Status st = scenario.validate(); !st) return st;
+        for (const auto& c : gige_cameras) {
+            if (c != "nir" && c != "plenoptic") {
+                return Status::error("sim.gige_cameras: unknown camera '" + c + "' (nir, plenoptic)");
+            }
+        }
+        for (const auto& p : scenario.board_poses) {
+            Transform t;
+            if (!parse_pose(p, t)) return Status::error("board.poses: '" + p + "' is not 'x y z rx ry rz'");
+        }
+        return Status::ok();
+    }
+};
+
+SimOptions g_options;
+
+// Simulation clock: t_sim = (wall - start) * speed; stamps = start + t_sim.
+struct SimClock {
+    int64_t start_wall_ns = 0;
+    double speed = 1.0;
+    double t_of_wall(int64_t wall_ns) const { return static_cast<double>(wall_ns - start_wall_ns) * 1e-9 * speed; }
+    int64_t stamp_of_t(double t_s) const { return start_wall_ns + static_cast<int64_t>(std::llround(t_s * 1e9)); }
+    int64_t wall_of_t(double t_s) const { return start_wall_ns + static_cast<int64_t>(std::llround(t_s * 1e9 / speed)); }
+};
+
+// Frame times: multiples of the period on the simulation clock.
+double frame_time(const SimClock& clock, int64_t wall_ns, double rate_hz) {
+    const double t = clock.t_of_wall(wall_ns);
+    return std::round(t * rate_hz) / rate_hz;
+}
+
+void copy_region(const std::vector<uint8_t>& full, int full_w, int full_h, const FrameRequest& r) {
+    for (int y = 0; y < r.height_px; ++y) {
+        const int sy = std::min(full_h - 1, y + r.offset_y_px);
+        const uint8_t* src = full.data() + static_cast<size_t>(sy) * full_w;
+        for (int x = 0; x < r.width_px; ++x) {
+            const int sx = std::min(full_w - 1, x + r.offset_x_px);
+            if (r.bytes_per_pixel == 1) {
+                r.data[static_cast<size_t>(y) * r.width_px + x] = src[sx];
+            } else {
+                const uint16_t v = static_cast<uint16_t>(src[sx] * 257);  // 8-bit sensor model, 16-bit container
+                std::memcpy(r.data + (static_cast<size_t>(y) * r.width_px + x) * 2, &v, 2);
+            }
+        }
+    }
+}
+
+msg::GroundTruth ground_truth(const Rig& rig, const SceneState& scene, const NirFrameTruth& truth, int64_t stamp,
+                              uint64_t nir_seq) {
+    msg::GroundTruth gt;
+    gt.header().stamp_ns(stamp);
+    gt.header().frame_id("world");
+    gt.nir_seq(nir_seq);
+    gt.world_T_tool(to_msg(scene.world_T_tool, "world", "tool/fixture"));
+    const Transform plenoptic_T_world = rig.world_T_plenoptic.inverse();
+    for (size_t k = 0; k < truth.markers.size() && k < 64; ++k) {
+        const MarkerTruth& m = truth.markers[k];
+        msg::GroundTruthMarker g;
+        g.id(m.id);
+        g.position_world_mm(to_msg(scene.markers[k].position_world_mm));
+        g.position_nir_mm(to_msg(m.position_nir_mm));
+        g.position_plenoptic_mm(to_msg(Eigen::Vector3d(plenoptic_T_world * scene.markers[k].position_world_mm)));
+        g.u_px(m.pixel.x());
+        g.v_px(m.pixel.y());
+        g.in_view(m.in_view);
+        g.visibility(static_cast<float>(m.visibility));
+        gt.markers().push_back(g);
+    }
+    return gt;
+}
+
+Transform noisy_pose(const Transform& pose, double rms_mm, std::mt19937_64& rng) {
+    std::normal_distribution<double> n(0.0, rms_mm / std::sqrt(3.0));
+    Transform t = pose;
+    t.translation() += Eigen::Vector3d(n(rng), n(rng), n(rng));
+    return t;
+}
+
+int run(ServiceContext& ctx) {
+    const SimOptions& o = g_options;
+    const ScenarioOptions& s = o.scenario;
+    const Rig rig = make_rig(s);
+    // Start on a whole second so that frame times on the simulation clock fall
+    // on the same period multiples as the fake cameras' own pacing.
+    SimClock clock{realtime_ns() / 1'000'000'000 * 1'000'000'000, s.speed_factor};
+
+    // Files for the other services and the tests.
+    const msg::PlenopticDescription description = plenoptic_description(rig);
+    for (const auto& [name, text] : {std::pair{std::string("plenoptic_description.yaml"), plenoptic_description_yaml(description)},
+                                     std::pair{std::string("truth.yaml"), truth_yaml(rig, s)}}) {
+        if (Status st = write_text_file(o.output_dir + "/" + name, text); !st) {
+            log_error(st.message());
+            return 1;
+        }
+    }
+    log_info("wrote " + o.output_dir + "/plenoptic_description.yaml and truth.yaml");
+
+    auto description_writer = Writer<msg::PlenopticDescription>::create(ctx.participant, "plenoptic/description", QosClass::kState);
+    if (!description_writer) return log_error(description_writer.message()), 1;
+    msg::PlenopticDescription d = description;
+    d.header().stamp_ns(realtime_ns());
+    (*description_writer)->write(d);
+
+    std::unique_ptr<Writer<msg::GroundTruth>> truth_writer;
+    std::unique_ptr<Writer<msg::RobotPose>> robot_writer;
+    std::unique_ptr<Writer<msg::OpticalTrackerPose>> tracker_writer;
+    if (o.references) {
+        auto a = Writer<msg::GroundTruth>::create(ctx.participant, "sim/ground_truth", QosClass::kBench);
+        auto b = Writer<msg::RobotPose>::create(ctx.participant, "sim/robot", QosClass::kBench);
+        auto c = Writer<msg::OpticalTrackerPose>::create(ctx.participant, "sim/optical_tracker", QosClass::kBench);
+        if (!a || !b || !c) return log_error("cannot create the sim/* writers"), 1;
+        truth_writer = std::move(*a);
+        robot_writer = std::move(*b);
+        tracker_writer = std::move(*c);
+    }
+    std::mutex truth_mutex;
+    uint64_t nir_seq = 0;
+    std::atomic<double> min_visibility{1.0};
+
+    // GigE Vision cameras.
+    std::vector<std::unique_ptr<GigeCameraServer>> servers;
+    auto has = [&](const char* name) { return std::find(o.gige_cameras.begin(), o.gige_cameras.end(), name) != o.gige_cameras.end(); };
+    std::unique_ptr<NirRenderer> gige_nir;
+    std::unique_ptr<PlenopticRenderer> gige_plenoptic;
+    std::vector<uint8_t> nir_full(static_cast<size_t>(rig.nir.width_px) * rig.nir.height_px);
+    std::vector<uint8_t> plen_full(static_cast<size_t>(rig.plenoptic.sensor_width_px) * rig.plenoptic.sensor_height_px);
+    const std::string info = "scenario seed " + std::to_string(s.seed) + ", " + s.motion_path + ", " + s.occlusion;
+    if (has("nir")) {
+        gige_nir = std::make_unique<NirRenderer>(s, rig);
+        GigeCameraOptions go;
+        go.address = o.nir_address;
+        go.serial = o.nir_serial;
+        go.model = "bench-nir";
+        go.info = info;
+        go.sensor_width_px = rig.nir.width_px;
+        go.sensor_height_px = rig.nir.height_px;
+        go.frame_rate_hz = s.nir_rate_hz * s.speed_factor;
+        go.exposure_us = s.nir_exposure_us;
+        go.gain = s.nir_gain;
+        auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
+            const double t = frame_time(clock, r.wall_ns, s.nir_rate_hz) + 0.5e-6 * r.exposure_us;
+            const SceneState scene = scene_at(s, rig, t);
+            const NirFrameTruth truth = gige_nir->render(scene, r.exposure_us, r.gain,
+                                                         static_cast<uint64_t>(std::llround(t * s.nir_rate_hz)),
+                                                         nir_full.data(), rig.nir.width_px);
+            copy_region(nir_full, rig.nir.width_px, rig.nir.height_px, r);
+            const int64_t stamp = clock.stamp_of_t(t);
+            if (truth_writer) {
+                std::lock_guard<std::mutex> lock(truth_mutex);
+                msg::GroundTruth gt = ground_truth(rig, scene, truth, stamp, nir_seq++);
+                truth_writer->write(gt);
+            }
+            return stamp;
+        });
+        if (!server) return log_error(server.message()), 1;
+        servers.push_back(std::move(*server));
+    }
+    if (has("plenoptic")) {
+        gige_plenoptic = std::make_unique<PlenopticRenderer>(s, rig);
+        GigeCameraOptions go;
+        go.address = o.plenoptic_address;
+        go.serial = o.plenoptic_serial;
+        go.model = "bench-plenoptic-" + s.plenoptic_preset;
+        go.info = info;
+        go.sensor_width_px = rig.plenoptic.sensor_width_px;
+        go.sensor_height_px = rig.plenoptic.sensor_height_px;
+        go.frame_rate_hz = s.plenoptic_rate_hz * s.speed_factor;
+        go.exposure_us = s.plenoptic_exposure_us;
+        go.gain = s.plenoptic_gain;
+        auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
+            const double t = frame_time(clock, r.wall_ns, s.plenoptic_rate_hz) + 0.5e-6 * r.exposure_us;
+            gige_plenoptic->render(scene_at(s, rig, t), r.exposure_us, r.gain,
+                                   static_cast<uint64_t>(std::llround(t * s.plenoptic_rate_hz)), plen_full.data(),
+                                   rig.plenoptic.sensor_width_px);
+            copy_region(plen_full, rig.plenoptic.sensor_width_px, rig.plenoptic.sensor_height_px, r);
+            return clock.stamp_of_t(t);
+        });
+        if (!server) return log_error(server.message()), 1;
+        servers.push_back(std::move(*server));
+    }
+
+    // Direct publishing of frames (runs without the GigE path).
+    std::thread plenoptic_thread;
+    std::unique_ptr<Writer<msg::Image>> nir_writer, raw_writer;
+    std::unique_ptr<NirRenderer> direct_nir;
+    if (o.publish_frames) {
+        auto a = Writer<msg::Image>::create(ctx.participant, "nir/image", QosClass::kStream);
+        auto b = Writer<msg::Image>::create(ctx.participant, "plenoptic/raw", QosClass::kStream);
+        if (!a || !b) return log_error("cannot create the image writers"), 1;
+        nir_writer = std::move(*a);
+        raw_writer = std::move(*b);
+        direct_nir = std::make_unique<NirRenderer>(s, rig);
+        plenoptic_thread = std::thread([&] {
+            PlenopticRenderer renderer(s, rig);
+            msg::Image image;
+            image.camera("plenoptic");
+            image.header().frame_id("plenoptic");
+            image.encoding("mono8");
+            image.width_px(rig.plenoptic.sensor_width_px);
+            image.height_px(rig.plenoptic.sensor_height_px);
+            image.step_bytes(rig.plenoptic.sensor_width_px);
+            image.exposure_us(s.plenoptic_exposure_us);
+            image.gain(s.plenoptic_gain);
+            image.data().resize(static_cast<size_t>(rig.plenoptic.sensor_width_px) * rig.plenoptic.sensor_height_px);
+            for (uint64_t k = 0; !stop_requested(); ++k) {
+                const double t = k / s.plenoptic_rate_hz;
+                const int64_t wall = clock.wall_of_t(t);
+                if (wait_for_stop(std::chrono::nanoseconds(std::max<int64_t>(0, wall - realtime_ns())))) break;
+                const double te = t + 0.5e-6 * s.plenoptic_exposure_us;
+                renderer.render(scene_at(s, rig, te), s.plenoptic_exposure_us, s.plenoptic_gain, k, image.data().data(),
+                                rig.plenoptic.sensor_width_px);
+                image.header().stamp_ns(clock.stamp_of_t(te));
+                image.device_stamp_ns(clock.stamp_of_t(te));
+                raw_writer->write(image);
+            }
+        });
+    }
+
+    ctx.status.set_state(msg::SERVICE_RUNNING);
+    log_info("bench running: " + s.scene_kind + ", " + s.motion_path + " at " + std::to_string(s.speed_mm_s) +
+             " mm/s, occlusion " + s.occlusion + ", speed factor " + std::to_string(s.speed_factor));
+
+    // Reference streams (and direct NIR frames) on the simulation clock.
+    std::mt19937_64 rng(static_cast<uint64_t>(s.seed) * 977 + 5);
+    const Transform world_T_tracker = geometry::look_at(kWorkCenter + Eigen::Vector3d(-300, 0, 600), kWorkCenter, {1, 0, 0});
+    const Transform tracker_T_world = world_T_tracker.inverse();
+    uint64_t robot_k = 0, tracker_k = 0, nir_k = 0;
+    msg::Image nir_image;
+    if (direct_nir) {
+        nir_image.camera("nir");
+        nir_image.header().frame_id("nir");
+        nir_image.encoding("mono8");
+        nir_image.width_px(rig.nir.width_px);
+        nir_image.height_px(rig.nir.height_px);
+        nir_image.step_bytes(rig.nir.width_px);
+        nir_image.exposure_us(s.nir_exposure_us);
+        nir_image.gain(s.nir_gain);
+        nir_image.data().resize(nir_full.size());
+    }
+    for (;;) {
+        const double t_robot = robot_k / o.robot_rate_hz;
+        const double t_tracker = tracker_k / o.tracker_rate_hz;
+        const double t_nir = direct_nir ? nir_k / s.nir_rate_hz : 1e300;
+        const double t_next = std::min({o.references ? t_robot : 1e300, o.references ? t_tracker : 1e300, t_nir});
+        if (s.duration_s > 0 && t_next > s.duration_s) break;
+        if (t_next >= 1e300) {
+            if (wait_for_stop(std::chrono::milliseconds(200))) break;
+            continue;
+        }
+        const int64_t wall = clock.wall_of_t(t_next);
+        if (wait_for_stop(std::chrono::nanoseconds(std::max<int64_t>(0, wall - realtime_ns())))) break;
+        if (o.references && t_next == t_robot) {
+            msg::RobotPose pose;
+            pose.header().stamp_ns(clock.stamp_of_t(t_robot));
+            pose.header().frame_id("world");
+            pose.base_T_tool(to_msg(noisy_pose(scene_at(s, rig, t_robot).world_T_tool, o.robot_noise_mm, rng), "world", "tool/fixture"));
+            robot_writer->write(pose);
+            ++robot_k;
+        } else if (o.references && t_next == t_tracker) {
+            const SceneState scene = scene_at(s, rig, t_tracker);
+            msg::OpticalTrackerPose pose;
+            pose.header().stamp_ns(clock.stamp_of_t(t_tracker));
+            pose.header().frame_id("optical_tracker");
+            // Blood and tissue cover the tracker's markers too; a passing shaft hides them.
+            const bool covered = s.occlusion == "blood" || s.occlusion == "tissue" ||
+                                 (scene.shaft_present && min_visibility.load() < 0.5);
+            pose.visible(!covered);
+            if (!covered) {
+                pose.tracker_T_tool(to_msg(noisy_pose(tracker_T_world * scene.world_T_tool, o.tracker_rms_mm, rng),
+                                           "optical_tracker", "tool/fixture"));
+                pose.rms_mm(o.tracker_rms_mm);
+            }
+            tracker_writer->write(pose);
+            ++tracker_k;
+        } else {
+            const double te = t_nir + 0.5e-6 * s.nir_exposure_us;
+            const SceneState scene = scene_at(s, rig, te);
+            const NirFrameTruth truth = direct_nir->render(scene, s.nir_exposure_us, s.nir_gain, nir_k,
+                                                           nir_image.data().data(), rig.nir.width_px);
+            double mv = 1.0;
+            for (const auto& m : truth.markers) mv = std::min(mv, m.visibility);
+            min_visibility = mv;
+            const int64_t stamp = clock.stamp_of_t(te);
+            nir_image.header().stamp_ns(stamp);
+            nir_image.device_stamp_ns(stamp);
+            nir_writer->write(nir_image);
+            if (truth_writer) {
+                std::lock_guard<std::mutex> lock(truth_mutex);
+                msg::GroundTruth gt = ground_truth(rig, scene, truth, stamp, nir_writer->stats().samples.load() - 1);
+                truth_writer->write(gt);
+            }
+            ++nir_k;
+        }
+    }
+    if (!stop_requested()) request_stop();  // duration reached
+    if (plenoptic_thread.joinable()) plenoptic_thread.join();
+    servers.clear();
+    return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    ServiceDefinition def;
+    def.name = "nirtrack-sim";
+    def.summary =
+        "The virtual bench: renders the NIR camera (2048x1088, 20 Hz) and the plenoptic camera (Raytrix R12\n"
+        "class, 5 Hz) of a scenario -- tool fixture or tissue patch with NIRF markers, the paper's motions,\n"
+        "blood / tissue / passing-tool occlusion, checkerboard -- and serves them as GigE Vision cameras on\n"
+        "loopback through Aravis. Publishes the robot (100 Hz) and optical-tracker (60 Hz) references and\n"
+        "the ground truth on sim/* topics. See docs/simulation.md.";
+    def.declare = [](ConfigSchema& s) { g_options.declare(s); };
+    def.validate = [] { return g_options.validate(); };
+    def.add_arguments = [](ArgParser& args, std::vector<std::string>& a) {
+        args.alias_for_key("--seed", "scenario.seed", &a, "N", "random seed");
+        args.alias_for_key("--path", "motion.path", &a, "PATH", "static, paper, circle, breathing, cardiac");
+        args.alias_for_key("--speed", "motion.speed_mm_s", &a, "MM_S", "path speed");
+        args.alias_for_key("--occlusion", "occlusion.kind", &a, "KIND", "none, blood, tissue, tool_pass");
+        args.alias_for_key("--duration", "clock.duration_s", &a, "SECONDS", "simulated duration");
+        args.alias_for_key("--output-dir", "sim.output_dir", &a, "DIR", "description and truth files");
+    };
+    def.run = run;
+    return run_service(argc, argv, def);
+}

@@ -1,0 +1,81 @@
+// Test helper: an ordinary Aravis (GenICam) client. Opens a camera by id or
+// address, applies feature settings, grabs frames and prints one JSON line
+// per frame (size, format, mean and max intensity, timestamp).
+//   aravis_grab DEVICE COUNT [Feature=value ...]
+//   aravis_grab --list
+#include <arv.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+int main(int argc, char** argv) {
+    if (argc >= 2 && std::string(argv[1]) == "--list") {
+        arv_update_device_list();
+        for (unsigned i = 0; i < arv_get_n_devices(); ++i) {
+            std::printf("{\"id\":\"%s\",\"address\":\"%s\",\"model\":\"%s\",\"serial\":\"%s\"}\n", arv_get_device_id(i),
+                        arv_get_device_address(i), arv_get_device_model(i), arv_get_device_serial_nbr(i));
+        }
+        return 0;
+    }
+    if (argc < 3) {
+        std::fprintf(stderr, "usage: aravis_grab DEVICE COUNT [Feature=value ...] | --list\n");
+        return 2;
+    }
+    GError* error = nullptr;
+    ArvCamera* camera = arv_camera_new(argv[1], &error);
+    if (camera == nullptr) {
+        std::fprintf(stderr, "cannot open %s: %s\n", argv[1], error ? error->message : "?");
+        return 1;
+    }
+    ArvDevice* device = arv_camera_get_device(camera);
+    for (int i = 3; i < argc; ++i) {
+        std::string a = argv[i];
+        const size_t eq = a.find('=');
+        if (eq == std::string::npos) continue;
+        arv_device_set_features_from_string(device, a.c_str(), &error);
+        if (error) {
+            std::fprintf(stderr, "cannot set %s: %s\n", a.c_str(), error->message);
+            return 1;
+        }
+    }
+    std::printf("{\"model\":\"%s\",\"vendor\":\"%s\",\"exposure_us\":%.1f,\"gain\":%.1f}\n",
+                arv_camera_get_model_name(camera, nullptr), arv_camera_get_vendor_name(camera, nullptr),
+                arv_camera_get_exposure_time(camera, nullptr), arv_camera_get_gain(camera, nullptr));
+    ArvStream* stream = arv_camera_create_stream(camera, nullptr, nullptr, &error);
+    if (stream == nullptr) {
+        std::fprintf(stderr, "cannot create stream: %s\n", error ? error->message : "?");
+        return 1;
+    }
+    const size_t payload = arv_camera_get_payload(camera, nullptr);
+    for (int i = 0; i < 4; ++i) arv_stream_push_buffer(stream, arv_buffer_new(payload, nullptr));
+    arv_camera_start_acquisition(camera, &error);
+    const int count = std::atoi(argv[2]);
+    int got = 0;
+    for (int tries = 0; got < count && tries < count * 4 + 8; ++tries) {
+        ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream, 3000000);
+        if (buffer == nullptr) continue;
+        if (arv_buffer_get_status(buffer) == ARV_BUFFER_STATUS_SUCCESS) {
+            size_t size = 0;
+            const auto* data = static_cast<const unsigned char*>(arv_buffer_get_data(buffer, &size));
+            const int bpp = arv_buffer_get_image_pixel_format(buffer) == ARV_PIXEL_FORMAT_MONO_16 ? 2 : 1;
+            double sum = 0;
+            unsigned max = 0;
+            for (size_t k = bpp - 1; k < size; k += bpp) {  // high byte for Mono16
+                sum += data[k];
+                if (data[k] > max) max = data[k];
+            }
+            std::printf("{\"width\":%d,\"height\":%d,\"bytes\":%zu,\"mean\":%.3f,\"max\":%u,\"timestamp_ns\":%llu,"
+                        "\"frame_id\":%llu}\n",
+                        arv_buffer_get_image_width(buffer), arv_buffer_get_image_height(buffer), size,
+                        sum / (size / bpp), max, static_cast<unsigned long long>(arv_buffer_get_timestamp(buffer)),
+                        static_cast<unsigned long long>(arv_buffer_get_frame_id(buffer)));
+            ++got;
+        }
+        arv_stream_push_buffer(stream, buffer);
+    }
+    arv_camera_stop_acquisition(camera, nullptr);
+    g_object_unref(stream);
+    g_object_unref(camera);
+    return got == count ? 0 : 1;
+}

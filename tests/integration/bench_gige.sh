@@ -1,0 +1,54 @@
+# The virtual bench serves both cameras as GigE Vision devices on loopback: an
+# ordinary Aravis client discovers them, grabs frames of the right size and
+# format with 50 ms time stamps, changes exposure and sees the intensity
+# change, sets a region and Mono16; ground truth flows on sim/ground_truth.
+source "$(dirname "$0")/lib.sh"
+GRAB="$NIRTRACK_BIN/../tests/aravis_grab"
+SIM="$NIRTRACK_BIN/sim/nirtrack-sim"
+root=$(cd "$(dirname "$0")/../.." && pwd)
+if ! ip -4 addr show dev lo | grep -q "inet 127.0.0.4/"; then
+  [[ $(id -u) == 0 ]] || { echo "SKIP: needs root to add loopback addresses (deploy/bench-network.sh)"; exit 77; }
+  "$root/deploy/bench-network.sh" >/dev/null
+fi
+start sim "$SIM" --domain "$DOMAIN" --output-dir "$WORK/bench" --set sim.nir_address=127.0.0.3 \
+  --set sim.plenoptic_address=127.0.0.4 --set sim.nir_serial=T3 --set sim.plenoptic_serial=T4
+for i in $(seq 50); do grep -q "bench running" "$WORK/sim.log" && break; sleep 0.2; done
+grep -q "bench running" "$WORK/sim.log" || fail "bench did not start"
+"$GRAB" --list >"$WORK/list.txt"
+cat "$WORK/list.txt"
+grep -q '"address":"127.0.0.3","model":"bench-nir","serial":"T3"' "$WORK/list.txt" || fail "NIR camera not discovered"
+grep -q '"address":"127.0.0.4","model":"bench-plenoptic-bench","serial":"T4"' "$WORK/list.txt" || fail "plenoptic camera not discovered"
+
+"$GRAB" 127.0.0.3 6 ExposureTime=20000 Gain=40 >"$WORK/low.jsonl" || fail "grab NIR (20 ms)"
+"$GRAB" 127.0.0.3 3 ExposureTime=40000 Gain=40 >"$WORK/high.jsonl" || fail "grab NIR (40 ms)"
+python3 - "$WORK/low.jsonl" "$WORK/high.jsonl" <<'PY' || fail "NIR frames wrong"
+import json, sys
+def frames(p):
+    lines = [json.loads(l) for l in open(p)]
+    return lines[0], lines[1:]
+info, low = frames(sys.argv[1])
+_, high = frames(sys.argv[2])
+assert info["vendor"] == "nirtrack" and abs(info["exposure_us"] - 20000) < 1, info
+for f in low + high:
+    assert (f["width"], f["height"], f["bytes"]) == (2048, 1088, 2048 * 1088), f
+dt = [(b["timestamp_ns"] - a["timestamp_ns"]) / 1e6 for a, b in zip(low, low[1:])]
+assert all(abs(d - 50.0) < 0.01 for d in dt[1:]), dt      # 20 Hz on the simulation clock (after start-up)
+ratio = high[-1]["mean"] / low[-1]["mean"]
+print("mean intensity at 20 ms %.2f, at 40 ms %.2f, ratio %.3f" % (low[-1]["mean"], high[-1]["mean"], ratio))
+assert 1.85 < ratio < 2.15, ratio                          # signal is proportional to exposure
+PY
+"$GRAB" 127.0.0.3 1 Width=640 Height=480 OffsetX=100 OffsetY=50 >"$WORK/roi.jsonl" || fail "grab region"
+grep -q '"width":640,"height":480,"bytes":307200' "$WORK/roi.jsonl" || fail "region not applied"
+"$GRAB" 127.0.0.3 1 OffsetX=0 OffsetY=0 Width=2048 Height=1088 PixelFormat=Mono16 >"$WORK/m16.jsonl" || fail "grab Mono16"
+grep -q '"bytes":4456448' "$WORK/m16.jsonl" || fail "Mono16 payload"
+"$GRAB" 127.0.0.3 1 PixelFormat=Mono8 >/dev/null || fail "back to Mono8"
+"$GRAB" 127.0.0.4 2 >"$WORK/plen.jsonl" || fail "grab plenoptic"
+grep -q '"width":1020,"height":767' "$WORK/plen.jsonl" || fail "plenoptic frame size"
+# Ground truth is published for every served NIR frame.
+"$GRAB" 127.0.0.3 40 >/dev/null &
+G=$!; PIDS+=($G)
+"$CLI" echo sim/ground_truth --domain "$DOMAIN" --count 1 --json --wait 5 --timeout 10 >"$WORK/truth.json" || fail "no ground truth"
+python3 -c "import json,sys; d=json.load(open(sys.argv[1])); assert len(d['markers'])==4 and d['markers'][0]['in_view'], d" "$WORK/truth.json" \
+  || fail "ground truth content"
+grep -q "micro_image_pitch_px: 11.655" "$WORK/bench/plenoptic_description.yaml" || fail "description file"
+echo PASS
