@@ -15,7 +15,7 @@ esac
 
 packages=(
   # toolchain
-  build-essential cmake ninja-build ccache pkg-config git python3
+  build-essential cmake ninja-build ccache pkg-config git python3 iproute2 procps
   # DDS: Fast DDS 2.9 (fastrtps), Fast CDR, the IDL code generator and CLI tools
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools default-jre-headless
   # vision, geometry, serialisation, cameras

@@ -41,6 +41,7 @@ nirtrack_script_test(bench_gige 17 integration)
 set_tests_properties(bench_gige PROPERTIES SKIP_RETURN_CODE 77)
 nirtrack_script_test(ground_truth_isolation 18 integration)
 nirtrack_script_test(bench_direct 19 integration)
+nirtrack_script_test(bench_scenarios 20 integration)
 
 # Aravis client used by the bench integration tests.
 find_package(PkgConfig REQUIRED)

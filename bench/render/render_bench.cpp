@@ -25,6 +25,22 @@ void BM_NirFrame(benchmark::State& state) {
 }
 BENCHMARK(BM_NirFrame)->Args({4, 0})->Args({4, 1})->Args({10, 0})->Args({64, 0})->Unit(benchmark::kMillisecond);
 
+// Worst case for an auto-exposure loop: a new exposure every frame (each
+// change re-noises one background realisation per frame).
+void BM_NirFrameNewExposureEveryFrame(benchmark::State& state) {
+    ScenarioOptions s;
+    const Rig rig = make_rig(s);
+    NirRenderer r(s, rig);
+    std::vector<uint8_t> frame(static_cast<size_t>(r.width()) * r.height());
+    uint64_t i = 0;
+    for (auto _ : state) {
+        const SceneState scene = scene_at(s, rig, 0.05 * static_cast<double>(i));
+        benchmark::DoNotOptimize(r.render(scene, 40000.0 + (i % 2) * 1000.0, 40, i, frame.data(), r.width()));
+        ++i;
+    }
+}
+BENCHMARK(BM_NirFrameNewExposureEveryFrame)->Unit(benchmark::kMillisecond);
+
 void BM_PlenopticFrame(benchmark::State& state, const char* preset) {
     ScenarioOptions s;
     s.plenoptic_preset = preset;

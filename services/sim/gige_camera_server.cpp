@@ -33,13 +33,16 @@ struct GigeCameraServer::Impl {
         const int w = arv_buffer_get_image_width(buffer);
         const int h = arv_buffer_get_image_height(buffer);
         const int bpp = format == ARV_PIXEL_FORMAT_MONO_16 ? 2 : 1;
-        guint32 ox = 0, oy = 0;
+        guint32 ox = 0, oy = 0, period_us = 0;
         ArvFakeCamera* fake = arv_gv_fake_camera_get_fake_camera(self->gv);
         arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_X_OFFSET, &ox);
         arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_Y_OFFSET, &oy);
+        arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US, &period_us);
+        const bool triggered = !arv_fake_camera_is_in_free_running_mode(fake);
         if (data == nullptr || w <= 0 || h <= 0) return;
         FrameRequest request{data, w, h, static_cast<int>(ox), static_cast<int>(oy), bpp,
-                             static_cast<double>(exposure_us), static_cast<double>(gain), realtime_ns()};
+                             static_cast<double>(exposure_us), static_cast<double>(gain), realtime_ns(),
+                             static_cast<double>(period_us), triggered};
         const int64_t stamp = self->render(request);
         arv_buffer_set_timestamp(buffer, static_cast<guint64>(stamp));
         arv_buffer_set_system_timestamp(buffer, static_cast<guint64>(realtime_ns()));

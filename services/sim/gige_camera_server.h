@@ -45,6 +45,8 @@ struct FrameRequest {
     double exposure_us;
     double gain;
     int64_t wall_ns;         // host real time when the frame was triggered
+    double frame_period_us;  // the client's AcquisitionFrameRate as a period (free running)
+    bool triggered;          // TriggerMode On: the frame came from a trigger, not the period
 };
 // Fills the frame; returns the frame's exposure-middle stamp (ns) for the
 // buffer time stamp.

@@ -88,10 +88,14 @@ struct SimClock {
     int64_t wall_of_t(double t_s) const { return start_wall_ns + static_cast<int64_t>(std::llround(t_s * 1e9 / speed)); }
 };
 
-// Frame times: multiples of the period on the simulation clock.
-double frame_time(const SimClock& clock, int64_t wall_ns, double rate_hz) {
-    const double t = clock.t_of_wall(wall_ns);
-    return std::round(t * rate_hz) / rate_hz;
+// Trigger time of a served frame on the simulation clock. Free running, the
+// fake camera triggers on multiples of its (wall) frame period, which we
+// snap to; with TriggerMode On the frame is taken when the trigger came.
+double frame_time(const SimClock& clock, const FrameRequest& r) {
+    const double t = clock.t_of_wall(r.wall_ns);
+    if (r.triggered || r.frame_period_us <= 0) return t;
+    const double period_s = r.frame_period_us * 1e-6 * clock.speed;  // simulation seconds
+    return std::round(t / period_s) * period_s;
 }
 
 void copy_region(const std::vector<uint8_t>& full, int full_w, int full_h, const FrameRequest& r) {
@@ -203,7 +207,7 @@ int run(ServiceContext& ctx) {
         go.exposure_us = s.nir_exposure_us;
         go.gain = s.nir_gain;
         auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
-            const double t = frame_time(clock, r.wall_ns, s.nir_rate_hz) + 0.5e-6 * r.exposure_us;
+            const double t = frame_time(clock, r) + 0.5e-6 * r.exposure_us;
             const SceneState scene = scene_at(s, rig, t);
             const NirFrameTruth truth = gige_nir->render(scene, r.exposure_us, r.gain,
                                                          static_cast<uint64_t>(std::llround(t * s.nir_rate_hz)),
@@ -233,7 +237,7 @@ int run(ServiceContext& ctx) {
         go.exposure_us = s.plenoptic_exposure_us;
         go.gain = s.plenoptic_gain;
         auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
-            const double t = frame_time(clock, r.wall_ns, s.plenoptic_rate_hz) + 0.5e-6 * r.exposure_us;
+            const double t = frame_time(clock, r) + 0.5e-6 * r.exposure_us;
             gige_plenoptic->render(scene_at(s, rig, t), r.exposure_us, r.gain,
                                    static_cast<uint64_t>(std::llround(t * s.plenoptic_rate_hz)), plen_full.data(),
                                    rig.plenoptic.sensor_width_px);

@@ -90,10 +90,20 @@ void NirRenderer::prepare_background(double exposure_us, double gain, double tra
         const size_t f = valid_background_frames_;
         const size_t n = background_ref_.size();
         background_frames_[f].resize(n);
-        const uint64_t off = NoiseTable::offset_for(scenario_.seed, f, 1);
         uint8_t* dst = background_frames_[f].data();
-        const float t = static_cast<float>(cached_transmission_);
-        for (size_t i = 0; i < n; ++i) dst[i] = static_cast<uint8_t>(noisy(background_ref_[i] * t, noise_.at(off, i)));
+        // Same arithmetic as noisy(), in float and branch-free so it vectorises.
+        const float e_per_ref = static_cast<float>(electrons_per_ref_dn_ * cached_transmission_);
+        const float k = static_cast<float>(dn_per_e_);
+        const float read2 = static_cast<float>(scenario_.read_noise_e * scenario_.read_noise_e);
+        const float noise_on = scenario_.nir_noise ? 1.0f : 0.0f;
+        const float* noise = noise_.contiguous(NoiseTable::offset_for(scenario_.seed, f, 1), n);
+        const float* ref = background_ref_.data();
+        for (size_t i = 0; i < n; ++i) {
+            const float e = ref[i] * e_per_ref;
+            float dn = e * k + noise_on * noise[i] * std::sqrt(e + read2) * k;
+            dn = std::min(std::max(dn, 0.0f), 255.0f);
+            dst[i] = static_cast<uint8_t>(dn + 0.5f);
+        }
         ++valid_background_frames_;
     }
 }

@@ -1,7 +1,7 @@
 // Test helper: an ordinary Aravis (GenICam) client. Opens a camera by id or
 // address, applies feature settings, grabs frames and prints one JSON line
 // per frame (size, format, mean and max intensity, timestamp).
-//   aravis_grab DEVICE COUNT [Feature=value ...]
+//   aravis_grab DEVICE COUNT [Feature=value ...] [--software-trigger]
 //   aravis_grab --list
 #include <arv.h>
 
@@ -29,8 +29,10 @@ int main(int argc, char** argv) {
         return 1;
     }
     ArvDevice* device = arv_camera_get_device(camera);
+    bool software_trigger = false;
     for (int i = 3; i < argc; ++i) {
         std::string a = argv[i];
+        if (a == "--software-trigger") software_trigger = true;
         const size_t eq = a.find('=');
         if (eq == std::string::npos) continue;
         arv_device_set_features_from_string(device, a.c_str(), &error);
@@ -53,7 +55,8 @@ int main(int argc, char** argv) {
     const int count = std::atoi(argv[2]);
     int got = 0;
     for (int tries = 0; got < count && tries < count * 4 + 8; ++tries) {
-        ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream, 3000000);
+        if (software_trigger) arv_camera_software_trigger(camera, nullptr);
+        ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream, software_trigger ? 1000000 : 3000000);
         if (buffer == nullptr) continue;
         if (arv_buffer_get_status(buffer) == ARV_BUFFER_STATUS_SUCCESS) {
             size_t size = 0;

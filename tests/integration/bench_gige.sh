@@ -44,6 +44,36 @@ grep -q '"bytes":4456448' "$WORK/m16.jsonl" || fail "Mono16 payload"
 "$GRAB" 127.0.0.3 1 PixelFormat=Mono8 >/dev/null || fail "back to Mono8"
 "$GRAB" 127.0.0.4 2 >"$WORK/plen.jsonl" || fail "grab plenoptic"
 grep -q '"width":1020,"height":767' "$WORK/plen.jsonl" || fail "plenoptic frame size"
+# Trigger sync: NIR (50 ms exposure) and plenoptic (20 ms) trigger on the same
+# simulation-clock grid, so every 4th NIR frame starts with a plenoptic frame.
+"$GRAB" 127.0.0.3 6 ExposureTime=50000 >"$WORK/nir_sync.jsonl" &
+N=$!
+"$GRAB" 127.0.0.4 2 ExposureTime=20000 >"$WORK/plen_sync.jsonl" || fail "grab plenoptic (sync)"
+wait $N || fail "grab NIR (sync)"
+python3 - "$WORK/nir_sync.jsonl" "$WORK/plen_sync.jsonl" <<'PY' || fail "cameras not in sync"
+import json, sys
+nir = [json.loads(l)["timestamp_ns"] for l in open(sys.argv[1]) if "timestamp_ns" in l]
+plen = [json.loads(l)["timestamp_ns"] for l in open(sys.argv[2]) if "timestamp_ns" in l]
+for t in nir: assert (t - 25_000_000) % 50_000_000 == 0, t      # trigger on the 50 ms grid
+for t in plen: assert (t - 10_000_000) % 200_000_000 == 0, t    # trigger on the 200 ms grid
+print("NIR triggers on the 50 ms grid, plenoptic on the 200 ms grid")
+PY
+# AcquisitionFrameRate changes the rate (and the stamps follow it).
+"$GRAB" 127.0.0.3 4 AcquisitionFrameRate=10 >"$WORK/rate.jsonl" || fail "grab at 10 Hz"
+python3 -c "
+import json,sys
+ts=[json.loads(l)['timestamp_ns'] for l in open(sys.argv[1]) if 'timestamp_ns' in l]
+dt=[(b-a)/1e6 for a,b in zip(ts,ts[1:])]
+assert all(abs(d-100.0)<0.01 for d in dt[1:]), dt" "$WORK/rate.jsonl" || fail "AcquisitionFrameRate=10 not 100 ms"
+"$GRAB" 127.0.0.3 1 AcquisitionFrameRate=20 >/dev/null || fail "back to 20 Hz"
+# TriggerMode On with a software trigger: frames come only when triggered.
+set +e
+timeout 4 "$GRAB" 127.0.0.3 1 TriggerMode=On TriggerSource=Software >/dev/null 2>&1; rc=$?
+set -e
+[[ $rc != 0 ]] || fail "frames arrived without a trigger"
+sleep 3.5  # the killed client's control privilege expires with its heartbeat (as on a real camera)
+"$GRAB" 127.0.0.3 2 TriggerMode=On TriggerSource=Software --software-trigger >"$WORK/trig.jsonl" || fail "software trigger"
+"$GRAB" 127.0.0.3 1 TriggerMode=Off >/dev/null || fail "back to free running"
 # Ground truth is published for every served NIR frame.
 "$GRAB" 127.0.0.3 40 >/dev/null &
 G=$!; PIDS+=($G)

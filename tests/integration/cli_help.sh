@@ -1,13 +1,13 @@
 # Every executable answers --help and --version; bad options and bad config
 # are errors (exit 2) that name the option, file and key.
 source "$(dirname "$0")/lib.sh"
-for exe in "$CLI" "$PROBE"; do
+for exe in "$CLI" "$PROBE" "$NIRTRACK_BIN/sim/nirtrack-sim"; do
   "$exe" --help >"$WORK/help.txt" || fail "$exe --help failed"
   grep -q "usage:" "$WORK/help.txt" || fail "$exe --help prints no usage"
   "$exe" --version | grep -q "0\.[0-9]" || fail "$exe --version"
 done
 root=$(cd "$(dirname "$0")/../.." && pwd)
-for script in deploy/build.sh deploy/test.sh deploy/demo.sh deploy/install-deps.sh deploy/tune-network.sh \
+for script in deploy/build.sh deploy/test.sh deploy/demo.sh deploy/install-deps.sh deploy/tune-network.sh deploy/bench-network.sh \
               bench/transport/run.sh; do
   "$root/$script" --help | grep -q . || fail "$script --help"
   "$root/$script" --version | grep -q "nirtrack 0\." || fail "$script --version"

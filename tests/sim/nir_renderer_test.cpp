@@ -171,5 +171,31 @@ TEST(NirRenderer, PassingShaftHidesMarkers) {
     for (double v : min_visibility) EXPECT_EQ(v, 0.0);
 }
 
+TEST(NirRenderer, CheckerboardSquaresAreBlackAndWhite) {
+    ScenarioOptions s = noise_free();
+    s.board_enabled = true;
+    s.board_poses = {"500 0 205 8 -6 3"};
+    const Rig rig = make_rig(s);
+    NirRenderer r(s, rig);
+    const SceneState scene = scene_at(s, rig, 0.0);
+    ASSERT_TRUE(scene.board_visible);
+    std::vector<uint8_t> px(2048 * 1088);
+    r.render(scene, 50000, 40, 0, px.data(), 2048);
+    // Centres of squares (board frame: 11 x 10 squares of 5 mm, origin at the centre).
+    for (int cy = 0; cy < 10; ++cy) {
+        for (int cx = 0; cx < 11; ++cx) {
+            const Eigen::Vector3d p(-27.5 + 5.0 * cx + 2.5, -25.0 + 5.0 * cy + 2.5, 0.0);
+            Eigen::Vector2d uv;
+            ASSERT_TRUE(rig.nir.project(rig.world_T_nir.inverse() * (scene.world_T_board * p), uv));
+            const int v = px[std::lround(uv.y()) * 2048 + std::lround(uv.x())];
+            if ((cx + cy) & 1) {
+                EXPECT_LT(v, 40) << cx << "," << cy;
+            } else {
+                EXPECT_GT(v, 180) << cx << "," << cy;
+            }
+        }
+    }
+}
+
 }  // namespace
 }  // namespace nirtrack::sim
