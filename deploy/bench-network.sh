@@ -9,11 +9,12 @@ case "${1:-}" in
   -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; exit 0 ;;
   --version) echo "$(basename "$0") (nirtrack $(cat "$(dirname "$0")/../VERSION" 2>/dev/null || echo unknown))"; exit 0 ;;
 esac
+present=$(ip -4 addr show dev lo)
 for n in $(seq 2 16); do
   addr=127.0.0.$n
   if [[ "${1:-}" == "--remove" ]]; then
     ip addr del "$addr/8" dev lo 2>/dev/null || true
-  elif ! ip -4 addr show dev lo | grep -q "inet $addr/"; then
+  elif ! grep -q "inet $addr/" <<<"$present"; then
     ip addr add "$addr/8" dev lo label "lo:nt$n"
   fi
 done

@@ -6,7 +6,8 @@ source "$(dirname "$0")/lib.sh"
 GRAB="$NIRTRACK_BIN/../tests/aravis_grab"
 SIM="$NIRTRACK_BIN/sim/nirtrack-sim"
 root=$(cd "$(dirname "$0")/../.." && pwd)
-if ! ip -4 addr show dev lo | grep -q "inet 127.0.0.4/"; then
+lo_addresses=$(ip -4 addr show dev lo)
+if ! grep -q "inet 127.0.0.4/" <<<"$lo_addresses"; then
   [[ $(id -u) == 0 ]] || { echo "SKIP: needs root to add loopback addresses (deploy/bench-network.sh)"; exit 77; }
   "$root/deploy/bench-network.sh" >/dev/null
 fi

@@ -4,16 +4,16 @@ source "$(dirname "$0")/lib.sh"
 for exe in "$CLI" "$PROBE" "$NIRTRACK_BIN/sim/nirtrack-sim"; do
   "$exe" --help >"$WORK/help.txt" || fail "$exe --help failed"
   grep -q "usage:" "$WORK/help.txt" || fail "$exe --help prints no usage"
-  "$exe" --version | grep -q "0\.[0-9]" || fail "$exe --version"
+  "$exe" --version >"$WORK/version.txt" && grep -q "0\.[0-9]" "$WORK/version.txt" || fail "$exe --version"
 done
 root=$(cd "$(dirname "$0")/../.." && pwd)
 for script in deploy/build.sh deploy/test.sh deploy/demo.sh deploy/install-deps.sh deploy/tune-network.sh deploy/bench-network.sh \
               bench/transport/run.sh; do
-  "$root/$script" --help | grep -q . || fail "$script --help"
-  "$root/$script" --version | grep -q "nirtrack 0\." || fail "$script --version"
+  "$root/$script" --help >"$WORK/help.txt" && grep -q . "$WORK/help.txt" || fail "$script --help"
+  "$root/$script" --version >"$WORK/version.txt" && grep -q "nirtrack 0\." "$WORK/version.txt" || fail "$script --version"
 done
 for sub in topics echo hz status; do
-  "$CLI" $sub --help | grep -q "usage: nirtrack $sub" || fail "nirtrack $sub --help"
+  "$CLI" $sub --help >"$WORK/help.txt" && grep -q "usage: nirtrack $sub" "$WORK/help.txt" || fail "nirtrack $sub --help"
 done
 set +e
 "$PROBE" --bogus 2>"$WORK/err.txt"; rc=$?
