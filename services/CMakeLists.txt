@@ -3,3 +3,4 @@
 add_subdirectory(cli)
 add_subdirectory(probe)
 add_subdirectory(sim)
+add_subdirectory(capture)

@@ -16,6 +16,8 @@ set(NIRTRACK_TEST_LIBS nirtrack_geometry)
 nirtrack_unit_test(geometry_test geometry/pinhole_camera_test.cpp geometry/plenoptic_geometry_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_sim_core)
 nirtrack_unit_test(sim_test sim/nir_renderer_test.cpp sim/scene_test.cpp)
+set(NIRTRACK_TEST_LIBS nirtrack_capture_core)
+nirtrack_unit_test(capture_test capture/capture_core_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_dds)
 nirtrack_unit_test(dds_test dds/topics_test.cpp dds/message_json_test.cpp dds/endpoint_test.cpp
                    dds/status_reporter_test.cpp)
@@ -42,6 +44,8 @@ set_tests_properties(bench_gige PROPERTIES SKIP_RETURN_CODE 77)
 nirtrack_script_test(ground_truth_isolation 18 integration)
 nirtrack_script_test(bench_direct 19 integration)
 nirtrack_script_test(bench_scenarios 20 integration)
+nirtrack_script_test(capture_stream 21 integration)
+set_tests_properties(capture_stream PROPERTIES SKIP_RETURN_CODE 77)
 
 # Aravis client used by the bench integration tests.
 find_package(PkgConfig REQUIRED)

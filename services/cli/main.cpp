@@ -363,6 +363,67 @@ int cmd_status(int argc, char** argv) {
     return 0;
 }
 
+int cmd_control(int argc, char** argv) {
+    Common c;
+    std::string camera;
+    double exposure = -1, gain = -1;
+    std::string auto_mode, band;
+    ArgParser args("nirtrack control", "Sends a CameraControl command to a capture service (topic camera/control).");
+    args.positional("CAMERA", &camera, "camera name, as in the capture's camera.name (e.g. nir)");
+    add_common(args, c);
+    args.option("--exposure", &exposure, "US", "new exposure time, us");
+    args.option("--gain", &gain, "GAIN", "new gain");
+    args.option("--auto-exposure", &auto_mode, "on|off", "switch the automatic exposure loop");
+    args.option("--band", &band, "MIN,MAX", "auto exposure: target band of the marker peak, DN");
+    args.option("--wait", &c.wait_s, "SECONDS", "how long to wait for the capture service (default 5)");
+    c.wait_s = 5.0;
+    switch (args.parse(argc, argv, std::cout, std::cerr, 2)) {
+        case ArgParser::Outcome::kExitOk: return 0;
+        case ArgParser::Outcome::kExitError: return 2;
+        case ArgParser::Outcome::kRun: break;
+    }
+    msg::CameraControl cmd;
+    cmd.camera(camera);
+    cmd.command_id(static_cast<uint64_t>(realtime_ns()));
+    cmd.issuer("nirtrack control");
+    if (exposure >= 0) {
+        cmd.set_exposure(true);
+        cmd.exposure_us(exposure);
+    }
+    if (gain >= 0) {
+        cmd.set_gain(true);
+        cmd.gain(gain);
+    }
+    if (!auto_mode.empty()) {
+        if (auto_mode != "on" && auto_mode != "off") return std::cerr << "nirtrack control: --auto-exposure on|off\n", 2;
+        cmd.set_auto_exposure(true);
+        cmd.auto_exposure(auto_mode == "on");
+    }
+    if (!band.empty()) {
+        float lo = 0, hi = 0;
+        if (std::sscanf(band.c_str(), "%f,%f", &lo, &hi) != 2 || !(lo > 0 && lo < hi && hi <= 255)) {
+            return std::cerr << "nirtrack control: --band '" << band << "' is not MIN,MAX in 0..255\n", 2;
+        }
+        cmd.target_peak_min(lo);
+        cmd.target_peak_max(hi);
+    }
+    if (!cmd.set_exposure() && !cmd.set_gain() && !cmd.set_auto_exposure()) {
+        return std::cerr << "nirtrack control: nothing to send (--exposure, --gain or --auto-exposure)\n", 2;
+    }
+    auto p = make_participant(c, "control");
+    if (!p) return std::cerr << "nirtrack control: " << p.message() << "\n", 1;
+    auto writer = Writer<msg::CameraControl>::create(**p, "camera/control", QosClass::kCommand);
+    if (!writer) return std::cerr << "nirtrack control: " << writer.message() << "\n", 1;
+    if (!(*writer)->wait_for_readers(1, std::chrono::milliseconds(static_cast<int64_t>(c.wait_s * 1000)))) {
+        std::cerr << "nirtrack control: no capture service listens on camera/control\n";
+        return 1;
+    }
+    if (!(*writer)->write(cmd)) return std::cerr << "nirtrack control: write failed\n", 1;
+    (*writer)->wait_for_acknowledgments(std::chrono::milliseconds(2000));
+    std::cout << "sent command " << cmd.command_id() << " to camera '" << camera << "'\n";
+    return 0;
+}
+
 void usage(std::ostream& out) {
     out << "usage: nirtrack COMMAND [options]\n\n"
            "The command line tool of a running nirtrack system.\n\n"
@@ -370,7 +431,8 @@ void usage(std::ostream& out) {
            "  topics        topics discovered in the domain: type, writers, readers\n"
            "  echo TOPIC    print samples as text, or JSON lines (--json)\n"
            "  hz TOPIC      rate, jitter and bandwidth of a topic\n"
-           "  status        one row per service from system/status; dead ones flagged\n\n"
+           "  status        one row per service from system/status; dead ones flagged\n"
+           "  control CAM   change exposure / gain / auto exposure of a capture service\n\n"
            "'nirtrack COMMAND --help' shows the options of a command.\n";
 }
 
@@ -391,6 +453,7 @@ int main(int argc, char** argv) {
     if (cmd == "echo") return cmd_echo(argc, argv);
     if (cmd == "hz") return cmd_hz(argc, argv);
     if (cmd == "status") return cmd_status(argc, argv);
+    if (cmd == "control") return cmd_control(argc, argv);
     std::cerr << "nirtrack: unknown command '" << cmd << "' (see nirtrack --help)\n";
     return 2;
 }

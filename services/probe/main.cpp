@@ -41,6 +41,7 @@ struct ProbeOptions {
     std::string reader_profile;       // subscribe: QoS profile override (tests of mismatches)
     std::string report_file;          // subscribe: JSON summary; empty: stdout
     bool print_markers = false;       // subscribe: print every marker array as a line
+    bool check_pixels = true;         // subscribe: frames carry the probe's marks (false: any camera)
 
     void declare(ConfigSchema& s) {
         s.add("probe.mode", &mode, "publish test traffic or subscribe and check it", {"publish", "subscribe"});
@@ -61,6 +62,8 @@ struct ProbeOptions {
         s.add("probe.reader_profile", &reader_profile, "subscribe: QoS profile for the frame reader (empty: stream class)");
         s.add("probe.report_file", &report_file, "subscribe: write the JSON summary here (empty: stdout)");
         s.add("probe.print_markers", &print_markers, "subscribe: print each marker array received");
+        s.add("probe.check_pixels", &check_pixels,
+              "subscribe: check the probe's marks in each frame (false: count frames of any camera)");
     }
 };
 
@@ -193,7 +196,7 @@ int run_subscribe(ServiceContext& ctx) {
                 ++image_report.received;
                 image_report.latency.samples_ns.push_back(meta.reception_ns - image.header().stamp_ns());
                 ctx.status.record_latency_ns(meta.reception_ns - image.header().stamp_ns());
-                const std::string problem = probe::check_test_image(image);
+                const std::string problem = g_options.check_pixels ? probe::check_test_image(image) : std::string();
                 if (!problem.empty()) {
                     ++image_report.corrupt;
                     log_warn(problem);

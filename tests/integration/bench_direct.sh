@@ -3,7 +3,6 @@
 # tracker, which sees nothing through blood), the durable plenoptic
 # description, and a clean stop on SIGINT.
 source "$(dirname "$0")/lib.sh"
-SIM="$NIRTRACK_BIN/sim/nirtrack-sim"
 start sim "$SIM" --domain "$DOMAIN" --output-dir "$WORK/bench" --set 'sim.gige_cameras=[]' \
   --set sim.publish_frames=true --occlusion blood --duration 60
 sleep 2

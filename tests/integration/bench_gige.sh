@@ -3,18 +3,10 @@
 # format with 50 ms time stamps, changes exposure and sees the intensity
 # change, sets a region and Mono16; ground truth flows on sim/ground_truth.
 source "$(dirname "$0")/lib.sh"
-GRAB="$NIRTRACK_BIN/../tests/aravis_grab"
-SIM="$NIRTRACK_BIN/sim/nirtrack-sim"
-root=$(cd "$(dirname "$0")/../.." && pwd)
-lo_addresses=$(ip -4 addr show dev lo)
-if ! grep -q "inet 127.0.0.4/" <<<"$lo_addresses"; then
-  [[ $(id -u) == 0 ]] || { echo "SKIP: needs root to add loopback addresses (deploy/bench-network.sh)"; exit 77; }
-  "$root/deploy/bench-network.sh" >/dev/null
-fi
+ensure_bench_network
 start sim "$SIM" --domain "$DOMAIN" --output-dir "$WORK/bench" --set sim.nir_address=127.0.0.3 \
   --set sim.plenoptic_address=127.0.0.4 --set sim.nir_serial=T3 --set sim.plenoptic_serial=T4
-for i in $(seq 50); do grep -q "bench running" "$WORK/sim.log" && break; sleep 0.2; done
-grep -q "bench running" "$WORK/sim.log" || fail "bench did not start"
+wait_for_log sim "bench running"
 "$GRAB" --list >"$WORK/list.txt"
 cat "$WORK/list.txt"
 grep -q '"address":"127.0.0.3","model":"bench-nir","serial":"T3"' "$WORK/list.txt" || fail "NIR camera not discovered"

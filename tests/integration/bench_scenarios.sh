@@ -2,7 +2,6 @@
 # and a bad one is rejected with its file, line and key.
 source "$(dirname "$0")/lib.sh"
 root=$(cd "$(dirname "$0")/../.." && pwd)
-SIM="$NIRTRACK_BIN/sim/nirtrack-sim"
 n=0
 for f in "$root"/deploy/scenarios/*.yaml; do
   "$SIM" --config "$f" --print-config >/dev/null 2>"$WORK/err.txt" || { cat "$WORK/err.txt"; fail "$f rejected"; }

@@ -23,3 +23,21 @@ fail() { echo "FAIL: $*" >&2; for f in "$WORK"/*.log; do [[ -f "$f" ]] && { echo
 json() {  # json FILE EXPR: python3 reads a JSON value
   python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval(sys.argv[2]))" "$1" "$2"
 }
+SIM="$NIRTRACK_BIN/sim/nirtrack-sim"
+CAPTURE="$NIRTRACK_BIN/capture/nirtrack-capture"
+GRAB="$NIRTRACK_BIN/../tests/aravis_grab"
+# Loopback addresses for the bench's GigE cameras (deploy/bench-network.sh).
+ensure_bench_network() {
+  local have
+  have=$(ip -4 addr show dev lo)
+  if ! grep -q "inet 127.0.0.16/" <<<"$have"; then
+    [[ $(id -u) == 0 ]] || { echo "SKIP: needs root to add loopback addresses (deploy/bench-network.sh)"; exit 77; }
+    "$(dirname "${BASH_SOURCE[0]}")/../../deploy/bench-network.sh" >/dev/null
+  fi
+}
+# wait_for_log NAME PATTERN [SECONDS]
+wait_for_log() {
+  local i
+  for i in $(seq $((${3:-10} * 10))); do grep -q "$2" "$WORK/$1.log" 2>/dev/null && return 0; sleep 0.1; done
+  fail "$1 did not log '$2'"
+}

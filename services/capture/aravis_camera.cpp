@@ -1,0 +1,267 @@
+#include "aravis_camera.h"
+
+#include <arv.h>
+
+#include <cmath>
+#include <sstream>
+
+#include "nirtrack/common/clock.h"
+
+namespace nirtrack::capture {
+
+struct AravisCamera::Impl {
+    ArvCamera* camera = nullptr;
+    ArvStream* stream = nullptr;
+    ArvBuffer* lent = nullptr;
+    gulong lost_handler = 0;
+    bool acquiring = false;
+
+    ~Impl() {
+        if (camera != nullptr && acquiring) arv_camera_stop_acquisition(camera, nullptr);
+        if (stream != nullptr) {
+            if (lent != nullptr) arv_stream_push_buffer(stream, lent);
+            g_object_unref(stream);
+        }
+        if (camera != nullptr) {
+            ArvDevice* device = arv_camera_get_device(camera);
+            if (lost_handler != 0 && device != nullptr) g_signal_handler_disconnect(device, lost_handler);
+            g_object_unref(camera);
+        }
+    }
+};
+
+namespace {
+
+std::string take_error(GError*& error) {
+    std::string m = error != nullptr ? error->message : "unknown error";
+    if (error != nullptr) g_clear_error(&error);
+    return m;
+}
+
+std::string number(double v) {
+    std::ostringstream o;
+    o << v;
+    return o.str();
+}
+
+void on_control_lost(ArvDevice*, gpointer flag) { static_cast<std::atomic<bool>*>(flag)->store(true); }
+
+}  // namespace
+
+std::vector<std::string> list_cameras() {
+    arv_update_device_list();
+    std::vector<std::string> out;
+    for (unsigned i = 0; i < arv_get_n_devices(); ++i) {
+        out.push_back(std::string(arv_get_device_id(i)) + " at " + arv_get_device_address(i));
+    }
+    return out;
+}
+
+Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s) {
+    using R = Result<std::unique_ptr<AravisCamera>>;
+    std::unique_ptr<AravisCamera> cam(new AravisCamera());
+    cam->impl_ = std::make_unique<Impl>();
+    GError* error = nullptr;
+    const std::string who = "camera '" + s.name + "' (" + s.id + ")";
+    // Aravis opens by device id or address; a serial number is resolved here.
+    std::string open_as = s.id;
+    arv_update_device_list();
+    for (unsigned i = 0; i < arv_get_n_devices(); ++i) {
+        const char* serial = arv_get_device_serial_nbr(i);
+        if (s.id != arv_get_device_id(i) && serial != nullptr && s.id == serial) open_as = arv_get_device_id(i);
+    }
+    cam->impl_->camera = arv_camera_new(open_as.c_str(), &error);
+    if (cam->impl_->camera == nullptr) {
+        std::string available;
+        for (const auto& c : list_cameras()) available += (available.empty() ? "" : "; ") + c;
+        return R::error(who + ": not found (" + take_error(error) + "); cameras visible now: " +
+                        (available.empty() ? "none" : available));
+    }
+    ArvCamera* c = cam->impl_->camera;
+    const char* vendor = arv_camera_get_vendor_name(c, nullptr);
+    const char* model = arv_camera_get_model_name(c, nullptr);
+    const char* serial = arv_camera_get_device_serial_number(c, nullptr);
+    cam->description_ = "camera '" + s.name + "' (" + (vendor ? vendor : "?") + " " + (model ? model : "?") + " " +
+                        (serial ? serial : "?") + ", opened as " + s.id + ")";
+    const std::string& d = cam->description_;
+    auto fail = [&](const std::string& what) { return R::error(d + ": " + what); };
+
+    // Pixel format: must be one the camera offers and one we understand.
+    if (s.pixel_format != "Mono8" && s.pixel_format != "Mono16") {
+        return fail("PixelFormat " + s.pixel_format + " is not supported (Mono8, Mono16)");
+    }
+    guint n_formats = 0;
+    const char** formats = arv_camera_dup_available_pixel_formats_as_strings(c, &n_formats, &error);
+    bool offered = false;
+    std::string offered_list;
+    for (guint i = 0; i < n_formats; ++i) {
+        offered = offered || s.pixel_format == formats[i];
+        offered_list += std::string(i ? ", " : "") + formats[i];
+    }
+    g_free(formats);
+    if (error != nullptr) return fail("cannot read PixelFormat: " + take_error(error));
+    if (!offered) return fail("PixelFormat " + s.pixel_format + " is not offered (camera has: " + offered_list + ")");
+
+    // Region.
+    gint sensor_w = 0, sensor_h = 0;
+    arv_camera_get_sensor_size(c, &sensor_w, &sensor_h, &error);
+    if (error != nullptr) return fail("cannot read SensorWidth/SensorHeight: " + take_error(error));
+    const int w = s.width_px > 0 ? s.width_px : sensor_w - s.offset_x_px;
+    const int h = s.height_px > 0 ? s.height_px : sensor_h - s.offset_y_px;
+    if (s.offset_x_px < 0 || s.offset_y_px < 0 || w <= 0 || h <= 0 || s.offset_x_px + w > sensor_w ||
+        s.offset_y_px + h > sensor_h) {
+        return fail("region OffsetX " + std::to_string(s.offset_x_px) + " OffsetY " + std::to_string(s.offset_y_px) +
+                    " Width " + std::to_string(w) + " Height " + std::to_string(h) + " does not fit the " +
+                    std::to_string(sensor_w) + "x" + std::to_string(sensor_h) + " sensor");
+    }
+    // Ranges of exposure, gain, frame rate.
+    double lo = 0, hi = 0;
+    arv_camera_get_exposure_time_bounds(c, &lo, &hi, &error);
+    if (error != nullptr) return fail("cannot read ExposureTime bounds: " + take_error(error));
+    if (s.exposure_us < lo || s.exposure_us > hi) {
+        return fail("ExposureTime " + number(s.exposure_us) + " us is outside [" + number(lo) + ", " + number(hi) + "]");
+    }
+    arv_camera_get_gain_bounds(c, &lo, &hi, &error);
+    if (error != nullptr) return fail("cannot read Gain bounds: " + take_error(error));
+    if (s.gain < lo || s.gain > hi) {
+        return fail("Gain " + number(s.gain) + " is outside [" + number(lo) + ", " + number(hi) + "]");
+    }
+    if (s.frame_rate_hz > 0) {
+        arv_camera_get_frame_rate_bounds(c, &lo, &hi, &error);
+        if (error != nullptr) return fail("cannot read AcquisitionFrameRate bounds: " + take_error(error));
+        if (s.frame_rate_hz < lo || s.frame_rate_hz > hi) {
+            return fail("AcquisitionFrameRate " + number(s.frame_rate_hz) + " Hz is outside [" + number(lo) + ", " +
+                        number(hi) + "]");
+        }
+    }
+    // Apply. Stop a stream a killed client may have left running first.
+    arv_camera_stop_acquisition(c, nullptr);
+    arv_camera_set_acquisition_mode(c, ARV_ACQUISITION_MODE_CONTINUOUS, &error);
+    if (error != nullptr) return fail("AcquisitionMode Continuous: " + take_error(error));
+    arv_camera_set_pixel_format_from_string(c, s.pixel_format.c_str(), &error);
+    if (error != nullptr) return fail("PixelFormat " + s.pixel_format + ": " + take_error(error));
+    arv_camera_set_region(c, s.offset_x_px, s.offset_y_px, w, h, &error);
+    if (error != nullptr) return fail("region: " + take_error(error));
+    arv_camera_set_exposure_time(c, s.exposure_us, &error);
+    if (error != nullptr) return fail("ExposureTime: " + take_error(error));
+    arv_camera_set_gain(c, s.gain, &error);
+    if (error != nullptr) return fail("Gain: " + take_error(error));
+    if (s.trigger_mode == "on") {
+        arv_camera_set_trigger(c, s.trigger_source.c_str(), &error);
+        if (error != nullptr) return fail("TriggerMode On / TriggerSource " + s.trigger_source + ": " + take_error(error));
+    } else {
+        arv_camera_clear_triggers(c, &error);
+        if (error != nullptr) return fail("TriggerMode Off: " + take_error(error));
+        if (s.frame_rate_hz > 0) {
+            arv_camera_set_frame_rate(c, s.frame_rate_hz, &error);
+            if (error != nullptr) return fail("AcquisitionFrameRate: " + take_error(error));
+        }
+    }
+    if (arv_camera_is_gv_device(c)) {
+        if (s.packet_size > 0) {
+            arv_camera_gv_set_packet_size(c, s.packet_size, &error);
+        } else {
+            arv_camera_gv_auto_packet_size(c, &error);
+        }
+        if (error != nullptr) return fail("GevSCPSPacketSize: " + take_error(error));
+    }
+    cam->exposure_us_ = arv_camera_get_exposure_time(c, nullptr);
+    cam->gain_ = arv_camera_get_gain(c, nullptr);
+
+    ArvDevice* device = arv_camera_get_device(c);
+    cam->impl_->lost_handler = g_signal_connect(device, "control-lost", G_CALLBACK(on_control_lost), &cam->lost_);
+
+    cam->impl_->stream = arv_camera_create_stream(c, nullptr, nullptr, &error);
+    if (cam->impl_->stream == nullptr) return fail("cannot create the stream: " + take_error(error));
+    const guint payload = arv_camera_get_payload(c, &error);
+    if (error != nullptr) return fail("PayloadSize: " + take_error(error));
+    for (int i = 0; i < s.buffer_count; ++i) arv_stream_push_buffer(cam->impl_->stream, arv_buffer_new(payload, nullptr));
+    return R(std::move(cam));
+}
+
+AravisCamera::~AravisCamera() = default;
+
+Status AravisCamera::start() {
+    GError* error = nullptr;
+    arv_camera_start_acquisition(impl_->camera, &error);
+    if (error != nullptr) return Status::error(description_ + ": AcquisitionStart: " + take_error(error));
+    impl_->acquiring = true;
+    return Status::ok();
+}
+
+void AravisCamera::stop() {
+    if (impl_->acquiring) arv_camera_stop_acquisition(impl_->camera, nullptr);
+    impl_->acquiring = false;
+}
+
+AravisCamera::Pop AravisCamera::pop(int timeout_ms, CapturedFrame& frame) {
+    if (impl_->lent != nullptr) release();
+    ArvBuffer* b = arv_stream_timeout_pop_buffer(impl_->stream, static_cast<guint64>(timeout_ms) * 1000);
+    if (b == nullptr) return Pop::kTimeout;
+    impl_->lent = b;
+    frame.arrival_ns = realtime_ns();
+    const ArvBufferStatus status = arv_buffer_get_status(b);
+    frame.complete = status == ARV_BUFFER_STATUS_SUCCESS;
+    frame.status = frame.complete ? "" : std::to_string(static_cast<int>(status));
+    size_t size = 0;
+    frame.data = static_cast<const uint8_t*>(arv_buffer_get_data(b, &size));
+    frame.size_bytes = size;
+    frame.frame_id = arv_buffer_get_frame_id(b);
+    frame.device_ns = static_cast<int64_t>(arv_buffer_get_timestamp(b));
+    if (frame.complete && arv_buffer_get_payload_type(b) == ARV_BUFFER_PAYLOAD_TYPE_IMAGE) {
+        frame.width_px = arv_buffer_get_image_width(b);
+        frame.height_px = arv_buffer_get_image_height(b);
+        frame.bytes_per_pixel = arv_buffer_get_image_pixel_format(b) == ARV_PIXEL_FORMAT_MONO_16 ? 2 : 1;
+    } else {
+        frame.width_px = frame.height_px = 0;
+    }
+    return Pop::kFrame;
+}
+
+void AravisCamera::release() {
+    if (impl_->lent != nullptr) {
+        arv_stream_push_buffer(impl_->stream, impl_->lent);
+        impl_->lent = nullptr;
+    }
+}
+
+Status AravisCamera::set_exposure_us(double exposure_us) {
+    GError* error = nullptr;
+    double lo = 0, hi = 0;
+    arv_camera_get_exposure_time_bounds(impl_->camera, &lo, &hi, &error);
+    if (error != nullptr) return Status::error(description_ + ": ExposureTime bounds: " + take_error(error));
+    if (exposure_us < lo || exposure_us > hi) {
+        return Status::error(description_ + ": ExposureTime " + number(exposure_us) + " us is outside [" + number(lo) +
+                             ", " + number(hi) + "]");
+    }
+    arv_camera_set_exposure_time(impl_->camera, exposure_us, &error);
+    if (error != nullptr) return Status::error(description_ + ": ExposureTime: " + take_error(error));
+    exposure_us_ = arv_camera_get_exposure_time(impl_->camera, nullptr);
+    return Status::ok();
+}
+
+Status AravisCamera::set_gain(double gain) {
+    GError* error = nullptr;
+    double lo = 0, hi = 0;
+    arv_camera_get_gain_bounds(impl_->camera, &lo, &hi, &error);
+    if (error != nullptr) return Status::error(description_ + ": Gain bounds: " + take_error(error));
+    if (gain < lo || gain > hi) {
+        return Status::error(description_ + ": Gain " + number(gain) + " is outside [" + number(lo) + ", " + number(hi) + "]");
+    }
+    arv_camera_set_gain(impl_->camera, gain, &error);
+    if (error != nullptr) return Status::error(description_ + ": Gain: " + take_error(error));
+    gain_ = arv_camera_get_gain(impl_->camera, nullptr);
+    return Status::ok();
+}
+
+AravisCamera::Statistics AravisCamera::statistics() const {
+    Statistics st;
+    guint64 completed = 0, failures = 0, underruns = 0;
+    arv_stream_get_statistics(impl_->stream, &completed, &failures, &underruns);
+    st.completed = completed;
+    st.failures = failures;
+    st.underruns = underruns;
+    return st;
+}
+
+}  // namespace nirtrack::capture

@@ -1,0 +1,90 @@
+// A GenICam camera through Aravis (GigE Vision or USB3 Vision), configured
+// from CameraSettings with every value checked against what the camera
+// reports before anything is set: an error names the camera and the feature
+// ("camera 'nir' (nirtrack bench-nir T3 at 127.0.0.3): ExposureTime 2000000 us
+// is outside [10, 1000000]"), and a camera that fails to configure is closed
+// again, never left half-configured.
+//
+// Streaming uses a pool of `buffer_count` buffers allocated once; pop() lends
+// one frame's buffer until release(). Thread-safety: one thread drives a
+// camera (the capture loop); lost() may be read from any thread.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "nirtrack/common/result.h"
+
+namespace nirtrack::capture {
+
+struct CameraSettings {
+    std::string id;                     // Aravis device id ("vendor-model-serial"), serial number or IP address
+    std::string name = "nir";           // our name for it (messages, logs)
+    std::string pixel_format = "Mono8"; // Mono8 or Mono16 (what the services understand)
+    int offset_x_px = 0, offset_y_px = 0;
+    int width_px = 0, height_px = 0;    // 0: the full sensor
+    double exposure_us = 50000.0;
+    double gain = 40.0;
+    double frame_rate_hz = 20.0;        // 0: leave the camera's rate alone
+    std::string trigger_mode = "off";   // off (free running) or on
+    std::string trigger_source = "Line0";
+    int buffer_count = 8;
+    int packet_size = 0;                // GigE: 0 = negotiate the largest that works
+};
+
+struct CapturedFrame {
+    const uint8_t* data = nullptr;
+    size_t size_bytes = 0;
+    int width_px = 0, height_px = 0;
+    int bytes_per_pixel = 1;
+    uint64_t frame_id = 0;
+    int64_t device_ns = 0;              // camera time stamp
+    int64_t arrival_ns = 0;             // host real time when popped
+    bool complete = true;
+    std::string status;                 // Aravis buffer status when not complete
+};
+
+class AravisCamera {
+public:
+    static Result<std::unique_ptr<AravisCamera>> open(const CameraSettings& settings);
+    ~AravisCamera();
+
+    Status start();
+    void stop();
+
+    enum class Pop { kFrame, kTimeout };
+    // Waits up to timeout_ms for a frame. On kFrame, `frame` points into a
+    // pool buffer that stays valid until release().
+    Pop pop(int timeout_ms, CapturedFrame& frame);
+    void release();
+
+    Status set_exposure_us(double exposure_us);
+    Status set_gain(double gain);
+    double exposure_us() const { return exposure_us_; }
+    double gain() const { return gain_; }
+    bool lost() const { return lost_.load(); }
+    // "camera 'nir' (vendor model serial at address)"
+    const std::string& description() const { return description_; }
+
+    struct Statistics {
+        uint64_t completed = 0, failures = 0, underruns = 0;
+    };
+    Statistics statistics() const;
+
+    struct Impl;
+
+private:
+    AravisCamera() = default;
+    std::unique_ptr<Impl> impl_;
+    std::string description_;
+    double exposure_us_ = 0, gain_ = 0;
+    std::atomic<bool> lost_{false};
+};
+
+// Ids of the cameras Aravis can see now ("id at address"), for error messages.
+std::vector<std::string> list_cameras();
+
+}  // namespace nirtrack::capture

@@ -1,0 +1,320 @@
+// nirtrack-capture: one GenICam camera (GigE Vision / USB3 Vision via
+// Aravis) -> time-stamped Image frames on DDS. One instance per camera.
+//
+// The loop: open and configure the camera (every value checked, errors name
+// the camera and feature), stream from a pre-allocated buffer pool, stamp each
+// frame with its exposure middle on the host clock, publish. If the camera
+// goes away (control lost, or no frame for reconnect.frame_timeout_ms), the
+// service reports it, keeps retrying, and streams again as soon as the camera
+// is back, without a restart. camera/control changes exposure and gain while
+// running; the optional auto-exposure loop does it from marker intensities.
+#include <algorithm>
+#include <atomic>
+#include <cstring>
+#include <deque>
+#include <mutex>
+#include <thread>
+
+#include "aravis_camera.h"
+#include "auto_exposure.h"
+#include "frame_timing.h"
+#include "nirtrack/common/clock.h"
+#include "nirtrack/common/log.h"
+#include "nirtrack/common/signals.h"
+#include "nirtrack/dds/endpoint.h"
+#include "nirtrack/dds/service.h"
+
+namespace {
+
+using namespace nirtrack;
+using namespace nirtrack::capture;
+using namespace nirtrack::dds;
+
+struct CaptureOptions {
+    CameraSettings camera;
+    std::string topic = "nir/image";
+    std::string frame_id;                 // default: camera.name
+    std::string clock_mode = "host_clock";
+    std::string stamp_reference = "exposure_middle";
+    double transfer_latency_us = 0.0;
+    int retry_interval_ms = 250;
+    int frame_timeout_ms = 1000;
+    bool wait_for_camera_at_start = false;
+    bool auto_exposure = false;
+    std::string marker_topic = "tracking/markers";
+    AutoExposure::Options auto_options;
+    int debug_processing_delay_ms = 0;    // tests only: slow the loop to provoke dropped frames
+
+    void declare(ConfigSchema& s) {
+        s.add("camera.id", &camera.id, "Aravis device id, serial number or IP address of the camera");
+        s.add("camera.name", &camera.name, "our name for the camera (Image.camera, CameraControl key)");
+        s.add("camera.topic", &topic, "topic to publish frames on (nir/image, plenoptic/raw)");
+        s.add("camera.frame_id", &frame_id, "header.frame_id of the frames (default: camera.name)");
+        s.add("camera.pixel_format", &camera.pixel_format, "pixel format", {"Mono8", "Mono16"});
+        s.add("camera.offset_x_px", &camera.offset_x_px, "region left edge, px", 0, 65535);
+        s.add("camera.offset_y_px", &camera.offset_y_px, "region top edge, px", 0, 65535);
+        s.add("camera.width_px", &camera.width_px, "region width, px (0: full sensor)", 0, 65535);
+        s.add("camera.height_px", &camera.height_px, "region height, px (0: full sensor)", 0, 65535);
+        s.add("camera.exposure_us", &camera.exposure_us, "exposure time, us (paper: 50,000)", 1.0, 1e7);
+        s.add("camera.gain", &camera.gain, "gain, camera units (paper: 40)", 0.0, 1e4);
+        s.add("camera.frame_rate_hz", &camera.frame_rate_hz, "frame rate when free running, Hz (0: camera's)", 0.0,
+              1000.0);
+        s.add("camera.trigger_mode", &camera.trigger_mode, "off: free running; on: frames on triggers", {"off", "on"});
+        s.add("camera.trigger_source", &camera.trigger_source, "trigger source when trigger_mode is on (Line0, Software, ...)");
+        s.add("camera.buffer_count", &camera.buffer_count, "pre-allocated frame buffers", 2, 256);
+        s.add("camera.packet_size", &camera.packet_size, "GigE packet size, bytes (0: negotiate)", 0, 65536);
+        s.add("timestamp.clock", &clock_mode,
+              "host_clock: camera stamps are host time (PTP, the bench); estimate_offset: map a free camera clock",
+              {"host_clock", "estimate_offset"});
+        s.add("timestamp.reference", &stamp_reference, "what the camera's stamp marks",
+              {"exposure_start", "exposure_middle", "exposure_end"});
+        s.add("timestamp.transfer_latency_us", &transfer_latency_us,
+              "estimate_offset: minimum delay from stamp to arrival, us", 0.0, 1e6);
+        s.add("reconnect.retry_interval_ms", &retry_interval_ms, "time between reconnection attempts, ms", 10, 60000);
+        s.add("reconnect.frame_timeout_ms", &frame_timeout_ms, "no frame for this long = camera lost, ms", 100, 600000);
+        s.add("reconnect.wait_for_camera_at_start", &wait_for_camera_at_start,
+              "retry when the camera is missing at start instead of exiting");
+        s.add("auto_exposure.enabled", &auto_exposure, "keep the brightest tracked marker's peak in the band");
+        s.add("auto_exposure.marker_topic", &marker_topic, "marker topic with intensity statistics");
+        s.add("auto_exposure.target_min_dn", &auto_options.target_min_dn, "band low end, DN", 1.0, 255.0);
+        s.add("auto_exposure.target_max_dn", &auto_options.target_max_dn, "band high end, DN", 1.0, 255.0);
+        s.add("auto_exposure.min_exposure_us", &auto_options.min_exposure_us, "lowest exposure it may set, us", 1.0, 1e7);
+        s.add("auto_exposure.max_exposure_us", &auto_options.max_exposure_us, "highest exposure it may set, us", 1.0, 1e7);
+        s.add("auto_exposure.max_step", &auto_options.max_step, "largest change per step (factor)", 1.01, 10.0);
+        s.add("auto_exposure.interval_frames", &auto_options.interval, "frames between changes", 1, 1000);
+        s.add("debug.processing_delay_ms", &debug_processing_delay_ms,
+              "tests only: extra delay per frame to provoke drops", 0, 10000);
+    }
+    Status validate() {
+        if (camera.id.empty()) return Status::error("camera.id is required (an Aravis id, serial number or address)");
+        if (frame_id.empty()) frame_id = camera.name;
+        if (auto_exposure) {
+            const std::string e = auto_options.validate();
+            if (!e.empty()) return Status::error("auto_exposure: " + e);
+        }
+        return Status::ok();
+    }
+};
+
+CaptureOptions g_options;
+
+struct PendingControl {
+    msg::CameraControl command;
+};
+
+int run(ServiceContext& ctx) {
+    CaptureOptions& o = g_options;
+    FrameClock::Options clock_options;
+    parse_clock_mode(o.clock_mode, clock_options.mode);
+    parse_stamp_reference(o.stamp_reference, clock_options.reference);
+    clock_options.transfer_latency_ns = static_cast<int64_t>(o.transfer_latency_us * 1000);
+    FrameClock clock(clock_options);
+    FrameIdTracker ids;
+
+    auto writer = Writer<msg::Image>::create(ctx.participant, o.topic, QosClass::kStream);
+    if (!writer) return log_error(writer.message()), 1;
+
+    std::mutex control_mutex;
+    std::deque<msg::CameraControl> controls;
+    auto control_reader = Reader<msg::CameraControl>::create(
+        ctx.participant, "camera/control", QosClass::kCommand, [&](const msg::CameraControl& c, const SampleMeta&) {
+            if (c.camera().to_string() != o.camera.name) return;  // keyed: another camera's command
+            std::lock_guard<std::mutex> lock(control_mutex);
+            controls.push_back(c);
+        });
+    if (!control_reader) return log_error(control_reader.message()), 1;
+
+    std::mutex peaks_mutex;
+    std::vector<float> latest_peaks;
+    bool peaks_fresh = false;
+    std::atomic<bool> auto_enabled{o.auto_exposure};
+    AutoExposure auto_exposure(o.auto_options);
+    std::unique_ptr<Reader<msg::MarkerArray>> marker_reader;
+    auto subscribe_markers = [&]() -> Status {
+        if (marker_reader) return Status::ok();
+        auto r = Reader<msg::MarkerArray>::create(
+            ctx.participant, o.marker_topic, QosClass::kTelemetry, [&](const msg::MarkerArray& a, const SampleMeta&) {
+                std::lock_guard<std::mutex> lock(peaks_mutex);
+                latest_peaks.clear();
+                for (const auto& m : a.markers()) {
+                    if (m.state() == msg::MARKER_TRACKING) latest_peaks.push_back(m.peak_intensity());
+                }
+                peaks_fresh = true;
+            });
+        if (!r) return r.status();
+        marker_reader = std::move(*r);
+        return Status::ok();
+    };
+    if (o.auto_exposure) {
+        if (Status st = subscribe_markers(); !st) return log_error(st.message()), 1;
+    }
+
+    msg::Image image;
+    image.camera(o.camera.name);
+    image.header().frame_id(o.frame_id);
+    std::unique_ptr<AravisCamera> camera;
+    bool ever_connected = false;
+    int64_t last_frame_ns = 0;
+    uint64_t reported_underruns = 0;  // of the current stream
+    RateLimitedLog retry_log(5'000'000'000);
+
+    while (!stop_requested()) {
+        if (!camera) {
+            auto opened = AravisCamera::open(o.camera);
+            if (!opened) {
+                if (!ever_connected && !o.wait_for_camera_at_start) {
+                    log_error(opened.message());
+                    return 1;  // unknown camera or bad feature value: nothing keeps running
+                }
+                ctx.status.report_error(opened.message(), msg::SERVICE_ERROR);
+                retry_log.log(LogLevel::kWarn, "camera not available, retrying every " +
+                                                   std::to_string(o.retry_interval_ms) + " ms: " + opened.message());
+                wait_for_stop(std::chrono::milliseconds(o.retry_interval_ms));
+                continue;
+            }
+            camera = std::move(*opened);
+            if (Status st = camera->start(); !st) {
+                ctx.status.report_error(st.message(), msg::SERVICE_ERROR);
+                camera.reset();
+                wait_for_stop(std::chrono::milliseconds(o.retry_interval_ms));
+                continue;
+            }
+            if (ever_connected) {
+                ctx.status.add_count("camera.reconnects");
+                log_info("camera back: " + camera->description());
+            } else {
+                log_info("streaming from " + camera->description() + ", exposure " +
+                         std::to_string(camera->exposure_us()) + " us, gain " + std::to_string(camera->gain()));
+            }
+            ever_connected = true;
+            ids.reset();
+            clock.reset();
+            reported_underruns = 0;
+            last_frame_ns = monotonic_ns();
+            ctx.status.set_state(msg::SERVICE_RUNNING);
+        }
+
+        // Commands between frames (one thread drives the camera).
+        {
+            std::deque<msg::CameraControl> todo;
+            {
+                std::lock_guard<std::mutex> lock(control_mutex);
+                todo.swap(controls);
+            }
+            for (const auto& c : todo) {
+                ctx.status.add_count("control.commands");
+                Status st;
+                if (c.set_exposure()) st = camera->set_exposure_us(c.exposure_us());
+                if (st && c.set_gain()) st = camera->set_gain(c.gain());
+                if (c.set_auto_exposure()) {
+                    auto_enabled = c.auto_exposure();
+                    if (c.target_peak_min() > 0 && c.target_peak_max() > c.target_peak_min()) {
+                        AutoExposure::Options ao = o.auto_options;
+                        ao.target_min_dn = c.target_peak_min();
+                        ao.target_max_dn = c.target_peak_max();
+                        auto_exposure = AutoExposure(ao);
+                    }
+                    if (auto_enabled) {
+                        if (Status s2 = subscribe_markers(); !s2) st = s2;
+                    }
+                }
+                if (!st) {
+                    ctx.status.add_count("control.rejected");
+                    ctx.status.report_error("command " + std::to_string(c.command_id()) + " from " +
+                                            c.issuer().to_string() + ": " + st.message());
+                    log_warn("command " + std::to_string(c.command_id()) + " rejected: " + st.message());
+                } else {
+                    log_info("command " + std::to_string(c.command_id()) + " from " + c.issuer().to_string() +
+                             ": exposure " + std::to_string(camera->exposure_us()) + " us, gain " +
+                             std::to_string(camera->gain()) + (auto_enabled ? ", auto exposure on" : ""));
+                }
+            }
+        }
+        if (auto_enabled) {
+            std::vector<float> peaks;
+            bool fresh = false;
+            {
+                std::lock_guard<std::mutex> lock(peaks_mutex);
+                fresh = peaks_fresh;
+                peaks_fresh = false;
+                peaks = latest_peaks;
+            }
+            if (fresh) {
+                if (auto next = auto_exposure.update(peaks, camera->exposure_us())) {
+                    if (camera->set_exposure_us(*next)) ctx.status.add_count("auto_exposure.changes");
+                }
+            }
+        }
+
+        CapturedFrame frame;
+        if (camera->pop(100, frame) == AravisCamera::Pop::kTimeout) {
+            const bool lost = camera->lost() || monotonic_ns() - last_frame_ns > int64_t(o.frame_timeout_ms) * 1'000'000;
+            if (lost) {
+                const std::string why = camera->lost() ? "control lost" : "no frame for " + std::to_string(o.frame_timeout_ms) + " ms";
+                ctx.status.add_count("camera.lost");
+                ctx.status.report_error(camera->description() + ": " + why + "; reconnecting", msg::SERVICE_ERROR);
+                log_warn(camera->description() + ": " + why + "; reconnecting");
+                camera.reset();
+            }
+            continue;
+        }
+        last_frame_ns = monotonic_ns();
+        ctx.status.add_count("frames.received");
+        if (const uint64_t missing = ids.observe(frame.frame_id); missing > 0) ctx.status.add_count("frames.missing", missing);
+        if (!frame.complete || frame.width_px <= 0) {
+            ctx.status.add_count("frames.incomplete");
+            camera->release();
+            continue;
+        }
+        const size_t bytes = static_cast<size_t>(frame.width_px) * frame.height_px * frame.bytes_per_pixel;
+        if (frame.size_bytes < bytes) {
+            ctx.status.add_count("frames.incomplete");
+            camera->release();
+            continue;
+        }
+        image.width_px(static_cast<uint32_t>(frame.width_px));
+        image.height_px(static_cast<uint32_t>(frame.height_px));
+        image.step_bytes(static_cast<uint32_t>(frame.width_px * frame.bytes_per_pixel));
+        image.encoding(frame.bytes_per_pixel == 2 ? "mono16" : "mono8");
+        image.exposure_us(camera->exposure_us());
+        image.gain(camera->gain());
+        image.device_stamp_ns(frame.device_ns);
+        image.header().stamp_ns(clock.stamp(frame.device_ns, frame.arrival_ns, camera->exposure_us()));
+        image.data().resize(bytes);  // same size every frame: no allocation after the first
+        std::memcpy(image.data().data(), frame.data, bytes);
+        camera->release();
+        (*writer)->write(image);
+        ctx.status.record_latency_ns(realtime_ns() - frame.arrival_ns);  // capture -> published
+        if (o.debug_processing_delay_ms > 0) std::this_thread::sleep_for(std::chrono::milliseconds(o.debug_processing_delay_ms));
+        const AravisCamera::Statistics st = camera->statistics();
+        if (st.underruns > reported_underruns) {
+            ctx.status.add_count("frames.underruns", st.underruns - reported_underruns);
+            reported_underruns = st.underruns;
+        }
+    }
+    if (camera) camera->stop();
+    return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    ServiceDefinition def;
+    def.name = "nirtrack-capture";
+    def.summary =
+        "Streams one GenICam camera (GigE Vision or USB3 Vision, through Aravis) as time-stamped Image\n"
+        "frames on DDS: configures pixel format, region, exposure, gain, frame rate and trigger from its\n"
+        "config (every value checked against the camera), survives the camera going away, and takes\n"
+        "exposure/gain commands on camera/control. One instance per camera. See docs/cameras.md.";
+    def.declare = [](ConfigSchema& s) { g_options.declare(s); };
+    def.validate = [] { return g_options.validate(); };
+    def.add_arguments = [](ArgParser& args, std::vector<std::string>& a) {
+        args.alias_for_key("--camera", "camera.id", &a, "ID", "camera id, serial or address");
+        args.alias_for_key("--name", "camera.name", &a, "NAME", "camera name");
+        args.alias_for_key("--topic", "camera.topic", &a, "TOPIC", "frame topic");
+        args.alias_for_key("--exposure", "camera.exposure_us", &a, "US", "exposure time");
+        args.alias_for_key("--gain", "camera.gain", &a, "GAIN", "gain");
+    };
+    def.run = run;
+    return run_service(argc, argv, def);
+}

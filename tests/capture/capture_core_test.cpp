@@ -1,0 +1,100 @@
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "auto_exposure.h"
+#include "frame_timing.h"
+
+namespace nirtrack::capture {
+namespace {
+
+TEST(FrameClock, HostClockMovesTheStampToTheExposureMiddle) {
+    FrameClock::Options o;
+    o.reference = StampReference::kExposureStart;
+    FrameClock start(o);
+    EXPECT_EQ(start.stamp(1'000'000'000, 1'080'000'000, 50000.0), 1'025'000'000);
+    o.reference = StampReference::kExposureEnd;
+    FrameClock end(o);
+    EXPECT_EQ(end.stamp(1'000'000'000, 1'080'000'000, 50000.0), 975'000'000);
+    o.reference = StampReference::kExposureMiddle;
+    FrameClock middle(o);
+    EXPECT_EQ(middle.stamp(1'000'000'000, 1'080'000'000, 50000.0), 1'000'000'000);
+}
+
+TEST(FrameClock, EstimatedOffsetConvergesToTheFastestArrival) {
+    FrameClock::Options o;
+    o.mode = ClockMode::kEstimateOffset;
+    o.reference = StampReference::kExposureMiddle;
+    o.transfer_latency_ns = 2'000'000;  // known minimum: 2 ms
+    o.window = 50;
+    FrameClock clock(o);
+    std::mt19937 rng(3);
+    std::exponential_distribution<double> jitter(1.0 / 3e6);  // extra delay, mean 3 ms
+    const int64_t device_to_host = 1'700'000'000'000'000'000LL;  // camera clock counts from 0
+    int64_t last = 0;
+    for (int k = 0; k < 200; ++k) {
+        const int64_t device = 5'000'000'000LL + k * 50'000'000LL;
+        const int64_t arrival = device + device_to_host + 2'000'000 + static_cast<int64_t>(jitter(rng));
+        last = clock.stamp(device, arrival, 50000.0) - (device + device_to_host);
+    }
+    EXPECT_GE(last, 0);
+    EXPECT_LT(last, 200'000);  // within 0.2 ms of the truth after a window of frames
+}
+
+TEST(FrameIdTracker, CountsGapsButNotRestartsOrUnknownIds) {
+    FrameIdTracker t;
+    EXPECT_EQ(t.observe(10), 0u);
+    EXPECT_EQ(t.observe(11), 0u);
+    EXPECT_EQ(t.observe(15), 3u);
+    EXPECT_EQ(t.observe(0), 0u);   // unknown id
+    EXPECT_EQ(t.observe(3), 0u);   // camera restarted its counter
+    EXPECT_EQ(t.observe(5), 1u);
+}
+
+TEST(AutoExposure, RaisesDimAndLowersBrightMarkersWithinLimits) {
+    AutoExposure::Options o;
+    o.interval = 1;
+    ASSERT_EQ(o.validate(), "");
+    AutoExposure ae(o);
+    // Dim (under tissue): exposure grows, at most max_step per change.
+    auto next = ae.update({100.0f, 90.0f}, 50000.0);
+    ASSERT_TRUE(next);
+    EXPECT_NEAR(*next, 50000.0 * 1.5, 1e-6);
+    // In the band: nothing.
+    EXPECT_FALSE(ae.update({200.0f}, 50000.0));
+    // Saturated: step down fully (the true brightness is unknown).
+    next = ae.update({255.0f}, 50000.0);
+    ASSERT_TRUE(next);
+    EXPECT_NEAR(*next, 50000.0 / 1.5, 1e-6);
+    // Slightly bright: proportional.
+    next = ae.update({240.0f}, 50000.0);
+    ASSERT_TRUE(next);
+    EXPECT_NEAR(*next, 50000.0 * 200.0 / 240.0, 1e-6);
+    // Limits.
+    next = ae.update({10.0f}, 190000.0);
+    ASSERT_TRUE(next);
+    EXPECT_DOUBLE_EQ(*next, o.max_exposure_us);
+    EXPECT_FALSE(ae.update({10.0f}, o.max_exposure_us));
+    // Nothing tracked: leave the camera alone.
+    EXPECT_FALSE(ae.update({}, 50000.0));
+}
+
+TEST(AutoExposure, WaitsIntervalFramesBetweenChanges) {
+    AutoExposure::Options o;
+    o.interval = 3;
+    AutoExposure ae(o);
+    EXPECT_FALSE(ae.update({100.0f}, 50000.0));
+    EXPECT_FALSE(ae.update({100.0f}, 50000.0));
+    EXPECT_TRUE(ae.update({100.0f}, 50000.0));
+    EXPECT_FALSE(ae.update({100.0f}, 75000.0));
+}
+
+TEST(AutoExposure, RejectsBadOptions) {
+    AutoExposure::Options o;
+    o.target_min_dn = 240;
+    o.target_max_dn = 200;
+    EXPECT_NE(o.validate(), "");
+}
+
+}  // namespace
+}  // namespace nirtrack::capture
