@@ -45,8 +45,13 @@ void FrameClock::reset() {
 uint64_t FrameIdTracker::observe(uint64_t frame_id) {
     if (frame_id == 0) return 0;
     uint64_t missing = 0;
-    if (have_last_ && frame_id > last_ + 1) missing = frame_id - last_ - 1;
-    // A camera restart (id going back) starts a new count.
+    if (have_last_ && frame_id > last_ + 1) {
+        missing = frame_id - last_ - 1;
+    } else if (have_last_ && frame_id < last_ && last_ <= 0xffff && last_ - frame_id > 0x8000) {
+        // GigE Vision 1.x block ids are 16 bit and skip 0: 65535 is followed by 1.
+        missing = (0xffff - last_) + (frame_id - 1);
+    }
+    // Otherwise an id going back is a camera restart: a new count starts.
     last_ = frame_id;
     have_last_ = true;
     return missing;

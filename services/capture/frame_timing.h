@@ -45,8 +45,9 @@ private:
     int64_t offset_ns_ = 0;
 };
 
-// Counts frames the camera sent but we never got, from gaps in the camera's
-// frame ids (frame id 0 is "unknown" for GigE Vision and never counts).
+// Counts frames the camera sent but we never got complete, from gaps in the
+// frame ids of complete frames (id 0 is "unknown" in GigE Vision and never
+// counts; 16-bit GigE Vision 1.x ids wrap from 65535 to 1).
 class FrameIdTracker {
 public:
     // Returns how many frames are missing before this one.

@@ -260,7 +260,6 @@ int run(ServiceContext& ctx) {
         }
         last_frame_ns = monotonic_ns();
         ctx.status.add_count("frames.received");
-        if (const uint64_t missing = ids.observe(frame.frame_id); missing > 0) ctx.status.add_count("frames.missing", missing);
         if (!frame.complete || frame.width_px <= 0) {
             ctx.status.add_count("frames.incomplete");
             camera->release();
@@ -271,6 +270,12 @@ int run(ServiceContext& ctx) {
             ctx.status.add_count("frames.incomplete");
             camera->release();
             continue;
+        }
+        // Gaps in the ids of complete frames: lost or incomplete frames (the id
+        // of an incomplete buffer cannot be trusted).
+        if (const uint64_t missing = ids.observe(frame.frame_id); missing > 0) {
+            ctx.status.add_count("frames.missing", missing);
+            log_debug("frame id " + std::to_string(frame.frame_id) + ": " + std::to_string(missing) + " missing before it");
         }
         image.width_px(static_cast<uint32_t>(frame.width_px));
         image.height_px(static_cast<uint32_t>(frame.height_px));
@@ -283,12 +288,13 @@ int run(ServiceContext& ctx) {
         image.data().resize(bytes);  // same size every frame: no allocation after the first
         std::memcpy(image.data().data(), frame.data, bytes);
         camera->release();
-        (*writer)->write(image);
+        if ((*writer)->write(image)) ctx.status.add_count("frames.published");
         ctx.status.record_latency_ns(realtime_ns() - frame.arrival_ns);  // capture -> published
         if (o.debug_processing_delay_ms > 0) std::this_thread::sleep_for(std::chrono::milliseconds(o.debug_processing_delay_ms));
+        // Aravis counts every packet that found no free buffer.
         const AravisCamera::Statistics st = camera->statistics();
         if (st.underruns > reported_underruns) {
-            ctx.status.add_count("frames.underruns", st.underruns - reported_underruns);
+            ctx.status.add_count("stream.packet_underruns", st.underruns - reported_underruns);
             reported_underruns = st.underruns;
         }
     }

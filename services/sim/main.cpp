@@ -213,6 +213,7 @@ int run(ServiceContext& ctx) {
                                                          static_cast<uint64_t>(std::llround(t * s.nir_rate_hz)),
                                                          nir_full.data(), rig.nir.width_px);
             copy_region(nir_full, rig.nir.width_px, rig.nir.height_px, r);
+            ctx.status.add_count("camera.nir.frames_served");
             const int64_t stamp = clock.stamp_of_t(t);
             if (truth_writer) {
                 std::lock_guard<std::mutex> lock(truth_mutex);
@@ -242,6 +243,7 @@ int run(ServiceContext& ctx) {
                                    static_cast<uint64_t>(std::llround(t * s.plenoptic_rate_hz)), plen_full.data(),
                                    rig.plenoptic.sensor_width_px);
             copy_region(plen_full, rig.plenoptic.sensor_width_px, rig.plenoptic.sensor_height_px, r);
+            ctx.status.add_count("camera.plenoptic.frames_served");
             return clock.stamp_of_t(t);
         });
         if (!server) return log_error(server.message()), 1;

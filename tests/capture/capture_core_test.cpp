@@ -49,6 +49,14 @@ TEST(FrameIdTracker, CountsGapsButNotRestartsOrUnknownIds) {
     EXPECT_EQ(t.observe(0), 0u);   // unknown id
     EXPECT_EQ(t.observe(3), 0u);   // camera restarted its counter
     EXPECT_EQ(t.observe(5), 1u);
+    // 16-bit GigE Vision block ids wrap from 65535 to 1 (0 is never used).
+    FrameIdTracker w;
+    EXPECT_EQ(w.observe(65534), 0u);
+    EXPECT_EQ(w.observe(65535), 0u);
+    EXPECT_EQ(w.observe(1), 0u);
+    EXPECT_EQ(w.observe(2), 0u);
+    EXPECT_EQ(w.observe(65534), 65531u);  // a forward jump is a gap
+    EXPECT_EQ(w.observe(3), 3u);          // 65535, 1, 2 missing across the wrap
 }
 
 TEST(AutoExposure, RaisesDimAndLowersBrightMarkersWithinLimits) {
