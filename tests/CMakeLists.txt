@@ -48,6 +48,8 @@ nirtrack_script_test(capture_stream 21 integration)
 set_tests_properties(capture_stream PROPERTIES SKIP_RETURN_CODE 77)
 nirtrack_script_test(capture_faults 22 integration)
 set_tests_properties(capture_faults PROPERTIES SKIP_RETURN_CODE 77)
+nirtrack_script_test(capture_auto_exposure 23 integration)
+set_tests_properties(capture_auto_exposure PROPERTIES SKIP_RETURN_CODE 77)
 
 # Aravis client used by the bench integration tests.
 find_package(PkgConfig REQUIRED)

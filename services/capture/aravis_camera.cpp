@@ -164,6 +164,7 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
             arv_camera_gv_auto_packet_size(c, &error);
         }
         if (error != nullptr) return fail("GevSCPSPacketSize: " + take_error(error));
+        cam->packet_size_ = static_cast<int>(arv_camera_gv_get_packet_size(c, nullptr));
     }
     cam->exposure_us_ = arv_camera_get_exposure_time(c, nullptr);
     cam->gain_ = arv_camera_get_gain(c, nullptr);

@@ -64,6 +64,7 @@ public:
     Status set_exposure_us(double exposure_us);
     Status set_gain(double gain);
     double exposure_us() const { return exposure_us_; }
+    int packet_size() const { return packet_size_; }  // GigE Vision stream packet size, 0 for USB3
     double gain() const { return gain_; }
     bool lost() const { return lost_.load(); }
     // "camera 'nir' (vendor model serial at address)"
@@ -81,6 +82,7 @@ private:
     std::unique_ptr<Impl> impl_;
     std::string description_;
     double exposure_us_ = 0, gain_ = 0;
+    int packet_size_ = 0;
     std::atomic<bool> lost_{false};
 };
 

@@ -184,7 +184,8 @@ int run(ServiceContext& ctx) {
                 log_info("camera back: " + camera->description());
             } else {
                 log_info("streaming from " + camera->description() + ", exposure " +
-                         std::to_string(camera->exposure_us()) + " us, gain " + std::to_string(camera->gain()));
+                         std::to_string(camera->exposure_us()) + " us, gain " + std::to_string(camera->gain()) +
+                         (camera->packet_size() > 0 ? ", packet size " + std::to_string(camera->packet_size()) : ""));
             }
             ever_connected = true;
             ids.reset();
