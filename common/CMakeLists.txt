@@ -16,6 +16,7 @@ target_link_libraries(nirtrack_common PUBLIC Threads::Threads PRIVATE yaml-cpp n
 add_library(nirtrack_dds STATIC
   src/dds/endpoint.cpp
   src/dds/generic_reader.cpp
+  src/dds/image_view_writer.cpp
   src/dds/message_json.cpp
   src/dds/participant.cpp
   src/dds/service.cpp

@@ -19,7 +19,7 @@ nirtrack_unit_test(sim_test sim/nir_renderer_test.cpp sim/scene_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_capture_core)
 nirtrack_unit_test(capture_test capture/capture_core_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_dds)
-nirtrack_unit_test(dds_test dds/topics_test.cpp dds/message_json_test.cpp dds/endpoint_test.cpp
+nirtrack_unit_test(dds_test dds/topics_test.cpp dds/message_json_test.cpp dds/endpoint_test.cpp dds/image_view_test.cpp
                    dds/status_reporter_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_probe_core)
 nirtrack_unit_test(probe_test probe/probe_traffic_test.cpp)

@@ -59,6 +59,21 @@
       </rtps>
     </participant>
 
+    <participant profile_name="nirtrack.participant.shm">
+      <rtps>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>nirtrack_shm</transport_id>
+        </userTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>3</sec></leaseDuration>
+            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
     <participant profile_name="nirtrack.participant.udp">
       <rtps>
         <useBuiltinTransports>false</useBuiltinTransports>

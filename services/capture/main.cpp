@@ -22,6 +22,7 @@
 #include "nirtrack/common/log.h"
 #include "nirtrack/common/signals.h"
 #include "nirtrack/dds/endpoint.h"
+#include "nirtrack/dds/image_view_writer.h"
 #include "nirtrack/dds/service.h"
 
 namespace {
@@ -111,7 +112,8 @@ int run(ServiceContext& ctx) {
     FrameClock clock(clock_options);
     FrameIdTracker ids;
 
-    auto writer = Writer<msg::Image>::create(ctx.participant, o.topic, QosClass::kStream);
+    // Frames go out straight from the Aravis buffer (no copy into a message).
+    auto writer = ImageViewWriter::create(ctx.participant, o.topic, QosClass::kStream);
     if (!writer) return log_error(writer.message()), 1;
 
     std::mutex control_mutex;
@@ -149,7 +151,8 @@ int run(ServiceContext& ctx) {
         if (Status st = subscribe_markers(); !st) return log_error(st.message()), 1;
     }
 
-    msg::Image image;
+    ImageView view;
+    msg::Image& image = view.meta;
     image.camera(o.camera.name);
     image.header().frame_id(o.frame_id);
     std::unique_ptr<AravisCamera> camera;
@@ -286,10 +289,11 @@ int run(ServiceContext& ctx) {
         image.gain(camera->gain());
         image.device_stamp_ns(frame.device_ns);
         image.header().stamp_ns(clock.stamp(frame.device_ns, frame.arrival_ns, camera->exposure_us()));
-        image.data().resize(bytes);  // same size every frame: no allocation after the first
-        std::memcpy(image.data().data(), frame.data, bytes);
+        view.pixels = frame.data;
+        view.size_bytes = static_cast<uint32_t>(bytes);
+        const bool published = (*writer)->write(view);  // copies the pixels into the DDS payload
         camera->release();
-        if ((*writer)->write(image)) ctx.status.add_count("frames.published");
+        if (published) ctx.status.add_count("frames.published");
         ctx.status.record_latency_ns(realtime_ns() - frame.arrival_ns);  // capture -> published
         if (o.debug_processing_delay_ms > 0) std::this_thread::sleep_for(std::chrono::milliseconds(o.debug_processing_delay_ms));
         // Aravis counts every packet that found no free buffer.
