@@ -9,6 +9,8 @@
                                on the host (segment sized for several 12.5 MB raw
                                frames) and UDPv4 with 16 MiB socket buffers to
                                other hosts; multicast discovery.
+    nirtrack.participant.shm   shared memory only: one host, nothing on any
+                               network interface.
     nirtrack.participant.udp   UDPv4 only (no shared memory), e.g. for tests of
                                what crosses a network.
 
