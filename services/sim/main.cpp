@@ -114,6 +114,22 @@ void copy_region(const std::vector<uint8_t>& full, int full_w, int full_h, const
     }
 }
 
+GigeCameraOptions camera_options(const std::string& address, const std::string& serial, const std::string& model,
+                                 const std::string& info, int width_px, int height_px, double wall_rate_hz,
+                                 double exposure_us, double gain) {
+    GigeCameraOptions go;
+    go.address = address;
+    go.serial = serial;
+    go.model = model;
+    go.info = info;
+    go.sensor_width_px = width_px;
+    go.sensor_height_px = height_px;
+    go.frame_rate_hz = wall_rate_hz;
+    go.exposure_us = exposure_us;
+    go.gain = gain;
+    return go;
+}
+
 msg::GroundTruth ground_truth(const Rig& rig, const SceneState& scene, const NirFrameTruth& truth, int64_t stamp,
                               uint64_t nir_seq) {
     msg::GroundTruth gt;
@@ -196,16 +212,9 @@ int run(ServiceContext& ctx) {
     const std::string info = "scenario seed " + std::to_string(s.seed) + ", " + s.motion_path + ", " + s.occlusion;
     if (has("nir")) {
         gige_nir = std::make_unique<NirRenderer>(s, rig);
-        GigeCameraOptions go;
-        go.address = o.nir_address;
-        go.serial = o.nir_serial;
-        go.model = "bench-nir";
-        go.info = info;
-        go.sensor_width_px = rig.nir.width_px;
-        go.sensor_height_px = rig.nir.height_px;
-        go.frame_rate_hz = s.nir_rate_hz * s.speed_factor;
-        go.exposure_us = s.nir_exposure_us;
-        go.gain = s.nir_gain;
+        const GigeCameraOptions go = camera_options(o.nir_address, o.nir_serial, "bench-nir", info, rig.nir.width_px,
+                                                    rig.nir.height_px, s.nir_rate_hz * s.speed_factor,
+                                                    s.nir_exposure_us, s.nir_gain);
         auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
             const double t = frame_time(clock, r) + 0.5e-6 * r.exposure_us;
             const SceneState scene = scene_at(s, rig, t);
@@ -227,16 +236,10 @@ int run(ServiceContext& ctx) {
     }
     if (has("plenoptic")) {
         gige_plenoptic = std::make_unique<PlenopticRenderer>(s, rig);
-        GigeCameraOptions go;
-        go.address = o.plenoptic_address;
-        go.serial = o.plenoptic_serial;
-        go.model = "bench-plenoptic-" + s.plenoptic_preset;
-        go.info = info;
-        go.sensor_width_px = rig.plenoptic.sensor_width_px;
-        go.sensor_height_px = rig.plenoptic.sensor_height_px;
-        go.frame_rate_hz = s.plenoptic_rate_hz * s.speed_factor;
-        go.exposure_us = s.plenoptic_exposure_us;
-        go.gain = s.plenoptic_gain;
+        const GigeCameraOptions go = camera_options(
+            o.plenoptic_address, o.plenoptic_serial, "bench-plenoptic-" + s.plenoptic_preset, info,
+            rig.plenoptic.sensor_width_px, rig.plenoptic.sensor_height_px, s.plenoptic_rate_hz * s.speed_factor,
+            s.plenoptic_exposure_us, s.plenoptic_gain);
         auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
             const double t = frame_time(clock, r) + 0.5e-6 * r.exposure_us;
             gige_plenoptic->render(scene_at(s, rig, t), r.exposure_us, r.gain,
