@@ -18,11 +18,12 @@
   classes stream, stream_best_effort (reader only), state, telemetry,
   command, status, bench.
 
-  Data-sharing is OFF everywhere: Fast DDS 2.9 turns it on by itself
-  (AUTOMATIC) for bounded types on one host, and then a durable sample often
-  never reaches a reader that joins late (seen with plenoptic/description;
-  tests/integration/bench_direct.sh). Images are unbounded types and never
-  used it; shared memory transport carries them.
+  Data-sharing (Fast DDS sharing serialized samples between processes on one
+  host) is AUTOMATIC for the stream profiles only: Image is a bounded type, so
+  2 MB frames skip two copies (publish -> callback 0.73 ms instead of 1.39 ms).
+  It is OFF everywhere else: with it a durable sample often never reached a
+  reader that joined late (seen with plenoptic/description;
+  tests/integration/bench_direct.sh, late_joiner_state.sh).
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -98,7 +99,7 @@
         <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
       </topic>
       <qos>
-        <data_sharing><kind>OFF</kind></data_sharing>
+        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <publishMode><kind>SYNCHRONOUS</kind></publishMode>
@@ -110,7 +111,7 @@
         <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
       </topic>
       <qos>
-        <data_sharing><kind>OFF</kind></data_sharing>
+        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
@@ -121,7 +122,7 @@
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
       </topic>
       <qos>
-        <data_sharing><kind>OFF</kind></data_sharing>
+        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>

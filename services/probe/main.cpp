@@ -36,6 +36,7 @@ struct ProbeOptions {
     int wait_readers = 0;             // publish: wait for this many readers per topic first
     double wait_timeout_s = 10.0;
     int linger_ms = 500;              // publish: keep the writers after the last sample
+    int settle_ms = 250;              // publish: after readers matched, before the first sample
     std::string registration;         // publish: a Registration with this name on calibration/registration
     bool expect_registration = false; // subscribe: wait for the durable registration
     std::string reader_profile;       // subscribe: QoS profile override (tests of mismatches)
@@ -57,6 +58,9 @@ struct ProbeOptions {
         s.add("probe.wait_readers", &wait_readers, "publish: wait for this many matched readers per topic", 0, 100);
         s.add("probe.wait_timeout_s", &wait_timeout_s, "how long to wait for readers / the registration, s", 0.0, 600.0);
         s.add("probe.linger_ms", &linger_ms, "publish: keep writers alive after the last sample, ms", 0, 60000);
+        s.add("probe.settle_ms", &settle_ms,
+              "publish: wait after the readers matched before the first sample, ms (a data-sharing reader "
+              "that matches a moment after the writer does would miss the first samples)", 0, 60000);
         s.add("probe.registration", &registration, "publish: name of a durable Registration to publish once");
         s.add("probe.expect_registration", &expect_registration, "subscribe: also wait for a Registration");
         s.add("probe.reader_profile", &reader_profile, "subscribe: QoS profile for the frame reader (empty: stream class)");
@@ -113,6 +117,7 @@ int run_publish(ServiceContext& ctx) {
             log_error("no reader matched within " + std::to_string(o.wait_timeout_s) + " s");
             return 1;
         }
+        wait_for_stop(std::chrono::milliseconds(o.settle_ms));
     }
     ctx.status.set_state(msg::SERVICE_RUNNING);
 
@@ -158,6 +163,7 @@ int run_publish(ServiceContext& ctx) {
 
 struct StreamReport {
     int64_t received = 0;
+    int64_t first_seq = -1, last_seq = -1;
     int64_t corrupt = 0;
     probe::LatencyStats latency;
     double max_error_mm = 0.0;
@@ -166,6 +172,8 @@ struct StreamReport {
 nlohmann::ordered_json report_json(const StreamReport& r, const Endpoint* e) {
     nlohmann::ordered_json j;
     j["received"] = r.received;
+    j["first_seq"] = r.first_seq;
+    j["last_seq"] = r.last_seq;
     j["lost"] = e ? e->stats().lost.load() : 0;
     j["corrupt"] = r.corrupt;
     j["incompatible_qos"] = e ? e->stats().incompatible_qos.load() : 0;
@@ -194,6 +202,8 @@ int run_subscribe(ServiceContext& ctx) {
             [&](const msg::Image& image, const SampleMeta& meta) {
                 std::lock_guard<std::mutex> lock(mutex);
                 ++image_report.received;
+                if (image_report.first_seq < 0) image_report.first_seq = static_cast<int64_t>(image.header().seq());
+                image_report.last_seq = static_cast<int64_t>(image.header().seq());
                 image_report.latency.samples_ns.push_back(meta.reception_ns - image.header().stamp_ns());
                 ctx.status.record_latency_ns(meta.reception_ns - image.header().stamp_ns());
                 const std::string problem = g_options.check_pixels ? probe::check_test_image(image) : std::string();
@@ -212,6 +222,8 @@ int run_subscribe(ServiceContext& ctx) {
             [&](const msg::MarkerArray& array, const SampleMeta& meta) {
                 std::lock_guard<std::mutex> lock(mutex);
                 ++marker_report.received;
+                if (marker_report.first_seq < 0) marker_report.first_seq = static_cast<int64_t>(array.header().seq());
+                marker_report.last_seq = static_cast<int64_t>(array.header().seq());
                 marker_report.latency.samples_ns.push_back(meta.reception_ns - array.header().stamp_ns());
                 const double error = probe::marker_error_mm(array);
                 marker_report.max_error_mm = std::max(marker_report.max_error_mm, error);

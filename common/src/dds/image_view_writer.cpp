@@ -49,6 +49,9 @@ public:
         return true;
     }
     bool deserialize(rtps::SerializedPayload_t*, void*) override { return false; }  // write-only type
+    // Image is bounded (data <= 16 MiB), so on one host Fast DDS can share the
+    // serialized sample with readers instead of copying it through a transport.
+    bool is_bounded() const override { return true; }
     std::function<uint32_t()> getSerializedSizeProvider(void* data) override {
         return [data]() -> uint32_t {
             const auto* view = static_cast<const ImageView*>(data);
