@@ -130,6 +130,21 @@ GigeCameraOptions camera_options(const std::string& address, const std::string& 
     return go;
 }
 
+// A mono8 frame message for the direct-publishing path, pixels allocated once.
+msg::Image mono8_frame(const std::string& camera, int width_px, int height_px, double exposure_us, double gain) {
+    msg::Image image;
+    image.camera(camera);
+    image.header().frame_id(camera);
+    image.encoding("mono8");
+    image.width_px(static_cast<uint32_t>(width_px));
+    image.height_px(static_cast<uint32_t>(height_px));
+    image.step_bytes(static_cast<uint32_t>(width_px));
+    image.exposure_us(exposure_us);
+    image.gain(gain);
+    image.data().resize(static_cast<size_t>(width_px) * height_px);
+    return image;
+}
+
 msg::GroundTruth ground_truth(const Rig& rig, const SceneState& scene, const NirFrameTruth& truth, int64_t stamp,
                               uint64_t nir_seq) {
     msg::GroundTruth gt;
@@ -266,16 +281,8 @@ int run(ServiceContext& ctx) {
         direct_nir = std::make_unique<NirRenderer>(s, rig);
         plenoptic_thread = std::thread([&] {
             PlenopticRenderer renderer(s, rig);
-            msg::Image image;
-            image.camera("plenoptic");
-            image.header().frame_id("plenoptic");
-            image.encoding("mono8");
-            image.width_px(rig.plenoptic.sensor_width_px);
-            image.height_px(rig.plenoptic.sensor_height_px);
-            image.step_bytes(rig.plenoptic.sensor_width_px);
-            image.exposure_us(s.plenoptic_exposure_us);
-            image.gain(s.plenoptic_gain);
-            image.data().resize(static_cast<size_t>(rig.plenoptic.sensor_width_px) * rig.plenoptic.sensor_height_px);
+            msg::Image image = mono8_frame("plenoptic", rig.plenoptic.sensor_width_px, rig.plenoptic.sensor_height_px,
+                                           s.plenoptic_exposure_us, s.plenoptic_gain);
             for (uint64_t k = 0; !stop_requested(); ++k) {
                 const double t = k / s.plenoptic_rate_hz;
                 const int64_t wall = clock.wall_of_t(t);
@@ -300,17 +307,7 @@ int run(ServiceContext& ctx) {
     const Transform tracker_T_world = world_T_tracker.inverse();
     uint64_t robot_k = 0, tracker_k = 0, nir_k = 0;
     msg::Image nir_image;
-    if (direct_nir) {
-        nir_image.camera("nir");
-        nir_image.header().frame_id("nir");
-        nir_image.encoding("mono8");
-        nir_image.width_px(rig.nir.width_px);
-        nir_image.height_px(rig.nir.height_px);
-        nir_image.step_bytes(rig.nir.width_px);
-        nir_image.exposure_us(s.nir_exposure_us);
-        nir_image.gain(s.nir_gain);
-        nir_image.data().resize(nir_full.size());
-    }
+    if (direct_nir) nir_image = mono8_frame("nir", rig.nir.width_px, rig.nir.height_px, s.nir_exposure_us, s.nir_gain);
     for (;;) {
         const double t_robot = robot_k / o.robot_rate_hz;
         const double t_tracker = tracker_k / o.tracker_rate_hz;
