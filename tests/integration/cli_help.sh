@@ -1,18 +1,18 @@
 # Every executable answers --help and --version; bad options and bad config
 # are errors (exit 2) that name the option, file and key.
 source "$(dirname "$0")/lib.sh"
-for exe in "$CLI" "$PROBE" "$NIRTRACK_BIN/sim/nirtrack-sim"; do
+for exe in "$CLI" "$PROBE" "$NIRTRACK_BIN/sim/nirtrack-sim" "$NIRTRACK_BIN/capture/nirtrack-capture"; do
   "$exe" --help >"$WORK/help.txt" || fail "$exe --help failed"
   grep -q "usage:" "$WORK/help.txt" || fail "$exe --help prints no usage"
   "$exe" --version >"$WORK/version.txt" && grep -q "0\.[0-9]" "$WORK/version.txt" || fail "$exe --version"
 done
 root=$(cd "$(dirname "$0")/../.." && pwd)
-for script in deploy/build.sh deploy/test.sh deploy/demo.sh deploy/install-deps.sh deploy/tune-network.sh deploy/bench-network.sh \
+for script in deploy/build.sh deploy/test.sh deploy/demo.sh deploy/install-deps.sh deploy/tune-network.sh deploy/bench-network.sh bench/capture/run.sh \
               bench/transport/run.sh; do
   "$root/$script" --help >"$WORK/help.txt" && grep -q . "$WORK/help.txt" || fail "$script --help"
   "$root/$script" --version >"$WORK/version.txt" && grep -q "nirtrack 0\." "$WORK/version.txt" || fail "$script --version"
 done
-for sub in topics echo hz status; do
+for sub in topics echo hz status control; do
   "$CLI" $sub --help >"$WORK/help.txt" && grep -q "usage: nirtrack $sub" "$WORK/help.txt" || fail "nirtrack $sub --help"
 done
 set +e
