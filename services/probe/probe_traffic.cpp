@@ -1,5 +1,7 @@
 #include "probe_traffic.h"
 
+#include "nirtrack/common/percentile.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -102,9 +104,7 @@ double marker_error_mm(const msg::MarkerArray& markers) {
 double LatencyStats::percentile_ms(double p) const {
     if (samples_ns.empty()) return std::nan("");
     std::vector<int64_t> sorted = samples_ns;
-    std::sort(sorted.begin(), sorted.end());
-    const size_t i = std::min(sorted.size() - 1, static_cast<size_t>(p * static_cast<double>(sorted.size())));
-    return static_cast<double>(sorted[i]) / 1e6;
+    return static_cast<double>(percentile_in_place(sorted, p)) / 1e6;
 }
 
 double LatencyStats::max_ms() const {

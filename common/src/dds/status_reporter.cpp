@@ -6,6 +6,7 @@
 #include "nirtrack/common/cli.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/log.h"
+#include "nirtrack/common/percentile.h"
 #include "nirtrack/dds/service.h"
 
 namespace nirtrack::dds {
@@ -157,13 +158,8 @@ msg::ServiceStatus StatusReporter::snapshot() {
         s.latency_p99_ms(std::nan(""));
     } else {
         std::vector<int64_t> sorted = latencies_ns_;
-        std::sort(sorted.begin(), sorted.end());
-        auto pct = [&](double p) {
-            const size_t i = std::min(sorted.size() - 1, static_cast<size_t>(p * static_cast<double>(sorted.size())));
-            return static_cast<double>(sorted[i]) / 1e6;
-        };
-        s.latency_p50_ms(pct(0.50));
-        s.latency_p99_ms(pct(0.99));
+        s.latency_p50_ms(static_cast<double>(percentile_in_place(sorted, 0.50)) / 1e6);
+        s.latency_p99_ms(static_cast<double>(percentile_in_place(sorted, 0.99)) / 1e6);
     }
     set_bounded(s.last_error(), last_error_, 256);
     s.last_error_ns(last_error_ns_);
