@@ -13,7 +13,8 @@ constexpr float kShaftRefDn = 12.0f;
 
 // Separable Gaussian blur of a w x h float image, in place; zero outside. The
 // rows are padded so the inner loops have no bounds checks.
-void gaussian_blur(std::vector<float>& img, std::vector<float>& tmp, int w, int h, double sigma) {
+void gaussian_blur(std::vector<float>& img, std::vector<float>& tmp, std::vector<float>& line, int w, int h,
+                   double sigma) {
     if (sigma < 0.05) return;
     const int radius = static_cast<int>(std::ceil(3.0 * sigma));
     float k[2 * 64 + 1];
@@ -22,7 +23,7 @@ void gaussian_blur(std::vector<float>& img, std::vector<float>& tmp, int w, int 
     for (int i = -r; i <= r; ++i) sum += k[i + r] = static_cast<float>(std::exp(-0.5 * i * i / (sigma * sigma)));
     for (int i = 0; i <= 2 * r; ++i) k[i] = static_cast<float>(k[i] / sum);
     const int pw = w + 2 * r;
-    std::vector<float> line(static_cast<size_t>(std::max(pw, h + 2 * r)), 0.0f);
+    line.assign(static_cast<size_t>(std::max(pw, h + 2 * r)), 0.0f);  // buffers reused: no allocation per frame
     tmp.assign(img.size(), 0.0f);
     for (int y = 0; y < h; ++y) {
         std::copy(img.begin() + static_cast<ptrdiff_t>(y) * w, img.begin() + static_cast<ptrdiff_t>(y + 1) * w, line.begin() + r);
@@ -180,7 +181,7 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
                 window_[static_cast<size_t>(y) * ww + x] = static_cast<float>(acc / 16.0);
             }
         }
-        gaussian_blur(window_, scratch_, ww, ww, sigma);
+        gaussian_blur(window_, scratch_, line_, ww, ww, sigma);
         const double amplitude = scenario_.marker_peak_dn * m.brightness * transmission;
         float peak = 0;
         for (float v : window_) peak = std::max(peak, v);

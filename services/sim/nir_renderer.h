@@ -69,7 +69,7 @@ private:
     double signal_scale_ = 1.0;             // DN per reference DN (exposure x gain)
     double electrons_per_ref_dn_ = 1.0;     // electrons per reference DN at this exposure
     double dn_per_e_ = 0.1;
-    std::vector<float> window_, scratch_;   // marker rendering buffers (reused)
+    std::vector<float> window_, scratch_, line_;  // marker rendering buffers (reused)
 };
 
 }  // namespace nirtrack::sim
