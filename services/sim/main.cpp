@@ -215,7 +215,18 @@ int run(ServiceContext& ctx) {
     }
     std::mutex truth_mutex;
     uint64_t nir_seq = 0;
-    std::atomic<double> min_visibility{1.0};
+    std::atomic<double> min_visibility{1.0};  // of the last NIR frame, for the optical tracker's occlusion
+    // Every rendered NIR frame, from either path: remember how hidden the
+    // markers are and publish the ground truth.
+    auto nir_frame_rendered = [&](const SceneState& scene, const NirFrameTruth& truth, int64_t stamp) {
+        double visibility = 1.0;
+        for (const auto& m : truth.markers) visibility = std::min(visibility, m.visibility);
+        min_visibility = visibility;
+        if (!truth_writer) return;
+        std::lock_guard<std::mutex> lock(truth_mutex);
+        msg::GroundTruth gt = ground_truth(rig, scene, truth, stamp, nir_seq++);
+        truth_writer->write(gt);
+    };
 
     // GigE Vision cameras.
     std::vector<std::unique_ptr<GigeCameraServer>> servers;
@@ -239,11 +250,7 @@ int run(ServiceContext& ctx) {
             copy_region(nir_full, rig.nir.width_px, rig.nir.height_px, r);
             ctx.status.add_count("camera.nir.frames_served");
             const int64_t stamp = clock.stamp_of_t(t);
-            if (truth_writer) {
-                std::lock_guard<std::mutex> lock(truth_mutex);
-                msg::GroundTruth gt = ground_truth(rig, scene, truth, stamp, nir_seq++);
-                truth_writer->write(gt);
-            }
+            nir_frame_rendered(scene, truth, stamp);
             return stamp;
         });
         if (!server) return log_error(server.message()), 1;
@@ -348,18 +355,11 @@ int run(ServiceContext& ctx) {
             const SceneState scene = scene_at(s, rig, te);
             const NirFrameTruth truth = direct_nir->render(scene, s.nir_exposure_us, s.nir_gain, nir_k,
                                                            nir_image.data().data(), rig.nir.width_px);
-            double mv = 1.0;
-            for (const auto& m : truth.markers) mv = std::min(mv, m.visibility);
-            min_visibility = mv;
             const int64_t stamp = clock.stamp_of_t(te);
             nir_image.header().stamp_ns(stamp);
             nir_image.device_stamp_ns(stamp);
             nir_writer->write(nir_image);
-            if (truth_writer) {
-                std::lock_guard<std::mutex> lock(truth_mutex);
-                msg::GroundTruth gt = ground_truth(rig, scene, truth, stamp, nir_writer->stats().samples.load() - 1);
-                truth_writer->write(gt);
-            }
+            nir_frame_rendered(scene, truth, stamp);
             ++nir_k;
         }
     }
