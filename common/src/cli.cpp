@@ -2,6 +2,7 @@
 
 #include <cerrno>
 #include <cstdlib>
+#include <iostream>
 #include <ostream>
 #include <sstream>
 
@@ -168,6 +169,19 @@ ArgParser::Outcome ArgParser::parse(int argc, char** argv, std::ostream& out, st
         }
     }
     return Outcome::kRun;
+}
+
+}  // namespace nirtrack
+
+namespace nirtrack {
+
+std::optional<int> ArgParser::parse_or_exit(int argc, char** argv, int first) {
+    switch (parse(argc, argv, std::cout, std::cerr, first)) {
+        case Outcome::kExitOk: return 0;
+        case Outcome::kExitError: return 2;
+        case Outcome::kRun: break;
+    }
+    return std::nullopt;
 }
 
 }  // namespace nirtrack

@@ -75,11 +75,7 @@ int cmd_topics(int argc, char** argv) {
     ArgParser args("nirtrack topics", "Lists the topics discovered in the domain: type, writers and readers.");
     add_common(args, c);
     args.option("--wait", &c.wait_s, "SECONDS", "how long to listen for discovery (default 2)");
-    switch (args.parse(argc, argv, std::cout, std::cerr, 2)) {
-        case ArgParser::Outcome::kExitOk: return 0;
-        case ArgParser::Outcome::kExitError: return 2;
-        case ArgParser::Outcome::kRun: break;
-    }
+    if (auto code = args.parse_or_exit(argc, argv, 2)) return *code;
     auto p = make_participant(c, "topics");
     if (!p) return std::cerr << "nirtrack topics: " << p.message() << "\n", 1;
     wait_for_stop(std::chrono::milliseconds(static_cast<int64_t>(c.wait_s * 1000)));
@@ -135,11 +131,7 @@ int cmd_echo(int argc, char** argv) {
                 "give up (exit 1) if --count samples have not arrived after this long (default: never)");
     args.flag("--full", &full, "print arrays in full");
     c.wait_s = 5.0;
-    switch (args.parse(argc, argv, std::cout, std::cerr, 2)) {
-        case ArgParser::Outcome::kExitOk: return 0;
-        case ArgParser::Outcome::kExitError: return 2;
-        case ArgParser::Outcome::kRun: break;
-    }
+    if (auto code = args.parse_or_exit(argc, argv, 2)) return *code;
     const std::string topic = dds_topic_name(topic_arg);
     auto p = make_participant(c, "echo");
     if (!p) return std::cerr << "nirtrack echo: " << p.message() << "\n", 1;
@@ -200,11 +192,7 @@ int cmd_hz(int argc, char** argv) {
     args.option("--duration", &duration_s, "SECONDS", "exit after this long (default: until Ctrl-C)");
     args.option("--wait", &c.wait_s, "SECONDS", "how long to wait for a writer (default 5)");
     c.wait_s = 5.0;
-    switch (args.parse(argc, argv, std::cout, std::cerr, 2)) {
-        case ArgParser::Outcome::kExitOk: return 0;
-        case ArgParser::Outcome::kExitError: return 2;
-        case ArgParser::Outcome::kRun: break;
-    }
+    if (auto code = args.parse_or_exit(argc, argv, 2)) return *code;
     const std::string topic = dds_topic_name(topic_arg);
     auto p = make_participant(c, "hz");
     if (!p) return std::cerr << "nirtrack hz: " << p.message() << "\n", 1;
@@ -289,11 +277,7 @@ int cmd_status(int argc, char** argv) {
     args.option("--stale", &stale_s, "SECONDS", "status age that counts as dead (default 3)");
     args.flag("--watch", &watch, "keep printing the table every second until Ctrl-C");
     c.wait_s = 2.5;
-    switch (args.parse(argc, argv, std::cout, std::cerr, 2)) {
-        case ArgParser::Outcome::kExitOk: return 0;
-        case ArgParser::Outcome::kExitError: return 2;
-        case ArgParser::Outcome::kRun: break;
-    }
+    if (auto code = args.parse_or_exit(argc, argv, 2)) return *code;
     auto p = make_participant(c, "status");
     if (!p) return std::cerr << "nirtrack status: " << p.message() << "\n", 1;
     struct Entry {
@@ -377,11 +361,7 @@ int cmd_control(int argc, char** argv) {
     args.option("--band", &band, "MIN,MAX", "auto exposure: target band of the marker peak, DN");
     args.option("--wait", &c.wait_s, "SECONDS", "how long to wait for the capture service (default 5)");
     c.wait_s = 5.0;
-    switch (args.parse(argc, argv, std::cout, std::cerr, 2)) {
-        case ArgParser::Outcome::kExitOk: return 0;
-        case ArgParser::Outcome::kExitError: return 2;
-        case ArgParser::Outcome::kRun: break;
-    }
+    if (auto code = args.parse_or_exit(argc, argv, 2)) return *code;
     msg::CameraControl cmd;
     cmd.camera(camera);
     cmd.command_id(static_cast<uint64_t>(realtime_ns()));

@@ -44,11 +44,7 @@ int run_service(int argc, char** argv, const ServiceDefinition& def) {
     args.alias_for_key("--log-level", "log.level", &assignments, "LEVEL", "log level");
     if (def.add_arguments) def.add_arguments(args, assignments);
     args.epilog("Config keys are listed by --print-config and in docs/configuration.md.");
-    switch (args.parse(argc, argv, std::cout, std::cerr)) {
-        case ArgParser::Outcome::kExitOk: return 0;
-        case ArgParser::Outcome::kExitError: return 2;
-        case ArgParser::Outcome::kRun: break;
-    }
+    if (auto code = args.parse_or_exit(argc, argv)) return *code;
 
     if (Status s = load_config(schema, config_path, assignments); !s) {
         std::cerr << def.name << ": " << s.message() << "\n";

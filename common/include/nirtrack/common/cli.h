@@ -7,6 +7,7 @@
 
 #include <functional>
 #include <iosfwd>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -47,6 +48,9 @@ public:
     // Parses argv[first..argc). --help / --version print to `out` and return kExitOk;
     // errors print to `err` and return kExitError.
     Outcome parse(int argc, char** argv, std::ostream& out, std::ostream& err, int first = 1);
+    // parse() to std::cout / std::cerr; the exit code if the program should
+    // stop now (0 after --help/--version, 2 on a bad command line).
+    std::optional<int> parse_or_exit(int argc, char** argv, int first = 1);
     std::string help() const;
     const std::string& program() const { return program_; }
 
