@@ -44,6 +44,22 @@ std::string number(double v) {
     return o.str();
 }
 
+using BoundsFn = void (*)(ArvCamera*, double*, double*, GError**);
+
+// Empty if `value` lies within the bounds the camera reports for `feature`,
+// else why not ("ExposureTime 2e+06 us is outside [10, 1e+06]").
+std::string out_of_bounds(ArvCamera* camera, BoundsFn bounds, const std::string& feature, const std::string& unit,
+                          double value) {
+    GError* error = nullptr;
+    double lo = 0, hi = 0;
+    bounds(camera, &lo, &hi, &error);
+    if (error != nullptr) return "cannot read " + feature + " bounds: " + take_error(error);
+    if (value < lo || value > hi) {
+        return feature + " " + number(value) + unit + " is outside [" + number(lo) + ", " + number(hi) + "]";
+    }
+    return "";
+}
+
 void on_control_lost(ArvDevice*, gpointer flag) { static_cast<std::atomic<bool>*>(flag)->store(true); }
 
 }  // namespace
@@ -115,23 +131,14 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
                     std::to_string(sensor_w) + "x" + std::to_string(sensor_h) + " sensor");
     }
     // Ranges of exposure, gain, frame rate.
-    double lo = 0, hi = 0;
-    arv_camera_get_exposure_time_bounds(c, &lo, &hi, &error);
-    if (error != nullptr) return fail("cannot read ExposureTime bounds: " + take_error(error));
-    if (s.exposure_us < lo || s.exposure_us > hi) {
-        return fail("ExposureTime " + number(s.exposure_us) + " us is outside [" + number(lo) + ", " + number(hi) + "]");
+    if (auto e = out_of_bounds(c, arv_camera_get_exposure_time_bounds, "ExposureTime", " us", s.exposure_us); !e.empty()) {
+        return fail(e);
     }
-    arv_camera_get_gain_bounds(c, &lo, &hi, &error);
-    if (error != nullptr) return fail("cannot read Gain bounds: " + take_error(error));
-    if (s.gain < lo || s.gain > hi) {
-        return fail("Gain " + number(s.gain) + " is outside [" + number(lo) + ", " + number(hi) + "]");
-    }
+    if (auto e = out_of_bounds(c, arv_camera_get_gain_bounds, "Gain", "", s.gain); !e.empty()) return fail(e);
     if (s.frame_rate_hz > 0) {
-        arv_camera_get_frame_rate_bounds(c, &lo, &hi, &error);
-        if (error != nullptr) return fail("cannot read AcquisitionFrameRate bounds: " + take_error(error));
-        if (s.frame_rate_hz < lo || s.frame_rate_hz > hi) {
-            return fail("AcquisitionFrameRate " + number(s.frame_rate_hz) + " Hz is outside [" + number(lo) + ", " +
-                        number(hi) + "]");
+        if (auto e = out_of_bounds(c, arv_camera_get_frame_rate_bounds, "AcquisitionFrameRate", " Hz", s.frame_rate_hz);
+            !e.empty()) {
+            return fail(e);
         }
     }
     // Apply. Stop a stream a killed client may have left running first.
@@ -227,14 +234,9 @@ void AravisCamera::release() {
 }
 
 Status AravisCamera::set_exposure_us(double exposure_us) {
+    const std::string e = out_of_bounds(impl_->camera, arv_camera_get_exposure_time_bounds, "ExposureTime", " us", exposure_us);
+    if (!e.empty()) return Status::error(description_ + ": " + e);
     GError* error = nullptr;
-    double lo = 0, hi = 0;
-    arv_camera_get_exposure_time_bounds(impl_->camera, &lo, &hi, &error);
-    if (error != nullptr) return Status::error(description_ + ": ExposureTime bounds: " + take_error(error));
-    if (exposure_us < lo || exposure_us > hi) {
-        return Status::error(description_ + ": ExposureTime " + number(exposure_us) + " us is outside [" + number(lo) +
-                             ", " + number(hi) + "]");
-    }
     arv_camera_set_exposure_time(impl_->camera, exposure_us, &error);
     if (error != nullptr) return Status::error(description_ + ": ExposureTime: " + take_error(error));
     exposure_us_ = arv_camera_get_exposure_time(impl_->camera, nullptr);
@@ -242,13 +244,9 @@ Status AravisCamera::set_exposure_us(double exposure_us) {
 }
 
 Status AravisCamera::set_gain(double gain) {
+    const std::string e = out_of_bounds(impl_->camera, arv_camera_get_gain_bounds, "Gain", "", gain);
+    if (!e.empty()) return Status::error(description_ + ": " + e);
     GError* error = nullptr;
-    double lo = 0, hi = 0;
-    arv_camera_get_gain_bounds(impl_->camera, &lo, &hi, &error);
-    if (error != nullptr) return Status::error(description_ + ": Gain bounds: " + take_error(error));
-    if (gain < lo || gain > hi) {
-        return Status::error(description_ + ": Gain " + number(gain) + " is outside [" + number(lo) + ", " + number(hi) + "]");
-    }
     arv_camera_set_gain(impl_->camera, gain, &error);
     if (error != nullptr) return Status::error(description_ + ": Gain: " + take_error(error));
     gain_ = arv_camera_get_gain(impl_->camera, nullptr);
