@@ -21,6 +21,10 @@ nirtrack_unit_test(capture_test capture/capture_core_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_dds)
 nirtrack_unit_test(dds_test dds/topics_test.cpp dds/message_json_test.cpp dds/endpoint_test.cpp dds/image_view_test.cpp
                    dds/status_reporter_test.cpp)
+set(NIRTRACK_TEST_LIBS nirtrack_tracking_core)
+nirtrack_unit_test(tracking_test track/tracking_core_test.cpp)
+set(NIRTRACK_TEST_LIBS nirtrack_calibration_io)
+nirtrack_unit_test(calibration_io_test calibration/calibration_files_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_probe_core)
 nirtrack_unit_test(probe_test probe/probe_traffic_test.cpp)
 

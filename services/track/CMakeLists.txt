@@ -1,0 +1,12 @@
+# nirtrack-track: tracking_core is the plain algorithm library (blob
+# detection, association, 3D fusion, depth lookup, tool fit; no DDS); the
+# main wires the NIR, depth, calibration and command topics to it.
+add_library(nirtrack_tracking_core STATIC
+  assignment.cpp
+  blob_detector.cpp
+  depth_index.cpp
+  fusion3d.cpp
+  tool_fit.cpp
+  tracker2d.cpp)
+target_include_directories(nirtrack_tracking_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(nirtrack_tracking_core PUBLIC Eigen3::Eigen nirtrack_common PRIVATE yaml-cpp nirtrack_warnings)

@@ -1,0 +1,211 @@
+#include "blob_detector.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace nirtrack::track {
+
+PixelRect PixelRect::clipped(int width, int height) const {
+    return {std::clamp(x0, 0, width), std::clamp(y0, 0, height), std::clamp(x1, 0, width), std::clamp(y1, 0, height)};
+}
+
+PixelRect PixelRect::around(double u, double v, double half_w, double half_h) {
+    return {static_cast<int>(std::floor(u - half_w)), static_cast<int>(std::floor(v - half_h)),
+            static_cast<int>(std::ceil(u + half_w)) + 1, static_cast<int>(std::ceil(v + half_h)) + 1};
+}
+
+void BlobDetector::begin_frame(const ImageView8& image) {
+    image_ = image;
+    const size_t n = static_cast<size_t>(image.width) * image.height;
+    if (visited_.size() != n) {
+        visited_.assign(n, 0);
+        generation_ = 0;
+    }
+    if (++generation_ == 0) {  // wrapped: clear once every 2^32 frames
+        std::fill(visited_.begin(), visited_.end(), 0);
+        generation_ = 1;
+    }
+}
+
+void BlobDetector::detect(PixelRect roi, const BlobParams& p, std::vector<Blob>& out, DetectionStats* stats) {
+    const int w = image_.width, h = image_.height;
+    roi = roi.clipped(w, h);
+    if (roi.empty() || !image_.data) return;
+    const PixelRect grow = PixelRect{roi.x0 - p.grow_margin_px, roi.y0 - p.grow_margin_px, roi.x1 + p.grow_margin_px,
+                                     roi.y1 + p.grow_margin_px}
+                               .clipped(w, h);
+    const auto in_range = [&](uint8_t g) { return g >= p.gray_min && g <= p.gray_max; };
+    for (int y = roi.y0; y < roi.y1; ++y) {
+        const uint8_t* row = image_.data + static_cast<size_t>(y) * image_.stride;
+        for (int x = roi.x0; x < roi.x1; ++x) {
+            if (!in_range(row[x])) continue;
+            const int32_t seed = y * w + x;
+            if (visited_[seed] == generation_) continue;
+            // Flood fill (8-connected) within `grow`.
+            pixels_.clear();
+            stack_.clear();
+            stack_.push_back(seed);
+            visited_[seed] = generation_;
+            while (!stack_.empty()) {
+                const int32_t i = stack_.back();
+                stack_.pop_back();
+                pixels_.push_back(i);
+                const int px = i % w, py = i / w;
+                for (int dy = -1; dy <= 1; ++dy) {
+                    const int ny = py + dy;
+                    if (ny < grow.y0 || ny >= grow.y1) continue;
+                    for (int dx = -1; dx <= 1; ++dx) {
+                        const int nx = px + dx;
+                        if ((dx == 0 && dy == 0) || nx < grow.x0 || nx >= grow.x1) continue;
+                        const int32_t j = ny * w + nx;
+                        if (visited_[j] == generation_ || !in_range(image_.at(nx, ny))) continue;
+                        visited_[j] = generation_;
+                        stack_.push_back(j);
+                    }
+                }
+            }
+            if (stats) ++stats->components;
+            const int area = static_cast<int>(pixels_.size());
+            if (area < p.area_min_px || area > p.area_max_px) {
+                if (stats) ++stats->rejected_size;
+                continue;
+            }
+            Blob blob;
+            if (!measure(p, blob)) {
+                if (stats) ++stats->rejected_shape;
+                continue;
+            }
+            if (stats) ++stats->accepted;
+            out.push_back(blob);
+        }
+    }
+}
+
+bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
+    const int w = image_.width, h = image_.height;
+    PixelRect box{w, h, 0, 0};
+    double sx = 0, sy = 0;
+    float peak = 0, sum_gray = 0;
+    for (int32_t i : pixels_) {
+        const int x = i % w, y = i / w;
+        box.x0 = std::min(box.x0, x);
+        box.y0 = std::min(box.y0, y);
+        box.x1 = std::max(box.x1, x + 1);
+        box.y1 = std::max(box.y1, y + 1);
+        sx += x;
+        sy += y;
+        const float g = image_.at(x, y);
+        peak = std::max(peak, g);
+        sum_gray += g;
+    }
+    const double n = static_cast<double>(pixels_.size());
+    // Binary moments for the shape test (+1/12: a pixel's own extent).
+    const double mx = sx / n, my = sy / n;
+    double m20 = 0, m11 = 0, m02 = 0;
+    for (int32_t i : pixels_) {
+        const double dx = i % w - mx, dy = i / w - my;
+        m20 += dx * dx;
+        m11 += dx * dy;
+        m02 += dy * dy;
+    }
+    m20 = m20 / n + 1.0 / 12;
+    m02 = m02 / n + 1.0 / 12;
+    m11 /= n;
+    const double tr = m20 + m02, det = m20 * m02 - m11 * m11;
+    const double disc = std::sqrt(std::max(0.0, tr * tr / 4 - det));
+    const double l1 = tr / 2 + disc, l2 = tr / 2 - disc;
+    if (l2 <= 0) return false;
+    blob.fill = n / (4.0 * M_PI * std::sqrt(l1 * l2));
+    blob.axis_ratio = std::sqrt(l1 / l2);
+    if (std::abs(blob.fill - 1.0) > p.ellipse_tolerance || blob.axis_ratio > p.max_axis_ratio) return false;
+
+    // Background: median and spread of a ring around the box, outside the
+    // centroid margin (pixels below gray_min only).
+    const int margin = p.centroid_margin_px;
+    const PixelRect inner = PixelRect{box.x0 - margin, box.y0 - margin, box.x1 + margin, box.y1 + margin}.clipped(w, h);
+    const PixelRect ring = PixelRect{inner.x0 - p.ring_px, inner.y0 - p.ring_px, inner.x1 + p.ring_px, inner.y1 + p.ring_px}
+                               .clipped(w, h);
+    uint32_t hist[256] = {};
+    uint32_t ring_n = 0;
+    double ring_sum = 0, ring_sq = 0;
+    for (int y = ring.y0; y < ring.y1; ++y) {
+        const bool inside_rows = y >= inner.y0 && y < inner.y1;
+        for (int x = ring.x0; x < ring.x1; ++x) {
+            if (inside_rows && x >= inner.x0 && x < inner.x1) {
+                x = inner.x1 - 1;  // skip the inner box
+                continue;
+            }
+            const uint8_t g = image_.at(x, y);
+            if (g >= p.gray_min) continue;
+            ++hist[g];
+            ++ring_n;
+            ring_sum += g;
+            ring_sq += static_cast<double>(g) * g;
+        }
+    }
+    float background = 0, background_var = 1;
+    if (ring_n > 0) {
+        uint32_t acc = 0;
+        int median = 0;
+        for (; median < 256; ++median) {
+            acc += hist[median];
+            if (2 * acc >= ring_n) break;
+        }
+        background = static_cast<float>(median);
+        const double mean = ring_sum / ring_n;
+        background_var = static_cast<float>(std::max(1.0, ring_sq / ring_n - mean * mean));
+    }
+
+    // Intensity-weighted centroid and its covariance over the box plus the
+    // margin: every pixel clearly above the background (>= b + 3 sigma), not
+    // only those above gray_min -- cutting the blob at a high threshold makes
+    // the pixel set, and so the centre, depend on the sub-pixel position.
+    const double cut = background + 3.0 * std::sqrt(background_var);
+    double W = 0, wx = 0, wy = 0;
+    for (int y = inner.y0; y < inner.y1; ++y) {
+        for (int x = inner.x0; x < inner.x1; ++x) {
+            const double g = image_.at(x, y);
+            if (g < cut) continue;
+            const double wi = g - background;
+            W += wi;
+            wx += wi * x;
+            wy += wi * y;
+        }
+    }
+    if (W <= 0) return false;
+    const double cu = wx / W, cv = wy / W;
+    double s20 = 0, s11 = 0, s02 = 0, c20 = 0, c11 = 0, c02 = 0;
+    for (int y = inner.y0; y < inner.y1; ++y) {
+        for (int x = inner.x0; x < inner.x1; ++x) {
+            const double g = image_.at(x, y);
+            if (g < cut) continue;
+            const double wi = g - background;
+            const double dx = x - cu, dy = y - cv;
+            s20 += wi * dx * dx;
+            s11 += wi * dx * dy;
+            s02 += wi * dy * dy;
+            const double var = background_var + p.shot_noise_dn * wi;
+            c20 += var * dx * dx;
+            c11 += var * dx * dy;
+            c02 += var * dy * dy;
+        }
+    }
+    const double floor2 = p.centre_sigma_floor_px * p.centre_sigma_floor_px;
+    blob.u = cu;
+    blob.v = cv;
+    blob.spread_xx = s20 / W + 1.0 / 12;
+    blob.spread_xy = s11 / W;
+    blob.spread_yy = s02 / W + 1.0 / 12;
+    blob.cov_xx = c20 / (W * W) + floor2;
+    blob.cov_xy = c11 / (W * W);
+    blob.cov_yy = c02 / (W * W) + floor2;
+    blob.area_px = static_cast<int>(n);
+    blob.peak = peak;
+    blob.mean = static_cast<float>(sum_gray / n);
+    blob.background = background;
+    blob.background_sigma = std::sqrt(background_var);
+    blob.bbox = box;
+    return true;
+}
+
+}  // namespace nirtrack::track

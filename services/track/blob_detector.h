@@ -1,0 +1,95 @@
+// Bright-blob detection in mono8 NIR images: what ViSP vpDot2 does for the
+// seed paper (gray thresholds, size and ellipse tests), with a better centre.
+//
+// A blob is an 8-connected component of pixels with gray_min <= I <= gray_max
+// seeded inside a search rectangle (it may grow beyond it, up to a margin, so
+// a blob on the rectangle's edge is not cut as vpDot2's is). For each blob:
+//   - background b: median of a ring of pixels around its bounding box plus
+//     a margin (those below gray_min), and the ring's noise variance;
+//   - centre: intensity-weighted centroid with weights (I - b) over every
+//     pixel of the box plus margin that is clearly above the background
+//     (I >= b + 3 sigma), so it does not move with the threshold and is
+//     sub-pixel;
+//   - spread: weighted second central moments (px^2);
+//   - centre covariance: sum w_i' (x_i - c)(x_i - c)^T * var_i / W^2 with var_i =
+//     ring variance + shot_noise_dn * (I_i - b) -- the error propagation of
+//     the weighted centroid under pixel noise, plus a floor;
+//   - tests: area in [area_min, area_max]; ellipse test on the binary
+//     moments: area / (4 pi sqrt(l1 l2)) within 1 +- ellipse_tolerance (1 for a
+//     filled ellipse) and axis ratio sqrt(l1/l2) <= max_axis_ratio.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace nirtrack::track {
+
+struct ImageView8 {
+    const uint8_t* data = nullptr;
+    int width = 0;
+    int height = 0;
+    int stride = 0;  // bytes per row
+    uint8_t at(int x, int y) const { return data[static_cast<size_t>(y) * stride + x]; }
+};
+
+struct PixelRect {  // half-open [x0, x1) x [y0, y1)
+    int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+    bool empty() const { return x1 <= x0 || y1 <= y0; }
+    PixelRect clipped(int width, int height) const;
+    static PixelRect around(double u, double v, double half_w, double half_h);
+};
+
+struct BlobParams {
+    int gray_min = 100;                // seed paper / vpDot2: 100..255
+    int gray_max = 255;
+    int area_min_px = 12;
+    int area_max_px = 20000;
+    double ellipse_tolerance = 0.35;   // |fill - 1| <= tolerance
+    double max_axis_ratio = 3.0;
+    int centroid_margin_px = 4;        // centroid window: bounding box plus this margin
+    int ring_px = 3;                   // background ring width, outside the centroid window
+    int grow_margin_px = 64;           // how far a blob may grow beyond its search rectangle
+    double shot_noise_dn = 0.1;        // DN of variance per DN of signal (camera conversion gain)
+    double centre_sigma_floor_px = 0.02;
+};
+
+struct Blob {
+    double u = 0, v = 0;               // weighted centroid, image (distorted) pixels
+    double spread_xx = 0, spread_xy = 0, spread_yy = 0;  // weighted second moments, px^2
+    double cov_xx = 0, cov_xy = 0, cov_yy = 0;           // covariance of (u, v), px^2
+    int area_px = 0;
+    float peak = 0, mean = 0;          // gray levels of the blob's pixels
+    float background = 0;              // ring median
+    float background_sigma = 0;        // ring noise
+    PixelRect bbox;
+    double fill = 0;                   // ellipse test value (1 = filled ellipse)
+    double axis_ratio = 1;
+};
+
+struct DetectionStats {
+    int components = 0;
+    int rejected_size = 0;
+    int rejected_shape = 0;
+    int accepted = 0;
+};
+
+// Reusable buffers; one per thread. Components already visited in the current
+// frame are not found again from an overlapping rectangle.
+class BlobDetector {
+public:
+    // Starts a new frame (invalidates "visited" marks of the previous one).
+    void begin_frame(const ImageView8& image);
+    // Appends the blobs seeded in `roi` that pass the tests.
+    void detect(PixelRect roi, const BlobParams& params, std::vector<Blob>& out, DetectionStats* stats = nullptr);
+
+private:
+    bool measure(const BlobParams& params, Blob& blob);
+
+    ImageView8 image_;
+    std::vector<uint32_t> visited_;    // == generation_: visited in this frame
+    uint32_t generation_ = 0;
+    std::vector<int32_t> stack_, pixels_;
+};
+
+}  // namespace nirtrack::track

@@ -1,0 +1,66 @@
+// Depth at NIR pixels, from one organized depth frame of the plenoptic
+// camera (seed paper: "3D point = median of the cloud projected within 5 px
+// of the blob centre").
+//
+// build() moves every valid depth pixel into the NIR frame with
+// nir_T_plenoptic and projects it into the (undistorted) NIR image once per
+// depth frame, sorting the points into a grid of cells as large as the query
+// radius (a counting sort: O(points + cells)). A query then looks at the 3 x 3
+// cells around a pixel only, so its cost depends on the point density near
+// the marker, never on the size of the cloud -- the paper's full 3D searched
+// the whole cloud per marker and fell to 1.9 Hz.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <vector>
+
+namespace nirtrack::track {
+
+struct DepthGrid {               // an organized depth image (plenoptic frame)
+    const float* depth_mm = nullptr;  // width * height, NaN = invalid
+    const float* confidence = nullptr;  // optional, same size
+    int width = 0, height = 0;
+    double fx = 0, fy = 0, cx = 0, cy = 0;
+};
+
+struct NirPinhole {              // undistorted NIR image model
+    int width = 0, height = 0;
+    double fx = 0, fy = 0, cx = 0, cy = 0;
+};
+
+struct DepthIndexStats {
+    int64_t points_in = 0;       // valid depth pixels
+    int64_t points_indexed = 0;  // landed in the NIR image
+    int64_t rejected_confidence = 0;
+};
+
+struct DepthQuery {
+    bool valid = false;
+    float z_mm = 0;              // median z (NIR frame) of the points within the radius
+    float spread_mm = 0;         // median absolute deviation of those z
+    int points = 0;
+};
+
+class DepthIndex {
+public:
+    // cell_px: query radius (5 px in the paper); min_confidence: points
+    // below it are ignored.
+    void build(const DepthGrid& grid, const Eigen::Isometry3d& nir_T_plenoptic, const NirPinhole& nir,
+               double cell_px = 5.0, float min_confidence = 0.0f);
+    DepthQuery query(double u_undistorted, double v_undistorted, double radius_px, int min_points = 3) const;
+    const DepthIndexStats& stats() const { return stats_; }
+    bool empty() const { return stats_.points_indexed == 0; }
+
+private:
+    double cell_ = 5.0;
+    int cells_x_ = 0, cells_y_ = 0;
+    std::vector<uint32_t> start_;       // cells + 1 prefix offsets
+    std::vector<float> u_, v_, z_;      // points sorted by cell
+    std::vector<uint32_t> cell_of_;     // scratch
+    std::vector<float> pu_, pv_, pz_;   // scratch
+    mutable std::vector<float> scratch_;
+    DepthIndexStats stats_;
+};
+
+}  // namespace nirtrack::track

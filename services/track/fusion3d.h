@@ -1,0 +1,98 @@
+// 3D position of one marker: a constant-velocity Kalman filter in the NIR
+// camera frame (mm) that fuses
+//   - every NIR observation: the undistorted centre (u, v), a projection
+//     measurement h(p) = (fx x/z + cx, fy y/z + cy) (extended KF), covariance
+//     from the blob's moments;
+//   - every depth frame: z of the marker at the depth frame's exposure time
+//     (median of the depth points near the marker's centre at that time).
+// Depth arrives late (after its computation), so the filter keeps a short
+// history of its measurements and posteriors: a depth measurement is put in
+// at its own exposure time and the later NIR measurements are re-applied
+// after it (out-of-sequence update by re-filtering). The estimate for each
+// NIR frame is thus the one at that frame's exposure time, without the
+// paper's lag; a prediction to another time is available.
+//
+// Until the first depth measurement the filter is not initialised: there is
+// no 3D position (2D only).
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <deque>
+#include <optional>
+
+namespace nirtrack::track {
+
+struct FusionParams {
+    double accel_mm_s2 = 300.0;        // white-acceleration process noise (sigma), mm/s^2
+    double depth_sigma_mm = 0.5;       // depth measurement noise (plus the points' spread)
+    double initial_velocity_sigma_mm_s = 50.0;
+    double history_s = 2.0;            // how far back a late depth frame can still be fused
+    double uv_match_s = 0.030;         // nearest NIR measurement this close to a depth stamp is used ...
+    double uv_interpolate_gap_s = 0.12;  // ... or two around it at most this far apart, interpolated
+    double depth_stale_s = 1.0;        // no depth for this long: z velocity is dropped (z held)
+    double fx = 1, fy = 1, cx = 0, cy = 0;  // undistorted NIR intrinsics
+};
+
+struct Estimate3D {
+    bool valid = false;
+    Eigen::Vector3d position_mm{0, 0, 0};
+    Eigen::Vector3d velocity_mm_s{0, 0, 0};
+    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+    int64_t depth_stamp_ns = 0;        // exposure stamp of the newest depth fused (0: none)
+};
+
+class MarkerFilter3D {
+public:
+    explicit MarkerFilter3D(const FusionParams& params) : params_(params) {}
+
+    // An NIR frame at `stamp_ns`: with the undistorted centre and its
+    // covariance if the marker was measured, or without (prediction only).
+    // Frames must come in stamp order.
+    void add_frame(int64_t stamp_ns, const std::optional<Eigen::Vector2d>& uv, const Eigen::Matrix2d& uv_cov);
+
+    // Where the marker was (undistorted px) at `stamp_ns`, interpolated from
+    // the NIR measurements around it; nullopt if none within uv_match_s.
+    std::optional<Eigen::Vector2d> uv_at(int64_t stamp_ns) const;
+
+    // A depth measurement of the marker's z (NIR frame) at `stamp_ns`, which
+    // may be older than the newest frame. False if it cannot be used (older
+    // than the history, no NIR measurement near that time).
+    bool add_depth(int64_t stamp_ns, double z_mm, double sigma_mm);
+
+    // Estimate after the newest frame, or predicted to `stamp_ns` (>= it).
+    Estimate3D estimate() const;
+    Estimate3D predict_to(int64_t stamp_ns) const;
+
+    bool initialised() const { return initialised_; }
+    int64_t newest_stamp_ns() const { return history_.empty() ? 0 : history_.back().stamp_ns; }
+    void set_params(const FusionParams& p) { params_ = p; }
+
+private:
+    using Vec6 = Eigen::Matrix<double, 6, 1>;
+    using Mat6 = Eigen::Matrix<double, 6, 6>;
+    struct Entry {
+        int64_t stamp_ns = 0;
+        bool has_uv = false;
+        Eigen::Vector2d uv{0, 0};
+        Eigen::Matrix2d uv_cov = Eigen::Matrix2d::Identity();
+        bool has_z = false;
+        double z_mm = 0, z_var = 0;
+        bool posterior_valid = false;
+        Vec6 x = Vec6::Zero();
+        Mat6 P = Mat6::Identity();
+    };
+    void predict(Vec6& x, Mat6& P, double dt) const;
+    void update_uv(Vec6& x, Mat6& P, const Entry& e) const;
+    static void update_z(Vec6& x, Mat6& P, double z, double var);
+    // Re-filters entries [from, end) starting from the posterior of from-1.
+    void refilter(size_t from);
+    void trim();
+
+    FusionParams params_;
+    std::deque<Entry> history_;
+    bool initialised_ = false;
+    int64_t depth_stamp_ns_ = 0;
+};
+
+}  // namespace nirtrack::track

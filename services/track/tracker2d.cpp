@@ -1,0 +1,232 @@
+#include "tracker2d.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+
+#include "assignment.h"
+
+namespace nirtrack::track {
+
+const char* to_string(TrackState s) {
+    switch (s) {
+        case TrackState::kTracking: return "tracking";
+        case TrackState::kOccluded: return "occluded";
+        case TrackState::kLost: return "lost";
+    }
+    return "?";
+}
+
+namespace {
+constexpr double kInitialVelocitySigma = 500.0;  // px/s: a new marker may already move
+Eigen::Matrix2d blob_cov(const Blob& b) {
+    Eigen::Matrix2d r;
+    r << b.cov_xx, b.cov_xy, b.cov_xy, b.cov_yy;
+    return r;
+}
+}  // namespace
+
+Tracker2D::Tracker2D(Tracker2DParams params) : params_(params) {}
+
+void Tracker2D::start_track(const Blob& blob) {
+    Track t;
+    t.id = next_id_++;
+    t.x << blob.u, blob.v, 0, 0;
+    t.P.setZero();
+    t.P.topLeftCorner<2, 2>() = blob_cov(blob);
+    t.P(2, 2) = t.P(3, 3) = kInitialVelocitySigma * kInitialVelocitySigma;
+    t.area = blob.area_px;
+    t.radius_px = std::sqrt(blob.area_px / M_PI);
+    t.last_seen = {blob.u, blob.v};
+    markers_.push_back(t);
+}
+
+bool Tracker2D::near_tracked(double u, double v) const {
+    for (const Track& t : markers_) {
+        const double r = std::max(params_.min_separation_px, t.radius_px * 1.5);
+        if (std::hypot(t.x(0) - u, t.x(1) - v) < r) return true;
+    }
+    return false;
+}
+
+std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_t stamp_ns) {
+    double dt = last_stamp_ns_ != 0 ? static_cast<double>(stamp_ns - last_stamp_ns_) * 1e-9 : 0.05;
+    dt = std::clamp(dt, 0.0, 1.0);
+    last_stamp_ns_ = stamp_ns;
+    detector_.begin_frame(image);
+    blobs_.clear();
+    stats_ = {};
+
+    // Predict and search.
+    const double q = params_.accel_px_s2 * params_.accel_px_s2;
+    Eigen::Matrix4d F = Eigen::Matrix4d::Identity();
+    F(0, 2) = F(1, 3) = dt;
+    Eigen::Matrix4d Q = Eigen::Matrix4d::Zero();
+    Q(0, 0) = Q(1, 1) = q * dt * dt * dt / 3;
+    Q(0, 2) = Q(2, 0) = Q(1, 3) = Q(3, 1) = q * dt * dt / 2;
+    Q(2, 2) = Q(3, 3) = q * dt;
+    for (Track& t : markers_) {
+        PixelRect box;
+        if (t.state == TrackState::kLost) {
+            const double half = params_.lost_search_half_px + t.radius_px;
+            box = PixelRect::around(t.last_seen.x(), t.last_seen.y(), half, half);
+        } else {
+            t.x = F * t.x;
+            t.P = F * t.P * F.transpose() + Q;
+            const double sigma = std::sqrt(std::max(t.P(0, 0), t.P(1, 1)) + 0.25);
+            const double half = std::clamp(params_.search_sigma * sigma + 1.5 * t.radius_px, params_.search_min_half_px,
+                                           params_.search_max_half_px);
+            box = PixelRect::around(t.x(0), t.x(1), half, half);
+        }
+        detector_.detect(box, params_.blob, blobs_, &stats_);
+    }
+
+    // Gated global assignment.
+    const int rows = static_cast<int>(markers_.size()), cols = static_cast<int>(blobs_.size());
+    std::vector<double> cost(static_cast<size_t>(rows) * cols, kInfeasible);
+    const double gate2 = params_.gate_sigma * params_.gate_sigma;
+    for (int i = 0; i < rows; ++i) {
+        const Track& t = markers_[i];
+        for (int j = 0; j < cols; ++j) {
+            const Blob& b = blobs_[j];
+            const double ratio = b.area_px / std::max(1.0, t.area);
+            if (ratio < params_.size_ratio_min || ratio > params_.size_ratio_max) continue;
+            double c = kInfeasible;
+            if (t.state == TrackState::kLost) {
+                const double half = params_.lost_search_half_px + t.radius_px;
+                const double du = (b.u - t.last_seen.x()) / half, dv = (b.v - t.last_seen.y()) / half;
+                if (std::abs(du) <= 1 && std::abs(dv) <= 1) c = gate2 + 1 + du * du + dv * dv;
+            } else {
+                const Eigen::Vector2d nu(b.u - t.x(0), b.v - t.x(1));
+                const Eigen::Matrix2d S = t.P.topLeftCorner<2, 2>() + blob_cov(b);
+                const double d2 = nu.dot(S.ldlt().solve(nu));
+                if (d2 <= gate2) c = d2;
+            }
+            cost[static_cast<size_t>(i) * cols + j] = c;
+        }
+    }
+    const std::vector<int> match = solve_assignment(cost, rows, cols);
+
+    std::vector<MarkerObservation> out;
+    out.reserve(markers_.size());
+    for (int i = 0; i < rows; ++i) {
+        Track& t = markers_[i];
+        MarkerObservation o;
+        o.id = t.id;
+        if (match[i] >= 0) {
+            const Blob& b = blobs_[match[i]];
+            const Eigen::Matrix2d R = blob_cov(b);
+            if (t.state == TrackState::kLost) {
+                t.x << b.u, b.v, 0, 0;
+                t.P.setZero();
+                t.P.topLeftCorner<2, 2>() = R;
+                t.P(2, 2) = t.P(3, 3) = kInitialVelocitySigma * kInitialVelocitySigma;
+            } else {
+                Eigen::Matrix<double, 2, 4> H = Eigen::Matrix<double, 2, 4>::Zero();
+                H(0, 0) = H(1, 1) = 1;
+                const Eigen::Matrix2d S = H * t.P * H.transpose() + R;
+                const Eigen::Matrix<double, 4, 2> K = t.P * H.transpose() * S.inverse();
+                t.x += K * (Eigen::Vector2d(b.u, b.v) - H * t.x);
+                t.P = (Eigen::Matrix4d::Identity() - K * H) * t.P;
+            }
+            t.state = TrackState::kTracking;
+            t.frames_unseen = 0;
+            t.area = 0.8 * t.area + 0.2 * b.area_px;
+            t.radius_px = std::sqrt(t.area / M_PI);
+            t.last_seen = {b.u, b.v};
+            o.measured = true;
+            o.blob = b;
+            o.u = b.u;
+            o.v = b.v;
+            o.cov_xx = b.cov_xx;
+            o.cov_xy = b.cov_xy;
+            o.cov_yy = b.cov_yy;
+        } else {
+            ++t.frames_unseen;
+            if (t.state != TrackState::kLost) {
+                t.state = static_cast<int>(t.frames_unseen) > params_.occluded_max_frames ? TrackState::kLost
+                                                                                         : TrackState::kOccluded;
+                if (t.state == TrackState::kLost) t.x.tail<2>().setZero();
+            }
+            const bool lost = t.state == TrackState::kLost;
+            o.u = lost ? t.last_seen.x() : t.x(0);
+            o.v = lost ? t.last_seen.y() : t.x(1);
+            o.cov_xx = t.P(0, 0);
+            o.cov_xy = t.P(0, 1);
+            o.cov_yy = t.P(1, 1);
+        }
+        o.state = t.state;
+        o.frames_unseen = t.frames_unseen;
+        out.push_back(o);
+    }
+    return out;
+}
+
+Tracker2D::AddResult Tracker2D::add_at_pixel(const ImageView8& image, int64_t stamp_ns, double u, double v) {
+    AddResult r;
+    if (!(u >= 0 && v >= 0 && u < image.width && v < image.height)) {
+        r.error = "pixel (" + std::to_string(u) + ", " + std::to_string(v) + ") is outside the " +
+                  std::to_string(image.width) + "x" + std::to_string(image.height) + " image";
+        return r;
+    }
+    if (static_cast<int>(markers_.size()) >= params_.max_markers) {
+        r.error = "already tracking the maximum of " + std::to_string(params_.max_markers) + " markers";
+        return r;
+    }
+    detector_.begin_frame(image);
+    std::vector<Blob> found;
+    const double half = params_.click_search_half_px;
+    detector_.detect(PixelRect::around(u, v, half, half), params_.blob, found);
+    const Blob* best = nullptr;
+    double best_d = 1e300;
+    for (const Blob& b : found) {
+        const double d = std::hypot(b.u - u, b.v - v);
+        if (d <= half * std::sqrt(2.0) && d < best_d && !near_tracked(b.u, b.v)) {
+            best = &b;
+            best_d = d;
+        }
+    }
+    if (!best) {
+        r.error = "no untracked blob passing the tests (gray " + std::to_string(params_.blob.gray_min) + ".." +
+                  std::to_string(params_.blob.gray_max) + ") within " + std::to_string(static_cast<int>(half)) +
+                  " px of (" + std::to_string(static_cast<int>(u)) + ", " + std::to_string(static_cast<int>(v)) + ")";
+        return r;
+    }
+    start_track(*best);
+    if (last_stamp_ns_ == 0) last_stamp_ns_ = stamp_ns;
+    r.id = markers_.back().id;
+    return r;
+}
+
+std::vector<uint32_t> Tracker2D::auto_detect(const ImageView8& image, int64_t stamp_ns) {
+    detector_.begin_frame(image);
+    std::vector<Blob> found;
+    detector_.detect(PixelRect{0, 0, image.width, image.height}, params_.blob, found);
+    std::sort(found.begin(), found.end(), [](const Blob& a, const Blob& b) {
+        const double ra = std::round(a.v / 16), rb = std::round(b.v / 16);  // same row band: left to right
+        return ra != rb ? ra < rb : a.u < b.u;
+    });
+    std::vector<uint32_t> ids;
+    for (const Blob& b : found) {
+        if (static_cast<int>(markers_.size()) >= params_.max_markers) break;
+        if (near_tracked(b.u, b.v)) continue;
+        start_track(b);
+        ids.push_back(markers_.back().id);
+    }
+    if (last_stamp_ns_ == 0) last_stamp_ns_ = stamp_ns;
+    return ids;
+}
+
+bool Tracker2D::remove(uint32_t id) {
+    const auto it = std::find_if(markers_.begin(), markers_.end(), [&](const Track& t) { return t.id == id; });
+    if (it == markers_.end()) return false;
+    markers_.erase(it);
+    return true;
+}
+
+void Tracker2D::reset() {
+    markers_.clear();
+    last_stamp_ns_ = 0;
+}
+
+}  // namespace nirtrack::track

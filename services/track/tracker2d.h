@@ -1,0 +1,104 @@
+// 2D marker tracking in the NIR image: identities, states and a motion model
+// on top of the blob detector.
+//
+// Per marker a constant-velocity Kalman filter in image pixels predicts where
+// to look; the search rectangle grows with the prediction's uncertainty. All
+// blobs found in all rectangles are associated to all markers at once by a
+// gated minimum-cost assignment on the Mahalanobis distance of the
+// innovation (no greedy "nearest blob wins", so close markers do not swap).
+// A marker that is not seen is OCCLUDED (position predicted, search grows)
+// for up to occluded_max_frames, then LOST: its velocity is dropped and it is
+// searched in a box around the last place it was seen (vpDot2's re-search),
+// and it resumes, with its identity, when a blob appears there that no other
+// marker claims.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "blob_detector.h"
+
+namespace nirtrack::track {
+
+enum class TrackState { kTracking, kOccluded, kLost };
+const char* to_string(TrackState s);
+
+struct Tracker2DParams {
+    BlobParams blob;
+    double gate_sigma = 4.0;              // association gate: Mahalanobis distance
+    double search_sigma = 5.0;            // search rectangle half size, in innovation sigmas ...
+    double search_min_half_px = 24.0;     // ... plus the blob radius, clamped to [min, max]
+    double search_max_half_px = 160.0;
+    double lost_search_half_px = 120.0;   // LOST: box around the last seen position
+    int occluded_max_frames = 40;         // unseen frames before LOST (2 s at 20 Hz)
+    double accel_px_s2 = 400.0;           // white-acceleration process noise (sigma), px/s^2
+    double size_ratio_min = 0.3;          // size test against the marker's running area
+    double size_ratio_max = 3.0;
+    double min_separation_px = 8.0;       // auto-detect / add: not on top of a tracked marker
+    double click_search_half_px = 40.0;   // add-at-pixel: search box around the click
+    int max_markers = 256;
+};
+
+// One marker's result for a frame.
+struct MarkerObservation {
+    uint32_t id = 0;
+    TrackState state = TrackState::kTracking;
+    bool measured = false;                // a blob was assigned in this frame
+    double u = 0, v = 0;                  // measured (or predicted) centre, distorted px
+    double cov_xx = 0, cov_xy = 0, cov_yy = 0;  // of (u, v): measurement if measured, else prediction
+    Blob blob;                            // valid if measured
+    uint32_t frames_unseen = 0;
+};
+
+class Tracker2D {
+public:
+    explicit Tracker2D(Tracker2DParams params = {});
+
+    // Tracks all markers in a frame with the given exposure stamp.
+    std::vector<MarkerObservation> update(const ImageView8& image, int64_t stamp_ns);
+
+    // Start a marker on the blob nearest (u, v) within click_search_half_px in
+    // `image`; the new id, or an error text.
+    struct AddResult {
+        std::optional<uint32_t> id;
+        std::string error;
+    };
+    AddResult add_at_pixel(const ImageView8& image, int64_t stamp_ns, double u, double v);
+    // Starts a marker on every blob of the whole image that passes the tests
+    // and is not a tracked marker; returns the new ids (ordered by row, then
+    // column of the blob).
+    std::vector<uint32_t> auto_detect(const ImageView8& image, int64_t stamp_ns);
+    bool remove(uint32_t id);
+    void reset();
+
+    size_t size() const { return markers_.size(); }
+    const Tracker2DParams& params() const { return params_; }
+    const DetectionStats& last_stats() const { return stats_; }
+
+private:
+    struct Track {
+        uint32_t id = 0;
+        TrackState state = TrackState::kTracking;
+        Eigen::Vector4d x;                // u, v, du/dt, dv/dt (px, px/s)
+        Eigen::Matrix4d P;
+        double area = 0;                  // running area, px
+        double radius_px = 5;
+        Eigen::Vector2d last_seen{0, 0};
+        uint32_t frames_unseen = 0;
+    };
+    void start_track(const Blob& blob);
+    bool near_tracked(double u, double v) const;
+
+    Tracker2DParams params_;
+    std::vector<Track> markers_;
+    uint32_t next_id_ = 0;
+    int64_t last_stamp_ns_ = 0;
+    BlobDetector detector_;
+    std::vector<Blob> blobs_;
+    DetectionStats stats_;
+};
+
+}  // namespace nirtrack::track

@@ -1,0 +1,421 @@
+// Known-answer tests of the tracking core: centroid, association, 3D fusion
+// with gaps and late depth, depth lookup, tool fit.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <fstream>
+#include <random>
+
+#include "assignment.h"
+#include "blob_detector.h"
+#include "depth_index.h"
+#include "fusion3d.h"
+#include "tool_fit.h"
+#include "tracker2d.h"
+
+using namespace nirtrack::track;
+
+namespace {
+
+struct TestImage {
+    int w = 320, h = 240;
+    std::vector<uint8_t> px;
+    explicit TestImage(int width = 320, int height = 240, uint8_t bg = 40) : w(width), h(height), px(size_t(width) * height, bg) {}
+    ImageView8 view() const { return {px.data(), w, h, w}; }
+    // A dome-profile blob (like a NIRF marker): bg + amp sqrt(1 - (r/R)^2),
+    // pixel-integrated with 8 x 8 samples, optional elongation.
+    void dome(double cu, double cv, double radius, double amp, double sx = 1.0, double sy = 1.0) {
+        for (int y = int(cv - radius * sy - 2); y <= int(cv + radius * sy + 2); ++y) {
+            for (int x = int(cu - radius * sx - 2); x <= int(cu + radius * sx + 2); ++x) {
+                if (x < 0 || y < 0 || x >= w || y >= h) continue;
+                double acc = 0;
+                for (int j = 0; j < 8; ++j) {
+                    for (int i = 0; i < 8; ++i) {
+                        const double dx = (x - 0.5 + (i + 0.5) / 8 - cu) / sx, dy = (y - 0.5 + (j + 0.5) / 8 - cv) / sy;
+                        const double r2 = (dx * dx + dy * dy) / (radius * radius);
+                        if (r2 < 1) acc += std::sqrt(1 - r2);
+                    }
+                }
+                const double v = px[size_t(y) * w + x] + amp * acc / 64;
+                px[size_t(y) * w + x] = uint8_t(std::min(255.0, std::round(v)));
+            }
+        }
+    }
+    void noise(double sigma, uint64_t seed) {
+        std::mt19937_64 rng(seed);
+        std::normal_distribution<double> n(0, sigma);
+        for (auto& p : px) p = uint8_t(std::clamp(std::round(p + n(rng)), 0.0, 255.0));
+    }
+};
+
+std::vector<Blob> detect_all(const TestImage& img, const BlobParams& p = {}, DetectionStats* stats = nullptr) {
+    BlobDetector d;
+    d.begin_frame(img.view());
+    std::vector<Blob> out;
+    d.detect({0, 0, img.w, img.h}, p, out, stats);
+    return out;
+}
+
+}  // namespace
+
+TEST(BlobDetector, SubPixelCentroidOfADome) {
+    for (double cu : {100.0, 100.25, 100.5, 100.8}) {
+        TestImage img;
+        img.dome(cu, 120.37, 12, 190);
+        const auto blobs = detect_all(img);
+        ASSERT_EQ(blobs.size(), 1u);
+        EXPECT_NEAR(blobs[0].u, cu, 0.02);
+        EXPECT_NEAR(blobs[0].v, 120.37, 0.02);
+        EXPECT_NEAR(blobs[0].background, 40, 0.5);
+        EXPECT_NEAR(blobs[0].fill, 1.0, 0.1);
+        EXPECT_GT(blobs[0].cov_xx, 0);
+    }
+}
+
+TEST(BlobDetector, CentroidDoesNotMoveWithThresholdUnderNoise) {
+    TestImage img;
+    img.dome(150.3, 110.6, 12, 190);
+    img.noise(3.0, 7);
+    for (int gmin : {80, 100, 140}) {
+        BlobParams p;
+        p.gray_min = gmin;
+        const auto blobs = detect_all(img, p);
+        ASSERT_EQ(blobs.size(), 1u) << gmin;
+        EXPECT_NEAR(blobs[0].u, 150.3, 0.08) << gmin;
+        EXPECT_NEAR(blobs[0].v, 110.6, 0.08) << gmin;
+        // The stated uncertainty covers the error (3 sigma).
+        EXPECT_LT(std::abs(blobs[0].u - 150.3), 3 * std::sqrt(blobs[0].cov_xx) + 0.03) << gmin;
+    }
+}
+
+TEST(BlobDetector, SizeAndShapeTests) {
+    TestImage img;
+    img.dome(60, 60, 12, 190);               // a marker
+    img.dome(200, 60, 1.2, 190);             // too small
+    img.dome(150, 180, 10, 190, 5.0, 0.6);   // a streak: axis ratio ~8
+    DetectionStats stats;
+    const auto blobs = detect_all(img, {}, &stats);
+    ASSERT_EQ(blobs.size(), 1u);
+    EXPECT_NEAR(blobs[0].u, 60, 0.05);
+    EXPECT_EQ(stats.components, 3);
+    EXPECT_EQ(stats.rejected_size, 1);
+    EXPECT_EQ(stats.rejected_shape, 1);
+}
+
+TEST(BlobDetector, BlobOnTheSearchBorderIsNotCut) {
+    TestImage img;
+    img.dome(100, 100, 12, 190);
+    BlobDetector d;
+    d.begin_frame(img.view());
+    std::vector<Blob> out;
+    d.detect({100, 100, 140, 140}, {}, out);  // seeds only in the lower right quarter
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_NEAR(out[0].u, 100, 0.02);
+    EXPECT_NEAR(out[0].v, 100, 0.02);
+    d.detect({60, 60, 140, 140}, {}, out);  // same frame: already found
+    EXPECT_EQ(out.size(), 1u);
+}
+
+TEST(Assignment, GlobalOptimumNotGreedy) {
+    // Greedy would give row 0 column 0 (cost 1) and row 1 nothing feasible.
+    const double X = kInfeasible;
+    const std::vector<double> cost{1, 2, 1.5, X};
+    const auto m = solve_assignment(cost, 2, 2);
+    EXPECT_EQ(m[0], 1);
+    EXPECT_EQ(m[1], 0);
+}
+
+TEST(Assignment, GatesAndRectangles) {
+    const double X = kInfeasible;
+    const std::vector<double> cost{X, X, X, 0.5, X, 3};  // 2 rows x 3 cols
+    const auto m = solve_assignment(cost, 2, 3);
+    EXPECT_EQ(m[0], -1);
+    EXPECT_EQ(m[1], 0);
+    const auto t = solve_assignment({2, 1, 3}, 3, 1);  // 3 rows x 1 col
+    EXPECT_EQ(t[0], -1);
+    EXPECT_EQ(t[1], 0);
+    EXPECT_EQ(t[2], -1);
+}
+
+TEST(Tracker2D, CrossingMarkersKeepIdentities) {
+    // Two markers 60 px apart (>= 5 mm at the bench's scale) moving towards
+    // each other and past, one 4 px/frame, the other back: no swap.
+    Tracker2D tracker;
+    int64_t t = 1'000'000'000;
+    auto frame = [&](double u0, double u1) {
+        TestImage img(400, 200);
+        img.dome(u0, 100, 12, 190);
+        img.dome(u1, 100, 12, 190);
+        return img;
+    };
+    TestImage first = frame(100, 300);
+    const auto ids = tracker.auto_detect(first.view(), t);
+    ASSERT_EQ(ids.size(), 2u);
+    double u0 = 100, u1 = 300;
+    for (int k = 1; k <= 20; ++k) {
+        t += 50'000'000;
+        u0 += 4;
+        u1 -= 4;
+        TestImage img = frame(u0, u1);
+        const auto obs = tracker.update(img.view(), t);
+        ASSERT_EQ(obs.size(), 2u);
+        for (const auto& o : obs) {
+            ASSERT_TRUE(o.measured) << "frame " << k;
+            EXPECT_NEAR(o.u, o.id == ids[0] ? u0 : u1, 0.1) << "frame " << k;
+        }
+    }
+}
+
+TEST(Tracker2D, OcclusionPredictsThenRecoversSameIdentity) {
+    Tracker2DParams p;
+    p.occluded_max_frames = 5;
+    Tracker2D tracker(p);
+    int64_t t = 1'000'000'000;
+    double u = 100;
+    auto image = [&](bool visible) {
+        TestImage img(480, 200);
+        if (visible) img.dome(u, 100, 12, 190);
+        img.dome(400, 60, 12, 190);  // a second, static marker
+        return img;
+    };
+    TestImage img0 = image(true);
+    const auto ids = tracker.auto_detect(img0.view(), t);
+    ASSERT_EQ(ids.size(), 2u);
+    const uint32_t moving = ids[1];  // ordered by row: the static marker (v = 60) first
+    for (int k = 1; k <= 30; ++k) {
+        t += 50'000'000;
+        u += 3;
+        const bool visible = k < 10 || k >= 14;  // hidden for 4 frames
+        TestImage img = image(visible);
+        const auto obs = tracker.update(img.view(), t);
+        const auto& o = obs[0].id == moving ? obs[0] : obs[1];
+        if (visible) {
+            EXPECT_TRUE(o.measured) << k;
+            EXPECT_EQ(o.state, TrackState::kTracking) << k;
+            EXPECT_NEAR(o.u, u, 0.1) << k;
+        } else {
+            EXPECT_EQ(o.state, TrackState::kOccluded) << k;
+            EXPECT_NEAR(o.u, u, 1.5) << k;  // predicted with the velocity
+        }
+    }
+}
+
+TEST(Tracker2D, LostMarkerIsFoundAgainInItsBox) {
+    Tracker2DParams p;
+    p.occluded_max_frames = 2;
+    Tracker2D tracker(p);
+    int64_t t = 1;
+    TestImage a(320, 240);
+    a.dome(100, 100, 12, 190);
+    ASSERT_EQ(tracker.auto_detect(a.view(), t).size(), 1u);
+    TestImage empty(320, 240);
+    for (int k = 0; k < 5; ++k) {
+        const auto obs = tracker.update(empty.view(), t += 50'000'000);
+        ASSERT_EQ(obs.size(), 1u);
+        EXPECT_EQ(obs[0].state, k < 2 ? TrackState::kOccluded : TrackState::kLost) << k;
+    }
+    TestImage back(320, 240);
+    back.dome(160, 130, 12, 190);  // reappears 67 px away, inside the lost box
+    const auto obs = tracker.update(back.view(), t += 50'000'000);
+    EXPECT_EQ(obs[0].state, TrackState::kTracking);
+    EXPECT_EQ(obs[0].id, 0u);
+    EXPECT_NEAR(obs[0].u, 160, 0.1);
+}
+
+TEST(Tracker2D, AddAtPixelAndErrors) {
+    Tracker2D tracker;
+    TestImage img;
+    img.dome(100, 100, 12, 190);
+    const auto miss = tracker.add_at_pixel(img.view(), 1, 250, 200);
+    EXPECT_FALSE(miss.id);
+    EXPECT_NE(miss.error.find("no untracked blob"), std::string::npos);
+    const auto outside = tracker.add_at_pixel(img.view(), 1, -5, 10);
+    EXPECT_NE(outside.error.find("outside"), std::string::npos);
+    const auto hit = tracker.add_at_pixel(img.view(), 1, 110, 95);
+    ASSERT_TRUE(hit.id);
+    const auto twice = tracker.add_at_pixel(img.view(), 1, 100, 100);
+    EXPECT_FALSE(twice.id);  // already tracked
+    EXPECT_TRUE(tracker.remove(*hit.id));
+    EXPECT_FALSE(tracker.remove(*hit.id));
+}
+
+namespace {
+FusionParams fusion_params() {
+    FusionParams p;
+    p.fx = p.fy = 2900;
+    p.cx = 1024;
+    p.cy = 544;
+    return p;
+}
+Eigen::Vector2d project(const FusionParams& p, const Eigen::Vector3d& x) {
+    return {p.fx * x.x() / x.z() + p.cx, p.fy * x.y() / x.z() + p.cy};
+}
+}  // namespace
+
+TEST(Fusion3D, NoPositionBeforeDepthThenExact) {
+    const FusionParams p = fusion_params();
+    MarkerFilter3D f(p);
+    const Eigen::Vector3d pos(5, -3, 250);
+    const Eigen::Matrix2d R = Eigen::Matrix2d::Identity() * 0.01;
+    for (int k = 0; k < 5; ++k) f.add_frame(k * 50'000'000LL, project(p, pos), R);
+    EXPECT_FALSE(f.estimate().valid);
+    ASSERT_TRUE(f.add_depth(100'000'000, 250.0, 0.3));
+    const Estimate3D e = f.estimate();
+    ASSERT_TRUE(e.valid);
+    EXPECT_NEAR((e.position_mm - pos).norm(), 0, 0.05);
+    EXPECT_EQ(e.depth_stamp_ns, 100'000'000);
+}
+
+TEST(Fusion3D, LateDepthRemovesLag) {
+    // The marker moves at 10 mm/s along x and z; depth frames at 5 Hz arrive
+    // 200 ms late. The estimate at each NIR stamp must follow the true path
+    // (the paper's hybrid 2D/3D held a stale z).
+    const FusionParams p = fusion_params();
+    MarkerFilter3D f(p);
+    std::mt19937_64 rng(3);
+    std::normal_distribution<double> n(0, 0.05);
+    const Eigen::Matrix2d R = Eigen::Matrix2d::Identity() * 0.0025;
+    auto truth = [](double t) { return Eigen::Vector3d(-10 + 10 * t, 2, 240 + 10 * t); };
+    double worst = 0, worst_z_hold = 0;
+    std::vector<int64_t> pending;
+    for (int k = 0; k <= 60; ++k) {
+        const int64_t stamp = k * 50'000'000LL;
+        const double t = stamp * 1e-9;
+        f.add_frame(stamp, project(p, truth(t)) + Eigen::Vector2d(n(rng), n(rng)), R);
+        if (k % 4 == 0) pending.push_back(stamp);
+        // Depth of the frame 4 NIR frames back arrives now (200 ms late).
+        if (!pending.empty() && pending.front() + 200'000'000 <= stamp) {
+            const int64_t d = pending.front();
+            pending.erase(pending.begin());
+            ASSERT_TRUE(f.add_depth(d, truth(d * 1e-9).z() + n(rng), 0.3));
+        }
+        if (k >= 20) {
+            const Estimate3D e = f.estimate();
+            ASSERT_TRUE(e.valid);
+            worst = std::max(worst, (e.position_mm - truth(t)).norm());
+            worst_z_hold = std::max(worst_z_hold, std::abs(truth(t).z() - truth((e.depth_stamp_ns) * 1e-9).z()));
+        }
+    }
+    EXPECT_LT(worst, 0.6);           // fused estimate at the frame's own time
+    EXPECT_GT(worst_z_hold, 3.0);    // what holding the last depth would have cost
+}
+
+TEST(Fusion3D, GapsPredictAndDepthMayArriveOutOfOrder) {
+    const FusionParams p = fusion_params();
+    MarkerFilter3D f(p);
+    const Eigen::Matrix2d R = Eigen::Matrix2d::Identity() * 0.0025;
+    auto truth = [](double t) { return Eigen::Vector3d(5 * t, 0, 250); };
+    for (int k = 0; k <= 40; ++k) {
+        const int64_t s = k * 50'000'000LL;
+        const bool seen = k < 20 || k > 26;  // 7 frames occluded
+        f.add_frame(s, seen ? std::optional<Eigen::Vector2d>(project(p, truth(s * 1e-9))) : std::nullopt, R);
+        if (k == 12) {
+            EXPECT_TRUE(f.add_depth(400'000'000, 250, 0.3));
+            EXPECT_TRUE(f.add_depth(200'000'000, 250, 0.3));  // older than the one before
+        }
+        if (k == 24) {
+            EXPECT_FALSE(f.add_depth(1'150'000'000, 250, 0.3));
+        }  // marker hidden at that time: no (u,v)
+        if (k > 20 && k <= 26) {
+            EXPECT_NEAR((f.estimate().position_mm - truth(s * 1e-9)).norm(), 0, 0.3) << k;  // predicted
+        }
+    }
+    EXPECT_FALSE(f.add_depth(-5'000'000'000, 250, 0.3));  // older than the history
+    EXPECT_FALSE(f.add_depth(500'000'000, std::nan(""), 0.3));
+    EXPECT_NEAR(f.predict_to(2'100'000'000).position_mm.x(), 5 * 2.1, 0.1);
+}
+
+TEST(DepthIndex, MedianNearTheMarkerIndependentOfCloudSize) {
+    // A plane z = 200 + 0.05 x in the plenoptic frame, seen by a NIR camera
+    // offset by 30 mm; a marker at a known NIR pixel.
+    const int w = 400, h = 300;
+    std::vector<float> depth(size_t(w) * h);
+    DepthGrid g{depth.data(), nullptr, w, h, 600, 600, 200, 150};
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            const double xn = (x - g.cx) / g.fx;
+            depth[size_t(y) * w + x] = float(200.0 / (1 - 0.05 * xn));  // z = 200 + 0.05 X
+        }
+    }
+    depth[size_t(150) * w + 200] = std::nanf("");  // NaN never used
+    Eigen::Isometry3d nir_T_plen = Eigen::Isometry3d::Identity();
+    nir_T_plen.translation() = Eigen::Vector3d(30, 0, 0);
+    const NirPinhole nir{2048, 1088, 2900, 2900, 1024, 544};
+    DepthIndex index;
+    index.build(g, nir_T_plen, nir, 5.0);
+    EXPECT_EQ(index.stats().points_in, int64_t(w) * h - 1);
+    // The NIR pixel of plenoptic point X = 10: z = 200.5, NIR x = 40.
+    const Eigen::Vector3d p(10 + 30, 0, 200.5);
+    const double u = 2900 * p.x() / p.z() + 1024, v = 544;
+    const DepthQuery q = index.query(u, v, 5.0);
+    ASSERT_TRUE(q.valid);
+    EXPECT_NEAR(q.z_mm, 200.5, 0.02);
+    EXPECT_GT(q.points, 3);
+    EXPECT_FALSE(index.query(5, 5, 5.0).valid);  // no points there
+}
+
+TEST(ToolFit, KnownPoseAndOneMarkerMissing) {
+    const std::vector<Eigen::Vector3d> layout{{-4, -4, 0}, {4, -4, 0}, {-4, 4, 0}, {4, 4, 1}};
+    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+    pose.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+    pose.translation() = Eigen::Vector3d(10, -20, 250);
+    std::vector<Eigen::Vector3d> measured;
+    for (const auto& m : layout) measured.push_back(pose * m);
+    const RigidFit f = fit_rigid(layout, measured);
+    ASSERT_TRUE(f.valid);
+    EXPECT_LT(f.rms_mm, 1e-9);
+    EXPECT_TRUE(f.pose.isApprox(pose, 1e-9));
+
+    ToolDefinition d;
+    d.name = "fixture";
+    d.marker_ids = {7, 8, 9, 10};
+    d.layout_mm = layout;
+    ToolEstimator est({d});
+    std::map<uint32_t, Eigen::Vector3d> pos{{7, measured[0]}, {9, measured[2]}, {10, measured[3]}};
+    const auto r = est.update(pos);
+    ASSERT_EQ(r.size(), 1u);
+    EXPECT_TRUE(r[0].fit.valid);
+    EXPECT_EQ(r[0].markers_used, 3);
+    EXPECT_EQ(r[0].markers_expected, 4);
+    EXPECT_TRUE(r[0].fit.pose.isApprox(pose, 1e-9));
+    pos.erase(9);
+    EXPECT_FALSE(est.update(pos)[0].fit.valid);  // 2 markers: no pose
+    EXPECT_FALSE(fit_rigid({{0, 0, 0}, {1, 0, 0}, {2, 0, 0}}, {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}}).valid);  // collinear
+}
+
+TEST(ToolFit, AutoMatchFindsTheCorrespondence) {
+    ToolDefinition d;
+    d.name = "t";
+    d.auto_match = true;
+    d.layout_mm = {{0, 0, 0}, {10, 0, 0}, {0, 6, 0}, {3, 3, 2}};
+    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+    pose.translation() = Eigen::Vector3d(1, 2, 200);
+    std::map<uint32_t, Eigen::Vector3d> pos{{3, pose * d.layout_mm[1]}, {1, pose * d.layout_mm[0]},
+                                            {5, pose * d.layout_mm[3]}, {2, pose * d.layout_mm[2]}};
+    ToolEstimator est({d});
+    const auto r = est.update(pos);
+    ASSERT_TRUE(r[0].fit.valid);
+    EXPECT_EQ(est.tools()[0].marker_ids, (std::vector<int>{1, 3, 2, 5}));
+}
+
+TEST(ToolFit, FixtureFileErrorsNameWhere) {
+    const std::string path = ::testing::TempDir() + "/fixture.yaml";
+    {
+        std::ofstream f(path);
+        f << "tools:\n  - name: probe\n    markers:\n      - {id: 0, position_mm: [0, 0, 0]}\n      - {id: 1, position_mm: [1, 0]}\n";
+    }
+    auto r = load_tool_definitions(path);
+    ASSERT_FALSE(r);
+    EXPECT_NE(r.message().find("probe"), std::string::npos);
+    EXPECT_NE(r.message().find("markers[1]"), std::string::npos);
+    {
+        std::ofstream f(path);
+        f << "tools:\n  - name: probe\n    markers:\n      - {id: 0, position_mm: [0, 0, 0]}\n"
+             "      - {id: 1, position_mm: [8, 0, 0]}\n      - {id: 2, position_mm: [0, 8, 0]}\n";
+    }
+    r = load_tool_definitions(path);
+    ASSERT_TRUE(r) << r.message();
+    EXPECT_EQ((*r)[0].marker_ids.size(), 3u);
+    EXPECT_FALSE(load_tool_definitions(path + ".missing"));
+}
