@@ -10,7 +10,7 @@ add_library(nirtrack_sim_core STATIC
   scene.cpp
   texture.cpp)
 target_include_directories(nirtrack_sim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(nirtrack_sim_core PUBLIC nirtrack_geometry nirtrack_common nirtrack_msgs PRIVATE nirtrack_warnings)
+target_link_libraries(nirtrack_sim_core PUBLIC nirtrack_geometry nirtrack_common nirtrack_msgs PRIVATE nirtrack_calibration_io nirtrack_warnings)
 
 # GigE Vision serving through Aravis (glib stays inside this library).
 find_package(PkgConfig REQUIRED)

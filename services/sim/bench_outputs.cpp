@@ -5,6 +5,10 @@
 #include <iomanip>
 #include <sstream>
 
+#include "nirtrack/calibration/calibration_files.h"
+#include "nirtrack/common/clock.h"
+#include "nirtrack/geometry/msg_conversions.h"
+
 namespace nirtrack::sim {
 
 msg::PlenopticDescription plenoptic_description(const Rig& rig) {
@@ -109,6 +113,46 @@ std::string truth_yaml(const Rig& rig, const ScenarioOptions& s) {
     write_matrix(o, "world_T_plenoptic", rig.world_T_plenoptic);
     write_matrix(o, "nir_T_plenoptic", rig.world_T_nir.inverse() * rig.world_T_plenoptic);
     return o.str();
+}
+
+Status write_bench_calibration(const std::string& dir, const Rig& rig, const ScenarioOptions& scenario) {
+    const int64_t now = realtime_ns();
+    msg::CameraCalibration c;
+    c.header().stamp_ns(now);
+    c.header().frame_id("nir");
+    c.camera("nir");
+    c.width_px(static_cast<uint32_t>(rig.nir.width_px));
+    c.height_px(static_cast<uint32_t>(rig.nir.height_px));
+    c.fx_px(rig.nir.fx_px);
+    c.fy_px(rig.nir.fy_px);
+    c.cx_px(rig.nir.cx_px);
+    c.cy_px(rig.nir.cy_px);
+    c.distortion_model("plumb_bob");
+    c.distortion({rig.nir.k1, rig.nir.k2, rig.nir.p1, rig.nir.p2, rig.nir.k3});
+    c.version("bench-truth");
+    if (Status st = calibration::write_camera_calibration(dir + "/calibration/nir.yaml", c); !st) return st;
+    const auto registration = [&](const std::string& name, const Transform& t, const std::string& parent,
+                                  const std::string& child) {
+        msg::Registration r;
+        r.header().stamp_ns(now);
+        r.header().frame_id(parent);
+        r.name(name);
+        r.transform(geometry::to_msg(t, parent, child));
+        r.version("bench-truth");
+        return calibration::write_registration(dir + "/calibration/" + name + ".yaml", r);
+    };
+    if (Status st = registration("nir_T_plenoptic", rig.world_T_nir.inverse() * rig.world_T_plenoptic, "nir", "plenoptic"); !st) {
+        return st;
+    }
+    if (Status st = registration("world_T_nir", rig.world_T_nir, "world", "nir"); !st) return st;
+    if (scenario.scene_kind != "tool") return Status::ok();
+    std::ostringstream o;
+    o << "# Marker layout of the bench's fixture (tool frame, mm; written by nirtrack-sim).\n"
+         "tools:\n  - name: fixture\n    match: auto\n    max_fit_rms_mm: 2.0\n    markers:\n";
+    for (const Eigen::Vector2d& p : marker_layout(scenario)) {
+        o << "      - {position_mm: [" << p.x() << ", " << p.y() << ", 0]}\n";
+    }
+    return write_text_file(dir + "/fixture.yaml", o.str());
 }
 
 Status write_text_file(const std::string& path, const std::string& text) {

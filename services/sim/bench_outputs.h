@@ -20,6 +20,13 @@ std::string plenoptic_description_yaml(const msg::PlenopticDescription& d);
 // world_T_plenoptic and nir_T_plenoptic (4x4 row-major, mm).
 std::string truth_yaml(const Rig& rig, const ScenarioOptions& scenario);
 
+// The true calibration as calibration files, in the format the calibration
+// service writes (OpenCV YAML): <dir>/calibration/nir.yaml,
+// nir_T_plenoptic.yaml, world_T_nir.yaml (version "bench-truth"), and, for the
+// tool scene, <dir>/fixture.yaml with the fixture's marker layout
+// (match: auto). For tests until the calibration service runs.
+Status write_bench_calibration(const std::string& dir, const Rig& rig, const ScenarioOptions& scenario);
+
 Status write_text_file(const std::string& path, const std::string& text);
 
 }  // namespace nirtrack::sim

@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "bench_outputs.h"
+#include "nirtrack/msg/image.h"
 #include "gige_camera_server.h"
 #include "nir_renderer.h"
 #include "nirtrack/common/clock.h"
@@ -46,6 +47,10 @@ struct SimOptions {
     double robot_noise_mm = 0.05;   // KUKA LWR 4+ repeatability
     double tracker_rate_hz = 60.0;
     double tracker_rms_mm = 0.35;   // NDI Polaris Hybrid
+    bool oracle_depth = false;      // stand-in for nirtrack-depth: true depth on plenoptic/depth
+    double oracle_depth_delay_ms = 150.0;
+    double oracle_depth_noise_mm = 0.2;
+    double oracle_depth_scale = 0.5;
 
     void declare(ConfigSchema& s) {
         scenario.declare(s);
@@ -61,6 +66,13 @@ struct SimOptions {
         s.add("sim.robot_noise_mm", &robot_noise_mm, "robot repeatability, mm rms (paper: 0.05)", 0.0, 5.0);
         s.add("sim.tracker_rate_hz", &tracker_rate_hz, "optical tracker rate, Hz (paper: 60)", 1.0, 1000.0);
         s.add("sim.tracker_rms_mm", &tracker_rms_mm, "optical tracker accuracy, mm rms (paper: 0.35)", 0.0, 5.0);
+        s.add("sim.oracle_depth", &oracle_depth,
+              "publish the true depth on plenoptic/depth at the plenoptic rate (stand-in for nirtrack-depth)");
+        s.add("sim.oracle_depth_delay_ms", &oracle_depth_delay_ms,
+              "oracle depth: published this long after its exposure (emulated computation)", 0.0, 5000.0);
+        s.add("sim.oracle_depth_noise_mm", &oracle_depth_noise_mm, "oracle depth: Gaussian noise per pixel, mm", 0.0, 10.0);
+        s.add("sim.oracle_depth_scale", &oracle_depth_scale, "oracle depth: grid size relative to the virtual image",
+              0.05, 1.0);
     }
     Status validate() const {
         if (Status st = scenario.validate(); !st) return st;
@@ -193,7 +205,11 @@ int run(ServiceContext& ctx) {
             return 1;
         }
     }
-    log_info("wrote " + o.output_dir + "/plenoptic_description.yaml and truth.yaml");
+    if (Status st = write_bench_calibration(o.output_dir, rig, s); !st) {
+        log_error(st.message());
+        return 1;
+    }
+    log_info("wrote " + o.output_dir + "/plenoptic_description.yaml, truth.yaml, calibration/ and fixture.yaml");
 
     auto description_writer = Writer<msg::PlenopticDescription>::create(ctx.participant, "plenoptic/description", QosClass::kState);
     if (!description_writer) return log_error(description_writer.message()), 1;
@@ -304,6 +320,59 @@ int run(ServiceContext& ctx) {
         });
     }
 
+    // Oracle depth: the true scene depth on the virtual-image grid, published
+    // late by the emulated computation time, like a depth service would.
+    std::thread depth_thread;
+    std::unique_ptr<Writer<msg::DepthImage>> depth_writer;
+    if (o.oracle_depth) {
+        auto a = Writer<msg::DepthImage>::create(ctx.participant, "plenoptic/depth", QosClass::kStream);
+        if (!a) return log_error(a.message()), 1;
+        depth_writer = std::move(*a);
+        depth_thread = std::thread([&] {
+            PlenopticRenderer renderer(s, rig);
+            const double k = o.oracle_depth_scale;
+            const int w = std::max(1, static_cast<int>(std::lround(description.virtual_width_px() * k)));
+            const int h = std::max(1, static_cast<int>(std::lround(description.virtual_height_px() * k)));
+            msg::DepthImage depth;
+            depth.header().frame_id("plenoptic");
+            depth.camera("plenoptic");
+            depth.width_px(static_cast<uint32_t>(w));
+            depth.height_px(static_cast<uint32_t>(h));
+            depth.fx_px(description.virtual_fx_px() * k);
+            depth.fy_px(description.virtual_fy_px() * k);
+            depth.cx_px((description.virtual_cx_px() + 0.5) * k - 0.5);
+            depth.cy_px((description.virtual_cy_px() + 0.5) * k - 0.5);
+            depth.depth_mm().resize(static_cast<size_t>(w) * h);
+            depth.confidence().assign(static_cast<size_t>(w) * h, 1.0f);
+            depth.intensity().resize(static_cast<size_t>(w) * h);
+            std::mt19937_64 noise_rng(static_cast<uint64_t>(s.seed) * 31 + 17);
+            std::normal_distribution<float> noise(0.0f, static_cast<float>(o.oracle_depth_noise_mm));
+            for (uint64_t n = 0; !stop_requested(); ++n) {
+                const double te = n / s.plenoptic_rate_hz + 0.5e-6 * s.plenoptic_exposure_us;
+                if (s.duration_s > 0 && te > s.duration_s) break;
+                const int64_t begin = realtime_ns();
+                renderer.render_depth(scene_at(s, rig, te), w, h, depth.fx_px(), depth.fy_px(), depth.cx_px(),
+                                      depth.cy_px(), depth.depth_mm().data(), depth.intensity().data());
+                for (size_t i = 0; i < depth.depth_mm().size(); ++i) {
+                    float& z = depth.depth_mm()[i];
+                    if (std::isfinite(z)) {
+                        if (o.oracle_depth_noise_mm > 0) z += noise(noise_rng);
+                        depth.confidence()[i] = 1.0f;
+                    } else {
+                        depth.confidence()[i] = 0.0f;
+                    }
+                }
+                depth.compute_ns(realtime_ns() - begin);
+                depth.source_seq(n);
+                depth.header().stamp_ns(clock.stamp_of_t(te));
+                const int64_t due = clock.wall_of_t(te) + static_cast<int64_t>(o.oracle_depth_delay_ms * 1e6);
+                if (wait_for_stop(std::chrono::nanoseconds(std::max<int64_t>(0, due - realtime_ns())))) break;
+                depth_writer->write(depth);
+                ctx.status.add_count("oracle_depth.published");
+            }
+        });
+    }
+
     ctx.status.set_state(msg::SERVICE_RUNNING);
     log_info("bench running: " + s.scene_kind + ", " + s.motion_path + " at " + std::to_string(s.speed_mm_s) +
              " mm/s, occlusion " + s.occlusion + ", speed factor " + std::to_string(s.speed_factor));
@@ -365,6 +434,7 @@ int run(ServiceContext& ctx) {
     }
     if (!stop_requested()) request_stop();  // duration reached
     if (plenoptic_thread.joinable()) plenoptic_thread.join();
+    if (depth_thread.joinable()) depth_thread.join();
     servers.clear();
     return 0;
 }

@@ -144,17 +144,38 @@ float PlenopticRenderer::shade(const SceneState& scene, const Eigen::Vector3d& o
     return albedo;
 }
 
-void PlenopticRenderer::render(const SceneState& scene, double exposure_us, double gain, uint64_t frame_index,
-                               uint8_t* out, int stride, std::vector<float>* depth_mm) {
-    const auto& g = rig_.plenoptic;
-    const int w = g.sensor_width_px, h = g.sensor_height_px;
-    // Per-frame constants of the scene, hoisted out of the per-pixel code.
+// Per-frame constants of the scene, hoisted out of the per-pixel code.
+void PlenopticRenderer::prepare_frame(const SceneState& scene) {
     frame_.tool_T_world = scene.world_T_tool.inverse();
     frame_.board_T_world = scene.world_T_board.inverse();
     frame_.plenoptic_T_world = rig_.world_T_plenoptic.inverse();
     frame_.tissue = scenario_.scene_kind == "tissue";
     frame_.markers_tool.clear();
     for (const SceneMarker& m : scene.markers) frame_.markers_tool.push_back(frame_.tool_T_world * m.position_world_mm);
+}
+
+void PlenopticRenderer::render_depth(const SceneState& scene, int width, int height, double fx, double fy, double cx,
+                                     double cy, float* depth_mm, uint8_t* intensity) {
+    prepare_frame(scene);
+    const Eigen::Vector3d origin = rig_.world_T_plenoptic.translation();
+    const Eigen::Matrix3d R = rig_.world_T_plenoptic.linear();
+    for (int y = 0; y < height; ++y) {
+        for (int x = 0; x < width; ++x) {
+            const Eigen::Vector3d d = R * Eigen::Vector3d((x - cx) / fx, (y - cy) / fy, 1.0).normalized();
+            double z = 0;
+            const float albedo = shade(scene, origin, d, &z);
+            const size_t i = static_cast<size_t>(y) * width + x;
+            depth_mm[i] = static_cast<float>(z);
+            if (intensity) intensity[i] = static_cast<uint8_t>(std::clamp(albedo * 255.0f, 0.0f, 255.0f));
+        }
+    }
+}
+
+void PlenopticRenderer::render(const SceneState& scene, double exposure_us, double gain, uint64_t frame_index,
+                               uint8_t* out, int stride, std::vector<float>* depth_mm) {
+    const auto& g = rig_.plenoptic;
+    const int w = g.sensor_width_px, h = g.sensor_height_px;
+    prepare_frame(scene);
     if (depth_mm) depth_mm->assign(static_cast<size_t>(w) * h, std::nanf(""));
     const double electrons_per_ref = (exposure_us / kRefExposureUs) / kDnPerE;
     const double dn_per_e = kDnPerE * gain / kRefGain;

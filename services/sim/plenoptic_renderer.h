@@ -31,6 +31,13 @@ public:
     void render(const SceneState& scene, double exposure_us, double gain, uint64_t frame_index, uint8_t* out,
                 int stride, std::vector<float>* depth_mm = nullptr);
 
+    // The bench's stand-in for a depth service ("oracle depth"): true z
+    // (plenoptic frame, mm) and albedo (0..255) on a pinhole grid in the
+    // plenoptic frame, p = ((u - cx)/fx z, (v - cy)/fy z, z) -- the convention
+    // of DepthImage. NaN where the ray hits nothing.
+    void render_depth(const SceneState& scene, int width, int height, double fx, double fy, double cx, double cy,
+                      float* depth_mm, uint8_t* intensity);
+
     int width() const { return rig_.plenoptic.sensor_width_px; }
     int height() const { return rig_.plenoptic.sensor_height_px; }
 
@@ -40,6 +47,7 @@ private:
         float dx, dy, dz;   // direction, world frame
         float vignette;     // 0 = dark pixel
     };
+    void prepare_frame(const SceneState& scene);
     float shade(const SceneState& scene, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
                 double* hit_z_plenoptic) const;
 

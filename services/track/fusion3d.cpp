@@ -96,11 +96,27 @@ bool MarkerFilter3D::add_depth(int64_t stamp_ns, double z_mm, double sigma_mm) {
         !(sigma_mm > 0)) {
         return false;
     }
+    last_outlier_ = false;
     const std::optional<Eigen::Vector2d> uv = uv_at(stamp_ns);
     if (!uv) return false;
-    // Put the depth measurement in at its own time.
     auto it = std::find_if(history_.begin(), history_.end(), [&](const Entry& e) { return e.stamp_ns >= stamp_ns; });
     size_t idx = static_cast<size_t>(it - history_.begin());
+    // Gate against the filter's own prediction at that time.
+    if (initialised_ && idx > 0 && history_[idx - 1].posterior_valid) {
+        Vec6 x = history_[idx - 1].x;
+        Mat6 P = history_[idx - 1].P;
+        predict(x, P, static_cast<double>(stamp_ns - history_[idx - 1].stamp_ns) * 1e-9);
+        const double innovation = std::abs(z_mm - x(2));
+        const double gate = std::max(params_.depth_gate_min_mm,
+                                     params_.depth_gate_sigma * std::sqrt(P(2, 2) + sigma_mm * sigma_mm));
+        if (innovation > gate && ++outlier_streak_ < params_.depth_outlier_reset) {
+            last_outlier_ = true;
+            return false;
+        }
+    }
+    const bool restart = outlier_streak_ >= params_.depth_outlier_reset;
+    outlier_streak_ = 0;
+    // Put the depth measurement in at its own time.
     if (it == history_.end() || it->stamp_ns != stamp_ns) {
         Entry e;
         e.stamp_ns = stamp_ns;
@@ -111,7 +127,7 @@ bool MarkerFilter3D::add_depth(int64_t stamp_ns, double z_mm, double sigma_mm) {
     it->z_var = sigma_mm * sigma_mm;
     depth_stamp_ns_ = std::max(depth_stamp_ns_, stamp_ns);
 
-    const bool before_start = !initialised_ || idx == 0 || !history_[idx - 1].posterior_valid;
+    const bool before_start = restart || !initialised_ || idx == 0 || !history_[idx - 1].posterior_valid;
     if (before_start) {
         // (Re)initialise here from the ray through the marker and the depth.
         Entry& e = history_[idx];
@@ -144,7 +160,16 @@ void MarkerFilter3D::refilter(size_t from) {
         Entry& e = history_[i];
         Vec6 x = prev.x;
         Mat6 P = prev.P;
-        predict(x, P, static_cast<double>(e.stamp_ns - prev.stamp_ns) * 1e-9);
+        const double dt = static_cast<double>(e.stamp_ns - prev.stamp_ns) * 1e-9;
+        predict(x, P, dt);
+        if (e.reset_velocity) {
+            x.tail<3>().setZero();
+            P.block<3, 3>(0, 3).setZero();
+            P.block<3, 3>(3, 0).setZero();
+            P.bottomRightCorner<3, 3>() = Eigen::Matrix3d::Identity() * std::pow(params_.initial_velocity_sigma_mm_s, 2);
+        } else if (!e.has_uv && !e.has_z && params_.unseen_velocity_tau_s > 0) {
+            x.tail<3>() *= std::exp(-dt / params_.unseen_velocity_tau_s);  // a hidden marker's motion fades out
+        }
         if (e.has_z) update_z(x, P, e.z_mm, e.z_var);
         if (e.has_uv) update_uv(x, P, e);
         // No depth for a while: hold z (hybrid) rather than extrapolate a z velocity.
@@ -155,6 +180,12 @@ void MarkerFilter3D::refilter(size_t from) {
         e.P = P;
         e.posterior_valid = true;
     }
+}
+
+void MarkerFilter3D::reset_velocity() {
+    if (history_.empty()) return;
+    history_.back().reset_velocity = true;
+    if (initialised_ && history_.size() >= 2) refilter(history_.size() - 1);
 }
 
 void MarkerFilter3D::trim() {

@@ -24,13 +24,17 @@
 namespace nirtrack::track {
 
 struct FusionParams {
-    double accel_mm_s2 = 300.0;        // white-acceleration process noise (sigma), mm/s^2
+    double accel_mm_s2 = 100.0;        // white-acceleration process noise (sigma), mm/s^2
     double depth_sigma_mm = 0.5;       // depth measurement noise (plus the points' spread)
     double initial_velocity_sigma_mm_s = 50.0;
     double history_s = 2.0;            // how far back a late depth frame can still be fused
     double uv_match_s = 0.030;         // nearest NIR measurement this close to a depth stamp is used ...
     double uv_interpolate_gap_s = 0.12;  // ... or two around it at most this far apart, interpolated
-    double depth_stale_s = 1.0;        // no depth for this long: z velocity is dropped (z held)
+    double depth_gate_sigma = 5.0;     // depth innovation gate (sigmas) ...
+    double depth_gate_min_mm = 3.0;    // ... never tighter than this: larger jumps are outliers (a tool in front)
+    int depth_outlier_reset = 2;       // this many outliers in a row: the filter is wrong, restart from depth
+    double unseen_velocity_tau_s = 0.25;  // frames without a measurement: velocity fades with this time constant
+    double depth_stale_s = 0.45;       // no depth for this long (> 2 plenoptic frames): z velocity dropped, z held
     double fx = 1, fy = 1, cx = 0, cy = 0;  // undistorted NIR intrinsics
 };
 
@@ -57,7 +61,9 @@ public:
 
     // A depth measurement of the marker's z (NIR frame) at `stamp_ns`, which
     // may be older than the newest frame. False if it cannot be used (older
-    // than the history, no NIR measurement near that time).
+    // than the history, no NIR measurement near that time, or an outlier:
+    // outside the innovation gate -- e.g. the depth of a tool passing in
+    // front of the marker); last_depth_outlier() tells which.
     bool add_depth(int64_t stamp_ns, double z_mm, double sigma_mm);
 
     // Estimate after the newest frame, or predicted to `stamp_ns` (>= it).
@@ -65,6 +71,9 @@ public:
     Estimate3D predict_to(int64_t stamp_ns) const;
 
     bool initialised() const { return initialised_; }
+    bool last_depth_outlier() const { return last_outlier_; }
+    // The marker was found again after being hidden: forget its velocity.
+    void reset_velocity();
     int64_t newest_stamp_ns() const { return history_.empty() ? 0 : history_.back().stamp_ns; }
     void set_params(const FusionParams& p) { params_ = p; }
 
@@ -78,6 +87,7 @@ private:
         Eigen::Matrix2d uv_cov = Eigen::Matrix2d::Identity();
         bool has_z = false;
         double z_mm = 0, z_var = 0;
+        bool reset_velocity = false;
         bool posterior_valid = false;
         Vec6 x = Vec6::Zero();
         Mat6 P = Mat6::Identity();
@@ -93,6 +103,8 @@ private:
     std::deque<Entry> history_;
     bool initialised_ = false;
     int64_t depth_stamp_ns_ = 0;
+    bool last_outlier_ = false;
+    int outlier_streak_ = 0;
 };
 
 }  // namespace nirtrack::track

@@ -41,6 +41,10 @@ void Tracker2D::start_track(const Blob& blob) {
     markers_.push_back(t);
 }
 
+double Tracker2D::reacquire_half(const Track& t) const {
+    return std::max(params_.search_min_half_px, 2.0 * t.radius_px) + t.radius_px;
+}
+
 bool Tracker2D::near_tracked(double u, double v) const {
     for (const Track& t : markers_) {
         const double r = std::max(params_.min_separation_px, t.radius_px * 1.5);
@@ -71,12 +75,17 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
             const double half = params_.lost_search_half_px + t.radius_px;
             box = PixelRect::around(t.last_seen.x(), t.last_seen.y(), half, half);
         } else {
+            if (t.state == TrackState::kOccluded) t.x.tail<2>() *= params_.occluded_velocity_decay;
             t.x = F * t.x;
             t.P = F * t.P * F.transpose() + Q;
             const double sigma = std::sqrt(std::max(t.P(0, 0), t.P(1, 1)) + 0.25);
             const double half = std::clamp(params_.search_sigma * sigma + 1.5 * t.radius_px, params_.search_min_half_px,
                                            params_.search_max_half_px);
             box = PixelRect::around(t.x(0), t.x(1), half, half);
+            if (t.state == TrackState::kOccluded) {  // also where it was last seen
+                const double h2 = reacquire_half(t);
+                detector_.detect(PixelRect::around(t.last_seen.x(), t.last_seen.y(), h2, h2), params_.blob, blobs_, &stats_);
+            }
         }
         detector_.detect(box, params_.blob, blobs_, &stats_);
     }
@@ -100,7 +109,13 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
                 const Eigen::Vector2d nu(b.u - t.x(0), b.v - t.x(1));
                 const Eigen::Matrix2d S = t.P.topLeftCorner<2, 2>() + blob_cov(b);
                 const double d2 = nu.dot(S.ldlt().solve(nu));
-                if (d2 <= gate2) c = d2;
+                if (d2 <= gate2) {
+                    c = d2;
+                } else if (t.state == TrackState::kOccluded) {
+                    const double half = reacquire_half(t);
+                    const double du = (b.u - t.last_seen.x()) / half, dv = (b.v - t.last_seen.y()) / half;
+                    if (std::abs(du) <= 1 && std::abs(dv) <= 1) c = gate2 + 1 + du * du + dv * dv;
+                }
             }
             cost[static_cast<size_t>(i) * cols + j] = c;
         }
@@ -115,8 +130,16 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
         o.id = t.id;
         if (match[i] >= 0) {
             const Blob& b = blobs_[match[i]];
-            const Eigen::Matrix2d R = blob_cov(b);
-            if (t.state == TrackState::kLost) {
+            Eigen::Matrix2d R = blob_cov(b);
+            const double ratio = b.area_px / std::max(1.0, t.area);
+            const bool partial = ratio < params_.partial_area_ratio;
+            if (partial) {  // centre pulled away from the hiding edge by up to ~ the hidden part
+                const double shift = (1.0 - ratio) * t.radius_px;
+                R += Eigen::Matrix2d::Identity() * shift * shift;
+            }
+            const bool reacquired = t.state == TrackState::kLost ||
+                                    (t.state == TrackState::kOccluded && cost[static_cast<size_t>(i) * cols + match[i]] > gate2);
+            if (reacquired) {
                 t.x << b.u, b.v, 0, 0;
                 t.P.setZero();
                 t.P.topLeftCorner<2, 2>() = R;
@@ -129,18 +152,23 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
                 t.x += K * (Eigen::Vector2d(b.u, b.v) - H * t.x);
                 t.P = (Eigen::Matrix4d::Identity() - K * H) * t.P;
             }
+            const uint32_t unseen = t.frames_unseen;
             t.state = TrackState::kTracking;
             t.frames_unseen = 0;
-            t.area = 0.8 * t.area + 0.2 * b.area_px;
-            t.radius_px = std::sqrt(t.area / M_PI);
+            if (!partial) {
+                t.area = 0.8 * t.area + 0.2 * b.area_px;
+                t.radius_px = std::sqrt(t.area / M_PI);
+            }
             t.last_seen = {b.u, b.v};
             o.measured = true;
+            o.partial = partial;
+            o.reacquired = reacquired || unseen >= 3;
             o.blob = b;
             o.u = b.u;
             o.v = b.v;
-            o.cov_xx = b.cov_xx;
-            o.cov_xy = b.cov_xy;
-            o.cov_yy = b.cov_yy;
+            o.cov_xx = R(0, 0);
+            o.cov_xy = R(0, 1);
+            o.cov_yy = R(1, 1);
         } else {
             ++t.frames_unseen;
             if (t.state != TrackState::kLost) {

@@ -6,8 +6,12 @@
 // blobs found in all rectangles are associated to all markers at once by a
 // gated minimum-cost assignment on the Mahalanobis distance of the
 // innovation (no greedy "nearest blob wins", so close markers do not swap).
-// A marker that is not seen is OCCLUDED (position predicted, search grows)
-// for up to occluded_max_frames, then LOST: its velocity is dropped and it is
+// A blob much smaller than the marker's running area is a partly hidden
+// marker (a tool edge over it): still associated, but its centre is trusted
+// less, so the motion model does not learn the edge's motion. A marker that
+// is not seen is OCCLUDED (position predicted with a fading velocity, search
+// grows, and blobs near where it was last seen are accepted too) for up to
+// occluded_max_frames, then LOST: its velocity is dropped and it is
 // searched in a box around the last place it was seen (vpDot2's re-search),
 // and it resumes, with its identity, when a blob appears there that no other
 // marker claims.
@@ -37,6 +41,8 @@ struct Tracker2DParams {
     double accel_px_s2 = 400.0;           // white-acceleration process noise (sigma), px/s^2
     double size_ratio_min = 0.3;          // size test against the marker's running area
     double size_ratio_max = 3.0;
+    double partial_area_ratio = 0.8;      // smaller blobs are partly hidden: centre trusted less, area kept
+    double occluded_velocity_decay = 0.8; // per unseen frame: a hidden marker's predicted motion fades out
     double min_separation_px = 8.0;       // auto-detect / add: not on top of a tracked marker
     double click_search_half_px = 40.0;   // add-at-pixel: search box around the click
     int max_markers = 256;
@@ -47,6 +53,8 @@ struct MarkerObservation {
     uint32_t id = 0;
     TrackState state = TrackState::kTracking;
     bool measured = false;                // a blob was assigned in this frame
+    bool partial = false;                 // ... much smaller than the marker: partly hidden
+    bool reacquired = false;              // ... after being OCCLUDED or LOST (motion restarts)
     double u = 0, v = 0;                  // measured (or predicted) centre, distorted px
     double cov_xx = 0, cov_xy = 0, cov_yy = 0;  // of (u, v): measurement if measured, else prediction
     Blob blob;                            // valid if measured
@@ -91,6 +99,7 @@ private:
     };
     void start_track(const Blob& blob);
     bool near_tracked(double u, double v) const;
+    double reacquire_half(const Track& t) const;  // OCCLUDED: box around the last seen position
 
     Tracker2DParams params_;
     std::vector<Track> markers_;

@@ -196,7 +196,10 @@ TEST(Tracker2D, OcclusionPredictsThenRecoversSameIdentity) {
             EXPECT_NEAR(o.u, u, 0.1) << k;
         } else {
             EXPECT_EQ(o.state, TrackState::kOccluded) << k;
-            EXPECT_NEAR(o.u, u, 1.5) << k;  // predicted with the velocity
+            // Predicted with a fading velocity: ahead of where it was last
+            // seen (u = 127), not beyond where it really is.
+            EXPECT_GT(o.u, 128.0) << k;
+            EXPECT_LT(o.u, u + 0.5) << k;
         }
     }
 }
@@ -302,7 +305,8 @@ TEST(Fusion3D, LateDepthRemovesLag) {
 }
 
 TEST(Fusion3D, GapsPredictAndDepthMayArriveOutOfOrder) {
-    const FusionParams p = fusion_params();
+    FusionParams p = fusion_params();
+    p.unseen_velocity_tau_s = 0;  // pure constant-velocity prediction through the gap
     MarkerFilter3D f(p);
     const Eigen::Matrix2d R = Eigen::Matrix2d::Identity() * 0.0025;
     auto truth = [](double t) { return Eigen::Vector3d(5 * t, 0, 250); };
@@ -418,4 +422,38 @@ TEST(ToolFit, FixtureFileErrorsNameWhere) {
     ASSERT_TRUE(r) << r.message();
     EXPECT_EQ((*r)[0].marker_ids.size(), 3u);
     EXPECT_FALSE(load_tool_definitions(path + ".missing"));
+}
+
+TEST(Fusion3D, DepthOutliersAreGatedAndAPersistentChangeRestarts) {
+    const FusionParams p = fusion_params();
+    MarkerFilter3D f(p);
+    const Eigen::Vector3d pos(0, 0, 250);
+    const Eigen::Matrix2d R = Eigen::Matrix2d::Identity() * 0.0025;
+    for (int k = 0; k <= 4; ++k) f.add_frame(k * 50'000'000LL, project(p, pos), R);
+    ASSERT_TRUE(f.add_depth(0, 250, 0.3));
+    // A tool 40 mm in front of the marker: rejected once ...
+    EXPECT_FALSE(f.add_depth(100'000'000, 210, 0.3));
+    EXPECT_TRUE(f.last_depth_outlier());
+    EXPECT_NEAR(f.estimate().position_mm.z(), 250, 0.1);
+    // ... but the same answer again means the filter was wrong: restart there.
+    EXPECT_TRUE(f.add_depth(200'000'000, 210, 0.3));
+    EXPECT_NEAR(f.estimate().position_mm.z(), 210, 0.5);
+}
+
+TEST(Fusion3D, HiddenMarkerMotionFadesOut) {
+    const FusionParams p = fusion_params();  // unseen_velocity_tau_s = 0.25
+    MarkerFilter3D f(p);
+    const Eigen::Matrix2d R = Eigen::Matrix2d::Identity() * 0.0025;
+    auto truth = [](double t) { return Eigen::Vector3d(10 * t, 0, 250); };
+    for (int k = 0; k <= 20; ++k) {
+        const int64_t s = k * 50'000'000LL;
+        f.add_frame(s, project(p, truth(s * 1e-9)), R);
+        if (k == 4) {
+            ASSERT_TRUE(f.add_depth(0, 250, 0.3));
+        }
+    }
+    const double x_last = f.estimate().position_mm.x();
+    for (int k = 21; k <= 60; ++k) f.add_frame(k * 50'000'000LL, std::nullopt, R);  // 2 s hidden
+    // Coasts about v tau = 2.5 mm, not v t = 20 mm.
+    EXPECT_NEAR(f.estimate().position_mm.x() - x_last, 10 * 0.25, 0.6);
 }

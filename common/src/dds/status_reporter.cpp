@@ -85,6 +85,11 @@ void StatusReporter::add_count(const std::string& name, uint64_t delta) {
     counters_[name] += delta;
 }
 
+void StatusReporter::set_count(const std::string& name, uint64_t value) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    counters_[name] = value;
+}
+
 void StatusReporter::record_latency_ns(int64_t latency_ns) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (latencies_ns_.size() < kLatencyWindow) {

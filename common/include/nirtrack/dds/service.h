@@ -64,6 +64,7 @@ public:
     void report_error(const std::string& message, msg::ServiceState state = msg::SERVICE_DEGRADED);
     // A named counter of the service (malformed frames, commands, ...).
     void add_count(const std::string& name, uint64_t delta = 1);
+    void set_count(const std::string& name, uint64_t value);  // a gauge, e.g. the last acknowledged command id
     // One latency sample (service-defined, e.g. frame received -> published).
     void record_latency_ns(int64_t latency_ns);
 

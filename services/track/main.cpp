@@ -1,0 +1,278 @@
+// nirtrack-track: the real-time core. Tracks NIRF markers in every NIR frame
+// (nir/image), fuses plenoptic depth (plenoptic/depth) late but at its own
+// exposure time, and publishes tracking/markers, tracking/tools and
+// tracking/depth_requests per NIR frame. Calibration comes from files and
+// from the durable calibration topics (a service started later gets it at
+// once); commands (tracking/commands) add, remove, reset and auto-detect
+// markers and are acknowledged in system/status. All the logic is in
+// TrackingPipeline (pipeline.h); this file moves messages.
+#include <atomic>
+#include <chrono>
+#include <thread>
+
+#include "nirtrack/calibration/calibration_files.h"
+#include "nirtrack/common/clock.h"
+#include "nirtrack/common/log.h"
+#include "nirtrack/common/signals.h"
+#include "nirtrack/dds/endpoint.h"
+#include "nirtrack/dds/service.h"
+#include "nirtrack/msg/calibration.h"
+#include "nirtrack/msg/image.h"
+#include "nirtrack/msg/tracking.h"
+#include "pipeline.h"
+
+namespace {
+
+using namespace nirtrack;
+using namespace nirtrack::dds;
+using namespace nirtrack::track;
+
+struct TrackOptions {
+    PipelineOptions pipeline;
+    std::string image_topic = "nir/image";
+    std::string depth_topic = "plenoptic/depth";
+    std::vector<std::string> calibration_files;
+    std::string tool_file;
+    bool use_calibration_topics = true;
+
+    void declare(ConfigSchema& s) {
+        PipelineOptions& p = pipeline;
+        Tracker2DParams& t = p.tracker;
+        BlobParams& b = t.blob;
+        FusionParams& f = p.fusion;
+        s.add("track.image_topic", &image_topic, "NIR frames to track");
+        s.add("track.depth_topic", &depth_topic, "organized depth frames (plenoptic frame)");
+        s.add("track.mode", &p.mode, "fused: 3D Kalman with late depth at its exposure time; hybrid: paper eq. 4 "
+                                     "(latest z, x/y per frame); full_3d: markers once per depth frame",
+              {"fused", "hybrid", "full_3d"});
+        s.add("track.init", &p.init, "auto: start a marker on every blob of the first frame that has any; "
+                                     "command: only tracking/commands start markers", {"auto", "command"});
+        s.add("track.predict_to_publish", &p.predict_to_publish,
+              "fused: predict positions to the publish time (MarkerArray.predicted_stamp_ns) instead of the exposure");
+        s.add("track.max_markers", &t.max_markers, "most markers tracked at once", 1, 256);
+        s.add("track.tool_file", &tool_file, "fixture definitions (YAML, see docs/tracking.md); empty: no tools");
+        s.add("calibration.files", &calibration_files,
+              "calibration files read at start (OpenCV YAML: camera intrinsics, registrations)");
+        s.add("calibration.topics", &use_calibration_topics, "also take calibration from the durable calibration/* topics");
+        s.add("calibration.camera", &p.camera, "calibration/camera key of the NIR camera");
+        s.add("calibration.plenoptic_registration", &p.plenoptic_registration, "registration name of nir_T_plenoptic");
+        s.add("calibration.base_registration", &p.base_registration,
+              "registration giving base_T_nir for position_base_mm (empty: none)");
+        s.add("blob.gray_min", &b.gray_min, "lowest gray level of a marker pixel (paper: 100)", 1, 255);
+        s.add("blob.gray_max", &b.gray_max, "highest gray level of a marker pixel (paper: 255)", 1, 255);
+        s.add("blob.area_min_px", &b.area_min_px, "size test: smallest blob, pixels", 1, 1000000);
+        s.add("blob.area_max_px", &b.area_max_px, "size test: largest blob, pixels", 1, 1000000);
+        s.add("blob.ellipse_tolerance", &b.ellipse_tolerance, "ellipse test: |area / ellipse area - 1| limit", 0.01, 2.0);
+        s.add("blob.max_axis_ratio", &b.max_axis_ratio, "ellipse test: longest / shortest axis limit", 1.0, 100.0);
+        s.add("blob.centroid_margin_px", &b.centroid_margin_px, "centroid window: blob box plus this margin", 0, 64);
+        s.add("blob.shot_noise_dn", &b.shot_noise_dn, "pixel noise variance per DN of signal (centre covariance)", 0.0, 10.0);
+        s.add("tracker.gate_sigma", &t.gate_sigma, "association gate, Mahalanobis distance", 1.0, 50.0);
+        s.add("tracker.search_min_half_px", &t.search_min_half_px, "smallest search half size, px", 4.0, 1000.0);
+        s.add("tracker.search_max_half_px", &t.search_max_half_px, "largest search half size, px", 4.0, 2000.0);
+        s.add("tracker.lost_search_half_px", &t.lost_search_half_px, "LOST: re-search box half size around the last "
+                                                                      "seen position, px", 4.0, 2000.0);
+        s.add("tracker.occluded_max_frames", &t.occluded_max_frames, "unseen frames before OCCLUDED becomes LOST", 0, 100000);
+        s.add("tracker.accel_px_s2", &t.accel_px_s2, "2D motion model: acceleration noise, px/s^2", 1.0, 1e7);
+        s.add("tracker.size_ratio_min", &t.size_ratio_min, "size test: blob area / marker area lower limit", 0.0, 1.0);
+        s.add("tracker.size_ratio_max", &t.size_ratio_max, "size test: blob area / marker area upper limit", 1.0, 100.0);
+        s.add("tracker.partial_area_ratio", &t.partial_area_ratio, "blobs below this fraction of the marker's area are "
+                                                                  "partly hidden: centre trusted less", 0.0, 1.0);
+        s.add("tracker.occluded_velocity_decay", &t.occluded_velocity_decay, "OCCLUDED: velocity factor per unseen frame",
+              0.0, 1.0);
+        s.add("tracker.click_search_half_px", &t.click_search_half_px, "add-at-pixel: search half size, px", 2.0, 500.0);
+        s.add("fusion.accel_mm_s2", &f.accel_mm_s2, "3D motion model: acceleration noise, mm/s^2", 0.1, 1e6);
+        s.add("fusion.depth_sigma_mm", &f.depth_sigma_mm, "depth measurement noise, mm", 0.01, 100.0);
+        s.add("fusion.depth_gate_sigma", &f.depth_gate_sigma, "depth outlier gate, sigmas of the predicted z", 1.0, 100.0);
+        s.add("fusion.depth_gate_min_mm", &f.depth_gate_min_mm, "depth outlier gate never tighter than this, mm", 0.1, 1000.0);
+        s.add("fusion.history_s", &f.history_s, "how late a depth frame may arrive and still be fused, s", 0.1, 30.0);
+        s.add("fusion.depth_stale_s", &f.depth_stale_s, "no depth this long: z is held (no z velocity), s", 0.05, 60.0);
+        s.add("depth.radius_px", &p.depth_radius_px, "marker depth: median of the points within this radius (paper: 5)", 0.5, 100.0);
+        s.add("depth.min_points", &p.depth_min_points, "marker depth: fewest points for a depth", 1, 100000);
+        s.add("depth.min_confidence", &p.depth_min_confidence, "depth points below this confidence are ignored", 0.0, 1.0);
+        s.add("depth.max_spread_mm", &p.depth_max_spread_mm, "points near a marker disagreeing more than this "
+                                                             "(median absolute deviation): no depth", 0.01, 1000.0);
+        s.add("depth.marker_offset_mm", &p.depth_marker_offset_mm, "marker reference point this far behind the "
+                                                                   "measured surface, mm", -50.0, 50.0);
+        s.add("depth.stale_ms", &p.depth_stale_ms, "depth older than this is flagged stale in status", 10.0, 600000.0);
+        s.add("requests.enabled", &p.depth_requests, "publish tracking/depth_requests around the markers");
+        s.add("requests.radius_px", &p.request_radius_px, "request radius, plenoptic virtual-image pixels", 1.0, 2000.0);
+        s.add("requests.nominal_distance_mm", &p.nominal_distance_mm, "before any depth: request along the ray at "
+                                                                      "this distance", 1.0, 100000.0);
+    }
+    Status validate() const {
+        if (pipeline.tracker.blob.gray_min > pipeline.tracker.blob.gray_max) {
+            return Status::error("blob.gray_min must be <= blob.gray_max");
+        }
+        if (pipeline.tracker.blob.area_min_px > pipeline.tracker.blob.area_max_px) {
+            return Status::error("blob.area_min_px must be <= blob.area_max_px");
+        }
+        return Status::ok();
+    }
+};
+
+TrackOptions g_options;
+
+int run(ServiceContext& ctx) {
+    TrackOptions& o = g_options;
+    std::vector<ToolDefinition> tools;
+    if (!o.tool_file.empty()) {
+        auto t = load_tool_definitions(o.tool_file);
+        if (!t) return log_error(t.message()), 1;
+        tools = std::move(*t);
+        log_info("tools: " + std::to_string(tools.size()) + " from " + o.tool_file);
+    }
+    StatusReporter& status = ctx.status;
+    TrackingPipeline pipeline(o.pipeline, std::move(tools),
+                              [&status](const std::string& name, uint64_t d) { status.add_count(name, d); });
+    RateLimitedLog frame_log, depth_log, calibration_log;
+    auto calibration_sample = [&](const Status& st, const std::string& what) {
+        if (!st) {
+            calibration_log.log(LogLevel::kError, st.message());
+            status.report_error(st.message(), msg::SERVICE_RUNNING);
+        } else {
+            log_info("calibration: " + what + " -> " + pipeline.calibration_summary());
+        }
+    };
+    for (const std::string& path : o.calibration_files) {
+        auto f = calibration::read_calibration_file(path);
+        if (!f) {
+            calibration_sample(f.status(), path);
+            continue;
+        }
+        calibration_sample(f->is_camera ? pipeline.set_camera_calibration(f->camera) : pipeline.set_registration(f->registration),
+                           path);
+    }
+
+    auto markers_writer = Writer<msg::MarkerArray>::create(ctx.participant, "tracking/markers", QosClass::kTelemetry);
+    auto tools_writer = Writer<msg::ToolPoseArray>::create(ctx.participant, "tracking/tools", QosClass::kTelemetry);
+    auto requests_writer = Writer<msg::DepthRequest>::create(ctx.participant, "tracking/depth_requests", QosClass::kTelemetry);
+    if (!markers_writer || !tools_writer || !requests_writer) return log_error("cannot create the tracking writers"), 1;
+
+    std::vector<std::unique_ptr<ReaderBase>> readers;
+    auto keep = [&](auto result) -> bool {
+        if (!result) {
+            log_error(result.message());
+            return false;
+        }
+        readers.push_back(std::move(*result));
+        return true;
+    };
+    if (o.use_calibration_topics) {
+        if (!keep(Reader<msg::CameraCalibration>::create(ctx.participant, "calibration/camera", QosClass::kState,
+                                                         [&](const msg::CameraCalibration& c, const SampleMeta&) {
+                                                             calibration_sample(pipeline.set_camera_calibration(c),
+                                                                                "calibration/camera " + c.camera().to_string());
+                                                         })) ||
+            !keep(Reader<msg::Registration>::create(ctx.participant, "calibration/registration", QosClass::kState,
+                                                    [&](const msg::Registration& r, const SampleMeta&) {
+                                                        calibration_sample(pipeline.set_registration(r),
+                                                                           "calibration/registration " + r.name().to_string());
+                                                    }))) {
+            return 1;
+        }
+    }
+    if (!keep(Reader<msg::PlenopticDescription>::create(
+            ctx.participant, "plenoptic/description", QosClass::kState,
+            [&](const msg::PlenopticDescription& d, const SampleMeta&) { pipeline.set_plenoptic_description(d); }))) {
+        return 1;
+    }
+    if (!keep(Reader<msg::TrackerCommand>::create(ctx.participant, "tracking/commands", QosClass::kCommand,
+                                                  [&](const msg::TrackerCommand& c, const SampleMeta&) {
+                                                      status.add_count("commands.received");
+                                                      pipeline.queue_command(c);
+                                                  }))) {
+        return 1;
+    }
+    std::atomic<int64_t> last_depth_update_ns{0};
+    if (!keep(Reader<msg::DepthImage>::create(ctx.participant, o.depth_topic, QosClass::kStream,
+                                              [&](const msg::DepthImage& d, const SampleMeta&) {
+                                                  DepthOutputs out;
+                                                  const Status st = pipeline.process_depth(d, out);
+                                                  if (!st) {
+                                                      depth_log.log(LogLevel::kWarn, st.message());
+                                                      return;
+                                                  }
+                                                  last_depth_update_ns = out.update_ns;
+                                                  status.set_count("depth.update_us_last", static_cast<uint64_t>(out.update_ns / 1000));
+                                                  if (out.publish_markers) (*markers_writer)->write(out.markers);
+                                              }))) {
+        return 1;
+    }
+    if (!keep(Reader<msg::Image>::create(ctx.participant, o.image_topic, QosClass::kStream,
+                                         [&](const msg::Image& image, const SampleMeta& meta) {
+                                             FrameOutputs out;
+                                             const Status st = pipeline.process_frame(image, meta.reception_ns, out);
+                                             if (!st) {
+                                                 frame_log.log(LogLevel::kWarn, st.message());
+                                                 return;
+                                             }
+                                             if (out.publish_markers) {
+                                                 out.markers.processing_latency_ns(realtime_ns() - meta.reception_ns);
+                                                 (*markers_writer)->write(out.markers);
+                                                 status.record_latency_ns(out.markers.processing_latency_ns());
+                                             }
+                                             if (out.publish_tools) (*tools_writer)->write(out.tools);
+                                             if (out.publish_requests) (*requests_writer)->write(out.requests);
+                                             for (const CommandResult& r : out.commands) {
+                                                 status.set_count("commands.last_id", r.command_id);
+                                                 if (r.accepted) {
+                                                     log_info(r.message);
+                                                 } else {
+                                                     log_warn(r.message);
+                                                     status.report_error(r.message, msg::SERVICE_RUNNING);
+                                                 }
+                                             }
+                                         }))) {
+        return 1;
+    }
+
+    log_info("tracking " + o.image_topic + " (mode " + o.pipeline.mode + ", init " + o.pipeline.init + "); " +
+             pipeline.calibration_summary());
+    // Health: 2D only without calibration; depth stale.
+    std::string last_health;
+    while (!wait_for_stop(std::chrono::milliseconds(250))) {
+        std::string health;
+        if (!pipeline.calibration_ready()) {
+            health = "2D only: no usable calibration (" + pipeline.calibration_summary() + ")";
+        } else if (!pipeline.depth_available()) {
+            health = "2D only: no depth frame yet on " + o.depth_topic;
+        }
+        if (health.empty()) {
+            status.set_state(msg::SERVICE_RUNNING);
+        } else {
+            status.set_state(msg::SERVICE_DEGRADED);
+        }
+        if (health != last_health) {
+            if (!health.empty()) {
+                log_warn(health);
+                status.report_error(health, msg::SERVICE_DEGRADED);
+            } else {
+                log_info("3D available: " + pipeline.calibration_summary());
+            }
+            last_health = health;
+        }
+    }
+    readers.clear();
+    return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    ServiceDefinition def;
+    def.name = "nirtrack-track";
+    def.summary =
+        "The tracker: follows NIRF markers in every NIR frame (blob tests as ViSP vpDot2, intensity-weighted\n"
+        "sub-pixel centres, motion model, gated global association, tracking/occluded/lost states), adds\n"
+        "plenoptic depth at its own exposure time in a per-marker 3D Kalman filter, fits tool poses, and\n"
+        "publishes tracking/markers, tracking/tools and tracking/depth_requests per frame. See docs/tracking.md.";
+    def.declare = [](ConfigSchema& s) { g_options.declare(s); };
+    def.validate = [] { return g_options.validate(); };
+    def.add_arguments = [](ArgParser& args, std::vector<std::string>& a) {
+        args.alias_for_key("--mode", "track.mode", &a, "MODE", "fused, hybrid, full_3d");
+        args.alias_for_key("--init", "track.init", &a, "INIT", "auto, command");
+        args.alias_for_key("--tools", "track.tool_file", &a, "FILE", "fixture definitions");
+    };
+    def.run = run;
+    return run_service(argc, argv, def);
+}

@@ -1,0 +1,495 @@
+#include "pipeline.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "nirtrack/calibration/calibration_files.h"
+#include "nirtrack/common/clock.h"
+#include "nirtrack/geometry/msg_conversions.h"
+
+namespace nirtrack::track {
+
+namespace {
+msg::MarkerState to_msg(TrackState s) {
+    switch (s) {
+        case TrackState::kTracking: return msg::MARKER_TRACKING;
+        case TrackState::kOccluded: return msg::MARKER_OCCLUDED;
+        case TrackState::kLost: return msg::MARKER_LOST;
+    }
+    return msg::MARKER_LOST;
+}
+std::string seq_text(const msg::Header& h) { return "seq " + std::to_string(h.seq()); }
+}  // namespace
+
+TrackingPipeline::TrackingPipeline(PipelineOptions options, std::vector<ToolDefinition> tools, Counter counter)
+    : options_(std::move(options)), counter_(std::move(counter)), tracker_(options_.tracker), tools_(std::move(tools)) {
+    if (options_.init != "auto") auto_init_done_ = true;
+}
+
+TrackingPipeline::~TrackingPipeline() = default;
+
+void TrackingPipeline::count(const std::string& name, uint64_t delta) const {
+    if (counter_) counter_(name, delta);
+}
+
+Status TrackingPipeline::set_camera_calibration(const msg::CameraCalibration& c) {
+    if (c.camera().to_string() != options_.camera) return Status::ok();  // another camera's
+    if (Status st = calibration::validate(c); !st) {
+        count("calibration.rejected");
+        return Status::error(st.message() + "; previous calibration stays in force");
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (frame_width_ > 0 && (static_cast<int>(c.width_px()) != frame_width_ || static_cast<int>(c.height_px()) != frame_height_)) {
+        count("calibration.rejected");
+        return Status::error("calibration of '" + options_.camera + "' (version " + c.version().to_string() + ") is for " +
+                             std::to_string(c.width_px()) + "x" + std::to_string(c.height_px()) + " but the camera sends " +
+                             std::to_string(frame_width_) + "x" + std::to_string(frame_height_) +
+                             "; previous calibration stays in force");
+    }
+    camera_ = c;
+    pinhole_ = calibration::to_pinhole(c);
+    options_.fusion.fx = c.fx_px();
+    options_.fusion.fy = c.fy_px();
+    options_.fusion.cx = c.cx_px();
+    options_.fusion.cy = c.cy_px();
+    for (auto& [id, m] : markers_) m.filter->set_params(options_.fusion);
+    resolution_mismatch_ = false;
+    count("calibration.accepted");
+    return Status::ok();
+}
+
+Status TrackingPipeline::set_registration(const msg::Registration& r) {
+    const std::string name = r.name().to_string();
+    const bool plenoptic = name == options_.plenoptic_registration;
+    const bool base = !options_.base_registration.empty() && name == options_.base_registration;
+    if (!plenoptic && !base) return Status::ok();
+    if (Status st = calibration::validate(r); !st) {
+        count("calibration.rejected");
+        return Status::error(st.message() + "; previous registration stays in force");
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (plenoptic) {
+        plenoptic_reg_ = r;
+        nir_T_plenoptic_ = geometry::from_msg(r.transform());
+    } else {
+        base_reg_ = r;
+        base_T_nir_ = geometry::from_msg(r.transform());
+    }
+    count("calibration.accepted");
+    return Status::ok();
+}
+
+void TrackingPipeline::set_plenoptic_description(const msg::PlenopticDescription& d) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (d.virtual_fx_px() > 0 && d.virtual_fy_px() > 0 && std::isfinite(d.virtual_cx_px()) && std::isfinite(d.virtual_cy_px())) {
+        description_ = d;
+    } else {
+        count("description.rejected");
+    }
+}
+
+void TrackingPipeline::queue_command(const msg::TrackerCommand& c) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (commands_.size() >= 64) {
+        count("commands.dropped");
+        commands_.pop_front();
+    }
+    commands_.push_back(c);
+}
+
+bool TrackingPipeline::three_d_ready_locked() const {
+    return camera_.has_value() && plenoptic_reg_.has_value() && !resolution_mismatch_;
+}
+
+bool TrackingPipeline::calibration_ready() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return three_d_ready_locked();
+}
+
+bool TrackingPipeline::depth_available() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return three_d_ready_locked() && last_depth_stamp_ns_ != 0;
+}
+
+size_t TrackingPipeline::marker_count() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return tracker_.size();
+}
+
+std::string TrackingPipeline::calibration_summary() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::string s = "camera '" + options_.camera + "': ";
+    s += camera_ ? "version " + camera_->version().to_string() : std::string("missing");
+    s += resolution_mismatch_ ? " (RESOLUTION MISMATCH)" : "";
+    s += "; " + options_.plenoptic_registration + ": " + (plenoptic_reg_ ? plenoptic_reg_->version().to_string() : "missing");
+    if (!options_.base_registration.empty()) {
+        s += "; " + options_.base_registration + ": " + (base_reg_ ? base_reg_->version().to_string() : "missing");
+    }
+    return s;
+}
+
+Eigen::Vector2d TrackingPipeline::undistort(double u, double v) const {
+    if (!camera_ || resolution_mismatch_ || !pinhole_.has_distortion()) return {u, v};
+    return pinhole_.undistort_pixel({u, v});
+}
+
+void TrackingPipeline::apply_commands(const ImageView8& view, int64_t stamp, FrameOutputs& out) {
+    while (!commands_.empty()) {
+        const msg::TrackerCommand c = commands_.front();
+        commands_.pop_front();
+        CommandResult r;
+        r.command_id = c.command_id();
+        const std::string who = "command " + std::to_string(c.command_id()) +
+                                (c.issuer().size() ? " from " + c.issuer().to_string() : std::string());
+        switch (c.kind()) {
+            case msg::TRACKER_ADD_AT_PIXEL: {
+                const auto a = tracker_.add_at_pixel(view, stamp, c.u_px(), c.v_px());
+                r.accepted = a.id.has_value();
+                r.message = r.accepted ? who + ": added marker " + std::to_string(*a.id) : who + ": " + a.error;
+                break;
+            }
+            case msg::TRACKER_REMOVE:
+                r.accepted = tracker_.remove(c.marker_id());
+                if (r.accepted) markers_.erase(c.marker_id());
+                r.message = who + (r.accepted ? ": removed marker " : ": unknown marker id ") + std::to_string(c.marker_id());
+                if (!r.accepted) count("commands.unknown_id");
+                break;
+            case msg::TRACKER_RESET:
+                tracker_.reset();
+                markers_.clear();
+                tools_.forget_matches();
+                r.accepted = true;
+                r.message = who + ": all markers dropped";
+                break;
+            case msg::TRACKER_AUTO_DETECT: {
+                const auto ids = tracker_.auto_detect(view, stamp);
+                r.accepted = true;
+                r.message = who + ": auto-detect started " + std::to_string(ids.size()) + " marker(s)";
+                break;
+            }
+            default:
+                r.accepted = false;
+                r.message = who + ": unknown command kind " + std::to_string(static_cast<int>(c.kind()));
+        }
+        count(r.accepted ? "commands.accepted" : "commands.rejected");
+        out.commands.push_back(r);
+    }
+}
+
+void TrackingPipeline::fill_marker(msg::Marker& m, uint32_t id, const MarkerState3D& s, const Eigen::Vector3d* p,
+                                   const Eigen::Matrix3d* cov, msg::DepthSource source, int64_t depth_stamp,
+                                   int64_t frame_stamp) const {
+    m.id(id);
+    m.state(to_msg(s.state));
+    m.u_px(s.last_uv_raw.x());
+    m.v_px(s.last_uv_raw.y());
+    m.u_undistorted_px(s.last_uv.x());
+    m.v_undistorted_px(s.last_uv.y());
+    m.uv_covariance_px2({s.last_cov(0, 0), s.last_cov(0, 1), s.last_cov(1, 1)});
+    m.depth_source(p ? source : msg::DEPTH_NONE);
+    if (p) {
+        m.position_nir_mm(geometry::to_msg(*p));
+        if (base_reg_) {
+            m.position_base_mm(geometry::to_msg(Eigen::Vector3d(base_T_nir_ * *p)));
+            m.base_valid(true);
+        }
+        const Eigen::Matrix3d& c = *cov;
+        m.covariance_nir_mm2({c(0, 0), c(0, 1), c(0, 2), c(1, 1), c(1, 2), c(2, 2)});
+        m.depth_age_ns(depth_stamp != 0 ? frame_stamp - depth_stamp : 0);
+    }
+    m.peak_intensity(s.blob.peak);
+    m.mean_intensity(s.blob.mean);
+    m.area_px(static_cast<uint32_t>(s.blob.area_px));
+    m.frames_unseen(s.frames_unseen);
+}
+
+Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received_ns, FrameOutputs& out) {
+    const std::string enc = image.encoding().to_string();
+    const int w = static_cast<int>(image.width_px()), h = static_cast<int>(image.height_px());
+    const int bpp = enc == "mono8" ? 1 : enc == "mono16" ? 2 : 0;
+    const std::string what = "NIR frame " + seq_text(image.header()) + " from '" + image.camera().to_string() + "'";
+    if (bpp == 0) {
+        count("frames.rejected");
+        return Status::error(what + ": encoding '" + enc + "' (expected mono8 or mono16)");
+    }
+    if (w <= 0 || h <= 0 || image.step_bytes() < static_cast<uint32_t>(w * bpp) ||
+        image.data().size() < static_cast<size_t>(image.step_bytes()) * h) {
+        count("frames.rejected");
+        return Status::error(what + ": " + std::to_string(w) + "x" + std::to_string(h) + " step " +
+                             std::to_string(image.step_bytes()) + " does not match its " +
+                             std::to_string(image.data().size()) + " data bytes");
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    const int64_t stamp = image.header().stamp_ns();
+    if (stamp <= last_frame_stamp_ns_) {
+        count("frames.rejected");
+        return Status::error(what + ": stamp " + std::to_string(stamp) + " is not after the previous frame's");
+    }
+    ImageView8 view{image.data().data(), w, h, static_cast<int>(image.step_bytes())};
+    if (bpp == 2) {  // 16-bit container: track on the high byte
+        mono16_scratch_.resize(static_cast<size_t>(w) * h);
+        for (int y = 0; y < h; ++y) {
+            const uint8_t* row = image.data().data() + static_cast<size_t>(y) * image.step_bytes();
+            for (int x = 0; x < w; ++x) mono16_scratch_[static_cast<size_t>(y) * w + x] = row[2 * x + 1];
+        }
+        view = {mono16_scratch_.data(), w, h, w};
+    }
+    if (frame_width_ != w || frame_height_ != h) {
+        frame_width_ = w;
+        frame_height_ = h;
+        resolution_mismatch_ = camera_ && (static_cast<int>(camera_->width_px()) != w || static_cast<int>(camera_->height_px()) != h);
+        if (resolution_mismatch_) count("calibration.resolution_mismatch");
+    }
+    last_frame_stamp_ns_ = stamp;
+    count("frames.processed");
+
+    const std::vector<MarkerObservation> obs = tracker_.update(view, stamp);
+    apply_commands(view, stamp, out);
+    if (!auto_init_done_) {
+        const auto ids = tracker_.auto_detect(view, stamp);
+        if (!ids.empty()) {
+            auto_init_done_ = true;
+            count("markers.auto_detected", ids.size());
+        }
+    }
+
+    // Per-marker 3D state follows the 2D tracker's markers.
+    for (auto it = markers_.begin(); it != markers_.end();) {
+        const bool alive = std::any_of(obs.begin(), obs.end(), [&](const MarkerObservation& o) { return o.id == it->first; });
+        it = alive ? std::next(it) : markers_.erase(it);
+    }
+    const bool ready = three_d_ready_locked();
+    const bool depth = ready && last_depth_stamp_ns_ != 0;
+    const int64_t now = realtime_ns();
+    const int64_t publish_stamp = options_.predict_to_publish ? std::max(now, stamp) : stamp;
+
+    out.markers.header().stamp_ns(stamp);
+    out.markers.header().frame_id("nir");
+    out.markers.base_frame(base_reg_ ? base_reg_->transform().parent_frame().to_string() : std::string());
+    out.markers.depth_available(depth);
+    out.markers.predicted_stamp_ns(options_.predict_to_publish ? publish_stamp : 0);
+    std::map<uint32_t, Eigen::Vector3d> positions;
+    std::map<uint32_t, double> position_sigma;
+    for (const MarkerObservation& o : obs) {
+        MarkerState3D& s = markers_[o.id];
+        if (!s.filter) s.filter = std::make_unique<MarkerFilter3D>(options_.fusion);
+        s.state = o.state;
+        s.measured = o.measured;
+        s.frames_unseen = o.frames_unseen;
+        if (o.measured) s.blob = o.blob;
+        s.last_uv_raw = {o.u, o.v};
+        s.last_uv = undistort(o.u, o.v);
+        s.last_cov << o.cov_xx, o.cov_xy, o.cov_xy, o.cov_yy;
+        // A partly hidden blob's centre is biased towards the visible part: 2D
+        // reports it, the 3D filter does not learn from it.
+        const bool use = o.measured && !o.partial;
+        s.filter->add_frame(stamp, use ? std::optional<Eigen::Vector2d>(s.last_uv) : std::nullopt, s.last_cov);
+        if (o.reacquired) s.filter->reset_velocity();
+
+        msg::Marker m;
+        Eigen::Vector3d p;
+        Eigen::Matrix3d cov;
+        bool have = false;
+        msg::DepthSource source = msg::DEPTH_NONE;
+        int64_t depth_stamp = 0;
+        if (ready && options_.mode == "fused") {
+            const Estimate3D e = options_.predict_to_publish ? s.filter->predict_to(publish_stamp) : s.filter->estimate();
+            if (e.valid) {
+                have = true;
+                p = e.position_mm;
+                cov = e.covariance;
+                depth_stamp = e.depth_stamp_ns;
+                source = o.state != TrackState::kTracking ? msg::DEPTH_PREDICTED
+                         : e.depth_stamp_ns == stamp     ? msg::DEPTH_FULL_3D
+                                                         : msg::DEPTH_HYBRID;
+            }
+        } else if (ready && s.hybrid_stamp_ns != 0) {  // hybrid (eq. 4) or full_3d between depth frames
+            const double z = s.hybrid_z;
+            p = Eigen::Vector3d((s.last_uv.x() - pinhole_.cx_px) / pinhole_.fx_px * z,
+                                (s.last_uv.y() - pinhole_.cy_px) / pinhole_.fy_px * z, z);
+            const double kx = z / pinhole_.fx_px, ky = z / pinhole_.fy_px;
+            cov.setZero();
+            cov(0, 0) = kx * kx * s.last_cov(0, 0);
+            cov(1, 1) = ky * ky * s.last_cov(1, 1);
+            cov(2, 2) = options_.fusion.depth_sigma_mm * options_.fusion.depth_sigma_mm;
+            have = true;
+            depth_stamp = s.hybrid_stamp_ns;
+            source = o.state != TrackState::kTracking ? msg::DEPTH_PREDICTED : msg::DEPTH_HYBRID;
+        }
+        fill_marker(m, o.id, s, have ? &p : nullptr, have ? &cov : nullptr, source, depth_stamp, stamp);
+        if (have && o.state != TrackState::kLost) {
+            positions[o.id] = p;
+            position_sigma[o.id] = std::sqrt(std::max({cov(0, 0), cov(1, 1), cov(2, 2)}));
+        }
+        if (out.markers.markers().size() < 256) out.markers.markers().push_back(m);
+    }
+    if (depth && static_cast<double>(stamp - last_depth_stamp_ns_) * 1e-6 > options_.depth_stale_ms) {
+        count("depth.stale_frames");
+    }
+    out.markers.processing_latency_ns(realtime_ns() - received_ns);
+    out.publish_markers = options_.mode != "full_3d";
+    fill_tools(positions, out.markers.header(), out);
+    fill_requests(positions, out.markers.header(), out);
+    return Status::ok();
+}
+
+void TrackingPipeline::fill_tools(const std::map<uint32_t, Eigen::Vector3d>& positions, const msg::Header& header,
+                                  FrameOutputs& out) {
+    if (tools_.tools().empty()) return;
+    out.publish_tools = true;
+    out.tools.header().stamp_ns(header.stamp_ns());
+    out.tools.header().frame_id("nir");
+    for (const ToolPoseResult& r : tools_.update(positions)) {
+        msg::ToolPose t;
+        t.tool(r.name);
+        t.valid(r.fit.valid);
+        t.pose(geometry::to_msg(r.fit.pose, "nir", "tool/" + r.name));
+        t.fit_rms_mm(r.fit.rms_mm);
+        t.markers_used(static_cast<uint32_t>(r.markers_used));
+        t.markers_expected(static_cast<uint32_t>(r.markers_expected));
+        if (out.tools.tools().size() < 32) out.tools.tools().push_back(t);
+    }
+}
+
+void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& positions, const msg::Header& header,
+                                     FrameOutputs& out) {
+    if (!options_.depth_requests || !description_ || !plenoptic_reg_ || !camera_ || resolution_mismatch_) return;
+    out.publish_requests = true;
+    out.requests.header().stamp_ns(header.stamp_ns());
+    out.requests.header().frame_id("plenoptic");
+    const Eigen::Isometry3d plenoptic_T_nir = nir_T_plenoptic_.inverse();
+    const auto& d = *description_;
+    for (const auto& [id, s] : markers_) {
+        if (s.state == TrackState::kLost) continue;
+        Eigen::Vector3d p_nir;
+        double extra_px = 0;
+        const auto it = positions.find(id);
+        if (it != positions.end()) {
+            p_nir = it->second;
+        } else {  // no 3D yet: along the ray at the nominal distance, with a wide radius
+            const double z = options_.nominal_distance_mm;
+            p_nir = Eigen::Vector3d((s.last_uv.x() - pinhole_.cx_px) / pinhole_.fx_px * z,
+                                    (s.last_uv.y() - pinhole_.cy_px) / pinhole_.fy_px * z, z);
+            extra_px = 2 * options_.request_radius_px;
+        }
+        const Eigen::Vector3d q = plenoptic_T_nir * p_nir;
+        if (q.z() <= 1.0) continue;
+        msg::DepthRegion r;
+        r.marker_id(id);
+        r.u_px(static_cast<float>(d.virtual_fx_px() * q.x() / q.z() + d.virtual_cx_px()));
+        r.v_px(static_cast<float>(d.virtual_fy_px() * q.y() / q.z() + d.virtual_cy_px()));
+        r.radius_px(static_cast<float>(options_.request_radius_px + extra_px));
+        if (out.requests.regions().size() < 256) out.requests.regions().push_back(r);
+    }
+}
+
+Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutputs& out) {
+    const int w = static_cast<int>(depth.width_px()), h = static_cast<int>(depth.height_px());
+    const std::string what = "depth frame " + seq_text(depth.header());
+    const size_t n = static_cast<size_t>(w) * h;
+    if (w <= 0 || h <= 0 || depth.depth_mm().size() != n) {
+        count("depth.rejected");
+        return Status::error(what + ": " + std::to_string(w) + "x" + std::to_string(h) + " grid but " +
+                             std::to_string(depth.depth_mm().size()) + " depth values");
+    }
+    if (!depth.confidence().empty() && depth.confidence().size() != n) {
+        count("depth.rejected");
+        return Status::error(what + ": " + std::to_string(depth.confidence().size()) + " confidence values for " +
+                             std::to_string(n) + " pixels");
+    }
+    for (double v : {depth.fx_px(), depth.fy_px(), depth.cx_px(), depth.cy_px()}) {
+        if (!std::isfinite(v)) {
+            count("depth.rejected");
+            return Status::error(what + ": NaN or infinite intrinsics");
+        }
+    }
+    if (depth.fx_px() <= 0 || depth.fy_px() <= 0) {
+        count("depth.rejected");
+        return Status::error(what + ": focal lengths must be > 0");
+    }
+    std::lock_guard<std::mutex> depth_lock(depth_mutex_);
+    NirPinhole nir;
+    Eigen::Isometry3d nir_T_plenoptic;
+    {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (!three_d_ready_locked()) {
+            count("depth.no_calibration");
+            return Status::error(what + ": no usable calibration yet (" + std::string(camera_ ? "" : "camera ") +
+                                 (plenoptic_reg_ ? "" : options_.plenoptic_registration + " ") +
+                                 (resolution_mismatch_ ? "resolution mismatch" : "missing") + "); 2D only");
+        }
+        nir = {pinhole_.width_px, pinhole_.height_px, pinhole_.fx_px, pinhole_.fy_px, pinhole_.cx_px, pinhole_.cy_px};
+        nir_T_plenoptic = nir_T_plenoptic_;
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    const DepthGrid grid{depth.depth_mm().data(), depth.confidence().empty() ? nullptr : depth.confidence().data(), w, h,
+                         depth.fx_px(), depth.fy_px(), depth.cx_px(), depth.cy_px()};
+    index_.build(grid, nir_T_plenoptic, nir, options_.depth_radius_px, static_cast<float>(options_.depth_min_confidence));
+    count("depth.frames");
+    const int64_t stamp = depth.header().stamp_ns();
+
+    std::lock_guard<std::mutex> lock(mutex_);
+    last_depth_stamp_ns_ = std::max(last_depth_stamp_ns_, stamp);
+    const bool full = options_.mode == "full_3d";
+    if (full) {
+        out.publish_markers = true;
+        out.markers.header().stamp_ns(stamp);
+        out.markers.header().frame_id("nir");
+        out.markers.base_frame(base_reg_ ? base_reg_->transform().parent_frame().to_string() : std::string());
+        out.markers.depth_available(true);
+    }
+    for (auto& [id, s] : markers_) {
+        if (s.state == TrackState::kLost) continue;
+        std::optional<Eigen::Vector2d> uv;
+        if (options_.mode == "hybrid") {
+            uv = s.last_uv;  // the paper: latest depth at the marker's current position
+        } else {
+            uv = s.filter->uv_at(stamp);
+        }
+        DepthQuery q;
+        if (uv) q = index_.query(uv->x(), uv->y(), options_.depth_radius_px, options_.depth_min_points);
+        if (!uv || !q.valid || q.spread_mm > options_.depth_max_spread_mm) {
+            ++out.missed;
+            continue;
+        }
+        const double z = q.z_mm + options_.depth_marker_offset_mm;
+        const double sigma = std::hypot(options_.fusion.depth_sigma_mm, static_cast<double>(q.spread_mm));
+        bool used = true;
+        if (options_.mode == "fused") {
+            used = s.filter->add_depth(stamp, z, sigma);
+        } else {
+            s.hybrid_z = z;
+            s.hybrid_stamp_ns = stamp;
+        }
+        if (!used) {
+            ++out.missed;
+            if (s.filter->last_depth_outlier()) count("depth.marker_outliers");
+            continue;
+        }
+        ++out.fused;
+        if (full) {
+            msg::Marker m;
+            const Eigen::Vector3d p((uv->x() - nir.cx) / nir.fx * z, (uv->y() - nir.cy) / nir.fy * z, z);
+            Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+            cov(0, 0) = std::pow(z / nir.fx, 2) * s.last_cov(0, 0);
+            cov(1, 1) = std::pow(z / nir.fy, 2) * s.last_cov(1, 1);
+            cov(2, 2) = sigma * sigma;
+            MarkerState3D copy_state;  // report the 2D state as of this depth frame
+            copy_state.state = TrackState::kTracking;
+            copy_state.last_uv = *uv;
+            copy_state.last_uv_raw = s.last_uv_raw;
+            copy_state.last_cov = s.last_cov;
+            copy_state.blob = s.blob;
+            fill_marker(m, id, copy_state, &p, &cov, msg::DEPTH_FULL_3D, stamp, stamp);
+            if (out.markers.markers().size() < 256) out.markers.markers().push_back(m);
+        }
+    }
+    count("depth.marker_fused", static_cast<uint64_t>(out.fused));
+    count("depth.marker_missed", static_cast<uint64_t>(out.missed));
+    out.update_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
+    return Status::ok();
+}
+
+}  // namespace nirtrack::track

@@ -1,0 +1,156 @@
+// The tracker's whole per-frame logic, without DDS: NIR frame -> 2D tracking
+// -> undistortion -> per-marker 3D fusion -> MarkerArray, ToolPoseArray and
+// DepthRequest; depth frame -> depth index -> late depth measurements;
+// calibration samples (validated; a bad one never replaces a good one);
+// commands. The service main only moves messages between DDS and this class;
+// tests and benchmarks drive it directly.
+//
+// Modes (tracking.mode):
+//   fused    the default: 3D Kalman filter per marker with delayed depth
+//            fused at its exposure time; an estimate per NIR frame;
+//   hybrid   the seed paper's eq. 4: z of the latest depth frame at the
+//            marker's current position, x and y from each NIR frame;
+//   full_3d  the seed paper's full 3D: markers published once per depth
+//            frame, at its stamp, z from that frame.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "depth_index.h"
+#include "fusion3d.h"
+#include "nirtrack/common/result.h"
+#include "nirtrack/geometry/pinhole_camera.h"
+#include "nirtrack/msg/calibration.h"
+#include "nirtrack/msg/image.h"
+#include "nirtrack/msg/tracking.h"
+#include "tool_fit.h"
+#include "tracker2d.h"
+
+namespace nirtrack::track {
+
+struct PipelineOptions {
+    Tracker2DParams tracker;
+    FusionParams fusion;                  // intrinsics are taken from the calibration
+    std::string mode = "fused";           // fused, hybrid, full_3d
+    std::string init = "auto";            // auto: detect every blob on the first frame that has any; command
+    bool predict_to_publish = false;      // positions predicted to the publish time
+    std::string camera = "nir";           // calibration/camera key of the NIR camera
+    std::string plenoptic_registration = "nir_T_plenoptic";
+    std::string base_registration = "world_T_nir";  // empty: no base frame
+    double depth_radius_px = 5.0;         // paper: median of the points within 5 px
+    int depth_min_points = 3;
+    double depth_min_confidence = 0.5;
+    double depth_max_spread_mm = 1.5;     // points disagree more (an edge, the shaft): no depth
+    double depth_marker_offset_mm = 1.25; // marker reference point (base centre) this far behind its measured top (2.5 mm domes)
+    double depth_stale_ms = 1000.0;       // older depth: flagged stale (hybrid holds the last z)
+    bool depth_requests = true;
+    double request_radius_px = 24.0;      // in plenoptic virtual-image pixels, plus the uncertainty
+    double nominal_distance_mm = 250.0;   // requests before any depth: along the ray at this distance
+};
+
+struct CommandResult {
+    uint64_t command_id = 0;
+    bool accepted = false;
+    std::string message;
+};
+
+struct FrameOutputs {
+    bool publish_markers = false;
+    msg::MarkerArray markers;
+    bool publish_tools = false;
+    msg::ToolPoseArray tools;
+    bool publish_requests = false;
+    msg::DepthRequest requests;
+    std::vector<CommandResult> commands;
+};
+
+struct DepthOutputs {
+    bool publish_markers = false;         // full_3d mode
+    msg::MarkerArray markers;
+    int fused = 0;                        // markers that got a depth measurement
+    int missed = 0;                       // tracked markers without usable depth points
+    int64_t update_ns = 0;                // index build + all marker updates
+};
+
+class TrackingPipeline {
+public:
+    using Counter = std::function<void(const std::string& name, uint64_t delta)>;
+
+    TrackingPipeline(PipelineOptions options, std::vector<ToolDefinition> tools, Counter counter = {});
+    ~TrackingPipeline();
+
+    // Calibration: validated; on error the previous value stays in force.
+    Status set_camera_calibration(const msg::CameraCalibration& c);
+    Status set_registration(const msg::Registration& r);
+    void set_plenoptic_description(const msg::PlenopticDescription& d);
+
+    void queue_command(const msg::TrackerCommand& c);
+
+    // One NIR frame. An error (bad encoding, size) means nothing was tracked.
+    Status process_frame(const msg::Image& image, int64_t received_ns, FrameOutputs& out);
+    // One depth frame. An error means it was not used.
+    Status process_depth(const msg::DepthImage& depth, DepthOutputs& out);
+
+    bool depth_available() const;       // calibration and at least one depth frame
+    bool calibration_ready() const;     // camera + plenoptic registration, matching the frames
+    std::string calibration_summary() const;
+    size_t marker_count() const;
+
+private:
+    struct MarkerState3D {
+        std::unique_ptr<MarkerFilter3D> filter;
+        double hybrid_z = 0;            // hybrid / full_3d: z of the latest depth frame
+        int64_t hybrid_stamp_ns = 0;
+        Eigen::Vector2d last_uv{0, 0};  // latest undistorted centre
+        Eigen::Vector2d last_uv_raw{0, 0};
+        Eigen::Matrix2d last_cov = Eigen::Matrix2d::Identity();
+        TrackState state = TrackState::kTracking;
+        bool measured = false;
+        Blob blob;
+        uint32_t frames_unseen = 0;
+    };
+    void count(const std::string& name, uint64_t delta = 1) const;
+    void apply_commands(const ImageView8& view, int64_t stamp, FrameOutputs& out);
+    Eigen::Vector2d undistort(double u, double v) const;
+    void fill_marker(msg::Marker& m, uint32_t id, const MarkerState3D& s, const Eigen::Vector3d* position,
+                     const Eigen::Matrix3d* cov, msg::DepthSource source, int64_t depth_stamp, int64_t frame_stamp) const;
+    void fill_tools(const std::map<uint32_t, Eigen::Vector3d>& positions, const msg::Header& header, FrameOutputs& out);
+    void fill_requests(const std::map<uint32_t, Eigen::Vector3d>& positions, const msg::Header& header, FrameOutputs& out);
+    bool three_d_ready_locked() const;
+
+    PipelineOptions options_;
+    Counter counter_;
+    mutable std::mutex mutex_;
+    Tracker2D tracker_;
+    ToolEstimator tools_;
+    std::map<uint32_t, MarkerState3D> markers_;
+    std::deque<msg::TrackerCommand> commands_;
+    bool auto_init_done_ = false;
+
+    std::optional<msg::CameraCalibration> camera_;
+    std::optional<msg::Registration> plenoptic_reg_, base_reg_;
+    std::optional<msg::PlenopticDescription> description_;
+    geometry::PinholeCamera pinhole_;
+    Eigen::Isometry3d nir_T_plenoptic_ = Eigen::Isometry3d::Identity();
+    Eigen::Isometry3d base_T_nir_ = Eigen::Isometry3d::Identity();
+    bool resolution_mismatch_ = false;
+    int frame_width_ = 0, frame_height_ = 0;
+    int64_t last_depth_stamp_ns_ = 0;
+    int64_t last_frame_stamp_ns_ = 0;
+    bool stale_reported_ = false;
+    std::vector<uint8_t> mono16_scratch_;
+
+    std::mutex depth_mutex_;             // one depth frame at a time; index built outside mutex_
+    DepthIndex index_;
+};
+
+}  // namespace nirtrack::track

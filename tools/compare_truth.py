@@ -1,0 +1,123 @@
+#!/usr/bin/env python3
+"""Compares tracked markers with the bench's ground truth (tests and benchmarks only).
+
+  compare_truth.py MARKERS.jsonl TRUTH.jsonl [--skip-s S] [--json]
+
+Both files are `nirtrack echo --json` output (one message per line) of
+tracking/markers and sim/ground_truth. Markers are paired with truth by the
+exposure stamp; tracker ids are matched to true ids once, by the nearest
+pixel in the first paired frame, and every later frame is checked against
+that match (an identity swap shows up as a large 2D error). Prints per-marker
+2D error (px) and 3D error (mm, NIR frame), RMS and max, the number of frames
+per state, and swaps (frames whose nearest true marker is not the matched one).
+Occlusions: for every episode where a true marker's visibility fell below 0.5,
+the number of frames from its first fully visible frame (visibility >= 0.99)
+until the tracker reports it TRACKING again ("recovery frames").
+"""
+import json
+import math
+import sys
+
+
+def load(path):
+    out = []
+    with open(path) as f:
+        for line in f:
+            line = line.strip()
+            if line.startswith("{"):
+                try:
+                    out.append(json.loads(line))
+                except json.JSONDecodeError:
+                    pass
+    return out
+
+
+def main(argv):
+    if len(argv) < 3 or argv[1] in ("-h", "--help"):
+        print(__doc__)
+        return 0 if len(argv) > 1 else 2
+    markers = load(argv[1])
+    truth = {t["header"]["stamp_ns"]: t for t in load(argv[2])}
+    skip_s = 0.0
+    as_json = "--json" in argv
+    if "--skip-s" in argv:
+        skip_s = float(argv[argv.index("--skip-s") + 1])
+    paired = [(m, truth[m["header"]["stamp_ns"]]) for m in markers if m["header"]["stamp_ns"] in truth]
+    if not paired:
+        print(json.dumps({"error": "no tracked frame has a ground-truth sample with the same stamp"}))
+        return 1
+    t0 = paired[0][0]["header"]["stamp_ns"]
+    paired = [p for p in paired if (p[0]["header"]["stamp_ns"] - t0) * 1e-9 >= skip_s]
+    match = {}
+    stats = {}
+    swaps = 0
+    for m, t in paired:
+        tm = {g["id"]: g for g in t["markers"]}
+        for mk in m["markers"]:
+            if mk["id"] not in match:
+                best = min(tm.values(), key=lambda g: math.hypot(g["u_px"] - mk["u_px"], g["v_px"] - mk["v_px"]))
+                match[mk["id"]] = best["id"]
+            g = tm.get(match[mk["id"]])
+            if g is None:
+                continue
+            s = stats.setdefault(mk["id"], {"true_id": g["id"], "frames": 0, "states": {}, "e2": [], "e3": [],
+                                             "ez": [], "sources": {}, "hidden": False, "waiting": None,
+                                             "recoveries": []})
+            # Occlusion episodes and recovery.
+            if g["visibility"] < 0.5:
+                s["hidden"] = True
+                s["waiting"] = None
+            elif s["hidden"] and g["visibility"] >= 0.99:
+                s["hidden"] = False
+                s["waiting"] = 0
+            if s["waiting"] is not None:
+                if mk["state"] == "MARKER_TRACKING":
+                    s["recoveries"].append(s["waiting"])
+                    s["waiting"] = None
+                else:
+                    s["waiting"] += 1
+            s["frames"] += 1
+            s["states"][mk["state"]] = s["states"].get(mk["state"], 0) + 1
+            s["sources"][mk["depth_source"]] = s["sources"].get(mk["depth_source"], 0) + 1
+            if mk["state"] == "MARKER_TRACKING" and g["visibility"] > 0.99:
+                s["e2"].append(math.hypot(mk["u_px"] - g["u_px"], mk["v_px"] - g["v_px"]))
+                nearest = min(tm.values(), key=lambda q: math.hypot(q["u_px"] - mk["u_px"], q["v_px"] - mk["v_px"]))
+                if nearest["id"] != g["id"]:
+                    swaps += 1
+            if mk["depth_source"] != "DEPTH_NONE" and mk["state"] != "MARKER_LOST":
+                p, q = mk["position_nir_mm"], g["position_nir_mm"]
+                s["e3"].append(math.sqrt((p["x"] - q["x"]) ** 2 + (p["y"] - q["y"]) ** 2 + (p["z"] - q["z"]) ** 2))
+                s["ez"].append(p["z"] - q["z"])
+    rms = lambda v: math.sqrt(sum(x * x for x in v) / len(v)) if v else float("nan")
+    report = {"frames": len(paired), "swaps": swaps, "markers": []}
+    for mid, s in sorted(stats.items()):
+        report["markers"].append({
+            "id": mid, "true_id": s["true_id"], "frames": s["frames"], "states": s["states"], "sources": s["sources"],
+            "rms_2d_px": rms(s["e2"]), "max_2d_px": max(s["e2"]) if s["e2"] else float("nan"),
+            "rms_3d_mm": rms(s["e3"]), "max_3d_mm": max(s["e3"]) if s["e3"] else float("nan"),
+            "mean_z_error_mm": sum(s["ez"]) / len(s["ez"]) if s["ez"] else float("nan"),
+            "occlusions": len(s["recoveries"]) + (1 if s["waiting"] is not None or s["hidden"] else 0),
+            "recovery_frames": s["recoveries"], "unrecovered": s["waiting"] is not None})
+    all2 = [e for s in stats.values() for e in s["e2"]]
+    all3 = [e for s in stats.values() for e in s["e3"]]
+    report["rms_2d_px"] = rms(all2)
+    report["rms_3d_mm"] = rms(all3)
+    rec = [f for s in stats.values() for f in s["recoveries"]]
+    report["occlusions"] = sum(r["occlusions"] for r in report["markers"])
+    report["max_recovery_frames"] = max(rec) if rec else None
+    report["unrecovered"] = sum(1 for r in report["markers"] if r["unrecovered"])
+    if as_json:
+        print(json.dumps(report))
+    else:
+        print(f"{report['frames']} frames, {swaps} identity swaps, 2D RMS {report['rms_2d_px']:.3f} px, "
+              f"3D RMS {report['rms_3d_mm']:.3f} mm, {report['occlusions']} occlusions, max recovery "
+              f"{report['max_recovery_frames']} frames, {report['unrecovered']} unrecovered")
+        for r in report["markers"]:
+            print(f"  marker {r['id']} (true {r['true_id']}): {r['frames']} frames {r['states']} {r['sources']} "
+                  f"2D rms {r['rms_2d_px']:.3f} max {r['max_2d_px']:.3f} px, 3D rms {r['rms_3d_mm']:.3f} "
+                  f"max {r['max_3d_mm']:.3f} mm, mean z error {r['mean_z_error_mm']:+.3f} mm, recovery {r['recovery_frames']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
