@@ -20,6 +20,7 @@
 #include "nirtrack/dds/message_json.h"
 #include "nirtrack/dds/participant.h"
 #include "nirtrack/dds/type_registry.h"
+#include "nirtrack/msg/tracking.h"
 
 namespace {
 
@@ -404,6 +405,55 @@ int cmd_control(int argc, char** argv) {
     return 0;
 }
 
+int cmd_track(int argc, char** argv) {
+    Common c;
+    std::string action, at;
+    int id = -1;
+    ArgParser args("nirtrack track",
+                   "Sends a TrackerCommand to the tracker (topic tracking/commands). The tracker acknowledges it in\n"
+                   "system/status (counters commands.accepted / commands.rejected / commands.last_id, last_error) and\n"
+                   "in its log.");
+    args.positional("ACTION", &action, "add (--at U,V: start a marker on the blob there), remove (--id N), reset, auto");
+    add_common(args, c);
+    args.option("--at", &at, "U,V", "add: pixel of the marker in the NIR image");
+    args.option("--id", &id, "N", "remove: marker id");
+    args.option("--wait", &c.wait_s, "SECONDS", "how long to wait for the tracker (default 5)");
+    c.wait_s = 5.0;
+    if (auto code = args.parse_or_exit(argc, argv, 2)) return *code;
+    msg::TrackerCommand cmd;
+    cmd.command_id(static_cast<uint64_t>(realtime_ns()));
+    cmd.issuer("nirtrack track");
+    if (action == "add") {
+        double u = 0, v = 0;
+        if (std::sscanf(at.c_str(), "%lf,%lf", &u, &v) != 2) return std::cerr << "nirtrack track: add needs --at U,V\n", 2;
+        cmd.kind(msg::TRACKER_ADD_AT_PIXEL);
+        cmd.u_px(u);
+        cmd.v_px(v);
+    } else if (action == "remove") {
+        if (id < 0) return std::cerr << "nirtrack track: remove needs --id N\n", 2;
+        cmd.kind(msg::TRACKER_REMOVE);
+        cmd.marker_id(static_cast<uint32_t>(id));
+    } else if (action == "reset") {
+        cmd.kind(msg::TRACKER_RESET);
+    } else if (action == "auto") {
+        cmd.kind(msg::TRACKER_AUTO_DETECT);
+    } else {
+        return std::cerr << "nirtrack track: unknown action '" << action << "' (add, remove, reset, auto)\n", 2;
+    }
+    auto p = make_participant(c, "track-command");
+    if (!p) return std::cerr << "nirtrack track: " << p.message() << "\n", 1;
+    auto writer = Writer<msg::TrackerCommand>::create(**p, "tracking/commands", QosClass::kCommand);
+    if (!writer) return std::cerr << "nirtrack track: " << writer.message() << "\n", 1;
+    if (!(*writer)->wait_for_readers(1, std::chrono::milliseconds(static_cast<int64_t>(c.wait_s * 1000)))) {
+        std::cerr << "nirtrack track: no tracker listens on tracking/commands\n";
+        return 1;
+    }
+    if (!(*writer)->write(cmd)) return std::cerr << "nirtrack track: write failed\n", 1;
+    (*writer)->wait_for_acknowledgments(std::chrono::milliseconds(2000));
+    std::cout << "sent command " << cmd.command_id() << " (" << action << ")\n";
+    return 0;
+}
+
 void usage(std::ostream& out) {
     out << "usage: nirtrack COMMAND [options]\n\n"
            "The command line tool of a running nirtrack system.\n\n"
@@ -412,7 +462,8 @@ void usage(std::ostream& out) {
            "  echo TOPIC    print samples as text, or JSON lines (--json)\n"
            "  hz TOPIC      rate, jitter and bandwidth of a topic\n"
            "  status        one row per service from system/status; dead ones flagged\n"
-           "  control CAM   change exposure / gain / auto exposure of a capture service\n\n"
+           "  control CAM   change exposure / gain / auto exposure of a capture service\n"
+           "  track ACTION  tracker commands: add --at U,V | remove --id N | reset | auto\n\n"
            "'nirtrack COMMAND --help' shows the options of a command.\n";
 }
 
@@ -434,6 +485,7 @@ int main(int argc, char** argv) {
     if (cmd == "hz") return cmd_hz(argc, argv);
     if (cmd == "status") return cmd_status(argc, argv);
     if (cmd == "control") return cmd_control(argc, argv);
+    if (cmd == "track") return cmd_track(argc, argv);
     std::cerr << "nirtrack: unknown command '" << cmd << "' (see nirtrack --help)\n";
     return 2;
 }

@@ -229,7 +229,7 @@ int run(ServiceContext& ctx) {
     log_info("tracking " + o.image_topic + " (mode " + o.pipeline.mode + ", init " + o.pipeline.init + "); " +
              pipeline.calibration_summary());
     // Health: 2D only without calibration; depth stale.
-    std::string last_health;
+    std::string last_health = "(starting)";
     while (!wait_for_stop(std::chrono::milliseconds(250))) {
         std::string health;
         if (!pipeline.calibration_ready()) {
