@@ -22,7 +22,7 @@ set(NIRTRACK_TEST_LIBS nirtrack_dds)
 nirtrack_unit_test(dds_test dds/topics_test.cpp dds/message_json_test.cpp dds/endpoint_test.cpp dds/image_view_test.cpp
                    dds/status_reporter_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_tracking_core)
-nirtrack_unit_test(tracking_test track/tracking_core_test.cpp)
+nirtrack_unit_test(tracking_test track/tracking_core_test.cpp track/pipeline_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_calibration_io)
 nirtrack_unit_test(calibration_io_test calibration/calibration_files_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_probe_core)

@@ -12,42 +12,13 @@
 #include "depth_index.h"
 #include "fusion3d.h"
 #include "tool_fit.h"
+#include "test_image.h"
 #include "tracker2d.h"
 
 using namespace nirtrack::track;
+using nirtrack::track::test::TestImage;
 
 namespace {
-
-struct TestImage {
-    int w = 320, h = 240;
-    std::vector<uint8_t> px;
-    explicit TestImage(int width = 320, int height = 240, uint8_t bg = 40) : w(width), h(height), px(size_t(width) * height, bg) {}
-    ImageView8 view() const { return {px.data(), w, h, w}; }
-    // A dome-profile blob (like a NIRF marker): bg + amp sqrt(1 - (r/R)^2),
-    // pixel-integrated with 8 x 8 samples, optional elongation.
-    void dome(double cu, double cv, double radius, double amp, double sx = 1.0, double sy = 1.0) {
-        for (int y = int(cv - radius * sy - 2); y <= int(cv + radius * sy + 2); ++y) {
-            for (int x = int(cu - radius * sx - 2); x <= int(cu + radius * sx + 2); ++x) {
-                if (x < 0 || y < 0 || x >= w || y >= h) continue;
-                double acc = 0;
-                for (int j = 0; j < 8; ++j) {
-                    for (int i = 0; i < 8; ++i) {
-                        const double dx = (x - 0.5 + (i + 0.5) / 8 - cu) / sx, dy = (y - 0.5 + (j + 0.5) / 8 - cv) / sy;
-                        const double r2 = (dx * dx + dy * dy) / (radius * radius);
-                        if (r2 < 1) acc += std::sqrt(1 - r2);
-                    }
-                }
-                const double v = px[size_t(y) * w + x] + amp * acc / 64;
-                px[size_t(y) * w + x] = uint8_t(std::min(255.0, std::round(v)));
-            }
-        }
-    }
-    void noise(double sigma, uint64_t seed) {
-        std::mt19937_64 rng(seed);
-        std::normal_distribution<double> n(0, sigma);
-        for (auto& p : px) p = uint8_t(std::clamp(std::round(p + n(rng)), 0.0, 255.0));
-    }
-};
 
 std::vector<Blob> detect_all(const TestImage& img, const BlobParams& p = {}, DetectionStats* stats = nullptr) {
     BlobDetector d;

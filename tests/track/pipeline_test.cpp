@@ -1,0 +1,233 @@
+// TrackingPipeline: bad input is counted and reported, never used silently;
+// calibration is validated and the previous one stays in force; commands.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+
+#include "nirtrack/geometry/msg_conversions.h"
+#include "pipeline.h"
+#include "test_image.h"
+
+using namespace nirtrack;
+using namespace nirtrack::track;
+using nirtrack::track::test::TestImage;
+
+namespace {
+
+struct Counters {
+    std::map<std::string, uint64_t> values;
+    TrackingPipeline::Counter fn() {
+        return [this](const std::string& n, uint64_t d) { values[n] += d; };
+    }
+};
+
+msg::Image frame(const TestImage& img, int64_t stamp) {
+    msg::Image m;
+    m.header().stamp_ns(stamp);
+    m.camera("nir");
+    m.encoding("mono8");
+    m.width_px(static_cast<uint32_t>(img.w));
+    m.height_px(static_cast<uint32_t>(img.h));
+    m.step_bytes(static_cast<uint32_t>(img.w));
+    m.data(img.px);
+    return m;
+}
+
+msg::CameraCalibration calibration(int w, int h) {
+    msg::CameraCalibration c;
+    c.camera("nir");
+    c.width_px(static_cast<uint32_t>(w));
+    c.height_px(static_cast<uint32_t>(h));
+    c.fx_px(600);
+    c.fy_px(600);
+    c.cx_px(w / 2.0 - 0.5);
+    c.cy_px(h / 2.0 - 0.5);
+    c.version("test");
+    return c;
+}
+
+msg::Registration identity_registration(const std::string& name) {
+    msg::Registration r;
+    r.name(name);
+    r.transform(geometry::to_msg(Eigen::Isometry3d::Identity(), "nir", "plenoptic"));
+    r.version("test");
+    return r;
+}
+
+// A flat plane at z (NIR frame = plenoptic frame here), same pinhole.
+msg::DepthImage plane(int w, int h, float z, int64_t stamp) {
+    msg::DepthImage d;
+    d.header().stamp_ns(stamp);
+    d.width_px(static_cast<uint32_t>(w));
+    d.height_px(static_cast<uint32_t>(h));
+    d.fx_px(600);
+    d.fy_px(600);
+    d.cx_px(w / 2.0 - 0.5);
+    d.cy_px(h / 2.0 - 0.5);
+    d.depth_mm().assign(static_cast<size_t>(w) * h, z);
+    d.confidence().assign(static_cast<size_t>(w) * h, 1.0f);
+    return d;
+}
+
+TestImage two_markers() {
+    TestImage img(320, 240);
+    img.dome(100, 120, 10, 190);
+    img.dome(220, 120, 10, 190);
+    return img;
+}
+
+}  // namespace
+
+TEST(Pipeline, BadFramesAreRejectedAndCounted) {
+    Counters c;
+    TrackingPipeline p({}, {}, c.fn());
+    FrameOutputs out;
+    msg::Image f = frame(two_markers(), 1'000'000'000);
+    f.encoding("rgb8");
+    Status st = p.process_frame(f, 0, out);
+    ASSERT_FALSE(st);
+    EXPECT_NE(st.message().find("encoding 'rgb8'"), std::string::npos);
+    f = frame(two_markers(), 1'000'000'000);
+    f.height_px(300);  // more rows than data
+    st = p.process_frame(f, 0, out);
+    ASSERT_FALSE(st);
+    EXPECT_NE(st.message().find("does not match"), std::string::npos);
+    EXPECT_EQ(c.values["frames.rejected"], 2u);
+    // A good frame, then one with an older stamp.
+    ASSERT_TRUE(p.process_frame(frame(two_markers(), 2'000'000'000), 0, out));
+    EXPECT_FALSE(p.process_frame(frame(two_markers(), 1'500'000'000), 0, out));
+    EXPECT_EQ(c.values["frames.rejected"], 3u);
+}
+
+TEST(Pipeline, TwoDOnlyUntilCalibrationThenThreeD) {
+    Counters c;
+    TrackingPipeline p({}, {}, c.fn());
+    int64_t t = 1'000'000'000;
+    FrameOutputs out;
+    ASSERT_TRUE(p.process_frame(frame(two_markers(), t), 0, out));  // auto-detect
+    out = {};
+    ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out));
+    ASSERT_EQ(out.markers.markers().size(), 2u);
+    EXPECT_FALSE(out.markers.depth_available());
+    for (const auto& m : out.markers.markers()) {
+        EXPECT_EQ(m.state(), msg::MARKER_TRACKING);
+        EXPECT_EQ(m.depth_source(), msg::DEPTH_NONE);  // 3D flagged unavailable
+    }
+    // Depth without calibration: refused, counted.
+    DepthOutputs d;
+    EXPECT_FALSE(p.process_depth(plane(320, 240, 200, t), d));
+    EXPECT_EQ(c.values["depth.no_calibration"], 1u);
+    // A calibration for another resolution is refused; the right one accepted.
+    const Status wrong = p.set_camera_calibration(calibration(640, 480));
+    ASSERT_FALSE(wrong);
+    EXPECT_NE(wrong.message().find("640x480"), std::string::npos);
+    EXPECT_NE(wrong.message().find("previous calibration stays"), std::string::npos);
+    ASSERT_TRUE(p.set_camera_calibration(calibration(320, 240)));
+    auto bad = calibration(320, 240);
+    bad.fx_px(std::nan(""));
+    EXPECT_FALSE(p.set_camera_calibration(bad));  // NaN: refused, the good one stays
+    ASSERT_TRUE(p.set_registration(identity_registration("nir_T_plenoptic")));
+    EXPECT_TRUE(p.calibration_ready());
+    // Depth now fuses; markers get 3D.
+    ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
+    ASSERT_TRUE(p.process_depth(plane(320, 240, 200, t), d = {}));
+    EXPECT_EQ(d.fused, 2);
+    ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
+    EXPECT_TRUE(out.markers.depth_available());
+    for (const auto& m : out.markers.markers()) {
+        EXPECT_EQ(m.depth_source(), msg::DEPTH_HYBRID);
+        EXPECT_EQ(m.depth_age_ns(), 50'000'000);
+        EXPECT_NEAR(m.position_nir_mm().z(), 200 + 1.25, 0.05);  // marker base behind its top
+    }
+}
+
+TEST(Pipeline, NanAndMalformedDepthNeverUsed) {
+    Counters c;
+    TrackingPipeline p({}, {}, c.fn());
+    ASSERT_TRUE(p.set_camera_calibration(calibration(320, 240)));
+    ASSERT_TRUE(p.set_registration(identity_registration("nir_T_plenoptic")));
+    int64_t t = 1'000'000'000;
+    FrameOutputs out;
+    ASSERT_TRUE(p.process_frame(frame(two_markers(), t), 0, out));
+    ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
+    DepthOutputs d;
+    msg::DepthImage nan = plane(320, 240, std::nanf(""), t);
+    ASSERT_TRUE(p.process_depth(nan, d));
+    EXPECT_EQ(d.fused, 0);
+    EXPECT_EQ(d.missed, 2);
+    msg::DepthImage short_frame = plane(320, 240, 200, t);
+    short_frame.depth_mm().resize(100);
+    EXPECT_FALSE(p.process_depth(short_frame, d = {}));
+    msg::DepthImage bad_conf = plane(320, 240, 200, t);
+    bad_conf.confidence().resize(5);
+    EXPECT_FALSE(p.process_depth(bad_conf, d = {}));
+    msg::DepthImage bad_k = plane(320, 240, 200, t);
+    bad_k.fx_px(std::nan(""));
+    EXPECT_FALSE(p.process_depth(bad_k, d = {}));
+    EXPECT_EQ(c.values["depth.rejected"], 3u);
+    ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
+    for (const auto& m : out.markers.markers()) EXPECT_EQ(m.depth_source(), msg::DEPTH_NONE);
+}
+
+TEST(Pipeline, CommandsAreAcknowledged) {
+    PipelineOptions o;
+    o.init = "command";
+    Counters c;
+    TrackingPipeline p(o, {}, c.fn());
+    int64_t t = 1'000'000'000;
+    auto cmd = [&](msg::TrackerCommandKind kind, uint64_t id, double u = 0, double v = 0, uint32_t marker = 0) {
+        msg::TrackerCommand m;
+        m.command_id(id);
+        m.kind(kind);
+        m.u_px(u);
+        m.v_px(v);
+        m.marker_id(marker);
+        m.issuer("test");
+        p.queue_command(m);
+    };
+    FrameOutputs out;
+    ASSERT_TRUE(p.process_frame(frame(two_markers(), t), 0, out));
+    EXPECT_EQ(p.marker_count(), 0u);  // init: command
+    cmd(msg::TRACKER_ADD_AT_PIXEL, 1, 104, 118);
+    cmd(msg::TRACKER_REMOVE, 2, 0, 0, 42);
+    cmd(msg::TRACKER_ADD_AT_PIXEL, 3, 10, 10);
+    ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
+    ASSERT_EQ(out.commands.size(), 3u);
+    EXPECT_TRUE(out.commands[0].accepted);
+    EXPECT_NE(out.commands[0].message.find("added marker 0"), std::string::npos);
+    EXPECT_FALSE(out.commands[1].accepted);
+    EXPECT_NE(out.commands[1].message.find("unknown marker id 42"), std::string::npos);
+    EXPECT_FALSE(out.commands[2].accepted);
+    EXPECT_EQ(c.values["commands.unknown_id"], 1u);
+    cmd(msg::TRACKER_AUTO_DETECT, 4);
+    ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
+    EXPECT_NE(out.commands[0].message.find("started 1 marker"), std::string::npos);  // the other one
+    ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
+    EXPECT_EQ(out.markers.markers().size(), 2u);
+    cmd(msg::TRACKER_RESET, 5);
+    ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
+    EXPECT_EQ(p.marker_count(), 0u);
+    EXPECT_EQ(c.values["commands.accepted"], 3u);
+    EXPECT_EQ(c.values["commands.rejected"], 2u);
+}
+
+TEST(Pipeline, Mono16FramesTrackOnTheHighByte) {
+    TrackingPipeline p({}, {});
+    const TestImage img = two_markers();
+    msg::Image f = frame(img, 1'000'000'000);
+    f.encoding("mono16");
+    f.step_bytes(static_cast<uint32_t>(img.w * 2));
+    f.data().resize(img.px.size() * 2);
+    for (size_t i = 0; i < img.px.size(); ++i) {
+        const uint16_t v = static_cast<uint16_t>(img.px[i] * 257);
+        f.data()[2 * i] = static_cast<uint8_t>(v & 0xff);
+        f.data()[2 * i + 1] = static_cast<uint8_t>(v >> 8);
+    }
+    FrameOutputs out;
+    ASSERT_TRUE(p.process_frame(f, 0, out));
+    f.header().stamp_ns(1'050'000'000);
+    ASSERT_TRUE(p.process_frame(f, 0, out = {}));
+    ASSERT_EQ(out.markers.markers().size(), 2u);
+    EXPECT_NEAR(out.markers.markers()[0].u_px(), 100, 0.05);
+}
