@@ -115,10 +115,9 @@ std::string truth_yaml(const Rig& rig, const ScenarioOptions& s) {
     return o.str();
 }
 
-Status write_bench_calibration(const std::string& dir, const Rig& rig, const ScenarioOptions& scenario) {
-    const int64_t now = realtime_ns();
+msg::CameraCalibration bench_nir_calibration(const Rig& rig) {
     msg::CameraCalibration c;
-    c.header().stamp_ns(now);
+    c.header().stamp_ns(realtime_ns());
     c.header().frame_id("nir");
     c.camera("nir");
     c.width_px(static_cast<uint32_t>(rig.nir.width_px));
@@ -130,21 +129,33 @@ Status write_bench_calibration(const std::string& dir, const Rig& rig, const Sce
     c.distortion_model("plumb_bob");
     c.distortion({rig.nir.k1, rig.nir.k2, rig.nir.p1, rig.nir.p2, rig.nir.k3});
     c.version("bench-truth");
-    if (Status st = calibration::write_camera_calibration(dir + "/calibration/nir.yaml", c); !st) return st;
+    return c;
+}
+
+std::vector<msg::Registration> bench_registrations(const Rig& rig) {
     const auto registration = [&](const std::string& name, const Transform& t, const std::string& parent,
                                   const std::string& child) {
         msg::Registration r;
-        r.header().stamp_ns(now);
+        r.header().stamp_ns(realtime_ns());
         r.header().frame_id(parent);
         r.name(name);
         r.transform(geometry::to_msg(t, parent, child));
         r.version("bench-truth");
-        return calibration::write_registration(dir + "/calibration/" + name + ".yaml", r);
+        return r;
     };
-    if (Status st = registration("nir_T_plenoptic", rig.world_T_nir.inverse() * rig.world_T_plenoptic, "nir", "plenoptic"); !st) {
+    return {registration("nir_T_plenoptic", rig.world_T_nir.inverse() * rig.world_T_plenoptic, "nir", "plenoptic"),
+            registration("world_T_nir", rig.world_T_nir, "world", "nir")};
+}
+
+Status write_bench_calibration(const std::string& dir, const Rig& rig, const ScenarioOptions& scenario) {
+    if (Status st = calibration::write_camera_calibration(dir + "/calibration/nir.yaml", bench_nir_calibration(rig)); !st) {
         return st;
     }
-    if (Status st = registration("world_T_nir", rig.world_T_nir, "world", "nir"); !st) return st;
+    for (const msg::Registration& r : bench_registrations(rig)) {
+        if (Status st = calibration::write_registration(dir + "/calibration/" + r.name().to_string() + ".yaml", r); !st) {
+            return st;
+        }
+    }
     if (scenario.scene_kind != "tool") return Status::ok();
     std::ostringstream o;
     o << "# Marker layout of the bench's fixture (tool frame, mm; written by nirtrack-sim).\n"

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "nirtrack/common/result.h"
 #include "nirtrack/msg/calibration.h"
@@ -25,6 +26,9 @@ std::string truth_yaml(const Rig& rig, const ScenarioOptions& scenario);
 // nir_T_plenoptic.yaml, world_T_nir.yaml (version "bench-truth"), and, for the
 // tool scene, <dir>/fixture.yaml with the fixture's marker layout
 // (match: auto). For tests until the calibration service runs.
+msg::CameraCalibration bench_nir_calibration(const Rig& rig);
+// nir_T_plenoptic and world_T_nir.
+std::vector<msg::Registration> bench_registrations(const Rig& rig);
 Status write_bench_calibration(const std::string& dir, const Rig& rig, const ScenarioOptions& scenario);
 
 Status write_text_file(const std::string& path, const std::string& text);

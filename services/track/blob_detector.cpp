@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/Dense>
+
 namespace nirtrack::track {
 
 PixelRect PixelRect::clipped(int width, int height) const {
@@ -119,14 +121,20 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
     blob.axis_ratio = std::sqrt(l1 / l2);
     if (std::abs(blob.fill - 1.0) > p.ellipse_tolerance || blob.axis_ratio > p.max_axis_ratio) return false;
 
-    // Background: median and spread of a ring around the box, outside the
-    // centroid margin (pixels below gray_min only).
+    // Background: a ring around the box, `gap` pixels out (farther for larger
+    // blobs, so blurred tails stay out of it), pixels below gray_min only.
+    // Its median and noise, and a plane b0 + gx dx + gy dy fitted to it
+    // (twice, the second time without pixels more than 2 sigma above the
+    // first fit: leftover tails, specks): a gradient of the background
+    // texture under the blob would pull the centre; the plane removes it.
     const int margin = p.centroid_margin_px;
-    const PixelRect inner = PixelRect{box.x0 - margin, box.y0 - margin, box.x1 + margin, box.y1 + margin}.clipped(w, h);
+    const double r_eq = std::sqrt(n / M_PI);
+    const int gap = std::max(margin, static_cast<int>(std::lround(p.ring_gap_factor * r_eq)));
+    const PixelRect inner = PixelRect{box.x0 - gap, box.y0 - gap, box.x1 + gap, box.y1 + gap}.clipped(w, h);
     const PixelRect ring = PixelRect{inner.x0 - p.ring_px, inner.y0 - p.ring_px, inner.x1 + p.ring_px, inner.y1 + p.ring_px}
                                .clipped(w, h);
     uint32_t hist[256] = {};
-    uint32_t ring_n = 0;
+    ring_.clear();
     double ring_sum = 0, ring_sq = 0;
     for (int y = ring.y0; y < ring.y1; ++y) {
         const bool inside_rows = y >= inner.y0 && y < inner.y1;
@@ -138,11 +146,12 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
             const uint8_t g = image_.at(x, y);
             if (g >= p.gray_min) continue;
             ++hist[g];
-            ++ring_n;
             ring_sum += g;
             ring_sq += static_cast<double>(g) * g;
+            ring_.push_back({static_cast<float>(x - mx), static_cast<float>(y - my), static_cast<float>(g)});
         }
     }
+    const size_t ring_n = ring_.size();
     float background = 0, background_var = 1;
     if (ring_n > 0) {
         uint32_t acc = 0;
@@ -155,39 +164,79 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
         const double mean = ring_sum / ring_n;
         background_var = static_cast<float>(std::max(1.0, ring_sq / ring_n - mean * mean));
     }
-
-    // Intensity-weighted centroid and its covariance over the box plus the
-    // margin: every pixel clearly above the background (>= b + 3 sigma), not
-    // only those above gray_min -- cutting the blob at a high threshold makes
-    // the pixel set, and so the centre, depend on the sub-pixel position.
-    const double cut = background + 3.0 * std::sqrt(background_var);
-    double W = 0, wx = 0, wy = 0;
-    for (int y = inner.y0; y < inner.y1; ++y) {
-        for (int x = inner.x0; x < inner.x1; ++x) {
-            const double g = image_.at(x, y);
-            if (g < cut) continue;
-            const double wi = g - background;
-            W += wi;
-            wx += wi * x;
-            wy += wi * y;
+    Eigen::Vector3d plane(background, 0, 0);
+    if (p.background_plane && ring_n >= 12) {
+        double limit = 1e300;
+        for (int pass = 0; pass < 2; ++pass) {
+            Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+            Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+            for (const RingPixel& r : ring_) {
+                if (r.g - (plane(0) + plane(1) * r.dx + plane(2) * r.dy) > limit) continue;
+                const Eigen::Vector3d f(1.0, r.dx, r.dy);
+                A += f * f.transpose();
+                rhs += f * r.g;
+            }
+            const Eigen::Vector3d fit = A.ldlt().solve(rhs);
+            if (!fit.allFinite()) break;
+            plane = fit;
+            double sq = 0;
+            for (const RingPixel& r : ring_) sq += std::pow(r.g - (plane(0) + plane(1) * r.dx + plane(2) * r.dy), 2);
+            limit = 2.0 * std::sqrt(sq / ring_n);
         }
     }
-    if (W <= 0) return false;
-    const double cu = wx / W, cv = wy / W;
+
+    // Intensity-weighted centroid in a circular window centred on the
+    // current estimate (radius: the blob's equivalent radius plus the
+    // margin; soft edge, one pixel wide), iterated: a window centred on the
+    // blob truncates it symmetrically, so the centre does not depend on the
+    // threshold or on the sub-pixel position, and blurred tails (blood,
+    // tissue) are included. Weights I - b.
+    const double R = r_eq + margin;
+    const double floor_dn = p.centroid_floor_sigma * std::sqrt(background_var);
+    const auto bg_at = [&](int x, int y) { return plane(0) + plane(1) * (x - mx) + plane(2) * (y - my) + floor_dn; };
+    double cu = mx, cv = my, W = 0;
+    for (int iter = 0; iter < p.centroid_iterations; ++iter) {
+        const int x0 = std::max(0, static_cast<int>(std::floor(cu - R - 1))), x1 = std::min(w, static_cast<int>(std::ceil(cu + R + 2)));
+        const int y0 = std::max(0, static_cast<int>(std::floor(cv - R - 1))), y1 = std::min(h, static_cast<int>(std::ceil(cv + R + 2)));
+        double sw = 0, wsx = 0, wsy = 0;
+        for (int y = y0; y < y1; ++y) {
+            const uint8_t* row = image_.data + static_cast<size_t>(y) * image_.stride;
+            const double dy = y - cv;
+            for (int x = x0; x < x1; ++x) {
+                const double dx = x - cu;
+                const double a = std::clamp(R + 0.5 - std::sqrt(dx * dx + dy * dy), 0.0, 1.0);
+                if (a <= 0) continue;
+                const double wi = a * std::max(0.0, row[x] - bg_at(x, y));
+                sw += wi;
+                wsx += wi * x;
+                wsy += wi * y;
+            }
+        }
+        if (sw <= 0) return false;
+        cu = wsx / sw;
+        cv = wsy / sw;
+        W = sw;
+    }
     double s20 = 0, s11 = 0, s02 = 0, c20 = 0, c11 = 0, c02 = 0;
-    for (int y = inner.y0; y < inner.y1; ++y) {
-        for (int x = inner.x0; x < inner.x1; ++x) {
-            const double g = image_.at(x, y);
-            if (g < cut) continue;
-            const double wi = g - background;
-            const double dx = x - cu, dy = y - cv;
-            s20 += wi * dx * dx;
-            s11 += wi * dx * dy;
-            s02 += wi * dy * dy;
-            const double var = background_var + p.shot_noise_dn * wi;
-            c20 += var * dx * dx;
-            c11 += var * dx * dy;
-            c02 += var * dy * dy;
+    {
+        const int x0 = std::max(0, static_cast<int>(std::floor(cu - R - 1))), x1 = std::min(w, static_cast<int>(std::ceil(cu + R + 2)));
+        const int y0 = std::max(0, static_cast<int>(std::floor(cv - R - 1))), y1 = std::min(h, static_cast<int>(std::ceil(cv + R + 2)));
+        for (int y = y0; y < y1; ++y) {
+            const uint8_t* row = image_.data + static_cast<size_t>(y) * image_.stride;
+            const double dy = y - cv;
+            for (int x = x0; x < x1; ++x) {
+                const double dx = x - cu;
+                const double a = std::clamp(R + 0.5 - std::sqrt(dx * dx + dy * dy), 0.0, 1.0);
+                if (a <= 0) continue;
+                const double wi = a * std::max(0.0, row[x] - bg_at(x, y));
+                s20 += wi * dx * dx;
+                s11 += wi * dx * dy;
+                s02 += wi * dy * dy;
+                const double var = a * a * (background_var + p.shot_noise_dn * std::max(0.0, wi));
+                c20 += var * dx * dx;
+                c11 += var * dx * dy;
+                c02 += var * dy * dy;
+            }
         }
     }
     const double floor2 = p.centre_sigma_floor_px * p.centre_sigma_floor_px;

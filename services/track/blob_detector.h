@@ -6,10 +6,11 @@
 // a blob on the rectangle's edge is not cut as vpDot2's is). For each blob:
 //   - background b: median of a ring of pixels around its bounding box plus
 //     a margin (those below gray_min), and the ring's noise variance;
-//   - centre: intensity-weighted centroid with weights (I - b) over every
-//     pixel of the box plus margin that is clearly above the background
-//     (I >= b + 3 sigma), so it does not move with the threshold and is
-//     sub-pixel;
+//   - centre: intensity-weighted centroid with weights (I - b) in a circular
+//     window (equivalent radius + margin, soft edge) re-centred on the
+//     estimate a few times: the blob is truncated symmetrically, so the centre
+//     does not move with the threshold or the sub-pixel position, and
+//     blurred tails count;
 //   - spread: weighted second central moments (px^2);
 //   - centre covariance: sum w_i' (x_i - c)(x_i - c)^T * var_i / W^2 with var_i =
 //     ring variance + shot_noise_dn * (I_i - b) -- the error propagation of
@@ -47,8 +48,12 @@ struct BlobParams {
     int area_max_px = 20000;
     double ellipse_tolerance = 0.35;   // |fill - 1| <= tolerance
     double max_axis_ratio = 3.0;
-    int centroid_margin_px = 4;        // centroid window: bounding box plus this margin
-    int ring_px = 3;                   // background ring width, outside the centroid window
+    int centroid_margin_px = 1;        // centroid window radius: blob's equivalent radius plus this
+    int centroid_iterations = 3;       // re-centring of the window
+    bool background_plane = true;      // background: a plane fitted to the ring (else its median)
+    double centroid_floor_sigma = 2.0; // weights max(0, I - b - k sigma_b): k
+    int ring_px = 3;                   // background ring width ...
+    double ring_gap_factor = 1.0;      // ... this many equivalent radii outside the blob's box (>= the margin)
     int grow_margin_px = 64;           // how far a blob may grow beyond its search rectangle
     double shot_noise_dn = 0.1;        // DN of variance per DN of signal (camera conversion gain)
     double centre_sigma_floor_px = 0.02;
@@ -90,6 +95,10 @@ private:
     std::vector<uint32_t> visited_;    // == generation_: visited in this frame
     uint32_t generation_ = 0;
     std::vector<int32_t> stack_, pixels_;
+    struct RingPixel {
+        float dx, dy, g;
+    };
+    std::vector<RingPixel> ring_;
 };
 
 }  // namespace nirtrack::track

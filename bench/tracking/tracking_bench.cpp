@@ -1,0 +1,304 @@
+// Tracking benchmark on bench-rendered NIR frames (docs/performance.md):
+//
+//  1. 2D accuracy, side by side with ViSP vpDot2 configured as in the seed
+//     paper (gray 100..255, ellipsoid shape test, size precision 0.1, lost
+//     markers searched in a box around the last position), on the same
+//     frames: centre RMSE against the renderer's true projection, with no
+//     occlusion, blood and tissue; and time per frame.
+//  2. Time to track 10 markers in a 2048x1088 frame (2D tracker alone and the
+//     whole per-frame pipeline with 3D fusion), one core.
+//  3. The 3D update per depth frame (depth index build + every marker's depth
+//     lookup and late-measurement fusion) for 1, 10 and 64 markers, at two
+//     depth-grid sizes.
+//
+//   tracking_bench [--frames N] [--quick]
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "bench_outputs.h"
+#include "nir_renderer.h"
+#include "pipeline.h"
+#include "plenoptic_renderer.h"
+#include "scene.h"
+#include "tracker2d.h"
+
+#ifdef NIRTRACK_HAVE_VISP
+#include "vpdot2_runner.h"
+#endif
+
+using namespace nirtrack;
+using namespace nirtrack::sim;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+double percentile(std::vector<double> v, double p) {
+    if (v.empty()) return NAN;
+    std::sort(v.begin(), v.end());
+    return v[std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
+}
+
+struct Frames {
+    int w = 0, h = 0;
+    std::vector<std::vector<uint8_t>> images;
+    std::vector<NirFrameTruth> truth;
+    std::vector<int64_t> stamps;
+};
+
+Frames render(const ScenarioOptions& s, int count) {
+    const Rig rig = make_rig(s);
+    NirRenderer r(s, rig);
+    Frames f;
+    f.w = rig.nir.width_px;
+    f.h = rig.nir.height_px;
+    for (int k = 0; k < count; ++k) {
+        const double t = k / s.nir_rate_hz + 0.5e-6 * s.nir_exposure_us;
+        std::vector<uint8_t> img(static_cast<size_t>(f.w) * f.h);
+        f.truth.push_back(r.render(scene_at(s, rig, t), s.nir_exposure_us, s.nir_gain, static_cast<uint64_t>(k), img.data(), f.w));
+        f.images.push_back(std::move(img));
+        f.stamps.push_back(1'000'000'000LL + static_cast<int64_t>(std::llround(t * 1e9)));
+    }
+    return f;
+}
+
+struct Result2D {
+    double rmse_px = NAN, max_px = NAN, ms_p50 = NAN, ms_p99 = NAN;
+    int losses = 0, samples = 0;
+    Eigen::Vector2d bias{0, 0};  // sum of errors; mean after the run
+};
+
+Result2D run_ours(const Frames& f) {
+    track::Tracker2D tracker;
+    const track::ImageView8 v0{f.images[0].data(), f.w, f.h, f.w};
+    const auto ids = tracker.auto_detect(v0, f.stamps[0]);
+    // id -> true marker (nearest at frame 0)
+    std::vector<int> truth_of(ids.size() + 16, -1);
+    std::vector<track::MarkerObservation> first = tracker.update(v0, f.stamps[0] + 1);
+    for (const auto& o : first) {
+        double best = 1e9;
+        for (size_t k = 0; k < f.truth[0].markers.size(); ++k) {
+            const double d = (f.truth[0].markers[k].pixel - Eigen::Vector2d(o.u, o.v)).norm();
+            if (d < best) best = d, truth_of[o.id] = static_cast<int>(k);
+        }
+    }
+    Result2D r;
+    double sq = 0, mx = 0;
+    std::vector<double> times;
+    for (size_t i = 1; i < f.images.size(); ++i) {
+        const track::ImageView8 v{f.images[i].data(), f.w, f.h, f.w};
+        const auto t0 = Clock::now();
+        const auto obs = tracker.update(v, f.stamps[i] + 1);
+        times.push_back(ms_since(t0));
+        for (const auto& o : obs) {
+            if (!o.measured) {
+                ++r.losses;
+                continue;
+            }
+            const auto& m = f.truth[i].markers[truth_of[o.id]];
+            const double e = (m.pixel - Eigen::Vector2d(o.u, o.v)).norm();
+            r.bias += Eigen::Vector2d(o.u, o.v) - m.pixel;
+            sq += e * e;
+            mx = std::max(mx, e);
+            ++r.samples;
+        }
+    }
+    r.rmse_px = std::sqrt(sq / std::max(1, r.samples));
+    r.max_px = mx;
+    r.ms_p50 = percentile(times, 0.5);
+    r.ms_p99 = percentile(times, 0.99);
+    r.bias /= std::max(1, r.samples);
+    return r;
+}
+
+#ifdef NIRTRACK_HAVE_VISP
+Result2D run_vpdot2(const Frames& f) {
+    VpDot2Runner runner;
+    std::vector<VpDot2Point> clicks;
+    for (const auto& m : f.truth[0].markers) clicks.push_back({m.pixel.x(), m.pixel.y(), true});  // on the true centre
+    runner.init(f.images[0].data(), f.w, f.h, clicks);
+    Result2D r;
+    double sq = 0, mx = 0;
+    std::vector<double> times;
+    for (size_t i = 1; i < f.images.size(); ++i) {
+        const auto t0 = Clock::now();
+        const std::vector<VpDot2Point> c = runner.track(f.images[i].data(), f.w, f.h);
+        times.push_back(ms_since(t0));
+        for (size_t k = 0; k < c.size(); ++k) {
+            if (!c[k].ok) {
+                ++r.losses;
+                continue;
+            }
+            const double e = (f.truth[i].markers[k].pixel - Eigen::Vector2d(c[k].u, c[k].v)).norm();
+            r.bias += Eigen::Vector2d(c[k].u, c[k].v) - f.truth[i].markers[k].pixel;
+            sq += e * e;
+            mx = std::max(mx, e);
+            ++r.samples;
+        }
+    }
+    r.rmse_px = std::sqrt(sq / std::max(1, r.samples));
+    r.max_px = mx;
+    r.ms_p50 = percentile(times, 0.5);
+    r.ms_p99 = percentile(times, 0.99);
+    r.bias /= std::max(1, r.samples);
+    return r;
+}
+#endif
+
+track::PipelineOptions pipeline_options() {
+    track::PipelineOptions o;
+    o.depth_requests = false;
+    return o;
+}
+
+void setup_calibration(track::TrackingPipeline& p, const Rig& rig) {
+    (void)p.set_camera_calibration(bench_nir_calibration(rig));
+    for (const auto& r : bench_registrations(rig)) (void)p.set_registration(r);
+}
+
+msg::Image image_msg(const Frames& f, size_t i) {
+    msg::Image m;
+    m.header().stamp_ns(f.stamps[i]);
+    m.header().seq(i);
+    m.camera("nir");
+    m.encoding("mono8");
+    m.width_px(static_cast<uint32_t>(f.w));
+    m.height_px(static_cast<uint32_t>(f.h));
+    m.step_bytes(static_cast<uint32_t>(f.w));
+    m.data(f.images[i]);
+    return m;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    int frames = 200;
+    bool quick = false, noise = true;
+    for (int i = 1; i < argc; ++i) {
+        if (!std::strcmp(argv[i], "--no-noise")) {
+            noise = false;
+            continue;
+        }
+        if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) frames = std::atoi(argv[++i]);
+        else if (!std::strcmp(argv[i], "--quick")) quick = true;
+        else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
+            std::printf("usage: tracking_bench [--frames N] [--quick] [--no-noise]\n"
+                        "2D accuracy vs ViSP vpDot2, time per frame, 3D update per depth frame (docs/performance.md)\n");
+            return 0;
+        } else {
+            std::fprintf(stderr, "tracking_bench: unknown argument '%s' (see --help)\n", argv[i]);
+            return 2;
+        }
+    }
+    if (quick) frames = std::min(frames, 40);
+
+    std::printf("## 2D centre accuracy on bench frames (4 markers, paper path at 1 mm/s, %d frames)\n\n", frames);
+    std::printf("| condition | nirtrack RMSE px | max px | ms/frame p50 | p99 | vpDot2 RMSE px | max px | ms/frame p50 | p99 | vpDot2 losses | ratio |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for (const char* occ : {"none", "blood", "tissue"}) {
+        ScenarioOptions s;
+        s.occlusion = occ;
+        s.nir_noise = noise;
+        s.motion_path = "paper";
+        s.speed_mm_s = 1.0;
+        const Frames f = render(s, frames);
+        const Result2D ours = run_ours(f);
+#ifdef NIRTRACK_HAVE_VISP
+        const Result2D vp = run_vpdot2(f);
+#else
+        const Result2D vp;
+#endif
+        std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %d | %.2f |\n", occ, ours.rmse_px,
+                    ours.max_px, ours.ms_p50, ours.ms_p99, vp.rmse_px, vp.max_px, vp.ms_p50, vp.ms_p99, vp.losses,
+                    ours.rmse_px / vp.rmse_px);
+        std::fprintf(stderr, "%s: mean error nirtrack (%.3f, %.3f) px, vpDot2 (%.3f, %.3f) px\n", occ, ours.bias.x(),
+                     ours.bias.y(), vp.bias.x(), vp.bias.y());
+        std::fflush(stdout);
+    }
+
+    std::printf("\n## Time per 2048x1088 frame, 10 markers, one core (%d frames)\n\n", frames);
+    {
+        ScenarioOptions s;
+        s.marker_count = 10;
+        s.motion_path = "paper";
+        const Frames f = render(s, frames);
+        const Result2D ours = run_ours(f);
+        const Rig rig = make_rig(s);
+        track::TrackingPipeline p(pipeline_options(), {});
+        setup_calibration(p, rig);
+        std::vector<double> times;
+        for (size_t i = 0; i < f.images.size(); ++i) {
+            const msg::Image m = image_msg(f, i);
+            track::FrameOutputs out;
+            const auto t0 = Clock::now();
+            (void)p.process_frame(m, 0, out);
+            if (i > 0) times.push_back(ms_since(t0));
+        }
+        std::printf("| what | markers | p50 ms | p99 ms |\n|---|---|---|---|\n");
+        std::printf("| 2D tracker (detection, association, filters) | 10 | %.3f | %.3f |\n", ours.ms_p50, ours.ms_p99);
+        std::printf("| whole per-frame pipeline (2D + undistortion + 3D filters + tools + message) | %zu | %.3f | %.3f |\n",
+                    p.marker_count(), percentile(times, 0.5), percentile(times, 0.99));
+#ifdef NIRTRACK_HAVE_VISP
+        const Result2D vp = run_vpdot2(f);
+        std::printf("| vpDot2, 10 dots | 10 | %.3f | %.3f |\n", vp.ms_p50, vp.ms_p99);
+#endif
+        std::fflush(stdout);
+    }
+
+    std::printf("\n## 3D update per depth frame (index build + lookup + late fusion for every marker)\n\n");
+    std::printf("| markers | depth grid | valid points | p50 ms | p99 ms | markers fused |\n|---|---|---|---|---|---|\n");
+    for (int n : {1, 10, 64}) {
+        ScenarioOptions s;
+        s.marker_count = n;
+        s.marker_spacing_mm = n > 16 ? 6.0 : 8.0;
+        s.motion_path = "static";
+        const Rig rig = make_rig(s);
+        const int nframes = quick ? 12 : 30;
+        const Frames f = render(s, nframes);
+        const msg::PlenopticDescription d = plenoptic_description(rig);
+        for (double scale : {0.5, 1.0}) {
+            track::TrackingPipeline p(pipeline_options(), {});
+            setup_calibration(p, rig);
+            const int w = static_cast<int>(std::lround(d.virtual_width_px() * scale));
+            const int h = static_cast<int>(std::lround(d.virtual_height_px() * scale));
+            msg::DepthImage depth;
+            depth.width_px(static_cast<uint32_t>(w));
+            depth.height_px(static_cast<uint32_t>(h));
+            depth.fx_px(d.virtual_fx_px() * scale);
+            depth.fy_px(d.virtual_fy_px() * scale);
+            depth.cx_px((d.virtual_cx_px() + 0.5) * scale - 0.5);
+            depth.cy_px((d.virtual_cy_px() + 0.5) * scale - 0.5);
+            depth.depth_mm().resize(static_cast<size_t>(w) * h);
+            depth.intensity().resize(static_cast<size_t>(w) * h);
+            PlenopticRenderer pr(s, rig);
+            pr.render_depth(scene_at(s, rig, 0.0), w, h, depth.fx_px(), depth.fy_px(), depth.cx_px(), depth.cy_px(),
+                            depth.depth_mm().data(), depth.intensity().data());
+            size_t valid = 0;
+            for (float z : depth.depth_mm()) valid += std::isfinite(z) ? 1 : 0;
+            std::vector<double> times;
+            int fused = 0;
+            for (size_t i = 0; i < f.images.size(); ++i) {
+                track::FrameOutputs out;
+                (void)p.process_frame(image_msg(f, i), 0, out);
+                if (i >= 4) {
+                    depth.header().stamp_ns(f.stamps[i - 3]);  // a depth frame three NIR frames late
+                    track::DepthOutputs dout;
+                    const auto t0 = Clock::now();
+                    (void)p.process_depth(depth, dout);
+                    times.push_back(ms_since(t0));
+                    fused = dout.fused;
+                }
+            }
+            std::printf("| %d | %dx%d | %zu | %.3f | %.3f | %d |\n", n, w, h, valid, percentile(times, 0.5),
+                        percentile(times, 0.99), fused);
+            std::fflush(stdout);
+        }
+    }
+    return 0;
+}
