@@ -252,7 +252,8 @@ int main(int argc, char** argv) {
     }
 
     std::printf("\n## 3D update per depth frame (index build + lookup + late fusion for every marker)\n\n");
-    std::printf("| markers | depth grid | valid points | p50 ms | p99 ms | markers fused |\n|---|---|---|---|---|---|\n");
+    std::printf("| markers | depth grid | projected | step | valid points | pixels projected | p50 ms | p99 ms | markers fused |\n"
+                "|---|---|---|---|---|---|---|---|---|\n");
     for (int n : {1, 10, 64}) {
         ScenarioOptions s;
         s.marker_count = n;
@@ -262,8 +263,18 @@ int main(int argc, char** argv) {
         const int nframes = quick ? 12 : 30;
         const Frames f = render(s, nframes);
         const msg::PlenopticDescription d = plenoptic_description(rig);
-        for (double scale : {0.5, 1.0}) {
-            track::TrackingPipeline p(pipeline_options(), {});
+        struct Case {
+            double scale;
+            bool roi;
+            int step;
+        };
+        for (const Case& cs : {Case{0.5, true, 0}, Case{1.0, true, 0}, Case{0.5, false, 0}, Case{0.5, false, 1}, Case{1.0, false, 1}}) {
+            const double scale = cs.scale;
+            const bool roi = cs.roi;
+            track::PipelineOptions po = pipeline_options();
+            po.depth_roi = roi;
+            po.depth_grid_step = cs.step;
+            track::TrackingPipeline p(po, {});
             setup_calibration(p, rig);
             const int w = static_cast<int>(std::lround(d.virtual_width_px() * scale));
             const int h = static_cast<int>(std::lround(d.virtual_height_px() * scale));
@@ -283,6 +294,8 @@ int main(int argc, char** argv) {
             for (float z : depth.depth_mm()) valid += std::isfinite(z) ? 1 : 0;
             std::vector<double> times;
             int fused = 0;
+            int64_t visited = 0;
+            int step = 1;
             for (size_t i = 0; i < f.images.size(); ++i) {
                 track::FrameOutputs out;
                 (void)p.process_frame(image_msg(f, i), 0, out);
@@ -293,10 +306,12 @@ int main(int argc, char** argv) {
                     (void)p.process_depth(depth, dout);
                     times.push_back(ms_since(t0));
                     fused = dout.fused;
+                    visited = dout.pixels_visited;
+                    step = dout.grid_step;
                 }
             }
-            std::printf("| %d | %dx%d | %zu | %.3f | %.3f | %d |\n", n, w, h, valid, percentile(times, 0.5),
-                        percentile(times, 0.99), fused);
+            std::printf("| %d | %dx%d | %s | %d | %zu | %lld | %.3f | %.3f | %d |\n", n, w, h, roi ? "around markers" : "whole frame",
+                        step, valid, static_cast<long long>(visited), percentile(times, 0.5), percentile(times, 0.99), fused);
             std::fflush(stdout);
         }
     }

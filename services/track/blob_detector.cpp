@@ -168,19 +168,33 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
     if (p.background_plane && ring_n >= 12) {
         double limit = 1e300;
         for (int pass = 0; pass < 2; ++pass) {
-            Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-            Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+            // Normal equations by plain sums (an Eigen outer product per pixel is 3x slower).
+            double s1 = 0, s_x = 0, s_y = 0, sxx = 0, sxy = 0, syy = 0, sg = 0, sgx = 0, sgy = 0;
+            const double p0 = plane(0), p1 = plane(1), p2 = plane(2);
             for (const RingPixel& r : ring_) {
-                if (r.g - (plane(0) + plane(1) * r.dx + plane(2) * r.dy) > limit) continue;
-                const Eigen::Vector3d f(1.0, r.dx, r.dy);
-                A += f * f.transpose();
-                rhs += f * r.g;
+                if (r.g - (p0 + p1 * r.dx + p2 * r.dy) > limit) continue;
+                const double rx = r.dx, ry = r.dy, g = r.g;
+                s1 += 1;
+                s_x += rx;
+                s_y += ry;
+                sxx += rx * rx;
+                sxy += rx * ry;
+                syy += ry * ry;
+                sg += g;
+                sgx += g * rx;
+                sgy += g * ry;
             }
-            const Eigen::Vector3d fit = A.ldlt().solve(rhs);
+            Eigen::Matrix3d A;
+            A << s1, s_x, s_y, s_x, sxx, sxy, s_y, sxy, syy;
+            const Eigen::Vector3d fit = A.ldlt().solve(Eigen::Vector3d(sg, sgx, sgy));
             if (!fit.allFinite()) break;
             plane = fit;
+            if (pass == 1) break;
             double sq = 0;
-            for (const RingPixel& r : ring_) sq += std::pow(r.g - (plane(0) + plane(1) * r.dx + plane(2) * r.dy), 2);
+            for (const RingPixel& r : ring_) {
+                const double e = r.g - (plane(0) + plane(1) * r.dx + plane(2) * r.dy);
+                sq += e * e;
+            }
             limit = 2.0 * std::sqrt(sq / ring_n);
         }
     }
@@ -192,6 +206,7 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
     // threshold or on the sub-pixel position, and blurred tails (blood,
     // tissue) are included. Weights I - b.
     const double R = r_eq + margin;
+    const double inner2 = (R - 0.5) * (R - 0.5), outer2 = (R + 0.5) * (R + 0.5);
     const double floor_dn = p.centroid_floor_sigma * std::sqrt(background_var);
     const auto bg_at = [&](int x, int y) { return plane(0) + plane(1) * (x - mx) + plane(2) * (y - my) + floor_dn; };
     double cu = mx, cv = my, W = 0;
@@ -204,8 +219,9 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
             const double dy = y - cv;
             for (int x = x0; x < x1; ++x) {
                 const double dx = x - cu;
-                const double a = std::clamp(R + 0.5 - std::sqrt(dx * dx + dy * dy), 0.0, 1.0);
-                if (a <= 0) continue;
+                const double d2 = dx * dx + dy * dy;
+                if (d2 >= outer2) continue;
+                const double a = d2 <= inner2 ? 1.0 : R + 0.5 - std::sqrt(d2);
                 const double wi = a * std::max(0.0, row[x] - bg_at(x, y));
                 sw += wi;
                 wsx += wi * x;
@@ -226,8 +242,9 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
             const double dy = y - cv;
             for (int x = x0; x < x1; ++x) {
                 const double dx = x - cu;
-                const double a = std::clamp(R + 0.5 - std::sqrt(dx * dx + dy * dy), 0.0, 1.0);
-                if (a <= 0) continue;
+                const double d2 = dx * dx + dy * dy;
+                if (d2 >= outer2) continue;
+                const double a = d2 <= inner2 ? 1.0 : R + 0.5 - std::sqrt(d2);
                 const double wi = a * std::max(0.0, row[x] - bg_at(x, y));
                 s20 += wi * dx * dx;
                 s11 += wi * dx * dy;

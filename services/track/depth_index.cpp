@@ -6,66 +6,107 @@
 namespace nirtrack::track {
 
 void DepthIndex::build(const DepthGrid& g, const Eigen::Isometry3d& nir_T_plenoptic, const NirPinhole& nir,
-                       double cell_px, float min_confidence) {
+                       double cell_px, float min_confidence, const std::vector<Roi>* rois, int step) {
+    step = std::max(1, step);
     stats_ = {};
     cell_ = std::max(1.0, cell_px);
     cells_x_ = static_cast<int>(std::ceil(nir.width / cell_)) + 1;
     cells_y_ = static_cast<int>(std::ceil(nir.height / cell_)) + 1;
     const size_t cells = static_cast<size_t>(cells_x_) * cells_y_;
-    start_.assign(cells + 1, 0);
-    pu_.clear();
-    pv_.clear();
-    pz_.clear();
-    cell_of_.clear();
+    head_.assign(cells, -1);
     if (!g.depth_mm || g.width <= 0 || g.height <= 0 || g.fx <= 0 || g.fy <= 0) return;
 
+    // p_nir = R (z (rx, ry, 1)) + t = z (rx R0 + ry R1 + R2) + t: per-column
+    // and per-row terms are precomputed, so a point costs a few multiply-adds
+    // and one division; no allocation in the loop.
     const Eigen::Matrix3f R = nir_T_plenoptic.linear().cast<float>();
     const Eigen::Vector3f t = nir_T_plenoptic.translation().cast<float>();
-    const float ifx = static_cast<float>(1.0 / g.fx), ify = static_cast<float>(1.0 / g.fy);
-    const float gcx = static_cast<float>(g.cx), gcy = static_cast<float>(g.cy);
+    col_.resize(static_cast<size_t>(g.width) * 3);
+    for (int x = 0; x < g.width; ++x) {
+        const float rx = static_cast<float>((x - g.cx) / g.fx);
+        for (int k = 0; k < 3; ++k) col_[static_cast<size_t>(x) * 3 + k] = rx * R(k, 0);
+    }
     const float nfx = static_cast<float>(nir.fx), nfy = static_cast<float>(nir.fy);
     const float ncx = static_cast<float>(nir.cx), ncy = static_cast<float>(nir.cy);
     const float inv_cell = static_cast<float>(1.0 / cell_);
     const float umax = static_cast<float>(nir.width), vmax = static_cast<float>(nir.height);
-    for (int y = 0; y < g.height; ++y) {
-        const float* row = g.depth_mm + static_cast<size_t>(y) * g.width;
-        const float* conf = g.confidence ? g.confidence + static_cast<size_t>(y) * g.width : nullptr;
-        const float ry = (static_cast<float>(y) - gcy) * ify;
-        for (int x = 0; x < g.width; ++x) {
-            const float z = row[x];
-            if (!(z > 0.0f) || !std::isfinite(z)) continue;  // NaN, inf and non-positive never used
-            ++stats_.points_in;
-            if (conf && !(conf[x] >= min_confidence)) {
-                ++stats_.rejected_confidence;
-                continue;
+    const size_t capacity = static_cast<size_t>(g.width) * g.height;
+    if (next_.size() < capacity) {
+        next_.resize(capacity);
+        pu_.resize(capacity);
+        pv_.resize(capacity);
+        pz_.resize(capacity);
+    }
+    size_t n = 0;
+    int64_t points_in = 0, rejected_confidence = 0;
+    const uint32_t cx_count = static_cast<uint32_t>(cells_x_);
+    // Spans [x0, x1) per row to visit: the whole row, or the marked tiles.
+    constexpr int kTile = 16;
+    const int tiles_x = (g.width + kTile - 1) / kTile, tiles_y = (g.height + kTile - 1) / kTile;
+    if (rois) {
+        tiles_.assign(static_cast<size_t>(tiles_x) * tiles_y, 0);
+        for (const Roi& r : *rois) {
+            const int tx0 = std::max(0, r.x0 / kTile), tx1 = std::min(tiles_x - 1, (r.x1 - 1) / kTile);
+            const int ty0 = std::max(0, r.y0 / kTile), ty1 = std::min(tiles_y - 1, (r.y1 - 1) / kTile);
+            if (r.x1 <= 0 || r.y1 <= 0 || r.x0 >= g.width || r.y0 >= g.height) continue;
+            for (int ty = ty0; ty <= ty1; ++ty) {
+                for (int tx = tx0; tx <= tx1; ++tx) tiles_[static_cast<size_t>(ty) * tiles_x + tx] = 1;
             }
-            const float rx = (static_cast<float>(x) - gcx) * ifx;
-            const Eigen::Vector3f p = R * Eigen::Vector3f(rx * z, ry * z, z) + t;
-            if (p.z() <= 0.0f) continue;
-            const float iz = 1.0f / p.z();
-            const float u = nfx * p.x() * iz + ncx, v = nfy * p.y() * iz + ncy;
-            if (!(u >= 0.0f && v >= 0.0f && u < umax && v < vmax)) continue;
-            const uint32_t c = static_cast<uint32_t>(static_cast<int>(v * inv_cell) * cells_x_ + static_cast<int>(u * inv_cell));
-            cell_of_.push_back(c);
-            pu_.push_back(u);
-            pv_.push_back(v);
-            pz_.push_back(p.z());
         }
     }
-    const size_t n = cell_of_.size();
-    stats_.points_indexed = static_cast<int64_t>(n);
-    for (uint32_t c : cell_of_) ++start_[c + 1];
-    for (size_t c = 0; c < cells; ++c) start_[c + 1] += start_[c];
-    u_.resize(n);
-    v_.resize(n);
-    z_.resize(n);
-    std::vector<uint32_t> fill(start_.begin(), start_.end() - 1);
-    for (size_t i = 0; i < n; ++i) {
-        const uint32_t k = fill[cell_of_[i]]++;
-        u_[k] = pu_[i];
-        v_[k] = pv_[i];
-        z_[k] = pz_[i];
+    int64_t visited = 0;
+    // Raw pointers: stores through vector members would make the compiler
+    // reload every member pointer after each store (aliasing).
+    float* const out_u = pu_.data();
+    float* const out_v = pv_.data();
+    float* const out_z = pz_.data();
+    int32_t* const heads = head_.data();
+    int32_t* const nexts = next_.data();
+    const float* const cols = col_.data();
+    const float tx_ = t.x(), ty_ = t.y(), tz_ = t.z();
+    for (int y = 0; y < g.height; y += step) {
+        const float* row = g.depth_mm + static_cast<size_t>(y) * g.width;
+        const float* conf = g.confidence ? g.confidence + static_cast<size_t>(y) * g.width : nullptr;
+        const float ry = static_cast<float>((y - g.cy) / g.fy);
+        const float a0 = ry * R(0, 1) + R(0, 2), a1 = ry * R(1, 1) + R(1, 2), a2 = ry * R(2, 1) + R(2, 2);
+        const uint8_t* tile_row = rois ? tiles_.data() + static_cast<size_t>(y / kTile) * tiles_x : nullptr;
+        for (int tx = 0; tx < (rois ? tiles_x : 1); ++tx) {
+            if (tile_row && !tile_row[tx]) continue;
+            int x_begin = rois ? tx * kTile : 0;
+            x_begin = (x_begin + step - 1) / step * step;  // on the step grid
+            const int x_end = rois ? std::min(g.width, tx * kTile + kTile) : g.width;
+            visited += (x_end - x_begin + step - 1) / step;
+            const float* c = cols + static_cast<size_t>(x_begin) * 3;
+            for (int x = x_begin; x < x_end; x += step, c += 3 * step) {
+                const float z = row[x];
+                if (!(z > 0.0f && z < 1e30f)) continue;  // NaN, inf and non-positive never used
+                ++points_in;
+                if (conf && !(conf[x] >= min_confidence)) {
+                    ++rejected_confidence;
+                    continue;
+                }
+                const float pz = z * (c[2] + a2) + tz_;
+                if (!(pz > 0.0f)) continue;
+                const float iz = 1.0f / pz;
+                const float u = nfx * (z * (c[0] + a0) + tx_) * iz + ncx;
+                const float v = nfy * (z * (c[1] + a1) + ty_) * iz + ncy;
+                if (!(u >= 0.0f && v >= 0.0f && u < umax && v < vmax)) continue;
+                const uint32_t cell = static_cast<uint32_t>(v * inv_cell) * cx_count + static_cast<uint32_t>(u * inv_cell);
+                // Push onto the cell's list: sequential writes, the list heads
+                // (one per 5 px cell) stay in cache.
+                nexts[n] = heads[cell];
+                heads[cell] = static_cast<int32_t>(n);
+                out_u[n] = u;
+                out_v[n] = v;
+                out_z[n] = pz;
+                ++n;
+            }
+        }
     }
+    stats_.pixels_visited = visited;
+    stats_.points_in = points_in;
+    stats_.rejected_confidence = rejected_confidence;
+    stats_.points_indexed = static_cast<int64_t>(n);
 }
 
 DepthQuery DepthIndex::query(double u, double v, double radius_px, int min_points) const {
@@ -78,9 +119,9 @@ DepthQuery DepthIndex::query(double u, double v, double radius_px, int min_point
     for (int y = std::max(0, cy - span); y <= std::min(cells_y_ - 1, cy + span); ++y) {
         for (int x = std::max(0, cx - span); x <= std::min(cells_x_ - 1, cx + span); ++x) {
             const size_t c = static_cast<size_t>(y) * cells_x_ + x;
-            for (uint32_t k = start_[c]; k < start_[c + 1]; ++k) {
-                const float du = u_[k] - static_cast<float>(u), dv = v_[k] - static_cast<float>(v);
-                if (du * du + dv * dv <= r2) scratch_.push_back(z_[k]);
+            for (int32_t k = head_[c]; k >= 0; k = next_[k]) {
+                const float du = pu_[k] - static_cast<float>(u), dv = pv_[k] - static_cast<float>(v);
+                if (du * du + dv * dv <= r2) scratch_.push_back(pz_[k]);
             }
         }
     }

@@ -93,6 +93,13 @@ struct TrackOptions {
                                                              "(median absolute deviation): no depth", 0.01, 1000.0);
         s.add("depth.marker_offset_mm", &p.depth_marker_offset_mm, "marker reference point this far behind the "
                                                                    "measured surface, mm", -50.0, 50.0);
+        s.add("depth.roi", &p.depth_roi, "project only the depth pixels around the markers (false: the whole frame, "
+                                         "as the brief's plain design)");
+        s.add("depth.roi_mm", &p.depth_roi_mm, "half size of the region around a marker's 3D estimate, mm", 0.5, 1000.0);
+        s.add("depth.grid_step", &p.depth_grid_step, "project every n-th depth row and column (0: auto from "
+                                                     "depth.target_points)", 0, 64);
+        s.add("depth.target_points", &p.depth_target_points, "auto grid step: aim at this many points within "
+                                                             "depth.radius_px of a marker", 1, 10000);
         s.add("depth.stale_ms", &p.depth_stale_ms, "depth older than this is flagged stale in status", 10.0, 600000.0);
         s.add("requests.enabled", &p.depth_requests, "publish tracking/depth_requests around the markers");
         s.add("requests.radius_px", &p.request_radius_px, "request radius, plenoptic virtual-image pixels", 1.0, 2000.0);

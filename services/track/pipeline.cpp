@@ -412,6 +412,8 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
     std::lock_guard<std::mutex> depth_lock(depth_mutex_);
     NirPinhole nir;
     Eigen::Isometry3d nir_T_plenoptic;
+    std::vector<DepthIndex::Roi> rois;
+    bool whole_frame = !options_.depth_roi;
     {
         std::lock_guard<std::mutex> lock(mutex_);
         if (!three_d_ready_locked()) {
@@ -422,11 +424,60 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
         }
         nir = {pinhole_.width_px, pinhole_.height_px, pinhole_.fx_px, pinhole_.fy_px, pinhole_.cx_px, pinhole_.cy_px};
         nir_T_plenoptic = nir_T_plenoptic_;
+        // Regions of the depth grid where the markers are expected: around
+        // the 3D estimate, or -- without one yet -- along the whole ray
+        // through the marker between 0.5x and 2x the nominal distance.
+        const Eigen::Isometry3d plenoptic_T_nir = nir_T_plenoptic_.inverse();
+        const auto to_grid = [&](const Eigen::Vector3d& p_nir, Eigen::Vector2d& px, double& mm_per_px) {
+            const Eigen::Vector3d q = plenoptic_T_nir * p_nir;
+            if (q.z() <= 1.0) return false;
+            px = {depth.fx_px() * q.x() / q.z() + depth.cx_px(), depth.fy_px() * q.y() / q.z() + depth.cy_px()};
+            mm_per_px = q.z() / depth.fx_px();
+            return px.allFinite();
+        };
+        for (const auto& [id, s] : markers_) {
+            if (whole_frame) break;
+            if (s.state == TrackState::kLost) continue;
+            const Estimate3D e = s.filter->estimate();
+            Eigen::Vector2d a, b;
+            double mm_a = 1, mm_b = 1;
+            bool ok;
+            if (e.valid && options_.mode == "fused") {
+                ok = to_grid(e.position_mm, a, mm_a);
+                b = a;
+                mm_b = mm_a;
+            } else {
+                const Eigen::Vector3d ray((s.last_uv.x() - pinhole_.cx_px) / pinhole_.fx_px,
+                                          (s.last_uv.y() - pinhole_.cy_px) / pinhole_.fy_px, 1.0);
+                ok = to_grid(ray * (0.5 * options_.nominal_distance_mm), a, mm_a) &&
+                     to_grid(ray * (2.0 * options_.nominal_distance_mm), b, mm_b);
+            }
+            if (!ok) {
+                whole_frame = true;  // cannot place the region: look everywhere
+                break;
+            }
+            const double half = options_.depth_roi_mm / std::min(mm_a, mm_b) + 2.0;
+            rois.push_back({static_cast<int>(std::floor(std::min(a.x(), b.x()) - half)),
+                            static_cast<int>(std::floor(std::min(a.y(), b.y()) - half)),
+                            static_cast<int>(std::ceil(std::max(a.x(), b.x()) + half)) + 1,
+                            static_cast<int>(std::ceil(std::max(a.y(), b.y()) + half)) + 1});
+        }
     }
     const auto t0 = std::chrono::steady_clock::now();
     const DepthGrid grid{depth.depth_mm().data(), depth.confidence().empty() ? nullptr : depth.confidence().data(), w, h,
                          depth.fx_px(), depth.fy_px(), depth.cx_px(), depth.cy_px()};
-    index_.build(grid, nir_T_plenoptic, nir, options_.depth_radius_px, static_cast<float>(options_.depth_min_confidence));
+    // Grid step: a dense depth grid has far more points within 5 NIR pixels
+    // than a median needs; depth pixels per NIR pixel ~ fx_depth / fx_nir.
+    int step = options_.depth_grid_step;
+    if (step <= 0) {
+        const double per_nir_px = depth.fx_px() / nir.fx;
+        const double per_query = M_PI * options_.depth_radius_px * options_.depth_radius_px * per_nir_px * per_nir_px;
+        step = std::max(1, static_cast<int>(std::floor(std::sqrt(per_query / std::max(1, options_.depth_target_points)))));
+    }
+    index_.build(grid, nir_T_plenoptic, nir, options_.depth_radius_px, static_cast<float>(options_.depth_min_confidence),
+                 whole_frame ? nullptr : &rois, step);
+    out.grid_step = step;
+    out.pixels_visited = index_.stats().pixels_visited;
     count("depth.frames");
     const int64_t stamp = depth.header().stamp_ns();
 

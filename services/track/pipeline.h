@@ -51,6 +51,10 @@ struct PipelineOptions {
     double depth_min_confidence = 0.5;
     double depth_max_spread_mm = 1.5;     // points disagree more (an edge, the shaft): no depth
     double depth_marker_offset_mm = 1.25; // marker reference point (base centre) this far behind its measured top (2.5 mm domes)
+    bool depth_roi = true;                // project only the depth pixels around the markers (else the whole frame)
+    double depth_roi_mm = 2.0;            // half size of that region around a marker with a 3D estimate, mm
+    int depth_grid_step = 0;              // project every n-th depth row/column; 0: auto, so that ~depth_target_points
+    int depth_target_points = 6;          // ... points fall within depth_radius_px of a marker
     double depth_stale_ms = 1000.0;       // older depth: flagged stale (hybrid holds the last z)
     bool depth_requests = true;
     double request_radius_px = 24.0;      // in plenoptic virtual-image pixels, plus the uncertainty
@@ -79,6 +83,8 @@ struct DepthOutputs {
     int fused = 0;                        // markers that got a depth measurement
     int missed = 0;                       // tracked markers without usable depth points
     int64_t update_ns = 0;                // index build + all marker updates
+    int64_t pixels_visited = 0;           // depth pixels projected (roi mode: those near markers)
+    int grid_step = 1;                    // every grid_step-th row and column
 };
 
 class TrackingPipeline {
