@@ -1,3 +1,4 @@
+#include <charconv>
 #include "nirtrack/common/config.h"
 
 #include <yaml-cpp/yaml.h>
@@ -120,12 +121,12 @@ std::string quote_yaml(const std::string& s) {
     return out + "\"";
 }
 
+// Shortest text that reads back as the same value (0.35, not 0.34999999999999998).
 template <class T>
 std::string number_text(T v) {
-    std::ostringstream os;
-    os.precision(std::numeric_limits<T>::max_digits10);
-    os << v;
-    return os.str();
+    char buf[64];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    return std::string(buf, r.ptr);
 }
 
 Status int_assign(const std::vector<std::string>& items, int64_t min, int64_t max, int64_t& out) {
