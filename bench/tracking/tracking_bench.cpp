@@ -268,12 +268,14 @@ int main(int argc, char** argv) {
             bool roi;
             int step;
         };
-        for (const Case& cs : {Case{0.5, true, 0}, Case{1.0, true, 0}, Case{0.5, false, 0}, Case{0.5, false, 1}, Case{1.0, false, 1}}) {
+        for (const Case& cs : {Case{0.5, true, 0}, Case{1.0, true, 0}, Case{0.5, false, 1}, Case{0.5, false, 2},
+                               Case{1.0, false, 1}, Case{1.0, false, 4}}) {
             const double scale = cs.scale;
             const bool roi = cs.roi;
             track::PipelineOptions po = pipeline_options();
             po.depth_roi = roi;
             po.depth_grid_step = cs.step;
+            if (cs.step > 0) po.depth_max_points = 0;  // the fixed-step rows: exactly that step
             track::TrackingPipeline p(po, {});
             setup_calibration(p, rig);
             const int w = static_cast<int>(std::lround(d.virtual_width_px() * scale));

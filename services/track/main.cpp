@@ -99,6 +99,8 @@ struct TrackOptions {
         s.add("depth.roi_mm", &p.depth_roi_mm, "half size of the region around a marker's 3D estimate, mm", 0.5, 1000.0);
         s.add("depth.grid_step", &p.depth_grid_step, "project every n-th depth row and column (0: auto from "
                                                      "depth.target_points)", 0, 64);
+        s.add("depth.max_points", &p.depth_max_points, "more depth pixels to project than this: every n-th row/column "
+                                                       "so the work stays bounded (0: no limit)", 0, 100000000);
         s.add("depth.target_points", &p.depth_target_points, "auto grid step: aim at this many points within "
                                                              "depth.radius_px of a marker", 1, 10000);
         s.add("depth.stale_ms", &p.depth_stale_ms, "depth older than this is flagged stale in status", 10.0, 600000.0);

@@ -474,6 +474,22 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
         const double per_query = M_PI * options_.depth_radius_px * options_.depth_radius_px * per_nir_px * per_nir_px;
         step = std::max(1, static_cast<int>(std::floor(std::sqrt(per_query / std::max(1, options_.depth_target_points)))));
     }
+    if (options_.depth_max_points > 0) {  // bound the work when markers cover much of the frame
+        double area = 0;
+        if (whole_frame) {
+            area = static_cast<double>(w) * h;
+        } else {
+            for (const auto& r : rois) {
+                area += static_cast<double>(std::clamp(r.x1, 0, w) - std::clamp(r.x0, 0, w)) *
+                        (std::clamp(r.y1, 0, h) - std::clamp(r.y0, 0, h));
+            }
+            area = std::min(area, static_cast<double>(w) * h);
+        }
+        const double per_step = area / (static_cast<double>(step) * step);
+        if (per_step > options_.depth_max_points) {
+            step = static_cast<int>(std::ceil(std::sqrt(area / options_.depth_max_points)));
+        }
+    }
     index_.build(grid, nir_T_plenoptic, nir, options_.depth_radius_px, static_cast<float>(options_.depth_min_confidence),
                  whole_frame ? nullptr : &rois, step);
     out.grid_step = step;

@@ -54,6 +54,7 @@ struct PipelineOptions {
     bool depth_roi = true;                // project only the depth pixels around the markers (else the whole frame)
     double depth_roi_mm = 2.0;            // half size of that region around a marker with a 3D estimate, mm
     int depth_grid_step = 0;              // project every n-th depth row/column; 0: auto, so that ~depth_target_points
+    int depth_max_points = 60000;         // more depth pixels to project than this: a larger step (bounded cost)
     int depth_target_points = 6;          // ... points fall within depth_radius_px of a marker
     double depth_stale_ms = 1000.0;       // older depth: flagged stale (hybrid holds the last z)
     bool depth_requests = true;
