@@ -7,6 +7,8 @@
 #
 #   deploy/install-deps.sh           # build + runtime + test dependencies
 #   deploy/install-deps.sh --check   # only report what is missing (exit 1 if any)
+#   deploy/install-deps.sh --bench   # also what only the benchmarks use (ViSP for
+#                                    # the vpDot2 comparison in bench/tracking)
 set -euo pipefail
 case "${1:-}" in
   -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; exit 0 ;;
@@ -26,6 +28,14 @@ packages=(
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
 )
+check_only=false
+for arg in "$@"; do
+  case "$arg" in
+    --bench) packages+=(libvisp-dev) ;;
+    --check) check_only=true ;;
+    *) echo "install-deps: unknown argument '$arg' (see --help)" >&2; exit 2 ;;
+  esac
+done
 
 missing=()
 for p in "${packages[@]}"; do
@@ -39,7 +49,7 @@ if [[ ${#missing[@]} -eq 0 ]]; then
   echo "install-deps: all ${#packages[@]} packages present"
   exit 0
 fi
-if [[ "${1:-}" == "--check" ]]; then
+if $check_only; then
   echo "install-deps: missing: ${missing[*]}"
   exit 1
 fi
