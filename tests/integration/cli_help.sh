@@ -1,7 +1,8 @@
 # Every executable answers --help and --version; bad options and bad config
 # are errors (exit 2) that name the option, file and key.
 source "$(dirname "$0")/lib.sh"
-for exe in "$CLI" "$PROBE" "$NIRTRACK_BIN/sim/nirtrack-sim" "$NIRTRACK_BIN/capture/nirtrack-capture"; do
+for exe in "$CLI" "$PROBE" "$NIRTRACK_BIN/sim/nirtrack-sim" "$NIRTRACK_BIN/capture/nirtrack-capture" \
+           "$NIRTRACK_BIN/track/nirtrack-track"; do
   "$exe" --help >"$WORK/help.txt" || fail "$exe --help failed"
   grep -q "usage:" "$WORK/help.txt" || fail "$exe --help prints no usage"
   "$exe" --version >"$WORK/version.txt" && grep -q "0\.[0-9]" "$WORK/version.txt" || fail "$exe --version"
@@ -12,7 +13,7 @@ for script in deploy/build.sh deploy/test.sh deploy/demo.sh deploy/install-deps.
   "$root/$script" --help >"$WORK/help.txt" && grep -q . "$WORK/help.txt" || fail "$script --help"
   "$root/$script" --version >"$WORK/version.txt" && grep -q "nirtrack 0\." "$WORK/version.txt" || fail "$script --version"
 done
-for sub in topics echo hz status control; do
+for sub in topics echo hz status control track; do
   "$CLI" $sub --help >"$WORK/help.txt" && grep -q "usage: nirtrack $sub" "$WORK/help.txt" || fail "nirtrack $sub --help"
 done
 set +e
@@ -33,4 +34,15 @@ set -e
 [[ $rc == 2 ]] && grep -q "key 'probe.image_rate_hz': -1 is outside" "$WORK/err.txt" || fail "bad value not named"
 "$PROBE" --print-config --set probe.count=5 >"$WORK/config.txt"
 grep -q "^  count: 5" "$WORK/config.txt" || fail "--print-config"
+# The tracker: a bad fixture file and a bad value name the file / key; an unknown tracker action is exit 2.
+printf 'tools:\n  - name: probe\n    markers:\n      - {id: 0, position_mm: [0, 0]}\n' >"$WORK/tools.yaml"
+set +e
+"$NIRTRACK_BIN/track/nirtrack-track" --domain "$DOMAIN" --tools "$WORK/tools.yaml" 2>"$WORK/err.txt"; rc=$?
+"$NIRTRACK_BIN/track/nirtrack-track" --set track.mode=magic 2>"$WORK/err2.txt"; rc2=$?
+"$CLI" track jump 2>"$WORK/err3.txt"; rc3=$?
+set -e
+[[ $rc != 0 ]] && grep -q "tools.yaml: tools\[0\] (probe) markers\[0\]: position_mm must be \[x, y, z\]" "$WORK/err.txt" \
+  || fail "bad fixture file not named: $(cat "$WORK/err.txt")"
+[[ $rc2 == 2 ]] && grep -q "track.mode" "$WORK/err2.txt" || fail "bad track.mode not rejected"
+[[ $rc3 == 2 ]] && grep -q "unknown action 'jump'" "$WORK/err3.txt" || fail "bad tracker action not rejected"
 echo PASS
