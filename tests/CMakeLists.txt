@@ -25,6 +25,8 @@ set(NIRTRACK_TEST_LIBS nirtrack_tracking_core)
 nirtrack_unit_test(tracking_test track/tracking_core_test.cpp track/pipeline_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_calibration_io)
 nirtrack_unit_test(calibration_io_test calibration/calibration_files_test.cpp)
+set(NIRTRACK_TEST_LIBS nirtrack_depth_core nirtrack_sim_core)
+nirtrack_unit_test(depth_test depth/virtual_depth_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_probe_core)
 nirtrack_unit_test(probe_test probe/probe_traffic_test.cpp)
 

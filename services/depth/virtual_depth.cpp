@@ -1,0 +1,261 @@
+#include "virtual_depth.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <thread>
+
+namespace nirtrack::depth {
+
+float RawView::bilinear(double x, double y) const {
+    const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+    if (x0 < 0 || y0 < 0 || x0 + 1 >= width || y0 + 1 >= height) return std::numeric_limits<float>::quiet_NaN();
+    const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
+    const uint8_t* r0 = data + static_cast<size_t>(y0) * stride + x0;
+    const uint8_t* r1 = r0 + stride;
+    return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
+}
+
+MicroLensGrid::MicroLensGrid(const geometry::PlenopticGeometry& g, double max_ring_pitches) : g_(g) {
+    const double r = 0.5 * g.micro_image_diameter_px;
+    index_.assign(static_cast<size_t>(g.mla_columns) * g.mla_rows, -1);
+    for (int j = 0; j < g.mla_rows; ++j) {
+        for (int i = 0; i < g.mla_columns; ++i) {
+            const Eigen::Vector2d c = g.micro_image_center_px(i, j);
+            if (c.x() - r < 0 || c.y() - r < 0 || c.x() + r > g.sensor_width_px - 1 || c.y() + r > g.sensor_height_px - 1) {
+                continue;
+            }
+            Lens l;
+            l.i = i;
+            l.j = j;
+            l.type = g.lens_type(i, j);
+            l.image_center_px = c;
+            l.lens_center_px = g.lens_center_px(i, j);
+            index_[static_cast<size_t>(j) * g.mla_columns + i] = static_cast<int>(lenses_.size());
+            lenses_.push_back(l);
+        }
+    }
+    const double pitch = g.lens_pitch_px();
+    const int span = static_cast<int>(std::ceil(max_ring_pitches)) + 1;
+    for (Lens& l : lenses_) {
+        for (int dj = -span; dj <= span; ++dj) {
+            for (int di = -span; di <= span; ++di) {
+                const int k = index_of(l.i + di, l.j + dj);
+                if (k < 0 || (di == 0 && dj == 0)) continue;
+                const Eigen::Vector2d b = lenses_[k].lens_center_px - l.lens_center_px;
+                const double dist = b.norm() / pitch;
+                if (dist > max_ring_pitches + 1e-6) continue;
+                l.neighbours.push_back({k, b, dist});
+            }
+        }
+        std::sort(l.neighbours.begin(), l.neighbours.end(),
+                  [](const LensNeighbour& a, const LensNeighbour& b) { return a.distance_pitches < b.distance_pitches; });
+    }
+}
+
+int MicroLensGrid::index_of(int i, int j) const {
+    if (i < 0 || j < 0 || i >= g_.mla_columns || j >= g_.mla_rows) return -1;
+    return index_[static_cast<size_t>(j) * g_.mla_columns + i];
+}
+
+namespace {
+
+struct Pixel {
+    float dx, dy, value;  // offset from the lens's micro-image centre
+};
+
+void estimate_range(const RawView& raw, const MicroLensGrid& grid, const MatchParams& p, const Vignetting& vig,
+                    size_t begin, size_t end, std::vector<LensDepth>& out) {
+    const auto& lenses = grid.lenses();
+    const double r_use = 0.5 * grid.geometry().micro_image_diameter_px * p.radius_fraction;
+    const double r2 = r_use * r_use;
+    const double w_min = 1.0 / p.v_max, w_max = 1.0 / p.v_min;
+    const int steps = std::max(3, p.steps);
+    std::vector<Pixel> ref;
+    std::vector<double> cost(static_cast<size_t>(steps)), weight(static_cast<size_t>(steps));
+    for (size_t li = begin; li < end; ++li) {
+        const Lens& L = lenses[li];
+        LensDepth& res = out[li];
+        res.v = std::numeric_limits<float>::quiet_NaN();
+        // Reference pixels and the texture test.
+        ref.clear();
+        const int x0 = static_cast<int>(std::floor(L.image_center_px.x() - r_use));
+        const int x1 = static_cast<int>(std::ceil(L.image_center_px.x() + r_use));
+        const int y0 = static_cast<int>(std::floor(L.image_center_px.y() - r_use));
+        const int y1 = static_cast<int>(std::ceil(L.image_center_px.y() + r_use));
+        double sum = 0, sq = 0;
+        for (int y = y0; y <= y1; ++y) {
+            for (int x = x0; x <= x1; ++x) {
+                const double dx = x - L.image_center_px.x(), dy = y - L.image_center_px.y();
+                if (dx * dx + dy * dy > r2 || x < 0 || y < 0 || x >= raw.width || y >= raw.height) continue;
+                const float g = raw.at(x, y) / vig.at(std::sqrt(dx * dx + dy * dy));
+                ref.push_back({static_cast<float>(dx), static_cast<float>(dy), g});
+                sum += g;
+                sq += static_cast<double>(g) * g;
+            }
+        }
+        if (ref.size() < 8) continue;
+        const double mean = sum / ref.size();
+        res.texture = static_cast<float>(std::sqrt(std::max(0.0, sq / ref.size() - mean * mean)));
+        if (res.texture < p.min_texture_dn) continue;
+
+        // Sweep 1/v; cost = overlap-weighted mean of (1 - ZNCC) over neighbours.
+        std::fill(cost.begin(), cost.end(), 0.0);
+        std::fill(weight.begin(), weight.end(), 0.0);
+        int used_max = 0;
+        for (int s = 0; s < steps; ++s) {
+            const double w = w_min + (w_max - w_min) * s / (steps - 1);
+            int used = 0;
+            for (const LensNeighbour& nb : L.neighbours) {
+                const Lens& N = lenses[nb.index];
+                // x in L  <->  x + b (1 - w) in N; in N's micro-image frame:
+                // offset_N = offset_L + b (1 - w) - (m_N - m_L).
+                const Eigen::Vector2d shift = nb.baseline_px * (1.0 - w) - (N.image_center_px - L.image_center_px);
+                double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+                int n = 0;
+                for (const Pixel& px : ref) {
+                    const double ox = px.dx + shift.x(), oy = px.dy + shift.y();
+                    const double o2 = ox * ox + oy * oy;
+                    if (o2 > r2) continue;
+                    const float b = raw.bilinear(N.image_center_px.x() + ox, N.image_center_px.y() + oy) / vig.at(std::sqrt(o2));
+                    if (!std::isfinite(b)) continue;
+                    const double a = px.value;
+                    sa += a;
+                    sb += b;
+                    saa += a * a;
+                    sbb += static_cast<double>(b) * b;
+                    sab += a * b;
+                    ++n;
+                }
+                if (n < p.min_overlap_px) continue;
+                const double va = saa - sa * sa / n, vb = sbb - sb * sb / n;
+                if (va <= 1e-9 || vb <= 1e-9) continue;
+                const double ncc = (sab - sa * sb / n) / std::sqrt(va * vb);
+                cost[static_cast<size_t>(s)] += n * (1.0 - ncc);
+                weight[static_cast<size_t>(s)] += n;
+                ++used;
+            }
+            used_max = std::max(used_max, used);
+        }
+        int best = -1;
+        double best_cost = std::numeric_limits<double>::max();
+        std::vector<double> valid_costs;
+        for (int s = 0; s < steps; ++s) {
+            if (weight[static_cast<size_t>(s)] <= 0) {
+                cost[static_cast<size_t>(s)] = std::numeric_limits<double>::quiet_NaN();
+                continue;
+            }
+            cost[static_cast<size_t>(s)] /= weight[static_cast<size_t>(s)];
+            valid_costs.push_back(cost[static_cast<size_t>(s)]);
+            if (cost[static_cast<size_t>(s)] < best_cost) {
+                best_cost = cost[static_cast<size_t>(s)];
+                best = s;
+            }
+        }
+        if (best < 0 || valid_costs.size() < 3) continue;
+        // Sub-sample refinement (parabola through the minimum and its neighbours).
+        double frac = 0;
+        if (best > 0 && best < steps - 1 && std::isfinite(cost[best - 1]) && std::isfinite(cost[best + 1])) {
+            const double c0 = cost[best - 1], c1 = cost[best], c2 = cost[best + 1];
+            const double den = c0 - 2 * c1 + c2;
+            if (den > 1e-12) frac = std::clamp(0.5 * (c0 - c2) / den, -0.5, 0.5);
+        }
+        const double w = w_min + (w_max - w_min) * (best + frac) / (steps - 1);
+        std::nth_element(valid_costs.begin(), valid_costs.begin() + valid_costs.size() / 2, valid_costs.end());
+        const double median = valid_costs[valid_costs.size() / 2];
+        const double confidence = median > 1e-9 ? std::clamp((median - best_cost) / median, 0.0, 1.0) : 0.0;
+        res.confidence = static_cast<float>(confidence);
+        res.neighbours_used = static_cast<uint8_t>(std::min(used_max, 255));
+        if (confidence < p.min_confidence || best == 0 || best == steps - 1) continue;  // at the range edge: unknown
+        res.v = static_cast<float>(1.0 / w);
+    }
+}
+
+}  // namespace
+
+namespace {
+void median_filter(const MicroLensGrid& grid, const MatchParams& p, std::vector<LensDepth>& d);
+}
+
+float Vignetting::at(double radius_px) const {
+    if (gain.empty()) return 1.0f;
+    const size_t k = std::min(gain.size() - 1, static_cast<size_t>(std::max(0.0, radius_px / bin_px)));
+    return gain[k];
+}
+
+Vignetting estimate_vignetting(const RawView& raw, const MicroLensGrid& grid) {
+    Vignetting v;
+    const double r = 0.5 * grid.geometry().micro_image_diameter_px;
+    const size_t bins = static_cast<size_t>(std::ceil(r / v.bin_px)) + 1;
+    std::vector<double> sum(bins, 0.0), count(bins, 0.0);
+    for (const Lens& l : grid.lenses()) {
+        const int x0 = static_cast<int>(std::floor(l.image_center_px.x() - r)), x1 = static_cast<int>(std::ceil(l.image_center_px.x() + r));
+        const int y0 = static_cast<int>(std::floor(l.image_center_px.y() - r)), y1 = static_cast<int>(std::ceil(l.image_center_px.y() + r));
+        for (int y = std::max(0, y0); y <= std::min(raw.height - 1, y1); ++y) {
+            for (int x = std::max(0, x0); x <= std::min(raw.width - 1, x1); ++x) {
+                const double d = std::hypot(x - l.image_center_px.x(), y - l.image_center_px.y());
+                if (d > r) continue;
+                const size_t k = std::min(bins - 1, static_cast<size_t>(d / v.bin_px));
+                sum[k] += raw.at(x, y);
+                count[k] += 1;
+            }
+        }
+    }
+    double peak = 0;
+    std::vector<double> mean(bins, 0.0);
+    for (size_t k = 0; k < bins; ++k) {
+        mean[k] = count[k] > 0 ? sum[k] / count[k] : (k > 0 ? mean[k - 1] : 0.0);
+        peak = std::max(peak, mean[k]);
+    }
+    v.gain.resize(bins);
+    for (size_t k = 0; k < bins; ++k) v.gain[k] = static_cast<float>(std::max(0.05, peak > 0 ? mean[k] / peak : 1.0));
+    return v;
+}
+
+std::vector<LensDepth> estimate_virtual_depth(const RawView& raw, const MicroLensGrid& grid, const MatchParams& p,
+                                              int threads, const Vignetting* vignetting) {
+    const Vignetting vig = vignetting ? *vignetting : estimate_vignetting(raw, grid);
+    std::vector<LensDepth> out(grid.lenses().size());
+    const size_t n = out.size();
+    threads = std::max(1, threads);
+    if (threads == 1 || n < 64) {
+        estimate_range(raw, grid, p, vig, 0, n, out);
+        if (p.median_filter) median_filter(grid, p, out);
+        return out;
+    }
+    std::vector<std::thread> pool;
+    for (int t = 0; t < threads; ++t) {
+        const size_t a = n * t / threads, b = n * (t + 1) / threads;
+        pool.emplace_back([&, a, b] { estimate_range(raw, grid, p, vig, a, b, out); });
+    }
+    for (auto& th : pool) th.join();
+    if (p.median_filter) median_filter(grid, p, out);
+    return out;
+}
+
+namespace {
+// Median over each lens and its valid first-ring neighbours: neighbouring
+// micro-images see nearly the same surface, so this removes most matching
+// noise while keeping depth edges (a median does not blur them).
+void median_filter(const MicroLensGrid& grid, const MatchParams& p, std::vector<LensDepth>& d) {
+    std::vector<float> filtered(d.size(), std::numeric_limits<float>::quiet_NaN());
+    std::vector<float> vals;
+    for (size_t k = 0; k < d.size(); ++k) {
+        if (!std::isfinite(d[k].v)) continue;
+        vals.clear();
+        vals.push_back(d[k].v);
+        for (const LensNeighbour& nb : grid.lenses()[k].neighbours) {
+            if (nb.distance_pitches > 1.01) break;
+            if (std::isfinite(d[nb.index].v)) vals.push_back(d[nb.index].v);
+        }
+        if (vals.size() < 3) continue;  // isolated estimate: not trusted
+        std::nth_element(vals.begin(), vals.begin() + vals.size() / 2, vals.end());
+        const float m = vals[vals.size() / 2];
+        if (std::abs(d[k].v - m) > p.outlier_ratio * m) continue;
+        filtered[k] = m;
+    }
+    for (size_t k = 0; k < d.size(); ++k) d[k].v = filtered[k];
+}
+}  // namespace
+
+}  // namespace nirtrack::depth

@@ -1,0 +1,98 @@
+// Virtual depth from a raw focused-plenoptic image, per micro-lens, by
+// matching each micro-image against its neighbours along their baselines
+// (REFERENCES.md: a point at virtual depth v seen by two lenses with
+// baseline b (lens centres, px) appears at x in one micro-image and at
+// x + b (1 - 1/v) in the other, i.e. shifted by |b|/v relative to the lens
+// centres; v = k D / Delta). Multi-baseline: the 6 first-ring neighbours and
+// farther rings add their costs. Plain library, no DDS (issue 6, first part).
+//
+// Per lens: the texture test (standard deviation of the micro-image) comes
+// first; then inverse virtual depth w = 1/v is swept over [1/v_max, 1/v_min]
+// (disparity is linear in w), the cost is 1 - ZNCC over the pixels both
+// micro-images see (so vignetting and gain differences cancel), averaged over
+// the neighbours with enough overlap; the minimum is refined by a parabola,
+// and the confidence is how much deeper the minimum is than the cost's
+// median over the sweep.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "nirtrack/geometry/plenoptic_geometry.h"
+
+namespace nirtrack::depth {
+
+struct RawView {
+    const uint8_t* data = nullptr;
+    int width = 0, height = 0, stride = 0;
+    float at(int x, int y) const { return data[static_cast<size_t>(y) * stride + x]; }
+    float bilinear(double x, double y) const;
+};
+
+struct LensNeighbour {
+    int index = -1;                 // into MicroLensGrid::lenses()
+    Eigen::Vector2d baseline_px;    // lens centre of the neighbour minus this lens's, sensor px
+    double distance_pitches = 1;    // |baseline| / lens pitch (1, sqrt 3, 2, ...)
+};
+
+struct Lens {
+    int i = 0, j = 0, type = 0;
+    Eigen::Vector2d image_center_px;  // micro-image centre on the sensor
+    Eigen::Vector2d lens_center_px;   // micro-lens centre (sensor px units)
+    std::vector<LensNeighbour> neighbours;
+};
+
+class MicroLensGrid {
+public:
+    // Lenses whose whole usable micro-image lies on the sensor; neighbours
+    // up to `max_ring_pitches` lens pitches away (1: the 6 first-ring ones;
+    // 2: also the sqrt(3) and 2-pitch ones).
+    MicroLensGrid(const geometry::PlenopticGeometry& g, double max_ring_pitches = 2.0);
+    const std::vector<Lens>& lenses() const { return lenses_; }
+    const geometry::PlenopticGeometry& geometry() const { return g_; }
+    int index_of(int i, int j) const;  // -1 if not in the grid
+
+private:
+    geometry::PlenopticGeometry g_;
+    std::vector<Lens> lenses_;
+    std::vector<int> index_;  // (j * columns + i) -> lens index
+};
+
+struct MatchParams {
+    double v_min = 2.0;              // virtual depth search range
+    double v_max = 8.0;
+    int steps = 48;                  // samples of 1/v over the range
+    double radius_fraction = 0.8;    // pixels within this fraction of the usable micro-image radius
+    double min_texture_dn = 2.5;     // texture test: micro-image standard deviation
+    int min_overlap_px = 10;         // a neighbour counts when both see this many pixels
+    double min_confidence = 0.15;    // estimates below this are reported invalid
+    bool median_filter = true;       // replace each estimate by the median of it and its valid first ring
+    double outlier_ratio = 0.15;     // ... and drop it if it differs from that median by more than this (relative)
+};
+
+struct LensDepth {
+    float v = 0;                     // virtual depth (NaN if invalid)
+    float confidence = 0;            // 0..1
+    float texture = 0;               // micro-image standard deviation, DN
+    uint8_t neighbours_used = 0;
+};
+
+// Radial vignetting of the micro-images (mean intensity against distance
+// from the micro-image centre, averaged over all lenses, normalised to 1 at
+// its maximum), estimated from the raw image itself: without a flat-field
+// image, the vignetting is the strongest "texture" of every micro-image and
+// matching would align it instead of the scene.
+struct Vignetting {
+    double bin_px = 0.25;
+    std::vector<float> gain;  // per radius bin; >= a floor
+    float at(double radius_px) const;
+};
+Vignetting estimate_vignetting(const RawView& raw, const MicroLensGrid& grid);
+
+// Virtual depth of every lens of the grid (same order as grid.lenses()).
+// threads <= 1: this thread only. Without `vignetting`, it is estimated.
+std::vector<LensDepth> estimate_virtual_depth(const RawView& raw, const MicroLensGrid& grid, const MatchParams& p,
+                                              int threads = 1, const Vignetting* vignetting = nullptr);
+
+}  // namespace nirtrack::depth
