@@ -1,5 +1,5 @@
 # nirtrack-depth (issue 6, in progress): depth_core is the plain library
 # (micro-lens grid, virtual depth by multi-baseline matching); no DDS.
-add_library(nirtrack_depth_core STATIC virtual_depth.cpp)
+add_library(nirtrack_depth_core STATIC depth_image.cpp virtual_depth.cpp)
 target_include_directories(nirtrack_depth_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(nirtrack_depth_core PUBLIC nirtrack_geometry Threads::Threads PRIVATE nirtrack_warnings)
+target_link_libraries(nirtrack_depth_core PUBLIC nirtrack_geometry nirtrack_common nirtrack_msgs Threads::Threads PRIVATE nirtrack_warnings)

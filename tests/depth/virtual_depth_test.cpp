@@ -119,3 +119,70 @@ TEST(VirtualDepth, BenchRawFrameAgainstTrueDepth) {
     EXPECT_GT(valid, textured * 7 / 10);
     EXPECT_LT(median, 0.03);
 }
+
+#include "bench_outputs.h"
+#include "depth_image.h"
+
+TEST(DepthProducts, BenchDepthImageAgainstTheTrueDepth) {
+    sim::ScenarioOptions s;
+    s.motion_path = "static";
+    const sim::Rig rig = sim::make_rig(s);
+    const msg::PlenopticDescription d = sim::plenoptic_description(rig);
+    auto g = geometry_from_description(d);
+    ASSERT_TRUE(g) << g.message();
+    sim::PlenopticRenderer r(s, rig);
+    std::vector<uint8_t> raw(static_cast<size_t>(g->sensor_width_px) * g->sensor_height_px);
+    const sim::SceneState scene = sim::scene_at(s, rig, 0.0);
+    r.render(scene, s.plenoptic_exposure_us, s.plenoptic_gain, 0, raw.data(), g->sensor_width_px);
+    const MicroLensGrid grid(*g, 2.0);
+    const RawView view{raw.data(), g->sensor_width_px, g->sensor_height_px, g->sensor_width_px};
+    const Vignetting vig = estimate_vignetting(view, grid);
+    const auto lenses = estimate_virtual_depth(view, grid, MatchParams{}, 2, &vig);
+    DepthProducts out;
+    make_products(grid, lenses, view, vig, d, 0.5, out);
+    const auto& img = out.image;
+    std::vector<float> truth(img.depth_mm().size());
+    std::vector<uint8_t> albedo(img.depth_mm().size());
+    r.render_depth(scene, static_cast<int>(img.width_px()), static_cast<int>(img.height_px()), img.fx_px(), img.fy_px(),
+                   img.cx_px(), img.cy_px(), truth.data(), albedo.data());
+    double sq = 0;
+    int n = 0, in_range = 0;
+    std::vector<double> err;
+    for (size_t i = 0; i < truth.size(); ++i) {
+        if (!(truth[i] > 185 && truth[i] < 215)) continue;  // the 30 mm volume (not the table 40 mm below)
+        ++in_range;
+        if (!std::isfinite(img.depth_mm()[i])) continue;
+        const double e = img.depth_mm()[i] - truth[i];
+        err.push_back(std::abs(e));
+        sq += e * e;
+        ++n;
+    }
+    ASSERT_GT(n, 0);
+    std::sort(err.begin(), err.end());
+    const double rmse = std::sqrt(sq / n);
+    std::printf("depth image: %d of %d pixels in the volume valid (%.0f %%), RMSE %.3f mm, median %.3f, p90 %.3f mm, %d lenses\n",
+                n, in_range, 100.0 * n / in_range, rmse, err[err.size() / 2], err[err.size() * 9 / 10], out.valid_lenses);
+    EXPECT_EQ(out.points.point_count(), static_cast<uint32_t>(out.valid_lenses));
+    EXPECT_GT(n, in_range / 2);
+    EXPECT_LT(err[err.size() / 2], 1.0);  // first version; target (issue 6): RMSE <= 0.5 mm
+}
+
+TEST(DepthProducts, ImpossibleDescriptionsAreRefused) {
+    sim::ScenarioOptions s;
+    const msg::PlenopticDescription good = sim::plenoptic_description(sim::make_rig(s));
+    ASSERT_TRUE(geometry_from_description(good));
+    auto d = good;
+    d.main_lens_to_mla_mm(10);  // D + d < F
+    auto r = geometry_from_description(d);
+    ASSERT_FALSE(r);
+    EXPECT_NE(r.message().find("focal length"), std::string::npos);
+    d = good;
+    d.lens_types().pop_back();
+    EXPECT_NE(geometry_from_description(d).message().find("2 lens types"), std::string::npos);
+    d = good;
+    d.micro_image_pitch_px(std::nan(""));
+    EXPECT_FALSE(geometry_from_description(d));
+    d = good;
+    d.virtual_fx_px(0);
+    EXPECT_FALSE(geometry_from_description(d));
+}

@@ -1,0 +1,137 @@
+#include "depth_image.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace nirtrack::depth {
+
+Result<geometry::PlenopticGeometry> geometry_from_description(const msg::PlenopticDescription& d) {
+    using R = Result<geometry::PlenopticGeometry>;
+    geometry::PlenopticGeometry g;
+    g.sensor_width_px = static_cast<int>(d.sensor_width_px());
+    g.sensor_height_px = static_cast<int>(d.sensor_height_px());
+    g.pixel_size_mm = d.pixel_size_mm();
+    g.main_lens_focal_mm = d.main_lens_focal_mm();
+    g.main_lens_to_mla_mm = d.main_lens_to_mla_mm();
+    g.mla_to_sensor_mm = d.mla_to_sensor_mm();
+    g.micro_image_pitch_px = d.micro_image_pitch_px();
+    g.micro_image_diameter_px = d.micro_image_diameter_px();
+    g.mla_rotation_rad = d.mla_rotation_rad();
+    g.mla_offset_x_px = d.mla_offset_x_px();
+    g.mla_offset_y_px = d.mla_offset_y_px();
+    g.mla_columns = static_cast<int>(d.mla_columns());
+    g.mla_rows = static_cast<int>(d.mla_rows());
+    const std::string who = "plenoptic description of '" + d.camera().to_string() + "': ";
+    if (d.lens_types().size() != 3) {
+        return R(Status::error(who + std::to_string(d.lens_types().size()) + " lens types (this service handles 3)"));
+    }
+    for (const auto& t : d.lens_types()) {
+        if (t.type_index() > 2) return R(Status::error(who + "lens type index " + std::to_string(t.type_index()) + " > 2"));
+        g.lens_focal_mm[t.type_index()] = t.focal_length_mm();
+    }
+    for (double v : {g.pixel_size_mm, g.main_lens_focal_mm, g.main_lens_to_mla_mm, g.mla_to_sensor_mm, g.micro_image_pitch_px,
+                     g.micro_image_diameter_px, g.mla_rotation_rad, g.mla_offset_x_px, g.mla_offset_y_px}) {
+        if (!std::isfinite(v)) return R(Status::error(who + "NaN or infinite geometry"));
+    }
+    if (const std::string why = g.validate(); !why.empty()) return R(Status::error(who + why));
+    if (d.virtual_width_px() == 0 || d.virtual_height_px() == 0 || !(d.virtual_fx_px() > 0) || !(d.virtual_fy_px() > 0)) {
+        return R(Status::error(who + "virtual image grid must have a size and positive focal lengths"));
+    }
+    const auto& m = d.metric();
+    for (double v : {m.alpha(), m.beta(), m.gamma(), m.valid_z_min_mm(), m.valid_z_max_mm()}) {
+        if (!std::isfinite(v)) return R(Status::error(who + "NaN or infinite metric model"));
+    }
+    if (!(m.valid_z_max_mm() > m.valid_z_min_mm())) return R(Status::error(who + "metric model valid range is empty"));
+    return R(std::move(g));
+}
+
+double metric_z(const msg::MetricDepthModel& m, double v) {
+    const double den = m.gamma() * v + 1.0;
+    if (std::abs(den) < 1e-12) return std::numeric_limits<double>::quiet_NaN();
+    const double z = (m.alpha() * v + m.beta()) / den;
+    const double margin = 0.1 * (m.valid_z_max_mm() - m.valid_z_min_mm());
+    if (!(z >= m.valid_z_min_mm() - margin && z <= m.valid_z_max_mm() + margin)) return std::numeric_limits<double>::quiet_NaN();
+    return z;
+}
+
+void make_products(const MicroLensGrid& grid, const std::vector<LensDepth>& lenses, const RawView& raw,
+                   const Vignetting& vig, const msg::PlenopticDescription& d, double scale, DepthProducts& out) {
+    const auto& g = grid.geometry();
+    const int w = std::max(1, static_cast<int>(std::lround(d.virtual_width_px() * scale)));
+    const int h = std::max(1, static_cast<int>(std::lround(d.virtual_height_px() * scale)));
+    const double fx = d.virtual_fx_px() * scale, fy = d.virtual_fy_px() * scale;
+    const double cx = (d.virtual_cx_px() + 0.5) * scale - 0.5, cy = (d.virtual_cy_px() + 0.5) * scale - 0.5;
+    msg::DepthImage& img = out.image;
+    img.camera(d.camera());
+    img.header().frame_id("plenoptic");
+    img.width_px(static_cast<uint32_t>(w));
+    img.height_px(static_cast<uint32_t>(h));
+    img.fx_px(fx);
+    img.fy_px(fy);
+    img.cx_px(cx);
+    img.cy_px(cy);
+    const size_t n = static_cast<size_t>(w) * h;
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    img.depth_mm().assign(n, nan);
+    img.virtual_depth().assign(n, nan);
+    img.confidence().assign(n, 0.0f);
+    img.intensity().assign(n, 0);
+    std::vector<float> dist(n, std::numeric_limits<float>::max());
+    out.points.header().frame_id("plenoptic");
+    out.points.floats_per_point(5);
+    out.points.data().clear();
+    out.valid_lenses = 0;
+    // The chief rays of the micro-image centres all pass through the main
+    // lens centre, so on a virtual grid with fx = (D + d) / pixel the lenses
+    // sit one micro-image pitch apart whatever their depth: each lens fills
+    // the pixels within 0.75 pitch of it (nearest lens wins).
+    const double cell = 0.75 * g.micro_image_pitch_px * scale * d.virtual_fx_px() * g.pixel_size_mm /
+                        (g.main_lens_to_mla_mm + g.mla_to_sensor_mm);
+    const double r_in = 0.5 * g.micro_image_diameter_px * 0.4;
+    for (size_t k = 0; k < lenses.size(); ++k) {
+        const LensDepth& ld = lenses[k];
+        if (!std::isfinite(ld.v)) continue;
+        const double z = metric_z(d.metric(), ld.v);
+        if (!std::isfinite(z)) continue;
+        const Lens& L = grid.lenses()[k];
+        Eigen::Vector3d o, dir;
+        g.pixel_ray(L.image_center_px, L.i, L.j, o, dir);
+        if (std::abs(dir.z()) < 1e-9) continue;
+        const Eigen::Vector3d p = o + dir * ((z - o.z()) / dir.z());
+        // Intensity: centre of the micro-image, vignetting removed.
+        double sum = 0;
+        int cnt = 0;
+        for (int y = static_cast<int>(L.image_center_px.y() - r_in); y <= static_cast<int>(L.image_center_px.y() + r_in); ++y) {
+            for (int x = static_cast<int>(L.image_center_px.x() - r_in); x <= static_cast<int>(L.image_center_px.x() + r_in); ++x) {
+                if (x < 0 || y < 0 || x >= raw.width || y >= raw.height) continue;
+                sum += raw.at(x, y) / vig.at(std::hypot(x - L.image_center_px.x(), y - L.image_center_px.y()));
+                ++cnt;
+            }
+        }
+        const float intensity = cnt ? static_cast<float>(std::clamp(sum / cnt, 0.0, 255.0)) : 0.0f;
+        ++out.valid_lenses;
+        for (float f : {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()), intensity, ld.confidence}) {
+            out.points.data().push_back(f);
+        }
+        const double u = fx * p.x() / p.z() + cx, v = fy * p.y() / p.z() + cy;
+        const int x0 = static_cast<int>(std::floor(u - cell)), x1 = static_cast<int>(std::ceil(u + cell));
+        const int y0 = static_cast<int>(std::floor(v - cell)), y1 = static_cast<int>(std::ceil(v + cell));
+        for (int y = std::max(0, y0); y <= std::min(h - 1, y1); ++y) {
+            for (int x = std::max(0, x0); x <= std::min(w - 1, x1); ++x) {
+                const float dd = static_cast<float>(std::hypot(x - u, y - v));
+                const size_t i = static_cast<size_t>(y) * w + x;
+                if (dd > cell || dd >= dist[i]) continue;
+                dist[i] = dd;
+                // z of the pixel's own ray at the lens's depth plane (fronto-parallel cell).
+                img.depth_mm()[i] = static_cast<float>(p.z());
+                img.virtual_depth()[i] = ld.v;
+                img.confidence()[i] = ld.confidence;
+                img.intensity()[i] = static_cast<uint8_t>(intensity);
+            }
+        }
+    }
+    out.points.point_count(static_cast<uint32_t>(out.points.data().size() / 5));
+}
+
+}  // namespace nirtrack::depth

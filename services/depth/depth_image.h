@@ -1,0 +1,38 @@
+// From per-lens virtual depth to the products of the depth service: metric
+// depth with the description's model, an organized depth image (and
+// confidence, intensity) on the description's virtual-image pinhole grid, a
+// point cloud; and the camera description from its message. Plain library.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "nirtrack/common/result.h"
+#include "nirtrack/geometry/plenoptic_geometry.h"
+#include "nirtrack/msg/calibration.h"
+#include "nirtrack/msg/image.h"
+#include "virtual_depth.h"
+
+namespace nirtrack::depth {
+
+// The geometry of a PlenopticDescription; an error names what is impossible
+// (non-positive sizes, D + d <= F, pitch < 2 px, no lens types, ...).
+Result<geometry::PlenopticGeometry> geometry_from_description(const msg::PlenopticDescription& d);
+
+// z (mm, plenoptic frame) of a virtual depth with the description's metric
+// model z = (alpha v + beta) / (gamma v + 1); NaN outside valid_z (with a 10 % margin).
+double metric_z(const msg::MetricDepthModel& m, double v);
+
+struct DepthProducts {
+    msg::DepthImage image;       // depth_mm, virtual_depth, confidence, intensity on the virtual grid
+    msg::PointCloud points;      // one point per valid lens: x, y, z, intensity, confidence
+    int valid_lenses = 0;
+};
+
+// Fills a DepthImage on the description's virtual grid, scaled by `scale`
+// (0.5: half resolution), with each valid lens's depth spread over its cell
+// (nearest lens wins), and the point cloud. `raw` gives the intensity.
+void make_products(const MicroLensGrid& grid, const std::vector<LensDepth>& lenses, const RawView& raw,
+                   const Vignetting& vignetting, const msg::PlenopticDescription& d, double scale, DepthProducts& out);
+
+}  // namespace nirtrack::depth
