@@ -62,6 +62,8 @@ set_tests_properties(capture_auto_exposure PROPERTIES SKIP_RETURN_CODE 77)
 nirtrack_script_test(track_bench 24 integration)
 set_tests_properties(track_bench PROPERTIES SKIP_RETURN_CODE 77)
 
+nirtrack_script_test(depth_pipeline 25 integration)
+
 # Aravis client used by the bench integration tests.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ARAVIS_CLIENT REQUIRED IMPORTED_TARGET aravis-0.8)

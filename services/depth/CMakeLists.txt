@@ -3,3 +3,7 @@
 add_library(nirtrack_depth_core STATIC depth_image.cpp virtual_depth.cpp)
 target_include_directories(nirtrack_depth_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(nirtrack_depth_core PUBLIC nirtrack_geometry nirtrack_common nirtrack_msgs Threads::Threads PRIVATE nirtrack_warnings)
+
+add_executable(nirtrack-depth main.cpp)
+target_link_libraries(nirtrack-depth PRIVATE nirtrack_depth_core nirtrack_dds yaml-cpp nirtrack_warnings)
+install(TARGETS nirtrack-depth)

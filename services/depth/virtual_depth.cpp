@@ -65,7 +65,7 @@ struct Pixel {
 };
 
 void estimate_range(const RawView& raw, const MicroLensGrid& grid, const MatchParams& p, const Vignetting& vig,
-                    size_t begin, size_t end, std::vector<LensDepth>& out) {
+                    const std::vector<uint8_t>* selected, size_t begin, size_t end, std::vector<LensDepth>& out) {
     const auto& lenses = grid.lenses();
     const double r_use = 0.5 * grid.geometry().micro_image_diameter_px * p.radius_fraction;
     const double r2 = r_use * r_use;
@@ -77,6 +77,7 @@ void estimate_range(const RawView& raw, const MicroLensGrid& grid, const MatchPa
         const Lens& L = lenses[li];
         LensDepth& res = out[li];
         res.v = std::numeric_limits<float>::quiet_NaN();
+        if (selected && !(*selected)[li]) continue;
         // Reference pixels and the texture test.
         ref.clear();
         const int x0 = static_cast<int>(std::floor(L.image_center_px.x() - r_use));
@@ -213,20 +214,21 @@ Vignetting estimate_vignetting(const RawView& raw, const MicroLensGrid& grid) {
 }
 
 std::vector<LensDepth> estimate_virtual_depth(const RawView& raw, const MicroLensGrid& grid, const MatchParams& p,
-                                              int threads, const Vignetting* vignetting) {
+                                              int threads, const Vignetting* vignetting,
+                                              const std::vector<uint8_t>* selected) {
     const Vignetting vig = vignetting ? *vignetting : estimate_vignetting(raw, grid);
     std::vector<LensDepth> out(grid.lenses().size());
     const size_t n = out.size();
     threads = std::max(1, threads);
     if (threads == 1 || n < 64) {
-        estimate_range(raw, grid, p, vig, 0, n, out);
+        estimate_range(raw, grid, p, vig, selected, 0, n, out);
         if (p.median_filter) median_filter(grid, p, out);
         return out;
     }
     std::vector<std::thread> pool;
     for (int t = 0; t < threads; ++t) {
         const size_t a = n * t / threads, b = n * (t + 1) / threads;
-        pool.emplace_back([&, a, b] { estimate_range(raw, grid, p, vig, a, b, out); });
+        pool.emplace_back([&, a, b] { estimate_range(raw, grid, p, vig, selected, a, b, out); });
     }
     for (auto& th : pool) th.join();
     if (p.median_filter) median_filter(grid, p, out);

@@ -92,7 +92,10 @@ Vignetting estimate_vignetting(const RawView& raw, const MicroLensGrid& grid);
 
 // Virtual depth of every lens of the grid (same order as grid.lenses()).
 // threads <= 1: this thread only. Without `vignetting`, it is estimated.
+// `selected` (optional, one flag per lens): only those lenses are estimated
+// (targeted mode); the others stay invalid.
 std::vector<LensDepth> estimate_virtual_depth(const RawView& raw, const MicroLensGrid& grid, const MatchParams& p,
-                                              int threads = 1, const Vignetting* vignetting = nullptr);
+                                              int threads = 1, const Vignetting* vignetting = nullptr,
+                                              const std::vector<uint8_t>* selected = nullptr);
 
 }  // namespace nirtrack::depth

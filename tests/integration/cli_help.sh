@@ -2,7 +2,7 @@
 # are errors (exit 2) that name the option, file and key.
 source "$(dirname "$0")/lib.sh"
 for exe in "$CLI" "$PROBE" "$NIRTRACK_BIN/sim/nirtrack-sim" "$NIRTRACK_BIN/capture/nirtrack-capture" \
-           "$NIRTRACK_BIN/track/nirtrack-track"; do
+           "$NIRTRACK_BIN/track/nirtrack-track" "$NIRTRACK_BIN/depth/nirtrack-depth"; do
   "$exe" --help >"$WORK/help.txt" || fail "$exe --help failed"
   grep -q "usage:" "$WORK/help.txt" || fail "$exe --help prints no usage"
   "$exe" --version >"$WORK/version.txt" && grep -q "0\.[0-9]" "$WORK/version.txt" || fail "$exe --version"

@@ -1,0 +1,319 @@
+// nirtrack-depth (issue 6, first version, CPU): virtual depth from raw
+// plenoptic frames (plenoptic/raw) by multi-baseline matching of the
+// micro-images, metric depth with the camera description's model, and the
+// organized depth image (plenoptic/depth) and point cloud (plenoptic/points),
+// stamped with the raw frame's exposure. Dense (every lens) or targeted (only
+// lenses near tracking/depth_requests). A bounded queue drops the oldest raw
+// frame when the computation falls behind. Logic in depth_core.
+#include <yaml-cpp/yaml.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include "depth_image.h"
+#include "nirtrack/common/clock.h"
+#include "nirtrack/common/log.h"
+#include "nirtrack/common/signals.h"
+#include "nirtrack/dds/endpoint.h"
+#include "nirtrack/dds/service.h"
+#include "nirtrack/msg/calibration.h"
+#include "nirtrack/msg/image.h"
+#include "nirtrack/msg/tracking.h"
+#include "virtual_depth.h"
+
+namespace {
+
+using namespace nirtrack;
+using namespace nirtrack::dds;
+using namespace nirtrack::depth;
+
+struct DepthOptions {
+    std::string raw_topic = "plenoptic/raw";
+    std::string description_file;
+    std::string mode = "dense";
+    double scale = 0.5;
+    int threads = 2;
+    int queue = 2;
+    double max_ring = 2.0;
+    double request_margin_px = 12.0;
+    double request_max_age_ms = 1000.0;
+    MatchParams match;
+
+    void declare(ConfigSchema& s) {
+        s.add("depth.raw_topic", &raw_topic, "raw plenoptic frames");
+        s.add("depth.description_file", &description_file,
+              "camera description (YAML, keys = IDL PlenopticDescription fields); empty: the plenoptic/description topic");
+        s.add("depth.mode", &mode, "dense: every lens; targeted: only lenses near tracking/depth_requests", {"dense", "targeted"});
+        s.add("depth.scale", &scale, "depth image size relative to the virtual image", 0.05, 1.0);
+        s.add("depth.threads", &threads, "worker threads", 1, 64);
+        s.add("depth.queue", &queue, "raw frames waiting at most (the oldest is dropped)", 1, 64);
+        s.add("depth.max_ring_pitches", &max_ring, "neighbours up to this many lens pitches away (multi-baseline)", 1.0, 4.0);
+        s.add("depth.request_margin_px", &request_margin_px, "targeted: extra radius around each request, virtual px", 0.0, 1000.0);
+        s.add("depth.request_max_age_ms", &request_max_age_ms, "targeted: requests older than this are ignored", 10.0, 60000.0);
+        s.add("match.v_min", &match.v_min, "virtual depth search range: lowest", 1.01, 100.0);
+        s.add("match.v_max", &match.v_max, "virtual depth search range: highest", 1.02, 1000.0);
+        s.add("match.steps", &match.steps, "samples of 1/v over the range", 3, 1000);
+        s.add("match.min_texture_dn", &match.min_texture_dn, "texture test: micro-image standard deviation, DN", 0.0, 255.0);
+        s.add("match.min_confidence", &match.min_confidence, "estimates below this confidence are invalid", 0.0, 1.0);
+        s.add("match.median_filter", &match.median_filter, "median over each lens and its first ring");
+    }
+    Status validate() const {
+        if (match.v_min >= match.v_max) return Status::error("match.v_min must be < match.v_max");
+        return Status::ok();
+    }
+};
+
+DepthOptions g_options;
+
+Result<msg::PlenopticDescription> read_description(const std::string& path) {
+    using R = Result<msg::PlenopticDescription>;
+    try {
+        const YAML::Node n = YAML::LoadFile(path);
+        msg::PlenopticDescription d;
+        auto num = [&](const char* k) {
+            if (!n[k]) throw std::runtime_error(std::string("missing '") + k + "'");
+            return n[k].as<double>();
+        };
+        d.camera(n["camera"] ? n["camera"].as<std::string>() : std::string("plenoptic"));
+        d.header().frame_id("plenoptic");
+        d.sensor_width_px(static_cast<uint32_t>(num("sensor_width_px")));
+        d.sensor_height_px(static_cast<uint32_t>(num("sensor_height_px")));
+        d.pixel_size_mm(num("pixel_size_mm"));
+        d.mla_columns(static_cast<uint32_t>(num("mla_columns")));
+        d.mla_rows(static_cast<uint32_t>(num("mla_rows")));
+        d.micro_image_pitch_px(num("micro_image_pitch_px"));
+        d.micro_image_diameter_px(num("micro_image_diameter_px"));
+        d.mla_rotation_rad(num("mla_rotation_rad"));
+        d.mla_offset_x_px(num("mla_offset_x_px"));
+        d.mla_offset_y_px(num("mla_offset_y_px"));
+        d.odd_rows_shifted_right(!n["odd_rows_shifted_right"] || n["odd_rows_shifted_right"].as<bool>());
+        if (n["lens_types"]) {
+            for (const auto& t : n["lens_types"]) {
+                msg::MicroLensType m;
+                m.type_index(t["type_index"].as<uint32_t>());
+                m.focal_length_mm(t["focal_length_mm"].as<double>());
+                m.virtual_depth_min(t["virtual_depth_min"] ? t["virtual_depth_min"].as<double>() : 0.0);
+                m.virtual_depth_max(t["virtual_depth_max"] ? t["virtual_depth_max"].as<double>() : 0.0);
+                d.lens_types().push_back(m);
+            }
+        }
+        d.main_lens_focal_mm(num("main_lens_focal_mm"));
+        d.main_lens_to_mla_mm(num("main_lens_to_mla_mm"));
+        d.mla_to_sensor_mm(num("mla_to_sensor_mm"));
+        const YAML::Node m = n["metric"];
+        if (!m) throw std::runtime_error("missing 'metric'");
+        d.metric().kind(m["kind"] ? m["kind"].as<std::string>() : std::string("thin_lens"));
+        for (const char* k : {"alpha", "beta", "gamma", "valid_z_min_mm", "valid_z_max_mm"}) {
+            if (!m[k]) throw std::runtime_error(std::string("missing 'metric.") + k + "'");
+        }
+        d.metric().alpha(m["alpha"].as<double>());
+        d.metric().beta(m["beta"].as<double>());
+        d.metric().gamma(m["gamma"].as<double>());
+        d.metric().valid_z_min_mm(m["valid_z_min_mm"].as<double>());
+        d.metric().valid_z_max_mm(m["valid_z_max_mm"].as<double>());
+        d.virtual_width_px(static_cast<uint32_t>(num("virtual_width_px")));
+        d.virtual_height_px(static_cast<uint32_t>(num("virtual_height_px")));
+        d.virtual_fx_px(num("virtual_fx_px"));
+        d.virtual_fy_px(num("virtual_fy_px"));
+        d.virtual_cx_px(num("virtual_cx_px"));
+        d.virtual_cy_px(num("virtual_cy_px"));
+        return R(std::move(d));
+    } catch (const std::exception& e) {
+        return R(Status::error(path + ": " + e.what()));
+    }
+}
+
+struct Camera {
+    msg::PlenopticDescription description;
+    std::unique_ptr<MicroLensGrid> grid;
+    std::vector<Eigen::Vector2d> lens_virtual_px;  // at depth.scale = 1
+};
+
+// The micro-image vignetting is estimated from the raw frames themselves
+// (no flat-field image): on the first frame after a description, then every
+// `kVignettingEvery` frames -- it is a property of the optics, not the scene.
+constexpr int kVignettingEvery = 50;
+
+int run(ServiceContext& ctx) {
+    const DepthOptions& o = g_options;
+    StatusReporter& status = ctx.status;
+    std::mutex mutex;
+    std::condition_variable wake;
+    std::shared_ptr<const Camera> camera;
+    RateLimitedLog frame_log, description_log;
+
+    auto set_description = [&](const msg::PlenopticDescription& d, const std::string& from) {
+        auto g = geometry_from_description(d);
+        if (!g) {
+            description_log.log(LogLevel::kError, g.message() + " (from " + from + "); previous description kept");
+            status.report_error(g.message());
+            status.add_count("description.rejected");
+            return;
+        }
+        auto cam = std::make_shared<Camera>();
+        cam->description = d;
+        cam->grid = std::make_unique<MicroLensGrid>(*g, o.max_ring);
+        for (const Lens& l : cam->grid->lenses()) {
+            // Micro-image centre rays pass through the main-lens centre: their virtual pixel is depth-independent.
+            Eigen::Vector3d org, dir;
+            g->pixel_ray(l.image_center_px, l.i, l.j, org, dir);
+            cam->lens_virtual_px.emplace_back(d.virtual_fx_px() * dir.x() / dir.z() + d.virtual_cx_px(),
+                                              d.virtual_fy_px() * dir.y() / dir.z() + d.virtual_cy_px());
+        }
+        log_info("camera description from " + from + ": " + std::to_string(g->sensor_width_px) + "x" +
+                 std::to_string(g->sensor_height_px) + ", " + std::to_string(cam->grid->lenses().size()) + " lenses");
+        std::lock_guard<std::mutex> lock(mutex);
+        camera = std::move(cam);
+    };
+    if (!o.description_file.empty()) {
+        auto d = read_description(o.description_file);
+        if (!d) return log_error(d.message()), 1;
+        set_description(*d, o.description_file);
+    }
+
+    auto depth_writer = Writer<msg::DepthImage>::create(ctx.participant, "plenoptic/depth", QosClass::kStream);
+    auto points_writer = Writer<msg::PointCloud>::create(ctx.participant, "plenoptic/points", QosClass::kStream);
+    if (!depth_writer || !points_writer) return log_error("cannot create the depth writers"), 1;
+
+    std::deque<msg::Image> queue;
+    std::optional<msg::DepthRequest> requests;
+    int64_t requests_at = 0;
+    auto raw_reader = Reader<msg::Image>::create(ctx.participant, o.raw_topic, QosClass::kStream,
+                                                 [&](const msg::Image& image, const SampleMeta&) {
+                                                     std::lock_guard<std::mutex> lock(mutex);
+                                                     if (static_cast<int>(queue.size()) >= o.queue) {
+                                                         queue.pop_front();
+                                                         status.add_count("frames.dropped");
+                                                     }
+                                                     queue.push_back(image);
+                                                     wake.notify_one();
+                                                 });
+    std::unique_ptr<Reader<msg::PlenopticDescription>> description_reader;
+    if (o.description_file.empty()) {
+        auto r = Reader<msg::PlenopticDescription>::create(
+            ctx.participant, "plenoptic/description", QosClass::kState,
+            [&](const msg::PlenopticDescription& d, const SampleMeta&) { set_description(d, "plenoptic/description"); });
+        if (!r) return log_error(r.message()), 1;
+        description_reader = std::move(*r);
+    }
+    auto request_reader = Reader<msg::DepthRequest>::create(ctx.participant, "tracking/depth_requests", QosClass::kTelemetry,
+                                                            [&](const msg::DepthRequest& r, const SampleMeta&) {
+                                                                std::lock_guard<std::mutex> lock(mutex);
+                                                                requests = r;
+                                                                requests_at = realtime_ns();
+                                                            });
+    if (!raw_reader || !request_reader) return log_error("cannot create the depth readers"), 1;
+    status.set_state(msg::SERVICE_RUNNING);
+    log_info("depth from " + o.raw_topic + " (" + o.mode + ", scale " + std::to_string(o.scale) + ", " +
+             std::to_string(o.threads) + " threads)");
+
+    std::shared_ptr<const Camera> vignetting_camera;
+    Vignetting vig;
+    int frames_since_vignetting = 0;
+    while (!stop_requested()) {
+        msg::Image image;
+        std::shared_ptr<const Camera> cam;
+        std::optional<msg::DepthRequest> req;
+        {
+            std::unique_lock<std::mutex> lock(mutex);
+            wake.wait_for(lock, std::chrono::milliseconds(200), [&] { return !queue.empty(); });
+            if (queue.empty()) continue;
+            image = std::move(queue.front());
+            queue.pop_front();
+            cam = camera;
+            if (requests && realtime_ns() - requests_at < static_cast<int64_t>(o.request_max_age_ms * 1e6)) req = requests;
+        }
+        const std::string what = "raw frame seq " + std::to_string(image.header().seq());
+        if (!cam) {
+            status.add_count("frames.no_description");
+            frame_log.log(LogLevel::kWarn, what + ": no camera description yet (plenoptic/description or depth.description_file)");
+            continue;
+        }
+        const auto& g = cam->grid->geometry();
+        const std::string enc = image.encoding().to_string();
+        const int bpp = enc == "mono8" ? 1 : enc == "mono16" ? 2 : 0;
+        if (bpp == 0 || static_cast<int>(image.width_px()) != g.sensor_width_px ||
+            static_cast<int>(image.height_px()) != g.sensor_height_px ||
+            image.step_bytes() < image.width_px() * static_cast<uint32_t>(bpp) ||
+            image.data().size() < static_cast<size_t>(image.step_bytes()) * image.height_px()) {
+            status.add_count("frames.rejected");
+            frame_log.log(LogLevel::kWarn, what + ": " + std::to_string(image.width_px()) + "x" + std::to_string(image.height_px()) +
+                                               " " + enc + " does not match the description's " +
+                                               std::to_string(g.sensor_width_px) + "x" + std::to_string(g.sensor_height_px) +
+                                               " sensor (or its data size)");
+            continue;
+        }
+        std::vector<uint8_t> mono8;
+        RawView view{image.data().data(), static_cast<int>(image.width_px()), static_cast<int>(image.height_px()),
+                     static_cast<int>(image.step_bytes())};
+        if (bpp == 2) {
+            mono8.resize(static_cast<size_t>(view.width) * view.height);
+            for (int y = 0; y < view.height; ++y) {
+                for (int x = 0; x < view.width; ++x) mono8[static_cast<size_t>(y) * view.width + x] = image.data()[y * image.step_bytes() + 2 * x + 1];
+            }
+            view = {mono8.data(), view.width, view.height, view.width};
+        }
+        const auto t0 = std::chrono::steady_clock::now();
+        std::vector<uint8_t> selected;
+        const bool targeted = o.mode == "targeted";
+        if (targeted) {
+            selected.assign(cam->grid->lenses().size(), 0);
+            if (req) {
+                for (size_t k = 0; k < selected.size(); ++k) {
+                    for (const auto& r : req->regions()) {
+                        const double rad = r.radius_px() + o.request_margin_px;
+                        if ((cam->lens_virtual_px[k] - Eigen::Vector2d(r.u_px(), r.v_px())).squaredNorm() <= rad * rad) {
+                            selected[k] = 1;
+                            break;
+                        }
+                    }
+                }
+            }
+        }
+        if (cam != vignetting_camera || ++frames_since_vignetting >= kVignettingEvery) {
+            vig = estimate_vignetting(view, *cam->grid);
+            vignetting_camera = cam;
+            frames_since_vignetting = 0;
+        }
+        const auto lenses = estimate_virtual_depth(view, *cam->grid, o.match, o.threads, &vig, targeted ? &selected : nullptr);
+        DepthProducts out;
+        make_products(*cam->grid, lenses, view, vig, cam->description, o.scale, out);
+        const int64_t compute = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
+        out.image.header().stamp_ns(image.header().stamp_ns());
+        out.image.source_seq(image.header().seq());
+        out.image.compute_ns(compute);
+        out.image.targeted(targeted);
+        out.points.header().stamp_ns(image.header().stamp_ns());
+        out.points.source_seq(image.header().seq());
+        (*depth_writer)->write(out.image);
+        (*points_writer)->write(out.points);
+        status.add_count("frames.processed");
+        status.set_count("lenses.valid_last", static_cast<uint64_t>(out.valid_lenses));
+        status.record_latency_ns(compute);
+    }
+    return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    ServiceDefinition def;
+    def.name = "nirtrack-depth";
+    def.summary =
+        "The plenoptic depth service (first version, CPU): virtual depth of every micro-lens by multi-baseline\n"
+        "matching of raw micro-images, metric depth with the camera description's model, an organized depth\n"
+        "image (plenoptic/depth) and a point cloud (plenoptic/points) per raw frame, stamped with its exposure.\n"
+        "Dense or targeted (only near tracking/depth_requests). See docs/depth.md.";
+    def.declare = [](ConfigSchema& s) { g_options.declare(s); };
+    def.validate = [] { return g_options.validate(); };
+    def.add_arguments = [](ArgParser& args, std::vector<std::string>& a) {
+        args.alias_for_key("--mode", "depth.mode", &a, "MODE", "dense, targeted");
+        args.alias_for_key("--description", "depth.description_file", &a, "FILE", "camera description YAML");
+    };
+    def.run = run;
+    return run_service(argc, argv, def);
+}
