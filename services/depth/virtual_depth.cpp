@@ -72,7 +72,8 @@ void estimate_range(const RawView& raw, const MicroLensGrid& grid, const MatchPa
     const double w_min = 1.0 / p.v_max, w_max = 1.0 / p.v_min;
     const int steps = std::max(3, p.steps);
     std::vector<Pixel> ref;
-    std::vector<double> cost(static_cast<size_t>(steps)), weight(static_cast<size_t>(steps));
+    std::vector<double> cost;
+    cost.reserve(static_cast<size_t>(steps));
     for (size_t li = begin; li < end; ++li) {
         const Lens& L = lenses[li];
         LensDepth& res = out[li];
@@ -89,7 +90,7 @@ void estimate_range(const RawView& raw, const MicroLensGrid& grid, const MatchPa
             for (int x = x0; x <= x1; ++x) {
                 const double dx = x - L.image_center_px.x(), dy = y - L.image_center_px.y();
                 if (dx * dx + dy * dy > r2 || x < 0 || y < 0 || x >= raw.width || y >= raw.height) continue;
-                const float g = raw.at(x, y) / vig.at(std::sqrt(dx * dx + dy * dy));
+                const float g = raw.at(x, y) * vig.inverse_at_sq(dx * dx + dy * dy);
                 ref.push_back({static_cast<float>(dx), static_cast<float>(dy), g});
                 sum += g;
                 sq += static_cast<double>(g) * g;
@@ -100,12 +101,12 @@ void estimate_range(const RawView& raw, const MicroLensGrid& grid, const MatchPa
         res.texture = static_cast<float>(std::sqrt(std::max(0.0, sq / ref.size() - mean * mean)));
         if (res.texture < p.min_texture_dn) continue;
 
-        // Sweep 1/v; cost = overlap-weighted mean of (1 - ZNCC) over neighbours.
-        std::fill(cost.begin(), cost.end(), 0.0);
-        std::fill(weight.begin(), weight.end(), 0.0);
+        // Cost of an inverse virtual depth w: overlap-weighted mean of
+        // (1 - ZNCC) over the neighbours both micro-images of which see enough
+        // common pixels; NaN if none.
         int used_max = 0;
-        for (int s = 0; s < steps; ++s) {
-            const double w = w_min + (w_max - w_min) * s / (steps - 1);
+        const auto cost_at = [&](double w) {
+            double num = 0, den = 0;
             int used = 0;
             for (const LensNeighbour& nb : L.neighbours) {
                 const Lens& N = lenses[nb.index];
@@ -118,7 +119,7 @@ void estimate_range(const RawView& raw, const MicroLensGrid& grid, const MatchPa
                     const double ox = px.dx + shift.x(), oy = px.dy + shift.y();
                     const double o2 = ox * ox + oy * oy;
                     if (o2 > r2) continue;
-                    const float b = raw.bilinear(N.image_center_px.x() + ox, N.image_center_px.y() + oy) / vig.at(std::sqrt(o2));
+                    const float b = raw.bilinear(N.image_center_px.x() + ox, N.image_center_px.y() + oy) * vig.inverse_at_sq(o2);
                     if (!std::isfinite(b)) continue;
                     const double a = px.value;
                     sa += a;
@@ -132,42 +133,57 @@ void estimate_range(const RawView& raw, const MicroLensGrid& grid, const MatchPa
                 const double va = saa - sa * sa / n, vb = sbb - sb * sb / n;
                 if (va <= 1e-9 || vb <= 1e-9) continue;
                 const double ncc = (sab - sa * sb / n) / std::sqrt(va * vb);
-                cost[static_cast<size_t>(s)] += n * (1.0 - ncc);
-                weight[static_cast<size_t>(s)] += n;
+                num += n * (1.0 - ncc);
+                den += n;
                 ++used;
             }
             used_max = std::max(used_max, used);
-        }
+            return den > 0 ? num / den : std::numeric_limits<double>::quiet_NaN();
+        };
+        // Coarse sweep of 1/v (disparity is linear in it), then a fine one
+        // around the coarse minimum, then a parabola through the fine minimum.
+        const int coarse = std::max(5, steps / 3);
+        const double dw = (w_max - w_min) / (coarse - 1);
         int best = -1;
         double best_cost = std::numeric_limits<double>::max();
-        std::vector<double> valid_costs;
-        for (int s = 0; s < steps; ++s) {
-            if (weight[static_cast<size_t>(s)] <= 0) {
-                cost[static_cast<size_t>(s)] = std::numeric_limits<double>::quiet_NaN();
-                continue;
-            }
-            cost[static_cast<size_t>(s)] /= weight[static_cast<size_t>(s)];
-            valid_costs.push_back(cost[static_cast<size_t>(s)]);
-            if (cost[static_cast<size_t>(s)] < best_cost) {
-                best_cost = cost[static_cast<size_t>(s)];
+        std::vector<double>& valid_costs = cost;  // reuse the buffer
+        valid_costs.clear();
+        for (int s = 0; s < coarse; ++s) {
+            const double c = cost_at(w_min + dw * s);
+            if (!std::isfinite(c)) continue;
+            valid_costs.push_back(c);
+            if (c < best_cost) {
+                best_cost = c;
                 best = s;
             }
         }
         if (best < 0 || valid_costs.size() < 3) continue;
-        // Sub-sample refinement (parabola through the minimum and its neighbours).
+        std::nth_element(valid_costs.begin(), valid_costs.begin() + valid_costs.size() / 2, valid_costs.end());
+        const double median = valid_costs[valid_costs.size() / 2];
+        if (best == 0 || best == coarse - 1) {  // at the range edge: the surface is outside the search range
+            res.confidence = 0;
+            continue;
+        }
+        constexpr int kFine = 4;  // samples on each side of the coarse minimum
+        const double fw = dw / kFine;
+        double fine_cost[2 * kFine + 1];
+        int fbest = kFine;
+        for (int f = -kFine; f <= kFine; ++f) {
+            fine_cost[f + kFine] = f == 0 ? best_cost : cost_at(w_min + dw * best + fw * f);
+            if (std::isfinite(fine_cost[f + kFine]) && fine_cost[f + kFine] < fine_cost[fbest]) fbest = f + kFine;
+        }
+        best_cost = fine_cost[fbest];
         double frac = 0;
-        if (best > 0 && best < steps - 1 && std::isfinite(cost[best - 1]) && std::isfinite(cost[best + 1])) {
-            const double c0 = cost[best - 1], c1 = cost[best], c2 = cost[best + 1];
+        if (fbest > 0 && fbest < 2 * kFine && std::isfinite(fine_cost[fbest - 1]) && std::isfinite(fine_cost[fbest + 1])) {
+            const double c0 = fine_cost[fbest - 1], c1 = fine_cost[fbest], c2 = fine_cost[fbest + 1];
             const double den = c0 - 2 * c1 + c2;
             if (den > 1e-12) frac = std::clamp(0.5 * (c0 - c2) / den, -0.5, 0.5);
         }
-        const double w = w_min + (w_max - w_min) * (best + frac) / (steps - 1);
-        std::nth_element(valid_costs.begin(), valid_costs.begin() + valid_costs.size() / 2, valid_costs.end());
-        const double median = valid_costs[valid_costs.size() / 2];
+        const double w = w_min + dw * best + fw * (fbest - kFine + frac);
         const double confidence = median > 1e-9 ? std::clamp((median - best_cost) / median, 0.0, 1.0) : 0.0;
         res.confidence = static_cast<float>(confidence);
         res.neighbours_used = static_cast<uint8_t>(std::min(used_max, 255));
-        if (confidence < p.min_confidence || best == 0 || best == steps - 1) continue;  // at the range edge: unknown
+        if (confidence < p.min_confidence) continue;
         res.v = static_cast<float>(1.0 / w);
     }
 }
@@ -210,6 +226,9 @@ Vignetting estimate_vignetting(const RawView& raw, const MicroLensGrid& grid) {
     }
     v.gain.resize(bins);
     for (size_t k = 0; k < bins; ++k) v.gain[k] = static_cast<float>(std::max(0.05, peak > 0 ? mean[k] / peak : 1.0));
+    const size_t sq_bins = static_cast<size_t>(std::ceil(r * r / v.bin_px2)) + 2;
+    v.inverse_sq.resize(sq_bins);
+    for (size_t k = 0; k < sq_bins; ++k) v.inverse_sq[k] = 1.0f / v.at(std::sqrt(k * v.bin_px2));
     return v;
 }
 

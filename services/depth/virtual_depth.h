@@ -87,6 +87,14 @@ struct Vignetting {
     double bin_px = 0.25;
     std::vector<float> gain;  // per radius bin; >= a floor
     float at(double radius_px) const;
+    // 1 / gain by squared radius (no square root in the matching loops).
+    double bin_px2 = 0.05;
+    std::vector<float> inverse_sq;
+    float inverse_at_sq(double radius2_px) const {
+        if (inverse_sq.empty()) return 1.0f;
+        const size_t k = static_cast<size_t>(radius2_px / bin_px2);
+        return inverse_sq[k < inverse_sq.size() ? k : inverse_sq.size() - 1];
+    }
 };
 Vignetting estimate_vignetting(const RawView& raw, const MicroLensGrid& grid);
 
