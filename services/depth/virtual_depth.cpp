@@ -69,6 +69,7 @@ void estimate_range(const RawView& raw, const MicroLensGrid& grid, const MatchPa
     const auto& lenses = grid.lenses();
     const double r_use = 0.5 * grid.geometry().micro_image_diameter_px * p.radius_fraction;
     const double r2 = r_use * r_use;
+    const double overlap_limit2 = (1.6 * r_use) * (1.6 * r_use);
     const double w_min = 1.0 / p.v_max, w_max = 1.0 / p.v_min;
     const int steps = std::max(3, p.steps);
     std::vector<Pixel> ref;
@@ -113,7 +114,10 @@ void estimate_range(const RawView& raw, const MicroLensGrid& grid, const MatchPa
                 // x in L  <->  x + b (1 - w) in N; in N's micro-image frame:
                 // offset_N = offset_L + b (1 - w) - (m_N - m_L).
                 const Eigen::Vector2d shift = nb.baseline_px * (1.0 - w) - (N.image_center_px - L.image_center_px);
-                double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+                // Two discs of radius r_use whose centres are |shift| apart share
+                // too few pixels beyond ~1.6 r_use: skip without looking.
+                if (shift.squaredNorm() > overlap_limit2) continue;
+                float sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
                 int n = 0;
                 for (const Pixel& px : ref) {
                     const double ox = px.dx + shift.x(), oy = px.dy + shift.y();
@@ -121,18 +125,18 @@ void estimate_range(const RawView& raw, const MicroLensGrid& grid, const MatchPa
                     if (o2 > r2) continue;
                     const float b = raw.bilinear(N.image_center_px.x() + ox, N.image_center_px.y() + oy) * vig.inverse_at_sq(o2);
                     if (!std::isfinite(b)) continue;
-                    const double a = px.value;
+                    const float a = px.value;
                     sa += a;
                     sb += b;
                     saa += a * a;
-                    sbb += static_cast<double>(b) * b;
+                    sbb += b * b;
                     sab += a * b;
                     ++n;
                 }
                 if (n < p.min_overlap_px) continue;
-                const double va = saa - sa * sa / n, vb = sbb - sb * sb / n;
-                if (va <= 1e-9 || vb <= 1e-9) continue;
-                const double ncc = (sab - sa * sb / n) / std::sqrt(va * vb);
+                const double va = saa - static_cast<double>(sa) * sa / n, vb = sbb - static_cast<double>(sb) * sb / n;
+                if (va <= 1e-6 || vb <= 1e-6) continue;
+                const double ncc = (sab - static_cast<double>(sa) * sb / n) / std::sqrt(va * vb);
                 num += n * (1.0 - ncc);
                 den += n;
                 ++used;
