@@ -265,19 +265,33 @@ namespace {
 void median_filter(const MicroLensGrid& grid, const MatchParams& p, std::vector<LensDepth>& d) {
     std::vector<float> filtered(d.size(), std::numeric_limits<float>::quiet_NaN());
     std::vector<float> vals;
+    std::vector<std::pair<float, float>> near;  // (v, confidence) within smooth_pitches
     for (size_t k = 0; k < d.size(); ++k) {
         if (!std::isfinite(d[k].v)) continue;
         vals.clear();
+        near.clear();
         vals.push_back(d[k].v);
+        near.emplace_back(d[k].v, d[k].confidence);
         for (const LensNeighbour& nb : grid.lenses()[k].neighbours) {
-            if (nb.distance_pitches > 1.01) break;
-            if (std::isfinite(d[nb.index].v)) vals.push_back(d[nb.index].v);
+            if (nb.distance_pitches > p.smooth_pitches + 1e-6) break;
+            if (!std::isfinite(d[nb.index].v)) continue;
+            if (nb.distance_pitches < 1.01) vals.push_back(d[nb.index].v);
+            near.emplace_back(d[nb.index].v, d[nb.index].confidence);
         }
         if (vals.size() < 3) continue;  // isolated estimate: not trusted
         std::nth_element(vals.begin(), vals.begin() + vals.size() / 2, vals.end());
         const float m = vals[vals.size() / 2];
         if (std::abs(d[k].v - m) > p.outlier_ratio * m) continue;
-        filtered[k] = m;
+        // Confidence-weighted mean of the nearby estimates that agree with the
+        // median (a surface, not across a depth edge).
+        double sw = 0, sv = 0;
+        for (const auto& [v, c] : near) {
+            if (std::abs(v - m) > p.smooth_ratio * m) continue;
+            const double w = std::max(1e-3f, c);
+            sw += w;
+            sv += w * v;
+        }
+        filtered[k] = sw > 0 ? static_cast<float>(sv / sw) : m;
     }
     for (size_t k = 0; k < d.size(); ++k) d[k].v = filtered[k];
 }

@@ -69,6 +69,8 @@ struct MatchParams {
     double min_confidence = 0.15;    // estimates below this are reported invalid
     bool median_filter = true;       // replace each estimate by the median of it and its valid first ring
     double outlier_ratio = 0.15;     // ... and drop it if it differs from that median by more than this (relative)
+    double smooth_pitches = 2.0;     // then average the estimates this close (lens pitches) ...
+    double smooth_ratio = 0.05;      // ... that agree with the median within this (relative): no smoothing across edges
 };
 
 struct LensDepth {
