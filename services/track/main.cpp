@@ -85,6 +85,10 @@ struct TrackOptions {
         s.add("fusion.depth_sigma_mm", &f.depth_sigma_mm, "depth measurement noise, mm", 0.01, 100.0);
         s.add("fusion.depth_gate_sigma", &f.depth_gate_sigma, "depth outlier gate, sigmas of the predicted z", 1.0, 100.0);
         s.add("fusion.depth_gate_min_mm", &f.depth_gate_min_mm, "depth outlier gate never tighter than this, mm", 0.1, 1000.0);
+        s.add("fusion.depth_outlier_reset", &f.depth_outlier_reset, "this many depth outliers in a row restart the "
+                                                                    "filter from the depth", 1, 1000);
+        s.add("fusion.unseen_velocity_tau_s", &f.unseen_velocity_tau_s, "unseen marker: velocity fades with this time "
+                                                                        "constant, s (0: constant velocity)", 0.0, 1000.0);
         s.add("fusion.history_s", &f.history_s, "how late a depth frame may arrive and still be fused, s", 0.1, 30.0);
         s.add("fusion.depth_stale_s", &f.depth_stale_s, "no depth this long: z is held (no z velocity), s", 0.05, 60.0);
         s.add("depth.radius_px", &p.depth_radius_px, "marker depth: median of the points within this radius (paper: 5)", 0.5, 100.0);
