@@ -263,6 +263,7 @@ int run(ServiceContext& ctx) {
             } else {
                 log_info("3D available: " + pipeline.calibration_summary());
             }
+            status.clear_error(last_health);  // the 2D-only condition has changed
             last_health = health;
         }
     }

@@ -36,6 +36,18 @@ TEST(StatusReporter, SnapshotCarriesIdentityStreamsCountersAndErrors) {
     }
     EXPECT_TRUE(found);
     EXPECT_DOUBLE_EQ(s.latency_p99_ms(), 3.0);
+    // A condition that ended clears its own message, not a different, later one.
+    reporter.set_count("commands.last_id", 42);
+    reporter.clear_error("something else");
+    EXPECT_EQ(reporter.snapshot().last_error().to_string(), "no calibration yet");
+    reporter.clear_error("no calibration yet");
+    const msg::ServiceStatus t = reporter.snapshot();
+    EXPECT_EQ(t.last_error().to_string(), "");
+    bool gauge = false;
+    for (const auto& c : t.counters()) {
+        if (c.name().to_string() == "commands.last_id") gauge = c.value() == 42;
+    }
+    EXPECT_TRUE(gauge);
 }
 
 }  // namespace

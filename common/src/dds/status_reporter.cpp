@@ -85,6 +85,14 @@ void StatusReporter::add_count(const std::string& name, uint64_t delta) {
     counters_[name] += delta;
 }
 
+void StatusReporter::clear_error(const std::string& message) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (last_error_ == message) {
+        last_error_.clear();
+        last_error_ns_ = 0;
+    }
+}
+
 void StatusReporter::set_count(const std::string& name, uint64_t value) {
     std::lock_guard<std::mutex> lock(mutex_);
     counters_[name] = value;

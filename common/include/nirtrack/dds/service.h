@@ -65,6 +65,9 @@ public:
     // A named counter of the service (malformed frames, commands, ...).
     void add_count(const std::string& name, uint64_t delta = 1);
     void set_count(const std::string& name, uint64_t value);  // a gauge, e.g. the last acknowledged command id
+    // Clears last_error if it is still `message` (a condition that has ended,
+    // e.g. "no depth yet"); a later, different error is kept.
+    void clear_error(const std::string& message);
     // One latency sample (service-defined, e.g. frame received -> published).
     void record_latency_ns(int64_t latency_ns);
 
