@@ -11,8 +11,9 @@ source "$(dirname "$0")/lib.sh"
 ensure_bench_network
 TRACK="$NIRTRACK_BIN/track/nirtrack-track"
 ROOT="$(dirname "$0")/../.."
+# The shaft starts at 4 s (bench time): capture and tracker are up well before.
 start sim "$SIM" --domain "$DOMAIN" --output-dir "$WORK/bench" --config "$ROOT/deploy/scenarios/tool-pass.yaml" \
-  --set 'sim.gige_cameras=[nir]' --set sim.nir_address=127.0.0.10 --set sim.nir_serial=T10 --set sim.oracle_depth=true
+  --set occlusion.tool_pass_start_s=4 --set 'sim.gige_cameras=[nir]' --set sim.nir_address=127.0.0.10 --set sim.nir_serial=T10 --set sim.oracle_depth=true
 wait_for_log sim "bench running"
 start cap "$CAPTURE" --domain "$DOMAIN" --camera 127.0.0.10
 wait_for_log cap "streaming from"
@@ -20,12 +21,12 @@ B="$WORK/bench/calibration"
 start track "$TRACK" --domain "$DOMAIN" --tools "$WORK/bench/fixture.yaml" \
   --set "calibration.files=[$B/nir.yaml,$B/nir_T_plenoptic.yaml,$B/world_T_nir.yaml]"
 wait_for_log track "3D available" 15
-# The shaft starts at 2 s (bench time) and has crossed the markers by ~4 s.
-"$CLI" echo tracking/markers --domain "$DOMAIN" --json --timeout 15 --count 110 >"$WORK/markers.jsonl" &
+# From ~2 s to ~10 s of bench time: the shaft crosses the markers between 4 and ~6 s.
+"$CLI" echo tracking/markers --domain "$DOMAIN" --json --timeout 20 --count 160 >"$WORK/markers.jsonl" &
 m=$!
-"$CLI" echo sim/ground_truth --domain "$DOMAIN" --json --timeout 15 --count 110 >"$WORK/truth.jsonl" &
+"$CLI" echo sim/ground_truth --domain "$DOMAIN" --json --timeout 20 --count 160 >"$WORK/truth.jsonl" &
 t=$!
-"$CLI" echo tracking/tools --domain "$DOMAIN" --json --timeout 15 --count 100 >"$WORK/tools.jsonl" &
+"$CLI" echo tracking/tools --domain "$DOMAIN" --json --timeout 20 --count 150 >"$WORK/tools.jsonl" &
 tl=$!
 wait $m || fail "markers"
 wait $t || fail "truth"
