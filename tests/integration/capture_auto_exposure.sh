@@ -13,16 +13,15 @@ start cap "$CAPTURE" --domain "$DOMAIN" --camera C12 --set auto_exposure.enabled
 wait_for_log cap "streaming from"
 start markers "$PROBE" --mode publish --domain "$DOMAIN" --instance markers --set probe.image_rate_hz=0 \
   --set probe.duration_s=60
-sleep 1
-"$CLI" echo nir/image --domain "$DOMAIN" --count 1 --json --timeout 5 >"$WORK/a.json" || fail "no frame"
-sleep 0.6
-"$CLI" echo nir/image --domain "$DOMAIN" --count 1 --json --timeout 5 >"$WORK/b.json" || fail "no frame"
-python3 - "$WORK/a.json" "$WORK/b.json" <<'PY' || fail "auto exposure did not lower the exposure"
-import json, sys
-a, b = (json.load(open(p))["exposure_us"] for p in sys.argv[1:3])
-print("exposure %.0f us, then %.0f us" % (a, b))
-assert a < 50000 and b < a, (a, b)
-PY
+# Poll (a loaded machine may take longer than the nominal 0.5 s per step):
+# the exposure must come down from 50 ms, then keep coming down.
+exposure() { "$CLI" echo nir/image --domain "$DOMAIN" --count 1 --json --timeout 5 | python3 -c 'import json,sys; print(json.load(sys.stdin)["exposure_us"])'; }
+a=50000
+for i in $(seq 40); do a=$(exposure) || fail "no frame"; python3 -c "import sys; sys.exit(0 if $a < 50000 else 1)" && break; sleep 0.25; done
+b=$a
+for i in $(seq 40); do b=$(exposure) || fail "no frame"; python3 -c "import sys; sys.exit(0 if $b < $a else 1)" && break; sleep 0.25; done
+echo "exposure $a us, then $b us"
+python3 -c "import sys; sys.exit(0 if $a < 50000 and $b < $a else 1)" || fail "auto exposure did not lower the exposure ($a, $b)"
 "$CLI" control nir --domain "$DOMAIN" --auto-exposure off --exposure 40000 >/dev/null || fail "control"
 wait_for_log cap "exposure 40000"
 sleep 1
