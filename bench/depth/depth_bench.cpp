@@ -22,11 +22,17 @@ using Clock = std::chrono::steady_clock;
 
 int main(int argc, char** argv) {
     int repeat = 5;
+    double ring = 1.8;  // the 6 first-ring and 6 sqrt(3) neighbours: better and faster than adding the 2-pitch ring
+    int steps = MatchParams{}.steps;
     for (int i = 1; i < argc; ++i) {
         if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc) {
             repeat = std::max(1, std::atoi(argv[++i]));
+        } else if (!std::strcmp(argv[i], "--ring") && i + 1 < argc) {
+            ring = std::atof(argv[++i]);
+        } else if (!std::strcmp(argv[i], "--steps") && i + 1 < argc) {
+            steps = std::atoi(argv[++i]);
         } else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
-            std::printf("usage: depth_bench [--repeat N]\n");
+            std::printf("usage: depth_bench [--repeat N] [--ring PITCHES] [--steps N]\n");
             return 0;
         } else {
             std::fprintf(stderr, "depth_bench: unknown argument '%s'\n", argv[i]);
@@ -43,10 +49,11 @@ int main(int argc, char** argv) {
     std::vector<float> ztrue;
     const sim::SceneState scene = sim::scene_at(s, rig, 0.0);
     r.render(scene, s.plenoptic_exposure_us, s.plenoptic_gain, 0, raw.data(), g.sensor_width_px, &ztrue);
-    const MicroLensGrid grid(g, 2.0);
+    const MicroLensGrid grid(g, ring);
     const RawView view{raw.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px};
     const Vignetting vig = estimate_vignetting(view, grid);
-    const MatchParams p;
+    MatchParams p;
+    p.steps = steps;
 
     auto time_ms = [&](int threads, const std::vector<uint8_t>* sel) {
         std::vector<double> t;

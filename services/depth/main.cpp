@@ -38,7 +38,7 @@ struct DepthOptions {
     double scale = 0.5;
     int threads = 2;
     int queue = 2;
-    double max_ring = 2.0;
+    double max_ring = 1.8;
     double request_margin_px = 12.0;
     double request_max_age_ms = 1000.0;
     MatchParams match;
