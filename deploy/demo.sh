@@ -13,6 +13,8 @@
 #   deploy/demo.sh [SECONDS]        (default 20; needs root or sudo once for
 #                                    the bench's loopback addresses)
 #   NIRTRACK_DEMO_MODE=hybrid deploy/demo.sh   the paper's hybrid 2D/3D instead
+#   NIRTRACK_DEMO_DEPTH=service deploy/demo.sh  depth from nirtrack-depth (first version,
+#                                    targeted) on the captured raw frames instead of the oracle
 set -euo pipefail
 case "${1:-}" in
   -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; exit 0 ;;
@@ -33,18 +35,24 @@ sudo_cmd=()
 
 echo "=== virtual bench -> GigE Vision -> nirtrack-capture x2 -> nirtrack-track (paper tool test, 10 mm/s)"
 mode=${NIRTRACK_DEMO_MODE:-fused}
+depth_from=${NIRTRACK_DEMO_DEPTH:-oracle}
+oracle=true
+[[ $depth_from == service ]] && oracle=false
 out=${NIRTRACK_DEMO_OUT:-$root/demo-out}
 rm -rf "$out"
 mkdir -p "$out"
 "$bin/sim/nirtrack-sim" --domain "$domain" --config "$root/deploy/scenarios/paper-10mm.yaml" \
   --output-dir "$out/bench" --set sim.nir_serial=DEMO-NIR --set sim.plenoptic_serial=DEMO-PLEN \
-  --set sim.oracle_depth=true --log-level warn >"$out/sim.log" 2>&1 &
+  --set sim.oracle_depth=$oracle --log-level warn >"$out/sim.log" 2>&1 &
 sleep 2
 "$bin/capture/nirtrack-capture" --domain "$domain" --camera DEMO-NIR --instance capture-nir --log-level warn \
   >"$out/capture-nir.log" 2>&1 &
 "$bin/capture/nirtrack-capture" --domain "$domain" --camera DEMO-PLEN --instance capture-plenoptic --name plenoptic \
   --topic plenoptic/raw --set camera.frame_rate_hz=5 --exposure 20000 --gain 10 --log-level warn \
   >"$out/capture-plenoptic.log" 2>&1 &
+if [[ $depth_from == service ]]; then
+  "$bin/depth/nirtrack-depth" --domain "$domain" --mode targeted --log-level warn >"$out/depth.log" 2>&1 &
+fi
 cal=$out/bench/calibration
 "$bin/track/nirtrack-track" --domain "$domain" --mode "$mode" --tools "$out/bench/fixture.yaml" \
   --set "calibration.files=[$cal/nir.yaml,$cal/nir_T_plenoptic.yaml,$cal/world_T_nir.yaml]" \
@@ -77,7 +85,7 @@ wait $truth $tools || true
 "$bin/cli/nirtrack" status --domain "$domain" --wait 1.5
 kill $(jobs -p) 2>/dev/null || true
 wait 2>/dev/null || true
-echo "=== errors of this run (mode $mode) against the bench's ground truth"
+echo "=== errors of this run (mode $mode, depth: $depth_from) against the bench's ground truth"
 python3 "$root/tools/compare_truth.py" "$out/markers.jsonl" "$out/truth.jsonl" --skip-s 1
 python3 - "$out/tools.jsonl" <<'PY'
 import json, sys
