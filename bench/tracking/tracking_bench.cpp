@@ -74,6 +74,15 @@ struct Result2D {
     Eigen::Vector2d bias{0, 0};  // sum of errors; mean after the run
 };
 
+// Error sums and per-frame times -> the figures of one tracker on one frame set.
+void finish(Result2D& r, double sum_sq, double max_px, const std::vector<double>& times) {
+    r.rmse_px = std::sqrt(sum_sq / std::max(1, r.samples));
+    r.max_px = max_px;
+    r.ms_p50 = percentile(times, 0.5);
+    r.ms_p99 = percentile(times, 0.99);
+    r.bias /= std::max(1, r.samples);
+}
+
 Result2D run_ours(const Frames& f) {
     track::Tracker2D tracker;
     const track::ImageView8 v0{f.images[0].data(), f.w, f.h, f.w};
@@ -109,11 +118,7 @@ Result2D run_ours(const Frames& f) {
             ++r.samples;
         }
     }
-    r.rmse_px = std::sqrt(sq / std::max(1, r.samples));
-    r.max_px = mx;
-    r.ms_p50 = percentile(times, 0.5);
-    r.ms_p99 = percentile(times, 0.99);
-    r.bias /= std::max(1, r.samples);
+    finish(r, sq, mx, times);
     return r;
 }
 
@@ -142,11 +147,7 @@ Result2D run_vpdot2(const Frames& f) {
             ++r.samples;
         }
     }
-    r.rmse_px = std::sqrt(sq / std::max(1, r.samples));
-    r.max_px = mx;
-    r.ms_p50 = percentile(times, 0.5);
-    r.ms_p99 = percentile(times, 0.99);
-    r.bias /= std::max(1, r.samples);
+    finish(r, sq, mx, times);
     return r;
 }
 #endif

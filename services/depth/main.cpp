@@ -17,6 +17,7 @@
 #include "depth_image.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/log.h"
+#include "nirtrack/common/pixels.h"
 #include "nirtrack/common/signals.h"
 #include "nirtrack/dds/endpoint.h"
 #include "nirtrack/dds/service.h"
@@ -214,6 +215,7 @@ int run(ServiceContext& ctx) {
     std::shared_ptr<const Camera> vignetting_camera;
     Vignetting vig;
     int frames_since_vignetting = 0;
+    std::vector<uint8_t> mono8;  // Mono16 frames: their high bytes
     while (!stop_requested()) {
         msg::Image image;
         std::shared_ptr<const Camera> cam;
@@ -247,14 +249,11 @@ int run(ServiceContext& ctx) {
                                                " sensor (or its data size)");
             continue;
         }
-        std::vector<uint8_t> mono8;
         RawView view{image.data().data(), static_cast<int>(image.width_px()), static_cast<int>(image.height_px()),
                      static_cast<int>(image.step_bytes())};
         if (bpp == 2) {
-            mono8.resize(static_cast<size_t>(view.width) * view.height);
-            for (int y = 0; y < view.height; ++y) {
-                for (int x = 0; x < view.width; ++x) mono8[static_cast<size_t>(y) * view.width + x] = image.data()[y * image.step_bytes() + 2 * x + 1];
-            }
+            mono8.resize(static_cast<size_t>(view.width) * view.height);  // kept across frames
+            mono16_high_byte(image.data().data(), view.width, view.height, image.step_bytes(), mono8.data());
             view = {mono8.data(), view.width, view.height, view.width};
         }
         const auto t0 = std::chrono::steady_clock::now();

@@ -73,8 +73,8 @@ void estimate_range(const RawView& raw, const MicroLensGrid& grid, const MatchPa
     const double w_min = 1.0 / p.v_max, w_max = 1.0 / p.v_min;
     const int steps = std::max(3, p.steps);
     std::vector<Pixel> ref;
-    std::vector<double> cost;
-    cost.reserve(static_cast<size_t>(steps));
+    std::vector<double> valid_costs;  // the coarse sweep's finite costs (for the confidence)
+    valid_costs.reserve(static_cast<size_t>(steps));
     for (size_t li = begin; li < end; ++li) {
         const Lens& L = lenses[li];
         LensDepth& res = out[li];
@@ -150,7 +150,6 @@ void estimate_range(const RawView& raw, const MicroLensGrid& grid, const MatchPa
         const double dw = (w_max - w_min) / (coarse - 1);
         int best = -1;
         double best_cost = std::numeric_limits<double>::max();
-        std::vector<double>& valid_costs = cost;  // reuse the buffer
         valid_costs.clear();
         for (int s = 0; s < coarse; ++s) {
             const double c = cost_at(w_min + dw * s);
@@ -194,9 +193,6 @@ void estimate_range(const RawView& raw, const MicroLensGrid& grid, const MatchPa
 
 }  // namespace
 
-namespace {
-void median_filter(const MicroLensGrid& grid, const MatchParams& p, std::vector<LensDepth>& d);
-}
 
 float Vignetting::at(double radius_px) const {
     if (gain.empty()) return 1.0f;
@@ -234,28 +230,6 @@ Vignetting estimate_vignetting(const RawView& raw, const MicroLensGrid& grid) {
     v.inverse_sq.resize(sq_bins);
     for (size_t k = 0; k < sq_bins; ++k) v.inverse_sq[k] = 1.0f / v.at(std::sqrt(k * v.bin_px2));
     return v;
-}
-
-std::vector<LensDepth> estimate_virtual_depth(const RawView& raw, const MicroLensGrid& grid, const MatchParams& p,
-                                              int threads, const Vignetting* vignetting,
-                                              const std::vector<uint8_t>* selected) {
-    const Vignetting vig = vignetting ? *vignetting : estimate_vignetting(raw, grid);
-    std::vector<LensDepth> out(grid.lenses().size());
-    const size_t n = out.size();
-    threads = std::max(1, threads);
-    if (threads == 1 || n < 64) {
-        estimate_range(raw, grid, p, vig, selected, 0, n, out);
-        if (p.median_filter) median_filter(grid, p, out);
-        return out;
-    }
-    std::vector<std::thread> pool;
-    for (int t = 0; t < threads; ++t) {
-        const size_t a = n * t / threads, b = n * (t + 1) / threads;
-        pool.emplace_back([&, a, b] { estimate_range(raw, grid, p, vig, selected, a, b, out); });
-    }
-    for (auto& th : pool) th.join();
-    if (p.median_filter) median_filter(grid, p, out);
-    return out;
 }
 
 namespace {
@@ -296,5 +270,27 @@ void median_filter(const MicroLensGrid& grid, const MatchParams& p, std::vector<
     for (size_t k = 0; k < d.size(); ++k) d[k].v = filtered[k];
 }
 }  // namespace
+
+std::vector<LensDepth> estimate_virtual_depth(const RawView& raw, const MicroLensGrid& grid, const MatchParams& p,
+                                              int threads, const Vignetting* vignetting,
+                                              const std::vector<uint8_t>* selected) {
+    const Vignetting vig = vignetting ? *vignetting : estimate_vignetting(raw, grid);
+    std::vector<LensDepth> out(grid.lenses().size());
+    const size_t n = out.size();
+    threads = std::max(1, threads);
+    if (threads == 1 || n < 64) {
+        estimate_range(raw, grid, p, vig, selected, 0, n, out);
+        if (p.median_filter) median_filter(grid, p, out);
+        return out;
+    }
+    std::vector<std::thread> pool;
+    for (int t = 0; t < threads; ++t) {
+        const size_t a = n * t / threads, b = n * (t + 1) / threads;
+        pool.emplace_back([&, a, b] { estimate_range(raw, grid, p, vig, selected, a, b, out); });
+    }
+    for (auto& th : pool) th.join();
+    if (p.median_filter) median_filter(grid, p, out);
+    return out;
+}
 
 }  // namespace nirtrack::depth

@@ -209,11 +209,11 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
     const double inner2 = (R - 0.5) * (R - 0.5), outer2 = (R + 0.5) * (R + 0.5);
     const double floor_dn = p.centroid_floor_sigma * std::sqrt(background_var);
     const auto bg_at = [&](int x, int y) { return plane(0) + plane(1) * (x - mx) + plane(2) * (y - my) + floor_dn; };
-    double cu = mx, cv = my, W = 0;
-    for (int iter = 0; iter < p.centroid_iterations; ++iter) {
+    // Visits every pixel of the soft window centred at (cu, cv): f(x, y, dx, dy, a, w) with edge
+    // weight a and signal weight w = a * max(0, I - b(x, y)).
+    const auto for_window = [&](double cu, double cv, const auto& f) {
         const int x0 = std::max(0, static_cast<int>(std::floor(cu - R - 1))), x1 = std::min(w, static_cast<int>(std::ceil(cu + R + 2)));
         const int y0 = std::max(0, static_cast<int>(std::floor(cv - R - 1))), y1 = std::min(h, static_cast<int>(std::ceil(cv + R + 2)));
-        double sw = 0, wsx = 0, wsy = 0;
         for (int y = y0; y < y1; ++y) {
             const uint8_t* row = image_.data + static_cast<size_t>(y) * image_.stride;
             const double dy = y - cv;
@@ -222,40 +222,33 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
                 const double d2 = dx * dx + dy * dy;
                 if (d2 >= outer2) continue;
                 const double a = d2 <= inner2 ? 1.0 : R + 0.5 - std::sqrt(d2);
-                const double wi = a * std::max(0.0, row[x] - bg_at(x, y));
-                sw += wi;
-                wsx += wi * x;
-                wsy += wi * y;
+                f(x, y, dx, dy, a, a * std::max(0.0, row[x] - bg_at(x, y)));
             }
         }
+    };
+    double cu = mx, cv = my, W = 0;
+    for (int iter = 0; iter < p.centroid_iterations; ++iter) {
+        double sw = 0, wsx = 0, wsy = 0;
+        for_window(cu, cv, [&](int x, int y, double, double, double, double wi) {
+            sw += wi;
+            wsx += wi * x;
+            wsy += wi * y;
+        });
         if (sw <= 0) return false;
         cu = wsx / sw;
         cv = wsy / sw;
         W = sw;
     }
     double s20 = 0, s11 = 0, s02 = 0, c20 = 0, c11 = 0, c02 = 0;
-    {
-        const int x0 = std::max(0, static_cast<int>(std::floor(cu - R - 1))), x1 = std::min(w, static_cast<int>(std::ceil(cu + R + 2)));
-        const int y0 = std::max(0, static_cast<int>(std::floor(cv - R - 1))), y1 = std::min(h, static_cast<int>(std::ceil(cv + R + 2)));
-        for (int y = y0; y < y1; ++y) {
-            const uint8_t* row = image_.data + static_cast<size_t>(y) * image_.stride;
-            const double dy = y - cv;
-            for (int x = x0; x < x1; ++x) {
-                const double dx = x - cu;
-                const double d2 = dx * dx + dy * dy;
-                if (d2 >= outer2) continue;
-                const double a = d2 <= inner2 ? 1.0 : R + 0.5 - std::sqrt(d2);
-                const double wi = a * std::max(0.0, row[x] - bg_at(x, y));
-                s20 += wi * dx * dx;
-                s11 += wi * dx * dy;
-                s02 += wi * dy * dy;
-                const double var = a * a * (background_var + p.shot_noise_dn * std::max(0.0, wi));
-                c20 += var * dx * dx;
-                c11 += var * dx * dy;
-                c02 += var * dy * dy;
-            }
-        }
-    }
+    for_window(cu, cv, [&](int, int, double dx, double dy, double a, double wi) {
+        s20 += wi * dx * dx;
+        s11 += wi * dx * dy;
+        s02 += wi * dy * dy;
+        const double var = a * a * (background_var + p.shot_noise_dn * wi);
+        c20 += var * dx * dx;
+        c11 += var * dx * dy;
+        c02 += var * dy * dy;
+    });
     const double floor2 = p.centre_sigma_floor_px * p.centre_sigma_floor_px;
     blob.u = cu;
     blob.v = cv;

@@ -7,6 +7,7 @@
 
 #include "nirtrack/calibration/calibration_files.h"
 #include "nirtrack/common/clock.h"
+#include "nirtrack/common/pixels.h"
 #include "nirtrack/geometry/msg_conversions.h"
 
 namespace nirtrack::track {
@@ -130,6 +131,21 @@ std::string TrackingPipeline::calibration_summary() const {
     return s;
 }
 
+// Seed paper eq. 4: x = (u - cx)/fx z, y = (v - cy)/fy z, for an undistorted centre.
+Eigen::Vector3d TrackingPipeline::point_on_ray(const Eigen::Vector2d& uv, double z) const {
+    return {(uv.x() - pinhole_.cx_px) / pinhole_.fx_px * z, (uv.y() - pinhole_.cy_px) / pinhole_.fy_px * z, z};
+}
+
+// Covariance of that point: the centre's, scaled to mm at z, and the depth's.
+Eigen::Matrix3d TrackingPipeline::ray_covariance(double z, const Eigen::Matrix2d& uv_cov, double z_sigma_mm) const {
+    const double kx = z / pinhole_.fx_px, ky = z / pinhole_.fy_px;
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    cov(0, 0) = kx * kx * uv_cov(0, 0);
+    cov(1, 1) = ky * ky * uv_cov(1, 1);
+    cov(2, 2) = z_sigma_mm * z_sigma_mm;
+    return cov;
+}
+
 Eigen::Vector2d TrackingPipeline::undistort(double u, double v) const {
     if (!camera_ || resolution_mismatch_ || !pinhole_.has_distortion()) return {u, v};
     return pinhole_.undistort_pixel({u, v});
@@ -230,10 +246,7 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
     ImageView8 view{image.data().data(), w, h, static_cast<int>(image.step_bytes())};
     if (bpp == 2) {  // 16-bit container: track on the high byte
         mono16_scratch_.resize(static_cast<size_t>(w) * h);
-        for (int y = 0; y < h; ++y) {
-            const uint8_t* row = image.data().data() + static_cast<size_t>(y) * image.step_bytes();
-            for (int x = 0; x < w; ++x) mono16_scratch_[static_cast<size_t>(y) * w + x] = row[2 * x + 1];
-        }
+        mono16_high_byte(image.data().data(), w, h, image.step_bytes(), mono16_scratch_.data());
         view = {mono16_scratch_.data(), w, h, w};
     }
     if (frame_width_ != w || frame_height_ != h) {
@@ -306,14 +319,8 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
                                                          : msg::DEPTH_HYBRID;
             }
         } else if (ready && s.hybrid_stamp_ns != 0) {  // hybrid (eq. 4) or full_3d between depth frames
-            const double z = s.hybrid_z;
-            p = Eigen::Vector3d((s.last_uv.x() - pinhole_.cx_px) / pinhole_.fx_px * z,
-                                (s.last_uv.y() - pinhole_.cy_px) / pinhole_.fy_px * z, z);
-            const double kx = z / pinhole_.fx_px, ky = z / pinhole_.fy_px;
-            cov.setZero();
-            cov(0, 0) = kx * kx * s.last_cov(0, 0);
-            cov(1, 1) = ky * ky * s.last_cov(1, 1);
-            cov(2, 2) = options_.fusion.depth_sigma_mm * options_.fusion.depth_sigma_mm;
+            p = point_on_ray(s.last_uv, s.hybrid_z);
+            cov = ray_covariance(s.hybrid_z, s.last_cov, options_.fusion.depth_sigma_mm);
             have = true;
             depth_stamp = s.hybrid_stamp_ns;
             source = o.state != TrackState::kTracking ? msg::DEPTH_PREDICTED : msg::DEPTH_HYBRID;
@@ -369,9 +376,7 @@ void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& 
         if (it != positions.end()) {
             p_nir = it->second;
         } else {  // no 3D yet: along the ray at the nominal distance, with a wide radius
-            const double z = options_.nominal_distance_mm;
-            p_nir = Eigen::Vector3d((s.last_uv.x() - pinhole_.cx_px) / pinhole_.fx_px * z,
-                                    (s.last_uv.y() - pinhole_.cy_px) / pinhole_.fy_px * z, z);
+            p_nir = point_on_ray(s.last_uv, options_.nominal_distance_mm);
             extra_px = 2 * options_.request_radius_px;
         }
         const Eigen::Vector3d q = plenoptic_T_nir * p_nir;
@@ -447,10 +452,8 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
                 b = a;
                 mm_b = mm_a;
             } else {
-                const Eigen::Vector3d ray((s.last_uv.x() - pinhole_.cx_px) / pinhole_.fx_px,
-                                          (s.last_uv.y() - pinhole_.cy_px) / pinhole_.fy_px, 1.0);
-                ok = to_grid(ray * (0.5 * options_.nominal_distance_mm), a, mm_a) &&
-                     to_grid(ray * (2.0 * options_.nominal_distance_mm), b, mm_b);
+                ok = to_grid(point_on_ray(s.last_uv, 0.5 * options_.nominal_distance_mm), a, mm_a) &&
+                     to_grid(point_on_ray(s.last_uv, 2.0 * options_.nominal_distance_mm), b, mm_b);
             }
             if (!ok) {
                 whole_frame = true;  // cannot place the region: look everywhere
@@ -538,11 +541,8 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
         ++out.fused;
         if (full) {
             msg::Marker m;
-            const Eigen::Vector3d p((uv->x() - nir.cx) / nir.fx * z, (uv->y() - nir.cy) / nir.fy * z, z);
-            Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-            cov(0, 0) = std::pow(z / nir.fx, 2) * s.last_cov(0, 0);
-            cov(1, 1) = std::pow(z / nir.fy, 2) * s.last_cov(1, 1);
-            cov(2, 2) = sigma * sigma;
+            const Eigen::Vector3d p = point_on_ray(*uv, z);
+            const Eigen::Matrix3d cov = ray_covariance(z, s.last_cov, sigma);
             MarkerState3D copy_state;  // report the 2D state as of this depth frame
             copy_state.state = TrackState::kTracking;
             copy_state.last_uv = *uv;

@@ -128,6 +128,8 @@ private:
     void count(const std::string& name, uint64_t delta = 1) const;
     void apply_commands(const ImageView8& view, int64_t stamp, FrameOutputs& out);
     Eigen::Vector2d undistort(double u, double v) const;
+    Eigen::Vector3d point_on_ray(const Eigen::Vector2d& uv, double z) const;  // eq. 4 (locked)
+    Eigen::Matrix3d ray_covariance(double z, const Eigen::Matrix2d& uv_cov, double z_sigma_mm) const;
     void fill_marker(msg::Marker& m, uint32_t id, const MarkerState3D& s, const Eigen::Vector3d* position,
                      const Eigen::Matrix3d* cov, msg::DepthSource source, int64_t depth_stamp, int64_t frame_stamp) const;
     void fill_tools(const std::map<uint32_t, Eigen::Vector3d>& positions, const msg::Header& header, FrameOutputs& out);

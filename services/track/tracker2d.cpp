@@ -41,6 +41,8 @@ void Tracker2D::start_track(const Blob& blob) {
     markers_.push_back(t);
 }
 
+double Tracker2D::lost_half(const Track& t) const { return params_.lost_search_half_px + t.radius_px; }
+
 double Tracker2D::reacquire_half(const Track& t) const {
     return std::max(params_.search_min_half_px, 2.0 * t.radius_px) + t.radius_px;
 }
@@ -72,7 +74,7 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
     for (Track& t : markers_) {
         PixelRect box;
         if (t.state == TrackState::kLost) {
-            const double half = params_.lost_search_half_px + t.radius_px;
+            const double half = lost_half(t);
             box = PixelRect::around(t.last_seen.x(), t.last_seen.y(), half, half);
         } else {
             if (t.state == TrackState::kOccluded) t.x.tail<2>() *= params_.occluded_velocity_decay;
@@ -94,6 +96,12 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
     const int rows = static_cast<int>(markers_.size()), cols = static_cast<int>(blobs_.size());
     std::vector<double> cost(static_cast<size_t>(rows) * cols, kInfeasible);
     const double gate2 = params_.gate_sigma * params_.gate_sigma;
+    // A blob inside the square box of `half` around where the marker was last
+    // seen: feasible, but costlier than any gated match of a predicted marker.
+    const auto box_cost = [&](const Track& t, const Blob& b, double half) {
+        const double du = (b.u - t.last_seen.x()) / half, dv = (b.v - t.last_seen.y()) / half;
+        return std::abs(du) <= 1 && std::abs(dv) <= 1 ? gate2 + 1 + du * du + dv * dv : kInfeasible;
+    };
     for (int i = 0; i < rows; ++i) {
         const Track& t = markers_[i];
         for (int j = 0; j < cols; ++j) {
@@ -102,9 +110,7 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
             if (ratio < params_.size_ratio_min || ratio > params_.size_ratio_max) continue;
             double c = kInfeasible;
             if (t.state == TrackState::kLost) {
-                const double half = params_.lost_search_half_px + t.radius_px;
-                const double du = (b.u - t.last_seen.x()) / half, dv = (b.v - t.last_seen.y()) / half;
-                if (std::abs(du) <= 1 && std::abs(dv) <= 1) c = gate2 + 1 + du * du + dv * dv;
+                c = box_cost(t, b, lost_half(t));
             } else {
                 const Eigen::Vector2d nu(b.u - t.x(0), b.v - t.x(1));
                 const Eigen::Matrix2d S = t.P.topLeftCorner<2, 2>() + blob_cov(b);
@@ -112,9 +118,7 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
                 if (d2 <= gate2) {
                     c = d2;
                 } else if (t.state == TrackState::kOccluded) {
-                    const double half = reacquire_half(t);
-                    const double du = (b.u - t.last_seen.x()) / half, dv = (b.v - t.last_seen.y()) / half;
-                    if (std::abs(du) <= 1 && std::abs(dv) <= 1) c = gate2 + 1 + du * du + dv * dv;
+                    c = box_cost(t, b, reacquire_half(t));
                 }
             }
             cost[static_cast<size_t>(i) * cols + j] = c;

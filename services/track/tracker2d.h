@@ -100,6 +100,7 @@ private:
     void start_track(const Blob& blob);
     bool near_tracked(double u, double v) const;
     double reacquire_half(const Track& t) const;  // OCCLUDED: box around the last seen position
+    double lost_half(const Track& t) const;       // LOST: vpDot2's re-search box
 
     Tracker2DParams params_;
     std::vector<Track> markers_;
