@@ -1,14 +1,19 @@
-// Plenoptic depth benchmark (issue 6, first version): on a bench-rendered raw
-// frame (bench preset, static fixture): virtual-depth error per lens, metric
-// depth error of the depth image against the true depth over the 30 mm
-// volume, valid fraction; time for dense (1 and 2 threads) and targeted
-// (10 marker regions, one thread). docs/performance.md.
-//   depth_bench [--repeat N]
+// Plenoptic depth benchmark (issue 6): bench-rendered raw frames (bench
+// preset) of the textured fixture plate with its marker domes at poses along
+// the paper path, which spans the 50 x 50 x 30 mm volume. Reports the
+// virtual-depth error per lens (against the true depth at the micro-image
+// centre; "smooth" lenses see less than 0.3 mm of depth change, the others
+// straddle a dome or the plate edge), the metric depth error of the depth
+// image against the true depth of each pixel's ray (every pixel whose truth is
+// in the volume), the valid fraction, and the time for dense (1 and 2 threads)
+// and targeted (10 marker regions, one thread). docs/performance.md.
+//   depth_bench [--repeat N] [--poses N] [--ring PITCHES] [--steps N] [--radius F] [--no-noise] [--no-filter]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <string>
 
 #include "bench_outputs.h"
 #include "depth_image.h"
@@ -20,109 +25,176 @@ using namespace nirtrack;
 using namespace nirtrack::depth;
 using Clock = std::chrono::steady_clock;
 
+namespace {
+
+struct Errors {
+    std::vector<double> e;
+    void add(double x) { e.push_back(x); }
+    std::string summary() {
+        if (e.empty()) return "none";
+        std::sort(e.begin(), e.end());
+        double q = 0, m = 0;
+        for (double x : e) q += x * x, m += x;
+        char buf[160];
+        std::snprintf(buf, sizeof buf, "RMS %.3f, mean %+.3f, p5 %+.3f, p50 %+.3f, p95 %+.3f (%zu)", std::sqrt(q / e.size()),
+                      m / e.size(), e[e.size() / 20], e[e.size() / 2], e[e.size() * 19 / 20], e.size());
+        return buf;
+    }
+    double rms() const {
+        double q = 0;
+        for (double x : e) q += x * x;
+        return e.empty() ? 0 : std::sqrt(q / e.size());
+    }
+};
+
+}  // namespace
+
 int main(int argc, char** argv) {
-    int repeat = 5;
-    double ring = 1.8;  // the 6 first-ring and 6 sqrt(3) neighbours: better and faster than adding the 2-pitch ring
-    int steps = MatchParams{}.steps;
+    int repeat = 5, poses = 6;
+    MatchParams p;
+    double ring = 1.8;  // the 6 first-ring and 6 sqrt(3) neighbours (the service default)
+    bool noise = true;
     for (int i = 1; i < argc; ++i) {
-        if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc) {
+        const auto arg = [&](const char* name) { return !std::strcmp(argv[i], name) && i + 1 < argc; };
+        if (arg("--repeat")) {
             repeat = std::max(1, std::atoi(argv[++i]));
-        } else if (!std::strcmp(argv[i], "--ring") && i + 1 < argc) {
+        } else if (arg("--poses")) {
+            poses = std::max(1, std::atoi(argv[++i]));
+        } else if (arg("--ring")) {
             ring = std::atof(argv[++i]);
-        } else if (!std::strcmp(argv[i], "--steps") && i + 1 < argc) {
-            steps = std::atoi(argv[++i]);
+        } else if (arg("--steps")) {
+            p.steps = std::atoi(argv[++i]);
+        } else if (arg("--radius")) {
+            p.radius_fraction = std::atof(argv[++i]);
+        } else if (!std::strcmp(argv[i], "--no-noise")) {
+            noise = false;
+        } else if (!std::strcmp(argv[i], "--no-filter")) {
+            p.median_filter = false;
         } else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
-            std::printf("usage: depth_bench [--repeat N] [--ring PITCHES] [--steps N]\n");
+            std::printf(
+                "usage: depth_bench [--repeat N] [--poses N] [--ring PITCHES] [--steps N] [--radius FRACTION]\n"
+                "                   [--no-noise] [--no-filter]\n"
+                "  Renders the fixture at N poses along the paper path (the 50x50x30 mm volume) and\n"
+                "  prints accuracy and timing as markdown (docs/performance.md).\n");
             return 0;
         } else {
-            std::fprintf(stderr, "depth_bench: unknown argument '%s'\n", argv[i]);
+            std::fprintf(stderr, "depth_bench: unknown argument '%s' (try --help)\n", argv[i]);
             return 2;
         }
     }
     sim::ScenarioOptions s;
-    s.motion_path = "static";
+    s.motion_path = "paper";
+    s.speed_mm_s = 1.0;
+    s.plenoptic_noise = noise;
     const sim::Rig rig = sim::make_rig(s);
     const msg::PlenopticDescription d = sim::plenoptic_description(rig);
     const auto g = *geometry_from_description(d);
     sim::PlenopticRenderer r(s, rig);
+    const MicroLensGrid grid(g, ring);
     std::vector<uint8_t> raw(static_cast<size_t>(g.sensor_width_px) * g.sensor_height_px);
     std::vector<float> ztrue;
-    const sim::SceneState scene = sim::scene_at(s, rig, 0.0);
-    r.render(scene, s.plenoptic_exposure_us, s.plenoptic_gain, 0, raw.data(), g.sensor_width_px, &ztrue);
-    const MicroLensGrid grid(g, ring);
     const RawView view{raw.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px};
-    const Vignetting vig = estimate_vignetting(view, grid);
-    MatchParams p;
-    p.steps = steps;
 
-    auto time_ms = [&](int threads, const std::vector<uint8_t>* sel) {
-        std::vector<double> t;
-        std::vector<LensDepth> out;
-        for (int k = 0; k < repeat; ++k) {
-            const auto t0 = Clock::now();
-            out = estimate_virtual_depth(view, grid, p, threads, &vig, sel);
-            t.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    Errors v_smooth, v_rough, z_all, z_smooth, zl;
+    int in_volume = 0, valid = 0;
+    double zmin = 1e9, zmax = -1e9;
+    double dense1 = 0, dense2 = 0, targeted1 = 0;
+    int selected_lenses = 0;
+    const double period = sim::paper_path_length_mm() / s.speed_mm_s;
+    for (int pose = 0; pose < poses; ++pose) {
+        const double t = period * (pose + 0.5) / poses;
+        const sim::SceneState scene = sim::scene_at(s, rig, t);
+        r.render(scene, s.plenoptic_exposure_us, s.plenoptic_gain, static_cast<uint64_t>(pose), raw.data(),
+                 g.sensor_width_px, &ztrue);
+        const Vignetting vig = estimate_vignetting(view, grid);
+        const auto time_ms = [&](int threads, const std::vector<uint8_t>* sel) {
+            std::vector<double> times;
+            std::vector<LensDepth> out;
+            for (int k = 0; k < (pose == 0 ? repeat : 1); ++k) {
+                const auto t0 = Clock::now();
+                out = estimate_virtual_depth(view, grid, p, threads, &vig, sel);
+                times.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+            }
+            std::sort(times.begin(), times.end());
+            return std::pair{times[times.size() / 2], out};
+        };
+        const auto [t1, lenses] = time_ms(1, nullptr);
+        if (pose == 0) {
+            dense1 = t1;
+            dense2 = time_ms(2, nullptr).first;
+            // Targeted: 10 regions of 36 raw px (3 lens pitches, ~2.4 mm) around
+            // marker-like points spread over the view.
+            std::vector<uint8_t> sel(grid.lenses().size(), 0);
+            for (int m = 0; m < 10; ++m) {
+                const Eigen::Vector2d c(d.virtual_cx_px() + (m % 5 - 2) * 60.0, d.virtual_cy_px() + (m / 5 - 0.5) * 80.0);
+                for (size_t k = 0; k < sel.size(); ++k) {
+                    if ((grid.lenses()[k].image_center_px - c).norm() <= 36.0) sel[k] = 1;
+                }
+            }
+            for (uint8_t f : sel) selected_lenses += f;
+            targeted1 = time_ms(1, &sel).first;
         }
-        std::sort(t.begin(), t.end());
-        return std::pair{t[t.size() / 2], out};
-    };
-    const auto [dense1, lenses] = time_ms(1, nullptr);
-    const auto [dense2, lenses2] = time_ms(2, nullptr);
-    (void)lenses2;
-
-    // Accuracy: virtual depth per lens, metric depth per depth-image pixel.
-    std::vector<double> dv;
-    for (size_t k = 0; k < lenses.size(); ++k) {
-        const Lens& l = grid.lenses()[k];
-        const float z = ztrue[static_cast<size_t>(std::lround(l.image_center_px.y())) * g.sensor_width_px +
-                              static_cast<size_t>(std::lround(l.image_center_px.x()))];
-        if (!std::isfinite(z) || !std::isfinite(lenses[k].v)) continue;
-        const double vt = g.virtual_depth_of_z(z);
-        if (vt < p.v_min * 1.05 || vt > p.v_max * 0.95) continue;
-        dv.push_back(lenses[k].v - vt);
-    }
-    DepthProducts prod;
-    make_products(grid, lenses, view, vig, d, 0.5, prod);
-    std::vector<float> truth(prod.image.depth_mm().size());
-    std::vector<uint8_t> albedo(truth.size());
-    r.render_depth(scene, static_cast<int>(prod.image.width_px()), static_cast<int>(prod.image.height_px()),
-                   prod.image.fx_px(), prod.image.fy_px(), prod.image.cx_px(), prod.image.cy_px(), truth.data(), albedo.data());
-    double sq = 0;
-    int n = 0, in_volume = 0;
-    for (size_t i = 0; i < truth.size(); ++i) {
-        if (!(truth[i] > 185 && truth[i] < 215)) continue;
-        ++in_volume;
-        if (!std::isfinite(prod.image.depth_mm()[i])) continue;
-        const double e = prod.image.depth_mm()[i] - truth[i];
-        sq += e * e;
-        ++n;
-    }
-    double vsq = 0;
-    for (double e : dv) vsq += e * e;
-    std::sort(dv.begin(), dv.end());
-
-    // Targeted: 10 regions of 24 + 12 px around marker-like points spread over the view.
-    std::vector<uint8_t> sel(grid.lenses().size(), 0);
-    for (int m = 0; m < 10; ++m) {
-        const Eigen::Vector2d c(d.virtual_cx_px() + (m % 5 - 2) * 60.0, d.virtual_cy_px() + (m / 5 - 0.5) * 80.0);
-        for (size_t k = 0; k < sel.size(); ++k) {
-            if ((grid.lenses()[k].image_center_px - c).norm() <= 36.0) sel[k] = 1;  // centres ~ virtual px here
+        // Virtual depth per lens.
+        for (size_t k = 0; k < lenses.size(); ++k) {
+            const Lens& l = grid.lenses()[k];
+            const int cx = static_cast<int>(std::lround(l.image_center_px.x())), cy = static_cast<int>(std::lround(l.image_center_px.y()));
+            const float z = ztrue[static_cast<size_t>(cy) * g.sensor_width_px + cx];
+            if (!std::isfinite(z) || !std::isfinite(lenses[k].v)) continue;
+            const double vt = g.virtual_depth_of_z(z);
+            if (vt < p.v_min * 1.05 || vt > p.v_max * 0.95) continue;
+            double lo = 1e9, hi = -1e9;
+            for (int yy = -4; yy <= 4; ++yy) {
+                for (int xx = -4; xx <= 4; ++xx) {
+                    const float zz = ztrue[static_cast<size_t>(cy + yy) * g.sensor_width_px + cx + xx];
+                    if (std::isfinite(zz)) lo = std::min(lo, double(zz)), hi = std::max(hi, double(zz));
+                }
+            }
+            (hi - lo < 0.3 ? v_smooth : v_rough).add(lenses[k].v - vt);
+            if (getenv("DBG") && hi - lo < 0.3) zl.add(metric_z(d.metric(), lenses[k].v) - z);
+        }
+        // Metric depth per depth-image pixel.
+        DepthProducts prod;
+        make_products(grid, lenses, view, vig, d, 0.5, prod);
+        const int w = static_cast<int>(prod.image.width_px()), h = static_cast<int>(prod.image.height_px());
+        std::vector<float> truth(static_cast<size_t>(w) * h);
+        std::vector<uint8_t> albedo(truth.size());
+        r.render_depth(scene, w, h, prod.image.fx_px(), prod.image.fy_px(), prod.image.cx_px(), prod.image.cy_px(),
+                       truth.data(), albedo.data());
+        for (int y = 1; y + 1 < h; ++y) {
+            for (int x = 1; x + 1 < w; ++x) {
+                const size_t i = static_cast<size_t>(y) * w + x;
+                if (!(truth[i] > 185 && truth[i] < 215)) continue;
+                ++in_volume;
+                zmin = std::min(zmin, double(truth[i]));
+                zmax = std::max(zmax, double(truth[i]));
+                const float z = prod.image.depth_mm()[i];
+                if (!std::isfinite(z)) continue;
+                ++valid;
+                z_all.add(z - truth[i]);
+                // Smooth: the true depth within +-3 depth-image pixels (~1.2 lens pitches) varies < 0.3 mm.
+                double lo = 1e9, hi = -1e9;
+                for (int yy = std::max(0, y - 3); yy <= std::min(h - 1, y + 3); ++yy) {
+                    for (int xx = std::max(0, x - 3); xx <= std::min(w - 1, x + 3); ++xx) {
+                        const float zz = truth[static_cast<size_t>(yy) * w + xx];
+                        lo = std::min(lo, double(zz)), hi = std::max(hi, double(zz));
+                    }
+                }
+                if (hi - lo < 0.3) z_smooth.add(z - truth[i]);
+            }
         }
     }
-    const auto [targeted1, tl] = time_ms(1, &sel);
-    (void)tl;
-    int selected = 0;
-    for (uint8_t v : sel) selected += v;
 
-    std::printf("## Plenoptic depth, bench preset (%dx%d raw, %zu lenses), static fixture\n\n", g.sensor_width_px,
-                g.sensor_height_px, grid.lenses().size());
+    std::printf("## Plenoptic depth, bench preset (%dx%d raw, %zu lenses), %d poses on the paper path (true z %.0f..%.0f mm)\n\n",
+                g.sensor_width_px, g.sensor_height_px, grid.lenses().size(), poses, zmin, zmax);
     std::printf("| figure | value |\n|---|---|\n");
-    std::printf("| virtual depth error per lens (in 1.05 v_min..0.95 v_max) | RMS %.3f, p10 %.3f, median %.3f, p90 %.3f (%zu lenses) |\n",
-                std::sqrt(vsq / std::max<size_t>(1, dv.size())), dv[dv.size() / 10], dv[dv.size() / 2], dv[dv.size() * 9 / 10],
-                dv.size());
-    std::printf("| metric depth RMSE over the 185-215 mm volume (depth image, 510x384) | %.3f mm |\n", std::sqrt(sq / std::max(1, n)));
-    std::printf("| valid pixels in that volume | %.1f %% |\n", 100.0 * n / std::max(1, in_volume));
+    std::printf("| virtual depth error, smooth lenses | %s |\n", v_smooth.summary().c_str());
+    std::printf("| virtual depth error, lenses on a dome or edge | %s |\n", v_rough.summary().c_str());
+    std::printf("| metric depth error, all pixels in the 185..215 mm volume | %s mm |\n", z_all.summary().c_str());
+    std::printf("| metric depth error, pixels on smooth surface | %s mm |\n", z_smooth.summary().c_str());
+    std::printf("| **metric depth RMSE (all) / valid pixels in the volume** | **%.3f mm / %.1f %%** |\n", z_all.rms(),
+                100.0 * valid / std::max(1, in_volume));
+    if (getenv("DBG")) std::printf("per-lens metric smooth: %s\n", zl.summary().c_str());
     std::printf("| dense, 1 thread | %.0f ms |\n| dense, 2 threads | %.0f ms |\n", dense1, dense2);
-    std::printf("| targeted, 10 regions (%d lenses), 1 thread | %.1f ms |\n", selected, targeted1);
+    std::printf("| targeted, 10 regions (%d lenses), 1 thread | %.1f ms |\n", selected_lenses, targeted1);
     return 0;
 }

@@ -1,6 +1,7 @@
 #include "virtual_depth.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <thread>
@@ -58,146 +59,14 @@ int MicroLensGrid::index_of(int i, int j) const {
     return index_[static_cast<size_t>(j) * g_.mla_columns + i];
 }
 
-namespace {
-
-struct Pixel {
-    float dx, dy, value;  // offset from the lens's micro-image centre
-};
-
-void estimate_range(const RawView& raw, const MicroLensGrid& grid, const MatchParams& p, const Vignetting& vig,
-                    const std::vector<uint8_t>* selected, size_t begin, size_t end, std::vector<LensDepth>& out) {
-    const auto& lenses = grid.lenses();
-    const double r_use = 0.5 * grid.geometry().micro_image_diameter_px * p.radius_fraction;
-    const double r2 = r_use * r_use;
-    const double overlap_limit2 = (1.6 * r_use) * (1.6 * r_use);
-    const double w_min = 1.0 / p.v_max, w_max = 1.0 / p.v_min;
-    const int steps = std::max(3, p.steps);
-    std::vector<Pixel> ref;
-    std::vector<double> valid_costs;  // the coarse sweep's finite costs (for the confidence)
-    valid_costs.reserve(static_cast<size_t>(steps));
-    for (size_t li = begin; li < end; ++li) {
-        const Lens& L = lenses[li];
-        LensDepth& res = out[li];
-        res.v = std::numeric_limits<float>::quiet_NaN();
-        if (selected && !(*selected)[li]) continue;
-        // Reference pixels and the texture test.
-        ref.clear();
-        const int x0 = static_cast<int>(std::floor(L.image_center_px.x() - r_use));
-        const int x1 = static_cast<int>(std::ceil(L.image_center_px.x() + r_use));
-        const int y0 = static_cast<int>(std::floor(L.image_center_px.y() - r_use));
-        const int y1 = static_cast<int>(std::ceil(L.image_center_px.y() + r_use));
-        double sum = 0, sq = 0;
-        for (int y = y0; y <= y1; ++y) {
-            for (int x = x0; x <= x1; ++x) {
-                const double dx = x - L.image_center_px.x(), dy = y - L.image_center_px.y();
-                if (dx * dx + dy * dy > r2 || x < 0 || y < 0 || x >= raw.width || y >= raw.height) continue;
-                const float g = raw.at(x, y) * vig.inverse_at_sq(dx * dx + dy * dy);
-                ref.push_back({static_cast<float>(dx), static_cast<float>(dy), g});
-                sum += g;
-                sq += static_cast<double>(g) * g;
-            }
-        }
-        if (ref.size() < 8) continue;
-        const double mean = sum / ref.size();
-        res.texture = static_cast<float>(std::sqrt(std::max(0.0, sq / ref.size() - mean * mean)));
-        if (res.texture < p.min_texture_dn) continue;
-
-        // Cost of an inverse virtual depth w: overlap-weighted mean of
-        // (1 - ZNCC) over the neighbours both micro-images of which see enough
-        // common pixels; NaN if none.
-        int used_max = 0;
-        const auto cost_at = [&](double w) {
-            double num = 0, den = 0;
-            int used = 0;
-            for (const LensNeighbour& nb : L.neighbours) {
-                const Lens& N = lenses[nb.index];
-                // x in L  <->  x + b (1 - w) in N; in N's micro-image frame:
-                // offset_N = offset_L + b (1 - w) - (m_N - m_L).
-                const Eigen::Vector2d shift = nb.baseline_px * (1.0 - w) - (N.image_center_px - L.image_center_px);
-                // Two discs of radius r_use whose centres are |shift| apart share
-                // too few pixels beyond ~1.6 r_use: skip without looking.
-                if (shift.squaredNorm() > overlap_limit2) continue;
-                float sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
-                int n = 0;
-                for (const Pixel& px : ref) {
-                    const double ox = px.dx + shift.x(), oy = px.dy + shift.y();
-                    const double o2 = ox * ox + oy * oy;
-                    if (o2 > r2) continue;
-                    const float b = raw.bilinear(N.image_center_px.x() + ox, N.image_center_px.y() + oy) * vig.inverse_at_sq(o2);
-                    if (!std::isfinite(b)) continue;
-                    const float a = px.value;
-                    sa += a;
-                    sb += b;
-                    saa += a * a;
-                    sbb += b * b;
-                    sab += a * b;
-                    ++n;
-                }
-                if (n < p.min_overlap_px) continue;
-                const double va = saa - static_cast<double>(sa) * sa / n, vb = sbb - static_cast<double>(sb) * sb / n;
-                if (va <= 1e-6 || vb <= 1e-6) continue;
-                const double ncc = (sab - static_cast<double>(sa) * sb / n) / std::sqrt(va * vb);
-                num += n * (1.0 - ncc);
-                den += n;
-                ++used;
-            }
-            used_max = std::max(used_max, used);
-            return den > 0 ? num / den : std::numeric_limits<double>::quiet_NaN();
-        };
-        // Coarse sweep of 1/v (disparity is linear in it), then a fine one
-        // around the coarse minimum, then a parabola through the fine minimum.
-        const int coarse = std::max(5, steps / 3);
-        const double dw = (w_max - w_min) / (coarse - 1);
-        int best = -1;
-        double best_cost = std::numeric_limits<double>::max();
-        valid_costs.clear();
-        for (int s = 0; s < coarse; ++s) {
-            const double c = cost_at(w_min + dw * s);
-            if (!std::isfinite(c)) continue;
-            valid_costs.push_back(c);
-            if (c < best_cost) {
-                best_cost = c;
-                best = s;
-            }
-        }
-        if (best < 0 || valid_costs.size() < 3) continue;
-        std::nth_element(valid_costs.begin(), valid_costs.begin() + valid_costs.size() / 2, valid_costs.end());
-        const double median = valid_costs[valid_costs.size() / 2];
-        if (best == 0 || best == coarse - 1) {  // at the range edge: the surface is outside the search range
-            res.confidence = 0;
-            continue;
-        }
-        constexpr int kFine = 4;  // samples on each side of the coarse minimum
-        const double fw = dw / kFine;
-        double fine_cost[2 * kFine + 1];
-        int fbest = kFine;
-        for (int f = -kFine; f <= kFine; ++f) {
-            fine_cost[f + kFine] = f == 0 ? best_cost : cost_at(w_min + dw * best + fw * f);
-            if (std::isfinite(fine_cost[f + kFine]) && fine_cost[f + kFine] < fine_cost[fbest]) fbest = f + kFine;
-        }
-        best_cost = fine_cost[fbest];
-        double frac = 0;
-        if (fbest > 0 && fbest < 2 * kFine && std::isfinite(fine_cost[fbest - 1]) && std::isfinite(fine_cost[fbest + 1])) {
-            const double c0 = fine_cost[fbest - 1], c1 = fine_cost[fbest], c2 = fine_cost[fbest + 1];
-            const double den = c0 - 2 * c1 + c2;
-            if (den > 1e-12) frac = std::clamp(0.5 * (c0 - c2) / den, -0.5, 0.5);
-        }
-        const double w = w_min + dw * best + fw * (fbest - kFine + frac);
-        const double confidence = median > 1e-9 ? std::clamp((median - best_cost) / median, 0.0, 1.0) : 0.0;
-        res.confidence = static_cast<float>(confidence);
-        res.neighbours_used = static_cast<uint8_t>(std::min(used_max, 255));
-        if (confidence < p.min_confidence) continue;
-        res.v = static_cast<float>(1.0 / w);
-    }
-}
-
-}  // namespace
-
-
 float Vignetting::at(double radius_px) const {
     if (gain.empty()) return 1.0f;
-    const size_t k = std::min(gain.size() - 1, static_cast<size_t>(std::max(0.0, radius_px / bin_px)));
-    return gain[k];
+    // Bin k holds the mean over [k, k+1) bin widths, i.e. the value at k + 0.5.
+    const double t = std::max(0.0, radius_px / bin_px - 0.5);
+    const size_t k = static_cast<size_t>(t);
+    if (k + 1 >= gain.size()) return gain.back();
+    const float f = static_cast<float>(t - static_cast<double>(k));
+    return gain[k] + f * (gain[k + 1] - gain[k]);
 }
 
 Vignetting estimate_vignetting(const RawView& raw, const MicroLensGrid& grid) {
@@ -224,19 +93,134 @@ Vignetting estimate_vignetting(const RawView& raw, const MicroLensGrid& grid) {
         mean[k] = count[k] > 0 ? sum[k] / count[k] : (k > 0 ? mean[k - 1] : 0.0);
         peak = std::max(peak, mean[k]);
     }
+    // Bins near the centre hold few pixels: fill them from their neighbours.
+    for (size_t k = bins; k-- > 0;) {
+        if (count[k] < 8 && k + 1 < bins) mean[k] = mean[k + 1];
+    }
     v.gain.resize(bins);
     for (size_t k = 0; k < bins; ++k) v.gain[k] = static_cast<float>(std::max(0.05, peak > 0 ? mean[k] / peak : 1.0));
-    const size_t sq_bins = static_cast<size_t>(std::ceil(r * r / v.bin_px2)) + 2;
-    v.inverse_sq.resize(sq_bins);
-    for (size_t k = 0; k < sq_bins; ++k) v.inverse_sq[k] = 1.0f / v.at(std::sqrt(k * v.bin_px2));
     return v;
+}
+
+void prepare_image(const RawView& raw, const MicroLensGrid& grid, const Vignetting& vig, PreparedImage& out,
+                   const std::vector<uint8_t>* lenses) {
+    out.width = raw.width;
+    out.height = raw.height;
+    out.data.assign(static_cast<size_t>(raw.width) * raw.height, 0.0f);
+    const double r = 0.5 * grid.geometry().micro_image_diameter_px;
+    // 1 / gain by squared radius: no square root per pixel.
+    constexpr double kBin2 = 0.02;
+    std::vector<float> inverse(static_cast<size_t>(r * r / kBin2) + 2);
+    for (size_t k = 0; k < inverse.size(); ++k) inverse[k] = 1.0f / vig.at(std::sqrt((static_cast<double>(k) + 0.5) * kBin2));
+    const auto& all = grid.lenses();
+    for (size_t li = 0; li < all.size(); ++li) {
+        if (lenses && !(*lenses)[li]) continue;
+        const Lens& l = all[li];
+        const double cx = l.image_center_px.x(), cy = l.image_center_px.y();
+        for (int y = std::max(0, static_cast<int>(std::ceil(cy - r))); y <= std::min(raw.height - 1, static_cast<int>(std::floor(cy + r))); ++y) {
+            const double dy = y - cy;
+            const double h2 = r * r - dy * dy;
+            if (h2 < 0) continue;
+            const double h = std::sqrt(h2);
+            const uint8_t* src = raw.data + static_cast<size_t>(y) * raw.stride;
+            float* dst = out.data.data() + static_cast<size_t>(y) * raw.width;
+            for (int x = std::max(0, static_cast<int>(std::ceil(cx - h))); x <= std::min(raw.width - 1, static_cast<int>(std::floor(cx + h))); ++x) {
+                const double dx = x - cx;
+                const size_t k = std::min(inverse.size() - 1, static_cast<size_t>((dx * dx + dy * dy) / kBin2));
+                dst[x] = src[x] * inverse[k];
+            }
+        }
+    }
+}
+
+std::vector<uint8_t> with_neighbours(const MicroLensGrid& grid, const std::vector<uint8_t>& selected) {
+    std::vector<uint8_t> out(selected);
+    for (size_t k = 0; k < selected.size() && k < grid.lenses().size(); ++k) {
+        if (!selected[k]) continue;
+        for (const LensNeighbour& nb : grid.lenses()[k].neighbours) out[static_cast<size_t>(nb.index)] = 1;
+    }
+    return out;
+}
+
+MatchTables make_tables(const MicroLensGrid& grid, const std::vector<uint8_t>* selected) {
+    MatchTables t;
+    const auto& lenses = grid.lenses();
+    t.lenses.resize(lenses.size());
+    for (size_t k = 0; k < lenses.size(); ++k) {
+        kernel::LensEntry& e = t.lenses[k];
+        e.cx = static_cast<float>(lenses[k].image_center_px.x());
+        e.cy = static_cast<float>(lenses[k].image_center_px.y());
+        e.first_neighbour = static_cast<int>(t.neighbours.size());
+        e.neighbour_count = static_cast<int>(lenses[k].neighbours.size());
+        e.selected = !selected || (*selected)[k] ? 1 : 0;
+        for (const LensNeighbour& nb : lenses[k].neighbours) {
+            t.neighbours.push_back({nb.index, static_cast<float>(nb.baseline_px.x()), static_cast<float>(nb.baseline_px.y())});
+        }
+    }
+    return t;
+}
+
+kernel::Config kernel_config(const MicroLensGrid& grid, const MatchParams& p) {
+    kernel::Config c;
+    c.w_min = static_cast<float>(1.0 / p.v_max);
+    c.w_max = static_cast<float>(1.0 / p.v_min);
+    const int steps = std::max(3, p.steps);
+    c.coarse = std::clamp(steps / 3, 5, kernel::kMaxCoarse);
+    c.fine = 4;
+    const double r = 0.5 * grid.geometry().micro_image_diameter_px;
+    // Bilinear taps lie within sqrt(2) px of a sample: keep them in the disc.
+    c.radius = static_cast<float>(std::max(1.0, std::min(r * p.radius_fraction, r - 1.0)));
+    c.min_texture = static_cast<float>(p.min_texture_dn);
+    c.min_confidence = static_cast<float>(p.min_confidence);
+    c.min_overlap = p.min_overlap_px;
+    return c;
+}
+
+std::vector<LensDepth> to_lens_depth(const std::vector<kernel::Output>& raw) {
+    std::vector<LensDepth> out(raw.size());
+    for (size_t k = 0; k < raw.size(); ++k) {
+        out[k].v = raw[k].v;
+        out[k].confidence = raw[k].confidence;
+        out[k].texture = raw[k].texture;
+        out[k].neighbours_used = static_cast<uint8_t>(std::clamp(raw[k].neighbours_used, 0, 255));
+    }
+    return out;
+}
+
+std::vector<LensDepth> match_prepared(const PreparedImage& image, const MatchTables& tables, const kernel::Config& c,
+                                      int threads) {
+    const size_t n = tables.lenses.size();
+    std::vector<kernel::Output> raw(n);
+    const kernel::Image img = image.view();
+    const auto run = [&](size_t a, size_t b) {
+        for (size_t k = a; k < b; ++k) {
+            raw[k] = kernel::match_lens(img, tables.lenses.data(), tables.neighbours.data(), c, static_cast<int>(k));
+        }
+    };
+    threads = std::max(1, threads);
+    if (threads == 1 || n < 64) {
+        run(0, n);
+    } else {
+        // Interleaved blocks: the selected (targeted) lenses cluster, so
+        // contiguous halves would leave one thread idle.
+        std::atomic<size_t> next{0};
+        constexpr size_t kBlock = 32;
+        std::vector<std::thread> pool;
+        for (int t = 0; t < threads; ++t) {
+            pool.emplace_back([&] {
+                for (size_t a = next.fetch_add(kBlock); a < n; a = next.fetch_add(kBlock)) run(a, std::min(n, a + kBlock));
+            });
+        }
+        for (auto& th : pool) th.join();
+    }
+    return to_lens_depth(raw);
 }
 
 namespace {
 // Median over each lens and its valid first-ring neighbours: neighbouring
 // micro-images see nearly the same surface, so this removes most matching
 // noise while keeping depth edges (a median does not blur them).
-void median_filter(const MicroLensGrid& grid, const MatchParams& p, std::vector<LensDepth>& d) {
+void median_filter_impl(const MicroLensGrid& grid, const MatchParams& p, std::vector<LensDepth>& d) {
     std::vector<float> filtered(d.size(), std::numeric_limits<float>::quiet_NaN());
     std::vector<float> vals;
     std::vector<std::pair<float, float>> near;  // (v, confidence) within smooth_pitches
@@ -271,25 +255,23 @@ void median_filter(const MicroLensGrid& grid, const MatchParams& p, std::vector<
 }
 }  // namespace
 
+void filter_virtual_depth(const MicroLensGrid& grid, const MatchParams& p, std::vector<LensDepth>& depth) {
+    if (p.median_filter) median_filter_impl(grid, p, depth);
+}
+
 std::vector<LensDepth> estimate_virtual_depth(const RawView& raw, const MicroLensGrid& grid, const MatchParams& p,
                                               int threads, const Vignetting* vignetting,
                                               const std::vector<uint8_t>* selected) {
     const Vignetting vig = vignetting ? *vignetting : estimate_vignetting(raw, grid);
-    std::vector<LensDepth> out(grid.lenses().size());
-    const size_t n = out.size();
-    threads = std::max(1, threads);
-    if (threads == 1 || n < 64) {
-        estimate_range(raw, grid, p, vig, selected, 0, n, out);
-        if (p.median_filter) median_filter(grid, p, out);
-        return out;
+    PreparedImage image;
+    if (selected) {
+        const std::vector<uint8_t> needed = with_neighbours(grid, *selected);
+        prepare_image(raw, grid, vig, image, &needed);
+    } else {
+        prepare_image(raw, grid, vig, image);
     }
-    std::vector<std::thread> pool;
-    for (int t = 0; t < threads; ++t) {
-        const size_t a = n * t / threads, b = n * (t + 1) / threads;
-        pool.emplace_back([&, a, b] { estimate_range(raw, grid, p, vig, selected, a, b, out); });
-    }
-    for (auto& th : pool) th.join();
-    if (p.median_filter) median_filter(grid, p, out);
+    std::vector<LensDepth> out = match_prepared(image, make_tables(grid, selected), kernel_config(grid, p), threads);
+    filter_virtual_depth(grid, p, out);
     return out;
 }
 

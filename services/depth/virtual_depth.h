@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "match_kernel.h"
 #include "nirtrack/geometry/plenoptic_geometry.h"
 
 namespace nirtrack::depth {
@@ -84,28 +85,56 @@ struct LensDepth {
 // from the micro-image centre, averaged over all lenses, normalised to 1 at
 // its maximum), estimated from the raw image itself: without a flat-field
 // image, the vignetting is the strongest "texture" of every micro-image and
-// matching would align it instead of the scene.
+// matching would align it instead of the scene. Fine bins, linearly
+// interpolated: at the rim the roll-off is steep, and a piecewise-constant
+// profile leaves a residual ring that pulls matches towards aligned discs.
 struct Vignetting {
-    double bin_px = 0.25;
-    std::vector<float> gain;  // per radius bin; >= a floor
+    double bin_px = 0.1;
+    std::vector<float> gain;  // per radius bin (value at the bin centre); >= a floor
     float at(double radius_px) const;
-    // 1 / gain by squared radius (no square root in the matching loops).
-    double bin_px2 = 0.05;
-    std::vector<float> inverse_sq;
-    float inverse_at_sq(double radius2_px) const {
-        if (inverse_sq.empty()) return 1.0f;
-        const size_t k = static_cast<size_t>(radius2_px / bin_px2);
-        return inverse_sq[k < inverse_sq.size() ? k : inverse_sq.size() - 1];
-    }
 };
 Vignetting estimate_vignetting(const RawView& raw, const MicroLensGrid& grid);
+
+// The image the matching works on: raw / vignetting inside every micro-image
+// disc (radius = half the usable diameter), 0 outside, as float.
+struct PreparedImage {
+    int width = 0, height = 0;
+    std::vector<float> data;
+    kernel::Image view() const { return {data.data(), width, height}; }
+};
+// `lenses` (optional, one flag per lens): prepare only those micro-images.
+void prepare_image(const RawView& raw, const MicroLensGrid& grid, const Vignetting& vignetting, PreparedImage& out,
+                   const std::vector<uint8_t>* lenses = nullptr);
+
+// The grid as the kernel's plain tables, and the parameters as its config
+// (the disc radius is limited so that bilinear taps stay inside the disc).
+struct MatchTables {
+    std::vector<kernel::LensEntry> lenses;
+    std::vector<kernel::NeighbourEntry> neighbours;
+};
+MatchTables make_tables(const MicroLensGrid& grid, const std::vector<uint8_t>* selected = nullptr);
+kernel::Config kernel_config(const MicroLensGrid& grid, const MatchParams& p);
+
+// Lenses to prepare for `selected`: those and their neighbours.
+std::vector<uint8_t> with_neighbours(const MicroLensGrid& grid, const std::vector<uint8_t>& selected);
 
 // Virtual depth of every lens of the grid (same order as grid.lenses()).
 // threads <= 1: this thread only. Without `vignetting`, it is estimated.
 // `selected` (optional, one flag per lens): only those lenses are estimated
-// (targeted mode); the others stay invalid.
+// (targeted mode); the others stay invalid. CPU backend.
 std::vector<LensDepth> estimate_virtual_depth(const RawView& raw, const MicroLensGrid& grid, const MatchParams& p,
                                               int threads = 1, const Vignetting* vignetting = nullptr,
                                               const std::vector<uint8_t>* selected = nullptr);
+
+// The same on a prepared image and tables (what both backends share).
+std::vector<LensDepth> match_prepared(const PreparedImage& image, const MatchTables& tables, const kernel::Config& c,
+                                      int threads);
+
+// The per-lens kernel outputs as LensDepth.
+std::vector<LensDepth> to_lens_depth(const std::vector<kernel::Output>& raw);
+
+// Median over each lens and its valid first ring, then a confidence-weighted
+// mean of the agreeing estimates within smooth_pitches (see MatchParams).
+void filter_virtual_depth(const MicroLensGrid& grid, const MatchParams& p, std::vector<LensDepth>& depth);
 
 }  // namespace nirtrack::depth
