@@ -7,7 +7,7 @@
 // image against the true depth of each pixel's ray (every pixel whose truth is
 // in the volume), the valid fraction, and the time for dense (1 and 2 threads)
 // and targeted (10 marker regions, one thread). docs/performance.md.
-//   depth_bench [--repeat N] [--poses N] [--ring PITCHES] [--steps N] [--radius F] [--no-noise] [--no-filter]
+//   depth_bench [--repeat N] [--poses N] [--ring PITCHES] [--steps N] [--radius F] [--presmooth A] [--no-noise] [--no-filter]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -66,6 +66,8 @@ int main(int argc, char** argv) {
             p.steps = std::atoi(argv[++i]);
         } else if (arg("--radius")) {
             p.radius_fraction = std::atof(argv[++i]);
+        } else if (arg("--presmooth")) {
+            p.presmooth = std::atof(argv[++i]);
         } else if (!std::strcmp(argv[i], "--no-noise")) {
             noise = false;
         } else if (!std::strcmp(argv[i], "--no-filter")) {
@@ -73,7 +75,7 @@ int main(int argc, char** argv) {
         } else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
             std::printf(
                 "usage: depth_bench [--repeat N] [--poses N] [--ring PITCHES] [--steps N] [--radius FRACTION]\n"
-                "                   [--no-noise] [--no-filter]\n"
+                "                   [--presmooth A] [--no-noise] [--no-filter]\n"
                 "  Renders the fixture at N poses along the paper path (the 50x50x30 mm volume) and\n"
                 "  prints accuracy and timing as markdown (docs/performance.md).\n");
             return 0;
@@ -90,12 +92,12 @@ int main(int argc, char** argv) {
     const msg::PlenopticDescription d = sim::plenoptic_description(rig);
     const auto g = *geometry_from_description(d);
     sim::PlenopticRenderer r(s, rig);
-    const MicroLensGrid grid(g, ring);
+    const MicroLensGrid grid(g, ring, p.smooth_pitches);
     std::vector<uint8_t> raw(static_cast<size_t>(g.sensor_width_px) * g.sensor_height_px);
     std::vector<float> ztrue;
     const RawView view{raw.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px};
 
-    Errors v_smooth, v_rough, z_all, z_smooth, zl;
+    Errors v_smooth, v_rough, z_all, z_smooth;
     int in_volume = 0, valid = 0;
     double zmin = 1e9, zmax = -1e9;
     double dense1 = 0, dense2 = 0, targeted1 = 0;
@@ -150,7 +152,7 @@ int main(int argc, char** argv) {
                 }
             }
             (hi - lo < 0.3 ? v_smooth : v_rough).add(lenses[k].v - vt);
-            if (getenv("DBG") && hi - lo < 0.3) zl.add(metric_z(d.metric(), lenses[k].v) - z);
+
         }
         // Metric depth per depth-image pixel.
         DepthProducts prod;
@@ -193,7 +195,6 @@ int main(int argc, char** argv) {
     std::printf("| metric depth error, pixels on smooth surface | %s mm |\n", z_smooth.summary().c_str());
     std::printf("| **metric depth RMSE (all) / valid pixels in the volume** | **%.3f mm / %.1f %%** |\n", z_all.rms(),
                 100.0 * valid / std::max(1, in_volume));
-    if (getenv("DBG")) std::printf("per-lens metric smooth: %s\n", zl.summary().c_str());
     std::printf("| dense, 1 thread | %.0f ms |\n| dense, 2 threads | %.0f ms |\n", dense1, dense2);
     std::printf("| targeted, 10 regions (%d lenses), 1 thread | %.1f ms |\n", selected_lenses, targeted1);
     return 0;

@@ -60,7 +60,14 @@ struct DepthOptions {
         s.add("match.steps", &match.steps, "samples of 1/v over the range", 3, 1000);
         s.add("match.min_texture_dn", &match.min_texture_dn, "texture test: micro-image standard deviation, DN", 0.0, 255.0);
         s.add("match.min_confidence", &match.min_confidence, "estimates below this confidence are invalid", 0.0, 1.0);
-        s.add("match.median_filter", &match.median_filter, "median over each lens and its first ring");
+        s.add("match.presmooth", &match.presmooth, "side weight of the [a, 1-2a, a] smoothing inside each micro-image (0: none)", 0.0, 0.33);
+        s.add("match.radius_fraction", &match.radius_fraction, "part of the usable micro-image radius matched (at most radius - 1 px)", 0.2, 1.0);
+        s.add("match.min_overlap_px", &match.min_overlap_px, "a neighbour counts when both micro-images share this many pixels", 3, 10000);
+        s.add("match.coarse_first_ring", &match.coarse_first_ring, "coarse sweep against the 6 first-ring neighbours only (fine sweep: all)");
+        s.add("match.median_filter", &match.median_filter, "median over each lens and its first ring, then the agreeing-neighbour mean");
+        s.add("match.outlier_ratio", &match.outlier_ratio, "an estimate farther than this (relative) from its median is dropped", 0.0, 1.0);
+        s.add("match.smooth_pitches", &match.smooth_pitches, "estimates this close (lens pitches) are averaged ...", 1.0, 6.0);
+        s.add("match.smooth_ratio", &match.smooth_ratio, "... when within this (relative) of the median: no smoothing across depth edges", 0.0, 1.0);
     }
     Status validate() const {
         if (match.v_min >= match.v_max) return Status::error("match.v_min must be < match.v_max");
@@ -157,7 +164,7 @@ int run(ServiceContext& ctx) {
         }
         auto cam = std::make_shared<Camera>();
         cam->description = d;
-        cam->grid = std::make_unique<MicroLensGrid>(*g, o.max_ring);
+        cam->grid = std::make_unique<MicroLensGrid>(*g, o.max_ring, o.match.smooth_pitches);
         for (const Lens& l : cam->grid->lenses()) {
             // Micro-image centre rays pass through the main-lens centre: their virtual pixel is depth-independent.
             Eigen::Vector3d org, dir;

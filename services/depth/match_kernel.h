@@ -30,6 +30,7 @@ struct LensEntry {
     float cx = 0, cy = 0;          // micro-image centre, sensor px
     int first_neighbour = 0;       // into the neighbour table
     int neighbour_count = 0;
+    int first_ring_count = 0;      // the first neighbours that are one pitch away (the coarse sweep's)
     int selected = 1;              // 0: skipped (targeted mode)
 };
 
@@ -42,6 +43,7 @@ struct Config {
     float w_min = 0, w_max = 1;    // inverse virtual depth range
     int coarse = 16;               // samples of the coarse sweep (<= kMaxCoarse)
     int fine = 4;                  // samples on each side of the coarse minimum (<= kMaxFine)
+    int coarse_first_ring = 1;     // 1: the coarse sweep matches the first ring only (faster)
     float radius = 4;              // disc radius used in every micro-image, px
     float min_texture = 2.5f;      // standard deviation of the reference disc
     float min_confidence = 0.15f;
@@ -99,6 +101,9 @@ NIRTRACK_HD inline PairSums pair_sums(const Image& img, float lx, float ly, floa
         const float* t0 = img.data + static_cast<long>(y + iy) * img.width + ix;
         const float* t1 = t0 + img.width;
         float sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+#if defined(NIRTRACK_OPENMP_SIMD) && !defined(__CUDA_ARCH__)
+#pragma omp simd reduction(+ : sa, sb, saa, sbb, sab)
+#endif
         for (int x = xa; x <= xb; ++x) {
             const float a = ref[x] - mean;
             const float b = w00 * t0[x] + w10 * t0[x + 1] + w01 * t1[x] + w11 * t1[x + 1] - mean;
@@ -122,11 +127,12 @@ NIRTRACK_HD inline PairSums pair_sums(const Image& img, float lx, float ly, floa
 // Overlap-weighted mean of (1 - ZNCC) over the neighbours that share at
 // least `min_overlap` pixels at inverse virtual depth w; NaN if none.
 NIRTRACK_HD inline float cost_at(const Image& img, const LensEntry& L, const LensEntry* lenses,
-                                 const NeighbourEntry* neighbours, const Config& c, float mean, float w, int* used) {
+                                 const NeighbourEntry* neighbours, const Config& c, float mean, float w, int* used,
+                                 int count) {
     float num = 0, den = 0;
     int u = 0;
     const float k = 1.0f - w;
-    for (int q = 0; q < L.neighbour_count; ++q) {
+    for (int q = 0; q < count; ++q) {
         const NeighbourEntry& nb = neighbours[L.first_neighbour + q];
         const LensEntry& N = lenses[nb.lens];
         const float tx = nb.bx * k, ty = nb.by * k;
@@ -193,8 +199,10 @@ NIRTRACK_HD inline Output match_lens(const Image& img, const LensEntry* lenses, 
     int best = -1, valid = 0;
     float best_cost = 3.0e38f;
     int used = 0;
+    const int coarse_count = c.coarse_first_ring && L.first_ring_count >= 3 ? L.first_ring_count : L.neighbour_count;
     for (int s = 0; s < coarse; ++s) {
-        const float v = cost_at(img, L, lenses, neighbours, c, mean, c.w_min + dw * static_cast<float>(s), &used);
+        const float v = cost_at(img, L, lenses, neighbours, c, mean, c.w_min + dw * static_cast<float>(s), nullptr,
+                                coarse_count);
         if (!(v == v)) continue;  // NaN
         costs[valid++] = v;
         if (v < best_cost) {
@@ -202,7 +210,6 @@ NIRTRACK_HD inline Output match_lens(const Image& img, const LensEntry* lenses, 
             best = s;
         }
     }
-    out.neighbours_used = used;
     if (best < 0 || valid < 3) return out;
     // Median of the valid coarse costs (insertion sort: at most kMaxCoarse).
     for (int a = 1; a < valid; ++a) {
@@ -215,17 +222,20 @@ NIRTRACK_HD inline Output match_lens(const Image& img, const LensEntry* lenses, 
         costs[b + 1] = key;
     }
     const float median = costs[valid / 2];
+    const float coarse_best = best_cost;
     if (best == 0 || best == coarse - 1) return out;  // at the range edge: outside the search range
+    // The fine sweep with every neighbour (its own costs: the coarse ones
+    // may have used fewer neighbours).
     float fc[2 * kMaxFine + 1];
     const float fw = dw / static_cast<float>(fine);
     int fbest = fine;
     for (int f = -fine; f <= fine; ++f) {
-        fc[f + fine] = f == 0 ? best_cost
-                              : cost_at(img, L, lenses, neighbours, c, mean,
-                                        c.w_min + dw * static_cast<float>(best) + fw * static_cast<float>(f), nullptr);
-        if (fc[f + fine] == fc[f + fine] && fc[f + fine] < fc[fbest]) fbest = f + fine;
+        fc[f + fine] = cost_at(img, L, lenses, neighbours, c, mean,
+                               c.w_min + dw * static_cast<float>(best) + fw * static_cast<float>(f), &used, L.neighbour_count);
+        if (fc[f + fine] == fc[f + fine] && (!(fc[fbest] == fc[fbest]) || fc[f + fine] < fc[fbest])) fbest = f + fine;
     }
-    best_cost = fc[fbest];
+    out.neighbours_used = used;
+    if (!(fc[fbest] == fc[fbest])) return out;
     float frac = 0;
     if (fbest > 0 && fbest < 2 * fine && fc[fbest - 1] == fc[fbest - 1] && fc[fbest + 1] == fc[fbest + 1]) {
         const float c0 = fc[fbest - 1], c1 = fc[fbest], c2 = fc[fbest + 1];
@@ -236,7 +246,8 @@ NIRTRACK_HD inline Output match_lens(const Image& img, const LensEntry* lenses, 
         }
     }
     const float w = c.w_min + dw * static_cast<float>(best) + fw * (static_cast<float>(fbest - fine) + frac);
-    float conf = median > 1e-9f ? (median - best_cost) / median : 0.0f;
+    // Confidence from the coarse sweep alone (one cost function).
+    float conf = median > 1e-9f ? (median - coarse_best) / median : 0.0f;
     conf = conf < 0 ? 0 : (conf > 1 ? 1 : conf);
     out.confidence = conf;
     if (conf < c.min_confidence || !(w > 0)) return out;

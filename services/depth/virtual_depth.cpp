@@ -17,7 +17,7 @@ float RawView::bilinear(double x, double y) const {
     return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
 }
 
-MicroLensGrid::MicroLensGrid(const geometry::PlenopticGeometry& g, double max_ring_pitches) : g_(g) {
+MicroLensGrid::MicroLensGrid(const geometry::PlenopticGeometry& g, double max_ring_pitches, double filter_pitches) : g_(g) {
     const double r = 0.5 * g.micro_image_diameter_px;
     index_.assign(static_cast<size_t>(g.mla_columns) * g.mla_rows, -1);
     for (int j = 0; j < g.mla_rows; ++j) {
@@ -37,7 +37,8 @@ MicroLensGrid::MicroLensGrid(const geometry::PlenopticGeometry& g, double max_ri
         }
     }
     const double pitch = g.lens_pitch_px();
-    const int span = static_cast<int>(std::ceil(max_ring_pitches)) + 1;
+    const double reach = std::max(max_ring_pitches, filter_pitches);
+    const int span = static_cast<int>(std::ceil(reach)) + 1;
     for (Lens& l : lenses_) {
         for (int dj = -span; dj <= span; ++dj) {
             for (int di = -span; di <= span; ++di) {
@@ -45,12 +46,13 @@ MicroLensGrid::MicroLensGrid(const geometry::PlenopticGeometry& g, double max_ri
                 if (k < 0 || (di == 0 && dj == 0)) continue;
                 const Eigen::Vector2d b = lenses_[k].lens_center_px - l.lens_center_px;
                 const double dist = b.norm() / pitch;
-                if (dist > max_ring_pitches + 1e-6) continue;
-                l.neighbours.push_back({k, b, dist});
+                if (dist <= max_ring_pitches + 1e-6) l.neighbours.push_back({k, b, dist});
+                if (dist <= filter_pitches + 1e-6) l.nearby.push_back({k, b, dist});
             }
         }
-        std::sort(l.neighbours.begin(), l.neighbours.end(),
-                  [](const LensNeighbour& a, const LensNeighbour& b) { return a.distance_pitches < b.distance_pitches; });
+        const auto nearest = [](const LensNeighbour& a, const LensNeighbour& b) { return a.distance_pitches < b.distance_pitches; };
+        std::sort(l.neighbours.begin(), l.neighbours.end(), nearest);
+        std::sort(l.nearby.begin(), l.nearby.end(), nearest);
     }
 }
 
@@ -103,31 +105,54 @@ Vignetting estimate_vignetting(const RawView& raw, const MicroLensGrid& grid) {
 }
 
 void prepare_image(const RawView& raw, const MicroLensGrid& grid, const Vignetting& vig, PreparedImage& out,
-                   const std::vector<uint8_t>* lenses) {
+                   const std::vector<uint8_t>* lenses, double presmooth) {
     out.width = raw.width;
     out.height = raw.height;
     out.data.assign(static_cast<size_t>(raw.width) * raw.height, 0.0f);
     const double r = 0.5 * grid.geometry().micro_image_diameter_px;
-    // 1 / gain by squared radius: no square root per pixel.
+    const double r2 = r * r;
+    // Gain by squared radius: no square root per tap.
     constexpr double kBin2 = 0.02;
-    std::vector<float> inverse(static_cast<size_t>(r * r / kBin2) + 2);
-    for (size_t k = 0; k < inverse.size(); ++k) inverse[k] = 1.0f / vig.at(std::sqrt((static_cast<double>(k) + 0.5) * kBin2));
+    std::vector<float> gain(static_cast<size_t>(r2 / kBin2) + 2);
+    for (size_t k = 0; k < gain.size(); ++k) gain[k] = vig.at(std::sqrt((static_cast<double>(k) + 0.5) * kBin2));
+    // Separable [a, 1 - 2a, a] smoothing of the disc's pixels and of its
+    // vignetting pattern alike, then their ratio: blur(I V) / blur(V) ~ I
+    // for a slowly varying scene, exact at the rim where only the disc's own
+    // pixels count. a = 0: raw / V.
+    const float a = static_cast<float>(std::clamp(presmooth, 0.0, 0.33));
+    const float k1[3] = {a, 1.0f - 2.0f * a, a};
+    const int t = a > 0 ? 1 : 0;
     const auto& all = grid.lenses();
     for (size_t li = 0; li < all.size(); ++li) {
         if (lenses && !(*lenses)[li]) continue;
         const Lens& l = all[li];
         const double cx = l.image_center_px.x(), cy = l.image_center_px.y();
-        for (int y = std::max(0, static_cast<int>(std::ceil(cy - r))); y <= std::min(raw.height - 1, static_cast<int>(std::floor(cy + r))); ++y) {
+        const int y0 = std::max(0, static_cast<int>(std::ceil(cy - r))), y1 = std::min(raw.height - 1, static_cast<int>(std::floor(cy + r)));
+        for (int y = y0; y <= y1; ++y) {
             const double dy = y - cy;
-            const double h2 = r * r - dy * dy;
+            const double h2 = r2 - dy * dy;
             if (h2 < 0) continue;
             const double h = std::sqrt(h2);
-            const uint8_t* src = raw.data + static_cast<size_t>(y) * raw.stride;
             float* dst = out.data.data() + static_cast<size_t>(y) * raw.width;
-            for (int x = std::max(0, static_cast<int>(std::ceil(cx - h))); x <= std::min(raw.width - 1, static_cast<int>(std::floor(cx + h))); ++x) {
-                const double dx = x - cx;
-                const size_t k = std::min(inverse.size() - 1, static_cast<size_t>((dx * dx + dy * dy) / kBin2));
-                dst[x] = src[x] * inverse[k];
+            const int x0 = std::max(0, static_cast<int>(std::ceil(cx - h))), x1 = std::min(raw.width - 1, static_cast<int>(std::floor(cx + h)));
+            for (int x = x0; x <= x1; ++x) {
+                float num = 0, den = 0;
+                for (int j = -t; j <= t; ++j) {
+                    const int yy = y + j;
+                    if (yy < 0 || yy >= raw.height) continue;
+                    const uint8_t* src = raw.data + static_cast<size_t>(yy) * raw.stride;
+                    const double ty = yy - cy;
+                    for (int i = -t; i <= t; ++i) {
+                        const int xx = x + i;
+                        const double tx = xx - cx;
+                        const double d2 = tx * tx + ty * ty;
+                        if (d2 > r2 || xx < 0 || xx >= raw.width) continue;
+                        const float wk = k1[j + 1] * k1[i + 1];
+                        num += wk * src[xx];
+                        den += wk * gain[std::min(gain.size() - 1, static_cast<size_t>(d2 / kBin2))];
+                    }
+                }
+                dst[x] = den > 1e-3f ? num / den : 0.0f;
             }
         }
     }
@@ -152,6 +177,7 @@ MatchTables make_tables(const MicroLensGrid& grid, const std::vector<uint8_t>* s
         e.cy = static_cast<float>(lenses[k].image_center_px.y());
         e.first_neighbour = static_cast<int>(t.neighbours.size());
         e.neighbour_count = static_cast<int>(lenses[k].neighbours.size());
+        for (const LensNeighbour& nb : lenses[k].neighbours) e.first_ring_count += nb.distance_pitches < 1.01 ? 1 : 0;
         e.selected = !selected || (*selected)[k] ? 1 : 0;
         for (const LensNeighbour& nb : lenses[k].neighbours) {
             t.neighbours.push_back({nb.index, static_cast<float>(nb.baseline_px.x()), static_cast<float>(nb.baseline_px.y())});
@@ -166,13 +192,14 @@ kernel::Config kernel_config(const MicroLensGrid& grid, const MatchParams& p) {
     c.w_max = static_cast<float>(1.0 / p.v_min);
     const int steps = std::max(3, p.steps);
     c.coarse = std::clamp(steps / 3, 5, kernel::kMaxCoarse);
-    c.fine = 4;
+    c.fine = 3;
     const double r = 0.5 * grid.geometry().micro_image_diameter_px;
     // Bilinear taps lie within sqrt(2) px of a sample: keep them in the disc.
     c.radius = static_cast<float>(std::max(1.0, std::min(r * p.radius_fraction, r - 1.0)));
     c.min_texture = static_cast<float>(p.min_texture_dn);
     c.min_confidence = static_cast<float>(p.min_confidence);
     c.min_overlap = p.min_overlap_px;
+    c.coarse_first_ring = p.coarse_first_ring ? 1 : 0;
     return c;
 }
 
@@ -230,7 +257,7 @@ void median_filter_impl(const MicroLensGrid& grid, const MatchParams& p, std::ve
         near.clear();
         vals.push_back(d[k].v);
         near.emplace_back(d[k].v, d[k].confidence);
-        for (const LensNeighbour& nb : grid.lenses()[k].neighbours) {
+        for (const LensNeighbour& nb : grid.lenses()[k].nearby) {
             if (nb.distance_pitches > p.smooth_pitches + 1e-6) break;
             if (!std::isfinite(d[nb.index].v)) continue;
             if (nb.distance_pitches < 1.01) vals.push_back(d[nb.index].v);
@@ -266,9 +293,9 @@ std::vector<LensDepth> estimate_virtual_depth(const RawView& raw, const MicroLen
     PreparedImage image;
     if (selected) {
         const std::vector<uint8_t> needed = with_neighbours(grid, *selected);
-        prepare_image(raw, grid, vig, image, &needed);
+        prepare_image(raw, grid, vig, image, &needed, p.presmooth);
     } else {
-        prepare_image(raw, grid, vig, image);
+        prepare_image(raw, grid, vig, image, nullptr, p.presmooth);
     }
     std::vector<LensDepth> out = match_prepared(image, make_tables(grid, selected), kernel_config(grid, p), threads);
     filter_virtual_depth(grid, p, out);

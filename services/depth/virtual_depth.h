@@ -41,15 +41,17 @@ struct Lens {
     int i = 0, j = 0, type = 0;
     Eigen::Vector2d image_center_px;  // micro-image centre on the sensor
     Eigen::Vector2d lens_center_px;   // micro-lens centre (sensor px units)
-    std::vector<LensNeighbour> neighbours;
+    std::vector<LensNeighbour> neighbours;  // matched against: up to max_ring_pitches, nearest first
+    std::vector<LensNeighbour> nearby;      // for filtering estimates: up to filter_pitches, nearest first
 };
 
 class MicroLensGrid {
 public:
     // Lenses whose whole usable micro-image lies on the sensor; neighbours
     // up to `max_ring_pitches` lens pitches away (1: the 6 first-ring ones;
-    // 2: also the sqrt(3) and 2-pitch ones).
-    MicroLensGrid(const geometry::PlenopticGeometry& g, double max_ring_pitches = 2.0);
+    // 2: also the sqrt(3) and 2-pitch ones); `nearby` lenses up to
+    // `filter_pitches` (the estimate filter's neighbourhood).
+    MicroLensGrid(const geometry::PlenopticGeometry& g, double max_ring_pitches = 2.0, double filter_pitches = 3.0);
     const std::vector<Lens>& lenses() const { return lenses_; }
     const geometry::PlenopticGeometry& geometry() const { return g_; }
     int index_of(int i, int j) const;  // -1 if not in the grid
@@ -63,15 +65,19 @@ private:
 struct MatchParams {
     double v_min = 2.0;              // virtual depth search range
     double v_max = 8.0;
-    int steps = 48;                  // samples of 1/v over the range
-    double radius_fraction = 0.8;    // pixels within this fraction of the usable micro-image radius
+    int steps = 30;                  // 1/v resolution: coarse sweep steps/3 samples, fine sweep 3 per coarse step
+    double presmooth = 0.15;         // side weight of a [a, 1-2a, a] separable smoothing inside each disc (0: none);
+                                     // evens out how much the bilinear lookup averages the pixel noise at each
+                                     // sub-pixel shift, which otherwise biases v (see docs/depth.md)
+    double radius_fraction = 1.0;    // disc used: this fraction of the usable radius, at most radius - 1 px
     double min_texture_dn = 2.5;     // texture test: micro-image standard deviation
     int min_overlap_px = 10;         // a neighbour counts when both see this many pixels
     double min_confidence = 0.15;    // estimates below this are reported invalid
+    bool coarse_first_ring = true;   // coarse sweep against the first ring only (fine sweep: all)
     bool median_filter = true;       // replace each estimate by the median of it and its valid first ring
     double outlier_ratio = 0.15;     // ... and drop it if it differs from that median by more than this (relative)
-    double smooth_pitches = 2.0;     // then average the estimates this close (lens pitches) ...
-    double smooth_ratio = 0.05;      // ... that agree with the median within this (relative): no smoothing across edges
+    double smooth_pitches = 3.0;     // then average the estimates this close (lens pitches) ...
+    double smooth_ratio = 0.08;      // ... that agree with the median within this (relative): no smoothing across edges
 };
 
 struct LensDepth {
@@ -104,7 +110,7 @@ struct PreparedImage {
 };
 // `lenses` (optional, one flag per lens): prepare only those micro-images.
 void prepare_image(const RawView& raw, const MicroLensGrid& grid, const Vignetting& vignetting, PreparedImage& out,
-                   const std::vector<uint8_t>* lenses = nullptr);
+                   const std::vector<uint8_t>* lenses = nullptr, double presmooth = 0.0);
 
 // The grid as the kernel's plain tables, and the parameters as its config
 // (the disc radius is limited so that bilinear taps stay inside the disc).
