@@ -1,12 +1,14 @@
 cmake_minimum_required(VERSION 3.22)
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/VERSION NIRTRACK_VERSION_FILE)
 string(STRIP "${NIRTRACK_VERSION_FILE}" NIRTRACK_VERSION_FILE)
-project(nirtrack VERSION ${NIRTRACK_VERSION_FILE} LANGUAGES CXX)
+project(nirtrack VERSION ${NIRTRACK_VERSION_FILE} LANGUAGES C CXX)  # C: PCL's VTK config looks for MPI C
 
 # ---------------------------------------------------------------- options
 option(NIRTRACK_BUILD_TESTS "Build the test suite" ON)
 option(NIRTRACK_BUILD_BENCH "Build the benchmarks" ON)
 option(NIRTRACK_WERROR "Treat warnings as errors" OFF)
+set(NIRTRACK_CUDA "AUTO" CACHE STRING "CUDA backend of nirtrack-depth: AUTO (when nvcc is found), ON (required), OFF")
+set_property(CACHE NIRTRACK_CUDA PROPERTY STRINGS AUTO ON OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -19,12 +21,37 @@ endif()
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
   set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+  set(CMAKE_CUDA_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
 endif()
 
 # Warnings for our own code (generated code gets its own, quieter flags).
 add_library(nirtrack_warnings INTERFACE)
 target_compile_options(nirtrack_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local
                        $<$<BOOL:${NIRTRACK_WERROR}>:-Werror>)
+
+# ---------------------------------------------------------------- CUDA (optional)
+# The depth service's CUDA backend; the CPU backend is always built. nvcc is
+# looked for on PATH and in /usr/local/cuda. Architectures: Ampere and
+# Hopper by default (-DCMAKE_CUDA_ARCHITECTURES=... to change).
+set(NIRTRACK_HAVE_CUDA OFF)
+if(NOT NIRTRACK_CUDA STREQUAL "OFF")
+  if(NOT DEFINED CMAKE_CUDA_COMPILER AND NOT DEFINED ENV{CUDACXX} AND EXISTS /usr/local/cuda/bin/nvcc)
+    set(CMAKE_CUDA_COMPILER /usr/local/cuda/bin/nvcc)
+  endif()
+  include(CheckLanguage)
+  check_language(CUDA)
+  if(CMAKE_CUDA_COMPILER)
+    if(NOT DEFINED CMAKE_CUDA_ARCHITECTURES)
+      set(CMAKE_CUDA_ARCHITECTURES 80 90)
+    endif()
+    enable_language(CUDA)
+    find_package(CUDAToolkit REQUIRED)
+    set(NIRTRACK_HAVE_CUDA ON)
+  elseif(NIRTRACK_CUDA STREQUAL "ON")
+    message(FATAL_ERROR "NIRTRACK_CUDA=ON but no CUDA compiler was found")
+  endif()
+endif()
+message(STATUS "nirtrack: CUDA backend ${NIRTRACK_HAVE_CUDA}")
 
 # ---------------------------------------------------------------- dependencies
 find_package(Threads REQUIRED)

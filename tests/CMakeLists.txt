@@ -27,6 +27,8 @@ set(NIRTRACK_TEST_LIBS nirtrack_calibration_io)
 nirtrack_unit_test(calibration_io_test calibration/calibration_files_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_depth_core nirtrack_sim_core)
 nirtrack_unit_test(depth_test depth/virtual_depth_test.cpp)
+set(NIRTRACK_TEST_LIBS nirtrack_depth_engine nirtrack_sim_core)
+nirtrack_unit_test(depth_engine_test depth/depth_engine_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_probe_core)
 nirtrack_unit_test(probe_test probe/probe_traffic_test.cpp)
 
@@ -63,6 +65,7 @@ nirtrack_script_test(track_bench 24 integration)
 set_tests_properties(track_bench PROPERTIES SKIP_RETURN_CODE 77)
 
 nirtrack_script_test(depth_pipeline 25 integration)
+nirtrack_script_test(depth_export 26 integration)
 
 # Aravis client used by the bench integration tests.
 find_package(PkgConfig REQUIRED)

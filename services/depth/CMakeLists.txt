@@ -8,6 +8,25 @@ target_compile_options(nirtrack_depth_core PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-O3
 target_compile_definitions(nirtrack_depth_core PRIVATE NIRTRACK_OPENMP_SIMD)
 target_link_libraries(nirtrack_depth_core PUBLIC nirtrack_geometry nirtrack_common nirtrack_msgs Threads::Threads PRIVATE nirtrack_warnings)
 
-add_executable(nirtrack-depth main.cpp)
-target_link_libraries(nirtrack-depth PRIVATE nirtrack_depth_core nirtrack_dds yaml-cpp nirtrack_warnings)
+# The CUDA backend (same kernel, match_kernel.h), or its never-available stub.
+if(NIRTRACK_HAVE_CUDA)
+  add_library(nirtrack_depth_cuda STATIC cuda/virtual_depth_cuda.cu)
+  set_target_properties(nirtrack_depth_cuda PROPERTIES CUDA_STANDARD 17 CUDA_STANDARD_REQUIRED ON)
+  target_compile_options(nirtrack_depth_cuda PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--expt-relaxed-constexpr>)
+  target_link_libraries(nirtrack_depth_cuda PUBLIC nirtrack_depth_core PRIVATE CUDA::cudart_static)
+  target_compile_definitions(nirtrack_depth_cuda PUBLIC NIRTRACK_HAVE_CUDA=1)
+else()
+  add_library(nirtrack_depth_cuda STATIC cuda/cuda_stub.cpp)
+  target_link_libraries(nirtrack_depth_cuda PUBLIC nirtrack_depth_core PRIVATE nirtrack_warnings)
+endif()
+
+# Backend choice (CPU / CUDA) around the kernel: what service, export and bench use.
+add_library(nirtrack_depth_engine STATIC depth_engine.cpp)
+target_link_libraries(nirtrack_depth_engine PUBLIC nirtrack_depth_core nirtrack_depth_cuda PRIVATE nirtrack_warnings)
+
+# PCL only here (export.cpp), out of every other translation unit.
+find_package(PCL 1.10 REQUIRED COMPONENTS common io)
+add_executable(nirtrack-depth main.cpp description_file.cpp export.cpp)
+target_include_directories(nirtrack-depth PRIVATE ${PCL_INCLUDE_DIRS})
+target_link_libraries(nirtrack-depth PRIVATE nirtrack_depth_engine nirtrack_dds yaml-cpp ${PCL_LIBRARIES} nirtrack_warnings)
 install(TARGETS nirtrack-depth)

@@ -134,4 +134,94 @@ void make_products(const MicroLensGrid& grid, const std::vector<LensDepth>& lens
     out.points.point_count(static_cast<uint32_t>(out.points.data().size() / 5));
 }
 
+void render_total_focus(const MicroLensGrid& grid, const std::vector<LensDepth>& lenses, const PreparedImage& image,
+                        const msg::PlenopticDescription& d, double scale, msg::Image& out) {
+    const auto& g = grid.geometry();
+    const int w = std::max(1, static_cast<int>(std::lround(d.virtual_width_px() * scale)));
+    const int h = std::max(1, static_cast<int>(std::lround(d.virtual_height_px() * scale)));
+    const double fx = d.virtual_fx_px() * scale, fy = d.virtual_fy_px() * scale;
+    const double cx = (d.virtual_cx_px() + 0.5) * scale - 0.5, cy = (d.virtual_cy_px() + 0.5) * scale - 0.5;
+    out.header().frame_id("plenoptic");
+    out.camera(d.camera());
+    out.width_px(static_cast<uint32_t>(w));
+    out.height_px(static_cast<uint32_t>(h));
+    out.encoding("mono8");
+    out.step_bytes(static_cast<uint32_t>(w));
+    out.data().assign(static_cast<size_t>(w) * h, 0);
+    const auto& all = grid.lenses();
+    if (all.empty() || lenses.size() != all.size() || image.data.empty()) return;
+    // Median virtual depth of the frame: the fallback plane.
+    std::vector<float> vs;
+    for (const LensDepth& l : lenses) {
+        if (std::isfinite(l.v)) vs.push_back(l.v);
+    }
+    float v_fallback = static_cast<float>(0.5 * (g.virtual_depth_of_z(d.metric().valid_z_min_mm()) +
+                                                 g.virtual_depth_of_z(d.metric().valid_z_max_mm())));
+    if (!vs.empty()) {
+        std::nth_element(vs.begin(), vs.begin() + vs.size() / 2, vs.end());
+        v_fallback = vs[vs.size() / 2];
+    }
+    // Owner lens of every pixel: nearest micro-image-centre ray (depth-independent on this grid).
+    std::vector<int> owner(static_cast<size_t>(w) * h, -1);
+    std::vector<float> dist(owner.size(), std::numeric_limits<float>::max());
+    const double cell = 0.75 * g.micro_image_pitch_px * scale * d.virtual_fx_px() * g.pixel_size_mm /
+                        (g.main_lens_to_mla_mm + g.mla_to_sensor_mm);
+    for (size_t k = 0; k < all.size(); ++k) {
+        Eigen::Vector3d o, dir;
+        g.pixel_ray(all[k].image_center_px, all[k].i, all[k].j, o, dir);
+        if (std::abs(dir.z()) < 1e-9) continue;
+        const double u = fx * dir.x() / dir.z() + cx, v = fy * dir.y() / dir.z() + cy;
+        for (int y = std::max(0, static_cast<int>(std::floor(v - cell))); y <= std::min(h - 1, static_cast<int>(std::ceil(v + cell))); ++y) {
+            for (int x = std::max(0, static_cast<int>(std::floor(u - cell))); x <= std::min(w - 1, static_cast<int>(std::ceil(u + cell))); ++x) {
+                const float dd = static_cast<float>(std::hypot(x - u, y - v));
+                const size_t i = static_cast<size_t>(y) * w + x;
+                if (dd > cell || dd >= dist[i]) continue;
+                dist[i] = dd;
+                owner[i] = static_cast<int>(k);
+            }
+        }
+    }
+    const double r = std::max(1.0, 0.5 * g.micro_image_diameter_px - 1.0);
+    const auto sample = [&](double x, double y) -> float {
+        const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+        if (x0 < 0 || y0 < 0 || x0 + 1 >= image.width || y0 + 1 >= image.height) return -1.0f;
+        const float ax = static_cast<float>(x - x0), ay = static_cast<float>(y - y0);
+        const float* r0 = image.data.data() + static_cast<size_t>(y0) * image.width + x0;
+        const float* r1 = r0 + image.width;
+        return (1 - ay) * ((1 - ax) * r0[0] + ax * r0[1]) + ay * ((1 - ax) * r1[0] + ax * r1[1]);
+    };
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            const size_t i = static_cast<size_t>(y) * w + x;
+            const int k = owner[i];
+            if (k < 0) continue;
+            const float v = std::isfinite(lenses[k].v) ? lenses[k].v : v_fallback;
+            const double z = g.z_of_virtual_depth(v);
+            if (!(z > 0)) continue;
+            const Eigen::Vector3d p((x - cx) / fx * z, (y - cy) / fy * z, z);
+            // Micro-images see a point within |b| <= v r of its image: the
+            // nearby lenses are sorted by distance, stop beyond that.
+            const double reach = (v * r) / g.lens_pitch_px() + 1.0;
+            double sum = 0;
+            int n = 0;
+            const auto look = [&](int idx) {
+                const Lens& L = all[static_cast<size_t>(idx)];
+                Eigen::Vector2d s;
+                if (!g.project_through_lens(p, L.i, L.j, s)) return;
+                if ((s - L.image_center_px).squaredNorm() > r * r) return;
+                const float val = sample(s.x(), s.y());
+                if (val < 0) return;
+                sum += val;
+                ++n;
+            };
+            look(k);
+            for (const LensNeighbour& nb : all[static_cast<size_t>(k)].nearby) {
+                if (nb.distance_pitches > reach) break;
+                look(nb.index);
+            }
+            if (n > 0) out.data()[i] = static_cast<uint8_t>(std::clamp(sum / n + 0.5, 0.0, 255.0));
+        }
+    }
+}
+
 }  // namespace nirtrack::depth

@@ -35,4 +35,15 @@ struct DepthProducts {
 void make_products(const MicroLensGrid& grid, const std::vector<LensDepth>& lenses, const RawView& raw,
                    const Vignetting& vignetting, const msg::PlenopticDescription& d, double scale, DepthProducts& out);
 
+// Total-focus image (mono8) on the description's virtual grid scaled by
+// `scale`: each pixel's object point -- its ray at the depth of the lens it
+// belongs to (nearest micro-image centre ray), or at the frame's median depth
+// where that lens has none -- is looked up in every nearby micro-image whose
+// disc sees it, and those samples of the prepared image (vignetting removed)
+// are averaged. Sharp wherever the depth is right; what calibration detects
+// the checkerboard in and what a display shows. Fills header.frame_id,
+// camera, size and encoding; the caller sets the stamp.
+void render_total_focus(const MicroLensGrid& grid, const std::vector<LensDepth>& lenses, const PreparedImage& image,
+                        const msg::PlenopticDescription& d, double scale, msg::Image& out);
+
 }  // namespace nirtrack::depth

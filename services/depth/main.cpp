@@ -14,7 +14,10 @@
 #include <optional>
 #include <thread>
 
+#include "depth_engine.h"
 #include "depth_image.h"
+#include "description_file.h"
+#include "export.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/log.h"
 #include "nirtrack/common/pixels.h"
@@ -40,6 +43,9 @@ struct DepthOptions {
     int threads = 2;
     int queue = 2;
     double max_ring = 1.8;
+    std::string backend = "auto";
+    bool total_focus = true;
+    double total_focus_scale = 0.5;
     double request_margin_px = 12.0;
     double request_max_age_ms = 1000.0;
     MatchParams match;
@@ -52,6 +58,10 @@ struct DepthOptions {
         s.add("depth.scale", &scale, "depth image size relative to the virtual image", 0.05, 1.0);
         s.add("depth.threads", &threads, "worker threads", 1, 64);
         s.add("depth.queue", &queue, "raw frames waiting at most (the oldest is dropped)", 1, 64);
+        s.add("depth.backend", &backend, "matching backend: auto (CUDA when built and a device is present), cpu, cuda",
+              {"auto", "cpu", "cuda"});
+        s.add("depth.total_focus", &total_focus, "publish plenoptic/total_focus (dense mode only; mono8 on the virtual grid)");
+        s.add("depth.total_focus_scale", &total_focus_scale, "total-focus image size relative to the virtual image", 0.05, 1.0);
         s.add("depth.max_ring_pitches", &max_ring, "neighbours up to this many lens pitches away (multi-baseline)", 1.0, 4.0);
         s.add("depth.request_margin_px", &request_margin_px, "targeted: extra radius around each request, virtual px", 0.0, 1000.0);
         s.add("depth.request_max_age_ms", &request_max_age_ms, "targeted: requests older than this are ignored", 10.0, 60000.0);
@@ -77,63 +87,6 @@ struct DepthOptions {
 
 DepthOptions g_options;
 
-Result<msg::PlenopticDescription> read_description(const std::string& path) {
-    using R = Result<msg::PlenopticDescription>;
-    try {
-        const YAML::Node n = YAML::LoadFile(path);
-        msg::PlenopticDescription d;
-        auto num = [&](const char* k) {
-            if (!n[k]) throw std::runtime_error(std::string("missing '") + k + "'");
-            return n[k].as<double>();
-        };
-        d.camera(n["camera"] ? n["camera"].as<std::string>() : std::string("plenoptic"));
-        d.header().frame_id("plenoptic");
-        d.sensor_width_px(static_cast<uint32_t>(num("sensor_width_px")));
-        d.sensor_height_px(static_cast<uint32_t>(num("sensor_height_px")));
-        d.pixel_size_mm(num("pixel_size_mm"));
-        d.mla_columns(static_cast<uint32_t>(num("mla_columns")));
-        d.mla_rows(static_cast<uint32_t>(num("mla_rows")));
-        d.micro_image_pitch_px(num("micro_image_pitch_px"));
-        d.micro_image_diameter_px(num("micro_image_diameter_px"));
-        d.mla_rotation_rad(num("mla_rotation_rad"));
-        d.mla_offset_x_px(num("mla_offset_x_px"));
-        d.mla_offset_y_px(num("mla_offset_y_px"));
-        d.odd_rows_shifted_right(!n["odd_rows_shifted_right"] || n["odd_rows_shifted_right"].as<bool>());
-        if (n["lens_types"]) {
-            for (const auto& t : n["lens_types"]) {
-                msg::MicroLensType m;
-                m.type_index(t["type_index"].as<uint32_t>());
-                m.focal_length_mm(t["focal_length_mm"].as<double>());
-                m.virtual_depth_min(t["virtual_depth_min"] ? t["virtual_depth_min"].as<double>() : 0.0);
-                m.virtual_depth_max(t["virtual_depth_max"] ? t["virtual_depth_max"].as<double>() : 0.0);
-                d.lens_types().push_back(m);
-            }
-        }
-        d.main_lens_focal_mm(num("main_lens_focal_mm"));
-        d.main_lens_to_mla_mm(num("main_lens_to_mla_mm"));
-        d.mla_to_sensor_mm(num("mla_to_sensor_mm"));
-        const YAML::Node m = n["metric"];
-        if (!m) throw std::runtime_error("missing 'metric'");
-        d.metric().kind(m["kind"] ? m["kind"].as<std::string>() : std::string("thin_lens"));
-        for (const char* k : {"alpha", "beta", "gamma", "valid_z_min_mm", "valid_z_max_mm"}) {
-            if (!m[k]) throw std::runtime_error(std::string("missing 'metric.") + k + "'");
-        }
-        d.metric().alpha(m["alpha"].as<double>());
-        d.metric().beta(m["beta"].as<double>());
-        d.metric().gamma(m["gamma"].as<double>());
-        d.metric().valid_z_min_mm(m["valid_z_min_mm"].as<double>());
-        d.metric().valid_z_max_mm(m["valid_z_max_mm"].as<double>());
-        d.virtual_width_px(static_cast<uint32_t>(num("virtual_width_px")));
-        d.virtual_height_px(static_cast<uint32_t>(num("virtual_height_px")));
-        d.virtual_fx_px(num("virtual_fx_px"));
-        d.virtual_fy_px(num("virtual_fy_px"));
-        d.virtual_cx_px(num("virtual_cx_px"));
-        d.virtual_cy_px(num("virtual_cy_px"));
-        return R(std::move(d));
-    } catch (const std::exception& e) {
-        return R(Status::error(path + ": " + e.what()));
-    }
-}
 
 struct Camera {
     msg::PlenopticDescription description;
@@ -185,7 +138,10 @@ int run(ServiceContext& ctx) {
 
     auto depth_writer = Writer<msg::DepthImage>::create(ctx.participant, "plenoptic/depth", QosClass::kStream);
     auto points_writer = Writer<msg::PointCloud>::create(ctx.participant, "plenoptic/points", QosClass::kStream);
-    if (!depth_writer || !points_writer) return log_error("cannot create the depth writers"), 1;
+    auto focus_writer = Writer<msg::Image>::create(ctx.participant, "plenoptic/total_focus", QosClass::kStream);
+    if (!depth_writer || !points_writer || !focus_writer) return log_error("cannot create the depth writers"), 1;
+    DepthEngine engine(o.match, o.threads, o.backend);
+    log_info("depth backend: " + engine.note());
 
     std::deque<msg::Image> queue;
     std::optional<msg::DepthRequest> requests;
@@ -285,10 +241,20 @@ int run(ServiceContext& ctx) {
             vignetting_camera = cam;
             frames_since_vignetting = 0;
         }
-        const auto lenses = estimate_virtual_depth(view, *cam->grid, o.match, o.threads, &vig, targeted ? &selected : nullptr);
+        const auto lenses = engine.estimate(view, *cam->grid, vig, targeted ? &selected : nullptr);
         DepthProducts out;
         make_products(*cam->grid, lenses, view, vig, cam->description, o.scale, out);
         const int64_t compute = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
+        if (o.total_focus && !targeted) {
+            msg::Image focus;
+            render_total_focus(*cam->grid, lenses, engine.prepared(), cam->description, o.total_focus_scale, focus);
+            focus.header().stamp_ns(image.header().stamp_ns());
+            focus.header().seq(image.header().seq());
+            focus.exposure_us(image.exposure_us());
+            focus.gain(image.gain());
+            focus.device_stamp_ns(image.device_stamp_ns());
+            (*focus_writer)->write(focus);
+        }
         out.image.header().stamp_ns(image.header().stamp_ns());
         out.image.source_seq(image.header().seq());
         out.image.compute_ns(compute);
@@ -299,6 +265,7 @@ int run(ServiceContext& ctx) {
         (*points_writer)->write(out.points);
         status.add_count("frames.processed");
         status.set_count("lenses.valid_last", static_cast<uint64_t>(out.valid_lenses));
+        if (engine.backend() == "cuda") status.set_count("gpu.kernel_us_last", static_cast<uint64_t>(engine.last_gpu_kernel_ms() * 1e3));
         status.record_latency_ns(compute);
     }
     return 0;
@@ -310,10 +277,13 @@ int main(int argc, char** argv) {
     ServiceDefinition def;
     def.name = "nirtrack-depth";
     def.summary =
-        "The plenoptic depth service (first version, CPU): virtual depth of every micro-lens by multi-baseline\n"
-        "matching of raw micro-images, metric depth with the camera description's model, an organized depth\n"
-        "image (plenoptic/depth) and a point cloud (plenoptic/points) per raw frame, stamped with its exposure.\n"
-        "Dense or targeted (only near tracking/depth_requests). See docs/depth.md.";
+        "The plenoptic depth service: virtual depth of every micro-lens by multi-baseline matching of raw\n"
+        "micro-images (CPU or CUDA backend), metric depth with the camera description's model, an organized\n"
+        "depth image (plenoptic/depth), a point cloud (plenoptic/points) and a total-focus image\n"
+        "(plenoptic/total_focus) per raw frame, stamped with its exposure. Dense or targeted (only near\n"
+        "tracking/depth_requests).\n"
+        "  nirtrack-depth export --raw FILE --description FILE --out FILE.pcd|.ply   writes a point cloud (PCL).\n"
+        "See docs/depth.md.";
     def.declare = [](ConfigSchema& s) { g_options.declare(s); };
     def.validate = [] { return g_options.validate(); };
     def.add_arguments = [](ArgParser& args, std::vector<std::string>& a) {
@@ -321,5 +291,6 @@ int main(int argc, char** argv) {
         args.alias_for_key("--description", "depth.description_file", &a, "FILE", "camera description YAML");
     };
     def.run = run;
+    if (argc >= 2 && std::string(argv[1]) == "export") return nirtrack::depth::run_export(argc - 1, argv + 1);
     return run_service(argc, argv, def);
 }

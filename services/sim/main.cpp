@@ -20,6 +20,7 @@
 #include "nir_renderer.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/log.h"
+#include "nirtrack/common/pgm.h"
 #include "nirtrack/common/signals.h"
 #include "nirtrack/dds/endpoint.h"
 #include "nirtrack/dds/service.h"
@@ -43,6 +44,7 @@ struct SimOptions {
     bool publish_frames = false;
     bool references = true;
     std::string output_dir = "bench-out";
+    bool raw_snapshot = true;
     double robot_rate_hz = 100.0;
     double robot_noise_mm = 0.05;   // KUKA LWR 4+ repeatability
     double tracker_rate_hz = 60.0;
@@ -62,6 +64,8 @@ struct SimOptions {
         s.add("sim.publish_frames", &publish_frames, "also publish frames straight on nir/image and plenoptic/raw");
         s.add("sim.references", &references, "publish sim/robot, sim/optical_tracker, sim/ground_truth");
         s.add("sim.output_dir", &output_dir, "where plenoptic_description.yaml and truth.yaml are written");
+        s.add("sim.raw_snapshot", &raw_snapshot,
+              "also write plenoptic_raw.pgm and plenoptic_raw_depth.pgm (raw frame at t = 0 and its true z, 0.01 mm)");
         s.add("sim.robot_rate_hz", &robot_rate_hz, "robot reference rate, Hz (paper: 100)", 1.0, 1000.0);
         s.add("sim.robot_noise_mm", &robot_noise_mm, "robot repeatability, mm rms (paper: 0.05)", 0.0, 5.0);
         s.add("sim.tracker_rate_hz", &tracker_rate_hz, "optical tracker rate, Hz (paper: 60)", 1.0, 1000.0);
@@ -210,6 +214,30 @@ int run(ServiceContext& ctx) {
         return 1;
     }
     log_info("wrote " + o.output_dir + "/plenoptic_description.yaml, truth.yaml, calibration/ and fixture.yaml");
+    if (o.raw_snapshot) {
+        // One raw frame as a file (nirtrack-depth export, inspection) and its
+        // true depth per pixel (16 bit, 0.01 mm; 0 = nothing hit).
+        PlenopticRenderer renderer(s, rig);
+        PgmImage raw, depth;
+        raw.width = depth.width = renderer.width();
+        raw.height = depth.height = renderer.height();
+        raw.data.resize(static_cast<size_t>(raw.width) * raw.height);
+        std::vector<float> z;
+        renderer.render(scene_at(s, rig, 0.0), s.plenoptic_exposure_us, s.plenoptic_gain, 0, raw.data.data(), raw.width, &z);
+        depth.bytes_per_pixel = 2;
+        depth.data.resize(z.size() * 2);
+        for (size_t i = 0; i < z.size(); ++i) {
+            const double v = std::isfinite(z[i]) ? std::clamp(z[i] * 100.0, 0.0, 65535.0) : 0.0;
+            *reinterpret_cast<uint16_t*>(&depth.data[2 * i]) = static_cast<uint16_t>(std::lround(v));
+        }
+        for (const auto& [name, img] : {std::pair{"/plenoptic_raw.pgm", &raw}, std::pair{"/plenoptic_raw_depth.pgm", &depth}}) {
+            if (Status st = write_pgm(o.output_dir + name, *img); !st) {
+                log_error(st.message());
+                return 1;
+            }
+        }
+        log_info("wrote " + o.output_dir + "/plenoptic_raw.pgm and plenoptic_raw_depth.pgm");
+    }
 
     auto description_writer = Writer<msg::PlenopticDescription>::create(ctx.participant, "plenoptic/description", QosClass::kState);
     if (!description_writer) return log_error(description_writer.message()), 1;

@@ -163,8 +163,8 @@ TEST(DepthProducts, BenchDepthImageAgainstTheTrueDepth) {
     std::printf("depth image: %d of %d pixels in the volume valid (%.0f %%), RMSE %.3f mm, median %.3f, p90 %.3f mm, %d lenses\n",
                 n, in_range, 100.0 * n / in_range, rmse, err[err.size() / 2], err[err.size() * 9 / 10], out.valid_lenses);
     EXPECT_EQ(out.points.point_count(), static_cast<uint32_t>(out.valid_lenses));
-    EXPECT_GT(n, in_range / 2);
-    EXPECT_LT(err[err.size() / 2], 1.0);  // first version; target (issue 6): RMSE <= 0.5 mm
+    EXPECT_GT(n, in_range * 9 / 10);  // issue 6: >= 90 % valid
+    EXPECT_LT(rmse, 0.7);             // 0.43 here; the target (<= 0.5 mm over the volume) is depth_bench's figure
 }
 
 TEST(DepthProducts, ImpossibleDescriptionsAreRefused) {

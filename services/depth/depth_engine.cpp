@@ -1,0 +1,65 @@
+#include "depth_engine.h"
+
+#include "cuda_backend.h"
+#include "nirtrack/common/log.h"
+
+namespace nirtrack::depth {
+
+DepthEngine::DepthEngine(const MatchParams& p, int threads, const std::string& backend)
+    : p_(p), threads_(threads), backend_("cpu") {
+    if (backend == "cpu") {
+        note_ = "CPU backend (" + std::to_string(threads) + " threads)";
+        return;
+    }
+    std::string why;
+    if (cuda::available(&why)) {
+        backend_ = "cuda";
+        gpu_ = std::make_unique<cuda::Matcher>();
+        note_ = "CUDA backend on " + cuda::device_name();
+    } else {
+        note_ = (backend == "cuda" ? "CUDA backend asked for but not usable: " : "CPU backend (") + why +
+                (backend == "cuda" ? "; running on the CPU" : ")");
+    }
+}
+
+DepthEngine::~DepthEngine() = default;
+
+std::vector<LensDepth> DepthEngine::estimate(const RawView& raw, const MicroLensGrid& grid, const Vignetting& vig,
+                                             const std::vector<uint8_t>* selected) {
+    if (selected) {
+        const std::vector<uint8_t> needed = with_neighbours(grid, *selected);
+        prepare_image(raw, grid, vig, image_, &needed, p_.presmooth);
+    } else {
+        prepare_image(raw, grid, vig, image_, nullptr, p_.presmooth);
+    }
+    const std::vector<uint8_t> selection = selected ? *selected : std::vector<uint8_t>{};
+    const bool changed = tables_grid_ != &grid || selection != tables_selection_ || tables_.lenses.size() != grid.lenses().size();
+    if (changed) {
+        tables_ = make_tables(grid, selected);
+        tables_grid_ = &grid;
+        tables_selection_ = selection;
+    }
+    const kernel::Config c = kernel_config(grid, p_);
+    std::vector<LensDepth> out;
+    if (gpu_) {
+        std::vector<kernel::Output> raw_out;
+        std::string error;
+        if (gpu_->run(image_, tables_, c, changed, raw_out, error)) {
+            gpu_kernel_ms_ = gpu_->last_kernel_ms();
+            out = to_lens_depth(raw_out);
+        } else {
+            log_error("CUDA backend failed (" + error + "); switching to the CPU backend");
+            gpu_.reset();
+            backend_ = "cpu";
+            note_ = "CPU backend after a CUDA error: " + error;
+        }
+    }
+    if (out.empty()) {
+        gpu_kernel_ms_ = 0;
+        out = match_prepared(image_, tables_, c, threads_);
+    }
+    filter_virtual_depth(grid, p_, out);
+    return out;
+}
+
+}  // namespace nirtrack::depth

@@ -1,0 +1,12 @@
+// `nirtrack-depth export`: depth of a raw plenoptic frame stored as a file,
+// written as a point cloud (PCD or PLY, PCL) and optionally the total-focus
+// image. No DDS. Reading recordings comes with the recorder (issue 8).
+#pragma once
+
+namespace nirtrack::depth {
+
+// argv[0] is "export". Returns the process exit code (0 ok, 1 failure,
+// 2 usage error).
+int run_export(int argc, char** argv);
+
+}  // namespace nirtrack::depth
