@@ -24,4 +24,4 @@ endif()
 
 # Plenoptic depth (issue 6): accuracy against the bench's true depth, time dense / targeted.
 add_executable(depth_bench depth/depth_bench.cpp)
-target_link_libraries(depth_bench PRIVATE nirtrack_depth_core nirtrack_sim_core nirtrack_warnings)
+target_link_libraries(depth_bench PRIVATE nirtrack_depth_engine nirtrack_sim_core nirtrack_warnings)

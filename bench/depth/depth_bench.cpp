@@ -16,6 +16,7 @@
 #include <string>
 
 #include "bench_outputs.h"
+#include "depth_engine.h"
 #include "depth_image.h"
 #include "plenoptic_renderer.h"
 #include "scene.h"
@@ -54,6 +55,7 @@ int main(int argc, char** argv) {
     MatchParams p;
     double ring = 1.8;  // the 6 first-ring and 6 sqrt(3) neighbours (the service default)
     bool noise = true;
+    std::string backend = "cpu", preset = "bench";
     for (int i = 1; i < argc; ++i) {
         const auto arg = [&](const char* name) { return !std::strcmp(argv[i], name) && i + 1 < argc; };
         if (arg("--repeat")) {
@@ -66,6 +68,10 @@ int main(int argc, char** argv) {
             p.steps = std::atoi(argv[++i]);
         } else if (arg("--radius")) {
             p.radius_fraction = std::atof(argv[++i]);
+        } else if (arg("--backend")) {
+            backend = argv[++i];
+        } else if (arg("--preset")) {
+            preset = argv[++i];
         } else if (arg("--presmooth")) {
             p.presmooth = std::atof(argv[++i]);
         } else if (!std::strcmp(argv[i], "--no-noise")) {
@@ -75,7 +81,8 @@ int main(int argc, char** argv) {
         } else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
             std::printf(
                 "usage: depth_bench [--repeat N] [--poses N] [--ring PITCHES] [--steps N] [--radius FRACTION]\n"
-                "                   [--presmooth A] [--no-noise] [--no-filter]\n"
+                "                   [--presmooth A] [--no-noise] [--no-filter] [--backend cpu|cuda|auto]\n"
+                "                   [--preset bench|full]\n"
                 "  Renders the fixture at N poses along the paper path (the 50x50x30 mm volume) and\n"
                 "  prints accuracy and timing as markdown (docs/performance.md).\n");
             return 0;
@@ -88,6 +95,7 @@ int main(int argc, char** argv) {
     s.motion_path = "paper";
     s.speed_mm_s = 1.0;
     s.plenoptic_noise = noise;
+    s.plenoptic_preset = preset;
     const sim::Rig rig = sim::make_rig(s);
     const msg::PlenopticDescription d = sim::plenoptic_description(rig);
     const auto g = *geometry_from_description(d);
@@ -96,6 +104,9 @@ int main(int argc, char** argv) {
     std::vector<uint8_t> raw(static_cast<size_t>(g.sensor_width_px) * g.sensor_height_px);
     std::vector<float> ztrue;
     const RawView view{raw.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px};
+    DepthEngine engine1(p, 1, backend), engine2(p, 2, backend);
+    std::printf("backend: %s\n\n", engine1.note().c_str());
+    double gpu_kernel_ms = 0, focus_ms = 0;
 
     Errors v_smooth, v_rough, z_all, z_smooth;
     int in_volume = 0, valid = 0;
@@ -112,10 +123,12 @@ int main(int argc, char** argv) {
         const auto time_ms = [&](int threads, const std::vector<uint8_t>* sel) {
             std::vector<double> times;
             std::vector<LensDepth> out;
+            DepthEngine& e = threads == 1 ? engine1 : engine2;
             for (int k = 0; k < (pose == 0 ? repeat : 1); ++k) {
                 const auto t0 = Clock::now();
-                out = estimate_virtual_depth(view, grid, p, threads, &vig, sel);
+                out = e.estimate(view, grid, vig, sel);
                 times.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+                if (!sel) gpu_kernel_ms = e.last_gpu_kernel_ms();
             }
             std::sort(times.begin(), times.end());
             return std::pair{times[times.size() / 2], out};
@@ -154,6 +167,12 @@ int main(int argc, char** argv) {
             (hi - lo < 0.3 ? v_smooth : v_rough).add(lenses[k].v - vt);
 
         }
+        if (pose == 0) {
+            msg::Image focus;
+            const auto t0 = Clock::now();
+            render_total_focus(grid, lenses, engine1.prepared(), d, 0.5, focus);
+            focus_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+        }
         // Metric depth per depth-image pixel.
         DepthProducts prod;
         make_products(grid, lenses, view, vig, d, 0.5, prod);
@@ -186,8 +205,8 @@ int main(int argc, char** argv) {
         }
     }
 
-    std::printf("## Plenoptic depth, bench preset (%dx%d raw, %zu lenses), %d poses on the paper path (true z %.0f..%.0f mm)\n\n",
-                g.sensor_width_px, g.sensor_height_px, grid.lenses().size(), poses, zmin, zmax);
+    std::printf("## Plenoptic depth, %s preset (%dx%d raw, %zu lenses), %d poses on the paper path (true z %.0f..%.0f mm)\n\n",
+                preset.c_str(), g.sensor_width_px, g.sensor_height_px, grid.lenses().size(), poses, zmin, zmax);
     std::printf("| figure | value |\n|---|---|\n");
     std::printf("| virtual depth error, smooth lenses | %s |\n", v_smooth.summary().c_str());
     std::printf("| virtual depth error, lenses on a dome or edge | %s |\n", v_rough.summary().c_str());
@@ -197,5 +216,7 @@ int main(int argc, char** argv) {
                 100.0 * valid / std::max(1, in_volume));
     std::printf("| dense, 1 thread | %.0f ms |\n| dense, 2 threads | %.0f ms |\n", dense1, dense2);
     std::printf("| targeted, 10 regions (%d lenses), 1 thread | %.1f ms |\n", selected_lenses, targeted1);
+    if (gpu_kernel_ms > 0) std::printf("| dense, GPU kernel alone | %.2f ms |\n", gpu_kernel_ms);
+    std::printf("| total-focus image (half size), 1 thread | %.0f ms |\n", focus_ms);
     return 0;
 }

@@ -46,6 +46,7 @@ struct DepthOptions {
     std::string backend = "auto";
     bool total_focus = true;
     double total_focus_scale = 0.5;
+    int total_focus_every = 5;
     double request_margin_px = 12.0;
     double request_max_age_ms = 1000.0;
     MatchParams match;
@@ -61,6 +62,7 @@ struct DepthOptions {
         s.add("depth.backend", &backend, "matching backend: auto (CUDA when built and a device is present), cpu, cuda",
               {"auto", "cpu", "cuda"});
         s.add("depth.total_focus", &total_focus, "publish plenoptic/total_focus (dense mode only; mono8 on the virtual grid)");
+        s.add("depth.total_focus_every", &total_focus_every, "total focus of every N-th raw frame (it costs about as much as the depth)", 1, 1000);
         s.add("depth.total_focus_scale", &total_focus_scale, "total-focus image size relative to the virtual image", 0.05, 1.0);
         s.add("depth.max_ring_pitches", &max_ring, "neighbours up to this many lens pitches away (multi-baseline)", 1.0, 4.0);
         s.add("depth.request_margin_px", &request_margin_px, "targeted: extra radius around each request, virtual px", 0.0, 1000.0);
@@ -179,6 +181,7 @@ int run(ServiceContext& ctx) {
     Vignetting vig;
     int frames_since_vignetting = 0;
     std::vector<uint8_t> mono8;  // Mono16 frames: their high bytes
+    uint64_t frames_for_focus = 0;
     while (!stop_requested()) {
         msg::Image image;
         std::shared_ptr<const Camera> cam;
@@ -245,7 +248,7 @@ int run(ServiceContext& ctx) {
         DepthProducts out;
         make_products(*cam->grid, lenses, view, vig, cam->description, o.scale, out);
         const int64_t compute = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
-        if (o.total_focus && !targeted) {
+        if (o.total_focus && !targeted && frames_for_focus++ % o.total_focus_every == 0) {
             msg::Image focus;
             render_total_focus(*cam->grid, lenses, engine.prepared(), cam->description, o.total_focus_scale, focus);
             focus.header().stamp_ns(image.header().stamp_ns());
