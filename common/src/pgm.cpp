@@ -1,6 +1,7 @@
 #include "nirtrack/common/pgm.h"
 
 #include <cctype>
+#include <cstring>
 #include <fstream>
 
 namespace nirtrack {
@@ -54,7 +55,7 @@ Result<PgmImage> read_pgm(const std::string& path) {
     if (img.bytes_per_pixel == 2) {
         for (size_t i = 0; i + 1 < bytes; i += 2) {
             const uint16_t v = static_cast<uint16_t>(img.data[i] << 8 | img.data[i + 1]);
-            *reinterpret_cast<uint16_t*>(&img.data[i]) = v;
+            std::memcpy(&img.data[i], &v, 2);
         }
     }
     return R(std::move(img));
@@ -73,7 +74,8 @@ Status write_pgm(const std::string& path, const PgmImage& image) {
     } else {
         std::vector<uint8_t> be(bytes);
         for (size_t i = 0; i + 1 < bytes; i += 2) {
-            const uint16_t v = *reinterpret_cast<const uint16_t*>(&image.data[i]);
+            uint16_t v;
+            std::memcpy(&v, &image.data[i], 2);
             be[i] = static_cast<uint8_t>(v >> 8);
             be[i + 1] = static_cast<uint8_t>(v & 0xff);
         }

@@ -27,10 +27,11 @@ public:
     ~Matcher();
     Matcher(const Matcher&) = delete;
     Matcher& operator=(const Matcher&) = delete;
-    // Runs the kernel over every lens of `tables`. The tables are uploaded
-    // when `tables_changed` (a new description or a new selection).
+    // Runs the kernel over every lens of `tables`. The lens table (it holds
+    // the selection) is uploaded every call, the neighbour table only when
+    // `neighbours_changed` (a new grid).
     // Returns false with `error` set on a CUDA error (the caller falls back).
-    bool run(const PreparedImage& image, const MatchTables& tables, const kernel::Config& c, bool tables_changed,
+    bool run(const PreparedImage& image, const MatchTables& tables, const kernel::Config& c, bool neighbours_changed,
              std::vector<kernel::Output>& out, std::string& error);
     // Kernel time of the last run (ms, from CUDA events), and the upload +
     // download time around it.

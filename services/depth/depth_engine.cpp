@@ -26,25 +26,21 @@ DepthEngine::~DepthEngine() = default;
 
 std::vector<LensDepth> DepthEngine::estimate(const RawView& raw, const MicroLensGrid& grid, const Vignetting& vig,
                                              const std::vector<uint8_t>* selected) {
-    if (selected) {
-        const std::vector<uint8_t> needed = with_neighbours(grid, *selected);
-        prepare_image(raw, grid, vig, image_, &needed, p_.presmooth);
-    } else {
-        prepare_image(raw, grid, vig, image_, nullptr, p_.presmooth);
+    prepare_image(raw, grid, vig, image_, selected, p_.presmooth);
+    // The neighbour table depends on the grid only; the selection flags are
+    // rewritten in place every frame.
+    const bool new_grid = grid.id() != tables_grid_id_;
+    if (new_grid) {
+        tables_ = make_tables(grid);
+        tables_grid_id_ = grid.id();
     }
-    const std::vector<uint8_t> selection = selected ? *selected : std::vector<uint8_t>{};
-    const bool changed = tables_grid_ != &grid || selection != tables_selection_ || tables_.lenses.size() != grid.lenses().size();
-    if (changed) {
-        tables_ = make_tables(grid, selected);
-        tables_grid_ = &grid;
-        tables_selection_ = selection;
-    }
+    select_lenses(tables_, selected);
     const kernel::Config c = kernel_config(grid, p_);
     std::vector<LensDepth> out;
     if (gpu_) {
         std::vector<kernel::Output> raw_out;
         std::string error;
-        if (gpu_->run(image_, tables_, c, changed, raw_out, error)) {
+        if (gpu_->run(image_, tables_, c, new_grid, raw_out, error)) {
             gpu_kernel_ms_ = gpu_->last_kernel_ms();
             out = to_lens_depth(raw_out);
         } else {

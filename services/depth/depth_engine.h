@@ -44,8 +44,7 @@ private:
     std::string backend_, note_;
     PreparedImage image_;
     std::unique_ptr<cuda::Matcher> gpu_;
-    const MicroLensGrid* tables_grid_ = nullptr;
-    std::vector<uint8_t> tables_selection_;
+    uint64_t tables_grid_id_ = 0;  // MicroLensGrid::id() of tables_ (0: none)
     MatchTables tables_;
     double gpu_kernel_ms_ = 0;
 };

@@ -55,13 +55,55 @@ double metric_z(const msg::MetricDepthModel& m, double v) {
     return z;
 }
 
+namespace {
+// The description's virtual pinhole grid scaled by `scale`, and the radius of
+// a lens's cell on it: the chief rays of the micro-image centres all pass
+// through the main lens centre, so on a grid with fx = (D + d) / pixel the
+// lenses sit one micro-image pitch apart whatever their depth; each lens
+// owns the pixels within 0.75 pitch of it (nearest lens wins).
+struct VirtualGrid {
+    int w = 1, h = 1;
+    double fx = 1, fy = 1, cx = 0, cy = 0, cell = 1;
+};
+
+VirtualGrid virtual_grid(const geometry::PlenopticGeometry& g, const msg::PlenopticDescription& d, double scale) {
+    VirtualGrid v;
+    v.w = std::max(1, static_cast<int>(std::lround(d.virtual_width_px() * scale)));
+    v.h = std::max(1, static_cast<int>(std::lround(d.virtual_height_px() * scale)));
+    v.fx = d.virtual_fx_px() * scale;
+    v.fy = d.virtual_fy_px() * scale;
+    v.cx = (d.virtual_cx_px() + 0.5) * scale - 0.5;
+    v.cy = (d.virtual_cy_px() + 0.5) * scale - 0.5;
+    v.cell = 0.75 * g.micro_image_pitch_px * scale * d.virtual_fx_px() * g.pixel_size_mm /
+             (g.main_lens_to_mla_mm + g.mla_to_sensor_mm);
+    return v;
+}
+
+// Calls fn(pixel index) for the pixels of the cell around (u, v) that are
+// nearer to it than to every cell claimed before (`dist`: per pixel, the
+// distance to its current owner).
+template <class F>
+void claim_cell(const VirtualGrid& vg, double u, double v, std::vector<float>& dist, F&& fn) {
+    const int x0 = static_cast<int>(std::floor(u - vg.cell)), x1 = static_cast<int>(std::ceil(u + vg.cell));
+    const int y0 = static_cast<int>(std::floor(v - vg.cell)), y1 = static_cast<int>(std::ceil(v + vg.cell));
+    for (int y = std::max(0, y0); y <= std::min(vg.h - 1, y1); ++y) {
+        for (int x = std::max(0, x0); x <= std::min(vg.w - 1, x1); ++x) {
+            const float dd = static_cast<float>(std::hypot(x - u, y - v));
+            const size_t i = static_cast<size_t>(y) * vg.w + x;
+            if (dd > vg.cell || dd >= dist[i]) continue;
+            dist[i] = dd;
+            fn(i);
+        }
+    }
+}
+}  // namespace
+
 void make_products(const MicroLensGrid& grid, const std::vector<LensDepth>& lenses, const RawView& raw,
                    const Vignetting& vig, const msg::PlenopticDescription& d, double scale, DepthProducts& out) {
     const auto& g = grid.geometry();
-    const int w = std::max(1, static_cast<int>(std::lround(d.virtual_width_px() * scale)));
-    const int h = std::max(1, static_cast<int>(std::lround(d.virtual_height_px() * scale)));
-    const double fx = d.virtual_fx_px() * scale, fy = d.virtual_fy_px() * scale;
-    const double cx = (d.virtual_cx_px() + 0.5) * scale - 0.5, cy = (d.virtual_cy_px() + 0.5) * scale - 0.5;
+    const VirtualGrid vg = virtual_grid(g, d, scale);
+    const int w = vg.w, h = vg.h;
+    const double fx = vg.fx, fy = vg.fy, cx = vg.cx, cy = vg.cy;
     msg::DepthImage& img = out.image;
     img.camera(d.camera());
     img.header().frame_id("plenoptic");
@@ -82,12 +124,6 @@ void make_products(const MicroLensGrid& grid, const std::vector<LensDepth>& lens
     out.points.floats_per_point(5);
     out.points.data().clear();
     out.valid_lenses = 0;
-    // The chief rays of the micro-image centres all pass through the main
-    // lens centre, so on a virtual grid with fx = (D + d) / pixel the lenses
-    // sit one micro-image pitch apart whatever their depth: each lens fills
-    // the pixels within 0.75 pitch of it (nearest lens wins).
-    const double cell = 0.75 * g.micro_image_pitch_px * scale * d.virtual_fx_px() * g.pixel_size_mm /
-                        (g.main_lens_to_mla_mm + g.mla_to_sensor_mm);
     const double r_in = 0.5 * g.micro_image_diameter_px * 0.4;
     for (size_t k = 0; k < lenses.size(); ++k) {
         const LensDepth& ld = lenses[k];
@@ -115,21 +151,13 @@ void make_products(const MicroLensGrid& grid, const std::vector<LensDepth>& lens
             out.points.data().push_back(f);
         }
         const double u = fx * p.x() / p.z() + cx, v = fy * p.y() / p.z() + cy;
-        const int x0 = static_cast<int>(std::floor(u - cell)), x1 = static_cast<int>(std::ceil(u + cell));
-        const int y0 = static_cast<int>(std::floor(v - cell)), y1 = static_cast<int>(std::ceil(v + cell));
-        for (int y = std::max(0, y0); y <= std::min(h - 1, y1); ++y) {
-            for (int x = std::max(0, x0); x <= std::min(w - 1, x1); ++x) {
-                const float dd = static_cast<float>(std::hypot(x - u, y - v));
-                const size_t i = static_cast<size_t>(y) * w + x;
-                if (dd > cell || dd >= dist[i]) continue;
-                dist[i] = dd;
-                // z of the pixel's own ray at the lens's depth plane (fronto-parallel cell).
-                img.depth_mm()[i] = static_cast<float>(p.z());
-                img.virtual_depth()[i] = ld.v;
-                img.confidence()[i] = ld.confidence;
-                img.intensity()[i] = static_cast<uint8_t>(intensity);
-            }
-        }
+        claim_cell(vg, u, v, dist, [&](size_t i) {
+            // z of the pixel's own ray at the lens's depth plane (fronto-parallel cell).
+            img.depth_mm()[i] = static_cast<float>(p.z());
+            img.virtual_depth()[i] = ld.v;
+            img.confidence()[i] = ld.confidence;
+            img.intensity()[i] = static_cast<uint8_t>(intensity);
+        });
     }
     out.points.point_count(static_cast<uint32_t>(out.points.data().size() / 5));
 }
@@ -137,10 +165,9 @@ void make_products(const MicroLensGrid& grid, const std::vector<LensDepth>& lens
 void render_total_focus(const MicroLensGrid& grid, const std::vector<LensDepth>& lenses, const PreparedImage& image,
                         const msg::PlenopticDescription& d, double scale, msg::Image& out) {
     const auto& g = grid.geometry();
-    const int w = std::max(1, static_cast<int>(std::lround(d.virtual_width_px() * scale)));
-    const int h = std::max(1, static_cast<int>(std::lround(d.virtual_height_px() * scale)));
-    const double fx = d.virtual_fx_px() * scale, fy = d.virtual_fy_px() * scale;
-    const double cx = (d.virtual_cx_px() + 0.5) * scale - 0.5, cy = (d.virtual_cy_px() + 0.5) * scale - 0.5;
+    const VirtualGrid vg = virtual_grid(g, d, scale);
+    const int w = vg.w, h = vg.h;
+    const double fx = vg.fx, fy = vg.fy, cx = vg.cx, cy = vg.cy;
     out.header().frame_id("plenoptic");
     out.camera(d.camera());
     out.width_px(static_cast<uint32_t>(w));
@@ -164,32 +191,14 @@ void render_total_focus(const MicroLensGrid& grid, const std::vector<LensDepth>&
     // Owner lens of every pixel: nearest micro-image-centre ray (depth-independent on this grid).
     std::vector<int> owner(static_cast<size_t>(w) * h, -1);
     std::vector<float> dist(owner.size(), std::numeric_limits<float>::max());
-    const double cell = 0.75 * g.micro_image_pitch_px * scale * d.virtual_fx_px() * g.pixel_size_mm /
-                        (g.main_lens_to_mla_mm + g.mla_to_sensor_mm);
     for (size_t k = 0; k < all.size(); ++k) {
         Eigen::Vector3d o, dir;
         g.pixel_ray(all[k].image_center_px, all[k].i, all[k].j, o, dir);
         if (std::abs(dir.z()) < 1e-9) continue;
-        const double u = fx * dir.x() / dir.z() + cx, v = fy * dir.y() / dir.z() + cy;
-        for (int y = std::max(0, static_cast<int>(std::floor(v - cell))); y <= std::min(h - 1, static_cast<int>(std::ceil(v + cell))); ++y) {
-            for (int x = std::max(0, static_cast<int>(std::floor(u - cell))); x <= std::min(w - 1, static_cast<int>(std::ceil(u + cell))); ++x) {
-                const float dd = static_cast<float>(std::hypot(x - u, y - v));
-                const size_t i = static_cast<size_t>(y) * w + x;
-                if (dd > cell || dd >= dist[i]) continue;
-                dist[i] = dd;
-                owner[i] = static_cast<int>(k);
-            }
-        }
+        claim_cell(vg, fx * dir.x() / dir.z() + cx, fy * dir.y() / dir.z() + cy, dist,
+                   [&](size_t i) { owner[i] = static_cast<int>(k); });
     }
     const double r = std::max(1.0, 0.5 * g.micro_image_diameter_px - 1.0);
-    const auto sample = [&](double x, double y) -> float {
-        const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
-        if (x0 < 0 || y0 < 0 || x0 + 1 >= image.width || y0 + 1 >= image.height) return -1.0f;
-        const float ax = static_cast<float>(x - x0), ay = static_cast<float>(y - y0);
-        const float* r0 = image.data.data() + static_cast<size_t>(y0) * image.width + x0;
-        const float* r1 = r0 + image.width;
-        return (1 - ay) * ((1 - ax) * r0[0] + ax * r0[1]) + ay * ((1 - ax) * r1[0] + ax * r1[1]);
-    };
     for (int y = 0; y < h; ++y) {
         for (int x = 0; x < w; ++x) {
             const size_t i = static_cast<size_t>(y) * w + x;
@@ -209,7 +218,7 @@ void render_total_focus(const MicroLensGrid& grid, const std::vector<LensDepth>&
                 Eigen::Vector2d s;
                 if (!g.project_through_lens(p, L.i, L.j, s)) return;
                 if ((s - L.image_center_px).squaredNorm() > r * r) return;
-                const float val = sample(s.x(), s.y());
+                const float val = image.bilinear(s.x(), s.y());
                 if (val < 0) return;
                 sum += val;
                 ++n;

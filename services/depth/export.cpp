@@ -55,7 +55,6 @@ int run_export(int argc, char** argv) {
             dst = argv[++i];
             return true;
         };
-        std::string v;
         if (a == "--help" || a == "-h") {
             usage(stdout);
             return 0;
@@ -74,6 +73,7 @@ int run_export(int argc, char** argv) {
         } else if (a == "--ascii") {
             ascii = true;
         } else if (a == "--min-confidence" || a == "--threads") {
+            std::string v;
             if (!value(v)) return 2;
             char* end = nullptr;
             const double x = std::strtod(v.c_str(), &end);
@@ -109,7 +109,10 @@ int run_export(int argc, char** argv) {
         std::fprintf(stderr, "nirtrack-depth export: --backend must be auto, cpu or cuda\n");
         return 2;
     }
-    if (threads < 1 || threads > 64) threads = 2;
+    if (threads < 1 || threads > 64) {
+        std::fprintf(stderr, "nirtrack-depth export: --threads must be in [1, 64], not %d\n", threads);
+        return 2;
+    }
 
     auto d = read_description(description_path);
     if (!d) return std::fprintf(stderr, "nirtrack-depth export: %s\n", d.message().c_str()), 1;

@@ -8,16 +8,12 @@
 
 namespace nirtrack::depth {
 
-float RawView::bilinear(double x, double y) const {
-    const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
-    if (x0 < 0 || y0 < 0 || x0 + 1 >= width || y0 + 1 >= height) return std::numeric_limits<float>::quiet_NaN();
-    const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
-    const uint8_t* r0 = data + static_cast<size_t>(y0) * stride + x0;
-    const uint8_t* r1 = r0 + stride;
-    return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
-}
+namespace {
+std::atomic<uint64_t> next_grid_id{0};
+}  // namespace
 
-MicroLensGrid::MicroLensGrid(const geometry::PlenopticGeometry& g, double max_ring_pitches, double filter_pitches) : g_(g) {
+MicroLensGrid::MicroLensGrid(const geometry::PlenopticGeometry& g, double max_ring_pitches, double filter_pitches)
+    : g_(g), id_(next_grid_id.fetch_add(1) + 1) {
     const double r = 0.5 * g.micro_image_diameter_px;
     index_.assign(static_cast<size_t>(g.mla_columns) * g.mla_rows, -1);
     for (int j = 0; j < g.mla_rows; ++j) {
@@ -104,8 +100,28 @@ Vignetting estimate_vignetting(const RawView& raw, const MicroLensGrid& grid) {
     return v;
 }
 
+float PreparedImage::bilinear(double x, double y) const {
+    const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+    if (x0 < 0 || y0 < 0 || x0 + 1 >= width || y0 + 1 >= height) return -1.0f;
+    const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
+    const float* r0 = data.data() + static_cast<size_t>(y0) * width + x0;
+    const float* r1 = r0 + width;
+    return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
+}
+
 void prepare_image(const RawView& raw, const MicroLensGrid& grid, const Vignetting& vig, PreparedImage& out,
-                   const std::vector<uint8_t>* lenses, double presmooth) {
+                   const std::vector<uint8_t>* matched, double presmooth) {
+    // The matched lenses and the neighbours they are matched against.
+    std::vector<uint8_t> needed;
+    if (matched) {
+        needed = *matched;
+        needed.resize(grid.lenses().size(), 0);
+        for (size_t k = 0; k < needed.size() && k < matched->size(); ++k) {
+            if (!(*matched)[k]) continue;
+            for (const LensNeighbour& nb : grid.lenses()[k].neighbours) needed[static_cast<size_t>(nb.index)] = 1;
+        }
+    }
+    const std::vector<uint8_t>* lenses = matched ? &needed : nullptr;
     out.width = raw.width;
     out.height = raw.height;
     out.data.assign(static_cast<size_t>(raw.width) * raw.height, 0.0f);
@@ -158,16 +174,7 @@ void prepare_image(const RawView& raw, const MicroLensGrid& grid, const Vignetti
     }
 }
 
-std::vector<uint8_t> with_neighbours(const MicroLensGrid& grid, const std::vector<uint8_t>& selected) {
-    std::vector<uint8_t> out(selected);
-    for (size_t k = 0; k < selected.size() && k < grid.lenses().size(); ++k) {
-        if (!selected[k]) continue;
-        for (const LensNeighbour& nb : grid.lenses()[k].neighbours) out[static_cast<size_t>(nb.index)] = 1;
-    }
-    return out;
-}
-
-MatchTables make_tables(const MicroLensGrid& grid, const std::vector<uint8_t>* selected) {
+MatchTables make_tables(const MicroLensGrid& grid) {
     MatchTables t;
     const auto& lenses = grid.lenses();
     t.lenses.resize(lenses.size());
@@ -178,12 +185,17 @@ MatchTables make_tables(const MicroLensGrid& grid, const std::vector<uint8_t>* s
         e.first_neighbour = static_cast<int>(t.neighbours.size());
         e.neighbour_count = static_cast<int>(lenses[k].neighbours.size());
         for (const LensNeighbour& nb : lenses[k].neighbours) e.first_ring_count += nb.distance_pitches < 1.01 ? 1 : 0;
-        e.selected = !selected || (*selected)[k] ? 1 : 0;
         for (const LensNeighbour& nb : lenses[k].neighbours) {
             t.neighbours.push_back({nb.index, static_cast<float>(nb.baseline_px.x()), static_cast<float>(nb.baseline_px.y())});
         }
     }
     return t;
+}
+
+void select_lenses(MatchTables& tables, const std::vector<uint8_t>* selected) {
+    for (size_t k = 0; k < tables.lenses.size(); ++k) {
+        tables.lenses[k].selected = !selected || (k < selected->size() && (*selected)[k]) ? 1 : 0;
+    }
 }
 
 kernel::Config kernel_config(const MicroLensGrid& grid, const MatchParams& p) {
@@ -291,13 +303,10 @@ std::vector<LensDepth> estimate_virtual_depth(const RawView& raw, const MicroLen
                                               const std::vector<uint8_t>* selected) {
     const Vignetting vig = vignetting ? *vignetting : estimate_vignetting(raw, grid);
     PreparedImage image;
-    if (selected) {
-        const std::vector<uint8_t> needed = with_neighbours(grid, *selected);
-        prepare_image(raw, grid, vig, image, &needed, p.presmooth);
-    } else {
-        prepare_image(raw, grid, vig, image, nullptr, p.presmooth);
-    }
-    std::vector<LensDepth> out = match_prepared(image, make_tables(grid, selected), kernel_config(grid, p), threads);
+    prepare_image(raw, grid, vig, image, selected, p.presmooth);
+    MatchTables tables = make_tables(grid);
+    select_lenses(tables, selected);
+    std::vector<LensDepth> out = match_prepared(image, tables, kernel_config(grid, p), threads);
     filter_virtual_depth(grid, p, out);
     return out;
 }

@@ -4,7 +4,8 @@
 // baseline b (lens centres, px) appears at x in one micro-image and at
 // x + b (1 - 1/v) in the other, i.e. shifted by |b|/v relative to the lens
 // centres; v = k D / Delta). Multi-baseline: the 6 first-ring neighbours and
-// farther rings add their costs. Plain library, no DDS (issue 6, first part).
+// farther rings add their costs. Plain library, no DDS; the per-lens search
+// itself is match_kernel.h, shared with the CUDA backend.
 //
 // Per lens: the texture test (standard deviation of the micro-image) comes
 // first; then inverse virtual depth w = 1/v is swept over [1/v_max, 1/v_min]
@@ -28,7 +29,6 @@ struct RawView {
     const uint8_t* data = nullptr;
     int width = 0, height = 0, stride = 0;
     float at(int x, int y) const { return data[static_cast<size_t>(y) * stride + x]; }
-    float bilinear(double x, double y) const;
 };
 
 struct LensNeighbour {
@@ -55,9 +55,13 @@ public:
     const std::vector<Lens>& lenses() const { return lenses_; }
     const geometry::PlenopticGeometry& geometry() const { return g_; }
     int index_of(int i, int j) const;  // -1 if not in the grid
+    // Unique per grid ever built in this process (what backends key their
+    // uploaded tables by; an address could be reused by a new grid).
+    uint64_t id() const { return id_; }
 
 private:
     geometry::PlenopticGeometry g_;
+    uint64_t id_;
     std::vector<Lens> lenses_;
     std::vector<int> index_;  // (j * columns + i) -> lens index
 };
@@ -107,10 +111,13 @@ struct PreparedImage {
     int width = 0, height = 0;
     std::vector<float> data;
     kernel::Image view() const { return {data.data(), width, height}; }
+    // Bilinear value at (x, y); -1 outside the image.
+    float bilinear(double x, double y) const;
 };
-// `lenses` (optional, one flag per lens): prepare only those micro-images.
+// `matched` (optional, one flag per lens): only those lenses will be matched,
+// so only their micro-images and their neighbours' are prepared.
 void prepare_image(const RawView& raw, const MicroLensGrid& grid, const Vignetting& vignetting, PreparedImage& out,
-                   const std::vector<uint8_t>* lenses = nullptr, double presmooth = 0.0);
+                   const std::vector<uint8_t>* matched = nullptr, double presmooth = 0.0);
 
 // The grid as the kernel's plain tables, and the parameters as its config
 // (the disc radius is limited so that bilinear taps stay inside the disc).
@@ -118,11 +125,10 @@ struct MatchTables {
     std::vector<kernel::LensEntry> lenses;
     std::vector<kernel::NeighbourEntry> neighbours;
 };
-MatchTables make_tables(const MicroLensGrid& grid, const std::vector<uint8_t>* selected = nullptr);
+MatchTables make_tables(const MicroLensGrid& grid);
+// Marks the lenses to match (nullptr: all) in the tables, in place.
+void select_lenses(MatchTables& tables, const std::vector<uint8_t>* selected);
 kernel::Config kernel_config(const MicroLensGrid& grid, const MatchParams& p);
-
-// Lenses to prepare for `selected`: those and their neighbours.
-std::vector<uint8_t> with_neighbours(const MicroLensGrid& grid, const std::vector<uint8_t>& selected);
 
 // Virtual depth of every lens of the grid (same order as grid.lenses()).
 // threads <= 1: this thread only. Without `vignetting`, it is estimated.

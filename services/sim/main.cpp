@@ -228,7 +228,8 @@ int run(ServiceContext& ctx) {
         depth.data.resize(z.size() * 2);
         for (size_t i = 0; i < z.size(); ++i) {
             const double v = std::isfinite(z[i]) ? std::clamp(z[i] * 100.0, 0.0, 65535.0) : 0.0;
-            *reinterpret_cast<uint16_t*>(&depth.data[2 * i]) = static_cast<uint16_t>(std::lround(v));
+            const auto z16 = static_cast<uint16_t>(std::lround(v));
+            std::memcpy(&depth.data[2 * i], &z16, 2);
         }
         for (const auto& [name, img] : {std::pair{"/plenoptic_raw.pgm", &raw}, std::pair{"/plenoptic_raw_depth.pgm", &depth}}) {
             if (Status st = write_pgm(o.output_dir + name, *img); !st) {

@@ -6,7 +6,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
+#include <memory>
 
 #include "bench_outputs.h"
 #include "cuda_backend.h"
@@ -80,6 +82,9 @@ struct BenchFrame {
     geometry::PlenopticGeometry g;
     std::vector<uint8_t> raw;
     sim::SceneState scene;
+    MatchParams p;
+    std::unique_ptr<MicroLensGrid> grid;
+    Vignetting vig;
     BenchFrame() {
         s.motion_path = "static";
         rig = sim::make_rig(s);
@@ -89,6 +94,8 @@ struct BenchFrame {
         scene = sim::scene_at(s, rig, 0.0);
         sim::PlenopticRenderer r(s, rig);
         r.render(scene, s.plenoptic_exposure_us, s.plenoptic_gain, 0, raw.data(), g.sensor_width_px);
+        grid = std::make_unique<MicroLensGrid>(g, 1.8, p.smooth_pitches);
+        vig = estimate_vignetting(view(), *grid);
     }
     RawView view() const { return {raw.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}; }
 };
@@ -96,9 +103,9 @@ struct BenchFrame {
 
 TEST(DepthEngine, CpuBackendIsTheLibraryPathAndTargetedSelects) {
     const BenchFrame f;
-    const MatchParams p;
-    const MicroLensGrid grid(f.g, 1.8, p.smooth_pitches);
-    const Vignetting vig = estimate_vignetting(f.view(), grid);
+    const MatchParams& p = f.p;
+    const MicroLensGrid& grid = *f.grid;
+    const Vignetting& vig = f.vig;
     DepthEngine engine(p, 2, "cpu");
     EXPECT_EQ(engine.backend(), "cpu");
     const auto a = engine.estimate(f.view(), grid, vig);
@@ -140,9 +147,9 @@ TEST(CudaBackend, SameResultAsTheCpuWithinTolerance) {
     std::string why;
     if (!cuda::available(&why)) GTEST_SKIP() << why;
     const BenchFrame f;
-    const MatchParams p;
-    const MicroLensGrid grid(f.g, 1.8, p.smooth_pitches);
-    const Vignetting vig = estimate_vignetting(f.view(), grid);
+    const MatchParams& p = f.p;
+    const MicroLensGrid& grid = *f.grid;
+    const Vignetting& vig = f.vig;
     DepthEngine gpu(p, 1, "cuda"), cpu(p, 1, "cpu");
     ASSERT_EQ(gpu.backend(), "cuda") << gpu.note();
     const auto a = gpu.estimate(f.view(), grid, vig);
@@ -166,9 +173,9 @@ TEST(CudaBackend, SameResultAsTheCpuWithinTolerance) {
 
 TEST(TotalFocus, LooksLikeTheScene) {
     const BenchFrame f;
-    const MatchParams p;
-    const MicroLensGrid grid(f.g, 1.8, p.smooth_pitches);
-    const Vignetting vig = estimate_vignetting(f.view(), grid);
+    const MatchParams& p = f.p;
+    const MicroLensGrid& grid = *f.grid;
+    const Vignetting& vig = f.vig;
     DepthEngine engine(p, 2, "cpu");
     const auto lenses = engine.estimate(f.view(), grid, vig);
     msg::Image focus;
@@ -208,7 +215,10 @@ TEST(Pgm, RoundTripAndBadFilesSayWhatIsWrong) {
     a.height = 3;
     a.bytes_per_pixel = 2;
     a.data.resize(30);
-    for (size_t i = 0; i < 15; ++i) reinterpret_cast<uint16_t*>(a.data.data())[i] = static_cast<uint16_t>(i * 4000);
+    for (size_t i = 0; i < 15; ++i) {
+        const auto v = static_cast<uint16_t>(i * 4000);
+        std::memcpy(&a.data[2 * i], &v, 2);
+    }
     ASSERT_TRUE(write_pgm(dir + "/a.pgm", a));
     auto b = read_pgm(dir + "/a.pgm");
     ASSERT_TRUE(b) << b.message();

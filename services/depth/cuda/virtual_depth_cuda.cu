@@ -71,7 +71,6 @@ struct Matcher::Impl {
     size_t neighbours_cap = 0;
     void* out = nullptr;
     size_t out_cap = 0;
-    size_t lens_count = 0;
     cudaStream_t stream = nullptr;
     cudaEvent_t start = nullptr, before = nullptr, after = nullptr, end = nullptr;
     double kernel_ms = 0, total_ms = 0;
@@ -91,7 +90,7 @@ Matcher::~Matcher() = default;
 double Matcher::last_kernel_ms() const { return impl_->kernel_ms; }
 double Matcher::last_total_ms() const { return impl_->total_ms; }
 
-bool Matcher::run(const PreparedImage& image, const MatchTables& tables, const kernel::Config& c, bool tables_changed,
+bool Matcher::run(const PreparedImage& image, const MatchTables& tables, const kernel::Config& c, bool neighbours_changed,
                   std::vector<kernel::Output>& out, std::string& error) {
     Impl& m = *impl_;
     cudaError_t e;
@@ -104,19 +103,18 @@ bool Matcher::run(const PreparedImage& image, const MatchTables& tables, const k
     const size_t n = tables.lenses.size();
     const size_t image_bytes = image.data.size() * sizeof(float);
     if (!reserve(&m.image, &m.image_cap, image_bytes, error)) return false;
-    if (tables_changed || m.lens_count != n) {
-        if (!reserve(&m.lenses, &m.lenses_cap, n * sizeof(kernel::LensEntry), error)) return false;
-        if (!reserve(&m.neighbours, &m.neighbours_cap, tables.neighbours.size() * sizeof(kernel::NeighbourEntry) + 1, error)) {
-            return false;
+    if (!reserve(&m.lenses, &m.lenses_cap, n * sizeof(kernel::LensEntry) + 1, error)) return false;
+    if ((e = cudaMemcpyAsync(m.lenses, tables.lenses.data(), n * sizeof(kernel::LensEntry), cudaMemcpyHostToDevice,
+                             m.stream)) != cudaSuccess) {
+        return error = describe(e, "upload of the lens table"), false;
+    }
+    if (neighbours_changed || !m.neighbours) {
+        const size_t bytes = tables.neighbours.size() * sizeof(kernel::NeighbourEntry);
+        if (!reserve(&m.neighbours, &m.neighbours_cap, bytes + 1, error)) return false;
+        if ((e = cudaMemcpyAsync(m.neighbours, tables.neighbours.data(), bytes, cudaMemcpyHostToDevice, m.stream)) !=
+            cudaSuccess) {
+            return error = describe(e, "upload of the neighbour table"), false;
         }
-        if ((e = cudaMemcpyAsync(m.lenses, tables.lenses.data(), n * sizeof(kernel::LensEntry), cudaMemcpyHostToDevice,
-                                 m.stream)) != cudaSuccess ||
-            (e = cudaMemcpyAsync(m.neighbours, tables.neighbours.data(),
-                                 tables.neighbours.size() * sizeof(kernel::NeighbourEntry), cudaMemcpyHostToDevice,
-                                 m.stream)) != cudaSuccess) {
-            return error = describe(e, "upload of the lens tables"), false;
-        }
-        m.lens_count = n;
     }
     if (!reserve(&m.out, &m.out_cap, n * sizeof(kernel::Output) + 1, error)) return false;
     cudaEventRecord(m.start, m.stream);
