@@ -1,16 +1,43 @@
-# Calibration run: the 11 x 10 checkerboard (5 mm squares) seen by both cameras at a sequence of
-# poses (x y z mm, rx ry rz degrees, world = robot base; the work centre is 500 0 200).
+# Calibration run (docs/calibration.md): the 11 x 10 checkerboard (5 mm squares) at a sequence of
+# poses "x y z rx ry rz" (mm, degrees, world = robot base; the work centre is 500 0 200, the
+# plenoptic camera looks down from 200 mm above it, the NIR camera from 257 mm, 13 degrees off).
+# The first poses are centred and turned 90 degrees so that the board fits the plenoptic camera's
+# 70 x 52 mm field: both cameras see them (registration, plenoptic intrinsics and metric model,
+# board 204..213 mm from the plenoptic camera, tilted up to 18 degrees); the rest spread the board over the NIR
+# camera's wider field, tilted up to 25 degrees (NIR intrinsics and distortion). Noise-free
+# renders: the acceptance figures of issue 7 are for those.
+nir:
+  noise: false
+  rate_hz: 5.0        # every NIR frame with a plenoptic frame of the same trigger; less load on a small host
+plenoptic:
+  noise: false
 board:
   enabled: true
-  pose_period_s: 1.0
+  pose_period_s: 2.0
   poses:
-    - "500 0 200 0 0 0"
-    - "495 6 205 12 0 5"
-    - "505 -6 195 -12 4 -5"
-    - "500 8 210 0 15 10"
-    - "498 -8 190 0 -15 -10"
-    - "503 3 200 10 10 0"
-    - "497 -3 200 -10 -10 20"
-    - "500 0 185 6 -8 -20"
-    - "502 5 215 -6 8 30"
-    - "499 -5 205 18 0 -30"
+    - "500 0 192 0 0 90"
+    - "500 0 187 16 0 90"
+    - "500 0 196 -16 0 90"
+    - "500 1 190 0 18 90"
+    - "500 -1 194 0 -18 90"
+    - "499 0 188 12 12 95"
+    - "501 0 195 -12 -12 85"
+    - "500 1 187 -12 14 92"
+    - "500 -1 196 12 -14 88"
+    - "500 0 190 18 6 90"
+    - "500 0 193 -18 -6 90"
+    - "500 0 189 8 -16 93"
+    - "512 -50 200 15 0 0"
+    - "488 -50 200 -15 10 0"
+    - "512 50 200 0 20 0"
+    - "488 50 200 10 -20 0"
+    - "500 -60 190 20 0 30"
+    - "500 60 210 -20 0 -30"
+    - "510 0 205 0 25 0"
+    - "490 0 195 25 0 0"
+    - "508 -30 200 -10 -15 45"
+    - "492 30 200 10 15 -45"
+    - "500 -25 185 -20 10 10"
+    - "500 25 215 20 -10 -10"
+    - "512 25 200 0 -20 60"
+    - "488 -25 200 -25 0 -60"

@@ -13,7 +13,7 @@
 
 #include "depth_engine.h"
 #include "depth_image.h"
-#include "description_file.h"
+#include "nirtrack/calibration/plenoptic_description_file.h"
 #include "nirtrack/common/pgm.h"
 #include "nirtrack/common/pixels.h"
 
@@ -114,7 +114,7 @@ int run_export(int argc, char** argv) {
         return 2;
     }
 
-    auto d = read_description(description_path);
+    auto d = calibration::read_plenoptic_description(description_path);
     if (!d) return std::fprintf(stderr, "nirtrack-depth export: %s\n", d.message().c_str()), 1;
     auto g = geometry_from_description(*d);
     if (!g) return std::fprintf(stderr, "nirtrack-depth export: %s: %s\n", description_path.c_str(), g.message().c_str()), 1;

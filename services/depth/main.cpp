@@ -16,7 +16,7 @@
 
 #include "depth_engine.h"
 #include "depth_image.h"
-#include "description_file.h"
+#include "nirtrack/calibration/plenoptic_description_file.h"
 #include "export.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/log.h"
@@ -133,7 +133,7 @@ int run(ServiceContext& ctx) {
         camera = std::move(cam);
     };
     if (!o.description_file.empty()) {
-        auto d = read_description(o.description_file);
+        auto d = calibration::read_plenoptic_description(o.description_file);
         if (!d) return log_error(d.message()), 1;
         set_description(*d, o.description_file);
     }

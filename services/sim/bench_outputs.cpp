@@ -57,38 +57,6 @@ msg::PlenopticDescription plenoptic_description(const Rig& rig) {
     return d;
 }
 
-std::string plenoptic_description_yaml(const msg::PlenopticDescription& d) {
-    std::ostringstream o;
-    o << std::setprecision(12);
-    o << "# nirtrack plenoptic camera description (written by nirtrack-sim; keys = IDL PlenopticDescription)\n";
-    o << "camera: " << d.camera().to_string() << "\n";
-    o << "sensor_width_px: " << d.sensor_width_px() << "\nsensor_height_px: " << d.sensor_height_px() << "\n";
-    o << "pixel_size_mm: " << d.pixel_size_mm() << "\n";
-    o << "mla_columns: " << d.mla_columns() << "\nmla_rows: " << d.mla_rows() << "\n";
-    o << "micro_image_pitch_px: " << d.micro_image_pitch_px() << "\n";
-    o << "micro_image_diameter_px: " << d.micro_image_diameter_px() << "\n";
-    o << "mla_rotation_rad: " << d.mla_rotation_rad() << "\n";
-    o << "mla_offset_x_px: " << d.mla_offset_x_px() << "\nmla_offset_y_px: " << d.mla_offset_y_px() << "\n";
-    o << "odd_rows_shifted_right: " << (d.odd_rows_shifted_right() ? "true" : "false") << "\n";
-    o << "lens_types:\n";
-    for (const auto& t : d.lens_types()) {
-        o << "  - {type_index: " << t.type_index() << ", focal_length_mm: " << t.focal_length_mm()
-          << ", virtual_depth_min: " << t.virtual_depth_min() << ", virtual_depth_max: " << t.virtual_depth_max()
-          << "}\n";
-    }
-    o << "main_lens_focal_mm: " << d.main_lens_focal_mm() << "\n";
-    o << "main_lens_to_mla_mm: " << d.main_lens_to_mla_mm() << "\n";
-    o << "mla_to_sensor_mm: " << d.mla_to_sensor_mm() << "\n";
-    o << "metric:\n  kind: " << d.metric().kind().to_string() << "\n  alpha: " << d.metric().alpha()
-      << "\n  beta: " << d.metric().beta() << "\n  gamma: " << d.metric().gamma()
-      << "\n  valid_z_min_mm: " << d.metric().valid_z_min_mm() << "\n  valid_z_max_mm: " << d.metric().valid_z_max_mm()
-      << "\n  fit_rms_mm: " << d.metric().fit_rms_mm() << "\n";
-    o << "virtual_width_px: " << d.virtual_width_px() << "\nvirtual_height_px: " << d.virtual_height_px() << "\n";
-    o << "virtual_fx_px: " << d.virtual_fx_px() << "\nvirtual_fy_px: " << d.virtual_fy_px() << "\n";
-    o << "virtual_cx_px: " << d.virtual_cx_px() << "\nvirtual_cy_px: " << d.virtual_cy_px() << "\n";
-    return o.str();
-}
-
 namespace {
 void write_matrix(std::ostringstream& o, const std::string& name, const Transform& t) {
     o << name << ": [";

@@ -15,8 +15,6 @@ namespace nirtrack::sim {
 // The description message of the rig's plenoptic camera, with the true
 // thin-lens metric model z = (alpha v + beta) / (gamma v + 1).
 msg::PlenopticDescription plenoptic_description(const Rig& rig);
-// YAML with the description's fields (keys = IDL field names).
-std::string plenoptic_description_yaml(const msg::PlenopticDescription& d);
 // YAML with the true NIR intrinsics and distortion, world_T_nir,
 // world_T_plenoptic and nir_T_plenoptic (4x4 row-major, mm).
 std::string truth_yaml(const Rig& rig, const ScenarioOptions& scenario);

@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "bench_outputs.h"
+#include "nirtrack/calibration/plenoptic_description_file.h"
 #include "nirtrack/msg/image.h"
 #include "gige_camera_server.h"
 #include "nir_renderer.h"
@@ -202,7 +203,7 @@ int run(ServiceContext& ctx) {
 
     // Files for the other services and the tests.
     const msg::PlenopticDescription description = plenoptic_description(rig);
-    for (const auto& [name, text] : {std::pair{std::string("plenoptic_description.yaml"), plenoptic_description_yaml(description)},
+    for (const auto& [name, text] : {std::pair{std::string("plenoptic_description.yaml"), calibration::plenoptic_description_yaml(description, "nirtrack-sim")},
                                      std::pair{std::string("truth.yaml"), truth_yaml(rig, s)}}) {
         if (Status st = write_text_file(o.output_dir + "/" + name, text); !st) {
             log_error(st.message());
@@ -339,6 +340,12 @@ int run(ServiceContext& ctx) {
                 const double t = k / s.plenoptic_rate_hz;
                 const int64_t wall = clock.wall_of_t(t);
                 if (wait_for_stop(std::chrono::nanoseconds(std::max<int64_t>(0, wall - realtime_ns())))) break;
+                const uint64_t due_k = static_cast<uint64_t>(std::max(0.0, std::floor(clock.t_of_wall(realtime_ns()) * s.plenoptic_rate_hz)));
+                if (due_k > k + 1) {  // rendering fell behind: skip to the frame due now
+                    ctx.status.add_count("plenoptic.frames_skipped", due_k - k);
+                    k = due_k - 1;
+                    continue;
+                }
                 const double te = t + 0.5e-6 * s.plenoptic_exposure_us;
                 renderer.render(scene_at(s, rig, te), s.plenoptic_exposure_us, s.plenoptic_gain, k, image.data().data(),
                                 rig.plenoptic.sensor_width_px);
@@ -449,6 +456,15 @@ int run(ServiceContext& ctx) {
             tracker_writer->write(pose);
             ++tracker_k;
         } else {
+            // A camera never lags: when rendering fell more than a frame
+            // behind, the frames in between are skipped (counted), as a host
+            // that cannot keep up loses frames of a free-running camera.
+            const uint64_t due_k = static_cast<uint64_t>(std::max(0.0, std::floor(clock.t_of_wall(realtime_ns()) * s.nir_rate_hz)));
+            if (due_k > nir_k + 1) {
+                ctx.status.add_count("nir.frames_skipped", due_k - nir_k);
+                nir_k = due_k;
+                continue;
+            }
             const double te = t_nir + 0.5e-6 * s.nir_exposure_us;
             const SceneState scene = scene_at(s, rig, te);
             const NirFrameTruth truth = direct_nir->render(scene, s.nir_exposure_us, s.nir_gain, nir_k,

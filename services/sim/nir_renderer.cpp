@@ -261,13 +261,35 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
         const int u0 = std::max(0, static_cast<int>(umin) - 2), u1 = std::min(w - 1, static_cast<int>(umax) + 2);
         const int v0 = std::max(0, static_cast<int>(vmin) - 2), v1 = std::min(h - 1, static_cast<int>(vmax) + 2);
         const Eigen::Vector3d origin = board_T_nir.translation();
+        // Rays of the 3 x 3 sub-samples from the per-pixel undistortion map
+        // (bilinear between pixel centres; the distortion is smooth), not
+        // from an iterative undistortion per sample.
+        if (ray_map_.empty()) {
+            ray_map_.resize(static_cast<size_t>(w) * h * 2);
+            for (int y = 0; y < h; ++y) {
+                for (int x = 0; x < w; ++x) {
+                    const Eigen::Vector3d r = rig_.nir.ray(Eigen::Vector2d(x, y));
+                    ray_map_[(static_cast<size_t>(y) * w + x) * 2] = static_cast<float>(r.x() / r.z());
+                    ray_map_[(static_cast<size_t>(y) * w + x) * 2 + 1] = static_cast<float>(r.y() / r.z());
+                }
+            }
+        }
+        auto ray_at = [&](double px, double py) {
+            const double fx = std::clamp(px, 0.0, w - 1.001), fy = std::clamp(py, 0.0, h - 1.001);
+            const int ix = static_cast<int>(fx), iy = static_cast<int>(fy);
+            const double ax = fx - ix, ay = fy - iy;
+            const float* a = &ray_map_[(static_cast<size_t>(iy) * w + ix) * 2];
+            const float* b = a + static_cast<size_t>(w) * 2;
+            const double rx = (1 - ay) * ((1 - ax) * a[0] + ax * a[2]) + ay * ((1 - ax) * b[0] + ax * b[2]);
+            const double ry = (1 - ay) * ((1 - ax) * a[1] + ax * a[3]) + ay * ((1 - ax) * b[1] + ax * b[3]);
+            return Eigen::Vector3d(rx, ry, 1.0);
+        };
         for (int y = v0; y <= v1; ++y) {
             for (int x = u0; x <= u1; ++x) {
                 double acc = 0;
                 int hits = 0;
                 for (int s = 0; s < 9; ++s) {
-                    const Eigen::Vector2d px(x + (s % 3 - 1) / 3.0, y + (s / 3 - 1) / 3.0);
-                    const Eigen::Vector3d dir = board_T_nir.linear() * rig_.nir.ray(px);
+                    const Eigen::Vector3d dir = board_T_nir.linear() * ray_at(x + (s % 3 - 1) / 3.0, y + (s / 3 - 1) / 3.0);
                     if (std::abs(dir.z()) < 1e-9) continue;
                     const double t = -origin.z() / dir.z();
                     if (t <= 0) continue;

@@ -70,6 +70,7 @@ private:
     double electrons_per_ref_dn_ = 1.0;     // electrons per reference DN at this exposure
     double dn_per_e_ = 0.1;
     std::vector<float> window_, scratch_, line_;  // marker rendering buffers (reused)
+    std::vector<float> ray_map_;                  // undistorted (x/z, y/z) of every pixel centre, made when a board is first drawn
 };
 
 }  // namespace nirtrack::sim

@@ -3,7 +3,10 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <functional>
+#include <sstream>
+#include <yaml-cpp/yaml.h>
 #include <opencv2/core.hpp>
 #include <opencv2/core/persistence.hpp>
 
@@ -226,8 +229,94 @@ Result<msg::Registration> read_registration(const std::string& path) {
     }
 }
 
+Status write_camera_info(const std::string& path, const msg::CameraCalibration& c) {
+    if (Status st = validate(c); !st) return st;
+    std::ostringstream o;
+    o.precision(12);
+    auto list = [&](std::initializer_list<double> v) {
+        o << "[";
+        bool first = true;
+        for (double x : v) {
+            o << (first ? "" : ", ") << x;
+            first = false;
+        }
+        o << "]\n";
+    };
+    o << "# ROS camera_info (written by nirtrack; version " << c.version().to_string() << ")\n";
+    o << "image_width: " << c.width_px() << "\nimage_height: " << c.height_px() << "\n";
+    o << "camera_name: " << c.camera().to_string() << "\n";
+    o << "camera_matrix:\n  rows: 3\n  cols: 3\n  data: ";
+    list({c.fx_px(), c.skew(), c.cx_px(), 0, c.fy_px(), c.cy_px(), 0, 0, 1});
+    o << "distortion_model: plumb_bob\ndistortion_coefficients:\n  rows: 1\n  cols: 5\n  data: ";
+    const auto& d = c.distortion();
+    if (d.size() == 5) {
+        list({d[0], d[1], d[2], d[3], d[4]});
+    } else {
+        list({0, 0, 0, 0, 0});
+    }
+    o << "rectification_matrix:\n  rows: 3\n  cols: 3\n  data: ";
+    list({1, 0, 0, 0, 1, 0, 0, 0, 1});
+    o << "projection_matrix:\n  rows: 3\n  cols: 4\n  data: ";
+    list({c.fx_px(), c.skew(), c.cx_px(), 0, 0, c.fy_px(), c.cy_px(), 0, 0, 0, 1, 0});
+    const std::filesystem::path p(path);
+    std::error_code ec;
+    if (p.has_parent_path()) std::filesystem::create_directories(p.parent_path(), ec);
+    const std::string tmp = path + ".tmp";
+    {
+        std::ofstream f(tmp);
+        f << o.str();
+        if (!f) return Status::error("cannot write " + tmp);
+    }
+    std::filesystem::rename(tmp, path, ec);
+    if (ec) return Status::error("cannot rename " + tmp + " to " + path + ": " + ec.message());
+    return Status::ok();
+}
+
+Result<msg::CameraCalibration> read_camera_info(const std::string& path) {
+    using R = Result<msg::CameraCalibration>;
+    try {
+        const YAML::Node n = YAML::LoadFile(path);
+        for (const char* key : {"image_width", "image_height", "camera_matrix"}) {
+            if (!n[key]) return R(Status::error(path + ": missing '" + key + "'"));
+        }
+        const auto k = n["camera_matrix"]["data"].as<std::vector<double>>();
+        if (k.size() != 9) return R(Status::error(path + ": camera_matrix.data must have 9 numbers"));
+        msg::CameraCalibration c;
+        c.camera(n["camera_name"] ? n["camera_name"].as<std::string>() : std::filesystem::path(path).stem().string());
+        c.header().frame_id(c.camera().to_string());
+        c.width_px(n["image_width"].as<uint32_t>());
+        c.height_px(n["image_height"].as<uint32_t>());
+        c.fx_px(k[0]);
+        c.skew(k[1]);
+        c.cx_px(k[2]);
+        c.fy_px(k[4]);
+        c.cy_px(k[5]);
+        c.distortion_model(n["distortion_model"] ? n["distortion_model"].as<std::string>() : std::string("plumb_bob"));
+        if (n["distortion_coefficients"] && n["distortion_coefficients"]["data"]) {
+            for (double v : n["distortion_coefficients"]["data"].as<std::vector<double>>()) c.distortion().push_back(v);
+        }
+        c.version(std::filesystem::path(path).filename().string());
+        if (Status st = validate(c); !st) return R(Status::error(path + ": " + st.message()));
+        return R(std::move(c));
+    } catch (const std::exception& e) {
+        return R(Status::error(path + ": not a camera_info YAML: " + e.what()));
+    }
+}
+
 Result<CalibrationFile> read_calibration_file(const std::string& path) {
     using R = Result<CalibrationFile>;
+    {
+        std::ifstream f(path);
+        std::string first;
+        if (f && std::getline(f, first) && first.rfind("%YAML", 0) != 0) {
+            auto c = read_camera_info(path);
+            if (!c) return R(c.status());
+            CalibrationFile out;
+            out.is_camera = true;
+            out.camera = std::move(*c);
+            return R(std::move(out));
+        }
+    }
     auto fs = open(path);
     if (!fs) return R(fs.status());
     const bool camera = !fs->root()["camera_matrix"].empty();

@@ -34,7 +34,15 @@ Status write_registration(const std::string& path, const msg::Registration& r);
 // Refuses rotations that are not orthonormal (|R^T R - I| > 1e-6) or mirror.
 Result<msg::Registration> read_registration(const std::string& path);
 
-// A file of either kind, told apart by its keys.
+// The same intrinsics as a ROS camera_info YAML (image_width, camera_matrix
+// {rows, cols, data}, distortion_model, distortion_coefficients,
+// rectification_matrix, projection_matrix), which ROS tools and
+// camera_calibration_parsers read; and its reader.
+Status write_camera_info(const std::string& path, const msg::CameraCalibration& c);
+Result<msg::CameraCalibration> read_camera_info(const std::string& path);
+
+// A file of any of these kinds, told apart by its keys (camera_info files by
+// having no OpenCV "%YAML:1.0" header).
 struct CalibrationFile {
     bool is_camera = false;
     msg::CameraCalibration camera;

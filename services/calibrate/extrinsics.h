@@ -1,0 +1,111 @@
+// Registrations and the plenoptic metric model, from board views and robot
+// poses. Plain library, no DDS.
+//
+// - Camera-to-camera registration (seed paper eqs. 1-3): simultaneous board
+//   views give each camera's pose relative to the board; the transform
+//   between the cameras is estimated over all views at once (OpenCV
+//   stereoCalibrate with both intrinsics fixed: one transform and the board
+//   poses minimising both cameras' reprojection error), with the spread of
+//   the single-view estimates reported as residuals.
+// - Metric model of the plenoptic camera: z = (alpha v + beta) / (gamma v + 1)
+//   fitted to (virtual depth, metric depth) samples from board views whose
+//   pose is known, by least squares on the virtual depth (the sample that
+//   carries the noise), with outlier rejection.
+// - Robot-to-camera registration: Umeyama (rigid, no scale) between tracked
+//   marker positions in the NIR frame and the same markers in the robot base
+//   frame (robot pose x fixture layout), optionally refined by minimising the
+//   markers' reprojection error in the NIR image, which does not depend on
+//   the depth's accuracy.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "board.h"
+#include "intrinsics.h"
+#include "nirtrack/common/result.h"
+
+namespace nirtrack::calibrate {
+
+// ---------------------------------------------------------------- camera to camera
+struct ViewPair {
+    std::vector<Eigen::Vector2d> a;  // corners in camera A
+    std::vector<Eigen::Vector2d> b;  // the same board, same instant, in camera B
+};
+
+struct RegistrationResult {
+    Eigen::Isometry3d a_T_b = Eigen::Isometry3d::Identity();
+    double reprojection_rms_px = 0;     // joint solution, both cameras
+    double residual_rms_mm = 0;         // single-view estimates against the joint one
+    double residual_rms_rad = 0;
+    int views = 0;
+    std::vector<Eigen::Isometry3d> a_T_board;  // per view, from camera A alone
+    std::string summary;
+};
+
+Result<RegistrationResult> register_cameras(const BoardSpec& spec, const CameraModel& a, const CameraModel& b,
+                                            const std::vector<ViewPair>& views, int min_views = 4);
+
+// ---------------------------------------------------------------- metric depth model
+struct MetricSample {
+    double v = 0;     // measured virtual depth
+    double z_mm = 0;  // metric depth of the same point (known board pose)
+};
+
+struct MetricModel {
+    double alpha = 0, beta = 0, gamma = 0;
+    double z_min_mm = 0, z_max_mm = 0;  // range of the samples it was fitted to
+    double rms_mm = 0;                  // residual in z of the inliers
+    int samples = 0;
+    int outliers = 0;
+    double z(double v) const { return (alpha * v + beta) / (gamma * v + 1.0); }
+    double v(double z_mm) const { return (beta - z_mm) / (gamma * z_mm - alpha); }
+};
+
+struct MetricFitOptions {
+    int min_samples = 200;
+    double min_z_span_mm = 10.0;    // samples must cover at least this depth range
+    double outlier_sigmas = 4.0;    // robust (MAD) sigma multiples
+};
+
+Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, const MetricFitOptions& options = {});
+
+// Samples of a depth image on a board at a known pose: every pixel with a
+// virtual depth whose ray meets the board inside its inner-corner area (less
+// `margin_mm`); z of that intersection. Depth-image pinhole fx.. from the
+// message.
+struct DepthGrid {
+    int width = 0, height = 0;
+    double fx = 0, fy = 0, cx = 0, cy = 0;
+    const float* virtual_depth = nullptr;
+    const float* confidence = nullptr;  // may be null
+};
+std::vector<MetricSample> board_depth_samples(const DepthGrid& depth, const Eigen::Isometry3d& camera_T_board,
+                                              const BoardSpec& spec, double margin_mm, double min_confidence);
+
+// ---------------------------------------------------------------- robot to camera
+struct PointPair {
+    Eigen::Vector3d camera_mm;   // tracked, camera frame
+    Eigen::Vector3d base_mm;     // the same marker in the robot base frame
+    Eigen::Vector2d pixel{0, 0}; // its measured (distorted) image position, for the refinement
+    bool has_pixel = false;
+};
+
+struct RobotRegistrationResult {
+    Eigen::Isometry3d base_T_camera = Eigen::Isometry3d::Identity();
+    Eigen::Isometry3d umeyama_base_T_camera = Eigen::Isometry3d::Identity();
+    double residual_rms_mm = 0;        // 3D residual of the chosen solution
+    double umeyama_rms_mm = 0;         // 3D residual of the Umeyama fit
+    double reprojection_rms_px = 0;    // 0 unless refined
+    bool refined = false;
+    int pairs = 0;
+    std::string summary;
+};
+
+// Errors: fewer than `min_pairs`, positions (nearly) collinear, non-finite input.
+// `camera` given: refine by reprojection of the pairs that have pixels.
+Result<RobotRegistrationResult> register_robot(const std::vector<PointPair>& pairs, const CameraModel* camera,
+                                               int min_pairs = 20);
+
+}  // namespace nirtrack::calibrate
