@@ -29,6 +29,8 @@ set(NIRTRACK_TEST_LIBS nirtrack_depth_core nirtrack_sim_core)
 nirtrack_unit_test(depth_test depth/virtual_depth_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_depth_engine nirtrack_sim_core)
 nirtrack_unit_test(depth_engine_test depth/depth_engine_test.cpp)
+set(NIRTRACK_TEST_LIBS nirtrack_calibrate_core)
+nirtrack_unit_test(calibrate_test calibrate/calibrate_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_probe_core)
 nirtrack_unit_test(probe_test probe/probe_traffic_test.cpp)
 
@@ -66,6 +68,8 @@ set_tests_properties(track_bench PROPERTIES SKIP_RETURN_CODE 77)
 
 nirtrack_script_test(depth_pipeline 25 integration)
 nirtrack_script_test(depth_export 26 integration)
+nirtrack_script_test(calibrate_board 27 "integration;slow")
+set_tests_properties(calibrate_board PROPERTIES TIMEOUT 300)
 
 # Aravis client used by the bench integration tests.
 find_package(PkgConfig REQUIRED)

@@ -3,6 +3,7 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <sstream>
 
 #include "cv_convert.h"
@@ -85,19 +86,21 @@ Result<RegistrationResult> register_cameras(const BoardSpec& spec, const CameraM
 // ---------------------------------------------------------------- metric model
 
 namespace {
-// Least squares of v - v(z; alpha, beta, gamma) by Gauss-Newton from `p`.
+// Least squares of z - z(v; alpha, beta, gamma) by Gauss-Newton from `p`
+// (in v the residuals near the camera dominate and the fit wanders off on
+// noisy samples; in z every millimetre counts the same, which is what the
+// model is judged by).
 void refine_metric(const std::vector<MetricSample>& s, const std::vector<char>& use, Eigen::Vector3d& p) {
-    for (int it = 0; it < 20; ++it) {
+    for (int it = 0; it < 30; ++it) {
         Eigen::Matrix3d JtJ = Eigen::Matrix3d::Zero();
         Eigen::Vector3d Jtr = Eigen::Vector3d::Zero();
         for (size_t i = 0; i < s.size(); ++i) {
             if (!use[i]) continue;
-            const double z = s[i].z_mm, den = p.z() * z - p.x();
+            const double v = s[i].v, den = p.z() * v + 1.0;
             if (std::abs(den) < 1e-12) continue;
-            const double model = (p.y() - z) / den;
-            const double r = s[i].v - model;
-            // d model / d alpha, beta, gamma
-            const Eigen::Vector3d J((p.y() - z) / (den * den), 1.0 / den, -(p.y() - z) * z / (den * den));
+            const double num = p.x() * v + p.y();
+            const double r = s[i].z_mm - num / den;
+            const Eigen::Vector3d J(v / den, 1.0 / den, -num * v / (den * den));
             JtJ += J * J.transpose();
             Jtr += J * r;
         }
@@ -109,7 +112,7 @@ void refine_metric(const std::vector<MetricSample>& s, const std::vector<char>& 
 }
 }  // namespace
 
-Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, const MetricFitOptions& o) {
+Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, const MetricFitOptions& o, const MetricModel* initial) {
     using R = Result<MetricModel>;
     std::vector<MetricSample> s;
     s.reserve(samples.size());
@@ -129,6 +132,54 @@ Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, c
         return R(Status::error("board depths span only " + std::to_string(zmax - zmin) + " mm (at least " +
                                std::to_string(o.min_z_span_mm) + "): show the board nearer and farther"));
     }
+    if (initial) {
+        // Robust path: the median virtual depth per 1 mm depth bin (a board
+        // view gives thousands of noisy samples per bin), bins whose median
+        // strays more than max_bin_deviation from the nominal model dropped
+        // (the matching saturates near the end of its search range), then
+        // the rational model fitted to the bin medians.
+        std::map<int, std::vector<double>> bins;
+        for (const auto& m : s) bins[static_cast<int>(std::floor(m.z_mm))].push_back(m.v);
+        std::vector<MetricSample> med;
+        int dropped = 0;
+        for (auto& [k, vs] : bins) {
+            if (static_cast<int>(vs.size()) < o.min_bin_samples) continue;
+            std::nth_element(vs.begin(), vs.begin() + vs.size() / 2, vs.end());
+            const double vm = vs[vs.size() / 2], z = k + 0.5;
+            const double vn = initial->v(z);
+            if (!(std::abs(vm - vn) <= o.max_bin_deviation * std::abs(vn))) {
+                ++dropped;
+                continue;
+            }
+            med.push_back({vm, z});
+        }
+        if (static_cast<int>(med.size()) < 5) {
+            return R(Status::error("too few depth bins agree with the nominal model (" + std::to_string(med.size()) + " of " +
+                                   std::to_string(bins.size()) + "): is the description right, or the board out of the depth range?"));
+        }
+        Eigen::Vector3d p(initial->alpha, initial->beta, initial->gamma);
+        refine_metric(med, std::vector<char>(med.size(), 1), p);
+        MetricModel m;
+        m.alpha = p.x();
+        m.beta = p.y();
+        m.gamma = p.z();
+        m.z_min_mm = 1e300;
+        m.z_max_mm = -1e300;
+        double ss = 0;
+        for (const auto& b : med) {
+            m.z_min_mm = std::min(m.z_min_mm, b.z_mm - 0.5);
+            m.z_max_mm = std::max(m.z_max_mm, b.z_mm + 0.5);
+            const double e = m.z(b.v) - b.z_mm;
+            ss += e * e;
+        }
+        m.rms_mm = std::sqrt(ss / static_cast<double>(med.size()));
+        m.samples = static_cast<int>(s.size());
+        m.outliers = dropped;
+        if (!p.allFinite() || m.z_max_mm - m.z_min_mm < o.min_z_span_mm) {
+            return R(Status::error("metric model: the usable depths span only " + std::to_string(m.z_max_mm - m.z_min_mm) + " mm"));
+        }
+        return R(m);
+    }
     // Linear start: alpha v + beta - gamma v z = z (scaled columns).
     Eigen::MatrixXd A(static_cast<Eigen::Index>(s.size()), 3);
     Eigen::VectorXd b(static_cast<Eigen::Index>(s.size()));
@@ -139,15 +190,15 @@ Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, c
         b(static_cast<Eigen::Index>(i)) = s[i].z_mm;
     }
     const Eigen::Vector3d scale = A.colwise().norm().transpose().cwiseMax(1e-12);
-    Eigen::Vector3d p = (A * scale.cwiseInverse().asDiagonal()).colPivHouseholderQr().solve(b).cwiseQuotient(scale);
+    Eigen::Vector3d p = initial ? Eigen::Vector3d(initial->alpha, initial->beta, initial->gamma)
+                                : Eigen::Vector3d((A * scale.cwiseInverse().asDiagonal()).colPivHouseholderQr().solve(b).cwiseQuotient(scale));
     std::vector<char> use(s.size(), 1);
     int outliers = 0;
-    for (int round = 0; round < 4; ++round) {
-        refine_metric(s, use, p);
+    for (int round = 0; round < 5; ++round) {
+        if (round > 0 || !initial) refine_metric(s, use, p);
         std::vector<double> res;
         for (size_t i = 0; i < s.size(); ++i) {
-            const double den = p.z() * s[i].z_mm - p.x();
-            res.push_back(std::abs(s[i].v - (p.y() - s[i].z_mm) / den));
+            res.push_back(std::abs(s[i].z_mm - (p.x() * s[i].v + p.y()) / (p.z() * s[i].v + 1.0)));
         }
         std::vector<double> sorted = res;
         std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());

@@ -9,8 +9,9 @@
 //   the single-view estimates reported as residuals.
 // - Metric model of the plenoptic camera: z = (alpha v + beta) / (gamma v + 1)
 //   fitted to (virtual depth, metric depth) samples from board views whose
-//   pose is known, by least squares on the virtual depth (the sample that
-//   carries the noise), with outlier rejection.
+//   pose is known: the median virtual depth of every 1 mm depth bin, bins
+//   that disagree with the nominal (description) model dropped, least squares
+//   in z over the bins.
 // - Robot-to-camera registration: Umeyama (rigid, no scale) between tracked
 //   marker positions in the NIR frame and the same markers in the robot base
 //   frame (robot pose x fixture layout), optionally refined by minimising the
@@ -67,9 +68,15 @@ struct MetricFitOptions {
     int min_samples = 200;
     double min_z_span_mm = 10.0;    // samples must cover at least this depth range
     double outlier_sigmas = 4.0;    // robust (MAD) sigma multiples
+    int min_bin_samples = 50;       // with a nominal model: samples per 1 mm depth bin
+    double max_bin_deviation = 0.08;  // bins whose median v is farther from the nominal model (relative) are dropped
 };
 
-Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, const MetricFitOptions& options = {});
+// `initial`: the nominal model (e.g. the description's thin lens) the fit
+// starts from and rejects outliers against first; without it a linear
+// least-squares start is used.
+Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, const MetricFitOptions& options = {},
+                                     const MetricModel* initial = nullptr);
 
 // Samples of a depth image on a board at a known pose: every pixel with a
 // virtual depth whose ray meets the board inside its inner-corner area (less

@@ -68,6 +68,7 @@ struct CalibrateOptions {
     double sync_tolerance_ms = 1.0;
     std::string nir_distortion = "plumb_bob";
     std::string plenoptic_distortion = "none";
+    std::string plenoptic_model = "description";
     bool fix_k3 = true;
     double metric_margin_mm = 1.0;
     double metric_min_confidence = 0.0;
@@ -111,6 +112,10 @@ struct CalibrateOptions {
               "NIR and plenoptic frames are simultaneous when their exposures overlap by at least this long", 0.0, 100.0);
         s.add("intrinsics.nir_distortion", &nir_distortion, "NIR lens distortion model", {"plumb_bob", "none"});
         s.add("intrinsics.plenoptic_distortion", &plenoptic_distortion, "total-focus image distortion model", {"plumb_bob", "none"});
+        s.add("intrinsics.plenoptic_model", &plenoptic_model,
+              "pinhole of the plenoptic total-focus image used for registration and the metric model: description "
+              "(the virtual grid the depth service computes points on; Zhang's result is reported against it) or zhang",
+              {"description", "zhang"});
         s.add("intrinsics.fix_k3", &fix_k3, "keep k3 = 0 (moderate lenses; a free k3 overfits)");
         s.add("metric.margin_mm", &metric_margin_mm, "depth samples this far inside the board's corner area only", 0.0, 20.0);
         s.add("metric.min_confidence", &metric_min_confidence, "depth samples with at least this confidence", 0.0, 1.0);
@@ -700,13 +705,51 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
             plen_scale = static_cast<double>(plen.width) / desc->virtual_width_px();
             const CameraModel full = rescale(models["plenoptic"], plen_scale, static_cast<int>(desc->virtual_width_px()),
                                              static_cast<int>(desc->virtual_height_px()));
-            log_info("plenoptic intrinsics on the virtual grid: fx " + fmt(full.fx, 7) + " (description " + fmt(desc->virtual_fx_px(), 7) +
-                     ") cx " + fmt(full.cx, 6) + " cy " + fmt(full.cy, 6));
-            if (Status st = calibration::write_camera_calibration(*staging + "/plenoptic.yaml", to_message("plenoptic", full, ""));
-                !st) {
+            const double dfx = 100.0 * (full.fx / desc->virtual_fx_px() - 1.0);
+            log_info("plenoptic intrinsics (Zhang) on the virtual grid: fx " + fmt(full.fx, 7) + " (description " + fmt(desc->virtual_fx_px(), 7) +
+                     ", " + fmt(dfx, 3) + " %) cx " + fmt(full.cx, 6) + " (" + fmt(desc->virtual_cx_px(), 6) + ") cy " + fmt(full.cy, 6) + " (" +
+                     fmt(desc->virtual_cy_px(), 6) + ")");
+            quality["plenoptic.zhang_fx_vs_description_pct"] = fmt(dfx, 3);
+            CameraModel used = full;
+            if (o.plenoptic_model == "description") {
+                // The depth service places its points on the description's
+                // virtual pinhole; registration and metric model use the same.
+                used = CameraModel{};
+                used.width = static_cast<int>(desc->virtual_width_px());
+                used.height = static_cast<int>(desc->virtual_height_px());
+                used.fx = desc->virtual_fx_px();
+                used.fy = desc->virtual_fy_px();
+                used.cx = desc->virtual_cx_px();
+                used.cy = desc->virtual_cy_px();
+                used.views = full.views;
+                CameraModel at_tf = used;  // on the total-focus image
+                at_tf.width = plen.width;
+                at_tf.height = plen.height;
+                at_tf.fx *= plen_scale;
+                at_tf.fy *= plen_scale;
+                at_tf.cx = (used.cx + 0.5) * plen_scale - 0.5;
+                at_tf.cy = (used.cy + 0.5) * plen_scale - 0.5;
+                double ss = 0;
+                int n = 0;
+                for (const auto& v : plen.collector->views()) {
+                    const BoardPose bp = board_pose(at_tf, o.board, v);
+                    if (!bp.valid) continue;
+                    ss += bp.rms_px * bp.rms_px;
+                    ++n;
+                }
+                at_tf.rms_px = n ? std::sqrt(ss / n) : 0.0;
+                used.rms_px = at_tf.rms_px / plen_scale;
+                models["plenoptic"] = at_tf;
+                log_info("plenoptic: using the description's virtual pinhole (reprojection RMS " + fmt(at_tf.rms_px, 3) +
+                         " px on the total-focus views; intrinsics.plenoptic_model=zhang uses Zhang's)");
+            }
+            quality["plenoptic.reprojection_rms_px"] = fmt(models["plenoptic"].rms_px);
+            if (Status st = calibration::write_camera_calibration(*staging + "/plenoptic.yaml", to_message("plenoptic", used, "")); !st) {
                 return store.abandon(*staging), fail("saving", st.message());
             }
-            (void)calibration::write_camera_info(*staging + "/plenoptic.camera_info.yaml", to_message("plenoptic", full, ""));
+            if (Status st = calibration::write_camera_info(*staging + "/plenoptic.camera_info.yaml", to_message("plenoptic", used, "")); !st) {
+                return store.abandon(*staging), fail("saving", st.message());
+            }
         } else {
             return store.abandon(*staging), fail("plenoptic intrinsics", "no plenoptic/description received (needed for the virtual grid)");
         }
@@ -726,7 +769,7 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
     if (want_nir && do_intr) {
         const auto c = to_message("nir", models["nir"], "");
         if (Status st = calibration::write_camera_calibration(*staging + "/nir.yaml", c); !st) return store.abandon(*staging), fail("saving", st.message());
-        (void)calibration::write_camera_info(*staging + "/nir.camera_info.yaml", c);
+        if (Status st = calibration::write_camera_info(*staging + "/nir.camera_info.yaml", c); !st) return store.abandon(*staging), fail("saving", st.message());
     }
     std::optional<Eigen::Isometry3d> nir_T_plen;
     if (do_reg) {
@@ -776,7 +819,11 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
         }
         MetricFitOptions mo;
         mo.min_z_span_mm = o.metric_min_span_mm;
-        auto m = fit_metric_model(samples, mo);
+        MetricModel nominal;
+        nominal.alpha = desc->metric().alpha();
+        nominal.beta = desc->metric().beta();
+        nominal.gamma = desc->metric().gamma();
+        auto m = fit_metric_model(samples, mo, &nominal);
         if (!m) return store.abandon(*staging), fail("metric model", m.message() + " (" + std::to_string(frames) + " depth frames)");
         log_info("plenoptic metric model: z = (" + fmt(m->alpha, 8) + " v + " + fmt(m->beta, 8) + ") / (" + fmt(m->gamma, 8) + " v + 1), " +
                  std::to_string(m->samples) + " samples from " + std::to_string(frames) + " depth frames over z " + fmt(m->z_min_mm) + ".." +

@@ -38,6 +38,7 @@ using namespace nirtrack::depth;
 struct DepthOptions {
     std::string raw_topic = "plenoptic/raw";
     std::string description_file;
+    bool use_calibration = true;
     std::string mode = "dense";
     double scale = 0.5;
     int threads = 2;
@@ -55,6 +56,8 @@ struct DepthOptions {
         s.add("depth.raw_topic", &raw_topic, "raw plenoptic frames");
         s.add("depth.description_file", &description_file,
               "camera description (YAML, keys = IDL PlenopticDescription fields); empty: the plenoptic/description topic");
+        s.add("depth.calibration_topic", &use_calibration,
+              "use the calibrated description from calibration/plenoptic (fitted metric model) when it is for this camera");
         s.add("depth.mode", &mode, "dense: every lens; targeted: only lenses near tracking/depth_requests", {"dense", "targeted"});
         s.add("depth.scale", &scale, "depth image size relative to the virtual image", 0.05, 1.0);
         s.add("depth.threads", &threads, "worker threads", 1, 64);
@@ -158,13 +161,54 @@ int run(ServiceContext& ctx) {
                                                      queue.push_back(image);
                                                      wake.notify_one();
                                                  });
-    std::unique_ptr<Reader<msg::PlenopticDescription>> description_reader;
+    // The camera's own description (plenoptic/description), and the
+    // calibrated one (calibration/plenoptic: the same camera with the fitted
+    // metric model), which takes precedence once it arrives -- if it is for
+    // the same sensor and micro-lens grid.
+    std::unique_ptr<Reader<msg::PlenopticDescription>> description_reader, calibrated_reader;
+    std::mutex calibrated_mutex;
+    std::optional<msg::PlenopticDescription> calibrated, plain;
+    auto same_camera = [](const msg::PlenopticDescription& a, const msg::PlenopticDescription& b) {
+        return a.sensor_width_px() == b.sensor_width_px() && a.sensor_height_px() == b.sensor_height_px() &&
+               a.mla_columns() == b.mla_columns() && a.mla_rows() == b.mla_rows() &&
+               std::abs(a.micro_image_pitch_px() - b.micro_image_pitch_px()) < 1e-6 &&
+               std::abs(a.mla_offset_x_px() - b.mla_offset_x_px()) < 1e-6 && std::abs(a.mla_offset_y_px() - b.mla_offset_y_px()) < 1e-6;
+    };
     if (o.description_file.empty()) {
         auto r = Reader<msg::PlenopticDescription>::create(
-            ctx.participant, "plenoptic/description", QosClass::kState,
-            [&](const msg::PlenopticDescription& d, const SampleMeta&) { set_description(d, "plenoptic/description"); });
+            ctx.participant, "plenoptic/description", QosClass::kState, [&](const msg::PlenopticDescription& d, const SampleMeta&) {
+                std::lock_guard<std::mutex> lock(calibrated_mutex);
+                plain = d;
+                if (calibrated && same_camera(*calibrated, d)) return;  // the calibrated one stays in force
+                set_description(d, "plenoptic/description");
+            });
         if (!r) return log_error(r.message()), 1;
         description_reader = std::move(*r);
+    }
+    if (o.use_calibration) {
+        auto r = Reader<msg::PlenopticDescription>::create(
+            ctx.participant, "calibration/plenoptic", QosClass::kState, [&](const msg::PlenopticDescription& d, const SampleMeta&) {
+                std::lock_guard<std::mutex> lock(calibrated_mutex);
+                std::shared_ptr<const Camera> cam;
+                {
+                    std::lock_guard<std::mutex> l2(mutex);
+                    cam = camera;
+                }
+                const msg::PlenopticDescription* current = plain ? &*plain : (cam ? &cam->description : nullptr);
+                if (current && !same_camera(*current, d)) {
+                    const std::string m = "calibration/plenoptic is for another camera (sensor or micro-lens grid differs); ignored";
+                    description_log.log(LogLevel::kError, m);
+                    status.report_error(m);
+                    status.add_count("calibration.rejected");
+                    return;
+                }
+                calibrated = d;
+                set_description(d, "calibration/plenoptic (metric model " + d.metric().kind().to_string() + ", fit RMS " +
+                                       std::to_string(d.metric().fit_rms_mm()) + " mm)");
+                status.add_count("calibration.accepted");
+            });
+        if (!r) return log_error(r.message()), 1;
+        calibrated_reader = std::move(*r);
     }
     auto request_reader = Reader<msg::DepthRequest>::create(ctx.participant, "tracking/depth_requests", QosClass::kTelemetry,
                                                             [&](const msg::DepthRequest& r, const SampleMeta&) {

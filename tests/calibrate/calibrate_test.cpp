@@ -1,0 +1,370 @@
+// Calibration library on plain inputs with known answers: board geometry and
+// detection (orientation), Zhang intrinsics from exact projections, degenerate
+// and too-few views, camera-to-camera registration, metric model fit,
+// Umeyama + reprojection refinement, the versioned calibration directory.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "board.h"
+#include "extrinsics.h"
+#include "intrinsics.h"
+#include "nirtrack/calibration/calibration_files.h"
+#include "nirtrack/geometry/msg_conversions.h"
+#include "store.h"
+
+using namespace nirtrack::calibrate;
+
+namespace {
+
+CameraModel truth_camera() {
+    CameraModel m;
+    m.width = 2048;
+    m.height = 1088;
+    m.fx = 2909.1;
+    m.fy = 2909.1;
+    m.cx = 1026.7;
+    m.cy = 541.4;
+    m.distortion = {-0.08, 0.02, 0.0004, -0.0003, 0.0};
+    return m;
+}
+
+Eigen::Isometry3d pose(double x, double y, double z, double rx_deg, double ry_deg, double rz_deg) {
+    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+    const double d = M_PI / 180.0;
+    // Board z towards the camera: start turned 180 degrees about x.
+    t.linear() = (Eigen::AngleAxisd(rz_deg * d, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(ry_deg * d, Eigen::Vector3d::UnitY()) *
+                  Eigen::AngleAxisd(rx_deg * d, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()))
+                     .toRotationMatrix();
+    t.translation() = Eigen::Vector3d(x, y, z);
+    return t;
+}
+
+std::vector<Eigen::Isometry3d> view_poses() {
+    std::vector<Eigen::Isometry3d> p;
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (int k = 0; k < 16; ++k) p.push_back(pose(60 * u(rng), 25 * u(rng), 250 + 15 * u(rng), 25 * u(rng), 25 * u(rng), 30 * u(rng)));
+    return p;
+}
+
+// A rendered board (3 x 3 supersampled, pinhole without distortion).
+std::vector<uint8_t> render(const BoardSpec& spec, const CameraModel& m, const Eigen::Isometry3d& camera_T_board) {
+    std::vector<uint8_t> img(static_cast<size_t>(m.width) * m.height, 60);
+    const Eigen::Isometry3d board_T_camera = camera_T_board.inverse();
+    const double hx = 0.5 * (spec.cols + 1) * spec.square_mm, hy = 0.5 * (spec.rows + 1) * spec.square_mm;
+    for (int y = 0; y < m.height; ++y) {
+        for (int x = 0; x < m.width; ++x) {
+            double acc = 0;
+            int hits = 0;
+            for (int s = 0; s < 9; ++s) {
+                const Eigen::Vector3d d((x + (s % 3 - 1) / 3.0 - m.cx) / m.fx, (y + (s / 3 - 1) / 3.0 - m.cy) / m.fy, 1.0);
+                const Eigen::Vector3d o = board_T_camera.translation(), dir = board_T_camera.linear() * d;
+                const double t = -o.z() / dir.z();
+                const Eigen::Vector3d p = o + t * dir;
+                if (std::abs(p.x()) > hx || std::abs(p.y()) > hy) continue;
+                const int cx = static_cast<int>(std::floor((p.x() + hx) / spec.square_mm));
+                const int cy = static_cast<int>(std::floor((p.y() + hy) / spec.square_mm));
+                acc += ((cx + cy) & 1) ? 20 : 230;
+                ++hits;
+            }
+            if (hits) img[static_cast<size_t>(y) * m.width + x] = static_cast<uint8_t>((acc + (9 - hits) * 60) / 9);
+        }
+    }
+    return img;
+}
+
+}  // namespace
+
+TEST(Board, GeometryAndValidation) {
+    BoardSpec b;
+    EXPECT_TRUE(b.validate());
+    EXPECT_EQ(b.object_points().size(), 90u);
+    EXPECT_NEAR(b.corner(0, 0).x(), -22.5, 1e-12);
+    EXPECT_NEAR(b.corner(9, 8).y(), 20.0, 1e-12);
+    BoardSpec square;
+    square.cols = square.rows = 9;
+    EXPECT_FALSE(square.validate());
+}
+
+TEST(Board, DetectsCornersInAFixedOrientation) {
+    BoardSpec spec;
+    CameraModel cam = truth_camera();
+    cam.width = 800;
+    cam.height = 600;
+    cam.cx = 399.5;
+    cam.cy = 299.5;
+    cam.fx = cam.fy = 2400;
+    cam.distortion = {};
+    // The same board turned by 180 degrees about its normal must still give
+    // corner 0 at the board's (0,0) corner.
+    for (double rz : {0.0, 180.0, 10.0}) {
+        const Eigen::Isometry3d T = pose(0, 0, 250, 8, -6, rz);
+        const auto img = render(spec, cam, T);
+        const GrayView view{img.data(), cam.width, cam.height, cam.width};
+        const BoardDetection d = detect_board(view, spec);
+        ASSERT_TRUE(d.found) << d.why_not;
+        const auto truth = project(cam, T, spec.object_points());
+        double worst = 0;
+        for (size_t k = 0; k < truth.size(); ++k) worst = std::max(worst, (truth[k] - d.corners[k]).norm());
+        EXPECT_LT(worst, 0.5) << "rz " << rz;  // a 180-degree mix-up would be hundreds of pixels
+    }
+    std::vector<uint8_t> blank(800 * 600, 90);
+    const BoardDetection none = detect_board(GrayView{blank.data(), 800, 600, 800}, spec);
+    EXPECT_FALSE(none.found);
+    EXPECT_FALSE(none.why_not.empty());
+    EXPECT_FALSE(detect_board(GrayView{}, spec).found);
+}
+
+TEST(Intrinsics, ZhangRecoversTheCamera) {
+    BoardSpec spec;
+    const CameraModel truth = truth_camera();
+    std::mt19937 rng(5);
+    std::normal_distribution<double> noise(0, 0.05);
+    std::vector<std::vector<Eigen::Vector2d>> views;
+    for (const auto& p : view_poses()) {
+        auto c = project(truth, p, spec.object_points());
+        for (auto& q : c) q += Eigen::Vector2d(noise(rng), noise(rng));
+        views.push_back(c);
+    }
+    auto r = calibrate_intrinsics(spec, views, truth.width, truth.height, IntrinsicsOptions{});
+    ASSERT_TRUE(r) << r.message();
+    EXPECT_NEAR(r->model.fx / truth.fx, 1.0, 0.002);
+    EXPECT_NEAR(r->model.fy / truth.fy, 1.0, 0.002);
+    EXPECT_NEAR(r->model.cx, truth.cx, 1.0);
+    EXPECT_NEAR(r->model.cy, truth.cy, 1.0);
+    EXPECT_NEAR(r->model.distortion[0], truth.distortion[0], 0.005);
+    EXPECT_LT(r->model.rms_px, 0.1);
+    EXPECT_EQ(r->model.views, 16);
+}
+
+TEST(Intrinsics, RefusesTooFewAndDegenerateViews) {
+    BoardSpec spec;
+    const CameraModel truth = truth_camera();
+    std::vector<std::vector<Eigen::Vector2d>> views;
+    for (int k = 0; k < 3; ++k) views.push_back(project(truth, pose(10 * k, 0, 250, 10 * k, 0, 0), spec.object_points()));
+    auto few = calibrate_intrinsics(spec, views, truth.width, truth.height, IntrinsicsOptions{});
+    ASSERT_FALSE(few);
+    EXPECT_NE(few.message().find("too few views"), std::string::npos);
+    views.clear();
+    for (int k = 0; k < 8; ++k) views.push_back(project(truth, pose(-40 + 10 * k, 5 * (k % 2), 250, 0, 0, 5 * k), spec.object_points()));
+    auto flat = calibrate_intrinsics(spec, views, truth.width, truth.height, IntrinsicsOptions{});
+    ASSERT_FALSE(flat);
+    EXPECT_NE(flat.message().find("degenerate"), std::string::npos) << flat.message();
+    views.push_back(std::vector<Eigen::Vector2d>(90, Eigen::Vector2d(NAN, 0)));
+    EXPECT_FALSE(calibrate_intrinsics(spec, views, truth.width, truth.height, IntrinsicsOptions{}));
+}
+
+TEST(Intrinsics, CollectorKeepsOnlyStillNewViews) {
+    BoardSpec spec;
+    const CameraModel cam = truth_camera();
+    ViewCollector c(spec, cam.width, cam.height, cam, CollectOptions{});
+    BoardDetection a;
+    a.found = true;
+    a.corners = project(cam, pose(0, 0, 250, 0, 0, 0), spec.object_points());
+    std::string why;
+    EXPECT_FALSE(c.offer(a, BoardDetection{}, &why));  // no previous frame: stillness unknown
+    EXPECT_TRUE(c.offer(a, a, &why)) << why;
+    EXPECT_FALSE(c.offer(a, a, &why));
+    EXPECT_NE(why.find("too close"), std::string::npos);
+    BoardDetection tilted = a;
+    tilted.corners = project(cam, pose(0, 0, 250, 8, 0, 0), spec.object_points());
+    EXPECT_TRUE(c.offer(tilted, tilted, &why)) << why;  // small shift but a new tilt
+    BoardDetection moving = a;
+    moving.corners = project(cam, pose(40, 0, 250, 0, 0, 0), spec.object_points());
+    EXPECT_FALSE(c.offer(moving, a, &why));
+    EXPECT_NE(why.find("moving"), std::string::npos);
+    EXPECT_EQ(c.stats().views, 2);
+    EXPECT_FALSE(c.stats().advice.empty());
+}
+
+TEST(Registration, RecoversTheTransformBetweenCameras) {
+    BoardSpec spec;
+    const CameraModel a = truth_camera();
+    CameraModel b = a;
+    b.width = 1020;
+    b.height = 767;
+    b.fx = b.fy = 2931.9;
+    b.cx = 509.5;
+    b.cy = 383;
+    b.distortion = {};
+    Eigen::Isometry3d a_T_b = Eigen::Isometry3d::Identity();
+    a_T_b.linear() = Eigen::AngleAxisd(0.235, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    a_T_b.translation() = Eigen::Vector3d(-46.7, 0.0, 62.1);
+    std::vector<ViewPair> pairs;
+    std::mt19937 rng(9);
+    std::normal_distribution<double> noise(0, 0.05);
+    for (const auto& p : view_poses()) {
+        ViewPair vp;
+        vp.a = project(a, p, spec.object_points());
+        vp.b = project(b, a_T_b.inverse() * p, spec.object_points());
+        for (auto& q : vp.a) q += Eigen::Vector2d(noise(rng), noise(rng));
+        for (auto& q : vp.b) q += Eigen::Vector2d(noise(rng), noise(rng));
+        pairs.push_back(vp);
+    }
+    auto r = register_cameras(spec, a, b, pairs);
+    ASSERT_TRUE(r) << r.message();
+    EXPECT_LT((r->a_T_b.translation() - a_T_b.translation()).norm(), 0.1);
+    EXPECT_LT(Eigen::AngleAxisd(r->a_T_b.linear().transpose() * a_T_b.linear()).angle() * 180 / M_PI, 0.05);
+    EXPECT_LT(r->reprojection_rms_px, 0.1);
+    EXPECT_FALSE(register_cameras(spec, a, b, {pairs[0], pairs[1]}));
+}
+
+TEST(MetricModel, FitsTheThinLensFromNoisySamples) {
+    // Thin lens of the bench preset: z = (alpha v + beta) / (gamma v + 1).
+    MetricModel truth;
+    truth.alpha = 2.3463;
+    truth.beta = 230.4857;
+    truth.gamma = 0.046926;
+    MetricModel nominal = truth;
+    nominal.alpha *= 1.02;  // a description a little off
+    std::mt19937 rng(2);
+    std::normal_distribution<double> noise(0, 0.05);
+    std::uniform_real_distribution<double> zs(186, 214);
+    std::vector<MetricSample> s;
+    for (int k = 0; k < 40000; ++k) {
+        const double z = zs(rng);
+        s.push_back({truth.v(z) * (1 + noise(rng)), z});
+    }
+    for (int k = 0; k < 2000; ++k) s.push_back({2.2, zs(rng)});  // saturated estimates
+    auto m = fit_metric_model(s, {}, &nominal);
+    ASSERT_TRUE(m) << m.message();
+    for (double z = 188; z <= 212; z += 2) EXPECT_NEAR(m->z(truth.v(z)), z, 0.2) << z;
+    std::vector<MetricSample> narrow;
+    for (int k = 0; k < 1000; ++k) narrow.push_back({truth.v(200 + k * 1e-3), 200 + k * 1e-3});
+    EXPECT_FALSE(fit_metric_model(narrow, {}, &nominal));
+    EXPECT_FALSE(fit_metric_model({}, {}, &nominal));
+}
+
+TEST(MetricModel, SamplesABoardPlaneInADepthImage) {
+    BoardSpec spec;
+    const int w = 200, h = 150;
+    std::vector<float> v(static_cast<size_t>(w) * h, 3.0f), conf(v.size(), 1.0f);
+    DepthGrid g{w, h, 700, 700, 99.5, 74.5, v.data(), conf.data()};
+    const Eigen::Isometry3d T = pose(0, 0, 200, 10, 0, 0);
+    const auto s = board_depth_samples(g, T, spec, 1.0, 0.5);
+    ASSERT_GT(s.size(), 1000u);
+    const Eigen::Vector3d n = T.linear().col(2);
+    for (size_t k = 0; k < s.size(); k += 97) {
+        EXPECT_GT(s[k].z_mm, 190);
+        EXPECT_LT(s[k].z_mm, 210);
+    }
+    (void)n;
+}
+
+TEST(RobotRegistration, UmeyamaAndReprojectionRefinement) {
+    const CameraModel cam = truth_camera();
+    Eigen::Isometry3d base_T_cam = Eigen::Isometry3d::Identity();
+    base_T_cam.linear() = Eigen::AngleAxisd(2.9, Eigen::Vector3d(0.1, 1, 0.2).normalized()).toRotationMatrix();
+    base_T_cam.translation() = Eigen::Vector3d(500, -60, 450);
+    std::vector<PointPair> pairs;
+    std::mt19937 rng(4);
+    std::uniform_real_distribution<double> u(-25, 25);
+    for (int k = 0; k < 200; ++k) {
+        PointPair p;
+        p.camera_mm = Eigen::Vector3d(u(rng), u(rng) * 0.6, 257 + u(rng) * 0.6);
+        p.base_mm = base_T_cam * p.camera_mm;
+        p.pixel = project(cam, Eigen::Isometry3d::Identity(), {p.camera_mm})[0];
+        p.has_pixel = true;
+        p.camera_mm.z() += 1.5;  // a depth bias the 2D refinement removes
+        pairs.push_back(p);
+    }
+    auto plain = register_robot(pairs, nullptr);
+    ASSERT_TRUE(plain) << plain.message();
+    EXPECT_GT((plain->base_T_camera.translation() - base_T_cam.translation()).norm(), 1.0);
+    auto refined = register_robot(pairs, &cam);
+    ASSERT_TRUE(refined) << refined.message();
+    EXPECT_TRUE(refined->refined);
+    EXPECT_LT((refined->base_T_camera.translation() - base_T_cam.translation()).norm(), 0.05);
+    EXPECT_LT(refined->reprojection_rms_px, 0.01);
+    std::vector<PointPair> line;
+    for (int k = 0; k < 50; ++k) line.push_back({Eigen::Vector3d(k, 0, 250), Eigen::Vector3d(k, 0, 250), {0, 0}, false});
+    auto bad = register_robot(line, nullptr);
+    ASSERT_FALSE(bad);
+    EXPECT_NE(bad.message().find("collinear"), std::string::npos);
+    EXPECT_FALSE(register_robot({}, nullptr));
+}
+
+TEST(Store, VersionsAreKeptAndSwitchedAtomically) {
+    const std::string dir = testing::TempDir() + "/nirtrack_store_test";
+    std::filesystem::remove_all(dir);
+    CalibrationStore store(dir);
+    EXPECT_TRUE(store.current_version().empty());
+    nirtrack::msg::CameraCalibration c;
+    c.camera("nir");
+    c.width_px(2048);
+    c.height_px(1088);
+    c.fx_px(2900);
+    c.fy_px(2900);
+    c.cx_px(1024);
+    c.cy_px(544);
+    c.distortion_model("plumb_bob");
+    for (int k = 0; k < 5; ++k) c.distortion().push_back(0);
+    auto s1 = store.begin();
+    ASSERT_TRUE(s1);
+    ASSERT_TRUE(nirtrack::calibration::write_camera_calibration(*s1 + "/nir.yaml", c));
+    auto v1 = store.commit(*s1, "board", {{"nir.reprojection_rms_px", "0.12"}});
+    ASSERT_TRUE(v1) << v1.message();
+    EXPECT_EQ(store.current_version(), *v1);
+    // A second version carries the first one's files.
+    auto s2 = store.begin();
+    ASSERT_TRUE(s2);
+    EXPECT_TRUE(std::filesystem::exists(*s2 + "/nir.yaml"));
+    auto v2 = store.commit(*s2, "robot", {});
+    ASSERT_TRUE(v2);
+    EXPECT_NE(*v1, *v2);
+    auto loaded = CalibrationStore::load(store.current_path());
+    ASSERT_EQ(loaded.cameras.size(), 1u);
+    EXPECT_TRUE(loaded.errors.empty());
+    EXPECT_EQ(store.list().size(), 2u);
+    EXPECT_EQ(store.list()[0].quality.at("nir.reprojection_rms_px"), "0.12");
+    ASSERT_TRUE(store.use(*v1));
+    EXPECT_EQ(store.current_version(), *v1);
+    EXPECT_FALSE(store.use("no-such-version"));
+    EXPECT_FALSE(store.use("../escape"));
+    // An abandoned staging folder changes nothing.
+    auto s3 = store.begin();
+    ASSERT_TRUE(s3);
+    store.abandon(*s3);
+    EXPECT_EQ(store.current_version(), *v1);
+    // A corrupt file in a version is reported, not loaded.
+    {
+        std::ofstream f(dir + "/versions/" + *v1 + "/bad_T_x.yaml");
+        f << "%YAML:1.0\n---\nname: bad\n";
+    }
+    loaded = CalibrationStore::load(store.current_path());
+    EXPECT_EQ(loaded.errors.size(), 1u);
+    EXPECT_EQ(loaded.cameras.size(), 1u);
+    std::filesystem::remove_all(dir);
+}
+
+TEST(CameraInfo, RoundTripAndReadAsCalibrationFile) {
+    nirtrack::msg::CameraCalibration c;
+    c.camera("nir");
+    c.width_px(2048);
+    c.height_px(1088);
+    c.fx_px(2908.2);
+    c.fy_px(2908.1);
+    c.cx_px(1026.9);
+    c.cy_px(540.6);
+    c.distortion_model("plumb_bob");
+    for (double d : {-0.08, 0.013, 0.0004, -0.0003, 0.0}) c.distortion().push_back(d);
+    const std::string path = testing::TempDir() + "/nir.camera_info.yaml";
+    ASSERT_TRUE(nirtrack::calibration::write_camera_info(path, c));
+    auto r = nirtrack::calibration::read_calibration_file(path);
+    ASSERT_TRUE(r) << r.message();
+    ASSERT_TRUE(r->is_camera);
+    EXPECT_NEAR(r->camera.fx_px(), 2908.2, 1e-9);
+    EXPECT_NEAR(r->camera.cy_px(), 540.6, 1e-9);
+    ASSERT_EQ(r->camera.distortion().size(), 5u);
+    EXPECT_NEAR(r->camera.distortion()[1], 0.013, 1e-12);
+    {
+        std::ofstream f(path);
+        f << "image_width: 10\nimage_height: 10\ncamera_matrix: {rows: 3, cols: 3, data: [1, 0, 50, 0, 1, 5, 0, 0, 1]}\n";
+    }
+    auto bad = nirtrack::calibration::read_calibration_file(path);
+    EXPECT_FALSE(bad);  // principal point outside the image
+}
