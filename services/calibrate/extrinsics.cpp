@@ -282,7 +282,7 @@ Result<RobotRegistrationResult> register_robot(const std::vector<PointPair>& pai
     const Eigen::Matrix3Xd centred = src.colwise() - src.rowwise().mean();
     const Eigen::JacobiSVD<Eigen::Matrix3Xd> svd(centred, Eigen::ComputeThinU);
     const Eigen::Vector3d sv = svd.singularValues() / std::sqrt(static_cast<double>(use.size()));
-    if (!(sv(1) > 1.0)) {
+    if (!(sv(1) > 5.0)) {
         return R(Status::error("degenerate robot poses: the marker positions are (nearly) collinear (spread " + std::to_string(sv(0)) + " x " +
                                std::to_string(sv(1)) + " mm); move the fixture over an area, not along a line"));
     }

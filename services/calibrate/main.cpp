@@ -85,7 +85,7 @@ struct CalibrateOptions {
     std::string base_frame = "world";
     int robot_samples = 150;
     double robot_timeout_s = 120;
-    double robot_min_step_mm = 0.5;
+    double robot_min_step_mm = 2.0;
 
     void declare(ConfigSchema& s) {
         s.add("calibrate.workflow", &workflow, "serve: publish the current calibration; board or robot: run that workflow",
