@@ -340,4 +340,47 @@ Result<RobotRegistrationResult> register_robot(const std::vector<PointPair>& pai
     return R(std::move(out));
 }
 
+Result<RobotRegistrationResult> register_robot_fixture(const std::vector<FixtureSample>& samples, const std::vector<Eigen::Vector3d>& layout,
+                                                       const CameraModel* camera, double max_match_mm, int min_pairs) {
+    using R = Result<RobotRegistrationResult>;
+    if (layout.empty()) return R(Status::error("the fixture layout has no markers"));
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (const auto& m : layout) c += m;
+    c /= static_cast<double>(layout.size());
+    std::vector<PointPair> centres;
+    for (const auto& s : samples) centres.push_back({s.centroid_camera_mm, s.base_T_tool * c, {0, 0}, false});
+    auto coarse = register_robot(centres, nullptr, min_pairs);
+    if (!coarse) return R(Status::error("fixture centres: " + coarse.message()));
+    const Eigen::Isometry3d camera_T_base = coarse->base_T_camera.inverse();
+    std::vector<PointPair> pairs;
+    for (const auto& s : samples) {
+        for (const auto& m : layout) {
+            const Eigen::Vector3d predicted = camera_T_base * (s.base_T_tool * m);
+            int best = -1;
+            double best_d = max_match_mm;
+            for (size_t k = 0; k < s.markers_camera_mm.size(); ++k) {
+                const double d = (s.markers_camera_mm[k] - predicted).norm();
+                if (d < best_d) {
+                    best_d = d;
+                    best = static_cast<int>(k);
+                }
+            }
+            if (best < 0) continue;
+            PointPair p;
+            p.camera_mm = s.markers_camera_mm[static_cast<size_t>(best)];
+            p.base_mm = s.base_T_tool * m;
+            if (static_cast<size_t>(best) < s.markers_pixel.size()) {
+                p.pixel = s.markers_pixel[static_cast<size_t>(best)];
+                p.has_pixel = true;
+            }
+            pairs.push_back(p);
+        }
+    }
+    auto fine = register_robot(pairs, camera, min_pairs);
+    if (!fine) return R(Status::error("fixture markers: " + fine.message()));
+    fine->summary = "centres: Umeyama 3D RMS " + std::to_string(coarse->umeyama_rms_mm) + " mm over " + std::to_string(coarse->pairs) +
+                    " poses; markers: " + fine->summary;
+    return fine;
+}
+
 }  // namespace nirtrack::calibrate

@@ -115,4 +115,22 @@ struct RobotRegistrationResult {
 Result<RobotRegistrationResult> register_robot(const std::vector<PointPair>& pairs, const CameraModel* camera,
                                                int min_pairs = 20);
 
+// One fixture pose: the robot's pose of its tool frame and what the tracker
+// saw of the fixture at the same instant.
+struct FixtureSample {
+    Eigen::Isometry3d base_T_tool = Eigen::Isometry3d::Identity();
+    Eigen::Vector3d centroid_camera_mm{0, 0, 0};       // tracked centre of the fixture's markers
+    std::vector<Eigen::Vector3d> markers_camera_mm;   // tracked markers near the fixture
+    std::vector<Eigen::Vector2d> markers_pixel;       // their (distorted) image positions
+};
+
+// Robot-to-camera registration from fixture samples and the fixture's marker
+// layout (tool frame). Stage 1: Umeyama on the fixture centroids (how the
+// tracker oriented the fixture does not matter -- a symmetric layout leaves
+// its axes ambiguous); stage 2: each tracked marker paired with the layout
+// marker that stage 1 predicts nearest (within max_match_mm), then
+// register_robot on those pairs.
+Result<RobotRegistrationResult> register_robot_fixture(const std::vector<FixtureSample>& samples, const std::vector<Eigen::Vector3d>& layout,
+                                                       const CameraModel* camera, double max_match_mm = 2.0, int min_pairs = 20);
+
 }  // namespace nirtrack::calibrate

@@ -891,6 +891,8 @@ int robot_workflow(ServiceContext& ctx, Publishers& pub) {
         readers.push_back(std::move(*r));
         return true;
     };
+    auto progress = Writer<msg::CalibrationProgress>::create(ctx.participant, "calibration/progress", QosClass::kStatus);
+    if (!progress) return log_error(progress.message()), 1;
     const QosClass robot_qos = o.robot_topic.rfind("sim/", 0) == 0 ? QosClass::kBench : QosClass::kTelemetry;
     if (!keep(Reader<msg::RobotPose>::create(ctx.participant, o.robot_topic, robot_qos, [&](const msg::RobotPose& p, const SampleMeta&) {
             std::lock_guard<std::mutex> lock(mutex);
@@ -928,7 +930,12 @@ int robot_workflow(ServiceContext& ctx, Publishers& pub) {
         }
         return std::nullopt;
     };
-    std::vector<PointPair> pairs;
+    std::vector<FixtureSample> samples;
+    Eigen::Vector3d layout_centroid = Eigen::Vector3d::Zero();
+    for (const auto& m : tool->layout_mm) layout_centroid += m;
+    layout_centroid /= static_cast<double>(std::max<size_t>(1, tool->layout_mm.size()));
+    double layout_radius = 0;
+    for (const auto& m : tool->layout_mm) layout_radius = std::max(layout_radius, (m - layout_centroid).norm());
     int poses = 0;
     std::optional<Eigen::Vector3d> last_position;
     const auto start = std::chrono::steady_clock::now();
@@ -957,39 +964,26 @@ int robot_workflow(ServiceContext& ctx, Publishers& pub) {
             if (ma == markers.end()) continue;
             const Eigen::Isometry3d nir_T_tool = geometry::from_msg(pose->pose());
             if (last_position && (nir_T_tool.translation() - *last_position).norm() < o.robot_min_step_mm) continue;
-            int used = 0;
-            std::vector<PointPair> these;
-            for (const Eigen::Vector3d& m : tool->layout_mm) {
-                const Eigen::Vector3d expected = nir_T_tool * m;
-                const msg::Marker* best = nullptr;
-                double best_d = 3.0;
-                for (const auto& mk : ma->markers()) {
-                    if (mk.state() != msg::MARKER_TRACKING || mk.depth_source() == msg::DEPTH_NONE) continue;
-                    const double dd = (geometry::from_msg(mk.position_nir_mm()) - expected).norm();
-                    if (dd < best_d) {
-                        best_d = dd;
-                        best = &mk;
-                    }
-                }
-                if (!best) continue;
-                PointPair p;
-                p.camera_mm = geometry::from_msg(best->position_nir_mm());
-                p.base_mm = *base * m;
-                p.pixel = {best->u_px(), best->v_px()};
-                p.has_pixel = true;
-                these.push_back(p);
-                ++used;
+            // The fixture's tracked markers (near its centre), whatever the tracker named them.
+            FixtureSample fs;
+            fs.base_T_tool = *base;
+            fs.centroid_camera_mm = nir_T_tool * layout_centroid;
+            for (const auto& mk : ma->markers()) {
+                if (mk.state() != msg::MARKER_TRACKING || mk.depth_source() == msg::DEPTH_NONE) continue;
+                const Eigen::Vector3d p = geometry::from_msg(mk.position_nir_mm());
+                if ((p - fs.centroid_camera_mm).norm() > layout_radius + 3.0) continue;
+                fs.markers_camera_mm.push_back(p);
+                fs.markers_pixel.emplace_back(mk.u_px(), mk.v_px());
             }
-            if (used < static_cast<int>(tool->layout_mm.size())) continue;
-            pairs.insert(pairs.end(), these.begin(), these.end());
+            if (fs.markers_camera_mm.size() < tool->layout_mm.size()) continue;
+            samples.push_back(std::move(fs));
             last_position = nir_T_tool.translation();
             ++poses;
         }
         while (!tool_poses.empty() && tool_poses.front().header().stamp_ns() <= done_stamp) tool_poses.pop_front();
         if (std::chrono::steady_clock::now() - last_log > std::chrono::seconds(3)) {
             last_log = std::chrono::steady_clock::now();
-            log_info("robot: " + std::to_string(poses) + "/" + std::to_string(o.robot_samples) + " fixture poses (" + std::to_string(pairs.size()) +
-                     " marker positions)" + (robot.empty() ? "; no robot poses yet on " + o.robot_topic : "") +
+            log_info("robot: " + std::to_string(poses) + "/" + std::to_string(o.robot_samples) + " fixture poses" + (robot.empty() ? "; no robot poses yet on " + o.robot_topic : "") +
                      (markers.empty() ? "; no tracked markers yet" : ""));
             msg::CalibrationProgress p;
             p.header().stamp_ns(realtime_ns());
@@ -998,10 +992,12 @@ int robot_workflow(ServiceContext& ctx, Publishers& pub) {
             p.state("collecting");
             p.views(static_cast<uint32_t>(poses));
             p.views_wanted(static_cast<uint32_t>(o.robot_samples));
+            p.advice(robot.empty() ? "no robot poses on " + o.robot_topic : "move the fixture through the whole work volume");
+            (*progress)->write(p);
         }
     }
     if (stop_requested()) return 0;
-    auto r = register_robot(pairs, o.robot_method == "reprojection" ? &*nir : nullptr);
+    auto r = register_robot_fixture(samples, tool->layout_mm, o.robot_method == "reprojection" ? &*nir : nullptr);
     if (!r) {
         const std::string m = "robot registration failed: " + r.message() + "; nothing saved, the previous calibration stays in force";
         log_error(m);

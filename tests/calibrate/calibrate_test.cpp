@@ -368,3 +368,39 @@ TEST(CameraInfo, RoundTripAndReadAsCalibrationFile) {
     auto bad = nirtrack::calibration::read_calibration_file(path);
     EXPECT_FALSE(bad);  // principal point outside the image
 }
+
+TEST(RobotRegistration, FixtureSamplesWithASymmetricLayout) {
+    // A square fixture: the tracker may name its axes turned by 90 degrees;
+    // the registration pairs markers through the robot, not the tracker's axes.
+    const CameraModel cam = truth_camera();
+    Eigen::Isometry3d base_T_cam = Eigen::Isometry3d::Identity();
+    base_T_cam.linear() = Eigen::AngleAxisd(3.0, Eigen::Vector3d(0.2, 1, 0.1).normalized()).toRotationMatrix();
+    base_T_cam.translation() = Eigen::Vector3d(500, -60, 450);
+    const std::vector<Eigen::Vector3d> layout = {{-4, -4, 0}, {4, -4, 0}, {-4, 4, 0}, {4, 4, 0}};
+    std::vector<FixtureSample> samples;
+    std::mt19937 rng(8);
+    std::uniform_real_distribution<double> u(-20, 20);
+    std::normal_distribution<double> noise(0, 0.3);
+    for (int k = 0; k < 100; ++k) {
+        FixtureSample s;
+        s.base_T_tool = Eigen::Isometry3d::Identity();
+        s.base_T_tool.translation() = base_T_cam * Eigen::Vector3d(u(rng), u(rng), 257 + 0.5 * u(rng));
+        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+        for (size_t m = 0; m < layout.size(); ++m) {
+            Eigen::Vector3d p = base_T_cam.inverse() * (s.base_T_tool * layout[(m + 1) % 4]);  // shuffled order
+            s.markers_pixel.push_back(project(cam, Eigen::Isometry3d::Identity(), {p})[0]);
+            p += Eigen::Vector3d(noise(rng), noise(rng), 1.0 + noise(rng));  // depth noise and bias
+            s.markers_camera_mm.push_back(p);
+            sum += p;
+        }
+        s.centroid_camera_mm = sum / 4.0;
+        samples.push_back(s);
+    }
+    auto r = register_robot_fixture(samples, layout, &cam);
+    ASSERT_TRUE(r) << r.message();
+    EXPECT_EQ(r->pairs, 400);
+    EXPECT_LT((r->base_T_camera.translation() - base_T_cam.translation()).norm(), 0.1);
+    EXPECT_LT(Eigen::AngleAxisd(r->base_T_camera.linear().transpose() * base_T_cam.linear()).angle() * 180 / M_PI, 0.02);
+    EXPECT_FALSE(register_robot_fixture(samples, {}, &cam));
+    EXPECT_FALSE(register_robot_fixture({}, layout, &cam));
+}
