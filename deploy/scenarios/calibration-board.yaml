@@ -2,7 +2,8 @@
 # poses "x y z rx ry rz" (mm, degrees, world = robot base; the work centre is 500 0 200, the
 # plenoptic camera looks down from 200 mm above it, the NIR camera from 257 mm, 13 degrees off).
 # The first poses are centred and turned 90 degrees so that the board fits the plenoptic camera's
-# 70 x 52 mm field: both cameras see them (registration, plenoptic intrinsics and metric model,
+# 70 x 52 mm field (the next five come nearer, 186..198 mm: the board no longer fits whole, its
+# pose comes from the NIR camera, for the near end of the metric model's range): both cameras see them (registration, plenoptic intrinsics and metric model,
 # board 204..213 mm from the plenoptic camera, tilted up to 18 degrees); the rest spread the board over the NIR
 # camera's wider field, tilted up to 25 degrees (NIR intrinsics and distortion). Noise-free
 # renders: the acceptance figures of issue 7 are for those.
@@ -13,7 +14,8 @@ plenoptic:
   noise: false
 board:
   enabled: true
-  pose_period_s: 2.0
+  pose_period_s: 1.5
+  speckle: 0.5         # printed speckle in the white squares for the plenoptic camera (texture for the metric model)
   poses:
     - "500 0 192 0 0 90"
     - "500 0 187 16 0 90"
@@ -27,6 +29,11 @@ board:
     - "500 0 190 18 6 90"
     - "500 0 193 -18 -6 90"
     - "500 0 189 8 -16 93"
+    - "500 0 214 0 0 90"
+    - "500 0 211 6 5 90"
+    - "500 0 208 -6 -5 90"
+    - "500 0 205 8 -6 90"
+    - "500 0 202 -8 6 90"
     - "512 -50 200 15 0 0"
     - "488 -50 200 -15 10 0"
     - "512 50 200 0 20 0"
@@ -41,3 +48,9 @@ board:
     - "500 25 215 20 -10 -10"
     - "512 25 200 0 -20 60"
     - "488 -25 200 -25 0 -60"
+    - "515 -62 200 20 15 0"
+    - "485 62 200 -20 -15 0"
+    - "515 62 205 -15 20 10"
+    - "485 -62 195 15 -20 -10"
+    - "514 -30 200 30 0 0"
+    - "486 30 200 0 30 0"

@@ -256,7 +256,9 @@ std::vector<MetricSample> board_depth_samples(const DepthGrid& g, const Eigen::I
             const Eigen::Vector3d p = d * (n.dot(t) / den);
             const Eigen::Vector3d q = board_T_camera * p;
             if (std::abs(q.x()) > hx || std::abs(q.y()) > hy) continue;
-            out.push_back({v, p.z()});
+            const double ex = std::abs(std::remainder(q.x() - spec.corner(0, 0).x(), spec.square_mm));
+            const double ey = std::abs(std::remainder(q.y() - spec.corner(0, 0).y(), spec.square_mm));
+            out.push_back({v, p.z(), g.confidence ? g.confidence[i] : 1.0f, static_cast<float>(std::min(ex, ey))});
         }
     }
     return out;

@@ -52,6 +52,8 @@ Result<RegistrationResult> register_cameras(const BoardSpec& spec, const CameraM
 struct MetricSample {
     double v = 0;     // measured virtual depth
     double z_mm = 0;  // metric depth of the same point (known board pose)
+    float confidence = 1;
+    float edge_mm = 0;  // distance from the nearest square edge on the board (diagnosis)
 };
 
 struct MetricModel {
@@ -69,7 +71,7 @@ struct MetricFitOptions {
     double min_z_span_mm = 10.0;    // samples must cover at least this depth range
     double outlier_sigmas = 4.0;    // robust (MAD) sigma multiples
     int min_bin_samples = 50;       // with a nominal model: samples per 1 mm depth bin
-    double max_bin_deviation = 0.08;  // bins whose median v is farther from the nominal model (relative) are dropped
+    double max_bin_deviation = 0.05;  // bins whose median v is farther from the nominal model (relative) are dropped
 };
 
 // `initial`: the nominal model (e.g. the description's thin lens) the fit

@@ -282,7 +282,7 @@ ViewStats ViewCollector::stats() const {
     const double deg = 180.0 / M_PI;
     if (s.views < 3) {
         s.advice = "show the whole board to the camera at different poses";
-    } else if (s.coverage < 0.5) {
+    } else if (s.coverage < std::min(0.5, options_.min_coverage)) {
         static const char* kNames[4] = {"top left", "top right", "bottom left", "bottom right"};
         const int q = static_cast<int>(std::min_element(quadrant, quadrant + 4) - quadrant);
         s.advice = std::string("move the board towards the ") + kNames[q] + " of the image";
@@ -290,7 +290,7 @@ ViewStats ViewCollector::stats() const {
         s.advice = "tilt the board more about the horizontal axis (+-15 degrees)";
     } else if (s.tilt_y_range_rad * deg < 20) {
         s.advice = "tilt the board more about the vertical axis (+-15 degrees)";
-    } else if (s.views < options_.views_wanted) {
+    } else if (s.views < options_.views_wanted || s.coverage < options_.min_coverage) {
         s.advice = "keep going: new poses, tilted, all over the image";
     } else {
         s.advice = "enough views";
@@ -298,6 +298,12 @@ ViewStats ViewCollector::stats() const {
     return s;
 }
 
-bool ViewCollector::complete() const { return static_cast<int>(views_.size()) >= options_.views_wanted; }
+bool ViewCollector::complete() const {
+    if (static_cast<int>(views_.size()) < options_.views_wanted) return false;
+    const ViewStats s = stats();
+    const double deg = M_PI / 180.0;
+    return s.coverage >= options_.min_coverage && s.tilt_x_range_rad >= options_.min_tilt_range_deg * deg &&
+           s.tilt_y_range_rad >= options_.min_tilt_range_deg * deg;
+}
 
 }  // namespace nirtrack::calibrate

@@ -68,6 +68,10 @@ struct CollectOptions {
     double still_px = 0.75;         // largest corner motion since the previous frame for a still board
     double min_tilt_change_rad = 0.05;  // ... or the board tilted this much more (about 3 degrees)
     double min_depth_change = 0.015;    // ... or moved this part of its distance nearer or farther
+    // Complete: views_wanted views, this part of the image's cells covered,
+    // and tilts spread this much about both axes.
+    double min_coverage = 0.6;
+    double min_tilt_range_deg = 20.0;
 };
 
 struct ViewStats {
@@ -96,7 +100,7 @@ public:
     void set_model(const CameraModel& model) { model_ = model; }
     const CameraModel& model() const { return model_; }
     ViewStats stats() const;
-    bool complete() const;  // enough views and coverage
+    bool complete() const;  // enough views, coverage and tilt spread
 
 private:
     BoardSpec spec_;

@@ -65,6 +65,7 @@ struct CalibrateOptions {
     double timeout_s = 300;
     double min_view_change = 0.02;
     double still_px = 0.75;
+    double min_coverage = 0.6;
     double sync_tolerance_ms = 1.0;
     std::string nir_distortion = "plumb_bob";
     std::string plenoptic_distortion = "none";
@@ -107,6 +108,7 @@ struct CalibrateOptions {
         s.add("board.pairs", &pairs, "simultaneous views of both cameras to collect (registration, metric model)", 4, 500);
         s.add("board.timeout_s", &timeout_s, "give up collecting after this long (solve with what there is if enough)", 1.0, 86400.0);
         s.add("board.min_view_change", &min_view_change, "a new view's corners move this much (fraction of image width) from every kept view", 0.0, 1.0);
+        s.add("board.min_coverage", &min_coverage, "a camera is done when its views also cover this part of the image (8 x 6 cells)", 0.0, 1.0);
         s.add("board.still_px", &still_px, "a view is kept only if no corner moved more than this since the previous frame", 0.01, 100.0);
         s.add("board.sync_tolerance_ms", &sync_tolerance_ms,
               "NIR and plenoptic frames are simultaneous when their exposures overlap by at least this long", 0.0, 100.0);
@@ -447,6 +449,7 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
     co.views_wanted = o.views;
     co.min_view_change = o.min_view_change;
     co.still_px = o.still_px;
+    co.min_coverage = o.min_coverage;
     CameraState nir, plen;
     nir.name = "nir";
     plen.name = "plenoptic";
@@ -597,7 +600,6 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
                 plen.collector->keep(pd);
                 plen.view_stamps.push_back(p_frame->header().stamp_ns());
                 accepted_view_log(plen);
-                if (!want_nir) metric_views.push_back(MetricView{{}, pd.corners, {}});
             }
             // A simultaneous pair: the board still in the total-focus frames
             // around it and found in the NIR frame of the same exposure.
@@ -611,33 +613,56 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
                     if (nd.found && pair_views->acceptable(pd, prev)) {
                         pair_views->keep(pd);
                         pairs.push_back(ViewPair{nd.corners, pd.corners});
-                        metric_views.push_back(MetricView{nd.corners, pd.corners, {}});
                         log_info("registration: simultaneous view " + std::to_string(pairs.size()) + "/" + std::to_string(o.pairs));
                         ctx.status.set_count("views.pairs", pairs.size());
                     }
                 }
             }
         }
-        // Depth frames of a still board at a kept view (metric model).
-        if (do_metric && p_frame && pd.found) {
-            for (auto& mv : metric_views) {
-                double m = 0;
-                for (size_t k = 0; k < mv.plen_corners.size(); ++k) m = std::max(m, (mv.plen_corners[k] - pd.corners[k]).norm());
-                if (m > 2 * o.still_px || static_cast<int>(mv.depth.size()) >= o.metric_frames_per_view) continue;
-                // Wait briefly for the depth frame of this exposure (published with the total focus).
-                for (int wait = 0; wait < 25; ++wait) {
-                    {
-                        std::lock_guard<std::mutex> lock(mutex);
-                        auto it = std::find_if(depth_frames.begin(), depth_frames.end(),
-                                               [&](const DepthFrame& f) { return f.stamp_ns == p_frame->header().stamp_ns(); });
-                        if (it != depth_frames.end()) {
-                            mv.depth.push_back(*it);
-                            break;
-                        }
-                    }
-                    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        // Metric model: depth frames of a still board whose pose the NIR camera
+        // gives (it need not be whole in the small plenoptic field, so the
+        // board can come near the camera), one group per board pose.
+        if (do_metric && p_frame && (want_nir ? n_sync.has_value() : pd.found)) {
+            std::vector<Eigen::Vector2d> key;
+            bool still = false;
+            if (want_nir) {
+                const BoardDetection nd = detect_nir(*n_sync, false);
+                auto it = nir_detections.find(n_sync->header().stamp_ns());
+                if (nd.found && it != nir_detections.begin() && it != nir_detections.end()) {
+                    still = max_corner_shift(nd, std::prev(it)->second) <= o.still_px;
+                    key = nd.corners;
                 }
-                break;
+            } else {
+                still = std::isfinite(max_corner_shift(pd, plen.previous));
+                key = pd.corners;
+            }
+            if (still) {
+                MetricView* mv = nullptr;
+                for (auto& v : metric_views) {
+                    const auto& c = want_nir ? v.nir_corners : v.plen_corners;
+                    double m = 0;
+                    for (size_t k = 0; k < c.size(); ++k) m = std::max(m, (c[k] - key[k]).norm());
+                    if (m <= 2 * o.still_px) mv = &v;
+                }
+                if (!mv) {
+                    metric_views.push_back(MetricView{want_nir ? key : std::vector<Eigen::Vector2d>{}, want_nir ? std::vector<Eigen::Vector2d>{} : key, {}});
+                    mv = &metric_views.back();
+                }
+                if (static_cast<int>(mv->depth.size()) < o.metric_frames_per_view) {
+                    // Wait briefly for the depth frame of this exposure (published with the total focus).
+                    for (int wait = 0; wait < 25; ++wait) {
+                        {
+                            std::lock_guard<std::mutex> lock(mutex);
+                            auto it = std::find_if(depth_frames.begin(), depth_frames.end(),
+                                                   [&](const DepthFrame& f) { return f.stamp_ns == p_frame->header().stamp_ns(); });
+                            if (it != depth_frames.end()) {
+                                mv->depth.push_back(*it);
+                                break;
+                            }
+                        }
+                        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+                    }
+                }
             }
         }
         if (std::chrono::steady_clock::now() - last_progress > std::chrono::seconds(2)) {
@@ -814,8 +839,8 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
         }
         if (!o.metric_samples_file.empty()) {
             std::ofstream f(o.metric_samples_file);
-            f << "virtual_depth,z_mm\n";
-            for (const auto& sm : samples) f << sm.v << "," << sm.z_mm << "\n";
+            f << "virtual_depth,z_mm,confidence,edge_mm\n";
+            for (const auto& sm : samples) f << sm.v << "," << sm.z_mm << "," << sm.confidence << "," << sm.edge_mm << "\n";
         }
         MetricFitOptions mo;
         mo.min_z_span_mm = o.metric_min_span_mm;

@@ -161,6 +161,17 @@ int run(ServiceContext& ctx) {
                                                      queue.push_back(image);
                                                      wake.notify_one();
                                                  });
+    // Descriptions arrive in DDS callbacks; the grid (a fraction of a second
+    // to build) is made in the processing thread, never in a listener.
+    std::mutex pending_mutex;
+    std::optional<std::pair<msg::PlenopticDescription, std::string>> pending_description;
+    auto queue_description = [&](const msg::PlenopticDescription& d, const std::string& from) {
+        {
+            std::lock_guard<std::mutex> lock(pending_mutex);
+            pending_description.emplace(d, from);
+        }
+        wake.notify_one();
+    };
     // The camera's own description (plenoptic/description), and the
     // calibrated one (calibration/plenoptic: the same camera with the fitted
     // metric model), which takes precedence once it arrives -- if it is for
@@ -180,7 +191,7 @@ int run(ServiceContext& ctx) {
                 std::lock_guard<std::mutex> lock(calibrated_mutex);
                 plain = d;
                 if (calibrated && same_camera(*calibrated, d)) return;  // the calibrated one stays in force
-                set_description(d, "plenoptic/description");
+                queue_description(d, "plenoptic/description");
             });
         if (!r) return log_error(r.message()), 1;
         description_reader = std::move(*r);
@@ -203,8 +214,8 @@ int run(ServiceContext& ctx) {
                     return;
                 }
                 calibrated = d;
-                set_description(d, "calibration/plenoptic (metric model " + d.metric().kind().to_string() + ", fit RMS " +
-                                       std::to_string(d.metric().fit_rms_mm()) + " mm)");
+                queue_description(d, "calibration/plenoptic (metric model " + d.metric().kind().to_string() + ", fit RMS " +
+                                         std::to_string(d.metric().fit_rms_mm()) + " mm)");
                 status.add_count("calibration.accepted");
             });
         if (!r) return log_error(r.message()), 1;
@@ -227,6 +238,14 @@ int run(ServiceContext& ctx) {
     std::vector<uint8_t> mono8;  // Mono16 frames: their high bytes
     uint64_t frames_for_focus = 0;
     while (!stop_requested()) {
+        {
+            std::optional<std::pair<msg::PlenopticDescription, std::string>> d;
+            {
+                std::lock_guard<std::mutex> lock(pending_mutex);
+                d.swap(pending_description);
+            }
+            if (d) set_description(d->first, d->second);
+        }
         msg::Image image;
         std::shared_ptr<const Camera> cam;
         std::optional<msg::DepthRequest> req;

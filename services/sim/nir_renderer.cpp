@@ -284,26 +284,48 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
             const double ry = (1 - ay) * ((1 - ax) * a[1] + ax * a[3]) + ay * ((1 - ax) * b[1] + ax * b[3]);
             return Eigen::Vector3d(rx, ry, 1.0);
         };
+        // Reflectance of the board at a sub-pixel position (-1: off the board).
+        auto board_at = [&](double px, double py) {
+            const Eigen::Vector3d dir = board_T_nir.linear() * ray_at(px, py);
+            if (std::abs(dir.z()) < 1e-9) return -1.0;
+            const double t = -origin.z() / dir.z();
+            if (t <= 0) return -1.0;
+            const Eigen::Vector3d p = origin + t * dir;
+            if (std::abs(p.x()) > hw || std::abs(p.y()) > hh) return -1.0;
+            const int cx = static_cast<int>(std::floor((p.x() + hw) / 5.0));
+            const int cy = static_cast<int>(std::floor((p.y() + hh) / 5.0));
+            return ((cx + cy) & 1) ? 0.08 : 0.9;
+        };
+        // Pixel area integral: one sample where the pixel's four corners see
+        // the same square, 8 x 8 samples where an edge crosses it (corners
+        // then stay within ~0.03 px of their true position; 3 x 3 samples
+        // quantised edges to 1/3 px, which biased the calibration's
+        // principal point by up to 2 px).
+        constexpr int kN = 8;
         for (int y = v0; y <= v1; ++y) {
             for (int x = u0; x <= u1; ++x) {
                 double acc = 0;
                 int hits = 0;
-                for (int s = 0; s < 9; ++s) {
-                    const Eigen::Vector3d dir = board_T_nir.linear() * ray_at(x + (s % 3 - 1) / 3.0, y + (s / 3 - 1) / 3.0);
-                    if (std::abs(dir.z()) < 1e-9) continue;
-                    const double t = -origin.z() / dir.z();
-                    if (t <= 0) continue;
-                    const Eigen::Vector3d p = origin + t * dir;
-                    if (std::abs(p.x()) > hw || std::abs(p.y()) > hh) continue;
-                    const int cx = static_cast<int>(std::floor((p.x() + hw) / 5.0));
-                    const int cy = static_cast<int>(std::floor((p.y() + hh) / 5.0));
-                    acc += ((cx + cy) & 1) ? 0.08 : 0.9;
-                    ++hits;
+                const double c00 = board_at(x - 0.5, y - 0.5), c10 = board_at(x + 0.5, y - 0.5);
+                const double c01 = board_at(x - 0.5, y + 0.5), c11 = board_at(x + 0.5, y + 0.5);
+                int total = kN * kN;
+                if (c00 >= 0 && c00 == c10 && c00 == c01 && c00 == c11) {
+                    acc = c00 * total;
+                    hits = total;
+                } else {
+                    for (int sy = 0; sy < kN; ++sy) {
+                        for (int sx = 0; sx < kN; ++sx) {
+                            const double r = board_at(x + (sx + 0.5) / kN - 0.5, y + (sy + 0.5) / kN - 0.5);
+                            if (r < 0) continue;
+                            acc += r;
+                            ++hits;
+                        }
+                    }
                 }
                 if (hits == 0) continue;
                 const size_t i = static_cast<size_t>(y) * w + x;
-                const double frac = hits / 9.0;
-                const double ref = 220.0 * acc / 9.0 + (1.0 - frac) * background_ref_[i];
+                const double frac = static_cast<double>(hits) / total;
+                const double ref = 220.0 * acc / total + (1.0 - frac) * background_ref_[i];
                 out[static_cast<size_t>(y) * stride + x] = static_cast<uint8_t>(noisy(static_cast<float>(ref), noise_.at(board_noise, i)));
             }
         }

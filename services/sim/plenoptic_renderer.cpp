@@ -83,7 +83,9 @@ float PlenopticRenderer::shade(const SceneState& scene, const Eigen::Vector3d& o
                 best_t = t;
                 const int cx = static_cast<int>(std::floor((p.x() + 27.5) / 5.0));
                 const int cy = static_cast<int>(std::floor((p.y() + 25.0) / 5.0));
-                albedo = ((cx + cy) & 1) ? 0.06f : 0.92f;
+                albedo = ((cx + cy) & 1) ? 0.06f
+                                         : 0.92f * (1.0f - static_cast<float>(scenario_.board_speckle) *
+                                                               plate_texture_.sample(p.x() + 211.0, p.y() + 97.0));
             }
         }
     }

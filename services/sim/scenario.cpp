@@ -33,6 +33,9 @@ void ScenarioOptions::declare(ConfigSchema& s) {
     s.add("board.enabled", &board_enabled, "show the 11 x 10 checkerboard (5 mm squares)");
     s.add("board.poses", &board_poses, "board poses 'x y z rx ry rz' (mm, degrees, world), cycled");
     s.add("board.pose_period_s", &board_pose_period_s, "time per board pose, s", 0.05, 3600.0);
+    s.add("board.speckle", &board_speckle,
+          "speckle in the white squares (0..1 of their albedo), in an ink the plenoptic camera sees and the NIR camera "
+          "does not (texture for the metric depth calibration)", 0.0, 1.0);
     s.add("nir.rate_hz", &nir_rate_hz, "NIR frame rate, Hz", 1.0, 200.0);
     s.add("nir.exposure_us", &nir_exposure_us, "initial exposure, us (paper: 50,000)", 10.0, 1e6);
     s.add("nir.gain", &nir_gain, "initial raw gain (paper: 40)", 0.0, 480.0);

@@ -47,6 +47,7 @@ struct ScenarioOptions {
     bool board_enabled = false;
     std::vector<std::string> board_poses;  // "x y z rx ry rz" (mm, degrees, world), one per pose_period
     double board_pose_period_s = 1.0;
+    double board_speckle = 0.0;          // 0..1: speckle printed in the white squares, seen by the plenoptic camera only
 
     // NIR camera (Basler acA2000-50gmNIR class).
     double nir_rate_hz = 20.0;

@@ -14,7 +14,7 @@ start sim "$SIM" --domain "$DOMAIN" --config "$ROOT/deploy/scenarios/calibration
 wait_for_log sim "bench running"
 start depth "$DEPTH" --domain "$DOMAIN" --set depth.total_focus_every=1
 rc=0
-"$CAL" board --domain "$DOMAIN" --dir "$WORK/cal" --views 14 --timeout 80 >"$WORK/board.log" 2>&1 || rc=$?
+"$CAL" board --domain "$DOMAIN" --dir "$WORK/cal" --views 12 --timeout 90 >"$WORK/board.log" 2>&1 || rc=$?
 [[ $rc == 0 ]] || { cat "$WORK/board.log" >&2; fail "board workflow exit $rc"; }
 grep -q "is current" "$WORK/board.log" || fail "no version committed"
 python3 "$ROOT/tools/compare_calibration.py" "$WORK/cal/current" "$WORK/bench" --json >"$WORK/cmp.json" || fail "compare"
