@@ -5,13 +5,14 @@
 # 70 x 52 mm field (the next five come nearer, 186..198 mm: the board no longer fits whole, its
 # pose comes from the NIR camera, for the near end of the metric model's range): both cameras see them (registration, plenoptic intrinsics and metric model,
 # board 204..213 mm from the plenoptic camera, tilted up to 18 degrees); the rest spread the board over the NIR
-# camera's wider field, tilted up to 25 degrees (NIR intrinsics and distortion). Noise-free
-# renders: the acceptance figures of issue 7 are for those.
+# camera's wider field, tilted up to 30 degrees (NIR intrinsics and distortion). NIR renders are
+# noise-free (the intrinsics acceptance of issue 7 is stated for those); the plenoptic camera has
+# its normal sensor noise.
 nir:
   noise: false
   rate_hz: 5.0        # every NIR frame with a plenoptic frame of the same trigger; less load on a small host
 plenoptic:
-  noise: false
+  noise: true          # the depth estimator's small bias depends on the noise level: fit the metric model as it will be used
 board:
   enabled: true
   pose_period_s: 1.5
