@@ -75,7 +75,7 @@ struct DepthOptions {
         s.add("match.steps", &match.steps, "samples of 1/v over the range", 3, 1000);
         s.add("match.min_texture_dn", &match.min_texture_dn, "texture test: micro-image standard deviation, DN", 0.0, 255.0);
         s.add("match.min_confidence", &match.min_confidence, "estimates below this confidence are invalid", 0.0, 1.0);
-        s.add("match.presmooth", &match.presmooth, "side weight of the [a, 1-2a, a] smoothing inside each micro-image (0: none)", 0.0, 0.33);
+        s.add("match.presmooth", &match.presmooth, "side weight of the [a, 1-2a, a] smoothing of each vignetting-corrected micro-image (0: none)", 0.0, 0.33);
         s.add("match.radius_fraction", &match.radius_fraction, "part of the usable micro-image radius matched (at most radius - 1 px)", 0.2, 1.0);
         s.add("match.min_overlap_px", &match.min_overlap_px, "a neighbour counts when both micro-images share this many pixels", 3, 10000);
         s.add("match.coarse_first_ring", &match.coarse_first_ring, "coarse sweep against the 6 first-ring neighbours only (fine sweep: all)");

@@ -131,10 +131,12 @@ void prepare_image(const RawView& raw, const MicroLensGrid& grid, const Vignetti
     constexpr double kBin2 = 0.02;
     std::vector<float> gain(static_cast<size_t>(r2 / kBin2) + 2);
     for (size_t k = 0; k < gain.size(); ++k) gain[k] = vig.at(std::sqrt((static_cast<double>(k) + 0.5) * kBin2));
-    // Separable [a, 1 - 2a, a] smoothing of the disc's pixels and of its
-    // vignetting pattern alike, then their ratio: blur(I V) / blur(V) ~ I
-    // for a slowly varying scene, exact at the rim where only the disc's own
-    // pixels count. a = 0: raw / V.
+    // Separable [a, 1 - 2a, a] smoothing of the vignetting-corrected pixels
+    // I / V inside the disc (weights renormalised at the rim): blur(I / V).
+    // Not blur(I V) / blur(V): that V-weighted mean pulls the content of
+    // every micro-image towards its centre (V falls off outwards), which
+    // shortened the disparities and biased v by -0.097 on noise-free frames.
+    // a = 0: raw / V.
     const float a = static_cast<float>(std::clamp(presmooth, 0.0, 0.33));
     const float k1[3] = {a, 1.0f - 2.0f * a, a};
     const int t = a > 0 ? 1 : 0;
@@ -164,8 +166,8 @@ void prepare_image(const RawView& raw, const MicroLensGrid& grid, const Vignetti
                         const double d2 = tx * tx + ty * ty;
                         if (d2 > r2 || xx < 0 || xx >= raw.width) continue;
                         const float wk = k1[j + 1] * k1[i + 1];
-                        num += wk * src[xx];
-                        den += wk * gain[std::min(gain.size() - 1, static_cast<size_t>(d2 / kBin2))];
+                        num += wk * src[xx] / gain[std::min(gain.size() - 1, static_cast<size_t>(d2 / kBin2))];
+                        den += wk;
                     }
                 }
                 dst[x] = den > 1e-3f ? num / den : 0.0f;

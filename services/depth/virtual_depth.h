@@ -70,9 +70,10 @@ struct MatchParams {
     double v_min = 2.0;              // virtual depth search range
     double v_max = 8.0;
     int steps = 30;                  // 1/v resolution: coarse sweep steps/3 samples, fine sweep 3 per coarse step
-    double presmooth = 0.15;         // side weight of a [a, 1-2a, a] separable smoothing inside each disc (0: none);
-                                     // evens out how much the bilinear lookup averages the pixel noise at each
-                                     // sub-pixel shift, which otherwise biases v (see docs/depth.md)
+    double presmooth = 0.25;         // side weight of a [a, 1-2a, a] separable smoothing of each disc's
+                                     // vignetting-corrected pixels (0: none); correlates the pixel noise so that
+                                     // the bilinear lookup averages it nearly alike at every sub-pixel shift,
+                                     // which otherwise biases v (see docs/depth.md)
     double radius_fraction = 1.0;    // disc used: this fraction of the usable radius, at most radius - 1 px
     double min_texture_dn = 2.5;     // texture test: micro-image standard deviation
     int min_overlap_px = 10;         // a neighbour counts when both see this many pixels
