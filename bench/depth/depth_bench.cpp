@@ -56,6 +56,8 @@ int main(int argc, char** argv) {
     double ring = 1.8;  // the 6 first-ring and 6 sqrt(3) neighbours (the service default)
     bool noise = true;
     std::string backend = "cpu", preset = "bench";
+    std::string board_pose;  // --board: the calibration board in front of the fixture
+    double speckle = 0.0;
     for (int i = 1; i < argc; ++i) {
         const auto arg = [&](const char* name) { return !std::strcmp(argv[i], name) && i + 1 < argc; };
         if (arg("--repeat")) {
@@ -74,6 +76,10 @@ int main(int argc, char** argv) {
             preset = argv[++i];
         } else if (arg("--presmooth")) {
             p.presmooth = std::atof(argv[++i]);
+        } else if (arg("--board")) {
+            board_pose = argv[++i];
+        } else if (arg("--speckle")) {
+            speckle = std::atof(argv[++i]);
         } else if (!std::strcmp(argv[i], "--no-noise")) {
             noise = false;
         } else if (!std::strcmp(argv[i], "--no-filter")) {
@@ -82,9 +88,10 @@ int main(int argc, char** argv) {
             std::printf(
                 "usage: depth_bench [--repeat N] [--poses N] [--ring PITCHES] [--steps N] [--radius FRACTION]\n"
                 "                   [--presmooth A] [--no-noise] [--no-filter] [--backend cpu|cuda|auto]\n"
-                "                   [--preset bench|full]\n"
+                "                   [--preset bench|full] [--board \"x y z rx ry rz\" [--speckle A]]\n"
                 "  Renders the fixture at N poses along the paper path (the 50x50x30 mm volume) and\n"
-                "  prints accuracy and timing as markdown (docs/performance.md).\n");
+                "  prints accuracy and timing as markdown (docs/performance.md). --board: the calibration\n"
+                "  checkerboard in front at that pose (world, mm and degrees), speckled by A.\n");
             return 0;
         } else {
             std::fprintf(stderr, "depth_bench: unknown argument '%s' (try --help)\n", argv[i]);
@@ -92,6 +99,11 @@ int main(int argc, char** argv) {
         }
     }
     sim::ScenarioOptions s;
+    if (!board_pose.empty()) {
+        s.board_enabled = true;
+        s.board_poses = {board_pose};
+        s.board_speckle = speckle;
+    }
     s.motion_path = "paper";
     s.speed_mm_s = 1.0;
     s.plenoptic_noise = noise;
