@@ -160,6 +160,21 @@ std::string fmt(double v, int precision = 4) {
     return o.str();
 }
 
+// The readers of a workflow, kept alive while it runs; a failed creation is
+// logged.
+struct ReaderSet {
+    std::vector<std::unique_ptr<ReaderBase>> readers;
+    template <typename R>
+    bool keep(R result) {
+        if (!result) {
+            log_error(result.message());
+            return false;
+        }
+        readers.push_back(std::move(*result));
+        return true;
+    }
+};
+
 // ---------------------------------------------------------------- publishing
 
 struct Publishers {
@@ -388,15 +403,8 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
 
     auto progress_writer = Writer<msg::CalibrationProgress>::create(ctx.participant, "calibration/progress", QosClass::kStatus);
     if (!progress_writer) return log_error(progress_writer.message()), 1;
-    std::vector<std::unique_ptr<ReaderBase>> readers;
-    auto keep = [&](auto r) {
-        if (!r) {
-            log_error(r.message());
-            return false;
-        }
-        readers.push_back(std::move(*r));
-        return true;
-    };
+    ReaderSet readers;
+    auto keep = [&](auto r) { return readers.keep(std::move(r)); };
     if (want_nir && !keep(Reader<msg::Image>::create(ctx.participant, o.nir_topic, QosClass::kStream, [&](const msg::Image& im, const SampleMeta&) {
             std::lock_guard<std::mutex> lock(mutex);
             nir_frames.push_back(im);
@@ -907,15 +915,8 @@ int robot_workflow(ServiceContext& ctx, Publishers& pub) {
     std::deque<msg::RobotPose> robot;
     std::deque<msg::MarkerArray> markers;
     std::deque<msg::ToolPoseArray> tool_poses;
-    std::vector<std::unique_ptr<ReaderBase>> readers;
-    auto keep = [&](auto r) {
-        if (!r) {
-            log_error(r.message());
-            return false;
-        }
-        readers.push_back(std::move(*r));
-        return true;
-    };
+    ReaderSet readers;
+    auto keep = [&](auto r) { return readers.keep(std::move(r)); };
     auto progress = Writer<msg::CalibrationProgress>::create(ctx.participant, "calibration/progress", QosClass::kStatus);
     if (!progress) return log_error(progress.message()), 1;
     const QosClass robot_qos = o.robot_topic.rfind("sim/", 0) == 0 ? QosClass::kBench : QosClass::kTelemetry;
