@@ -2,7 +2,7 @@
 # are errors (exit 2) that name the option, file and key.
 source "$(dirname "$0")/lib.sh"
 for exe in "$CLI" "$PROBE" "$NIRTRACK_BIN/sim/nirtrack-sim" "$NIRTRACK_BIN/capture/nirtrack-capture" \
-           "$NIRTRACK_BIN/track/nirtrack-track" "$NIRTRACK_BIN/depth/nirtrack-depth"; do
+           "$NIRTRACK_BIN/track/nirtrack-track" "$NIRTRACK_BIN/depth/nirtrack-depth" "$NIRTRACK_BIN/calibrate/nirtrack-calibrate"; do
   "$exe" --help >"$WORK/help.txt" || fail "$exe --help failed"
   grep -q "usage:" "$WORK/help.txt" || fail "$exe --help prints no usage"
   "$exe" --version >"$WORK/version.txt" && grep -q "0\.[0-9]" "$WORK/version.txt" || fail "$exe --version"
@@ -13,6 +13,15 @@ for script in deploy/build.sh deploy/test.sh deploy/demo.sh deploy/install-deps.
   "$root/$script" --help >"$WORK/help.txt" && grep -q . "$WORK/help.txt" || fail "$script --help"
   "$root/$script" --version >"$WORK/version.txt" && grep -q "nirtrack 0\." "$WORK/version.txt" || fail "$script --version"
 done
+CALIB="$NIRTRACK_BIN/calibrate/nirtrack-calibrate"
+for sub in board robot serve; do
+  "$CALIB" $sub --help >"$WORK/help.txt" && grep -q "usage:" "$WORK/help.txt" || fail "nirtrack-calibrate $sub --help"
+done
+"$CALIB" list --help >"$WORK/help.txt" && grep -q "use VERSION" "$WORK/help.txt" || fail "nirtrack-calibrate list --help"
+set +e
+"$CALIB" robot 2>"$WORK/err.txt"; rc=$?
+set -e
+[[ $rc == 2 ]] && grep -q "robot.fixture_file is required" "$WORK/err.txt" || fail "robot without fixture not refused"
 for sub in topics echo hz status control track; do
   "$CLI" $sub --help >"$WORK/help.txt" && grep -q "usage: nirtrack $sub" "$WORK/help.txt" || fail "nirtrack $sub --help"
 done
