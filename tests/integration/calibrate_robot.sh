@@ -30,11 +30,12 @@ r = json.load(open(sys.argv[1]))
 print("world_T_nir error %.3f mm, %.4f deg" % (r["world_T_nir_translation_error_mm"], r["world_T_nir_rotation_error_deg"]))
 assert r["world_T_nir_translation_error_mm"] <= 0.3 and r["world_T_nir_rotation_error_deg"] <= 0.1, r
 PY
-# The tracker got world_T_nir from calibration/registration: markers in the base frame.
+# The tracker got world_T_nir from calibration/registration: markers in the base frame
+# (4 s of both streams: two new subscribers may start receiving a second apart).
 wait_for_log track "world_T_nir: 2" 10
-"$CLI" echo tracking/markers --domain "$DOMAIN" --json --count 20 --timeout 10 >"$WORK/markers.jsonl" &
+"$CLI" echo tracking/markers --domain "$DOMAIN" --json --count 80 --timeout 15 >"$WORK/markers.jsonl" &
 m=$!
-"$CLI" echo sim/ground_truth --domain "$DOMAIN" --json --count 20 --timeout 10 >"$WORK/truth.jsonl" || fail "no truth"
+"$CLI" echo sim/ground_truth --domain "$DOMAIN" --json --count 80 --timeout 15 >"$WORK/truth.jsonl" || fail "no truth"
 wait $m || fail "no markers"
 python3 - "$WORK/markers.jsonl" "$WORK/truth.jsonl" <<'PY' || fail "markers in the base frame"
 import json, math, sys
