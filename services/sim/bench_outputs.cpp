@@ -1,7 +1,5 @@
 #include "bench_outputs.h"
 
-#include <filesystem>
-#include <fstream>
 #include <iomanip>
 #include <sstream>
 
@@ -132,21 +130,6 @@ Status write_bench_calibration(const std::string& dir, const Rig& rig, const Sce
         o << "      - {position_mm: [" << p.x() << ", " << p.y() << ", 0]}\n";
     }
     return write_text_file(dir + "/fixture.yaml", o.str());
-}
-
-Status write_text_file(const std::string& path, const std::string& text) {
-    const std::filesystem::path p(path);
-    std::error_code ec;
-    if (p.has_parent_path()) std::filesystem::create_directories(p.parent_path(), ec);
-    const std::string tmp = path + ".tmp";
-    {
-        std::ofstream out(tmp);
-        out << text;
-        if (!out) return Status::error("cannot write " + tmp);
-    }
-    std::filesystem::rename(tmp, path, ec);  // atomic: readers never see half a file
-    if (ec) return Status::error("cannot rename " + tmp + " to " + path + ": " + ec.message());
-    return Status::ok();
 }
 
 }  // namespace nirtrack::sim

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "nirtrack/common/result.h"
+#include "nirtrack/common/text_file.h"
 #include "nirtrack/msg/calibration.h"
 #include "scene.h"
 
@@ -29,6 +30,5 @@ msg::CameraCalibration bench_nir_calibration(const Rig& rig);
 std::vector<msg::Registration> bench_registrations(const Rig& rig);
 Status write_bench_calibration(const std::string& dir, const Rig& rig, const ScenarioOptions& scenario);
 
-Status write_text_file(const std::string& path, const std::string& text);
 
 }  // namespace nirtrack::sim

@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/core/persistence.hpp>
 
+#include "nirtrack/common/text_file.h"
 #include "nirtrack/geometry/msg_conversions.h"
 
 namespace nirtrack::calibration {
@@ -258,18 +259,7 @@ Status write_camera_info(const std::string& path, const msg::CameraCalibration& 
     list({1, 0, 0, 0, 1, 0, 0, 0, 1});
     o << "projection_matrix:\n  rows: 3\n  cols: 4\n  data: ";
     list({c.fx_px(), c.skew(), c.cx_px(), 0, 0, c.fy_px(), c.cy_px(), 0, 0, 0, 1, 0});
-    const std::filesystem::path p(path);
-    std::error_code ec;
-    if (p.has_parent_path()) std::filesystem::create_directories(p.parent_path(), ec);
-    const std::string tmp = path + ".tmp";
-    {
-        std::ofstream f(tmp);
-        f << o.str();
-        if (!f) return Status::error("cannot write " + tmp);
-    }
-    std::filesystem::rename(tmp, path, ec);
-    if (ec) return Status::error("cannot rename " + tmp + " to " + path + ": " + ec.message());
-    return Status::ok();
+    return write_text_file(path, o.str());
 }
 
 Result<msg::CameraCalibration> read_camera_info(const std::string& path) {

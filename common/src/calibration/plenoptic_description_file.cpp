@@ -2,11 +2,11 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include <filesystem>
-#include <fstream>
 #include <iomanip>
 #include <sstream>
 #include <stdexcept>
+
+#include "nirtrack/common/text_file.h"
 
 namespace nirtrack::calibration {
 
@@ -102,18 +102,7 @@ std::string plenoptic_description_yaml(const msg::PlenopticDescription& d, const
 }
 
 Status write_plenoptic_description(const std::string& path, const msg::PlenopticDescription& d, const std::string& written_by) {
-    const std::filesystem::path p(path);
-    std::error_code ec;
-    if (p.has_parent_path()) std::filesystem::create_directories(p.parent_path(), ec);
-    const std::string tmp = path + ".tmp";
-    {
-        std::ofstream f(tmp);
-        f << plenoptic_description_yaml(d, written_by);
-        if (!f) return Status::error("cannot write " + tmp);
-    }
-    std::filesystem::rename(tmp, path, ec);
-    if (ec) return Status::error("cannot rename " + tmp + " to " + path + ": " + ec.message());
-    return Status::ok();
+    return write_text_file(path, plenoptic_description_yaml(d, written_by));
 }
 
 }  // namespace nirtrack::calibration
