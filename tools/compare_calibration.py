@@ -3,8 +3,8 @@
 
 usage: compare_calibration.py CALIBRATION_VERSION_DIR BENCH_OUTPUT_DIR [--json]
 
-Reads OpenCV FileStorage YAML and the plenoptic description files with the standard library only
-(plus PyYAML when present is not needed). Prints the errors the acceptance of issue 7 is stated in:
+Reads OpenCV FileStorage YAML and the plenoptic description files with the standard library only.
+Prints the errors the acceptance of issue 7 is stated in:
 focal length (%), principal point (px), reprojection RMS, nir_T_plenoptic translation (mm) and
 rotation (deg), world_T_nir, and the metric depth model against the true thin-lens model over the
 30 mm volume (mm).
@@ -20,8 +20,7 @@ def parse_yaml_like(path):
     text = open(path).read()
     text = re.sub(r"^%YAML.*\n", "", text)
     text = text.replace("!!opencv-matrix", "")
-    out, stack = {}, [(-1, None)]
-    current = out
+    out = {}
     parents = [(-1, out)]
     # Fold multi-line flow lists.
     lines, buf = [], ""

@@ -90,12 +90,11 @@ namespace {
 // (in v the residuals near the camera dominate and the fit wanders off on
 // noisy samples; in z every millimetre counts the same, which is what the
 // model is judged by).
-void refine_metric(const std::vector<MetricSample>& s, const std::vector<char>& use, Eigen::Vector3d& p) {
+void refine_metric(const std::vector<MetricSample>& s, Eigen::Vector3d& p) {
     for (int it = 0; it < 30; ++it) {
         Eigen::Matrix3d JtJ = Eigen::Matrix3d::Zero();
         Eigen::Vector3d Jtr = Eigen::Vector3d::Zero();
         for (size_t i = 0; i < s.size(); ++i) {
-            if (!use[i]) continue;
             const double v = s[i].v, den = p.z() * v + 1.0;
             if (std::abs(den) < 1e-12) continue;
             const double num = p.x() * v + p.y();
@@ -112,7 +111,7 @@ void refine_metric(const std::vector<MetricSample>& s, const std::vector<char>& 
 }
 }  // namespace
 
-Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, const MetricFitOptions& o, const MetricModel* initial) {
+Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, const MetricModel& nominal, const MetricFitOptions& o) {
     using R = Result<MetricModel>;
     std::vector<MetricSample> s;
     s.reserve(samples.size());
@@ -132,105 +131,53 @@ Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, c
         return R(Status::error("board depths span only " + std::to_string(zmax - zmin) + " mm (at least " +
                                std::to_string(o.min_z_span_mm) + "): show the board nearer and farther"));
     }
-    if (initial) {
-        // Robust path: the median virtual depth per 1 mm depth bin (a board
-        // view gives thousands of noisy samples per bin), bins whose median
-        // strays more than max_bin_deviation from the nominal model dropped
-        // (the matching saturates near the end of its search range), then
-        // the rational model fitted to the bin medians.
-        std::map<int, std::vector<double>> bins;
-        for (const auto& m : s) bins[static_cast<int>(std::floor(m.z_mm))].push_back(m.v);
-        std::vector<MetricSample> med;
-        int dropped = 0;
-        for (auto& [k, vs] : bins) {
-            if (static_cast<int>(vs.size()) < o.min_bin_samples) continue;
-            std::nth_element(vs.begin(), vs.begin() + vs.size() / 2, vs.end());
-            const double vm = vs[vs.size() / 2], z = k + 0.5;
-            const double vn = initial->v(z);
-            if (!(std::abs(vm - vn) <= o.max_bin_deviation * std::abs(vn))) {
-                ++dropped;
-                continue;
-            }
-            med.push_back({vm, z});
+    // The median virtual depth per 1 mm depth bin (a board view gives
+    // thousands of noisy samples per bin), bins whose median strays more than
+    // max_bin_deviation from the nominal model dropped (the matching
+    // saturates near the end of its search range), then the rational model
+    // fitted to the bin medians.
+    std::map<int, std::vector<double>> bins;
+    for (const auto& m : s) bins[static_cast<int>(std::floor(m.z_mm))].push_back(m.v);
+    std::vector<MetricSample> med;
+    int dropped = 0;
+    for (auto& [k, vs] : bins) {
+        if (static_cast<int>(vs.size()) < o.min_bin_samples) continue;
+        std::nth_element(vs.begin(), vs.begin() + vs.size() / 2, vs.end());
+        const double vm = vs[vs.size() / 2], z = k + 0.5;
+        const double vn = nominal.v(z);
+        if (!(std::abs(vm - vn) <= o.max_bin_deviation * std::abs(vn))) {
+            ++dropped;
+            continue;
         }
-        if (static_cast<int>(med.size()) < 5) {
-            return R(Status::error("too few depth bins agree with the nominal model (" + std::to_string(med.size()) + " of " +
-                                   std::to_string(bins.size()) + "): is the description right, or the board out of the depth range?"));
-        }
-        Eigen::Vector3d p(initial->alpha, initial->beta, initial->gamma);
-        refine_metric(med, std::vector<char>(med.size(), 1), p);
-        MetricModel m;
-        m.alpha = p.x();
-        m.beta = p.y();
-        m.gamma = p.z();
-        m.z_min_mm = 1e300;
-        m.z_max_mm = -1e300;
-        double ss = 0;
-        for (const auto& b : med) {
-            m.z_min_mm = std::min(m.z_min_mm, b.z_mm - 0.5);
-            m.z_max_mm = std::max(m.z_max_mm, b.z_mm + 0.5);
-            const double e = m.z(b.v) - b.z_mm;
-            ss += e * e;
-        }
-        m.rms_mm = std::sqrt(ss / static_cast<double>(med.size()));
-        m.samples = static_cast<int>(s.size());
-        m.outliers = dropped;
-        if (!p.allFinite() || m.z_max_mm - m.z_min_mm < o.min_z_span_mm) {
-            return R(Status::error("metric model: the usable depths span only " + std::to_string(m.z_max_mm - m.z_min_mm) + " mm"));
-        }
-        return R(m);
+        med.push_back({vm, z});
     }
-    // Linear start: alpha v + beta - gamma v z = z (scaled columns).
-    Eigen::MatrixXd A(static_cast<Eigen::Index>(s.size()), 3);
-    Eigen::VectorXd b(static_cast<Eigen::Index>(s.size()));
-    for (size_t i = 0; i < s.size(); ++i) {
-        A(static_cast<Eigen::Index>(i), 0) = s[i].v;
-        A(static_cast<Eigen::Index>(i), 1) = 1.0;
-        A(static_cast<Eigen::Index>(i), 2) = -s[i].v * s[i].z_mm;
-        b(static_cast<Eigen::Index>(i)) = s[i].z_mm;
+    if (static_cast<int>(med.size()) < 5) {
+        return R(Status::error("too few depth bins agree with the nominal model (" + std::to_string(med.size()) + " of " +
+                               std::to_string(bins.size()) + "): is the description right, or the board out of the depth range?"));
     }
-    const Eigen::Vector3d scale = A.colwise().norm().transpose().cwiseMax(1e-12);
-    Eigen::Vector3d p = initial ? Eigen::Vector3d(initial->alpha, initial->beta, initial->gamma)
-                                : Eigen::Vector3d((A * scale.cwiseInverse().asDiagonal()).colPivHouseholderQr().solve(b).cwiseQuotient(scale));
-    std::vector<char> use(s.size(), 1);
-    int outliers = 0;
-    for (int round = 0; round < 5; ++round) {
-        if (round > 0 || !initial) refine_metric(s, use, p);
-        std::vector<double> res;
-        for (size_t i = 0; i < s.size(); ++i) {
-            res.push_back(std::abs(s[i].z_mm - (p.x() * s[i].v + p.y()) / (p.z() * s[i].v + 1.0)));
-        }
-        std::vector<double> sorted = res;
-        std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-        const double sigma = std::max(1.4826 * sorted[sorted.size() / 2], 1e-6);
-        outliers = 0;
-        for (size_t i = 0; i < s.size(); ++i) {
-            use[i] = res[i] <= o.outlier_sigmas * sigma;
-            outliers += !use[i];
-        }
-    }
-    refine_metric(s, use, p);
+    Eigen::Vector3d p(nominal.alpha, nominal.beta, nominal.gamma);
+    refine_metric(med, p);
     MetricModel m;
     m.alpha = p.x();
     m.beta = p.y();
     m.gamma = p.z();
-    m.z_min_mm = zmin;
-    m.z_max_mm = zmax;
-    m.outliers = outliers;
+    m.z_min_mm = 1e300;
+    m.z_max_mm = -1e300;
     double ss = 0;
-    int n = 0;
-    for (size_t i = 0; i < s.size(); ++i) {
-        if (!use[i]) continue;
-        const double e = m.z(s[i].v) - s[i].z_mm;
-        if (!std::isfinite(e)) continue;
+    for (const auto& b : med) {
+        m.z_min_mm = std::min(m.z_min_mm, b.z_mm - 0.5);
+        m.z_max_mm = std::max(m.z_max_mm, b.z_mm + 0.5);
+        const double e = m.z(b.v) - b.z_mm;
         ss += e * e;
-        ++n;
     }
-    m.samples = n;
-    m.rms_mm = n ? std::sqrt(ss / n) : 0;
-    if (!p.allFinite() || n < o.min_samples) return R(Status::error("metric model fit failed (degenerate samples)"));
+    m.rms_mm = std::sqrt(ss / static_cast<double>(med.size()));
+    m.samples = static_cast<int>(s.size());
+    m.outliers = dropped;
+    if (!p.allFinite() || m.z_max_mm - m.z_min_mm < o.min_z_span_mm) {
+        return R(Status::error("metric model: the usable depths span only " + std::to_string(m.z_max_mm - m.z_min_mm) + " mm"));
+    }
     // Monotonic, no pole over the range.
-    const double v0 = m.v(zmin), v1 = m.v(zmax);
+    const double v0 = m.v(m.z_min_mm), v1 = m.v(m.z_max_mm);
     if (!std::isfinite(v0) || !std::isfinite(v1) || (m.gamma * v0 + 1.0) * (m.gamma * v1 + 1.0) <= 0) {
         return R(Status::error("metric model has a pole inside the fitted range: samples inconsistent"));
     }

@@ -58,10 +58,10 @@ struct MetricSample {
 
 struct MetricModel {
     double alpha = 0, beta = 0, gamma = 0;
-    double z_min_mm = 0, z_max_mm = 0;  // range of the samples it was fitted to
-    double rms_mm = 0;                  // residual in z of the inliers
-    int samples = 0;
-    int outliers = 0;
+    double z_min_mm = 0, z_max_mm = 0;  // range of the depth bins it was fitted to
+    double rms_mm = 0;                  // residual in z over those bins
+    int samples = 0;                    // samples given
+    int outliers = 0;                   // depth bins dropped (disagreeing with the nominal model)
     double z(double v) const { return (alpha * v + beta) / (gamma * v + 1.0); }
     double v(double z_mm) const { return (beta - z_mm) / (gamma * z_mm - alpha); }
 };
@@ -69,16 +69,14 @@ struct MetricModel {
 struct MetricFitOptions {
     int min_samples = 200;
     double min_z_span_mm = 10.0;    // samples must cover at least this depth range
-    double outlier_sigmas = 4.0;    // robust (MAD) sigma multiples
     int min_bin_samples = 50;       // with a nominal model: samples per 1 mm depth bin
     double max_bin_deviation = 0.05;  // bins whose median v is farther from the nominal model (relative) are dropped
 };
 
-// `initial`: the nominal model (e.g. the description's thin lens) the fit
-// starts from and rejects outliers against first; without it a linear
-// least-squares start is used.
-Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, const MetricFitOptions& options = {},
-                                     const MetricModel* initial = nullptr);
+// `nominal`: the model the fit starts from and checks the depth bins against
+// (the description's thin lens).
+Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, const MetricModel& nominal,
+                                     const MetricFitOptions& options = {});
 
 // Samples of a depth image on a board at a known pose: every pixel with a
 // virtual depth whose ray meets the board inside its inner-corner area (less

@@ -219,11 +219,12 @@ bool ViewCollector::acceptable(const BoardDetection& d, const BoardDetection& pr
     // changed enough (a tilt barely moves the corners of a small board).
     const double need = options_.min_view_change * width_;
     const BoardPose pose = board_pose(model_, spec_, d.corners);
-    for (const auto& v : views_) {
+    for (size_t i = 0; i < views_.size(); ++i) {
+        const auto& v = views_[i];
         double sum = 0;
         for (size_t k = 0; k < v.size(); ++k) sum += (v[k] - d.corners[k]).norm();
         if (sum / static_cast<double>(v.size()) >= need) continue;
-        const BoardPose other = board_pose(model_, spec_, v);
+        const BoardPose& other = poses_[i];
         if (pose.valid && other.valid) {
             const Eigen::Vector2d dt = tilt(pose.camera_T_board) - tilt(other.camera_T_board);
             const double dz = pose.camera_T_board.translation().z() - other.camera_T_board.translation().z();
@@ -235,7 +236,15 @@ bool ViewCollector::acceptable(const BoardDetection& d, const BoardDetection& pr
     return true;
 }
 
-void ViewCollector::keep(const BoardDetection& d) { views_.push_back(d.corners); }
+void ViewCollector::keep(const BoardDetection& d) {
+    views_.push_back(d.corners);
+    poses_.push_back(board_pose(model_, spec_, d.corners));
+}
+
+void ViewCollector::set_model(const CameraModel& model) {
+    model_ = model;
+    for (size_t i = 0; i < views_.size(); ++i) poses_[i] = board_pose(model_, spec_, views_[i]);
+}
 
 bool ViewCollector::offer(const BoardDetection& d, const BoardDetection& previous, std::string* why) {
     if (!acceptable(d, previous, why)) return false;
@@ -249,13 +258,13 @@ ViewStats ViewCollector::stats() const {
     constexpr int kCx = 8, kCy = 6;
     bool cell[kCy][kCx] = {};
     double tx0 = 1e9, tx1 = -1e9, ty0 = 1e9, ty1 = -1e9, z0 = 1e9, z1 = -1e9;
-    for (const auto& v : views_) {
-        for (const auto& p : v) {
+    for (size_t i = 0; i < views_.size(); ++i) {
+        for (const auto& p : views_[i]) {
             const int cx = std::clamp(static_cast<int>(p.x() / width_ * kCx), 0, kCx - 1);
             const int cy = std::clamp(static_cast<int>(p.y() / height_ * kCy), 0, kCy - 1);
             cell[cy][cx] = true;
         }
-        const BoardPose pose = board_pose(model_, spec_, v);
+        const BoardPose& pose = poses_[i];
         if (!pose.valid) continue;
         const Eigen::Vector2d t = tilt(pose.camera_T_board);
         tx0 = std::min(tx0, t.x());

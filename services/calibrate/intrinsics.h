@@ -97,7 +97,7 @@ public:
     void keep(const BoardDetection& detection);
 
     const std::vector<std::vector<Eigen::Vector2d>>& views() const { return views_; }
-    void set_model(const CameraModel& model) { model_ = model; }
+    void set_model(const CameraModel& model);
     const CameraModel& model() const { return model_; }
     ViewStats stats() const;
     bool complete() const;  // enough views, coverage and tilt spread
@@ -108,6 +108,7 @@ private:
     CameraModel model_;
     CollectOptions options_;
     std::vector<std::vector<Eigen::Vector2d>> views_;
+    std::vector<BoardPose> poses_;  // of views_, with model_ (novelty and statistics)
 };
 
 }  // namespace nirtrack::calibrate

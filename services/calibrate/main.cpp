@@ -251,17 +251,17 @@ CameraModel from_message(const msg::CameraCalibration& c) {
     return m;
 }
 
-// A model fitted on an image `s` times the size of the reference grid, in
-// reference-grid pixels (pixel centres at integer coordinates).
-CameraModel rescale(const CameraModel& m, double s, int width, int height) {
+// The same camera on an image `factor` times the size (width x height),
+// pixel centres at integer coordinates.
+CameraModel resized(const CameraModel& m, double factor, int width, int height) {
     CameraModel r = m;
     r.width = width;
     r.height = height;
-    r.fx = m.fx / s;
-    r.fy = m.fy / s;
-    r.cx = (m.cx + 0.5) / s - 0.5;
-    r.cy = (m.cy + 0.5) / s - 0.5;
-    r.rms_px = m.rms_px / s;
+    r.fx = m.fx * factor;
+    r.fy = m.fy * factor;
+    r.cx = (m.cx + 0.5) * factor - 0.5;
+    r.cy = (m.cy + 0.5) * factor - 0.5;
+    r.rms_px = m.rms_px * factor;
     return r;
 }
 
@@ -368,7 +368,6 @@ struct CameraState {
     int width = 0, height = 0;
     uint64_t frames = 0, without_board = 0;
     std::string last_why;
-    std::vector<int64_t> view_stamps;
 };
 
 int board_workflow(ServiceContext& ctx, Publishers& pub) {
@@ -562,7 +561,6 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
         BoardDetection d = handle(nir, im, &kept);
         if (offer && kept) {
             nir.collector->keep(d);
-            nir.view_stamps.push_back(stamp);
             accepted_view_log(nir);
         }
         nir_detections[stamp] = d;
@@ -606,7 +604,6 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
             pd = handle(plen, *p_frame, &plen_kept);
             if (plen_kept) {
                 plen.collector->keep(pd);
-                plen.view_stamps.push_back(p_frame->header().stamp_ns());
                 accepted_view_log(plen);
             }
             // A simultaneous pair: the board still in the total-focus frames
@@ -736,7 +733,7 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
     if (want_plen && do_intr) {
         if (desc && desc->virtual_width_px() > 0) {
             plen_scale = static_cast<double>(plen.width) / desc->virtual_width_px();
-            const CameraModel full = rescale(models["plenoptic"], plen_scale, static_cast<int>(desc->virtual_width_px()),
+            const CameraModel full = resized(models["plenoptic"], 1.0 / plen_scale, static_cast<int>(desc->virtual_width_px()),
                                              static_cast<int>(desc->virtual_height_px()));
             const double dfx = 100.0 * (full.fx / desc->virtual_fx_px() - 1.0);
             log_info("plenoptic intrinsics (Zhang) on the virtual grid: fx " + fmt(full.fx, 7) + " (description " + fmt(desc->virtual_fx_px(), 7) +
@@ -755,13 +752,7 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
                 used.cx = desc->virtual_cx_px();
                 used.cy = desc->virtual_cy_px();
                 used.views = full.views;
-                CameraModel at_tf = used;  // on the total-focus image
-                at_tf.width = plen.width;
-                at_tf.height = plen.height;
-                at_tf.fx *= plen_scale;
-                at_tf.fy *= plen_scale;
-                at_tf.cx = (used.cx + 0.5) * plen_scale - 0.5;
-                at_tf.cy = (used.cy + 0.5) * plen_scale - 0.5;
+                CameraModel at_tf = resized(used, plen_scale, plen.width, plen.height);  // on the total-focus image
                 double ss = 0;
                 int n = 0;
                 for (const auto& v : plen.collector->views()) {
@@ -789,15 +780,7 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
     } else if (want_plen && desc && desc->virtual_width_px() > 0) {
         // Stored on the full grid: bring it to the total-focus image's size.
         plen_scale = static_cast<double>(plen.width) / desc->virtual_width_px();
-        const CameraModel& f = models["plenoptic"];
-        CameraModel m = f;
-        m.width = plen.width;
-        m.height = plen.height;
-        m.fx = f.fx * plen_scale;
-        m.fy = f.fy * plen_scale;
-        m.cx = (f.cx + 0.5) * plen_scale - 0.5;
-        m.cy = (f.cy + 0.5) * plen_scale - 0.5;
-        models["plenoptic"] = m;
+        models["plenoptic"] = resized(models["plenoptic"], plen_scale, plen.width, plen.height);
     }
     if (want_nir && do_intr) {
         const auto c = to_message("nir", models["nir"], "");
@@ -856,11 +839,11 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
         nominal.alpha = desc->metric().alpha();
         nominal.beta = desc->metric().beta();
         nominal.gamma = desc->metric().gamma();
-        auto m = fit_metric_model(samples, mo, &nominal);
+        auto m = fit_metric_model(samples, nominal, mo);
         if (!m) return store.abandon(*staging), fail("metric model", m.message() + " (" + std::to_string(frames) + " depth frames)");
         log_info("plenoptic metric model: z = (" + fmt(m->alpha, 8) + " v + " + fmt(m->beta, 8) + ") / (" + fmt(m->gamma, 8) + " v + 1), " +
                  std::to_string(m->samples) + " samples from " + std::to_string(frames) + " depth frames over z " + fmt(m->z_min_mm) + ".." +
-                 fmt(m->z_max_mm) + " mm, RMS " + fmt(m->rms_mm) + " mm, " + std::to_string(m->outliers) + " outliers");
+                 fmt(m->z_max_mm) + " mm, RMS " + fmt(m->rms_mm) + " mm, " + std::to_string(m->outliers) + " depth bins dropped");
         msg::PlenopticDescription d = *desc;
         d.metric().kind("rational");
         d.metric().alpha(m->alpha);

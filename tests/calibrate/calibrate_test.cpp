@@ -230,13 +230,13 @@ TEST(MetricModel, FitsTheThinLensFromNoisySamples) {
         s.push_back({truth.v(z) * (1 + noise(rng)), z});
     }
     for (int k = 0; k < 2000; ++k) s.push_back({2.2, zs(rng)});  // saturated estimates
-    auto m = fit_metric_model(s, {}, &nominal);
+    auto m = fit_metric_model(s, nominal);
     ASSERT_TRUE(m) << m.message();
     for (double z = 188; z <= 212; z += 2) EXPECT_NEAR(m->z(truth.v(z)), z, 0.2) << z;
     std::vector<MetricSample> narrow;
     for (int k = 0; k < 1000; ++k) narrow.push_back({truth.v(200 + k * 1e-3), 200 + k * 1e-3});
-    EXPECT_FALSE(fit_metric_model(narrow, {}, &nominal));
-    EXPECT_FALSE(fit_metric_model({}, {}, &nominal));
+    EXPECT_FALSE(fit_metric_model(narrow, nominal));
+    EXPECT_FALSE(fit_metric_model({}, nominal));
 }
 
 TEST(MetricModel, SamplesABoardPlaneInADepthImage) {
@@ -247,12 +247,10 @@ TEST(MetricModel, SamplesABoardPlaneInADepthImage) {
     const Eigen::Isometry3d T = pose(0, 0, 200, 10, 0, 0);
     const auto s = board_depth_samples(g, T, spec, 1.0, 0.5);
     ASSERT_GT(s.size(), 1000u);
-    const Eigen::Vector3d n = T.linear().col(2);
     for (size_t k = 0; k < s.size(); k += 97) {
         EXPECT_GT(s[k].z_mm, 190);
         EXPECT_LT(s[k].z_mm, 210);
     }
-    (void)n;
 }
 
 TEST(RobotRegistration, UmeyamaAndReprojectionRefinement) {
