@@ -64,7 +64,7 @@ nirtrack_script_test(capture_auto_exposure 23 integration)
 set_tests_properties(capture_auto_exposure PROPERTIES SKIP_RETURN_CODE 77)
 
 nirtrack_script_test(track_bench 24 integration)
-set_tests_properties(track_bench PROPERTIES SKIP_RETURN_CODE 77)
+set_tests_properties(track_bench PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)  # real-time GigE run: under parallel load its camera stalled and it failed once (2026-12-13)
 
 nirtrack_script_test(depth_pipeline 25 integration)
 nirtrack_script_test(depth_export 26 integration)
