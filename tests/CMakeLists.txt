@@ -52,19 +52,22 @@ add_test(NAME two_process_udp COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integrati
 set_tests_properties(two_process_udp PROPERTIES LABELS integration TIMEOUT 120
                      ENVIRONMENT "${bin_env};NIRTRACK_TEST_DOMAIN=16;PARTICIPANT_PROFILE=nirtrack.participant.udp")
 nirtrack_script_test(bench_gige 17 integration)
-set_tests_properties(bench_gige PROPERTIES SKIP_RETURN_CODE 77)
+set_tests_properties(bench_gige PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 nirtrack_script_test(ground_truth_isolation 18 integration)
 nirtrack_script_test(bench_direct 19 integration)
 nirtrack_script_test(bench_scenarios 20 integration)
 nirtrack_script_test(capture_stream 21 integration)
-set_tests_properties(capture_stream PROPERTIES SKIP_RETURN_CODE 77)
+set_tests_properties(capture_stream PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 nirtrack_script_test(capture_faults 22 integration)
-set_tests_properties(capture_faults PROPERTIES SKIP_RETURN_CODE 77)
+set_tests_properties(capture_faults PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 nirtrack_script_test(capture_auto_exposure 23 integration)
-set_tests_properties(capture_auto_exposure PROPERTIES SKIP_RETURN_CODE 77)
+set_tests_properties(capture_auto_exposure PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 
 nirtrack_script_test(track_bench 24 integration)
-set_tests_properties(track_bench PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)  # real-time GigE run: under parallel load its camera stalled and it failed once (2026-12-13)
+set_tests_properties(track_bench PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+# The GigE tests above run serially: real-time camera streams over loopback; beside the depth
+# and calibration runs on 2 cores their cameras stalled (track_bench and capture_faults each
+# failed once in fresh-clone runs, 2026-12-13).
 
 nirtrack_script_test(depth_pipeline 25 integration)
 nirtrack_script_test(depth_export 26 integration)
