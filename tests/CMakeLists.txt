@@ -72,9 +72,9 @@ set_tests_properties(track_bench PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 nirtrack_script_test(depth_pipeline 25 integration)
 nirtrack_script_test(depth_export 26 integration)
 nirtrack_script_test(calibrate_board 27 "integration;slow")
-set_tests_properties(calibrate_board PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+set_tests_properties(calibrate_board PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)  # CPU-bound bench runs: alone, so their views are not starved
 nirtrack_script_test(calibrate_robot 28 "integration;slow")
-set_tests_properties(calibrate_robot PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)  # CPU-bound bench run: alone, so its 80 s of views are not starved
+set_tests_properties(calibrate_robot PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 
 # Aravis client used by the bench integration tests.
 find_package(PkgConfig REQUIRED)
