@@ -1,0 +1,204 @@
+// nirtrack-record: subscribes to nirtrack topics and writes MCAP files with
+// protobuf payloads (docs/recording.md). Also `info` and `recover` on files.
+#include <algorithm>
+#include <functional>
+#include <map>
+#include <memory>
+
+#include "message_codec.h"
+#include "nirtrack/common/clock.h"
+#include "nirtrack/common/log.h"
+#include "nirtrack/common/signals.h"
+#include "nirtrack/common/version.h"
+#include "nirtrack/dds/endpoint.h"
+#include "nirtrack/dds/service.h"
+#include "nirtrack/dds/topics.h"
+#include "record_tools.h"
+#include "recorder.h"
+
+using namespace nirtrack;
+using namespace nirtrack::dds;
+using namespace nirtrack::record;
+
+namespace {
+
+struct RecordConfig {
+    std::vector<std::string> topics;          // empty: every catalogue topic
+    std::vector<std::string> exclude_topics;
+    std::string directory = "recordings";
+    std::string file;
+    std::string prefix = "nirtrack";
+    std::string compression = "lz4";
+    int zstd_level = 1;
+    int chunk_kb = 4096;
+    int split_mb = 0;
+    int split_s = 0;
+    int queue_mb = 512;
+    int min_free_mb = 1024;
+    bool sync_chunks = false;
+    bool foxglove_views = true;
+
+    void declare(ConfigSchema& s) {
+        s.add("record.topics", &topics, "topics to record (logical names, e.g. nir/image); empty: every nirtrack topic");
+        s.add("record.exclude_topics", &exclude_topics, "topics left out of record.topics (e.g. plenoptic/raw)");
+        s.add("record.directory", &directory, "directory of automatically named files (created if missing)");
+        s.add("record.file", &file,
+              "exact path of the first file instead of an automatic name; later files of a split get -001, -002, ...");
+        s.add("record.prefix", &prefix, "automatic names: PREFIX-YYYYmmdd-HHMMSS-NNN.mcap");
+        s.add("record.compression", &compression, "chunk compression", {"lz4", "zstd", "none"});
+        s.add("record.zstd_level", &zstd_level, "zstd level (1 fastest)", 1, 19);
+        s.add("record.chunk_kb", &chunk_kb, "a chunk is written once its messages reach this size", 64, 65536);
+        s.add("record.split_mb", &split_mb, "start a new file at this size (0: never)", 0, 1 << 30);
+        s.add("record.split_s", &split_s, "start a new file after this many seconds of recording (0: never)", 0,
+              7 * 24 * 3600);
+        s.add("record.queue_mb", &queue_mb, "samples waiting to be written, at most; more are dropped and counted", 16,
+              16384);
+        s.add("record.min_free_mb", &min_free_mb,
+              "stop recording (closing the file cleanly, state ERROR) when the disk has less free", 0, 1 << 30);
+        s.add("record.sync_chunks", &sync_chunks, "fdatasync after every chunk (survives power loss; costs I/O latency)");
+        s.add("record.foxglove_views", &foxglove_views,
+              "also write Foxglove views of markers, tools, registrations and point clouds (<topic>/foxglove, metres)");
+    }
+};
+
+RecordConfig g_config;
+
+using Subscribe = std::function<Result<std::unique_ptr<ReaderBase>>(Participant&, const TopicInfo&)>;
+
+struct Wiring {
+    SampleEncoder* encoder;
+    Recorder* recorder;
+    StatusReporter* status;
+};
+
+template <class T>
+Subscribe subscriber(Wiring w) {
+    return [w](Participant& p, const TopicInfo& t) -> Result<std::unique_ptr<ReaderBase>> {
+        const std::string topic = t.name;
+        const std::string qos = qos_class_name(t.qos);
+        const bool latched = t.qos == QosClass::kState;
+        auto r = Reader<T>::create(p, topic, t.qos, [w, topic, qos, latched](const T& sample, const SampleMeta& meta) {
+            std::vector<RecordItem> items;
+            w.encoder->encode(topic, qos, latched, sample, static_cast<uint64_t>(meta.reception_ns), items);
+            w.recorder->submit(items);
+        });
+        if (!r) return Result<std::unique_ptr<ReaderBase>>(r.status());
+        return std::unique_ptr<ReaderBase>(std::move(r.value()));
+    };
+}
+
+int run(ServiceContext& ctx) {
+    const RecordConfig& c = g_config;
+    RecorderOptions ro;
+    ro.directory = c.directory;
+    ro.file = c.file;
+    ro.prefix = c.prefix;
+    parse_compression(c.compression, ro.mcap.compression);
+    ro.mcap.zstd_level = c.zstd_level;
+    ro.mcap.chunk_size = static_cast<uint64_t>(c.chunk_kb) << 10;
+    ro.mcap.sync_chunks = c.sync_chunks;
+    ro.mcap.library = "nirtrack-record " NIRTRACK_VERSION;
+    ro.split_bytes = static_cast<uint64_t>(c.split_mb) << 20;
+    ro.split_ns = static_cast<int64_t>(c.split_s) * 1000000000;
+    ro.queue_bytes = static_cast<uint64_t>(c.queue_mb) << 20;
+    ro.min_free_bytes = static_cast<uint64_t>(c.min_free_mb) << 20;
+
+    Recorder recorder(ro);
+    std::atomic<bool> failed{false};
+    recorder.on_error = [&](const std::string& message) {
+        failed = true;
+        log_error(message);
+        ctx.status.report_error(message, msg::SERVICE_ERROR);
+    };
+    Status s = recorder.start();
+    if (!s) {
+        log_error(s.message());
+        return 1;
+    }
+    SampleEncoder encoder(EncoderOptions{c.foxglove_views});
+    Wiring w{&encoder, &recorder, &ctx.status};
+    std::map<std::string, Subscribe> by_type;
+#define NIRTRACK_RECORD_SUBSCRIBER(scope, Name) by_type[#scope "::" #Name] = subscriber<scope::Name>(w);
+    NIRTRACK_FOR_EACH_MSG_TYPE(NIRTRACK_RECORD_SUBSCRIBER)
+#undef NIRTRACK_RECORD_SUBSCRIBER
+
+    std::vector<std::unique_ptr<ReaderBase>> readers;
+    std::vector<std::string> names;
+    for (const TopicInfo& t : topic_catalog()) {
+        const bool chosen = c.topics.empty() || std::find(c.topics.begin(), c.topics.end(), t.name) != c.topics.end();
+        const bool excluded = std::find(c.exclude_topics.begin(), c.exclude_topics.end(), t.name) != c.exclude_topics.end();
+        if (!chosen || excluded) continue;
+        auto it = by_type.find(t.type_name);
+        if (it == by_type.end()) {
+            log_error(std::string("no recorder for type ") + t.type_name + " of " + t.name);
+            return 1;
+        }
+        auto r = it->second(ctx.participant, t);
+        if (!r) {
+            log_error(r.message());
+            return 1;
+        }
+        readers.push_back(std::move(r.value()));
+        names.push_back(t.name);
+    }
+    std::string list;
+    for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+    log_info("recording " + std::to_string(names.size()) + " topics (" + list + ") to " + recorder.stats().current_file +
+             " (" + c.compression + ")");
+    ctx.status.set_state(msg::SERVICE_RUNNING);
+
+    size_t files_seen = 1;
+    auto publish_counts = [&](const RecorderStats& st) {
+        ctx.status.set_count("record.messages_written", st.messages_written);
+        ctx.status.set_count("record.bytes_written", st.bytes_written);
+        ctx.status.set_count("record.dropped", st.dropped_queue_full + st.dropped_stopped);
+        ctx.status.set_count("record.dropped_queue_full", st.dropped_queue_full);
+        ctx.status.set_count("record.files", st.files.size());
+        ctx.status.set_count("record.queue_bytes", st.queue_bytes);
+        ctx.status.set_count("record.queue_peak_bytes", st.queue_peak_bytes);
+        for (const auto& [topic, n] : st.dropped_by_topic) ctx.status.set_count("record.dropped:" + topic, n);
+    };
+    while (!wait_for_stop(std::chrono::milliseconds(250))) {
+        const RecorderStats st = recorder.stats();
+        publish_counts(st);
+        for (; files_seen < st.files.size(); ++files_seen) log_info("new file: " + st.files[files_seen]);
+    }
+    readers.clear();  // no more samples
+    s = recorder.stop();
+    const RecorderStats st = recorder.stats();
+    publish_counts(st);
+    log_info("wrote " + std::to_string(st.messages_written) + " messages, " + std::to_string(st.bytes_written >> 20) +
+             " MB in " + std::to_string(st.files.size()) + " file(s), last " + st.current_file + "; dropped " +
+             std::to_string(st.dropped_queue_full) + " (queue full) + " + std::to_string(st.dropped_stopped) +
+             " (stopped)");
+    if (!s) {
+        log_error(s.message());
+        return 1;
+    }
+    return failed ? 1 : 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    ServiceDefinition def;
+    def.name = "nirtrack-record";
+    def.summary =
+        "The recorder: subscribes to nirtrack topics (default: all) and writes MCAP files with protobuf payloads\n"
+        "(Foxglove schemas for images, point clouds, poses and transforms; nirtrack.pb.* for the rest), lz4/zstd\n"
+        "chunks, message indexes, a summary and CRCs; rotates by size or time and stops cleanly before the disk is\n"
+        "full. Every completed chunk survives a crash.\n"
+        "  nirtrack-record info FILE [--json]          topics, counts, rates, duration, compression\n"
+        "  nirtrack-record recover FILE [--out FILE]   a valid indexed file from a truncated one\n"
+        "See docs/recording.md.";
+    def.declare = [](ConfigSchema& s) { g_config.declare(s); };
+    def.add_arguments = [](ArgParser& args, std::vector<std::string>& a) {
+        args.alias_for_key("--out", "record.file", &a, "FILE", "exact path of the (first) file");
+        args.alias_for_key("--directory", "record.directory", &a, "DIR", "directory of automatically named files");
+        args.alias_for_key("--compression", "record.compression", &a, "KIND", "lz4, zstd, none");
+    };
+    def.run = run;
+    if (argc >= 2 && std::string(argv[1]) == "info") return run_info(argc - 1, argv + 1);
+    if (argc >= 2 && std::string(argv[1]) == "recover") return run_recover(argc - 1, argv + 1);
+    return run_service(argc, argv, def);
+}

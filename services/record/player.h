@@ -1,0 +1,61 @@
+// The replayer's core: reads a recording in log-time order, decodes its
+// samples with the file's own descriptors, and hands each to a publish
+// callback at its original pace (or faster, slower, looped, a time range, a
+// topic selection). No DDS here; the service main publishes.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "mcap.h"
+#include "message_codec.h"
+#include "nirtrack/common/result.h"
+
+namespace nirtrack::record {
+
+struct PlayOptions {
+    double rate = 1.0;             // 2 = twice as fast; 0 = as fast as possible
+    bool loop = false;
+    double start_s = 0.0;          // from the first message of the file
+    double end_s = std::numeric_limits<double>::infinity();
+    std::vector<std::string> topics;          // logical DDS topics; empty: all
+    std::vector<std::string> exclude_topics;
+};
+
+struct PlayStats {
+    uint64_t published = 0;
+    uint64_t decode_errors = 0;
+    uint64_t passes = 0;
+    std::string last_error;
+};
+
+class Player {
+public:
+    // Opens the file: its summary, or (a file without one) a linear read, noted in notes().
+    Status open(const std::string& path);
+    const std::vector<ReplayTopic>& topics() const { return decoder_.topics(); }
+    const std::vector<std::string>& notes() const { return notes_; }
+    bool indexed() const { return indexed_; }
+    uint64_t first_log_time() const { return first_log_time_; }
+
+    // publish(sample, log_time) is called for every sample of the selection;
+    // wait_until(log_time_offset_ns) is called before it with the time since
+    // the first selected message, scaled by the rate, and returns false to stop.
+    using Publish = std::function<void(const DecodedSample&, uint64_t log_time)>;
+    using WaitUntil = std::function<bool(int64_t offset_ns)>;
+    Result<PlayStats> play(const PlayOptions& options, const Publish& publish, const WaitUntil& wait_until);
+
+private:
+    std::unique_ptr<ByteSource> source_;
+    Summary summary_;
+    bool indexed_ = false;
+    uint64_t first_log_time_ = 0;
+    std::vector<std::string> notes_;
+    SampleDecoder decoder_;
+};
+
+}  // namespace nirtrack::record
