@@ -9,6 +9,11 @@
 #   deploy/install-deps.sh --check   # only report what is missing (exit 1 if any)
 #   deploy/install-deps.sh --bench   # also what only the benchmarks use (ViSP for
 #                                    # the vpDot2 comparison in bench/tracking)
+#   deploy/install-deps.sh --fuzz    # also clang and libFuzzer (tools/fuzz_mcap.sh)
+#
+# Node.js and npm (for the independent MCAP reader in the tests, see
+# deploy/install-js-tools.sh) are installed from Debian only when no `node`
+# is on PATH, so a newer Node.js already on the machine is left alone.
 set -euo pipefail
 case "${1:-}" in
   -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; exit 0 ;;
@@ -23,6 +28,8 @@ packages=(
   # vision, geometry, serialisation, cameras
   libopencv-dev libpcl-dev libeigen3-dev libprotobuf-dev protobuf-compiler
   libaravis-dev aravis-tools
+  # recordings: chunk compression and checksums
+  liblz4-dev libzstd-dev zlib1g-dev
   # small libraries: config files (YAML) and JSON output
   libyaml-cpp-dev nlohmann-json3-dev
   # tests and benchmarks
@@ -32,10 +39,13 @@ check_only=false
 for arg in "$@"; do
   case "$arg" in
     --bench) packages+=(libvisp-dev) ;;
+    --fuzz) packages+=(clang libclang-rt-14-dev) ;;
     --check) check_only=true ;;
     *) echo "install-deps: unknown argument '$arg' (see --help)" >&2; exit 2 ;;
   esac
 done
+
+command -v node >/dev/null 2>&1 || packages+=(nodejs npm)
 
 missing=()
 for p in "${packages[@]}"; do

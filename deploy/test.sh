@@ -9,6 +9,8 @@ case "${1:-}" in
 esac
 root=$(cd "$(dirname "$0")/.." && pwd)
 "$root/deploy/install-deps.sh"
+# The independent MCAP reader (npm); without it those checks report SKIP.
+"$root/deploy/install-js-tools.sh" || echo "test.sh: npm packages not installed; MCAP interoperability tests will be skipped" >&2
 "$root/deploy/build.sh"
 cd "$root/build"
 # Stale shared-memory segments of killed test processes would only waste /dev/shm.

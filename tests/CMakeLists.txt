@@ -31,6 +31,8 @@ set(NIRTRACK_TEST_LIBS nirtrack_depth_engine nirtrack_sim_core)
 nirtrack_unit_test(depth_engine_test depth/depth_engine_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_calibrate_core)
 nirtrack_unit_test(calibrate_test calibrate/calibrate_test.cpp)
+set(NIRTRACK_TEST_LIBS nirtrack_record_core nirtrack_dds)
+nirtrack_unit_test(record_test record/record_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_probe_core)
 nirtrack_unit_test(probe_test probe/probe_traffic_test.cpp)
 
@@ -75,6 +77,13 @@ nirtrack_script_test(calibrate_board 27 "integration;slow")
 set_tests_properties(calibrate_board PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)  # CPU-bound bench runs: alone, so their views are not starved
 nirtrack_script_test(calibrate_robot 28 "integration;slow")
 set_tests_properties(calibrate_robot PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+
+# Recorder and replayer, checked with Foxglove's @mcap/core (npm, tests/js; SKIP without it).
+# Serial: they stream ~100 MB/s through DDS and the disk beside the bench.
+nirtrack_script_test(record_interop 29 integration)
+nirtrack_script_test(record_crash 30 integration)
+nirtrack_script_test(record_replay 31 integration)  # and domain 32 for the replayed tracker
+set_tests_properties(record_interop record_crash record_replay PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 
 # Aravis client used by the bench integration tests.
 find_package(PkgConfig REQUIRED)

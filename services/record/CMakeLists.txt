@@ -17,7 +17,7 @@ target_link_libraries(nirtrack_record_core PUBLIC nirtrack_mcap nirtrack_msgs ni
                       PRIVATE nlohmann_json::nlohmann_json nirtrack_warnings)
 
 add_executable(nirtrack-record main.cpp)
-target_link_libraries(nirtrack-record PRIVATE nirtrack_record_core nirtrack_dds nirtrack_warnings)
+target_link_libraries(nirtrack-record PRIVATE nirtrack_record_core nirtrack_dds nlohmann_json::nlohmann_json nirtrack_warnings)
 add_executable(nirtrack-replay replay_main.cpp)
 target_link_libraries(nirtrack-replay PRIVATE nirtrack_record_core nirtrack_dds nirtrack_warnings)
 install(TARGETS nirtrack-record nirtrack-replay)

@@ -5,7 +5,12 @@
 #include <map>
 #include <memory>
 
+#include <sys/resource.h>
+
+#include <nlohmann/json.hpp>
+
 #include "message_codec.h"
+#include "nirtrack/common/text_file.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/log.h"
 #include "nirtrack/common/signals.h"
@@ -37,6 +42,7 @@ struct RecordConfig {
     int min_free_mb = 1024;
     bool sync_chunks = false;
     bool foxglove_views = true;
+    std::string stats_file;
 
     void declare(ConfigSchema& s) {
         s.add("record.topics", &topics, "topics to record (logical names, e.g. nir/image); empty: every nirtrack topic");
@@ -58,6 +64,8 @@ struct RecordConfig {
         s.add("record.sync_chunks", &sync_chunks, "fdatasync after every chunk (survives power loss; costs I/O latency)");
         s.add("record.foxglove_views", &foxglove_views,
               "also write Foxglove views of markers, tools, registrations and point clouds (<topic>/foxglove, metres)");
+        s.add("record.stats_file", &stats_file,
+              "at exit, write a JSON summary here (counts, drops, per-topic receive/loss, CPU time); empty: none");
     }
 };
 
@@ -147,6 +155,7 @@ int run(ServiceContext& ctx) {
              " (" + c.compression + ")");
     ctx.status.set_state(msg::SERVICE_RUNNING);
 
+    const int64_t started_ns = realtime_ns();
     size_t files_seen = 1;
     auto publish_counts = [&](const RecorderStats& st) {
         ctx.status.set_count("record.messages_written", st.messages_written);
@@ -163,10 +172,36 @@ int run(ServiceContext& ctx) {
         publish_counts(st);
         for (; files_seen < st.files.size(); ++files_seen) log_info("new file: " + st.files[files_seen]);
     }
+    // Per-topic receive counts before the readers go.
+    nlohmann::ordered_json topics = nlohmann::ordered_json::object();
+    for (size_t i = 0; i < readers.size(); ++i) {
+        const EndpointStats& es = readers[i]->stats();
+        topics[names[i]] = {{"received", es.samples.load()}, {"lost", es.lost.load()}, {"rejected", es.rejected.load()}};
+        if (es.samples.load() > 0 || es.lost.load() > 0)
+            log_info(names[i] + ": received " + std::to_string(es.samples.load()) + ", lost " + std::to_string(es.lost.load()));
+    }
     readers.clear();  // no more samples
     s = recorder.stop();
     const RecorderStats st = recorder.stats();
     publish_counts(st);
+    if (!c.stats_file.empty()) {
+        struct rusage ru {};
+        getrusage(RUSAGE_SELF, &ru);
+        const double cpu_s = ru.ru_utime.tv_sec + ru.ru_utime.tv_usec / 1e6 + ru.ru_stime.tv_sec + ru.ru_stime.tv_usec / 1e6;
+        nlohmann::ordered_json j = {{"messages_written", st.messages_written},
+                                    {"bytes_written", st.bytes_written},
+                                    {"dropped_queue_full", st.dropped_queue_full},
+                                    {"dropped_stopped", st.dropped_stopped},
+                                    {"queue_peak_bytes", st.queue_peak_bytes},
+                                    {"files", st.files},
+                                    {"failed", st.failed},
+                                    {"error", st.error},
+                                    {"cpu_s", cpu_s},
+                                    {"wall_s", (realtime_ns() - started_ns) / 1e9},
+                                    {"topics", topics}};
+        Status ws = write_text_file(c.stats_file, j.dump(2) + "\n");
+        if (!ws) log_error(ws.message());
+    }
     log_info("wrote " + std::to_string(st.messages_written) + " messages, " + std::to_string(st.bytes_written >> 20) +
              " MB in " + std::to_string(st.files.size()) + " file(s), last " + st.current_file + "; dropped " +
              std::to_string(st.dropped_queue_full) + " (queue full) + " + std::to_string(st.dropped_stopped) +

@@ -109,6 +109,7 @@ struct SampleEncoder::Impl {
         if (!slot) {
             auto info = std::make_shared<ChannelInfo>();
             info->topic = mcap_topic;
+            info->dds_topic = dds_topic;
             info->schema_name = schema;
             info->latched = latched;
             info->metadata = {{kMetaDdsTopic, dds_topic},

@@ -42,6 +42,7 @@ inline constexpr const char* kMetaUnits = "nirtrack.units";         // "mm", or 
 
 struct ChannelInfo {
     std::string topic;        // MCAP channel topic
+    std::string dds_topic;    // the DDS topic it comes from (drops are counted by it)
     std::string schema_name;  // protobuf full name
     std::map<std::string, std::string> metadata;
     bool latched = false;     // state topics: rewritten at the start of every new file

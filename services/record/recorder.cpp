@@ -51,7 +51,7 @@ bool Recorder::submit(std::vector<RecordItem>& items) {
     const uint64_t bytes = items_bytes(items);
     {
         std::lock_guard<std::mutex> lock(mutex_);
-        const std::string& topic = items.front().channel->topic;
+        const std::string& topic = items.front().channel->dds_topic;
         if (!accepting_) {
             ++stats_.dropped_stopped;
             ++stats_.dropped_by_topic[topic];
@@ -106,7 +106,7 @@ void Recorder::fail(const std::string& message) {
         accepting_ = false;
         for (const auto& batch : queue_) {
             ++stats_.dropped_stopped;
-            if (!batch.empty()) ++stats_.dropped_by_topic[batch.front().channel->topic];
+            if (!batch.empty()) ++stats_.dropped_by_topic[batch.front().channel->dds_topic];
         }
         queue_.clear();
         stats_.queue_bytes = 0;

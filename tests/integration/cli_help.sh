@@ -2,14 +2,15 @@
 # are errors (exit 2) that name the option, file and key.
 source "$(dirname "$0")/lib.sh"
 for exe in "$CLI" "$PROBE" "$NIRTRACK_BIN/sim/nirtrack-sim" "$NIRTRACK_BIN/capture/nirtrack-capture" \
-           "$NIRTRACK_BIN/track/nirtrack-track" "$NIRTRACK_BIN/depth/nirtrack-depth" "$NIRTRACK_BIN/calibrate/nirtrack-calibrate"; do
+           "$NIRTRACK_BIN/track/nirtrack-track" "$NIRTRACK_BIN/depth/nirtrack-depth" "$NIRTRACK_BIN/calibrate/nirtrack-calibrate" \
+           "$NIRTRACK_BIN/record/nirtrack-record" "$NIRTRACK_BIN/record/nirtrack-replay"; do
   "$exe" --help >"$WORK/help.txt" || fail "$exe --help failed"
   grep -q "usage:" "$WORK/help.txt" || fail "$exe --help prints no usage"
   "$exe" --version >"$WORK/version.txt" && grep -q "0\.[0-9]" "$WORK/version.txt" || fail "$exe --version"
 done
 root=$(cd "$(dirname "$0")/../.." && pwd)
-for script in deploy/build.sh deploy/test.sh deploy/demo.sh deploy/install-deps.sh deploy/tune-network.sh deploy/bench-network.sh bench/capture/run.sh \
-              bench/transport/run.sh; do
+for script in deploy/build.sh deploy/test.sh deploy/demo.sh deploy/install-deps.sh deploy/install-js-tools.sh \
+              deploy/tune-network.sh deploy/bench-network.sh bench/capture/run.sh bench/transport/run.sh; do
   "$root/$script" --help >"$WORK/help.txt" && grep -q . "$WORK/help.txt" || fail "$script --help"
   "$root/$script" --version >"$WORK/version.txt" && grep -q "nirtrack 0\." "$WORK/version.txt" || fail "$script --version"
 done
@@ -18,6 +19,17 @@ for sub in board robot serve; do
   "$CALIB" $sub --help >"$WORK/help.txt" && grep -q "usage:" "$WORK/help.txt" || fail "nirtrack-calibrate $sub --help"
 done
 "$CALIB" list --help >"$WORK/help.txt" && grep -q "use VERSION" "$WORK/help.txt" || fail "nirtrack-calibrate list --help"
+for sub in info recover; do
+  "$RECORD" $sub --help >"$WORK/help.txt" && grep -q "usage: nirtrack-record $sub" "$WORK/help.txt" || fail "nirtrack-record $sub --help"
+done
+set +e
+"$RECORD" info 2>"$WORK/err.txt"; rc=$?
+"$RECORD" --set record.compression=gzip 2>"$WORK/err2.txt"; rc2=$?
+"$REPLAY" --domain "$DOMAIN" 2>"$WORK/err3.txt"; rc3=$?
+set -e
+[[ $rc == 2 ]] && grep -q "FILE" "$WORK/err.txt" || fail "info without FILE not refused: $(cat "$WORK/err.txt")"
+[[ $rc2 == 2 ]] && grep -q "record.compression" "$WORK/err2.txt" || fail "bad record.compression not rejected"
+[[ $rc3 == 2 ]] && grep -q "no recording given" "$WORK/err3.txt" || fail "replay without a file: exit $rc3"
 set +e
 "$CALIB" robot 2>"$WORK/err.txt"; rc=$?
 set -e

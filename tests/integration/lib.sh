@@ -41,3 +41,11 @@ wait_for_log() {
   for i in $(seq $((${3:-10} * 10))); do grep -q "$2" "$WORK/$1.log" 2>/dev/null && return 0; sleep 0.1; done
   fail "$1 did not log '$2'"
 }
+# Recorder, replayer and the independent MCAP reader (tests/js, npm).
+RECORD="$NIRTRACK_BIN/record/nirtrack-record"
+REPLAY="$NIRTRACK_BIN/record/nirtrack-replay"
+JS_TOOLS="$(cd "$(dirname "${BASH_SOURCE[0]}")/../js" && pwd)"
+need_js_tools() {
+  command -v node >/dev/null 2>&1 || { echo "SKIP: no node (deploy/install-deps.sh)"; exit 77; }
+  [[ -d "$JS_TOOLS/node_modules/@mcap/core" ]] || { echo "SKIP: @mcap/core not installed (deploy/install-js-tools.sh)"; exit 77; }
+}
