@@ -7,6 +7,7 @@ project(nirtrack VERSION ${NIRTRACK_VERSION_FILE} LANGUAGES C CXX)  # C: PCL's V
 option(NIRTRACK_BUILD_TESTS "Build the test suite" ON)
 option(NIRTRACK_BUILD_BENCH "Build the benchmarks" ON)
 option(NIRTRACK_WERROR "Treat warnings as errors" OFF)
+option(NIRTRACK_FUZZ "Build the libFuzzer targets (clang; tools/fuzz_mcap.sh)" OFF)
 set(NIRTRACK_CUDA "AUTO" CACHE STRING "CUDA backend of nirtrack-depth: AUTO (when nvcc is found), ON (required), OFF")
 set_property(CACHE NIRTRACK_CUDA PROPERTY STRINGS AUTO ON OFF)
 
@@ -26,7 +27,7 @@ endif()
 
 # Warnings for our own code (generated code gets its own, quieter flags).
 add_library(nirtrack_warnings INTERFACE)
-target_compile_options(nirtrack_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local
+target_compile_options(nirtrack_warnings INTERFACE -Wall -Wextra -Wpedantic $<$<CXX_COMPILER_ID:GNU>:-Wshadow=local>
                        $<$<BOOL:${NIRTRACK_WERROR}>:-Werror>)
 
 # ---------------------------------------------------------------- CUDA (optional)
@@ -83,6 +84,9 @@ if(NIRTRACK_BUILD_TESTS)
 endif()
 if(NIRTRACK_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(NIRTRACK_FUZZ AND NOT NIRTRACK_BUILD_TESTS)
+  add_subdirectory(tests/fuzz)
 endif()
 
 install(FILES deploy/dds/profiles.xml DESTINATION ${CMAKE_INSTALL_DATADIR}/nirtrack/dds)

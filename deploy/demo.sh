@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The main job, as far as the system goes today (the plenoptic depth service,
-# calibration, recording and the paper's evaluation come with issues 6-9):
+# The main job, as far as the system goes today (the paper's evaluation comes
+# with issue 9):
 #   the virtual bench (nirtrack-sim) renders the paper's tool test at 10 mm/s
 #   (4 markers) and serves its NIR and plenoptic cameras as GigE Vision cameras
 #   on loopback; two nirtrack-capture services stream them onto DDS; the bench's
@@ -9,7 +9,9 @@
 #   nirtrack-calibrate; nirtrack-track tracks the markers in 3D. The demo prints
 #   the live tracked markers (twice a second), the service table, then the
 #   error table of the run against the bench's ground truth (2D px, 3D mm,
-#   identity swaps) and the tool-pose fit; files stay in the printed folder.
+#   identity swaps) and the tool-pose fit; nirtrack-record keeps the run (every
+#   topic but the 12.5 MB raw plenoptic frames) in run.mcap, which Foxglove
+#   opens and nirtrack-replay replays; files stay in the printed folder.
 #   deploy/demo.sh [SECONDS]        (default 20; needs root or sudo once for
 #                                    the bench's loopback addresses)
 #   NIRTRACK_DEMO_MODE=hybrid deploy/demo.sh   the paper's hybrid 2D/3D instead
@@ -57,6 +59,9 @@ cal=$out/bench/calibration
 "$bin/track/nirtrack-track" --domain "$domain" --mode "$mode" --tools "$out/bench/fixture.yaml" \
   --set "calibration.files=[$cal/nir.yaml,$cal/nir_T_plenoptic.yaml,$cal/world_T_nir.yaml]" \
   >"$out/track.log" 2>&1 &
+"$bin/record/nirtrack-record" --domain "$domain" --out "$out/run.mcap" --set 'record.exclude_topics=[plenoptic/raw]' \
+  --log-level warn >"$out/record.log" 2>&1 &
+rec=$!
 sleep 3
 count=$((seconds * 20))
 "$bin/cli/nirtrack" echo sim/ground_truth --domain "$domain" --json --count "$count" --timeout $((seconds + 10)) \
@@ -83,6 +88,8 @@ for k, line in enumerate(sys.stdin):
 '
 wait $truth $tools || true
 "$bin/cli/nirtrack" status --domain "$domain" --wait 1.5
+kill -INT $rec 2>/dev/null || true
+wait $rec 2>/dev/null || echo "demo: the recorder did not stop cleanly (see $out/record.log)"
 kill $(jobs -p) 2>/dev/null || true
 wait 2>/dev/null || true
 echo "=== errors of this run (mode $mode, depth: $depth_from) against the bench's ground truth"
@@ -98,4 +105,6 @@ if fits:
 else:
     print("tool 'fixture': no valid pose")
 PY
+echo "=== the recording ($out/run.mcap; open it in Foxglove, or: build/services/record/nirtrack-replay $out/run.mcap)"
+"$bin/record/nirtrack-record" info "$out/run.mcap" | sed -n '/^duration/p;/^compression/,/^schemas/p' || true
 echo "(files: $out)"

@@ -308,8 +308,9 @@ std::vector<std::string> ConfigSchema::keys() const {
 
 Status ConfigSchema::apply(const ConfigValues& values) const {
     for (const auto& [key, value] : values) {
+        const std::string& wanted = key;  // a structured binding cannot be captured before C++20 in clang 14
         const auto it = std::find_if(entries_.begin(), entries_.end(),
-                                     [&](const Entry& e) { return e.key == key; });
+                                     [&](const Entry& e) { return e.key == wanted; });
         if (it == entries_.end()) {
             std::string best;
             size_t best_distance = 4;  // suggest only close matches

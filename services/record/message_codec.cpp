@@ -12,6 +12,7 @@
 #include "foxglove/PointCloud.pb.h"
 #include "foxglove/PosesInFrame.pb.h"
 #include "foxglove/RawImage.pb.h"
+#include "nirtrack/common/log.h"
 #include "nirtrack/messages.pb.h"
 
 namespace nirtrack::record {
@@ -325,7 +326,19 @@ struct SampleDecoder::Impl {
     DecodeIssues issues;
 };
 
-SampleDecoder::SampleDecoder() : impl_(std::make_unique<Impl>()) {}
+SampleDecoder::SampleDecoder() : impl_(std::make_unique<Impl>()) {
+    // libprotobuf prints its own complaints about hostile input (invalid UTF-8,
+    // bad descriptors) to stderr; the decoder reports those as errors already,
+    // so its messages go to our log at debug level.
+    static std::once_flag once;
+    std::call_once(once, [] {
+        gp::SetLogHandler([](gp::LogLevel level, const char* file, int line, const std::string& message) {
+            const std::string text = std::string("libprotobuf ") + file + ":" + std::to_string(line) + ": " + message;
+            if (level >= gp::LOGLEVEL_FATAL) log_error(text);
+            else log_debug(text);
+        });
+    });
+}
 SampleDecoder::~SampleDecoder() = default;
 const std::vector<ReplayTopic>& SampleDecoder::topics() const { return impl_->topics; }
 const std::vector<std::string>& SampleDecoder::notes() const { return impl_->notes; }
@@ -362,7 +375,9 @@ void SampleDecoder::init(const std::map<uint16_t, Schema>& schemas, const std::m
         pool->prototype = pool->factory->GetPrototype(d);
         m.schemas[id] = std::move(pool);
     }
-    for (const auto& [id, ch] : channels) {
+    for (const auto& entry : channels) {
+        const uint16_t id = entry.first;
+        const Channel& ch = entry.second;
         auto meta = [&](const char* key) {
             auto it = ch.metadata.find(key);
             return it == ch.metadata.end() ? std::string() : it->second;

@@ -76,16 +76,17 @@ Result<PlayStats> Player::play(const PlayOptions& o, const Publish& publish, con
             return true;
         }
         if (!decoded->has_value()) return true;
+        const uint64_t pace = o.pace_by_stamp && m.publish_time != 0 ? m.publish_time : m.log_time;
         if (!have_first) {
-            first = m.log_time;
+            first = pace;
             have_first = true;
         }
-        const int64_t offset = m.log_time > first ? static_cast<int64_t>(m.log_time - first) : 0;
-        if (o.rate > 0 && !wait_until(static_cast<int64_t>(offset / o.rate))) {
-            stop = true;
-            return false;
-        }
-        if (o.rate == 0 && !wait_until(0)) {
+        PlayTime when;
+        when.pass = stats.passes;
+        when.pass_first = first;
+        const int64_t offset = pace > first ? static_cast<int64_t>(pace - first) : 0;
+        when.offset_ns = o.rate > 0 ? static_cast<int64_t>(offset / o.rate) : 0;
+        if (!wait_until(when)) {
             stop = true;
             return false;
         }

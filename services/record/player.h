@@ -24,6 +24,17 @@ struct PlayOptions {
     double end_s = std::numeric_limits<double>::infinity();
     std::vector<std::string> topics;          // logical DDS topics; empty: all
     std::vector<std::string> exclude_topics;
+    // Pace by publish_time (the exposure stamps) instead of log_time (when the
+    // recorder got each sample): the camera's own cadence, e.g. for a recording
+    // of a bench slowed down with clock.speed_factor.
+    bool pace_by_stamp = false;
+};
+
+// When the next sample is due.
+struct PlayTime {
+    int64_t offset_ns = 0;     // since the first sample of this pass, already divided by the rate
+    uint64_t pass = 0;         // 1, 2, ... (loops)
+    uint64_t pass_first = 0;   // the pacing time (log or publish) of the first sample of this pass
 };
 
 struct PlayStats {
@@ -43,10 +54,10 @@ public:
     uint64_t first_log_time() const { return first_log_time_; }
 
     // publish(sample, log_time) is called for every sample of the selection;
-    // wait_until(log_time_offset_ns) is called before it with the time since
-    // the first selected message, scaled by the rate, and returns false to stop.
+    // wait_until(time) before it says when it is due (offset from the first
+    // selected message of the pass, scaled by the rate) and returns false to stop.
     using Publish = std::function<void(const DecodedSample&, uint64_t log_time)>;
-    using WaitUntil = std::function<bool(int64_t offset_ns)>;
+    using WaitUntil = std::function<bool(const PlayTime&)>;
     Result<PlayStats> play(const PlayOptions& options, const Publish& publish, const WaitUntil& wait_until);
 
 private:

@@ -34,6 +34,7 @@ struct ReplayConfig {
     std::vector<std::string> wait_for_readers;
     double wait_timeout_s = 10.0;
     int start_delay_ms = 500;
+    bool pace_by_stamp = false;
 
     void declare(ConfigSchema& s) {
         s.add("replay.file", &file, "the MCAP recording (also the positional FILE)");
@@ -49,6 +50,8 @@ struct ReplayConfig {
               "topics that must have a matched reader before the first sample is sent");
         s.add("replay.wait_timeout_s", &wait_timeout_s, "give up waiting for those readers after this long", 0.0, 3600.0);
         s.add("replay.start_delay_ms", &start_delay_ms, "pause after creating the writers, for discovery", 0, 60000);
+        s.add("replay.pace_by_stamp", &pace_by_stamp,
+              "pace by the samples' exposure stamps (publish_time) instead of when they were recorded (log_time)");
     }
 };
 
@@ -107,6 +110,7 @@ int run(ServiceContext& ctx) {
     if (c.end_s > 0) po.end_s = c.end_s;
     po.topics = c.topics;
     po.exclude_topics = c.exclude_topics;
+    po.pace_by_stamp = c.pace_by_stamp;
 
     std::vector<std::unique_ptr<WriterBase>> writers;
     std::map<std::string, Publisher> publishers;
@@ -147,8 +151,8 @@ int run(ServiceContext& ctx) {
     ctx.status.set_state(msg::SERVICE_RUNNING);
 
     int64_t wall0 = monotonic_ns();
-    int64_t last_offset = -1;
-    const int64_t stamp_shift = c.restamp ? realtime_ns() - static_cast<int64_t>(player.first_log_time()) : 0;
+    uint64_t pass = 0;
+    int64_t stamp_shift = 0;  // restamp: so that each pass's first sample is stamped now
     uint64_t publish_failures = 0;
     auto result = player.play(
         po,
@@ -159,10 +163,13 @@ int run(ServiceContext& ctx) {
             if (!it->second(sample, stamp_shift)) ++publish_failures;
             ctx.status.add_count("replay.published");
         },
-        [&](int64_t offset_ns) {
-            if (offset_ns < last_offset) wall0 = monotonic_ns() - offset_ns;  // a new pass of a loop
-            last_offset = offset_ns;
-            const int64_t wait = wall0 + offset_ns - monotonic_ns();
+        [&](const PlayTime& t) {
+            if (t.pass != pass) {  // the first sample of a pass: due now
+                pass = t.pass;
+                wall0 = monotonic_ns() - t.offset_ns;
+                if (c.restamp) stamp_shift = realtime_ns() - static_cast<int64_t>(t.pass_first);
+            }
+            const int64_t wait = wall0 + t.offset_ns - monotonic_ns();
             if (wait > 0) return !wait_for_stop(std::chrono::nanoseconds(wait));
             return !stop_requested();
         });

@@ -484,7 +484,7 @@ TEST(Channels, ImagesAreARawImagePlusMetaAndJoinBackExactly) {
     EXPECT_EQ(player.topics()[0].dds_topic, "nir/image");
     std::vector<msg::Image> got;
     auto stats = player.play({}, [&](const DecodedSample& d, uint64_t) { got.push_back(std::get<msg::Image>(d.sample)); },
-                             [](int64_t) { return true; });
+                             [](const PlayTime&) { return true; });
     ASSERT_TRUE(stats) << stats.message();
     ASSERT_EQ(got.size(), 1u);
     EXPECT_EQ(json_of(got[0]), json_of(im));
@@ -666,8 +666,9 @@ TEST(Player, SelectsTopicsAndTimeRangeAndPacesByLogTime) {
     std::vector<int64_t> waits;
     auto st = player.play(po, [&](const DecodedSample& d, uint64_t) {
         seqs.push_back(std::get<msg::RobotPose>(d.sample).header().seq());
-    }, [&](int64_t offset) {
-        waits.push_back(offset);
+    }, [&](const PlayTime& t) {
+        waits.push_back(t.offset_ns);
+        EXPECT_EQ(t.pass, 1u);
         return true;
     });
     ASSERT_TRUE(st) << st.message();
@@ -675,8 +676,16 @@ TEST(Player, SelectsTopicsAndTimeRangeAndPacesByLogTime) {
     EXPECT_EQ(seqs.front(), 10u);
     EXPECT_EQ(seqs.back(), 20u);
     EXPECT_EQ(waits[1], 50'000'000);  // 100 ms of log time at rate 2
+    po.pace_by_stamp = true;           // stamps are 1 ns apart
+    waits.clear();
+    ASSERT_TRUE(player.play(po, [](const DecodedSample&, uint64_t) {}, [&](const PlayTime& t) {
+        waits.push_back(t.offset_ns);
+        return true;
+    }));
+    ASSERT_EQ(waits.size(), 11u);
+    EXPECT_EQ(waits[2], 1);  // 2 ns at rate 2
     po.topics = {"no/such"};
-    auto bad = player.play(po, [](const DecodedSample&, uint64_t) {}, [](int64_t) { return true; });
+    auto bad = player.play(po, [](const DecodedSample&, uint64_t) {}, [](const PlayTime&) { return true; });
     ASSERT_FALSE(bad);
     EXPECT_NE(bad.message().find("not in the recording"), std::string::npos);
 }
@@ -713,7 +722,7 @@ TEST(Player, ACutOffFileIsReplayedAsFarAsItReads) {
     EXPECT_FALSE(player.indexed());
     ASSERT_FALSE(player.notes().empty());
     uint64_t n = 0;
-    auto st = player.play({}, [&](const DecodedSample&, uint64_t) { ++n; }, [](int64_t) { return true; });
+    auto st = player.play({}, [&](const DecodedSample&, uint64_t) { ++n; }, [](const PlayTime&) { return true; });
     ASSERT_TRUE(st) << st.message();
     EXPECT_GT(n, 10u);
     EXPECT_LT(n, 40u);
