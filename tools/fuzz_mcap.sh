@@ -3,7 +3,7 @@
 # read, linear scan, decoding with the file's own descriptors) with libFuzzer,
 # AddressSanitizer and UndefinedBehaviorSanitizer, starting from the committed
 # corpus, then merges new coverage back into it (minimised) so it can be
-# committed. Needs clang (deploy/install-deps.sh --fuzz). Builds in build-fuzz/.
+# committed (inputs under 12 KB, and the seeds). Needs clang (deploy/install-deps.sh --fuzz). Builds in build-fuzz/.
 #
 #   tools/fuzz_mcap.sh [SECONDS]       default 300
 # A crash leaves crash-* files in the current directory and exits non-zero.
@@ -27,4 +27,7 @@ cp "$corpus"/* "$work"/
   -timeout=10 -print_final_stats=1 "$work"
 before=$(ls "$corpus" | wc -l)
 "$root/build-fuzz/tests/fuzz/fuzz_mcap" -merge=1 "$corpus" "$work" 2>/dev/null
+# The repository keeps the seeds and the new inputs under 12 KB (most of the
+# coverage at a fraction of the size; the full set was in $work).
+find "$corpus" -type f -size +12k ! -name 'seed-*' -delete
 echo "fuzz_mcap: corpus $before -> $(ls "$corpus" | wc -l) files ($corpus)"

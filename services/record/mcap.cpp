@@ -871,6 +871,13 @@ Result<ScanResult> scan_mcap(const ByteSource& src, const ScanCallbacks& callbac
     s = read_header(src, out.profile, out.library, pos);
     if (!s) return Result<ScanResult>(s);
     out.good_end = pos;
+    // The data section CRC (checked at DataEnd) runs over every byte from the magic on.
+    uint32_t data_crc = 0;
+    {
+        std::vector<uint8_t> start(pos);
+        if (!src.read(0, start.size(), start.data())) return Result<ScanResult>::error("cannot read the header");
+        data_crc = crc32_update(0, start.data(), start.size());
+    }
     std::vector<uint8_t> body;
     bool in_summary = false;
     ReadOptions all;
@@ -893,6 +900,13 @@ Result<ScanResult> scan_mcap(const ByteSource& src, const ScanCallbacks& callbac
         if (!src.read(pos + 9, body.size(), body.data())) return fail("cannot read record");
         In in(body.data(), body.size());
         bool stop = false;
+        if (!in_summary && h.opcode != static_cast<uint8_t>(Opcode::kDataEnd)) {
+            uint8_t head[9];
+            head[0] = h.opcode;
+            for (int i = 0; i < 8; ++i) head[1 + i] = static_cast<uint8_t>((h.length >> (8 * i)) & 0xff);
+            data_crc = crc32_update(data_crc, head, 9);
+            data_crc = crc32_update(data_crc, body.data(), body.size());
+        }
         switch (static_cast<Opcode>(h.opcode)) {
             case Opcode::kSchema: {
                 auto sc = parse_schema(in);
@@ -966,9 +980,15 @@ Result<ScanResult> scan_mcap(const ByteSource& src, const ScanCallbacks& callbac
                 ++out.chunks;
                 break;
             }
-            case Opcode::kDataEnd:
+            case Opcode::kDataEnd: {
+                const uint32_t stored = in.u32();
+                if (!in.ok()) return fail("malformed DataEnd record");
+                if (validate_crcs && stored != 0 && stored != data_crc)
+                    return fail("data section CRC mismatch (stored " + std::to_string(stored) + ", computed " +
+                                std::to_string(data_crc) + ")");
                 in_summary = true;
                 break;
+            }
             case Opcode::kFooter: {
                 if (h.length != 20) return fail("malformed Footer record");
                 pos += 9 + h.length;

@@ -220,6 +220,19 @@ void SampleEncoder::encode(const std::string& topic, const std::string& qos, boo
         f.mutable_rotation()->set_z(tr.rotation().z());
         f.mutable_rotation()->set_w(tr.rotation().w());
         push(impl_->channel(view, topic, dds, "foxglove.FrameTransform", "view", qos, latched), f.SerializeAsString());
+    } else if constexpr (std::is_same_v<T, msg::DepthImage>) {
+        // The depth map as a float image (mm, NaN invalid) that Foxglove's image panel colour-maps.
+        const size_t n = static_cast<size_t>(sample.width_px()) * sample.height_px();
+        if (n == 0 || sample.depth_mm().size() != n) return;
+        foxglove::RawImage raw;
+        set_time(raw.mutable_timestamp(), sample.header().stamp_ns());
+        raw.set_frame_id(sample.header().frame_id().to_string());
+        raw.set_width(sample.width_px());
+        raw.set_height(sample.height_px());
+        raw.set_encoding("32FC1");
+        raw.set_step(4 * sample.width_px());
+        raw.set_data(sample.depth_mm().data(), n * sizeof(float));
+        push(impl_->channel(view, topic, dds, "foxglove.RawImage", "view", qos, false), raw.SerializeAsString());
     } else if constexpr (std::is_same_v<T, msg::PointCloud>) {
         const uint32_t fpp = sample.floats_per_point();
         if (fpp < 3 || sample.data().size() < static_cast<size_t>(fpp) * sample.point_count()) return;

@@ -242,6 +242,29 @@ TEST(Mcap, CorruptChunkIsDetectedByItsCrc) {
     EXPECT_EQ(scan->messages, 0u);
 }
 
+TEST(Mcap, DataSectionCrcCoversWhatChunkCrcsDoNot) {
+    TempDir dir;
+    const std::string path = dir.file("t.mcap");
+    write_test_file(path, Compression::kLz4, 30);
+    auto bytes = read_all(path);
+    {
+        auto src = memory_source(bytes.data(), bytes.size());
+        auto scan = scan_mcap(*src, {});
+        ASSERT_TRUE(scan);
+        EXPECT_TRUE(scan->complete) << scan->stopped_because;
+    }
+    auto src0 = memory_source(bytes.data(), bytes.size());
+    auto summary = read_summary(*src0);
+    ASSERT_TRUE(summary);
+    const uint64_t index_at = summary->chunks[0].message_index_offsets.begin()->second;
+    bytes[index_at + 9 + 2 + 4 + 3] ^= 0x40;  // a timestamp inside a MessageIndex: outside every chunk CRC
+    auto src = memory_source(bytes.data(), bytes.size());
+    auto scan = scan_mcap(*src, {});
+    ASSERT_TRUE(scan);
+    EXPECT_FALSE(scan->complete);
+    EXPECT_NE(scan->stopped_because.find("data section CRC"), std::string::npos) << scan->stopped_because;
+}
+
 TEST(Mcap, SummaryCrcIsChecked) {
     TempDir dir;
     const std::string path = dir.file("t.mcap");
@@ -584,6 +607,37 @@ TEST(Recorder, SplitsBySizeAndEveryFileStartsWithTheState) {
         EXPECT_TRUE(has_desc) << f;
     }
     EXPECT_EQ(images, 60u);
+}
+
+TEST(Recorder, SplitsByDuration) {
+    TempDir dir;
+    RecorderOptions ro;
+    ro.file = dir.file("time.mcap");
+    ro.split_ns = 1'000'000'000;  // 1 s of log time per file
+    ro.min_free_bytes = 0;
+    Recorder rec(ro);
+    ASSERT_TRUE(rec.start());
+    SampleEncoder enc;
+    for (int i = 0; i < 35; ++i) {  // 3.4 s at 10 Hz
+        std::vector<RecordItem> items;
+        msg::RobotPose p;
+        p.header().seq(static_cast<uint64_t>(i));
+        enc.encode("sim/robot", "bench", false, p, 5'000'000'000ull + static_cast<uint64_t>(i) * 100'000'000ull, items);
+        ASSERT_TRUE(rec.submit(items));
+    }
+    ASSERT_TRUE(rec.stop());
+    const auto files = rec.stats().files;
+    ASSERT_EQ(files.size(), 4u);
+    EXPECT_EQ(files[0], ro.file);
+    EXPECT_EQ(files[1], dir.file("time-001.mcap"));
+    uint64_t total = 0;
+    for (const auto& f : files) {
+        auto summary = read_summary(*open_file_source(f).value());
+        ASSERT_TRUE(summary) << f;
+        EXPECT_LE(summary->statistics->message_end_time - summary->statistics->message_start_time, 1'000'000'000u);
+        total += summary->statistics->message_count;
+    }
+    EXPECT_EQ(total, 35u);
 }
 
 TEST(Recorder, AFullQueueDropsAndCountsNeverGrows) {
