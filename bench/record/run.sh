@@ -5,6 +5,7 @@
 # compression ratio and the write rate.
 #
 #   bench/record/run.sh [BUILD_DIR] [SECONDS]      (default: build, 120)
+#   NIRTRACK_BENCH_COMPRESSION=zstd bench/record/run.sh     (lz4, zstd or none)
 #
 # 1. The source: the bench renders the full-size plenoptic preset slowed down
 #    (clock.speed_factor) while nirtrack-record keeps 2 s of bench time of both
@@ -23,6 +24,7 @@ esac
 here=$(cd "$(dirname "$0")/../.." && pwd)
 build=${1:-$here/build}
 seconds=${2:-120}
+compression=${NIRTRACK_BENCH_COMPRESSION:-lz4}
 bin=$build/services
 out=${OUT:-$build/bench-record}
 domain=${NIRTRACK_BENCH_DOMAIN:-63}
@@ -61,7 +63,7 @@ grep -E "nir/image |plenoptic/raw " "$out/source_info.txt" >&2
 echo "record bench: recording for $seconds s" >&2
 run_domain=$((domain + 1))
 "$bin/record/nirtrack-record" --domain "$run_domain" --instance bench-recorder --out "$out/bench.mcap" \
-  --set 'record.topics=[nir/image,plenoptic/raw]' --set record.compression=lz4 \
+  --set 'record.topics=[nir/image,plenoptic/raw]' --set record.compression="$compression" \
   --set record.stats_file="$out/stats.json" --log-level warn >"$out/record.log" 2>&1 &
 rec=$!
 sleep 1
@@ -76,13 +78,13 @@ kill -INT $play; wait $play || true
 "$bin/record/nirtrack-record" info "$out/bench.mcap" --json >"$out/info.json"
 "$bin/record/nirtrack-record" info "$out/bench.mcap" >"$out/info.txt"
 rm -f "$out/bench.mcap" "$out/source.mcap"
-python3 - "$out/stats.json" "$out/info.json" "$replay_cpu" "$seconds" <<'PY'
+python3 - "$out/stats.json" "$out/info.json" "$replay_cpu" "$seconds" "$compression" <<'PY'
 import json, sys
 st, info = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
-replay_cpu, seconds = float(sys.argv[3]), float(sys.argv[4])
+replay_cpu, seconds, compression = float(sys.argv[3]), float(sys.argv[4]), sys.argv[5]
 t = st["topics"]
 ch = {c["topic"]: c for c in info["channels"]}
-lz = info["compression"].get("lz4", {})
+lz = info["compression"].get(compression, {})
 dur = info["duration_s"]
 mbps_in = (lz.get("uncompressed_bytes", 0)) / dur / 1e6 if dur else 0
 mbps_out = (lz.get("compressed_bytes", 0)) / dur / 1e6 if dur else 0
@@ -90,7 +92,8 @@ row = {
     "seconds": round(dur, 1),
     "nir_hz": round(ch["nir/image"]["rate_hz"], 2), "raw_hz": round(ch["plenoptic/raw"]["rate_hz"], 2),
     "in_MBps": round(mbps_in, 1), "written_MBps": round(mbps_out, 1),
-    "lz4_ratio": round(lz.get("compressed_bytes", 0) / max(1, lz.get("uncompressed_bytes", 1)), 3),
+    "compression": compression,
+    "ratio": round(lz.get("compressed_bytes", 0) / max(1, lz.get("uncompressed_bytes", 1)), 3),
     "dropped": st["dropped_queue_full"] + st["dropped_stopped"],
     "dds_lost": sum(v["lost"] for v in t.values()),
     "queue_peak_MB": round(st["queue_peak_bytes"] / 1e6, 1),
@@ -98,6 +101,6 @@ row = {
     "replay_cpu_cores": round(replay_cpu / seconds, 3),
 }
 json.dump(row, open(sys.argv[1].replace("stats.json", "row.json"), "w"))
-print("| %(seconds)s s | %(nir_hz)s / %(raw_hz)s Hz | %(in_MBps)s MB/s | %(written_MBps)s MB/s (lz4 %(lz4_ratio)s) | "
+print("| %(seconds)s s | %(nir_hz)s / %(raw_hz)s Hz | %(in_MBps)s MB/s | %(written_MBps)s MB/s (%(compression)s %(ratio)s) | "
       "%(dropped)d | %(dds_lost)d | %(queue_peak_MB)s MB | %(recorder_cpu_cores)s cores | %(replay_cpu_cores)s cores |" % row)
 PY

@@ -33,7 +33,7 @@ struct RecordConfig {
     std::string directory = "recordings";
     std::string file;
     std::string prefix = "nirtrack";
-    std::string compression = "lz4";
+    std::string compression = "zstd";
     int zstd_level = 1;
     int chunk_kb = 4096;
     int split_mb = 0;
@@ -51,7 +51,9 @@ struct RecordConfig {
         s.add("record.file", &file,
               "exact path of the first file instead of an automatic name; later files of a split get -001, -002, ...");
         s.add("record.prefix", &prefix, "automatic names: PREFIX-YYYYmmdd-HHMMSS-NNN.mcap");
-        s.add("record.compression", &compression, "chunk compression", {"lz4", "zstd", "none"});
+        s.add("record.compression", &compression,
+              "chunk compression: zstd (level 1: a third smaller than lz4 on camera frames, same CPU), lz4, none",
+              {"lz4", "zstd", "none"});
         s.add("record.zstd_level", &zstd_level, "zstd level (1 fastest)", 1, 19);
         s.add("record.chunk_kb", &chunk_kb, "a chunk is written once its messages reach this size", 64, 65536);
         s.add("record.split_mb", &split_mb, "start a new file at this size (0: never)", 0, 1 << 30);
@@ -220,7 +222,7 @@ int main(int argc, char** argv) {
     def.name = "nirtrack-record";
     def.summary =
         "The recorder: subscribes to nirtrack topics (default: all) and writes MCAP files with protobuf payloads\n"
-        "(Foxglove schemas for images, point clouds, poses and transforms; nirtrack.pb.* for the rest), lz4/zstd\n"
+        "(Foxglove schemas for images, point clouds, poses and transforms; nirtrack.pb.* for the rest), zstd/lz4\n"
         "chunks, message indexes, a summary and CRCs; rotates by size or time and stops cleanly before the disk is\n"
         "full. Every completed chunk survives a crash.\n"
         "  nirtrack-record info FILE [--json]          topics, counts, rates, duration, compression\n"

@@ -120,7 +120,7 @@ struct Summary {
 // ---------------------------------------------------------------- writing
 
 struct McapWriterOptions {
-    Compression compression = Compression::kLz4;
+    Compression compression = Compression::kZstd;
     uint64_t chunk_size = 4 << 20;  // a chunk is closed once its records reach this many bytes
     int zstd_level = 1;
     bool sync_chunks = false;       // fdatasync after each chunk (survives power loss, costs latency)

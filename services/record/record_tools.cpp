@@ -166,14 +166,14 @@ int run_info(int argc, char** argv) {
 }
 
 int run_recover(int argc, char** argv) {
-    std::string input, output, compression = "lz4";
+    std::string input, output, compression = "zstd";
     ArgParser args("nirtrack-record recover",
                    "Reads a cut-off or damaged MCAP file from its start, as far as its records are intact\n"
                    "(every complete chunk with a good CRC), and writes what it read into a new, indexed file.\n"
                    "The input is never modified.");
     args.positional("FILE", &input, "the damaged MCAP file");
     args.option("--out", &output, "FILE", "where to write (default: FILE with .recovered.mcap)");
-    args.option("--compression", &compression, "KIND", "chunk compression of the output: lz4 (default), zstd, none");
+    args.option("--compression", &compression, "KIND", "chunk compression of the output: zstd (default), lz4, none");
     if (auto code = args.parse_or_exit(argc, argv)) return *code;
     McapWriterOptions options;
     if (!parse_compression(compression, options.compression)) {

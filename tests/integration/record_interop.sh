@@ -2,7 +2,7 @@
 # tracker), every topic: the files are read by an independent reader,
 # Foxglove's @mcap/core -- indexed (summary CRC, chunk and message indexes,
 # chunk CRCs) and streaming -- and every message decodes with the protobuf
-# descriptors stored in the file. Also: zstd, rotation by size (each file
+# descriptors stored in the file. Also: lz4 (zstd is the default), rotation by size (each file
 # valid and starting with the state topics), and `nirtrack-record info`.
 source "$(dirname "$0")/lib.sh"
 need_js_tools
@@ -14,15 +14,15 @@ C="$WORK/bench/calibration"
 start track "$TRACK" --domain "$DOMAIN" --set "calibration.files=[$C/nir.yaml,$C/nir_T_plenoptic.yaml,$C/world_T_nir.yaml]"
 wait_for_log track "3D available" 20
 start rec "$RECORD" --domain "$DOMAIN" --out "$WORK/all.mcap" --set record.stats_file="$WORK/stats.json"
-start zstd "$RECORD" --domain "$DOMAIN" --instance rec-zstd --out "$WORK/z.mcap" --compression zstd \
+start lz4 "$RECORD" --domain "$DOMAIN" --instance rec-lz4 --out "$WORK/l.mcap" --compression lz4 \
   --set 'record.topics=[nir/image,plenoptic/description,tracking/markers]'
 start split "$RECORD" --domain "$DOMAIN" --instance rec-split --directory "$WORK/split" --set record.prefix=part \
   --set record.split_mb=40 --set 'record.topics=[nir/image,plenoptic/description,calibration/camera]'
 wait_for_log rec "recording 19 topics"
 sleep 6
-kill -INT "$PID_rec" "$PID_zstd" "$PID_split"
+kill -INT "$PID_rec" "$PID_lz4" "$PID_split"
 wait "$PID_rec" || fail "recorder did not stop cleanly"
-wait "$PID_zstd" || fail "zstd recorder did not stop cleanly"
+wait "$PID_lz4" || fail "lz4 recorder did not stop cleanly"
 wait "$PID_split" || fail "splitting recorder did not stop cleanly"
 
 node "$JS_TOOLS/mcap_check.mjs" "$WORK/all.mcap" >"$WORK/all.json" || fail "@mcap/core cannot read the recording"
@@ -35,7 +35,7 @@ n = js["indexed"]["messages"]
 assert n == js["indexed"]["statistics_messages"] == js["stream"]["messages"] == info["messages"], (js["indexed"], js["stream"], info["messages"])
 assert js["stream"]["footer"] and js["stream"]["done"]
 assert stats["messages_written"] == n and stats["dropped_queue_full"] == 0, stats
-assert "lz4" in info["compression"], info["compression"]
+assert list(info["compression"]) == ["zstd"], info["compression"]   # the default
 t = js["topics"]
 want = {"nir/image": "foxglove.RawImage", "nir/image/meta": "nirtrack.pb.Image", "plenoptic/raw": "foxglove.RawImage",
         "plenoptic/depth": "nirtrack.pb.DepthImage", "plenoptic/description": "nirtrack.pb.PlenopticDescription",
@@ -62,9 +62,9 @@ print("all topics:", n, "messages,", len(t), "channels; nir/image", rates["nir/i
 PY
 grep -q "nir/image .*foxglove.RawImage" "$WORK/info.txt" || fail "info text lacks the channel table"
 
-node "$JS_TOOLS/mcap_check.mjs" "$WORK/z.mcap" >"$WORK/z.json" || fail "@mcap/core cannot read the zstd file"
-"$RECORD" info "$WORK/z.mcap" --json | python3 -c "
-import json,sys; d=json.load(sys.stdin); assert list(d['compression']) == ['zstd'], d['compression']" || fail "zstd chunks"
+node "$JS_TOOLS/mcap_check.mjs" "$WORK/l.mcap" >"$WORK/l.json" || fail "@mcap/core cannot read the lz4 file"
+"$RECORD" info "$WORK/l.mcap" --json | python3 -c "
+import json,sys; d=json.load(sys.stdin); assert list(d['compression']) == ['lz4'], d['compression']" || fail "lz4 chunks"
 
 ls "$WORK/split"/part-*.mcap >"$WORK/parts.txt"
 [[ $(wc -l <"$WORK/parts.txt") -ge 3 ]] || fail "split by size: $(cat "$WORK/parts.txt")"
