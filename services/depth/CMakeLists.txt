@@ -28,5 +28,5 @@ target_link_libraries(nirtrack_depth_engine PUBLIC nirtrack_depth_core nirtrack_
 find_package(PCL 1.10 REQUIRED COMPONENTS common io)
 add_executable(nirtrack-depth main.cpp export.cpp)
 target_include_directories(nirtrack-depth PRIVATE ${PCL_INCLUDE_DIRS})
-target_link_libraries(nirtrack-depth PRIVATE nirtrack_depth_engine nirtrack_calibration_io nirtrack_dds yaml-cpp ${PCL_LIBRARIES} nirtrack_warnings)
+target_link_libraries(nirtrack-depth PRIVATE nirtrack_depth_engine nirtrack_calibration_io nirtrack_record_core nirtrack_dds yaml-cpp ${PCL_LIBRARIES} nirtrack_warnings)
 install(TARGETS nirtrack-depth)

@@ -1,6 +1,6 @@
 // `nirtrack-depth export`: depth of a raw plenoptic frame stored as a file,
 // written as a point cloud (PCD or PLY, PCL) and optionally the total-focus
-// image. No DDS. Reading recordings comes with the recorder (issue 8).
+// image; the frame may also come from an MCAP recording (nirtrack-record). No DDS.
 #pragma once
 
 namespace nirtrack::depth {
