@@ -36,6 +36,8 @@ nirtrack_unit_test(record_test record/record_test.cpp)
 nirtrack_unit_test(fuzz_corpus_test fuzz/fuzz_corpus_test.cpp fuzz/fuzz_mcap.cpp)
 target_include_directories(fuzz_corpus_test PRIVATE fuzz)
 add_subdirectory(fuzz)
+set(NIRTRACK_TEST_LIBS nirtrack_eval_core)
+nirtrack_unit_test(eval_test eval/eval_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_probe_core)
 nirtrack_unit_test(probe_test probe/probe_traffic_test.cpp)
 

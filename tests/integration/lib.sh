@@ -46,6 +46,9 @@ RECORD="$NIRTRACK_BIN/record/nirtrack-record"
 REPLAY="$NIRTRACK_BIN/record/nirtrack-replay"
 JS_TOOLS="$(cd "$(dirname "${BASH_SOURCE[0]}")/../js" && pwd)"
 need_js_tools() {
+  # Shared-memory ports left by processes other tests killed (SIGKILL) can hang a new
+  # participant; this removes only ports and segments no live process holds.
+  fastdds shm clean >/dev/null 2>&1 || true
   command -v node >/dev/null 2>&1 || { echo "SKIP: no node (deploy/install-deps.sh)"; exit 77; }
   [[ -d "$JS_TOOLS/node_modules/@mcap/core" ]] || { echo "SKIP: @mcap/core not installed (deploy/install-js-tools.sh)"; exit 77; }
 }

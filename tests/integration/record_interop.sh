@@ -13,12 +13,17 @@ wait_for_log sim "bench running"
 C="$WORK/bench/calibration"
 start track "$TRACK" --domain "$DOMAIN" --set "calibration.files=[$C/nir.yaml,$C/nir_T_plenoptic.yaml,$C/world_T_nir.yaml]"
 wait_for_log track "3D available" 20
+# One after the other: participants that start at the same instant on a loaded host can race
+# for Fast DDS's shared-memory ports (eProsima/Fast-DDS#6117); one then never receives, and the
+# reliable NIR writer's writes fail once its segment is full of frames for it (seen twice).
 start rec "$RECORD" --domain "$DOMAIN" --out "$WORK/all.mcap" --set record.stats_file="$WORK/stats.json"
+wait_for_log rec "recording 19 topics"
 start lz4 "$RECORD" --domain "$DOMAIN" --instance rec-lz4 --out "$WORK/l.mcap" --compression lz4 \
   --set 'record.topics=[nir/image,plenoptic/description,tracking/markers]'
+wait_for_log lz4 "recording 3 topics"
 start split "$RECORD" --domain "$DOMAIN" --instance rec-split --directory "$WORK/split" --set record.prefix=part \
   --set record.split_mb=40 --set 'record.topics=[nir/image,plenoptic/description,calibration/camera]'
-wait_for_log rec "recording 19 topics"
+wait_for_log split "recording 3 topics"
 sleep 6
 kill -INT "$PID_rec" "$PID_lz4" "$PID_split"
 wait "$PID_rec" || fail "recorder did not stop cleanly"
@@ -56,7 +61,8 @@ assert raw["data_bytes"] == raw["width"] * raw["height"] > 500_000, raw
 mk = t["tracking/markers"]["first"]
 assert len(mk["markers"]) >= 3, mk
 rates = {c["topic"]: c["rate_hz"] for c in info["channels"]}
-assert 17 < rates["nir/image"] < 22 and 4 < rates["plenoptic/raw"] < 6 and 90 < rates["sim/robot"] < 110, rates
+# a loaded 2-core host runs the bench a little slower than real time (frames skipped, counted)
+assert 15 < rates["nir/image"] < 22 and 3.5 < rates["plenoptic/raw"] < 6 and 80 < rates["sim/robot"] < 110, rates
 assert stats["topics"]["nir/image"]["received"] == t["nir/image"]["count"], stats["topics"]["nir/image"]
 print("all topics:", n, "messages,", len(t), "channels; nir/image", rates["nir/image"], "Hz")
 PY

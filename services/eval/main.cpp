@@ -1,0 +1,274 @@
+// nirtrack-eval: the seed paper's accuracy protocol on a recording
+// (docs/evaluation.md). Reads what the services published -- markers, the
+// robot reference, the optical tracker -- never the bench's ground truth.
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "metrics.h"
+#include "nirtrack/common/cli.h"
+#include "nirtrack/common/text_file.h"
+#include "recording_input.h"
+
+using namespace nirtrack;
+using namespace nirtrack::eval;
+
+namespace {
+
+struct Row {
+    std::string system;
+    std::string note;
+    Result<TrajectoryErrors> errors = Result<TrajectoryErrors>::error("not evaluated");
+};
+
+nlohmann::ordered_json stats_json(const ErrorStats& s) {
+    return {{"rmse_mm", s.rmse}, {"ci95_mm", s.ci95}, {"mean_mm", s.mean}, {"std_mm", s.std}, {"max_mm", s.max}};
+}
+
+std::string cell(const ErrorStats& s) {
+    char b[48];
+    std::snprintf(b, sizeof b, "%.2f (%.2f)", s.rmse, s.ci95);
+    return b;
+}
+
+double percentile(std::vector<double> v, double q) {
+    if (v.empty()) return NAN;
+    std::sort(v.begin(), v.end());
+    return v[static_cast<size_t>(std::min<double>(v.size() - 1, std::floor(q * (v.size() - 1) + 0.5)))];
+}
+
+// A two-panel SVG: the reference path and the aligned tool trajectories seen
+// from above (x-y of the reference frame), and the error over time.
+std::string plot_svg(const std::string& title, const Trajectory& robot, const std::vector<std::pair<std::string, Trajectory>>& series,
+                     const std::vector<std::pair<std::string, std::vector<std::pair<double, double>>>>& errors) {
+    const double W = 900, H = 420, pad = 40, pw = 400, ph = 330;
+    Eigen::Vector2d lo(1e18, 1e18), hi(-1e18, -1e18);
+    auto grow = [&](const Eigen::Vector3d& p) {
+        lo = lo.cwiseMin(p.head<2>());
+        hi = hi.cwiseMax(p.head<2>());
+    };
+    for (const auto& s : robot) grow(s.p);
+    for (const auto& [n, t] : series)
+        for (const auto& s : t) grow(s.p);
+    const double span = std::max({hi.x() - lo.x(), hi.y() - lo.y(), 1.0});
+    auto px = [&](const Eigen::Vector3d& p) {
+        return std::pair<double, double>{pad + (p.x() - lo.x()) / span * pw, pad + ph - (p.y() - lo.y()) / span * ph};
+    };
+    static const char* kColours[] = {"#d62728", "#1f77b4", "#2ca02c", "#9467bd"};
+    std::ostringstream o;
+    o << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W << "' height='" << H << "' font-family='sans-serif' font-size='12'>\n"
+      << "<rect width='100%' height='100%' fill='white'/>\n"
+      << "<text x='" << pad << "' y='20' font-size='14'>" << title << "</text>\n"
+      << "<text x='" << pad << "' y='" << H - 10 << "'>x-y of the robot frame, " << std::lround(span) << " mm across</text>\n";
+    auto polyline = [&](const Trajectory& t, const char* colour, double width) {
+        o << "<polyline fill='none' stroke='" << colour << "' stroke-width='" << width << "' points='";
+        const size_t step = std::max<size_t>(1, t.size() / 2000);
+        for (size_t i = 0; i < t.size(); i += step) {
+            const auto [x, y] = px(t[i].p);
+            o << x << "," << y << " ";
+        }
+        o << "'/>\n";
+    };
+    polyline(robot, "#999999", 3);
+    for (size_t k = 0; k < series.size(); ++k) polyline(series[k].second, kColours[k % 4], 1);
+    // errors over time
+    const double ex0 = pad * 2 + pw, ey0 = pad;
+    double tmax = 1, emax = 0.5;
+    for (const auto& [n, e] : errors)
+        for (const auto& [t, v] : e) {
+            tmax = std::max(tmax, t);
+            emax = std::max(emax, v);
+        }
+    o << "<rect x='" << ex0 << "' y='" << ey0 << "' width='" << pw << "' height='" << ph << "' fill='none' stroke='#ccc'/>\n";
+    for (size_t k = 0; k < errors.size(); ++k) {
+        o << "<polyline fill='none' stroke='" << kColours[k % 4] << "' stroke-width='1' points='";
+        const auto& e = errors[k].second;
+        const size_t step = std::max<size_t>(1, e.size() / 2000);
+        for (size_t i = 0; i < e.size(); i += step)
+            o << ex0 + e[i].first / tmax * pw << "," << ey0 + ph - e[i].second / emax * ph << " ";
+        o << "'/>\n";
+        o << "<text x='" << ex0 + 10 << "' y='" << ey0 + 16 + 16 * k << "' fill='" << kColours[k % 4] << "'>"
+          << errors[k].first << "</text>\n";
+    }
+    char b[96];
+    std::snprintf(b, sizeof b, "error to the robot point closest in time: 0 .. %.1f mm over %.0f s", emax, tmax);
+    o << "<text x='" << ex0 << "' y='" << H - 10 << "'>" << b << "</text>\n</svg>\n";
+    return o.str();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    std::string path, json_path, md_path, plot_path, label;
+    double skip_s = 1.0, icp_max = 5.0;
+    bool include_predicted = false, no_icp = false;
+    ArgParser args("nirtrack-eval",
+                   "The seed paper's accuracy protocol on a recording made by nirtrack-record: the tool trajectory\n"
+                   "(the average of its markers) and each marker's are aligned to the robot's path (Umeyama on time\n"
+                   "correspondences, then ICP), then: RMSE to the robot point closest in time -- at arrival (when\n"
+                   "the sample reached the recorder, as the paper time-stamped: exposes lag) and at the exposure\n"
+                   "stamp -- its X/Y/Z components in the NIR camera frame, the error to the closest point of the\n"
+                   "path in space, and 95 % one-sided confidence bounds; the same for the optical tracker. Only\n"
+                   "what the services published is read. See docs/evaluation.md.");
+    args.positional("RECORDING", &path, "an MCAP recording with tracking/markers and sim/robot");
+    args.option("--label", &label, "NAME", "condition name for the tables (default: the file name)");
+    args.option("--skip", &skip_s, "SECONDS", "leave out the first SECONDS (default 1)");
+    args.option("--icp-max-distance", &icp_max, "MM", "ICP correspondence distance (default 5)");
+    args.flag("--no-icp", &no_icp, "rough alignment only");
+    args.flag("--include-predicted", &include_predicted, "also use positions the tracker only predicted");
+    args.option("--json", &json_path, "FILE", "write the full report as JSON");
+    args.option("--md", &md_path, "FILE", "write the tables as Markdown");
+    args.option("--plot", &plot_path, "FILE.svg", "write trajectories and errors as SVG");
+    if (auto code = args.parse_or_exit(argc, argv)) return *code;
+    if (label.empty()) label = path.substr(path.find_last_of('/') + 1);
+
+    InputOptions io;
+    io.skip_s = skip_s;
+    io.include_predicted = include_predicted;
+    auto data = read_recording(path, io);
+    if (!data) {
+        std::cerr << "nirtrack-eval: " << data.message() << "\n";
+        return 1;
+    }
+    const RecordingData& d = data.value();
+    if (d.robot.size() < 2) {
+        std::cerr << "nirtrack-eval: " << path << ": no robot reference (sim/robot) to compare with\n";
+        return 1;
+    }
+    AlignOptions ao;
+    ao.icp = !no_icp;
+    ao.icp_max_distance_mm = icp_max;
+
+    std::vector<Row> rows;
+    rows.push_back({"NIR-3D tool, at arrival", "", evaluate(d.tool.arrival, d.robot, ao)});
+    rows.push_back({"NIR-3D tool, at exposure", "", evaluate(d.tool.exposure, d.robot, ao)});
+    if (d.optical.size() >= 3) {
+        rows.push_back({"optical tracker", "", evaluate(d.optical, d.robot, ao)});
+    } else {
+        Row r{"optical tracker", "", Result<TrajectoryErrors>::error("")};
+        r.note = d.optical_frames ? "could not track (markers hidden in " + std::to_string(d.optical_frames - d.optical_visible) +
+                                        " of " + std::to_string(d.optical_frames) + " frames)"
+                                  : "not recorded";
+        rows.push_back(std::move(r));
+    }
+    std::vector<Row> marker_rows;
+    double single_sum = 0.0, single_spatial = 0.0;
+    int single_n = 0;
+    for (uint32_t id : d.tool_ids) {
+        Row r{"marker " + std::to_string(id), "", evaluate(d.markers.at(id).arrival, d.robot, ao)};
+        if (r.errors) {
+            single_sum += r.errors->norm.rmse;
+            single_spatial += r.errors->spatial.rmse;
+            ++single_n;
+        }
+        marker_rows.push_back(std::move(r));
+    }
+
+    const double lat_mean = d.latency_ms.empty() ? NAN
+                                                 : std::accumulate(d.latency_ms.begin(), d.latency_ms.end(), 0.0) /
+                                                       static_cast<double>(d.latency_ms.size());
+    const double lat_p95 = percentile(d.latency_ms, 0.95);
+
+    // Text
+    std::printf("%s: %.1f s, %llu marker frames, tool = markers", label.c_str(), d.duration_s,
+                static_cast<unsigned long long>(d.marker_frames));
+    for (uint32_t id : d.tool_ids) std::printf(" %u", id);
+    std::printf(" (all measured in %llu frames); latency exposure -> arrival mean %.1f ms, p95 %.1f ms\n",
+                static_cast<unsigned long long>(d.tool_frames), lat_mean, lat_p95);
+    std::printf("%-26s %7s  %-14s %-14s %-14s %-14s %-14s  %s\n", "RMSE (95% CI) [mm]", "samples", "norm", "X (NIR)",
+                "Y (NIR)", "Z (NIR)", "spatial", "alignment");
+    auto print_row = [](const Row& r) {
+        if (!r.errors) {
+            std::printf("%-26s %s\n", r.system.c_str(), r.note.empty() ? r.errors.message().c_str() : r.note.c_str());
+            return;
+        }
+        const TrajectoryErrors& e = r.errors.value();
+        std::printf("%-26s %7zu  %-14s %-14s %-14s %-14s %-14s  %s\n", r.system.c_str(), e.samples, cell(e.norm).c_str(),
+                    cell(e.x).c_str(), cell(e.y).c_str(), cell(e.z).c_str(), cell(e.spatial).c_str(),
+                    e.alignment.method.c_str());
+    };
+    for (const Row& r : rows) print_row(r);
+    for (const Row& r : marker_rows) print_row(r);
+    if (single_n) std::printf("%-26s %7s  %.2f (norm), %.2f (spatial)\n", "single-marker mean", "", single_sum / single_n,
+                              single_spatial / single_n);
+
+    // JSON
+    nlohmann::ordered_json j;
+    j["label"] = label;
+    j["recording"] = path;
+    j["duration_s"] = d.duration_s;
+    j["marker_frames"] = d.marker_frames;
+    j["tool_frames"] = d.tool_frames;
+    j["tool_ids"] = d.tool_ids;
+    j["latency_ms"] = {{"mean", lat_mean}, {"p95", lat_p95}};
+    j["depth_sources"] = d.depth_sources;
+    j["optical"] = {{"frames", d.optical_frames}, {"visible", d.optical_visible}};
+    auto row_json = [](const Row& r) {
+        nlohmann::ordered_json o;
+        o["system"] = r.system;
+        if (!r.errors) {
+            o["error"] = r.note.empty() ? r.errors.message() : r.note;
+            return o;
+        }
+        const TrajectoryErrors& e = r.errors.value();
+        o["samples"] = e.samples;
+        o["norm"] = stats_json(e.norm);
+        o["x"] = stats_json(e.x);
+        o["y"] = stats_json(e.y);
+        o["z"] = stats_json(e.z);
+        o["spatial"] = stats_json(e.spatial);
+        o["alignment"] = {{"method", e.alignment.method},
+                          {"rough_rms_mm", e.alignment.rough_rms_mm},
+                          {"icp_rms_mm", e.alignment.icp_rms_mm},
+                          {"icp_converged", e.alignment.icp_converged}};
+        return o;
+    };
+    for (const Row& r : rows) j["systems"].push_back(row_json(r));
+    for (const Row& r : marker_rows) j["markers"].push_back(row_json(r));
+    j["single_marker_mean_mm"] = single_n ? nlohmann::ordered_json(single_sum / single_n) : nlohmann::ordered_json();
+    if (!json_path.empty()) {
+        if (Status s = write_text_file(json_path, j.dump(2) + "\n"); !s) return std::cerr << "nirtrack-eval: " << s.message() << "\n", 1;
+    }
+    if (!md_path.empty()) {
+        std::ostringstream md;
+        md << "| " << label << " | samples | norm RMSE (CI) | X RMSE (CI) | Y RMSE (CI) | Z RMSE (CI) | spatial RMSE (CI) |\n"
+           << "|---|---|---|---|---|---|---|\n";
+        for (const auto* list : {&rows, &marker_rows})
+            for (const Row& r : *list) {
+                if (!r.errors) {
+                    md << "| " << r.system << " | — | " << (r.note.empty() ? r.errors.message() : r.note) << " | | | | |\n";
+                    continue;
+                }
+                const TrajectoryErrors& e = r.errors.value();
+                md << "| " << r.system << " | " << e.samples << " | " << cell(e.norm) << " | " << cell(e.x) << " | "
+                   << cell(e.y) << " | " << cell(e.z) << " | " << cell(e.spatial) << " |\n";
+            }
+        if (Status s = write_text_file(md_path, md.str()); !s) return std::cerr << "nirtrack-eval: " << s.message() << "\n", 1;
+    }
+    if (!plot_path.empty()) {
+        std::vector<std::pair<std::string, Trajectory>> series;
+        std::vector<std::pair<std::string, std::vector<std::pair<double, double>>>> errs;
+        auto add = [&](const std::string& name, const Trajectory& t, const Row& r) {
+            if (!r.errors) return;
+            const Eigen::Isometry3d T = r.errors->alignment.reference_T_measured;
+            Trajectory aligned;
+            std::vector<std::pair<double, double>> e;
+            for (const Sample& s : t) {
+                aligned.push_back({s.t_ns, T * s.p});
+                const Sample& ref = closest_in_time(d.robot, s.t_ns);
+                e.push_back({(s.t_ns - d.robot.front().t_ns) / 1e9, (T * s.p - ref.p).norm()});
+            }
+            series.push_back({name, aligned});
+            errs.push_back({name, e});
+        };
+        add("NIR-3D tool (arrival)", d.tool.arrival, rows[0]);
+        if (rows.size() > 2) add("optical tracker", d.optical, rows[2]);
+        if (Status s = write_text_file(plot_path, plot_svg(label, d.robot, series, errs)); !s)
+            return std::cerr << "nirtrack-eval: " << s.message() << "\n", 1;
+    }
+    return rows[0].errors ? 0 : 1;
+}

@@ -1,0 +1,87 @@
+// The seed paper's accuracy protocol (section II.F, Tables I-II) on plain
+// trajectories: align a measured trajectory to the robot's path (a rough
+// alignment from time correspondences, then ICP), then the RMSE to the
+// reference point closest in time (which exposes lag), its X/Y/Z components in
+// the measuring camera's frame, the error to the closest point in space, and
+// the 95 % one-sided confidence bound. No DDS, no files (docs/evaluation.md).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "nirtrack/common/result.h"
+
+namespace nirtrack::eval {
+
+struct Sample {
+    int64_t t_ns = 0;
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+};
+using Trajectory = std::vector<Sample>;  // sorted by t_ns
+
+// Statistics of a set of errors e_i >= 0 (norms, or absolute components).
+struct ErrorStats {
+    size_t n = 0;
+    double rmse = 0.0;   // sqrt(mean(e^2))
+    double mean = 0.0;
+    double std = 0.0;    // sample standard deviation
+    double ci95 = 0.0;   // one-sided 95 % upper confidence bound of the mean: mean + t(0.95, n-1) std / sqrt(n)
+    double max = 0.0;
+};
+ErrorStats error_stats(const std::vector<double>& errors);
+
+// Student's t quantile t(0.95, dof), one-sided (1.645 for large dof).
+double student_t95(size_t dof);
+
+// The reference sample closest in time to t (the paper compares with the
+// nearest robot sample, no interpolation). `reference` sorted, not empty.
+const Sample& closest_in_time(const Trajectory& reference, int64_t t_ns);
+
+// The closest point to `p` on the polyline through the reference samples.
+Eigen::Vector3d closest_on_path(const Trajectory& reference, const Eigen::Vector3d& p);
+
+struct AlignOptions {
+    bool icp = true;
+    double icp_max_distance_mm = 5.0;  // ICP correspondences farther than this are ignored
+    int icp_iterations = 100;
+    double static_spread_mm = 1.0;     // a trajectory spanning less is aligned by translation only
+};
+
+struct Alignment {
+    Eigen::Isometry3d reference_T_measured = Eigen::Isometry3d::Identity();
+    double rough_rms_mm = 0.0;  // after the rough alignment (time correspondences, Umeyama)
+    double icp_rms_mm = 0.0;    // ICP's fitness (closest points) after refinement
+    bool icp_converged = false;
+    bool translation_only = false;
+    std::string method;         // "umeyama+icp", "umeyama", "translation"
+};
+
+// Aligns `measured` to `reference`: Umeyama on the pairs (measured sample,
+// reference sample closest in time), then point-to-point ICP (PCL) of the
+// measured points onto the reference path. Errors: too few samples, no overlap in time.
+Result<Alignment> align_to_reference(const Trajectory& measured, const Trajectory& reference,
+                                     const AlignOptions& options = {});
+
+// ICP alone (PCL), from `initial`: the refinement step, exposed for tests.
+Result<Eigen::Isometry3d> icp_refine(const std::vector<Eigen::Vector3d>& source,
+                                     const std::vector<Eigen::Vector3d>& target, const Eigen::Isometry3d& initial,
+                                     const AlignOptions& options, double* fitness_mm, bool* converged);
+
+struct TrajectoryErrors {
+    size_t samples = 0;
+    ErrorStats norm;     // |p - r(t)|, r the reference closest in time
+    ErrorStats x, y, z;  // components of that error in the measured trajectory's frame
+    ErrorStats spatial;  // distance to the closest point of the reference path
+    Alignment alignment;
+};
+
+// Aligns, then computes every error of the paper. Samples outside the
+// reference's time span (by more than max_gap_ns) are left out.
+Result<TrajectoryErrors> evaluate(const Trajectory& measured, const Trajectory& reference,
+                                  const AlignOptions& options = {}, int64_t max_gap_ns = 50'000'000);
+
+}  // namespace nirtrack::eval

@@ -1,0 +1,45 @@
+// What nirtrack-eval takes from a recording: the measured marker trajectories
+// as the tracker published them, the robot reference and the optical
+// tracker's poses. Only published data; the bench's ground truth is not read.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "metrics.h"
+#include "nirtrack/common/result.h"
+
+namespace nirtrack::eval {
+
+struct InputOptions {
+    double skip_s = 1.0;            // leave out the first seconds (acquisition, first depth)
+    bool include_predicted = false; // also markers the tracker only predicted (occluded, no measurement)
+    size_t tool_markers = 0;        // markers of the tool (0: the most frequent ids, up to 4)
+};
+
+// One measured trajectory twice: stamped when the sample reached the recorder
+// (what a robot would act on: exposes lag, as the paper measured) and at its
+// exposure stamp (what the tracker says it measured).
+struct TimedTrajectory {
+    Trajectory arrival;
+    Trajectory exposure;
+};
+
+struct RecordingData {
+    std::map<uint32_t, TimedTrajectory> markers;  // position_nir_mm per marker id
+    TimedTrajectory tool;                         // average of the tool's markers, frames where all have 3D
+    std::vector<uint32_t> tool_ids;
+    Trajectory robot;                             // base_T_tool translation (world), robot stamps
+    Trajectory optical;                           // tracker_T_tool translation when visible
+    uint64_t marker_frames = 0, tool_frames = 0;
+    uint64_t optical_frames = 0, optical_visible = 0;
+    std::map<std::string, uint64_t> depth_sources;  // marker samples by depth source
+    std::vector<double> latency_ms;                 // arrival - exposure, per marker frame
+    double duration_s = 0.0;
+};
+
+Result<RecordingData> read_recording(const std::string& path, const InputOptions& options = {});
+
+}  // namespace nirtrack::eval
