@@ -338,7 +338,7 @@ int run(ServiceContext& ctx) {
                                            s.plenoptic_exposure_us, s.plenoptic_gain);
             for (uint64_t k = 0; !stop_requested(); ++k) {
                 const double t = k / s.plenoptic_rate_hz;
-                const int64_t wall = clock.wall_of_t(t);
+                const int64_t wall = clock.wall_of_t(t + 1e-6 * s.plenoptic_exposure_us);  // after its exposure
                 if (wait_for_stop(std::chrono::nanoseconds(std::max<int64_t>(0, wall - realtime_ns())))) break;
                 const uint64_t due_k = static_cast<uint64_t>(std::max(0.0, std::floor(clock.t_of_wall(realtime_ns()) * s.plenoptic_rate_hz)));
                 if (due_k > k + 1) {  // rendering fell behind: skip to the frame due now
@@ -423,7 +423,9 @@ int run(ServiceContext& ctx) {
     for (;;) {
         const double t_robot = robot_k / o.robot_rate_hz;
         const double t_tracker = tracker_k / o.tracker_rate_hz;
-        const double t_nir = direct_nir ? nir_k / s.nir_rate_hz : 1e300;
+        // A frame exists only once its exposure has ended: published then (stamped at its middle).
+        const double t_nir_start = nir_k / s.nir_rate_hz;
+        const double t_nir = direct_nir ? t_nir_start + 1e-6 * s.nir_exposure_us : 1e300;
         const double t_next = std::min({o.references ? t_robot : 1e300, o.references ? t_tracker : 1e300, t_nir});
         if (s.duration_s > 0 && t_next > s.duration_s) break;
         if (t_next >= 1e300) {
@@ -465,7 +467,7 @@ int run(ServiceContext& ctx) {
                 nir_k = due_k;
                 continue;
             }
-            const double te = t_nir + 0.5e-6 * s.nir_exposure_us;
+            const double te = t_nir_start + 0.5e-6 * s.nir_exposure_us;
             const SceneState scene = scene_at(s, rig, te);
             const NirFrameTruth truth = direct_nir->render(scene, s.nir_exposure_us, s.nir_gain, nir_k,
                                                            nir_image.data().data(), rig.nir.width_px);
