@@ -8,8 +8,10 @@
 #   late like a real computation) and its true calibration files stand in for
 #   nirtrack-calibrate; nirtrack-track tracks the markers in 3D. The demo prints
 #   the live tracked markers (twice a second), the service table, then the
-#   error table of the run against the bench's ground truth (2D px, 3D mm,
-#   identity swaps) and the tool-pose fit; nirtrack-record keeps the run (every
+#   error table of the run by the paper's protocol (nirtrack-eval on the
+#   recording: tool and markers against the robot, as Tables I-II), bench
+#   diagnostics against the ground truth (2D px, 3D mm, identity swaps) and
+#   the tool-pose fit, and a plot (eval.svg); nirtrack-record keeps the run (every
 #   topic but the 12.5 MB raw plenoptic frames) in run.mcap, which Foxglove
 #   opens and nirtrack-replay replays; files stay in the printed folder.
 #   deploy/demo.sh [SECONDS]        (default 20; needs root or sudo once for
@@ -92,7 +94,11 @@ kill -INT $rec 2>/dev/null || true
 wait $rec 2>/dev/null || echo "demo: the recorder did not stop cleanly (see $out/record.log)"
 kill $(jobs -p) 2>/dev/null || true
 wait 2>/dev/null || true
-echo "=== errors of this run (mode $mode, depth: $depth_from) against the bench's ground truth"
+echo "=== errors of this run (mode $mode, depth: $depth_from), the paper's protocol on the recording (nirtrack-eval):"
+echo "    aligned to the robot's path, RMSE to the robot point closest in time (95% one-sided CI), in the NIR frame"
+"$bin/eval/nirtrack-eval" "$out/run.mcap" --label "paper tool test, 10 mm/s" --json "$out/eval.json" --md "$out/eval.md" \
+  --plot "$out/eval.svg" || echo "demo: nirtrack-eval failed"
+echo "=== bench diagnostics against the bench's ground truth (not available on real hardware)"
 python3 "$root/tools/compare_truth.py" "$out/markers.jsonl" "$out/truth.jsonl" --skip-s 1
 python3 - "$out/tools.jsonl" <<'PY'
 import json, sys

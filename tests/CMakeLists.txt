@@ -89,6 +89,8 @@ nirtrack_script_test(record_interop 29 integration)
 nirtrack_script_test(record_crash 30 integration)
 nirtrack_script_test(record_replay 31 integration)  # and domain 32 for the replayed tracker
 set_tests_properties(record_interop record_crash record_replay PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+nirtrack_script_test(eval_recording 33 integration)
+set_tests_properties(eval_recording PROPERTIES RUN_SERIAL TRUE)
 
 # Aravis client used by the bench integration tests.
 find_package(PkgConfig REQUIRED)

@@ -48,7 +48,7 @@ def main():
     r = {"frames_a": len(a), "frames_b": len(b), "frames_common": len(common), "id_mismatch_frames": 0,
          "markers_compared": 0, "max_uv_diff_px": 0.0, "max_xyz_diff_mm": 0.0, "state_diffs": 0,
          "depth_source_diffs": 0, "depth_source_diff_frames": 0, "markers_3d_compared": 0,
-         "settle_s": settle_s, "max_xyz_diff_mm_settled": 0.0}
+         "settle_s": settle_s, "max_xyz_diff_mm_settled": 0.0, "depth_source_diff_frames_settled": 0}
     for s in common:
         ma, mb = a[s], b[s]
         if set(ma) != set(mb):
@@ -71,6 +71,7 @@ def main():
                 if s >= settled_from:
                     r["max_xyz_diff_mm_settled"] = max(r["max_xyz_diff_mm_settled"], d)
     r["depth_source_diff_frames"] = len(depth_source_frames)
+    r["depth_source_diff_frames_settled"] = sum(1 for s in depth_source_frames if s >= settled_from)
     print(json.dumps(r))
     return 0
 

@@ -1,4 +1,6 @@
 // ICP with PCL, in its own translation unit (PCL headers stay here).
+// GCC 12 reports -Warray-bounds inside Eigen's SSE code as PCL instantiates it.
+#pragma GCC diagnostic ignored "-Warray-bounds"
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/registration/icp.h>

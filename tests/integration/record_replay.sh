@@ -55,7 +55,7 @@ assert r["frames_common"] >= r["frames_a"] - 2, r   # every live frame tracked a
 assert r["id_mismatch_frames"] <= 2, r              # at most the very first frames
 assert r["markers_compared"] >= 3 * r["frames_common"], r
 assert r["max_uv_diff_px"] < 1e-6, r                # the same 2D measurement
-assert r["state_diffs"] == 0 and r["depth_source_diff_frames"] <= 2, r
+assert r["state_diffs"] == 0 and r["depth_source_diff_frames_settled"] == 0, r   # only at the start
 assert r["markers_3d_compared"] > r["markers_compared"] * 0.8, r
 assert r["max_xyz_diff_mm"] < 1.0 and r["max_xyz_diff_mm_settled"] < 0.01, r
 PY

@@ -1,0 +1,55 @@
+# nirtrack-eval on a recorded bench run (sim with frames and oracle depth, the
+# tracker, the recorder; the paper's tool test at 5 mm/s): the tool and every
+# marker are aligned to the robot's path and evaluated, the optical tracker too;
+# JSON, Markdown and SVG outputs are written. A recording without the robot
+# reference, and a file that is not a recording, are clear errors.
+source "$(dirname "$0")/lib.sh"
+TRACK="$NIRTRACK_BIN/track/nirtrack-track"
+EVAL="$NIRTRACK_BIN/eval/nirtrack-eval"
+fastdds shm clean >/dev/null 2>&1 || true
+start sim "$SIM" --domain "$DOMAIN" --output-dir "$WORK/bench" --set 'sim.gige_cameras=[]' \
+  --set sim.publish_frames=true --set sim.oracle_depth=true --set motion.speed_mm_s=5 --duration 60
+wait_for_log sim "bench running"
+start rec "$RECORD" --domain "$DOMAIN" --out "$WORK/run.mcap" \
+  --set 'record.topics=[tracking/markers,sim/robot,sim/optical_tracker]'
+wait_for_log rec "recording 3 topics"
+C="$WORK/bench/calibration"
+start track "$TRACK" --domain "$DOMAIN" --set "calibration.files=[$C/nir.yaml,$C/nir_T_plenoptic.yaml,$C/world_T_nir.yaml]"
+wait_for_log track "3D available" 20
+sleep 12
+kill -INT "$PID_rec"; wait "$PID_rec" || fail "recorder"
+"$EVAL" "$WORK/run.mcap" --label "5 mm/s" --json "$WORK/e.json" --md "$WORK/e.md" --plot "$WORK/e.svg" \
+  >"$WORK/eval.txt" || fail "nirtrack-eval: $(cat "$WORK/eval.txt")"
+cat "$WORK/eval.txt"
+python3 - "$WORK/e.json" "$WORK/e.md" "$WORK/e.svg" <<'PY' || fail "evaluation"
+import json, sys, xml.etree.ElementTree as ET
+j = json.load(open(sys.argv[1]))
+sysrows = {s["system"]: s for s in j["systems"]}
+tool = sysrows["NIR-3D tool, at arrival"]
+assert tool["samples"] > 150, tool
+assert tool["alignment"]["method"] == "umeyama+icp" and tool["alignment"]["icp_converged"], tool["alignment"]
+assert 0.05 < tool["norm"]["rmse_mm"] < 2.0, tool["norm"]     # the paper: 1.61 mm at 1 mm/s
+assert tool["spatial"]["rmse_mm"] <= tool["norm"]["rmse_mm"] + 1e-9
+assert tool["norm"]["ci95_mm"] >= tool["norm"]["mean_mm"]
+opt = sysrows["optical tracker"]
+assert opt["samples"] > 300 and opt["norm"]["rmse_mm"] < 1.0, opt
+assert len(j["markers"]) == 4 and len(j["tool_ids"]) == 4, j["tool_ids"]
+assert j["single_marker_mean_mm"] > 0
+md = open(sys.argv[2]).read()
+assert "| NIR-3D tool, at arrival |" in md and "| optical tracker |" in md, md
+svg = ET.parse(sys.argv[3]).getroot()
+assert svg.tag.endswith("svg") and len(svg.findall("{http://www.w3.org/2000/svg}polyline")) >= 4
+print("tool %.2f mm (CI %.2f), optical tracker %.2f mm" % (tool["norm"]["rmse_mm"], tool["norm"]["ci95_mm"], opt["norm"]["rmse_mm"]))
+PY
+# Bad input: no robot reference; not a recording.
+"$RECORD" --domain "$DOMAIN" --instance rec2 --out "$WORK/norobot.mcap" --set 'record.topics=[tracking/markers]' \
+  >"$WORK/rec2.log" 2>&1 &
+r2=$!
+sleep 3
+kill -INT $r2; wait $r2 || fail "second recorder"
+rc=0; "$EVAL" "$WORK/norobot.mcap" >"$WORK/e2.txt" 2>&1 || rc=$?
+[[ $rc -eq 1 ]] && grep -q "no robot reference" "$WORK/e2.txt" || fail "no robot: exit $rc, $(cat "$WORK/e2.txt")"
+echo "not mcap" >"$WORK/bad.mcap"
+rc=0; "$EVAL" "$WORK/bad.mcap" >"$WORK/e3.txt" 2>&1 || rc=$?
+[[ $rc -eq 1 ]] && grep -q "magic" "$WORK/e3.txt" || fail "not a recording: exit $rc, $(cat "$WORK/e3.txt")"
+echo PASS
