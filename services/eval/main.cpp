@@ -104,7 +104,7 @@ std::string plot_svg(const std::string& title, const Trajectory& robot, const st
 }  // namespace
 
 int main(int argc, char** argv) {
-    std::string path, json_path, md_path, plot_path, label;
+    std::string path, json_path, md_path, plot_path, label, frame = "auto";
     double skip_s = 1.0, icp_max = 5.0;
     bool include_predicted = false, no_icp = false;
     ArgParser args("nirtrack-eval",
@@ -121,6 +121,9 @@ int main(int argc, char** argv) {
     args.option("--icp-max-distance", &icp_max, "MM", "ICP correspondence distance (default 5)");
     args.flag("--no-icp", &no_icp, "rough alignment only");
     args.flag("--include-predicted", &include_predicted, "also use positions the tracker only predicted");
+    args.option("--frame", &frame, "base|nir|auto",
+                "measured positions in the robot's base frame (the tracker's position_base_mm), the NIR frame, or "
+                "base when available (default)");
     args.option("--json", &json_path, "FILE", "write the full report as JSON");
     args.option("--md", &md_path, "FILE", "write the tables as Markdown");
     args.option("--plot", &plot_path, "FILE.svg", "write trajectories and errors as SVG");
@@ -130,6 +133,11 @@ int main(int argc, char** argv) {
     InputOptions io;
     io.skip_s = skip_s;
     io.include_predicted = include_predicted;
+    if (frame != "auto" && frame != "base" && frame != "nir") {
+        std::cerr << "nirtrack-eval: --frame must be base, nir or auto\n";
+        return 2;
+    }
+    io.frame = frame;
     auto data = read_recording(path, io);
     if (!data) {
         std::cerr << "nirtrack-eval: " << data.message() << "\n";
@@ -145,8 +153,8 @@ int main(int argc, char** argv) {
     ao.icp_max_distance_mm = icp_max;
 
     std::vector<Row> rows;
-    rows.push_back({"NIR-3D tool, at arrival", "", evaluate(d.tool.arrival, d.robot, ao)});
-    rows.push_back({"NIR-3D tool, at exposure", "", evaluate(d.tool.exposure, d.robot, ao)});
+    rows.push_back({"NIR-3D tool, at arrival", "", evaluate(d.tool.arrival, d.robot, ao, 50'000'000, d.nir_R_measured)});
+    rows.push_back({"NIR-3D tool, at exposure", "", evaluate(d.tool.exposure, d.robot, ao, 50'000'000, d.nir_R_measured)});
     if (d.optical.size() >= 3) {
         rows.push_back({"optical tracker", "", evaluate(d.optical, d.robot, ao)});
     } else {
@@ -160,7 +168,7 @@ int main(int argc, char** argv) {
     double single_sum = 0.0, single_spatial = 0.0;
     int single_n = 0;
     for (uint32_t id : d.tool_ids) {
-        Row r{"marker " + std::to_string(id), "", evaluate(d.markers.at(id).arrival, d.robot, ao)};
+        Row r{"marker " + std::to_string(id), "", evaluate(d.markers.at(id).arrival, d.robot, ao, 50'000'000, d.nir_R_measured)};
         if (r.errors) {
             single_sum += r.errors->norm.rmse;
             single_spatial += r.errors->spatial.rmse;
@@ -178,8 +186,8 @@ int main(int argc, char** argv) {
     std::printf("%s: %.1f s, %llu marker frames, tool = markers", label.c_str(), d.duration_s,
                 static_cast<unsigned long long>(d.marker_frames));
     for (uint32_t id : d.tool_ids) std::printf(" %u", id);
-    std::printf(" (all measured in %llu frames); latency exposure -> arrival mean %.1f ms, p95 %.1f ms\n",
-                static_cast<unsigned long long>(d.tool_frames), lat_mean, lat_p95);
+    std::printf(" (all measured in %llu frames, %s frame); latency exposure -> arrival mean %.1f ms, p95 %.1f ms\n",
+                static_cast<unsigned long long>(d.tool_frames), d.frame.c_str(), lat_mean, lat_p95);
     std::printf("%-26s %7s  %-14s %-14s %-14s %-14s %-14s  %s\n", "RMSE (95% CI) [mm]", "samples", "norm", "X (NIR)",
                 "Y (NIR)", "Z (NIR)", "spatial", "alignment");
     auto print_row = [](const Row& r) {
@@ -205,6 +213,7 @@ int main(int argc, char** argv) {
     j["marker_frames"] = d.marker_frames;
     j["tool_frames"] = d.tool_frames;
     j["tool_ids"] = d.tool_ids;
+    j["frame"] = d.frame;
     j["latency_ms"] = {{"mean", lat_mean}, {"p95", lat_p95}};
     j["depth_sources"] = d.depth_sources;
     j["optical"] = {{"frames", d.optical_frames}, {"visible", d.optical_visible}};

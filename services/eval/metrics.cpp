@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
 namespace nirtrack::eval {
@@ -83,6 +84,19 @@ Eigen::Isometry3d umeyama_rigid(const std::vector<Eigen::Vector3d>& src, const s
     return t;
 }
 
+// Principal extents (standard deviations along the principal axes), largest first.
+Eigen::Vector3d principal_extents(const std::vector<Eigen::Vector3d>& pts) {
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (const auto& p : pts) c += p;
+    c /= static_cast<double>(pts.size());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const auto& p : pts) cov += (p - c) * (p - c).transpose();
+    cov /= static_cast<double>(pts.size());
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+    const Eigen::Vector3d ev = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();  // ascending
+    return {ev(2), ev(1), ev(0)};
+}
+
 double spread_mm(const std::vector<Eigen::Vector3d>& pts) {
     Eigen::Vector3d lo = pts.front(), hi = pts.front();
     for (const auto& p : pts) {
@@ -108,17 +122,31 @@ Result<Alignment> align_to_reference(const Trajectory& measured, const Trajector
                                         std::to_string(src.size()) + " common samples)");
     Alignment out;
     const double spread = std::max(spread_mm(src), spread_mm(dst));
-    if (spread < o.static_spread_mm) {
+    const Eigen::Vector3d ext = principal_extents(dst);
+    const bool collinear = ext(1) < o.collinear_ratio * ext(0);
+    if (spread < o.static_spread_mm || collinear) {
         // A static trajectory has no shape to align rotation with: centroids only.
         Eigen::Vector3d cs = Eigen::Vector3d::Zero(), cd = Eigen::Vector3d::Zero();
         for (size_t i = 0; i < src.size(); ++i) {
             cs += src[i];
             cd += dst[i];
         }
+        Eigen::Vector3d shift = (cd - cs) / static_cast<double>(src.size());
+        if (collinear && spread >= o.static_spread_mm) {
+            // Along the line, an offset and a lag look the same: keep that component (so lag is
+            // still measured) and remove only the offset across the line.
+            Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+            for (const auto& p : dst) mean += p;
+            mean /= static_cast<double>(dst.size());
+            Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+            for (const auto& p : dst) cov += (p - mean) * (p - mean).transpose();
+            const Eigen::Vector3d axis = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvectors().col(2);
+            shift -= axis * axis.dot(shift);
+        }
         out.reference_T_measured = Eigen::Isometry3d::Identity();
-        out.reference_T_measured.translation() = (cd - cs) / static_cast<double>(src.size());
+        out.reference_T_measured.translation() = shift;
         out.translation_only = true;
-        out.method = "translation";
+        out.method = collinear && spread >= o.static_spread_mm ? "translation (path along a line)" : "translation";
     } else {
         out.reference_T_measured = umeyama_rigid(src, dst);
         out.method = "umeyama";
@@ -143,13 +171,13 @@ Result<Alignment> align_to_reference(const Trajectory& measured, const Trajector
 }
 
 Result<TrajectoryErrors> evaluate(const Trajectory& measured, const Trajectory& reference, const AlignOptions& o,
-                                  int64_t max_gap_ns) {
+                                  int64_t max_gap_ns, const Eigen::Matrix3d& components_R_measured) {
     auto al = align_to_reference(measured, reference, o);
     if (!al) return Result<TrajectoryErrors>(al.status());
     TrajectoryErrors out;
     out.alignment = al.value();
     const Eigen::Isometry3d& T = out.alignment.reference_T_measured;
-    const Eigen::Matrix3d Rt = T.rotation().transpose();
+    const Eigen::Matrix3d Rt = components_R_measured * T.rotation().transpose();
     std::vector<double> norm, ex, ey, ez, spatial;
     for (const Sample& s : measured) {
         if (s.t_ns < reference.front().t_ns - max_gap_ns || s.t_ns > reference.back().t_ns + max_gap_ns) continue;

@@ -49,6 +49,10 @@ struct AlignOptions {
     double icp_max_distance_mm = 5.0;  // ICP correspondences farther than this are ignored
     int icp_iterations = 100;
     double static_spread_mm = 1.0;     // a trajectory spanning less is aligned by translation only
+    // A trajectory this close to a line (second to first principal extent) is aligned by a
+    // translation across the line only: rotation about the line is not observable, and along
+    // it an offset cannot be told from a lag (kept, so lag is still measured).
+    double collinear_ratio = 0.1;
 };
 
 struct Alignment {
@@ -80,8 +84,11 @@ struct TrajectoryErrors {
 };
 
 // Aligns, then computes every error of the paper. Samples outside the
-// reference's time span (by more than max_gap_ns) are left out.
+// reference's time span (by more than max_gap_ns) are left out. The X/Y/Z
+// components are given in the frame `components_R_measured` rotates the
+// measured frame into (identity: the measured trajectory's own frame).
 Result<TrajectoryErrors> evaluate(const Trajectory& measured, const Trajectory& reference,
-                                  const AlignOptions& options = {}, int64_t max_gap_ns = 50'000'000);
+                                  const AlignOptions& options = {}, int64_t max_gap_ns = 50'000'000,
+                                  const Eigen::Matrix3d& components_R_measured = Eigen::Matrix3d::Identity());
 
 }  // namespace nirtrack::eval

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <variant>
 
+#include <Eigen/Geometry>
+
 #include "player.h"
 
 namespace nirtrack::eval {
@@ -36,8 +38,10 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
     RecordingData out;
     struct Frame {
         int64_t arrival, exposure;
-        std::map<uint32_t, Eigen::Vector3d> markers;
+        std::map<uint32_t, Eigen::Vector3d> markers;       // NIR frame
+        std::map<uint32_t, Eigen::Vector3d> markers_base;  // base frame, where the tracker gave it
     };
+    std::vector<Eigen::Vector3d> pair_nir, pair_base;
     std::vector<Frame> frames;
     std::map<uint32_t, uint64_t> id_counts;
     const int64_t skip_ns = static_cast<int64_t>(o.skip_s * 1e9);
@@ -51,7 +55,7 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
                 if (first_exposure == 0) first_exposure = stamp;
                 last_exposure = std::max(last_exposure, stamp);
                 if (stamp < first_exposure + skip_ns) return;
-                Frame f{static_cast<int64_t>(log_time), stamp, {}};
+                Frame f{static_cast<int64_t>(log_time), stamp, {}, {}};
                 for (const auto& mk : m->markers()) {
                     const char* src = to_string(mk.depth_source());
                     ++out.depth_sources[src];
@@ -61,6 +65,13 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
                                                             : measured3d && mk.state() == msg::MARKER_TRACKING;
                     if (!usable) continue;
                     f.markers[mk.id()] = vec(mk.position_nir_mm());
+                    if (mk.base_valid()) {
+                        f.markers_base[mk.id()] = vec(mk.position_base_mm());
+                        if (pair_nir.size() < 4000) {
+                            pair_nir.push_back(vec(mk.position_nir_mm()));
+                            pair_base.push_back(vec(mk.position_base_mm()));
+                        }
+                    }
                     ++id_counts[mk.id()];
                 }
                 ++out.marker_frames;
@@ -88,7 +99,24 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
     for (size_t i = 0; i < std::min(want, by_count.size()); ++i) out.tool_ids.push_back(by_count[i].second);
     std::sort(out.tool_ids.begin(), out.tool_ids.end());
 
-    for (const Frame& f : frames) {
+    bool all_base = !pair_nir.empty();
+    for (const Frame& f : frames) all_base = all_base && f.markers_base.size() == f.markers.size();
+    if (o.frame == "base" && !all_base)
+        return Result<RecordingData>::error(path + ": the tracker did not publish every position in the base frame "
+                                            "(no world_T_nir calibration?); use --frame nir");
+    const bool use_base = o.frame == "base" || (o.frame == "auto" && all_base);
+    out.frame = use_base ? "base" : "nir";
+    if (use_base) {
+        // nir_R_base from the tracker's own pairs (base = world_T_nir * nir, exactly).
+        Eigen::Matrix3Xd a(3, pair_nir.size()), b(3, pair_base.size());
+        for (size_t i = 0; i < pair_nir.size(); ++i) {
+            a.col(static_cast<Eigen::Index>(i)) = pair_base[i];
+            b.col(static_cast<Eigen::Index>(i)) = pair_nir[i];
+        }
+        out.nir_R_measured = Eigen::umeyama(a, b, false).topLeftCorner<3, 3>();
+    }
+    for (Frame& f : frames) {
+        if (use_base) f.markers = f.markers_base;
         for (const auto& [id, p] : f.markers) {
             out.markers[id].arrival.push_back({f.arrival, p});
             out.markers[id].exposure.push_back({f.exposure, p});

@@ -17,6 +17,10 @@ struct InputOptions {
     double skip_s = 1.0;            // leave out the first seconds (acquisition, first depth)
     bool include_predicted = false; // also markers the tracker only predicted (occluded, no measurement)
     size_t tool_markers = 0;        // markers of the tool (0: the most frequent ids, up to 4)
+    // Frame of the measured trajectories: "base" (position_base_mm: the tracker's positions in the
+    // robot's base frame, through the calibrated world_T_nir), "nir" (position_nir_mm), or "auto"
+    // (base when the tracker published it for every sample).
+    std::string frame = "auto";
 };
 
 // One measured trajectory twice: stamped when the sample reached the recorder
@@ -28,7 +32,9 @@ struct TimedTrajectory {
 };
 
 struct RecordingData {
-    std::map<uint32_t, TimedTrajectory> markers;  // position_nir_mm per marker id
+    std::map<uint32_t, TimedTrajectory> markers;  // per marker id, in `frame`
+    std::string frame;                            // "base" or "nir"
+    Eigen::Matrix3d nir_R_measured = Eigen::Matrix3d::Identity();  // for X/Y/Z in the NIR frame
     TimedTrajectory tool;                         // average of the tool's markers, frames where all have 3D
     std::vector<uint32_t> tool_ids;
     Trajectory robot;                             // base_T_tool translation (world), robot stamps

@@ -147,6 +147,42 @@ TEST(Metrics, AStaticTrajectoryIsAlignedByTranslation) {
     EXPECT_NEAR(e->norm.rmse, 0.1 * std::sqrt(3.0), 0.05);
 }
 
+TEST(Metrics, APathAlongOneLineIsAlignedByTranslation) {
+    // 1 mm/s for 20 s: one straight piece of the path; ICP could slide along it and hide lag.
+    const Trajectory robot = zigzag(1.0, 10.0, 20.0);
+    const Trajectory measured = shifted_in_time(robot, 500'000'000, 50.0);  // 0.5 s late: 0.5 mm
+    Trajectory moved;
+    for (const auto& s : measured) moved.push_back({s.t_ns, s.p + Eigen::Vector3d(3, -2, 1)});
+    auto e = evaluate(moved, robot);
+    ASSERT_TRUE(e) << e.message();
+    EXPECT_TRUE(e->alignment.translation_only);
+    EXPECT_EQ(e->alignment.method, "translation (path along a line)");
+    // the offset across the line is removed, the lag along it is kept: s * tau = 0.5 mm behind
+    // (-dir), plus the along-line part of the offset, (3, -2, 1) . (50, 50, 30)/|.| = 1.04 mm
+    const Eigen::Vector3d dir = Eigen::Vector3d(50, 50, 30).normalized();
+    EXPECT_NEAR(e->norm.rmse, std::abs(-0.5 + Eigen::Vector3d(3, -2, 1).dot(dir)), 0.02);
+    Trajectory unmoved = measured;  // no offset: exactly the lag
+    auto lag_only = evaluate(unmoved, robot);
+    ASSERT_TRUE(lag_only);
+    EXPECT_NEAR(lag_only->norm.rmse, 0.5, 0.02);
+}
+
+TEST(Metrics, ComponentsCanBeGivenInAnotherFrame) {
+    const Trajectory robot = zigzag(10.0, 10.0, 40.0);
+    Trajectory measured;
+    for (size_t i = 0; i < robot.size(); i += 5) measured.push_back({robot[i].t_ns, robot[i].p + Eigen::Vector3d(0, 0, 0.5)});
+    Eigen::Matrix3d swap;  // x <-> z
+    swap << 0, 0, 1, 0, 1, 0, 1, 0, 0;
+    AlignOptions none;
+    none.icp = false;
+    auto plain = evaluate(measured, robot, none);
+    auto swapped = evaluate(measured, robot, none, 50'000'000, swap);
+    ASSERT_TRUE(plain && swapped);
+    EXPECT_NEAR(plain->x.rmse, swapped->z.rmse, 1e-9);
+    EXPECT_NEAR(plain->z.rmse, swapped->x.rmse, 1e-9);
+    EXPECT_NEAR(plain->norm.rmse, swapped->norm.rmse, 1e-9);
+}
+
 TEST(Metrics, BadInputIsAnError) {
     Trajectory robot = zigzag(10, 10, 5);
     EXPECT_FALSE(evaluate({}, robot));
