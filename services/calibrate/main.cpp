@@ -213,6 +213,11 @@ struct Publishers {
             plenoptic->write(cal.plenoptic);
             what += (what.empty() ? "" : ", ") + std::string("plenoptic metric model");
         }
+        // A workflow exits right after this: let the matched readers have it first (durable
+        // topics keep it for later joiners only while this process lives).
+        for (WriterBase* w : {static_cast<WriterBase*>(cameras.get()), static_cast<WriterBase*>(registrations.get()),
+                              static_cast<WriterBase*>(plenoptic.get())})
+            w->wait_for_acknowledgments(std::chrono::milliseconds(2000));
         return what.empty() ? "nothing" : what;
     }
 };
