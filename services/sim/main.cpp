@@ -108,11 +108,15 @@ struct SimClock {
 // Trigger time of a served frame on the simulation clock. Free running, the
 // fake camera triggers on multiples of its (wall) frame period, which we
 // snap to; with TriggerMode On the frame is taken when the trigger came.
-double frame_time(const SimClock& clock, const FrameRequest& r) {
+// When the requested frame's exposure ended. Free-running, the camera hands a
+// frame over when it is read out, so its exposure lies before the request: it
+// ends on the last grid point of the frame period at or before it. Triggered,
+// the exposure starts at the trigger.
+double frame_end_time(const SimClock& clock, const FrameRequest& r) {
     const double t = clock.t_of_wall(r.wall_ns);
-    if (r.triggered || r.frame_period_us <= 0) return t;
+    if (r.triggered || r.frame_period_us <= 0) return t + 1e-6 * r.exposure_us;
     const double period_s = r.frame_period_us * 1e-6 * clock.speed;  // simulation seconds
-    return std::round(t / period_s) * period_s;
+    return std::floor(t / period_s + 1e-9) * period_s;
 }
 
 void copy_region(const std::vector<uint8_t>& full, int full_w, int full_h, const FrameRequest& r) {
@@ -288,10 +292,11 @@ int run(ServiceContext& ctx) {
                                                     rig.nir.height_px, s.nir_rate_hz * s.speed_factor,
                                                     s.nir_exposure_us, s.nir_gain);
         auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
-            const double t = frame_time(clock, r) + 0.5e-6 * r.exposure_us;
+            const double t_end = frame_end_time(clock, r);
+            const double t = t_end - 0.5e-6 * r.exposure_us;  // exposure middle
             const SceneState scene = scene_at(s, rig, t);
             const NirFrameTruth truth = gige_nir->render(scene, r.exposure_us, r.gain,
-                                                         static_cast<uint64_t>(std::llround(t * s.nir_rate_hz)),
+                                                         static_cast<uint64_t>(std::llround(t_end * s.nir_rate_hz)),
                                                          nir_full.data(), rig.nir.width_px);
             copy_region(nir_full, rig.nir.width_px, rig.nir.height_px, r);
             ctx.status.add_count("camera.nir.frames_served");
@@ -309,9 +314,10 @@ int run(ServiceContext& ctx) {
             rig.plenoptic.sensor_width_px, rig.plenoptic.sensor_height_px, s.plenoptic_rate_hz * s.speed_factor,
             s.plenoptic_exposure_us, s.plenoptic_gain);
         auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
-            const double t = frame_time(clock, r) + 0.5e-6 * r.exposure_us;
+            const double t_end = frame_end_time(clock, r);
+            const double t = t_end - 0.5e-6 * r.exposure_us;  // exposure middle
             gige_plenoptic->render(scene_at(s, rig, t), r.exposure_us, r.gain,
-                                   static_cast<uint64_t>(std::llround(t * s.plenoptic_rate_hz)), plen_full.data(),
+                                   static_cast<uint64_t>(std::llround(t_end * s.plenoptic_rate_hz)), plen_full.data(),
                                    rig.plenoptic.sensor_width_px);
             copy_region(plen_full, rig.plenoptic.sensor_width_px, rig.plenoptic.sensor_height_px, r);
             ctx.status.add_count("camera.plenoptic.frames_served");

@@ -37,8 +37,8 @@ grep -q '"bytes":4456448' "$WORK/m16.jsonl" || fail "Mono16 payload"
 "$GRAB" 127.0.0.3 1 PixelFormat=Mono8 >/dev/null || fail "back to Mono8"
 "$GRAB" 127.0.0.4 2 >"$WORK/plen.jsonl" || fail "grab plenoptic"
 grep -q '"width":1020,"height":767' "$WORK/plen.jsonl" || fail "plenoptic frame size"
-# Trigger sync: NIR (50 ms exposure) and plenoptic (20 ms) trigger on the same
-# simulation-clock grid, so every 4th NIR frame starts with a plenoptic frame.
+# Trigger sync: NIR (50 ms exposure) and plenoptic (20 ms) are read out on the same
+# simulation-clock grid (exposures end on it), so every 4th NIR frame ends with a plenoptic frame.
 "$GRAB" 127.0.0.3 6 ExposureTime=50000 >"$WORK/nir_sync.jsonl" &
 N=$!
 "$GRAB" 127.0.0.4 2 ExposureTime=20000 >"$WORK/plen_sync.jsonl" || fail "grab plenoptic (sync)"
@@ -47,8 +47,8 @@ python3 - "$WORK/nir_sync.jsonl" "$WORK/plen_sync.jsonl" <<'PY' || fail "cameras
 import json, sys
 nir = [json.loads(l)["timestamp_ns"] for l in open(sys.argv[1]) if "timestamp_ns" in l]
 plen = [json.loads(l)["timestamp_ns"] for l in open(sys.argv[2]) if "timestamp_ns" in l]
-for t in nir: assert (t - 25_000_000) % 50_000_000 == 0, t      # trigger on the 50 ms grid
-for t in plen: assert (t - 10_000_000) % 200_000_000 == 0, t    # trigger on the 200 ms grid
+for t in nir: assert (t + 25_000_000) % 50_000_000 == 0, t      # exposure middle 25 ms before the 50 ms grid
+for t in plen: assert (t + 10_000_000) % 200_000_000 == 0, t    # 10 ms before the 200 ms grid
 print("NIR triggers on the 50 ms grid, plenoptic on the 200 ms grid")
 PY
 # AcquisitionFrameRate changes the rate (and the stamps follow it).

@@ -24,7 +24,7 @@ for f in before:
     assert len(f["data"]) == 512 * 256
     assert f["camera"] == "nir" and f["header"]["frame_id"] == "nir"
     assert f["exposure_us"] == 50000.0 and f["gain"] == 40.0
-    assert (f["header"]["stamp_ns"] - 25_000_000) % 50_000_000 == 0, f["header"]["stamp_ns"]  # exposure middle
+    assert (f["header"]["stamp_ns"] + 25_000_000) % 50_000_000 == 0, f["header"]["stamp_ns"]  # exposure middle (ends on the grid)
 seqs = [f["header"]["seq"] for f in before]
 assert seqs == list(range(seqs[0], seqs[0] + 5)), seqs
 stamps = [f["header"]["stamp_ns"] for f in before]
@@ -32,7 +32,7 @@ assert all(b - a == 50_000_000 for a, b in zip(stamps, stamps[1:])), stamps
 mean = lambda f: sum(f["data"]) / len(f["data"])
 m0, m1 = mean(before[-1]), mean(after[-1])
 assert after[-1]["exposure_us"] == 25000.0
-assert (after[-1]["header"]["stamp_ns"] - 12_500_000) % 50_000_000 == 0   # middle of the shorter exposure
+assert (after[-1]["header"]["stamp_ns"] + 12_500_000) % 50_000_000 == 0   # middle of the shorter exposure
 print("mean intensity at 50 ms %.2f, at 25 ms %.2f" % (m0, m1))
 assert 0.4 < m1 / m0 < 0.6, (m0, m1)
 PY
