@@ -104,7 +104,9 @@ run_condition() {  # name scenario extra seconds
   local rec=$!
   sleep 0.7
   local cal=$dir/bench/calibration
-  "$bin/track/nirtrack-track" --domain "$domain" --tools "$dir/bench/fixture.yaml" \
+  local tools=()  # a tool scene has a fixture file; the tissue patch has none
+  grep -q "position_mm" "$dir/bench/fixture.yaml" 2>/dev/null && tools=(--tools "$dir/bench/fixture.yaml")
+  "$bin/track/nirtrack-track" --domain "$domain" "${tools[@]}" \
     --set "calibration.files=[$cal/nir.yaml,$cal/nir_T_plenoptic.yaml,$cal/world_T_nir.yaml]" \
     >"$dir/track.log" 2>&1 &
   pids+=($!)

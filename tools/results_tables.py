@@ -183,6 +183,33 @@ def main():
     md.append("|---|---|---|")
     for name, val, ok in checks:
         md.append("| %s | %s | %s |" % (name, val, "yes" if ok else "**no**"))
+    # Where we are worse, stated plainly.
+    md.append("\n## Where we are worse\n")
+    worse = []
+    for key in list(T1_NAMES) + ["20mm", "50mm", "100mm", "cardiac"]:
+        e = ev.get(key)
+        if not e:
+            continue
+        t, o = system(e, "NIR-3D tool, at arrival"), system(e, "optical tracker")
+        if t and o and t["norm"]["rmse_mm"] > o["norm"]["rmse_mm"]:
+            worse.append("- %s: %.2f mm against the optical tracker's %.2f mm." % (key, t["norm"]["rmse_mm"], o["norm"]["rmse_mm"]))
+        if t and key in PAPER_T1 and t["norm"]["rmse_mm"] > PAPER_T1[key][1][0]:
+            worse.append("- %s: %.2f mm against the paper's %.2f mm." % (key, t["norm"]["rmse_mm"], PAPER_T1[key][1][0]))
+    for key in T2_NAMES:
+        e = ev.get(key)
+        t = system(e or {}, "NIR-3D tool, at arrival")
+        p = PAPER_T2[key][0]
+        if t and p and t["norm"]["rmse_mm"] > p[0][0]:
+            worse.append("- %s: %.2f mm against the paper's %.2f mm." % (key, t["norm"]["rmse_mm"], p[0][0]))
+        if t and not p and t["norm"]["rmse_mm"] > 2.0:
+            worse.append("- %s: %.2f mm." % (key, t["norm"]["rmse_mm"]))
+    md.extend(worse or ["- nowhere in these runs."])
+    md.append("\nWhy, where known: the optical tracker's model (0.35 mm, no lag modelled) beats the NIR-3D path at "
+              "every speed; our error grows with speed through the depth (targeted `nirtrack-depth` at 5 Hz, hybrid "
+              "z between depth frames) and the ~40 ms from exposure to arrival (compare the at-exposure column). "
+              "Under tissue and at 50 mm/s and more the tracker loses the 3D track (errors of tens of mm); the cause "
+              "is not yet investigated (issue 9). Runs of 45 s at 1 mm/s cover one straight piece of the path, "
+              "aligned across it only ([evaluation.md](../evaluation.md)).\n")
     md.append("\nPer-run plots (robot path and aligned trajectories, error over time): `plots/<condition>.svg`; "
               "per-run tables, JSON and recordings: `build/experiments/<condition>/`.\n")
     (res / "README.md").write_text("\n".join(md) + "\n")

@@ -152,11 +152,16 @@ int main(int argc, char** argv) {
     ao.icp = !no_icp;
     ao.icp_max_distance_mm = icp_max;
 
+    ao.same_frame = d.frame == "base";
+    AlignOptions other = ao;  // the optical tracker measures in its own frame
+    other.same_frame = false;
+    AlignOptions single = ao;  // a marker's along-line offset from the robot's point is unknown
+    single.keep_along_line = false;
     std::vector<Row> rows;
     rows.push_back({"NIR-3D tool, at arrival", "", evaluate(d.tool.arrival, d.robot, ao, 50'000'000, d.nir_R_measured)});
     rows.push_back({"NIR-3D tool, at exposure", "", evaluate(d.tool.exposure, d.robot, ao, 50'000'000, d.nir_R_measured)});
     if (d.optical.size() >= 3) {
-        rows.push_back({"optical tracker", "", evaluate(d.optical, d.robot, ao)});
+        rows.push_back({"optical tracker", "", evaluate(d.optical, d.robot, other)});
     } else {
         Row r{"optical tracker", "", Result<TrajectoryErrors>::error("")};
         r.note = d.optical_frames ? "could not track (markers hidden in " + std::to_string(d.optical_frames - d.optical_visible) +
@@ -168,7 +173,7 @@ int main(int argc, char** argv) {
     double single_sum = 0.0, single_spatial = 0.0;
     int single_n = 0;
     for (uint32_t id : d.tool_ids) {
-        Row r{"marker " + std::to_string(id), "", evaluate(d.markers.at(id).arrival, d.robot, ao, 50'000'000, d.nir_R_measured)};
+        Row r{"marker " + std::to_string(id), "", evaluate(d.markers.at(id).arrival, d.robot, single, 50'000'000, d.nir_R_measured)};
         if (r.errors) {
             single_sum += r.errors->norm.rmse;
             single_spatial += r.errors->spatial.rmse;

@@ -121,10 +121,12 @@ Result<Alignment> align_to_reference(const Trajectory& measured, const Trajector
         return Result<Alignment>::error("the measured and reference trajectories hardly overlap in time (" +
                                         std::to_string(src.size()) + " common samples)");
     Alignment out;
-    const double spread = std::max(spread_mm(src), spread_mm(dst));
+    // Whether the path moves is the reference's to say: the measured spread of a static tool
+    // is its noise, and a rotation fitted to noise would hide part of it.
+    const double spread = spread_mm(dst);
     const Eigen::Vector3d ext = principal_extents(dst);
     const bool collinear = ext(1) < o.collinear_ratio * ext(0);
-    if (spread < o.static_spread_mm || collinear) {
+    if (spread < o.static_spread_mm || (collinear && o.same_frame)) {
         // A static trajectory has no shape to align rotation with: centroids only.
         Eigen::Vector3d cs = Eigen::Vector3d::Zero(), cd = Eigen::Vector3d::Zero();
         for (size_t i = 0; i < src.size(); ++i) {
@@ -132,7 +134,7 @@ Result<Alignment> align_to_reference(const Trajectory& measured, const Trajector
             cd += dst[i];
         }
         Eigen::Vector3d shift = (cd - cs) / static_cast<double>(src.size());
-        if (collinear && spread >= o.static_spread_mm) {
+        if (collinear && spread >= o.static_spread_mm && o.keep_along_line) {
             // Along the line, an offset and a lag look the same: keep that component (so lag is
             // still measured) and remove only the offset across the line.
             Eigen::Vector3d mean = Eigen::Vector3d::Zero();
@@ -146,7 +148,9 @@ Result<Alignment> align_to_reference(const Trajectory& measured, const Trajector
         out.reference_T_measured = Eigen::Isometry3d::Identity();
         out.reference_T_measured.translation() = shift;
         out.translation_only = true;
-        out.method = collinear && spread >= o.static_spread_mm ? "translation (path along a line)" : "translation";
+        out.method = collinear && spread >= o.static_spread_mm
+                         ? (o.keep_along_line ? "translation across the line" : "translation (path along a line)")
+                         : "translation";
     } else {
         out.reference_T_measured = umeyama_rigid(src, dst);
         out.method = "umeyama";
@@ -154,7 +158,7 @@ Result<Alignment> align_to_reference(const Trajectory& measured, const Trajector
     double sq = 0.0;
     for (size_t i = 0; i < src.size(); ++i) sq += (out.reference_T_measured * src[i] - dst[i]).squaredNorm();
     out.rough_rms_mm = std::sqrt(sq / static_cast<double>(src.size()));
-    if (o.icp && !out.translation_only) {
+    if (o.icp && !out.translation_only && !collinear) {
         std::vector<Eigen::Vector3d> target;
         target.reserve(reference.size());
         for (const Sample& s : reference) target.push_back(s.p);

@@ -53,6 +53,13 @@ struct AlignOptions {
     // translation across the line only: rotation about the line is not observable, and along
     // it an offset cannot be told from a lag (kept, so lag is still measured).
     double collinear_ratio = 0.1;
+    // The measured trajectory is already in the reference's frame (up to calibration errors):
+    // a path along a line is then aligned by translation; otherwise (another camera's frame)
+    // by Umeyama without ICP, which cannot slide it along the line.
+    bool same_frame = true;
+    // On a path along a line, keep the along-line offset (it is where lag shows). Off for a
+    // single marker, whose offset from the robot's reference point along the line is unknown.
+    bool keep_along_line = true;
 };
 
 struct Alignment {

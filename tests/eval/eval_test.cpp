@@ -156,7 +156,7 @@ TEST(Metrics, APathAlongOneLineIsAlignedByTranslation) {
     auto e = evaluate(moved, robot);
     ASSERT_TRUE(e) << e.message();
     EXPECT_TRUE(e->alignment.translation_only);
-    EXPECT_EQ(e->alignment.method, "translation (path along a line)");
+    EXPECT_EQ(e->alignment.method, "translation across the line");
     // the offset across the line is removed, the lag along it is kept: s * tau = 0.5 mm behind
     // (-dir), plus the along-line part of the offset, (3, -2, 1) . (50, 50, 30)/|.| = 1.04 mm
     const Eigen::Vector3d dir = Eigen::Vector3d(50, 50, 30).normalized();
