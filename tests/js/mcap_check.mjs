@@ -6,9 +6,9 @@
 //
 //   node mcap_check.mjs FILE            prints a JSON report on stdout
 // Exit 1 (with the error) if either reader or any decode fails.
-import { open } from "node:fs/promises";
 import { McapIndexedReader, McapStreamReader } from "@mcap/core";
 import { loadDecompressHandlers, protobufFromBinaryDescriptor } from "@mcap/support";
+import { openReadable } from "./file_readable.mjs";
 
 const path = process.argv[2];
 if (!path) {
@@ -16,16 +16,8 @@ if (!path) {
   process.exit(2);
 }
 
-const handle = await open(path, "r");
-const readable = {
-  size: async () => BigInt((await handle.stat()).size),
-  read: async (offset, length) => {
-    const buf = Buffer.alloc(Number(length));
-    const { bytesRead } = await handle.read(buf, 0, Number(length), Number(offset));
-    if (bytesRead !== Number(length)) throw new Error(`short read at ${offset}`);
-    return new Uint8Array(buf.buffer, buf.byteOffset, bytesRead);
-  },
-};
+const readable = await openReadable(path);
+const handle = readable.handle;
 const decompressHandlers = await loadDecompressHandlers();
 const report = { file: path, indexed: {}, stream: {}, topics: {} };
 

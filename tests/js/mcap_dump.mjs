@@ -5,25 +5,17 @@
 //   node mcap_dump.mjs FILE TOPIC     one JSON object per message:
 //                                     {log_time, publish_time, message}
 // 64-bit integers print as strings; bytes as {"bytes": N}.
-import { open } from "node:fs/promises";
 import { McapIndexedReader } from "@mcap/core";
 import { loadDecompressHandlers, protobufFromBinaryDescriptor } from "@mcap/support";
+import { openReadable } from "./file_readable.mjs";
 
 const [path, topic] = process.argv.slice(2);
 if (!path || !topic) {
   console.error("usage: node mcap_dump.mjs FILE TOPIC");
   process.exit(2);
 }
-const handle = await open(path, "r");
-const readable = {
-  size: async () => BigInt((await handle.stat()).size),
-  read: async (offset, length) => {
-    const buf = Buffer.alloc(Number(length));
-    const { bytesRead } = await handle.read(buf, 0, Number(length), Number(offset));
-    if (bytesRead !== Number(length)) throw new Error(`short read at ${offset}`);
-    return new Uint8Array(buf.buffer, buf.byteOffset, bytesRead);
-  },
-};
+const readable = await openReadable(path);
+const handle = readable.handle;
 const reader = await McapIndexedReader.Initialize({ readable, decompressHandlers: await loadDecompressHandlers() });
 const channelIds = [...reader.channelsById.values()].filter((c) => c.topic === topic).map((c) => c.id);
 if (channelIds.length === 0) {
