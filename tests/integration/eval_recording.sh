@@ -1,5 +1,6 @@
 # nirtrack-eval on a recorded bench run (sim with frames and oracle depth, the
-# tracker, the recorder; the paper's tool test at 5 mm/s): the tool and every
+# tracker, the recorder; the paper's tool test at 10 mm/s, so that 12 s round a
+# corner of the path): the tool and every
 # marker are aligned to the robot's path and evaluated, the optical tracker too;
 # JSON, Markdown and SVG outputs are written. A recording without the robot
 # reference, and a file that is not a recording, are clear errors.
@@ -8,7 +9,7 @@ TRACK="$NIRTRACK_BIN/track/nirtrack-track"
 EVAL="$NIRTRACK_BIN/eval/nirtrack-eval"
 fastdds shm clean >/dev/null 2>&1 || true
 start sim "$SIM" --domain "$DOMAIN" --output-dir "$WORK/bench" --set 'sim.gige_cameras=[]' \
-  --set sim.publish_frames=true --set sim.oracle_depth=true --set motion.speed_mm_s=5 --duration 60
+  --set sim.publish_frames=true --set sim.oracle_depth=true --set motion.speed_mm_s=10 --duration 60
 wait_for_log sim "bench running"
 start rec "$RECORD" --domain "$DOMAIN" --out "$WORK/run.mcap" \
   --set 'record.topics=[tracking/markers,sim/robot,sim/optical_tracker]'
@@ -18,7 +19,7 @@ start track "$TRACK" --domain "$DOMAIN" --set "calibration.files=[$C/nir.yaml,$C
 wait_for_log track "3D available" 20
 sleep 12
 kill -INT "$PID_rec"; wait "$PID_rec" || fail "recorder"
-"$EVAL" "$WORK/run.mcap" --label "5 mm/s" --json "$WORK/e.json" --md "$WORK/e.md" --plot "$WORK/e.svg" \
+"$EVAL" "$WORK/run.mcap" --label "10 mm/s" --json "$WORK/e.json" --md "$WORK/e.md" --plot "$WORK/e.svg" \
   >"$WORK/eval.txt" || fail "nirtrack-eval: $(cat "$WORK/eval.txt")"
 cat "$WORK/eval.txt"
 python3 - "$WORK/e.json" "$WORK/e.md" "$WORK/e.svg" <<'PY' || fail "evaluation"
