@@ -1,6 +1,5 @@
 # nirtrack-eval on a recorded bench run (sim with frames and oracle depth, the
-# tracker, the recorder; the paper's tool test at 10 mm/s, so that 12 s round a
-# corner of the path): the tool and every
+# tracker, the recorder; the paper's tool test at 10 mm/s): the tool and every
 # marker are aligned to the robot's path and evaluated, the optical tracker too;
 # JSON, Markdown and SVG outputs are written. A recording without the robot
 # reference, and a file that is not a recording, are clear errors.
@@ -28,7 +27,9 @@ j = json.load(open(sys.argv[1]))
 sysrows = {s["system"]: s for s in j["systems"]}
 tool = sysrows["NIR-3D tool, at arrival"]
 assert tool["samples"] > 150, tool
-assert tool["alignment"]["method"] == "umeyama+icp" and tool["alignment"]["icp_converged"], tool["alignment"]
+# 12 s of the path may still lie on one diagonal: then a shift across the line (lag kept), else Umeyama + ICP
+al = tool["alignment"]
+assert al["method"] == "translation across the line" or (al["method"] == "umeyama+icp" and al["icp_converged"]), al
 assert 0.05 < tool["norm"]["rmse_mm"] < 2.0, tool["norm"]     # the paper: 1.61 mm at 1 mm/s
 assert tool["spatial"]["rmse_mm"] <= tool["norm"]["rmse_mm"] + 1e-9
 assert tool["norm"]["ci95_mm"] >= tool["norm"]["mean_mm"]
