@@ -53,10 +53,11 @@ public:
     bool indexed() const { return indexed_; }
     uint64_t first_log_time() const { return first_log_time_; }
 
-    // publish(sample, log_time) is called for every sample of the selection;
+    // publish(sample, log_time) is called for every sample of the selection (the
+    // sample is the caller's to change, e.g. restamp, before it is dropped);
     // wait_until(time) before it says when it is due (offset from the first
     // selected message of the pass, scaled by the rate) and returns false to stop.
-    using Publish = std::function<void(const DecodedSample&, uint64_t log_time)>;
+    using Publish = std::function<void(DecodedSample&, uint64_t log_time)>;
     using WaitUntil = std::function<bool(const PlayTime&)>;
     Result<PlayStats> play(const PlayOptions& options, const Publish& publish, const WaitUntil& wait_until);
 

@@ -27,12 +27,10 @@ Recorder::~Recorder() { (void)stop(); }
 
 Status Recorder::start() {
     std::error_code ec;
-    const std::filesystem::path dir =
-        options_.file.empty() ? std::filesystem::path(options_.directory)
-                              : std::filesystem::absolute(options_.file).parent_path();
-    std::filesystem::create_directories(dir, ec);
-    if (ec) return Status::error(dir.string() + ": cannot create the recording directory: " + ec.message());
-    if (options_.file.empty()) options_.directory = dir.string();
+    dir_ = options_.file.empty() ? options_.directory
+                                 : std::filesystem::absolute(options_.file).parent_path().string();
+    std::filesystem::create_directories(dir_, ec);
+    if (ec) return Status::error(dir_ + ": cannot create the recording directory: " + ec.message());
     Status s = check_disk();
     if (!s) return s;
     s = open_next_file(0);
@@ -151,7 +149,7 @@ std::string Recorder::next_path() {
     localtime_r(&now, &tm);
     char stamp[32];
     std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", &tm);
-    return (std::filesystem::path(options_.directory) / (options_.prefix + "-" + stamp + suffix + ".mcap")).string();
+    return (std::filesystem::path(dir_) / (options_.prefix + "-" + stamp + suffix + ".mcap")).string();
 }
 
 Status Recorder::open_next_file(uint64_t log_time) {
@@ -182,13 +180,10 @@ Status Recorder::open_next_file(uint64_t log_time) {
 
 Status Recorder::check_disk() {
     struct statvfs st {};
-    const std::string dir = options_.file.empty()
-                                ? options_.directory
-                                : std::filesystem::absolute(options_.file).parent_path().string();
-    if (::statvfs(dir.c_str(), &st) != 0) return Status::error(dir + ": cannot query free space: " + std::strerror(errno));
+    if (::statvfs(dir_.c_str(), &st) != 0) return Status::error(dir_ + ": cannot query free space: " + std::strerror(errno));
     const uint64_t free_bytes = static_cast<uint64_t>(st.f_bavail) * st.f_frsize;
     if (free_bytes < options_.min_free_bytes)
-        return Status::error("disk nearly full: " + mb(free_bytes) + " free in " + dir + ", below record.min_free_mb (" +
+        return Status::error("disk nearly full: " + mb(free_bytes) + " free in " + dir_ + ", below record.min_free_mb (" +
                              mb(options_.min_free_bytes) + "); recording stopped");
     return Status::ok();
 }

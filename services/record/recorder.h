@@ -82,6 +82,8 @@ private:
     std::thread thread_;
     RecorderStats stats_;
 
+    std::string dir_;  // where the files go (record.directory, or the folder of record.file)
+
     // writer-thread state
     McapWriter writer_;
     std::map<std::string, uint16_t> schema_ids_;   // per file, by schema name

@@ -156,11 +156,10 @@ int run(ServiceContext& ctx) {
     uint64_t publish_failures = 0;
     auto result = player.play(
         po,
-        [&](const DecodedSample& d, uint64_t) {
+        [&](DecodedSample& d, uint64_t) {
             auto it = publishers.find(d.topic->dds_topic);
             if (it == publishers.end()) return;
-            AnySample sample = d.sample;
-            if (!it->second(sample, stamp_shift)) ++publish_failures;
+            if (!it->second(d.sample, stamp_shift)) ++publish_failures;
             ctx.status.add_count("replay.published");
         },
         [&](const PlayTime& t) {
