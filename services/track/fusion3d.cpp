@@ -21,7 +21,7 @@ void MarkerFilter3D::predict(Vec6& x, Mat6& P, double dt) const {
     P = F * P * F.transpose() + Q;
 }
 
-void MarkerFilter3D::update_uv(Vec6& x, Mat6& P, const Entry& e) const {
+void MarkerFilter3D::update_uv(Vec6& x, Mat6& P, const Entry& e, bool hold_z) const {
     const double px = x(0), py = x(1), pz = x(2);
     if (pz < 1.0) return;  // behind or at the camera: the projection is meaningless
     const double iz = 1.0 / pz;
@@ -31,6 +31,7 @@ void MarkerFilter3D::update_uv(Vec6& x, Mat6& P, const Entry& e) const {
     H(0, 2) = -params_.fx * px * iz * iz;
     H(1, 1) = params_.fy * iz;
     H(1, 2) = -params_.fy * py * iz * iz;
+    if (hold_z) H(0, 2) = H(1, 2) = 0;  // z is not estimated from the image (with P's z terms decoupled: K's z rows are 0)
     const Eigen::Matrix2d S = H * P * H.transpose() + e.uv_cov;
     const Eigen::Matrix<double, 6, 2> K = P * H.transpose() * S.inverse();
     x += K * (e.uv - h);
@@ -170,12 +171,27 @@ void MarkerFilter3D::refilter(size_t from) {
         } else if (!e.has_uv && !e.has_z && params_.unseen_velocity_tau_s > 0) {
             x.tail<3>() *= std::exp(-dt / params_.unseen_velocity_tau_s);  // a hidden marker's motion fades out
         }
-        if (e.has_z) update_z(x, P, e.z_mm, e.z_var);
-        if (e.has_uv) update_uv(x, P, e);
-        // No depth for a while: hold z (hybrid) rather than extrapolate a z velocity.
-        if (depth_stamp_ns_ != 0 && static_cast<double>(e.stamp_ns - depth_stamp_ns_) * 1e-9 > params_.depth_stale_s) {
+        // No depth for a while: hold z (the paper's hybrid) rather than let it
+        // drift. Without depth, z is only weakly observable through the
+        // projection, so any 2D motion the model does not explain would move
+        // the marker along its ray (and the depth search with it, off the
+        // marker: a run-away). So z and its velocity are decoupled from x, y:
+        // the z velocity is zero, the cross-covariances are zero, and the
+        // image update does not touch z; z's variance keeps growing with the
+        // process noise, so the next depth measurement is gated widely.
+        const bool hold_z = !e.has_z && depth_stamp_ns_ != 0 &&
+                            static_cast<double>(e.stamp_ns - depth_stamp_ns_) * 1e-9 > params_.depth_stale_s;
+        if (hold_z) {
             x(5) = 0;
+            for (const int a : {2, 5}) {
+                const double keep = a == 2 ? P(2, 2) : 0.0;
+                P.row(a).setZero();
+                P.col(a).setZero();
+                P(a, a) = keep;
+            }
         }
+        if (e.has_z) update_z(x, P, e.z_mm, e.z_var);
+        if (e.has_uv) update_uv(x, P, e, hold_z);
         e.x = x;
         e.P = P;
         e.posterior_valid = true;

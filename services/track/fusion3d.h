@@ -34,7 +34,7 @@ struct FusionParams {
     double depth_gate_min_mm = 3.0;    // ... never tighter than this: larger jumps are outliers (a tool in front)
     int depth_outlier_reset = 2;       // this many outliers in a row: the filter is wrong, restart from depth
     double unseen_velocity_tau_s = 0.25;  // frames without a measurement: velocity fades with this time constant
-    double depth_stale_s = 0.45;       // no depth for this long (> 2 plenoptic frames): z velocity dropped, z held
+    double depth_stale_s = 0.45;       // no depth for this long (> 2 plenoptic frames): z held (no z velocity, not moved by 2D)
     double fx = 1, fy = 1, cx = 0, cy = 0;  // undistorted NIR intrinsics
 };
 
@@ -93,7 +93,7 @@ private:
         Mat6 P = Mat6::Identity();
     };
     void predict(Vec6& x, Mat6& P, double dt) const;
-    void update_uv(Vec6& x, Mat6& P, const Entry& e) const;
+    void update_uv(Vec6& x, Mat6& P, const Entry& e, bool hold_z) const;
     static void update_z(Vec6& x, Mat6& P, double z, double var);
     // Re-filters entries [from, end) starting from the posterior of from-1.
     void refilter(size_t from);

@@ -101,6 +101,9 @@ struct TrackOptions {
         s.add("depth.roi", &p.depth_roi, "project only the depth pixels around the markers (false: the whole frame, "
                                          "as the brief's plain design)");
         s.add("depth.roi_mm", &p.depth_roi_mm, "half size of the region around a marker's 3D estimate, mm", 0.5, 1000.0);
+        s.add("depth.search_sigma", &p.depth_search_sigma, "depth search (region and requests) stretched along the "
+                                                           "marker's ray by this many sigmas of its z", 0.0, 100.0);
+        s.add("depth.search_max_mm", &p.depth_search_max_mm, "... at most this far each way, mm", 0.0, 1000.0);
         s.add("depth.grid_step", &p.depth_grid_step, "project every n-th depth row and column (0: auto from "
                                                      "depth.target_points)", 0, 64);
         s.add("depth.max_points", &p.depth_max_points, "more depth pixels to project than this: every n-th row/column "
@@ -110,6 +113,8 @@ struct TrackOptions {
         s.add("depth.stale_ms", &p.depth_stale_ms, "depth older than this is flagged stale in status", 10.0, 600000.0);
         s.add("requests.enabled", &p.depth_requests, "publish tracking/depth_requests around the markers");
         s.add("requests.radius_px", &p.request_radius_px, "request radius, plenoptic virtual-image pixels", 1.0, 2000.0);
+        s.add("requests.max_regions", &p.request_max_regions, "regions per marker along its ray (more would be "
+                                                               "needed: wider ones)", 1, 64);
         s.add("requests.nominal_distance_mm", &p.nominal_distance_mm, "before any depth: request along the ray at "
                                                                       "this distance", 1.0, 100000.0);
     }

@@ -284,7 +284,7 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
     out.markers.depth_available(depth);
     out.markers.predicted_stamp_ns(options_.predict_to_publish ? publish_stamp : 0);
     std::map<uint32_t, Eigen::Vector3d> positions;
-    std::map<uint32_t, double> position_sigma;
+    std::map<uint32_t, double> z_sigma;
     for (const MarkerObservation& o : obs) {
         MarkerState3D& s = markers_[o.id];
         if (!s.filter) s.filter = std::make_unique<MarkerFilter3D>(options_.fusion);
@@ -328,7 +328,7 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
         fill_marker(m, o.id, s, have ? &p : nullptr, have ? &cov : nullptr, source, depth_stamp, stamp);
         if (have && o.state != TrackState::kLost) {
             positions[o.id] = p;
-            position_sigma[o.id] = std::sqrt(std::max({cov(0, 0), cov(1, 1), cov(2, 2)}));
+            z_sigma[o.id] = std::sqrt(std::max(0.0, cov(2, 2)));
         }
         if (out.markers.markers().size() < 256) out.markers.markers().push_back(m);
     }
@@ -338,7 +338,7 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
     out.markers.processing_latency_ns(realtime_ns() - received_ns);
     out.publish_markers = options_.mode != "full_3d";
     fill_tools(positions, out.markers.header(), out);
-    fill_requests(positions, out.markers.header(), out);
+    fill_requests(positions, z_sigma, out.markers.header(), out);
     return Status::ok();
 }
 
@@ -360,7 +360,12 @@ void TrackingPipeline::fill_tools(const std::map<uint32_t, Eigen::Vector3d>& pos
     }
 }
 
-void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& positions, const msg::Header& header,
+double TrackingPipeline::search_half_length_mm(double z_mm, double z_sigma_mm) const {
+    return std::clamp(options_.depth_search_sigma * z_sigma_mm, 0.0, std::min(options_.depth_search_max_mm, 0.5 * z_mm));
+}
+
+void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& positions,
+                                     const std::map<uint32_t, double>& z_sigma, const msg::Header& header,
                                      FrameOutputs& out) {
     if (!options_.depth_requests || !description_ || !plenoptic_reg_ || !camera_ || resolution_mismatch_) return;
     out.publish_requests = true;
@@ -368,25 +373,42 @@ void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& 
     out.requests.header().frame_id("plenoptic");
     const Eigen::Isometry3d plenoptic_T_nir = nir_T_plenoptic_.inverse();
     const auto& d = *description_;
+    const auto to_virtual = [&](const Eigen::Vector3d& p_nir, Eigen::Vector2d& px) {
+        const Eigen::Vector3d q = plenoptic_T_nir * p_nir;
+        if (q.z() <= 1.0) return false;
+        px = {d.virtual_fx_px() * q.x() / q.z() + d.virtual_cx_px(), d.virtual_fy_px() * q.y() / q.z() + d.virtual_cy_px()};
+        return px.allFinite();
+    };
     for (const auto& [id, s] : markers_) {
         if (s.state == TrackState::kLost) continue;
-        Eigen::Vector3d p_nir;
-        double extra_px = 0;
+        // The marker's depth is searched along its ray over its z uncertainty
+        // (a stale z grows it): the segment between the two ends is covered by
+        // regions of the request radius, spaced by the radius.
+        Eigen::Vector2d a, b;
+        double radius = options_.request_radius_px;
         const auto it = positions.find(id);
         if (it != positions.end()) {
-            p_nir = it->second;
-        } else {  // no 3D yet: along the ray at the nominal distance, with a wide radius
-            p_nir = point_on_ray(s.last_uv, options_.nominal_distance_mm);
-            extra_px = 2 * options_.request_radius_px;
+            const Eigen::Vector3d& p = it->second;
+            const auto sig = z_sigma.find(id);
+            const double half = search_half_length_mm(p.z(), sig != z_sigma.end() ? sig->second : 0.0);
+            if (!to_virtual(p * ((p.z() - half) / p.z()), a) || !to_virtual(p * ((p.z() + half) / p.z()), b)) continue;
+        } else {  // no 3D yet: at the nominal distance, with a wide radius
+            if (!to_virtual(point_on_ray(s.last_uv, options_.nominal_distance_mm), a)) continue;
+            b = a;
+            radius *= 3;
         }
-        const Eigen::Vector3d q = plenoptic_T_nir * p_nir;
-        if (q.z() <= 1.0) continue;
-        msg::DepthRegion r;
-        r.marker_id(id);
-        r.u_px(static_cast<float>(d.virtual_fx_px() * q.x() / q.z() + d.virtual_cx_px()));
-        r.v_px(static_cast<float>(d.virtual_fy_px() * q.y() / q.z() + d.virtual_cy_px()));
-        r.radius_px(static_cast<float>(options_.request_radius_px + extra_px));
-        if (out.requests.regions().size() < 256) out.requests.regions().push_back(r);
+        const double length = (b - a).norm();
+        const int n = std::min(options_.request_max_regions, 1 + static_cast<int>(std::ceil(length / radius)));
+        if (n > 1 && length / (n - 1) > radius) radius = length / (n - 1);  // capped count: wider regions
+        for (int k = 0; k < n && out.requests.regions().size() < 256; ++k) {
+            const Eigen::Vector2d c = n == 1 ? a : a + (b - a) * (static_cast<double>(k) / (n - 1));
+            msg::DepthRegion r;
+            r.marker_id(id);
+            r.u_px(static_cast<float>(c.x()));
+            r.v_px(static_cast<float>(c.y()));
+            r.radius_px(static_cast<float>(radius));
+            out.requests.regions().push_back(r);
+        }
     }
 }
 
@@ -430,8 +452,9 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
         nir = {pinhole_.width_px, pinhole_.height_px, pinhole_.fx_px, pinhole_.fy_px, pinhole_.cx_px, pinhole_.cy_px};
         nir_T_plenoptic = nir_T_plenoptic_;
         // Regions of the depth grid where the markers are expected: around
-        // the 3D estimate, or -- without one yet -- along the whole ray
-        // through the marker between 0.5x and 2x the nominal distance.
+        // the 3D estimate, stretched along its ray over the z uncertainty, or
+        // -- without one yet -- along the whole ray through the marker between
+        // 0.5x and 2x the nominal distance.
         const Eigen::Isometry3d plenoptic_T_nir = nir_T_plenoptic_.inverse();
         const auto to_grid = [&](const Eigen::Vector3d& p_nir, Eigen::Vector2d& px, double& mm_per_px) {
             const Eigen::Vector3d q = plenoptic_T_nir * p_nir;
@@ -447,10 +470,11 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
             Eigen::Vector2d a, b;
             double mm_a = 1, mm_b = 1;
             bool ok;
-            if (e.valid && options_.mode == "fused") {
-                ok = to_grid(e.position_mm, a, mm_a);
-                b = a;
-                mm_b = mm_a;
+            if (e.valid && options_.mode == "fused") {  // along the ray over the z uncertainty
+                const Eigen::Vector3d& p = e.position_mm;
+                const double half = search_half_length_mm(p.z(), std::sqrt(std::max(0.0, e.covariance(2, 2))));
+                ok = p.z() > 1.0 && to_grid(p * ((p.z() - half) / p.z()), a, mm_a) &&
+                     to_grid(p * ((p.z() + half) / p.z()), b, mm_b);
             } else {
                 ok = to_grid(point_on_ray(s.last_uv, 0.5 * options_.nominal_distance_mm), a, mm_a) &&
                      to_grid(point_on_ray(s.last_uv, 2.0 * options_.nominal_distance_mm), b, mm_b);

@@ -53,12 +53,15 @@ struct PipelineOptions {
     double depth_marker_offset_mm = 1.25; // marker reference point (base centre) this far behind its measured top (2.5 mm domes)
     bool depth_roi = true;                // project only the depth pixels around the markers (else the whole frame)
     double depth_roi_mm = 2.0;            // half size of that region around a marker with a 3D estimate, mm
+    double depth_search_sigma = 3.0;      // ... stretched along the marker's ray by this many sigmas of its z
+    double depth_search_max_mm = 30.0;    // ... at most this far each way (a held, stale z: the working depth)
     int depth_grid_step = 0;              // project every n-th depth row/column; 0: auto, so that ~depth_target_points
     int depth_max_points = 60000;         // more depth pixels to project than this: a larger step (bounded cost)
     int depth_target_points = 6;          // ... points fall within depth_radius_px of a marker
     double depth_stale_ms = 1000.0;       // older depth: flagged stale (hybrid holds the last z)
     bool depth_requests = true;
     double request_radius_px = 24.0;      // in plenoptic virtual-image pixels, plus the uncertainty
+    int request_max_regions = 8;          // per marker, along its ray (more: wider regions)
     double nominal_distance_mm = 250.0;   // requests before any depth: along the ray at this distance
 };
 
@@ -133,7 +136,10 @@ private:
     void fill_marker(msg::Marker& m, uint32_t id, const MarkerState3D& s, const Eigen::Vector3d* position,
                      const Eigen::Matrix3d* cov, msg::DepthSource source, int64_t depth_stamp, int64_t frame_stamp) const;
     void fill_tools(const std::map<uint32_t, Eigen::Vector3d>& positions, const msg::Header& header, FrameOutputs& out);
-    void fill_requests(const std::map<uint32_t, Eigen::Vector3d>& positions, const msg::Header& header, FrameOutputs& out);
+    void fill_requests(const std::map<uint32_t, Eigen::Vector3d>& positions, const std::map<uint32_t, double>& z_sigma,
+                       const msg::Header& header, FrameOutputs& out);
+    // Half length (mm, along the ray) of the depth search around a marker at z.
+    double search_half_length_mm(double z_mm, double z_sigma_mm) const;
     bool three_d_ready_locked() const;
 
     PipelineOptions options_;

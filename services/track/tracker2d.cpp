@@ -84,7 +84,7 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
             const double half = std::clamp(params_.search_sigma * sigma + 1.5 * t.radius_px, params_.search_min_half_px,
                                            params_.search_max_half_px);
             box = PixelRect::around(t.x(0), t.x(1), half, half);
-            if (t.state == TrackState::kOccluded) {  // also where it was last seen
+            {  // also where it was last seen: a hidden marker, or one that stopped or turned sharply
                 const double h2 = reacquire_half(t);
                 detector_.detect(PixelRect::around(t.last_seen.x(), t.last_seen.y(), h2, h2), params_.blob, blobs_, &stats_);
             }
@@ -117,7 +117,7 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
                 const double d2 = nu.dot(S.ldlt().solve(nu));
                 if (d2 <= gate2) {
                     c = d2;
-                } else if (t.state == TrackState::kOccluded) {
+                } else {  // outside the gate but near where it was last seen: restarts its motion
                     c = box_cost(t, b, reacquire_half(t));
                 }
             }
@@ -141,8 +141,7 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
                 const double shift = (1.0 - ratio) * t.radius_px;
                 R += Eigen::Matrix2d::Identity() * shift * shift;
             }
-            const bool reacquired = t.state == TrackState::kLost ||
-                                    (t.state == TrackState::kOccluded && cost[static_cast<size_t>(i) * cols + match[i]] > gate2);
+            const bool reacquired = t.state == TrackState::kLost || cost[static_cast<size_t>(i) * cols + match[i]] > gate2;
             if (reacquired) {
                 t.x << b.u, b.v, 0, 0;
                 t.P.setZero();

@@ -231,3 +231,64 @@ TEST(Pipeline, Mono16FramesTrackOnTheHighByte) {
     ASSERT_EQ(out.markers.markers().size(), 2u);
     EXPECT_NEAR(out.markers.markers()[0].u_px(), 100, 0.05);
 }
+
+TEST(Pipeline, DepthRequestsStretchAlongTheRayWhenDepthIsStale) {
+    // Plenoptic camera 20 mm beside the NIR camera: a marker's ray projects
+    // to a line in the plenoptic image. With fresh depth, one request per
+    // marker around its 3D position; with depth stale for seconds (z held,
+    // its uncertainty grown), the requests cover a segment of that line, so
+    // the marker's depth is found again wherever along the ray it now is.
+    Counters c;
+    PipelineOptions options;
+    options.request_radius_px = 4;  // regions every 4 px along the segment
+    TrackingPipeline p(options, {}, c.fn());
+    ASSERT_TRUE(p.set_camera_calibration(calibration(320, 240)));
+    msg::Registration r = identity_registration("nir_T_plenoptic");
+    Eigen::Isometry3d nir_T_plenoptic = Eigen::Isometry3d::Identity();
+    nir_T_plenoptic.translation() = Eigen::Vector3d(20, 0, 0);
+    r.transform(geometry::to_msg(nir_T_plenoptic, "nir", "plenoptic"));
+    ASSERT_TRUE(p.set_registration(r));
+    msg::PlenopticDescription d;
+    d.virtual_fx_px(600);
+    d.virtual_fy_px(600);
+    d.virtual_cx_px(160);
+    d.virtual_cy_px(120);
+    p.set_plenoptic_description(d);
+    int64_t t = 1'000'000'000;
+    FrameOutputs out;
+    ASSERT_TRUE(p.process_frame(frame(two_markers(), t), 0, out));  // auto-detect
+    // The depth grid is the plenoptic camera's: a plane at z = 200 seen from 20 mm aside.
+    DepthOutputs dout;
+    ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
+    ASSERT_TRUE(p.process_depth(plane(320, 240, 200, t), dout));
+    ASSERT_EQ(dout.fused, 2);
+    ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
+    ASSERT_TRUE(out.publish_requests);
+    const auto span_of = [](const msg::DepthRequest& q, uint32_t id, int* n) {
+        float lo = 1e9f, hi = -1e9f;
+        *n = 0;
+        for (const auto& g : q.regions()) {
+            if (g.marker_id() != id) continue;
+            ++*n;
+            lo = std::min(lo, g.u_px());
+            hi = std::max(hi, g.u_px());
+        }
+        return hi - lo;
+    };
+    int fresh_n = 0;
+    const float fresh_span = span_of(out.requests, 0, &fresh_n);
+    EXPECT_LE(fresh_n, 3);
+    EXPECT_LT(fresh_span, 8.0f);
+    for (int k = 0; k < 100; ++k) ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
+    int stale_n = 0;
+    const float stale_span = span_of(out.requests, 0, &stale_n);
+    // 5 s without depth: z's sigma ~6 mm, searched +-3 sigma (capped at 30
+    // mm); at z = 200 mm and a 20 mm baseline that is f b (1/(z-h) - 1/(z+h))
+    // ~ 12 px or more of the line (fresh: +-1.5 mm, ~ 1 px).
+    EXPECT_GE(stale_n, 4);
+    EXPECT_GT(stale_span, 10.0f);
+    EXPECT_GT(stale_span, 3 * fresh_span);
+    for (const auto& m : out.markers.markers()) {
+        EXPECT_NEAR(m.position_nir_mm().z(), 201.25, 0.3);  // z held at the last depth
+    }
+}

@@ -428,3 +428,74 @@ TEST(Fusion3D, HiddenMarkerMotionFadesOut) {
     // Coasts about v tau = 2.5 mm, not v t = 20 mm.
     EXPECT_NEAR(f.estimate().position_mm.x() - x_last, 10 * 0.25, 0.6);
 }
+
+TEST(Fusion3D, StaleDepthHoldsZWhileTheMarkerManoeuvres) {
+    // Depth for the first second, then none for 10 s (a depth service gone,
+    // or a marker whose depth cannot be measured) while the marker, at a
+    // constant z, zig-zags in x at 30 mm/s with sharp reversals. The 2D
+    // motion the model cannot explain must not move the marker along its
+    // ray: z stays where the last depth put it. Without the hold the same
+    // input walks z away (the run-away seen under tissue in the experiments).
+    auto truth = [](double t) {
+        const double phase = std::fmod(t, 1.0);
+        const double x = phase < 0.5 ? 30 * phase : 30 * (1.0 - phase);  // 0 -> 15 -> 0 mm each second
+        return Eigen::Vector3d(20 + x, 5, 250);
+    };
+    const auto run = [&](const FusionParams& p, double* worst_z, double* last_sigma_z) {
+        MarkerFilter3D f(p);
+        std::mt19937_64 rng(11);
+        std::normal_distribution<double> n(0, 0.05);
+        const Eigen::Matrix2d R = Eigen::Matrix2d::Identity() * 0.0025;
+        *worst_z = 0;
+        for (int k = 0; k <= 220; ++k) {
+            const int64_t s = k * 50'000'000LL;
+            f.add_frame(s, project(p, truth(s * 1e-9)) + Eigen::Vector2d(n(rng), n(rng)), R);
+            if (k % 4 == 0 && k <= 20) f.add_depth(s, 250 + n(rng), 0.3);
+            if (k > 30) *worst_z = std::max(*worst_z, std::abs(f.estimate().position_mm.z() - 250));
+        }
+        *last_sigma_z = std::sqrt(f.estimate().covariance(2, 2));
+        return f.estimate();
+    };
+    double worst = 0, sigma = 0;
+    const Estimate3D e = run(fusion_params(), &worst, &sigma);
+    ASSERT_TRUE(e.valid);
+    EXPECT_LT(worst, 0.3);
+    EXPECT_GT(sigma, 2.0);  // honest: z is uncertain after 10 s without depth
+    EXPECT_NEAR(e.position_mm.x(), truth(11.0).x(), 0.5);  // x, y still follow the image
+    FusionParams no_hold = fusion_params();
+    no_hold.depth_stale_s = 1e9;
+    double worst_without = 0;
+    run(no_hold, &worst_without, &sigma);
+    EXPECT_GT(worst_without, 1.0);
+}
+
+TEST(Tracker2D, SharpReversalAtSpeedKeepsTrackingAndIdentities) {
+    // Two markers 88 px apart (8 mm at the bench's scale) at 30 px per frame
+    // (about 50 mm/s), reversing instantly: the constant-velocity prediction
+    // overshoots by 60 px, yet both stay TRACKING, measured, with their ids.
+    Tracker2D tracker;
+    int64_t t = 1'000'000'000;
+    auto frame = [&](double u) {
+        TestImage img(900, 200);
+        img.dome(u, 100, 10, 190);
+        img.dome(u + 88, 100, 10, 190);
+        return img;
+    };
+    double u = 200, du = 30;
+    TestImage first = frame(u);
+    const auto ids = tracker.auto_detect(first.view(), t);
+    ASSERT_EQ(ids.size(), 2u);
+    for (int k = 1; k <= 40; ++k) {
+        if (k % 10 == 0) du = -du;  // reversal
+        u += du;
+        t += 50'000'000;
+        TestImage img = frame(u);
+        const auto obs = tracker.update(img.view(), t);
+        ASSERT_EQ(obs.size(), 2u);
+        for (const auto& o : obs) {
+            EXPECT_TRUE(o.measured) << "frame " << k;
+            EXPECT_EQ(o.state, TrackState::kTracking) << "frame " << k;
+            EXPECT_NEAR(o.u, o.id == ids[0] ? u : u + 88, 0.2) << "frame " << k;
+        }
+    }
+}
