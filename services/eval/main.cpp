@@ -209,6 +209,23 @@ int main(int argc, char** argv) {
     for (const Row& r : marker_rows) print_row(r);
     if (single_n) std::printf("%-26s %7s  %.2f (norm), %.2f (spatial)\n", "single-marker mean", "", single_sum / single_n,
                               single_spatial / single_n);
+    // Mean frame interval over the evaluated span: the marker publication rate.
+    const double rate_span = d.evaluated_s > 0 && d.marker_frames > 1 ? d.evaluated_s / (d.marker_frames - 1) : 0.0;
+    {
+        double peak = 0, tracking = 0;
+        uint64_t n = 0;
+        for (const auto& [id, m] : d.marker_summary) {
+            if (!m.frames) continue;
+            peak += m.tracking ? m.peak_sum / m.tracking : 0.0;
+            tracking += static_cast<double>(m.tracking) / m.frames;
+            ++n;
+        }
+        std::printf("rates: marker frames %.2f Hz, frames with 3D for every tracked marker %.2f Hz; %llu markers, "
+                    "tracked %.1f %% of frames, mean peak intensity %.1f\n",
+                    rate_span > 0 ? 1.0 / rate_span : 0.0,
+                    rate_span > 0 ? d.frames_all_3d / (rate_span * d.marker_frames) : 0.0, static_cast<unsigned long long>(n),
+                    n ? 100.0 * tracking / n : 0.0, n ? peak / n : 0.0);
+    }
 
     // JSON
     nlohmann::ordered_json j;
@@ -222,6 +239,20 @@ int main(int argc, char** argv) {
     j["latency_ms"] = {{"mean", lat_mean}, {"p95", lat_p95}};
     j["depth_sources"] = d.depth_sources;
     j["optical"] = {{"frames", d.optical_frames}, {"visible", d.optical_visible}};
+    // Rates and intensities (paper Figs. 6 and 7).
+    j["marker_rate_hz"] = rate_span > 0 ? 1.0 / rate_span : 0.0;
+    j["all_3d_rate_hz"] = rate_span > 0 ? d.frames_all_3d / (rate_span * d.marker_frames) : 0.0;
+    for (const auto& [id, m] : d.marker_summary) {
+        nlohmann::ordered_json o;
+        o["id"] = id;
+        o["frames"] = m.frames;
+        o["tracking_fraction"] = m.frames ? static_cast<double>(m.tracking) / m.frames : 0.0;
+        o["with_3d_fraction"] = m.frames ? static_cast<double>(m.with_3d) / m.frames : 0.0;
+        o["peak_intensity_mean"] = m.tracking ? m.peak_sum / m.tracking : 0.0;
+        o["mean_intensity_mean"] = m.tracking ? m.mean_sum / m.tracking : 0.0;
+        j["marker_summary"].push_back(o);
+    }
+    j["service_latency_p50_ms"] = d.service_latency_p50_ms;
     auto row_json = [](const Row& r) {
         nlohmann::ordered_json o;
         o["system"] = r.system;

@@ -1,6 +1,7 @@
 #include "recording_input.h"
 
 #include <algorithm>
+#include <cmath>
 #include <variant>
 
 #include <Eigen/Geometry>
@@ -27,7 +28,8 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
     std::vector<std::string> topics;
     for (const auto& t : player.topics()) {
         if (t.dds_topic == "tracking/markers") have_markers = true;
-        if (t.dds_topic == "tracking/markers" || t.dds_topic == "sim/robot" || t.dds_topic == "sim/optical_tracker")
+        if (t.dds_topic == "tracking/markers" || t.dds_topic == "sim/robot" || t.dds_topic == "sim/optical_tracker" ||
+            t.dds_topic == "system/status")
             topics.push_back(t.dds_topic);
     }
     if (!have_markers) return Result<RecordingData>::error(path + ": no tracking/markers in the recording");
@@ -45,7 +47,7 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
     std::vector<Frame> frames;
     std::map<uint32_t, uint64_t> id_counts;
     const int64_t skip_ns = static_cast<int64_t>(o.skip_s * 1e9);
-    int64_t first_exposure = 0;
+    int64_t first_exposure = 0, first_evaluated = 0;
     int64_t last_exposure = 0;
     auto played = player.play(
         po,
@@ -55,12 +57,23 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
                 if (first_exposure == 0) first_exposure = stamp;
                 last_exposure = std::max(last_exposure, stamp);
                 if (stamp < first_exposure + skip_ns) return;
+                if (first_evaluated == 0) first_evaluated = stamp;
                 Frame f{static_cast<int64_t>(log_time), stamp, {}, {}};
+                bool all_3d = true;
                 for (const auto& mk : m->markers()) {
                     const char* src = to_string(mk.depth_source());
                     ++out.depth_sources[src];
                     const bool measured3d =
                         mk.depth_source() == msg::DEPTH_FULL_3D || mk.depth_source() == msg::DEPTH_HYBRID;
+                    RecordingData::MarkerSummary& sum = out.marker_summary[mk.id()];
+                    ++sum.frames;
+                    if (mk.state() == msg::MARKER_TRACKING) {
+                        ++sum.tracking;
+                        sum.peak_sum += mk.peak_intensity();
+                        sum.mean_sum += mk.mean_intensity();
+                        if (measured3d) ++sum.with_3d;
+                        if (!measured3d) all_3d = false;
+                    }
                     const bool usable = o.include_predicted ? mk.depth_source() != msg::DEPTH_NONE
                                                             : measured3d && mk.state() == msg::MARKER_TRACKING;
                     if (!usable) continue;
@@ -75,10 +88,17 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
                     ++id_counts[mk.id()];
                 }
                 ++out.marker_frames;
+                if (all_3d && !m->markers().empty()) ++out.frames_all_3d;
                 out.latency_ms.push_back((static_cast<double>(log_time) - static_cast<double>(stamp)) / 1e6);
                 frames.push_back(std::move(f));
             } else if (const auto* r = std::get_if<msg::RobotPose>(&d.sample)) {
                 out.robot.push_back({r->header().stamp_ns(), vec(r->base_T_tool().translation_mm())});
+            } else if (const auto* st = std::get_if<msg::ServiceStatus>(&d.sample)) {
+                const std::string instance = st->instance().to_string();
+                const std::string name = instance.empty() ? st->service().to_string() : instance;
+                if (std::isfinite(st->latency_p50_ms()) && st->latency_p50_ms() > 0) {
+                    out.service_latency_p50_ms[name] = st->latency_p50_ms();
+                }
             } else if (const auto* p = std::get_if<msg::OpticalTrackerPose>(&d.sample)) {
                 ++out.optical_frames;
                 if (!p->visible()) return;
@@ -90,6 +110,7 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
     if (!played) return Result<RecordingData>(played.status().with_context(path));
     if (frames.empty()) return Result<RecordingData>::error(path + ": no marker frame after the first " + std::to_string(o.skip_s) + " s");
     out.duration_s = (last_exposure - first_exposure) / 1e9;
+    out.evaluated_s = (last_exposure - first_evaluated) / 1e9;
 
     // The tool: the most frequently measured ids.
     std::vector<std::pair<uint64_t, uint32_t>> by_count;

@@ -42,8 +42,18 @@ struct RecordingData {
     uint64_t marker_frames = 0, tool_frames = 0;
     uint64_t optical_frames = 0, optical_visible = 0;
     std::map<std::string, uint64_t> depth_sources;  // marker samples by depth source
+    // Per marker id, over every frame after the skip (Fig. 7: intensity; Fig. 6: rates).
+    struct MarkerSummary {
+        uint64_t frames = 0, tracking = 0, with_3d = 0;  // published, TRACKING, with measured 3D
+        double peak_sum = 0, mean_sum = 0;               // of peak_intensity / mean_intensity, TRACKING frames
+    };
+    std::map<uint32_t, MarkerSummary> marker_summary;
+    uint64_t frames_all_3d = 0;                     // marker frames where every TRACKING marker had measured 3D
+    // Last reported latency p50 per service instance (system/status), ms.
+    std::map<std::string, double> service_latency_p50_ms;
     std::vector<double> latency_ms;                 // arrival - exposure, per marker frame
-    double duration_s = 0.0;
+    double duration_s = 0.0;                        // first to last marker frame
+    double evaluated_s = 0.0;                       // ... after the skip: the span the rates are over
 };
 
 Result<RecordingData> read_recording(const std::string& path, const InputOptions& options = {});

@@ -1,6 +1,7 @@
 #include "depth_index.h"
 
 #include <algorithm>
+#include <Eigen/Dense>
 #include <cmath>
 
 namespace nirtrack::track {
@@ -134,6 +135,78 @@ DepthQuery DepthIndex::query(double u, double v, double radius_px, int min_point
     std::nth_element(scratch_.begin(), mid, scratch_.end());
     q.spread_mm = *mid;
     q.valid = true;
+    return q;
+}
+
+DepthQuery DepthIndex::query_ring(double u, double v, double inner_px, double outer_px, int min_points) const {
+    DepthQuery q;
+    if (stats_.points_indexed == 0 || !std::isfinite(u) || !std::isfinite(v) || !(outer_px > inner_px)) return q;
+    const int span = static_cast<int>(std::ceil(outer_px / cell_));
+    const int cx = static_cast<int>(std::floor(u / cell_)), cy = static_cast<int>(std::floor(v / cell_));
+    const float r_in2 = static_cast<float>(inner_px * inner_px), r_out2 = static_cast<float>(outer_px * outer_px);
+    scratch_.clear();
+    ring_u_.clear();
+    ring_v_.clear();
+    int quadrants = 0;
+    for (int y = std::max(0, cy - span); y <= std::min(cells_y_ - 1, cy + span); ++y) {
+        for (int x = std::max(0, cx - span); x <= std::min(cells_x_ - 1, cx + span); ++x) {
+            const size_t c = static_cast<size_t>(y) * cells_x_ + x;
+            for (int32_t k = head_[c]; k >= 0; k = next_[k]) {
+                const float du = pu_[k] - static_cast<float>(u), dv = pv_[k] - static_cast<float>(v);
+                const float d2 = du * du + dv * dv;
+                if (d2 < r_in2 || d2 > r_out2) continue;
+                scratch_.push_back(pz_[k]);
+                ring_u_.push_back(du);
+                ring_v_.push_back(dv);
+                if (std::abs(du) > 0.5f && std::abs(dv) > 0.5f) quadrants |= 1 << ((du > 0 ? 1 : 0) + (dv > 0 ? 2 : 0));
+            }
+        }
+    }
+    const size_t n = scratch_.size();
+    q.points = static_cast<int>(n);
+    if (q.points < std::max(3, min_points) || __builtin_popcount(static_cast<unsigned>(quadrants)) < 3) return q;
+    // Scale the offsets to the ring so the normal equations stay well conditioned.
+    const double scale = 1.0 / outer_px;
+    const auto fit = [&](const std::vector<uint8_t>& use, Eigen::Vector3d& plane) {
+        Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+        Eigen::Vector3d b = Eigen::Vector3d::Zero();
+        int used = 0;
+        for (size_t k = 0; k < n; ++k) {
+            if (!use[k]) continue;
+            const Eigen::Vector3d a(1.0, ring_u_[k] * scale, ring_v_[k] * scale);
+            A += a * a.transpose();
+            b += a * static_cast<double>(scratch_[k]);
+            ++used;
+        }
+        if (used < 3) return false;
+        const Eigen::LDLT<Eigen::Matrix3d> ldlt(A);
+        if (ldlt.info() != Eigen::Success || ldlt.rcond() < 1e-6) return false;
+        plane = ldlt.solve(b);
+        return plane.allFinite();
+    };
+    std::vector<uint8_t> use(n, 1);
+    Eigen::Vector3d plane;
+    if (!fit(use, plane)) return q;
+    std::vector<float> residual(n);
+    const auto residuals = [&] {
+        for (size_t k = 0; k < n; ++k) {
+            residual[k] = std::abs(scratch_[k] - static_cast<float>(plane(0) + plane(1) * ring_u_[k] * scale +
+                                                                    plane(2) * ring_v_[k] * scale));
+        }
+        std::vector<float> sorted = residual;
+        const auto mid = sorted.begin() + sorted.size() / 2;
+        std::nth_element(sorted.begin(), mid, sorted.end());
+        return *mid;
+    };
+    const float mad = residuals();
+    const float limit = std::max(3.0f * mad, 0.3f);
+    int kept = 0;
+    for (size_t k = 0; k < n; ++k) kept += (use[k] = residual[k] <= limit ? 1 : 0);
+    if (kept < std::max(3, min_points) || !fit(use, plane)) return q;
+    q.z_mm = static_cast<float>(plane(0));
+    q.spread_mm = residuals();
+    q.points = kept;
+    q.valid = std::isfinite(q.z_mm);
     return q;
 }
 

@@ -58,6 +58,16 @@ public:
                double cell_px = 5.0, float min_confidence = 0.0f, const std::vector<Roi>* rois = nullptr,
                int step = 1);  // step > 1: every step-th row and column only
     DepthQuery query(double u_undistorted, double v_undistorted, double radius_px, int min_points = 3) const;
+    // The surface a marker sits on, from the ring of points between
+    // inner_px and outer_px around it (the marker's own dome excluded: the
+    // depth estimator cannot follow a 2.5 mm dome, its z there is biased by
+    // where the dome falls on the micro-lens grid): a plane z(u, v) fitted
+    // to the ring (least squares, then again without the points more than
+    // 3 median deviations off), evaluated at (u, v). spread_mm: median
+    // absolute residual. Not valid with fewer than min_points, or points on
+    // one side only (the plane would extrapolate).
+    DepthQuery query_ring(double u_undistorted, double v_undistorted, double inner_px, double outer_px,
+                          int min_points = 12) const;
     const DepthIndexStats& stats() const { return stats_; }
     bool empty() const { return stats_.points_indexed == 0; }
 
@@ -70,6 +80,7 @@ private:
     std::vector<float> col_;            // per-column rx * R.col(0)
     std::vector<uint8_t> tiles_;        // roi mode: tiles to visit
     mutable std::vector<float> scratch_;
+    mutable std::vector<float> ring_u_, ring_v_;
     DepthIndexStats stats_;
 };
 

@@ -96,8 +96,17 @@ struct TrackOptions {
         s.add("depth.min_confidence", &p.depth_min_confidence, "depth points below this confidence are ignored", 0.0, 1.0);
         s.add("depth.max_spread_mm", &p.depth_max_spread_mm, "points near a marker disagreeing more than this "
                                                              "(median absolute deviation): no depth", 0.01, 1000.0);
-        s.add("depth.marker_offset_mm", &p.depth_marker_offset_mm, "marker reference point this far behind the "
-                                                                   "measured surface, mm", -50.0, 50.0);
+        s.add("depth.sample", &p.depth_sample, "where a marker's depth is measured: ring (a plane through the surface "
+                                               "around it) or centre (the paper's median within depth.radius_px)",
+              {"ring", "centre"});
+        s.add("depth.ring_inner_mm", &p.depth_ring_inner_mm, "ring: inner radius, mm (outside the marker's dome)", 0.0,
+              100.0);
+        s.add("depth.ring_outer_mm", &p.depth_ring_outer_mm, "ring: outer radius, mm (inside the neighbours' rings)", 0.1,
+              100.0);
+        s.add("depth.ring_offset_mm", &p.depth_ring_offset_mm, "ring: marker reference point this far behind the "
+                                                               "surface, mm", -50.0, 50.0);
+        s.add("depth.marker_offset_mm", &p.depth_marker_offset_mm, "centre: marker reference point this far behind the "
+                                                                   "measured surface (its dome's top), mm", -50.0, 50.0);
         s.add("depth.roi", &p.depth_roi, "project only the depth pixels around the markers (false: the whole frame, "
                                          "as the brief's plain design)");
         s.add("depth.roi_mm", &p.depth_roi_mm, "half size of the region around a marker's 3D estimate, mm", 0.5, 1000.0);
@@ -119,6 +128,9 @@ struct TrackOptions {
                                                                       "this distance", 1.0, 100000.0);
     }
     Status validate() const {
+        if (pipeline.depth_ring_outer_mm <= pipeline.depth_ring_inner_mm) {
+            return Status::error("depth.ring_outer_mm must be > depth.ring_inner_mm");
+        }
         if (pipeline.tracker.blob.gray_min > pipeline.tracker.blob.gray_max) {
             return Status::error("blob.gray_min must be <= blob.gray_max");
         }

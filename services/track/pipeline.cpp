@@ -360,6 +360,11 @@ void TrackingPipeline::fill_tools(const std::map<uint32_t, Eigen::Vector3d>& pos
     }
 }
 
+double TrackingPipeline::region_half_mm() const {
+    return options_.depth_sample == "ring" ? std::max(options_.depth_roi_mm, options_.depth_ring_outer_mm + 0.5)
+                                           : options_.depth_roi_mm;
+}
+
 double TrackingPipeline::search_half_length_mm(double z_mm, double z_sigma_mm) const {
     return std::clamp(options_.depth_search_sigma * z_sigma_mm, 0.0, std::min(options_.depth_search_max_mm, 0.5 * z_mm));
 }
@@ -392,11 +397,16 @@ void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& 
             const auto sig = z_sigma.find(id);
             const double half = search_half_length_mm(p.z(), sig != z_sigma.end() ? sig->second : 0.0);
             if (!to_virtual(p * ((p.z() - half) / p.z()), a) || !to_virtual(p * ((p.z() + half) / p.z()), b)) continue;
-        } else {  // no 3D yet: at the nominal distance, with a wide radius
+        } else {  // no 3D yet: at the nominal distance
             if (!to_virtual(point_on_ray(s.last_uv, options_.nominal_distance_mm), a)) continue;
             b = a;
-            radius *= 3;
         }
+        {  // a region holds the marker's depth sample (the ring around it) ...
+            const Eigen::Vector3d p = plenoptic_T_nir * (it != positions.end() ? it->second
+                                                                               : point_on_ray(s.last_uv, options_.nominal_distance_mm));
+            if (p.z() > 1.0) radius = std::max(radius, region_half_mm() * d.virtual_fx_px() / p.z());
+        }
+        if (it == positions.end()) radius += 2 * options_.request_radius_px;  // ... wider: the distance is a guess
         const double length = (b - a).norm();
         const int n = std::min(options_.request_max_regions, 1 + static_cast<int>(std::ceil(length / radius)));
         if (n > 1 && length / (n - 1) > radius) radius = length / (n - 1);  // capped count: wider regions
@@ -483,7 +493,7 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
                 whole_frame = true;  // cannot place the region: look everywhere
                 break;
             }
-            const double half = options_.depth_roi_mm / std::min(mm_a, mm_b) + 2.0;
+            const double half = region_half_mm() / std::min(mm_a, mm_b) + 2.0;
             rois.push_back({static_cast<int>(std::floor(std::min(a.x(), b.x()) - half)),
                             static_cast<int>(std::floor(std::min(a.y(), b.y()) - half)),
                             static_cast<int>(std::ceil(std::max(a.x(), b.x()) + half)) + 1,
@@ -543,12 +553,25 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
             uv = s.filter->uv_at(stamp);
         }
         DepthQuery q;
-        if (uv) q = index_.query(uv->x(), uv->y(), options_.depth_radius_px, options_.depth_min_points);
+        const bool ring = options_.depth_sample == "ring";
+        if (uv && ring) {
+            // The ring's radii in NIR pixels at the marker's distance (its
+            // estimate, the held z, or the nominal distance before any).
+            const Estimate3D e = s.filter->estimate();
+            const double z_guess = options_.mode == "fused" && e.valid ? e.position_mm.z()
+                                   : s.hybrid_stamp_ns != 0            ? s.hybrid_z
+                                                                       : options_.nominal_distance_mm;
+            const double px_per_mm = nir.fx / std::max(1.0, z_guess);
+            q = index_.query_ring(uv->x(), uv->y(), options_.depth_ring_inner_mm * px_per_mm,
+                                  options_.depth_ring_outer_mm * px_per_mm, options_.depth_min_points);
+        } else if (uv) {
+            q = index_.query(uv->x(), uv->y(), options_.depth_radius_px, options_.depth_min_points);
+        }
         if (!uv || !q.valid || q.spread_mm > options_.depth_max_spread_mm) {
             ++out.missed;
             continue;
         }
-        const double z = q.z_mm + options_.depth_marker_offset_mm;
+        const double z = q.z_mm + (ring ? options_.depth_ring_offset_mm : options_.depth_marker_offset_mm);
         const double sigma = std::hypot(options_.fusion.depth_sigma_mm, static_cast<double>(q.spread_mm));
         bool used = true;
         if (options_.mode == "fused") {

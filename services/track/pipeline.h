@@ -50,7 +50,14 @@ struct PipelineOptions {
     int depth_min_points = 3;
     double depth_min_confidence = 0.5;
     double depth_max_spread_mm = 1.5;     // points disagree more (an edge, the shaft): no depth
-    double depth_marker_offset_mm = 1.25; // marker reference point (base centre) this far behind its measured top (2.5 mm domes)
+    // Where a marker's depth is sampled: "ring": the surface around it (a
+    // plane through the depth points between the two radii, at its centre);
+    // "centre": the paper's median within depth_radius_px (on the dome).
+    std::string depth_sample = "ring";
+    double depth_ring_inner_mm = 2.5;     // the dome (1.25 mm radius) and the blur of its depth stay inside
+    double depth_ring_outer_mm = 4.0;     // < half the marker spacing (>= 5 mm in the paper) + the inner blur
+    double depth_ring_offset_mm = 0.0;    // "ring": the marker reference (base centre) this far behind the surface
+    double depth_marker_offset_mm = 1.25; // "centre": marker reference point (base centre) this far behind its measured top (2.5 mm domes)
     bool depth_roi = true;                // project only the depth pixels around the markers (else the whole frame)
     double depth_roi_mm = 2.0;            // half size of that region around a marker with a 3D estimate, mm
     double depth_search_sigma = 3.0;      // ... stretched along the marker's ray by this many sigmas of its z
@@ -138,6 +145,8 @@ private:
     void fill_tools(const std::map<uint32_t, Eigen::Vector3d>& positions, const msg::Header& header, FrameOutputs& out);
     void fill_requests(const std::map<uint32_t, Eigen::Vector3d>& positions, const std::map<uint32_t, double>& z_sigma,
                        const msg::Header& header, FrameOutputs& out);
+    // Half size (mm) of the depth-grid region a marker's depth sample needs.
+    double region_half_mm() const;
     // Half length (mm, along the ray) of the depth search around a marker at z.
     double search_half_length_mm(double z_mm, double z_sigma_mm) const;
     bool three_d_ready_locked() const;

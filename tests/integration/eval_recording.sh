@@ -11,8 +11,8 @@ start sim "$SIM" --domain "$DOMAIN" --output-dir "$WORK/bench" --set 'sim.gige_c
   --set sim.publish_frames=true --set sim.oracle_depth=true --set motion.speed_mm_s=10 --duration 60
 wait_for_log sim "bench running"
 start rec "$RECORD" --domain "$DOMAIN" --out "$WORK/run.mcap" \
-  --set 'record.topics=[tracking/markers,sim/robot,sim/optical_tracker]'
-wait_for_log rec "recording 3 topics"
+  --set 'record.topics=[tracking/markers,sim/robot,sim/optical_tracker,system/status]'
+wait_for_log rec "recording 4 topics"
 C="$WORK/bench/calibration"
 start track "$TRACK" --domain "$DOMAIN" --set "calibration.files=[$C/nir.yaml,$C/nir_T_plenoptic.yaml,$C/world_T_nir.yaml]"
 wait_for_log track "3D available" 20
@@ -37,6 +37,13 @@ opt = sysrows["optical tracker"]
 assert opt["samples"] > 300 and opt["norm"]["rmse_mm"] < 1.0, opt
 assert len(j["markers"]) == 4 and len(j["tool_ids"]) == 4, j["tool_ids"]
 assert j["single_marker_mean_mm"] > 0
+# Rates and intensities (paper Figs. 6 and 7): 20 Hz NIR, every marker tracked, its blob's intensity.
+assert 15.0 < j["marker_rate_hz"] <= 20.5, j["marker_rate_hz"]
+assert 0 < j["all_3d_rate_hz"] <= j["marker_rate_hz"] + 1e-9, j["all_3d_rate_hz"]
+assert len(j["marker_summary"]) == 4, j["marker_summary"]
+for m in j["marker_summary"]:
+    assert m["tracking_fraction"] > 0.9 and 100 <= m["mean_intensity_mean"] <= m["peak_intensity_mean"] <= 255, m
+assert "nirtrack-track" in j["service_latency_p50_ms"], j["service_latency_p50_ms"]
 md = open(sys.argv[2]).read()
 assert "| NIR-3D tool, at arrival |" in md and "| optical tracker |" in md, md
 svg = ET.parse(sys.argv[3]).getroot()

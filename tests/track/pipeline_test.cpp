@@ -138,7 +138,7 @@ TEST(Pipeline, TwoDOnlyUntilCalibrationThenThreeD) {
     for (const auto& m : out.markers.markers()) {
         EXPECT_EQ(m.depth_source(), msg::DEPTH_HYBRID);
         EXPECT_EQ(m.depth_age_ns(), 50'000'000);
-        EXPECT_NEAR(m.position_nir_mm().z(), 200 + 1.25, 0.05);  // marker base behind its top
+        EXPECT_NEAR(m.position_nir_mm().z(), 200, 0.05);  // the surface around the marker (depth.sample ring)
     }
 }
 
@@ -240,7 +240,8 @@ TEST(Pipeline, DepthRequestsStretchAlongTheRayWhenDepthIsStale) {
     // the marker's depth is found again wherever along the ray it now is.
     Counters c;
     PipelineOptions options;
-    options.request_radius_px = 4;  // regions every 4 px along the segment
+    options.request_radius_px = 4;  // regions every 4 px along the segment ...
+    options.depth_sample = "centre";  // ... (a ring sample would need wider ones)
     TrackingPipeline p(options, {}, c.fn());
     ASSERT_TRUE(p.set_camera_calibration(calibration(320, 240)));
     msg::Registration r = identity_registration("nir_T_plenoptic");
@@ -289,6 +290,6 @@ TEST(Pipeline, DepthRequestsStretchAlongTheRayWhenDepthIsStale) {
     EXPECT_GT(stale_span, 10.0f);
     EXPECT_GT(stale_span, 3 * fresh_span);
     for (const auto& m : out.markers.markers()) {
-        EXPECT_NEAR(m.position_nir_mm().z(), 201.25, 0.3);  // z held at the last depth
+        EXPECT_NEAR(m.position_nir_mm().z(), 201.25, 0.3);  // z held at the last depth (centre: + the dome offset)
     }
 }

@@ -499,3 +499,38 @@ TEST(Tracker2D, SharpReversalAtSpeedKeepsTrackingAndIdentities) {
         }
     }
 }
+
+TEST(DepthIndex, RingMeasuresTheSurfaceAroundTheMarkerNotItsDome) {
+    // A tilted plane z = 200 + 0.1 X (plenoptic frame = NIR frame here) with a
+    // marker at X = Y = 0 whose depth is wrong around it: a 2.5 mm dome read
+    // 1.5 mm nearer than the plane up to 2 mm from its centre (the per-lens
+    // estimate cannot follow it), and a few wild outliers in the ring.
+    const int w = 400, h = 300;
+    const double f = 600, c_x = 200, c_y = 150;
+    std::vector<float> depth(size_t(w) * h);
+    DepthGrid g{depth.data(), nullptr, w, h, f, f, c_x, c_y};
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            const double xn = (x - c_x) / f, yn = (y - c_y) / f;
+            double z = 200.0 / (1 - 0.1 * xn);  // on the plane: z = 200 + 0.1 X
+            if (std::hypot(xn * z, yn * z) < 2.0) z -= 1.5;
+            depth[size_t(y) * w + x] = float(z);
+        }
+    }
+    for (int k = 0; k < 8; ++k) depth[size_t(150 + 10) * w + 200 + 5 * k - 20] = 150.0f;  // outliers
+    const NirPinhole nir{w, h, f, f, c_x, c_y};
+    DepthIndex index;
+    index.build(g, Eigen::Isometry3d::Identity(), nir, 5.0);
+    const double px_per_mm = f / 200.0;
+    const DepthQuery ring = index.query_ring(c_x, c_y, 2.5 * px_per_mm, 4.0 * px_per_mm);
+    ASSERT_TRUE(ring.valid);
+    EXPECT_NEAR(ring.z_mm, 200.0, 0.02);
+    EXPECT_LT(ring.spread_mm, 0.05);
+    EXPECT_GT(ring.points, 50);
+    const DepthQuery centre = index.query(c_x, c_y, 5.0);  // the paper's: on the dome
+    ASSERT_TRUE(centre.valid);
+    EXPECT_NEAR(centre.z_mm, 198.5, 0.05);
+    // Off a side of the grid: the ring lies on one side only -> no plane.
+    EXPECT_FALSE(index.query_ring(w - 1, c_y, 2.5 * px_per_mm, 4.0 * px_per_mm).valid);
+    EXPECT_FALSE(index.query_ring(c_x, c_y, 4.0, 3.0).valid);  // inner >= outer
+}
