@@ -6,14 +6,20 @@
 # separate processes over DDS -- then nirtrack-eval on each recording, and the
 # tables (Markdown + CSV, beside the paper's numbers) and plots in docs/results/.
 #
-#   deploy/experiments.sh                    every condition (~20 min on 2 cores)
-#   deploy/experiments.sh --only 1mm,10mm    some conditions (names: --list)
+#   deploy/experiments.sh                    every condition (~35 min on 2 cores)
+#   deploy/experiments.sh --only 1mm,10mm    some conditions (names or tables I, II, beyond, F6, F7: --list)
 #   deploy/experiments.sh --seconds 30       shorter runs
 #   deploy/experiments.sh --depth oracle     the bench's oracle depth instead of nirtrack-depth
+#   deploy/experiments.sh --track-set depth.sample=centre   a tracker setting for every run (repeatable)
+#   deploy/experiments.sh --calibration truth   the bench's true calibration files instead of nirtrack-calibrate
+# Calibration (default `service`): first nirtrack-calibrate's board workflow on the bench
+# checkerboard (NIR intrinsics, nir_T_plenoptic, the plenoptic metric model), then its robot
+# workflow (world_T_nir from tracked fixture markers and the robot's poses), into
+# build/experiments/calibration; every condition then runs `nirtrack-calibrate serve` on it, and
+# the tracker and the depth service take the calibration from its durable topics, as in an
+# operating room. `truth` reads the bench's true calibration from files (isolates the tracking).
 #   deploy/experiments.sh --list
-# Calibration: the bench's true calibration files (nirtrack-calibrate's own
-# results are measured in docs/calibration.md; the robot registration from it
-# differs from the truth by < 0.1 mm). Recordings keep the tracking, reference
+# Recordings keep the tracking, reference
 # and status topics (no image streams: 2.5 GB a minute); they stay in
 # build/experiments/. Progress goes to stderr.
 set -euo pipefail
@@ -26,18 +32,23 @@ seconds=60
 only=""
 depth=service
 list=false
+track_sets=()
+calibration=service
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --seconds) seconds=$2; shift 2 ;;
     --only) only=$2; shift 2 ;;
     --depth) depth=$2; shift 2 ;;
+    --track-set) track_sets+=(--set "$2"); shift 2 ;;
+    --calibration) calibration=$2; shift 2 ;;
     --list) list=true; shift ;;
     *) echo "experiments: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
 [[ $depth == service || $depth == oracle ]] || { echo "experiments: --depth service|oracle" >&2; exit 2; }
+[[ $calibration == service || $calibration == truth ]] || { echo "experiments: --calibration service|truth" >&2; exit 2; }
 
-# name | scenario | extra --set (comma-separated) | seconds (0: --seconds) | table
+# name | scenario | extra sim --set (comma-separated) | seconds (0: --seconds) | table | tracker --set (comma-separated)
 conditions=(
   "static|paper-static.yaml||0|I"
   "1mm|paper-1mm.yaml||0|I"
@@ -53,8 +64,18 @@ conditions=(
   "100mm|paper-10mm.yaml|motion.speed_mm_s=100|30|beyond"
   "cardiac|cardiac.yaml||30|beyond"
 )
+# Paper Fig. 6: update rate against the number of markers, full 3D against ours (fused).
+for n in 1 2 4 6 8 10; do
+  for mode in full_3d fused; do
+    conditions+=("rate-$n-$mode|paper-static.yaml|scene.marker_count=$n|15|F6|track.mode=$mode")
+  done
+done
+# Paper Fig. 7: marker intensity over 7 days (the bench's dye ages as the paper measured: -26 % in 7 days).
+for d in 0 1 2 3 4 5 6 7; do
+  conditions+=("age-${d}d|paper-static.yaml|scene.marker_age_days=$d|12|F7|")
+done
 if $list; then
-  for c in "${conditions[@]}"; do IFS='|' read -r n s e t tb <<<"$c"; echo "$n  (table $tb: $s ${e:+$e})"; done
+  for c in "${conditions[@]}"; do IFS='|' read -r n s e t tb ts <<<"$c"; echo "$n  (table $tb: $s ${e:+$e}${ts:+ tracker $ts})"; done
   exit 0
 fi
 
@@ -72,12 +93,66 @@ sudo_cmd=()
 fastdds shm clean >/dev/null 2>&1 || true
 trap 'kill $(jobs -p) 2>/dev/null || true; wait 2>/dev/null || true' EXIT
 
-run_condition() {  # name scenario extra seconds
+caldir=$out/calibration
+calibrate_system() {  # nirtrack-calibrate board, then robot, on the bench, into $caldir
+  local dir=$out/calibration-run
+  rm -rf "$dir" "$caldir"; mkdir -p "$dir"
+  echo "experiments: === calibration 1/2: board workflow (bench checkerboard, ~2 min)" >&2
+  "$bin/sim/nirtrack-sim" --domain "$domain" --config "$root/deploy/scenarios/calibration-board.yaml" \
+    --output-dir "$dir/board-bench" --set 'sim.gige_cameras=[]' --set sim.publish_frames=true \
+    --set sim.references=false --log-level warn >"$dir/board-sim.log" 2>&1 &
+  local pids=($!)
+  sleep 2
+  "$bin/depth/nirtrack-depth" --domain "$domain" --set depth.total_focus_every=1 --log-level warn \
+    >"$dir/board-depth.log" 2>&1 &
+  pids+=($!)
+  local rc=0
+  "$bin/calibrate/nirtrack-calibrate" board --domain "$domain" --dir "$caldir" --views 12 --timeout 150 \
+    >"$dir/board.log" 2>&1 || rc=$?
+  kill -INT "${pids[@]}" 2>/dev/null || true
+  wait "${pids[@]}" 2>/dev/null || true
+  if [[ $rc != 0 ]]; then
+    tail -5 "$dir/board.log" >&2
+    echo "experiments: the board calibration failed (exit $rc; $dir/board.log); --calibration truth runs without it" >&2
+    exit 1
+  fi
+  grep -E "RMS|nir_T_plenoptic|metric" "$dir/board.log" | tail -4 | sed 's/^/  /' >&2 || true
+  echo "experiments: === calibration 2/2: robot workflow (world_T_nir, paper path at 10 mm/s, ~1 min)" >&2
+  "$bin/sim/nirtrack-sim" --domain "$domain" --config "$root/deploy/scenarios/paper-10mm.yaml" \
+    --output-dir "$dir/robot-bench" --set 'sim.gige_cameras=[]' --set sim.publish_frames=true \
+    --log-level warn >"$dir/robot-sim.log" 2>&1 &
+  pids=($!)
+  for _ in $(seq 50); do [[ -f "$dir/robot-bench/fixture.yaml" ]] && break; sleep 0.2; done
+  sleep 1
+  "$bin/calibrate/nirtrack-calibrate" serve --domain "$domain" --dir "$caldir" --instance calibrate-serve \
+    --log-level warn >"$dir/robot-serve.log" 2>&1 &
+  pids+=($!); sleep 0.7
+  "$bin/depth/nirtrack-depth" --domain "$domain" --mode targeted --log-level warn >"$dir/robot-depth.log" 2>&1 &
+  pids+=($!); sleep 0.7
+  "$bin/track/nirtrack-track" --domain "$domain" --tools "$dir/robot-bench/fixture.yaml" >"$dir/robot-track.log" 2>&1 &
+  pids+=($!)
+  rc=0
+  "$bin/calibrate/nirtrack-calibrate" robot --domain "$domain" --dir "$caldir" --fixture "$dir/robot-bench/fixture.yaml" \
+    --samples 120 --set robot.timeout_s=120 >"$dir/robot.log" 2>&1 || rc=$?
+  kill -INT "${pids[@]}" 2>/dev/null || true
+  wait "${pids[@]}" 2>/dev/null || true
+  if [[ $rc != 0 ]]; then
+    tail -5 "$dir/robot.log" >&2
+    echo "experiments: the robot registration failed (exit $rc; $dir/robot.log); --calibration truth runs without it" >&2
+    exit 1
+  fi
+  grep "world_T_nir:" "$dir/robot.log" | tail -1 | sed 's/^/  /' >&2 || true
+  python3 "$root/tools/compare_calibration.py" "$caldir/current" "$dir/robot-bench" --json >"$caldir/against-truth.json" 2>/dev/null || true
+}
+
+run_condition() {  # name scenario extra seconds tracker-sets
   local name=$1 scenario=$2 extra=$3 secs=$4 dir=$out/$1
   rm -rf "$dir"; mkdir -p "$dir"
-  local sets=()
+  local sets=() tsets=("${track_sets[@]}")
   IFS=',' read -ra kv <<<"$extra"
   for x in "${kv[@]}"; do [[ -n $x ]] && sets+=(--set "$x"); done
+  IFS=',' read -ra kv <<<"$5"
+  for x in "${kv[@]}"; do [[ -n $x ]] && tsets+=(--set "$x"); done
   local oracle=false
   [[ $depth == oracle ]] && oracle=true
   "$bin/sim/nirtrack-sim" --domain "$domain" --config "$root/deploy/scenarios/$scenario" "${sets[@]}" \
@@ -86,6 +161,14 @@ run_condition() {  # name scenario extra seconds
   local pids=($!)
   for _ in $(seq 50); do [[ -f "$dir/bench/fixture.yaml" ]] && break; sleep 0.2; done
   sleep 1
+  local calsets=()
+  if [[ $calibration == service ]]; then
+    "$bin/calibrate/nirtrack-calibrate" serve --domain "$domain" --dir "$caldir" --log-level warn >"$dir/calibrate.log" 2>&1 &
+    pids+=($!); sleep 0.7
+  else
+    local cal=$dir/bench/calibration
+    calsets=(--set "calibration.files=[$cal/nir.yaml,$cal/nir_T_plenoptic.yaml,$cal/world_T_nir.yaml]")
+  fi
   # One process at a time: participants that start at the same instant can race for shared-memory ports.
   "$bin/capture/nirtrack-capture" --domain "$domain" --camera EXP-NIR --instance capture-nir --log-level warn \
     >"$dir/capture-nir.log" 2>&1 &
@@ -103,17 +186,15 @@ run_condition() {  # name scenario extra seconds
     >"$dir/record.log" 2>&1 &
   local rec=$!
   sleep 0.7
-  local cal=$dir/bench/calibration
   local tools=()  # a tool scene has a fixture file; the tissue patch has none
   grep -q "position_mm" "$dir/bench/fixture.yaml" 2>/dev/null && tools=(--tools "$dir/bench/fixture.yaml")
-  "$bin/track/nirtrack-track" --domain "$domain" "${tools[@]}" \
-    --set "calibration.files=[$cal/nir.yaml,$cal/nir_T_plenoptic.yaml,$cal/world_T_nir.yaml]" \
-    >"$dir/track.log" 2>&1 &
+  "$bin/track/nirtrack-track" --domain "$domain" "${tools[@]}" "${calsets[@]}" "${tsets[@]}" >"$dir/track.log" 2>&1 &
   pids+=($!)
-  local i
-  for ((i = 0; i < secs; i += 10)); do
-    sleep 10
-    echo "experiments: $name $((i + 10))/$secs s" >&2
+  local i step
+  for ((i = 0; i < secs; i += step)); do
+    step=$((secs - i < 10 ? secs - i : 10))
+    sleep "$step"
+    echo "experiments: [$run/$selected] $name $((i + step))/$secs s" >&2
   done
   kill -INT $rec 2>/dev/null || true
   wait $rec 2>/dev/null || echo "experiments: $name: recorder exit $?" >&2
@@ -124,15 +205,25 @@ run_condition() {  # name scenario extra seconds
   sed -n 2,4p "$dir/eval.txt" | sed "s/^/  $name: /" >&2
 }
 
+wanted() {  # name: selected by --only (a name, or a table: I, II, beyond, F6, F7)
+  [[ -z $only || ",$only," == *",$1,"* || ",$only," == *",$2,"* ]]
+}
 selected=0
 for c in "${conditions[@]}"; do
-  IFS='|' read -r name scenario extra secs table <<<"$c"
-  if [[ -n $only && ",$only," != *",$name,"* ]]; then continue; fi
-  [[ $secs == 0 ]] && secs=$seconds
-  selected=$((selected + 1))
-  echo "experiments: === $name (table $table, $scenario ${extra:+$extra}, $secs s, depth $depth)" >&2
-  run_condition "$name" "$scenario" "$extra" "$secs"
+  IFS='|' read -r name scenario extra secs table tset <<<"$c"
+  wanted "$name" "$table" && selected=$((selected + 1))
 done
 [[ $selected -gt 0 ]] || { echo "experiments: no condition matches --only $only (see --list)" >&2; exit 2; }
-python3 "$root/tools/results_tables.py" "$out" "$results" --depth "$depth"
+[[ $calibration == service ]] && calibrate_system
+run=0
+started=$(date +%s)
+for c in "${conditions[@]}"; do
+  IFS='|' read -r name scenario extra secs table tset <<<"$c"
+  wanted "$name" "$table" || continue
+  [[ $secs == 0 ]] && secs=$seconds
+  run=$((run + 1))
+  echo "experiments: === [$run/$selected, $(( $(date +%s) - started )) s so far] $name (table $table, $scenario ${extra:+$extra}${tset:+ tracker $tset}, $secs s, depth $depth)" >&2
+  run_condition "$name" "$scenario" "$extra" "$secs" "$tset"
+done
+python3 "$root/tools/results_tables.py" "$out" "$results" --depth "$depth" --calibration "$calibration"
 echo "experiments: tables and plots in $results" >&2
