@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
-# The main job, as far as the system goes today (the paper's evaluation comes
-# with issue 9):
-#   the virtual bench (nirtrack-sim) renders the paper's tool test at 10 mm/s
+# The main job: the whole pipeline on the virtual bench for one condition.
+#   The virtual bench (nirtrack-sim) renders the paper's tool test at 10 mm/s
 #   (4 markers) and serves its NIR and plenoptic cameras as GigE Vision cameras
-#   on loopback; two nirtrack-capture services stream them onto DDS; the bench's
-#   oracle depth stands in for nirtrack-depth (true depth, published 150 ms
-#   late like a real computation) and its true calibration files stand in for
-#   nirtrack-calibrate; nirtrack-track tracks the markers in 3D. The demo prints
+#   on loopback; two nirtrack-capture services stream them onto DDS;
+#   nirtrack-depth computes depth from the raw micro-lens images (targeted at
+#   the markers, CPU); nirtrack-track tracks the markers in 3D. The bench's true
+#   calibration files stand in for nirtrack-calibrate (its board + robot
+#   workflows take ~3 min; deploy/experiments.sh runs them). The demo prints
 #   the live tracked markers (twice a second), the service table, then the
 #   error table of the run by the paper's protocol (nirtrack-eval on the
 #   recording: tool and markers against the robot, as Tables I-II), bench
@@ -17,8 +17,9 @@
 #   deploy/demo.sh [SECONDS]        (default 20; needs root or sudo once for
 #                                    the bench's loopback addresses)
 #   NIRTRACK_DEMO_MODE=hybrid deploy/demo.sh   the paper's hybrid 2D/3D instead
-#   NIRTRACK_DEMO_DEPTH=service deploy/demo.sh  depth from nirtrack-depth (first version,
-#                                    targeted) on the captured raw frames instead of the oracle
+#   NIRTRACK_DEMO_DEPTH=oracle deploy/demo.sh  the bench's true depth (published 150 ms late,
+#                                    like a computation) instead of nirtrack-depth
+#   The full experiment set (Tables I-II, Figs. 6-7, speeds): deploy/experiments.sh
 set -euo pipefail
 case "${1:-}" in
   -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; exit 0 ;;
@@ -37,9 +38,9 @@ sudo_cmd=()
 [[ $(id -u) -eq 0 ]] || sudo_cmd=(sudo)
 "${sudo_cmd[@]}" "$root/deploy/bench-network.sh" >/dev/null
 
-echo "=== virtual bench -> GigE Vision -> nirtrack-capture x2 -> nirtrack-track (paper tool test, 10 mm/s)"
+echo "=== virtual bench -> GigE Vision -> nirtrack-capture x2 -> nirtrack-depth -> nirtrack-track (paper tool test, 10 mm/s)"
 mode=${NIRTRACK_DEMO_MODE:-fused}
-depth_from=${NIRTRACK_DEMO_DEPTH:-oracle}
+depth_from=${NIRTRACK_DEMO_DEPTH:-service}
 oracle=true
 [[ $depth_from == service ]] && oracle=false
 out=${NIRTRACK_DEMO_OUT:-$root/demo-out}

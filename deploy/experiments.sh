@@ -12,6 +12,7 @@
 #   deploy/experiments.sh --depth oracle     the bench's oracle depth instead of nirtrack-depth
 #   deploy/experiments.sh --track-set depth.sample=centre   a tracker setting for every run (repeatable)
 #   deploy/experiments.sh --calibration truth   the bench's true calibration files instead of nirtrack-calibrate
+#   deploy/experiments.sh --only F6 --keep-calibration   rerun some, on the calibration of an earlier run
 # Calibration (default `service`): first nirtrack-calibrate's board workflow on the bench
 # checkerboard (NIR intrinsics, nir_T_plenoptic, the plenoptic metric model), then its robot
 # workflow (world_T_nir from tracked fixture markers and the robot's poses), into
@@ -34,6 +35,7 @@ depth=service
 list=false
 track_sets=()
 calibration=service
+keep_calibration=false
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --seconds) seconds=$2; shift 2 ;;
@@ -41,6 +43,7 @@ while [[ $# -gt 0 ]]; do
     --depth) depth=$2; shift 2 ;;
     --track-set) track_sets+=(--set "$2"); shift 2 ;;
     --calibration) calibration=$2; shift 2 ;;
+    --keep-calibration) keep_calibration=true; shift ;;
     --list) list=true; shift ;;
     *) echo "experiments: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
@@ -145,7 +148,7 @@ calibrate_system() {  # nirtrack-calibrate board, then robot, on the bench, into
   python3 "$root/tools/compare_calibration.py" "$caldir/current" "$dir/robot-bench" --json >"$caldir/against-truth.json" 2>/dev/null || true
 }
 
-run_condition() {  # name scenario extra seconds tracker-sets
+run_condition() {  # name scenario extra seconds tracker-sets table
   local name=$1 scenario=$2 extra=$3 secs=$4 dir=$out/$1
   rm -rf "$dir"; mkdir -p "$dir"
   local sets=() tsets=("${track_sets[@]}")
@@ -186,8 +189,8 @@ run_condition() {  # name scenario extra seconds tracker-sets
     >"$dir/record.log" 2>&1 &
   local rec=$!
   sleep 0.7
-  local tools=()  # a tool scene has a fixture file; the tissue patch has none
-  grep -q "position_mm" "$dir/bench/fixture.yaml" 2>/dev/null && tools=(--tools "$dir/bench/fixture.yaml")
+  local tools=()  # a tool scene has a fixture file; the tissue patch has none; Fig. 6 tracks bare markers
+  [[ $6 != F6 ]] && grep -q "position_mm" "$dir/bench/fixture.yaml" 2>/dev/null && tools=(--tools "$dir/bench/fixture.yaml")
   "$bin/track/nirtrack-track" --domain "$domain" "${tools[@]}" "${calsets[@]}" "${tsets[@]}" >"$dir/track.log" 2>&1 &
   pids+=($!)
   local i step
@@ -214,7 +217,13 @@ for c in "${conditions[@]}"; do
   wanted "$name" "$table" && selected=$((selected + 1))
 done
 [[ $selected -gt 0 ]] || { echo "experiments: no condition matches --only $only (see --list)" >&2; exit 2; }
-[[ $calibration == service ]] && calibrate_system
+if [[ $calibration == service ]]; then
+  if $keep_calibration && [[ -e $caldir/current ]]; then
+    echo "experiments: calibration: keeping $(readlink "$caldir/current") (--keep-calibration)" >&2
+  else
+    calibrate_system
+  fi
+fi
 run=0
 started=$(date +%s)
 for c in "${conditions[@]}"; do
@@ -223,7 +232,7 @@ for c in "${conditions[@]}"; do
   [[ $secs == 0 ]] && secs=$seconds
   run=$((run + 1))
   echo "experiments: === [$run/$selected, $(( $(date +%s) - started )) s so far] $name (table $table, $scenario ${extra:+$extra}${tset:+ tracker $tset}, $secs s, depth $depth)" >&2
-  run_condition "$name" "$scenario" "$extra" "$secs" "$tset"
+  run_condition "$name" "$scenario" "$extra" "$secs" "$tset" "$table"
 done
 python3 "$root/tools/results_tables.py" "$out" "$results" --depth "$depth" --calibration "$calibration"
 echo "experiments: tables and plots in $results" >&2

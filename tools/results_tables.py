@@ -80,7 +80,8 @@ def main():
         f = d / "eval.json"
         if f.is_file():
             ev[d.name] = json.loads(f.read_text())
-            if (d / "eval.svg").is_file():
+            # Per-run plots for the accuracy conditions (the rate and intensity runs are static).
+            if (d / "eval.svg").is_file() and not d.name.startswith(("rate-", "age-")):
                 shutil.copy(d / "eval.svg", res / "plots" / (d.name + ".svg"))
     md = []
     stamp = datetime.date.today().isoformat()
@@ -234,7 +235,7 @@ def main():
     if f7:
         md.append("\n## Marker intensity over days (paper Fig. 7)\n")
         md.append("Static fixture, the bench's markers aged 0–7 days (the dye fades as the paper measured: "
-                  "−26 %% in 7 days); 12 s per run. *mean*: the tracker's `mean_intensity` of a tracked blob "
+                  "−26 % in 7 days); 12 s per run. *mean*: the tracker's `mean_intensity` of a tracked blob "
                   "(the paper's average intensity, 0–255), averaged over markers and frames; the paper: "
                   "about 162 falling to 120, threshold 100 (`blob.gray_min`).\n")
         md.append("| day | mean intensity | peak intensity | tracked [% of frames] | tool RMSE [mm] |")
@@ -269,7 +270,8 @@ def main():
         checks.append(("static error < the paper's 1.42 mm", "%.2f mm" % s, s < 1.42))
     for k, v in (("blood", b), ("tissue", ti)):
         if v and s1:
-            checks.append(("%s within 10 %% of unoccluded (1 mm/s)" % k, "%.2f vs %.2f mm (%+.0f %%)" % (v, s1, 100 * (v / s1 - 1)), abs(v / s1 - 1) <= 0.10))
+            checks.append(("%s within 10 %% of unoccluded (1 mm/s; lower is not a miss)" % k,
+                           "%.2f vs %.2f mm (%+.0f %%)" % (v, s1, 100 * (v / s1 - 1)), v / s1 - 1 <= 0.10))
     if norm("100mm"):
         checks.append(("100 mm/s reported", "%.2f mm" % norm("100mm"), True))
     md.append("| target | measured | met |")
@@ -297,12 +299,31 @@ def main():
         if t and not p and t["norm"]["rmse_mm"] > 2.0:
             worse.append("- %s: %.2f mm." % (key, t["norm"]["rmse_mm"]))
     md.extend(worse or ["- nowhere in these runs."])
-    md.append("\nWhy, where known: the optical tracker's model (0.35 mm, no lag modelled) beats the NIR-3D path at "
-              "every speed; our error grows with speed through the depth (targeted `nirtrack-depth` at 5 Hz, hybrid "
-              "z between depth frames) and the ~40 ms from exposure to arrival (compare the at-exposure column). "
-              "Under tissue and at 50 mm/s and more the tracker loses the 3D track (errors of tens of mm); the cause "
-              "is not yet investigated (issue 9). Runs of 45 s at 1 mm/s cover one straight piece of the path, "
-              "aligned across it only ([evaluation.md](../evaluation.md)).\n")
+    md.append("\nWhy, where known:\n\n"
+              "- **Depth is the error.** With the bench's oracle depth (`--depth oracle`) the same runs give "
+              "0.08 mm at 0 and 1 mm/s: the NIR side (2D centres, calibration, fusion, timing) is good to < 0.1 mm. "
+              "The rest is `nirtrack-depth`'s z at the markers: its error varies with where the marker is in the "
+              "volume: a bias that alternates between about −0.7 and +0.7 mm from one depth to the next (the noise "
+              "bias of the depth estimator's sub-pixel lookup; `depth_bench --poses 48 --by-depth`: 0.76 mm RMSE "
+              "over the whole depth range, [performance.md](../performance.md#plenoptic-depth-issue-6)), and the "
+              "fitted metric model is off by up to 1.4 mm at the range ends (issue 7). A static run sits at one "
+              "depth, so the alignment takes its constant part away: that is why static is ~0.15 mm and every "
+              "moving run ~0.6–0.9 mm, and why the '10 mm/s ≤ 1.2 × static' target is not met although speed "
+              "itself adds little up to 10 mm/s (compare 1 and 10 mm/s).\n"
+              "- **Lag.** ~43 ms from exposure to arrival (the NIR exposure ends, GigE transfer, tracking): at 50 "
+              "and 100 mm/s that is 2 and 4 mm (compare the at-exposure column). `track.predict_to_publish` "
+              "would predict to the publish time; the runs measure the default.\n"
+              "- **Cardiac motion**: 10 mm peak to peak along the camera axis with harmonics up to 3.75 Hz, but "
+              "depth comes at 5 Hz: z cannot follow the sharp systole (the error is in Z).\n"
+              "- **The optical tracker** is the bench's model of a Polaris (0.35 mm noise, no lag modelled), so it "
+              "beats NIR-3D at every speed; it cannot see markers under blood or tissue at all.\n"
+              "- Runs of 45 s at 1 mm/s cover one straight piece of the path, aligned across it only "
+              "([evaluation.md](../evaluation.md)).\n"
+              "- Fixed on the way (2026-12-14): under tissue and at ≥ 50 mm/s the 3D track used to run away "
+              "(21.9, 160, 27 and 68 mm): a marker whose depth was missing for a few seconds drifted along its "
+              "ray and the depth search followed the wrong z; z is now held and the search widens along the ray "
+              "([tracking.md](../tracking.md#fusion-fusion3dh)), and sharp reversals at speed no longer lose "
+              "markers.\n")
     md.append("\nPer-run plots (robot path and aligned trajectories, error over time): `plots/<condition>.svg`; "
               "per-run tables, JSON and recordings: `build/experiments/<condition>/`.\n")
     (res / "README.md").write_text("\n".join(md) + "\n")

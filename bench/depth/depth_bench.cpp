@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <map>
 #include <string>
 
 #include "bench_outputs.h"
@@ -57,11 +58,14 @@ int main(int argc, char** argv) {
     bool noise = true;
     std::string backend = "cpu", preset = "bench";
     std::string board_pose;  // --board: the calibration board in front of the fixture
+    bool by_depth = false;   // --by-depth: errors binned by the true depth
     double speckle = 0.0;
     for (int i = 1; i < argc; ++i) {
         const auto arg = [&](const char* name) { return !std::strcmp(argv[i], name) && i + 1 < argc; };
         if (arg("--repeat")) {
             repeat = std::max(1, std::atoi(argv[++i]));
+        } else if (std::strcmp(argv[i], "--by-depth") == 0) {
+            by_depth = true;
         } else if (arg("--poses")) {
             poses = std::max(1, std::atoi(argv[++i]));
         } else if (arg("--ring")) {
@@ -88,7 +92,7 @@ int main(int argc, char** argv) {
             std::printf(
                 "usage: depth_bench [--repeat N] [--poses N] [--ring PITCHES] [--steps N] [--radius FRACTION]\n"
                 "                   [--presmooth A] [--no-noise] [--no-filter] [--backend cpu|cuda|auto]\n"
-                "                   [--preset bench|full] [--board \"x y z rx ry rz\" [--speckle A]]\n"
+                "                   [--preset bench|full] [--board \"x y z rx ry rz\" [--speckle A]] [--by-depth]\n"
                 "  Renders the fixture at N poses along the paper path (the 50x50x30 mm volume) and\n"
                 "  prints accuracy and timing as markdown (docs/performance.md). --board: the calibration\n"
                 "  checkerboard in front at that pose (world, mm and degrees), speckled by A.\n");
@@ -121,6 +125,9 @@ int main(int argc, char** argv) {
     double gpu_kernel_ms = 0, focus_ms = 0;
 
     Errors v_smooth, v_rough, z_all, z_smooth;
+    // --by-depth: smooth-surface errors binned by the true depth (1 mm of z;
+    // 0.25 of virtual depth), to see a bias that depends on depth.
+    std::map<int, Errors> z_by_depth, v_by_depth;
     int in_volume = 0, valid = 0;
     double zmin = 1e9, zmax = -1e9;
     double dense1 = 0, dense2 = 0, targeted1 = 0;
@@ -177,6 +184,7 @@ int main(int argc, char** argv) {
                 }
             }
             (hi - lo < 0.3 ? v_smooth : v_rough).add(lenses[k].v - vt);
+            if (by_depth && hi - lo < 0.3) v_by_depth[static_cast<int>(std::floor(vt * 4))].add(lenses[k].v - vt);
 
         }
         if (pose == 0) {
@@ -213,6 +221,7 @@ int main(int argc, char** argv) {
                     }
                 }
                 if (hi - lo < 0.3) z_smooth.add(z - truth[i]);
+                if (by_depth && hi - lo < 0.3) z_by_depth[static_cast<int>(std::floor(truth[i]))].add(z - truth[i]);
             }
         }
     }
@@ -230,5 +239,20 @@ int main(int argc, char** argv) {
     std::printf("| targeted, 10 regions (%d lenses), 1 thread | %.1f ms |\n", selected_lenses, targeted1);
     if (gpu_kernel_ms > 0) std::printf("| dense, GPU kernel alone | %.2f ms |\n", gpu_kernel_ms);
     std::printf("| total-focus image (half size), 1 thread | %.0f ms |\n", focus_ms);
+    if (by_depth) {
+        const auto mean = [](const Errors& e) {
+            double m = 0;
+            for (double x : e.e) m += x;
+            return e.e.empty() ? 0.0 : m / e.e.size();
+        };
+        std::printf("\n### Error on smooth surface by true depth\n\n| true z [mm] | mean [mm] | RMS [mm] | pixels |\n|---|---|---|---|\n");
+        for (auto& [bin, e] : z_by_depth) {
+            if (e.e.size() >= 50) std::printf("| %d | %+.3f | %.3f | %zu |\n", bin, mean(e), e.rms(), e.e.size());
+        }
+        std::printf("\n| true virtual depth | mean | RMS | lenses |\n|---|---|---|---|\n");
+        for (auto& [bin, e] : v_by_depth) {
+            if (e.e.size() >= 20) std::printf("| %.2f..%.2f | %+.4f | %.4f | %zu |\n", bin / 4.0, (bin + 1) / 4.0, mean(e), e.rms(), e.e.size());
+        }
+    }
     return 0;
 }
