@@ -76,7 +76,14 @@ def rot_angle_deg(a, b):
 
 
 def main():
-    cal, bench = sys.argv[1], sys.argv[2]
+    args = [a for a in sys.argv[1:] if a != "--json"]
+    if "-h" in args or "--help" in args:
+        print(__doc__)
+        return
+    if len(args) != 2:
+        print(__doc__, file=sys.stderr)
+        sys.exit(2)
+    cal, bench = args
     report = {}
     est = parse_yaml_like(cal + "/nir.yaml")
     true = parse_yaml_like(bench + "/calibration/nir.yaml")
