@@ -97,6 +97,17 @@ fastdds shm clean >/dev/null 2>&1 || true
 trap 'kill $(jobs -p) 2>/dev/null || true; wait 2>/dev/null || true' EXIT
 
 caldir=$out/calibration
+end_workflow() {  # what exit-status log pids...: stop the workflow's helpers; a failure ends the experiments
+  local what=$1 rc=$2 log=$3
+  shift 3
+  kill -INT "$@" 2>/dev/null || true
+  wait "$@" 2>/dev/null || true
+  if [[ $rc != 0 ]]; then
+    tail -5 "$log" >&2
+    echo "experiments: the $what failed (exit $rc; $log); --calibration truth runs without it" >&2
+    exit 1
+  fi
+}
 calibrate_system() {  # nirtrack-calibrate board, then robot, on the bench, into $caldir
   local dir=$out/calibration-run
   rm -rf "$dir" "$caldir"; mkdir -p "$dir"
@@ -112,13 +123,7 @@ calibrate_system() {  # nirtrack-calibrate board, then robot, on the bench, into
   local rc=0
   "$bin/calibrate/nirtrack-calibrate" board --domain "$domain" --dir "$caldir" --views 12 --timeout 150 \
     >"$dir/board.log" 2>&1 || rc=$?
-  kill -INT "${pids[@]}" 2>/dev/null || true
-  wait "${pids[@]}" 2>/dev/null || true
-  if [[ $rc != 0 ]]; then
-    tail -5 "$dir/board.log" >&2
-    echo "experiments: the board calibration failed (exit $rc; $dir/board.log); --calibration truth runs without it" >&2
-    exit 1
-  fi
+  end_workflow "board calibration" "$rc" "$dir/board.log" "${pids[@]}"
   grep -E "RMS|nir_T_plenoptic|metric" "$dir/board.log" | tail -4 | sed 's/^/  /' >&2 || true
   echo "experiments: === calibration 2/2: robot workflow (world_T_nir, paper path at 10 mm/s, ~1 min)" >&2
   "$bin/sim/nirtrack-sim" --domain "$domain" --config "$root/deploy/scenarios/paper-10mm.yaml" \
@@ -137,13 +142,7 @@ calibrate_system() {  # nirtrack-calibrate board, then robot, on the bench, into
   rc=0
   "$bin/calibrate/nirtrack-calibrate" robot --domain "$domain" --dir "$caldir" --fixture "$dir/robot-bench/fixture.yaml" \
     --samples 120 --set robot.timeout_s=120 >"$dir/robot.log" 2>&1 || rc=$?
-  kill -INT "${pids[@]}" 2>/dev/null || true
-  wait "${pids[@]}" 2>/dev/null || true
-  if [[ $rc != 0 ]]; then
-    tail -5 "$dir/robot.log" >&2
-    echo "experiments: the robot registration failed (exit $rc; $dir/robot.log); --calibration truth runs without it" >&2
-    exit 1
-  fi
+  end_workflow "robot registration" "$rc" "$dir/robot.log" "${pids[@]}"
   grep "world_T_nir:" "$dir/robot.log" | tail -1 | sed 's/^/  /' >&2 || true
   python3 "$root/tools/compare_calibration.py" "$caldir/current" "$dir/robot-bench" --json >"$caldir/against-truth.json" 2>/dev/null || true
 }
