@@ -77,6 +77,7 @@ include(GNUInstallDirs)
 add_subdirectory(idl)
 add_subdirectory(common)
 add_subdirectory(services)
+add_subdirectory(examples)
 
 if(NIRTRACK_BUILD_TESTS)
   enable_testing()

@@ -91,6 +91,7 @@ nirtrack_script_test(record_replay 31 integration)  # and domain 32 for the repl
 set_tests_properties(record_interop record_crash record_replay PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 nirtrack_script_test(eval_recording 33 integration)
 set_tests_properties(eval_recording PROPERTIES RUN_SERIAL TRUE)
+nirtrack_script_test(robot_client 34 integration)
 
 # Aravis client used by the bench integration tests.
 find_package(PkgConfig REQUIRED)
