@@ -13,6 +13,7 @@
 #   deploy/experiments.sh --track-set depth.sample=centre   a tracker setting for every run (repeatable)
 #   deploy/experiments.sh --calibration truth   the bench's true calibration files instead of nirtrack-calibrate
 #   deploy/experiments.sh --only F6 --keep-calibration   rerun some, on the calibration of an earlier run
+#   deploy/experiments.sh --out DIR --results DIR        elsewhere than build/experiments and docs/results
 # Calibration (default `service`): first nirtrack-calibrate's board workflow on the bench
 # checkerboard (NIR intrinsics, nir_T_plenoptic, the plenoptic metric model), then its robot
 # workflow (world_T_nir from tracked fixture markers and the robot's poses), into
@@ -36,6 +37,8 @@ list=false
 track_sets=()
 calibration=service
 keep_calibration=false
+out=""
+results=""
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --seconds) seconds=$2; shift 2 ;;
@@ -44,6 +47,8 @@ while [[ $# -gt 0 ]]; do
     --track-set) track_sets+=(--set "$2"); shift 2 ;;
     --calibration) calibration=$2; shift 2 ;;
     --keep-calibration) keep_calibration=true; shift ;;
+    --out) out=$2; shift 2 ;;
+    --results) results=$2; shift 2 ;;
     --list) list=true; shift ;;
     *) echo "experiments: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
@@ -86,8 +91,8 @@ fi
 "$root/deploy/build.sh" >/dev/null
 bin=$root/build/services
 export FASTRTPS_DEFAULT_PROFILES_FILE=$root/deploy/dds/profiles.xml
-out=$root/build/experiments
-results=$root/docs/results
+out=${out:-$root/build/experiments}
+results=${results:-$root/docs/results}
 mkdir -p "$out" "$results"
 domain=${NIRTRACK_DOMAIN:-70}
 sudo_cmd=()
