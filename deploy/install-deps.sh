@@ -32,8 +32,8 @@ packages=(
   liblz4-dev libzstd-dev zlib1g-dev
   # small libraries: config files (YAML) and JSON output
   libyaml-cpp-dev nlohmann-json3-dev
-  # tests and benchmarks
-  libgtest-dev libgmock-dev libbenchmark-dev
+  # tests and benchmarks; Cyclone DDS: the cross-vendor interop test (a second DDS implementation)
+  libgtest-dev libgmock-dev libbenchmark-dev cyclonedds-dev cyclonedds-tools
 )
 check_only=false
 for arg in "$@"; do
