@@ -30,6 +30,8 @@ packages=(
   libaravis-dev aravis-tools
   # recordings: chunk compression and checksums
   liblz4-dev libzstd-dev zlib1g-dev
+  # the OpenIGTLink bridge (3D Slicer, PLUS)
+  libopenigtlink-dev
   # small libraries: config files (YAML) and JSON output
   libyaml-cpp-dev nlohmann-json3-dev
   # tests and benchmarks; Cyclone DDS: the cross-vendor interop test (a second DDS implementation)

@@ -1,0 +1,231 @@
+#include "igtl_server.h"
+
+#include <arpa/inet.h>
+#include <igtlMessageHeader.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+
+#include "nirtrack/common/log.h"
+
+namespace nirtrack::igtl_bridge {
+
+struct Server::Client {
+    int fd = -1;
+    std::atomic<bool> alive{true};
+    std::thread receiver;
+    std::string peer;
+};
+
+struct Server::Impl {
+    int listen_fd = -1;
+    std::thread acceptor;
+    std::atomic<bool> running{false};
+    int send_timeout_ms = 200;
+    mutable std::mutex mutex;
+    std::vector<std::shared_ptr<Client>> clients;
+    ServerStats stats;
+};
+
+Server::Server() : impl_(std::make_unique<Impl>()) {}
+Server::~Server() { stop(); }
+
+Status Server::start(int port, int send_timeout_ms, const std::string& bind_address) {
+    if (port < 0 || port > 65535) return Status::error("igtl.port " + std::to_string(port) + " is not a TCP port");
+    // Plain POSIX sockets (OpenIGTLink's ServerSocket does not set SO_REUSEADDR,
+    // so a restarted bridge could not listen again while old connections sit in
+    // TIME_WAIT); the messages themselves are OpenIGTLink's.
+    const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    if (fd < 0) return Status::error(std::string("socket: ") + std::strerror(errno));
+    const int one = 1;
+    ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    if (::inet_pton(AF_INET, bind_address.c_str(), &a.sin_addr) != 1) {
+        ::close(fd);
+        return Status::error("igtl.bind '" + bind_address + "' is not an IPv4 address");
+    }
+    a.sin_port = htons(static_cast<uint16_t>(port));
+    if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 || ::listen(fd, 8) != 0) {
+        const std::string why = std::strerror(errno);
+        ::close(fd);
+        return Status::error("cannot listen on TCP port " + std::to_string(port) + " of " + bind_address + ": " + why);
+    }
+    impl_->listen_fd = fd;
+    impl_->send_timeout_ms = send_timeout_ms;
+    impl_->running = true;
+    impl_->acceptor = std::thread([this] { accept_loop(); });
+    return Status::ok();
+}
+
+void Server::stop() {
+    if (!impl_ || !impl_->running.exchange(false)) return;
+    if (impl_->acceptor.joinable()) impl_->acceptor.join();
+    std::vector<std::shared_ptr<Client>> clients;
+    {
+        std::lock_guard<std::mutex> lock(impl_->mutex);
+        clients.swap(impl_->clients);
+    }
+    for (auto& c : clients) {
+        c->alive = false;
+        ::shutdown(c->fd, SHUT_RDWR);
+        if (c->receiver.joinable()) c->receiver.join();
+        ::close(c->fd);
+    }
+    ::close(impl_->listen_fd);
+    impl_->listen_fd = -1;
+}
+
+void Server::accept_loop() {
+    while (impl_->running) {
+        pollfd p{impl_->listen_fd, POLLIN, 0};
+        const int ready = ::poll(&p, 1, 200);
+        // Reap clients whose receiver ended (disconnected or misbehaving).
+        std::vector<std::shared_ptr<Client>> dead;
+        {
+            std::lock_guard<std::mutex> lock(impl_->mutex);
+            for (auto it = impl_->clients.begin(); it != impl_->clients.end();) {
+                if (!(*it)->alive) {
+                    dead.push_back(*it);
+                    it = impl_->clients.erase(it);
+                    ++impl_->stats.dropped;
+                } else {
+                    ++it;
+                }
+            }
+        }
+        for (auto& c : dead) {
+            ::shutdown(c->fd, SHUT_RDWR);
+            if (c->receiver.joinable()) c->receiver.join();
+            ::close(c->fd);
+            log_info("OpenIGTLink client " + c->peer + " disconnected");
+        }
+        if (ready <= 0 || !(p.revents & POLLIN)) continue;
+        sockaddr_in peer{};
+        socklen_t len = sizeof peer;
+        const int fd = ::accept4(impl_->listen_fd, reinterpret_cast<sockaddr*>(&peer), &len, SOCK_CLOEXEC);
+        if (fd < 0) continue;
+        const int one = 1;
+        ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);  // small messages at 20 Hz: no batching delay
+        timeval tv{impl_->send_timeout_ms / 1000, (impl_->send_timeout_ms % 1000) * 1000};
+        ::setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
+        timeval rv{0, 200000};
+        ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &rv, sizeof rv);
+        auto c = std::make_shared<Client>();
+        c->fd = fd;
+        char text[INET_ADDRSTRLEN] = "?";
+        ::inet_ntop(AF_INET, &peer.sin_addr, text, sizeof text);
+        c->peer = std::string(text) + ":" + std::to_string(ntohs(peer.sin_port));
+        c->receiver = std::thread([this, c] { receive_loop(c); });
+        {
+            std::lock_guard<std::mutex> lock(impl_->mutex);
+            impl_->clients.push_back(c);
+            ++impl_->stats.accepted;
+        }
+        log_info("OpenIGTLink client " + c->peer + " connected");
+    }
+}
+
+namespace {
+
+// Reads exactly `length` bytes (the socket has a receive timeout, so reads may
+// come back short or empty): 1 done, 0 nothing arrived yet (timeout before the
+// first byte), -1 closed or failed.
+int read_fully(int fd, char* data, int length, const std::atomic<bool>& go_on) {
+    int done = 0;
+    while (done < length) {
+        const ssize_t r = ::recv(fd, data + done, static_cast<size_t>(length - done), 0);
+        if (r > 0) {
+            done += static_cast<int>(r);
+        } else if (r < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) {
+            if (done == 0) return 0;
+            if (!go_on) return -1;
+        } else {
+            return -1;  // closed (0) or an error
+        }
+    }
+    return 1;
+}
+
+}  // namespace
+
+void Server::receive_loop(std::shared_ptr<Client> c) {
+    igtl::MessageHeader::Pointer header = igtl::MessageHeader::New();
+    while (c->alive && impl_->running) {
+        header->InitPack();
+        const int r = read_fully(c->fd, static_cast<char*>(header->GetPackPointer()), header->GetPackSize(), c->alive);
+        if (r == 0) continue;  // nothing sent
+        if (r < 0) break;      // closed
+        const bool unpacked = (header->Unpack() & igtl::MessageHeader::UNPACK_HEADER) != 0;
+        const int body_size = header->GetBodySizeToRead();
+        const bool good = unpacked && body_size >= 0 && body_size <= (1 << 20);
+        {
+            std::lock_guard<std::mutex> lock(impl_->mutex);
+            ++(good ? impl_->stats.client_messages : impl_->stats.bad_client_messages);
+        }
+        if (!good) {
+            log_warn("OpenIGTLink client " + c->peer + ": malformed message header (" +
+                     std::to_string(body_size) + "-byte body); closing the connection");
+            break;
+        }
+        // Requests (GET_, STT_, ...) are not served: the markers are streamed to every client.
+        std::string body(static_cast<size_t>(body_size), '\0');
+        int rb = body.empty() ? 1 : 0;
+        while (rb == 0 && c->alive) rb = read_fully(c->fd, body.data(), static_cast<int>(body.size()), c->alive);
+        if (rb < 0) break;
+    }
+    c->alive = false;
+}
+
+namespace {
+
+// The whole message or nothing usable: false when the receiver closed, failed,
+// or did not take it within the send timeout (it is then dropped).
+bool send_all(int fd, const std::string& m) {
+    size_t done = 0;
+    while (done < m.size()) {
+        const ssize_t r = ::send(fd, m.data() + done, m.size() - done, MSG_NOSIGNAL);
+        if (r < 0 && errno == EINTR) continue;
+        if (r <= 0) return false;
+        done += static_cast<size_t>(r);
+    }
+    return true;
+}
+
+}  // namespace
+
+void Server::broadcast(const std::vector<std::string>& messages) {
+    std::vector<std::shared_ptr<Client>> clients;
+    {
+        std::lock_guard<std::mutex> lock(impl_->mutex);
+        clients = impl_->clients;
+    }
+    for (auto& c : clients) {
+        if (!c->alive) continue;
+        for (const std::string& m : messages) {
+            if (!send_all(c->fd, m)) {
+                c->alive = false;  // reaped by the accept loop
+                std::lock_guard<std::mutex> lock(impl_->mutex);
+                ++impl_->stats.send_failures;
+                break;
+            }
+            std::lock_guard<std::mutex> lock(impl_->mutex);
+            ++impl_->stats.messages_sent;
+        }
+    }
+}
+
+ServerStats Server::stats() const {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    ServerStats s = impl_->stats;
+    s.clients = impl_->clients.size();
+    return s;
+}
+
+}  // namespace nirtrack::igtl_bridge
