@@ -4,16 +4,9 @@
 # compared, stamp by stamp, with what nirtrack's own Fast DDS reader (`nirtrack
 # echo`) got: same markers, ids, states, depth sources and positions.
 source "$(dirname "$0")/lib.sh"
-TRACK="$NIRTRACK_BIN/track/nirtrack-track"
 CYCLONE="$NIRTRACK_BIN/../tests/cyclone_markers"
 [[ -x $CYCLONE ]] || { echo "SKIP: built without Cyclone DDS (cyclonedds-dev, cyclonedds-tools)"; exit 77; }
-fastdds shm clean >/dev/null 2>&1 || true
-start sim "$SIM" --domain "$DOMAIN" --output-dir "$WORK/bench" --set 'sim.gige_cameras=[]' \
-  --set sim.publish_frames=true --set sim.oracle_depth=true --duration 60
-wait_for_log sim "bench running"
-C="$WORK/bench/calibration"
-start track "$TRACK" --domain "$DOMAIN" --set "calibration.files=[$C/nir.yaml,$C/nir_T_plenoptic.yaml,$C/world_T_nir.yaml]"
-wait_for_log track "3D available" 20
+start_tracked_bench "--duration 60"
 sleep 1
 "$CLI" echo tracking/markers --domain "$DOMAIN" --json --count 80 --timeout 20 >"$WORK/fast.jsonl" &
 echo_pid=$!

@@ -52,3 +52,21 @@ need_js_tools() {
   command -v node >/dev/null 2>&1 || { echo "SKIP: no node (deploy/install-deps.sh)"; exit 77; }
   [[ -d "$JS_TOOLS/node_modules/@mcap/core" ]] || { echo "SKIP: @mcap/core not installed (deploy/install-js-tools.sh)"; exit 77; }
 }
+# The bench with frames on DDS and oracle depth, and the tracker on the bench's
+# true calibration (world_T_nir included), started one after the other; waits
+# for 3D. start_tracked_bench "SIM ARGS" [TRACKER ARGS...]: the first argument
+# is a string of extra sim options (word-split), the rest go to the tracker.
+TRACK="$NIRTRACK_BIN/track/nirtrack-track"
+start_tracked_bench() {
+  local sim_extra=$1
+  shift
+  fastdds shm clean >/dev/null 2>&1 || true
+  # shellcheck disable=SC2086
+  start sim "$SIM" --domain "$DOMAIN" --output-dir "$WORK/bench" --set 'sim.gige_cameras=[]' \
+    --set sim.publish_frames=true --set sim.oracle_depth=true $sim_extra
+  wait_for_log sim "bench running"
+  local c="$WORK/bench/calibration"
+  TRACK_ARGS=(--domain "$DOMAIN" --set "calibration.files=[$c/nir.yaml,$c/nir_T_plenoptic.yaml,$c/world_T_nir.yaml]" "$@")
+  start track "$TRACK" "${TRACK_ARGS[@]}"
+  wait_for_log track "3D available" 20
+}

@@ -6,17 +6,8 @@
 # (plus the 20 ms of its loop); when a tracker runs again it resumes; a tool
 # is followed by name; bad arguments are refused (exit 2).
 source "$(dirname "$0")/lib.sh"
-TRACK="$NIRTRACK_BIN/track/nirtrack-track"
 CLIENT="$NIRTRACK_BIN/../examples/nirtrack-robot-client"
-fastdds shm clean >/dev/null 2>&1 || true
-start sim "$SIM" --domain "$DOMAIN" --output-dir "$WORK/bench" --set 'sim.gige_cameras=[]' \
-  --set sim.publish_frames=true --set sim.oracle_depth=true --set motion.speed_mm_s=5 --duration 90
-wait_for_log sim "bench running"
-C="$WORK/bench/calibration"
-track_args=(--domain "$DOMAIN" --tools "$WORK/bench/fixture.yaml"
-            --set "calibration.files=[$C/nir.yaml,$C/nir_T_plenoptic.yaml,$C/world_T_nir.yaml]")
-start track "$TRACK" "${track_args[@]}"
-wait_for_log track "3D available" 20
+start_tracked_bench "--set motion.speed_mm_s=5 --duration 90" --tools "$WORK/bench/fixture.yaml"
 start client "$CLIENT" --domain "$DOMAIN" --marker 0 --print-ms 200 --duration 40
 wait_for_log client "FOLLOW marker 0" 15
 start tool "$CLIENT" --domain "$DOMAIN" --tool fixture --print-ms 200 --duration 40
@@ -52,7 +43,7 @@ assert age <= 250, age
 PY
 grep -q "STOP" "$WORK/tool.log" || fail "the tool follower did not stop"
 # A tracker again (hot swap): the client resumes by itself.
-start track2 "$TRACK" "${track_args[@]}"
+start track2 "$TRACK" "${TRACK_ARGS[@]}"
 wait_for_log client "RESUME" 20
 wait_for_log track2 "3D available" 20
 following_again() { sed -n '/RESUME/,$p' "$WORK/client.log" | grep -q "FOLLOW marker 0"; }
