@@ -29,6 +29,10 @@ struct Server::Impl {
     std::atomic<bool> running{false};
     int send_timeout_ms = 200;
     mutable std::mutex mutex;
+    // Held while sending and while closing client sockets: broadcasts come
+    // from two DDS listener threads (markers, tools), and their messages must
+    // not interleave on a connection, nor go to a descriptor being closed.
+    std::mutex send_mutex;
     std::vector<std::shared_ptr<Client>> clients;
     ServerStats stats;
 };
@@ -72,11 +76,13 @@ void Server::stop() {
         std::lock_guard<std::mutex> lock(impl_->mutex);
         clients.swap(impl_->clients);
     }
+    std::lock_guard<std::mutex> send_lock(impl_->send_mutex);
     for (auto& c : clients) {
         c->alive = false;
         ::shutdown(c->fd, SHUT_RDWR);
         if (c->receiver.joinable()) c->receiver.join();
         ::close(c->fd);
+        c->fd = -1;
     }
     ::close(impl_->listen_fd);
     impl_->listen_fd = -1;
@@ -103,7 +109,11 @@ void Server::accept_loop() {
         for (auto& c : dead) {
             ::shutdown(c->fd, SHUT_RDWR);
             if (c->receiver.joinable()) c->receiver.join();
-            ::close(c->fd);
+            {
+                std::lock_guard<std::mutex> send_lock(impl_->send_mutex);
+                ::close(c->fd);
+                c->fd = -1;
+            }
             log_info("OpenIGTLink client " + c->peer + " disconnected");
         }
         if (ready <= 0 || !(p.revents & POLLIN)) continue;
@@ -206,8 +216,9 @@ void Server::broadcast(const std::vector<std::string>& messages) {
         std::lock_guard<std::mutex> lock(impl_->mutex);
         clients = impl_->clients;
     }
+    std::lock_guard<std::mutex> send_lock(impl_->send_mutex);
     for (auto& c : clients) {
-        if (!c->alive) continue;
+        if (!c->alive || c->fd < 0) continue;
         for (const std::string& m : messages) {
             if (!send_all(c->fd, m)) {
                 c->alive = false;  // reaped by the accept loop
