@@ -200,11 +200,30 @@ DepthQuery DepthIndex::query_ring(double u, double v, double inner_px, double ou
     };
     const float mad = residuals();
     const float limit = std::max(3.0f * mad, 0.3f);
-    int kept = 0;
-    for (size_t k = 0; k < n; ++k) kept += (use[k] = residual[k] <= limit ? 1 : 0);
-    if (kept < std::max(3, min_points) || !fit(use, plane)) return q;
+    int kept = 0, kept_quadrants = 0;
+    for (size_t k = 0; k < n; ++k) {
+        use[k] = residual[k] <= limit ? 1 : 0;
+        kept += use[k];
+        if (use[k] && std::abs(ring_u_[k]) > 0.5f && std::abs(ring_v_[k]) > 0.5f) {
+            kept_quadrants |= 1 << ((ring_u_[k] > 0 ? 1 : 0) + (ring_v_[k] > 0 ? 2 : 0));
+        }
+    }
+    if (kept < std::max(3, min_points) || __builtin_popcount(static_cast<unsigned>(kept_quadrants)) < 3 ||
+        !fit(use, plane)) {
+        return q;
+    }
+    // Spread: the median residual of the points kept.
+    std::vector<float> kept_residuals;
+    kept_residuals.reserve(static_cast<size_t>(kept));
+    for (size_t k = 0; k < n; ++k) {
+        if (!use[k]) continue;
+        kept_residuals.push_back(std::abs(scratch_[k] - static_cast<float>(plane(0) + plane(1) * ring_u_[k] * scale +
+                                                                           plane(2) * ring_v_[k] * scale)));
+    }
+    const auto mid = kept_residuals.begin() + kept_residuals.size() / 2;
+    std::nth_element(kept_residuals.begin(), mid, kept_residuals.end());
     q.z_mm = static_cast<float>(plane(0));
-    q.spread_mm = residuals();
+    q.spread_mm = *mid;
     q.points = kept;
     q.valid = std::isfinite(q.z_mm);
     return q;

@@ -189,6 +189,9 @@ void MarkerFilter3D::refilter(size_t from) {
                 P.col(a).setZero();
                 P(a, a) = keep;
             }
+            // With the z velocity pinned, the process noise alone would grow z's
+            // variance by only q dt^3 / 3 a frame: a random walk of its own.
+            P(2, 2) += params_.hold_z_diffusion_mm2_s * std::max(0.0, dt);
         }
         if (e.has_z) update_z(x, P, e.z_mm, e.z_var);
         if (e.has_uv) update_uv(x, P, e, hold_z);

@@ -35,6 +35,7 @@ struct FusionParams {
     int depth_outlier_reset = 2;       // this many outliers in a row: the filter is wrong, restart from depth
     double unseen_velocity_tau_s = 0.25;  // frames without a measurement: velocity fades with this time constant
     double depth_stale_s = 0.45;       // no depth for this long (> 2 plenoptic frames): z held (no z velocity, not moved by 2D)
+    double hold_z_diffusion_mm2_s = 25.0;  // ... and its variance grows by this per second (sigma 5 mm after 1 s, 16 after 10)
     double fx = 1, fy = 1, cx = 0, cy = 0;  // undistorted NIR intrinsics
 };
 

@@ -91,6 +91,9 @@ struct TrackOptions {
                                                                         "constant, s (0: constant velocity)", 0.0, 1000.0);
         s.add("fusion.history_s", &f.history_s, "how late a depth frame may arrive and still be fused, s", 0.1, 30.0);
         s.add("fusion.depth_stale_s", &f.depth_stale_s, "no depth this long: z is held (no z velocity), s", 0.05, 60.0);
+        s.add("fusion.hold_z_diffusion_mm2_s", &f.hold_z_diffusion_mm2_s, "a held z's variance grows by this per "
+                                                                          "second (widens the depth gate and search), "
+                                                                          "mm^2/s", 0.0, 1e6);
         s.add("depth.radius_px", &p.depth_radius_px, "marker depth: median of the points within this radius (paper: 5)", 0.5, 100.0);
         s.add("depth.min_points", &p.depth_min_points, "marker depth: fewest points for a depth", 1, 100000);
         s.add("depth.min_confidence", &p.depth_min_confidence, "depth points below this confidence are ignored", 0.0, 1.0);
@@ -103,6 +106,8 @@ struct TrackOptions {
               100.0);
         s.add("depth.ring_outer_mm", &p.depth_ring_outer_mm, "ring: outer radius, mm (inside the neighbours' rings)", 0.1,
               100.0);
+        s.add("depth.ring_min_points", &p.depth_ring_min_points, "ring: fewest points (outliers removed) for a plane",
+              3, 100000);
         s.add("depth.ring_offset_mm", &p.depth_ring_offset_mm, "ring: marker reference point this far behind the "
                                                                "surface, mm", -50.0, 50.0);
         s.add("depth.marker_offset_mm", &p.depth_marker_offset_mm, "centre: marker reference point this far behind the "

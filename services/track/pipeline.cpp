@@ -366,6 +366,7 @@ double TrackingPipeline::region_half_mm() const {
 }
 
 double TrackingPipeline::search_half_length_mm(double z_mm, double z_sigma_mm) const {
+    if (!(z_mm > 1.0) || !std::isfinite(z_sigma_mm)) return 0.0;  // callers skip such markers; never a bad clamp
     return std::clamp(options_.depth_search_sigma * z_sigma_mm, 0.0, std::min(options_.depth_search_max_mm, 0.5 * z_mm));
 }
 
@@ -394,6 +395,7 @@ void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& 
         const auto it = positions.find(id);
         if (it != positions.end()) {
             const Eigen::Vector3d& p = it->second;
+            if (!(p.z() > 1.0) || !p.allFinite()) continue;  // behind or at the camera: no ray to search along
             const auto sig = z_sigma.find(id);
             const double half = search_half_length_mm(p.z(), sig != z_sigma.end() ? sig->second : 0.0);
             if (!to_virtual(p * ((p.z() - half) / p.z()), a) || !to_virtual(p * ((p.z() + half) / p.z()), b)) continue;
@@ -408,7 +410,9 @@ void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& 
         }
         if (it == positions.end()) radius += 2 * options_.request_radius_px;  // ... wider: the distance is a guess
         const double length = (b - a).norm();
-        const int n = std::min(options_.request_max_regions, 1 + static_cast<int>(std::ceil(length / radius)));
+        // At most 256 regions in all: every marker keeps at least one.
+        const int budget = std::max(1, 256 / std::max<int>(1, static_cast<int>(markers_.size())));
+        const int n = std::min({options_.request_max_regions, budget, 1 + static_cast<int>(std::ceil(length / radius))});
         if (n > 1 && length / (n - 1) > radius) radius = length / (n - 1);  // capped count: wider regions
         for (int k = 0; k < n && out.requests.regions().size() < 256; ++k) {
             const Eigen::Vector2d c = n == 1 ? a : a + (b - a) * (static_cast<double>(k) / (n - 1));
@@ -558,12 +562,13 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
             // The ring's radii in NIR pixels at the marker's distance (its
             // estimate, the held z, or the nominal distance before any).
             const Estimate3D e = s.filter->estimate();
-            const double z_guess = options_.mode == "fused" && e.valid ? e.position_mm.z()
-                                   : s.hybrid_stamp_ns != 0            ? s.hybrid_z
-                                                                       : options_.nominal_distance_mm;
-            const double px_per_mm = nir.fx / std::max(1.0, z_guess);
+            double z_guess = options_.mode == "fused" && e.valid ? e.position_mm.z()
+                             : s.hybrid_stamp_ns != 0            ? s.hybrid_z
+                                                                 : options_.nominal_distance_mm;
+            if (!(z_guess > 1.0) || !std::isfinite(z_guess)) z_guess = options_.nominal_distance_mm;
+            const double px_per_mm = nir.fx / z_guess;
             q = index_.query_ring(uv->x(), uv->y(), options_.depth_ring_inner_mm * px_per_mm,
-                                  options_.depth_ring_outer_mm * px_per_mm, options_.depth_min_points);
+                                  options_.depth_ring_outer_mm * px_per_mm, options_.depth_ring_min_points);
         } else if (uv) {
             q = index_.query(uv->x(), uv->y(), options_.depth_radius_px, options_.depth_min_points);
         }

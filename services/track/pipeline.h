@@ -57,6 +57,7 @@ struct PipelineOptions {
     double depth_ring_inner_mm = 2.5;     // the dome (1.25 mm radius) and the blur of its depth stay inside
     double depth_ring_outer_mm = 4.0;     // < half the marker spacing (>= 5 mm in the paper) + the inner blur
     double depth_ring_offset_mm = 0.0;    // "ring": the marker reference (base centre) this far behind the surface
+    int depth_ring_min_points = 12;       // "ring": fewest points (after outliers) for a plane
     double depth_marker_offset_mm = 1.25; // "centre": marker reference point (base centre) this far behind its measured top (2.5 mm domes)
     bool depth_roi = true;                // project only the depth pixels around the markers (else the whole frame)
     double depth_roi_mm = 2.0;            // half size of that region around a marker with a 3D estimate, mm

@@ -117,14 +117,50 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
                 const double d2 = nu.dot(S.ldlt().solve(nu));
                 if (d2 <= gate2) {
                     c = d2;
-                } else {  // outside the gate but near where it was last seen: restarts its motion
+                } else if (t.state == TrackState::kOccluded) {
                     c = box_cost(t, b, reacquire_half(t));
                 }
             }
             cost[static_cast<size_t>(i) * cols + j] = c;
         }
     }
-    const std::vector<int> match = solve_assignment(cost, rows, cols);
+    std::vector<int> match = solve_assignment(cost, rows, cols);
+    // Second stage: a TRACKING marker left without a blob may take one near
+    // where it was last seen (a sudden stop or reversal), among the blobs no
+    // marker took in the first stage -- so it can never take a neighbour's
+    // gated blob, whatever the assignment's preference for more pairs.
+    {
+        std::vector<int> free_rows;
+        std::vector<char> taken(static_cast<size_t>(cols), 0);
+        for (int i = 0; i < rows; ++i) {
+            if (match[i] >= 0) taken[static_cast<size_t>(match[i])] = 1;
+            else if (markers_[i].state == TrackState::kTracking) free_rows.push_back(i);
+        }
+        std::vector<int> free_cols;
+        for (int j = 0; j < cols; ++j) {
+            if (!taken[static_cast<size_t>(j)]) free_cols.push_back(j);
+        }
+        if (!free_rows.empty() && !free_cols.empty()) {
+            const int r2 = static_cast<int>(free_rows.size()), c2 = static_cast<int>(free_cols.size());
+            std::vector<double> second(static_cast<size_t>(r2) * c2, kInfeasible);
+            for (int a = 0; a < r2; ++a) {
+                const Track& t = markers_[free_rows[a]];
+                for (int b = 0; b < c2; ++b) {
+                    const Blob& blob = blobs_[free_cols[b]];
+                    const double ratio = blob.area_px / std::max(1.0, t.area);
+                    if (ratio < params_.size_ratio_min || ratio > params_.size_ratio_max) continue;
+                    second[static_cast<size_t>(a) * c2 + b] = box_cost(t, blob, reacquire_half(t));
+                }
+            }
+            const std::vector<int> m2 = solve_assignment(second, r2, c2);
+            for (int a = 0; a < r2; ++a) {
+                if (m2[a] < 0) continue;
+                const int i = free_rows[a], j = free_cols[m2[a]];
+                match[i] = j;
+                cost[static_cast<size_t>(i) * cols + j] = second[static_cast<size_t>(a) * c2 + m2[a]];
+            }
+        }
+    }
 
     std::vector<MarkerObservation> out;
     out.reserve(markers_.size());

@@ -8,9 +8,10 @@
 // innovation (no greedy "nearest blob wins", so close markers do not swap).
 // A blob much smaller than the marker's running area is a partly hidden
 // marker (a tool edge over it): still associated, but its centre is trusted
-// less, so the motion model does not learn the edge's motion. A blob outside
-// the gate but close to where the marker was last seen is accepted too, at a
-// cost above any gated match, and restarts the marker's motion: a sudden stop
+// less, so the motion model does not learn the edge's motion. A TRACKING
+// marker left without a gated blob may take, in a second assignment among the
+// blobs no marker took, one close to where it was last seen, which restarts
+// its motion (never a neighbour's gated blob): a sudden stop
 // or reversal (a robot turning at 50 mm/s and more moves a marker tens of
 // pixels per frame, so the prediction overshoots by twice that). A marker that
 // is not seen is OCCLUDED (position predicted with a fading velocity, search

@@ -534,3 +534,35 @@ TEST(DepthIndex, RingMeasuresTheSurfaceAroundTheMarkerNotItsDome) {
     EXPECT_FALSE(index.query_ring(w - 1, c_y, 2.5 * px_per_mm, 4.0 * px_per_mm).valid);
     EXPECT_FALSE(index.query_ring(c_x, c_y, 4.0, 3.0).valid);  // inner >= outer
 }
+
+TEST(Tracker2D, LastSeenBoxNeverTakesANeighboursGatedBlob) {
+    // A and B 30 px apart; in one frame A is hidden and a spurious blob shows
+    // up 30 px beyond B. B's own blob lies within A's last-seen box, the
+    // spurious one within B's: an assignment that prefers more pairs would
+    // give A B's blob and B the spurious one. B keeps its blob; A is OCCLUDED.
+    Tracker2D tracker;
+    int64_t t = 1'000'000'000;
+    TestImage first(320, 200);
+    first.dome(100, 100, 8, 190);
+    first.dome(130, 100, 8, 190);
+    const auto ids = tracker.auto_detect(first.view(), t);
+    ASSERT_EQ(ids.size(), 2u);
+    for (int k = 0; k < 3; ++k) {  // settle, static
+        TestImage img = first;
+        ASSERT_EQ(tracker.update(img.view(), t += 50'000'000).size(), 2u);
+    }
+    TestImage img(320, 200);
+    img.dome(130, 100, 8, 190);  // B
+    img.dome(160, 100, 8, 190);  // spurious
+    const auto obs = tracker.update(img.view(), t += 50'000'000);
+    ASSERT_EQ(obs.size(), 2u);
+    for (const auto& o : obs) {
+        if (o.id == ids[1]) {
+            EXPECT_TRUE(o.measured);
+            EXPECT_NEAR(o.u, 130, 0.2);
+        } else {
+            EXPECT_FALSE(o.measured);
+            EXPECT_EQ(o.state, TrackState::kOccluded);
+        }
+    }
+}
