@@ -6,14 +6,17 @@
 // point at each line.
 //
 // It follows one target -- a tool pose (--tool NAME) or one marker
-// (--marker ID; by default the lowest id being tracked) -- and prints the
+// (--marker ID; by default the lowest id tracked when it starts following,
+// kept from then on) -- and prints the
 // motion command it would send:
 //   FOLLOW  the target is fresh and measured in 3D: move towards it;
 //   HOLD    data flows but the target is not usable (marker occluded or lost,
-//           no 3D yet, depth older than --max-depth-age-ms, tool pose invalid):
+//           no 3D yet, depth older than --max-depth-age-ms, a sample older than
+//           --max-age-ms on arrival, tool pose invalid):
 //           keep the last commanded pose, do not extrapolate;
-//   STOP    no marker sample within the deadline (100 ms), or the tracker's
-//           writer lost its liveliness: tracking stopped, stop all motion.
+//   STOP    no sample of the followed stream (markers, or tools with --tool)
+//           within the deadline (100 ms), or the tracker's writer lost its
+//           liveliness: tracking stopped, stop all motion.
 // State changes are printed at once, FOLLOW/HOLD lines at most every
 // --print-ms. Exit status 0; 2 on bad arguments; 1 when DDS cannot start.
 // Not done here, and needed by a real controller that follows single
@@ -58,6 +61,7 @@ struct Options {
     std::string tool;              // follow this tool's pose
     long marker = -1;              // follow this marker id (-1: the lowest tracked id)
     double max_depth_age_ms = 500; // older depth: HOLD
+    double max_age_ms = 250;       // a sample whose exposure is older (delivered late): HOLD
     double duration_s = 0;         // 0: until SIGINT / SIGTERM
     double print_ms = 500;
 };
@@ -73,18 +77,22 @@ public:
     explicit Controller(const Options& o) : o_(o), start_(wall_ns()) {}
 
     void on_markers(const MarkerArray& a) {
-        if (!o_.tool.empty()) {
+        if (!o_.tool.empty()) return;  // following a tool: its own stream is watched
+        // Without --marker the target is the lowest id tracked when we start
+        // following, and then stays that id: never silently another marker.
+        long want;
+        {
             std::lock_guard<std::mutex> lock(mutex_);
-            last_sample_ns_ = wall_ns();  // the marker stream is what the deadline watches
-            return;
+            want = o_.marker >= 0 ? o_.marker : locked_id_;
         }
         const nirtrack::msg::Marker* target = nullptr;
         for (const auto& m : a.markers()) {
-            if (o_.marker >= 0 ? m.id() == static_cast<uint32_t>(o_.marker)
-                               : m.state() == nirtrack::msg::MARKER_TRACKING && (!target || m.id() < target->id())) {
+            if (want >= 0 ? m.id() == static_cast<uint32_t>(want)
+                          : m.state() == nirtrack::msg::MARKER_TRACKING && (!target || m.id() < target->id())) {
                 target = &m;
             }
         }
+        if (want < 0 && target) want = target->id();
         std::string why;
         bool usable = false;
         double x = 0, y = 0, z = 0;
@@ -92,7 +100,7 @@ public:
         if (!a.depth_available()) {
             why = "no 3D yet (calibration or depth missing)";
         } else if (!target) {
-            why = o_.marker >= 0 ? "marker " + std::to_string(o_.marker) + " not tracked" : "no marker tracked";
+            why = want >= 0 ? "marker " + std::to_string(want) + " not tracked" : "no marker tracked";
         } else if (target->state() != nirtrack::msg::MARKER_TRACKING) {
             why = "marker " + std::to_string(target->id()) +
                   (target->state() == nirtrack::msg::MARKER_OCCLUDED ? " occluded" : " lost");
@@ -102,8 +110,15 @@ public:
         } else if (target->depth_age_ns() * 1e-6 > o_.max_depth_age_ms) {
             why = "marker " + std::to_string(target->id()) + " depth " +
                   std::to_string(static_cast<int>(target->depth_age_ns() / 1000000)) + " ms old";
+        } else if ((wall_ns() - a.header().stamp_ns()) * 1e-6 > o_.max_age_ms) {
+            why = "sample " + std::to_string(static_cast<long long>((wall_ns() - a.header().stamp_ns()) / 1000000)) +
+                  " ms old (delivered late)";
         } else {
             usable = true;
+            {
+                std::lock_guard<std::mutex> lock(mutex_);
+                if (o_.marker < 0 && locked_id_ < 0) locked_id_ = target->id();
+            }
             const auto& p = target->base_valid() ? target->position_base_mm() : target->position_nir_mm();
             x = p.x();
             y = p.y();
@@ -127,6 +142,8 @@ public:
             decide(false, "tool pose invalid (" + std::to_string(t->markers_used()) + " of " +
                               std::to_string(t->markers_expected()) + " markers)",
                    "tool " + o_.tool, "", 0, 0, 0, a.header().stamp_ns());
+        } else if ((wall_ns() - a.header().stamp_ns()) * 1e-6 > o_.max_age_ms) {
+            decide(false, "tool pose delivered late", "tool " + o_.tool, "", 0, 0, 0, a.header().stamp_ns());
         } else {
             const auto& tr = t->pose().translation_mm();
             decide(true, "", "tool " + o_.tool, t->pose().parent_frame().to_string(), tr.x(), tr.y(), tr.z(),
@@ -154,7 +171,7 @@ public:
             std::lock_guard<std::mutex> lock(mutex_);
             late = state_ != State::kStop && last_sample_ns_ != 0 && now - last_sample_ns_ > 150'000'000;
         }
-        if (late) stop("no marker sample for 150 ms");
+        if (late) stop("no sample for 150 ms");
     }
 
     void summary() {
@@ -199,6 +216,7 @@ private:
     std::mutex mutex_;
     State state_ = State::kWaiting;
     int64_t last_sample_ns_ = 0, last_print_ns_ = 0;
+    long locked_id_ = -1;  // the default target, once chosen
     uint64_t samples_ = 0, follow_ = 0, hold_ = 0, stops_ = 0;
 };
 
@@ -215,7 +233,7 @@ public:
         }
     }
     void on_requested_deadline_missed(fdds::DataReader*, const fdds::RequestedDeadlineMissedStatus&) override {
-        if (watch_) c_.stop("no marker sample within the 100 ms deadline");
+        if (watch_) c_.stop("no sample within the 100 ms deadline");
     }
     void on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) override {
         if (watch_ && s.alive_count == 0 && s.not_alive_count_change > 0) c_.stop("the tracker's writer lost liveliness");
@@ -244,16 +262,17 @@ fdds::DataReaderQos telemetry_qos(fdds::Subscriber* sub) {
 
 void usage(FILE* f) {
     std::fprintf(f,
-                 "usage: nirtrack-robot-client [--domain N] [--marker ID | --tool NAME] [--max-depth-age-ms MS]\n"
+                 "usage: nirtrack-robot-client [--domain N] [--marker ID | --tool NAME] [--max-depth-age-ms MS] [--max-age-ms MS]\n"
                  "                             [--duration S] [--print-ms MS]\n"
                  "Follows one target on nirtrack's marker stream (nirtrack/tracking/markers, nirtrack/tracking/tools)\n"
                  "and prints the motion command a robot would send: FOLLOW (move to the target), HOLD (keep the last\n"
                  "pose: target not usable), STOP (no markers within the 100 ms deadline, or the tracker is gone).\n"
                  "Uses only the IDL and Fast DDS; see docs/robot-integration.md.\n"
                  "  --domain N            DDS domain (default 0)\n"
-                 "  --marker ID           follow this marker (default: the lowest id being tracked)\n"
+                 "  --marker ID           follow this marker (default: the lowest id tracked when following starts)\n"
                  "  --tool NAME           follow this tool's pose instead (tracking/tools)\n"
                  "  --max-depth-age-ms MS HOLD when the marker's depth is older (default 500)\n"
+                 "  --max-age-ms MS       HOLD when a sample's exposure is older than this on arrival (default 250)\n"
                  "  --duration S          stop after S seconds (default: until SIGINT/SIGTERM)\n"
                  "  --print-ms MS         FOLLOW/HOLD lines at most this often (default 500; changes at once)\n"
                  "  --help, --version\n");
@@ -300,6 +319,8 @@ bool parse(int argc, char** argv, Options& o) {
             o.tool = v;
         } else if (a == "--max-depth-age-ms") {
             if (!number("--max-depth-age-ms", 0, 1e7, o.max_depth_age_ms)) return false;
+        } else if (a == "--max-age-ms") {
+            if (!number("--max-age-ms", 0, 1e7, o.max_age_ms)) return false;
         } else if (a == "--duration") {
             if (!number("--duration", 0, 1e7, o.duration_s)) return false;
         } else if (a == "--print-ms") {
@@ -343,8 +364,8 @@ int main(int argc, char** argv) {
         participant->create_topic("nirtrack/tracking/tools", tools_type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
     fdds::Subscriber* sub = participant->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
     Controller controller(o);
-    Listener<MarkerArray> markers_listener(controller, &Controller::on_markers, true);
-    Listener<ToolPoseArray> tools_listener(controller, &Controller::on_tools, false);
+    Listener<MarkerArray> markers_listener(controller, &Controller::on_markers, o.tool.empty());
+    Listener<ToolPoseArray> tools_listener(controller, &Controller::on_tools, !o.tool.empty());
     fdds::DataReader* markers_reader =
         markers_topic && sub ? sub->create_datareader(markers_topic, telemetry_qos(sub), &markers_listener) : nullptr;
     fdds::DataReader* tools_reader =

@@ -59,7 +59,7 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
                 if (stamp < first_exposure + skip_ns) return;
                 if (first_evaluated == 0) first_evaluated = stamp;
                 Frame f{static_cast<int64_t>(log_time), stamp, {}, {}};
-                bool all_3d = true;
+                bool all_3d = true, any_tracking = false;
                 for (const auto& mk : m->markers()) {
                     const char* src = to_string(mk.depth_source());
                     ++out.depth_sources[src];
@@ -68,6 +68,7 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
                     RecordingData::MarkerSummary& sum = out.marker_summary[mk.id()];
                     ++sum.frames;
                     if (mk.state() == msg::MARKER_TRACKING) {
+                        any_tracking = true;
                         ++sum.tracking;
                         sum.peak_sum += mk.peak_intensity();
                         sum.mean_sum += mk.mean_intensity();
@@ -88,7 +89,7 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
                     ++id_counts[mk.id()];
                 }
                 ++out.marker_frames;
-                if (all_3d && !m->markers().empty()) ++out.frames_all_3d;
+                if (all_3d && any_tracking) ++out.frames_all_3d;
                 out.latency_ms.push_back((static_cast<double>(log_time) - static_cast<double>(stamp)) / 1e6);
                 frames.push_back(std::move(f));
             } else if (const auto* r = std::get_if<msg::RobotPose>(&d.sample)) {

@@ -10,11 +10,14 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 
 #include "nirtrack/common/log.h"
 
 namespace nirtrack::igtl_bridge {
+
+constexpr size_t kMaxClients = 32;
 
 struct Server::Client {
     int fd = -1;
@@ -120,7 +123,19 @@ void Server::accept_loop() {
         sockaddr_in peer{};
         socklen_t len = sizeof peer;
         const int fd = ::accept4(impl_->listen_fd, reinterpret_cast<sockaddr*>(&peer), &len, SOCK_CLOEXEC);
-        if (fd < 0) continue;
+        if (fd < 0) {  // e.g. out of file descriptors: do not spin on the pending connection
+            std::this_thread::sleep_for(std::chrono::milliseconds(100));
+            continue;
+        }
+        {
+            std::lock_guard<std::mutex> lock(impl_->mutex);
+            if (impl_->clients.size() >= kMaxClients) {
+                ++impl_->stats.dropped;
+                ::close(fd);
+                log_warn("OpenIGTLink: " + std::to_string(kMaxClients) + " receivers connected already; refused one");
+                continue;
+            }
+        }
         const int one = 1;
         ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);  // small messages at 20 Hz: no batching delay
         timeval tv{impl_->send_timeout_ms / 1000, (impl_->send_timeout_ms % 1000) * 1000};
@@ -172,16 +187,21 @@ void Server::receive_loop(std::shared_ptr<Client> c) {
         const int r = read_fully(c->fd, static_cast<char*>(header->GetPackPointer()), header->GetPackSize(), c->alive);
         if (r == 0) continue;  // nothing sent
         if (r < 0) break;      // closed
+        // The body size as the header says it (8 bytes, big-endian, at offset 42):
+        // the library keeps it in an int, which a hostile 64-bit value would wrap.
+        const auto* raw = static_cast<const unsigned char*>(header->GetPackPointer());
+        uint64_t announced = 0;
+        for (int k = 42; k < 50; ++k) announced = (announced << 8) | raw[k];
         const bool unpacked = (header->Unpack() & igtl::MessageHeader::UNPACK_HEADER) != 0;
-        const int body_size = header->GetBodySizeToRead();
-        const bool good = unpacked && body_size >= 0 && body_size <= (1 << 20);
+        const bool good = unpacked && announced <= (1u << 20);
+        const int body_size = good ? static_cast<int>(announced) : 0;
         {
             std::lock_guard<std::mutex> lock(impl_->mutex);
             ++(good ? impl_->stats.client_messages : impl_->stats.bad_client_messages);
         }
         if (!good) {
-            log_warn("OpenIGTLink client " + c->peer + ": malformed message header (" +
-                     std::to_string(body_size) + "-byte body); closing the connection");
+            log_warn("OpenIGTLink client " + c->peer + ": malformed message header (" + std::to_string(announced) +
+                     "-byte body); closing the connection");
             break;
         }
         // Requests (GET_, STT_, ...) are not served: the markers are streamed to every client.
@@ -197,9 +217,10 @@ namespace {
 
 // The whole message or nothing usable: false when the receiver closed, failed,
 // or did not take it within the send timeout (it is then dropped).
-bool send_all(int fd, const std::string& m) {
+bool send_all(int fd, const std::string& m, std::chrono::steady_clock::time_point deadline) {
     size_t done = 0;
     while (done < m.size()) {
+        if (std::chrono::steady_clock::now() > deadline) return false;  // a trickling reader is dropped too
         const ssize_t r = ::send(fd, m.data() + done, m.size() - done, MSG_NOSIGNAL);
         if (r < 0 && errno == EINTR) continue;
         if (r <= 0) return false;
@@ -219,8 +240,10 @@ void Server::broadcast(const std::vector<std::string>& messages) {
     std::lock_guard<std::mutex> send_lock(impl_->send_mutex);
     for (auto& c : clients) {
         if (!c->alive || c->fd < 0) continue;
+        // One deadline for all of this broadcast to this receiver.
+        const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(impl_->send_timeout_ms);
         for (const std::string& m : messages) {
-            if (!send_all(c->fd, m)) {
+            if (!send_all(c->fd, m, deadline)) {
                 c->alive = false;  // reaped by the accept loop
                 std::lock_guard<std::mutex> lock(impl_->mutex);
                 ++impl_->stats.send_failures;

@@ -1,6 +1,6 @@
-// A TCP server for OpenIGTLink receivers (3D Slicer, PLUS, ...): accepts any
-// number of clients, sends each of them every message broadcast() gets, and
-// drops a client that fails or is too slow (send timeout) -- one stuck
+// A TCP server for OpenIGTLink receivers (3D Slicer, PLUS, ...): accepts up
+// to 32 clients, sends each of them every message broadcast() gets, and
+// drops a client that fails or is too slow (one deadline per broadcast) -- one stuck
 // receiver never holds up the others or the DDS callback for long. What the
 // clients send (GET_ / STT_ requests, anything) is read and discarded on a
 // thread per client; a header that does not parse, or a body larger than
