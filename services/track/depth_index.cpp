@@ -187,18 +187,20 @@ DepthQuery DepthIndex::query_ring(double u, double v, double inner_px, double ou
     std::vector<uint8_t> use(n, 1);
     Eigen::Vector3d plane;
     if (!fit(use, plane)) return q;
-    std::vector<float> residual(n);
-    const auto residuals = [&] {
+    // Every point's residual to the plane; returns the median over the points in use.
+    std::vector<float> residual(n), in_use;
+    const auto median_residual = [&] {
+        in_use.clear();
         for (size_t k = 0; k < n; ++k) {
             residual[k] = std::abs(scratch_[k] - static_cast<float>(plane(0) + plane(1) * ring_u_[k] * scale +
                                                                     plane(2) * ring_v_[k] * scale));
+            if (use[k]) in_use.push_back(residual[k]);
         }
-        std::vector<float> sorted = residual;
-        const auto mid = sorted.begin() + sorted.size() / 2;
-        std::nth_element(sorted.begin(), mid, sorted.end());
+        const auto mid = in_use.begin() + in_use.size() / 2;
+        std::nth_element(in_use.begin(), mid, in_use.end());
         return *mid;
     };
-    const float mad = residuals();
+    const float mad = median_residual();
     const float limit = std::max(3.0f * mad, 0.3f);
     int kept = 0, kept_quadrants = 0;
     for (size_t k = 0; k < n; ++k) {
@@ -212,18 +214,8 @@ DepthQuery DepthIndex::query_ring(double u, double v, double inner_px, double ou
         !fit(use, plane)) {
         return q;
     }
-    // Spread: the median residual of the points kept.
-    std::vector<float> kept_residuals;
-    kept_residuals.reserve(static_cast<size_t>(kept));
-    for (size_t k = 0; k < n; ++k) {
-        if (!use[k]) continue;
-        kept_residuals.push_back(std::abs(scratch_[k] - static_cast<float>(plane(0) + plane(1) * ring_u_[k] * scale +
-                                                                           plane(2) * ring_v_[k] * scale)));
-    }
-    const auto mid = kept_residuals.begin() + kept_residuals.size() / 2;
-    std::nth_element(kept_residuals.begin(), mid, kept_residuals.end());
     q.z_mm = static_cast<float>(plane(0));
-    q.spread_mm = *mid;
+    q.spread_mm = median_residual();  // of the points kept
     q.points = kept;
     q.valid = std::isfinite(q.z_mm);
     return q;

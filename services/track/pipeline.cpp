@@ -391,24 +391,24 @@ void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& 
         // (a stale z grows it): the segment between the two ends is covered by
         // regions of the request radius, spaced by the radius.
         Eigen::Vector2d a, b;
-        double radius = options_.request_radius_px;
         const auto it = positions.find(id);
-        if (it != positions.end()) {
-            const Eigen::Vector3d& p = it->second;
-            if (!(p.z() > 1.0) || !p.allFinite()) continue;  // behind or at the camera: no ray to search along
+        const bool have_3d = it != positions.end();
+        // No 3D yet: at the nominal distance.
+        const Eigen::Vector3d p = have_3d ? it->second : point_on_ray(s.last_uv, options_.nominal_distance_mm);
+        if (!(p.z() > 1.0) || !p.allFinite()) continue;  // behind or at the camera: no ray to search along
+        if (have_3d) {
             const auto sig = z_sigma.find(id);
             const double half = search_half_length_mm(p.z(), sig != z_sigma.end() ? sig->second : 0.0);
             if (!to_virtual(p * ((p.z() - half) / p.z()), a) || !to_virtual(p * ((p.z() + half) / p.z()), b)) continue;
-        } else {  // no 3D yet: at the nominal distance
-            if (!to_virtual(point_on_ray(s.last_uv, options_.nominal_distance_mm), a)) continue;
+        } else {
+            if (!to_virtual(p, a)) continue;
             b = a;
         }
-        {  // a region holds the marker's depth sample (the ring around it) ...
-            const Eigen::Vector3d p = plenoptic_T_nir * (it != positions.end() ? it->second
-                                                                               : point_on_ray(s.last_uv, options_.nominal_distance_mm));
-            if (p.z() > 1.0) radius = std::max(radius, region_half_mm() * d.virtual_fx_px() / p.z());
-        }
-        if (it == positions.end()) radius += 2 * options_.request_radius_px;  // ... wider: the distance is a guess
+        // A region holds the marker's depth sample (the ring around it) ...
+        double radius = options_.request_radius_px;
+        const double z_plenoptic = (plenoptic_T_nir * p).z();
+        if (z_plenoptic > 1.0) radius = std::max(radius, region_half_mm() * d.virtual_fx_px() / z_plenoptic);
+        if (!have_3d) radius += 2 * options_.request_radius_px;  // ... wider: the distance is a guess
         const double length = (b - a).norm();
         // At most 256 regions in all: every marker keeps at least one.
         const int budget = std::max(1, 256 / std::max<int>(1, static_cast<int>(markers_.size())));

@@ -98,6 +98,10 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
     const double gate2 = params_.gate_sigma * params_.gate_sigma;
     // A blob inside the square box of `half` around where the marker was last
     // seen: feasible, but costlier than any gated match of a predicted marker.
+    const auto size_matches = [&](const Track& t, const Blob& b) {
+        const double ratio = b.area_px / std::max(1.0, t.area);
+        return ratio >= params_.size_ratio_min && ratio <= params_.size_ratio_max;
+    };
     const auto box_cost = [&](const Track& t, const Blob& b, double half) {
         const double du = (b.u - t.last_seen.x()) / half, dv = (b.v - t.last_seen.y()) / half;
         return std::abs(du) <= 1 && std::abs(dv) <= 1 ? gate2 + 1 + du * du + dv * dv : kInfeasible;
@@ -106,8 +110,7 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
         const Track& t = markers_[i];
         for (int j = 0; j < cols; ++j) {
             const Blob& b = blobs_[j];
-            const double ratio = b.area_px / std::max(1.0, t.area);
-            if (ratio < params_.size_ratio_min || ratio > params_.size_ratio_max) continue;
+            if (!size_matches(t, b)) continue;
             double c = kInfeasible;
             if (t.state == TrackState::kLost) {
                 c = box_cost(t, b, lost_half(t));
@@ -147,8 +150,7 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
                 const Track& t = markers_[free_rows[a]];
                 for (int b = 0; b < c2; ++b) {
                     const Blob& blob = blobs_[free_cols[b]];
-                    const double ratio = blob.area_px / std::max(1.0, t.area);
-                    if (ratio < params_.size_ratio_min || ratio > params_.size_ratio_max) continue;
+                    if (!size_matches(t, blob)) continue;
                     second[static_cast<size_t>(a) * c2 + b] = box_cost(t, blob, reacquire_half(t));
                 }
             }
