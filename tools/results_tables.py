@@ -36,6 +36,14 @@ T2_NAMES = {"patch": "Unoccluded", "patch-blood": "Blood occlusion", "patch-tiss
 SPEEDS = [("static", 0), ("1mm", 1), ("5mm", 5), ("10mm", 10), ("20mm", 20), ("50mm", 50), ("100mm", 100)]
 
 
+def write_csv(path, header, rows):
+    """One CSV of the results; None cells are written empty."""
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        w.writerows([["" if v is None else v for v in row] for row in rows])
+
+
 def fmt(v):
     return "—" if v is None else "%.2f (%.2f)" % v
 
@@ -127,11 +135,8 @@ def main():
                 cells.append("**%s** · %s" % (fmt(a), "n/a" if b is None else fmt(b)))
         md.append("| %s | %s | %d |" % (name, " | ".join(cells), t["samples"] if t else 0))
         rows.append([key] + [x for a in ours for x in (a or (None, None))])
-    with open(res / "table1.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["condition", "optical_rmse", "optical_ci", "norm_rmse", "norm_ci", "x_rmse", "x_ci", "y_rmse",
-                    "y_ci", "z_rmse", "z_ci", "spatial_rmse", "spatial_ci"])
-        w.writerows(rows)
+    write_csv(res / "table1.csv", ["condition", "optical_rmse", "optical_ci", "norm_rmse", "norm_ci", "x_rmse", "x_ci",
+                                   "y_rmse", "y_ci", "z_rmse", "z_ci", "spatial_rmse", "spatial_ci"], rows)
 
     # Table II
     rows = []
@@ -151,11 +156,8 @@ def main():
         cells.append("**%s** · %s" % ("—" if single is None else "%.2f" % single, fmt(ps) if ps else "—"))
         md.append("| %s | %s |" % (name, " | ".join(cells)))
         rows.append([key] + [x for a in ours for x in (a or (None, None))] + [single])
-    with open(res / "table2.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["condition", "norm_rmse", "norm_ci", "x_rmse", "x_ci", "y_rmse", "y_ci", "z_rmse", "z_ci",
-                    "spatial_rmse", "spatial_ci", "single_marker_rmse"])
-        w.writerows(rows)
+    write_csv(res / "table2.csv", ["condition", "norm_rmse", "norm_ci", "x_rmse", "x_ci", "y_rmse", "y_ci", "z_rmse",
+                                   "z_ci", "spatial_rmse", "spatial_ci", "single_marker_rmse"], rows)
 
     # Beyond the paper and the speed plot
     md.append("\n## Speed (beyond the paper: 20, 50, 100 mm/s) and cardiac-like motion\n")
@@ -208,11 +210,8 @@ def main():
                                                            "%.2f" % b if b is not None else "—",
                                                            "%.2f" % c if c is not None else "—",
                                                            "%.1f" % dl if dl else "—", "%.2f" % tl if tl else "—"))
-        with open(res / "fig6.csv", "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(["markers", "full_3d_hz", "fused_marker_hz", "fused_all_3d_hz", "depth_p50_ms", "track_p50_ms"])
-            for row in f6:
-                w.writerow(["" if v is None else v for v in row])
+        write_csv(res / "fig6.csv", ["markers", "full_3d_hz", "fused_marker_hz", "fused_all_3d_hz", "depth_p50_ms",
+                                     "track_p50_ms"], f6)
         series = {"full 3D": [(n, a) for n, a, *_ in f6 if a is not None],
                   "ours (fused), every marker in 3D": [(n, c) for n, _, _, c, *_ in f6 if c is not None],
                   "paper: full 3D (4 markers)": [(4, 1.9)], "paper: hybrid (4 markers)": [(4, 19.6)]}
@@ -244,11 +243,7 @@ def main():
             md.append("| %d | %.1f | %.1f | %.1f | %s |" % (d, mean, peak, 100 * tracked, "%.2f" % err if err else "—"))
         if len(f7) >= 2 and f7[0][0] == 0:
             md.append("\nDay %d against day 0: mean intensity %+.0f %%." % (f7[-1][0], 100 * (f7[-1][1] / f7[0][1] - 1)))
-        with open(res / "fig7.csv", "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(["day", "mean_intensity", "peak_intensity", "tracked_fraction", "tool_rmse_mm"])
-            for row in f7:
-                w.writerow(["" if v is None else v for v in row])
+        write_csv(res / "fig7.csv", ["day", "mean_intensity", "peak_intensity", "tracked_fraction", "tool_rmse_mm"], f7)
         series = {"mean intensity (ours)": [(d, m) for d, m, *_ in f7],
                   "peak intensity (ours)": [(d, p) for d, _, p, *_ in f7],
                   "paper: mean, day 0 and 7": [(0, 162.0), (7, 120.0)],

@@ -50,11 +50,11 @@ int run(ServiceContext& ctx) {
         return 1;
     }
     log_info("serving OpenIGTLink on " + c.bind + ":" + std::to_string(c.port) + " (frame " + c.bridge.frame + ")");
-    const auto send = [&](const std::vector<Encoded>& encoded, int64_t stamp_ns) {
+    const auto send = [&](std::vector<Encoded>&& encoded, int64_t stamp_ns) {
         if (encoded.empty()) return;
         std::vector<std::string> bytes;
         bytes.reserve(encoded.size());
-        for (const Encoded& e : encoded) bytes.push_back(e.bytes);
+        for (Encoded& e : encoded) bytes.push_back(std::move(e.bytes));  // the packed messages, not copied
         server.broadcast(bytes);
         ctx.status.record_latency_ns(realtime_ns() - stamp_ns);
     };
