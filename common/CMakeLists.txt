@@ -9,6 +9,7 @@ add_library(nirtrack_common STATIC
   src/log.cpp
   src/pgm.cpp
   src/signals.cpp
+  src/tcp.cpp
   src/text_file.cpp)
 target_include_directories(nirtrack_common PUBLIC include ${CMAKE_CURRENT_BINARY_DIR}/include)
 target_link_libraries(nirtrack_common PUBLIC Threads::Threads PRIVATE yaml-cpp nirtrack_warnings)

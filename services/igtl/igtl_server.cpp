@@ -1,9 +1,6 @@
 #include "igtl_server.h"
 
-#include <arpa/inet.h>
 #include <igtlMessageHeader.h>
-#include <netinet/in.h>
-#include <netinet/tcp.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -14,6 +11,7 @@
 #include <cstring>
 
 #include "nirtrack/common/log.h"
+#include "nirtrack/common/tcp.h"
 
 namespace nirtrack::igtl_bridge {
 
@@ -44,27 +42,12 @@ Server::Server() : impl_(std::make_unique<Impl>()) {}
 Server::~Server() { stop(); }
 
 Status Server::start(int port, int send_timeout_ms, const std::string& bind_address) {
-    if (port < 0 || port > 65535) return Status::error("igtl.port " + std::to_string(port) + " is not a TCP port");
     // Plain POSIX sockets (OpenIGTLink's ServerSocket does not set SO_REUSEADDR,
     // so a restarted bridge could not listen again while old connections sit in
     // TIME_WAIT); the messages themselves are OpenIGTLink's.
-    const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    if (fd < 0) return Status::error(std::string("socket: ") + std::strerror(errno));
-    const int one = 1;
-    ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    if (::inet_pton(AF_INET, bind_address.c_str(), &a.sin_addr) != 1) {
-        ::close(fd);
-        return Status::error("igtl.bind '" + bind_address + "' is not an IPv4 address");
-    }
-    a.sin_port = htons(static_cast<uint16_t>(port));
-    if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 || ::listen(fd, 8) != 0) {
-        const std::string why = std::strerror(errno);
-        ::close(fd);
-        return Status::error("cannot listen on TCP port " + std::to_string(port) + " of " + bind_address + ": " + why);
-    }
-    impl_->listen_fd = fd;
+    Result<int> fd = listen_tcp(bind_address, port, "igtl", 8);
+    if (!fd) return fd.status();
+    impl_->listen_fd = *fd;
     impl_->send_timeout_ms = send_timeout_ms;
     impl_->running = true;
     impl_->acceptor = std::thread([this] { accept_loop(); });
@@ -120,9 +103,7 @@ void Server::accept_loop() {
             log_info("OpenIGTLink client " + c->peer + " disconnected");
         }
         if (ready <= 0 || !(p.revents & POLLIN)) continue;
-        sockaddr_in peer{};
-        socklen_t len = sizeof peer;
-        const int fd = ::accept4(impl_->listen_fd, reinterpret_cast<sockaddr*>(&peer), &len, SOCK_CLOEXEC);
+        const int fd = ::accept4(impl_->listen_fd, nullptr, nullptr, SOCK_CLOEXEC);
         if (fd < 0) {  // e.g. out of file descriptors: do not spin on the pending connection
             std::this_thread::sleep_for(std::chrono::milliseconds(100));
             continue;
@@ -136,17 +117,11 @@ void Server::accept_loop() {
                 continue;
             }
         }
-        const int one = 1;
-        ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);  // small messages at 20 Hz: no batching delay
-        timeval tv{impl_->send_timeout_ms / 1000, (impl_->send_timeout_ms % 1000) * 1000};
-        ::setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
-        timeval rv{0, 200000};
-        ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &rv, sizeof rv);
+        // Small messages at 20 Hz: no batching delay (TCP_NODELAY); reads wake every 200 ms.
+        set_socket_timeouts(fd, impl_->send_timeout_ms, 200);
         auto c = std::make_shared<Client>();
         c->fd = fd;
-        char text[INET_ADDRSTRLEN] = "?";
-        ::inet_ntop(AF_INET, &peer.sin_addr, text, sizeof text);
-        c->peer = std::string(text) + ":" + std::to_string(ntohs(peer.sin_port));
+        c->peer = peer_name(fd);
         c->receiver = std::thread([this, c] { receive_loop(c); });
         {
             std::lock_guard<std::mutex> lock(impl_->mutex);
@@ -212,24 +187,6 @@ void Server::receive_loop(std::shared_ptr<Client> c) {
     }
     c->alive = false;
 }
-
-namespace {
-
-// The whole message or nothing usable: false when the receiver closed, failed,
-// or did not take it within the send timeout (it is then dropped).
-bool send_all(int fd, const std::string& m, std::chrono::steady_clock::time_point deadline) {
-    size_t done = 0;
-    while (done < m.size()) {
-        if (std::chrono::steady_clock::now() > deadline) return false;  // a trickling reader is dropped too
-        const ssize_t r = ::send(fd, m.data() + done, m.size() - done, MSG_NOSIGNAL);
-        if (r < 0 && errno == EINTR) continue;
-        if (r <= 0) return false;
-        done += static_cast<size_t>(r);
-    }
-    return true;
-}
-
-}  // namespace
 
 void Server::broadcast(const std::vector<std::string>& messages) {
     std::vector<std::shared_ptr<Client>> clients;
