@@ -322,7 +322,7 @@ int cmd_status(int argc, char** argv) {
             std::string state = to_string(e.status.state());
             state = state.substr(std::string("SERVICE_").size());
             if (c.json) {
-                Json j = to_json(e.status);
+                Json j = to_json(e.status, JsonOptions{0});  // every counter: a status has no bulk arrays
                 j["alive"] = alive;
                 j["age_s"] = age;
                 std::cout << j.dump() << "\n";
