@@ -34,8 +34,9 @@ packages=(
   libopenigtlink-dev
   # small libraries: config files (YAML) and JSON output
   libyaml-cpp-dev nlohmann-json3-dev
-  # tests and benchmarks; Cyclone DDS: the cross-vendor interop test (a second DDS implementation)
-  libgtest-dev libgmock-dev libbenchmark-dev cyclonedds-dev cyclonedds-tools
+  # tests and benchmarks; Cyclone DDS: the cross-vendor interop test (a second DDS implementation);
+  # chromium (headless) and curl: the web console's end-to-end test
+  libgtest-dev libgmock-dev libbenchmark-dev cyclonedds-dev cyclonedds-tools chromium curl
 )
 check_only=false
 for arg in "$@"; do

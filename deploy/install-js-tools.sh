@@ -2,7 +2,8 @@
 # Installs the npm packages the tests use (tests/js/package.json, versions
 # pinned by its package-lock.json) into tests/js/node_modules: Foxglove's
 # @mcap/core and @mcap/support, the independent MCAP reader of the recorder's
-# interoperability tests. Needs Node.js and the npm registry; does nothing when
+# interoperability tests, and playwright-core, which drives Debian's chromium
+# (deploy/install-deps.sh) in the web console's end-to-end test. Needs Node.js and the npm registry; does nothing when
 # they are already installed at the locked versions.
 #
 #   deploy/install-js-tools.sh

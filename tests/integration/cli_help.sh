@@ -4,7 +4,8 @@ source "$(dirname "$0")/lib.sh"
 for exe in "$CLI" "$PROBE" "$NIRTRACK_BIN/sim/nirtrack-sim" "$NIRTRACK_BIN/capture/nirtrack-capture" \
            "$NIRTRACK_BIN/track/nirtrack-track" "$NIRTRACK_BIN/depth/nirtrack-depth" "$NIRTRACK_BIN/calibrate/nirtrack-calibrate" \
            "$NIRTRACK_BIN/record/nirtrack-record" "$NIRTRACK_BIN/record/nirtrack-replay" "$NIRTRACK_BIN/eval/nirtrack-eval" \
-           "$NIRTRACK_BIN/../examples/nirtrack-robot-client" "$NIRTRACK_BIN/igtl/nirtrack-igtl"; do
+           "$NIRTRACK_BIN/../examples/nirtrack-robot-client" "$NIRTRACK_BIN/igtl/nirtrack-igtl" \
+           "$NIRTRACK_BIN/console/nirtrack-console"; do
   "$exe" --help >"$WORK/help.txt" || fail "$exe --help failed"
   grep -q "usage:" "$WORK/help.txt" || fail "$exe --help prints no usage"
   "$exe" --version >"$WORK/version.txt" && grep -q "0\.[0-9]" "$WORK/version.txt" || fail "$exe --version"

@@ -1,0 +1,549 @@
+// The console's HTTP parser, its HTTP server on real sockets, and its API
+// (tokens, command validation, command results from the tracker's status,
+// the live image, the host and origin guards) -- without DDS.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <stdexcept>
+#include <thread>
+
+#include "console_api.h"
+#include "http.h"
+#include "http_server.h"
+
+using namespace nirtrack;
+using namespace nirtrack::console;
+
+namespace {
+
+ParseResult parse(const std::string& text, HttpRequest& r, ParseLimits limits = {}) {
+    return parse_request(text, limits, r);
+}
+
+int refusal(const std::string& text, ParseLimits limits = {}) {
+    HttpRequest r;
+    const ParseResult p = parse(text, r, limits);
+    EXPECT_EQ(p.state, ParseState::kError) << text.substr(0, 80);
+    EXPECT_FALSE(p.error.empty());
+    return p.error_status;
+}
+
+}  // namespace
+
+TEST(Http, ParsesRequestLineHeadersQueryAndBody) {
+    HttpRequest r;
+    const std::string text =
+        "POST /api/comm%61nd?x=1&name=a%20b+c HTTP/1.1\r\nHost: 127.0.0.1:8080\r\nContent-Type:  application/json \r\n"
+        "Content-Length: 4\r\n\r\nabcdEXTRA";
+    const ParseResult p = parse(text, r);
+    ASSERT_EQ(p.state, ParseState::kComplete) << p.error;
+    EXPECT_EQ(p.consumed, text.size() - 5);
+    EXPECT_EQ(r.method, "POST");
+    EXPECT_EQ(r.path, "/api/command");
+    EXPECT_EQ(r.query_string, "x=1&name=a%20b+c");
+    EXPECT_EQ(r.query("x").value_or("?"), "1");
+    EXPECT_EQ(r.query("name").value_or("?"), "a b c");
+    EXPECT_FALSE(r.query("missing").has_value());
+    ASSERT_NE(r.header("content-type"), nullptr);
+    EXPECT_EQ(*r.header("content-type"), "application/json");
+    EXPECT_EQ(r.body, "abcd");
+}
+
+TEST(Http, WaitsForTheWholeRequestByteByByte) {
+    const std::string text = "POST /x HTTP/1.1\nHost: h\nContent-Length: 3\n\nxyz";  // bare LF accepted
+    for (size_t n = 0; n < text.size(); ++n) {
+        HttpRequest r;
+        EXPECT_EQ(parse(text.substr(0, n), r).state, ParseState::kIncomplete) << n;
+    }
+    HttpRequest r;
+    ASSERT_EQ(parse(text, r).state, ParseState::kComplete);
+    EXPECT_EQ(r.body, "xyz");
+}
+
+TEST(Http, RefusesMalformedRequestsWithTheStatusAClientCanActOn) {
+    EXPECT_EQ(refusal(std::string("\x00\x01 GARBAGE \xff\r\n\r\n", 17)), 400);
+    EXPECT_EQ(refusal("GET /\r\n\r\n"), 400);
+    EXPECT_EQ(refusal("GET / HTTP/2.0\r\n\r\n"), 505);
+    EXPECT_EQ(refusal("GET / FTP/1.1\r\n\r\n"), 400);
+    EXPECT_EQ(refusal("GET  / HTTP/1.1\r\n\r\n"), 400);
+    EXPECT_EQ(refusal("GET http://x/ HTTP/1.1\r\n\r\n"), 400);  // absolute form: not for a console
+    EXPECT_EQ(refusal("GET /" + std::string(3000, 'a') + " HTTP/1.1\r\n\r\n"), 414);
+    EXPECT_EQ(refusal("GET /%zz HTTP/1.1\r\n\r\n"), 400);
+    EXPECT_EQ(refusal("GET /%00 HTTP/1.1\r\n\r\n"), 400);
+    EXPECT_EQ(refusal("GET / HTTP/1.1\r\nNo colon here\r\n\r\n"), 400);
+    EXPECT_EQ(refusal("GET / HTTP/1.1\r\nBad Name: x\r\n\r\n"), 400);
+    EXPECT_EQ(refusal("GET / HTTP/1.1\r\nA: b\r\n folded\r\n\r\n"), 400);
+    EXPECT_EQ(refusal("GET / HTTP/1.1\r\nA: b\x01\r\n\r\n"), 400);
+    EXPECT_EQ(refusal("POST / HTTP/1.1\r\nTransfer-Encoding: chunked\r\n\r\n"), 501);
+    EXPECT_EQ(refusal("POST / HTTP/1.1\r\nContent-Length: -1\r\n\r\n"), 400);
+    EXPECT_EQ(refusal("POST / HTTP/1.1\r\nContent-Length: 1e3\r\n\r\n"), 400);
+    EXPECT_EQ(refusal("POST / HTTP/1.1\r\nContent-Length: 99999999999999999999\r\n\r\n"), 400);
+    EXPECT_EQ(refusal("POST / HTTP/1.1\r\nContent-Length: 3\r\nContent-Length: 4\r\n\r\n"), 400);
+    EXPECT_EQ(refusal("POST / HTTP/1.1\r\nContent-Length: 70000\r\n\r\n"), 413);
+    EXPECT_EQ(refusal("GET / HTTP/1.1\r\nX: " + std::string(20000, 'a') + "\r\n\r\n"), 431);
+    EXPECT_EQ(refusal("GET / HTTP/1.1\r\nX: " + std::string(20000, 'a')), 431);  // not even finished
+    ParseLimits few;
+    few.max_headers = 2;
+    EXPECT_EQ(refusal("GET / HTTP/1.1\r\nA: 1\r\nB: 2\r\nC: 3\r\n\r\n", few), 431);
+}
+
+TEST(Http, PercentDecoding) {
+    std::string out;
+    EXPECT_TRUE(percent_decode("a%2Fb%20c", out));
+    EXPECT_EQ(out, "a/b c");
+    EXPECT_TRUE(percent_decode("a+b", out));
+    EXPECT_EQ(out, "a+b");
+    EXPECT_TRUE(percent_decode("a+b", out, true));
+    EXPECT_EQ(out, "a b");
+    EXPECT_FALSE(percent_decode("%", out));
+    EXPECT_FALSE(percent_decode("%4", out));
+    EXPECT_FALSE(percent_decode("%g0", out));
+    EXPECT_FALSE(percent_decode("%00", out));
+}
+
+TEST(Http, ResponsesCarryLengthNoCachingAndTheSecurityHeaders) {
+    HttpResponse r = HttpResponse::error(404, "nothing");
+    r.headers.emplace_back("X-Extra", "1");
+    const std::string s = serialize_response(r);
+    EXPECT_EQ(s.rfind("HTTP/1.1 404 Not Found\r\n", 0), 0u);
+    EXPECT_NE(s.find("Content-Length: " + std::to_string(r.body.size()) + "\r\n"), std::string::npos);
+    EXPECT_NE(s.find("Connection: close\r\n"), std::string::npos);
+    EXPECT_NE(s.find("Cache-Control: no-store\r\n"), std::string::npos);
+    EXPECT_NE(s.find("Content-Security-Policy: default-src 'self'"), std::string::npos);
+    EXPECT_NE(s.find("X-Content-Type-Options: nosniff\r\n"), std::string::npos);
+    EXPECT_NE(s.find("X-Extra: 1\r\n"), std::string::npos);
+    EXPECT_EQ(nlohmann::json::parse(r.body)["error"], "nothing");
+    const std::string head = serialize_response(r, true);
+    EXPECT_EQ(head.substr(head.size() - 4), "\r\n\r\n");
+}
+
+// ---- the console's API ----------------------------------------------------
+
+namespace {
+
+constexpr char kToken[] = "0123456789abcdef0123456789abcdef";
+
+struct Fixture {
+    std::vector<msg::TrackerCommand> sent;
+    std::vector<msg::CameraControl> controls;
+    bool sink_fails = false;
+    Console console;
+    explicit Fixture(ConsoleOptions o = options()) : console(std::move(o), sinks()) {}
+    CommandSink sinks() {
+        CommandSink s;
+        s.tracker = [this](msg::TrackerCommand& c) {
+            if (sink_fails) return Status::error("no writer");
+            sent.push_back(c);
+            return Status::ok();
+        };
+        s.camera = [this](msg::CameraControl& c) {
+            controls.push_back(c);
+            return Status::ok();
+        };
+        return s;
+    }
+    static ConsoleOptions options() {
+        ConsoleOptions o;
+        o.token = kToken;
+        o.allowed_hosts = {"127.0.0.1", "localhost"};
+        o.image_max_hz = 1e9;  // keep every frame
+        return o;
+    }
+    HttpResponse request(const std::string& method, const std::string& path, const std::string& body = "",
+                         std::vector<std::pair<std::string, std::string>> headers = {}) {
+        HttpRequest r;
+        r.method = method;
+        r.path = path;
+        r.version = "HTTP/1.1";
+        r.headers = {{"host", "127.0.0.1:8080"}};
+        for (auto& h : headers) r.headers.push_back(h);
+        r.body = body;
+        return console.handle(r);
+    }
+    HttpResponse command(const std::string& body, const std::string& token = kToken,
+                         const std::string& path = "/api/command") {
+        return request("POST", path, body,
+                       {{"authorization", "Bearer " + token}, {"content-type", "application/json"}});
+    }
+    nlohmann::json state() { return nlohmann::json::parse(request("GET", "/api/state").body); }
+};
+
+msg::Image frame(uint32_t w, uint32_t h, uint64_t seq) {
+    msg::Image im;
+    im.header().seq(seq);
+    im.header().stamp_ns(1000 + static_cast<int64_t>(seq));
+    im.width_px(w);
+    im.height_px(h);
+    im.encoding("mono8");
+    im.step_bytes(w);
+    im.data().assign(static_cast<size_t>(w) * h, 20);
+    for (uint32_t y = h / 2 - 5; y < h / 2 + 5; ++y) {
+        for (uint32_t x = w / 2 - 5; x < w / 2 + 5; ++x) im.data()[y * w + x] = 250;
+    }
+    return im;
+}
+
+}  // namespace
+
+TEST(Console, ServesThePageAndRefusesUnknownPathsAndMethods) {
+    Fixture f;
+    const HttpResponse page = f.request("GET", "/");
+    EXPECT_EQ(page.status, 200);
+    EXPECT_EQ(page.content_type.rfind("text/html", 0), 0u);
+    EXPECT_NE(page.body.find("console.js"), std::string::npos);
+    EXPECT_EQ(f.request("GET", "/console.js").status, 200);
+    EXPECT_EQ(f.request("GET", "/console.css").status, 200);
+    EXPECT_EQ(f.request("GET", "/etc/passwd").status, 404);
+    EXPECT_EQ(f.request("GET", "/../index.html").status, 404);
+    const HttpResponse put = f.request("PUT", "/api/state");
+    EXPECT_EQ(put.status, 405);
+    EXPECT_EQ(put.headers.at(0).first, "Allow");
+    EXPECT_EQ(f.request("GET", "/api/command").status, 405);
+    EXPECT_EQ(f.request("POST", "/").status, 405);
+}
+
+TEST(Console, CommandsNeedTheTokenAndAreValidatedBeforeTheyAreSent) {
+    Fixture f;
+    HttpResponse r = f.request("POST", "/api/command", R"({"kind":"reset"})", {{"content-type", "application/json"}});
+    EXPECT_EQ(r.status, 401);
+    EXPECT_EQ(f.command(R"({"kind":"reset"})", "wrong").status, 403);
+    EXPECT_EQ(f.command(R"({"kind":"reset"})", std::string(kToken).substr(1) + "0").status, 403);
+    EXPECT_EQ(f.request("POST", "/api/command", R"({"kind":"reset"})",
+                        {{"authorization", kToken}, {"content-type", "application/json"}}).status, 403);  // no "Bearer "
+    EXPECT_EQ(f.request("POST", "/api/command", R"({"kind":"reset"})",
+                        {{"authorization", std::string("Bearer ") + kToken}, {"content-type", "text/plain"}}).status, 415);
+    for (const char* bad : {"", "{", "[]", "3", R"({"kind":3})", R"({"kind":"fly"})", R"({"kind":"add","u_px":1})",
+                            R"({"kind":"add","u_px":"1","v_px":2})", R"({"kind":"add","u_px":1,"v_px":2,"z":0})",
+                            R"({"kind":"remove"})", R"({"kind":"remove","marker_id":-1})",
+                            R"({"kind":"remove","marker_id":4294967296})", R"({"kind":"remove","marker_id":1.5})",
+                            R"({"kind":"reset","all":true})"}) {
+        const HttpResponse b = f.command(bad);
+        EXPECT_EQ(b.status, 400) << bad;
+        EXPECT_FALSE(nlohmann::json::parse(b.body)["error"].get<std::string>().empty()) << bad;
+    }
+    EXPECT_TRUE(f.sent.empty());
+    const ConsoleCounters c = f.console.counters();
+    EXPECT_EQ(c.commands_unauthorized, 4u);
+    EXPECT_EQ(c.commands_invalid, 15u);  // 14 bodies and the text/plain one
+
+    EXPECT_EQ(f.command(R"({"kind":"add","u_px":100.5,"v_px":200})").status, 409);  // no frame to check it on
+    f.console.on_image(frame(640, 480, 1));
+    r = f.command(R"({"kind":"add","u_px":100.5,"v_px":200})");
+    ASSERT_EQ(r.status, 202) << r.body;
+    ASSERT_EQ(f.sent.size(), 1u);
+    EXPECT_EQ(f.sent[0].kind(), msg::TRACKER_ADD_AT_PIXEL);
+    EXPECT_DOUBLE_EQ(f.sent[0].u_px(), 100.5);
+    EXPECT_DOUBLE_EQ(f.sent[0].v_px(), 200);
+    EXPECT_EQ(f.sent[0].issuer().to_string(), "console");
+    EXPECT_EQ(nlohmann::json::parse(r.body)["command_id"].get<uint64_t>(), f.sent[0].command_id());
+    ASSERT_EQ(f.command(R"({"kind":"remove","marker_id":7})").status, 202);
+    EXPECT_EQ(f.sent[1].kind(), msg::TRACKER_REMOVE);
+    EXPECT_EQ(f.sent[1].marker_id(), 7u);
+    ASSERT_EQ(f.command(R"({"kind":"auto_detect"})").status, 202);
+    ASSERT_EQ(f.command(R"({"kind":"reset"})").status, 202);
+    EXPECT_EQ(f.sent[3].kind(), msg::TRACKER_RESET);
+    EXPECT_LT(f.sent[0].command_id(), f.sent[1].command_id());  // ids grow
+    f.sink_fails = true;
+    EXPECT_EQ(f.command(R"({"kind":"reset"})").status, 503);
+    EXPECT_EQ(f.console.counters().commands_failed, 1u);
+}
+
+TEST(Console, CameraSettingsBecomeCameraControlsWithinTheirRanges) {
+    Fixture f;
+    EXPECT_EQ(f.command(R"({"camera":"nir","gain":3})", "wrong", "/api/camera").status, 403);
+    for (const char* bad : {R"({})", R"({"camera":"nir"})", R"({"camera":"","gain":1})", R"({"camera":"n i r","gain":1})",
+                            R"({"camera":"nir","exposure_us":0})", R"({"camera":"nir","exposure_us":2e7})",
+                            R"({"camera":"nir","gain":-1})", R"({"camera":"nir","gain":"4"})",
+                            R"({"camera":"nir","auto_exposure":1})", R"({"camera":"nir","iso":100})"}) {
+        EXPECT_EQ(f.command(bad, kToken, "/api/camera").status, 400) << bad;
+    }
+    EXPECT_TRUE(f.controls.empty());
+    ASSERT_EQ(f.command(R"({"camera":"nir","exposure_us":20000,"gain":12.5,"auto_exposure":false})", kToken,
+                        "/api/camera").status, 202);
+    ASSERT_EQ(f.controls.size(), 1u);
+    const msg::CameraControl& c = f.controls[0];
+    EXPECT_EQ(c.camera().to_string(), "nir");
+    EXPECT_TRUE(c.set_exposure() && c.set_gain() && c.set_auto_exposure());
+    EXPECT_DOUBLE_EQ(c.exposure_us(), 20000);
+    EXPECT_DOUBLE_EQ(c.gain(), 12.5);
+    EXPECT_FALSE(c.auto_exposure());
+    ASSERT_EQ(f.command(R"({"camera":"nir","auto_exposure":true})", kToken, "/api/camera").status, 202);
+    EXPECT_FALSE(f.controls[1].set_exposure());
+    EXPECT_TRUE(f.controls[1].auto_exposure());
+    const nlohmann::json s = f.state();
+    ASSERT_EQ(s["commands"].size(), 2u);
+    EXPECT_NE(s["commands"][0]["kind"].get<std::string>().find("exposure 20000 us"), std::string::npos);
+    EXPECT_TRUE(f.sent.empty());
+    EXPECT_EQ(f.request("GET", "/api/camera").status, 405);
+}
+
+TEST(Console, AddIsCheckedAgainstTheImageSize) {
+    Fixture f;
+    f.console.on_image(frame(640, 480, 1));
+    EXPECT_EQ(f.command(R"({"kind":"add","u_px":639.9,"v_px":479.9})").status, 202);
+    EXPECT_EQ(f.command(R"({"kind":"add","u_px":640,"v_px":10})").status, 422);
+    EXPECT_EQ(f.command(R"({"kind":"add","u_px":10,"v_px":-0.5})").status, 422);
+    EXPECT_EQ(f.sent.size(), 1u);
+}
+
+TEST(Console, StateShowsWhatTheTrackerDidWithEachCommand) {
+    Fixture f;
+    f.console.on_image(frame(640, 480, 1));
+    ASSERT_EQ(f.command(R"({"kind":"add","u_px":10,"v_px":20})").status, 202);
+    ASSERT_EQ(f.command(R"({"kind":"add","u_px":30,"v_px":40})").status, 202);
+    const uint64_t first = f.sent[0].command_id(), second = f.sent[1].command_id();
+    nlohmann::json s = f.state();
+    ASSERT_EQ(s["commands"].size(), 2u);
+    EXPECT_EQ(s["commands"][0]["result"], "sent");
+    // The tracker's status: it applied up to `second`, and rejected `second`.
+    msg::ServiceStatus t;
+    t.instance("track");
+    t.service("nirtrack-track");
+    t.state(msg::SERVICE_RUNNING);
+    msg::Counter id;
+    id.name("commands.last_id");
+    id.value(second);
+    t.counters().push_back(id);
+    t.last_error("command " + std::to_string(second) + " from console: no untracked blob passing the tests");
+    f.console.on_status(t);
+    s = f.state();
+    EXPECT_EQ(s["commands"][0]["command_id"], first);
+    EXPECT_EQ(s["commands"][0]["result"], "applied");
+    EXPECT_EQ(s["commands"][1]["result"], "rejected");
+    EXPECT_NE(s["commands"][1]["message"].get<std::string>().find("no untracked blob"), std::string::npos);
+    ASSERT_EQ(s["services"].size(), 1u);
+    EXPECT_EQ(s["services"][0]["service"], "nirtrack-track");
+    EXPECT_EQ(s["services"][0]["state"], "SERVICE_RUNNING");
+    EXPECT_FALSE(s["services"][0]["stale"].get<bool>());
+    EXPECT_TRUE(s["markers"].is_null());
+    EXPECT_TRUE(s["tools"].is_null());
+}
+
+TEST(Console, StateCarriesMarkersToolsAndCalibrationProgress) {
+    ConsoleOptions o = Fixture::options();
+    o.status_stale_s = 1e-9;  // every status is stale at once
+    Fixture f(o);
+    msg::MarkerArray a;
+    msg::Marker m;
+    m.id(3);
+    m.state(msg::MARKER_TRACKING);
+    m.u_px(512.25);
+    m.depth_source(msg::DEPTH_FULL_3D);
+    m.position_nir_mm().z(201.5);
+    a.markers().push_back(m);
+    a.depth_available(true);
+    f.console.on_markers(a);
+    msg::CalibrationProgress p;
+    p.camera("nir");
+    p.workflow("intrinsics");
+    p.state("collecting");
+    p.views(4);
+    p.views_wanted(20);
+    p.advice("tilt the board about x");
+    f.console.on_progress(p);
+    msg::ServiceStatus t;
+    t.instance("depth");
+    t.service("nirtrack-depth");
+    f.console.on_status(t);
+    const nlohmann::json s = f.state();
+    ASSERT_EQ(s["markers"]["markers"].size(), 1u);
+    EXPECT_EQ(s["markers"]["markers"][0]["id"], 3);
+    EXPECT_EQ(s["markers"]["markers"][0]["state"], "MARKER_TRACKING");
+    EXPECT_DOUBLE_EQ(s["markers"]["markers"][0]["u_px"].get<double>(), 512.25);
+    EXPECT_DOUBLE_EQ(s["markers"]["markers"][0]["position_nir_mm"]["z"].get<double>(), 201.5);
+    EXPECT_EQ(s["markers"]["markers"][0]["depth_source"], "DEPTH_FULL_3D");
+    EXPECT_TRUE(s["markers"]["depth_available"].get<bool>());
+    ASSERT_EQ(s["calibration"].size(), 1u);
+    EXPECT_EQ(s["calibration"][0]["advice"], "tilt the board about x");
+    EXPECT_EQ(s["calibration"][0]["views_wanted"], 20);
+    EXPECT_TRUE(s["services"][0]["stale"].get<bool>());
+}
+
+TEST(Console, TheLiveImageIsAScaledJpegAndUnusableFramesAreCountedNotServed) {
+    Fixture f;
+    EXPECT_EQ(f.request("GET", "/api/image.jpg").status, 503);  // nothing yet
+    f.console.on_image(frame(2048, 1088, 5));
+    HttpResponse r = f.request("GET", "/api/image.jpg");
+    ASSERT_EQ(r.status, 200) << r.body;
+    EXPECT_EQ(r.content_type, "image/jpeg");
+    ASSERT_GT(r.body.size(), 100u);
+    EXPECT_EQ(static_cast<unsigned char>(r.body[0]), 0xFF);
+    EXPECT_EQ(static_cast<unsigned char>(r.body[1]), 0xD8);
+    const auto header = [&](const char* name) {
+        for (const auto& [k, v] : r.headers) {
+            if (k == name) return v;
+        }
+        return std::string();
+    };
+    EXPECT_EQ(header("X-Frame-Seq"), "5");
+    EXPECT_EQ(header("X-Frame-Width"), "2048");
+    EXPECT_EQ(header("X-Frame-Height"), "1088");
+    // The same frame is encoded once, whoever asks.
+    EXPECT_EQ(f.request("GET", "/api/image.jpg").body, r.body);
+    EXPECT_EQ(f.console.counters().images_encoded, 1u);
+    nlohmann::json s = f.state();
+    EXPECT_EQ(s["image"]["width_px"], 2048);
+    EXPECT_EQ(s["image"]["seq"], 5);
+    // A frame whose data is short of its size.
+    msg::Image bad = frame(640, 480, 6);
+    bad.data().resize(1000);
+    f.console.on_image(bad);
+    r = f.request("GET", "/api/image.jpg");
+    EXPECT_EQ(r.status, 503);
+    EXPECT_NE(r.body.find("needs"), std::string::npos) << r.body;
+    msg::Image odd = frame(640, 480, 7);
+    odd.encoding("rgb8");
+    f.console.on_image(odd);
+    EXPECT_EQ(f.request("GET", "/api/image.jpg").status, 503);
+    EXPECT_EQ(f.console.counters().frames_unusable, 2u);
+    // A good frame again is served again.
+    f.console.on_image(frame(640, 480, 8));
+    EXPECT_EQ(f.request("GET", "/api/image.jpg").status, 200);
+}
+
+TEST(Console, ForeignHostsAndCrossOriginCommandsAreRefused) {
+    Fixture f;
+    HttpRequest r;
+    r.method = "GET";
+    r.path = "/api/state";
+    r.headers = {{"host", "evil.example:8080"}};
+    EXPECT_EQ(f.console.handle(r).status, 421);
+    r.headers = {};
+    EXPECT_EQ(f.console.handle(r).status, 400);
+    r.headers = {{"host", "localhost:8080"}};
+    EXPECT_EQ(f.console.handle(r).status, 200);
+    const HttpResponse cross = f.request("POST", "/api/command", R"({"kind":"reset"})",
+                                         {{"origin", "http://evil.example"},
+                                          {"authorization", std::string("Bearer ") + kToken},
+                                          {"content-type", "application/json"}});
+    EXPECT_EQ(cross.status, 403);
+    const HttpResponse same = f.request("POST", "/api/command", R"({"kind":"reset"})",
+                                        {{"origin", "http://127.0.0.1:8080"},
+                                         {"authorization", std::string("Bearer ") + kToken},
+                                         {"content-type", "application/json"}});
+    EXPECT_EQ(same.status, 202);
+    EXPECT_EQ(f.console.counters().wrong_host, 3u);
+    // Bound to every interface with no list: any host name.
+    ConsoleOptions open = Fixture::options();
+    open.allowed_hosts.clear();
+    Fixture g(open);
+    r.headers = {{"host", "or-host.lab:8080"}};
+    EXPECT_EQ(g.console.handle(r).status, 200);
+}
+
+TEST(Console, SecretsCompareInConstantTimeAndTokensAreRandom) {
+    EXPECT_TRUE(same_secret("abc", "abc"));
+    EXPECT_FALSE(same_secret("abc", "abd"));
+    EXPECT_FALSE(same_secret("abc", "abcd"));
+    EXPECT_FALSE(same_secret("", "a"));
+    const Result<std::string> a = random_token(), b = random_token();
+    ASSERT_TRUE(a && b);
+    EXPECT_EQ(a->size(), 32u);
+    EXPECT_NE(*a, *b);
+}
+
+// ---- the server on real sockets -------------------------------------------
+
+namespace {
+
+// Sends `request` to 127.0.0.1:port and returns everything the server sent back.
+std::string round_trip(int port, const std::string& request, int linger_ms = 0) {
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<uint16_t>(port));
+    ::inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+    if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+        ::close(fd);
+        return "connect failed";
+    }
+    ::send(fd, request.data(), request.size(), MSG_NOSIGNAL);
+    if (linger_ms > 0) std::this_thread::sleep_for(std::chrono::milliseconds(linger_ms));
+    std::string got;
+    char buf[4096];
+    timeval tv{5, 0};
+    ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    ssize_t n;
+    while ((n = ::recv(fd, buf, sizeof buf, 0)) > 0) got.append(buf, static_cast<size_t>(n));
+    ::close(fd);
+    return got;
+}
+
+int status_of(const std::string& response) {
+    return response.size() > 12 && response.rfind("HTTP/1.1 ", 0) == 0 ? std::stoi(response.substr(9, 3)) : 0;
+}
+
+}  // namespace
+
+TEST(HttpServer, ServesRefusesAndSurvivesAThrowingHandler) {
+    HttpServer server;
+    HttpServerOptions o;
+    o.port = 0;
+    o.request_timeout_ms = 300;
+    ASSERT_TRUE(server.start(o, [](const HttpRequest& r) {
+        if (r.path == "/throw") throw std::runtime_error("boom");
+        HttpResponse ok;
+        ok.content_type = "text/plain";
+        ok.body = "hello " + r.path;
+        return ok;
+    }));
+    const int port = server.port();
+    ASSERT_GT(port, 0);
+    std::string got = round_trip(port, "GET /a HTTP/1.1\r\nHost: x\r\n\r\n");
+    EXPECT_EQ(status_of(got), 200);
+    EXPECT_NE(got.find("\r\n\r\nhello /a"), std::string::npos);
+    got = round_trip(port, "HEAD /a HTTP/1.1\r\nHost: x\r\n\r\n");
+    EXPECT_EQ(status_of(got), 200);
+    EXPECT_EQ(got.find("hello"), std::string::npos);
+    EXPECT_EQ(status_of(round_trip(port, "GET /throw HTTP/1.1\r\n\r\n")), 500);
+    EXPECT_EQ(status_of(round_trip(port, "BLAH\r\n\r\n")), 400);
+    EXPECT_EQ(status_of(round_trip(port, "GET /slow HTTP/1.1\r\n")), 408);  // never finished
+    // A body over the limit is refused, and the client still reads the answer.
+    EXPECT_EQ(status_of(round_trip(port, "POST / HTTP/1.1\r\nContent-Length: 100000\r\n\r\n" + std::string(100000, 'x'))), 413);
+    EXPECT_EQ(status_of(round_trip(port, "GET /again HTTP/1.1\r\n\r\n")), 200);
+    const HttpServerStats s = server.stats();
+    EXPECT_EQ(s.handler_exceptions, 1u);
+    EXPECT_EQ(s.malformed, 3u);
+    EXPECT_EQ(s.responses_5xx, 1u);
+    EXPECT_EQ(s.responses_4xx, 3u);
+    server.stop();
+}
+
+TEST(HttpServer, ConnectionsOverTheLimitGet503) {
+    HttpServer server;
+    HttpServerOptions o;
+    o.port = 0;
+    o.max_connections = 2;
+    o.request_timeout_ms = 1500;
+    ASSERT_TRUE(server.start(o, [](const HttpRequest&) { return HttpResponse(); }));
+    // Two clients that connect and say nothing hold both slots for a while.
+    std::vector<std::thread> idle;
+    for (int i = 0; i < 2; ++i) idle.emplace_back([&] { round_trip(server.port(), "", 0); });
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    EXPECT_EQ(status_of(round_trip(server.port(), "GET / HTTP/1.1\r\n\r\n")), 503);
+    for (auto& t : idle) t.join();
+    EXPECT_EQ(status_of(round_trip(server.port(), "GET / HTTP/1.1\r\n\r\n")), 200);
+    EXPECT_GE(server.stats().refused_connections, 1u);
+    server.stop();
+}
+
+TEST(HttpServer, APortInUseIsAClearError) {
+    HttpServer a, b;
+    HttpServerOptions o;
+    o.port = 0;
+    ASSERT_TRUE(a.start(o, [](const HttpRequest&) { return HttpResponse(); }));
+    o.port = a.port();
+    const Status s = b.start(o, [](const HttpRequest&) { return HttpResponse(); });
+    ASSERT_FALSE(s);
+    EXPECT_NE(s.message().find("cannot listen on TCP port " + std::to_string(o.port) + " of 127.0.0.1"), std::string::npos);
+    o.bind = "not-an-address";
+    EXPECT_NE(b.start(o, [](const HttpRequest&) { return HttpResponse(); }).message().find("console.bind"),
+              std::string::npos);
+}
