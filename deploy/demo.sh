@@ -19,6 +19,8 @@
 #   NIRTRACK_DEMO_MODE=hybrid deploy/demo.sh   the paper's hybrid 2D/3D instead
 #   NIRTRACK_DEMO_DEPTH=oracle deploy/demo.sh  the bench's true depth (published 150 ms late,
 #                                    like a computation) instead of nirtrack-depth
+#   The web console (nirtrack-console) runs beside it on http://127.0.0.1:8080/
+#   (NIRTRACK_DEMO_CONSOLE_PORT); the demo prints its URL with the command token.
 #   The full experiment set (Tables I-II, Figs. 6-7, speeds): deploy/experiments.sh
 set -euo pipefail
 case "${1:-}" in
@@ -65,7 +67,11 @@ cal=$out/bench/calibration
 "$bin/record/nirtrack-record" --domain "$domain" --out "$out/run.mcap" --set 'record.exclude_topics=[plenoptic/raw]' \
   --log-level warn >"$out/record.log" 2>&1 &
 rec=$!
+"$bin/console/nirtrack-console" --domain "$domain" --port "${NIRTRACK_DEMO_CONSOLE_PORT:-8080}" \
+  --token-file "$out/console.token" >"$out/console.log" 2>&1 &
 sleep 3
+console_url=$(grep -o 'http://[^ ]*#token=[0-9a-f]*' "$out/console.log" | head -1 || true)
+echo "--- operator console, open it in a browser during the run: ${console_url:-(did not start, see $out/console.log)}"
 count=$((seconds * 20))
 "$bin/cli/nirtrack" echo sim/ground_truth --domain "$domain" --json --count "$count" --timeout $((seconds + 10)) \
   >"$out/truth.jsonl" 2>/dev/null &

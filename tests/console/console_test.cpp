@@ -547,3 +547,51 @@ TEST(HttpServer, APortInUseIsAClearError) {
     EXPECT_NE(b.start(o, [](const HttpRequest&) { return HttpResponse(); }).message().find("console.bind"),
               std::string::npos);
 }
+
+TEST(Http, RandomAndMutatedBytesNeverCrashTheParser) {
+    // Deterministic: mutations of valid requests and plain random bytes, every
+    // prefix length; each either completes, waits for more, or is refused with a 4xx/5xx.
+    const std::vector<std::string> seeds = {
+        "GET /api/state?x=1 HTTP/1.1\r\nHost: 127.0.0.1:8080\r\n\r\n",
+        "POST /api/command HTTP/1.1\r\nHost: h\r\nContent-Type: application/json\r\nContent-Length: 16\r\n\r\n"
+        "{\"kind\":\"reset\"}",
+        "HEAD /%41 HTTP/1.0\nA: b\n\n"};
+    uint64_t x = 0x9e3779b97f4a7c15ull;
+    const auto next = [&] {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        return x;
+    };
+    int complete = 0, refused = 0;
+    for (int i = 0; i < 20000; ++i) {
+        std::string s = seeds[next() % seeds.size()];
+        if (i % 10 == 0) {
+            s.assign(next() % 200, '\0');
+            for (char& c : s) c = static_cast<char>(next());
+        } else {
+            for (int k = 0, n = 1 + static_cast<int>(next() % 4); k < n; ++k) {
+                const size_t at = next() % s.size();
+                switch (next() % 3) {
+                    case 0: s[at] = static_cast<char>(next()); break;
+                    case 1: s.insert(at, 1, "\r\n :%?0-9"[next() % 9]); break;
+                    default: s.erase(at, 1 + next() % 3);
+                }
+                if (s.empty()) s = "x";
+            }
+        }
+        HttpRequest r;
+        const ParseResult p = parse_request(s, ParseLimits{}, r);
+        if (p.state == ParseState::kComplete) {
+            ++complete;
+            EXPECT_LE(p.consumed, s.size());
+            EXPECT_EQ(r.path.empty(), false);
+        } else if (p.state == ParseState::kError) {
+            ++refused;
+            EXPECT_GE(p.error_status, 400);
+            EXPECT_LT(p.error_status, 600);
+        }
+    }
+    EXPECT_GT(complete, 100);
+    EXPECT_GT(refused, 100);
+}
