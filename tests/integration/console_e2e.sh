@@ -70,6 +70,17 @@ code=$(curl -s -o /dev/null -w '%{http_code}' -X POST -H "Authorization: Bearer 
 code=$(curl -s -o /dev/null -w '%{http_code}' -X POST -H "Authorization: Bearer $TOKEN" -H 'Content-Type: application/json' \
   --data '{"kind":"auto_detect"}' "${URL2}api/command")
 [[ $code == 403 ]] || fail "the first console's token still works on the second: HTTP $code"
+# Calibration progress: the bench shows its checkerboard and nirtrack-calibrate
+# collects views; the page (of the second console) shows how far it got.
+kill "$PID_track" "$PID_sim" 2>/dev/null || true
+wait "$PID_track" "$PID_sim" 2>/dev/null || true
+start sim2 "$SIM" --domain "$DOMAIN" --config "$(dirname "$0")/../../deploy/scenarios/calibration-board.yaml" \
+  --output-dir "$WORK/board" --set 'sim.gige_cameras=[]' --set sim.publish_frames=true --set sim.references=false
+wait_for_log sim2 "bench running"
+start calibrate "$NIRTRACK_BIN/calibrate/nirtrack-calibrate" board --domain "$DOMAIN" --dir "$WORK/cal" --views 6 --timeout 60
+node "$JS_TOOLS/console_e2e.mjs" "$URL2" "$T2" --calibration >"$WORK/e2e_cal.txt" 2>&1 || { cat "$WORK/e2e_cal.txt" >&2; fail "calibration progress on the page"; }
+cat "$WORK/e2e_cal.txt"
+kill "$PID_calibrate" 2>/dev/null || true
 # A port in use is a clear error, exit 1.
 PORT2=$(sed 's|.*:\([0-9]*\)/$|\1|' <<<"$URL2")
 rc=0

@@ -14,15 +14,42 @@
 import net from 'node:net';
 import { chromium } from 'playwright-core';
 
-const [base, token] = process.argv.slice(2);
+const [base, token, mode] = process.argv.slice(2);
 if (!base || !token) {
-  console.error('usage: node console_e2e.mjs URL TOKEN');
+  console.error('usage: node console_e2e.mjs URL TOKEN [--calibration]');
   process.exit(2);
 }
 const url = new URL(base);
 const fail = (message) => { console.error('FAIL: ' + message); process.exit(1); };
 const check = (cond, message) => { if (!cond) fail(message); };
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+const launch = () => chromium.launch({
+  executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+  headless: true,
+  args: ['--no-sandbox', '--disable-gpu', '--disable-dev-shm-usage'],
+});
+
+// --calibration: while nirtrack-calibrate collects board views, the page shows its progress.
+if (mode === '--calibration') {
+  const browser = await launch();
+  try {
+    const page = await browser.newPage({ viewport: { width: 1600, height: 1100 } });
+    await page.goto(new URL('/', url).href);
+    await page.waitForFunction(() => {
+      const e = document.querySelector('.calibration-entry[data-camera="nir"]');
+      const bar = e && e.querySelector('progress');
+      return e && e.textContent.includes('intrinsics') && bar && bar.value >= 2;
+    }, null, { timeout: 30000 });
+    const text = await page.textContent('.calibration-entry[data-camera="nir"]');
+    check(/views/.test(text) && /Next: /.test(text), `calibration entry: ${text}`);
+    console.log(`calibration progress on the page: ${text.replace(/\s+/g, ' ').trim()}`);
+  } finally {
+    await browser.close();
+  }
+  console.log('PASS');
+  process.exit(0);
+}
 
 // ---- 1. the API --------------------------------------------------------------
 
@@ -132,11 +159,7 @@ console.log(`API: ${cases.length + rawCases.length + 4} refusals answered as spe
 
 // ---- 2. the page in Chromium ---------------------------------------------------
 
-const browser = await chromium.launch({
-  executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
-  headless: true,
-  args: ['--no-sandbox', '--disable-gpu', '--disable-dev-shm-usage'],
-});
+const browser = await launch();
 const errors = [];
 try {
   const page = await browser.newPage({ viewport: { width: 1600, height: 1100 } });
