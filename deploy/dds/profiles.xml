@@ -13,6 +13,17 @@
                                network interface.
     nirtrack.participant.udp   UDPv4 only (no shared memory), e.g. for tests of
                                what crosses a network.
+    nirtrack.participant.ds_client
+                               shared memory + UDPv4, discovery through the Fast
+                               DDS discovery server 0 at 127.0.0.1:11811 (no
+                               multicast). A template: for other hosts, set
+                               dds.discovery_servers (or $NIRTRACK_DISCOVERY_SERVERS)
+                               instead, which works with every profile.
+    nirtrack.participant.ds_server
+                               a discovery server (id 0, 127.0.0.1:11811), for
+                               `fast-discovery-server -x nirtrack.participant.ds_server@FILE`;
+                               usually `fast-discovery-server -i 0 -l IP -p 11811`
+                               is simpler (docs/deployment.md).
 
   Endpoint profiles: nirtrack.<class>.writer / nirtrack.<class>.reader for the
   classes stream, stream_best_effort (reader only), state, telemetry,
@@ -54,9 +65,12 @@
         </userTransports>
         <builtin>
           <discovery_config>
-            <!-- a killed process is removed from the graph after 3 s -->
+            <!-- a killed process is removed from the graph after 3 s; every
+                 participant announces itself 4 times a second, so that one that
+                 (re)starts is matched by everybody within ~0.3 s, not at the next
+                 announcement a second later (tests/integration/hot_swap.sh) -->
             <leaseDuration><sec>3</sec></leaseDuration>
-            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+            <leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement>
           </discovery_config>
         </builtin>
       </rtps>
@@ -71,7 +85,7 @@
         <builtin>
           <discovery_config>
             <leaseDuration><sec>3</sec></leaseDuration>
-            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+            <leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement>
           </discovery_config>
         </builtin>
       </rtps>
@@ -86,8 +100,48 @@
         <builtin>
           <discovery_config>
             <leaseDuration><sec>3</sec></leaseDuration>
-            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+            <leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement>
           </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <participant profile_name="nirtrack.participant.ds_client">
+      <rtps>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>nirtrack_shm</transport_id>
+          <transport_id>nirtrack_udp</transport_id>
+        </userTransports>
+        <builtin>
+          <discovery_config>
+            <discoveryProtocol>CLIENT</discoveryProtocol>
+            <discoveryServersList>
+              <RemoteServer prefix="44.53.00.5f.45.50.52.4f.53.49.4d.41">
+                <metatrafficUnicastLocatorList>
+                  <locator><udpv4><address>127.0.0.1</address><port>11811</port></udpv4></locator>
+                </metatrafficUnicastLocatorList>
+              </RemoteServer>
+            </discoveryServersList>
+            <leaseDuration><sec>3</sec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <participant profile_name="nirtrack.participant.ds_server">
+      <rtps>
+        <prefix>44.53.00.5f.45.50.52.4f.53.49.4d.41</prefix>
+        <builtin>
+          <discovery_config>
+            <discoveryProtocol>SERVER</discoveryProtocol>
+            <leaseDuration><sec>3</sec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement>
+          </discovery_config>
+          <metatrafficUnicastLocatorList>
+            <locator><udpv4><address>127.0.0.1</address><port>11811</port></udpv4></locator>
+          </metatrafficUnicastLocatorList>
         </builtin>
       </rtps>
     </participant>

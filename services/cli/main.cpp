@@ -31,6 +31,7 @@ struct Common {
     int domain = 0;
     std::string profiles;
     std::string participant_profile = "nirtrack.participant";
+    std::vector<std::string> discovery_servers;
     double wait_s = 2.0;
     bool json = false;
     std::string log_level = "warn";
@@ -41,6 +42,9 @@ void add_common(ArgParser& args, Common& c) {
     args.option("--profiles", &c.profiles, "FILE", "Fast DDS profiles XML (default: the installed one)");
     args.option("--participant-profile", &c.participant_profile, "NAME",
                 "participant profile (default nirtrack.participant)");
+    args.repeated("--discovery-server", &c.discovery_servers, "IP:PORT",
+                  "discover through this Fast DDS discovery server (repeatable; default: $NIRTRACK_DISCOVERY_SERVERS, "
+                  "else multicast)");
     args.flag("--json", &c.json, "print JSON (one object per line)");
     args.option("--log-level", &c.log_level, "LEVEL", "debug, info, warn (default), error, off");
 }
@@ -55,6 +59,7 @@ Result<std::unique_ptr<Participant>> make_participant(const Common& c, const std
     o.domain_id = c.domain;
     o.profiles_file = c.profiles;
     o.participant_profile = c.participant_profile;
+    o.discovery_servers = c.discovery_servers;
     o.name = "nirtrack-cli-" + what;
     o.track_discovery = true;
     return Participant::create(o);
@@ -463,11 +468,16 @@ void usage(std::ostream& out) {
            "  hz TOPIC      rate, jitter and bandwidth of a topic\n"
            "  status        one row per service from system/status; dead ones flagged\n"
            "  control CAM   change exposure / gain / auto exposure of a capture service\n"
-           "  track ACTION  tracker commands: add --at U,V | remove --id N | reset | auto\n\n"
+           "  track ACTION  tracker commands: add --at U,V | remove --id N | reset | auto\n"
+           "  launch FILE   run this host's services of a deployment file, restart crashed ones, stop them cleanly\n\n"
            "'nirtrack COMMAND --help' shows the options of a command.\n";
 }
 
 }  // namespace
+
+namespace nirtrack {
+int cmd_launch(int argc, char** argv);  // launch_command.cpp
+}
 
 int main(int argc, char** argv) {
     nirtrack::install_stop_signals();
@@ -486,6 +496,7 @@ int main(int argc, char** argv) {
     if (cmd == "status") return cmd_status(argc, argv);
     if (cmd == "control") return cmd_control(argc, argv);
     if (cmd == "track") return cmd_track(argc, argv);
+    if (cmd == "launch") return nirtrack::cmd_launch(argc, argv);
     std::cerr << "nirtrack: unknown command '" << cmd << "' (see nirtrack --help)\n";
     return 2;
 }

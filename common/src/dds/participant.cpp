@@ -1,5 +1,9 @@
 #include "nirtrack/dds/participant.h"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
@@ -9,11 +13,14 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <fastrtps/rtps/participant/ParticipantDiscoveryInfo.h>
+#include <fastrtps/utils/IPLocator.h>
 #include <fastrtps/rtps/reader/ReaderDiscoveryInfo.h>
 #include <fastrtps/rtps/writer/WriterDiscoveryInfo.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdio>
+#include <random>
 #include <cstdlib>
 #include <filesystem>
 #include <sstream>
@@ -172,6 +179,31 @@ Result<std::unique_ptr<Participant>> Participant::create(const ParticipantOption
                         *profiles);
     }
     qos.name(options.name);
+    if (qos.wire_protocol().participant_id < 0) {
+        qos.wire_protocol().participant_id = fresh_participant_id(options.domain_id);
+    }
+    Result<std::vector<std::string>> servers = discovery_server_list(options.discovery_servers);
+    if (!servers) return R(servers.status());
+    if (!servers->empty()) {
+        auto& discovery = qos.wire_protocol().builtin.discovery_config;
+        discovery.discoveryProtocol =
+            options.track_discovery ? rtps::DiscoveryProtocol_t::SUPER_CLIENT : rtps::DiscoveryProtocol_t::CLIENT;
+        discovery.m_DiscoveryServers.clear();
+        for (size_t k = 0; k < servers->size(); ++k) {
+            const std::string& entry = (*servers)[k];
+            const size_t colon = entry.rfind(':');
+            rtps::RemoteServerAttributes server;
+            // fast-discovery-server -i k: prefix 44.53.<k>.5f.45.50.52.4f.53.49.4d.41
+            char prefix[64];
+            std::snprintf(prefix, sizeof prefix, "44.53.%02x.5f.45.50.52.4f.53.49.4d.41", static_cast<unsigned>(k));
+            server.ReadguidPrefix(prefix);
+            rtps::Locator_t locator;
+            rtps::IPLocator::setIPv4(locator, entry.substr(0, colon));
+            locator.port = static_cast<uint32_t>(std::stoul(entry.substr(colon + 1)));
+            server.metatrafficUnicastLocatorList.push_back(locator);
+            discovery.m_DiscoveryServers.push_back(server);
+        }
+    }
     p->listener_ = std::make_unique<Listener>(*p);
     p->participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(options.domain_id), qos,
                                                   p->listener_.get(), fdds::StatusMask::none());
@@ -186,6 +218,76 @@ Result<std::unique_ptr<Participant>> Participant::create(const ParticipantOption
         return R::error("could not create the DDS publisher/subscriber");
     }
     return R(std::move(p));
+}
+
+namespace {
+
+// True when UDP port `port` can be bound on every interface (nobody has it).
+bool udp_port_free(int port) {
+    const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    if (fd < 0) return false;
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_ANY);
+    a.sin_port = htons(static_cast<uint16_t>(port));
+    const bool free = ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+    ::close(fd);
+    return free;
+}
+
+}  // namespace
+
+// Fast DDS gives a new participant the lowest free participant id, so a
+// service restarted after a crash gets the id -- and the ports -- of its dead
+// predecessor, which the other participants still hold until its lease runs
+// out (3 s); with shared memory that delayed the restarted service's first
+// samples by 1.5-2.5 s (docs/architecture.md, decision 19). So the search for
+// a free id starts at a random place: a restart lands on another id, and
+// matching takes ~0.1 s. The RTPS port mapping: metatraffic unicast
+// 7400 + 250 * domain + 10 + 2 * id, user unicast one above.
+int fresh_participant_id(int domain_id) {
+    constexpr int kIds = 120;
+    std::random_device rd;
+    const int start = static_cast<int>(rd() % kIds);
+    for (int k = 0; k < kIds; ++k) {
+        const int id = (start + k) % kIds;
+        const int port = 7400 + 250 * domain_id + 10 + 2 * id;
+        if (port + 1 > 65535) continue;
+        if (udp_port_free(port) && udp_port_free(port + 1)) return id;
+    }
+    return -1;  // every id in use: let Fast DDS choose
+}
+
+Result<std::vector<std::string>> discovery_server_list(const std::vector<std::string>& configured) {
+    using R = Result<std::vector<std::string>>;
+    std::vector<std::string> list = configured;
+    std::string source = "dds.discovery_servers";
+    if (list.empty()) {
+        const char* env = std::getenv("NIRTRACK_DISCOVERY_SERVERS");
+        if (env != nullptr) {
+            source = "$NIRTRACK_DISCOVERY_SERVERS";
+            std::string rest = env;
+            while (!rest.empty()) {
+                const size_t comma = rest.find(',');
+                const std::string item = rest.substr(0, comma);
+                if (!item.empty()) list.push_back(item);
+                rest = comma == std::string::npos ? std::string() : rest.substr(comma + 1);
+            }
+        }
+    }
+    for (const std::string& entry : list) {
+        const size_t colon = entry.rfind(':');
+        in_addr address{};
+        const std::string port = colon == std::string::npos ? std::string() : entry.substr(colon + 1);
+        const bool port_ok = !port.empty() && port.size() <= 5 &&
+                             port.find_first_not_of("0123456789") == std::string::npos && std::stoul(port) > 0 &&
+                             std::stoul(port) <= 65535;
+        if (colon == std::string::npos || ::inet_pton(AF_INET, entry.substr(0, colon).c_str(), &address) != 1 ||
+            !port_ok) {
+            return R::error(source + ": '" + entry + "' is not IPv4:PORT (e.g. 192.168.10.1:11811)");
+        }
+    }
+    return list;
 }
 
 Participant::~Participant() {

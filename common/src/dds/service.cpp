@@ -20,6 +20,9 @@ void ServiceOptions::declare(ConfigSchema& schema) {
                "deploy/dds/profiles.xml)");
     schema.add("dds.participant_profile", &participant_profile,
                "participant profile in the profiles file (transports, discovery)");
+    schema.add("dds.discovery_servers", &discovery_servers,
+               "Fast DDS discovery servers, 'IP:PORT' each (fast-discovery-server -i K for the K-th); empty: "
+               "$NIRTRACK_DISCOVERY_SERVERS if set (comma-separated), else multicast discovery");
 }
 
 int run_service(int argc, char** argv, const ServiceDefinition& def) {
@@ -71,6 +74,7 @@ int run_service(int argc, char** argv, const ServiceDefinition& def) {
     popts.domain_id = options.domain_id;
     popts.profiles_file = options.profiles_file;
     popts.participant_profile = options.participant_profile;
+    popts.discovery_servers = options.discovery_servers;
     popts.name = options.instance;
     auto participant = Participant::create(popts);
     if (!participant) {

@@ -69,7 +69,24 @@ struct ParticipantOptions {
     std::string name = "nirtrack";      // participant name, seen by other tools
     // Keep a map of discovered endpoints (the CLI needs it; services do not).
     bool track_discovery = false;
+    // Fast DDS discovery servers, "IP:PORT" each (server k has the default
+    // GUID prefix of `fast-discovery-server -i k`). Non-empty: this
+    // participant discovers through them (a CLIENT; a SUPER_CLIENT, which
+    // sees the whole graph, when track_discovery is on) instead of by
+    // multicast. Empty: $NIRTRACK_DISCOVERY_SERVERS ("IP:PORT,IP:PORT"), if
+    // set, else the profile's discovery.
+    std::vector<std::string> discovery_servers;
 };
+
+// The "IP:PORT" list that discovery would use: `configured` if non-empty,
+// else $NIRTRACK_DISCOVERY_SERVERS split on commas. An entry that is not
+// IPv4:port is an error that names it.
+Result<std::vector<std::string>> discovery_server_list(const std::vector<std::string>& configured);
+
+// A participant id whose RTPS unicast ports are free on this host, searched
+// from a random start (not the lowest free one: see participant.cpp); -1 if
+// none is free.
+int fresh_participant_id(int domain_id);
 
 // An endpoint somebody in the domain has announced.
 struct DiscoveredEndpoint {

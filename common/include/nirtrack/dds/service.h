@@ -42,6 +42,7 @@ struct ServiceOptions {
     int domain_id = 0;
     std::string profiles_file;                 // empty: default lookup (see find_profiles_file)
     std::string participant_profile = "nirtrack.participant";
+    std::vector<std::string> discovery_servers;  // "IP:PORT"; empty: $NIRTRACK_DISCOVERY_SERVERS, else multicast
     int status_period_ms = 1000;
 
     void declare(ConfigSchema& schema);
