@@ -189,6 +189,8 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
 
 AravisCamera::~AravisCamera() = default;
 
+void AravisCamera::abandon() { impl_->acquiring = false; }
+
 Status AravisCamera::start() {
     GError* error = nullptr;
     arv_camera_start_acquisition(impl_->camera, &error);

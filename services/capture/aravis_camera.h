@@ -67,6 +67,9 @@ public:
     int packet_size() const { return packet_size_; }  // GigE Vision stream packet size, 0 for USB3
     double gain() const { return gain_; }
     bool lost() const { return lost_.load(); }
+    // The camera is gone (lost, or silent): the destructor then sends it
+    // nothing (no AcquisitionStop), which would only wait out GVCP timeouts.
+    void abandon();
     // "camera 'nir' (vendor model serial at address)"
     const std::string& description() const { return description_; }
 

@@ -9,6 +9,9 @@
 // is back, without a restart. camera/control changes exposure and gain while
 // running; the optional auto-exposure loop does it from marker intensities.
 #include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <atomic>
 #include <cstring>
 #include <deque>
@@ -102,6 +105,28 @@ CaptureOptions g_options;
 struct PendingControl {
     msg::CameraControl command;
 };
+
+// A camera that is gone is released on a thread of its own: Aravis's
+// release waits out GVCP timeouts for every request (9 s on the bench), and
+// the capture loop must go on reconnecting and answering signals meanwhile.
+std::atomic<int> g_abandoned{0};
+
+void abandon_camera(std::unique_ptr<AravisCamera> camera) {
+    camera->abandon();  // no AcquisitionStop to a device that is gone
+    ++g_abandoned;
+    std::thread([c = std::move(camera)]() mutable {
+        c.reset();
+        --g_abandoned;
+    }).detach();
+}
+
+bool wait_for_abandoned_cameras(std::chrono::milliseconds timeout) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (g_abandoned.load() > 0 && std::chrono::steady_clock::now() < end) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return g_abandoned.load() == 0;
+}
 
 int run(ServiceContext& ctx) {
     CaptureOptions& o = g_options;
@@ -258,7 +283,7 @@ int run(ServiceContext& ctx) {
                 ctx.status.add_count("camera.lost");
                 ctx.status.report_error(camera->description() + ": " + why + "; reconnecting", msg::SERVICE_ERROR);
                 log_warn(camera->description() + ": " + why + "; reconnecting");
-                camera.reset();
+                abandon_camera(std::move(camera));
             }
             continue;
         }
@@ -304,6 +329,14 @@ int run(ServiceContext& ctx) {
         }
     }
     if (camera) camera->stop();
+    // A lost camera still being let go of (GVCP timeouts) must not hold up the
+    // exit, and must not run into the process's static destructors either.
+    if (!wait_for_abandoned_cameras(std::chrono::milliseconds(500))) {
+        log_warn("exiting while a lost camera is still being released (its GVCP requests time out)");
+        ctx.status.stop();
+        std::fflush(nullptr);
+        std::_Exit(0);
+    }
     return 0;
 }
 
