@@ -36,6 +36,7 @@ struct RecordConfig {
     std::string compression = "zstd";
     int zstd_level = 1;
     int chunk_kb = 4096;
+    int chunk_max_ms = 1000;
     int split_mb = 0;
     int split_s = 0;
     int queue_mb = 512;
@@ -56,6 +57,8 @@ struct RecordConfig {
               {"lz4", "zstd", "none"});
         s.add("record.zstd_level", &zstd_level, "zstd level (1 fastest)", 1, 19);
         s.add("record.chunk_kb", &chunk_kb, "a chunk is written once its messages reach this size", 64, 65536);
+        s.add("record.chunk_max_ms", &chunk_max_ms, "... or once they span this long (0: no limit): at most this much "
+                                                    "is lost in a crash", 0, 3600000);
         s.add("record.split_mb", &split_mb, "start a new file at this size (0: never)", 0, 1 << 30);
         s.add("record.split_s", &split_s, "start a new file after this many seconds of recording (0: never)", 0,
               7 * 24 * 3600);
@@ -106,6 +109,7 @@ int run(ServiceContext& ctx) {
     parse_compression(c.compression, ro.mcap.compression);
     ro.mcap.zstd_level = c.zstd_level;
     ro.mcap.chunk_size = static_cast<uint64_t>(c.chunk_kb) << 10;
+    ro.mcap.chunk_max_ns = static_cast<uint64_t>(c.chunk_max_ms) * 1'000'000;
     ro.mcap.sync_chunks = c.sync_chunks;
     ro.mcap.library = "nirtrack-record " NIRTRACK_VERSION;
     ro.split_bytes = static_cast<uint64_t>(c.split_mb) << 20;

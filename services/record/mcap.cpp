@@ -537,6 +537,9 @@ Status McapWriter::write(uint16_t channel_id, uint32_t sequence, uint64_t log_ti
     ++m.stats.message_count;
     ++m.stats.channel_message_counts[channel_id];
     if (m.chunk.size() >= m.options.chunk_size) return flush_chunk();
+    // Slow topics (markers, status) would otherwise sit in an open chunk for
+    // minutes, and a crash would lose them all.
+    if (m.options.chunk_max_ns > 0 && m.chunk_end - m.chunk_start >= m.options.chunk_max_ns) return flush_chunk();
     return Status::ok();
 }
 

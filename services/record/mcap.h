@@ -122,6 +122,7 @@ struct Summary {
 struct McapWriterOptions {
     Compression compression = Compression::kZstd;
     uint64_t chunk_size = 4 << 20;  // a chunk is closed once its records reach this many bytes
+    uint64_t chunk_max_ns = 0;      // ... or span this much log time (0: no limit): what a crash can lose
     int zstd_level = 1;
     bool sync_chunks = false;       // fdatasync after each chunk (survives power loss, costs latency)
     std::string profile;            // MCAP profile ("" = none)
@@ -148,7 +149,7 @@ public:
     Status write(uint16_t channel_id, uint32_t sequence, uint64_t log_time, uint64_t publish_time,
                  const void* data, size_t size);
 
-    // Writes the open chunk now (also done when it reaches chunk_size).
+    // Writes the open chunk now (also done when it reaches chunk_size or chunk_max_ns).
     Status flush_chunk();
     // Writes the last chunk, DataEnd, the summary and the footer; closes the file.
     Status close();
