@@ -220,6 +220,8 @@ int run(ServiceContext& ctx) {
         return 1;
     }
     std::atomic<int64_t> last_depth_update_ns{0};
+    std::atomic<int64_t> last_depth_arrival_ns{0};  // monotonic; 0 before the first depth frame
+    std::atomic<bool> first_frame{false};
     if (!keep(Reader<msg::DepthImage>::create(ctx.participant, o.depth_topic, QosClass::kStream,
                                               [&](const msg::DepthImage& d, const SampleMeta&) {
                                                   DepthOutputs out;
@@ -229,6 +231,7 @@ int run(ServiceContext& ctx) {
                                                       return;
                                                   }
                                                   last_depth_update_ns = out.update_ns;
+                                                  last_depth_arrival_ns = monotonic_ns();
                                                   status.set_count("depth.update_us_last", static_cast<uint64_t>(out.update_ns / 1000));
                                                   if (out.publish_markers) (*markers_writer)->write(out.markers);
                                               }))) {
@@ -236,6 +239,7 @@ int run(ServiceContext& ctx) {
     }
     if (!keep(Reader<msg::Image>::create(ctx.participant, o.image_topic, QosClass::kStream,
                                          [&](const msg::Image& image, const SampleMeta& meta) {
+                                             if (!first_frame.exchange(true)) log_info("first frame on " + o.image_topic);
                                              FrameOutputs out;
                                              const Status st = pipeline.process_frame(image, meta.reception_ns, out);
                                              if (!st) {
@@ -272,6 +276,11 @@ int run(ServiceContext& ctx) {
             health = "2D only: no usable calibration (" + pipeline.calibration_summary() + ")";
         } else if (!pipeline.depth_available()) {
             health = "2D only: no depth frame yet on " + o.depth_topic;
+        } else if (last_depth_arrival_ns > 0 &&
+                   static_cast<double>(monotonic_ns() - last_depth_arrival_ns) * 1e-6 > o.pipeline.depth_stale_ms) {
+            // The depth service stopped or fell behind: z is held from the last depth (hybrid).
+            health = "depth stale: no frame on " + o.depth_topic + " for more than " +
+                     std::to_string(static_cast<int>(o.pipeline.depth_stale_ms)) + " ms; z held from the last one";
         }
         if (health.empty()) {
             status.set_state(msg::SERVICE_RUNNING);
@@ -282,6 +291,8 @@ int run(ServiceContext& ctx) {
             if (!health.empty()) {
                 log_warn(health);
                 status.report_error(health, msg::SERVICE_DEGRADED);
+            } else if (last_health.rfind("depth stale", 0) == 0) {
+                log_info("depth back on " + o.depth_topic + ": full 3D again");
             } else {
                 log_info("3D available: " + pipeline.calibration_summary());
             }
