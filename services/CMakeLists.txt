@@ -1,5 +1,6 @@
 # One folder per executable. Each service has a plain algorithm library (no
 # DDS) and a thin main that wires topics to it; tools have only a main.
+add_subdirectory(launch)
 add_subdirectory(cli)
 add_subdirectory(probe)
 add_subdirectory(sim)

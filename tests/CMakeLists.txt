@@ -40,6 +40,8 @@ set(NIRTRACK_TEST_LIBS nirtrack_eval_core)
 nirtrack_unit_test(eval_test eval/eval_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_probe_core)
 nirtrack_unit_test(probe_test probe/probe_traffic_test.cpp)
+set(NIRTRACK_TEST_LIBS nirtrack_launch_core)
+nirtrack_unit_test(launch_test launch/launch_test.cpp)
 set(NIRTRACK_TEST_LIBS nirtrack_console_core)
 nirtrack_unit_test(console_test console/console_test.cpp)
 
@@ -102,6 +104,10 @@ if(TARGET nirtrack_igtl_core)
   nirtrack_script_test(igtl_bridge 36 integration)
   set_tests_properties(igtl_bridge PROPERTIES RUN_SERIAL TRUE)  # a fixed TCP port
 endif()
+
+# Deployment: `nirtrack launch` supervising the whole bench; every service killed and restarted.
+nirtrack_script_test(hot_swap 38 integration)
+set_tests_properties(hot_swap PROPERTIES RUN_SERIAL TRUE)
 
 # The web operator console in headless Chromium (Debian chromium + playwright-core from npm; SKIP without them).
 nirtrack_script_test(console_e2e 37 integration)

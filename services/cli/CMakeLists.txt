@@ -1,3 +1,3 @@
-add_executable(nirtrack main.cpp)
-target_link_libraries(nirtrack PRIVATE nirtrack_dds nirtrack_warnings)
+add_executable(nirtrack main.cpp launch_command.cpp)
+target_link_libraries(nirtrack PRIVATE nirtrack_dds nirtrack_launch_core nirtrack_warnings)
 install(TARGETS nirtrack)
