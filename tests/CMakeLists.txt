@@ -108,6 +108,9 @@ endif()
 # Deployment: `nirtrack launch` supervising the whole bench; every service killed and restarted.
 nirtrack_script_test(hot_swap 38 integration)
 set_tests_properties(hot_swap PROPERTIES RUN_SERIAL TRUE)
+# Two network namespaces ("OR host", "GPU host") with a discovery server; root only (SKIP otherwise).
+nirtrack_script_test(multi_host 39 integration)
+set_tests_properties(multi_host PROPERTIES RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
 
 # The web operator console in headless Chromium (Debian chromium + playwright-core from npm; SKIP without them).
 nirtrack_script_test(console_e2e 37 integration)
