@@ -108,6 +108,8 @@ endif()
 # Deployment: `nirtrack launch` supervising the whole bench; every service killed and restarted.
 nirtrack_script_test(hot_swap 38 integration)
 set_tests_properties(hot_swap PROPERTIES RUN_SERIAL TRUE)
+# DDS Security: authentication and access control (deploy/security/make-security.sh).
+nirtrack_script_test(dds_security 40 integration)
 nirtrack_script_test(systemd_units 10 integration)  # no DDS
 set_tests_properties(systemd_units PROPERTIES SKIP_RETURN_CODE 77)
 # Two network namespaces ("OR host", "GPU host") with a discovery server; root only (SKIP otherwise).

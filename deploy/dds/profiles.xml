@@ -256,6 +256,9 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
+      <!-- as every profile: with DDS Security the signed payload is larger than the
+           type's bound, and a PREALLOCATED pool could not take it (decode error) -->
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="nirtrack.command.reader">
       <topic>
@@ -266,6 +269,9 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
+      <!-- as every profile: with DDS Security the signed payload is larger than the
+           type's bound, and a PREALLOCATED pool could not take it (decode error) -->
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>
 
     <!-- status: system/status keyed by instance, last sample per instance for

@@ -32,6 +32,7 @@ struct Common {
     std::string profiles;
     std::string participant_profile = "nirtrack.participant";
     std::vector<std::string> discovery_servers;
+    std::string security_dir, identity;
     double wait_s = 2.0;
     bool json = false;
     std::string log_level = "warn";
@@ -45,8 +46,21 @@ void add_common(ArgParser& args, Common& c) {
     args.repeated("--discovery-server", &c.discovery_servers, "IP:PORT",
                   "discover through this Fast DDS discovery server (repeatable; default: $NIRTRACK_DISCOVERY_SERVERS, "
                   "else multicast)");
+    args.option("--security-dir", &c.security_dir, "DIR",
+                "DDS Security folder (deploy/security/make-security.sh; default: $NIRTRACK_SECURITY_DIR, else none)");
+    args.option("--identity", &c.identity, "NAME",
+                "DDS Security identity (default: $NIRTRACK_SECURITY_IDENTITY, else 'monitor')");
     args.flag("--json", &c.json, "print JSON (one object per line)");
     args.option("--log-level", &c.log_level, "LEVEL", "debug, info, warn (default), error, off");
+}
+
+// With DDS Security, a reader matched a moment ago may not have this writer's
+// keys yet, and a sample it cannot decode is lost. A one-shot command waits for
+// the key exchange to settle before writing.
+void settle_after_match(const Common& c) {
+    if (!c.security_dir.empty() || std::getenv("NIRTRACK_SECURITY_DIR")) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    }
 }
 
 Result<std::unique_ptr<Participant>> make_participant(const Common& c, const std::string& what) {
@@ -60,6 +74,9 @@ Result<std::unique_ptr<Participant>> make_participant(const Common& c, const std
     o.profiles_file = c.profiles;
     o.participant_profile = c.participant_profile;
     o.discovery_servers = c.discovery_servers;
+    o.security_dir = c.security_dir;
+    o.security_identity = c.identity;
+    if (o.security_identity.empty() && !std::getenv("NIRTRACK_SECURITY_IDENTITY")) o.security_identity = "monitor";
     o.name = "nirtrack-cli-" + what;
     o.track_discovery = true;
     return Participant::create(o);
@@ -404,8 +421,9 @@ int cmd_control(int argc, char** argv) {
         std::cerr << "nirtrack control: no capture service listens on camera/control\n";
         return 1;
     }
+    settle_after_match(c);
     if (!(*writer)->write(cmd)) return std::cerr << "nirtrack control: write failed\n", 1;
-    (*writer)->wait_for_acknowledgments(std::chrono::milliseconds(2000));
+    (*writer)->wait_for_acknowledgments(std::chrono::milliseconds(500));
     std::cout << "sent command " << cmd.command_id() << " to camera '" << camera << "'\n";
     return 0;
 }
@@ -453,8 +471,9 @@ int cmd_track(int argc, char** argv) {
         std::cerr << "nirtrack track: no tracker listens on tracking/commands\n";
         return 1;
     }
+    settle_after_match(c);
     if (!(*writer)->write(cmd)) return std::cerr << "nirtrack track: write failed\n", 1;
-    (*writer)->wait_for_acknowledgments(std::chrono::milliseconds(2000));
+    (*writer)->wait_for_acknowledgments(std::chrono::milliseconds(500));
     std::cout << "sent command " << cmd.command_id() << " (" << action << ")\n";
     return 0;
 }

@@ -328,9 +328,23 @@ int run(ServiceContext& ctx) {
     }
 
     // Direct publishing of frames (runs without the GigE path).
-    std::thread plenoptic_thread;
+    std::thread plenoptic_thread, depth_thread;
     std::unique_ptr<Writer<msg::Image>> nir_writer, raw_writer;
     std::unique_ptr<NirRenderer> direct_nir;
+    std::unique_ptr<Writer<msg::DepthImage>> depth_writer;
+    // An error return after a thread started (e.g. a writer refused by DDS
+    // Security) stops and joins it before the writers it uses go: no
+    // std::terminate on a joinable thread.
+    struct StopAndJoin {
+        std::thread* a;
+        std::thread* b;
+        ~StopAndJoin() {
+            if (!a->joinable() && !b->joinable()) return;
+            request_stop();
+            if (a->joinable()) a->join();
+            if (b->joinable()) b->join();
+        }
+    } stop_and_join{&plenoptic_thread, &depth_thread};
     if (o.publish_frames) {
         auto a = Writer<msg::Image>::create(ctx.participant, "nir/image", QosClass::kStream);
         auto b = Writer<msg::Image>::create(ctx.participant, "plenoptic/raw", QosClass::kStream);
@@ -364,8 +378,6 @@ int run(ServiceContext& ctx) {
 
     // Oracle depth: the true scene depth on the virtual-image grid, published
     // late by the emulated computation time, like a depth service would.
-    std::thread depth_thread;
-    std::unique_ptr<Writer<msg::DepthImage>> depth_writer;
     if (o.oracle_depth) {
         auto a = Writer<msg::DepthImage>::create(ctx.participant, "plenoptic/depth", QosClass::kStream);
         if (!a) return log_error(a.message()), 1;

@@ -122,8 +122,11 @@ Status WriterBase::init(fdds::TopicDataType* type, QosClass qos, const EndpointO
     writer_ = participant_.publisher()->create_datawriter(*topic, wqos, listener_.get(),
                                                           fdds::StatusMask::all());
     if (writer_ == nullptr) {
-        return Status::error("writer " + topic_ + ": could not create DataWriter with profile '" +
-                             profile + "'");
+        return Status::error("writer " + topic_ + ": could not create DataWriter with profile '" + profile + "'" +
+                             (participant_.security_identity().empty()
+                                  ? std::string()
+                                  : " (DDS Security: identity '" + participant_.security_identity() +
+                                        "' may not publish it? see permissions.xml)"));
     }
     participant_.register_endpoint(this);
     return Status::ok();
@@ -250,8 +253,11 @@ Status ReaderBase::init(fdds::TopicDataType* type, QosClass qos, const EndpointO
     reader_ = participant_.subscriber()->create_datareader(*topic, rqos, listener_.get(),
                                                            fdds::StatusMask::all());
     if (reader_ == nullptr) {
-        return Status::error("reader " + topic_ + ": could not create DataReader with profile '" +
-                             profile + "'");
+        return Status::error("reader " + topic_ + ": could not create DataReader with profile '" + profile + "'" +
+                             (participant_.security_identity().empty()
+                                  ? std::string()
+                                  : " (DDS Security: identity '" + participant_.security_identity() +
+                                        "' may not subscribe to it? see permissions.xml)"));
     }
     participant_.register_endpoint(this);
     return Status::ok();

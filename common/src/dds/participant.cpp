@@ -151,6 +151,9 @@ private:
 
 Participant::Participant(const ParticipantOptions& options) : options_(options) {}
 
+Status apply_security(const ParticipantOptions& options, fdds::DomainParticipantQos& qos,
+                      std::string& identity_used);  // below
+
 Result<std::unique_ptr<Participant>> Participant::create(const ParticipantOptions& options) {
     using R = Result<std::unique_ptr<Participant>>;
     if (options.domain_id < 0 || options.domain_id > 232) {
@@ -182,6 +185,7 @@ Result<std::unique_ptr<Participant>> Participant::create(const ParticipantOption
     if (qos.wire_protocol().participant_id < 0) {
         qos.wire_protocol().participant_id = fresh_participant_id(options.domain_id);
     }
+    if (Status sec = apply_security(options, qos, p->security_identity_); !sec) return R(sec);
     Result<std::vector<std::string>> servers = discovery_server_list(options.discovery_servers);
     if (!servers) return R(servers.status());
     if (!servers->empty()) {
@@ -236,6 +240,42 @@ bool udp_port_free(int port) {
 }
 
 }  // namespace
+
+// DDS Security properties of the participant (participant.h).
+Status apply_security(const ParticipantOptions& options, fdds::DomainParticipantQos& qos, std::string& identity_used) {
+    std::string dir = options.security_dir;
+    if (dir.empty() && std::getenv("NIRTRACK_SECURITY_DIR")) dir = std::getenv("NIRTRACK_SECURITY_DIR");
+    if (dir.empty()) return Status::ok();
+    std::string identity = options.security_identity;
+    if (identity.empty() && std::getenv("NIRTRACK_SECURITY_IDENTITY")) identity = std::getenv("NIRTRACK_SECURITY_IDENTITY");
+    if (identity.empty()) {
+        identity = options.name;  // the instance name; "nirtrack-track" (a default instance) is identity "track"
+        if (identity.rfind("nirtrack-", 0) == 0) identity = identity.substr(9);
+    }
+    const std::filesystem::path d = std::filesystem::absolute(dir);
+    const std::filesystem::path cert = d / "identities" / (identity + ".pem"), key = d / "identities" / (identity + ".key");
+    for (const auto& f : {d / "ca.pem", d / "governance.p7s", d / "permissions.p7s", cert, key}) {
+        std::error_code ec;
+        if (!std::filesystem::is_regular_file(f, ec)) {
+            return Status::error("DDS security: " + f.string() + " is missing (make it with deploy/security/make-security.sh " +
+                                 d.string() + " " + identity + ")");
+        }
+    }
+    auto& p = qos.properties().properties();
+    const auto file = [](const std::filesystem::path& f) { return "file://" + f.string(); };
+    p.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
+    p.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_ca", file(d / "ca.pem"));
+    p.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_certificate", file(cert));
+    p.emplace_back("dds.sec.auth.builtin.PKI-DH.private_key", file(key));
+    p.emplace_back("dds.sec.access.plugin", "builtin.Access-Permissions");
+    p.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions_ca", file(d / "ca.pem"));
+    p.emplace_back("dds.sec.access.builtin.Access-Permissions.governance", file(d / "governance.p7s"));
+    p.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions", file(d / "permissions.p7s"));
+    p.emplace_back("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+    log_info("DDS security: identity '" + identity + "' (" + cert.string() + ")");
+    identity_used = identity;
+    return Status::ok();
+}
 
 // Fast DDS gives a new participant the lowest free participant id, so a
 // service restarted after a crash gets the id -- and the ports -- of its dead

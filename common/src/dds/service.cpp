@@ -23,6 +23,12 @@ void ServiceOptions::declare(ConfigSchema& schema) {
     schema.add("dds.discovery_servers", &discovery_servers,
                "Fast DDS discovery servers, 'IP:PORT' each (fast-discovery-server -i K for the K-th); empty: "
                "$NIRTRACK_DISCOVERY_SERVERS if set (comma-separated), else multicast discovery");
+    schema.add("dds.security_dir", &security_dir,
+               "DDS Security: the folder made by deploy/security/make-security.sh (CA, identities, signed governance "
+               "and permissions); empty: $NIRTRACK_SECURITY_DIR if set, else no security");
+    schema.add("dds.security_identity", &security_identity,
+               "DDS Security identity (its certificate: DIR/identities/NAME.pem); empty: $NIRTRACK_SECURITY_IDENTITY, "
+               "else the instance name (without a 'nirtrack-' prefix: nirtrack-track is 'track')");
 }
 
 int run_service(int argc, char** argv, const ServiceDefinition& def) {
@@ -75,6 +81,8 @@ int run_service(int argc, char** argv, const ServiceDefinition& def) {
     popts.profiles_file = options.profiles_file;
     popts.participant_profile = options.participant_profile;
     popts.discovery_servers = options.discovery_servers;
+    popts.security_dir = options.security_dir;
+    popts.security_identity = options.security_identity;
     popts.name = options.instance;
     auto participant = Participant::create(popts);
     if (!participant) {

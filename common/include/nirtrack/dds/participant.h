@@ -76,6 +76,13 @@ struct ParticipantOptions {
     // multicast. Empty: $NIRTRACK_DISCOVERY_SERVERS ("IP:PORT,IP:PORT"), if
     // set, else the profile's discovery.
     std::vector<std::string> discovery_servers;
+    // DDS Security (deploy/security/make-security.sh DIR): authentication with
+    // DIR/identities/<identity>.pem|.key against DIR/ca.pem, access control by
+    // DIR/governance.p7s and DIR/permissions.p7s, AES-GCM-GMAC crypto. Empty dir:
+    // $NIRTRACK_SECURITY_DIR if set, else no security. Empty identity:
+    // $NIRTRACK_SECURITY_IDENTITY, else `name` without a "nirtrack-" prefix.
+    std::string security_dir;
+    std::string security_identity;
 };
 
 // The "IP:PORT" list that discovery would use: `configured` if non-empty,
@@ -116,6 +123,8 @@ public:
     eprosima::fastdds::dds::Publisher* publisher() { return publisher_; }
     eprosima::fastdds::dds::Subscriber* subscriber() { return subscriber_; }
     const std::string& profiles_file() const { return profiles_file_; }
+    // The DDS Security identity, empty without security.
+    const std::string& security_identity() const { return security_identity_; }
     const ParticipantOptions& options() const { return options_; }
 
     // Registers `type` (takes ownership; ignored if its name is registered
@@ -139,6 +148,7 @@ private:
 
     ParticipantOptions options_;
     std::string profiles_file_;
+    std::string security_identity_;
     std::unique_ptr<Listener> listener_;
     eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
     eprosima::fastdds::dds::Publisher* publisher_ = nullptr;

@@ -43,6 +43,8 @@ struct ServiceOptions {
     std::string profiles_file;                 // empty: default lookup (see find_profiles_file)
     std::string participant_profile = "nirtrack.participant";
     std::vector<std::string> discovery_servers;  // "IP:PORT"; empty: $NIRTRACK_DISCOVERY_SERVERS, else multicast
+    std::string security_dir;                    // DDS Security; empty: $NIRTRACK_SECURITY_DIR, else none
+    std::string security_identity;               // empty: $NIRTRACK_SECURITY_IDENTITY, else the instance name
     int status_period_ms = 1000;
 
     void declare(ConfigSchema& schema);
