@@ -7,6 +7,8 @@
 #                                 and liveliness encrypted, data protected as --protection says
 #   DIR/permissions.xml, .p7s     what each identity may publish (below); every identity may
 #                                 subscribe to every topic; anything else is denied
+#   DIR/profiles/NAME.xml         a Fast DDS profiles file with NAME's security properties, for
+#                                 programs that use plain Fast DDS (FASTRTPS_DEFAULT_PROFILES_FILE)
 # The .p7s files are the XML signed by the CA (S/MIME), as Fast DDS's
 # builtin.Access-Permissions plugin reads them. A service uses DIR with
 # dds.security_dir (or $NIRTRACK_SECURITY_DIR) under the identity
@@ -146,4 +148,37 @@ for f in governance permissions; do
     || { echo "make-security: signing $f.xml: $(cat "$dir/.openssl.err")" >&2; exit 1; }
 done
 rm -f "$dir/.openssl.err"
+# For programs that use plain Fast DDS (the example robot client, a lab's own
+# tools): a profiles file per identity whose default participant profile
+# carries the security properties: FASTRTPS_DEFAULT_PROFILES_FILE=DIR/profiles/NAME.xml.
+mkdir -p "$dir/profiles"
+abs=$(cd "$dir" && pwd)
+for id in "${ids[@]}"; do
+  cat >"$dir/profiles/$id.xml" <<XML
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- DDS Security for identity '$id' (deploy/security/make-security.sh), for plain Fast DDS programs:
+     FASTRTPS_DEFAULT_PROFILES_FILE=$abs/profiles/$id.xml -->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <participant profile_name="nirtrack.secure.$id" is_default_profile="true">
+      <rtps>
+        <propertiesPolicy>
+          <properties>
+            <property><name>dds.sec.auth.plugin</name><value>builtin.PKI-DH</value></property>
+            <property><name>dds.sec.auth.builtin.PKI-DH.identity_ca</name><value>file://$abs/ca.pem</value></property>
+            <property><name>dds.sec.auth.builtin.PKI-DH.identity_certificate</name><value>file://$abs/identities/$id.pem</value></property>
+            <property><name>dds.sec.auth.builtin.PKI-DH.private_key</name><value>file://$abs/identities/$id.key</value></property>
+            <property><name>dds.sec.access.plugin</name><value>builtin.Access-Permissions</value></property>
+            <property><name>dds.sec.access.builtin.Access-Permissions.permissions_ca</name><value>file://$abs/ca.pem</value></property>
+            <property><name>dds.sec.access.builtin.Access-Permissions.governance</name><value>file://$abs/governance.p7s</value></property>
+            <property><name>dds.sec.access.builtin.Access-Permissions.permissions</name><value>file://$abs/permissions.p7s</value></property>
+            <property><name>dds.sec.crypto.plugin</name><value>builtin.AES-GCM-GMAC</value></property>
+          </properties>
+        </propertiesPolicy>
+      </rtps>
+    </participant>
+  </profiles>
+</dds>
+XML
+done
 echo "make-security: $dir: ${#ids[@]} identities (${ids[*]}), data protection $protection"

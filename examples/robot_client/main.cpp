@@ -346,6 +346,9 @@ int main(int argc, char** argv) {
     std::signal(SIGTERM, on_signal);
 
     auto* factory = fdds::DomainParticipantFactory::get_instance();
+    // The XML profiles first ($FASTRTPS_DEFAULT_PROFILES_FILE: transports, discovery,
+    // DDS Security), so that the default participant QoS below is the file's.
+    factory->load_profiles();
     fdds::DomainParticipantQos pq = factory->get_default_participant_qos();
     pq.name("nirtrack-robot-client");
     fdds::DomainParticipant* participant = factory->create_participant(o.domain, pq);

@@ -2,7 +2,8 @@
 # deploy/security/make-security.sh; the bench (identity sim) and the tracker
 # (identity track) run with them. Checks:
 #   - the authorised system works unchanged: an authorised monitor reads the
-#     markers, in 3D, and an authorised operator (console) commands the tracker;
+#     markers, in 3D, an authorised operator (console) commands the tracker, and
+#     the example robot client (plain Fast DDS) joins with its profiles file;
 #   - an unauthenticated participant can neither read the markers nor publish
 #     fake markers (the monitor's stream stays the tracker's alone) nor commands;
 #   - an authenticated but unauthorised participant (rogue) can publish neither
@@ -11,7 +12,7 @@
 source "$(dirname "$0")/lib.sh"
 ROOT="$(cd "$(dirname "$0")/../.." && pwd)"
 SEC="$WORK/sec"
-"$ROOT/deploy/security/make-security.sh" "$SEC" sim track monitor console rogue >"$WORK/make.txt" || fail "make-security: $(cat "$WORK/make.txt")"
+"$ROOT/deploy/security/make-security.sh" "$SEC" sim track monitor console rogue robot >"$WORK/make.txt" || fail "make-security: $(cat "$WORK/make.txt")"
 [[ $(stat -c %a "$SEC/identities/track.key") == 600 && $(stat -c %a "$SEC/ca.key") == 600 ]] || fail "private keys readable by others"
 openssl smime -verify -in "$SEC/permissions.p7s" -CAfile "$SEC/ca.pem" -text >/dev/null 2>&1 || fail "permissions.p7s does not verify against the CA"
 secure=(--set "dds.security_dir=$SEC")
@@ -40,6 +41,17 @@ print("authorised monitor: %d marker arrays, seq %d..%d from the tracker alone, 
 PY
 kill "$PID_fake" 2>/dev/null || true
 wait "$PID_fake" 2>/dev/null || true
+
+# A plain Fast DDS program (the example robot client) joins with its identity's profiles file.
+ROBOT="$NIRTRACK_BIN/../examples/nirtrack-robot-client"
+FASTRTPS_DEFAULT_PROFILES_FILE="$SEC/profiles/robot.xml" "$ROBOT" --domain "$DOMAIN" --duration 4 >"$WORK/robot.txt" 2>&1 \
+  || fail "robot client with security: $(tail -3 "$WORK/robot.txt")"
+grep -q "FOLLOW marker" "$WORK/robot.txt" || fail "the secured robot client does not follow: $(tail -3 "$WORK/robot.txt")"
+echo "robot client (plain Fast DDS, identity robot): $(grep -c "FOLLOW marker" "$WORK/robot.txt") FOLLOW lines; $(tail -1 "$WORK/robot.txt")"
+rc=0
+"$ROBOT" --domain "$DOMAIN" --duration 3 >"$WORK/robot_unauth.txt" 2>&1 || rc=$?
+grep -q "FOLLOW marker" "$WORK/robot_unauth.txt" && fail "a robot client without an identity got markers"
+grep -q "summary: 0 samples" "$WORK/robot_unauth.txt" || fail "a robot client without an identity got samples: $(tail -1 "$WORK/robot_unauth.txt")"
 
 # An unauthenticated reader sees nothing (of the secured system).
 rc=0
@@ -84,12 +96,14 @@ start track2 "$TRACK" --domain "$DOMAIN" --set "dds.security_dir=$ENC" --set "ca
 wait_for_log track2 "3D available" 20
 "$CLI" echo tracking/markers --domain "$DOMAIN" --security-dir "$ENC" --identity monitor --json --count 20 --timeout 15 \
   >"$WORK/enc.jsonl" || fail "no markers with encryption"
-"$CLI" status --domain "$DOMAIN" --security-dir "$ENC" --json --wait 2 >"$WORK/enc_status.jsonl" || fail "status with encryption"
+"$CLI" status --domain "$DOMAIN" --security-dir "$ENC" --json --wait 5 >"$WORK/enc_status.jsonl" || fail "status with encryption"
 "$CLI" track reset --domain "$DOMAIN" --security-dir "$ENC" --identity console --wait 5 >/dev/null 2>&1 || fail "command with encryption"
 wait_for_log track2 "all markers dropped" 5
 python3 - "$WORK/enc_status.jsonl" <<'PY' || fail "tracker status with encryption"
 import json, sys
-t = next(json.loads(l) for l in open(sys.argv[1]) if json.loads(l)["service"] == "nirtrack-track")
+rows = [json.loads(l) for l in open(sys.argv[1])]
+t = next((r for r in rows if r["service"] == "nirtrack-track"), None)
+assert t, ("no tracker status within 5 s", [r["service"] for r in rows])
 print("encrypted: markers read, the operator's command applied; tracker latency p50 %.2f ms p99 %.2f ms" % (t["latency_p50_ms"], t["latency_p99_ms"]))
 PY
 
