@@ -14,9 +14,12 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <map>
 #include <thread>
 
 #include "nirtrack/common/clock.h"
+
+extern char** environ;
 
 namespace nirtrack::launch {
 
@@ -90,6 +93,27 @@ bool Supervisor::start(Child& c) {
         events_(e.name + ": cannot open " + c.status.log_file + ": " + std::strerror(errno));
         return false;
     }
+    // Everything the child needs is made here, before fork(): between fork and
+    // exec the child may only call async-signal-safe functions (no malloc, no
+    // setenv), as other threads of the launcher may hold locks at the fork.
+    const std::string banner = "=== nirtrack launch " + format_utc(realtime_ns()) + ": " + command + "\n";
+    const std::string no_dir = "nirtrack launch: cannot chdir to " + deployment_.working_dir + "\n";
+    const std::string no_exec = "nirtrack launch: cannot run " + e.exec_path + "\n";
+    std::map<std::string, std::string> env_map;
+    for (char** v = environ; *v != nullptr; ++v) {
+        const std::string kv = *v;
+        const size_t eq = kv.find('=');
+        if (eq != std::string::npos) env_map[kv.substr(0, eq)] = kv.substr(eq + 1);
+    }
+    for (const auto& [k, v] : deployment_.env) env_map[k] = v;
+    for (const auto& [k, v] : e.env) env_map[k] = v;
+    std::vector<std::string> env_strings;
+    for (const auto& [k, v] : env_map) env_strings.push_back(k + "=" + v);
+    std::vector<char*> cargv, cenv;
+    for (auto& a : argv) cargv.push_back(a.data());
+    cargv.push_back(nullptr);
+    for (auto& v : env_strings) cenv.push_back(v.data());
+    cenv.push_back(nullptr);
     const pid_t parent = ::getpid();
     const pid_t pid = ::fork();
     if (pid < 0) {
@@ -106,24 +130,19 @@ bool Supervisor::start(Child& c) {
         ::dup2(log, STDERR_FILENO);
         ::close(STDIN_FILENO);
         ::open("/dev/null", O_RDONLY);
-        const std::string banner = "=== nirtrack launch " + format_utc(realtime_ns()) + ": " + command + "\n";
         (void)!::write(STDOUT_FILENO, banner.data(), banner.size());
         if (::chdir(deployment_.working_dir.c_str()) != 0) {
-            std::fprintf(stderr, "nirtrack launch: cannot chdir to %s: %s\n", deployment_.working_dir.c_str(),
-                         std::strerror(errno));
+            (void)!::write(STDERR_FILENO, no_dir.data(), no_dir.size());
             ::_exit(127);
         }
-        for (const auto& [k, v] : deployment_.env) ::setenv(k.c_str(), v.c_str(), 1);
-        for (const auto& [k, v] : e.env) ::setenv(k.c_str(), v.c_str(), 1);
-        ::signal(SIGPIPE, SIG_DFL);
+        struct sigaction dfl {};
+        dfl.sa_handler = SIG_DFL;
+        ::sigaction(SIGPIPE, &dfl, nullptr);
         sigset_t none;
         sigemptyset(&none);
         ::sigprocmask(SIG_SETMASK, &none, nullptr);
-        std::vector<char*> cargv;
-        for (auto& a : argv) cargv.push_back(a.data());
-        cargv.push_back(nullptr);
-        ::execv(e.exec_path.c_str(), cargv.data());
-        std::fprintf(stderr, "nirtrack launch: cannot run %s: %s\n", e.exec_path.c_str(), std::strerror(errno));
+        ::execve(e.exec_path.c_str(), cargv.data(), cenv.data());
+        (void)!::write(STDERR_FILENO, no_exec.data(), no_exec.size());
         ::_exit(127);
     }
     ::close(log);

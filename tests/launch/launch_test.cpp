@@ -266,3 +266,26 @@ TEST(Supervisor, AServiceThatIgnoresSigintIsKilledAfterTheStopTimeout) {
     for (const auto& e : events) killed |= e.find("SIGKILL") != std::string::npos;
     EXPECT_TRUE(killed);
 }
+
+TEST(Supervisor, ChildrenGetTheEnvironmentTheWorkingDirAndTheirArguments) {
+    TempDir t;
+    ::setenv("LAUNCH_TEST_INHERITED", "from-launcher", 1);
+    Result<Deployment> d = parse(t, "log_dir: logs\nenv: {NT_A: file, NT_B: file}\nservices:\n"
+                                    "  - {name: env, exec: sh, args: [-c, 'echo \"$NT_A $NT_B $LAUNCH_TEST_INHERITED $(pwd) $0\"', arg0],"
+                                    " env: {NT_B: service}, restart: never}\n");
+    ASSERT_TRUE(d) << d.message();
+    ASSERT_TRUE(resolve_executables(*d, services_for_role(*d, "")));
+    Supervisor s(*d, services_for_role(*d, ""), [](const std::string&) {});
+    ASSERT_TRUE(s.prepare());
+    for (int i = 0; i < 100 && !s.finished(); ++i) {
+        s.step();
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    ASSERT_TRUE(s.finished());
+    EXPECT_EQ(s.status()[0].state, ProcessState::kExited);
+    std::ifstream log(t.path / "logs" / "env.log");
+    std::string banner, line;
+    std::getline(log, banner);
+    std::getline(log, line);
+    EXPECT_EQ(line, "file service from-launcher " + t.path.string() + " arg0");
+}
