@@ -70,7 +70,8 @@ rec=$!
 "$bin/console/nirtrack-console" --domain "$domain" --port "${NIRTRACK_DEMO_CONSOLE_PORT:-8080}" \
   --token-file "$out/console.token" >"$out/console.log" 2>&1 &
 sleep 3
-console_url=$(grep -o 'http://[^ ]*#token=[0-9a-f]*' "$out/console.log" | head -1 || true)
+console_url=$(grep -o 'console on http://[^ ]*/' "$out/console.log" | head -1 | sed 's/console on //' || true)
+[[ -n "$console_url" && -s "$out/console.token" ]] && console_url="$console_url#token=$(cat "$out/console.token")"
 echo "--- operator console, open it in a browser during the run: ${console_url:-(did not start, see $out/console.log)}"
 count=$((seconds * 20))
 "$bin/cli/nirtrack" echo sim/ground_truth --domain "$domain" --json --count "$count" --timeout $((seconds + 10)) \

@@ -203,7 +203,7 @@ int run(ServiceContext& ctx) {
             camera = std::move(*opened);
             if (Status st = camera->start(); !st) {
                 ctx.status.report_error(st.message(), msg::SERVICE_ERROR);
-                camera.reset();
+                abandon_camera(std::move(camera));  // its release may wait out GVCP timeouts too
                 wait_for_stop(std::chrono::milliseconds(o.retry_interval_ms));
                 continue;
             }

@@ -305,7 +305,8 @@ HttpResponse Console::state_json() {
     }
     out["commands"] = std::move(commands);
     HttpResponse r;
-    r.body = out.dump() + "\n";
+    // Strings from DDS may be cut inside a UTF-8 character (bounded strings): replaced, not a 500.
+    r.body = out.dump(-1, ' ', false, Json::error_handler_t::replace) + "\n";
     return r;
 }
 

@@ -234,7 +234,10 @@ const char* reason_phrase(int status) {
 HttpResponse HttpResponse::error(int status, const std::string& message) {
     HttpResponse r;
     r.status = status;
-    r.body = nlohmann::json{{"error", message}, {"status", status}}.dump() + "\n";
+    // Messages may quote request bytes that are not UTF-8: replaced, never an exception.
+    r.body = nlohmann::json{{"error", message}, {"status", status}}.dump(-1, ' ', false,
+                                                                         nlohmann::json::error_handler_t::replace) +
+             "\n";
     return r;
 }
 

@@ -105,7 +105,13 @@ void HttpServer::Impl::accept_loop() {
             continue;
         }
         std::thread([this, fd] {
-            serve(fd);
+            try {
+                serve(fd);
+            } catch (const std::exception& e) {  // never out of a detached thread (std::terminate)
+                log_error(std::string("console: connection failed: ") + e.what());
+            } catch (...) {
+                log_error("console: connection failed");
+            }
             ::close(fd);
             std::lock_guard<std::mutex> lock(mutex);
             --stats.open;

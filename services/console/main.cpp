@@ -155,7 +155,11 @@ int run(ServiceContext& ctx) {
     const std::string url = "http://" + (c.http.bind == "0.0.0.0" ? std::string("127.0.0.1") : c.http.bind) + ":" +
                             std::to_string(server.port()) + "/";
     log_info("console on " + url + " (image " + c.console.image_topic + ")");
-    log_info("operator page with the command token: " + url + "#token=" + c.console.token);
+    if (c.token_file.empty()) {
+        log_info("operator page with the command token: " + url + "#token=" + c.console.token);
+    } else {  // the secret stays in its 0600 file, out of logs other users may read
+        log_info("operator page: " + url + "#token=<the token in " + c.token_file + ">");
+    }
     ctx.status.set_state(msg::SERVICE_RUNNING);
     uint64_t unusable = 0, refused = 0;
     while (!wait_for_stop(std::chrono::milliseconds(500))) {

@@ -175,7 +175,21 @@ double backoff_delay_s(const RestartOptions& r, int consecutive) {
     return std::min(d, r.backoff_max_s);
 }
 
+namespace {
+Result<Deployment> load_deployment_unchecked(const std::string& file);
+}  // namespace
+
 Result<Deployment> load_deployment(const std::string& file) {
+    try {
+        return load_deployment_unchecked(file);
+    } catch (const YAML::Exception& e) {  // e.g. a map where a name belongs
+        return Result<Deployment>::error(file + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+    }
+}
+
+namespace {
+
+Result<Deployment> load_deployment_unchecked(const std::string& file) {
     using R = Result<Deployment>;
     YAML::Node root;
     try {
@@ -324,6 +338,8 @@ Result<Deployment> load_deployment(const std::string& file) {
     }
     return d;
 }
+
+}  // namespace
 
 std::vector<const ServiceEntry*> services_for_role(const Deployment& d, const std::string& role) {
     std::vector<const ServiceEntry*> out;

@@ -88,10 +88,16 @@ bool Supervisor::start(Child& c) {
     }
     std::string command;
     for (const auto& a : argv) command += (command.empty() ? "" : " ") + a;
-    const int log = ::open(c.status.log_file.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    int log = ::open(c.status.log_file.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0640);
     if (log < 0) {
         events_(e.name + ": cannot open " + c.status.log_file + ": " + std::strerror(errno));
         return false;
+    }
+    if (log <= STDERR_FILENO) {  // the launcher ran with a standard stream closed: keep the log above them
+        const int moved = ::fcntl(log, F_DUPFD_CLOEXEC, 3);
+        ::close(log);
+        if (moved < 0) return false;
+        log = moved;
     }
     // Everything the child needs is made here, before fork(): between fork and
     // exec the child may only call async-signal-safe functions (no malloc, no
@@ -191,6 +197,8 @@ void Supervisor::step() {
         const pid_t r = ::waitpid(c.status.pid, &ws, WNOHANG);
         if (r == c.status.pid) {
             on_exit(c, ws);
+        } else if (r < 0 && errno == ECHILD) {  // reaped elsewhere: gone, status unknown
+            on_exit(c, 0xff00);  // shown as "exit 255"
         } else {
             c.status.uptime_s = seconds_since(c.started_mono_ns);
         }
@@ -200,19 +208,34 @@ void Supervisor::step() {
     for (Child& c : children_) {
         if (c.status.state == ProcessState::kBackoff) {
             c.status.restart_in_s = std::max(0.0, static_cast<double>(c.restart_at_mono_ns - now) * 1e-9);
-            if (now >= c.restart_at_mono_ns) start(c);
+            if (now >= c.restart_at_mono_ns && !start(c)) {
+                c.restart_at_mono_ns = now + static_cast<int64_t>(backoff_delay_s(c.entry->restart, c.consecutive_failures++) * 1e9);
+            }
             continue;
         }
         if (c.status.state != ProcessState::kWaiting) continue;
         // Dependencies on this host must have run for start_delay_s; those of other hosts are not waited for.
+        // A dependency that ran and exited 0 (a one-shot setup step) counts as done;
+        // one that failed for good fails this service too, rather than leaving it waiting.
         bool ready = true;
+        std::string failed_dependency;
         for (const auto& dep : c.entry->start_after) {
             for (const Child& d : children_) {
                 if (d.entry->name != dep) continue;
-                if (d.status.state != ProcessState::kRunning || seconds_since(d.started_mono_ns) < c.entry->start_delay_s) {
+                if (d.status.state == ProcessState::kExited) continue;
+                if (d.status.state == ProcessState::kFailed || d.status.state == ProcessState::kStopped) {
+                    failed_dependency = dep;
+                } else if (d.status.state != ProcessState::kRunning ||
+                           seconds_since(d.started_mono_ns) < c.entry->start_delay_s) {
                     ready = false;
                 }
             }
+        }
+        if (!failed_dependency.empty()) {
+            c.status.state = ProcessState::kFailed;
+            c.status.last_exit = "not started: " + failed_dependency + " failed";
+            events_(c.entry->name + ": not started: it starts after " + failed_dependency + ", which failed");
+            continue;
         }
         if (ready && !start(c)) {
             c.status.state = ProcessState::kBackoff;
@@ -304,7 +327,7 @@ std::string Supervisor::json() const {
                           {"launcher_pid", ::getpid()},
                           {"updated_ns", realtime_ns()},
                           {"services", services}}
-               .dump(1) +
+               .dump(1, ' ', false, nlohmann::json::error_handler_t::replace) +
            "\n";
 }
 

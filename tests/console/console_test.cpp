@@ -595,3 +595,43 @@ TEST(Http, RandomAndMutatedBytesNeverCrashTheParser) {
     EXPECT_GT(complete, 100);
     EXPECT_GT(refused, 100);
 }
+
+TEST(Http, RefusalsQuotingBytesThatAreNotUtf8AreStillJson) {
+    // The parser quotes request bytes in its messages; an invalid UTF-8 byte
+    // must not make the JSON error body throw (that ended a connection thread).
+    HttpRequest r;
+    const ParseResult p = parse_request("GET / HTTP/1.1\xff\r\n\r\n", ParseLimits{}, r);
+    ASSERT_EQ(p.state, ParseState::kError);
+    const HttpResponse e = HttpResponse::error(p.error_status, p.error);
+    EXPECT_NO_THROW((void)nlohmann::json::parse(e.body));
+    const ParseResult q = parse_request("POST / HTTP/1.1\r\nContent-Length: \xff\r\n\r\n", ParseLimits{}, r);
+    ASSERT_EQ(q.state, ParseState::kError);
+    EXPECT_NO_THROW((void)nlohmann::json::parse(HttpResponse::error(q.error_status, q.error).body));
+}
+
+TEST(Console, StateSurvivesStatusStringsCutInsideAUtf8Character) {
+    Fixture f;
+    msg::ServiceStatus t;
+    t.instance("track");
+    t.service("nirtrack-track");
+    t.last_error(std::string("depth stale \xc3", 13));  // a two-byte character cut in half
+    f.console.on_status(t);
+    const HttpResponse r = f.request("GET", "/api/state");
+    EXPECT_EQ(r.status, 200);
+    EXPECT_NO_THROW((void)nlohmann::json::parse(r.body));
+    HttpRequest bad;
+    bad.method = "GET";
+    bad.path = "/api/state";
+    bad.headers = {{"host", "\xff\xfe:8080"}};
+    EXPECT_EQ(f.console.handle(bad).status, 421);
+}
+
+TEST(HttpServer, ARequestWithBytesThatAreNotUtf8IsAnsweredAndTheServerGoesOn) {
+    HttpServer server;
+    HttpServerOptions o;
+    o.port = 0;
+    ASSERT_TRUE(server.start(o, [](const HttpRequest&) { return HttpResponse(); }));
+    EXPECT_EQ(status_of(round_trip(server.port(), "GET / HTTP/1.1\xff\r\n\r\n")), 505);  // a bad version, answered
+    EXPECT_EQ(status_of(round_trip(server.port(), "GET / HTTP/1.1\r\n\r\n")), 200);
+    server.stop();
+}

@@ -56,14 +56,15 @@ assert console[0]["state"] == "SERVICE_RUNNING", console[0]["state"]
 print("console counters:", {k: v for k, v in c.items() if k.startswith(("commands.", "http."))})
 PY
 kill -INT "$PID_console"; wait "$PID_console" || fail "nirtrack-console exit"
-# A generated token, written to --token-file (mode 0600), is the one it accepts.
+# A generated token, written to --token-file (mode 0600, and not to the log), is the one it accepts.
 start console2 "$CONSOLE" --domain "$DOMAIN" --port 0 --token-file "$WORK/token"
 wait_for_log console2 "console on http" 10
 URL2=$(grep -o 'console on http://[0-9.:]*/' "$WORK/console2.log" | head -1 | sed 's/console on //')
 [[ $(stat -c %a "$WORK/token") == 600 ]] || fail "token file mode $(stat -c %a "$WORK/token")"
 T2=$(cat "$WORK/token")
 [[ ${#T2} == 32 && "$T2" != "$TOKEN" ]] || fail "generated token '$T2'"
-grep -q "#token=$T2" "$WORK/console2.log" || fail "the log's URL does not carry the generated token"
+grep -q "$T2" "$WORK/console2.log" && fail "the token is in the log although it went to --token-file"
+grep -q "#token=<the token in $WORK/token>" "$WORK/console2.log" || fail "the log does not say where the token is"
 code=$(curl -s -o /dev/null -w '%{http_code}' -X POST -H "Authorization: Bearer $T2" -H 'Content-Type: application/json' \
   --data '{"kind":"auto_detect"}' "${URL2}api/command")
 [[ $code == 202 ]] || fail "the generated token was refused: HTTP $code"

@@ -289,3 +289,35 @@ TEST(Supervisor, ChildrenGetTheEnvironmentTheWorkingDirAndTheirArguments) {
     std::getline(log, line);
     EXPECT_EQ(line, "file service from-launcher " + t.path.string() + " arg0");
 }
+
+TEST(Deployment, AMapWhereAValueBelongsIsAnErrorNotACrash) {
+    TempDir t;
+    Result<Deployment> d = parse(t, "services: [{name: a, exec: x}]\n? [a, b]\n: 1\n");
+    ASSERT_FALSE(d);
+    EXPECT_NE(d.message().find("d.yaml"), std::string::npos) << d.message();
+    Result<Deployment> e = parse(t, "services: [{name: {x: 1}, exec: x}]\n");
+    ASSERT_FALSE(e);
+}
+
+TEST(Supervisor, AServiceAfterAFailedOneIsNotStartedAndAfterAOneShotItIs) {
+    TempDir t;
+    Deployment d = shell_deployment(t, R"(
+  - {name: setup, exec: sh, args: [-c, "exit 0"], restart: never}
+  - {name: broken, exec: sh, args: [-c, "exit 2"], restart: never}
+  - {name: after-setup, exec: sh, args: [-c, "exit 0"], start_after: [setup], restart: never}
+  - {name: after-broken, exec: sh, args: [-c, "exit 0"], start_after: [broken], start_delay_s: 0.5, restart: never}
+)");
+    std::vector<std::string> events;
+    Supervisor s(d, services_for_role(d, ""), [&](const std::string& e) { events.push_back(e); });
+    ASSERT_TRUE(s.prepare());
+    for (int i = 0; i < 100 && !s.finished(); ++i) {
+        s.step();
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    ASSERT_TRUE(s.finished());  // the launcher ends rather than waiting forever
+    const auto st = s.status();
+    EXPECT_EQ(by_name(st, "after-setup").state, ProcessState::kExited);
+    EXPECT_EQ(by_name(st, "after-broken").state, ProcessState::kFailed);
+    EXPECT_EQ(by_name(st, "after-broken").starts, 0);
+    EXPECT_NE(by_name(st, "after-broken").last_exit.find("broken failed"), std::string::npos);
+}
