@@ -167,7 +167,11 @@ void HttpServer::Impl::serve(int fd) {
         try {
             response = handler(request);
         } catch (const std::exception& e) {
-            log_error("console: handler failed on " + request.method + " " + request.path + ": " + e.what());
+            std::string path = request.path;  // decoded: no control characters into the log
+            for (char& ch : path) {
+                if (static_cast<unsigned char>(ch) < 0x20 || ch == 0x7f) ch = '?';
+            }
+            log_error("console: handler failed on " + request.method + " " + path + ": " + e.what());
             response = HttpResponse::error(500, "internal error");
             std::lock_guard<std::mutex> lock(mutex);
             ++stats.handler_exceptions;

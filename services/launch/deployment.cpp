@@ -386,7 +386,8 @@ Status resolve_executables(Deployment& d, const std::vector<const ServiceEntry*>
             const size_t colon = rest.find(':');
             const std::string dir = rest.substr(0, colon);
             rest = colon == std::string::npos ? std::string() : rest.substr(colon + 1);
-            if (!dir.empty() && executable(fs::path(dir) / e.exec)) e.exec_path = (fs::path(dir) / e.exec).string();
+            // absolute: the child changes to working_dir before it executes this
+            if (!dir.empty() && executable(fs::path(dir) / e.exec)) e.exec_path = fs::absolute(fs::path(dir) / e.exec).string();
         }
         if (e.exec_path.empty()) {
             std::string list;
