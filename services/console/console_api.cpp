@@ -77,7 +77,12 @@ struct Console::Impl {
         std::lock_guard<std::mutex> lock(mutex);
         ++(counters.*counter);
         HttpResponse r = HttpResponse::error(status, why);
-        if (status == 401) r.headers.emplace_back("WWW-Authenticate", "Bearer realm=\"nirtrack-console\"");
+        if (status == 401) {
+            // RFC 6750: a missing token is a bare challenge, a wrong one says so.
+            r.headers.emplace_back("WWW-Authenticate", counter == &ConsoleCounters::commands_unauthorized && why == "wrong token"
+                                                           ? "Bearer realm=\"nirtrack-console\", error=\"invalid_token\""
+                                                           : "Bearer realm=\"nirtrack-console\"");
+        }
         return r;
     }
 
@@ -92,7 +97,7 @@ struct Console::Impl {
         constexpr std::string_view kBearer = "Bearer ";
         if (auth->size() <= kBearer.size() || auth->compare(0, kBearer.size(), kBearer) != 0 ||
             !same_secret(std::string_view(*auth).substr(kBearer.size()), options.token)) {
-            return refuse(403, "wrong token", &ConsoleCounters::commands_unauthorized);
+            return refuse(401, "wrong token", &ConsoleCounters::commands_unauthorized);
         }
         const std::string* type = request.header("content-type");
         if (!type || type->rfind("application/json", 0) != 0) {

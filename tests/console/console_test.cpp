@@ -213,10 +213,13 @@ TEST(Console, CommandsNeedTheTokenAndAreValidatedBeforeTheyAreSent) {
     Fixture f;
     HttpResponse r = f.request("POST", "/api/command", R"({"kind":"reset"})", {{"content-type", "application/json"}});
     EXPECT_EQ(r.status, 401);
-    EXPECT_EQ(f.command(R"({"kind":"reset"})", "wrong").status, 403);
-    EXPECT_EQ(f.command(R"({"kind":"reset"})", std::string(kToken).substr(1) + "0").status, 403);
+    const HttpResponse wrong = f.command(R"({"kind":"reset"})", "wrong");
+    EXPECT_EQ(wrong.status, 401);
+    ASSERT_FALSE(wrong.headers.empty());
+    EXPECT_NE(wrong.headers[0].second.find("error=\"invalid_token\""), std::string::npos);
+    EXPECT_EQ(f.command(R"({"kind":"reset"})", std::string(kToken).substr(1) + "0").status, 401);
     EXPECT_EQ(f.request("POST", "/api/command", R"({"kind":"reset"})",
-                        {{"authorization", kToken}, {"content-type", "application/json"}}).status, 403);  // no "Bearer "
+                        {{"authorization", kToken}, {"content-type", "application/json"}}).status, 401);  // no "Bearer "
     EXPECT_EQ(f.request("POST", "/api/command", R"({"kind":"reset"})",
                         {{"authorization", std::string("Bearer ") + kToken}, {"content-type", "text/plain"}}).status, 415);
     for (const char* bad : {"", "{", "[]", "3", R"({"kind":3})", R"({"kind":"fly"})", R"({"kind":"add","u_px":1})",
@@ -257,7 +260,7 @@ TEST(Console, CommandsNeedTheTokenAndAreValidatedBeforeTheyAreSent) {
 
 TEST(Console, CameraSettingsBecomeCameraControlsWithinTheirRanges) {
     Fixture f;
-    EXPECT_EQ(f.command(R"({"camera":"nir","gain":3})", "wrong", "/api/camera").status, 403);
+    EXPECT_EQ(f.command(R"({"camera":"nir","gain":3})", "wrong", "/api/camera").status, 401);
     for (const char* bad : {R"({})", R"({"camera":"nir"})", R"({"camera":"","gain":1})", R"({"camera":"n i r","gain":1})",
                             R"({"camera":"nir","exposure_us":0})", R"({"camera":"nir","exposure_us":2e7})",
                             R"({"camera":"nir","gain":-1})", R"({"camera":"nir","gain":"4"})",
@@ -603,10 +606,10 @@ TEST(Http, RefusalsQuotingBytesThatAreNotUtf8AreStillJson) {
     const ParseResult p = parse_request("GET / HTTP/1.1\xff\r\n\r\n", ParseLimits{}, r);
     ASSERT_EQ(p.state, ParseState::kError);
     const HttpResponse e = HttpResponse::error(p.error_status, p.error);
-    EXPECT_NO_THROW((void)nlohmann::json::parse(e.body));
+    EXPECT_NO_THROW({ const auto j = nlohmann::json::parse(e.body); (void)j; });
     const ParseResult q = parse_request("POST / HTTP/1.1\r\nContent-Length: \xff\r\n\r\n", ParseLimits{}, r);
     ASSERT_EQ(q.state, ParseState::kError);
-    EXPECT_NO_THROW((void)nlohmann::json::parse(HttpResponse::error(q.error_status, q.error).body));
+    EXPECT_NO_THROW({ const auto j = nlohmann::json::parse(HttpResponse::error(q.error_status, q.error).body); (void)j; });
 }
 
 TEST(Console, StateSurvivesStatusStringsCutInsideAUtf8Character) {
@@ -618,7 +621,7 @@ TEST(Console, StateSurvivesStatusStringsCutInsideAUtf8Character) {
     f.console.on_status(t);
     const HttpResponse r = f.request("GET", "/api/state");
     EXPECT_EQ(r.status, 200);
-    EXPECT_NO_THROW((void)nlohmann::json::parse(r.body));
+    EXPECT_NO_THROW({ const auto j = nlohmann::json::parse(r.body); (void)j; });
     HttpRequest bad;
     bad.method = "GET";
     bad.path = "/api/state";

@@ -70,7 +70,7 @@ code=$(curl -s -o /dev/null -w '%{http_code}' -X POST -H "Authorization: Bearer 
 [[ $code == 202 ]] || fail "the generated token was refused: HTTP $code"
 code=$(curl -s -o /dev/null -w '%{http_code}' -X POST -H "Authorization: Bearer $TOKEN" -H 'Content-Type: application/json' \
   --data '{"kind":"auto_detect"}' "${URL2}api/command")
-[[ $code == 403 ]] || fail "the first console's token still works on the second: HTTP $code"
+[[ $code == 401 ]] || fail "the first console's token still works on the second: HTTP $code"
 # Calibration progress: the bench shows its checkerboard and nirtrack-calibrate
 # collects views; the page (of the second console) shows how far it got.
 kill "$PID_track" "$PID_sim" 2>/dev/null || true

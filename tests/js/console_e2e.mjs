@@ -96,8 +96,8 @@ const auth = { Authorization: 'Bearer ' + token };
 }
 const cases = [
   ['no token', { kind: 'reset' }, {}, 401],
-  ['wrong token', { kind: 'reset' }, { Authorization: 'Bearer nope' }, 403],
-  ['a token of the right length but wrong', { kind: 'reset' }, { Authorization: 'Bearer ' + 'f'.repeat(token.length) }, 403],
+  ['wrong token', { kind: 'reset' }, { Authorization: 'Bearer nope' }, 401],
+  ['a token of the right length but wrong', { kind: 'reset' }, { Authorization: 'Bearer ' + 'f'.repeat(token.length) }, 401],
   ['not JSON', '{"kind": "add", ', auth, 400],
   ['a JSON array', '[1, 2]', auth, 400],
   ['no kind', { u_px: 3 }, auth, 400],
@@ -116,6 +116,9 @@ for (const [what, body, headers, want] of cases) {
   check(r.status === want, `${what}: HTTP ${r.status}, want ${want} (${r.text.slice(0, 200)})`);
   check(r.json && typeof r.json.error === 'string' && r.json.error.length > 0, `${what}: no JSON error message`);
   if (want === 401) check(r.headers.get('www-authenticate'), 'a 401 without WWW-Authenticate');
+  if (want === 401 && headers.Authorization) {
+    check(/error="invalid_token"/.test(r.headers.get('www-authenticate')), `${what}: no invalid_token in the challenge`);
+  }
 }
 {
   const r = await fetch(new URL('/api/command', url), { method: 'POST', headers: { ...auth, 'Content-Type': 'text/plain' },
