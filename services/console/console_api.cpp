@@ -53,7 +53,9 @@ struct Console::Impl {
     CommandSink sink;
     mutable std::mutex mutex;
     // Latest samples, with the host time they arrived.
-    std::optional<msg::Image> image;
+    // The latest frame, shared and never changed once stored: the encoder reads
+    // it without copying its 2 MB again.
+    std::shared_ptr<const msg::Image> image;
     int64_t image_received_ns = 0;
     std::optional<msg::MarkerArray> markers;
     int64_t markers_received_ns = 0;
@@ -134,10 +136,14 @@ Console::~Console() = default;
 
 void Console::on_image(const msg::Image& image) {
     const int64_t now = realtime_ns();
-    std::lock_guard<std::mutex> lock(impl_->mutex);
     const double min_interval_ns = impl_->options.image_max_hz > 0 ? 1e9 / impl_->options.image_max_hz : 0;
-    if (impl_->image && static_cast<double>(now - impl_->image_received_ns) < min_interval_ns * 0.9) return;
-    impl_->image = image;
+    {
+        std::lock_guard<std::mutex> lock(impl_->mutex);
+        if (impl_->image && static_cast<double>(now - impl_->image_received_ns) < min_interval_ns * 0.9) return;
+    }
+    auto copy = std::make_shared<const msg::Image>(image);  // the one copy, outside the lock
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    impl_->image = std::move(copy);
     impl_->image_received_ns = now;
 }
 
@@ -318,7 +324,7 @@ HttpResponse Console::state_json() {
 HttpResponse Console::image_jpeg() {
     // encode_mutex, then mutex: always in this order.
     std::lock_guard<std::mutex> enc(impl_->encode_mutex);
-    std::optional<msg::Image> frame;
+    std::shared_ptr<const msg::Image> frame;
     {
         std::lock_guard<std::mutex> lock(impl_->mutex);
         if (!impl_->image) return HttpResponse::error(503, "no frame from " + impl_->options.image_topic + " yet");
@@ -326,7 +332,7 @@ HttpResponse Console::image_jpeg() {
         // seq and stamp: a restarted camera counts from 0 again.
         if (!(impl_->jpeg_valid && impl_->jpeg_seq == latest.header().seq() &&
               impl_->jpeg_stamp_ns == latest.header().stamp_ns())) {
-            frame = latest;
+            frame = impl_->image;
         }
     }
     if (frame) {
@@ -465,24 +471,30 @@ HttpResponse Console::camera(const HttpRequest& request) {
     Sent sent;
     sent.kind = "camera " + name + ":";
     char text[64];
-    if (body.contains("exposure_us")) {
-        const Json& e = body["exposure_us"];
-        if (!e.is_number() || !(e.get<double>() >= 1.0 && e.get<double>() <= 1e7)) {
-            return invalid("'exposure_us' must be a number in [1, 1e7]");
+    // An optional number in [lo, hi]: absent (nullopt, no error), or its value, or the refusal.
+    const auto in_range = [&](const char* key, double lo, double hi, const char* range,
+                              std::optional<double>& value) -> std::optional<HttpResponse> {
+        if (!body.contains(key)) return std::nullopt;
+        const Json& v = body[key];
+        if (!v.is_number() || !(v.get<double>() >= lo && v.get<double>() <= hi)) {
+            return invalid(std::string("'") + key + "' must be a number in " + range);
         }
+        value = v.get<double>();
+        return std::nullopt;
+    };
+    std::optional<double> exposure, gain;
+    if (auto r = in_range("exposure_us", 1.0, 1e7, "[1, 1e7]", exposure)) return *r;
+    if (auto r = in_range("gain", 0.0, 1e4, "[0, 1e4]", gain)) return *r;
+    if (exposure) {
         c.set_exposure(true);
-        c.exposure_us(e.get<double>());
-        std::snprintf(text, sizeof text, " exposure %.0f us", c.exposure_us());
+        c.exposure_us(*exposure);
+        std::snprintf(text, sizeof text, " exposure %.0f us", *exposure);
         sent.kind += text;
     }
-    if (body.contains("gain")) {
-        const Json& g = body["gain"];
-        if (!g.is_number() || !(g.get<double>() >= 0.0 && g.get<double>() <= 1e4)) {
-            return invalid("'gain' must be a number in [0, 1e4]");
-        }
+    if (gain) {
         c.set_gain(true);
-        c.gain(g.get<double>());
-        std::snprintf(text, sizeof text, " gain %g", c.gain());
+        c.gain(*gain);
+        std::snprintf(text, sizeof text, " gain %g", *gain);
         sent.kind += text;
     }
     if (body.contains("auto_exposure")) {
