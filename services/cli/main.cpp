@@ -54,15 +54,6 @@ void add_common(ArgParser& args, Common& c) {
     args.option("--log-level", &c.log_level, "LEVEL", "debug, info, warn (default), error, off");
 }
 
-// With DDS Security, a reader matched a moment ago may not have this writer's
-// keys yet, and a sample it cannot decode is lost. A one-shot command waits for
-// the key exchange to settle before writing.
-void settle_after_match(const Common& c) {
-    if (!c.security_dir.empty() || std::getenv("NIRTRACK_SECURITY_DIR")) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(500));
-    }
-}
-
 Result<std::unique_ptr<Participant>> make_participant(const Common& c, const std::string& what) {
     LogLevel level = LogLevel::kWarn;
     if (!parse_log_level(c.log_level, level)) {
@@ -421,7 +412,6 @@ int cmd_control(int argc, char** argv) {
         std::cerr << "nirtrack control: no capture service listens on camera/control\n";
         return 1;
     }
-    settle_after_match(c);
     if (!(*writer)->write(cmd)) return std::cerr << "nirtrack control: write failed\n", 1;
     (*writer)->wait_for_acknowledgments(std::chrono::milliseconds(500));
     std::cout << "sent command " << cmd.command_id() << " to camera '" << camera << "'\n";
@@ -471,7 +461,6 @@ int cmd_track(int argc, char** argv) {
         std::cerr << "nirtrack track: no tracker listens on tracking/commands\n";
         return 1;
     }
-    settle_after_match(c);
     if (!(*writer)->write(cmd)) return std::cerr << "nirtrack track: write failed\n", 1;
     (*writer)->wait_for_acknowledgments(std::chrono::milliseconds(500));
     std::cout << "sent command " << cmd.command_id() << " (" << action << ")\n";
