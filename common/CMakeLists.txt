@@ -43,8 +43,11 @@ target_link_libraries(nirtrack_geometry PUBLIC Eigen3::Eigen PRIVATE nirtrack_wa
 # their validation, shared by the calibration service, the tracker and the
 # bench. OpenCV stays inside this library.
 find_package(OpenCV REQUIRED COMPONENTS core)
-add_library(nirtrack_calibration_io STATIC src/calibration/calibration_files.cpp src/calibration/plenoptic_description_file.cpp)
+# tinyxml2 (Raytrix RayCalibData XML); Fast DDS depends on it too.
+find_package(tinyxml2 REQUIRED)
+add_library(nirtrack_calibration_io STATIC src/calibration/calibration_files.cpp src/calibration/plenoptic_description_file.cpp
+            src/calibration/raytrix_calibration.cpp)
 target_include_directories(nirtrack_calibration_io PUBLIC include)
 target_link_libraries(nirtrack_calibration_io PUBLIC nirtrack_geometry nirtrack_common nirtrack_msgs
-                      PRIVATE opencv_core yaml-cpp nirtrack_warnings)
+                      PRIVATE opencv_core yaml-cpp tinyxml2::tinyxml2 nirtrack_warnings)
 target_include_directories(nirtrack_calibration_io SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -32,8 +32,8 @@ packages=(
   liblz4-dev libzstd-dev zlib1g-dev
   # the OpenIGTLink bridge (3D Slicer, PLUS)
   libopenigtlink-dev
-  # small libraries: config files (YAML) and JSON output
-  libyaml-cpp-dev nlohmann-json3-dev
+  # small libraries: config files (YAML), JSON output, Raytrix calibration files (XML)
+  libyaml-cpp-dev nlohmann-json3-dev libtinyxml2-dev
   # tests and benchmarks; Cyclone DDS: the cross-vendor interop test (a second DDS implementation);
   # chromium (headless) and curl: the web console's end-to-end test
   libgtest-dev libgmock-dev libbenchmark-dev cyclonedds-dev cyclonedds-tools chromium curl

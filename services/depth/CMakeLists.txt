@@ -1,6 +1,6 @@
 # nirtrack-depth (issue 6, in progress): depth_core is the plain library
 # (micro-lens grid, virtual depth by multi-baseline matching); no DDS.
-add_library(nirtrack_depth_core STATIC depth_image.cpp virtual_depth.cpp)
+add_library(nirtrack_depth_core STATIC depth_image.cpp lens_type_check.cpp virtual_depth.cpp)
 target_include_directories(nirtrack_depth_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # The matching kernel is the hot loop: -O3 and OpenMP SIMD reductions (no
 # OpenMP runtime; float sums may be reordered there, nowhere else).
@@ -26,7 +26,15 @@ target_link_libraries(nirtrack_depth_engine PUBLIC nirtrack_depth_core nirtrack_
 
 # PCL only here (export.cpp), out of every other translation unit.
 find_package(PCL 1.10 REQUIRED COMPONENTS common io)
+# Description files (our YAML, Raytrix XML) and the image files of the tools
+# (raw in, colour-mapped maps out; OpenCV only in depth_maps.cpp).
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+add_library(nirtrack_depth_files STATIC description_source.cpp depth_maps.cpp)
+target_include_directories(nirtrack_depth_files SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(nirtrack_depth_files PUBLIC nirtrack_depth_core nirtrack_calibration_io
+                      PRIVATE opencv_core opencv_imgproc opencv_imgcodecs nirtrack_warnings)
+
 add_executable(nirtrack-depth main.cpp export.cpp)
 target_include_directories(nirtrack-depth PRIVATE ${PCL_INCLUDE_DIRS})
-target_link_libraries(nirtrack-depth PRIVATE nirtrack_depth_engine nirtrack_calibration_io nirtrack_record_core nirtrack_dds yaml-cpp ${PCL_LIBRARIES} nirtrack_warnings)
+target_link_libraries(nirtrack-depth PRIVATE nirtrack_depth_engine nirtrack_depth_files nirtrack_calibration_io nirtrack_record_core nirtrack_dds yaml-cpp ${PCL_LIBRARIES} nirtrack_warnings)
 install(TARGETS nirtrack-depth)

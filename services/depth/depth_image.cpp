@@ -23,6 +23,9 @@ Result<geometry::PlenopticGeometry> geometry_from_description(const msg::Plenopt
     g.mla_columns = static_cast<int>(d.mla_columns());
     g.mla_rows = static_cast<int>(d.mla_rows());
     const std::string who = "plenoptic description of '" + d.camera().to_string() + "': ";
+    if (!d.odd_rows_shifted_right()) {
+        return R(Status::error(who + "odd_rows_shifted_right is false; number the rows so that odd rows are the shifted ones"));
+    }
     if (d.lens_types().size() != 3) {
         return R(Status::error(who + std::to_string(d.lens_types().size()) + " lens types (this service handles 3)"));
     }
@@ -39,6 +42,11 @@ Result<geometry::PlenopticGeometry> geometry_from_description(const msg::Plenopt
         return R(Status::error(who + "virtual image grid must have a size and positive focal lengths"));
     }
     const auto& m = d.metric();
+    const std::string kind = m.kind().to_string();
+    if (kind != "thin_lens" && kind != "rational" && kind != "none") {
+        return R(Status::error(who + "metric model kind '" + kind + "' (thin_lens, rational, or none: virtual depth only)"));
+    }
+    if (kind == "none") return R(std::move(g));
     for (double v : {m.alpha(), m.beta(), m.gamma(), m.valid_z_min_mm(), m.valid_z_max_mm()}) {
         if (!std::isfinite(v)) return R(Status::error(who + "NaN or infinite metric model"));
     }
@@ -46,7 +54,10 @@ Result<geometry::PlenopticGeometry> geometry_from_description(const msg::Plenopt
     return R(std::move(g));
 }
 
+bool has_metric_model(const msg::PlenopticDescription& d) { return d.metric().kind().to_string() != "none"; }
+
 double metric_z(const msg::MetricDepthModel& m, double v) {
+    if (m.kind().to_string() == "none") return std::numeric_limits<double>::quiet_NaN();
     const double den = m.gamma() * v + 1.0;
     if (std::abs(den) < 1e-12) return std::numeric_limits<double>::quiet_NaN();
     const double z = (m.alpha() * v + m.beta()) / den;
@@ -125,16 +136,18 @@ void make_products(const MicroLensGrid& grid, const std::vector<LensDepth>& lens
     out.points.data().clear();
     out.valid_lenses = 0;
     const double r_in = 0.5 * g.micro_image_diameter_px * 0.4;
+    const bool metric = has_metric_model(d);
     for (size_t k = 0; k < lenses.size(); ++k) {
         const LensDepth& ld = lenses[k];
         if (!std::isfinite(ld.v)) continue;
         const double z = metric_z(d.metric(), ld.v);
-        if (!std::isfinite(z)) continue;
+        // Without a metric model (kind none): virtual depth only, no point.
+        if (!std::isfinite(z) && metric) continue;
         const Lens& L = grid.lenses()[k];
         Eigen::Vector3d o, dir;
         g.pixel_ray(L.image_center_px, L.i, L.j, o, dir);
         if (std::abs(dir.z()) < 1e-9) continue;
-        const Eigen::Vector3d p = o + dir * ((z - o.z()) / dir.z());
+        const Eigen::Vector3d p = metric ? Eigen::Vector3d(o + dir * ((z - o.z()) / dir.z())) : Eigen::Vector3d(dir / dir.z());
         // Intensity: centre of the micro-image, vignetting removed.
         double sum = 0;
         int cnt = 0;
@@ -147,13 +160,15 @@ void make_products(const MicroLensGrid& grid, const std::vector<LensDepth>& lens
         }
         const float intensity = cnt ? static_cast<float>(std::clamp(sum / cnt, 0.0, 255.0)) : 0.0f;
         ++out.valid_lenses;
-        for (float f : {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()), intensity, ld.confidence}) {
-            out.points.data().push_back(f);
+        if (metric) {
+            for (float f : {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()), intensity, ld.confidence}) {
+                out.points.data().push_back(f);
+            }
         }
         const double u = fx * p.x() / p.z() + cx, v = fy * p.y() / p.z() + cy;
         claim_cell(vg, u, v, dist, [&](size_t i) {
             // z of the pixel's own ray at the lens's depth plane (fronto-parallel cell).
-            img.depth_mm()[i] = static_cast<float>(p.z());
+            img.depth_mm()[i] = metric ? static_cast<float>(p.z()) : nan;
             img.virtual_depth()[i] = ld.v;
             img.confidence()[i] = ld.confidence;
             img.intensity()[i] = static_cast<uint8_t>(intensity);
@@ -182,8 +197,9 @@ void render_total_focus(const MicroLensGrid& grid, const std::vector<LensDepth>&
     for (const LensDepth& l : lenses) {
         if (std::isfinite(l.v)) vs.push_back(l.v);
     }
-    float v_fallback = static_cast<float>(0.5 * (g.virtual_depth_of_z(d.metric().valid_z_min_mm()) +
-                                                 g.virtual_depth_of_z(d.metric().valid_z_max_mm())));
+    float v_fallback = has_metric_model(d) ? static_cast<float>(0.5 * (g.virtual_depth_of_z(d.metric().valid_z_min_mm()) +
+                                                                       g.virtual_depth_of_z(d.metric().valid_z_max_mm())))
+                                           : 3.0f;
     if (!vs.empty()) {
         std::nth_element(vs.begin(), vs.begin() + vs.size() / 2, vs.end());
         v_fallback = vs[vs.size() / 2];

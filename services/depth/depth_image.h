@@ -20,12 +20,15 @@ namespace nirtrack::depth {
 Result<geometry::PlenopticGeometry> geometry_from_description(const msg::PlenopticDescription& d);
 
 // z (mm, plenoptic frame) of a virtual depth with the description's metric
-// model z = (alpha v + beta) / (gamma v + 1); NaN outside valid_z (with a 10 % margin).
+// model z = (alpha v + beta) / (gamma v + 1); NaN outside valid_z (with a 10 % margin)
+// and for the model kind "none" (virtual depth only: a Raytrix calibration
+// file without the main lens).
 double metric_z(const msg::MetricDepthModel& m, double v);
+bool has_metric_model(const msg::PlenopticDescription& d);
 
 struct DepthProducts {
     msg::DepthImage image;       // depth_mm, virtual_depth, confidence, intensity on the virtual grid
-    msg::PointCloud points;      // one point per valid lens: x, y, z, intensity, confidence
+    msg::PointCloud points;      // one point per valid lens: x, y, z, intensity, confidence (none without a metric model)
     int valid_lenses = 0;
 };
 

@@ -118,7 +118,9 @@ std::string PlenopticGeometry::validate() const {
         return "sensor must lie beyond the main lens focal length (D + d > F)";
     }
     for (double f : lens_focal_mm) {
-        if (!(f > 0)) return "micro-lens focal lengths must be positive";
+        // 0: not known (a Raytrix calibration file does not give them; the
+        // depth service does not use them, only the bench's renderer does).
+        if (!(f >= 0) || !std::isfinite(f)) return "micro-lens focal lengths must be positive, or 0 for unknown";
     }
     return "";
 }

@@ -45,7 +45,7 @@ struct PlenopticGeometry {
     double mla_offset_y_px = 11.655;
     int mla_columns = 44;
     int mla_rows = 38;
-    std::array<double, 3> lens_focal_mm{0.578, 0.505, 0.552};
+    std::array<double, 3> lens_focal_mm{0.578, 0.505, 0.552};  // 0: unknown (the depth service does not need them)
 
     double sensor_center_u() const { return 0.5 * sensor_width_px - 0.5; }
     double sensor_center_v() const { return 0.5 * sensor_height_px - 0.5; }
