@@ -43,6 +43,13 @@ target_link_libraries(nirtrack_geometry PUBLIC Eigen3::Eigen PRIVATE nirtrack_wa
 # their validation, shared by the calibration service, the tracker and the
 # bench. OpenCV stays inside this library.
 find_package(OpenCV REQUIRED COMPONENTS core)
+# nirtrack_image_io: image files through OpenCV imgcodecs (raw frames from
+# PNG/TIFF/PGM, grey images out) for the tools and the bench.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+add_library(nirtrack_image_io STATIC src/image_file.cpp)
+target_link_libraries(nirtrack_image_io PUBLIC nirtrack_common PRIVATE opencv_core opencv_imgproc opencv_imgcodecs nirtrack_warnings)
+target_include_directories(nirtrack_image_io SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+
 # tinyxml2 (Raytrix RayCalibData XML); Fast DDS depends on it too.
 find_package(tinyxml2 REQUIRED)
 add_library(nirtrack_calibration_io STATIC src/calibration/calibration_files.cpp src/calibration/plenoptic_description_file.cpp

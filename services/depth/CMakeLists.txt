@@ -31,7 +31,7 @@ find_package(PCL 1.10 REQUIRED COMPONENTS common io)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 add_library(nirtrack_depth_files STATIC description_source.cpp depth_maps.cpp)
 target_include_directories(nirtrack_depth_files SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(nirtrack_depth_files PUBLIC nirtrack_depth_core nirtrack_calibration_io
+target_link_libraries(nirtrack_depth_files PUBLIC nirtrack_depth_core nirtrack_calibration_io nirtrack_image_io
                       PRIVATE opencv_core opencv_imgproc opencv_imgcodecs nirtrack_warnings)
 
 add_executable(nirtrack-depth main.cpp export.cpp)

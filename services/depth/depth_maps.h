@@ -1,6 +1,5 @@
-// Image files of the depth service's tools: raw frames in (PGM, or PNG/TIFF/BMP
-// through OpenCV, colour converted to grey), and per-lens estimates out as
-// maps over the raw image -- dense (each pixel interpolated from the three
+// Image files of the depth service's tools (raw frames in: common/image_file.h):
+// per-lens estimates out as maps over the raw image -- dense (each pixel interpolated from the three
 // micro-image centres around it, so a smooth surface gives a smooth map, not
 // a honeycomb), colour-mapped PNGs with a scale bar, and CSV. OpenCV stays in
 // depth_maps.cpp. Plain library, no DDS.
@@ -9,20 +8,11 @@
 #include <string>
 #include <vector>
 
-#include "nirtrack/common/pgm.h"
+#include "nirtrack/common/image_file.h"
 #include "nirtrack/common/result.h"
 #include "virtual_depth.h"
 
 namespace nirtrack::depth {
-
-// A raw frame from a file: binary PGM (8 or 16 bit, as the bench writes), or
-// any image OpenCV reads (PNG, TIFF, BMP, ...); colour images become grey
-// (ITU-R BT.601 weights), 16-bit ones keep 16 bit. `note` says what was done.
-Result<PgmImage> read_raw_image(const std::string& path, std::string* note = nullptr);
-
-// Writes an 8-bit grey image as PGM, or PNG/TIFF/... through OpenCV, by the
-// extension.
-Status write_grey_image(const std::string& path, const PgmImage& image);
 
 // Per-lens values interpolated over the raw image at `scale` (0.5: half size):
 // inside the triangle of three neighbouring micro-image centres, the

@@ -156,7 +156,7 @@ int run_export(int argc, char** argv) {
     const NumberFlag numbers[] = {{"--min-confidence", &min_confidence, 0, 1},
                                   {"--threads", &threads_d, 1, 64},
                                   {"--map-scale", &map_scale, 0.05, 4},
-                                  {"--v-min", &v_min, 1.01, 1000},
+                                  {"--v-min", &v_min, 1.0, 1000},
                                   {"--v-max", &v_max, 1.02, 1000},
                                   {"--pixel-size-mm", &optics.pixel_size_mm, 1e-5, 1},
                                   {"--main-lens-focal-mm", &optics.main_lens_focal_mm, 1, 10000},
@@ -306,7 +306,7 @@ int run_export(int argc, char** argv) {
                    std::to_string(rf.stamp_ns) + ")";
     } else {
         std::string note;
-        raw = read_raw_image(raw_path, &note);
+        raw = read_image_file(raw_path, &note);
         if (!raw) return std::fprintf(stderr, "nirtrack-depth export: %s\n", raw.message().c_str()), 1;
         if (note != "PGM") std::fprintf(stderr, "nirtrack-depth export: %s: %s\n", raw_path.c_str(), note.c_str());
     }

@@ -27,6 +27,8 @@
 #include "nirtrack/msg/calibration.h"
 #include "nirtrack/msg/image.h"
 #include "nirtrack/msg/tracking.h"
+#include "description_source.h"
+#include "lens_type_check.h"
 #include "virtual_depth.h"
 
 namespace {
@@ -50,12 +52,23 @@ struct DepthOptions {
     int total_focus_every = 5;
     double request_margin_px = 12.0;
     double request_max_age_ms = 1000.0;
+    bool range_from_description = true;
+    calibration::RaytrixCameraOptions raytrix;
     MatchParams match;
 
     void declare(ConfigSchema& s) {
         s.add("depth.raw_topic", &raw_topic, "raw plenoptic frames");
         s.add("depth.description_file", &description_file,
-              "camera description (YAML, keys = IDL PlenopticDescription fields); empty: the plenoptic/description topic");
+              "camera description: nirtrack YAML (keys = IDL PlenopticDescription fields) or a Raytrix RayCalibData XML; "
+              "empty: the plenoptic/description topic");
+        s.add("depth.raytrix.pixel_size_mm", &raytrix.pixel_size_mm,
+              "Raytrix XML only: sensor pixel size; with the three below a thin-lens metric model (0: virtual depth only)", 0.0, 1.0);
+        s.add("depth.raytrix.main_lens_focal_mm", &raytrix.main_lens_focal_mm, "Raytrix XML only: main lens focal length F", 0.0, 10000.0);
+        s.add("depth.raytrix.main_lens_to_mla_mm", &raytrix.main_lens_to_mla_mm, "Raytrix XML only: main lens to MLA distance D", 0.0, 10000.0);
+        s.add("depth.raytrix.mla_to_sensor_mm", &raytrix.mla_to_sensor_mm, "Raytrix XML only: MLA to sensor distance B (d)", 0.0, 100.0);
+        s.add("match.range_from_description", &range_from_description,
+              "a description file with lens-type virtual-depth ranges (Raytrix XML) sets the search range to their union, "
+              "replacing match.v_min/v_max");
         s.add("depth.calibration_topic", &use_calibration,
               "use the calibrated description from calibration/plenoptic (fitted metric model) when it is for this camera");
         s.add("depth.mode", &mode, "dense: every lens; targeted: only lenses near tracking/depth_requests", {"dense", "targeted"});
@@ -86,6 +99,9 @@ struct DepthOptions {
     }
     Status validate() const {
         if (match.v_min >= match.v_max) return Status::error("match.v_min must be < match.v_max");
+        const int optics = (raytrix.pixel_size_mm > 0) + (raytrix.main_lens_focal_mm > 0) + (raytrix.main_lens_to_mla_mm > 0) +
+                           (raytrix.mla_to_sensor_mm > 0);
+        if (optics != 0 && optics != 4) return Status::error("depth.raytrix.*: give all four of the main lens values, or none");
         return Status::ok();
     }
 };
@@ -105,12 +121,13 @@ struct Camera {
 constexpr int kVignettingEvery = 50;
 
 int run(ServiceContext& ctx) {
-    const DepthOptions& o = g_options;
+    DepthOptions o = g_options;
     StatusReporter& status = ctx.status;
     std::mutex mutex;
     std::condition_variable wake;
     std::shared_ptr<const Camera> camera;
     RateLimitedLog frame_log, description_log;
+    bool lens_types_checked = false;  // the lens-type sharpness check, once per description
 
     auto set_description = [&](const msg::PlenopticDescription& d, const std::string& from) {
         auto g = geometry_from_description(d);
@@ -132,13 +149,36 @@ int run(ServiceContext& ctx) {
         }
         log_info("camera description from " + from + ": " + std::to_string(g->sensor_width_px) + "x" +
                  std::to_string(g->sensor_height_px) + ", " + std::to_string(cam->grid->lenses().size()) + " lenses");
+        if (!has_metric_model(d)) {
+            log_warn("the description has no metric model (kind none): plenoptic/depth carries virtual depth only "
+                     "(depth_mm NaN) and plenoptic/points stays empty");
+        }
         std::lock_guard<std::mutex> lock(mutex);
         camera = std::move(cam);
+        lens_types_checked = false;
     };
+    // A description file: YAML is used at once; a Raytrix XML has no sensor
+    // size and is placed on the first raw frame's.
+    std::optional<DescriptionFile> description_file;
     if (!o.description_file.empty()) {
-        auto d = calibration::read_plenoptic_description(o.description_file);
-        if (!d) return log_error(d.message()), 1;
-        set_description(*d, o.description_file);
+        auto f = DescriptionFile::load(o.description_file, o.raytrix);
+        if (!f) return log_error(f.message()), 1;
+        description_file = std::move(*f);
+        for (const std::string& u : description_file->unused()) {
+            (u.find("NOT applied") != std::string::npos ? log_warn : log_info)(o.description_file + ": " + u);
+        }
+        if (description_file->is_raytrix()) {
+            if (o.range_from_description && description_file->search_range()) {
+                std::tie(o.match.v_min, o.match.v_max) = *description_file->search_range();
+                log_info("virtual depth search range " + std::to_string(o.match.v_min) + ".." + std::to_string(o.match.v_max) +
+                         " from the lens types of " + o.description_file + " (match.range_from_description)");
+            }
+            log_info(o.description_file + ": " + description_file->format() + "; the grid is placed on the first raw frame");
+        } else {
+            auto d = description_file->for_frame(0, 0);
+            if (!d) return log_error(d.message()), 1;
+            set_description(*d, o.description_file);
+        }
     }
 
     auto depth_writer = Writer<msg::DepthImage>::create(ctx.participant, "plenoptic/depth", QosClass::kStream);
@@ -185,7 +225,7 @@ int run(ServiceContext& ctx) {
                std::abs(a.micro_image_pitch_px() - b.micro_image_pitch_px()) < 1e-6 &&
                std::abs(a.mla_offset_x_px() - b.mla_offset_x_px()) < 1e-6 && std::abs(a.mla_offset_y_px() - b.mla_offset_y_px()) < 1e-6;
     };
-    if (o.description_file.empty()) {
+    if (!description_file) {
         auto r = Reader<msg::PlenopticDescription>::create(
             ctx.participant, "plenoptic/description", QosClass::kState, [&](const msg::PlenopticDescription& d, const SampleMeta&) {
                 std::lock_guard<std::mutex> lock(calibrated_mutex);
@@ -259,6 +299,18 @@ int run(ServiceContext& ctx) {
             if (requests && realtime_ns() - requests_at < static_cast<int64_t>(o.request_max_age_ms * 1e6)) req = requests;
         }
         const std::string what = "raw frame seq " + std::to_string(image.header().seq());
+        if (!cam && description_file && description_file->is_raytrix()) {
+            auto d = description_file->for_frame(image.width_px(), image.height_px());
+            if (!d) {
+                status.add_count("frames.rejected");
+                frame_log.log(LogLevel::kError, what + ": " + d.message());
+                continue;
+            }
+            set_description(*d, o.description_file + " (" + description_file->format() + ", placed on " +
+                                    std::to_string(image.width_px()) + "x" + std::to_string(image.height_px()) + " frames)");
+            std::lock_guard<std::mutex> lock(mutex);
+            cam = camera;
+        }
         if (!cam) {
             status.add_count("frames.no_description");
             frame_log.log(LogLevel::kWarn, what + ": no camera description yet (plenoptic/description or depth.description_file)");
@@ -308,6 +360,26 @@ int run(ServiceContext& ctx) {
             frames_since_vignetting = 0;
         }
         const auto lenses = engine.estimate(view, *cam->grid, vig, targeted ? &selected : nullptr);
+        if (!lens_types_checked && !targeted) {
+            // Once per description: are its lens types the ones that are sharp where the scene is?
+            lens_types_checked = true;
+            std::vector<float> vs;
+            for (const auto& l : lenses) {
+                if (std::isfinite(l.v)) vs.push_back(l.v);
+            }
+            if (!vs.empty()) {
+                std::nth_element(vs.begin(), vs.begin() + vs.size() / 2, vs.end());
+                bool consistent = true;
+                const std::string line =
+                    check_lens_types(cam->description, lens_type_sharpness(view, *cam->grid), vs[vs.size() / 2], &consistent);
+                if (consistent) {
+                    log_info(line);
+                } else {
+                    log_warn(line);
+                    status.add_count("description.lens_types_inconsistent");
+                }
+            }
+        }
         DepthProducts out;
         make_products(*cam->grid, lenses, view, vig, cam->description, o.scale, out);
         const int64_t compute = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
@@ -354,7 +426,7 @@ int main(int argc, char** argv) {
     def.validate = [] { return g_options.validate(); };
     def.add_arguments = [](ArgParser& args, std::vector<std::string>& a) {
         args.alias_for_key("--mode", "depth.mode", &a, "MODE", "dense, targeted");
-        args.alias_for_key("--description", "depth.description_file", &a, "FILE", "camera description YAML");
+        args.alias_for_key("--description", "depth.description_file", &a, "FILE", "camera description YAML or Raytrix XML");
     };
     def.run = run;
     if (argc >= 2 && std::string(argv[1]) == "export") return nirtrack::depth::run_export(argc - 1, argv + 1);

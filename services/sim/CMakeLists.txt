@@ -23,5 +23,5 @@ target_include_directories(nirtrack_sim_gige PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(nirtrack_sim_gige PUBLIC nirtrack_common PRIVATE PkgConfig::ARAVIS nirtrack_warnings)
 
 add_executable(nirtrack-sim main.cpp)
-target_link_libraries(nirtrack-sim PRIVATE nirtrack_sim_core nirtrack_sim_gige nirtrack_calibration_io nirtrack_dds nirtrack_warnings)
+target_link_libraries(nirtrack-sim PRIVATE nirtrack_sim_core nirtrack_sim_gige nirtrack_calibration_io nirtrack_image_io nirtrack_dds nirtrack_warnings)
 install(TARGETS nirtrack-sim)

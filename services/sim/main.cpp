@@ -16,6 +16,7 @@
 
 #include "bench_outputs.h"
 #include "nirtrack/calibration/plenoptic_description_file.h"
+#include "nirtrack/common/image_file.h"
 #include "nirtrack/msg/image.h"
 #include "gige_camera_server.h"
 #include "nir_renderer.h"
@@ -54,6 +55,7 @@ struct SimOptions {
     double oracle_depth_delay_ms = 150.0;
     double oracle_depth_noise_mm = 0.2;
     double oracle_depth_scale = 0.5;
+    std::string plenoptic_still;    // a real raw image served as the plenoptic camera's frames
 
     void declare(ConfigSchema& s) {
         scenario.declare(s);
@@ -62,6 +64,10 @@ struct SimOptions {
         s.add("sim.plenoptic_address", &plenoptic_address, "loopback address of the plenoptic camera");
         s.add("sim.nir_serial", &nir_serial, "serial number of the NIR camera (device id Aravis-Fake-<serial>)");
         s.add("sim.plenoptic_serial", &plenoptic_serial, "serial number of the plenoptic camera");
+        s.add("sim.plenoptic_still", &plenoptic_still,
+              "serve this image (PGM, PNG, TIFF; grey or colour, made grey) as every frame of the plenoptic camera instead "
+              "of rendering the bench -- a real camera's raw image (docs/depth.md); plenoptic/description is then not "
+              "published: give the depth service that camera's own description");
         s.add("sim.publish_frames", &publish_frames, "also publish frames straight on nir/image and plenoptic/raw");
         s.add("sim.references", &references, "publish sim/robot, sim/optical_tracker, sim/ground_truth");
         s.add("sim.output_dir", &output_dir, "where plenoptic_description.yaml and truth.yaml are written");
@@ -245,11 +251,31 @@ int run(ServiceContext& ctx) {
         log_info("wrote " + o.output_dir + "/plenoptic_raw.pgm and plenoptic_raw_depth.pgm");
     }
 
-    auto description_writer = Writer<msg::PlenopticDescription>::create(ctx.participant, "plenoptic/description", QosClass::kState);
-    if (!description_writer) return log_error(description_writer.message()), 1;
-    msg::PlenopticDescription d = description;
-    d.header().stamp_ns(realtime_ns());
-    (*description_writer)->write(d);
+    // A still raw image for the plenoptic camera (a real camera's), 8 bit.
+    struct Still {
+        int width = 0, height = 0;
+        std::vector<uint8_t> data;
+    } still;
+    if (!o.plenoptic_still.empty()) {
+        std::string note;
+        auto im = read_image_file(o.plenoptic_still, &note);
+        if (!im) return log_error("sim.plenoptic_still: " + im.message()), 1;
+        still.width = im->width;
+        still.height = im->height;
+        to_mono8(*im, still.data);
+        log_info("plenoptic camera serves the still image " + o.plenoptic_still + " (" + note +
+                 "); plenoptic/description is not published");
+    }
+
+    std::unique_ptr<Writer<msg::PlenopticDescription>> description_writer;
+    if (still.data.empty()) {
+        auto w = Writer<msg::PlenopticDescription>::create(ctx.participant, "plenoptic/description", QosClass::kState);
+        if (!w) return log_error(w.message()), 1;
+        description_writer = std::move(*w);
+        msg::PlenopticDescription d = description;
+        d.header().stamp_ns(realtime_ns());
+        description_writer->write(d);
+    }
 
     std::unique_ptr<Writer<msg::GroundTruth>> truth_writer;
     std::unique_ptr<Writer<msg::RobotPose>> robot_writer;
@@ -307,7 +333,19 @@ int run(ServiceContext& ctx) {
         if (!server) return log_error(server.message()), 1;
         servers.push_back(std::move(*server));
     }
-    if (has("plenoptic")) {
+    if (has("plenoptic") && !still.data.empty()) {
+        const GigeCameraOptions go = camera_options(o.plenoptic_address, o.plenoptic_serial, "still-plenoptic", o.plenoptic_still,
+                                                    still.width, still.height, s.plenoptic_rate_hz * s.speed_factor,
+                                                    s.plenoptic_exposure_us, s.plenoptic_gain);
+        auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
+            const double t_end = frame_end_time(clock, r);
+            copy_region(still.data, still.width, still.height, r);
+            ctx.status.add_count("camera.plenoptic.frames_served");
+            return clock.stamp_of_t(t_end - 0.5e-6 * r.exposure_us);
+        });
+        if (!server) return log_error(server.message()), 1;
+        servers.push_back(std::move(*server));
+    } else if (has("plenoptic")) {
         gige_plenoptic = std::make_unique<PlenopticRenderer>(s, rig);
         const GigeCameraOptions go = camera_options(
             o.plenoptic_address, o.plenoptic_serial, "bench-plenoptic-" + s.plenoptic_preset, info,
@@ -354,8 +392,11 @@ int run(ServiceContext& ctx) {
         direct_nir = std::make_unique<NirRenderer>(s, rig);
         plenoptic_thread = std::thread([&] {
             PlenopticRenderer renderer(s, rig);
-            msg::Image image = mono8_frame("plenoptic", rig.plenoptic.sensor_width_px, rig.plenoptic.sensor_height_px,
-                                           s.plenoptic_exposure_us, s.plenoptic_gain);
+            msg::Image image = still.data.empty() ? mono8_frame("plenoptic", rig.plenoptic.sensor_width_px, rig.plenoptic.sensor_height_px,
+                                                                s.plenoptic_exposure_us, s.plenoptic_gain)
+                                                  : mono8_frame("plenoptic", still.width, still.height, s.plenoptic_exposure_us,
+                                                                s.plenoptic_gain);
+            if (!still.data.empty()) image.data() = still.data;
             for (uint64_t k = 0; !stop_requested(); ++k) {
                 const double t = k / s.plenoptic_rate_hz;
                 const int64_t wall = clock.wall_of_t(t + 1e-6 * s.plenoptic_exposure_us);  // after its exposure
@@ -367,8 +408,10 @@ int run(ServiceContext& ctx) {
                     continue;
                 }
                 const double te = t + 0.5e-6 * s.plenoptic_exposure_us;
-                renderer.render(scene_at(s, rig, te), s.plenoptic_exposure_us, s.plenoptic_gain, k, image.data().data(),
-                                rig.plenoptic.sensor_width_px);
+                if (still.data.empty()) {
+                    renderer.render(scene_at(s, rig, te), s.plenoptic_exposure_us, s.plenoptic_gain, k, image.data().data(),
+                                    rig.plenoptic.sensor_width_px);
+                }
                 image.header().stamp_ns(clock.stamp_of_t(te));
                 image.device_stamp_ns(clock.stamp_of_t(te));
                 raw_writer->write(image);
