@@ -54,6 +54,7 @@ struct DepthOptions {
     double request_max_age_ms = 1000.0;
     bool range_from_description = true;
     calibration::RaytrixCameraOptions raytrix;
+    int raytrix_width = 0, raytrix_height = 0;
     MatchParams match;
 
     void declare(ConfigSchema& s) {
@@ -61,6 +62,9 @@ struct DepthOptions {
         s.add("depth.description_file", &description_file,
               "camera description: nirtrack YAML (keys = IDL PlenopticDescription fields) or a Raytrix RayCalibData XML; "
               "empty: the plenoptic/description topic");
+        s.add("depth.raytrix.sensor_width_px", &raytrix_width, "Raytrix XML only: the frame size the calibration is for "
+              "(its offsets are from the image centre); 0: the first raw frame's size", 0, 100000);
+        s.add("depth.raytrix.sensor_height_px", &raytrix_height, "Raytrix XML only: see sensor_width_px", 0, 100000);
         s.add("depth.raytrix.pixel_size_mm", &raytrix.pixel_size_mm,
               "Raytrix XML only: sensor pixel size; with the three below a thin-lens metric model (0: virtual depth only)", 0.0, 1.0);
         s.add("depth.raytrix.main_lens_focal_mm", &raytrix.main_lens_focal_mm, "Raytrix XML only: main lens focal length F", 0.0, 10000.0);
@@ -102,6 +106,9 @@ struct DepthOptions {
         const int optics = (raytrix.pixel_size_mm > 0) + (raytrix.main_lens_focal_mm > 0) + (raytrix.main_lens_to_mla_mm > 0) +
                            (raytrix.mla_to_sensor_mm > 0);
         if (optics != 0 && optics != 4) return Status::error("depth.raytrix.*: give all four of the main lens values, or none");
+        if ((raytrix_width > 0) != (raytrix_height > 0)) {
+            return Status::error("depth.raytrix.sensor_width_px and sensor_height_px: give both, or neither");
+        }
         return Status::ok();
     }
 };
@@ -173,7 +180,18 @@ int run(ServiceContext& ctx) {
                 log_info("virtual depth search range " + std::to_string(o.match.v_min) + ".." + std::to_string(o.match.v_max) +
                          " from the lens types of " + o.description_file + " (match.range_from_description)");
             }
-            log_info(o.description_file + ": " + description_file->format() + "; the grid is placed on the first raw frame");
+            if (o.raytrix_width > 0) {
+                // Pinned size: placed now; frames of another size (a region of interest) are rejected.
+                auto d = description_file->for_frame(static_cast<uint32_t>(o.raytrix_width), static_cast<uint32_t>(o.raytrix_height));
+                if (!d) return log_error(d.message()), 1;
+                set_description(*d, o.description_file + " (" + description_file->format() + ", placed on " +
+                                        std::to_string(o.raytrix_width) + "x" + std::to_string(o.raytrix_height) +
+                                        " frames: depth.raytrix.sensor_*_px)");
+            } else {
+                log_info(o.description_file + ": " + description_file->format() +
+                         "; the grid is placed on the first raw frame's size (a Raytrix calibration is for the full "
+                         "sensor: pin it with depth.raytrix.sensor_width_px/height_px if the camera may send a region)");
+            }
         } else {
             auto d = description_file->for_frame(0, 0);
             if (!d) return log_error(d.message()), 1;
@@ -420,7 +438,8 @@ int main(int argc, char** argv) {
         "depth image (plenoptic/depth), a point cloud (plenoptic/points) and a total-focus image\n"
         "(plenoptic/total_focus) per raw frame, stamped with its exposure. Dense or targeted (only near\n"
         "tracking/depth_requests).\n"
-        "  nirtrack-depth export --raw FILE --description FILE --out FILE.pcd|.ply   writes a point cloud (PCL).\n"
+        "  nirtrack-depth export --raw FILE --description FILE --out FILE.pcd|.ply   writes a point cloud (PCL),\n"
+        "  and optionally depth and confidence maps (PNG); the description is YAML or a Raytrix RayCalibData XML.\n"
         "See docs/depth.md.";
     def.declare = [](ConfigSchema& s) { g_options.declare(s); };
     def.validate = [] { return g_options.validate(); };

@@ -60,6 +60,26 @@ else:
     raise SystemExit("depth not in status")
 PY
 
+# A calibration pinned to another frame size (as for a camera sending a region
+# of interest): the frames are rejected and counted, the service goes on.
+start pinned "$DEPTH" --domain "$DOMAIN" --instance depth-pinned --description "$S/sc2_klein.xml" \
+  --set depth.raytrix.sensor_width_px=1000 --set depth.raytrix.sensor_height_px=700
+wait_for_log pinned "placed on 1000x700 frames" 15
+wait_for_log pinned "does not match the description" 15
+"$CLI" status --domain "$DOMAIN" --json >"$WORK/status2.json" || fail "status"
+python3 - "$WORK/status2.json" <<'PY' || fail "pinned size: rejections not counted"
+import json, sys
+for line in open(sys.argv[1]):
+    s = json.loads(line)
+    if s["instance"] == "depth-pinned":
+        c = {x["name"]: x["value"] for x in s["counters"]}
+        assert c.get("frames.rejected", 0) >= 1 and c.get("frames.processed", 0) == 0, c
+        break
+else:
+    raise SystemExit("depth-pinned not in status")
+PY
+kill -0 "$PID_pinned" || fail "pinned depth service died"
+
 # The export tool on the same files.
 "$DEPTH" export --raw "$S/sc2_klein.png" --description "$S/sc2_klein.xml" --out "$WORK/rx.ply" \
   --depth-map "$WORK/rx_depth.png" --confidence-map "$WORK/rx_conf.png" --lenses "$WORK/rx.csv" \
