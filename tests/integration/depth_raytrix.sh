@@ -53,6 +53,8 @@ for line in open(sys.argv[1]):
     if s["instance"] == "nirtrack-depth" or s["instance"] == "depth":
         c = {x["name"]: x["value"] for x in s["counters"]}
         assert c.get("frames.processed", 0) >= 2 and c.get("frames.rejected", 0) == 0, c
+        assert c.get("frames.dropped", 0) == 0, c             # keeps up with the 5 Hz camera
+        print("depth status:", {k: v for k, v in c.items() if k.startswith(("frames", "lenses"))})
         assert c.get("lenses.valid_last", 0) > 500, c
         assert c.get("description.lens_types_inconsistent", 0) == 0, c
         break
