@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "nirtrack/calibration/calibration_files.h"
+#include "nirtrack/calibration/plenoptic_description_file.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/geometry/msg_conversions.h"
 
@@ -11,20 +12,7 @@ namespace nirtrack::sim {
 
 msg::PlenopticDescription plenoptic_description(const Rig& rig) {
     const auto& g = rig.plenoptic;
-    msg::PlenopticDescription d;
-    d.header().frame_id("plenoptic");
-    d.camera("plenoptic");
-    d.sensor_width_px(g.sensor_width_px);
-    d.sensor_height_px(g.sensor_height_px);
-    d.pixel_size_mm(g.pixel_size_mm);
-    d.mla_columns(g.mla_columns);
-    d.mla_rows(g.mla_rows);
-    d.micro_image_pitch_px(g.micro_image_pitch_px);
-    d.micro_image_diameter_px(g.micro_image_diameter_px);
-    d.mla_rotation_rad(g.mla_rotation_rad);
-    d.mla_offset_x_px(g.mla_offset_x_px);
-    d.mla_offset_y_px(g.mla_offset_y_px);
-    d.odd_rows_shifted_right(true);
+    msg::PlenopticDescription d = calibration::describe_plenoptic_geometry(g, "plenoptic");
     for (uint32_t t = 0; t < 3; ++t) {
         msg::MicroLensType type;
         type.type_index(t);
@@ -35,23 +23,8 @@ msg::PlenopticDescription plenoptic_description(const Rig& rig) {
         type.virtual_depth_max(std::abs(v_focus) * 1.6);
         d.lens_types().push_back(type);
     }
-    const double F = g.main_lens_focal_mm, D = g.main_lens_to_mla_mm, dd = g.mla_to_sensor_mm;
-    d.main_lens_focal_mm(F);
-    d.main_lens_to_mla_mm(D);
-    d.mla_to_sensor_mm(dd);
-    d.metric().kind("thin_lens");
-    d.metric().alpha(F * dd / (D - F));
-    d.metric().beta(F * D / (D - F));
-    d.metric().gamma(dd / (D - F));
     d.metric().valid_z_min_mm(185.0);
     d.metric().valid_z_max_mm(215.0);
-    d.metric().fit_rms_mm(0.0);
-    d.virtual_width_px(g.sensor_width_px);
-    d.virtual_height_px(g.sensor_height_px);
-    d.virtual_fx_px((D + dd) / g.pixel_size_mm);
-    d.virtual_fy_px((D + dd) / g.pixel_size_mm);
-    d.virtual_cx_px(g.sensor_center_u());
-    d.virtual_cy_px(g.sensor_center_v());
     return d;
 }
 

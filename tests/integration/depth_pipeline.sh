@@ -52,17 +52,11 @@ PY
 sed 's/^sensor_width_px: .*/sensor_width_px: 2000/' "$WORK/bench/plenoptic_description.yaml" >"$WORK/wrong.yaml"
 start bad "$DEPTH" --domain "$DOMAIN" --instance depth-bad --description "$WORK/wrong.yaml" --set depth.raw_topic=plenoptic/raw
 wait_for_log bad "does not match the description" 15
-"$CLI" status --domain "$DOMAIN" --json >"$WORK/status.json" || fail "status"
-python3 - "$WORK/status.json" <<'PY' || fail "rejections not counted"
+counters depth-bad >"$WORK/counters.json" || fail "depth-bad not in status"
+python3 - "$WORK/counters.json" <<'PY' || fail "rejections not counted"
 import json, sys
-for line in open(sys.argv[1]):
-    s = json.loads(line)
-    if s["instance"] == "depth-bad":
-        c = {x["name"]: x["value"] for x in s["counters"]}
-        assert c.get("frames.rejected", 0) >= 1 and c.get("frames.processed", 0) == 0, c
-        break
-else:
-    raise SystemExit("depth-bad not in status")
+c = json.load(open(sys.argv[1]))
+assert c.get("frames.rejected", 0) >= 1 and c.get("frames.processed", 0) == 0, c
 PY
 kill -0 "$PID_bad" || fail "nirtrack-depth died on bad frames"
 echo PASS

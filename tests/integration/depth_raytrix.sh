@@ -45,21 +45,15 @@ for line in open(sys.argv[1]):
     print("virtual depth over DDS: %d of %d pixels, median %.2f, range %.2f..%.2f" % (len(v), n, med, min(v), max(v)))
     assert 4.0 < med < 8.0, med                       # the sample's scene (docs/depth.md)
 PY
-"$CLI" status --domain "$DOMAIN" --json >"$WORK/status.json" || fail "status"
-python3 - "$WORK/status.json" <<'PY' || fail "depth status"
+counters nirtrack-depth >"$WORK/counters.json" || fail "depth not in status"
+python3 - "$WORK/counters.json" <<'PY' || fail "depth status"
 import json, sys
-for line in open(sys.argv[1]):
-    s = json.loads(line)
-    if s["instance"] == "nirtrack-depth" or s["instance"] == "depth":
-        c = {x["name"]: x["value"] for x in s["counters"]}
-        assert c.get("frames.processed", 0) >= 2 and c.get("frames.rejected", 0) == 0, c
-        assert c.get("frames.dropped", 0) == 0, c             # keeps up with the 5 Hz camera
-        print("depth status:", {k: v for k, v in c.items() if k.startswith(("frames", "lenses"))})
-        assert c.get("lenses.valid_last", 0) > 500, c
-        assert c.get("description.lens_types_inconsistent", 0) == 0, c
-        break
-else:
-    raise SystemExit("depth not in status")
+c = json.load(open(sys.argv[1]))
+print("depth status:", {k: v for k, v in c.items() if k.startswith(("frames", "lenses"))})
+assert c.get("frames.processed", 0) >= 2 and c.get("frames.rejected", 0) == 0, c
+assert c.get("frames.dropped", 0) == 0, c             # keeps up with the 5 Hz camera
+assert c.get("lenses.valid_last", 0) > 500, c
+assert c.get("description.lens_types_inconsistent", 0) == 0, c
 PY
 
 # A calibration pinned to another frame size (as for a camera sending a region
@@ -68,17 +62,11 @@ start pinned "$DEPTH" --domain "$DOMAIN" --instance depth-pinned --description "
   --set depth.raytrix.sensor_width_px=1000 --set depth.raytrix.sensor_height_px=700
 wait_for_log pinned "placed on 1000x700 frames" 15
 wait_for_log pinned "does not match the description" 15
-"$CLI" status --domain "$DOMAIN" --json >"$WORK/status2.json" || fail "status"
-python3 - "$WORK/status2.json" <<'PY' || fail "pinned size: rejections not counted"
+counters depth-pinned >"$WORK/counters2.json" || fail "depth-pinned not in status"
+python3 - "$WORK/counters2.json" <<'PY' || fail "pinned size: rejections not counted"
 import json, sys
-for line in open(sys.argv[1]):
-    s = json.loads(line)
-    if s["instance"] == "depth-pinned":
-        c = {x["name"]: x["value"] for x in s["counters"]}
-        assert c.get("frames.rejected", 0) >= 1 and c.get("frames.processed", 0) == 0, c
-        break
-else:
-    raise SystemExit("depth-pinned not in status")
+c = json.load(open(sys.argv[1]))
+assert c.get("frames.rejected", 0) >= 1 and c.get("frames.processed", 0) == 0, c
 PY
 kill -0 "$PID_pinned" || fail "pinned depth service died"
 

@@ -27,6 +27,18 @@ SIM="$NIRTRACK_BIN/sim/nirtrack-sim"
 CAPTURE="$NIRTRACK_BIN/capture/nirtrack-capture"
 GRAB="$NIRTRACK_BIN/../tests/aravis_grab"
 # Loopback addresses for the bench's GigE cameras (deploy/bench-network.sh).
+counters() {  # counters INSTANCE: that service's status counters as one JSON object; fails if it is not in status
+  "$CLI" status --domain "$DOMAIN" --json | python3 -c '
+import json, sys
+for line in sys.stdin:
+    s = json.loads(line)
+    if s["instance"] == sys.argv[1]:
+        print(json.dumps({c["name"]: c["value"] for c in s["counters"]}))
+        break
+else:
+    sys.exit(sys.argv[1] + " not in nirtrack status")
+' "$1"
+}
 ensure_bench_network() {
   local have
   have=$(ip -4 addr show dev lo)

@@ -69,6 +69,39 @@ Result<msg::PlenopticDescription> read_plenoptic_description(const std::string& 
     }
 }
 
+msg::PlenopticDescription describe_plenoptic_geometry(const geometry::PlenopticGeometry& g, const std::string& camera) {
+    msg::PlenopticDescription d;
+    d.header().frame_id("plenoptic");
+    d.camera(camera);
+    d.sensor_width_px(static_cast<uint32_t>(g.sensor_width_px));
+    d.sensor_height_px(static_cast<uint32_t>(g.sensor_height_px));
+    d.pixel_size_mm(g.pixel_size_mm);
+    d.mla_columns(static_cast<uint32_t>(g.mla_columns));
+    d.mla_rows(static_cast<uint32_t>(g.mla_rows));
+    d.micro_image_pitch_px(g.micro_image_pitch_px);
+    d.micro_image_diameter_px(g.micro_image_diameter_px);
+    d.mla_rotation_rad(g.mla_rotation_rad);
+    d.mla_offset_x_px(g.mla_offset_x_px);
+    d.mla_offset_y_px(g.mla_offset_y_px);
+    d.odd_rows_shifted_right(true);
+    const double F = g.main_lens_focal_mm, D = g.main_lens_to_mla_mm, dd = g.mla_to_sensor_mm;
+    d.main_lens_focal_mm(F);
+    d.main_lens_to_mla_mm(D);
+    d.mla_to_sensor_mm(dd);
+    d.metric().kind("thin_lens");
+    d.metric().alpha(F * dd / (D - F));
+    d.metric().beta(F * D / (D - F));
+    d.metric().gamma(dd / (D - F));
+    d.metric().fit_rms_mm(0.0);
+    d.virtual_width_px(static_cast<uint32_t>(g.sensor_width_px));
+    d.virtual_height_px(static_cast<uint32_t>(g.sensor_height_px));
+    d.virtual_fx_px((D + dd) / g.pixel_size_mm);
+    d.virtual_fy_px((D + dd) / g.pixel_size_mm);
+    d.virtual_cx_px(g.sensor_center_u());
+    d.virtual_cy_px(g.sensor_center_v());
+    return d;
+}
+
 std::string plenoptic_description_yaml(const msg::PlenopticDescription& d, const std::string& written_by) {
     std::ostringstream o;
     o << std::setprecision(12);

@@ -13,6 +13,7 @@
 #include <set>
 #include <sstream>
 
+#include "nirtrack/calibration/plenoptic_description_file.h"
 #include "nirtrack/geometry/plenoptic_geometry.h"
 
 namespace nirtrack::calibration {
@@ -307,20 +308,7 @@ Result<msg::PlenopticDescription> description_from_raytrix(const RaytrixCalibrat
         }
     }
 
-    msg::PlenopticDescription d;
-    d.header().frame_id("plenoptic");
-    d.camera(o.camera);
-    d.sensor_width_px(o.sensor_width_px);
-    d.sensor_height_px(o.sensor_height_px);
-    d.pixel_size_mm(g.pixel_size_mm);
-    d.mla_columns(static_cast<uint32_t>(g.mla_columns));
-    d.mla_rows(static_cast<uint32_t>(g.mla_rows));
-    d.micro_image_pitch_px(g.micro_image_pitch_px);
-    d.micro_image_diameter_px(g.micro_image_diameter_px);
-    d.mla_rotation_rad(g.mla_rotation_rad);
-    d.mla_offset_x_px(g.mla_offset_x_px);
-    d.mla_offset_y_px(g.mla_offset_y_px);
-    d.odd_rows_shifted_right(true);
+    msg::PlenopticDescription d = describe_plenoptic_geometry(g, o.camera);
     for (const auto& t : c.lens_types) {
         msg::MicroLensType m;
         m.type_index(static_cast<uint32_t>(pattern_of_id[static_cast<size_t>(t.id)]));
@@ -329,16 +317,8 @@ Result<msg::PlenopticDescription> description_from_raytrix(const RaytrixCalibrat
         m.virtual_depth_max(t.virtual_depth_max);
         d.lens_types().push_back(m);
     }
-    d.main_lens_focal_mm(g.main_lens_focal_mm);
-    d.main_lens_to_mla_mm(g.main_lens_to_mla_mm);
-    d.mla_to_sensor_mm(g.mla_to_sensor_mm);
-    const double F = g.main_lens_focal_mm, D = g.main_lens_to_mla_mm, dd = g.mla_to_sensor_mm;
     auto& m = d.metric();
     if (optics) {
-        m.kind("thin_lens");
-        m.alpha(F * dd / (D - F));
-        m.beta(F * D / (D - F));
-        m.gamma(dd / (D - F));
         double z0 = o.valid_z_min_mm, z1 = o.valid_z_max_mm;
         if (!(z1 > z0)) {
             // The thin-lens distance of the lens types' virtual-depth union (v = 100 is "far": cap it).
@@ -354,16 +334,12 @@ Result<msg::PlenopticDescription> description_from_raytrix(const RaytrixCalibrat
         m.valid_z_max_mm(z1);
     } else {
         m.kind("none");
+        m.alpha(0.0);
+        m.beta(0.0);
+        m.gamma(0.0);
         m.valid_z_min_mm(0.0);
         m.valid_z_max_mm(1.0);
     }
-    m.fit_rms_mm(0.0);
-    d.virtual_width_px(o.sensor_width_px);
-    d.virtual_height_px(o.sensor_height_px);
-    d.virtual_fx_px((D + dd) / g.pixel_size_mm);
-    d.virtual_fy_px((D + dd) / g.pixel_size_mm);
-    d.virtual_cx_px(g.sensor_center_u());
-    d.virtual_cy_px(g.sensor_center_v());
     return R(std::move(d));
 }
 
