@@ -8,6 +8,7 @@
 // in the volume), the valid fraction, and the time for dense (1 and 2 threads)
 // and targeted (10 marker regions, one thread). docs/performance.md.
 //   depth_bench [--repeat N] [--poses N] [--ring PITCHES] [--steps N] [--radius F] [--presmooth A] [--no-noise] [--no-filter]
+//               [--v-min V] [--v-max V] [--smooth PITCHES] [--smooth-ratio R] [--no-fixed-support] [--no-edge] [--by-depth]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -80,18 +81,33 @@ int main(int argc, char** argv) {
             preset = argv[++i];
         } else if (arg("--presmooth")) {
             p.presmooth = std::atof(argv[++i]);
+        } else if (arg("--smooth")) {
+            p.smooth_pitches = std::atof(argv[++i]);
+        } else if (arg("--smooth-ratio")) {
+            p.smooth_ratio = std::atof(argv[++i]);
+        } else if (arg("--smooth-sigmas")) {
+            p.smooth_sigmas = std::atof(argv[++i]);
+        } else if (arg("--v-min")) {
+            p.v_min = std::atof(argv[++i]);
+        } else if (arg("--v-max")) {
+            p.v_max = std::atof(argv[++i]);
         } else if (arg("--board")) {
             board_pose = argv[++i];
         } else if (arg("--speckle")) {
             speckle = std::atof(argv[++i]);
         } else if (!std::strcmp(argv[i], "--no-noise")) {
             noise = false;
+        } else if (!std::strcmp(argv[i], "--no-edge")) {
+            p.edge_samples = false;
+        } else if (!std::strcmp(argv[i], "--no-fixed-support")) {
+            p.fixed_support = false;
         } else if (!std::strcmp(argv[i], "--no-filter")) {
             p.median_filter = false;
         } else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
             std::printf(
                 "usage: depth_bench [--repeat N] [--poses N] [--ring PITCHES] [--steps N] [--radius FRACTION]\n"
-                "                   [--presmooth A] [--no-noise] [--no-filter] [--backend cpu|cuda|auto]\n"
+                "                   [--presmooth A] [--v-min V] [--v-max V] [--smooth PITCHES] [--smooth-ratio R] [--smooth-sigmas K]\n"
+                "                   [--no-fixed-support] [--no-edge] [--no-noise] [--no-filter] [--backend cpu|cuda|auto]\n"
                 "                   [--preset bench|full] [--board \"x y z rx ry rz\" [--speckle A]] [--by-depth]\n"
                 "  Renders the fixture at N poses along the paper path (the 50x50x30 mm volume) and\n"
                 "  prints accuracy and timing as markdown (docs/performance.md). --board: the calibration\n"

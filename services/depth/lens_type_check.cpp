@@ -57,7 +57,7 @@ std::string check_lens_types(const msg::PlenopticDescription& d, const LensTypeS
                              bool* checked) {
     if (consistent) *consistent = true;
     if (checked) *checked = false;
-    char buf[160];
+    char buf[320];
     std::string line = "lens type sharpness:";
     int holder = -1, holders = 0;
     for (const auto& t : d.lens_types()) {

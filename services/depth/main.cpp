@@ -96,10 +96,17 @@ struct DepthOptions {
         s.add("match.radius_fraction", &match.radius_fraction, "part of the usable micro-image radius matched (at most radius - 1 px)", 0.2, 1.0);
         s.add("match.min_overlap_px", &match.min_overlap_px, "a neighbour counts when both micro-images share this many pixels", 3, 10000);
         s.add("match.coarse_first_ring", &match.coarse_first_ring, "coarse sweep against the 6 first-ring neighbours only (fine sweep: all)");
+        s.add("match.fixed_support", &match.fixed_support,
+              "the fine sweep matches each neighbour over one set of pixels (its overlap at both ends of the sweep), "
+              "so the window does not change within it (docs/depth.md)");
+        s.add("match.edge_samples", &match.edge_samples,
+              "the coarse sweep has one sample beyond each end of the range; only estimates refined outside it are dropped");
         s.add("match.median_filter", &match.median_filter, "median over each lens and its first ring, then the agreeing-neighbour mean");
         s.add("match.outlier_ratio", &match.outlier_ratio, "an estimate farther than this (relative) from its median is dropped", 0.0, 1.0);
         s.add("match.smooth_pitches", &match.smooth_pitches, "estimates this close (lens pitches) are averaged ...", 1.0, 6.0);
         s.add("match.smooth_ratio", &match.smooth_ratio, "... when within this (relative) of the median: no smoothing across depth edges", 0.0, 1.0);
+        s.add("match.smooth_sigmas", &match.smooth_sigmas,
+              "... or within this many times the frame's single-lens noise (from neighbouring lenses), where that is larger", 0.0, 10.0);
     }
     Status validate() const {
         if (match.v_min >= match.v_max) return Status::error("match.v_min must be < match.v_max");

@@ -48,6 +48,8 @@ struct Config {
     float min_texture = 2.5f;      // standard deviation of the reference disc
     float min_confidence = 0.15f;
     int min_overlap = 10;          // pixels a neighbour must share
+    int fixed_support = 1;         // 1: the fine sweep sums each neighbour over one pixel set (its overlap at both ends)
+    int edge = 1;                  // 1: the coarse sweep has one sample beyond each end; only refined estimates outside are dropped
 };
 
 struct Output {
@@ -67,8 +69,13 @@ struct PairSums {
     float n = 0, a = 0, b = 0, aa = 0, bb = 0, ab = 0;
 };
 
-NIRTRACK_HD inline PairSums pair_sums(const Image& img, float lx, float ly, float nx, float ny, float tx, float ty,
-                                      float r, float mean) {
+// The pixels summed ("support"): those of L's disc that N's disc covers at
+// both shifts (ux0, uy0) and (ux1, uy1) -- and so at every shift between them
+// (discs are convex). With both equal to (tx, ty): the overlap at the shift
+// itself. A fixed support over a sweep keeps the window, and with it the
+// cost's noise floor, the same at every sample of the sweep (docs/depth.md).
+NIRTRACK_HD inline PairSums pair_sums_support(const Image& img, float lx, float ly, float nx, float ny, float tx, float ty,
+                                              float ux0, float uy0, float ux1, float uy1, float r, float mean) {
     PairSums s;
     const float fix = floorf(tx), fiy = floorf(ty);
     const int ix = static_cast<int>(fix), iy = static_cast<int>(fiy);
@@ -80,18 +87,29 @@ NIRTRACK_HD inline PairSums pair_sums(const Image& img, float lx, float ly, floa
     if (y1 + iy + 1 > img.height - 1) y1 = img.height - 2 - iy;
     if (y0 < 0) y0 = 0;
     if (y1 > img.height - 1) y1 = img.height - 1;
+    const bool fixed = ux0 != tx || uy0 != ty || ux1 != tx || uy1 != ty;
     for (int y = y0; y <= y1; ++y) {
         const float dy = static_cast<float>(y) - ly;
         const float h2 = r2 - dy * dy;
         if (h2 < 0) continue;
-        const float dyt = static_cast<float>(y) + ty - ny;
-        const float ht2 = r2 - dyt * dyt;
-        if (ht2 < 0) continue;
-        const float h = sqrtf(h2), ht = sqrtf(ht2);
+        const float h = sqrtf(h2);
         int xa = static_cast<int>(ceilf(lx - h)), xb = static_cast<int>(floorf(lx + h));
-        const int ta = static_cast<int>(ceilf(nx - tx - ht)), tb = static_cast<int>(floorf(nx - tx + ht));
-        if (ta > xa) xa = ta;
-        if (tb < xb) xb = tb;
+        // N's disc at each support shift (the one shift when not fixed).
+        bool empty = false;
+        for (int k = 0; k < (fixed ? 2 : 1); ++k) {
+            const float ux = fixed ? (k ? ux1 : ux0) : tx, uy = fixed ? (k ? uy1 : uy0) : ty;
+            const float dyt = static_cast<float>(y) + uy - ny;
+            const float ht2 = r2 - dyt * dyt;
+            if (ht2 < 0) {
+                empty = true;
+                break;
+            }
+            const float ht = sqrtf(ht2);
+            const int ta = static_cast<int>(ceilf(nx - ux - ht)), tb = static_cast<int>(floorf(nx - ux + ht));
+            if (ta > xa) xa = ta;
+            if (tb < xb) xb = tb;
+        }
+        if (empty) continue;
         if (xa < 0) xa = 0;
         if (xa + ix < 0) xa = -ix;
         if (xb > img.width - 1) xb = img.width - 1;
@@ -113,7 +131,6 @@ NIRTRACK_HD inline PairSums pair_sums(const Image& img, float lx, float ly, floa
             sbb += b * b;
             sab += a * b;
         }
-
         s.n += static_cast<float>(xb - xa + 1);
         s.a += sa;
         s.b += sb;
@@ -124,11 +141,18 @@ NIRTRACK_HD inline PairSums pair_sums(const Image& img, float lx, float ly, floa
     return s;
 }
 
+NIRTRACK_HD inline PairSums pair_sums(const Image& img, float lx, float ly, float nx, float ny, float tx, float ty,
+                                      float r, float mean) {
+    return pair_sums_support(img, lx, ly, nx, ny, tx, ty, tx, ty, tx, ty, r, mean);
+}
+
 // Overlap-weighted mean of (1 - ZNCC) over the neighbours that share at
-// least `min_overlap` pixels at inverse virtual depth w; NaN if none.
+// least `min_overlap` pixels at inverse virtual depth w; NaN if none. With
+// w_lo < w_hi (the fine sweep, Config::fixed_support): each neighbour's
+// support is its overlap at both ends of [w_lo, w_hi].
 NIRTRACK_HD inline float cost_at(const Image& img, const LensEntry& L, const LensEntry* lenses,
                                  const NeighbourEntry* neighbours, const Config& c, float mean, float w, int* used,
-                                 int count) {
+                                 int count, float w_lo = 0, float w_hi = 0) {
     float num = 0, den = 0;
     int u = 0;
     const float k = 1.0f - w;
@@ -140,7 +164,10 @@ NIRTRACK_HD inline float cost_at(const Image& img, const LensEntry& L, const Len
         // few pixels: skip without looking.
         const float sx = L.cx + tx - N.cx, sy = L.cy + ty - N.cy;
         if (sx * sx + sy * sy > 2.56f * c.radius * c.radius) continue;
-        const PairSums s = pair_sums(img, L.cx, L.cy, N.cx, N.cy, tx, ty, c.radius, mean);
+        const bool fixed = w_hi > w_lo;
+        const float ux0 = fixed ? nb.bx * (1.0f - w_lo) : tx, uy0 = fixed ? nb.by * (1.0f - w_lo) : ty;
+        const float ux1 = fixed ? nb.bx * (1.0f - w_hi) : tx, uy1 = fixed ? nb.by * (1.0f - w_hi) : ty;
+        const PairSums s = pair_sums_support(img, L.cx, L.cy, N.cx, N.cy, tx, ty, ux0, uy0, ux1, uy1, c.radius, mean);
         if (s.n < static_cast<float>(c.min_overlap)) continue;
         const float va = s.aa - s.a * s.a / s.n, vb = s.bb - s.b * s.b / s.n;
         if (va <= 1e-6f || vb <= 1e-6f) continue;
@@ -195,22 +222,30 @@ NIRTRACK_HD inline Output match_lens(const Image& img, const LensEntry* lenses, 
     const int coarse = c.coarse < 5 ? 5 : (c.coarse > kMaxCoarse ? kMaxCoarse : c.coarse);
     const int fine = c.fine < 1 ? 1 : (c.fine > kMaxFine ? kMaxFine : c.fine);
     const float dw = (c.w_max - c.w_min) / static_cast<float>(coarse - 1);
-    float costs[kMaxCoarse];
-    int best = -1, valid = 0;
+    float costs[kMaxCoarse + 2];
+    int best = 0, valid = 0;
+    bool found = false;
     float best_cost = 3.0e38f;
     int used = 0;
     const int coarse_count = c.coarse_first_ring && L.first_ring_count >= 3 ? L.first_ring_count : L.neighbour_count;
-    for (int s = 0; s < coarse; ++s) {
+    // One sample beyond each end of the range (edge = 1): a minimum found on
+    // the last sample inside is then refined like any other, and only an
+    // estimate that ends up outside the range is dropped. Without it every
+    // lens whose coarse minimum fell on the edge sample was dropped, so near
+    // the range's ends the noise selected which lenses survived: a bias.
+    const int s_first = c.edge ? -1 : 0, s_last = c.edge ? coarse : coarse - 1;
+    for (int s = s_first; s <= s_last; ++s) {
         const float v = cost_at(img, L, lenses, neighbours, c, mean, c.w_min + dw * static_cast<float>(s), nullptr,
                                 coarse_count);
         if (!(v == v)) continue;  // NaN
         costs[valid++] = v;
-        if (v < best_cost) {
+        if (!found || v < best_cost) {
             best_cost = v;
             best = s;
+            found = true;
         }
     }
-    if (best < 0 || valid < 3) return out;
+    if (!found || valid < 3) return out;
     // Median of the valid coarse costs (insertion sort: at most kMaxCoarse).
     for (int a = 1; a < valid; ++a) {
         const float key = costs[a];
@@ -223,19 +258,25 @@ NIRTRACK_HD inline Output match_lens(const Image& img, const LensEntry* lenses, 
     }
     const float median = costs[valid / 2];
     const float coarse_best = best_cost;
-    if (best == 0 || best == coarse - 1) return out;  // at the range edge: outside the search range
+    if (best == s_first || best == s_last) return out;  // at the (extended) range edge: outside the search range
     // The fine sweep with every neighbour (its own costs: the coarse ones
     // may have used fewer neighbours).
     float fc[2 * kMaxFine + 1];
     const float fw = dw / static_cast<float>(fine);
-    int fbest = fine;
+    const float wc = c.w_min + dw * static_cast<float>(best);
+    const float lo = c.fixed_support ? wc - dw : 0.0f, hi = c.fixed_support ? wc + dw : 0.0f;
     for (int f = -fine; f <= fine; ++f) {
-        fc[f + fine] = cost_at(img, L, lenses, neighbours, c, mean,
-                               c.w_min + dw * static_cast<float>(best) + fw * static_cast<float>(f), &used, L.neighbour_count);
-        if (fc[f + fine] == fc[f + fine] && (!(fc[fbest] == fc[fbest]) || fc[f + fine] < fc[fbest])) fbest = f + fine;
+        fc[f + fine] = cost_at(img, L, lenses, neighbours, c, mean, wc + fw * static_cast<float>(f), &used, L.neighbour_count,
+                               lo, hi);
+    }
+    // The minimum once every cost is there (comparing against a sample not
+    // yet computed read an uninitialised value: the result depended on the stack).
+    int fbest = -1;
+    for (int q = 0; q <= 2 * fine; ++q) {
+        if (fc[q] == fc[q] && (fbest < 0 || fc[q] < fc[fbest])) fbest = q;
     }
     out.neighbours_used = used;
-    if (!(fc[fbest] == fc[fbest])) return out;
+    if (fbest < 0) return out;
     float frac = 0;
     if (fbest > 0 && fbest < 2 * fine && fc[fbest - 1] == fc[fbest - 1] && fc[fbest + 1] == fc[fbest + 1]) {
         const float c0 = fc[fbest - 1], c1 = fc[fbest], c2 = fc[fbest + 1];
@@ -251,6 +292,7 @@ NIRTRACK_HD inline Output match_lens(const Image& img, const LensEntry* lenses, 
     conf = conf < 0 ? 0 : (conf > 1 ? 1 : conf);
     out.confidence = conf;
     if (conf < c.min_confidence || !(w > 0)) return out;
+    if (c.edge && (w < c.w_min || w > c.w_max)) return out;  // refined outside the range
     out.v = 1.0f / w;
     return out;
 }

@@ -213,6 +213,8 @@ kernel::Config kernel_config(const MicroLensGrid& grid, const MatchParams& p) {
     c.min_texture = static_cast<float>(p.min_texture_dn);
     c.min_confidence = static_cast<float>(p.min_confidence);
     c.min_overlap = p.min_overlap_px;
+    c.fixed_support = p.fixed_support ? 1 : 0;
+    c.edge = p.edge_samples ? 1 : 0;
     c.coarse_first_ring = p.coarse_first_ring ? 1 : 0;
     return c;
 }
@@ -261,7 +263,30 @@ namespace {
 // Median over each lens and its valid first-ring neighbours: neighbouring
 // micro-images see nearly the same surface, so this removes most matching
 // noise while keeping depth edges (a median does not blur them).
+// A single lens's relative noise in this frame, from the first-ring pairs:
+// 1.4826 x the median relative difference / sqrt(2) (robust: depth edges
+// are a minority of pairs); 0 with too few pairs.
+double relative_lens_noise(const MicroLensGrid& grid, const std::vector<LensDepth>& d) {
+    std::vector<float> diffs;
+    for (size_t k = 0; k < d.size(); ++k) {
+        if (!std::isfinite(d[k].v)) continue;
+        for (const LensNeighbour& nb : grid.lenses()[k].nearby) {
+            if (nb.distance_pitches > 1.01) break;
+            const float w = d[static_cast<size_t>(nb.index)].v;
+            if (nb.index > static_cast<int>(k) && std::isfinite(w)) diffs.push_back(2.0f * std::abs(w - d[k].v) / (w + d[k].v));
+        }
+    }
+    if (diffs.size() < 20) return 0.0;
+    std::nth_element(diffs.begin(), diffs.begin() + diffs.size() / 2, diffs.end());
+    return 1.4826 * diffs[diffs.size() / 2] / std::sqrt(2.0);
+}
+
 void median_filter_impl(const MicroLensGrid& grid, const MatchParams& p, std::vector<LensDepth>& d) {
+    // Estimates agree when within smooth_ratio, or smooth_sigmas times this
+    // frame's lens noise where that is larger: a noisy frame (far from the
+    // camera, little light) is averaged as much as its noise needs, a clean
+    // one keeps its depth edges.
+    const double ratio = std::max(p.smooth_ratio, p.smooth_sigmas * relative_lens_noise(grid, d));
     std::vector<float> filtered(d.size(), std::numeric_limits<float>::quiet_NaN());
     std::vector<float> vals;
     std::vector<std::pair<float, float>> near;  // (v, confidence) within smooth_pitches
@@ -285,7 +310,7 @@ void median_filter_impl(const MicroLensGrid& grid, const MatchParams& p, std::ve
         // median (a surface, not across a depth edge).
         double sw = 0, sv = 0;
         for (const auto& [v, c] : near) {
-            if (std::abs(v - m) > p.smooth_ratio * m) continue;
+            if (std::abs(v - m) > ratio * m) continue;
             const double w = std::max(1e-3f, c);
             sw += w;
             sv += w * v;

@@ -79,10 +79,13 @@ struct MatchParams {
     int min_overlap_px = 10;         // a neighbour counts when both see this many pixels
     double min_confidence = 0.15;    // estimates below this are reported invalid
     bool coarse_first_ring = true;   // coarse sweep against the first ring only (fine sweep: all)
+    bool edge_samples = true;        // coarse sweep one sample beyond each end of the range (no edge selection bias)
+    bool fixed_support = true;       // the fine sweep matches each neighbour over one pixel set (no window change within it)
     bool median_filter = true;       // replace each estimate by the median of it and its valid first ring
     double outlier_ratio = 0.15;     // ... and drop it if it differs from that median by more than this (relative)
     double smooth_pitches = 3.0;     // then average the estimates this close (lens pitches) ...
-    double smooth_ratio = 0.08;      // ... that agree with the median within this (relative): no smoothing across edges
+    double smooth_ratio = 0.08;      // ... that agree with the median within this (relative): no smoothing across edges,
+    double smooth_sigmas = 4.0;      // ... or within this many times the frame's single-lens noise where that is larger
 };
 
 struct LensDepth {

@@ -36,7 +36,7 @@ struct Sample {
 };
 
 const Sample& sample() {
-    static Sample s = [] {
+    static Sample sample_data = [] {
         Sample s;
         auto raw = read_image_file(kSample + "/sc2_klein.png");
         EXPECT_TRUE(raw) << raw.message();
@@ -55,7 +55,7 @@ const Sample& sample() {
         s.lenses = engine.estimate(view, *s.grid, estimate_vignetting(view, *s.grid));
         return s;
     }();
-    return s;
+    return sample_data;
 }
 
 RawView view_of(const Sample& s) { return {s.raw.data.data(), s.raw.width, s.raw.height, s.raw.width}; }
