@@ -162,11 +162,15 @@ NIRTRACK_HD inline float cost_at(const Image& img, const LensEntry& L, const Len
         const float tx = nb.bx * k, ty = nb.by * k;
         // Discs of radius r whose centres are more than ~1.6 r apart share too
         // few pixels: skip without looking.
-        const float sx = L.cx + tx - N.cx, sy = L.cy + ty - N.cy;
-        if (sx * sx + sy * sy > 2.56f * c.radius * c.radius) continue;
+        // With a fixed support the test is on both ends of the sweep, so a
+        // neighbour is in at every sample of it or at none: one switching on
+        // inside the sweep would be a step in the cost curve.
         const bool fixed = w_hi > w_lo;
         const float ux0 = fixed ? nb.bx * (1.0f - w_lo) : tx, uy0 = fixed ? nb.by * (1.0f - w_lo) : ty;
         const float ux1 = fixed ? nb.bx * (1.0f - w_hi) : tx, uy1 = fixed ? nb.by * (1.0f - w_hi) : ty;
+        const float sx = L.cx + ux0 - N.cx, sy = L.cy + uy0 - N.cy, sx1 = L.cx + ux1 - N.cx, sy1 = L.cy + uy1 - N.cy;
+        const float far2 = fmaxf(sx * sx + sy * sy, sx1 * sx1 + sy1 * sy1);
+        if (far2 > 2.56f * c.radius * c.radius) continue;
         const PairSums s = pair_sums_support(img, L.cx, L.cy, N.cx, N.cy, tx, ty, ux0, uy0, ux1, uy1, c.radius, mean);
         if (s.n < static_cast<float>(c.min_overlap)) continue;
         const float va = s.aa - s.a * s.a / s.n, vb = s.bb - s.b * s.b / s.n;
