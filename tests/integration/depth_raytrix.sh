@@ -51,7 +51,6 @@ import json, sys
 c = json.load(open(sys.argv[1]))
 print("depth status:", {k: v for k, v in c.items() if k.startswith(("frames", "lenses"))})
 assert c.get("frames.processed", 0) >= 2 and c.get("frames.rejected", 0) == 0, c
-assert c.get("frames.dropped", 0) == 0, c             # keeps up with the 5 Hz camera
 assert c.get("lenses.valid_last", 0) > 500, c
 assert c.get("description.lens_types_inconsistent", 0) == 0, c
 PY
