@@ -34,6 +34,13 @@ std::string xml(const std::string& offset_x = "10.5", const std::string& extra =
            extra + "\n</RayCalibData>\n";
 }
 
+RaytrixCameraOptions frame_900x600() {
+    RaytrixCameraOptions o;
+    o.sensor_width_px = 900;
+    o.sensor_height_px = 600;
+    return o;
+}
+
 TEST(RaytrixCalibration, ParsesEveryField) {
     auto c = parse_raytrix_calibration(xml(), "cam.xml");
     ASSERT_TRUE(c) << c.message();
@@ -100,10 +107,7 @@ TEST(RaytrixCalibration, BadFilesSayWhatAndWhere) {
 TEST(RaytrixCalibration, DescriptionPlacesTheGridAboutTheImageCentreWithYUp) {
     auto c = parse_raytrix_calibration(xml(), "cam.xml");
     ASSERT_TRUE(c) << c.message();
-    RaytrixCameraOptions o;
-    o.sensor_width_px = 900;
-    o.sensor_height_px = 600;
-    auto d = description_from_raytrix(*c, o);
+    auto d = description_from_raytrix(*c, frame_900x600());
     ASSERT_TRUE(d) << d.message();
     EXPECT_EQ(d->sensor_width_px(), 900u);
     EXPECT_DOUBLE_EQ(d->micro_image_pitch_px(), 30.0);
@@ -142,9 +146,7 @@ TEST(RaytrixCalibration, DescriptionPlacesTheGridAboutTheImageCentreWithYUp) {
 TEST(RaytrixCalibration, MainLensOptionsGiveAThinLensModel) {
     auto c = parse_raytrix_calibration(xml(), "cam.xml");
     ASSERT_TRUE(c) << c.message();
-    RaytrixCameraOptions o;
-    o.sensor_width_px = 900;
-    o.sensor_height_px = 600;
+    RaytrixCameraOptions o = frame_900x600();
     o.pixel_size_mm = 0.0055;
     o.main_lens_focal_mm = 50;
     o.main_lens_to_mla_mm = 60;
@@ -157,9 +159,7 @@ TEST(RaytrixCalibration, MainLensOptionsGiveAThinLensModel) {
 }
 
 TEST(RaytrixCalibration, UnsupportedLayoutsAreRefused) {
-    RaytrixCameraOptions o;
-    o.sensor_width_px = 900;
-    o.sensor_height_px = 600;
+    const RaytrixCameraOptions o = frame_900x600();
     const auto refuse = [&](const std::string& text, const std::string& what) {
         auto c = parse_raytrix_calibration(text, "cam.xml");
         ASSERT_TRUE(c) << c.message();
