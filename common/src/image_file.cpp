@@ -6,6 +6,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "nirtrack/common/pixels.h"
+
 namespace nirtrack {
 
 namespace {
@@ -70,12 +72,8 @@ void to_mono8(const PgmImage& in, std::vector<uint8_t>& out) {
     out.resize(n);
     if (in.bytes_per_pixel == 1) {
         std::copy_n(in.data.begin(), std::min(n, in.data.size()), out.begin());
-        return;
-    }
-    for (size_t i = 0; i < n && 2 * i + 1 < in.data.size(); ++i) {
-        uint16_t v = 0;
-        std::copy_n(&in.data[2 * i], 2, reinterpret_cast<uint8_t*>(&v));
-        out[i] = static_cast<uint8_t>(v >> 8);
+    } else if (in.data.size() >= 2 * n) {
+        mono16_high_byte(in.data.data(), in.width, in.height, static_cast<size_t>(in.width) * 2, out.data());
     }
 }
 

@@ -193,16 +193,11 @@ void render_total_focus(const MicroLensGrid& grid, const std::vector<LensDepth>&
     const auto& all = grid.lenses();
     if (all.empty() || lenses.size() != all.size() || image.data.empty()) return;
     // Median virtual depth of the frame: the fallback plane.
-    std::vector<float> vs;
-    for (const LensDepth& l : lenses) {
-        if (std::isfinite(l.v)) vs.push_back(l.v);
-    }
-    float v_fallback = has_metric_model(d) ? static_cast<float>(0.5 * (g.virtual_depth_of_z(d.metric().valid_z_min_mm()) +
-                                                                       g.virtual_depth_of_z(d.metric().valid_z_max_mm())))
-                                           : 3.0f;
-    if (!vs.empty()) {
-        std::nth_element(vs.begin(), vs.begin() + vs.size() / 2, vs.end());
-        v_fallback = vs[vs.size() / 2];
+    float v_fallback = median_virtual_depth(lenses);
+    if (!std::isfinite(v_fallback)) {
+        v_fallback = has_metric_model(d) ? static_cast<float>(0.5 * (g.virtual_depth_of_z(d.metric().valid_z_min_mm()) +
+                                                                      g.virtual_depth_of_z(d.metric().valid_z_max_mm())))
+                                          : 3.0f;
     }
     // Owner lens of every pixel: nearest micro-image-centre ray (depth-independent on this grid).
     std::vector<int> owner(static_cast<size_t>(w) * h, -1);

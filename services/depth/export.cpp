@@ -357,17 +357,8 @@ int run_export(int argc, char** argv) {
     const bool metric = has_metric_model(*d);
 
     {
-        std::vector<float> vs;
-        for (const auto& l : lenses) {
-            if (std::isfinite(l.v)) vs.push_back(l.v);
-        }
-        double median_v = std::numeric_limits<double>::quiet_NaN();
-        if (!vs.empty()) {
-            std::nth_element(vs.begin(), vs.begin() + vs.size() / 2, vs.end());
-            median_v = vs[vs.size() / 2];
-        }
         bool consistent = true;
-        const std::string line = check_lens_types(*d, lens_type_sharpness(view, grid), median_v, &consistent);
+        const std::string line = check_lens_types(*d, view, grid, lenses, &consistent);
         std::fprintf(stderr, "nirtrack-depth export: %s%s\n", consistent ? "" : "WARNING: ", line.c_str());
     }
 

@@ -85,4 +85,9 @@ std::string check_lens_types(const msg::PlenopticDescription& d, const LensTypeS
     return line + buf;
 }
 
+std::string check_lens_types(const msg::PlenopticDescription& d, const RawView& raw, const MicroLensGrid& grid,
+                             const std::vector<LensDepth>& depth, bool* consistent) {
+    return check_lens_types(d, lens_type_sharpness(raw, grid), median_virtual_depth(depth), consistent);
+}
+
 }  // namespace nirtrack::depth

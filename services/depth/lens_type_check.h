@@ -40,4 +40,9 @@ LensTypeSharpness lens_type_sharpness(const RawView& raw, const MicroLensGrid& g
 std::string check_lens_types(const msg::PlenopticDescription& d, const LensTypeSharpness& s, double median_v, bool* consistent,
                              bool* checked = nullptr);
 
+// The check on one frame: the sharpness of `raw`'s micro-images against the
+// median of its estimates `depth` (what the service and the export tool run).
+std::string check_lens_types(const msg::PlenopticDescription& d, const RawView& raw, const MicroLensGrid& grid,
+                             const std::vector<LensDepth>& depth, bool* consistent);
+
 }  // namespace nirtrack::depth

@@ -7,6 +7,7 @@
 // frame when the computation falls behind. Logic in depth_core.
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <deque>
@@ -388,15 +389,9 @@ int run(ServiceContext& ctx) {
         if (!lens_types_checked && !targeted) {
             // Once per description: are its lens types the ones that are sharp where the scene is?
             lens_types_checked = true;
-            std::vector<float> vs;
-            for (const auto& l : lenses) {
-                if (std::isfinite(l.v)) vs.push_back(l.v);
-            }
-            if (!vs.empty()) {
-                std::nth_element(vs.begin(), vs.begin() + vs.size() / 2, vs.end());
+            if (std::any_of(lenses.begin(), lenses.end(), [](const LensDepth& l) { return std::isfinite(l.v); })) {
                 bool consistent = true;
-                const std::string line =
-                    check_lens_types(cam->description, lens_type_sharpness(view, *cam->grid), vs[vs.size() / 2], &consistent);
+                const std::string line = check_lens_types(cam->description, view, *cam->grid, lenses, &consistent);
                 if (consistent) {
                     log_info(line);
                 } else {

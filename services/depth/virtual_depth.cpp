@@ -321,6 +321,17 @@ void median_filter_impl(const MicroLensGrid& grid, const MatchParams& p, std::ve
 }
 }  // namespace
 
+float median_virtual_depth(const std::vector<LensDepth>& depth) {
+    std::vector<float> vs;
+    vs.reserve(depth.size());
+    for (const LensDepth& l : depth) {
+        if (std::isfinite(l.v)) vs.push_back(l.v);
+    }
+    if (vs.empty()) return std::numeric_limits<float>::quiet_NaN();
+    std::nth_element(vs.begin(), vs.begin() + vs.size() / 2, vs.end());
+    return vs[vs.size() / 2];
+}
+
 void filter_virtual_depth(const MicroLensGrid& grid, const MatchParams& p, std::vector<LensDepth>& depth) {
     if (p.median_filter) median_filter_impl(grid, p, depth);
 }

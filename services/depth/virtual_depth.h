@@ -149,6 +149,9 @@ std::vector<LensDepth> match_prepared(const PreparedImage& image, const MatchTab
 // The per-lens kernel outputs as LensDepth.
 std::vector<LensDepth> to_lens_depth(const std::vector<kernel::Output>& raw);
 
+// Median of the valid estimates (NaN if none).
+float median_virtual_depth(const std::vector<LensDepth>& depth);
+
 // Median over each lens and its valid first ring, then a confidence-weighted
 // mean of the agreeing estimates within smooth_pitches (see MatchParams).
 void filter_virtual_depth(const MicroLensGrid& grid, const MatchParams& p, std::vector<LensDepth>& depth);

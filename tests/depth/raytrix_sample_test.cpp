@@ -232,12 +232,7 @@ TEST(RaytrixSample, NoMicroLensGridPatternInTheMap) {
 
 TEST(RaytrixSample, TheXmlLensTypesAreSharpWhereTheSceneIs) {
     const Sample& s = sample();
-    std::vector<float> vs;
-    for (const auto& l : s.lenses) {
-        if (std::isfinite(l.v)) vs.push_back(l.v);
-    }
-    std::nth_element(vs.begin(), vs.begin() + vs.size() / 2, vs.end());
-    const double median_v = vs[vs.size() / 2];
+    const double median_v = median_virtual_depth(s.lenses);
     const LensTypeSharpness sharp = lens_type_sharpness(view_of(s), *s.grid);
     bool consistent = false, checked = false;
     const std::string line = check_lens_types(s.description, sharp, median_v, &consistent, &checked);
