@@ -143,7 +143,7 @@ int main(int argc, char** argv) {
     Errors v_smooth, v_rough, z_all, z_smooth;
     // --by-depth: smooth-surface errors binned by the true depth (1 mm of z;
     // 0.25 of virtual depth), to see a bias that depends on depth.
-    std::map<int, Errors> z_by_depth, v_by_depth;
+    std::map<int, Errors> z_by_depth, v_by_depth, w_by_depth;
     int in_volume = 0, valid = 0;
     double zmin = 1e9, zmax = -1e9;
     double dense1 = 0, dense2 = 0, targeted1 = 0;
@@ -200,7 +200,12 @@ int main(int argc, char** argv) {
                 }
             }
             (hi - lo < 0.3 ? v_smooth : v_rough).add(lenses[k].v - vt);
-            if (by_depth && hi - lo < 0.3) v_by_depth[static_cast<int>(std::floor(vt * 4))].add(lenses[k].v - vt);
+            if (by_depth && hi - lo < 0.3) {
+                const int bin = static_cast<int>(std::floor(vt * 4));
+                v_by_depth[bin].add(lenses[k].v - vt);
+                // The same in w = 1/v (what the matching measures), as v units: -v^2 dw.
+                w_by_depth[bin].add(-vt * vt * (1.0 / lenses[k].v - 1.0 / vt));
+            }
 
         }
         if (pose == 0) {
@@ -265,9 +270,12 @@ int main(int argc, char** argv) {
         for (auto& [bin, e] : z_by_depth) {
             if (e.e.size() >= 50) std::printf("| %d | %+.3f | %.3f | %zu |\n", bin, mean(e), e.rms(), e.e.size());
         }
-        std::printf("\n| true virtual depth | mean | RMS | lenses |\n|---|---|---|---|\n");
+        std::printf("\n| true virtual depth | mean | median | RMS | mean of -v^2 dw | lenses |\n|---|---|---|---|---|---|\n");
         for (auto& [bin, e] : v_by_depth) {
-            if (e.e.size() >= 20) std::printf("| %.2f..%.2f | %+.4f | %.4f | %zu |\n", bin / 4.0, (bin + 1) / 4.0, mean(e), e.rms(), e.e.size());
+            if (e.e.size() < 20) continue;
+            std::sort(e.e.begin(), e.e.end());
+            std::printf("| %.2f..%.2f | %+.4f | %+.4f | %.4f | %+.4f | %zu |\n", bin / 4.0, (bin + 1) / 4.0, mean(e),
+                        e.e[e.e.size() / 2], e.rms(), mean(w_by_depth[bin]), e.e.size());
         }
     }
     return 0;

@@ -172,6 +172,7 @@ void prepare_image(const RawView& raw, const MicroLensGrid& grid, const Vignetti
                 }
                 dst[x] = den > 1e-3f ? num / den : 0.0f;
             }
+
         }
     }
 }
@@ -308,14 +309,16 @@ void median_filter_impl(const MicroLensGrid& grid, const MatchParams& p, std::ve
         if (std::abs(d[k].v - m) > p.outlier_ratio * m) continue;
         // Confidence-weighted mean of the nearby estimates that agree with the
         // median (a surface, not across a depth edge).
+        // The mean is taken of 1/v, what the matching measures (its noise is
+        // symmetric there; 1/v of it is skewed, and a mean of v biased upwards).
         double sw = 0, sv = 0;
         for (const auto& [v, c] : near) {
             if (std::abs(v - m) > ratio * m) continue;
             const double w = std::max(1e-3f, c);
             sw += w;
-            sv += w * v;
+            sv += w / v;
         }
-        filtered[k] = sw > 0 ? static_cast<float>(sv / sw) : m;
+        filtered[k] = sw > 0 && sv > 0 ? static_cast<float>(sw / sv) : m;
     }
     for (size_t k = 0; k < d.size(); ++k) d[k].v = filtered[k];
 }
