@@ -18,6 +18,7 @@
 #include <string>
 
 #include "bench_outputs.h"
+#include "nirtrack/calibration/plenoptic_description_file.h"
 #include "depth_engine.h"
 #include "depth_image.h"
 #include "plenoptic_renderer.h"
@@ -59,6 +60,7 @@ int main(int argc, char** argv) {
     bool noise = true;
     std::string backend = "cpu", preset = "bench";
     std::string board_pose;  // --board: the calibration board in front of the fixture
+    std::string metric_file;  // --metric: the metric model of this description file (a calibration's)
     bool by_depth = false;   // --by-depth: errors binned by the true depth
     double speckle = 0.0;
     for (int i = 1; i < argc; ++i) {
@@ -93,6 +95,8 @@ int main(int argc, char** argv) {
             p.v_max = std::atof(argv[++i]);
         } else if (arg("--board")) {
             board_pose = argv[++i];
+        } else if (arg("--metric")) {
+            metric_file = argv[++i];
         } else if (arg("--speckle")) {
             speckle = std::atof(argv[++i]);
         } else if (!std::strcmp(argv[i], "--no-noise")) {
@@ -108,10 +112,12 @@ int main(int argc, char** argv) {
                 "usage: depth_bench [--repeat N] [--poses N] [--ring PITCHES] [--steps N] [--radius FRACTION]\n"
                 "                   [--presmooth A] [--v-min V] [--v-max V] [--smooth PITCHES] [--smooth-ratio R] [--smooth-sigmas K]\n"
                 "                   [--no-fixed-support] [--no-edge] [--no-noise] [--no-filter] [--backend cpu|cuda|auto]\n"
-                "                   [--preset bench|full] [--board \"x y z rx ry rz\" [--speckle A]] [--by-depth]\n"
+                "                   [--preset bench|full] [--board \"x y z rx ry rz\" [--speckle A]] [--by-depth] [--metric FILE]\n"
                 "  Renders the fixture at N poses along the paper path (the 50x50x30 mm volume) and\n"
                 "  prints accuracy and timing as markdown (docs/performance.md). --board: the calibration\n"
-                "  checkerboard in front at that pose (world, mm and degrees), speckled by A.\n");
+                "  checkerboard in front at that pose (world, mm and degrees), speckled by A. --metric: use the\n"
+                "  metric model of that description file (a calibration's plenoptic_description.yaml) instead of\n"
+                "  the bench's true one.\n");
             return 0;
         } else {
             std::fprintf(stderr, "depth_bench: unknown argument '%s' (try --help)\n", argv[i]);
@@ -129,8 +135,25 @@ int main(int argc, char** argv) {
     s.plenoptic_noise = noise;
     s.plenoptic_preset = preset;
     const sim::Rig rig = sim::make_rig(s);
-    const msg::PlenopticDescription d = sim::plenoptic_description(rig);
+    msg::PlenopticDescription d = sim::plenoptic_description(rig);
     const auto g = *geometry_from_description(d);
+    if (!metric_file.empty()) {
+        // A calibrated metric model (nirtrack-calibrate's plenoptic_description.yaml) instead of the
+        // bench's true thin lens: its error on this scene, which the calibration never saw.
+        auto cal = calibration::read_plenoptic_description(metric_file);
+        if (!cal) {
+            std::fprintf(stderr, "depth_bench: %s\n", cal.message().c_str());
+            return 1;
+        }
+        if (cal->sensor_width_px() != d.sensor_width_px() || cal->sensor_height_px() != d.sensor_height_px()) {
+            std::fprintf(stderr, "depth_bench: %s is for a %ux%u sensor, the %s preset is %ux%u\n", metric_file.c_str(),
+                         cal->sensor_width_px(), cal->sensor_height_px(), preset.c_str(), d.sensor_width_px(),
+                         d.sensor_height_px());
+            return 1;
+        }
+        d.metric(cal->metric());
+        std::printf("metric model: %s (%s)\n", metric_file.c_str(), d.metric().kind().c_str());
+    }
     sim::PlenopticRenderer r(s, rig);
     const MicroLensGrid grid(g, ring, p.smooth_pitches);
     std::vector<uint8_t> raw(static_cast<size_t>(g.sensor_width_px) * g.sensor_height_px);

@@ -186,3 +186,30 @@ TEST(DepthProducts, ImpossibleDescriptionsAreRefused) {
     d.virtual_fx_px(0);
     EXPECT_FALSE(geometry_from_description(d));
 }
+
+// The filter averages 1/v, the quantity the matching measures (its noise is
+// symmetric there): estimates of 2.8 and 3.2 in equal numbers average to
+// their harmonic mean 2.987, not to 3.0 (a mean of v is biased upwards by the
+// noise; docs/depth.md). Agreement and outlier windows wide enough for both.
+TEST(VirtualDepthFilter, AveragesInverseDepth) {
+    const auto g = bench();
+    MatchParams p;
+    p.smooth_ratio = 0.2;
+    p.outlier_ratio = 0.25;
+    const MicroLensGrid grid(g, 1.8, p.smooth_pitches);
+    // The same random pattern and its mirror (2.8 <-> 3.2): the mean of the
+    // two medians cancels the pattern's local imbalance. A mean of v gives 3.0.
+    const auto filtered_median = [&](bool mirror) {
+        std::vector<LensDepth> d(grid.lenses().size());
+        uint32_t s = 12345;
+        for (LensDepth& l : d) {
+            s = s * 1664525u + 1013904223u;
+            l.v = ((s >> 16) & 1) != mirror ? 3.2f : 2.8f;
+            l.confidence = 0.5f;
+        }
+        filter_virtual_depth(grid, p, d);
+        return median_virtual_depth(d);
+    };
+    const double m = 0.5 * (filtered_median(false) + filtered_median(true));
+    EXPECT_NEAR(m, 2.0 / (1 / 2.8 + 1 / 3.2), 0.002);
+}
