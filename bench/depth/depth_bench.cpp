@@ -21,6 +21,7 @@
 #include "nirtrack/calibration/plenoptic_description_file.h"
 #include "depth_engine.h"
 #include "depth_image.h"
+#include "pixel_noise.h"
 #include "plenoptic_renderer.h"
 #include "scene.h"
 #include "virtual_depth.h"
@@ -60,6 +61,7 @@ int main(int argc, char** argv) {
     bool noise = true;
     std::string backend = "cpu", preset = "bench";
     std::string board_pose;  // --board: the calibration board in front of the fixture
+    std::string noise_model = "description";
     std::string metric_file;  // --metric: the metric model of this description file (a calibration's)
     bool by_depth = false;   // --by-depth: errors binned by the true depth
     double speckle = 0.0;
@@ -89,6 +91,18 @@ int main(int argc, char** argv) {
             p.smooth_ratio = std::atof(argv[++i]);
         } else if (arg("--smooth-sigmas")) {
             p.smooth_sigmas = std::atof(argv[++i]);
+        } else if (arg("--noise-model")) {
+            // description (the bench camera's sensor noise, the default), auto (estimated from the
+            // frames), off, or "K,F" (variance = K DN + F)
+            noise_model = argv[++i];
+            p.noise_auto = noise_model == "auto";
+            p.noise_dn_per_e = p.noise_floor_dn2 = 0;
+            if (noise_model != "auto" && noise_model != "off" && noise_model != "description" &&
+                std::sscanf(noise_model.c_str(), "%lf,%lf", &p.noise_dn_per_e, &p.noise_floor_dn2) != 2) {
+                std::fprintf(stderr, "depth_bench: --noise-model takes description, auto, off or K,F (not '%s')\n",
+                             noise_model.c_str());
+                return 2;
+            }
         } else if (arg("--v-min")) {
             p.v_min = std::atof(argv[++i]);
         } else if (arg("--v-max")) {
@@ -113,6 +127,7 @@ int main(int argc, char** argv) {
                 "                   [--presmooth A] [--v-min V] [--v-max V] [--smooth PITCHES] [--smooth-ratio R] [--smooth-sigmas K]\n"
                 "                   [--no-fixed-support] [--no-edge] [--no-noise] [--no-filter] [--backend cpu|cuda|auto]\n"
                 "                   [--preset bench|full] [--board \"x y z rx ry rz\" [--speckle A]] [--by-depth] [--metric FILE]\n"
+                "                   [--noise-model description|auto|off|K,F]\n"
                 "  Renders the fixture at N poses along the paper path (the 50x50x30 mm volume) and\n"
                 "  prints accuracy and timing as markdown (docs/performance.md). --board: the calibration\n"
                 "  checkerboard in front at that pose (world, mm and degrees), speckled by A. --metric: use the\n"
@@ -135,7 +150,7 @@ int main(int argc, char** argv) {
     s.plenoptic_noise = noise;
     s.plenoptic_preset = preset;
     const sim::Rig rig = sim::make_rig(s);
-    msg::PlenopticDescription d = sim::plenoptic_description(rig);
+    msg::PlenopticDescription d = sim::plenoptic_description(rig, &s);
     const auto g = *geometry_from_description(d);
     if (!metric_file.empty()) {
         // A calibrated metric model (nirtrack-calibrate's plenoptic_description.yaml) instead of the
@@ -160,6 +175,11 @@ int main(int argc, char** argv) {
     std::vector<float> ztrue;
     const RawView view{raw.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px};
     DepthEngine engine1(p, 1, backend), engine2(p, 2, backend);
+    if (noise_model == "description") {
+        // As the service does: the description's sensor noise at the frames' gain.
+        engine1.set_noise_model(noise_from_description(d, s.plenoptic_gain));
+        engine2.set_noise_model(noise_from_description(d, s.plenoptic_gain));
+    }
     std::printf("backend: %s\n\n", engine1.note().c_str());
     double gpu_kernel_ms = 0, focus_ms = 0;
 
@@ -193,6 +213,17 @@ int main(int argc, char** argv) {
         };
         const auto [t1, lenses] = time_ms(1, nullptr);
         if (pose == 0) {
+            const PixelNoise& n = engine1.noise();
+            if (n.valid) {
+                std::printf("pixel noise model (first frame): variance = %.4f DN + %.3f DN^2", n.dn_per_e, n.floor_dn2);
+                if (p.noise_auto) {
+                    std::printf(", estimated (%d levels, %ld px)\n\n", n.levels, n.samples);
+                } else {
+                    std::printf(", %s\n\n", noise_model == "description" ? "the description's" : "as given");
+                }
+            } else {
+                std::printf("pixel noise model: none (%s)\n\n", n.why.c_str());
+            }
             dense1 = t1;
             dense2 = time_ms(2, nullptr).first;
             // Targeted: 10 regions of 36 raw px (3 lens pitches, ~2.4 mm) around

@@ -1,5 +1,7 @@
 #include "depth_engine.h"
 
+#include <algorithm>
+
 #include "cuda_backend.h"
 #include "nirtrack/common/log.h"
 
@@ -24,9 +26,30 @@ DepthEngine::DepthEngine(const MatchParams& p, int threads, const std::string& b
 
 DepthEngine::~DepthEngine() = default;
 
+void DepthEngine::set_noise_model(const PixelNoise& n) {
+    noise_ = n;
+    noise_set_ = true;
+}
+
 std::vector<LensDepth> DepthEngine::estimate(const RawView& raw, const MicroLensGrid& grid, const Vignetting& vig,
                                              const std::vector<uint8_t>* selected) {
-    prepare_image(raw, grid, vig, image_, selected, p_.presmooth);
+    if (p_.noise_auto) {
+        // Re-estimated every noise_every frames on the whole frame (a
+        // targeted selection holds too few pixels for the fit); kept between.
+        if (frames_since_noise_ == 0 || !noise_.valid) {
+            PixelNoise n = estimate_pixel_noise(raw, grid);
+            if (n.valid || !noise_.valid) noise_ = n;
+        }
+        frames_since_noise_ = (frames_since_noise_ + 1) % std::max(1, p_.noise_every);
+    } else if (!noise_set_) {
+        noise_ = {};
+        noise_.dn_per_e = p_.noise_dn_per_e;
+        noise_.floor_dn2 = p_.noise_floor_dn2;
+        noise_.valid = p_.noise_dn_per_e > 0 || p_.noise_floor_dn2 > 0;
+        if (!noise_.valid) noise_.why = "no noise model";
+    }
+    prepare_image(raw, grid, vig, image_, selected, p_.presmooth, noise_.valid ? noise_.dn_per_e : 0.0,
+                  noise_.valid ? noise_.floor_dn2 : 0.0);
     // The neighbour table depends on the grid only; the selection flags are
     // rewritten in place every frame.
     const bool new_grid = grid.id() != tables_grid_id_;

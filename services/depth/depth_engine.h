@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "pixel_noise.h"
 #include "virtual_depth.h"
 
 namespace nirtrack::depth {
@@ -37,6 +38,14 @@ public:
     const PreparedImage& prepared() const { return image_; }
     // Kernel time of the last estimate on the GPU (0 on the CPU), ms.
     double last_gpu_kernel_ms() const { return gpu_kernel_ms_; }
+    // The pixel noise model the matching cost is corrected with, when not
+    // estimated from the frames (MatchParams::noise_auto): e.g. from the
+    // camera description at the frame's gain (noise_from_description).
+    // Invalid: no correction.
+    void set_noise_model(const PixelNoise& n);
+    // The model the last estimate was corrected with (valid false: none,
+    // `why` says why).
+    const PixelNoise& noise() const { return noise_; }
 
 private:
     MatchParams p_;
@@ -47,6 +56,9 @@ private:
     uint64_t tables_grid_id_ = 0;  // MicroLensGrid::id() of tables_ (0: none)
     MatchTables tables_;
     double gpu_kernel_ms_ = 0;
+    PixelNoise noise_;
+    bool noise_set_ = false;  // noise_ from set_noise_model (else from MatchParams)
+    int frames_since_noise_ = 0;
 };
 
 }  // namespace nirtrack::depth

@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "depth_engine.h"
+#include "pixel_noise.h"
 #include "depth_image.h"
 #include "nirtrack/calibration/plenoptic_description_file.h"
 #include "export.h"
@@ -57,6 +58,8 @@ struct DepthOptions {
     calibration::RaytrixCameraOptions raytrix;
     int raytrix_width = 0, raytrix_height = 0;
     MatchParams match;
+    std::string noise_model = "description";
+    msg::SensorNoise noise_override;  // dn_per_e > 0: replaces the description's
 
     void declare(ConfigSchema& s) {
         s.add("depth.raw_topic", &raw_topic, "raw plenoptic frames");
@@ -106,6 +109,17 @@ struct DepthOptions {
         s.add("match.outlier_ratio", &match.outlier_ratio, "an estimate farther than this (relative) from its median is dropped", 0.0, 1.0);
         s.add("match.smooth_pitches", &match.smooth_pitches, "estimates this close (lens pitches) are averaged ...", 1.0, 6.0);
         s.add("match.smooth_ratio", &match.smooth_ratio, "... when within this (relative) of the median: no smoothing across depth edges", 0.0, 1.0);
+        s.add("depth.noise.model", &noise_model,
+              "pixel noise the matching cost is corrected for (docs/depth.md): description (the camera description's "
+              "sensor_noise at each frame's gain, or depth.noise.* below; none: no correction), auto (estimated from the "
+              "frames; biased high on finely textured scenes), off",
+              {"description", "auto", "off"});
+        s.add("depth.noise.dn_per_e", &noise_override.dn_per_e(),
+              "with model description: the sensor's gain K in DN per electron at depth.noise.reference_gain (EMVA 1288 "
+              "datasheet), replacing the description's; 0: the description's", 0.0, 1000.0);
+        s.add("depth.noise.reference_gain", &noise_override.reference_gain(),
+              "the gain (the frames' gain units, linear) depth.noise.dn_per_e is for", 0.0, 1e6);
+        s.add("depth.noise.read_noise_e", &noise_override.read_noise_e(), "the sensor's dark noise, electrons rms", 0.0, 1e4);
         s.add("match.smooth_sigmas", &match.smooth_sigmas,
               "... or within this many times the frame's single-lens noise (from neighbouring lenses), where that is larger", 0.0, 10.0);
     }
@@ -114,6 +128,9 @@ struct DepthOptions {
         const int optics = (raytrix.pixel_size_mm > 0) + (raytrix.main_lens_focal_mm > 0) + (raytrix.main_lens_to_mla_mm > 0) +
                            (raytrix.mla_to_sensor_mm > 0);
         if (optics != 0 && optics != 4) return Status::error("depth.raytrix.*: give all four of the main lens values, or none");
+        if (noise_override.dn_per_e() > 0 && !(noise_override.reference_gain() > 0)) {
+            return Status::error("depth.noise.dn_per_e needs depth.noise.reference_gain > 0");
+        }
         if ((raytrix_width > 0) != (raytrix_height > 0)) {
             return Status::error("depth.raytrix.sensor_width_px and sensor_height_px: give both, or neither");
         }
@@ -211,7 +228,9 @@ int run(ServiceContext& ctx) {
     auto points_writer = Writer<msg::PointCloud>::create(ctx.participant, "plenoptic/points", QosClass::kStream);
     auto focus_writer = Writer<msg::Image>::create(ctx.participant, "plenoptic/total_focus", QosClass::kStream);
     if (!depth_writer || !points_writer || !focus_writer) return log_error("cannot create the depth writers"), 1;
+    o.match.noise_auto = o.noise_model == "auto";
     DepthEngine engine(o.match, o.threads, o.backend);
+    if (o.noise_model == "off") log_info("pixel noise model: off (depth.noise.model); the matching cost is not corrected");
     log_info("depth backend: " + engine.note());
 
     std::deque<msg::Image> queue;
@@ -301,6 +320,7 @@ int run(ServiceContext& ctx) {
     std::shared_ptr<const Camera> vignetting_camera;
     Vignetting vig;
     int frames_since_vignetting = 0;
+    PixelNoise noise_logged;  // the noise model last logged
     std::vector<uint8_t> mono8;  // Mono16 frames: their high bytes
     uint64_t frames_for_focus = 0;
     while (!stop_requested()) {
@@ -385,7 +405,25 @@ int run(ServiceContext& ctx) {
             vignetting_camera = cam;
             frames_since_vignetting = 0;
         }
+        if (o.noise_model == "description") {
+            msg::PlenopticDescription with_noise;
+            const msg::PlenopticDescription* d = &cam->description;
+            if (o.noise_override.dn_per_e() > 0) {
+                with_noise.sensor_noise(o.noise_override);
+                d = &with_noise;
+            }
+            engine.set_noise_model(noise_from_description(*d, image.gain(), bpp));
+        }
         const auto lenses = engine.estimate(view, *cam->grid, vig, targeted ? &selected : nullptr);
+        if (const PixelNoise& n = engine.noise(); n.valid != noise_logged.valid ||
+                                                  std::abs(n.dn_per_e - noise_logged.dn_per_e) > 0.02 * noise_logged.dn_per_e) {
+            // When the model changes (a gain change, a new description, auto's first estimate).
+            noise_logged = n;
+            char line[200];
+            std::snprintf(line, sizeof line, "pixel noise model (%s): variance = %.4g DN + %.3g DN^2", o.noise_model.c_str(),
+                          n.dn_per_e, n.floor_dn2);
+            log_info(n.valid ? std::string(line) : "pixel noise model: none (" + n.why + "); the matching cost is not corrected");
+        }
         if (!lens_types_checked && !targeted) {
             // Once per description: are its lens types the ones that are sharp where the scene is?
             lens_types_checked = true;

@@ -24,6 +24,9 @@ namespace nirtrack::depth::kernel {
 struct Image {
     const float* data = nullptr;
     int width = 0, height = 0;  // row stride = width
+    // Optional, same layout: the noise variance of each prepared pixel
+    // (after the presmoothing); nullptr: the cost is not noise-corrected.
+    const float* noise = nullptr;
 };
 
 struct LensEntry {
@@ -50,6 +53,10 @@ struct Config {
     int min_overlap = 10;          // pixels a neighbour must share
     int fixed_support = 1;         // 1: the fine sweep sums each neighbour over one pixel set (its overlap at both ends)
     int edge = 1;                  // 1: the coarse sweep has one sample beyond each end; only refined estimates outside are dropped
+    // The presmoothing kernel k's noise gain per axis, A = sum k^2 and
+    // C = sum k(i) k(i+1): a bilinear lookup at fraction f of the prepared
+    // image has A - 2 f (1 - f) (A - C) of the pixel noise (with Image::noise).
+    float noise_a = 1, noise_c = 0;
 };
 
 struct Output {
@@ -67,6 +74,7 @@ constexpr int kMaxFine = 8;
 // sums keep their precision.
 struct PairSums {
     float n = 0, a = 0, b = 0, aa = 0, bb = 0, ab = 0;
+    float noise_a = 0, noise_b = 0;  // sums of Image::noise at L's pixels and at N's (nearest) ones; 0 without
 };
 
 // The pixels summed ("support"): those of L's disc that N's disc covers at
@@ -119,6 +127,17 @@ NIRTRACK_HD inline PairSums pair_sums_support(const Image& img, float lx, float 
         const float* t0 = img.data + static_cast<long>(y + iy) * img.width + ix;
         const float* t1 = t0 + img.width;
         float sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+        if (img.noise) {
+            const float* na = img.noise + static_cast<long>(y) * img.width;
+            const float* nb = img.noise + static_cast<long>(y + iy) * img.width + ix;
+            float sna = 0, snb = 0;
+            for (int x = xa; x <= xb; ++x) {
+                sna += na[x];
+                snb += nb[x];
+            }
+            s.noise_a += sna;
+            s.noise_b += snb;
+        }
 #if defined(NIRTRACK_OPENMP_SIMD) && !defined(__CUDA_ARCH__)
 #pragma omp simd reduction(+ : sa, sb, saa, sbb, sab)
 #endif
@@ -152,7 +171,7 @@ NIRTRACK_HD inline PairSums pair_sums(const Image& img, float lx, float ly, floa
 // support is its overlap at both ends of [w_lo, w_hi].
 NIRTRACK_HD inline float cost_at(const Image& img, const LensEntry& L, const LensEntry* lenses,
                                  const NeighbourEntry* neighbours, const Config& c, float mean, float w, int* used,
-                                 int count, float w_lo = 0, float w_hi = 0) {
+                                 int count, float w_lo = 0, float w_hi = 0, bool noise_corrected = false) {
     float num = 0, den = 0;
     int u = 0;
     const float k = 1.0f - w;
@@ -171,10 +190,25 @@ NIRTRACK_HD inline float cost_at(const Image& img, const LensEntry& L, const Len
         const float sx = L.cx + ux0 - N.cx, sy = L.cy + uy0 - N.cy, sx1 = L.cx + ux1 - N.cx, sy1 = L.cy + uy1 - N.cy;
         const float far2 = fmaxf(sx * sx + sy * sy, sx1 * sx1 + sy1 * sy1);
         if (far2 > 2.56f * c.radius * c.radius) continue;
-        const PairSums s = pair_sums_support(img, L.cx, L.cy, N.cx, N.cy, tx, ty, ux0, uy0, ux1, uy1, c.radius, mean);
+        const PairSums s = pair_sums_support(noise_corrected ? img : Image{img.data, img.width, img.height}, L.cx, L.cy, N.cx,
+                                             N.cy, tx, ty, ux0, uy0, ux1, uy1, c.radius, mean);
         if (s.n < static_cast<float>(c.min_overlap)) continue;
-        const float va = s.aa - s.a * s.a / s.n, vb = s.bb - s.b * s.b / s.n;
+        float va = s.aa - s.a * s.a / s.n, vb = s.bb - s.b * s.b / s.n;
         if (va <= 1e-6f || vb <= 1e-6f) continue;
+        if (noise_corrected && img.noise) {
+            // The correlation of the noise-free signals (Spearman's correction
+            // for attenuation): each variance less its expected noise. The
+            // neighbour's noise depends on the sub-pixel shift (the bilinear
+            // lookup averages it, most at half a pixel) and its share on the
+            // texture, so an uncorrected ZNCC moved with the noise (docs/depth.md).
+            // The centring removes about one white-noise pixel's worth.
+            const float fx = tx - floorf(tx), fy = ty - floorf(ty);
+            const float d = c.noise_a - c.noise_c, a2 = c.noise_a * c.noise_a;
+            const float gx = c.noise_a - 2.0f * fx * (1.0f - fx) * d, gy = c.noise_a - 2.0f * fy * (1.0f - fy) * d;
+            const float noise_l = s.noise_a * (1.0f - 1.0f / (s.n * a2)), noise_n = s.noise_b * (gx * gy - 1.0f / s.n) / a2;
+            va = fmaxf(va - noise_l, 0.2f * va);
+            vb = fmaxf(vb - noise_n, 0.2f * vb);
+        }
         const float ncc = (s.ab - s.a * s.b / s.n) / sqrtf(va * vb);
         num += s.n * (1.0f - ncc);
         den += s.n;
@@ -271,7 +305,7 @@ NIRTRACK_HD inline Output match_lens(const Image& img, const LensEntry* lenses, 
     const float lo = c.fixed_support ? wc - dw : 0.0f, hi = c.fixed_support ? wc + dw : 0.0f;
     for (int f = -fine; f <= fine; ++f) {
         fc[f + fine] = cost_at(img, L, lenses, neighbours, c, mean, wc + fw * static_cast<float>(f), &used, L.neighbour_count,
-                               lo, hi);
+                               lo, hi, true);
     }
     // The minimum once every cost is there (comparing against a sample not
     // yet computed read an uninitialised value: the result depended on the stack).

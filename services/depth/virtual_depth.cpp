@@ -6,6 +6,8 @@
 #include <limits>
 #include <thread>
 
+#include "pixel_noise.h"
+
 namespace nirtrack::depth {
 
 namespace {
@@ -110,7 +112,8 @@ float PreparedImage::bilinear(double x, double y) const {
 }
 
 void prepare_image(const RawView& raw, const MicroLensGrid& grid, const Vignetting& vig, PreparedImage& out,
-                   const std::vector<uint8_t>* matched, double presmooth) {
+                   const std::vector<uint8_t>* matched, double presmooth, double noise_dn_per_e,
+                   double noise_floor_dn2) {
     // The matched lenses and the neighbours they are matched against.
     std::vector<uint8_t> needed;
     if (matched) {
@@ -125,6 +128,15 @@ void prepare_image(const RawView& raw, const MicroLensGrid& grid, const Vignetti
     out.width = raw.width;
     out.height = raw.height;
     out.data.assign(static_cast<size_t>(raw.width) * raw.height, 0.0f);
+    // With a noise model: each prepared pixel's noise variance, through the
+    // same (renormalised) taps.
+    const bool noise = noise_dn_per_e > 0 || noise_floor_dn2 > 0;
+    if (noise) {
+        out.noise.assign(out.data.size(), 0.0f);
+    } else {
+        out.noise.clear();
+    }
+    const float nk = static_cast<float>(noise_dn_per_e), nf = static_cast<float>(noise_floor_dn2);
     const double r = 0.5 * grid.geometry().micro_image_diameter_px;
     const double r2 = r * r;
     // Gain by squared radius: no square root per tap.
@@ -153,8 +165,9 @@ void prepare_image(const RawView& raw, const MicroLensGrid& grid, const Vignetti
             const double h = std::sqrt(h2);
             float* dst = out.data.data() + static_cast<size_t>(y) * raw.width;
             const int x0 = std::max(0, static_cast<int>(std::ceil(cx - h))), x1 = std::min(raw.width - 1, static_cast<int>(std::floor(cx + h)));
+            float* nd = noise ? out.noise.data() + static_cast<size_t>(y) * raw.width : nullptr;
             for (int x = x0; x <= x1; ++x) {
-                float num = 0, den = 0;
+                float num = 0, den = 0, var = 0;
                 for (int j = -t; j <= t; ++j) {
                     const int yy = y + j;
                     if (yy < 0 || yy >= raw.height) continue;
@@ -166,11 +179,14 @@ void prepare_image(const RawView& raw, const MicroLensGrid& grid, const Vignetti
                         const double d2 = tx * tx + ty * ty;
                         if (d2 > r2 || xx < 0 || xx >= raw.width) continue;
                         const float wk = k1[j + 1] * k1[i + 1];
-                        num += wk * src[xx] / gain[std::min(gain.size() - 1, static_cast<size_t>(d2 / kBin2))];
+                        const float g = gain[std::min(gain.size() - 1, static_cast<size_t>(d2 / kBin2))];
+                        num += wk * src[xx] / g;
                         den += wk;
+                        if (nd) var += wk * wk * (nk * src[xx] + nf) / (g * g);
                     }
                 }
                 dst[x] = den > 1e-3f ? num / den : 0.0f;
+                if (nd) nd[x] = den > 1e-3f ? var / (den * den) : 0.0f;
             }
 
         }
@@ -217,6 +233,9 @@ kernel::Config kernel_config(const MicroLensGrid& grid, const MatchParams& p) {
     c.fixed_support = p.fixed_support ? 1 : 0;
     c.edge = p.edge_samples ? 1 : 0;
     c.coarse_first_ring = p.coarse_first_ring ? 1 : 0;
+    const double a = std::clamp(p.presmooth, 0.0, 0.33);
+    c.noise_a = static_cast<float>(2 * a * a + (1 - 2 * a) * (1 - 2 * a));
+    c.noise_c = static_cast<float>(2 * a * (1 - 2 * a));
     return c;
 }
 
@@ -344,7 +363,13 @@ std::vector<LensDepth> estimate_virtual_depth(const RawView& raw, const MicroLen
                                               const std::vector<uint8_t>* selected) {
     const Vignetting vig = vignetting ? *vignetting : estimate_vignetting(raw, grid);
     PreparedImage image;
-    prepare_image(raw, grid, vig, image, selected, p.presmooth);
+    double k = p.noise_dn_per_e, f = p.noise_floor_dn2;
+    if (p.noise_auto) {
+        const PixelNoise n = estimate_pixel_noise(raw, grid);
+        k = n.valid ? n.dn_per_e : 0.0;
+        f = n.valid ? n.floor_dn2 : 0.0;
+    }
+    prepare_image(raw, grid, vig, image, selected, p.presmooth, k, f);
     MatchTables tables = make_tables(grid);
     select_lenses(tables, selected);
     std::vector<LensDepth> out = match_prepared(image, tables, kernel_config(grid, p), threads);

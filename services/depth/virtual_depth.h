@@ -86,6 +86,14 @@ struct MatchParams {
     double smooth_pitches = 3.0;     // then average the estimates this close (lens pitches) ...
     double smooth_ratio = 0.08;      // ... that agree with the median within this (relative): no smoothing across edges,
     double smooth_sigmas = 4.0;      // ... or within this many times the frame's single-lens noise where that is larger
+    // The fine sweep's cost is corrected for the pixel noise (docs/depth.md, "The noise-corrected cost").
+    // The noise model, variance = dn_per_e * DN + floor_dn2 (photon transfer): these two as given (both 0:
+    // no correction; DepthEngine::set_noise_model replaces them), or with noise_auto estimated from the
+    // frames themselves every noise_every frames (pixel_noise.h; biased high on finely textured scenes).
+    bool noise_auto = false;
+    int noise_every = 10;
+    double noise_dn_per_e = 0.0;
+    double noise_floor_dn2 = 0.0;
 };
 
 struct LensDepth {
@@ -114,14 +122,16 @@ Vignetting estimate_vignetting(const RawView& raw, const MicroLensGrid& grid);
 struct PreparedImage {
     int width = 0, height = 0;
     std::vector<float> data;
-    kernel::Image view() const { return {data.data(), width, height}; }
+    std::vector<float> noise;  // each pixel's noise variance (empty: no noise model)
+    kernel::Image view() const { return {data.data(), width, height, noise.empty() ? nullptr : noise.data()}; }
     // Bilinear value at (x, y); -1 outside the image.
     float bilinear(double x, double y) const;
 };
 // `matched` (optional, one flag per lens): only those lenses will be matched,
 // so only their micro-images and their neighbours' are prepared.
 void prepare_image(const RawView& raw, const MicroLensGrid& grid, const Vignetting& vignetting, PreparedImage& out,
-                   const std::vector<uint8_t>* matched = nullptr, double presmooth = 0.0);
+                   const std::vector<uint8_t>* matched = nullptr, double presmooth = 0.0,
+                   double noise_dn_per_e = 0.0, double noise_floor_dn2 = 0.0);
 
 // The grid as the kernel's plain tables, and the parameters as its config
 // (the disc radius is limited so that bilinear taps stay inside the disc).

@@ -7,10 +7,11 @@
 #include "nirtrack/calibration/plenoptic_description_file.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/geometry/msg_conversions.h"
+#include "plenoptic_renderer.h"
 
 namespace nirtrack::sim {
 
-msg::PlenopticDescription plenoptic_description(const Rig& rig) {
+msg::PlenopticDescription plenoptic_description(const Rig& rig, const ScenarioOptions* scenario) {
     const auto& g = rig.plenoptic;
     msg::PlenopticDescription d = calibration::describe_plenoptic_geometry(g, "plenoptic");
     for (uint32_t t = 0; t < 3; ++t) {
@@ -25,6 +26,11 @@ msg::PlenopticDescription plenoptic_description(const Rig& rig) {
     }
     d.metric().valid_z_min_mm(185.0);
     d.metric().valid_z_max_mm(215.0);
+    if (scenario && scenario->plenoptic_noise) {
+        d.sensor_noise().dn_per_e(PlenopticRenderer::kDnPerElectron);
+        d.sensor_noise().reference_gain(PlenopticRenderer::kReferenceGain);
+        d.sensor_noise().read_noise_e(scenario->read_noise_e);
+    }
     return d;
 }
 

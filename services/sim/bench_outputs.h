@@ -15,7 +15,9 @@ namespace nirtrack::sim {
 
 // The description message of the rig's plenoptic camera, with the true
 // thin-lens metric model z = (alpha v + beta) / (gamma v + 1).
-msg::PlenopticDescription plenoptic_description(const Rig& rig);
+// With `scenario`: the sensor noise of its plenoptic camera too (none when
+// the scenario renders noise-free frames).
+msg::PlenopticDescription plenoptic_description(const Rig& rig, const ScenarioOptions* scenario = nullptr);
 // YAML with the true NIR intrinsics and distortion, world_T_nir,
 // world_T_plenoptic and nir_T_plenoptic (4x4 row-major, mm).
 std::string truth_yaml(const Rig& rig, const ScenarioOptions& scenario);

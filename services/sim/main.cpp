@@ -212,7 +212,7 @@ int run(ServiceContext& ctx) {
     SimClock clock{realtime_ns() / 1'000'000'000 * 1'000'000'000, s.speed_factor};
 
     // Files for the other services and the tests.
-    const msg::PlenopticDescription description = plenoptic_description(rig);
+    const msg::PlenopticDescription description = plenoptic_description(rig, &s);
     for (const auto& [name, text] : {std::pair{std::string("plenoptic_description.yaml"), calibration::plenoptic_description_yaml(description, "nirtrack-sim")},
                                      std::pair{std::string("truth.yaml"), truth_yaml(rig, s)}}) {
         if (Status st = write_text_file(o.output_dir + "/" + name, text); !st) {

@@ -11,8 +11,8 @@ constexpr double kPlateHalfMm = 22.0;  // fixture plate / tissue patch half size
 constexpr double kTableBelowMm = 40.0;
 constexpr double kLightDn = 200.0;     // white Lambertian surface at reference settings
 constexpr double kRefExposureUs = 20000.0;
-constexpr double kRefGain = 10.0;
-constexpr double kDnPerE = 0.08;       // at the reference gain
+constexpr double kRefGain = PlenopticRenderer::kReferenceGain;
+constexpr double kDnPerE = PlenopticRenderer::kDnPerElectron;  // at the reference gain
 
 // Vignetting across a micro-image (cos^4-like roll-off to the rim).
 float micro_vignette(double rho_over_radius) {

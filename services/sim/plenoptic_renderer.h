@@ -23,6 +23,9 @@ namespace nirtrack::sim {
 
 class PlenopticRenderer {
 public:
+    // The sensor's photon transfer (also in the camera description).
+    static constexpr double kDnPerElectron = 0.08;  // at the reference gain
+    static constexpr double kReferenceGain = 10.0;
     PlenopticRenderer(const ScenarioOptions& scenario, const Rig& rig);
 
     // Renders a sensor_width x sensor_height mono8 raw frame. If `depth_mm` is

@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
 #include <iomanip>
 #include <sstream>
 #include <stdexcept>
@@ -63,6 +64,22 @@ Result<msg::PlenopticDescription> read_plenoptic_description(const std::string& 
         d.virtual_fy_px(num("virtual_fy_px"));
         d.virtual_cx_px(num("virtual_cx_px"));
         d.virtual_cy_px(num("virtual_cy_px"));
+        if (const YAML::Node sn = n["sensor_noise"]) {
+            auto val = [&](const char* k) {
+                if (!sn[k]) throw std::runtime_error(std::string("missing 'sensor_noise.") + k + "'");
+                const double v = sn[k].as<double>();
+                if (!std::isfinite(v) || v < 0) {
+                    throw std::runtime_error(std::string("'sensor_noise.") + k + "' must be a finite number >= 0");
+                }
+                return v;
+            };
+            d.sensor_noise().dn_per_e(val("dn_per_e"));
+            d.sensor_noise().reference_gain(val("reference_gain"));
+            d.sensor_noise().read_noise_e(val("read_noise_e"));
+            if (d.sensor_noise().dn_per_e() > 0 && !(d.sensor_noise().reference_gain() > 0)) {
+                throw std::runtime_error("'sensor_noise.reference_gain' must be > 0 when dn_per_e is set");
+            }
+        }
         return R(std::move(d));
     } catch (const std::exception& e) {
         return R(Status::error(path + ": " + e.what()));
@@ -131,6 +148,11 @@ std::string plenoptic_description_yaml(const msg::PlenopticDescription& d, const
     o << "virtual_width_px: " << d.virtual_width_px() << "\nvirtual_height_px: " << d.virtual_height_px() << "\n";
     o << "virtual_fx_px: " << d.virtual_fx_px() << "\nvirtual_fy_px: " << d.virtual_fy_px() << "\n";
     o << "virtual_cx_px: " << d.virtual_cx_px() << "\nvirtual_cy_px: " << d.virtual_cy_px() << "\n";
+    if (d.sensor_noise().dn_per_e() > 0) {
+        o << "sensor_noise:\n  dn_per_e: " << d.sensor_noise().dn_per_e()
+          << "\n  reference_gain: " << d.sensor_noise().reference_gain()
+          << "\n  read_noise_e: " << d.sensor_noise().read_noise_e() << "\n";
+    }
     return o.str();
 }
 

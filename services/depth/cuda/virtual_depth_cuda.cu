@@ -65,6 +65,8 @@ std::string device_name() {
 struct Matcher::Impl {
     void* image = nullptr;
     size_t image_cap = 0;
+    void* noise = nullptr;  // the prepared image's noise variance (with a noise model)
+    size_t noise_cap = 0;
     void* lenses = nullptr;
     size_t lenses_cap = 0;
     void* neighbours = nullptr;
@@ -75,7 +77,7 @@ struct Matcher::Impl {
     cudaEvent_t start = nullptr, before = nullptr, after = nullptr, end = nullptr;
     double kernel_ms = 0, total_ms = 0;
     ~Impl() {
-        for (void* p : {image, lenses, neighbours, out}) {
+        for (void* p : {image, noise, lenses, neighbours, out}) {
             if (p) cudaFree(p);
         }
         for (cudaEvent_t ev : {start, before, after, end}) {
@@ -103,6 +105,8 @@ bool Matcher::run(const PreparedImage& image, const MatchTables& tables, const k
     const size_t n = tables.lenses.size();
     const size_t image_bytes = image.data.size() * sizeof(float);
     if (!reserve(&m.image, &m.image_cap, image_bytes, error)) return false;
+    const bool with_noise = !image.noise.empty();
+    if (with_noise && !reserve(&m.noise, &m.noise_cap, image.noise.size() * sizeof(float), error)) return false;
     if (!reserve(&m.lenses, &m.lenses_cap, n * sizeof(kernel::LensEntry) + 1, error)) return false;
     if ((e = cudaMemcpyAsync(m.lenses, tables.lenses.data(), n * sizeof(kernel::LensEntry), cudaMemcpyHostToDevice,
                              m.stream)) != cudaSuccess) {
@@ -121,8 +125,13 @@ bool Matcher::run(const PreparedImage& image, const MatchTables& tables, const k
     if ((e = cudaMemcpyAsync(m.image, image.data.data(), image_bytes, cudaMemcpyHostToDevice, m.stream)) != cudaSuccess) {
         return error = describe(e, "upload of the prepared image"), false;
     }
+    if (with_noise && (e = cudaMemcpyAsync(m.noise, image.noise.data(), image.noise.size() * sizeof(float),
+                                           cudaMemcpyHostToDevice, m.stream)) != cudaSuccess) {
+        return error = describe(e, "upload of the noise image"), false;
+    }
     cudaEventRecord(m.before, m.stream);
-    const kernel::Image img{static_cast<const float*>(m.image), image.width, image.height};
+    const kernel::Image img{static_cast<const float*>(m.image), image.width, image.height,
+                            with_noise ? static_cast<const float*>(m.noise) : nullptr};
     constexpr int kBlock = 128;
     const int blocks = static_cast<int>((n + kBlock - 1) / kBlock);
     if (n > 0) {
