@@ -6,9 +6,11 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <random>
 
 #include "plenoptic_renderer.h"
 #include "scene.h"
+#include "pixel_noise.h"
 #include "virtual_depth.h"
 
 using namespace nirtrack;
@@ -212,4 +214,110 @@ TEST(VirtualDepthFilter, AveragesInverseDepth) {
     };
     const double m = 0.5 * (filtered_median(false) + filtered_median(true));
     EXPECT_NEAR(m, 2.0 / (1 / 2.8 + 1 / 3.2), 0.002);
+}
+
+namespace {
+// The synthetic raw image with Gaussian noise of variance k DN + f (and 8-bit
+// rounding), inside the micro-images only.
+std::vector<uint8_t> noisy(const geometry::PlenopticGeometry& g, std::vector<uint8_t> raw, double k, double f, uint32_t seed) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> n(0.0, 1.0);
+    for (uint8_t& p : raw) {
+        if (p == 0) continue;
+        p = static_cast<uint8_t>(std::clamp(std::lround(p + n(rng) * std::sqrt(k * p + f)), 1L, 255L));
+    }
+    (void)g;
+    return raw;
+}
+}  // namespace
+
+// The pixel noise model from the frame itself: on a smooth scene (a ramp
+// from 40 to 190 DN across the sensor, which the operator does not see) it
+// finds the noise that was added.
+TEST(PixelNoise, EstimatedFromTheFrame) {
+    const auto g = bench();
+    const MicroLensGrid grid(g, 1.8);
+    std::vector<uint8_t> ramp(static_cast<size_t>(g.sensor_width_px) * g.sensor_height_px, 0);
+    const double r = 0.5 * g.micro_image_diameter_px;
+    for (const Lens& l : grid.lenses()) {
+        for (int y = static_cast<int>(l.image_center_px.y() - r); y <= static_cast<int>(l.image_center_px.y() + r); ++y) {
+            for (int x = static_cast<int>(l.image_center_px.x() - r); x <= static_cast<int>(l.image_center_px.x() + r); ++x) {
+                if (x < 0 || y < 0 || x >= g.sensor_width_px || y >= g.sensor_height_px) continue;
+                if ((Eigen::Vector2d(x, y) - l.image_center_px).norm() > r) continue;
+                ramp[static_cast<size_t>(y) * g.sensor_width_px + x] = static_cast<uint8_t>(40 + 150.0 * x / g.sensor_width_px);
+            }
+        }
+    }
+    const auto raw = noisy(g, ramp, 0.1, 0.5, 7);
+    const RawView view{raw.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px};
+    const PixelNoise n = estimate_pixel_noise(view, grid);
+    ASSERT_TRUE(n.valid) << n.why;
+    EXPECT_NEAR(n.dn_per_e, 0.1, 0.01);
+    // Variance at a typical level (128 DN): 13.3 DN^2 (+ 1/12 of rounding).
+    EXPECT_NEAR(n.dn_per_e * 128 + n.floor_dn2, 0.1 * 128 + 0.5 + 1.0 / 12, 0.7);
+    // A flat black frame: nothing to fit, and it says so.
+    const std::vector<uint8_t> black(raw.size(), 0);
+    const PixelNoise none = estimate_pixel_noise({black.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, grid);
+    EXPECT_FALSE(none.valid);
+    EXPECT_NE(none.why.find("intensity levels"), std::string::npos) << none.why;
+}
+
+// The description's sensor noise at a frame's gain: K scales with the gain,
+// the floor is the read noise through K plus 8-bit rounding; mono16 frames are
+// matched on their high byte.
+TEST(PixelNoise, FromTheDescriptionAtTheFramesGain) {
+    msg::PlenopticDescription d;
+    EXPECT_FALSE(noise_from_description(d, 10).valid);
+    d.sensor_noise().dn_per_e(0.08);
+    d.sensor_noise().reference_gain(10);
+    d.sensor_noise().read_noise_e(8);
+    const PixelNoise a = noise_from_description(d, 10), b = noise_from_description(d, 20), c = noise_from_description(d, 0);
+    ASSERT_TRUE(a.valid);
+    EXPECT_DOUBLE_EQ(a.dn_per_e, 0.08);
+    EXPECT_NEAR(a.floor_dn2, 0.64 * 0.64 + 1.0 / 12, 1e-12);
+    EXPECT_DOUBLE_EQ(b.dn_per_e, 0.16);
+    EXPECT_DOUBLE_EQ(c.dn_per_e, 0.08);  // no gain on the frame: the reference
+    const PixelNoise w = noise_from_description(d, 10, 2);
+    EXPECT_DOUBLE_EQ(w.dn_per_e, 0.08 / 256);
+}
+
+// The noise-corrected cost, on the bench's renders of the speckled board
+// near the far end of the volume (z 211 mm, v ~ 2.5, where the micro-images
+// overlap least): with the camera's noise model the median error of the
+// lenses on the board is closer to the noise-free render's than without.
+TEST(VirtualDepth, NoiseCorrectedCostRemovesTheNoiseBias) {
+    sim::ScenarioOptions s;
+    s.board_enabled = true;
+    s.board_poses = {"500 0 211 0 0 90"};
+    s.board_speckle = 0.5;  // the calibration scenario's (with 0.2 the correction overshoots: docs/depth.md)
+    const sim::Rig rig = sim::make_rig(s);
+    const auto& g = rig.plenoptic;
+    const MicroLensGrid grid(g, 1.8);
+    const auto median_error = [&](bool noise, const PixelNoise* model) {
+        s.plenoptic_noise = noise;
+        sim::PlenopticRenderer r(s, rig);
+        std::vector<uint8_t> raw(static_cast<size_t>(g.sensor_width_px) * g.sensor_height_px);
+        std::vector<float> z;
+        r.render(sim::scene_at(s, rig, 0.1), s.plenoptic_exposure_us, s.plenoptic_gain, 3, raw.data(), g.sensor_width_px, &z);
+        MatchParams p;
+        if (model) {
+            p.noise_dn_per_e = model->dn_per_e;
+            p.noise_floor_dn2 = model->floor_dn2;
+        }
+        const auto d = estimate_virtual_depth({raw.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, grid, p, 2);
+        std::vector<double> e;
+        for (size_t k = 0; k < d.size(); ++k) {
+            const Eigen::Vector2d c = grid.lenses()[k].image_center_px;
+            const float zt = z[static_cast<size_t>(std::lround(c.y())) * g.sensor_width_px + std::lround(c.x())];
+            if (std::isfinite(d[k].v) && std::isfinite(zt)) e.push_back(d[k].v / g.virtual_depth_of_z(zt) - 1);
+        }
+        EXPECT_GT(e.size(), 1000u);
+        std::nth_element(e.begin(), e.begin() + e.size() / 2, e.end());
+        return e[e.size() / 2];
+    };
+    const PixelNoise model = noise_from_description(sim::plenoptic_description(rig, &s), s.plenoptic_gain);
+    ASSERT_TRUE(model.valid);
+    const double clean = median_error(false, nullptr), plain = median_error(true, nullptr), corrected = median_error(true, &model);
+    std::printf("median relative error of v: noise-free %+.4f, noisy %+.4f, noisy corrected %+.4f\n", clean, plain, corrected);
+    EXPECT_LT(std::abs(corrected - clean), std::abs(plain - clean));
 }
