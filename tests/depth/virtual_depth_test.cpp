@@ -6,7 +6,10 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <cstring>
+#include <fstream>
 #include <random>
+#include <tuple>
 
 #include "plenoptic_renderer.h"
 #include "scene.h"
@@ -123,6 +126,7 @@ TEST(VirtualDepth, BenchRawFrameAgainstTrueDepth) {
 }
 
 #include "bench_outputs.h"
+#include "nirtrack/calibration/plenoptic_description_file.h"
 #include "depth_image.h"
 
 TEST(DepthProducts, BenchDepthImageAgainstTheTrueDepth) {
@@ -320,4 +324,39 @@ TEST(VirtualDepth, NoiseCorrectedCostRemovesTheNoiseBias) {
     const double clean = median_error(false, nullptr), plain = median_error(true, nullptr), corrected = median_error(true, &model);
     std::printf("median relative error of v: noise-free %+.4f, noisy %+.4f, noisy corrected %+.4f\n", clean, plain, corrected);
     EXPECT_LT(std::abs(corrected - clean), std::abs(plain - clean));
+}
+
+// The description file carries the sensor noise (optional section), and
+// refuses impossible values with the key's name.
+TEST(PixelNoise, DescriptionFileSensorNoise) {
+    sim::ScenarioOptions s;
+    const sim::Rig rig = sim::make_rig(s);
+    const msg::PlenopticDescription d = sim::plenoptic_description(rig, &s);
+    ASSERT_GT(d.sensor_noise().dn_per_e(), 0);
+    const std::string path = ::testing::TempDir() + "/noise_description.yaml";
+    ASSERT_TRUE(calibration::write_plenoptic_description(path, d, "test"));
+    auto back = calibration::read_plenoptic_description(path);
+    ASSERT_TRUE(back) << back.message();
+    EXPECT_DOUBLE_EQ(back->sensor_noise().dn_per_e(), d.sensor_noise().dn_per_e());
+    EXPECT_DOUBLE_EQ(back->sensor_noise().reference_gain(), d.sensor_noise().reference_gain());
+    EXPECT_DOUBLE_EQ(back->sensor_noise().read_noise_e(), d.sensor_noise().read_noise_e());
+    // Noise-free bench: no section, read back as unknown.
+    s.plenoptic_noise = false;
+    ASSERT_TRUE(calibration::write_plenoptic_description(path, sim::plenoptic_description(rig, &s), "test"));
+    back = calibration::read_plenoptic_description(path);
+    ASSERT_TRUE(back);
+    EXPECT_EQ(back->sensor_noise().dn_per_e(), 0);
+    const std::string text = calibration::plenoptic_description_yaml(d, "test");
+    for (const auto& [from, to, key] : {std::tuple{"dn_per_e: 0.08", "dn_per_e: -0.08", "sensor_noise.dn_per_e"},
+                                        std::tuple{"reference_gain: 10", "reference_gain: 0", "reference_gain"},
+                                        std::tuple{"  read_noise_e: 8\n", "\n", "sensor_noise.read_noise_e"}}) {
+        std::string bad = text;
+        const size_t at = bad.find(from);
+        ASSERT_NE(at, std::string::npos) << from;
+        bad.replace(at, std::strlen(from), to);
+        std::ofstream(path) << bad;
+        const auto r = calibration::read_plenoptic_description(path);
+        EXPECT_FALSE(r) << key;
+        if (!r) EXPECT_NE(r.message().find(key), std::string::npos) << r.message();
+    }
 }
