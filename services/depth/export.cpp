@@ -17,6 +17,7 @@
 #include <variant>
 
 #include "depth_engine.h"
+#include "pixel_noise.h"
 #include "player.h"
 #include "depth_image.h"
 #include "depth_maps.h"
@@ -36,6 +37,7 @@ struct RecordedFrame {
     bool has_description = false;
     uint64_t index = 0;
     int64_t stamp_ns = 0;
+    double gain = 0;  // the frame's camera gain
 };
 
 // Frame `index` (or, when index < 0, the one stamped `stamp`) of `topic` in a
@@ -89,6 +91,7 @@ Status read_recorded_frame(const std::string& path, const std::string& topic, lo
             }
             out.index = static_cast<uint64_t>(n);
             out.stamp_ns = im->header().stamp_ns();
+            out.gain = im->gain();
             found = true;
         },
         [&](const record::PlayTime&) { return !found; });
@@ -129,7 +132,9 @@ void usage(std::FILE* f) {
                  "depth and confidence maps over the raw image (colour-mapped PNG with a scale bar, at --map-scale\n"
                  "of the raw size, default 0.5; colour range --map-range or the 2nd..98th percentile) and one CSV\n"
                  "line per lens; and the description used, as nirtrack YAML (what a Raytrix file was mapped to).\n"
-                 "Units (metric clouds): mm (as on the DDS topics) or m.\n"
+                 "Units (metric clouds): mm (as on the DDS topics) or m. When the description gives the sensor's\n"
+                 "noise (sensor_noise), the matching cost is corrected for it at the recorded frame's gain (a raw\n"
+                 "file: the description's reference gain), as in the service.\n"
                  "Exit code 0 on success, 1 on a bad input, 2 on usage.\n");
 }
 
@@ -283,6 +288,7 @@ int run_export(int argc, char** argv) {
     std::optional<DescriptionFile> file;
     std::optional<msg::PlenopticDescription> d;
     Result<PgmImage> raw = Result<PgmImage>::error("no raw frame");
+    double frame_gain = 0;  // a recorded frame's gain (a raw file has none: the description's reference gain)
     if (!description_path.empty()) {
         auto f = DescriptionFile::load(description_path, optics);
         if (!f) return std::fprintf(stderr, "nirtrack-depth export: %s\n", f.message().c_str()), 1;
@@ -302,6 +308,7 @@ int run_export(int argc, char** argv) {
             description_path = recording_path + " (plenoptic/description)";
         }
         raw = std::move(rf.image);
+        frame_gain = rf.gain;
         raw_path = recording_path + " " + raw_topic + " #" + std::to_string(rf.index) + " (stamp " +
                    std::to_string(rf.stamp_ns) + ")";
     } else {
@@ -349,6 +356,12 @@ int run_export(int argc, char** argv) {
     }
     const Vignetting vig = estimate_vignetting(view, grid);
     DepthEngine engine(p, threads, backend);
+    // As the service (depth.noise.model description): the description's sensor noise at the frame's gain.
+    engine.set_noise_model(noise_from_description(*d, frame_gain, raw->bytes_per_pixel));
+    if (engine.noise().valid) {
+        std::fprintf(stderr, "nirtrack-depth export: pixel noise model from the description: variance = %.4g DN + %.3g DN^2%s\n",
+                     engine.noise().dn_per_e, engine.noise().floor_dn2, frame_gain > 0 ? " (the frame's gain)" : " (its reference gain)");
+    }
     const auto t0 = std::chrono::steady_clock::now();
     const auto lenses = engine.estimate(view, grid, vig);
     DepthProducts prod;
