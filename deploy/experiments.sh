@@ -11,6 +11,8 @@
 #   deploy/experiments.sh --seconds 30       shorter runs
 #   deploy/experiments.sh --depth oracle     the bench's oracle depth instead of nirtrack-depth
 #   deploy/experiments.sh --track-set depth.sample=centre   a tracker setting for every run (repeatable)
+#   deploy/experiments.sh --depth-set depth.noise.model=off   a depth-service setting for every run and
+#                                            the calibration (repeatable)
 #   deploy/experiments.sh --calibration truth   the bench's true calibration files instead of nirtrack-calibrate
 #   deploy/experiments.sh --only F6 --keep-calibration   rerun some, on the calibration of an earlier run
 #   deploy/experiments.sh --out DIR --results DIR        elsewhere than build/experiments and docs/results
@@ -35,6 +37,7 @@ only=""
 depth=service
 list=false
 track_sets=()
+depth_sets=()
 calibration=service
 keep_calibration=false
 out=""
@@ -45,6 +48,7 @@ while [[ $# -gt 0 ]]; do
     --only) only=$2; shift 2 ;;
     --depth) depth=$2; shift 2 ;;
     --track-set) track_sets+=(--set "$2"); shift 2 ;;
+    --depth-set) depth_sets+=(--set "$2"); shift 2 ;;
     --calibration) calibration=$2; shift 2 ;;
     --keep-calibration) keep_calibration=true; shift ;;
     --out) out=$2; shift 2 ;;
@@ -122,8 +126,8 @@ calibrate_system() {  # nirtrack-calibrate board, then robot, on the bench, into
     --set sim.references=false --log-level warn >"$dir/board-sim.log" 2>&1 &
   local pids=($!)
   sleep 2
-  "$bin/depth/nirtrack-depth" --domain "$domain" --set depth.total_focus_every=1 --log-level warn \
-    >"$dir/board-depth.log" 2>&1 &
+  "$bin/depth/nirtrack-depth" --domain "$domain" --set depth.total_focus_every=1 ${depth_sets[@]+"${depth_sets[@]}"} \
+    --log-level warn >"$dir/board-depth.log" 2>&1 &
   pids+=($!)
   local rc=0
   "$bin/calibrate/nirtrack-calibrate" board --domain "$domain" --dir "$caldir" --views 12 --timeout 150 \
@@ -140,7 +144,8 @@ calibrate_system() {  # nirtrack-calibrate board, then robot, on the bench, into
   "$bin/calibrate/nirtrack-calibrate" serve --domain "$domain" --dir "$caldir" --instance calibrate-serve \
     --log-level warn >"$dir/robot-serve.log" 2>&1 &
   pids+=($!); sleep 0.7
-  "$bin/depth/nirtrack-depth" --domain "$domain" --mode targeted --log-level warn >"$dir/robot-depth.log" 2>&1 &
+  "$bin/depth/nirtrack-depth" --domain "$domain" --mode targeted ${depth_sets[@]+"${depth_sets[@]}"} --log-level warn \
+    >"$dir/robot-depth.log" 2>&1 &
   pids+=($!); sleep 0.7
   "$bin/track/nirtrack-track" --domain "$domain" --tools "$dir/robot-bench/fixture.yaml" >"$dir/robot-track.log" 2>&1 &
   pids+=($!)
@@ -185,7 +190,8 @@ run_condition() {  # name scenario extra seconds tracker-sets table
     >"$dir/capture-plenoptic.log" 2>&1 &
   pids+=($!); sleep 0.7
   if [[ $depth == service ]]; then
-    "$bin/depth/nirtrack-depth" --domain "$domain" --mode targeted --log-level warn >"$dir/depth.log" 2>&1 &
+    "$bin/depth/nirtrack-depth" --domain "$domain" --mode targeted ${depth_sets[@]+"${depth_sets[@]}"} --log-level warn \
+      >"$dir/depth.log" 2>&1 &
     pids+=($!); sleep 0.7
   fi
   "$bin/record/nirtrack-record" --domain "$domain" --out "$dir/run.mcap" --log-level warn \

@@ -61,7 +61,7 @@ int main(int argc, char** argv) {
     bool noise = true;
     std::string backend = "cpu", preset = "bench";
     std::string board_pose;  // --board: the calibration board in front of the fixture
-    std::string noise_model = "description";
+    std::string noise_model = "off";  // as the service (depth.noise.model)
     std::string metric_file;  // --metric: the metric model of this description file (a calibration's)
     bool by_depth = false;   // --by-depth: errors binned by the true depth
     double speckle = 0.0;
@@ -91,9 +91,11 @@ int main(int argc, char** argv) {
             p.smooth_ratio = std::atof(argv[++i]);
         } else if (arg("--smooth-sigmas")) {
             p.smooth_sigmas = std::atof(argv[++i]);
+        } else if (arg("--noise-correction")) {
+            p.noise_correction = std::atof(argv[++i]);
         } else if (arg("--noise-model")) {
-            // description (the bench camera's sensor noise, the default), auto (estimated from the
-            // frames), off, or "K,F" (variance = K DN + F)
+            // off (the default, as the service), description (the bench camera's sensor noise),
+            // auto (estimated from the frames), or "K,F" (variance = K DN + F)
             noise_model = argv[++i];
             p.noise_auto = noise_model == "auto";
             p.noise_dn_per_e = p.noise_floor_dn2 = 0;
@@ -127,7 +129,7 @@ int main(int argc, char** argv) {
                 "                   [--presmooth A] [--v-min V] [--v-max V] [--smooth PITCHES] [--smooth-ratio R] [--smooth-sigmas K]\n"
                 "                   [--no-fixed-support] [--no-edge] [--no-noise] [--no-filter] [--backend cpu|cuda|auto]\n"
                 "                   [--preset bench|full] [--board \"x y z rx ry rz\" [--speckle A]] [--by-depth] [--metric FILE]\n"
-                "                   [--noise-model description|auto|off|K,F]\n"
+                "                   [--noise-model description|auto|off|K,F] [--noise-correction SHARE]\n"
                 "  Renders the fixture at N poses along the paper path (the 50x50x30 mm volume) and\n"
                 "  prints accuracy and timing as markdown (docs/performance.md). --board: the calibration\n"
                 "  checkerboard in front at that pose (world, mm and degrees), speckled by A. --metric: use the\n"

@@ -48,8 +48,9 @@ std::vector<LensDepth> DepthEngine::estimate(const RawView& raw, const MicroLens
         noise_.valid = p_.noise_dn_per_e > 0 || p_.noise_floor_dn2 > 0;
         if (!noise_.valid) noise_.why = "no noise model";
     }
-    prepare_image(raw, grid, vig, image_, selected, p_.presmooth, noise_.valid ? noise_.dn_per_e : 0.0,
-                  noise_.valid ? noise_.floor_dn2 : 0.0);
+    // The share of the expected noise the cost removes (MatchParams::noise_correction).
+    const double share = noise_.valid ? p_.noise_correction : 0.0;
+    prepare_image(raw, grid, vig, image_, selected, p_.presmooth, share * noise_.dn_per_e, share * noise_.floor_dn2);
     // The neighbour table depends on the grid only; the selection flags are
     // rewritten in place every frame.
     const bool new_grid = grid.id() != tables_grid_id_;

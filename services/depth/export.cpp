@@ -111,7 +111,7 @@ void usage(std::FILE* f) {
                  "  outputs:   [--total-focus FILE.pgm|.png] [--depth-map FILE.png] [--confidence-map FILE.png]\n"
                  "             [--lenses FILE.csv] [--map-scale S] [--map-range LO,HI] [--write-description FILE.yaml]\n"
                  "  cloud:     [--units mm|m] [--ascii] [--min-confidence C]\n"
-                 "  matching:  [--v-min V] [--v-max V] [--backend auto|cpu|cuda] [--threads N]\n"
+                 "  matching:  [--v-min V] [--v-max V] [--backend auto|cpu|cuda] [--threads N] [--noise-model off|description]\n"
                  "  Raytrix:   [--pixel-size-mm P --main-lens-focal-mm F --main-lens-to-mla-mm D --mla-to-sensor-mm B]\n"
                  "\n"
                  "Estimates the depth of one raw plenoptic frame -- a binary PGM (8 or 16 bit; the bench writes one\n"
@@ -132,9 +132,10 @@ void usage(std::FILE* f) {
                  "depth and confidence maps over the raw image (colour-mapped PNG with a scale bar, at --map-scale\n"
                  "of the raw size, default 0.5; colour range --map-range or the 2nd..98th percentile) and one CSV\n"
                  "line per lens; and the description used, as nirtrack YAML (what a Raytrix file was mapped to).\n"
-                 "Units (metric clouds): mm (as on the DDS topics) or m. When the description gives the sensor's\n"
-                 "noise (sensor_noise), the matching cost is corrected for it at the recorded frame's gain (a raw\n"
-                 "file: the description's reference gain), as in the service.\n"
+                 "Units (metric clouds): mm (as on the DDS topics) or m. With --noise-model description and a\n"
+                 "description that gives the sensor's noise (sensor_noise), the matching cost is corrected for it\n"
+                 "at the recorded frame's gain (a raw file: the description's reference gain), as the service does\n"
+                 "with depth.noise.model description; default off, as the service.\n"
                  "Exit code 0 on success, 1 on a bad input, 2 on usage.\n");
 }
 
@@ -145,7 +146,7 @@ bool ends_with(const std::string& s, const std::string& suffix) {
 }  // namespace
 
 int run_export(int argc, char** argv) {
-    std::string raw_path, description_path, out_path, focus_path, units = "mm", backend = "auto";
+    std::string raw_path, description_path, out_path, focus_path, units = "mm", backend = "auto", noise_model = "off";
     std::string recording_path, raw_topic = "plenoptic/raw", frame_text, stamp_text;
     std::string depth_map_path, confidence_map_path, lenses_path, map_range, description_out;
     bool ascii = false;
@@ -214,6 +215,7 @@ int run_export(int argc, char** argv) {
                                   : a == "--map-range"      ? &map_range
                                   : a == "--units"          ? &units
                                   : a == "--backend"        ? &backend
+                                  : a == "--noise-model"    ? &noise_model
                                                             : nullptr;
             if (target) {
                 if (!value(*target)) return 2;
@@ -227,6 +229,11 @@ int run_export(int argc, char** argv) {
         }
     }
     threads = static_cast<int>(threads_d);
+    if (noise_model != "off" && noise_model != "description") {
+        std::fprintf(stderr, "nirtrack-depth export: --noise-model takes off or description (not '%s')\n", noise_model.c_str());
+        return 2;
+    }
+    const bool noise_from_desc = noise_model == "description";
     if (recording_path.empty() ? (raw_path.empty() || description_path.empty() || out_path.empty())
                                : (!raw_path.empty() || out_path.empty())) {
         std::fprintf(stderr, "nirtrack-depth export: give --raw and --description, or --recording; and --out\n");
@@ -356,8 +363,9 @@ int run_export(int argc, char** argv) {
     }
     const Vignetting vig = estimate_vignetting(view, grid);
     DepthEngine engine(p, threads, backend);
-    // As the service (depth.noise.model description): the description's sensor noise at the frame's gain.
-    engine.set_noise_model(noise_from_description(*d, frame_gain, raw->bytes_per_pixel));
+    // With --noise-model description, as the service with depth.noise.model description: the
+    // description's sensor noise at the frame's gain.
+    if (noise_from_desc) engine.set_noise_model(noise_from_description(*d, frame_gain, raw->bytes_per_pixel));
     if (engine.noise().valid) {
         std::fprintf(stderr, "nirtrack-depth export: pixel noise model from the description: variance = %.4g DN + %.3g DN^2%s\n",
                      engine.noise().dn_per_e, engine.noise().floor_dn2, frame_gain > 0 ? " (the frame's gain)" : " (its reference gain)");

@@ -58,7 +58,7 @@ struct DepthOptions {
     calibration::RaytrixCameraOptions raytrix;
     int raytrix_width = 0, raytrix_height = 0;
     MatchParams match;
-    std::string noise_model = "description";
+    std::string noise_model = "off";
     msg::SensorNoise noise_override;  // dn_per_e > 0: replaces the description's
 
     void declare(ConfigSchema& s) {
@@ -110,10 +110,13 @@ struct DepthOptions {
         s.add("match.smooth_pitches", &match.smooth_pitches, "estimates this close (lens pitches) are averaged ...", 1.0, 6.0);
         s.add("match.smooth_ratio", &match.smooth_ratio, "... when within this (relative) of the median: no smoothing across depth edges", 0.0, 1.0);
         s.add("depth.noise.model", &noise_model,
-              "pixel noise the matching cost is corrected for (docs/depth.md): description (the camera description's "
-              "sensor_noise at each frame's gain, or depth.noise.* below; none: no correction), auto (estimated from the "
-              "frames; biased high on finely textured scenes), off",
+              "pixel noise the fine sweep's cost is corrected for (docs/depth.md): off (the default: the correction "
+              "lowers the dense depth's bias but makes each estimate noisier, and the tracker loses more than it gains), "
+              "description (the camera description's sensor_noise at each frame's gain, or depth.noise.* below; none: no "
+              "correction), auto (estimated from the frames; biased high on finely textured scenes)",
               {"description", "auto", "off"});
+        s.add("match.noise_correction", &match.noise_correction,
+              "with depth.noise.model on: share of the pixel noise's expected variance the fine sweep's cost removes (1: all; docs/depth.md)", 0.0, 1.0);
         s.add("depth.noise.dn_per_e", &noise_override.dn_per_e(),
               "with model description: the sensor's gain K in DN per electron at depth.noise.reference_gain (EMVA 1288 "
               "datasheet), replacing the description's; 0: the description's", 0.0, 1000.0);

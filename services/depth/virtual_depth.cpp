@@ -369,7 +369,7 @@ std::vector<LensDepth> estimate_virtual_depth(const RawView& raw, const MicroLen
         k = n.valid ? n.dn_per_e : 0.0;
         f = n.valid ? n.floor_dn2 : 0.0;
     }
-    prepare_image(raw, grid, vig, image, selected, p.presmooth, k, f);
+    prepare_image(raw, grid, vig, image, selected, p.presmooth, p.noise_correction * k, p.noise_correction * f);
     MatchTables tables = make_tables(grid);
     select_lenses(tables, selected);
     std::vector<LensDepth> out = match_prepared(image, tables, kernel_config(grid, p), threads);

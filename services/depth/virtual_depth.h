@@ -92,6 +92,10 @@ struct MatchParams {
     // frames themselves every noise_every frames (pixel_noise.h; biased high on finely textured scenes).
     bool noise_auto = false;
     int noise_every = 10;
+    // The share of the expected noise removed from the variances (1: all). Removing all of it takes
+    // the noise-induced bias out but makes each estimate noisier (it divides by the smaller
+    // noise-free variances); half of it gave the best dense depth on the bench (docs/depth.md).
+    double noise_correction = 0.5;
     double noise_dn_per_e = 0.0;
     double noise_floor_dn2 = 0.0;
 };

@@ -297,7 +297,7 @@ TEST(VirtualDepth, NoiseCorrectedCostRemovesTheNoiseBias) {
     const sim::Rig rig = sim::make_rig(s);
     const auto& g = rig.plenoptic;
     const MicroLensGrid grid(g, 1.8);
-    const auto median_error = [&](bool noise, const PixelNoise* model) {
+    const auto median_error = [&](bool noise, const PixelNoise* model, double share = 1.0) {
         s.plenoptic_noise = noise;
         sim::PlenopticRenderer r(s, rig);
         std::vector<uint8_t> raw(static_cast<size_t>(g.sensor_width_px) * g.sensor_height_px);
@@ -307,6 +307,7 @@ TEST(VirtualDepth, NoiseCorrectedCostRemovesTheNoiseBias) {
         if (model) {
             p.noise_dn_per_e = model->dn_per_e;
             p.noise_floor_dn2 = model->floor_dn2;
+            p.noise_correction = share;
         }
         const auto d = estimate_virtual_depth({raw.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, grid, p, 2);
         std::vector<double> e;
@@ -321,9 +322,12 @@ TEST(VirtualDepth, NoiseCorrectedCostRemovesTheNoiseBias) {
     };
     const PixelNoise model = noise_from_description(sim::plenoptic_description(rig, &s), s.plenoptic_gain);
     ASSERT_TRUE(model.valid);
-    const double clean = median_error(false, nullptr), plain = median_error(true, nullptr), corrected = median_error(true, &model);
-    std::printf("median relative error of v: noise-free %+.4f, noisy %+.4f, noisy corrected %+.4f\n", clean, plain, corrected);
+    const double clean = median_error(false, nullptr), plain = median_error(true, nullptr), corrected = median_error(true, &model),
+                 half = median_error(true, &model, 0.5);
+    std::printf("median relative error of v: noise-free %+.4f, noisy %+.4f, noisy corrected %+.4f (half: %+.4f)\n", clean,
+                plain, corrected, half);
     EXPECT_LT(std::abs(corrected - clean), std::abs(plain - clean));
+    EXPECT_LT(std::abs(half - clean), std::abs(plain - clean));
 }
 
 // The description file carries the sensor noise (optional section), and
@@ -357,6 +361,8 @@ TEST(PixelNoise, DescriptionFileSensorNoise) {
         std::ofstream(path) << bad;
         const auto r = calibration::read_plenoptic_description(path);
         EXPECT_FALSE(r) << key;
-        if (!r) EXPECT_NE(r.message().find(key), std::string::npos) << r.message();
+        if (!r) {
+            EXPECT_NE(r.message().find(key), std::string::npos) << r.message();
+        }
     }
 }
