@@ -9,6 +9,11 @@ namespace nirtrack::depth {
 
 DepthEngine::DepthEngine(const MatchParams& p, int threads, const std::string& backend)
     : p_(p), threads_(threads), backend_("cpu") {
+    // The noise model as given (noise_auto: estimated in estimate(); set_noise_model replaces it).
+    noise_.dn_per_e = p.noise_dn_per_e;
+    noise_.floor_dn2 = p.noise_floor_dn2;
+    noise_.valid = p.noise_dn_per_e > 0 || p.noise_floor_dn2 > 0;
+    if (!noise_.valid) noise_.why = "no noise model";
     if (backend == "cpu") {
         note_ = "CPU backend (" + std::to_string(threads) + " threads)";
         return;
@@ -26,10 +31,7 @@ DepthEngine::DepthEngine(const MatchParams& p, int threads, const std::string& b
 
 DepthEngine::~DepthEngine() = default;
 
-void DepthEngine::set_noise_model(const PixelNoise& n) {
-    noise_ = n;
-    noise_set_ = true;
-}
+void DepthEngine::set_noise_model(const PixelNoise& n) { noise_ = n; }
 
 std::vector<LensDepth> DepthEngine::estimate(const RawView& raw, const MicroLensGrid& grid, const Vignetting& vig,
                                              const std::vector<uint8_t>* selected) {
@@ -41,12 +43,6 @@ std::vector<LensDepth> DepthEngine::estimate(const RawView& raw, const MicroLens
             if (n.valid || !noise_.valid) noise_ = n;
         }
         frames_since_noise_ = (frames_since_noise_ + 1) % std::max(1, p_.noise_every);
-    } else if (!noise_set_) {
-        noise_ = {};
-        noise_.dn_per_e = p_.noise_dn_per_e;
-        noise_.floor_dn2 = p_.noise_floor_dn2;
-        noise_.valid = p_.noise_dn_per_e > 0 || p_.noise_floor_dn2 > 0;
-        if (!noise_.valid) noise_.why = "no noise model";
     }
     // The share of the expected noise the cost removes (MatchParams::noise_correction).
     const double share = noise_.valid ? p_.noise_correction : 0.0;

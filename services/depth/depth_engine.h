@@ -57,7 +57,6 @@ private:
     MatchTables tables_;
     double gpu_kernel_ms_ = 0;
     PixelNoise noise_;
-    bool noise_set_ = false;  // noise_ from set_noise_model (else from MatchParams)
     int frames_since_noise_ = 0;
 };
 

@@ -409,13 +409,8 @@ int run(ServiceContext& ctx) {
             frames_since_vignetting = 0;
         }
         if (o.noise_model == "description") {
-            msg::PlenopticDescription with_noise;
-            const msg::PlenopticDescription* d = &cam->description;
-            if (o.noise_override.dn_per_e() > 0) {
-                with_noise.sensor_noise(o.noise_override);
-                d = &with_noise;
-            }
-            engine.set_noise_model(noise_from_description(*d, image.gain(), bpp));
+            const msg::SensorNoise& sensor = o.noise_override.dn_per_e() > 0 ? o.noise_override : cam->description.sensor_noise();
+            engine.set_noise_model(noise_from_sensor(sensor, image.gain(), bpp));
         }
         const auto lenses = engine.estimate(view, *cam->grid, vig, targeted ? &selected : nullptr);
         if (const PixelNoise& n = engine.noise(); n.valid != noise_logged.valid ||

@@ -175,6 +175,8 @@ NIRTRACK_HD inline float cost_at(const Image& img, const LensEntry& L, const Len
     float num = 0, den = 0;
     int u = 0;
     const float k = 1.0f - w;
+    // The noise sums only where they are used.
+    const Image src = noise_corrected ? img : Image{img.data, img.width, img.height, nullptr};
     for (int q = 0; q < count; ++q) {
         const NeighbourEntry& nb = neighbours[L.first_neighbour + q];
         const LensEntry& N = lenses[nb.lens];
@@ -190,12 +192,11 @@ NIRTRACK_HD inline float cost_at(const Image& img, const LensEntry& L, const Len
         const float sx = L.cx + ux0 - N.cx, sy = L.cy + uy0 - N.cy, sx1 = L.cx + ux1 - N.cx, sy1 = L.cy + uy1 - N.cy;
         const float far2 = fmaxf(sx * sx + sy * sy, sx1 * sx1 + sy1 * sy1);
         if (far2 > 2.56f * c.radius * c.radius) continue;
-        const PairSums s = pair_sums_support(noise_corrected ? img : Image{img.data, img.width, img.height}, L.cx, L.cy, N.cx,
-                                             N.cy, tx, ty, ux0, uy0, ux1, uy1, c.radius, mean);
+        const PairSums s = pair_sums_support(src, L.cx, L.cy, N.cx, N.cy, tx, ty, ux0, uy0, ux1, uy1, c.radius, mean);
         if (s.n < static_cast<float>(c.min_overlap)) continue;
         float va = s.aa - s.a * s.a / s.n, vb = s.bb - s.b * s.b / s.n;
         if (va <= 1e-6f || vb <= 1e-6f) continue;
-        if (noise_corrected && img.noise) {
+        if (src.noise) {
             // The correlation of the noise-free signals (Spearman's correction
             // for attenuation): each variance less its expected noise. The
             // neighbour's noise depends on the sub-pixel shift (the bilinear

@@ -5,8 +5,7 @@
 
 namespace nirtrack::depth {
 
-PixelNoise estimate_pixel_noise(const RawView& raw, const MicroLensGrid& grid, const std::vector<uint8_t>* lenses,
-                                double radius_fraction) {
+PixelNoise estimate_pixel_noise(const RawView& raw, const MicroLensGrid& grid, double radius_fraction) {
     PixelNoise out;
     constexpr int kBin = 8;           // DN per level bin
     constexpr size_t kMinPerBin = 200;
@@ -15,9 +14,8 @@ PixelNoise estimate_pixel_noise(const RawView& raw, const MicroLensGrid& grid, c
     const double r = radius_fraction * 0.5 * grid.geometry().micro_image_diameter_px;
     const double r2 = r * r;
     const auto& all = grid.lenses();
-    for (size_t k = 0; k < all.size(); ++k) {
-        if (lenses && (k >= lenses->size() || !(*lenses)[k])) continue;
-        const double cx = all[k].image_center_px.x(), cy = all[k].image_center_px.y();
+    for (const Lens& l : all) {
+        const double cx = l.image_center_px.x(), cy = l.image_center_px.y();
         const int y0 = std::max(1, static_cast<int>(std::ceil(cy - r))), y1 = std::min(raw.height - 2, static_cast<int>(std::floor(cy + r)));
         for (int y = y0; y <= y1; ++y) {
             const double dy = y - cy;
@@ -30,17 +28,17 @@ PixelNoise estimate_pixel_noise(const RawView& raw, const MicroLensGrid& grid, c
             const uint8_t* c = b + raw.stride;
             for (int x = x0; x <= x1; ++x) {
                 const int m = (a[x - 1] - 2 * a[x] + a[x + 1]) - 2 * (b[x - 1] - 2 * b[x] + b[x + 1]) + (c[x - 1] - 2 * c[x] + c[x + 1]);
-                const int level = (a[x - 1] + a[x] + a[x + 1] + b[x - 1] + b[x] + b[x + 1] + c[x - 1] + c[x] + c[x + 1]) / 9;
+                const int sum9 = a[x - 1] + a[x] + a[x + 1] + b[x - 1] + b[x] + b[x + 1] + c[x - 1] + c[x] + c[x + 1];
+                const int level = sum9 / 9;
                 if (level >= 250) continue;  // saturation clips the noise
                 // Sobel gradient: uncorrelated with m on white noise (odd
                 // against even taps), so, for Gaussian noise, independent of
                 // it: selecting by it keeps the noise's distribution.
                 const int gx = (a[x + 1] - a[x - 1]) + 2 * (b[x + 1] - b[x - 1]) + (c[x + 1] - c[x - 1]);
                 const int gy = (c[x - 1] + 2 * c[x] + c[x + 1]) - (a[x - 1] + 2 * a[x] + a[x + 1]);
-                bins[static_cast<size_t>(level / kBin)].emplace_back(static_cast<float>(gx * gx + gy * gy),
-                                                                     static_cast<float>(m * m));
-                level_sum[static_cast<size_t>(level / kBin)] += (a[x - 1] + a[x] + a[x + 1] + b[x - 1] + b[x] + b[x + 1] +
-                                                                 c[x - 1] + c[x] + c[x + 1]) / 9.0;
+                const size_t bin = static_cast<size_t>(level / kBin);
+                bins[bin].emplace_back(static_cast<float>(gx * gx + gy * gy), static_cast<float>(m * m));
+                level_sum[bin] += sum9 / 9.0;
             }
         }
     }
@@ -88,13 +86,8 @@ PixelNoise estimate_pixel_noise(const RawView& raw, const MicroLensGrid& grid, c
     return out;
 }
 
-}  // namespace nirtrack::depth
-
-namespace nirtrack::depth {
-
-PixelNoise noise_from_description(const msg::PlenopticDescription& d, double gain, int bytes_per_pixel) {
+PixelNoise noise_from_sensor(const msg::SensorNoise& s, double gain, int bytes_per_pixel) {
     PixelNoise out;
-    const msg::SensorNoise& s = d.sensor_noise();
     if (!(s.dn_per_e() > 0)) {
         out.why = "the camera description has no sensor noise";
         return out;
@@ -109,6 +102,10 @@ PixelNoise noise_from_description(const msg::PlenopticDescription& d, double gai
     }
     out.valid = true;
     return out;
+}
+
+PixelNoise noise_from_description(const msg::PlenopticDescription& d, double gain, int bytes_per_pixel) {
+    return noise_from_sensor(d.sensor_noise(), gain, bytes_per_pixel);
 }
 
 }  // namespace nirtrack::depth

@@ -5,7 +5,6 @@
 #pragma once
 
 #include <string>
-#include <vector>
 
 #include "nirtrack/msg/calibration.h"
 #include "virtual_depth.h"
@@ -26,16 +25,16 @@ struct PixelNoise {
 // of every selected micro-image's usable radius (the vignetting roll-off at
 // the rim is not quadratic), binned by the local mean level; per bin the
 // median of the squared response (robust to texture edges), then a weighted
-// line fit. `lenses` (optional, one flag per lens): only those.
+// line fit.
 // On the bench it is within 5 % of the truth on the calibration board, but
 // 25-40 % high on the textured tracking fixture (fine texture passes the
 // operator): prefer the camera's own figures (noise_from_description).
-PixelNoise estimate_pixel_noise(const RawView& raw, const MicroLensGrid& grid,
-                                const std::vector<uint8_t>* lenses = nullptr, double radius_fraction = 0.7);
+PixelNoise estimate_pixel_noise(const RawView& raw, const MicroLensGrid& grid, double radius_fraction = 0.7);
 
 // The description's sensor noise (IDL SensorNoise, EMVA 1288 figures) for a
 // frame taken at `gain` (<= 0: the reference gain), in the DN the matching
 // sees (mono16 frames: their high byte). Invalid if the description has none.
+PixelNoise noise_from_sensor(const msg::SensorNoise& s, double gain, int bytes_per_pixel = 1);
 PixelNoise noise_from_description(const msg::PlenopticDescription& d, double gain, int bytes_per_pixel = 1);
 
 }  // namespace nirtrack::depth
