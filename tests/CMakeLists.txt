@@ -95,7 +95,7 @@ set_tests_properties(track_bench PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 nirtrack_script_test(depth_pipeline 25 integration)
 nirtrack_script_test(depth_export 26 integration)
 if(NIRTRACK_HAVE_RAYTRIX_SAMPLE)
-  nirtrack_script_test(depth_raytrix 41 integration)
+  nirtrack_script_test(depth_raytrix 48 integration)  # not 40-46: the DDS unit tests
   set_property(TEST depth_raytrix APPEND PROPERTY ENVIRONMENT "NIRTRACK_RAYTRIX_SAMPLE=${NIRTRACK_RAYTRIX_SAMPLE}")
 endif()
 nirtrack_script_test(calibrate_board 27 "integration;slow")
@@ -125,7 +125,7 @@ endif()
 nirtrack_script_test(hot_swap 38 integration)
 set_tests_properties(hot_swap PROPERTIES RUN_SERIAL TRUE)
 # DDS Security: authentication and access control (deploy/security/make-security.sh).
-nirtrack_script_test(dds_security 40 integration)
+nirtrack_script_test(dds_security 47 integration)
 nirtrack_script_test(systemd_units 10 integration)  # no DDS
 set_tests_properties(systemd_units PROPERTIES SKIP_RETURN_CODE 77)
 # Two network namespaces ("OR host", "GPU host") with a discovery server; root only (SKIP otherwise).

@@ -10,7 +10,8 @@ PIDS=()
 cleanup() {
   for p in "${PIDS[@]:-}"; do [[ -n "$p" ]] && kill "$p" 2>/dev/null || true; done
   wait 2>/dev/null || true
-  rm -rf "$WORK"
+  # NIRTRACK_KEEP_WORK=1 keeps every log and file of the run, for debugging a failure.
+  if [[ -n "${NIRTRACK_KEEP_WORK:-}" ]]; then echo "kept $WORK" >&2; else rm -rf "$WORK"; fi
 }
 trap cleanup EXIT
 start() {  # start NAME CMD...: background process, output in $WORK/NAME.log
