@@ -8,6 +8,7 @@
 #   bench/capture/run.sh [BUILD_DIR] [SECONDS] [PRESET]   (default: build, 120, bench)
 #
 # Needs the loopback addresses of deploy/bench-network.sh (root once).
+# NIRTRACK_DATA_SHARING=1 measures with Fast DDS data-sharing (off by default).
 set -euo pipefail
 case "${1:-}" in
   -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; exit 0 ;;

@@ -6,7 +6,8 @@
 #   bench/transport/run.sh [BUILD_DIR] [SECONDS]     (default: build, 120)
 #
 # NIRTRACK_BENCH_UDP=1 adds the same frames over the UDP-only profile on
-# loopback (what crosses between hosts). Prints one Markdown table row per case; raw JSON reports in $OUT (default
+# loopback (what crosses between hosts). NIRTRACK_DATA_SHARING=1 measures
+# with Fast DDS data-sharing (off by default, docs/architecture.md decision 7). Prints one Markdown table row per case; raw JSON reports in $OUT (default
 # build/bench-transport).
 set -euo pipefail
 case "${1:-}" in

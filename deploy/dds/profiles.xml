@@ -30,10 +30,13 @@
   command, status, bench.
 
   Data-sharing (Fast DDS sharing serialized samples between processes on one
-  host) is AUTOMATIC for the stream profiles only: Image is a bounded type, so
-  2 MB frames skip two copies (publish -> callback 0.73 ms instead of 1.39 ms).
-  It is OFF everywhere else: with it a durable sample often never reached a
-  reader that joined late (seen with plenoptic/description;
+  host) is OFF in every profile. For the stream class the services decide it
+  (config key dds.data_sharing, or NIRTRACK_DATA_SHARING=1; it overrides what
+  the stream profiles say): Image is a bounded type, so 2 MB frames would skip
+  two copies, but a reliable writer then reuses its sample pool only once every
+  data-sharing reader has acknowledged, and a reader that joins a running
+  stream badly makes every write fail (docs/architecture.md, decision 9). For
+  durable samples it broke late joiners (plenoptic/description;
   tests/integration/bench_direct.sh, late_joiner_state.sh).
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -153,7 +156,7 @@
         <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
       </topic>
       <qos>
-        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
+        <data_sharing><kind>OFF</kind></data_sharing>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <publishMode><kind>SYNCHRONOUS</kind></publishMode>
@@ -165,7 +168,7 @@
         <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
       </topic>
       <qos>
-        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
+        <data_sharing><kind>OFF</kind></data_sharing>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
@@ -176,7 +179,7 @@
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
       </topic>
       <qos>
-        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
+        <data_sharing><kind>OFF</kind></data_sharing>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>

@@ -178,7 +178,10 @@ int run(ServiceContext& ctx) {
         publish_counts(st);
         for (; files_seen < st.files.size(); ++files_seen) log_info("new file: " + st.files[files_seen]);
     }
-    // Per-topic receive counts before the readers go.
+    // No more samples: the per-topic receive counts are then final and equal
+    // what the recorder was given (read before closing, a sample arriving in
+    // between was written but not counted).
+    for (auto& r : readers) r->close();
     nlohmann::ordered_json topics = nlohmann::ordered_json::object();
     for (size_t i = 0; i < readers.size(); ++i) {
         const EndpointStats& es = readers[i]->stats();
@@ -186,7 +189,7 @@ int run(ServiceContext& ctx) {
         if (es.samples.load() > 0 || es.lost.load() > 0)
             log_info(names[i] + ": received " + std::to_string(es.samples.load()) + ", lost " + std::to_string(es.lost.load()));
     }
-    readers.clear();  // no more samples
+    readers.clear();
     s = recorder.stop();
     const RecorderStats st = recorder.stats();
     publish_counts(st);

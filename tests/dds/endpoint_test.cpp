@@ -124,6 +124,51 @@ TEST(Endpoint, MissingProfileIsAClearError) {
         << writer.message();
 }
 
+// Frames go by data-sharing only when asked (dds.data_sharing): with it, one
+// reader that joins a running stream badly can make every write of a reliable
+// writer fail (docs/architecture.md, decision 9). Other classes never use it.
+TEST(Endpoint, DataSharingOnlyForStreamsAndOnlyWhenAsked) {
+    ParticipantOptions o;
+    o.domain_id = 49;
+    o.profiles_file = std::string(NIRTRACK_SOURCE_DIR) + "/deploy/dds/profiles.xml";
+    for (bool on : {false, true}) {
+        o.data_sharing = on;
+        auto p = Participant::create(o);
+        ASSERT_TRUE(p) << p.message();
+        EXPECT_EQ((*p)->data_sharing(), on);
+        auto frames = Writer<msg::Image>::create(**p, "nir/image", QosClass::kStream);
+        auto frames_in = Reader<msg::Image>::create(**p, "nir/image", QosClass::kStream);
+        auto state = Writer<msg::Registration>::create(**p, "calibration/registration", QosClass::kState);
+        ASSERT_TRUE(frames && frames_in && state);
+        EXPECT_EQ((*frames)->data_sharing(), on);
+        EXPECT_EQ((*frames_in)->data_sharing(), on);
+        EXPECT_FALSE((*state)->data_sharing());
+    }
+}
+
+// close(): no more samples, and the counters stay readable -- a recorder
+// reads them after closing, so they equal what it was given.
+TEST(Endpoint, ClosedReaderReceivesNoMoreAndKeepsItsCounts) {
+    auto p = make(50);
+    std::atomic<int> received{0};
+    auto reader = Reader<msg::MarkerArray>::create(*p, "tracking/markers", QosClass::kTelemetry,
+                                                   [&](const msg::MarkerArray&, const SampleMeta&) { ++received; });
+    auto writer = Writer<msg::MarkerArray>::create(*p, "tracking/markers", QosClass::kTelemetry);
+    ASSERT_TRUE(reader && writer);
+    ASSERT_TRUE((*writer)->wait_for_readers(1, 5000ms));
+    msg::MarkerArray m;
+    for (int i = 0; i < 5; ++i) ASSERT_TRUE((*writer)->write(m));
+    ASSERT_TRUE(eventually([&] { return received == 5; }));
+    (*reader)->close();
+    EXPECT_FALSE((*reader)->data_sharing());
+    EXPECT_TRUE(eventually([&] { return (*writer)->matched_readers() == 0; }));
+    for (int i = 0; i < 5; ++i) (*writer)->write(m);
+    std::this_thread::sleep_for(200ms);
+    EXPECT_EQ(received, 5);
+    EXPECT_EQ((*reader)->stats().samples.load(), 5u);
+    (*reader)->close();  // idempotent; the destructor closes once more
+}
+
 TEST(Participant, RejectsBadDomainAndMissingProfiles) {
     ParticipantOptions o;
     o.domain_id = 300;

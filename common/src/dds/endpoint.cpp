@@ -118,6 +118,11 @@ Status WriterBase::init(fdds::TopicDataType* type, QosClass qos, const EndpointO
         wqos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
         wqos.history().depth = options.history_depth;
     }
+    // The stream class's data-sharing follows the participant (dds.data_sharing), not the profile.
+    if (qos == QosClass::kStream) {
+        if (participant_.data_sharing()) wqos.data_sharing().automatic();
+        else wqos.data_sharing().off();
+    }
     listener_ = std::make_unique<Listener>(*this);
     writer_ = participant_.publisher()->create_datawriter(*topic, wqos, listener_.get(),
                                                           fdds::StatusMask::all());
@@ -145,6 +150,10 @@ bool WriterBase::write_raw(void* sample) {
 
 bool WriterBase::wait_for_readers(int count, std::chrono::milliseconds timeout) const {
     return wait_matched(stats_.matched, count, timeout);
+}
+
+bool WriterBase::data_sharing() const {
+    return writer_ != nullptr && writer_->get_qos().data_sharing().kind() != fdds::OFF;
 }
 
 bool WriterBase::wait_for_acknowledgments(std::chrono::milliseconds timeout) {
@@ -249,6 +258,10 @@ Status ReaderBase::init(fdds::TopicDataType* type, QosClass qos, const EndpointO
         rqos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
         rqos.history().depth = options.history_depth;
     }
+    if (qos == QosClass::kStream && !options.explicit_reader_qos) {
+        if (participant_.data_sharing()) rqos.data_sharing().automatic();
+        else rqos.data_sharing().off();
+    }
     listener_ = std::make_unique<Listener>(*this, use_callback);
     reader_ = participant_.subscriber()->create_datareader(*topic, rqos, listener_.get(),
                                                            fdds::StatusMask::all());
@@ -291,6 +304,10 @@ bool ReaderBase::wait(std::chrono::nanoseconds timeout) {
     eprosima::fastrtps::Duration_t d(static_cast<int32_t>(timeout.count() / 1'000'000'000),
                                      static_cast<uint32_t>(timeout.count() % 1'000'000'000));
     return reader_->wait_for_unread_message(d);
+}
+
+bool ReaderBase::data_sharing() const {
+    return reader_ != nullptr && reader_->get_qos().data_sharing().kind() != fdds::OFF;
 }
 
 bool ReaderBase::wait_for_writers(int count, std::chrono::milliseconds timeout) const {

@@ -175,6 +175,8 @@ Result<std::unique_ptr<Participant>> Participant::create(const ParticipantOption
     }
     std::unique_ptr<Participant> p(new Participant(options));
     p->profiles_file_ = *profiles;
+    const char* sharing_env = std::getenv("NIRTRACK_DATA_SHARING");
+    p->data_sharing_ = options.data_sharing || (sharing_env != nullptr && std::string(sharing_env) == "1");
     fdds::DomainParticipantQos qos;
     if (factory->get_participant_qos_from_profile(options.participant_profile, qos) !=
         RetCode::RETCODE_OK) {

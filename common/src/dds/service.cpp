@@ -29,6 +29,11 @@ void ServiceOptions::declare(ConfigSchema& schema) {
     schema.add("dds.security_identity", &security_identity,
                "DDS Security identity (its certificate: DIR/identities/NAME.pem); empty: $NIRTRACK_SECURITY_IDENTITY, "
                "else the instance name (without a 'nirtrack-' prefix: nirtrack-track is 'track')");
+    schema.add("dds.data_sharing", &data_sharing,
+               "Fast DDS data-sharing for frames (the stream class) between processes on one host: about half the "
+               "latency of a 2 MB frame, but one reader that joins a running stream badly can make every write of "
+               "a reliable writer fail (docs/architecture.md, decision 9); writer and reader must both have it. "
+               "Also on with $NIRTRACK_DATA_SHARING=1");
 }
 
 int run_service(int argc, char** argv, const ServiceDefinition& def) {
@@ -83,6 +88,7 @@ int run_service(int argc, char** argv, const ServiceDefinition& def) {
     popts.discovery_servers = options.discovery_servers;
     popts.security_dir = options.security_dir;
     popts.security_identity = options.security_identity;
+    popts.data_sharing = options.data_sharing;
     popts.name = options.instance;
     auto participant = Participant::create(popts);
     if (!participant) {

@@ -72,6 +72,8 @@ public:
     // Blocks up to `timeout` until every matched reliable reader acknowledged
     // everything written so far (use before leaving, so the last sample lands).
     bool wait_for_acknowledgments(std::chrono::milliseconds timeout);
+    // Whether this writer offers Fast DDS data-sharing (ParticipantOptions::data_sharing).
+    bool data_sharing() const;
 
 protected:
     WriterBase(Participant& participant, std::string topic);
@@ -94,6 +96,12 @@ public:
     bool wait_for_writers(int count, std::chrono::milliseconds timeout) const;
     // Polling: waits until a sample is unread (true) or the timeout passes.
     bool wait(std::chrono::nanoseconds timeout);
+    // Stops receiving: deletes the DataReader, waiting out a running callback.
+    // The counters stay readable and final (a recorder reads them after this,
+    // so that they equal what it was given). Idempotent; the destructor calls it.
+    void close() { shutdown(); }
+    // Whether this reader accepts Fast DDS data-sharing (false once closed).
+    bool data_sharing() const;
 
 protected:
     ReaderBase(Participant& participant, std::string topic);

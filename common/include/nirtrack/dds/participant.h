@@ -83,6 +83,12 @@ struct ParticipantOptions {
     // $NIRTRACK_SECURITY_IDENTITY, else `name` without a "nirtrack-" prefix.
     std::string security_dir;
     std::string security_identity;
+    // Fast DDS data-sharing for the stream class (frames) between processes on
+    // this host: fewer copies, but a reliable writer then reuses its sample
+    // pool only when every data-sharing reader has acknowledged, and one
+    // reader that joins badly stalls every write (docs/architecture.md,
+    // decision 9). Off unless this is true or $NIRTRACK_DATA_SHARING is 1.
+    bool data_sharing = false;
 };
 
 // The "IP:PORT" list that discovery would use: `configured` if non-empty,
@@ -126,6 +132,8 @@ public:
     // The DDS Security identity, empty without security.
     const std::string& security_identity() const { return security_identity_; }
     const ParticipantOptions& options() const { return options_; }
+    // Whether stream endpoints use data-sharing (ParticipantOptions::data_sharing).
+    bool data_sharing() const { return data_sharing_; }
 
     // Registers `type` (takes ownership; ignored if its name is registered
     // already) and returns the topic `dds_name`, creating it once.
@@ -149,6 +157,7 @@ private:
     ParticipantOptions options_;
     std::string profiles_file_;
     std::string security_identity_;
+    bool data_sharing_ = false;
     std::unique_ptr<Listener> listener_;
     eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
     eprosima::fastdds::dds::Publisher* publisher_ = nullptr;

@@ -45,6 +45,7 @@ struct ServiceOptions {
     std::vector<std::string> discovery_servers;  // "IP:PORT"; empty: $NIRTRACK_DISCOVERY_SERVERS, else multicast
     std::string security_dir;                    // DDS Security; empty: $NIRTRACK_SECURITY_DIR, else none
     std::string security_identity;               // empty: $NIRTRACK_SECURITY_IDENTITY, else the instance name
+    bool data_sharing = false;                   // Fast DDS data-sharing for frames; also $NIRTRACK_DATA_SHARING=1
     int status_period_ms = 1000;
 
     void declare(ConfigSchema& schema);
