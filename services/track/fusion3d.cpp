@@ -154,6 +154,21 @@ bool MarkerFilter3D::add_depth(int64_t stamp_ns, double z_mm, double sigma_mm) {
     return true;
 }
 
+bool MarkerFilter3D::add_tool_z(int64_t stamp_ns, double z_mm, double sigma_mm) {
+    if (!initialised_ || !(z_mm > 0) || !std::isfinite(z_mm) || !(sigma_mm > 0)) return false;
+    auto it = std::find_if(history_.begin(), history_.end(), [&](const Entry& e) { return e.stamp_ns == stamp_ns; });
+    if (it == history_.end() || !it->posterior_valid) return false;
+    const double innovation = std::abs(z_mm - it->x(2));
+    const double gate =
+        std::max(params_.depth_gate_min_mm, params_.depth_gate_sigma * std::sqrt(it->P(2, 2) + sigma_mm * sigma_mm));
+    if (innovation > gate) return false;
+    it->has_tool_z = true;
+    it->tool_z_mm = z_mm;
+    it->tool_z_var = sigma_mm * sigma_mm;
+    refilter(static_cast<size_t>(it - history_.begin()));
+    return true;
+}
+
 void MarkerFilter3D::refilter(size_t from) {
     for (size_t i = std::max<size_t>(from, 1); i < history_.size(); ++i) {
         const Entry& prev = history_[i - 1];
@@ -179,7 +194,7 @@ void MarkerFilter3D::refilter(size_t from) {
         // the z velocity is zero, the cross-covariances are zero, and the
         // image update does not touch z; z's variance keeps growing with the
         // process noise, so the next depth measurement is gated widely.
-        const bool hold_z = !e.has_z && depth_stamp_ns_ != 0 &&
+        const bool hold_z = !e.has_z && !e.has_tool_z && depth_stamp_ns_ != 0 &&
                             static_cast<double>(e.stamp_ns - depth_stamp_ns_) * 1e-9 > params_.depth_stale_s;
         if (hold_z) {
             x(5) = 0;
@@ -195,6 +210,7 @@ void MarkerFilter3D::refilter(size_t from) {
         }
         if (e.has_z) update_z(x, P, e.z_mm, e.z_var);
         if (e.has_uv) update_uv(x, P, e, hold_z);
+        if (e.has_tool_z) update_z(x, P, e.tool_z_mm, e.tool_z_var);
         e.x = x;
         e.P = P;
         e.posterior_valid = true;

@@ -67,6 +67,13 @@ public:
     // front of the marker); last_depth_outlier() tells which.
     bool add_depth(int64_t stamp_ns, double z_mm, double sigma_mm);
 
+    // The marker's z at the NIR frame `stamp_ns` (one added with add_frame)
+    // from its tool's pose in that frame (tool_fit.h, pnp_tool). Not a depth
+    // measurement -- the depth stamp, and so the depth age, stays -- but z is
+    // observed, so it is not held. False if the filter has no estimate yet,
+    // there is no such frame, or the value is outside the depth gate.
+    bool add_tool_z(int64_t stamp_ns, double z_mm, double sigma_mm);
+
     // Estimate after the newest frame, or predicted to `stamp_ns` (>= it).
     Estimate3D estimate() const;
     Estimate3D predict_to(int64_t stamp_ns) const;
@@ -88,6 +95,8 @@ private:
         Eigen::Matrix2d uv_cov = Eigen::Matrix2d::Identity();
         bool has_z = false;
         double z_mm = 0, z_var = 0;
+        bool has_tool_z = false;               // add_tool_z
+        double tool_z_mm = 0, tool_z_var = 0;
         bool reset_velocity = false;
         bool posterior_valid = false;
         Vec6 x = Vec6::Zero();

@@ -125,6 +125,25 @@ struct TrackOptions {
         s.add("depth.target_points", &p.depth_target_points, "auto grid step: aim at this many points within "
                                                              "depth.radius_px of a marker", 1, 10000);
         s.add("depth.stale_ms", &p.depth_stale_ms, "depth older than this is flagged stale in status", 10.0, 600000.0);
+        s.add("tools.depth", &p.tool_depth, "fused mode: a tool's marker that a depth frame missed (outside the "
+                                            "plenoptic view, unmatched surface) gets its depth from the tool's other "
+                                            "markers and its layout");
+        s.add("tools.depth_sigma_mm", &p.tool_depth_sigma_mm, "... that depth's noise, added to fusion.depth_sigma_mm "
+                                                              "and the fit RMS, mm", 0.0, 100.0);
+        s.add("tools.depth_max_ray_distance_mm", &p.tool_depth_max_ray_distance_mm,
+              "... none when the placed marker is farther than this from its ray, mm", 0.01, 100.0);
+        s.add("tools.depth_prior_s", &p.tool_depth_prior_s, "... with only 2 measured markers: the rotation of a fit "
+                                                            "with >= 3 at most this old, s", 0.0, 3600.0);
+        s.add("tools.pose_z", &p.tool_pnp, "fused mode: every NIR frame, a tool's pose from its markers' centres "
+                                           "(its layout's size in the image) gives each marker a z, anchored to the "
+                                           "plenoptic depth by an averaged offset");
+        s.add("tools.pose_min_markers", &p.tool_pnp_min_markers, "... fewest markers seen for a pose", 3, 64);
+        s.add("tools.pose_sigma_mm", &p.tool_pnp_sigma_mm, "... a pose's z is fused with at least this noise, mm",
+              0.001, 100.0);
+        s.add("tools.pose_max_rms_px", &p.tool_pnp_max_rms_px, "... reprojection RMS above this: the pose is not used, "
+                                                               "px", 0.01, 100.0);
+        s.add("tools.pose_offset_tau_s", &p.tool_pnp_offset_tau_s, "... time constant of the depth - pose z offset, s "
+                                                                   "(0: the last depth frame's)", 0.0, 3600.0);
         s.add("requests.enabled", &p.depth_requests, "publish tracking/depth_requests around the markers");
         s.add("requests.radius_px", &p.request_radius_px, "request radius, plenoptic virtual-image pixels", 1.0, 2000.0);
         s.add("requests.max_regions", &p.request_max_regions, "regions per marker along its ray (more would be "

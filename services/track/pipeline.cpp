@@ -176,6 +176,8 @@ void TrackingPipeline::apply_commands(const ImageView8& view, int64_t stamp, Fra
                 tracker_.reset();
                 markers_.clear();
                 tools_.forget_matches();
+                tool_priors_.clear();
+                tool_tracks_.clear();
                 r.accepted = true;
                 r.message = who + ": all markers dropped";
                 break;
@@ -297,10 +299,13 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
         s.last_cov << o.cov_xx, o.cov_xy, o.cov_xy, o.cov_yy;
         // A partly hidden blob's centre is biased towards the visible part: 2D
         // reports it, the 3D filter does not learn from it.
-        const bool use = o.measured && !o.partial;
-        s.filter->add_frame(stamp, use ? std::optional<Eigen::Vector2d>(s.last_uv) : std::nullopt, s.last_cov);
+        s.used_uv = o.measured && !o.partial;
+        s.filter->add_frame(stamp, s.used_uv ? std::optional<Eigen::Vector2d>(s.last_uv) : std::nullopt, s.last_cov);
         if (o.reacquired) s.filter->reset_velocity();
-
+    }
+    if (ready && options_.mode == "fused" && options_.tool_pnp) fuse_tool_poses(stamp);
+    for (const MarkerObservation& o : obs) {
+        MarkerState3D& s = markers_[o.id];
         msg::Marker m;
         Eigen::Vector3d p;
         Eigen::Matrix3d cov;
@@ -426,6 +431,131 @@ void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& 
     }
 }
 
+// Markers of a tool that this depth frame missed get their depth from the
+// tool's other markers (tool_fit.h, depth_from_tool). Without it a marker that
+// leaves the plenoptic view holds its z while the tool moves on: at 10 mm/s
+// along the paper's diagonals two of the fixture's markers leave the bench's
+// plenoptic view for 1.3 s at every near corner, and their z was up to 4 mm
+// off (docs/tracking.md, "Depth from the tool").
+void TrackingPipeline::fuse_tool_depth(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured,
+                                       const std::map<uint32_t, Eigen::Vector3d>& missed_rays, DepthOutputs& out) {
+    const int64_t max_prior_age = static_cast<int64_t>(options_.tool_depth_prior_s * 1e9);
+    for (const ToolDefinition& tool : tools_.tools()) {
+        if (tool.marker_ids.empty()) continue;  // auto match not made yet
+        ToolPrior& prior = tool_priors_[tool.name];
+        std::optional<Eigen::Matrix3d> rotation;
+        if (prior.stamp_ns != 0 && std::llabs(stamp - prior.stamp_ns) <= max_prior_age) rotation = prior.rotation;
+        const ToolDepthResult r =
+            depth_from_tool(tool, measured, missed_rays, rotation, options_.tool_depth_max_ray_distance_mm);
+        if (r.rotation && stamp >= prior.stamp_ns) prior = {*r.rotation, stamp};
+        const double sigma = std::sqrt(options_.fusion.depth_sigma_mm * options_.fusion.depth_sigma_mm +
+                                       r.rms_mm * r.rms_mm +
+                                       options_.tool_depth_sigma_mm * options_.tool_depth_sigma_mm);
+        for (const auto& [id, z] : r.z_mm) {
+            const auto it = markers_.find(id);
+            if (it == markers_.end() || !it->second.filter->add_depth(stamp, z, sigma)) continue;
+            ++out.fused;
+            --out.missed;
+            ++out.from_tool;
+        }
+    }
+    count("depth.marker_from_tool", static_cast<uint64_t>(out.from_tool));
+}
+
+std::optional<ToolPnP> TrackingPipeline::tool_pose_at(const ToolDefinition& tool,
+                                                     const std::map<uint32_t, Eigen::Vector2d>& normalized,
+                                                     int64_t stamp) {
+    ToolPoseTrack& track = tool_tracks_[tool.name];
+    Eigen::Isometry3d initial = track.pose;
+    if (track.pose_stamp_ns == 0 || std::llabs(stamp - track.pose_stamp_ns) > 1'000'000'000) {
+        // No recent pose: start from a fit of the layout to the markers' 3D estimates.
+        std::vector<Eigen::Vector3d> model, points;
+        for (size_t i = 0; i < tool.marker_ids.size() && i < tool.layout_mm.size(); ++i) {
+            const auto it = markers_.find(static_cast<uint32_t>(tool.marker_ids[i]));
+            if (it == markers_.end() || !it->second.filter) continue;
+            const Estimate3D e = it->second.filter->estimate();
+            if (!e.valid) continue;
+            model.push_back(tool.layout_mm[i]);
+            points.push_back(e.position_mm);
+        }
+        const RigidFit fit = fit_rigid(model, points);
+        if (!fit.valid) return std::nullopt;
+        initial = fit.pose;
+    }
+    const double sigma = 0.02 / pinhole_.fx_px;  // a typical marker centre's noise, px (docs/tracking.md)
+    ToolPnP pnp = pnp_tool(tool, normalized, initial, sigma, options_.tool_pnp_min_markers);
+    if (!pnp.valid || pnp.rms * pinhole_.fx_px > options_.tool_pnp_max_rms_px) {
+        count("tools.pose_rejected");
+        return std::nullopt;
+    }
+    if (stamp >= track.pose_stamp_ns) {
+        track.pose = pnp.pose;
+        track.pose_stamp_ns = stamp;
+    }
+    return pnp;
+}
+
+// Every NIR frame: the tool's pose from its markers' centres gives each
+// marker a z (plus the depth offset), fused at this frame.
+void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
+    for (const ToolDefinition& tool : tools_.tools()) {
+        if (tool.marker_ids.empty()) continue;
+        std::map<uint32_t, Eigen::Vector2d> normalized;
+        for (const int id : tool.marker_ids) {
+            const auto it = markers_.find(static_cast<uint32_t>(id));
+            if (it == markers_.end() || !it->second.used_uv) continue;
+            const Eigen::Vector3d ray = point_on_ray(it->second.last_uv, 1.0);
+            normalized[static_cast<uint32_t>(id)] = ray.head<2>();
+        }
+        const std::optional<ToolPnP> pnp = tool_pose_at(tool, normalized, stamp);
+        const ToolPoseTrack& track = tool_tracks_[tool.name];
+        if (!pnp || track.offset_stamp_ns == 0) continue;  // no pose, or not anchored to depth yet
+        uint64_t fused = 0;
+        for (const auto& [id, z] : pnp->z_mm) {
+            const double sigma = std::max(options_.tool_pnp_sigma_mm, pnp->z_sigma_mm.at(id));
+            if (markers_.at(id).filter->add_tool_z(stamp, z + track.offset_mm, sigma)) ++fused;
+        }
+        count("tools.pose_z", fused);
+    }
+}
+
+// Every depth frame: the offset between the plenoptic depth of the tool's
+// markers and their z in the tool's pose at that frame's stamp, averaged.
+void TrackingPipeline::update_tool_offsets(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured) {
+    for (const ToolDefinition& tool : tools_.tools()) {
+        if (tool.marker_ids.empty()) continue;
+        std::map<uint32_t, Eigen::Vector2d> normalized;
+        for (const int id : tool.marker_ids) {
+            const auto it = markers_.find(static_cast<uint32_t>(id));
+            if (it == markers_.end() || !it->second.filter) continue;
+            if (const auto uv = it->second.filter->uv_at(stamp)) {
+                normalized[static_cast<uint32_t>(id)] = point_on_ray(*uv, 1.0).head<2>();
+            }
+        }
+        const std::optional<ToolPnP> pnp = tool_pose_at(tool, normalized, stamp);
+        if (!pnp) continue;
+        double sum = 0;
+        int n = 0;
+        for (const auto& [id, z] : pnp->z_mm) {
+            if (const auto m = measured.find(id); m != measured.end()) {
+                sum += m->second.z() - z;
+                ++n;
+            }
+        }
+        if (n == 0) continue;
+        ToolPoseTrack& track = tool_tracks_[tool.name];
+        const double sample = sum / n;
+        if (track.offset_stamp_ns == 0) {
+            track.offset_mm = sample;
+        } else {
+            const double dt = std::abs(static_cast<double>(stamp - track.offset_stamp_ns)) * 1e-9;
+            const double a = options_.tool_pnp_offset_tau_s > 0 ? 1.0 - std::exp(-dt / options_.tool_pnp_offset_tau_s) : 1.0;
+            track.offset_mm += a * (sample - track.offset_mm);
+        }
+        track.offset_stamp_ns = std::max(track.offset_stamp_ns, stamp);
+    }
+}
+
 Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutputs& out) {
     const int w = static_cast<int>(depth.width_px()), h = static_cast<int>(depth.height_px());
     const std::string what = "depth frame " + seq_text(depth.header());
@@ -548,6 +678,8 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
         out.markers.base_frame(base_reg_ ? base_reg_->transform().parent_frame().to_string() : std::string());
         out.markers.depth_available(true);
     }
+    const bool fused_mode = options_.mode == "fused";
+    std::map<uint32_t, Eigen::Vector3d> measured, missed_rays;  // for the tools' depth (below)
     for (auto& [id, s] : markers_) {
         if (s.state == TrackState::kLost) continue;
         std::optional<Eigen::Vector2d> uv;
@@ -574,6 +706,7 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
         }
         if (!uv || !q.valid || q.spread_mm > options_.depth_max_spread_mm) {
             ++out.missed;
+            if (uv) missed_rays[id] = point_on_ray(*uv, 1.0);
             continue;
         }
         const double z = q.z_mm + (ring ? options_.depth_ring_offset_mm : options_.depth_marker_offset_mm);
@@ -591,6 +724,7 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
             continue;
         }
         ++out.fused;
+        if (fused_mode) measured[id] = point_on_ray(*uv, z);
         if (full) {
             msg::Marker m;
             const Eigen::Vector3d p = point_on_ray(*uv, z);
@@ -605,6 +739,9 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
             if (out.markers.markers().size() < 256) out.markers.markers().push_back(m);
         }
     }
+    // Every frame, not only when one is missed: the fit with >= 3 markers is the next frame's rotation prior.
+    if (fused_mode && options_.tool_depth) fuse_tool_depth(stamp, measured, missed_rays, out);
+    if (fused_mode && options_.tool_pnp) update_tool_offsets(stamp, measured);
     count("depth.marker_fused", static_cast<uint64_t>(out.fused));
     count("depth.marker_missed", static_cast<uint64_t>(out.missed));
     out.update_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();

@@ -67,6 +67,20 @@ struct PipelineOptions {
     int depth_max_points = 60000;         // more depth pixels to project than this: a larger step (bounded cost)
     int depth_target_points = 6;          // ... points fall within depth_radius_px of a marker
     double depth_stale_ms = 1000.0;       // older depth: flagged stale (hybrid holds the last z)
+    // Fused mode: a tool's marker that a depth frame missed gets its depth
+    // from the tool's other markers and its layout (tool_fit.h, depth_from_tool).
+    bool tool_depth = true;
+    double tool_depth_sigma_mm = 0.3;     // added (in quadrature) to fusion.depth_sigma_mm and the fit RMS
+    double tool_depth_max_ray_distance_mm = 2.0;  // the placed marker this far off its ray: no depth
+    double tool_depth_prior_s = 10.0;     // 2 measured markers: the rotation of a fit at most this old
+    // Fused mode: each NIR frame, a tool's pose from its markers' centres
+    // (tool_fit.h, pnp_tool) gives every marker a z, anchored to the
+    // plenoptic depth by an offset averaged over tool_pnp_offset_tau_s.
+    bool tool_pnp = true;
+    int tool_pnp_min_markers = 4;
+    double tool_pnp_sigma_mm = 0.15;      // a pose's z is fused with at least this noise
+    double tool_pnp_max_rms_px = 1.0;     // reprojection RMS above this: the pose is not used
+    double tool_pnp_offset_tau_s = 5.0;   // time constant of the depth - pose z offset
     bool depth_requests = true;
     double request_radius_px = 24.0;      // in plenoptic virtual-image pixels, plus the uncertainty
     int request_max_regions = 8;          // per marker, along its ray (more: wider regions)
@@ -92,8 +106,9 @@ struct FrameOutputs {
 struct DepthOutputs {
     bool publish_markers = false;         // full_3d mode
     msg::MarkerArray markers;
-    int fused = 0;                        // markers that got a depth measurement
+    int fused = 0;                        // markers that got a depth measurement (from_tool included)
     int missed = 0;                       // tracked markers without usable depth points
+    int from_tool = 0;                    // of the fused: depth from their tool's other markers
     int64_t update_ns = 0;                // index build + all marker updates
     int64_t pixels_visited = 0;           // depth pixels projected (roi mode: those near markers)
     int grid_step = 1;                    // every grid_step-th row and column
@@ -133,6 +148,7 @@ private:
         Eigen::Matrix2d last_cov = Eigen::Matrix2d::Identity();
         TrackState state = TrackState::kTracking;
         bool measured = false;
+        bool used_uv = false;           // this frame's centre went into the 3D filter
         Blob blob;
         uint32_t frames_unseen = 0;
     };
@@ -150,6 +166,8 @@ private:
     double region_half_mm() const;
     // Half length (mm, along the ray) of the depth search around a marker at z.
     double search_half_length_mm(double z_mm, double z_sigma_mm) const;
+    void fuse_tool_depth(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured,
+                         const std::map<uint32_t, Eigen::Vector3d>& missed_rays, DepthOutputs& out);
     bool three_d_ready_locked() const;
 
     PipelineOptions options_;
@@ -157,6 +175,24 @@ private:
     mutable std::mutex mutex_;
     Tracker2D tracker_;
     ToolEstimator tools_;
+    struct ToolPrior {
+        Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+        int64_t stamp_ns = 0;
+    };
+    std::map<std::string, ToolPrior> tool_priors_;  // by tool name: rotation of the last depth fit with >= 3 markers
+    struct ToolPoseTrack {
+        Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // last pnp_tool pose
+        int64_t pose_stamp_ns = 0;
+        double offset_mm = 0;             // plenoptic depth - pose z, averaged
+        int64_t offset_stamp_ns = 0;      // 0: none yet
+    };
+    std::map<std::string, ToolPoseTrack> tool_tracks_;  // by tool name
+    // The tool's pose from the centres `normalized` at `stamp` (initial: its
+    // last pose, or a fit to the markers' 3D estimates). Locked.
+    std::optional<ToolPnP> tool_pose_at(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
+                                        int64_t stamp);
+    void fuse_tool_poses(int64_t stamp);
+    void update_tool_offsets(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured);
     std::map<uint32_t, MarkerState3D> markers_;
     std::deque<msg::TrackerCommand> commands_;
     bool auto_init_done_ = false;

@@ -174,6 +174,141 @@ std::vector<ToolPoseResult> ToolEstimator::update(const std::map<uint32_t, Eigen
     return out;
 }
 
+ToolDepthResult depth_from_tool(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector3d>& measured,
+                                const std::map<uint32_t, Eigen::Vector3d>& missed_rays,
+                                const std::optional<Eigen::Matrix3d>& prior, double max_ray_distance_mm) {
+    ToolDepthResult r;
+    std::vector<Eigen::Vector3d> model, points;
+    std::vector<std::pair<uint32_t, Eigen::Vector3d>> wanted;  // missed id, its layout position
+    for (size_t i = 0; i < tool.marker_ids.size() && i < tool.layout_mm.size(); ++i) {
+        const auto id = static_cast<uint32_t>(tool.marker_ids[i]);
+        if (const auto m = measured.find(id); m != measured.end() && m->second.allFinite()) {
+            model.push_back(tool.layout_mm[i]);
+            points.push_back(m->second);
+        } else if (missed_rays.count(id) != 0) {
+            wanted.emplace_back(id, tool.layout_mm[i]);
+        }
+    }
+    r.measured = static_cast<int>(model.size());
+    Eigen::Matrix3d R;
+    Eigen::Vector3d t;
+    if (model.size() >= 3) {
+        const RigidFit fit = fit_rigid(model, points);
+        if (!fit.valid || fit.rms_mm > tool.max_fit_rms_mm) return r;
+        R = fit.pose.linear();
+        t = fit.pose.translation();
+        r.rotation = R;
+        r.rms_mm = fit.rms_mm;
+    } else if (model.size() == 2 && prior) {
+        const Eigen::Vector3d from = *prior * (model[1] - model[0]), to = points[1] - points[0];
+        if (from.norm() < 1e-6 || to.norm() < 1e-6) return r;
+        R = Eigen::Quaterniond::FromTwoVectors(from, to).toRotationMatrix() * *prior;
+        t = 0.5 * (points[0] - R * model[0] + points[1] - R * model[1]);
+    } else {
+        return r;
+    }
+    for (const auto& [id, layout] : wanted) {
+        const Eigen::Vector3d x = R * layout + t;
+        const Eigen::Vector3d& d = missed_rays.at(id);
+        const double s = x.dot(d) / d.squaredNorm();  // closest point of the ray: s * d, z = s * d.z()
+        if (!(s > 0) || (x - s * d).norm() > max_ray_distance_mm) continue;
+        r.z_mm[id] = s * d.z();
+    }
+    return r;
+}
+
+ToolPnP pnp_tool(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
+                 const Eigen::Isometry3d& initial, double sigma_normalized, int min_markers) {
+    ToolPnP r;
+    std::vector<uint32_t> ids;
+    std::vector<Eigen::Vector3d> model;
+    std::vector<Eigen::Vector2d> seen;
+    for (size_t i = 0; i < tool.marker_ids.size() && i < tool.layout_mm.size(); ++i) {
+        const auto id = static_cast<uint32_t>(tool.marker_ids[i]);
+        const auto it = normalized.find(id);
+        if (it == normalized.end() || !it->second.allFinite()) continue;
+        ids.push_back(id);
+        model.push_back(tool.layout_mm[i]);
+        seen.push_back(it->second);
+    }
+    r.markers = static_cast<int>(ids.size());
+    if (r.markers < std::max(3, min_markers)) {
+        r.why_invalid = "too few markers seen";
+        return r;
+    }
+    Eigen::Matrix3d R = initial.linear();
+    Eigen::Vector3d t = initial.translation();
+    const auto skew = [](const Eigen::Vector3d& v) {
+        Eigen::Matrix3d m;
+        m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+        return m;
+    };
+    Eigen::Matrix<double, 6, 6> JtJ;
+    double sq = 0;
+    for (int iter = 0; iter < 20; ++iter) {
+        JtJ.setZero();
+        Eigen::Matrix<double, 6, 1> Jtr = Eigen::Matrix<double, 6, 1>::Zero();
+        sq = 0;
+        for (size_t i = 0; i < model.size(); ++i) {
+            const Eigen::Vector3d X = R * model[i] + t;
+            if (!(X.z() > 1e-6)) {
+                r.why_invalid = "a marker behind the camera";
+                return r;
+            }
+            const double iz = 1.0 / X.z();
+            const Eigen::Vector2d res(X.x() * iz - seen[i].x(), X.y() * iz - seen[i].y());
+            Eigen::Matrix<double, 2, 3> dproj;
+            dproj << iz, 0, -X.x() * iz * iz, 0, iz, -X.y() * iz * iz;
+            Eigen::Matrix<double, 2, 6> J;
+            J.leftCols<3>() = -dproj * skew(R * model[i]);  // rotation: R <- exp(w) R
+            J.rightCols<3>() = dproj;
+            JtJ += J.transpose() * J;
+            Jtr += J.transpose() * res;
+            sq += res.squaredNorm();
+        }
+        const Eigen::Matrix<double, 6, 6> A = JtJ + 1e-12 * JtJ.trace() * Eigen::Matrix<double, 6, 6>::Identity();
+        const Eigen::Matrix<double, 6, 1> step = -A.ldlt().solve(Jtr);
+        if (!step.allFinite()) {
+            r.why_invalid = "no solution";
+            return r;
+        }
+        const Eigen::Vector3d w = step.head<3>();
+        if (w.norm() > 1e-12) R = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * R;
+        t += step.tail<3>();
+        if (w.norm() < 1e-10 && step.tail<3>().norm() < 1e-7) break;
+    }
+    // Residual and covariance at the solution.
+    sq = 0;
+    JtJ.setZero();
+    std::vector<Eigen::Matrix<double, 1, 6>> dz(model.size());
+    for (size_t i = 0; i < model.size(); ++i) {
+        const Eigen::Vector3d RX = R * model[i], X = RX + t;
+        const double iz = 1.0 / X.z();
+        sq += Eigen::Vector2d(X.x() * iz - seen[i].x(), X.y() * iz - seen[i].y()).squaredNorm();
+        Eigen::Matrix<double, 2, 3> dproj;
+        dproj << iz, 0, -X.x() * iz * iz, 0, iz, -X.y() * iz * iz;
+        Eigen::Matrix<double, 2, 6> J;
+        J.leftCols<3>() = -dproj * skew(RX);
+        J.rightCols<3>() = dproj;
+        JtJ += J.transpose() * J;
+        dz[i].leftCols<3>() = -skew(RX).row(2);
+        dz[i].rightCols<3>() = Eigen::RowVector3d(0, 0, 1);
+    }
+    const Eigen::Matrix<double, 6, 6> cov =
+        sigma_normalized * sigma_normalized *
+        (JtJ + 1e-12 * JtJ.trace() * Eigen::Matrix<double, 6, 6>::Identity()).inverse();
+    r.rms = std::sqrt(sq / static_cast<double>(model.size()));
+    r.pose.linear() = R;
+    r.pose.translation() = t;
+    for (size_t i = 0; i < model.size(); ++i) {
+        r.z_mm[ids[i]] = (R * model[i] + t).z();
+        r.z_sigma_mm[ids[i]] = std::sqrt(std::max(0.0, (dz[i] * cov * dz[i].transpose())(0, 0)));
+    }
+    r.valid = std::isfinite(r.rms);
+    if (!r.valid) r.why_invalid = "no solution";
+    return r;
+}
+
 void ToolEstimator::forget_matches() {
     for (ToolDefinition& d : tools_) {
         if (d.auto_match) d.marker_ids.clear();

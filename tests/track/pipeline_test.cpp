@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <map>
+#include <random>
 
 #include "nirtrack/geometry/msg_conversions.h"
 #include "pipeline.h"
@@ -292,4 +293,113 @@ TEST(Pipeline, DepthRequestsStretchAlongTheRayWhenDepthIsStale) {
     for (const auto& m : out.markers.markers()) {
         EXPECT_NEAR(m.position_nir_mm().z(), 201.25, 0.3);  // z held at the last depth (centre: + the dome offset)
     }
+}
+
+// A tool's markers that a depth frame misses (here: the right half of the
+// depth grid is empty, as when the tool's corner leaves the plenoptic view)
+// follow the tool's depth through its other markers and its layout; without
+// that (tools.depth false) they keep their old z while the tool moves.
+TEST(Pipeline, MissedMarkersOfAToolFollowTheToolsDepth) {
+    const auto run = [](bool tool_depth, Counters& c) {
+        PipelineOptions options;
+        options.tool_depth = tool_depth;
+        options.tool_pnp = false;  // the frames do not shrink as the tool moves away: no pose z here
+        ToolDefinition tool;
+        tool.name = "square";
+        tool.auto_match = true;
+        // 120 x 80 px at 600 px focal length and 200 mm
+        tool.layout_mm = {{-20, -40.0 / 3, 0}, {20, -40.0 / 3, 0}, {-20, 40.0 / 3, 0}, {20, 40.0 / 3, 0}};
+        TrackingPipeline p(options, {tool}, c.fn());
+        EXPECT_TRUE(p.set_camera_calibration(calibration(320, 240)));
+        EXPECT_TRUE(p.set_registration(identity_registration("nir_T_plenoptic")));
+        TestImage img(320, 240);
+        for (double u : {100.0, 220.0}) {
+            for (double v : {80.0, 160.0}) img.dome(u, v, 10, 190);
+        }
+        int64_t t = 1'000'000'000;
+        FrameOutputs out;
+        DepthOutputs d;
+        for (int k = 0; k < 40; ++k) {  // static at 200 mm, every marker measured
+            EXPECT_TRUE(p.process_frame(frame(img, t += 50'000'000), 0, out = {}));
+            if (k % 4 == 1) EXPECT_TRUE(p.process_depth(plane(320, 240, 200, t), d = {}));
+        }
+        float z = 200;
+        for (int k = 0; k < 40; ++k) {  // moving away at 2.5 mm/s; the right half has no depth
+            EXPECT_TRUE(p.process_frame(frame(img, t += 50'000'000), 0, out = {}));
+            if (k % 4 == 1) {
+                z += 0.5f;
+                msg::DepthImage half = plane(320, 240, z, t);
+                for (int row = 0; row < 240; ++row) {
+                    for (int col = 160; col < 320; ++col) half.depth_mm()[static_cast<size_t>(row) * 320 + col] = NAN;
+                }
+                EXPECT_TRUE(p.process_depth(half, d = {}));
+                EXPECT_EQ(d.fused, tool_depth ? 4 : 2);
+                EXPECT_EQ(d.from_tool, tool_depth ? 2 : 0);
+            }
+        }
+        std::map<int, double> right_z;
+        for (const auto& m : out.markers.markers()) {
+            if (m.u_px() > 160) right_z[static_cast<int>(m.v_px())] = m.position_nir_mm().z();
+        }
+        EXPECT_EQ(right_z.size(), 2u);
+        return std::make_pair(right_z, static_cast<double>(z));
+    };
+    Counters with, without;
+    const auto [zs, z_true] = run(true, with);
+    for (const auto& [v, z] : zs) EXPECT_NEAR(z, z_true, 0.5) << "marker at v " << v;
+    EXPECT_EQ(with.values["depth.marker_from_tool"], 20u);  // 2 markers x 10 depth frames
+    const auto [zs_off, z_true_off] = run(false, without);
+    for (const auto& [v, z] : zs_off) EXPECT_GT(std::abs(z - z_true_off), 2.0) << "marker at v " << v;
+    EXPECT_EQ(without.values["depth.marker_from_tool"], 0u);
+}
+
+// A tool moving along the optical axis, its image shrinking as it goes:
+// with the tool's pose in every frame (tools.pose_z), each marker's z
+// follows between the 5 Hz depth frames, which here are 0.4 mm biased and
+// 0.3 mm noisy; without, z is only as good as those depth frames and the
+// motion model between them.
+TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
+    const auto run = [](bool pose_z, Counters& c) {
+        PipelineOptions options;
+        options.tool_pnp = pose_z;
+        options.tool_pnp_offset_tau_s = 2.0;
+        ToolDefinition tool;
+        tool.name = "square";
+        tool.auto_match = true;
+        tool.layout_mm = {{-20, -15, 0}, {20, -15, 0}, {-20, 15, 0}, {20, 15, 0}};
+        TrackingPipeline p(options, {tool}, c.fn());
+        EXPECT_TRUE(p.set_camera_calibration(calibration(320, 240)));
+        EXPECT_TRUE(p.set_registration(identity_registration("nir_T_plenoptic")));
+        const double cx = 159.5, cy = 119.5, f = 600;
+        std::mt19937 rng(7);
+        std::normal_distribution<float> noise(0.0f, 0.3f);
+        int64_t t = 1'000'000'000;
+        FrameOutputs out;
+        DepthOutputs d;
+        double sq = 0;
+        int n = 0;
+        for (int k = 0; k < 120; ++k) {
+            // Still for 2 s, then away from the camera at 5 mm/s.
+            const double z = 200 + (k < 40 ? 0.0 : 0.25 * (k - 40));
+            TestImage img(320, 240);
+            for (const auto& m : tool.layout_mm) img.dome(cx + f * m.x() / z, cy + f * m.y() / z, 10 * 200 / z, 190);
+            EXPECT_TRUE(p.process_frame(frame(img, t += 50'000'000), 0, out = {}));
+            if (k % 4 == 1) EXPECT_TRUE(p.process_depth(plane(320, 240, static_cast<float>(z + 0.4) + noise(rng), t), d = {}));
+            if (k >= 60) {
+                for (const auto& m : out.markers.markers()) {
+                    const double e = m.position_nir_mm().z() - (z + 0.4);
+                    sq += e * e;
+                    ++n;
+                }
+            }
+        }
+        EXPECT_EQ(n, 4 * 60);
+        return std::sqrt(sq / std::max(1, n));
+    };
+    Counters with, without;
+    const double rms_with = run(true, with), rms_without = run(false, without);
+    EXPECT_LT(rms_with, 0.12);
+    EXPECT_LT(rms_with, 0.6 * rms_without) << "without the tool's pose: " << rms_without;
+    EXPECT_GT(with.values["tools.pose_z"], 4u * 100);
+    EXPECT_EQ(without.values["tools.pose_z"], 0u);
 }
