@@ -142,8 +142,9 @@ struct TrackOptions {
               0.001, 100.0);
         s.add("tools.pose_max_rms_px", &p.tool_pnp_max_rms_px, "... reprojection RMS above this: the pose is not used, "
                                                                "px", 0.01, 100.0);
-        s.add("tools.pose_offset_tau_s", &p.tool_pnp_offset_tau_s, "... time constant of the depth - pose z offset, s "
-                                                                   "(0: the last depth frame's)", 0.0, 3600.0);
+        s.add("tools.pose_offset_tau_s", &p.tool_pnp_offset_tau_s, "... time constant of the depth - pose z offset (the "
+                                                                   "mean of all until then), s (0: the last depth "
+                                                                   "frame's)", 0.0, 3600.0);
         s.add("requests.enabled", &p.depth_requests, "publish tracking/depth_requests around the markers");
         s.add("requests.radius_px", &p.request_radius_px, "request radius, plenoptic virtual-image pixels", 1.0, 2000.0);
         s.add("requests.max_regions", &p.request_max_regions, "regions per marker along its ray (more would be "

@@ -483,7 +483,8 @@ std::optional<ToolPnP> TrackingPipeline::tool_pose_at(const ToolDefinition& tool
         initial = fit.pose;
     }
     const double sigma = 0.02 / pinhole_.fx_px;  // a typical marker centre's noise, px (docs/tracking.md)
-    ToolPnP pnp = pnp_tool(tool, normalized, initial, sigma, options_.tool_pnp_min_markers);
+    const std::map<uint32_t, double> each = centre_sigmas(tool);
+    ToolPnP pnp = pnp_tool(tool, normalized, initial, sigma, options_.tool_pnp_min_markers, &each);
     if (!pnp.valid || pnp.rms * pinhole_.fx_px > options_.tool_pnp_max_rms_px) {
         count("tools.pose_rejected");
         return std::nullopt;
@@ -493,6 +494,18 @@ std::optional<ToolPnP> TrackingPipeline::tool_pose_at(const ToolDefinition& tool
         track.pose_stamp_ns = stamp;
     }
     return pnp;
+}
+
+std::map<uint32_t, double> TrackingPipeline::centre_sigmas(const ToolDefinition& tool) const {
+    std::map<uint32_t, double> out;
+    for (const int id : tool.marker_ids) {
+        const auto it = markers_.find(static_cast<uint32_t>(id));
+        if (it == markers_.end()) continue;
+        const Eigen::Matrix2d& c = it->second.last_cov;
+        const double px = std::sqrt(std::max(0.0, 0.5 * (c(0, 0) + c(1, 1))));
+        if (px > 0 && std::isfinite(px)) out[static_cast<uint32_t>(id)] = px / pinhole_.fx_px;
+    }
+    return out;
 }
 
 // Every NIR frame: the tool's pose from its markers' centres gives each
@@ -545,13 +558,15 @@ void TrackingPipeline::update_tool_offsets(int64_t stamp, const std::map<uint32_
         if (n == 0) continue;
         ToolPoseTrack& track = tool_tracks_[tool.name];
         const double sample = sum / n;
-        if (track.offset_stamp_ns == 0) {
-            track.offset_mm = sample;
-        } else {
-            const double dt = std::abs(static_cast<double>(stamp - track.offset_stamp_ns)) * 1e-9;
-            const double a = options_.tool_pnp_offset_tau_s > 0 ? 1.0 - std::exp(-dt / options_.tool_pnp_offset_tau_s) : 1.0;
-            track.offset_mm += a * (sample - track.offset_mm);
-        }
+        // The mean of all samples so far until the window is tau long, then an
+        // exponential average over tau (so the first, noisy samples do not linger).
+        const double dt = track.offset_stamp_ns == 0
+                              ? 0.0
+                              : std::abs(static_cast<double>(stamp - track.offset_stamp_ns)) * 1e-9;
+        const double fading =
+            options_.tool_pnp_offset_tau_s > 0 ? 1.0 - std::exp(-dt / options_.tool_pnp_offset_tau_s) : 1.0;
+        const double a = std::max(1.0 / static_cast<double>(++track.offset_samples), fading);
+        track.offset_mm += a * (sample - track.offset_mm);
         track.offset_stamp_ns = std::max(track.offset_stamp_ns, stamp);
     }
 }

@@ -80,7 +80,7 @@ struct PipelineOptions {
     int tool_pnp_min_markers = 4;
     double tool_pnp_sigma_mm = 0.15;      // a pose's z is fused with at least this noise
     double tool_pnp_max_rms_px = 1.0;     // reprojection RMS above this: the pose is not used
-    double tool_pnp_offset_tau_s = 5.0;   // time constant of the depth - pose z offset
+    double tool_pnp_offset_tau_s = 60.0;  // time constant of the depth - pose z offset
     bool depth_requests = true;
     double request_radius_px = 24.0;      // in plenoptic virtual-image pixels, plus the uncertainty
     int request_max_regions = 8;          // per marker, along its ray (more: wider regions)
@@ -185,12 +185,14 @@ private:
         int64_t pose_stamp_ns = 0;
         double offset_mm = 0;             // plenoptic depth - pose z, averaged
         int64_t offset_stamp_ns = 0;      // 0: none yet
+        uint64_t offset_samples = 0;
     };
     std::map<std::string, ToolPoseTrack> tool_tracks_;  // by tool name
     // The tool's pose from the centres `normalized` at `stamp` (initial: its
     // last pose, or a fit to the markers' 3D estimates). Locked.
     std::optional<ToolPnP> tool_pose_at(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
                                         int64_t stamp);
+    std::map<uint32_t, double> centre_sigmas(const ToolDefinition& tool) const;  // normalised units, from the blobs
     void fuse_tool_poses(int64_t stamp);
     void update_tool_offsets(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured);
     std::map<uint32_t, MarkerState3D> markers_;

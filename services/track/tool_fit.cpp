@@ -218,11 +218,13 @@ ToolDepthResult depth_from_tool(const ToolDefinition& tool, const std::map<uint3
 }
 
 ToolPnP pnp_tool(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
-                 const Eigen::Isometry3d& initial, double sigma_normalized, int min_markers) {
+                 const Eigen::Isometry3d& initial, double sigma_normalized, int min_markers,
+                 const std::map<uint32_t, double>* sigma_each) {
     ToolPnP r;
     std::vector<uint32_t> ids;
     std::vector<Eigen::Vector3d> model;
     std::vector<Eigen::Vector2d> seen;
+    std::vector<double> weight;  // 1 / sigma^2
     for (size_t i = 0; i < tool.marker_ids.size() && i < tool.layout_mm.size(); ++i) {
         const auto id = static_cast<uint32_t>(tool.marker_ids[i]);
         const auto it = normalized.find(id);
@@ -230,6 +232,11 @@ ToolPnP pnp_tool(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vec
         ids.push_back(id);
         model.push_back(tool.layout_mm[i]);
         seen.push_back(it->second);
+        double s = sigma_normalized;
+        if (sigma_each != nullptr) {
+            if (const auto e = sigma_each->find(id); e != sigma_each->end() && e->second > 0) s = e->second;
+        }
+        weight.push_back(1.0 / (s * s));
     }
     r.markers = static_cast<int>(ids.size());
     if (r.markers < std::max(3, min_markers)) {
@@ -262,8 +269,8 @@ ToolPnP pnp_tool(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vec
             Eigen::Matrix<double, 2, 6> J;
             J.leftCols<3>() = -dproj * skew(R * model[i]);  // rotation: R <- exp(w) R
             J.rightCols<3>() = dproj;
-            JtJ += J.transpose() * J;
-            Jtr += J.transpose() * res;
+            JtJ += weight[i] * J.transpose() * J;
+            Jtr += weight[i] * J.transpose() * res;
             sq += res.squaredNorm();
         }
         const Eigen::Matrix<double, 6, 6> A = JtJ + 1e-12 * JtJ.trace() * Eigen::Matrix<double, 6, 6>::Identity();
@@ -290,12 +297,11 @@ ToolPnP pnp_tool(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vec
         Eigen::Matrix<double, 2, 6> J;
         J.leftCols<3>() = -dproj * skew(RX);
         J.rightCols<3>() = dproj;
-        JtJ += J.transpose() * J;
+        JtJ += weight[i] * J.transpose() * J;
         dz[i].leftCols<3>() = -skew(RX).row(2);
         dz[i].rightCols<3>() = Eigen::RowVector3d(0, 0, 1);
     }
     const Eigen::Matrix<double, 6, 6> cov =
-        sigma_normalized * sigma_normalized *
         (JtJ + 1e-12 * JtJ.trace() * Eigen::Matrix<double, 6, 6>::Identity()).inverse();
     r.rms = std::sqrt(sq / static_cast<double>(model.size()));
     r.pose.linear() = R;

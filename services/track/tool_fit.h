@@ -97,9 +97,11 @@ struct ToolPnP {
     std::string why_invalid;
 };
 // normalized: id -> ((u - cx)/fx, (v - cy)/fy) of the undistorted centre;
-// sigma_normalized: a centre's noise in the same units.
+// sigma_normalized: a centre's noise in the same units; sigma_each, if
+// given, each marker's own (a blurred blob under tissue weighs less).
 ToolPnP pnp_tool(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
-                 const Eigen::Isometry3d& initial, double sigma_normalized, int min_markers = 4);
+                 const Eigen::Isometry3d& initial, double sigma_normalized, int min_markers = 4,
+                 const std::map<uint32_t, double>* sigma_each = nullptr);
 
 // Tool poses from the markers' current 3D positions (id -> position).
 class ToolEstimator {
