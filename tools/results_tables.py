@@ -299,7 +299,7 @@ def main():
               "exposure to arrival (the NIR exposure ends, GigE transfer, tracking): 0.4 mm at 10 mm/s, 2 and "
               "4 mm at 50 and 100 mm/s. At exposure 10 mm/s is 0.08 mm, 1.6× static (the speed table's second "
               "column). `track.predict_to_publish: true` predicts each estimate to its publish time (10 mm/s "
-              "0.11 mm at arrival, static 0.07: [performance.md](../performance.md)); these runs measure the "
+              "0.10 mm at arrival, static 0.07, 1.4×: [performance.md](../performance.md)); these runs measure the "
               "default, which publishes the estimate at the exposure stamp.\n"
               "- **The tool's z comes from its pose in every NIR frame** (since 2026-12-14, decision 24): the "
               "fixture's layout seen by the NIR camera gives its distance to ~0.05 mm at 20 Hz, and the "
