@@ -176,8 +176,7 @@ void TrackingPipeline::apply_commands(const ImageView8& view, int64_t stamp, Fra
                 tracker_.reset();
                 markers_.clear();
                 tools_.forget_matches();
-                tool_priors_.clear();
-                tool_tracks_.clear();
+                tool_states_.clear();
                 r.accepted = true;
                 r.message = who + ": all markers dropped";
                 break;
@@ -436,18 +435,23 @@ void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& 
 // leaves the plenoptic view holds its z while the tool moves on: at 10 mm/s
 // along the paper's diagonals two of the fixture's markers leave the bench's
 // plenoptic view for 1.3 s at every near corner, and their z was up to 4 mm
-// off (docs/tracking.md, "Depth from the tool").
+// off (docs/tracking.md, "Depth from the tool's other markers").
 void TrackingPipeline::fuse_tool_depth(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured,
                                        const std::map<uint32_t, Eigen::Vector3d>& missed_rays, DepthOutputs& out) {
     const int64_t max_prior_age = static_cast<int64_t>(options_.tool_depth_prior_s * 1e9);
     for (const ToolDefinition& tool : tools_.tools()) {
         if (tool.marker_ids.empty()) continue;  // auto match not made yet
-        ToolPrior& prior = tool_priors_[tool.name];
+        ToolState& state = tool_states_[tool.name];
         std::optional<Eigen::Matrix3d> rotation;
-        if (prior.stamp_ns != 0 && std::llabs(stamp - prior.stamp_ns) <= max_prior_age) rotation = prior.rotation;
+        if (state.prior_stamp_ns != 0 && std::llabs(stamp - state.prior_stamp_ns) <= max_prior_age) {
+            rotation = state.prior_rotation;
+        }
         const ToolDepthResult r =
             depth_from_tool(tool, measured, missed_rays, rotation, options_.tool_depth_max_ray_distance_mm);
-        if (r.rotation && stamp >= prior.stamp_ns) prior = {*r.rotation, stamp};
+        if (r.rotation && stamp >= state.prior_stamp_ns) {
+            state.prior_rotation = *r.rotation;
+            state.prior_stamp_ns = stamp;
+        }
         const double sigma = std::sqrt(options_.fusion.depth_sigma_mm * options_.fusion.depth_sigma_mm +
                                        r.rms_mm * r.rms_mm +
                                        options_.tool_depth_sigma_mm * options_.tool_depth_sigma_mm);
@@ -465,7 +469,7 @@ void TrackingPipeline::fuse_tool_depth(int64_t stamp, const std::map<uint32_t, E
 std::optional<ToolPnP> TrackingPipeline::tool_pose_at(const ToolDefinition& tool,
                                                      const std::map<uint32_t, Eigen::Vector2d>& normalized,
                                                      int64_t stamp) {
-    ToolPoseTrack& track = tool_tracks_[tool.name];
+    ToolState& track = tool_states_[tool.name];
     Eigen::Isometry3d initial = track.pose;
     if (track.pose_stamp_ns == 0 || std::llabs(stamp - track.pose_stamp_ns) > 1'000'000'000) {
         // No recent pose: start from a fit of the layout to the markers' 3D estimates.
@@ -496,6 +500,20 @@ std::optional<ToolPnP> TrackingPipeline::tool_pose_at(const ToolDefinition& tool
     return pnp;
 }
 
+std::map<uint32_t, Eigen::Vector2d> TrackingPipeline::tool_centres(const ToolDefinition& tool,
+                                                                  std::optional<int64_t> at) const {
+    std::map<uint32_t, Eigen::Vector2d> out;
+    for (const int id : tool.marker_ids) {
+        const auto it = markers_.find(static_cast<uint32_t>(id));
+        if (it == markers_.end() || !it->second.filter) continue;
+        std::optional<Eigen::Vector2d> uv;
+        if (at) uv = it->second.filter->uv_at(*at);
+        else if (it->second.used_uv) uv = it->second.last_uv;
+        if (uv) out[static_cast<uint32_t>(id)] = point_on_ray(*uv, 1.0).head<2>();
+    }
+    return out;
+}
+
 std::map<uint32_t, double> TrackingPipeline::centre_sigmas(const ToolDefinition& tool) const {
     std::map<uint32_t, double> out;
     for (const int id : tool.marker_ids) {
@@ -513,15 +531,8 @@ std::map<uint32_t, double> TrackingPipeline::centre_sigmas(const ToolDefinition&
 void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
     for (const ToolDefinition& tool : tools_.tools()) {
         if (tool.marker_ids.empty()) continue;
-        std::map<uint32_t, Eigen::Vector2d> normalized;
-        for (const int id : tool.marker_ids) {
-            const auto it = markers_.find(static_cast<uint32_t>(id));
-            if (it == markers_.end() || !it->second.used_uv) continue;
-            const Eigen::Vector3d ray = point_on_ray(it->second.last_uv, 1.0);
-            normalized[static_cast<uint32_t>(id)] = ray.head<2>();
-        }
-        const std::optional<ToolPnP> pnp = tool_pose_at(tool, normalized, stamp);
-        const ToolPoseTrack& track = tool_tracks_[tool.name];
+        const std::optional<ToolPnP> pnp = tool_pose_at(tool, tool_centres(tool), stamp);
+        const ToolState& track = tool_states_[tool.name];
         if (!pnp || track.offset_stamp_ns == 0) continue;  // no pose, or not anchored to depth yet
         uint64_t fused = 0;
         for (const auto& [id, z] : pnp->z_mm) {
@@ -537,15 +548,7 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
 void TrackingPipeline::update_tool_offsets(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured) {
     for (const ToolDefinition& tool : tools_.tools()) {
         if (tool.marker_ids.empty()) continue;
-        std::map<uint32_t, Eigen::Vector2d> normalized;
-        for (const int id : tool.marker_ids) {
-            const auto it = markers_.find(static_cast<uint32_t>(id));
-            if (it == markers_.end() || !it->second.filter) continue;
-            if (const auto uv = it->second.filter->uv_at(stamp)) {
-                normalized[static_cast<uint32_t>(id)] = point_on_ray(*uv, 1.0).head<2>();
-            }
-        }
-        const std::optional<ToolPnP> pnp = tool_pose_at(tool, normalized, stamp);
+        const std::optional<ToolPnP> pnp = tool_pose_at(tool, tool_centres(tool, stamp), stamp);
         if (!pnp) continue;
         double sum = 0;
         int n = 0;
@@ -556,7 +559,7 @@ void TrackingPipeline::update_tool_offsets(int64_t stamp, const std::map<uint32_
             }
         }
         if (n == 0) continue;
-        ToolPoseTrack& track = tool_tracks_[tool.name];
+        ToolState& track = tool_states_[tool.name];
         const double sample = sum / n;
         // The mean of all samples so far until the window is tau long, then an
         // exponential average over tau (so the first, noisy samples do not linger).

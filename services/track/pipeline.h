@@ -175,19 +175,20 @@ private:
     mutable std::mutex mutex_;
     Tracker2D tracker_;
     ToolEstimator tools_;
-    struct ToolPrior {
-        Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
-        int64_t stamp_ns = 0;
-    };
-    std::map<std::string, ToolPrior> tool_priors_;  // by tool name: rotation of the last depth fit with >= 3 markers
-    struct ToolPoseTrack {
+    struct ToolState {
+        Eigen::Matrix3d prior_rotation = Eigen::Matrix3d::Identity();  // of the last depth fit with >= 3 markers
+        int64_t prior_stamp_ns = 0;
         Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // last pnp_tool pose
         int64_t pose_stamp_ns = 0;
         double offset_mm = 0;             // plenoptic depth - pose z, averaged
         int64_t offset_stamp_ns = 0;      // 0: none yet
         uint64_t offset_samples = 0;
     };
-    std::map<std::string, ToolPoseTrack> tool_tracks_;  // by tool name
+    std::map<std::string, ToolState> tool_states_;  // by tool name
+    // The tool's markers' undistorted centres in normalised coordinates: this
+    // frame's (those that went into the filters), or, with `at`, where each was
+    // at that stamp (interpolated by its filter). Locked.
+    std::map<uint32_t, Eigen::Vector2d> tool_centres(const ToolDefinition& tool, std::optional<int64_t> at = {}) const;
     // The tool's pose from the centres `normalized` at `stamp` (initial: its
     // last pose, or a fit to the markers' 3D estimates). Locked.
     std::optional<ToolPnP> tool_pose_at(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,

@@ -250,31 +250,40 @@ ToolPnP pnp_tool(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vec
         m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
         return m;
     };
-    Eigen::Matrix<double, 6, 6> JtJ;
+    using Mat6 = Eigen::Matrix<double, 6, 6>;
+    using Vec6 = Eigen::Matrix<double, 6, 1>;
+    Mat6 JtJ;
+    Vec6 Jtr;
     double sq = 0;
-    for (int iter = 0; iter < 20; ++iter) {
+    // The weighted normal equations and the squared residual at (R, t); false
+    // if a marker is behind the camera. Rotation parameters: R <- exp(w) R.
+    const auto linearise = [&] {
         JtJ.setZero();
-        Eigen::Matrix<double, 6, 1> Jtr = Eigen::Matrix<double, 6, 1>::Zero();
+        Jtr.setZero();
         sq = 0;
         for (size_t i = 0; i < model.size(); ++i) {
-            const Eigen::Vector3d X = R * model[i] + t;
-            if (!(X.z() > 1e-6)) {
-                r.why_invalid = "a marker behind the camera";
-                return r;
-            }
+            const Eigen::Vector3d RX = R * model[i], X = RX + t;
+            if (!(X.z() > 1e-6)) return false;
             const double iz = 1.0 / X.z();
             const Eigen::Vector2d res(X.x() * iz - seen[i].x(), X.y() * iz - seen[i].y());
             Eigen::Matrix<double, 2, 3> dproj;
             dproj << iz, 0, -X.x() * iz * iz, 0, iz, -X.y() * iz * iz;
             Eigen::Matrix<double, 2, 6> J;
-            J.leftCols<3>() = -dproj * skew(R * model[i]);  // rotation: R <- exp(w) R
+            J.leftCols<3>() = -dproj * skew(RX);
             J.rightCols<3>() = dproj;
             JtJ += weight[i] * J.transpose() * J;
             Jtr += weight[i] * J.transpose() * res;
             sq += res.squaredNorm();
         }
-        const Eigen::Matrix<double, 6, 6> A = JtJ + 1e-12 * JtJ.trace() * Eigen::Matrix<double, 6, 6>::Identity();
-        const Eigen::Matrix<double, 6, 1> step = -A.ldlt().solve(Jtr);
+        return true;
+    };
+    const auto damped = [&] { return Mat6(JtJ + 1e-12 * JtJ.trace() * Mat6::Identity()); };
+    for (int iter = 0; iter < 20; ++iter) {
+        if (!linearise()) {
+            r.why_invalid = "a marker behind the camera";
+            return r;
+        }
+        const Vec6 step = -damped().ldlt().solve(Jtr);
         if (!step.allFinite()) {
             r.why_invalid = "no solution";
             return r;
@@ -285,30 +294,21 @@ ToolPnP pnp_tool(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vec
         if (w.norm() < 1e-10 && step.tail<3>().norm() < 1e-7) break;
     }
     // Residual and covariance at the solution.
-    sq = 0;
-    JtJ.setZero();
-    std::vector<Eigen::Matrix<double, 1, 6>> dz(model.size());
-    for (size_t i = 0; i < model.size(); ++i) {
-        const Eigen::Vector3d RX = R * model[i], X = RX + t;
-        const double iz = 1.0 / X.z();
-        sq += Eigen::Vector2d(X.x() * iz - seen[i].x(), X.y() * iz - seen[i].y()).squaredNorm();
-        Eigen::Matrix<double, 2, 3> dproj;
-        dproj << iz, 0, -X.x() * iz * iz, 0, iz, -X.y() * iz * iz;
-        Eigen::Matrix<double, 2, 6> J;
-        J.leftCols<3>() = -dproj * skew(RX);
-        J.rightCols<3>() = dproj;
-        JtJ += weight[i] * J.transpose() * J;
-        dz[i].leftCols<3>() = -skew(RX).row(2);
-        dz[i].rightCols<3>() = Eigen::RowVector3d(0, 0, 1);
+    if (!linearise()) {
+        r.why_invalid = "a marker behind the camera";
+        return r;
     }
-    const Eigen::Matrix<double, 6, 6> cov =
-        (JtJ + 1e-12 * JtJ.trace() * Eigen::Matrix<double, 6, 6>::Identity()).inverse();
+    const Mat6 cov = damped().inverse();
     r.rms = std::sqrt(sq / static_cast<double>(model.size()));
     r.pose.linear() = R;
     r.pose.translation() = t;
     for (size_t i = 0; i < model.size(); ++i) {
-        r.z_mm[ids[i]] = (R * model[i] + t).z();
-        r.z_sigma_mm[ids[i]] = std::sqrt(std::max(0.0, (dz[i] * cov * dz[i].transpose())(0, 0)));
+        const Eigen::Vector3d RX = R * model[i];
+        Eigen::Matrix<double, 1, 6> dz;  // of the marker's z by the pose parameters
+        dz.leftCols<3>() = -skew(RX).row(2);
+        dz.rightCols<3>() = Eigen::RowVector3d(0, 0, 1);
+        r.z_mm[ids[i]] = (RX + t).z();
+        r.z_sigma_mm[ids[i]] = std::sqrt(std::max(0.0, (dz * cov * dz.transpose())(0, 0)));
     }
     r.valid = std::isfinite(r.rms);
     if (!r.valid) r.why_invalid = "no solution";

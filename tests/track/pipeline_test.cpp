@@ -321,7 +321,9 @@ TEST(Pipeline, MissedMarkersOfAToolFollowTheToolsDepth) {
         DepthOutputs d;
         for (int k = 0; k < 40; ++k) {  // static at 200 mm, every marker measured
             EXPECT_TRUE(p.process_frame(frame(img, t += 50'000'000), 0, out = {}));
-            if (k % 4 == 1) EXPECT_TRUE(p.process_depth(plane(320, 240, 200, t), d = {}));
+            if (k % 4 == 1) {
+                EXPECT_TRUE(p.process_depth(plane(320, 240, 200, t), d = {}));
+            }
         }
         float z = 200;
         for (int k = 0; k < 40; ++k) {  // moving away at 2.5 mm/s; the right half has no depth
@@ -384,7 +386,9 @@ TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
             TestImage img(320, 240);
             for (const auto& m : tool.layout_mm) img.dome(cx + f * m.x() / z, cy + f * m.y() / z, 10 * 200 / z, 190);
             EXPECT_TRUE(p.process_frame(frame(img, t += 50'000'000), 0, out = {}));
-            if (k % 4 == 1) EXPECT_TRUE(p.process_depth(plane(320, 240, static_cast<float>(z + 0.4) + noise(rng), t), d = {}));
+            if (k % 4 == 1) {
+                EXPECT_TRUE(p.process_depth(plane(320, 240, static_cast<float>(z + 0.4) + noise(rng), t), d = {}));
+            }
             if (k >= 60) {
                 for (const auto& m : out.markers.markers()) {
                     const double e = m.position_nir_mm().z() - (z + 0.4);
