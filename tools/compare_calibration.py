@@ -93,6 +93,14 @@ def main():
     report["nir_cx_error_px"] = ke[2] - kt[2]
     report["nir_cy_error_px"] = ke[5] - kt[5]
     report["nir_rms_px"] = est["reprojection_rms_px"]
+    # The fit's own standard deviations (report.yaml), when the calibration wrote them.
+    try:
+        quality = parse_yaml_like(cal + "/report.yaml").get("quality", {})
+        for key in ("std_fx_px", "std_cx_px", "std_cy_px"):
+            if "nir." + key in quality:
+                report["nir_" + key] = float(quality["nir." + key])
+    except (FileNotFoundError, AttributeError, ValueError):
+        pass
     desc = parse_yaml_like(bench + "/plenoptic_description.yaml")
     try:
         pe = parse_yaml_like(cal + "/plenoptic.yaml")

@@ -55,3 +55,13 @@ board:
     - "485 -62 195 15 -20 -10"
     - "514 -30 200 30 0 0"
     - "486 30 200 0 30 0"
+    # Strong tilts across the NIR field: the principal point is the weakest intrinsic (with the
+    # poses above alone its standard deviation was 1.4-1.5 px, and runs were 0.3-1.9 px off).
+    - "500 0 200 40 0 0"
+    - "500 0 200 -40 0 0"
+    - "500 0 200 0 40 0"
+    - "500 0 200 0 -40 0"
+    - "510 -45 200 30 30 20"
+    - "490 45 200 -30 -30 -20"
+    - "490 -45 200 30 -30 -20"
+    - "510 45 200 -30 30 20"

@@ -88,8 +88,13 @@ Result<Solve> solve(const BoardSpec& spec, const std::vector<const std::vector<E
     std::vector<cv::Mat> rvecs, tvecs;
     Solve s;
     try {
-        s.model.rms_px = cv::calibrateCamera(obj, img, cv::Size(width, height), K, D, rvecs, tvecs, flags,
+        cv::Mat sd_intrinsics, sd_extrinsics, view_errors;
+        s.model.rms_px = cv::calibrateCamera(obj, img, cv::Size(width, height), K, D, rvecs, tvecs, sd_intrinsics, sd_extrinsics,
+                                             view_errors, flags,
                                              cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-12));
+        if (sd_intrinsics.total() >= 4) {
+            for (int k = 0; k < 4; ++k) s.model.sigma_px[static_cast<size_t>(k)] = sd_intrinsics.at<double>(k);
+        }
     } catch (const cv::Exception& e) {
         return Result<Solve>(Status::error(std::string("calibrateCamera failed: ") + e.what()));
     }
@@ -196,6 +201,8 @@ Result<IntrinsicsResult> calibrate_intrinsics(const BoardSpec& spec, const std::
     os.precision(6);
     os << "fx " << m.fx << " fy " << m.fy << " cx " << m.cx << " cy " << m.cy << " k1 " << m.distortion[0] << " k2 " << m.distortion[1]
        << ", RMS " << m.rms_px << " px over " << m.views << " views";
+    os.precision(2);
+    os << "; std fx " << m.sigma_px[0] << " cx " << m.sigma_px[2] << " cy " << m.sigma_px[3] << " px";
     if (!out.dropped_views.empty()) os << " (" << out.dropped_views.size() << " outlier views dropped)";
     out.summary = os.str();
     return R(std::move(out));
@@ -301,6 +308,12 @@ ViewStats ViewCollector::stats() const {
         s.advice = "tilt the board more about the vertical axis (+-15 degrees)";
     } else if (s.views < options_.views_wanted || s.coverage < options_.min_coverage) {
         s.advice = "keep going: new poses, tilted, all over the image";
+    } else if (!principal_point_determined()) {
+        std::ostringstream os;
+        os.precision(2);
+        os << "the principal point is not determined yet (std " << std::max(model_.sigma_px[2], model_.sigma_px[3])
+           << " px): tilt the board 30-45 degrees, also near the image's edges";
+        s.advice = os.str();
     } else {
         s.advice = "enough views";
     }
@@ -312,7 +325,13 @@ bool ViewCollector::complete() const {
     const ViewStats s = stats();
     const double deg = M_PI / 180.0;
     return s.coverage >= options_.min_coverage && s.tilt_x_range_rad >= options_.min_tilt_range_deg * deg &&
-           s.tilt_y_range_rad >= options_.min_tilt_range_deg * deg;
+           s.tilt_y_range_rad >= options_.min_tilt_range_deg * deg && principal_point_determined();
+}
+
+bool ViewCollector::principal_point_determined() const {
+    if (!(options_.max_principal_sigma_px > 0)) return true;
+    const double sx = model_.sigma_px[2], sy = model_.sigma_px[3];
+    return sx > 0 && sy > 0 && sx <= options_.max_principal_sigma_px && sy <= options_.max_principal_sigma_px;
 }
 
 }  // namespace nirtrack::calibrate

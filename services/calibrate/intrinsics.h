@@ -21,6 +21,9 @@ struct CameraModel {
     std::array<double, 5> distortion{};
     double rms_px = 0;  // reprojection RMS over the views it was fitted to
     int views = 0;
+    // Standard deviations of fx, fy, cx, cy from the fit (px; 0: unknown):
+    // how well the views determine them (the principal point is the weakest).
+    std::array<double, 4> sigma_px{};
 };
 
 // A rough model for guidance before any solution exists: principal point at
@@ -72,6 +75,9 @@ struct CollectOptions {
     // and tilts spread this much about both axes.
     double min_coverage = 0.6;
     double min_tilt_range_deg = 20.0;
+    // ... and, when > 0, the current solution's principal point determined
+    // to this standard deviation (px) in both axes (CameraModel::sigma_px).
+    double max_principal_sigma_px = 0.0;
 };
 
 struct ViewStats {
@@ -100,7 +106,8 @@ public:
     void set_model(const CameraModel& model);
     const CameraModel& model() const { return model_; }
     ViewStats stats() const;
-    bool complete() const;  // enough views, coverage and tilt spread
+    bool complete() const;  // enough views, coverage, tilt spread and (if asked) a determined principal point
+    bool principal_point_determined() const;
 
 private:
     BoardSpec spec_;

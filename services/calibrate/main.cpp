@@ -65,7 +65,9 @@ struct CalibrateOptions {
     double timeout_s = 300;
     double min_view_change = 0.02;
     double still_px = 0.75;
-    double min_coverage = 0.6;
+    double min_coverage = 0.8;
+    double plenoptic_min_coverage = 0.6;
+    double max_principal_sigma_px = 2.0;
     double sync_tolerance_ms = 1.0;
     std::string nir_distortion = "plumb_bob";
     std::string plenoptic_distortion = "none";
@@ -108,7 +110,15 @@ struct CalibrateOptions {
         s.add("board.pairs", &pairs, "simultaneous views of both cameras to collect (registration, metric model)", 4, 500);
         s.add("board.timeout_s", &timeout_s, "give up collecting after this long (solve with what there is if enough)", 1.0, 86400.0);
         s.add("board.min_view_change", &min_view_change, "a new view's corners move this much (fraction of image width) from every kept view", 0.0, 1.0);
-        s.add("board.min_coverage", &min_coverage, "a camera is done when its views also cover this part of the image (8 x 6 cells)", 0.0, 1.0);
+        s.add("board.min_coverage", &min_coverage,
+              "the NIR camera is done when its views also cover this part of the image (8 x 6 cells; at 0.6 the principal point "
+              "was up to 1.9 px off on the bench)",
+              0.0, 1.0);
+        s.add("board.max_principal_sigma_px", &max_principal_sigma_px,
+              "the NIR camera is done only when the fit's standard deviation of the principal point is at most this, px (0: no check)",
+              0.0, 100.0);
+        s.add("board.plenoptic_min_coverage", &plenoptic_min_coverage,
+              "the same for the plenoptic camera (its field is small: the whole board in view reaches about 0.75)", 0.0, 1.0);
         s.add("board.still_px", &still_px, "a view is kept only if no corner moved more than this since the previous frame", 0.01, 100.0);
         s.add("board.sync_tolerance_ms", &sync_tolerance_ms,
               "NIR and plenoptic frames are simultaneous when their exposures overlap by at least this long", 0.0, 100.0);
@@ -502,7 +512,13 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
         cam.height = static_cast<int>(im.height_px());
         CameraModel guess = guess_model(cam.width, cam.height, 1.4 * cam.width);
         if (auto c = current_camera(cam.name); c && c->width == cam.width) guess = *c;
-        cam.collector.emplace(o.board, cam.width, cam.height, guess, co);
+        CollectOptions cam_options = co;
+        if (&cam == &plen) {
+            cam_options.min_coverage = o.plenoptic_min_coverage;
+        } else {
+            cam_options.max_principal_sigma_px = o.max_principal_sigma_px;
+        }
+        cam.collector.emplace(o.board, cam.width, cam.height, guess, cam_options);
     };
     // Detects the board; offers the view; returns the detection.
     auto handle = [&](CameraState& cam, const msg::Image& im, bool* kept) {
@@ -529,9 +545,8 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
         return d;
     };
     auto accepted_view_log = [&](CameraState& cam) {
-        const ViewStats s = cam.collector->stats();
         double rms = 0;
-        if (s.views >= 6) {
+        if (cam.collector->views().size() >= 6) {
             IntrinsicsOptions io;
             io.distortion = cam.name == "nir" ? o.nir_distortion : o.plenoptic_distortion;
             io.fix_k3 = o.fix_k3;
@@ -541,11 +556,14 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
                 cam.collector->set_model(r->model);
             }
         }
+        const ViewStats s = cam.collector->stats();
+        const auto& sigma = cam.collector->model().sigma_px;
         const double deg = 180.0 / M_PI;
         log_info(cam.name + ": view " + std::to_string(s.views) + "/" + std::to_string(o.views) + ", coverage " +
                  std::to_string(static_cast<int>(s.coverage * 100)) + " %, tilts " + fmt(s.tilt_x_range_rad * deg, 3) + " x " +
                  fmt(s.tilt_y_range_rad * deg, 3) + " deg, depths " + fmt(s.depth_range_mm, 3) + " mm" +
-                 (rms > 0 ? ", RMS " + fmt(rms, 3) + " px" : "") + " -- " + s.advice);
+                 (rms > 0 ? ", RMS " + fmt(rms, 3) + " px, principal point std " + fmt(std::max(sigma[2], sigma[3]), 2) + " px" : "") +
+                 " -- " + s.advice);
         ctx.status.set_count("views." + cam.name, static_cast<uint64_t>(s.views));
         publish_progress(cam, "intrinsics", "collecting", rms);
     };
@@ -724,6 +742,9 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
             intr[cam->name] = *r;
             quality[cam->name + ".reprojection_rms_px"] = fmt(r->model.rms_px);
             quality[cam->name + ".views"] = std::to_string(r->model.views);
+            quality[cam->name + ".std_fx_px"] = fmt(r->model.sigma_px[0], 3);
+            quality[cam->name + ".std_cx_px"] = fmt(r->model.sigma_px[2], 3);
+            quality[cam->name + ".std_cy_px"] = fmt(r->model.sigma_px[3], 3);
         } else {
             models[cam->name] = *current_camera(cam->name);
         }

@@ -181,6 +181,41 @@ TEST(Intrinsics, CollectorKeepsOnlyStillNewViews) {
     EXPECT_FALSE(c.stats().advice.empty());
 }
 
+TEST(Intrinsics, CollectorWaitsForADeterminedPrincipalPoint) {
+    BoardSpec spec;
+    const CameraModel truth = truth_camera();
+    CollectOptions o;
+    o.views_wanted = 6;
+    o.min_coverage = 0.0;
+    o.max_principal_sigma_px = 1.0;
+    ViewCollector c(spec, truth.width, truth.height, truth, o);
+    const auto poses = view_poses();
+    for (const auto& T : poses) {
+        BoardDetection d;
+        d.found = true;
+        d.corners = project(truth, T, spec.object_points());
+        c.offer(d, d);
+    }
+    ASSERT_GE(c.views().size(), 6u);
+    CameraModel m = truth;
+    EXPECT_FALSE(c.complete());  // no fit yet: the standard deviations are unknown
+    m.sigma_px = {1.0, 1.0, 1.8, 0.6};
+    c.set_model(m);
+    EXPECT_FALSE(c.complete());
+    EXPECT_NE(c.stats().advice.find("principal point"), std::string::npos) << c.stats().advice;
+    m.sigma_px = {1.0, 1.0, 0.7, 0.6};
+    c.set_model(m);
+    EXPECT_TRUE(c.complete()) << c.stats().advice;
+    // The fit reports them: on exact corners of 16 tilted views they are small.
+    std::vector<std::vector<Eigen::Vector2d>> views;
+    for (const auto& T : poses) views.push_back(project(truth, T, spec.object_points()));
+    IntrinsicsOptions io;
+    auto r = calibrate_intrinsics(spec, views, truth.width, truth.height, io);
+    ASSERT_TRUE(r) << r.message();
+    EXPECT_GT(r->model.sigma_px[2], 0.0);
+    EXPECT_LT(r->model.sigma_px[2], 0.1);
+}
+
 TEST(Registration, RecoversTheTransformBetweenCameras) {
     BoardSpec spec;
     const CameraModel a = truth_camera();
