@@ -47,6 +47,55 @@ double quad_level(const cv::Mat& img, const std::vector<Eigen::Vector2d>& c, int
     }
     return n ? sum / n : 0.0;
 }
+
+// The saddle point of f(x, y) = a x^2 + b xy + c y^2 + d x + e y + g fitted
+// (least squares) to the smoothed image around each corner, the window
+// resampled at the estimate until it moves less than 1e-3 px. A corner whose
+// fit is no saddle or runs away keeps its cornerSubPix position.
+void refine_saddle(const cv::Mat& gray, std::vector<cv::Point2f>& corners, double sigma, int r) {
+    cv::Mat f, smooth;
+    gray.convertTo(f, CV_32F);
+    cv::GaussianBlur(f, smooth, cv::Size(0, 0), sigma);
+    const int n = 2 * r + 1;
+    // Normal equations of the fit: the window's design matrix is fixed.
+    cv::Mat A(n * n, 6, CV_64F);
+    for (int y = -r, k = 0; y <= r; ++y) {
+        for (int x = -r; x <= r; ++x, ++k) {
+            double* row = A.ptr<double>(k);
+            row[0] = x * x;
+            row[1] = x * y;
+            row[2] = y * y;
+            row[3] = x;
+            row[4] = y;
+            row[5] = 1;
+        }
+    }
+    cv::Mat pinv;
+    cv::invert(A, pinv, cv::DECOMP_SVD);
+    cv::Mat patch, patch_d;
+    for (auto& c : corners) {
+        cv::Point2d q(c.x, c.y);
+        bool ok = false;
+        for (int it = 0; it < 10; ++it) {
+            if (q.x < r + 1 || q.y < r + 1 || q.x > gray.cols - r - 2 || q.y > gray.rows - r - 2) break;
+            cv::getRectSubPix(smooth, cv::Size(n, n), cv::Point2f(static_cast<float>(q.x), static_cast<float>(q.y)), patch, CV_32F);
+            patch.reshape(1, n * n).convertTo(patch_d, CV_64F);
+            const cv::Mat p = pinv * patch_d;
+            const double a = p.at<double>(0), b = p.at<double>(1), cc = p.at<double>(2), d = p.at<double>(3), e = p.at<double>(4);
+            const double det = 4 * a * cc - b * b;
+            if (!(det < 0)) break;  // not a saddle
+            const double dx = (-2 * cc * d + b * e) / det, dy = (b * d - 2 * a * e) / det;
+            if (!(std::abs(dx) < 0.5 * r && std::abs(dy) < 0.5 * r)) break;
+            q.x += dx;
+            q.y += dy;
+            if (std::hypot(dx, dy) < 1e-3) {
+                ok = true;
+                break;
+            }
+        }
+        if (ok && std::hypot(q.x - c.x, q.y - c.y) < 1.0) c = cv::Point2f(static_cast<float>(q.x), static_cast<float>(q.y));
+    }
+}
 }  // namespace
 
 BoardDetection detect_board(const GrayView& view, const BoardSpec& spec, const DetectOptions& options) {
@@ -95,6 +144,9 @@ BoardDetection detect_board(const GrayView& view, const BoardSpec& spec, const D
     const int win = std::clamp(static_cast<int>(spacing / 4), 2, options.subpix_window_px);
     cv::cornerSubPix(full, found, cv::Size(win, win), cv::Size(-1, -1),
                      cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 60, 1e-3));
+    if (options.saddle_sigma_px > 0) {
+        refine_saddle(full, found, options.saddle_sigma_px, std::clamp(static_cast<int>(spacing / 4), 2, std::max(2, options.saddle_radius_px)));
+    }
     std::vector<Eigen::Vector2d> c(found.size());
     for (size_t k = 0; k < found.size(); ++k) c[k] = {found[k].x, found[k].y};
 

@@ -53,6 +53,13 @@ struct DetectOptions {
     // the corners are then refined on the full image.
     int detect_max_width = 1024;
     int subpix_window_px = 5;  // half size of the cornerSubPix window at full resolution
+    // Then each corner as the saddle point of a quadratic fitted to the
+    // image smoothed by saddle_sigma_px, over a (2 r + 1)^2 window centred on
+    // the estimate, r = saddle_radius_px or a quarter of the corner spacing
+    // (0: cornerSubPix only). On exact renders of the bench's board: 0.002 to
+    // 0.005 px from the truth, cornerSubPix alone 0.07 px.
+    double saddle_sigma_px = 2.0;
+    int saddle_radius_px = 6;
     double min_contrast_dn = 20;
 };
 

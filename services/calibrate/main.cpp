@@ -67,7 +67,9 @@ struct CalibrateOptions {
     double still_px = 0.75;
     double min_coverage = 0.8;
     double plenoptic_min_coverage = 0.6;
-    double max_principal_sigma_px = 2.0;
+    double max_principal_sigma_px = 0.35;
+    double saddle_sigma_px = 2.0;
+    double plenoptic_saddle_sigma_px = 0.0;
     double sync_tolerance_ms = 1.0;
     std::string nir_distortion = "plumb_bob";
     std::string plenoptic_distortion = "none";
@@ -117,6 +119,11 @@ struct CalibrateOptions {
         s.add("board.max_principal_sigma_px", &max_principal_sigma_px,
               "the NIR camera is done only when the fit's standard deviation of the principal point is at most this, px (0: no check)",
               0.0, 100.0);
+        s.add("board.saddle_sigma_px", &saddle_sigma_px,
+              "NIR corners: after cornerSubPix, the saddle point of a quadratic fitted to the image smoothed by this, px (0: cornerSubPix only)",
+              0.0, 10.0);
+        s.add("board.plenoptic_saddle_sigma_px", &plenoptic_saddle_sigma_px,
+              "the same for the plenoptic total-focus images (0: cornerSubPix only; the saddle fit is not stable on them)", 0.0, 10.0);
         s.add("board.plenoptic_min_coverage", &plenoptic_min_coverage,
               "the same for the plenoptic camera (its field is small: the whole board in view reaches about 0.75)", 0.0, 1.0);
         s.add("board.still_px", &still_px, "a view is kept only if no corner moved more than this since the previous frame", 0.01, 100.0);
@@ -536,7 +543,9 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
             why_log.log(LogLevel::kWarn, cam.name + " frame size changed; ignored");
             return BoardDetection{};
         }
-        BoardDetection d = detect_board(gray_view(im), o.board);
+        DetectOptions detect;
+        detect.saddle_sigma_px = &cam == &plen ? o.plenoptic_saddle_sigma_px : o.saddle_sigma_px;
+        BoardDetection d = detect_board(gray_view(im), o.board, detect);
         if (!d.found) ++cam.without_board;
         std::string reason;
         *kept = cam.collector->acceptable(d, cam.previous, &reason);

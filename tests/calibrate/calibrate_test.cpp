@@ -437,3 +437,57 @@ TEST(RobotRegistration, FixtureSamplesWithASymmetricLayout) {
     EXPECT_FALSE(register_robot_fixture(samples, {}, &cam));
     EXPECT_FALSE(register_robot_fixture({}, layout, &cam));
 }
+
+// The board rendered with 8 x 8 samples per pixel (the bench's accuracy),
+// only inside the given pixel rectangle.
+std::vector<uint8_t> render_fine(const BoardSpec& spec, const CameraModel& m, const Eigen::Isometry3d& camera_T_board, int x0, int x1,
+                                 int y0, int y1) {
+    constexpr int N = 8;
+    std::vector<uint8_t> img(static_cast<size_t>(m.width) * m.height, 60);
+    const Eigen::Isometry3d board_T_camera = camera_T_board.inverse();
+    const double hx = 0.5 * (spec.cols + 1) * spec.square_mm, hy = 0.5 * (spec.rows + 1) * spec.square_mm;
+    for (int y = y0; y < y1; ++y) {
+        for (int x = x0; x < x1; ++x) {
+            double acc = 0;
+            int hits = 0;
+            for (int s = 0; s < N * N; ++s) {
+                const Eigen::Vector3d d((x + ((s % N) + 0.5) / N - 0.5 - m.cx) / m.fx, (y + ((s / N) + 0.5) / N - 0.5 - m.cy) / m.fy, 1.0);
+                const Eigen::Vector3d o = board_T_camera.translation(), dir = board_T_camera.linear() * d;
+                const Eigen::Vector3d p = o + (-o.z() / dir.z()) * dir;
+                if (std::abs(p.x()) > hx || std::abs(p.y()) > hy) continue;
+                const int cx = static_cast<int>(std::floor((p.x() + hx) / spec.square_mm));
+                const int cy = static_cast<int>(std::floor((p.y() + hy) / spec.square_mm));
+                acc += ((cx + cy) & 1) ? 20 : 230;
+                ++hits;
+            }
+            if (hits) img[static_cast<size_t>(y) * m.width + x] = static_cast<uint8_t>(std::lround((acc + (N * N - hits) * 60) / (N * N)));
+        }
+    }
+    return img;
+}
+
+TEST(Board, SaddlePointRefinementOnExactRenders) {
+    BoardSpec spec;
+    CameraModel cam = truth_camera();
+    cam.distortion = {};
+    // Not axis-aligned: edges along the pixel grid are quantised to the
+    // render's 1/8 px samples.
+    for (const auto& T : {pose(0, 0, 257, 0, 0, 7), pose(20, 10, 257, 25, -10, 20)}) {
+        const auto img = render_fine(spec, cam, T, 300, 1750, 150, 950);
+        const GrayView view{img.data(), cam.width, cam.height, cam.width};
+        const auto truth = project(cam, T, spec.object_points());
+        auto rms = [&](const BoardDetection& d) {
+            double ss = 0;
+            for (size_t k = 0; k < truth.size(); ++k) ss += (truth[k] - d.corners[k]).squaredNorm();
+            return std::sqrt(ss / static_cast<double>(truth.size()));
+        };
+        DetectOptions subpix_only;
+        subpix_only.saddle_sigma_px = 0;
+        const BoardDetection plain = detect_board(view, spec, subpix_only), saddle = detect_board(view, spec);
+        ASSERT_TRUE(plain.found && saddle.found);
+        // cornerSubPix alone was 0.07 px off here, which left the principal
+        // point determined to only 1.2-1.5 px on the bench.
+        EXPECT_LT(rms(saddle), 0.02);
+        EXPECT_LT(rms(saddle), 0.5 * rms(plain));
+    }
+}

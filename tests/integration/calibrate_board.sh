@@ -23,18 +23,14 @@ import json, sys
 r = json.load(open(sys.argv[1]))
 print(json.dumps(r, indent=1))
 assert abs(r["nir_fx_error_pct"]) <= 0.2 and abs(r["nir_fy_error_pct"]) <= 0.2, r
-# Principal point: issue 7 asks for 1 px. On the bench the views determine it only to about
-# 1.2-1.5 px (the fit's own standard deviation, with the corner detector's ~0.07 px noise), so
-# the check is that the error is within 3 of those standard deviations (a bias, a wrong pixel
-# convention, a swapped axis would fail), and whether 1 px was met is printed.
+# Principal point: within 1 px (issue 7), and within 3 of the fit's own standard deviations
+# (the collection waits until they are <= board.max_principal_sigma_px, 0.35 px).
 sx, sy = r["nir_std_cx_px"], r["nir_std_cy_px"]
-assert 0 < sx < 3 and 0 < sy < 3, r
-assert abs(r["nir_cx_error_px"]) <= 3 * sx and abs(r["nir_cy_error_px"]) <= 3 * sy, r
-print("principal point error %+.2f %+.2f px (std %.2f %.2f px): within 1 px %s" % (
-    r["nir_cx_error_px"], r["nir_cy_error_px"], sx, sy,
-    "yes" if max(abs(r["nir_cx_error_px"]), abs(r["nir_cy_error_px"])) <= 1.0 else "NO"))
+print("principal point error %+.2f %+.2f px (std %.2f %.2f px)" % (r["nir_cx_error_px"], r["nir_cy_error_px"], sx, sy))
+assert 0 < sx <= 0.5 and 0 < sy <= 0.5, r
+assert abs(r["nir_cx_error_px"]) <= min(1.0, 3 * sx) and abs(r["nir_cy_error_px"]) <= min(1.0, 3 * sy), r
 assert r["nir_rms_px"] <= 0.3, r
-assert r["nir_T_plenoptic_translation_error_mm"] <= 0.3 and r["nir_T_plenoptic_rotation_error_deg"] <= 0.1, r
+assert r["nir_T_plenoptic_translation_error_mm"] <= 0.2 and r["nir_T_plenoptic_rotation_error_deg"] <= 0.1, r
 assert r["metric_fit_rms_mm"] < 1.0, r
 PY
 for f in nir.yaml nir.camera_info.yaml plenoptic.yaml nir_T_plenoptic.yaml plenoptic_description.yaml report.yaml; do
