@@ -1157,6 +1157,7 @@ int main(int argc, char** argv) {
     for (auto& a : args) cargs.push_back(a.data());
     ServiceDefinition def;
     def.name = "nirtrack-calibrate";
+    def.shm_segment_mb = 16;  // it sends calibrations and progress only
     def.summary =
         "The calibration service. Workflows (first argument):\n"
         "  serve (default)  publish DIR/current on calibration/camera, calibration/registration and\n"

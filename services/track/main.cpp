@@ -329,6 +329,7 @@ int run(ServiceContext& ctx) {
 int main(int argc, char** argv) {
     ServiceDefinition def;
     def.name = "nirtrack-track";
+    def.shm_segment_mb = 16;  // it sends markers and requests only: starts ~0.4 s sooner than with 128 MB
     def.summary =
         "The tracker: follows NIRF markers in every NIR frame (blob tests as ViSP vpDot2, intensity-weighted\n"
         "sub-pixel centres, motion model, gated global association, tracking/occluded/lost states), adds\n"

@@ -6,6 +6,8 @@
 
 #include <atomic>
 #include <chrono>
+#include <filesystem>
+#include <set>
 #include <thread>
 
 namespace nirtrack::dds {
@@ -180,6 +182,59 @@ TEST(Participant, RejectsBadDomainAndMissingProfiles) {
     p = Participant::create(o);
     ASSERT_FALSE(p);
     EXPECT_NE(p.message().find("/nonexistent/profiles.xml"), std::string::npos);
+}
+
+// The size of the largest Fast DDS shared-memory segment a participant
+// creates (its /dev/shm file), with `bytes` asked for (0: the profile's).
+uintmax_t segment_size_of_new_participant(int domain, size_t bytes) {
+    namespace fs = std::filesystem;
+    const auto listing = [] {
+        std::set<std::string> names;
+        for (const auto& e : fs::directory_iterator("/dev/shm")) {
+            const std::string n = e.path().filename().string();
+            if (n.rfind("fastrtps_", 0) == 0 && n.find("port") == std::string::npos) names.insert(n);
+        }
+        return names;
+    };
+    const std::set<std::string> before = listing();
+    ParticipantOptions o;
+    o.domain_id = domain;
+    o.profiles_file = std::string(NIRTRACK_SOURCE_DIR) + "/deploy/dds/profiles.xml";
+    o.name = "endpoint_test";
+    o.shm_segment_bytes = bytes;
+    auto p = Participant::create(o);
+    EXPECT_TRUE(p) << p.message();
+    uintmax_t largest = 0;
+    for (const std::string& n : listing()) {
+        if (!before.count(n)) largest = std::max(largest, fs::file_size(fs::path("/dev/shm") / n));
+    }
+    return largest;
+}
+
+TEST(Participant, SharedMemorySegmentSizeCanBeChosen) {
+    const uintmax_t mb = 1024 * 1024;
+    const uintmax_t small = segment_size_of_new_participant(51, 16 * mb);
+    const uintmax_t profile = segment_size_of_new_participant(51, 0);
+    EXPECT_GE(small, 16 * mb);
+    EXPECT_LT(small, 32 * mb);
+    EXPECT_GE(profile, 128 * mb);
+    // And a small segment still carries samples (markers are a few kB).
+    ParticipantOptions o;
+    o.domain_id = 51;
+    o.profiles_file = std::string(NIRTRACK_SOURCE_DIR) + "/deploy/dds/profiles.xml";
+    o.shm_segment_bytes = 16 * mb;
+    auto p = Participant::create(o);
+    ASSERT_TRUE(p) << p.message();
+    std::atomic<int> received{0};
+    auto reader = Reader<msg::MarkerArray>::create(**p, "tracking/markers", QosClass::kTelemetry,
+                                                   [&](const msg::MarkerArray&, const SampleMeta&) { ++received; });
+    auto writer = Writer<msg::MarkerArray>::create(**p, "tracking/markers", QosClass::kTelemetry);
+    ASSERT_TRUE(reader && writer);
+    ASSERT_TRUE((*writer)->wait_for_readers(1, 5000ms));
+    msg::MarkerArray m;
+    m.markers().resize(20);
+    for (int i = 0; i < 3; ++i) ASSERT_TRUE((*writer)->write(m));
+    EXPECT_TRUE(eventually([&] { return received == 3; }));
 }
 
 }  // namespace

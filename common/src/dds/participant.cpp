@@ -12,6 +12,7 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/rtps/participant/ParticipantDiscoveryInfo.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <fastrtps/rtps/reader/ReaderDiscoveryInfo.h>
@@ -186,6 +187,18 @@ Result<std::unique_ptr<Participant>> Participant::create(const ParticipantOption
     qos.name(options.name);
     if (qos.wire_protocol().participant_id < 0) {
         qos.wire_protocol().participant_id = fresh_participant_id(options.domain_id);
+    }
+    if (options.shm_segment_bytes > 0) {
+        // A copy of the profile's descriptor: the factory's profile keeps its own.
+        for (auto& transport : qos.transport().user_transports) {
+            const auto shm = std::dynamic_pointer_cast<eprosima::fastdds::rtps::SharedMemTransportDescriptor>(transport);
+            if (!shm) continue;
+            auto mine = std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>(*shm);
+            const auto bytes = static_cast<uint32_t>(std::min<size_t>(options.shm_segment_bytes, UINT32_MAX));
+            mine->segment_size(bytes);
+            mine->max_message_size(std::min(mine->max_message_size(), bytes));
+            transport = mine;
+        }
     }
     if (Status sec = apply_security(options, qos, p->security_identity_); !sec) return R(sec);
     Result<std::vector<std::string>> servers = discovery_server_list(options.discovery_servers);

@@ -34,6 +34,10 @@ void ServiceOptions::declare(ConfigSchema& schema) {
                "latency of a 2 MB frame, but one reader that joins a running stream badly can make every write of "
                "a reliable writer fail (docs/architecture.md, decision 9); writer and reader must both have it. "
                "Also on with $NIRTRACK_DATA_SHARING=1");
+    schema.add("dds.shm_segment_mb", &shm_segment_mb,
+               "this process's Fast DDS shared-memory segment, MB (it holds the samples the process sends); 0: the "
+               "service's default (16 for the tracker and the calibration service), else the profile's 128 MB",
+               0, 4096);
 }
 
 int run_service(int argc, char** argv, const ServiceDefinition& def) {
@@ -89,6 +93,8 @@ int run_service(int argc, char** argv, const ServiceDefinition& def) {
     popts.security_dir = options.security_dir;
     popts.security_identity = options.security_identity;
     popts.data_sharing = options.data_sharing;
+    const int shm_mb = options.shm_segment_mb > 0 ? options.shm_segment_mb : def.shm_segment_mb;
+    popts.shm_segment_bytes = shm_mb > 0 ? static_cast<size_t>(shm_mb) * 1024 * 1024 : 0;
     popts.name = options.instance;
     auto participant = Participant::create(popts);
     if (!participant) {

@@ -89,6 +89,12 @@ struct ParticipantOptions {
     // reader that joins badly stalls every write (docs/architecture.md,
     // decision 9). Off unless this is true or $NIRTRACK_DATA_SHARING is 1.
     bool data_sharing = false;
+    // Size of this participant's shared-memory segment, which holds the
+    // samples it sends (receivers map the sender's). 0: the profile's
+    // (128 MB, for 12.5 MB raw frames in flight). Creating 128 MB takes
+    // ~0.45 s at every start here, so services that send only small samples
+    // (tracker, calibration) ask for less and are matched sooner.
+    size_t shm_segment_bytes = 0;
 };
 
 // The "IP:PORT" list that discovery would use: `configured` if non-empty,

@@ -46,6 +46,7 @@ struct ServiceOptions {
     std::string security_dir;                    // DDS Security; empty: $NIRTRACK_SECURITY_DIR, else none
     std::string security_identity;               // empty: $NIRTRACK_SECURITY_IDENTITY, else the instance name
     bool data_sharing = false;                   // Fast DDS data-sharing for frames; also $NIRTRACK_DATA_SHARING=1
+    int shm_segment_mb = 0;                      // shared-memory segment; 0: the service's default, else the profile's
     int status_period_ms = 1000;
 
     void declare(ConfigSchema& schema);
@@ -124,6 +125,9 @@ struct ServiceDefinition {
     std::function<Status()> validate;
     // The service itself. Returns the exit code.
     std::function<int(ServiceContext&)> run;
+    // Shared-memory segment when dds.shm_segment_mb is 0, MB (0: the
+    // profile's 128 MB). Services that send only small samples set 16.
+    int shm_segment_mb = 0;
 };
 
 int run_service(int argc, char** argv, const ServiceDefinition& definition);
