@@ -51,17 +51,27 @@ double quad_level(const cv::Mat& img, const std::vector<Eigen::Vector2d>& c, int
 // The saddle point of f(x, y) = a x^2 + b xy + c y^2 + d x + e y + g fitted
 // (least squares) to the smoothed image around each corner, the window
 // resampled at the estimate until it moves less than 1e-3 px. A corner whose
-// fit is no saddle or runs away keeps its cornerSubPix position.
+// fit is no saddle or runs away keeps its cornerSubPix position. Only the
+// board's part of the image is smoothed (with the kernel's reach around it,
+// so the values are those of smoothing the whole frame).
 void refine_saddle(const cv::Mat& gray, std::vector<cv::Point2f>& corners, double sigma, int r) {
+    if (corners.empty()) return;
+    const int ksize = cvRound(sigma * 8 + 1) | 1;  // OpenCV's own choice for float images
+    const cv::Rect image(0, 0, gray.cols, gray.rows);
+    const cv::Rect board = cv::boundingRect(corners);
+    const int reach = 2 * r + 2;  // how far a window may wander before the fit gives up
+    const cv::Rect windows = cv::Rect(board.x - reach, board.y - reach, board.width + 2 * reach, board.height + 2 * reach) & image;
+    const int k = ksize / 2;
+    const cv::Rect source = cv::Rect(windows.x - k, windows.y - k, windows.width + 2 * k, windows.height + 2 * k) & image;
     cv::Mat f, smooth;
-    gray.convertTo(f, CV_32F);
-    cv::GaussianBlur(f, smooth, cv::Size(0, 0), sigma);
+    gray(source).convertTo(f, CV_32F);
+    cv::GaussianBlur(f, smooth, cv::Size(ksize, ksize), sigma);
     const int n = 2 * r + 1;
     // Normal equations of the fit: the window's design matrix is fixed.
     cv::Mat A(n * n, 6, CV_64F);
-    for (int y = -r, k = 0; y <= r; ++y) {
-        for (int x = -r; x <= r; ++x, ++k) {
-            double* row = A.ptr<double>(k);
+    for (int y = -r, i = 0; y <= r; ++y) {
+        for (int x = -r; x <= r; ++x, ++i) {
+            double* row = A.ptr<double>(i);
             row[0] = x * x;
             row[1] = x * y;
             row[2] = y * y;
@@ -72,13 +82,17 @@ void refine_saddle(const cv::Mat& gray, std::vector<cv::Point2f>& corners, doubl
     }
     cv::Mat pinv;
     cv::invert(A, pinv, cv::DECOMP_SVD);
+    // Window centres must keep the window (and its bilinear taps) inside `windows`.
+    const double x_lo = windows.x + r + 1, y_lo = windows.y + r + 1;
+    const double x_hi = windows.x + windows.width - r - 2, y_hi = windows.y + windows.height - r - 2;
     cv::Mat patch, patch_d;
     for (auto& c : corners) {
         cv::Point2d q(c.x, c.y);
         bool ok = false;
         for (int it = 0; it < 10; ++it) {
-            if (q.x < r + 1 || q.y < r + 1 || q.x > gray.cols - r - 2 || q.y > gray.rows - r - 2) break;
-            cv::getRectSubPix(smooth, cv::Size(n, n), cv::Point2f(static_cast<float>(q.x), static_cast<float>(q.y)), patch, CV_32F);
+            if (q.x < x_lo || q.y < y_lo || q.x > x_hi || q.y > y_hi) break;
+            const cv::Point2f in_source(static_cast<float>(q.x - source.x), static_cast<float>(q.y - source.y));
+            cv::getRectSubPix(smooth, cv::Size(n, n), in_source, patch, CV_32F);
             patch.reshape(1, n * n).convertTo(patch_d, CV_64F);
             const cv::Mat p = pinv * patch_d;
             const double a = p.at<double>(0), b = p.at<double>(1), cc = p.at<double>(2), d = p.at<double>(3), e = p.at<double>(4);

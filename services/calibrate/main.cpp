@@ -386,6 +386,7 @@ struct DepthFrame {
 struct CameraState {
     std::string name;
     std::optional<ViewCollector> collector;
+    DetectOptions detect;  // this camera's corner refinement
     BoardDetection previous;
     int width = 0, height = 0;
     uint64_t frames = 0, without_board = 0;
@@ -522,8 +523,10 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
         CollectOptions cam_options = co;
         if (&cam == &plen) {
             cam_options.min_coverage = o.plenoptic_min_coverage;
+            cam.detect.saddle_sigma_px = o.plenoptic_saddle_sigma_px;
         } else {
             cam_options.max_principal_sigma_px = o.max_principal_sigma_px;
+            cam.detect.saddle_sigma_px = o.saddle_sigma_px;
         }
         cam.collector.emplace(o.board, cam.width, cam.height, guess, cam_options);
     };
@@ -543,9 +546,7 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
             why_log.log(LogLevel::kWarn, cam.name + " frame size changed; ignored");
             return BoardDetection{};
         }
-        DetectOptions detect;
-        detect.saddle_sigma_px = &cam == &plen ? o.plenoptic_saddle_sigma_px : o.saddle_sigma_px;
-        BoardDetection d = detect_board(gray_view(im), o.board, detect);
+        BoardDetection d = detect_board(gray_view(im), o.board, cam.detect);
         if (!d.found) ++cam.without_board;
         std::string reason;
         *kept = cam.collector->acceptable(d, cam.previous, &reason);

@@ -51,27 +51,31 @@ std::vector<Eigen::Isometry3d> view_poses() {
     return p;
 }
 
-// A rendered board (3 x 3 supersampled, pinhole without distortion).
-std::vector<uint8_t> render(const BoardSpec& spec, const CameraModel& m, const Eigen::Isometry3d& camera_T_board) {
+// A rendered board (pinhole without distortion), `n` x `n` samples per pixel
+// (8 is the bench's accuracy), only inside the pixel rectangle [x0, x1) x
+// [y0, y1) (negative x1 / y1: the whole image).
+std::vector<uint8_t> render(const BoardSpec& spec, const CameraModel& m, const Eigen::Isometry3d& camera_T_board, int n = 3,
+                            int x0 = 0, int x1 = -1, int y0 = 0, int y1 = -1) {
+    if (x1 < 0) x1 = m.width;
+    if (y1 < 0) y1 = m.height;
     std::vector<uint8_t> img(static_cast<size_t>(m.width) * m.height, 60);
     const Eigen::Isometry3d board_T_camera = camera_T_board.inverse();
     const double hx = 0.5 * (spec.cols + 1) * spec.square_mm, hy = 0.5 * (spec.rows + 1) * spec.square_mm;
-    for (int y = 0; y < m.height; ++y) {
-        for (int x = 0; x < m.width; ++x) {
+    for (int y = y0; y < y1; ++y) {
+        for (int x = x0; x < x1; ++x) {
             double acc = 0;
             int hits = 0;
-            for (int s = 0; s < 9; ++s) {
-                const Eigen::Vector3d d((x + (s % 3 - 1) / 3.0 - m.cx) / m.fx, (y + (s / 3 - 1) / 3.0 - m.cy) / m.fy, 1.0);
+            for (int s = 0; s < n * n; ++s) {
+                const Eigen::Vector3d d((x + ((s % n) + 0.5) / n - 0.5 - m.cx) / m.fx, (y + ((s / n) + 0.5) / n - 0.5 - m.cy) / m.fy, 1.0);
                 const Eigen::Vector3d o = board_T_camera.translation(), dir = board_T_camera.linear() * d;
-                const double t = -o.z() / dir.z();
-                const Eigen::Vector3d p = o + t * dir;
+                const Eigen::Vector3d p = o + (-o.z() / dir.z()) * dir;
                 if (std::abs(p.x()) > hx || std::abs(p.y()) > hy) continue;
                 const int cx = static_cast<int>(std::floor((p.x() + hx) / spec.square_mm));
                 const int cy = static_cast<int>(std::floor((p.y() + hy) / spec.square_mm));
                 acc += ((cx + cy) & 1) ? 20 : 230;
                 ++hits;
             }
-            if (hits) img[static_cast<size_t>(y) * m.width + x] = static_cast<uint8_t>((acc + (9 - hits) * 60) / 9);
+            if (hits) img[static_cast<size_t>(y) * m.width + x] = static_cast<uint8_t>((acc + (n * n - hits) * 60) / (n * n));
         }
     }
     return img;
@@ -438,34 +442,6 @@ TEST(RobotRegistration, FixtureSamplesWithASymmetricLayout) {
     EXPECT_FALSE(register_robot_fixture({}, layout, &cam));
 }
 
-// The board rendered with 8 x 8 samples per pixel (the bench's accuracy),
-// only inside the given pixel rectangle.
-std::vector<uint8_t> render_fine(const BoardSpec& spec, const CameraModel& m, const Eigen::Isometry3d& camera_T_board, int x0, int x1,
-                                 int y0, int y1) {
-    constexpr int N = 8;
-    std::vector<uint8_t> img(static_cast<size_t>(m.width) * m.height, 60);
-    const Eigen::Isometry3d board_T_camera = camera_T_board.inverse();
-    const double hx = 0.5 * (spec.cols + 1) * spec.square_mm, hy = 0.5 * (spec.rows + 1) * spec.square_mm;
-    for (int y = y0; y < y1; ++y) {
-        for (int x = x0; x < x1; ++x) {
-            double acc = 0;
-            int hits = 0;
-            for (int s = 0; s < N * N; ++s) {
-                const Eigen::Vector3d d((x + ((s % N) + 0.5) / N - 0.5 - m.cx) / m.fx, (y + ((s / N) + 0.5) / N - 0.5 - m.cy) / m.fy, 1.0);
-                const Eigen::Vector3d o = board_T_camera.translation(), dir = board_T_camera.linear() * d;
-                const Eigen::Vector3d p = o + (-o.z() / dir.z()) * dir;
-                if (std::abs(p.x()) > hx || std::abs(p.y()) > hy) continue;
-                const int cx = static_cast<int>(std::floor((p.x() + hx) / spec.square_mm));
-                const int cy = static_cast<int>(std::floor((p.y() + hy) / spec.square_mm));
-                acc += ((cx + cy) & 1) ? 20 : 230;
-                ++hits;
-            }
-            if (hits) img[static_cast<size_t>(y) * m.width + x] = static_cast<uint8_t>(std::lround((acc + (N * N - hits) * 60) / (N * N)));
-        }
-    }
-    return img;
-}
-
 TEST(Board, SaddlePointRefinementOnExactRenders) {
     BoardSpec spec;
     CameraModel cam = truth_camera();
@@ -473,7 +449,7 @@ TEST(Board, SaddlePointRefinementOnExactRenders) {
     // Not axis-aligned: edges along the pixel grid are quantised to the
     // render's 1/8 px samples.
     for (const auto& T : {pose(0, 0, 257, 0, 0, 7), pose(20, 10, 257, 25, -10, 20)}) {
-        const auto img = render_fine(spec, cam, T, 300, 1750, 150, 950);
+        const auto img = render(spec, cam, T, 8, 300, 1750, 150, 950);
         const GrayView view{img.data(), cam.width, cam.height, cam.width};
         const auto truth = project(cam, T, spec.object_points());
         auto rms = [&](const BoardDetection& d) {

@@ -15,12 +15,17 @@ namespace {
 
 using namespace std::chrono_literals;
 
-std::unique_ptr<Participant> make(int domain) {
+ParticipantOptions test_options(int domain, size_t shm_segment_bytes = 0) {
     ParticipantOptions o;
     o.domain_id = domain;
     o.profiles_file = std::string(NIRTRACK_SOURCE_DIR) + "/deploy/dds/profiles.xml";
     o.name = "endpoint_test";
-    auto p = Participant::create(o);
+    o.shm_segment_bytes = shm_segment_bytes;
+    return o;
+}
+
+std::unique_ptr<Participant> make(int domain, size_t shm_segment_bytes = 0) {
+    auto p = Participant::create(test_options(domain, shm_segment_bytes));
     EXPECT_TRUE(p) << p.message();
     return p ? std::move(*p) : nullptr;
 }
@@ -197,13 +202,7 @@ uintmax_t segment_size_of_new_participant(int domain, size_t bytes) {
         return names;
     };
     const std::set<std::string> before = listing();
-    ParticipantOptions o;
-    o.domain_id = domain;
-    o.profiles_file = std::string(NIRTRACK_SOURCE_DIR) + "/deploy/dds/profiles.xml";
-    o.name = "endpoint_test";
-    o.shm_segment_bytes = bytes;
-    auto p = Participant::create(o);
-    EXPECT_TRUE(p) << p.message();
+    auto p = make(domain, bytes);
     uintmax_t largest = 0;
     for (const std::string& n : listing()) {
         if (!before.count(n)) largest = std::max(largest, fs::file_size(fs::path("/dev/shm") / n));
@@ -219,16 +218,12 @@ TEST(Participant, SharedMemorySegmentSizeCanBeChosen) {
     EXPECT_LT(small, 32 * mb);
     EXPECT_GE(profile, 128 * mb);
     // And a small segment still carries samples (markers are a few kB).
-    ParticipantOptions o;
-    o.domain_id = 51;
-    o.profiles_file = std::string(NIRTRACK_SOURCE_DIR) + "/deploy/dds/profiles.xml";
-    o.shm_segment_bytes = 16 * mb;
-    auto p = Participant::create(o);
-    ASSERT_TRUE(p) << p.message();
+    auto p = make(51, 16 * mb);
+    ASSERT_TRUE(p);
     std::atomic<int> received{0};
-    auto reader = Reader<msg::MarkerArray>::create(**p, "tracking/markers", QosClass::kTelemetry,
+    auto reader = Reader<msg::MarkerArray>::create(*p, "tracking/markers", QosClass::kTelemetry,
                                                    [&](const msg::MarkerArray&, const SampleMeta&) { ++received; });
-    auto writer = Writer<msg::MarkerArray>::create(**p, "tracking/markers", QosClass::kTelemetry);
+    auto writer = Writer<msg::MarkerArray>::create(*p, "tracking/markers", QosClass::kTelemetry);
     ASSERT_TRUE(reader && writer);
     ASSERT_TRUE((*writer)->wait_for_readers(1, 5000ms));
     msg::MarkerArray m;
