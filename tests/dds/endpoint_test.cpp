@@ -153,27 +153,39 @@ TEST(Endpoint, DataSharingOnlyForStreamsAndOnlyWhenAsked) {
     }
 }
 
+// A markers writer and a reader on `p` that counts what it receives, matched.
+struct MarkerLoop {
+    std::atomic<int> received{0};
+    std::unique_ptr<Reader<msg::MarkerArray>> reader;
+    std::unique_ptr<Writer<msg::MarkerArray>> writer;
+};
+void open_marker_loop(Participant& p, MarkerLoop& loop) {
+    auto reader = Reader<msg::MarkerArray>::create(p, "tracking/markers", QosClass::kTelemetry,
+                                                   [&loop](const msg::MarkerArray&, const SampleMeta&) { ++loop.received; });
+    auto writer = Writer<msg::MarkerArray>::create(p, "tracking/markers", QosClass::kTelemetry);
+    ASSERT_TRUE(reader && writer);
+    loop.reader = std::move(*reader);
+    loop.writer = std::move(*writer);
+    ASSERT_TRUE(loop.writer->wait_for_readers(1, 5000ms));
+}
+
 // close(): no more samples, and the counters stay readable -- a recorder
 // reads them after closing, so they equal what it was given.
 TEST(Endpoint, ClosedReaderReceivesNoMoreAndKeepsItsCounts) {
     auto p = make(50);
-    std::atomic<int> received{0};
-    auto reader = Reader<msg::MarkerArray>::create(*p, "tracking/markers", QosClass::kTelemetry,
-                                                   [&](const msg::MarkerArray&, const SampleMeta&) { ++received; });
-    auto writer = Writer<msg::MarkerArray>::create(*p, "tracking/markers", QosClass::kTelemetry);
-    ASSERT_TRUE(reader && writer);
-    ASSERT_TRUE((*writer)->wait_for_readers(1, 5000ms));
+    MarkerLoop loop;
+    ASSERT_NO_FATAL_FAILURE(open_marker_loop(*p, loop));
     msg::MarkerArray m;
-    for (int i = 0; i < 5; ++i) ASSERT_TRUE((*writer)->write(m));
-    ASSERT_TRUE(eventually([&] { return received == 5; }));
-    (*reader)->close();
-    EXPECT_FALSE((*reader)->data_sharing());
-    EXPECT_TRUE(eventually([&] { return (*writer)->matched_readers() == 0; }));
-    for (int i = 0; i < 5; ++i) (*writer)->write(m);
+    for (int i = 0; i < 5; ++i) ASSERT_TRUE(loop.writer->write(m));
+    ASSERT_TRUE(eventually([&] { return loop.received == 5; }));
+    loop.reader->close();
+    EXPECT_FALSE(loop.reader->data_sharing());
+    EXPECT_TRUE(eventually([&] { return loop.writer->matched_readers() == 0; }));
+    for (int i = 0; i < 5; ++i) loop.writer->write(m);
     std::this_thread::sleep_for(200ms);
-    EXPECT_EQ(received, 5);
-    EXPECT_EQ((*reader)->stats().samples.load(), 5u);
-    (*reader)->close();  // idempotent; the destructor closes once more
+    EXPECT_EQ(loop.received, 5);
+    EXPECT_EQ(loop.reader->stats().samples.load(), 5u);
+    loop.reader->close();  // idempotent; the destructor closes once more
 }
 
 TEST(Participant, RejectsBadDomainAndMissingProfiles) {
@@ -220,16 +232,12 @@ TEST(Participant, SharedMemorySegmentSizeCanBeChosen) {
     // And a small segment still carries samples (markers are a few kB).
     auto p = make(51, 16 * mb);
     ASSERT_TRUE(p);
-    std::atomic<int> received{0};
-    auto reader = Reader<msg::MarkerArray>::create(*p, "tracking/markers", QosClass::kTelemetry,
-                                                   [&](const msg::MarkerArray&, const SampleMeta&) { ++received; });
-    auto writer = Writer<msg::MarkerArray>::create(*p, "tracking/markers", QosClass::kTelemetry);
-    ASSERT_TRUE(reader && writer);
-    ASSERT_TRUE((*writer)->wait_for_readers(1, 5000ms));
+    MarkerLoop loop;
+    ASSERT_NO_FATAL_FAILURE(open_marker_loop(*p, loop));
     msg::MarkerArray m;
     m.markers().resize(20);
-    for (int i = 0; i < 3; ++i) ASSERT_TRUE((*writer)->write(m));
-    EXPECT_TRUE(eventually([&] { return received == 3; }));
+    for (int i = 0; i < 3; ++i) ASSERT_TRUE(loop.writer->write(m));
+    EXPECT_TRUE(eventually([&] { return loop.received == 3; }));
 }
 
 }  // namespace
