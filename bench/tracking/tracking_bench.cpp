@@ -70,6 +70,7 @@ Frames render(const ScenarioOptions& s, int count) {
 
 struct Result2D {
     double rmse_px = NAN, max_px = NAN, ms_p50 = NAN, ms_p99 = NAN;
+    double reported_px = NAN;  // median sqrt(cov_xx + cov_yy) the detector reported (compare with rmse_px)
     int losses = 0, samples = 0;
     Eigen::Vector2d bias{0, 0};  // sum of errors; mean after the run
 };
@@ -83,8 +84,13 @@ void finish(Result2D& r, double sum_sq, double max_px, const std::vector<double>
     r.bias /= std::max(1, r.samples);
 }
 
+track::BlobParams g_blob;     // --blob-margin, --floor-sigma, --iters, --ring-gap
+double g_background_dn = -1;  // --background DN: the scene's NIR background level (< 0: the scenario's)
+
 Result2D run_ours(const Frames& f) {
-    track::Tracker2D tracker;
+    track::Tracker2DParams tp;
+    tp.blob = g_blob;
+    track::Tracker2D tracker(tp);
     const track::ImageView8 v0{f.images[0].data(), f.w, f.h, f.w};
     const auto ids = tracker.auto_detect(v0, f.stamps[0]);
     // id -> true marker (nearest at frame 0)
@@ -99,7 +105,7 @@ Result2D run_ours(const Frames& f) {
     }
     Result2D r;
     double sq = 0, mx = 0;
-    std::vector<double> times;
+    std::vector<double> times, reported;
     for (size_t i = 1; i < f.images.size(); ++i) {
         const track::ImageView8 v{f.images[i].data(), f.w, f.h, f.w};
         const auto t0 = Clock::now();
@@ -113,12 +119,14 @@ Result2D run_ours(const Frames& f) {
             const auto& m = f.truth[i].markers[truth_of[o.id]];
             const double e = (m.pixel - Eigen::Vector2d(o.u, o.v)).norm();
             r.bias += Eigen::Vector2d(o.u, o.v) - m.pixel;
+            reported.push_back(std::sqrt(o.cov_xx + o.cov_yy));
             sq += e * e;
             mx = std::max(mx, e);
             ++r.samples;
         }
     }
     finish(r, sq, mx, times);
+    r.reported_px = percentile(reported, 0.5);
     return r;
 }
 
@@ -187,10 +195,18 @@ int main(int argc, char** argv) {
             continue;
         }
         if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) frames = std::atoi(argv[++i]);
+        else if (!std::strcmp(argv[i], "--background") && i + 1 < argc) g_background_dn = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--iters") && i + 1 < argc) g_blob.centroid_iterations = std::atoi(argv[++i]);
+        else if (!std::strcmp(argv[i], "--ring-gap") && i + 1 < argc) g_blob.ring_gap_factor = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--blob-margin") && i + 1 < argc) g_blob.centroid_margin_px = std::atoi(argv[++i]);
+        else if (!std::strcmp(argv[i], "--floor-sigma") && i + 1 < argc) g_blob.centroid_floor_sigma = std::atof(argv[++i]);
         else if (!std::strcmp(argv[i], "--quick")) quick = true;
         else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
-            std::printf("usage: tracking_bench [--frames N] [--quick] [--no-noise]\n"
-                        "2D accuracy vs ViSP vpDot2, time per frame, 3D update per depth frame (docs/performance.md)\n");
+            std::printf("usage: tracking_bench [--frames N] [--quick] [--no-noise] [--background DN]\n"
+                        "                      [--blob-margin PX] [--iters N] [--ring-gap F] [--floor-sigma K]\n"
+                        "2D accuracy vs ViSP vpDot2, time per frame, 3D update per depth frame (docs/performance.md).\n"
+                        "The blob options set the detector's blob.centroid_margin_px, centroid_iterations,\n"
+                        "ring_gap_factor and centroid_floor_sigma; --background the scene's NIR background level.\n");
             return 0;
         } else {
             std::fprintf(stderr, "tracking_bench: unknown argument '%s' (see --help)\n", argv[i]);
@@ -200,14 +216,15 @@ int main(int argc, char** argv) {
     if (quick) frames = std::min(frames, 40);
 
     std::printf("## 2D centre accuracy on bench frames (4 markers, paper path at 1 mm/s, %d frames)\n\n", frames);
-    std::printf("| condition | nirtrack RMSE px | max px | ms/frame p50 | p99 | vpDot2 RMSE px | max px | ms/frame p50 | p99 | vpDot2 losses | ratio |\n");
-    std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+    std::printf("| condition | nirtrack RMSE px | max px | reported sigma px | ms/frame p50 | p99 | vpDot2 RMSE px | max px | ms/frame p50 | p99 | vpDot2 losses | ratio |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (const char* occ : {"none", "blood", "tissue"}) {
         ScenarioOptions s;
         s.occlusion = occ;
         s.nir_noise = noise;
         s.motion_path = "paper";
         s.speed_mm_s = 1.0;
+        if (g_background_dn >= 0) s.background_dn = g_background_dn;
         const Frames f = render(s, frames);
         const Result2D ours = run_ours(f);
 #ifdef NIRTRACK_HAVE_VISP
@@ -215,8 +232,8 @@ int main(int argc, char** argv) {
 #else
         const Result2D vp;
 #endif
-        std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %d | %.2f |\n", occ, ours.rmse_px,
-                    ours.max_px, ours.ms_p50, ours.ms_p99, vp.rmse_px, vp.max_px, vp.ms_p50, vp.ms_p99, vp.losses,
+        std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %d | %.2f |\n", occ, ours.rmse_px,
+                    ours.max_px, ours.reported_px, ours.ms_p50, ours.ms_p99, vp.rmse_px, vp.max_px, vp.ms_p50, vp.ms_p99, vp.losses,
                     ours.rmse_px / vp.rmse_px);
         std::fprintf(stderr, "%s: mean error nirtrack (%.3f, %.3f) px, vpDot2 (%.3f, %.3f) px\n", occ, ours.bias.x(),
                      ours.bias.y(), vp.bias.x(), vp.bias.y());

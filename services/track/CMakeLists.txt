@@ -7,6 +7,7 @@ add_library(nirtrack_tracking_core STATIC
   depth_index.cpp
   fusion3d.cpp
   pipeline.cpp
+  motion_imm.cpp
   tool_fit.cpp
   tracker2d.cpp)
 target_include_directories(nirtrack_tracking_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -48,7 +48,7 @@ struct BlobParams {
     int area_max_px = 20000;
     double ellipse_tolerance = 0.35;   // |fill - 1| <= tolerance
     double max_axis_ratio = 3.0;
-    int centroid_margin_px = 1;        // centroid window radius: blob's equivalent radius plus this
+    int centroid_margin_px = 6;        // centroid window radius: the blob's equivalent radius plus this (tails of blurred blobs)
     int centroid_iterations = 3;       // re-centring of the window
     bool background_plane = true;      // background: a plane fitted to the ring (else its median)
     double centroid_floor_sigma = 2.0; // weights max(0, I - b - k sigma_b): k

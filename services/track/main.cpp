@@ -145,6 +145,12 @@ struct TrackOptions {
         s.add("tools.pose_offset_tau_s", &p.tool_pnp_offset_tau_s, "... time constant of the depth - pose z offset (the "
                                                                    "mean of all until then), s (0: the last depth "
                                                                    "frame's)", 0.0, 3600.0);
+        s.add("tools.pose_smooth", &p.tool_pnp_smooth, "... each marker's pose z through a two-model IMM before it "
+                                                      "is fused (smooth model and fusion.accel_mm_s2)");
+        s.add("tools.pose_smooth_accel_mm_s2", &p.tool_pnp_smooth_accel_mm_s2, "... the smooth model's acceleration "
+                                                                              "noise, mm/s^2", 0.001, 1e6);
+        s.add("tools.pose_smooth_switch", &p.tool_pnp_smooth_switch, "... probability of switching model per frame",
+              0.0001, 0.5);
         s.add("requests.enabled", &p.depth_requests, "publish tracking/depth_requests around the markers");
         s.add("requests.radius_px", &p.request_radius_px, "request radius, plenoptic virtual-image pixels", 1.0, 2000.0);
         s.add("requests.max_regions", &p.request_max_regions, "regions per marker along its ray (more would be "

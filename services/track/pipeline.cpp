@@ -532,10 +532,23 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
     for (const ToolDefinition& tool : tools_.tools()) {
         if (tool.marker_ids.empty()) continue;
         const std::optional<ToolPnP> pnp = tool_pose_at(tool, tool_centres(tool), stamp);
-        const ToolState& track = tool_states_[tool.name];
-        if (!pnp || track.offset_stamp_ns == 0) continue;  // no pose, or not anchored to depth yet
+        ToolState& track = tool_states_[tool.name];
+        if (!pnp) continue;
         uint64_t fused = 0;
-        for (const auto& [id, z] : pnp->z_mm) {
+        for (const auto& [id, raw] : pnp->z_mm) {
+            double z = raw;
+            if (options_.tool_pnp_smooth) {
+                auto it = track.pose_z.find(id);
+                if (it == track.pose_z.end()) {
+                    ImmParams ip;
+                    ip.low_accel_mm_s2 = options_.tool_pnp_smooth_accel_mm_s2;
+                    ip.high_accel_mm_s2 = std::max(options_.tool_pnp_smooth_accel_mm_s2, options_.fusion.accel_mm_s2);
+                    ip.switch_per_frame = options_.tool_pnp_smooth_switch;
+                    it = track.pose_z.emplace(id, Imm1D(ip)).first;
+                }
+                z = it->second.update(stamp, raw, std::max(1e-3, pnp->z_sigma_mm.at(id))).position_mm;
+            }
+            if (track.offset_stamp_ns == 0) continue;  // not anchored to depth yet
             const double sigma = std::max(options_.tool_pnp_sigma_mm, pnp->z_sigma_mm.at(id));
             if (markers_.at(id).filter->add_tool_z(stamp, z + track.offset_mm, sigma)) ++fused;
         }

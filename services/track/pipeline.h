@@ -32,6 +32,7 @@
 #include "nirtrack/msg/calibration.h"
 #include "nirtrack/msg/image.h"
 #include "nirtrack/msg/tracking.h"
+#include "motion_imm.h"
 #include "tool_fit.h"
 #include "tracker2d.h"
 
@@ -81,6 +82,11 @@ struct PipelineOptions {
     double tool_pnp_sigma_mm = 0.15;      // a pose's z is fused with at least this noise
     double tool_pnp_max_rms_px = 1.0;     // reprojection RMS above this: the pose is not used
     double tool_pnp_offset_tau_s = 60.0;  // time constant of the depth - pose z offset
+    // The pose z of each marker through a two-model IMM (motion_imm.h) before
+    // it is fused: smooth where the motion is, fusion.accel_mm_s2 in turns.
+    bool tool_pnp_smooth = true;
+    double tool_pnp_smooth_accel_mm_s2 = 2.0;  // the smooth model's acceleration noise
+    double tool_pnp_smooth_switch = 0.01;      // model switch probability per frame
     bool depth_requests = true;
     double request_radius_px = 24.0;      // in plenoptic virtual-image pixels, plus the uncertainty
     int request_max_regions = 8;          // per marker, along its ray (more: wider regions)
@@ -183,6 +189,7 @@ private:
         double offset_mm = 0;             // plenoptic depth - pose z, averaged
         int64_t offset_stamp_ns = 0;      // 0: none yet
         uint64_t offset_samples = 0;
+        std::map<uint32_t, Imm1D> pose_z;  // by marker id: its pose z, smoothed (tool_pnp_smooth)
     };
     std::map<std::string, ToolState> tool_states_;  // by tool name
     // The tool's markers' undistorted centres in normalised coordinates: this

@@ -36,6 +36,45 @@ struct TestImage {
             }
         }
     }
+    // The same dome blurred by a Gaussian of `sigma` px (a marker under tissue:
+    // scattered light), added to the image.
+    void blurred_dome(double cu, double cv, double radius, double amp, double sigma) {
+        const int half = int(std::ceil(radius + 4 * sigma + 2));
+        const int x0 = int(std::floor(cu)) - half, y0 = int(std::floor(cv)) - half, n = 2 * half + 1;
+        std::vector<double> a(size_t(n) * n, 0.0), b(size_t(n) * n, 0.0);
+        for (int y = 0; y < n; ++y) {
+            for (int x = 0; x < n; ++x) {
+                double acc = 0;
+                for (int j = 0; j < 8; ++j) {
+                    for (int i = 0; i < 8; ++i) {
+                        const double dx = x0 + x - 0.5 + (i + 0.5) / 8 - cu, dy = y0 + y - 0.5 + (j + 0.5) / 8 - cv;
+                        const double r2 = (dx * dx + dy * dy) / (radius * radius);
+                        if (r2 < 1) acc += std::sqrt(1 - r2);
+                    }
+                }
+                a[size_t(y) * n + x] = acc / 64;
+            }
+        }
+        const int r = int(std::ceil(4 * sigma));
+        std::vector<double> k(size_t(2 * r + 1));
+        double sum = 0;
+        for (int i = -r; i <= r; ++i) sum += k[size_t(i + r)] = std::exp(-0.5 * i * i / (sigma * sigma));
+        for (auto& v : k) v /= sum;
+        for (int y = 0; y < n; ++y)
+            for (int x = 0; x < n; ++x)
+                for (int i = -r; i <= r; ++i)
+                    if (x + i >= 0 && x + i < n) b[size_t(y) * n + x] += k[size_t(i + r)] * a[size_t(y) * n + x + i];
+        for (int y = 0; y < n; ++y) {
+            for (int x = 0; x < n; ++x) {
+                double v = 0;
+                for (int i = -r; i <= r; ++i)
+                    if (y + i >= 0 && y + i < n) v += k[size_t(i + r)] * b[size_t(y + i) * n + x];
+                const int X = x0 + x, Y = y0 + y;
+                if (X < 0 || Y < 0 || X >= w || Y >= h) continue;
+                px[size_t(Y) * w + X] = uint8_t(std::min(255.0, std::round(px[size_t(Y) * w + X] + amp * v)));
+            }
+        }
+    }
     void noise(double sigma, uint64_t seed) {
         std::mt19937_64 rng(seed);
         std::normal_distribution<double> n(0, sigma);

@@ -11,6 +11,7 @@
 #include "blob_detector.h"
 #include "depth_index.h"
 #include "fusion3d.h"
+#include "motion_imm.h"
 #include "tool_fit.h"
 #include "test_image.h"
 #include "tracker2d.h"
@@ -58,6 +59,92 @@ TEST(BlobDetector, CentroidDoesNotMoveWithThresholdUnderNoise) {
         // The stated uncertainty covers the error (3 sigma).
         EXPECT_LT(std::abs(blobs[0].u - 150.3), 3 * std::sqrt(blobs[0].cov_xx) + 0.03) << gmin;
     }
+}
+
+// A marker under tissue is blurred (the bench's 0.45 mm of scatter is ~5 px):
+// its tails reach well beyond the thresholded area. The centroid window
+// includes them (blob.centroid_margin_px 6); with the first version's 1 px the
+// window cut the blob where it is steep, and the centre was ~2x noisier
+// (tracking_bench: 0.049 -> 0.032 px under tissue, unoccluded unchanged).
+// What is left here is mostly the background ring: one equivalent radius out,
+// it still sees the tails, and the plane fitted to it tilts (noise-free, a
+// ring 3 radii out gives 0.006 px instead of 0.04; on the bench's textured
+// background a farther ring is worse, docs/tracking.md).
+TEST(BlobDetector, BlurredBlobCentreUsesItsTails) {
+    const auto rms_error = [](int margin) {
+        BlobParams p;
+        p.centroid_margin_px = margin;
+        double sq = 0;
+        int n = 0;
+        for (int k = 0; k < 16; ++k) {
+            const double cu = 150 + 0.13 * k, cv = 110.4 + 0.07 * k;
+            TestImage img(320, 240, 30);
+            img.blurred_dome(cu, cv, 12, 125, 5.0);
+            img.noise(2.0, 100 + k);
+            const auto blobs = detect_all(img, p);
+            if (blobs.size() != 1u) return 1e9;
+            sq += std::pow(blobs[0].u - cu, 2) + std::pow(blobs[0].v - cv, 2);
+            ++n;
+        }
+        return std::sqrt(sq / n);
+    };
+    const double now = rms_error(BlobParams{}.centroid_margin_px), before = rms_error(1);
+    std::printf("blurred blob: centre RMS error %.4f px (margin 1: %.4f px)\n", now, before);
+    EXPECT_LT(now, 0.06);
+    EXPECT_LT(now, 0.85 * before);
+}
+
+// The two-model filter of a tool's pose z: on a slow constant-speed motion it
+// removes most of the measurement noise (a single constant-velocity filter
+// with the manoeuvre model's 100 mm/s^2 passes most of it), and after a sharp
+// reversal it follows within a few frames (a single filter with the smooth
+// model's 2 mm/s^2 overshoots by 0.6 mm).
+TEST(Imm1D, SmoothsSlowMotionAndFollowsAReversal) {
+    std::mt19937_64 rng(5);
+    std::normal_distribution<double> noise(0, 0.05);
+    const auto run = [&](ImmParams p, double& slow_rms, double& turn_max) {
+        Imm1D f(p);
+        rng.seed(5);
+        double sq = 0;
+        int n = 0;
+        turn_max = 0;
+        for (int k = 0; k < 400; ++k) {
+            const double t = k * 0.05;
+            // 1 mm/s for 10 s, then -10 mm/s (a reversal at speed)
+            const double z = t < 10 ? 250 + 1.0 * t : 260 - 10.0 * (t - 10);
+            const ImmEstimate e = f.update(1'000'000'000LL + k * 50'000'000LL, z + noise(rng), 0.05);
+            if (t > 2 && t < 10) {
+                sq += (e.position_mm - z) * (e.position_mm - z);
+                ++n;
+            }
+            if (t >= 10 && t < 12) turn_max = std::max(turn_max, std::abs(e.position_mm - z));
+            if (t > 12) EXPECT_NEAR(e.position_mm, z, 0.25) << t;
+        }
+        slow_rms = std::sqrt(sq / n);
+    };
+    double imm_slow = 0, imm_turn = 0, high_slow = 0, high_turn = 0, low_slow = 0, low_turn = 0;
+    run(ImmParams{}, imm_slow, imm_turn);
+    ImmParams high;
+    high.low_accel_mm_s2 = high.high_accel_mm_s2;
+    run(high, high_slow, high_turn);
+    ImmParams low;
+    low.high_accel_mm_s2 = low.low_accel_mm_s2;
+    run(low, low_slow, low_turn);
+    std::printf("slow rms: imm %.4f, high only %.4f, low only %.4f mm; reversal max error: imm %.3f, high %.3f, low %.3f mm\n",
+                imm_slow, high_slow, low_slow, imm_turn, high_turn, low_turn);
+    EXPECT_LT(imm_slow, 0.65 * high_slow);  // smooths like the low model ...
+    EXPECT_LT(imm_slow, 0.03);
+    EXPECT_LT(imm_turn, 0.5 * low_turn);    // ... and follows like the high one
+    EXPECT_LT(imm_turn, 0.6);
+}
+
+TEST(Imm1D, RestartsAfterAGap) {
+    Imm1D f;
+    f.update(1'000'000'000, 250.0, 0.05);
+    f.update(1'050'000'000, 250.0, 0.05);
+    const ImmEstimate e = f.update(3'000'000'000, 262.0, 0.05);  // 2 s later: a new start, not a jump
+    EXPECT_DOUBLE_EQ(e.position_mm, 262.0);
+    EXPECT_DOUBLE_EQ(e.velocity_mm_s, 0.0);
 }
 
 TEST(BlobDetector, SizeAndShapeTests) {
