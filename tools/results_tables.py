@@ -294,14 +294,31 @@ def main():
         if t and not p and t["norm"]["rmse_mm"] > 2.0:
             worse.append("- %s: %.2f mm." % (key, t["norm"]["rmse_mm"]))
     md.extend(worse or ["- nowhere in these runs."])
+    # The run-dependent figures of the explanations come from these runs.
+    def rmse(key, name, axis="norm"):
+        t = system(ev.get(key, {}), name)
+        return t[axis]["rmse_mm"] if t else None
+    lat = [ev[k]["latency_ms"]["mean"] for k in ("static", "10mm", "50mm", "100mm")
+           if k in ev and ev[k].get("latency_ms")]
+    lat_ms = sum(lat) / len(lat) if lat else None
+    exp10, exps = rmse("10mm", "NIR-3D tool, at exposure"), rmse("static", "NIR-3D tool, at exposure")
+    lag_text = ("~%.0f ms from exposure to arrival (the NIR exposure ends, GigE transfer, tracking): %.2f mm at "
+                "10 mm/s, %.1f and %.1f mm at 50 and 100 mm/s" % (lat_ms, 0.01 * lat_ms, 0.05 * lat_ms, 0.1 * lat_ms)
+                if lat_ms else "the time from exposure to arrival")
+    exp_text = (" At exposure 10 mm/s is %.2f mm, %.1f× static (the speed table's second column)." % (exp10, exp10 / exps)
+                if exp10 and exps else "")
+    ti_n, un_n = rmse("tissue", "NIR-3D tool, at arrival"), rmse("1mm", "NIR-3D tool, at arrival")
+    ti_z, un_z = rmse("tissue", "NIR-3D tool, at arrival", "z"), rmse("1mm", "NIR-3D tool, at arrival", "z")
+    tissue_pct = "%+.0f %%" % (100 * (ti_n / un_n - 1)) if ti_n and un_n else "n/a (tissue or 1mm not run)"
+    tissue_z = "%.2f mm against %.2f mm unoccluded" % (ti_z, un_z) if ti_z and un_z else "not run"
+    ce = rmse("cardiac", "NIR-3D tool, at exposure")
+    cardiac_exp = "%.2f mm at exposure" % ce if ce else "not run here"
     md.append("\nWhy, where known:\n\n"
-              "- **Lag is most of what is left at speed**, and all of what misses the 1.2× target. ~43 ms from "
-              "exposure to arrival (the NIR exposure ends, GigE transfer, tracking): 0.4 mm at 10 mm/s, 2 and "
-              "4 mm at 50 and 100 mm/s. At exposure 10 mm/s is 0.08 mm, 1.6× static (the speed table's second "
-              "column). `track.predict_to_publish: true` predicts each estimate to its publish time (10 mm/s "
-              "0.10 mm at arrival, static 0.05, 2.0×: what is left is the prediction at the path's reversals; "
-              "[performance.md](../performance.md)); these runs measure the default, which publishes the "
-              "estimate at the exposure stamp.\n"
+              "- **Lag is most of what is left at speed**, and all of what misses the 1.2× target. " + lag_text + "." +
+              exp_text + " `track.predict_to_publish: true` predicts each estimate to its publish time (10 mm/s "
+              "0.10 mm at arrival, static 0.05, 2.0× in the runs of 2026-12-14: what is left is the prediction at "
+              "the path's reversals; [performance.md](../performance.md)); these runs measure the default, which "
+              "publishes the estimate at the exposure stamp.\n"
               "- **The tool's z comes from its pose in every NIR frame** (since 2026-12-14, decision 24): the "
               "fixture's layout seen by the NIR camera gives its distance to ~0.05 mm at 20 Hz, and the "
               "plenoptic depth only sets the level (an offset averaged over 60 s). Before, z was the plenoptic "
@@ -311,20 +328,20 @@ def main():
               "- **Markers not on a tool** (the tissue patch, Table II) still get z from the plenoptic depth "
               "alone: `nirtrack-depth`'s error across the volume (0.42 mm RMSE over the whole depth range, "
               "`depth_bench --poses 48 --by-depth`; the fitted metric model departs from the thin lens by up to "
-              "0.5 mm at the range ends, issue 7) is what their 0.6 mm is made of.\n"
-              "- **Tissue over the tool** blurs the NIR centres by ~5 px of scatter, and the pose's z gets "
+              "0.5 mm at the range ends, issue 7) is what their 0.6 mm is made of.\n" +
+              ("- **Tissue over the tool** blurs the NIR centres by ~5 px of scatter, and the pose's z gets "
               "noisier with them. Since 2026-12-14 the centroid window takes the blurred tails (centre error "
               "0.049 → 0.032 px) and each marker's pose z goes through a two-model IMM (decision 26): the pose "
-              "z's frame-to-frame noise under tissue fell from 0.09 to 0.015 mm, and the tissue run from +52 % "
-              "to +8 % of the unoccluded one (two development runs, [tracking.md](../tracking.md#smoothing-the-"
-              "pose-z-toolspose_smooth-on-by-default)). What is left in Z is slow: the level, below. Blood "
-              "changes the NIR image less.\n"
+              "z's frame-to-frame noise under tissue fell from 0.09 to 0.015 mm, and the tissue run from +52 %% "
+              "to %s in this run (+8 %% in two development runs, [tracking.md](../tracking.md#smoothing-the-"
+              "pose-z-toolspose_smooth-on-by-default)). What is left in Z (%s) is slow: the level, below. Blood "
+              "changes the NIR image less.\n" % (tissue_pct, tissue_z)) +
               "- **At 1 mm/s the z level drifts with the depth service's bias**: the pose z's offset to the "
               "plenoptic depth is averaged over 60 s, and along the covered segment the depth's bias changes, "
               "so the z error moved from −0.10 to −0.36 mm and back to −0.26 mm over a run (against "
-              "`sim/ground_truth`), the same in the tissue run. Its frame-to-frame noise is 0.007 mm.\n"
-              "- **Cardiac motion**: 10 mm peak to peak along the camera axis with harmonics up to 3.75 Hz and "
-              "peaks near 100 mm/s: at arrival it is the lag again (0.14 mm at exposure).\n"
+              "`sim/ground_truth`), the same in the tissue run. Its frame-to-frame noise is 0.007 mm.\n" +
+              ("- **Cardiac motion**: 10 mm peak to peak along the camera axis with harmonics up to 3.75 Hz and "
+              "peaks near 100 mm/s: at arrival it is the lag again (%s).\n" % cardiac_exp) +
               "- **The optical tracker** is the bench's model of a Polaris (0.35 mm noise, no lag modelled): "
               "NIR-3D beats it at arrival up to 5 mm/s and at exposure up to 50 mm/s; it cannot see markers "
               "under blood or tissue at all.\n"
