@@ -355,74 +355,51 @@ TEST(Pipeline, MissedMarkersOfAToolFollowTheToolsDepth) {
     EXPECT_EQ(without.values["depth.marker_from_tool"], 0u);
 }
 
+namespace {
+
+// The 40 x 30 mm square tool of the pose-z tests, auto-matched, seen by a
+// 320 x 240 camera (f 600 px) with the identity registration.
+ToolDefinition square_tool() {
+    ToolDefinition tool;
+    tool.name = "square";
+    tool.auto_match = true;
+    tool.layout_mm = {{-20, -15, 0}, {20, -15, 0}, {-20, 15, 0}, {20, 15, 0}};
+    return tool;
+}
+
+// The square's four domes at distance z on the optical axis.
+TestImage square_image(const ToolDefinition& tool, double z) {
+    const double cx = 159.5, cy = 119.5, f = 600;
+    TestImage img(320, 240);
+    for (const auto& m : tool.layout_mm) img.dome(cx + f * m.x() / z, cy + f * m.y() / z, 10 * 200 / z, 190);
+    return img;
+}
+
+PipelineOptions square_options() {
+    PipelineOptions options;
+    options.tool_pnp_offset_tau_s = 2.0;  // the depth offset settles within the run
+    return options;
+}
+
+void calibrate_for_square(TrackingPipeline& p) {
+    EXPECT_TRUE(p.set_camera_calibration(calibration(320, 240)));
+    EXPECT_TRUE(p.set_registration(identity_registration("nir_T_plenoptic")));
+}
+
+}  // namespace
+
 // A tool moving along the optical axis, its image shrinking as it goes:
 // with the tool's pose in every frame (tools.pose_z), each marker's z
 // follows between the 5 Hz depth frames, which here are 0.4 mm biased and
 // 0.3 mm noisy; without, z is only as good as those depth frames and the
 // motion model between them.
-// The pose z of each marker goes through the two-model IMM (tools.pose_smooth)
-// before it is fused: with noisy centres and a slow, steady motion the
-// published z is much less noisy from frame to frame than without it, and it
-// still follows the motion (no lag beyond the noise).
-TEST(Pipeline, ToolPoseZIsSmoothedWhereTheMotionIsSmooth) {
-    const auto run = [](bool smooth, double& mean_error) {
-        PipelineOptions options;
-        options.tool_pnp_smooth = smooth;
-        options.tool_pnp_offset_tau_s = 2.0;
-        ToolDefinition tool;
-        tool.name = "square";
-        tool.auto_match = true;
-        tool.layout_mm = {{-20, -15, 0}, {20, -15, 0}, {-20, 15, 0}, {20, 15, 0}};
-        Counters c;
-        TrackingPipeline p(options, {tool}, c.fn());
-        EXPECT_TRUE(p.set_camera_calibration(calibration(320, 240)));
-        EXPECT_TRUE(p.set_registration(identity_registration("nir_T_plenoptic")));
-        const double cx = 159.5, cy = 119.5, f = 600;
-        int64_t t = 1'000'000'000;
-        FrameOutputs out;
-        DepthOutputs d;
-        std::vector<double> errors;
-        for (int k = 0; k < 160; ++k) {
-            const double z = 200 + 0.05 * k;  // 1 mm/s away from the camera
-            TestImage img(320, 240);
-            for (const auto& m : tool.layout_mm) img.dome(cx + f * m.x() / z, cy + f * m.y() / z, 10 * 200 / z, 190);
-            img.noise(4.0, 1000 + static_cast<uint64_t>(k));
-            EXPECT_TRUE(p.process_frame(frame(img, t += 50'000'000), 0, out = {}));
-            if (k % 4 == 1) EXPECT_TRUE(p.process_depth(plane(320, 240, static_cast<float>(z), t), d = {}));
-            if (k >= 60 && out.markers.markers().size() == 4u) {
-                double sum = 0;
-                for (const auto& m : out.markers.markers()) sum += m.position_nir_mm().z() - z;
-                errors.push_back(sum / 4);
-            }
-        }
-        EXPECT_GT(errors.size(), 90u);
-        double diff2 = 0, mean = 0;
-        for (size_t i = 1; i < errors.size(); ++i) diff2 += std::pow(errors[i] - errors[i - 1], 2);
-        for (double e : errors) mean += e;
-        mean_error = mean / std::max<size_t>(1, errors.size());
-        return std::sqrt(diff2 / std::max<size_t>(1, errors.size() - 1) / 2);  // frame-to-frame noise
-    };
-    double mean_with = 0, mean_without = 0;
-    const double with = run(true, mean_with), without = run(false, mean_without);
-    std::printf("frame-to-frame z noise: %.4f mm smoothed, %.4f mm without (mean error %.3f / %.3f mm)\n", with,
-                without, mean_with, mean_without);
-    EXPECT_LT(with, 0.5 * without);
-    EXPECT_LT(std::abs(mean_with - mean_without), 0.05);  // no lag of its own on a steady motion
-}
-
 TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
     const auto run = [](bool pose_z, Counters& c) {
-        PipelineOptions options;
+        PipelineOptions options = square_options();
         options.tool_pnp = pose_z;
-        options.tool_pnp_offset_tau_s = 2.0;
-        ToolDefinition tool;
-        tool.name = "square";
-        tool.auto_match = true;
-        tool.layout_mm = {{-20, -15, 0}, {20, -15, 0}, {-20, 15, 0}, {20, 15, 0}};
+        const ToolDefinition tool = square_tool();
         TrackingPipeline p(options, {tool}, c.fn());
-        EXPECT_TRUE(p.set_camera_calibration(calibration(320, 240)));
-        EXPECT_TRUE(p.set_registration(identity_registration("nir_T_plenoptic")));
-        const double cx = 159.5, cy = 119.5, f = 600;
+        calibrate_for_square(p);
         std::mt19937 rng(7);
         std::normal_distribution<float> noise(0.0f, 0.3f);
         int64_t t = 1'000'000'000;
@@ -433,8 +410,7 @@ TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
         for (int k = 0; k < 120; ++k) {
             // Still for 2 s, then away from the camera at 5 mm/s.
             const double z = 200 + (k < 40 ? 0.0 : 0.25 * (k - 40));
-            TestImage img(320, 240);
-            for (const auto& m : tool.layout_mm) img.dome(cx + f * m.x() / z, cy + f * m.y() / z, 10 * 200 / z, 190);
+            TestImage img = square_image(tool, z);
             EXPECT_TRUE(p.process_frame(frame(img, t += 50'000'000), 0, out = {}));
             if (k % 4 == 1) {
                 EXPECT_TRUE(p.process_depth(plane(320, 240, static_cast<float>(z + 0.4) + noise(rng), t), d = {}));
@@ -456,4 +432,49 @@ TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
     EXPECT_LT(rms_with, 0.6 * rms_without) << "without the tool's pose: " << rms_without;
     EXPECT_GT(with.values["tools.pose_z"], 4u * 100);
     EXPECT_EQ(without.values["tools.pose_z"], 0u);
+}
+
+// The pose z of each marker goes through the two-model IMM (tools.pose_smooth)
+// before it is fused: with noisy centres and a slow, steady motion the
+// published z is much less noisy from frame to frame than without it, and it
+// still follows the motion (no lag beyond the noise).
+TEST(Pipeline, ToolPoseZIsSmoothedWhereTheMotionIsSmooth) {
+    const auto run = [](bool smooth, double& mean_error) {
+        PipelineOptions options = square_options();
+        options.tool_pnp_smooth = smooth;
+        const ToolDefinition tool = square_tool();
+        Counters c;
+        TrackingPipeline p(options, {tool}, c.fn());
+        calibrate_for_square(p);
+        int64_t t = 1'000'000'000;
+        FrameOutputs out;
+        DepthOutputs d;
+        std::vector<double> errors;
+        for (int k = 0; k < 160; ++k) {
+            const double z = 200 + 0.05 * k;  // 1 mm/s away from the camera
+            TestImage img = square_image(tool, z);
+            img.noise(4.0, 1000 + static_cast<uint64_t>(k));
+            EXPECT_TRUE(p.process_frame(frame(img, t += 50'000'000), 0, out = {}));
+            if (k % 4 == 1) {
+                EXPECT_TRUE(p.process_depth(plane(320, 240, static_cast<float>(z), t), d = {}));
+            }
+            if (k >= 60 && out.markers.markers().size() == 4u) {
+                double sum = 0;
+                for (const auto& m : out.markers.markers()) sum += m.position_nir_mm().z() - z;
+                errors.push_back(sum / 4);
+            }
+        }
+        EXPECT_GT(errors.size(), 90u);
+        double diff2 = 0, mean = 0;
+        for (size_t i = 1; i < errors.size(); ++i) diff2 += std::pow(errors[i] - errors[i - 1], 2);
+        for (double e : errors) mean += e;
+        mean_error = mean / std::max<size_t>(1, errors.size());
+        return std::sqrt(diff2 / std::max<size_t>(1, errors.size() - 1) / 2);  // frame-to-frame noise
+    };
+    double mean_with = 0, mean_without = 0;
+    const double with = run(true, mean_with), without = run(false, mean_without);
+    std::printf("frame-to-frame z noise: %.4f mm smoothed, %.4f mm without (mean error %.3f / %.3f mm)\n", with,
+                without, mean_with, mean_without);
+    EXPECT_LT(with, 0.5 * without);
+    EXPECT_LT(std::abs(mean_with - mean_without), 0.05);  // no lag of its own on a steady motion
 }
