@@ -254,9 +254,10 @@ def main():
 
     # Targets
     md.append("## Targets (issue 9)\n")
-    def norm(key):
-        t = system(ev.get(key, {}), "NIR-3D tool, at arrival")
-        return t["norm"]["rmse_mm"] if t else None
+    def rmse(key, name="NIR-3D tool, at arrival", axis="norm"):
+        t = system(ev.get(key, {}), name)
+        return t[axis]["rmse_mm"] if t else None
+    norm = rmse
     checks = []
     s, s10, s1, b, ti = norm("static"), norm("10mm"), norm("1mm"), norm("blood"), norm("tissue")
     if s and s10:
@@ -295,9 +296,6 @@ def main():
             worse.append("- %s: %.2f mm." % (key, t["norm"]["rmse_mm"]))
     md.extend(worse or ["- nowhere in these runs."])
     # The run-dependent figures of the explanations come from these runs.
-    def rmse(key, name, axis="norm"):
-        t = system(ev.get(key, {}), name)
-        return t[axis]["rmse_mm"] if t else None
     lat = [ev[k]["latency_ms"]["mean"] for k in ("static", "10mm", "50mm", "100mm")
            if k in ev and ev[k].get("latency_ms")]
     lat_ms = sum(lat) / len(lat) if lat else None

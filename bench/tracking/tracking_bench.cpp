@@ -84,12 +84,9 @@ void finish(Result2D& r, double sum_sq, double max_px, const std::vector<double>
     r.bias /= std::max(1, r.samples);
 }
 
-track::BlobParams g_blob;     // --blob-margin, --floor-sigma, --iters, --ring-gap
-double g_background_dn = -1;  // --background DN: the scene's NIR background level (< 0: the scenario's)
-
-Result2D run_ours(const Frames& f) {
+Result2D run_ours(const Frames& f, const track::BlobParams& blob) {
     track::Tracker2DParams tp;
-    tp.blob = g_blob;
+    tp.blob = blob;
     track::Tracker2D tracker(tp);
     const track::ImageView8 v0{f.images[0].data(), f.w, f.h, f.w};
     const auto ids = tracker.auto_detect(v0, f.stamps[0]);
@@ -189,17 +186,19 @@ msg::Image image_msg(const Frames& f, size_t i) {
 int main(int argc, char** argv) {
     int frames = 200;
     bool quick = false, noise = true;
+    track::BlobParams blob;    // --blob-margin, --floor-sigma, --iters, --ring-gap
+    double background_dn = -1;  // --background DN: the scene's NIR background level (< 0: the scenario's)
     for (int i = 1; i < argc; ++i) {
         if (!std::strcmp(argv[i], "--no-noise")) {
             noise = false;
             continue;
         }
         if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) frames = std::atoi(argv[++i]);
-        else if (!std::strcmp(argv[i], "--background") && i + 1 < argc) g_background_dn = std::atof(argv[++i]);
-        else if (!std::strcmp(argv[i], "--iters") && i + 1 < argc) g_blob.centroid_iterations = std::atoi(argv[++i]);
-        else if (!std::strcmp(argv[i], "--ring-gap") && i + 1 < argc) g_blob.ring_gap_factor = std::atof(argv[++i]);
-        else if (!std::strcmp(argv[i], "--blob-margin") && i + 1 < argc) g_blob.centroid_margin_px = std::atoi(argv[++i]);
-        else if (!std::strcmp(argv[i], "--floor-sigma") && i + 1 < argc) g_blob.centroid_floor_sigma = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--background") && i + 1 < argc) background_dn = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--iters") && i + 1 < argc) blob.centroid_iterations = std::atoi(argv[++i]);
+        else if (!std::strcmp(argv[i], "--ring-gap") && i + 1 < argc) blob.ring_gap_factor = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--blob-margin") && i + 1 < argc) blob.centroid_margin_px = std::atoi(argv[++i]);
+        else if (!std::strcmp(argv[i], "--floor-sigma") && i + 1 < argc) blob.centroid_floor_sigma = std::atof(argv[++i]);
         else if (!std::strcmp(argv[i], "--quick")) quick = true;
         else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
             std::printf("usage: tracking_bench [--frames N] [--quick] [--no-noise] [--background DN]\n"
@@ -224,9 +223,9 @@ int main(int argc, char** argv) {
         s.nir_noise = noise;
         s.motion_path = "paper";
         s.speed_mm_s = 1.0;
-        if (g_background_dn >= 0) s.background_dn = g_background_dn;
+        if (background_dn >= 0) s.background_dn = background_dn;
         const Frames f = render(s, frames);
-        const Result2D ours = run_ours(f);
+        const Result2D ours = run_ours(f, blob);
 #ifdef NIRTRACK_HAVE_VISP
         const Result2D vp = run_vpdot2(f);
 #else
@@ -246,7 +245,7 @@ int main(int argc, char** argv) {
         s.marker_count = 10;
         s.motion_path = "paper";
         const Frames f = render(s, frames);
-        const Result2D ours = run_ours(f);
+        const Result2D ours = run_ours(f, blob);
         const Rig rig = make_rig(s);
         track::TrackingPipeline p(pipeline_options(), {});
         setup_calibration(p, rig);

@@ -74,7 +74,7 @@ ImmEstimate Imm1D::combined() const {
         const Eigen::Vector2d d = x_[j] - x;
         P += mu_[j] * (P_[j] + d * d.transpose());
     }
-    return {x(0), x(1), std::sqrt(std::max(0.0, P(0, 0))), mu_[0]};
+    return {x(0), x(1), std::sqrt(std::max(0.0, P(0, 0)))};
 }
 
 }  // namespace nirtrack::track

@@ -29,7 +29,6 @@ struct ImmEstimate {
     double position_mm = 0;
     double velocity_mm_s = 0;
     double sigma_mm = 0;              // of the position
-    double smooth_probability = 0;    // of the low-noise model
 };
 
 class Imm1D {
@@ -38,8 +37,6 @@ public:
 
     // A measurement z (sigma > 0) at stamp; returns the posterior at that stamp.
     ImmEstimate update(int64_t stamp_ns, double z_mm, double sigma_mm);
-    bool started() const { return stamp_ns_ != 0; }
-    void reset() { stamp_ns_ = 0; }
 
 private:
     ImmEstimate combined() const;

@@ -536,6 +536,7 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
         if (!pnp) continue;
         uint64_t fused = 0;
         for (const auto& [id, raw] : pnp->z_mm) {
+            const double pose_sigma = pnp->z_sigma_mm.at(id);
             double z = raw;
             if (options_.tool_pnp_smooth) {
                 auto it = track.pose_z.find(id);
@@ -546,10 +547,10 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
                     ip.switch_per_frame = options_.tool_pnp_smooth_switch;
                     it = track.pose_z.emplace(id, Imm1D(ip)).first;
                 }
-                z = it->second.update(stamp, raw, std::max(1e-3, pnp->z_sigma_mm.at(id))).position_mm;
+                z = it->second.update(stamp, raw, std::max(1e-3, pose_sigma)).position_mm;
             }
             if (track.offset_stamp_ns == 0) continue;  // not anchored to depth yet
-            const double sigma = std::max(options_.tool_pnp_sigma_mm, pnp->z_sigma_mm.at(id));
+            const double sigma = std::max(options_.tool_pnp_sigma_mm, pose_sigma);
             if (markers_.at(id).filter->add_tool_z(stamp, z + track.offset_mm, sigma)) ++fused;
         }
         count("tools.pose_z", fused);

@@ -17,21 +17,26 @@ struct TestImage {
     std::vector<uint8_t> px;
     explicit TestImage(int width = 320, int height = 240, uint8_t bg = 40) : w(width), h(height), px(size_t(width) * height, bg) {}
     ImageView8 view() const { return {px.data(), w, h, w}; }
+    // The dome profile sqrt(1 - (r/R)^2) integrated over pixel (x, y) with
+    // 8 x 8 samples (sx, sy: elongation).
+    static double dome_pixel(int x, int y, double cu, double cv, double radius, double sx = 1.0, double sy = 1.0) {
+        double acc = 0;
+        for (int j = 0; j < 8; ++j) {
+            for (int i = 0; i < 8; ++i) {
+                const double dx = (x - 0.5 + (i + 0.5) / 8 - cu) / sx, dy = (y - 0.5 + (j + 0.5) / 8 - cv) / sy;
+                const double r2 = (dx * dx + dy * dy) / (radius * radius);
+                if (r2 < 1) acc += std::sqrt(1 - r2);
+            }
+        }
+        return acc / 64;
+    }
     // A dome-profile blob (like a NIRF marker): bg + amp sqrt(1 - (r/R)^2),
-    // pixel-integrated with 8 x 8 samples, optional elongation.
+    // pixel-integrated, optional elongation.
     void dome(double cu, double cv, double radius, double amp, double sx = 1.0, double sy = 1.0) {
         for (int y = int(cv - radius * sy - 2); y <= int(cv + radius * sy + 2); ++y) {
             for (int x = int(cu - radius * sx - 2); x <= int(cu + radius * sx + 2); ++x) {
                 if (x < 0 || y < 0 || x >= w || y >= h) continue;
-                double acc = 0;
-                for (int j = 0; j < 8; ++j) {
-                    for (int i = 0; i < 8; ++i) {
-                        const double dx = (x - 0.5 + (i + 0.5) / 8 - cu) / sx, dy = (y - 0.5 + (j + 0.5) / 8 - cv) / sy;
-                        const double r2 = (dx * dx + dy * dy) / (radius * radius);
-                        if (r2 < 1) acc += std::sqrt(1 - r2);
-                    }
-                }
-                const double v = px[size_t(y) * w + x] + amp * acc / 64;
+                const double v = px[size_t(y) * w + x] + amp * dome_pixel(x, y, cu, cv, radius, sx, sy);
                 px[size_t(y) * w + x] = uint8_t(std::min(255.0, std::round(v)));
             }
         }
@@ -43,17 +48,7 @@ struct TestImage {
         const int x0 = int(std::floor(cu)) - half, y0 = int(std::floor(cv)) - half, n = 2 * half + 1;
         std::vector<double> a(size_t(n) * n, 0.0), b(size_t(n) * n, 0.0);
         for (int y = 0; y < n; ++y) {
-            for (int x = 0; x < n; ++x) {
-                double acc = 0;
-                for (int j = 0; j < 8; ++j) {
-                    for (int i = 0; i < 8; ++i) {
-                        const double dx = x0 + x - 0.5 + (i + 0.5) / 8 - cu, dy = y0 + y - 0.5 + (j + 0.5) / 8 - cv;
-                        const double r2 = (dx * dx + dy * dy) / (radius * radius);
-                        if (r2 < 1) acc += std::sqrt(1 - r2);
-                    }
-                }
-                a[size_t(y) * n + x] = acc / 64;
-            }
+            for (int x = 0; x < n; ++x) a[size_t(y) * n + x] = dome_pixel(x0 + x, y0 + y, cu, cv, radius);
         }
         const int r = int(std::ceil(4 * sigma));
         std::vector<double> k(size_t(2 * r + 1));

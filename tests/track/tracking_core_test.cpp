@@ -118,7 +118,9 @@ TEST(Imm1D, SmoothsSlowMotionAndFollowsAReversal) {
                 ++n;
             }
             if (t >= 10 && t < 12) turn_max = std::max(turn_max, std::abs(e.position_mm - z));
-            if (t > 12) EXPECT_NEAR(e.position_mm, z, 0.25) << t;
+            if (t > 12) {
+                EXPECT_NEAR(e.position_mm, z, 0.25) << t;
+            }
         }
         slow_rms = std::sqrt(sq / n);
     };
