@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 namespace nirtrack::depth {
@@ -64,6 +65,34 @@ double metric_z(const msg::MetricDepthModel& m, double v) {
     const double margin = 0.1 * (m.valid_z_max_mm() - m.valid_z_min_mm());
     if (!(z >= m.valid_z_min_mm() - margin && z <= m.valid_z_max_mm() + margin)) return std::numeric_limits<double>::quiet_NaN();
     return z;
+}
+
+double metric_v(const msg::MetricDepthModel& m, double z) {
+    if (m.kind().to_string() == "none") return std::numeric_limits<double>::quiet_NaN();
+    // z (gamma v + 1) = alpha v + beta  =>  v = (beta - z) / (gamma z - alpha)
+    const double den = m.gamma() * z - m.alpha();
+    if (std::abs(den) < 1e-12) return std::numeric_limits<double>::quiet_NaN();
+    return (m.beta() - z) / den;
+}
+
+std::string search_range_warning(const msg::PlenopticDescription& d, double v_min, double v_max) {
+    if (!has_metric_model(d) || !(d.metric().valid_z_max_mm() > d.metric().valid_z_min_mm())) return {};
+    const double a = metric_v(d.metric(), d.metric().valid_z_min_mm()), b = metric_v(d.metric(), d.metric().valid_z_max_mm());
+    if (!std::isfinite(a) || !std::isfinite(b)) return {};
+    const double v_far = std::min(a, b), v_near = std::max(a, b);
+    std::string why;
+    const auto num = [](double x) {
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%.2f", x);
+        return std::string(buf);
+    };
+    if (v_far < 1.1 * v_min) why += "match.v_min " + num(v_min) + " is not 10 % below the far end's virtual depth " + num(v_far);
+    if (v_near > v_max / 1.2) {
+        why += std::string(why.empty() ? "" : "; ") + "match.v_max " + num(v_max) + " is not 20 % above the near end's virtual depth " + num(v_near);
+    }
+    if (why.empty()) return {};
+    return "virtual depth search range too narrow for the description's range z " + num(d.metric().valid_z_min_mm()) + ".." +
+           num(d.metric().valid_z_max_mm()) + " mm: " + why + " (estimates at that end pile up at the search range's end and are biased)";
 }
 
 namespace {

@@ -25,6 +25,14 @@ Result<geometry::PlenopticGeometry> geometry_from_description(const msg::Plenopt
 // file without the main lens).
 double metric_z(const msg::MetricDepthModel& m, double v);
 bool has_metric_model(const msg::PlenopticDescription& d);
+// The virtual depth of z with the description's model (its inverse, whatever
+// the valid range); NaN for the kind "none" or where it has no solution.
+double metric_v(const msg::MetricDepthModel& m, double z);
+// Empty, or why the virtual-depth search range [v_min, v_max] is too narrow
+// for the model's valid range: it must reach beyond the range's virtual
+// depths (by 10 % at the far end, 20 % at the near end), or estimates there
+// pile up at the search range's end and are biased (docs/depth.md).
+std::string search_range_warning(const msg::PlenopticDescription& d, double v_min, double v_max);
 
 struct DepthProducts {
     msg::DepthImage image;       // depth_mm, virtual_depth, confidence, intensity on the virtual grid

@@ -91,8 +91,8 @@ struct DepthOptions {
         s.add("depth.max_ring_pitches", &max_ring, "neighbours up to this many lens pitches away (multi-baseline)", 1.0, 4.0);
         s.add("depth.request_margin_px", &request_margin_px, "targeted: extra radius around each request, virtual px", 0.0, 1000.0);
         s.add("depth.request_max_age_ms", &request_max_age_ms, "targeted: requests older than this are ignored", 10.0, 60000.0);
-        s.add("match.v_min", &match.v_min, "virtual depth search range: lowest", 1.01, 100.0);
-        s.add("match.v_max", &match.v_max, "virtual depth search range: highest", 1.02, 1000.0);
+        s.add("match.v_min", &match.v_min, "virtual depth search range: lowest; below the far end of the working range's (warned: estimates there are biased)", 1.01, 100.0);
+        s.add("match.v_max", &match.v_max, "virtual depth search range: highest; above the near end of the working range's", 1.02, 1000.0);
         s.add("match.steps", &match.steps, "samples of 1/v over the range", 3, 1000);
         s.add("match.min_texture_dn", &match.min_texture_dn, "texture test: micro-image standard deviation, DN", 0.0, 255.0);
         s.add("match.min_confidence", &match.min_confidence, "estimates below this confidence are invalid", 0.0, 1.0);
@@ -187,6 +187,8 @@ int run(ServiceContext& ctx) {
         if (!has_metric_model(d)) {
             log_warn("the description has no metric model (kind none): plenoptic/depth carries virtual depth only "
                      "(depth_mm NaN) and plenoptic/points stays empty");
+        } else if (const std::string w = search_range_warning(d, o.match.v_min, o.match.v_max); !w.empty()) {
+            log_warn(w);
         }
         std::lock_guard<std::mutex> lock(mutex);
         camera = std::move(cam);

@@ -67,9 +67,9 @@ private:
 };
 
 struct MatchParams {
-    double v_min = 2.0;              // virtual depth search range
-    double v_max = 8.0;
-    int steps = 30;                  // 1/v resolution: coarse sweep steps/3 samples, fine sweep 3 per coarse step
+    double v_min = 1.7;              // virtual depth search range: beyond the working range's (the bench's 2.0..7.2) at
+    double v_max = 10.0;             // both ends, or the estimates there pile up at the range's end (docs/depth.md)
+    int steps = 36;                  // 1/v resolution: coarse sweep steps/3 samples, fine sweep 3 per coarse step
     double presmooth = 0.25;         // side weight of a [a, 1-2a, a] separable smoothing of each disc's
                                      // vignetting-corrected pixels (0: none); correlates the pixel noise so that
                                      // the bilinear lookup averages it nearly alike at every sub-pixel shift,

@@ -193,6 +193,25 @@ TEST(DepthProducts, ImpossibleDescriptionsAreRefused) {
     EXPECT_FALSE(geometry_from_description(d));
 }
 
+// The search range must reach beyond the virtual depths of the model's valid
+// range at both ends (the bench: 2.0 at 215 mm, 7.2 at 185 mm).
+TEST(DepthProducts, SearchRangeBeyondTheWorkingRange) {
+    sim::ScenarioOptions s;
+    const msg::PlenopticDescription d = sim::plenoptic_description(sim::make_rig(s));
+    EXPECT_NEAR(metric_v(d.metric(), d.metric().valid_z_max_mm()), 2.0, 0.05);
+    EXPECT_NEAR(metric_z(d.metric(), metric_v(d.metric(), 200.0)), 200.0, 1e-9);
+    const MatchParams defaults;
+    EXPECT_EQ(search_range_warning(d, defaults.v_min, defaults.v_max), "");
+    const std::string both = search_range_warning(d, 2.0, 8.0);  // the range until 2026-12-14
+    EXPECT_NE(both.find("match.v_min 2.00"), std::string::npos) << both;
+    EXPECT_NE(both.find("match.v_max 8.00"), std::string::npos) << both;
+    EXPECT_EQ(search_range_warning(d, 1.5, 8.0).find("match.v_min"), std::string::npos);
+    auto none = d;
+    none.metric().kind("none");
+    EXPECT_EQ(search_range_warning(none, 2.0, 8.0), "");
+    EXPECT_TRUE(std::isnan(metric_v(none.metric(), 200.0)));
+}
+
 // The filter averages 1/v, the quantity the matching measures (its noise is
 // symmetric there): estimates of 2.8 and 3.2 in equal numbers average to
 // their harmonic mean 2.987, not to 3.0 (a mean of v is biased upwards by the
@@ -304,6 +323,11 @@ TEST(VirtualDepth, NoiseCorrectedCostRemovesTheNoiseBias) {
         std::vector<float> z;
         r.render(sim::scene_at(s, rig, 0.1), s.plenoptic_exposure_us, s.plenoptic_gain, 3, raw.data(), g.sensor_width_px, &z);
         MatchParams p;
+        // The sweep of docs/depth.md's measurement (before the wider default range): at this
+        // depth its noise-induced bias is large enough to show the correction.
+        p.v_min = 2.0;
+        p.v_max = 8.0;
+        p.steps = 30;
         if (model) {
             p.noise_dn_per_e = model->dn_per_e;
             p.noise_floor_dn2 = model->floor_dn2;
