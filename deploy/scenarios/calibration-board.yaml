@@ -1,11 +1,13 @@
 # Calibration run (docs/calibration.md): the 11 x 10 checkerboard (5 mm squares) at a sequence of
 # poses "x y z rx ry rz" (mm, degrees, world = robot base; the work centre is 500 0 200, the
 # plenoptic camera looks down from 200 mm above it, the NIR camera from 257 mm, 13 degrees off).
-# The first poses are centred and turned 90 degrees so that the board fits the plenoptic camera's
-# 70 x 52 mm field (the next five come nearer, 186..198 mm: the board no longer fits whole, its
-# pose comes from the NIR camera, for the near end of the metric model's range): both cameras see them (registration, plenoptic intrinsics and metric model,
-# board 204..213 mm from the plenoptic camera, tilted up to 18 degrees); the rest spread the board over the NIR
-# camera's wider field, tilted up to 30 degrees (NIR intrinsics and distortion). NIR renders are
+# The first twelve poses are centred and turned 90 degrees so that the board fits the plenoptic
+# camera's 70 x 52 mm field: both cameras see them (registration, plenoptic intrinsics and metric
+# model; the board 204..213 mm from the plenoptic camera, tilted up to 18 degrees). The next seven
+# are for the metric model's range ends, where the board no longer fits the plenoptic field whole
+# and its pose comes from the NIR camera: two at the far end (213.5..215 mm; the tilted views reach
+# it only with their edges), five near (186..198 mm). The rest spread the board over the NIR
+# camera's wider field, tilted up to 40 degrees (NIR intrinsics and distortion). NIR renders are
 # noise-free (the intrinsics acceptance of issue 7 is stated for those); the plenoptic camera has
 # its normal sensor noise.
 nir:
@@ -30,6 +32,8 @@ board:
     - "500 0 190 18 6 90"
     - "500 0 193 -18 -6 90"
     - "500 0 189 8 -16 93"
+    - "500 0 185.5 0 0 90"
+    - "500 0 186.5 10 -8 90"
     - "500 0 214 0 0 90"
     - "500 0 211 6 5 90"
     - "500 0 208 -6 -5 90"

@@ -115,11 +115,15 @@ Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, c
     using R = Result<MetricModel>;
     std::vector<MetricSample> s;
     s.reserve(samples.size());
+    const bool ranged = o.z_max_mm > o.z_min_mm;
     for (const auto& m : samples) {
-        if (std::isfinite(m.v) && std::isfinite(m.z_mm) && m.z_mm > 0) s.push_back(m);
+        if (!std::isfinite(m.v) || !std::isfinite(m.z_mm) || !(m.z_mm > 0)) continue;
+        if (ranged && (m.z_mm < o.z_min_mm || m.z_mm > o.z_max_mm)) continue;
+        s.push_back(m);
     }
     if (static_cast<int>(s.size()) < o.min_samples) {
-        return R(Status::error("too few depth samples on the board: " + std::to_string(s.size()) + " (at least " +
+        const std::string within = ranged ? " within z " + std::to_string(o.z_min_mm) + ".." + std::to_string(o.z_max_mm) + " mm" : "";
+        return R(Status::error("too few depth samples on the board" + within + ": " + std::to_string(s.size()) + " (at least " +
                                std::to_string(o.min_samples) + "); is the depth service running and the board in its volume?"));
     }
     double zmin = 1e300, zmax = -1e300;
@@ -132,18 +136,28 @@ Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, c
                                std::to_string(o.min_z_span_mm) + "): show the board nearer and farther"));
     }
     // The median virtual depth per 1 mm depth bin (a board view gives
-    // thousands of noisy samples per bin), bins whose median strays more than
-    // max_bin_deviation from the nominal model dropped (the matching
-    // saturates near the end of its search range), then the rational model
-    // fitted to the bin medians.
-    std::map<int, std::vector<double>> bins;
-    for (const auto& m : s) bins[static_cast<int>(std::floor(m.z_mm))].push_back(m.v);
+    // thousands of noisy samples per bin), paired with the median depth of
+    // the same samples (board views sit at discrete depths, so a bin's
+    // samples can lie anywhere in it: its centre was up to 0.5 mm off), bins
+    // whose median strays more than max_bin_deviation from the nominal model
+    // dropped (the matching saturates near the end of its search range), then
+    // the rational model fitted to the bin medians.
+    std::map<int, std::pair<std::vector<double>, std::vector<double>>> bins;
+    for (const auto& m : s) {
+        auto& b = bins[static_cast<int>(std::floor(m.z_mm))];
+        b.first.push_back(m.v);
+        b.second.push_back(m.z_mm);
+    }
+    const auto median = [](std::vector<double>& x) {
+        std::nth_element(x.begin(), x.begin() + x.size() / 2, x.end());
+        return x[x.size() / 2];
+    };
     std::vector<MetricSample> med;
     int dropped = 0;
-    for (auto& [k, vs] : bins) {
+    for (auto& [k, b] : bins) {
+        auto& [vs, zs] = b;
         if (static_cast<int>(vs.size()) < o.min_bin_samples) continue;
-        std::nth_element(vs.begin(), vs.begin() + vs.size() / 2, vs.end());
-        const double vm = vs[vs.size() / 2], z = k + 0.5;
+        const double vm = median(vs), z = median(zs);
         const double vn = nominal.v(z);
         if (!(std::abs(vm - vn) <= o.max_bin_deviation * std::abs(vn))) {
             ++dropped;
@@ -165,8 +179,8 @@ Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, c
     m.z_max_mm = -1e300;
     double ss = 0;
     for (const auto& b : med) {
-        m.z_min_mm = std::min(m.z_min_mm, b.z_mm - 0.5);
-        m.z_max_mm = std::max(m.z_max_mm, b.z_mm + 0.5);
+        m.z_min_mm = std::min(m.z_min_mm, std::floor(b.z_mm));  // the edges of the bins fitted
+        m.z_max_mm = std::max(m.z_max_mm, std::floor(b.z_mm) + 1.0);
         const double e = m.z(b.v) - b.z_mm;
         ss += e * e;
     }

@@ -71,6 +71,9 @@ struct MetricFitOptions {
     double min_z_span_mm = 10.0;    // samples must cover at least this depth range
     int min_bin_samples = 50;       // with a nominal model: samples per 1 mm depth bin
     double max_bin_deviation = 0.05;  // bins whose median v is farther from the nominal model (relative) are dropped
+    // The depth range the model is for (the description's valid range); samples outside it are not
+    // used (the matching saturates at its search range's ends, which lie beyond it). 0, 0: all.
+    double z_min_mm = 0, z_max_mm = 0;
 };
 
 // `nominal`: the model the fit starts from and checks the depth bins against

@@ -871,6 +871,8 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
         }
         MetricFitOptions mo;
         mo.min_z_span_mm = o.metric_min_span_mm;
+        mo.z_min_mm = desc->metric().valid_z_min_mm();  // the range the camera's model is for
+        mo.z_max_mm = desc->metric().valid_z_max_mm();
         MetricModel nominal;
         nominal.alpha = desc->metric().alpha();
         nominal.beta = desc->metric().beta();

@@ -278,6 +278,41 @@ TEST(MetricModel, FitsTheThinLensFromNoisySamples) {
     EXPECT_FALSE(fit_metric_model({}, nominal));
 }
 
+TEST(MetricModel, PairsEachBinWithTheDepthOfItsSamples) {
+    // Board views at discrete depths, each 0.1 mm into its 1 mm bin: a bin's
+    // samples are not at its centre (pairing them with it put the model 0.4 mm off).
+    MetricModel truth;
+    truth.alpha = 2.3463;
+    truth.beta = 230.4857;
+    truth.gamma = 0.046926;
+    std::mt19937 rng(3);
+    std::normal_distribution<double> noise(0, 0.02);
+    std::vector<MetricSample> s;
+    for (double z = 185.1; z < 215; z += 2.0) {
+        for (int k = 0; k < 500; ++k) s.push_back({truth.v(z) * (1 + noise(rng)), z});
+    }
+    auto m = fit_metric_model(s, truth);
+    ASSERT_TRUE(m) << m.message();
+    for (double z = 186; z <= 214; z += 2) EXPECT_NEAR(m->z(truth.v(z)), z, 0.03) << z;
+    EXPECT_DOUBLE_EQ(m->z_min_mm, 185.0);
+    EXPECT_DOUBLE_EQ(m->z_max_mm, 214.0);
+    // Samples beyond the model's range (where the matching saturates at its
+    // search range's end) are not used when the range is given.
+    for (int k = 0; k < 2000; ++k) s.push_back({8.0, 181.0 + 3.0 * k / 2000});
+    MetricFitOptions o;
+    o.z_min_mm = 185;
+    o.z_max_mm = 215;
+    auto r = fit_metric_model(s, truth, o);
+    ASSERT_TRUE(r) << r.message();
+    EXPECT_DOUBLE_EQ(r->z_min_mm, 185.0);
+    for (double z = 186; z <= 214; z += 2) EXPECT_NEAR(r->z(truth.v(z)), z, 0.03) << z;
+    o.z_min_mm = 300;
+    o.z_max_mm = 400;
+    const auto none = fit_metric_model(s, truth, o);
+    ASSERT_FALSE(none);
+    EXPECT_NE(none.message().find("within z 300"), std::string::npos) << none.message();
+}
+
 TEST(MetricModel, SamplesABoardPlaneInADepthImage) {
     BoardSpec spec;
     const int w = 200, h = 150;
