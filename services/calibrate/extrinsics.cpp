@@ -3,6 +3,7 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <sstream>
 
@@ -122,8 +123,9 @@ Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, c
         s.push_back(m);
     }
     if (static_cast<int>(s.size()) < o.min_samples) {
-        const std::string within = ranged ? " within z " + std::to_string(o.z_min_mm) + ".." + std::to_string(o.z_max_mm) + " mm" : "";
-        return R(Status::error("too few depth samples on the board" + within + ": " + std::to_string(s.size()) + " (at least " +
+        char within[64] = "";
+        if (ranged) std::snprintf(within, sizeof within, " within z %.1f..%.1f mm", o.z_min_mm, o.z_max_mm);
+        return R(Status::error(std::string("too few depth samples on the board") + within + ": " + std::to_string(s.size()) + " (at least " +
                                std::to_string(o.min_samples) + "); is the depth service running and the board in its volume?"));
     }
     double zmin = 1e300, zmax = -1e300;

@@ -310,7 +310,7 @@ TEST(MetricModel, PairsEachBinWithTheDepthOfItsSamples) {
     o.z_max_mm = 400;
     const auto none = fit_metric_model(s, truth, o);
     ASSERT_FALSE(none);
-    EXPECT_NE(none.message().find("within z 300"), std::string::npos) << none.message();
+    EXPECT_NE(none.message().find("within z 300.0..400.0 mm"), std::string::npos) << none.message();
 }
 
 TEST(MetricModel, SamplesABoardPlaneInADepthImage) {
