@@ -252,12 +252,19 @@ TEST(Registration, RecoversTheTransformBetweenCameras) {
     EXPECT_FALSE(register_cameras(spec, a, b, {pairs[0], pairs[1]}));
 }
 
+namespace {
+// Thin lens of the bench preset: z = (alpha v + beta) / (gamma v + 1).
+MetricModel bench_thin_lens() {
+    MetricModel m;
+    m.alpha = 2.3463;
+    m.beta = 230.4857;
+    m.gamma = 0.046926;
+    return m;
+}
+}  // namespace
+
 TEST(MetricModel, FitsTheThinLensFromNoisySamples) {
-    // Thin lens of the bench preset: z = (alpha v + beta) / (gamma v + 1).
-    MetricModel truth;
-    truth.alpha = 2.3463;
-    truth.beta = 230.4857;
-    truth.gamma = 0.046926;
+    const MetricModel truth = bench_thin_lens();
     MetricModel nominal = truth;
     nominal.alpha *= 1.02;  // a description a little off
     std::mt19937 rng(2);
@@ -281,10 +288,7 @@ TEST(MetricModel, FitsTheThinLensFromNoisySamples) {
 TEST(MetricModel, PairsEachBinWithTheDepthOfItsSamples) {
     // Board views at discrete depths, each 0.1 mm into its 1 mm bin: a bin's
     // samples are not at its centre (pairing them with it put the model 0.4 mm off).
-    MetricModel truth;
-    truth.alpha = 2.3463;
-    truth.beta = 230.4857;
-    truth.gamma = 0.046926;
+    const MetricModel truth = bench_thin_lens();
     std::mt19937 rng(3);
     std::normal_distribution<double> noise(0, 0.02);
     std::vector<MetricSample> s;
