@@ -65,12 +65,15 @@ int main(int argc, char** argv) {
     std::string metric_file;  // --metric: the metric model of this description file (a calibration's)
     bool by_depth = false;   // --by-depth: errors binned by the true depth
     double speckle = 0.0;
+    int average = 1;  // --average: the mean of N frames of the same pose (independent noise), rounded to 8 bit
     for (int i = 1; i < argc; ++i) {
         const auto arg = [&](const char* name) { return !std::strcmp(argv[i], name) && i + 1 < argc; };
         if (arg("--repeat")) {
             repeat = std::max(1, std::atoi(argv[++i]));
         } else if (std::strcmp(argv[i], "--by-depth") == 0) {
             by_depth = true;
+        } else if (arg("--average")) {
+            average = std::max(1, std::atoi(argv[++i]));
         } else if (arg("--poses")) {
             poses = std::max(1, std::atoi(argv[++i]));
         } else if (arg("--ring")) {
@@ -129,12 +132,13 @@ int main(int argc, char** argv) {
                 "                   [--presmooth A] [--v-min V] [--v-max V] [--smooth PITCHES] [--smooth-ratio R] [--smooth-sigmas K]\n"
                 "                   [--no-fixed-support] [--no-edge] [--no-noise] [--no-filter] [--backend cpu|cuda|auto]\n"
                 "                   [--preset bench|full] [--board \"x y z rx ry rz\" [--speckle A]] [--by-depth] [--metric FILE]\n"
-                "                   [--noise-model description|auto|off|K,F] [--noise-correction SHARE]\n"
+                "                   [--noise-model description|auto|off|K,F] [--noise-correction SHARE] [--average N]\n"
                 "  Renders the fixture at N poses along the paper path (the 50x50x30 mm volume) and\n"
                 "  prints accuracy and timing as markdown (docs/performance.md). --board: the calibration\n"
                 "  checkerboard in front at that pose (world, mm and degrees), speckled by A. --metric: use the\n"
                 "  metric model of that description file (a calibration's plenoptic_description.yaml) instead of\n"
-                "  the bench's true one.\n");
+                "  the bench's true one. --average: each pose's frame is the mean of N renders with independent\n"
+                "  noise (a still scene averaged, as depth.average_still does).\n");
             return 0;
         } else {
             std::fprintf(stderr, "depth_bench: unknown argument '%s' (try --help)\n", argv[i]);
@@ -199,6 +203,17 @@ int main(int argc, char** argv) {
         const sim::SceneState scene = sim::scene_at(s, rig, t);
         r.render(scene, s.plenoptic_exposure_us, s.plenoptic_gain, static_cast<uint64_t>(pose), raw.data(),
                  g.sensor_width_px, &ztrue);
+        if (average > 1) {
+            // A still scene seen N times: the mean frame (what depth.average_still does).
+            std::vector<uint32_t> sum(raw.begin(), raw.end());
+            std::vector<uint8_t> more(raw.size());
+            for (int k = 1; k < average; ++k) {
+                r.render(scene, s.plenoptic_exposure_us, s.plenoptic_gain, static_cast<uint64_t>(pose) + 100000u * k,
+                         more.data(), g.sensor_width_px, nullptr);
+                for (size_t j = 0; j < sum.size(); ++j) sum[j] += more[j];
+            }
+            for (size_t j = 0; j < sum.size(); ++j) raw[j] = static_cast<uint8_t>((sum[j] + average / 2) / average);
+        }
         const Vignetting vig = estimate_vignetting(view, grid);
         const auto time_ms = [&](int threads, const std::vector<uint8_t>* sel) {
             std::vector<double> times;

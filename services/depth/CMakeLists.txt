@@ -1,6 +1,6 @@
 # nirtrack-depth (issue 6, in progress): depth_core is the plain library
 # (micro-lens grid, virtual depth by multi-baseline matching); no DDS.
-add_library(nirtrack_depth_core STATIC depth_image.cpp lens_type_check.cpp pixel_noise.cpp virtual_depth.cpp)
+add_library(nirtrack_depth_core STATIC depth_image.cpp lens_type_check.cpp pixel_noise.cpp still_average.cpp virtual_depth.cpp)
 target_include_directories(nirtrack_depth_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # The matching kernel is the hot loop: -O3 and OpenMP SIMD reductions (no
 # OpenMP runtime; float sums may be reordered there, nowhere else).

@@ -31,6 +31,7 @@
 #include "nirtrack/msg/tracking.h"
 #include "description_source.h"
 #include "lens_type_check.h"
+#include "still_average.h"
 #include "virtual_depth.h"
 
 namespace {
@@ -60,6 +61,8 @@ struct DepthOptions {
     MatchParams match;
     std::string noise_model = "off";
     msg::SensorNoise noise_override;  // dn_per_e > 0: replaces the description's
+    int average_still = 1;
+    double average_still_ratio = 2.0;
 
     void declare(ConfigSchema& s) {
         s.add("depth.raw_topic", &raw_topic, "raw plenoptic frames");
@@ -123,6 +126,14 @@ struct DepthOptions {
         s.add("depth.noise.reference_gain", &noise_override.reference_gain(),
               "the gain (the frames' gain units, linear) depth.noise.dn_per_e is for", 0.0, 1e6);
         s.add("depth.noise.read_noise_e", &noise_override.read_noise_e(), "the sensor's dark noise, electrons rms", 0.0, 1e4);
+        s.add("depth.average_still", &average_still,
+              "while the scene is still, match the mean of up to this many raw frames (1: off, the default). For "
+              "calibration (the metric model: the estimator's far-end bias grows with the pixel noise); never while "
+              "tracking. A frame that differs from the mean by more than the pixel noise restarts it (docs/depth.md)",
+              1, 256);
+        s.add("depth.average_still_ratio", &average_still_ratio,
+              "with depth.average_still: a frame is still if its mean squared difference from the mean is at most this "
+              "many times the noise model's", 1.0, 100.0);
         s.add("match.smooth_sigmas", &match.smooth_sigmas,
               "... or within this many times the frame's single-lens noise (from neighbouring lenses), where that is larger", 0.0, 10.0);
     }
@@ -239,12 +250,21 @@ int run(ServiceContext& ctx) {
     log_info("depth backend: " + engine.note());
 
     std::deque<msg::Image> queue;
+    // Averaging needs every frame of a still scene: the queue then holds as many as are averaged.
+    const int queue_bound = o.average_still > 1 ? std::max(o.queue, o.average_still) : o.queue;
+    StillAverager averager(o.average_still, o.average_still_ratio);
+    std::shared_ptr<const Camera> still_noise_camera;  // the camera still_noise_estimate is for
+    PixelNoise still_noise_estimate;
+    if (o.average_still > 1) {
+        log_info("averaging still scenes: the mean of up to " + std::to_string(o.average_still) +
+                 " raw frames is matched (depth.average_still; for calibration, not for tracking)");
+    }
     std::optional<msg::DepthRequest> requests;
     int64_t requests_at = 0;
     auto raw_reader = Reader<msg::Image>::create(ctx.participant, o.raw_topic, QosClass::kStream,
                                                  [&](const msg::Image& image, const SampleMeta&) {
                                                      std::lock_guard<std::mutex> lock(mutex);
-                                                     if (static_cast<int>(queue.size()) >= o.queue) {
+                                                     if (static_cast<int>(queue.size()) >= queue_bound) {
                                                          queue.pop_front();
                                                          status.add_count("frames.dropped");
                                                      }
@@ -387,6 +407,47 @@ int run(ServiceContext& ctx) {
             mono8.resize(static_cast<size_t>(view.width) * view.height);  // kept across frames
             mono16_high_byte(image.data().data(), view.width, view.height, image.step_bytes(), mono8.data());
             view = {mono8.data(), view.width, view.height, view.width};
+        }
+        if (o.average_still > 1) {
+            // The sensor's noise (the description's, or depth.noise.*) decides
+            // what still means; without it, the noise estimated from the frame.
+            const msg::SensorNoise& sensor = o.noise_override.dn_per_e() > 0 ? o.noise_override : cam->description.sensor_noise();
+            PixelNoise n = noise_from_sensor(sensor, image.gain(), bpp);
+            if (!n.valid) {
+                if (still_noise_camera != cam) {
+                    still_noise_estimate = estimate_pixel_noise(view, *cam->grid);
+                    still_noise_camera = cam;
+                    log_info(still_noise_estimate.valid
+                                 ? "depth.average_still: no sensor noise in the description; estimated from the frame: variance = " +
+                                       std::to_string(still_noise_estimate.dn_per_e) + " DN + " +
+                                       std::to_string(still_noise_estimate.floor_dn2) + " DN^2"
+                                 : "depth.average_still: no sensor noise in the description and none estimated (" +
+                                       still_noise_estimate.why + "): frames are not averaged");
+                }
+                n = still_noise_estimate;
+            }
+            const uint64_t restarts = averager.restarts();
+            view = averager.add(view, n);
+            status.set_count("average.frames_last", static_cast<uint64_t>(averager.frames()));
+            if (averager.restarts() != restarts) {
+                status.add_count("average.restarts");
+                char line[200];
+                std::snprintf(line, sizeof line,
+                              "%s: %.0f %% of the frame moved (over the frame %.1f times the noise's squared difference): "
+                              "the mean restarts there; median frames in the mean %d",
+                              what.c_str(), 100 * averager.moved_share(), averager.last_ratio(), averager.frames());
+                log_debug(line);
+            }
+            bool more = false;
+            {
+                std::lock_guard<std::mutex> lock(mutex);
+                more = !queue.empty();
+            }
+            if (more) {
+                // Only the latest frame is matched; the ones before it are in its mean.
+                status.add_count("average.frames_only_averaged");
+                continue;
+            }
         }
         const auto t0 = std::chrono::steady_clock::now();
         std::vector<uint8_t> selected;

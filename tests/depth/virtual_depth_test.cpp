@@ -14,6 +14,7 @@
 #include "plenoptic_renderer.h"
 #include "scene.h"
 #include "pixel_noise.h"
+#include "still_average.h"
 #include "virtual_depth.h"
 
 using namespace nirtrack;
@@ -389,4 +390,145 @@ TEST(PixelNoise, DescriptionFileSensorNoise) {
             EXPECT_NE(r.message().find(key), std::string::npos) << r.message();
         }
     }
+}
+
+// depth.average_still: the mean of the frames of a still scene (the bench's
+// speckled board near the far end, noise on), restarted where the scene moves
+// (the board by 0.5 mm), and only there; no noise model, no averaging.
+TEST(StillAverage, MeanOfAStillSceneRestartsWhenItMoves) {
+    sim::ScenarioOptions s;
+    s.board_enabled = true;
+    s.board_poses = {"500 0 186 0 0 90"};
+    s.board_speckle = 0.5;
+    const sim::Rig rig = sim::make_rig(s);
+    const auto& g = rig.plenoptic;
+    const size_t n = static_cast<size_t>(g.sensor_width_px) * g.sensor_height_px;
+    const auto render = [&](const std::string& pose, bool noise, uint64_t seed) {
+        s.board_poses = {pose};
+        s.plenoptic_noise = noise;
+        sim::PlenopticRenderer r(s, rig);
+        std::vector<uint8_t> raw(n);
+        r.render(sim::scene_at(s, rig, 0.1), s.plenoptic_exposure_us, s.plenoptic_gain, seed, raw.data(), g.sensor_width_px);
+        return raw;
+    };
+    // Mean squared difference over the columns x0 <= x < x1.
+    const auto mse = [&](const uint8_t* a, const std::vector<uint8_t>& b, int x0 = 0, int x1 = -1) {
+        if (x1 < 0) x1 = g.sensor_width_px;
+        double e = 0;
+        for (int y = 0; y < g.sensor_height_px; ++y) {
+            for (int x = x0; x < x1; ++x) {
+                const size_t i = static_cast<size_t>(y) * g.sensor_width_px + x;
+                e += (a[i] - b[i]) * (a[i] - b[i]);
+            }
+        }
+        return e / (static_cast<double>(x1 - x0) * g.sensor_height_px);
+    };
+    const PixelNoise model = noise_from_description(sim::plenoptic_description(rig, &s), s.plenoptic_gain);
+    ASSERT_TRUE(model.valid);
+    const std::string pose = "500 0 186 0 0 90";
+    const std::vector<uint8_t> clean = render(pose, false, 0);
+    StillAverager avg(8);
+    double first = 0, last = 0;
+    for (uint64_t k = 1; k <= 10; ++k) {
+        const std::vector<uint8_t> raw = render(pose, true, k);
+        const RawView m = avg.add({raw.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, model);
+        ASSERT_EQ(m.width, g.sensor_width_px);
+        EXPECT_EQ(avg.frames(), std::min<int>(static_cast<int>(k), 8)) << "frame " << k << ", ratio " << avg.last_ratio();
+        if (k > 1) {
+            EXPECT_LT(avg.last_ratio(), 1.3) << "frame " << k;
+        }
+        (k == 1 ? first : last) = mse(m.data, clean);
+    }
+    std::printf("mean squared difference from the noise-free render: one frame %.3f DN^2, the mean %.3f DN^2\n", first, last);
+    EXPECT_LT(last, 0.25 * first);
+    EXPECT_EQ(avg.restarts(), 0u);
+    // Something moves in the left quarter of the frame only (the board 0.5 mm
+    // to the side there): the mean restarts there, and only there. Blocks that
+    // do not restart changed by less than the noise (a uniform black square
+    // looks the same moved), so the mean stays within a frame's noise of the
+    // scene as it now is.
+    const std::string aside_pose = "500 0.5 186 0 0 90";
+    const std::vector<uint8_t> aside = render(aside_pose, true, 12), aside_clean = render(aside_pose, false, 0);
+    std::vector<uint8_t> part = render(pose, true, 13);
+    for (int y = 0; y < g.sensor_height_px; ++y) {
+        for (int x = 0; x < 256; ++x) part[static_cast<size_t>(y) * g.sensor_width_px + x] = aside[static_cast<size_t>(y) * g.sensor_width_px + x];
+    }
+    const RawView pm = avg.add({part.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, model);
+    std::printf("a move in the left quarter: %.0f %% of the blocks restarted; left quarter %.3f DN^2 from the moved scene, "
+                "the rest %.3f from the still one\n",
+                100 * avg.moved_share(), mse(pm.data, aside_clean, 0, 256), mse(pm.data, clean, 256));
+    EXPECT_GT(avg.moved_share(), 0.08);
+    EXPECT_LE(avg.moved_share(), 0.25);
+    EXPECT_EQ(avg.frames(), 8);
+    EXPECT_EQ(avg.restarts(), 1u);
+    EXPECT_LT(mse(pm.data, aside_clean, 0, 256), first);
+    EXPECT_LT(mse(pm.data, clean, 256), 0.25 * first);
+    // The whole board 0.5 mm to the side.
+    const std::vector<uint8_t> moved = render(aside_pose, true, 11);
+    const RawView m = avg.add({moved.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, model);
+    std::printf("after a 0.5 mm move: ratio %.1f, %.0f %% of the blocks restarted, %.3f DN^2 from the moved scene\n",
+                avg.last_ratio(), 100 * avg.moved_share(), mse(m.data, aside_clean));
+    EXPECT_GT(avg.last_ratio(), 2.0);
+    EXPECT_GT(avg.moved_share(), 0.4);
+    EXPECT_EQ(avg.restarts(), 2u);
+    EXPECT_LT(mse(m.data, aside_clean), first);
+    // Without a noise model nothing is averaged: the frame itself comes back.
+    const RawView same = avg.add({moved.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, PixelNoise{});
+    EXPECT_EQ(same.data, moved.data());
+    EXPECT_EQ(avg.frames(), 1);
+    // Nor with one frame at most.
+    StillAverager off(1);
+    EXPECT_EQ(off.add({moved.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, model).data, moved.data());
+}
+
+// Why: the matching's noise-induced bias at low virtual depth (the far end,
+// v ~ 2.1) falls with the mean of 8 still frames, towards the noise-free
+// render's (docs/depth.md, "Averaging a still scene").
+TEST(StillAverage, AveragingLowersTheFarEndBias) {
+    sim::ScenarioOptions s;
+    s.board_enabled = true;
+    s.board_poses = {"500 0 186 0 0 90"};
+    s.board_speckle = 0.5;
+    const sim::Rig rig = sim::make_rig(s);
+    const auto& g = rig.plenoptic;
+    const MicroLensGrid grid(g, 1.8);
+    const size_t n = static_cast<size_t>(g.sensor_width_px) * g.sensor_height_px;
+    std::vector<float> z;
+    const auto render = [&](bool noise, uint64_t seed) {
+        s.plenoptic_noise = noise;
+        sim::PlenopticRenderer r(s, rig);
+        std::vector<uint8_t> raw(n);
+        r.render(sim::scene_at(s, rig, 0.1), s.plenoptic_exposure_us, s.plenoptic_gain, seed, raw.data(), g.sensor_width_px, &z);
+        return raw;
+    };
+    const auto median_error = [&](const RawView& view) {
+        const auto d = estimate_virtual_depth(view, grid, MatchParams{}, 2);
+        std::vector<double> e;
+        for (size_t k = 0; k < d.size(); ++k) {
+            const Eigen::Vector2d c = grid.lenses()[k].image_center_px;
+            const float zt = z[static_cast<size_t>(std::lround(c.y())) * g.sensor_width_px + std::lround(c.x())];
+            if (std::isfinite(d[k].v) && std::isfinite(zt)) e.push_back(d[k].v - g.virtual_depth_of_z(zt));
+        }
+        EXPECT_GT(e.size(), 1000u);
+        std::nth_element(e.begin(), e.begin() + e.size() / 2, e.end());
+        return e[e.size() / 2];
+    };
+    const PixelNoise model = noise_from_description(sim::plenoptic_description(rig, &s), s.plenoptic_gain);
+    const std::vector<uint8_t> clean = render(false, 0);
+    const double noise_free = median_error({clean.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px});
+    StillAverager avg(8);
+    std::vector<uint8_t> raw;
+    RawView mean{};
+    double single = 0;
+    for (uint64_t k = 1; k <= 8; ++k) {
+        raw = render(true, k);
+        mean = avg.add({raw.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, model);
+        if (k == 1) single = median_error(mean);
+    }
+    ASSERT_EQ(avg.frames(), 8);
+    const double averaged = median_error(mean);
+    std::printf("median error of v at z 214 mm: noise-free %+.4f, one frame %+.4f, the mean of 8 %+.4f\n", noise_free, single,
+                averaged);
+    EXPECT_GT(single - noise_free, 0.02);  // the bias this is for
+    EXPECT_LT(std::abs(averaged - noise_free), 0.5 * std::abs(single - noise_free));
 }
