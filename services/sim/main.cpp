@@ -94,7 +94,7 @@ struct SimOptions {
         }
         for (const auto& p : scenario.board_poses) {
             Transform t;
-            if (!parse_pose(p, t)) return Status::error("board.poses: '" + p + "' is not 'x y z rx ry rz'");
+            if (!parse_pose(p, t)) return Status::error("board.poses: '" + p + "' is not 'x y z rx ry rz' (optionally + 'hold S', S > 0 seconds)");
         }
         return Status::ok();
     }

@@ -31,8 +31,8 @@ void ScenarioOptions::declare(ConfigSchema& s) {
     s.add("occlusion.tool_pass_speed_mm_s", &tool_pass_speed_mm_s, "tool_pass: shaft speed, mm/s", 0.1, 500.0);
     s.add("occlusion.tool_shaft_radius_mm", &tool_shaft_radius_mm, "tool_pass: shaft radius, mm", 0.5, 10.0);
     s.add("board.enabled", &board_enabled, "show the 11 x 10 checkerboard (5 mm squares)");
-    s.add("board.poses", &board_poses, "board poses 'x y z rx ry rz' (mm, degrees, world), cycled");
-    s.add("board.pose_period_s", &board_pose_period_s, "time per board pose, s", 0.05, 3600.0);
+    s.add("board.poses", &board_poses, "board poses 'x y z rx ry rz' (mm, degrees, world), cycled; '... hold S': this pose for S seconds instead of pose_period_s");
+    s.add("board.pose_period_s", &board_pose_period_s, "time per board pose (unless it has its own 'hold S'), s", 0.05, 3600.0);
     s.add("board.speckle", &board_speckle,
           "speckle in the white squares (0..1 of their albedo), in an ink the plenoptic camera sees and the NIR camera "
           "does not (texture for the metric depth calibration)", 0.0, 1.0);

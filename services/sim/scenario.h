@@ -45,7 +45,7 @@ struct ScenarioOptions {
 
     // Calibration board (5 mm squares, 11 x 10).
     bool board_enabled = false;
-    std::vector<std::string> board_poses;  // "x y z rx ry rz" (mm, degrees, world), one per pose_period
+    std::vector<std::string> board_poses;  // "x y z rx ry rz [hold S]" (mm, degrees, world), each pose_period (or S s)
     double board_pose_period_s = 1.0;
     double board_speckle = 0.0;          // 0..1: speckle printed in the white squares, seen by the plenoptic camera only
 

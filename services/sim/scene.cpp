@@ -186,9 +186,9 @@ SceneState scene_at(const ScenarioOptions& s, const Rig& rig, double t) {
         if (t < s.tool_pass_start_s) st.shaft_present = false;
     }
     if (s.board_enabled && !s.board_poses.empty()) {
-        const size_t index = static_cast<size_t>(std::floor(t / s.board_pose_period_s)) % s.board_poses.size();
+        const int index = board_pose_index(s, t);
         Transform pose;
-        if (parse_pose(s.board_poses[index], pose)) {
+        if (index >= 0 && parse_pose(s.board_poses[static_cast<size_t>(index)], pose)) {
             st.board_visible = true;
             st.world_T_board = pose;
         }
@@ -196,18 +196,41 @@ SceneState scene_at(const ScenarioOptions& s, const Rig& rig, double t) {
     return st;
 }
 
-bool parse_pose(const std::string& text, Transform& pose) {
+bool parse_pose(const std::string& text, Transform& pose, double* hold_s) {
     std::istringstream in(text);
     double v[6];
     for (double& x : v) {
         if (!(in >> x)) return false;
     }
+    double hold = 0;
     std::string extra;
-    if (in >> extra) return false;
+    if (in >> extra) {
+        if (extra != "hold" || !(in >> hold) || !(hold > 0) || !std::isfinite(hold)) return false;
+        if (in >> extra) return false;
+    }
+    if (hold_s) *hold_s = hold;
     const double d2r = kPi / 180.0;
     pose = geometry::translation({v[0], v[1], v[2]}) * geometry::rotation({0, 0, 1}, v[5] * d2r) *
            geometry::rotation({0, 1, 0}, v[4] * d2r) * geometry::rotation({1, 0, 0}, v[3] * d2r);
     return true;
+}
+
+int board_pose_index(const ScenarioOptions& s, double t) {
+    std::vector<double> hold(s.board_poses.size(), s.board_pose_period_s);
+    double cycle = 0;
+    for (size_t i = 0; i < hold.size(); ++i) {
+        Transform unused;
+        double h = 0;
+        if (parse_pose(s.board_poses[i], unused, &h) && h > 0) hold[i] = h;
+        cycle += hold[i];
+    }
+    if (!(cycle > 0)) return -1;
+    double r = std::fmod(std::max(0.0, t), cycle);
+    for (size_t i = 0; i < hold.size(); ++i) {
+        if (r < hold[i]) return static_cast<int>(i);
+        r -= hold[i];
+    }
+    return static_cast<int>(hold.size()) - 1;
 }
 
 }  // namespace nirtrack::sim

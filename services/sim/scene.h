@@ -80,7 +80,13 @@ double surface_height_mm(const ScenarioOptions& scenario, double x_mm, double y_
 
 SceneState scene_at(const ScenarioOptions& scenario, const Rig& rig, double t_s);
 
-// Parses "x y z rx ry rz" (mm, degrees; rotation = Rz Ry Rx) into a pose.
-bool parse_pose(const std::string& text, Transform& pose);
+// Parses "x y z rx ry rz" (mm, degrees; rotation = Rz Ry Rx) into a pose,
+// optionally followed by "hold S": the board stays S > 0 seconds at a board
+// pose (*hold_s; 0 without it: board.pose_period_s).
+bool parse_pose(const std::string& text, Transform& pose, double* hold_s = nullptr);
+
+// The board pose shown at time t: the poses cycled, each for its hold
+// (board.pose_period_s unless it has its own); -1 if none parses.
+int board_pose_index(const ScenarioOptions& scenario, double t_s);
 
 }  // namespace nirtrack::sim

@@ -69,6 +69,31 @@ TEST(Scene, BoardPosesParse) {
     EXPECT_NEAR(pose.translation().x(), 500, 1e-12);
     EXPECT_FALSE(parse_pose("1 2 3", pose));
     EXPECT_FALSE(parse_pose("1 2 3 4 5 6 7", pose));
+    double hold = -1;
+    ASSERT_TRUE(parse_pose("500 0 200 10 -5 90 hold 2.5", pose, &hold));
+    EXPECT_DOUBLE_EQ(hold, 2.5);
+    ASSERT_TRUE(parse_pose("500 0 200 10 -5 90", pose, &hold));
+    EXPECT_DOUBLE_EQ(hold, 0.0);
+    EXPECT_FALSE(parse_pose("1 2 3 4 5 6 hold", pose));
+    EXPECT_FALSE(parse_pose("1 2 3 4 5 6 hold 0", pose));
+    EXPECT_FALSE(parse_pose("1 2 3 4 5 6 hold 2 x", pose));
+}
+
+// Each board pose stays for its own hold, or board.pose_period_s; the poses cycle.
+TEST(Scene, BoardPosesHold) {
+    ScenarioOptions s;
+    s.board_enabled = true;
+    s.board_pose_period_s = 1.0;
+    s.board_poses = {"500 0 190 0 0 0 hold 3", "500 0 200 0 0 0", "500 0 210 0 0 0 hold 0.5"};  // cycle 4.5 s
+    EXPECT_EQ(board_pose_index(s, 0.0), 0);
+    EXPECT_EQ(board_pose_index(s, 2.99), 0);
+    EXPECT_EQ(board_pose_index(s, 3.01), 1);
+    EXPECT_EQ(board_pose_index(s, 4.2), 2);
+    EXPECT_EQ(board_pose_index(s, 4.51), 0);
+    const Rig rig = make_rig(s);
+    EXPECT_NEAR(scene_at(s, rig, 4.2).world_T_board.translation().z(), 210, 1e-9);
+    s.board_poses.clear();
+    EXPECT_EQ(board_pose_index(s, 1.0), -1);
 }
 
 TEST(PlenopticRenderer, RawImageHasMicroImagesAndTrueDepthOfThePlate) {
