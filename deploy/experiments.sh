@@ -120,13 +120,14 @@ end_workflow() {  # what exit-status log pids...: stop the workflow's helpers; a
 calibrate_system() {  # nirtrack-calibrate board, then robot, on the bench, into $caldir
   local dir=$out/calibration-run
   rm -rf "$dir" "$caldir"; mkdir -p "$dir"
-  echo "experiments: === calibration 1/2: board workflow (bench checkerboard, ~2 min)" >&2
+  echo "experiments: === calibration 1/2: board workflow (bench checkerboard, ~2.5 min)" >&2
   "$bin/sim/nirtrack-sim" --domain "$domain" --config "$root/deploy/scenarios/calibration-board.yaml" \
     --output-dir "$dir/board-bench" --set 'sim.gige_cameras=[]' --set sim.publish_frames=true \
     --set sim.references=false --log-level warn >"$dir/board-sim.log" 2>&1 &
   local pids=($!)
   sleep 2
-  "$bin/depth/nirtrack-depth" --domain "$domain" --set depth.total_focus_every=1 ${depth_sets[@]+"${depth_sets[@]}"} \
+  "$bin/depth/nirtrack-depth" --domain "$domain" --set depth.total_focus_every=1 --set depth.average_still=16 \
+    ${depth_sets[@]+"${depth_sets[@]}"} \
     --log-level warn >"$dir/board-depth.log" 2>&1 &
   pids+=($!)
   local rc=0

@@ -7,38 +7,40 @@
 # are for the metric model's range ends, where the board no longer fits the plenoptic field whole
 # and its pose comes from the NIR camera: two at the far end (213.5..215 mm; the tilted views reach
 # it only with their edges), five near (186..198 mm). The rest spread the board over the NIR
-# camera's wider field, tilted up to 40 degrees (NIR intrinsics and distortion). NIR renders are
+# camera's wider field, tilted up to 40 degrees (NIR intrinsics and distortion). The first 19
+# (registration and the metric model) are held 3 s, the others pose_period_s: the depth service
+# averages the frames of a still board (depth.average_still, docs/calibration.md). NIR renders are
 # noise-free (the intrinsics acceptance of issue 7 is stated for those); the plenoptic camera has
 # its normal sensor noise.
 nir:
   noise: false
   rate_hz: 5.0        # every NIR frame with a plenoptic frame of the same trigger; less load on a small host
 plenoptic:
-  noise: true          # the depth estimator's small bias depends on the noise level: fit the metric model as it will be used
+  noise: true          # a real camera's; the depth service averages the frames of a still board against it
 board:
   enabled: true
   pose_period_s: 1.5
   speckle: 0.5         # printed speckle in the white squares for the plenoptic camera (texture for the metric model)
   poses:
-    - "500 0 192 0 0 90"
-    - "500 0 187 16 0 90"
-    - "500 0 196 -16 0 90"
-    - "500 1 190 0 18 90"
-    - "500 -1 194 0 -18 90"
-    - "499 0 188 12 12 95"
-    - "501 0 195 -12 -12 85"
-    - "500 1 187 -12 14 92"
-    - "500 -1 196 12 -14 88"
-    - "500 0 190 18 6 90"
-    - "500 0 193 -18 -6 90"
-    - "500 0 189 8 -16 93"
-    - "500 0 185.5 0 0 90"
-    - "500 0 186.5 10 -8 90"
-    - "500 0 214 0 0 90"
-    - "500 0 211 6 5 90"
-    - "500 0 208 -6 -5 90"
-    - "500 0 205 8 -6 90"
-    - "500 0 202 -8 6 90"
+    - "500 0 192 0 0 90 hold 3"
+    - "500 0 187 16 0 90 hold 3"
+    - "500 0 196 -16 0 90 hold 3"
+    - "500 1 190 0 18 90 hold 3"
+    - "500 -1 194 0 -18 90 hold 3"
+    - "499 0 188 12 12 95 hold 3"
+    - "501 0 195 -12 -12 85 hold 3"
+    - "500 1 187 -12 14 92 hold 3"
+    - "500 -1 196 12 -14 88 hold 3"
+    - "500 0 190 18 6 90 hold 3"
+    - "500 0 193 -18 -6 90 hold 3"
+    - "500 0 189 8 -16 93 hold 3"
+    - "500 0 185.5 0 0 90 hold 3"
+    - "500 0 186.5 10 -8 90 hold 3"
+    - "500 0 214 0 0 90 hold 3"
+    - "500 0 211 6 5 90 hold 3"
+    - "500 0 208 -6 -5 90 hold 3"
+    - "500 0 205 8 -6 90 hold 3"
+    - "500 0 202 -8 6 90 hold 3"
     - "512 -50 200 15 0 0"
     - "488 -50 200 -15 10 0"
     - "512 50 200 0 20 0"

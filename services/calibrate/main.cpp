@@ -138,7 +138,7 @@ struct CalibrateOptions {
         s.add("intrinsics.fix_k3", &fix_k3, "keep k3 = 0 (moderate lenses; a free k3 overfits)");
         s.add("metric.margin_mm", &metric_margin_mm, "depth samples this far inside the board's corner area only", 0.0, 20.0);
         s.add("metric.min_confidence", &metric_min_confidence, "depth samples with at least this confidence", 0.0, 1.0);
-        s.add("metric.frames_per_view", &metric_frames_per_view, "depth frames used per kept board view", 1, 50);
+        s.add("metric.frames_per_view", &metric_frames_per_view, "depth frames used per kept board view (its latest)", 1, 50);
         s.add("metric.min_span_mm", &metric_min_span_mm, "board depths must span at least this range", 1.0, 1000.0);
         s.add("metric.samples_file", &metric_samples_file, "if set: write the (virtual depth, metric depth) samples as CSV (diagnosis)");
         s.add("robot.robot_topic", &robot_topic, "RobotPose of the robot holding the fixture (bench: sim/robot)");
@@ -686,20 +686,22 @@ int board_workflow(ServiceContext& ctx, Publishers& pub) {
                     metric_views.push_back(MetricView{want_nir ? key : std::vector<Eigen::Vector2d>{}, want_nir ? std::vector<Eigen::Vector2d>{} : key, {}});
                     mv = &metric_views.back();
                 }
-                if (static_cast<int>(mv->depth.size()) < o.metric_frames_per_view) {
-                    // Wait briefly for the depth frame of this exposure (published with the total focus).
-                    for (int wait = 0; wait < 25; ++wait) {
-                        {
-                            std::lock_guard<std::mutex> lock(mutex);
-                            auto it = std::find_if(depth_frames.begin(), depth_frames.end(),
-                                                   [&](const DepthFrame& f) { return f.stamp_ns == p_frame->header().stamp_ns(); });
-                            if (it != depth_frames.end()) {
-                                mv->depth.push_back(*it);
-                                break;
-                            }
+                // The latest frames of the view are kept: with the depth
+                // service averaging a still scene (depth.average_still) they
+                // are the least noisy.
+                // Wait briefly for the depth frame of this exposure (published with the total focus).
+                for (int wait = 0; wait < 25; ++wait) {
+                    {
+                        std::lock_guard<std::mutex> lock(mutex);
+                        auto it = std::find_if(depth_frames.begin(), depth_frames.end(),
+                                               [&](const DepthFrame& f) { return f.stamp_ns == p_frame->header().stamp_ns(); });
+                        if (it != depth_frames.end()) {
+                            if (static_cast<int>(mv->depth.size()) >= o.metric_frames_per_view) mv->depth.erase(mv->depth.begin());
+                            mv->depth.push_back(*it);
+                            break;
                         }
-                        std::this_thread::sleep_for(std::chrono::milliseconds(20));
                     }
+                    std::this_thread::sleep_for(std::chrono::milliseconds(20));
                 }
             }
         }

@@ -1,6 +1,7 @@
 # The board calibration on the bench as separate processes: nirtrack-sim
-# (calibration scenario, noise-free, frames on DDS), nirtrack-depth (total
-# focus and depth of every raw frame) and nirtrack-calibrate board. Checks the
+# (calibration scenario, NIR noise-free, frames on DDS), nirtrack-depth (total
+# focus and depth of every raw frame, still frames averaged) and
+# nirtrack-calibrate board. Checks the
 # result against the bench's true calibration (issue 7 acceptance), that
 # `serve` gives a late subscriber the calibration at once, and bad input: a
 # corrupt file is refused by `check`, a failed workflow leaves the current
@@ -12,7 +13,9 @@ ROOT="$(dirname "$0")/../.."
 start sim "$SIM" --domain "$DOMAIN" --config "$ROOT/deploy/scenarios/calibration-board.yaml" --output-dir "$WORK/bench" \
   --set 'sim.gige_cameras=[]' --set sim.publish_frames=true --set sim.references=false
 wait_for_log sim "bench running"
-start depth "$DEPTH" --domain "$DOMAIN" --set depth.total_focus_every=1
+# depth.average_still: the scenario holds the board still for 3 s at the metric model's poses, and
+# the mean of its frames has less of the estimator's noise bias (docs/calibration.md).
+start depth "$DEPTH" --domain "$DOMAIN" --set depth.total_focus_every=1 --set depth.average_still=16
 rc=0
 "$CAL" board --domain "$DOMAIN" --dir "$WORK/cal" --views 12 --timeout 150 >"$WORK/board.log" 2>&1 || rc=$?
 [[ $rc == 0 ]] || { cat "$WORK/board.log" >&2; fail "board workflow exit $rc"; }
@@ -32,6 +35,8 @@ assert abs(r["nir_cx_error_px"]) <= min(1.0, 3 * sx) and abs(r["nir_cy_error_px"
 assert r["nir_rms_px"] <= 0.3, r
 assert r["nir_T_plenoptic_translation_error_mm"] <= 0.2 and r["nir_T_plenoptic_rotation_error_deg"] <= 0.1, r
 assert r["metric_fit_rms_mm"] < 1.0, r
+print("metric model: %.3f mm from the true thin lens at worst over 185..215 mm" % r["metric_model_max_error_mm"])
+assert r["metric_model_max_error_mm"] <= 0.2, r
 PY
 for f in nir.yaml nir.camera_info.yaml plenoptic.yaml nir_T_plenoptic.yaml plenoptic_description.yaml report.yaml; do
   [[ -f "$WORK/cal/current/$f" ]] || fail "missing $f"
