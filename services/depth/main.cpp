@@ -129,10 +129,11 @@ struct DepthOptions {
         s.add("depth.average_still", &average_still,
               "while the scene is still, match the mean of up to this many raw frames (1: off, the default). For "
               "calibration (the metric model: the estimator's far-end bias grows with the pixel noise); never while "
-              "tracking. A frame that differs from the mean by more than the pixel noise restarts it (docs/depth.md)",
+              "tracking. Per 64 px block: where a frame differs from its mean by more than the pixel noise, the mean restarts "
+              "(docs/depth.md)",
               1, 256);
         s.add("depth.average_still_ratio", &average_still_ratio,
-              "with depth.average_still: a frame is still if its mean squared difference from the mean is at most this "
+              "with depth.average_still: a block is still while its mean squared difference from its mean is at most this "
               "many times the noise model's", 1.0, 100.0);
         s.add("match.smooth_sigmas", &match.smooth_sigmas,
               "... or within this many times the frame's single-lens noise (from neighbouring lenses), where that is larger", 0.0, 10.0);
