@@ -14,6 +14,9 @@
 #   deploy/experiments.sh --depth-set depth.noise.model=off   a depth-service setting for every run and
 #                                            the calibration (repeatable)
 #   deploy/experiments.sh --calibration truth   the bench's true calibration files instead of nirtrack-calibrate
+#   deploy/experiments.sh --calibration optics  nirtrack-calibrate with the still board's frames averaged
+#                                            (depth.average_still: the metric model of the optics, not of
+#                                            the single-frame depth; docs/calibration.md)
 #   deploy/experiments.sh --only F6 --keep-calibration   rerun some, on the calibration of an earlier run
 #   deploy/experiments.sh --out DIR --results DIR        elsewhere than build/experiments and docs/results
 # Calibration (default `service`): first nirtrack-calibrate's board workflow on the bench
@@ -58,7 +61,10 @@ while [[ $# -gt 0 ]]; do
   esac
 done
 [[ $depth == service || $depth == oracle ]] || { echo "experiments: --depth service|oracle" >&2; exit 2; }
-[[ $calibration == service || $calibration == truth ]] || { echo "experiments: --calibration service|truth" >&2; exit 2; }
+[[ $calibration == service || $calibration == optics || $calibration == truth ]] ||
+  { echo "experiments: --calibration service|optics|truth" >&2; exit 2; }
+board_depth_sets=()  # the board workflow's depth service only
+[[ $calibration == optics ]] && board_depth_sets=(--set depth.average_still=16)
 
 # name | scenario | extra sim --set (comma-separated) | seconds (0: --seconds) | table | tracker --set (comma-separated)
 conditions=(
@@ -126,8 +132,8 @@ calibrate_system() {  # nirtrack-calibrate board, then robot, on the bench, into
     --set sim.references=false --log-level warn >"$dir/board-sim.log" 2>&1 &
   local pids=($!)
   sleep 2
-  "$bin/depth/nirtrack-depth" --domain "$domain" --set depth.total_focus_every=1 --set depth.average_still=16 \
-    ${depth_sets[@]+"${depth_sets[@]}"} \
+  "$bin/depth/nirtrack-depth" --domain "$domain" --set depth.total_focus_every=1 \
+    ${board_depth_sets[@]+"${board_depth_sets[@]}"} ${depth_sets[@]+"${depth_sets[@]}"} \
     --log-level warn >"$dir/board-depth.log" 2>&1 &
   pids+=($!)
   local rc=0
@@ -175,7 +181,7 @@ run_condition() {  # name scenario extra seconds tracker-sets table
   for _ in $(seq 50); do [[ -f "$dir/bench/fixture.yaml" ]] && break; sleep 0.2; done
   sleep 1
   local calsets=()
-  if [[ $calibration == service ]]; then
+  if [[ $calibration != truth ]]; then
     "$bin/calibrate/nirtrack-calibrate" serve --domain "$domain" --dir "$caldir" --log-level warn >"$dir/calibrate.log" 2>&1 &
     pids+=($!); sleep 0.7
   else
@@ -228,7 +234,7 @@ for c in "${conditions[@]}"; do
   wanted "$name" "$table" && selected=$((selected + 1))
 done
 [[ $selected -gt 0 ]] || { echo "experiments: no condition matches --only $only (see --list)" >&2; exit 2; }
-if [[ $calibration == service ]]; then
+if [[ $calibration != truth ]]; then
   if $keep_calibration && [[ -e $caldir/current ]]; then
     echo "experiments: calibration: keeping $(readlink "$caldir/current") (--keep-calibration)" >&2
   else

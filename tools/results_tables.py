@@ -6,7 +6,7 @@ against speed for both systems (SVG), the update rate against the number of
 markers (paper Fig. 6) and the marker intensity over days (Fig. 7), each run's
 trajectory plot, and the targets of issue 9 checked.
 
-usage: results_tables.py EXPERIMENTS_DIR RESULTS_DIR [--depth service|oracle] [--calibration service|truth]
+usage: results_tables.py EXPERIMENTS_DIR RESULTS_DIR [--depth service|oracle] [--calibration service|optics|truth]
 """
 import csv
 import datetime
@@ -98,20 +98,23 @@ def main():
               "run of the whole system; metrics by `nirtrack-eval`, [docs/evaluation.md](../evaluation.md)). Each "
               "cell: **ours** RMSE (95 %% one-sided CI) · paper's RMSE (CI), mm. Ours is the tool trajectory at "
               "arrival (the paper's time base); the optical tracker is the bench's Polaris model.\n" % (
-                  stamp, depth, "nirtrack-calibrate (board + robot workflows, served on the durable topics)"
-                  if calibration == "service" else "the bench's true parameters, from files"))
+                  stamp, depth, "the bench's true parameters, from files" if calibration == "truth" else
+                  "nirtrack-calibrate (board + robot workflows, served on the durable topics%s)" % (
+                      "; the metric model fitted on the still board's averaged frames, `--calibration optics`"
+                      if calibration == "optics" else "")))
     cal = exp / "calibration" / "against-truth.json"
-    if calibration == "service" and cal.is_file():
+    if calibration != "truth" and cal.is_file():
         c = json.loads(cal.read_text())
         def g(k, f="%.3f"):
             return f % c[k] if isinstance(c.get(k), (int, float)) else "—"
         md.append("The calibration the runs used, against the bench's truth (`tools/compare_calibration.py`): NIR "
                   "fx %s %%, principal point %s / %s px, reprojection RMS %s px; nir_T_plenoptic %s mm / %s°; "
-                  "world_T_nir %s mm / %s°; plenoptic metric model fit RMS %s mm.\n" % (
+                  "world_T_nir %s mm / %s°; plenoptic metric model fit RMS %s mm, %s mm from the true thin lens "
+                  "at worst over its range.\n" % (
                       g("nir_fx_error_pct"), g("nir_cx_error_px", "%.2f"), g("nir_cy_error_px", "%.2f"),
                       g("nir_rms_px"), g("nir_T_plenoptic_translation_error_mm"),
                       g("nir_T_plenoptic_rotation_error_deg"), g("world_T_nir_translation_error_mm"),
-                      g("world_T_nir_rotation_error_deg"), g("metric_fit_rms_mm")))
+                      g("world_T_nir_rotation_error_deg"), g("metric_fit_rms_mm"), g("metric_model_max_error_mm", "%.2f")))
 
     # Table I
     rows = []
