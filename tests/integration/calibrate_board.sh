@@ -13,8 +13,9 @@ ROOT="$(dirname "$0")/../.."
 start sim "$SIM" --domain "$DOMAIN" --config "$ROOT/deploy/scenarios/calibration-board.yaml" --output-dir "$WORK/bench" \
   --set 'sim.gige_cameras=[]' --set sim.publish_frames=true --set sim.references=false
 wait_for_log sim "bench running"
-# depth.average_still: the scenario holds the board still for 3 s at the metric model's poses, and
-# the mean of its frames has less of the estimator's noise bias (docs/calibration.md).
+# The optics procedure (depth.average_still: the scenario holds the board still for 3 s at the
+# metric model's poses, and the mean of its frames has less of the estimator's noise bias), so
+# that the metric model can be checked against the true thin lens (docs/calibration.md).
 start depth "$DEPTH" --domain "$DOMAIN" --set depth.total_focus_every=1 --set depth.average_still=16
 rc=0
 "$CAL" board --domain "$DOMAIN" --dir "$WORK/cal" --views 12 --timeout 150 >"$WORK/board.log" 2>&1 || rc=$?
