@@ -392,25 +392,38 @@ TEST(PixelNoise, DescriptionFileSensorNoise) {
     }
 }
 
+// The bench's speckled calibration board at the far end of the volume (world
+// z 186: 214 mm from the plenoptic camera, v ~ 2.1), rendered raw at a pose.
+struct FarEndBoard {
+    static constexpr const char* kPose = "500 0 186 0 0 90";
+    sim::ScenarioOptions s = [] {
+        sim::ScenarioOptions o;
+        o.board_enabled = true;
+        o.board_poses = {kPose};
+        o.board_speckle = 0.5;
+        return o;
+    }();
+    sim::Rig rig = sim::make_rig(s);
+    std::vector<uint8_t> render(const std::string& pose, bool noise, uint64_t seed, std::vector<float>* z = nullptr) {
+        s.board_poses = {pose};
+        s.plenoptic_noise = noise;
+        sim::PlenopticRenderer r(s, rig);
+        const auto& g = rig.plenoptic;
+        std::vector<uint8_t> raw(static_cast<size_t>(g.sensor_width_px) * g.sensor_height_px);
+        r.render(sim::scene_at(s, rig, 0.1), s.plenoptic_exposure_us, s.plenoptic_gain, seed, raw.data(), g.sensor_width_px, z);
+        return raw;
+    }
+};
+
 // depth.average_still: the mean of the frames of a still scene (the bench's
 // speckled board near the far end, noise on), restarted where the scene moves
 // (the board by 0.5 mm), and only there; no noise model, no averaging.
 TEST(StillAverage, MeanOfAStillSceneRestartsWhenItMoves) {
-    sim::ScenarioOptions s;
-    s.board_enabled = true;
-    s.board_poses = {"500 0 186 0 0 90"};
-    s.board_speckle = 0.5;
-    const sim::Rig rig = sim::make_rig(s);
+    FarEndBoard board;
+    const sim::ScenarioOptions& s = board.s;
+    const sim::Rig& rig = board.rig;
     const auto& g = rig.plenoptic;
-    const size_t n = static_cast<size_t>(g.sensor_width_px) * g.sensor_height_px;
-    const auto render = [&](const std::string& pose, bool noise, uint64_t seed) {
-        s.board_poses = {pose};
-        s.plenoptic_noise = noise;
-        sim::PlenopticRenderer r(s, rig);
-        std::vector<uint8_t> raw(n);
-        r.render(sim::scene_at(s, rig, 0.1), s.plenoptic_exposure_us, s.plenoptic_gain, seed, raw.data(), g.sensor_width_px);
-        return raw;
-    };
+    const auto render = [&](const std::string& pose, bool noise, uint64_t seed) { return board.render(pose, noise, seed); };
     // Mean squared difference over the columns x0 <= x < x1.
     const auto mse = [&](const uint8_t* a, const std::vector<uint8_t>& b, int x0 = 0, int x1 = -1) {
         if (x1 < 0) x1 = g.sensor_width_px;
@@ -425,7 +438,7 @@ TEST(StillAverage, MeanOfAStillSceneRestartsWhenItMoves) {
     };
     const PixelNoise model = noise_from_description(sim::plenoptic_description(rig, &s), s.plenoptic_gain);
     ASSERT_TRUE(model.valid);
-    const std::string pose = "500 0 186 0 0 90";
+    const std::string pose = FarEndBoard::kPose;
     const std::vector<uint8_t> clean = render(pose, false, 0);
     StillAverager avg(8);
     double first = 0, last = 0;
@@ -485,22 +498,13 @@ TEST(StillAverage, MeanOfAStillSceneRestartsWhenItMoves) {
 // v ~ 2.1) falls with the mean of 8 still frames, towards the noise-free
 // render's (docs/depth.md, "Averaging a still scene").
 TEST(StillAverage, AveragingLowersTheFarEndBias) {
-    sim::ScenarioOptions s;
-    s.board_enabled = true;
-    s.board_poses = {"500 0 186 0 0 90"};
-    s.board_speckle = 0.5;
-    const sim::Rig rig = sim::make_rig(s);
+    FarEndBoard board;
+    const sim::ScenarioOptions& s = board.s;
+    const sim::Rig& rig = board.rig;
     const auto& g = rig.plenoptic;
     const MicroLensGrid grid(g, 1.8);
-    const size_t n = static_cast<size_t>(g.sensor_width_px) * g.sensor_height_px;
     std::vector<float> z;
-    const auto render = [&](bool noise, uint64_t seed) {
-        s.plenoptic_noise = noise;
-        sim::PlenopticRenderer r(s, rig);
-        std::vector<uint8_t> raw(n);
-        r.render(sim::scene_at(s, rig, 0.1), s.plenoptic_exposure_us, s.plenoptic_gain, seed, raw.data(), g.sensor_width_px, &z);
-        return raw;
-    };
+    const auto render = [&](bool noise, uint64_t seed) { return board.render(FarEndBoard::kPose, noise, seed, &z); };
     const auto median_error = [&](const RawView& view) {
         const auto d = estimate_virtual_depth(view, grid, MatchParams{}, 2);
         std::vector<double> e;
