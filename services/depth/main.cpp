@@ -409,11 +409,14 @@ int run(ServiceContext& ctx) {
             mono16_high_byte(image.data().data(), view.width, view.height, image.step_bytes(), mono8.data());
             view = {mono8.data(), view.width, view.height, view.width};
         }
+        // The sensor's noise at this frame's gain (depth.noise.* or the
+        // description's): the still test and the description noise model.
+        const PixelNoise sensor_noise = noise_from_sensor(
+            o.noise_override.dn_per_e() > 0 ? o.noise_override : cam->description.sensor_noise(), image.gain(), bpp);
         if (o.average_still > 1) {
-            // The sensor's noise (the description's, or depth.noise.*) decides
-            // what still means; without it, the noise estimated from the frame.
-            const msg::SensorNoise& sensor = o.noise_override.dn_per_e() > 0 ? o.noise_override : cam->description.sensor_noise();
-            PixelNoise n = noise_from_sensor(sensor, image.gain(), bpp);
+            // The sensor's noise decides what still means; without it, the
+            // noise estimated from the frame.
+            PixelNoise n = sensor_noise;
             if (!n.valid) {
                 if (still_noise_camera != cam) {
                     still_noise_estimate = estimate_pixel_noise(view, *cam->grid);
@@ -472,10 +475,7 @@ int run(ServiceContext& ctx) {
             vignetting_camera = cam;
             frames_since_vignetting = 0;
         }
-        if (o.noise_model == "description") {
-            const msg::SensorNoise& sensor = o.noise_override.dn_per_e() > 0 ? o.noise_override : cam->description.sensor_noise();
-            engine.set_noise_model(noise_from_sensor(sensor, image.gain(), bpp));
-        }
+        if (o.noise_model == "description") engine.set_noise_model(sensor_noise);
         const auto lenses = engine.estimate(view, *cam->grid, vig, targeted ? &selected : nullptr);
         if (const PixelNoise& n = engine.noise(); n.valid != noise_logged.valid ||
                                                   std::abs(n.dn_per_e - noise_logged.dn_per_e) > 0.02 * noise_logged.dn_per_e) {

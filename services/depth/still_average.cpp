@@ -83,9 +83,9 @@ RawView StillAverager::add(const RawView& f, const PixelNoise& noise) {
         }
     }
     for (int& k : count_) k = std::min(k + 1, max_frames_);
-    std::vector<int> sorted = count_;
-    std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
-    median_frames_ = sorted[sorted.size() / 2];
+    sorted_.assign(count_.begin(), count_.end());
+    std::nth_element(sorted_.begin(), sorted_.begin() + static_cast<long>(sorted_.size() / 2), sorted_.end());
+    median_frames_ = sorted_[sorted_.size() / 2];
     return RawView{out_.data(), width_, height_, width_};
 }
 

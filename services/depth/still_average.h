@@ -46,7 +46,8 @@ private:
     std::vector<float> mean_;
     std::vector<uint8_t> out_;
     std::vector<int> count_;  // per block
-    std::vector<double> diff2_, expected_;
+    std::vector<int> sorted_;  // count_'s copy for the median, kept across frames
+    std::vector<double> diff2_, expected_;  // per block, kept across frames
 };
 
 }  // namespace nirtrack::depth
