@@ -197,12 +197,13 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--background") && i + 1 < argc) background_dn = std::atof(argv[++i]);
         else if (!std::strcmp(argv[i], "--iters") && i + 1 < argc) blob.centroid_iterations = std::atoi(argv[++i]);
         else if (!std::strcmp(argv[i], "--ring-gap") && i + 1 < argc) blob.ring_gap_factor = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--box-ring")) blob.background_annulus = false;
         else if (!std::strcmp(argv[i], "--blob-margin") && i + 1 < argc) blob.centroid_margin_px = std::atoi(argv[++i]);
         else if (!std::strcmp(argv[i], "--floor-sigma") && i + 1 < argc) blob.centroid_floor_sigma = std::atof(argv[++i]);
         else if (!std::strcmp(argv[i], "--quick")) quick = true;
         else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
             std::printf("usage: tracking_bench [--frames N] [--quick] [--no-noise] [--background DN]\n"
-                        "                      [--blob-margin PX] [--iters N] [--ring-gap F] [--floor-sigma K]\n"
+                        "                      [--blob-margin PX] [--iters N] [--ring-gap F] [--floor-sigma K] [--box-ring]\n"
                         "2D accuracy vs ViSP vpDot2, time per frame, 3D update per depth frame (docs/performance.md).\n"
                         "The blob options set the detector's blob.centroid_margin_px, centroid_iterations,\n"
                         "ring_gap_factor and centroid_floor_sigma; --background the scene's NIR background level.\n");

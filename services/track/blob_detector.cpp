@@ -165,7 +165,7 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
         background_var = static_cast<float>(std::max(1.0, ring_sq / ring_n - mean * mean));
     }
     Eigen::Vector3d plane(background, 0, 0);
-    if (p.background_plane && ring_n >= 12) {
+    if (p.background_plane && !p.background_annulus && ring_n >= 12) {
         double limit = 1e300;
         for (int pass = 0; pass < 2; ++pass) {
             // Normal equations by plain sums (an Eigen outer product per pixel is 3x slower).
@@ -199,6 +199,72 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
         }
     }
 
+    // The circular ring (background_annulus): radius r_eq + gap from the
+    // current centre, ring_px wide, soft one-pixel edges; pixels below
+    // gray_min; weighted least squares, twice (the second time without
+    // pixels more than 2 sigma above the first fit).
+    double plane_u = mx, plane_v = my;  // the plane's origin
+    const double ring_in = r_eq + gap, ring_out = ring_in + p.ring_px;
+    const auto fit_annulus = [&](double cu, double cv) {
+        const int x0 = std::max(0, static_cast<int>(std::floor(cu - ring_out - 1)));
+        const int x1 = std::min(w, static_cast<int>(std::ceil(cu + ring_out + 2)));
+        const int y0 = std::max(0, static_cast<int>(std::floor(cv - ring_out - 1)));
+        const int y1 = std::min(h, static_cast<int>(std::ceil(cv + ring_out + 2)));
+        const double lo2 = (ring_in - 0.5) * (ring_in - 0.5), hi2 = (ring_out + 0.5) * (ring_out + 0.5);
+        annulus_.clear();
+        for (int y = y0; y < y1; ++y) {
+            const uint8_t* row = image_.data + static_cast<size_t>(y) * image_.stride;
+            const double dy = y - cv;
+            for (int x = x0; x < x1; ++x) {
+                const double dx = x - cu;
+                const double d2 = dx * dx + dy * dy;
+                if (d2 <= lo2 || d2 >= hi2 || row[x] >= p.gray_min) continue;
+                const double d = std::sqrt(d2);
+                const double a = std::min({1.0, d - (ring_in - 0.5), (ring_out + 0.5) - d});
+                if (a <= 0) continue;
+                annulus_.push_back({static_cast<float>(dx), static_cast<float>(dy), static_cast<float>(row[x]),
+                                    static_cast<float>(a)});
+            }
+        }
+        if (annulus_.size() < 12) return false;
+        Eigen::Vector3d fit_plane(plane(0), 0, 0);
+        double limit = 1e300;
+        for (int pass = 0; pass < 2; ++pass) {
+            double s1 = 0, s_x = 0, s_y = 0, sxx = 0, sxy = 0, syy = 0, sg = 0, sgx = 0, sgy = 0, sw_e2 = 0;
+            const double p0 = fit_plane(0), p1 = fit_plane(1), p2 = fit_plane(2);
+            for (const AnnulusPixel& r : annulus_) {
+                if (r.g - (p0 + p1 * r.dx + p2 * r.dy) > limit) continue;
+                const double a = r.a, rx = r.dx, ry = r.dy, g = r.g;
+                s1 += a;
+                s_x += a * rx;
+                s_y += a * ry;
+                sxx += a * rx * rx;
+                sxy += a * rx * ry;
+                syy += a * ry * ry;
+                sg += a * g;
+                sgx += a * g * rx;
+                sgy += a * g * ry;
+            }
+            Eigen::Matrix3d A;
+            A << s1, s_x, s_y, s_x, sxx, sxy, s_y, sxy, syy;
+            const Eigen::Vector3d fit = A.ldlt().solve(Eigen::Vector3d(sg, sgx, sgy));
+            if (!fit.allFinite()) return pass > 0;
+            fit_plane = fit;
+            if (pass == 1) break;
+            double sa = 0;
+            for (const AnnulusPixel& r : annulus_) {
+                const double e = r.g - (fit(0) + fit(1) * r.dx + fit(2) * r.dy);
+                sw_e2 += r.a * e * e;
+                sa += r.a;
+            }
+            limit = 2.0 * std::sqrt(sw_e2 / std::max(1e-9, sa));
+        }
+        plane = fit_plane;
+        plane_u = cu;
+        plane_v = cv;
+        return true;
+    };
+
     // Intensity-weighted centroid in a circular window centred on the
     // current estimate (radius: the blob's equivalent radius plus the
     // margin; soft edge, one pixel wide), iterated: a window centred on the
@@ -208,7 +274,9 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
     const double R = r_eq + margin;
     const double inner2 = (R - 0.5) * (R - 0.5), outer2 = (R + 0.5) * (R + 0.5);
     const double floor_dn = p.centroid_floor_sigma * std::sqrt(background_var);
-    const auto bg_at = [&](int x, int y) { return plane(0) + plane(1) * (x - mx) + plane(2) * (y - my) + floor_dn; };
+    const auto bg_at = [&](int x, int y) {
+        return plane(0) + plane(1) * (x - plane_u) + plane(2) * (y - plane_v) + floor_dn;
+    };
     // Visits every pixel of the soft window centred at (cu, cv): f(x, y, dx, dy, a, w) with edge
     // weight a and signal weight w = a * max(0, I - b(x, y)).
     const auto for_window = [&](double cu, double cv, const auto& f) {
@@ -227,7 +295,9 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
         }
     };
     double cu = mx, cv = my, W = 0;
+    const bool annulus = p.background_plane && p.background_annulus;
     for (int iter = 0; iter < p.centroid_iterations; ++iter) {
+        if (annulus) fit_annulus(cu, cv);  // else (too few ring pixels): the plane so far
         double sw = 0, wsx = 0, wsy = 0;
         for_window(cu, cv, [&](int x, int y, double, double, double, double wi) {
             sw += wi;

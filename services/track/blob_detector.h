@@ -54,6 +54,11 @@ struct BlobParams {
     double centroid_floor_sigma = 2.0; // weights max(0, I - b - k sigma_b): k
     int ring_px = 3;                   // background ring width ...
     double ring_gap_factor = 1.0;      // ... this many equivalent radii outside the blob's box (>= the margin)
+    // The plane fitted to a circular ring centred on the current centre
+    // estimate (soft edges, refitted at every re-centring): a blurred blob's
+    // tails then fall on it symmetrically and do not tilt the plane. Off: a
+    // rectangular ring around the blob's box, fitted once.
+    bool background_annulus = true;
     int grow_margin_px = 64;           // how far a blob may grow beyond its search rectangle
     double shot_noise_dn = 0.1;        // DN of variance per DN of signal (camera conversion gain)
     double centre_sigma_floor_px = 0.02;
@@ -99,6 +104,10 @@ private:
         float dx, dy, g;
     };
     std::vector<RingPixel> ring_;
+    struct AnnulusPixel {
+        float dx, dy, g, a;  // offset from the centre estimate, gray, edge weight
+    };
+    std::vector<AnnulusPixel> annulus_;
 };
 
 }  // namespace nirtrack::track

@@ -66,6 +66,9 @@ struct TrackOptions {
         s.add("blob.max_axis_ratio", &b.max_axis_ratio, "ellipse test: longest / shortest axis limit", 1.0, 100.0);
         s.add("blob.centroid_margin_px", &b.centroid_margin_px, "centroid window radius: the blob's equivalent radius plus this, px", 0, 64);
         s.add("blob.background_plane", &b.background_plane, "background under a blob: a plane fitted to a ring around it (false: the ring's median)");
+        s.add("blob.background_annulus", &b.background_annulus, "... that ring a circle about the centre estimate, "
+                                                                "refitted at each re-centring (false: a box around "
+                                                                "the blob, fitted once)");
         s.add("blob.shot_noise_dn", &b.shot_noise_dn, "pixel noise variance per DN of signal (centre covariance)", 0.0, 10.0);
         s.add("tracker.gate_sigma", &t.gate_sigma, "association gate, Mahalanobis distance", 1.0, 50.0);
         s.add("tracker.search_min_half_px", &t.search_min_half_px, "smallest search half size, px", 4.0, 1000.0);

@@ -94,6 +94,36 @@ TEST(BlobDetector, BlurredBlobCentreUsesItsTails) {
     EXPECT_LT(now, 0.85 * before);
 }
 
+// A blurred blob's tails reach the background ring. A rectangular ring
+// around the blob's box samples them unevenly about the centre, the plane
+// fitted to it tilts and pulls the centre; the circular ring about the
+// centre estimate (refitted at each re-centring) samples them evenly.
+TEST(BlobDetector, CircularRingIsNotTiltedByBlurredTails) {
+    const auto rms_error = [](bool annulus, double noise) {
+        BlobParams p;
+        p.background_annulus = annulus;
+        double sq = 0;
+        int n = 0;
+        for (int k = 0; k < 16; ++k) {
+            const double cu = 150 + 0.13 * k, cv = 110.4 + 0.07 * k;
+            TestImage img(320, 240, 30);
+            img.blurred_dome(cu, cv, 12, 125, 5.0);
+            if (noise > 0) img.noise(noise, 300 + k);
+            const auto blobs = detect_all(img, p);
+            if (blobs.size() != 1u) return 1e9;
+            sq += std::pow(blobs[0].u - cu, 2) + std::pow(blobs[0].v - cv, 2);
+            ++n;
+        }
+        return std::sqrt(sq / n);
+    };
+    const double circle = rms_error(true, 0), box = rms_error(false, 0);
+    const double circle_noisy = rms_error(true, 2.0), box_noisy = rms_error(false, 2.0);
+    std::printf("blurred blob, noise-free: centre RMS error %.4f px (box ring: %.4f px); noise 2 DN: %.4f (%.4f) px\n",
+                circle, box, circle_noisy, box_noisy);
+    EXPECT_LT(circle, 0.5 * box);
+    EXPECT_LT(circle_noisy, box_noisy);
+}
+
 // The two-model filter of a tool's pose z: on a slow constant-speed motion it
 // removes most of the measurement noise (a single constant-velocity filter
 // with the manoeuvre model's 100 mm/s^2 passes most of it), and after a sharp
