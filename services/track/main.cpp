@@ -145,6 +145,10 @@ struct TrackOptions {
               0.001, 100.0);
         s.add("tools.pose_max_rms_px", &p.tool_pnp_max_rms_px, "... reprojection RMS above this: the pose is not used, "
                                                                "px", 0.01, 100.0);
+        s.add("tools.pose_anchor", &p.tool_pnp_anchor, "... depth: the pose z tied to the plenoptic depth by an "
+                                                      "averaged offset; calibration: the pose z as the NIR "
+                                                      "calibration and the layout give it (no offset)",
+              {"depth", "calibration"});
         s.add("tools.pose_offset_tau_s", &p.tool_pnp_offset_tau_s, "... time constant of the depth - pose z offset (the "
                                                                    "mean of all until then), s (0: the last depth "
                                                                    "frame's)", 0.0, 3600.0);

@@ -549,7 +549,8 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
                 }
                 z = it->second.update(stamp, raw, std::max(1e-3, pose_sigma)).position_mm;
             }
-            if (track.offset_stamp_ns == 0) continue;  // not anchored to depth yet
+            const bool anchored = options_.tool_pnp_anchor == "calibration" || track.offset_stamp_ns != 0;
+            if (!anchored) continue;  // not anchored to depth yet
             const double sigma = std::max(options_.tool_pnp_sigma_mm, pose_sigma);
             if (markers_.at(id).filter->add_tool_z(stamp, z + track.offset_mm, sigma)) ++fused;
         }
@@ -560,6 +561,7 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
 // Every depth frame: the offset between the plenoptic depth of the tool's
 // markers and their z in the tool's pose at that frame's stamp, averaged.
 void TrackingPipeline::update_tool_offsets(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured) {
+    if (options_.tool_pnp_anchor == "calibration") return;  // the offset stays 0
     for (const ToolDefinition& tool : tools_.tools()) {
         if (tool.marker_ids.empty()) continue;
         const std::optional<ToolPnP> pnp = tool_pose_at(tool, tool_centres(tool, stamp), stamp);

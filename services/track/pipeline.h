@@ -81,6 +81,9 @@ struct PipelineOptions {
     int tool_pnp_min_markers = 4;
     double tool_pnp_sigma_mm = 0.15;      // a pose's z is fused with at least this noise
     double tool_pnp_max_rms_px = 1.0;     // reprojection RMS above this: the pose is not used
+    // depth: the pose z + an offset to the plenoptic depth (below); calibration:
+    // the pose z as it is (the NIR intrinsics and the layout give its scale).
+    std::string tool_pnp_anchor = "calibration";
     double tool_pnp_offset_tau_s = 60.0;  // time constant of the depth - pose z offset
     // The pose z of each marker through a two-model IMM (motion_imm.h) before
     // it is fused: smooth where the motion is, fusion.accel_mm_s2 in turns.

@@ -392,11 +392,15 @@ void calibrate_for_square(TrackingPipeline& p) {
 // with the tool's pose in every frame (tools.pose_z), each marker's z
 // follows between the 5 Hz depth frames, which here are 0.4 mm biased and
 // 0.3 mm noisy; without, z is only as good as those depth frames and the
-// motion model between them.
+// motion model between them. Anchored to the depth (tools.pose_anchor:
+// depth), z takes the depth's level (+0.4 mm); as the calibration and the
+// layout give it (the default), the true z.
 TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
-    const auto run = [](bool pose_z, Counters& c) {
+    const auto run = [](bool pose_z, Counters& c, const std::string& anchor = "depth") {
         PipelineOptions options = square_options();
         options.tool_pnp = pose_z;
+        options.tool_pnp_anchor = anchor;
+        const double level = anchor == "depth" ? 0.4 : 0.0;  // what z is compared with, above the true z
         const ToolDefinition tool = square_tool();
         TrackingPipeline p(options, {tool}, c.fn());
         calibrate_for_square(p);
@@ -417,7 +421,7 @@ TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
             }
             if (k >= 60) {
                 for (const auto& m : out.markers.markers()) {
-                    const double e = m.position_nir_mm().z() - (z + 0.4);
+                    const double e = m.position_nir_mm().z() - (z + level);
                     sq += e * e;
                     ++n;
                 }
@@ -426,12 +430,17 @@ TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
         EXPECT_EQ(n, 4 * 60);
         return std::sqrt(sq / std::max(1, n));
     };
-    Counters with, without;
+    Counters with, without, calibrated;
     const double rms_with = run(true, with), rms_without = run(false, without);
     EXPECT_LT(rms_with, 0.12);
     EXPECT_LT(rms_with, 0.6 * rms_without) << "without the tool's pose: " << rms_without;
     EXPECT_GT(with.values["tools.pose_z"], 4u * 100);
     EXPECT_EQ(without.values["tools.pose_z"], 0u);
+    const double rms_calibrated = run(true, calibrated, "calibration");
+    std::printf("z RMS: anchored to the depth %.3f mm (to its level), by the calibration %.3f mm (to the truth), "
+                "without the pose %.3f mm\n", rms_with, rms_calibrated, rms_without);
+    EXPECT_LT(rms_calibrated, 0.12);
+    EXPECT_GT(calibrated.values["tools.pose_z"], with.values["tools.pose_z"]);  // from the first frames, not the first depth
 }
 
 // The pose z of each marker goes through the two-model IMM (tools.pose_smooth)
