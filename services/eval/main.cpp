@@ -207,6 +207,14 @@ int main(int argc, char** argv) {
     };
     for (const Row& r : rows) print_row(r);
     for (const Row& r : marker_rows) print_row(r);
+    // What the robot reference alone gives a measurement without any error.
+    for (size_t i = 0; i < rows.size() && i < 2; ++i) {
+        if (!rows[i].errors) continue;
+        const ReferenceFloor& f = rows[i].errors->floor;
+        std::printf("%s %s: a perfect measurement would score %.3f mm here (the robot's own noise %.3f mm, its "
+                    "sampling %.3f mm)\n", i == 0 ? "reference floor," : "               ",
+                    i == 0 ? "at arrival" : "at exposure", f.floor_mm, f.noise_mm, f.sampling_mm);
+    }
     if (single_n) std::printf("%-26s %7s  %.2f (norm), %.2f (spatial)\n", "single-marker mean", "", single_sum / single_n,
                               single_spatial / single_n);
     // Mean frame interval over the evaluated span: the marker publication rate.
@@ -262,6 +270,9 @@ int main(int argc, char** argv) {
         }
         const TrajectoryErrors& e = r.errors.value();
         o["samples"] = e.samples;
+        o["reference_floor"] = {{"floor_mm", e.floor.floor_mm},
+                                {"noise_mm", e.floor.noise_mm},
+                                {"sampling_mm", e.floor.sampling_mm}};
         o["norm"] = stats_json(e.norm);
         o["x"] = stats_json(e.x);
         o["y"] = stats_json(e.y);

@@ -174,6 +174,31 @@ Result<Alignment> align_to_reference(const Trajectory& measured, const Trajector
     return out;
 }
 
+double reference_noise_mm(const Trajectory& ref) {
+    std::vector<double> d[3];
+    for (size_t k = 1; k + 1 < ref.size(); ++k) {
+        const int64_t dt1 = ref[k].t_ns - ref[k - 1].t_ns, dt2 = ref[k + 1].t_ns - ref[k].t_ns;
+        if (dt1 <= 0 || dt2 <= 0 || std::llabs(dt1 - dt2) * 10 > std::max(dt1, dt2)) continue;  // not evenly spaced
+        const Eigen::Vector3d dd = ref[k + 1].p - 2.0 * ref[k].p + ref[k - 1].p;
+        for (int a = 0; a < 3; ++a) d[a].push_back(dd[a]);
+    }
+    if (d[0].size() < 10) return 0.0;
+    const auto median = [](std::vector<double> v) {
+        const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+        std::nth_element(v.begin(), mid, v.end());
+        return *mid;
+    };
+    double var = 0.0;
+    for (auto& axis : d) {
+        const double m = median(axis);
+        std::vector<double> dev(axis.size());
+        for (size_t i = 0; i < axis.size(); ++i) dev[i] = std::abs(axis[i] - m);
+        const double sigma = 1.4826 * median(dev) / std::sqrt(6.0);
+        var += sigma * sigma;
+    }
+    return std::sqrt(var);
+}
+
 Result<TrajectoryErrors> evaluate(const Trajectory& measured, const Trajectory& reference, const AlignOptions& o,
                                   int64_t max_gap_ns, const Eigen::Matrix3d& components_R_measured) {
     auto al = align_to_reference(measured, reference, o);
@@ -183,10 +208,21 @@ Result<TrajectoryErrors> evaluate(const Trajectory& measured, const Trajectory& 
     const Eigen::Isometry3d& T = out.alignment.reference_T_measured;
     const Eigen::Matrix3d Rt = components_R_measured * T.rotation().transpose();
     std::vector<double> norm, ex, ey, ez, spatial;
+    double sampling_sq = 0.0;
     for (const Sample& s : measured) {
         if (s.t_ns < reference.front().t_ns - max_gap_ns || s.t_ns > reference.back().t_ns + max_gap_ns) continue;
         const Sample& r = closest_in_time(reference, s.t_ns);
         if (std::llabs(r.t_ns - s.t_ns) > max_gap_ns) continue;
+        {
+            // The path's velocity at r over +-5 samples (noise averages out), times the time offset.
+            const size_t i = static_cast<size_t>(&r - reference.data());
+            const size_t a = i >= 5 ? i - 5 : 0, b = std::min(reference.size() - 1, i + 5);
+            const double span_s = static_cast<double>(reference[b].t_ns - reference[a].t_ns) * 1e-9;
+            if (span_s > 0) {
+                const Eigen::Vector3d v = (reference[b].p - reference[a].p) / span_s;
+                sampling_sq += (v * (static_cast<double>(r.t_ns - s.t_ns) * 1e-9)).squaredNorm();
+            }
+        }
         const Eigen::Vector3d p = T * s.p;
         const Eigen::Vector3d e = Rt * (p - r.p);  // in the measured (camera) frame
         norm.push_back(e.norm());
@@ -197,6 +233,9 @@ Result<TrajectoryErrors> evaluate(const Trajectory& measured, const Trajectory& 
     }
     if (norm.empty()) return Result<TrajectoryErrors>::error("no measured sample within the reference's time span");
     out.samples = norm.size();
+    out.floor.noise_mm = reference_noise_mm(reference);
+    out.floor.sampling_mm = std::sqrt(sampling_sq / static_cast<double>(norm.size()));
+    out.floor.floor_mm = std::hypot(out.floor.noise_mm, out.floor.sampling_mm);
     out.norm = error_stats(norm);
     out.x = error_stats(ex);
     out.y = error_stats(ey);

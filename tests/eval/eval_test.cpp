@@ -15,25 +15,24 @@ namespace {
 
 // The paper's path: four diagonal lines through a 50 x 50 x 30 mm volume, at
 // `speed` mm/s, sampled every `dt_ms` (robot: 10 ms).
-Trajectory zigzag(double speed, double dt_ms, double seconds, int64_t t0 = 1'000'000'000) {
+// The point `along` mm along the path.
+Eigen::Vector3d zigzag_point(double along) {
     const Eigen::Vector3d corners[] = {{0, 0, 0}, {50, 50, 30}, {50, 0, 0}, {0, 50, 30}, {0, 0, 0}};
-    Trajectory t;
-    double along = 0.0;
-    for (double s = 0; s <= seconds; s += dt_ms / 1000.0) {
-        along = speed * s;
-        double left = along;
-        Eigen::Vector3d p = corners[0];
-        for (int k = 0; k < 4 * 100; ++k) {
-            const Eigen::Vector3d a = corners[k % 4], b = corners[k % 4 + 1];
-            const double len = (b - a).norm();
-            if (left <= len) {
-                p = a + (b - a) * (left / len);
-                break;
-            }
-            left -= len;
-        }
-        t.push_back({t0 + static_cast<int64_t>(std::llround(s * 1e9)), p});
+    double left = along;
+    for (int k = 0; k < 4 * 100; ++k) {
+        const Eigen::Vector3d a = corners[k % 4], b = corners[k % 4 + 1];
+        const double len = (b - a).norm();
+        if (left <= len) return a + (b - a) * (left / len);
+        left -= len;
     }
+    return corners[0];
+}
+
+// Sampled every `dt_ms` from `first_s` on (the path starts at t0).
+Trajectory zigzag(double speed, double dt_ms, double seconds, int64_t t0 = 1'000'000'000, double first_s = 0.0) {
+    Trajectory t;
+    for (double s = first_s; s <= seconds; s += dt_ms / 1000.0)
+        t.push_back({t0 + static_cast<int64_t>(std::llround(s * 1e9)), zigzag_point(speed * s)});
     return t;
 }
 
@@ -191,4 +190,38 @@ TEST(Metrics, BadInputIsAnError) {
     auto e = evaluate(late, robot);
     ASSERT_FALSE(e);
     EXPECT_NE(e.message().find("overlap in time"), std::string::npos) << e.message();
+}
+
+// A measurement without any error, stamped halfway between the robot's
+// samples (the bench's cameras: exposure middles at 25, 75, ... ms, the
+// robot at 0, 10, 20, ... ms), against a robot with 0.05 mm of white noise:
+// its RMSE is the reference's floor, noise and sampling (v * 5 ms), and the
+// floor estimated from the robot's samples alone says so.
+TEST(Metrics, APerfectMeasurementScoresTheReferencesFloor) {
+    const double speed = 10.0, noise_mm = 0.05;
+    const Trajectory truth = zigzag(speed, 10.0, 40.0);
+    Trajectory robot = truth;
+    std::mt19937_64 rng(11);
+    std::normal_distribution<double> n(0.0, noise_mm / std::sqrt(3.0));
+    for (Sample& s : robot) s.p += Eigen::Vector3d(n(rng), n(rng), n(rng));
+    EXPECT_NEAR(reference_noise_mm(robot), noise_mm, 0.005);
+    EXPECT_NEAR(reference_noise_mm(truth), 0.0, 1e-6);  // a smooth path has no noise, corners included
+
+    const Trajectory between = zigzag(speed, 50.0, 39.0, 1'000'000'000, 0.025);  // exact, 5 ms off the robot's
+    AlignOptions o;
+    o.icp = false;
+    auto e = evaluate(between, robot, o);
+    ASSERT_TRUE(e) << e.message();
+    const double sampling = speed * 0.005;  // 0.05 mm
+    EXPECT_NEAR(e->floor.noise_mm, noise_mm, 0.005);
+    EXPECT_NEAR(e->floor.sampling_mm, sampling, 0.003);
+    EXPECT_NEAR(e->floor.floor_mm, std::hypot(noise_mm, sampling), 0.006);
+    EXPECT_NEAR(e->norm.rmse, e->floor.floor_mm, 0.006);
+
+    // On the robot's own sample times the sampling term vanishes.
+    const Trajectory on_grid = zigzag(speed, 50.0, 39.0);
+    auto g = evaluate(on_grid, robot, o);
+    ASSERT_TRUE(g) << g.message();
+    EXPECT_NEAR(g->floor.sampling_mm, 0.0, 1e-4);
+    EXPECT_NEAR(g->norm.rmse, noise_mm, 0.006);
 }
