@@ -11,6 +11,7 @@ usage: results_tables.py EXPERIMENTS_DIR RESULTS_DIR [--depth service|oracle] [-
 import csv
 import datetime
 import json
+import math
 import pathlib
 import shutil
 import sys
@@ -57,6 +58,16 @@ def system(e, name):
         if s["system"] == name and "norm" in s:
             return s
     return None
+
+
+def floor_of(t):
+    f = (t or {}).get("reference_floor")
+    return f["floor_mm"] if f else None
+
+
+def floors(t, x):
+    a, b = floor_of(t), floor_of(x)
+    return "%.3f / %.3f" % (a, b) if a is not None and b is not None else "—"
 
 
 def opt_note(e):
@@ -164,8 +175,12 @@ def main():
 
     # Beyond the paper and the speed plot
     md.append("\n## Speed (beyond the paper: 20, 50, 100 mm/s) and cardiac-like motion\n")
-    md.append("| condition | NIR-3D at arrival | NIR-3D at exposure | spatial | optical tracker | latency mean / p95 [ms] |")
-    md.append("|---|---|---|---|---|---|")
+    md.append("*floor*: what a measurement without any error would score against the robot's closest sample, "
+              "at arrival / at exposure: the robot's own noise (estimated from its samples) and its sampling, "
+              "the path's motion between a sample's time and the closest robot sample's "
+              "([evaluation.md](../evaluation.md#what-it-measures-seed-paper-iif), item 8).\n")
+    md.append("| condition | NIR-3D at arrival | NIR-3D at exposure | floor | spatial | optical tracker | latency mean / p95 [ms] |")
+    md.append("|---|---|---|---|---|---|---|")
     pts = {"ours": [], "ours_exposure": [], "optical": [], "paper": [], "paper_polaris": []}
     for key, speed in SPEEDS + [("cardiac", None)]:
         e = ev.get(key)
@@ -175,8 +190,8 @@ def main():
         x = system(e, "NIR-3D tool, at exposure")
         o = system(e, "optical tracker")
         lat = e.get("latency_ms", {})
-        md.append("| %s | %s | %s | %s | %s | %.1f / %.1f |" % (
-            key, fmt(stat(t, "norm")), fmt(stat(x, "norm")), fmt(stat(t, "spatial")),
+        md.append("| %s | %s | %s | %s | %s | %s | %.1f / %.1f |" % (
+            key, fmt(stat(t, "norm")), fmt(stat(x, "norm")), floors(t, x), fmt(stat(t, "spatial")),
             fmt(stat(o, "norm")) if o else (opt_note(e) or "—"), lat.get("mean") or 0, lat.get("p95") or 0))
         if speed is not None:
             if t: pts["ours"].append((speed, t["norm"]["rmse_mm"]))
@@ -265,6 +280,12 @@ def main():
     s, s10, s1, b, ti = norm("static"), norm("10mm"), norm("1mm"), norm("blood"), norm("tissue")
     if s and s10:
         checks.append(("error at 10 mm/s ≤ 1.2 × static (paper: 8.4×)", "%.2f / %.2f = %.2f×" % (s10, s, s10 / s), s10 <= 1.2 * s))
+        fs, f10 = floor_of(system(ev["static"], "NIR-3D tool, at arrival")), floor_of(system(ev["10mm"], "NIR-3D tool, at arrival"))
+        f10x = floor_of(system(ev["10mm"], "NIR-3D tool, at exposure"))
+        if fs and f10 and f10x:
+            checks.append(("… what a measurement without any error would score (the reference's floor)",
+                           "%.3f / %.3f = %.2f× at arrival, %.3f / %.3f = %.2f× at exposure" %
+                           (f10, fs, f10 / fs, f10x, fs, f10x / fs), None))
     if s:
         checks.append(("static error < the paper's 1.42 mm", "%.2f mm" % s, s < 1.42))
     for k, v in (("blood", b), ("tissue", ti)):
@@ -276,7 +297,7 @@ def main():
     md.append("| target | measured | met |")
     md.append("|---|---|---|")
     for name, val, ok in checks:
-        md.append("| %s | %s | %s |" % (name, val, "yes" if ok else "**no**"))
+        md.append("| %s | %s | %s |" % (name, val, "—" if ok is None else "yes" if ok else "**no**"))
     # Where we are worse, stated plainly.
     md.append("\n## Where we are worse\n")
     worse = []
@@ -314,41 +335,56 @@ def main():
     tissue_z = "%.2f mm against %.2f mm unoccluded" % (ti_z, un_z) if ti_z and un_z else "not run"
     ce = rmse("cardiac", "NIR-3D tool, at exposure")
     cardiac_exp = "%.2f mm at exposure" % ce if ce else "not run here"
-    md.append("\nWhy, where known:\n\n"
+    fs = floor_of(system(ev.get("static", {}), "NIR-3D tool, at arrival"))
+    f10 = floor_of(system(ev.get("10mm", {}), "NIR-3D tool, at arrival"))
+    f10x = floor_of(system(ev.get("10mm", {}), "NIR-3D tool, at exposure"))
+    floor_text = ""
+    if fs and f10 and f10x:
+        own = math.sqrt(max(0.0, (1.2 * fs) ** 2 - f10 ** 2))
+        floor_text = (
+            "- **The static error is the robot's.** The bench's robot reports its pose with 0.05 mm of white "
+            "noise (the KUKA LWR 4+'s repeatability, `sim.robot_noise_mm`), and the protocol compares with its "
+            "closest sample: a measurement without any error scores %.3f mm static (the speed table's *floor*), "
+            "which is our static error. So the 1.2× target leaves a moving measurement %.3f mm of its own at "
+            "10 mm/s at arrival (the floor there is %.3f mm: the closest robot sample is up to 5 ms away), "
+            "lag included. At exposure a perfect measurement would already miss it: the robot's samples (100 Hz, "
+            "at 0, 10, 20 … ms) fall 5 ms from every exposure middle (25, 75 … ms), 0.05 mm at 10 mm/s, and "
+            "the floor there is %.3f mm, %.2f× static.\n" % (fs, own, f10, f10x, f10x / fs))
+    md.append("\nWhy, where known:\n\n" + floor_text +
               "- **Lag is most of what is left at speed**, and all of what misses the 1.2× target. " + lag_text + "." +
               exp_text + " `track.predict_to_publish: true` predicts each estimate to its publish time (10 mm/s "
               "0.10 mm at arrival, static 0.05, 2.0× in the runs of 2026-12-14: what is left is the prediction at "
               "the path's reversals; [performance.md](../performance.md)); these runs measure the default, which "
               "publishes the estimate at the exposure stamp.\n"
-              "- **The tool's z comes from its pose in every NIR frame** (since 2026-12-14, decision 24): the "
-              "fixture's layout seen by the NIR camera gives its distance to ~0.05 mm at 20 Hz, and the "
-              "plenoptic depth only sets the level (an offset averaged over 60 s). Before, z was the plenoptic "
-              "depth's (5 Hz, 0.15 s late, its bias varying across the volume by a few tenths of a mm): static "
-              "0.18, 1 mm/s 0.30, 10 mm/s 0.60 mm at arrival, and 0.29 mm at 10 mm/s even with the bench's "
-              "perfect oracle depth, since z between depth frames was the motion model's extrapolation.\n"
+              "- **The tool's z comes from its pose in every NIR frame** (decision 24): the fixture's layout "
+              "seen by the NIR camera gives its distance to ~0.05 mm at 20 Hz. Since 2026-12-15 that z is used as "
+              "the NIR calibration and the layout give it (`tools.pose_anchor: calibration`, decision 29); until "
+              "then it was tied to the plenoptic depth by an offset averaged over 60 s, which let the depth "
+              "service's bias along the path in (1 mm/s Z 0.052 → 0.041 mm on one calibration, A/B). Before the "
+              "pose z, z was the plenoptic depth's (5 Hz, 0.15 s late): static 0.18, 1 mm/s 0.30, 10 mm/s 0.60 mm "
+              "at arrival, and 0.29 mm at 10 mm/s even with the bench's perfect oracle depth.\n"
               "- **Markers not on a tool** (the tissue patch, Table II) still get z from the plenoptic depth "
               "alone: `nirtrack-depth`'s error across the volume (0.42 mm RMSE over the whole depth range, "
               "`depth_bench --poses 48 --by-depth`; the fitted metric model departs from the thin lens by up to "
               "0.5 mm at the range ends, issue 7) is what their 0.6 mm is made of.\n" +
-              ("- **Tissue over the tool** blurs the NIR centres by ~5 px of scatter, and the pose's z gets "
-              "noisier with them. Since 2026-12-14 the centroid window takes the blurred tails (centre error "
-              "0.049 → 0.032 px) and each marker's pose z goes through a two-model IMM (decision 26): the pose "
-              "z's frame-to-frame noise under tissue fell from 0.09 to 0.015 mm, and the tissue run from +52 %% "
-              "to %s in this run (+8 %% in two development runs, [tracking.md](../tracking.md#smoothing-the-"
-              "pose-z-toolspose_smooth-on-by-default)). What is left in Z (%s) is slow: the level, below. Blood "
-              "changes the NIR image less.\n" % (tissue_pct, tissue_z)) +
-              "- **At 1 mm/s the z level drifts with the depth service's bias**: the pose z's offset to the "
-              "plenoptic depth is averaged over 60 s, and along the covered segment the depth's bias changes, "
-              "so the z error moved from −0.10 to −0.36 mm and back to −0.26 mm over a run (against "
-              "`sim/ground_truth`), the same in the tissue run. Its frame-to-frame noise is 0.007 mm.\n" +
+              ("- **Tissue over the tool** blurs the NIR centres by ~5 px of scatter, and the pose's z, which is "
+              "the layout's size in the image (93 px for 8 mm at 250 mm: a centre bias of 0.02 px is 0.05 mm), "
+              "takes their bias. Since 2026-12-14 the centroid window takes the blurred tails (centre error "
+              "0.049 → 0.032 px) and each marker's pose z goes through a two-model IMM (decision 26: frame-to-frame "
+              "noise 0.09 → 0.015 mm); since 2026-12-15 the background plane under a blob is fitted to a circular "
+              "ring about its centre, which the tails no longer tilt (noise-free centre bias under tissue 0.021 → "
+              "0.015 px, `tracking_bench --no-noise`). The tissue run is %s of unoccluded in this run; what is "
+              "left is Z (%s), slow: the blurred, dimmer markers' centres take ~0.015 px of bias from the bench's "
+              "static background texture as they move over it (0.008 px unoccluded). Blood changes the NIR image "
+              "less.\n" % (tissue_pct, tissue_z)) +
               ("- **Cardiac motion**: 10 mm peak to peak along the camera axis with harmonics up to 3.75 Hz and "
               "peaks near 100 mm/s: at arrival it is the lag again (%s).\n" % cardiac_exp) +
               "- **The optical tracker** is the bench's model of a Polaris (0.35 mm noise, no lag modelled): "
               "NIR-3D beats it at arrival up to 5 mm/s and at exposure up to 50 mm/s; it cannot see markers "
               "under blood or tissue at all.\n"
-              "- **Run-to-run spread**: 1 mm/s runs of the same code gave 0.09 and 0.13 mm (2026-12-14): the "
-              "z level above. The bench models no plenoptic occlusion: blood and tissue change the NIR image "
-              "only.\n"
+              "- **Run-to-run spread**: 1 mm/s runs of the same code gave 0.09 and 0.13 mm (2026-12-14, with "
+              "the depth-anchored z). The bench models no plenoptic occlusion: blood and tissue change the NIR "
+              "image only.\n"
               "- Runs of 45 s at 1 mm/s cover one straight piece of the path, aligned across it only "
               "([evaluation.md](../evaluation.md)).\n"
               "- Fixed on the way (2026-12-14): under tissue and at ≥ 50 mm/s the 3D track used to run away "
