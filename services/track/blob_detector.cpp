@@ -83,6 +83,50 @@ void BlobDetector::detect(PixelRect roi, const BlobParams& p, std::vector<Blob>&
     }
 }
 
+bool BlobDetector::fit_plane(const std::vector<RingPixel>& ring, double plane[3]) {
+    double p0 = plane[0], p1 = plane[1], p2 = plane[2];
+    double limit = 1e300;
+    for (int pass = 0; pass < 2; ++pass) {
+        // Normal equations by plain sums (an Eigen outer product per pixel is 3x slower).
+        double s1 = 0, s_x = 0, s_y = 0, sxx = 0, sxy = 0, syy = 0, sg = 0, sgx = 0, sgy = 0;
+        for (const RingPixel& r : ring) {
+            if (r.g - (p0 + p1 * r.dx + p2 * r.dy) > limit) continue;
+            const double a = r.a, rx = r.dx, ry = r.dy, g = r.g;
+            s1 += a;
+            s_x += a * rx;
+            s_y += a * ry;
+            sxx += a * rx * rx;
+            sxy += a * rx * ry;
+            syy += a * ry * ry;
+            sg += a * g;
+            sgx += a * g * rx;
+            sgy += a * g * ry;
+        }
+        Eigen::Matrix3d A;
+        A << s1, s_x, s_y, s_x, sxx, sxy, s_y, sxy, syy;
+        const Eigen::Vector3d fit = A.ldlt().solve(Eigen::Vector3d(sg, sgx, sgy));
+        if (!fit.allFinite()) {
+            if (pass == 0) return false;
+            break;  // keep the first fit
+        }
+        p0 = fit(0);
+        p1 = fit(1);
+        p2 = fit(2);
+        if (pass == 1) break;
+        double sq = 0, sa = 0;
+        for (const RingPixel& r : ring) {
+            const double e = r.g - (p0 + p1 * r.dx + p2 * r.dy);
+            sq += r.a * e * e;
+            sa += r.a;
+        }
+        limit = 2.0 * std::sqrt(sq / std::max(1e-9, sa));
+    }
+    plane[0] = p0;
+    plane[1] = p1;
+    plane[2] = p2;
+    return true;
+}
+
 bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
     const int w = image_.width, h = image_.height;
     PixelRect box{w, h, 0, 0};
@@ -121,149 +165,120 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
     blob.axis_ratio = std::sqrt(l1 / l2);
     if (std::abs(blob.fill - 1.0) > p.ellipse_tolerance || blob.axis_ratio > p.max_axis_ratio) return false;
 
-    // Background: a ring around the box, `gap` pixels out (farther for larger
-    // blobs, so blurred tails stay out of it), pixels below gray_min only.
-    // Its median and noise, and a plane b0 + gx dx + gy dy fitted to it
-    // (twice, the second time without pixels more than 2 sigma above the
-    // first fit: leftover tails, specks): a gradient of the background
+    // Background, a plane b0 + gx dx + gy dy fitted to a ring of pixels
+    // around the blob (below gray_min), `gap` pixels out (farther for larger
+    // blobs, so blurred tails stay out of it): a gradient of the background
     // texture under the blob would pull the centre; the plane removes it.
+    // The ring's median and noise give the weights' floor and the centre's
+    // covariance.
     const int margin = p.centroid_margin_px;
     const double r_eq = std::sqrt(n / M_PI);
     const int gap = std::max(margin, static_cast<int>(std::lround(p.ring_gap_factor * r_eq)));
-    const PixelRect inner = PixelRect{box.x0 - gap, box.y0 - gap, box.x1 + gap, box.y1 + gap}.clipped(w, h);
-    const PixelRect ring = PixelRect{inner.x0 - p.ring_px, inner.y0 - p.ring_px, inner.x1 + p.ring_px, inner.y1 + p.ring_px}
-                               .clipped(w, h);
-    uint32_t hist[256] = {};
-    ring_.clear();
-    double ring_sum = 0, ring_sq = 0;
-    for (int y = ring.y0; y < ring.y1; ++y) {
-        const bool inside_rows = y >= inner.y0 && y < inner.y1;
-        for (int x = ring.x0; x < ring.x1; ++x) {
-            if (inside_rows && x >= inner.x0 && x < inner.x1) {
-                x = inner.x1 - 1;  // skip the inner box
-                continue;
-            }
-            const uint8_t g = image_.at(x, y);
-            if (g >= p.gray_min) continue;
-            ++hist[g];
-            ring_sum += g;
-            ring_sq += static_cast<double>(g) * g;
-            ring_.push_back({static_cast<float>(x - mx), static_cast<float>(y - my), static_cast<float>(g)});
-        }
-    }
-    const size_t ring_n = ring_.size();
     float background = 0, background_var = 1;
-    if (ring_n > 0) {
+    const auto take_level = [&](const std::vector<RingPixel>& ring) {  // median and variance
+        if (ring.empty()) return;
+        uint32_t hist[256] = {};
+        double sum = 0, sq = 0;
+        for (const RingPixel& r : ring) {
+            ++hist[static_cast<int>(r.g)];
+            sum += r.g;
+            sq += static_cast<double>(r.g) * r.g;
+        }
         uint32_t acc = 0;
         int median = 0;
         for (; median < 256; ++median) {
             acc += hist[median];
-            if (2 * acc >= ring_n) break;
+            if (2 * acc >= ring.size()) break;
         }
         background = static_cast<float>(median);
-        const double mean = ring_sum / ring_n;
-        background_var = static_cast<float>(std::max(1.0, ring_sq / ring_n - mean * mean));
-    }
-    Eigen::Vector3d plane(background, 0, 0);
-    if (p.background_plane && !p.background_annulus && ring_n >= 12) {
-        double limit = 1e300;
-        for (int pass = 0; pass < 2; ++pass) {
-            // Normal equations by plain sums (an Eigen outer product per pixel is 3x slower).
-            double s1 = 0, s_x = 0, s_y = 0, sxx = 0, sxy = 0, syy = 0, sg = 0, sgx = 0, sgy = 0;
-            const double p0 = plane(0), p1 = plane(1), p2 = plane(2);
-            for (const RingPixel& r : ring_) {
-                if (r.g - (p0 + p1 * r.dx + p2 * r.dy) > limit) continue;
-                const double rx = r.dx, ry = r.dy, g = r.g;
-                s1 += 1;
-                s_x += rx;
-                s_y += ry;
-                sxx += rx * rx;
-                sxy += rx * ry;
-                syy += ry * ry;
-                sg += g;
-                sgx += g * rx;
-                sgy += g * ry;
-            }
-            Eigen::Matrix3d A;
-            A << s1, s_x, s_y, s_x, sxx, sxy, s_y, sxy, syy;
-            const Eigen::Vector3d fit = A.ldlt().solve(Eigen::Vector3d(sg, sgx, sgy));
-            if (!fit.allFinite()) break;
-            plane = fit;
-            if (pass == 1) break;
-            double sq = 0;
-            for (const RingPixel& r : ring_) {
-                const double e = r.g - (plane(0) + plane(1) * r.dx + plane(2) * r.dy);
-                sq += e * e;
-            }
-            limit = 2.0 * std::sqrt(sq / ring_n);
-        }
-    }
-
-    // The circular ring (background_annulus): radius r_eq + gap from the
-    // current centre, ring_px wide, soft one-pixel edges; pixels below
-    // gray_min; weighted least squares, twice (the second time without
-    // pixels more than 2 sigma above the first fit).
+        const double mean = sum / ring.size();
+        background_var = static_cast<float>(std::max(1.0, sq / ring.size() - mean * mean));
+    };
+    Eigen::Vector3d plane(0, 0, 0);
     double plane_u = mx, plane_v = my;  // the plane's origin
-    const double ring_in = r_eq + gap, ring_out = ring_in + p.ring_px;
+
+    // The circular ring (background_annulus, the default): about the current
+    // centre estimate, from the blob's semi-major axis (r_eq sqrt(axis ratio):
+    // a marker smeared by motion) plus the gap, ring_px wide, soft one-pixel
+    // edges (the weights of fit_plane); refitted as the centre moves, so a
+    // blurred blob's tails fall on it evenly and do not tilt it.
+    const double ring_in = r_eq * std::sqrt(blob.axis_ratio) + gap, ring_out = ring_in + p.ring_px;
     const auto fit_annulus = [&](double cu, double cv) {
         const int x0 = std::max(0, static_cast<int>(std::floor(cu - ring_out - 1)));
         const int x1 = std::min(w, static_cast<int>(std::ceil(cu + ring_out + 2)));
         const int y0 = std::max(0, static_cast<int>(std::floor(cv - ring_out - 1)));
         const int y1 = std::min(h, static_cast<int>(std::ceil(cv + ring_out + 2)));
         const double lo2 = (ring_in - 0.5) * (ring_in - 0.5), hi2 = (ring_out + 0.5) * (ring_out + 0.5);
+        // Inside [in + 0.5, out - 0.5] the weight is 1: no square root.
+        const double full_lo2 = (ring_in + 0.5) * (ring_in + 0.5), full_hi2 = (ring_out - 0.5) * (ring_out - 0.5);
         annulus_.clear();
         for (int y = y0; y < y1; ++y) {
             const uint8_t* row = image_.data + static_cast<size_t>(y) * image_.stride;
             const double dy = y - cv;
-            for (int x = x0; x < x1; ++x) {
+            if (dy * dy >= hi2) continue;
+            // This row's pixels of the ring: two runs, left and right of the
+            // inner circle (one run where the row misses it); one pixel of slack.
+            const double outer = std::sqrt(hi2 - dy * dy), hole = dy * dy < lo2 ? std::sqrt(lo2 - dy * dy) : 0.0;
+            const int left = std::max(x0, static_cast<int>(std::floor(cu - outer)) - 1);
+            const int right = std::min(x1, static_cast<int>(std::ceil(cu + outer)) + 2);
+            const int hole_from = hole > 0 ? std::max(left, static_cast<int>(std::ceil(cu - hole)) + 1) : right;
+            const int hole_to = hole > 0 ? std::min(right, std::max(hole_from, static_cast<int>(std::floor(cu + hole)) - 1))
+                                          : right;
+            for (int x = left; x < right; ++x) {
+                if (x == hole_from) x = hole_to;  // skip the inside of the inner circle
+                if (x >= right) break;
                 const double dx = x - cu;
                 const double d2 = dx * dx + dy * dy;
                 if (d2 <= lo2 || d2 >= hi2 || row[x] >= p.gray_min) continue;
-                const double d = std::sqrt(d2);
-                const double a = std::min({1.0, d - (ring_in - 0.5), (ring_out + 0.5) - d});
-                if (a <= 0) continue;
+                double a = 1.0;
+                if (d2 < full_lo2 || d2 > full_hi2) {
+                    const double d = std::sqrt(d2);
+                    a = std::min({1.0, d - (ring_in - 0.5), (ring_out + 0.5) - d});
+                    if (a <= 0) continue;
+                }
                 annulus_.push_back({static_cast<float>(dx), static_cast<float>(dy), static_cast<float>(row[x]),
                                     static_cast<float>(a)});
             }
         }
         if (annulus_.size() < 12) return false;
-        Eigen::Vector3d fit_plane(plane(0), 0, 0);
-        double limit = 1e300;
-        for (int pass = 0; pass < 2; ++pass) {
-            double s1 = 0, s_x = 0, s_y = 0, sxx = 0, sxy = 0, syy = 0, sg = 0, sgx = 0, sgy = 0, sw_e2 = 0;
-            const double p0 = fit_plane(0), p1 = fit_plane(1), p2 = fit_plane(2);
-            for (const AnnulusPixel& r : annulus_) {
-                if (r.g - (p0 + p1 * r.dx + p2 * r.dy) > limit) continue;
-                const double a = r.a, rx = r.dx, ry = r.dy, g = r.g;
-                s1 += a;
-                s_x += a * rx;
-                s_y += a * ry;
-                sxx += a * rx * rx;
-                sxy += a * rx * ry;
-                syy += a * ry * ry;
-                sg += a * g;
-                sgx += a * g * rx;
-                sgy += a * g * ry;
-            }
-            Eigen::Matrix3d A;
-            A << s1, s_x, s_y, s_x, sxx, sxy, s_y, sxy, syy;
-            const Eigen::Vector3d fit = A.ldlt().solve(Eigen::Vector3d(sg, sgx, sgy));
-            if (!fit.allFinite()) return pass > 0;
-            fit_plane = fit;
-            if (pass == 1) break;
-            double sa = 0;
-            for (const AnnulusPixel& r : annulus_) {
-                const double e = r.g - (fit(0) + fit(1) * r.dx + fit(2) * r.dy);
-                sw_e2 += r.a * e * e;
-                sa += r.a;
-            }
-            limit = 2.0 * std::sqrt(sw_e2 / std::max(1e-9, sa));
-        }
-        plane = fit_plane;
+        double fit[3] = {plane(0), 0, 0};
+        if (!fit_plane(annulus_, fit)) return false;
+        plane = Eigen::Vector3d(fit[0], fit[1], fit[2]);
         plane_u = cu;
         plane_v = cv;
         return true;
     };
+    const bool annulus = p.background_plane && p.background_annulus && fit_annulus(mx, my);
+    if (annulus) {
+        take_level(annulus_);
+    } else {
+        // The box ring: a rectangle around the blob's box (background_annulus
+        // off, or too little of the circle inside the image), fitted once.
+        const PixelRect inner = PixelRect{box.x0 - gap, box.y0 - gap, box.x1 + gap, box.y1 + gap}.clipped(w, h);
+        const PixelRect ring =
+            PixelRect{inner.x0 - p.ring_px, inner.y0 - p.ring_px, inner.x1 + p.ring_px, inner.y1 + p.ring_px}.clipped(w, h);
+        ring_.clear();
+        for (int y = ring.y0; y < ring.y1; ++y) {
+            const bool inside_rows = y >= inner.y0 && y < inner.y1;
+            for (int x = ring.x0; x < ring.x1; ++x) {
+                if (inside_rows && x >= inner.x0 && x < inner.x1) {
+                    x = inner.x1 - 1;  // skip the inner box
+                    continue;
+                }
+                const uint8_t g = image_.at(x, y);
+                if (g >= p.gray_min) continue;
+                ring_.push_back({static_cast<float>(x - mx), static_cast<float>(y - my), static_cast<float>(g), 1.0f});
+            }
+        }
+        take_level(ring_);
+        plane = Eigen::Vector3d(background, 0, 0);
+        plane_u = mx;
+        plane_v = my;
+        if (p.background_plane && ring_.size() >= 12) {
+            double fit[3] = {plane(0), 0, 0};
+            if (fit_plane(ring_, fit)) plane = Eigen::Vector3d(fit[0], fit[1], fit[2]);
+        }
+    }
 
     // Intensity-weighted centroid in a circular window centred on the
     // current estimate (radius: the blob's equivalent radius plus the
@@ -295,9 +310,12 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
         }
     };
     double cu = mx, cv = my, W = 0;
-    const bool annulus = p.background_plane && p.background_annulus;
     for (int iter = 0; iter < p.centroid_iterations; ++iter) {
-        if (annulus) fit_annulus(cu, cv);  // else (too few ring pixels): the plane so far
+        // The circle refitted where the centre moved by more than 0.02 px since
+        // its last fit (the last re-centrings move it by less, and a ring 0.02 px
+        // off centre tilts by almost nothing); where a refit fails (too little of
+        // it in the image), the last fit stays.
+        if (annulus && std::hypot(cu - plane_u, cv - plane_v) > 0.02) fit_annulus(cu, cv);
         double sw = 0, wsx = 0, wsy = 0;
         for_window(cu, cv, [&](int x, int y, double, double, double, double wi) {
             sw += wi;

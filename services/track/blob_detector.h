@@ -101,13 +101,13 @@ private:
     uint32_t generation_ = 0;
     std::vector<int32_t> stack_, pixels_;
     struct RingPixel {
-        float dx, dy, g;
+        float dx, dy, g, a;  // offset from the plane's origin, gray, weight (a soft edge's)
     };
-    std::vector<RingPixel> ring_;
-    struct AnnulusPixel {
-        float dx, dy, g, a;  // offset from the centre estimate, gray, edge weight
-    };
-    std::vector<AnnulusPixel> annulus_;
+    // The plane b0 + gx dx + gy dy fitted to the ring by weighted least squares,
+    // twice: the second time without pixels more than 2 sigma above the first
+    // fit (leftover tails, specks). False, and `plane` unchanged, if it fails.
+    static bool fit_plane(const std::vector<RingPixel>& ring, double plane[3]);
+    std::vector<RingPixel> ring_, annulus_;  // the box ring, the circular ring
 };
 
 }  // namespace nirtrack::track

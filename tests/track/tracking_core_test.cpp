@@ -61,34 +61,38 @@ TEST(BlobDetector, CentroidDoesNotMoveWithThresholdUnderNoise) {
     }
 }
 
+namespace {
+
+// Centre RMS error of a dome blurred like a marker under tissue (~5 px of
+// scatter) on a flat background, at 16 sub-pixel positions; noise in DN (0:
+// none), the noise seeds from seed + k. 1e9 if a frame does not give one blob.
+double blurred_dome_rms(const BlobParams& p, double noise, uint64_t seed) {
+    double sq = 0;
+    int n = 0;
+    for (int k = 0; k < 16; ++k) {
+        const double cu = 150 + 0.13 * k, cv = 110.4 + 0.07 * k;
+        TestImage img(320, 240, 30);
+        img.blurred_dome(cu, cv, 12, 125, 5.0);
+        if (noise > 0) img.noise(noise, seed + k);
+        const auto blobs = detect_all(img, p);
+        if (blobs.size() != 1u) return 1e9;
+        sq += std::pow(blobs[0].u - cu, 2) + std::pow(blobs[0].v - cv, 2);
+        ++n;
+    }
+    return std::sqrt(sq / n);
+}
+
+}  // namespace
+
 // A marker under tissue is blurred (the bench's 0.45 mm of scatter is ~5 px):
 // its tails reach well beyond the thresholded area. The centroid window
 // includes them (blob.centroid_margin_px 6); with the first version's 1 px the
 // window cut the blob where it is steep, and the centre was ~2x noisier
 // (tracking_bench: 0.049 -> 0.032 px under tissue, unoccluded unchanged).
-// What is left here is mostly the background ring: one equivalent radius out,
-// it still sees the tails, and the plane fitted to it tilts (noise-free, a
-// ring 3 radii out gives 0.006 px instead of 0.04; on the bench's textured
-// background a farther ring is worse, docs/tracking.md).
 TEST(BlobDetector, BlurredBlobCentreUsesItsTails) {
-    const auto rms_error = [](int margin) {
-        BlobParams p;
-        p.centroid_margin_px = margin;
-        double sq = 0;
-        int n = 0;
-        for (int k = 0; k < 16; ++k) {
-            const double cu = 150 + 0.13 * k, cv = 110.4 + 0.07 * k;
-            TestImage img(320, 240, 30);
-            img.blurred_dome(cu, cv, 12, 125, 5.0);
-            img.noise(2.0, 100 + k);
-            const auto blobs = detect_all(img, p);
-            if (blobs.size() != 1u) return 1e9;
-            sq += std::pow(blobs[0].u - cu, 2) + std::pow(blobs[0].v - cv, 2);
-            ++n;
-        }
-        return std::sqrt(sq / n);
-    };
-    const double now = rms_error(BlobParams{}.centroid_margin_px), before = rms_error(1);
+    BlobParams margin_1;
+    margin_1.centroid_margin_px = 1;
+    const double now = blurred_dome_rms(BlobParams{}, 2.0, 100), before = blurred_dome_rms(margin_1, 2.0, 100);
     std::printf("blurred blob: centre RMS error %.4f px (margin 1: %.4f px)\n", now, before);
     EXPECT_LT(now, 0.06);
     EXPECT_LT(now, 0.85 * before);
@@ -97,31 +101,32 @@ TEST(BlobDetector, BlurredBlobCentreUsesItsTails) {
 // A blurred blob's tails reach the background ring. A rectangular ring
 // around the blob's box samples them unevenly about the centre, the plane
 // fitted to it tilts and pulls the centre; the circular ring about the
-// centre estimate (refitted at each re-centring) samples them evenly.
+// centre estimate (refitted at each re-centring, the default) samples them
+// evenly, and they only raise the plane.
 TEST(BlobDetector, CircularRingIsNotTiltedByBlurredTails) {
-    const auto rms_error = [](bool annulus, double noise) {
-        BlobParams p;
-        p.background_annulus = annulus;
-        double sq = 0;
-        int n = 0;
-        for (int k = 0; k < 16; ++k) {
-            const double cu = 150 + 0.13 * k, cv = 110.4 + 0.07 * k;
-            TestImage img(320, 240, 30);
-            img.blurred_dome(cu, cv, 12, 125, 5.0);
-            if (noise > 0) img.noise(noise, 300 + k);
-            const auto blobs = detect_all(img, p);
-            if (blobs.size() != 1u) return 1e9;
-            sq += std::pow(blobs[0].u - cu, 2) + std::pow(blobs[0].v - cv, 2);
-            ++n;
-        }
-        return std::sqrt(sq / n);
-    };
-    const double circle = rms_error(true, 0), box = rms_error(false, 0);
-    const double circle_noisy = rms_error(true, 2.0), box_noisy = rms_error(false, 2.0);
+    BlobParams box_ring;
+    box_ring.background_annulus = false;
+    const double circle = blurred_dome_rms(BlobParams{}, 0, 0), box = blurred_dome_rms(box_ring, 0, 0);
+    const double circle_noisy = blurred_dome_rms(BlobParams{}, 2.0, 300), box_noisy = blurred_dome_rms(box_ring, 2.0, 300);
     std::printf("blurred blob, noise-free: centre RMS error %.4f px (box ring: %.4f px); noise 2 DN: %.4f (%.4f) px\n",
                 circle, box, circle_noisy, box_noisy);
     EXPECT_LT(circle, 0.5 * box);
     EXPECT_LT(circle_noisy, box_noisy);
+}
+
+// Near the image border the circular ring is cut off; where too little of
+// it is left the box ring's plane stands in. Either way the centre of a
+// blurred blob close to the border stays right.
+TEST(BlobDetector, CircularRingNearTheBorder) {
+    for (const double cu : {14.3, 20.6, 30.2}) {
+        TestImage img(320, 240, 30);
+        img.blurred_dome(cu, 120.4, 10, 125, 3.0);
+        const auto blobs = detect_all(img, BlobParams{});
+        ASSERT_EQ(blobs.size(), 1u) << "at u " << cu;
+        std::printf("blurred blob at u %.1f: centre error %+.4f, %+.4f px\n", cu, blobs[0].u - cu, blobs[0].v - 120.4);
+        EXPECT_NEAR(blobs[0].u, cu, 0.05) << "at u " << cu;
+        EXPECT_NEAR(blobs[0].v, 120.4, 0.05) << "at u " << cu;
+    }
 }
 
 // The two-model filter of a tool's pose z: on a slow constant-speed motion it
