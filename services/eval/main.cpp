@@ -212,7 +212,7 @@ int main(int argc, char** argv) {
         if (!rows[i].errors) continue;
         const ReferenceFloor& f = rows[i].errors->floor;
         std::printf("%s %s: a perfect measurement would score %.3f mm here (the robot's own noise %.3f mm, its "
-                    "sampling %.3f mm)\n", i == 0 ? "reference floor," : "               ",
+                    "sampling %.3f mm)\n", i == 0 ? "reference floor," : "                ",
                     i == 0 ? "at arrival" : "at exposure", f.floor_mm, f.noise_mm, f.sampling_mm);
     }
     if (single_n) std::printf("%-26s %7s  %.2f (norm), %.2f (spatial)\n", "single-marker mean", "", single_sum / single_n,

@@ -175,11 +175,17 @@ Result<Alignment> align_to_reference(const Trajectory& measured, const Trajector
 }
 
 double reference_noise_mm(const Trajectory& ref) {
+    // dt2 p[k-1] - (dt1 + dt2) p[k] + dt1 p[k+1] is 0 for a motion at constant
+    // velocity, however the samples are spaced; divided by the norm of its
+    // coefficients it has the variance of white noise (even spacing: the
+    // second difference / sqrt(6)).
     std::vector<double> d[3];
     for (size_t k = 1; k + 1 < ref.size(); ++k) {
-        const int64_t dt1 = ref[k].t_ns - ref[k - 1].t_ns, dt2 = ref[k + 1].t_ns - ref[k].t_ns;
-        if (dt1 <= 0 || dt2 <= 0 || std::llabs(dt1 - dt2) * 10 > std::max(dt1, dt2)) continue;  // not evenly spaced
-        const Eigen::Vector3d dd = ref[k + 1].p - 2.0 * ref[k].p + ref[k - 1].p;
+        const double dt1 = static_cast<double>(ref[k].t_ns - ref[k - 1].t_ns);
+        const double dt2 = static_cast<double>(ref[k + 1].t_ns - ref[k].t_ns);
+        if (dt1 <= 0 || dt2 <= 0) continue;
+        const double norm = std::sqrt(dt1 * dt1 + (dt1 + dt2) * (dt1 + dt2) + dt2 * dt2);
+        const Eigen::Vector3d dd = (dt2 * ref[k - 1].p - (dt1 + dt2) * ref[k].p + dt1 * ref[k + 1].p) / norm;
         for (int a = 0; a < 3; ++a) d[a].push_back(dd[a]);
     }
     if (d[0].size() < 10) return 0.0;
@@ -193,7 +199,7 @@ double reference_noise_mm(const Trajectory& ref) {
         const double m = median(axis);
         std::vector<double> dev(axis.size());
         for (size_t i = 0; i < axis.size(); ++i) dev[i] = std::abs(axis[i] - m);
-        const double sigma = 1.4826 * median(dev) / std::sqrt(6.0);
+        const double sigma = 1.4826 * median(dev);
         var += sigma * sigma;
     }
     return std::sqrt(var);

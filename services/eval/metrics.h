@@ -82,11 +82,13 @@ Result<Eigen::Isometry3d> icp_refine(const std::vector<Eigen::Vector3d>& source,
                                      const std::vector<Eigen::Vector3d>& target, const Eigen::Isometry3d& initial,
                                      const AlignOptions& options, double* fitness_mm, bool* converged);
 
-// The noise of a reference trajectory, mm (the norm: the root of the sum of
-// the three axes' variances), from its own samples: second differences of
-// evenly spaced samples, p[k+1] - 2 p[k] + p[k-1], have 6 times the variance
-// of white noise and almost none of a smooth motion's; per axis 1.4826 MAD /
-// sqrt(6), so that corners do not count. 0 with fewer than 10 usable triples.
+// The white noise of a reference trajectory, mm (the norm: the root of the
+// sum of the three axes' variances), from its own samples: second
+// differences (p[k+1] - 2 p[k] + p[k-1] for evenly spaced samples, the
+// spacing-weighted form otherwise) have 6 times the variance of white noise
+// and almost none of a smooth motion's; per axis 1.4826 MAD / sqrt(6), so that
+// corners do not count. Noise correlated over several samples is not seen:
+// a lower bound. 0 with fewer than 10 usable triples.
 double reference_noise_mm(const Trajectory& reference);
 
 // What the reference itself adds to the error to its sample closest in
@@ -99,7 +101,7 @@ struct ReferenceFloor {
 
 struct TrajectoryErrors {
     size_t samples = 0;
-    ReferenceFloor floor;  // for these samples' times
+    ReferenceFloor floor;  // the sampling term for these samples' times, the noise of the whole reference
     ErrorStats norm;     // |p - r(t)|, r the reference closest in time
     ErrorStats x, y, z;  // components of that error in the measured trajectory's frame
     ErrorStats spatial;  // distance to the closest point of the reference path

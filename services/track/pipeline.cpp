@@ -527,7 +527,8 @@ std::map<uint32_t, double> TrackingPipeline::centre_sigmas(const ToolDefinition&
 }
 
 // Every NIR frame: the tool's pose from its markers' centres gives each
-// marker a z (plus the depth offset), fused at this frame.
+// marker a z (plus the depth offset with tools.pose_anchor: depth), fused at
+// this frame.
 void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
     for (const ToolDefinition& tool : tools_.tools()) {
         if (tool.marker_ids.empty()) continue;

@@ -440,7 +440,10 @@ TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
     std::printf("z RMS: anchored to the depth %.3f mm (to its level), by the calibration %.3f mm (to the truth), "
                 "without the pose %.3f mm\n", rms_with, rms_calibrated, rms_without);
     EXPECT_LT(rms_calibrated, 0.12);
-    EXPECT_GT(calibrated.values["tools.pose_z"], with.values["tools.pose_z"]);  // from the first frames, not the first depth
+    // Anchored to depth, pose z waits for the offset's first sample (a depth frame with a pose at its
+    // stamp: the second one here); by the calibration it starts once the first depth frame started the
+    // markers' 3D filters.
+    EXPECT_GE(calibrated.values["tools.pose_z"], with.values["tools.pose_z"]);
 }
 
 // The pose z of each marker goes through the two-model IMM (tools.pose_smooth)
