@@ -333,6 +333,9 @@ def main():
     ti_z, un_z = rmse("tissue", "NIR-3D tool, at arrival", "z"), rmse("1mm", "NIR-3D tool, at arrival", "z")
     tissue_pct = "%+.0f %%" % (100 * (ti_n / un_n - 1)) if ti_n and un_n else "n/a (tissue or 1mm not run)"
     tissue_z = "%.2f mm against %.2f mm unoccluded" % (ti_z, un_z) if ti_z and un_z else "not run"
+    bl_n, bl_z = rmse("blood", "NIR-3D tool, at arrival"), rmse("blood", "NIR-3D tool, at arrival", "z")
+    blood_pct = "%+.0f %%" % (100 * (bl_n / un_n - 1)) if bl_n and un_n else "n/a"
+    blood_z = "%.3f against %.3f mm" % (bl_z, un_z) if bl_z and un_z else "n/a"
     ce = rmse("cardiac", "NIR-3D tool, at exposure")
     cardiac_exp = "%.2f mm at exposure" % ce if ce else "not run here"
     fs = floor_of(system(ev.get("static", {}), "NIR-3D tool, at arrival"))
@@ -345,13 +348,15 @@ def main():
             "- **The static error is the robot's.** The bench's robot reports its pose with 0.05 mm of white "
             "noise (the KUKA LWR 4+'s repeatability, `sim.robot_noise_mm`), and the protocol compares with its "
             "closest sample: a measurement without any error scores %.3f mm static (the speed table's *floor*), "
-            "which is our static error. So the 1.2× target leaves a moving measurement %.3f mm of its own at "
-            "10 mm/s at arrival (the floor there is %.3f mm: the closest robot sample is up to 5 ms away), "
-            "lag included. At exposure a perfect measurement would already miss it: the robot's samples (100 Hz, "
-            "at 0, 10, 20 … ms) fall 5 ms from every exposure middle (25, 75 … ms), 0.05 mm at 10 mm/s, and "
-            "the floor there is %.3f mm, %.2f× static.\n" % (fs, own, f10, f10x, f10x / fs))
+            "which is our static error. At 10 mm/s at arrival the floor is %.3f mm, %.2f× static (the closest "
+            "robot sample is up to 5 ms away; how far depends on the latency's spread, 1.11–1.21× in the runs "
+            "of 2026-12-15), so the 1.2× target leaves a moving measurement %s of its own, lag included. At "
+            "exposure a perfect measurement misses it: the robot's samples (100 Hz, at 0, 10, 20 … ms) fall "
+            "5 ms from every exposure middle (25, 75 … ms), 0.05 mm at 10 mm/s, and the floor there is "
+            "%.3f mm, %.2f× static.\n" % (fs, f10, f10 / fs, "%.3f mm" % own if own >= 0.0005 else "nothing",
+                                          f10x, f10x / fs))
     md.append("\nWhy, where known:\n\n" + floor_text +
-              "- **Lag is most of what is left at speed**, and all of what misses the 1.2× target. " + lag_text + "." +
+              "- **Lag is most of what is left at speed.** " + lag_text + "." +
               exp_text + " `track.predict_to_publish: true` predicts each estimate to its publish time (10 mm/s "
               "0.10 mm at arrival, static 0.05, 2.0× in the runs of 2026-12-14: what is left is the prediction at "
               "the path's reversals; [performance.md](../performance.md)); these runs measure the default, which "
@@ -379,10 +384,14 @@ def main():
               "0.049 → 0.032 px) and each marker's pose z goes through a two-model IMM (decision 26: frame-to-frame "
               "noise 0.09 → 0.015 mm); since 2026-12-15 the background plane under a blob is fitted to a circular "
               "ring about its centre, which the tails no longer tilt (noise-free centre bias under tissue 0.021 → "
-              "0.015 px, `tracking_bench --no-noise`). The tissue run is %s of unoccluded in this run; what is "
-              "left is Z (%s), slow: the blurred, dimmer markers' centres take ~0.015 px of bias from the bench's "
-              "static background texture as they move over it (0.008 px unoccluded). Blood changes the NIR image "
-              "less.\n" % (tissue_pct, tissue_z)) +
+              "0.014 px, `tracking_bench --no-noise`). The tissue run is %s of unoccluded in this run; what is "
+              "left is Z (%s), slow: noise-free, the blurred, dimmer markers' centres are still ~0.014 px off "
+              "(0.008 px unoccluded), and as much on a flat background (0.015 px: not the bench's texture; "
+              "its cause is not found), and the noise that the pose z's IMM leaves changes slowly. Blood is "
+              "%s of unoccluded (Z %s): noise-free its centres are 0.011 px off, 0.002 px on a flat background, "
+              "so there it is the texture under the dimmed markers. As unoccluded gets better these ratios grow: "
+              "the robot's 0.05 mm floor is in all three.\n"
+              % (tissue_pct, tissue_z, blood_pct, blood_z)) +
               ("- **Cardiac motion**: 10 mm peak to peak along the camera axis with harmonics up to 3.75 Hz and "
               "peaks near 100 mm/s: at arrival it is the lag again (%s).\n" % cardiac_exp) +
               "- **The optical tracker** is the bench's model of a Polaris (0.35 mm noise, no lag modelled): "
