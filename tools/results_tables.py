@@ -278,10 +278,12 @@ def main():
     norm = rmse
     checks = []
     s, s10, s1, b, ti = norm("static"), norm("10mm"), norm("1mm"), norm("blood"), norm("tissue")
+    # The reference's floor (what a measurement without error scores): static, 10 mm/s at arrival / exposure.
+    fs = floor_of(system(ev.get("static", {}), "NIR-3D tool, at arrival"))
+    f10 = floor_of(system(ev.get("10mm", {}), "NIR-3D tool, at arrival"))
+    f10x = floor_of(system(ev.get("10mm", {}), "NIR-3D tool, at exposure"))
     if s and s10:
         checks.append(("error at 10 mm/s ≤ 1.2 × static (paper: 8.4×)", "%.2f / %.2f = %.2f×" % (s10, s, s10 / s), s10 <= 1.2 * s))
-        fs, f10 = floor_of(system(ev["static"], "NIR-3D tool, at arrival")), floor_of(system(ev["10mm"], "NIR-3D tool, at arrival"))
-        f10x = floor_of(system(ev["10mm"], "NIR-3D tool, at exposure"))
         if fs and f10 and f10x:
             checks.append(("… what a measurement without any error would score (the reference's floor)",
                            "%.3f / %.3f = %.2f× at arrival, %.3f / %.3f = %.2f× at exposure" %
@@ -338,9 +340,6 @@ def main():
     blood_z = "%.3f against %.3f mm" % (bl_z, un_z) if bl_z and un_z else "n/a"
     ce = rmse("cardiac", "NIR-3D tool, at exposure")
     cardiac_exp = "%.2f mm at exposure" % ce if ce else "not run here"
-    fs = floor_of(system(ev.get("static", {}), "NIR-3D tool, at arrival"))
-    f10 = floor_of(system(ev.get("10mm", {}), "NIR-3D tool, at arrival"))
-    f10x = floor_of(system(ev.get("10mm", {}), "NIR-3D tool, at exposure"))
     floor_text = ""
     if fs and f10 and f10x:
         own = math.sqrt(max(0.0, (1.2 * fs) ** 2 - f10 ** 2))

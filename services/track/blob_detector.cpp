@@ -84,8 +84,8 @@ void BlobDetector::detect(PixelRect roi, const BlobParams& p, std::vector<Blob>&
 }
 
 bool BlobDetector::fit_plane(const std::vector<RingPixel>& ring, double plane[3]) {
-    double p0 = plane[0], p1 = plane[1], p2 = plane[2];
-    double limit = 1e300;
+    double p0 = 0, p1 = 0, p2 = 0;
+    double limit = 1e300;  // the first pass takes every pixel
     for (int pass = 0; pass < 2; ++pass) {
         // Normal equations by plain sums (an Eigen outer product per pixel is 3x slower).
         double s1 = 0, s_x = 0, s_y = 0, sxx = 0, sxy = 0, syy = 0, sg = 0, sgx = 0, sgy = 0;
@@ -230,18 +230,17 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
                 const double dx = x - cu;
                 const double d2 = dx * dx + dy * dy;
                 if (d2 <= lo2 || d2 >= hi2 || row[x] >= p.gray_min) continue;
-                double a = 1.0;
+                double a = 1.0;  // > 0 everywhere strictly between lo2 and hi2
                 if (d2 < full_lo2 || d2 > full_hi2) {
                     const double d = std::sqrt(d2);
                     a = std::min({1.0, d - (ring_in - 0.5), (ring_out + 0.5) - d});
-                    if (a <= 0) continue;
                 }
                 annulus_.push_back({static_cast<float>(dx), static_cast<float>(dy), static_cast<float>(row[x]),
                                     static_cast<float>(a)});
             }
         }
         if (annulus_.size() < 12) return false;
-        double fit[3] = {plane(0), 0, 0};
+        double fit[3];
         if (!fit_plane(annulus_, fit)) return false;
         plane = Eigen::Vector3d(fit[0], fit[1], fit[2]);
         plane_u = cu;
@@ -275,7 +274,7 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
         plane_u = mx;
         plane_v = my;
         if (p.background_plane && ring_.size() >= 12) {
-            double fit[3] = {plane(0), 0, 0};
+            double fit[3];
             if (fit_plane(ring_, fit)) plane = Eigen::Vector3d(fit[0], fit[1], fit[2]);
         }
     }

@@ -105,7 +105,8 @@ private:
     };
     // The plane b0 + gx dx + gy dy fitted to the ring by weighted least squares,
     // twice: the second time without pixels more than 2 sigma above the first
-    // fit (leftover tails, specks). False, and `plane` unchanged, if it fails.
+    // fit (leftover tails, specks). `plane` out: b0, gx, gy; false (and
+    // `plane` unset) if the first fit fails.
     static bool fit_plane(const std::vector<RingPixel>& ring, double plane[3]);
     std::vector<RingPixel> ring_, annulus_;  // the box ring, the circular ring
 };

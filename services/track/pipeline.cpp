@@ -535,6 +535,8 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
         const std::optional<ToolPnP> pnp = tool_pose_at(tool, tool_centres(tool), stamp);
         ToolState& track = tool_states_[tool.name];
         if (!pnp) continue;
+        // Anchored to depth: nothing fused before the offset's first sample (the IMMs still run).
+        const bool anchored = options_.tool_pnp_anchor == "calibration" || track.offset_stamp_ns != 0;
         uint64_t fused = 0;
         for (const auto& [id, raw] : pnp->z_mm) {
             const double pose_sigma = pnp->z_sigma_mm.at(id);
@@ -550,8 +552,7 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
                 }
                 z = it->second.update(stamp, raw, std::max(1e-3, pose_sigma)).position_mm;
             }
-            const bool anchored = options_.tool_pnp_anchor == "calibration" || track.offset_stamp_ns != 0;
-            if (!anchored) continue;  // not anchored to depth yet
+            if (!anchored) continue;
             const double sigma = std::max(options_.tool_pnp_sigma_mm, pose_sigma);
             if (markers_.at(id).filter->add_tool_z(stamp, z + track.offset_mm, sigma)) ++fused;
         }
