@@ -10,21 +10,29 @@
 //  3. The 3D update per depth frame (depth index build + every marker's depth
 //     lookup and late-measurement fusion) for 1, 10 and 64 markers, at two
 //     depth-grid sizes.
+//  4. The tool's 3D error in process: the whole pipeline on the 4-marker
+//     fixture at 1 mm/s with no occlusion, blood and tissue (no robot, no
+//     DDS), as rendered and noise-free.
 //
-//   tracking_bench [--frames N] [--quick]
+//   tracking_bench [--frames N] [--quick] [--tool-only] ... (--help)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
+#include <random>
 #include <string>
 #include <vector>
+
+#include <unistd.h>
 
 #include "bench_outputs.h"
 #include "nir_renderer.h"
 #include "pipeline.h"
 #include "plenoptic_renderer.h"
 #include "scene.h"
+#include "tool_fit.h"
 #include "tracker2d.h"
 
 #ifdef NIRTRACK_HAVE_VISP
@@ -71,7 +79,7 @@ Frames render(const ScenarioOptions& s, int count) {
 struct Result2D {
     double rmse_px = NAN, max_px = NAN, ms_p50 = NAN, ms_p99 = NAN;
     double reported_px = NAN;  // median sqrt(cov_xx + cov_yy) the detector reported (compare with rmse_px)
-    int losses = 0, samples = 0;
+    int losses = 0, samples = 0, from_model = 0;
     Eigen::Vector2d bias{0, 0};  // sum of errors; mean after the run
 };
 
@@ -116,6 +124,7 @@ Result2D run_ours(const Frames& f, const track::BlobParams& blob) {
             const auto& m = f.truth[i].markers[truth_of[o.id]];
             const double e = (m.pixel - Eigen::Vector2d(o.u, o.v)).norm();
             r.bias += Eigen::Vector2d(o.u, o.v) - m.pixel;
+            r.from_model += o.blob.background_from_model ? 1 : 0;
             reported.push_back(std::sqrt(o.cov_xx + o.cov_yy));
             sq += e * e;
             mx = std::max(mx, e);
@@ -181,11 +190,121 @@ msg::Image image_msg(const Frames& f, size_t i) {
     return m;
 }
 
+// The tool's 3D error in process: the whole tracking pipeline (2D, undistortion,
+// 3D filters, the tool's pose) on bench-rendered NIR frames of the 4-marker
+// fixture on the paper path at 1 mm/s, with depth frames rendered at every 4th
+// NIR frame's time (the true surface plus white noise, depth_noise_mm per
+// point) and fused three NIR frames late, as the depth service's would be.
+// Error: the published markers' mean against the true one, per axis in the NIR
+// frame, after removing each axis' mean (the alignment's translation); the
+// robot's noise, its sampling and DDS are not in it (docs/performance.md).
+struct ToolError {
+    double x = NAN, y = NAN, z = NAN, norm = NAN;
+    int samples = 0, frames = 0;
+};
+
+ToolError run_tool(const char* occlusion, bool noise, const track::BlobParams& blob, int frames, double depth_noise_mm,
+                   bool pose_smooth, double pose_accel, double background_dn) {
+    ScenarioOptions s;
+    s.occlusion = occlusion;
+    s.nir_noise = noise;
+    s.motion_path = "paper";
+    s.speed_mm_s = 1.0;
+    if (background_dn >= 0) s.background_dn = background_dn;
+    const Rig rig = make_rig(s);
+    NirRenderer nir(s, rig);
+    PlenopticRenderer pr(s, rig);
+    const std::string dir = "/tmp/nirtrack-tracking-bench-" + std::to_string(::getpid());
+    std::vector<track::ToolDefinition> tools;
+    if (write_bench_calibration(dir, rig, s)) {
+        auto loaded = track::load_tool_definitions(dir + "/fixture.yaml");
+        if (loaded) tools = std::move(*loaded);
+    }
+    track::PipelineOptions po;
+    po.depth_requests = false;
+    po.tracker.blob = blob;
+    po.tool_pnp_smooth = pose_smooth;
+    if (pose_accel > 0) po.tool_pnp_smooth_accel_mm_s2 = pose_accel;
+    track::TrackingPipeline p(po, tools);
+    setup_calibration(p, rig);
+    const msg::PlenopticDescription d = plenoptic_description(rig);
+    const double scale = 0.5;
+    const int w = static_cast<int>(std::lround(d.virtual_width_px() * scale));
+    const int h = static_cast<int>(std::lround(d.virtual_height_px() * scale));
+    std::vector<msg::DepthImage> pending;  // rendered, waiting for their 3-frame delay
+    std::mt19937 rng(11);
+    std::normal_distribution<float> depth_noise(0.0f, static_cast<float>(depth_noise_mm));
+    std::vector<Eigen::Vector3d> err;
+    Frames f;
+    f.w = rig.nir.width_px;
+    f.h = rig.nir.height_px;
+    f.images.resize(1);
+    f.stamps.resize(1);
+    f.images[0].resize(static_cast<size_t>(f.w) * f.h);
+    for (int k = 0; k < frames; ++k) {
+        const double t = k / s.nir_rate_hz + 0.5e-6 * s.nir_exposure_us;
+        const SceneState scene = scene_at(s, rig, t);
+        const NirFrameTruth truth = nir.render(scene, s.nir_exposure_us, s.nir_gain, static_cast<uint64_t>(k), f.images[0].data(), f.w);
+        f.stamps[0] = 1'000'000'000LL + static_cast<int64_t>(std::llround(t * 1e9));
+        track::FrameOutputs out;
+        (void)p.process_frame(image_msg(f, 0), 0, out);
+        if (k % 4 == 0) {
+            msg::DepthImage depth;
+            depth.header().stamp_ns(f.stamps[0]);
+            depth.width_px(static_cast<uint32_t>(w));
+            depth.height_px(static_cast<uint32_t>(h));
+            depth.fx_px(d.virtual_fx_px() * scale);
+            depth.fy_px(d.virtual_fy_px() * scale);
+            depth.cx_px((d.virtual_cx_px() + 0.5) * scale - 0.5);
+            depth.cy_px((d.virtual_cy_px() + 0.5) * scale - 0.5);
+            depth.depth_mm().resize(static_cast<size_t>(w) * h);
+            depth.intensity().resize(static_cast<size_t>(w) * h);
+            pr.render_depth(scene, w, h, depth.fx_px(), depth.fy_px(), depth.cx_px(), depth.cy_px(), depth.depth_mm().data(),
+                            depth.intensity().data());
+            for (float& z : depth.depth_mm()) z += depth_noise(rng);
+            pending.push_back(std::move(depth));
+        }
+        if (k % 4 == 3 && !pending.empty()) {
+            track::DepthOutputs dout;
+            (void)p.process_depth(pending.front(), dout);
+            pending.erase(pending.begin());
+        }
+        if (k < 40 || out.markers.markers().size() != truth.markers.size()) continue;
+        Eigen::Vector3d mean(0, 0, 0), truth_mean(0, 0, 0);
+        for (const auto& m : out.markers.markers()) mean += Eigen::Vector3d(m.position_nir_mm().x(), m.position_nir_mm().y(), m.position_nir_mm().z());
+        for (const auto& m : truth.markers) truth_mean += m.position_nir_mm;
+        const double n = static_cast<double>(truth.markers.size());
+        err.push_back(mean / n - truth_mean / n);
+    }
+    std::error_code ec;
+    std::filesystem::remove_all(dir, ec);
+    ToolError r;
+    r.frames = frames - 40;
+    r.samples = static_cast<int>(err.size());
+    if (err.empty()) return r;
+    Eigen::Vector3d mean(0, 0, 0);
+    for (const auto& e : err) mean += e;
+    mean /= static_cast<double>(err.size());
+    Eigen::Vector3d sq(0, 0, 0);
+    for (const auto& e : err) sq += (e - mean).cwiseAbs2();
+    sq /= static_cast<double>(err.size());
+    r.x = std::sqrt(sq.x());
+    r.y = std::sqrt(sq.y());
+    r.z = std::sqrt(sq.z());
+    r.norm = std::sqrt(sq.sum());
+    return r;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
     int frames = 200;
-    bool quick = false, noise = true;
+    bool quick = false, noise = true, tool_only = false;
+    bool tool_as_rendered = false;  // --tool-as-rendered: the tool section without its noise-free rerun
+    int tool_frames = 440;  // --tool-frames: 20 s after the first 2 s
+    double depth_noise_mm = 0.4;
+    bool pose_smooth = true;   // --no-pose-smooth: track.tools.pose_smooth off
+    double pose_accel = -1;    // --pose-accel: its smooth model's acceleration noise, mm/s^2 (< 0: the default)  // --depth-noise: white noise on the rendered depth, mm
     track::BlobParams blob;    // --blob-margin, --floor-sigma, --iters, --ring-gap
     double background_dn = -1;  // --background DN: the scene's NIR background level (< 0: the scenario's)
     for (int i = 1; i < argc; ++i) {
@@ -198,15 +317,31 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--iters") && i + 1 < argc) blob.centroid_iterations = std::atoi(argv[++i]);
         else if (!std::strcmp(argv[i], "--ring-gap") && i + 1 < argc) blob.ring_gap_factor = std::atof(argv[++i]);
         else if (!std::strcmp(argv[i], "--box-ring")) blob.background_annulus = false;
+        else if (!std::strcmp(argv[i], "--no-background-model")) blob.background_model = false;
+        else if (!std::strcmp(argv[i], "--ring-px") && i + 1 < argc) blob.ring_px = std::atoi(argv[++i]);
         else if (!std::strcmp(argv[i], "--blob-margin") && i + 1 < argc) blob.centroid_margin_px = std::atoi(argv[++i]);
         else if (!std::strcmp(argv[i], "--floor-sigma") && i + 1 < argc) blob.centroid_floor_sigma = std::atof(argv[++i]);
         else if (!std::strcmp(argv[i], "--quick")) quick = true;
+        else if (!std::strcmp(argv[i], "--tool-only")) tool_only = true;
+        else if (!std::strcmp(argv[i], "--tool-as-rendered")) tool_as_rendered = true;
+        else if (!std::strcmp(argv[i], "--pose-accel") && i + 1 < argc) pose_accel = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--no-pose-smooth")) pose_smooth = false;
+        else if (!std::strcmp(argv[i], "--depth-noise") && i + 1 < argc) depth_noise_mm = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--tool-frames") && i + 1 < argc) tool_frames = std::atoi(argv[++i]);
         else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
             std::printf("usage: tracking_bench [--frames N] [--quick] [--no-noise] [--background DN]\n"
-                        "                      [--blob-margin PX] [--iters N] [--ring-gap F] [--floor-sigma K] [--box-ring]\n"
-                        "2D accuracy vs ViSP vpDot2, time per frame, 3D update per depth frame (docs/performance.md).\n"
+                        "                      [--blob-margin PX] [--iters N] [--ring-gap F] [--ring-px N] [--floor-sigma K]\n"
+                        "                      [--box-ring] [--no-background-model]\n"
+                        "                      [--tool-only] [--tool-frames N] [--tool-as-rendered] [--depth-noise MM]\n"
+                        "                      [--no-pose-smooth] [--pose-accel MM_S2]\n"
+                        "2D accuracy vs ViSP vpDot2, time per frame, 3D update per depth frame, and the tool's 3D error\n"
+                        "in process (docs/performance.md).\n"
                         "The blob options set the detector's blob.centroid_margin_px, centroid_iterations,\n"
-                        "ring_gap_factor and centroid_floor_sigma; --background the scene's NIR background level.\n");
+                        "ring_gap_factor, ring_px, centroid_floor_sigma, background_annulus (off: --box-ring) and\n"
+                        "background_model (off: --no-background-model); --background the scene's NIR background level.\n"
+                        "--tool-only: only the tool section (--tool-frames NIR frames, the first 40 not scored; also\n"
+                        "rerun noise-free unless --tool-as-rendered); --depth-noise: white noise on its depth frames;\n"
+                        "--no-pose-smooth, --pose-accel: tools.pose_smooth off, its smooth model's acceleration noise.\n");
             return 0;
         } else {
             std::fprintf(stderr, "tracking_bench: unknown argument '%s' (see --help)\n", argv[i]);
@@ -214,6 +349,27 @@ int main(int argc, char** argv) {
         }
     }
     if (quick) frames = std::min(frames, 40);
+    if (quick) tool_frames = std::min(tool_frames, 120);
+
+    const auto tool_section = [&] {
+        std::printf("\n## The tool's 3D error in process (4-marker fixture, paper path at 1 mm/s, %d frames)\n\n"
+                    "The published markers' mean against the truth, each axis' mean removed; depth frames: the true "
+                    "surface + %.2f mm noise, 3 NIR frames late. No robot, no DDS.\n\n", tool_frames - 40, depth_noise_mm);
+        std::printf("| condition | image noise | X mm | Y mm | Z mm | norm mm | frames with the tool |\n|---|---|---|---|---|---|---|\n");
+        for (const bool with_noise : {noise, false}) {
+            for (const char* occ : {"none", "blood", "tissue"}) {
+                const ToolError e = run_tool(occ, with_noise, blob, tool_frames, depth_noise_mm, pose_smooth, pose_accel, background_dn);
+                std::printf("| %s | %s | %.4f | %.4f | %.4f | %.4f | %d / %d |\n", occ, with_noise ? "yes" : "no", e.x, e.y, e.z,
+                            e.norm, e.samples, e.frames);
+                std::fflush(stdout);
+            }
+            if (!noise || tool_as_rendered) break;
+        }
+    };
+    if (tool_only) {
+        tool_section();
+        return 0;
+    }
 
     std::printf("## 2D centre accuracy on bench frames (4 markers, paper path at 1 mm/s, %d frames)\n\n", frames);
     std::printf("| condition | nirtrack RMSE px | max px | reported sigma px | ms/frame p50 | p99 | vpDot2 RMSE px | max px | ms/frame p50 | p99 | vpDot2 losses | ratio |\n");
@@ -235,8 +391,8 @@ int main(int argc, char** argv) {
         std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %d | %.2f |\n", occ, ours.rmse_px,
                     ours.max_px, ours.reported_px, ours.ms_p50, ours.ms_p99, vp.rmse_px, vp.max_px, vp.ms_p50, vp.ms_p99, vp.losses,
                     ours.rmse_px / vp.rmse_px);
-        std::fprintf(stderr, "%s: mean error nirtrack (%.3f, %.3f) px, vpDot2 (%.3f, %.3f) px\n", occ, ours.bias.x(),
-                     ours.bias.y(), vp.bias.x(), vp.bias.y());
+        std::fprintf(stderr, "%s: mean error nirtrack (%.3f, %.3f) px, vpDot2 (%.3f, %.3f) px; background model used for %d of %d\n",
+                     occ, ours.bias.x(), ours.bias.y(), vp.bias.x(), vp.bias.y(), ours.from_model, ours.samples);
         std::fflush(stdout);
     }
 
@@ -335,5 +491,6 @@ int main(int argc, char** argv) {
             std::fflush(stdout);
         }
     }
+    tool_section();
     return 0;
 }

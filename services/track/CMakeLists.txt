@@ -3,6 +3,7 @@
 # main wires the NIR, depth, calibration and command topics to it.
 add_library(nirtrack_tracking_core STATIC
   assignment.cpp
+  background_model.cpp
   blob_detector.cpp
   depth_index.cpp
   fusion3d.cpp

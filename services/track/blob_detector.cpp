@@ -127,6 +127,85 @@ bool BlobDetector::fit_plane(const std::vector<RingPixel>& ring, double plane[3]
     return true;
 }
 
+namespace {
+
+// Weighted mean and rms (about the mean) of residual(r) over `px`, twice: the
+// second time without residuals more than 2 rms from the first mean. False
+// if nothing is left.
+template <typename Pixels, typename Residual>
+bool clipped_mean_rms(const Pixels& px, const Residual& residual, double& mean, double& rms) {
+    double limit = 1e300, centre = 0;
+    for (int pass = 0; pass < 2; ++pass) {
+        double sa = 0, se = 0, sq = 0;
+        for (const auto& r : px) {
+            const double e = residual(r);
+            if (std::abs(e - centre) > limit) continue;
+            sa += r.a;
+            se += r.a * e;
+            sq += r.a * e * e;
+        }
+        if (sa <= 0) return false;
+        mean = se / sa;
+        rms = std::sqrt(std::max(0.0, sq / sa - mean * mean));
+        centre = mean;
+        limit = 2.0 * std::max(rms, 0.5);
+    }
+    return true;
+}
+
+}  // namespace
+
+bool BlobDetector::model_fits(const BlobParams& p, double u, double v, double R, const std::vector<RingPixel>& ring,
+                              double ring_u, double ring_v, const double plane[3], float& offset, float& var) {
+    if (!model_ || model_->width() != image_.width || model_->height() != image_.height) return false;
+    const int w = image_.width, h = image_.height;
+    const uint32_t max_age = static_cast<uint32_t>(std::max(0, p.background_model_max_age_frames));
+    // Every pixel the window can reach as it re-centres (by up to 2 px) seen
+    // recently; and how long ago, on average.
+    const int x0 = static_cast<int>(std::floor(u - R - 3)), x1 = static_cast<int>(std::ceil(u + R + 3));
+    const int y0 = static_cast<int>(std::floor(v - R - 3)), y1 = static_cast<int>(std::ceil(v + R + 3));
+    if (x0 < 0 || y0 < 0 || x1 >= w || y1 >= h) return false;
+    const double reach2 = (R + 2.5) * (R + 2.5);
+    double age_sum = 0;
+    int64_t age_count = 0;
+    for (int y = y0; y <= y1; ++y) {
+        for (int x = x0; x <= x1; ++x) {
+            const double dx = x - u, dy = y - v;
+            if (dx * dx + dy * dy > reach2) continue;
+            if (!model_->fresh(x, y, max_age)) return false;
+            age_sum += model_->age(x, y);
+            ++age_count;
+        }
+    }
+    const double window_age = age_sum / static_cast<double>(std::max<int64_t>(1, age_count));
+    // The model's residual I - B on the ring, only where it saw the ring at
+    // least half as long ago as the window (on a moving marker: the trailing
+    // side, seen before the marker came over it): a background that moved
+    // with the marker has changed there as under the window, while pixels
+    // seen a few frames ago (the leading side) would still agree.
+    model_residual_.clear();
+    for (const RingPixel& r : ring) {
+        const int x = static_cast<int>(std::lround(ring_u + r.dx)), y = static_cast<int>(std::lround(ring_v + r.dy));
+        if (x < 0 || y < 0 || x >= w || y >= h || !model_->fresh(x, y, max_age)) continue;
+        if (2.0 * model_->age(x, y) < window_age) continue;
+        model_residual_.push_back({0.0f, 0.0f, r.g - model_->at(x, y), r.a});
+    }
+    if (model_residual_.size() < 12) return false;
+    double m_mean = 0, m_rms = 0, p_mean = 0, p_rms = 0;
+    if (!clipped_mean_rms(model_residual_, [](const RingPixel& r) { return static_cast<double>(r.g); }, m_mean, m_rms) ||
+        !clipped_mean_rms(ring, [&](const RingPixel& r) { return r.g - (plane[0] + plane[1] * r.dx + plane[2] * r.dy); },
+                          p_mean, p_rms)) {
+        return false;
+    }
+    // A background that moved or changed since the model saw it leaves its
+    // texture in I - B, well above the pixel noise and leftover texture the
+    // plane's residual holds.
+    if (m_rms > p.background_model_max_rms_ratio * std::max(p_rms, 0.5)) return false;
+    offset = static_cast<float>(m_mean);
+    var = static_cast<float>(std::max(1.0, m_rms * m_rms));
+    return true;
+}
+
 bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
     const int w = image_.width, h = image_.height;
     PixelRect box{w, h, 0, 0};
@@ -279,16 +358,34 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
         }
     }
 
+    // The background model (blob.background_model), decided after the first
+    // centring, where the window's position is known to a pixel: where
+    // model_fits, the window is measured against the model (plus one offset)
+    // and its ring residual is the background noise; else the plane. The
+    // background radius -- the ring's outer edge, or farther where the first
+    // centring's second moments say the tails reach farther (a blurring
+    // layer) -- is where the model starts learning, so it never learns a tail.
+    const double R = r_eq + margin;
+    const std::vector<RingPixel>& ring_used = annulus ? annulus_ : ring_;
+    double background_radius = annulus ? ring_out : 0.0;
+    if (!annulus) {
+        for (const RingPixel& r : ring_used) background_radius = std::max(background_radius, static_cast<double>(std::hypot(r.dx, r.dy)));
+    }
+    bool from_model = false;
+    float model_offset = 0;
+    const float plane_var = background_var;
+    double model_u = mx, model_v = my;  // where the model's coverage was checked
+
     // Intensity-weighted centroid in a circular window centred on the
     // current estimate (radius: the blob's equivalent radius plus the
     // margin; soft edge, one pixel wide), iterated: a window centred on the
     // blob truncates it symmetrically, so the centre does not depend on the
     // threshold or on the sub-pixel position, and blurred tails (blood,
     // tissue) are included. Weights I - b.
-    const double R = r_eq + margin;
     const double inner2 = (R - 0.5) * (R - 0.5), outer2 = (R + 0.5) * (R + 0.5);
-    const double floor_dn = p.centroid_floor_sigma * std::sqrt(background_var);
+    double floor_dn = p.centroid_floor_sigma * std::sqrt(background_var);
     const auto bg_at = [&](int x, int y) {
+        if (from_model) return model_->at(x, y) + model_offset + floor_dn;
         return plane(0) + plane(1) * (x - plane_u) + plane(2) * (y - plane_v) + floor_dn;
     };
     // Visits every pixel of the soft window centred at (cu, cv): f(x, y, dx, dy, a, w) with edge
@@ -314,17 +411,36 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
         // its last fit (the last re-centrings move it by less, and a ring 0.02 px
         // off centre tilts by almost nothing); where a refit fails (too little of
         // it in the image), the last fit stays.
-        if (annulus && std::hypot(cu - plane_u, cv - plane_v) > 0.02) fit_annulus(cu, cv);
-        double sw = 0, wsx = 0, wsy = 0;
-        for_window(cu, cv, [&](int x, int y, double, double, double, double wi) {
+        if (from_model && std::hypot(cu - model_u, cv - model_v) > 2.0) {
+            // Re-centred beyond where the model's coverage was checked: the plane.
+            from_model = false;
+            background_var = plane_var;
+            floor_dn = p.centroid_floor_sigma * std::sqrt(background_var);
+        }
+        if (annulus && !from_model && std::hypot(cu - plane_u, cv - plane_v) > 0.02) fit_annulus(cu, cv);
+        double sw = 0, wsx = 0, wsy = 0, wsq = 0;
+        for_window(cu, cv, [&](int x, int y, double dx, double dy, double, double wi) {
             sw += wi;
             wsx += wi * x;
             wsy += wi * y;
+            wsq += wi * (dx * dx + dy * dy);
         });
         if (sw <= 0) return false;
         cu = wsx / sw;
         cv = wsy / sw;
         W = sw;
+        if (iter == 0) {
+            // How far the tails reach: extent_sigmas x the blob's rms radius.
+            background_radius = std::max(background_radius, p.background_model_extent_sigmas * std::sqrt(wsq / sw));
+            if (p.background_model && p.centroid_iterations > 1) {
+                model_u = cu;
+                model_v = cv;
+                const double plane_at[3] = {plane(0), plane(1), plane(2)};
+                from_model = ring_used.size() >= 12 &&
+                             model_fits(p, cu, cv, R, ring_used, plane_u, plane_v, plane_at, model_offset, background_var);
+                if (from_model) floor_dn = p.centroid_floor_sigma * std::sqrt(background_var);
+            }
+        }
     }
     double s20 = 0, s11 = 0, s02 = 0, c20 = 0, c11 = 0, c02 = 0;
     for_window(cu, cv, [&](int, int, double dx, double dy, double a, double wi) {
@@ -351,6 +467,8 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
     blob.background = background;
     blob.background_sigma = std::sqrt(background_var);
     blob.bbox = box;
+    blob.background_radius_px = background_radius;
+    blob.background_from_model = from_model;
     return true;
 }
 

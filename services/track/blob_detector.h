@@ -24,6 +24,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "background_model.h"
+
 namespace nirtrack::track {
 
 struct ImageView8 {
@@ -59,6 +61,18 @@ struct BlobParams {
     // tails then fall on it symmetrically and do not tilt the plane. Off: a
     // rectangular ring around the blob's box, fitted once.
     bool background_annulus = true;
+    // The per-pixel background model (background_model.h) under the blob where
+    // it saw every pixel of the window within background_model_max_age_frames
+    // and, shifted by one offset, fits the ring about as well as the plane
+    // does (residual rms <= max_rms_ratio x the plane's); learned in a band
+    // this wide outside each blob's background radius, averaging up to
+    // background_model_views views.
+    bool background_model = true;
+    int background_model_band_px = 8;
+    int background_model_max_age_frames = 600;
+    int background_model_views = 32;
+    double background_model_max_rms_ratio = 1.25;
+    double background_model_extent_sigmas = 4.0;   // a blob's tails reach this x its rms radius: not learned inside  // used only where its residual outside the ring <= this x the plane's on it
     int grow_margin_px = 64;           // how far a blob may grow beyond its search rectangle
     double shot_noise_dn = 0.1;        // DN of variance per DN of signal (camera conversion gain)
     double centre_sigma_floor_px = 0.02;
@@ -71,7 +85,9 @@ struct Blob {
     int area_px = 0;
     float peak = 0, mean = 0;          // gray levels of the blob's pixels
     float background = 0;              // ring median
-    float background_sigma = 0;        // ring noise
+    float background_sigma = 0;        // ring noise (the model's residual on the ring where it was used)
+    double background_radius_px = 0;   // pixels this far from the centre were taken as background (the ring's outer edge)
+    bool background_from_model = false; // the window measured against the background model, not the plane
     PixelRect bbox;
     double fill = 0;                   // ellipse test value (1 = filled ellipse)
     double axis_ratio = 1;
@@ -90,6 +106,8 @@ class BlobDetector {
 public:
     // Starts a new frame (invalidates "visited" marks of the previous one).
     void begin_frame(const ImageView8& image);
+    // The background model measure() may use (blob.background_model); null: none.
+    void set_background_model(const BackgroundModel* model) { model_ = model; }
     // Appends the blobs seeded in `roi` that pass the tests.
     void detect(PixelRect roi, const BlobParams& params, std::vector<Blob>& out, DetectionStats* stats = nullptr);
 
@@ -97,6 +115,7 @@ private:
     bool measure(const BlobParams& params, Blob& blob);
 
     ImageView8 image_;
+    const BackgroundModel* model_ = nullptr;
     std::vector<uint32_t> visited_;    // == generation_: visited in this frame
     uint32_t generation_ = 0;
     std::vector<int32_t> stack_, pixels_;
@@ -108,7 +127,15 @@ private:
     // fit (leftover tails, specks). `plane` out: b0, gx, gy; false (and
     // `plane` unset) if the first fit fails.
     static bool fit_plane(const std::vector<RingPixel>& ring, double plane[3]);
+    // Whether the background model may stand in for the plane under a blob
+    // centred at (u, v) with window radius R (blob.background_model): it saw
+    // every pixel the window can reach recently, and, shifted by one offset,
+    // fits `ring` (offsets from (ring_u, ring_v)) about as well as `plane`
+    // does. `offset` and `var` out: the shift and the residual's variance.
+    bool model_fits(const BlobParams& p, double u, double v, double R, const std::vector<RingPixel>& ring, double ring_u,
+                    double ring_v, const double plane[3], float& offset, float& var);
     std::vector<RingPixel> ring_, annulus_;  // the box ring, the circular ring
+    std::vector<RingPixel> model_residual_;  // background model: its residuals on the ring
 };
 
 }  // namespace nirtrack::track

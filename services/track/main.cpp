@@ -69,6 +69,19 @@ struct TrackOptions {
         s.add("blob.background_annulus", &b.background_annulus, "... that ring a circle about the centre estimate, "
                                                                 "refitted at each re-centring (false: a box around "
                                                                 "the blob, fitted once)");
+        s.add("blob.background_model", &b.background_model, "measure a blob against a per-pixel model of the static "
+                                                            "background (what each pixel showed uncovered) where it saw "
+                                                            "the whole window and still fits (else the plane)");
+        s.add("blob.background_model_band_px", &b.background_model_band_px, "... learned in a band this wide outside each "
+                                                                             "blob's background radius, px", 1, 256);
+        s.add("blob.background_model_max_age_frames", &b.background_model_max_age_frames,
+              "... a pixel counts as seen for this many frames after its last view", 1, 1000000);
+        s.add("blob.background_model_views", &b.background_model_views, "... views averaged per pixel (then an "
+                                                                        "exponential mean with this time constant)", 1, 255);
+        s.add("blob.background_model_max_rms_ratio", &b.background_model_max_rms_ratio,
+              "... used only where its residual on the blob's ring is at most this times the plane's", 1.0, 10.0);
+        s.add("blob.background_model_extent_sigmas", &b.background_model_extent_sigmas,
+              "a blob's tails reach this many times its rms radius: the model does not learn inside", 1.0, 20.0);
         s.add("blob.shot_noise_dn", &b.shot_noise_dn, "pixel noise variance per DN of signal (centre covariance)", 0.0, 10.0);
         s.add("tracker.gate_sigma", &t.gate_sigma, "association gate, Mahalanobis distance", 1.0, 50.0);
         s.add("tracker.search_min_half_px", &t.search_min_half_px, "smallest search half size, px", 4.0, 1000.0);

@@ -26,7 +26,7 @@ Eigen::Matrix2d blob_cov(const Blob& b) {
 }
 }  // namespace
 
-Tracker2D::Tracker2D(Tracker2DParams params) : params_(params) {}
+Tracker2D::Tracker2D(Tracker2DParams params) : params_(params) { detector_.set_background_model(&background_); }
 
 void Tracker2D::start_track(const Blob& blob) {
     Track t;
@@ -60,6 +60,7 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
     dt = std::clamp(dt, 0.0, 1.0);
     last_stamp_ns_ = stamp_ns;
     detector_.begin_frame(image);
+    if (params_.blob.background_model) background_.begin_frame(image.width, image.height);
     blobs_.clear();
     stats_ = {};
 
@@ -196,6 +197,7 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
             const uint32_t unseen = t.frames_unseen;
             t.state = TrackState::kTracking;
             t.frames_unseen = 0;
+            t.background_radius_px = b.background_radius_px;
             if (!partial) {
                 t.area = 0.8 * t.area + 0.2 * b.area_px;
                 t.radius_px = std::sqrt(t.area / M_PI);
@@ -228,7 +230,30 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
         o.frames_unseen = t.frames_unseen;
         out.push_back(o);
     }
+    if (params_.blob.background_model) learn_background(image);
     return out;
+}
+
+void Tracker2D::learn_background(const ImageView8& image) {
+    // Not learned: inside any blob's background radius, and about every
+    // marker not seen in this frame (hidden under a film, it is dim, not
+    // background), where it is predicted and where it was last seen.
+    std::vector<BackgroundCircle>& covered = covered_;
+    covered.clear();
+    for (const Blob& b : blobs_) covered.push_back({b.u, b.v, b.background_radius_px});
+    for (const Track& t : markers_) {
+        if (t.frames_unseen == 0) continue;
+        const double r = t.background_radius_px > 0 ? t.background_radius_px : 3.0 * t.radius_px;
+        covered.push_back({t.x(0), t.x(1), r});
+        covered.push_back({t.last_seen.x(), t.last_seen.y(), r});
+    }
+    const BlobParams& p = params_.blob;
+    const uint32_t max_age = static_cast<uint32_t>(std::max(0, p.background_model_max_age_frames));
+    for (const Blob& b : blobs_) {
+        if (b.background_radius_px <= 0) continue;
+        background_.learn(image, b.u, b.v, b.background_radius_px, b.background_radius_px + p.background_model_band_px,
+                          p.gray_min, covered, p.background_model_views, max_age);
+    }
 }
 
 Tracker2D::AddResult Tracker2D::add_at_pixel(const ImageView8& image, int64_t stamp_ns, double u, double v) {

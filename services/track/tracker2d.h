@@ -99,10 +99,12 @@ private:
         Eigen::Matrix4d P;
         double area = 0;                  // running area, px
         double radius_px = 5;
+        double background_radius_px = 0;  // the last blob's (background model: not learned inside it)
         Eigen::Vector2d last_seen{0, 0};
         uint32_t frames_unseen = 0;
     };
     void start_track(const Blob& blob);
+    void learn_background(const ImageView8& image);  // blob.background_model: after the frame's assignment
     bool near_tracked(double u, double v) const;
     double reacquire_half(const Track& t) const;  // OCCLUDED: box around the last seen position
     double lost_half(const Track& t) const;       // LOST: vpDot2's re-search box
@@ -112,6 +114,8 @@ private:
     uint32_t next_id_ = 0;
     int64_t last_stamp_ns_ = 0;
     BlobDetector detector_;
+    BackgroundModel background_;      // blob.background_model
+    std::vector<BackgroundCircle> covered_;
     std::vector<Blob> blobs_;
     DetectionStats stats_;
 };

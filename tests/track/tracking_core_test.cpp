@@ -8,6 +8,7 @@
 #include <random>
 
 #include "assignment.h"
+#include "background_model.h"
 #include "blob_detector.h"
 #include "depth_index.h"
 #include "fusion3d.h"
@@ -260,6 +261,122 @@ TEST(Tracker2D, CrossingMarkersKeepIdentities) {
             EXPECT_NEAR(o.u, o.id == ids[0] ? u0 : u1, 0.1) << "frame " << k;
         }
     }
+}
+
+// The background model learns only what a marker does not cover: pixels in
+// the band, below the blob threshold, outside every covered circle; a running
+// mean of its views, restarted where a pixel was not seen for too long.
+TEST(BackgroundModel, LearnsOnlyUncoveredDimPixels) {
+    TestImage img(100, 100, 40);
+    img.px[57 * 100 + 50] = 200;  // bright: a marker's pixel, never background
+    BackgroundModel m;
+    m.begin_frame(100, 100);
+    const std::vector<BackgroundCircle> covered{{58, 50, 3}};
+    m.learn(img.view(), 50, 50, 5, 10, 100, covered, 32, 10);
+    EXPECT_TRUE(m.fresh(44, 50, 10));
+    EXPECT_FLOAT_EQ(m.at(44, 50), 40.0f);
+    EXPECT_FALSE(m.fresh(50, 50, 10)) << "inside the band's inner radius";
+    EXPECT_FALSE(m.fresh(56, 50, 10)) << "inside a covered circle";
+    EXPECT_FALSE(m.fresh(50, 57, 10)) << "above the threshold";
+    EXPECT_FALSE(m.fresh(39, 50, 10)) << "outside the band";
+    m.begin_frame(100, 100);
+    img.px[50 * 100 + 44] = 44;
+    m.learn(img.view(), 50, 50, 5, 10, 100, covered, 32, 10);
+    EXPECT_FLOAT_EQ(m.at(44, 50), 42.0f) << "the mean of two views";
+    for (int k = 0; k < 11; ++k) m.begin_frame(100, 100);
+    EXPECT_FALSE(m.fresh(44, 50, 10)) << "11 frames old";
+    img.px[50 * 100 + 44] = 50;
+    m.learn(img.view(), 50, 50, 5, 10, 100, covered, 32, 10);
+    EXPECT_FLOAT_EQ(m.at(44, 50), 50.0f) << "a stale pixel starts afresh";
+    m.begin_frame(80, 100);
+    EXPECT_FALSE(m.fresh(44, 50, 10)) << "a new image size forgets everything";
+}
+
+namespace {
+
+// A textured background that a plane fits only roughly over a marker's ring
+// (features of 47 to 113 px, +-18 DN; the bench's are 37 to 300 px),
+// optionally moving by (su, sv).
+void textured(TestImage& img, double su = 0, double sv = 0) {
+    for (int y = 0; y < img.h; ++y) {
+        for (int x = 0; x < img.w; ++x) {
+            const double X = x - su, Y = y - sv;
+            const double t = 40 + 8 * std::sin(2 * M_PI * X / 67 + 1) * std::sin(2 * M_PI * Y / 89) +
+                             6 * std::sin(2 * M_PI * (X + Y) / 113 + 2) + 4 * std::cos(2 * M_PI * (X - 0.6 * Y) / 47);
+            img.px[size_t(y) * img.w + x] = uint8_t(std::round(t));
+        }
+    }
+}
+
+struct TextureRun {
+    double rms_px = 0;       // centre error, frames 90..159
+    int from_model = 0;      // of those frames
+    int early_from_model = 0; // frames 1..40 (the marker has not left where it started)
+};
+
+// A marker moving 0.7 px per frame diagonally over the texture (moving with
+// it where `texture_moves`), 1.5 DN of noise.
+TextureRun run_over_texture(bool model, bool texture_moves) {
+    Tracker2DParams tp;
+    tp.blob.background_model = model;
+    Tracker2D tracker(tp);
+    TextureRun r;
+    double sq = 0;
+    int n = 0;
+    int64_t t = 1'000'000'000;
+    for (int k = 0; k < 160; ++k) {
+        const double u = 80.3 + 0.7 * k, v = 70.6 + 0.45 * k;
+        TestImage img(400, 240);
+        if (texture_moves) textured(img, 0.7 * k, 0.45 * k);
+        else textured(img);
+        img.dome(u, v, 10, 150);
+        img.noise(1.5, 900 + static_cast<uint64_t>(k));
+        t += 50'000'000;
+        if (k == 0) {
+            EXPECT_EQ(tracker.auto_detect(img.view(), t).size(), 1u);
+            continue;
+        }
+        const auto obs = tracker.update(img.view(), t);
+        if (obs.size() != 1u || !obs[0].measured) {
+            ADD_FAILURE() << "frame " << k << ": not measured";
+            continue;
+        }
+        if (k <= 40) r.early_from_model += obs[0].blob.background_from_model ? 1 : 0;
+        if (k >= 90) {
+            sq += (obs[0].u - u) * (obs[0].u - u) + (obs[0].v - v) * (obs[0].v - v);
+            ++n;
+            r.from_model += obs[0].blob.background_from_model ? 1 : 0;
+        }
+    }
+    r.rms_px = std::sqrt(sq / std::max(1, n));
+    return r;
+}
+
+}  // namespace
+
+// Over a static textured background, once the marker has moved off where it
+// started, every pixel under it was seen uncovered: measured against what it
+// showed then, the centre is not pulled by the texture, as it is with the
+// ring's plane. Until then (nothing seen under it) the plane stands in.
+TEST(Tracker2D, BackgroundModelRemovesTheTextureUnderAMovingMarker) {
+    const TextureRun with = run_over_texture(true, false), without = run_over_texture(false, false);
+    std::printf("marker over a static texture: centre RMS %.4f px with the background model (used in %d of 70 frames; "
+                "%d of the first 40), %.4f px with the plane\n",
+                with.rms_px, with.from_model, with.early_from_model, without.rms_px);
+    EXPECT_EQ(with.from_model, 70);
+    EXPECT_EQ(with.early_from_model, 0);
+    EXPECT_EQ(without.from_model, 0);
+    EXPECT_LT(with.rms_px, 0.6 * without.rms_px);
+}
+
+// A background that moves with the marker (tissue carrying it) does not match
+// what the model saw: the model is not used and the plane gives the centre.
+TEST(Tracker2D, BackgroundModelStepsAsideWhereTheBackgroundMoves) {
+    const TextureRun with = run_over_texture(true, true), without = run_over_texture(false, true);
+    std::printf("marker moving with its texture: centre RMS %.4f px with the background model on (used in %d of 70 "
+                "frames), %.4f px with it off\n", with.rms_px, with.from_model, without.rms_px);
+    EXPECT_LE(with.from_model, 7);  // 10 %: where the motion has only just moved the texture
+    EXPECT_LT(with.rms_px, 1.1 * without.rms_px);
 }
 
 TEST(Tracker2D, OcclusionPredictsThenRecoversSameIdentity) {
