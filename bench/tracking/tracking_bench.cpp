@@ -302,9 +302,9 @@ int main(int argc, char** argv) {
     bool quick = false, noise = true, tool_only = false;
     bool tool_as_rendered = false;  // --tool-as-rendered: the tool section without its noise-free rerun
     int tool_frames = 440;  // --tool-frames: 20 s after the first 2 s
-    double depth_noise_mm = 0.4;
+    double depth_noise_mm = 0.4;  // --depth-noise: white noise on the rendered depth, mm
     bool pose_smooth = true;   // --no-pose-smooth: track.tools.pose_smooth off
-    double pose_accel = -1;    // --pose-accel: its smooth model's acceleration noise, mm/s^2 (< 0: the default)  // --depth-noise: white noise on the rendered depth, mm
+    double pose_accel = -1;    // --pose-accel: its smooth model's acceleration noise, mm/s^2 (< 0: the default)
     track::BlobParams blob;    // --blob-margin, --floor-sigma, --iters, --ring-gap
     double background_dn = -1;  // --background DN: the scene's NIR background level (< 0: the scenario's)
     for (int i = 1; i < argc; ++i) {

@@ -47,7 +47,9 @@ void for_annulus(double u, double v, double r_in, double r_out, int width, int h
         const double outer = std::sqrt(out2 - dy2);
         // [x_lo, x_hi]: inside the outer circle; (h_lo, h_hi): inside the inner one (skipped).
         int x_lo = static_cast<int>(std::ceil(u - outer)), x_hi = static_cast<int>(std::floor(u + outer));
-        if (u + outer == std::floor(u + outer)) --x_hi;  // d < r_out strictly
+        // d < r_out strictly, at both ends (whatever sqrt's rounding).
+        if ((x_lo - u) * (x_lo - u) + dy2 >= out2) ++x_lo;
+        if ((x_hi - u) * (x_hi - u) + dy2 >= out2) --x_hi;
         x_lo = std::max(0, x_lo);
         x_hi = std::min(width - 1, x_hi);
         int h_lo = x_hi + 1, h_hi = x_hi + 1;  // empty hole

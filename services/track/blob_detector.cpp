@@ -156,7 +156,7 @@ bool clipped_mean_rms(const Pixels& px, const Residual& residual, double& mean, 
 }  // namespace
 
 bool BlobDetector::model_fits(const BlobParams& p, double u, double v, double R, const std::vector<RingPixel>& ring,
-                              double ring_u, double ring_v, const double plane[3], float& offset, float& var) {
+                              double ring_u, double ring_v, const double plane[3], float& offset) {
     if (!model_ || model_->width() != image_.width || model_->height() != image_.height) return false;
     const int w = image_.width, h = image_.height;
     const uint32_t max_age = static_cast<uint32_t>(std::max(0, p.background_model_max_age_frames));
@@ -202,7 +202,6 @@ bool BlobDetector::model_fits(const BlobParams& p, double u, double v, double R,
     // plane's residual holds.
     if (m_rms > p.background_model_max_rms_ratio * std::max(p_rms, 0.5)) return false;
     offset = static_cast<float>(m_mean);
-    var = static_cast<float>(std::max(1.0, m_rms * m_rms));
     return true;
 }
 
@@ -360,20 +359,21 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
 
     // The background model (blob.background_model), decided after the first
     // centring, where the window's position is known to a pixel: where
-    // model_fits, the window is measured against the model (plus one offset)
-    // and its ring residual is the background noise; else the plane. The
+    // model_fits, the window is measured against the model (plus one offset);
+    // else the plane. Either way sigma_b (the weights' floor, the centre's
+    // covariance) is the ring's, so a marker whose frames alternate between
+    // the two does not change its floor from frame to frame. The
     // background radius -- the ring's outer edge, or farther where the first
     // centring's second moments say the tails reach farther (a blurring
     // layer) -- is where the model starts learning, so it never learns a tail.
     const double R = r_eq + margin;
     const std::vector<RingPixel>& ring_used = annulus ? annulus_ : ring_;
     double background_radius = annulus ? ring_out : 0.0;
-    if (!annulus) {
+    if (!annulus && p.background_model) {
         for (const RingPixel& r : ring_used) background_radius = std::max(background_radius, static_cast<double>(std::hypot(r.dx, r.dy)));
     }
     bool from_model = false;
     float model_offset = 0;
-    const float plane_var = background_var;
     double model_u = mx, model_v = my;  // where the model's coverage was checked
 
     // Intensity-weighted centroid in a circular window centred on the
@@ -383,7 +383,7 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
     // threshold or on the sub-pixel position, and blurred tails (blood,
     // tissue) are included. Weights I - b.
     const double inner2 = (R - 0.5) * (R - 0.5), outer2 = (R + 0.5) * (R + 0.5);
-    double floor_dn = p.centroid_floor_sigma * std::sqrt(background_var);
+    const double floor_dn = p.centroid_floor_sigma * std::sqrt(background_var);
     const auto bg_at = [&](int x, int y) {
         if (from_model) return model_->at(x, y) + model_offset + floor_dn;
         return plane(0) + plane(1) * (x - plane_u) + plane(2) * (y - plane_v) + floor_dn;
@@ -406,19 +406,23 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
         }
     };
     double cu = mx, cv = my, W = 0;
-    for (int iter = 0; iter < p.centroid_iterations; ++iter) {
+    // Where the window has moved more than 2 px from where the model's
+    // coverage was checked, it may reach pixels the model never saw: the plane.
+    const auto leave_model_if_moved = [&] {
+        if (!from_model || std::hypot(cu - model_u, cv - model_v) <= 2.0) return false;
+        from_model = false;
+        return true;
+    };
+    // One re-centring: the window's weighted centroid; false if it holds no signal.
+    double wsq = 0;
+    const auto recentre = [&] {
         // The circle refitted where the centre moved by more than 0.02 px since
         // its last fit (the last re-centrings move it by less, and a ring 0.02 px
         // off centre tilts by almost nothing); where a refit fails (too little of
         // it in the image), the last fit stays.
-        if (from_model && std::hypot(cu - model_u, cv - model_v) > 2.0) {
-            // Re-centred beyond where the model's coverage was checked: the plane.
-            from_model = false;
-            background_var = plane_var;
-            floor_dn = p.centroid_floor_sigma * std::sqrt(background_var);
-        }
         if (annulus && !from_model && std::hypot(cu - plane_u, cv - plane_v) > 0.02) fit_annulus(cu, cv);
-        double sw = 0, wsx = 0, wsy = 0, wsq = 0;
+        double sw = 0, wsx = 0, wsy = 0;
+        wsq = 0;
         for_window(cu, cv, [&](int x, int y, double dx, double dy, double, double wi) {
             sw += wi;
             wsx += wi * x;
@@ -429,19 +433,25 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
         cu = wsx / sw;
         cv = wsy / sw;
         W = sw;
+        return true;
+    };
+    for (int iter = 0; iter < p.centroid_iterations; ++iter) {
+        leave_model_if_moved();
+        if (!recentre()) return false;
         if (iter == 0) {
-            // How far the tails reach: extent_sigmas x the blob's rms radius.
-            background_radius = std::max(background_radius, p.background_model_extent_sigmas * std::sqrt(wsq / sw));
+            // How far the tails reach: extent_factor x the blob's rms radius.
+            background_radius = std::max(background_radius, p.background_model_extent_factor * std::sqrt(wsq / W));
             if (p.background_model && p.centroid_iterations > 1) {
                 model_u = cu;
                 model_v = cv;
                 const double plane_at[3] = {plane(0), plane(1), plane(2)};
-                from_model = ring_used.size() >= 12 &&
-                             model_fits(p, cu, cv, R, ring_used, plane_u, plane_v, plane_at, model_offset, background_var);
-                if (from_model) floor_dn = p.centroid_floor_sigma * std::sqrt(background_var);
+                from_model = ring_used.size() >= 12 && model_fits(p, cu, cv, R, ring_used, plane_u, plane_v, plane_at, model_offset);
             }
         }
     }
+    // The last re-centring too may have taken the window off the checked area:
+    // then once more with the plane, so that the moments below see no unseen pixel.
+    if (leave_model_if_moved() && !recentre()) return false;
     double s20 = 0, s11 = 0, s02 = 0, c20 = 0, c11 = 0, c02 = 0;
     for_window(cu, cv, [&](int, int, double dx, double dy, double a, double wi) {
         s20 += wi * dx * dx;

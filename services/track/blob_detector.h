@@ -4,8 +4,11 @@
 // A blob is an 8-connected component of pixels with gray_min <= I <= gray_max
 // seeded inside a search rectangle (it may grow beyond it, up to a margin, so
 // a blob on the rectangle's edge is not cut as vpDot2's is). For each blob:
-//   - background b: median of a ring of pixels around its bounding box plus
-//     a margin (those below gray_min), and the ring's noise variance;
+//   - background b(x, y): a plane fitted to a ring of pixels around the blob
+//     (a circle about the centre estimate; those below gray_min), or, where
+//     the tracker's background model (background_model.h) saw every pixel of
+//     the window uncovered and still fits the ring, that model; the ring's
+//     median and noise variance;
 //   - centre: intensity-weighted centroid with weights (I - b) in a circular
 //     window (equivalent radius + margin, soft edge) re-centred on the
 //     estimate a few times: the blob is truncated symmetrically, so the centre
@@ -71,8 +74,8 @@ struct BlobParams {
     int background_model_band_px = 8;
     int background_model_max_age_frames = 600;
     int background_model_views = 32;
-    double background_model_max_rms_ratio = 1.25;
-    double background_model_extent_sigmas = 4.0;   // a blob's tails reach this x its rms radius: not learned inside  // used only where its residual outside the ring <= this x the plane's on it
+    double background_model_max_rms_ratio = 1.25;  // used only where its ring residual <= this x the plane's
+    double background_model_extent_factor = 4.0;   // a blob's tails reach this x its rms radius: not learned inside
     int grow_margin_px = 64;           // how far a blob may grow beyond its search rectangle
     double shot_noise_dn = 0.1;        // DN of variance per DN of signal (camera conversion gain)
     double centre_sigma_floor_px = 0.02;
@@ -85,7 +88,7 @@ struct Blob {
     int area_px = 0;
     float peak = 0, mean = 0;          // gray levels of the blob's pixels
     float background = 0;              // ring median
-    float background_sigma = 0;        // ring noise (the model's residual on the ring where it was used)
+    float background_sigma = 0;        // ring noise
     double background_radius_px = 0;   // pixels this far from the centre were taken as background (the ring's outer edge)
     bool background_from_model = false; // the window measured against the background model, not the plane
     PixelRect bbox;
@@ -131,9 +134,9 @@ private:
     // centred at (u, v) with window radius R (blob.background_model): it saw
     // every pixel the window can reach recently, and, shifted by one offset,
     // fits `ring` (offsets from (ring_u, ring_v)) about as well as `plane`
-    // does. `offset` and `var` out: the shift and the residual's variance.
+    // does. `offset` out: the shift.
     bool model_fits(const BlobParams& p, double u, double v, double R, const std::vector<RingPixel>& ring, double ring_u,
-                    double ring_v, const double plane[3], float& offset, float& var);
+                    double ring_v, const double plane[3], float& offset);
     std::vector<RingPixel> ring_, annulus_;  // the box ring, the circular ring
     std::vector<RingPixel> model_residual_;  // background model: its residuals on the ring
 };

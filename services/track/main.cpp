@@ -80,7 +80,7 @@ struct TrackOptions {
                                                                         "exponential mean with this time constant)", 1, 255);
         s.add("blob.background_model_max_rms_ratio", &b.background_model_max_rms_ratio,
               "... used only where its residual on the blob's ring is at most this times the plane's", 1.0, 10.0);
-        s.add("blob.background_model_extent_sigmas", &b.background_model_extent_sigmas,
+        s.add("blob.background_model_extent_factor", &b.background_model_extent_factor,
               "a blob's tails reach this many times its rms radius: the model does not learn inside", 1.0, 20.0);
         s.add("blob.shot_noise_dn", &b.shot_noise_dn, "pixel noise variance per DN of signal (centre covariance)", 0.0, 10.0);
         s.add("tracker.gate_sigma", &t.gate_sigma, "association gate, Mahalanobis distance", 1.0, 50.0);

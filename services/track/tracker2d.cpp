@@ -37,6 +37,7 @@ void Tracker2D::start_track(const Blob& blob) {
     t.P(2, 2) = t.P(3, 3) = kInitialVelocitySigma * kInitialVelocitySigma;
     t.area = blob.area_px;
     t.radius_px = std::sqrt(blob.area_px / M_PI);
+    t.background_radius_px = blob.background_radius_px;
     t.last_seen = {blob.u, blob.v};
     markers_.push_back(t);
 }
@@ -238,16 +239,20 @@ void Tracker2D::learn_background(const ImageView8& image) {
     // Not learned: inside any blob's background radius, and about every
     // marker not seen in this frame (hidden under a film, it is dim, not
     // background), where it is predicted and where it was last seen.
+    const BlobParams& p = params_.blob;
     std::vector<BackgroundCircle>& covered = covered_;
     covered.clear();
     for (const Blob& b : blobs_) covered.push_back({b.u, b.v, b.background_radius_px});
     for (const Track& t : markers_) {
         if (t.frames_unseen == 0) continue;
-        const double r = t.background_radius_px > 0 ? t.background_radius_px : 3.0 * t.radius_px;
+        // Its last blob's background radius; never measured (box ring, model off
+        // then): the circular ring's outer edge for its size.
+        const double r = t.background_radius_px > 0
+                             ? t.background_radius_px
+                             : t.radius_px + std::max<double>(p.centroid_margin_px, p.ring_gap_factor * t.radius_px) + p.ring_px;
         covered.push_back({t.x(0), t.x(1), r});
         covered.push_back({t.last_seen.x(), t.last_seen.y(), r});
     }
-    const BlobParams& p = params_.blob;
     const uint32_t max_age = static_cast<uint32_t>(std::max(0, p.background_model_max_age_frames));
     for (const Blob& b : blobs_) {
         if (b.background_radius_px <= 0) continue;

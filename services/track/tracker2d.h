@@ -69,6 +69,9 @@ struct MarkerObservation {
 class Tracker2D {
 public:
     explicit Tracker2D(Tracker2DParams params = {});
+    // Not copied or moved: its detector points at its own background model.
+    Tracker2D(const Tracker2D&) = delete;
+    Tracker2D& operator=(const Tracker2D&) = delete;
 
     // Tracks all markers in a frame with the given exposure stamp.
     std::vector<MarkerObservation> update(const ImageView8& image, int64_t stamp_ns);
@@ -85,6 +88,9 @@ public:
     // column of the blob).
     std::vector<uint32_t> auto_detect(const ImageView8& image, int64_t stamp_ns);
     bool remove(uint32_t id);
+    // Forgets every marker. The background model stays: the camera and the
+    // scene behind the markers are the same, and a model that no longer fits
+    // a blob's ring is not used (blob.background_model).
     void reset();
 
     size_t size() const { return markers_.size(); }

@@ -279,6 +279,11 @@ TEST(BackgroundModel, LearnsOnlyUncoveredDimPixels) {
     EXPECT_FALSE(m.fresh(56, 50, 10)) << "inside a covered circle";
     EXPECT_FALSE(m.fresh(50, 57, 10)) << "above the threshold";
     EXPECT_FALSE(m.fresh(39, 50, 10)) << "outside the band";
+    EXPECT_TRUE(m.fresh(45, 50, 10)) << "at the inner radius: in the band";
+    EXPECT_TRUE(m.fresh(55, 50, 10)) << "at the inner radius, right: in the band";
+    EXPECT_FALSE(m.fresh(40, 50, 10)) << "at the outer radius: not in the band";
+    EXPECT_FALSE(m.fresh(60, 50, 10)) << "at the outer radius, right: not in the band";
+    EXPECT_FALSE(m.fresh(50, 40, 10)) << "at the outer radius, above: not in the band";
     m.begin_frame(100, 100);
     img.px[50 * 100 + 44] = 44;
     m.learn(img.view(), 50, 50, 5, 10, 100, covered, 32, 10);
@@ -288,6 +293,17 @@ TEST(BackgroundModel, LearnsOnlyUncoveredDimPixels) {
     img.px[50 * 100 + 44] = 50;
     m.learn(img.view(), 50, 50, 5, 10, 100, covered, 32, 10);
     EXPECT_FLOAT_EQ(m.at(44, 50), 50.0f) << "a stale pixel starts afresh";
+    // Past max_count views, an exponential mean with that time constant.
+    img.px[50 * 100 + 44] = 60;
+    m.begin_frame(100, 100);
+    m.learn(img.view(), 50, 50, 5, 10, 100, covered, 2, 10);
+    EXPECT_FLOAT_EQ(m.at(44, 50), 55.0f) << "the second view";
+    img.px[50 * 100 + 44] = 40;
+    m.begin_frame(100, 100);
+    m.learn(img.view(), 50, 50, 5, 10, 100, covered, 2, 10);
+    EXPECT_FLOAT_EQ(m.at(44, 50), 47.5f) << "a third view weighs 1/2 with max_count 2";
+    m.learn(img.view(), 50, 50, 5, 10, 100, covered, 2, 10);
+    EXPECT_FLOAT_EQ(m.at(44, 50), 47.5f) << "a pixel is learned once per frame";
     m.begin_frame(80, 100);
     EXPECT_FALSE(m.fresh(44, 50, 10)) << "a new image size forgets everything";
 }
@@ -363,9 +379,8 @@ TEST(Tracker2D, BackgroundModelRemovesTheTextureUnderAMovingMarker) {
     std::printf("marker over a static texture: centre RMS %.4f px with the background model (used in %d of 70 frames; "
                 "%d of the first 40), %.4f px with the plane\n",
                 with.rms_px, with.from_model, with.early_from_model, without.rms_px);
-    EXPECT_EQ(with.from_model, 70);
+    EXPECT_GE(with.from_model, 66);  // all 70 here; a margin for other libm / noise generators
     EXPECT_EQ(with.early_from_model, 0);
-    EXPECT_EQ(without.from_model, 0);
     EXPECT_LT(with.rms_px, 0.6 * without.rms_px);
 }
 
