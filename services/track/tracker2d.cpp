@@ -172,6 +172,7 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
         Track& t = markers_[i];
         MarkerObservation o;
         o.id = t.id;
+        t.blob = match[i];
         if (match[i] >= 0) {
             const Blob& b = blobs_[match[i]];
             Eigen::Matrix2d R = blob_cov(b);
@@ -231,11 +232,11 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
         o.frames_unseen = t.frames_unseen;
         out.push_back(o);
     }
-    if (params_.blob.background_model) learn_background(image);
+    if (params_.blob.background_model) learn_background(image, dt);
     return out;
 }
 
-void Tracker2D::learn_background(const ImageView8& image) {
+void Tracker2D::learn_background(const ImageView8& image, double dt) {
     // Not learned: inside any blob's background radius, and about every
     // marker not seen in this frame (hidden under a film, it is dim, not
     // background), where it is predicted and where it was last seen.
@@ -254,10 +255,17 @@ void Tracker2D::learn_background(const ImageView8& image) {
         covered.push_back({t.last_seen.x(), t.last_seen.y(), r});
     }
     const uint32_t max_age = static_cast<uint32_t>(std::max(0, p.background_model_max_age_frames));
-    for (const Blob& b : blobs_) {
+    // Around each tracked marker's blob, every other frame (markers take
+    // turns, so the cost is even): the band at least two frames' travel wide,
+    // so no pixel the marker will cover is skipped.
+    for (const Track& t : markers_) {
+        if (t.blob < 0 || (background_.frame() + t.id) % 2 != 0) continue;
+        const Blob& b = blobs_[static_cast<size_t>(t.blob)];
         if (b.background_radius_px <= 0) continue;
-        background_.learn(image, b.u, b.v, b.background_radius_px, b.background_radius_px + p.background_model_band_px,
-                          p.gray_min, covered, p.background_model_views, max_age);
+        const double step_px = std::hypot(t.x(2), t.x(3)) * dt;
+        const double band = std::max<double>(p.background_model_band_px, 2.0 * step_px + 2.0);
+        background_.learn(image, b.u, b.v, b.background_radius_px, b.background_radius_px + band, p.gray_min, covered,
+                          p.background_model_views, max_age);
     }
 }
 

@@ -106,11 +106,12 @@ private:
         double area = 0;                  // running area, px
         double radius_px = 5;
         double background_radius_px = 0;  // the last blob's (background model: not learned inside it)
+        int blob = -1;                    // its blob in this frame's blobs_, or -1
         Eigen::Vector2d last_seen{0, 0};
         uint32_t frames_unseen = 0;
     };
     void start_track(const Blob& blob);
-    void learn_background(const ImageView8& image);  // blob.background_model: after the frame's assignment
+    void learn_background(const ImageView8& image, double dt);  // blob.background_model: after the frame's assignment
     bool near_tracked(double u, double v) const;
     double reacquire_half(const Track& t) const;  // OCCLUDED: box around the last seen position
     double lost_half(const Track& t) const;       // LOST: vpDot2's re-search box
