@@ -190,6 +190,25 @@ msg::Image image_msg(const Frames& f, size_t i) {
     return m;
 }
 
+// A depth frame of `scene` on the plenoptic camera's virtual grid scaled by
+// `scale` (the true surface), as the depth service would publish it.
+msg::DepthImage rendered_depth(PlenopticRenderer& pr, const SceneState& scene, const msg::PlenopticDescription& d, double scale) {
+    const int w = static_cast<int>(std::lround(d.virtual_width_px() * scale));
+    const int h = static_cast<int>(std::lround(d.virtual_height_px() * scale));
+    msg::DepthImage depth;
+    depth.width_px(static_cast<uint32_t>(w));
+    depth.height_px(static_cast<uint32_t>(h));
+    depth.fx_px(d.virtual_fx_px() * scale);
+    depth.fy_px(d.virtual_fy_px() * scale);
+    depth.cx_px((d.virtual_cx_px() + 0.5) * scale - 0.5);
+    depth.cy_px((d.virtual_cy_px() + 0.5) * scale - 0.5);
+    depth.depth_mm().resize(static_cast<size_t>(w) * h);
+    depth.intensity().resize(static_cast<size_t>(w) * h);
+    pr.render_depth(scene, w, h, depth.fx_px(), depth.fy_px(), depth.cx_px(), depth.cy_px(), depth.depth_mm().data(),
+                    depth.intensity().data());
+    return depth;
+}
+
 // The tool's 3D error in process: the whole tracking pipeline (2D, undistortion,
 // 3D filters, the tool's pose) on bench-rendered NIR frames of the 4-marker
 // fixture on the paper path at 1 mm/s, with depth frames rendered at every 4th
@@ -229,8 +248,6 @@ ToolError run_tool(const char* occlusion, bool noise, const track::BlobParams& b
     setup_calibration(p, rig);
     const msg::PlenopticDescription d = plenoptic_description(rig);
     const double scale = 0.5;
-    const int w = static_cast<int>(std::lround(d.virtual_width_px() * scale));
-    const int h = static_cast<int>(std::lround(d.virtual_height_px() * scale));
     std::vector<msg::DepthImage> pending;  // rendered, waiting for their 3-frame delay
     std::mt19937 rng(11);
     std::normal_distribution<float> depth_noise(0.0f, static_cast<float>(depth_noise_mm));
@@ -249,18 +266,8 @@ ToolError run_tool(const char* occlusion, bool noise, const track::BlobParams& b
         track::FrameOutputs out;
         (void)p.process_frame(image_msg(f, 0), 0, out);
         if (k % 4 == 0) {
-            msg::DepthImage depth;
+            msg::DepthImage depth = rendered_depth(pr, scene, d, scale);
             depth.header().stamp_ns(f.stamps[0]);
-            depth.width_px(static_cast<uint32_t>(w));
-            depth.height_px(static_cast<uint32_t>(h));
-            depth.fx_px(d.virtual_fx_px() * scale);
-            depth.fy_px(d.virtual_fy_px() * scale);
-            depth.cx_px((d.virtual_cx_px() + 0.5) * scale - 0.5);
-            depth.cy_px((d.virtual_cy_px() + 0.5) * scale - 0.5);
-            depth.depth_mm().resize(static_cast<size_t>(w) * h);
-            depth.intensity().resize(static_cast<size_t>(w) * h);
-            pr.render_depth(scene, w, h, depth.fx_px(), depth.fy_px(), depth.cx_px(), depth.cy_px(), depth.depth_mm().data(),
-                            depth.intensity().data());
             for (float& z : depth.depth_mm()) z += depth_noise(rng);
             pending.push_back(std::move(depth));
         }
@@ -452,20 +459,9 @@ int main(int argc, char** argv) {
             if (cs.step > 0) po.depth_max_points = 0;  // the fixed-step rows: exactly that step
             track::TrackingPipeline p(po, {});
             setup_calibration(p, rig);
-            const int w = static_cast<int>(std::lround(d.virtual_width_px() * scale));
-            const int h = static_cast<int>(std::lround(d.virtual_height_px() * scale));
-            msg::DepthImage depth;
-            depth.width_px(static_cast<uint32_t>(w));
-            depth.height_px(static_cast<uint32_t>(h));
-            depth.fx_px(d.virtual_fx_px() * scale);
-            depth.fy_px(d.virtual_fy_px() * scale);
-            depth.cx_px((d.virtual_cx_px() + 0.5) * scale - 0.5);
-            depth.cy_px((d.virtual_cy_px() + 0.5) * scale - 0.5);
-            depth.depth_mm().resize(static_cast<size_t>(w) * h);
-            depth.intensity().resize(static_cast<size_t>(w) * h);
             PlenopticRenderer pr(s, rig);
-            pr.render_depth(scene_at(s, rig, 0.0), w, h, depth.fx_px(), depth.fy_px(), depth.cx_px(), depth.cy_px(),
-                            depth.depth_mm().data(), depth.intensity().data());
+            msg::DepthImage depth = rendered_depth(pr, scene_at(s, rig, 0.0), d, scale);
+            const int w = static_cast<int>(depth.width_px()), h = static_cast<int>(depth.height_px());
             size_t valid = 0;
             for (float z : depth.depth_mm()) valid += std::isfinite(z) ? 1 : 0;
             std::vector<double> times;

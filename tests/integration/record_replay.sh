@@ -8,7 +8,10 @@
 # filters have settled: which NIR frame first sees a depth frame depends on
 # arrival order, which the live tracker and the recorder see a few ms apart,
 # so the first seconds may differ by a fraction of a millimetre
-# (docs/recording.md, "Replaying").
+# (docs/recording.md, "Replaying"). Both trackers run without the background
+# model (blob.background_model): with it a centre depends on the frames the
+# tracker saw before, and the replayed tracker also sees the frames recorded
+# before the live one started (centres then differ by ~0.01 px).
 source "$(dirname "$0")/lib.sh"
 need_js_tools
 TRACK="$NIRTRACK_BIN/track/nirtrack-track"
@@ -19,11 +22,12 @@ start sim "$SIM" --domain "$LIVE" --output-dir "$WORK/bench" --set 'sim.gige_cam
 wait_for_log sim "bench running"
 C="$WORK/bench/calibration"
 CAL="calibration.files=[$C/nir.yaml,$C/nir_T_plenoptic.yaml,$C/world_T_nir.yaml]"
+NO_MODEL="blob.background_model=false"
 # The recorder first, so it sees every frame the tracker sees.
 start rec "$RECORD" --domain "$LIVE" --out "$WORK/live.mcap" \
   --set 'record.topics=[nir/image,plenoptic/depth,plenoptic/description,tracking/markers,tracking/commands]'
 wait_for_log rec "recording 5 topics"
-start track "$TRACK" --domain "$LIVE" --set "$CAL"
+start track "$TRACK" --domain "$LIVE" --set "$CAL" --set "$NO_MODEL"
 wait_for_log track "3D available" 20
 sleep 8
 kill -INT "$PID_track"; wait "$PID_track" || fail "live tracker did not stop cleanly"
@@ -31,7 +35,7 @@ sleep 0.5
 kill -INT "$PID_rec"; wait "$PID_rec" || fail "recorder did not stop cleanly"
 kill -INT "$PID_sim"; wait "$PID_sim" || true
 
-start track2 "$TRACK" --domain "$REPLAYED" --instance track-replayed --set "$CAL"
+start track2 "$TRACK" --domain "$REPLAYED" --instance track-replayed --set "$CAL" --set "$NO_MODEL"
 start rec2 "$RECORD" --domain "$REPLAYED" --instance rec-replayed --out "$WORK/replayed.mcap" \
   --set 'record.topics=[tracking/markers]'
 wait_for_log rec2 "recording 1 topics"
