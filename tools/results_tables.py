@@ -293,7 +293,7 @@ def main():
     for k, v in (("blood", b), ("tissue", ti)):
         if v and s1:
             checks.append(("%s within 10 %% of unoccluded (1 mm/s; lower is not a miss)" % k,
-                           "%.2f vs %.2f mm (%+.0f %%)" % (v, s1, 100 * (v / s1 - 1)), v / s1 - 1 <= 0.10))
+                           "%.3f vs %.3f mm (%+.0f %%)" % (v, s1, 100 * (v / s1 - 1)), v / s1 - 1 <= 0.10))
     if norm("100mm"):
         checks.append(("100 mm/s reported", "%.2f mm" % norm("100mm"), True))
     md.append("| target | measured | met |")
@@ -334,7 +334,7 @@ def main():
     ti_n, un_n = rmse("tissue", "NIR-3D tool, at arrival"), rmse("1mm", "NIR-3D tool, at arrival")
     ti_z, un_z = rmse("tissue", "NIR-3D tool, at arrival", "z"), rmse("1mm", "NIR-3D tool, at arrival", "z")
     tissue_pct = "%+.0f %%" % (100 * (ti_n / un_n - 1)) if ti_n and un_n else "n/a (tissue or 1mm not run)"
-    tissue_z = "%.2f mm against %.2f mm unoccluded" % (ti_z, un_z) if ti_z and un_z else "not run"
+    tissue_z = "%.3f mm against %.3f mm unoccluded" % (ti_z, un_z) if ti_z and un_z else "not run"
     bl_n, bl_z = rmse("blood", "NIR-3D tool, at arrival"), rmse("blood", "NIR-3D tool, at arrival", "z")
     blood_pct = "%+.0f %%" % (100 * (bl_n / un_n - 1)) if bl_n and un_n else "n/a"
     blood_z = "%.3f against %.3f mm" % (bl_z, un_z) if bl_z and un_z else "n/a"
@@ -379,21 +379,19 @@ def main():
               "0.5 mm at the range ends, issue 7) is what their 0.6 mm is made of.\n" +
               ("- **Tissue over the tool** blurs the NIR centres by ~5 px of scatter, and the pose's z, which is "
               "the layout's size in the image (93 px for 8 mm at 250 mm: a centre bias of 0.02 px is 0.05 mm), "
-              "takes their bias. Since 2026-12-14 the centroid window takes the blurred tails (centre error "
-              "0.049 → 0.032 px) and each marker's pose z goes through a two-model IMM (decision 26: frame-to-frame "
-              "noise 0.09 → 0.015 mm); since 2026-12-15 the background plane under a blob is fitted to a circular "
-              "ring about its centre, which the tails no longer tilt (noise-free centre bias under tissue 0.021 → "
-              "0.014 px, `tracking_bench --no-noise`). The tissue run is %s of unoccluded in this run; what is "
-              "left is Z (%s), slow: noise-free, the blurred, dimmer markers' centres are still ~0.014 px off "
-              "(0.008 px unoccluded), and as much on a flat background (0.015 px): the centroid window (equivalent "
-              "radius + 6 px) cuts the blurred tails. A 10 px margin takes that to 0.006 px on a flat background, "
-              "but on the textured one the wider window takes in more texture (0.014 → 0.017 px, and 0.032 → "
-              "0.035 px with noise), so 6 stays; a model fit of the blob, tails and plane together, is what "
-              "could do both. And the noise that the pose z's IMM leaves changes slowly. Blood is "
-              "%s of unoccluded (Z %s): noise-free its centres are 0.011 px off, 0.002 px on a flat background, "
-              "so there it is the texture under the dimmed markers. As unoccluded gets better these ratios grow: "
-              "the robot's 0.05 mm floor is in all three.\n"
-              % (tissue_pct, tissue_z, blood_pct, blood_z)) +
+              "takes their errors. Since 2026-12-14 the centroid window takes the blurred tails and each marker's "
+              "pose z goes through a two-model IMM (decision 26); since 2026-12-15 the background under a blob is "
+              "the plane of a circular ring about its centre, and, where the camera saw the static background "
+              "under the marker before it came, a per-pixel model of that background (`blob.background_model`, "
+              "decision 30). The tissue texture under a marker, which no plane through a ring can know, was the "
+              "largest term of the pose's z in all three conditions (`tracking_bench --tool-only`, the tool's z "
+              "RMS in process at 1 mm/s over 60 s: unoccluded 0.024 → 0.014, blood 0.035 → 0.018, tissue 0.050 → "
+              "0.030 mm). The tissue run is %s of unoccluded in this run, blood %s; what is left is Z (tissue "
+              "%s; blood %s): under tissue the dimmer, blurred markers' centres carry more pixel noise (0.028 px "
+              "against 0.013 px unoccluded, `tracking_bench`), and in a run's first ~5 s, before a marker has "
+              "moved off the place it started on, the model has not seen under it and the plane stands in. As "
+              "unoccluded gets better these ratios grow: the robot's 0.05 mm floor is in all three.\n"
+              % (tissue_pct, blood_pct, tissue_z, blood_z)) +
               ("- **Cardiac motion**: 10 mm peak to peak along the camera axis with harmonics up to 3.75 Hz and "
               "peaks near 100 mm/s: at arrival it is the lag again (%s).\n" % cardiac_exp) +
               "- **The optical tracker** is the bench's model of a Polaris (0.35 mm noise, no lag modelled): "
