@@ -60,6 +60,18 @@ struct Frames {
     std::vector<int64_t> stamps;
 };
 
+// The 4-marker fixture on the paper path at 1 mm/s under `occlusion`, with or
+// without sensor noise; background_dn >= 0: that NIR background level.
+ScenarioOptions paper_1mm(const char* occlusion, bool noise, double background_dn) {
+    ScenarioOptions s;
+    s.occlusion = occlusion;
+    s.nir_noise = noise;
+    s.motion_path = "paper";
+    s.speed_mm_s = 1.0;
+    if (background_dn >= 0) s.background_dn = background_dn;
+    return s;
+}
+
 Frames render(const ScenarioOptions& s, int count) {
     const Rig rig = make_rig(s);
     NirRenderer r(s, rig);
@@ -224,12 +236,7 @@ struct ToolError {
 
 ToolError run_tool(const char* occlusion, bool noise, const track::BlobParams& blob, int frames, double depth_noise_mm,
                    bool pose_smooth, double pose_accel, double background_dn) {
-    ScenarioOptions s;
-    s.occlusion = occlusion;
-    s.nir_noise = noise;
-    s.motion_path = "paper";
-    s.speed_mm_s = 1.0;
-    if (background_dn >= 0) s.background_dn = background_dn;
+    const ScenarioOptions s = paper_1mm(occlusion, noise, background_dn);
     const Rig rig = make_rig(s);
     NirRenderer nir(s, rig);
     PlenopticRenderer pr(s, rig);
@@ -382,13 +389,7 @@ int main(int argc, char** argv) {
     std::printf("| condition | nirtrack RMSE px | max px | reported sigma px | ms/frame p50 | p99 | vpDot2 RMSE px | max px | ms/frame p50 | p99 | vpDot2 losses | ratio |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (const char* occ : {"none", "blood", "tissue"}) {
-        ScenarioOptions s;
-        s.occlusion = occ;
-        s.nir_noise = noise;
-        s.motion_path = "paper";
-        s.speed_mm_s = 1.0;
-        if (background_dn >= 0) s.background_dn = background_dn;
-        const Frames f = render(s, frames);
+        const Frames f = render(paper_1mm(occ, noise, background_dn), frames);
         const Result2D ours = run_ours(f, blob);
 #ifdef NIRTRACK_HAVE_VISP
         const Result2D vp = run_vpdot2(f);

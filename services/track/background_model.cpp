@@ -41,17 +41,16 @@ void BackgroundModel::learn(const ImageView8& image, double u, double v, double 
         return;
     }
     // The circles that can reach this band.
-    thread_local std::vector<BackgroundCircle> near;
-    near.clear();
+    near_.clear();
     for (const BackgroundCircle& c : covered) {
         const double d = std::hypot(c.u - u, c.v - v);
-        if (d < r_out + c.radius && !(d + c.radius <= r_in)) near.push_back(c);  // not one wholly inside the band's hole (its own)
+        if (d < r_out + c.radius && !(d + c.radius <= r_in)) near_.push_back(c);  // not one wholly inside the band's hole (its own)
     }
     const int cap = std::clamp(max_count, 1, 255);
     for_annulus(u, v, r_in, r_out, width_, height_, 1, [&](int x, int y) {
         const uint8_t g = image.data[static_cast<size_t>(y) * image.stride + x];
         if (g >= gray_min) return;
-        for (const BackgroundCircle& c : near) {
+        for (const BackgroundCircle& c : near_) {
             const double cx = x - c.u, cy = y - c.v;
             if (cx * cx + cy * cy < c.radius * c.radius) return;
         }

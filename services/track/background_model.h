@@ -97,6 +97,7 @@ private:
     std::vector<float> mean_;
     std::vector<uint32_t> seen_;          // frame of the last view; 0: never
     std::vector<uint8_t> count_;          // views averaged, up to max_count
+    std::vector<BackgroundCircle> near_;  // learn(): the covered circles that reach its band
 };
 
 }  // namespace nirtrack::track

@@ -282,41 +282,22 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
     // blurred blob's tails fall on it evenly and do not tilt it.
     const double ring_in = r_eq * std::sqrt(blob.axis_ratio) + gap, ring_out = ring_in + p.ring_px;
     const auto fit_annulus = [&](double cu, double cv) {
-        const int x0 = std::max(0, static_cast<int>(std::floor(cu - ring_out - 1)));
-        const int x1 = std::min(w, static_cast<int>(std::ceil(cu + ring_out + 2)));
-        const int y0 = std::max(0, static_cast<int>(std::floor(cv - ring_out - 1)));
-        const int y1 = std::min(h, static_cast<int>(std::ceil(cv + ring_out + 2)));
-        const double lo2 = (ring_in - 0.5) * (ring_in - 0.5), hi2 = (ring_out + 0.5) * (ring_out + 0.5);
+        const double lo2 = (ring_in - 0.5) * (ring_in - 0.5);
         // Inside [in + 0.5, out - 0.5] the weight is 1: no square root.
         const double full_lo2 = (ring_in + 0.5) * (ring_in + 0.5), full_hi2 = (ring_out - 0.5) * (ring_out - 0.5);
         annulus_.clear();
-        for (int y = y0; y < y1; ++y) {
-            const uint8_t* row = image_.data + static_cast<size_t>(y) * image_.stride;
-            const double dy = y - cv;
-            if (dy * dy >= hi2) continue;
-            // This row's pixels of the ring: two runs, left and right of the
-            // inner circle (one run where the row misses it); one pixel of slack.
-            const double outer = std::sqrt(hi2 - dy * dy), hole = dy * dy < lo2 ? std::sqrt(lo2 - dy * dy) : 0.0;
-            const int left = std::max(x0, static_cast<int>(std::floor(cu - outer)) - 1);
-            const int right = std::min(x1, static_cast<int>(std::ceil(cu + outer)) + 2);
-            const int hole_from = hole > 0 ? std::max(left, static_cast<int>(std::ceil(cu - hole)) + 1) : right;
-            const int hole_to = hole > 0 ? std::min(right, std::max(hole_from, static_cast<int>(std::floor(cu + hole)) - 1))
-                                          : right;
-            for (int x = left; x < right; ++x) {
-                if (x == hole_from) x = hole_to;  // skip the inside of the inner circle
-                if (x >= right) break;
-                const double dx = x - cu;
-                const double d2 = dx * dx + dy * dy;
-                if (d2 <= lo2 || d2 >= hi2 || row[x] >= p.gray_min) continue;
-                double a = 1.0;  // > 0 everywhere strictly between lo2 and hi2
-                if (d2 < full_lo2 || d2 > full_hi2) {
-                    const double d = std::sqrt(d2);
-                    a = std::min({1.0, d - (ring_in - 0.5), (ring_out + 0.5) - d});
-                }
-                annulus_.push_back({static_cast<float>(dx), static_cast<float>(dy), static_cast<float>(row[x]),
-                                    static_cast<float>(a)});
+        for_annulus(cu, cv, ring_in - 0.5, ring_out + 0.5, w, h, 1, [&](int x, int y) {
+            const double dx = x - cu, dy = y - cv;
+            const double d2 = dx * dx + dy * dy;
+            const uint8_t g = image_.data[static_cast<size_t>(y) * image_.stride + x];
+            if (d2 <= lo2 || g >= p.gray_min) return;
+            double a = 1.0;  // > 0 everywhere strictly between lo2 and hi2
+            if (d2 < full_lo2 || d2 > full_hi2) {
+                const double d = std::sqrt(d2);
+                a = std::min({1.0, d - (ring_in - 0.5), (ring_out + 0.5) - d});
             }
-        }
+            annulus_.push_back({static_cast<float>(dx), static_cast<float>(dy), static_cast<float>(g), static_cast<float>(a)});
+        });
         if (annulus_.size() < 12) return false;
         double fit[3];
         if (!fit_plane(annulus_, fit)) return false;
