@@ -49,6 +49,8 @@ struct TrackOptions {
                                      "command: only tracking/commands start markers", {"auto", "command"});
         s.add("track.predict_to_publish", &p.predict_to_publish,
               "fused: predict positions to the publish time (MarkerArray.predicted_stamp_ns) instead of the exposure");
+        s.add("track.predict_z_from_pose", &p.predict_z_from_pose,
+              "predict_to_publish: a tool marker's z extrapolated with its smoothed pose z's velocity, not the 3D filter's");
         s.add("track.max_markers", &t.max_markers, "most markers tracked at once", 1, 256);
         s.add("track.tool_file", &tool_file, "fixture definitions (YAML, see docs/tracking.md); empty: no tools");
         s.add("calibration.files", &calibration_files,

@@ -276,7 +276,7 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
     }
     const bool ready = three_d_ready_locked();
     const bool depth = ready && last_depth_stamp_ns_ != 0;
-    const int64_t now = realtime_ns();
+    const int64_t now = options_.publish_clock ? options_.publish_clock() : realtime_ns();
     const int64_t publish_stamp = options_.predict_to_publish ? std::max(now, stamp) : stamp;
 
     out.markers.header().stamp_ns(stamp);
@@ -312,7 +312,17 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
         msg::DepthSource source = msg::DEPTH_NONE;
         int64_t depth_stamp = 0;
         if (ready && options_.mode == "fused") {
-            const Estimate3D e = options_.predict_to_publish ? s.filter->predict_to(publish_stamp) : s.filter->estimate();
+            Estimate3D e = s.filter->estimate();
+            if (options_.predict_to_publish && e.valid) {
+                const Estimate3D at_frame = e;
+                e = s.filter->predict_to(publish_stamp);
+                // z from the smoothed pose z's velocity where this frame has one:
+                // the filter's own z velocity follows the pose's noise.
+                if (s.pose_z_stamp_ns == stamp && options_.predict_z_from_pose) {
+                    const double dt = static_cast<double>(publish_stamp - stamp) * 1e-9;
+                    e.position_mm.z() = at_frame.position_mm.z() + s.pose_z_velocity_mm_s * dt;
+                }
+            }
             if (e.valid) {
                 have = true;
                 p = e.position_mm;
@@ -341,7 +351,10 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
     }
     out.markers.processing_latency_ns(realtime_ns() - received_ns);
     out.publish_markers = options_.mode != "full_3d";
-    fill_tools(positions, out.markers.header(), out);
+    // The tools' poses are for the time their markers' positions are for.
+    msg::Header tool_header = out.markers.header();
+    if (options_.predict_to_publish) tool_header.stamp_ns(publish_stamp);
+    fill_tools(positions, tool_header, out);
     fill_requests(positions, z_sigma, out.markers.header(), out);
     return Status::ok();
 }
@@ -550,7 +563,11 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
                     ip.switch_per_frame = options_.tool_pnp_smooth_switch;
                     it = track.pose_z.emplace(id, Imm1D(ip)).first;
                 }
-                z = it->second.update(stamp, raw, std::max(1e-3, pose_sigma)).position_mm;
+                const ImmEstimate smoothed = it->second.update(stamp, raw, std::max(1e-3, pose_sigma));
+                z = smoothed.position_mm;
+                MarkerState3D& m = markers_.at(id);
+                m.pose_z_velocity_mm_s = smoothed.velocity_mm_s;
+                m.pose_z_stamp_ns = stamp;
             }
             if (!anchored) continue;
             const double sigma = std::max(options_.tool_pnp_sigma_mm, pose_sigma);

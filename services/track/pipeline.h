@@ -44,6 +44,12 @@ struct PipelineOptions {
     std::string mode = "fused";           // fused, hybrid, full_3d
     std::string init = "auto";            // auto: detect every blob on the first frame that has any; command
     bool predict_to_publish = false;      // positions predicted to the publish time
+    // The publish time predict_to_publish predicts to; empty: the host clock
+    // (realtime_ns). Benchmarks on simulated time set their own.
+    std::function<int64_t()> publish_clock;
+    // predict_to_publish: a tool marker's z extrapolated with its smoothed
+    // pose z's velocity (tools.pose_smooth) instead of the 3D filter's.
+    bool predict_z_from_pose = true;
     std::string camera = "nir";           // calibration/camera key of the NIR camera
     std::string plenoptic_registration = "nir_T_plenoptic";
     std::string base_registration = "world_T_nir";  // empty: no base frame
@@ -160,6 +166,10 @@ private:
         bool used_uv = false;           // this frame's centre went into the 3D filter
         Blob blob;
         uint32_t frames_unseen = 0;
+        // The z velocity of its tool's smoothed pose z (tools.pose_smooth) at
+        // pose_z_stamp_ns: what predict_to_publish extrapolates z with.
+        double pose_z_velocity_mm_s = 0;
+        int64_t pose_z_stamp_ns = 0;
     };
     void count(const std::string& name, uint64_t delta = 1) const;
     void apply_commands(const ImageView8& view, int64_t stamp, FrameOutputs& out);

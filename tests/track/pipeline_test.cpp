@@ -490,3 +490,70 @@ TEST(Pipeline, ToolPoseZIsSmoothedWhereTheMotionIsSmooth) {
     EXPECT_LT(with, 0.5 * without);
     EXPECT_LT(std::abs(mean_with - mean_without), 0.05);  // no lag of its own on a steady motion
 }
+
+// track.predict_to_publish: each frame's positions are predicted to the
+// publish time (MarkerArray.predicted_stamp_ns), and the tools' poses with
+// them (their header stamp is that time). The square tool moves sideways at
+// 5 mm/s and away from the camera at 1 mm/s in noisy images; 40 ms after
+// each exposure the published positions are where the markers are then,
+// not 0.2 mm behind. A tool marker's z is extrapolated with its smoothed
+// pose z's velocity (track.predict_z_from_pose), which passes less of the
+// pose's noise than the 3D filter's z velocity.
+TEST(Pipeline, PredictToPublishGivesThePositionsAtThePublishTime) {
+    struct Errors {
+        double x_rms = 0, z_rms = 0;
+        int n = 0;
+    };
+    const auto run = [](bool predict, bool z_from_pose) {
+        const int64_t lead_ns = 40'000'000;
+        int64_t t = 1'000'000'000;
+        PipelineOptions options = square_options();
+        options.predict_to_publish = predict;
+        options.predict_z_from_pose = z_from_pose;
+        options.publish_clock = [&t, lead_ns] { return t + lead_ns; };
+        const ToolDefinition tool = square_tool();
+        Counters c;
+        TrackingPipeline p(options, {tool}, c.fn());
+        calibrate_for_square(p);
+        const auto x_at = [](double s) { return -12.0 + 5.0 * s; };
+        const auto z_at = [](double s) { return 200.0 + 1.0 * s; };
+        FrameOutputs out;
+        DepthOutputs d;
+        Errors e;
+        for (int k = 0; k < 100; ++k) {
+            const double s = 0.05 * k;
+            const double cx = 159.5, cy = 119.5, f = 600, z = z_at(s);
+            TestImage img(320, 240);
+            for (const auto& m : tool.layout_mm) img.dome(cx + f * (m.x() + x_at(s)) / z, cy + f * m.y() / z, 10 * 200 / z, 190);
+            img.noise(2.0, 500 + static_cast<uint64_t>(k));
+            EXPECT_TRUE(p.process_frame(frame(img, t += 50'000'000), 0, out = {}));
+            if (k % 4 == 1) {
+                EXPECT_TRUE(p.process_depth(plane(320, 240, static_cast<float>(z), t), d = {}));
+            }
+            if (k < 40 || out.markers.markers().size() != 4u) continue;
+            EXPECT_EQ(out.markers.predicted_stamp_ns(), predict ? t + lead_ns : 0);
+            EXPECT_TRUE(out.publish_tools);
+            EXPECT_EQ(out.tools.header().stamp_ns(), predict ? t + lead_ns : t);
+            // The markers' mean against the tool's centre at the publish time.
+            const double then = s + 1e-9 * static_cast<double>(lead_ns);
+            Eigen::Vector3d mean(0, 0, 0);
+            for (const auto& m : out.markers.markers()) mean += geometry::from_msg(m.position_nir_mm());
+            mean /= 4;
+            e.x_rms += std::pow(mean.x() - x_at(then), 2);
+            e.z_rms += std::pow(mean.z() - z_at(then), 2);
+            ++e.n;
+        }
+        EXPECT_EQ(e.n, 60);
+        e.x_rms = std::sqrt(e.x_rms / std::max(1, e.n));
+        e.z_rms = std::sqrt(e.z_rms / std::max(1, e.n));
+        return e;
+    };
+    const Errors late = run(false, true), predicted = run(true, true), filter_z = run(true, false);
+    std::printf("40 ms after the exposure: x error %.4f mm at the exposure's estimate, %.4f mm predicted; z %.4f / "
+                "%.4f mm (predicted with the pose z's velocity / the filter's)\n",
+                late.x_rms, predicted.x_rms, predicted.z_rms, filter_z.z_rms);
+    EXPECT_NEAR(late.x_rms, 0.2, 0.03);  // 5 mm/s x 40 ms behind
+    EXPECT_LT(predicted.x_rms, 0.03);
+    EXPECT_LT(predicted.z_rms, 0.1);
+    EXPECT_LT(predicted.z_rms, filter_z.z_rms);
+}
