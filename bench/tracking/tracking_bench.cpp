@@ -234,10 +234,29 @@ struct ToolError {
     int samples = 0, frames = 0;
 };
 
-ToolError run_tool(const char* occlusion, bool noise, const track::BlobParams& blob, int frames, double depth_noise_mm,
-                   bool pose_smooth, double pose_accel, double background_dn) {
-    const ScenarioOptions s = paper_1mm(occlusion, noise, background_dn);
+// The tool section's settings beyond the blob detector's.
+struct ToolCase {
+    int frames = 440;            // --tool-frames: 20 s after the first 2 s
+    double depth_noise_mm = 0.4;  // --depth-noise: white noise on the rendered depth, mm
+    bool pose_smooth = true;      // --no-pose-smooth: track.tools.pose_smooth off
+    double pose_accel = -1;       // --pose-accel: its smooth model's acceleration noise, mm/s^2 (< 0: the default)
+    double background_dn = -1;    // --background DN: the scene's NIR background level (< 0: the scenario's)
+    double speed_mm_s = 1.0;      // --tool-speed: along the paper path
+    double lag_ms = 0.0;          // --tool-lag-ms: > 0: predicted this far past each exposure middle (track.predict_to_publish)
+    double exposure_us = -1;      // --tool-exposure-us, --tool-gain: the NIR camera's (< 0: the scenario's, 50 ms, 40)
+    double gain = -1;
+    double fusion_accel = -1;     // --fusion-accel: fusion.accel_mm_s2 (< 0: the default)
+    bool predict_z_from_pose = true;  // --no-predict-z-from-pose: track.predict_z_from_pose off
+};
+
+ToolError run_tool(const char* occlusion, bool noise, const track::BlobParams& blob, const ToolCase& c) {
+    ScenarioOptions s = paper_1mm(occlusion, noise, c.background_dn);
+    s.speed_mm_s = c.speed_mm_s;
+    if (c.exposure_us > 0) s.nir_exposure_us = c.exposure_us;
+    if (c.gain >= 0) s.nir_gain = c.gain;
+    const int frames = c.frames;
     const Rig rig = make_rig(s);
+    const Transform nir_T_world = rig.world_T_nir.inverse();
     NirRenderer nir(s, rig);
     PlenopticRenderer pr(s, rig);
     const std::string dir = "/tmp/nirtrack-tracking-bench-" + std::to_string(::getpid());
@@ -249,15 +268,23 @@ ToolError run_tool(const char* occlusion, bool noise, const track::BlobParams& b
     track::PipelineOptions po;
     po.depth_requests = false;
     po.tracker.blob = blob;
-    po.tool_pnp_smooth = pose_smooth;
-    if (pose_accel > 0) po.tool_pnp_smooth_accel_mm_s2 = pose_accel;
+    po.tool_pnp_smooth = c.pose_smooth;
+    if (c.pose_accel > 0) po.tool_pnp_smooth_accel_mm_s2 = c.pose_accel;
+    if (c.fusion_accel > 0) po.fusion.accel_mm_s2 = c.fusion_accel;
+    const int64_t lag_ns = static_cast<int64_t>(std::llround(c.lag_ms * 1e6));
+    int64_t frame_stamp = 0;
+    if (lag_ns > 0) {
+        po.predict_to_publish = true;
+        po.predict_z_from_pose = c.predict_z_from_pose;
+        po.publish_clock = [&frame_stamp, lag_ns] { return frame_stamp + lag_ns; };
+    }
     track::TrackingPipeline p(po, tools);
     setup_calibration(p, rig);
     const msg::PlenopticDescription d = plenoptic_description(rig);
     const double scale = 0.5;
     std::vector<msg::DepthImage> pending;  // rendered, waiting for their 3-frame delay
     std::mt19937 rng(11);
-    std::normal_distribution<float> depth_noise(0.0f, static_cast<float>(depth_noise_mm));
+    std::normal_distribution<float> depth_noise(0.0f, static_cast<float>(c.depth_noise_mm));
     std::vector<Eigen::Vector3d> err;
     Frames f;
     f.w = rig.nir.width_px;
@@ -270,6 +297,7 @@ ToolError run_tool(const char* occlusion, bool noise, const track::BlobParams& b
         const SceneState scene = scene_at(s, rig, t);
         const NirFrameTruth truth = nir.render(scene, s.nir_exposure_us, s.nir_gain, static_cast<uint64_t>(k), f.images[0].data(), f.w);
         f.stamps[0] = 1'000'000'000LL + static_cast<int64_t>(std::llround(t * 1e9));
+        frame_stamp = f.stamps[0];
         track::FrameOutputs out;
         (void)p.process_frame(image_msg(f, 0), 0, out);
         if (k % 4 == 0) {
@@ -286,7 +314,13 @@ ToolError run_tool(const char* occlusion, bool noise, const track::BlobParams& b
         if (k < 40 || out.markers.markers().size() != truth.markers.size()) continue;
         Eigen::Vector3d mean(0, 0, 0), truth_mean(0, 0, 0);
         for (const auto& m : out.markers.markers()) mean += Eigen::Vector3d(m.position_nir_mm().x(), m.position_nir_mm().y(), m.position_nir_mm().z());
-        for (const auto& m : truth.markers) truth_mean += m.position_nir_mm;
+        if (lag_ns > 0) {  // where the markers are at the publish time
+            for (const auto& m : scene_at(s, rig, t + 1e-9 * static_cast<double>(lag_ns)).markers) {
+                truth_mean += nir_T_world * m.position_world_mm;
+            }
+        } else {
+            for (const auto& m : truth.markers) truth_mean += m.position_nir_mm;
+        }
         const double n = static_cast<double>(truth.markers.size());
         err.push_back(mean / n - truth_mean / n);
     }
@@ -315,12 +349,9 @@ int main(int argc, char** argv) {
     int frames = 200;
     bool quick = false, noise = true, tool_only = false;
     bool tool_as_rendered = false;  // --tool-as-rendered: the tool section without its noise-free rerun
-    int tool_frames = 440;  // --tool-frames: 20 s after the first 2 s
-    double depth_noise_mm = 0.4;  // --depth-noise: white noise on the rendered depth, mm
-    bool pose_smooth = true;   // --no-pose-smooth: track.tools.pose_smooth off
-    double pose_accel = -1;    // --pose-accel: its smooth model's acceleration noise, mm/s^2 (< 0: the default)
+    ToolCase tool;             // the tool section's settings
     track::BlobParams blob;    // --blob-margin, --floor-sigma, --iters, --ring-gap
-    double background_dn = -1;  // --background DN: the scene's NIR background level (< 0: the scenario's)
+    double& background_dn = tool.background_dn;
     for (int i = 1; i < argc; ++i) {
         if (!std::strcmp(argv[i], "--no-noise")) {
             noise = false;
@@ -338,16 +369,24 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--quick")) quick = true;
         else if (!std::strcmp(argv[i], "--tool-only")) tool_only = true;
         else if (!std::strcmp(argv[i], "--tool-as-rendered")) tool_as_rendered = true;
-        else if (!std::strcmp(argv[i], "--pose-accel") && i + 1 < argc) pose_accel = std::atof(argv[++i]);
-        else if (!std::strcmp(argv[i], "--no-pose-smooth")) pose_smooth = false;
-        else if (!std::strcmp(argv[i], "--depth-noise") && i + 1 < argc) depth_noise_mm = std::atof(argv[++i]);
-        else if (!std::strcmp(argv[i], "--tool-frames") && i + 1 < argc) tool_frames = std::atoi(argv[++i]);
+        else if (!std::strcmp(argv[i], "--pose-accel") && i + 1 < argc) tool.pose_accel = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--no-pose-smooth")) tool.pose_smooth = false;
+        else if (!std::strcmp(argv[i], "--depth-noise") && i + 1 < argc) tool.depth_noise_mm = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--tool-frames") && i + 1 < argc) tool.frames = std::atoi(argv[++i]);
+        else if (!std::strcmp(argv[i], "--tool-speed") && i + 1 < argc) tool.speed_mm_s = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--tool-lag-ms") && i + 1 < argc) tool.lag_ms = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--tool-exposure-us") && i + 1 < argc) tool.exposure_us = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--tool-gain") && i + 1 < argc) tool.gain = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--fusion-accel") && i + 1 < argc) tool.fusion_accel = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--no-predict-z-from-pose")) tool.predict_z_from_pose = false;
         else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
             std::printf("usage: tracking_bench [--frames N] [--quick] [--no-noise] [--background DN]\n"
                         "                      [--blob-margin PX] [--iters N] [--ring-gap F] [--ring-px N] [--floor-sigma K]\n"
                         "                      [--box-ring] [--no-background-model]\n"
                         "                      [--tool-only] [--tool-frames N] [--tool-as-rendered] [--depth-noise MM]\n"
-                        "                      [--no-pose-smooth] [--pose-accel MM_S2]\n"
+                        "                      [--no-pose-smooth] [--pose-accel MM_S2] [--tool-speed MM_S] [--tool-lag-ms MS]\n"
+                        "                      [--tool-exposure-us US] [--tool-gain G] [--fusion-accel MM_S2]\n"
+                        "                      [--no-predict-z-from-pose]\n"
                         "2D accuracy vs ViSP vpDot2, time per frame, 3D update per depth frame, and the tool's 3D error\n"
                         "in process (docs/performance.md).\n"
                         "The blob options set the detector's blob.centroid_margin_px, centroid_iterations,\n"
@@ -355,7 +394,11 @@ int main(int argc, char** argv) {
                         "background_model (off: --no-background-model); --background the scene's NIR background level.\n"
                         "--tool-only: only the tool section (--tool-frames NIR frames, the first 40 not scored; also\n"
                         "rerun noise-free unless --tool-as-rendered); --depth-noise: white noise on its depth frames;\n"
-                        "--no-pose-smooth, --pose-accel: tools.pose_smooth off, its smooth model's acceleration noise.\n");
+                        "--no-pose-smooth, --pose-accel: tools.pose_smooth off, its smooth model's acceleration noise;\n"
+                        "--tool-speed: the paper path's speed (1 mm/s); --tool-lag-ms: the positions predicted this far\n"
+                        "past each exposure middle (track.predict_to_publish) and scored against the truth then;\n"
+                        "--tool-exposure-us, --tool-gain: the NIR camera's (50000, 40); --fusion-accel: fusion.accel_mm_s2;\n"
+                        "--no-predict-z-from-pose: track.predict_z_from_pose off.\n");
             return 0;
         } else {
             std::fprintf(stderr, "tracking_bench: unknown argument '%s' (see --help)\n", argv[i]);
@@ -363,16 +406,19 @@ int main(int argc, char** argv) {
         }
     }
     if (quick) frames = std::min(frames, 40);
-    if (quick) tool_frames = std::min(tool_frames, 120);
+    if (quick) tool.frames = std::min(tool.frames, 120);
 
     const auto tool_section = [&] {
-        std::printf("\n## The tool's 3D error in process (4-marker fixture, paper path at 1 mm/s, %d frames)\n\n"
+        std::printf("\n## The tool's 3D error in process (4-marker fixture, paper path at %g mm/s, %d frames)\n\n"
                     "The published markers' mean against the truth, each axis' mean removed; depth frames: the true "
-                    "surface + %.2f mm noise, 3 NIR frames late. No robot, no DDS.\n\n", tool_frames - 40, depth_noise_mm);
-        std::printf("| condition | image noise | X mm | Y mm | Z mm | norm mm | frames with the tool |\n|---|---|---|---|---|---|---|\n");
+                    "surface + %.2f mm noise, 3 NIR frames late. No robot, no DDS.", tool.speed_mm_s, tool.frames - 40,
+                    tool.depth_noise_mm);
+        if (tool.lag_ms > 0) std::printf(" Predicted %.1f ms past each exposure middle, scored then.", tool.lag_ms);
+        if (tool.exposure_us > 0 || tool.gain >= 0) std::printf(" NIR exposure %g us, gain %g.", tool.exposure_us, tool.gain);
+        std::printf("\n\n| condition | image noise | X mm | Y mm | Z mm | norm mm | frames with the tool |\n|---|---|---|---|---|---|---|\n");
         for (const bool with_noise : {noise, false}) {
             for (const char* occ : {"none", "blood", "tissue"}) {
-                const ToolError e = run_tool(occ, with_noise, blob, tool_frames, depth_noise_mm, pose_smooth, pose_accel, background_dn);
+                const ToolError e = run_tool(occ, with_noise, blob, tool);
                 std::printf("| %s | %s | %.4f | %.4f | %.4f | %.4f | %d / %d |\n", occ, with_noise ? "yes" : "no", e.x, e.y, e.z,
                             e.norm, e.samples, e.frames);
                 std::fflush(stdout);
