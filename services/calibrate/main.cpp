@@ -11,6 +11,7 @@
 //   nirtrack-calibrate list | use VERSION | check FILE...   (no DDS)
 #include <yaml-cpp/yaml.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <deque>
@@ -938,6 +939,7 @@ int robot_workflow(ServiceContext& ctx, Publishers& pub) {
     std::deque<msg::RobotPose> robot;
     std::deque<msg::MarkerArray> markers;
     std::deque<msg::ToolPoseArray> tool_poses;
+    std::atomic<bool> warned_predicted{false};
     ReaderSet readers;
     auto keep = [&](auto r) { return readers.keep(std::move(r)); };
     auto progress = Writer<msg::CalibrationProgress>::create(ctx.participant, "calibration/progress", QosClass::kStatus);
@@ -949,6 +951,16 @@ int robot_workflow(ServiceContext& ctx, Publishers& pub) {
             while (robot.size() > 1000) robot.pop_front();
         })) ||
         !keep(Reader<msg::MarkerArray>::create(ctx.participant, o.markers_topic, QosClass::kTelemetry, [&](const msg::MarkerArray& m, const SampleMeta&) {
+            // Predicted positions (track.predict_to_publish) are not where the
+            // markers were at the exposure the pixels and the robot pose are of.
+            if (m.predicted_stamp_ns() != 0) {
+                ctx.status.add_count("robot.predicted_marker_arrays");
+                if (!warned_predicted.exchange(true)) {
+                    log_error("robot workflow: the tracker predicts its positions (track.predict_to_publish): they are "
+                              "not used; run the tracker with track.predict_to_publish=false while calibrating");
+                }
+                return;
+            }
             std::lock_guard<std::mutex> lock(mutex);
             markers.push_back(m);
             while (markers.size() > 40) markers.pop_front();

@@ -58,7 +58,10 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
                 last_exposure = std::max(last_exposure, stamp);
                 if (stamp < first_exposure + skip_ns) return;
                 if (first_evaluated == 0) first_evaluated = stamp;
-                Frame f{static_cast<int64_t>(log_time), stamp, {}, {}};
+                // The positions' own time: the exposure middle, or where the tracker
+                // predicted them to (track.predict_to_publish).
+                const int64_t own = m->predicted_stamp_ns() != 0 ? static_cast<int64_t>(m->predicted_stamp_ns()) : stamp;
+                Frame f{static_cast<int64_t>(log_time), own, {}, {}};
                 bool all_3d = true, any_tracking = false;
                 for (const auto& mk : m->markers()) {
                     const char* src = to_string(mk.depth_source());

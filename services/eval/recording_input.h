@@ -25,7 +25,8 @@ struct InputOptions {
 
 // One measured trajectory twice: stamped when the sample reached the recorder
 // (what a robot would act on: exposes lag, as the paper measured) and at its
-// exposure stamp (what the tracker says it measured).
+// own time: the exposure stamp (what the tracker says it measured), or the
+// time the tracker predicted it to (MarkerArray.predicted_stamp_ns).
 struct TimedTrajectory {
     Trajectory arrival;
     Trajectory exposure;

@@ -63,7 +63,8 @@ std::vector<Encoded> encode_markers(const msg::MarkerArray& a, const BridgeOptio
     std::vector<Encoded> out;
     const bool base = o.frame == "base";
     const std::string reference = base ? reference_name(a.base_frame().to_string()) : o.camera_reference;
-    const int64_t stamp = a.header().stamp_ns();
+    // The time the positions are for: the exposure, or where the tracker predicted them to.
+    const int64_t stamp = a.predicted_stamp_ns() != 0 ? a.predicted_stamp_ns() : a.header().stamp_ns();
     igtl::PointMessage::Pointer points = igtl::PointMessage::New();
     int n_points = 0;
     for (const msg::Marker& m : a.markers()) {

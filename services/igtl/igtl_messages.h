@@ -12,7 +12,9 @@
 //                                          group "NIRF", radius 1.25 mm)
 // Reference: "NIRCam" for the NIR camera frame (the default), or the tracker's
 // base frame (e.g. "world" -> "World") with `frame: base`. The message time
-// stamp is the exposure stamp of the NIR frame (acquisition time).
+// stamp is the time the positions are for: the exposure stamp of the NIR frame
+// (acquisition time), or with the tracker's track.predict_to_publish the time
+// it predicted them to (MarkerArray.predicted_stamp_ns, ToolPoseArray's stamp).
 // Markers that are only predicted (OCCLUDED, LOST, no measured 3D) are not
 // sent: a receiver keeps the last transform it got, which is what Slicer shows.
 #pragma once
