@@ -6,13 +6,15 @@
 # separate processes over DDS -- then nirtrack-eval on each recording, and the
 # tables (Markdown + CSV, beside the paper's numbers) and plots in docs/results/.
 #
-#   deploy/experiments.sh                    every condition (~35 min on 2 cores)
-#   deploy/experiments.sh --only 1mm,10mm    some conditions (names or tables I, II, beyond, F6, F7: --list)
+#   deploy/experiments.sh                    every condition (~45 min on 2 cores)
+#   deploy/experiments.sh --only 1mm,10mm    some conditions (names or tables I, II, beyond, pred, F6, F7: --list)
 #   deploy/experiments.sh --seconds 30       shorter runs
 #   deploy/experiments.sh --depth oracle     the bench's oracle depth instead of nirtrack-depth
 #   deploy/experiments.sh --track-set depth.sample=centre   a tracker setting for every run (repeatable)
 #   deploy/experiments.sh --depth-set depth.noise.model=off   a depth-service setting for every run and
 #                                            the calibration (repeatable)
+#   deploy/experiments.sh --nir-set camera.exposure_us=20000   an NIR capture setting for every run (not
+#                                            the calibration; repeatable): the camera's exposure and gain
 #   deploy/experiments.sh --calibration truth   the bench's true calibration files instead of nirtrack-calibrate
 #   deploy/experiments.sh --calibration optics  nirtrack-calibrate with the still board's frames averaged
 #                                            (depth.average_still: the metric model of the optics, not of
@@ -41,6 +43,7 @@ depth=service
 list=false
 track_sets=()
 depth_sets=()
+nir_sets=()
 calibration=service
 keep_calibration=false
 out=""
@@ -52,6 +55,7 @@ while [[ $# -gt 0 ]]; do
     --depth) depth=$2; shift 2 ;;
     --track-set) track_sets+=(--set "$2"); shift 2 ;;
     --depth-set) depth_sets+=(--set "$2"); shift 2 ;;
+    --nir-set) nir_sets+=(--set "$2"); shift 2 ;;
     --calibration) calibration=$2; shift 2 ;;
     --keep-calibration) keep_calibration=true; shift ;;
     --out) out=$2; shift 2 ;;
@@ -82,6 +86,15 @@ conditions=(
   "100mm|paper-10mm.yaml|motion.speed_mm_s=100|30|beyond"
   "cardiac|cardiac.yaml||30|beyond"
 )
+# The same with the tracker predicting each estimate to its publish time (track.predict_to_publish):
+# what a robot acting on the stream at arrival gets without extrapolating itself.
+for c in "static|paper-static.yaml||0" "1mm|paper-1mm.yaml||0" "5mm|paper-5mm.yaml||0" "10mm|paper-10mm.yaml||0" \
+         "blood|paper-blood.yaml||0" "tissue|paper-tissue.yaml||0" "20mm|paper-10mm.yaml|motion.speed_mm_s=20|40" \
+         "50mm|paper-10mm.yaml|motion.speed_mm_s=50|30" "100mm|paper-10mm.yaml|motion.speed_mm_s=100|30" \
+         "cardiac|cardiac.yaml||30"; do
+  IFS='|' read -r n sc ex se <<<"$c"
+  conditions+=("$n-pred|$sc|$ex|$se|pred|track.predict_to_publish=true")
+done
 # Paper Fig. 6: update rate against the number of markers, full 3D against ours (fused).
 for n in 1 2 4 6 8 10; do
   for mode in full_3d fused; do
@@ -189,8 +202,8 @@ run_condition() {  # name scenario extra seconds tracker-sets table
     calsets=(--set "calibration.files=[$cal/nir.yaml,$cal/nir_T_plenoptic.yaml,$cal/world_T_nir.yaml]")
   fi
   # One process at a time: participants that start at the same instant can race for shared-memory ports.
-  "$bin/capture/nirtrack-capture" --domain "$domain" --camera EXP-NIR --instance capture-nir --log-level warn \
-    >"$dir/capture-nir.log" 2>&1 &
+  "$bin/capture/nirtrack-capture" --domain "$domain" --camera EXP-NIR --instance capture-nir \
+    ${nir_sets[@]+"${nir_sets[@]}"} --log-level warn >"$dir/capture-nir.log" 2>&1 &
   pids+=($!); sleep 0.7
   "$bin/capture/nirtrack-capture" --domain "$domain" --camera EXP-PLEN --instance capture-plenoptic --name plenoptic \
     --topic plenoptic/raw --set camera.frame_rate_hz=5 --exposure 20000 --gain 10 --log-level warn \
@@ -225,7 +238,7 @@ run_condition() {  # name scenario extra seconds tracker-sets table
   sed -n 2,4p "$dir/eval.txt" | sed "s/^/  $name: /" >&2
 }
 
-wanted() {  # name: selected by --only (a name, or a table: I, II, beyond, F6, F7)
+wanted() {  # name: selected by --only (a name, or a table: I, II, beyond, pred, F6, F7)
   [[ -z $only || ",$only," == *",$1,"* || ",$only," == *",$2,"* ]]
 }
 selected=0

@@ -179,9 +179,11 @@ def main():
               "at arrival / at exposure: the robot's own noise (estimated from its samples) and its sampling, "
               "the path's motion between a sample's time and the closest robot sample's "
               "([evaluation.md](../evaluation.md#what-it-measures-seed-paper-iif), item 8).\n")
-    md.append("| condition | NIR-3D at arrival | NIR-3D at exposure | floor | spatial | optical tracker | latency mean / p95 [ms] |")
-    md.append("|---|---|---|---|---|---|---|")
-    pts = {"ours": [], "ours_exposure": [], "optical": [], "paper": [], "paper_polaris": []}
+    md.append("*predicted*: the same condition run with `track.predict_to_publish: true` (each estimate "
+              "predicted to its publish time), at arrival; its floor at arrival in brackets.\n")
+    md.append("| condition | NIR-3D at arrival | NIR-3D at exposure | floor | NIR-3D predicted, at arrival | spatial | optical tracker | latency mean / p95 [ms] |")
+    md.append("|---|---|---|---|---|---|---|---|")
+    pts = {"ours": [], "ours_exposure": [], "ours_predicted": [], "optical": [], "paper": [], "paper_polaris": []}
     for key, speed in SPEEDS + [("cardiac", None)]:
         e = ev.get(key)
         if not e:
@@ -189,13 +191,18 @@ def main():
         t = system(e, "NIR-3D tool, at arrival")
         x = system(e, "NIR-3D tool, at exposure")
         o = system(e, "optical tracker")
+        pr = system(ev.get(key + "-pred", {}), "NIR-3D tool, at arrival")
+        pr_floor = floor_of(pr)
         lat = e.get("latency_ms", {})
-        md.append("| %s | %s | %s | %s | %s | %s | %.1f / %.1f |" % (
-            key, fmt(stat(t, "norm")), fmt(stat(x, "norm")), floors(t, x), fmt(stat(t, "spatial")),
+        md.append("| %s | %s | %s | %s | %s | %s | %s | %.1f / %.1f |" % (
+            key, fmt(stat(t, "norm")), fmt(stat(x, "norm")), floors(t, x),
+            ("%s [%.3f]" % (fmt(stat(pr, "norm")), pr_floor) if pr_floor else fmt(stat(pr, "norm"))) if pr else "not run",
+            fmt(stat(t, "spatial")),
             fmt(stat(o, "norm")) if o else (opt_note(e) or "—"), lat.get("mean") or 0, lat.get("p95") or 0))
         if speed is not None:
             if t: pts["ours"].append((speed, t["norm"]["rmse_mm"]))
             if x: pts["ours_exposure"].append((speed, x["norm"]["rmse_mm"]))
+            if pr: pts["ours_predicted"].append((speed, pr["norm"]["rmse_mm"]))
             if o: pts["optical"].append((speed, o["norm"]["rmse_mm"]))
             if key in PAPER_T1:
                 pts["paper"].append((speed, PAPER_T1[key][1][0]))
@@ -288,12 +295,19 @@ def main():
             checks.append(("… what a measurement without any error would score (the reference's floor)",
                            "%.3f / %.3f = %.2f× at arrival, %.3f / %.3f = %.2f× at exposure" %
                            (f10, fs, f10 / fs, f10x, fs, f10x / fs), None))
+    sp, s10p, s1p = norm("static-pred"), norm("10mm-pred"), norm("1mm-pred")
+    f10p = floor_of(system(ev.get("10mm-pred", {}), "NIR-3D tool, at arrival"))
+    if sp and s10p:
+        checks.append(("… predicted to the publish time (`track.predict_to_publish`)",
+                       "%.3f / %.3f = %.2f×%s" % (s10p, sp, s10p / sp,
+                                                 " (floor %.2f×)" % (f10p / sp) if f10p else ""), s10p <= 1.2 * sp))
     if s:
         checks.append(("static error < the paper's 1.42 mm", "%.2f mm" % s, s < 1.42))
-    for k, v in (("blood", b), ("tissue", ti)):
-        if v and s1:
-            checks.append(("%s within 10 %% of unoccluded (1 mm/s; lower is not a miss)" % k,
-                           "%.3f vs %.3f mm (%+.0f %%)" % (v, s1, 100 * (v / s1 - 1)), v / s1 - 1 <= 0.10))
+    for k, v, u, how in (("blood", b, s1, ""), ("tissue", ti, s1, ""),
+                         ("blood", norm("blood-pred"), s1p, ", predicted"), ("tissue", norm("tissue-pred"), s1p, ", predicted")):
+        if v and u:
+            checks.append(("%s within 10 %% of unoccluded (1 mm/s%s; lower is not a miss)" % (k, how),
+                           "%.3f vs %.3f mm (%+.0f %%)" % (v, u, 100 * (v / u - 1)), v / u - 1 <= 0.10))
     if norm("100mm"):
         checks.append(("100 mm/s reported", "%.2f mm" % norm("100mm"), True))
     md.append("| target | measured | met |")
@@ -338,6 +352,14 @@ def main():
     bl_n, bl_z = rmse("blood", "NIR-3D tool, at arrival"), rmse("blood", "NIR-3D tool, at arrival", "z")
     blood_pct = "%+.0f %%" % (100 * (bl_n / un_n - 1)) if bl_n and un_n else "n/a"
     blood_z = "%.3f against %.3f mm" % (bl_z, un_z) if bl_z and un_z else "n/a"
+    pred_text = ""
+    if sp and s10p:
+        pred_text = (" Predicted to the publish time (`track.predict_to_publish: true`, the *predicted* column) the "
+                     "lag goes: 10 mm/s %.3f mm at arrival against %.3f static, %.2f× (1 mm/s %s); what is left is "
+                     "the prediction where the path turns, where no causal predictor can know the turn before it "
+                     "sees it. These tables' other columns measure the default, which publishes the estimate at "
+                     "the exposure stamp (it keeps every position a measurement; `nirtrack-calibrate`'s robot "
+                     "workflow needs that)." % (s10p, sp, s10p / sp, "%.3f" % s1p if s1p else "not run"))
     ce = rmse("cardiac", "NIR-3D tool, at exposure")
     cardiac_exp = "%.2f mm at exposure" % ce if ce else "not run here"
     floor_text = ""
@@ -356,16 +378,15 @@ def main():
                                           f10x, f10x / fs))
     md.append("\nWhy, where known:\n\n" + floor_text +
               "- **Lag is most of what is left at speed.** " + lag_text + "." +
-              exp_text + " `track.predict_to_publish: true` predicts each estimate to its publish time (10 mm/s "
-              "0.10 mm at arrival, static 0.05, 2.0× in the runs of 2026-12-14: what is left is the prediction at "
-              "the path's reversals; [performance.md](../performance.md)); these runs measure the default, which "
-              "publishes the estimate at the exposure stamp. No causal estimator can meet the 1.2× target at "
+              exp_text + pred_text + " No causal estimator can meet the 1.2× target at "
               "arrival with this camera: the exposure's second half (25 ms at the paper's 50 ms) and the frame's "
-              "transfer over 1 GbE (~18 ms) put ≥ 43 ms between a position and its arrival, and at the path's "
-              "four corners a lap (the velocity turns by ~19 mm/s) even a predictor that knew the velocity "
-              "exactly until each corner and saw the turn at once errs by 0.040 mm RMS at 45 ms (0.84 mm at "
-              "worst; the paper's path at 10 mm/s, computed): with the floor 0.068 mm, 1.36× static. 1.2× needs "
-              "≤ 31 ms (0.023 mm) and nothing else wrong.\n"
+              "readout and transfer (~16 ms on the bench, ~18 ms for a real 2 MB frame on 1 GbE) put ≥ 40 ms "
+              "between a position and its arrival, and where the paper's path turns (12 times a lap: 8 "
+              "reversals at the box's corners, 4 changes of diagonal at its centre) even a predictor that knew "
+              "the velocity exactly until each turn and saw the turn at once errs by 0.038 mm RMS at 42 ms "
+              "(computed on the path at 10 mm/s; one that takes the velocity from the last two of perfect 20 Hz "
+              "positions, 0.057 mm): with the floor, ≥ 1.3× static. 1.2× needs ≤ 31 ms and nothing else wrong; "
+              "with a 20 ms exposure (26 ms) we measured 1.47× ([performance.md](../performance.md)).\n"
               "- **The tool's z comes from its pose in every NIR frame** (decision 24): the fixture's layout "
               "seen by the NIR camera gives its distance to ~0.05 mm at 20 Hz. Since 2026-12-15 that z is used as "
               "the NIR calibration and the layout give it (`tools.pose_anchor: calibration`, decision 29); until "
@@ -472,9 +493,10 @@ def speed_svg(pts):
             u = i - 1 + (speed - xs[i - 1]) / (xs[i] - xs[i - 1])
         return pad + u / (len(xs) - 1) * (W - 2 * pad), H - pad - err / ymax * (H - 2 * pad)
 
-    colours = {"ours": "#d62728", "ours_exposure": "#ff9896", "optical": "#1f77b4", "paper": "#7f7f7f",
-               "paper_polaris": "#aec7e8"}
+    colours = {"ours": "#d62728", "ours_exposure": "#ff9896", "ours_predicted": "#2ca02c", "optical": "#1f77b4",
+               "paper": "#7f7f7f", "paper_polaris": "#aec7e8"}
     labels = {"ours": "NIR-3D (ours, at arrival)", "ours_exposure": "NIR-3D (ours, at exposure)",
+              "ours_predicted": "NIR-3D (ours, predicted to publish, at arrival)",
               "optical": "optical tracker (bench)", "paper": "NIR-3D (paper)", "paper_polaris": "Polaris (paper)"}
     o = ["<svg xmlns='http://www.w3.org/2000/svg' width='%d' height='%d' font-family='sans-serif' font-size='12'>" % (W, H),
          "<rect width='100%' height='100%' fill='white'/>",
