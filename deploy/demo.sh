@@ -19,6 +19,8 @@
 #   NIRTRACK_DEMO_MODE=hybrid deploy/demo.sh   the paper's hybrid 2D/3D instead
 #   NIRTRACK_DEMO_DEPTH=oracle deploy/demo.sh  the bench's true depth (published 150 ms late,
 #                                    like a computation) instead of nirtrack-depth
+#   NIRTRACK_DEMO_PREDICT=1 deploy/demo.sh     the tracker predicts its positions to the
+#                                    publish time (track.predict_to_publish): less lag at arrival
 #   The web console (nirtrack-console) runs beside it on http://127.0.0.1:8080/
 #   (NIRTRACK_DEMO_CONSOLE_PORT); the demo prints its URL with the command token.
 #   The full experiment set (Tables I-II, Figs. 6-7, speeds): deploy/experiments.sh
@@ -61,9 +63,11 @@ if [[ $depth_from == service ]]; then
   "$bin/depth/nirtrack-depth" --domain "$domain" --mode targeted --log-level warn >"$out/depth.log" 2>&1 &
 fi
 cal=$out/bench/calibration
+track_sets=()
+[[ ${NIRTRACK_DEMO_PREDICT:-0} == 1 ]] && track_sets=(--set track.predict_to_publish=true)
 "$bin/track/nirtrack-track" --domain "$domain" --mode "$mode" --tools "$out/bench/fixture.yaml" \
   --set "calibration.files=[$cal/nir.yaml,$cal/nir_T_plenoptic.yaml,$cal/world_T_nir.yaml]" \
-  >"$out/track.log" 2>&1 &
+  ${track_sets[@]+"${track_sets[@]}"} >"$out/track.log" 2>&1 &
 "$bin/record/nirtrack-record" --domain "$domain" --out "$out/run.mcap" --set 'record.exclude_topics=[plenoptic/raw]' \
   --log-level warn >"$out/record.log" 2>&1 &
 rec=$!
