@@ -352,14 +352,20 @@ def main():
     bl_n, bl_z = rmse("blood", "NIR-3D tool, at arrival"), rmse("blood", "NIR-3D tool, at arrival", "z")
     blood_pct = "%+.0f %%" % (100 * (bl_n / un_n - 1)) if bl_n and un_n else "n/a"
     blood_z = "%.3f against %.3f mm" % (bl_z, un_z) if bl_z and un_z else "n/a"
+    pn = rmse("patch")
+    patch_text = "%.2f mm" % pn if pn else "error"
     pred_text = ""
     if sp and s10p:
         pred_text = (" Predicted to the publish time (`track.predict_to_publish: true`, the *predicted* column) the "
-                     "lag goes: 10 mm/s %.3f mm at arrival against %.3f static, %.2f× (1 mm/s %s); what is left is "
+                     "lag goes: 10 mm/s %.3f mm at arrival against %.3f static, %.2f× (1 mm/s %s%s); what is left is "
                      "the prediction where the path turns, where no causal predictor can know the turn before it "
-                     "sees it. These tables' other columns measure the default, which publishes the estimate at "
+                     "sees it, and the pose z's noise, which passes into the predicted z through its velocity (more "
+                     "under tissue, whose ratio to unoccluded grows as the lag goes from both). These tables' other columns measure the default, which publishes the estimate at "
                      "the exposure stamp (it keeps every position a measurement; `nirtrack-calibrate`'s robot "
-                     "workflow needs that)." % (s10p, sp, s10p / sp, "%.3f" % s1p if s1p else "not run"))
+                     "workflow needs that)." % (s10p, sp, s10p / sp, "%.3f" % s1p if s1p else "not run",
+                                                 "; blood %+.0f %%, tissue %+.0f %% of it" % (
+                                                     100 * (norm("blood-pred") / s1p - 1), 100 * (norm("tissue-pred") / s1p - 1))
+                                                 if s1p and norm("blood-pred") and norm("tissue-pred") else ""))
     ce = rmse("cardiac", "NIR-3D tool, at exposure")
     cardiac_exp = "%.2f mm at exposure" % ce if ce else "not run here"
     floor_text = ""
@@ -370,8 +376,8 @@ def main():
             "noise (the KUKA LWR 4+'s repeatability, `sim.robot_noise_mm`), and the protocol compares with its "
             "closest sample: a measurement without any error scores %.3f mm static (the speed table's *floor*), "
             "which is our static error. At 10 mm/s at arrival the floor is %.3f mm, %.2f× static (the closest "
-            "robot sample is up to 5 ms away; how far depends on the latency's spread, 1.11–1.21× in the runs "
-            "of 2026-12-15), so the 1.2× target leaves a moving measurement %s of its own, lag included. At "
+            "robot sample is up to 5 ms away; how far depends on the latency's spread, 1.11–1.33× in the runs "
+            "of 2026-12-15 and 2026-12-22), so the 1.2× target leaves a moving measurement %s of its own, lag included. At "
             "exposure a perfect measurement misses it: the robot's samples (100 Hz, at 0, 10, 20 … ms) fall "
             "5 ms from every exposure middle (25, 75 … ms), 0.05 mm at 10 mm/s, and the floor there is "
             "%.3f mm, %.2f× static.\n" % (fs, f10, f10 / fs, "%.3f mm" % own if own >= 0.0005 else "nothing",
@@ -397,7 +403,7 @@ def main():
               "- **Markers not on a tool** (the tissue patch, Table II) still get z from the plenoptic depth "
               "alone: `nirtrack-depth`'s error across the volume (0.42 mm RMSE over the whole depth range, "
               "`depth_bench --poses 48 --by-depth`; the fitted metric model departs from the thin lens by up to "
-              "0.5 mm at the range ends, issue 7) is what their 0.6 mm is made of.\n" +
+              "0.5 mm at the range ends, issue 7) is what their %s is made of.\n" % patch_text +
               ("- **Tissue over the tool** blurs the NIR centres by ~5 px of scatter, and the pose's z, which is "
               "the layout's size in the image (93 px for 8 mm at 250 mm: a centre bias of 0.02 px is 0.05 mm), "
               "takes their errors. Since 2026-12-14 the centroid window takes the blurred tails and each marker's "

@@ -2,7 +2,8 @@
 # tracker, the recorder; the paper's tool test at 10 mm/s): the tool and every
 # marker are aligned to the robot's path and evaluated, the optical tracker too;
 # JSON, Markdown and SVG outputs are written. A recording without the robot
-# reference, and a file that is not a recording, are clear errors.
+# reference, and a file that is not a recording, are clear errors. With the
+# tracker predicting to the publish time, the lag at arrival is mostly gone.
 source "$(dirname "$0")/lib.sh"
 TRACK="$NIRTRACK_BIN/track/nirtrack-track"
 EVAL="$NIRTRACK_BIN/eval/nirtrack-eval"
@@ -61,4 +62,27 @@ rc=0; "$EVAL" "$WORK/norobot.mcap" >"$WORK/e2.txt" 2>&1 || rc=$?
 echo "not mcap" >"$WORK/bad.mcap"
 rc=0; "$EVAL" "$WORK/bad.mcap" >"$WORK/e3.txt" 2>&1 || rc=$?
 [[ $rc -eq 1 ]] && grep -q "magic" "$WORK/e3.txt" || fail "not a recording: exit $rc, $(cat "$WORK/e3.txt")"
+# The tracker predicting its positions to the publish time (track.predict_to_publish): the
+# second time base is then the predicted stamp, and at arrival most of the lag is gone.
+kill -INT "$PID_track"; wait "$PID_track" || fail "tracker exit"
+start track2 "$TRACK" --domain "$DOMAIN" --set "calibration.files=[$C/nir.yaml,$C/nir_T_plenoptic.yaml,$C/world_T_nir.yaml]" \
+  --set track.predict_to_publish=true
+wait_for_log track2 "3D available" 20
+start rec3 "$RECORD" --domain "$DOMAIN" --instance rec3 --out "$WORK/predicted.mcap" \
+  --set 'record.topics=[tracking/markers,sim/robot]'
+wait_for_log rec3 "recording 2 topics"
+sleep 12
+kill -INT "$PID_rec3"; wait "$PID_rec3" || fail "recorder (predicted)"
+"$EVAL" "$WORK/predicted.mcap" --json "$WORK/p.json" >"$WORK/peval.txt" || fail "nirtrack-eval (predicted): $(cat "$WORK/peval.txt")"
+cat "$WORK/peval.txt"
+python3 - "$WORK/e.json" "$WORK/p.json" <<'PY' || fail "evaluation of predicted positions"
+import json, sys
+rows = lambda f: {s["system"]: s["norm"]["rmse_mm"] for s in json.load(open(f))["systems"]}
+plain, pred = rows(sys.argv[1]), rows(sys.argv[2])
+a, x = "NIR-3D tool, at arrival", "NIR-3D tool, at exposure"
+print("at arrival: %.3f mm at the exposure's estimate, %.3f mm predicted (predicted, at its own time: %.3f mm)"
+      % (plain[a], pred[a], pred[x]))
+assert pred[a] < 0.7 * plain[a], (pred, plain)   # the lag mostly gone at arrival ...
+assert pred[x] < 0.7 * plain[a], (pred, plain)   # ... and the predicted stamp is the positions' time, not the exposure's
+PY
 echo PASS
