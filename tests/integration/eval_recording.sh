@@ -77,12 +77,14 @@ kill -INT "$PID_rec3"; wait "$PID_rec3" || fail "recorder (predicted)"
 cat "$WORK/peval.txt"
 python3 - "$WORK/e.json" "$WORK/p.json" <<'PY' || fail "evaluation of predicted positions"
 import json, sys
-rows = lambda f: {s["system"]: s["norm"]["rmse_mm"] for s in json.load(open(f))["systems"]}
+# Across the camera (X, Y): without a tool file z is the depth's here, late, in both runs.
+rows = lambda f: {s["system"]: (s["x"]["rmse_mm"], s["y"]["rmse_mm"]) for s in json.load(open(f))["systems"] if "x" in s}
 plain, pred = rows(sys.argv[1]), rows(sys.argv[2])
 a, x = "NIR-3D tool, at arrival", "NIR-3D tool, at exposure"
-print("at arrival: %.3f mm at the exposure's estimate, %.3f mm predicted (predicted, at its own time: %.3f mm)"
-      % (plain[a], pred[a], pred[x]))
-assert pred[a] < 0.7 * plain[a], (pred, plain)   # the lag mostly gone at arrival ...
-assert pred[x] < 0.7 * plain[a], (pred, plain)   # ... and the predicted stamp is the positions' time, not the exposure's
+print("X / Y at arrival: %.3f / %.3f mm at the exposure's estimate, %.3f / %.3f mm predicted "
+      "(predicted, at its own time: %.3f / %.3f mm)" % (plain[a] + pred[a] + pred[x]))
+for k in range(2):
+    assert pred[a][k] < 0.5 * plain[a][k], (pred, plain)   # the lag mostly gone at arrival ...
+    assert pred[x][k] < 0.5 * plain[a][k], (pred, plain)   # ... and the predicted stamp is the positions' time
 PY
 echo PASS
