@@ -1045,7 +1045,9 @@ int robot_workflow(ServiceContext& ctx, Publishers& pub) {
         if (std::chrono::steady_clock::now() - last_log > std::chrono::seconds(3)) {
             last_log = std::chrono::steady_clock::now();
             log_info("robot: " + std::to_string(poses) + "/" + std::to_string(o.robot_samples) + " fixture poses" + (robot.empty() ? "; no robot poses yet on " + o.robot_topic : "") +
-                     (markers.empty() ? "; no tracked markers yet" : ""));
+                     (markers.empty() ? (warned_predicted ? "; the tracker's marker arrays are predicted (track.predict_to_publish): refused"
+                                                          : "; no tracked markers yet")
+                                      : ""));
             msg::CalibrationProgress p;
             p.header().stamp_ns(realtime_ns());
             p.camera("robot");

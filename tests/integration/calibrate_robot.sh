@@ -3,7 +3,8 @@
 # (targeted), nirtrack-track (fixture file, NIR intrinsics and
 # nir_T_plenoptic) and nirtrack-calibrate robot. Checks world_T_nir against
 # the bench truth (issue 7: <= 0.3 mm) and that the tracker, given it on the
-# durable topic, publishes markers in the robot's base frame at the truth.
+# durable topic, publishes markers in the robot's base frame at the truth; a tracker
+# predicting its positions (track.predict_to_publish) is refused, nothing saved.
 source "$(dirname "$0")/lib.sh"
 DEPTH="$NIRTRACK_BIN/depth/nirtrack-depth"
 TRACK="$NIRTRACK_BIN/track/nirtrack-track"
@@ -59,4 +60,18 @@ rms = math.sqrt(sum(e * e for e in errs) / len(errs))
 print("markers in the world frame: RMS %.2f mm over %d" % (rms, len(errs)))
 assert rms < 5.0, rms   # the depth service's 3D error; the registration adds <= 0.3 mm
 PY
+# A tracker predicting its positions to the publish time (track.predict_to_publish): the robot
+# workflow refuses them with a clear error (not at the pixels' and the robot pose's time) and
+# collects nothing; the calibration in force stays.
+kill -INT "$PID_track"; wait "$PID_track" || fail "tracker exit"
+start track2 "$TRACK" --domain "$DOMAIN" --set "calibration.files=[$B/nir.yaml,$B/nir_T_plenoptic.yaml]" \
+  --tools "$WORK/bench/fixture.yaml" --set track.predict_to_publish=true
+wait_for_log track2 "3D available" 20
+before=$(readlink "$WORK/cal/current")
+rc=0
+"$CAL" robot --domain "$DOMAIN" --dir "$WORK/cal" --fixture "$WORK/bench/fixture.yaml" --samples 120 --set robot.timeout_s=5 \
+  >"$WORK/robot2.log" 2>&1 || rc=$?
+[[ $rc != 0 ]] || { cat "$WORK/robot2.log" >&2; fail "robot workflow on predicted positions succeeded"; }
+grep -q "predicts its positions" "$WORK/robot2.log" && grep -q "predicted (track.predict_to_publish): refused" "$WORK/robot2.log" || { cat "$WORK/robot2.log" >&2; fail "no error about predicted positions"; }
+[[ $(readlink "$WORK/cal/current") == "$before" ]] || fail "the calibration in force changed"
 echo PASS
