@@ -314,12 +314,9 @@ ToolError run_tool(const char* occlusion, bool noise, const track::BlobParams& b
         if (k < 40 || out.markers.markers().size() != truth.markers.size()) continue;
         Eigen::Vector3d mean(0, 0, 0), truth_mean(0, 0, 0);
         for (const auto& m : out.markers.markers()) mean += Eigen::Vector3d(m.position_nir_mm().x(), m.position_nir_mm().y(), m.position_nir_mm().z());
-        if (lag_ns > 0) {  // where the markers are at the publish time
-            for (const auto& m : scene_at(s, rig, t + 1e-9 * static_cast<double>(lag_ns)).markers) {
-                truth_mean += nir_T_world * m.position_world_mm;
-            }
-        } else {
-            for (const auto& m : truth.markers) truth_mean += m.position_nir_mm;
+        // Where the markers are at the publish time (the exposure middle without a lag).
+        for (const auto& m : scene_at(s, rig, t + 1e-9 * static_cast<double>(lag_ns)).markers) {
+            truth_mean += nir_T_world * m.position_world_mm;
         }
         const double n = static_cast<double>(truth.markers.size());
         err.push_back(mean / n - truth_mean / n);

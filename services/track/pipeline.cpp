@@ -314,13 +314,13 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
         if (ready && options_.mode == "fused") {
             Estimate3D e = s.filter->estimate();
             if (options_.predict_to_publish && e.valid) {
-                const Estimate3D at_frame = e;
+                const double z_at_frame = e.position_mm.z();
                 e = s.filter->predict_to(publish_stamp);
                 // z from the smoothed pose z's velocity where this frame has one:
                 // the filter's own z velocity follows the pose's noise.
                 if (s.pose_z_stamp_ns == stamp && options_.predict_z_from_pose) {
                     const double dt = static_cast<double>(publish_stamp - stamp) * 1e-9;
-                    e.position_mm.z() = at_frame.position_mm.z() + s.pose_z_velocity_mm_s * dt;
+                    e.position_mm.z() = z_at_frame + s.pose_z_velocity_mm_s * dt;
                 }
             }
             if (e.valid) {
