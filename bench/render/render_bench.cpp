@@ -41,9 +41,10 @@ void BM_NirFrameNewExposureEveryFrame(benchmark::State& state) {
 }
 BENCHMARK(BM_NirFrameNewExposureEveryFrame)->Unit(benchmark::kMillisecond);
 
-void BM_PlenopticFrame(benchmark::State& state, const char* preset) {
+void BM_PlenopticFrame(benchmark::State& state, const char* preset, const char* scene_kind) {
     ScenarioOptions s;
     s.plenoptic_preset = preset;
+    s.scene_kind = scene_kind;
     const Rig rig = make_rig(s);
     PlenopticRenderer r(s, rig);
     std::vector<uint8_t> frame(static_cast<size_t>(r.width()) * r.height());
@@ -54,8 +55,10 @@ void BM_PlenopticFrame(benchmark::State& state, const char* preset) {
         benchmark::DoNotOptimize(frame.data());
     }
 }
-BENCHMARK_CAPTURE(BM_PlenopticFrame, bench, "bench")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_PlenopticFrame, full, "full")->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK_CAPTURE(BM_PlenopticFrame, bench, "bench", "tool")->Unit(benchmark::kMillisecond);
+// The deforming tissue patch (seed paper Table II): a height field intersected per ray.
+BENCHMARK_CAPTURE(BM_PlenopticFrame, bench_tissue, "bench", "tissue")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PlenopticFrame, full, "full", "tool")->Unit(benchmark::kMillisecond)->Iterations(3);
 
 }  // namespace
 }  // namespace nirtrack::sim

@@ -304,6 +304,24 @@ int run(ServiceContext& ctx) {
         truth_writer->write(gt);
     };
 
+    // A frame that takes longer to render than the camera's frame period
+    // delays the next: the bench then serves fewer frames than configured
+    // (the tissue patch's plenoptic image is the heaviest, ~60 ms on one core
+    // of the 2-core VM: render_bench). Counted, and warned once per camera.
+    auto account_render = [&ctx](const char* camera, int64_t started_ns, const FrameRequest& r, std::atomic<bool>& warned) {
+        const double took_us = 1e-3 * static_cast<double>(monotonic_ns() - started_ns);
+        if (r.triggered || r.frame_period_us <= 0 || took_us <= r.frame_period_us) return;
+        ctx.status.add_count(std::string("camera.") + camera + ".render_overruns");
+        if (!warned.exchange(true)) {
+            log_warn(std::string(camera) + " camera: a frame took " + std::to_string(std::lround(took_us / 1000)) +
+                     " ms to render, longer than its frame period of " +
+                     std::to_string(std::lround(r.frame_period_us / 1000)) +
+                     " ms; the bench serves fewer frames than configured (counter camera." + camera +
+                     ".render_overruns; warned once)");
+        }
+    };
+    std::atomic<bool> nir_overrun_warned{false}, plenoptic_overrun_warned{false};
+
     // GigE Vision cameras.
     std::vector<std::unique_ptr<GigeCameraServer>> servers;
     auto has = [&](const char* name) { return std::find(o.gige_cameras.begin(), o.gige_cameras.end(), name) != o.gige_cameras.end(); };
@@ -318,6 +336,7 @@ int run(ServiceContext& ctx) {
                                                     rig.nir.height_px, s.nir_rate_hz * s.speed_factor,
                                                     s.nir_exposure_us, s.nir_gain);
         auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
+            const int64_t started = monotonic_ns();
             const double t_end = frame_end_time(clock, r);
             const double t = t_end - 0.5e-6 * r.exposure_us;  // exposure middle
             const SceneState scene = scene_at(s, rig, t);
@@ -328,6 +347,7 @@ int run(ServiceContext& ctx) {
             ctx.status.add_count("camera.nir.frames_served");
             const int64_t stamp = clock.stamp_of_t(t);
             nir_frame_rendered(scene, truth, stamp);
+            account_render("nir", started, r, nir_overrun_warned);
             return stamp;
         });
         if (!server) return log_error(server.message()), 1;
@@ -352,6 +372,7 @@ int run(ServiceContext& ctx) {
             rig.plenoptic.sensor_width_px, rig.plenoptic.sensor_height_px, s.plenoptic_rate_hz * s.speed_factor,
             s.plenoptic_exposure_us, s.plenoptic_gain);
         auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
+            const int64_t started = monotonic_ns();
             const double t_end = frame_end_time(clock, r);
             const double t = t_end - 0.5e-6 * r.exposure_us;  // exposure middle
             gige_plenoptic->render(scene_at(s, rig, t), r.exposure_us, r.gain,
@@ -359,6 +380,7 @@ int run(ServiceContext& ctx) {
                                    rig.plenoptic.sensor_width_px);
             copy_region(plen_full, rig.plenoptic.sensor_width_px, rig.plenoptic.sensor_height_px, r);
             ctx.status.add_count("camera.plenoptic.frames_served");
+            account_render("plenoptic", started, r, plenoptic_overrun_warned);
             return clock.stamp_of_t(t);
         });
         if (!server) return log_error(server.message()), 1;

@@ -95,21 +95,16 @@ float PlenopticRenderer::shade(const SceneState& scene, const Eigen::Vector3d& o
         const Eigen::Vector3d o = tool_T_world * origin, d = tool_T_world.linear() * dir;
         if (d.z() < -1e-9) {
             double t = -o.z() / d.z();
-            // Newton iterations on z(t) - h(x(t), y(t)) = 0 (smooth surface + domes).
+            // Newton iterations on z(t) - h(x(t), y(t)) = 0 (the smooth surface; the domes below).
             const double r = scenario_.marker_radius_mm;
-            auto height = [&](double x, double y) {
-                double hgt = surface_height_mm(scenario_, x, y, scene.t_s);
-                return hgt;
-            };
-            for (int it = 0; it < 3 && frame_.tissue; ++it) {
+            for (int it = 0; it < 4 && frame_.tissue; ++it) {
                 const Eigen::Vector3d p = o + t * d;
-                const double f = p.z() - height(p.x(), p.y());
-                const double e = 1e-3;
-                const double hx = (height(p.x() + e, p.y()) - height(p.x() - e, p.y())) / (2 * e);
-                const double hy = (height(p.x(), p.y() + e) - height(p.x(), p.y() - e)) / (2 * e);
+                double hx = 0, hy = 0;
+                const double f = p.z() - frame_.surface.height(p.x(), p.y(), hx, hy);
                 const double df = d.z() - hx * d.x() - hy * d.y();
                 if (std::abs(df) < 1e-12) break;
                 t -= f / df;
+                if (std::abs(f) < 1e-4) break;  // converged (quadratically): the next step is < 1e-7 mm
             }
             Eigen::Vector3d p = o + t * d;
             if (std::abs(p.x()) <= kPlateHalfMm && std::abs(p.y()) <= kPlateHalfMm) {
@@ -152,6 +147,7 @@ void PlenopticRenderer::prepare_frame(const SceneState& scene) {
     frame_.board_T_world = scene.world_T_board.inverse();
     frame_.plenoptic_T_world = rig_.world_T_plenoptic.inverse();
     frame_.tissue = scenario_.scene_kind == "tissue";
+    frame_.surface = TissueSurface(scenario_, scene.t_s);
     frame_.markers_tool.clear();
     for (const SceneMarker& m : scene.markers) frame_.markers_tool.push_back(frame_.tool_T_world * m.position_world_mm);
 }

@@ -62,6 +62,7 @@ private:
     struct FrameConstants {
         Transform tool_T_world, board_T_world, plenoptic_T_world;
         bool tissue = false;
+        TissueSurface surface;  // the surface at the frame's time
         std::vector<Eigen::Vector3d> markers_tool;
     };
     FrameConstants frame_;  // precomputed for the bench preset (empty: computed on the fly)

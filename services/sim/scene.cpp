@@ -141,13 +141,86 @@ std::vector<Eigen::Vector2d> marker_layout(const ScenarioOptions& s) {
     return out;
 }
 
+namespace {
+// The surface's shape (tool frame): a static undulation plus a breathing-like
+// bulge, both smooth. h = 0.6 sin(a x + pa) cos(b y + pb) + bulge(t) g(x, y).
+constexpr double kUndulationMm = 0.6, kUndA = 0.21, kUndPhaseA = 0.4, kUndB = 0.17, kUndPhaseB = -0.2;
+constexpr double kBulgeSigmaMm = 15.0;
+}  // namespace
+
+TissueSurface::TissueSurface(const ScenarioOptions& s, double t)
+    : tissue_(s.scene_kind == "tissue"),
+      bulge_mm_(s.tissue_bulge_mm * 0.5 * (1 - std::cos(2 * kPi * t / s.tissue_bulge_period_s))) {}
+
+double TissueSurface::height(double x, double y) const {
+    if (!tissue_) return 0.0;
+    return kUndulationMm * std::sin(x * kUndA + kUndPhaseA) * std::cos(y * kUndB + kUndPhaseB) +
+           bulge_mm_ * std::exp(-(x * x + y * y) / (2 * kBulgeSigmaMm * kBulgeSigmaMm));
+}
+
+namespace {
+// The surface is separable: sin(a x + pa) cos(b y + pb) and exp(-x^2 / 2s^2)
+// exp(-y^2 / 2s^2). Per axis, those factors and the ones of their
+// derivatives, tabulated at 0.01 mm and interpolated linearly (error below
+// 1e-6 mm), so a ray's Newton step costs no transcendental function.
+struct AxisTable {
+    static constexpr double kHalfMm = 64.0, kStepMm = 0.01;
+    static constexpr int kSize = static_cast<int>(2 * kHalfMm / kStepMm) + 2;
+    std::vector<double> f, df, g;  // undulation factor, its derivative's factor, bulge factor
+    AxisTable(double k, double phase, bool cosine) : f(kSize), df(kSize), g(kSize) {
+        for (int i = 0; i < kSize; ++i) {
+            const double v = -kHalfMm + i * kStepMm;
+            f[i] = cosine ? std::cos(v * k + phase) : std::sin(v * k + phase);
+            df[i] = cosine ? -k * std::sin(v * k + phase) : k * std::cos(v * k + phase);
+            g[i] = std::exp(-v * v / (2 * kBulgeSigmaMm * kBulgeSigmaMm));
+        }
+    }
+    // False outside the table.
+    bool at(double v, double& fv, double& dfv, double& gv) const {
+        const double u = (v + kHalfMm) / kStepMm;
+        if (!(u >= 0.0 && u < kSize - 1)) return false;
+        const int i = static_cast<int>(u);
+        const double w = u - i;
+        fv = f[i] + w * (f[i + 1] - f[i]);
+        dfv = df[i] + w * (df[i + 1] - df[i]);
+        gv = g[i] + w * (g[i + 1] - g[i]);
+        return true;
+    }
+};
+
+const AxisTable& x_table() {
+    static const AxisTable t(kUndA, kUndPhaseA, false);
+    return t;
+}
+const AxisTable& y_table() {
+    static const AxisTable t(kUndB, kUndPhaseB, true);
+    return t;
+}
+}  // namespace
+
+double TissueSurface::height(double x, double y, double& dh_dx, double& dh_dy) const {
+    if (!tissue_) {
+        dh_dx = dh_dy = 0.0;
+        return 0.0;
+    }
+    double fx, dfx, gx, fy, dfy, gy;
+    if (!x_table().at(x, fx, dfx, gx) || !y_table().at(y, fy, dfy, gy)) {
+        fx = std::sin(x * kUndA + kUndPhaseA);
+        dfx = kUndA * std::cos(x * kUndA + kUndPhaseA);
+        fy = std::cos(y * kUndB + kUndPhaseB);
+        dfy = -kUndB * std::sin(y * kUndB + kUndPhaseB);
+        gx = std::exp(-x * x / (2 * kBulgeSigmaMm * kBulgeSigmaMm));
+        gy = std::exp(-y * y / (2 * kBulgeSigmaMm * kBulgeSigmaMm));
+    }
+    const double g = bulge_mm_ * gx * gy;
+    const double inv_s2 = 1.0 / (kBulgeSigmaMm * kBulgeSigmaMm);
+    dh_dx = kUndulationMm * dfx * fy - x * inv_s2 * g;
+    dh_dy = kUndulationMm * fx * dfy - y * inv_s2 * g;
+    return kUndulationMm * fx * fy + g;
+}
+
 double surface_height_mm(const ScenarioOptions& s, double x, double y, double t) {
-    if (s.scene_kind != "tissue") return 0.0;
-    // A static undulation plus a breathing-like bulge, both smooth.
-    const double static_part = 0.6 * std::sin(x * 0.21 + 0.4) * std::cos(y * 0.17 - 0.2);
-    const double bulge = s.tissue_bulge_mm * 0.5 * (1 - std::cos(2 * kPi * t / s.tissue_bulge_period_s)) *
-                         std::exp(-(x * x + y * y) / (2 * 15.0 * 15.0));
-    return static_part + bulge;
+    return TissueSurface(s, t).height(x, y);
 }
 
 SceneState scene_at(const ScenarioOptions& s, const Rig& rig, double t) {
@@ -157,14 +230,13 @@ SceneState scene_at(const ScenarioOptions& s, const Rig& rig, double t) {
     st.world_T_tool = geometry::translation(kWorkCenter + m.offset_mm);
     const double brightness = std::pow(0.74, s.marker_age_days / 7.0);
     const auto layout = marker_layout(s);
+    const TissueSurface surface(s, t);
     for (size_t k = 0; k < layout.size(); ++k) {
         SceneMarker mk;
         mk.id = static_cast<uint32_t>(k);
         const double x = layout[k].x(), y = layout[k].y();
-        const double h = surface_height_mm(s, x, y, t);
-        const double e = 1e-3;
-        const double hx = (surface_height_mm(s, x + e, y, t) - surface_height_mm(s, x - e, y, t)) / (2 * e);
-        const double hy = (surface_height_mm(s, x, y + e, t) - surface_height_mm(s, x, y - e, t)) / (2 * e);
+        double hx = 0, hy = 0;
+        const double h = surface.height(x, y, hx, hy);
         mk.position_world_mm = st.world_T_tool * Eigen::Vector3d(x, y, h);
         mk.normal_world = st.world_T_tool.linear() * Eigen::Vector3d(-hx, -hy, 1.0).normalized();
         mk.brightness = brightness;

@@ -78,6 +78,23 @@ std::vector<Eigen::Vector2d> marker_layout(const ScenarioOptions& scenario);
 // Height of the tissue surface above the tool plane at (x, y) (tool frame).
 double surface_height_mm(const ScenarioOptions& scenario, double x_mm, double y_mm, double t_s);
 
+// The tissue surface at one instant: the bulge's time factor evaluated once,
+// then the height and its analytic gradient per point (the plenoptic renderer
+// intersects it per ray; the same surface as surface_height_mm). A flat
+// surface (height 0) for the tool scene.
+class TissueSurface {
+public:
+    TissueSurface() = default;  // flat
+    TissueSurface(const ScenarioOptions& scenario, double t_s);
+    double height(double x_mm, double y_mm) const;
+    // Height, with dh/dx and dh/dy.
+    double height(double x_mm, double y_mm, double& dh_dx, double& dh_dy) const;
+
+private:
+    bool tissue_ = false;
+    double bulge_mm_ = 0.0;  // the bulge's amplitude at this instant
+};
+
 SceneState scene_at(const ScenarioOptions& scenario, const Rig& rig, double t_s);
 
 // Parses "x y z rx ry rz" (mm, degrees; rotation = Rz Ry Rx) into a pose,

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "plenoptic_renderer.h"
 
 namespace nirtrack::sim {
@@ -121,6 +123,77 @@ TEST(PlenopticRenderer, RawImageHasMicroImagesAndTrueDepthOfThePlate) {
     EXPECT_NEAR(z, 200.0, 2.0);
     // Virtual depth there is within the volume's range (|v| >= 2).
     EXPECT_GT(g.virtual_depth_of_z(z), 2.0);
+}
+
+// The tissue surface's fast path (tabulated, separable) is the closed form,
+// and its gradient is the surface's slope; outside the table it falls back.
+TEST(Scene, TissueSurfaceHeightAndGradientAreTheClosedForm) {
+    ScenarioOptions s;
+    s.scene_kind = "tissue";
+    s.tissue_bulge_mm = 1.5;
+    const double t = 1.3;
+    const double bulge = 1.5 * 0.5 * (1 - std::cos(2 * M_PI * t / s.tissue_bulge_period_s));
+    const TissueSurface surface(s, t);
+    for (double x : {-70.0, -21.987, -3.3, 0.0, 0.004, 7.77, 19.5, 63.99, 80.0}) {
+        for (double y : {-65.0, -18.2, -0.5, 2.25, 21.0, 64.5}) {
+            const double closed = 0.6 * std::sin(x * 0.21 + 0.4) * std::cos(y * 0.17 - 0.2) +
+                                  bulge * std::exp(-(x * x + y * y) / (2 * 15.0 * 15.0));
+            double hx = 0, hy = 0;
+            const double h = surface.height(x, y, hx, hy);
+            EXPECT_NEAR(h, closed, 1e-6) << x << ", " << y;
+            EXPECT_NEAR(surface.height(x, y), closed, 1e-12);
+            EXPECT_NEAR(surface_height_mm(s, x, y, t), closed, 1e-12);
+            const double e = 1e-4;
+            EXPECT_NEAR(hx, (surface.height(x + e, y) - surface.height(x - e, y)) / (2 * e), 1e-5) << x << ", " << y;
+            EXPECT_NEAR(hy, (surface.height(x, y + e) - surface.height(x, y - e)) / (2 * e), 1e-5) << x << ", " << y;
+        }
+    }
+    // The tool scene is flat.
+    ScenarioOptions tool;
+    double hx = 1, hy = 1;
+    EXPECT_EQ(TissueSurface(tool, t).height(3, 4, hx, hy), 0.0);
+    EXPECT_EQ(hx, 0.0);
+    EXPECT_EQ(hy, 0.0);
+}
+
+// On the tissue patch, every rendered depth away from the marker domes lies on
+// the surface at the frame's time (the per-ray Newton intersection converged).
+TEST(PlenopticRenderer, TissueDepthLiesOnTheDeformedSurface) {
+    ScenarioOptions s;
+    s.scene_kind = "tissue";
+    s.motion_path = "static";
+    s.plenoptic_noise = false;
+    const Rig rig = make_rig(s);
+    PlenopticRenderer r(s, rig);
+    const double t = 1.0;  // bulge at half its amplitude
+    const SceneState scene = scene_at(s, rig, t);
+    const int w = 160, h = 120;
+    const double f = 600, cx = w / 2.0, cy = h / 2.0;
+    std::vector<float> depth(static_cast<size_t>(w) * h);
+    r.render_depth(scene, w, h, f, f, cx, cy, depth.data(), nullptr);
+    const TissueSurface surface(s, t);
+    const Transform tool_T_plenoptic = scene.world_T_tool.inverse() * rig.world_T_plenoptic;
+    int checked = 0;
+    double worst = 0;
+    for (int y = 0; y < h; y += 4) {
+        for (int x = 0; x < w; x += 4) {
+            const double z = depth[static_cast<size_t>(y) * w + x];
+            if (!std::isfinite(z)) continue;
+            const Eigen::Vector3d ray((x - cx) / f, (y - cy) / f, 1.0);
+            // The hit point: depth is the plenoptic frame's z.
+            const Eigen::Vector3d p = tool_T_plenoptic * (ray * (z / ray.z()));
+            if (std::abs(p.x()) > 21 || std::abs(p.y()) > 21) continue;  // table or the plate's edge
+            bool on_dome = false;
+            for (const SceneMarker& m : scene.markers) {
+                on_dome |= (scene.world_T_tool.inverse() * m.position_world_mm - p).norm() < s.marker_radius_mm + 0.5;
+            }
+            if (on_dome) continue;
+            worst = std::max(worst, std::abs(p.z() - surface.height(p.x(), p.y())));
+            ++checked;
+        }
+    }
+    EXPECT_GT(checked, 200) << worst;
+    EXPECT_LT(worst, 1e-4) << checked << " points";  // the depth is a float: ~1e-5 mm at 200 mm
 }
 
 }  // namespace
