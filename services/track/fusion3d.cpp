@@ -8,10 +8,11 @@ namespace nirtrack::track {
 
 void MarkerFilter3D::predict(Vec6& x, Mat6& P, double dt) const {
     if (dt <= 0) return;
-    const double q = params_.accel_mm_s2 * params_.accel_mm_s2;
     Mat6 F = Mat6::Identity();
     Mat6 Q = Mat6::Zero();
     for (int a = 0; a < 3; ++a) {
+        const double accel = a == 2 && params_.accel_z_mm_s2 > 0 ? params_.accel_z_mm_s2 : params_.accel_mm_s2;
+        const double q = accel * accel;
         F(a, a + 3) = dt;
         Q(a, a) = q * dt * dt * dt / 3;
         Q(a, a + 3) = Q(a + 3, a) = q * dt * dt / 2;

@@ -25,6 +25,7 @@ namespace nirtrack::track {
 
 struct FusionParams {
     double accel_mm_s2 = 100.0;        // white-acceleration process noise (sigma), mm/s^2
+    double accel_z_mm_s2 = 0.0;        // along z (depth) instead, if > 0 (the tracker: markers on no tool)
     double depth_sigma_mm = 0.5;       // depth measurement noise (plus the points' spread)
     double initial_velocity_sigma_mm_s = 50.0;
     double history_s = 2.0;            // how far back a late depth frame can still be fused

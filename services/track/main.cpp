@@ -100,6 +100,8 @@ struct TrackOptions {
               0.0, 1.0);
         s.add("tracker.click_search_half_px", &t.click_search_half_px, "add-at-pixel: search half size, px", 2.0, 500.0);
         s.add("fusion.accel_mm_s2", &f.accel_mm_s2, "3D motion model: acceleration noise, mm/s^2", 0.1, 1e6);
+        s.add("fusion.free_accel_z_mm_s2", &p.free_accel_z_mm_s2, "3D motion model of a marker on no tool (its z the "
+              "depth's alone): acceleration noise along z, mm/s^2 (0: fusion.accel_mm_s2)", 0.0, 1e6);
         s.add("fusion.depth_sigma_mm", &f.depth_sigma_mm, "depth measurement noise, mm", 0.01, 100.0);
         s.add("fusion.depth_gate_sigma", &f.depth_gate_sigma, "depth outlier gate, sigmas of the predicted z", 1.0, 100.0);
         s.add("fusion.depth_gate_min_mm", &f.depth_gate_min_mm, "depth outlier gate never tighter than this, mm", 0.1, 1000.0);

@@ -55,10 +55,25 @@ Status TrackingPipeline::set_camera_calibration(const msg::CameraCalibration& c)
     options_.fusion.fy = c.fy_px();
     options_.fusion.cx = c.cx_px();
     options_.fusion.cy = c.cy_px();
-    for (auto& [id, m] : markers_) m.filter->set_params(options_.fusion);
+    for (auto& [id, m] : markers_) m.filter->set_params(fusion_for(m.on_tool));
     resolution_mismatch_ = false;
     count("calibration.accepted");
     return Status::ok();
+}
+
+FusionParams TrackingPipeline::fusion_for(bool on_tool) const {
+    FusionParams p = options_.fusion;
+    p.accel_z_mm_s2 = on_tool ? 0.0 : options_.free_accel_z_mm_s2;
+    return p;
+}
+
+bool TrackingPipeline::on_a_tool(uint32_t id) const {
+    for (const ToolDefinition& tool : tools_.tools()) {
+        for (const int m : tool.marker_ids) {
+            if (m == static_cast<int>(id)) return true;
+        }
+    }
+    return false;
 }
 
 Status TrackingPipeline::set_registration(const msg::Registration& r) {
@@ -288,7 +303,14 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
     std::map<uint32_t, double> z_sigma;
     for (const MarkerObservation& o : obs) {
         MarkerState3D& s = markers_[o.id];
-        if (!s.filter) s.filter = std::make_unique<MarkerFilter3D>(options_.fusion);
+        const bool on_tool = on_a_tool(o.id);
+        if (!s.filter) {
+            s.filter = std::make_unique<MarkerFilter3D>(fusion_for(on_tool));
+            s.on_tool = on_tool;
+        } else if (on_tool != s.on_tool) {  // a tool's match was made or forgotten
+            s.filter->set_params(fusion_for(on_tool));
+            s.on_tool = on_tool;
+        }
         s.state = o.state;
         s.measured = o.measured;
         s.frames_unseen = o.frames_unseen;

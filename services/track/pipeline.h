@@ -41,6 +41,9 @@ namespace nirtrack::track {
 struct PipelineOptions {
     Tracker2DParams tracker;
     FusionParams fusion;                  // intrinsics are taken from the calibration
+    // A marker on no tool: its z is the depth's alone (5 Hz); its filter's
+    // acceleration noise along z (fusion.accel_mm_s2 stays across). 0: the same.
+    double free_accel_z_mm_s2 = 10.0;
     std::string mode = "fused";           // fused, hybrid, full_3d
     std::string init = "auto";            // auto: detect every blob on the first frame that has any; command
     bool predict_to_publish = false;      // positions predicted to the publish time
@@ -170,7 +173,11 @@ private:
         // pose_z_stamp_ns: what predict_to_publish extrapolates z with.
         double pose_z_velocity_mm_s = 0;
         int64_t pose_z_stamp_ns = 0;
+        bool on_tool = false;           // one of a tool's markers (its filter's z noise is fusion.accel_mm_s2)
     };
+    // The filter parameters of a marker on a tool or on none.
+    FusionParams fusion_for(bool on_tool) const;
+    bool on_a_tool(uint32_t id) const;
     void count(const std::string& name, uint64_t delta = 1) const;
     void apply_commands(const ImageView8& view, int64_t stamp, FrameOutputs& out);
     Eigen::Vector2d undistort(double u, double v) const;

@@ -557,3 +557,71 @@ TEST(Pipeline, PredictToPublishGivesThePositionsAtThePublishTime) {
     EXPECT_LT(predicted.z_rms, 0.1);
     EXPECT_LT(predicted.z_rms, filter_z.z_rms);
 }
+
+// fusion.free_accel_z_mm_s2: a marker on no tool has only the depth for its z
+// (5 Hz, here 0.3 mm noisy); its filter's low acceleration noise along z
+// smooths that z. A tool's markers (z from the pose every frame) keep
+// fusion.accel_mm_s2: their positions do not depend on the setting at all.
+TEST(Pipeline, MarkersOnNoToolHaveTheirOwnZNoise) {
+    const auto free_markers = [](double free_accel_z) {
+        PipelineOptions options;
+        options.free_accel_z_mm_s2 = free_accel_z;
+        TrackingPipeline p(options, {}, {});
+        EXPECT_TRUE(p.set_camera_calibration(calibration(320, 240)));
+        EXPECT_TRUE(p.set_registration(identity_registration("nir_T_plenoptic")));
+        std::mt19937_64 rng(21);
+        std::normal_distribution<double> noise(0, 0.3);
+        int64_t t = 1'000'000'000;
+        FrameOutputs out;
+        DepthOutputs d;
+        double sq = 0;
+        int n = 0;
+        for (int k = 0; k < 200; ++k) {
+            EXPECT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
+            if (k % 4 == 1) EXPECT_TRUE(p.process_depth(plane(320, 240, static_cast<float>(200 + noise(rng)), t), d = {}));
+            if (k < 40) continue;
+            for (const auto& m : out.markers.markers()) {
+                if (m.depth_source() == msg::DEPTH_NONE) continue;
+                sq += std::pow(m.position_nir_mm().z() - 200, 2);
+                ++n;
+            }
+        }
+        EXPECT_GT(n, 250);
+        return std::sqrt(sq / std::max(1, n));
+    };
+    const double same = free_markers(0.0), own = free_markers(10.0);
+    std::printf("markers on no tool, z RMSE: %.3f mm with fusion.accel_mm_s2 along z, %.3f mm with 10 mm/s^2\n", same,
+                own);
+    EXPECT_LT(own, 0.8 * same);
+
+    const auto tool_z = [](double free_accel_z) {
+        PipelineOptions options = square_options();
+        options.free_accel_z_mm_s2 = free_accel_z;
+        const ToolDefinition tool = square_tool();
+        TrackingPipeline p(options, {tool}, {});
+        calibrate_for_square(p);
+        std::mt19937_64 rng(22);
+        std::normal_distribution<double> noise(0, 0.3);
+        int64_t t = 1'000'000'000;
+        FrameOutputs out;
+        DepthOutputs d;
+        std::vector<double> z;
+        for (int k = 0; k < 80; ++k) {
+            const double depth = 200 + 0.05 * k;
+            TestImage img = square_image(tool, depth);
+            img.noise(4.0, 500 + static_cast<uint64_t>(k));
+            EXPECT_TRUE(p.process_frame(frame(img, t += 50'000'000), 0, out = {}));
+            if (k % 4 == 1) EXPECT_TRUE(p.process_depth(plane(320, 240, static_cast<float>(depth + noise(rng)), t), d = {}));
+            if (k >= 20) {
+                for (const auto& m : out.markers.markers()) z.push_back(m.position_nir_mm().z());
+            }
+        }
+        EXPECT_GT(z.size(), 200u);
+        return z;
+    };
+    const std::vector<double> a = tool_z(0.0), b = tool_z(10.0);
+    ASSERT_EQ(a.size(), b.size());
+    double worst = 0;
+    for (size_t i = 0; i < a.size(); ++i) worst = std::max(worst, std::abs(a[i] - b[i]));
+    EXPECT_LT(worst, 1e-9);  // the same to rounding (the match is made before the first depth)
+}

@@ -798,6 +798,48 @@ TEST(Fusion3D, HiddenMarkerMotionFadesOut) {
     EXPECT_NEAR(f.estimate().position_mm.x() - x_last, 10 * 0.25, 0.6);
 }
 
+// A marker on no tool (tissue): its z is the depth's alone, at 5 Hz with
+// 0.25 mm of noise, while it breathes 1.5 mm in z over 4 s and drifts at
+// 10 mm/s across. With the lateral acceleration noise along z too, each depth
+// frame's noise passes into z, and the velocity it implies is extrapolated
+// for 200 ms; with fusion's z noise low (the tracker's
+// fusion.free_accel_z_mm_s2) z is smoothed, x and y follow as before.
+TEST(Fusion3D, LowZAccelerationNoiseSmoothsADepthOnlyZ) {
+    auto truth = [](double t) {
+        return Eigen::Vector3d(-10 + 10 * t, 3, 250 + 0.75 * (1 - std::cos(2 * M_PI * t / 4.0)));
+    };
+    const auto run = [&](double accel_z, double* rms_xy) {
+        FusionParams p = fusion_params();
+        p.accel_z_mm_s2 = accel_z;
+        MarkerFilter3D f(p);
+        std::mt19937_64 rng(5);
+        std::normal_distribution<double> uv_noise(0, 0.05), depth_noise(0, 0.25);
+        const Eigen::Matrix2d R = Eigen::Matrix2d::Identity() * 0.0025;
+        double sz = 0, sxy = 0;
+        int n = 0;
+        for (int k = 0; k <= 400; ++k) {
+            const int64_t s = k * 50'000'000LL;
+            const double t = s * 1e-9;
+            f.add_frame(s, project(p, truth(t)) + Eigen::Vector2d(uv_noise(rng), uv_noise(rng)), R);
+            if (k % 4 == 0) f.add_depth(s, truth(t).z() + depth_noise(rng), 0.5);
+            if (k >= 40) {
+                const Eigen::Vector3d e = f.estimate().position_mm - truth(t);
+                sz += e.z() * e.z();
+                sxy += e.x() * e.x() + e.y() * e.y();
+                ++n;
+            }
+        }
+        *rms_xy = std::sqrt(sxy / n);
+        return std::sqrt(sz / n);
+    };
+    double xy_default = 0, xy_low = 0;
+    const double z_default = run(0.0, &xy_default);  // 0: fusion.accel_mm_s2 (100) along z too
+    const double z_low = run(10.0, &xy_low);
+    EXPECT_GT(z_default, 0.2);
+    EXPECT_LT(z_low, 0.8 * z_default) << z_default;  // here 0.43 -> 0.30 mm
+    EXPECT_LT(xy_low, 1.1 * xy_default + 0.005);
+}
+
 TEST(Fusion3D, StaleDepthHoldsZWhileTheMarkerManoeuvres) {
     // Depth for the first second, then none for 10 s (a depth service gone,
     // or a marker whose depth cannot be measured) while the marker, at a
