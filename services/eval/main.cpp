@@ -106,7 +106,7 @@ std::string plot_svg(const std::string& title, const Trajectory& robot, const st
 int main(int argc, char** argv) {
     std::string path, json_path, md_path, plot_path, label, frame = "auto";
     double skip_s = 1.0, icp_max = 5.0;
-    bool include_predicted = false, no_icp = false;
+    bool include_predicted = false, no_icp = false, tool_offset_unknown = false;
     ArgParser args("nirtrack-eval",
                    "The seed paper's accuracy protocol on a recording made by nirtrack-record: the tool trajectory\n"
                    "(the average of its markers) and each marker's are aligned to the robot's path (Umeyama on time\n"
@@ -121,6 +121,10 @@ int main(int argc, char** argv) {
     args.option("--icp-max-distance", &icp_max, "MM", "ICP correspondence distance (default 5)");
     args.flag("--no-icp", &no_icp, "rough alignment only");
     args.flag("--include-predicted", &include_predicted, "also use positions the tracker only predicted");
+    args.flag("--tool-offset-unknown", &tool_offset_unknown,
+              "the average of the tool's markers is not the robot's reference point (markers on tissue: Table II): "
+              "on a path along one line, shift the tool along it too, as a single marker (a lag along it is then "
+              "not seen)");
     args.option("--frame", &frame, "base|nir|auto",
                 "measured positions in the robot's base frame (the tracker's position_base_mm), the NIR frame, or "
                 "base when available (default)");
@@ -158,8 +162,9 @@ int main(int argc, char** argv) {
     AlignOptions single = ao;  // a marker's along-line offset from the robot's point is unknown
     single.keep_along_line = false;
     std::vector<Row> rows;
-    rows.push_back({"NIR-3D tool, at arrival", "", evaluate(d.tool.arrival, d.robot, ao, 50'000'000, d.nir_R_measured)});
-    rows.push_back({"NIR-3D tool, at exposure", "", evaluate(d.tool.exposure, d.robot, ao, 50'000'000, d.nir_R_measured)});
+    const AlignOptions& tool_align = tool_offset_unknown ? single : ao;
+    rows.push_back({"NIR-3D tool, at arrival", "", evaluate(d.tool.arrival, d.robot, tool_align, 50'000'000, d.nir_R_measured)});
+    rows.push_back({"NIR-3D tool, at exposure", "", evaluate(d.tool.exposure, d.robot, tool_align, 50'000'000, d.nir_R_measured)});
     if (d.optical.size() >= 3) {
         rows.push_back({"optical tracker", "", evaluate(d.optical, d.robot, other)});
     } else {

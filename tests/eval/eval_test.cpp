@@ -164,6 +164,15 @@ TEST(Metrics, APathAlongOneLineIsAlignedByTranslation) {
     auto lag_only = evaluate(unmoved, robot);
     ASSERT_TRUE(lag_only);
     EXPECT_NEAR(lag_only->norm.rmse, 0.5, 0.02);
+    // The offset from the robot's point unknown (a single marker; nirtrack-eval
+    // --tool-offset-unknown): shifted along the line too. The offset is gone,
+    // and with it the lag, which along a line looks the same.
+    AlignOptions unknown;
+    unknown.keep_along_line = false;
+    auto free = evaluate(moved, robot, unknown);
+    ASSERT_TRUE(free) << free.message();
+    EXPECT_EQ(free->alignment.method, "translation (path along a line)");
+    EXPECT_LT(free->norm.rmse, 0.02);
 }
 
 TEST(Metrics, ComponentsCanBeGivenInAnotherFrame) {
