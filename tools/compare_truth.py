@@ -3,8 +3,8 @@
 
   compare_truth.py MARKERS.jsonl TRUTH.jsonl [--skip-s S] [--json]
 
-Both files are `nirtrack echo --json` output (one message per line) of
-tracking/markers and sim/ground_truth. Markers are paired with truth by the
+Both files are `nirtrack echo --json` or `node tests/js/mcap_dump.mjs RUN.mcap
+TOPIC` output (one message per line) of tracking/markers and sim/ground_truth. Markers are paired with truth by the
 exposure stamp; tracker ids are matched to true ids once, by the nearest
 pixel in the first paired frame, and every later frame is checked against
 that match (an identity swap shows up as a large 2D error). Prints per-marker
@@ -26,9 +26,11 @@ def load(path):
             line = line.strip()
             if line.startswith("{"):
                 try:
-                    out.append(json.loads(line))
+                    d = json.loads(line)
                 except json.JSONDecodeError:
-                    pass
+                    continue
+                # `node tests/js/mcap_dump.mjs` wraps each message with its log and publish times.
+                out.append(d["message"] if isinstance(d.get("message"), dict) else d)
     return out
 
 
@@ -37,17 +39,17 @@ def main(argv):
         print(__doc__)
         return 0 if len(argv) > 1 else 2
     markers = load(argv[1])
-    truth = {t["header"]["stamp_ns"]: t for t in load(argv[2])}
+    truth = {int(t["header"]["stamp_ns"]): t for t in load(argv[2])}
     skip_s = 0.0
     as_json = "--json" in argv
     if "--skip-s" in argv:
         skip_s = float(argv[argv.index("--skip-s") + 1])
-    paired = [(m, truth[m["header"]["stamp_ns"]]) for m in markers if m["header"]["stamp_ns"] in truth]
+    paired = [(m, truth[int(m["header"]["stamp_ns"])]) for m in markers if int(m["header"]["stamp_ns"]) in truth]
     if not paired:
         print(json.dumps({"error": "no tracked frame has a ground-truth sample with the same stamp"}))
         return 1
-    t0 = paired[0][0]["header"]["stamp_ns"]
-    paired = [p for p in paired if (p[0]["header"]["stamp_ns"] - t0) * 1e-9 >= skip_s]
+    t0 = int(paired[0][0]["header"]["stamp_ns"])
+    paired = [p for p in paired if (int(p[0]["header"]["stamp_ns"]) - t0) * 1e-9 >= skip_s]
     match = {}
     stats = {}
     swaps = 0
