@@ -233,8 +233,23 @@ run_condition() {  # name scenario extra seconds tracker-sets table
   wait $rec 2>/dev/null || echo "experiments: $name: recorder exit $?" >&2
   kill -INT "${pids[@]}" 2>/dev/null || true
   wait "${pids[@]}" 2>/dev/null || true
-  "$bin/eval/nirtrack-eval" "$dir/run.mcap" --label "$name" --skip 3 --json "$dir/eval.json" --md "$dir/eval.md" \
-    --plot "$dir/eval.svg" >"$dir/eval.txt" 2>&1 || echo "experiments: $name: nirtrack-eval failed: $(tail -1 "$dir/eval.txt")" >&2
+  # The tissue patch's markers sit on its deforming surface, not at the robot's reference point.
+  local eval_args=()
+  [[ $6 == II ]] && eval_args=(--tool-offset-unknown)
+  "$bin/eval/nirtrack-eval" "$dir/run.mcap" --label "$name" --skip 3 ${eval_args[@]+"${eval_args[@]}"} \
+    --json "$dir/eval.json" --md "$dir/eval.md" --plot "$dir/eval.svg" >"$dir/eval.txt" 2>&1 || echo "experiments: $name: nirtrack-eval failed: $(tail -1 "$dir/eval.txt")" >&2
+  if [[ $6 == II ]]; then
+    # What a perfect measurement would score here: the patch's own deformation (from the bench's
+    # ground truth, which nirtrack-eval never reads; for the results' text only).
+    # And each marker's 3D error against its true position (tools/compare_truth.py).
+    node "$root/tests/js/mcap_dump.mjs" "$dir/run.mcap" sim/robot >"$dir/robot.jsonl" 2>/dev/null &&
+      node "$root/tests/js/mcap_dump.mjs" "$dir/run.mcap" sim/ground_truth >"$dir/truth.jsonl" 2>/dev/null &&
+      node "$root/tests/js/mcap_dump.mjs" "$dir/run.mcap" tracking/markers >"$dir/markers.jsonl" 2>/dev/null &&
+      python3 "$root/tools/truth_floor.py" "$dir/robot.jsonl" "$dir/truth.jsonl" --skip-s 3 --json >"$dir/truth_floor.json" &&
+      python3 "$root/tools/compare_truth.py" "$dir/markers.jsonl" "$dir/truth.jsonl" --skip-s 3 --json >"$dir/truth_markers.json" ||
+      echo "experiments: $name: no comparison with the truth (tools/truth_floor.py, compare_truth.py; node with tests/js: deploy/install-js-tools.sh)" >&2
+    rm -f "$dir/robot.jsonl" "$dir/truth.jsonl" "$dir/markers.jsonl"
+  fi
   sed -n 2,4p "$dir/eval.txt" | sed "s/^/  $name: /" >&2
 }
 

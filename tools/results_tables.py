@@ -99,6 +99,12 @@ def main():
         f = d / "eval.json"
         if f.is_file():
             ev[d.name] = json.loads(f.read_text())
+            # Table II: what a perfect measurement scores (tools/truth_floor.py), and each marker's
+            # error against its true position (tools/compare_truth.py).
+            for key, name in (("truth_floor", "truth_floor.json"), ("truth_markers", "truth_markers.json")):
+                f2 = d / name
+                if f2.is_file() and f2.read_text().strip():
+                    ev[d.name][key] = json.loads(f2.read_text())
             # Per-run plots for the accuracy conditions (the rate and intensity runs are static).
             if (d / "eval.svg").is_file() and not d.name.startswith(("rate-", "age-")):
                 shutil.copy(d / "eval.svg", res / "plots" / (d.name + ".svg"))
@@ -155,8 +161,16 @@ def main():
     # Table II
     rows = []
     md.append("\n## Table II — markers on a tissue patch (1 mm/s)\n")
-    md.append("| condition | NIR-3D norm | X | Y | Z | spatial | single-marker norm |")
-    md.append("|---|---|---|---|---|---|---|")
+    md.append("The patch deforms (a 1.5 mm bulge every 4 s) and its markers with it, which the robot's path does "
+              "not: *a perfect measurement* is what the markers' true average scores against the robot "
+              "(norm, and Z; `tools/truth_floor.py` on the run's ground truth, which `nirtrack-eval` never reads). "
+              "Their average is not the robot's reference point, so the tool is aligned along the path's line too "
+              "(`nirtrack-eval --tool-offset-unknown`), as a single marker. *Against the truth*: each marker's 3D "
+              "error against where it truly was, deformation and all (RMS over markers and frames, "
+              "`tools/compare_truth.py`) — what tracking deforming tissue is about; the paper could not measure it.\n")
+    md.append("| condition | NIR-3D norm | X | Y | Z | spatial | single-marker norm | a perfect measurement: norm / Z | "
+              "markers against the truth |")
+    md.append("|---|---|---|---|---|---|---|---|---|")
     for key, name in T2_NAMES.items():
         e = ev.get(key)
         p, ps = PAPER_T2[key]
@@ -168,10 +182,16 @@ def main():
         cells = ["**%s** · %s" % (fmt(a), fmt(b) if p else "—") for a, b in zip(ours, p or [None] * 5)]
         single = e.get("single_marker_mean_mm")
         cells.append("**%s** · %s" % ("—" if single is None else "%.2f" % single, fmt(ps) if ps else "—"))
+        tf = e.get("truth_floor")
+        cells.append("%.2f / %.2f" % (tf["norm_mm"], tf["z_mm"]) if tf else "—")
+        tm = e.get("truth_markers")
+        cells.append("%.2f" % tm["rms_3d_mm"] if tm and tm.get("rms_3d_mm") is not None else "—")
         md.append("| %s | %s |" % (name, " | ".join(cells)))
-        rows.append([key] + [x for a in ours for x in (a or (None, None))] + [single])
+        rows.append([key] + [x for a in ours for x in (a or (None, None))] + [single] +
+                    ([tf["norm_mm"], tf["z_mm"]] if tf else [None, None]) + [tm.get("rms_3d_mm") if tm else None])
     write_csv(res / "table2.csv", ["condition", "norm_rmse", "norm_ci", "x_rmse", "x_ci", "y_rmse", "y_ci", "z_rmse",
-                                   "z_ci", "spatial_rmse", "spatial_ci", "single_marker_rmse"], rows)
+                                   "z_ci", "spatial_rmse", "spatial_ci", "single_marker_rmse", "perfect_norm_rmse",
+                                   "perfect_z_rmse", "markers_truth_rms"], rows)
 
     # Beyond the paper and the speed plot
     md.append("\n## Speed (beyond the paper: 20, 50, 100 mm/s) and cardiac-like motion\n")
@@ -353,7 +373,17 @@ def main():
     blood_pct = "%+.0f %%" % (100 * (bl_n / un_n - 1)) if bl_n and un_n else "n/a"
     blood_z = "%.3f against %.3f mm" % (bl_z, un_z) if bl_z and un_z else "n/a"
     pn = rmse("patch")
-    patch_text = "%.2f mm" % pn if pn else "error"
+    pz = rmse("patch", "NIR-3D tool, at arrival", "z")
+    patch_floor = (ev.get("patch") or {}).get("truth_floor")
+    patch_truth = (ev.get("patch") or {}).get("truth_markers") or {}
+    patch_text = ("%.2f mm (Z %.2f) is mostly the patch's own deformation: a perfect measurement of its markers "
+                  "scores %.2f (Z %.2f) against the robot (Table II)" %
+                  (pn, pz, patch_floor["norm_mm"], patch_floor["z_mm"])
+                  if pn and pz and patch_floor else "%.2f mm" % pn if pn else "error")
+    if patch_truth.get("rms_3d_mm") is not None:
+        patch_text += ". Against their true positions they err by %.2f mm RMS" % patch_truth["rms_3d_mm"]
+    else:
+        patch_text += ". What else they err by is"
     pred_text = ""
     if sp and s10p:
         pred_text = (" Predicted to the publish time (`track.predict_to_publish: true`, the *predicted* column) the "
@@ -400,10 +430,12 @@ def main():
               "service's bias along the path in (1 mm/s Z 0.052 → 0.041 mm on one calibration, A/B). Before the "
               "pose z, z was the plenoptic depth's (5 Hz, 0.15 s late): static 0.18, 1 mm/s 0.30, 10 mm/s 0.60 mm "
               "at arrival, and 0.29 mm at 10 mm/s even with the bench's perfect oracle depth.\n"
-              "- **Markers not on a tool** (the tissue patch, Table II) still get z from the plenoptic depth "
-              "alone: `nirtrack-depth`'s error across the volume (0.42 mm RMSE over the whole depth range, "
-              "`depth_bench --poses 48 --by-depth`; the fitted metric model departs from the thin lens by up to "
-              "0.5 mm at the range ends, issue 7) is what their %s is made of.\n" % patch_text +
+              "- **Markers not on a tool** (the tissue patch, Table II) get z from the plenoptic depth alone "
+              "(5 Hz), through a 3D filter whose acceleration noise along z is low (`fusion.free_accel_z_mm_s2`, "
+              "10 mm/s²; across it stays 100). Their %s: `nirtrack-depth`'s error (0.42 mm RMSE over "
+              "the whole depth range, `depth_bench --poses 48 --by-depth`; ~0.2 mm from frame to frame on the "
+              "patch, correlated between its markers) and, where a marker nears the edge of the plenoptic "
+              "camera's view and its ring of depth is cut, its z held.\n" % patch_text +
               ("- **Tissue over the tool** blurs the NIR centres by ~5 px of scatter, and the pose's z, which is "
               "the layout's size in the image (93 px for 8 mm at 250 mm: a centre bias of 0.02 px is 0.05 mm), "
               "takes their errors. Since 2026-12-14 the centroid window takes the blurred tails and each marker's "
