@@ -4,18 +4,24 @@
 # JSON, Markdown and SVG outputs are written. A recording without the robot
 # reference, and a file that is not a recording, are clear errors. With the
 # tracker predicting to the publish time, the lag at arrival is mostly gone.
+# --tool-offset-unknown shifts the tool along a line path too. The tools that
+# read the bench's ground truth (tools/truth_floor.py, compare_truth.py: the
+# results' Table II) on the same recording, where node and tests/js are there.
 source "$(dirname "$0")/lib.sh"
 TRACK="$NIRTRACK_BIN/track/nirtrack-track"
 EVAL="$NIRTRACK_BIN/eval/nirtrack-eval"
+ROOT="$(dirname "$0")/../.."
 fastdds shm clean >/dev/null 2>&1 || true
 start sim "$SIM" --domain "$DOMAIN" --output-dir "$WORK/bench" --set 'sim.gige_cameras=[]' \
   --set sim.publish_frames=true --set sim.oracle_depth=true --set motion.speed_mm_s=10 --duration 60
 wait_for_log sim "bench running"
 start rec "$RECORD" --domain "$DOMAIN" --out "$WORK/run.mcap" \
-  --set 'record.topics=[tracking/markers,sim/robot,sim/optical_tracker,system/status]'
-wait_for_log rec "recording 4 topics"
+  --set 'record.topics=[tracking/markers,sim/robot,sim/optical_tracker,system/status,sim/ground_truth]'
+wait_for_log rec "recording 5 topics"
 C="$WORK/bench/calibration"
-start track "$TRACK" --domain "$DOMAIN" --set "calibration.files=[$C/nir.yaml,$C/nir_T_plenoptic.yaml,$C/world_T_nir.yaml]"
+# The bench's fixture as the tool (tools.pose_z: z from its pose every frame), as in the experiments.
+start track "$TRACK" --domain "$DOMAIN" --tools "$WORK/bench/fixture.yaml" \
+  --set "calibration.files=[$C/nir.yaml,$C/nir_T_plenoptic.yaml,$C/world_T_nir.yaml]"
 wait_for_log track "3D available" 20
 sleep 12
 kill -INT "$PID_rec"; wait "$PID_rec" || fail "recorder"
@@ -51,6 +57,40 @@ svg = ET.parse(sys.argv[3]).getroot()
 assert svg.tag.endswith("svg") and len(svg.findall("{http://www.w3.org/2000/svg}polyline")) >= 4
 print("tool %.2f mm (CI %.2f), optical tracker %.2f mm" % (tool["norm"]["rmse_mm"], tool["norm"]["ci95_mm"], opt["norm"]["rmse_mm"]))
 PY
+# The tool's offset from the robot's point unknown: on a line path also shifted along it (never worse).
+"$EVAL" "$WORK/run.mcap" --tool-offset-unknown --json "$WORK/u.json" >"$WORK/ueval.txt" ||
+  fail "nirtrack-eval --tool-offset-unknown: $(cat "$WORK/ueval.txt")"
+python3 - "$WORK/e.json" "$WORK/u.json" <<'PY' || fail "--tool-offset-unknown"
+import json, sys
+tool = lambda f: {s["system"]: s for s in json.load(open(f))["systems"]}["NIR-3D tool, at exposure"]
+kept, unknown = tool(sys.argv[1]), tool(sys.argv[2])
+if kept["alignment"]["method"] == "translation across the line":
+    assert unknown["alignment"]["method"] == "translation (path along a line)", unknown["alignment"]
+    assert unknown["norm"]["rmse_mm"] <= kept["norm"]["rmse_mm"] + 1e-9, (unknown["norm"], kept["norm"])
+else:  # rotated and ICP'd: the option changes nothing
+    assert abs(unknown["norm"]["rmse_mm"] - kept["norm"]["rmse_mm"]) < 1e-9, (unknown["norm"], kept["norm"])
+print("tool at exposure: %.3f mm, %.3f mm with --tool-offset-unknown (%s)" %
+      (kept["norm"]["rmse_mm"], unknown["norm"]["rmse_mm"], unknown["alignment"]["method"]))
+PY
+if command -v node >/dev/null 2>&1 && [[ -d "$JS_TOOLS/node_modules/@mcap/core" ]]; then
+  for t in sim/robot sim/ground_truth tracking/markers; do
+    node "$JS_TOOLS/mcap_dump.mjs" "$WORK/run.mcap" "$t" >"$WORK/$(basename "$t").jsonl" || fail "mcap_dump $t"
+  done
+  # The rigid tool moves with the robot: a perfect measurement scores the robot's own noise (0.05 mm).
+  python3 "$ROOT/tools/truth_floor.py" "$WORK/robot.jsonl" "$WORK/ground_truth.jsonl" --json >"$WORK/floor.json" ||
+    fail "truth_floor.py: $(cat "$WORK/floor.json")"
+  python3 "$ROOT/tools/compare_truth.py" "$WORK/markers.jsonl" "$WORK/ground_truth.jsonl" --skip-s 2 --json \
+    >"$WORK/truth.json" || fail "compare_truth.py: $(cat "$WORK/truth.json")"
+  python3 - "$WORK/floor.json" "$WORK/truth.json" <<'PY' || fail "the truth tools"
+import json, sys
+floor, truth = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+print("a perfect measurement: %.3f mm; the markers against the truth: %.3f mm" % (floor["norm_mm"], truth["rms_3d_mm"]))
+assert floor["frames"] > 150 and 0.03 < floor["norm_mm"] < 0.09, floor  # noise 0.05 (+ sampling 0.05 at 10 mm/s)
+assert truth["frames"] > 150 and truth["swaps"] == 0 and 0 < truth["rms_3d_mm"] < 2.0, truth
+PY
+else
+  echo "the truth tools not checked: no node or tests/js (deploy/install-js-tools.sh)"
+fi
 # Bad input: no robot reference; not a recording.
 "$RECORD" --domain "$DOMAIN" --instance rec2 --out "$WORK/norobot.mcap" --set 'record.topics=[tracking/markers]' \
   >"$WORK/rec2.log" 2>&1 &
@@ -65,7 +105,8 @@ rc=0; "$EVAL" "$WORK/bad.mcap" >"$WORK/e3.txt" 2>&1 || rc=$?
 # The tracker predicting its positions to the publish time (track.predict_to_publish): the
 # second time base is then the predicted stamp, and at arrival most of the lag is gone.
 kill -INT "$PID_track"; wait "$PID_track" || fail "tracker exit"
-start track2 "$TRACK" --domain "$DOMAIN" --set "calibration.files=[$C/nir.yaml,$C/nir_T_plenoptic.yaml,$C/world_T_nir.yaml]" \
+start track2 "$TRACK" --domain "$DOMAIN" --tools "$WORK/bench/fixture.yaml" \
+  --set "calibration.files=[$C/nir.yaml,$C/nir_T_plenoptic.yaml,$C/world_T_nir.yaml]" \
   --set track.predict_to_publish=true
 wait_for_log track2 "3D available" 20
 start rec3 "$RECORD" --domain "$DOMAIN" --instance rec3 --out "$WORK/predicted.mcap" \
@@ -77,13 +118,15 @@ kill -INT "$PID_rec3"; wait "$PID_rec3" || fail "recorder (predicted)"
 cat "$WORK/peval.txt"
 python3 - "$WORK/e.json" "$WORK/p.json" <<'PY' || fail "evaluation of predicted positions"
 import json, sys
-# Across the camera (X, Y): without a tool file z is the depth's here, late, in both runs.
-rows = lambda f: {s["system"]: (s["x"]["rmse_mm"], s["y"]["rmse_mm"]) for s in json.load(open(f))["systems"] if "x" in s}
+# With the tool's pose z (a free marker's z would be the late depth's, whose error the alignment
+# of a path with a turn spreads into X and Y): norm, X and Y.
+rows = lambda f: {s["system"]: (s["norm"]["rmse_mm"], s["x"]["rmse_mm"], s["y"]["rmse_mm"])
+                  for s in json.load(open(f))["systems"] if "x" in s}
 plain, pred = rows(sys.argv[1]), rows(sys.argv[2])
 a, x = "NIR-3D tool, at arrival", "NIR-3D tool, at exposure"
-print("X / Y at arrival: %.3f / %.3f mm at the exposure's estimate, %.3f / %.3f mm predicted "
-      "(predicted, at its own time: %.3f / %.3f mm)" % (plain[a] + pred[a] + pred[x]))
-for k in range(2):
+print("norm / X / Y at arrival: %.3f / %.3f / %.3f mm at the exposure's estimate, %.3f / %.3f / %.3f mm predicted "
+      "(predicted, at its own time: %.3f / %.3f / %.3f mm)" % (plain[a] + pred[a] + pred[x]))
+for k in range(3):
     assert pred[a][k] < 0.5 * plain[a][k], (pred, plain)   # the lag mostly gone at arrival ...
     assert pred[x][k] < 0.5 * plain[a][k], (pred, plain)   # ... and the predicted stamp is the positions' time
 PY
