@@ -21,18 +21,7 @@ import json
 import math
 import sys
 
-
-def load(path):
-    out = []
-    with open(path) as f:
-        for line in f:
-            line = line.strip()
-            if line.startswith("{"):
-                try:
-                    out.append(json.loads(line))
-                except json.JSONDecodeError:
-                    pass
-    return out
+from compare_truth import load  # JSON lines, with or without mcap_dump's wrapping
 
 
 def sub(a, b):
@@ -78,8 +67,7 @@ def main(argv):
     args = [a.robot, a.truth]
     skip_s = a.skip_s
     robot = []
-    for m in load(args[0]):
-        msg = m.get("message", m)
+    for msg in load(args[0]):
         t = msg["base_T_tool"]["translation_mm"]
         robot.append((int(msg["header"]["stamp_ns"]), (t["x"], t["y"], t["z"])))
     robot.sort()
@@ -88,9 +76,8 @@ def main(argv):
         return 1
     stamps = [r[0] for r in robot]
     rot, diffs, first = None, [], None
-    for m in load(args[1]):
-        msg = m.get("message", m)
-        stamp = int(m.get("publish_time", 0))
+    for msg in load(args[1]):
+        stamp = int(msg["header"]["stamp_ns"])
         markers = msg.get("markers", [])
         if not markers or not all(k.get("in_view", False) for k in markers):
             continue
