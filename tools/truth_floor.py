@@ -16,6 +16,7 @@ markers move other than the robot: on the tissue patch, its deformation. The
 RMS is printed per axis of the NIR camera frame (the rotation from the truth's
 world and NIR positions) and as a norm.
 """
+import argparse
 import bisect
 import json
 import math
@@ -57,26 +58,23 @@ def rotation(world, nir):
 
 
 def main(argv):
-    import argparse
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("robot", help="sim/robot, JSON lines")
     ap.add_argument("truth", help="sim/ground_truth, JSON lines")
     ap.add_argument("--skip-s", type=float, default=1.0, help="leave out the first seconds (default 1)")
     ap.add_argument("--json", action="store_true", help="print a JSON object")
     a = ap.parse_args(argv[1:])
-    args = [a.robot, a.truth]
-    skip_s = a.skip_s
     robot = []
-    for msg in load(args[0]):
+    for msg in load(a.robot):
         t = msg["base_T_tool"]["translation_mm"]
         robot.append((int(msg["header"]["stamp_ns"]), (t["x"], t["y"], t["z"])))
     robot.sort()
     if len(robot) < 2:
-        print("truth_floor: no robot samples in %s" % args[0], file=sys.stderr)
+        print("truth_floor: no robot samples in %s" % a.robot, file=sys.stderr)
         return 1
     stamps = [r[0] for r in robot]
     rot, diffs, first = None, [], None
-    for msg in load(args[1]):
+    for msg in load(a.truth):
         stamp = int(msg["header"]["stamp_ns"])
         markers = msg.get("markers", [])
         if not markers or not all(k.get("in_view", False) for k in markers):
@@ -86,7 +84,7 @@ def main(argv):
         w = [[k["position_world_mm"][c] for c in "xyz"] for k in markers]
         if rot is None and len(markers) >= 3:
             rot = rotation(w, [[k["position_nir_mm"][c] for c in "xyz"] for k in markers])
-        if (stamp - first) * 1e-9 < skip_s:
+        if (stamp - first) * 1e-9 < a.skip_s:
             continue
         i = bisect.bisect_left(stamps, stamp)
         i = min(range(max(0, i - 1), min(len(stamps), i + 1)), key=lambda j: abs(stamps[j] - stamp))
@@ -99,12 +97,11 @@ def main(argv):
     d_nir = [[dot(rot[r], sub(d, mu)) for r in range(3)] for d in diffs]
     rms = [math.sqrt(sum(d[c] ** 2 for d in d_nir) / len(d_nir)) for c in range(3)]
     norm = math.sqrt(sum(dot(d, d) for d in d_nir) / len(d_nir))
-    d = d_nir
     if a.json:
-        print(json.dumps({"frames": len(d), "x_mm": rms[0], "y_mm": rms[1], "z_mm": rms[2], "norm_mm": norm}))
+        print(json.dumps({"frames": len(d_nir), "x_mm": rms[0], "y_mm": rms[1], "z_mm": rms[2], "norm_mm": norm}))
     else:
         print("a perfect measurement of the markers' average, against the robot closest in time (%d frames): "
-              "X %.3f Y %.3f Z %.3f mm (NIR frame), norm %.3f mm" % (len(d), rms[0], rms[1], rms[2], norm))
+              "X %.3f Y %.3f Z %.3f mm (NIR frame), norm %.3f mm" % (len(d_nir), rms[0], rms[1], rms[2], norm))
     return 0
 
 

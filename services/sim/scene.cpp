@@ -143,9 +143,57 @@ std::vector<Eigen::Vector2d> marker_layout(const ScenarioOptions& s) {
 
 namespace {
 // The surface's shape (tool frame): a static undulation plus a breathing-like
-// bulge, both smooth. h = 0.6 sin(a x + pa) cos(b y + pb) + bulge(t) g(x, y).
+// bulge, both smooth and separable:
+//   h = 0.6 fx(x) fy(y) + bulge(t) gx(x) gy(y),
+//   fx = sin(a x + pa), fy = cos(b y + pb), g = exp(-v^2 / 2s^2).
 constexpr double kUndulationMm = 0.6, kUndA = 0.21, kUndPhaseA = 0.4, kUndB = 0.17, kUndPhaseB = -0.2;
 constexpr double kBulgeSigmaMm = 15.0;
+
+// One axis' factors at v: the undulation's f, its derivative df, the bulge's g.
+struct AxisFactors {
+    double f, df, g;
+};
+AxisFactors x_factors(double x) {
+    return {std::sin(x * kUndA + kUndPhaseA), kUndA * std::cos(x * kUndA + kUndPhaseA),
+            std::exp(-x * x / (2 * kBulgeSigmaMm * kBulgeSigmaMm))};
+}
+AxisFactors y_factors(double y) {
+    return {std::cos(y * kUndB + kUndPhaseB), -kUndB * std::sin(y * kUndB + kUndPhaseB),
+            std::exp(-y * y / (2 * kBulgeSigmaMm * kBulgeSigmaMm))};
+}
+
+// An axis' factors tabulated at 0.01 mm and interpolated linearly (error
+// below 1e-6 mm), so a ray's Newton step costs no transcendental function.
+class AxisTable {
+public:
+    explicit AxisTable(AxisFactors (*factors)(double)) : at_(kSize) {
+        for (int i = 0; i < kSize; ++i) at_[i] = factors(-kHalfMm + i * kStepMm);
+    }
+    // False outside the table.
+    bool at(double v, AxisFactors& out) const {
+        const double u = (v + kHalfMm) / kStepMm;
+        if (!(u >= 0.0 && u < kSize - 1)) return false;
+        const int i = static_cast<int>(u);
+        const double w = u - i;
+        const AxisFactors &a = at_[i], &b = at_[i + 1];
+        out = {a.f + w * (b.f - a.f), a.df + w * (b.df - a.df), a.g + w * (b.g - a.g)};
+        return true;
+    }
+
+private:
+    static constexpr double kHalfMm = 64.0, kStepMm = 0.01;
+    static constexpr int kSize = static_cast<int>(2 * kHalfMm / kStepMm) + 2;
+    std::vector<AxisFactors> at_;
+};
+
+const AxisTable& x_table() {
+    static const AxisTable t(x_factors);
+    return t;
+}
+const AxisTable& y_table() {
+    static const AxisTable t(y_factors);
+    return t;
+}
 }  // namespace
 
 TissueSurface::TissueSurface(const ScenarioOptions& s, double t)
@@ -154,69 +202,25 @@ TissueSurface::TissueSurface(const ScenarioOptions& s, double t)
 
 double TissueSurface::height(double x, double y) const {
     if (!tissue_) return 0.0;
-    return kUndulationMm * std::sin(x * kUndA + kUndPhaseA) * std::cos(y * kUndB + kUndPhaseB) +
-           bulge_mm_ * std::exp(-(x * x + y * y) / (2 * kBulgeSigmaMm * kBulgeSigmaMm));
+    const AxisFactors fx = x_factors(x), fy = y_factors(y);
+    return kUndulationMm * fx.f * fy.f + bulge_mm_ * fx.g * fy.g;
 }
-
-namespace {
-// The surface is separable: sin(a x + pa) cos(b y + pb) and exp(-x^2 / 2s^2)
-// exp(-y^2 / 2s^2). Per axis, those factors and the ones of their
-// derivatives, tabulated at 0.01 mm and interpolated linearly (error below
-// 1e-6 mm), so a ray's Newton step costs no transcendental function.
-struct AxisTable {
-    static constexpr double kHalfMm = 64.0, kStepMm = 0.01;
-    static constexpr int kSize = static_cast<int>(2 * kHalfMm / kStepMm) + 2;
-    std::vector<double> f, df, g;  // undulation factor, its derivative's factor, bulge factor
-    AxisTable(double k, double phase, bool cosine) : f(kSize), df(kSize), g(kSize) {
-        for (int i = 0; i < kSize; ++i) {
-            const double v = -kHalfMm + i * kStepMm;
-            f[i] = cosine ? std::cos(v * k + phase) : std::sin(v * k + phase);
-            df[i] = cosine ? -k * std::sin(v * k + phase) : k * std::cos(v * k + phase);
-            g[i] = std::exp(-v * v / (2 * kBulgeSigmaMm * kBulgeSigmaMm));
-        }
-    }
-    // False outside the table.
-    bool at(double v, double& fv, double& dfv, double& gv) const {
-        const double u = (v + kHalfMm) / kStepMm;
-        if (!(u >= 0.0 && u < kSize - 1)) return false;
-        const int i = static_cast<int>(u);
-        const double w = u - i;
-        fv = f[i] + w * (f[i + 1] - f[i]);
-        dfv = df[i] + w * (df[i + 1] - df[i]);
-        gv = g[i] + w * (g[i + 1] - g[i]);
-        return true;
-    }
-};
-
-const AxisTable& x_table() {
-    static const AxisTable t(kUndA, kUndPhaseA, false);
-    return t;
-}
-const AxisTable& y_table() {
-    static const AxisTable t(kUndB, kUndPhaseB, true);
-    return t;
-}
-}  // namespace
 
 double TissueSurface::height(double x, double y, double& dh_dx, double& dh_dy) const {
     if (!tissue_) {
         dh_dx = dh_dy = 0.0;
         return 0.0;
     }
-    double fx, dfx, gx, fy, dfy, gy;
-    if (!x_table().at(x, fx, dfx, gx) || !y_table().at(y, fy, dfy, gy)) {
-        fx = std::sin(x * kUndA + kUndPhaseA);
-        dfx = kUndA * std::cos(x * kUndA + kUndPhaseA);
-        fy = std::cos(y * kUndB + kUndPhaseB);
-        dfy = -kUndB * std::sin(y * kUndB + kUndPhaseB);
-        gx = std::exp(-x * x / (2 * kBulgeSigmaMm * kBulgeSigmaMm));
-        gy = std::exp(-y * y / (2 * kBulgeSigmaMm * kBulgeSigmaMm));
+    AxisFactors fx, fy;
+    if (!x_table().at(x, fx) || !y_table().at(y, fy)) {  // outside the tables: the closed form
+        fx = x_factors(x);
+        fy = y_factors(y);
     }
-    const double g = bulge_mm_ * gx * gy;
+    const double g = bulge_mm_ * fx.g * fy.g;
     const double inv_s2 = 1.0 / (kBulgeSigmaMm * kBulgeSigmaMm);
-    dh_dx = kUndulationMm * dfx * fy - x * inv_s2 * g;
-    dh_dy = kUndulationMm * fx * dfy - y * inv_s2 * g;
-    return kUndulationMm * fx * fy + g;
+    dh_dx = kUndulationMm * fx.df * fy.f - x * inv_s2 * g;
+    dh_dy = kUndulationMm * fx.f * fy.df - y * inv_s2 * g;
+    return kUndulationMm * fx.f * fy.f + g;
 }
 
 double surface_height_mm(const ScenarioOptions& s, double x, double y, double t) {
