@@ -239,6 +239,7 @@ struct ToolCase {
     int frames = 440;            // --tool-frames: 20 s after the first 2 s
     double depth_noise_mm = 0.4;  // --depth-noise: white noise on the rendered depth, mm
     bool pose_smooth = true;      // --no-pose-smooth: track.tools.pose_smooth off
+    double pose_switch = -1;      // --pose-switch: its model switch probability per frame (< 0: the default)
     double pose_accel = -1;       // --pose-accel: its smooth model's acceleration noise, mm/s^2 (< 0: the default)
     double background_dn = -1;    // --background DN: the scene's NIR background level (< 0: the scenario's)
     double speed_mm_s = 1.0;      // --tool-speed: along the paper path
@@ -270,6 +271,7 @@ ToolError run_tool(const char* occlusion, bool noise, const track::BlobParams& b
     po.tracker.blob = blob;
     po.tool_pnp_smooth = c.pose_smooth;
     if (c.pose_accel > 0) po.tool_pnp_smooth_accel_mm_s2 = c.pose_accel;
+    if (c.pose_switch > 0) po.tool_pnp_smooth_switch = c.pose_switch;
     if (c.fusion_accel > 0) po.fusion.accel_mm_s2 = c.fusion_accel;
     const int64_t lag_ns = static_cast<int64_t>(std::llround(c.lag_ms * 1e6));
     int64_t frame_stamp = 0;
@@ -363,10 +365,12 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--ring-px") && i + 1 < argc) blob.ring_px = std::atoi(argv[++i]);
         else if (!std::strcmp(argv[i], "--blob-margin") && i + 1 < argc) blob.centroid_margin_px = std::atoi(argv[++i]);
         else if (!std::strcmp(argv[i], "--floor-sigma") && i + 1 < argc) blob.centroid_floor_sigma = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--centre-floor") && i + 1 < argc) blob.centre_sigma_floor_px = std::atof(argv[++i]);
         else if (!std::strcmp(argv[i], "--quick")) quick = true;
         else if (!std::strcmp(argv[i], "--tool-only")) tool_only = true;
         else if (!std::strcmp(argv[i], "--tool-as-rendered")) tool_as_rendered = true;
         else if (!std::strcmp(argv[i], "--pose-accel") && i + 1 < argc) tool.pose_accel = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--pose-switch") && i + 1 < argc) tool.pose_switch = std::atof(argv[++i]);
         else if (!std::strcmp(argv[i], "--no-pose-smooth")) tool.pose_smooth = false;
         else if (!std::strcmp(argv[i], "--depth-noise") && i + 1 < argc) tool.depth_noise_mm = std::atof(argv[++i]);
         else if (!std::strcmp(argv[i], "--tool-frames") && i + 1 < argc) tool.frames = std::atoi(argv[++i]);
@@ -379,6 +383,7 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
             std::printf("usage: tracking_bench [--frames N] [--quick] [--no-noise] [--background DN]\n"
                         "                      [--blob-margin PX] [--iters N] [--ring-gap F] [--ring-px N] [--floor-sigma K]\n"
+                        "                      [--centre-floor PX] [--pose-switch P]\n"
                         "                      [--box-ring] [--no-background-model]\n"
                         "                      [--tool-only] [--tool-frames N] [--tool-as-rendered] [--depth-noise MM]\n"
                         "                      [--no-pose-smooth] [--pose-accel MM_S2] [--tool-speed MM_S] [--tool-lag-ms MS]\n"
@@ -387,11 +392,13 @@ int main(int argc, char** argv) {
                         "2D accuracy vs ViSP vpDot2, time per frame, 3D update per depth frame, and the tool's 3D error\n"
                         "in process (docs/performance.md).\n"
                         "The blob options set the detector's blob.centroid_margin_px, centroid_iterations,\n"
-                        "ring_gap_factor, ring_px, centroid_floor_sigma, background_annulus (off: --box-ring) and\n"
+                        "ring_gap_factor, ring_px, centroid_floor_sigma, centre_sigma_floor_px (--centre-floor),\n"
+                        "background_annulus (off: --box-ring) and\n"
                         "background_model (off: --no-background-model); --background the scene's NIR background level.\n"
                         "--tool-only: only the tool section (--tool-frames NIR frames, the first 40 not scored; also\n"
                         "rerun noise-free unless --tool-as-rendered); --depth-noise: white noise on its depth frames;\n"
-                        "--no-pose-smooth, --pose-accel: tools.pose_smooth off, its smooth model's acceleration noise;\n"
+                        "--no-pose-smooth, --pose-accel, --pose-switch: tools.pose_smooth off, its smooth model's\n"
+                        "acceleration noise, its model switch probability per frame;\n"
                         "--tool-speed: the paper path's speed (1 mm/s); --tool-lag-ms: the positions predicted this far\n"
                         "past each exposure middle (track.predict_to_publish) and scored against the truth then;\n"
                         "--tool-exposure-us, --tool-gain: the NIR camera's (50000, 40); --fusion-accel: fusion.accel_mm_s2;\n"
