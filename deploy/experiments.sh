@@ -95,9 +95,9 @@ for c in "static|paper-static.yaml||0" "1mm|paper-1mm.yaml||0" "5mm|paper-5mm.ya
   IFS='|' read -r n sc ex se <<<"$c"
   conditions+=("$n-pred|$sc|$ex|$se|pred|track.predict_to_publish=true")
 done
-# Paper Fig. 6: update rate against the number of markers, full 3D against ours (fused).
+# Paper Fig. 6: update rate against the number of markers: full 3D, the paper's hybrid, ours (fused).
 for n in 1 2 4 6 8 10; do
-  for mode in full_3d fused; do
+  for mode in full_3d hybrid fused; do
     conditions+=("rate-$n-$mode|paper-static.yaml|scene.marker_count=$n|15|F6|track.mode=$mode")
   done
 done

@@ -94,17 +94,39 @@ def main():
     exp, res = pathlib.Path(args[0]), pathlib.Path(args[1])
     res.mkdir(parents=True, exist_ok=True)
     (res / "plots").mkdir(exist_ok=True)
+    if not exp.is_dir():
+        print("results_tables: %s: no such directory" % exp, file=sys.stderr)
+        return 2
     ev = {}
+    unreadable = []  # files that are not JSON objects: named, their condition left out, exit status 1
+
+    def read_json(f):
+        try:
+            v = json.loads(f.read_text())
+            if isinstance(v, dict):
+                return v
+            err = "not a JSON object"
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+            err = str(e)
+        unreadable.append(f)
+        print("results_tables: %s: %s; left out" % (f, err), file=sys.stderr)
+        return None
+
     for d in sorted(exp.iterdir()):
         f = d / "eval.json"
         if f.is_file():
-            ev[d.name] = json.loads(f.read_text())
+            e = read_json(f)
+            if e is None:
+                continue
+            ev[d.name] = e
             # Table II: what a perfect measurement scores (tools/truth_floor.py), and each marker's
             # error against its true position (tools/compare_truth.py).
             for key, name in (("truth_floor", "truth_floor.json"), ("truth_markers", "truth_markers.json")):
                 f2 = d / name
                 if f2.is_file() and f2.read_text().strip():
-                    ev[d.name][key] = json.loads(f2.read_text())
+                    v = read_json(f2)
+                    if v is not None:
+                        ev[d.name][key] = v
             # Per-run plots for the accuracy conditions (the rate and intensity runs are static).
             if (d / "eval.svg").is_file() and not d.name.startswith(("rate-", "age-")):
                 shutil.copy(d / "eval.svg", res / "plots" / (d.name + ".svg"))
@@ -175,7 +197,7 @@ def main():
         e = ev.get(key)
         p, ps = PAPER_T2[key]
         if not e:
-            md.append("| %s | not run | | | | | |" % name)
+            md.append("| %s | not run | | | | | | | |" % name)
             continue
         t = system(e, "NIR-3D tool, at arrival")
         ours = [stat(t, k) for k in ("norm", "x", "y", "z", "spatial")]
@@ -233,32 +255,37 @@ def main():
     # Fig. 6: update rate against the number of markers.
     f6 = []
     for n in (1, 2, 4, 6, 8, 10):
-        full, fused = ev.get("rate-%d-full_3d" % n), ev.get("rate-%d-fused" % n)
-        if not full and not fused:
+        full, hybrid, fused = (ev.get("rate-%d-%s" % (n, m)) for m in ("full_3d", "hybrid", "fused"))
+        if not full and not hybrid and not fused:
             continue
         lat = lambda e, svc: (e or {}).get("service_latency_p50_ms", {}).get(svc)
-        f6.append((n, (full or {}).get("marker_rate_hz"), (fused or {}).get("marker_rate_hz"),
-                   (fused or {}).get("all_3d_rate_hz"), lat(fused, "nirtrack-depth") or lat(full, "nirtrack-depth"),
+        f6.append((n, (full or {}).get("marker_rate_hz"), (hybrid or {}).get("all_3d_rate_hz"),
+                   (fused or {}).get("marker_rate_hz"), (fused or {}).get("all_3d_rate_hz"),
+                   lat(fused, "nirtrack-depth") or lat(hybrid, "nirtrack-depth") or lat(full, "nirtrack-depth"),
                    lat(fused, "nirtrack-track")))
     if f6:
         md.append("\n## Update rate against the number of markers (paper Fig. 6)\n")
         md.append("Static fixture with 1–10 markers, 15 s per run. *full 3D*: `track.mode: full_3d`, every "
                   "coordinate from the depth frame (the paper's full 3D, which fell to 1.9 Hz with 4 markers); "
-                  "*ours*: `fused` (3D at every NIR frame, late depth fused at its exposure time; the paper's "
-                  "hybrid reached 19.6 Hz). Depth: targeted `nirtrack-depth` on the CPU (one frame's p50 "
-                  "processing time from its status).\n")
-        md.append("| markers | full 3D [Hz] | ours: marker frames [Hz] | ours: frames with 3D for every marker [Hz] "
-                  "| depth per raw frame p50 [ms] | tracker per NIR frame p50 [ms] |")
-        md.append("|---|---|---|---|---|---|")
-        for n, a, b, c, dl, tl in f6:
-            md.append("| %d | %s | %s | %s | %s | %s |" % (n, "%.2f" % a if a is not None else "—",
-                                                           "%.2f" % b if b is not None else "—",
-                                                           "%.2f" % c if c is not None else "—",
-                                                           "%.1f" % dl if dl else "—", "%.2f" % tl if tl else "—"))
-        write_csv(res / "fig6.csv", ["markers", "full_3d_hz", "fused_marker_hz", "fused_all_3d_hz", "depth_p50_ms",
-                                     "track_p50_ms"], f6)
+                  "*hybrid*: `track.mode: hybrid`, the paper's eq. 4 (x and y from each NIR frame, z from the "
+                  "latest depth frame; the paper's hybrid reached 19.6 Hz with 4 markers), frames with 3D for "
+                  "every marker; *ours*: `fused` (the default: 3D at every NIR frame, late depth fused at its "
+                  "exposure time). Depth: targeted `nirtrack-depth` on the CPU (one frame's p50 processing time "
+                  "from its status).\n")
+        md.append("| markers | full 3D [Hz] | hybrid: frames with 3D for every marker [Hz] | ours: marker frames [Hz] "
+                  "| ours: frames with 3D for every marker [Hz] | depth per raw frame p50 [ms] "
+                  "| tracker per NIR frame p50 [ms] |")
+        md.append("|---|---|---|---|---|---|---|")
+        hz = lambda x: "%.2f" % x if x is not None else "—"
+        for n, a, h, b, c, dl, tl in f6:
+            md.append("| %d | %s | %s | %s | %s | %s | %s |" % (n, hz(a), hz(h), hz(b), hz(c),
+                                                                "%.1f" % dl if dl else "—",
+                                                                "%.2f" % tl if tl else "—"))
+        write_csv(res / "fig6.csv", ["markers", "full_3d_hz", "hybrid_all_3d_hz", "fused_marker_hz",
+                                     "fused_all_3d_hz", "depth_p50_ms", "track_p50_ms"], f6)
         series = {"full 3D": [(n, a) for n, a, *_ in f6 if a is not None],
-                  "ours (fused), every marker in 3D": [(n, c) for n, _, _, c, *_ in f6 if c is not None],
+                  "hybrid, every marker in 3D": [(n, h) for n, _, h, *_ in f6 if h is not None],
+                  "ours (fused), every marker in 3D": [(n, c) for n, _, _, _, c, *_ in f6 if c is not None],
                   "paper: full 3D (4 markers)": [(4, 1.9)], "paper: hybrid (4 markers)": [(4, 19.6)]}
         (res / "rate.svg").write_text(line_svg("3D update rate against the number of markers", "markers",
                                                "update rate [Hz]", series, [1, 2, 4, 6, 8, 10], ymin=0))
@@ -470,6 +497,10 @@ def main():
               "per-run tables, JSON and recordings: `build/experiments/<condition>/`.\n")
     (res / "README.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
+    if unreadable:
+        print("results_tables: %d file(s) could not be read (above); their conditions are left out" % len(unreadable),
+              file=sys.stderr)
+        return 1
     return 0
 
 
