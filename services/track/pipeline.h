@@ -97,7 +97,7 @@ struct PipelineOptions {
     // The pose z of each marker through a two-model IMM (motion_imm.h) before
     // it is fused: smooth where the motion is, fusion.accel_mm_s2 in turns.
     bool tool_pnp_smooth = true;
-    double tool_pnp_smooth_accel_mm_s2 = 2.0;  // the smooth model's acceleration noise
+    double tool_pnp_smooth_accel_mm_s2 = 0.5;  // the smooth model's acceleration noise (docs/tracking.md)
     double tool_pnp_smooth_switch = 0.01;      // model switch probability per frame
     bool depth_requests = true;
     double request_radius_px = 24.0;      // in plenoptic virtual-image pixels, plus the uncertainty
