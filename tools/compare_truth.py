@@ -29,8 +29,13 @@ def load(path):
                     d = json.loads(line)
                 except json.JSONDecodeError:
                     continue
-                # `node tests/js/mcap_dump.mjs` wraps each message with its log and publish times.
-                out.append(d["message"] if isinstance(d.get("message"), dict) else d)
+                # `node tests/js/mcap_dump.mjs` wraps each message with its log and publish times,
+                # and writes int64 stamps as strings: the header's stamp is made an int here, once.
+                m = d["message"] if isinstance(d.get("message"), dict) else d
+                h = m.get("header")
+                if isinstance(h, dict) and "stamp_ns" in h:
+                    h["stamp_ns"] = int(h["stamp_ns"])
+                out.append(m)
     return out
 
 
@@ -39,17 +44,17 @@ def main(argv):
         print(__doc__)
         return 0 if len(argv) > 1 else 2
     markers = load(argv[1])
-    truth = {int(t["header"]["stamp_ns"]): t for t in load(argv[2])}
+    truth = {t["header"]["stamp_ns"]: t for t in load(argv[2])}
     skip_s = 0.0
     as_json = "--json" in argv
     if "--skip-s" in argv:
         skip_s = float(argv[argv.index("--skip-s") + 1])
-    paired = [(m, truth[int(m["header"]["stamp_ns"])]) for m in markers if int(m["header"]["stamp_ns"]) in truth]
+    paired = [(m, truth[m["header"]["stamp_ns"]]) for m in markers if m["header"]["stamp_ns"] in truth]
     if not paired:
         print(json.dumps({"error": "no tracked frame has a ground-truth sample with the same stamp"}))
         return 1
-    t0 = int(paired[0][0]["header"]["stamp_ns"])
-    paired = [p for p in paired if (int(p[0]["header"]["stamp_ns"]) - t0) * 1e-9 >= skip_s]
+    t0 = paired[0][0]["header"]["stamp_ns"]
+    paired = [p for p in paired if (p[0]["header"]["stamp_ns"] - t0) * 1e-9 >= skip_s]
     match = {}
     stats = {}
     swaps = 0

@@ -92,13 +92,13 @@ def main():
         print(__doc__, file=sys.stderr)
         return 2
     exp, res = pathlib.Path(args[0]), pathlib.Path(args[1])
-    res.mkdir(parents=True, exist_ok=True)
-    (res / "plots").mkdir(exist_ok=True)
     if not exp.is_dir():
         print("results_tables: %s: no such directory" % exp, file=sys.stderr)
         return 2
+    res.mkdir(parents=True, exist_ok=True)
+    (res / "plots").mkdir(exist_ok=True)
     ev = {}
-    unreadable = []  # files that are not JSON objects: named, their condition left out, exit status 1
+    unreadable = []  # files that are not JSON objects: named, what they hold left out, exit status 1
 
     def read_json(f):
         try:
@@ -502,7 +502,7 @@ def main():
     (res / "README.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
     if unreadable:
-        print("results_tables: %d file(s) could not be read (above); their conditions are left out" % len(unreadable),
+        print("results_tables: %d file(s) could not be read (above); what they hold is left out" % len(unreadable),
               file=sys.stderr)
         return 1
     return 0

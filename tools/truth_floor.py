@@ -22,7 +22,7 @@ import json
 import math
 import sys
 
-from compare_truth import load  # JSON lines, with or without mcap_dump's wrapping
+from compare_truth import load  # JSON lines, with or without mcap_dump's wrapping; int header stamps
 
 
 def sub(a, b):
@@ -67,7 +67,7 @@ def main(argv):
     robot = []
     for msg in load(a.robot):
         t = msg["base_T_tool"]["translation_mm"]
-        robot.append((int(msg["header"]["stamp_ns"]), (t["x"], t["y"], t["z"])))
+        robot.append((msg["header"]["stamp_ns"], (t["x"], t["y"], t["z"])))
     robot.sort()
     if len(robot) < 2:
         print("truth_floor: no robot samples in %s" % a.robot, file=sys.stderr)
@@ -75,7 +75,7 @@ def main(argv):
     stamps = [r[0] for r in robot]
     rot, diffs, first = None, [], None
     for msg in load(a.truth):
-        stamp = int(msg["header"]["stamp_ns"])
+        stamp = msg["header"]["stamp_ns"]
         markers = msg.get("markers", [])
         if not markers or not all(k.get("in_view", False) for k in markers):
             continue
