@@ -120,6 +120,8 @@ nirtrack_script_test(robot_client 34 integration)
 if(TARGET nirtrack_igtl_core)
   add_executable(igtl_client igtl/igtl_client.cpp)
   target_link_libraries(igtl_client PRIVATE nirtrack_igtl_core)
+  set(NIRTRACK_TEST_LIBS nirtrack_igtl_core)
+  nirtrack_unit_test(igtl_server_test igtl/igtl_server_test.cpp)
   nirtrack_script_test(igtl_bridge 36 integration)
   set_tests_properties(igtl_bridge PROPERTIES RUN_SERIAL TRUE)  # a fixed TCP port
 endif()

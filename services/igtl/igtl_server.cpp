@@ -1,6 +1,8 @@
 #include "igtl_server.h"
 
 #include <igtlMessageHeader.h>
+#include <arpa/inet.h>
+#include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -9,13 +11,12 @@
 #include <cerrno>
 #include <chrono>
 #include <cstring>
+#include <optional>
 
 #include "nirtrack/common/log.h"
 #include "nirtrack/common/tcp.h"
 
 namespace nirtrack::igtl_bridge {
-
-constexpr size_t kMaxClients = 32;
 
 struct Server::Client {
     int fd = -1;
@@ -28,7 +29,7 @@ struct Server::Impl {
     int listen_fd = -1;
     std::thread acceptor;
     std::atomic<bool> running{false};
-    int send_timeout_ms = 200;
+    ServerOptions options;
     mutable std::mutex mutex;
     // Held while sending and while closing client sockets: broadcasts come
     // from two DDS listener threads (markers, tools), and their messages must
@@ -41,14 +42,14 @@ struct Server::Impl {
 Server::Server() : impl_(std::make_unique<Impl>()) {}
 Server::~Server() { stop(); }
 
-Status Server::start(int port, int send_timeout_ms, const std::string& bind_address) {
+Status Server::start(const ServerOptions& options) {
     // Plain POSIX sockets (OpenIGTLink's ServerSocket does not set SO_REUSEADDR,
     // so a restarted bridge could not listen again while old connections sit in
     // TIME_WAIT); the messages themselves are OpenIGTLink's.
-    Result<int> fd = listen_tcp(bind_address, port, "igtl", 8);
+    Result<int> fd = listen_tcp(options.bind_address, options.port, "igtl", 8);
     if (!fd) return fd.status();
     impl_->listen_fd = *fd;
-    impl_->send_timeout_ms = send_timeout_ms;
+    impl_->options = options;
     impl_->running = true;
     impl_->acceptor = std::thread([this] { accept_loop(); });
     return Status::ok();
@@ -118,7 +119,7 @@ void Server::accept_loop() {
             }
         }
         // Small messages at 20 Hz: no batching delay (TCP_NODELAY); reads wake every 200 ms.
-        set_socket_timeouts(fd, impl_->send_timeout_ms, 200);
+        set_socket_timeouts(fd, impl_->options.send_timeout_ms, 200);
         auto c = std::make_shared<Client>();
         c->fd = fd;
         c->peer = peer_name(fd);
@@ -134,18 +135,25 @@ void Server::accept_loop() {
 
 namespace {
 
+using SteadyTime = std::chrono::steady_clock::time_point;
+
 // Reads exactly `length` bytes (the socket has a receive timeout, so reads may
 // come back short or empty): 1 done, 0 nothing arrived yet (timeout before the
-// first byte), -1 closed or failed.
-int read_fully(int fd, char* data, int length, const std::atomic<bool>& go_on) {
+// first byte of a message), -1 closed or failed, -2 stalled: the message had
+// begun (`begun` set: here or by an earlier part) and `stall_timeout` passed
+// since without the rest.
+int read_fully(int fd, char* data, int length, const std::atomic<bool>& go_on, std::optional<SteadyTime>& begun,
+               std::chrono::milliseconds stall_timeout) {
     int done = 0;
     while (done < length) {
         const ssize_t r = ::recv(fd, data + done, static_cast<size_t>(length - done), 0);
         if (r > 0) {
+            if (!begun) begun = std::chrono::steady_clock::now();
             done += static_cast<int>(r);
         } else if (r < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) {
-            if (done == 0) return 0;
+            if (!begun) return 0;
             if (!go_on) return -1;
+            if (std::chrono::steady_clock::now() - *begun > stall_timeout) return -2;
         } else {
             return -1;  // closed (0) or an error
         }
@@ -157,10 +165,25 @@ int read_fully(int fd, char* data, int length, const std::atomic<bool>& go_on) {
 
 void Server::receive_loop(std::shared_ptr<Client> c) {
     igtl::MessageHeader::Pointer header = igtl::MessageHeader::New();
+    const std::chrono::milliseconds stall_timeout(impl_->options.stall_timeout_ms);
+    const auto stalled = [&] {
+        {
+            std::lock_guard<std::mutex> lock(impl_->mutex);
+            ++impl_->stats.stalled_clients;
+        }
+        log_warn("OpenIGTLink client " + c->peer + ": a message it began did not finish within " +
+                 std::to_string(impl_->options.stall_timeout_ms) + " ms; closing the connection");
+    };
     while (c->alive && impl_->running) {
         header->InitPack();
-        const int r = read_fully(c->fd, static_cast<char*>(header->GetPackPointer()), header->GetPackSize(), c->alive);
+        std::optional<SteadyTime> begun;  // when this message's first byte came
+        const int r = read_fully(c->fd, static_cast<char*>(header->GetPackPointer()), header->GetPackSize(), c->alive,
+                                 begun, stall_timeout);
         if (r == 0) continue;  // nothing sent
+        if (r == -2) {
+            stalled();
+            break;
+        }
         if (r < 0) break;      // closed
         // The body size as the header says it (8 bytes, big-endian, at offset 42):
         // the library keeps it in an int, which a hostile 64-bit value would wrap.
@@ -180,9 +203,16 @@ void Server::receive_loop(std::shared_ptr<Client> c) {
             break;
         }
         // Requests (GET_, STT_, ...) are not served: the markers are streamed to every client.
+        // The body is part of the message the header began: the same stall deadline.
         std::string body(static_cast<size_t>(body_size), '\0');
         int rb = body.empty() ? 1 : 0;
-        while (rb == 0 && c->alive) rb = read_fully(c->fd, body.data(), static_cast<int>(body.size()), c->alive);
+        while (rb == 0 && c->alive) {
+            rb = read_fully(c->fd, body.data(), static_cast<int>(body.size()), c->alive, begun, stall_timeout);
+        }
+        if (rb == -2) {
+            stalled();
+            break;
+        }
         if (rb < 0) break;
     }
     c->alive = false;
@@ -198,7 +228,7 @@ void Server::broadcast(const std::vector<std::string>& messages) {
     for (auto& c : clients) {
         if (!c->alive || c->fd < 0) continue;
         // One deadline for all of this broadcast to this receiver.
-        const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(impl_->send_timeout_ms);
+        const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(impl_->options.send_timeout_ms);
         for (const std::string& m : messages) {
             if (!send_all(c->fd, m, deadline)) {
                 c->alive = false;  // reaped by the accept loop
@@ -210,6 +240,15 @@ void Server::broadcast(const std::vector<std::string>& messages) {
             ++impl_->stats.messages_sent;
         }
     }
+}
+
+int Server::port() const {
+    sockaddr_in address{};
+    socklen_t length = sizeof(address);
+    if (impl_->listen_fd < 0 || ::getsockname(impl_->listen_fd, reinterpret_cast<sockaddr*>(&address), &length) != 0) {
+        return -1;
+    }
+    return ntohs(address.sin_port);
 }
 
 ServerStats Server::stats() const {

@@ -20,16 +20,17 @@ using namespace nirtrack::igtl_bridge;
 namespace {
 
 struct IgtlConfig {
-    int port = 18944;
-    std::string bind = "127.0.0.1";
-    int send_timeout_ms = 200;
+    ServerOptions server;
     BridgeOptions bridge;
     void declare(ConfigSchema& s) {
-        s.add("igtl.port", &port, "TCP port OpenIGTLink receivers connect to (the protocol's default: 18944)", 1, 65535);
-        s.add("igtl.bind", &bind, "IPv4 address to listen on: 127.0.0.1 (this host only, the default), 0.0.0.0 (every "
+        s.add("igtl.port", &server.port, "TCP port OpenIGTLink receivers connect to (the protocol's default: 18944)", 1, 65535);
+        s.add("igtl.bind", &server.bind_address, "IPv4 address to listen on: 127.0.0.1 (this host only, the default), 0.0.0.0 (every "
                                   "interface: receivers on other hosts), or one interface's address");
-        s.add("igtl.send_timeout_ms", &send_timeout_ms, "a receiver that takes longer for one message is dropped", 1,
-              60000);
+        s.add("igtl.send_timeout_ms", &server.send_timeout_ms, "a receiver that takes longer for one message is dropped",
+              1, 60000);
+        s.add("igtl.stall_timeout_ms", &server.stall_timeout_ms,
+              "a client that begins a message (a partial header) and does not finish it within this is dropped", 10,
+              600000);
         s.add("igtl.frame", &bridge.frame, "nir: positions in the NIR camera frame ('<Device>ToNIRCam'); base: in the "
                                            "tracker's base frame, e.g. '<Device>ToWorld' (markers without it: not sent)",
               {"nir", "base"});
@@ -44,12 +45,12 @@ IgtlConfig g_config;
 int run(ServiceContext& ctx) {
     const IgtlConfig& c = g_config;
     Server server;
-    if (Status s = server.start(c.port, c.send_timeout_ms, c.bind); !s) {
+    if (Status s = server.start(c.server); !s) {
         log_error(s.message());
         ctx.status.report_error(s.message(), msg::SERVICE_ERROR);
         return 1;
     }
-    log_info("serving OpenIGTLink on " + c.bind + ":" + std::to_string(c.port) + " (frame " + c.bridge.frame + ")");
+    log_info("serving OpenIGTLink on " + c.server.bind_address + ":" + std::to_string(c.server.port) + " (frame " + c.bridge.frame + ")");
     const auto send = [&](std::vector<Encoded>&& encoded, int64_t stamp_ns) {
         if (encoded.empty()) return;
         std::vector<std::string> bytes;
@@ -82,6 +83,7 @@ int run(ServiceContext& ctx) {
         ctx.status.set_count("igtl.send_failures", st.send_failures);
         ctx.status.set_count("igtl.client_messages", st.client_messages);
         ctx.status.set_count("igtl.bad_client_messages", st.bad_client_messages);
+        ctx.status.set_count("igtl.stalled_clients", st.stalled_clients);
         if (st.clients != clients) log_info(std::to_string(st.clients) + " OpenIGTLink client(s) connected");
         clients = st.clients;
     }
