@@ -27,7 +27,7 @@ packages=(
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools default-jre-headless
   # vision, geometry, serialisation, cameras
   libopencv-dev libpcl-dev libeigen3-dev libprotobuf-dev protobuf-compiler
-  libaravis-dev aravis-tools
+  libaravis-dev aravis-tools aravis-tools-cli
   # recordings: chunk compression and checksums
   liblz4-dev libzstd-dev zlib1g-dev
   # the OpenIGTLink bridge (3D Slicer, PLUS)

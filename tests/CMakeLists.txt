@@ -83,6 +83,8 @@ nirtrack_script_test(capture_stream 21 integration)
 set_tests_properties(capture_stream PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 nirtrack_script_test(capture_faults 22 integration)
 set_tests_properties(capture_faults PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+nirtrack_script_test(capture_defaults 49 integration)
+set_tests_properties(capture_defaults PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 nirtrack_script_test(capture_auto_exposure 23 integration)
 set_tests_properties(capture_auto_exposure PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 

@@ -260,6 +260,31 @@ void ConfigSchema::add(const std::string& key, double* target, std::string doc, 
                }});
 }
 
+void ConfigSchema::add(const std::string& key, std::optional<double>* target, std::string doc, double min,
+                       double max, const std::string& unset_word) {
+    const auto text = [target, unset_word] { return *target ? number_text(**target) : unset_word; };
+    add_entry({key, std::move(doc),
+               "number in [" + number_text(min) + ", " + number_text(max) + "], or " + unset_word, text(), false, text,
+               [target, min, max, unset_word](const std::vector<std::string>& items) {
+                   Status s = scalar_only(items);
+                   if (!s) return s;
+                   if (items[0] == unset_word) {
+                       target->reset();
+                       return Status::ok();
+                   }
+                   double v = 0;
+                   if (!parse_double(items[0], v)) {
+                       return Status::error("'" + items[0] + "' is neither a number nor '" + unset_word + "'");
+                   }
+                   if (v < min || v > max) {
+                       return Status::error(items[0] + " is outside [" + number_text(min) + ", " +
+                                            number_text(max) + "]");
+                   }
+                   *target = v;
+                   return Status::ok();
+               }});
+}
+
 void ConfigSchema::add(const std::string& key, std::string* target, std::string doc,
                        std::vector<std::string> allowed) {
     std::string type_text = "text";

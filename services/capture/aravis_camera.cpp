@@ -131,10 +131,15 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
                     std::to_string(sensor_w) + "x" + std::to_string(sensor_h) + " sensor");
     }
     // Ranges of exposure, gain, frame rate.
-    if (auto e = out_of_bounds(c, arv_camera_get_exposure_time_bounds, "ExposureTime", " us", s.exposure_us); !e.empty()) {
-        return fail(e);
+    if (s.exposure_us) {
+        if (auto e = out_of_bounds(c, arv_camera_get_exposure_time_bounds, "ExposureTime", " us", *s.exposure_us);
+            !e.empty()) {
+            return fail(e);
+        }
     }
-    if (auto e = out_of_bounds(c, arv_camera_get_gain_bounds, "Gain", "", s.gain); !e.empty()) return fail(e);
+    if (s.gain) {
+        if (auto e = out_of_bounds(c, arv_camera_get_gain_bounds, "Gain", "", *s.gain); !e.empty()) return fail(e);
+    }
     if (s.frame_rate_hz > 0) {
         if (auto e = out_of_bounds(c, arv_camera_get_frame_rate_bounds, "AcquisitionFrameRate", " Hz", s.frame_rate_hz);
             !e.empty()) {
@@ -149,10 +154,14 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
     if (error != nullptr) return fail("PixelFormat " + s.pixel_format + ": " + take_error(error));
     arv_camera_set_region(c, s.offset_x_px, s.offset_y_px, w, h, &error);
     if (error != nullptr) return fail("region: " + take_error(error));
-    arv_camera_set_exposure_time(c, s.exposure_us, &error);
-    if (error != nullptr) return fail("ExposureTime: " + take_error(error));
-    arv_camera_set_gain(c, s.gain, &error);
-    if (error != nullptr) return fail("Gain: " + take_error(error));
+    if (s.exposure_us) {
+        arv_camera_set_exposure_time(c, *s.exposure_us, &error);
+        if (error != nullptr) return fail("ExposureTime: " + take_error(error));
+    }
+    if (s.gain) {
+        arv_camera_set_gain(c, *s.gain, &error);
+        if (error != nullptr) return fail("Gain: " + take_error(error));
+    }
     if (s.trigger_mode == "on") {
         arv_camera_set_trigger(c, s.trigger_source.c_str(), &error);
         if (error != nullptr) return fail("TriggerMode On / TriggerSource " + s.trigger_source + ": " + take_error(error));

@@ -13,6 +13,7 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -26,8 +27,11 @@ struct CameraSettings {
     std::string pixel_format = "Mono8"; // Mono8 or Mono16 (what the services understand)
     int offset_x_px = 0, offset_y_px = 0;
     int width_px = 0, height_px = 0;    // 0: the full sensor
-    double exposure_us = 50000.0;
-    double gain = 40.0;
+    // Unset: the camera's current value (camera ranges differ: Aravis's fake
+    // camera takes gain 0..10, a Basler acA2040-90umNIR 0..24 dB). Set: checked
+    // against the camera's range, then applied (the paper used 50,000 us and 40).
+    std::optional<double> exposure_us;
+    std::optional<double> gain;
     double frame_rate_hz = 20.0;        // 0: leave the camera's rate alone
     std::string trigger_mode = "off";   // off (free running) or on
     std::string trigger_source = "Line0";

@@ -59,8 +59,10 @@ struct CaptureOptions {
         s.add("camera.offset_y_px", &camera.offset_y_px, "region top edge, px", 0, 65535);
         s.add("camera.width_px", &camera.width_px, "region width, px (0: full sensor)", 0, 65535);
         s.add("camera.height_px", &camera.height_px, "region height, px (0: full sensor)", 0, 65535);
-        s.add("camera.exposure_us", &camera.exposure_us, "exposure time, us (paper: 50,000)", 1.0, 1e7);
-        s.add("camera.gain", &camera.gain, "gain, camera units (paper: 40)", 0.0, 1e4);
+        s.add("camera.exposure_us", &camera.exposure_us,
+              "exposure time, us (paper: 50,000); camera: keep the camera's current exposure", 1.0, 1e7, "camera");
+        s.add("camera.gain", &camera.gain, "gain, camera units (paper: 40); camera: keep the camera's current gain",
+              0.0, 1e4, "camera");
         s.add("camera.frame_rate_hz", &camera.frame_rate_hz, "frame rate when free running, Hz (0: camera's)", 0.0,
               1000.0);
         s.add("camera.trigger_mode", &camera.trigger_mode, "off: free running; on: frames on triggers", {"off", "on"});

@@ -92,6 +92,31 @@ TEST(Config, WrongTypesAreRejected) {
     EXPECT_FALSE(load_config(s, "", {"no_equals_sign"}));
 }
 
+TEST(Config, AnOptionalNumberIsUnsetByItsWordAndCheckedWhenSet) {
+    std::optional<double> gain;  // unset: the camera's
+    std::optional<double> exposure = 50000.0;
+    ConfigSchema s;
+    s.add("camera.gain", &gain, "gain", 0.0, 100.0, "camera");
+    s.add("camera.exposure_us", &exposure, "exposure", 1.0, 1e7, "camera");
+    ASSERT_TRUE(load_config(s, "", {}));
+    EXPECT_FALSE(gain.has_value());
+    EXPECT_EQ(exposure, 50000.0);
+    // --print-config shows the word for an unset value, and says it is allowed.
+    const std::string described = s.describe();
+    EXPECT_NE(described.find("gain: camera"), std::string::npos) << described;
+    EXPECT_NE(described.find("number in [0, 100], or camera"), std::string::npos) << described;
+    ASSERT_TRUE(load_config(s, "", {"camera.gain=12.5", "camera.exposure_us=camera"}));
+    EXPECT_EQ(gain, 12.5);
+    EXPECT_FALSE(exposure.has_value());
+    Status st = load_config(s, "", {"camera.gain=400"});
+    ASSERT_FALSE(st);
+    EXPECT_NE(st.message().find("400 is outside [0, 100]"), std::string::npos) << st.message();
+    st = load_config(s, "", {"camera.gain=loud"});
+    ASSERT_FALSE(st);
+    EXPECT_NE(st.message().find("'loud' is neither a number nor 'camera'"), std::string::npos) << st.message();
+    EXPECT_FALSE(load_config(s, "", {"camera.gain=[1, 2]"}));
+}
+
 TEST(Config, SyntaxErrorNamesFileAndLine) {
     Options o;
     ConfigSchema s;

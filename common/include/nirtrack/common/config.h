@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -49,6 +50,10 @@ public:
     void add(const std::string& key, int* target, std::string doc, int min, int max);
     void add(const std::string& key, uint32_t* target, std::string doc, uint32_t min, uint32_t max);
     void add(const std::string& key, double* target, std::string doc, double min, double max);
+    // A number that may be left unset: the word `unset_word` (e.g. "camera",
+    // meaning "whatever the camera has") sets it to nullopt.
+    void add(const std::string& key, std::optional<double>* target, std::string doc, double min, double max,
+             const std::string& unset_word);
     void add(const std::string& key, std::string* target, std::string doc,
              std::vector<std::string> allowed = {});
     void add(const std::string& key, std::vector<std::string>* target, std::string doc);
