@@ -26,7 +26,7 @@ endif()
 add_executable(depth_bench depth/depth_bench.cpp)
 target_link_libraries(depth_bench PRIVATE nirtrack_depth_engine nirtrack_sim_core nirtrack_warnings)
 
-# The web console's per-request costs (issue 11): live JPEG, /api/state, request parsing.
+# The web console's per-request costs: live JPEG, /api/state, a request through the HTTP server.
 if(TARGET nirtrack_console_core)
   add_executable(console_bench console/console_bench.cpp)
   target_link_libraries(console_bench PRIVATE nirtrack_console_core benchmark::benchmark nirtrack_warnings)

@@ -32,6 +32,8 @@ packages=(
   liblz4-dev libzstd-dev zlib1g-dev
   # the OpenIGTLink bridge (3D Slicer, PLUS)
   libopenigtlink-dev
+  # the operator console's HTTP server
+  libcpp-httplib-dev
   # small libraries: config files (YAML), JSON output, Raytrix calibration files (XML)
   libyaml-cpp-dev nlohmann-json3-dev libtinyxml2-dev
   # tests and benchmarks; Cyclone DDS: the cross-vendor interop test (a second DDS implementation);

@@ -1,16 +1,22 @@
 // The console's per-request costs (google benchmark): the live image (a
 // 2048x1088 mono8 NIR frame scaled to 1024 px and JPEG-encoded), /api/state
-// with 4 and 256 markers and 8 services, and parsing a command request.
+// with 4 and 256 markers and 8 services, and a command request's round trip
+// through the HTTP server on loopback.
 // docs/performance.md quotes these.
 //
 //   build/bench/console_bench
+#include <arpa/inet.h>
 #include <benchmark/benchmark.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <cmath>
 
 #include "console_api.h"
 #include "frame_encoder.h"
 #include "http.h"
+#include "http_server.h"
 
 using namespace nirtrack;
 using namespace nirtrack::console;
@@ -86,17 +92,40 @@ void BM_StateJson(benchmark::State& state) {
 }
 BENCHMARK(BM_StateJson)->Arg(4)->Arg(256)->Unit(benchmark::kMicrosecond);
 
-void BM_ParseCommand(benchmark::State& state) {
+// A command request through the HTTP server (cpp-httplib) on loopback, to a
+// handler that does nothing: connect, send, parse, answer, close.
+void BM_CommandRoundTrip(benchmark::State& state) {
+    HttpServer server;
+    HttpServerOptions o;
+    o.port = 0;
+    if (!server.start(o, [](const HttpRequest&) { return HttpResponse(); })) {
+        state.SkipWithError("cannot start the server");
+        return;
+    }
     const std::string text =
         "POST /api/command HTTP/1.1\r\nHost: 127.0.0.1:8080\r\nUser-Agent: Mozilla/5.0 (X11; Linux x86_64)\r\n"
         "Accept: */*\r\nOrigin: http://127.0.0.1:8080\r\nAuthorization: Bearer 0123456789abcdef0123456789abcdef\r\n"
         "Content-Type: application/json\r\nContent-Length: 40\r\n\r\n{\"kind\":\"add\",\"u_px\":1024.5,\"v_px\":512}  ";
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<uint16_t>(server.port()));
+    ::inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+    char buf[4096];
     for (auto _ : state) {
-        HttpRequest r;
-        benchmark::DoNotOptimize(parse_request(text, ParseLimits{}, r));
+        const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+        if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+            ::close(fd);
+            state.SkipWithError("connect failed");
+            break;
+        }
+        ::send(fd, text.data(), text.size(), MSG_NOSIGNAL);
+        while (::recv(fd, buf, sizeof buf, 0) > 0) {
+        }
+        ::close(fd);
     }
+    server.stop();
 }
-BENCHMARK(BM_ParseCommand)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_CommandRoundTrip)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 }  // namespace
 

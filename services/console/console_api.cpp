@@ -81,26 +81,34 @@ struct Console::Impl {
         HttpResponse r = HttpResponse::error(status, why);
         if (status == 401) {
             // RFC 6750: a missing token is a bare challenge, a wrong one says so.
-            r.headers.emplace_back("WWW-Authenticate", counter == &ConsoleCounters::commands_unauthorized && why == "wrong token"
+            r.headers.emplace_back("WWW-Authenticate", why == "wrong token"
                                                            ? "Bearer realm=\"nirtrack-console\", error=\"invalid_token\""
                                                            : "Bearer realm=\"nirtrack-console\"");
         }
         return r;
     }
 
-    // The checks every command passes: the token, a JSON object body. Fills
-    // `body`, or returns the refusal.
-    std::optional<HttpResponse> authorize(const HttpRequest& request, Json& body) {
+    // The token check: nullopt when the request carries the console's token,
+    // else the 401 (counted in `counter`).
+    std::optional<HttpResponse> check_token(const HttpRequest& request, const char* what,
+                                            uint64_t ConsoleCounters::*counter) {
         const std::string* auth = request.header("authorization");
         if (!auth) {
-            return refuse(401, "commands need 'Authorization: Bearer <token>' (the token is in the console's log)",
-                          &ConsoleCounters::commands_unauthorized);
+            return refuse(401, std::string(what) + " need 'Authorization: Bearer <token>' (the token is in the console's log)",
+                          counter);
         }
         constexpr std::string_view kBearer = "Bearer ";
         if (auth->size() <= kBearer.size() || auth->compare(0, kBearer.size(), kBearer) != 0 ||
             !same_secret(std::string_view(*auth).substr(kBearer.size()), options.token)) {
-            return refuse(401, "wrong token", &ConsoleCounters::commands_unauthorized);
+            return refuse(401, "wrong token", counter);
         }
+        return std::nullopt;
+    }
+
+    // The checks every command passes: the token, a JSON object body. Fills
+    // `body`, or returns the refusal.
+    std::optional<HttpResponse> authorize(const HttpRequest& request, Json& body) {
+        if (auto refused = check_token(request, "commands", &ConsoleCounters::commands_unauthorized)) return refused;
         const std::string* type = request.header("content-type");
         if (!type || type->rfind("application/json", 0) != 0) {
             return refuse(415, "send the command as Content-Type: application/json", &ConsoleCounters::commands_invalid);
@@ -220,8 +228,15 @@ HttpResponse Console::handle(const HttpRequest& request) {
     if (is_command && request.method != "POST") return only("POST");
     if (request.path == "/api/command") return command(request);
     if (request.path == "/api/camera") return camera(request);
-    if (request.path == "/api/state") return read ? state_json() : only("GET, HEAD");
-    if (request.path == "/api/image.jpg") return read ? image_jpeg() : only("GET, HEAD");
+    const bool is_data = request.path == "/api/state" || request.path == "/api/image.jpg";
+    if (is_data && !read) return only("GET, HEAD");
+    if (is_data && impl_->options.reads_need_token) {
+        if (auto refused = impl_->check_token(request, "state and images", &ConsoleCounters::reads_unauthorized)) {
+            return *refused;
+        }
+    }
+    if (request.path == "/api/state") return state_json();
+    if (request.path == "/api/image.jpg") return image_jpeg();
     const std::string path = request.path == "/" ? "/index.html" : request.path;
     for (const WebAsset& a : web_assets()) {
         if (path == a.path) {

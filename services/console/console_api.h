@@ -33,6 +33,10 @@ namespace nirtrack::console {
 struct ConsoleOptions {
     std::string token;                       // commands need "Authorization: Bearer <token>"; never empty
     std::vector<std::string> allowed_hosts;  // Host header names accepted (DNS-rebinding guard); empty: any
+    // /api/state and /api/image.jpg need the token too (the page and its
+    // script do not: they hold nothing). On whenever the console is bound
+    // beyond loopback: the markers and the live image are patient data.
+    bool reads_need_token = false;
     int image_width_px = 1024;               // the live image is scaled to at most this width (0: full size)
     int jpeg_quality = 80;
     double image_max_hz = 10.0;              // frames kept for the page at most this often
@@ -53,6 +57,7 @@ struct CommandSink {
 struct ConsoleCounters {
     uint64_t commands_sent = 0;
     uint64_t commands_unauthorized = 0;  // missing or wrong token
+    uint64_t reads_unauthorized = 0;     // state or image without the token, where reads need it
     uint64_t commands_invalid = 0;       // body or fields refused
     uint64_t commands_failed = 0;        // the sink (DDS) refused
     uint64_t wrong_host = 0;             // Host or Origin refused

@@ -1,14 +1,6 @@
-// A small, strict HTTP/1.1 request parser and response writer for the
-// operator console (nirtrack-console). No sockets here (http_server.h) and no
-// DDS: plain functions, unit-tested and fuzzed on their own.
-//
-// What is accepted: one request per connection, GET/HEAD/POST/... with an
-// origin-form target ("/path?query"), headers up to ParseLimits, and a body
-// only with Content-Length. What is refused, with the status a client can act
-// on: a request line or header that does not parse (400), a target longer than
-// 2 KiB (414), headers over the limit (431), Transfer-Encoding (501: send
-// Content-Length), a body over the limit (413), an HTTP version other than 1.0
-// or 1.1 (505).
+// The console's HTTP requests and responses as its API sees them
+// (console_api.h): plain data, no sockets and no DDS. The server that reads
+// them off the network is cpp-httplib (http_server.h).
 #pragma once
 
 #include <cstddef>
@@ -45,35 +37,13 @@ struct HttpResponse {
     static HttpResponse error(int status, const std::string& message);
 };
 
-struct ParseLimits {
-    size_t max_header_bytes = 16 * 1024;  // request line and headers
-    size_t max_body_bytes = 64 * 1024;
-    size_t max_headers = 64;
-};
-
-enum class ParseState { kIncomplete, kComplete, kError };
-
-struct ParseResult {
-    ParseState state = ParseState::kIncomplete;
-    size_t consumed = 0;    // bytes of `data` the complete request took
-    int error_status = 0;   // kError: the HTTP status to answer with
-    std::string error;      // kError: what was wrong, for the response and the log
-};
-
-// Parses the request at the start of `data` (bytes received so far). Until
-// kComplete or kError, call again with more bytes.
-ParseResult parse_request(std::string_view data, const ParseLimits& limits, HttpRequest& out);
-
 // Decodes %XX escapes (and '+' as space if plus_is_space). False on a bad
 // escape or a decoded NUL.
 bool percent_decode(std::string_view in, std::string& out, bool plus_is_space = false);
 
-// "OK", "Not Found", ...
-const char* reason_phrase(int status);
-
-// Status line, headers (Content-Type, Content-Length, Connection: close, no
-// caching, and the security headers every console response carries), body
-// unless head_only.
-std::string serialize_response(const HttpResponse& response, bool head_only = false);
+// The headers of every console response: Content-Type, Connection: close, no
+// caching and the security headers (a strict Content-Security-Policy, no
+// framing, no sniffing, no referrer), then the response's own.
+std::vector<std::pair<std::string, std::string>> response_headers(const HttpResponse& response);
 
 }  // namespace nirtrack::console

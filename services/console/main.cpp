@@ -91,9 +91,12 @@ int run(ServiceContext& ctx) {
     if (!c.token_file.empty()) {
         if (Status s = write_token(c.token_file, c.console.token); !s) return log_error(s.message()), 1;
     }
-    if (c.console.allowed_hosts.empty() && c.http.bind.rfind("127.", 0) == 0) {
+    const bool loopback = c.http.bind.rfind("127.", 0) == 0;
+    if (c.console.allowed_hosts.empty() && loopback) {
         c.console.allowed_hosts = {"127.0.0.1", "localhost", "[::1]", c.http.bind};
     }
+    // Beyond this host, the markers and the live image need the token as commands do.
+    c.console.reads_need_token = !loopback;
     c.console.version = NIRTRACK_VERSION;
     c.console.host = hostname();
     c.console.issuer = "console@" + c.console.host;
@@ -154,7 +157,8 @@ int run(ServiceContext& ctx) {
     }
     const std::string url = "http://" + (c.http.bind == "0.0.0.0" ? std::string("127.0.0.1") : c.http.bind) + ":" +
                             std::to_string(server.port()) + "/";
-    log_info("console on " + url + " (image " + c.console.image_topic + ")");
+    log_info("console on " + url + " (image " + c.console.image_topic + ")" +
+             (c.console.reads_need_token ? "; bound beyond loopback: state and images need the token too" : ""));
     if (c.token_file.empty()) {
         log_info("operator page with the command token: " + url + "#token=" + c.console.token);
     } else {  // the secret stays in its 0600 file, out of logs other users may read
@@ -175,6 +179,7 @@ int run(ServiceContext& ctx) {
         ctx.status.set_count("http.handler_exceptions", h.handler_exceptions);
         ctx.status.set_count("commands.sent", k.commands_sent);
         ctx.status.set_count("commands.unauthorized", k.commands_unauthorized);
+        ctx.status.set_count("reads.unauthorized", k.reads_unauthorized);
         ctx.status.set_count("commands.invalid", k.commands_invalid);
         ctx.status.set_count("commands.failed", k.commands_failed);
         ctx.status.set_count("http.wrong_host", k.wrong_host);

@@ -1,6 +1,7 @@
-// The console's HTTP parser, its HTTP server on real sockets, and its API
-// (tokens, command validation, command results from the tracker's status,
-// the live image, the host and origin guards) -- without DDS.
+// The console's HTTP server (cpp-httplib) on real sockets, its request and
+// response types, and its API (tokens, command validation, command results
+// from the tracker's status, the live image, the host and origin guards) --
+// without DDS.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
@@ -9,7 +10,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <atomic>
+#include <mutex>
 #include <chrono>
 #include <stdexcept>
 #include <thread>
@@ -20,79 +23,6 @@
 
 using namespace nirtrack;
 using namespace nirtrack::console;
-
-namespace {
-
-ParseResult parse(const std::string& text, HttpRequest& r, ParseLimits limits = {}) {
-    return parse_request(text, limits, r);
-}
-
-int refusal(const std::string& text, ParseLimits limits = {}) {
-    HttpRequest r;
-    const ParseResult p = parse(text, r, limits);
-    EXPECT_EQ(p.state, ParseState::kError) << text.substr(0, 80);
-    EXPECT_FALSE(p.error.empty());
-    return p.error_status;
-}
-
-}  // namespace
-
-TEST(Http, ParsesRequestLineHeadersQueryAndBody) {
-    HttpRequest r;
-    const std::string text =
-        "POST /api/comm%61nd?x=1&name=a%20b+c HTTP/1.1\r\nHost: 127.0.0.1:8080\r\nContent-Type:  application/json \r\n"
-        "Content-Length: 4\r\n\r\nabcdEXTRA";
-    const ParseResult p = parse(text, r);
-    ASSERT_EQ(p.state, ParseState::kComplete) << p.error;
-    EXPECT_EQ(p.consumed, text.size() - 5);
-    EXPECT_EQ(r.method, "POST");
-    EXPECT_EQ(r.path, "/api/command");
-    EXPECT_EQ(r.query_string, "x=1&name=a%20b+c");
-    EXPECT_EQ(r.query("x").value_or("?"), "1");
-    EXPECT_EQ(r.query("name").value_or("?"), "a b c");
-    EXPECT_FALSE(r.query("missing").has_value());
-    ASSERT_NE(r.header("content-type"), nullptr);
-    EXPECT_EQ(*r.header("content-type"), "application/json");
-    EXPECT_EQ(r.body, "abcd");
-}
-
-TEST(Http, WaitsForTheWholeRequestByteByByte) {
-    const std::string text = "POST /x HTTP/1.1\nHost: h\nContent-Length: 3\n\nxyz";  // bare LF accepted
-    for (size_t n = 0; n < text.size(); ++n) {
-        HttpRequest r;
-        EXPECT_EQ(parse(text.substr(0, n), r).state, ParseState::kIncomplete) << n;
-    }
-    HttpRequest r;
-    ASSERT_EQ(parse(text, r).state, ParseState::kComplete);
-    EXPECT_EQ(r.body, "xyz");
-}
-
-TEST(Http, RefusesMalformedRequestsWithTheStatusAClientCanActOn) {
-    EXPECT_EQ(refusal(std::string("\x00\x01 GARBAGE \xff\r\n\r\n", 17)), 400);
-    EXPECT_EQ(refusal("GET /\r\n\r\n"), 400);
-    EXPECT_EQ(refusal("GET / HTTP/2.0\r\n\r\n"), 505);
-    EXPECT_EQ(refusal("GET / FTP/1.1\r\n\r\n"), 400);
-    EXPECT_EQ(refusal("GET  / HTTP/1.1\r\n\r\n"), 400);
-    EXPECT_EQ(refusal("GET http://x/ HTTP/1.1\r\n\r\n"), 400);  // absolute form: not for a console
-    EXPECT_EQ(refusal("GET /" + std::string(3000, 'a') + " HTTP/1.1\r\n\r\n"), 414);
-    EXPECT_EQ(refusal("GET /%zz HTTP/1.1\r\n\r\n"), 400);
-    EXPECT_EQ(refusal("GET /%00 HTTP/1.1\r\n\r\n"), 400);
-    EXPECT_EQ(refusal("GET / HTTP/1.1\r\nNo colon here\r\n\r\n"), 400);
-    EXPECT_EQ(refusal("GET / HTTP/1.1\r\nBad Name: x\r\n\r\n"), 400);
-    EXPECT_EQ(refusal("GET / HTTP/1.1\r\nA: b\r\n folded\r\n\r\n"), 400);
-    EXPECT_EQ(refusal("GET / HTTP/1.1\r\nA: b\x01\r\n\r\n"), 400);
-    EXPECT_EQ(refusal("POST / HTTP/1.1\r\nTransfer-Encoding: chunked\r\n\r\n"), 501);
-    EXPECT_EQ(refusal("POST / HTTP/1.1\r\nContent-Length: -1\r\n\r\n"), 400);
-    EXPECT_EQ(refusal("POST / HTTP/1.1\r\nContent-Length: 1e3\r\n\r\n"), 400);
-    EXPECT_EQ(refusal("POST / HTTP/1.1\r\nContent-Length: 99999999999999999999\r\n\r\n"), 400);
-    EXPECT_EQ(refusal("POST / HTTP/1.1\r\nContent-Length: 3\r\nContent-Length: 4\r\n\r\n"), 400);
-    EXPECT_EQ(refusal("POST / HTTP/1.1\r\nContent-Length: 70000\r\n\r\n"), 413);
-    EXPECT_EQ(refusal("GET / HTTP/1.1\r\nX: " + std::string(20000, 'a') + "\r\n\r\n"), 431);
-    EXPECT_EQ(refusal("GET / HTTP/1.1\r\nX: " + std::string(20000, 'a')), 431);  // not even finished
-    ParseLimits few;
-    few.max_headers = 2;
-    EXPECT_EQ(refusal("GET / HTTP/1.1\r\nA: 1\r\nB: 2\r\nC: 3\r\n\r\n", few), 431);
-}
 
 TEST(Http, PercentDecoding) {
     std::string out;
@@ -108,20 +38,27 @@ TEST(Http, PercentDecoding) {
     EXPECT_FALSE(percent_decode("%00", out));
 }
 
-TEST(Http, ResponsesCarryLengthNoCachingAndTheSecurityHeaders) {
+TEST(Http, ResponseHeadersCarryNoCachingAndTheSecurityHeaders) {
     HttpResponse r = HttpResponse::error(404, "nothing");
     r.headers.emplace_back("X-Extra", "1");
-    const std::string s = serialize_response(r);
-    EXPECT_EQ(s.rfind("HTTP/1.1 404 Not Found\r\n", 0), 0u);
-    EXPECT_NE(s.find("Content-Length: " + std::to_string(r.body.size()) + "\r\n"), std::string::npos);
-    EXPECT_NE(s.find("Connection: close\r\n"), std::string::npos);
-    EXPECT_NE(s.find("Cache-Control: no-store\r\n"), std::string::npos);
-    EXPECT_NE(s.find("Content-Security-Policy: default-src 'self'"), std::string::npos);
-    EXPECT_NE(s.find("X-Content-Type-Options: nosniff\r\n"), std::string::npos);
-    EXPECT_NE(s.find("X-Extra: 1\r\n"), std::string::npos);
+    const auto h = response_headers(r);
+    const auto has = [&](const std::string& k, const std::string& v) {
+        return std::find(h.begin(), h.end(), std::make_pair(k, v)) != h.end();
+    };
+    EXPECT_TRUE(has("Content-Type", "application/json"));
+    EXPECT_TRUE(has("Connection", "close"));
+    EXPECT_TRUE(has("Cache-Control", "no-store"));
+    EXPECT_TRUE(has("X-Content-Type-Options", "nosniff"));
+    EXPECT_TRUE(has("X-Frame-Options", "DENY"));
+    EXPECT_TRUE(has("X-Extra", "1"));
     EXPECT_EQ(nlohmann::json::parse(r.body)["error"], "nothing");
-    const std::string head = serialize_response(r, true);
-    EXPECT_EQ(head.substr(head.size() - 4), "\r\n\r\n");
+}
+
+TEST(Http, ErrorsQuotingBytesThatAreNotUtf8AreStillJson) {
+    // Messages may quote request bytes; an invalid UTF-8 byte must not make
+    // the JSON error body throw (that ended a connection thread once).
+    const HttpResponse e = HttpResponse::error(400, "bad byte \xff in 'GET / HTTP/1.1\xff'");
+    EXPECT_NO_THROW({ const auto j = nlohmann::json::parse(e.body); (void)j; });
 }
 
 // ---- the console's API ----------------------------------------------------
@@ -441,6 +378,28 @@ TEST(Console, ForeignHostsAndCrossOriginCommandsAreRefused) {
     EXPECT_EQ(g.console.handle(r).status, 200);
 }
 
+TEST(Console, BeyondLoopbackStateAndImagesNeedTheTokenToo) {
+    ConsoleOptions o = Fixture::options();
+    o.reads_need_token = true;
+    Fixture f(o);
+    f.console.on_image(frame(64, 32, 1));
+    for (const char* path : {"/api/state", "/api/image.jpg"}) {
+        const HttpResponse none = f.request("GET", path);
+        EXPECT_EQ(none.status, 401) << path;
+        ASSERT_FALSE(none.headers.empty());
+        EXPECT_EQ(none.headers[0].first, "WWW-Authenticate");
+        EXPECT_EQ(f.request("GET", path, "", {{"authorization", "Bearer wrong"}}).status, 401) << path;
+        EXPECT_EQ(f.request("GET", path, "", {{"authorization", std::string("Bearer ") + kToken}}).status, 200) << path;
+    }
+    EXPECT_EQ(f.console.counters().reads_unauthorized, 4u);
+    // The page and its script hold nothing: served without the token, so the operator can type it in.
+    EXPECT_EQ(f.request("GET", "/").status, 200);
+    EXPECT_EQ(f.request("GET", "/console.js").status, 200);
+    // On loopback (the default) reads need no token.
+    Fixture local;
+    EXPECT_EQ(local.request("GET", "/api/state").status, 200);
+}
+
 TEST(Console, SecretsCompareInConstantTimeAndTokensAreRandom) {
     EXPECT_TRUE(same_secret("abc", "abc"));
     EXPECT_FALSE(same_secret("abc", "abd"));
@@ -507,15 +466,23 @@ TEST(HttpServer, ServesRefusesAndSurvivesAThrowingHandler) {
     EXPECT_EQ(got.find("hello"), std::string::npos);
     EXPECT_EQ(status_of(round_trip(port, "GET /throw HTTP/1.1\r\n\r\n")), 500);
     EXPECT_EQ(status_of(round_trip(port, "BLAH\r\n\r\n")), 400);
-    EXPECT_EQ(status_of(round_trip(port, "GET /slow HTTP/1.1\r\n")), 408);  // never finished
+    // Never finished: after the read timeout the connection is answered 400 (or closed).
+    const auto t0 = std::chrono::steady_clock::now();
+    const int slow = status_of(round_trip(port, "GET /slow HTTP/1.1\r\n"));
+    EXPECT_TRUE(slow == 0 || slow == 400 || slow == 408) << slow;
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(3));
     // A body over the limit is refused, and the client still reads the answer.
     EXPECT_EQ(status_of(round_trip(port, "POST / HTTP/1.1\r\nContent-Length: 100000\r\n\r\n" + std::string(100000, 'x'))), 413);
+    // A path that does not decode is refused before the handler sees it.
+    EXPECT_EQ(status_of(round_trip(port, "GET /%zz HTTP/1.1\r\n\r\n")), 400);
+    EXPECT_EQ(status_of(round_trip(port, "GET /%00 HTTP/1.1\r\n\r\n")), 400);
     EXPECT_EQ(status_of(round_trip(port, "GET /again HTTP/1.1\r\n\r\n")), 200);
     const HttpServerStats s = server.stats();
     EXPECT_EQ(s.handler_exceptions, 1u);
-    EXPECT_EQ(s.malformed, 3u);
+    EXPECT_EQ(s.malformed, slow == 0 ? 4u : 5u);  // BLAH, the unfinished one, the body over the limit, the bad paths
     EXPECT_EQ(s.responses_5xx, 1u);
-    EXPECT_EQ(s.responses_4xx, 3u);
+    EXPECT_EQ(s.responses_4xx, slow == 0 ? 4u : 5u);
+    EXPECT_EQ(s.requests, 4u);      // /a, HEAD /a, /throw, /again
     server.stop();
 }
 
@@ -551,14 +518,60 @@ TEST(HttpServer, APortInUseIsAClearError) {
               std::string::npos);
 }
 
-TEST(Http, RandomAndMutatedBytesNeverCrashTheParser) {
-    // Deterministic: mutations of valid requests and plain random bytes, every
-    // prefix length; each either completes, waits for more, or is refused with a 4xx/5xx.
+TEST(HttpServer, HandsTheRequestOverDecodedWithLowerCaseHeaders) {
+    HttpServer server;
+    HttpServerOptions o;
+    o.port = 0;
+    HttpRequest seen;
+    std::mutex m;
+    ASSERT_TRUE(server.start(o, [&](const HttpRequest& r) {
+        std::lock_guard<std::mutex> lock(m);
+        seen = r;
+        return HttpResponse();
+    }));
+    const std::string got = round_trip(
+        server.port(), "POST /api/comm%61nd?x=1&name=a%20b+c HTTP/1.1\r\nHost: 127.0.0.1:8080\r\n"
+                       "Content-Type:  application/json \r\nContent-Length: 4\r\n\r\nabcd");
+    EXPECT_EQ(status_of(got), 200);
+    // The console's headers on the wire.
+    EXPECT_NE(got.find("Cache-Control: no-store\r\n"), std::string::npos) << got;
+    EXPECT_NE(got.find("Content-Security-Policy: default-src 'self'"), std::string::npos) << got;
+    EXPECT_NE(got.find("Connection: close\r\n"), std::string::npos) << got;
+    std::lock_guard<std::mutex> lock(m);
+    EXPECT_EQ(seen.method, "POST");
+    EXPECT_EQ(seen.target, "/api/comm%61nd?x=1&name=a%20b+c");
+    EXPECT_EQ(seen.path, "/api/command");
+    EXPECT_EQ(seen.query_string, "x=1&name=a%20b+c");
+    EXPECT_EQ(seen.query("x").value_or("?"), "1");
+    EXPECT_EQ(seen.query("name").value_or("?"), "a b c");
+    EXPECT_FALSE(seen.query("missing").has_value());
+    ASSERT_NE(seen.header("content-type"), nullptr);
+    EXPECT_EQ(*seen.header("content-type"), "application/json");
+    ASSERT_NE(seen.header("host"), nullptr);
+    EXPECT_EQ(seen.body, "abcd");
+    server.stop();
+}
+
+TEST(HttpServer, RandomAndMutatedRequestsAreAnsweredOrClosedAndTheServerGoesOn) {
+    // Deterministic: mutations of valid requests and plain random bytes, sent
+    // on real connections. Each gets a status in [200, 600) or is closed; the
+    // handler never throws on what reaches it, and the server serves afterwards.
+    HttpServer server;
+    HttpServerOptions o;
+    o.port = 0;
+    o.request_timeout_ms = 200;
+    std::atomic<int> handled{0};
+    ASSERT_TRUE(server.start(o, [&](const HttpRequest& r) {
+        EXPECT_FALSE(r.path.empty());
+        EXPECT_EQ(r.path.front(), '/');
+        ++handled;
+        return HttpResponse();
+    }));
     const std::vector<std::string> seeds = {
         "GET /api/state?x=1 HTTP/1.1\r\nHost: 127.0.0.1:8080\r\n\r\n",
         "POST /api/command HTTP/1.1\r\nHost: h\r\nContent-Type: application/json\r\nContent-Length: 16\r\n\r\n"
         "{\"kind\":\"reset\"}",
-        "HEAD /%41 HTTP/1.0\nA: b\n\n"};
+        "HEAD /%41 HTTP/1.0\r\nA: b\r\n\r\n"};
     uint64_t x = 0x9e3779b97f4a7c15ull;
     const auto next = [&] {
         x ^= x << 13;
@@ -566,12 +579,13 @@ TEST(Http, RandomAndMutatedBytesNeverCrashTheParser) {
         x ^= x << 17;
         return x;
     };
-    int complete = 0, refused = 0;
-    for (int i = 0; i < 20000; ++i) {
+    int answered = 0, closed = 0;
+    for (int i = 0; i < 300; ++i) {
         std::string s = seeds[next() % seeds.size()];
         if (i % 10 == 0) {
-            s.assign(next() % 200, '\0');
+            s.assign(1 + next() % 200, '\0');
             for (char& c : s) c = static_cast<char>(next());
+            s += "\r\n\r\n";
         } else {
             for (int k = 0, n = 1 + static_cast<int>(next() % 4); k < n; ++k) {
                 const size_t at = next() % s.size();
@@ -583,33 +597,19 @@ TEST(Http, RandomAndMutatedBytesNeverCrashTheParser) {
                 if (s.empty()) s = "x";
             }
         }
-        HttpRequest r;
-        const ParseResult p = parse_request(s, ParseLimits{}, r);
-        if (p.state == ParseState::kComplete) {
-            ++complete;
-            EXPECT_LE(p.consumed, s.size());
-            EXPECT_EQ(r.path.empty(), false);
-        } else if (p.state == ParseState::kError) {
-            ++refused;
-            EXPECT_GE(p.error_status, 400);
-            EXPECT_LT(p.error_status, 600);
+        const int status = status_of(round_trip(server.port(), s));
+        if (status == 0) {
+            ++closed;
+        } else {
+            ++answered;
+            EXPECT_GE(status, 200) << s;
+            EXPECT_LT(status, 600) << s;
         }
     }
-    EXPECT_GT(complete, 100);
-    EXPECT_GT(refused, 100);
-}
-
-TEST(Http, RefusalsQuotingBytesThatAreNotUtf8AreStillJson) {
-    // The parser quotes request bytes in its messages; an invalid UTF-8 byte
-    // must not make the JSON error body throw (that ended a connection thread).
-    HttpRequest r;
-    const ParseResult p = parse_request("GET / HTTP/1.1\xff\r\n\r\n", ParseLimits{}, r);
-    ASSERT_EQ(p.state, ParseState::kError);
-    const HttpResponse e = HttpResponse::error(p.error_status, p.error);
-    EXPECT_NO_THROW({ const auto j = nlohmann::json::parse(e.body); (void)j; });
-    const ParseResult q = parse_request("POST / HTTP/1.1\r\nContent-Length: \xff\r\n\r\n", ParseLimits{}, r);
-    ASSERT_EQ(q.state, ParseState::kError);
-    EXPECT_NO_THROW({ const auto j = nlohmann::json::parse(HttpResponse::error(q.error_status, q.error).body); (void)j; });
+    EXPECT_GT(answered, 100);
+    EXPECT_GT(handled.load(), 30);
+    EXPECT_EQ(status_of(round_trip(server.port(), "GET / HTTP/1.1\r\n\r\n")), 200);
+    server.stop();
 }
 
 TEST(Console, StateSurvivesStatusStringsCutInsideAUtf8Character) {
@@ -634,7 +634,8 @@ TEST(HttpServer, ARequestWithBytesThatAreNotUtf8IsAnsweredAndTheServerGoesOn) {
     HttpServerOptions o;
     o.port = 0;
     ASSERT_TRUE(server.start(o, [](const HttpRequest&) { return HttpResponse(); }));
-    EXPECT_EQ(status_of(round_trip(server.port(), "GET / HTTP/1.1\xff\r\n\r\n")), 505);  // a bad version, answered
+    const int bad = status_of(round_trip(server.port(), "GET / HTTP/1.1\xff\r\n\r\n"));  // a bad version, answered
+    EXPECT_GE(bad, 400) << bad;
     EXPECT_EQ(status_of(round_trip(server.port(), "GET / HTTP/1.1\r\n\r\n")), 200);
     server.stop();
 }

@@ -50,7 +50,7 @@ assert console, [s["service"] for s in rows]
 c = {k["name"]: k["value"] for k in console[0]["counters"]}
 assert c["commands.unauthorized"] >= 3 and c["commands.invalid"] >= 10, c
 assert c["commands.sent"] >= 5 and c["commands.failed"] == 0, c
-assert c["http.malformed"] >= 8 and c["http.wrong_host"] >= 2 and c["http.handler_exceptions"] == 0, c
+assert c["http.malformed"] >= 7 and c["http.wrong_host"] >= 2 and c["http.handler_exceptions"] == 0, c
 assert c["images.unusable"] == 0 and c["images.encoded"] >= 10, c
 assert console[0]["state"] == "SERVICE_RUNNING", console[0]["state"]
 print("console counters:", {k: v for k, v in c.items() if k.startswith(("commands.", "http."))})
@@ -87,4 +87,18 @@ PORT2=$(sed 's|.*:\([0-9]*\)/$|\1|' <<<"$URL2")
 rc=0
 "$CONSOLE" --domain "$DOMAIN" --port "$PORT2" >"$WORK/busy.log" 2>&1 || rc=$?
 [[ $rc == 1 ]] && grep -q "cannot listen on TCP port $PORT2 of 127.0.0.1" "$WORK/busy.log" || fail "port in use: exit $rc $(tail -2 "$WORK/busy.log")"
+# Bound beyond loopback, the state and the live image need the token as commands do; the page does not.
+start console3 "$CONSOLE" --domain "$DOMAIN" --port 0 --token "$TOKEN" --set console.bind=0.0.0.0
+wait_for_log console3 "state and images need the token too" 10
+P3=$(grep -o 'console on http://[0-9.]*:[0-9]*/' "$WORK/console3.log" | head -1 | sed 's|.*:\([0-9]*\)/$|\1|')
+for path in api/state api/image.jpg; do
+  code=$(curl -s -o /dev/null -w '%{http_code}' "http://127.0.0.1:$P3/$path")
+  [[ $code == 401 ]] || fail "$path without the token on a console bound to 0.0.0.0: HTTP $code"
+done
+code=$(curl -s -o /dev/null -w '%{http_code}' -H "Authorization: Bearer $TOKEN" "http://127.0.0.1:$P3/api/state")
+[[ $code == 200 ]] || fail "api/state with the token on a console bound to 0.0.0.0: HTTP $code"
+code=$(curl -s -o /dev/null -w '%{http_code}' "http://127.0.0.1:$P3/")
+[[ $code == 200 ]] || fail "the page itself on a console bound to 0.0.0.0: HTTP $code"
+echo "bound to 0.0.0.0: state and image 401 without the token, 200 with it; the page 200"
+kill -INT "$PID_console3"; wait "$PID_console3" || fail "the third console's exit"
 echo PASS

@@ -137,15 +137,17 @@ const rawCases = [
   ['a cross-origin command with the token',
    `POST /api/command HTTP/1.1\r\nHost: ${host}\r\nOrigin: http://evil.example\r\nAuthorization: Bearer ${token}\r\n` +
    `Content-Type: application/json\r\nContent-Length: 16\r\n\r\n{"kind":"reset"}`, 403],
+  // What cpp-httplib refuses itself is answered with its status as the console's JSON error.
   ['garbage', '\x00\x01\x02 GARBAGE \xff\r\n\r\n', 400],
   ['a request line without a version', 'GET /\r\n\r\n', 400],
-  ['HTTP/2.0', 'GET / HTTP/2.0\r\nHost: x\r\n\r\n', 505],
-  ['chunked', `POST /api/command HTTP/1.1\r\nHost: ${host}\r\nTransfer-Encoding: chunked\r\n\r\n0\r\n\r\n`, 501],
-  ['a bad Content-Length', `POST /api/command HTTP/1.1\r\nHost: ${host}\r\nContent-Length: -5\r\n\r\n`, 400],
-  ['headers over 16 KiB', `GET / HTTP/1.1\r\nHost: ${host}\r\nX-Big: ${'a'.repeat(20000)}\r\n\r\n`, 431],
+  ['HTTP/2.0', 'GET / HTTP/2.0\r\nHost: x\r\n\r\n', 400],
+  // A chunked body is read (the library decodes it), so the command is judged: no token, 401.
+  ['chunked', `POST /api/command HTTP/1.1\r\nHost: ${host}\r\nTransfer-Encoding: chunked\r\n\r\n0\r\n\r\n`, 401],
+  ['a bad Content-Length', `POST /api/command HTTP/1.1\r\nHost: ${host}\r\nContent-Length: -5\r\n\r\n`, 413],
+  ['headers over 8 KiB', `GET / HTTP/1.1\r\nHost: ${host}\r\nX-Big: ${'a'.repeat(20000)}\r\n\r\n`, 400],
   ['a bad percent-escape', `GET /%zz HTTP/1.1\r\nHost: ${host}\r\n\r\n`, 400],
   // The console under test runs with console.request_timeout_ms=1000.
-  ['a request that never finishes', `GET /api/state HTTP/1.1\r\nHost: ${host}\r\n`, 408],
+  ['a request that never finishes', `GET /api/state HTTP/1.1\r\nHost: ${host}\r\n`, 400],
 ];
 for (const [what, bytes, want] of rawCases) {
   const response = await raw(bytes);

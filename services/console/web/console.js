@@ -24,6 +24,9 @@ const $ = (id) => document.getElementById(id);
 // ---- token ---------------------------------------------------------------
 
 function token() { return sessionStorage.getItem('nirtrack.token') || ''; }
+// State and images carry the token when the page has one (a console bound
+// beyond loopback refuses them without it).
+function readHeaders() { return token() ? { 'Authorization': 'Bearer ' + token() } : {}; }
 
 function setToken(value) {
   if (value) sessionStorage.setItem('nirtrack.token', value); else sessionStorage.removeItem('nirtrack.token');
@@ -405,7 +408,12 @@ function setConnection(ok, text) {
 
 async function pollState() {
   try {
-    const r = await fetch('/api/state', { cache: 'no-store' });
+    const r = await fetch('/api/state', { cache: 'no-store', headers: readHeaders() });
+    if (r.status === 401) {  // a console bound beyond loopback: reading needs the token too
+      setConnection(false, 'the console needs its token to show anything (enter it above)');
+      setTimeout(pollState, STATE_PERIOD_MS);
+      return;
+    }
     if (!r.ok) throw new Error(`HTTP ${r.status}`);
     view.state = await r.json();
     if (view.state.image) {
@@ -422,7 +430,7 @@ async function pollState() {
 
 async function pollImage() {
   try {
-    const r = await fetch('/api/image.jpg', { cache: 'no-store' });
+    const r = await fetch('/api/image.jpg', { cache: 'no-store', headers: readHeaders() });
     if (r.ok) {
       const seq = r.headers.get('X-Frame-Seq');
       const stamp = r.headers.get('X-Frame-Stamp-Ns');
