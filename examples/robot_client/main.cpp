@@ -18,7 +18,8 @@
 //           within the deadline (100 ms), or the tracker's writer lost its
 //           liveliness: tracking stopped, stop all motion.
 // State changes are printed at once, FOLLOW/HOLD lines at most every
-// --print-ms. Exit status 0; 2 on bad arguments; 1 when DDS cannot start.
+// --print-ms; the last line sums up, with the largest gap between two samples.
+// Exit status 0; 2 on bad arguments; 1 when DDS cannot start.
 // Not done here, and needed by a real controller that follows single
 // markers: re-identifying the marker after a RESUME (a restarted tracker
 // numbers its markers afresh); tools are followed by name.
@@ -64,6 +65,7 @@ struct Options {
     double max_age_ms = 250;       // a sample whose exposure is older (delivered late): HOLD
     double duration_s = 0;         // 0: until SIGINT / SIGTERM
     double print_ms = 500;
+    double report_gaps_ms = 0;     // > 0: print a GAP line for every gap between samples over this
 };
 
 int64_t wall_ns() {
@@ -174,11 +176,21 @@ public:
         if (late) stop("no sample for 150 ms");
     }
 
+    // The last line a run prints. The largest gap is between two samples of the
+    // followed stream as they arrived here, or from the last one to the end of
+    // the run: what a controller that needs the markers at 20 Hz would have
+    // waited at worst.
     void summary() {
         std::lock_guard<std::mutex> lock(mutex_);
-        std::printf("summary: %llu samples, %llu FOLLOW, %llu HOLD, %llu STOP events\n",
+        const int64_t now = wall_ns();
+        if (last_sample_ns_ != 0 && now - last_sample_ns_ > largest_gap_ns_) {
+            largest_gap_ns_ = now - last_sample_ns_;
+            largest_gap_at_ns_ = now;
+        }
+        std::printf("summary: %llu samples, %llu FOLLOW, %llu HOLD, %llu STOP events, largest gap %.1f ms at t=%.3f\n",
                     static_cast<unsigned long long>(samples_), static_cast<unsigned long long>(follow_),
-                    static_cast<unsigned long long>(hold_), static_cast<unsigned long long>(stops_));
+                    static_cast<unsigned long long>(hold_), static_cast<unsigned long long>(stops_),
+                    largest_gap_ns_ * 1e-6, (largest_gap_at_ns_ - start_) * 1e-9);
     }
 
 private:
@@ -190,6 +202,15 @@ private:
                 double y, double z, int64_t stamp_ns) {
         std::lock_guard<std::mutex> lock(mutex_);
         const int64_t now = wall_ns();
+        if (last_sample_ns_ != 0 && now - last_sample_ns_ > largest_gap_ns_) {
+            largest_gap_ns_ = now - last_sample_ns_;
+            largest_gap_at_ns_ = now;
+        }
+        if (o_.report_gaps_ms > 0 && last_sample_ns_ != 0 && (now - last_sample_ns_) * 1e-6 > o_.report_gaps_ms) {
+            std::printf("t=%8.3f GAP %.1f ms since the previous sample (ended at %lld ns, wall clock)\n", elapsed_s(),
+                        (now - last_sample_ns_) * 1e-6, static_cast<long long>(now));
+            std::fflush(stdout);
+        }
         last_sample_ns_ = now;
         ++samples_;
         const State next = usable ? State::kFollow : State::kHold;
@@ -216,6 +237,7 @@ private:
     std::mutex mutex_;
     State state_ = State::kWaiting;
     int64_t last_sample_ns_ = 0, last_print_ns_ = 0;
+    int64_t largest_gap_ns_ = 0, largest_gap_at_ns_ = 0;
     long locked_id_ = -1;  // the default target, once chosen
     uint64_t samples_ = 0, follow_ = 0, hold_ = 0, stops_ = 0;
 };
@@ -263,7 +285,7 @@ fdds::DataReaderQos telemetry_qos(fdds::Subscriber* sub) {
 void usage(FILE* f) {
     std::fprintf(f,
                  "usage: nirtrack-robot-client [--domain N] [--marker ID | --tool NAME] [--max-depth-age-ms MS] [--max-age-ms MS]\n"
-                 "                             [--duration S] [--print-ms MS]\n"
+                 "                             [--duration S] [--print-ms MS] [--report-gaps MS]\n"
                  "Follows one target on nirtrack's marker stream (nirtrack/tracking/markers, nirtrack/tracking/tools)\n"
                  "and prints the motion command a robot would send: FOLLOW (move to the target), HOLD (keep the last\n"
                  "pose: target not usable), STOP (no markers within the 100 ms deadline, or the tracker is gone).\n"
@@ -275,6 +297,7 @@ void usage(FILE* f) {
                  "  --max-age-ms MS       HOLD when a sample's exposure is older than this on arrival (default 250)\n"
                  "  --duration S          stop after S seconds (default: until SIGINT/SIGTERM)\n"
                  "  --print-ms MS         FOLLOW/HOLD lines at most this often (default 500; changes at once)\n"
+                 "  --report-gaps MS      print a GAP line for every gap between two samples over MS (default: none)\n"
                  "  --help, --version\n");
 }
 
@@ -325,6 +348,8 @@ bool parse(int argc, char** argv, Options& o) {
             if (!number("--duration", 0, 1e7, o.duration_s)) return false;
         } else if (a == "--print-ms") {
             if (!number("--print-ms", 0, 1e7, o.print_ms)) return false;
+        } else if (a == "--report-gaps") {
+            if (!number("--report-gaps", 0, 1e7, o.report_gaps_ms)) return false;
         } else {
             std::fprintf(stderr, "nirtrack-robot-client: unknown argument '%s' (see --help)\n", a.c_str());
             return false;
