@@ -1,5 +1,7 @@
 #include "aravis_camera.h"
 
+#include <arpa/inet.h>
+
 #include <arv.h>
 
 #include <cmath>
@@ -79,12 +81,17 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
     cam->impl_ = std::make_unique<Impl>();
     GError* error = nullptr;
     const std::string who = "camera '" + s.name + "' (" + s.id + ")";
-    // Aravis opens by device id or address; a serial number is resolved here.
+    // Aravis opens by device id or address; a serial number is resolved here,
+    // by a discovery that waits out a fixed second of silence. An IPv4 address
+    // needs none: Aravis asks that address alone (a restart is a second faster).
     std::string open_as = s.id;
-    arv_update_device_list();
-    for (unsigned i = 0; i < arv_get_n_devices(); ++i) {
-        const char* serial = arv_get_device_serial_nbr(i);
-        if (s.id != arv_get_device_id(i) && serial != nullptr && s.id == serial) open_as = arv_get_device_id(i);
+    in_addr address{};
+    if (::inet_pton(AF_INET, s.id.c_str(), &address) != 1) {
+        arv_update_device_list();
+        for (unsigned i = 0; i < arv_get_n_devices(); ++i) {
+            const char* serial = arv_get_device_serial_nbr(i);
+            if (s.id != arv_get_device_id(i) && serial != nullptr && s.id == serial) open_as = arv_get_device_id(i);
+        }
     }
     cam->impl_->camera = arv_camera_new(open_as.c_str(), &error);
     if (cam->impl_->camera == nullptr) {
