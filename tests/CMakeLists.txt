@@ -131,6 +131,9 @@ endif()
 # Deployment: `nirtrack launch` supervising the whole bench; every service killed and restarted.
 nirtrack_script_test(hot_swap 38 integration)
 set_tests_properties(hot_swap PROPERTIES RUN_SERIAL TRUE)
+# No dying or hung reader (recorder, console, IGTL bridge, robot client) may stall the markers.
+nirtrack_script_test(reader_death 53 "integration;slow")
+set_tests_properties(reader_death PROPERTIES TIMEOUT 400 RUN_SERIAL TRUE)
 # DDS Security: authentication and access control (deploy/security/make-security.sh).
 nirtrack_script_test(dds_security 47 integration)
 nirtrack_script_test(systemd_units 10 integration)  # no DDS

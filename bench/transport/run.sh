@@ -5,8 +5,9 @@
 #
 #   bench/transport/run.sh [BUILD_DIR] [SECONDS]     (default: build, 120)
 #
-# NIRTRACK_BENCH_UDP=1 adds the same frames over the UDP-only profile on
-# loopback (what crosses between hosts). NIRTRACK_DATA_SHARING=1 measures
+# The plain cases go through the shared-memory profile (nirtrack.participant.shm_udp);
+# NIRTRACK_BENCH_UDP=1 adds the same frames over UDP on loopback, which is what the
+# default profile nirtrack.participant does on one host (and what crosses between hosts). NIRTRACK_DATA_SHARING=1 measures
 # with Fast DDS data-sharing (off by default, docs/architecture.md decision 7). Prints one Markdown table row per case; raw JSON reports in $OUT (default
 # build/bench-transport).
 set -euo pipefail
@@ -24,7 +25,7 @@ domain=${NIRTRACK_BENCH_DOMAIN:-60}
 export FASTRTPS_DEFAULT_PROFILES_FILE=$here/deploy/dds/profiles.xml
 
 run_case() {  # name width height rate [participant profile]
-  local name=$1 w=$2 h=$3 rate=$4 profile=${5:-nirtrack.participant}
+  local name=$1 w=$2 h=$3 rate=$4 profile=${5:-nirtrack.participant.shm_udp}
   local count
   count=$(python3 -c "print(int($rate * $seconds))")
   "$probe" --mode subscribe --domain $domain --instance bench-sub --count "$count" \
@@ -51,6 +52,6 @@ run_case "2048x1088 mono8 @ 20 Hz" 2048 1088 20
 run_case "2048x1088 mono8 @ 100 Hz" 2048 1088 100
 run_case "4080x3068 mono8 @ 5 Hz" 4080 3068 5
 if [[ "${NIRTRACK_BENCH_UDP:-0}" == 1 ]]; then
-  run_case "2048x1088 mono8 @ 20 Hz, UDP loopback" 2048 1088 20 nirtrack.participant.udp
-  run_case "4080x3068 mono8 @ 5 Hz, UDP loopback" 4080 3068 5 nirtrack.participant.udp
+  run_case "2048x1088 mono8 @ 20 Hz, UDP loopback" 2048 1088 20 nirtrack.participant
+  run_case "4080x3068 mono8 @ 5 Hz, UDP loopback" 4080 3068 5 nirtrack.participant
 fi

@@ -5,20 +5,29 @@
   (config key dds.profiles_file, or FASTRTPS_DEFAULT_PROFILES_FILE).
 
   Participant profiles
-    nirtrack.participant       one host or LAN: shared memory between processes
-                               on the host (segment sized for several 12.5 MB raw
-                               frames) and UDPv4 with 16 MiB socket buffers to
-                               other hosts; multicast discovery.
+    nirtrack.participant       the default, one host or LAN: UDPv4 only, with
+                               16 MiB socket buffers, on this host too (loopback);
+                               multicast discovery. No shared memory: in Fast DDS
+                               2.9 a process that stops or dies while it holds a
+                               shared-memory port stalls every send of the other
+                               participants that talk to it through shared memory,
+                               for about a second a try (docs/architecture.md,
+                               "When a reader dies"); over UDP it cannot.
+    nirtrack.participant.udp   the same (kept for configs that name it).
+    nirtrack.participant.shm_udp
+                               shared memory between processes on the host (segment
+                               sized for several 12.5 MB raw frames) and UDPv4 to
+                               other hosts: faster for 12.5 MB raw frames (3 ms
+                               instead of 15 ms) but open to the stall above. Only
+                               for a host where every DDS process is one of ours.
     nirtrack.participant.shm   shared memory only: one host, nothing on any
-                               network interface.
-    nirtrack.participant.udp   UDPv4 only (no shared memory), e.g. for tests of
-                               what crosses a network.
+                               network interface (the same caveat).
     nirtrack.participant.ds_client
-                               shared memory + UDPv4, discovery through the Fast
-                               DDS discovery server 0 at 127.0.0.1:11811 (no
-                               multicast). A template: for other hosts, set
-                               dds.discovery_servers (or $NIRTRACK_DISCOVERY_SERVERS)
-                               instead, which works with every profile.
+                               UDPv4, discovery through the Fast DDS discovery
+                               server 0 at 127.0.0.1:11811 (no multicast). A
+                               template: for other hosts, set dds.discovery_servers
+                               (or $NIRTRACK_DISCOVERY_SERVERS) instead, which
+                               works with every profile.
     nirtrack.participant.ds_server
                                a discovery server (id 0, 127.0.0.1:11811), for
                                `fast-discovery-server -x nirtrack.participant.ds_server@FILE`;
@@ -63,7 +72,6 @@
       <rtps>
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>
-          <transport_id>nirtrack_shm</transport_id>
           <transport_id>nirtrack_udp</transport_id>
         </userTransports>
         <builtin>
@@ -72,6 +80,22 @@
                  participant announces itself 4 times a second, so that one that
                  (re)starts is matched by everybody within ~0.3 s, not at the next
                  announcement a second later (tests/integration/hot_swap.sh) -->
+            <leaseDuration><sec>3</sec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <participant profile_name="nirtrack.participant.shm_udp">
+      <rtps>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>nirtrack_shm</transport_id>
+          <transport_id>nirtrack_udp</transport_id>
+        </userTransports>
+        <builtin>
+          <discovery_config>
             <leaseDuration><sec>3</sec></leaseDuration>
             <leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement>
           </discovery_config>
@@ -113,7 +137,6 @@
       <rtps>
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>
-          <transport_id>nirtrack_shm</transport_id>
           <transport_id>nirtrack_udp</transport_id>
         </userTransports>
         <builtin>

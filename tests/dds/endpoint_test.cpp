@@ -15,17 +15,20 @@ namespace {
 
 using namespace std::chrono_literals;
 
-ParticipantOptions test_options(int domain, size_t shm_segment_bytes = 0) {
+ParticipantOptions test_options(int domain, size_t shm_segment_bytes = 0,
+                                const std::string& profile = "nirtrack.participant") {
     ParticipantOptions o;
     o.domain_id = domain;
     o.profiles_file = std::string(NIRTRACK_SOURCE_DIR) + "/deploy/dds/profiles.xml";
+    o.participant_profile = profile;
     o.name = "endpoint_test";
     o.shm_segment_bytes = shm_segment_bytes;
     return o;
 }
 
-std::unique_ptr<Participant> make(int domain, size_t shm_segment_bytes = 0) {
-    auto p = Participant::create(test_options(domain, shm_segment_bytes));
+std::unique_ptr<Participant> make(int domain, size_t shm_segment_bytes = 0,
+                                  const std::string& profile = "nirtrack.participant") {
+    auto p = Participant::create(test_options(domain, shm_segment_bytes, profile));
     EXPECT_TRUE(p) << p.message();
     return p ? std::move(*p) : nullptr;
 }
@@ -203,7 +206,8 @@ TEST(Participant, RejectsBadDomainAndMissingProfiles) {
 
 // The size of the largest Fast DDS shared-memory segment a participant
 // creates (its /dev/shm file), with `bytes` asked for (0: the profile's).
-uintmax_t segment_size_of_new_participant(int domain, size_t bytes) {
+uintmax_t segment_size_of_new_participant(int domain, size_t bytes,
+                                          const std::string& profile = "nirtrack.participant.shm_udp") {
     namespace fs = std::filesystem;
     const auto listing = [] {
         std::set<std::string> names;
@@ -214,12 +218,21 @@ uintmax_t segment_size_of_new_participant(int domain, size_t bytes) {
         return names;
     };
     const std::set<std::string> before = listing();
-    auto p = make(domain, bytes);
+    auto p = make(domain, bytes, profile);
     uintmax_t largest = 0;
     for (const std::string& n : listing()) {
         if (!before.count(n)) largest = std::max(largest, fs::file_size(fs::path("/dev/shm") / n));
     }
     return largest;
+}
+
+// The default profile has no shared-memory transport: a process that stops or
+// dies while it holds a shared-memory port cannot stall anybody's sends
+// (docs/architecture.md, "When a reader dies").
+TEST(Participant, TheDefaultProfileUsesNoSharedMemory) {
+    EXPECT_EQ(segment_size_of_new_participant(52, 0, "nirtrack.participant"), 0u);
+    EXPECT_EQ(segment_size_of_new_participant(52, 0, "nirtrack.participant.ds_client"), 0u);
+    EXPECT_GE(segment_size_of_new_participant(52, 0, "nirtrack.participant.shm_udp"), 128u * 1024 * 1024);
 }
 
 TEST(Participant, SharedMemorySegmentSizeCanBeChosen) {
@@ -230,7 +243,7 @@ TEST(Participant, SharedMemorySegmentSizeCanBeChosen) {
     EXPECT_LT(small, 32 * mb);
     EXPECT_GE(profile, 128 * mb);
     // And a small segment still carries samples (markers are a few kB).
-    auto p = make(51, 16 * mb);
+    auto p = make(51, 16 * mb, "nirtrack.participant.shm_udp");
     ASSERT_TRUE(p);
     MarkerLoop loop;
     ASSERT_NO_FATAL_FAILURE(open_marker_loop(*p, loop));

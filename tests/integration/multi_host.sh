@@ -8,7 +8,7 @@
 # depth fresh); `nirtrack status` on the OR host shows the services of both
 # hosts; the robot client follows; and the link's latency and loss are
 # measured with nirtrack-probe frames and marker arrays from one host to the
-# other. Needs root (ip netns); UDP only in the test's profiles (the
+# other. Needs root (ip netns); UDP only, as the default profile is (the
 # namespaces share /dev/shm, so shared memory would bypass the link).
 source "$(dirname "$0")/lib.sh"
 [[ $(id -u) == 0 ]] || { echo "SKIP: needs root for ip netns"; exit 77; }
@@ -30,15 +30,10 @@ done
 ip -n "$OR" link set "vor$$" up
 ip -n "$GPU" link set "vgpu$$" up
 ip -n "$OR" addr add 127.0.0.2/8 dev lo  # the bench's plenoptic camera
-# UDP only (see above).
-python3 - "$ROOT/deploy/dds/profiles.xml" "$WORK/profiles.xml" <<'PY'
-import sys
-s = open(sys.argv[1]).read()
-import re
-s, n = re.subn(r"<transport_id>nirtrack_shm</transport_id>(\s*<transport_id>nirtrack_udp</transport_id>)", r"\1", s)
-assert n >= 2, n  # the default participant profile and ds_client
-open(sys.argv[2], "w").write(s)
-PY
+# UDP only (see above): the default participant profile is.
+cp "$ROOT/deploy/dds/profiles.xml" "$WORK/profiles.xml"
+grep -A4 'profile_name="nirtrack.participant"' "$WORK/profiles.xml" | grep -q nirtrack_shm &&
+  fail "the default participant profile has shared memory: the namespaces would bypass the link"
 common=(NIRTRACK_ROOT="$ROOT" NIRTRACK_DOMAIN="$DOMAIN" OR_HOST_IP=10.77.0.1 NIRTRACK_DISCOVERY_SERVERS=10.77.0.1:11811
         NIRTRACK_PROFILES="$WORK/profiles.xml" FASTRTPS_DEFAULT_PROFILES_FILE="$WORK/profiles.xml" NIRTRACK_DEPTH_BACKEND=cpu)
 DEPLOY="$ROOT/deploy/deployments/or-gpu.yaml"
