@@ -9,7 +9,9 @@
 #   - capture (NIR): the tracker re-acquires its markers;
 #   - recorder: a new file is started, the old one stays readable (its
 #     chunks are whole; `recover` indexes it);
-# and nothing else restarts. Then the launcher stops everything cleanly.
+# and nothing else restarts. A robot client watches the markers throughout:
+# after each kill their largest gap is bounded (tracker 2.5 s, NIR capture 4 s,
+# depth and recorder 0.25 s). Then the launcher stops everything cleanly.
 source "$(dirname "$0")/lib.sh"
 ensure_bench_network
 ROOT="$(cd "$(dirname "$0")/../.." && pwd)"
@@ -53,6 +55,12 @@ for i in $(seq 200); do grep -q "3D available" "$LOGS/track.log" 2>/dev/null && 
 grep -q "3D available" "$LOGS/track.log" || fail "the tracker never had 3D: $(tail -3 "$LOGS/track.log")"
 grep -q "calibration/camera" "$LOGS/track.log" || fail "the tracker did not take the calibration from the topic"
 starts_before=$(python3 -c "import json; print({e['name']: e['starts'] for e in json.load(open('$WORK/logs/launch-state.json'))['services']})")
+# A robot client watches the markers through everything: every gap over 150 ms is logged with its
+# end time, so that each kill's gap in the markers is measured (checked at the end).
+ROBOT="$NIRTRACK_BIN/../examples/nirtrack-robot-client"
+start watcher "$ROBOT" --domain "$DOMAIN" --print-ms 100000 --report-gaps 150
+wait_for_log watcher "FOLLOW" 20
+killed_at() { echo "$1 $(date +%s%N)" >>"$WORK/kills.txt"; }  # killed_at SERVICE: when it was killed
 markers() {  # markers COUNT OUT: tracking/markers samples as JSON lines
   "$CLI" echo tracking/markers --domain "$DOMAIN" --json --count "$1" --timeout 20 >"$2"
 }
@@ -66,7 +74,7 @@ sleep 1
 # (Counted from before the kill: a service may already have been restarted once, e.g. a
 # capture that came up before its camera was listed.)
 track_starts=$(state track starts)
-kill -9 "$(state track pid)"
+killed_at track; kill -9 "$(state track pid)"
 for i in $(seq 100); do [[ $(state track starts) -gt $track_starts && $(state track state) == running ]] && break; sleep 0.05; done
 [[ $(state track starts) -gt $track_starts ]] || fail "the launcher did not restart the tracker"
 started=$(state track started_ns)
@@ -95,7 +103,7 @@ PY
 echo "tracker: restarted with the calibration from calibration/camera and calibration/registration, 3D again"
 
 # --- depth: SIGKILL; the tracker flags stale depth and holds z; fresh depth after the restart.
-kill -9 "$(state depth pid)"
+killed_at depth; kill -9 "$(state depth pid)"
 wait_for_log logs/track "depth stale" 3
 markers 10 "$WORK/stale.jsonl" || fail "no markers while depth is down"
 for i in $(seq 150); do grep -q "depth back" "$LOGS/track.log" && break; sleep 0.1; done
@@ -117,7 +125,7 @@ PY
 
 # --- NIR capture: SIGKILL; after its restart the tracker tracks its markers again.
 capture_starts=$(state capture-nir starts)
-kill -9 "$(state capture-nir pid)"
+killed_at capture-nir; kill -9 "$(state capture-nir pid)"
 sleep 1
 for i in $(seq 200); do
   markers 1 "$WORK/cap.jsonl" 2>/dev/null && python3 -c "
@@ -133,7 +141,7 @@ echo "capture: restarted; all 4 markers tracked again"
 
 # --- recorder: SIGKILL; a new file; the old one is readable and recoverable.
 sleep 1
-kill -9 "$(state record pid)"
+killed_at record; kill -9 "$(state record pid)"
 for i in $(seq 100); do [[ -f "$WORK/run-001.mcap" ]] && break; sleep 0.1; done
 [[ -f "$WORK/run-001.mcap" ]] || fail "no new file after the recorder's restart: $(ls "$WORK")"
 "$RECORD" recover "$WORK/run.mcap" --out "$WORK/recovered.mcap" >"$WORK/recover.txt" 2>&1 || fail "the killed recording cannot be recovered: $(tail -2 "$WORK/recover.txt")"
@@ -144,6 +152,32 @@ info = json.load(open(sys.argv[1]))
 n = sum(c["messages"] for c in info["channels"] if c["topic"] == "tracking/markers")
 assert n >= 40, info["channels"]
 print("recorder: the killed file holds %d marker samples after recover; a new file was started" % n)
+PY
+
+# --- the markers' gap at the watching robot client after each kill. The tracker's own restart
+# and the NIR capture's are gaps by nature (bounded); the depth service and the recorder are not
+# on the markers' path, so their death must not interrupt them (0 ms: no gap over 150 ms).
+sleep 1
+kill -INT "$PID_watcher"; wait "$PID_watcher" || fail "watcher exit status"
+python3 - "$WORK/kills.txt" "$WORK/watcher.log" <<'PY' || fail "the markers' gaps around the kills"
+import re, sys
+kills = [(l.split()[0], int(l.split()[1])) for l in open(sys.argv[1])]
+gaps = [(float(m.group(1)), int(m.group(2))) for m in
+        (re.search(r"GAP ([\d.]+) ms since the previous sample \(ended at (\d+) ns", l) for l in open(sys.argv[2])) if m]
+# The NIR capture's restart waits for the GigE camera to give up the killed capture's control
+# (its heartbeat timeout, 3 s) and for Aravis to resolve the serial number (1 s of discovery):
+# 2.6-3.2 s here (docs/cameras.md, "Restarts"). The 2 s wanted is not reached.
+bound_ms = {"track": 2500, "depth": 250, "capture-nir": 4000, "record": 250}
+worst = {}
+for i, (name, at) in enumerate(kills):
+    until = kills[i + 1][1] if i + 1 < len(kills) else 1 << 62
+    # a gap counts for this kill if it ended after the kill and before the next one
+    inside = [g for g, end in gaps if at < end <= until]
+    worst[name] = max(inside, default=0.0)
+for name, ms in worst.items():
+    print("%s killed: largest gap in the markers %.0f ms (bound %d ms)" % (name, ms, bound_ms[name]))
+bad = {n: ms for n, ms in worst.items() if ms > bound_ms[n]}
+assert not bad, bad
 PY
 
 # --- nothing else restarted.
