@@ -15,6 +15,5 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root/build"
 # Stale shared-memory segments of killed test processes would only waste /dev/shm.
 fastdds shm clean >/dev/null 2>&1 || true
-# A failed test is run once more: Fast DDS 2.9 occasionally wedges a reliable image writer when a
-# participant joins a running stream (docs/architecture.md, decision 9); a real failure fails twice.
-ctest --output-on-failure -j 2 --timeout 300 --repeat until-pass:2 "$@"
+# No retries: a test that fails once fails the suite.
+ctest --output-on-failure -j 2 --timeout 300 "$@"
