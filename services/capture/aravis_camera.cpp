@@ -75,7 +75,8 @@ std::vector<std::string> list_cameras() {
     return out;
 }
 
-Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s) {
+Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s, bool* held_elsewhere) {
+    if (held_elsewhere != nullptr) *held_elsewhere = false;
     using R = Result<std::unique_ptr<AravisCamera>>;
     std::unique_ptr<AravisCamera> cam(new AravisCamera());
     cam->impl_ = std::make_unique<Impl>();
@@ -152,6 +153,12 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
             !e.empty()) {
             return fail(e);
         }
+    }
+    // Every value is checked (reads need no control); writing needs the camera's control.
+    if (arv_camera_is_gv_device(c) && !arv_gv_device_is_controller(ARV_GV_DEVICE(arv_camera_get_device(c)))) {
+        if (held_elsewhere != nullptr) *held_elsewhere = true;
+        return fail("another application controls the camera (one that died keeps it until the camera's heartbeat "
+                    "timeout, GevHeartbeatTimeout, usually 3 s)");
     }
     // Apply. Stop a stream a killed client may have left running first.
     arv_camera_stop_acquisition(c, nullptr);

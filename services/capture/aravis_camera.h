@@ -53,7 +53,11 @@ struct CapturedFrame {
 
 class AravisCamera {
 public:
-    static Result<std::unique_ptr<AravisCamera>> open(const CameraSettings& settings);
+    // On failure, *held_elsewhere (if given) says whether the camera answered
+    // but another application controls it: a capture that died keeps a GigE
+    // camera's control until the camera's heartbeat timeout, so trying again
+    // shortly is the remedy.
+    static Result<std::unique_ptr<AravisCamera>> open(const CameraSettings& settings, bool* held_elsewhere = nullptr);
     ~AravisCamera();
 
     Status start();

@@ -44,6 +44,7 @@ struct CaptureOptions {
     int retry_interval_ms = 250;
     int frame_timeout_ms = 1000;
     bool wait_for_camera_at_start = false;
+    int control_wait_ms = 6000;
     bool auto_exposure = false;
     std::string marker_topic = "tracking/markers";
     AutoExposure::Options auto_options;
@@ -78,6 +79,9 @@ struct CaptureOptions {
               "estimate_offset: minimum delay from stamp to arrival, us", 0.0, 1e6);
         s.add("reconnect.retry_interval_ms", &retry_interval_ms, "time between reconnection attempts, ms", 10, 60000);
         s.add("reconnect.frame_timeout_ms", &frame_timeout_ms, "no frame for this long = camera lost, ms", 100, 600000);
+        s.add("reconnect.control_wait_ms", &control_wait_ms,
+              "at start, how long to keep trying a camera that another application controls (a capture that died "
+              "holds it until the camera's heartbeat timeout) before giving up, ms", 0, 600000);
         s.add("reconnect.wait_for_camera_at_start", &wait_for_camera_at_start,
               "retry when the camera is missing at start instead of exiting");
         s.add("auto_exposure.enabled", &auto_exposure, "keep the brightest tracked marker's peak in the band");
@@ -187,11 +191,22 @@ int run(ServiceContext& ctx) {
     int64_t last_frame_ns = 0;
     uint64_t reported_underruns = 0;  // of the current stream
     RateLimitedLog retry_log(5'000'000'000);
+    const int64_t started_ns = monotonic_ns();
 
     while (!stop_requested()) {
         if (!camera) {
-            auto opened = AravisCamera::open(o.camera);
+            bool held_elsewhere = false;
+            auto opened = AravisCamera::open(o.camera, &held_elsewhere);
             if (!opened) {
+                // A camera another capture still holds (it died: the camera frees it at its heartbeat
+                // timeout) is worth waiting for; anything else at start is final.
+                const bool wait_for_control =
+                    held_elsewhere && monotonic_ns() - started_ns < int64_t(o.control_wait_ms) * 1'000'000;
+                if (wait_for_control) {
+                    retry_log.log(LogLevel::kWarn, opened.message() + "; trying again");
+                    wait_for_stop(std::chrono::milliseconds(o.retry_interval_ms));
+                    continue;
+                }
                 if (!ever_connected && !o.wait_for_camera_at_start) {
                     log_error(opened.message());
                     return 1;  // unknown camera or bad feature value: nothing keeps running

@@ -1,7 +1,8 @@
 # nirtrack-capture when things go wrong: the camera is killed and comes back
 # (streams again within 2 s, no restart, the gap reported); a slow consumer
 # loses frames and the counters say exactly how many; bad cameras and values
-# are errors that name the camera and the feature.
+# are errors that name the camera and the feature; a capture started while a
+# killed one still holds the camera waits for it and streams.
 source "$(dirname "$0")/lib.sh"
 ensure_bench_network
 bench=(--domain "$DOMAIN" --output-dir "$WORK/bench" --set 'sim.gige_cameras=[nir]' --set sim.nir_address=127.0.0.9
@@ -112,4 +113,20 @@ assert received == published + incomplete, c
 assert incomplete <= missing, c
 assert served - 6 <= published + missing <= served, (served, published, missing)
 PY
+# --- a capture killed with SIGKILL and started again at once: the camera keeps the dead one as
+# its controller until its heartbeat times out (3 s); the new capture waits for the camera
+# (reconnect.control_wait_ms) instead of exiting, and streams.
+start held1 "$CAPTURE" --domain "$DOMAIN" --camera 127.0.0.9 --instance held1
+wait_for_log held1 "streaming from" 10
+sleep 1
+kill -9 "$PID_held1"; wait "$PID_held1" 2>/dev/null || true
+t0=$(date +%s%N)
+start held2 "$CAPTURE" --domain "$DOMAIN" --camera 127.0.0.9 --instance held2
+wait_for_log held2 "streaming from" 10
+took=$((($(date +%s%N) - t0) / 1000000))
+grep -q "another application controls the camera" "$WORK/held2.log" || fail "the second capture did not wait for the camera: $(tail -3 "$WORK/held2.log")"
+kill -0 "$PID_held2" 2>/dev/null || fail "the second capture exited"
+echo "a capture started right after another was killed: streaming $took ms after the kill"
+((took < 8000)) || fail "streaming only $took ms after the kill"
+kill -INT "$PID_held2"; wait "$PID_held2" || fail "the second capture's exit status"
 echo PASS
