@@ -142,6 +142,20 @@ Status int_assign(const std::vector<std::string>& items, int64_t min, int64_t ma
     return Status::ok();
 }
 
+// `not_a_number` names what else the value may be, for the error ("a number" alone by default).
+Status double_assign(const std::vector<std::string>& items, double min, double max, double& out,
+                     const std::string& not_a_number = "is not a number") {
+    Status s = scalar_only(items);
+    if (!s) return s;
+    double v = 0;
+    if (!parse_double(items[0], v)) return Status::error("'" + items[0] + "' " + not_a_number);
+    if (v < min || v > max) {
+        return Status::error(items[0] + " is outside [" + number_text(min) + ", " + number_text(max) + "]");
+    }
+    out = v;
+    return Status::ok();
+}
+
 }  // namespace
 
 Status read_config_file(const std::string& path, ConfigValues& values) {
@@ -245,18 +259,7 @@ void ConfigSchema::add(const std::string& key, double* target, std::string doc, 
     add_entry({key, std::move(doc), "number in [" + number_text(min) + ", " + number_text(max) + "]",
                number_text(*target), false, [target] { return number_text(*target); },
                [target, min, max](const std::vector<std::string>& items) {
-                   Status s = scalar_only(items);
-                   if (!s) return s;
-                   double v = 0;
-                   if (!parse_double(items[0], v)) {
-                       return Status::error("'" + items[0] + "' is not a number");
-                   }
-                   if (v < min || v > max) {
-                       return Status::error(items[0] + " is outside [" + number_text(min) + ", " +
-                                            number_text(max) + "]");
-                   }
-                   *target = v;
-                   return Status::ok();
+                   return double_assign(items, min, max, *target);
                }});
 }
 
@@ -266,22 +269,14 @@ void ConfigSchema::add(const std::string& key, std::optional<double>* target, st
     add_entry({key, std::move(doc),
                "number in [" + number_text(min) + ", " + number_text(max) + "], or " + unset_word, text(), false, text,
                [target, min, max, unset_word](const std::vector<std::string>& items) {
-                   Status s = scalar_only(items);
-                   if (!s) return s;
-                   if (items[0] == unset_word) {
+                   if (items.size() == 1 && items[0] == unset_word) {
                        target->reset();
                        return Status::ok();
                    }
                    double v = 0;
-                   if (!parse_double(items[0], v)) {
-                       return Status::error("'" + items[0] + "' is neither a number nor '" + unset_word + "'");
-                   }
-                   if (v < min || v > max) {
-                       return Status::error(items[0] + " is outside [" + number_text(min) + ", " +
-                                            number_text(max) + "]");
-                   }
-                   *target = v;
-                   return Status::ok();
+                   Status s = double_assign(items, min, max, v, "is neither a number nor '" + unset_word + "'");
+                   if (s) *target = v;
+                   return s;
                }});
 }
 

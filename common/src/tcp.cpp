@@ -11,6 +11,11 @@
 
 namespace nirtrack {
 
+bool is_ipv4_address(const std::string& text) {
+    in_addr address{};
+    return ::inet_pton(AF_INET, text.c_str(), &address) == 1;
+}
+
 Result<int> listen_tcp(const std::string& bind_address, int port, const std::string& what, int backlog) {
     if (port < 0 || port > 65535) {
         return Result<int>::error(what + ".port " + std::to_string(port) + " is not a TCP port");

@@ -182,11 +182,7 @@ public:
     // waited at worst.
     void summary() {
         std::lock_guard<std::mutex> lock(mutex_);
-        const int64_t now = wall_ns();
-        if (last_sample_ns_ != 0 && now - last_sample_ns_ > largest_gap_ns_) {
-            largest_gap_ns_ = now - last_sample_ns_;
-            largest_gap_at_ns_ = now;
-        }
+        note_gap(wall_ns());
         std::printf("summary: %llu samples, %llu FOLLOW, %llu HOLD, %llu STOP events, largest gap %.1f ms at t=%.3f\n",
                     static_cast<unsigned long long>(samples_), static_cast<unsigned long long>(follow_),
                     static_cast<unsigned long long>(hold_), static_cast<unsigned long long>(stops_),
@@ -198,17 +194,25 @@ private:
 
     double elapsed_s() const { return (wall_ns() - start_) * 1e-9; }
 
+    // The time since the last sample at `now`, ms (0 before the first), kept if it is the largest. Holds mutex_.
+    double note_gap(int64_t now) {
+        if (last_sample_ns_ == 0) return 0.0;
+        const int64_t gap = now - last_sample_ns_;
+        if (gap > largest_gap_ns_) {
+            largest_gap_ns_ = gap;
+            largest_gap_at_ns_ = now;
+        }
+        return gap * 1e-6;
+    }
+
     void decide(bool usable, const std::string& why, const std::string& what, const std::string& frame, double x,
                 double y, double z, int64_t stamp_ns) {
         std::lock_guard<std::mutex> lock(mutex_);
         const int64_t now = wall_ns();
-        if (last_sample_ns_ != 0 && now - last_sample_ns_ > largest_gap_ns_) {
-            largest_gap_ns_ = now - last_sample_ns_;
-            largest_gap_at_ns_ = now;
-        }
-        if (o_.report_gaps_ms > 0 && last_sample_ns_ != 0 && (now - last_sample_ns_) * 1e-6 > o_.report_gaps_ms) {
+        const double gap_ms = note_gap(now);
+        if (o_.report_gaps_ms > 0 && gap_ms > o_.report_gaps_ms) {
             std::printf("t=%8.3f GAP %.1f ms since the previous sample (ended at %lld ns, wall clock)\n", elapsed_s(),
-                        (now - last_sample_ns_) * 1e-6, static_cast<long long>(now));
+                        gap_ms, static_cast<long long>(now));
             std::fflush(stdout);
         }
         last_sample_ns_ = now;

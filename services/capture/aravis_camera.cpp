@@ -1,13 +1,12 @@
 #include "aravis_camera.h"
 
-#include <arpa/inet.h>
-
 #include <arv.h>
 
 #include <cmath>
 #include <sstream>
 
 #include "nirtrack/common/clock.h"
+#include "nirtrack/common/tcp.h"
 
 namespace nirtrack::capture {
 
@@ -86,8 +85,7 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
     // by a discovery that waits out a fixed second of silence. An IPv4 address
     // needs none: Aravis asks that address alone (a restart is a second faster).
     std::string open_as = s.id;
-    in_addr address{};
-    if (::inet_pton(AF_INET, s.id.c_str(), &address) != 1) {
+    if (!is_ipv4_address(s.id)) {
         arv_update_device_list();
         for (unsigned i = 0; i < arv_get_n_devices(); ++i) {
             const char* serial = arv_get_device_serial_nbr(i);

@@ -1,6 +1,5 @@
 #include "http.h"
 
-
 #include <nlohmann/json.hpp>
 
 namespace nirtrack::console {

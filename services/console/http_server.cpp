@@ -4,22 +4,22 @@
 // out of http_server.h, so that nothing else includes it.
 #include <httplib.h>
 
-#include <arpa/inet.h>
 #include <sys/socket.h>
 
 #include <algorithm>
 #include <atomic>
 #include <cctype>
 #include <cerrno>
-#include <cstring>
-#include <optional>
 #include <chrono>
 #include <condition_variable>
+#include <cstring>
 #include <exception>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "nirtrack/common/log.h"
+#include "nirtrack/common/tcp.h"
 
 namespace nirtrack::console {
 
@@ -187,12 +187,13 @@ Status HttpServer::start(const HttpServerOptions& options, HttpHandler handler) 
     d.handler = std::move(handler);
     d.server.new_task_queue = [&d] { return new ConnectionThreads(d.options.max_connections, d.mutex, d.stats); };
     // A connection over the limit is answered 503 before anything is routed.
-    d.server.set_pre_routing_handler([](const httplib::Request&, httplib::Response& out) {
+    d.server.set_pre_routing_handler([&d](const httplib::Request&, httplib::Response& out) {
         if (!t_over_limit) return httplib::Server::HandlerResponse::Unhandled;
         t_answered = true;
         HttpResponse busy = HttpResponse::error(503, "too many connections; try again");
         busy.headers.emplace_back("Retry-After", "1");
         to_response(busy, out);
+        d.count_response(503);
         return httplib::Server::HandlerResponse::Handled;
     });
     // Every request, whatever its method and path, goes to the handler once its
@@ -223,6 +224,7 @@ Status HttpServer::start(const HttpServerOptions& options, HttpHandler handler) 
     }));
     d.server.set_exception_handler([&d](const httplib::Request&, httplib::Response& out, std::exception_ptr) {
         to_response(HttpResponse::error(500, "internal error"), out);
+        d.count_response(500);
         std::lock_guard<std::mutex> lock(d.mutex);
         ++d.stats.handler_exceptions;
     });
@@ -243,8 +245,7 @@ Status HttpServer::start(const HttpServerOptions& options, HttpHandler handler) 
     if (options.port < 0 || options.port > 65535) {
         return Status::error("console.port " + std::to_string(options.port) + " is not a TCP port");
     }
-    in_addr address{};
-    if (::inet_pton(AF_INET, options.bind.c_str(), &address) != 1) {
+    if (!is_ipv4_address(options.bind)) {
         return Status::error("console.bind '" + options.bind + "' is not an IPv4 address");
     }
     errno = 0;

@@ -43,7 +43,6 @@ kill "$PID_fake" 2>/dev/null || true
 wait "$PID_fake" 2>/dev/null || true
 
 # A plain Fast DDS program (the example robot client) joins with its identity's profiles file.
-ROBOT="$NIRTRACK_BIN/../examples/nirtrack-robot-client"
 FASTRTPS_DEFAULT_PROFILES_FILE="$SEC/profiles/robot.xml" "$ROBOT" --domain "$DOMAIN" --duration 4 >"$WORK/robot.txt" 2>&1 \
   || fail "robot client with security: $(tail -3 "$WORK/robot.txt")"
 grep -q "FOLLOW marker" "$WORK/robot.txt" || fail "the secured robot client does not follow: $(tail -3 "$WORK/robot.txt")"

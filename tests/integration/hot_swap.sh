@@ -57,7 +57,6 @@ grep -q "calibration/camera" "$LOGS/track.log" || fail "the tracker did not take
 starts_before=$(python3 -c "import json; print({e['name']: e['starts'] for e in json.load(open('$WORK/logs/launch-state.json'))['services']})")
 # A robot client watches the markers through everything: every gap over 150 ms is logged with its
 # end time, so that each kill's gap in the markers is measured (checked at the end).
-ROBOT="$NIRTRACK_BIN/../examples/nirtrack-robot-client"
 start watcher "$ROBOT" --domain "$DOMAIN" --print-ms 100000 --report-gaps 150
 wait_for_log watcher "FOLLOW" 20
 killed_at() { echo "$1 $(date +%s%N)" >>"$WORK/kills.txt"; }  # killed_at SERVICE: when it was killed

@@ -70,6 +70,8 @@ need_js_tools() {
 # for 3D. start_tracked_bench "SIM ARGS" [TRACKER ARGS...]: the first argument
 # is a string of extra sim options (word-split), the rest go to the tracker.
 TRACK="$NIRTRACK_BIN/track/nirtrack-track"
+# The example robot controller (plain Fast DDS): it follows the markers and reports their gaps.
+ROBOT="$NIRTRACK_BIN/../examples/nirtrack-robot-client"
 start_tracked_bench() {
   local sim_extra=$1
   shift

@@ -11,7 +11,6 @@
 source "$(dirname "$0")/lib.sh"
 REPEATS=${NIRTRACK_READER_DEATH_REPEATS:-10}
 MAX_GAP_MS=${NIRTRACK_READER_DEATH_MAX_GAP_MS:-250}
-ROBOT="$NIRTRACK_BIN/../examples/nirtrack-robot-client"
 CONSOLE="$NIRTRACK_BIN/console/nirtrack-console"
 IGTL="$NIRTRACK_BIN/igtl/nirtrack-igtl"
 [[ -x "$ROBOT" ]] || fail "no robot client at $ROBOT"

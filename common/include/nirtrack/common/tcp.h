@@ -11,6 +11,9 @@
 
 namespace nirtrack {
 
+// Whether `text` is a dotted IPv4 address ("127.0.0.1"), as inet_pton reads it.
+bool is_ipv4_address(const std::string& text);
+
 // A listening IPv4 TCP socket (SO_REUSEADDR, close-on-exec) on `port` of
 // `bind_address` ("127.0.0.1": this host only; "0.0.0.0": every interface).
 // `what` names the config key in error messages, e.g. "igtl".
