@@ -31,7 +31,7 @@ struct Common {
     int domain = 0;
     std::string profiles;
     std::string participant_profile = "nirtrack.participant";
-    std::vector<std::string> discovery_servers;
+    std::vector<std::string> discovery_servers, peers;
     std::string security_dir, identity;
     double wait_s = 2.0;
     bool json = false;
@@ -46,6 +46,9 @@ void add_common(ArgParser& args, Common& c) {
     args.repeated("--discovery-server", &c.discovery_servers, "IP:PORT",
                   "discover through this Fast DDS discovery server (repeatable; default: $NIRTRACK_DISCOVERY_SERVERS, "
                   "else multicast)");
+    args.repeated("--peer", &c.peers, "IP",
+                  "unicast discovery: a host of the system, this one included (repeatable; default: "
+                  "$NIRTRACK_DDS_PEERS, else multicast)");
     args.option("--security-dir", &c.security_dir, "DIR",
                 "DDS Security folder (deploy/security/make-security.sh; default: $NIRTRACK_SECURITY_DIR, else none)");
     args.option("--identity", &c.identity, "NAME",
@@ -65,6 +68,7 @@ Result<std::unique_ptr<Participant>> make_participant(const Common& c, const std
     o.profiles_file = c.profiles;
     o.participant_profile = c.participant_profile;
     o.discovery_servers = c.discovery_servers;
+    o.peers = c.peers;
     o.security_dir = c.security_dir;
     o.security_identity = c.identity;
     if (o.security_identity.empty() && !std::getenv("NIRTRACK_SECURITY_IDENTITY")) o.security_identity = "monitor";

@@ -253,5 +253,47 @@ TEST(Participant, SharedMemorySegmentSizeCanBeChosen) {
     EXPECT_TRUE(eventually([&] { return loop.received == 3; }));
 }
 
+// Unicast discovery: the peers' list, its errors, and two participants that
+// find each other through it.
+TEST(Participant, PeersAreIpv4AddressesFromTheConfigOrTheEnvironment) {
+    ::unsetenv("NIRTRACK_DDS_PEERS");
+    EXPECT_TRUE(peer_list({})->empty());
+    ::setenv("NIRTRACK_DDS_PEERS", "10.0.0.1,,10.0.0.2", 1);
+    EXPECT_EQ(peer_list({}).value(), (std::vector<std::string>{"10.0.0.1", "10.0.0.2"}));
+    EXPECT_EQ(peer_list({"192.168.1.9"}).value(), std::vector<std::string>{"192.168.1.9"});
+    ::setenv("NIRTRACK_DDS_PEERS", "10.0.0.1:7400", 1);
+    EXPECT_NE(peer_list({}).message().find("$NIRTRACK_DDS_PEERS: '10.0.0.1:7400' is not an IPv4 address"),
+              std::string::npos);
+    ::unsetenv("NIRTRACK_DDS_PEERS");
+    EXPECT_NE(peer_list({"or-host"}).message().find("dds.peers: 'or-host' is not an IPv4 address"), std::string::npos);
+    ParticipantOptions both = test_options(54);
+    both.peers = {"127.0.0.1"};
+    both.discovery_servers = {"127.0.0.1:11811"};
+    auto p = Participant::create(both);
+    ASSERT_FALSE(p);
+    EXPECT_NE(p.message().find("set one of them"), std::string::npos);
+    for (int i = 0; i < 20; ++i) EXPECT_LT(fresh_participant_id(54, kPeerParticipantIds), kPeerParticipantIds);
+}
+
+TEST(Participant, TwoParticipantsWithPeersExchangeSamples) {
+    ParticipantOptions o = test_options(54);
+    o.peers = {"127.0.0.1"};
+    auto a = Participant::create(o);
+    ASSERT_TRUE(a) << a.message();
+    o.name = "endpoint_test_b";
+    auto b = Participant::create(o);
+    ASSERT_TRUE(b) << b.message();
+    std::atomic<int> received{0};
+    auto reader = Reader<msg::MarkerArray>::create(**b, "tracking/markers", QosClass::kTelemetry,
+                                                   [&](const msg::MarkerArray&, const SampleMeta&) { ++received; });
+    ASSERT_TRUE(reader) << reader.message();
+    auto writer = Writer<msg::MarkerArray>::create(**a, "tracking/markers", QosClass::kTelemetry);
+    ASSERT_TRUE(writer) << writer.message();
+    ASSERT_TRUE((*writer)->wait_for_readers(1, 5000ms));
+    msg::MarkerArray m;
+    for (int i = 0; i < 5; ++i) ASSERT_TRUE((*writer)->write(m));
+    EXPECT_TRUE(eventually([&] { return received == 5; }));
+}
+
 }  // namespace
 }  // namespace nirtrack::dds

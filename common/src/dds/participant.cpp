@@ -12,6 +12,7 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/rtps/participant/ParticipantDiscoveryInfo.h>
 #include <fastrtps/utils/IPLocator.h>
@@ -27,6 +28,7 @@
 #include <sstream>
 
 #include "nirtrack/common/log.h"
+#include "nirtrack/common/tcp.h"
 
 namespace nirtrack::dds {
 
@@ -152,6 +154,7 @@ private:
 
 Participant::Participant(const ParticipantOptions& options) : options_(options) {}
 
+Status apply_peers(const std::vector<std::string>& peers, fdds::DomainParticipantQos& qos);
 Status apply_security(const ParticipantOptions& options, fdds::DomainParticipantQos& qos,
                       std::string& identity_used);  // below
 
@@ -185,8 +188,11 @@ Result<std::unique_ptr<Participant>> Participant::create(const ParticipantOption
                         *profiles);
     }
     qos.name(options.name);
+    Result<std::vector<std::string>> peers = peer_list(options.peers);
+    if (!peers) return R(peers.status());
     if (qos.wire_protocol().participant_id < 0) {
-        qos.wire_protocol().participant_id = fresh_participant_id(options.domain_id);
+        qos.wire_protocol().participant_id =
+            fresh_participant_id(options.domain_id, peers->empty() ? 120 : kPeerParticipantIds);
     }
     if (options.shm_segment_bytes > 0) {
         // A copy of the profile's descriptor: the factory's profile keeps its own.
@@ -223,6 +229,13 @@ Result<std::unique_ptr<Participant>> Participant::create(const ParticipantOption
             discovery.m_DiscoveryServers.push_back(server);
         }
     }
+    if (!peers->empty()) {
+        if (!servers->empty()) {
+            return R::error("dds.peers ($NIRTRACK_DDS_PEERS) and discovery servers ($NIRTRACK_DISCOVERY_SERVERS) are "
+                            "two ways to discover: set one of them");
+        }
+        if (Status s = apply_peers(*peers, qos); !s) return R(s);
+    }
     p->listener_ = std::make_unique<Listener>(*p);
     p->participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(options.domain_id), qos,
                                                   p->listener_.get(), fdds::StatusMask::none());
@@ -255,6 +268,35 @@ bool udp_port_free(int port) {
 }
 
 }  // namespace
+
+// Unicast discovery to `peers` (participant.h): each peer address without a
+// port stands for the metatraffic ports of participant ids
+// 0..maxInitialPeersRange-1 on that host, so every UDPv4 transport of the
+// profile gets that range (a copy: the factory's profile keeps its own).
+Status apply_peers(const std::vector<std::string>& peers, fdds::DomainParticipantQos& qos) {
+    bool udp = false;
+    for (auto& transport : qos.transport().user_transports) {
+        const auto u = std::dynamic_pointer_cast<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(transport);
+        if (!u) continue;
+        auto mine = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(*u);
+        mine->maxInitialPeersRange = kPeerParticipantIds;
+        transport = mine;
+        udp = true;
+    }
+    if (!udp) {
+        return Status::error("dds.peers needs a participant profile with a UDPv4 transport (nirtrack.participant has one)");
+    }
+    auto& list = qos.wire_protocol().builtin.initialPeersList;
+    list.clear();
+    for (const std::string& peer : peers) {
+        rtps::Locator_t locator;
+        locator.kind = LOCATOR_KIND_UDPv4;
+        rtps::IPLocator::setIPv4(locator, peer);
+        locator.port = 0;  // every participant id's port (above)
+        list.push_back(locator);
+    }
+    return Status::ok();
+}
 
 // DDS Security properties of the participant (participant.h).
 Status apply_security(const ParticipantOptions& options, fdds::DomainParticipantQos& qos, std::string& identity_used) {
@@ -300,8 +342,8 @@ Status apply_security(const ParticipantOptions& options, fdds::DomainParticipant
 // a free id starts at a random place: a restart lands on another id, and
 // matching takes ~0.1 s. The RTPS port mapping: metatraffic unicast
 // 7400 + 250 * domain + 10 + 2 * id, user unicast one above.
-int fresh_participant_id(int domain_id) {
-    constexpr int kIds = 120;
+int fresh_participant_id(int domain_id, int ids) {
+    const int kIds = std::max(1, ids);
     std::random_device rd;
     const int start = static_cast<int>(rd() % kIds);
     for (int k = 0; k < kIds; ++k) {
@@ -340,6 +382,32 @@ Result<std::vector<std::string>> discovery_server_list(const std::vector<std::st
         if (colon == std::string::npos || ::inet_pton(AF_INET, entry.substr(0, colon).c_str(), &address) != 1 ||
             !port_ok) {
             return R::error(source + ": '" + entry + "' is not IPv4:PORT (e.g. 192.168.10.1:11811)");
+        }
+    }
+    return list;
+}
+
+Result<std::vector<std::string>> peer_list(const std::vector<std::string>& configured) {
+    using R = Result<std::vector<std::string>>;
+    std::vector<std::string> list = configured;
+    std::string source = "dds.peers";
+    if (list.empty()) {
+        const char* env = std::getenv("NIRTRACK_DDS_PEERS");
+        if (env != nullptr) {
+            source = "$NIRTRACK_DDS_PEERS";
+            std::string rest = env;
+            while (!rest.empty()) {
+                const size_t comma = rest.find(',');
+                const std::string item = rest.substr(0, comma);
+                if (!item.empty()) list.push_back(item);
+                rest = comma == std::string::npos ? std::string() : rest.substr(comma + 1);
+            }
+        }
+    }
+    for (const std::string& entry : list) {
+        if (!is_ipv4_address(entry)) {
+            return R::error(source + ": '" + entry + "' is not an IPv4 address (e.g. 192.168.10.2; no port: every "
+                            "participant's port of that host is used)");
         }
     }
     return list;

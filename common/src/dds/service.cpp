@@ -23,6 +23,10 @@ void ServiceOptions::declare(ConfigSchema& schema) {
     schema.add("dds.discovery_servers", &discovery_servers,
                "Fast DDS discovery servers, 'IP:PORT' each (fast-discovery-server -i K for the K-th); empty: "
                "$NIRTRACK_DISCOVERY_SERVERS if set (comma-separated), else multicast discovery");
+    schema.add("dds.peers", &peers,
+               "unicast discovery: the IPv4 address of every host of the system, this one included (the same list on "
+               "every host); participants announce themselves to these only, not by multicast, and work with DDS "
+               "Security; empty: $NIRTRACK_DDS_PEERS if set (comma-separated), else the profile's discovery");
     schema.add("dds.security_dir", &security_dir,
                "DDS Security: the folder made by deploy/security/make-security.sh (CA, identities, signed governance "
                "and permissions); empty: $NIRTRACK_SECURITY_DIR if set, else no security");
@@ -90,6 +94,7 @@ int run_service(int argc, char** argv, const ServiceDefinition& def) {
     popts.profiles_file = options.profiles_file;
     popts.participant_profile = options.participant_profile;
     popts.discovery_servers = options.discovery_servers;
+    popts.peers = options.peers;
     popts.security_dir = options.security_dir;
     popts.security_identity = options.security_identity;
     popts.data_sharing = options.data_sharing;

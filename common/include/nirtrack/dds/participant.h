@@ -76,6 +76,14 @@ struct ParticipantOptions {
     // multicast. Empty: $NIRTRACK_DISCOVERY_SERVERS ("IP:PORT,IP:PORT"), if
     // set, else the profile's discovery.
     std::vector<std::string> discovery_servers;
+    // Unicast discovery: the IPv4 addresses of every host of the system (this
+    // one included). Non-empty: participants announce themselves to these
+    // hosts only (the RTPS well-known ports of participant ids
+    // 0..kPeerParticipantIds-1 there), not by multicast, and take an id in
+    // that range. Works with DDS Security, which Fast DDS 2.9's discovery
+    // server does not (docs/deployment.md). Empty: $NIRTRACK_DDS_PEERS
+    // ("IP,IP"), if set, else the profile's discovery. Not with discovery servers.
+    std::vector<std::string> peers;
     // DDS Security (deploy/security/make-security.sh DIR): authentication with
     // DIR/identities/<identity>.pem|.key against DIR/ca.pem, access control by
     // DIR/governance.p7s and DIR/permissions.p7s, AES-GCM-GMAC crypto. Empty dir:
@@ -102,10 +110,19 @@ struct ParticipantOptions {
 // IPv4:port is an error that names it.
 Result<std::vector<std::string>> discovery_server_list(const std::vector<std::string>& configured);
 
-// A participant id whose RTPS unicast ports are free on this host, searched
-// from a random start (not the lowest free one: see participant.cpp); -1 if
-// none is free.
-int fresh_participant_id(int domain_id);
+// The IPv4 addresses of unicast discovery: `configured` if non-empty, else
+// $NIRTRACK_DDS_PEERS split on commas. An entry that is not an IPv4 address is
+// an error that names it.
+Result<std::vector<std::string>> peer_list(const std::vector<std::string>& configured);
+
+// With peers, participant ids are in 0..kPeerParticipantIds-1, the ports every
+// participant announces itself to on each peer host.
+constexpr int kPeerParticipantIds = 32;
+
+// A participant id in 0..ids-1 whose RTPS unicast ports are free on this host,
+// searched from a random start (not the lowest free one: see participant.cpp);
+// -1 if none is free.
+int fresh_participant_id(int domain_id, int ids = 120);
 
 // An endpoint somebody in the domain has announced.
 struct DiscoveredEndpoint {

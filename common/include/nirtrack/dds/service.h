@@ -43,6 +43,7 @@ struct ServiceOptions {
     std::string profiles_file;                 // empty: default lookup (see find_profiles_file)
     std::string participant_profile = "nirtrack.participant";
     std::vector<std::string> discovery_servers;  // "IP:PORT"; empty: $NIRTRACK_DISCOVERY_SERVERS, else multicast
+    std::vector<std::string> peers;              // unicast discovery to these hosts; empty: $NIRTRACK_DDS_PEERS
     std::string security_dir;                    // DDS Security; empty: $NIRTRACK_SECURITY_DIR, else none
     std::string security_identity;               // empty: $NIRTRACK_SECURITY_IDENTITY, else the instance name
     bool data_sharing = false;                   // Fast DDS data-sharing for frames; also $NIRTRACK_DATA_SHARING=1
