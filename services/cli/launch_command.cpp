@@ -77,6 +77,12 @@ int cmd_launch(int argc, char** argv) {
     const std::vector<const launch::ServiceEntry*> here = launch::services_for_role(d, role);
     if (here.empty()) return std::cerr << "nirtrack launch: no service of " << file << " has role '" << role << "'\n", 2;
     if (Status s = launch::resolve_executables(d, here); !s) return std::cerr << "nirtrack launch: " << s.message() << "\n", 2;
+    const std::vector<std::string> missing = launch::missing_requirements(d, role);
+    if (!missing.empty() && !dry_run) {
+        for (const auto& m : missing) std::cerr << "nirtrack launch: " << file << ": " << m << "\n";
+        std::cerr << "nirtrack launch: nothing started (the setup steps: docs/deployment.md)\n";
+        return 2;
+    }
 
     const auto say = [](const std::string& line) {
         std::cout << format_utc(realtime_ns()) << " " << line << "\n" << std::flush;
@@ -84,6 +90,7 @@ int cmd_launch(int argc, char** argv) {
     say("deployment '" + d.name + "' (" + d.file + "), role " + (role.empty() ? "all" : role) + ", domain " +
         std::to_string(d.domain) + ", " + std::to_string(here.size()) + " service(s), logs in " + d.log_dir);
     if (dry_run) {
+        for (const auto& m : missing) std::cout << "  requires: " << m << "\n";
         for (const auto* e : here) {
             std::string line = "  " + e->name + ": " + e->exec_path;
             for (const auto& a : e->args) line += " " + a;

@@ -202,7 +202,7 @@ Result<Deployment> load_deployment_unchecked(const std::string& file) {
     if (!root.IsMap()) return R::error(file + ": a deployment file is a map (name, services, ...)");
     if (Status s = check_keys(file, root, "the deployment",
                               {"name", "domain", "working_dir", "log_dir", "bin_dirs", "env", "restart",
-                               "stop_timeout_s", "services"});
+                               "stop_timeout_s", "requires", "services"});
         !s) {
         return R(s);
     }
@@ -249,6 +249,34 @@ Result<Deployment> load_deployment_unchecked(const std::string& file) {
         Result<double> v = number(file, root["stop_timeout_s"], "stop_timeout_s", 0.1, 600);
         if (!v) return R(v.status());
         d.stop_timeout_s = *v;
+    }
+    if (root["requires"]) {
+        const YAML::Node list = root["requires"];
+        if (!list.IsSequence()) return R::error(where(file, list) + ": 'requires' is a list of {path, what, setup, roles}");
+        for (const auto& n : list) {
+            if (!n.IsMap()) return R::error(where(file, n) + ": each requirement is a map (path, what, setup, roles)");
+            if (Status s = check_keys(file, n, "a requirement", {"path", "what", "setup", "roles"}); !s) return R(s);
+            if (!n["path"] || !n["setup"]) return R::error(where(file, n) + ": a requirement needs 'path' and 'setup'");
+            Requirement q;
+            Result<std::string> path = scalar(file, n["path"], "requires: path");
+            if (!path) return R(path.status());
+            q.path = absolute(d.working_dir, *path);
+            Result<std::string> setup = scalar(file, n["setup"], "requires: setup");
+            if (!setup) return R(setup.status());
+            q.setup = *setup;
+            q.what = fs::path(q.path).filename().string();
+            if (n["what"]) {
+                Result<std::string> what = scalar(file, n["what"], "requires: what");
+                if (!what) return R(what.status());
+                q.what = *what;
+            }
+            if (n["roles"]) {
+                Result<std::vector<std::string>> r = string_list(file, n["roles"], "requires: roles");
+                if (!r) return R(r.status());
+                q.roles = *r;
+            }
+            d.requirements.push_back(std::move(q));
+        }
     }
     const YAML::Node services = root["services"];
     if (!services || !services.IsSequence() || services.size() == 0) {
@@ -347,6 +375,19 @@ std::vector<const ServiceEntry*> services_for_role(const Deployment& d, const st
         if (role.empty() || role == "all" || e.roles.empty() ||
             std::find(e.roles.begin(), e.roles.end(), role) != e.roles.end()) {
             out.push_back(&e);
+        }
+    }
+    return out;
+}
+
+std::vector<std::string> missing_requirements(const Deployment& d, const std::string& role) {
+    std::vector<std::string> out;
+    for (const auto& q : d.requirements) {
+        const bool mine = role.empty() || role == "all" || q.roles.empty() ||
+                          std::find(q.roles.begin(), q.roles.end(), role) != q.roles.end();
+        std::error_code ec;
+        if (mine && !fs::exists(q.path, ec)) {
+            out.push_back(q.what + " (" + q.path + ") is missing; make it with: " + q.setup);
         }
     }
     return out;

@@ -36,6 +36,16 @@ struct ServiceEntry {
     RestartOptions restart;
 };
 
+// A file or folder that must exist before any service of the role starts:
+// what a setup step makes (DDS Security identities, a calibration). Missing,
+// `nirtrack launch` starts nothing and prints `setup`.
+struct Requirement {
+    std::string path;                 // absolute (relative in the file: to working_dir)
+    std::string what;                 // what it is, for the message
+    std::string setup;                // the command that makes it
+    std::vector<std::string> roles;   // host roles that need it; empty: every role
+};
+
 struct Deployment {
     std::string file;                 // the deployment file
     std::string name;
@@ -45,6 +55,7 @@ struct Deployment {
     std::vector<std::string> bin_dirs;  // absolute
     std::map<std::string, std::string> env;
     double stop_timeout_s = 5.0;      // SIGINT, then SIGKILL after this
+    std::vector<Requirement> requirements;  // the file's `requires`
     std::vector<ServiceEntry> services;
 };
 
@@ -57,6 +68,10 @@ Result<Deployment> load_deployment(const std::string& file);
 
 // The services of `role` ("" or "all": every service), in file order.
 std::vector<const ServiceEntry*> services_for_role(const Deployment& d, const std::string& role);
+
+// The requirements of `role` ("" or "all": every one) that do not exist, each
+// as "WHAT (PATH) is missing; make it with: SETUP".
+std::vector<std::string> missing_requirements(const Deployment& d, const std::string& role);
 
 // Finds each service's executable: a path (with a '/') relative to
 // working_dir, else the first bin_dir (or bin_dir/<sub>/, one level down)

@@ -321,3 +321,34 @@ TEST(Supervisor, AServiceAfterAFailedOneIsNotStartedAndAfterAOneShotItIs) {
     EXPECT_EQ(by_name(st, "after-broken").starts, 0);
     EXPECT_NE(by_name(st, "after-broken").last_exit.find("broken failed"), std::string::npos);
 }
+
+TEST(Deployment, RequirementsOfTheRoleThatAreMissingSayHowToMakeThem) {
+    TempDir t;
+    fs::create_directories(t.path / "sec");
+    Result<Deployment> d = parse(t, R"(
+working_dir: .
+requires:
+  - {path: sec, what: the DDS Security folder, setup: make-security.sh sec}
+  - {path: cal/current, what: the calibration, setup: calibrate-bench.sh cal, roles: [or]}
+services: [{name: a, exec: x}]
+)");
+    ASSERT_TRUE(d) << d.message();
+    ASSERT_EQ(d->requirements.size(), 2u);
+    EXPECT_EQ(d->requirements[1].path, (t.path / "cal/current").string());
+    EXPECT_TRUE(missing_requirements(*d, "gpu").empty());  // the calibration is the OR host's
+    const std::vector<std::string> missing = missing_requirements(*d, "or");
+    ASSERT_EQ(missing.size(), 1u);
+    EXPECT_NE(missing[0].find("the calibration (" + (t.path / "cal/current").string() +
+                              ") is missing; make it with: calibrate-bench.sh cal"),
+              std::string::npos)
+        << missing[0];
+    EXPECT_EQ(missing_requirements(*d, "").size(), 1u);
+    fs::create_directories(t.path / "cal/current");
+    EXPECT_TRUE(missing_requirements(*d, "or").empty());
+    EXPECT_NE(error_of(t, "requires: [{path: x}]\nservices: [{name: a, exec: x}]\n").find("needs 'path' and 'setup'"),
+              std::string::npos);
+    EXPECT_NE(error_of(t, "requires: [{path: x, setup: y, when: z}]\nservices: [{name: a, exec: x}]\n")
+                  .find("unknown key 'when' in a requirement"),
+              std::string::npos);
+    EXPECT_NE(error_of(t, "requires: x\nservices: [{name: a, exec: x}]\n").find("'requires' is a list"), std::string::npos);
+}
