@@ -286,7 +286,19 @@ Status apply_peers(const std::vector<std::string>& peers, fdds::DomainParticipan
     if (!udp) {
         return Status::error("dds.peers needs a participant profile with a UDPv4 transport (nirtrack.participant has one)");
     }
-    auto& list = qos.wire_protocol().builtin.initialPeersList;
+    // No multicast at all: metatraffic on a unicast locator of every interface
+    // (port 0: this participant id's well-known port), none on the multicast
+    // group, so discovery is the peers' list or nothing.
+    auto& builtin = qos.wire_protocol().builtin;
+    builtin.metatrafficMulticastLocatorList.clear();
+    if (builtin.metatrafficUnicastLocatorList.empty()) {
+        rtps::Locator_t any;
+        any.kind = LOCATOR_KIND_UDPv4;
+        rtps::IPLocator::setIPv4(any, "0.0.0.0");
+        any.port = 0;
+        builtin.metatrafficUnicastLocatorList.push_back(any);
+    }
+    auto& list = builtin.initialPeersList;
     list.clear();
     for (const std::string& peer : peers) {
         rtps::Locator_t locator;
