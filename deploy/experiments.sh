@@ -125,56 +125,13 @@ fastdds shm clean >/dev/null 2>&1 || true
 trap 'kill $(jobs -p) 2>/dev/null || true; wait 2>/dev/null || true' EXIT
 
 caldir=$out/calibration
-end_workflow() {  # what exit-status log pids...: stop the workflow's helpers; a failure ends the experiments
-  local what=$1 rc=$2 log=$3
-  shift 3
-  kill -INT "$@" 2>/dev/null || true
-  wait "$@" 2>/dev/null || true
-  if [[ $rc != 0 ]]; then
-    tail -5 "$log" >&2
-    echo "experiments: the $what failed (exit $rc; $log); --calibration truth runs without it" >&2
-    exit 1
-  fi
-}
 calibrate_system() {  # nirtrack-calibrate board, then robot, on the bench, into $caldir
-  local dir=$out/calibration-run
-  rm -rf "$dir" "$caldir"; mkdir -p "$dir"
-  echo "experiments: === calibration 1/2: board workflow (bench checkerboard, ~2.5 min)" >&2
-  "$bin/sim/nirtrack-sim" --domain "$domain" --config "$root/deploy/scenarios/calibration-board.yaml" \
-    --output-dir "$dir/board-bench" --set 'sim.gige_cameras=[]' --set sim.publish_frames=true \
-    --set sim.references=false --log-level warn >"$dir/board-sim.log" 2>&1 &
-  local pids=($!)
-  sleep 2
-  "$bin/depth/nirtrack-depth" --domain "$domain" --set depth.total_focus_every=1 \
-    ${board_depth_sets[@]+"${board_depth_sets[@]}"} ${depth_sets[@]+"${depth_sets[@]}"} \
-    --log-level warn >"$dir/board-depth.log" 2>&1 &
-  pids+=($!)
-  local rc=0
-  "$bin/calibrate/nirtrack-calibrate" board --domain "$domain" --dir "$caldir" --views 12 --timeout 150 \
-    >"$dir/board.log" 2>&1 || rc=$?
-  end_workflow "board calibration" "$rc" "$dir/board.log" "${pids[@]}"
-  grep -E "RMS|nir_T_plenoptic|metric" "$dir/board.log" | tail -4 | sed 's/^/  /' >&2 || true
-  echo "experiments: === calibration 2/2: robot workflow (world_T_nir, paper path at 10 mm/s, ~1 min)" >&2
-  "$bin/sim/nirtrack-sim" --domain "$domain" --config "$root/deploy/scenarios/paper-10mm.yaml" \
-    --output-dir "$dir/robot-bench" --set 'sim.gige_cameras=[]' --set sim.publish_frames=true \
-    --log-level warn >"$dir/robot-sim.log" 2>&1 &
-  pids=($!)
-  for _ in $(seq 50); do [[ -f "$dir/robot-bench/fixture.yaml" ]] && break; sleep 0.2; done
-  sleep 1
-  "$bin/calibrate/nirtrack-calibrate" serve --domain "$domain" --dir "$caldir" --instance calibrate-serve \
-    --log-level warn >"$dir/robot-serve.log" 2>&1 &
-  pids+=($!); sleep 0.7
-  "$bin/depth/nirtrack-depth" --domain "$domain" --mode targeted ${depth_sets[@]+"${depth_sets[@]}"} --log-level warn \
-    >"$dir/robot-depth.log" 2>&1 &
-  pids+=($!); sleep 0.7
-  "$bin/track/nirtrack-track" --domain "$domain" --tools "$dir/robot-bench/fixture.yaml" >"$dir/robot-track.log" 2>&1 &
-  pids+=($!)
-  rc=0
-  "$bin/calibrate/nirtrack-calibrate" robot --domain "$domain" --dir "$caldir" --fixture "$dir/robot-bench/fixture.yaml" \
-    --samples 120 --set robot.timeout_s=120 >"$dir/robot.log" 2>&1 || rc=$?
-  end_workflow "robot registration" "$rc" "$dir/robot.log" "${pids[@]}"
-  grep "world_T_nir:" "$dir/robot.log" | tail -1 | sed 's/^/  /' >&2 || true
-  python3 "$root/tools/compare_calibration.py" "$caldir/current" "$dir/robot-bench" --json >"$caldir/against-truth.json" 2>/dev/null || true
+  rm -rf "$caldir"
+  local sets=()
+  for ((k = 1; k < ${#depth_sets[@]}; k += 2)); do sets+=(--depth-set "${depth_sets[k]}"); done
+  for ((k = 1; k < ${#board_depth_sets[@]}; k += 2)); do sets+=(--board-depth-set "${board_depth_sets[k]}"); done
+  NIRTRACK_BIN=$bin "$root/deploy/calibrate-bench.sh" "$caldir" --domain "$domain" --work "$out/calibration-run" \
+    ${sets[@]+"${sets[@]}"} || exit 1
 }
 
 run_condition() {  # name scenario extra seconds tracker-sets table
