@@ -28,6 +28,7 @@
 #   track*        tracking/markers, tracking/tools, tracking/depth_requests
 #   console*, operator*   tracking/commands, camera/control (the only ones that may command)
 #   replay*       every topic (offline domains only)
+#   probe*        nirtrack-probe/* (nirtrack-probe's test traffic, on topics of its own)
 #   anything else (record, igtl, robot, monitor, ...): nothing but its own system/status
 # Every identity may publish system/status. Adding an identity later: run again with the same
 # DIR (the CA is kept; permissions are rewritten and re-signed for the whole list given).
@@ -50,7 +51,7 @@ done
 # sample failed to decode at the tracker; docs/security.md.)
 case "$protection" in none) kind=NONE ;; encrypt) kind=ENCRYPT ;;
   *) echo "make-security: --protection must be none or encrypt" >&2; exit 2 ;; esac
-[[ ${#ids[@]} -gt 0 ]] || ids=(sim capture-nir capture-plenoptic depth calibrate track record console igtl robot monitor operator)
+[[ ${#ids[@]} -gt 0 ]] || ids=(sim capture-nir capture-plenoptic depth calibrate track record console igtl robot monitor operator probe)
 for id in "${ids[@]}"; do
   [[ "$id" =~ ^[A-Za-z0-9_-]{1,60}$ ]] || { echo "make-security: identity '$id' is not 1-60 letters, digits, '-' or '_'" >&2; exit 2; }
 done
@@ -116,6 +117,7 @@ topics_for() {  # the topics IDENTITY may publish, one per line (DDS names)
     track*) printf '%s\n' nirtrack/tracking/markers nirtrack/tracking/tools nirtrack/tracking/depth_requests ;;
     console*|operator*) printf '%s\n' nirtrack/tracking/commands nirtrack/camera/control ;;
     replay*) echo '*' ;;
+    probe*) echo 'nirtrack-probe/*' ;;
   esac
 }
 {
