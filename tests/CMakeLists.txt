@@ -134,11 +134,15 @@ set_tests_properties(hot_swap PROPERTIES RUN_SERIAL TRUE)
 # No dying or hung reader (recorder, console, IGTL bridge, robot client) may stall the markers.
 nirtrack_script_test(reader_death 53 "integration;slow")
 set_tests_properties(reader_death PROPERTIES TIMEOUT 400 RUN_SERIAL TRUE)
+# The shipped one-host deployment as a lab runs it: DDS Security, the calibration from nirtrack-calibrate serve.
+nirtrack_script_test(deployment_bench 55 integration)
+set_tests_properties(deployment_bench PROPERTIES RUN_SERIAL TRUE)  # the bench's camera addresses, the console's port
 # DDS Security: authentication and access control (deploy/security/make-security.sh).
 nirtrack_script_test(dds_security 47 integration)
 nirtrack_script_test(systemd_units 10 integration)  # no DDS
 set_tests_properties(systemd_units PROPERTIES SKIP_RETURN_CODE 77)
-# Two network namespaces ("OR host", "GPU host") with a discovery server; root only (SKIP otherwise).
+# The shipped two-host deployment in two network namespaces ("OR host", "GPU host"): DDS Security,
+# unicast discovery, the calibration served; root only (SKIP otherwise).
 nirtrack_script_test(multi_host 39 integration)
 set_tests_properties(multi_host PROPERTIES RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
 
