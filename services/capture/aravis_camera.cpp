@@ -1,14 +1,24 @@
 #include "aravis_camera.h"
 
+#include "gige_discovery.h"
+
 #include <arv.h>
 
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <mutex>
 #include <sstream>
+#include <thread>
 
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/tcp.h"
 
 namespace nirtrack::capture {
+
+// GigE Vision bootstrap registers (GigE Vision 2.x, table 28-1).
+constexpr guint64 kHeartbeatTimeoutRegister = 0x0938;  // GevHeartbeatTimeout, ms
+constexpr guint64 kControlChannelPrivilege = 0x0A00;   // CCP: reading it is a heartbeat
 
 struct AravisCamera::Impl {
     ArvCamera* camera = nullptr;
@@ -16,8 +26,35 @@ struct AravisCamera::Impl {
     ArvBuffer* lent = nullptr;
     gulong lost_handler = 0;
     bool acquiring = false;
+    // Heartbeats of our own, 4 per heartbeat timeout (Aravis sends one a second).
+    std::thread heartbeat;
+    std::mutex heartbeat_mutex;
+    std::condition_variable heartbeat_wake;
+    bool heartbeat_stop = false;
+
+    void start_heartbeat(int period_ms) {
+        heartbeat = std::thread([this, period_ms] {
+            ArvDevice* device = arv_camera_get_device(camera);
+            std::unique_lock<std::mutex> lock(heartbeat_mutex);
+            while (!heartbeat_wake.wait_for(lock, std::chrono::milliseconds(period_ms), [this] { return heartbeat_stop; })) {
+                lock.unlock();
+                guint32 value = 0;
+                arv_device_read_register(device, kControlChannelPrivilege, &value, nullptr);  // loss: Aravis signals it
+                lock.lock();
+            }
+        });
+    }
+    void stop_heartbeat() {
+        {
+            std::lock_guard<std::mutex> lock(heartbeat_mutex);
+            heartbeat_stop = true;
+        }
+        heartbeat_wake.notify_all();
+        if (heartbeat.joinable()) heartbeat.join();
+    }
 
     ~Impl() {
+        stop_heartbeat();
         if (camera != nullptr && acquiring) arv_camera_stop_acquisition(camera, nullptr);
         if (stream != nullptr) {
             if (lent != nullptr) arv_stream_push_buffer(stream, lent);
@@ -81,15 +118,23 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
     cam->impl_ = std::make_unique<Impl>();
     GError* error = nullptr;
     const std::string who = "camera '" + s.name + "' (" + s.id + ")";
-    // Aravis opens by device id or address; a serial number is resolved here,
-    // by a discovery that waits out a fixed second of silence. An IPv4 address
-    // needs none: Aravis asks that address alone (a restart is a second faster).
+    // Aravis opens by device id or address, and resolves a serial number only
+    // through its device list, which waits out a fixed second of silence. So a
+    // GigE camera is first looked for by a discovery of our own that returns at
+    // its answer, then opened by address: Aravis asks that address alone.
     std::string open_as = s.id;
     if (!is_ipv4_address(s.id)) {
-        arv_update_device_list();
-        for (unsigned i = 0; i < arv_get_n_devices(); ++i) {
-            const char* serial = arv_get_device_serial_nbr(i);
-            if (s.id != arv_get_device_id(i) && serial != nullptr && s.id == serial) open_as = arv_get_device_id(i);
+        if (auto found = find_gige_device(s.id, s.discovery_timeout_ms)) {
+            open_as = found->address;
+        } else if (!s.aravis_fallback) {
+            return R::error(who + ": not found (no GigE Vision camera answered as '" + s.id + "' in " +
+                            std::to_string(s.discovery_timeout_ms) + " ms)");
+        } else {
+            arv_update_device_list();
+            for (unsigned i = 0; i < arv_get_n_devices(); ++i) {
+                const char* serial = arv_get_device_serial_nbr(i);
+                if (s.id != arv_get_device_id(i) && serial != nullptr && s.id == serial) open_as = arv_get_device_id(i);
+            }
         }
     }
     cam->impl_->camera = arv_camera_new(open_as.c_str(), &error);
@@ -100,6 +145,7 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
                         (available.empty() ? "none" : available));
     }
     ArvCamera* c = cam->impl_->camera;
+    cam->is_gige_ = arv_camera_is_gv_device(c);
     const char* vendor = arv_camera_get_vendor_name(c, nullptr);
     const char* model = arv_camera_get_model_name(c, nullptr);
     const char* serial = arv_camera_get_device_serial_number(c, nullptr);
@@ -156,7 +202,15 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
     if (arv_camera_is_gv_device(c) && !arv_gv_device_is_controller(ARV_GV_DEVICE(arv_camera_get_device(c)))) {
         if (held_elsewhere != nullptr) *held_elsewhere = true;
         return fail("another application controls the camera (one that died keeps it until the camera's heartbeat "
-                    "timeout, GevHeartbeatTimeout, usually 3 s)");
+                    "timeout, GevHeartbeatTimeout: the camera.heartbeat_timeout_ms that nirtrack-capture sets, "
+                    "else the camera's own, usually 3 s)");
+    }
+    // The heartbeat timeout first: from here on, a capture that dies frees the camera after it.
+    if (arv_camera_is_gv_device(c) && s.heartbeat_timeout_ms > 0) {
+        arv_device_write_register(arv_camera_get_device(c), kHeartbeatTimeoutRegister,
+                                  static_cast<guint32>(s.heartbeat_timeout_ms), &error);
+        if (error != nullptr) return fail("GevHeartbeatTimeout " + std::to_string(s.heartbeat_timeout_ms) + " ms: " + take_error(error));
+        cam->impl_->start_heartbeat(std::max(50, s.heartbeat_timeout_ms / 4));
     }
     // Apply. Stop a stream a killed client may have left running first.
     arv_camera_stop_acquisition(c, nullptr);

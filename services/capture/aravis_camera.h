@@ -11,6 +11,7 @@
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -37,6 +38,18 @@ struct CameraSettings {
     std::string trigger_source = "Line0";
     int buffer_count = 8;
     int packet_size = 0;                // GigE: 0 = negotiate the largest that works
+    // GigE: the camera's heartbeat timeout (bootstrap register GevHeartbeatTimeout),
+    // written once the capture controls the camera, with heartbeats 4 times per
+    // timeout. A capture that dies leaves the camera's control held for this
+    // long, so it bounds how soon a restarted capture streams again. 0: the
+    // camera's own (usually 3000 ms, with Aravis's 1 Hz heartbeats only).
+    int heartbeat_timeout_ms = 1000;
+    // An id that is not an IPv4 address is first looked for by GigE Vision
+    // discovery (gige_discovery.h) for this long: found, it is opened by its
+    // address. Not found: through Aravis's device list (USB3, anything else),
+    // unless aravis_fallback is off (a reconnect to a camera known to be GigE).
+    int discovery_timeout_ms = 1000;
+    bool aravis_fallback = true;
 };
 
 struct CapturedFrame {
@@ -80,6 +93,7 @@ public:
     void abandon();
     // "camera 'nir' (vendor model serial at address)"
     const std::string& description() const { return description_; }
+    bool is_gige() const { return is_gige_; }
 
     struct Statistics {
         uint64_t completed = 0, failures = 0, underruns = 0;
@@ -94,6 +108,7 @@ private:
     std::string description_;
     double exposure_us_ = 0, gain_ = 0;
     int packet_size_ = 0;
+    bool is_gige_ = false;
     std::atomic<bool> lost_{false};
 };
 

@@ -70,6 +70,9 @@ struct CaptureOptions {
         s.add("camera.trigger_source", &camera.trigger_source, "trigger source when trigger_mode is on (Line0, Software, ...)");
         s.add("camera.buffer_count", &camera.buffer_count, "pre-allocated frame buffers", 2, 256);
         s.add("camera.packet_size", &camera.packet_size, "GigE packet size, bytes (0: negotiate)", 0, 65536);
+        s.add("camera.heartbeat_timeout_ms", &camera.heartbeat_timeout_ms,
+              "GigE: the camera's heartbeat timeout, ms, with heartbeats 4 times per timeout; a capture that dies "
+              "holds the camera this long, so it bounds a restart (0: the camera's own, usually 3000)", 0, 600000);
         s.add("timestamp.clock", &clock_mode,
               "host_clock: camera stamps are host time (PTP, the bench); estimate_offset: map a free camera clock",
               {"host_clock", "estimate_offset"});
@@ -81,7 +84,7 @@ struct CaptureOptions {
         s.add("reconnect.frame_timeout_ms", &frame_timeout_ms, "no frame for this long = camera lost, ms", 100, 600000);
         s.add("reconnect.control_wait_ms", &control_wait_ms,
               "at start, how long to keep trying a camera that another application controls (a capture that died "
-              "holds it until the camera's heartbeat timeout) before giving up, ms", 0, 600000);
+              "holds it until the camera's heartbeat timeout, camera.heartbeat_timeout_ms) before giving up, ms", 0, 600000);
         s.add("reconnect.wait_for_camera_at_start", &wait_for_camera_at_start,
               "retry when the camera is missing at start instead of exiting");
         s.add("auto_exposure.enabled", &auto_exposure, "keep the brightest tracked marker's peak in the band");
@@ -97,6 +100,10 @@ struct CaptureOptions {
     }
     Status validate() {
         if (camera.id.empty()) return Status::error("camera.id is required (an Aravis id, serial number or address)");
+        if (camera.heartbeat_timeout_ms > 0 && camera.heartbeat_timeout_ms < 500) {
+            return Status::error("camera.heartbeat_timeout_ms " + std::to_string(camera.heartbeat_timeout_ms) +
+                                 " is below the 500 ms that GigE Vision allows (0: the camera's own)");
+        }
         if (frame_id.empty()) frame_id = camera.name;
         if (auto_exposure) {
             const std::string e = auto_options.validate();
@@ -193,10 +200,13 @@ int run(ServiceContext& ctx) {
     RateLimitedLog retry_log(5'000'000'000);
     const int64_t started_ns = monotonic_ns();
 
+    // Once the camera has answered as GigE Vision, reconnects look for it by GigE discovery only:
+    // found within one resend (0.2 s) of answering again, not after Aravis's device list.
+    CameraSettings settings = o.camera;
     while (!stop_requested()) {
         if (!camera) {
             bool held_elsewhere = false;
-            auto opened = AravisCamera::open(o.camera, &held_elsewhere);
+            auto opened = AravisCamera::open(settings, &held_elsewhere);
             if (!opened) {
                 // A camera another capture still holds (it died: the camera frees it at its heartbeat
                 // timeout) is worth waiting for; anything else at start is final.
@@ -218,6 +228,7 @@ int run(ServiceContext& ctx) {
                 continue;
             }
             camera = std::move(*opened);
+            if (camera->is_gige()) settings.aravis_fallback = false;
             if (Status st = camera->start(); !st) {
                 ctx.status.report_error(st.message(), msg::SERVICE_ERROR);
                 abandon_camera(std::move(camera));  // its release may wait out GVCP timeouts too

@@ -1,9 +1,13 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <chrono>
 #include <random>
+#include <vector>
 
 #include "auto_exposure.h"
 #include "frame_timing.h"
+#include "gige_discovery.h"
 
 namespace nirtrack::capture {
 namespace {
@@ -102,6 +106,70 @@ TEST(AutoExposure, RejectsBadOptions) {
     o.target_min_dn = 240;
     o.target_max_dn = 200;
     EXPECT_NE(o.validate(), "");
+}
+
+
+// A GigE Vision DISCOVERY_ACK as a camera sends it: 8-byte header, 248 bytes of bootstrap data.
+std::vector<uint8_t> discovery_ack(const std::string& serial, const std::string& user_name) {
+    std::vector<uint8_t> p(8 + 0xf8, 0);
+    p[2] = 0x00, p[3] = 0x03;        // DISCOVERY_ACK
+    p[4] = 0x00, p[5] = 0xf8;        // length
+    p[6] = 0xff, p[7] = 0xff;        // request id
+    uint8_t* d = p.data() + 8;
+    const uint8_t mac[6] = {0x00, 0x30, 0x53, 0x01, 0x02, 0x03};
+    std::copy(mac, mac + 2, d + 0x0a);
+    std::copy(mac + 2, mac + 6, d + 0x0c);
+    const uint8_t ip[4] = {192, 168, 10, 21};
+    std::copy(ip, ip + 4, d + 0x24);
+    const auto put = [&](size_t at, const std::string& s) { std::copy(s.begin(), s.end(), d + at); };
+    put(0x48, "Basler");
+    put(0x68, "acA2040-90umNIR");
+    put(0xd8, serial);
+    put(0xe8, user_name);
+    return p;
+}
+
+TEST(GigeDiscovery, AnAckGivesTheAddressAndNamesOfTheCamera) {
+    const std::vector<uint8_t> p = discovery_ack("23456789", "nir-left");
+    const auto dev = parse_discovery_ack(p.data(), p.size());
+    ASSERT_TRUE(dev);
+    EXPECT_EQ(dev->address, "192.168.10.21");
+    EXPECT_EQ(dev->mac, "00:30:53:01:02:03");
+    EXPECT_EQ(dev->serial, "23456789");
+    EXPECT_EQ(dev->user_name, "nir-left");
+    EXPECT_EQ(dev->aravis_id(), "Basler-acA2040-90umNIR-23456789");
+    for (const char* name : {"23456789", "nir-left", "00:30:53:01:02:03", "Basler-acA2040-90umNIR-23456789",
+                             "Basler-23456789"}) {
+        EXPECT_TRUE(dev->matches(name)) << name;
+    }
+    EXPECT_FALSE(dev->matches("2345678"));
+    EXPECT_FALSE(dev->matches(""));
+    // A serial that fills its 16 bytes has no NUL.
+    const std::vector<uint8_t> full = discovery_ack("0123456789ABCDEF", "");
+    EXPECT_EQ(parse_discovery_ack(full.data(), full.size())->serial, "0123456789ABCDEF");
+}
+
+TEST(GigeDiscovery, AnythingButAWholeAckIsRefused) {
+    std::vector<uint8_t> p = discovery_ack("1", "");
+    EXPECT_FALSE(parse_discovery_ack(p.data(), p.size() - 1));
+    EXPECT_FALSE(parse_discovery_ack(nullptr, 0));
+    std::vector<uint8_t> wrong = p;
+    wrong[3] = 0x02;  // a DISCOVERY_CMD
+    EXPECT_FALSE(parse_discovery_ack(wrong.data(), wrong.size()));
+    wrong = p;
+    wrong[1] = 0x01;  // an error status
+    EXPECT_FALSE(parse_discovery_ack(wrong.data(), wrong.size()));
+    wrong = p;
+    wrong[5] = 0x10;  // announces less bootstrap data than an ack carries
+    EXPECT_FALSE(parse_discovery_ack(wrong.data(), wrong.size()));
+}
+
+TEST(GigeDiscovery, ANameNobodyAnswersToIsNotFoundWithinTheTimeout) {
+    const auto t0 = std::chrono::steady_clock::now();
+    EXPECT_FALSE(find_gige_device("nirtrack-no-such-camera", 300, 100));
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    EXPECT_GE(s, 0.29);
+    EXPECT_LT(s, 1.5);
 }
 
 }  // namespace

@@ -54,14 +54,22 @@ grep -E "^nirtrack-capture .* ERROR .*camera 'nir'" "$WORK/st.txt" >/dev/null ||
 sleep 1
 start sim2 "$SIM" "${bench[@]}"
 wait_for_log sim2 "serving GigE Vision camera 'C9'"
-back=$(date +%s.%N)
 "$CLI" echo nir/image --domain "$DOMAIN" --count 1 --json --timeout 10 >/dev/null || fail "no frames after the camera came back"
-took=$(python3 -c "print(round($(date +%s.%N) - $back, 2))")
-echo "streaming again $took s after the camera came back"
-# Behaviour, not a benchmark: frames come back. Usually < 2 s end to end (a fresh DDS
-# subscriber's discovery included); 4.3 s seen on a loaded 2-core host, where the capture's
-# device list missed the camera's first announcements (docs/cameras.md).
-python3 -c "import sys; sys.exit(0 if $took < 8.0 else 1)" || fail "took $took s (> 8 s)"
+wait_for_log cap "camera back" 5
+# From the camera's first answer (the bench's log) to the capture streaming from it again (the
+# capture's log): the capture looks for a GigE camera it lost by discovery only, resent every 0.2 s.
+took=$(python3 - "$WORK/sim2.log" "$WORK/cap.log" <<'PY'
+import datetime, re, sys
+def stamp(path, pattern):
+    for line in open(path):
+        if re.search(pattern, line):
+            return datetime.datetime.fromisoformat(line.split()[0].rstrip("Z"))
+    sys.exit("no '%s' in %s" % (pattern, path))
+print("%.2f" % (stamp(sys.argv[2], "camera back") - stamp(sys.argv[1], "serving GigE Vision camera 'C9'")).total_seconds())
+PY
+) || fail "the camera's return in the logs"
+echo "streaming again $took s after the camera answered"
+python3 -c "import sys; sys.exit(0 if $took <= 2.0 else 1)" || fail "streaming again $took s after the camera answered (> 2 s)"
 [[ $(counter camera.reconnects) == 1 ]] || fail "reconnect not counted"
 [[ $(counter camera.lost) == 1 ]] || fail "loss not counted"
 kill -INT "$PID_cap"; wait "$PID_cap" || true
@@ -114,19 +122,28 @@ assert incomplete <= missing, c
 assert served - 6 <= published + missing <= served, (served, published, missing)
 PY
 # --- a capture killed with SIGKILL and started again at once: the camera keeps the dead one as
-# its controller until its heartbeat times out (3 s); the new capture waits for the camera
-# (reconnect.control_wait_ms) instead of exiting, and streams.
-start held1 "$CAPTURE" --domain "$DOMAIN" --camera 127.0.0.9 --instance held1
-wait_for_log held1 "streaming from" 10
-sleep 1
-kill -9 "$PID_held1"; wait "$PID_held1" 2>/dev/null || true
-t0=$(date +%s%N)
-start held2 "$CAPTURE" --domain "$DOMAIN" --camera 127.0.0.9 --instance held2
-wait_for_log held2 "streaming from" 10
-took=$((($(date +%s%N) - t0) / 1000000))
-grep -q "another application controls the camera" "$WORK/held2.log" || fail "the second capture did not wait for the camera: $(tail -3 "$WORK/held2.log")"
-kill -0 "$PID_held2" 2>/dev/null || fail "the second capture exited"
-echo "a capture started right after another was killed: streaming $took ms after the kill"
+# its controller until its heartbeat times out. With a camera left at 3 s (as a camera that
+# another program set up may be), the new capture waits for the camera
+# (reconnect.control_wait_ms) instead of exiting, and streams. With the 1 s that the capture
+# sets by default, it streams within 2 s of the kill.
+restart_after_kill() {  # NAME HEARTBEAT_MS: kill a streaming capture, start NAME_b; sets took (ms to streaming)
+  start "$1_a" "$CAPTURE" --domain "$DOMAIN" --camera 127.0.0.9 --instance "$1-a" --set camera.heartbeat_timeout_ms=$2
+  wait_for_log "$1_a" "streaming from" 10
+  sleep 1
+  local pid; pid=$(eval echo "\$PID_$1_a")
+  kill -9 "$pid"; wait "$pid" 2>/dev/null || true
+  local t0; t0=$(date +%s%N)
+  start "$1_b" "$CAPTURE" --domain "$DOMAIN" --camera 127.0.0.9 --instance "$1-b"
+  wait_for_log "$1_b" "streaming from" 10
+  took=$((($(date +%s%N) - t0) / 1000000))
+}
+restart_after_kill held 3000
+grep -q "another application controls the camera" "$WORK/held_b.log" || fail "the second capture did not wait for the camera: $(tail -3 "$WORK/held_b.log")"
+echo "a capture started right after another was killed (camera heartbeat 3 s): it waited, streaming $took ms after the kill"
 ((took < 8000)) || fail "streaming only $took ms after the kill"
-kill -INT "$PID_held2"; wait "$PID_held2" || fail "the second capture's exit status"
+kill -INT "$PID_held_b"; wait "$PID_held_b" || fail "the second capture's exit status"
+restart_after_kill quick 1000
+echo "a capture started right after another was killed (the default 1 s heartbeat): streaming $took ms after the kill"
+((took <= 2000)) || fail "streaming $took ms after the kill (> 2 s)"
+kill -INT "$PID_quick_b"; wait "$PID_quick_b" || fail "the second capture's exit status"
 echo PASS

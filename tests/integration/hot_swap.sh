@@ -10,7 +10,7 @@
 #   - recorder: a new file is started, the old one stays readable (its
 #     chunks are whole; `recover` indexes it);
 # and nothing else restarts. A robot client watches the markers throughout:
-# after each kill their largest gap is bounded (tracker 2.5 s, NIR capture 4 s,
+# after each kill their largest gap is bounded (tracker 2.5 s, NIR capture 2 s,
 # depth and recorder 0.25 s). Then the launcher stops everything cleanly.
 source "$(dirname "$0")/lib.sh"
 ensure_bench_network
@@ -164,9 +164,9 @@ kills = [(l.split()[0], int(l.split()[1])) for l in open(sys.argv[1])]
 gaps = [(float(m.group(1)), int(m.group(2))) for m in
         (re.search(r"GAP ([\d.]+) ms since the previous sample \(ended at (\d+) ns", l) for l in open(sys.argv[2])) if m]
 # The NIR capture's restart waits for the GigE camera to give up the killed capture's control
-# (its heartbeat timeout, 3 s) and for Aravis to resolve the serial number (1 s of discovery):
-# 2.6-3.2 s here (docs/cameras.md, "Restarts"). The 2 s wanted is not reached.
-bound_ms = {"track": 2500, "depth": 250, "capture-nir": 4000, "record": 250}
+# (the heartbeat timeout the capture set, 1 s): 1.1-1.6 s here, also with both cores busy
+# (docs/cameras.md, "Restarts"); it was 2.6-3.2 s with the cameras' usual 3 s.
+bound_ms = {"track": 2500, "depth": 250, "capture-nir": 2000, "record": 250}
 worst = {}
 for i, (name, at) in enumerate(kills):
     until = kills[i + 1][1] if i + 1 < len(kills) else 1 << 62
