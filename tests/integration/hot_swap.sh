@@ -9,9 +9,11 @@
 #   - capture (NIR): the tracker re-acquires its markers;
 #   - recorder: a new file is started, the old one stays readable (its
 #     chunks are whole; `recover` indexes it);
+#   - calibration service, plenoptic capture: each comes back;
 # and nothing else restarts. A robot client watches the markers throughout:
 # after each kill their largest gap is bounded (tracker 2.5 s, NIR capture 2 s,
-# depth and recorder 0.25 s). Then the launcher stops everything cleanly.
+# depth, calibration service, plenoptic capture and recorder 0.25 s). Then the
+# launcher stops everything cleanly.
 source "$(dirname "$0")/lib.sh"
 ensure_bench_network
 ROOT="$(cd "$(dirname "$0")/../.." && pwd)"
@@ -138,6 +140,19 @@ import json,sys; a=json.loads(open(sys.argv[1]).readline())
 assert len(a['markers'])==4 and all(m['state']=='MARKER_TRACKING' for m in a['markers']), a['markers']" "$WORK/cap.jsonl" || fail "markers not re-acquired after the capture restart"
 echo "capture: restarted; all 4 markers tracked again"
 
+# --- calibration service and plenoptic capture: SIGKILL; each comes back, and neither is on the
+# markers' path (the tracker keeps the calibration it has; depth waits for raw frames).
+for svc in calibrate capture-plenoptic; do
+  sleep 1
+  before=$(state "$svc" starts)
+  killed_at "$svc"; kill -9 "$(state "$svc" pid)"
+  for i in $(seq 100); do [[ $(state "$svc" starts) -gt $before && $(state "$svc" state) == running ]] && break; sleep 0.05; done
+  [[ $(state "$svc" starts) -gt $before ]] || fail "the launcher did not restart $svc"
+done
+for i in $(seq 100); do [[ $(grep -c "streaming from" "$LOGS/capture-plenoptic.log") -ge 2 ]] && break; sleep 0.1; done
+[[ $(grep -c "streaming from" "$LOGS/capture-plenoptic.log") -ge 2 ]] || fail "the restarted plenoptic capture does not stream"
+echo "calibration service and plenoptic capture: restarted"
+
 # --- recorder: SIGKILL; a new file; the old one is readable and recoverable.
 sleep 1
 killed_at record; kill -9 "$(state record pid)"
@@ -166,7 +181,8 @@ gaps = [(float(m.group(1)), int(m.group(2))) for m in
 # The NIR capture's restart waits for the GigE camera to give up the killed capture's control
 # (the heartbeat timeout the capture set, 1 s): 1.1-1.6 s here, also with both cores busy
 # (docs/cameras.md, "Restarts"); it was 2.6-3.2 s with the cameras' usual 3 s.
-bound_ms = {"track": 2500, "depth": 250, "capture-nir": 2000, "record": 250}
+bound_ms = {"track": 2500, "depth": 250, "capture-nir": 2000, "calibrate": 250, "capture-plenoptic": 250,
+            "record": 250}
 worst = {}
 for i, (name, at) in enumerate(kills):
     until = kills[i + 1][1] if i + 1 < len(kills) else 1 << 62
@@ -184,7 +200,7 @@ python3 - "$WORK/logs/launch-state.json" "$starts_before" <<'PY' || fail "other 
 import ast, json, sys
 now = {e["name"]: e["starts"] for e in json.load(open(sys.argv[1]))["services"]}
 before = ast.literal_eval(sys.argv[2])
-killed = {"track", "depth", "capture-nir", "record"}
+killed = {"track", "depth", "capture-nir", "calibrate", "capture-plenoptic", "record"}
 for name, n in now.items():
     want = before[name] + (1 if name in killed else 0)
     assert n == want, (name, n, want, now)
