@@ -367,23 +367,33 @@ int fresh_participant_id(int domain_id, int ids) {
     return -1;  // every id in use: let Fast DDS choose
 }
 
+namespace {
+
+// `configured` if non-empty, else the comma-separated items of $VARIABLE (and
+// `source` becomes its name, for messages).
+std::vector<std::string> configured_or_env(const std::vector<std::string>& configured, const char* variable,
+                                           std::string& source) {
+    if (!configured.empty()) return configured;
+    std::vector<std::string> list;
+    const char* env = std::getenv(variable);
+    if (env == nullptr) return list;
+    source = std::string("$") + variable;
+    std::string rest = env;
+    while (!rest.empty()) {
+        const size_t comma = rest.find(',');
+        const std::string item = rest.substr(0, comma);
+        if (!item.empty()) list.push_back(item);
+        rest = comma == std::string::npos ? std::string() : rest.substr(comma + 1);
+    }
+    return list;
+}
+
+}  // namespace
+
 Result<std::vector<std::string>> discovery_server_list(const std::vector<std::string>& configured) {
     using R = Result<std::vector<std::string>>;
-    std::vector<std::string> list = configured;
     std::string source = "dds.discovery_servers";
-    if (list.empty()) {
-        const char* env = std::getenv("NIRTRACK_DISCOVERY_SERVERS");
-        if (env != nullptr) {
-            source = "$NIRTRACK_DISCOVERY_SERVERS";
-            std::string rest = env;
-            while (!rest.empty()) {
-                const size_t comma = rest.find(',');
-                const std::string item = rest.substr(0, comma);
-                if (!item.empty()) list.push_back(item);
-                rest = comma == std::string::npos ? std::string() : rest.substr(comma + 1);
-            }
-        }
-    }
+    const std::vector<std::string> list = configured_or_env(configured, "NIRTRACK_DISCOVERY_SERVERS", source);
     for (const std::string& entry : list) {
         const size_t colon = entry.rfind(':');
         in_addr address{};
@@ -401,21 +411,8 @@ Result<std::vector<std::string>> discovery_server_list(const std::vector<std::st
 
 Result<std::vector<std::string>> peer_list(const std::vector<std::string>& configured) {
     using R = Result<std::vector<std::string>>;
-    std::vector<std::string> list = configured;
     std::string source = "dds.peers";
-    if (list.empty()) {
-        const char* env = std::getenv("NIRTRACK_DDS_PEERS");
-        if (env != nullptr) {
-            source = "$NIRTRACK_DDS_PEERS";
-            std::string rest = env;
-            while (!rest.empty()) {
-                const size_t comma = rest.find(',');
-                const std::string item = rest.substr(0, comma);
-                if (!item.empty()) list.push_back(item);
-                rest = comma == std::string::npos ? std::string() : rest.substr(comma + 1);
-            }
-        }
-    }
+    const std::vector<std::string> list = configured_or_env(configured, "NIRTRACK_DDS_PEERS", source);
     for (const std::string& entry : list) {
         if (!is_ipv4_address(entry)) {
             return R::error(source + ": '" + entry + "' is not an IPv4 address (e.g. 192.168.10.2; no port: every "
