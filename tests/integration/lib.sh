@@ -85,3 +85,13 @@ start_tracked_bench() {
   start track "$TRACK" "${TRACK_ARGS[@]}"
   wait_for_log track "3D available" 20
 }
+# true_calibration_dir DIR: a calibration directory (DIR/current) that holds the bench's true
+# calibration as one version, for tests that need `nirtrack-calibrate serve` without the 2-4
+# minutes of its workflows (deploy/calibrate-bench.sh makes a real one).
+true_calibration_dir() {
+  "$SIM" --domain $((DOMAIN + 100)) --config "$(dirname "${BASH_SOURCE[0]}")/../../deploy/scenarios/paper-10mm.yaml" \
+    --output-dir "$WORK/true-bench" --duration 0.1 --set 'sim.gige_cameras=[]' --log-level warn || fail "the bench's files"
+  mkdir -p "$1/versions/bench-truth"
+  cp "$WORK"/true-bench/calibration/{nir,nir_T_plenoptic,world_T_nir}.yaml "$1/versions/bench-truth/"
+  ln -s versions/bench-truth "$1/current"
+}

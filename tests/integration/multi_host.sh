@@ -59,11 +59,7 @@ grep -q "the calibration, by the board and robot workflows, (.*) is missing; mak
 echo "missing setup: $(grep -c "is missing" "$WORK/nosetup.log") steps named, nothing started"
 # The setup: identities for every service, and a calibration version for the calibration service.
 "$ROOT/deploy/security/make-security.sh" "$WORK/sec" >"$WORK/make-security.txt" || fail "make-security: $(cat "$WORK/make-security.txt")"
-"$SIM" --domain $((DOMAIN + 100)) --config "$ROOT/deploy/scenarios/paper-10mm.yaml" --output-dir "$WORK/seed" --duration 0.1 \
-  --set 'sim.gige_cameras=[]' --log-level warn || fail "the bench's files"
-mkdir -p "$WORK/cal/versions/bench-truth"
-cp "$WORK"/seed/calibration/{nir,nir_T_plenoptic,world_T_nir}.yaml "$WORK/cal/versions/bench-truth/"
-ln -s versions/bench-truth "$WORK/cal/current"
+true_calibration_dir "$WORK/cal"
 in_or() { ip netns exec "$OR" env "${common[@]}" NIRTRACK_ROLE=or NIRTRACK_RUN_DIR="$WORK/or" "$@"; }
 in_gpu() { ip netns exec "$GPU" unshare --uts sh -c 'hostname gpu-host; exec "$@"' sh env "${common[@]}" NIRTRACK_ROLE=gpu NIRTRACK_RUN_DIR="$WORK/gpu" "$@"; }
 # Started directly (not through the functions) so that $PID_or / $PID_gpu are the launchers themselves.
