@@ -11,8 +11,8 @@
 # stops everything in reverse order. Logs and the state file:
 # $NIRTRACK_RUN_DIR/logs (default /tmp/nirtrack-bench/logs); the recording:
 # $NIRTRACK_RUN_DIR/run.mcap. To read the topics from a shell, give the CLI the
-# same folder: NIRTRACK_SECURITY_DIR=/etc/nirtrack/security nirtrack echo tracking/markers
-# (identity 'monitor'). The tracker and the depth service take the calibration
+# same folder and discovery: NIRTRACK_SECURITY_DIR=/etc/nirtrack/security
+# NIRTRACK_DDS_PEERS=127.0.0.1 nirtrack echo tracking/markers (identity 'monitor'). The tracker and the depth service take the calibration
 # from nirtrack-calibrate serve; nothing here reads the bench's true calibration.
 name: bench-one-host
 domain: ${NIRTRACK_DOMAIN:-0}
@@ -22,6 +22,10 @@ bin_dirs: [build/services, build/examples]
 env:
   FASTRTPS_DEFAULT_PROFILES_FILE: deploy/dds/profiles.xml
   NIRTRACK_SECURITY_DIR: ${NIRTRACK_SECURITY_DIR:-/etc/nirtrack/security}
+  # Discovery by unicast on this host, no multicast: with DDS Security, Fast DDS 2.9.1 sometimes
+  # never matches a pair of participants that it discovers by multicast and unicast at once
+  # (docs/deployment.md, "Discovery across hosts").
+  NIRTRACK_DDS_PEERS: ${NIRTRACK_DDS_PEERS:-127.0.0.1}
 requires:
   - path: ${NIRTRACK_SECURITY_DIR:-/etc/nirtrack/security}/permissions.p7s
     what: the DDS Security folder

@@ -10,6 +10,9 @@
 #     markers (its writer is refused, a clear error) nor commands;
 #   - bad setup: a missing identity is an error that says which file and how to make it.
 source "$(dirname "$0")/lib.sh"
+# Unicast discovery, as the shipped deployments: with DDS Security and multicast, Fast DDS 2.9.1
+# sometimes never matches a pair of participants (docs/deployment.md).
+export NIRTRACK_DDS_PEERS=127.0.0.1
 ROOT="$(cd "$(dirname "$0")/../.." && pwd)"
 SEC="$WORK/sec"
 "$ROOT/deploy/security/make-security.sh" "$SEC" sim track monitor console rogue robot >"$WORK/make.txt" || fail "make-security: $(cat "$WORK/make.txt")"

@@ -16,17 +16,14 @@ cp "$ROOT/deploy/deployments/bench-one-host.yaml" "$WORK/bench-one-host.yaml"
 sed -i -e "s|^working_dir: .*|working_dir: $ROOT|" -e "s|^bin_dirs: .*|bin_dirs: [$NIRTRACK_BIN, $NIRTRACK_BIN/../examples]|" \
   "$WORK/bench-one-host.yaml"
 "$ROOT/deploy/security/make-security.sh" "$WORK/sec" >"$WORK/make-security.txt" || fail "make-security: $(cat "$WORK/make-security.txt")"
-"$SIM" --domain $((DOMAIN + 100)) --config "$ROOT/deploy/scenarios/paper-10mm.yaml" --output-dir "$WORK/seed" --duration 0.1 \
-  --set 'sim.gige_cameras=[]' --log-level warn || fail "the bench's files"
-mkdir -p "$WORK/cal/versions/bench-truth"
-cp "$WORK"/seed/calibration/{nir,nir_T_plenoptic,world_T_nir}.yaml "$WORK/cal/versions/bench-truth/"
-ln -s versions/bench-truth "$WORK/cal/current"
-export NIRTRACK_SECURITY_DIR="$WORK/sec"
+true_calibration_dir "$WORK/cal"
+# The CLI below as a lab's shell has it: the deployment's security folder and discovery.
+export NIRTRACK_SECURITY_DIR="$WORK/sec" NIRTRACK_DDS_PEERS=127.0.0.1
 run=(env NIRTRACK_DOMAIN="$DOMAIN" NIRTRACK_RUN_DIR="$WORK/run" NIRTRACK_CALIBRATION_DIR="$WORK/cal")
 start launch "${run[@]}" "$CLI" launch "$WORK/bench-one-host.yaml" --status-every 0
 L="$WORK/run/logs"
 for i in $(seq 300); do grep -q "3D available" "$L/track.log" 2>/dev/null && break; sleep 0.1; done
-grep -q "3D available" "$L/track.log" 2>/dev/null || fail "no 3D: $(tail -5 "$L/track.log" "$L/calibrate.log" 2>&1)"
+grep -q "3D available" "$L/track.log" 2>/dev/null || fail "no 3D: $(tail -n 5 "$L/track.log" "$L/calibrate.log" 2>&1)"
 grep -q "DDS security: identity 'track'" "$L/track.log" || fail "the tracker runs without DDS Security"
 grep -q "calibration: calibration/registration world_T_nir" "$L/track.log" ||
   fail "the tracker did not take world_T_nir from the calibration service: $(grep calibration "$L/track.log" | tail -3)"
