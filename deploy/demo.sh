@@ -4,9 +4,11 @@
 #   (4 markers) and serves its NIR and plenoptic cameras as GigE Vision cameras
 #   on loopback; two nirtrack-capture services stream them onto DDS;
 #   nirtrack-depth computes depth from the raw micro-lens images (targeted at
-#   the markers, CPU); nirtrack-track tracks the markers in 3D. The bench's true
-#   calibration files stand in for nirtrack-calibrate (its board + robot
-#   workflows take ~3 min; deploy/experiments.sh runs them). The demo prints
+#   the markers, CPU); nirtrack-track tracks the markers in 3D. A bench-only
+#   demo, without DDS Security: the bench's TRUE calibration files stand in for
+#   nirtrack-calibrate (its board + robot workflows take 2-4 min;
+#   deploy/calibrate-bench.sh runs them, and deploy/deployments/bench-one-host.yaml
+#   runs the bench secured on that calibration: docs/deployment.md). The demo prints
 #   the live tracked markers (twice a second), the service table, then the
 #   error table of the run by the paper's protocol (nirtrack-eval on the
 #   recording: tool and markers against the robot, as Tables I-II), bench
@@ -63,6 +65,7 @@ if [[ $depth_from == service ]]; then
   "$bin/depth/nirtrack-depth" --domain "$domain" --mode targeted --log-level warn >"$out/depth.log" 2>&1 &
 fi
 cal=$out/bench/calibration
+echo "demo: bench only: the tracker reads the bench's true calibration files ($cal), not a nirtrack-calibrate calibration" >&2
 track_sets=()
 [[ ${NIRTRACK_DEMO_PREDICT:-0} == 1 ]] && track_sets=(--set track.predict_to_publish=true)
 "$bin/track/nirtrack-track" --domain "$domain" --mode "$mode" --tools "$out/bench/fixture.yaml" \

@@ -11,7 +11,7 @@ for exe in "$CLI" "$PROBE" "$NIRTRACK_BIN/sim/nirtrack-sim" "$NIRTRACK_BIN/captu
   "$exe" --version >"$WORK/version.txt" && grep -q "0\.[0-9]" "$WORK/version.txt" || fail "$exe --version"
 done
 root=$(cd "$(dirname "$0")/../.." && pwd)
-for script in deploy/build.sh deploy/test.sh deploy/demo.sh deploy/experiments.sh deploy/install-deps.sh deploy/install-js-tools.sh \
+for script in deploy/build.sh deploy/test.sh deploy/demo.sh deploy/experiments.sh deploy/calibrate-bench.sh deploy/install-deps.sh deploy/install-js-tools.sh \
               deploy/tune-network.sh deploy/bench-network.sh deploy/install-systemd.sh deploy/security/make-security.sh bench/capture/run.sh bench/transport/run.sh; do
   "$root/$script" --help >"$WORK/help.txt" && grep -q . "$WORK/help.txt" || fail "$script --help"
   "$root/$script" --version >"$WORK/version.txt" && grep -q "nirtrack 0\." "$WORK/version.txt" || fail "$script --version"
