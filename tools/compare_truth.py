@@ -9,7 +9,8 @@ exposure stamp; tracker ids are matched to true ids once, by the nearest
 pixel in the first paired frame, and every later frame is checked against
 that match (an identity swap shows up as a large 2D error). Prints per-marker
 2D error (px) and 3D error (mm, NIR frame), RMS and max, the number of frames
-per state, and swaps (frames whose nearest true marker is not the matched one).
+per state, and swaps (TRACKING frames whose nearest true marker is not the matched one; a
+MARKER_CANDIDATE, whose identity the tracker does not claim, is neither a swap nor in the 3D error).
 Occlusions: for every episode where a true marker's visibility fell below 0.5,
 the number of frames from its first fully visible frame (visibility >= 0.99)
 until the tracker reports it TRACKING again ("recovery frames").
@@ -91,7 +92,8 @@ def main(argv):
                 nearest = min(tm.values(), key=lambda q: math.hypot(q["u_px"] - mk["u_px"], q["v_px"] - mk["v_px"]))
                 if nearest["id"] != g["id"]:
                     swaps += 1
-            if mk["depth_source"] != "DEPTH_NONE" and mk["state"] != "MARKER_LOST":
+            # A candidate (a blob whose identity the tracker does not claim yet) is no position of its id.
+            if mk["depth_source"] != "DEPTH_NONE" and mk["state"] not in ("MARKER_LOST", "MARKER_CANDIDATE"):
                 p, q = mk["position_nir_mm"], g["position_nir_mm"]
                 s["e3"].append(math.sqrt((p["x"] - q["x"]) ** 2 + (p["y"] - q["y"]) ** 2 + (p["z"] - q["z"]) ** 2))
                 s["ez"].append(p["z"] - q["z"])

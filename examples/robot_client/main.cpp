@@ -105,7 +105,9 @@ public:
             why = want >= 0 ? "marker " + std::to_string(want) + " not tracked" : "no marker tracked";
         } else if (target->state() != nirtrack::msg::MARKER_TRACKING) {
             why = "marker " + std::to_string(target->id()) +
-                  (target->state() == nirtrack::msg::MARKER_OCCLUDED ? " occluded" : " lost");
+                  (target->state() == nirtrack::msg::MARKER_OCCLUDED    ? " occluded"
+                   : target->state() == nirtrack::msg::MARKER_CANDIDATE ? " a candidate (identity not confirmed)"
+                                                                         : " lost");
         } else if (target->depth_source() != nirtrack::msg::DEPTH_FULL_3D &&
                    target->depth_source() != nirtrack::msg::DEPTH_HYBRID) {
             why = "marker " + std::to_string(target->id()) + " has no measured 3D";

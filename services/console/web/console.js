@@ -6,7 +6,8 @@
 
 const STATE_PERIOD_MS = 200;
 const IMAGE_PERIOD_MS = 100;
-const STATE_COLOURS = { MARKER_TRACKING: '#2ecc71', MARKER_OCCLUDED: '#f39c12', MARKER_LOST: '#e74c3c' };
+const STATE_COLOURS = { MARKER_TRACKING: '#2ecc71', MARKER_OCCLUDED: '#f39c12', MARKER_LOST: '#e74c3c',
+                        MARKER_CANDIDATE: '#3498db' };
 
 const view = {
   state: null,          // the last /api/state
