@@ -9,6 +9,7 @@ add_library(nirtrack_tracking_core STATIC
   fusion3d.cpp
   pipeline.cpp
   motion_imm.cpp
+  reidentify.cpp
   tool_fit.cpp
   tracker2d.cpp)
 target_include_directories(nirtrack_tracking_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

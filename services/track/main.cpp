@@ -154,6 +154,10 @@ struct TrackOptions {
               "... none when the placed marker is farther than this from its ray, mm", 0.01, 100.0);
         s.add("tools.depth_prior_s", &p.tool_depth_prior_s, "... with only 2 measured markers: the rotation of a fit "
                                                             "with >= 3 at most this old, s", 0.0, 3600.0);
+        s.add("tools.reidentify", &p.tool_reidentify,
+              "fused mode: a tool's marker that reappears after being hidden gets its identity from the tool's "
+              "layout in its last pose, and a blob the tracker gave the wrong marker is relabelled "
+              "(docs/tracking.md)");
         s.add("tools.pose_z", &p.tool_pnp, "fused mode: every NIR frame, a tool's pose from its markers' centres "
                                            "(its layout's size in the image) gives each marker a z, anchored to the "
                                            "plenoptic depth by an averaged offset");

@@ -4,11 +4,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <set>
 
 #include "nirtrack/calibration/calibration_files.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/pixels.h"
 #include "nirtrack/geometry/msg_conversions.h"
+#include "reidentify.h"
 
 namespace nirtrack::track {
 
@@ -214,7 +216,8 @@ void TrackingPipeline::fill_marker(msg::Marker& m, uint32_t id, const MarkerStat
                                    const Eigen::Matrix3d* cov, msg::DepthSource source, int64_t depth_stamp,
                                    int64_t frame_stamp) const {
     m.id(id);
-    m.state(to_msg(s.state));
+    m.state(s.state == TrackState::kTracking && s.on_tool && !s.identity_confirmed ? msg::MARKER_CANDIDATE
+                                                                                   : to_msg(s.state));
     m.u_px(s.last_uv_raw.x());
     m.v_px(s.last_uv_raw.y());
     m.u_undistorted_px(s.last_uv.x());
@@ -274,7 +277,7 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
     last_frame_stamp_ns_ = stamp;
     count("frames.processed");
 
-    const std::vector<MarkerObservation> obs = tracker_.update(view, stamp);
+    std::vector<MarkerObservation> obs = tracker_.update(view, stamp);
     apply_commands(view, stamp, out);
     if (!auto_init_done_) {
         const auto ids = tracker_.auto_detect(view, stamp);
@@ -290,6 +293,7 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
         it = alive ? std::next(it) : markers_.erase(it);
     }
     const bool ready = three_d_ready_locked();
+    if (ready && options_.mode == "fused" && options_.tool_reidentify) reidentify_tools(obs, stamp);
     const bool depth = ready && last_depth_stamp_ns_ != 0;
     const int64_t now = options_.publish_clock ? options_.publish_clock() : realtime_ns();
     const int64_t publish_stamp = options_.predict_to_publish ? std::max(now, stamp) : stamp;
@@ -362,7 +366,8 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
             source = o.state != TrackState::kTracking ? msg::DEPTH_PREDICTED : msg::DEPTH_HYBRID;
         }
         fill_marker(m, o.id, s, have ? &p : nullptr, have ? &cov : nullptr, source, depth_stamp, stamp);
-        if (have && o.state != TrackState::kLost) {
+        // A candidate's position is not its id's: no tool fit or depth request takes it.
+        if (have && o.state != TrackState::kLost && s.identity_confirmed) {
             positions[o.id] = p;
             z_sigma[o.id] = std::sqrt(std::max(0.0, cov(2, 2)));
         }
@@ -379,6 +384,119 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
     fill_tools(positions, tool_header, out);
     fill_requests(positions, z_sigma, out.markers.header(), out);
     return Status::ok();
+}
+
+void TrackingPipeline::reidentify_tools(std::vector<MarkerObservation>& obs, int64_t stamp) {
+    for (const ToolDefinition& tool : tools_.tools()) {
+        if (tool.marker_ids.empty()) continue;
+        const auto state = tool_states_.find(tool.name);
+        if (state == tool_states_.end() || state->second.pose_stamp_ns == 0) continue;  // no pose yet
+        std::set<uint32_t> ids(tool.marker_ids.begin(), tool.marker_ids.end());
+        std::map<uint32_t, Eigen::Vector2d> measured;
+        std::set<uint32_t> unconfirmed;
+        bool hidden = false;
+        for (const MarkerObservation& o : obs) {
+            if (!ids.count(o.id)) continue;
+            MarkerState3D& m = markers_[o.id];
+            // Back after any gap (m.measured is still the last frame's): the 2D tracker may have
+            // given it a neighbour's blob, within its gate after one frame, at speed.
+            if (o.reacquired || (o.measured && !m.measured && m.filter)) m.identity_confirmed = false;
+            hidden = hidden || !o.measured;
+            // A partly hidden blob's centre is off by a few px: good enough to anchor the tool's
+            // motion if it is confirmed, not to confirm who it is.
+            if (!o.measured || (o.partial && !m.identity_confirmed)) continue;
+            measured[o.id] = point_on_ray(undistort(o.u, o.v), 1.0).head<2>();
+            if (!m.identity_confirmed) unconfirmed.insert(o.id);
+        }
+        if (unconfirmed.empty() && !hidden) continue;
+        std::vector<LayoutSlot> slots;
+        double spacing = 1e300;
+        for (size_t i = 0; i < tool.marker_ids.size() && i < tool.layout_mm.size(); ++i) {
+            const Eigen::Vector3d p = state->second.pose * tool.layout_mm[i];
+            if (p.z() <= 0) break;
+            slots.push_back({static_cast<uint32_t>(tool.marker_ids[i]), p.head<2>() / p.z()});
+            for (size_t j = 0; j + 1 < slots.size(); ++j) spacing = std::min(spacing, (slots[j].predicted - slots.back().predicted).norm());
+        }
+        if (slots.size() != tool.marker_ids.size() || slots.size() < 2) continue;
+        // A slot's gate is well inside half the distance to its nearest neighbour.
+        ToolState& ts = state->second;
+        // The motion found a frame ago, carried on (at 100 mm/s a marker moves ~50 px a frame;
+        // carried on for one frame, the error is its acceleration's, a few px).
+        std::optional<Eigen::Vector2d> carried;
+        const double since_s = static_cast<double>(stamp - ts.image_offset_stamp_ns) * 1e-9;
+        if (ts.image_offset_stamp_ns != 0 && ts.image_offset_pose_stamp_ns == ts.pose_stamp_ns && since_s > 0 &&
+            since_s <= 0.11) {
+            carried = ts.image_offset + ts.image_offset_rate * since_s;
+        }
+        ReidentifyResult r;
+        if (!unconfirmed.empty()) {
+            r = reidentify_on_layout(slots, measured, unconfirmed, 0.35 * spacing, carried ? &*carried : nullptr);
+        } else {  // every seen marker is confirmed: they give the tool's motion for the hidden ones
+            r.offset_known = !measured.empty();
+            for (const auto& [id, uv] : measured) {
+                for (const LayoutSlot& sl : slots) {
+                    if (sl.id == id) r.offset += (uv - sl.predicted) / static_cast<double>(measured.size());
+                }
+            }
+        }
+        const bool offset_measured = r.offset_known;  // not carried on: only such an offset is kept
+        if (!r.offset_known && carried) {  // nothing seen to anchor it: the hidden ones where it carried on
+            r.offset_known = true;
+            r.offset = *carried;
+        }
+        std::map<uint32_t, uint32_t> changed;
+        bool applied = true;
+        if (!r.relabel.empty()) {
+            const auto done = tracker_.relabel(r.relabel);
+            applied = done.has_value();  // else an id the layout names has no track: wait
+            if (done) {
+                changed = *done;
+                count("tracking.reidentified", r.relabel.size());
+            }
+        }
+        std::set<uint32_t> still = unconfirmed;
+        if (applied) {
+            for (MarkerObservation& o : obs) {
+                const auto c = changed.find(o.id);
+                const bool confirmed = r.confirmed.count(o.id) > 0;
+                if (c != changed.end()) {
+                    o.id = c->second;
+                    o.reacquired = true;  // its 3D filter restarts its motion
+                }
+                if (confirmed) {
+                    markers_[o.id].identity_confirmed = true;
+                    count("tracking.identity_confirmed");
+                }
+            }
+            for (const uint32_t id : r.confirmed) still.erase(id);
+        }
+        count("tracking.candidate_frames", still.size());
+        if (applied && offset_measured) {
+            const double dt = static_cast<double>(stamp - ts.image_offset_stamp_ns) * 1e-9;
+            const bool same_pose = ts.image_offset_pose_stamp_ns == ts.pose_stamp_ns;
+            ts.image_offset_rate = same_pose && ts.image_offset_stamp_ns != 0 && dt > 0 && dt <= 0.11
+                                       ? Eigen::Vector2d((r.offset - ts.image_offset) / dt)
+                                       : Eigen::Vector2d::Zero();
+            ts.image_offset = r.offset;
+            ts.image_offset_stamp_ns = stamp;
+            ts.image_offset_pose_stamp_ns = ts.pose_stamp_ns;
+        }
+        // The tool's hidden markers are where its layout and its seen markers say: searched there,
+        // not where their own motion, carried on while hidden, would take them.
+        if (applied && r.offset_known) {
+            std::map<uint32_t, Eigen::Vector2d> slot_of;
+            for (const LayoutSlot& sl : slots) slot_of[sl.id] = sl.predicted + r.offset;
+            for (const MarkerObservation& o : obs) {
+                const auto sl = slot_of.find(o.id);
+                if (o.measured || sl == slot_of.end()) continue;
+                const Eigen::Vector2d d = pinhole_.has_distortion() ? pinhole_.distort(sl->second) : sl->second;
+                if (tracker_.reseed(o.id, pinhole_.fx_px * d.x() + pinhole_.cx_px, pinhole_.fy_px * d.y() + pinhole_.cy_px,
+                                    std::max(2.0, 0.1 * spacing * pinhole_.fx_px))) {
+                    count("tracking.reseeded");
+                }
+            }
+        }
+    }
 }
 
 void TrackingPipeline::fill_tools(const std::map<uint32_t, Eigen::Vector3d>& positions, const msg::Header& header,
@@ -540,7 +658,9 @@ std::map<uint32_t, Eigen::Vector2d> TrackingPipeline::tool_centres(const ToolDef
     std::map<uint32_t, Eigen::Vector2d> out;
     for (const int id : tool.marker_ids) {
         const auto it = markers_.find(static_cast<uint32_t>(id));
-        if (it == markers_.end() || !it->second.filter) continue;
+        // A marker whose identity is not confirmed would make a pose of a wrong one (a square
+        // layout with two ids swapped fits as well, turned by 90 degrees).
+        if (it == markers_.end() || !it->second.filter || !it->second.identity_confirmed) continue;
         std::optional<Eigen::Vector2d> uv;
         if (at) uv = it->second.filter->uv_at(*at);
         else if (it->second.used_uv) uv = it->second.last_uv;

@@ -86,6 +86,9 @@ struct PipelineOptions {
     // Fused mode: each NIR frame, a tool's pose from its markers' centres
     // (tool_fit.h, pnp_tool) gives every marker a z, anchored to the
     // plenoptic depth by an offset averaged over tool_pnp_offset_tau_s.
+    // Fused mode: a tool's marker that reappears after being hidden gets its
+    // identity from the tool's layout in its last pose (reidentify.h).
+    bool tool_reidentify = true;
     bool tool_pnp = true;
     int tool_pnp_min_markers = 4;
     double tool_pnp_sigma_mm = 0.15;      // a pose's z is fused with at least this noise
@@ -174,6 +177,9 @@ private:
         double pose_z_velocity_mm_s = 0;
         int64_t pose_z_stamp_ns = 0;
         bool on_tool = false;           // one of a tool's markers (its filter's z noise is fusion.accel_mm_s2)
+        // A tool's marker that reappeared is not sure to be itself until its
+        // tool's layout says so (reidentify.h).
+        bool identity_confirmed = true;
     };
     // The filter parameters of a marker on a tool or on none.
     FusionParams fusion_for(bool on_tool) const;
@@ -185,6 +191,9 @@ private:
     Eigen::Matrix3d ray_covariance(double z, const Eigen::Matrix2d& uv_cov, double z_sigma_mm) const;
     void fill_marker(msg::Marker& m, uint32_t id, const MarkerState3D& s, const Eigen::Vector3d* position,
                      const Eigen::Matrix3d* cov, msg::DepthSource source, int64_t depth_stamp, int64_t frame_stamp) const;
+    // Who is who among each tool's reappeared markers, by the tool's layout in
+    // its last pose; relabels the 2D tracker and `obs` where they were wrong.
+    void reidentify_tools(std::vector<MarkerObservation>& obs, int64_t stamp);
     void fill_tools(const std::map<uint32_t, Eigen::Vector3d>& positions, const msg::Header& header, FrameOutputs& out);
     void fill_requests(const std::map<uint32_t, Eigen::Vector3d>& positions, const std::map<uint32_t, double>& z_sigma,
                        const msg::Header& header, FrameOutputs& out);
@@ -210,6 +219,12 @@ private:
         int64_t offset_stamp_ns = 0;      // 0: none yet
         uint64_t offset_samples = 0;
         std::map<uint32_t, Imm1D> pose_z;  // by marker id: its pose z, smoothed (tool_pnp_smooth)
+        // Its image motion since `pose` as the last re-identification found it (reidentify.h), and
+        // that motion's rate: for a frame in which none of its seen markers is confirmed.
+        Eigen::Vector2d image_offset = Eigen::Vector2d::Zero();
+        Eigen::Vector2d image_offset_rate = Eigen::Vector2d::Zero();  // per second
+        int64_t image_offset_stamp_ns = 0;
+        int64_t image_offset_pose_stamp_ns = 0;  // the pose it is relative to
     };
     std::map<std::string, ToolState> tool_states_;  // by tool name
     // The tool's markers' undistorted centres in normalised coordinates: this

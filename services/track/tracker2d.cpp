@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <set>
 
 #include "assignment.h"
 
@@ -328,6 +329,48 @@ bool Tracker2D::remove(uint32_t id) {
     const auto it = std::find_if(markers_.begin(), markers_.end(), [&](const Track& t) { return t.id == id; });
     if (it == markers_.end()) return false;
     markers_.erase(it);
+    return true;
+}
+
+std::optional<std::map<uint32_t, uint32_t>> Tracker2D::relabel(const std::map<uint32_t, uint32_t>& new_id_of) {
+    const auto find = [&](uint32_t id) {
+        return std::find_if(markers_.begin(), markers_.end(), [&](const Track& t) { return t.id == id; });
+    };
+    std::set<uint32_t> targets;
+    for (const auto& [from, to] : new_id_of) {
+        if (find(from) == markers_.end() || find(to) == markers_.end() || !targets.insert(to).second) return std::nullopt;
+    }
+    std::vector<uint32_t> given_up;  // keys that no track takes back
+    for (const auto& [from, to] : new_id_of) {
+        if (!targets.count(from)) given_up.push_back(from);
+    }
+    std::vector<Track*> displaced;   // hold a target's id and are not keys
+    for (Track& t : markers_) {
+        if (targets.count(t.id) && !new_id_of.count(t.id)) displaced.push_back(&t);
+    }
+    if (displaced.size() != given_up.size()) return std::nullopt;
+    std::vector<std::pair<Track*, uint32_t>> moves;
+    for (Track& t : markers_) {
+        const auto it = new_id_of.find(t.id);
+        if (it != new_id_of.end()) moves.emplace_back(&t, it->second);
+    }
+    for (size_t i = 0; i < displaced.size(); ++i) moves.emplace_back(displaced[i], given_up[i]);
+    std::map<uint32_t, uint32_t> changed;
+    for (auto& [t, id] : moves) {
+        if (t->id != id) changed[t->id] = id;
+    }
+    for (auto& [t, id] : moves) t->id = id;
+    return changed;
+}
+
+bool Tracker2D::reseed(uint32_t id, double u, double v, double sigma_px) {
+    const auto it = std::find_if(markers_.begin(), markers_.end(), [&](const Track& t) { return t.id == id; });
+    if (it == markers_.end() || it->frames_unseen == 0) return false;
+    it->x << u, v, 0, 0;
+    it->P.setZero();
+    it->P(0, 0) = it->P(1, 1) = sigma_px * sigma_px;
+    it->P(2, 2) = it->P(3, 3) = kInitialVelocitySigma * kInitialVelocitySigma;
+    it->last_seen = {u, v};
     return true;
 }
 

@@ -24,6 +24,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -88,6 +89,16 @@ public:
     // column of the blob).
     std::vector<uint32_t> auto_detect(const ImageView8& image, int64_t stamp_ns);
     bool remove(uint32_t id);
+    // Gives the tracks of the keys the ids of their values (who is who after
+    // a re-identification: reidentify.h). A track that holds a value's id and
+    // is not itself a key takes an id a key gave up. The ids must exist and the
+    // values be distinct; nothing (and nothing changed) if not. Returns every
+    // change made, old id -> new id.
+    std::optional<std::map<uint32_t, uint32_t>> relabel(const std::map<uint32_t, uint32_t>& new_id_of);
+    // Where a hidden marker is, from elsewhere (its tool's layout and the tool's
+    // other markers): its prediction and last-seen place move to (u, v), with
+    // that uncertainty, and its velocity is dropped. False if no such hidden marker.
+    bool reseed(uint32_t id, double u, double v, double sigma_px);
     // Forgets every marker. The background model stays: the camera and the
     // scene behind the markers are the same, and a model that no longer fits
     // a blob's ring is not used (blob.background_model).

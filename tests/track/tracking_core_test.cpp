@@ -13,6 +13,7 @@
 #include "depth_index.h"
 #include "fusion3d.h"
 #include "motion_imm.h"
+#include "reidentify.h"
 #include "tool_fit.h"
 #include "test_image.h"
 #include "tracker2d.h"
@@ -976,4 +977,132 @@ TEST(Tracker2D, LastSeenBoxNeverTakesANeighboursGatedBlob) {
             EXPECT_EQ(o.state, TrackState::kOccluded);
         }
     }
+}
+
+// --- who is who on a tool after its markers reappear (reidentify.h)
+
+namespace {
+// The square 8 mm fixture at 200 mm, face on, in normalised coordinates (slot k: id k).
+std::vector<LayoutSlot> square_slots(double cx = 0, double cy = 0) {
+    const double h = 4.0 / 200.0;
+    return {{0, {cx - h, cy - h}}, {1, {cx + h, cy - h}}, {2, {cx - h, cy + h}}, {3, {cx + h, cy + h}}};
+}
+const double kGate = 0.35 * 8.0 / 200.0;
+}  // namespace
+
+TEST(Reidentify, ConfirmedMarkersGiveTheMotionAndTheOthersTheirSlots) {
+    // The tool moved by (+6, +2) mm since its last pose; markers 0 and 1 were
+    // tracked throughout; the tracker gave marker 2's blob to id 3 and 3's to 2.
+    const auto slots = square_slots();
+    const Eigen::Vector2d moved(6.0 / 200, 2.0 / 200);
+    std::map<uint32_t, Eigen::Vector2d> measured = {
+        {0, slots[0].predicted + moved}, {1, slots[1].predicted + moved},
+        {3, slots[2].predicted + moved}, {2, slots[3].predicted + moved}};
+    const ReidentifyResult r = reidentify_on_layout(slots, measured, {2, 3}, kGate);
+    ASSERT_TRUE(r.checked);
+    EXPECT_EQ(r.relabel, (std::map<uint32_t, uint32_t>{{2, 3}, {3, 2}}));
+    EXPECT_EQ(r.confirmed, (std::set<uint32_t>{2, 3}));
+    // Right as they are: confirmed, nothing relabelled.
+    std::swap(measured[2], measured[3]);
+    const ReidentifyResult ok = reidentify_on_layout(slots, measured, {2, 3}, kGate);
+    EXPECT_TRUE(ok.relabel.empty());
+    EXPECT_EQ(ok.confirmed, (std::set<uint32_t>{2, 3}));
+}
+
+TEST(Reidentify, AllReappearedUseTheCentroidAndAMoveLargerThanTheSpacingIsNoProblem) {
+    // Every marker hidden, the tool moved 20 mm (two and a half spacings) meanwhile, and the
+    // tracker's ids are rotated by one slot: the centroid gives the motion.
+    const auto slots = square_slots();
+    const Eigen::Vector2d moved(20.0 / 200, -3.0 / 200);
+    std::map<uint32_t, Eigen::Vector2d> measured;
+    for (uint32_t k = 0; k < 4; ++k) measured[(k + 1) % 4] = slots[k].predicted + moved;
+    const ReidentifyResult r = reidentify_on_layout(slots, measured, {0, 1, 2, 3}, kGate);
+    ASSERT_TRUE(r.checked);
+    EXPECT_EQ(r.relabel, (std::map<uint32_t, uint32_t>{{1, 0}, {2, 1}, {3, 2}, {0, 3}}));
+    EXPECT_EQ(r.confirmed.size(), 4u);
+    // Three of the four seen, none confirmed: only one placement of the three fits the square.
+    measured.erase(0);  // the blob on slot 3
+    const ReidentifyResult three = reidentify_on_layout(slots, measured, {1, 2, 3}, kGate);
+    ASSERT_TRUE(three.checked);
+    EXPECT_EQ(three.relabel, (std::map<uint32_t, uint32_t>{{1, 0}, {2, 1}, {3, 2}}));
+    EXPECT_EQ(three.confirmed.size(), 3u);
+    // Two of a row: the other row fits as well, so nobody is confirmed.
+    measured.erase(3);  // the blobs on slots 0 and 1 remain
+    const ReidentifyResult row = reidentify_on_layout(slots, measured, {1, 2}, kGate);
+    EXPECT_TRUE(row.confirmed.empty());
+    EXPECT_TRUE(row.relabel.empty());
+}
+
+TEST(Reidentify, ABlobFarFromEveryFreeSlotStaysACandidate) {
+    const auto slots = square_slots();
+    std::map<uint32_t, Eigen::Vector2d> measured = {
+        {0, slots[0].predicted}, {1, slots[1].predicted}, {2, slots[2].predicted},
+        {3, slots[3].predicted + Eigen::Vector2d(0.5 * 8.0 / 200, 0)}};  // half a spacing off: not sure
+    const ReidentifyResult r = reidentify_on_layout(slots, measured, {3}, kGate);
+    ASSERT_TRUE(r.checked);
+    EXPECT_TRUE(r.relabel.empty());
+    EXPECT_TRUE(r.confirmed.empty());
+    // Nothing unconfirmed: nothing to do.
+    EXPECT_FALSE(reidentify_on_layout(slots, measured, {}, kGate).checked);
+}
+
+TEST(Tracker2D, RelabelSwapsAndMovesTheIdsOfHiddenMarkers) {
+    Tracker2D tracker;
+    TestImage img(480, 200);
+    img.dome(60, 100, 10, 190);
+    img.dome(200, 100, 10, 190);
+    img.dome(340, 100, 10, 190);
+    const auto ids = tracker.auto_detect(img.view(), 1'000'000'000);
+    ASSERT_EQ(ids, (std::vector<uint32_t>{0, 1, 2}));
+    const auto uv_of = [&](uint32_t id) {
+        const auto obs = tracker.update(img.view(), 1'050'000'000 + 50'000'000 * int64_t(id));
+        for (const auto& o : obs) {
+            if (o.id == id) return o.u;
+        }
+        return -1.0;
+    };
+    // 0 <-> 2: a swap.
+    auto changed = tracker.relabel({{0, 2}, {2, 0}});
+    ASSERT_TRUE(changed);
+    EXPECT_EQ(*changed, (std::map<uint32_t, uint32_t>{{0, 2}, {2, 0}}));
+    EXPECT_NEAR(uv_of(0), 340, 0.5);
+    EXPECT_NEAR(uv_of(2), 60, 0.5);
+    // 1 -> 0 only: the track that held 0 takes the id 1 gave up.
+    changed = tracker.relabel({{1, 0}});
+    ASSERT_TRUE(changed);
+    EXPECT_EQ(*changed, (std::map<uint32_t, uint32_t>{{0, 1}, {1, 0}}));
+    EXPECT_NEAR(uv_of(0), 200, 0.5);
+    EXPECT_NEAR(uv_of(1), 340, 0.5);
+    // Unknown ids, or two tracks onto one id: refused, nothing changed.
+    EXPECT_FALSE(tracker.relabel({{7, 0}}));
+    EXPECT_FALSE(tracker.relabel({{0, 2}, {1, 2}}));
+    EXPECT_NEAR(uv_of(1), 340, 0.5);
+}
+
+TEST(Tracker2D, AHiddenMarkerReseededWhereItsToolSaysIsFoundThere) {
+    // A marker hidden for a few frames reappears 150 px from where it was last seen, outside
+    // every box it searches; reseeded there (its tool's layout says so), it is found at once,
+    // with its id. A marker that is seen cannot be reseeded.
+    Tracker2DParams p;
+    Tracker2D tracker(p);
+    TestImage first(480, 200);
+    first.dome(100, 100, 10, 190);
+    ASSERT_EQ(tracker.auto_detect(first.view(), 1'000'000'000).size(), 1u);
+    EXPECT_FALSE(tracker.reseed(0, 250, 100, 5));
+    int64_t t = 1'000'000'000;
+    for (int k = 0; k < 3; ++k) {
+        t += 50'000'000;
+        TestImage empty(480, 200);
+        ASSERT_FALSE(tracker.update(empty.view(), t)[0].measured);
+    }
+    EXPECT_TRUE(tracker.reseed(0, 250, 100, 5));
+    EXPECT_FALSE(tracker.reseed(7, 250, 100, 5));
+    TestImage back(480, 200);
+    back.dome(252, 101, 10, 190);
+    t += 50'000'000;
+    const auto obs = tracker.update(back.view(), t);
+    ASSERT_EQ(obs.size(), 1u);
+    EXPECT_EQ(obs[0].id, 0u);
+    EXPECT_TRUE(obs[0].measured);
+    EXPECT_NEAR(obs[0].u, 252, 0.5);
 }

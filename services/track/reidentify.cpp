@@ -1,0 +1,127 @@
+#include "reidentify.h"
+
+#include "assignment.h"
+
+#include <algorithm>
+#include <functional>
+
+namespace nirtrack::track {
+
+namespace {
+
+// No confirmed marker: every way of placing the seen markers on distinct slots
+// is tried, each with the translation that fits it best (the mean offset).
+// The placement is taken only if it fits within the gate and no other does:
+// two markers of a square's row fit its other row as well, and stay
+// candidates; three fit one place only.
+ReidentifyResult placement_without_anchor(const std::vector<LayoutSlot>& slots,
+                                          const std::map<uint32_t, Eigen::Vector2d>& measured,
+                                          const std::vector<uint32_t>& open, double gate) {
+    ReidentifyResult r;
+    const size_t k = open.size();
+    if (k < 2 || k > slots.size() || slots.size() > 8) return r;  // one point fits anywhere; 8! is the most we try
+    r.checked = true;
+    std::vector<size_t> pick(k), best_pick;
+    std::vector<char> used(slots.size(), 0);
+    double best = 1e300, second = 1e300;
+    std::function<void(size_t)> place = [&](size_t i) {
+        if (i == k) {
+            Eigen::Vector2d offset = Eigen::Vector2d::Zero();
+            for (size_t a = 0; a < k; ++a) offset += measured.at(open[a]) - slots[pick[a]].predicted;
+            offset /= static_cast<double>(k);
+            double worst = 0;
+            for (size_t a = 0; a < k; ++a) {
+                worst = std::max(worst, (measured.at(open[a]) - slots[pick[a]].predicted - offset).norm());
+            }
+            if (worst < best) {
+                second = best;
+                best = worst;
+                best_pick = pick;
+            } else if (worst < second) {
+                second = worst;
+            }
+            return;
+        }
+        for (size_t j = 0; j < slots.size(); ++j) {
+            if (used[j]) continue;
+            used[j] = 1;
+            pick[i] = j;
+            place(i + 1);
+            used[j] = 0;
+        }
+    };
+    place(0);
+    if (best > gate || second <= gate) return r;  // nothing fits, or more than one placement does
+    r.offset_known = true;
+    r.offset = Eigen::Vector2d::Zero();
+    for (size_t a = 0; a < k; ++a) r.offset += measured.at(open[a]) - slots[best_pick[a]].predicted;
+    r.offset /= static_cast<double>(k);
+    for (size_t a = 0; a < k; ++a) {
+        const uint32_t truly = slots[best_pick[a]].id;
+        r.confirmed.insert(open[a]);
+        if (truly != open[a]) r.relabel[open[a]] = truly;
+    }
+    return r;
+}
+
+}  // namespace
+
+ReidentifyResult reidentify_on_layout(const std::vector<LayoutSlot>& slots,
+                                      const std::map<uint32_t, Eigen::Vector2d>& measured,
+                                      const std::set<uint32_t>& unconfirmed, double gate,
+                                      const Eigen::Vector2d* predicted_offset) {
+    ReidentifyResult r;
+    std::map<uint32_t, size_t> slot_of;  // layout id -> slot index
+    for (size_t k = 0; k < slots.size(); ++k) slot_of[slots[k].id] = k;
+    // The image motion since the last pose, from the confirmed markers.
+    Eigen::Vector2d offset = Eigen::Vector2d::Zero();
+    int n = 0;
+    std::vector<char> held(slots.size(), 0);  // a confirmed, measured marker sits there
+    std::vector<uint32_t> open;               // the unconfirmed measured markers
+    for (const auto& [id, uv] : measured) {
+        const auto s = slot_of.find(id);
+        if (s == slot_of.end()) continue;  // not one of the tool's
+        if (unconfirmed.count(id)) {
+            open.push_back(id);
+            continue;
+        }
+        offset += uv - slots[s->second].predicted;
+        held[s->second] = 1;
+        ++n;
+    }
+    if (open.empty()) return r;
+    if (n > 0) {
+        offset /= n;
+    } else if (predicted_offset != nullptr) {
+        offset = *predicted_offset;
+    } else {
+        return placement_without_anchor(slots, measured, open, gate);
+    }
+    std::vector<size_t> free;
+    for (size_t k = 0; k < slots.size(); ++k) {
+        if (!held[k]) free.push_back(k);
+    }
+    if (free.empty()) return r;
+    r.checked = true;
+    r.offset_known = true;
+    r.offset = offset;
+    const int rows = static_cast<int>(open.size()), cols = static_cast<int>(free.size());
+    std::vector<double> cost(static_cast<size_t>(rows) * cols, kInfeasible);
+    const double gate2 = gate * gate;
+    for (int i = 0; i < rows; ++i) {
+        for (int j = 0; j < cols; ++j) {
+            const double d2 = (measured.at(open[i]) - (slots[free[j]].predicted + offset)).squaredNorm();
+            if (d2 <= gate2) cost[static_cast<size_t>(i) * cols + j] = d2;
+        }
+    }
+    const std::vector<int> match = solve_assignment(cost, rows, cols);
+    for (int i = 0; i < rows; ++i) {
+        if (match[i] < 0) continue;  // no slot near it: stays a candidate
+        const uint32_t truly = slots[free[match[i]]].id;
+        r.confirmed.insert(open[i]);
+        if (truly != open[i]) r.relabel[open[i]] = truly;
+    }
+    return r;
+}
+
+}  // namespace nirtrack::track
