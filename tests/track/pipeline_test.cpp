@@ -578,7 +578,9 @@ TEST(Pipeline, MarkersOnNoToolHaveTheirOwnZNoise) {
         int n = 0;
         for (int k = 0; k < 200; ++k) {
             EXPECT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
-            if (k % 4 == 1) EXPECT_TRUE(p.process_depth(plane(320, 240, static_cast<float>(200 + noise(rng)), t), d = {}));
+            if (k % 4 == 1) {
+                EXPECT_TRUE(p.process_depth(plane(320, 240, static_cast<float>(200 + noise(rng)), t), d = {}));
+            }
             if (k < 40) continue;
             for (const auto& m : out.markers.markers()) {
                 if (m.depth_source() == msg::DEPTH_NONE) continue;
@@ -611,7 +613,9 @@ TEST(Pipeline, MarkersOnNoToolHaveTheirOwnZNoise) {
             TestImage img = square_image(tool, depth);
             img.noise(4.0, 500 + static_cast<uint64_t>(k));
             EXPECT_TRUE(p.process_frame(frame(img, t += 50'000'000), 0, out = {}));
-            if (k % 4 == 1) EXPECT_TRUE(p.process_depth(plane(320, 240, static_cast<float>(depth + noise(rng)), t), d = {}));
+            if (k % 4 == 1) {
+                EXPECT_TRUE(p.process_depth(plane(320, 240, static_cast<float>(depth + noise(rng)), t), d = {}));
+            }
             if (k >= 20) {
                 for (const auto& m : out.markers.markers()) z.push_back(m.position_nir_mm().z());
             }
