@@ -369,13 +369,17 @@ Result<Deployment> load_deployment_unchecked(const std::string& file) {
 
 }  // namespace
 
+namespace {
+// Whether something with `roles` (none: every role) belongs to host role `role` ("" or "all": every one).
+bool for_role(const std::vector<std::string>& roles, const std::string& role) {
+    return role.empty() || role == "all" || roles.empty() || std::find(roles.begin(), roles.end(), role) != roles.end();
+}
+}  // namespace
+
 std::vector<const ServiceEntry*> services_for_role(const Deployment& d, const std::string& role) {
     std::vector<const ServiceEntry*> out;
     for (const auto& e : d.services) {
-        if (role.empty() || role == "all" || e.roles.empty() ||
-            std::find(e.roles.begin(), e.roles.end(), role) != e.roles.end()) {
-            out.push_back(&e);
-        }
+        if (for_role(e.roles, role)) out.push_back(&e);
     }
     return out;
 }
@@ -383,10 +387,8 @@ std::vector<const ServiceEntry*> services_for_role(const Deployment& d, const st
 std::vector<std::string> missing_requirements(const Deployment& d, const std::string& role) {
     std::vector<std::string> out;
     for (const auto& q : d.requirements) {
-        const bool mine = role.empty() || role == "all" || q.roles.empty() ||
-                          std::find(q.roles.begin(), q.roles.end(), role) != q.roles.end();
         std::error_code ec;
-        if (mine && !fs::exists(q.path, ec)) {
+        if (for_role(q.roles, role) && !fs::exists(q.path, ec)) {
             out.push_back(q.what + " (" + q.path + ") is missing; make it with: " + q.setup);
         }
     }
