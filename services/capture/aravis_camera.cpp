@@ -199,14 +199,14 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
         }
     }
     // Every value is checked (reads need no control); writing needs the camera's control.
-    if (arv_camera_is_gv_device(c) && !arv_gv_device_is_controller(ARV_GV_DEVICE(arv_camera_get_device(c)))) {
+    if (cam->is_gige_ && !arv_gv_device_is_controller(ARV_GV_DEVICE(arv_camera_get_device(c)))) {
         if (held_elsewhere != nullptr) *held_elsewhere = true;
         return fail("another application controls the camera (one that died keeps it until the camera's heartbeat "
                     "timeout, GevHeartbeatTimeout: the camera.heartbeat_timeout_ms that nirtrack-capture sets, "
                     "else the camera's own, usually 3 s)");
     }
     // The heartbeat timeout first: from here on, a capture that dies frees the camera after it.
-    if (arv_camera_is_gv_device(c) && s.heartbeat_timeout_ms > 0) {
+    if (cam->is_gige_ && s.heartbeat_timeout_ms > 0) {
         arv_device_write_register(arv_camera_get_device(c), kHeartbeatTimeoutRegister,
                                   static_cast<guint32>(s.heartbeat_timeout_ms), &error);
         if (error != nullptr) return fail("GevHeartbeatTimeout " + std::to_string(s.heartbeat_timeout_ms) + " ms: " + take_error(error));
@@ -239,7 +239,7 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
             if (error != nullptr) return fail("AcquisitionFrameRate: " + take_error(error));
         }
     }
-    if (arv_camera_is_gv_device(c)) {
+    if (cam->is_gige_) {
         if (s.packet_size > 0) {
             arv_camera_gv_set_packet_size(c, s.packet_size, &error);
         } else {
