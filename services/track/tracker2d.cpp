@@ -325,20 +325,23 @@ std::vector<uint32_t> Tracker2D::auto_detect(const ImageView8& image, int64_t st
     return ids;
 }
 
+std::vector<Tracker2D::Track>::iterator Tracker2D::find_track(uint32_t id) {
+    return std::find_if(markers_.begin(), markers_.end(), [&](const Track& t) { return t.id == id; });
+}
+
 bool Tracker2D::remove(uint32_t id) {
-    const auto it = std::find_if(markers_.begin(), markers_.end(), [&](const Track& t) { return t.id == id; });
+    const auto it = find_track(id);
     if (it == markers_.end()) return false;
     markers_.erase(it);
     return true;
 }
 
 std::optional<std::map<uint32_t, uint32_t>> Tracker2D::relabel(const std::map<uint32_t, uint32_t>& new_id_of) {
-    const auto find = [&](uint32_t id) {
-        return std::find_if(markers_.begin(), markers_.end(), [&](const Track& t) { return t.id == id; });
-    };
     std::set<uint32_t> targets;
     for (const auto& [from, to] : new_id_of) {
-        if (find(from) == markers_.end() || find(to) == markers_.end() || !targets.insert(to).second) return std::nullopt;
+        if (find_track(from) == markers_.end() || find_track(to) == markers_.end() || !targets.insert(to).second) {
+            return std::nullopt;
+        }
     }
     std::vector<uint32_t> given_up;  // keys that no track takes back
     for (const auto& [from, to] : new_id_of) {
@@ -364,7 +367,7 @@ std::optional<std::map<uint32_t, uint32_t>> Tracker2D::relabel(const std::map<ui
 }
 
 bool Tracker2D::reseed(uint32_t id, double u, double v, double sigma_px) {
-    const auto it = std::find_if(markers_.begin(), markers_.end(), [&](const Track& t) { return t.id == id; });
+    const auto it = find_track(id);
     if (it == markers_.end() || it->frames_unseen == 0) return false;
     it->x << u, v, 0, 0;
     it->P.setZero();

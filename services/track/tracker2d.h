@@ -124,6 +124,7 @@ private:
     void start_track(const Blob& blob);
     void learn_background(const ImageView8& image, double dt);  // blob.background_model: after the frame's assignment
     bool near_tracked(double u, double v) const;
+    std::vector<Track>::iterator find_track(uint32_t id);  // markers_.end() if none
     double reacquire_half(const Track& t) const;  // OCCLUDED: box around the last seen position
     double lost_half(const Track& t) const;       // LOST: vpDot2's re-search box
 
