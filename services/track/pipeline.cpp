@@ -391,12 +391,14 @@ void TrackingPipeline::reidentify_tools(std::vector<MarkerObservation>& obs, int
         if (tool.marker_ids.empty()) continue;
         const auto state = tool_states_.find(tool.name);
         if (state == tool_states_.end() || state->second.pose_stamp_ns == 0) continue;  // no pose yet
-        std::set<uint32_t> ids(tool.marker_ids.begin(), tool.marker_ids.end());
+        const auto on_this_tool = [&](uint32_t id) {
+            return std::find(tool.marker_ids.begin(), tool.marker_ids.end(), static_cast<int>(id)) != tool.marker_ids.end();
+        };
         std::map<uint32_t, Eigen::Vector2d> measured;
         std::set<uint32_t> unconfirmed;
         bool hidden = false;
         for (const MarkerObservation& o : obs) {
-            if (!ids.count(o.id)) continue;
+            if (!on_this_tool(o.id)) continue;
             MarkerState3D& m = markers_[o.id];
             // Back after any gap (m.measured is still the last frame's): the 2D tracker may have
             // given it a neighbour's blob, within its gate after one frame, at speed.
@@ -422,23 +424,13 @@ void TrackingPipeline::reidentify_tools(std::vector<MarkerObservation>& obs, int
         ToolState& ts = state->second;
         // The motion found a frame ago, carried on (at 100 mm/s a marker moves ~50 px a frame;
         // carried on for one frame, the error is its acceleration's, a few px).
-        std::optional<Eigen::Vector2d> carried;
+        constexpr double kCarryS = 0.11;  // a little over two NIR frames
         const double since_s = static_cast<double>(stamp - ts.image_offset_stamp_ns) * 1e-9;
-        if (ts.image_offset_stamp_ns != 0 && ts.image_offset_pose_stamp_ns == ts.pose_stamp_ns && since_s > 0 &&
-            since_s <= 0.11) {
-            carried = ts.image_offset + ts.image_offset_rate * since_s;
-        }
-        ReidentifyResult r;
-        if (!unconfirmed.empty()) {
-            r = reidentify_on_layout(slots, measured, unconfirmed, 0.35 * spacing, carried ? &*carried : nullptr);
-        } else {  // every seen marker is confirmed: they give the tool's motion for the hidden ones
-            r.offset_known = !measured.empty();
-            for (const auto& [id, uv] : measured) {
-                for (const LayoutSlot& sl : slots) {
-                    if (sl.id == id) r.offset += (uv - sl.predicted) / static_cast<double>(measured.size());
-                }
-            }
-        }
+        const bool recent = ts.image_offset_stamp_ns != 0 && ts.image_offset_pose_stamp_ns == ts.pose_stamp_ns &&
+                            since_s > 0 && since_s <= kCarryS;
+        std::optional<Eigen::Vector2d> carried;
+        if (recent) carried = ts.image_offset + ts.image_offset_rate * since_s;
+        ReidentifyResult r = reidentify_on_layout(slots, measured, unconfirmed, 0.35 * spacing, carried ? &*carried : nullptr);
         const bool offset_measured = r.offset_known;  // not carried on: only such an offset is kept
         if (!r.offset_known && carried) {  // nothing seen to anchor it: the hidden ones where it carried on
             r.offset_known = true;
@@ -472,11 +464,7 @@ void TrackingPipeline::reidentify_tools(std::vector<MarkerObservation>& obs, int
         }
         count("tracking.candidate_frames", still.size());
         if (applied && offset_measured) {
-            const double dt = static_cast<double>(stamp - ts.image_offset_stamp_ns) * 1e-9;
-            const bool same_pose = ts.image_offset_pose_stamp_ns == ts.pose_stamp_ns;
-            ts.image_offset_rate = same_pose && ts.image_offset_stamp_ns != 0 && dt > 0 && dt <= 0.11
-                                       ? Eigen::Vector2d((r.offset - ts.image_offset) / dt)
-                                       : Eigen::Vector2d::Zero();
+            ts.image_offset_rate = recent ? Eigen::Vector2d((r.offset - ts.image_offset) / since_s) : Eigen::Vector2d::Zero();
             ts.image_offset = r.offset;
             ts.image_offset_stamp_ns = stamp;
             ts.image_offset_pose_stamp_ns = ts.pose_stamp_ns;

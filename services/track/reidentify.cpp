@@ -89,7 +89,11 @@ ReidentifyResult reidentify_on_layout(const std::vector<LayoutSlot>& slots,
         held[s->second] = 1;
         ++n;
     }
-    if (open.empty()) return r;
+    if (open.empty()) {  // nothing to check: the confirmed markers still give the tool's motion
+        r.offset_known = n > 0;
+        if (n > 0) r.offset = offset / n;
+        return r;
+    }
     if (n > 0) {
         offset /= n;
     } else if (predicted_offset != nullptr) {

@@ -37,8 +37,9 @@ struct ReidentifyResult {
     bool checked = false;                  // enough was measured to check
     std::map<uint32_t, uint32_t> relabel;  // tracker id -> the id its blob really is (only changes)
     std::set<uint32_t> confirmed;          // tracker ids (before relabelling) whose identity is now known
-    // The tool's image motion since its last pose, when the check found it: a
-    // hidden marker of slot k is at slots[k].predicted + offset.
+    // The tool's image motion since its last pose, when the check (or, with
+    // nothing to check, the confirmed markers) found it: a hidden marker of
+    // slot k is at slots[k].predicted + offset.
     bool offset_known = false;
     Eigen::Vector2d offset = Eigen::Vector2d::Zero();
 };
