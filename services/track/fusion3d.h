@@ -74,6 +74,12 @@ public:
     // observed, so it is not held. False if the filter has no estimate yet,
     // there is no such frame, or the value is outside the depth gate.
     bool add_tool_z(int64_t stamp_ns, double z_mm, double sigma_mm);
+    // The same for a marker hidden in that frame: where its tool's pose puts
+    // it, its undistorted centre (with that covariance) as well as its z, so a
+    // hidden marker follows its tool instead of its own fading prediction.
+    // False, and nothing changed, if the frame has its own centre.
+    bool add_tool_position(int64_t stamp_ns, const Eigen::Vector2d& uv, const Eigen::Matrix2d& uv_cov, double z_mm,
+                           double sigma_mm);
 
     // Estimate after the newest frame, or predicted to `stamp_ns` (>= it).
     Estimate3D estimate() const;
@@ -92,6 +98,7 @@ private:
     struct Entry {
         int64_t stamp_ns = 0;
         bool has_uv = false;
+        bool uv_from_tool = false;             // add_tool_position: not seen (uv_at skips it)
         Eigen::Vector2d uv{0, 0};
         Eigen::Matrix2d uv_cov = Eigen::Matrix2d::Identity();
         bool has_z = false;

@@ -166,6 +166,13 @@ struct TrackOptions {
               0.001, 100.0);
         s.add("tools.pose_max_rms_px", &p.tool_pnp_max_rms_px, "... reprojection RMS above this: the pose is not used, "
                                                                "px", 0.01, 100.0);
+        s.add("tools.pose_hold_rotation_s", &p.tool_pnp_hold_rotation_s,
+              "... fewer markers seen than pose_min_markers but 2 or more (an instrument over the others): the "
+              "pose's translation alone, its rotation held from the last full pose if at most this old, s (0: off)",
+              0.0, 60.0);
+        s.add("tools.pose_hold_rate_deg_s", &p.tool_pnp_hold_rate_deg_s,
+              "... how fast the tool may turn meanwhile: each z's sigma grows by its lever arm x this x the hold's "
+              "age, degrees/s", 0.0, 1000.0);
         s.add("tools.pose_anchor", &p.tool_pnp_anchor, "... depth: the pose z tied to the plenoptic depth by an "
                                                       "averaged offset; calibration: the pose z as the NIR "
                                                       "calibration and the layout give it (no offset)",

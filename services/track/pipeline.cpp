@@ -629,7 +629,20 @@ std::optional<ToolPnP> TrackingPipeline::tool_pose_at(const ToolDefinition& tool
     }
     const double sigma = 0.02 / pinhole_.fx_px;  // a typical marker centre's noise, px (docs/tracking.md)
     const std::map<uint32_t, double> each = centre_sigmas(tool);
-    ToolPnP pnp = pnp_tool(tool, normalized, initial, sigma, options_.tool_pnp_min_markers, &each);
+    const bool full = static_cast<int>(normalized.size()) >= options_.tool_pnp_min_markers;
+    const double held_s = static_cast<double>(stamp - track.full_pose_stamp_ns) * 1e-9;
+    ToolPnP pnp;
+    if (full) {
+        pnp = pnp_tool(tool, normalized, initial, sigma, options_.tool_pnp_min_markers, &each);
+    } else if (normalized.size() >= 2 && track.full_pose_stamp_ns != 0 && held_s >= 0 &&
+               held_s <= options_.tool_pnp_hold_rotation_s) {
+        // Partly hidden (an instrument over some of its markers): the last full pose's rotation.
+        const double rotation_sigma = options_.tool_pnp_hold_rate_deg_s * (std::acos(-1.0) / 180.0) * held_s;
+        pnp = pnp_tool_translation(tool, normalized, initial, sigma, rotation_sigma, &each);
+        if (pnp.valid) count("tools.pose_rotation_held");
+    } else {
+        return std::nullopt;
+    }
     if (!pnp.valid || pnp.rms * pinhole_.fx_px > options_.tool_pnp_max_rms_px) {
         count("tools.pose_rejected");
         return std::nullopt;
@@ -637,6 +650,7 @@ std::optional<ToolPnP> TrackingPipeline::tool_pose_at(const ToolDefinition& tool
     if (stamp >= track.pose_stamp_ns) {
         track.pose = pnp.pose;
         track.pose_stamp_ns = stamp;
+        if (full) track.full_pose_stamp_ns = stamp;
     }
     return pnp;
 }
@@ -680,9 +694,28 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
         if (!pnp) continue;
         // Anchored to depth: nothing fused before the offset's first sample (the IMMs still run).
         const bool anchored = options_.tool_pnp_anchor == "calibration" || track.offset_stamp_ns != 0;
-        uint64_t fused = 0;
-        for (const auto& [id, raw] : pnp->z_mm) {
-            const double pose_sigma = pnp->z_sigma_mm.at(id);
+        uint64_t fused = 0, hidden = 0;
+        // The tool's hidden markers are where its pose puts them (their centre as well as their z),
+        // with the largest z sigma of the seen ones, and that again across the image.
+        std::map<uint32_t, double> z_of = pnp->z_mm, sigma_of = pnp->z_sigma_mm;
+        std::map<uint32_t, Eigen::Vector2d> placed;
+        double seen_sigma = 0;
+        for (const auto& [id, sg] : pnp->z_sigma_mm) seen_sigma = std::max(seen_sigma, sg);
+        for (size_t i = 0; i < tool.marker_ids.size() && i < tool.layout_mm.size(); ++i) {
+            const auto id = static_cast<uint32_t>(tool.marker_ids[i]);
+            const auto m = markers_.find(id);
+            if (z_of.count(id) || m == markers_.end() || !m->second.filter || m->second.measured ||
+                m->second.state == TrackState::kLost) {
+                continue;
+            }
+            const Eigen::Vector3d X = pnp->pose * tool.layout_mm[i];
+            if (!(X.z() > 1.0)) continue;
+            z_of[id] = X.z();
+            sigma_of[id] = seen_sigma;
+            placed[id] = {pinhole_.fx_px * X.x() / X.z() + pinhole_.cx_px, pinhole_.fy_px * X.y() / X.z() + pinhole_.cy_px};
+        }
+        for (const auto& [id, raw] : z_of) {
+            const double pose_sigma = sigma_of.at(id);
             double z = raw;
             if (options_.tool_pnp_smooth) {
                 auto it = track.pose_z.find(id);
@@ -701,9 +734,19 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
             }
             if (!anchored) continue;
             const double sigma = std::max(options_.tool_pnp_sigma_mm, pose_sigma);
-            if (markers_.at(id).filter->add_tool_z(stamp, z + track.offset_mm, sigma)) ++fused;
+            MarkerFilter3D& filter = *markers_.at(id).filter;
+            if (const auto p = placed.find(id); p != placed.end()) {
+                const double px = std::max(0.5, pinhole_.fx_px * sigma / raw);
+                if (filter.add_tool_position(stamp, p->second, Eigen::Matrix2d::Identity() * px * px, z + track.offset_mm,
+                                             sigma)) {
+                    ++hidden;
+                }
+            } else if (filter.add_tool_z(stamp, z + track.offset_mm, sigma)) {
+                ++fused;
+            }
         }
         count("tools.pose_z", fused);
+        count("tools.hidden_placed", hidden);
     }
 }
 

@@ -93,6 +93,12 @@ struct PipelineOptions {
     int tool_pnp_min_markers = 4;
     double tool_pnp_sigma_mm = 0.15;      // a pose's z is fused with at least this noise
     double tool_pnp_max_rms_px = 1.0;     // reprojection RMS above this: the pose is not used
+    // Fewer than tool_pnp_min_markers seen, but 2 or more: the pose's
+    // translation alone, its rotation held from the last full pose if that is
+    // at most this old (0: no such pose), with z sigma grown by the lever arm
+    // times tool_pnp_hold_rate_deg_s x the hold's age (tool_fit.h, pnp_tool_translation).
+    double tool_pnp_hold_rotation_s = 1.0;
+    double tool_pnp_hold_rate_deg_s = 10.0;
     // depth: the pose z + an offset to the plenoptic depth (below); calibration:
     // the pose z as it is (the NIR intrinsics and the layout give its scale).
     std::string tool_pnp_anchor = "calibration";
@@ -215,6 +221,7 @@ private:
         int64_t prior_stamp_ns = 0;
         Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // last pnp_tool pose
         int64_t pose_stamp_ns = 0;
+        int64_t full_pose_stamp_ns = 0;   // of the last pose with its rotation fitted (not held)
         double offset_mm = 0;             // plenoptic depth - pose z, averaged
         int64_t offset_stamp_ns = 0;      // 0: none yet
         uint64_t offset_samples = 0;

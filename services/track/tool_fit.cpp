@@ -315,6 +315,90 @@ ToolPnP pnp_tool(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vec
     return r;
 }
 
+ToolPnP pnp_tool_translation(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
+                             const Eigen::Isometry3d& initial, double sigma_normalized, double rotation_sigma_rad,
+                             const std::map<uint32_t, double>* sigma_each) {
+    ToolPnP r;
+    std::vector<uint32_t> ids;
+    std::vector<Eigen::Vector3d> rotated;  // R * layout
+    std::vector<Eigen::Vector2d> seen;
+    std::vector<double> weight;
+    const Eigen::Matrix3d R = initial.linear();
+    for (size_t i = 0; i < tool.marker_ids.size() && i < tool.layout_mm.size(); ++i) {
+        const auto id = static_cast<uint32_t>(tool.marker_ids[i]);
+        const auto it = normalized.find(id);
+        if (it == normalized.end() || !it->second.allFinite()) continue;
+        ids.push_back(id);
+        rotated.push_back(R * tool.layout_mm[i]);
+        seen.push_back(it->second);
+        double s = sigma_normalized;
+        if (sigma_each != nullptr) {
+            if (const auto e = sigma_each->find(id); e != sigma_each->end() && e->second > 0) s = e->second;
+        }
+        weight.push_back(1.0 / (s * s));
+    }
+    r.markers = static_cast<int>(ids.size());
+    if (r.markers < 2) {
+        r.why_invalid = "too few markers seen";
+        return r;
+    }
+    Eigen::Vector3d t = initial.translation();
+    Eigen::Matrix3d JtJ;
+    Eigen::Vector3d Jtr;
+    double sq = 0;
+    const auto linearise = [&] {
+        JtJ.setZero();
+        Jtr.setZero();
+        sq = 0;
+        for (size_t i = 0; i < rotated.size(); ++i) {
+            const Eigen::Vector3d X = rotated[i] + t;
+            if (!(X.z() > 1e-6)) return false;
+            const double iz = 1.0 / X.z();
+            const Eigen::Vector2d res(X.x() * iz - seen[i].x(), X.y() * iz - seen[i].y());
+            Eigen::Matrix<double, 2, 3> J;
+            J << iz, 0, -X.x() * iz * iz, 0, iz, -X.y() * iz * iz;
+            JtJ += weight[i] * J.transpose() * J;
+            Jtr += weight[i] * J.transpose() * res;
+            sq += res.squaredNorm();
+        }
+        return true;
+    };
+    const auto damped = [&] { return Eigen::Matrix3d(JtJ + 1e-12 * JtJ.trace() * Eigen::Matrix3d::Identity()); };
+    for (int iter = 0; iter < 20; ++iter) {
+        if (!linearise()) {
+            r.why_invalid = "a marker behind the camera";
+            return r;
+        }
+        const Eigen::Vector3d step = -damped().ldlt().solve(Jtr);
+        if (!step.allFinite()) {
+            r.why_invalid = "no solution";
+            return r;
+        }
+        t += step;
+        if (step.norm() < 1e-7) break;
+    }
+    if (!linearise()) {
+        r.why_invalid = "a marker behind the camera";
+        return r;
+    }
+    const Eigen::Matrix3d cov = damped().inverse();
+    r.rms = std::sqrt(sq / static_cast<double>(rotated.size()));
+    r.pose.linear() = R;
+    r.pose.translation() = t;
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& x : rotated) centre += x;
+    centre /= static_cast<double>(rotated.size());
+    for (size_t i = 0; i < rotated.size(); ++i) {
+        const double lever = (rotated[i] - centre).norm();
+        const double rot = lever * rotation_sigma_rad;
+        r.z_mm[ids[i]] = (rotated[i] + t).z();
+        r.z_sigma_mm[ids[i]] = std::sqrt(std::max(0.0, cov(2, 2)) + rot * rot);
+    }
+    r.valid = std::isfinite(r.rms);
+    if (!r.valid) r.why_invalid = "no solution";
+    return r;
+}
+
 void ToolEstimator::forget_matches() {
     for (ToolDefinition& d : tools_) {
         if (d.auto_match) d.marker_ids.clear();

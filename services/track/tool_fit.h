@@ -102,6 +102,14 @@ struct ToolPnP {
 ToolPnP pnp_tool(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
                  const Eigen::Isometry3d& initial, double sigma_normalized, int min_markers = 4,
                  const std::map<uint32_t, double>* sigma_each = nullptr);
+// The same with the rotation held at initial's: only the translation is
+// solved, from two markers or more (their image separation gives the
+// distance). For a tool partly hidden for a moment, whose rotation is its last
+// full pose's; rotation_sigma_rad (how far it may have turned since) adds to
+// each marker's z sigma its lever arm from the seen markers' centre.
+ToolPnP pnp_tool_translation(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
+                             const Eigen::Isometry3d& initial, double sigma_normalized, double rotation_sigma_rad,
+                             const std::map<uint32_t, double>* sigma_each = nullptr);
 
 // Tool poses from the markers' current 3D positions (id -> position).
 class ToolEstimator {

@@ -744,6 +744,44 @@ TEST(ToolFit, PoseFromOneImageGivesEachMarkersZ) {
     EXPECT_TRUE(pnp_tool(d, three, start, 0.02 / fx, 3).valid);
 }
 
+// Two of the four markers hidden (an instrument over them): with the rotation
+// held from the last full pose, the other two give the translation, so every
+// marker's z, the hidden ones' too; a rotation since then shows in the sigma.
+TEST(ToolFit, TranslationWithHeldRotationFromTwoMarkers) {
+    ToolDefinition d;
+    d.name = "fixture";
+    d.marker_ids = {0, 1, 2, 3};
+    d.layout_mm = {{-4, -4, 0}, {4, -4, 0}, {-4, 4, 0}, {4, 4, 0}};
+    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+    pose.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
+    pose.translation() = Eigen::Vector3d(15, -10, 250);
+    const double fx = 2909;
+    std::map<uint32_t, Eigen::Vector2d> seen;
+    for (uint32_t i : {0u, 3u}) {
+        const Eigen::Vector3d X = pose * d.layout_mm[i];
+        seen[i] = X.head<2>() / X.z();
+    }
+    Eigen::Isometry3d last = pose;  // the last full pose: the same rotation, 6 mm elsewhere
+    last.translation() += Eigen::Vector3d(2, -3, 5);
+    ToolPnP r = pnp_tool_translation(d, seen, last, 0.02 / fx, 0.0);
+    ASSERT_TRUE(r.valid) << r.why_invalid;
+    EXPECT_LT(r.rms * fx, 1e-6);
+    EXPECT_NEAR((r.pose.translation() - pose.translation()).norm(), 0.0, 1e-6);
+    EXPECT_TRUE(r.pose.linear().isApprox(pose.linear(), 1e-12));
+    for (uint32_t i : {0u, 3u}) EXPECT_NEAR(r.z_mm.at(i), (pose * d.layout_mm[i]).z(), 1e-6);
+    EXPECT_EQ(r.z_mm.count(1), 0u);  // only the seen markers' z: the caller places the hidden ones
+    const double still = r.z_sigma_mm.at(0);
+    EXPECT_GT(still, 0.0);
+    EXPECT_LT(still, 0.2);
+    // Allowed to have turned by 0.05 rad since: the sigma grows by the lever arm (5.7 mm) x 0.05.
+    r = pnp_tool_translation(d, seen, last, 0.02 / fx, 0.05);
+    ASSERT_TRUE(r.valid);
+    EXPECT_NEAR(r.z_sigma_mm.at(0), std::sqrt(still * still + std::pow(std::sqrt(32.0) * 0.05, 2)), 1e-6);
+    // One marker gives no distance.
+    seen.erase(3);
+    EXPECT_FALSE(pnp_tool_translation(d, seen, last, 0.02 / fx, 0.0).valid);
+}
+
 TEST(ToolFit, FixtureFileErrorsNameWhere) {
     const std::string path = ::testing::TempDir() + "/fixture.yaml";
     {
@@ -797,6 +835,31 @@ TEST(Fusion3D, HiddenMarkerMotionFadesOut) {
     for (int k = 21; k <= 60; ++k) f.add_frame(k * 50'000'000LL, std::nullopt, R);  // 2 s hidden
     // Coasts about v tau = 2.5 mm, not v t = 20 mm.
     EXPECT_NEAR(f.estimate().position_mm.x() - x_last, 10 * 0.25, 0.6);
+}
+
+// A hidden marker of a tool that its tool's pose places in each frame follows
+// the tool (here at 40 mm/s across and 10 mm/s away) instead of coasting on
+// its fading velocity; a frame with its own centre takes no placement.
+TEST(Fusion3D, HiddenMarkerPlacedByItsToolFollowsIt) {
+    const FusionParams p = fusion_params();
+    MarkerFilter3D f(p);
+    const Eigen::Matrix2d R = Eigen::Matrix2d::Identity() * 0.0025;
+    auto truth = [](double t) { return Eigen::Vector3d(40 * t, 0, 250 + 10 * t); };
+    for (int k = 0; k <= 10; ++k) {
+        const int64_t s = k * 50'000'000LL;
+        f.add_frame(s, project(p, truth(s * 1e-9)), R);
+        if (k == 4) ASSERT_TRUE(f.add_depth(0, 250, 0.3));
+    }
+    EXPECT_FALSE(f.add_tool_position(10 * 50'000'000LL, project(p, truth(0.5)), R, truth(0.5).z(), 0.15));
+    for (int k = 11; k <= 30; ++k) {  // 1 s hidden, placed by the tool
+        const int64_t s = k * 50'000'000LL;
+        f.add_frame(s, std::nullopt, R);
+        ASSERT_TRUE(f.add_tool_position(s, project(p, truth(s * 1e-9)), Eigen::Matrix2d::Identity() * 0.25,
+                                        truth(s * 1e-9).z(), 0.15));
+    }
+    EXPECT_LT((f.estimate().position_mm - truth(1.5)).norm(), 0.3);
+    // Where it was seen is not where it was placed: uv_at answers only from frames with its own centre.
+    EXPECT_FALSE(f.uv_at(30 * 50'000'000LL).has_value());
 }
 
 // A marker on no tool (tissue): its z is the depth's alone, at 5 Hz with
