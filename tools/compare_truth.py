@@ -11,6 +11,9 @@ that match (an identity swap shows up as a large 2D error). Prints per-marker
 2D error (px) and 3D error (mm, NIR frame), RMS and max, the number of frames
 per state, and swaps (TRACKING frames whose nearest true marker is not the matched one; a
 MARKER_CANDIDATE, whose identity the tracker does not claim, is neither a swap nor in the 3D error).
+The 3D error is also given over the fully visible TRACKING frames alone (rms_3d_visible_mm: what the
+tracker measures) and over the frames where the marker is hidden (visibility < 0.5) and its position
+is the filter's prediction (rms_3d_hidden_mm: what a robot that keeps following it gets).
 Occlusions: for every episode where a true marker's visibility fell below 0.5,
 the number of frames from its first fully visible frame (visibility >= 0.99)
 until the tracker reports it TRACKING again ("recovery frames").
@@ -69,7 +72,8 @@ def main(argv):
             if g is None:
                 continue
             s = stats.setdefault(mk["id"], {"true_id": g["id"], "frames": 0, "states": {}, "e2": [], "e3": [],
-                                             "ez": [], "sources": {}, "hidden": False, "waiting": None,
+                                             "ez": [], "e3v": [], "e3h": [], "sources": {}, "hidden": False,
+                                             "waiting": None,
                                              "recoveries": []})
             # Occlusion episodes and recovery.
             if g["visibility"] < 0.5:
@@ -97,6 +101,10 @@ def main(argv):
                 p, q = mk["position_nir_mm"], g["position_nir_mm"]
                 s["e3"].append(math.sqrt((p["x"] - q["x"]) ** 2 + (p["y"] - q["y"]) ** 2 + (p["z"] - q["z"]) ** 2))
                 s["ez"].append(p["z"] - q["z"])
+                if mk["state"] == "MARKER_TRACKING" and g["visibility"] > 0.99:
+                    s["e3v"].append(s["e3"][-1])
+                elif g["visibility"] < 0.5:
+                    s["e3h"].append(s["e3"][-1])
     rms = lambda v: math.sqrt(sum(x * x for x in v) / len(v)) if v else float("nan")
     report = {"frames": len(paired), "swaps": swaps, "markers": []}
     for mid, s in sorted(stats.items()):
@@ -104,6 +112,7 @@ def main(argv):
             "id": mid, "true_id": s["true_id"], "frames": s["frames"], "states": s["states"], "sources": s["sources"],
             "rms_2d_px": rms(s["e2"]), "max_2d_px": max(s["e2"]) if s["e2"] else float("nan"),
             "rms_3d_mm": rms(s["e3"]), "max_3d_mm": max(s["e3"]) if s["e3"] else float("nan"),
+            "rms_3d_visible_mm": rms(s["e3v"]), "rms_3d_hidden_mm": rms(s["e3h"]),
             "mean_z_error_mm": sum(s["ez"]) / len(s["ez"]) if s["ez"] else float("nan"),
             "occlusions": len(s["recoveries"]) + (1 if s["waiting"] is not None or s["hidden"] else 0),
             "recovery_frames": s["recoveries"], "unrecovered": s["waiting"] is not None})
@@ -111,6 +120,9 @@ def main(argv):
     all3 = [e for s in stats.values() for e in s["e3"]]
     report["rms_2d_px"] = rms(all2)
     report["rms_3d_mm"] = rms(all3)
+    report["rms_3d_visible_mm"] = rms([e for s in stats.values() for e in s["e3v"]])
+    report["rms_3d_hidden_mm"] = rms([e for s in stats.values() for e in s["e3h"]])
+    report["hidden_3d_frames"] = sum(len(s["e3h"]) for s in stats.values())
     rec = [f for s in stats.values() for f in s["recoveries"]]
     report["occlusions"] = sum(r["occlusions"] for r in report["markers"])
     report["max_recovery_frames"] = max(rec) if rec else None
@@ -119,7 +131,8 @@ def main(argv):
         print(json.dumps(report))
     else:
         print(f"{report['frames']} frames, {swaps} identity swaps, 2D RMS {report['rms_2d_px']:.3f} px, "
-              f"3D RMS {report['rms_3d_mm']:.3f} mm, {report['occlusions']} occlusions, max recovery "
+              f"3D RMS {report['rms_3d_mm']:.3f} mm (fully visible and tracked {report['rms_3d_visible_mm']:.3f} mm, "
+              f"hidden {report['rms_3d_hidden_mm']:.3f} mm over {report['hidden_3d_frames']} frames), {report['occlusions']} occlusions, max recovery "
               f"{report['max_recovery_frames']} frames, {report['unrecovered']} unrecovered")
         for r in report["markers"]:
             print(f"  marker {r['id']} (true {r['true_id']}): {r['frames']} frames {r['states']} {r['sources']} "
