@@ -142,6 +142,63 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
         return std::abs(d.x() * q.y() - d.y() * q.x());
     };
 
+    // A cover (splash, fold) in the image: the disc's outline projected as a
+    // polygon, or the edge as a line with the covered side's sign.
+    const bool cover = scene.cover != SceneState::Cover::kNone;
+    std::vector<Eigen::Vector2d> outline;
+    Eigen::Vector2d edge_a(0, 0), edge_b(0, 0);
+    double covered_sign = 1.0;
+    if (scene.cover == SceneState::Cover::kDisc) {
+        const Eigen::Vector3d n = scene.cover_normal_world.normalized();
+        const Eigen::Vector3d e1 = n.unitOrthogonal(), e2 = n.cross(e1);
+        for (int k = 0; k < 48; ++k) {
+            const double a = 2 * 3.14159265358979323846 * k / 48;
+            Eigen::Vector2d px;
+            const Eigen::Vector3d p = scene.cover_point_world + scene.cover_radius_mm * (std::cos(a) * e1 + std::sin(a) * e2);
+            if (rig_.nir.project(nir_T_world * p, px)) outline.push_back(px);
+        }
+    } else if (scene.cover == SceneState::Cover::kHalfPlane) {
+        Eigen::Vector2d inside;
+        rig_.nir.project(nir_T_world * (scene.cover_point_world - 40.0 * scene.cover_along_world), edge_a);
+        rig_.nir.project(nir_T_world * (scene.cover_point_world + 40.0 * scene.cover_along_world), edge_b);
+        rig_.nir.project(nir_T_world * (scene.cover_point_world - 10.0 * scene.cover_axis_world), inside);
+        const Eigen::Vector2d d = edge_b - edge_a;
+        covered_sign = (d.x() * (inside.y() - edge_a.y()) - d.y() * (inside.x() - edge_a.x())) >= 0 ? 1.0 : -1.0;
+    }
+    const auto covered = [&](double x, double y) {
+        if (scene.cover == SceneState::Cover::kDisc) {
+            bool in = false;  // even-odd rule
+            for (size_t i = 0, j = outline.size() - 1; i < outline.size(); j = i++) {
+                const Eigen::Vector2d &a = outline[i], &b = outline[j];
+                if ((a.y() > y) != (b.y() > y) && x < (b.x() - a.x()) * (y - a.y()) / (b.y() - a.y()) + a.x()) in = !in;
+            }
+            return in && outline.size() >= 3;
+        }
+        if (scene.cover == SceneState::Cover::kHalfPlane) {
+            const Eigen::Vector2d d = edge_b - edge_a;
+            return covered_sign * (d.x() * (y - edge_a.y()) - d.y() * (x - edge_a.x())) >= 0;
+        }
+        return false;
+    };
+    // Blood reflects less than tissue: the background under a splash is darker.
+    if (scene.cover == SceneState::Cover::kDisc && scene.cover_background_factor < 1.0 && outline.size() >= 3) {
+        double umin = w, umax = 0, vmin = h, vmax = 0;
+        for (const Eigen::Vector2d& p : outline) {
+            umin = std::min(umin, p.x());
+            umax = std::max(umax, p.x());
+            vmin = std::min(vmin, p.y());
+            vmax = std::max(vmax, p.y());
+        }
+        const float f = static_cast<float>(scene.cover_background_factor);
+        for (int y = std::max(0, static_cast<int>(vmin)); y <= std::min(h - 1, static_cast<int>(vmax) + 1); ++y) {
+            for (int x = std::max(0, static_cast<int>(umin)); x <= std::min(w - 1, static_cast<int>(umax) + 1); ++x) {
+                if (!covered(x, y)) continue;
+                uint8_t& px = out[static_cast<size_t>(y) * stride + x];
+                px = static_cast<uint8_t>(std::lround(px * f));
+            }
+        }
+    }
+
     NirFrameTruth truth;
     for (const SceneMarker& m : scene.markers) {
         MarkerTruth mt;
@@ -156,7 +213,19 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
         }
         const double z = mt.position_nir_mm.z();
         const double r_px = rig_.nir.fx_px * scenario_.marker_radius_mm / z;
-        const double blur_px = rig_.nir.fx_px * scene.layer_blur_mm / z;
+        // Share of the dome's disk under the cover (golden-angle samples): its light is dimmed
+        // there, per pixel, and blurred by the cover's scatter in proportion.
+        double cover_share = 0;
+        if (cover) {
+            int in = 0;
+            for (int k = 0; k < 64; ++k) {
+                const double a = k * 2.399963, rr = r_px * std::sqrt((k + 0.5) / 64.0);
+                if (covered(mt.pixel.x() + rr * std::cos(a), mt.pixel.y() + rr * std::sin(a))) ++in;
+            }
+            cover_share = in / 64.0;
+        }
+        const double blur_mm = std::hypot(scene.layer_blur_mm, cover_share * scene.cover_blur_mm);
+        const double blur_px = rig_.nir.fx_px * blur_mm / z;
         const double sigma = std::sqrt(kOpticsSigmaPx * kOpticsSigmaPx + blur_px * blur_px);
         const int half = static_cast<int>(std::ceil(r_px + 3.0 * sigma + 2.0));
         const int x0 = static_cast<int>(std::floor(mt.pixel.x())) - half;
@@ -188,15 +257,17 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
         mt.peak_dn = std::min(255.0, peak * amplitude * signal_scale_);
         // Visibility: share of the dome's disk not under the shaft.
         if (shaft) {
-            int covered = 0, total = 0;
+            int under_shaft = 0, total = 0;
             for (int k = 0; k < 64; ++k) {
                 const double a = k * 2.399963, rr = r_px * std::sqrt((k + 0.5) / 64.0);
                 const Eigen::Vector2d p = mt.pixel + rr * Eigen::Vector2d(std::cos(a), std::sin(a));
                 ++total;
-                if (shaft_distance(p) < shaft_r_px) ++covered;
+                if (shaft_distance(p) < shaft_r_px) ++under_shaft;
             }
-            mt.visibility = 1.0 - static_cast<double>(covered) / total;
+            mt.visibility = 1.0 - static_cast<double>(under_shaft) / total;
         }
+        // Under a cover: the light that comes through, relative (a marker under 1 mm of blood is hidden).
+        if (cover) mt.visibility *= 1.0 - cover_share * (1.0 - scene.cover_transmission);
         // Compose with the background (fluorescence adds), with fresh noise.
         for (int y = 0; y < ww; ++y) {
             const int iy = y0 + y;
@@ -207,7 +278,10 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
                 const float v = window_[static_cast<size_t>(y) * ww + x];
                 if (v < 1e-4f) continue;
                 const size_t i = static_cast<size_t>(iy) * w + ix;
-                const float ref = static_cast<float>(background_ref_[i] * transmission + amplitude * v);
+                const bool under = cover && covered(ix, iy);
+                const double through = under ? scene.cover_transmission : 1.0;
+                const double bg = under ? scene.cover_background_factor : 1.0;
+                const float ref = static_cast<float>(background_ref_[i] * transmission * bg + amplitude * v * through);
                 out[static_cast<size_t>(iy) * stride + ix] =
                     static_cast<uint8_t>(noisy(ref, noise_.at(marker_noise, i)));
             }

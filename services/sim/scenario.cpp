@@ -21,7 +21,10 @@ void ScenarioOptions::declare(ConfigSchema& s) {
           "breathing / cardiac peak-to-peak amplitude, mm", 0.0, 30.0);
     s.add("motion.breathing_period_s", &breathing_period_s, "breathing period, s", 1.0, 20.0);
     s.add("motion.cardiac_period_s", &cardiac_period_s, "cardiac period, s", 0.3, 3.0);
-    s.add("occlusion.kind", &occlusion, "what covers the markers", {"none", "blood", "tissue", "tool_pass"});
+    s.add("occlusion.kind", &occlusion,
+          "what covers the markers: a blood film or a tissue layer over the whole view, an instrument shaft that "
+          "crosses it (tool_pass), a blood splash on the surface (splash) or a fold of tissue over it (fold), for a while",
+          {"none", "blood", "tissue", "tool_pass", "splash", "fold"});
     s.add("occlusion.blood_transmission", &blood_transmission, "NIR transmission of the blood film", 0.0, 1.0);
     s.add("occlusion.blood_blur_mm", &blood_blur_mm, "blood scatter blur sigma, mm", 0.0, 5.0);
     s.add("occlusion.tissue_transmission", &tissue_transmission, "NIR transmission of 1.3 mm tissue", 0.0, 1.0);
@@ -30,6 +33,31 @@ void ScenarioOptions::declare(ConfigSchema& s) {
           0.0, 1e6);
     s.add("occlusion.tool_pass_speed_mm_s", &tool_pass_speed_mm_s, "tool_pass: shaft speed, mm/s", 0.1, 500.0);
     s.add("occlusion.tool_shaft_radius_mm", &tool_shaft_radius_mm, "tool_pass: shaft radius, mm", 0.5, 10.0);
+    s.add("occlusion.tool_pass_angle_deg", &tool_pass_angle_deg,
+          "tool_pass: shaft direction about the world z axis, degrees (0: along y, crossing along +x; 180: crossing "
+          "along -x)", -360.0, 360.0);
+    s.add("occlusion.tool_pass_height_mm", &tool_pass_height_mm, "tool_pass: shaft axis above the markers, mm", 1.0,
+          200.0);
+    s.add("occlusion.start_s", &occlusion_start_s, "splash, fold: when it comes, s", 0.0, 1e6);
+    s.add("occlusion.duration_s", &occlusion_duration_s,
+          "splash, fold: how long it covers, s (a splash is then washed off over 0.5 s; a fold goes back)", 0.0, 1e6);
+    s.add("occlusion.splash_x_mm", &splash_x_mm, "splash: centre on the fixture / patch (its frame), x, mm", -100.0,
+          100.0);
+    s.add("occlusion.splash_y_mm", &splash_y_mm, "splash: ... y, mm", -100.0, 100.0);
+    s.add("occlusion.splash_radius_mm", &splash_radius_mm, "splash: radius, mm", 0.5, 50.0);
+    s.add("occlusion.splash_thickness_mm", &splash_thickness_mm,
+          "splash: thickness of whole blood, mm; NIR transmission exp(-2 mu_eff d), excitation in and emission out, "
+          "mu_eff = 1.65 / mm at 804 nm", 0.0, 10.0);
+    s.add("occlusion.fold_angle_deg", &fold_angle_deg,
+          "fold: the direction (fixture / patch frame, about its z) in which the flap's edge comes over it, degrees",
+          -360.0, 360.0);
+    s.add("occlusion.fold_reach_mm", &fold_reach_mm,
+          "fold: how far past the fixture's centre the edge comes, mm (negative: short of it)", -50.0, 50.0);
+    s.add("occlusion.fold_speed_mm_s", &fold_speed_mm_s, "fold: speed of its edge, coming and going, mm/s", 1.0,
+          1000.0);
+    s.add("occlusion.fold_thickness_mm", &fold_thickness_mm,
+          "fold: thickness of the flap (muscle), mm; NIR transmission exp(-2 mu_eff d), mu_eff = 0.29 / mm", 0.0,
+          30.0);
     s.add("board.enabled", &board_enabled, "show the 11 x 10 checkerboard (5 mm squares)");
     s.add("board.poses", &board_poses, "board poses 'x y z rx ry rz' (mm, degrees, world), cycled; '... hold S': this pose for S seconds instead of pose_period_s");
     s.add("board.pose_period_s", &board_pose_period_s, "time per board pose (unless it has its own 'hold S'), s", 0.05, 3600.0);

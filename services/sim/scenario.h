@@ -34,7 +34,7 @@ struct ScenarioOptions {
     double cardiac_period_s = 0.8;
 
     // Occlusion.
-    std::string occlusion = "none";      // none, blood, tissue, tool_pass
+    std::string occlusion = "none";      // none, blood, tissue, tool_pass, splash, fold
     double blood_transmission = 0.85;    // NIR transmission of the blood film (also attenuates background)
     double blood_blur_mm = 0.15;         // scatter blur (Gaussian sigma, mm)
     double tissue_transmission = 0.70;   // 1.3 mm porcine bowel
@@ -42,6 +42,19 @@ struct ScenarioOptions {
     double tool_pass_start_s = 2.0;      // tool_pass: when the shaft starts crossing
     double tool_pass_speed_mm_s = 20.0;
     double tool_shaft_radius_mm = 4.0;
+    double tool_pass_angle_deg = 0.0;    // shaft direction about the world z axis (0: along y, crossing along +x)
+    double tool_pass_height_mm = 25.0;   // shaft axis above the markers
+    // splash / fold: an event that covers part of the fixture or patch for a while.
+    double occlusion_start_s = 2.0;
+    double occlusion_duration_s = 1.0;   // covered this long (splash: then washed off over 0.5 s)
+    double splash_x_mm = 0.0;            // splash centre on the fixture / patch (its frame)
+    double splash_y_mm = 0.0;
+    double splash_radius_mm = 6.0;
+    double splash_thickness_mm = 1.0;    // of whole blood: transmission exp(-2 mu_eff d)
+    double fold_angle_deg = 0.0;         // fold: the direction (fixture frame) the flap's edge moves in
+    double fold_reach_mm = 0.0;          // ... how far past the fixture's centre the edge comes
+    double fold_speed_mm_s = 40.0;       // ... how fast it comes and goes
+    double fold_thickness_mm = 4.0;      // ... of tissue (muscle): transmission exp(-2 mu_eff d)
 
     // Calibration board (5 mm squares, 11 x 10).
     bool board_enabled = false;

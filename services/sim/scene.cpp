@@ -1,5 +1,6 @@
 #include "scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -253,13 +254,52 @@ SceneState scene_at(const ScenarioOptions& s, const Rig& rig, double t) {
         st.layer_transmission = s.tissue_transmission;
         st.layer_blur_mm = s.tissue_blur_mm;
     } else if (s.occlusion == "tool_pass") {
-        // A shaft along world y, 25 mm above the markers, crossing along +x.
+        // A shaft above the markers (along world y at angle 0), crossing at right angles to itself
+        // (along +x at angle 0), from 60 mm before the fixture's centre.
         st.shaft_present = true;
         st.shaft_radius_mm = s.tool_shaft_radius_mm;
-        st.shaft_direction_world = Eigen::Vector3d(0, 1, 0);
+        const double a = s.tool_pass_angle_deg * kPi / 180.0;
+        st.shaft_direction_world = Eigen::Vector3d(-std::sin(a), std::cos(a), 0);
+        const Eigen::Vector3d across(std::cos(a), std::sin(a), 0);
         const double x = -60.0 + s.tool_pass_speed_mm_s * (t - s.tool_pass_start_s);
-        st.shaft_point_world = kWorkCenter + m.offset_mm + Eigen::Vector3d(x, 0, 25.0);
+        st.shaft_point_world = kWorkCenter + m.offset_mm + x * across + Eigen::Vector3d(0, 0, s.tool_pass_height_mm);
         if (t < s.tool_pass_start_s) st.shaft_present = false;
+    } else if (s.occlusion == "splash" || s.occlusion == "fold") {
+        const double since = t - s.occlusion_start_s;
+        const Eigen::Matrix3d R = st.world_T_tool.linear();
+        st.cover_normal_world = R * Eigen::Vector3d::UnitZ();
+        if (s.occlusion == "splash" && since >= 0) {
+            // Lands at once; washed off (irrigation) over 0.5 s after its duration: thinner, then gone.
+            const double wash = std::clamp((since - s.occlusion_duration_s) / 0.5, 0.0, 1.0);
+            if (wash < 1.0) {
+                st.cover = SceneState::Cover::kDisc;
+                st.cover_point_world = st.world_T_tool * Eigen::Vector3d(s.splash_x_mm, s.splash_y_mm, 0.0);
+                st.cover_radius_mm = s.splash_radius_mm;
+                const double d = s.splash_thickness_mm * (1.0 - wash);
+                st.cover_transmission = std::exp(-2.0 * kBloodMuEffPerMm * d);
+                st.cover_blur_mm = 0.5 * d;  // forward scatter (g 0.989): a blur of about half the depth
+                st.cover_background_factor = 0.5 + 0.5 * std::exp(-2.0 * d);  // blood reflects less than tissue
+            }
+        } else if (s.occlusion == "fold" && since >= 0) {
+            // The flap's edge comes from 40 mm before the centre to fold_reach_mm past it, stays, goes back.
+            const double from = -40.0, to = s.fold_reach_mm, travel = std::max(0.0, to - from);
+            const double come = travel / s.fold_speed_mm_s;
+            double edge = from;
+            if (since < come) edge = from + s.fold_speed_mm_s * since;
+            else if (since < come + s.occlusion_duration_s) edge = to;
+            else edge = to - s.fold_speed_mm_s * (since - come - s.occlusion_duration_s);
+            if (edge > from) {
+                const double a = s.fold_angle_deg * kPi / 180.0;
+                const Eigen::Vector3d dir(std::cos(a), std::sin(a), 0);
+                st.cover = SceneState::Cover::kHalfPlane;
+                st.cover_axis_world = R * dir;
+                st.cover_along_world = R * Eigen::Vector3d(-dir.y(), dir.x(), 0);
+                st.cover_point_world = st.world_T_tool * Eigen::Vector3d(edge * dir.x(), edge * dir.y(), 0.0);
+                st.cover_transmission = std::exp(-2.0 * kMuscleMuEffPerMm * s.fold_thickness_mm);
+                st.cover_blur_mm = 0.3 * s.fold_thickness_mm;
+                st.cover_background_factor = 1.0;
+            }
+        }
     }
     if (s.board_enabled && !s.board_poses.empty()) {
         const int index = board_pose_index(s, t);

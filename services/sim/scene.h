@@ -71,7 +71,28 @@ struct SceneState {
     // Occlusion layer over the markers (blood / tissue).
     double layer_transmission = 1.0;
     double layer_blur_mm = 0.0;
+    // A cover over part of the surface (splash: a disc of blood; fold: a flap
+    // of tissue up to a straight edge), in the world frame, on the surface.
+    enum class Cover { kNone, kDisc, kHalfPlane };
+    Cover cover = Cover::kNone;
+    Eigen::Vector3d cover_point_world{0, 0, 0};   // disc centre, or a point on the edge
+    Eigen::Vector3d cover_axis_world{1, 0, 0};    // half-plane: points from the covered side across the edge
+    Eigen::Vector3d cover_along_world{0, 1, 0};   // ... along the edge
+    Eigen::Vector3d cover_normal_world{0, 0, 1};  // the surface's normal (the disc's plane)
+    double cover_radius_mm = 0.0;
+    double cover_transmission = 1.0;              // of a marker's light under it
+    double cover_blur_mm = 0.0;                   // scatter blur of a marker under it (sigma)
+    double cover_background_factor = 1.0;         // the background under it, relative
 };
+
+// NIR effective attenuation (sqrt(3 mu_a (mu_a + mu_s'))), per mm: whole blood
+// at 804 nm (mu_a 0.648 / mm, mu_s 68.5 / mm, g 0.989: Roggan et al., "Optical
+// properties of circulating human blood in the wavelength range 400-2500 nm",
+// J Biomed Opt 4(1) 1999) and muscle (mu_a 0.054 / mm, mu_s' 0.467 / mm:
+// Bashkatov et al., "Optical properties of skin, subcutaneous, and muscle
+// tissues: a review", J Innov Opt Health Sci 4(1) 2011, Table 1).
+constexpr double kBloodMuEffPerMm = 1.65;
+constexpr double kMuscleMuEffPerMm = 0.29;
 
 // Marker layout in the tool frame (grid, centred).
 std::vector<Eigen::Vector2d> marker_layout(const ScenarioOptions& scenario);

@@ -171,6 +171,99 @@ TEST(NirRenderer, PassingShaftHidesMarkers) {
     for (double v : min_visibility) EXPECT_EQ(v, 0.0);
 }
 
+// A shaft at an angle crosses at right angles to itself: at 0 degrees it comes
+// from -x, at 180 from +x, at 90 from -y; the markers on that side go first.
+TEST(NirRenderer, ShaftAngleSetsTheCrossingDirection) {
+    ScenarioOptions s = noise_free();
+    s.occlusion = "tool_pass";
+    s.motion_path = "static";
+    s.tool_pass_start_s = 0.0;
+    s.tool_pass_speed_mm_s = 20.0;
+    const Rig rig = make_rig(s);
+    const SceneState st = scene_at(s, rig, 0.0);
+    const auto first_hidden = [&](double angle) {
+        ScenarioOptions a = s;
+        a.tool_pass_angle_deg = angle;
+        NirRenderer r(a, rig);
+        std::vector<uint8_t> px(2048 * 1088);
+        for (double t = 2.0; t <= 4.0; t += 0.05) {
+            const NirFrameTruth f = r.render(scene_at(a, rig, t), 50000, 40, 0, px.data(), 2048);
+            for (const auto& m : f.markers) {
+                if (m.visibility < 0.5) return st.markers[m.id].position_world_mm;
+            }
+        }
+        return Eigen::Vector3d(0, 0, 0);
+    };
+    const Eigen::Vector3d centre = (st.markers[0].position_world_mm + st.markers[3].position_world_mm) / 2;
+    EXPECT_LT((first_hidden(0) - centre).x(), 0.0);
+    EXPECT_GT((first_hidden(180) - centre).x(), 0.0);
+    EXPECT_LT((first_hidden(90) - centre).y(), 0.0);
+}
+
+// A blood splash (1 mm of whole blood, 6 mm radius) on one marker hides it:
+// its light through exp(-2 x 1.65) = 4 %, its truth's visibility as low; the
+// others stay; washed off after its duration, all are back.
+TEST(NirRenderer, BloodSplashHidesTheMarkersUnderIt) {
+    ScenarioOptions s = noise_free();
+    s.motion_path = "static";
+    s.occlusion = "splash";
+    s.occlusion_start_s = 1.0;
+    s.occlusion_duration_s = 1.0;
+    const auto layout = marker_layout(s);
+    s.splash_x_mm = layout[0].x();
+    s.splash_y_mm = layout[0].y();
+    s.splash_radius_mm = 0.6 * s.marker_spacing_mm;
+    const Frame before = render(s, 0.5), during = render(s, 1.5), washed = render(s, 2.6);
+    const Frame bare = render(s, 1.5, 50000, 40, false);
+    for (const auto& m : before.truth.markers) EXPECT_EQ(m.visibility, 1.0);
+    for (const auto& m : washed.truth.markers) EXPECT_EQ(m.visibility, 1.0);
+    EXPECT_LT(during.truth.markers[0].visibility, 0.05);
+    for (size_t k = 1; k < during.truth.markers.size(); ++k) EXPECT_EQ(during.truth.markers[k].visibility, 1.0);
+    const Blob hidden = measure(during, bare, during.truth.markers[0].pixel);
+    const Blob free = measure(before, render(s, 0.5, 50000, 40, false), before.truth.markers[0].pixel);
+    EXPECT_LT(hidden.sum, 0.08 * free.sum);
+    // The blood darkens the background under it.
+    const Eigen::Vector2d p = during.truth.markers[0].pixel;
+    const Frame bare_before = render(s, 0.5, 50000, 40, false);
+    double in = 0, out = 0;
+    for (int dy = -3; dy <= 3; ++dy) {
+        for (int dx = -3; dx <= 3; ++dx) {
+            const size_t i = static_cast<size_t>(std::lround(p.y()) + dy) * 2048 + std::lround(p.x()) + dx;
+            in += bare.pixels[i];
+            out += bare_before.pixels[i];
+        }
+    }
+    EXPECT_LT(in, 0.75 * out);
+}
+
+// A fold of tissue (4 mm of muscle) whose edge comes to the fixture's centre
+// covers the markers on one side: dimmed to exp(-2 x 0.29 x 4) = 10 %, and
+// blurred; the other side stays; it goes back after its duration.
+TEST(NirRenderer, TissueFoldCoversOneSideThenGoesBack) {
+    ScenarioOptions s = noise_free();
+    s.motion_path = "static";
+    s.occlusion = "fold";
+    s.occlusion_start_s = 0.0;
+    s.occlusion_duration_s = 1.0;
+    s.fold_angle_deg = 0.0;  // the edge comes along the fixture's +x
+    s.fold_reach_mm = 0.0;
+    s.fold_speed_mm_s = 40.0;
+    // 40 mm at 40 mm/s: over the centre at 1 s, there until 2 s, gone at 3 s.
+    const Frame during = render(s, 1.5), after = render(s, 3.2);
+    const auto layout = marker_layout(s);
+    int covered = 0;
+    for (const auto& m : during.truth.markers) {
+        if (layout[m.id].x() < 0) {
+            EXPECT_NEAR(m.visibility, std::exp(-2 * 0.29 * 4), 0.01);
+            ++covered;
+        } else {
+            EXPECT_EQ(m.visibility, 1.0);
+        }
+    }
+    EXPECT_EQ(covered, 2);
+    for (const auto& m : after.truth.markers) EXPECT_EQ(m.visibility, 1.0);
+}
+
 TEST(NirRenderer, CheckerboardSquaresAreBlackAndWhite) {
     ScenarioOptions s = noise_free();
     s.board_enabled = true;
