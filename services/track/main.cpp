@@ -96,6 +96,12 @@ struct TrackOptions {
         s.add("tracker.size_ratio_max", &t.size_ratio_max, "size test: blob area / marker area upper limit", 1.0, 100.0);
         s.add("tracker.partial_area_ratio", &t.partial_area_ratio, "blobs below this fraction of the marker's area are "
                                                                   "partly hidden: centre trusted less", 0.0, 1.0);
+        s.add("tracker.neighbour_scale_px", &t.neighbour_scale_px,
+              "a hidden marker moves as the markers seen near it do, weighted by exp(-d^2 / 2 s^2) of their distance "
+              "d, px (0: it coasts on its own fading velocity)", 0.0, 1e5);
+        s.add("tracker.size_ratio_min_hidden", &t.size_ratio_min_hidden,
+              "an OCCLUDED or LOST marker takes a blob down to this share of its running area (one coming out from "
+              "under blood, tissue or an instrument is small at first)", 0.0, 1.0);
         s.add("tracker.occluded_velocity_decay", &t.occluded_velocity_decay, "OCCLUDED: velocity factor per unseen frame",
               0.0, 1.0);
         s.add("tracker.click_search_half_px", &t.click_search_half_px, "add-at-pixel: search half size, px", 2.0, 500.0);

@@ -80,7 +80,7 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
             const double half = lost_half(t);
             box = PixelRect::around(t.last_seen.x(), t.last_seen.y(), half, half);
         } else {
-            if (t.state == TrackState::kOccluded) t.x.tail<2>() *= params_.occluded_velocity_decay;
+            if (t.state == TrackState::kOccluded && !t.follows_neighbours) t.x.tail<2>() *= params_.occluded_velocity_decay;
             t.x = F * t.x;
             t.P = F * t.P * F.transpose() + Q;
             const double sigma = std::sqrt(std::max(t.P(0, 0), t.P(1, 1)) + 0.25);
@@ -101,9 +101,11 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
     const double gate2 = params_.gate_sigma * params_.gate_sigma;
     // A blob inside the square box of `half` around where the marker was last
     // seen: feasible, but costlier than any gated match of a predicted marker.
+    // A hidden marker coming out from under blood, tissue or an instrument edge is small at first.
     const auto size_matches = [&](const Track& t, const Blob& b) {
         const double ratio = b.area_px / std::max(1.0, t.area);
-        return ratio >= params_.size_ratio_min && ratio <= params_.size_ratio_max;
+        const double low = t.state == TrackState::kTracking ? params_.size_ratio_min : params_.size_ratio_min_hidden;
+        return ratio >= low && ratio <= params_.size_ratio_max;
     };
     const auto box_cost = [&](const Track& t, const Blob& b, double half) {
         const double du = (b.u - t.last_seen.x()) / half, dv = (b.v - t.last_seen.y()) / half;
@@ -131,6 +133,31 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
         }
     }
     std::vector<int> match = solve_assignment(cost, rows, cols);
+    // A marker seen in the last frame has the better claim on a blob near where it was than a
+    // hidden one whose grown gate reaches it: a TRACKING marker left without a gated blob (it
+    // turned sharply) takes such a blob back from a hidden marker. Otherwise a marker under a fold
+    // of tissue, coasting while its visible neighbour turns, takes the neighbour's blob, and the
+    // whole row shifts by one marker when the rest come back.
+    for (int i = 0; i < rows; ++i) {
+        const Track& t = markers_[i];
+        if (t.state != TrackState::kTracking || match[i] >= 0) continue;
+        int from = -1;
+        double best = kInfeasible;
+        for (int k = 0; k < rows; ++k) {
+            if (match[k] < 0 || markers_[k].state == TrackState::kTracking) continue;
+            const Blob& b = blobs_[match[k]];
+            if (!size_matches(t, b)) continue;
+            const double c = box_cost(t, b, reacquire_half(t));
+            if (c < best) {
+                best = c;
+                from = k;
+            }
+        }
+        if (from < 0) continue;
+        match[i] = match[from];
+        cost[static_cast<size_t>(i) * cols + match[i]] = best;
+        match[from] = -1;
+    }
     // Second stage: a TRACKING marker left without a blob may take one near
     // where it was last seen (a sudden stop or reversal), among the blobs no
     // marker took in the first stage -- so it can never take a neighbour's
@@ -169,10 +196,23 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
 
     std::vector<MarkerObservation> out;
     out.reserve(markers_.size());
+    std::vector<Eigen::Vector2d> seen_before(static_cast<size_t>(rows));
+    std::vector<char> was_tracking(static_cast<size_t>(rows));
+    for (int i = 0; i < rows; ++i) {
+        seen_before[static_cast<size_t>(i)] = markers_[i].last_seen;
+        was_tracking[static_cast<size_t>(i)] = markers_[i].state == TrackState::kTracking;
+    }
     for (int i = 0; i < rows; ++i) {
         Track& t = markers_[i];
         MarkerObservation o;
         o.id = t.id;
+        if (match[i] >= 0 && (t.state != TrackState::kTracking || t.frames_unseen > 0)) {
+            for (int k = 0; k < rows; ++k) {
+                if (k != i && match[k] < 0 && cost[static_cast<size_t>(k) * cols + match[i]] < kInfeasible) {
+                    o.rivals.push_back(markers_[k].id);
+                }
+            }
+        }
         t.blob = match[i];
         if (match[i] >= 0) {
             const Blob& b = blobs_[match[i]];
@@ -233,8 +273,49 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
         o.frames_unseen = t.frames_unseen;
         out.push_back(o);
     }
+    follow_neighbours(out, seen_before, was_tracking, dt);
     if (params_.blob.background_model) learn_background(image, dt);
     return out;
+}
+
+void Tracker2D::follow_neighbours(const std::vector<MarkerObservation>& obs, const std::vector<Eigen::Vector2d>& seen_before,
+                                  const std::vector<char>& was_tracking, double dt) {
+    const double s = params_.neighbour_scale_px;
+    if (!(s > 0)) return;
+    // The motion in this frame of every marker tracked through it (not one found again).
+    std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> moving;  // where it was, how far it went
+    for (size_t i = 0; i < markers_.size(); ++i) {
+        if (obs[i].measured && !obs[i].reacquired && was_tracking[i]) {
+            moving.emplace_back(seen_before[i], markers_[i].last_seen - seen_before[i]);
+        }
+    }
+    for (Track& t : markers_) {
+        t.follows_neighbours = false;
+        if (t.frames_unseen == 0 || moving.empty()) continue;
+        const Eigen::Vector2d at = t.state == TrackState::kLost ? t.last_seen : Eigen::Vector2d(t.x(0), t.x(1));
+        double sum = 0;
+        Eigen::Vector2d shift = Eigen::Vector2d::Zero();
+        for (const auto& [from, d] : moving) {
+            const double w = std::exp(-0.5 * (from - at).squaredNorm() / (s * s));
+            sum += w;
+            shift += w * d;
+        }
+        if (sum < 1e-6) continue;
+        // Its own motion (the velocity this frame's prediction moved it by) counts too, less the
+        // longer it is hidden: a marker that moved unlike the ones seen keeps its way for a while.
+        const bool lost = t.state == TrackState::kLost;
+        const Eigen::Vector2d own = lost ? Eigen::Vector2d::Zero() : Eigen::Vector2d(t.x.tail<2>() * dt);
+        const double w_own = lost ? 0.0 : std::pow(params_.occluded_velocity_decay, static_cast<double>(t.frames_unseen));
+        shift = (shift + w_own * own) / (sum + w_own);
+        t.last_seen += shift;
+        if (!lost) {
+            t.x.head<2>() += shift - own;  // its prediction moved it by `own`: replaced by the blend
+        } else {
+            t.x.head<2>() = t.last_seen;
+        }
+        if (dt > 0) t.x.tail<2>() = shift / dt;
+        t.follows_neighbours = true;
+    }
 }
 
 void Tracker2D::learn_background(const ImageView8& image, double dt) {

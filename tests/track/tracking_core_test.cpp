@@ -264,6 +264,91 @@ TEST(Tracker2D, CrossingMarkersKeepIdentities) {
     }
 }
 
+// Two free markers whose paths cross at right angles, one 6 px a frame
+// along x, the other along y, through the same point 6 frames apart (at
+// closest 25 px, four radii): each keeps its id, measured in every
+// frame; then the same with one of them hidden for 4 frames just after the
+// crossing, where the other passed: it comes back with its own id.
+TEST(Tracker2D, FreeMarkersWhosePathsCrossKeepTheirIds) {
+    for (const bool hide : {false, true}) {
+        Tracker2D tracker;
+        int64_t t = 1'000'000'000;
+        const auto a = [](int k) { return Eigen::Vector2d(100 + 6.0 * k, 200); };
+        const auto b = [](int k) { return Eigen::Vector2d(220, 44 + 6.0 * k); };
+        const auto frame = [&](int k, bool show_b) {
+            TestImage img(400, 400);
+            img.dome(a(k).x(), a(k).y(), 6, 190);
+            if (show_b) img.dome(b(k).x(), b(k).y(), 6, 190);
+            return img;
+        };
+        TestImage first = frame(0, true);
+        const auto ids = tracker.auto_detect(first.view(), t);
+        ASSERT_EQ(ids.size(), 2u);
+        const uint32_t id_b = ids[0], id_a = ids[1];  // reading order: b's row (44) first
+        for (int k = 1; k <= 40; ++k) {
+            const bool show_b = !(hide && k >= 27 && k < 31);
+            TestImage img = frame(k, show_b);
+            const auto obs = tracker.update(img.view(), t += 50'000'000);
+            ASSERT_EQ(obs.size(), 2u);
+            for (const auto& o : obs) {
+                if (o.id == id_b && !show_b) {
+                    EXPECT_FALSE(o.measured) << "frame " << k;
+                    continue;
+                }
+                ASSERT_TRUE(o.measured) << "frame " << k << (hide ? " (b hidden after the crossing)" : "");
+                const Eigen::Vector2d want = o.id == id_a ? a(k) : b(k);
+                EXPECT_NEAR(o.u, want.x(), 0.3) << "frame " << k;
+                EXPECT_NEAR(o.v, want.y(), 0.3) << "frame " << k;
+            }
+        }
+    }
+}
+
+// Three markers on one tissue move together at 6 px a frame; one is hidden
+// for 20 frames (under a splash). It is predicted where its neighbours' motion
+// takes it, not left where its fading velocity stops (70 px behind by then),
+// and comes back with its id; with tracker.neighbour_scale_px 0 it lags.
+TEST(Tracker2D, HiddenMarkerMovesAsItsNeighboursDo) {
+    for (const double scale : {200.0, 0.0}) {
+        Tracker2DParams params;
+        params.neighbour_scale_px = scale;
+        Tracker2D tracker(params);
+        int64_t t = 1'000'000'000;
+        const auto at = [](int k, int m) { return Eigen::Vector2d(60 + 90 * m + 6.0 * k, 150 + 2.0 * k); };
+        const auto frame = [&](int k, bool hide) {
+            TestImage img(500, 300);
+            for (int m = 0; m < 3; ++m) {
+                if (!(hide && m == 1)) img.dome(at(k, m).x(), at(k, m).y(), 8, 190);
+            }
+            return img;
+        };
+        TestImage first = frame(0, false);
+        const auto ids = tracker.auto_detect(first.view(), t);
+        ASSERT_EQ(ids.size(), 3u);
+        double worst = 0;
+        for (int k = 1; k <= 40; ++k) {
+            const bool hide = k >= 10 && k < 30;
+            TestImage img = frame(k, hide);
+            const auto obs = tracker.update(img.view(), t += 50'000'000);
+            for (const auto& o : obs) {
+                if (o.id != ids[1]) continue;
+                if (hide) {
+                    worst = std::max(worst, (Eigen::Vector2d(o.u, o.v) - at(k, 1)).norm());
+                } else if (scale > 0) {
+                    ASSERT_TRUE(o.measured) << "frame " << k;
+                    EXPECT_EQ(o.state, TrackState::kTracking);
+                    EXPECT_NEAR(o.u, at(k, 1).x(), 0.3) << "frame " << k;
+                }
+            }
+        }
+        if (scale > 0) {
+            EXPECT_LT(worst, 2.0);
+        } else {
+            EXPECT_GT(worst, 50.0);
+        }
+    }
+}
+
 // The background model learns only what a marker does not cover: pixels in
 // the band, below the blob threshold, outside every covered circle; a running
 // mean of its views, restarted where a pixel was not seen for too long.
@@ -848,7 +933,9 @@ TEST(Fusion3D, HiddenMarkerPlacedByItsToolFollowsIt) {
     for (int k = 0; k <= 10; ++k) {
         const int64_t s = k * 50'000'000LL;
         f.add_frame(s, project(p, truth(s * 1e-9)), R);
-        if (k == 4) ASSERT_TRUE(f.add_depth(0, 250, 0.3));
+        if (k == 4) {
+            ASSERT_TRUE(f.add_depth(0, 250, 0.3));
+        }
     }
     EXPECT_FALSE(f.add_tool_position(10 * 50'000'000LL, project(p, truth(0.5)), R, truth(0.5).z(), 0.15));
     for (int k = 11; k <= 30; ++k) {  // 1 s hidden, placed by the tool
