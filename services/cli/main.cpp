@@ -430,10 +430,12 @@ int cmd_track(int argc, char** argv) {
                    "Sends a TrackerCommand to the tracker (topic tracking/commands). The tracker acknowledges it in\n"
                    "system/status (counters commands.accepted / commands.rejected / commands.last_id, last_error) and\n"
                    "in its log.");
-    args.positional("ACTION", &action, "add (--at U,V: start a marker on the blob there), remove (--id N), reset, auto");
+    args.positional("ACTION", &action,
+                    "add (--at U,V: start a marker on the blob there), remove (--id N), reset, auto, confirm (--id N: "
+                    "the candidate N is that marker)");
     add_common(args, c);
     args.option("--at", &at, "U,V", "add: pixel of the marker in the NIR image");
-    args.option("--id", &id, "N", "remove: marker id");
+    args.option("--id", &id, "N", "remove, confirm: marker id");
     args.option("--wait", &c.wait_s, "SECONDS", "how long to wait for the tracker (default 5)");
     c.wait_s = 5.0;
     if (auto code = args.parse_or_exit(argc, argv, 2)) return *code;
@@ -454,8 +456,12 @@ int cmd_track(int argc, char** argv) {
         cmd.kind(msg::TRACKER_RESET);
     } else if (action == "auto") {
         cmd.kind(msg::TRACKER_AUTO_DETECT);
+    } else if (action == "confirm") {
+        if (id < 0) return std::cerr << "nirtrack track: confirm needs --id N\n", 2;
+        cmd.kind(msg::TRACKER_CONFIRM);
+        cmd.marker_id(static_cast<uint32_t>(id));
     } else {
-        return std::cerr << "nirtrack track: unknown action '" << action << "' (add, remove, reset, auto)\n", 2;
+        return std::cerr << "nirtrack track: unknown action '" << action << "' (add, remove, reset, auto, confirm)\n", 2;
     }
     auto p = make_participant(c, "track-command");
     if (!p) return std::cerr << "nirtrack track: " << p.message() << "\n", 1;
@@ -480,7 +486,7 @@ void usage(std::ostream& out) {
            "  hz TOPIC      rate, jitter and bandwidth of a topic\n"
            "  status        one row per service from system/status; dead ones flagged\n"
            "  control CAM   change exposure / gain / auto exposure of a capture service\n"
-           "  track ACTION  tracker commands: add --at U,V | remove --id N | reset | auto\n"
+           "  track ACTION  tracker commands: add --at U,V | remove --id N | reset | auto | confirm --id N\n"
            "  launch FILE   run this host's services of a deployment file, restart crashed ones, stop them cleanly\n\n"
            "'nirtrack COMMAND --help' shows the options of a command.\n";
 }

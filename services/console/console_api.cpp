@@ -431,19 +431,19 @@ HttpResponse Console::command(const HttpRequest& request) {
         c.kind(msg::TRACKER_ADD_AT_PIXEL);
         c.u_px(u);
         c.v_px(v);
-    } else if (kind == "remove") {
+    } else if (kind == "remove" || kind == "confirm") {
         if (!body.contains("marker_id") || !body["marker_id"].is_number_integer() || body["marker_id"].get<int64_t>() < 0 ||
             body["marker_id"].get<int64_t>() > 0xffffffffLL) {
             return refuse(400, "'marker_id' (a marker id, an integer >= 0) is missing", &ConsoleCounters::commands_invalid);
         }
-        c.kind(msg::TRACKER_REMOVE);
+        c.kind(kind == "remove" ? msg::TRACKER_REMOVE : msg::TRACKER_CONFIRM);
         c.marker_id(static_cast<uint32_t>(body["marker_id"].get<int64_t>()));
     } else if (kind == "reset") {
         c.kind(msg::TRACKER_RESET);
     } else if (kind == "auto_detect") {
         c.kind(msg::TRACKER_AUTO_DETECT);
     } else {
-        return refuse(400, "unknown kind '" + kind + "': add, remove, reset or auto_detect",
+        return refuse(400, "unknown kind '" + kind + "': add, remove, confirm, reset or auto_detect",
                       &ConsoleCounters::commands_invalid);
     }
     Sent sent;

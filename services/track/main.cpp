@@ -45,6 +45,11 @@ struct TrackOptions {
         s.add("track.mode", &p.mode, "fused: 3D Kalman with late depth at its exposure time; hybrid: paper eq. 4 "
                                      "(latest z, x/y per frame); full_3d: markers once per depth frame",
               {"fused", "hybrid", "full_3d"});
+        s.add("track.reacquire", &p.reacquire,
+              "auto: a marker that reappears is re-acquired by itself (a tool's once its layout confirms it, one on "
+              "no tool once no hidden marker could be it); confirm: it stays MARKER_CANDIDATE until a "
+              "TRACKER_CONFIRM command (nirtrack track confirm --id N) says it is that marker",
+              {"auto", "confirm"});
         s.add("track.init", &p.init, "auto: start a marker on every blob of the first frame that has any; "
                                      "command: only tracking/commands start markers", {"auto", "command"});
         s.add("track.predict_to_publish", &p.predict_to_publish,
@@ -164,6 +169,10 @@ struct TrackOptions {
               "fused mode: a tool's marker that reappears after being hidden gets its identity from the tool's "
               "layout in its last pose, and a blob the tracker gave the wrong marker is relabelled "
               "(docs/tracking.md)");
+        s.add("track.reidentify_free", &p.free_reidentify,
+              "a marker on no tool that comes back where another hidden marker could have been is MARKER_CANDIDATE "
+              "until the markers' own arrangement in the last frame, or the other seen elsewhere, says who it is; a "
+              "blob the tracker gave the wrong marker is relabelled (docs/tracking.md)");
         s.add("tools.pose_z", &p.tool_pnp, "fused mode: every NIR frame, a tool's pose from its markers' centres "
                                            "(its layout's size in the image) gives each marker a z, anchored to the "
                                            "plenoptic depth by an averaged offset");
@@ -225,8 +234,9 @@ int run(ServiceContext& ctx) {
         log_info("tools: " + std::to_string(tools.size()) + " from " + o.tool_file);
     }
     StatusReporter& status = ctx.status;
-    TrackingPipeline pipeline(o.pipeline, std::move(tools),
-                              [&status](const std::string& name, uint64_t d) { status.add_count(name, d); });
+    TrackingPipeline pipeline(
+        o.pipeline, std::move(tools), [&status](const std::string& name, uint64_t d) { status.add_count(name, d); },
+        [&status](const std::string& name, uint64_t v) { status.set_count(name, v); });
     RateLimitedLog frame_log, depth_log, calibration_log;
     auto calibration_sample = [&](const Status& st, const std::string& what) {
         if (!st) {

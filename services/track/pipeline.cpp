@@ -26,8 +26,10 @@ msg::MarkerState to_msg(TrackState s) {
 std::string seq_text(const msg::Header& h) { return "seq " + std::to_string(h.seq()); }
 }  // namespace
 
-TrackingPipeline::TrackingPipeline(PipelineOptions options, std::vector<ToolDefinition> tools, Counter counter)
-    : options_(std::move(options)), counter_(std::move(counter)), tracker_(options_.tracker), tools_(std::move(tools)) {
+TrackingPipeline::TrackingPipeline(PipelineOptions options, std::vector<ToolDefinition> tools, Counter counter,
+                                   Gauge gauge)
+    : options_(std::move(options)), counter_(std::move(counter)), gauge_(std::move(gauge)), tracker_(options_.tracker),
+      tools_(std::move(tools)) {
     if (options_.init != "auto") auto_init_done_ = true;
 }
 
@@ -192,6 +194,7 @@ void TrackingPipeline::apply_commands(const ImageView8& view, int64_t stamp, Fra
             case msg::TRACKER_RESET:
                 tracker_.reset();
                 markers_.clear();
+                free_arrangement_.clear();
                 tools_.forget_matches();
                 tool_states_.clear();
                 r.accepted = true;
@@ -201,6 +204,24 @@ void TrackingPipeline::apply_commands(const ImageView8& view, int64_t stamp, Fra
                 const auto ids = tracker_.auto_detect(view, stamp);
                 r.accepted = true;
                 r.message = who + ": auto-detect started " + std::to_string(ids.size()) + " marker(s)";
+                break;
+            }
+            case msg::TRACKER_CONFIRM: {
+                const auto it = markers_.find(c.marker_id());
+                const std::string id = std::to_string(c.marker_id());
+                if (it == markers_.end()) {
+                    r.message = who + ": unknown marker id " + id;
+                    count("commands.unknown_id");
+                } else if (it->second.identity_known()) {
+                    r.message = who + ": marker " + id + " is not a candidate";
+                } else {
+                    it->second.awaiting_confirmation = false;
+                    it->second.identity_confirmed = true;
+                    it->second.rivals.clear();
+                    r.accepted = true;
+                    r.message = who + ": marker " + id + " confirmed";
+                    count("tracking.confirmed_by_command");
+                }
                 break;
             }
             default:
@@ -216,8 +237,8 @@ void TrackingPipeline::fill_marker(msg::Marker& m, uint32_t id, const MarkerStat
                                    const Eigen::Matrix3d* cov, msg::DepthSource source, int64_t depth_stamp,
                                    int64_t frame_stamp) const {
     m.id(id);
-    m.state(s.state == TrackState::kTracking && s.on_tool && !s.identity_confirmed ? msg::MARKER_CANDIDATE
-                                                                                   : to_msg(s.state));
+    const bool candidate = s.state == TrackState::kTracking && !s.identity_known();
+    m.state(candidate ? msg::MARKER_CANDIDATE : to_msg(s.state));
     m.u_px(s.last_uv_raw.x());
     m.v_px(s.last_uv_raw.y());
     m.u_undistorted_px(s.last_uv.x());
@@ -294,6 +315,7 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
     }
     const bool ready = three_d_ready_locked();
     if (ready && options_.mode == "fused" && options_.tool_reidentify) reidentify_tools(obs, stamp);
+    if (options_.free_reidentify) reidentify_free(obs);
     const bool depth = ready && last_depth_stamp_ns_ != 0;
     const int64_t now = options_.publish_clock ? options_.publish_clock() : realtime_ns();
     const int64_t publish_stamp = options_.predict_to_publish ? std::max(now, stamp) : stamp;
@@ -308,12 +330,18 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
     for (const MarkerObservation& o : obs) {
         MarkerState3D& s = markers_[o.id];
         const bool on_tool = on_a_tool(o.id);
+        const bool known = s.filter != nullptr;  // not its first frame
         if (!s.filter) {
             s.filter = std::make_unique<MarkerFilter3D>(fusion_for(on_tool));
             s.on_tool = on_tool;
         } else if (on_tool != s.on_tool) {  // a tool's match was made or forgotten
             s.filter->set_params(fusion_for(on_tool));
             s.on_tool = on_tool;
+        }
+        // Back after a gap, where re-acquisition waits for a person: a candidate until confirmed.
+        if (options_.reacquire == "confirm" && o.measured && known && (o.reacquired || !s.measured)) {
+            if (!s.awaiting_confirmation) count("tracking.awaiting_confirmation");
+            s.awaiting_confirmation = true;
         }
         s.state = o.state;
         s.measured = o.measured;
@@ -367,11 +395,16 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
         }
         fill_marker(m, o.id, s, have ? &p : nullptr, have ? &cov : nullptr, source, depth_stamp, stamp);
         // A candidate's position is not its id's: no tool fit or depth request takes it.
-        if (have && o.state != TrackState::kLost && s.identity_confirmed) {
+        if (have && o.state != TrackState::kLost && s.identity_known()) {
             positions[o.id] = p;
             z_sigma[o.id] = std::sqrt(std::max(0.0, cov(2, 2)));
         }
         if (out.markers.markers().size() < 256) out.markers.markers().push_back(m);
+    }
+    if (gauge_) {
+        uint64_t candidates = 0;
+        for (const msg::Marker& m : out.markers.markers()) candidates += m.state() == msg::MARKER_CANDIDATE;
+        gauge_("tracking.candidates", candidates);
     }
     if (depth && static_cast<double>(stamp - last_depth_stamp_ns_) * 1e-6 > options_.depth_stale_ms) {
         count("depth.stale_frames");
@@ -384,6 +417,112 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
     fill_tools(positions, tool_header, out);
     fill_requests(positions, z_sigma, out.markers.header(), out);
     return Status::ok();
+}
+
+// Markers on no tool have no layout file, but they sit on one tissue: their
+// arrangement in the last frame (hidden ones where the 2D tracker predicted
+// them, moving with the markers seen near them) is their layout. A marker
+// that came back where other markers, hidden or just lost, could have been
+// (Tracker2D's rivals) is a candidate; the seen markers are placed on that
+// arrangement (reidentify.h: with a confirmed one, by its offset; with none,
+// every placement with its own translation, taken if it alone fits), which
+// confirms or relabels them. A rival seen elsewhere with its identity known
+// also clears a candidate.
+void TrackingPipeline::reidentify_free(std::vector<MarkerObservation>& obs) {
+    std::vector<MarkerObservation*> free;
+    for (MarkerObservation& o : obs) {
+        if (!on_a_tool(o.id)) free.push_back(&o);
+    }
+    bool candidates = false;
+    for (MarkerObservation* o : free) {
+        MarkerState3D& s = markers_[o->id];
+        if (s.filter && o->measured && !o->rivals.empty()) {
+            if (s.identity_confirmed) count("tracking.suspected_swaps");
+            s.identity_confirmed = false;
+            s.rivals.insert(o->rivals.begin(), o->rivals.end());
+        }
+        candidates = candidates || (o->measured && !s.identity_confirmed);
+    }
+    // The arrangement: the last frame in which every one of them was seen, whole, with its
+    // identity known (a hidden marker's prediction drifts from it; the tissue mostly translates).
+    const auto remember_arrangement = [&] {
+        if (free.size() < 2) return;
+        for (const MarkerObservation* o : free) {
+            if (!o->measured || o->partial || o->state != TrackState::kTracking || !markers_[o->id].identity_confirmed) return;
+        }
+        free_arrangement_.clear();
+        for (const MarkerObservation* o : free) free_arrangement_[o->id] = undistort(o->u, o->v);
+    };
+    if (!candidates) {
+        remember_arrangement();
+        return;
+    }
+    for (auto it = free_arrangement_.begin(); it != free_arrangement_.end();) {  // removed since
+        const bool alive = std::any_of(free.begin(), free.end(), [&](const MarkerObservation* o) { return o->id == it->first; });
+        it = alive ? std::next(it) : free_arrangement_.erase(it);
+    }
+    std::vector<LayoutSlot> slots;
+    std::map<uint32_t, Eigen::Vector2d> measured;
+    std::set<uint32_t> unconfirmed;
+    double spacing = 1e300;
+    for (const auto& [id, uv] : free_arrangement_) {
+        slots.push_back({id, uv});
+        for (size_t j = 0; j + 1 < slots.size(); ++j) spacing = std::min(spacing, (slots[j].predicted - uv).norm());
+    }
+    for (MarkerObservation* o : free) {
+        const MarkerState3D& s = markers_[o->id];
+        if (!free_arrangement_.count(o->id)) continue;
+        if (!o->measured || (o->partial && !s.identity_confirmed)) continue;
+        measured[o->id] = undistort(o->u, o->v);
+        if (!s.identity_confirmed) unconfirmed.insert(o->id);
+    }
+    if (slots.size() >= 2 && !unconfirmed.empty()) {
+        const ReidentifyResult r = reidentify_on_layout(slots, measured, unconfirmed, 0.35 * spacing);
+        std::map<uint32_t, uint32_t> changed;
+        bool applied = true;
+        if (!r.relabel.empty()) {
+            const auto done = tracker_.relabel(r.relabel);
+            applied = done.has_value();
+            if (done) {
+                changed = *done;
+                count("tracking.reidentified", r.relabel.size());
+                count("tracking.suspected_swaps");  // the 2D tracker's, undone
+            }
+        }
+        if (applied) {
+            for (MarkerObservation* o : free) {
+                const bool confirmed = r.confirmed.count(o->id) > 0;
+                if (const auto c = changed.find(o->id); c != changed.end()) {
+                    o->id = c->second;
+                    o->reacquired = true;  // its 3D filter restarts its motion
+                }
+                if (confirmed) {
+                    MarkerState3D& s = markers_[o->id];
+                    s.identity_confirmed = true;
+                    s.rivals.clear();
+                    count("tracking.identity_confirmed");
+                }
+            }
+        }
+    }
+    // A rival seen elsewhere, itself known, is not this one; gone, it is not either.
+    std::set<uint32_t> known, alive;
+    for (const MarkerObservation& o : obs) {
+        alive.insert(o.id);
+        if (o.measured && markers_[o.id].identity_confirmed) known.insert(o.id);
+    }
+    for (MarkerObservation* o : free) {
+        MarkerState3D& s = markers_[o->id];
+        if (s.identity_confirmed || s.rivals.empty()) continue;
+        for (auto it = s.rivals.begin(); it != s.rivals.end();) {
+            it = known.count(*it) || !alive.count(*it) ? s.rivals.erase(it) : std::next(it);
+        }
+        if (s.rivals.empty()) {
+            s.identity_confirmed = true;
+            count("tracking.identity_confirmed");
+        }
+    }
+    remember_arrangement();
 }
 
 void TrackingPipeline::reidentify_tools(std::vector<MarkerObservation>& obs, int64_t stamp) {
@@ -444,6 +583,7 @@ void TrackingPipeline::reidentify_tools(std::vector<MarkerObservation>& obs, int
             if (done) {
                 changed = *done;
                 count("tracking.reidentified", r.relabel.size());
+                count("tracking.suspected_swaps");  // the 2D tracker's, undone
             }
         }
         std::set<uint32_t> still = unconfirmed;
@@ -662,7 +802,7 @@ std::map<uint32_t, Eigen::Vector2d> TrackingPipeline::tool_centres(const ToolDef
         const auto it = markers_.find(static_cast<uint32_t>(id));
         // A marker whose identity is not confirmed would make a pose of a wrong one (a square
         // layout with two ids swapped fits as well, turned by 90 degrees).
-        if (it == markers_.end() || !it->second.filter || !it->second.identity_confirmed) continue;
+        if (it == markers_.end() || !it->second.filter || !it->second.identity_known()) continue;
         std::optional<Eigen::Vector2d> uv;
         if (at) uv = it->second.filter->uv_at(*at);
         else if (it->second.used_uv) uv = it->second.last_uv;

@@ -19,6 +19,7 @@
 #include <deque>
 #include <functional>
 #include <map>
+#include <set>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -45,6 +46,9 @@ struct PipelineOptions {
     // acceleration noise along z (fusion.accel_mm_s2 stays across). 0: the same.
     double free_accel_z_mm_s2 = 10.0;
     std::string mode = "fused";           // fused, hybrid, full_3d
+    // auto: a marker that reappears is re-acquired by itself (a tool's once its layout
+    // confirms it); confirm: it stays a candidate until a TRACKER_CONFIRM command says who it is.
+    std::string reacquire = "auto";
     std::string init = "auto";            // auto: detect every blob on the first frame that has any; command
     bool predict_to_publish = false;      // positions predicted to the publish time
     // The publish time predict_to_publish predicts to; empty: the host clock
@@ -89,6 +93,9 @@ struct PipelineOptions {
     // Fused mode: a tool's marker that reappears after being hidden gets its
     // identity from the tool's layout in its last pose (reidentify.h).
     bool tool_reidentify = true;
+    // A marker on no tool that came back where another could have been is a candidate until
+    // the markers' own arrangement (or the other seen elsewhere) says who it is.
+    bool free_reidentify = true;
     bool tool_pnp = true;
     int tool_pnp_min_markers = 4;
     double tool_pnp_sigma_mm = 0.15;      // a pose's z is fused with at least this noise
@@ -144,8 +151,10 @@ struct DepthOutputs {
 class TrackingPipeline {
 public:
     using Counter = std::function<void(const std::string& name, uint64_t delta)>;
+    using Gauge = std::function<void(const std::string& name, uint64_t value)>;  // a value now, not a count
 
-    TrackingPipeline(PipelineOptions options, std::vector<ToolDefinition> tools, Counter counter = {});
+    TrackingPipeline(PipelineOptions options, std::vector<ToolDefinition> tools, Counter counter = {},
+                     Gauge gauge = {});
     ~TrackingPipeline();
 
     // Calibration: validated; on error the previous value stays in force.
@@ -186,6 +195,13 @@ private:
         // A tool's marker that reappeared is not sure to be itself until its
         // tool's layout says so (reidentify.h).
         bool identity_confirmed = true;
+        // track.reacquire: confirm -- back after a gap, and not confirmed by a command yet.
+        bool awaiting_confirmation = false;
+        // A marker on no tool that came back where other markers, hidden then, could have been
+        // (Tracker2D's rivals): a candidate until each of them is seen elsewhere or gone.
+        std::set<uint32_t> rivals;
+        // Its id can be followed: confirmed by its tool's layout, and by a command where one is asked for.
+        bool identity_known() const { return identity_confirmed && !awaiting_confirmation; }
     };
     // The filter parameters of a marker on a tool or on none.
     FusionParams fusion_for(bool on_tool) const;
@@ -200,6 +216,10 @@ private:
     // Who is who among each tool's reappeared markers, by the tool's layout in
     // its last pose; relabels the 2D tracker and `obs` where they were wrong.
     void reidentify_tools(std::vector<MarkerObservation>& obs, int64_t stamp);
+    // Who is who among markers on no tool that came back (their own arrangement in the last frame).
+    void reidentify_free(std::vector<MarkerObservation>& obs);
+    // Markers on no tool: where each was (undistorted px) in the last frame all were seen and known.
+    std::map<uint32_t, Eigen::Vector2d> free_arrangement_;
     void fill_tools(const std::map<uint32_t, Eigen::Vector3d>& positions, const msg::Header& header, FrameOutputs& out);
     void fill_requests(const std::map<uint32_t, Eigen::Vector3d>& positions, const std::map<uint32_t, double>& z_sigma,
                        const msg::Header& header, FrameOutputs& out);
@@ -213,6 +233,7 @@ private:
 
     PipelineOptions options_;
     Counter counter_;
+    Gauge gauge_;
     mutable std::mutex mutex_;
     Tracker2D tracker_;
     ToolEstimator tools_;

@@ -213,6 +213,98 @@ TEST(Pipeline, CommandsAreAcknowledged) {
     EXPECT_EQ(c.values["commands.rejected"], 2u);
 }
 
+// track.reacquire: confirm -- a marker that comes back is a candidate until
+// a person confirms it; with the default (auto), it is TRACKING at once.
+TEST(Pipeline, ReacquireConfirmKeepsACandidateUntilConfirmed) {
+    for (const std::string mode : {"auto", "confirm"}) {
+        PipelineOptions o;
+        o.reacquire = mode;
+        Counters c;
+        std::map<std::string, uint64_t> gauges;
+        TrackingPipeline p(o, {}, c.fn(), [&](const std::string& n, uint64_t v) { gauges[n] = v; });
+        int64_t t = 1'000'000'000;
+        TestImage one(320, 240);
+        one.dome(100, 120, 10, 190);
+        const auto state_of = [](const FrameOutputs& out, uint32_t id) {
+            for (const auto& m : out.markers.markers()) {
+                if (m.id() == id) return m.state();
+            }
+            return msg::MARKER_LOST;
+        };
+        FrameOutputs out;
+        ASSERT_TRUE(p.process_frame(frame(two_markers(), t), 0, out));
+        ASSERT_EQ(p.marker_count(), 2u);
+        for (int k = 0; k < 4; ++k) ASSERT_TRUE(p.process_frame(frame(one, t += 50'000'000), 0, out = {}));
+        EXPECT_EQ(state_of(out, 1), msg::MARKER_OCCLUDED);
+        ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
+        msg::TrackerCommand confirm;
+        confirm.command_id(7);
+        confirm.kind(msg::TRACKER_CONFIRM);
+        confirm.marker_id(0);
+        p.queue_command(confirm);  // marker 0 never left: not a candidate
+        if (mode == "auto") {
+            EXPECT_EQ(state_of(out, 1), msg::MARKER_TRACKING) << "re-acquired at once, with no rival";
+            EXPECT_EQ(gauges["tracking.candidates"], 0u);
+            continue;
+        }
+        EXPECT_EQ(state_of(out, 1), msg::MARKER_CANDIDATE);
+        EXPECT_EQ(gauges["tracking.candidates"], 1u);
+        EXPECT_EQ(c.values["tracking.awaiting_confirmation"], 1u);
+        ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
+        ASSERT_EQ(out.commands.size(), 1u);
+        EXPECT_FALSE(out.commands[0].accepted);
+        EXPECT_NE(out.commands[0].message.find("not a candidate"), std::string::npos);
+        EXPECT_EQ(state_of(out, 1), msg::MARKER_CANDIDATE);  // still: nobody said who it is
+        confirm.command_id(8);
+        confirm.marker_id(1);
+        p.queue_command(confirm);
+        ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
+        ASSERT_EQ(out.commands.size(), 1u);
+        EXPECT_TRUE(out.commands[0].accepted) << out.commands[0].message;
+        EXPECT_EQ(state_of(out, 1), msg::MARKER_TRACKING);
+        EXPECT_EQ(gauges["tracking.candidates"], 0u);
+        EXPECT_EQ(c.values["tracking.confirmed_by_command"], 1u);
+    }
+}
+
+// Two free markers 50 px apart are hidden; one blob comes back between where
+// they were, in reach of both: it is a candidate (never claimed to be either)
+// until the other is seen elsewhere.
+TEST(Pipeline, FreeMarkerBackWhereAnotherCouldBeIsACandidate) {
+    Counters c;
+    TrackingPipeline p({}, {}, c.fn());
+    int64_t t = 1'000'000'000;
+    TestImage both(320, 240), none(320, 240), middle(320, 240);
+    both.dome(100, 120, 10, 190);
+    both.dome(150, 120, 10, 190);
+    middle.dome(122, 120, 10, 190);
+    FrameOutputs out;
+    const auto states = [&] {
+        std::map<uint32_t, msg::MarkerState> s;
+        for (const auto& m : out.markers.markers()) s[m.id()] = m.state();
+        return s;
+    };
+    for (int k = 0; k < 3; ++k) ASSERT_TRUE(p.process_frame(frame(both, t += 50'000'000), 0, out = {}));
+    ASSERT_EQ(p.marker_count(), 2u);
+    for (int k = 0; k < 4; ++k) ASSERT_TRUE(p.process_frame(frame(none, t += 50'000'000), 0, out = {}));
+    ASSERT_TRUE(p.process_frame(frame(middle, t += 50'000'000), 0, out = {}));
+    auto s = states();
+    const int candidates = (s[0] == msg::MARKER_CANDIDATE) + (s[1] == msg::MARKER_CANDIDATE);
+    EXPECT_EQ(candidates, 1);
+    EXPECT_EQ((s[0] == msg::MARKER_TRACKING) + (s[1] == msg::MARKER_TRACKING), 0);
+    EXPECT_EQ(c.values["tracking.suspected_swaps"], 1u);
+    // Both back where they were: each is seen, so the candidate is known again.
+    TestImage back(320, 240);
+    back.dome(122, 120, 10, 190);
+    back.dome(160, 120, 10, 190);
+    ASSERT_TRUE(p.process_frame(frame(back, t += 50'000'000), 0, out = {}));
+    ASSERT_TRUE(p.process_frame(frame(back, t += 50'000'000), 0, out = {}));
+    s = states();
+    EXPECT_EQ(s[0], msg::MARKER_TRACKING);
+    EXPECT_EQ(s[1], msg::MARKER_TRACKING);
+    EXPECT_GE(c.values["tracking.identity_confirmed"], 1u);
+}
+
 TEST(Pipeline, Mono16FramesTrackOnTheHighByte) {
     TrackingPipeline p({}, {});
     const TestImage img = two_markers();

@@ -262,7 +262,16 @@ function markerRow(m) {
     b.type = 'button';
     b.textContent = 'Remove';
     b.addEventListener('click', () => sendCommand({ kind: 'remove', marker_id: m.id }));
-    cell(tr, '').appendChild(b);
+    const actions = cell(tr, '');
+    actions.appendChild(b);
+    // A candidate (identity not known, or track.reacquire: confirm) is confirmed by the operator.
+    const c = document.createElement('button');
+    c.type = 'button';
+    c.textContent = 'Confirm';
+    c.className = 'confirm';
+    c.title = 'this candidate is marker ' + m.id;
+    c.addEventListener('click', () => sendCommand({ kind: 'confirm', marker_id: m.id }));
+    actions.appendChild(c);
   }
   const p = hasPosition(m) ? m.position_nir_mm : {};
   const values = [String(m.id), shortEnum(m.state, 'MARKER_'), fixed(m.u_px, 1), fixed(m.v_px, 1), fixed(p.x, 2),
@@ -272,6 +281,8 @@ function markerRow(m) {
   tr.cells[1].className = 'text state-' + m.state;
   tr.cells[7].className = 'text';
   tr.dataset.state = m.state;
+  const confirm = tr.querySelector('button.confirm');
+  if (confirm) confirm.hidden = m.state !== 'MARKER_CANDIDATE';
   return tr;
 }
 
@@ -371,7 +382,8 @@ function renderCommands() {
   const fromState = view.state ? view.state.commands : [];
   for (const c of fromState) {
     const what = c.kind === 'add' ? `add at (${fixed(c.u_px, 0)}, ${fixed(c.v_px, 0)})`
-      : c.kind === 'remove' ? `remove marker ${c.marker_id}` : c.kind.replace('auto_detect', 'auto-detect');
+      : c.kind === 'remove' ? `remove marker ${c.marker_id}` : c.kind === 'confirm' ? `confirm marker ${c.marker_id}`
+      : c.kind.replace('auto_detect', 'auto-detect');
     const cls = c.result === 'applied' ? 'good' : c.result === 'rejected' || c.result === 'no answer' ? 'bad' : 'dim';
     items.push({ t: c.sent_ns / 1e6, text: `${what}: ${c.result}${c.message ? ' — ' + c.message : ''}`, cls,
                  id: c.command_id, result: c.result });
