@@ -146,7 +146,9 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
         for (int k = 0; k < rows; ++k) {
             if (match[k] < 0 || markers_[k].state == TrackState::kTracking) continue;
             const Blob& b = blobs_[match[k]];
-            if (!size_matches(t, b)) continue;
+            // Its own blob, partly hidden by the cover the other came out of, may be small.
+            const double ratio = b.area_px / std::max(1.0, t.area);
+            if (ratio < params_.size_ratio_min_hidden || ratio > params_.size_ratio_max) continue;
             const double c = box_cost(t, b, reacquire_half(t));
             if (c < best) {
                 best = c;
