@@ -6,8 +6,10 @@
 # (tools/compare_truth.py): no TRACKING frame of any marker may carry another
 # marker's identity, every marker is TRACKING again within 3 frames of being
 # fully visible, and the tracker counted the candidates and relabellings it
-# made. Without re-identification on the tool's layout (tools.reidentify) this
-# scenario kept two markers swapped for the rest of the run.
+# made; the fully visible markers' 3D error stays near the unoccluded one and
+# the hidden ones follow their tool. Without re-identification on the tool's
+# layout (tools.reidentify) this scenario kept two markers swapped for the rest
+# of the run.
 source "$(dirname "$0")/lib.sh"
 TRACK="$NIRTRACK_BIN/track/nirtrack-track"
 ROOT="$(cd "$(dirname "$0")/../.." && pwd)"
@@ -21,25 +23,22 @@ C="$WORK/bench/calibration"
 start track "$TRACK" --domain "$DOMAIN" --tools "$WORK/bench/fixture.yaml" \
   --set "calibration.files=[$C/nir.yaml,$C/nir_T_plenoptic.yaml,$C/world_T_nir.yaml]"
 wait_for_log track "3D available" 20
-n=$((SECONDS_RUN * 20))
-"$CLI" echo tracking/markers --domain "$DOMAIN" --json --count $n --timeout $((SECONDS_RUN + 10)) >"$WORK/markers.jsonl" &
-m=$!
-"$CLI" echo sim/ground_truth --domain "$DOMAIN" --json --count $n --timeout $((SECONDS_RUN + 10)) >"$WORK/truth.jsonl" || fail "no truth"
-wait $m || fail "no markers"
-c=$(counters nirtrack-track) || fail "the tracker's counters"
-python3 "$ROOT/tools/compare_truth.py" "$WORK/markers.jsonl" "$WORK/truth.jsonl" --skip-s 1 --json >"$WORK/cmp.json" ||
-  fail "compare_truth: $(cat "$WORK/cmp.json")"
-python3 - "$WORK/cmp.json" "$c" <<'PY' || fail "identities through the crossing"
+score_against_truth "$SECONDS_RUN"
+python3 - "$WORK/cmp.json" "$WORK/counters.json" <<'PY' || fail "identities through the crossing"
 import json, sys
-r, c = json.load(open(sys.argv[1])), json.loads(sys.argv[2])
+r, c = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
 cand = sum(m["states"].get("MARKER_CANDIDATE", 0) for m in r["markers"])
 print("cardiac + tool_pass: %d frames, %d swaps, %d occlusions, recovery at most %s frames, 2D RMS %.3f px, "
-      "3D RMS %.3f mm; %d candidate marker frames; tracker: %s relabelled, %s confirmed" % (
-      r["frames"], r["swaps"], r["occlusions"], r["max_recovery_frames"], r["rms_2d_px"], r["rms_3d_mm"], cand,
+      "3D RMS %.3f mm (fully visible %.3f, hidden %.3f); %d candidate marker frames; tracker: %s relabelled, %s confirmed" % (
+      r["frames"], r["swaps"], r["occlusions"], r["max_recovery_frames"], r["rms_2d_px"], r["rms_3d_mm"],
+      r["rms_3d_visible_mm"], r["rms_3d_hidden_mm"], cand,
       c.get("tracking.reidentified", 0), c.get("tracking.identity_confirmed", 0)))
 assert r["frames"] >= 150 and r["occlusions"] >= 2, "the shaft did not hide the markers: %s" % r
 assert r["swaps"] == 0, "identity swaps: %s" % r
 assert r["unrecovered"] == 0 and r["max_recovery_frames"] is not None and r["max_recovery_frames"] <= 3, r
 assert int(c.get("tracking.identity_confirmed", 0)) >= 1, c
+# Two of the four under the shaft: the pose with its rotation held keeps the seen ones' z (measured
+# 0.16-0.19 mm; no shaft 0.10; without it 1.03) and places the hidden ones (1.9 mm; coasting 6.3).
+assert r["rms_3d_visible_mm"] < 0.4 and r["rms_3d_hidden_mm"] < 4.0, r
 PY
 echo PASS
