@@ -156,36 +156,30 @@ bool MarkerFilter3D::add_depth(int64_t stamp_ns, double z_mm, double sigma_mm) {
 }
 
 bool MarkerFilter3D::add_tool_z(int64_t stamp_ns, double z_mm, double sigma_mm) {
-    if (!initialised_ || !(z_mm > 0) || !std::isfinite(z_mm) || !(sigma_mm > 0)) return false;
-    auto it = std::find_if(history_.begin(), history_.end(), [&](const Entry& e) { return e.stamp_ns == stamp_ns; });
-    if (it == history_.end() || !it->posterior_valid) return false;
-    const double innovation = std::abs(z_mm - it->x(2));
-    const double gate =
-        std::max(params_.depth_gate_min_mm, params_.depth_gate_sigma * std::sqrt(it->P(2, 2) + sigma_mm * sigma_mm));
-    if (innovation > gate) return false;
-    it->has_tool_z = true;
-    it->tool_z_mm = z_mm;
-    it->tool_z_var = sigma_mm * sigma_mm;
-    refilter(static_cast<size_t>(it - history_.begin()));
-    return true;
+    return add_from_tool(stamp_ns, nullptr, nullptr, z_mm, sigma_mm);
 }
 
 bool MarkerFilter3D::add_tool_position(int64_t stamp_ns, const Eigen::Vector2d& uv, const Eigen::Matrix2d& uv_cov,
                                        double z_mm, double sigma_mm) {
-    if (!initialised_ || !uv.allFinite() || !uv_cov.allFinite() || !(z_mm > 0) || !std::isfinite(z_mm) ||
-        !(sigma_mm > 0)) {
-        return false;
-    }
+    if (!uv.allFinite() || !uv_cov.allFinite()) return false;
+    return add_from_tool(stamp_ns, &uv, &uv_cov, z_mm, sigma_mm);
+}
+
+bool MarkerFilter3D::add_from_tool(int64_t stamp_ns, const Eigen::Vector2d* uv, const Eigen::Matrix2d* uv_cov,
+                                   double z_mm, double sigma_mm) {
+    if (!initialised_ || !(z_mm > 0) || !std::isfinite(z_mm) || !(sigma_mm > 0)) return false;
     auto it = std::find_if(history_.begin(), history_.end(), [&](const Entry& e) { return e.stamp_ns == stamp_ns; });
-    if (it == history_.end() || !it->posterior_valid || it->has_uv) return false;
+    if (it == history_.end() || !it->posterior_valid || (uv && it->has_uv)) return false;
     const double innovation = std::abs(z_mm - it->x(2));
     const double gate =
         std::max(params_.depth_gate_min_mm, params_.depth_gate_sigma * std::sqrt(it->P(2, 2) + sigma_mm * sigma_mm));
     if (innovation > gate) return false;
-    it->has_uv = true;
-    it->uv_from_tool = true;
-    it->uv = uv;
-    it->uv_cov = uv_cov;
+    if (uv) {
+        it->has_uv = true;
+        it->uv_from_tool = true;
+        it->uv = *uv;
+        it->uv_cov = *uv_cov;
+    }
     it->has_tool_z = true;
     it->tool_z_mm = z_mm;
     it->tool_z_var = sigma_mm * sigma_mm;

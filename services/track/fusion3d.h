@@ -113,6 +113,9 @@ private:
     void predict(Vec6& x, Mat6& P, double dt) const;
     void update_uv(Vec6& x, Mat6& P, const Entry& e, bool hold_z) const;
     static void update_z(Vec6& x, Mat6& P, double z, double var);
+    // add_tool_z, and add_tool_position with uv and uv_cov.
+    bool add_from_tool(int64_t stamp_ns, const Eigen::Vector2d* uv, const Eigen::Matrix2d* uv_cov, double z_mm,
+                       double sigma_mm);
     // Re-filters entries [from, end) starting from the posterior of from-1.
     void refilter(size_t from);
     void trim();

@@ -217,27 +217,44 @@ ToolDepthResult depth_from_tool(const ToolDefinition& tool, const std::map<uint3
     return r;
 }
 
-ToolPnP pnp_tool(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
-                 const Eigen::Isometry3d& initial, double sigma_normalized, int min_markers,
-                 const std::map<uint32_t, double>* sigma_each) {
-    ToolPnP r;
+namespace {
+// The layout points of a tool's markers seen in `normalized`, with their
+// centres and weights (1 / sigma^2: each marker's own sigma if given).
+struct SeenMarkers {
     std::vector<uint32_t> ids;
     std::vector<Eigen::Vector3d> model;
     std::vector<Eigen::Vector2d> seen;
-    std::vector<double> weight;  // 1 / sigma^2
+    std::vector<double> weight;
+};
+SeenMarkers seen_markers(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
+                         double sigma_normalized, const std::map<uint32_t, double>* sigma_each) {
+    SeenMarkers m;
     for (size_t i = 0; i < tool.marker_ids.size() && i < tool.layout_mm.size(); ++i) {
         const auto id = static_cast<uint32_t>(tool.marker_ids[i]);
         const auto it = normalized.find(id);
         if (it == normalized.end() || !it->second.allFinite()) continue;
-        ids.push_back(id);
-        model.push_back(tool.layout_mm[i]);
-        seen.push_back(it->second);
+        m.ids.push_back(id);
+        m.model.push_back(tool.layout_mm[i]);
+        m.seen.push_back(it->second);
         double s = sigma_normalized;
         if (sigma_each != nullptr) {
             if (const auto e = sigma_each->find(id); e != sigma_each->end() && e->second > 0) s = e->second;
         }
-        weight.push_back(1.0 / (s * s));
+        m.weight.push_back(1.0 / (s * s));
     }
+    return m;
+}
+}  // namespace
+
+ToolPnP pnp_tool(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
+                 const Eigen::Isometry3d& initial, double sigma_normalized, int min_markers,
+                 const std::map<uint32_t, double>* sigma_each) {
+    ToolPnP r;
+    const SeenMarkers found = seen_markers(tool, normalized, sigma_normalized, sigma_each);
+    const std::vector<uint32_t>& ids = found.ids;
+    const std::vector<Eigen::Vector3d>& model = found.model;
+    const std::vector<Eigen::Vector2d>& seen = found.seen;
+    const std::vector<double>& weight = found.weight;
     r.markers = static_cast<int>(ids.size());
     if (r.markers < std::max(3, min_markers)) {
         r.why_invalid = "too few markers seen";
@@ -319,24 +336,13 @@ ToolPnP pnp_tool_translation(const ToolDefinition& tool, const std::map<uint32_t
                              const Eigen::Isometry3d& initial, double sigma_normalized, double rotation_sigma_rad,
                              const std::map<uint32_t, double>* sigma_each) {
     ToolPnP r;
-    std::vector<uint32_t> ids;
-    std::vector<Eigen::Vector3d> rotated;  // R * layout
-    std::vector<Eigen::Vector2d> seen;
-    std::vector<double> weight;
+    const SeenMarkers found = seen_markers(tool, normalized, sigma_normalized, sigma_each);
+    const std::vector<uint32_t>& ids = found.ids;
+    const std::vector<Eigen::Vector2d>& seen = found.seen;
+    const std::vector<double>& weight = found.weight;
     const Eigen::Matrix3d R = initial.linear();
-    for (size_t i = 0; i < tool.marker_ids.size() && i < tool.layout_mm.size(); ++i) {
-        const auto id = static_cast<uint32_t>(tool.marker_ids[i]);
-        const auto it = normalized.find(id);
-        if (it == normalized.end() || !it->second.allFinite()) continue;
-        ids.push_back(id);
-        rotated.push_back(R * tool.layout_mm[i]);
-        seen.push_back(it->second);
-        double s = sigma_normalized;
-        if (sigma_each != nullptr) {
-            if (const auto e = sigma_each->find(id); e != sigma_each->end() && e->second > 0) s = e->second;
-        }
-        weight.push_back(1.0 / (s * s));
-    }
+    std::vector<Eigen::Vector3d> rotated;  // R * layout
+    for (const Eigen::Vector3d& x : found.model) rotated.push_back(R * x);
     r.markers = static_cast<int>(ids.size());
     if (r.markers < 2) {
         r.why_invalid = "too few markers seen";

@@ -14,12 +14,17 @@
 // its motion (never a neighbour's gated blob): a sudden stop
 // or reversal (a robot turning at 50 mm/s and more moves a marker tens of
 // pixels per frame, so the prediction overshoots by twice that). A marker that
-// is not seen is OCCLUDED (position predicted with a fading velocity, search
-// grows, and blobs near where it was last seen are accepted too) for up to
-// occluded_max_frames, then LOST: its velocity is dropped and it is
-// searched in a box around the last place it was seen (vpDot2's re-search),
-// and it resumes, with its identity, when a blob appears there that no other
-// marker claims.
+// is not seen is OCCLUDED (position predicted with a fading velocity, blended
+// with the motion of the markers seen near it -- markers on one tissue move
+// together --, search grows, and blobs near where it was last seen are
+// accepted too) for up to occluded_max_frames, then LOST: its velocity is
+// dropped and it is searched in a box around the last place it was seen
+// (vpDot2's re-search, moved with the markers seen near it), and it resumes,
+// with its identity, when a blob appears there that no other marker claims. A
+// marker seen in the last frame keeps its claim on a blob near where it was
+// against a hidden marker whose grown gate reaches it. A marker that comes
+// back reports its rivals: markers left without a blob that could have taken
+// it as well (the pipeline decides who it is).
 #pragma once
 
 #include <Eigen/Core>

@@ -769,18 +769,30 @@ TEST(ToolFit, DepthOfMissedMarkersFromTheToolsOtherMarkers) {
     EXPECT_TRUE(depth_from_tool(d, {{0, truth[0]}}, rays, pose.linear(), 2.0).z_mm.empty());
 }
 
+namespace {
+// The bench fixture's 8 mm square, tilted and off the axis at 250 mm.
+ToolDefinition square_fixture() {
+    ToolDefinition d;
+    d.name = "fixture";
+    d.marker_ids = {0, 1, 2, 3};
+    d.layout_mm = {{-4, -4, 0}, {4, -4, 0}, {-4, 4, 0}, {4, 4, 0}};
+    return d;
+}
+Eigen::Isometry3d tilted_pose() {
+    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+    pose.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
+    pose.translation() = Eigen::Vector3d(15, -10, 250);
+    return pose;
+}
+}  // namespace
+
 // One image of a known layout is its pose: each marker's z from the
 // layout's size and shape in the image, from a rough start; with centres
 // 0.02 px noisy (the bench's) z scatters by ~0.05 mm at 250 mm, and the
 // reported sigma says so.
 TEST(ToolFit, PoseFromOneImageGivesEachMarkersZ) {
-    ToolDefinition d;
-    d.name = "fixture";
-    d.marker_ids = {0, 1, 2, 3};
-    d.layout_mm = {{-4, -4, 0}, {4, -4, 0}, {-4, 4, 0}, {4, 4, 0}};
-    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-    pose.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
-    pose.translation() = Eigen::Vector3d(15, -10, 250);
+    const ToolDefinition d = square_fixture();
+    const Eigen::Isometry3d pose = tilted_pose();
     const double fx = 2909;
     const auto image = [&](double noise_px, uint32_t seed) {
         std::map<uint32_t, Eigen::Vector2d> n;
@@ -833,13 +845,8 @@ TEST(ToolFit, PoseFromOneImageGivesEachMarkersZ) {
 // held from the last full pose, the other two give the translation, so every
 // marker's z, the hidden ones' too; a rotation since then shows in the sigma.
 TEST(ToolFit, TranslationWithHeldRotationFromTwoMarkers) {
-    ToolDefinition d;
-    d.name = "fixture";
-    d.marker_ids = {0, 1, 2, 3};
-    d.layout_mm = {{-4, -4, 0}, {4, -4, 0}, {-4, 4, 0}, {4, 4, 0}};
-    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-    pose.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
-    pose.translation() = Eigen::Vector3d(15, -10, 250);
+    const ToolDefinition d = square_fixture();
+    const Eigen::Isometry3d pose = tilted_pose();
     const double fx = 2909;
     std::map<uint32_t, Eigen::Vector2d> seen;
     for (uint32_t i : {0u, 3u}) {
