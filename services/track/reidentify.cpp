@@ -3,7 +3,9 @@
 #include "assignment.h"
 
 #include <algorithm>
+#include <cmath>
 #include <functional>
+#include <optional>
 
 namespace nirtrack::track {
 
@@ -64,6 +66,56 @@ ReidentifyResult placement_without_anchor(const std::vector<LayoutSlot>& slots,
     return r;
 }
 
+// No confirmed marker on a layout too large to try every placement (more than
+// 8 slots: a patch of many free markers under one fold): the translation that
+// puts the most seen markers within the gate of a slot, from every seen
+// marker on every slot; taken only if it places every seen marker (3 at
+// least) and no translation farther than the gate from it places as many.
+std::optional<Eigen::Vector2d> voted_offset(const std::vector<LayoutSlot>& slots,
+                                            const std::map<uint32_t, Eigen::Vector2d>& measured,
+                                            const std::vector<uint32_t>& open, double gate) {
+    if (open.size() < 3 || !(gate > 0)) return std::nullopt;
+    // Slots in cells of the gate's size: a point's near slots are in its cell and the 8 around.
+    const auto cell = [&](const Eigen::Vector2d& p) {
+        return std::make_pair(static_cast<int64_t>(std::floor(p.x() / gate)), static_cast<int64_t>(std::floor(p.y() / gate)));
+    };
+    std::map<std::pair<int64_t, int64_t>, std::vector<size_t>> grid;
+    for (size_t j = 0; j < slots.size(); ++j) grid[cell(slots[j].predicted)].push_back(j);
+    const auto near_slot = [&](const Eigen::Vector2d& p) {
+        const auto [cx, cy] = cell(p);
+        for (int64_t dx = -1; dx <= 1; ++dx) {
+            for (int64_t dy = -1; dy <= 1; ++dy) {
+                const auto it = grid.find({cx + dx, cy + dy});
+                if (it == grid.end()) continue;
+                for (const size_t j : it->second) {
+                    if ((slots[j].predicted - p).norm() <= gate) return true;
+                }
+            }
+        }
+        return false;
+    };
+    size_t best = 0, rival = 0;
+    Eigen::Vector2d best_offset = Eigen::Vector2d::Zero();
+    std::vector<std::pair<Eigen::Vector2d, size_t>> tried;
+    for (const uint32_t a : open) {
+        for (const LayoutSlot& sl : slots) {
+            const Eigen::Vector2d o = measured.at(a) - sl.predicted;
+            size_t inliers = 0;
+            for (const uint32_t b : open) inliers += near_slot(measured.at(b) - o);
+            tried.emplace_back(o, inliers);
+            if (inliers > best) {
+                best = inliers;
+                best_offset = o;
+            }
+        }
+    }
+    for (const auto& [o, inliers] : tried) {
+        if ((o - best_offset).norm() > gate) rival = std::max(rival, inliers);
+    }
+    if (best < open.size() || rival >= best) return std::nullopt;
+    return best_offset;
+}
+
 }  // namespace
 
 ReidentifyResult reidentify_on_layout(const std::vector<LayoutSlot>& slots,
@@ -98,8 +150,12 @@ ReidentifyResult reidentify_on_layout(const std::vector<LayoutSlot>& slots,
         offset /= n;
     } else if (predicted_offset != nullptr) {
         offset = *predicted_offset;
-    } else {
+    } else if (slots.size() <= 8) {
         return placement_without_anchor(slots, measured, open, gate);
+    } else if (const auto voted = voted_offset(slots, measured, open, gate)) {
+        offset = *voted;
+    } else {
+        return r;
     }
     std::vector<size_t> free;
     for (size_t k = 0; k < slots.size(); ++k) {

@@ -13,7 +13,12 @@
 // candidate: its identity is not known). Without any confirmed marker, every
 // placement of the seen markers on distinct slots is tried with its own best
 // translation, and one is taken only if it alone fits within the gate: two
-// markers of a square's row fit its other row too, and stay candidates.
+// markers of a square's row fit its other row too, and stay candidates. With
+// more than 8 slots (too many placements to try: a patch of many free markers)
+// the translation is voted for instead: the one that puts every seen marker
+// (3 at least) within the gate of a slot, if no translation farther than the
+// gate from it does as well (a repeating grid fits a row over unless all of
+// it is seen).
 //
 // Only translation is modelled between the last pose and now, so a tool that
 // turns by more than about (gate / marker spacing) radians between its last

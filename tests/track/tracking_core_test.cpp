@@ -1190,6 +1190,38 @@ TEST(Reidentify, AllReappearedUseTheCentroidAndAMoveLargerThanTheSpacingIsNoProb
     EXPECT_TRUE(row.relabel.empty());
 }
 
+// 64 markers on an 8 x 8 grid, 90 px apart, all hidden under a fold and back
+// 130 px further, with the tracker's ids a row off: too many slots to try
+// every placement, so the translation that places every seen marker is voted
+// for. All 64 back fit one way only; a 3 x 3 block of them fits a column or a
+// row over as well (the grid repeats), and stays candidates.
+TEST(Reidentify, ManyMarkersAllBackAreVotedIntoPlace) {
+    std::vector<LayoutSlot> slots;
+    for (uint32_t k = 0; k < 64; ++k) slots.push_back({k, Eigen::Vector2d(90.0 * (k % 8), 90.0 * (k / 8))});
+    const Eigen::Vector2d moved(130, -40);
+    const auto seen_block = [&](uint32_t size) {
+        std::map<uint32_t, Eigen::Vector2d> measured;
+        std::set<uint32_t> open;
+        for (uint32_t r = 0; r < size; ++r) {
+            for (uint32_t c = 0; c < size; ++c) {
+                const uint32_t truly = r * 8 + c, guess = (truly + 8) % 64;  // the tracker's: a row off
+                measured[guess] = slots[truly].predicted + moved + Eigen::Vector2d(0.3, -0.2);
+                open.insert(guess);
+            }
+        }
+        return reidentify_on_layout(slots, measured, open, 0.35 * 90);
+    };
+    const ReidentifyResult all = seen_block(8);
+    ASSERT_TRUE(all.offset_known);
+    EXPECT_NEAR((all.offset - moved).norm(), 0.0, 0.5);
+    EXPECT_EQ(all.confirmed.size(), 64u);
+    EXPECT_EQ(all.relabel.size(), 64u);
+    for (const auto& [guess, truly] : all.relabel) EXPECT_EQ(truly, (guess + 56) % 64);
+    const ReidentifyResult block = seen_block(3);
+    EXPECT_TRUE(block.confirmed.empty());
+    EXPECT_TRUE(block.relabel.empty());
+}
+
 TEST(Reidentify, ABlobFarFromEveryFreeSlotStaysACandidate) {
     const auto slots = square_slots();
     std::map<uint32_t, Eigen::Vector2d> measured = {
