@@ -10,7 +10,8 @@ calibration files: the run measures the tracking, not the calibration) and
 nirtrack-track as separate processes over DDS; `nirtrack echo` records
 tracking/markers and sim/ground_truth, and tools/compare_truth.py scores them.
 Every scenario (motion x occluder x scene) runs once per seed with its own
-occluder parameters, drawn from the seed (so no single case is tuned to):
+occluder parameters, drawn from the seed (so no single case is tuned to), and
+the paper path at 1, 5, 10, 20 and 40 mm/s for seeds 1 to 5:
 
   tool_pass  an instrument shaft, 15-60 mm/s, any direction, 15-40 mm above the markers;
   splash     a blood splash, 4-9 mm radius, 0.7-1.5 mm thick, on a marker or between two, 0.5-1.5 s;
@@ -36,8 +37,9 @@ import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+PAPER_SPEEDS_MM_S = [1, 5, 10, 20, 40]  # seed 1..5 (then again): the paper path at several speeds
 MOTIONS = {
-    "paper": ["--config", "deploy/scenarios/paper-10mm.yaml"],
+    "paper": ["--config", "deploy/scenarios/paper-10mm.yaml"],  # and motion.speed_mm_s by the seed
     "circle": ["--set", "motion.path=circle", "--set", "motion.speed_mm_s=20"],
     "breathing": ["--config", "deploy/scenarios/breathing.yaml"],
     "cardiac": ["--config", "deploy/scenarios/cardiac.yaml"],
@@ -97,7 +99,10 @@ def run_one(job):
         procs.append(p)
         return p
 
-    sim = [os.path.join(b, "sim", "nirtrack-sim"), "--domain", str(domain)] + MOTIONS[motion] + [
+    motion_args = list(MOTIONS[motion])
+    if motion == "paper":
+        motion_args += ["--set", f"motion.speed_mm_s={PAPER_SPEEDS_MM_S[(seed - 1) % len(PAPER_SPEEDS_MM_S)]}"]
+    sim = [os.path.join(b, "sim", "nirtrack-sim"), "--domain", str(domain)] + motion_args + [
         "--output-dir", os.path.join(work, "bench"), "--set", "sim.gige_cameras=[]", "--set", "sim.publish_frames=true",
         "--set", "sim.oracle_depth=true", "--set", f"scenario.seed={seed}", "--set", f"scene.kind={scene}",
         "--duration", str(seconds + 6), "--log-level", "warn"] + occ_args
