@@ -330,7 +330,7 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
     for (const MarkerObservation& o : obs) {
         MarkerState3D& s = markers_[o.id];
         const bool on_tool = on_a_tool(o.id);
-        const bool known = s.filter != nullptr;  // not its first frame
+        const bool back = s.back_after_gap(o);  // before this frame's state is taken in
         if (!s.filter) {
             s.filter = std::make_unique<MarkerFilter3D>(fusion_for(on_tool));
             s.on_tool = on_tool;
@@ -339,7 +339,7 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
             s.on_tool = on_tool;
         }
         // Back after a gap, where re-acquisition waits for a person: a candidate until confirmed.
-        if (options_.reacquire == "confirm" && o.measured && known && (o.reacquired || !s.measured)) {
+        if (options_.reacquire == "confirm" && back) {
             if (!s.awaiting_confirmation) count("tracking.awaiting_confirmation");
             s.awaiting_confirmation = true;
         }
@@ -419,15 +419,40 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
     return Status::ok();
 }
 
+bool TrackingPipeline::apply_reidentification(const ReidentifyResult& r, std::vector<MarkerObservation>& obs) {
+    std::map<uint32_t, uint32_t> changed;
+    if (!r.relabel.empty()) {
+        const auto done = tracker_.relabel(r.relabel);
+        if (!done) return false;  // an id the layout names has no track: wait
+        changed = *done;
+        count("tracking.reidentified", r.relabel.size());
+        count("tracking.suspected_swaps");  // the 2D tracker's, undone
+    }
+    for (MarkerObservation& o : obs) {
+        const bool confirmed = r.confirmed.count(o.id) > 0;
+        if (const auto c = changed.find(o.id); c != changed.end()) {
+            o.id = c->second;
+            o.reacquired = true;  // its 3D filter restarts its motion
+        }
+        if (confirmed) {
+            MarkerState3D& s = markers_[o.id];
+            s.identity_confirmed = true;
+            s.rivals.clear();
+            count("tracking.identity_confirmed");
+        }
+    }
+    return true;
+}
+
 // Markers on no tool have no layout file, but they sit on one tissue: their
-// arrangement in the last frame (hidden ones where the 2D tracker predicted
-// them, moving with the markers seen near them) is their layout. A marker
-// that came back where other markers, hidden or just lost, could have been
-// (Tracker2D's rivals) is a candidate; the seen markers are placed on that
+// arrangement in the last frame in which all of them were seen, whole and
+// known, is their layout (a hidden marker's prediction drifts from it). A
+// marker that came back where other markers, hidden or just lost, could have
+// been (Tracker2D's rivals) is a candidate; the seen markers are placed on that
 // arrangement (reidentify.h: with a confirmed one, by its offset; with none,
-// every placement with its own translation, taken if it alone fits), which
-// confirms or relabels them. A rival seen elsewhere with its identity known
-// also clears a candidate.
+// by the one placement or translation that alone fits), which confirms or
+// relabels them. A rival seen elsewhere with its identity known also clears a
+// candidate.
 void TrackingPipeline::reidentify_free(std::vector<MarkerObservation>& obs) {
     std::vector<MarkerObservation*> free;
     for (MarkerObservation& o : obs) {
@@ -457,9 +482,10 @@ void TrackingPipeline::reidentify_free(std::vector<MarkerObservation>& obs) {
         remember_arrangement();
         return;
     }
+    std::set<uint32_t> alive;
+    for (const MarkerObservation& o : obs) alive.insert(o.id);
     for (auto it = free_arrangement_.begin(); it != free_arrangement_.end();) {  // removed since
-        const bool alive = std::any_of(free.begin(), free.end(), [&](const MarkerObservation* o) { return o->id == it->first; });
-        it = alive ? std::next(it) : free_arrangement_.erase(it);
+        it = alive.count(it->first) ? std::next(it) : free_arrangement_.erase(it);
     }
     std::vector<LayoutSlot> slots;
     std::map<uint32_t, Eigen::Vector2d> measured;
@@ -477,38 +503,11 @@ void TrackingPipeline::reidentify_free(std::vector<MarkerObservation>& obs) {
         if (!s.identity_confirmed) unconfirmed.insert(o->id);
     }
     if (slots.size() >= 2 && !unconfirmed.empty()) {
-        const ReidentifyResult r = reidentify_on_layout(slots, measured, unconfirmed, 0.35 * spacing);
-        std::map<uint32_t, uint32_t> changed;
-        bool applied = true;
-        if (!r.relabel.empty()) {
-            const auto done = tracker_.relabel(r.relabel);
-            applied = done.has_value();
-            if (done) {
-                changed = *done;
-                count("tracking.reidentified", r.relabel.size());
-                count("tracking.suspected_swaps");  // the 2D tracker's, undone
-            }
-        }
-        if (applied) {
-            for (MarkerObservation* o : free) {
-                const bool confirmed = r.confirmed.count(o->id) > 0;
-                if (const auto c = changed.find(o->id); c != changed.end()) {
-                    o->id = c->second;
-                    o->reacquired = true;  // its 3D filter restarts its motion
-                }
-                if (confirmed) {
-                    MarkerState3D& s = markers_[o->id];
-                    s.identity_confirmed = true;
-                    s.rivals.clear();
-                    count("tracking.identity_confirmed");
-                }
-            }
-        }
+        apply_reidentification(reidentify_on_layout(slots, measured, unconfirmed, 0.35 * spacing), obs);
     }
     // A rival seen elsewhere, itself known, is not this one; gone, it is not either.
-    std::set<uint32_t> known, alive;
+    std::set<uint32_t> known;
     for (const MarkerObservation& o : obs) {
-        alive.insert(o.id);
         if (o.measured && markers_[o.id].identity_confirmed) known.insert(o.id);
     }
     for (MarkerObservation* o : free) {
@@ -539,9 +538,8 @@ void TrackingPipeline::reidentify_tools(std::vector<MarkerObservation>& obs, int
         for (const MarkerObservation& o : obs) {
             if (!on_this_tool(o.id)) continue;
             MarkerState3D& m = markers_[o.id];
-            // Back after any gap (m.measured is still the last frame's): the 2D tracker may have
-            // given it a neighbour's blob, within its gate after one frame, at speed.
-            if (o.reacquired || (o.measured && !m.measured && m.filter)) m.identity_confirmed = false;
+            // The 2D tracker may have given it a neighbour's blob, within its gate after one frame, at speed.
+            if (m.back_after_gap(o)) m.identity_confirmed = false;
             hidden = hidden || !o.measured;
             // A partly hidden blob's centre is off by a few px: good enough to anchor the tool's
             // motion if it is confirmed, not to confirm who it is.
@@ -575,31 +573,9 @@ void TrackingPipeline::reidentify_tools(std::vector<MarkerObservation>& obs, int
             r.offset_known = true;
             r.offset = *carried;
         }
-        std::map<uint32_t, uint32_t> changed;
-        bool applied = true;
-        if (!r.relabel.empty()) {
-            const auto done = tracker_.relabel(r.relabel);
-            applied = done.has_value();  // else an id the layout names has no track: wait
-            if (done) {
-                changed = *done;
-                count("tracking.reidentified", r.relabel.size());
-                count("tracking.suspected_swaps");  // the 2D tracker's, undone
-            }
-        }
+        const bool applied = apply_reidentification(r, obs);
         std::set<uint32_t> still = unconfirmed;
         if (applied) {
-            for (MarkerObservation& o : obs) {
-                const auto c = changed.find(o.id);
-                const bool confirmed = r.confirmed.count(o.id) > 0;
-                if (c != changed.end()) {
-                    o.id = c->second;
-                    o.reacquired = true;  // its 3D filter restarts its motion
-                }
-                if (confirmed) {
-                    markers_[o.id].identity_confirmed = true;
-                    count("tracking.identity_confirmed");
-                }
-            }
             for (const uint32_t id : r.confirmed) still.erase(id);
         }
         count("tracking.candidate_frames", still.size());
@@ -837,25 +813,26 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
         uint64_t fused = 0, hidden = 0;
         // The tool's hidden markers are where its pose puts them (their centre as well as their z),
         // with the largest z sigma of the seen ones, and that again across the image.
-        std::map<uint32_t, double> z_of = pnp->z_mm, sigma_of = pnp->z_sigma_mm;
-        std::map<uint32_t, Eigen::Vector2d> placed;
         double seen_sigma = 0;
         for (const auto& [id, sg] : pnp->z_sigma_mm) seen_sigma = std::max(seen_sigma, sg);
         for (size_t i = 0; i < tool.marker_ids.size() && i < tool.layout_mm.size(); ++i) {
             const auto id = static_cast<uint32_t>(tool.marker_ids[i]);
-            const auto m = markers_.find(id);
-            if (z_of.count(id) || m == markers_.end() || !m->second.filter || m->second.measured ||
-                m->second.state == TrackState::kLost) {
-                continue;
+            double raw = 0, pose_sigma = seen_sigma;
+            std::optional<Eigen::Vector2d> placed;
+            if (const auto seen = pnp->z_mm.find(id); seen != pnp->z_mm.end()) {
+                raw = seen->second;
+                pose_sigma = pnp->z_sigma_mm.at(id);
+            } else {
+                const auto m = markers_.find(id);
+                if (m == markers_.end() || !m->second.filter || m->second.measured || m->second.state == TrackState::kLost) {
+                    continue;
+                }
+                const Eigen::Vector3d X = pnp->pose * tool.layout_mm[i];
+                if (!(X.z() > 1.0)) continue;
+                raw = X.z();
+                placed = Eigen::Vector2d(pinhole_.fx_px * X.x() / X.z() + pinhole_.cx_px,
+                                         pinhole_.fy_px * X.y() / X.z() + pinhole_.cy_px);
             }
-            const Eigen::Vector3d X = pnp->pose * tool.layout_mm[i];
-            if (!(X.z() > 1.0)) continue;
-            z_of[id] = X.z();
-            sigma_of[id] = seen_sigma;
-            placed[id] = {pinhole_.fx_px * X.x() / X.z() + pinhole_.cx_px, pinhole_.fy_px * X.y() / X.z() + pinhole_.cy_px};
-        }
-        for (const auto& [id, raw] : z_of) {
-            const double pose_sigma = sigma_of.at(id);
             double z = raw;
             if (options_.tool_pnp_smooth) {
                 auto it = track.pose_z.find(id);
@@ -875,9 +852,9 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
             if (!anchored) continue;
             const double sigma = std::max(options_.tool_pnp_sigma_mm, pose_sigma);
             MarkerFilter3D& filter = *markers_.at(id).filter;
-            if (const auto p = placed.find(id); p != placed.end()) {
+            if (placed) {
                 const double px = std::max(0.5, pinhole_.fx_px * sigma / raw);
-                if (filter.add_tool_position(stamp, p->second, Eigen::Matrix2d::Identity() * px * px, z + track.offset_mm,
+                if (filter.add_tool_position(stamp, *placed, Eigen::Matrix2d::Identity() * px * px, z + track.offset_mm,
                                              sigma)) {
                     ++hidden;
                 }

@@ -39,6 +39,8 @@
 
 namespace nirtrack::track {
 
+struct ReidentifyResult;  // reidentify.h
+
 struct PipelineOptions {
     Tracker2DParams tracker;
     FusionParams fusion;                  // intrinsics are taken from the calibration
@@ -202,6 +204,10 @@ private:
         std::set<uint32_t> rivals;
         // Its id can be followed: confirmed by its tool's layout, and by a command where one is asked for.
         bool identity_known() const { return identity_confirmed && !awaiting_confirmation; }
+        // Measured in this frame after a gap (`measured` is still the last frame's), not its first.
+        bool back_after_gap(const MarkerObservation& o) const {
+            return o.measured && filter && (o.reacquired || !measured);
+        }
     };
     // The filter parameters of a marker on a tool or on none.
     FusionParams fusion_for(bool on_tool) const;
@@ -218,6 +224,9 @@ private:
     void reidentify_tools(std::vector<MarkerObservation>& obs, int64_t stamp);
     // Who is who among markers on no tool that came back (their own arrangement in the last frame).
     void reidentify_free(std::vector<MarkerObservation>& obs);
+    // Relabels the 2D tracker's tracks and confirms markers as a re-identification found;
+    // false (nothing changed) if an id it names has no track.
+    bool apply_reidentification(const ReidentifyResult& r, std::vector<MarkerObservation>& obs);
     // Markers on no tool: where each was (undistorted px) in the last frame all were seen and known.
     std::map<uint32_t, Eigen::Vector2d> free_arrangement_;
     void fill_tools(const std::map<uint32_t, Eigen::Vector3d>& positions, const msg::Header& header, FrameOutputs& out);

@@ -102,10 +102,12 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
     // A blob inside the square box of `half` around where the marker was last
     // seen: feasible, but costlier than any gated match of a predicted marker.
     // A hidden marker coming out from under blood, tissue or an instrument edge is small at first.
-    const auto size_matches = [&](const Track& t, const Blob& b) {
+    const auto size_within = [&](const Track& t, const Blob& b, double low) {
         const double ratio = b.area_px / std::max(1.0, t.area);
-        const double low = t.state == TrackState::kTracking ? params_.size_ratio_min : params_.size_ratio_min_hidden;
         return ratio >= low && ratio <= params_.size_ratio_max;
+    };
+    const auto size_matches = [&](const Track& t, const Blob& b) {
+        return size_within(t, b, t.state == TrackState::kTracking ? params_.size_ratio_min : params_.size_ratio_min_hidden);
     };
     const auto box_cost = [&](const Track& t, const Blob& b, double half) {
         const double du = (b.u - t.last_seen.x()) / half, dv = (b.v - t.last_seen.y()) / half;
@@ -147,8 +149,7 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
             if (match[k] < 0 || markers_[k].state == TrackState::kTracking) continue;
             const Blob& b = blobs_[match[k]];
             // Its own blob, partly hidden by the cover the other came out of, may be small.
-            const double ratio = b.area_px / std::max(1.0, t.area);
-            if (ratio < params_.size_ratio_min_hidden || ratio > params_.size_ratio_max) continue;
+            if (!size_within(t, b, params_.size_ratio_min_hidden)) continue;
             const double c = box_cost(t, b, reacquire_half(t));
             if (c < best) {
                 best = c;
@@ -198,17 +199,12 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
 
     std::vector<MarkerObservation> out;
     out.reserve(markers_.size());
-    std::vector<Eigen::Vector2d> seen_before(static_cast<size_t>(rows));
-    std::vector<char> was_tracking(static_cast<size_t>(rows));
-    for (int i = 0; i < rows; ++i) {
-        seen_before[static_cast<size_t>(i)] = markers_[i].last_seen;
-        was_tracking[static_cast<size_t>(i)] = markers_[i].state == TrackState::kTracking;
-    }
+    moving_.clear();
     for (int i = 0; i < rows; ++i) {
         Track& t = markers_[i];
         MarkerObservation o;
         o.id = t.id;
-        if (match[i] >= 0 && (t.state != TrackState::kTracking || t.frames_unseen > 0)) {
+        if (match[i] >= 0 && t.state != TrackState::kTracking) {
             for (int k = 0; k < rows; ++k) {
                 if (k != i && match[k] < 0 && cost[static_cast<size_t>(k) * cols + match[i]] < kInfeasible) {
                     o.rivals.push_back(markers_[k].id);
@@ -240,6 +236,10 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
                 t.P = (Eigen::Matrix4d::Identity() - K * H) * t.P;
             }
             const uint32_t unseen = t.frames_unseen;
+            // Tracked through this frame (not found again): its motion moves the hidden markers near it.
+            if (t.state == TrackState::kTracking && !reacquired && unseen < 3) {
+                moving_.emplace_back(t.last_seen, Eigen::Vector2d(b.u, b.v) - t.last_seen);
+            }
             t.state = TrackState::kTracking;
             t.frames_unseen = 0;
             t.background_radius_px = b.background_radius_px;
@@ -275,29 +275,21 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
         o.frames_unseen = t.frames_unseen;
         out.push_back(o);
     }
-    follow_neighbours(out, seen_before, was_tracking, dt);
+    follow_neighbours(dt);
     if (params_.blob.background_model) learn_background(image, dt);
     return out;
 }
 
-void Tracker2D::follow_neighbours(const std::vector<MarkerObservation>& obs, const std::vector<Eigen::Vector2d>& seen_before,
-                                  const std::vector<char>& was_tracking, double dt) {
+void Tracker2D::follow_neighbours(double dt) {
     const double s = params_.neighbour_scale_px;
     if (!(s > 0)) return;
-    // The motion in this frame of every marker tracked through it (not one found again).
-    std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> moving;  // where it was, how far it went
-    for (size_t i = 0; i < markers_.size(); ++i) {
-        if (obs[i].measured && !obs[i].reacquired && was_tracking[i]) {
-            moving.emplace_back(seen_before[i], markers_[i].last_seen - seen_before[i]);
-        }
-    }
     for (Track& t : markers_) {
         t.follows_neighbours = false;
-        if (t.frames_unseen == 0 || moving.empty()) continue;
+        if (t.frames_unseen == 0 || moving_.empty()) continue;
         const Eigen::Vector2d at = t.state == TrackState::kLost ? t.last_seen : Eigen::Vector2d(t.x(0), t.x(1));
         double sum = 0;
         Eigen::Vector2d shift = Eigen::Vector2d::Zero();
-        for (const auto& [from, d] : moving) {
+        for (const auto& [from, d] : moving_) {
             const double w = std::exp(-0.5 * (from - at).squaredNorm() / (s * s));
             sum += w;
             shift += w * d;

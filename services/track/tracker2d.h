@@ -32,6 +32,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "blob_detector.h"
@@ -140,8 +141,7 @@ private:
     void start_track(const Blob& blob);
     void learn_background(const ImageView8& image, double dt);  // blob.background_model: after the frame's assignment
     // A hidden marker moves as the markers seen near it do (params.neighbour_scale_px).
-    void follow_neighbours(const std::vector<MarkerObservation>& obs, const std::vector<Eigen::Vector2d>& seen_before,
-                           const std::vector<char>& was_tracking, double dt);
+    void follow_neighbours(double dt);
     bool near_tracked(double u, double v) const;
     std::vector<Track>::iterator find_track(uint32_t id);  // markers_.end() if none
     double reacquire_half(const Track& t) const;  // OCCLUDED: box around the last seen position
@@ -155,6 +155,8 @@ private:
     BackgroundModel background_;      // blob.background_model
     std::vector<BackgroundCircle> covered_;
     std::vector<Blob> blobs_;
+    // This frame's tracked markers: where each was, and how far it went (follow_neighbours).
+    std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> moving_;
     DetectionStats stats_;
 };
 
