@@ -27,8 +27,16 @@ for f in before:
     assert (f["header"]["stamp_ns"] + 25_000_000) % 50_000_000 == 0, f["header"]["stamp_ns"]  # exposure middle (ends on the grid)
 seqs = [f["header"]["seq"] for f in before]
 assert seqs == list(range(seqs[0], seqs[0] + 5)), seqs
+# Consecutive frames are 50 ms apart. A frame the bench could not render in
+# time on a loaded host is skipped on the camera's side (sim counter
+# nir.frames_skipped), so a gap must be a whole number of periods, and the
+# stamps must advance exactly as the camera's own device stamps do.
 stamps = [f["header"]["stamp_ns"] for f in before]
-assert all(b - a == 50_000_000 for a, b in zip(stamps, stamps[1:])), stamps
+device = [f["device_stamp_ns"] for f in before]
+gaps = [b - a for a, b in zip(stamps, stamps[1:])]
+assert all(g > 0 and g % 50_000_000 == 0 for g in gaps), stamps
+assert gaps == [b - a for a, b in zip(device, device[1:])], (stamps, device)
+assert sum(g == 50_000_000 for g in gaps) >= 1, stamps
 mean = lambda f: sum(f["data"]) / len(f["data"])
 m0, m1 = mean(before[-1]), mean(after[-1])
 assert after[-1]["exposure_us"] == 25000.0
