@@ -76,6 +76,7 @@ include(GNUInstallDirs)
 
 add_subdirectory(idl)
 add_subdirectory(common)
+add_subdirectory(libs)
 add_subdirectory(services)
 add_subdirectory(examples)
 

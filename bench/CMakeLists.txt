@@ -3,12 +3,12 @@
 
 find_package(benchmark REQUIRED)
 add_executable(render_bench render/render_bench.cpp)
-target_link_libraries(render_bench PRIVATE nirtrack_sim_core benchmark::benchmark nirtrack_warnings)
+target_link_libraries(render_bench PRIVATE nirtrack_sim benchmark::benchmark nirtrack_warnings)
 
 # Tracking: accuracy against ViSP vpDot2 (the seed paper's tracker) on the
 # same rendered frames, time per frame, 3D update per depth frame.
 add_executable(tracking_bench tracking/tracking_bench.cpp)
-target_link_libraries(tracking_bench PRIVATE nirtrack_tracking_core nirtrack_sim_core nirtrack_warnings)
+target_link_libraries(tracking_bench PRIVATE nirtrack_track nirtrack_sim nirtrack_warnings)
 find_package(VISP QUIET COMPONENTS visp_blob)
 if(VISP_FOUND)
   # ViSP 3.5's headers are not C++20-clean: its wrapper is a C++17 library.
@@ -24,10 +24,10 @@ endif()
 
 # Plenoptic depth (issue 6): accuracy against the bench's true depth, time dense / targeted.
 add_executable(depth_bench depth/depth_bench.cpp)
-target_link_libraries(depth_bench PRIVATE nirtrack_depth_engine nirtrack_sim_core nirtrack_warnings)
+target_link_libraries(depth_bench PRIVATE nirtrack_depth_engine nirtrack_sim nirtrack_warnings)
 
 # The web console's per-request costs: live JPEG, /api/state, a request through the HTTP server.
-if(TARGET nirtrack_console_core)
+if(TARGET nirtrack_console)
   add_executable(console_bench console/console_bench.cpp)
-  target_link_libraries(console_bench PRIVATE nirtrack_console_core benchmark::benchmark nirtrack_warnings)
+  target_link_libraries(console_bench PRIVATE nirtrack_console benchmark::benchmark nirtrack_warnings)
 endif()

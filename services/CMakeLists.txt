@@ -1,6 +1,5 @@
-# One folder per executable. Each service has a plain algorithm library (no
-# DDS) and a thin main that wires topics to it; tools have only a main.
-add_subdirectory(launch)
+# One folder per executable: its main wires DDS topics to a library of
+# libs/ (the algorithms, without DDS). No service links another's code.
 add_subdirectory(cli)
 add_subdirectory(probe)
 add_subdirectory(sim)

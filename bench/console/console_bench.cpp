@@ -13,10 +13,10 @@
 
 #include <cmath>
 
-#include "console_api.h"
-#include "frame_encoder.h"
-#include "http.h"
-#include "http_server.h"
+#include "nirtrack/console/console_api.h"
+#include "nirtrack/console/frame_encoder.h"
+#include "nirtrack/console/http.h"
+#include "nirtrack/console/http_server.h"
 
 using namespace nirtrack;
 using namespace nirtrack::console;

@@ -17,14 +17,14 @@
 #include <map>
 #include <string>
 
-#include "bench_outputs.h"
+#include "nirtrack/sim/bench_outputs.h"
 #include "nirtrack/calibration/plenoptic_description_file.h"
-#include "depth_engine.h"
-#include "depth_image.h"
-#include "pixel_noise.h"
-#include "plenoptic_renderer.h"
-#include "scene.h"
-#include "virtual_depth.h"
+#include "nirtrack/depth/depth_engine.h"
+#include "nirtrack/depth/depth_image.h"
+#include "nirtrack/depth/pixel_noise.h"
+#include "nirtrack/sim/plenoptic_renderer.h"
+#include "nirtrack/sim/scene.h"
+#include "nirtrack/depth/virtual_depth.h"
 
 using namespace nirtrack;
 using namespace nirtrack::depth;

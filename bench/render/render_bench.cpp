@@ -4,8 +4,8 @@
 // bench raw <= 100 ms; full preset reported.
 #include <benchmark/benchmark.h>
 
-#include "nir_renderer.h"
-#include "plenoptic_renderer.h"
+#include "nirtrack/sim/nir_renderer.h"
+#include "nirtrack/sim/plenoptic_renderer.h"
 
 namespace nirtrack::sim {
 namespace {

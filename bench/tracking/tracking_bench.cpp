@@ -27,13 +27,13 @@
 
 #include <unistd.h>
 
-#include "bench_outputs.h"
-#include "nir_renderer.h"
-#include "pipeline.h"
-#include "plenoptic_renderer.h"
-#include "scene.h"
-#include "tool_fit.h"
-#include "tracker2d.h"
+#include "nirtrack/sim/bench_outputs.h"
+#include "nirtrack/sim/nir_renderer.h"
+#include "nirtrack/track/pipeline.h"
+#include "nirtrack/sim/plenoptic_renderer.h"
+#include "nirtrack/sim/scene.h"
+#include "nirtrack/track/tool_fit.h"
+#include "nirtrack/track/tracker2d.h"
 
 #ifdef NIRTRACK_HAVE_VISP
 #include "vpdot2_runner.h"

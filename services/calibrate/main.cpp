@@ -25,9 +25,9 @@
 #include <sstream>
 #include <thread>
 
-#include "board.h"
-#include "extrinsics.h"
-#include "intrinsics.h"
+#include "nirtrack/calibrate/board.h"
+#include "nirtrack/calibrate/extrinsics.h"
+#include "nirtrack/calibrate/intrinsics.h"
 #include "nirtrack/calibration/calibration_files.h"
 #include "nirtrack/calibration/plenoptic_description_file.h"
 #include "nirtrack/common/clock.h"
@@ -40,8 +40,8 @@
 #include "nirtrack/msg/calibration.h"
 #include "nirtrack/msg/image.h"
 #include "nirtrack/msg/tracking.h"
-#include "store.h"
-#include "tool_fit.h"
+#include "nirtrack/calibrate/store.h"
+#include "nirtrack/track/tool_fit.h"
 
 namespace {
 

@@ -18,9 +18,9 @@
 #include <mutex>
 #include <thread>
 
-#include "aravis_camera.h"
-#include "auto_exposure.h"
-#include "frame_timing.h"
+#include "nirtrack/capture/aravis_camera.h"
+#include "nirtrack/capture/auto_exposure.h"
+#include "nirtrack/capture/frame_timing.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/log.h"
 #include "nirtrack/common/signals.h"

@@ -1,6 +1,6 @@
 // `nirtrack launch DEPLOYMENT.yaml`: runs the services of this host's role,
 // restarts crashed ones with back-off, shows their state, stops them cleanly
-// (services/launch/supervisor.h). For labs without systemd; docs/deployment.md.
+// (nirtrack/launch/supervisor.h). For labs without systemd; docs/deployment.md.
 #include <signal.h>
 
 #include <nlohmann/json.hpp>
@@ -12,12 +12,12 @@
 #include <iostream>
 #include <sstream>
 
-#include "deployment.h"
+#include "nirtrack/launch/deployment.h"
 #include "nirtrack/common/cli.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/signals.h"
 #include "nirtrack/common/text_file.h"
-#include "supervisor.h"
+#include "nirtrack/launch/supervisor.h"
 
 namespace nirtrack {
 

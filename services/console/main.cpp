@@ -14,8 +14,8 @@
 #include <cstdio>
 #include <thread>
 
-#include "console_api.h"
-#include "http_server.h"
+#include "nirtrack/console/console_api.h"
+#include "nirtrack/console/http_server.h"
 #include "nirtrack/common/log.h"
 #include "nirtrack/common/signals.h"
 #include "nirtrack/common/version.h"

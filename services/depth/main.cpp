@@ -15,11 +15,11 @@
 #include <optional>
 #include <thread>
 
-#include "depth_engine.h"
-#include "pixel_noise.h"
-#include "depth_image.h"
+#include "nirtrack/depth/depth_engine.h"
+#include "nirtrack/depth/pixel_noise.h"
+#include "nirtrack/depth/depth_image.h"
 #include "nirtrack/calibration/plenoptic_description_file.h"
-#include "export.h"
+#include "nirtrack/depth/export.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/log.h"
 #include "nirtrack/common/pixels.h"
@@ -29,10 +29,10 @@
 #include "nirtrack/msg/calibration.h"
 #include "nirtrack/msg/image.h"
 #include "nirtrack/msg/tracking.h"
-#include "description_source.h"
-#include "lens_type_check.h"
-#include "still_average.h"
-#include "virtual_depth.h"
+#include "nirtrack/depth/description_source.h"
+#include "nirtrack/depth/lens_type_check.h"
+#include "nirtrack/depth/still_average.h"
+#include "nirtrack/depth/virtual_depth.h"
 
 namespace {
 

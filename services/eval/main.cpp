@@ -10,10 +10,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "metrics.h"
+#include "nirtrack/eval/metrics.h"
 #include "nirtrack/common/cli.h"
 #include "nirtrack/common/text_file.h"
-#include "recording_input.h"
+#include "nirtrack/eval/recording_input.h"
 
 using namespace nirtrack;
 using namespace nirtrack::eval;

@@ -5,8 +5,8 @@
 #include <chrono>
 #include <thread>
 
-#include "igtl_messages.h"
-#include "igtl_server.h"
+#include "nirtrack/igtl_bridge/igtl_messages.h"
+#include "nirtrack/igtl_bridge/igtl_server.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/log.h"
 #include "nirtrack/common/signals.h"

@@ -15,7 +15,7 @@
 #include "nirtrack/common/signals.h"
 #include "nirtrack/dds/endpoint.h"
 #include "nirtrack/dds/service.h"
-#include "probe_traffic.h"
+#include "nirtrack/probe/probe_traffic.h"
 
 namespace {
 

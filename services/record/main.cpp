@@ -9,7 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "message_codec.h"
+#include "nirtrack/record/message_codec.h"
 #include "nirtrack/common/text_file.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/log.h"
@@ -18,8 +18,8 @@
 #include "nirtrack/dds/endpoint.h"
 #include "nirtrack/dds/service.h"
 #include "nirtrack/dds/topics.h"
-#include "record_tools.h"
-#include "recorder.h"
+#include "nirtrack/record/record_tools.h"
+#include "nirtrack/record/recorder.h"
 
 using namespace nirtrack;
 using namespace nirtrack::dds;

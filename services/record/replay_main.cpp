@@ -7,14 +7,14 @@
 #include <memory>
 #include <thread>
 
-#include "message_codec.h"
+#include "nirtrack/record/message_codec.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/log.h"
 #include "nirtrack/common/signals.h"
 #include "nirtrack/dds/endpoint.h"
 #include "nirtrack/dds/service.h"
 #include "nirtrack/dds/topics.h"
-#include "player.h"
+#include "nirtrack/record/player.h"
 
 using namespace nirtrack;
 using namespace nirtrack::dds;

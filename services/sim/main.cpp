@@ -14,12 +14,12 @@
 #include <random>
 #include <thread>
 
-#include "bench_outputs.h"
+#include "nirtrack/sim/bench_outputs.h"
 #include "nirtrack/calibration/plenoptic_description_file.h"
 #include "nirtrack/common/image_file.h"
 #include "nirtrack/msg/image.h"
-#include "gige_camera_server.h"
-#include "nir_renderer.h"
+#include "nirtrack/sim/gige_camera_server.h"
+#include "nirtrack/sim/nir_renderer.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/log.h"
 #include "nirtrack/common/pgm.h"
@@ -27,7 +27,7 @@
 #include "nirtrack/dds/endpoint.h"
 #include "nirtrack/dds/service.h"
 #include "nirtrack/geometry/msg_conversions.h"
-#include "plenoptic_renderer.h"
+#include "nirtrack/sim/plenoptic_renderer.h"
 
 namespace {
 

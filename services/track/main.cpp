@@ -19,7 +19,7 @@
 #include "nirtrack/msg/calibration.h"
 #include "nirtrack/msg/image.h"
 #include "nirtrack/msg/tracking.h"
-#include "pipeline.h"
+#include "nirtrack/track/pipeline.h"
 
 namespace {
 

@@ -9,12 +9,12 @@
 #include <fstream>
 #include <random>
 
-#include "board.h"
-#include "extrinsics.h"
-#include "intrinsics.h"
+#include "nirtrack/calibrate/board.h"
+#include "nirtrack/calibrate/extrinsics.h"
+#include "nirtrack/calibrate/intrinsics.h"
 #include "nirtrack/calibration/calibration_files.h"
 #include "nirtrack/geometry/msg_conversions.h"
-#include "store.h"
+#include "nirtrack/calibrate/store.h"
 
 using namespace nirtrack::calibrate;
 

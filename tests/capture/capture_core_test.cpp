@@ -5,9 +5,9 @@
 #include <random>
 #include <vector>
 
-#include "auto_exposure.h"
-#include "frame_timing.h"
-#include "gige_discovery.h"
+#include "nirtrack/capture/auto_exposure.h"
+#include "nirtrack/capture/frame_timing.h"
+#include "nirtrack/capture/gige_discovery.h"
 
 namespace nirtrack::capture {
 namespace {

@@ -17,9 +17,9 @@
 #include <stdexcept>
 #include <thread>
 
-#include "console_api.h"
-#include "http.h"
-#include "http_server.h"
+#include "nirtrack/console/console_api.h"
+#include "nirtrack/console/http.h"
+#include "nirtrack/console/http_server.h"
 
 using namespace nirtrack;
 using namespace nirtrack::console;

@@ -10,13 +10,13 @@
 #include <fstream>
 #include <memory>
 
-#include "bench_outputs.h"
-#include "cuda_backend.h"
-#include "depth_engine.h"
-#include "depth_image.h"
+#include "nirtrack/sim/bench_outputs.h"
+#include "nirtrack/depth/cuda_backend.h"
+#include "nirtrack/depth/depth_engine.h"
+#include "nirtrack/depth/depth_image.h"
 #include "nirtrack/common/pgm.h"
-#include "plenoptic_renderer.h"
-#include "scene.h"
+#include "nirtrack/sim/plenoptic_renderer.h"
+#include "nirtrack/sim/scene.h"
 
 using namespace nirtrack;
 using namespace nirtrack::depth;

@@ -15,11 +15,11 @@
 #include <complex>
 #include <numeric>
 
-#include "depth_engine.h"
-#include "depth_image.h"
-#include "depth_maps.h"
-#include "description_source.h"
-#include "lens_type_check.h"
+#include "nirtrack/depth/depth_engine.h"
+#include "nirtrack/depth/depth_image.h"
+#include "nirtrack/depth/depth_maps.h"
+#include "nirtrack/depth/description_source.h"
+#include "nirtrack/depth/lens_type_check.h"
 #include "nirtrack/common/image_file.h"
 
 namespace nirtrack::depth {

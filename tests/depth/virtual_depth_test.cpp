@@ -11,11 +11,11 @@
 #include <random>
 #include <tuple>
 
-#include "plenoptic_renderer.h"
-#include "scene.h"
-#include "pixel_noise.h"
-#include "still_average.h"
-#include "virtual_depth.h"
+#include "nirtrack/sim/plenoptic_renderer.h"
+#include "nirtrack/sim/scene.h"
+#include "nirtrack/depth/pixel_noise.h"
+#include "nirtrack/depth/still_average.h"
+#include "nirtrack/depth/virtual_depth.h"
 
 using namespace nirtrack;
 using namespace nirtrack::depth;
@@ -126,9 +126,9 @@ TEST(VirtualDepth, BenchRawFrameAgainstTrueDepth) {
     EXPECT_LT(median, 0.03);
 }
 
-#include "bench_outputs.h"
+#include "nirtrack/sim/bench_outputs.h"
 #include "nirtrack/calibration/plenoptic_description_file.h"
-#include "depth_image.h"
+#include "nirtrack/depth/depth_image.h"
 
 TEST(DepthProducts, BenchDepthImageAgainstTheTrueDepth) {
     sim::ScenarioOptions s;

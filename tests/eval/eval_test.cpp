@@ -7,7 +7,7 @@
 #include <cmath>
 #include <random>
 
-#include "metrics.h"
+#include "nirtrack/eval/metrics.h"
 
 using namespace nirtrack::eval;
 

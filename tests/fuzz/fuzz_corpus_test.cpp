@@ -11,8 +11,8 @@
 #include <iterator>
 
 #include "fuzz_mcap.h"
-#include "message_codec.h"
-#include "recorder.h"
+#include "nirtrack/record/message_codec.h"
+#include "nirtrack/record/recorder.h"
 
 namespace fs = std::filesystem;
 using namespace nirtrack;

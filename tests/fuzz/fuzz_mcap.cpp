@@ -10,8 +10,8 @@
 #include <cstdint>
 
 #include "fuzz_mcap.h"
-#include "mcap.h"
-#include "message_codec.h"
+#include "nirtrack/record/mcap.h"
+#include "nirtrack/record/message_codec.h"
 
 namespace nirtrack::record {
 

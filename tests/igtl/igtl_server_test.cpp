@@ -14,7 +14,7 @@
 #include <thread>
 #include <vector>
 
-#include "igtl_server.h"
+#include "nirtrack/igtl_bridge/igtl_server.h"
 #include "nirtrack/common/tcp.h"
 
 namespace nirtrack::igtl_bridge {

@@ -11,8 +11,8 @@
 #include <fstream>
 #include <thread>
 
-#include "deployment.h"
-#include "supervisor.h"
+#include "nirtrack/launch/deployment.h"
+#include "nirtrack/launch/supervisor.h"
 
 using namespace nirtrack;
 using namespace nirtrack::launch;

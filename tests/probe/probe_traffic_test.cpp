@@ -1,4 +1,4 @@
-#include "probe_traffic.h"
+#include "nirtrack/probe/probe_traffic.h"
 
 #include <gtest/gtest.h>
 

@@ -15,12 +15,12 @@
 #include <google/protobuf/descriptor.pb.h>
 #include <google/protobuf/dynamic_message.h>
 
-#include "mcap.h"
-#include "message_codec.h"
+#include "nirtrack/record/mcap.h"
+#include "nirtrack/record/message_codec.h"
 #include "nirtrack/dds/message_json.h"
-#include "player.h"
-#include "proto_codec.h"
-#include "recorder.h"
+#include "nirtrack/record/player.h"
+#include "nirtrack/record/proto_codec.h"
+#include "nirtrack/record/recorder.h"
 
 namespace fs = std::filesystem;
 using namespace nirtrack;

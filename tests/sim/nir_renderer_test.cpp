@@ -1,4 +1,4 @@
-#include "nir_renderer.h"
+#include "nirtrack/sim/nir_renderer.h"
 
 #include <gtest/gtest.h>
 

@@ -1,10 +1,10 @@
-#include "scene.h"
+#include "nirtrack/sim/scene.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "plenoptic_renderer.h"
+#include "nirtrack/sim/plenoptic_renderer.h"
 
 namespace nirtrack::sim {
 namespace {

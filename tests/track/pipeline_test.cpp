@@ -7,7 +7,7 @@
 #include <random>
 
 #include "nirtrack/geometry/msg_conversions.h"
-#include "pipeline.h"
+#include "nirtrack/track/pipeline.h"
 #include "test_image.h"
 
 using namespace nirtrack;

@@ -8,7 +8,7 @@
 #include <random>
 #include <vector>
 
-#include "blob_detector.h"
+#include "nirtrack/track/blob_detector.h"
 
 namespace nirtrack::track::test {
 

@@ -7,16 +7,16 @@
 #include <fstream>
 #include <random>
 
-#include "assignment.h"
-#include "background_model.h"
-#include "blob_detector.h"
-#include "depth_index.h"
-#include "fusion3d.h"
-#include "motion_imm.h"
-#include "reidentify.h"
-#include "tool_fit.h"
+#include "nirtrack/track/assignment.h"
+#include "nirtrack/track/background_model.h"
+#include "nirtrack/track/blob_detector.h"
+#include "nirtrack/track/depth_index.h"
+#include "nirtrack/track/fusion3d.h"
+#include "nirtrack/track/motion_imm.h"
+#include "nirtrack/track/reidentify.h"
+#include "nirtrack/track/tool_fit.h"
 #include "test_image.h"
-#include "tracker2d.h"
+#include "nirtrack/track/tracker2d.h"
 
 using namespace nirtrack::track;
 using nirtrack::track::test::TestImage;

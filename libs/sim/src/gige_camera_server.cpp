@@ -1,0 +1,108 @@
+#include "nirtrack/sim/gige_camera_server.h"
+
+#include <arv.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include "nirtrack/common/clock.h"
+#include "nirtrack/common/log.h"
+
+namespace nirtrack::sim {
+
+struct GigeCameraServer::Impl {
+    GigeCameraOptions options;
+    FrameRenderer render;
+    ArvGvFakeCamera* gv = nullptr;
+    std::string xml_path;
+    std::atomic<uint64_t> frames{0};
+
+    ~Impl() {
+        if (gv != nullptr) g_object_unref(gv);
+        if (!xml_path.empty()) std::filesystem::remove(xml_path);
+    }
+
+    static void fill(ArvBuffer* buffer, void* self_ptr, guint32 exposure_us, guint32 gain,
+                     ArvPixelFormat format) {
+        auto* self = static_cast<Impl*>(self_ptr);
+        size_t size = 0;
+        auto* data = static_cast<uint8_t*>(const_cast<void*>(arv_buffer_get_data(buffer, &size)));
+        const int w = arv_buffer_get_image_width(buffer);
+        const int h = arv_buffer_get_image_height(buffer);
+        const int bpp = format == ARV_PIXEL_FORMAT_MONO_16 ? 2 : 1;
+        guint32 ox = 0, oy = 0, period_us = 0;
+        ArvFakeCamera* fake = arv_gv_fake_camera_get_fake_camera(self->gv);
+        arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_X_OFFSET, &ox);
+        arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_Y_OFFSET, &oy);
+        arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US, &period_us);
+        const bool triggered = !arv_fake_camera_is_in_free_running_mode(fake);
+        if (data == nullptr || w <= 0 || h <= 0) return;
+        FrameRequest request{data, w, h, static_cast<int>(ox), static_cast<int>(oy), bpp,
+                             static_cast<double>(exposure_us), static_cast<double>(gain), realtime_ns(),
+                             static_cast<double>(period_us), triggered};
+        const int64_t stamp = self->render(request);
+        arv_buffer_set_timestamp(buffer, static_cast<guint64>(stamp));
+        arv_buffer_set_system_timestamp(buffer, static_cast<guint64>(realtime_ns()));
+        ++self->frames;
+    }
+};
+
+const GigeCameraOptions& GigeCameraServer::options() const { return impl_->options; }
+uint64_t GigeCameraServer::frames_served() const { return impl_->frames.load(); }
+GigeCameraServer::GigeCameraServer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+GigeCameraServer::~GigeCameraServer() = default;
+
+Result<std::unique_ptr<GigeCameraServer>> GigeCameraServer::start(const GigeCameraOptions& options,
+                                                                  FrameRenderer render) {
+    using R = Result<std::unique_ptr<GigeCameraServer>>;
+    auto impl = std::make_unique<Impl>();
+    impl->options = options;
+    impl->render = std::move(render);
+    // Aravis wants the GenICam description as a file.
+    impl->xml_path = (std::filesystem::temp_directory_path() /
+                      ("nirtrack-genicam-" + std::to_string(getpid()) + "-" + options.serial + ".xml"))
+                         .string();
+    {
+        std::ofstream out(impl->xml_path);
+        out << bench_camera_genicam_xml();
+        if (!out) return R::error("cannot write the GenICam description to " + impl->xml_path);
+    }
+    impl->gv = arv_gv_fake_camera_new_full(options.address.c_str(), options.serial.c_str(), impl->xml_path.c_str());
+    if (impl->gv == nullptr || !arv_gv_fake_camera_is_running(impl->gv)) {
+        return R::error("cannot serve camera '" + options.serial + "' on " + options.address +
+                        " (is the address on a local interface? deploy/bench-network.sh adds 127.0.0.2.. to lo; "
+                        "is another bench already serving it?)");
+    }
+    ArvFakeCamera* fake = arv_gv_fake_camera_get_fake_camera(impl->gv);
+    auto write_string = [&](guint32 address, const std::string& text, size_t length) {
+        std::string padded = text.substr(0, length - 1);
+        padded.resize(length, '\0');
+        arv_fake_camera_write_memory(fake, address, static_cast<guint32>(length), padded.data());
+    };
+    write_string(0x48, "nirtrack", 32);
+    write_string(0x68, options.model, 32);
+    write_string(0x88, "nirtrack-sim", 32);
+    write_string(0xa8, options.info, 48);
+    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_SENSOR_WIDTH, options.sensor_width_px);
+    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_SENSOR_HEIGHT, options.sensor_height_px);
+    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_WIDTH, options.sensor_width_px);
+    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_HEIGHT, options.sensor_height_px);
+    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_X_OFFSET, 0);
+    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_Y_OFFSET, 0);
+    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_PIXEL_FORMAT, ARV_PIXEL_FORMAT_MONO_8);
+    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_EXPOSURE_TIME_US,
+                                   static_cast<guint32>(options.exposure_us));
+    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_GAIN_RAW, static_cast<guint32>(options.gain));
+    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US,
+                                   static_cast<guint32>(1e6 / options.frame_rate_hz));
+    arv_fake_camera_set_trigger_frequency(fake, options.frame_rate_hz);
+    arv_fake_camera_set_fill_pattern(fake, &Impl::fill, impl.get());
+    log_info("serving GigE Vision camera '" + options.serial + "' (" + std::to_string(options.sensor_width_px) +
+             "x" + std::to_string(options.sensor_height_px) + ") on " + options.address);
+    return R(std::unique_ptr<GigeCameraServer>(new GigeCameraServer(std::move(impl))));
+}
+
+}  // namespace nirtrack::sim
