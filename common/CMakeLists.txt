@@ -35,7 +35,8 @@ target_compile_definitions(nirtrack_dds PRIVATE NIRTRACK_SOURCE_DIR="${CMAKE_SOU
 add_library(nirtrack_geometry STATIC
   src/geometry/pinhole_camera.cpp
   src/geometry/plenoptic_geometry.cpp
-  src/geometry/rigid.cpp)
+  src/geometry/rigid.cpp
+  src/geometry/rigid_fit.cpp)
 target_include_directories(nirtrack_geometry PUBLIC include)
 target_link_libraries(nirtrack_geometry PUBLIC Eigen3::Eigen PRIVATE nirtrack_warnings)
 

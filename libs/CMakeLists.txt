@@ -2,6 +2,7 @@
 # public headers (namespace nirtrack::<module>), libs/<module>/src/ the code.
 # No library here uses DDS; the service mains under services/ wire topics to
 # them (docs/architecture.md, "Layout").
+add_subdirectory(tool)
 add_subdirectory(launch)
 add_subdirectory(probe)
 add_subdirectory(record)

@@ -261,9 +261,9 @@ ToolError run_tool(const char* occlusion, bool noise, const track::BlobParams& b
     NirRenderer nir(s, rig);
     PlenopticRenderer pr(s, rig);
     const std::string dir = "/tmp/nirtrack-tracking-bench-" + std::to_string(::getpid());
-    std::vector<track::ToolDefinition> tools;
+    std::vector<tool::ToolDefinition> tools;
     if (write_bench_calibration(dir, rig, s)) {
-        auto loaded = track::load_tool_definitions(dir + "/fixture.yaml");
+        auto loaded = tool::load_tool_definitions(dir + "/fixture.yaml");
         if (loaded) tools = std::move(*loaded);
     }
     track::PipelineOptions po;

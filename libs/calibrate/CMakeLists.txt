@@ -6,4 +6,4 @@ add_library(nirtrack_calibrate STATIC src/board.cpp src/intrinsics.cpp src/extri
 target_include_directories(nirtrack_calibrate PUBLIC include)
 target_include_directories(nirtrack_calibrate SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(nirtrack_calibrate PUBLIC Eigen3::Eigen nirtrack_common nirtrack_calibration_io nirtrack_msgs
-                      PRIVATE opencv_calib3d opencv_imgproc opencv_core yaml-cpp nirtrack_warnings)
+                      PRIVATE nirtrack_geometry opencv_calib3d opencv_imgproc opencv_core yaml-cpp nirtrack_warnings)

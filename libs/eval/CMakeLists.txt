@@ -5,4 +5,4 @@ add_library(nirtrack_eval STATIC src/metrics.cpp src/icp.cpp src/recording_input
 target_include_directories(nirtrack_eval PUBLIC include)
 target_include_directories(nirtrack_eval SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(nirtrack_eval PUBLIC Eigen3::Eigen nirtrack_common nirtrack_record
-                      PRIVATE ${PCL_LIBRARIES} nirtrack_warnings)
+                      PRIVATE nirtrack_geometry ${PCL_LIBRARIES} nirtrack_warnings)

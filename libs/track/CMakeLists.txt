@@ -13,4 +13,4 @@ add_library(nirtrack_track STATIC
   src/tracker2d.cpp)
 target_include_directories(nirtrack_track PUBLIC include)
 target_link_libraries(nirtrack_track PUBLIC Eigen3::Eigen nirtrack_common nirtrack_geometry nirtrack_msgs nirtrack_calibration_io
-                      PRIVATE yaml-cpp nirtrack_warnings)
+                      nirtrack_tool PRIVATE yaml-cpp nirtrack_warnings)

@@ -41,7 +41,7 @@
 #include "nirtrack/msg/image.h"
 #include "nirtrack/msg/tracking.h"
 #include "nirtrack/calibrate/store.h"
-#include "nirtrack/track/tool_fit.h"
+#include "nirtrack/tool/tool_definition.h"
 
 namespace {
 
@@ -924,9 +924,9 @@ int robot_workflow(ServiceContext& ctx, Publishers& pub) {
         log_error("robot.method reprojection needs the NIR intrinsics in " + store.current_path() + "/nir.yaml (run the board workflow first)");
         return 1;
     }
-    auto tools = track::load_tool_definitions(o.fixture_file);
+    auto tools = tool::load_tool_definitions(o.fixture_file);
     if (!tools) return log_error(tools.message()), 1;
-    const track::ToolDefinition* tool = nullptr;
+    const tool::ToolDefinition* tool = nullptr;
     for (const auto& t : *tools) {
         if (o.robot_tool.empty() || t.name == o.robot_tool) {
             tool = &t;

@@ -226,9 +226,9 @@ TrackOptions g_options;
 
 int run(ServiceContext& ctx) {
     TrackOptions& o = g_options;
-    std::vector<ToolDefinition> tools;
+    std::vector<tool::ToolDefinition> tools;
     if (!o.tool_file.empty()) {
-        auto t = load_tool_definitions(o.tool_file);
+        auto t = tool::load_tool_definitions(o.tool_file);
         if (!t) return log_error(t.message()), 1;
         tools = std::move(*t);
         log_info("tools: " + std::to_string(tools.size()) + " from " + o.tool_file);

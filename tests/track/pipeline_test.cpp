@@ -396,7 +396,7 @@ TEST(Pipeline, MissedMarkersOfAToolFollowTheToolsDepth) {
         PipelineOptions options;
         options.tool_depth = tool_depth;
         options.tool_pnp = false;  // the frames do not shrink as the tool moves away: no pose z here
-        ToolDefinition tool;
+        tool::ToolDefinition tool;
         tool.name = "square";
         tool.auto_match = true;
         // 120 x 80 px at 600 px focal length and 200 mm
@@ -451,8 +451,8 @@ namespace {
 
 // The 40 x 30 mm square tool of the pose-z tests, auto-matched, seen by a
 // 320 x 240 camera (f 600 px) with the identity registration.
-ToolDefinition square_tool() {
-    ToolDefinition tool;
+tool::ToolDefinition square_tool() {
+    tool::ToolDefinition tool;
     tool.name = "square";
     tool.auto_match = true;
     tool.layout_mm = {{-20, -15, 0}, {20, -15, 0}, {-20, 15, 0}, {20, 15, 0}};
@@ -460,7 +460,7 @@ ToolDefinition square_tool() {
 }
 
 // The square's four domes at distance z on the optical axis.
-TestImage square_image(const ToolDefinition& tool, double z) {
+TestImage square_image(const tool::ToolDefinition& tool, double z) {
     const double cx = 159.5, cy = 119.5, f = 600;
     TestImage img(320, 240);
     for (const auto& m : tool.layout_mm) img.dome(cx + f * m.x() / z, cy + f * m.y() / z, 10 * 200 / z, 190);
@@ -493,7 +493,7 @@ TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
         options.tool_pnp = pose_z;
         options.tool_pnp_anchor = anchor;
         const double level = anchor == "depth" ? 0.4 : 0.0;  // what z is compared with, above the true z
-        const ToolDefinition tool = square_tool();
+        const tool::ToolDefinition tool = square_tool();
         TrackingPipeline p(options, {tool}, c.fn());
         calibrate_for_square(p);
         std::mt19937 rng(7);
@@ -546,7 +546,7 @@ TEST(Pipeline, ToolPoseZIsSmoothedWhereTheMotionIsSmooth) {
     const auto run = [](bool smooth, double& mean_error) {
         PipelineOptions options = square_options();
         options.tool_pnp_smooth = smooth;
-        const ToolDefinition tool = square_tool();
+        const tool::ToolDefinition tool = square_tool();
         Counters c;
         TrackingPipeline p(options, {tool}, c.fn());
         calibrate_for_square(p);
@@ -603,7 +603,7 @@ TEST(Pipeline, PredictToPublishGivesThePositionsAtThePublishTime) {
         options.predict_to_publish = predict;
         options.predict_z_from_pose = z_from_pose;
         options.publish_clock = [&t, lead_ns] { return t + lead_ns; };
-        const ToolDefinition tool = square_tool();
+        const tool::ToolDefinition tool = square_tool();
         Counters c;
         TrackingPipeline p(options, {tool}, c.fn());
         calibrate_for_square(p);
@@ -691,7 +691,7 @@ TEST(Pipeline, MarkersOnNoToolHaveTheirOwnZNoise) {
     const auto tool_z = [](double free_accel_z) {
         PipelineOptions options = square_options();
         options.free_accel_z_mm_s2 = free_accel_z;
-        const ToolDefinition tool = square_tool();
+        const tool::ToolDefinition tool = square_tool();
         TrackingPipeline p(options, {tool}, {});
         calibrate_for_square(p);
         std::mt19937_64 rng(22);

@@ -18,6 +18,7 @@
 #include "test_image.h"
 #include "nirtrack/track/tracker2d.h"
 
+using namespace nirtrack;
 using namespace nirtrack::track;
 using nirtrack::track::test::TestImage;
 
@@ -679,12 +680,12 @@ TEST(ToolFit, KnownPoseAndOneMarkerMissing) {
     pose.translation() = Eigen::Vector3d(10, -20, 250);
     std::vector<Eigen::Vector3d> measured;
     for (const auto& m : layout) measured.push_back(pose * m);
-    const RigidFit f = fit_rigid(layout, measured);
+    const geometry::RigidFit f = geometry::fit_rigid(layout, measured);
     ASSERT_TRUE(f.valid);
     EXPECT_LT(f.rms_mm, 1e-9);
     EXPECT_TRUE(f.pose.isApprox(pose, 1e-9));
 
-    ToolDefinition d;
+    tool::ToolDefinition d;
     d.name = "fixture";
     d.marker_ids = {7, 8, 9, 10};
     d.layout_mm = layout;
@@ -698,11 +699,10 @@ TEST(ToolFit, KnownPoseAndOneMarkerMissing) {
     EXPECT_TRUE(r[0].fit.pose.isApprox(pose, 1e-9));
     pos.erase(9);
     EXPECT_FALSE(est.update(pos)[0].fit.valid);  // 2 markers: no pose
-    EXPECT_FALSE(fit_rigid({{0, 0, 0}, {1, 0, 0}, {2, 0, 0}}, {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}}).valid);  // collinear
 }
 
 TEST(ToolFit, AutoMatchFindsTheCorrespondence) {
-    ToolDefinition d;
+    tool::ToolDefinition d;
     d.name = "t";
     d.auto_match = true;
     d.layout_mm = {{0, 0, 0}, {10, 0, 0}, {0, 6, 0}, {3, 3, 2}};
@@ -721,7 +721,7 @@ TEST(ToolFit, AutoMatchFindsTheCorrespondence) {
 // fixes the turn about their line, which 2 points leave free), none when the
 // placed marker is not on its ray or too few markers were measured.
 TEST(ToolFit, DepthOfMissedMarkersFromTheToolsOtherMarkers) {
-    ToolDefinition d;
+    tool::ToolDefinition d;
     d.name = "fixture";
     d.marker_ids = {0, 1, 2, 3};
     d.layout_mm = {{-4, -4, 0}, {4, -4, 0}, {-4, 4, 0}, {4, 4, 0}};
@@ -771,8 +771,8 @@ TEST(ToolFit, DepthOfMissedMarkersFromTheToolsOtherMarkers) {
 
 namespace {
 // The bench fixture's 8 mm square, tilted and off the axis at 250 mm.
-ToolDefinition square_fixture() {
-    ToolDefinition d;
+tool::ToolDefinition square_fixture() {
+    tool::ToolDefinition d;
     d.name = "fixture";
     d.marker_ids = {0, 1, 2, 3};
     d.layout_mm = {{-4, -4, 0}, {4, -4, 0}, {-4, 4, 0}, {4, 4, 0}};
@@ -791,7 +791,7 @@ Eigen::Isometry3d tilted_pose() {
 // 0.02 px noisy (the bench's) z scatters by ~0.05 mm at 250 mm, and the
 // reported sigma says so.
 TEST(ToolFit, PoseFromOneImageGivesEachMarkersZ) {
-    const ToolDefinition d = square_fixture();
+    const tool::ToolDefinition d = square_fixture();
     const Eigen::Isometry3d pose = tilted_pose();
     const double fx = 2909;
     const auto image = [&](double noise_px, uint32_t seed) {
@@ -845,7 +845,7 @@ TEST(ToolFit, PoseFromOneImageGivesEachMarkersZ) {
 // held from the last full pose, the other two give the translation, so every
 // marker's z, the hidden ones' too; a rotation since then shows in the sigma.
 TEST(ToolFit, TranslationWithHeldRotationFromTwoMarkers) {
-    const ToolDefinition d = square_fixture();
+    const tool::ToolDefinition d = square_fixture();
     const Eigen::Isometry3d pose = tilted_pose();
     const double fx = 2909;
     std::map<uint32_t, Eigen::Vector2d> seen;
@@ -872,27 +872,6 @@ TEST(ToolFit, TranslationWithHeldRotationFromTwoMarkers) {
     // One marker gives no distance.
     seen.erase(3);
     EXPECT_FALSE(pnp_tool_translation(d, seen, last, 0.02 / fx, 0.0).valid);
-}
-
-TEST(ToolFit, FixtureFileErrorsNameWhere) {
-    const std::string path = ::testing::TempDir() + "/fixture.yaml";
-    {
-        std::ofstream f(path);
-        f << "tools:\n  - name: probe\n    markers:\n      - {id: 0, position_mm: [0, 0, 0]}\n      - {id: 1, position_mm: [1, 0]}\n";
-    }
-    auto r = load_tool_definitions(path);
-    ASSERT_FALSE(r);
-    EXPECT_NE(r.message().find("probe"), std::string::npos);
-    EXPECT_NE(r.message().find("markers[1]"), std::string::npos);
-    {
-        std::ofstream f(path);
-        f << "tools:\n  - name: probe\n    markers:\n      - {id: 0, position_mm: [0, 0, 0]}\n"
-             "      - {id: 1, position_mm: [8, 0, 0]}\n      - {id: 2, position_mm: [0, 8, 0]}\n";
-    }
-    r = load_tool_definitions(path);
-    ASSERT_TRUE(r) << r.message();
-    EXPECT_EQ((*r)[0].marker_ids.size(), 3u);
-    EXPECT_FALSE(load_tool_definitions(path + ".missing"));
 }
 
 TEST(Fusion3D, DepthOutliersAreGatedAndAPersistentChangeRestarts) {

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "nirtrack/calibrate/cv_convert.h"
+#include "nirtrack/geometry/rigid_fit.h"
 
 namespace nirtrack::calibrate {
 
@@ -253,7 +254,14 @@ Result<RobotRegistrationResult> register_robot(const std::vector<PointPair>& pai
     }
     RobotRegistrationResult out;
     out.pairs = static_cast<int>(use.size());
-    out.umeyama_base_T_camera.matrix() = Eigen::umeyama(src, dst, false);
+    std::vector<Eigen::Vector3d> camera_mm, base_mm;
+    for (const auto* p : use) {
+        camera_mm.push_back(p->camera_mm);
+        base_mm.push_back(p->base_mm);
+    }
+    const geometry::RigidFit fit = geometry::fit_rigid(camera_mm, base_mm);
+    if (!fit.valid) return R(Status::error("robot registration: " + fit.why_invalid));
+    out.umeyama_base_T_camera = fit.pose;
     auto rms3d = [&](const Eigen::Isometry3d& T) {
         double ss = 0;
         for (const auto* p : use) ss += (T * p->camera_mm - p->base_mm).squaredNorm();

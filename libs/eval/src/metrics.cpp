@@ -6,6 +6,8 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
+#include "nirtrack/geometry/rigid_fit.h"
+
 namespace nirtrack::eval {
 
 double student_t95(size_t dof) {
@@ -70,19 +72,6 @@ Eigen::Vector3d closest_on_path(const Trajectory& ref, const Eigen::Vector3d& p)
 }
 
 namespace {
-
-// Rigid least squares (Umeyama without scale): dst ~ T * src.
-Eigen::Isometry3d umeyama_rigid(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst) {
-    Eigen::Matrix3Xd a(3, src.size()), b(3, dst.size());
-    for (size_t i = 0; i < src.size(); ++i) {
-        a.col(static_cast<Eigen::Index>(i)) = src[i];
-        b.col(static_cast<Eigen::Index>(i)) = dst[i];
-    }
-    const Eigen::Matrix4d m = Eigen::umeyama(a, b, false);
-    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-    t.matrix() = m;
-    return t;
-}
 
 // Principal extents (standard deviations along the principal axes), largest first.
 Eigen::Vector3d principal_extents(const std::vector<Eigen::Vector3d>& pts) {
@@ -152,7 +141,9 @@ Result<Alignment> align_to_reference(const Trajectory& measured, const Trajector
                          ? (o.keep_along_line ? "translation across the line" : "translation (path along a line)")
                          : "translation";
     } else {
-        out.reference_T_measured = umeyama_rigid(src, dst);
+        const geometry::RigidFit fit = geometry::fit_rigid(src, dst);
+        if (!fit.valid) return Result<Alignment>::error("rigid alignment: " + fit.why_invalid);
+        out.reference_T_measured = fit.pose;
         out.method = "umeyama";
     }
     double sq = 0.0;

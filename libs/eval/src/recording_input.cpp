@@ -6,6 +6,7 @@
 
 #include <Eigen/Geometry>
 
+#include "nirtrack/geometry/rigid_fit.h"
 #include "nirtrack/record/player.h"
 
 namespace nirtrack::eval {
@@ -133,12 +134,12 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
     out.frame = use_base ? "base" : "nir";
     if (use_base) {
         // nir_R_base from the tracker's own pairs (base = world_T_nir * nir, exactly).
-        Eigen::Matrix3Xd a(3, pair_nir.size()), b(3, pair_base.size());
-        for (size_t i = 0; i < pair_nir.size(); ++i) {
-            a.col(static_cast<Eigen::Index>(i)) = pair_base[i];
-            b.col(static_cast<Eigen::Index>(i)) = pair_nir[i];
+        const geometry::RigidFit fit = geometry::fit_rigid(pair_base, pair_nir);
+        if (!fit.valid) {
+            return Result<RecordingData>::error(path + ": cannot recover the base frame's rotation from the published positions (" +
+                                                fit.why_invalid + "); use --frame nir");
         }
-        out.nir_R_measured = Eigen::umeyama(a, b, false).topLeftCorner<3, 3>();
+        out.nir_R_measured = fit.pose.linear();
     }
     for (Frame& f : frames) {
         if (use_base) f.markers = f.markers_base;

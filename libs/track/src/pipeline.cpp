@@ -26,7 +26,7 @@ msg::MarkerState to_msg(TrackState s) {
 std::string seq_text(const msg::Header& h) { return "seq " + std::to_string(h.seq()); }
 }  // namespace
 
-TrackingPipeline::TrackingPipeline(PipelineOptions options, std::vector<ToolDefinition> tools, Counter counter,
+TrackingPipeline::TrackingPipeline(PipelineOptions options, std::vector<tool::ToolDefinition> tools, Counter counter,
                                    Gauge gauge)
     : options_(std::move(options)), counter_(std::move(counter)), gauge_(std::move(gauge)), tracker_(options_.tracker),
       tools_(std::move(tools)) {
@@ -72,7 +72,7 @@ FusionParams TrackingPipeline::fusion_for(bool on_tool) const {
 }
 
 bool TrackingPipeline::on_a_tool(uint32_t id) const {
-    for (const ToolDefinition& tool : tools_.tools()) {
+    for (const tool::ToolDefinition& tool : tools_.tools()) {
         for (const int m : tool.marker_ids) {
             if (m == static_cast<int>(id)) return true;
         }
@@ -525,7 +525,7 @@ void TrackingPipeline::reidentify_free(std::vector<MarkerObservation>& obs) {
 }
 
 void TrackingPipeline::reidentify_tools(std::vector<MarkerObservation>& obs, int64_t stamp) {
-    for (const ToolDefinition& tool : tools_.tools()) {
+    for (const tool::ToolDefinition& tool : tools_.tools()) {
         if (tool.marker_ids.empty()) continue;
         const auto state = tool_states_.find(tool.name);
         if (state == tool_states_.end() || state->second.pose_stamp_ns == 0) continue;  // no pose yet
@@ -696,7 +696,7 @@ void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& 
 void TrackingPipeline::fuse_tool_depth(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured,
                                        const std::map<uint32_t, Eigen::Vector3d>& missed_rays, DepthOutputs& out) {
     const int64_t max_prior_age = static_cast<int64_t>(options_.tool_depth_prior_s * 1e9);
-    for (const ToolDefinition& tool : tools_.tools()) {
+    for (const tool::ToolDefinition& tool : tools_.tools()) {
         if (tool.marker_ids.empty()) continue;  // auto match not made yet
         ToolState& state = tool_states_[tool.name];
         std::optional<Eigen::Matrix3d> rotation;
@@ -723,7 +723,7 @@ void TrackingPipeline::fuse_tool_depth(int64_t stamp, const std::map<uint32_t, E
     count("depth.marker_from_tool", static_cast<uint64_t>(out.from_tool));
 }
 
-std::optional<ToolPnP> TrackingPipeline::tool_pose_at(const ToolDefinition& tool,
+std::optional<ToolPnP> TrackingPipeline::tool_pose_at(const tool::ToolDefinition& tool,
                                                      const std::map<uint32_t, Eigen::Vector2d>& normalized,
                                                      int64_t stamp) {
     ToolState& track = tool_states_[tool.name];
@@ -739,7 +739,7 @@ std::optional<ToolPnP> TrackingPipeline::tool_pose_at(const ToolDefinition& tool
             model.push_back(tool.layout_mm[i]);
             points.push_back(e.position_mm);
         }
-        const RigidFit fit = fit_rigid(model, points);
+        const geometry::RigidFit fit = geometry::fit_rigid(model, points);
         if (!fit.valid) return std::nullopt;
         initial = fit.pose;
     }
@@ -771,7 +771,7 @@ std::optional<ToolPnP> TrackingPipeline::tool_pose_at(const ToolDefinition& tool
     return pnp;
 }
 
-std::map<uint32_t, Eigen::Vector2d> TrackingPipeline::tool_centres(const ToolDefinition& tool,
+std::map<uint32_t, Eigen::Vector2d> TrackingPipeline::tool_centres(const tool::ToolDefinition& tool,
                                                                   std::optional<int64_t> at) const {
     std::map<uint32_t, Eigen::Vector2d> out;
     for (const int id : tool.marker_ids) {
@@ -787,7 +787,7 @@ std::map<uint32_t, Eigen::Vector2d> TrackingPipeline::tool_centres(const ToolDef
     return out;
 }
 
-std::map<uint32_t, double> TrackingPipeline::centre_sigmas(const ToolDefinition& tool) const {
+std::map<uint32_t, double> TrackingPipeline::centre_sigmas(const tool::ToolDefinition& tool) const {
     std::map<uint32_t, double> out;
     for (const int id : tool.marker_ids) {
         const auto it = markers_.find(static_cast<uint32_t>(id));
@@ -803,7 +803,7 @@ std::map<uint32_t, double> TrackingPipeline::centre_sigmas(const ToolDefinition&
 // marker a z (plus the depth offset with tools.pose_anchor: depth), fused at
 // this frame.
 void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
-    for (const ToolDefinition& tool : tools_.tools()) {
+    for (const tool::ToolDefinition& tool : tools_.tools()) {
         if (tool.marker_ids.empty()) continue;
         const std::optional<ToolPnP> pnp = tool_pose_at(tool, tool_centres(tool), stamp);
         ToolState& track = tool_states_[tool.name];
@@ -871,7 +871,7 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
 // markers and their z in the tool's pose at that frame's stamp, averaged.
 void TrackingPipeline::update_tool_offsets(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured) {
     if (options_.tool_pnp_anchor == "calibration") return;  // the offset stays 0
-    for (const ToolDefinition& tool : tools_.tools()) {
+    for (const tool::ToolDefinition& tool : tools_.tools()) {
         if (tool.marker_ids.empty()) continue;
         const std::optional<ToolPnP> pnp = tool_pose_at(tool, tool_centres(tool, stamp), stamp);
         if (!pnp) continue;

@@ -155,7 +155,7 @@ public:
     using Counter = std::function<void(const std::string& name, uint64_t delta)>;
     using Gauge = std::function<void(const std::string& name, uint64_t value)>;  // a value now, not a count
 
-    TrackingPipeline(PipelineOptions options, std::vector<ToolDefinition> tools, Counter counter = {},
+    TrackingPipeline(PipelineOptions options, std::vector<tool::ToolDefinition> tools, Counter counter = {},
                      Gauge gauge = {});
     ~TrackingPipeline();
 
@@ -267,12 +267,12 @@ private:
     // The tool's markers' undistorted centres in normalised coordinates: this
     // frame's (those that went into the filters), or, with `at`, where each was
     // at that stamp (interpolated by its filter). Locked.
-    std::map<uint32_t, Eigen::Vector2d> tool_centres(const ToolDefinition& tool, std::optional<int64_t> at = {}) const;
+    std::map<uint32_t, Eigen::Vector2d> tool_centres(const tool::ToolDefinition& tool, std::optional<int64_t> at = {}) const;
     // The tool's pose from the centres `normalized` at `stamp` (initial: its
     // last pose, or a fit to the markers' 3D estimates). Locked.
-    std::optional<ToolPnP> tool_pose_at(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
+    std::optional<ToolPnP> tool_pose_at(const tool::ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
                                         int64_t stamp);
-    std::map<uint32_t, double> centre_sigmas(const ToolDefinition& tool) const;  // normalised units, from the blobs
+    std::map<uint32_t, double> centre_sigmas(const tool::ToolDefinition& tool) const;  // normalised units, from the blobs
     void fuse_tool_poses(int64_t stamp);
     void update_tool_offsets(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured);
     std::map<uint32_t, MarkerState3D> markers_;

@@ -4,16 +4,7 @@
 // Three non-collinear markers determine the pose, so a 4-marker fixture
 // keeps a valid pose with one marker hidden.
 //
-// Fixture file (YAML):
-//   tools:
-//     - name: fixture
-//       max_fit_rms_mm: 1.5          # poses worse than this are flagged invalid
-//       markers:                      # layout in the tool frame, mm
-//         - {id: 0, position_mm: [-4, -4, 0]}
-//         - {id: 1, position_mm: [ 4, -4, 0]}
-//   `id` is the tracker's marker id. Without ids (`match: auto`), the
-//   tracker's markers are matched to the layout once, by the assignment with
-//   the smallest fit RMS, and that match is kept.
+// The fixture and its file: nirtrack/tool/tool_definition.h.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -23,34 +14,14 @@
 #include <vector>
 
 #include "nirtrack/common/result.h"
+#include "nirtrack/geometry/rigid_fit.h"
+#include "nirtrack/tool/tool_definition.h"
 
 namespace nirtrack::track {
 
-struct RigidFit {
-    bool valid = false;
-    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // measured_T_model
-    double rms_mm = 0;
-    int points = 0;
-    std::string why_invalid;
-};
-
-// Fits measured = pose * model over corresponding pairs (>= 3, not collinear).
-RigidFit fit_rigid(const std::vector<Eigen::Vector3d>& model, const std::vector<Eigen::Vector3d>& measured);
-
-struct ToolDefinition {
-    std::string name;
-    bool auto_match = false;
-    double max_fit_rms_mm = 1.5;
-    std::vector<int> marker_ids;                 // tracker ids (auto_match: filled once matched)
-    std::vector<Eigen::Vector3d> layout_mm;      // same order
-};
-
-// Parses a fixture file; errors name the file, the tool and the field.
-Result<std::vector<ToolDefinition>> load_tool_definitions(const std::string& path);
-
 struct ToolPoseResult {
     std::string name;
-    RigidFit fit;
+    geometry::RigidFit fit;
     int markers_used = 0;
     int markers_expected = 0;
 };
@@ -74,7 +45,7 @@ struct ToolDepthResult {
 // measured: id -> 3D position (NIR frame) at the depth frame's stamp;
 // missed_rays: id -> the marker's ray at that stamp as the point at z = 1 mm
 // ((u - cx)/fx, (v - cy)/fy, 1) in the undistorted NIR image.
-ToolDepthResult depth_from_tool(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector3d>& measured,
+ToolDepthResult depth_from_tool(const tool::ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector3d>& measured,
                                 const std::map<uint32_t, Eigen::Vector3d>& missed_rays,
                                 const std::optional<Eigen::Matrix3d>& prior, double max_ray_distance_mm);
 
@@ -99,7 +70,7 @@ struct ToolPnP {
 // normalized: id -> ((u - cx)/fx, (v - cy)/fy) of the undistorted centre;
 // sigma_normalized: a centre's noise in the same units; sigma_each, if
 // given, each marker's own (a blurred blob under tissue weighs less).
-ToolPnP pnp_tool(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
+ToolPnP pnp_tool(const tool::ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
                  const Eigen::Isometry3d& initial, double sigma_normalized, int min_markers = 4,
                  const std::map<uint32_t, double>* sigma_each = nullptr);
 // The same with the rotation held at initial's: only the translation is
@@ -107,20 +78,20 @@ ToolPnP pnp_tool(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vec
 // distance). For a tool partly hidden for a moment, whose rotation is its last
 // full pose's; rotation_sigma_rad (how far it may have turned since) adds to
 // each marker's z sigma its lever arm from the seen markers' centre.
-ToolPnP pnp_tool_translation(const ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
+ToolPnP pnp_tool_translation(const tool::ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
                              const Eigen::Isometry3d& initial, double sigma_normalized, double rotation_sigma_rad,
                              const std::map<uint32_t, double>* sigma_each = nullptr);
 
 // Tool poses from the markers' current 3D positions (id -> position).
 class ToolEstimator {
 public:
-    explicit ToolEstimator(std::vector<ToolDefinition> tools) : tools_(std::move(tools)) {}
+    explicit ToolEstimator(std::vector<tool::ToolDefinition> tools) : tools_(std::move(tools)) {}
     std::vector<ToolPoseResult> update(const std::map<uint32_t, Eigen::Vector3d>& positions);
-    const std::vector<ToolDefinition>& tools() const { return tools_; }
+    const std::vector<tool::ToolDefinition>& tools() const { return tools_; }
     void forget_matches();  // auto-match tools match again (after a tracker reset)
 
 private:
-    std::vector<ToolDefinition> tools_;
+    std::vector<tool::ToolDefinition> tools_;
 };
 
 }  // namespace nirtrack::track
