@@ -22,7 +22,7 @@ else()
   message(STATUS "ViSP not found: tracking_bench runs without the vpDot2 comparison (apt install libvisp-dev)")
 endif()
 
-# Plenoptic depth (issue 6): accuracy against the bench's true depth, time dense / targeted.
+# Plenoptic depth: accuracy against the bench's true depth, time dense / targeted.
 add_executable(depth_bench depth/depth_bench.cpp)
 target_link_libraries(depth_bench PRIVATE nirtrack_depth_engine nirtrack_sim nirtrack_warnings)
 

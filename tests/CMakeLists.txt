@@ -3,61 +3,71 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-function(nirtrack_unit_test name)
-  add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE GTest::gtest_main nirtrack_warnings ${NIRTRACK_TEST_LIBS})
+# nirtrack_add_test(NAME SOURCES... LIBS...): one unit-test executable of
+# GoogleTest cases, linked with exactly the libraries it names.
+function(nirtrack_add_test name)
+  cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "SOURCES;LIBS")
+  if(NOT arg_SOURCES OR NOT arg_LIBS)
+    message(FATAL_ERROR "nirtrack_add_test(${name}): give SOURCES and LIBS")
+  endif()
+  add_executable(${name} ${arg_SOURCES})
+  target_link_libraries(${name} PRIVATE GTest::gtest_main nirtrack_warnings ${arg_LIBS})
   target_compile_definitions(${name} PRIVATE NIRTRACK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   gtest_discover_tests(${name} PROPERTIES LABELS unit TIMEOUT 60)
 endfunction()
 
-set(NIRTRACK_TEST_LIBS nirtrack_common)
-nirtrack_unit_test(common_test common/config_test.cpp common/cli_test.cpp common/result_test.cpp)
-set(NIRTRACK_TEST_LIBS nirtrack_geometry)
-nirtrack_unit_test(geometry_test geometry/pinhole_camera_test.cpp geometry/plenoptic_geometry_test.cpp geometry/rigid_fit_test.cpp)
-set(NIRTRACK_TEST_LIBS nirtrack_sim)
-nirtrack_unit_test(sim_test sim/nir_renderer_test.cpp sim/scene_test.cpp)
-set(NIRTRACK_TEST_LIBS nirtrack_capture)
-nirtrack_unit_test(capture_test capture/capture_core_test.cpp)
-set(NIRTRACK_TEST_LIBS nirtrack_dds)
-nirtrack_unit_test(dds_test dds/topics_test.cpp dds/message_json_test.cpp dds/endpoint_test.cpp dds/image_view_test.cpp
-                   dds/status_reporter_test.cpp)
-set(NIRTRACK_TEST_LIBS nirtrack_tool)
-nirtrack_unit_test(tool_test tool/tool_definition_test.cpp)
-set(NIRTRACK_TEST_LIBS nirtrack_track)
-nirtrack_unit_test(tracking_test track/tracking_core_test.cpp track/pipeline_test.cpp)
-set(NIRTRACK_TEST_LIBS nirtrack_calibration_io)
-nirtrack_unit_test(calibration_io_test calibration/calibration_files_test.cpp calibration/raytrix_calibration_test.cpp)
-set(NIRTRACK_TEST_LIBS nirtrack_depth nirtrack_sim)
-nirtrack_unit_test(depth_test depth/virtual_depth_test.cpp)
-set(NIRTRACK_TEST_LIBS nirtrack_depth_engine nirtrack_sim)
-nirtrack_unit_test(depth_engine_test depth/depth_engine_test.cpp)
-# The real Raytrix R42 sample (issue 12): read from the shared data folder,
+nirtrack_add_test(common_test SOURCES common/config_test.cpp common/cli_test.cpp common/result_test.cpp
+                  LIBS nirtrack_common)
+nirtrack_add_test(geometry_test SOURCES geometry/pinhole_camera_test.cpp geometry/plenoptic_geometry_test.cpp
+                  geometry/rigid_fit_test.cpp
+                  LIBS nirtrack_geometry)
+nirtrack_add_test(sim_test SOURCES sim/nir_renderer_test.cpp sim/scene_test.cpp
+                  LIBS nirtrack_sim)
+nirtrack_add_test(capture_test SOURCES capture/capture_core_test.cpp
+                  LIBS nirtrack_capture)
+nirtrack_add_test(dds_test SOURCES dds/topics_test.cpp dds/message_json_test.cpp dds/endpoint_test.cpp dds/image_view_test.cpp
+                  dds/status_reporter_test.cpp
+                  LIBS nirtrack_dds)
+nirtrack_add_test(tool_test SOURCES tool/tool_definition_test.cpp
+                  LIBS nirtrack_tool)
+nirtrack_add_test(tracking_test SOURCES track/blob_detector_test.cpp track/motion_imm_test.cpp track/assignment_test.cpp
+                  track/tracker2d_test.cpp track/background_model_test.cpp track/fusion3d_test.cpp
+                  track/depth_index_test.cpp track/tool_fit_test.cpp track/reidentify_test.cpp track/pipeline_test.cpp
+                  LIBS nirtrack_track)
+nirtrack_add_test(calibration_io_test SOURCES calibration/calibration_files_test.cpp calibration/raytrix_calibration_test.cpp
+                  LIBS nirtrack_calibration_io)
+nirtrack_add_test(depth_test SOURCES depth/virtual_depth_test.cpp
+                  LIBS nirtrack_depth nirtrack_sim)
+nirtrack_add_test(depth_engine_test SOURCES depth/depth_engine_test.cpp
+                  LIBS nirtrack_depth_engine nirtrack_sim)
+# The real Raytrix R42 sample: read from the shared data folder,
 # never copied into the project; without it these tests are not registered.
 set(NIRTRACK_RAYTRIX_SAMPLE "${CMAKE_SOURCE_DIR}/../shared/data/raytrix-r42-sample" CACHE PATH
     "folder with the Raytrix R42 sample (sc2_klein.png, sc2_klein.xml)")
 if(EXISTS "${NIRTRACK_RAYTRIX_SAMPLE}/sc2_klein.xml" AND EXISTS "${NIRTRACK_RAYTRIX_SAMPLE}/sc2_klein.png")
-  set(NIRTRACK_TEST_LIBS nirtrack_depth_engine nirtrack_depth_files)
-  nirtrack_unit_test(raytrix_sample_test depth/raytrix_sample_test.cpp)
+  nirtrack_add_test(raytrix_sample_test SOURCES depth/raytrix_sample_test.cpp
+                    LIBS nirtrack_depth_engine nirtrack_depth_files)
   target_compile_definitions(raytrix_sample_test PRIVATE NIRTRACK_RAYTRIX_SAMPLE="${NIRTRACK_RAYTRIX_SAMPLE}")
   set(NIRTRACK_HAVE_RAYTRIX_SAMPLE ON)
 else()
   message(STATUS "Raytrix sample not found at ${NIRTRACK_RAYTRIX_SAMPLE}: raytrix_sample_test and depth_raytrix not registered")
 endif()
-set(NIRTRACK_TEST_LIBS nirtrack_calibrate)
-nirtrack_unit_test(calibrate_test calibrate/calibrate_test.cpp)
-set(NIRTRACK_TEST_LIBS nirtrack_record nirtrack_dds)
-nirtrack_unit_test(record_test record/record_test.cpp)
-nirtrack_unit_test(fuzz_corpus_test fuzz/fuzz_corpus_test.cpp fuzz/fuzz_mcap.cpp)
+nirtrack_add_test(calibrate_test SOURCES calibrate/calibrate_test.cpp
+                  LIBS nirtrack_calibrate)
+nirtrack_add_test(record_test SOURCES record/record_test.cpp
+                  LIBS nirtrack_record nirtrack_dds)
+nirtrack_add_test(fuzz_corpus_test SOURCES fuzz/fuzz_corpus_test.cpp fuzz/fuzz_mcap.cpp
+                  LIBS nirtrack_record nirtrack_dds)
 target_include_directories(fuzz_corpus_test PRIVATE fuzz)
 add_subdirectory(fuzz)
-set(NIRTRACK_TEST_LIBS nirtrack_eval)
-nirtrack_unit_test(eval_test eval/eval_test.cpp)
-set(NIRTRACK_TEST_LIBS nirtrack_probe)
-nirtrack_unit_test(probe_test probe/probe_traffic_test.cpp)
-set(NIRTRACK_TEST_LIBS nirtrack_launch)
-nirtrack_unit_test(launch_test launch/launch_test.cpp)
-set(NIRTRACK_TEST_LIBS nirtrack_console)
-nirtrack_unit_test(console_test console/console_test.cpp)
+nirtrack_add_test(eval_test SOURCES eval/eval_test.cpp
+                  LIBS nirtrack_eval)
+nirtrack_add_test(probe_test SOURCES probe/probe_traffic_test.cpp
+                  LIBS nirtrack_probe)
+nirtrack_add_test(launch_test SOURCES launch/launch_test.cpp
+                  LIBS nirtrack_launch)
+nirtrack_add_test(console_test SOURCES console/console_test.cpp
+                  LIBS nirtrack_console)
 
 # Integration tests: shell scripts that start real processes.
 set(bin_env "NIRTRACK_BIN=${CMAKE_BINARY_DIR}/services"
@@ -124,8 +134,8 @@ nirtrack_script_test(robot_client 34 integration)
 if(TARGET nirtrack_igtl_bridge)
   add_executable(igtl_client igtl/igtl_client.cpp)
   target_link_libraries(igtl_client PRIVATE nirtrack_igtl_bridge)
-  set(NIRTRACK_TEST_LIBS nirtrack_igtl_bridge)
-  nirtrack_unit_test(igtl_server_test igtl/igtl_server_test.cpp)
+  nirtrack_add_test(igtl_server_test SOURCES igtl/igtl_server_test.cpp
+                    LIBS nirtrack_igtl_bridge)
   nirtrack_script_test(igtl_bridge 36 integration)
   set_tests_properties(igtl_bridge PROPERTIES RUN_SERIAL TRUE)  # a fixed TCP port
 endif()
