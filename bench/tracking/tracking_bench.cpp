@@ -37,6 +37,9 @@
 
 #ifdef NIRTRACK_HAVE_VISP
 #include "vpdot2_runner.h"
+constexpr bool kHaveVisp = true;
+#else
+constexpr bool kHaveVisp = false;
 #endif
 
 using namespace nirtrack;
@@ -436,6 +439,11 @@ int main(int argc, char** argv) {
     }
 
     std::printf("## 2D centre accuracy on bench frames (4 markers, paper path at 1 mm/s, %d frames)\n\n", frames);
+    if (!kHaveVisp) {
+        std::printf("The vpDot2 comparison is missing: this build found no ViSP "
+                    "(deploy/install-deps.sh --bench && deploy/build.sh).\n\n");
+        std::fprintf(stderr, "tracking_bench: the vpDot2 comparison is missing (no ViSP in this build)\n");
+    }
     std::printf("| condition | nirtrack RMSE px | max px | reported sigma px | ms/frame p50 | p99 | vpDot2 RMSE px | max px | ms/frame p50 | p99 | vpDot2 losses | ratio |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (const char* occ : {"none", "blood", "tissue"}) {
@@ -446,9 +454,14 @@ int main(int argc, char** argv) {
 #else
         const Result2D vp;
 #endif
-        std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %d | %.2f |\n", occ, ours.rmse_px,
-                    ours.max_px, ours.reported_px, ours.ms_p50, ours.ms_p99, vp.rmse_px, vp.max_px, vp.ms_p50, vp.ms_p99, vp.losses,
-                    ours.rmse_px / vp.rmse_px);
+        std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.3f | ", occ, ours.rmse_px, ours.max_px, ours.reported_px, ours.ms_p50,
+                    ours.ms_p99);
+        if (kHaveVisp) {
+            std::printf("%.3f | %.3f | %.3f | %.3f | %d | %.2f |\n", vp.rmse_px, vp.max_px, vp.ms_p50, vp.ms_p99, vp.losses,
+                        ours.rmse_px / vp.rmse_px);
+        } else {
+            std::printf("missing | missing | missing | missing | missing | missing |\n");
+        }
         std::fprintf(stderr, "%s: mean error nirtrack (%.3f, %.3f) px, vpDot2 (%.3f, %.3f) px; background model used for %d of %d\n",
                      occ, ours.bias.x(), ours.bias.y(), vp.bias.x(), vp.bias.y(), ours.from_model, ours.samples);
         std::fflush(stdout);
