@@ -52,8 +52,8 @@ if(EXISTS "${NIRTRACK_RAYTRIX_SAMPLE}/sc2_klein.xml" AND EXISTS "${NIRTRACK_RAYT
 else()
   message(STATUS "Raytrix sample not found at ${NIRTRACK_RAYTRIX_SAMPLE}: raytrix_sample_test and depth_raytrix not registered")
 endif()
-nirtrack_add_test(calibrate_test SOURCES calibrate/calibrate_test.cpp
-                  LIBS nirtrack_calibrate)
+nirtrack_add_test(calibrate_test SOURCES calibrate/calibrate_test.cpp calibrate/board_workflow_test.cpp
+                  LIBS nirtrack_calibrate nirtrack_geometry)
 nirtrack_add_test(record_test SOURCES record/record_test.cpp
                   LIBS nirtrack_record nirtrack_dds)
 nirtrack_add_test(fuzz_corpus_test SOURCES fuzz/fuzz_corpus_test.cpp fuzz/fuzz_mcap.cpp

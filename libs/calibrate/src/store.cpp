@@ -170,4 +170,12 @@ LoadedCalibration CalibrationStore::load(const std::string& version_dir) {
     return out;
 }
 
+std::optional<LoadedCalibration> CurrentVersionFollower::poll() {
+    const std::string version = store_.current_version();
+    none_yet_ = version.empty();
+    if (none_yet_ || version == served_) return std::nullopt;
+    served_ = version;
+    return CalibrationStore::load(store_.current_path());
+}
+
 }  // namespace nirtrack::calibrate

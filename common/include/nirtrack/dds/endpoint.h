@@ -26,7 +26,9 @@
 #include <optional>
 #include <string>
 #include <type_traits>
+#include <vector>
 
+#include "nirtrack/common/log.h"
 #include "nirtrack/common/result.h"
 #include "nirtrack/dds/participant.h"
 #include "nirtrack/dds/pubsub_types.h"
@@ -191,6 +193,24 @@ private:
     }
     Callback callback_;
     T scratch_;  // reused for every sample: vectors keep their capacity
+};
+
+// Readers kept alive together (a workflow's inputs, say). keep() takes the
+// result of Reader<T>::create; a failed creation is logged and gives false.
+class ReaderSet {
+public:
+    template <typename R>
+    bool keep(R result) {
+        if (!result) {
+            log_error(result.message());
+            return false;
+        }
+        readers_.push_back(std::move(*result));
+        return true;
+    }
+
+private:
+    std::vector<std::unique_ptr<ReaderBase>> readers_;
 };
 
 }  // namespace nirtrack::dds

@@ -15,6 +15,7 @@
 #pragma once
 
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -69,6 +70,22 @@ public:
 
 private:
     std::string dir_;
+};
+
+// Follows `current` for the service that publishes it: each version it
+// points to is returned once, loaded (with its files' errors).
+class CurrentVersionFollower {
+public:
+    explicit CurrentVersionFollower(const CalibrationStore& store) : store_(store) {}
+    // The calibration of a version `current` points to that was not returned
+    // yet; none when unchanged, or when there is no version (then none_yet()).
+    std::optional<LoadedCalibration> poll();
+    bool none_yet() const { return none_yet_; }
+
+private:
+    const CalibrationStore& store_;
+    std::string served_;
+    bool none_yet_ = false;
 };
 
 }  // namespace nirtrack::calibrate
