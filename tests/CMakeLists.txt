@@ -40,6 +40,8 @@ nirtrack_add_test(depth_test SOURCES depth/virtual_depth_test.cpp
                   LIBS nirtrack_depth nirtrack_sim)
 nirtrack_add_test(depth_engine_test SOURCES depth/depth_engine_test.cpp
                   LIBS nirtrack_depth_engine nirtrack_sim)
+nirtrack_add_test(depth_pipeline_test SOURCES depth/depth_pipeline_test.cpp
+                  LIBS nirtrack_depth_pipeline nirtrack_sim)
 # The real Raytrix R42 sample: read from the shared data folder,
 # never copied into the project; without it these tests are not registered.
 set(NIRTRACK_RAYTRIX_SAMPLE "${CMAKE_SOURCE_DIR}/../shared/data/raytrix-r42-sample" CACHE PATH

@@ -33,6 +33,11 @@ target_include_directories(nirtrack_depth_files SYSTEM PRIVATE ${OpenCV_INCLUDE_
 target_link_libraries(nirtrack_depth_files PUBLIC nirtrack_depth nirtrack_calibration_io nirtrack_image_io
                       PRIVATE opencv_core opencv_imgproc opencv_imgcodecs nirtrack_warnings)
 
+# The service's per-frame work without DDS (DepthPipeline) and its options.
+add_library(nirtrack_depth_pipeline STATIC src/depth_pipeline.cpp src/options.cpp)
+target_link_libraries(nirtrack_depth_pipeline PUBLIC nirtrack_depth_engine nirtrack_depth_files nirtrack_calibration_io
+                      PRIVATE nirtrack_warnings)
+
 # `nirtrack-depth export`: depth of recorded raw frames to point clouds and
 # maps. PCL only here, out of every other translation unit.
 find_package(PCL 1.10 REQUIRED COMPONENTS common io)

@@ -1,0 +1,49 @@
+// The options of nirtrack-depth, each declared beside its field (depth.*,
+// match.*). `nirtrack-depth --print-config` prints them with their
+// documentation, type, range and default.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "nirtrack/calibration/raytrix_calibration.h"
+#include "nirtrack/common/cli.h"
+#include "nirtrack/common/config.h"
+#include "nirtrack/common/result.h"
+#include "nirtrack/depth/virtual_depth.h"
+#include "nirtrack/msg/calibration.h"
+
+namespace nirtrack::depth {
+
+struct DepthOptions {
+    std::string raw_topic = "plenoptic/raw";
+    std::string description_file;
+    bool use_calibration = true;
+    std::string mode = "dense";
+    double scale = 0.5;
+    int threads = 2;
+    int queue = 2;
+    double max_ring = 1.8;
+    std::string backend = "auto";
+    bool total_focus = true;
+    double total_focus_scale = 0.5;
+    int total_focus_every = 5;
+    double request_margin_px = 12.0;
+    double request_max_age_ms = 1000.0;
+    bool range_from_description = true;
+    calibration::RaytrixCameraOptions raytrix;
+    int raytrix_width = 0, raytrix_height = 0;
+    MatchParams match;
+    std::string noise_model = "off";
+    msg::SensorNoise noise_override;  // dn_per_e > 0: replaces the description's
+    int average_still = 1;
+    double average_still_ratio = 2.0;
+
+
+    void declare(ConfigSchema& s);
+    Status validate() const;
+    // The command line's shortcuts for keys (--mode, --description).
+    static void add_arguments(ArgParser& args, std::vector<std::string>& assignments);
+};
+
+}  // namespace nirtrack::depth
