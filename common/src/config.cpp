@@ -303,6 +303,28 @@ void ConfigSchema::add(const std::string& key, std::string* target, std::string 
                }});
 }
 
+void ConfigSchema::add_choice(const std::string& key, std::string doc, std::vector<std::string> words, std::function<int()> get,
+                              std::function<void(int)> set) {
+    std::string type_text = "one of:";
+    for (const auto& w : words) type_text += " " + w;
+    auto show = [words, get] {
+        const int i = get();
+        return i < 0 ? std::string("''") : quote_yaml(words[static_cast<size_t>(i)]);
+    };
+    add_entry({key, std::move(doc), type_text, show(), false, show, [words, set](const std::vector<std::string>& items) {
+                   Status s = scalar_only(items);
+                   if (!s) return s;
+                   const auto it = std::find(words.begin(), words.end(), items[0]);
+                   if (it == words.end()) {
+                       std::string list;
+                       for (const auto& w : words) list += (list.empty() ? "" : ", ") + w;
+                       return Status::error("'" + items[0] + "' is not one of: " + list);
+                   }
+                   set(static_cast<int>(it - words.begin()));
+                   return Status::ok();
+               }});
+}
+
 void ConfigSchema::add(const std::string& key, std::vector<std::string>* target, std::string doc) {
     auto show = [target] {
         std::string text = "[";

@@ -60,7 +60,7 @@ int run(ServiceContext& ctx, const DepthOptions& o) {
         return 1;
     }
     status.set_state(msg::SERVICE_RUNNING);
-    log_info("depth from " + o.raw_topic + " (" + o.mode + ", scale " + std::to_string(o.scale) + ", " + std::to_string(o.threads) + " threads)");
+    log_info("depth from " + o.raw_topic + " (" + to_string(o.mode) + ", scale " + std::to_string(o.scale) + ", " + std::to_string(o.threads) + " threads)");
     DepthFrameOutputs out;
     while (!stop_requested()) {
         if (!pipeline.process_next(std::chrono::milliseconds(200), out)) continue;

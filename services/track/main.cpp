@@ -44,14 +44,15 @@ struct TrackOptions {
         s.add("track.depth_topic", &depth_topic, "organized depth frames (plenoptic frame)");
         s.add("track.mode", &p.mode, "fused: 3D Kalman with late depth at its exposure time; hybrid: paper eq. 4 "
                                      "(latest z, x/y per frame); full_3d: markers once per depth frame",
-              {"fused", "hybrid", "full_3d"});
+              {{"fused", TrackMode::kFused}, {"hybrid", TrackMode::kHybrid}, {"full_3d", TrackMode::kFull3d}});
         s.add("track.reacquire", &p.reacquire,
               "auto: a marker that reappears is re-acquired by itself (a tool's once its layout confirms it, one on "
               "no tool once no hidden marker could be it); confirm: it stays MARKER_CANDIDATE until a "
               "TRACKER_CONFIRM command (nirtrack track confirm --id N) says it is that marker",
-              {"auto", "confirm"});
+              {{"auto", Reacquire::kAuto}, {"confirm", Reacquire::kConfirm}});
         s.add("track.init", &p.init, "auto: start a marker on every blob of the first frame that has any; "
-                                     "command: only tracking/commands start markers", {"auto", "command"});
+                                     "command: only tracking/commands start markers",
+              {{"auto", TrackInit::kAuto}, {"command", TrackInit::kCommand}});
         s.add("track.predict_to_publish", &p.predict_to_publish,
               "fused: predict positions to the publish time (MarkerArray.predicted_stamp_ns) instead of the exposure");
         s.add("track.predict_z_from_pose", &p.predict_z_from_pose,
@@ -132,7 +133,7 @@ struct TrackOptions {
                                                              "(median absolute deviation): no depth", 0.01, 1000.0);
         s.add("depth.sample", &p.depth_sample, "where a marker's depth is measured: ring (a plane through the surface "
                                                "around it) or centre (the paper's median within depth.radius_px)",
-              {"ring", "centre"});
+              {{"ring", DepthSample::kRing}, {"centre", DepthSample::kCentre}});
         s.add("depth.ring_inner_mm", &p.depth_ring_inner_mm, "ring: inner radius, mm (outside the marker's dome)", 0.0,
               100.0);
         s.add("depth.ring_outer_mm", &p.depth_ring_outer_mm, "ring: outer radius, mm (inside the neighbours' rings)", 0.1,
@@ -191,7 +192,7 @@ struct TrackOptions {
         s.add("tools.pose_anchor", &p.tool_pnp_anchor, "... depth: the pose z tied to the plenoptic depth by an "
                                                       "averaged offset; calibration: the pose z as the NIR "
                                                       "calibration and the layout give it (no offset)",
-              {"depth", "calibration"});
+              {{"depth", PoseAnchor::kDepth}, {"calibration", PoseAnchor::kCalibration}});
         s.add("tools.pose_offset_tau_s", &p.tool_pnp_offset_tau_s, "... time constant of the depth - pose z offset (the "
                                                                    "mean of all until then), s (0: the last depth "
                                                                    "frame's)", 0.0, 3600.0);
@@ -343,7 +344,7 @@ int run(ServiceContext& ctx) {
         return 1;
     }
 
-    log_info("tracking " + o.image_topic + " (mode " + o.pipeline.mode + ", init " + o.pipeline.init + "); " +
+    log_info("tracking " + o.image_topic + " (mode " + to_string(o.pipeline.mode) + ", init " + to_string(o.pipeline.init) + "); " +
              pipeline.calibration_summary());
     // Health: 2D only without calibration; depth stale.
     std::string last_health = "(starting)";

@@ -166,3 +166,32 @@ TEST(Config, DescribeListsEveryKeyWithDocAndDefault) {
 
 }  // namespace
 }  // namespace nirtrack
+
+namespace {
+enum class Shade { kLight, kDark, kNone };
+}  // namespace
+
+TEST(Config, EnumOptionsReadAndShowTheirWords) {
+    Shade shade = Shade::kDark;
+    nirtrack::ConfigSchema s;
+    s.add("look.shade", &shade, "how dark", {{"light", Shade::kLight}, {"dark", Shade::kDark}});
+    EXPECT_NE(s.describe().find("shade: dark"), std::string::npos) << s.describe();
+    EXPECT_NE(s.describe().find("(one of: light dark)"), std::string::npos);
+    nirtrack::ConfigValues v;
+    ASSERT_TRUE(nirtrack::parse_config_override("look.shade=light", v));
+    ASSERT_TRUE(s.apply(v));
+    EXPECT_EQ(shade, Shade::kLight);
+    nirtrack::ConfigValues bad;
+    ASSERT_TRUE(nirtrack::parse_config_override("look.shade=dim", bad));
+    const nirtrack::Status st = s.apply(bad);
+    ASSERT_FALSE(st);
+    EXPECT_NE(st.message().find("'dim' is not one of: light, dark"), std::string::npos) << st.message();
+    EXPECT_NE(st.message().find("look.shade"), std::string::npos) << st.message();
+    EXPECT_EQ(shade, Shade::kLight);
+    nirtrack::ConfigValues list;
+    ASSERT_TRUE(nirtrack::parse_config_override("look.shade=[light, dark]", list));
+    EXPECT_FALSE(s.apply(list));
+    // A value the words do not name shows as empty, never as another word.
+    shade = Shade::kNone;
+    EXPECT_NE(s.describe().find("shade: ''"), std::string::npos) << s.describe();
+}

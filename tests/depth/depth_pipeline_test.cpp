@@ -161,7 +161,7 @@ TEST(DepthPipeline, TargetedMatchesOnlyNearFreshRequestsAndTheQueueDropsTheOldes
     const Bench& b = bench();
     Counts c;
     DepthOptions o = cpu_options();
-    o.mode = "targeted";
+    o.mode = DepthMode::kTargeted;
     o.queue = 1;
     DepthPipeline p = c.make(o);
     p.offer_description(b.description);

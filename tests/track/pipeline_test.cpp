@@ -173,7 +173,7 @@ TEST(Pipeline, NanAndMalformedDepthNeverUsed) {
 
 TEST(Pipeline, CommandsAreAcknowledged) {
     PipelineOptions o;
-    o.init = "command";
+    o.init = TrackInit::kCommand;
     Counters c;
     TrackingPipeline p(o, {}, c.fn());
     int64_t t = 1'000'000'000;
@@ -218,7 +218,7 @@ TEST(Pipeline, CommandsAreAcknowledged) {
 TEST(Pipeline, ReacquireConfirmKeepsACandidateUntilConfirmed) {
     for (const std::string mode : {"auto", "confirm"}) {
         PipelineOptions o;
-        o.reacquire = mode;
+        o.reacquire = mode == "auto" ? Reacquire::kAuto : Reacquire::kConfirm;
         Counters c;
         std::map<std::string, uint64_t> gauges;
         TrackingPipeline p(o, {}, c.fn(), [&](const std::string& n, uint64_t v) { gauges[n] = v; });
@@ -334,7 +334,7 @@ TEST(Pipeline, DepthRequestsStretchAlongTheRayWhenDepthIsStale) {
     Counters c;
     PipelineOptions options;
     options.request_radius_px = 4;  // regions every 4 px along the segment ...
-    options.depth_sample = "centre";  // ... (a ring sample would need wider ones)
+    options.depth_sample = DepthSample::kCentre;  // ... (a ring sample would need wider ones)
     TrackingPipeline p(options, {}, c.fn());
     ASSERT_TRUE(p.set_camera_calibration(calibration(320, 240)));
     msg::Registration r = identity_registration("nir_T_plenoptic");
@@ -488,11 +488,11 @@ void calibrate_for_square(TrackingPipeline& p) {
 // depth), z takes the depth's level (+0.4 mm); as the calibration and the
 // layout give it (the default), the true z.
 TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
-    const auto run = [](bool pose_z, Counters& c, const std::string& anchor = "depth") {
+    const auto run = [](bool pose_z, Counters& c, PoseAnchor anchor = PoseAnchor::kDepth) {
         PipelineOptions options = square_options();
         options.tool_pnp = pose_z;
         options.tool_pnp_anchor = anchor;
-        const double level = anchor == "depth" ? 0.4 : 0.0;  // what z is compared with, above the true z
+        const double level = anchor == PoseAnchor::kDepth ? 0.4 : 0.0;  // what z is compared with, above the true z
         const tool::ToolDefinition tool = square_tool();
         TrackingPipeline p(options, {tool}, c.fn());
         calibrate_for_square(p);
@@ -528,7 +528,7 @@ TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
     EXPECT_LT(rms_with, 0.6 * rms_without) << "without the tool's pose: " << rms_without;
     EXPECT_GT(with.values["tools.pose_z"], 4u * 100);
     EXPECT_EQ(without.values["tools.pose_z"], 0u);
-    const double rms_calibrated = run(true, calibrated, "calibration");
+    const double rms_calibrated = run(true, calibrated, PoseAnchor::kCalibration);
     std::printf("z RMS: anchored to the depth %.3f mm (to its level), by the calibration %.3f mm (to the truth), "
                 "without the pose %.3f mm\n", rms_with, rms_calibrated, rms_without);
     EXPECT_LT(rms_calibrated, 0.12);

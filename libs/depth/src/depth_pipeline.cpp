@@ -43,8 +43,8 @@ DepthPipeline::DepthPipeline(DepthOptions options, Counter counter, Gauge gauge,
       // Averaging needs every frame of a still scene: the queue then holds as many as are averaged.
       queue_bound_(o_.average_still > 1 ? std::max(o_.queue, o_.average_still) : o_.queue),
       averager_(o_.average_still, o_.average_still_ratio) {
-    o_.match.noise_auto = o_.noise_model == "auto";
-    if (o_.noise_model == "off") log_info("pixel noise model: off (depth.noise.model); the matching cost is not corrected");
+    o_.match.noise_auto = o_.noise_model == NoiseModel::kAuto;
+    if (o_.noise_model == NoiseModel::kOff) log_info("pixel noise model: off (depth.noise.model); the matching cost is not corrected");
     if (o_.average_still > 1) {
         log_info("averaging still scenes: the mean of up to " + std::to_string(o_.average_still) +
                  " raw frames is matched (depth.average_still; for calibration, not for tracking)");
@@ -286,7 +286,7 @@ bool DepthPipeline::process_next(std::chrono::milliseconds wait, DepthFrameOutpu
     }
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<uint8_t> selected;
-    const bool targeted = o_.mode == "targeted";
+    const bool targeted = o_.mode == DepthMode::kTargeted;
     if (targeted) {
         selected.assign(cam->grid->lenses().size(), 0);
         if (req) {
@@ -306,14 +306,14 @@ bool DepthPipeline::process_next(std::chrono::milliseconds wait, DepthFrameOutpu
         vignetting_camera_ = cam;
         frames_since_vignetting_ = 0;
     }
-    if (o_.noise_model == "description") engine_->set_noise_model(sensor_noise);
+    if (o_.noise_model == NoiseModel::kDescription) engine_->set_noise_model(sensor_noise);
     const auto lenses = engine_->estimate(view, *cam->grid, vignetting_, targeted ? &selected : nullptr);
     if (const PixelNoise& n = engine_->noise();
         n.valid != noise_logged_.valid || std::abs(n.dn_per_e - noise_logged_.dn_per_e) > 0.02 * noise_logged_.dn_per_e) {
         // When the model changes (a gain change, a new description, auto's first estimate).
         noise_logged_ = n;
         char line[200];
-        std::snprintf(line, sizeof line, "pixel noise model (%s): variance = %.4g DN + %.3g DN^2", o_.noise_model.c_str(), n.dn_per_e,
+        std::snprintf(line, sizeof line, "pixel noise model (%s): variance = %.4g DN + %.3g DN^2", to_string(o_.noise_model), n.dn_per_e,
                       n.floor_dn2);
         log_info(n.valid ? std::string(line) : "pixel noise model: none (" + n.why + "); the matching cost is not corrected");
     }

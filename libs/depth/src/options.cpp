@@ -20,7 +20,7 @@ void DepthOptions::declare(ConfigSchema& s) {
           "replacing match.v_min/v_max");
     s.add("depth.calibration_topic", &use_calibration,
           "use the calibrated description from calibration/plenoptic (fitted metric model) when it is for this camera");
-    s.add("depth.mode", &mode, "dense: every lens; targeted: only lenses near tracking/depth_requests", {"dense", "targeted"});
+    s.add("depth.mode", &mode, "dense: every lens; targeted: only lenses near tracking/depth_requests", {{"dense", DepthMode::kDense}, {"targeted", DepthMode::kTargeted}});
     s.add("depth.scale", &scale, "depth image size relative to the virtual image", 0.05, 1.0);
     s.add("depth.threads", &threads, "worker threads", 1, 64);
     s.add("depth.queue", &queue, "raw frames waiting at most (the oldest is dropped)", 1, 64);
@@ -55,7 +55,7 @@ void DepthOptions::declare(ConfigSchema& s) {
           "lowers the dense depth's bias but makes each estimate noisier, and the tracker loses more than it gains), "
           "description (the camera description's sensor_noise at each frame's gain, or depth.noise.* below; none: no "
           "correction), auto (estimated from the frames; biased high on finely textured scenes)",
-          {"description", "auto", "off"});
+          {{"description", NoiseModel::kDescription}, {"auto", NoiseModel::kAuto}, {"off", NoiseModel::kOff}});
     s.add("match.noise_correction", &match.noise_correction,
           "with depth.noise.model on: share of the pixel noise's expected variance the fine sweep's cost removes (1: all; docs/depth.md)", 0.0, 1.0);
     s.add("depth.noise.dn_per_e", &noise_override.dn_per_e(),

@@ -30,7 +30,7 @@ TrackingPipeline::TrackingPipeline(PipelineOptions options, std::vector<tool::To
                                    Gauge gauge)
     : options_(std::move(options)), counter_(std::move(counter)), gauge_(std::move(gauge)), tracker_(options_.tracker),
       tools_(std::move(tools)) {
-    if (options_.init != "auto") auto_init_done_ = true;
+    if (options_.init != TrackInit::kAuto) auto_init_done_ = true;
 }
 
 TrackingPipeline::~TrackingPipeline() = default;
@@ -314,7 +314,7 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
         it = alive ? std::next(it) : markers_.erase(it);
     }
     const bool ready = three_d_ready_locked();
-    if (ready && options_.mode == "fused" && options_.tool_reidentify) reidentify_tools(obs, stamp);
+    if (ready && options_.mode == TrackMode::kFused && options_.tool_reidentify) reidentify_tools(obs, stamp);
     if (options_.free_reidentify) reidentify_free(obs);
     const bool depth = ready && last_depth_stamp_ns_ != 0;
     const int64_t now = options_.publish_clock ? options_.publish_clock() : realtime_ns();
@@ -339,7 +339,7 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
             s.on_tool = on_tool;
         }
         // Back after a gap, where re-acquisition waits for a person: a candidate until confirmed.
-        if (options_.reacquire == "confirm" && back) {
+        if (options_.reacquire == Reacquire::kConfirm && back) {
             if (!s.awaiting_confirmation) count("tracking.awaiting_confirmation");
             s.awaiting_confirmation = true;
         }
@@ -356,7 +356,7 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
         s.filter->add_frame(stamp, s.used_uv ? std::optional<Eigen::Vector2d>(s.last_uv) : std::nullopt, s.last_cov);
         if (o.reacquired) s.filter->reset_velocity();
     }
-    if (ready && options_.mode == "fused" && options_.tool_pnp) fuse_tool_poses(stamp);
+    if (ready && options_.mode == TrackMode::kFused && options_.tool_pnp) fuse_tool_poses(stamp);
     for (const MarkerObservation& o : obs) {
         MarkerState3D& s = markers_[o.id];
         msg::Marker m;
@@ -365,7 +365,7 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
         bool have = false;
         msg::DepthSource source = msg::DEPTH_NONE;
         int64_t depth_stamp = 0;
-        if (ready && options_.mode == "fused") {
+        if (ready && options_.mode == TrackMode::kFused) {
             Estimate3D e = s.filter->estimate();
             if (options_.predict_to_publish && e.valid) {
                 const double z_at_frame = e.position_mm.z();
@@ -410,7 +410,7 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
         count("depth.stale_frames");
     }
     out.markers.processing_latency_ns(realtime_ns() - received_ns);
-    out.publish_markers = options_.mode != "full_3d";
+    out.publish_markers = options_.mode != TrackMode::kFull3d;
     // The tools' poses are for the time their markers' positions are for.
     msg::Header tool_header = out.markers.header();
     if (options_.predict_to_publish) tool_header.stamp_ns(publish_stamp);
@@ -622,7 +622,7 @@ void TrackingPipeline::fill_tools(const std::map<uint32_t, Eigen::Vector3d>& pos
 }
 
 double TrackingPipeline::region_half_mm() const {
-    return options_.depth_sample == "ring" ? std::max(options_.depth_roi_mm, options_.depth_ring_outer_mm + 0.5)
+    return options_.depth_sample == DepthSample::kRing ? std::max(options_.depth_roi_mm, options_.depth_ring_outer_mm + 0.5)
                                            : options_.depth_roi_mm;
 }
 
@@ -809,7 +809,7 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
         ToolState& track = tool_states_[tool.name];
         if (!pnp) continue;
         // Anchored to depth: nothing fused before the offset's first sample (the IMMs still run).
-        const bool anchored = options_.tool_pnp_anchor == "calibration" || track.offset_stamp_ns != 0;
+        const bool anchored = options_.tool_pnp_anchor == PoseAnchor::kCalibration || track.offset_stamp_ns != 0;
         uint64_t fused = 0, hidden = 0;
         // The tool's hidden markers are where its pose puts them (their centre as well as their z),
         // with the largest z sigma of the seen ones, and that again across the image.
@@ -870,7 +870,7 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
 // Every depth frame: the offset between the plenoptic depth of the tool's
 // markers and their z in the tool's pose at that frame's stamp, averaged.
 void TrackingPipeline::update_tool_offsets(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured) {
-    if (options_.tool_pnp_anchor == "calibration") return;  // the offset stays 0
+    if (options_.tool_pnp_anchor == PoseAnchor::kCalibration) return;  // the offset stays 0
     for (const tool::ToolDefinition& tool : tools_.tools()) {
         if (tool.marker_ids.empty()) continue;
         const std::optional<ToolPnP> pnp = tool_pose_at(tool, tool_centres(tool, stamp), stamp);
@@ -957,7 +957,7 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
             Eigen::Vector2d a, b;
             double mm_a = 1, mm_b = 1;
             bool ok;
-            if (e.valid && options_.mode == "fused") {  // along the ray over the z uncertainty
+            if (e.valid && options_.mode == TrackMode::kFused) {  // along the ray over the z uncertainty
                 const Eigen::Vector3d& p = e.position_mm;
                 const double half = search_half_length_mm(p.z(), std::sqrt(std::max(0.0, e.covariance(2, 2))));
                 ok = p.z() > 1.0 && to_grid(p * ((p.z() - half) / p.z()), a, mm_a) &&
@@ -1013,7 +1013,7 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
 
     std::lock_guard<std::mutex> lock(mutex_);
     last_depth_stamp_ns_ = std::max(last_depth_stamp_ns_, stamp);
-    const bool full = options_.mode == "full_3d";
+    const bool full = options_.mode == TrackMode::kFull3d;
     if (full) {
         out.publish_markers = true;
         out.markers.header().stamp_ns(stamp);
@@ -1021,23 +1021,23 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
         out.markers.base_frame(base_reg_ ? base_reg_->transform().parent_frame().to_string() : std::string());
         out.markers.depth_available(true);
     }
-    const bool fused_mode = options_.mode == "fused";
+    const bool fused_mode = options_.mode == TrackMode::kFused;
     std::map<uint32_t, Eigen::Vector3d> measured, missed_rays;  // for the tools' depth (below)
     for (auto& [id, s] : markers_) {
         if (s.state == TrackState::kLost) continue;
         std::optional<Eigen::Vector2d> uv;
-        if (options_.mode == "hybrid") {
+        if (options_.mode == TrackMode::kHybrid) {
             uv = s.last_uv;  // the paper: latest depth at the marker's current position
         } else {
             uv = s.filter->uv_at(stamp);
         }
         DepthQuery q;
-        const bool ring = options_.depth_sample == "ring";
+        const bool ring = options_.depth_sample == DepthSample::kRing;
         if (uv && ring) {
             // The ring's radii in NIR pixels at the marker's distance (its
             // estimate, the held z, or the nominal distance before any).
             const Estimate3D e = s.filter->estimate();
-            double z_guess = options_.mode == "fused" && e.valid ? e.position_mm.z()
+            double z_guess = options_.mode == TrackMode::kFused && e.valid ? e.position_mm.z()
                              : s.hybrid_stamp_ns != 0            ? s.hybrid_z
                                                                  : options_.nominal_distance_mm;
             if (!(z_guess > 1.0) || !std::isfinite(z_guess)) z_guess = options_.nominal_distance_mm;
@@ -1055,7 +1055,7 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
         const double z = q.z_mm + (ring ? options_.depth_ring_offset_mm : options_.depth_marker_offset_mm);
         const double sigma = std::hypot(options_.fusion.depth_sigma_mm, static_cast<double>(q.spread_mm));
         bool used = true;
-        if (options_.mode == "fused") {
+        if (options_.mode == TrackMode::kFused) {
             used = s.filter->add_depth(stamp, z, sigma);
         } else {
             s.hybrid_z = z;

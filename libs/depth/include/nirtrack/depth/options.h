@@ -15,11 +15,18 @@
 
 namespace nirtrack::depth {
 
+// depth.mode: every lens, or only lenses near the tracker's requests.
+enum class DepthMode { kDense, kTargeted };
+// depth.noise.model: the pixel noise the matching cost is corrected for.
+enum class NoiseModel { kOff, kDescription, kAuto };
+inline const char* to_string(DepthMode m) { return m == DepthMode::kDense ? "dense" : "targeted"; }
+inline const char* to_string(NoiseModel m) { return m == NoiseModel::kOff ? "off" : m == NoiseModel::kDescription ? "description" : "auto"; }
+
 struct DepthOptions {
     std::string raw_topic = "plenoptic/raw";
     std::string description_file;
     bool use_calibration = true;
-    std::string mode = "dense";
+    DepthMode mode = DepthMode::kDense;
     double scale = 0.5;
     int threads = 2;
     int queue = 2;
@@ -34,7 +41,7 @@ struct DepthOptions {
     calibration::RaytrixCameraOptions raytrix;
     int raytrix_width = 0, raytrix_height = 0;
     MatchParams match;
-    std::string noise_model = "off";
+    NoiseModel noise_model = NoiseModel::kOff;
     msg::SensorNoise noise_override;  // dn_per_e > 0: replaces the description's
     int average_still = 1;
     double average_still_ratio = 2.0;

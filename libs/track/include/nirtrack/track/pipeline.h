@@ -41,17 +41,35 @@ namespace nirtrack::track {
 
 struct ReidentifyResult;  // reidentify.h
 
+// How 3D positions are made (track.mode): fused: a 3D Kalman filter with
+// late depth at its exposure time; hybrid: the paper's eq. 4 (latest z, x/y
+// per frame); full_3d: markers once per depth frame.
+enum class TrackMode { kFused, kHybrid, kFull3d };
+// track.reacquire: a reappearing marker re-acquired by itself, or only on a
+// TRACKER_CONFIRM command.
+enum class Reacquire { kAuto, kConfirm };
+// track.init: markers started on the first frame's blobs, or by commands only.
+enum class TrackInit { kAuto, kCommand };
+// depth.sample: a marker's depth from the surface around it, or the median at its centre.
+enum class DepthSample { kRing, kCentre };
+// tools.pose_anchor: the pose z tied to the plenoptic depth by an averaged
+// offset, or as the NIR calibration and the layout give it.
+enum class PoseAnchor { kDepth, kCalibration };
+// The config words, for logs.
+inline const char* to_string(TrackMode m) { return m == TrackMode::kFused ? "fused" : m == TrackMode::kHybrid ? "hybrid" : "full_3d"; }
+inline const char* to_string(TrackInit i) { return i == TrackInit::kAuto ? "auto" : "command"; }
+
 struct PipelineOptions {
     Tracker2DParams tracker;
     FusionParams fusion;                  // intrinsics are taken from the calibration
     // A marker on no tool: its z is the depth's alone (5 Hz); its filter's
     // acceleration noise along z (fusion.accel_mm_s2 stays across). 0: the same.
     double free_accel_z_mm_s2 = 10.0;
-    std::string mode = "fused";           // fused, hybrid, full_3d
+    TrackMode mode = TrackMode::kFused;
     // auto: a marker that reappears is re-acquired by itself (a tool's once its layout
     // confirms it); confirm: it stays a candidate until a TRACKER_CONFIRM command says who it is.
-    std::string reacquire = "auto";
-    std::string init = "auto";            // auto: detect every blob on the first frame that has any; command
+    Reacquire reacquire = Reacquire::kAuto;
+    TrackInit init = TrackInit::kAuto;    // auto: detect every blob on the first frame that has any; command
     bool predict_to_publish = false;      // positions predicted to the publish time
     // The publish time predict_to_publish predicts to; empty: the host clock
     // (realtime_ns). Benchmarks on simulated time set their own.
@@ -69,7 +87,7 @@ struct PipelineOptions {
     // Where a marker's depth is sampled: "ring": the surface around it (a
     // plane through the depth points between the two radii, at its centre);
     // "centre": the paper's median within depth_radius_px (on the dome).
-    std::string depth_sample = "ring";
+    DepthSample depth_sample = DepthSample::kRing;
     double depth_ring_inner_mm = 2.5;     // the dome (1.25 mm radius) and the blur of its depth stay inside
     double depth_ring_outer_mm = 4.0;     // < half the marker spacing (>= 5 mm in the paper) + the inner blur
     double depth_ring_offset_mm = 0.0;    // "ring": the marker reference (base centre) this far behind the surface
@@ -110,7 +128,7 @@ struct PipelineOptions {
     double tool_pnp_hold_rate_deg_s = 10.0;
     // depth: the pose z + an offset to the plenoptic depth (below); calibration:
     // the pose z as it is (the NIR intrinsics and the layout give its scale).
-    std::string tool_pnp_anchor = "calibration";
+    PoseAnchor tool_pnp_anchor = PoseAnchor::kCalibration;
     double tool_pnp_offset_tau_s = 60.0;  // time constant of the depth - pose z offset
     // The pose z of each marker through a two-model IMM (motion_imm.h) before
     // it is fused: smooth where the motion is, fusion.accel_mm_s2 in turns.
