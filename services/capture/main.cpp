@@ -113,8 +113,6 @@ struct CaptureOptions {
     }
 };
 
-CaptureOptions g_options;
-
 struct PendingControl {
     msg::CameraControl command;
 };
@@ -141,8 +139,7 @@ bool wait_for_abandoned_cameras(std::chrono::milliseconds timeout) {
     return g_abandoned.load() == 0;
 }
 
-int run(ServiceContext& ctx) {
-    CaptureOptions& o = g_options;
+int run(ServiceContext& ctx, CaptureOptions& o) {
     FrameClock::Options clock_options;
     parse_clock_mode(o.clock_mode, clock_options.mode);
     parse_stamp_reference(o.stamp_reference, clock_options.reference);
@@ -378,8 +375,9 @@ int main(int argc, char** argv) {
         "frames on DDS: configures pixel format, region, exposure, gain, frame rate and trigger from its\n"
         "config (every value checked against the camera), survives the camera going away, and takes\n"
         "exposure/gain commands on camera/control. One instance per camera. See docs/cameras.md.";
-    def.declare = [](ConfigSchema& s) { g_options.declare(s); };
-    def.validate = [] { return g_options.validate(); };
+    CaptureOptions options;
+    def.declare = [&](ConfigSchema& s) { options.declare(s); };
+    def.validate = [&] { return options.validate(); };
     def.add_arguments = [](ArgParser& args, std::vector<std::string>& a) {
         args.alias_for_key("--camera", "camera.id", &a, "ID", "camera id, serial or address");
         args.alias_for_key("--name", "camera.name", &a, "NAME", "camera name");
@@ -387,6 +385,6 @@ int main(int argc, char** argv) {
         args.alias_for_key("--exposure", "camera.exposure_us", &a, "US", "exposure time");
         args.alias_for_key("--gain", "camera.gain", &a, "GAIN", "gain");
     };
-    def.run = run;
+    def.run = [&](ServiceContext& ctx) { return run(ctx, options); };
     return run_service(argc, argv, def);
 }

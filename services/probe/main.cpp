@@ -71,15 +71,11 @@ struct ProbeOptions {
     }
 };
 
-ProbeOptions g_options;
-
-bool done_by_time(int64_t start_ns) {
-    return g_options.duration_s > 0 &&
-           monotonic_ns() - start_ns > static_cast<int64_t>(g_options.duration_s * 1e9);
+bool done_by_time(const ProbeOptions& o, int64_t start_ns) {
+    return o.duration_s > 0 && monotonic_ns() - start_ns > static_cast<int64_t>(o.duration_s * 1e9);
 }
 
-int run_publish(ServiceContext& ctx) {
-    const ProbeOptions& o = g_options;
+int run_publish(ServiceContext& ctx, const ProbeOptions& o) {
     std::unique_ptr<Writer<msg::Image>> images;
     std::unique_ptr<Writer<msg::MarkerArray>> markers;
     std::unique_ptr<Writer<msg::Registration>> registration;
@@ -130,7 +126,7 @@ int run_publish(ServiceContext& ctx) {
     int64_t next_image = start, next_marker = start;
     int64_t images_sent = 0, markers_sent = 0;
     auto more = [&](int64_t sent, bool have) { return have && (o.count == 0 || sent < o.count); };
-    while (!stop_requested() && !done_by_time(start) && (more(images_sent, bool(images)) || more(markers_sent, bool(markers)))) {
+    while (!stop_requested() && !done_by_time(o, start) && (more(images_sent, bool(images)) || more(markers_sent, bool(markers)))) {
         int64_t now = monotonic_ns();
         if (more(images_sent, bool(images)) && now >= next_image) {
             probe::stamp_test_image(image, static_cast<uint64_t>(images_sent), realtime_ns());
@@ -186,8 +182,7 @@ nlohmann::ordered_json report_json(const StreamReport& r, const Endpoint* e) {
     return j;
 }
 
-int run_subscribe(ServiceContext& ctx) {
-    const ProbeOptions& o = g_options;
+int run_subscribe(ServiceContext& ctx, const ProbeOptions& o) {
     StreamReport image_report, marker_report;
     std::mutex mutex;
     std::string registration_name;
@@ -206,7 +201,7 @@ int run_subscribe(ServiceContext& ctx) {
                 image_report.last_seq = static_cast<int64_t>(image.header().seq());
                 image_report.latency.samples_ns.push_back(meta.reception_ns - image.header().stamp_ns());
                 ctx.status.record_latency_ns(meta.reception_ns - image.header().stamp_ns());
-                const std::string problem = g_options.check_pixels ? probe::check_test_image(image) : std::string();
+                const std::string problem = o.check_pixels ? probe::check_test_image(image) : std::string();
                 if (!problem.empty()) {
                     ++image_report.corrupt;
                     log_warn(problem);
@@ -258,7 +253,7 @@ int run_subscribe(ServiceContext& ctx) {
     const int64_t wait_ns = static_cast<int64_t>(o.wait_timeout_s * 1e9);
     bool timed_out = false;
     for (;;) {
-        if (wait_for_stop(std::chrono::milliseconds(20)) || done_by_time(start)) break;
+        if (wait_for_stop(std::chrono::milliseconds(20)) || done_by_time(o, start)) break;
         std::lock_guard<std::mutex> lock(mutex);
         const bool images_done = !images || (o.count > 0 && image_report.received >= o.count);
         const bool markers_done = !markers || (o.count > 0 && marker_report.received >= o.count);
@@ -308,14 +303,13 @@ int main(int argc, char** argv) {
         "Publishes or receives checkable test traffic -- 2048x1088 frames, marker arrays, a durable\n"
         "registration -- over the real DDS layer, and reports counts, loss, corruption and latency\n"
         "as JSON. Used by the integration tests, bench/transport and the first demo.";
-    def.declare = [](ConfigSchema& s) { g_options.declare(s); };
+    ProbeOptions options;
+    def.declare = [&](ConfigSchema& s) { options.declare(s); };
     def.add_arguments = [](ArgParser& args, std::vector<std::string>& assignments) {
         args.alias_for_key("--mode", "probe.mode", &assignments, "publish|subscribe", "what to do");
         args.alias_for_key("--count", "probe.count", &assignments, "N", "samples per stream");
         args.alias_for_key("--report", "probe.report_file", &assignments, "FILE", "JSON summary file");
     };
-    def.run = [](ServiceContext& ctx) {
-        return g_options.mode == "publish" ? run_publish(ctx) : run_subscribe(ctx);
-    };
+    def.run = [&](ServiceContext& ctx) { return options.mode == "publish" ? run_publish(ctx, options) : run_subscribe(ctx, options); };
     return run_service(argc, argv, def);
 }

@@ -100,8 +100,6 @@ struct SimOptions {
     }
 };
 
-SimOptions g_options;
-
 // Simulation clock: t_sim = (wall - start) * speed; stamps = start + t_sim.
 struct SimClock {
     int64_t start_wall_ns = 0;
@@ -203,8 +201,7 @@ Transform noisy_pose(const Transform& pose, double rms_mm, std::mt19937_64& rng)
     return t;
 }
 
-int run(ServiceContext& ctx) {
-    const SimOptions& o = g_options;
+int run(ServiceContext& ctx, const SimOptions& o) {
     const ScenarioOptions& s = o.scenario;
     const Rig rig = make_rig(s);
     // Start on a whole second so that frame times on the simulation clock fall
@@ -580,8 +577,9 @@ int main(int argc, char** argv) {
         "blood / tissue / passing-tool occlusion, checkerboard -- and serves them as GigE Vision cameras on\n"
         "loopback through Aravis. Publishes the robot (100 Hz) and optical-tracker (60 Hz) references and\n"
         "the ground truth on sim/* topics. See docs/simulation.md.";
-    def.declare = [](ConfigSchema& s) { g_options.declare(s); };
-    def.validate = [] { return g_options.validate(); };
+    SimOptions options;
+    def.declare = [&](ConfigSchema& s) { options.declare(s); };
+    def.validate = [&] { return options.validate(); };
     def.add_arguments = [](ArgParser& args, std::vector<std::string>& a) {
         args.alias_for_key("--seed", "scenario.seed", &a, "N", "random seed");
         args.alias_for_key("--path", "motion.path", &a, "PATH", "static, paper, circle, breathing, cardiac");
@@ -590,6 +588,6 @@ int main(int argc, char** argv) {
         args.alias_for_key("--duration", "clock.duration_s", &a, "SECONDS", "simulated duration");
         args.alias_for_key("--output-dir", "sim.output_dir", &a, "DIR", "description and truth files");
     };
-    def.run = run;
+    def.run = [&](ServiceContext& ctx) { return run(ctx, options); };
     return run_service(argc, argv, def);
 }

@@ -223,10 +223,7 @@ struct TrackOptions {
     }
 };
 
-TrackOptions g_options;
-
-int run(ServiceContext& ctx) {
-    TrackOptions& o = g_options;
+int run(ServiceContext& ctx, TrackOptions& o) {
     std::vector<tool::ToolDefinition> tools;
     if (!o.tool_file.empty()) {
         auto t = tool::load_tool_definitions(o.tool_file);
@@ -393,13 +390,14 @@ int main(int argc, char** argv) {
         "sub-pixel centres, motion model, gated global association, tracking/occluded/lost states), adds\n"
         "plenoptic depth at its own exposure time in a per-marker 3D Kalman filter, fits tool poses, and\n"
         "publishes tracking/markers, tracking/tools and tracking/depth_requests per frame. See docs/tracking.md.";
-    def.declare = [](ConfigSchema& s) { g_options.declare(s); };
-    def.validate = [] { return g_options.validate(); };
+    TrackOptions options;
+    def.declare = [&](ConfigSchema& s) { options.declare(s); };
+    def.validate = [&] { return options.validate(); };
     def.add_arguments = [](ArgParser& args, std::vector<std::string>& a) {
         args.alias_for_key("--mode", "track.mode", &a, "MODE", "fused, hybrid, full_3d");
         args.alias_for_key("--init", "track.init", &a, "INIT", "auto, command");
         args.alias_for_key("--tools", "track.tool_file", &a, "FILE", "fixture definitions");
     };
-    def.run = run;
+    def.run = [&](ServiceContext& ctx) { return run(ctx, options); };
     return run_service(argc, argv, def);
 }
