@@ -103,9 +103,12 @@ void BM_CommandRoundTrip(benchmark::State& state) {
         return;
     }
     const std::string text =
-        "POST /api/command HTTP/1.1\r\nHost: 127.0.0.1:8080\r\nUser-Agent: Mozilla/5.0 (X11; Linux x86_64)\r\n"
-        "Accept: */*\r\nOrigin: http://127.0.0.1:8080\r\nAuthorization: Bearer 0123456789abcdef0123456789abcdef\r\n"
-        "Content-Type: application/json\r\nContent-Length: 40\r\n\r\n{\"kind\":\"add\",\"u_px\":1024.5,\"v_px\":512}  ";
+        "POST /api/command HTTP/1.1\r\nHost: 127.0.0.1:8080\r\nUser-Agent: Mozilla/5.0 (X11; Linux "
+        "x86_64)\r\n"
+        "Accept: */*\r\nOrigin: http://127.0.0.1:8080\r\nAuthorization: Bearer "
+        "0123456789abcdef0123456789abcdef\r\n"
+        "Content-Type: application/json\r\nContent-Length: "
+        "40\r\n\r\n{\"kind\":\"add\",\"u_px\":1024.5,\"v_px\":512}  ";
     sockaddr_in a{};
     a.sin_family = AF_INET;
     a.sin_port = htons(static_cast<uint16_t>(server.port()));

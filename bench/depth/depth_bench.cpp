@@ -7,8 +7,10 @@
 // image against the true depth of each pixel's ray (every pixel whose truth is
 // in the volume), the valid fraction, and the time for dense (1 and 2 threads)
 // and targeted (10 marker regions, one thread). docs/performance.md.
-//   depth_bench [--repeat N] [--poses N] [--ring PITCHES] [--steps N] [--radius F] [--presmooth A] [--no-noise] [--no-filter]
-//               [--v-min V] [--v-max V] [--smooth PITCHES] [--smooth-ratio R] [--no-fixed-support] [--no-edge] [--by-depth]
+//   depth_bench [--repeat N] [--poses N] [--ring PITCHES] [--steps N] [--radius F] [--presmooth A]
+//   [--no-noise] [--no-filter]
+//               [--v-min V] [--v-max V] [--smooth PITCHES] [--smooth-ratio R] [--no-fixed-support]
+//               [--no-edge] [--by-depth]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -17,14 +19,14 @@
 #include <map>
 #include <string>
 
-#include "nirtrack/sim/bench_outputs.h"
 #include "nirtrack/calibration/plenoptic_description_file.h"
 #include "nirtrack/depth/depth_engine.h"
 #include "nirtrack/depth/depth_image.h"
 #include "nirtrack/depth/pixel_noise.h"
+#include "nirtrack/depth/virtual_depth.h"
+#include "nirtrack/sim/bench_outputs.h"
 #include "nirtrack/sim/plenoptic_renderer.h"
 #include "nirtrack/sim/scene.h"
-#include "nirtrack/depth/virtual_depth.h"
 
 using namespace nirtrack;
 using namespace nirtrack::depth;
@@ -41,8 +43,9 @@ struct Errors {
         double q = 0, m = 0;
         for (double x : e) q += x * x, m += x;
         char buf[160];
-        std::snprintf(buf, sizeof buf, "RMS %.3f, mean %+.3f, p5 %+.3f, p50 %+.3f, p95 %+.3f (%zu)", std::sqrt(q / e.size()),
-                      m / e.size(), e[e.size() / 20], e[e.size() / 2], e[e.size() * 19 / 20], e.size());
+        std::snprintf(buf, sizeof buf, "RMS %.3f, mean %+.3f, p5 %+.3f, p50 %+.3f, p95 %+.3f (%zu)",
+                      std::sqrt(q / e.size()), m / e.size(), e[e.size() / 20], e[e.size() / 2],
+                      e[e.size() * 19 / 20], e.size());
         return buf;
     }
     double rms() const {
@@ -60,12 +63,13 @@ int main(int argc, char** argv) {
     double ring = 1.8;  // the 6 first-ring and 6 sqrt(3) neighbours (the service default)
     bool noise = true;
     std::string backend = "cpu", preset = "bench";
-    std::string board_pose;  // --board: the calibration board in front of the fixture
+    std::string board_pose;           // --board: the calibration board in front of the fixture
     std::string noise_model = "off";  // as the service (depth.noise.model)
-    std::string metric_file;  // --metric: the metric model of this description file (a calibration's)
-    bool by_depth = false;   // --by-depth: errors binned by the true depth
+    std::string metric_file;          // --metric: the metric model of this description file (a calibration's)
+    bool by_depth = false;            // --by-depth: errors binned by the true depth
     double speckle = 0.0;
-    int average = 1;  // --average: the mean of N frames of the same pose (independent noise), rounded to 8 bit
+    int average =
+        1;  // --average: the mean of N frames of the same pose (independent noise), rounded to 8 bit
     for (int i = 1; i < argc; ++i) {
         const auto arg = [&](const char* name) { return !std::strcmp(argv[i], name) && i + 1 < argc; };
         if (arg("--repeat")) {
@@ -104,7 +108,8 @@ int main(int argc, char** argv) {
             p.noise_dn_per_e = p.noise_floor_dn2 = 0;
             if (noise_model != "auto" && noise_model != "off" && noise_model != "description" &&
                 std::sscanf(noise_model.c_str(), "%lf,%lf", &p.noise_dn_per_e, &p.noise_floor_dn2) != 2) {
-                std::fprintf(stderr, "depth_bench: --noise-model takes description, auto, off or K,F (not '%s')\n",
+                std::fprintf(stderr,
+                             "depth_bench: --noise-model takes description, auto, off or K,F (not '%s')\n",
                              noise_model.c_str());
                 return 2;
             }
@@ -128,16 +133,24 @@ int main(int argc, char** argv) {
             p.median_filter = false;
         } else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
             std::printf(
-                "usage: depth_bench [--repeat N] [--poses N] [--ring PITCHES] [--steps N] [--radius FRACTION]\n"
-                "                   [--presmooth A] [--v-min V] [--v-max V] [--smooth PITCHES] [--smooth-ratio R] [--smooth-sigmas K]\n"
-                "                   [--no-fixed-support] [--no-edge] [--no-noise] [--no-filter] [--backend cpu|cuda|auto]\n"
-                "                   [--preset bench|full] [--board \"x y z rx ry rz\" [--speckle A]] [--by-depth] [--metric FILE]\n"
-                "                   [--noise-model description|auto|off|K,F] [--noise-correction SHARE] [--average N]\n"
+                "usage: depth_bench [--repeat N] [--poses N] [--ring PITCHES] [--steps N] [--radius "
+                "FRACTION]\n"
+                "                   [--presmooth A] [--v-min V] [--v-max V] [--smooth PITCHES] "
+                "[--smooth-ratio R] [--smooth-sigmas K]\n"
+                "                   [--no-fixed-support] [--no-edge] [--no-noise] [--no-filter] [--backend "
+                "cpu|cuda|auto]\n"
+                "                   [--preset bench|full] [--board \"x y z rx ry rz\" [--speckle A]] "
+                "[--by-depth] [--metric FILE]\n"
+                "                   [--noise-model description|auto|off|K,F] [--noise-correction SHARE] "
+                "[--average N]\n"
                 "  Renders the fixture at N poses along the paper path (the 50x50x30 mm volume) and\n"
                 "  prints accuracy and timing as markdown (docs/performance.md). --board: the calibration\n"
-                "  checkerboard in front at that pose (world, mm and degrees), speckled by A. --metric: use the\n"
-                "  metric model of that description file (a calibration's plenoptic_description.yaml) instead of\n"
-                "  the bench's true one. --average: each pose's frame is the mean of N renders with independent\n"
+                "  checkerboard in front at that pose (world, mm and degrees), speckled by A. --metric: use "
+                "the\n"
+                "  metric model of that description file (a calibration's plenoptic_description.yaml) "
+                "instead of\n"
+                "  the bench's true one. --average: each pose's frame is the mean of N renders with "
+                "independent\n"
                 "  noise (a still scene averaged, as depth.average_still does).\n");
             return 0;
         } else {
@@ -166,10 +179,11 @@ int main(int argc, char** argv) {
             std::fprintf(stderr, "depth_bench: %s\n", cal.message().c_str());
             return 1;
         }
-        if (cal->sensor_width_px() != d.sensor_width_px() || cal->sensor_height_px() != d.sensor_height_px()) {
-            std::fprintf(stderr, "depth_bench: %s is for a %ux%u sensor, the %s preset is %ux%u\n", metric_file.c_str(),
-                         cal->sensor_width_px(), cal->sensor_height_px(), preset.c_str(), d.sensor_width_px(),
-                         d.sensor_height_px());
+        if (cal->sensor_width_px() != d.sensor_width_px() ||
+            cal->sensor_height_px() != d.sensor_height_px()) {
+            std::fprintf(stderr, "depth_bench: %s is for a %ux%u sensor, the %s preset is %ux%u\n",
+                         metric_file.c_str(), cal->sensor_width_px(), cal->sensor_height_px(), preset.c_str(),
+                         d.sensor_width_px(), d.sensor_height_px());
             return 1;
         }
         d.metric(cal->metric());
@@ -208,11 +222,12 @@ int main(int argc, char** argv) {
             std::vector<uint32_t> sum(raw.begin(), raw.end());
             std::vector<uint8_t> more(raw.size());
             for (int k = 1; k < average; ++k) {
-                r.render(scene, s.plenoptic_exposure_us, s.plenoptic_gain, static_cast<uint64_t>(pose) + 100000u * k,
-                         more.data(), g.sensor_width_px, nullptr);
+                r.render(scene, s.plenoptic_exposure_us, s.plenoptic_gain,
+                         static_cast<uint64_t>(pose) + 100000u * k, more.data(), g.sensor_width_px, nullptr);
                 for (size_t j = 0; j < sum.size(); ++j) sum[j] += more[j];
             }
-            for (size_t j = 0; j < sum.size(); ++j) raw[j] = static_cast<uint8_t>((sum[j] + average / 2) / average);
+            for (size_t j = 0; j < sum.size(); ++j)
+                raw[j] = static_cast<uint8_t>((sum[j] + average / 2) / average);
         }
         const Vignetting vig = estimate_vignetting(view, grid);
         const auto time_ms = [&](int threads, const std::vector<uint8_t>* sel) {
@@ -232,7 +247,8 @@ int main(int argc, char** argv) {
         if (pose == 0) {
             const PixelNoise& n = engine1.noise();
             if (n.valid) {
-                std::printf("pixel noise model (first frame): variance = %.4f DN + %.3f DN^2", n.dn_per_e, n.floor_dn2);
+                std::printf("pixel noise model (first frame): variance = %.4f DN + %.3f DN^2", n.dn_per_e,
+                            n.floor_dn2);
                 if (p.noise_auto) {
                     std::printf(", estimated (%d levels, %ld px)\n\n", n.levels, n.samples);
                 } else {
@@ -247,7 +263,8 @@ int main(int argc, char** argv) {
             // marker-like points spread over the view.
             std::vector<uint8_t> sel(grid.lenses().size(), 0);
             for (int m = 0; m < 10; ++m) {
-                const Eigen::Vector2d c(d.virtual_cx_px() + (m % 5 - 2) * 60.0, d.virtual_cy_px() + (m / 5 - 0.5) * 80.0);
+                const Eigen::Vector2d c(d.virtual_cx_px() + (m % 5 - 2) * 60.0,
+                                        d.virtual_cy_px() + (m / 5 - 0.5) * 80.0);
                 for (size_t k = 0; k < sel.size(); ++k) {
                     if ((grid.lenses()[k].image_center_px - c).norm() <= 36.0) sel[k] = 1;
                 }
@@ -258,7 +275,8 @@ int main(int argc, char** argv) {
         // Virtual depth per lens.
         for (size_t k = 0; k < lenses.size(); ++k) {
             const Lens& l = grid.lenses()[k];
-            const int cx = static_cast<int>(std::lround(l.image_center_px.x())), cy = static_cast<int>(std::lround(l.image_center_px.y()));
+            const int cx = static_cast<int>(std::lround(l.image_center_px.x())),
+                      cy = static_cast<int>(std::lround(l.image_center_px.y()));
             const float z = ztrue[static_cast<size_t>(cy) * g.sensor_width_px + cx];
             if (!std::isfinite(z) || !std::isfinite(lenses[k].v)) continue;
             const double vt = g.virtual_depth_of_z(z);
@@ -277,7 +295,6 @@ int main(int argc, char** argv) {
                 // The same in w = 1/v (what the matching measures), as v units: -v^2 dw.
                 w_by_depth[bin].add(-vt * vt * (1.0 / lenses[k].v - 1.0 / vt));
             }
-
         }
         if (pose == 0) {
             msg::Image focus;
@@ -291,8 +308,8 @@ int main(int argc, char** argv) {
         const int w = static_cast<int>(prod.image.width_px()), h = static_cast<int>(prod.image.height_px());
         std::vector<float> truth(static_cast<size_t>(w) * h);
         std::vector<uint8_t> albedo(truth.size());
-        r.render_depth(scene, w, h, prod.image.fx_px(), prod.image.fy_px(), prod.image.cx_px(), prod.image.cy_px(),
-                       truth.data(), albedo.data());
+        r.render_depth(scene, w, h, prod.image.fx_px(), prod.image.fy_px(), prod.image.cx_px(),
+                       prod.image.cy_px(), truth.data(), albedo.data());
         for (int y = 1; y + 1 < h; ++y) {
             for (int x = 1; x + 1 < w; ++x) {
                 const size_t i = static_cast<size_t>(y) * w + x;
@@ -313,20 +330,24 @@ int main(int argc, char** argv) {
                     }
                 }
                 if (hi - lo < 0.3) z_smooth.add(z - truth[i]);
-                if (by_depth && hi - lo < 0.3) z_by_depth[static_cast<int>(std::floor(truth[i]))].add(z - truth[i]);
+                if (by_depth && hi - lo < 0.3)
+                    z_by_depth[static_cast<int>(std::floor(truth[i]))].add(z - truth[i]);
             }
         }
     }
 
-    std::printf("## Plenoptic depth, %s preset (%dx%d raw, %zu lenses), %d poses on the paper path (true z %.0f..%.0f mm)\n\n",
-                preset.c_str(), g.sensor_width_px, g.sensor_height_px, grid.lenses().size(), poses, zmin, zmax);
+    std::printf(
+        "## Plenoptic depth, %s preset (%dx%d raw, %zu lenses), %d poses on the paper path (true z "
+        "%.0f..%.0f mm)\n\n",
+        preset.c_str(), g.sensor_width_px, g.sensor_height_px, grid.lenses().size(), poses, zmin, zmax);
     std::printf("| figure | value |\n|---|---|\n");
     std::printf("| virtual depth error, smooth lenses | %s |\n", v_smooth.summary().c_str());
     std::printf("| virtual depth error, lenses on a dome or edge | %s |\n", v_rough.summary().c_str());
-    std::printf("| metric depth error, all pixels in the 185..215 mm volume | %s mm |\n", z_all.summary().c_str());
+    std::printf("| metric depth error, all pixels in the 185..215 mm volume | %s mm |\n",
+                z_all.summary().c_str());
     std::printf("| metric depth error, pixels on smooth surface | %s mm |\n", z_smooth.summary().c_str());
-    std::printf("| **metric depth RMSE (all) / valid pixels in the volume** | **%.3f mm / %.1f %%** |\n", z_all.rms(),
-                100.0 * valid / std::max(1, in_volume));
+    std::printf("| **metric depth RMSE (all) / valid pixels in the volume** | **%.3f mm / %.1f %%** |\n",
+                z_all.rms(), 100.0 * valid / std::max(1, in_volume));
     std::printf("| dense, 1 thread | %.0f ms |\n| dense, 2 threads | %.0f ms |\n", dense1, dense2);
     std::printf("| targeted, 10 regions (%d lenses), 1 thread | %.1f ms |\n", selected_lenses, targeted1);
     if (gpu_kernel_ms > 0) std::printf("| dense, GPU kernel alone | %.2f ms |\n", gpu_kernel_ms);
@@ -337,16 +358,21 @@ int main(int argc, char** argv) {
             for (double x : e.e) m += x;
             return e.e.empty() ? 0.0 : m / e.e.size();
         };
-        std::printf("\n### Error on smooth surface by true depth\n\n| true z [mm] | mean [mm] | RMS [mm] | pixels |\n|---|---|---|---|\n");
+        std::printf(
+            "\n### Error on smooth surface by true depth\n\n| true z [mm] | mean [mm] | RMS [mm] | pixels "
+            "|\n|---|---|---|---|\n");
         for (auto& [bin, e] : z_by_depth) {
-            if (e.e.size() >= 50) std::printf("| %d | %+.3f | %.3f | %zu |\n", bin, mean(e), e.rms(), e.e.size());
+            if (e.e.size() >= 50)
+                std::printf("| %d | %+.3f | %.3f | %zu |\n", bin, mean(e), e.rms(), e.e.size());
         }
-        std::printf("\n| true virtual depth | mean | median | RMS | mean of -v^2 dw | lenses |\n|---|---|---|---|---|---|\n");
+        std::printf(
+            "\n| true virtual depth | mean | median | RMS | mean of -v^2 dw | lenses "
+            "|\n|---|---|---|---|---|---|\n");
         for (auto& [bin, e] : v_by_depth) {
             if (e.e.size() < 20) continue;
             std::sort(e.e.begin(), e.e.end());
-            std::printf("| %.2f..%.2f | %+.4f | %+.4f | %.4f | %+.4f | %zu |\n", bin / 4.0, (bin + 1) / 4.0, mean(e),
-                        e.e[e.e.size() / 2], e.rms(), mean(w_by_depth[bin]), e.e.size());
+            std::printf("| %.2f..%.2f | %+.4f | %+.4f | %.4f | %+.4f | %zu |\n", bin / 4.0, (bin + 1) / 4.0,
+                        mean(e), e.e[e.e.size() / 2], e.rms(), mean(w_by_depth[bin]), e.e.size());
         }
     }
     return 0;

@@ -23,7 +23,12 @@ void BM_NirFrame(benchmark::State& state) {
         benchmark::DoNotOptimize(r.render(scene, 50000, 40, i++, frame.data(), r.width()));
     }
 }
-BENCHMARK(BM_NirFrame)->Args({4, 0})->Args({4, 1})->Args({10, 0})->Args({64, 0})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_NirFrame)
+    ->Args({4, 0})
+    ->Args({4, 1})
+    ->Args({10, 0})
+    ->Args({64, 0})
+    ->Unit(benchmark::kMillisecond);
 
 // Worst case for an auto-exposure loop: a new exposure every frame (each
 // change re-noises one background realisation per frame).

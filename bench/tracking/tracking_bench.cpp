@@ -15,6 +15,8 @@
 //     DDS), as rendered and noise-free.
 //
 //   tracking_bench [--frames N] [--quick] [--tool-only] ... (--help)
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -25,13 +27,11 @@
 #include <string>
 #include <vector>
 
-#include <unistd.h>
-
 #include "nirtrack/sim/bench_outputs.h"
 #include "nirtrack/sim/nir_renderer.h"
-#include "nirtrack/track/pipeline.h"
 #include "nirtrack/sim/plenoptic_renderer.h"
 #include "nirtrack/sim/scene.h"
+#include "nirtrack/track/pipeline.h"
 #include "nirtrack/track/tool_fit.h"
 #include "nirtrack/track/tracker2d.h"
 
@@ -48,7 +48,9 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+double ms_since(Clock::time_point t0) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
 
 double percentile(std::vector<double> v, double p) {
     if (v.empty()) return NAN;
@@ -84,7 +86,8 @@ Frames render(const ScenarioOptions& s, int count) {
     for (int k = 0; k < count; ++k) {
         const double t = k / s.nir_rate_hz + 0.5e-6 * s.nir_exposure_us;
         std::vector<uint8_t> img(static_cast<size_t>(f.w) * f.h);
-        f.truth.push_back(r.render(scene_at(s, rig, t), s.nir_exposure_us, s.nir_gain, static_cast<uint64_t>(k), img.data(), f.w));
+        f.truth.push_back(r.render(scene_at(s, rig, t), s.nir_exposure_us, s.nir_gain,
+                                   static_cast<uint64_t>(k), img.data(), f.w));
         f.images.push_back(std::move(img));
         f.stamps.push_back(1'000'000'000LL + static_cast<int64_t>(std::llround(t * 1e9)));
     }
@@ -155,7 +158,8 @@ Result2D run_ours(const Frames& f, const track::BlobParams& blob) {
 Result2D run_vpdot2(const Frames& f) {
     VpDot2Runner runner;
     std::vector<VpDot2Point> clicks;
-    for (const auto& m : f.truth[0].markers) clicks.push_back({m.pixel.x(), m.pixel.y(), true});  // on the true centre
+    for (const auto& m : f.truth[0].markers)
+        clicks.push_back({m.pixel.x(), m.pixel.y(), true});  // on the true centre
     runner.init(f.images[0].data(), f.w, f.h, clicks);
     Result2D r;
     double sq = 0, mx = 0;
@@ -207,7 +211,8 @@ msg::Image image_msg(const Frames& f, size_t i) {
 
 // A depth frame of `scene` on the plenoptic camera's virtual grid scaled by
 // `scale` (the true surface), as the depth service would publish it.
-msg::DepthImage rendered_depth(PlenopticRenderer& pr, const SceneState& scene, const msg::PlenopticDescription& d, double scale) {
+msg::DepthImage rendered_depth(PlenopticRenderer& pr, const SceneState& scene,
+                               const msg::PlenopticDescription& d, double scale) {
     const int w = static_cast<int>(std::lround(d.virtual_width_px() * scale));
     const int h = static_cast<int>(std::lround(d.virtual_height_px() * scale));
     msg::DepthImage depth;
@@ -219,8 +224,8 @@ msg::DepthImage rendered_depth(PlenopticRenderer& pr, const SceneState& scene, c
     depth.cy_px((d.virtual_cy_px() + 0.5) * scale - 0.5);
     depth.depth_mm().resize(static_cast<size_t>(w) * h);
     depth.intensity().resize(static_cast<size_t>(w) * h);
-    pr.render_depth(scene, w, h, depth.fx_px(), depth.fy_px(), depth.cx_px(), depth.cy_px(), depth.depth_mm().data(),
-                    depth.intensity().data());
+    pr.render_depth(scene, w, h, depth.fx_px(), depth.fy_px(), depth.cx_px(), depth.cy_px(),
+                    depth.depth_mm().data(), depth.intensity().data());
     return depth;
 }
 
@@ -239,17 +244,19 @@ struct ToolError {
 
 // The tool section's settings beyond the blob detector's.
 struct ToolCase {
-    int frames = 440;            // --tool-frames: 20 s after the first 2 s
+    int frames = 440;             // --tool-frames: 20 s after the first 2 s
     double depth_noise_mm = 0.4;  // --depth-noise: white noise on the rendered depth, mm
     bool pose_smooth = true;      // --no-pose-smooth: track.tools.pose_smooth off
     double pose_switch = -1;      // --pose-switch: its model switch probability per frame (< 0: the default)
-    double pose_accel = -1;       // --pose-accel: its smooth model's acceleration noise, mm/s^2 (< 0: the default)
-    double background_dn = -1;    // --background DN: the scene's NIR background level (< 0: the scenario's)
-    double speed_mm_s = 1.0;      // --tool-speed: along the paper path
-    double lag_ms = 0.0;          // --tool-lag-ms: > 0: predicted this far past each exposure middle (track.predict_to_publish)
-    double exposure_us = -1;      // --tool-exposure-us, --tool-gain: the NIR camera's (< 0: the scenario's, 50 ms, 40)
+    double pose_accel = -1;  // --pose-accel: its smooth model's acceleration noise, mm/s^2 (< 0: the default)
+    double background_dn = -1;  // --background DN: the scene's NIR background level (< 0: the scenario's)
+    double speed_mm_s = 1.0;    // --tool-speed: along the paper path
+    double lag_ms =
+        0.0;  // --tool-lag-ms: > 0: predicted this far past each exposure middle (track.predict_to_publish)
+    double exposure_us =
+        -1;  // --tool-exposure-us, --tool-gain: the NIR camera's (< 0: the scenario's, 50 ms, 40)
     double gain = -1;
-    double fusion_accel = -1;     // --fusion-accel: fusion.accel_mm_s2 (< 0: the default)
+    double fusion_accel = -1;         // --fusion-accel: fusion.accel_mm_s2 (< 0: the default)
     bool predict_z_from_pose = true;  // --no-predict-z-from-pose: track.predict_z_from_pose off
 };
 
@@ -300,7 +307,8 @@ ToolError run_tool(const char* occlusion, bool noise, const track::BlobParams& b
     for (int k = 0; k < frames; ++k) {
         const double t = k / s.nir_rate_hz + 0.5e-6 * s.nir_exposure_us;
         const SceneState scene = scene_at(s, rig, t);
-        const NirFrameTruth truth = nir.render(scene, s.nir_exposure_us, s.nir_gain, static_cast<uint64_t>(k), f.images[0].data(), f.w);
+        const NirFrameTruth truth = nir.render(scene, s.nir_exposure_us, s.nir_gain, static_cast<uint64_t>(k),
+                                               f.images[0].data(), f.w);
         f.stamps[0] = 1'000'000'000LL + static_cast<int64_t>(std::llround(t * 1e9));
         frame_stamp = f.stamps[0];
         track::FrameOutputs out;
@@ -318,7 +326,9 @@ ToolError run_tool(const char* occlusion, bool noise, const track::BlobParams& b
         }
         if (k < 40 || out.markers.markers().size() != truth.markers.size()) continue;
         Eigen::Vector3d mean(0, 0, 0), truth_mean(0, 0, 0);
-        for (const auto& m : out.markers.markers()) mean += Eigen::Vector3d(m.position_nir_mm().x(), m.position_nir_mm().y(), m.position_nir_mm().z());
+        for (const auto& m : out.markers.markers())
+            mean +=
+                Eigen::Vector3d(m.position_nir_mm().x(), m.position_nir_mm().y(), m.position_nir_mm().z());
         // Where the markers are at the publish time (the exposure middle without a lag).
         for (const auto& m : scene_at(s, rig, t + 1e-9 * static_cast<double>(lag_ns)).markers) {
             truth_mean += nir_T_world * m.position_world_mm;
@@ -351,61 +361,95 @@ int main(int argc, char** argv) {
     int frames = 200;
     bool quick = false, noise = true, tool_only = false;
     bool tool_as_rendered = false;  // --tool-as-rendered: the tool section without its noise-free rerun
-    ToolCase tool;             // the tool section's settings
-    track::BlobParams blob;    // --blob-margin, --floor-sigma, --iters, --ring-gap
+    ToolCase tool;                  // the tool section's settings
+    track::BlobParams blob;         // --blob-margin, --floor-sigma, --iters, --ring-gap
     double& background_dn = tool.background_dn;
     for (int i = 1; i < argc; ++i) {
         if (!std::strcmp(argv[i], "--no-noise")) {
             noise = false;
             continue;
         }
-        if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) frames = std::atoi(argv[++i]);
-        else if (!std::strcmp(argv[i], "--background") && i + 1 < argc) background_dn = std::atof(argv[++i]);
-        else if (!std::strcmp(argv[i], "--iters") && i + 1 < argc) blob.centroid_iterations = std::atoi(argv[++i]);
-        else if (!std::strcmp(argv[i], "--ring-gap") && i + 1 < argc) blob.ring_gap_factor = std::atof(argv[++i]);
-        else if (!std::strcmp(argv[i], "--box-ring")) blob.background_annulus = false;
-        else if (!std::strcmp(argv[i], "--no-background-model")) blob.background_model = false;
-        else if (!std::strcmp(argv[i], "--ring-px") && i + 1 < argc) blob.ring_px = std::atoi(argv[++i]);
-        else if (!std::strcmp(argv[i], "--blob-margin") && i + 1 < argc) blob.centroid_margin_px = std::atoi(argv[++i]);
-        else if (!std::strcmp(argv[i], "--floor-sigma") && i + 1 < argc) blob.centroid_floor_sigma = std::atof(argv[++i]);
-        else if (!std::strcmp(argv[i], "--centre-floor") && i + 1 < argc) blob.centre_sigma_floor_px = std::atof(argv[++i]);
-        else if (!std::strcmp(argv[i], "--quick")) quick = true;
-        else if (!std::strcmp(argv[i], "--tool-only")) tool_only = true;
-        else if (!std::strcmp(argv[i], "--tool-as-rendered")) tool_as_rendered = true;
-        else if (!std::strcmp(argv[i], "--pose-accel") && i + 1 < argc) tool.pose_accel = std::atof(argv[++i]);
-        else if (!std::strcmp(argv[i], "--pose-switch") && i + 1 < argc) tool.pose_switch = std::atof(argv[++i]);
-        else if (!std::strcmp(argv[i], "--no-pose-smooth")) tool.pose_smooth = false;
-        else if (!std::strcmp(argv[i], "--depth-noise") && i + 1 < argc) tool.depth_noise_mm = std::atof(argv[++i]);
-        else if (!std::strcmp(argv[i], "--tool-frames") && i + 1 < argc) tool.frames = std::atoi(argv[++i]);
-        else if (!std::strcmp(argv[i], "--tool-speed") && i + 1 < argc) tool.speed_mm_s = std::atof(argv[++i]);
-        else if (!std::strcmp(argv[i], "--tool-lag-ms") && i + 1 < argc) tool.lag_ms = std::atof(argv[++i]);
-        else if (!std::strcmp(argv[i], "--tool-exposure-us") && i + 1 < argc) tool.exposure_us = std::atof(argv[++i]);
-        else if (!std::strcmp(argv[i], "--tool-gain") && i + 1 < argc) tool.gain = std::atof(argv[++i]);
-        else if (!std::strcmp(argv[i], "--fusion-accel") && i + 1 < argc) tool.fusion_accel = std::atof(argv[++i]);
-        else if (!std::strcmp(argv[i], "--no-predict-z-from-pose")) tool.predict_z_from_pose = false;
+        if (!std::strcmp(argv[i], "--frames") && i + 1 < argc)
+            frames = std::atoi(argv[++i]);
+        else if (!std::strcmp(argv[i], "--background") && i + 1 < argc)
+            background_dn = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--iters") && i + 1 < argc)
+            blob.centroid_iterations = std::atoi(argv[++i]);
+        else if (!std::strcmp(argv[i], "--ring-gap") && i + 1 < argc)
+            blob.ring_gap_factor = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--box-ring"))
+            blob.background_annulus = false;
+        else if (!std::strcmp(argv[i], "--no-background-model"))
+            blob.background_model = false;
+        else if (!std::strcmp(argv[i], "--ring-px") && i + 1 < argc)
+            blob.ring_px = std::atoi(argv[++i]);
+        else if (!std::strcmp(argv[i], "--blob-margin") && i + 1 < argc)
+            blob.centroid_margin_px = std::atoi(argv[++i]);
+        else if (!std::strcmp(argv[i], "--floor-sigma") && i + 1 < argc)
+            blob.centroid_floor_sigma = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--centre-floor") && i + 1 < argc)
+            blob.centre_sigma_floor_px = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--quick"))
+            quick = true;
+        else if (!std::strcmp(argv[i], "--tool-only"))
+            tool_only = true;
+        else if (!std::strcmp(argv[i], "--tool-as-rendered"))
+            tool_as_rendered = true;
+        else if (!std::strcmp(argv[i], "--pose-accel") && i + 1 < argc)
+            tool.pose_accel = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--pose-switch") && i + 1 < argc)
+            tool.pose_switch = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--no-pose-smooth"))
+            tool.pose_smooth = false;
+        else if (!std::strcmp(argv[i], "--depth-noise") && i + 1 < argc)
+            tool.depth_noise_mm = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--tool-frames") && i + 1 < argc)
+            tool.frames = std::atoi(argv[++i]);
+        else if (!std::strcmp(argv[i], "--tool-speed") && i + 1 < argc)
+            tool.speed_mm_s = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--tool-lag-ms") && i + 1 < argc)
+            tool.lag_ms = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--tool-exposure-us") && i + 1 < argc)
+            tool.exposure_us = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--tool-gain") && i + 1 < argc)
+            tool.gain = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--fusion-accel") && i + 1 < argc)
+            tool.fusion_accel = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--no-predict-z-from-pose"))
+            tool.predict_z_from_pose = false;
         else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
-            std::printf("usage: tracking_bench [--frames N] [--quick] [--no-noise] [--background DN]\n"
-                        "                      [--blob-margin PX] [--iters N] [--ring-gap F] [--ring-px N] [--floor-sigma K]\n"
-                        "                      [--centre-floor PX] [--pose-switch P]\n"
-                        "                      [--box-ring] [--no-background-model]\n"
-                        "                      [--tool-only] [--tool-frames N] [--tool-as-rendered] [--depth-noise MM]\n"
-                        "                      [--no-pose-smooth] [--pose-accel MM_S2] [--tool-speed MM_S] [--tool-lag-ms MS]\n"
-                        "                      [--tool-exposure-us US] [--tool-gain G] [--fusion-accel MM_S2]\n"
-                        "                      [--no-predict-z-from-pose]\n"
-                        "2D accuracy vs ViSP vpDot2, time per frame, 3D update per depth frame, and the tool's 3D error\n"
-                        "in process (docs/performance.md).\n"
-                        "The blob options set the detector's blob.centroid_margin_px, centroid_iterations,\n"
-                        "ring_gap_factor, ring_px, centroid_floor_sigma, centre_sigma_floor_px (--centre-floor),\n"
-                        "background_annulus (off: --box-ring) and\n"
-                        "background_model (off: --no-background-model); --background the scene's NIR background level.\n"
-                        "--tool-only: only the tool section (--tool-frames NIR frames, the first 40 not scored; also\n"
-                        "rerun noise-free unless --tool-as-rendered); --depth-noise: white noise on its depth frames;\n"
-                        "--no-pose-smooth, --pose-accel, --pose-switch: tools.pose_smooth off, its smooth model's\n"
-                        "acceleration noise, its model switch probability per frame;\n"
-                        "--tool-speed: the paper path's speed (1 mm/s); --tool-lag-ms: the positions predicted this far\n"
-                        "past each exposure middle (track.predict_to_publish) and scored against the truth then;\n"
-                        "--tool-exposure-us, --tool-gain: the NIR camera's (50000, 40); --fusion-accel: fusion.accel_mm_s2;\n"
-                        "--no-predict-z-from-pose: track.predict_z_from_pose off.\n");
+            std::printf(
+                "usage: tracking_bench [--frames N] [--quick] [--no-noise] [--background DN]\n"
+                "                      [--blob-margin PX] [--iters N] [--ring-gap F] [--ring-px N] "
+                "[--floor-sigma K]\n"
+                "                      [--centre-floor PX] [--pose-switch P]\n"
+                "                      [--box-ring] [--no-background-model]\n"
+                "                      [--tool-only] [--tool-frames N] [--tool-as-rendered] [--depth-noise "
+                "MM]\n"
+                "                      [--no-pose-smooth] [--pose-accel MM_S2] [--tool-speed MM_S] "
+                "[--tool-lag-ms MS]\n"
+                "                      [--tool-exposure-us US] [--tool-gain G] [--fusion-accel MM_S2]\n"
+                "                      [--no-predict-z-from-pose]\n"
+                "2D accuracy vs ViSP vpDot2, time per frame, 3D update per depth frame, and the tool's 3D "
+                "error\n"
+                "in process (docs/performance.md).\n"
+                "The blob options set the detector's blob.centroid_margin_px, centroid_iterations,\n"
+                "ring_gap_factor, ring_px, centroid_floor_sigma, centre_sigma_floor_px (--centre-floor),\n"
+                "background_annulus (off: --box-ring) and\n"
+                "background_model (off: --no-background-model); --background the scene's NIR background "
+                "level.\n"
+                "--tool-only: only the tool section (--tool-frames NIR frames, the first 40 not scored; "
+                "also\n"
+                "rerun noise-free unless --tool-as-rendered); --depth-noise: white noise on its depth "
+                "frames;\n"
+                "--no-pose-smooth, --pose-accel, --pose-switch: tools.pose_smooth off, its smooth model's\n"
+                "acceleration noise, its model switch probability per frame;\n"
+                "--tool-speed: the paper path's speed (1 mm/s); --tool-lag-ms: the positions predicted this "
+                "far\n"
+                "past each exposure middle (track.predict_to_publish) and scored against the truth then;\n"
+                "--tool-exposure-us, --tool-gain: the NIR camera's (50000, 40); --fusion-accel: "
+                "fusion.accel_mm_s2;\n"
+                "--no-predict-z-from-pose: track.predict_z_from_pose off.\n");
             return 0;
         } else {
             std::fprintf(stderr, "tracking_bench: unknown argument '%s' (see --help)\n", argv[i]);
@@ -416,18 +460,23 @@ int main(int argc, char** argv) {
     if (quick) tool.frames = std::min(tool.frames, 120);
 
     const auto tool_section = [&] {
-        std::printf("\n## The tool's 3D error in process (4-marker fixture, paper path at %g mm/s, %d frames)\n\n"
-                    "The published markers' mean against the truth, each axis' mean removed; depth frames: the true "
-                    "surface + %.2f mm noise, 3 NIR frames late. No robot, no DDS.", tool.speed_mm_s, tool.frames - 40,
-                    tool.depth_noise_mm);
-        if (tool.lag_ms > 0) std::printf(" Predicted %.1f ms past each exposure middle, scored then.", tool.lag_ms);
-        if (tool.exposure_us > 0 || tool.gain >= 0) std::printf(" NIR exposure %g us, gain %g.", tool.exposure_us, tool.gain);
-        std::printf("\n\n| condition | image noise | X mm | Y mm | Z mm | norm mm | frames with the tool |\n|---|---|---|---|---|---|---|\n");
+        std::printf(
+            "\n## The tool's 3D error in process (4-marker fixture, paper path at %g mm/s, %d frames)\n\n"
+            "The published markers' mean against the truth, each axis' mean removed; depth frames: the true "
+            "surface + %.2f mm noise, 3 NIR frames late. No robot, no DDS.",
+            tool.speed_mm_s, tool.frames - 40, tool.depth_noise_mm);
+        if (tool.lag_ms > 0)
+            std::printf(" Predicted %.1f ms past each exposure middle, scored then.", tool.lag_ms);
+        if (tool.exposure_us > 0 || tool.gain >= 0)
+            std::printf(" NIR exposure %g us, gain %g.", tool.exposure_us, tool.gain);
+        std::printf(
+            "\n\n| condition | image noise | X mm | Y mm | Z mm | norm mm | frames with the tool "
+            "|\n|---|---|---|---|---|---|---|\n");
         for (const bool with_noise : {noise, false}) {
             for (const char* occ : {"none", "blood", "tissue"}) {
                 const ToolError e = run_tool(occ, with_noise, blob, tool);
-                std::printf("| %s | %s | %.4f | %.4f | %.4f | %.4f | %d / %d |\n", occ, with_noise ? "yes" : "no", e.x, e.y, e.z,
-                            e.norm, e.samples, e.frames);
+                std::printf("| %s | %s | %.4f | %.4f | %.4f | %.4f | %d / %d |\n", occ,
+                            with_noise ? "yes" : "no", e.x, e.y, e.z, e.norm, e.samples, e.frames);
                 std::fflush(stdout);
             }
             if (!noise || tool_as_rendered) break;
@@ -438,13 +487,17 @@ int main(int argc, char** argv) {
         return 0;
     }
 
-    std::printf("## 2D centre accuracy on bench frames (4 markers, paper path at 1 mm/s, %d frames)\n\n", frames);
+    std::printf("## 2D centre accuracy on bench frames (4 markers, paper path at 1 mm/s, %d frames)\n\n",
+                frames);
     if (!kHaveVisp) {
-        std::printf("The vpDot2 comparison is missing: this build found no ViSP "
-                    "(deploy/install-deps.sh --bench && deploy/build.sh).\n\n");
+        std::printf(
+            "The vpDot2 comparison is missing: this build found no ViSP "
+            "(deploy/install-deps.sh --bench && deploy/build.sh).\n\n");
         std::fprintf(stderr, "tracking_bench: the vpDot2 comparison is missing (no ViSP in this build)\n");
     }
-    std::printf("| condition | nirtrack RMSE px | max px | reported sigma px | ms/frame p50 | p99 | vpDot2 RMSE px | max px | ms/frame p50 | p99 | vpDot2 losses | ratio |\n");
+    std::printf(
+        "| condition | nirtrack RMSE px | max px | reported sigma px | ms/frame p50 | p99 | vpDot2 RMSE px | "
+        "max px | ms/frame p50 | p99 | vpDot2 losses | ratio |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (const char* occ : {"none", "blood", "tissue"}) {
         const Frames f = render(paper_1mm(occ, noise, background_dn), frames);
@@ -454,16 +507,19 @@ int main(int argc, char** argv) {
 #else
         const Result2D vp;
 #endif
-        std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.3f | ", occ, ours.rmse_px, ours.max_px, ours.reported_px, ours.ms_p50,
-                    ours.ms_p99);
+        std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.3f | ", occ, ours.rmse_px, ours.max_px,
+                    ours.reported_px, ours.ms_p50, ours.ms_p99);
         if (kHaveVisp) {
-            std::printf("%.3f | %.3f | %.3f | %.3f | %d | %.2f |\n", vp.rmse_px, vp.max_px, vp.ms_p50, vp.ms_p99, vp.losses,
-                        ours.rmse_px / vp.rmse_px);
+            std::printf("%.3f | %.3f | %.3f | %.3f | %d | %.2f |\n", vp.rmse_px, vp.max_px, vp.ms_p50,
+                        vp.ms_p99, vp.losses, ours.rmse_px / vp.rmse_px);
         } else {
             std::printf("missing | missing | missing | missing | missing | missing |\n");
         }
-        std::fprintf(stderr, "%s: mean error nirtrack (%.3f, %.3f) px, vpDot2 (%.3f, %.3f) px; background model used for %d of %d\n",
-                     occ, ours.bias.x(), ours.bias.y(), vp.bias.x(), vp.bias.y(), ours.from_model, ours.samples);
+        std::fprintf(stderr,
+                     "%s: mean error nirtrack (%.3f, %.3f) px, vpDot2 (%.3f, %.3f) px; background model used "
+                     "for %d of %d\n",
+                     occ, ours.bias.x(), ours.bias.y(), vp.bias.x(), vp.bias.y(), ours.from_model,
+                     ours.samples);
         std::fflush(stdout);
     }
 
@@ -486,9 +542,12 @@ int main(int argc, char** argv) {
             if (i > 0) times.push_back(ms_since(t0));
         }
         std::printf("| what | markers | p50 ms | p99 ms |\n|---|---|---|---|\n");
-        std::printf("| 2D tracker (detection, association, filters) | 10 | %.3f | %.3f |\n", ours.ms_p50, ours.ms_p99);
-        std::printf("| whole per-frame pipeline (2D + undistortion + 3D filters + tools + message) | %zu | %.3f | %.3f |\n",
-                    p.marker_count(), percentile(times, 0.5), percentile(times, 0.99));
+        std::printf("| 2D tracker (detection, association, filters) | 10 | %.3f | %.3f |\n", ours.ms_p50,
+                    ours.ms_p99);
+        std::printf(
+            "| whole per-frame pipeline (2D + undistortion + 3D filters + tools + message) | %zu | %.3f | "
+            "%.3f |\n",
+            p.marker_count(), percentile(times, 0.5), percentile(times, 0.99));
 #ifdef NIRTRACK_HAVE_VISP
         const Result2D vp = run_vpdot2(f);
         std::printf("| vpDot2, 10 dots | 10 | %.3f | %.3f |\n", vp.ms_p50, vp.ms_p99);
@@ -497,8 +556,10 @@ int main(int argc, char** argv) {
     }
 
     std::printf("\n## 3D update per depth frame (index build + lookup + late fusion for every marker)\n\n");
-    std::printf("| markers | depth grid | projected | step | valid points | pixels projected | p50 ms | p99 ms | markers fused |\n"
-                "|---|---|---|---|---|---|---|---|---|\n");
+    std::printf(
+        "| markers | depth grid | projected | step | valid points | pixels projected | p50 ms | p99 ms | "
+        "markers fused |\n"
+        "|---|---|---|---|---|---|---|---|---|\n");
     for (int n : {1, 10, 64}) {
         ScenarioOptions s;
         s.marker_count = n;
@@ -513,8 +574,8 @@ int main(int argc, char** argv) {
             bool roi;
             int step;
         };
-        for (const Case& cs : {Case{0.5, true, 0}, Case{1.0, true, 0}, Case{0.5, false, 1}, Case{0.5, false, 2},
-                               Case{1.0, false, 1}, Case{1.0, false, 4}}) {
+        for (const Case& cs : {Case{0.5, true, 0}, Case{1.0, true, 0}, Case{0.5, false, 1},
+                               Case{0.5, false, 2}, Case{1.0, false, 1}, Case{1.0, false, 4}}) {
             const double scale = cs.scale;
             const bool roi = cs.roi;
             track::PipelineOptions po = pipeline_options();
@@ -546,8 +607,9 @@ int main(int argc, char** argv) {
                     step = dout.grid_step;
                 }
             }
-            std::printf("| %d | %dx%d | %s | %d | %zu | %lld | %.3f | %.3f | %d |\n", n, w, h, roi ? "around markers" : "whole frame",
-                        step, valid, static_cast<long long>(visited), percentile(times, 0.5), percentile(times, 0.99), fused);
+            std::printf("| %d | %dx%d | %s | %d | %zu | %lld | %.3f | %.3f | %d |\n", n, w, h,
+                        roi ? "around markers" : "whole frame", step, valid, static_cast<long long>(visited),
+                        percentile(times, 0.5), percentile(times, 0.99), fused);
             std::fflush(stdout);
         }
     }

@@ -10,7 +10,9 @@
 
 namespace nirtrack {
 
-const char* version_number() { return NIRTRACK_VERSION; }
+const char* version_number() {
+    return NIRTRACK_VERSION;
+}
 
 std::string version_string(const std::string& program) {
     return program + " " + NIRTRACK_VERSION + " (git " + NIRTRACK_GIT_REVISION + ")";
@@ -87,7 +89,9 @@ void ArgParser::positional(const std::string& name, std::string* target, const s
     positionals_.push_back({name, target, help, required});
 }
 
-void ArgParser::epilog(const std::string& text) { epilog_ = text; }
+void ArgParser::epilog(const std::string& text) {
+    epilog_ = text;
+}
 
 std::string ArgParser::help() const {
     std::ostringstream out;
@@ -100,16 +104,14 @@ std::string ArgParser::help() const {
     }
     out << "\noptions:\n";
     for (const auto& o : options_) {
-        out << "  " << o.name << (o.metavar.empty() ? "" : " " + o.metavar) << "\n      " << o.help
-            << "\n";
+        out << "  " << o.name << (o.metavar.empty() ? "" : " " + o.metavar) << "\n      " << o.help << "\n";
     }
     out << "  --help\n      show this help and exit\n  --version\n      show the version and exit\n";
     if (!epilog_.empty()) out << "\n" << epilog_ << "\n";
     return out.str();
 }
 
-ArgParser::Outcome ArgParser::parse(int argc, char** argv, std::ostream& out, std::ostream& err,
-                                    int first) {
+ArgParser::Outcome ArgParser::parse(int argc, char** argv, std::ostream& out, std::ostream& err, int first) {
     size_t next_positional = 0;
     for (int i = first; i < argc; ++i) {
         std::string arg = argv[i];
@@ -121,7 +123,8 @@ ArgParser::Outcome ArgParser::parse(int argc, char** argv, std::ostream& out, st
             out << version_string(program_) << "\n";
             return Outcome::kExitOk;
         }
-        if (arg.size() > 1 && arg[0] == '-' && !(arg.size() > 1 && std::isdigit(static_cast<unsigned char>(arg[1])))) {
+        if (arg.size() > 1 && arg[0] == '-' &&
+            !(arg.size() > 1 && std::isdigit(static_cast<unsigned char>(arg[1])))) {
             std::string value;
             bool has_inline = false;
             const size_t eq = arg.find('=');
@@ -177,9 +180,12 @@ namespace nirtrack {
 
 std::optional<int> ArgParser::parse_or_exit(int argc, char** argv, int first) {
     switch (parse(argc, argv, std::cout, std::cerr, first)) {
-        case Outcome::kExitOk: return 0;
-        case Outcome::kExitError: return 2;
-        case Outcome::kRun: break;
+        case Outcome::kExitOk:
+            return 0;
+        case Outcome::kExitError:
+            return 2;
+        case Outcome::kRun:
+            break;
     }
     return std::nullopt;
 }

@@ -1,7 +1,7 @@
 #include "nirtrack/common/clock.h"
 
-#include <ctime>
 #include <cstdio>
+#include <ctime>
 
 namespace nirtrack {
 
@@ -13,8 +13,12 @@ int64_t read_clock(clockid_t id) {
 }
 }  // namespace
 
-int64_t realtime_ns() { return read_clock(CLOCK_REALTIME); }
-int64_t monotonic_ns() { return read_clock(CLOCK_MONOTONIC); }
+int64_t realtime_ns() {
+    return read_clock(CLOCK_REALTIME);
+}
+int64_t monotonic_ns() {
+    return read_clock(CLOCK_MONOTONIC);
+}
 
 std::string format_utc(int64_t stamp_ns) {
     const time_t seconds = static_cast<time_t>(stamp_ns / 1'000'000'000);

@@ -1,10 +1,10 @@
-#include <charconv>
 #include "nirtrack/common/config.h"
 
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -109,8 +109,7 @@ bool parse_double(const std::string& text, double& out) {
 std::string quote_yaml(const std::string& s) {
     if (s.empty()) return "\"\"";
     const bool plain = std::all_of(s.begin(), s.end(), [](char c) {
-        return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.' ||
-               c == '/';
+        return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.' || c == '/';
     });
     if (plain && s != "true" && s != "false" && s != "null") return s;
     std::string out = "\"";
@@ -135,8 +134,8 @@ Status int_assign(const std::vector<std::string>& items, int64_t min, int64_t ma
     int64_t v = 0;
     if (!parse_int(items[0], v)) return Status::error("'" + items[0] + "' is not an integer");
     if (v < min || v > max) {
-        return Status::error(items[0] + " is outside [" + std::to_string(min) + ", " +
-                             std::to_string(max) + "]");
+        return Status::error(items[0] + " is outside [" + std::to_string(min) + ", " + std::to_string(max) +
+                             "]");
     }
     out = v;
     return Status::ok();
@@ -165,8 +164,7 @@ Status read_config_file(const std::string& path, ConfigValues& values) {
     try {
         root = YAML::Load(in);
     } catch (const YAML::Exception& e) {
-        return Status::error(path + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " +
-                             e.msg);
+        return Status::error(path + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg);
     }
     if (root.IsNull()) return Status::ok();  // empty file: all defaults
     if (!root.IsMap()) return Status::error(path + ": the top level must be a map of keys");
@@ -199,7 +197,9 @@ Status parse_config_override(const std::string& assignment, ConfigValues& values
     return Status::ok();
 }
 
-void ConfigSchema::add_entry(Entry entry) { entries_.push_back(std::move(entry)); }
+void ConfigSchema::add_entry(Entry entry) {
+    entries_.push_back(std::move(entry));
+}
 
 void ConfigSchema::add(const std::string& key, bool* target, std::string doc) {
     add_entry({key, std::move(doc), "true or false", *target ? "true" : "false", false,
@@ -219,10 +219,8 @@ void ConfigSchema::add(const std::string& key, bool* target, std::string doc) {
                }});
 }
 
-void ConfigSchema::add(const std::string& key, int64_t* target, std::string doc, int64_t min,
-                       int64_t max) {
-    add_entry({key, std::move(doc),
-               "integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]",
+void ConfigSchema::add(const std::string& key, int64_t* target, std::string doc, int64_t min, int64_t max) {
+    add_entry({key, std::move(doc), "integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]",
                std::to_string(*target), false, [target] { return std::to_string(*target); },
                [target, min, max](const std::vector<std::string>& items) {
                    return int_assign(items, min, max, *target);
@@ -230,8 +228,7 @@ void ConfigSchema::add(const std::string& key, int64_t* target, std::string doc,
 }
 
 void ConfigSchema::add(const std::string& key, int* target, std::string doc, int min, int max) {
-    add_entry({key, std::move(doc),
-               "integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]",
+    add_entry({key, std::move(doc), "integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]",
                std::to_string(*target), false, [target] { return std::to_string(*target); },
                [target, min, max](const std::vector<std::string>& items) {
                    int64_t v = 0;
@@ -243,8 +240,7 @@ void ConfigSchema::add(const std::string& key, int* target, std::string doc, int
 
 void ConfigSchema::add(const std::string& key, uint32_t* target, std::string doc, uint32_t min,
                        uint32_t max) {
-    add_entry({key, std::move(doc),
-               "integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]",
+    add_entry({key, std::move(doc), "integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]",
                std::to_string(*target), false, [target] { return std::to_string(*target); },
                [target, min, max](const std::vector<std::string>& items) {
                    int64_t v = 0;
@@ -254,8 +250,7 @@ void ConfigSchema::add(const std::string& key, uint32_t* target, std::string doc
                }});
 }
 
-void ConfigSchema::add(const std::string& key, double* target, std::string doc, double min,
-                       double max) {
+void ConfigSchema::add(const std::string& key, double* target, std::string doc, double min, double max) {
     add_entry({key, std::move(doc), "number in [" + number_text(min) + ", " + number_text(max) + "]",
                number_text(*target), false, [target] { return number_text(*target); },
                [target, min, max](const std::vector<std::string>& items) {
@@ -267,14 +262,15 @@ void ConfigSchema::add(const std::string& key, std::optional<double>* target, st
                        double max, const std::string& unset_word) {
     const auto text = [target, unset_word] { return *target ? number_text(**target) : unset_word; };
     add_entry({key, std::move(doc),
-               "number in [" + number_text(min) + ", " + number_text(max) + "], or " + unset_word, text(), false, text,
-               [target, min, max, unset_word](const std::vector<std::string>& items) {
+               "number in [" + number_text(min) + ", " + number_text(max) + "], or " + unset_word, text(),
+               false, text, [target, min, max, unset_word](const std::vector<std::string>& items) {
                    if (items.size() == 1 && items[0] == unset_word) {
                        target->reset();
                        return Status::ok();
                    }
                    double v = 0;
-                   Status s = double_assign(items, min, max, v, "is neither a number nor '" + unset_word + "'");
+                   Status s =
+                       double_assign(items, min, max, v, "is neither a number nor '" + unset_word + "'");
                    if (s) *target = v;
                    return s;
                }});
@@ -287,31 +283,31 @@ void ConfigSchema::add(const std::string& key, std::string* target, std::string 
         type_text = "one of:";
         for (const auto& a : allowed) type_text += " " + a;
     }
-    add_entry({key, std::move(doc), type_text, quote_yaml(*target), false,
-               [target] { return quote_yaml(*target); },
-               [target, allowed](const std::vector<std::string>& items) {
-                   Status s = scalar_only(items);
-                   if (!s) return s;
-                   if (!allowed.empty() &&
-                       std::find(allowed.begin(), allowed.end(), items[0]) == allowed.end()) {
-                       std::string list;
-                       for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
-                       return Status::error("'" + items[0] + "' is not one of: " + list);
-                   }
-                   *target = items[0];
-                   return Status::ok();
-               }});
+    add_entry(
+        {key, std::move(doc), type_text, quote_yaml(*target), false, [target] { return quote_yaml(*target); },
+         [target, allowed](const std::vector<std::string>& items) {
+             Status s = scalar_only(items);
+             if (!s) return s;
+             if (!allowed.empty() && std::find(allowed.begin(), allowed.end(), items[0]) == allowed.end()) {
+                 std::string list;
+                 for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+                 return Status::error("'" + items[0] + "' is not one of: " + list);
+             }
+             *target = items[0];
+             return Status::ok();
+         }});
 }
 
-void ConfigSchema::add_choice(const std::string& key, std::string doc, std::vector<std::string> words, std::function<int()> get,
-                              std::function<void(int)> set) {
+void ConfigSchema::add_choice(const std::string& key, std::string doc, std::vector<std::string> words,
+                              std::function<int()> get, std::function<void(int)> set) {
     std::string type_text = "one of:";
     for (const auto& w : words) type_text += " " + w;
     auto show = [words, get] {
         const int i = get();
         return i < 0 ? std::string("''") : quote_yaml(words[static_cast<size_t>(i)]);
     };
-    add_entry({key, std::move(doc), type_text, show(), false, show, [words, set](const std::vector<std::string>& items) {
+    add_entry({key, std::move(doc), type_text, show(), false, show,
+               [words, set](const std::vector<std::string>& items) {
                    Status s = scalar_only(items);
                    if (!s) return s;
                    const auto it = std::find(words.begin(), words.end(), items[0]);
@@ -351,8 +347,8 @@ std::vector<std::string> ConfigSchema::keys() const {
 Status ConfigSchema::apply(const ConfigValues& values) const {
     for (const auto& [key, value] : values) {
         const std::string& wanted = key;  // a structured binding cannot be captured before C++20 in clang 14
-        const auto it = std::find_if(entries_.begin(), entries_.end(),
-                                     [&](const Entry& e) { return e.key == wanted; });
+        const auto it =
+            std::find_if(entries_.begin(), entries_.end(), [&](const Entry& e) { return e.key == wanted; });
         if (it == entries_.end()) {
             std::string best;
             size_t best_distance = 4;  // suggest only close matches
@@ -372,8 +368,8 @@ Status ConfigSchema::apply(const ConfigValues& values) const {
         }
         Status s = it->assign(value.items);
         if (!s) {
-            return Status::error(value.origin + ": key '" + key + "': " + s.message() +
-                                 " (expected " + it->type_text + ")");
+            return Status::error(value.origin + ": key '" + key + "': " + s.message() + " (expected " +
+                                 it->type_text + ")");
         }
     }
     return Status::ok();

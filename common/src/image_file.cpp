@@ -12,7 +12,8 @@ namespace nirtrack {
 
 namespace {
 bool ends_with_ci(std::string s, std::string suffix) {
-    std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    std::transform(s.begin(), s.end(), s.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
     return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 }  // namespace
@@ -28,13 +29,16 @@ Result<PgmImage> read_image_file(const std::string& path, std::string* note) {
     } catch (const cv::Exception& e) {
         return Result<PgmImage>::error(path + ": " + e.what());
     }
-    if (m.empty()) return Result<PgmImage>::error(path + ": cannot read it as an image (missing, unreadable or not an image format)");
+    if (m.empty())
+        return Result<PgmImage>::error(
+            path + ": cannot read it as an image (missing, unreadable or not an image format)");
     std::string how = std::to_string(m.cols) + "x" + std::to_string(m.rows);
     if (m.channels() == 3 || m.channels() == 4) {
         cv::cvtColor(m, m, m.channels() == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
         how += " colour, converted to grey";
     } else if (m.channels() != 1) {
-        return Result<PgmImage>::error(path + ": " + std::to_string(m.channels()) + " channels (grey or colour expected)");
+        return Result<PgmImage>::error(path + ": " + std::to_string(m.channels()) +
+                                       " channels (grey or colour expected)");
     } else {
         how += " grey";
     }
@@ -60,7 +64,8 @@ Status write_grey_image(const std::string& path, const PgmImage& image) {
     }
     const cv::Mat m(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data.data()));
     try {
-        if (!cv::imwrite(path, m)) return Status::error(path + ": cannot write (unknown extension or unwritable)");
+        if (!cv::imwrite(path, m))
+            return Status::error(path + ": cannot write (unknown extension or unwritable)");
     } catch (const cv::Exception& e) {
         return Status::error(path + ": " + e.what());
     }

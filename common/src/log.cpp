@@ -14,9 +14,11 @@ std::string g_tag = "nirtrack";
 }  // namespace
 
 bool parse_log_level(std::string_view text, LogLevel& level) {
-    static constexpr std::pair<std::string_view, LogLevel> kNames[] = {
-        {"debug", LogLevel::kDebug}, {"info", LogLevel::kInfo}, {"warn", LogLevel::kWarn},
-        {"error", LogLevel::kError}, {"off", LogLevel::kOff}};
+    static constexpr std::pair<std::string_view, LogLevel> kNames[] = {{"debug", LogLevel::kDebug},
+                                                                       {"info", LogLevel::kInfo},
+                                                                       {"warn", LogLevel::kWarn},
+                                                                       {"error", LogLevel::kError},
+                                                                       {"off", LogLevel::kOff}};
     for (const auto& [name, value] : kNames) {
         if (text == name) {
             level = value;
@@ -28,17 +30,26 @@ bool parse_log_level(std::string_view text, LogLevel& level) {
 
 const char* log_level_name(LogLevel level) {
     switch (level) {
-        case LogLevel::kDebug: return "DEBUG";
-        case LogLevel::kInfo: return "INFO ";
-        case LogLevel::kWarn: return "WARN ";
-        case LogLevel::kError: return "ERROR";
-        case LogLevel::kOff: return "OFF  ";
+        case LogLevel::kDebug:
+            return "DEBUG";
+        case LogLevel::kInfo:
+            return "INFO ";
+        case LogLevel::kWarn:
+            return "WARN ";
+        case LogLevel::kError:
+            return "ERROR";
+        case LogLevel::kOff:
+            return "OFF  ";
     }
     return "?";
 }
 
-void set_log_level(LogLevel level) { g_level = level; }
-LogLevel log_level() { return g_level; }
+void set_log_level(LogLevel level) {
+    g_level = level;
+}
+LogLevel log_level() {
+    return g_level;
+}
 
 void set_log_tag(std::string tag) {
     std::lock_guard<std::mutex> lock(g_mutex);

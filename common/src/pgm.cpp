@@ -33,24 +33,27 @@ Result<PgmImage> read_pgm(const std::string& path) {
     if (!in) return R(Status::error(path + ": cannot open"));
     std::string magic, w, h, maxval;
     if (!token(in, magic) || magic != "P5") return R(Status::error(path + ": not a binary PGM (P5) file"));
-    if (!token(in, w) || !token(in, h) || !token(in, maxval)) return R(Status::error(path + ": truncated PGM header"));
+    if (!token(in, w) || !token(in, h) || !token(in, maxval))
+        return R(Status::error(path + ": truncated PGM header"));
     PgmImage img;
     try {
         img.width = std::stoi(w);
         img.height = std::stoi(h);
         const int mv = std::stoi(maxval);
-        if (img.width <= 0 || img.height <= 0 || img.width > 65536 || img.height > 65536) throw std::out_of_range("size");
+        if (img.width <= 0 || img.height <= 0 || img.width > 65536 || img.height > 65536)
+            throw std::out_of_range("size");
         if (mv <= 0 || mv > 65535) throw std::out_of_range("maxval");
         img.bytes_per_pixel = mv > 255 ? 2 : 1;
     } catch (const std::exception&) {
-        return R(Status::error(path + ": bad PGM header (width '" + w + "', height '" + h + "', maxval '" + maxval + "')"));
+        return R(Status::error(path + ": bad PGM header (width '" + w + "', height '" + h + "', maxval '" +
+                               maxval + "')"));
     }
     const size_t bytes = static_cast<size_t>(img.width) * img.height * img.bytes_per_pixel;
     img.data.resize(bytes);
     in.read(reinterpret_cast<char*>(img.data.data()), static_cast<std::streamsize>(bytes));
     if (static_cast<size_t>(in.gcount()) != bytes) {
-        return R(Status::error(path + ": truncated PGM data (" + std::to_string(in.gcount()) + " of " + std::to_string(bytes) +
-                               " bytes)"));
+        return R(Status::error(path + ": truncated PGM data (" + std::to_string(in.gcount()) + " of " +
+                               std::to_string(bytes) + " bytes)"));
     }
     if (img.bytes_per_pixel == 2) {
         for (size_t i = 0; i + 1 < bytes; i += 2) {
@@ -63,12 +66,15 @@ Result<PgmImage> read_pgm(const std::string& path) {
 
 Status write_pgm(const std::string& path, const PgmImage& image) {
     const size_t bytes = static_cast<size_t>(image.width) * image.height * image.bytes_per_pixel;
-    if (image.width <= 0 || image.height <= 0 || image.data.size() != bytes || (image.bytes_per_pixel != 1 && image.bytes_per_pixel != 2)) {
+    if (image.width <= 0 || image.height <= 0 || image.data.size() != bytes ||
+        (image.bytes_per_pixel != 1 && image.bytes_per_pixel != 2)) {
         return Status::error(path + ": inconsistent image (size or data length)");
     }
     std::ofstream out(path, std::ios::binary | std::ios::trunc);
     if (!out) return Status::error(path + ": cannot write");
-    out << "P5\n" << image.width << " " << image.height << "\n" << (image.bytes_per_pixel == 2 ? 65535 : 255) << "\n";
+    out << "P5\n"
+        << image.width << " " << image.height << "\n"
+        << (image.bytes_per_pixel == 2 ? 65535 : 255) << "\n";
     if (image.bytes_per_pixel == 1) {
         out.write(reinterpret_cast<const char*>(image.data.data()), static_cast<std::streamsize>(bytes));
     } else {

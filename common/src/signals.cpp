@@ -48,8 +48,12 @@ void install_stop_signals() {
     });
 }
 
-bool stop_requested() { return g_stop.load(); }
-int stop_signal() { return g_signal.load(); }
+bool stop_requested() {
+    return g_stop.load();
+}
+int stop_signal() {
+    return g_signal.load();
+}
 
 bool wait_for_stop(std::chrono::nanoseconds timeout) {
     std::unique_lock<std::mutex> lock(g_mutex);

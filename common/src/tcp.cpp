@@ -35,8 +35,8 @@ Result<int> listen_tcp(const std::string& bind_address, int port, const std::str
     if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 || ::listen(fd, backlog) != 0) {
         const std::string why = std::strerror(errno);
         ::close(fd);
-        return Result<int>::error("cannot listen on TCP port " + std::to_string(port) + " of " + bind_address + ": " +
-                                  why);
+        return Result<int>::error("cannot listen on TCP port " + std::to_string(port) + " of " +
+                                  bind_address + ": " + why);
     }
     return fd;
 }

@@ -23,6 +23,13 @@
 // Not done here, and needed by a real controller that follows single
 // markers: re-identifying the marker after a RESUME (a restarted tracker
 // numbers its markers afresh); tools are followed by name.
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <fastdds/dds/core/status/DeadlineMissedStatus.hpp>
 #include <fastdds/dds/core/status/LivelinessChangedStatus.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
@@ -34,14 +41,6 @@
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
-
-#include <atomic>
-#include <chrono>
-#include <cmath>
-#include <csignal>
-#include <cstdio>
-#include <cstdlib>
-#include <cstring>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -55,21 +54,24 @@ using nirtrack::msg::ToolPoseArray;
 namespace {
 
 std::atomic<bool> g_stop{false};
-void on_signal(int) { g_stop = true; }
+void on_signal(int) {
+    g_stop = true;
+}
 
 struct Options {
     int domain = 0;
-    std::string tool;              // follow this tool's pose
-    long marker = -1;              // follow this marker id (-1: the lowest tracked id)
-    double max_depth_age_ms = 500; // older depth: HOLD
-    double max_age_ms = 250;       // a sample whose exposure is older (delivered late): HOLD
-    double duration_s = 0;         // 0: until SIGINT / SIGTERM
+    std::string tool;               // follow this tool's pose
+    long marker = -1;               // follow this marker id (-1: the lowest tracked id)
+    double max_depth_age_ms = 500;  // older depth: HOLD
+    double max_age_ms = 250;        // a sample whose exposure is older (delivered late): HOLD
+    double duration_s = 0;          // 0: until SIGINT / SIGTERM
     double print_ms = 500;
-    double report_gaps_ms = 0;     // > 0: print a GAP line for every gap between samples over this
+    double report_gaps_ms = 0;  // > 0: print a GAP line for every gap between samples over this
 };
 
 int64_t wall_ns() {
-    return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(
+               std::chrono::system_clock::now().time_since_epoch())
         .count();
 }
 
@@ -89,8 +91,9 @@ public:
         }
         const nirtrack::msg::Marker* target = nullptr;
         for (const auto& m : a.markers()) {
-            if (want >= 0 ? m.id() == static_cast<uint32_t>(want)
-                          : m.state() == nirtrack::msg::MARKER_TRACKING && (!target || m.id() < target->id())) {
+            if (want >= 0
+                    ? m.id() == static_cast<uint32_t>(want)
+                    : m.state() == nirtrack::msg::MARKER_TRACKING && (!target || m.id() < target->id())) {
                 target = &m;
             }
         }
@@ -105,9 +108,10 @@ public:
             why = want >= 0 ? "marker " + std::to_string(want) + " not tracked" : "no marker tracked";
         } else if (target->state() != nirtrack::msg::MARKER_TRACKING) {
             why = "marker " + std::to_string(target->id()) +
-                  (target->state() == nirtrack::msg::MARKER_OCCLUDED    ? " occluded"
-                   : target->state() == nirtrack::msg::MARKER_CANDIDATE ? " a candidate (identity not confirmed)"
-                                                                         : " lost");
+                  (target->state() == nirtrack::msg::MARKER_OCCLUDED ? " occluded"
+                   : target->state() == nirtrack::msg::MARKER_CANDIDATE
+                       ? " a candidate (identity not confirmed)"
+                       : " lost");
         } else if (target->depth_source() != nirtrack::msg::DEPTH_FULL_3D &&
                    target->depth_source() != nirtrack::msg::DEPTH_HYBRID) {
             why = "marker " + std::to_string(target->id()) + " has no measured 3D";
@@ -115,7 +119,8 @@ public:
             why = "marker " + std::to_string(target->id()) + " depth " +
                   std::to_string(static_cast<int>(target->depth_age_ns() / 1000000)) + " ms old";
         } else if ((wall_ns() - a.header().stamp_ns()) * 1e-6 > o_.max_age_ms) {
-            why = "sample " + std::to_string(static_cast<long long>((wall_ns() - a.header().stamp_ns()) / 1000000)) +
+            why = "sample " +
+                  std::to_string(static_cast<long long>((wall_ns() - a.header().stamp_ns()) / 1000000)) +
                   " ms old (delivered late)";
         } else {
             usable = true;
@@ -129,8 +134,8 @@ public:
             z = p.z();
             if (target->base_valid()) frame = a.base_frame().to_string();
         }
-        decide(usable, why, "marker " + (target ? std::to_string(target->id()) : std::string("-")), frame, x, y, z,
-               a.header().stamp_ns());
+        decide(usable, why, "marker " + (target ? std::to_string(target->id()) : std::string("-")), frame, x,
+               y, z, a.header().stamp_ns());
     }
 
     void on_tools(const ToolPoseArray& a) {
@@ -143,8 +148,9 @@ public:
             decide(false, "tool '" + o_.tool + "' not in the tool stream", "tool " + o_.tool, "", 0, 0, 0,
                    a.header().stamp_ns());
         } else if (!t->valid()) {
-            decide(false, "tool pose invalid (" + std::to_string(t->markers_used()) + " of " +
-                              std::to_string(t->markers_expected()) + " markers)",
+            decide(false,
+                   "tool pose invalid (" + std::to_string(t->markers_used()) + " of " +
+                       std::to_string(t->markers_expected()) + " markers)",
                    "tool " + o_.tool, "", 0, 0, 0, a.header().stamp_ns());
         } else if ((wall_ns() - a.header().stamp_ns()) * 1e-6 > o_.max_age_ms) {
             decide(false, "tool pose delivered late", "tool " + o_.tool, "", 0, 0, 0, a.header().stamp_ns());
@@ -162,8 +168,8 @@ public:
         state_ = State::kStop;
         ++stops_;
         const double since = last_sample_ns_ ? (wall_ns() - last_sample_ns_) * 1e-3 : 0.0;  // us
-        std::printf("t=%8.3f STOP: %s (last sample %.0f ms ago) -- all motion stopped\n", elapsed_s(), why.c_str(),
-                    since * 1e-3);
+        std::printf("t=%8.3f STOP: %s (last sample %.0f ms ago) -- all motion stopped\n", elapsed_s(),
+                    why.c_str(), since * 1e-3);
         std::fflush(stdout);
     }
 
@@ -185,10 +191,12 @@ public:
     void summary() {
         std::lock_guard<std::mutex> lock(mutex_);
         note_gap(wall_ns());
-        std::printf("summary: %llu samples, %llu FOLLOW, %llu HOLD, %llu STOP events, largest gap %.1f ms at t=%.3f\n",
-                    static_cast<unsigned long long>(samples_), static_cast<unsigned long long>(follow_),
-                    static_cast<unsigned long long>(hold_), static_cast<unsigned long long>(stops_),
-                    largest_gap_ns_ * 1e-6, (largest_gap_at_ns_ - start_) * 1e-9);
+        std::printf(
+            "summary: %llu samples, %llu FOLLOW, %llu HOLD, %llu STOP events, largest gap %.1f ms at "
+            "t=%.3f\n",
+            static_cast<unsigned long long>(samples_), static_cast<unsigned long long>(follow_),
+            static_cast<unsigned long long>(hold_), static_cast<unsigned long long>(stops_),
+            largest_gap_ns_ * 1e-6, (largest_gap_at_ns_ - start_) * 1e-9);
     }
 
 private:
@@ -196,7 +204,8 @@ private:
 
     double elapsed_s() const { return (wall_ns() - start_) * 1e-9; }
 
-    // The time since the last sample at `now`, ms (0 before the first), kept if it is the largest. Holds mutex_.
+    // The time since the last sample at `now`, ms (0 before the first), kept if it is the largest. Holds
+    // mutex_.
     double note_gap(int64_t now) {
         if (last_sample_ns_ == 0) return 0.0;
         const int64_t gap = now - last_sample_ns_;
@@ -207,14 +216,14 @@ private:
         return gap * 1e-6;
     }
 
-    void decide(bool usable, const std::string& why, const std::string& what, const std::string& frame, double x,
-                double y, double z, int64_t stamp_ns) {
+    void decide(bool usable, const std::string& why, const std::string& what, const std::string& frame,
+                double x, double y, double z, int64_t stamp_ns) {
         std::lock_guard<std::mutex> lock(mutex_);
         const int64_t now = wall_ns();
         const double gap_ms = note_gap(now);
         if (o_.report_gaps_ms > 0 && gap_ms > o_.report_gaps_ms) {
-            std::printf("t=%8.3f GAP %.1f ms since the previous sample (ended at %lld ns, wall clock)\n", elapsed_s(),
-                        gap_ms, static_cast<long long>(now));
+            std::printf("t=%8.3f GAP %.1f ms since the previous sample (ended at %lld ns, wall clock)\n",
+                        elapsed_s(), gap_ms, static_cast<long long>(now));
             std::fflush(stdout);
         }
         last_sample_ns_ = now;
@@ -230,10 +239,11 @@ private:
         if (state_ == State::kStop) std::printf("t=%8.3f RESUME: marker samples again\n", elapsed_s());
         state_ = next;
         if (usable) {
-            std::printf("t=%8.3f FOLLOW %s: move to (%.2f, %.2f, %.2f) mm in '%s', exposure %.0f ms ago\n", elapsed_s(),
-                        what.c_str(), x, y, z, frame.c_str(), (now - stamp_ns) * 1e-6);
+            std::printf("t=%8.3f FOLLOW %s: move to (%.2f, %.2f, %.2f) mm in '%s', exposure %.0f ms ago\n",
+                        elapsed_s(), what.c_str(), x, y, z, frame.c_str(), (now - stamp_ns) * 1e-6);
         } else {
-            std::printf("t=%8.3f HOLD %s: %s -- keep the last pose\n", elapsed_s(), what.c_str(), why.c_str());
+            std::printf("t=%8.3f HOLD %s: %s -- keep the last pose\n", elapsed_s(), what.c_str(),
+                        why.c_str());
         }
         std::fflush(stdout);
     }
@@ -251,20 +261,24 @@ private:
 template <typename T>
 class Listener : public fdds::DataReaderListener {
 public:
-    Listener(Controller& c, void (Controller::*handle)(const T&), bool watch) : c_(c), handle_(handle), watch_(watch) {}
+    Listener(Controller& c, void (Controller::*handle)(const T&), bool watch)
+        : c_(c), handle_(handle), watch_(watch) {}
 
     void on_data_available(fdds::DataReader* reader) override {
         T sample;
         fdds::SampleInfo info;
         while (reader->take_next_sample(&sample, &info) == ReturnCode_t::RETCODE_OK) {
-            if (info.valid_data) (c_.*handle_)(sample);  // a malformed sample never gets here: the type checks it
+            if (info.valid_data)
+                (c_.*handle_)(sample);  // a malformed sample never gets here: the type checks it
         }
     }
-    void on_requested_deadline_missed(fdds::DataReader*, const fdds::RequestedDeadlineMissedStatus&) override {
+    void on_requested_deadline_missed(fdds::DataReader*,
+                                      const fdds::RequestedDeadlineMissedStatus&) override {
         if (watch_) c_.stop("no sample within the 100 ms deadline");
     }
     void on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) override {
-        if (watch_ && s.alive_count == 0 && s.not_alive_count_change > 0) c_.stop("the tracker's writer lost liveliness");
+        if (watch_ && s.alive_count == 0 && s.not_alive_count_change > 0)
+            c_.stop("the tracker's writer lost liveliness");
     }
 
 private:
@@ -289,22 +303,25 @@ fdds::DataReaderQos telemetry_qos(fdds::Subscriber* sub) {
 }
 
 void usage(FILE* f) {
-    std::fprintf(f,
-                 "usage: nirtrack-robot-client [--domain N] [--marker ID | --tool NAME] [--max-depth-age-ms MS] [--max-age-ms MS]\n"
-                 "                             [--duration S] [--print-ms MS] [--report-gaps MS]\n"
-                 "Follows one target on nirtrack's marker stream (nirtrack/tracking/markers, nirtrack/tracking/tools)\n"
-                 "and prints the motion command a robot would send: FOLLOW (move to the target), HOLD (keep the last\n"
-                 "pose: target not usable), STOP (no markers within the 100 ms deadline, or the tracker is gone).\n"
-                 "Uses only the IDL and Fast DDS; see docs/robot-integration.md.\n"
-                 "  --domain N            DDS domain (default 0)\n"
-                 "  --marker ID           follow this marker (default: the lowest id tracked when following starts)\n"
-                 "  --tool NAME           follow this tool's pose instead (tracking/tools)\n"
-                 "  --max-depth-age-ms MS HOLD when the marker's depth is older (default 500)\n"
-                 "  --max-age-ms MS       HOLD when a sample's exposure is older than this on arrival (default 250)\n"
-                 "  --duration S          stop after S seconds (default: until SIGINT/SIGTERM)\n"
-                 "  --print-ms MS         FOLLOW/HOLD lines at most this often (default 500; changes at once)\n"
-                 "  --report-gaps MS      print a GAP line for every gap between two samples over MS (default: none)\n"
-                 "  --help, --version\n");
+    std::fprintf(
+        f,
+        "usage: nirtrack-robot-client [--domain N] [--marker ID | --tool NAME] [--max-depth-age-ms MS] "
+        "[--max-age-ms MS]\n"
+        "                             [--duration S] [--print-ms MS] [--report-gaps MS]\n"
+        "Follows one target on nirtrack's marker stream (nirtrack/tracking/markers, "
+        "nirtrack/tracking/tools)\n"
+        "and prints the motion command a robot would send: FOLLOW (move to the target), HOLD (keep the last\n"
+        "pose: target not usable), STOP (no markers within the 100 ms deadline, or the tracker is gone).\n"
+        "Uses only the IDL and Fast DDS; see docs/robot-integration.md.\n"
+        "  --domain N            DDS domain (default 0)\n"
+        "  --marker ID           follow this marker (default: the lowest id tracked when following starts)\n"
+        "  --tool NAME           follow this tool's pose instead (tracking/tools)\n"
+        "  --max-depth-age-ms MS HOLD when the marker's depth is older (default 500)\n"
+        "  --max-age-ms MS       HOLD when a sample's exposure is older than this on arrival (default 250)\n"
+        "  --duration S          stop after S seconds (default: until SIGINT/SIGTERM)\n"
+        "  --print-ms MS         FOLLOW/HOLD lines at most this often (default 500; changes at once)\n"
+        "  --report-gaps MS      print a GAP line for every gap between two samples over MS (default: none)\n"
+        "  --help, --version\n");
 }
 
 bool parse(int argc, char** argv, Options& o) {
@@ -323,7 +340,8 @@ bool parse(int argc, char** argv, Options& o) {
             char* end = nullptr;
             const double d = std::strtod(v, &end);
             if (end == v || *end || !(d >= lo && d <= hi)) {
-                std::fprintf(stderr, "nirtrack-robot-client: %s '%s': a number in [%g, %g] expected\n", what, v, lo, hi);
+                std::fprintf(stderr, "nirtrack-robot-client: %s '%s': a number in [%g, %g] expected\n", what,
+                             v, lo, hi);
                 return false;
             }
             out = d;
@@ -384,7 +402,8 @@ int main(int argc, char** argv) {
     pq.name("nirtrack-robot-client");
     fdds::DomainParticipant* participant = factory->create_participant(o.domain, pq);
     if (!participant) {
-        std::fprintf(stderr, "nirtrack-robot-client: cannot create a DDS participant on domain %d\n", o.domain);
+        std::fprintf(stderr, "nirtrack-robot-client: cannot create a DDS participant on domain %d\n",
+                     o.domain);
         return 1;
     }
     fdds::TypeSupport markers_type(new nirtrack::msg::MarkerArrayPubSubType());
@@ -392,18 +411,20 @@ int main(int argc, char** argv) {
     markers_type.register_type(participant);
     tools_type.register_type(participant);
     // Topic names: "nirtrack/" + the catalogue's name (docs/architecture.md#topics).
-    fdds::Topic* markers_topic =
-        participant->create_topic("nirtrack/tracking/markers", markers_type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
-    fdds::Topic* tools_topic =
-        participant->create_topic("nirtrack/tracking/tools", tools_type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+    fdds::Topic* markers_topic = participant->create_topic(
+        "nirtrack/tracking/markers", markers_type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+    fdds::Topic* tools_topic = participant->create_topic("nirtrack/tracking/tools",
+                                                         tools_type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
     fdds::Subscriber* sub = participant->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
     Controller controller(o);
     Listener<MarkerArray> markers_listener(controller, &Controller::on_markers, o.tool.empty());
     Listener<ToolPoseArray> tools_listener(controller, &Controller::on_tools, !o.tool.empty());
     fdds::DataReader* markers_reader =
-        markers_topic && sub ? sub->create_datareader(markers_topic, telemetry_qos(sub), &markers_listener) : nullptr;
+        markers_topic && sub ? sub->create_datareader(markers_topic, telemetry_qos(sub), &markers_listener)
+                             : nullptr;
     fdds::DataReader* tools_reader =
-        tools_topic && sub ? sub->create_datareader(tools_topic, telemetry_qos(sub), &tools_listener) : nullptr;
+        tools_topic && sub ? sub->create_datareader(tools_topic, telemetry_qos(sub), &tools_listener)
+                           : nullptr;
     if (!markers_reader || !tools_reader) {
         std::fprintf(stderr, "nirtrack-robot-client: cannot create the readers\n");
         return 1;

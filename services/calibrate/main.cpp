@@ -79,8 +79,9 @@ struct Publishers {
         }
         // A workflow exits right after this: let the matched readers have it first (durable
         // topics keep it for later joiners only while this process lives).
-        for (WriterBase* w : {static_cast<WriterBase*>(cameras.get()), static_cast<WriterBase*>(registrations.get()),
-                              static_cast<WriterBase*>(plenoptic.get())})
+        for (WriterBase* w :
+             {static_cast<WriterBase*>(cameras.get()), static_cast<WriterBase*>(registrations.get()),
+              static_cast<WriterBase*>(plenoptic.get())})
             w->wait_for_acknowledgments(std::chrono::milliseconds(2000));
         return what.empty() ? "nothing" : what;
     }
@@ -91,7 +92,8 @@ int serve(ServiceContext& ctx, const CalibrateOptions& o, Publishers& pub);
 // Writes a solved workflow into a new version, makes it current and
 // publishes it, then serves if calibrate.serve_after. Returns the exit code.
 int save(ServiceContext& ctx, const CalibrateOptions& o, Publishers& pub, const std::string& workflow,
-         const std::map<std::string, std::string>& quality, const std::function<Status(const std::string&)>& write) {
+         const std::map<std::string, std::string>& quality,
+         const std::function<Status(const std::string&)>& write) {
     CalibrationStore store(o.dir);
     auto not_saved = [&](const std::string& why) {
         log_error("calibration not saved: " + why + "; the previous calibration stays in force");
@@ -105,7 +107,8 @@ int save(ServiceContext& ctx, const CalibrateOptions& o, Publishers& pub, const 
     if (!version) return store.abandon(*staging), not_saved(version.message());
     LoadedCalibration cal = CalibrationStore::load(store.current_path());
     for (const auto& e : cal.errors) log_error(e);
-    log_info("calibration version " + *version + " is current (" + store.dir() + "/current); published: " + pub.publish(cal));
+    log_info("calibration version " + *version + " is current (" + store.dir() +
+             "/current); published: " + pub.publish(cal));
     return o.serve_after ? serve(ctx, o, pub) : 0;
 }
 
@@ -114,7 +117,8 @@ int save(ServiceContext& ctx, const CalibrateOptions& o, Publishers& pub, const 
 int serve(ServiceContext& ctx, const CalibrateOptions& o, Publishers& pub) {
     CalibrationStore store(o.dir);
     ctx.status.set_state(msg::SERVICE_RUNNING);
-    log_info("serving the calibration in " + store.current_path() + " on calibration/camera, calibration/registration, calibration/plenoptic");
+    log_info("serving the calibration in " + store.current_path() +
+             " on calibration/camera, calibration/registration, calibration/plenoptic");
     CurrentVersionFollower current(store);
     bool warned_missing = false;
     while (!stop_requested()) {
@@ -133,7 +137,8 @@ int serve(ServiceContext& ctx, const CalibrateOptions& o, Publishers& pub) {
             ctx.status.report_error(m);
             warned_missing = true;
         }
-        for (int i = 0; i < o.serve_poll_ms / 50 && !stop_requested(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        for (int i = 0; i < o.serve_poll_ms / 50 && !stop_requested(); ++i)
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
     return 0;
 }
@@ -154,7 +159,8 @@ struct BoardReport : BoardListener {
 };
 
 int board_workflow(ServiceContext& ctx, const CalibrateOptions& o, Publishers& pub) {
-    auto progress_writer = Writer<msg::CalibrationProgress>::create(ctx.participant, "calibration/progress", QosClass::kStatus);
+    auto progress_writer =
+        Writer<msg::CalibrationProgress>::create(ctx.participant, "calibration/progress", QosClass::kStatus);
     if (!progress_writer) return log_error(progress_writer.message()), 1;
     BoardReport report(ctx, **progress_writer);
     BoardCollection collection(o, CalibrationStore::load(CalibrationStore(o.dir).current_path()), report);
@@ -163,33 +169,45 @@ int board_workflow(ServiceContext& ctx, const CalibrateOptions& o, Publishers& p
     const bool want_nir = o.has_camera("nir"), want_plen = o.has_camera("plenoptic");
     ReaderSet readers;
     auto keep = [&](auto r) { return readers.keep(std::move(r)); };
-    if (want_nir && !keep(Reader<msg::Image>::create(ctx.participant, o.nir_topic, QosClass::kStream,
-                                                     [&](const msg::Image& im, const SampleMeta&) { collection.add_nir(im); }))) {
+    if (want_nir && !keep(Reader<msg::Image>::create(
+                        ctx.participant, o.nir_topic, QosClass::kStream,
+                        [&](const msg::Image& im, const SampleMeta&) { collection.add_nir(im); }))) {
         return 1;
     }
-    if (want_plen &&
-        (!keep(Reader<msg::Image>::create(ctx.participant, o.plenoptic_topic, QosClass::kStream,
-                                          [&](const msg::Image& im, const SampleMeta&) { collection.add_plenoptic(im); })) ||
-         !keep(Reader<msg::PlenopticDescription>::create(ctx.participant, "plenoptic/description", QosClass::kState,
-                                                         [&](const msg::PlenopticDescription& d, const SampleMeta&) { collection.set_description(d); })) ||
-         (o.has_step("metric") && !keep(Reader<msg::DepthImage>::create(ctx.participant, o.depth_topic, QosClass::kStream,
-                                                                        [&](const msg::DepthImage& d, const SampleMeta&) { collection.add_depth(d); }))))) {
+    if (want_plen && (!keep(Reader<msg::Image>::create(
+                          ctx.participant, o.plenoptic_topic, QosClass::kStream,
+                          [&](const msg::Image& im, const SampleMeta&) { collection.add_plenoptic(im); })) ||
+                      !keep(Reader<msg::PlenopticDescription>::create(
+                          ctx.participant, "plenoptic/description", QosClass::kState,
+                          [&](const msg::PlenopticDescription& d, const SampleMeta&) {
+                              collection.set_description(d);
+                          })) ||
+                      (o.has_step("metric") && !keep(Reader<msg::DepthImage>::create(
+                                                   ctx.participant, o.depth_topic, QosClass::kStream,
+                                                   [&](const msg::DepthImage& d, const SampleMeta&) {
+                                                       collection.add_depth(d);
+                                                   }))))) {
         return 1;
     }
     ctx.status.set_state(msg::SERVICE_RUNNING);
     log_info("board workflow: " + collection.describe());
 
     const auto start = std::chrono::steady_clock::now();
-    auto elapsed_s = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+    auto elapsed_s = [&] {
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    };
     while (!stop_requested() && !collection.done() && elapsed_s() < o.timeout_s) {
         if (!collection.step()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     if (stop_requested()) return 0;
     if (const uint64_t n = collection.malformed_depth()) ctx.status.add_count("depth.malformed", n);
-    if (elapsed_s() >= o.timeout_s) log_warn("board: collection timed out after " + fmt(o.timeout_s) + " s; solving with the views taken");
+    if (elapsed_s() >= o.timeout_s)
+        log_warn("board: collection timed out after " + fmt(o.timeout_s) +
+                 " s; solving with the views taken");
 
     auto fail = [&](const std::string& step, const std::string& why) {
-        const std::string m = step + " failed: " + why + "; nothing saved, the previous calibration stays in force";
+        const std::string m =
+            step + " failed: " + why + "; nothing saved, the previous calibration stays in force";
         log_error(m);
         ctx.status.report_error(m, msg::SERVICE_ERROR);
         collection.report(step, "failed");
@@ -203,7 +221,8 @@ int board_workflow(ServiceContext& ctx, const CalibrateOptions& o, Publishers& p
     collection.report("board", "done", rms);
     std::string wf = "board:";
     for (const auto& st : o.steps) wf += " " + st;
-    return save(ctx, o, pub, wf, cal.quality, [&](const std::string& dir) { return write_board_calibration(cal, dir); });
+    return save(ctx, o, pub, wf, cal.quality,
+                [&](const std::string& dir) { return write_board_calibration(cal, dir); });
 }
 
 // ---------------------------------------------------------------- robot workflow
@@ -217,24 +236,31 @@ int robot_workflow(ServiceContext& ctx, const CalibrateOptions& o, Publishers& p
 
     ReaderSet readers;
     auto keep = [&](auto r) { return readers.keep(std::move(r)); };
-    auto progress = Writer<msg::CalibrationProgress>::create(ctx.participant, "calibration/progress", QosClass::kStatus);
+    auto progress =
+        Writer<msg::CalibrationProgress>::create(ctx.participant, "calibration/progress", QosClass::kStatus);
     if (!progress) return log_error(progress.message()), 1;
     const QosClass robot_qos = o.robot_topic.rfind("sim/", 0) == 0 ? QosClass::kBench : QosClass::kTelemetry;
-    if (!keep(Reader<msg::RobotPose>::create(ctx.participant, o.robot_topic, robot_qos,
-                                             [&](const msg::RobotPose& p, const SampleMeta&) { collection.add_robot(p); })) ||
+    if (!keep(Reader<msg::RobotPose>::create(
+            ctx.participant, o.robot_topic, robot_qos,
+            [&](const msg::RobotPose& p, const SampleMeta&) { collection.add_robot(p); })) ||
         !keep(Reader<msg::MarkerArray>::create(ctx.participant, o.markers_topic, QosClass::kTelemetry,
                                                [&](const msg::MarkerArray& m, const SampleMeta&) {
-                                                   if (!collection.add_markers(m)) ctx.status.add_count("robot.predicted_marker_arrays");
+                                                   if (!collection.add_markers(m))
+                                                       ctx.status.add_count("robot.predicted_marker_arrays");
                                                })) ||
-        !keep(Reader<msg::ToolPoseArray>::create(ctx.participant, o.tools_topic, QosClass::kTelemetry,
-                                                 [&](const msg::ToolPoseArray& t, const SampleMeta&) { collection.add_tools(t); }))) {
+        !keep(Reader<msg::ToolPoseArray>::create(
+            ctx.participant, o.tools_topic, QosClass::kTelemetry,
+            [&](const msg::ToolPoseArray& t, const SampleMeta&) { collection.add_tools(t); }))) {
         return 1;
     }
     ctx.status.set_state(msg::SERVICE_RUNNING);
-    log_info("robot workflow: tool '" + tool.name + "' (" + std::to_string(tool.layout_mm.size()) + " markers) from " + o.fixture_file +
-             "; robot poses on " + o.robot_topic + "; " + std::to_string(o.robot_samples) + " fixture poses");
+    log_info("robot workflow: tool '" + tool.name + "' (" + std::to_string(tool.layout_mm.size()) +
+             " markers) from " + o.fixture_file + "; robot poses on " + o.robot_topic + "; " +
+             std::to_string(o.robot_samples) + " fixture poses");
     const auto start = std::chrono::steady_clock::now();
-    auto elapsed_s = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+    auto elapsed_s = [&] {
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    };
     while (!stop_requested() && !collection.done() && elapsed_s() < o.robot_timeout_s) {
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
         if (auto p = collection.step()) (*progress)->write(*p);
@@ -242,7 +268,8 @@ int robot_workflow(ServiceContext& ctx, const CalibrateOptions& o, Publishers& p
     if (stop_requested()) return 0;
     auto r = solve_robot(collection, nir);
     if (!r) {
-        const std::string m = "robot registration failed: " + r.message() + "; nothing saved, the previous calibration stays in force";
+        const std::string m = "robot registration failed: " + r.message() +
+                              "; nothing saved, the previous calibration stays in force";
         log_error(m);
         ctx.status.report_error(m, msg::SERVICE_ERROR);
         return 1;
@@ -265,7 +292,9 @@ int run(ServiceContext& ctx, const CalibrateOptions& o) {
 int main(int argc, char** argv) {
     if (argc >= 2) {
         const std::string cmd = argv[1];
-        if (cmd == "list" || cmd == "use" || cmd == "check") return offline_command(cmd, std::vector<std::string>(argv + 2, argv + argc), std::cout, std::cerr);
+        if (cmd == "list" || cmd == "use" || cmd == "check")
+            return offline_command(cmd, std::vector<std::string>(argv + 2, argv + argc), std::cout,
+                                   std::cerr);
     }
     // `nirtrack-calibrate board|robot|serve ...` selects the workflow.
     std::vector<std::string> args(argv, argv + argc);
@@ -283,10 +312,12 @@ int main(int argc, char** argv) {
         "The calibration service. Workflows (first argument):\n"
         "  serve (default)  publish DIR/current on calibration/camera, calibration/registration and\n"
         "                   calibration/plenoptic (durable) and follow version changes\n"
-        "  board            collect checkerboard views (guidance on calibration/progress and in the log) and\n"
+        "  board            collect checkerboard views (guidance on calibration/progress and in the log) "
+        "and\n"
         "                   solve the intrinsics of each camera (Zhang), nir_T_plenoptic and the plenoptic\n"
         "                   metric model; saves a new version and publishes it\n"
-        "  robot            world_T_nir from tracked fixture markers and the robot's poses (Umeyama, refined\n"
+        "  robot            world_T_nir from tracked fixture markers and the robot's poses (Umeyama, "
+        "refined\n"
         "                   by reprojection)\n"
         "  list | use VERSION | check FILE...   (offline; --dir DIR)\n"
         "See docs/calibration.md.";

@@ -9,10 +9,10 @@
 // is back, without a restart. camera/control changes exposure and gain while
 // running; the optional auto-exposure loop does it from marker intensities.
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <atomic>
 #include <cstring>
 #include <deque>
 #include <mutex>
@@ -37,7 +37,7 @@ using namespace nirtrack::dds;
 struct CaptureOptions {
     CameraSettings camera;
     std::string topic = "nir/image";
-    std::string frame_id;                 // default: camera.name
+    std::string frame_id;  // default: camera.name
     std::string clock_mode = "host_clock";
     std::string stamp_reference = "exposure_middle";
     double transfer_latency_us = 0.0;
@@ -48,7 +48,7 @@ struct CaptureOptions {
     bool auto_exposure = false;
     std::string marker_topic = "tracking/markers";
     AutoExposure::Options auto_options;
-    int debug_processing_delay_ms = 0;    // tests only: slow the loop to provoke dropped frames
+    int debug_processing_delay_ms = 0;  // tests only: slow the loop to provoke dropped frames
 
     void declare(ConfigSchema& s) {
         s.add("camera.id", &camera.id, "Aravis device id, serial number or IP address of the camera");
@@ -61,47 +61,64 @@ struct CaptureOptions {
         s.add("camera.width_px", &camera.width_px, "region width, px (0: full sensor)", 0, 65535);
         s.add("camera.height_px", &camera.height_px, "region height, px (0: full sensor)", 0, 65535);
         s.add("camera.exposure_us", &camera.exposure_us,
-              "exposure time, us (paper: 50,000); camera: keep the camera's current exposure", 1.0, 1e7, "camera");
-        s.add("camera.gain", &camera.gain, "gain, camera units (paper: 40); camera: keep the camera's current gain",
-              0.0, 1e4, "camera");
-        s.add("camera.frame_rate_hz", &camera.frame_rate_hz, "frame rate when free running, Hz (0: camera's)", 0.0,
-              1000.0);
-        s.add("camera.trigger_mode", &camera.trigger_mode, "off: free running; on: frames on triggers", {"off", "on"});
-        s.add("camera.trigger_source", &camera.trigger_source, "trigger source when trigger_mode is on (Line0, Software, ...)");
+              "exposure time, us (paper: 50,000); camera: keep the camera's current exposure", 1.0, 1e7,
+              "camera");
+        s.add("camera.gain", &camera.gain,
+              "gain, camera units (paper: 40); camera: keep the camera's current gain", 0.0, 1e4, "camera");
+        s.add("camera.frame_rate_hz", &camera.frame_rate_hz, "frame rate when free running, Hz (0: camera's)",
+              0.0, 1000.0);
+        s.add("camera.trigger_mode", &camera.trigger_mode, "off: free running; on: frames on triggers",
+              {"off", "on"});
+        s.add("camera.trigger_source", &camera.trigger_source,
+              "trigger source when trigger_mode is on (Line0, Software, ...)");
         s.add("camera.buffer_count", &camera.buffer_count, "pre-allocated frame buffers", 2, 256);
         s.add("camera.packet_size", &camera.packet_size, "GigE packet size, bytes (0: negotiate)", 0, 65536);
         s.add("camera.heartbeat_timeout_ms", &camera.heartbeat_timeout_ms,
-              "GigE: the camera's heartbeat timeout, ms, with heartbeats 4 times per timeout; a capture that dies "
-              "holds the camera this long, so it bounds a restart (0: the camera's own, usually 3000)", 0, 600000);
+              "GigE: the camera's heartbeat timeout, ms, with heartbeats 4 times per timeout; a capture that "
+              "dies "
+              "holds the camera this long, so it bounds a restart (0: the camera's own, usually 3000)",
+              0, 600000);
         s.add("timestamp.clock", &clock_mode,
-              "host_clock: camera stamps are host time (PTP, the bench); estimate_offset: map a free camera clock",
+              "host_clock: camera stamps are host time (PTP, the bench); estimate_offset: map a free camera "
+              "clock",
               {"host_clock", "estimate_offset"});
         s.add("timestamp.reference", &stamp_reference, "what the camera's stamp marks",
               {"exposure_start", "exposure_middle", "exposure_end"});
         s.add("timestamp.transfer_latency_us", &transfer_latency_us,
               "estimate_offset: minimum delay from stamp to arrival, us", 0.0, 1e6);
-        s.add("reconnect.retry_interval_ms", &retry_interval_ms, "time between reconnection attempts, ms", 10, 60000);
-        s.add("reconnect.frame_timeout_ms", &frame_timeout_ms, "no frame for this long = camera lost, ms", 100, 600000);
+        s.add("reconnect.retry_interval_ms", &retry_interval_ms, "time between reconnection attempts, ms", 10,
+              60000);
+        s.add("reconnect.frame_timeout_ms", &frame_timeout_ms, "no frame for this long = camera lost, ms",
+              100, 600000);
         s.add("reconnect.control_wait_ms", &control_wait_ms,
-              "at start, how long to keep trying a camera that another application controls (a capture that died "
-              "holds it until the camera's heartbeat timeout, camera.heartbeat_timeout_ms) before giving up, ms", 0, 600000);
+              "at start, how long to keep trying a camera that another application controls (a capture that "
+              "died "
+              "holds it until the camera's heartbeat timeout, camera.heartbeat_timeout_ms) before giving up, "
+              "ms",
+              0, 600000);
         s.add("reconnect.wait_for_camera_at_start", &wait_for_camera_at_start,
               "retry when the camera is missing at start instead of exiting");
-        s.add("auto_exposure.enabled", &auto_exposure, "keep the brightest tracked marker's peak in the band");
+        s.add("auto_exposure.enabled", &auto_exposure,
+              "keep the brightest tracked marker's peak in the band");
         s.add("auto_exposure.marker_topic", &marker_topic, "marker topic with intensity statistics");
         s.add("auto_exposure.target_min_dn", &auto_options.target_min_dn, "band low end, DN", 1.0, 255.0);
         s.add("auto_exposure.target_max_dn", &auto_options.target_max_dn, "band high end, DN", 1.0, 255.0);
-        s.add("auto_exposure.min_exposure_us", &auto_options.min_exposure_us, "lowest exposure it may set, us", 1.0, 1e7);
-        s.add("auto_exposure.max_exposure_us", &auto_options.max_exposure_us, "highest exposure it may set, us", 1.0, 1e7);
-        s.add("auto_exposure.max_step", &auto_options.max_step, "largest change per step (factor)", 1.01, 10.0);
+        s.add("auto_exposure.min_exposure_us", &auto_options.min_exposure_us,
+              "lowest exposure it may set, us", 1.0, 1e7);
+        s.add("auto_exposure.max_exposure_us", &auto_options.max_exposure_us,
+              "highest exposure it may set, us", 1.0, 1e7);
+        s.add("auto_exposure.max_step", &auto_options.max_step, "largest change per step (factor)", 1.01,
+              10.0);
         s.add("auto_exposure.interval_frames", &auto_options.interval, "frames between changes", 1, 1000);
         s.add("debug.processing_delay_ms", &debug_processing_delay_ms,
               "tests only: extra delay per frame to provoke drops", 0, 10000);
     }
     Status validate() {
-        if (camera.id.empty()) return Status::error("camera.id is required (an Aravis id, serial number or address)");
+        if (camera.id.empty())
+            return Status::error("camera.id is required (an Aravis id, serial number or address)");
         if (camera.heartbeat_timeout_ms > 0 && camera.heartbeat_timeout_ms < 500) {
-            return Status::error("camera.heartbeat_timeout_ms " + std::to_string(camera.heartbeat_timeout_ms) +
+            return Status::error("camera.heartbeat_timeout_ms " +
+                                 std::to_string(camera.heartbeat_timeout_ms) +
                                  " is below the 500 ms that GigE Vision allows (0: the camera's own)");
         }
         if (frame_id.empty()) frame_id = camera.name;
@@ -153,12 +170,14 @@ int run(ServiceContext& ctx, CaptureOptions& o) {
 
     std::mutex control_mutex;
     std::deque<msg::CameraControl> controls;
-    auto control_reader = Reader<msg::CameraControl>::create(
-        ctx.participant, "camera/control", QosClass::kCommand, [&](const msg::CameraControl& c, const SampleMeta&) {
-            if (c.camera().to_string() != o.camera.name) return;  // keyed: another camera's command
-            std::lock_guard<std::mutex> lock(control_mutex);
-            controls.push_back(c);
-        });
+    auto control_reader =
+        Reader<msg::CameraControl>::create(ctx.participant, "camera/control", QosClass::kCommand,
+                                           [&](const msg::CameraControl& c, const SampleMeta&) {
+                                               if (c.camera().to_string() != o.camera.name)
+                                                   return;  // keyed: another camera's command
+                                               std::lock_guard<std::mutex> lock(control_mutex);
+                                               controls.push_back(c);
+                                           });
     if (!control_reader) return log_error(control_reader.message()), 1;
 
     std::mutex peaks_mutex;
@@ -169,15 +188,16 @@ int run(ServiceContext& ctx, CaptureOptions& o) {
     std::unique_ptr<Reader<msg::MarkerArray>> marker_reader;
     auto subscribe_markers = [&]() -> Status {
         if (marker_reader) return Status::ok();
-        auto r = Reader<msg::MarkerArray>::create(
-            ctx.participant, o.marker_topic, QosClass::kTelemetry, [&](const msg::MarkerArray& a, const SampleMeta&) {
-                std::lock_guard<std::mutex> lock(peaks_mutex);
-                latest_peaks.clear();
-                for (const auto& m : a.markers()) {
-                    if (m.state() == msg::MARKER_TRACKING) latest_peaks.push_back(m.peak_intensity());
-                }
-                peaks_fresh = true;
-            });
+        auto r = Reader<msg::MarkerArray>::create(ctx.participant, o.marker_topic, QosClass::kTelemetry,
+                                                  [&](const msg::MarkerArray& a, const SampleMeta&) {
+                                                      std::lock_guard<std::mutex> lock(peaks_mutex);
+                                                      latest_peaks.clear();
+                                                      for (const auto& m : a.markers()) {
+                                                          if (m.state() == msg::MARKER_TRACKING)
+                                                              latest_peaks.push_back(m.peak_intensity());
+                                                      }
+                                                      peaks_fresh = true;
+                                                  });
         if (!r) return r.status();
         marker_reader = std::move(*r);
         return Status::ok();
@@ -220,7 +240,8 @@ int run(ServiceContext& ctx, CaptureOptions& o) {
                 }
                 ctx.status.report_error(opened.message(), msg::SERVICE_ERROR);
                 retry_log.log(LogLevel::kWarn, "camera not available, retrying every " +
-                                                   std::to_string(o.retry_interval_ms) + " ms: " + opened.message());
+                                                   std::to_string(o.retry_interval_ms) +
+                                                   " ms: " + opened.message());
                 wait_for_stop(std::chrono::milliseconds(o.retry_interval_ms));
                 continue;
             }
@@ -237,8 +258,10 @@ int run(ServiceContext& ctx, CaptureOptions& o) {
                 log_info("camera back: " + camera->description());
             } else {
                 log_info("streaming from " + camera->description() + ", exposure " +
-                         std::to_string(camera->exposure_us()) + " us, gain " + std::to_string(camera->gain()) +
-                         (camera->packet_size() > 0 ? ", packet size " + std::to_string(camera->packet_size()) : ""));
+                         std::to_string(camera->exposure_us()) + " us, gain " +
+                         std::to_string(camera->gain()) +
+                         (camera->packet_size() > 0 ? ", packet size " + std::to_string(camera->packet_size())
+                                                    : ""));
             }
             ever_connected = true;
             ids.reset();
@@ -302,11 +325,15 @@ int run(ServiceContext& ctx, CaptureOptions& o) {
 
         CapturedFrame frame;
         if (camera->pop(100, frame) == AravisCamera::Pop::kTimeout) {
-            const bool lost = camera->lost() || monotonic_ns() - last_frame_ns > int64_t(o.frame_timeout_ms) * 1'000'000;
+            const bool lost =
+                camera->lost() || monotonic_ns() - last_frame_ns > int64_t(o.frame_timeout_ms) * 1'000'000;
             if (lost) {
-                const std::string why = camera->lost() ? "control lost" : "no frame for " + std::to_string(o.frame_timeout_ms) + " ms";
+                const std::string why = camera->lost()
+                                            ? "control lost"
+                                            : "no frame for " + std::to_string(o.frame_timeout_ms) + " ms";
                 ctx.status.add_count("camera.lost");
-                ctx.status.report_error(camera->description() + ": " + why + "; reconnecting", msg::SERVICE_ERROR);
+                ctx.status.report_error(camera->description() + ": " + why + "; reconnecting",
+                                        msg::SERVICE_ERROR);
                 log_warn(camera->description() + ": " + why + "; reconnecting");
                 abandon_camera(std::move(camera));
             }
@@ -329,7 +356,8 @@ int run(ServiceContext& ctx, CaptureOptions& o) {
         // of an incomplete buffer cannot be trusted).
         if (const uint64_t missing = ids.observe(frame.frame_id); missing > 0) {
             ctx.status.add_count("frames.missing", missing);
-            log_debug("frame id " + std::to_string(frame.frame_id) + ": " + std::to_string(missing) + " missing before it");
+            log_debug("frame id " + std::to_string(frame.frame_id) + ": " + std::to_string(missing) +
+                      " missing before it");
         }
         image.width_px(static_cast<uint32_t>(frame.width_px));
         image.height_px(static_cast<uint32_t>(frame.height_px));
@@ -345,7 +373,8 @@ int run(ServiceContext& ctx, CaptureOptions& o) {
         camera->release();
         if (published) ctx.status.add_count("frames.published");
         ctx.status.record_latency_ns(realtime_ns() - frame.arrival_ns);  // capture -> published
-        if (o.debug_processing_delay_ms > 0) std::this_thread::sleep_for(std::chrono::milliseconds(o.debug_processing_delay_ms));
+        if (o.debug_processing_delay_ms > 0)
+            std::this_thread::sleep_for(std::chrono::milliseconds(o.debug_processing_delay_ms));
         // Aravis counts every packet that found no free buffer.
         const AravisCamera::Statistics st = camera->statistics();
         if (st.underruns > reported_underruns) {

@@ -43,14 +43,16 @@ void add_common(ArgParser& args, Common& c) {
     args.option("--profiles", &c.profiles, "FILE", "Fast DDS profiles XML (default: the installed one)");
     args.option("--participant-profile", &c.participant_profile, "NAME",
                 "participant profile (default nirtrack.participant)");
-    args.repeated("--discovery-server", &c.discovery_servers, "IP:PORT",
-                  "discover through this Fast DDS discovery server (repeatable; default: $NIRTRACK_DISCOVERY_SERVERS, "
-                  "else multicast)");
+    args.repeated(
+        "--discovery-server", &c.discovery_servers, "IP:PORT",
+        "discover through this Fast DDS discovery server (repeatable; default: $NIRTRACK_DISCOVERY_SERVERS, "
+        "else multicast)");
     args.repeated("--peer", &c.peers, "IP",
                   "unicast discovery: a host of the system, this one included (repeatable; default: "
                   "$NIRTRACK_DDS_PEERS, else multicast)");
-    args.option("--security-dir", &c.security_dir, "DIR",
-                "DDS Security folder (deploy/security/make-security.sh; default: $NIRTRACK_SECURITY_DIR, else none)");
+    args.option(
+        "--security-dir", &c.security_dir, "DIR",
+        "DDS Security folder (deploy/security/make-security.sh; default: $NIRTRACK_SECURITY_DIR, else none)");
     args.option("--identity", &c.identity, "NAME",
                 "DDS Security identity (default: $NIRTRACK_SECURITY_IDENTITY, else 'monitor')");
     args.flag("--json", &c.json, "print JSON (one object per line)");
@@ -60,7 +62,8 @@ void add_common(ArgParser& args, Common& c) {
 Result<std::unique_ptr<Participant>> make_participant(const Common& c, const std::string& what) {
     LogLevel level = LogLevel::kWarn;
     if (!parse_log_level(c.log_level, level)) {
-        return Result<std::unique_ptr<Participant>>::error("--log-level: '" + c.log_level + "' is not a level");
+        return Result<std::unique_ptr<Participant>>::error("--log-level: '" + c.log_level +
+                                                           "' is not a level");
     }
     set_log_level(level);
     ParticipantOptions o;
@@ -71,7 +74,8 @@ Result<std::unique_ptr<Participant>> make_participant(const Common& c, const std
     o.peers = c.peers;
     o.security_dir = c.security_dir;
     o.security_identity = c.identity;
-    if (o.security_identity.empty() && !std::getenv("NIRTRACK_SECURITY_IDENTITY")) o.security_identity = "monitor";
+    if (o.security_identity.empty() && !std::getenv("NIRTRACK_SECURITY_IDENTITY"))
+        o.security_identity = "monitor";
     o.name = "nirtrack-cli-" + what;
     o.track_discovery = true;
     return Participant::create(o);
@@ -90,7 +94,8 @@ std::optional<DiscoveredEndpoint> find_writer(Participant& p, const std::string&
 
 int cmd_topics(int argc, char** argv) {
     Common c;
-    ArgParser args("nirtrack topics", "Lists the topics discovered in the domain: type, writers and readers.");
+    ArgParser args("nirtrack topics",
+                   "Lists the topics discovered in the domain: type, writers and readers.");
     add_common(args, c);
     args.option("--wait", &c.wait_s, "SECONDS", "how long to listen for discovery (default 2)");
     if (auto code = args.parse_or_exit(argc, argv, 2)) return *code;
@@ -127,7 +132,8 @@ int cmd_topics(int argc, char** argv) {
     for (const auto& [topic, r] : rows) {
         std::string who;
         for (const auto& n : r.participants) who += (who.empty() ? "" : ", ") + n;
-        std::printf("%-34s %-38s %7d %7d  %s\n", topic.c_str(), r.type.c_str(), r.writers, r.readers, who.c_str());
+        std::printf("%-34s %-38s %7d %7d  %s\n", topic.c_str(), r.type.c_str(), r.writers, r.readers,
+                    who.c_str());
     }
     if (rows.empty()) std::printf("(no topics discovered in %.1f s on domain %d)\n", c.wait_s, c.domain);
     return 0;
@@ -138,8 +144,9 @@ int cmd_echo(int argc, char** argv) {
     std::string topic_arg;
     int count = 0;
     bool full = false;
-    ArgParser args("nirtrack echo", "Prints the samples of a topic as readable text, or JSON lines with --json.\n"
-                                     "Long arrays (pixels) are summarised unless --full.");
+    ArgParser args("nirtrack echo",
+                   "Prints the samples of a topic as readable text, or JSON lines with --json.\n"
+                   "Long arrays (pixels) are summarised unless --full.");
     args.positional("TOPIC", &topic_arg, "topic name, e.g. tracking/markers (prefix nirtrack/ optional)");
     add_common(args, c);
     double timeout_s = 0.0;
@@ -182,13 +189,15 @@ int cmd_echo(int argc, char** argv) {
             if (++printed == count) request_stop();
         });
     if (!reader) return std::cerr << "nirtrack echo: " << reader.message() << "\n", 1;
-    const int64_t give_up = timeout_s > 0 ? monotonic_ns() + static_cast<int64_t>(timeout_s * 1e9) : INT64_MAX;
+    const int64_t give_up =
+        timeout_s > 0 ? monotonic_ns() + static_cast<int64_t>(timeout_s * 1e9) : INT64_MAX;
     while (!wait_for_stop(std::chrono::milliseconds(100))) {
         if (monotonic_ns() > give_up) {
             reader->reset();
             std::lock_guard<std::mutex> lock(mutex);
-            std::cerr << "nirtrack echo: " << printed << " of " << count << " samples of '" << topic << "' in "
-                      << timeout_s << " s (" << writer->guid << ", " << (writer->reliable ? "reliable" : "best effort")
+            std::cerr << "nirtrack echo: " << printed << " of " << count << " samples of '" << topic
+                      << "' in " << timeout_s << " s (" << writer->guid << ", "
+                      << (writer->reliable ? "reliable" : "best effort")
                       << (writer->transient_local ? ", transient local" : ", volatile") << ")\n";
             return 1;
         }
@@ -202,8 +211,9 @@ int cmd_hz(int argc, char** argv) {
     std::string topic_arg;
     double window_s = 1.0;
     double duration_s = 0.0;
-    ArgParser args("nirtrack hz", "Measures the rate, inter-arrival jitter and bandwidth of a topic, once\n"
-                                   "per window. Works for any type (it reads the serialized bytes).");
+    ArgParser args("nirtrack hz",
+                   "Measures the rate, inter-arrival jitter and bandwidth of a topic, once\n"
+                   "per window. Works for any type (it reads the serialized bytes).");
     args.positional("TOPIC", &topic_arg, "topic name");
     add_common(args, c);
     args.option("--window", &window_s, "SECONDS", "report period (default 1)");
@@ -249,7 +259,8 @@ int cmd_hz(int argc, char** argv) {
         const double span_s = static_cast<double>(now - window_start) * 1e-9;
         window_start = now;
         std::vector<double> intervals;
-        for (size_t i = 1; i < a.size(); ++i) intervals.push_back(static_cast<double>(a[i] - a[i - 1]) * 1e-6);
+        for (size_t i = 1; i < a.size(); ++i)
+            intervals.push_back(static_cast<double>(a[i] - a[i - 1]) * 1e-6);
         double mean = 0, sd = 0, mn = 0, mx = 0;
         if (!intervals.empty()) {
             for (double v : intervals) mean += v;
@@ -273,8 +284,10 @@ int cmd_hz(int argc, char** argv) {
             j["bandwidth_mb_s"] = mbps;
             std::cout << j.dump() << std::endl;
         } else {
-            std::printf("%s: rate %.2f Hz  interval mean %.3f ms  jitter (sd) %.3f ms  min %.3f  max %.3f  %.2f MB/s\n",
-                        topic.c_str(), rate, mean, sd, mn, mx, mbps);
+            std::printf(
+                "%s: rate %.2f Hz  interval mean %.3f ms  jitter (sd) %.3f ms  min %.3f  max %.3f  %.2f "
+                "MB/s\n",
+                topic.c_str(), rate, mean, sd, mn, mx, mbps);
             std::fflush(stdout);
         }
         if (duration_s > 0 && static_cast<double>(now - start) * 1e-9 >= duration_s) break;
@@ -345,8 +358,9 @@ int cmd_status(int argc, char** argv) {
                 std::cout << j.dump() << "\n";
             } else {
                 std::printf("%-22s %-20s %-16s %7u %-9s %-8s %8.1f %8.2f  %s\n", name.c_str(),
-                            e.status.service().c_str(), e.status.host().c_str(), e.status.pid(), state.c_str(),
-                            alive.c_str(), age, e.status.latency_p99_ms(), e.status.last_error().c_str());
+                            e.status.service().c_str(), e.status.host().c_str(), e.status.pid(),
+                            state.c_str(), alive.c_str(), age, e.status.latency_p99_ms(),
+                            e.status.last_error().c_str());
             }
         }
         if (entries.empty() && !c.json) std::printf("(no service status received on domain %d)\n", c.domain);
@@ -370,7 +384,8 @@ int cmd_control(int argc, char** argv) {
     std::string camera;
     double exposure = -1, gain = -1;
     std::string auto_mode, band;
-    ArgParser args("nirtrack control", "Sends a CameraControl command to a capture service (topic camera/control).");
+    ArgParser args("nirtrack control",
+                   "Sends a CameraControl command to a capture service (topic camera/control).");
     args.positional("CAMERA", &camera, "camera name, as in the capture's camera.name (e.g. nir)");
     add_common(args, c);
     args.option("--exposure", &exposure, "US", "new exposure time, us");
@@ -393,7 +408,8 @@ int cmd_control(int argc, char** argv) {
         cmd.gain(gain);
     }
     if (!auto_mode.empty()) {
-        if (auto_mode != "on" && auto_mode != "off") return std::cerr << "nirtrack control: --auto-exposure on|off\n", 2;
+        if (auto_mode != "on" && auto_mode != "off")
+            return std::cerr << "nirtrack control: --auto-exposure on|off\n", 2;
         cmd.set_auto_exposure(true);
         cmd.auto_exposure(auto_mode == "on");
     }
@@ -426,13 +442,15 @@ int cmd_track(int argc, char** argv) {
     Common c;
     std::string action, at;
     int id = -1;
-    ArgParser args("nirtrack track",
-                   "Sends a TrackerCommand to the tracker (topic tracking/commands). The tracker acknowledges it in\n"
-                   "system/status (counters commands.accepted / commands.rejected / commands.last_id, last_error) and\n"
-                   "in its log.");
-    args.positional("ACTION", &action,
-                    "add (--at U,V: start a marker on the blob there), remove (--id N), reset, auto, confirm (--id N: "
-                    "the candidate N is that marker)");
+    ArgParser args(
+        "nirtrack track",
+        "Sends a TrackerCommand to the tracker (topic tracking/commands). The tracker acknowledges it in\n"
+        "system/status (counters commands.accepted / commands.rejected / commands.last_id, last_error) and\n"
+        "in its log.");
+    args.positional(
+        "ACTION", &action,
+        "add (--at U,V: start a marker on the blob there), remove (--id N), reset, auto, confirm (--id N: "
+        "the candidate N is that marker)");
     add_common(args, c);
     args.option("--at", &at, "U,V", "add: pixel of the marker in the NIR image");
     args.option("--id", &id, "N", "remove, confirm: marker id");
@@ -444,7 +462,8 @@ int cmd_track(int argc, char** argv) {
     cmd.issuer("nirtrack track");
     if (action == "add") {
         double u = 0, v = 0;
-        if (std::sscanf(at.c_str(), "%lf,%lf", &u, &v) != 2) return std::cerr << "nirtrack track: add needs --at U,V\n", 2;
+        if (std::sscanf(at.c_str(), "%lf,%lf", &u, &v) != 2)
+            return std::cerr << "nirtrack track: add needs --at U,V\n", 2;
         cmd.kind(msg::TRACKER_ADD_AT_PIXEL);
         cmd.u_px(u);
         cmd.v_px(v);
@@ -461,7 +480,9 @@ int cmd_track(int argc, char** argv) {
         cmd.kind(msg::TRACKER_CONFIRM);
         cmd.marker_id(static_cast<uint32_t>(id));
     } else {
-        return std::cerr << "nirtrack track: unknown action '" << action << "' (add, remove, reset, auto, confirm)\n", 2;
+        return std::cerr << "nirtrack track: unknown action '" << action
+                         << "' (add, remove, reset, auto, confirm)\n",
+               2;
     }
     auto p = make_participant(c, "track-command");
     if (!p) return std::cerr << "nirtrack track: " << p.message() << "\n", 1;
@@ -487,7 +508,8 @@ void usage(std::ostream& out) {
            "  status        one row per service from system/status; dead ones flagged\n"
            "  control CAM   change exposure / gain / auto exposure of a capture service\n"
            "  track ACTION  tracker commands: add --at U,V | remove --id N | reset | auto | confirm --id N\n"
-           "  launch FILE   run this host's services of a deployment file, restart crashed ones, stop them cleanly\n\n"
+           "  launch FILE   run this host's services of a deployment file, restart crashed ones, stop them "
+           "cleanly\n\n"
            "'nirtrack COMMAND --help' shows the options of a command.\n";
 }
 

@@ -6,19 +6,18 @@
 #include <fcntl.h>
 #include <unistd.h>
 
-#include <cerrno>
-#include <cstring>
-
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <thread>
 
-#include "nirtrack/console/console_api.h"
-#include "nirtrack/console/http_server.h"
 #include "nirtrack/common/log.h"
 #include "nirtrack/common/signals.h"
 #include "nirtrack/common/version.h"
+#include "nirtrack/console/console_api.h"
+#include "nirtrack/console/http_server.h"
 #include "nirtrack/dds/endpoint.h"
 #include "nirtrack/dds/service.h"
 
@@ -33,26 +32,35 @@ struct ConsoleConfig {
     ConsoleOptions console;
     std::string token_file;
     void declare(ConfigSchema& s) {
-        s.add("console.port", &http.port, "TCP port of the page (0: any free port, printed at start)", 0, 65535);
-        s.add("console.bind", &http.bind, "IPv4 address to listen on: 127.0.0.1 (this host only, the default), 0.0.0.0 "
-                                          "(every interface: put it behind a TLS proxy, see docs/console.md)");
-        s.add("console.token", &console.token, "secret that commands must carry ('Authorization: Bearer TOKEN'); "
-                                               "empty: a random one at each start, printed in the log");
-        s.add("console.token_file", &token_file, "if set, the token is written to this file (mode 0600) at start, "
-                                                 "for scripts and the operator's launcher");
+        s.add("console.port", &http.port, "TCP port of the page (0: any free port, printed at start)", 0,
+              65535);
+        s.add("console.bind", &http.bind,
+              "IPv4 address to listen on: 127.0.0.1 (this host only, the default), 0.0.0.0 "
+              "(every interface: put it behind a TLS proxy, see docs/console.md)");
+        s.add("console.token", &console.token,
+              "secret that commands must carry ('Authorization: Bearer TOKEN'); "
+              "empty: a random one at each start, printed in the log");
+        s.add("console.token_file", &token_file,
+              "if set, the token is written to this file (mode 0600) at start, "
+              "for scripts and the operator's launcher");
         s.add("console.allowed_hosts", &console.allowed_hosts,
-              "Host header names the page may be reached by (the DNS-rebinding guard); empty: 127.0.0.1, localhost "
+              "Host header names the page may be reached by (the DNS-rebinding guard); empty: 127.0.0.1, "
+              "localhost "
               "and [::1] when bound to 127.0.0.1, any when bound elsewhere");
         s.add("console.image_topic", &console.image_topic, "image topic shown live");
-        s.add("console.image_width_px", &console.image_width_px, "the live image is scaled down to this width "
-                                                                "(0: full size)", 0, 8192);
+        s.add("console.image_width_px", &console.image_width_px,
+              "the live image is scaled down to this width "
+              "(0: full size)",
+              0, 8192);
         s.add("console.jpeg_quality", &console.jpeg_quality, "JPEG quality of the live image", 1, 100);
-        s.add("console.image_max_hz", &console.image_max_hz, "frames are kept for the page at most this often", 0.1, 100);
-        s.add("console.status_stale_s", &console.status_stale_s, "a service without status for longer is shown stale",
-              0.5, 600);
-        s.add("console.max_connections", &http.max_connections, "HTTP connections served at once (more get 503)", 1, 256);
-        s.add("console.request_timeout_ms", &http.request_timeout_ms, "a request must arrive whole within this (else 408)",
-              100, 60000);
+        s.add("console.image_max_hz", &console.image_max_hz,
+              "frames are kept for the page at most this often", 0.1, 100);
+        s.add("console.status_stale_s", &console.status_stale_s,
+              "a service without status for longer is shown stale", 0.5, 600);
+        s.add("console.max_connections", &http.max_connections,
+              "HTTP connections served at once (more get 503)", 1, 256);
+        s.add("console.request_timeout_ms", &http.request_timeout_ms,
+              "a request must arrive whole within this (else 408)", 100, 60000);
     }
 };
 
@@ -70,7 +78,8 @@ Status write_token(const std::string& path, const std::string& token) {
     const std::string tmp = path + ".tmp";
     ::unlink(tmp.c_str());
     const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
-    if (fd < 0) return Status::error("console.token_file: cannot create " + tmp + ": " + std::strerror(errno));
+    if (fd < 0)
+        return Status::error("console.token_file: cannot create " + tmp + ": " + std::strerror(errno));
     const std::string line = token + "\n";
     const bool written = ::write(fd, line.data(), line.size()) == static_cast<ssize_t>(line.size());
     ::close(fd);
@@ -101,7 +110,8 @@ int run(ServiceContext& ctx) {
     c.console.host = hostname();
     c.console.issuer = "console@" + c.console.host;
 
-    auto commands = Writer<msg::TrackerCommand>::create(ctx.participant, "tracking/commands", QosClass::kCommand);
+    auto commands =
+        Writer<msg::TrackerCommand>::create(ctx.participant, "tracking/commands", QosClass::kCommand);
     auto controls = Writer<msg::CameraControl>::create(ctx.participant, "camera/control", QosClass::kCommand);
     if (!commands || !controls) return log_error(!commands ? commands.message() : controls.message()), 1;
     CommandSink sink;
@@ -119,7 +129,8 @@ int run(ServiceContext& ctx) {
     };
     sink.camera = [&](msg::CameraControl& cmd) {
         if (!(*controls)->write(cmd)) return Status::error("DDS refused the sample on camera/control");
-        log_info("camera command " + std::to_string(cmd.command_id()) + " sent to '" + cmd.camera().to_string() + "'");
+        log_info("camera command " + std::to_string(cmd.command_id()) + " sent to '" +
+                 cmd.camera().to_string() + "'");
         return Status::ok();
     };
     Console console(c.console, sink);
@@ -135,14 +146,18 @@ int run(ServiceContext& ctx) {
         return true;
     };
     // The image reader is best effort: a slow page never slows the camera stream.
-    if (!keep(Reader<msg::Image>::create(ctx.participant, c.console.image_topic, QosClass::kStreamBestEffort,
-                                         [&](const msg::Image& m, const SampleMeta&) { console.on_image(m); })) ||
-        !keep(Reader<msg::MarkerArray>::create(ctx.participant, "tracking/markers", QosClass::kTelemetry,
-                                               [&](const msg::MarkerArray& m, const SampleMeta&) { console.on_markers(m); })) ||
-        !keep(Reader<msg::ToolPoseArray>::create(ctx.participant, "tracking/tools", QosClass::kTelemetry,
-                                                 [&](const msg::ToolPoseArray& m, const SampleMeta&) { console.on_tools(m); })) ||
-        !keep(Reader<msg::ServiceStatus>::create(ctx.participant, "system/status", QosClass::kStatus,
-                                                 [&](const msg::ServiceStatus& m, const SampleMeta&) { console.on_status(m); })) ||
+    if (!keep(Reader<msg::Image>::create(
+            ctx.participant, c.console.image_topic, QosClass::kStreamBestEffort,
+            [&](const msg::Image& m, const SampleMeta&) { console.on_image(m); })) ||
+        !keep(Reader<msg::MarkerArray>::create(
+            ctx.participant, "tracking/markers", QosClass::kTelemetry,
+            [&](const msg::MarkerArray& m, const SampleMeta&) { console.on_markers(m); })) ||
+        !keep(Reader<msg::ToolPoseArray>::create(
+            ctx.participant, "tracking/tools", QosClass::kTelemetry,
+            [&](const msg::ToolPoseArray& m, const SampleMeta&) { console.on_tools(m); })) ||
+        !keep(Reader<msg::ServiceStatus>::create(
+            ctx.participant, "system/status", QosClass::kStatus,
+            [&](const msg::ServiceStatus& m, const SampleMeta&) { console.on_status(m); })) ||
         !keep(Reader<msg::CalibrationProgress>::create(
             ctx.participant, "calibration/progress", QosClass::kStatus,
             [&](const msg::CalibrationProgress& m, const SampleMeta&) { console.on_progress(m); }))) {
@@ -155,10 +170,11 @@ int run(ServiceContext& ctx) {
         ctx.status.report_error(s.message(), msg::SERVICE_ERROR);
         return 1;
     }
-    const std::string url = "http://" + (c.http.bind == "0.0.0.0" ? std::string("127.0.0.1") : c.http.bind) + ":" +
-                            std::to_string(server.port()) + "/";
-    log_info("console on " + url + " (image " + c.console.image_topic + ")" +
-             (c.console.reads_need_token ? "; bound beyond loopback: state and images need the token too" : ""));
+    const std::string url = "http://" + (c.http.bind == "0.0.0.0" ? std::string("127.0.0.1") : c.http.bind) +
+                            ":" + std::to_string(server.port()) + "/";
+    log_info(
+        "console on " + url + " (image " + c.console.image_topic + ")" +
+        (c.console.reads_need_token ? "; bound beyond loopback: state and images need the token too" : ""));
     if (c.token_file.empty()) {
         log_info("operator page with the command token: " + url + "#token=" + c.console.token);
     } else {  // the secret stays in its 0600 file, out of logs other users may read
@@ -191,7 +207,8 @@ int run(ServiceContext& ctx) {
             unusable = k.frames_unusable;
         }
         if (k.commands_unauthorized > refused) {
-            log_warn(std::to_string(k.commands_unauthorized - refused) + " command(s) without a valid token refused");
+            log_warn(std::to_string(k.commands_unauthorized - refused) +
+                     " command(s) without a valid token refused");
             refused = k.commands_unauthorized;
         }
     }
@@ -206,16 +223,22 @@ int main(int argc, char** argv) {
     ServiceDefinition def;
     def.name = "nirtrack-console";
     def.summary =
-        "The web operator console: a page (http://127.0.0.1:8080/ by default) with the live NIR image and the\n"
-        "tracker's markers over it, their 3D positions, every service's status and calibration progress. Click\n"
-        "on a marker in the image to start tracking it; remove, reset and auto-detect from the page. Commands\n"
+        "The web operator console: a page (http://127.0.0.1:8080/ by default) with the live NIR image and "
+        "the\n"
+        "tracker's markers over it, their 3D positions, every service's status and calibration progress. "
+        "Click\n"
+        "on a marker in the image to start tracking it; remove, reset and auto-detect from the page. "
+        "Commands\n"
         "need the console's token (printed at start: open the printed URL). See docs/console.md.";
     def.declare = [](ConfigSchema& s) { g_config.declare(s); };
     def.add_arguments = [](ArgParser& args, std::vector<std::string>& a) {
         args.alias_for_key("--port", "console.port", &a, "PORT", "TCP port (default 8080; 0: any free port)");
-        args.alias_for_key("--bind", "console.bind", &a, "ADDRESS", "IPv4 address to listen on (default 127.0.0.1)");
-        args.alias_for_key("--token", "console.token", &a, "TOKEN", "command token (default: random, printed)");
-        args.alias_for_key("--token-file", "console.token_file", &a, "FILE", "write the token to FILE (mode 0600)");
+        args.alias_for_key("--bind", "console.bind", &a, "ADDRESS",
+                           "IPv4 address to listen on (default 127.0.0.1)");
+        args.alias_for_key("--token", "console.token", &a, "TOKEN",
+                           "command token (default: random, printed)");
+        args.alias_for_key("--token-file", "console.token_file", &a, "FILE",
+                           "write the token to FILE (mode 0600)");
     };
     def.run = run;
     return run_service(argc, argv, def);

@@ -32,35 +32,47 @@ int run(ServiceContext& ctx, const DepthOptions& o) {
     StatusReporter& status = ctx.status;
     DepthPipeline pipeline(
         o, [&](const std::string& name, uint64_t n) { status.add_count(name, n); },
-        [&](const std::string& name, uint64_t v) { status.set_count(name, v); }, [&](const std::string& m) { status.report_error(m); });
+        [&](const std::string& name, uint64_t v) { status.set_count(name, v); },
+        [&](const std::string& m) { status.report_error(m); });
     if (Status st = pipeline.start(); !st) return log_error(st.message()), 1;
     log_info("depth backend: " + pipeline.engine_note());
 
-    auto depth_writer = Writer<msg::DepthImage>::create(ctx.participant, "plenoptic/depth", QosClass::kStream);
-    auto points_writer = Writer<msg::PointCloud>::create(ctx.participant, "plenoptic/points", QosClass::kStream);
-    auto focus_writer = Writer<msg::Image>::create(ctx.participant, "plenoptic/total_focus", QosClass::kStream);
-    if (!depth_writer || !points_writer || !focus_writer) return log_error("cannot create the depth writers"), 1;
+    auto depth_writer =
+        Writer<msg::DepthImage>::create(ctx.participant, "plenoptic/depth", QosClass::kStream);
+    auto points_writer =
+        Writer<msg::PointCloud>::create(ctx.participant, "plenoptic/points", QosClass::kStream);
+    auto focus_writer =
+        Writer<msg::Image>::create(ctx.participant, "plenoptic/total_focus", QosClass::kStream);
+    if (!depth_writer || !points_writer || !focus_writer)
+        return log_error("cannot create the depth writers"), 1;
     ReaderSet readers;
     auto keep = [&](auto r) { return readers.keep(std::move(r)); };
-    if (!keep(Reader<msg::Image>::create(ctx.participant, o.raw_topic, QosClass::kStream,
-                                         [&](const msg::Image& image, const SampleMeta&) { pipeline.push_frame(image); })) ||
-        !keep(Reader<msg::DepthRequest>::create(ctx.participant, "tracking/depth_requests", QosClass::kTelemetry,
-                                                [&](const msg::DepthRequest& r, const SampleMeta&) { pipeline.set_requests(r, realtime_ns()); }))) {
+    if (!keep(Reader<msg::Image>::create(
+            ctx.participant, o.raw_topic, QosClass::kStream,
+            [&](const msg::Image& image, const SampleMeta&) { pipeline.push_frame(image); })) ||
+        !keep(Reader<msg::DepthRequest>::create(ctx.participant, "tracking/depth_requests",
+                                                QosClass::kTelemetry,
+                                                [&](const msg::DepthRequest& r, const SampleMeta&) {
+                                                    pipeline.set_requests(r, realtime_ns());
+                                                }))) {
         return 1;
     }
     // The camera's own description, unless a file gives it; the calibrated one.
     if (!pipeline.has_description_file() &&
-        !keep(Reader<msg::PlenopticDescription>::create(ctx.participant, "plenoptic/description", QosClass::kState,
-                                                        [&](const msg::PlenopticDescription& d, const SampleMeta&) { pipeline.offer_description(d); }))) {
+        !keep(Reader<msg::PlenopticDescription>::create(
+            ctx.participant, "plenoptic/description", QosClass::kState,
+            [&](const msg::PlenopticDescription& d, const SampleMeta&) { pipeline.offer_description(d); }))) {
         return 1;
     }
     if (o.use_calibration &&
-        !keep(Reader<msg::PlenopticDescription>::create(ctx.participant, "calibration/plenoptic", QosClass::kState,
-                                                        [&](const msg::PlenopticDescription& d, const SampleMeta&) { pipeline.offer_calibrated(d); }))) {
+        !keep(Reader<msg::PlenopticDescription>::create(
+            ctx.participant, "calibration/plenoptic", QosClass::kState,
+            [&](const msg::PlenopticDescription& d, const SampleMeta&) { pipeline.offer_calibrated(d); }))) {
         return 1;
     }
     status.set_state(msg::SERVICE_RUNNING);
-    log_info("depth from " + o.raw_topic + " (" + to_string(o.mode) + ", scale " + std::to_string(o.scale) + ", " + std::to_string(o.threads) + " threads)");
+    log_info("depth from " + o.raw_topic + " (" + to_string(o.mode) + ", scale " + std::to_string(o.scale) +
+             ", " + std::to_string(o.threads) + " threads)");
     DepthFrameOutputs out;
     while (!stop_requested()) {
         if (!pipeline.process_next(std::chrono::milliseconds(200), out)) continue;
@@ -83,8 +95,10 @@ int main(int argc, char** argv) {
         "depth image (plenoptic/depth), a point cloud (plenoptic/points) and a total-focus image\n"
         "(plenoptic/total_focus) per raw frame, stamped with its exposure. Dense or targeted (only near\n"
         "tracking/depth_requests).\n"
-        "  nirtrack-depth export --raw FILE --description FILE --out FILE.pcd|.ply   writes a point cloud (PCL),\n"
-        "  and optionally depth and confidence maps (PNG); the description is YAML or a Raytrix RayCalibData XML.\n"
+        "  nirtrack-depth export --raw FILE --description FILE --out FILE.pcd|.ply   writes a point cloud "
+        "(PCL),\n"
+        "  and optionally depth and confidence maps (PNG); the description is YAML or a Raytrix RayCalibData "
+        "XML.\n"
         "See docs/depth.md.";
     DepthOptions options;
     def.declare = [&](ConfigSchema& s) { options.declare(s); };

@@ -5,14 +5,13 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <nlohmann/json.hpp>
 #include <numeric>
 #include <sstream>
 
-#include <nlohmann/json.hpp>
-
-#include "nirtrack/eval/metrics.h"
 #include "nirtrack/common/cli.h"
 #include "nirtrack/common/text_file.h"
+#include "nirtrack/eval/metrics.h"
 #include "nirtrack/eval/recording_input.h"
 
 using namespace nirtrack;
@@ -27,7 +26,8 @@ struct Row {
 };
 
 nlohmann::ordered_json stats_json(const ErrorStats& s) {
-    return {{"rmse_mm", s.rmse}, {"ci95_mm", s.ci95}, {"mean_mm", s.mean}, {"std_mm", s.std}, {"max_mm", s.max}};
+    return {
+        {"rmse_mm", s.rmse}, {"ci95_mm", s.ci95}, {"mean_mm", s.mean}, {"std_mm", s.std}, {"max_mm", s.max}};
 }
 
 std::string cell(const ErrorStats& s) {
@@ -44,8 +44,10 @@ double percentile(std::vector<double> v, double q) {
 
 // A two-panel SVG: the reference path and the aligned tool trajectories seen
 // from above (x-y of the reference frame), and the error over time.
-std::string plot_svg(const std::string& title, const Trajectory& robot, const std::vector<std::pair<std::string, Trajectory>>& series,
-                     const std::vector<std::pair<std::string, std::vector<std::pair<double, double>>>>& errors) {
+std::string plot_svg(
+    const std::string& title, const Trajectory& robot,
+    const std::vector<std::pair<std::string, Trajectory>>& series,
+    const std::vector<std::pair<std::string, std::vector<std::pair<double, double>>>>& errors) {
     const double W = 900, H = 420, pad = 40, pw = 400, ph = 330;
     Eigen::Vector2d lo(1e18, 1e18), hi(-1e18, -1e18);
     auto grow = [&](const Eigen::Vector3d& p) {
@@ -57,14 +59,17 @@ std::string plot_svg(const std::string& title, const Trajectory& robot, const st
         for (const auto& s : t) grow(s.p);
     const double span = std::max({hi.x() - lo.x(), hi.y() - lo.y(), 1.0});
     auto px = [&](const Eigen::Vector3d& p) {
-        return std::pair<double, double>{pad + (p.x() - lo.x()) / span * pw, pad + ph - (p.y() - lo.y()) / span * ph};
+        return std::pair<double, double>{pad + (p.x() - lo.x()) / span * pw,
+                                         pad + ph - (p.y() - lo.y()) / span * ph};
     };
     static const char* kColours[] = {"#d62728", "#1f77b4", "#2ca02c", "#9467bd"};
     std::ostringstream o;
-    o << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W << "' height='" << H << "' font-family='sans-serif' font-size='12'>\n"
+    o << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W << "' height='" << H
+      << "' font-family='sans-serif' font-size='12'>\n"
       << "<rect width='100%' height='100%' fill='white'/>\n"
       << "<text x='" << pad << "' y='20' font-size='14'>" << title << "</text>\n"
-      << "<text x='" << pad << "' y='" << H - 10 << "'>x-y of the robot frame, " << std::lround(span) << " mm across</text>\n";
+      << "<text x='" << pad << "' y='" << H - 10 << "'>x-y of the robot frame, " << std::lround(span)
+      << " mm across</text>\n";
     auto polyline = [&](const Trajectory& t, const char* colour, double width) {
         o << "<polyline fill='none' stroke='" << colour << "' stroke-width='" << width << "' points='";
         const size_t step = std::max<size_t>(1, t.size() / 2000);
@@ -84,7 +89,8 @@ std::string plot_svg(const std::string& title, const Trajectory& robot, const st
             tmax = std::max(tmax, t);
             emax = std::max(emax, v);
         }
-    o << "<rect x='" << ex0 << "' y='" << ey0 << "' width='" << pw << "' height='" << ph << "' fill='none' stroke='#ccc'/>\n";
+    o << "<rect x='" << ex0 << "' y='" << ey0 << "' width='" << pw << "' height='" << ph
+      << "' fill='none' stroke='#ccc'/>\n";
     for (size_t k = 0; k < errors.size(); ++k) {
         o << "<polyline fill='none' stroke='" << kColours[k % 4] << "' stroke-width='1' points='";
         const auto& e = errors[k].second;
@@ -96,7 +102,8 @@ std::string plot_svg(const std::string& title, const Trajectory& robot, const st
           << errors[k].first << "</text>\n";
     }
     char b[96];
-    std::snprintf(b, sizeof b, "error to the robot point closest in time: 0 .. %.1f mm over %.0f s", emax, tmax);
+    std::snprintf(b, sizeof b, "error to the robot point closest in time: 0 .. %.1f mm over %.0f s", emax,
+                  tmax);
     o << "<text x='" << ex0 << "' y='" << H - 10 << "'>" << b << "</text>\n</svg>\n";
     return o.str();
 }
@@ -107,27 +114,30 @@ int main(int argc, char** argv) {
     std::string path, json_path, md_path, plot_path, label, frame = "auto";
     double skip_s = 1.0, icp_max = 5.0;
     bool include_predicted = false, no_icp = false, tool_offset_unknown = false;
-    ArgParser args("nirtrack-eval",
-                   "The seed paper's accuracy protocol on a recording made by nirtrack-record: the tool trajectory\n"
-                   "(the average of its markers) and each marker's are aligned to the robot's path (Umeyama on time\n"
-                   "correspondences, then ICP), then: RMSE to the robot point closest in time -- at arrival (when\n"
-                   "the sample reached the recorder, as the paper time-stamped: exposes lag) and at the exposure\n"
-                   "stamp -- its X/Y/Z components in the NIR camera frame, the error to the closest point of the\n"
-                   "path in space, and 95 % one-sided confidence bounds; the same for the optical tracker. Only\n"
-                   "what the services published is read. See docs/evaluation.md.");
+    ArgParser args(
+        "nirtrack-eval",
+        "The seed paper's accuracy protocol on a recording made by nirtrack-record: the tool trajectory\n"
+        "(the average of its markers) and each marker's are aligned to the robot's path (Umeyama on time\n"
+        "correspondences, then ICP), then: RMSE to the robot point closest in time -- at arrival (when\n"
+        "the sample reached the recorder, as the paper time-stamped: exposes lag) and at the exposure\n"
+        "stamp -- its X/Y/Z components in the NIR camera frame, the error to the closest point of the\n"
+        "path in space, and 95 % one-sided confidence bounds; the same for the optical tracker. Only\n"
+        "what the services published is read. See docs/evaluation.md.");
     args.positional("RECORDING", &path, "an MCAP recording with tracking/markers and sim/robot");
     args.option("--label", &label, "NAME", "condition name for the tables (default: the file name)");
     args.option("--skip", &skip_s, "SECONDS", "leave out the first SECONDS (default 1)");
     args.option("--icp-max-distance", &icp_max, "MM", "ICP correspondence distance (default 5)");
     args.flag("--no-icp", &no_icp, "rough alignment only");
     args.flag("--include-predicted", &include_predicted, "also use positions the tracker only predicted");
-    args.flag("--tool-offset-unknown", &tool_offset_unknown,
-              "the average of the tool's markers is not the robot's reference point (markers on tissue: Table II): "
-              "on a path along one line, shift the tool along it too, as a single marker (a lag along it is then "
-              "not seen)");
-    args.option("--frame", &frame, "base|nir|auto",
-                "measured positions in the robot's base frame (the tracker's position_base_mm), the NIR frame, or "
-                "base when available (default)");
+    args.flag(
+        "--tool-offset-unknown", &tool_offset_unknown,
+        "the average of the tool's markers is not the robot's reference point (markers on tissue: Table II): "
+        "on a path along one line, shift the tool along it too, as a single marker (a lag along it is then "
+        "not seen)");
+    args.option(
+        "--frame", &frame, "base|nir|auto",
+        "measured positions in the robot's base frame (the tracker's position_base_mm), the NIR frame, or "
+        "base when available (default)");
     args.option("--json", &json_path, "FILE", "write the full report as JSON");
     args.option("--md", &md_path, "FILE", "write the tables as Markdown");
     args.option("--plot", &plot_path, "FILE.svg", "write trajectories and errors as SVG");
@@ -163,14 +173,17 @@ int main(int argc, char** argv) {
     single.keep_along_line = false;
     std::vector<Row> rows;
     const AlignOptions& tool_align = tool_offset_unknown ? single : ao;
-    rows.push_back({"NIR-3D tool, at arrival", "", evaluate(d.tool.arrival, d.robot, tool_align, 50'000'000, d.nir_R_measured)});
-    rows.push_back({"NIR-3D tool, at exposure", "", evaluate(d.tool.exposure, d.robot, tool_align, 50'000'000, d.nir_R_measured)});
+    rows.push_back({"NIR-3D tool, at arrival", "",
+                    evaluate(d.tool.arrival, d.robot, tool_align, 50'000'000, d.nir_R_measured)});
+    rows.push_back({"NIR-3D tool, at exposure", "",
+                    evaluate(d.tool.exposure, d.robot, tool_align, 50'000'000, d.nir_R_measured)});
     if (d.optical.size() >= 3) {
         rows.push_back({"optical tracker", "", evaluate(d.optical, d.robot, other)});
     } else {
         Row r{"optical tracker", "", Result<TrajectoryErrors>::error("")};
-        r.note = d.optical_frames ? "could not track (markers hidden in " + std::to_string(d.optical_frames - d.optical_visible) +
-                                        " of " + std::to_string(d.optical_frames) + " frames)"
+        r.note = d.optical_frames ? "could not track (markers hidden in " +
+                                        std::to_string(d.optical_frames - d.optical_visible) + " of " +
+                                        std::to_string(d.optical_frames) + " frames)"
                                   : "not recorded";
         rows.push_back(std::move(r));
     }
@@ -178,7 +191,8 @@ int main(int argc, char** argv) {
     double single_sum = 0.0, single_spatial = 0.0;
     int single_n = 0;
     for (uint32_t id : d.tool_ids) {
-        Row r{"marker " + std::to_string(id), "", evaluate(d.markers.at(id).arrival, d.robot, single, 50'000'000, d.nir_R_measured)};
+        Row r{"marker " + std::to_string(id), "",
+              evaluate(d.markers.at(id).arrival, d.robot, single, 50'000'000, d.nir_R_measured)};
         if (r.errors) {
             single_sum += r.errors->norm.rmse;
             single_spatial += r.errors->spatial.rmse;
@@ -187,28 +201,31 @@ int main(int argc, char** argv) {
         marker_rows.push_back(std::move(r));
     }
 
-    const double lat_mean = d.latency_ms.empty() ? NAN
-                                                 : std::accumulate(d.latency_ms.begin(), d.latency_ms.end(), 0.0) /
-                                                       static_cast<double>(d.latency_ms.size());
+    const double lat_mean = d.latency_ms.empty()
+                                ? NAN
+                                : std::accumulate(d.latency_ms.begin(), d.latency_ms.end(), 0.0) /
+                                      static_cast<double>(d.latency_ms.size());
     const double lat_p95 = percentile(d.latency_ms, 0.95);
 
     // Text
     std::printf("%s: %.1f s, %llu marker frames, tool = markers", label.c_str(), d.duration_s,
                 static_cast<unsigned long long>(d.marker_frames));
     for (uint32_t id : d.tool_ids) std::printf(" %u", id);
-    std::printf(" (all measured in %llu frames, %s frame); latency exposure -> arrival mean %.1f ms, p95 %.1f ms\n",
-                static_cast<unsigned long long>(d.tool_frames), d.frame.c_str(), lat_mean, lat_p95);
-    std::printf("%-26s %7s  %-14s %-14s %-14s %-14s %-14s  %s\n", "RMSE (95% CI) [mm]", "samples", "norm", "X (NIR)",
-                "Y (NIR)", "Z (NIR)", "spatial", "alignment");
+    std::printf(
+        " (all measured in %llu frames, %s frame); latency exposure -> arrival mean %.1f ms, p95 %.1f ms\n",
+        static_cast<unsigned long long>(d.tool_frames), d.frame.c_str(), lat_mean, lat_p95);
+    std::printf("%-26s %7s  %-14s %-14s %-14s %-14s %-14s  %s\n", "RMSE (95% CI) [mm]", "samples", "norm",
+                "X (NIR)", "Y (NIR)", "Z (NIR)", "spatial", "alignment");
     auto print_row = [](const Row& r) {
         if (!r.errors) {
-            std::printf("%-26s %s\n", r.system.c_str(), r.note.empty() ? r.errors.message().c_str() : r.note.c_str());
+            std::printf("%-26s %s\n", r.system.c_str(),
+                        r.note.empty() ? r.errors.message().c_str() : r.note.c_str());
             return;
         }
         const TrajectoryErrors& e = r.errors.value();
-        std::printf("%-26s %7zu  %-14s %-14s %-14s %-14s %-14s  %s\n", r.system.c_str(), e.samples, cell(e.norm).c_str(),
-                    cell(e.x).c_str(), cell(e.y).c_str(), cell(e.z).c_str(), cell(e.spatial).c_str(),
-                    e.alignment.method.c_str());
+        std::printf("%-26s %7zu  %-14s %-14s %-14s %-14s %-14s  %s\n", r.system.c_str(), e.samples,
+                    cell(e.norm).c_str(), cell(e.x).c_str(), cell(e.y).c_str(), cell(e.z).c_str(),
+                    cell(e.spatial).c_str(), e.alignment.method.c_str());
     };
     for (const Row& r : rows) print_row(r);
     for (const Row& r : marker_rows) print_row(r);
@@ -216,14 +233,18 @@ int main(int argc, char** argv) {
     for (size_t i = 0; i < rows.size() && i < 2; ++i) {
         if (!rows[i].errors) continue;
         const ReferenceFloor& f = rows[i].errors->floor;
-        std::printf("%s %s: a perfect measurement would score %.3f mm here (the robot's own noise %.3f mm, its "
-                    "sampling %.3f mm)\n", i == 0 ? "reference floor," : "                ",
-                    i == 0 ? "at arrival" : "at exposure", f.floor_mm, f.noise_mm, f.sampling_mm);
+        std::printf(
+            "%s %s: a perfect measurement would score %.3f mm here (the robot's own noise %.3f mm, its "
+            "sampling %.3f mm)\n",
+            i == 0 ? "reference floor," : "                ", i == 0 ? "at arrival" : "at exposure",
+            f.floor_mm, f.noise_mm, f.sampling_mm);
     }
-    if (single_n) std::printf("%-26s %7s  %.2f (norm), %.2f (spatial)\n", "single-marker mean", "", single_sum / single_n,
-                              single_spatial / single_n);
+    if (single_n)
+        std::printf("%-26s %7s  %.2f (norm), %.2f (spatial)\n", "single-marker mean", "",
+                    single_sum / single_n, single_spatial / single_n);
     // Mean frame interval over the evaluated span: the marker publication rate.
-    const double rate_span = d.evaluated_s > 0 && d.marker_frames > 1 ? d.evaluated_s / (d.marker_frames - 1) : 0.0;
+    const double rate_span =
+        d.evaluated_s > 0 && d.marker_frames > 1 ? d.evaluated_s / (d.marker_frames - 1) : 0.0;
     {
         double peak = 0, tracking = 0;
         uint64_t n = 0;
@@ -233,11 +254,12 @@ int main(int argc, char** argv) {
             tracking += static_cast<double>(m.tracking) / m.frames;
             ++n;
         }
-        std::printf("rates: marker frames %.2f Hz, frames with 3D for every tracked marker %.2f Hz; %llu markers, "
-                    "tracked %.1f %% of frames, mean peak intensity %.1f\n",
-                    rate_span > 0 ? 1.0 / rate_span : 0.0,
-                    rate_span > 0 ? d.frames_all_3d / (rate_span * d.marker_frames) : 0.0, static_cast<unsigned long long>(n),
-                    n ? 100.0 * tracking / n : 0.0, n ? peak / n : 0.0);
+        std::printf(
+            "rates: marker frames %.2f Hz, frames with 3D for every tracked marker %.2f Hz; %llu markers, "
+            "tracked %.1f %% of frames, mean peak intensity %.1f\n",
+            rate_span > 0 ? 1.0 / rate_span : 0.0,
+            rate_span > 0 ? d.frames_all_3d / (rate_span * d.marker_frames) : 0.0,
+            static_cast<unsigned long long>(n), n ? 100.0 * tracking / n : 0.0, n ? peak / n : 0.0);
     }
 
     // JSON
@@ -291,25 +313,30 @@ int main(int argc, char** argv) {
     };
     for (const Row& r : rows) j["systems"].push_back(row_json(r));
     for (const Row& r : marker_rows) j["markers"].push_back(row_json(r));
-    j["single_marker_mean_mm"] = single_n ? nlohmann::ordered_json(single_sum / single_n) : nlohmann::ordered_json();
+    j["single_marker_mean_mm"] =
+        single_n ? nlohmann::ordered_json(single_sum / single_n) : nlohmann::ordered_json();
     if (!json_path.empty()) {
-        if (Status s = write_text_file(json_path, j.dump(2) + "\n"); !s) return std::cerr << "nirtrack-eval: " << s.message() << "\n", 1;
+        if (Status s = write_text_file(json_path, j.dump(2) + "\n"); !s)
+            return std::cerr << "nirtrack-eval: " << s.message() << "\n", 1;
     }
     if (!md_path.empty()) {
         std::ostringstream md;
-        md << "| " << label << " | samples | norm RMSE (CI) | X RMSE (CI) | Y RMSE (CI) | Z RMSE (CI) | spatial RMSE (CI) |\n"
+        md << "| " << label
+           << " | samples | norm RMSE (CI) | X RMSE (CI) | Y RMSE (CI) | Z RMSE (CI) | spatial RMSE (CI) |\n"
            << "|---|---|---|---|---|---|---|\n";
         for (const auto* list : {&rows, &marker_rows})
             for (const Row& r : *list) {
                 if (!r.errors) {
-                    md << "| " << r.system << " | — | " << (r.note.empty() ? r.errors.message() : r.note) << " | | | | |\n";
+                    md << "| " << r.system << " | — | " << (r.note.empty() ? r.errors.message() : r.note)
+                       << " | | | | |\n";
                     continue;
                 }
                 const TrajectoryErrors& e = r.errors.value();
-                md << "| " << r.system << " | " << e.samples << " | " << cell(e.norm) << " | " << cell(e.x) << " | "
-                   << cell(e.y) << " | " << cell(e.z) << " | " << cell(e.spatial) << " |\n";
+                md << "| " << r.system << " | " << e.samples << " | " << cell(e.norm) << " | " << cell(e.x)
+                   << " | " << cell(e.y) << " | " << cell(e.z) << " | " << cell(e.spatial) << " |\n";
             }
-        if (Status s = write_text_file(md_path, md.str()); !s) return std::cerr << "nirtrack-eval: " << s.message() << "\n", 1;
+        if (Status s = write_text_file(md_path, md.str()); !s)
+            return std::cerr << "nirtrack-eval: " << s.message() << "\n", 1;
     }
     if (!plot_path.empty()) {
         std::vector<std::pair<std::string, Trajectory>> series;

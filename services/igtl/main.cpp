@@ -5,13 +5,13 @@
 #include <chrono>
 #include <thread>
 
-#include "nirtrack/igtl_bridge/igtl_messages.h"
-#include "nirtrack/igtl_bridge/igtl_server.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/log.h"
 #include "nirtrack/common/signals.h"
 #include "nirtrack/dds/endpoint.h"
 #include "nirtrack/dds/service.h"
+#include "nirtrack/igtl_bridge/igtl_messages.h"
+#include "nirtrack/igtl_bridge/igtl_server.h"
 
 using namespace nirtrack;
 using namespace nirtrack::dds;
@@ -23,19 +23,25 @@ struct IgtlConfig {
     ServerOptions server;
     BridgeOptions bridge;
     void declare(ConfigSchema& s) {
-        s.add("igtl.port", &server.port, "TCP port OpenIGTLink receivers connect to (the protocol's default: 18944)", 1, 65535);
-        s.add("igtl.bind", &server.bind_address, "IPv4 address to listen on: 127.0.0.1 (this host only, the default), 0.0.0.0 (every "
-                                  "interface: receivers on other hosts), or one interface's address");
-        s.add("igtl.send_timeout_ms", &server.send_timeout_ms, "a receiver that takes longer for one message is dropped",
-              1, 60000);
-        s.add("igtl.stall_timeout_ms", &server.stall_timeout_ms,
-              "a client that begins a message (a partial header) and does not finish it within this is dropped", 10,
-              600000);
-        s.add("igtl.frame", &bridge.frame, "nir: positions in the NIR camera frame ('<Device>ToNIRCam'); base: in the "
-                                           "tracker's base frame, e.g. '<Device>ToWorld' (markers without it: not sent)",
+        s.add("igtl.port", &server.port,
+              "TCP port OpenIGTLink receivers connect to (the protocol's default: 18944)", 1, 65535);
+        s.add("igtl.bind", &server.bind_address,
+              "IPv4 address to listen on: 127.0.0.1 (this host only, the default), 0.0.0.0 (every "
+              "interface: receivers on other hosts), or one interface's address");
+        s.add("igtl.send_timeout_ms", &server.send_timeout_ms,
+              "a receiver that takes longer for one message is dropped", 1, 60000);
+        s.add(
+            "igtl.stall_timeout_ms", &server.stall_timeout_ms,
+            "a client that begins a message (a partial header) and does not finish it within this is dropped",
+            10, 600000);
+        s.add("igtl.frame", &bridge.frame,
+              "nir: positions in the NIR camera frame ('<Device>ToNIRCam'); base: in the "
+              "tracker's base frame, e.g. '<Device>ToWorld' (markers without it: not sent)",
               {"nir", "base"});
-        s.add("igtl.camera_reference", &bridge.camera_reference, "reference name of the NIR camera frame in device names");
-        s.add("igtl.points_device", &bridge.points_device, "device name of the POINT message (all markers); empty: none");
+        s.add("igtl.camera_reference", &bridge.camera_reference,
+              "reference name of the NIR camera frame in device names");
+        s.add("igtl.points_device", &bridge.points_device,
+              "device name of the POINT message (all markers); empty: none");
         s.add("igtl.tools", &bridge.tools, "also a TRANSFORM per valid tool pose");
     }
 };
@@ -50,7 +56,8 @@ int run(ServiceContext& ctx) {
         ctx.status.report_error(s.message(), msg::SERVICE_ERROR);
         return 1;
     }
-    log_info("serving OpenIGTLink on " + c.server.bind_address + ":" + std::to_string(c.server.port) + " (frame " + c.bridge.frame + ")");
+    log_info("serving OpenIGTLink on " + c.server.bind_address + ":" + std::to_string(c.server.port) +
+             " (frame " + c.bridge.frame + ")");
     const auto send = [&](std::vector<Encoded>&& encoded, int64_t stamp_ns) {
         if (encoded.empty()) return;
         std::vector<std::string> bytes;
@@ -59,12 +66,16 @@ int run(ServiceContext& ctx) {
         server.broadcast(bytes);
         ctx.status.record_latency_ns(realtime_ns() - stamp_ns);
     };
-    auto markers = Reader<msg::MarkerArray>::create(
-        ctx.participant, "tracking/markers", QosClass::kTelemetry,
-        [&](const msg::MarkerArray& a, const SampleMeta&) { send(encode_markers(a, c.bridge), a.header().stamp_ns()); });
-    auto tools = Reader<msg::ToolPoseArray>::create(
-        ctx.participant, "tracking/tools", QosClass::kTelemetry,
-        [&](const msg::ToolPoseArray& a, const SampleMeta&) { send(encode_tools(a, c.bridge), a.header().stamp_ns()); });
+    auto markers =
+        Reader<msg::MarkerArray>::create(ctx.participant, "tracking/markers", QosClass::kTelemetry,
+                                         [&](const msg::MarkerArray& a, const SampleMeta&) {
+                                             send(encode_markers(a, c.bridge), a.header().stamp_ns());
+                                         });
+    auto tools =
+        Reader<msg::ToolPoseArray>::create(ctx.participant, "tracking/tools", QosClass::kTelemetry,
+                                           [&](const msg::ToolPoseArray& a, const SampleMeta&) {
+                                               send(encode_tools(a, c.bridge), a.header().stamp_ns());
+                                           });
     if (!markers || !tools) {
         const std::string m = !markers ? markers.status().message() : tools.status().message();
         log_error(m);
@@ -99,7 +110,8 @@ int main(int argc, char** argv) {
     ServiceDefinition def;
     def.name = "nirtrack-igtl";
     def.summary =
-        "The OpenIGTLink bridge: serves tracking/markers and tracking/tools to 3D Slicer (OpenIGTLinkIF), PLUS and\n"
+        "The OpenIGTLink bridge: serves tracking/markers and tracking/tools to 3D Slicer (OpenIGTLinkIF), "
+        "PLUS and\n"
         "any OpenIGTLink v2 receiver: a TRANSFORM per marker measured in 3D ('Marker<id>ToNIRCam', identity\n"
         "rotation, the position in mm), a TRANSFORM per valid tool pose ('<Tool>ToNIRCam') and a POINT list\n"
         "('NIRMarkers'), stamped with the NIR exposure time. TCP port 18944 by default. See docs/igtl.md.";
@@ -107,7 +119,8 @@ int main(int argc, char** argv) {
     def.add_arguments = [](ArgParser& args, std::vector<std::string>& a) {
         args.alias_for_key("--port", "igtl.port", &a, "PORT", "TCP port (default 18944)");
         args.alias_for_key("--frame", "igtl.frame", &a, "FRAME", "nir or base");
-        args.alias_for_key("--bind", "igtl.bind", &a, "ADDRESS", "IPv4 address to listen on (default 127.0.0.1)");
+        args.alias_for_key("--bind", "igtl.bind", &a, "ADDRESS",
+                           "IPv4 address to listen on (default 127.0.0.1)");
     };
     def.run = run;
     return run_service(argc, argv, def);

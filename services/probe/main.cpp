@@ -6,9 +6,8 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
-#include <thread>
-
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/log.h"
@@ -26,26 +25,27 @@ struct ProbeOptions {
     std::string mode = "publish";
     std::string image_topic = "nir/image";
     std::string marker_topic = "tracking/markers";
-    double image_rate_hz = 20.0;      // 0: no images
-    double marker_rate_hz = 20.0;     // 0: no markers
+    double image_rate_hz = 20.0;   // 0: no images
+    double marker_rate_hz = 20.0;  // 0: no markers
     uint32_t width_px = 2048;
     uint32_t height_px = 1088;
     uint32_t marker_count = 4;
-    int64_t count = 0;                // frames to publish / expect; 0: until stopped
-    double duration_s = 0.0;          // 0: no limit
-    int wait_readers = 0;             // publish: wait for this many readers per topic first
+    int64_t count = 0;        // frames to publish / expect; 0: until stopped
+    double duration_s = 0.0;  // 0: no limit
+    int wait_readers = 0;     // publish: wait for this many readers per topic first
     double wait_timeout_s = 10.0;
-    int linger_ms = 500;              // publish: keep the writers after the last sample
-    int settle_ms = 250;              // publish: after readers matched, before the first sample
-    std::string registration;         // publish: a Registration with this name on calibration/registration
-    bool expect_registration = false; // subscribe: wait for the durable registration
-    std::string reader_profile;       // subscribe: QoS profile override (tests of mismatches)
-    std::string report_file;          // subscribe: JSON summary; empty: stdout
-    bool print_markers = false;       // subscribe: print every marker array as a line
-    bool check_pixels = true;         // subscribe: frames carry the probe's marks (false: any camera)
+    int linger_ms = 500;               // publish: keep the writers after the last sample
+    int settle_ms = 250;               // publish: after readers matched, before the first sample
+    std::string registration;          // publish: a Registration with this name on calibration/registration
+    bool expect_registration = false;  // subscribe: wait for the durable registration
+    std::string reader_profile;        // subscribe: QoS profile override (tests of mismatches)
+    std::string report_file;           // subscribe: JSON summary; empty: stdout
+    bool print_markers = false;        // subscribe: print every marker array as a line
+    bool check_pixels = true;          // subscribe: frames carry the probe's marks (false: any camera)
 
     void declare(ConfigSchema& s) {
-        s.add("probe.mode", &mode, "publish test traffic or subscribe and check it", {"publish", "subscribe"});
+        s.add("probe.mode", &mode, "publish test traffic or subscribe and check it",
+              {"publish", "subscribe"});
         s.add("probe.image_topic", &image_topic, "topic for frames");
         s.add("probe.marker_topic", &marker_topic, "topic for marker arrays");
         s.add("probe.image_rate_hz", &image_rate_hz, "frame rate, Hz (0: no frames)", 0.0, 1000.0);
@@ -53,17 +53,23 @@ struct ProbeOptions {
         s.add("probe.width_px", &width_px, "frame width, px", 8, 16384);
         s.add("probe.height_px", &height_px, "frame height, px", 2, 16384);
         s.add("probe.marker_count", &marker_count, "markers per array", 0, 256);
-        s.add("probe.count", &count, "samples per stream to publish / expect (0: until stopped)", 0, INT64_MAX);
+        s.add("probe.count", &count, "samples per stream to publish / expect (0: until stopped)", 0,
+              INT64_MAX);
         s.add("probe.duration_s", &duration_s, "stop after this long, s (0: no limit)", 0.0, 1e6);
-        s.add("probe.wait_readers", &wait_readers, "publish: wait for this many matched readers per topic", 0, 100);
-        s.add("probe.wait_timeout_s", &wait_timeout_s, "how long to wait for readers / the registration, s", 0.0, 600.0);
-        s.add("probe.linger_ms", &linger_ms, "publish: keep writers alive after the last sample, ms", 0, 60000);
+        s.add("probe.wait_readers", &wait_readers, "publish: wait for this many matched readers per topic", 0,
+              100);
+        s.add("probe.wait_timeout_s", &wait_timeout_s, "how long to wait for readers / the registration, s",
+              0.0, 600.0);
+        s.add("probe.linger_ms", &linger_ms, "publish: keep writers alive after the last sample, ms", 0,
+              60000);
         s.add("probe.settle_ms", &settle_ms,
               "publish: wait after the readers matched before the first sample, ms (a data-sharing reader "
-              "that matches a moment after the writer does would miss the first samples)", 0, 60000);
+              "that matches a moment after the writer does would miss the first samples)",
+              0, 60000);
         s.add("probe.registration", &registration, "publish: name of a durable Registration to publish once");
         s.add("probe.expect_registration", &expect_registration, "subscribe: also wait for a Registration");
-        s.add("probe.reader_profile", &reader_profile, "subscribe: QoS profile for the frame reader (empty: stream class)");
+        s.add("probe.reader_profile", &reader_profile,
+              "subscribe: QoS profile for the frame reader (empty: stream class)");
         s.add("probe.report_file", &report_file, "subscribe: write the JSON summary here (empty: stdout)");
         s.add("probe.print_markers", &print_markers, "subscribe: print each marker array received");
         s.add("probe.check_pixels", &check_pixels,
@@ -90,7 +96,8 @@ int run_publish(ServiceContext& ctx, const ProbeOptions& o) {
         markers = std::move(*w);
     }
     if (!o.registration.empty()) {
-        auto w = Writer<msg::Registration>::create(ctx.participant, "calibration/registration", QosClass::kState);
+        auto w =
+            Writer<msg::Registration>::create(ctx.participant, "calibration/registration", QosClass::kState);
         if (!w) return log_error(w.message()), 1;
         registration = std::move(*w);
         msg::Registration r;
@@ -126,7 +133,8 @@ int run_publish(ServiceContext& ctx, const ProbeOptions& o) {
     int64_t next_image = start, next_marker = start;
     int64_t images_sent = 0, markers_sent = 0;
     auto more = [&](int64_t sent, bool have) { return have && (o.count == 0 || sent < o.count); };
-    while (!stop_requested() && !done_by_time(o, start) && (more(images_sent, bool(images)) || more(markers_sent, bool(markers)))) {
+    while (!stop_requested() && !done_by_time(o, start) &&
+           (more(images_sent, bool(images)) || more(markers_sent, bool(markers)))) {
         int64_t now = monotonic_ns();
         if (more(images_sent, bool(images)) && now >= next_image) {
             probe::stamp_test_image(image, static_cast<uint64_t>(images_sent), realtime_ns());
@@ -144,7 +152,8 @@ int run_publish(ServiceContext& ctx, const ProbeOptions& o) {
         if (more(images_sent, bool(images))) wake = std::min(wake, next_image);
         if (more(markers_sent, bool(markers))) wake = std::min(wake, next_marker);
         now = monotonic_ns();
-        if (wake != INT64_MAX && wake > now) std::this_thread::sleep_for(std::chrono::nanoseconds(wake - now));
+        if (wake != INT64_MAX && wake > now)
+            std::this_thread::sleep_for(std::chrono::nanoseconds(wake - now));
     }
     log_info("published " + std::to_string(images_sent) + " frames and " + std::to_string(markers_sent) +
              " marker arrays");
@@ -152,7 +161,8 @@ int run_publish(ServiceContext& ctx, const ProbeOptions& o) {
     if (!registration || o.count != 0 || o.duration_s > 0) {
         wait_for_stop(std::chrono::milliseconds(o.linger_ms));
     } else {
-        while (!wait_for_stop(std::chrono::seconds(1))) {}
+        while (!wait_for_stop(std::chrono::seconds(1))) {
+        }
     }
     return 0;
 }
@@ -197,7 +207,8 @@ int run_subscribe(ServiceContext& ctx, const ProbeOptions& o) {
             [&](const msg::Image& image, const SampleMeta& meta) {
                 std::lock_guard<std::mutex> lock(mutex);
                 ++image_report.received;
-                if (image_report.first_seq < 0) image_report.first_seq = static_cast<int64_t>(image.header().seq());
+                if (image_report.first_seq < 0)
+                    image_report.first_seq = static_cast<int64_t>(image.header().seq());
                 image_report.last_seq = static_cast<int64_t>(image.header().seq());
                 image_report.latency.samples_ns.push_back(meta.reception_ns - image.header().stamp_ns());
                 ctx.status.record_latency_ns(meta.reception_ns - image.header().stamp_ns());
@@ -217,14 +228,16 @@ int run_subscribe(ServiceContext& ctx, const ProbeOptions& o) {
             [&](const msg::MarkerArray& array, const SampleMeta& meta) {
                 std::lock_guard<std::mutex> lock(mutex);
                 ++marker_report.received;
-                if (marker_report.first_seq < 0) marker_report.first_seq = static_cast<int64_t>(array.header().seq());
+                if (marker_report.first_seq < 0)
+                    marker_report.first_seq = static_cast<int64_t>(array.header().seq());
                 marker_report.last_seq = static_cast<int64_t>(array.header().seq());
                 marker_report.latency.samples_ns.push_back(meta.reception_ns - array.header().stamp_ns());
                 const double error = probe::marker_error_mm(array);
                 marker_report.max_error_mm = std::max(marker_report.max_error_mm, error);
                 if (array.markers().size() != o.marker_count) ++marker_report.corrupt;
                 if (o.print_markers) {
-                    std::printf("seq %6llu  latency %6.3f ms ", static_cast<unsigned long long>(array.header().seq()),
+                    std::printf("seq %6llu  latency %6.3f ms ",
+                                static_cast<unsigned long long>(array.header().seq()),
                                 static_cast<double>(meta.reception_ns - array.header().stamp_ns()) / 1e6);
                     for (const auto& m : array.markers()) {
                         std::printf(" | id %u (%7.2f, %7.2f, %7.2f) mm", m.id(), m.position_nir_mm().x(),
@@ -238,12 +251,12 @@ int run_subscribe(ServiceContext& ctx, const ProbeOptions& o) {
         markers = std::move(*r);
     }
     if (o.expect_registration) {
-        auto r = Reader<msg::Registration>::create(
-            ctx.participant, "calibration/registration", QosClass::kState,
-            [&](const msg::Registration& reg, const SampleMeta&) {
-                std::lock_guard<std::mutex> lock(mutex);
-                registration_name = reg.name().to_string();
-            });
+        auto r =
+            Reader<msg::Registration>::create(ctx.participant, "calibration/registration", QosClass::kState,
+                                              [&](const msg::Registration& reg, const SampleMeta&) {
+                                                  std::lock_guard<std::mutex> lock(mutex);
+                                                  registration_name = reg.name().to_string();
+                                              });
         if (!r) return log_error(r.message()), 1;
         registration = std::move(*r);
     }
@@ -262,9 +275,10 @@ int run_subscribe(ServiceContext& ctx, const ProbeOptions& o) {
         if (o.count == 0 && o.duration_s == 0 && !images && !markers && reg_done) break;
         // Without a count, run until stopped or duration; with one, until the
         // last expected sample is overdue.
-        const int64_t last_expected = static_cast<int64_t>(
-            std::max(o.image_rate_hz > 0 ? o.count / o.image_rate_hz : 0.0,
-                     o.marker_rate_hz > 0 ? o.count / o.marker_rate_hz : 0.0) * 1e9);
+        const int64_t last_expected =
+            static_cast<int64_t>(std::max(o.image_rate_hz > 0 ? o.count / o.image_rate_hz : 0.0,
+                                          o.marker_rate_hz > 0 ? o.count / o.marker_rate_hz : 0.0) *
+                                 1e9);
         if ((o.count > 0 || registration) && monotonic_ns() - start > wait_ns + last_expected) {
             timed_out = true;
             break;
@@ -310,6 +324,8 @@ int main(int argc, char** argv) {
         args.alias_for_key("--count", "probe.count", &assignments, "N", "samples per stream");
         args.alias_for_key("--report", "probe.report_file", &assignments, "FILE", "JSON summary file");
     };
-    def.run = [&](ServiceContext& ctx) { return options.mode == "publish" ? run_publish(ctx, options) : run_subscribe(ctx, options); };
+    def.run = [&](ServiceContext& ctx) {
+        return options.mode == "publish" ? run_publish(ctx, options) : run_subscribe(ctx, options);
+    };
     return run_service(argc, argv, def);
 }

@@ -1,23 +1,22 @@
 // nirtrack-record: subscribes to nirtrack topics and writes MCAP files with
 // protobuf payloads (docs/recording.md). Also `info` and `recover` on files.
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <functional>
 #include <map>
 #include <memory>
-
-#include <sys/resource.h>
-
 #include <nlohmann/json.hpp>
 
-#include "nirtrack/record/message_codec.h"
-#include "nirtrack/common/text_file.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/log.h"
 #include "nirtrack/common/signals.h"
+#include "nirtrack/common/text_file.h"
 #include "nirtrack/common/version.h"
 #include "nirtrack/dds/endpoint.h"
 #include "nirtrack/dds/service.h"
 #include "nirtrack/dds/topics.h"
+#include "nirtrack/record/message_codec.h"
 #include "nirtrack/record/record_tools.h"
 #include "nirtrack/record/recorder.h"
 
@@ -28,7 +27,7 @@ using namespace nirtrack::record;
 namespace {
 
 struct RecordConfig {
-    std::vector<std::string> topics;          // empty: every catalogue topic
+    std::vector<std::string> topics;  // empty: every catalogue topic
     std::vector<std::string> exclude_topics;
     std::string directory = "recordings";
     std::string file;
@@ -46,31 +45,42 @@ struct RecordConfig {
     std::string stats_file;
 
     void declare(ConfigSchema& s) {
-        s.add("record.topics", &topics, "topics to record (logical names, e.g. nir/image); empty: every nirtrack topic");
-        s.add("record.exclude_topics", &exclude_topics, "topics left out of record.topics (e.g. plenoptic/raw)");
+        s.add("record.topics", &topics,
+              "topics to record (logical names, e.g. nir/image); empty: every nirtrack topic");
+        s.add("record.exclude_topics", &exclude_topics,
+              "topics left out of record.topics (e.g. plenoptic/raw)");
         s.add("record.directory", &directory, "directory of automatically named files (created if missing)");
         s.add("record.file", &file,
-              "exact path of the first file instead of an automatic name; later files of a split get -001, -002, ...");
+              "exact path of the first file instead of an automatic name; later files of a split get -001, "
+              "-002, ...");
         s.add("record.prefix", &prefix, "automatic names: PREFIX-YYYYmmdd-HHMMSS-NNN.mcap");
         s.add("record.compression", &compression,
-              "chunk compression: zstd (level 1: a third smaller than lz4 on camera frames, same CPU), lz4, none",
+              "chunk compression: zstd (level 1: a third smaller than lz4 on camera frames, same CPU), lz4, "
+              "none",
               {"lz4", "zstd", "none"});
         s.add("record.zstd_level", &zstd_level, "zstd level (1 fastest)", 1, 19);
-        s.add("record.chunk_kb", &chunk_kb, "a chunk is written once its messages reach this size", 64, 65536);
-        s.add("record.chunk_max_ms", &chunk_max_ms, "... or once they span this long (0: no limit): at most this much "
-                                                    "is lost in a crash", 0, 3600000);
+        s.add("record.chunk_kb", &chunk_kb, "a chunk is written once its messages reach this size", 64,
+              65536);
+        s.add("record.chunk_max_ms", &chunk_max_ms,
+              "... or once they span this long (0: no limit): at most this much "
+              "is lost in a crash",
+              0, 3600000);
         s.add("record.split_mb", &split_mb, "start a new file at this size (0: never)", 0, 1 << 30);
-        s.add("record.split_s", &split_s, "start a new file after this many seconds of recording (0: never)", 0,
-              7 * 24 * 3600);
-        s.add("record.queue_mb", &queue_mb, "samples waiting to be written, at most; more are dropped and counted", 16,
-              16384);
+        s.add("record.split_s", &split_s, "start a new file after this many seconds of recording (0: never)",
+              0, 7 * 24 * 3600);
+        s.add("record.queue_mb", &queue_mb,
+              "samples waiting to be written, at most; more are dropped and counted", 16, 16384);
         s.add("record.min_free_mb", &min_free_mb,
-              "stop recording (closing the file cleanly, state ERROR) when the disk has less free", 0, 1 << 30);
-        s.add("record.sync_chunks", &sync_chunks, "fdatasync after every chunk (survives power loss; costs I/O latency)");
+              "stop recording (closing the file cleanly, state ERROR) when the disk has less free", 0,
+              1 << 30);
+        s.add("record.sync_chunks", &sync_chunks,
+              "fdatasync after every chunk (survives power loss; costs I/O latency)");
         s.add("record.foxglove_views", &foxglove_views,
-              "also write Foxglove views of markers, tools, registrations and point clouds (<topic>/foxglove, metres)");
+              "also write Foxglove views of markers, tools, registrations and point clouds "
+              "(<topic>/foxglove, metres)");
         s.add("record.stats_file", &stats_file,
-              "at exit, write a JSON summary here (counts, drops, per-topic receive/loss, CPU time); empty: none");
+              "at exit, write a JSON summary here (counts, drops, per-topic receive/loss, CPU time); empty: "
+              "none");
     }
 };
 
@@ -90,11 +100,13 @@ Subscribe subscriber(Wiring w) {
         const std::string topic = t.name;
         const std::string qos = qos_class_name(t.qos);
         const bool latched = t.qos == QosClass::kState;
-        auto r = Reader<T>::create(p, topic, t.qos, [w, topic, qos, latched](const T& sample, const SampleMeta& meta) {
-            std::vector<RecordItem> items;
-            w.encoder->encode(topic, qos, latched, sample, static_cast<uint64_t>(meta.reception_ns), items);
-            w.recorder->submit(items);
-        });
+        auto r = Reader<T>::create(p, topic, t.qos,
+                                   [w, topic, qos, latched](const T& sample, const SampleMeta& meta) {
+                                       std::vector<RecordItem> items;
+                                       w.encoder->encode(topic, qos, latched, sample,
+                                                         static_cast<uint64_t>(meta.reception_ns), items);
+                                       w.recorder->submit(items);
+                                   });
         if (!r) return Result<std::unique_ptr<ReaderBase>>(r.status());
         return std::unique_ptr<ReaderBase>(std::move(r.value()));
     };
@@ -139,8 +151,10 @@ int run(ServiceContext& ctx) {
     std::vector<std::unique_ptr<ReaderBase>> readers;
     std::vector<std::string> names;
     for (const TopicInfo& t : topic_catalog()) {
-        const bool chosen = c.topics.empty() || std::find(c.topics.begin(), c.topics.end(), t.name) != c.topics.end();
-        const bool excluded = std::find(c.exclude_topics.begin(), c.exclude_topics.end(), t.name) != c.exclude_topics.end();
+        const bool chosen =
+            c.topics.empty() || std::find(c.topics.begin(), c.topics.end(), t.name) != c.topics.end();
+        const bool excluded =
+            std::find(c.exclude_topics.begin(), c.exclude_topics.end(), t.name) != c.exclude_topics.end();
         if (!chosen || excluded) continue;
         auto it = by_type.find(t.type_name);
         if (it == by_type.end()) {
@@ -157,8 +171,8 @@ int run(ServiceContext& ctx) {
     }
     std::string list;
     for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
-    log_info("recording " + std::to_string(names.size()) + " topics (" + list + ") to " + recorder.stats().current_file +
-             " (" + c.compression + ")");
+    log_info("recording " + std::to_string(names.size()) + " topics (" + list + ") to " +
+             recorder.stats().current_file + " (" + c.compression + ")");
     ctx.status.set_state(msg::SERVICE_RUNNING);
 
     const int64_t started_ns = realtime_ns();
@@ -185,9 +199,11 @@ int run(ServiceContext& ctx) {
     nlohmann::ordered_json topics = nlohmann::ordered_json::object();
     for (size_t i = 0; i < readers.size(); ++i) {
         const EndpointStats& es = readers[i]->stats();
-        topics[names[i]] = {{"received", es.samples.load()}, {"lost", es.lost.load()}, {"rejected", es.rejected.load()}};
+        topics[names[i]] = {
+            {"received", es.samples.load()}, {"lost", es.lost.load()}, {"rejected", es.rejected.load()}};
         if (es.samples.load() > 0 || es.lost.load() > 0)
-            log_info(names[i] + ": received " + std::to_string(es.samples.load()) + ", lost " + std::to_string(es.lost.load()));
+            log_info(names[i] + ": received " + std::to_string(es.samples.load()) + ", lost " +
+                     std::to_string(es.lost.load()));
     }
     readers.clear();
     s = recorder.stop();
@@ -196,7 +212,8 @@ int run(ServiceContext& ctx) {
     if (!c.stats_file.empty()) {
         struct rusage ru {};
         getrusage(RUSAGE_SELF, &ru);
-        const double cpu_s = ru.ru_utime.tv_sec + ru.ru_utime.tv_usec / 1e6 + ru.ru_stime.tv_sec + ru.ru_stime.tv_usec / 1e6;
+        const double cpu_s =
+            ru.ru_utime.tv_sec + ru.ru_utime.tv_usec / 1e6 + ru.ru_stime.tv_sec + ru.ru_stime.tv_usec / 1e6;
         nlohmann::ordered_json j = {{"messages_written", st.messages_written},
                                     {"bytes_written", st.bytes_written},
                                     {"dropped_queue_full", st.dropped_queue_full},
@@ -211,10 +228,10 @@ int run(ServiceContext& ctx) {
         Status ws = write_text_file(c.stats_file, j.dump(2) + "\n");
         if (!ws) log_error(ws.message());
     }
-    log_info("wrote " + std::to_string(st.messages_written) + " messages, " + std::to_string(st.bytes_written >> 20) +
-             " MB in " + std::to_string(st.files.size()) + " file(s), last " + st.current_file + "; dropped " +
-             std::to_string(st.dropped_queue_full) + " (queue full) + " + std::to_string(st.dropped_stopped) +
-             " (stopped)");
+    log_info("wrote " + std::to_string(st.messages_written) + " messages, " +
+             std::to_string(st.bytes_written >> 20) + " MB in " + std::to_string(st.files.size()) +
+             " file(s), last " + st.current_file + "; dropped " + std::to_string(st.dropped_queue_full) +
+             " (queue full) + " + std::to_string(st.dropped_stopped) + " (stopped)");
     if (!s) {
         log_error(s.message());
         return 1;
@@ -228,9 +245,12 @@ int main(int argc, char** argv) {
     ServiceDefinition def;
     def.name = "nirtrack-record";
     def.summary =
-        "The recorder: subscribes to nirtrack topics (default: all) and writes MCAP files with protobuf payloads\n"
-        "(Foxglove schemas for images, point clouds, poses and transforms; nirtrack.pb.* for the rest), zstd/lz4\n"
-        "chunks, message indexes, a summary and CRCs; rotates by size or time and stops cleanly before the disk is\n"
+        "The recorder: subscribes to nirtrack topics (default: all) and writes MCAP files with protobuf "
+        "payloads\n"
+        "(Foxglove schemas for images, point clouds, poses and transforms; nirtrack.pb.* for the rest), "
+        "zstd/lz4\n"
+        "chunks, message indexes, a summary and CRCs; rotates by size or time and stops cleanly before the "
+        "disk is\n"
         "full. Every completed chunk survives a crash.\n"
         "  nirtrack-record info FILE [--json]          topics, counts, rates, duration, compression\n"
         "  nirtrack-record recover FILE [--out FILE]   a valid indexed file from a truncated one\n"
@@ -238,7 +258,8 @@ int main(int argc, char** argv) {
     def.declare = [](ConfigSchema& s) { g_config.declare(s); };
     def.add_arguments = [](ArgParser& args, std::vector<std::string>& a) {
         args.alias_for_key("--out", "record.file", &a, "FILE", "exact path of the (first) file");
-        args.alias_for_key("--directory", "record.directory", &a, "DIR", "directory of automatically named files");
+        args.alias_for_key("--directory", "record.directory", &a, "DIR",
+                           "directory of automatically named files");
         args.alias_for_key("--compression", "record.compression", &a, "KIND", "lz4, zstd, none");
     };
     def.run = run;

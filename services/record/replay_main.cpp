@@ -7,13 +7,13 @@
 #include <memory>
 #include <thread>
 
-#include "nirtrack/record/message_codec.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/log.h"
 #include "nirtrack/common/signals.h"
 #include "nirtrack/dds/endpoint.h"
 #include "nirtrack/dds/service.h"
 #include "nirtrack/dds/topics.h"
+#include "nirtrack/record/message_codec.h"
 #include "nirtrack/record/player.h"
 
 using namespace nirtrack;
@@ -41,17 +41,23 @@ struct ReplayConfig {
         s.add("replay.rate", &rate, "speed factor: 2 = twice as fast, 0 = as fast as possible", 0.0, 1000.0);
         s.add("replay.loop", &loop, "start again at the end (samples then get new header.seq)");
         s.add("replay.start_s", &start_s, "skip this many seconds from the start of the recording", 0.0, 1e9);
-        s.add("replay.end_s", &end_s, "stop this many seconds after the start of the recording (0: at its end)", 0.0, 1e9);
+        s.add("replay.end_s", &end_s,
+              "stop this many seconds after the start of the recording (0: at its end)", 0.0, 1e9);
         s.add("replay.topics", &topics, "topics to republish (logical names); empty: every recorded topic");
-        s.add("replay.exclude_topics", &exclude_topics, "topics left out (e.g. tracking/markers, when re-running the tracker)");
-        s.add("replay.restamp", &restamp,
-              "shift every header.stamp_ns so the recording's first sample is now (default: original stamps)");
+        s.add("replay.exclude_topics", &exclude_topics,
+              "topics left out (e.g. tracking/markers, when re-running the tracker)");
+        s.add(
+            "replay.restamp", &restamp,
+            "shift every header.stamp_ns so the recording's first sample is now (default: original stamps)");
         s.add("replay.wait_for_readers", &wait_for_readers,
               "topics that must have a matched reader before the first sample is sent");
-        s.add("replay.wait_timeout_s", &wait_timeout_s, "give up waiting for those readers after this long", 0.0, 3600.0);
-        s.add("replay.start_delay_ms", &start_delay_ms, "pause after creating the writers, for discovery", 0, 60000);
+        s.add("replay.wait_timeout_s", &wait_timeout_s, "give up waiting for those readers after this long",
+              0.0, 3600.0);
+        s.add("replay.start_delay_ms", &start_delay_ms, "pause after creating the writers, for discovery", 0,
+              60000);
         s.add("replay.pace_by_stamp", &pace_by_stamp,
-              "pace by the samples' exposure stamps (publish_time) instead of when they were recorded (log_time)");
+              "pace by the samples' exposure stamps (publish_time) instead of when they were recorded "
+              "(log_time)");
     }
 };
 
@@ -62,10 +68,12 @@ using Publisher = std::function<bool(AnySample&, int64_t stamp_shift_ns)>;
 
 template <class T>
 Result<std::pair<std::unique_ptr<WriterBase>, Publisher>> make_publisher(Participant& p, const ReplayTopic& t,
-                                                                          bool assign_seq) {
+                                                                         bool assign_seq) {
     QosClass qos = QosClass::kStream;
-    if (const TopicInfo* info = find_topic(t.dds_topic)) qos = info->qos;
-    else if (!parse_qos_class(t.qos, qos)) qos = QosClass::kStream;
+    if (const TopicInfo* info = find_topic(t.dds_topic))
+        qos = info->qos;
+    else if (!parse_qos_class(t.qos, qos))
+        qos = QosClass::kStream;
     EndpointOptions eo;
     eo.assign_seq = assign_seq;
     auto w = Writer<T>::create(p, t.dds_topic, qos, eo);
@@ -97,7 +105,8 @@ int run(ServiceContext& ctx) {
     }
     for (const auto& n : player.notes()) log_warn(n);
 
-    using Factory = std::function<Result<std::pair<std::unique_ptr<WriterBase>, Publisher>>(Participant&, const ReplayTopic&, bool)>;
+    using Factory = std::function<Result<std::pair<std::unique_ptr<WriterBase>, Publisher>>(
+        Participant&, const ReplayTopic&, bool)>;
     std::map<std::string, Factory> by_type;
 #define NIRTRACK_REPLAY_FACTORY(scope, Name) by_type[#scope "::" #Name] = make_publisher<scope::Name>;
     NIRTRACK_FOR_EACH_MSG_TYPE(NIRTRACK_REPLAY_FACTORY)
@@ -117,8 +126,10 @@ int run(ServiceContext& ctx) {
     std::map<std::string, WriterBase*> writer_by_topic;
     std::string list;
     for (const ReplayTopic& t : player.topics()) {
-        const bool chosen = po.topics.empty() || std::find(po.topics.begin(), po.topics.end(), t.dds_topic) != po.topics.end();
-        const bool excluded = std::find(po.exclude_topics.begin(), po.exclude_topics.end(), t.dds_topic) != po.exclude_topics.end();
+        const bool chosen = po.topics.empty() ||
+                            std::find(po.topics.begin(), po.topics.end(), t.dds_topic) != po.topics.end();
+        const bool excluded = std::find(po.exclude_topics.begin(), po.exclude_topics.end(), t.dds_topic) !=
+                              po.exclude_topics.end();
         if (!chosen || excluded) continue;
         auto f = by_type.find(t.dds_type);
         if (f == by_type.end()) continue;
@@ -132,7 +143,8 @@ int run(ServiceContext& ctx) {
         writers.push_back(std::move(made->first));
         list += (list.empty() ? "" : ", ") + t.dds_topic;
     }
-    log_info("replaying " + c.file + " (" + list + ") at rate " + std::to_string(c.rate) + (c.loop ? ", looped" : ""));
+    log_info("replaying " + c.file + " (" + list + ") at rate " + std::to_string(c.rate) +
+             (c.loop ? ", looped" : ""));
     if (c.start_delay_ms > 0 && wait_for_stop(std::chrono::milliseconds(c.start_delay_ms))) return 0;
     for (const std::string& t : c.wait_for_readers) {
         auto it = writer_by_topic.find(t);
@@ -177,10 +189,10 @@ int run(ServiceContext& ctx) {
         return 1;
     }
     for (auto& w : writers) w->wait_for_acknowledgments(std::chrono::milliseconds(2000));
-    log_info("published " + std::to_string(result->published) + " samples in " + std::to_string(result->passes) +
-             " pass(es); " + std::to_string(result->decode_errors) + " did not decode" +
-             (result->last_error.empty() ? "" : " (last: " + result->last_error + ")") + ", " +
-             std::to_string(publish_failures) + " refused by DDS");
+    log_info("published " + std::to_string(result->published) + " samples in " +
+             std::to_string(result->passes) + " pass(es); " + std::to_string(result->decode_errors) +
+             " did not decode" + (result->last_error.empty() ? "" : " (last: " + result->last_error + ")") +
+             ", " + std::to_string(publish_failures) + " refused by DDS");
     ctx.status.set_count("replay.decode_errors", result->decode_errors);
     return result->decode_errors == 0 && publish_failures == 0 ? 0 : 1;
 }
@@ -191,7 +203,8 @@ int main(int argc, char** argv) {
     ServiceDefinition def;
     def.name = "nirtrack-replay";
     def.summary =
-        "The replayer: republishes the nirtrack topics of an MCAP recording (made by nirtrack-record) on DDS\n"
+        "The replayer: republishes the nirtrack topics of an MCAP recording (made by nirtrack-record) on "
+        "DDS\n"
         "with their original timing, seq numbers and stamps, so that services can be re-run on a recording:\n"
         "  nirtrack-replay FILE [--rate 2] [--loop] [--topics nir/image,...]\n"
         "Samples are decoded with the descriptors stored in the file. See docs/recording.md.";

@@ -8,25 +8,25 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <cstring>
 #include <cmath>
+#include <cstring>
 #include <mutex>
 #include <random>
 #include <thread>
 
-#include "nirtrack/sim/bench_outputs.h"
 #include "nirtrack/calibration/plenoptic_description_file.h"
-#include "nirtrack/common/image_file.h"
-#include "nirtrack/msg/image.h"
-#include "nirtrack/sim/gige_camera_server.h"
-#include "nirtrack/sim/nir_renderer.h"
 #include "nirtrack/common/clock.h"
+#include "nirtrack/common/image_file.h"
 #include "nirtrack/common/log.h"
 #include "nirtrack/common/pgm.h"
 #include "nirtrack/common/signals.h"
 #include "nirtrack/dds/endpoint.h"
 #include "nirtrack/dds/service.h"
 #include "nirtrack/geometry/msg_conversions.h"
+#include "nirtrack/msg/image.h"
+#include "nirtrack/sim/bench_outputs.h"
+#include "nirtrack/sim/gige_camera_server.h"
+#include "nirtrack/sim/nir_renderer.h"
 #include "nirtrack/sim/plenoptic_renderer.h"
 
 namespace {
@@ -48,42 +48,51 @@ struct SimOptions {
     std::string output_dir = "bench-out";
     bool raw_snapshot = true;
     double robot_rate_hz = 100.0;
-    double robot_noise_mm = 0.05;   // KUKA LWR 4+ repeatability
+    double robot_noise_mm = 0.05;  // KUKA LWR 4+ repeatability
     double tracker_rate_hz = 60.0;
-    double tracker_rms_mm = 0.35;   // NDI Polaris Hybrid
-    bool oracle_depth = false;      // stand-in for nirtrack-depth: true depth on plenoptic/depth
+    double tracker_rms_mm = 0.35;  // NDI Polaris Hybrid
+    bool oracle_depth = false;     // stand-in for nirtrack-depth: true depth on plenoptic/depth
     double oracle_depth_delay_ms = 150.0;
     double oracle_depth_noise_mm = 0.2;
     double oracle_depth_scale = 0.5;
-    std::string plenoptic_still;    // a real raw image served as the plenoptic camera's frames
+    std::string plenoptic_still;  // a real raw image served as the plenoptic camera's frames
 
     void declare(ConfigSchema& s) {
         scenario.declare(s);
-        s.add("sim.gige_cameras", &gige_cameras, "cameras served over GigE Vision: nir, plenoptic (empty: none)");
+        s.add("sim.gige_cameras", &gige_cameras,
+              "cameras served over GigE Vision: nir, plenoptic (empty: none)");
         s.add("sim.nir_address", &nir_address, "loopback address of the NIR camera");
         s.add("sim.plenoptic_address", &plenoptic_address, "loopback address of the plenoptic camera");
-        s.add("sim.nir_serial", &nir_serial, "serial number of the NIR camera (device id Aravis-Fake-<serial>)");
+        s.add("sim.nir_serial", &nir_serial,
+              "serial number of the NIR camera (device id Aravis-Fake-<serial>)");
         s.add("sim.plenoptic_serial", &plenoptic_serial, "serial number of the plenoptic camera");
         s.add("sim.plenoptic_still", &plenoptic_still,
-              "serve this image (PGM, PNG, TIFF; grey or colour, made grey) as every frame of the plenoptic camera instead "
-              "of rendering the bench -- a real camera's raw image (docs/depth.md); plenoptic/description is then not "
+              "serve this image (PGM, PNG, TIFF; grey or colour, made grey) as every frame of the plenoptic "
+              "camera instead "
+              "of rendering the bench -- a real camera's raw image (docs/depth.md); plenoptic/description is "
+              "then not "
               "published: give the depth service that camera's own description");
-        s.add("sim.publish_frames", &publish_frames, "also publish frames straight on nir/image and plenoptic/raw");
+        s.add("sim.publish_frames", &publish_frames,
+              "also publish frames straight on nir/image and plenoptic/raw");
         s.add("sim.references", &references, "publish sim/robot, sim/optical_tracker, sim/ground_truth");
         s.add("sim.output_dir", &output_dir, "where plenoptic_description.yaml and truth.yaml are written");
         s.add("sim.raw_snapshot", &raw_snapshot,
-              "also write plenoptic_raw.pgm and plenoptic_raw_depth.pgm (raw frame at t = 0 and its true z, 0.01 mm)");
+              "also write plenoptic_raw.pgm and plenoptic_raw_depth.pgm (raw frame at t = 0 and its true z, "
+              "0.01 mm)");
         s.add("sim.robot_rate_hz", &robot_rate_hz, "robot reference rate, Hz (paper: 100)", 1.0, 1000.0);
         s.add("sim.robot_noise_mm", &robot_noise_mm, "robot repeatability, mm rms (paper: 0.05)", 0.0, 5.0);
         s.add("sim.tracker_rate_hz", &tracker_rate_hz, "optical tracker rate, Hz (paper: 60)", 1.0, 1000.0);
-        s.add("sim.tracker_rms_mm", &tracker_rms_mm, "optical tracker accuracy, mm rms (paper: 0.35)", 0.0, 5.0);
-        s.add("sim.oracle_depth", &oracle_depth,
-              "publish the true depth on plenoptic/depth at the plenoptic rate (stand-in for nirtrack-depth)");
+        s.add("sim.tracker_rms_mm", &tracker_rms_mm, "optical tracker accuracy, mm rms (paper: 0.35)", 0.0,
+              5.0);
+        s.add(
+            "sim.oracle_depth", &oracle_depth,
+            "publish the true depth on plenoptic/depth at the plenoptic rate (stand-in for nirtrack-depth)");
         s.add("sim.oracle_depth_delay_ms", &oracle_depth_delay_ms,
               "oracle depth: published this long after its exposure (emulated computation)", 0.0, 5000.0);
-        s.add("sim.oracle_depth_noise_mm", &oracle_depth_noise_mm, "oracle depth: Gaussian noise per pixel, mm", 0.0, 10.0);
-        s.add("sim.oracle_depth_scale", &oracle_depth_scale, "oracle depth: grid size relative to the virtual image",
-              0.05, 1.0);
+        s.add("sim.oracle_depth_noise_mm", &oracle_depth_noise_mm,
+              "oracle depth: Gaussian noise per pixel, mm", 0.0, 10.0);
+        s.add("sim.oracle_depth_scale", &oracle_depth_scale,
+              "oracle depth: grid size relative to the virtual image", 0.05, 1.0);
     }
     Status validate() const {
         if (Status st = scenario.validate(); !st) return st;
@@ -94,7 +103,9 @@ struct SimOptions {
         }
         for (const auto& p : scenario.board_poses) {
             Transform t;
-            if (!parse_pose(p, t)) return Status::error("board.poses: '" + p + "' is not 'x y z rx ry rz' (optionally + 'hold S', S > 0 seconds)");
+            if (!parse_pose(p, t))
+                return Status::error("board.poses: '" + p +
+                                     "' is not 'x y z rx ry rz' (optionally + 'hold S', S > 0 seconds)");
         }
         return Status::ok();
     }
@@ -104,9 +115,15 @@ struct SimOptions {
 struct SimClock {
     int64_t start_wall_ns = 0;
     double speed = 1.0;
-    double t_of_wall(int64_t wall_ns) const { return static_cast<double>(wall_ns - start_wall_ns) * 1e-9 * speed; }
-    int64_t stamp_of_t(double t_s) const { return start_wall_ns + static_cast<int64_t>(std::llround(t_s * 1e9)); }
-    int64_t wall_of_t(double t_s) const { return start_wall_ns + static_cast<int64_t>(std::llround(t_s * 1e9 / speed)); }
+    double t_of_wall(int64_t wall_ns) const {
+        return static_cast<double>(wall_ns - start_wall_ns) * 1e-9 * speed;
+    }
+    int64_t stamp_of_t(double t_s) const {
+        return start_wall_ns + static_cast<int64_t>(std::llround(t_s * 1e9));
+    }
+    int64_t wall_of_t(double t_s) const {
+        return start_wall_ns + static_cast<int64_t>(std::llround(t_s * 1e9 / speed));
+    }
 };
 
 // Trigger time of a served frame on the simulation clock. Free running, the
@@ -132,16 +149,17 @@ void copy_region(const std::vector<uint8_t>& full, int full_w, int full_h, const
             if (r.bytes_per_pixel == 1) {
                 r.data[static_cast<size_t>(y) * r.width_px + x] = src[sx];
             } else {
-                const uint16_t v = static_cast<uint16_t>(src[sx] * 257);  // 8-bit sensor model, 16-bit container
+                const uint16_t v =
+                    static_cast<uint16_t>(src[sx] * 257);  // 8-bit sensor model, 16-bit container
                 std::memcpy(r.data + (static_cast<size_t>(y) * r.width_px + x) * 2, &v, 2);
             }
         }
     }
 }
 
-GigeCameraOptions camera_options(const std::string& address, const std::string& serial, const std::string& model,
-                                 const std::string& info, int width_px, int height_px, double wall_rate_hz,
-                                 double exposure_us, double gain) {
+GigeCameraOptions camera_options(const std::string& address, const std::string& serial,
+                                 const std::string& model, const std::string& info, int width_px,
+                                 int height_px, double wall_rate_hz, double exposure_us, double gain) {
     GigeCameraOptions go;
     go.address = address;
     go.serial = serial;
@@ -156,7 +174,8 @@ GigeCameraOptions camera_options(const std::string& address, const std::string& 
 }
 
 // A mono8 frame message for the direct-publishing path, pixels allocated once.
-msg::Image mono8_frame(const std::string& camera, int width_px, int height_px, double exposure_us, double gain) {
+msg::Image mono8_frame(const std::string& camera, int width_px, int height_px, double exposure_us,
+                       double gain) {
     msg::Image image;
     image.camera(camera);
     image.header().frame_id(camera);
@@ -170,8 +189,8 @@ msg::Image mono8_frame(const std::string& camera, int width_px, int height_px, d
     return image;
 }
 
-msg::GroundTruth ground_truth(const Rig& rig, const SceneState& scene, const NirFrameTruth& truth, int64_t stamp,
-                              uint64_t nir_seq) {
+msg::GroundTruth ground_truth(const Rig& rig, const SceneState& scene, const NirFrameTruth& truth,
+                              int64_t stamp, uint64_t nir_seq) {
     msg::GroundTruth gt;
     gt.header().stamp_ns(stamp);
     gt.header().frame_id("world");
@@ -184,7 +203,8 @@ msg::GroundTruth ground_truth(const Rig& rig, const SceneState& scene, const Nir
         g.id(m.id);
         g.position_world_mm(to_msg(scene.markers[k].position_world_mm));
         g.position_nir_mm(to_msg(m.position_nir_mm));
-        g.position_plenoptic_mm(to_msg(Eigen::Vector3d(plenoptic_T_world * scene.markers[k].position_world_mm)));
+        g.position_plenoptic_mm(
+            to_msg(Eigen::Vector3d(plenoptic_T_world * scene.markers[k].position_world_mm)));
         g.u_px(m.pixel.x());
         g.v_px(m.pixel.y());
         g.in_view(m.in_view);
@@ -210,8 +230,10 @@ int run(ServiceContext& ctx, const SimOptions& o) {
 
     // Files for the other services and the tests.
     const msg::PlenopticDescription description = plenoptic_description(rig, &s);
-    for (const auto& [name, text] : {std::pair{std::string("plenoptic_description.yaml"), calibration::plenoptic_description_yaml(description, "nirtrack-sim")},
-                                     std::pair{std::string("truth.yaml"), truth_yaml(rig, s)}}) {
+    for (const auto& [name, text] :
+         {std::pair{std::string("plenoptic_description.yaml"),
+                    calibration::plenoptic_description_yaml(description, "nirtrack-sim")},
+          std::pair{std::string("truth.yaml"), truth_yaml(rig, s)}}) {
         if (Status st = write_text_file(o.output_dir + "/" + name, text); !st) {
             log_error(st.message());
             return 1;
@@ -221,7 +243,8 @@ int run(ServiceContext& ctx, const SimOptions& o) {
         log_error(st.message());
         return 1;
     }
-    log_info("wrote " + o.output_dir + "/plenoptic_description.yaml, truth.yaml, calibration/ and fixture.yaml");
+    log_info("wrote " + o.output_dir +
+             "/plenoptic_description.yaml, truth.yaml, calibration/ and fixture.yaml");
     if (o.raw_snapshot) {
         // One raw frame as a file (nirtrack-depth export, inspection) and its
         // true depth per pixel (16 bit, 0.01 mm; 0 = nothing hit).
@@ -231,7 +254,8 @@ int run(ServiceContext& ctx, const SimOptions& o) {
         raw.height = depth.height = renderer.height();
         raw.data.resize(static_cast<size_t>(raw.width) * raw.height);
         std::vector<float> z;
-        renderer.render(scene_at(s, rig, 0.0), s.plenoptic_exposure_us, s.plenoptic_gain, 0, raw.data.data(), raw.width, &z);
+        renderer.render(scene_at(s, rig, 0.0), s.plenoptic_exposure_us, s.plenoptic_gain, 0, raw.data.data(),
+                        raw.width, &z);
         depth.bytes_per_pixel = 2;
         depth.data.resize(z.size() * 2);
         for (size_t i = 0; i < z.size(); ++i) {
@@ -239,7 +263,8 @@ int run(ServiceContext& ctx, const SimOptions& o) {
             const auto z16 = static_cast<uint16_t>(std::lround(v));
             std::memcpy(&depth.data[2 * i], &z16, 2);
         }
-        for (const auto& [name, img] : {std::pair{"/plenoptic_raw.pgm", &raw}, std::pair{"/plenoptic_raw_depth.pgm", &depth}}) {
+        for (const auto& [name, img] :
+             {std::pair{"/plenoptic_raw.pgm", &raw}, std::pair{"/plenoptic_raw_depth.pgm", &depth}}) {
             if (Status st = write_pgm(o.output_dir + name, *img); !st) {
                 log_error(st.message());
                 return 1;
@@ -266,7 +291,8 @@ int run(ServiceContext& ctx, const SimOptions& o) {
 
     std::unique_ptr<Writer<msg::PlenopticDescription>> description_writer;
     if (still.data.empty()) {
-        auto w = Writer<msg::PlenopticDescription>::create(ctx.participant, "plenoptic/description", QosClass::kState);
+        auto w = Writer<msg::PlenopticDescription>::create(ctx.participant, "plenoptic/description",
+                                                           QosClass::kState);
         if (!w) return log_error(w.message()), 1;
         description_writer = std::move(*w);
         msg::PlenopticDescription d = description;
@@ -280,7 +306,8 @@ int run(ServiceContext& ctx, const SimOptions& o) {
     if (o.references) {
         auto a = Writer<msg::GroundTruth>::create(ctx.participant, "sim/ground_truth", QosClass::kBench);
         auto b = Writer<msg::RobotPose>::create(ctx.participant, "sim/robot", QosClass::kBench);
-        auto c = Writer<msg::OpticalTrackerPose>::create(ctx.participant, "sim/optical_tracker", QosClass::kBench);
+        auto c =
+            Writer<msg::OpticalTrackerPose>::create(ctx.participant, "sim/optical_tracker", QosClass::kBench);
         if (!a || !b || !c) return log_error("cannot create the sim/* writers"), 1;
         truth_writer = std::move(*a);
         robot_writer = std::move(*b);
@@ -305,12 +332,14 @@ int run(ServiceContext& ctx, const SimOptions& o) {
     // delays the next: the bench then serves fewer frames than configured
     // (the tissue patch's plenoptic image is the heaviest, ~60 ms on one core
     // of the 2-core VM: render_bench). Counted, and warned once per camera.
-    auto account_render = [&ctx](const char* camera, int64_t started_ns, const FrameRequest& r, std::atomic<bool>& warned) {
+    auto account_render = [&ctx](const char* camera, int64_t started_ns, const FrameRequest& r,
+                                 std::atomic<bool>& warned) {
         const double took_us = 1e-3 * static_cast<double>(monotonic_ns() - started_ns);
         if (r.triggered || r.frame_period_us <= 0 || took_us <= r.frame_period_us) return;
         ctx.status.add_count(std::string("camera.") + camera + ".render_overruns");
         if (!warned.exchange(true)) {
-            log_warn(std::string(camera) + " camera: a frame took " + std::to_string(std::lround(took_us / 1000)) +
+            log_warn(std::string(camera) + " camera: a frame took " +
+                     std::to_string(std::lround(took_us / 1000)) +
                      " ms to render, longer than its frame period of " +
                      std::to_string(std::lround(r.frame_period_us / 1000)) +
                      " ms; the bench serves fewer frames than configured (counter camera." + camera +
@@ -321,25 +350,29 @@ int run(ServiceContext& ctx, const SimOptions& o) {
 
     // GigE Vision cameras.
     std::vector<std::unique_ptr<GigeCameraServer>> servers;
-    auto has = [&](const char* name) { return std::find(o.gige_cameras.begin(), o.gige_cameras.end(), name) != o.gige_cameras.end(); };
+    auto has = [&](const char* name) {
+        return std::find(o.gige_cameras.begin(), o.gige_cameras.end(), name) != o.gige_cameras.end();
+    };
     std::unique_ptr<NirRenderer> gige_nir;
     std::unique_ptr<PlenopticRenderer> gige_plenoptic;
     std::vector<uint8_t> nir_full(static_cast<size_t>(rig.nir.width_px) * rig.nir.height_px);
-    std::vector<uint8_t> plen_full(static_cast<size_t>(rig.plenoptic.sensor_width_px) * rig.plenoptic.sensor_height_px);
-    const std::string info = "scenario seed " + std::to_string(s.seed) + ", " + s.motion_path + ", " + s.occlusion;
+    std::vector<uint8_t> plen_full(static_cast<size_t>(rig.plenoptic.sensor_width_px) *
+                                   rig.plenoptic.sensor_height_px);
+    const std::string info =
+        "scenario seed " + std::to_string(s.seed) + ", " + s.motion_path + ", " + s.occlusion;
     if (has("nir")) {
         gige_nir = std::make_unique<NirRenderer>(s, rig);
-        const GigeCameraOptions go = camera_options(o.nir_address, o.nir_serial, "bench-nir", info, rig.nir.width_px,
-                                                    rig.nir.height_px, s.nir_rate_hz * s.speed_factor,
-                                                    s.nir_exposure_us, s.nir_gain);
+        const GigeCameraOptions go =
+            camera_options(o.nir_address, o.nir_serial, "bench-nir", info, rig.nir.width_px,
+                           rig.nir.height_px, s.nir_rate_hz * s.speed_factor, s.nir_exposure_us, s.nir_gain);
         auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
             const int64_t started = monotonic_ns();
             const double t_end = frame_end_time(clock, r);
             const double t = t_end - 0.5e-6 * r.exposure_us;  // exposure middle
             const SceneState scene = scene_at(s, rig, t);
-            const NirFrameTruth truth = gige_nir->render(scene, r.exposure_us, r.gain,
-                                                         static_cast<uint64_t>(std::llround(t_end * s.nir_rate_hz)),
-                                                         nir_full.data(), rig.nir.width_px);
+            const NirFrameTruth truth = gige_nir->render(
+                scene, r.exposure_us, r.gain, static_cast<uint64_t>(std::llround(t_end * s.nir_rate_hz)),
+                nir_full.data(), rig.nir.width_px);
             copy_region(nir_full, rig.nir.width_px, rig.nir.height_px, r);
             ctx.status.add_count("camera.nir.frames_served");
             const int64_t stamp = clock.stamp_of_t(t);
@@ -351,9 +384,9 @@ int run(ServiceContext& ctx, const SimOptions& o) {
         servers.push_back(std::move(*server));
     }
     if (has("plenoptic") && !still.data.empty()) {
-        const GigeCameraOptions go = camera_options(o.plenoptic_address, o.plenoptic_serial, "still-plenoptic", o.plenoptic_still,
-                                                    still.width, still.height, s.plenoptic_rate_hz * s.speed_factor,
-                                                    s.plenoptic_exposure_us, s.plenoptic_gain);
+        const GigeCameraOptions go = camera_options(
+            o.plenoptic_address, o.plenoptic_serial, "still-plenoptic", o.plenoptic_still, still.width,
+            still.height, s.plenoptic_rate_hz * s.speed_factor, s.plenoptic_exposure_us, s.plenoptic_gain);
         auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
             const double t_end = frame_end_time(clock, r);
             copy_region(still.data, still.width, still.height, r);
@@ -364,17 +397,17 @@ int run(ServiceContext& ctx, const SimOptions& o) {
         servers.push_back(std::move(*server));
     } else if (has("plenoptic")) {
         gige_plenoptic = std::make_unique<PlenopticRenderer>(s, rig);
-        const GigeCameraOptions go = camera_options(
-            o.plenoptic_address, o.plenoptic_serial, "bench-plenoptic-" + s.plenoptic_preset, info,
-            rig.plenoptic.sensor_width_px, rig.plenoptic.sensor_height_px, s.plenoptic_rate_hz * s.speed_factor,
-            s.plenoptic_exposure_us, s.plenoptic_gain);
+        const GigeCameraOptions go =
+            camera_options(o.plenoptic_address, o.plenoptic_serial, "bench-plenoptic-" + s.plenoptic_preset,
+                           info, rig.plenoptic.sensor_width_px, rig.plenoptic.sensor_height_px,
+                           s.plenoptic_rate_hz * s.speed_factor, s.plenoptic_exposure_us, s.plenoptic_gain);
         auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
             const int64_t started = monotonic_ns();
             const double t_end = frame_end_time(clock, r);
             const double t = t_end - 0.5e-6 * r.exposure_us;  // exposure middle
             gige_plenoptic->render(scene_at(s, rig, t), r.exposure_us, r.gain,
-                                   static_cast<uint64_t>(std::llround(t_end * s.plenoptic_rate_hz)), plen_full.data(),
-                                   rig.plenoptic.sensor_width_px);
+                                   static_cast<uint64_t>(std::llround(t_end * s.plenoptic_rate_hz)),
+                                   plen_full.data(), rig.plenoptic.sensor_width_px);
             copy_region(plen_full, rig.plenoptic.sensor_width_px, rig.plenoptic.sensor_height_px, r);
             ctx.status.add_count("camera.plenoptic.frames_served");
             account_render("plenoptic", started, r, plenoptic_overrun_warned);
@@ -411,16 +444,20 @@ int run(ServiceContext& ctx, const SimOptions& o) {
         direct_nir = std::make_unique<NirRenderer>(s, rig);
         plenoptic_thread = std::thread([&] {
             PlenopticRenderer renderer(s, rig);
-            msg::Image image = still.data.empty() ? mono8_frame("plenoptic", rig.plenoptic.sensor_width_px, rig.plenoptic.sensor_height_px,
+            msg::Image image = still.data.empty() ? mono8_frame("plenoptic", rig.plenoptic.sensor_width_px,
+                                                                rig.plenoptic.sensor_height_px,
                                                                 s.plenoptic_exposure_us, s.plenoptic_gain)
-                                                  : mono8_frame("plenoptic", still.width, still.height, s.plenoptic_exposure_us,
-                                                                s.plenoptic_gain);
+                                                  : mono8_frame("plenoptic", still.width, still.height,
+                                                                s.plenoptic_exposure_us, s.plenoptic_gain);
             if (!still.data.empty()) image.data() = still.data;
             for (uint64_t k = 0; !stop_requested(); ++k) {
                 const double t = k / s.plenoptic_rate_hz;
-                const int64_t wall = clock.wall_of_t(t + 1e-6 * s.plenoptic_exposure_us);  // after its exposure
-                if (wait_for_stop(std::chrono::nanoseconds(std::max<int64_t>(0, wall - realtime_ns())))) break;
-                const uint64_t due_k = static_cast<uint64_t>(std::max(0.0, std::floor(clock.t_of_wall(realtime_ns()) * s.plenoptic_rate_hz)));
+                const int64_t wall =
+                    clock.wall_of_t(t + 1e-6 * s.plenoptic_exposure_us);  // after its exposure
+                if (wait_for_stop(std::chrono::nanoseconds(std::max<int64_t>(0, wall - realtime_ns()))))
+                    break;
+                const uint64_t due_k = static_cast<uint64_t>(
+                    std::max(0.0, std::floor(clock.t_of_wall(realtime_ns()) * s.plenoptic_rate_hz)));
                 if (due_k > k + 1) {  // rendering fell behind: skip to the frame due now
                     ctx.status.add_count("plenoptic.frames_skipped", due_k - k);
                     k = due_k - 1;
@@ -428,8 +465,8 @@ int run(ServiceContext& ctx, const SimOptions& o) {
                 }
                 const double te = t + 0.5e-6 * s.plenoptic_exposure_us;
                 if (still.data.empty()) {
-                    renderer.render(scene_at(s, rig, te), s.plenoptic_exposure_us, s.plenoptic_gain, k, image.data().data(),
-                                    rig.plenoptic.sensor_width_px);
+                    renderer.render(scene_at(s, rig, te), s.plenoptic_exposure_us, s.plenoptic_gain, k,
+                                    image.data().data(), rig.plenoptic.sensor_width_px);
                 }
                 image.header().stamp_ns(clock.stamp_of_t(te));
                 image.device_stamp_ns(clock.stamp_of_t(te));
@@ -495,18 +532,21 @@ int run(ServiceContext& ctx, const SimOptions& o) {
 
     // Reference streams (and direct NIR frames) on the simulation clock.
     std::mt19937_64 rng(static_cast<uint64_t>(s.seed) * 977 + 5);
-    const Transform world_T_tracker = geometry::look_at(kWorkCenter + Eigen::Vector3d(-300, 0, 600), kWorkCenter, {1, 0, 0});
+    const Transform world_T_tracker =
+        geometry::look_at(kWorkCenter + Eigen::Vector3d(-300, 0, 600), kWorkCenter, {1, 0, 0});
     const Transform tracker_T_world = world_T_tracker.inverse();
     uint64_t robot_k = 0, tracker_k = 0, nir_k = 0;
     msg::Image nir_image;
-    if (direct_nir) nir_image = mono8_frame("nir", rig.nir.width_px, rig.nir.height_px, s.nir_exposure_us, s.nir_gain);
+    if (direct_nir)
+        nir_image = mono8_frame("nir", rig.nir.width_px, rig.nir.height_px, s.nir_exposure_us, s.nir_gain);
     for (;;) {
         const double t_robot = robot_k / o.robot_rate_hz;
         const double t_tracker = tracker_k / o.tracker_rate_hz;
         // A frame exists only once its exposure has ended: published then (stamped at its middle).
         const double t_nir_start = nir_k / s.nir_rate_hz;
         const double t_nir = direct_nir ? t_nir_start + 1e-6 * s.nir_exposure_us : 1e300;
-        const double t_next = std::min({o.references ? t_robot : 1e300, o.references ? t_tracker : 1e300, t_nir});
+        const double t_next =
+            std::min({o.references ? t_robot : 1e300, o.references ? t_tracker : 1e300, t_nir});
         if (s.duration_s > 0 && t_next > s.duration_s) break;
         if (t_next >= 1e300) {
             if (wait_for_stop(std::chrono::milliseconds(200))) break;
@@ -518,7 +558,8 @@ int run(ServiceContext& ctx, const SimOptions& o) {
             msg::RobotPose pose;
             pose.header().stamp_ns(clock.stamp_of_t(t_robot));
             pose.header().frame_id("world");
-            pose.base_T_tool(to_msg(noisy_pose(scene_at(s, rig, t_robot).world_T_tool, o.robot_noise_mm, rng), "world", "tool/fixture"));
+            pose.base_T_tool(to_msg(noisy_pose(scene_at(s, rig, t_robot).world_T_tool, o.robot_noise_mm, rng),
+                                    "world", "tool/fixture"));
             robot_writer->write(pose);
             ++robot_k;
         } else if (o.references && t_next == t_tracker) {
@@ -531,8 +572,9 @@ int run(ServiceContext& ctx, const SimOptions& o) {
                                  (scene.shaft_present && min_visibility.load() < 0.5);
             pose.visible(!covered);
             if (!covered) {
-                pose.tracker_T_tool(to_msg(noisy_pose(tracker_T_world * scene.world_T_tool, o.tracker_rms_mm, rng),
-                                           "optical_tracker", "tool/fixture"));
+                pose.tracker_T_tool(
+                    to_msg(noisy_pose(tracker_T_world * scene.world_T_tool, o.tracker_rms_mm, rng),
+                           "optical_tracker", "tool/fixture"));
                 pose.rms_mm(o.tracker_rms_mm);
             }
             tracker_writer->write(pose);
@@ -541,7 +583,8 @@ int run(ServiceContext& ctx, const SimOptions& o) {
             // A camera never lags: when rendering fell more than a frame
             // behind, the frames in between are skipped (counted), as a host
             // that cannot keep up loses frames of a free-running camera.
-            const uint64_t due_k = static_cast<uint64_t>(std::max(0.0, std::floor(clock.t_of_wall(realtime_ns()) * s.nir_rate_hz)));
+            const uint64_t due_k = static_cast<uint64_t>(
+                std::max(0.0, std::floor(clock.t_of_wall(realtime_ns()) * s.nir_rate_hz)));
             if (due_k > nir_k + 1) {
                 ctx.status.add_count("nir.frames_skipped", due_k - nir_k);
                 nir_k = due_k;

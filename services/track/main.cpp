@@ -42,172 +42,267 @@ struct TrackOptions {
         FusionParams& f = p.fusion;
         s.add("track.image_topic", &image_topic, "NIR frames to track");
         s.add("track.depth_topic", &depth_topic, "organized depth frames (plenoptic frame)");
-        s.add("track.mode", &p.mode, "fused: 3D Kalman with late depth at its exposure time; hybrid: paper eq. 4 "
-                                     "(latest z, x/y per frame); full_3d: markers once per depth frame",
-              {{"fused", TrackMode::kFused}, {"hybrid", TrackMode::kHybrid}, {"full_3d", TrackMode::kFull3d}});
+        s.add(
+            "track.mode", &p.mode,
+            "fused: 3D Kalman with late depth at its exposure time; hybrid: paper eq. 4 "
+            "(latest z, x/y per frame); full_3d: markers once per depth frame",
+            {{"fused", TrackMode::kFused}, {"hybrid", TrackMode::kHybrid}, {"full_3d", TrackMode::kFull3d}});
         s.add("track.reacquire", &p.reacquire,
-              "auto: a marker that reappears is re-acquired by itself (a tool's once its layout confirms it, one on "
+              "auto: a marker that reappears is re-acquired by itself (a tool's once its layout confirms it, "
+              "one on "
               "no tool once no hidden marker could be it); confirm: it stays MARKER_CANDIDATE until a "
               "TRACKER_CONFIRM command (nirtrack track confirm --id N) says it is that marker",
               {{"auto", Reacquire::kAuto}, {"confirm", Reacquire::kConfirm}});
-        s.add("track.init", &p.init, "auto: start a marker on every blob of the first frame that has any; "
-                                     "command: only tracking/commands start markers",
+        s.add("track.init", &p.init,
+              "auto: start a marker on every blob of the first frame that has any; "
+              "command: only tracking/commands start markers",
               {{"auto", TrackInit::kAuto}, {"command", TrackInit::kCommand}});
         s.add("track.predict_to_publish", &p.predict_to_publish,
-              "fused: predict positions to the publish time (MarkerArray.predicted_stamp_ns) instead of the exposure");
+              "fused: predict positions to the publish time (MarkerArray.predicted_stamp_ns) instead of the "
+              "exposure");
         s.add("track.predict_z_from_pose", &p.predict_z_from_pose,
-              "predict_to_publish: a tool marker's z extrapolated with its smoothed pose z's velocity, not the 3D filter's");
+              "predict_to_publish: a tool marker's z extrapolated with its smoothed pose z's velocity, not "
+              "the 3D filter's");
         s.add("track.max_markers", &t.max_markers, "most markers tracked at once", 1, 256);
-        s.add("track.tool_file", &tool_file, "fixture definitions (YAML, see docs/tracking.md); empty: no tools");
+        s.add("track.tool_file", &tool_file,
+              "fixture definitions (YAML, see docs/tracking.md); empty: no tools");
         s.add("calibration.files", &calibration_files,
               "calibration files read at start (OpenCV YAML: camera intrinsics, registrations)");
-        s.add("calibration.topics", &use_calibration_topics, "also take calibration from the durable calibration/* topics");
+        s.add("calibration.topics", &use_calibration_topics,
+              "also take calibration from the durable calibration/* topics");
         s.add("calibration.camera", &p.camera, "calibration/camera key of the NIR camera");
-        s.add("calibration.plenoptic_registration", &p.plenoptic_registration, "registration name of nir_T_plenoptic");
+        s.add("calibration.plenoptic_registration", &p.plenoptic_registration,
+              "registration name of nir_T_plenoptic");
         s.add("calibration.base_registration", &p.base_registration,
               "registration giving base_T_nir for position_base_mm (empty: none)");
         s.add("blob.gray_min", &b.gray_min, "lowest gray level of a marker pixel (paper: 100)", 1, 255);
         s.add("blob.gray_max", &b.gray_max, "highest gray level of a marker pixel (paper: 255)", 1, 255);
         s.add("blob.area_min_px", &b.area_min_px, "size test: smallest blob, pixels", 1, 1000000);
         s.add("blob.area_max_px", &b.area_max_px, "size test: largest blob, pixels", 1, 1000000);
-        s.add("blob.ellipse_tolerance", &b.ellipse_tolerance, "ellipse test: |area / ellipse area - 1| limit", 0.01, 2.0);
-        s.add("blob.max_axis_ratio", &b.max_axis_ratio, "ellipse test: longest / shortest axis limit", 1.0, 100.0);
-        s.add("blob.centroid_margin_px", &b.centroid_margin_px, "centroid window radius: the blob's equivalent radius plus this, px", 0, 64);
-        s.add("blob.background_plane", &b.background_plane, "background under a blob: a plane fitted to a ring around it (false: the ring's median)");
-        s.add("blob.background_annulus", &b.background_annulus, "... that ring a circle about the centre estimate, "
-                                                                "refitted at each re-centring (false: a box around "
-                                                                "the blob, fitted once)");
-        s.add("blob.background_model", &b.background_model, "measure a blob against a per-pixel model of the static "
-                                                            "background (what each pixel showed uncovered) where it saw "
-                                                            "the whole window and still fits (else the plane)");
-        s.add("blob.background_model_band_px", &b.background_model_band_px, "... learned in a band this wide outside each "
-                                                                             "blob's background radius, px", 1, 256);
+        s.add("blob.ellipse_tolerance", &b.ellipse_tolerance, "ellipse test: |area / ellipse area - 1| limit",
+              0.01, 2.0);
+        s.add("blob.max_axis_ratio", &b.max_axis_ratio, "ellipse test: longest / shortest axis limit", 1.0,
+              100.0);
+        s.add("blob.centroid_margin_px", &b.centroid_margin_px,
+              "centroid window radius: the blob's equivalent radius plus this, px", 0, 64);
+        s.add("blob.background_plane", &b.background_plane,
+              "background under a blob: a plane fitted to a ring around it (false: the ring's median)");
+        s.add("blob.background_annulus", &b.background_annulus,
+              "... that ring a circle about the centre estimate, "
+              "refitted at each re-centring (false: a box around "
+              "the blob, fitted once)");
+        s.add("blob.background_model", &b.background_model,
+              "measure a blob against a per-pixel model of the static "
+              "background (what each pixel showed uncovered) where it saw "
+              "the whole window and still fits (else the plane)");
+        s.add("blob.background_model_band_px", &b.background_model_band_px,
+              "... learned in a band this wide outside each "
+              "blob's background radius, px",
+              1, 256);
         s.add("blob.background_model_max_age_frames", &b.background_model_max_age_frames,
               "... a pixel counts as seen for this many frames after its last view", 1, 1000000);
-        s.add("blob.background_model_views", &b.background_model_views, "... views averaged per pixel (then an "
-                                                                        "exponential mean with this time constant)", 1, 255);
+        s.add("blob.background_model_views", &b.background_model_views,
+              "... views averaged per pixel (then an "
+              "exponential mean with this time constant)",
+              1, 255);
         s.add("blob.background_model_max_rms_ratio", &b.background_model_max_rms_ratio,
-              "... used only where its residual on the blob's ring is at most this times the plane's", 1.0, 10.0);
+              "... used only where its residual on the blob's ring is at most this times the plane's", 1.0,
+              10.0);
         s.add("blob.background_model_extent_factor", &b.background_model_extent_factor,
-              "a blob's tails reach this many times its rms radius: the model does not learn inside", 1.0, 20.0);
-        s.add("blob.shot_noise_dn", &b.shot_noise_dn, "pixel noise variance per DN of signal (centre covariance)", 0.0, 10.0);
+              "a blob's tails reach this many times its rms radius: the model does not learn inside", 1.0,
+              20.0);
+        s.add("blob.shot_noise_dn", &b.shot_noise_dn,
+              "pixel noise variance per DN of signal (centre covariance)", 0.0, 10.0);
         s.add("tracker.gate_sigma", &t.gate_sigma, "association gate, Mahalanobis distance", 1.0, 50.0);
-        s.add("tracker.search_min_half_px", &t.search_min_half_px, "smallest search half size, px", 4.0, 1000.0);
-        s.add("tracker.search_max_half_px", &t.search_max_half_px, "largest search half size, px", 4.0, 2000.0);
-        s.add("tracker.lost_search_half_px", &t.lost_search_half_px, "LOST: re-search box half size around the last "
-                                                                      "seen position, px", 4.0, 2000.0);
-        s.add("tracker.occluded_max_frames", &t.occluded_max_frames, "unseen frames before OCCLUDED becomes LOST", 0, 100000);
+        s.add("tracker.search_min_half_px", &t.search_min_half_px, "smallest search half size, px", 4.0,
+              1000.0);
+        s.add("tracker.search_max_half_px", &t.search_max_half_px, "largest search half size, px", 4.0,
+              2000.0);
+        s.add("tracker.lost_search_half_px", &t.lost_search_half_px,
+              "LOST: re-search box half size around the last "
+              "seen position, px",
+              4.0, 2000.0);
+        s.add("tracker.occluded_max_frames", &t.occluded_max_frames,
+              "unseen frames before OCCLUDED becomes LOST", 0, 100000);
         s.add("tracker.accel_px_s2", &t.accel_px_s2, "2D motion model: acceleration noise, px/s^2", 1.0, 1e7);
-        s.add("tracker.size_ratio_min", &t.size_ratio_min, "size test: blob area / marker area lower limit", 0.0, 1.0);
-        s.add("tracker.size_ratio_max", &t.size_ratio_max, "size test: blob area / marker area upper limit", 1.0, 100.0);
-        s.add("tracker.partial_area_ratio", &t.partial_area_ratio, "blobs below this fraction of the marker's area are "
-                                                                  "partly hidden: centre trusted less", 0.0, 1.0);
-        s.add("tracker.neighbour_scale_px", &t.neighbour_scale_px,
-              "a hidden marker moves as the markers seen near it do, weighted by exp(-d^2 / 2 s^2) of their distance "
-              "d, px (0: it coasts on its own fading velocity)", 0.0, 1e5);
-        s.add("tracker.size_ratio_min_hidden", &t.size_ratio_min_hidden,
-              "an OCCLUDED or LOST marker takes a blob down to this share of its running area (one coming out from "
-              "under blood, tissue or an instrument is small at first)", 0.0, 1.0);
-        s.add("tracker.occluded_velocity_decay", &t.occluded_velocity_decay, "OCCLUDED: velocity factor per unseen frame",
+        s.add("tracker.size_ratio_min", &t.size_ratio_min, "size test: blob area / marker area lower limit",
               0.0, 1.0);
-        s.add("tracker.click_search_half_px", &t.click_search_half_px, "add-at-pixel: search half size, px", 2.0, 500.0);
+        s.add("tracker.size_ratio_max", &t.size_ratio_max, "size test: blob area / marker area upper limit",
+              1.0, 100.0);
+        s.add("tracker.partial_area_ratio", &t.partial_area_ratio,
+              "blobs below this fraction of the marker's area are "
+              "partly hidden: centre trusted less",
+              0.0, 1.0);
+        s.add("tracker.neighbour_scale_px", &t.neighbour_scale_px,
+              "a hidden marker moves as the markers seen near it do, weighted by exp(-d^2 / 2 s^2) of their "
+              "distance "
+              "d, px (0: it coasts on its own fading velocity)",
+              0.0, 1e5);
+        s.add("tracker.size_ratio_min_hidden", &t.size_ratio_min_hidden,
+              "an OCCLUDED or LOST marker takes a blob down to this share of its running area (one coming "
+              "out from "
+              "under blood, tissue or an instrument is small at first)",
+              0.0, 1.0);
+        s.add("tracker.occluded_velocity_decay", &t.occluded_velocity_decay,
+              "OCCLUDED: velocity factor per unseen frame", 0.0, 1.0);
+        s.add("tracker.click_search_half_px", &t.click_search_half_px, "add-at-pixel: search half size, px",
+              2.0, 500.0);
         s.add("fusion.accel_mm_s2", &f.accel_mm_s2, "3D motion model: acceleration noise, mm/s^2", 0.1, 1e6);
-        s.add("fusion.free_accel_z_mm_s2", &p.free_accel_z_mm_s2, "3D motion model of a marker on no tool (its z the "
-              "depth's alone): acceleration noise along z, mm/s^2 (0: fusion.accel_mm_s2)", 0.0, 1e6);
+        s.add("fusion.free_accel_z_mm_s2", &p.free_accel_z_mm_s2,
+              "3D motion model of a marker on no tool (its z the "
+              "depth's alone): acceleration noise along z, mm/s^2 (0: fusion.accel_mm_s2)",
+              0.0, 1e6);
         s.add("fusion.depth_sigma_mm", &f.depth_sigma_mm, "depth measurement noise, mm", 0.01, 100.0);
-        s.add("fusion.depth_gate_sigma", &f.depth_gate_sigma, "depth outlier gate, sigmas of the predicted z", 1.0, 100.0);
-        s.add("fusion.depth_gate_min_mm", &f.depth_gate_min_mm, "depth outlier gate never tighter than this, mm", 0.1, 1000.0);
-        s.add("fusion.depth_outlier_reset", &f.depth_outlier_reset, "this many depth outliers in a row restart the "
-                                                                    "filter from the depth", 1, 1000);
-        s.add("fusion.unseen_velocity_tau_s", &f.unseen_velocity_tau_s, "unseen marker: velocity fades with this time "
-                                                                        "constant, s (0: constant velocity)", 0.0, 1000.0);
-        s.add("fusion.history_s", &f.history_s, "how late a depth frame may arrive and still be fused, s", 0.1, 30.0);
-        s.add("fusion.depth_stale_s", &f.depth_stale_s, "no depth this long: z is held (no z velocity), s", 0.05, 60.0);
-        s.add("fusion.hold_z_diffusion_mm2_s", &f.hold_z_diffusion_mm2_s, "a held z's variance grows by this per "
-                                                                          "second (widens the depth gate and search), "
-                                                                          "mm^2/s", 0.0, 1e6);
-        s.add("depth.radius_px", &p.depth_radius_px, "marker depth: median of the points within this radius (paper: 5)", 0.5, 100.0);
+        s.add("fusion.depth_gate_sigma", &f.depth_gate_sigma, "depth outlier gate, sigmas of the predicted z",
+              1.0, 100.0);
+        s.add("fusion.depth_gate_min_mm", &f.depth_gate_min_mm,
+              "depth outlier gate never tighter than this, mm", 0.1, 1000.0);
+        s.add("fusion.depth_outlier_reset", &f.depth_outlier_reset,
+              "this many depth outliers in a row restart the "
+              "filter from the depth",
+              1, 1000);
+        s.add("fusion.unseen_velocity_tau_s", &f.unseen_velocity_tau_s,
+              "unseen marker: velocity fades with this time "
+              "constant, s (0: constant velocity)",
+              0.0, 1000.0);
+        s.add("fusion.history_s", &f.history_s, "how late a depth frame may arrive and still be fused, s",
+              0.1, 30.0);
+        s.add("fusion.depth_stale_s", &f.depth_stale_s, "no depth this long: z is held (no z velocity), s",
+              0.05, 60.0);
+        s.add("fusion.hold_z_diffusion_mm2_s", &f.hold_z_diffusion_mm2_s,
+              "a held z's variance grows by this per "
+              "second (widens the depth gate and search), "
+              "mm^2/s",
+              0.0, 1e6);
+        s.add("depth.radius_px", &p.depth_radius_px,
+              "marker depth: median of the points within this radius (paper: 5)", 0.5, 100.0);
         s.add("depth.min_points", &p.depth_min_points, "marker depth: fewest points for a depth", 1, 100000);
-        s.add("depth.min_confidence", &p.depth_min_confidence, "depth points below this confidence are ignored", 0.0, 1.0);
-        s.add("depth.max_spread_mm", &p.depth_max_spread_mm, "points near a marker disagreeing more than this "
-                                                             "(median absolute deviation): no depth", 0.01, 1000.0);
-        s.add("depth.sample", &p.depth_sample, "where a marker's depth is measured: ring (a plane through the surface "
-                                               "around it) or centre (the paper's median within depth.radius_px)",
+        s.add("depth.min_confidence", &p.depth_min_confidence,
+              "depth points below this confidence are ignored", 0.0, 1.0);
+        s.add("depth.max_spread_mm", &p.depth_max_spread_mm,
+              "points near a marker disagreeing more than this "
+              "(median absolute deviation): no depth",
+              0.01, 1000.0);
+        s.add("depth.sample", &p.depth_sample,
+              "where a marker's depth is measured: ring (a plane through the surface "
+              "around it) or centre (the paper's median within depth.radius_px)",
               {{"ring", DepthSample::kRing}, {"centre", DepthSample::kCentre}});
-        s.add("depth.ring_inner_mm", &p.depth_ring_inner_mm, "ring: inner radius, mm (outside the marker's dome)", 0.0,
-              100.0);
-        s.add("depth.ring_outer_mm", &p.depth_ring_outer_mm, "ring: outer radius, mm (inside the neighbours' rings)", 0.1,
-              100.0);
-        s.add("depth.ring_min_points", &p.depth_ring_min_points, "ring: fewest points (outliers removed) for a plane",
-              3, 100000);
-        s.add("depth.ring_offset_mm", &p.depth_ring_offset_mm, "ring: marker reference point this far behind the "
-                                                               "surface, mm", -50.0, 50.0);
-        s.add("depth.marker_offset_mm", &p.depth_marker_offset_mm, "centre: marker reference point this far behind the "
-                                                                   "measured surface (its dome's top), mm", -50.0, 50.0);
-        s.add("depth.roi", &p.depth_roi, "project only the depth pixels around the markers (false: the whole frame, "
-                                         "as the brief's plain design)");
-        s.add("depth.roi_mm", &p.depth_roi_mm, "half size of the region around a marker's 3D estimate, mm", 0.5, 1000.0);
-        s.add("depth.search_sigma", &p.depth_search_sigma, "depth search (region and requests) stretched along the "
-                                                           "marker's ray by this many sigmas of its z", 0.0, 100.0);
-        s.add("depth.search_max_mm", &p.depth_search_max_mm, "... at most this far each way, mm", 0.0, 1000.0);
-        s.add("depth.grid_step", &p.depth_grid_step, "project every n-th depth row and column (0: auto from "
-                                                     "depth.target_points)", 0, 64);
-        s.add("depth.max_points", &p.depth_max_points, "more depth pixels to project than this: every n-th row/column "
-                                                       "so the work stays bounded (0: no limit)", 0, 100000000);
-        s.add("depth.target_points", &p.depth_target_points, "auto grid step: aim at this many points within "
-                                                             "depth.radius_px of a marker", 1, 10000);
-        s.add("depth.stale_ms", &p.depth_stale_ms, "depth older than this is flagged stale in status", 10.0, 600000.0);
-        s.add("tools.depth", &p.tool_depth, "fused mode: a tool's marker that a depth frame missed (outside the "
-                                            "plenoptic view, unmatched surface) gets its depth from the tool's other "
-                                            "markers and its layout");
-        s.add("tools.depth_sigma_mm", &p.tool_depth_sigma_mm, "... that depth's noise, added to fusion.depth_sigma_mm "
-                                                              "and the fit RMS, mm", 0.0, 100.0);
+        s.add("depth.ring_inner_mm", &p.depth_ring_inner_mm,
+              "ring: inner radius, mm (outside the marker's dome)", 0.0, 100.0);
+        s.add("depth.ring_outer_mm", &p.depth_ring_outer_mm,
+              "ring: outer radius, mm (inside the neighbours' rings)", 0.1, 100.0);
+        s.add("depth.ring_min_points", &p.depth_ring_min_points,
+              "ring: fewest points (outliers removed) for a plane", 3, 100000);
+        s.add("depth.ring_offset_mm", &p.depth_ring_offset_mm,
+              "ring: marker reference point this far behind the "
+              "surface, mm",
+              -50.0, 50.0);
+        s.add("depth.marker_offset_mm", &p.depth_marker_offset_mm,
+              "centre: marker reference point this far behind the "
+              "measured surface (its dome's top), mm",
+              -50.0, 50.0);
+        s.add("depth.roi", &p.depth_roi,
+              "project only the depth pixels around the markers (false: the whole frame, "
+              "as the brief's plain design)");
+        s.add("depth.roi_mm", &p.depth_roi_mm, "half size of the region around a marker's 3D estimate, mm",
+              0.5, 1000.0);
+        s.add("depth.search_sigma", &p.depth_search_sigma,
+              "depth search (region and requests) stretched along the "
+              "marker's ray by this many sigmas of its z",
+              0.0, 100.0);
+        s.add("depth.search_max_mm", &p.depth_search_max_mm, "... at most this far each way, mm", 0.0,
+              1000.0);
+        s.add("depth.grid_step", &p.depth_grid_step,
+              "project every n-th depth row and column (0: auto from "
+              "depth.target_points)",
+              0, 64);
+        s.add("depth.max_points", &p.depth_max_points,
+              "more depth pixels to project than this: every n-th row/column "
+              "so the work stays bounded (0: no limit)",
+              0, 100000000);
+        s.add("depth.target_points", &p.depth_target_points,
+              "auto grid step: aim at this many points within "
+              "depth.radius_px of a marker",
+              1, 10000);
+        s.add("depth.stale_ms", &p.depth_stale_ms, "depth older than this is flagged stale in status", 10.0,
+              600000.0);
+        s.add("tools.depth", &p.tool_depth,
+              "fused mode: a tool's marker that a depth frame missed (outside the "
+              "plenoptic view, unmatched surface) gets its depth from the tool's other "
+              "markers and its layout");
+        s.add("tools.depth_sigma_mm", &p.tool_depth_sigma_mm,
+              "... that depth's noise, added to fusion.depth_sigma_mm "
+              "and the fit RMS, mm",
+              0.0, 100.0);
         s.add("tools.depth_max_ray_distance_mm", &p.tool_depth_max_ray_distance_mm,
               "... none when the placed marker is farther than this from its ray, mm", 0.01, 100.0);
-        s.add("tools.depth_prior_s", &p.tool_depth_prior_s, "... with only 2 measured markers: the rotation of a fit "
-                                                            "with >= 3 at most this old, s", 0.0, 3600.0);
-        s.add("tools.reidentify", &p.tool_reidentify,
-              "fused mode: a tool's marker that reappears after being hidden gets its identity from the tool's "
-              "layout in its last pose, and a blob the tracker gave the wrong marker is relabelled "
-              "(docs/tracking.md)");
+        s.add("tools.depth_prior_s", &p.tool_depth_prior_s,
+              "... with only 2 measured markers: the rotation of a fit "
+              "with >= 3 at most this old, s",
+              0.0, 3600.0);
+        s.add(
+            "tools.reidentify", &p.tool_reidentify,
+            "fused mode: a tool's marker that reappears after being hidden gets its identity from the tool's "
+            "layout in its last pose, and a blob the tracker gave the wrong marker is relabelled "
+            "(docs/tracking.md)");
         s.add("track.reidentify_free", &p.free_reidentify,
-              "a marker on no tool that comes back where another hidden marker could have been is MARKER_CANDIDATE "
-              "until the markers' own arrangement in the last frame, or the other seen elsewhere, says who it is; a "
+              "a marker on no tool that comes back where another hidden marker could have been is "
+              "MARKER_CANDIDATE "
+              "until the markers' own arrangement in the last frame, or the other seen elsewhere, says who "
+              "it is; a "
               "blob the tracker gave the wrong marker is relabelled (docs/tracking.md)");
-        s.add("tools.pose_z", &p.tool_pnp, "fused mode: every NIR frame, a tool's pose from its markers' centres "
-                                           "(its layout's size in the image) gives each marker a z, anchored to the "
-                                           "plenoptic depth by an averaged offset");
+        s.add("tools.pose_z", &p.tool_pnp,
+              "fused mode: every NIR frame, a tool's pose from its markers' centres "
+              "(its layout's size in the image) gives each marker a z, anchored to the "
+              "plenoptic depth by an averaged offset");
         s.add("tools.pose_min_markers", &p.tool_pnp_min_markers, "... fewest markers seen for a pose", 3, 64);
-        s.add("tools.pose_sigma_mm", &p.tool_pnp_sigma_mm, "... a pose's z is fused with at least this noise, mm",
-              0.001, 100.0);
-        s.add("tools.pose_max_rms_px", &p.tool_pnp_max_rms_px, "... reprojection RMS above this: the pose is not used, "
-                                                               "px", 0.01, 100.0);
-        s.add("tools.pose_hold_rotation_s", &p.tool_pnp_hold_rotation_s,
-              "... fewer markers seen than pose_min_markers but 2 or more (an instrument over the others): the "
-              "pose's translation alone, its rotation held from the last full pose if at most this old, s (0: off)",
-              0.0, 60.0);
+        s.add("tools.pose_sigma_mm", &p.tool_pnp_sigma_mm,
+              "... a pose's z is fused with at least this noise, mm", 0.001, 100.0);
+        s.add("tools.pose_max_rms_px", &p.tool_pnp_max_rms_px,
+              "... reprojection RMS above this: the pose is not used, "
+              "px",
+              0.01, 100.0);
+        s.add(
+            "tools.pose_hold_rotation_s", &p.tool_pnp_hold_rotation_s,
+            "... fewer markers seen than pose_min_markers but 2 or more (an instrument over the others): the "
+            "pose's translation alone, its rotation held from the last full pose if at most this old, s (0: "
+            "off)",
+            0.0, 60.0);
         s.add("tools.pose_hold_rate_deg_s", &p.tool_pnp_hold_rate_deg_s,
-              "... how fast the tool may turn meanwhile: each z's sigma grows by its lever arm x this x the hold's "
-              "age, degrees/s", 0.0, 1000.0);
-        s.add("tools.pose_anchor", &p.tool_pnp_anchor, "... depth: the pose z tied to the plenoptic depth by an "
-                                                      "averaged offset; calibration: the pose z as the NIR "
-                                                      "calibration and the layout give it (no offset)",
+              "... how fast the tool may turn meanwhile: each z's sigma grows by its lever arm x this x the "
+              "hold's "
+              "age, degrees/s",
+              0.0, 1000.0);
+        s.add("tools.pose_anchor", &p.tool_pnp_anchor,
+              "... depth: the pose z tied to the plenoptic depth by an "
+              "averaged offset; calibration: the pose z as the NIR "
+              "calibration and the layout give it (no offset)",
               {{"depth", PoseAnchor::kDepth}, {"calibration", PoseAnchor::kCalibration}});
-        s.add("tools.pose_offset_tau_s", &p.tool_pnp_offset_tau_s, "... time constant of the depth - pose z offset (the "
-                                                                   "mean of all until then), s (0: the last depth "
-                                                                   "frame's)", 0.0, 3600.0);
-        s.add("tools.pose_smooth", &p.tool_pnp_smooth, "... each marker's pose z through a two-model IMM before it "
-                                                      "is fused (smooth model and fusion.accel_mm_s2)");
-        s.add("tools.pose_smooth_accel_mm_s2", &p.tool_pnp_smooth_accel_mm_s2, "... the smooth model's acceleration "
-                                                                              "noise, mm/s^2", 0.001, 1e6);
-        s.add("tools.pose_smooth_switch", &p.tool_pnp_smooth_switch, "... probability of switching model per frame",
-              0.0001, 0.5);
+        s.add("tools.pose_offset_tau_s", &p.tool_pnp_offset_tau_s,
+              "... time constant of the depth - pose z offset (the "
+              "mean of all until then), s (0: the last depth "
+              "frame's)",
+              0.0, 3600.0);
+        s.add("tools.pose_smooth", &p.tool_pnp_smooth,
+              "... each marker's pose z through a two-model IMM before it "
+              "is fused (smooth model and fusion.accel_mm_s2)");
+        s.add("tools.pose_smooth_accel_mm_s2", &p.tool_pnp_smooth_accel_mm_s2,
+              "... the smooth model's acceleration "
+              "noise, mm/s^2",
+              0.001, 1e6);
+        s.add("tools.pose_smooth_switch", &p.tool_pnp_smooth_switch,
+              "... probability of switching model per frame", 0.0001, 0.5);
         s.add("requests.enabled", &p.depth_requests, "publish tracking/depth_requests around the markers");
-        s.add("requests.radius_px", &p.request_radius_px, "request radius, plenoptic virtual-image pixels", 1.0, 2000.0);
-        s.add("requests.max_regions", &p.request_max_regions, "regions per marker along its ray (more would be "
-                                                               "needed: wider ones)", 1, 64);
-        s.add("requests.nominal_distance_mm", &p.nominal_distance_mm, "before any depth: request along the ray at "
-                                                                      "this distance", 1.0, 100000.0);
+        s.add("requests.radius_px", &p.request_radius_px, "request radius, plenoptic virtual-image pixels",
+              1.0, 2000.0);
+        s.add("requests.max_regions", &p.request_max_regions,
+              "regions per marker along its ray (more would be "
+              "needed: wider ones)",
+              1, 64);
+        s.add("requests.nominal_distance_mm", &p.nominal_distance_mm,
+              "before any depth: request along the ray at "
+              "this distance",
+              1.0, 100000.0);
     }
     Status validate() const {
         if (pipeline.depth_ring_outer_mm <= pipeline.depth_ring_inner_mm) {
@@ -233,7 +328,8 @@ int run(ServiceContext& ctx, TrackOptions& o) {
     }
     StatusReporter& status = ctx.status;
     TrackingPipeline pipeline(
-        o.pipeline, std::move(tools), [&status](const std::string& name, uint64_t d) { status.add_count(name, d); },
+        o.pipeline, std::move(tools),
+        [&status](const std::string& name, uint64_t d) { status.add_count(name, d); },
         [&status](const std::string& name, uint64_t v) { status.set_count(name, v); });
     RateLimitedLog frame_log, depth_log, calibration_log;
     auto calibration_sample = [&](const Status& st, const std::string& what) {
@@ -250,14 +346,19 @@ int run(ServiceContext& ctx, TrackOptions& o) {
             calibration_sample(f.status(), path);
             continue;
         }
-        calibration_sample(f->is_camera ? pipeline.set_camera_calibration(f->camera) : pipeline.set_registration(f->registration),
+        calibration_sample(f->is_camera ? pipeline.set_camera_calibration(f->camera)
+                                        : pipeline.set_registration(f->registration),
                            path);
     }
 
-    auto markers_writer = Writer<msg::MarkerArray>::create(ctx.participant, "tracking/markers", QosClass::kTelemetry);
-    auto tools_writer = Writer<msg::ToolPoseArray>::create(ctx.participant, "tracking/tools", QosClass::kTelemetry);
-    auto requests_writer = Writer<msg::DepthRequest>::create(ctx.participant, "tracking/depth_requests", QosClass::kTelemetry);
-    if (!markers_writer || !tools_writer || !requests_writer) return log_error("cannot create the tracking writers"), 1;
+    auto markers_writer =
+        Writer<msg::MarkerArray>::create(ctx.participant, "tracking/markers", QosClass::kTelemetry);
+    auto tools_writer =
+        Writer<msg::ToolPoseArray>::create(ctx.participant, "tracking/tools", QosClass::kTelemetry);
+    auto requests_writer =
+        Writer<msg::DepthRequest>::create(ctx.participant, "tracking/depth_requests", QosClass::kTelemetry);
+    if (!markers_writer || !tools_writer || !requests_writer)
+        return log_error("cannot create the tracking writers"), 1;
 
     std::vector<std::unique_ptr<ReaderBase>> readers;
     auto keep = [&](auto result) -> bool {
@@ -269,22 +370,26 @@ int run(ServiceContext& ctx, TrackOptions& o) {
         return true;
     };
     if (o.use_calibration_topics) {
-        if (!keep(Reader<msg::CameraCalibration>::create(ctx.participant, "calibration/camera", QosClass::kState,
-                                                         [&](const msg::CameraCalibration& c, const SampleMeta&) {
-                                                             calibration_sample(pipeline.set_camera_calibration(c),
-                                                                                "calibration/camera " + c.camera().to_string());
-                                                         })) ||
-            !keep(Reader<msg::Registration>::create(ctx.participant, "calibration/registration", QosClass::kState,
-                                                    [&](const msg::Registration& r, const SampleMeta&) {
-                                                        calibration_sample(pipeline.set_registration(r),
-                                                                           "calibration/registration " + r.name().to_string());
-                                                    }))) {
+        if (!keep(Reader<msg::CameraCalibration>::create(
+                ctx.participant, "calibration/camera", QosClass::kState,
+                [&](const msg::CameraCalibration& c, const SampleMeta&) {
+                    calibration_sample(pipeline.set_camera_calibration(c),
+                                       "calibration/camera " + c.camera().to_string());
+                })) ||
+            !keep(Reader<msg::Registration>::create(
+                ctx.participant, "calibration/registration", QosClass::kState,
+                [&](const msg::Registration& r, const SampleMeta&) {
+                    calibration_sample(pipeline.set_registration(r),
+                                       "calibration/registration " + r.name().to_string());
+                }))) {
             return 1;
         }
     }
     if (!keep(Reader<msg::PlenopticDescription>::create(
             ctx.participant, "plenoptic/description", QosClass::kState,
-            [&](const msg::PlenopticDescription& d, const SampleMeta&) { pipeline.set_plenoptic_description(d); }))) {
+            [&](const msg::PlenopticDescription& d, const SampleMeta&) {
+                pipeline.set_plenoptic_description(d);
+            }))) {
         return 1;
     }
     if (!keep(Reader<msg::TrackerCommand>::create(ctx.participant, "tracking/commands", QosClass::kCommand,
@@ -297,52 +402,54 @@ int run(ServiceContext& ctx, TrackOptions& o) {
     std::atomic<int64_t> last_depth_update_ns{0};
     std::atomic<int64_t> last_depth_arrival_ns{0};  // monotonic; 0 before the first depth frame
     std::atomic<bool> first_frame{false};
-    if (!keep(Reader<msg::DepthImage>::create(ctx.participant, o.depth_topic, QosClass::kStream,
-                                              [&](const msg::DepthImage& d, const SampleMeta&) {
-                                                  DepthOutputs out;
-                                                  const Status st = pipeline.process_depth(d, out);
-                                                  if (!st) {
-                                                      depth_log.log(LogLevel::kWarn, st.message());
-                                                      return;
-                                                  }
-                                                  last_depth_update_ns = out.update_ns;
-                                                  last_depth_arrival_ns = monotonic_ns();
-                                                  status.set_count("depth.update_us_last", static_cast<uint64_t>(out.update_ns / 1000));
-                                                  if (out.publish_markers) (*markers_writer)->write(out.markers);
-                                              }))) {
+    if (!keep(Reader<msg::DepthImage>::create(
+            ctx.participant, o.depth_topic, QosClass::kStream,
+            [&](const msg::DepthImage& d, const SampleMeta&) {
+                DepthOutputs out;
+                const Status st = pipeline.process_depth(d, out);
+                if (!st) {
+                    depth_log.log(LogLevel::kWarn, st.message());
+                    return;
+                }
+                last_depth_update_ns = out.update_ns;
+                last_depth_arrival_ns = monotonic_ns();
+                status.set_count("depth.update_us_last", static_cast<uint64_t>(out.update_ns / 1000));
+                if (out.publish_markers) (*markers_writer)->write(out.markers);
+            }))) {
         return 1;
     }
-    if (!keep(Reader<msg::Image>::create(ctx.participant, o.image_topic, QosClass::kStream,
-                                         [&](const msg::Image& image, const SampleMeta& meta) {
-                                             if (!first_frame.exchange(true)) log_info("first frame on " + o.image_topic);
-                                             FrameOutputs out;
-                                             const Status st = pipeline.process_frame(image, meta.reception_ns, out);
-                                             if (!st) {
-                                                 frame_log.log(LogLevel::kWarn, st.message());
-                                                 return;
-                                             }
-                                             if (out.publish_markers) {
-                                                 out.markers.processing_latency_ns(realtime_ns() - meta.reception_ns);
-                                                 (*markers_writer)->write(out.markers);
-                                                 status.record_latency_ns(out.markers.processing_latency_ns());
-                                             }
-                                             if (out.publish_tools) (*tools_writer)->write(out.tools);
-                                             if (out.publish_requests) (*requests_writer)->write(out.requests);
-                                             for (const CommandResult& r : out.commands) {
-                                                 status.set_count("commands.last_id", r.command_id);
-                                                 if (r.accepted) {
-                                                     log_info(r.message);
-                                                 } else {
-                                                     log_warn(r.message);
-                                                     status.report_error(r.message, msg::SERVICE_RUNNING);
-                                                 }
-                                             }
-                                         }))) {
+    if (!keep(Reader<msg::Image>::create(
+            ctx.participant, o.image_topic, QosClass::kStream,
+            [&](const msg::Image& image, const SampleMeta& meta) {
+                if (!first_frame.exchange(true)) log_info("first frame on " + o.image_topic);
+                FrameOutputs out;
+                const Status st = pipeline.process_frame(image, meta.reception_ns, out);
+                if (!st) {
+                    frame_log.log(LogLevel::kWarn, st.message());
+                    return;
+                }
+                if (out.publish_markers) {
+                    out.markers.processing_latency_ns(realtime_ns() - meta.reception_ns);
+                    (*markers_writer)->write(out.markers);
+                    status.record_latency_ns(out.markers.processing_latency_ns());
+                }
+                if (out.publish_tools) (*tools_writer)->write(out.tools);
+                if (out.publish_requests) (*requests_writer)->write(out.requests);
+                for (const CommandResult& r : out.commands) {
+                    status.set_count("commands.last_id", r.command_id);
+                    if (r.accepted) {
+                        log_info(r.message);
+                    } else {
+                        log_warn(r.message);
+                        status.report_error(r.message, msg::SERVICE_RUNNING);
+                    }
+                }
+            }))) {
         return 1;
     }
 
-    log_info("tracking " + o.image_topic + " (mode " + to_string(o.pipeline.mode) + ", init " + to_string(o.pipeline.init) + "); " +
-             pipeline.calibration_summary());
+    log_info("tracking " + o.image_topic + " (mode " + to_string(o.pipeline.mode) + ", init " +
+             to_string(o.pipeline.init) + "); " + pipeline.calibration_summary());
     // Health: 2D only without calibration; depth stale.
     std::string last_health = "(starting)";
     while (!wait_for_stop(std::chrono::milliseconds(250))) {
@@ -352,10 +459,12 @@ int run(ServiceContext& ctx, TrackOptions& o) {
         } else if (!pipeline.depth_available()) {
             health = "2D only: no depth frame yet on " + o.depth_topic;
         } else if (last_depth_arrival_ns > 0 &&
-                   static_cast<double>(monotonic_ns() - last_depth_arrival_ns) * 1e-6 > o.pipeline.depth_stale_ms) {
+                   static_cast<double>(monotonic_ns() - last_depth_arrival_ns) * 1e-6 >
+                       o.pipeline.depth_stale_ms) {
             // The depth service stopped or fell behind: z is held from the last depth (hybrid).
             health = "depth stale: no frame on " + o.depth_topic + " for more than " +
-                     std::to_string(static_cast<int>(o.pipeline.depth_stale_ms)) + " ms; z held from the last one";
+                     std::to_string(static_cast<int>(o.pipeline.depth_stale_ms)) +
+                     " ms; z held from the last one";
         }
         if (health.empty()) {
             status.set_state(msg::SERVICE_RUNNING);
@@ -386,10 +495,12 @@ int main(int argc, char** argv) {
     def.name = "nirtrack-track";
     def.shm_segment_mb = 16;  // it sends markers and requests only: starts ~0.4 s sooner than with 128 MB
     def.summary =
-        "The tracker: follows NIRF markers in every NIR frame (blob tests as ViSP vpDot2, intensity-weighted\n"
+        "The tracker: follows NIRF markers in every NIR frame (blob tests as ViSP vpDot2, "
+        "intensity-weighted\n"
         "sub-pixel centres, motion model, gated global association, tracking/occluded/lost states), adds\n"
         "plenoptic depth at its own exposure time in a per-marker 3D Kalman filter, fits tool poses, and\n"
-        "publishes tracking/markers, tracking/tools and tracking/depth_requests per frame. See docs/tracking.md.";
+        "publishes tracking/markers, tracking/tools and tracking/depth_requests per frame. See "
+        "docs/tracking.md.";
     TrackOptions options;
     def.declare = [&](ConfigSchema& s) { options.declare(s); };
     def.validate = [&] { return options.validate(); };

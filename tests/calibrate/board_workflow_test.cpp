@@ -1,6 +1,8 @@
 // The board and robot workflows in process: rendered frames go into the
 // collection as the service's readers would give them, and the solver's
 // result is checked against the cameras that rendered them.
+#include "nirtrack/calibrate/board_workflow.h"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -10,7 +12,6 @@
 #include <sstream>
 
 #include "board_images.h"
-#include "nirtrack/calibrate/board_workflow.h"
 #include "nirtrack/calibrate/messages.h"
 #include "nirtrack/calibrate/offline.h"
 #include "nirtrack/calibrate/robot_workflow.h"
@@ -38,11 +39,13 @@ std::vector<Eigen::Isometry3d> near_poses(int n) {
     std::vector<Eigen::Isometry3d> p;
     std::mt19937 rng(5);
     std::uniform_real_distribution<double> u(-1, 1);
-    for (int k = 0; k < n; ++k) p.push_back(pose(8 * u(rng), 6 * u(rng), 265 + 15 * u(rng), 22 * u(rng), 22 * u(rng), 30 * u(rng)));
+    for (int k = 0; k < n; ++k)
+        p.push_back(pose(8 * u(rng), 6 * u(rng), 265 + 15 * u(rng), 22 * u(rng), 22 * u(rng), 30 * u(rng)));
     return p;
 }
 
-msg::Image image(const std::vector<uint8_t>& pixels, const CameraModel& m, int64_t stamp_ns, double exposure_us) {
+msg::Image image(const std::vector<uint8_t>& pixels, const CameraModel& m, int64_t stamp_ns,
+                 double exposure_us) {
     msg::Image im;
     im.header().stamp_ns(stamp_ns);
     im.width_px(static_cast<uint32_t>(m.width));
@@ -87,7 +90,8 @@ struct Rig {
 
 // Feeds each pose twice (the second frame shows the board still), the NIR
 // frame of each exposure `nir_offset_ms` from the plenoptic one.
-void feed_pairs(BoardCollection& c, const Rig& rig, const std::vector<Eigen::Isometry3d>& poses, double nir_offset_ms) {
+void feed_pairs(BoardCollection& c, const Rig& rig, const std::vector<Eigen::Isometry3d>& poses,
+                double nir_offset_ms) {
     const BoardSpec spec;
     int64_t t = 1'000'000'000;
     for (const auto& p : poses) {
@@ -217,7 +221,8 @@ TEST(RobotWorkflow, SamplesNeedTheRobotPoseAtTheExposureAndRefusePredictions) {
     const std::string fixture = ::testing::TempDir() + "/robot_fixture.yaml";
     {
         std::ofstream f(fixture);
-        f << "tools:\n  - name: fixture\n    markers:\n      - {id: 0, position_mm: [-4, -4, 0]}\n      - {id: 1, position_mm: [4, -4, 0]}\n"
+        f << "tools:\n  - name: fixture\n    markers:\n      - {id: 0, position_mm: [-4, -4, 0]}\n      - "
+             "{id: 1, position_mm: [4, -4, 0]}\n"
              "      - {id: 2, position_mm: [-4, 4, 0]}\n      - {id: 3, position_mm: [5, 5, 0]}\n";
     }
     CalibrateOptions o;
@@ -272,7 +277,8 @@ TEST(RobotWorkflow, SamplesNeedTheRobotPoseAtTheExposureAndRefusePredictions) {
     add_robot(1'000'000'000, {0, 0, 200});
     add_robot(1'020'000'000, {0, 0, 200});
     EXPECT_TRUE(add_frame(1'000'000'000, {0, 0, 200}, false));
-    EXPECT_TRUE(add_frame(1'010'000'000, {0.5, 0, 200}, false));  // moved less than robot.min_step_mm: no sample
+    EXPECT_TRUE(
+        add_frame(1'010'000'000, {0.5, 0, 200}, false));  // moved less than robot.min_step_mm: no sample
     c.step();
     EXPECT_EQ(c.samples().size(), 1u);
     EXPECT_FALSE(add_frame(1'015'000'000, {10, 0, 200}, true));  // predicted: refused
@@ -301,7 +307,8 @@ TEST(CalibrateOffline, ListUseAndCheckAVersion) {
     CalibrationStore store(dir);
     auto staging = store.begin();
     ASSERT_TRUE(staging) << staging.message();
-    ASSERT_TRUE(calibration::write_camera_calibration(*staging + "/nir.yaml", to_message("nir", small_camera(960, 720, 2400), "")));
+    ASSERT_TRUE(calibration::write_camera_calibration(*staging + "/nir.yaml",
+                                                      to_message("nir", small_camera(960, 720, 2400), "")));
     auto version = store.commit(*staging, "board: intrinsics", {{"nir.reprojection_rms_px", "0.1"}});
     ASSERT_TRUE(version) << version.message();
     std::ostringstream out, err;
@@ -325,7 +332,8 @@ TEST(CalibrateServe, EachVersionIsPublishedOnce) {
     auto commit = [&] {
         auto staging = store.begin();
         EXPECT_TRUE(staging);
-        EXPECT_TRUE(calibration::write_camera_calibration(*staging + "/nir.yaml", to_message("nir", small_camera(960, 720, 2400), "")));
+        EXPECT_TRUE(calibration::write_camera_calibration(
+            *staging + "/nir.yaml", to_message("nir", small_camera(960, 720, 2400), "")));
         return *store.commit(*staging, "board: intrinsics", {});
     };
     const std::string v1 = commit();

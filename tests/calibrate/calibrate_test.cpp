@@ -9,17 +9,16 @@
 #include <fstream>
 #include <random>
 
+#include "board_images.h"
 #include "nirtrack/calibrate/board.h"
 #include "nirtrack/calibrate/extrinsics.h"
 #include "nirtrack/calibrate/intrinsics.h"
+#include "nirtrack/calibrate/store.h"
 #include "nirtrack/calibration/calibration_files.h"
 #include "nirtrack/geometry/msg_conversions.h"
-#include "nirtrack/calibrate/store.h"
-#include "board_images.h"
 
 using namespace nirtrack::calibrate;
 using namespace nirtrack::calibrate::test;
-
 
 TEST(Board, GeometryAndValidation) {
     BoardSpec b;
@@ -87,12 +86,15 @@ TEST(Intrinsics, RefusesTooFewAndDegenerateViews) {
     BoardSpec spec;
     const CameraModel truth = truth_camera();
     std::vector<std::vector<Eigen::Vector2d>> views;
-    for (int k = 0; k < 3; ++k) views.push_back(project(truth, pose(10 * k, 0, 250, 10 * k, 0, 0), spec.object_points()));
+    for (int k = 0; k < 3; ++k)
+        views.push_back(project(truth, pose(10 * k, 0, 250, 10 * k, 0, 0), spec.object_points()));
     auto few = calibrate_intrinsics(spec, views, truth.width, truth.height, IntrinsicsOptions{});
     ASSERT_FALSE(few);
     EXPECT_NE(few.message().find("too few views"), std::string::npos);
     views.clear();
-    for (int k = 0; k < 8; ++k) views.push_back(project(truth, pose(-40 + 10 * k, 5 * (k % 2), 250, 0, 0, 5 * k), spec.object_points()));
+    for (int k = 0; k < 8; ++k)
+        views.push_back(
+            project(truth, pose(-40 + 10 * k, 5 * (k % 2), 250, 0, 0, 5 * k), spec.object_points()));
     auto flat = calibrate_intrinsics(spec, views, truth.width, truth.height, IntrinsicsOptions{});
     ASSERT_FALSE(flat);
     EXPECT_NE(flat.message().find("degenerate"), std::string::npos) << flat.message();
@@ -272,7 +274,8 @@ TEST(MetricModel, SamplesABoardPlaneInADepthImage) {
 TEST(RobotRegistration, UmeyamaAndReprojectionRefinement) {
     const CameraModel cam = truth_camera();
     Eigen::Isometry3d base_T_cam = Eigen::Isometry3d::Identity();
-    base_T_cam.linear() = Eigen::AngleAxisd(2.9, Eigen::Vector3d(0.1, 1, 0.2).normalized()).toRotationMatrix();
+    base_T_cam.linear() =
+        Eigen::AngleAxisd(2.9, Eigen::Vector3d(0.1, 1, 0.2).normalized()).toRotationMatrix();
     base_T_cam.translation() = Eigen::Vector3d(500, -60, 450);
     std::vector<PointPair> pairs;
     std::mt19937 rng(4);
@@ -295,7 +298,8 @@ TEST(RobotRegistration, UmeyamaAndReprojectionRefinement) {
     EXPECT_LT((refined->base_T_camera.translation() - base_T_cam.translation()).norm(), 0.05);
     EXPECT_LT(refined->reprojection_rms_px, 0.01);
     std::vector<PointPair> line;
-    for (int k = 0; k < 50; ++k) line.push_back({Eigen::Vector3d(k, 0, 250), Eigen::Vector3d(k, 0, 250), {0, 0}, false});
+    for (int k = 0; k < 50; ++k)
+        line.push_back({Eigen::Vector3d(k, 0, 250), Eigen::Vector3d(k, 0, 250), {0, 0}, false});
     auto bad = register_robot(line, nullptr);
     ASSERT_FALSE(bad);
     EXPECT_NE(bad.message().find("collinear"), std::string::npos);
@@ -377,7 +381,8 @@ TEST(CameraInfo, RoundTripAndReadAsCalibrationFile) {
     EXPECT_NEAR(r->camera.distortion()[1], 0.013, 1e-12);
     {
         std::ofstream f(path);
-        f << "image_width: 10\nimage_height: 10\ncamera_matrix: {rows: 3, cols: 3, data: [1, 0, 50, 0, 1, 5, 0, 0, 1]}\n";
+        f << "image_width: 10\nimage_height: 10\ncamera_matrix: {rows: 3, cols: 3, data: [1, 0, 50, 0, 1, 5, "
+             "0, 0, 1]}\n";
     }
     auto bad = nirtrack::calibration::read_calibration_file(path);
     EXPECT_FALSE(bad);  // principal point outside the image
@@ -388,7 +393,8 @@ TEST(RobotRegistration, FixtureSamplesWithASymmetricLayout) {
     // the registration pairs markers through the robot, not the tracker's axes.
     const CameraModel cam = truth_camera();
     Eigen::Isometry3d base_T_cam = Eigen::Isometry3d::Identity();
-    base_T_cam.linear() = Eigen::AngleAxisd(3.0, Eigen::Vector3d(0.2, 1, 0.1).normalized()).toRotationMatrix();
+    base_T_cam.linear() =
+        Eigen::AngleAxisd(3.0, Eigen::Vector3d(0.2, 1, 0.1).normalized()).toRotationMatrix();
     base_T_cam.translation() = Eigen::Vector3d(500, -60, 450);
     const std::vector<Eigen::Vector3d> layout = {{-4, -4, 0}, {4, -4, 0}, {-4, 4, 0}, {4, 4, 0}};
     std::vector<FixtureSample> samples;
@@ -401,7 +407,8 @@ TEST(RobotRegistration, FixtureSamplesWithASymmetricLayout) {
         s.base_T_tool.translation() = base_T_cam * Eigen::Vector3d(u(rng), u(rng), 257 + 0.5 * u(rng));
         Eigen::Vector3d sum = Eigen::Vector3d::Zero();
         for (size_t m = 0; m < layout.size(); ++m) {
-            Eigen::Vector3d p = base_T_cam.inverse() * (s.base_T_tool * layout[(m + 1) % 4]);  // shuffled order
+            Eigen::Vector3d p =
+                base_T_cam.inverse() * (s.base_T_tool * layout[(m + 1) % 4]);  // shuffled order
             s.markers_pixel.push_back(project(cam, Eigen::Isometry3d::Identity(), {p})[0]);
             p += Eigen::Vector3d(noise(rng), noise(rng), 1.0 + noise(rng));  // depth noise and bias
             s.markers_camera_mm.push_back(p);
@@ -414,7 +421,9 @@ TEST(RobotRegistration, FixtureSamplesWithASymmetricLayout) {
     ASSERT_TRUE(r) << r.message();
     EXPECT_EQ(r->pairs, 400);
     EXPECT_LT((r->base_T_camera.translation() - base_T_cam.translation()).norm(), 0.1);
-    EXPECT_LT(Eigen::AngleAxisd(r->base_T_camera.linear().transpose() * base_T_cam.linear()).angle() * 180 / M_PI, 0.02);
+    EXPECT_LT(
+        Eigen::AngleAxisd(r->base_T_camera.linear().transpose() * base_T_cam.linear()).angle() * 180 / M_PI,
+        0.02);
     EXPECT_FALSE(register_robot_fixture(samples, {}, &cam));
     EXPECT_FALSE(register_robot_fixture({}, layout, &cam));
 }

@@ -1,9 +1,10 @@
+#include "nirtrack/calibration/calibration_files.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <fstream>
 
-#include "nirtrack/calibration/calibration_files.h"
 #include "nirtrack/geometry/msg_conversions.h"
 #include "nirtrack/geometry/rigid.h"
 
@@ -27,8 +28,12 @@ msg::CameraCalibration nir_calibration() {
     c.header().stamp_ns(1765600000123456789LL);
     return c;
 }
-std::string temp(const std::string& name) { return ::testing::TempDir() + "/" + name; }
-void write(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
+std::string temp(const std::string& name) {
+    return ::testing::TempDir() + "/" + name;
+}
+void write(const std::string& path, const std::string& text) {
+    std::ofstream(path) << text;
+}
 }  // namespace
 
 TEST(CalibrationFiles, CameraRoundTrip) {
@@ -62,15 +67,17 @@ TEST(CalibrationFiles, RegistrationRoundTripAndChecks) {
     EXPECT_EQ(r->transform().child_frame(), "plenoptic");
 
     // A non-orthonormal rotation is refused, saying so.
-    write(temp("bad.yaml"), "%YAML:1.0\n---\nname: x\nparent_frame: nir\nchild_frame: plenoptic\n"
-                            "transform: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n"
-                            "   data: [ 1.1, 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1. ]\n");
+    write(temp("bad.yaml"),
+          "%YAML:1.0\n---\nname: x\nparent_frame: nir\nchild_frame: plenoptic\n"
+          "transform: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n"
+          "   data: [ 1.1, 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1. ]\n");
     auto bad = calibration::read_registration(temp("bad.yaml"));
     ASSERT_FALSE(bad);
     EXPECT_NE(bad.message().find("orthonormal"), std::string::npos);
-    write(temp("nan.yaml"), "%YAML:1.0\n---\nname: x\nparent_frame: nir\nchild_frame: plenoptic\n"
-                            "transform: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n"
-                            "   data: [ .nan, 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1. ]\n");
+    write(temp("nan.yaml"),
+          "%YAML:1.0\n---\nname: x\nparent_frame: nir\nchild_frame: plenoptic\n"
+          "transform: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n"
+          "   data: [ .nan, 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1. ]\n");
     EXPECT_FALSE(calibration::read_registration(temp("nan.yaml")));
 }
 

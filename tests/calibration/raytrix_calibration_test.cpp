@@ -1,11 +1,12 @@
 // Raytrix RayCalibData XML: parsing, what is reported as unused, clear errors
 // on bad files, and the mapping onto our PlenopticDescription (grid placed
 // about the image centre, y up; lens types by grid position).
+#include "nirtrack/calibration/raytrix_calibration.h"
+
 #include <gtest/gtest.h>
 
 #include <regex>
 
-#include "nirtrack/calibration/raytrix_calibration.h"
 #include "nirtrack/geometry/plenoptic_geometry.h"
 
 namespace nirtrack::calibration {
@@ -15,7 +16,8 @@ namespace {
 std::string xml(const std::string& offset_x = "10.5", const std::string& extra = "") {
     return R"(<?xml version="1.0"?>
 <RayCalibData version="1.0">
-  <offset units="pix"><x>)" + offset_x + R"(</x><y>-7.25</y></offset>
+  <offset units="pix"><x>)" +
+           offset_x + R"(</x><y>-7.25</y></offset>
   <diameter units="pix">30.0</diameter>
   <rotation units="rad">0.0</rotation>
   <lens_border units="pix">1.5</lens_border>
@@ -83,25 +85,35 @@ TEST(RaytrixCalibration, BadFilesSayWhatAndWhere) {
         return c ? std::string() : c.message();
     };
     const std::string malformed = error("<RayCalibData>\n<offset>\n</ofset>\n</RayCalibData>");
-    EXPECT_NE(malformed.find("cam.xml:2: malformed XML"), std::string::npos) << malformed;  // the unclosed element
+    EXPECT_NE(malformed.find("cam.xml:2: malformed XML"), std::string::npos)
+        << malformed;  // the unclosed element
     EXPECT_NE(error("<Other/>").find("not a Raytrix calibration"), std::string::npos);
     EXPECT_NE(error("").find("malformed XML"), std::string::npos);
     const std::string good = xml();
-    const auto with = [&](const std::string& from, const std::string& to) { return std::regex_replace(good, std::regex(from), to); };
-    EXPECT_NE(error(with("<diameter units=\"pix\">30.0</diameter>", "")).find("has no <diameter>"), std::string::npos);
-    EXPECT_NE(error(with("<diameter units=\"pix\">30.0</diameter>", "<diameter>30</diameter><diameter>31</diameter>"))
-                  .find("repeated"), std::string::npos);
-    EXPECT_NE(error(with("units=\"rad\"", "units=\"deg\"")).find("cam.xml:5: <rotation>: units 'deg', expected 'rad'"),
+    const auto with = [&](const std::string& from, const std::string& to) {
+        return std::regex_replace(good, std::regex(from), to);
+    };
+    EXPECT_NE(error(with("<diameter units=\"pix\">30.0</diameter>", "")).find("has no <diameter>"),
+              std::string::npos);
+    EXPECT_NE(error(with("<diameter units=\"pix\">30.0</diameter>",
+                         "<diameter>30</diameter><diameter>31</diameter>"))
+                  .find("repeated"),
+              std::string::npos);
+    EXPECT_NE(error(with("units=\"rad\"", "units=\"deg\""))
+                  .find("cam.xml:5: <rotation>: units 'deg', expected 'rad'"),
               std::string::npos);
     EXPECT_NE(error(with(">30.0<", ">thirty<")).find("'thirty' is not a finite number"), std::string::npos);
     EXPECT_NE(error(with(">30.0<", ">nan<")).find("not a finite number"), std::string::npos);
     EXPECT_NE(error(with(">30.0<", ">1.5<")).find("must exceed 2 px"), std::string::npos);
-    EXPECT_NE(error(with("<lens_border units=\"pix\">1.5", "<lens_border units=\"pix\">14.5")).find("leaves no usable"),
+    EXPECT_NE(error(with("<lens_border units=\"pix\">1.5", "<lens_border units=\"pix\">14.5"))
+                  .find("leaves no usable"),
               std::string::npos);
-    EXPECT_NE(error(with("<min>3.8</min>", "<min>300</min>")).find("must have 0 < min < max"), std::string::npos);
+    EXPECT_NE(error(with("<min>3.8</min>", "<min>300</min>")).find("must have 0 < min < max"),
+              std::string::npos);
     EXPECT_NE(error(with("id=\"2\"", "id=\"1\"")).find("given twice"), std::string::npos);
     EXPECT_NE(error(with("id=\"2\"", "id=\"5\"")).find("ids must be 0..2"), std::string::npos);
-    EXPECT_NE(error(with("<rotation units=\"rad\">0.0", "<rotation units=\"rad\">1.2")).find("implausible"), std::string::npos);
+    EXPECT_NE(error(with("<rotation units=\"rad\">0.0", "<rotation units=\"rad\">1.2")).find("implausible"),
+              std::string::npos);
 }
 
 TEST(RaytrixCalibration, DescriptionPlacesTheGridAboutTheImageCentreWithYUp) {
@@ -173,7 +185,8 @@ TEST(RaytrixCalibration, UnsupportedLayoutsAreRefused) {
                               "<lens_base_x units=\"lens\"><x>0</x><y>1</y>"),
            "not a row-aligned hexagonal grid");
     // Two lens types on lenses of the same type (offset 3 along a row is the same type).
-    refuse(std::regex_replace(good, std::regex("<x>1</x><y>0</y></offset>"), "<x>0</x><y>3</y></offset>"), "three different");
+    refuse(std::regex_replace(good, std::regex("<x>1</x><y>0</y></offset>"), "<x>0</x><y>3</y></offset>"),
+           "three different");
     // Half-integer offsets are no grid position.
     refuse(std::regex_replace(good, std::regex("<x>-1</x><y>0</y></offset>"), "<x>-0.5</x><y>0</y></offset>"),
            "not a lens grid position");

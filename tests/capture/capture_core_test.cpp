@@ -33,7 +33,7 @@ TEST(FrameClock, EstimatedOffsetConvergesToTheFastestArrival) {
     o.window = 50;
     FrameClock clock(o);
     std::mt19937 rng(3);
-    std::exponential_distribution<double> jitter(1.0 / 3e6);  // extra delay, mean 3 ms
+    std::exponential_distribution<double> jitter(1.0 / 3e6);     // extra delay, mean 3 ms
     const int64_t device_to_host = 1'700'000'000'000'000'000LL;  // camera clock counts from 0
     int64_t last = 0;
     for (int k = 0; k < 200; ++k) {
@@ -50,8 +50,8 @@ TEST(FrameIdTracker, CountsGapsButNotRestartsOrUnknownIds) {
     EXPECT_EQ(t.observe(10), 0u);
     EXPECT_EQ(t.observe(11), 0u);
     EXPECT_EQ(t.observe(15), 3u);
-    EXPECT_EQ(t.observe(0), 0u);   // unknown id
-    EXPECT_EQ(t.observe(3), 0u);   // camera restarted its counter
+    EXPECT_EQ(t.observe(0), 0u);  // unknown id
+    EXPECT_EQ(t.observe(3), 0u);  // camera restarted its counter
     EXPECT_EQ(t.observe(5), 1u);
     // 16-bit GigE Vision block ids wrap from 65535 to 1 (0 is never used).
     FrameIdTracker w;
@@ -108,13 +108,12 @@ TEST(AutoExposure, RejectsBadOptions) {
     EXPECT_NE(o.validate(), "");
 }
 
-
 // A GigE Vision DISCOVERY_ACK as a camera sends it: 8-byte header, 248 bytes of bootstrap data.
 std::vector<uint8_t> discovery_ack(const std::string& serial, const std::string& user_name) {
     std::vector<uint8_t> p(8 + 0xf8, 0);
-    p[2] = 0x00, p[3] = 0x03;        // DISCOVERY_ACK
-    p[4] = 0x00, p[5] = 0xf8;        // length
-    p[6] = 0xff, p[7] = 0xff;        // request id
+    p[2] = 0x00, p[3] = 0x03;  // DISCOVERY_ACK
+    p[4] = 0x00, p[5] = 0xf8;  // length
+    p[6] = 0xff, p[7] = 0xff;  // request id
     uint8_t* d = p.data() + 8;
     const uint8_t mac[6] = {0x00, 0x30, 0x53, 0x01, 0x02, 0x03};
     std::copy(mac, mac + 2, d + 0x0a);

@@ -45,9 +45,9 @@ TEST(Config, ReadsNestedKeysAndLists) {
     Options o;
     ConfigSchema s;
     o.declare(s);
-    const std::string path =
-        write_temp("dds:\n  domain_id: 7\ncamera:\n  rate_hz: 5\ndepth:\n  mode: targeted\n  enabled: true\n"
-                   "record:\n  topics: [nir/image, tracking/markers]\n");
+    const std::string path = write_temp(
+        "dds:\n  domain_id: 7\ncamera:\n  rate_hz: 5\ndepth:\n  mode: targeted\n  enabled: true\n"
+        "record:\n  topics: [nir/image, tracking/markers]\n");
     Status st = load_config(s, path, {});
     ASSERT_TRUE(st) << st.message();
     EXPECT_EQ(o.domain, 7);
@@ -113,7 +113,8 @@ TEST(Config, AnOptionalNumberIsUnsetByItsWordAndCheckedWhenSet) {
     EXPECT_NE(st.message().find("400 is outside [0, 100]"), std::string::npos) << st.message();
     st = load_config(s, "", {"camera.gain=loud"});
     ASSERT_FALSE(st);
-    EXPECT_NE(st.message().find("'loud' is neither a number nor 'camera'"), std::string::npos) << st.message();
+    EXPECT_NE(st.message().find("'loud' is neither a number nor 'camera'"), std::string::npos)
+        << st.message();
     EXPECT_FALSE(load_config(s, "", {"camera.gain=[1, 2]"}));
 }
 

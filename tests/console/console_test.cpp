@@ -3,17 +3,16 @@
 // from the tracker's status, the live image, the host and origin guards) --
 // without DDS.
 #include <arpa/inet.h>
+#include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <atomic>
-#include <mutex>
 #include <chrono>
+#include <mutex>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <thread>
 
@@ -58,7 +57,10 @@ TEST(Http, ErrorsQuotingBytesThatAreNotUtf8AreStillJson) {
     // Messages may quote request bytes; an invalid UTF-8 byte must not make
     // the JSON error body throw (that ended a connection thread once).
     const HttpResponse e = HttpResponse::error(400, "bad byte \xff in 'GET / HTTP/1.1\xff'");
-    EXPECT_NO_THROW({ const auto j = nlohmann::json::parse(e.body); (void)j; });
+    EXPECT_NO_THROW({
+        const auto j = nlohmann::json::parse(e.body);
+        (void)j;
+    });
 }
 
 // ---- the console's API ----------------------------------------------------
@@ -148,7 +150,8 @@ TEST(Console, ServesThePageAndRefusesUnknownPathsAndMethods) {
 
 TEST(Console, CommandsNeedTheTokenAndAreValidatedBeforeTheyAreSent) {
     Fixture f;
-    HttpResponse r = f.request("POST", "/api/command", R"({"kind":"reset"})", {{"content-type", "application/json"}});
+    HttpResponse r =
+        f.request("POST", "/api/command", R"({"kind":"reset"})", {{"content-type", "application/json"}});
     EXPECT_EQ(r.status, 401);
     const HttpResponse wrong = f.command(R"({"kind":"reset"})", "wrong");
     EXPECT_EQ(wrong.status, 401);
@@ -156,14 +159,19 @@ TEST(Console, CommandsNeedTheTokenAndAreValidatedBeforeTheyAreSent) {
     EXPECT_NE(wrong.headers[0].second.find("error=\"invalid_token\""), std::string::npos);
     EXPECT_EQ(f.command(R"({"kind":"reset"})", std::string(kToken).substr(1) + "0").status, 401);
     EXPECT_EQ(f.request("POST", "/api/command", R"({"kind":"reset"})",
-                        {{"authorization", kToken}, {"content-type", "application/json"}}).status, 401);  // no "Bearer "
+                        {{"authorization", kToken}, {"content-type", "application/json"}})
+                  .status,
+              401);  // no "Bearer "
     EXPECT_EQ(f.request("POST", "/api/command", R"({"kind":"reset"})",
-                        {{"authorization", std::string("Bearer ") + kToken}, {"content-type", "text/plain"}}).status, 415);
-    for (const char* bad : {"", "{", "[]", "3", R"({"kind":3})", R"({"kind":"fly"})", R"({"kind":"add","u_px":1})",
-                            R"({"kind":"add","u_px":"1","v_px":2})", R"({"kind":"add","u_px":1,"v_px":2,"z":0})",
-                            R"({"kind":"remove"})", R"({"kind":"remove","marker_id":-1})",
-                            R"({"kind":"remove","marker_id":4294967296})", R"({"kind":"remove","marker_id":1.5})",
-                            R"({"kind":"reset","all":true})"}) {
+                        {{"authorization", std::string("Bearer ") + kToken}, {"content-type", "text/plain"}})
+                  .status,
+              415);
+    for (const char* bad :
+         {"", "{", "[]", "3", R"({"kind":3})", R"({"kind":"fly"})", R"({"kind":"add","u_px":1})",
+          R"({"kind":"add","u_px":"1","v_px":2})", R"({"kind":"add","u_px":1,"v_px":2,"z":0})",
+          R"({"kind":"remove"})", R"({"kind":"remove","marker_id":-1})",
+          R"({"kind":"remove","marker_id":4294967296})", R"({"kind":"remove","marker_id":1.5})",
+          R"({"kind":"reset","all":true})"}) {
         const HttpResponse b = f.command(bad);
         EXPECT_EQ(b.status, 400) << bad;
         EXPECT_FALSE(nlohmann::json::parse(b.body)["error"].get<std::string>().empty()) << bad;
@@ -198,15 +206,18 @@ TEST(Console, CommandsNeedTheTokenAndAreValidatedBeforeTheyAreSent) {
 TEST(Console, CameraSettingsBecomeCameraControlsWithinTheirRanges) {
     Fixture f;
     EXPECT_EQ(f.command(R"({"camera":"nir","gain":3})", "wrong", "/api/camera").status, 401);
-    for (const char* bad : {R"({})", R"({"camera":"nir"})", R"({"camera":"","gain":1})", R"({"camera":"n i r","gain":1})",
-                            R"({"camera":"nir","exposure_us":0})", R"({"camera":"nir","exposure_us":2e7})",
-                            R"({"camera":"nir","gain":-1})", R"({"camera":"nir","gain":"4"})",
-                            R"({"camera":"nir","auto_exposure":1})", R"({"camera":"nir","iso":100})"}) {
+    for (const char* bad :
+         {R"({})", R"({"camera":"nir"})", R"({"camera":"","gain":1})", R"({"camera":"n i r","gain":1})",
+          R"({"camera":"nir","exposure_us":0})", R"({"camera":"nir","exposure_us":2e7})",
+          R"({"camera":"nir","gain":-1})", R"({"camera":"nir","gain":"4"})",
+          R"({"camera":"nir","auto_exposure":1})", R"({"camera":"nir","iso":100})"}) {
         EXPECT_EQ(f.command(bad, kToken, "/api/camera").status, 400) << bad;
     }
     EXPECT_TRUE(f.controls.empty());
     ASSERT_EQ(f.command(R"({"camera":"nir","exposure_us":20000,"gain":12.5,"auto_exposure":false})", kToken,
-                        "/api/camera").status, 202);
+                        "/api/camera")
+                  .status,
+              202);
     ASSERT_EQ(f.controls.size(), 1u);
     const msg::CameraControl& c = f.controls[0];
     EXPECT_EQ(c.camera().to_string(), "nir");
@@ -389,7 +400,9 @@ TEST(Console, BeyondLoopbackStateAndImagesNeedTheTokenToo) {
         ASSERT_FALSE(none.headers.empty());
         EXPECT_EQ(none.headers[0].first, "WWW-Authenticate");
         EXPECT_EQ(f.request("GET", path, "", {{"authorization", "Bearer wrong"}}).status, 401) << path;
-        EXPECT_EQ(f.request("GET", path, "", {{"authorization", std::string("Bearer ") + kToken}}).status, 200) << path;
+        EXPECT_EQ(f.request("GET", path, "", {{"authorization", std::string("Bearer ") + kToken}}).status,
+                  200)
+            << path;
     }
     EXPECT_EQ(f.console.counters().reads_unauthorized, 4u);
     // The page and its script hold nothing: served without the token, so the operator can type it in.
@@ -472,17 +485,20 @@ TEST(HttpServer, ServesRefusesAndSurvivesAThrowingHandler) {
     EXPECT_TRUE(slow == 0 || slow == 400 || slow == 408) << slow;
     EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(3));
     // A body over the limit is refused, and the client still reads the answer.
-    EXPECT_EQ(status_of(round_trip(port, "POST / HTTP/1.1\r\nContent-Length: 100000\r\n\r\n" + std::string(100000, 'x'))), 413);
+    EXPECT_EQ(status_of(round_trip(
+                  port, "POST / HTTP/1.1\r\nContent-Length: 100000\r\n\r\n" + std::string(100000, 'x'))),
+              413);
     // A path that does not decode is refused before the handler sees it.
     EXPECT_EQ(status_of(round_trip(port, "GET /%zz HTTP/1.1\r\n\r\n")), 400);
     EXPECT_EQ(status_of(round_trip(port, "GET /%00 HTTP/1.1\r\n\r\n")), 400);
     EXPECT_EQ(status_of(round_trip(port, "GET /again HTTP/1.1\r\n\r\n")), 200);
     const HttpServerStats s = server.stats();
     EXPECT_EQ(s.handler_exceptions, 1u);
-    EXPECT_EQ(s.malformed, slow == 0 ? 4u : 5u);  // BLAH, the unfinished one, the body over the limit, the bad paths
+    EXPECT_EQ(s.malformed,
+              slow == 0 ? 4u : 5u);  // BLAH, the unfinished one, the body over the limit, the bad paths
     EXPECT_EQ(s.responses_5xx, 1u);
     EXPECT_EQ(s.responses_4xx, slow == 0 ? 4u : 5u);
-    EXPECT_EQ(s.requests, 4u);      // /a, HEAD /a, /throw, /again
+    EXPECT_EQ(s.requests, 4u);  // /a, HEAD /a, /throw, /again
     server.stop();
 }
 
@@ -512,7 +528,8 @@ TEST(HttpServer, APortInUseIsAClearError) {
     o.port = a.port();
     const Status s = b.start(o, [](const HttpRequest&) { return HttpResponse(); });
     ASSERT_FALSE(s);
-    EXPECT_NE(s.message().find("cannot listen on TCP port " + std::to_string(o.port) + " of 127.0.0.1"), std::string::npos);
+    EXPECT_NE(s.message().find("cannot listen on TCP port " + std::to_string(o.port) + " of 127.0.0.1"),
+              std::string::npos);
     o.bind = "not-an-address";
     EXPECT_NE(b.start(o, [](const HttpRequest&) { return HttpResponse(); }).message().find("console.bind"),
               std::string::npos);
@@ -529,9 +546,10 @@ TEST(HttpServer, HandsTheRequestOverDecodedWithLowerCaseHeaders) {
         seen = r;
         return HttpResponse();
     }));
-    const std::string got = round_trip(
-        server.port(), "POST /api/comm%61nd?x=1&name=a%20b+c HTTP/1.1\r\nHost: 127.0.0.1:8080\r\n"
-                       "Content-Type:  application/json \r\nContent-Length: 4\r\n\r\nabcd");
+    const std::string got =
+        round_trip(server.port(),
+                   "POST /api/comm%61nd?x=1&name=a%20b+c HTTP/1.1\r\nHost: 127.0.0.1:8080\r\n"
+                   "Content-Type:  application/json \r\nContent-Length: 4\r\n\r\nabcd");
     EXPECT_EQ(status_of(got), 200);
     // The console's headers on the wire.
     EXPECT_NE(got.find("Cache-Control: no-store\r\n"), std::string::npos) << got;
@@ -567,11 +585,11 @@ TEST(HttpServer, RandomAndMutatedRequestsAreAnsweredOrClosedAndTheServerGoesOn) 
         ++handled;
         return HttpResponse();
     }));
-    const std::vector<std::string> seeds = {
-        "GET /api/state?x=1 HTTP/1.1\r\nHost: 127.0.0.1:8080\r\n\r\n",
-        "POST /api/command HTTP/1.1\r\nHost: h\r\nContent-Type: application/json\r\nContent-Length: 16\r\n\r\n"
-        "{\"kind\":\"reset\"}",
-        "HEAD /%41 HTTP/1.0\r\nA: b\r\n\r\n"};
+    const std::vector<std::string> seeds = {"GET /api/state?x=1 HTTP/1.1\r\nHost: 127.0.0.1:8080\r\n\r\n",
+                                            "POST /api/command HTTP/1.1\r\nHost: h\r\nContent-Type: "
+                                            "application/json\r\nContent-Length: 16\r\n\r\n"
+                                            "{\"kind\":\"reset\"}",
+                                            "HEAD /%41 HTTP/1.0\r\nA: b\r\n\r\n"};
     uint64_t x = 0x9e3779b97f4a7c15ull;
     const auto next = [&] {
         x ^= x << 13;
@@ -590,9 +608,14 @@ TEST(HttpServer, RandomAndMutatedRequestsAreAnsweredOrClosedAndTheServerGoesOn) 
             for (int k = 0, n = 1 + static_cast<int>(next() % 4); k < n; ++k) {
                 const size_t at = next() % s.size();
                 switch (next() % 3) {
-                    case 0: s[at] = static_cast<char>(next()); break;
-                    case 1: s.insert(at, 1, "\r\n :%?0-9"[next() % 9]); break;
-                    default: s.erase(at, 1 + next() % 3);
+                    case 0:
+                        s[at] = static_cast<char>(next());
+                        break;
+                    case 1:
+                        s.insert(at, 1, "\r\n :%?0-9"[next() % 9]);
+                        break;
+                    default:
+                        s.erase(at, 1 + next() % 3);
                 }
                 if (s.empty()) s = "x";
             }
@@ -621,7 +644,10 @@ TEST(Console, StateSurvivesStatusStringsCutInsideAUtf8Character) {
     f.console.on_status(t);
     const HttpResponse r = f.request("GET", "/api/state");
     EXPECT_EQ(r.status, 200);
-    EXPECT_NO_THROW({ const auto j = nlohmann::json::parse(r.body); (void)j; });
+    EXPECT_NO_THROW({
+        const auto j = nlohmann::json::parse(r.body);
+        (void)j;
+    });
     HttpRequest bad;
     bad.method = "GET";
     bad.path = "/api/state";
@@ -634,7 +660,8 @@ TEST(HttpServer, ARequestWithBytesThatAreNotUtf8IsAnsweredAndTheServerGoesOn) {
     HttpServerOptions o;
     o.port = 0;
     ASSERT_TRUE(server.start(o, [](const HttpRequest&) { return HttpResponse(); }));
-    const int bad = status_of(round_trip(server.port(), "GET / HTTP/1.1\xff\r\n\r\n"));  // a bad version, answered
+    const int bad =
+        status_of(round_trip(server.port(), "GET / HTTP/1.1\xff\r\n\r\n"));  // a bad version, answered
     EXPECT_GE(bad, 400) << bad;
     EXPECT_EQ(status_of(round_trip(server.port(), "GET / HTTP/1.1\r\n\r\n")), 200);
     server.stop();

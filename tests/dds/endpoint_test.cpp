@@ -49,7 +49,8 @@ TEST(Endpoint, WriterAssignsSeqAndReaderReceivesInOrder) {
     std::atomic<bool> in_order{true};
     auto reader = Reader<msg::MarkerArray>::create(*p, "tracking/markers", QosClass::kTelemetry,
                                                    [&](const msg::MarkerArray& m, const SampleMeta&) {
-                                                       if (m.header().seq() != uint64_t(received)) in_order = false;
+                                                       if (m.header().seq() != uint64_t(received))
+                                                           in_order = false;
                                                        ++received;
                                                    });
     ASSERT_TRUE(reader) << reader.message();
@@ -163,8 +164,9 @@ struct MarkerLoop {
     std::unique_ptr<Writer<msg::MarkerArray>> writer;
 };
 void open_marker_loop(Participant& p, MarkerLoop& loop) {
-    auto reader = Reader<msg::MarkerArray>::create(p, "tracking/markers", QosClass::kTelemetry,
-                                                   [&loop](const msg::MarkerArray&, const SampleMeta&) { ++loop.received; });
+    auto reader = Reader<msg::MarkerArray>::create(
+        p, "tracking/markers", QosClass::kTelemetry,
+        [&loop](const msg::MarkerArray&, const SampleMeta&) { ++loop.received; });
     auto writer = Writer<msg::MarkerArray>::create(p, "tracking/markers", QosClass::kTelemetry);
     ASSERT_TRUE(reader && writer);
     loop.reader = std::move(*reader);
@@ -265,14 +267,16 @@ TEST(Participant, PeersAreIpv4AddressesFromTheConfigOrTheEnvironment) {
     EXPECT_NE(peer_list({}).message().find("$NIRTRACK_DDS_PEERS: '10.0.0.1:7400' is not an IPv4 address"),
               std::string::npos);
     ::unsetenv("NIRTRACK_DDS_PEERS");
-    EXPECT_NE(peer_list({"or-host"}).message().find("dds.peers: 'or-host' is not an IPv4 address"), std::string::npos);
+    EXPECT_NE(peer_list({"or-host"}).message().find("dds.peers: 'or-host' is not an IPv4 address"),
+              std::string::npos);
     ParticipantOptions both = test_options(54);
     both.peers = {"127.0.0.1"};
     both.discovery_servers = {"127.0.0.1:11811"};
     auto p = Participant::create(both);
     ASSERT_FALSE(p);
     EXPECT_NE(p.message().find("set one of them"), std::string::npos);
-    for (int i = 0; i < 20; ++i) EXPECT_LT(fresh_participant_id(54, kPeerParticipantIds), kPeerParticipantIds);
+    for (int i = 0; i < 20; ++i)
+        EXPECT_LT(fresh_participant_id(54, kPeerParticipantIds), kPeerParticipantIds);
 }
 
 TEST(Participant, TwoParticipantsWithPeersExchangeSamples) {
@@ -284,8 +288,9 @@ TEST(Participant, TwoParticipantsWithPeersExchangeSamples) {
     auto b = Participant::create(o);
     ASSERT_TRUE(b) << b.message();
     std::atomic<int> received{0};
-    auto reader = Reader<msg::MarkerArray>::create(**b, "tracking/markers", QosClass::kTelemetry,
-                                                   [&](const msg::MarkerArray&, const SampleMeta&) { ++received; });
+    auto reader =
+        Reader<msg::MarkerArray>::create(**b, "tracking/markers", QosClass::kTelemetry,
+                                         [&](const msg::MarkerArray&, const SampleMeta&) { ++received; });
     ASSERT_TRUE(reader) << reader.message();
     auto writer = Writer<msg::MarkerArray>::create(**a, "tracking/markers", QosClass::kTelemetry);
     ASSERT_TRUE(writer) << writer.message();

@@ -1,12 +1,11 @@
-#include "nirtrack/dds/image_view_writer.h"
-
-#include <fastdds/dds/topic/TopicDataType.hpp>
 #include <fastrtps/rtps/common/SerializedPayload.h>
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <fastdds/dds/topic/TopicDataType.hpp>
 #include <thread>
 
+#include "nirtrack/dds/image_view_writer.h"
 #include "nirtrack/msg/imagePubSubTypes.h"
 
 namespace nirtrack::dds {

@@ -48,7 +48,8 @@ TEST(Topics, ArchitectureDocListsEveryTopicWithTypeAndClass) {
     for (const auto& t : topic_catalog()) {
         std::string type = t.type_name;
         type = type.substr(type.rfind(':') + 1);
-        const std::string row = "| `" + std::string(t.name) + "` | `" + type + "` | " + qos_class_name(t.qos) + " |";
+        const std::string row =
+            "| `" + std::string(t.name) + "` | `" + type + "` | " + qos_class_name(t.qos) + " |";
         EXPECT_NE(doc.find(row), std::string::npos) << "docs/architecture.md lacks the row " << row;
     }
 }

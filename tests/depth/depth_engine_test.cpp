@@ -2,6 +2,8 @@
 // backends (CPU engine = the library path; CUDA = CPU within tolerance, run
 // only where a GPU is present), the total-focus image against the scene, and
 // raw PGM files.
+#include "nirtrack/depth/depth_engine.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,11 +12,10 @@
 #include <fstream>
 #include <memory>
 
-#include "nirtrack/sim/bench_outputs.h"
-#include "nirtrack/depth/cuda_backend.h"
-#include "nirtrack/depth/depth_engine.h"
-#include "nirtrack/depth/depth_image.h"
 #include "nirtrack/common/pgm.h"
+#include "nirtrack/depth/cuda_backend.h"
+#include "nirtrack/depth/depth_image.h"
+#include "nirtrack/sim/bench_outputs.h"
 #include "nirtrack/sim/plenoptic_renderer.h"
 #include "nirtrack/sim/scene.h"
 
@@ -23,7 +24,8 @@ using namespace nirtrack::depth;
 
 namespace {
 double pattern(double x, double y) {
-    return 100 + 30 * std::sin(0.9 * x + 0.3) * std::cos(0.7 * y - 0.2) + 20 * std::sin(0.45 * x - 1.1 * y + 1.0);
+    return 100 + 30 * std::sin(0.9 * x + 0.3) * std::cos(0.7 * y - 0.2) +
+           20 * std::sin(0.45 * x - 1.1 * y + 1.0);
 }
 }  // namespace
 
@@ -37,7 +39,8 @@ TEST(MatchKernel, SyntheticPairWithKnownShift) {
     for (int y = 0; y < H; ++y) {
         for (int x = 0; x < W; ++x) {
             if (std::hypot(x - lx, y - ly) <= 6.5) img[y * W + x] = static_cast<float>(pattern(x, y));
-            if (std::hypot(x - nx, y - ny) <= 6.5) img[y * W + x] = static_cast<float>(pattern(x - tx, y - ty));
+            if (std::hypot(x - nx, y - ny) <= 6.5)
+                img[y * W + x] = static_cast<float>(pattern(x - tx, y - ty));
         }
     }
     const kernel::Image view{img.data(), W, H};
@@ -122,7 +125,8 @@ TEST(DepthEngine, CpuBackendIsTheLibraryPathAndTargetedSelects) {
     EXPECT_GT(valid, 3000);
     // Targeted: only the selected lenses (and those the filter keeps) are estimated.
     std::vector<uint8_t> sel(grid.lenses().size(), 0);
-    for (size_t k = 0; k < sel.size(); ++k) sel[k] = (grid.lenses()[k].image_center_px - Eigen::Vector2d(510, 383)).norm() < 40;
+    for (size_t k = 0; k < sel.size(); ++k)
+        sel[k] = (grid.lenses()[k].image_center_px - Eigen::Vector2d(510, 383)).norm() < 40;
     const auto t = engine.estimate(f.view(), grid, vig, &sel);
     int inside = 0;
     for (size_t k = 0; k < t.size(); ++k) {
@@ -164,8 +168,8 @@ TEST(CudaBackend, SameResultAsTheCpuWithinTolerance) {
         ++both;
         close += std::abs(a[k].v - b[k].v) <= 1e-3f * b[k].v;
     }
-    std::printf("CUDA vs CPU: %d lenses valid in both, %d within 0.1 %%, %d valid in one only (%s)\n", both, close, differ,
-                gpu.note().c_str());
+    std::printf("CUDA vs CPU: %d lenses valid in both, %d within 0.1 %%, %d valid in one only (%s)\n", both,
+                close, differ, gpu.note().c_str());
     EXPECT_GT(both, 3000);
     EXPECT_GE(close, both * 99 / 100);  // stated tolerance: 99 % of lenses within 0.1 % (float contraction)
     EXPECT_LE(differ, static_cast<int>(a.size()) / 100);
@@ -189,8 +193,8 @@ TEST(TotalFocus, LooksLikeTheScene) {
     std::vector<float> z(focus.data().size());
     std::vector<uint8_t> albedo(z.size());
     sim::PlenopticRenderer r(f.s, f.rig);
-    r.render_depth(f.scene, w, h, prod.image.fx_px(), prod.image.fy_px(), prod.image.cx_px(), prod.image.cy_px(), z.data(),
-                   albedo.data());
+    r.render_depth(f.scene, w, h, prod.image.fx_px(), prod.image.fy_px(), prod.image.cx_px(),
+                   prod.image.cy_px(), z.data(), albedo.data());
     double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
     int n = 0;
     for (int y = 20; y < h - 20; ++y) {

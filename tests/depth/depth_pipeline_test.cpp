@@ -1,5 +1,7 @@
 // nirtrack-depth's per-frame work in process: a rendered bench raw frame
 // through DepthPipeline, with the checks it makes on frames and descriptions.
+#include "nirtrack/depth/depth_pipeline.h"
+
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -8,7 +10,6 @@
 #include <string>
 
 #include "nirtrack/common/clock.h"
-#include "nirtrack/depth/depth_pipeline.h"
 #include "nirtrack/sim/bench_outputs.h"
 #include "nirtrack/sim/plenoptic_renderer.h"
 #include "nirtrack/sim/scene.h"
@@ -27,7 +28,8 @@ struct Bench {
         s.motion_path = "static";
         rig = sim::make_rig(s);
         description = sim::plenoptic_description(rig);
-        const int w = static_cast<int>(description.sensor_width_px()), h = static_cast<int>(description.sensor_height_px());
+        const int w = static_cast<int>(description.sensor_width_px()),
+                  h = static_cast<int>(description.sensor_height_px());
         std::vector<uint8_t> pixels(static_cast<size_t>(w) * h);
         sim::PlenopticRenderer r(s, rig);
         r.render(sim::scene_at(s, rig, 0.0), s.plenoptic_exposure_us, s.plenoptic_gain, 0, pixels.data(), w);
@@ -54,7 +56,8 @@ struct Counts {
     DepthPipeline make(DepthOptions o) {
         return DepthPipeline(
             std::move(o), [this](const std::string& n, uint64_t d) { added[n] += d; },
-            [this](const std::string& n, uint64_t v) { values[n] = v; }, [this](const std::string& m) { errors.push_back(m); });
+            [this](const std::string& n, uint64_t v) { values[n] = v; },
+            [this](const std::string& m) { errors.push_back(m); });
     }
 };
 
@@ -109,7 +112,7 @@ TEST(DepthPipeline, ADenseFrameGivesItsDepthStampedWithTheExposure) {
     m16.step_bytes(2 * b.raw.width_px());
     std::vector<uint8_t> wide(2 * b.raw.data().size());
     for (size_t k = 0; k < b.raw.data().size(); ++k) {
-        wide[2 * k] = 0x5a;               // low byte: dropped
+        wide[2 * k] = 0x5a;                 // low byte: dropped
         wide[2 * k + 1] = b.raw.data()[k];  // little-endian high byte
     }
     m16.data(wide);

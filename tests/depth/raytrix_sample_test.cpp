@@ -15,12 +15,12 @@
 #include <complex>
 #include <numeric>
 
+#include "nirtrack/common/image_file.h"
 #include "nirtrack/depth/depth_engine.h"
 #include "nirtrack/depth/depth_image.h"
 #include "nirtrack/depth/depth_maps.h"
 #include "nirtrack/depth/description_source.h"
 #include "nirtrack/depth/lens_type_check.h"
-#include "nirtrack/common/image_file.h"
 
 namespace nirtrack::depth {
 namespace {
@@ -58,7 +58,9 @@ const Sample& sample() {
     return sample_data;
 }
 
-RawView view_of(const Sample& s) { return {s.raw.data.data(), s.raw.width, s.raw.height, s.raw.width}; }
+RawView view_of(const Sample& s) {
+    return {s.raw.data.data(), s.raw.width, s.raw.height, s.raw.width};
+}
 
 TEST(RaytrixSample, TheXmlGridCoversTheImage) {
     const Sample& s = sample();
@@ -78,7 +80,7 @@ TEST(RaytrixSample, ValidOnMostTexturedMicroImagesAndInsideTheXmlRanges) {
         ++textured;
         if (!std::isfinite(l.v)) continue;
         ++valid;
-        EXPECT_GE(l.v, 1.0);    // union of the three lens types' ranges: [1, 100]
+        EXPECT_GE(l.v, 1.0);  // union of the three lens types' ranges: [1, 100]
         EXPECT_LE(l.v, 100.0);
     }
     ASSERT_GT(textured, 500);
@@ -108,7 +110,8 @@ PlaneFit fit_plane(const Sample& s) {
     const Eigen::VectorXd r = b - A * f.c;
     f.r2 = 1.0 - r.squaredNorm() / (b.array() - b.mean()).square().sum();
     f.residual.assign(s.lenses.size(), std::nan(""));
-    for (size_t n = 0; n < idx.size(); ++n) f.residual[static_cast<size_t>(idx[n])] = r(static_cast<Eigen::Index>(n));
+    for (size_t n = 0; n < idx.size(); ++n)
+        f.residual[static_cast<size_t>(idx[n])] = r(static_cast<Eigen::Index>(n));
     return f;
 }
 
@@ -127,7 +130,8 @@ TEST(RaytrixSample, SmoothAcrossTheTiltedSurface) {
         for (const LensNeighbour& nb : s.grid->lenses()[k].nearby) {
             if (nb.distance_pitches > 1.01) break;
             const float w = s.lenses[static_cast<size_t>(nb.index)].v;
-            if (std::isfinite(w) && nb.index > static_cast<int>(k)) diffs.push_back(std::abs(w - s.lenses[k].v));
+            if (std::isfinite(w) && nb.index > static_cast<int>(k))
+                diffs.push_back(std::abs(w - s.lenses[k].v));
         }
     }
     ASSERT_GT(diffs.size(), 1000u);
@@ -184,7 +188,8 @@ double grid_pattern_amplitude(const LensMap& m, const Eigen::Vector3d& plane, do
     double sum = 0;
     int n = 0;
     for (int q = 0; q < 3; ++q) {
-        for (auto [mag, a0] : {std::pair{4 * pi / (std::sqrt(3.0) * pitch_px), pi / 6}, std::pair{4 * pi / (3 * pitch_px), 0.0}}) {
+        for (auto [mag, a0] : {std::pair{4 * pi / (std::sqrt(3.0) * pitch_px), pi / 6},
+                               std::pair{4 * pi / (3 * pitch_px), 0.0}}) {
             const double a = rot + a0 + q * pi / 3;
             sum += amplitude(mag * std::cos(a), mag * std::sin(a));
             ++n;
@@ -205,7 +210,9 @@ TEST(RaytrixSample, NoMicroLensGridPatternInTheMap) {
     std::vector<float> v(s.lenses.size());
     for (size_t k = 0; k < v.size(); ++k) v[k] = s.lenses[k].v;
     const auto& g = s.grid->geometry();
-    const auto pattern = [&](const LensMap& m) { return grid_pattern_amplitude(m, f.c, g.micro_image_pitch_px, g.mla_rotation_rad) / rms; };
+    const auto pattern = [&](const LensMap& m) {
+        return grid_pattern_amplitude(m, f.c, g.micro_image_pitch_px, g.mla_rotation_rad) / rms;
+    };
     const double map_pattern = pattern(interpolate_lens_values(*s.grid, v, 0.5));
     // Controls, to show the measure sees a pattern: the same estimates painted
     // as one hexagon per lens, and with a 0.1 bias on one lens type.
@@ -214,7 +221,8 @@ TEST(RaytrixSample, NoMicroLensGridPatternInTheMap) {
         for (int x = 0; x < painted.width; ++x) {
             int i = 0, j = 0;
             float& p = painted.value[static_cast<size_t>(y) * painted.width + x];
-            if (!std::isfinite(p) || !g.nearest_lens({(x + 0.5) / 0.5 - 0.5, (y + 0.5) / 0.5 - 0.5}, i, j)) continue;
+            if (!std::isfinite(p) || !g.nearest_lens({(x + 0.5) / 0.5 - 0.5, (y + 0.5) / 0.5 - 0.5}, i, j))
+                continue;
             p = v[static_cast<size_t>(s.grid->index_of(i, j))];
         }
     }
@@ -222,9 +230,12 @@ TEST(RaytrixSample, NoMicroLensGridPatternInTheMap) {
     for (size_t k = 0; k < biased.size(); ++k) {
         if (s.grid->lenses()[k].type == 1) biased[k] += 0.1f;
     }
-    const double painted_pattern = pattern(painted), biased_pattern = pattern(interpolate_lens_values(*s.grid, biased, 0.5));
-    std::printf("grid-frequency amplitude / residual RMS (%.3f): map %.4f, painted hexagons %.4f, type bias 0.1: %.4f\n", rms,
-                map_pattern, painted_pattern, biased_pattern);
+    const double painted_pattern = pattern(painted),
+                 biased_pattern = pattern(interpolate_lens_values(*s.grid, biased, 0.5));
+    std::printf(
+        "grid-frequency amplitude / residual RMS (%.3f): map %.4f, painted hexagons %.4f, type bias 0.1: "
+        "%.4f\n",
+        rms, map_pattern, painted_pattern, biased_pattern);
     EXPECT_LT(map_pattern, 0.02);
     EXPECT_GT(painted_pattern, 0.02);
     EXPECT_GT(biased_pattern, 0.02);

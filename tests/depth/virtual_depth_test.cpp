@@ -1,32 +1,35 @@
 // Micro-lens grid geometry and virtual depth by matching: synthetic raw
 // images with a known virtual depth, and a bench-rendered raw frame against
 // the renderer's true depth.
+#include "nirtrack/depth/virtual_depth.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
-#include <map>
 #include <cstring>
 #include <fstream>
+#include <map>
 #include <random>
 #include <tuple>
 
-#include "nirtrack/sim/plenoptic_renderer.h"
-#include "nirtrack/sim/scene.h"
 #include "nirtrack/depth/pixel_noise.h"
 #include "nirtrack/depth/still_average.h"
-#include "nirtrack/depth/virtual_depth.h"
+#include "nirtrack/sim/plenoptic_renderer.h"
+#include "nirtrack/sim/scene.h"
 
 using namespace nirtrack;
 using namespace nirtrack::depth;
 
 namespace {
-geometry::PlenopticGeometry bench() { return sim::plenoptic_preset("bench"); }
+geometry::PlenopticGeometry bench() {
+    return sim::plenoptic_preset("bench");
+}
 
 // A smooth random texture on the main-lens image plane (sensor px units).
 double texture(const Eigen::Vector2d& p) {
-    return 128 + 40 * std::sin(p.x() * 0.37 + 1.1) * std::cos(p.y() * 0.29 - 0.4) + 30 * std::sin(p.x() * 0.11 + p.y() * 0.53) +
-           20 * std::cos(p.x() * 0.83 - p.y() * 0.21 + 2.0);
+    return 128 + 40 * std::sin(p.x() * 0.37 + 1.1) * std::cos(p.y() * 0.29 - 0.4) +
+           30 * std::sin(p.x() * 0.11 + p.y() * 0.53) + 20 * std::cos(p.x() * 0.83 - p.y() * 0.21 + 2.0);
 }
 
 // Raw image of a fronto-parallel virtual image plane at virtual depth v0:
@@ -41,8 +44,8 @@ std::vector<uint8_t> synthetic_raw(const geometry::PlenopticGeometry& g, double 
             if (!g.nearest_lens(px, i, j)) continue;
             if ((px - g.micro_image_center_px(i, j)).norm() > r) continue;
             const Eigen::Vector2d c = g.lens_center_px(i, j);
-            raw[static_cast<size_t>(y) * g.sensor_width_px + x] =
-                static_cast<uint8_t>(std::clamp(std::lround(texture((c + (px - c) * v0) * (3.0 / v0))), 0L, 255L));
+            raw[static_cast<size_t>(y) * g.sensor_width_px + x] = static_cast<uint8_t>(
+                std::clamp(std::lround(texture((c + (px - c) * v0) * (3.0 / v0))), 0L, 255L));
         }
     }
     return raw;
@@ -100,7 +103,8 @@ TEST(VirtualDepth, BenchRawFrameAgainstTrueDepth) {
     const auto& g = rig.plenoptic;
     std::vector<uint8_t> raw(static_cast<size_t>(g.sensor_width_px) * g.sensor_height_px);
     std::vector<float> z;
-    r.render(sim::scene_at(s, rig, 0.0), s.plenoptic_exposure_us, s.plenoptic_gain, 0, raw.data(), g.sensor_width_px, &z);
+    r.render(sim::scene_at(s, rig, 0.0), s.plenoptic_exposure_us, s.plenoptic_gain, 0, raw.data(),
+             g.sensor_width_px, &z);
     const MicroLensGrid grid(g, 2.0);
     const RawView view{raw.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px};
     const auto depth = estimate_virtual_depth(view, grid, MatchParams{}, 2);
@@ -108,11 +112,13 @@ TEST(VirtualDepth, BenchRawFrameAgainstTrueDepth) {
     int textured = 0, valid = 0;
     for (size_t k = 0; k < depth.size(); ++k) {
         const Lens& l = grid.lenses()[k];
-        const int x = static_cast<int>(std::lround(l.image_center_px.x())), y = static_cast<int>(std::lround(l.image_center_px.y()));
+        const int x = static_cast<int>(std::lround(l.image_center_px.x())),
+                  y = static_cast<int>(std::lround(l.image_center_px.y()));
         const float zt = z[static_cast<size_t>(y) * g.sensor_width_px + x];
         if (!std::isfinite(zt)) continue;
         const double vt = g.virtual_depth_of_z(zt);
-        if (vt < MatchParams{}.v_min * 1.05 || vt > MatchParams{}.v_max * 0.95) continue;  // outside the search range (the table)
+        if (vt < MatchParams{}.v_min * 1.05 || vt > MatchParams{}.v_max * 0.95)
+            continue;  // outside the search range (the table)
         if (depth[k].texture >= MatchParams{}.min_texture_dn) ++textured;
         if (!std::isfinite(depth[k].v)) continue;
         ++valid;
@@ -121,14 +127,15 @@ TEST(VirtualDepth, BenchRawFrameAgainstTrueDepth) {
     ASSERT_FALSE(rel.empty());
     std::sort(rel.begin(), rel.end());
     const double median = rel[rel.size() / 2], p90 = rel[rel.size() * 9 / 10];
-    std::printf("bench raw frame: %d textured lenses, %d valid, |dv|/v median %.4f, p90 %.4f\n", textured, valid, median, p90);
+    std::printf("bench raw frame: %d textured lenses, %d valid, |dv|/v median %.4f, p90 %.4f\n", textured,
+                valid, median, p90);
     EXPECT_GT(valid, textured * 7 / 10);
     EXPECT_LT(median, 0.03);
 }
 
-#include "nirtrack/sim/bench_outputs.h"
 #include "nirtrack/calibration/plenoptic_description_file.h"
 #include "nirtrack/depth/depth_image.h"
+#include "nirtrack/sim/bench_outputs.h"
 
 TEST(DepthProducts, BenchDepthImageAgainstTheTrueDepth) {
     sim::ScenarioOptions s;
@@ -150,8 +157,8 @@ TEST(DepthProducts, BenchDepthImageAgainstTheTrueDepth) {
     const auto& img = out.image;
     std::vector<float> truth(img.depth_mm().size());
     std::vector<uint8_t> albedo(img.depth_mm().size());
-    r.render_depth(scene, static_cast<int>(img.width_px()), static_cast<int>(img.height_px()), img.fx_px(), img.fy_px(),
-                   img.cx_px(), img.cy_px(), truth.data(), albedo.data());
+    r.render_depth(scene, static_cast<int>(img.width_px()), static_cast<int>(img.height_px()), img.fx_px(),
+                   img.fy_px(), img.cx_px(), img.cy_px(), truth.data(), albedo.data());
     double sq = 0;
     int n = 0, in_range = 0;
     std::vector<double> err;
@@ -167,11 +174,14 @@ TEST(DepthProducts, BenchDepthImageAgainstTheTrueDepth) {
     ASSERT_GT(n, 0);
     std::sort(err.begin(), err.end());
     const double rmse = std::sqrt(sq / n);
-    std::printf("depth image: %d of %d pixels in the volume valid (%.0f %%), RMSE %.3f mm, median %.3f, p90 %.3f mm, %d lenses\n",
-                n, in_range, 100.0 * n / in_range, rmse, err[err.size() / 2], err[err.size() * 9 / 10], out.valid_lenses);
+    std::printf(
+        "depth image: %d of %d pixels in the volume valid (%.0f %%), RMSE %.3f mm, median %.3f, p90 %.3f mm, "
+        "%d lenses\n",
+        n, in_range, 100.0 * n / in_range, rmse, err[err.size() / 2], err[err.size() * 9 / 10],
+        out.valid_lenses);
     EXPECT_EQ(out.points.point_count(), static_cast<uint32_t>(out.valid_lenses));
     EXPECT_GT(n, in_range * 9 / 10);  // issue 6: >= 90 % valid
-    EXPECT_LT(rmse, 0.7);             // 0.43 here; the target (<= 0.5 mm over the volume) is depth_bench's figure
+    EXPECT_LT(rmse, 0.7);  // 0.43 here; the target (<= 0.5 mm over the volume) is depth_bench's figure
 }
 
 TEST(DepthProducts, ImpossibleDescriptionsAreRefused) {
@@ -243,7 +253,8 @@ TEST(VirtualDepthFilter, AveragesInverseDepth) {
 namespace {
 // The synthetic raw image with Gaussian noise of variance k DN + f (and 8-bit
 // rounding), inside the micro-images only.
-std::vector<uint8_t> noisy(const geometry::PlenopticGeometry& g, std::vector<uint8_t> raw, double k, double f, uint32_t seed) {
+std::vector<uint8_t> noisy(const geometry::PlenopticGeometry& g, std::vector<uint8_t> raw, double k, double f,
+                           uint32_t seed) {
     std::mt19937 rng(seed);
     std::normal_distribution<double> n(0.0, 1.0);
     for (uint8_t& p : raw) {
@@ -264,11 +275,14 @@ TEST(PixelNoise, EstimatedFromTheFrame) {
     std::vector<uint8_t> ramp(static_cast<size_t>(g.sensor_width_px) * g.sensor_height_px, 0);
     const double r = 0.5 * g.micro_image_diameter_px;
     for (const Lens& l : grid.lenses()) {
-        for (int y = static_cast<int>(l.image_center_px.y() - r); y <= static_cast<int>(l.image_center_px.y() + r); ++y) {
-            for (int x = static_cast<int>(l.image_center_px.x() - r); x <= static_cast<int>(l.image_center_px.x() + r); ++x) {
+        for (int y = static_cast<int>(l.image_center_px.y() - r);
+             y <= static_cast<int>(l.image_center_px.y() + r); ++y) {
+            for (int x = static_cast<int>(l.image_center_px.x() - r);
+                 x <= static_cast<int>(l.image_center_px.x() + r); ++x) {
                 if (x < 0 || y < 0 || x >= g.sensor_width_px || y >= g.sensor_height_px) continue;
                 if ((Eigen::Vector2d(x, y) - l.image_center_px).norm() > r) continue;
-                ramp[static_cast<size_t>(y) * g.sensor_width_px + x] = static_cast<uint8_t>(40 + 150.0 * x / g.sensor_width_px);
+                ramp[static_cast<size_t>(y) * g.sensor_width_px + x] =
+                    static_cast<uint8_t>(40 + 150.0 * x / g.sensor_width_px);
             }
         }
     }
@@ -281,7 +295,8 @@ TEST(PixelNoise, EstimatedFromTheFrame) {
     EXPECT_NEAR(n.dn_per_e * 128 + n.floor_dn2, 0.1 * 128 + 0.5 + 1.0 / 12, 0.7);
     // A flat black frame: nothing to fit, and it says so.
     const std::vector<uint8_t> black(raw.size(), 0);
-    const PixelNoise none = estimate_pixel_noise({black.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, grid);
+    const PixelNoise none =
+        estimate_pixel_noise({black.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, grid);
     EXPECT_FALSE(none.valid);
     EXPECT_NE(none.why.find("intensity levels"), std::string::npos) << none.why;
 }
@@ -295,7 +310,8 @@ TEST(PixelNoise, FromTheDescriptionAtTheFramesGain) {
     d.sensor_noise().dn_per_e(0.08);
     d.sensor_noise().reference_gain(10);
     d.sensor_noise().read_noise_e(8);
-    const PixelNoise a = noise_from_description(d, 10), b = noise_from_description(d, 20), c = noise_from_description(d, 0);
+    const PixelNoise a = noise_from_description(d, 10), b = noise_from_description(d, 20),
+                     c = noise_from_description(d, 0);
     ASSERT_TRUE(a.valid);
     EXPECT_DOUBLE_EQ(a.dn_per_e, 0.08);
     EXPECT_NEAR(a.floor_dn2, 0.64 * 0.64 + 1.0 / 12, 1e-12);
@@ -322,7 +338,8 @@ TEST(VirtualDepth, NoiseCorrectedCostRemovesTheNoiseBias) {
         sim::PlenopticRenderer r(s, rig);
         std::vector<uint8_t> raw(static_cast<size_t>(g.sensor_width_px) * g.sensor_height_px);
         std::vector<float> z;
-        r.render(sim::scene_at(s, rig, 0.1), s.plenoptic_exposure_us, s.plenoptic_gain, 3, raw.data(), g.sensor_width_px, &z);
+        r.render(sim::scene_at(s, rig, 0.1), s.plenoptic_exposure_us, s.plenoptic_gain, 3, raw.data(),
+                 g.sensor_width_px, &z);
         MatchParams p;
         // The sweep of docs/depth.md's measurement (before the wider default range): at this
         // depth its noise-induced bias is large enough to show the correction.
@@ -334,12 +351,15 @@ TEST(VirtualDepth, NoiseCorrectedCostRemovesTheNoiseBias) {
             p.noise_floor_dn2 = model->floor_dn2;
             p.noise_correction = share;
         }
-        const auto d = estimate_virtual_depth({raw.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, grid, p, 2);
+        const auto d = estimate_virtual_depth(
+            {raw.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, grid, p, 2);
         std::vector<double> e;
         for (size_t k = 0; k < d.size(); ++k) {
             const Eigen::Vector2d c = grid.lenses()[k].image_center_px;
-            const float zt = z[static_cast<size_t>(std::lround(c.y())) * g.sensor_width_px + std::lround(c.x())];
-            if (std::isfinite(d[k].v) && std::isfinite(zt)) e.push_back(d[k].v / g.virtual_depth_of_z(zt) - 1);
+            const float zt =
+                z[static_cast<size_t>(std::lround(c.y())) * g.sensor_width_px + std::lround(c.x())];
+            if (std::isfinite(d[k].v) && std::isfinite(zt))
+                e.push_back(d[k].v / g.virtual_depth_of_z(zt) - 1);
         }
         EXPECT_GT(e.size(), 1000u);
         std::nth_element(e.begin(), e.begin() + e.size() / 2, e.end());
@@ -347,10 +367,11 @@ TEST(VirtualDepth, NoiseCorrectedCostRemovesTheNoiseBias) {
     };
     const PixelNoise model = noise_from_description(sim::plenoptic_description(rig, &s), s.plenoptic_gain);
     ASSERT_TRUE(model.valid);
-    const double clean = median_error(false, nullptr), plain = median_error(true, nullptr), corrected = median_error(true, &model),
-                 half = median_error(true, &model, 0.5);
-    std::printf("median relative error of v: noise-free %+.4f, noisy %+.4f, noisy corrected %+.4f (half: %+.4f)\n", clean,
-                plain, corrected, half);
+    const double clean = median_error(false, nullptr), plain = median_error(true, nullptr),
+                 corrected = median_error(true, &model), half = median_error(true, &model, 0.5);
+    std::printf(
+        "median relative error of v: noise-free %+.4f, noisy %+.4f, noisy corrected %+.4f (half: %+.4f)\n",
+        clean, plain, corrected, half);
     EXPECT_LT(std::abs(corrected - clean), std::abs(plain - clean));
     EXPECT_LT(std::abs(half - clean), std::abs(plain - clean));
 }
@@ -376,9 +397,10 @@ TEST(PixelNoise, DescriptionFileSensorNoise) {
     ASSERT_TRUE(back);
     EXPECT_EQ(back->sensor_noise().dn_per_e(), 0);
     const std::string text = calibration::plenoptic_description_yaml(d, "test");
-    for (const auto& [from, to, key] : {std::tuple{"dn_per_e: 0.08", "dn_per_e: -0.08", "sensor_noise.dn_per_e"},
-                                        std::tuple{"reference_gain: 10", "reference_gain: 0", "reference_gain"},
-                                        std::tuple{"  read_noise_e: 8\n", "\n", "sensor_noise.read_noise_e"}}) {
+    for (const auto& [from, to, key] :
+         {std::tuple{"dn_per_e: 0.08", "dn_per_e: -0.08", "sensor_noise.dn_per_e"},
+          std::tuple{"reference_gain: 10", "reference_gain: 0", "reference_gain"},
+          std::tuple{"  read_noise_e: 8\n", "\n", "sensor_noise.read_noise_e"}}) {
         std::string bad = text;
         const size_t at = bad.find(from);
         ASSERT_NE(at, std::string::npos) << from;
@@ -404,13 +426,15 @@ struct FarEndBoard {
         return o;
     }();
     sim::Rig rig = sim::make_rig(s);
-    std::vector<uint8_t> render(const std::string& pose, bool noise, uint64_t seed, std::vector<float>* z = nullptr) {
+    std::vector<uint8_t> render(const std::string& pose, bool noise, uint64_t seed,
+                                std::vector<float>* z = nullptr) {
         s.board_poses = {pose};
         s.plenoptic_noise = noise;
         sim::PlenopticRenderer r(s, rig);
         const auto& g = rig.plenoptic;
         std::vector<uint8_t> raw(static_cast<size_t>(g.sensor_width_px) * g.sensor_height_px);
-        r.render(sim::scene_at(s, rig, 0.1), s.plenoptic_exposure_us, s.plenoptic_gain, seed, raw.data(), g.sensor_width_px, z);
+        r.render(sim::scene_at(s, rig, 0.1), s.plenoptic_exposure_us, s.plenoptic_gain, seed, raw.data(),
+                 g.sensor_width_px, z);
         return raw;
     }
 };
@@ -423,7 +447,9 @@ TEST(StillAverage, MeanOfAStillSceneRestartsWhenItMoves) {
     const sim::ScenarioOptions& s = board.s;
     const sim::Rig& rig = board.rig;
     const auto& g = rig.plenoptic;
-    const auto render = [&](const std::string& pose, bool noise, uint64_t seed) { return board.render(pose, noise, seed); };
+    const auto render = [&](const std::string& pose, bool noise, uint64_t seed) {
+        return board.render(pose, noise, seed);
+    };
     // Mean squared difference over the columns x0 <= x < x1.
     const auto mse = [&](const uint8_t* a, const std::vector<uint8_t>& b, int x0 = 0, int x1 = -1) {
         if (x1 < 0) x1 = g.sensor_width_px;
@@ -444,15 +470,19 @@ TEST(StillAverage, MeanOfAStillSceneRestartsWhenItMoves) {
     double first = 0, last = 0;
     for (uint64_t k = 1; k <= 10; ++k) {
         const std::vector<uint8_t> raw = render(pose, true, k);
-        const RawView m = avg.add({raw.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, model);
+        const RawView m =
+            avg.add({raw.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, model);
         ASSERT_EQ(m.width, g.sensor_width_px);
-        EXPECT_EQ(avg.frames(), std::min<int>(static_cast<int>(k), 8)) << "frame " << k << ", ratio " << avg.last_ratio();
+        EXPECT_EQ(avg.frames(), std::min<int>(static_cast<int>(k), 8))
+            << "frame " << k << ", ratio " << avg.last_ratio();
         if (k > 1) {
             EXPECT_LT(avg.last_ratio(), 1.3) << "frame " << k;
         }
         (k == 1 ? first : last) = mse(m.data, clean);
     }
-    std::printf("mean squared difference from the noise-free render: one frame %.3f DN^2, the mean %.3f DN^2\n", first, last);
+    std::printf(
+        "mean squared difference from the noise-free render: one frame %.3f DN^2, the mean %.3f DN^2\n",
+        first, last);
     EXPECT_LT(last, 0.25 * first);
     EXPECT_EQ(avg.restarts(), 0u);
     // Something moves in the left quarter of the frame only (the board 0.5 mm
@@ -461,15 +491,21 @@ TEST(StillAverage, MeanOfAStillSceneRestartsWhenItMoves) {
     // looks the same moved), so the mean stays within a frame's noise of the
     // scene as it now is.
     const std::string aside_pose = "500 0.5 186 0 0 90";
-    const std::vector<uint8_t> aside = render(aside_pose, true, 12), aside_clean = render(aside_pose, false, 0);
+    const std::vector<uint8_t> aside = render(aside_pose, true, 12),
+                               aside_clean = render(aside_pose, false, 0);
     std::vector<uint8_t> part = render(pose, true, 13);
     for (int y = 0; y < g.sensor_height_px; ++y) {
-        for (int x = 0; x < 256; ++x) part[static_cast<size_t>(y) * g.sensor_width_px + x] = aside[static_cast<size_t>(y) * g.sensor_width_px + x];
+        for (int x = 0; x < 256; ++x)
+            part[static_cast<size_t>(y) * g.sensor_width_px + x] =
+                aside[static_cast<size_t>(y) * g.sensor_width_px + x];
     }
-    const RawView pm = avg.add({part.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, model);
-    std::printf("a move in the left quarter: %.0f %% of the blocks restarted; left quarter %.3f DN^2 from the moved scene, "
-                "the rest %.3f from the still one\n",
-                100 * avg.moved_share(), mse(pm.data, aside_clean, 0, 256), mse(pm.data, clean, 256));
+    const RawView pm =
+        avg.add({part.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, model);
+    std::printf(
+        "a move in the left quarter: %.0f %% of the blocks restarted; left quarter %.3f DN^2 from the moved "
+        "scene, "
+        "the rest %.3f from the still one\n",
+        100 * avg.moved_share(), mse(pm.data, aside_clean, 0, 256), mse(pm.data, clean, 256));
     EXPECT_GT(avg.moved_share(), 0.08);
     EXPECT_LE(avg.moved_share(), 0.25);
     EXPECT_EQ(avg.frames(), 8);
@@ -478,20 +514,24 @@ TEST(StillAverage, MeanOfAStillSceneRestartsWhenItMoves) {
     EXPECT_LT(mse(pm.data, clean, 256), 0.25 * first);
     // The whole board 0.5 mm to the side.
     const std::vector<uint8_t> moved = render(aside_pose, true, 11);
-    const RawView m = avg.add({moved.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, model);
-    std::printf("after a 0.5 mm move: ratio %.1f, %.0f %% of the blocks restarted, %.3f DN^2 from the moved scene\n",
-                avg.last_ratio(), 100 * avg.moved_share(), mse(m.data, aside_clean));
+    const RawView m =
+        avg.add({moved.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, model);
+    std::printf(
+        "after a 0.5 mm move: ratio %.1f, %.0f %% of the blocks restarted, %.3f DN^2 from the moved scene\n",
+        avg.last_ratio(), 100 * avg.moved_share(), mse(m.data, aside_clean));
     EXPECT_GT(avg.last_ratio(), 2.0);
     EXPECT_GT(avg.moved_share(), 0.4);
     EXPECT_EQ(avg.restarts(), 2u);
     EXPECT_LT(mse(m.data, aside_clean), first);
     // Without a noise model nothing is averaged: the frame itself comes back.
-    const RawView same = avg.add({moved.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, PixelNoise{});
+    const RawView same =
+        avg.add({moved.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, PixelNoise{});
     EXPECT_EQ(same.data, moved.data());
     EXPECT_EQ(avg.frames(), 1);
     // Nor with one frame at most.
     StillAverager off(1);
-    EXPECT_EQ(off.add({moved.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, model).data, moved.data());
+    EXPECT_EQ(off.add({moved.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px}, model).data,
+              moved.data());
 }
 
 // Why: the matching's noise-induced bias at low virtual depth (the far end,
@@ -504,13 +544,16 @@ TEST(StillAverage, AveragingLowersTheFarEndBias) {
     const auto& g = rig.plenoptic;
     const MicroLensGrid grid(g, 1.8);
     std::vector<float> z;
-    const auto render = [&](bool noise, uint64_t seed) { return board.render(FarEndBoard::kPose, noise, seed, &z); };
+    const auto render = [&](bool noise, uint64_t seed) {
+        return board.render(FarEndBoard::kPose, noise, seed, &z);
+    };
     const auto median_error = [&](const RawView& view) {
         const auto d = estimate_virtual_depth(view, grid, MatchParams{}, 2);
         std::vector<double> e;
         for (size_t k = 0; k < d.size(); ++k) {
             const Eigen::Vector2d c = grid.lenses()[k].image_center_px;
-            const float zt = z[static_cast<size_t>(std::lround(c.y())) * g.sensor_width_px + std::lround(c.x())];
+            const float zt =
+                z[static_cast<size_t>(std::lround(c.y())) * g.sensor_width_px + std::lround(c.x())];
             if (std::isfinite(d[k].v) && std::isfinite(zt)) e.push_back(d[k].v - g.virtual_depth_of_z(zt));
         }
         EXPECT_GT(e.size(), 1000u);
@@ -519,7 +562,8 @@ TEST(StillAverage, AveragingLowersTheFarEndBias) {
     };
     const PixelNoise model = noise_from_description(sim::plenoptic_description(rig, &s), s.plenoptic_gain);
     const std::vector<uint8_t> clean = render(false, 0);
-    const double noise_free = median_error({clean.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px});
+    const double noise_free =
+        median_error({clean.data(), g.sensor_width_px, g.sensor_height_px, g.sensor_width_px});
     StillAverager avg(8);
     std::vector<uint8_t> raw;
     RawView mean{};
@@ -531,8 +575,8 @@ TEST(StillAverage, AveragingLowersTheFarEndBias) {
     }
     ASSERT_EQ(avg.frames(), 8);
     const double averaged = median_error(mean);
-    std::printf("median error of v at z 214 mm: noise-free %+.4f, one frame %+.4f, the mean of 8 %+.4f\n", noise_free, single,
-                averaged);
+    std::printf("median error of v at z 214 mm: noise-free %+.4f, one frame %+.4f, the mean of 8 %+.4f\n",
+                noise_free, single, averaged);
     EXPECT_GT(single - noise_free, 0.02);  // the bias this is for
     EXPECT_LT(std::abs(averaged - noise_free), 0.5 * std::abs(single - noise_free));
 }

@@ -29,7 +29,8 @@ Eigen::Vector3d zigzag_point(double along) {
 }
 
 // Sampled every `dt_ms` from `first_s` on (the path starts at t0).
-Trajectory zigzag(double speed, double dt_ms, double seconds, int64_t t0 = 1'000'000'000, double first_s = 0.0) {
+Trajectory zigzag(double speed, double dt_ms, double seconds, int64_t t0 = 1'000'000'000,
+                  double first_s = 0.0) {
     Trajectory t;
     for (double s = first_s; s <= seconds; s += dt_ms / 1000.0)
         t.push_back({t0 + static_cast<int64_t>(std::llround(s * 1e9)), zigzag_point(speed * s)});
@@ -47,14 +48,14 @@ Trajectory shifted_in_time(const Trajectory& ref, int64_t lag_ns, double dt_ms) 
 }  // namespace
 
 TEST(Metrics, ConstantLagGivesSpeedTimesLag) {
-    const Trajectory robot = zigzag(10.0, 10.0, 40.0);  // 10 mm/s, 100 Hz
+    const Trajectory robot = zigzag(10.0, 10.0, 40.0);                      // 10 mm/s, 100 Hz
     const Trajectory measured = shifted_in_time(robot, 100'000'000, 50.0);  // 100 ms late, 20 Hz
     AlignOptions o;
     o.icp = false;  // the rough alignment would absorb part of a lag along one line; the path has four
     auto e = evaluate(measured, robot, o);
     ASSERT_TRUE(e) << e.message();
     EXPECT_NEAR(e->norm.rmse, 10.0 * 0.1, 0.05);  // s * tau = 1 mm
-    EXPECT_LT(e->spatial.rmse, 0.15);            // along the path: almost no spatial error
+    EXPECT_LT(e->spatial.rmse, 0.15);             // along the path: almost no spatial error
 }
 
 TEST(Metrics, LagErrorWithIcpStaysNearSpeedTimesLag) {
@@ -138,7 +139,9 @@ TEST(Metrics, AStaticTrajectoryIsAlignedByTranslation) {
     std::normal_distribution<double> noise(0.0, 0.1);
     for (int i = 0; i < 400; ++i) {
         robot.push_back({i * 10'000'000LL, {500, 0, 200}});
-        if (i % 5 == 0) measured.push_back({i * 10'000'000LL, Eigen::Vector3d(3, 4, 190) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng))});
+        if (i % 5 == 0)
+            measured.push_back({i * 10'000'000LL, Eigen::Vector3d(3, 4, 190) +
+                                                      Eigen::Vector3d(noise(rng), noise(rng), noise(rng))});
     }
     auto e = evaluate(measured, robot);
     ASSERT_TRUE(e) << e.message();
@@ -178,7 +181,8 @@ TEST(Metrics, APathAlongOneLineIsAlignedByTranslation) {
 TEST(Metrics, ComponentsCanBeGivenInAnotherFrame) {
     const Trajectory robot = zigzag(10.0, 10.0, 40.0);
     Trajectory measured;
-    for (size_t i = 0; i < robot.size(); i += 5) measured.push_back({robot[i].t_ns, robot[i].p + Eigen::Vector3d(0, 0, 0.5)});
+    for (size_t i = 0; i < robot.size(); i += 5)
+        measured.push_back({robot[i].t_ns, robot[i].p + Eigen::Vector3d(0, 0, 0.5)});
     Eigen::Matrix3d swap;  // x <-> z
     swap << 0, 0, 1, 0, 1, 0, 1, 0, 0;
     AlignOptions none;
@@ -216,7 +220,8 @@ TEST(Metrics, APerfectMeasurementScoresTheReferencesFloor) {
     EXPECT_NEAR(reference_noise_mm(robot), noise_mm, 0.005);
     EXPECT_NEAR(reference_noise_mm(truth), 0.0, 1e-6);  // a smooth path has no noise, corners included
 
-    const Trajectory between = zigzag(speed, 50.0, 39.0, 1'000'000'000, 0.025);  // exact, 5 ms off the robot's
+    const Trajectory between =
+        zigzag(speed, 50.0, 39.0, 1'000'000'000, 0.025);  // exact, 5 ms off the robot's
     AlignOptions o;
     o.icp = false;
     auto e = evaluate(between, robot, o);

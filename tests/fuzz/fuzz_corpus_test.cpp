@@ -60,7 +60,8 @@ void make_seeds(const std::string& dir) {
         // A cut copy: what a crash leaves.
         std::ifstream in(ro.file, std::ios::binary);
         std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-        std::ofstream cut((fs::path(dir) / (std::string("seed-") + name + "-cut.mcap")).string(), std::ios::binary);
+        std::ofstream cut((fs::path(dir) / (std::string("seed-") + name + "-cut.mcap")).string(),
+                          std::ios::binary);
         cut.write(bytes.data(), static_cast<std::streamsize>(bytes.size() * 2 / 3));
     }
 }

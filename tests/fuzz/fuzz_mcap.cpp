@@ -6,10 +6,11 @@
 //
 // Built with clang by tools/fuzz_mcap.sh; the same function runs over the
 // committed corpus in the normal test suite (fuzz_corpus_test).
+#include "fuzz_mcap.h"
+
 #include <cstddef>
 #include <cstdint>
 
-#include "fuzz_mcap.h"
 #include "nirtrack/record/mcap.h"
 #include "nirtrack/record/message_codec.h"
 
@@ -21,8 +22,8 @@ void fuzz_one_input(const uint8_t* data, size_t size) {
     limits.max_record_bytes = 64u << 20;
     limits.max_uncompressed_chunk = 64u << 20;
 
-    auto decode_all = [&](const std::map<uint16_t, Schema>& schemas, const std::map<uint16_t, Channel>& channels,
-                          auto&& for_each_message) {
+    auto decode_all = [&](const std::map<uint16_t, Schema>& schemas,
+                          const std::map<uint16_t, Channel>& channels, auto&& for_each_message) {
         SampleDecoder decoder;
         decoder.init(schemas, channels);
         for_each_message([&](const MessageView& m) {

@@ -21,7 +21,8 @@ TEST(PlenopticGeometry, MicroImageCentresFormARowAlignedHexGrid) {
     // Odd rows shifted right by half a pitch; all six neighbours one pitch away.
     const Eigen::Vector2d c = g.micro_image_center_px(5, 4);
     for (auto [i, j] : {std::pair{4, 4}, {6, 4}, {4, 3}, {5, 3}, {4, 5}, {5, 5}}) {
-        EXPECT_NEAR((g.micro_image_center_px(i, j) - c).norm(), g.micro_image_pitch_px, 1e-9) << i << "," << j;
+        EXPECT_NEAR((g.micro_image_center_px(i, j) - c).norm(), g.micro_image_pitch_px, 1e-9)
+            << i << "," << j;
     }
 }
 
@@ -31,8 +32,9 @@ TEST(PlenopticGeometry, NeighboursHaveOtherLensTypes) {
         for (int i = 1; i < 10; ++i) {
             const int t = g.lens_type(i, j);
             const int odd = j & 1;
-            const std::pair<int, int> neighbours[] = {{i - 1, j}, {i + 1, j}, {i - 1 + odd, j - 1},
-                                                      {i + odd, j - 1}, {i - 1 + odd, j + 1}, {i + odd, j + 1}};
+            const std::pair<int, int> neighbours[] = {{i - 1, j},           {i + 1, j},
+                                                      {i - 1 + odd, j - 1}, {i + odd, j - 1},
+                                                      {i - 1 + odd, j + 1}, {i + odd, j + 1}};
             std::set<int> types;
             for (auto [a, b] : neighbours) {
                 EXPECT_NE(g.lens_type(a, b), t) << i << "," << j << " vs " << a << "," << b;

@@ -1,12 +1,12 @@
 // The one rigid fit: known poses, weights, reflections and the cases it refuses.
+#include "nirtrack/geometry/rigid_fit.h"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
 #include <random>
-
-#include "nirtrack/geometry/rigid_fit.h"
 
 using namespace nirtrack::geometry;
 

@@ -55,7 +55,8 @@ int main(int argc, char** argv) {
     s->SetReceiveTimeout(200);
     igtl::MessageHeader::Pointer header = igtl::MessageHeader::New();
     int got = 0;
-    while (got < want && std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < timeout_s) {
+    while (got < want &&
+           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < timeout_s) {
         header->InitPack();
         const int r = s->Receive(header->GetPackPointer(), header->GetPackSize());
         if (r == -1) continue;  // timeout
@@ -79,8 +80,8 @@ int main(int argc, char** argv) {
             }
             igtl::Matrix4x4 T;
             m->GetMatrix(T);
-            std::printf("TRANSFORM %s %llu %.4f %.4f %.4f %.4f %.4f %.4f\n", m->GetDeviceName(), stamp, T[0][3], T[1][3],
-                        T[2][3], T[0][0], T[1][1], T[2][2]);
+            std::printf("TRANSFORM %s %llu %.4f %.4f %.4f %.4f %.4f %.4f\n", m->GetDeviceName(), stamp,
+                        T[0][3], T[1][3], T[2][3], T[0][0], T[1][1], T[2][2]);
         } else if (type == "POINT") {
             igtl::PointMessage::Pointer m = igtl::PointMessage::New();
             m->SetMessageHeader(header);

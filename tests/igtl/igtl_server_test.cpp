@@ -1,6 +1,8 @@
 // The OpenIGTLink server over real loopback TCP: a client that begins a
 // message and stalls is dropped after the stall timeout, and so frees its
 // slot; an idle receiver (sends nothing) is kept; a whole request is served on.
+#include "nirtrack/igtl_bridge/igtl_server.h"
+
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <igtlStringMessage.h>
@@ -14,7 +16,6 @@
 #include <thread>
 #include <vector>
 
-#include "nirtrack/igtl_bridge/igtl_server.h"
 #include "nirtrack/common/tcp.h"
 
 namespace nirtrack::igtl_bridge {
@@ -66,11 +67,13 @@ TEST(IgtlServer, AClientThatStallsInAHeaderIsDroppedAfterTheTimeout) {
     ASSERT_TRUE(server.start(options(400)));
     const int fd = connect_to(server.port());
     ASSERT_GE(fd, 0);
-    ASSERT_TRUE(wait_for(server, [](const ServerStats& s) { return s.clients == 1; }, 2s));
+    ASSERT_TRUE(wait_for(
+        server, [](const ServerStats& s) { return s.clients == 1; }, 2s));
     const std::string header = request_header();
     ASSERT_EQ(::send(fd, header.data(), 20, MSG_NOSIGNAL), 20);  // 20 of the 58 header bytes, then nothing
     const auto sent = std::chrono::steady_clock::now();
-    ASSERT_TRUE(wait_for(server, [](const ServerStats& s) { return s.stalled_clients == 1 && s.clients == 0; }, 3s));
+    ASSERT_TRUE(wait_for(
+        server, [](const ServerStats& s) { return s.stalled_clients == 1 && s.clients == 0; }, 3s));
     const auto took = std::chrono::steady_clock::now() - sent;
     EXPECT_GE(took, 350ms);   // not before the timeout...
     EXPECT_LE(took, 1500ms);  // ...and soon after it (reads wake every 200 ms, reaping every 200 ms)
@@ -94,7 +97,8 @@ TEST(IgtlServer, AStalledBodyCountsAsAStalledMessage) {
     ASSERT_GT(m->GetPackSize(), 58 + 20);
     // The whole header and 10 bytes of the body, then nothing.
     ASSERT_EQ(::send(fd, m->GetPackPointer(), 58 + 10, MSG_NOSIGNAL), 58 + 10);
-    EXPECT_TRUE(wait_for(server, [](const ServerStats& s) { return s.stalled_clients == 1 && s.clients == 0; }, 3s));
+    EXPECT_TRUE(wait_for(
+        server, [](const ServerStats& s) { return s.stalled_clients == 1 && s.clients == 0; }, 3s));
     EXPECT_EQ(server.stats().client_messages, 1u);
     ::close(fd);
     server.stop();
@@ -111,14 +115,17 @@ TEST(IgtlServer, StalledClientsFreeTheirSlotsForNewReceivers) {
         ASSERT_EQ(::send(fd, header.data(), 5, MSG_NOSIGNAL), 5);
         stuck.push_back(fd);
     }
-    ASSERT_TRUE(wait_for(server, [](const ServerStats& s) { return s.accepted == kMaxClients; }, 3s));
-    ASSERT_TRUE(wait_for(server, [](const ServerStats& s) { return s.clients == 0; }, 4s))
+    ASSERT_TRUE(wait_for(
+        server, [](const ServerStats& s) { return s.accepted == kMaxClients; }, 3s));
+    ASSERT_TRUE(wait_for(
+        server, [](const ServerStats& s) { return s.clients == 0; }, 4s))
         << server.stats().clients << " stalled clients still hold a slot";
     EXPECT_EQ(server.stats().stalled_clients, kMaxClients);
     const int fresh = connect_to(server.port());
     ASSERT_GE(fresh, 0);
     set_socket_timeouts(fresh, 0, 2000);
-    EXPECT_TRUE(wait_for(server, [](const ServerStats& s) { return s.clients == 1; }, 2s));
+    EXPECT_TRUE(wait_for(
+        server, [](const ServerStats& s) { return s.clients == 1; }, 2s));
     server.broadcast({request_header()});
     char buffer[58];
     EXPECT_EQ(::recv(fresh, buffer, sizeof(buffer), MSG_WAITALL), 58);  // the new receiver is served
@@ -135,7 +142,8 @@ TEST(IgtlServer, AnIdleReceiverAndAWholeRequestAreKept) {
     ASSERT_GE(idle, 0);
     ASSERT_GE(asking, 0);
     const std::string header = request_header();
-    ASSERT_EQ(::send(asking, header.data(), header.size(), MSG_NOSIGNAL), static_cast<ssize_t>(header.size()));
+    ASSERT_EQ(::send(asking, header.data(), header.size(), MSG_NOSIGNAL),
+              static_cast<ssize_t>(header.size()));
     std::this_thread::sleep_for(800ms);  // four stall timeouts
     const ServerStats s = server.stats();
     EXPECT_EQ(s.clients, 2u);

@@ -13,8 +13,9 @@ int main(int argc, char** argv) {
     if (argc >= 2 && std::string(argv[1]) == "--list") {
         arv_update_device_list();
         for (unsigned i = 0; i < arv_get_n_devices(); ++i) {
-            std::printf("{\"id\":\"%s\",\"address\":\"%s\",\"model\":\"%s\",\"serial\":\"%s\"}\n", arv_get_device_id(i),
-                        arv_get_device_address(i), arv_get_device_model(i), arv_get_device_serial_nbr(i));
+            std::printf("{\"id\":\"%s\",\"address\":\"%s\",\"model\":\"%s\",\"serial\":\"%s\"}\n",
+                        arv_get_device_id(i), arv_get_device_address(i), arv_get_device_model(i),
+                        arv_get_device_serial_nbr(i));
         }
         return 0;
     }
@@ -68,11 +69,12 @@ int main(int argc, char** argv) {
                 sum += data[k];
                 if (data[k] > max) max = data[k];
             }
-            std::printf("{\"width\":%d,\"height\":%d,\"bytes\":%zu,\"mean\":%.3f,\"max\":%u,\"timestamp_ns\":%llu,"
-                        "\"frame_id\":%llu}\n",
-                        arv_buffer_get_image_width(buffer), arv_buffer_get_image_height(buffer), size,
-                        sum / (size / bpp), max, static_cast<unsigned long long>(arv_buffer_get_timestamp(buffer)),
-                        static_cast<unsigned long long>(arv_buffer_get_frame_id(buffer)));
+            std::printf(
+                "{\"width\":%d,\"height\":%d,\"bytes\":%zu,\"mean\":%.3f,\"max\":%u,\"timestamp_ns\":%llu,"
+                "\"frame_id\":%llu}\n",
+                arv_buffer_get_image_width(buffer), arv_buffer_get_image_height(buffer), size,
+                sum / (size / bpp), max, static_cast<unsigned long long>(arv_buffer_get_timestamp(buffer)),
+                static_cast<unsigned long long>(arv_buffer_get_frame_id(buffer)));
             ++got;
         }
         arv_stream_push_buffer(stream, buffer);

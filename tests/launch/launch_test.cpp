@@ -1,9 +1,8 @@
 // Deployment files (strict parsing, variables, roles, executables) and the
 // supervisor on real child processes (restart policies, back-off, stop).
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
-
-#include <gtest/gtest.h>
 
 #include <chrono>
 #include <cstdlib>
@@ -33,7 +32,9 @@ struct TempDir {
     }
 };
 
-Result<Deployment> parse(const TempDir& t, const std::string& text) { return load_deployment(t.write("d.yaml", text)); }
+Result<Deployment> parse(const TempDir& t, const std::string& text) {
+    return load_deployment(t.write("d.yaml", text));
+}
 
 std::string error_of(const TempDir& t, const std::string& text) {
     Result<Deployment> d = parse(t, text);
@@ -104,31 +105,41 @@ services:
 TEST(Deployment, MistakesAreErrorsThatSayWhereAndWhat) {
     TempDir t;
     ::unsetenv("LAUNCH_TEST_UNSET");
-    EXPECT_NE(error_of(t, "services: [{name: a, exec: x}]\nsurprise: 1\n").find("unknown key 'surprise'"), std::string::npos);
-    EXPECT_NE(error_of(t, "services: [{name: a, exec: x, restrat: always}]\n").find("d.yaml:1: unknown key 'restrat' in service 'a'"),
+    EXPECT_NE(error_of(t, "services: [{name: a, exec: x}]\nsurprise: 1\n").find("unknown key 'surprise'"),
+              std::string::npos);
+    EXPECT_NE(error_of(t, "services: [{name: a, exec: x, restrat: always}]\n")
+                  .find("d.yaml:1: unknown key 'restrat' in service 'a'"),
               std::string::npos);
     EXPECT_NE(error_of(t, "services: [{name: a}]\n").find("service 'a' has no 'exec'"), std::string::npos);
     EXPECT_NE(error_of(t, "services: [{exec: x}]\n").find("without a 'name'"), std::string::npos);
-    EXPECT_NE(error_of(t, "services: [{name: a, exec: x}, {name: a, exec: y}]\n").find("two services named 'a'"),
-              std::string::npos);
+    EXPECT_NE(
+        error_of(t, "services: [{name: a, exec: x}, {name: a, exec: y}]\n").find("two services named 'a'"),
+        std::string::npos);
     EXPECT_NE(error_of(t, "services: [{name: 'a b', exec: x}]\n").find("a name is"), std::string::npos);
-    EXPECT_NE(error_of(t, "services: [{name: a, exec: x, restart: sometimes}]\n").find("'sometimes' is not always"),
+    EXPECT_NE(
+        error_of(t, "services: [{name: a, exec: x, restart: sometimes}]\n").find("'sometimes' is not always"),
+        std::string::npos);
+    EXPECT_NE(error_of(t, "services: [{name: a, exec: x, start_after: [b]}]\n")
+                  .find("'b', which is not in the file"),
               std::string::npos);
-    EXPECT_NE(error_of(t, "services: [{name: a, exec: x, start_after: [b]}]\n").find("'b', which is not in the file"),
-              std::string::npos);
-    EXPECT_NE(error_of(t, "services: [{name: a, exec: x, start_after: b}, {name: b, exec: x, start_after: a}]\n")
-                  .find("forms a cycle"),
-              std::string::npos);
-    EXPECT_NE(error_of(t, "domain: 300\nservices: [{name: a, exec: x}]\n").find("domain '300' is not a number in"),
-              std::string::npos);
-    EXPECT_NE(error_of(t, "services: [{name: a, exec: '${LAUNCH_TEST_UNSET}'}]\n").find("LAUNCH_TEST_UNSET is not set"),
+    EXPECT_NE(
+        error_of(t, "services: [{name: a, exec: x, start_after: b}, {name: b, exec: x, start_after: a}]\n")
+            .find("forms a cycle"),
+        std::string::npos);
+    EXPECT_NE(
+        error_of(t, "domain: 300\nservices: [{name: a, exec: x}]\n").find("domain '300' is not a number in"),
+        std::string::npos);
+    EXPECT_NE(error_of(t, "services: [{name: a, exec: '${LAUNCH_TEST_UNSET}'}]\n")
+                  .find("LAUNCH_TEST_UNSET is not set"),
               std::string::npos);
     EXPECT_NE(error_of(t, "services: []\n").find("non-empty list"), std::string::npos);
-    EXPECT_NE(error_of(t, "services: [{name: a, exec: x, restart: {backoff_initial_s: 5, backoff_max_s: 1}}]\n")
-                  .find("backoff_max_s is less"),
-              std::string::npos);
+    EXPECT_NE(
+        error_of(t, "services: [{name: a, exec: x, restart: {backoff_initial_s: 5, backoff_max_s: 1}}]\n")
+            .find("backoff_max_s is less"),
+        std::string::npos);
     EXPECT_NE(error_of(t, "[unclosed\n").find("not YAML"), std::string::npos);
-    EXPECT_NE(load_deployment((t.path / "missing.yaml").string()).message().find("cannot read"), std::string::npos);
+    EXPECT_NE(load_deployment((t.path / "missing.yaml").string()).message().find("cannot read"),
+              std::string::npos);
 }
 
 TEST(Deployment, VariablesAndBackoff) {
@@ -153,7 +164,8 @@ TEST(Deployment, ExecutablesAreFoundInBinDirsOneLevelDownOrPath) {
     fs::create_directories(t.path / "bin" / "track");
     const std::string exe = t.write("bin/track/nirtrack-fake", "#!/bin/sh\nexit 0\n");
     fs::permissions(exe, fs::perms::owner_all);
-    Result<Deployment> d = parse(t, "bin_dirs: [bin]\nservices: [{name: a, exec: nirtrack-fake}, {name: b, exec: sh}]\n");
+    Result<Deployment> d =
+        parse(t, "bin_dirs: [bin]\nservices: [{name: a, exec: nirtrack-fake}, {name: b, exec: sh}]\n");
     ASSERT_TRUE(d) << d.message();
     ASSERT_TRUE(resolve_executables(*d, services_for_role(*d, "")));
     EXPECT_EQ(d->services[0].exec_path, exe);
@@ -169,8 +181,11 @@ TEST(Deployment, ExecutablesAreFoundInBinDirsOneLevelDownOrPath) {
 namespace {
 
 Deployment shell_deployment(const TempDir& t, const std::string& services) {
-    Result<Deployment> d = parse(t, "log_dir: logs\nstop_timeout_s: 1\nrestart: {backoff_initial_s: 0.1, backoff_max_s: 0.4}\n"
-                                    "services:\n" + services);
+    Result<Deployment> d =
+        parse(t,
+              "log_dir: logs\nstop_timeout_s: 1\nrestart: {backoff_initial_s: 0.1, backoff_max_s: 0.4}\n"
+              "services:\n" +
+                  services);
     EXPECT_TRUE(d) << d.message();
     EXPECT_TRUE(resolve_executables(*d, services_for_role(*d, "")));
     return *d;
@@ -270,9 +285,11 @@ TEST(Supervisor, AServiceThatIgnoresSigintIsKilledAfterTheStopTimeout) {
 TEST(Supervisor, ChildrenGetTheEnvironmentTheWorkingDirAndTheirArguments) {
     TempDir t;
     ::setenv("LAUNCH_TEST_INHERITED", "from-launcher", 1);
-    Result<Deployment> d = parse(t, "log_dir: logs\nenv: {NT_A: file, NT_B: file}\nservices:\n"
-                                    "  - {name: env, exec: sh, args: [-c, 'echo \"$NT_A $NT_B $LAUNCH_TEST_INHERITED $(pwd) $0\"', arg0],"
-                                    " env: {NT_B: service}, restart: never}\n");
+    Result<Deployment> d = parse(
+        t,
+        "log_dir: logs\nenv: {NT_A: file, NT_B: file}\nservices:\n"
+        "  - {name: env, exec: sh, args: [-c, 'echo \"$NT_A $NT_B $LAUNCH_TEST_INHERITED $(pwd) $0\"', arg0],"
+        " env: {NT_B: service}, restart: never}\n");
     ASSERT_TRUE(d) << d.message();
     ASSERT_TRUE(resolve_executables(*d, services_for_role(*d, "")));
     Supervisor s(*d, services_for_role(*d, ""), [](const std::string&) {});
@@ -345,10 +362,12 @@ services: [{name: a, exec: x}]
     EXPECT_EQ(missing_requirements(*d, "").size(), 1u);
     fs::create_directories(t.path / "cal/current");
     EXPECT_TRUE(missing_requirements(*d, "or").empty());
-    EXPECT_NE(error_of(t, "requires: [{path: x}]\nservices: [{name: a, exec: x}]\n").find("needs 'path' and 'setup'"),
+    EXPECT_NE(error_of(t, "requires: [{path: x}]\nservices: [{name: a, exec: x}]\n")
+                  .find("needs 'path' and 'setup'"),
               std::string::npos);
     EXPECT_NE(error_of(t, "requires: [{path: x, setup: y, when: z}]\nservices: [{name: a, exec: x}]\n")
                   .find("unknown key 'when' in a requirement"),
               std::string::npos);
-    EXPECT_NE(error_of(t, "requires: x\nservices: [{name: a, exec: x}]\n").find("'requires' is a list"), std::string::npos);
+    EXPECT_NE(error_of(t, "requires: x\nservices: [{name: a, exec: x}]\n").find("'requires' is a list"),
+              std::string::npos);
 }

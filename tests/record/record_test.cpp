@@ -3,8 +3,9 @@
 // twins of every IDL type (round trip, decoding by name after the schema
 // changed), the image meta/payload split, the recorder's rotation, latched
 // state, queue bound and disk guard, and the player's selection and pacing.
+#include <google/protobuf/descriptor.pb.h>
+#include <google/protobuf/dynamic_message.h>
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <cstdio>
@@ -12,12 +13,9 @@
 #include <fstream>
 #include <random>
 
-#include <google/protobuf/descriptor.pb.h>
-#include <google/protobuf/dynamic_message.h>
-
+#include "nirtrack/dds/message_json.h"
 #include "nirtrack/record/mcap.h"
 #include "nirtrack/record/message_codec.h"
-#include "nirtrack/dds/message_json.h"
 #include "nirtrack/record/player.h"
 #include "nirtrack/record/proto_codec.h"
 #include "nirtrack/record/recorder.h"
@@ -59,7 +57,8 @@ struct Written {
 };
 
 // A file of `n` messages on two channels; payloads are distinct and partly random.
-std::vector<Written> write_test_file(const std::string& path, Compression c, int n, uint64_t chunk_size = 4096) {
+std::vector<Written> write_test_file(const std::string& path, Compression c, int n,
+                                     uint64_t chunk_size = 4096) {
     McapWriter w;
     McapWriterOptions o;
     o.compression = c;
@@ -111,7 +110,8 @@ TEST_P(McapRoundTrip, IndexedAndLinearReadsGiveEveryMessage) {
 
     std::vector<Written> read;
     Status s = read_messages(*src.value(), *summary, {}, [&](const MessageView& m) {
-        read.push_back({m.channel_id, m.log_time, std::string(reinterpret_cast<const char*>(m.data), m.size)});
+        read.push_back(
+            {m.channel_id, m.log_time, std::string(reinterpret_cast<const char*>(m.data), m.size)});
         EXPECT_EQ(m.publish_time, m.log_time - 1);
         return true;
     });
@@ -188,7 +188,8 @@ TEST(Mcap, CutAnywhereStillReadsEveryCompleteChunkAndRecovers) {
         uint64_t n = 0;
         ScanCallbacks cb;
         cb.message = [&](const MessageView& m) {
-            EXPECT_EQ(std::string(reinterpret_cast<const char*>(m.data), m.size), written[n].data);  // a prefix, in order
+            EXPECT_EQ(std::string(reinterpret_cast<const char*>(m.data), m.size),
+                      written[n].data);  // a prefix, in order
             ++n;
             return true;
         };
@@ -438,7 +439,8 @@ TEST(ProtoTwins, DecodingIsByNameSoAChangedSchemaStillReads) {
 
 TEST(ProtoTwins, OverlongStringsAreTruncatedAndCounted) {
     auto pb = generated("nirtrack.pb.Header");
-    pb->GetReflection()->SetString(pb.get(), pb->GetDescriptor()->FindFieldByName("frame_id"), std::string(100, 'x'));
+    pb->GetReflection()->SetString(pb.get(), pb->GetDescriptor()->FindFieldByName("frame_id"),
+                                   std::string(100, 'x'));
     msg::Header h;
     DecodeIssues issues;
     from_proto(*pb, h, issues);
@@ -506,8 +508,9 @@ TEST(Channels, ImagesAreARawImagePlusMetaAndJoinBackExactly) {
     ASSERT_EQ(player.topics().size(), 1u);
     EXPECT_EQ(player.topics()[0].dds_topic, "nir/image");
     std::vector<msg::Image> got;
-    auto stats = player.play({}, [&](const DecodedSample& d, uint64_t) { got.push_back(std::get<msg::Image>(d.sample)); },
-                             [](const PlayTime&) { return true; });
+    auto stats = player.play(
+        {}, [&](const DecodedSample& d, uint64_t) { got.push_back(std::get<msg::Image>(d.sample)); },
+        [](const PlayTime&) { return true; });
     ASSERT_TRUE(stats) << stats.message();
     ASSERT_EQ(got.size(), 1u);
     EXPECT_EQ(json_of(got[0]), json_of(im));
@@ -601,7 +604,8 @@ TEST(Recorder, SplitsBySizeAndEveryFileStartsWithTheState) {
         ASSERT_TRUE(summary) << f << ": " << summary.message();
         bool has_desc = false;
         for (const auto& [id, ch] : summary->channels) {
-            if (ch.topic == "plenoptic/description") has_desc = summary->statistics->channel_message_counts.count(id) > 0;
+            if (ch.topic == "plenoptic/description")
+                has_desc = summary->statistics->channel_message_counts.count(id) > 0;
             if (ch.topic == "nir/image") images += summary->statistics->channel_message_counts[id];
         }
         EXPECT_TRUE(has_desc) << f;
@@ -622,7 +626,8 @@ TEST(Recorder, SplitsByDuration) {
         std::vector<RecordItem> items;
         msg::RobotPose p;
         p.header().seq(static_cast<uint64_t>(i));
-        enc.encode("sim/robot", "bench", false, p, 5'000'000'000ull + static_cast<uint64_t>(i) * 100'000'000ull, items);
+        enc.encode("sim/robot", "bench", false, p,
+                   5'000'000'000ull + static_cast<uint64_t>(i) * 100'000'000ull, items);
         ASSERT_TRUE(rec.submit(items));
     }
     ASSERT_TRUE(rec.stop());
@@ -634,7 +639,8 @@ TEST(Recorder, SplitsByDuration) {
     for (const auto& f : files) {
         auto summary = read_summary(*open_file_source(f).value());
         ASSERT_TRUE(summary) << f;
-        EXPECT_LE(summary->statistics->message_end_time - summary->statistics->message_start_time, 1'000'000'000u);
+        EXPECT_LE(summary->statistics->message_end_time - summary->statistics->message_start_time,
+                  1'000'000'000u);
         total += summary->statistics->message_count;
     }
     EXPECT_EQ(total, 35u);
@@ -718,28 +724,34 @@ TEST(Player, SelectsTopicsAndTimeRangeAndPacesByLogTime) {
     po.rate = 2.0;
     std::vector<uint64_t> seqs;
     std::vector<int64_t> waits;
-    auto st = player.play(po, [&](const DecodedSample& d, uint64_t) {
-        seqs.push_back(std::get<msg::RobotPose>(d.sample).header().seq());
-    }, [&](const PlayTime& t) {
-        waits.push_back(t.offset_ns);
-        EXPECT_EQ(t.pass, 1u);
-        return true;
-    });
+    auto st = player.play(
+        po,
+        [&](const DecodedSample& d, uint64_t) {
+            seqs.push_back(std::get<msg::RobotPose>(d.sample).header().seq());
+        },
+        [&](const PlayTime& t) {
+            waits.push_back(t.offset_ns);
+            EXPECT_EQ(t.pass, 1u);
+            return true;
+        });
     ASSERT_TRUE(st) << st.message();
     ASSERT_EQ(seqs.size(), 11u);  // 1.0 .. 2.0 s inclusive
     EXPECT_EQ(seqs.front(), 10u);
     EXPECT_EQ(seqs.back(), 20u);
     EXPECT_EQ(waits[1], 50'000'000);  // 100 ms of log time at rate 2
-    po.pace_by_stamp = true;           // stamps are 1 ns apart
+    po.pace_by_stamp = true;          // stamps are 1 ns apart
     waits.clear();
-    ASSERT_TRUE(player.play(po, [](const DecodedSample&, uint64_t) {}, [&](const PlayTime& t) {
-        waits.push_back(t.offset_ns);
-        return true;
-    }));
+    ASSERT_TRUE(player.play(
+        po, [](const DecodedSample&, uint64_t) {},
+        [&](const PlayTime& t) {
+            waits.push_back(t.offset_ns);
+            return true;
+        }));
     ASSERT_EQ(waits.size(), 11u);
     EXPECT_EQ(waits[2], 1);  // 2 ns at rate 2
     po.topics = {"no/such"};
-    auto bad = player.play(po, [](const DecodedSample&, uint64_t) {}, [](const PlayTime&) { return true; });
+    auto bad = player.play(
+        po, [](const DecodedSample&, uint64_t) {}, [](const PlayTime&) { return true; });
     ASSERT_FALSE(bad);
     EXPECT_NE(bad.message().find("not in the recording"), std::string::npos);
 }
@@ -762,7 +774,8 @@ TEST(Player, ACutOffFileIsReplayedAsFarAsItReads) {
             im.step_bytes(100);
             im.data().resize(10000);
             std::mt19937 rng(static_cast<unsigned>(i));
-            for (auto& b : im.data()) b = static_cast<uint8_t>(rng());  // incompressible: the chunks fill the file
+            for (auto& b : im.data())
+                b = static_cast<uint8_t>(rng());  // incompressible: the chunks fill the file
             enc.encode("nir/image", "stream", false, im, static_cast<uint64_t>(i + 1), items);
             ASSERT_TRUE(rec.submit(items));
         }
@@ -776,7 +789,8 @@ TEST(Player, ACutOffFileIsReplayedAsFarAsItReads) {
     EXPECT_FALSE(player.indexed());
     ASSERT_FALSE(player.notes().empty());
     uint64_t n = 0;
-    auto st = player.play({}, [&](const DecodedSample&, uint64_t) { ++n; }, [](const PlayTime&) { return true; });
+    auto st = player.play(
+        {}, [&](const DecodedSample&, uint64_t) { ++n; }, [](const PlayTime&) { return true; });
     ASSERT_TRUE(st) << st.message();
     EXPECT_GT(n, 10u);
     EXPECT_LT(n, 40u);

@@ -82,7 +82,8 @@ TEST(NirRenderer, NoiseFreeCentroidIsWithinFiveHundredthsOfAPixel) {
         const Frame with = render(s, t), without = render(s, t, 50000, 40, false);
         for (const MarkerTruth& m : with.truth.markers) {
             const Blob b = measure(with, without, m.pixel);
-            EXPECT_LT(std::hypot(b.u - m.pixel.x(), b.v - m.pixel.y()), 0.05) << "t=" << t << " marker " << m.id;
+            EXPECT_LT(std::hypot(b.u - m.pixel.x(), b.v - m.pixel.y()), 0.05)
+                << "t=" << t << " marker " << m.id;
         }
     }
 }
@@ -121,7 +122,8 @@ TEST(NirRenderer, OcclusionReducesIntensityAndWidensBlur) {
 
 TEST(NirRenderer, ExposureAndGainScaleTheSignal) {
     const ScenarioOptions s = noise_free();
-    const Frame base = render(s, 1.0, 25000, 40), longer = render(s, 1.0, 50000, 40), more_gain = render(s, 1.0, 25000, 80);
+    const Frame base = render(s, 1.0, 25000, 40), longer = render(s, 1.0, 50000, 40),
+                more_gain = render(s, 1.0, 25000, 80);
     const Frame bg = render(s, 1.0, 25000, 40, false), bg2 = render(s, 1.0, 50000, 40, false);
     const Eigen::Vector2d at = base.truth.markers[1].pixel;
     const double a = measure(base, bg, at).sum, b = measure(longer, bg2, at).sum;
@@ -218,7 +220,8 @@ TEST(NirRenderer, BloodSplashHidesTheMarkersUnderIt) {
     for (const auto& m : before.truth.markers) EXPECT_EQ(m.visibility, 1.0);
     for (const auto& m : washed.truth.markers) EXPECT_EQ(m.visibility, 1.0);
     EXPECT_LT(during.truth.markers[0].visibility, 0.05);
-    for (size_t k = 1; k < during.truth.markers.size(); ++k) EXPECT_EQ(during.truth.markers[k].visibility, 1.0);
+    for (size_t k = 1; k < during.truth.markers.size(); ++k)
+        EXPECT_EQ(during.truth.markers[k].visibility, 1.0);
     const Blob hidden = measure(during, bare, during.truth.markers[0].pixel);
     const Blob free = measure(before, render(s, 0.5, 50000, 40, false), before.truth.markers[0].pixel);
     EXPECT_LT(hidden.sum, 0.08 * free.sum);

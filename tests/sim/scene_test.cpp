@@ -116,7 +116,8 @@ TEST(PlenopticRenderer, RawImageHasMicroImagesAndTrueDepthOfThePlate) {
     EXPECT_GT(raw[std::lround(c.y()) * r.width() + std::lround(c.x())], 20);
     const int below = (j & 1) ? i + 1 : i;  // odd rows are shifted right
     const Eigen::Vector2d gap = (g.micro_image_center_px(i, j) + g.micro_image_center_px(i + 1, j) +
-                                 g.micro_image_center_px(below, j + 1)) / 3.0;
+                                 g.micro_image_center_px(below, j + 1)) /
+                                3.0;
     EXPECT_EQ(raw[std::lround(gap.y()) * r.width() + std::lround(gap.x())], 0);
     // The plate is 200 mm in front of the plenoptic camera at the work centre.
     const float z = depth[std::lround(c.y()) * r.width() + std::lround(c.x())];
@@ -144,8 +145,10 @@ TEST(Scene, TissueSurfaceHeightAndGradientAreTheClosedForm) {
             EXPECT_NEAR(surface.height(x, y), closed, 1e-12);
             EXPECT_NEAR(surface_height_mm(s, x, y, t), closed, 1e-12);
             const double e = 1e-4;
-            EXPECT_NEAR(hx, (surface.height(x + e, y) - surface.height(x - e, y)) / (2 * e), 1e-5) << x << ", " << y;
-            EXPECT_NEAR(hy, (surface.height(x, y + e) - surface.height(x, y - e)) / (2 * e), 1e-5) << x << ", " << y;
+            EXPECT_NEAR(hx, (surface.height(x + e, y) - surface.height(x - e, y)) / (2 * e), 1e-5)
+                << x << ", " << y;
+            EXPECT_NEAR(hy, (surface.height(x, y + e) - surface.height(x, y - e)) / (2 * e), 1e-5)
+                << x << ", " << y;
         }
     }
     // The tool scene is flat.
@@ -185,7 +188,8 @@ TEST(PlenopticRenderer, TissueDepthLiesOnTheDeformedSurface) {
             if (std::abs(p.x()) > 21 || std::abs(p.y()) > 21) continue;  // table or the plate's edge
             bool on_dome = false;
             for (const SceneMarker& m : scene.markers) {
-                on_dome |= (scene.world_T_tool.inverse() * m.position_world_mm - p).norm() < s.marker_radius_mm + 0.5;
+                on_dome |= (scene.world_T_tool.inverse() * m.position_world_mm - p).norm() <
+                           s.marker_radius_mm + 0.5;
             }
             if (on_dome) continue;
             worst = std::max(worst, std::abs(p.z() - surface.height(p.x(), p.y())));

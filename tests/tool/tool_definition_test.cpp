@@ -1,11 +1,11 @@
 // The fixture file: what it accepts, and errors that name the file, the
 // tool and the field.
+#include "nirtrack/tool/tool_definition.h"
+
 #include <gtest/gtest.h>
 
 #include <fstream>
 #include <string>
-
-#include "nirtrack/tool/tool_definition.h"
 
 using namespace nirtrack::tool;
 
@@ -13,7 +13,8 @@ TEST(ToolDefinition, FixtureFileErrorsNameWhere) {
     const std::string path = ::testing::TempDir() + "/fixture.yaml";
     {
         std::ofstream f(path);
-        f << "tools:\n  - name: probe\n    markers:\n      - {id: 0, position_mm: [0, 0, 0]}\n      - {id: 1, position_mm: [1, 0]}\n";
+        f << "tools:\n  - name: probe\n    markers:\n      - {id: 0, position_mm: [0, 0, 0]}\n      - {id: "
+             "1, position_mm: [1, 0]}\n";
     }
     auto r = load_tool_definitions(path);
     ASSERT_FALSE(r);
@@ -36,17 +37,21 @@ TEST(ToolDefinition, CollinearLayoutsAndBadFieldsAreRefused) {
         std::ofstream(path) << text;
         return load_tool_definitions(path);
     };
-    auto r = load_text("tools:\n  - name: line\n    markers:\n      - {id: 0, position_mm: [0, 0, 0]}\n"
-                       "      - {id: 1, position_mm: [4, 0, 0]}\n      - {id: 2, position_mm: [8, 0, 0]}\n");
+    auto r = load_text(
+        "tools:\n  - name: line\n    markers:\n      - {id: 0, position_mm: [0, 0, 0]}\n"
+        "      - {id: 1, position_mm: [4, 0, 0]}\n      - {id: 2, position_mm: [8, 0, 0]}\n");
     ASSERT_FALSE(r);
     EXPECT_NE(r.message().find("line"), std::string::npos);
     EXPECT_NE(r.message().find("collinear"), std::string::npos);
-    r = load_text("tools:\n  - name: twice\n    markers:\n      - {id: 3, position_mm: [0, 0, 0]}\n"
-                  "      - {id: 3, position_mm: [4, 0, 0]}\n      - {id: 2, position_mm: [0, 4, 0]}\n");
+    r = load_text(
+        "tools:\n  - name: twice\n    markers:\n      - {id: 3, position_mm: [0, 0, 0]}\n"
+        "      - {id: 3, position_mm: [4, 0, 0]}\n      - {id: 2, position_mm: [0, 4, 0]}\n");
     ASSERT_FALSE(r);
     EXPECT_NE(r.message().find("used twice"), std::string::npos);
-    r = load_text("tools:\n  - name: auto\n    match: auto\n    max_fit_rms_mm: 0.8\n    markers:\n"
-                  "      - {position_mm: [0, 0, 0]}\n      - {position_mm: [4, 0, 0]}\n      - {position_mm: [0, 4, 0]}\n");
+    r = load_text(
+        "tools:\n  - name: auto\n    match: auto\n    max_fit_rms_mm: 0.8\n    markers:\n"
+        "      - {position_mm: [0, 0, 0]}\n      - {position_mm: [4, 0, 0]}\n      - {position_mm: [0, 4, "
+        "0]}\n");
     ASSERT_TRUE(r) << r.message();
     EXPECT_TRUE((*r)[0].auto_match);
     EXPECT_TRUE((*r)[0].marker_ids.empty());

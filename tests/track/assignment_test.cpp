@@ -1,11 +1,13 @@
 // The global assignment of blobs to tracks, with gates.
+#include "nirtrack/track/assignment.h"
+
 #include <gtest/gtest.h>
+
 #include <Eigen/Geometry>
 #include <cmath>
 #include <fstream>
 #include <random>
 
-#include "nirtrack/track/assignment.h"
 #include "nirtrack/track/background_model.h"
 #include "nirtrack/track/blob_detector.h"
 #include "nirtrack/track/depth_index.h"
@@ -13,8 +15,8 @@
 #include "nirtrack/track/motion_imm.h"
 #include "nirtrack/track/reidentify.h"
 #include "nirtrack/track/tool_fit.h"
-#include "test_image.h"
 #include "nirtrack/track/tracker2d.h"
+#include "test_image.h"
 
 using namespace nirtrack;
 using namespace nirtrack::track;

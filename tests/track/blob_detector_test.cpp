@@ -1,5 +1,8 @@
 // The blob detector: sub-pixel centres, blurred tails, rings, size and shape tests.
+#include "nirtrack/track/blob_detector.h"
+
 #include <gtest/gtest.h>
+
 #include <Eigen/Geometry>
 #include <cmath>
 #include <fstream>
@@ -7,14 +10,13 @@
 
 #include "nirtrack/track/assignment.h"
 #include "nirtrack/track/background_model.h"
-#include "nirtrack/track/blob_detector.h"
 #include "nirtrack/track/depth_index.h"
 #include "nirtrack/track/fusion3d.h"
 #include "nirtrack/track/motion_imm.h"
 #include "nirtrack/track/reidentify.h"
 #include "nirtrack/track/tool_fit.h"
-#include "test_image.h"
 #include "nirtrack/track/tracker2d.h"
+#include "test_image.h"
 
 using namespace nirtrack;
 using namespace nirtrack::track;
@@ -22,7 +24,8 @@ using nirtrack::track::test::TestImage;
 
 namespace {
 
-std::vector<Blob> detect_all(const TestImage& img, const BlobParams& p = {}, DetectionStats* stats = nullptr) {
+std::vector<Blob> detect_all(const TestImage& img, const BlobParams& p = {},
+                             DetectionStats* stats = nullptr) {
     BlobDetector d;
     d.begin_frame(img.view());
     std::vector<Blob> out;
@@ -93,7 +96,8 @@ TEST(BlobDetector, CentroidDoesNotMoveWithThresholdUnderNoise) {
 TEST(BlobDetector, BlurredBlobCentreUsesItsTails) {
     BlobParams margin_1;
     margin_1.centroid_margin_px = 1;
-    const double now = blurred_dome_rms(BlobParams{}, 2.0, 100), before = blurred_dome_rms(margin_1, 2.0, 100);
+    const double now = blurred_dome_rms(BlobParams{}, 2.0, 100),
+                 before = blurred_dome_rms(margin_1, 2.0, 100);
     std::printf("blurred blob: centre RMS error %.4f px (margin 1: %.4f px)\n", now, before);
     EXPECT_LT(now, 0.06);
     EXPECT_LT(now, 0.85 * before);
@@ -108,9 +112,12 @@ TEST(BlobDetector, CircularRingIsNotTiltedByBlurredTails) {
     BlobParams box_ring;
     box_ring.background_annulus = false;
     const double circle = blurred_dome_rms(BlobParams{}, 0, 0), box = blurred_dome_rms(box_ring, 0, 0);
-    const double circle_noisy = blurred_dome_rms(BlobParams{}, 2.0, 300), box_noisy = blurred_dome_rms(box_ring, 2.0, 300);
-    std::printf("blurred blob, noise-free: centre RMS error %.4f px (box ring: %.4f px); noise 2 DN: %.4f (%.4f) px\n",
-                circle, box, circle_noisy, box_noisy);
+    const double circle_noisy = blurred_dome_rms(BlobParams{}, 2.0, 300),
+                 box_noisy = blurred_dome_rms(box_ring, 2.0, 300);
+    std::printf(
+        "blurred blob, noise-free: centre RMS error %.4f px (box ring: %.4f px); noise 2 DN: %.4f (%.4f) "
+        "px\n",
+        circle, box, circle_noisy, box_noisy);
     EXPECT_LT(circle, 0.5 * box);
     EXPECT_LT(circle_noisy, box_noisy);
 }
@@ -124,7 +131,8 @@ TEST(BlobDetector, CircularRingNearTheBorder) {
         img.blurred_dome(cu, 120.4, 10, 125, 3.0);
         const auto blobs = detect_all(img, BlobParams{});
         ASSERT_EQ(blobs.size(), 1u) << "at u " << cu;
-        std::printf("blurred blob at u %.1f: centre error %+.4f, %+.4f px\n", cu, blobs[0].u - cu, blobs[0].v - 120.4);
+        std::printf("blurred blob at u %.1f: centre error %+.4f, %+.4f px\n", cu, blobs[0].u - cu,
+                    blobs[0].v - 120.4);
         EXPECT_NEAR(blobs[0].u, cu, 0.05) << "at u " << cu;
         EXPECT_NEAR(blobs[0].v, 120.4, 0.05) << "at u " << cu;
     }
@@ -132,9 +140,9 @@ TEST(BlobDetector, CircularRingNearTheBorder) {
 
 TEST(BlobDetector, SizeAndShapeTests) {
     TestImage img;
-    img.dome(60, 60, 12, 190);               // a marker
-    img.dome(200, 60, 1.2, 190);             // too small
-    img.dome(150, 180, 10, 190, 5.0, 0.6);   // a streak: axis ratio ~8
+    img.dome(60, 60, 12, 190);              // a marker
+    img.dome(200, 60, 1.2, 190);            // too small
+    img.dome(150, 180, 10, 190, 5.0, 0.6);  // a streak: axis ratio ~8
     DetectionStats stats;
     const auto blobs = detect_all(img, {}, &stats);
     ASSERT_EQ(blobs.size(), 1u);

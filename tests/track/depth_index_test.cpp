@@ -1,5 +1,8 @@
 // The depth lookup around a marker.
+#include "nirtrack/track/depth_index.h"
+
 #include <gtest/gtest.h>
+
 #include <Eigen/Geometry>
 #include <cmath>
 #include <fstream>
@@ -8,13 +11,12 @@
 #include "nirtrack/track/assignment.h"
 #include "nirtrack/track/background_model.h"
 #include "nirtrack/track/blob_detector.h"
-#include "nirtrack/track/depth_index.h"
 #include "nirtrack/track/fusion3d.h"
 #include "nirtrack/track/motion_imm.h"
 #include "nirtrack/track/reidentify.h"
 #include "nirtrack/track/tool_fit.h"
-#include "test_image.h"
 #include "nirtrack/track/tracker2d.h"
+#include "test_image.h"
 
 using namespace nirtrack;
 using namespace nirtrack::track;

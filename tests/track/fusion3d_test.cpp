@@ -1,5 +1,8 @@
 // The 3D filter of a marker: depth late, out of order, gated; gaps; hidden markers.
+#include "nirtrack/track/fusion3d.h"
+
 #include <gtest/gtest.h>
+
 #include <Eigen/Geometry>
 #include <cmath>
 #include <fstream>
@@ -9,12 +12,11 @@
 #include "nirtrack/track/background_model.h"
 #include "nirtrack/track/blob_detector.h"
 #include "nirtrack/track/depth_index.h"
-#include "nirtrack/track/fusion3d.h"
 #include "nirtrack/track/motion_imm.h"
 #include "nirtrack/track/reidentify.h"
 #include "nirtrack/track/tool_fit.h"
-#include "test_image.h"
 #include "nirtrack/track/tracker2d.h"
+#include "test_image.h"
 
 using namespace nirtrack;
 using namespace nirtrack::track;
@@ -74,11 +76,12 @@ TEST(Fusion3D, LateDepthRemovesLag) {
             const Estimate3D e = f.estimate();
             ASSERT_TRUE(e.valid);
             worst = std::max(worst, (e.position_mm - truth(t)).norm());
-            worst_z_hold = std::max(worst_z_hold, std::abs(truth(t).z() - truth((e.depth_stamp_ns) * 1e-9).z()));
+            worst_z_hold =
+                std::max(worst_z_hold, std::abs(truth(t).z() - truth((e.depth_stamp_ns) * 1e-9).z()));
         }
     }
-    EXPECT_LT(worst, 0.6);           // fused estimate at the frame's own time
-    EXPECT_GT(worst_z_hold, 3.0);    // what holding the last depth would have cost
+    EXPECT_LT(worst, 0.6);         // fused estimate at the frame's own time
+    EXPECT_GT(worst_z_hold, 3.0);  // what holding the last depth would have cost
 }
 
 TEST(Fusion3D, GapsPredictAndDepthMayArriveOutOfOrder) {
@@ -241,7 +244,7 @@ TEST(Fusion3D, StaleDepthHoldsZWhileTheMarkerManoeuvres) {
     const Estimate3D e = run(fusion_params(), &worst, &sigma);
     ASSERT_TRUE(e.valid);
     EXPECT_LT(worst, 0.3);
-    EXPECT_GT(sigma, 2.0);  // honest: z is uncertain after 10 s without depth
+    EXPECT_GT(sigma, 2.0);                                 // honest: z is uncertain after 10 s without depth
     EXPECT_NEAR(e.position_mm.x(), truth(11.0).x(), 0.5);  // x, y still follow the image
     FusionParams no_hold = fusion_params();
     no_hold.depth_stale_s = 1e9;

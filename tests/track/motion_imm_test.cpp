@@ -1,5 +1,8 @@
 // The interacting-multiple-model filter of one coordinate.
+#include "nirtrack/track/motion_imm.h"
+
 #include <gtest/gtest.h>
+
 #include <Eigen/Geometry>
 #include <cmath>
 #include <fstream>
@@ -10,11 +13,10 @@
 #include "nirtrack/track/blob_detector.h"
 #include "nirtrack/track/depth_index.h"
 #include "nirtrack/track/fusion3d.h"
-#include "nirtrack/track/motion_imm.h"
 #include "nirtrack/track/reidentify.h"
 #include "nirtrack/track/tool_fit.h"
-#include "test_image.h"
 #include "nirtrack/track/tracker2d.h"
+#include "test_image.h"
 
 using namespace nirtrack;
 using namespace nirtrack::track;
@@ -58,11 +60,13 @@ TEST(Imm1D, SmoothsSlowMotionAndFollowsAReversal) {
     ImmParams low;
     low.high_accel_mm_s2 = low.low_accel_mm_s2;
     run(low, low_slow, low_turn);
-    std::printf("slow rms: imm %.4f, high only %.4f, low only %.4f mm; reversal max error: imm %.3f, high %.3f, low %.3f mm\n",
-                imm_slow, high_slow, low_slow, imm_turn, high_turn, low_turn);
+    std::printf(
+        "slow rms: imm %.4f, high only %.4f, low only %.4f mm; reversal max error: imm %.3f, high %.3f, low "
+        "%.3f mm\n",
+        imm_slow, high_slow, low_slow, imm_turn, high_turn, low_turn);
     EXPECT_LT(imm_slow, 0.65 * high_slow);  // smooths like the low model ...
     EXPECT_LT(imm_slow, 0.03);
-    EXPECT_LT(imm_turn, 0.5 * low_turn);    // ... and follows like the high one
+    EXPECT_LT(imm_turn, 0.5 * low_turn);  // ... and follows like the high one
     EXPECT_LT(imm_turn, 0.6);
 }
 

@@ -1,5 +1,7 @@
 // TrackingPipeline: bad input is counted and reported, never used silently;
 // calibration is validated and the previous one stays in force; commands.
+#include "nirtrack/track/pipeline.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,7 +9,6 @@
 #include <random>
 
 #include "nirtrack/geometry/msg_conversions.h"
-#include "nirtrack/track/pipeline.h"
 #include "test_image.h"
 
 using namespace nirtrack;
@@ -177,7 +178,8 @@ TEST(Pipeline, CommandsAreAcknowledged) {
     Counters c;
     TrackingPipeline p(o, {}, c.fn());
     int64_t t = 1'000'000'000;
-    auto cmd = [&](msg::TrackerCommandKind kind, uint64_t id, double u = 0, double v = 0, uint32_t marker = 0) {
+    auto cmd = [&](msg::TrackerCommandKind kind, uint64_t id, double u = 0, double v = 0,
+                   uint32_t marker = 0) {
         msg::TrackerCommand m;
         m.command_id(id);
         m.kind(kind);
@@ -333,7 +335,7 @@ TEST(Pipeline, DepthRequestsStretchAlongTheRayWhenDepthIsStale) {
     // the marker's depth is found again wherever along the ray it now is.
     Counters c;
     PipelineOptions options;
-    options.request_radius_px = 4;  // regions every 4 px along the segment ...
+    options.request_radius_px = 4;                // regions every 4 px along the segment ...
     options.depth_sample = DepthSample::kCentre;  // ... (a ring sample would need wider ones)
     TrackingPipeline p(options, {}, c.fn());
     ASSERT_TRUE(p.set_camera_calibration(calibration(320, 240)));
@@ -373,7 +375,8 @@ TEST(Pipeline, DepthRequestsStretchAlongTheRayWhenDepthIsStale) {
     const float fresh_span = span_of(out.requests, 0, &fresh_n);
     EXPECT_LE(fresh_n, 3);
     EXPECT_LT(fresh_span, 8.0f);
-    for (int k = 0; k < 100; ++k) ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
+    for (int k = 0; k < 100; ++k)
+        ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
     int stale_n = 0;
     const float stale_span = span_of(out.requests, 0, &stale_n);
     // 5 s without depth: z's sigma ~6 mm, searched +-3 sigma (capped at 30
@@ -383,7 +386,8 @@ TEST(Pipeline, DepthRequestsStretchAlongTheRayWhenDepthIsStale) {
     EXPECT_GT(stale_span, 10.0f);
     EXPECT_GT(stale_span, 3 * fresh_span);
     for (const auto& m : out.markers.markers()) {
-        EXPECT_NEAR(m.position_nir_mm().z(), 201.25, 0.3);  // z held at the last depth (centre: + the dome offset)
+        EXPECT_NEAR(m.position_nir_mm().z(), 201.25,
+                    0.3);  // z held at the last depth (centre: + the dome offset)
     }
 }
 
@@ -424,7 +428,8 @@ TEST(Pipeline, MissedMarkersOfAToolFollowTheToolsDepth) {
                 z += 0.5f;
                 msg::DepthImage half = plane(320, 240, z, t);
                 for (int row = 0; row < 240; ++row) {
-                    for (int col = 160; col < 320; ++col) half.depth_mm()[static_cast<size_t>(row) * 320 + col] = NAN;
+                    for (int col = 160; col < 320; ++col)
+                        half.depth_mm()[static_cast<size_t>(row) * 320 + col] = NAN;
                 }
                 EXPECT_TRUE(p.process_depth(half, d = {}));
                 EXPECT_EQ(d.fused, tool_depth ? 4 : 2);
@@ -492,7 +497,8 @@ TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
         PipelineOptions options = square_options();
         options.tool_pnp = pose_z;
         options.tool_pnp_anchor = anchor;
-        const double level = anchor == PoseAnchor::kDepth ? 0.4 : 0.0;  // what z is compared with, above the true z
+        const double level =
+            anchor == PoseAnchor::kDepth ? 0.4 : 0.0;  // what z is compared with, above the true z
         const tool::ToolDefinition tool = square_tool();
         TrackingPipeline p(options, {tool}, c.fn());
         calibrate_for_square(p);
@@ -509,7 +515,8 @@ TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
             TestImage img = square_image(tool, z);
             EXPECT_TRUE(p.process_frame(frame(img, t += 50'000'000), 0, out = {}));
             if (k % 4 == 1) {
-                EXPECT_TRUE(p.process_depth(plane(320, 240, static_cast<float>(z + 0.4) + noise(rng), t), d = {}));
+                EXPECT_TRUE(
+                    p.process_depth(plane(320, 240, static_cast<float>(z + 0.4) + noise(rng), t), d = {}));
             }
             if (k >= 60) {
                 for (const auto& m : out.markers.markers()) {
@@ -529,8 +536,10 @@ TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
     EXPECT_GT(with.values["tools.pose_z"], 4u * 100);
     EXPECT_EQ(without.values["tools.pose_z"], 0u);
     const double rms_calibrated = run(true, calibrated, PoseAnchor::kCalibration);
-    std::printf("z RMS: anchored to the depth %.3f mm (to its level), by the calibration %.3f mm (to the truth), "
-                "without the pose %.3f mm\n", rms_with, rms_calibrated, rms_without);
+    std::printf(
+        "z RMS: anchored to the depth %.3f mm (to its level), by the calibration %.3f mm (to the truth), "
+        "without the pose %.3f mm\n",
+        rms_with, rms_calibrated, rms_without);
     EXPECT_LT(rms_calibrated, 0.12);
     // Anchored to depth, pose z waits for the offset's first sample (a depth frame with a pose at its
     // stamp: the second one here); by the calibration it starts once the first depth frame started the
@@ -577,8 +586,8 @@ TEST(Pipeline, ToolPoseZIsSmoothedWhereTheMotionIsSmooth) {
     };
     double mean_with = 0, mean_without = 0;
     const double with = run(true, mean_with), without = run(false, mean_without);
-    std::printf("frame-to-frame z noise: %.4f mm smoothed, %.4f mm without (mean error %.3f / %.3f mm)\n", with,
-                without, mean_with, mean_without);
+    std::printf("frame-to-frame z noise: %.4f mm smoothed, %.4f mm without (mean error %.3f / %.3f mm)\n",
+                with, without, mean_with, mean_without);
     EXPECT_LT(with, 0.5 * without);
     EXPECT_LT(std::abs(mean_with - mean_without), 0.05);  // no lag of its own on a steady motion
 }
@@ -616,7 +625,8 @@ TEST(Pipeline, PredictToPublishGivesThePositionsAtThePublishTime) {
             const double s = 0.05 * k;
             const double cx = 159.5, cy = 119.5, f = 600, z = z_at(s);
             TestImage img(320, 240);
-            for (const auto& m : tool.layout_mm) img.dome(cx + f * (m.x() + x_at(s)) / z, cy + f * m.y() / z, 10 * 200 / z, 190);
+            for (const auto& m : tool.layout_mm)
+                img.dome(cx + f * (m.x() + x_at(s)) / z, cy + f * m.y() / z, 10 * 200 / z, 190);
             img.noise(2.0, 500 + static_cast<uint64_t>(k));
             EXPECT_TRUE(p.process_frame(frame(img, t += 50'000'000), 0, out = {}));
             if (k % 4 == 1) {
@@ -641,9 +651,10 @@ TEST(Pipeline, PredictToPublishGivesThePositionsAtThePublishTime) {
         return e;
     };
     const Errors late = run(false, true), predicted = run(true, true), filter_z = run(true, false);
-    std::printf("40 ms after the exposure: x error %.4f mm at the exposure's estimate, %.4f mm predicted; z %.4f / "
-                "%.4f mm (predicted with the pose z's velocity / the filter's)\n",
-                late.x_rms, predicted.x_rms, predicted.z_rms, filter_z.z_rms);
+    std::printf(
+        "40 ms after the exposure: x error %.4f mm at the exposure's estimate, %.4f mm predicted; z %.4f / "
+        "%.4f mm (predicted with the pose z's velocity / the filter's)\n",
+        late.x_rms, predicted.x_rms, predicted.z_rms, filter_z.z_rms);
     EXPECT_NEAR(late.x_rms, 0.2, 0.03);  // 5 mm/s x 40 ms behind
     EXPECT_LT(predicted.x_rms, 0.03);
     EXPECT_LT(predicted.z_rms, 0.1);
@@ -671,7 +682,8 @@ TEST(Pipeline, MarkersOnNoToolHaveTheirOwnZNoise) {
         for (int k = 0; k < 200; ++k) {
             EXPECT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
             if (k % 4 == 1) {
-                EXPECT_TRUE(p.process_depth(plane(320, 240, static_cast<float>(200 + noise(rng)), t), d = {}));
+                EXPECT_TRUE(
+                    p.process_depth(plane(320, 240, static_cast<float>(200 + noise(rng)), t), d = {}));
             }
             if (k < 40) continue;
             for (const auto& m : out.markers.markers()) {
@@ -684,8 +696,9 @@ TEST(Pipeline, MarkersOnNoToolHaveTheirOwnZNoise) {
         return std::sqrt(sq / std::max(1, n));
     };
     const double same = free_markers(0.0), own = free_markers(10.0);
-    std::printf("markers on no tool, z RMSE: %.3f mm with fusion.accel_mm_s2 along z, %.3f mm with 10 mm/s^2\n", same,
-                own);
+    std::printf(
+        "markers on no tool, z RMSE: %.3f mm with fusion.accel_mm_s2 along z, %.3f mm with 10 mm/s^2\n", same,
+        own);
     EXPECT_LT(own, 0.8 * same);
 
     const auto tool_z = [](double free_accel_z) {
@@ -706,7 +719,8 @@ TEST(Pipeline, MarkersOnNoToolHaveTheirOwnZNoise) {
             img.noise(4.0, 500 + static_cast<uint64_t>(k));
             EXPECT_TRUE(p.process_frame(frame(img, t += 50'000'000), 0, out = {}));
             if (k % 4 == 1) {
-                EXPECT_TRUE(p.process_depth(plane(320, 240, static_cast<float>(depth + noise(rng)), t), d = {}));
+                EXPECT_TRUE(
+                    p.process_depth(plane(320, 240, static_cast<float>(depth + noise(rng)), t), d = {}));
             }
             if (k >= 20) {
                 for (const auto& m : out.markers.markers()) z.push_back(m.position_nir_mm().z());

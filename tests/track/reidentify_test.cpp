@@ -1,5 +1,8 @@
 // Re-identification of reappearing markers on a known layout.
+#include "nirtrack/track/reidentify.h"
+
 #include <gtest/gtest.h>
+
 #include <Eigen/Geometry>
 #include <cmath>
 #include <fstream>
@@ -11,10 +14,9 @@
 #include "nirtrack/track/depth_index.h"
 #include "nirtrack/track/fusion3d.h"
 #include "nirtrack/track/motion_imm.h"
-#include "nirtrack/track/reidentify.h"
 #include "nirtrack/track/tool_fit.h"
-#include "test_image.h"
 #include "nirtrack/track/tracker2d.h"
+#include "test_image.h"
 
 using namespace nirtrack;
 using namespace nirtrack::track;
@@ -35,9 +37,10 @@ TEST(Reidentify, ConfirmedMarkersGiveTheMotionAndTheOthersTheirSlots) {
     // tracked throughout; the tracker gave marker 2's blob to id 3 and 3's to 2.
     const auto slots = square_slots();
     const Eigen::Vector2d moved(6.0 / 200, 2.0 / 200);
-    std::map<uint32_t, Eigen::Vector2d> measured = {
-        {0, slots[0].predicted + moved}, {1, slots[1].predicted + moved},
-        {3, slots[2].predicted + moved}, {2, slots[3].predicted + moved}};
+    std::map<uint32_t, Eigen::Vector2d> measured = {{0, slots[0].predicted + moved},
+                                                    {1, slots[1].predicted + moved},
+                                                    {3, slots[2].predicted + moved},
+                                                    {2, slots[3].predicted + moved}};
     const ReidentifyResult r = reidentify_on_layout(slots, measured, {2, 3}, kGate);
     ASSERT_TRUE(r.checked);
     EXPECT_EQ(r.relabel, (std::map<uint32_t, uint32_t>{{2, 3}, {3, 2}}));
@@ -108,7 +111,9 @@ TEST(Reidentify, ManyMarkersAllBackAreVotedIntoPlace) {
 TEST(Reidentify, ABlobFarFromEveryFreeSlotStaysACandidate) {
     const auto slots = square_slots();
     std::map<uint32_t, Eigen::Vector2d> measured = {
-        {0, slots[0].predicted}, {1, slots[1].predicted}, {2, slots[2].predicted},
+        {0, slots[0].predicted},
+        {1, slots[1].predicted},
+        {2, slots[2].predicted},
         {3, slots[3].predicted + Eigen::Vector2d(0.5 * 8.0 / 200, 0)}};  // half a spacing off: not sure
     const ReidentifyResult r = reidentify_on_layout(slots, measured, {3}, kGate);
     ASSERT_TRUE(r.checked);

@@ -15,15 +15,18 @@ namespace nirtrack::track::test {
 struct TestImage {
     int w = 320, h = 240;
     std::vector<uint8_t> px;
-    explicit TestImage(int width = 320, int height = 240, uint8_t bg = 40) : w(width), h(height), px(size_t(width) * height, bg) {}
+    explicit TestImage(int width = 320, int height = 240, uint8_t bg = 40)
+        : w(width), h(height), px(size_t(width) * height, bg) {}
     ImageView8 view() const { return {px.data(), w, h, w}; }
     // The dome profile sqrt(1 - (r/R)^2) integrated over pixel (x, y) with
     // 8 x 8 samples (sx, sy: elongation).
-    static double dome_pixel(int x, int y, double cu, double cv, double radius, double sx = 1.0, double sy = 1.0) {
+    static double dome_pixel(int x, int y, double cu, double cv, double radius, double sx = 1.0,
+                             double sy = 1.0) {
         double acc = 0;
         for (int j = 0; j < 8; ++j) {
             for (int i = 0; i < 8; ++i) {
-                const double dx = (x - 0.5 + (i + 0.5) / 8 - cu) / sx, dy = (y - 0.5 + (j + 0.5) / 8 - cv) / sy;
+                const double dx = (x - 0.5 + (i + 0.5) / 8 - cu) / sx,
+                             dy = (y - 0.5 + (j + 0.5) / 8 - cv) / sy;
                 const double r2 = (dx * dx + dy * dy) / (radius * radius);
                 if (r2 < 1) acc += std::sqrt(1 - r2);
             }
@@ -58,7 +61,8 @@ struct TestImage {
         for (int y = 0; y < n; ++y)
             for (int x = 0; x < n; ++x)
                 for (int i = -r; i <= r; ++i)
-                    if (x + i >= 0 && x + i < n) b[size_t(y) * n + x] += k[size_t(i + r)] * a[size_t(y) * n + x + i];
+                    if (x + i >= 0 && x + i < n)
+                        b[size_t(y) * n + x] += k[size_t(i + r)] * a[size_t(y) * n + x + i];
         for (int y = 0; y < n; ++y) {
             for (int x = 0; x < n; ++x) {
                 double v = 0;

@@ -1,5 +1,8 @@
 // The tool pose: rigid fit, automatic match, depth of missed markers, pose from one image.
+#include "nirtrack/track/tool_fit.h"
+
 #include <gtest/gtest.h>
+
 #include <Eigen/Geometry>
 #include <cmath>
 #include <fstream>
@@ -12,9 +15,8 @@
 #include "nirtrack/track/fusion3d.h"
 #include "nirtrack/track/motion_imm.h"
 #include "nirtrack/track/reidentify.h"
-#include "nirtrack/track/tool_fit.h"
-#include "test_image.h"
 #include "nirtrack/track/tracker2d.h"
+#include "test_image.h"
 
 using namespace nirtrack;
 using namespace nirtrack::track;
@@ -72,8 +74,10 @@ TEST(ToolFit, AutoMatchFindsTheCorrespondence) {
     d.layout_mm = {{0, 0, 0}, {10, 0, 0}, {0, 6, 0}, {3, 3, 2}};
     Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
     pose.translation() = Eigen::Vector3d(1, 2, 200);
-    std::map<uint32_t, Eigen::Vector3d> pos{{3, pose * d.layout_mm[1]}, {1, pose * d.layout_mm[0]},
-                                            {5, pose * d.layout_mm[3]}, {2, pose * d.layout_mm[2]}};
+    std::map<uint32_t, Eigen::Vector3d> pos{{3, pose * d.layout_mm[1]},
+                                            {1, pose * d.layout_mm[0]},
+                                            {5, pose * d.layout_mm[3]},
+                                            {2, pose * d.layout_mm[2]}};
     ToolEstimator est({d});
     const auto r = est.update(pos);
     ASSERT_TRUE(r[0].fit.valid);
@@ -94,11 +98,13 @@ TEST(ToolFit, DepthOfMissedMarkersFromTheToolsOtherMarkers) {
     pose.translation() = Eigen::Vector3d(12, -7, 240);
     std::vector<Eigen::Vector3d> truth;
     for (const auto& m : d.layout_mm) truth.push_back(pose * m);
-    const auto ray = [](const Eigen::Vector3d& p) { return Eigen::Vector3d(p.x() / p.z(), p.y() / p.z(), 1.0); };
+    const auto ray = [](const Eigen::Vector3d& p) {
+        return Eigen::Vector3d(p.x() / p.z(), p.y() / p.z(), 1.0);
+    };
 
     // 3 measured, 1 missed: the rigid fit places it; the fit's rotation is the next prior.
-    ToolDepthResult r = depth_from_tool(d, {{0, truth[0]}, {1, truth[1]}, {2, truth[2]}}, {{3, ray(truth[3])}},
-                                        std::nullopt, 2.0);
+    ToolDepthResult r = depth_from_tool(d, {{0, truth[0]}, {1, truth[1]}, {2, truth[2]}},
+                                        {{3, ray(truth[3])}}, std::nullopt, 2.0);
     EXPECT_EQ(r.measured, 3);
     ASSERT_EQ(r.z_mm.count(3), 1u);
     EXPECT_NEAR(r.z_mm.at(3), truth[3].z(), 1e-9);
@@ -118,7 +124,8 @@ TEST(ToolFit, DepthOfMissedMarkersFromTheToolsOtherMarkers) {
     // A prior 0.02 rad off about an axis across the pair: the pair is lined up again,
     // and the missed side is still within 0.2 mm (the turn about the pair's own line is
     // what the prior alone fixes).
-    const Eigen::Matrix3d off = Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitX()).toRotationMatrix() * pose.linear();
+    const Eigen::Matrix3d off =
+        Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitX()).toRotationMatrix() * pose.linear();
     r = depth_from_tool(d, pair, rays, off, 2.0);
     ASSERT_EQ(r.z_mm.size(), 2u);
     EXPECT_NEAR(r.z_mm.at(1), truth[1].z(), 0.2);
@@ -180,7 +187,8 @@ TEST(ToolFit, PoseFromOneImageGivesEachMarkersZ) {
     const double rms = std::sqrt(sq / trials);
     EXPECT_LT(rms, 0.1);
     EXPECT_GT(rms, 0.01);
-    EXPECT_GT(reported / trials, 0.5 * rms);  // the sigma of one marker's z is no smaller than the tool's spread
+    EXPECT_GT(reported / trials,
+              0.5 * rms);  // the sigma of one marker's z is no smaller than the tool's spread
     // Three markers seen, four required: no pose.
     auto three = image(0, 1);
     three.erase(3);

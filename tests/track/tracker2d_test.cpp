@@ -1,5 +1,8 @@
 // The 2D tracker: identities through crossings, occlusion and loss; the background model in use.
+#include "nirtrack/track/tracker2d.h"
+
 #include <gtest/gtest.h>
+
 #include <Eigen/Geometry>
 #include <cmath>
 #include <fstream>
@@ -14,7 +17,6 @@
 #include "nirtrack/track/reidentify.h"
 #include "nirtrack/track/tool_fit.h"
 #include "test_image.h"
-#include "nirtrack/track/tracker2d.h"
 
 using namespace nirtrack;
 using namespace nirtrack::track;
@@ -30,16 +32,17 @@ void textured(TestImage& img, double su = 0, double sv = 0) {
         for (int x = 0; x < img.w; ++x) {
             const double X = x - su, Y = y - sv;
             const double t = 40 + 8 * std::sin(2 * M_PI * X / 67 + 1) * std::sin(2 * M_PI * Y / 89) +
-                             6 * std::sin(2 * M_PI * (X + Y) / 113 + 2) + 4 * std::cos(2 * M_PI * (X - 0.6 * Y) / 47);
+                             6 * std::sin(2 * M_PI * (X + Y) / 113 + 2) +
+                             4 * std::cos(2 * M_PI * (X - 0.6 * Y) / 47);
             img.px[size_t(y) * img.w + x] = uint8_t(std::round(t));
         }
     }
 }
 
 struct TextureRun {
-    double rms_px = 0;       // centre error, frames 90..159
-    int from_model = 0;      // of those frames
-    int early_from_model = 0; // frames 1..40 (the marker has not left where it started)
+    double rms_px = 0;         // centre error, frames 90..159
+    int from_model = 0;        // of those frames
+    int early_from_model = 0;  // frames 1..40 (the marker has not left where it started)
 };
 
 // A marker moving 0.7 px per frame diagonally over the texture (moving with
@@ -55,8 +58,10 @@ TextureRun run_over_texture(bool model, bool texture_moves) {
     for (int k = 0; k < 160; ++k) {
         const double u = 80.3 + 0.7 * k, v = 70.6 + 0.45 * k;
         TestImage img(400, 240);
-        if (texture_moves) textured(img, 0.7 * k, 0.45 * k);
-        else textured(img);
+        if (texture_moves)
+            textured(img, 0.7 * k, 0.45 * k);
+        else
+            textured(img);
         img.dome(u, v, 10, 150);
         img.noise(1.5, 900 + static_cast<uint64_t>(k));
         t += 50'000'000;
@@ -202,9 +207,11 @@ TEST(Tracker2D, HiddenMarkerMovesAsItsNeighboursDo) {
 // ring's plane. Until then (nothing seen under it) the plane stands in.
 TEST(Tracker2D, BackgroundModelRemovesTheTextureUnderAMovingMarker) {
     const TextureRun with = run_over_texture(true, false), without = run_over_texture(false, false);
-    std::printf("marker over a static texture: centre RMS %.4f px with the background model (used in %d of 70 frames; "
-                "%d of the first 40), %.4f px with the plane\n",
-                with.rms_px, with.from_model, with.early_from_model, without.rms_px);
+    std::printf(
+        "marker over a static texture: centre RMS %.4f px with the background model (used in %d of 70 "
+        "frames; "
+        "%d of the first 40), %.4f px with the plane\n",
+        with.rms_px, with.from_model, with.early_from_model, without.rms_px);
     EXPECT_GE(with.from_model, 66);  // all 70 here; a margin for other libm / noise generators
     EXPECT_EQ(with.early_from_model, 0);
     EXPECT_LT(with.rms_px, 0.6 * without.rms_px);
@@ -214,8 +221,10 @@ TEST(Tracker2D, BackgroundModelRemovesTheTextureUnderAMovingMarker) {
 // what the model saw: the model is not used and the plane gives the centre.
 TEST(Tracker2D, BackgroundModelStepsAsideWhereTheBackgroundMoves) {
     const TextureRun with = run_over_texture(true, true), without = run_over_texture(false, true);
-    std::printf("marker moving with its texture: centre RMS %.4f px with the background model on (used in %d of 70 "
-                "frames), %.4f px with it off\n", with.rms_px, with.from_model, without.rms_px);
+    std::printf(
+        "marker moving with its texture: centre RMS %.4f px with the background model on (used in %d of 70 "
+        "frames), %.4f px with it off\n",
+        with.rms_px, with.from_model, without.rms_px);
     EXPECT_LE(with.from_model, 7);  // 10 %: where the motion has only just moved the texture
     EXPECT_LT(with.rms_px, 1.1 * without.rms_px);
 }

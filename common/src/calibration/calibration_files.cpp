@@ -1,14 +1,15 @@
 #include "nirtrack/calibration/calibration_files.h"
 
+#include <yaml-cpp/yaml.h>
+
 #include <Eigen/Geometry>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <functional>
-#include <sstream>
-#include <yaml-cpp/yaml.h>
 #include <opencv2/core.hpp>
 #include <opencv2/core/persistence.hpp>
+#include <sstream>
 
 #include "nirtrack/common/text_file.h"
 #include "nirtrack/geometry/msg_conversions.h"
@@ -16,7 +17,9 @@
 namespace nirtrack::calibration {
 
 namespace {
-bool finite(double v) { return std::isfinite(v); }
+bool finite(double v) {
+    return std::isfinite(v);
+}
 
 Status atomic_write(const std::string& path, const std::function<void(cv::FileStorage&)>& body) {
     const std::filesystem::path p(path);
@@ -37,7 +40,8 @@ Status atomic_write(const std::string& path, const std::function<void(cv::FileSt
 }
 
 Result<cv::FileStorage> open(const std::string& path) {
-    if (!std::filesystem::is_regular_file(path)) return Result<cv::FileStorage>(Status::error(path + ": no such file"));
+    if (!std::filesystem::is_regular_file(path))
+        return Result<cv::FileStorage>(Status::error(path + ": no such file"));
     try {
         cv::FileStorage fs(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML);
         if (!fs.isOpened()) return Result<cv::FileStorage>(Status::error(path + ": not an OpenCV YAML file"));
@@ -69,12 +73,14 @@ Status validate(const msg::CameraCalibration& c) {
     }
     if (c.fx_px() <= 0 || c.fy_px() <= 0) return Status::error(who + ": focal lengths must be > 0");
     if (c.cx_px() < 0 || c.cy_px() < 0 || c.cx_px() >= c.width_px() || c.cy_px() >= c.height_px()) {
-        return Status::error(who + ": principal point (" + std::to_string(c.cx_px()) + ", " + std::to_string(c.cy_px()) +
-                             ") outside the " + std::to_string(c.width_px()) + "x" + std::to_string(c.height_px()) + " image");
+        return Status::error(who + ": principal point (" + std::to_string(c.cx_px()) + ", " +
+                             std::to_string(c.cy_px()) + ") outside the " + std::to_string(c.width_px()) +
+                             "x" + std::to_string(c.height_px()) + " image");
     }
     if (!c.distortion().empty()) {
         if (c.distortion_model() != "plumb_bob") {
-            return Status::error(who + ": distortion model '" + c.distortion_model().to_string() + "' (only plumb_bob)");
+            return Status::error(who + ": distortion model '" + c.distortion_model().to_string() +
+                                 "' (only plumb_bob)");
         }
         if (c.distortion().size() != 5) return Status::error(who + ": plumb_bob needs 5 coefficients");
         for (double v : c.distortion()) {
@@ -88,7 +94,8 @@ Status validate(const msg::Registration& r) {
     const std::string who = "registration '" + r.name().to_string() + "'";
     if (r.name().size() == 0) return Status::error("registration without a name");
     const auto& t = r.transform();
-    if (t.parent_frame().size() == 0 || t.child_frame().size() == 0) return Status::error(who + ": frames not named");
+    if (t.parent_frame().size() == 0 || t.child_frame().size() == 0)
+        return Status::error(who + ": frames not named");
     const auto& q = t.rotation();
     const auto& p = t.translation_mm();
     for (double v : {q.x(), q.y(), q.z(), q.w(), p.x(), p.y(), p.z()}) {
@@ -108,9 +115,11 @@ Status write_camera_calibration(const std::string& path, const msg::CameraCalibr
         fs << "width_px" << static_cast<int>(c.width_px()) << "height_px" << static_cast<int>(c.height_px());
         const cv::Matx33d k(c.fx_px(), c.skew(), c.cx_px(), 0, c.fy_px(), c.cy_px(), 0, 0, 1);
         fs << "camera_matrix" << cv::Mat(k);
-        fs << "distortion_model" << (c.distortion().empty() ? std::string("none") : c.distortion_model().to_string());
+        fs << "distortion_model"
+           << (c.distortion().empty() ? std::string("none") : c.distortion_model().to_string());
         cv::Mat d(1, static_cast<int>(c.distortion().size()), CV_64F);
-        for (size_t i = 0; i < c.distortion().size(); ++i) d.at<double>(0, static_cast<int>(i)) = c.distortion()[i];
+        for (size_t i = 0; i < c.distortion().size(); ++i)
+            d.at<double>(0, static_cast<int>(i)) = c.distortion()[i];
         fs << "distortion_coefficients" << d;
         fs << "reprojection_rms_px" << c.reprojection_rms_px();
         fs << "view_count" << static_cast<int>(c.view_count());
@@ -142,7 +151,9 @@ Result<msg::CameraCalibration> read_camera_calibration(const std::string& path) 
         c.cx_px(k.at<double>(0, 2));
         c.cy_px(k.at<double>(1, 2));
         c.skew(k.at<double>(0, 1));
-        std::string model = root["distortion_model"].empty() ? "plumb_bob" : static_cast<std::string>(root["distortion_model"]);
+        std::string model = root["distortion_model"].empty()
+                                ? "plumb_bob"
+                                : static_cast<std::string>(root["distortion_model"]);
         cv::Mat d;
         if (!root["distortion_coefficients"].empty()) root["distortion_coefficients"] >> d;
         if (!d.empty()) {
@@ -151,8 +162,10 @@ Result<msg::CameraCalibration> read_camera_calibration(const std::string& path) 
             for (int i = 0; i < d.cols; ++i) c.distortion().push_back(d.at<double>(0, i));
         }
         c.distortion_model(model == "none" ? std::string("plumb_bob") : model);
-        c.reprojection_rms_px(root["reprojection_rms_px"].empty() ? 0.0 : static_cast<double>(root["reprojection_rms_px"]));
-        c.view_count(root["view_count"].empty() ? 0u : static_cast<uint32_t>(static_cast<int>(root["view_count"])));
+        c.reprojection_rms_px(
+            root["reprojection_rms_px"].empty() ? 0.0 : static_cast<double>(root["reprojection_rms_px"]));
+        c.view_count(
+            root["view_count"].empty() ? 0u : static_cast<uint32_t>(static_cast<int>(root["view_count"])));
         c.version(root["version"].empty() ? std::filesystem::path(path).filename().string()
                                           : static_cast<std::string>(root["version"]));
         c.header().stamp_ns(parse_stamp(root["stamp_ns"]));
@@ -203,7 +216,8 @@ Result<msg::Registration> read_registration(const std::string& path) {
         const Eigen::Matrix3d rot = m.topLeftCorner<3, 3>();
         const double ortho = (rot.transpose() * rot - Eigen::Matrix3d::Identity()).norm();
         if (ortho > 1e-6) {
-            return R(Status::error(path + ": rotation is not orthonormal (|R^T R - I| = " + std::to_string(ortho) + ")"));
+            return R(Status::error(
+                path + ": rotation is not orthonormal (|R^T R - I| = " + std::to_string(ortho) + ")"));
         }
         if (rot.determinant() < 0) return R(Status::error(path + ": rotation is a reflection (det < 0)"));
         if ((m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9) {
@@ -217,9 +231,12 @@ Result<msg::Registration> read_registration(const std::string& path) {
         r.transform(geometry::to_msg(iso, static_cast<std::string>(root["parent_frame"]),
                                      static_cast<std::string>(root["child_frame"])));
         r.header().frame_id(r.transform().parent_frame().to_string());
-        r.residual_rms_mm(root["residual_rms_mm"].empty() ? 0.0 : static_cast<double>(root["residual_rms_mm"]));
-        r.residual_rms_rad(root["residual_rms_rad"].empty() ? 0.0 : static_cast<double>(root["residual_rms_rad"]));
-        r.view_count(root["view_count"].empty() ? 0u : static_cast<uint32_t>(static_cast<int>(root["view_count"])));
+        r.residual_rms_mm(root["residual_rms_mm"].empty() ? 0.0
+                                                          : static_cast<double>(root["residual_rms_mm"]));
+        r.residual_rms_rad(root["residual_rms_rad"].empty() ? 0.0
+                                                            : static_cast<double>(root["residual_rms_rad"]));
+        r.view_count(
+            root["view_count"].empty() ? 0u : static_cast<uint32_t>(static_cast<int>(root["view_count"])));
         r.version(root["version"].empty() ? std::filesystem::path(path).filename().string()
                                           : static_cast<std::string>(root["version"]));
         r.header().stamp_ns(parse_stamp(root["stamp_ns"]));
@@ -272,7 +289,8 @@ Result<msg::CameraCalibration> read_camera_info(const std::string& path) {
         const auto k = n["camera_matrix"]["data"].as<std::vector<double>>();
         if (k.size() != 9) return R(Status::error(path + ": camera_matrix.data must have 9 numbers"));
         msg::CameraCalibration c;
-        c.camera(n["camera_name"] ? n["camera_name"].as<std::string>() : std::filesystem::path(path).stem().string());
+        c.camera(n["camera_name"] ? n["camera_name"].as<std::string>()
+                                  : std::filesystem::path(path).stem().string());
         c.header().frame_id(c.camera().to_string());
         c.width_px(n["image_width"].as<uint32_t>());
         c.height_px(n["image_height"].as<uint32_t>());
@@ -281,9 +299,11 @@ Result<msg::CameraCalibration> read_camera_info(const std::string& path) {
         c.cx_px(k[2]);
         c.fy_px(k[4]);
         c.cy_px(k[5]);
-        c.distortion_model(n["distortion_model"] ? n["distortion_model"].as<std::string>() : std::string("plumb_bob"));
+        c.distortion_model(n["distortion_model"] ? n["distortion_model"].as<std::string>()
+                                                 : std::string("plumb_bob"));
         if (n["distortion_coefficients"] && n["distortion_coefficients"]["data"]) {
-            for (double v : n["distortion_coefficients"]["data"].as<std::vector<double>>()) c.distortion().push_back(v);
+            for (double v : n["distortion_coefficients"]["data"].as<std::vector<double>>())
+                c.distortion().push_back(v);
         }
         c.version(std::filesystem::path(path).filename().string());
         if (Status st = validate(c); !st) return R(Status::error(path + ": " + st.message()));
@@ -323,7 +343,8 @@ Result<CalibrationFile> read_calibration_file(const std::string& path) {
         if (!r) return R(r.status());
         f.registration = std::move(*r);
     } else {
-        return R(Status::error(path + ": neither a camera calibration (camera_matrix) nor a registration (transform)"));
+        return R(Status::error(
+            path + ": neither a camera calibration (camera_matrix) nor a registration (transform)"));
     }
     return R(std::move(f));
 }

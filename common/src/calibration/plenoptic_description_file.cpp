@@ -69,7 +69,8 @@ Result<msg::PlenopticDescription> read_plenoptic_description(const std::string& 
                 if (!sn[k]) throw std::runtime_error(std::string("missing 'sensor_noise.") + k + "'");
                 const double v = sn[k].as<double>();
                 if (!std::isfinite(v) || v < 0) {
-                    throw std::runtime_error(std::string("'sensor_noise.") + k + "' must be a finite number >= 0");
+                    throw std::runtime_error(std::string("'sensor_noise.") + k +
+                                             "' must be a finite number >= 0");
                 }
                 return v;
             };
@@ -86,7 +87,8 @@ Result<msg::PlenopticDescription> read_plenoptic_description(const std::string& 
     }
 }
 
-msg::PlenopticDescription describe_plenoptic_geometry(const geometry::PlenopticGeometry& g, const std::string& camera) {
+msg::PlenopticDescription describe_plenoptic_geometry(const geometry::PlenopticGeometry& g,
+                                                      const std::string& camera) {
     msg::PlenopticDescription d;
     d.header().frame_id("plenoptic");
     d.camera(camera);
@@ -122,7 +124,8 @@ msg::PlenopticDescription describe_plenoptic_geometry(const geometry::PlenopticG
 std::string plenoptic_description_yaml(const msg::PlenopticDescription& d, const std::string& written_by) {
     std::ostringstream o;
     o << std::setprecision(12);
-    o << "# nirtrack plenoptic camera description (written by " << written_by << "; keys = IDL PlenopticDescription)\n";
+    o << "# nirtrack plenoptic camera description (written by " << written_by
+      << "; keys = IDL PlenopticDescription)\n";
     o << "camera: " << d.camera().to_string() << "\n";
     o << "sensor_width_px: " << d.sensor_width_px() << "\nsensor_height_px: " << d.sensor_height_px() << "\n";
     o << "pixel_size_mm: " << d.pixel_size_mm() << "\n";
@@ -135,17 +138,19 @@ std::string plenoptic_description_yaml(const msg::PlenopticDescription& d, const
     o << "lens_types:\n";
     for (const auto& t : d.lens_types()) {
         o << "  - {type_index: " << t.type_index() << ", focal_length_mm: " << t.focal_length_mm()
-          << ", virtual_depth_min: " << t.virtual_depth_min() << ", virtual_depth_max: " << t.virtual_depth_max()
-          << "}\n";
+          << ", virtual_depth_min: " << t.virtual_depth_min()
+          << ", virtual_depth_max: " << t.virtual_depth_max() << "}\n";
     }
     o << "main_lens_focal_mm: " << d.main_lens_focal_mm() << "\n";
     o << "main_lens_to_mla_mm: " << d.main_lens_to_mla_mm() << "\n";
     o << "mla_to_sensor_mm: " << d.mla_to_sensor_mm() << "\n";
     o << "metric:\n  kind: " << d.metric().kind().to_string() << "\n  alpha: " << d.metric().alpha()
       << "\n  beta: " << d.metric().beta() << "\n  gamma: " << d.metric().gamma()
-      << "\n  valid_z_min_mm: " << d.metric().valid_z_min_mm() << "\n  valid_z_max_mm: " << d.metric().valid_z_max_mm()
+      << "\n  valid_z_min_mm: " << d.metric().valid_z_min_mm()
+      << "\n  valid_z_max_mm: " << d.metric().valid_z_max_mm()
       << "\n  fit_rms_mm: " << d.metric().fit_rms_mm() << "\n";
-    o << "virtual_width_px: " << d.virtual_width_px() << "\nvirtual_height_px: " << d.virtual_height_px() << "\n";
+    o << "virtual_width_px: " << d.virtual_width_px() << "\nvirtual_height_px: " << d.virtual_height_px()
+      << "\n";
     o << "virtual_fx_px: " << d.virtual_fx_px() << "\nvirtual_fy_px: " << d.virtual_fy_px() << "\n";
     o << "virtual_cx_px: " << d.virtual_cx_px() << "\nvirtual_cy_px: " << d.virtual_cy_px() << "\n";
     if (d.sensor_noise().dn_per_e() > 0) {
@@ -156,7 +161,8 @@ std::string plenoptic_description_yaml(const msg::PlenopticDescription& d, const
     return o.str();
 }
 
-Status write_plenoptic_description(const std::string& path, const msg::PlenopticDescription& d, const std::string& written_by) {
+Status write_plenoptic_description(const std::string& path, const msg::PlenopticDescription& d,
+                                   const std::string& written_by) {
     return write_text_file(path, plenoptic_description_yaml(d, written_by));
 }
 

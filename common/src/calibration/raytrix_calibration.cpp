@@ -57,7 +57,8 @@ public:
         char* end = nullptr;
         errno = 0;
         const double v = std::strtod(s.c_str(), &end);
-        if (end != s.c_str() + s.size() || errno == ERANGE || !std::isfinite(v)) fail(e, "'" + s + "' is not a finite number");
+        if (end != s.c_str() + s.size() || errno == ERANGE || !std::isfinite(v))
+            fail(e, "'" + s + "' is not a finite number");
         return v;
     }
 
@@ -65,13 +66,15 @@ public:
     const XMLElement* child(const XMLElement* parent, const char* name) const {
         const XMLElement* c = parent->FirstChildElement(name);
         if (!c) fail(parent, std::string("has no <") + name + ">");
-        if (c->NextSiblingElement(name)) fail(c->NextSiblingElement(name), std::string("repeated inside <") + parent->Name() + ">");
+        if (c->NextSiblingElement(name))
+            fail(c->NextSiblingElement(name), std::string("repeated inside <") + parent->Name() + ">");
         return c;
     }
 
     void units(const XMLElement* e, const char* expected) const {
         const char* u = e->Attribute("units");
-        if (u && std::strcmp(u, expected) != 0) fail(e, std::string("units '") + u + "', expected '" + expected + "'");
+        if (u && std::strcmp(u, expected) != 0)
+            fail(e, std::string("units '") + u + "', expected '" + expected + "'");
     }
 
     double scalar(const XMLElement* e, const char* unit) const {
@@ -109,12 +112,14 @@ Result<RaytrixCalibration> parse_raytrix_calibration(const std::string& xml, con
     tinyxml2::XMLDocument doc;
     if (doc.Parse(xml.data(), xml.size()) != tinyxml2::XML_SUCCESS) {
         const char* why = doc.ErrorStr();
-        return R::error(source + ":" + std::to_string(doc.ErrorLineNum()) + ": malformed XML (" + (why ? why : doc.ErrorName()) + ")");
+        return R::error(source + ":" + std::to_string(doc.ErrorLineNum()) + ": malformed XML (" +
+                        (why ? why : doc.ErrorName()) + ")");
     }
     const XMLElement* root = doc.RootElement();
     if (!root) return R::error(source + ": no XML element");
     if (std::strcmp(root->Name(), "RayCalibData") != 0) {
-        return R::error(where(source, root) + ": not a Raytrix calibration (the root element must be <RayCalibData>)");
+        return R::error(where(source, root) +
+                        ": not a Raytrix calibration (the root element must be <RayCalibData>)");
     }
     Parser p(source);
     RaytrixCalibration c;
@@ -122,11 +127,13 @@ Result<RaytrixCalibration> parse_raytrix_calibration(const std::string& xml, con
     try {
         c.version = root->Attribute("version") ? root->Attribute("version") : "";
         // Every known element once (lens_type: one per type).
-        static const std::set<std::string> known = {"offset", "diameter", "rotation", "lens_border", "tcp", "lens_base_x",
-                                                    "lens_base_y", "sub_grid_base", "distortion", "lens_type"};
+        static const std::set<std::string> known = {
+            "offset",      "diameter",    "rotation",      "lens_border", "tcp",
+            "lens_base_x", "lens_base_y", "sub_grid_base", "distortion",  "lens_type"};
         for (const XMLElement* e = root->FirstChildElement(); e; e = e->NextSiblingElement()) {
             if (!known.count(e->Name())) {
-                c.unused.push_back("<" + std::string(e->Name()) + "> (line " + std::to_string(e->GetLineNum()) +
+                c.unused.push_back("<" + std::string(e->Name()) + "> (line " +
+                                   std::to_string(e->GetLineNum()) +
                                    "): not a field this reader knows; ignored");
             }
         }
@@ -139,39 +146,47 @@ Result<RaytrixCalibration> parse_raytrix_calibration(const std::string& xml, con
         // Optional in older files: tcp, sub_grid_base, distortion.
         if (root->FirstChildElement("tcp")) {
             c.tcp_virtual_depth = p.scalar(p.child(root, "tcp"), "virtual_depth");
-            c.unused.push_back("tcp = " + fmt(c.tcp_virtual_depth) +
-                               " (total covering plane, virtual depth): not used; the total-focus image is rendered at each "
-                               "lens's own depth");
+            c.unused.push_back(
+                "tcp = " + fmt(c.tcp_virtual_depth) +
+                " (total covering plane, virtual depth): not used; the total-focus image is rendered at each "
+                "lens's own depth");
         }
-        if (root->FirstChildElement("sub_grid_base")) c.sub_grid_base = p.vec(p.child(root, "sub_grid_base"), "lens");
+        if (root->FirstChildElement("sub_grid_base"))
+            c.sub_grid_base = p.vec(p.child(root, "sub_grid_base"), "lens");
         if (const XMLElement* d = root->FirstChildElement("distortion")) {
             if (d->NextSiblingElement("distortion")) p.fail(d->NextSiblingElement("distortion"), "repeated");
             c.distortion_type = d->Attribute("type") ? d->Attribute("type") : "";
-            if (const XMLElement* f = d->FirstChildElement("function"); f && f->GetText()) c.distortion_function = f->GetText();
-            for (const XMLElement* q = d->FirstChildElement("parameter"); q; q = q->NextSiblingElement("parameter")) {
+            if (const XMLElement* f = d->FirstChildElement("function"); f && f->GetText())
+                c.distortion_function = f->GetText();
+            for (const XMLElement* q = d->FirstChildElement("parameter"); q;
+                 q = q->NextSiblingElement("parameter")) {
                 const int count = q->IntAttribute("count", -1);
                 // <parameter count="0">0</parameter>: no parameters.
                 if (count == 0) continue;
                 c.distortion_parameters.push_back(p.number(q));
             }
-            if (const XMLElement* o = d->FirstChildElement("offset")) c.distortion_offset_px = p.vec(o, "pix");
+            if (const XMLElement* o = d->FirstChildElement("offset"))
+                c.distortion_offset_px = p.vec(o, "pix");
             const bool identity = c.distortion_function == "constant" ||
                                   std::all_of(c.distortion_parameters.begin(), c.distortion_parameters.end(),
                                               [](double v) { return v == 0.0; });
-            c.unused.push_back("distortion (" + c.distortion_type + ", " +
-                               (c.distortion_function.empty() ? std::string("no function") : c.distortion_function) + ", " +
-                               std::to_string(c.distortion_parameters.size()) + " parameters): " +
-                               (identity ? "identity, nothing to apply"
-                                         : "NOT applied -- micro-image centres are taken as undistorted; expect depth "
-                                           "errors towards the image corners"));
+            c.unused.push_back(
+                "distortion (" + c.distortion_type + ", " +
+                (c.distortion_function.empty() ? std::string("no function") : c.distortion_function) + ", " +
+                std::to_string(c.distortion_parameters.size()) + " parameters): " +
+                (identity ? "identity, nothing to apply"
+                          : "NOT applied -- micro-image centres are taken as undistorted; expect depth "
+                            "errors towards the image corners"));
         }
         std::map<int, RaytrixLensType> types;
-        for (const XMLElement* e = root->FirstChildElement("lens_type"); e; e = e->NextSiblingElement("lens_type")) {
+        for (const XMLElement* e = root->FirstChildElement("lens_type"); e;
+             e = e->NextSiblingElement("lens_type")) {
             const char* id_text = e->Attribute("id");
             char* end = nullptr;
             const long id = id_text ? std::strtol(id_text, &end, 10) : -1;
             if (!id_text || *end != '\0' || id < 0 || id > 7) p.fail(e, "needs an attribute id in 0..7");
-            if (types.count(static_cast<int>(id))) p.fail(e, "lens type id " + std::to_string(id) + " given twice");
+            if (types.count(static_cast<int>(id)))
+                p.fail(e, "lens type id " + std::to_string(id) + " given twice");
             RaytrixLensType t;
             t.id = static_cast<int>(id);
             t.offset_lens = p.vec(p.child(e, "offset"), "lens");
@@ -180,27 +195,30 @@ Result<RaytrixCalibration> parse_raytrix_calibration(const std::string& xml, con
             t.virtual_depth_min = p.number(p.child(range, "min"));
             t.virtual_depth_max = p.number(p.child(range, "max"));
             if (!(t.virtual_depth_min > 0) || !(t.virtual_depth_max > t.virtual_depth_min)) {
-                p.fail(range, "virtual-depth range [" + fmt(t.virtual_depth_min) + ", " + fmt(t.virtual_depth_max) +
-                                  "] must have 0 < min < max");
+                p.fail(range, "virtual-depth range [" + fmt(t.virtual_depth_min) + ", " +
+                                  fmt(t.virtual_depth_max) + "] must have 0 < min < max");
             }
             types[t.id] = t;
         }
         int expect = 0;
         for (const auto& [id, t] : types) {
-            if (id != expect++) return R::error(source + ": lens type ids must be 0.." + std::to_string(types.size() - 1));
+            if (id != expect++)
+                return R::error(source + ": lens type ids must be 0.." + std::to_string(types.size() - 1));
             c.lens_types.push_back(t);
         }
         if (c.lens_types.empty()) p.fail(root, "has no <lens_type>");
     } catch (const ParseError& e) {
         return R::error(e.message);
     }
-    if (!(c.diameter_px > 2)) return R::error(source + ": micro-image diameter " + fmt(c.diameter_px) + " px must exceed 2 px");
+    if (!(c.diameter_px > 2))
+        return R::error(source + ": micro-image diameter " + fmt(c.diameter_px) + " px must exceed 2 px");
     if (!(c.lens_border_px >= 0) || c.lens_border_px >= 0.5 * c.diameter_px - 1) {
-        return R::error(source + ": lens border " + fmt(c.lens_border_px) + " px leaves no usable micro-image (diameter " +
-                        fmt(c.diameter_px) + " px)");
+        return R::error(source + ": lens border " + fmt(c.lens_border_px) +
+                        " px leaves no usable micro-image (diameter " + fmt(c.diameter_px) + " px)");
     }
     if (std::abs(c.rotation_rad) > 0.5) {
-        return R::error(source + ": grid rotation " + fmt(c.rotation_rad) + " rad is implausible (|rotation| <= 0.5 rad)");
+        return R::error(source + ": grid rotation " + fmt(c.rotation_rad) +
+                        " rad is implausible (|rotation| <= 0.5 rad)");
     }
     return R(std::move(c));
 }
@@ -211,7 +229,8 @@ Result<RaytrixCalibration> read_raytrix_calibration(const std::string& path) {
     std::ostringstream text;
     text << f.rdbuf();
     // A calibration is a few kB; refuse to parse anything huge.
-    if (text.str().size() > (4u << 20)) return Result<RaytrixCalibration>::error(path + ": larger than 4 MiB, not a calibration");
+    if (text.str().size() > (4u << 20))
+        return Result<RaytrixCalibration>::error(path + ": larger than 4 MiB, not a calibration");
     return parse_raytrix_calibration(text.str(), path);
 }
 
@@ -223,25 +242,31 @@ bool is_raytrix_calibration_file(const std::string& path) {
     return head.find("<RayCalibData") != std::string::npos;
 }
 
-Result<msg::PlenopticDescription> description_from_raytrix(const RaytrixCalibration& c, const RaytrixCameraOptions& o) {
+Result<msg::PlenopticDescription> description_from_raytrix(const RaytrixCalibration& c,
+                                                           const RaytrixCameraOptions& o) {
     using R = Result<msg::PlenopticDescription>;
     const std::string who = c.source + ": ";
     if (o.sensor_width_px < 8 || o.sensor_height_px < 8) {
-        return R::error(who + "the frame size is needed to place the grid (the XML gives offsets from the image centre)");
+        return R::error(
+            who + "the frame size is needed to place the grid (the XML gives offsets from the image centre)");
     }
     // A row-aligned hexagonal grid: base x one lens along the row, base y one
     // row on (half a lens along, sqrt(3)/2 across; up or down is the same grid).
     const double tol = 1e-3;
     if ((c.lens_base_x - Eigen::Vector2d(1, 0)).norm() > tol ||
-        std::abs(std::abs(c.lens_base_y.x()) - 0.5) > tol || std::abs(std::abs(c.lens_base_y.y()) - kRowStep) > tol) {
-        return R::error(who + "lens grid bases (" + fmt(c.lens_base_x.x()) + ", " + fmt(c.lens_base_x.y()) + ") and (" +
-                        fmt(c.lens_base_y.x()) + ", " + fmt(c.lens_base_y.y()) +
-                        ") are not a row-aligned hexagonal grid ((1, 0) and (+-0.5, +-0.866)); only that is supported");
+        std::abs(std::abs(c.lens_base_y.x()) - 0.5) > tol ||
+        std::abs(std::abs(c.lens_base_y.y()) - kRowStep) > tol) {
+        return R::error(
+            who + "lens grid bases (" + fmt(c.lens_base_x.x()) + ", " + fmt(c.lens_base_x.y()) + ") and (" +
+            fmt(c.lens_base_y.x()) + ", " + fmt(c.lens_base_y.y()) +
+            ") are not a row-aligned hexagonal grid ((1, 0) and (+-0.5, +-0.866)); only that is supported");
     }
     if (c.lens_types.size() != 3) {
-        return R::error(who + std::to_string(c.lens_types.size()) + " lens types; the depth service handles 3");
+        return R::error(who + std::to_string(c.lens_types.size()) +
+                        " lens types; the depth service handles 3");
     }
-    const bool optics = o.pixel_size_mm > 0 && o.main_lens_focal_mm > 0 && o.main_lens_to_mla_mm > 0 && o.mla_to_sensor_mm > 0;
+    const bool optics = o.pixel_size_mm > 0 && o.main_lens_focal_mm > 0 && o.main_lens_to_mla_mm > 0 &&
+                        o.mla_to_sensor_mm > 0;
     const int w = static_cast<int>(o.sensor_width_px), h = static_cast<int>(o.sensor_height_px);
     const double p = c.diameter_px;
     // The origin lens on the sensor (y up in the XML, down in pixels), and the
@@ -250,7 +275,9 @@ Result<msg::PlenopticDescription> description_from_raytrix(const RaytrixCalibrat
     const Eigen::Vector2d origin(0.5 * (w - 1) + c.offset_px.x(), 0.5 * (h - 1) - c.offset_px.y());
     const double rot = 0.0 - c.rotation_rad;  // the description's rotation is clockwise on the image (y down)
     const double cr = std::cos(rot), sr = std::sin(rot);
-    const auto rotate = [&](const Eigen::Vector2d& v) { return Eigen::Vector2d(cr * v.x() - sr * v.y(), sr * v.x() + cr * v.y()); };
+    const auto rotate = [&](const Eigen::Vector2d& v) {
+        return Eigen::Vector2d(cr * v.x() - sr * v.y(), sr * v.x() + cr * v.y());
+    };
     const double reach = std::hypot(w, h) + 2 * p;
     int j0 = static_cast<int>(std::ceil(reach / (kRowStep * p)));
     j0 += j0 & 1;
@@ -290,21 +317,27 @@ Result<msg::PlenopticDescription> description_from_raytrix(const RaytrixCalibrat
         const Eigen::Vector2d at = origin + rotate(step_a * t.offset_lens.x() + step_b * t.offset_lens.y());
         int i = 0, j = 0;
         if (!g.nearest_lens(at, i, j) || (g.micro_image_center_px(i, j) - at).norm() > 0.05 * p) {
-            return R::error(who + "lens type " + std::to_string(t.id) + " offset (" + fmt(t.offset_lens.x()) + ", " +
-                            fmt(t.offset_lens.y()) + ") is not a lens grid position");
+            return R::error(who + "lens type " + std::to_string(t.id) + " offset (" + fmt(t.offset_lens.x()) +
+                            ", " + fmt(t.offset_lens.y()) + ") is not a lens grid position");
         }
         pattern_of_id[static_cast<size_t>(t.id)] = g.lens_type(i, j);
     }
-    if (pattern_of_id[0] == pattern_of_id[1] || pattern_of_id[1] == pattern_of_id[2] || pattern_of_id[0] == pattern_of_id[2]) {
-        return R::error(who + "the lens type offsets do not name three different lenses of the three-type pattern");
+    if (pattern_of_id[0] == pattern_of_id[1] || pattern_of_id[1] == pattern_of_id[2] ||
+        pattern_of_id[0] == pattern_of_id[2]) {
+        return R::error(who +
+                        "the lens type offsets do not name three different lenses of the three-type pattern");
     }
     if (c.sub_grid_base.norm() > 0) {
         int i = 0, j = 0, i1 = 0, j1 = 0;
-        const Eigen::Vector2d at = origin + rotate(Eigen::Vector2d(c.sub_grid_base.x(), -c.sub_grid_base.y()) * p);
+        const Eigen::Vector2d at =
+            origin + rotate(Eigen::Vector2d(c.sub_grid_base.x(), -c.sub_grid_base.y()) * p);
         if (!g.nearest_lens(origin, i, j) || !g.nearest_lens(at, i1, j1) ||
-            (g.micro_image_center_px(i1, j1) - at).norm() > 0.05 * p || g.lens_type(i, j) != g.lens_type(i1, j1)) {
-            return R::error(who + "sub grid base (" + fmt(c.sub_grid_base.x()) + ", " + fmt(c.sub_grid_base.y()) +
-                            ") does not lead to a lens of the same type; the lens type layout is not the three-type pattern");
+            (g.micro_image_center_px(i1, j1) - at).norm() > 0.05 * p ||
+            g.lens_type(i, j) != g.lens_type(i1, j1)) {
+            return R::error(who + "sub grid base (" + fmt(c.sub_grid_base.x()) + ", " +
+                            fmt(c.sub_grid_base.y()) +
+                            ") does not lead to a lens of the same type; the lens type layout is not the "
+                            "three-type pattern");
         }
     }
 
@@ -328,7 +361,9 @@ Result<msg::PlenopticDescription> description_from_raytrix(const RaytrixCalibrat
             z1 = std::max(za, zb);
         }
         if (!(z0 > 0) || !(z1 > z0) || !std::isfinite(z1)) {
-            return R::error(who + "the main lens options put the lens types' virtual-depth range at no positive distance");
+            return R::error(
+                who +
+                "the main lens options put the lens types' virtual-depth range at no positive distance");
         }
         m.valid_z_min_mm(z0);
         m.valid_z_max_mm(z1);

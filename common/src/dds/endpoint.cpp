@@ -11,7 +11,6 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
-
 #include <sstream>
 #include <thread>
 
@@ -27,17 +26,28 @@ namespace {
 
 const char* policy_name(fdds::QosPolicyId_t id) {
     switch (id) {
-        case fdds::RELIABILITY_QOS_POLICY_ID: return "RELIABILITY";
-        case fdds::DURABILITY_QOS_POLICY_ID: return "DURABILITY";
-        case fdds::DEADLINE_QOS_POLICY_ID: return "DEADLINE";
-        case fdds::LIVELINESS_QOS_POLICY_ID: return "LIVELINESS";
-        case fdds::OWNERSHIP_QOS_POLICY_ID: return "OWNERSHIP";
-        case fdds::DESTINATIONORDER_QOS_POLICY_ID: return "DESTINATION_ORDER";
-        case fdds::PRESENTATION_QOS_POLICY_ID: return "PRESENTATION";
-        case fdds::PARTITION_QOS_POLICY_ID: return "PARTITION";
-        case fdds::LATENCYBUDGET_QOS_POLICY_ID: return "LATENCY_BUDGET";
-        case fdds::DATAREPRESENTATION_QOS_POLICY_ID: return "DATA_REPRESENTATION";
-        default: return "other";
+        case fdds::RELIABILITY_QOS_POLICY_ID:
+            return "RELIABILITY";
+        case fdds::DURABILITY_QOS_POLICY_ID:
+            return "DURABILITY";
+        case fdds::DEADLINE_QOS_POLICY_ID:
+            return "DEADLINE";
+        case fdds::LIVELINESS_QOS_POLICY_ID:
+            return "LIVELINESS";
+        case fdds::OWNERSHIP_QOS_POLICY_ID:
+            return "OWNERSHIP";
+        case fdds::DESTINATIONORDER_QOS_POLICY_ID:
+            return "DESTINATION_ORDER";
+        case fdds::PRESENTATION_QOS_POLICY_ID:
+            return "PRESENTATION";
+        case fdds::PARTITION_QOS_POLICY_ID:
+            return "PARTITION";
+        case fdds::LATENCYBUDGET_QOS_POLICY_ID:
+            return "LATENCY_BUDGET";
+        case fdds::DATAREPRESENTATION_QOS_POLICY_ID:
+            return "DATA_REPRESENTATION";
+        default:
+            return "other";
     }
 }
 
@@ -66,11 +76,9 @@ public:
 
     void on_publication_matched(fdds::DataWriter*, const fdds::PublicationMatchedStatus& s) override {
         owner_.stats_.matched = s.current_count;
-        log_debug("writer " + owner_.topic_ + ": " + std::to_string(s.current_count) +
-                  " reader(s) matched");
+        log_debug("writer " + owner_.topic_ + ": " + std::to_string(s.current_count) + " reader(s) matched");
     }
-    void on_offered_deadline_missed(fdds::DataWriter*,
-                                    const fdds::OfferedDeadlineMissedStatus& s) override {
+    void on_offered_deadline_missed(fdds::DataWriter*, const fdds::OfferedDeadlineMissedStatus& s) override {
         owner_.stats_.deadline_missed += s.total_count_change;
         deadline_log_.log(LogLevel::kWarn, "writer " + owner_.topic_ + ": offered deadline missed (" +
                                                std::to_string(s.total_count) + " in total)");
@@ -120,14 +128,17 @@ Status WriterBase::init(fdds::TopicDataType* type, QosClass qos, const EndpointO
     }
     // The stream class's data-sharing follows the participant (dds.data_sharing), not the profile.
     if (qos == QosClass::kStream) {
-        if (participant_.data_sharing()) wqos.data_sharing().automatic();
-        else wqos.data_sharing().off();
+        if (participant_.data_sharing())
+            wqos.data_sharing().automatic();
+        else
+            wqos.data_sharing().off();
     }
     listener_ = std::make_unique<Listener>(*this);
-    writer_ = participant_.publisher()->create_datawriter(*topic, wqos, listener_.get(),
-                                                          fdds::StatusMask::all());
+    writer_ =
+        participant_.publisher()->create_datawriter(*topic, wqos, listener_.get(), fdds::StatusMask::all());
     if (writer_ == nullptr) {
-        return Status::error("writer " + topic_ + ": could not create DataWriter with profile '" + profile + "'" +
+        return Status::error("writer " + topic_ + ": could not create DataWriter with profile '" + profile +
+                             "'" +
                              (participant_.security_identity().empty()
                                   ? std::string()
                                   : " (DDS Security: identity '" + participant_.security_identity() +
@@ -158,7 +169,8 @@ bool WriterBase::data_sharing() const {
 
 bool WriterBase::wait_for_acknowledgments(std::chrono::milliseconds timeout) {
     const auto ms = timeout.count();
-    eprosima::fastrtps::Duration_t d(static_cast<int32_t>(ms / 1000), static_cast<uint32_t>((ms % 1000) * 1'000'000));
+    eprosima::fastrtps::Duration_t d(static_cast<int32_t>(ms / 1000),
+                                     static_cast<uint32_t>((ms % 1000) * 1'000'000));
     return writer_->wait_for_acknowledgments(d) == RetCode::RETCODE_OK;
 }
 
@@ -173,8 +185,7 @@ public:
     }
     void on_subscription_matched(fdds::DataReader*, const fdds::SubscriptionMatchedStatus& s) override {
         owner_.stats_.matched = s.current_count;
-        log_debug("reader " + owner_.topic_ + ": " + std::to_string(s.current_count) +
-                  " writer(s) matched");
+        log_debug("reader " + owner_.topic_ + ": " + std::to_string(s.current_count) + " writer(s) matched");
     }
     void on_requested_deadline_missed(fdds::DataReader*,
                                       const fdds::RequestedDeadlineMissedStatus& s) override {
@@ -221,7 +232,9 @@ private:
 ReaderBase::ReaderBase(Participant& participant, std::string topic)
     : Endpoint(std::move(topic), false), participant_(participant) {}
 
-ReaderBase::~ReaderBase() { shutdown(); }
+ReaderBase::~ReaderBase() {
+    shutdown();
+}
 
 void ReaderBase::shutdown() {
     participant_.unregister_endpoint(this);
@@ -242,8 +255,10 @@ Status ReaderBase::init(fdds::TopicDataType* type, QosClass qos, const EndpointO
     if (options.explicit_reader_qos) {
         const ExplicitReaderQos& e = *options.explicit_reader_qos;
         rqos = fdds::DATAREADER_QOS_DEFAULT;
-        rqos.reliability().kind = e.reliable ? fdds::RELIABLE_RELIABILITY_QOS : fdds::BEST_EFFORT_RELIABILITY_QOS;
-        rqos.durability().kind = e.transient_local ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
+        rqos.reliability().kind =
+            e.reliable ? fdds::RELIABLE_RELIABILITY_QOS : fdds::BEST_EFFORT_RELIABILITY_QOS;
+        rqos.durability().kind =
+            e.transient_local ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
         rqos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
         rqos.history().depth = e.depth;
         rqos.endpoint().history_memory_policy =
@@ -259,14 +274,17 @@ Status ReaderBase::init(fdds::TopicDataType* type, QosClass qos, const EndpointO
         rqos.history().depth = options.history_depth;
     }
     if (qos == QosClass::kStream && !options.explicit_reader_qos) {
-        if (participant_.data_sharing()) rqos.data_sharing().automatic();
-        else rqos.data_sharing().off();
+        if (participant_.data_sharing())
+            rqos.data_sharing().automatic();
+        else
+            rqos.data_sharing().off();
     }
     listener_ = std::make_unique<Listener>(*this, use_callback);
-    reader_ = participant_.subscriber()->create_datareader(*topic, rqos, listener_.get(),
-                                                           fdds::StatusMask::all());
+    reader_ =
+        participant_.subscriber()->create_datareader(*topic, rqos, listener_.get(), fdds::StatusMask::all());
     if (reader_ == nullptr) {
-        return Status::error("reader " + topic_ + ": could not create DataReader with profile '" + profile + "'" +
+        return Status::error("reader " + topic_ + ": could not create DataReader with profile '" + profile +
+                             "'" +
                              (participant_.security_identity().empty()
                                   ? std::string()
                                   : " (DDS Security: identity '" + participant_.security_identity() +

@@ -1,9 +1,9 @@
 #include "nirtrack/dds/generic_reader.h"
 
-#include <fastdds/dds/topic/TopicDataType.hpp>
 #include <fastrtps/rtps/common/SerializedPayload.h>
 
 #include <cstring>
+#include <fastdds/dds/topic/TopicDataType.hpp>
 
 namespace nirtrack::dds {
 
@@ -64,7 +64,8 @@ Result<std::unique_ptr<GenericReader>> GenericReader::create(Participant& partic
                                                              const ExplicitReaderQos& qos,
                                                              Callback callback) {
     using R = Result<std::unique_ptr<GenericReader>>;
-    std::unique_ptr<GenericReader> r(new GenericReader(participant, dds_topic_name(topic), std::move(callback)));
+    std::unique_ptr<GenericReader> r(
+        new GenericReader(participant, dds_topic_name(topic), std::move(callback)));
     r->type_.reset(make_type());
     r->scratch_ = r->type_->createData();
     EndpointOptions options;

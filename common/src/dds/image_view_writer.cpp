@@ -3,8 +3,9 @@
 #include <fastcdr/Cdr.h>
 #include <fastcdr/FastBuffer.h>
 #include <fastcdr/exceptions/NotEnoughMemoryException.h>
-#include <fastdds/dds/topic/TopicDataType.hpp>
 #include <fastrtps/rtps/common/SerializedPayload.h>
+
+#include <fastdds/dds/topic/TopicDataType.hpp>
 
 #include "nirtrack/msg/imagePubSubTypes.h"
 
@@ -26,7 +27,8 @@ public:
         const auto* view = static_cast<const ImageView*>(data);
         const msg::Image& m = view->meta;
         eprosima::fastcdr::FastBuffer buffer(reinterpret_cast<char*>(payload->data), payload->max_size);
-        eprosima::fastcdr::Cdr ser(buffer, eprosima::fastcdr::Cdr::DEFAULT_ENDIAN, eprosima::fastcdr::Cdr::DDS_CDR);
+        eprosima::fastcdr::Cdr ser(buffer, eprosima::fastcdr::Cdr::DEFAULT_ENDIAN,
+                                   eprosima::fastcdr::Cdr::DDS_CDR);
         payload->encapsulation = ser.endianness() == eprosima::fastcdr::Cdr::BIG_ENDIANNESS ? CDR_BE : CDR_LE;
         try {
             ser.serialize_encapsulation();
@@ -55,7 +57,8 @@ public:
     std::function<uint32_t()> getSerializedSizeProvider(void* data) override {
         return [data]() -> uint32_t {
             const auto* view = static_cast<const ImageView*>(data);
-            return static_cast<uint32_t>(msg::Image::getCdrSerializedSize(view->meta)) + view->size_bytes + 4u;
+            return static_cast<uint32_t>(msg::Image::getCdrSerializedSize(view->meta)) + view->size_bytes +
+                   4u;
         };
     }
     void* createData() override { return new ImageView(); }
@@ -65,10 +68,13 @@ public:
 
 }  // namespace
 
-eprosima::fastdds::dds::TopicDataType* make_image_view_type() { return new ImageViewPubSubType(); }
+eprosima::fastdds::dds::TopicDataType* make_image_view_type() {
+    return new ImageViewPubSubType();
+}
 
-Result<std::unique_ptr<ImageViewWriter>> ImageViewWriter::create(Participant& participant, const std::string& topic,
-                                                                 QosClass qos, const EndpointOptions& options) {
+Result<std::unique_ptr<ImageViewWriter>> ImageViewWriter::create(Participant& participant,
+                                                                 const std::string& topic, QosClass qos,
+                                                                 const EndpointOptions& options) {
     std::unique_ptr<ImageViewWriter> w(new ImageViewWriter(participant, dds_topic_name(topic)));
     Status s = w->init(make_image_view_type(), qos, options);
     if (!s) return Result<std::unique_ptr<ImageViewWriter>>(s);

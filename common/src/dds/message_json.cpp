@@ -10,7 +10,8 @@ void write_text(const Json& value, int indent, std::ostringstream& out) {
     const std::string pad(static_cast<size_t>(indent) * 2, ' ');
     if (value.is_object()) {
         for (const auto& [key, item] : value.items()) {
-            if ((item.is_object() && !item.empty()) || (item.is_array() && !item.empty() && !item.front().is_primitive())) {
+            if ((item.is_object() && !item.empty()) ||
+                (item.is_array() && !item.empty() && !item.front().is_primitive())) {
                 out << pad << key << ":\n";
                 write_text(item, indent + 1, out);
             } else {

@@ -1,9 +1,19 @@
 #include "nirtrack/dds/participant.h"
 
 #include <arpa/inet.h>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+#include <fastrtps/rtps/participant/ParticipantDiscoveryInfo.h>
+#include <fastrtps/rtps/reader/ReaderDiscoveryInfo.h>
+#include <fastrtps/rtps/writer/WriterDiscoveryInfo.h>
+#include <fastrtps/utils/IPLocator.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
+#include <unistd.h>
 
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
@@ -12,19 +22,8 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
-#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
-#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
-#include <fastrtps/rtps/participant/ParticipantDiscoveryInfo.h>
-#include <fastrtps/utils/IPLocator.h>
-#include <fastrtps/rtps/reader/ReaderDiscoveryInfo.h>
-#include <fastrtps/rtps/writer/WriterDiscoveryInfo.h>
-#include <unistd.h>
-
-#include <algorithm>
-#include <cstdio>
-#include <random>
-#include <cstdlib>
 #include <filesystem>
+#include <random>
 #include <sstream>
 
 #include "nirtrack/common/log.h"
@@ -89,8 +88,7 @@ class Participant::Listener : public fdds::DomainParticipantListener {
 public:
     explicit Listener(Participant& owner) : owner_(owner) {}
 
-    void on_participant_discovery(fdds::DomainParticipant*,
-                                  rtps::ParticipantDiscoveryInfo&& info) override {
+    void on_participant_discovery(fdds::DomainParticipant*, rtps::ParticipantDiscoveryInfo&& info) override {
         const std::string prefix = prefix_text(info.info.m_guid.guidPrefix);
         std::lock_guard<std::mutex> lock(owner_.mutex_);
         using S = rtps::ParticipantDiscoveryInfo::DISCOVERY_STATUS;
@@ -171,7 +169,8 @@ Result<std::unique_ptr<Participant>> Participant::create(const ParticipantOption
         std::lock_guard<std::mutex> lock(g_profiles_mutex);
         if (g_loaded_profiles != *profiles) {
             if (factory->load_XML_profiles_file(*profiles) != RetCode::RETCODE_OK) {
-                return R::error("DDS profiles file '" + *profiles + "' could not be parsed (see the "
+                return R::error("DDS profiles file '" + *profiles +
+                                "' could not be parsed (see the "
                                 "Fast DDS messages above)");
             }
             g_loaded_profiles = *profiles;
@@ -182,8 +181,7 @@ Result<std::unique_ptr<Participant>> Participant::create(const ParticipantOption
     const char* sharing_env = std::getenv("NIRTRACK_DATA_SHARING");
     p->data_sharing_ = options.data_sharing || (sharing_env != nullptr && std::string(sharing_env) == "1");
     fdds::DomainParticipantQos qos;
-    if (factory->get_participant_qos_from_profile(options.participant_profile, qos) !=
-        RetCode::RETCODE_OK) {
+    if (factory->get_participant_qos_from_profile(options.participant_profile, qos) != RetCode::RETCODE_OK) {
         return R::error("participant profile '" + options.participant_profile + "' not found in " +
                         *profiles);
     }
@@ -197,7 +195,8 @@ Result<std::unique_ptr<Participant>> Participant::create(const ParticipantOption
     if (options.shm_segment_bytes > 0) {
         // A copy of the profile's descriptor: the factory's profile keeps its own.
         for (auto& transport : qos.transport().user_transports) {
-            const auto shm = std::dynamic_pointer_cast<eprosima::fastdds::rtps::SharedMemTransportDescriptor>(transport);
+            const auto shm =
+                std::dynamic_pointer_cast<eprosima::fastdds::rtps::SharedMemTransportDescriptor>(transport);
             if (!shm) continue;
             auto mine = std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>(*shm);
             const auto bytes = static_cast<uint32_t>(std::min<size_t>(options.shm_segment_bytes, UINT32_MAX));
@@ -211,8 +210,8 @@ Result<std::unique_ptr<Participant>> Participant::create(const ParticipantOption
     if (!servers) return R(servers.status());
     if (!servers->empty()) {
         auto& discovery = qos.wire_protocol().builtin.discovery_config;
-        discovery.discoveryProtocol =
-            options.track_discovery ? rtps::DiscoveryProtocol_t::SUPER_CLIENT : rtps::DiscoveryProtocol_t::CLIENT;
+        discovery.discoveryProtocol = options.track_discovery ? rtps::DiscoveryProtocol_t::SUPER_CLIENT
+                                                              : rtps::DiscoveryProtocol_t::CLIENT;
         discovery.m_DiscoveryServers.clear();
         for (size_t k = 0; k < servers->size(); ++k) {
             const std::string& entry = (*servers)[k];
@@ -220,7 +219,8 @@ Result<std::unique_ptr<Participant>> Participant::create(const ParticipantOption
             rtps::RemoteServerAttributes server;
             // fast-discovery-server -i k: prefix 44.53.<k>.5f.45.50.52.4f.53.49.4d.41
             char prefix[64];
-            std::snprintf(prefix, sizeof prefix, "44.53.%02x.5f.45.50.52.4f.53.49.4d.41", static_cast<unsigned>(k));
+            std::snprintf(prefix, sizeof prefix, "44.53.%02x.5f.45.50.52.4f.53.49.4d.41",
+                          static_cast<unsigned>(k));
             server.ReadguidPrefix(prefix);
             rtps::Locator_t locator;
             rtps::IPLocator::setIPv4(locator, entry.substr(0, colon));
@@ -231,8 +231,9 @@ Result<std::unique_ptr<Participant>> Participant::create(const ParticipantOption
     }
     if (!peers->empty()) {
         if (!servers->empty()) {
-            return R::error("dds.peers ($NIRTRACK_DDS_PEERS) and discovery servers ($NIRTRACK_DISCOVERY_SERVERS) are "
-                            "two ways to discover: set one of them");
+            return R::error(
+                "dds.peers ($NIRTRACK_DDS_PEERS) and discovery servers ($NIRTRACK_DISCOVERY_SERVERS) are "
+                "two ways to discover: set one of them");
         }
         if (Status s = apply_peers(*peers, qos); !s) return R(s);
     }
@@ -241,8 +242,8 @@ Result<std::unique_ptr<Participant>> Participant::create(const ParticipantOption
                                                   p->listener_.get(), fdds::StatusMask::none());
     if (p->participant_ == nullptr) {
         return R::error("could not create the DDS participant on domain " +
-                        std::to_string(options.domain_id) + " with profile '" +
-                        options.participant_profile + "'");
+                        std::to_string(options.domain_id) + " with profile '" + options.participant_profile +
+                        "'");
     }
     p->publisher_ = p->participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
     p->subscriber_ = p->participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
@@ -276,7 +277,8 @@ bool udp_port_free(int port) {
 Status apply_peers(const std::vector<std::string>& peers, fdds::DomainParticipantQos& qos) {
     bool udp = false;
     for (auto& transport : qos.transport().user_transports) {
-        const auto u = std::dynamic_pointer_cast<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(transport);
+        const auto u =
+            std::dynamic_pointer_cast<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(transport);
         if (!u) continue;
         auto mine = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(*u);
         mine->maxInitialPeersRange = kPeerParticipantIds;
@@ -284,7 +286,8 @@ Status apply_peers(const std::vector<std::string>& peers, fdds::DomainParticipan
         udp = true;
     }
     if (!udp) {
-        return Status::error("dds.peers needs a participant profile with a UDPv4 transport (nirtrack.participant has one)");
+        return Status::error(
+            "dds.peers needs a participant profile with a UDPv4 transport (nirtrack.participant has one)");
     }
     // No multicast at all: metatraffic on a unicast locator of every interface
     // (port 0: this participant id's well-known port), none on the multicast
@@ -311,23 +314,28 @@ Status apply_peers(const std::vector<std::string>& peers, fdds::DomainParticipan
 }
 
 // DDS Security properties of the participant (participant.h).
-Status apply_security(const ParticipantOptions& options, fdds::DomainParticipantQos& qos, std::string& identity_used) {
+Status apply_security(const ParticipantOptions& options, fdds::DomainParticipantQos& qos,
+                      std::string& identity_used) {
     std::string dir = options.security_dir;
     if (dir.empty() && std::getenv("NIRTRACK_SECURITY_DIR")) dir = std::getenv("NIRTRACK_SECURITY_DIR");
     if (dir.empty()) return Status::ok();
     std::string identity = options.security_identity;
-    if (identity.empty() && std::getenv("NIRTRACK_SECURITY_IDENTITY")) identity = std::getenv("NIRTRACK_SECURITY_IDENTITY");
+    if (identity.empty() && std::getenv("NIRTRACK_SECURITY_IDENTITY"))
+        identity = std::getenv("NIRTRACK_SECURITY_IDENTITY");
     if (identity.empty()) {
-        identity = options.name;  // the instance name; "nirtrack-track" (a default instance) is identity "track"
+        identity =
+            options.name;  // the instance name; "nirtrack-track" (a default instance) is identity "track"
         if (identity.rfind("nirtrack-", 0) == 0) identity = identity.substr(9);
     }
     const std::filesystem::path d = std::filesystem::absolute(dir);
-    const std::filesystem::path cert = d / "identities" / (identity + ".pem"), key = d / "identities" / (identity + ".key");
+    const std::filesystem::path cert = d / "identities" / (identity + ".pem"),
+                                key = d / "identities" / (identity + ".key");
     for (const auto& f : {d / "ca.pem", d / "governance.p7s", d / "permissions.p7s", cert, key}) {
         std::error_code ec;
         if (!std::filesystem::is_regular_file(f, ec)) {
-            return Status::error("DDS security: " + f.string() + " is missing (make it with deploy/security/make-security.sh " +
-                                 d.string() + " " + identity + ")");
+            return Status::error("DDS security: " + f.string() +
+                                 " is missing (make it with deploy/security/make-security.sh " + d.string() +
+                                 " " + identity + ")");
         }
     }
     auto& p = qos.properties().properties();
@@ -399,10 +407,10 @@ Result<std::vector<std::string>> discovery_server_list(const std::vector<std::st
         in_addr address{};
         const std::string port = colon == std::string::npos ? std::string() : entry.substr(colon + 1);
         const bool port_ok = !port.empty() && port.size() <= 5 &&
-                             port.find_first_not_of("0123456789") == std::string::npos && std::stoul(port) > 0 &&
-                             std::stoul(port) <= 65535;
-        if (colon == std::string::npos || ::inet_pton(AF_INET, entry.substr(0, colon).c_str(), &address) != 1 ||
-            !port_ok) {
+                             port.find_first_not_of("0123456789") == std::string::npos &&
+                             std::stoul(port) > 0 && std::stoul(port) <= 65535;
+        if (colon == std::string::npos ||
+            ::inet_pton(AF_INET, entry.substr(0, colon).c_str(), &address) != 1 || !port_ok) {
             return R::error(source + ": '" + entry + "' is not IPv4:PORT (e.g. 192.168.10.1:11811)");
         }
     }
@@ -415,7 +423,8 @@ Result<std::vector<std::string>> peer_list(const std::vector<std::string>& confi
     const std::vector<std::string> list = configured_or_env(configured, "NIRTRACK_DDS_PEERS", source);
     for (const std::string& entry : list) {
         if (!is_ipv4_address(entry)) {
-            return R::error(source + ": '" + entry + "' is not an IPv4 address (e.g. 192.168.10.2; no port: every "
+            return R::error(source + ": '" + entry +
+                            "' is not an IPv4 address (e.g. 192.168.10.2; no port: every "
                             "participant's port of that host is used)");
         }
     }

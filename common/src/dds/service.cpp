@@ -10,8 +10,8 @@ namespace nirtrack::dds {
 void ServiceOptions::declare(ConfigSchema& schema) {
     schema.add("service.instance", &instance,
                "unique instance name in system/status (default: the executable name)");
-    schema.add("service.status_period_ms", &status_period_ms,
-               "period of the system/status sample, ms", 100, 60000);
+    schema.add("service.status_period_ms", &status_period_ms, "period of the system/status sample, ms", 100,
+               60000);
     schema.add("log.level", &log_level, "least severe log level printed",
                {"debug", "info", "warn", "error", "off"});
     schema.add("dds.domain_id", &domain_id, "DDS domain of the whole system", 0, 232);
@@ -23,25 +23,31 @@ void ServiceOptions::declare(ConfigSchema& schema) {
     schema.add("dds.discovery_servers", &discovery_servers,
                "Fast DDS discovery servers, 'IP:PORT' each (fast-discovery-server -i K for the K-th); empty: "
                "$NIRTRACK_DISCOVERY_SERVERS if set (comma-separated), else multicast discovery");
-    schema.add("dds.peers", &peers,
-               "unicast discovery: the IPv4 address of every host of the system, this one included (the same list on "
-               "every host); participants announce themselves to these only, not by multicast, and work with DDS "
-               "Security; empty: $NIRTRACK_DDS_PEERS if set (comma-separated), else the profile's discovery");
+    schema.add(
+        "dds.peers", &peers,
+        "unicast discovery: the IPv4 address of every host of the system, this one included (the same list "
+        "on "
+        "every host); participants announce themselves to these only, not by multicast, and work with DDS "
+        "Security; empty: $NIRTRACK_DDS_PEERS if set (comma-separated), else the profile's discovery");
     schema.add("dds.security_dir", &security_dir,
-               "DDS Security: the folder made by deploy/security/make-security.sh (CA, identities, signed governance "
+               "DDS Security: the folder made by deploy/security/make-security.sh (CA, identities, signed "
+               "governance "
                "and permissions); empty: $NIRTRACK_SECURITY_DIR if set, else no security");
     schema.add("dds.security_identity", &security_identity,
-               "DDS Security identity (its certificate: DIR/identities/NAME.pem); empty: $NIRTRACK_SECURITY_IDENTITY, "
+               "DDS Security identity (its certificate: DIR/identities/NAME.pem); empty: "
+               "$NIRTRACK_SECURITY_IDENTITY, "
                "else the instance name (without a 'nirtrack-' prefix: nirtrack-track is 'track')");
-    schema.add("dds.data_sharing", &data_sharing,
-               "Fast DDS data-sharing for frames (the stream class) between processes on one host: about half the "
-               "latency of a 2 MB frame, but one reader that joins a running stream badly can make every write of "
-               "a reliable writer fail (docs/architecture.md, decision 9); writer and reader must both have it. "
-               "Also on with $NIRTRACK_DATA_SHARING=1");
-    schema.add("dds.shm_segment_mb", &shm_segment_mb,
-               "this process's Fast DDS shared-memory segment, MB (it holds the samples the process sends); 0: the "
-               "service's default (16 for the tracker and the calibration service), else the profile's 128 MB",
-               0, 4096);
+    schema.add(
+        "dds.data_sharing", &data_sharing,
+        "Fast DDS data-sharing for frames (the stream class) between processes on one host: about half the "
+        "latency of a 2 MB frame, but one reader that joins a running stream badly can make every write of "
+        "a reliable writer fail (docs/architecture.md, decision 9); writer and reader must both have it. "
+        "Also on with $NIRTRACK_DATA_SHARING=1");
+    schema.add(
+        "dds.shm_segment_mb", &shm_segment_mb,
+        "this process's Fast DDS shared-memory segment, MB (it holds the samples the process sends); 0: the "
+        "service's default (16 for the tracker and the calibration service), else the profile's 128 MB",
+        0, 4096);
 }
 
 int run_service(int argc, char** argv, const ServiceDefinition& def) {

@@ -26,14 +26,15 @@ void set_bounded(S& target, const std::string& value, size_t max) {
 }
 }  // namespace
 
-StatusReporter::StatusReporter(Participant& participant, std::string service,
-                               const ServiceOptions& options)
+StatusReporter::StatusReporter(Participant& participant, std::string service, const ServiceOptions& options)
     : participant_(participant), service_(std::move(service)), options_(options) {
     started_ns_ = realtime_ns();
     latencies_ns_.reserve(kLatencyWindow);
 }
 
-StatusReporter::~StatusReporter() { stop(); }
+StatusReporter::~StatusReporter() {
+    stop();
+}
 
 Status StatusReporter::start() {
     auto writer = Writer<msg::ServiceStatus>::create(participant_, "system/status", QosClass::kStatus);
@@ -46,9 +47,7 @@ Status StatusReporter::start() {
 
 void StatusReporter::stop() {
     if (!running_.exchange(false)) return;
-    {
-        std::lock_guard<std::mutex> lock(wake_mutex_);
-    }
+    { std::lock_guard<std::mutex> lock(wake_mutex_); }
     wake_.notify_all();
     thread_.join();
     set_state(msg::SERVICE_STOPPING);

@@ -7,12 +7,12 @@ namespace nirtrack::dds {
 const std::vector<MessageType>& message_types() {
     static const std::vector<MessageType> kTypes = [] {
         std::vector<MessageType> types;
-#define NIRTRACK_REGISTER(ns, Name)                                                          \
-    types.push_back(MessageType{                                                             \
-        #ns "::" #Name,                                                                      \
+#define NIRTRACK_REGISTER(ns, Name)                                                                     \
+    types.push_back(MessageType{                                                                        \
+        #ns "::" #Name,                                                                                 \
         [] { return static_cast<eprosima::fastdds::dds::TopicDataType*>(new ns::Name##PubSubType()); }, \
-        [](const void* sample, const JsonOptions& options) {                                 \
-            return nirtrack::dds::to_json(*static_cast<const ns::Name*>(sample), options);   \
+        [](const void* sample, const JsonOptions& options) {                                            \
+            return nirtrack::dds::to_json(*static_cast<const ns::Name*>(sample), options);              \
         }});
         NIRTRACK_FOR_EACH_MSG_TYPE(NIRTRACK_REGISTER)
 #undef NIRTRACK_REGISTER

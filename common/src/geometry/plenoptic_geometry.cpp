@@ -120,7 +120,8 @@ std::string PlenopticGeometry::validate() const {
     for (double f : lens_focal_mm) {
         // 0: not known (a Raytrix calibration file does not give them; the
         // depth service does not use them, only the bench's renderer does).
-        if (!(f >= 0) || !std::isfinite(f)) return "micro-lens focal lengths must be positive, or 0 for unknown";
+        if (!(f >= 0) || !std::isfinite(f))
+            return "micro-lens focal lengths must be positive, or 0 for unknown";
     }
     return "";
 }

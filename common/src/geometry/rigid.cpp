@@ -6,11 +6,11 @@
 namespace nirtrack::geometry {
 
 Transform look_at(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, const Eigen::Vector3d& up) {
-    const Eigen::Vector3d z = (target - eye).normalized();       // forward
-    Eigen::Vector3d x = z.cross(up);                             // right = forward x up... (y down)
+    const Eigen::Vector3d z = (target - eye).normalized();  // forward
+    Eigen::Vector3d x = z.cross(up);                        // right = forward x up... (y down)
     if (x.norm() < 1e-9) x = z.unitOrthogonal();
     x.normalize();
-    const Eigen::Vector3d y = z.cross(x);                        // down
+    const Eigen::Vector3d y = z.cross(x);  // down
     Transform t = Transform::Identity();
     t.linear().col(0) = x;
     t.linear().col(1) = y;

@@ -22,23 +22,32 @@ std::vector<Eigen::Vector3d> BoardSpec::object_points() const {
 }
 
 Status BoardSpec::validate() const {
-    if (cols < 3 || rows < 3) return Status::error("board: at least 3 x 3 inner corners (got " + std::to_string(cols) + " x " + std::to_string(rows) + ")");
-    if (cols == rows) return Status::error("board: inner corners must differ in the two directions (got " + std::to_string(cols) + " x " + std::to_string(rows) + "), or the orientation is ambiguous");
-    if (!(square_mm > 0) || !std::isfinite(square_mm)) return Status::error("board: square size must be > 0 mm");
+    if (cols < 3 || rows < 3)
+        return Status::error("board: at least 3 x 3 inner corners (got " + std::to_string(cols) + " x " +
+                             std::to_string(rows) + ")");
+    if (cols == rows)
+        return Status::error("board: inner corners must differ in the two directions (got " +
+                             std::to_string(cols) + " x " + std::to_string(rows) +
+                             "), or the orientation is ambiguous");
+    if (!(square_mm > 0) || !std::isfinite(square_mm))
+        return Status::error("board: square size must be > 0 mm");
     return Status::ok();
 }
 
 namespace {
 // Mean grey level inside the quad of corners (i,j)..(i+1,j+1), sampled on its inner half.
 double quad_level(const cv::Mat& img, const std::vector<Eigen::Vector2d>& c, int cols, int i, int j) {
-    const Eigen::Vector2d p00 = c[static_cast<size_t>(j * cols + i)], p10 = c[static_cast<size_t>(j * cols + i + 1)];
-    const Eigen::Vector2d p01 = c[static_cast<size_t>((j + 1) * cols + i)], p11 = c[static_cast<size_t>((j + 1) * cols + i + 1)];
+    const Eigen::Vector2d p00 = c[static_cast<size_t>(j * cols + i)],
+                          p10 = c[static_cast<size_t>(j * cols + i + 1)];
+    const Eigen::Vector2d p01 = c[static_cast<size_t>((j + 1) * cols + i)],
+                          p11 = c[static_cast<size_t>((j + 1) * cols + i + 1)];
     double sum = 0;
     int n = 0;
     for (int a = 0; a < 5; ++a) {
         for (int b = 0; b < 5; ++b) {
             const double s = 0.25 + 0.125 * a, t = 0.25 + 0.125 * b;
-            const Eigen::Vector2d p = (1 - s) * (1 - t) * p00 + s * (1 - t) * p10 + (1 - s) * t * p01 + s * t * p11;
+            const Eigen::Vector2d p =
+                (1 - s) * (1 - t) * p00 + s * (1 - t) * p10 + (1 - s) * t * p01 + s * t * p11;
             const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
             if (x < 0 || y < 0 || x >= img.cols || y >= img.rows) continue;
             sum += img.at<uint8_t>(y, x);
@@ -60,9 +69,11 @@ void refine_saddle(const cv::Mat& gray, std::vector<cv::Point2f>& corners, doubl
     const cv::Rect image(0, 0, gray.cols, gray.rows);
     const cv::Rect board = cv::boundingRect(corners);
     const int reach = 2 * r + 2;  // how far a window may wander before the fit gives up
-    const cv::Rect windows = cv::Rect(board.x - reach, board.y - reach, board.width + 2 * reach, board.height + 2 * reach) & image;
+    const cv::Rect windows =
+        cv::Rect(board.x - reach, board.y - reach, board.width + 2 * reach, board.height + 2 * reach) & image;
     const int k = ksize / 2;
-    const cv::Rect source = cv::Rect(windows.x - k, windows.y - k, windows.width + 2 * k, windows.height + 2 * k) & image;
+    const cv::Rect source =
+        cv::Rect(windows.x - k, windows.y - k, windows.width + 2 * k, windows.height + 2 * k) & image;
     cv::Mat f, smooth;
     gray(source).convertTo(f, CV_32F);
     cv::GaussianBlur(f, smooth, cv::Size(ksize, ksize), sigma);
@@ -91,11 +102,13 @@ void refine_saddle(const cv::Mat& gray, std::vector<cv::Point2f>& corners, doubl
         bool ok = false;
         for (int it = 0; it < 10; ++it) {
             if (q.x < x_lo || q.y < y_lo || q.x > x_hi || q.y > y_hi) break;
-            const cv::Point2f in_source(static_cast<float>(q.x - source.x), static_cast<float>(q.y - source.y));
+            const cv::Point2f in_source(static_cast<float>(q.x - source.x),
+                                        static_cast<float>(q.y - source.y));
             cv::getRectSubPix(smooth, cv::Size(n, n), in_source, patch, CV_32F);
             patch.reshape(1, n * n).convertTo(patch_d, CV_64F);
             const cv::Mat p = pinv * patch_d;
-            const double a = p.at<double>(0), b = p.at<double>(1), cc = p.at<double>(2), d = p.at<double>(3), e = p.at<double>(4);
+            const double a = p.at<double>(0), b = p.at<double>(1), cc = p.at<double>(2), d = p.at<double>(3),
+                         e = p.at<double>(4);
             const double det = 4 * a * cc - b * b;
             if (!(det < 0)) break;  // not a saddle
             const double dx = (-2 * cc * d + b * e) / det, dy = (b * d - 2 * a * e) / det;
@@ -107,7 +120,8 @@ void refine_saddle(const cv::Mat& gray, std::vector<cv::Point2f>& corners, doubl
                 break;
             }
         }
-        if (ok && std::hypot(q.x - c.x, q.y - c.y) < 1.0) c = cv::Point2f(static_cast<float>(q.x), static_cast<float>(q.y));
+        if (ok && std::hypot(q.x - c.x, q.y - c.y) < 1.0)
+            c = cv::Point2f(static_cast<float>(q.x), static_cast<float>(q.y));
     }
 }
 }  // namespace
@@ -118,8 +132,11 @@ BoardDetection detect_board(const GrayView& view, const BoardSpec& spec, const D
         out.why_not = "empty image";
         return out;
     }
-    const cv::Mat full(view.height, view.width, CV_8UC1, const_cast<uint8_t*>(view.data), static_cast<size_t>(view.stride));
-    const double scale = view.width > options.detect_max_width ? static_cast<double>(options.detect_max_width) / view.width : 1.0;
+    const cv::Mat full(view.height, view.width, CV_8UC1, const_cast<uint8_t*>(view.data),
+                       static_cast<size_t>(view.stride));
+    const double scale = view.width > options.detect_max_width
+                             ? static_cast<double>(options.detect_max_width) / view.width
+                             : 1.0;
     cv::Mat small;
     if (scale < 1.0) {
         cv::resize(full, small, cv::Size(), scale, scale, cv::INTER_AREA);
@@ -159,7 +176,8 @@ BoardDetection detect_board(const GrayView& view, const BoardSpec& spec, const D
     cv::cornerSubPix(full, found, cv::Size(win, win), cv::Size(-1, -1),
                      cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 60, 1e-3));
     if (options.saddle_sigma_px > 0) {
-        refine_saddle(full, found, options.saddle_sigma_px, std::clamp(static_cast<int>(spacing / 4), 2, std::max(2, options.saddle_radius_px)));
+        refine_saddle(full, found, options.saddle_sigma_px,
+                      std::clamp(static_cast<int>(spacing / 4), 2, std::max(2, options.saddle_radius_px)));
     }
     std::vector<Eigen::Vector2d> c(found.size());
     for (size_t k = 0; k < found.size(); ++k) c[k] = {found[k].x, found[k].y};
@@ -177,8 +195,9 @@ BoardDetection detect_board(const GrayView& view, const BoardSpec& spec, const D
     const double next = quad_level(full, c, spec.cols, 1, 0);
     out.contrast_dn = std::abs(origin - next);
     if (out.contrast_dn < options.min_contrast_dn) {
-        out.why_not = "board contrast " + std::to_string(static_cast<int>(out.contrast_dn)) + " DN is below " +
-                      std::to_string(static_cast<int>(options.min_contrast_dn)) + " DN (too dark or blurred)";
+        out.why_not = "board contrast " + std::to_string(static_cast<int>(out.contrast_dn)) +
+                      " DN is below " + std::to_string(static_cast<int>(options.min_contrast_dn)) +
+                      " DN (too dark or blurred)";
         return out;
     }
     if ((origin > next) != spec.origin_square_white) std::reverse(c.begin(), c.end());
@@ -188,7 +207,8 @@ BoardDetection detect_board(const GrayView& view, const BoardSpec& spec, const D
 }
 
 double max_corner_shift(const BoardDetection& a, const BoardDetection& b) {
-    if (!a.found || !b.found || a.corners.size() != b.corners.size()) return std::numeric_limits<double>::infinity();
+    if (!a.found || !b.found || a.corners.size() != b.corners.size())
+        return std::numeric_limits<double>::infinity();
     double m = 0;
     for (size_t k = 0; k < a.corners.size(); ++k) m = std::max(m, (a.corners[k] - b.corners[k]).norm());
     return m;

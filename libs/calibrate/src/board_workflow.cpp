@@ -29,9 +29,10 @@ bool mono8_ok(const msg::Image& im, std::string& why) {
         return false;
     }
     const size_t stride = im.step_bytes() ? im.step_bytes() : im.width_px();
-    if (im.width_px() == 0 || im.height_px() == 0 || stride < im.width_px() || im.data().size() < stride * im.height_px()) {
-        why = "size " + std::to_string(im.width_px()) + "x" + std::to_string(im.height_px()) + " does not match its " +
-              std::to_string(im.data().size()) + " bytes";
+    if (im.width_px() == 0 || im.height_px() == 0 || stride < im.width_px() ||
+        im.data().size() < stride * im.height_px()) {
+        why = "size " + std::to_string(im.width_px()) + "x" + std::to_string(im.height_px()) +
+              " does not match its " + std::to_string(im.data().size()) + " bytes";
         return false;
     }
     return true;
@@ -39,7 +40,8 @@ bool mono8_ok(const msg::Image& im, std::string& why) {
 
 }  // namespace
 
-BoardCollection::BoardCollection(const CalibrateOptions& o, LoadedCalibration current, BoardListener& listener)
+BoardCollection::BoardCollection(const CalibrateOptions& o, LoadedCalibration current,
+                                 BoardListener& listener)
     : o_(o), current_(std::move(current)), listener_(listener) {
     want_nir_ = o.has_camera("nir");
     want_plen_ = o.has_camera("plenoptic");
@@ -59,16 +61,19 @@ Status BoardCollection::check() const {
     if (do_intr_) return Status::ok();
     for (const auto& c : o_.cameras) {
         if (!current_camera(c)) {
-            return Status::error("board.steps has no 'intrinsics' but " + o_.dir + "/current has no intrinsics of '" + c + "'");
+            return Status::error("board.steps has no 'intrinsics' but " + o_.dir +
+                                 "/current has no intrinsics of '" + c + "'");
         }
     }
     return Status::ok();
 }
 
 std::string BoardCollection::describe() const {
-    return "cameras " + std::string(want_nir_ ? "nir " : "") + (want_plen_ ? "plenoptic" : "") + "; steps" + (do_intr_ ? " intrinsics" : "") +
-           (do_reg_ ? " registration" : "") + (do_metric_ ? " metric" : "") + "; " + std::to_string(o_.views) + " views, board " +
-           std::to_string(o_.board.cols) + "x" + std::to_string(o_.board.rows) + " inner corners of " + fmt(o_.board.square_mm) + " mm";
+    return "cameras " + std::string(want_nir_ ? "nir " : "") + (want_plen_ ? "plenoptic" : "") + "; steps" +
+           (do_intr_ ? " intrinsics" : "") + (do_reg_ ? " registration" : "") +
+           (do_metric_ ? " metric" : "") + "; " + std::to_string(o_.views) + " views, board " +
+           std::to_string(o_.board.cols) + "x" + std::to_string(o_.board.rows) + " inner corners of " +
+           fmt(o_.board.square_mm) + " mm";
 }
 
 std::optional<CameraModel> BoardCollection::current_camera(const std::string& name) const {
@@ -81,7 +86,8 @@ std::optional<CameraModel> BoardCollection::current_camera(const std::string& na
 void BoardCollection::add_nir(const msg::Image& im) {
     std::lock_guard<std::mutex> lock(mutex_);
     nir_frames_.push_back(im);
-    while (nir_frames_.size() > 40) nir_frames_.pop_front();  // 2 s: the total focus of the same exposure comes later
+    while (nir_frames_.size() > 40)
+        nir_frames_.pop_front();  // 2 s: the total focus of the same exposure comes later
 }
 
 void BoardCollection::add_plenoptic(const msg::Image& im) {
@@ -101,7 +107,13 @@ void BoardCollection::add_depth(const msg::DepthImage& d) {
     f.stamp_ns = d.header().stamp_ns();
     f.virtual_depth = d.virtual_depth();
     f.confidence = d.confidence();
-    f.grid = DepthGrid{static_cast<int>(d.width_px()), static_cast<int>(d.height_px()), d.fx_px(), d.fy_px(), d.cx_px(), d.cy_px(), nullptr,
+    f.grid = DepthGrid{static_cast<int>(d.width_px()),
+                       static_cast<int>(d.height_px()),
+                       d.fx_px(),
+                       d.fy_px(),
+                       d.cx_px(),
+                       d.cy_px(),
+                       nullptr,
                        nullptr};
     depth_frames_.push_back(std::move(f));
     while (depth_frames_.size() > 8) depth_frames_.pop_front();
@@ -122,7 +134,8 @@ uint64_t BoardCollection::malformed_depth() const {
     return malformed_depth_;
 }
 
-void BoardCollection::publish_progress(const CameraViews& cam, const std::string& workflow, const std::string& state, double rms) {
+void BoardCollection::publish_progress(const CameraViews& cam, const std::string& workflow,
+                                       const std::string& state, double rms) {
     msg::CalibrationProgress p;
     p.header().stamp_ns(realtime_ns());
     p.camera(cam.name);
@@ -144,7 +157,8 @@ void BoardCollection::publish_progress(const CameraViews& cam, const std::string
     listener_.progress(p);
 }
 
-void BoardCollection::report(const std::string& workflow, const std::string& state, const std::map<std::string, double>& rms_px) {
+void BoardCollection::report(const std::string& workflow, const std::string& state,
+                             const std::map<std::string, double>& rms_px) {
     for (const CameraViews* cam : {&nir_, &plen_}) {
         if (!cam->collector) continue;
         const auto it = rms_px.find(cam->name);
@@ -210,10 +224,13 @@ void BoardCollection::accepted_view(CameraViews& cam) {
     const auto& sigma = cam.collector->model().sigma_px;
     const double deg = 180.0 / M_PI;
     log_info(cam.name + ": view " + std::to_string(s.views) + "/" + std::to_string(o_.views) + ", coverage " +
-             std::to_string(static_cast<int>(s.coverage * 100)) + " %, tilts " + fmt(s.tilt_x_range_rad * deg, 3) + " x " +
-             fmt(s.tilt_y_range_rad * deg, 3) + " deg, depths " + fmt(s.depth_range_mm, 3) + " mm" +
-             (rms > 0 ? ", RMS " + fmt(rms, 3) + " px, principal point std " + fmt(std::max(sigma[2], sigma[3]), 2) + " px" : "") + " -- " +
-             s.advice);
+             std::to_string(static_cast<int>(s.coverage * 100)) + " %, tilts " +
+             fmt(s.tilt_x_range_rad * deg, 3) + " x " + fmt(s.tilt_y_range_rad * deg, 3) + " deg, depths " +
+             fmt(s.depth_range_mm, 3) + " mm" +
+             (rms > 0 ? ", RMS " + fmt(rms, 3) + " px, principal point std " +
+                            fmt(std::max(sigma[2], sigma[3]), 2) + " px"
+                      : "") +
+             " -- " + s.advice);
     listener_.views("views." + cam.name, static_cast<uint64_t>(s.views));
     publish_progress(cam, "intrinsics", "collecting", rms);
 }
@@ -252,13 +269,15 @@ bool BoardCollection::step() {
                 // Stamps are exposure middles: overlapping exposures (the board is still).
                 for (auto it = nir_frames_.rbegin(); it != nir_frames_.rend(); ++it) {
                     const double half = 0.5e3 * (it->exposure_us() + p_frame->exposure_us());
-                    if (std::abs(it->header().stamp_ns() - p_frame->header().stamp_ns()) <= half - o_.sync_tolerance_ms * 1e6) {
+                    if (std::abs(it->header().stamp_ns() - p_frame->header().stamp_ns()) <=
+                        half - o_.sync_tolerance_ms * 1e6) {
                         n_sync = *it;
                         break;
                     }
                 }
             }
-        } else if (want_nir_ && !nir_frames_.empty() && nir_frames_.back().header().stamp_ns() > last_nir_stamp_) {
+        } else if (want_nir_ && !nir_frames_.empty() &&
+                   nir_frames_.back().header().stamp_ns() > last_nir_stamp_) {
             n_latest = nir_frames_.back();
             last_nir_stamp_ = n_latest->header().stamp_ns();
         }
@@ -278,20 +297,26 @@ bool BoardCollection::step() {
         // around it and found in the NIR frame of the same exposure.
         if (want_nir_ && pd.found && max_corner_shift(pd, prev) <= o_.still_px) {
             if (!n_sync) {
-                why_log_.log(LogLevel::kInfo, "no NIR frame of the plenoptic frame's exposure (trigger sync? board.sync_tolerance_ms)");
+                why_log_.log(
+                    LogLevel::kInfo,
+                    "no NIR frame of the plenoptic frame's exposure (trigger sync? board.sync_tolerance_ms)");
             } else {
                 const BoardDetection nd = detect_nir(*n_sync, false);
-                if (!pair_views_) pair_views_.emplace(o_.board, plen_.width, plen_.height, plen_.collector->model(), collect_);
+                if (!pair_views_)
+                    pair_views_.emplace(o_.board, plen_.width, plen_.height, plen_.collector->model(),
+                                        collect_);
                 pair_views_->set_model(plen_.collector->model());
                 if (nd.found && pair_views_->acceptable(pd, prev)) {
                     pair_views_->keep(pd);
                     pairs_.push_back(ViewPair{nd.corners, pd.corners});
-                    log_info("registration: simultaneous view " + std::to_string(pairs_.size()) + "/" + std::to_string(o_.pairs));
+                    log_info("registration: simultaneous view " + std::to_string(pairs_.size()) + "/" +
+                             std::to_string(o_.pairs));
                     listener_.views("views.pairs", pairs_.size());
                 }
             }
         }
-        if (do_metric_ && (want_nir_ ? n_sync.has_value() : pd.found)) add_metric_frames(*p_frame, n_sync, pd);
+        if (do_metric_ && (want_nir_ ? n_sync.has_value() : pd.found))
+            add_metric_frames(*p_frame, n_sync, pd);
     }
     if (std::chrono::steady_clock::now() - last_progress_ > std::chrono::seconds(2)) {
         last_progress_ = std::chrono::steady_clock::now();
@@ -299,7 +324,8 @@ bool BoardCollection::step() {
             if (!cam->collector) continue;
             publish_progress(*cam, "intrinsics", "collecting", 0);
             if (cam->frames > 0 && !cam->last_why.empty()) {
-                log_info(cam->name + ": " + std::to_string(cam->collector->views().size()) + " views; last frame not taken: " + cam->last_why);
+                log_info(cam->name + ": " + std::to_string(cam->collector->views().size()) +
+                         " views; last frame not taken: " + cam->last_why);
             }
         }
     }
@@ -309,7 +335,8 @@ bool BoardCollection::step() {
 // Metric model: depth frames of a still board whose pose the NIR camera gives
 // (it need not be whole in the small plenoptic field, so the board can come
 // near the camera), one group per board pose.
-void BoardCollection::add_metric_frames(const msg::Image& p_frame, const std::optional<msg::Image>& n_sync, const BoardDetection& pd) {
+void BoardCollection::add_metric_frames(const msg::Image& p_frame, const std::optional<msg::Image>& n_sync,
+                                        const BoardDetection& pd) {
     std::vector<Eigen::Vector2d> key;
     bool still = false;
     if (want_nir_) {
@@ -332,7 +359,9 @@ void BoardCollection::add_metric_frames(const msg::Image& p_frame, const std::op
         if (m <= 2 * o_.still_px) mv = &v;
     }
     if (!mv) {
-        metric_views_.push_back(MetricView{want_nir_ ? key : std::vector<Eigen::Vector2d>{}, want_nir_ ? std::vector<Eigen::Vector2d>{} : key, {}});
+        metric_views_.push_back(MetricView{want_nir_ ? key : std::vector<Eigen::Vector2d>{},
+                                           want_nir_ ? std::vector<Eigen::Vector2d>{} : key,
+                                           {}});
         mv = &metric_views_.back();
     }
     // The latest frames of the view are kept: with the depth service
@@ -341,10 +370,12 @@ void BoardCollection::add_metric_frames(const msg::Image& p_frame, const std::op
     for (int wait = 0; wait < 25; ++wait) {
         {
             std::lock_guard<std::mutex> lock(mutex_);
-            auto it = std::find_if(depth_frames_.begin(), depth_frames_.end(),
-                                   [&](const DepthFrame& f) { return f.stamp_ns == p_frame.header().stamp_ns(); });
+            auto it = std::find_if(depth_frames_.begin(), depth_frames_.end(), [&](const DepthFrame& f) {
+                return f.stamp_ns == p_frame.header().stamp_ns();
+            });
             if (it != depth_frames_.end()) {
-                if (static_cast<int>(mv->depth.size()) >= o_.metric_frames_per_view) mv->depth.erase(mv->depth.begin());
+                if (static_cast<int>(mv->depth.size()) >= o_.metric_frames_per_view)
+                    mv->depth.erase(mv->depth.begin());
                 mv->depth.push_back(*it);
                 return;
             }
@@ -374,7 +405,9 @@ BoardSolution solve_board(const BoardCollection& c) {
     const CameraViews& plen = c.plenoptic();
     for (const CameraViews* cam : {&nir, &plen}) {
         if ((cam == &nir && !want_nir) || (cam == &plen && !want_plen)) continue;
-        if (!cam->collector) return failed(cam->name + " intrinsics", "no " + cam->name + " frames arrived (is its topic published?)");
+        if (!cam->collector)
+            return failed(cam->name + " intrinsics",
+                          "no " + cam->name + " frames arrived (is its topic published?)");
     }
     BoardCalibration out;
     std::map<std::string, std::string>& quality = out.quality;
@@ -403,14 +436,17 @@ BoardSolution solve_board(const BoardCollection& c) {
     const std::optional<msg::PlenopticDescription> desc = c.description();
     if (want_plen && do_intr) {
         if (!desc || desc->virtual_width_px() <= 0) {
-            return failed("plenoptic intrinsics", "no plenoptic/description received (needed for the virtual grid)");
+            return failed("plenoptic intrinsics",
+                          "no plenoptic/description received (needed for the virtual grid)");
         }
         plen_scale = static_cast<double>(plen.width) / desc->virtual_width_px();
-        const CameraModel full = resized(models["plenoptic"], 1.0 / plen_scale, static_cast<int>(desc->virtual_width_px()),
-                                         static_cast<int>(desc->virtual_height_px()));
+        const CameraModel full =
+            resized(models["plenoptic"], 1.0 / plen_scale, static_cast<int>(desc->virtual_width_px()),
+                    static_cast<int>(desc->virtual_height_px()));
         const double dfx = 100.0 * (full.fx / desc->virtual_fx_px() - 1.0);
-        log_info("plenoptic intrinsics (Zhang) on the virtual grid: fx " + fmt(full.fx, 7) + " (description " + fmt(desc->virtual_fx_px(), 7) + ", " +
-                 fmt(dfx, 3) + " %) cx " + fmt(full.cx, 6) + " (" + fmt(desc->virtual_cx_px(), 6) + ") cy " + fmt(full.cy, 6) + " (" +
+        log_info("plenoptic intrinsics (Zhang) on the virtual grid: fx " + fmt(full.fx, 7) +
+                 " (description " + fmt(desc->virtual_fx_px(), 7) + ", " + fmt(dfx, 3) + " %) cx " +
+                 fmt(full.cx, 6) + " (" + fmt(desc->virtual_cx_px(), 6) + ") cy " + fmt(full.cy, 6) + " (" +
                  fmt(desc->virtual_cy_px(), 6) + ")");
         quality["plenoptic.zhang_fx_vs_description_pct"] = fmt(dfx, 3);
         CameraModel used = full;
@@ -425,7 +461,8 @@ BoardSolution solve_board(const BoardCollection& c) {
             used.cx = desc->virtual_cx_px();
             used.cy = desc->virtual_cy_px();
             used.views = full.views;
-            CameraModel at_tf = resized(used, plen_scale, plen.width, plen.height);  // on the total-focus image
+            CameraModel at_tf =
+                resized(used, plen_scale, plen.width, plen.height);  // on the total-focus image
             double ss = 0;
             int n = 0;
             for (const auto& v : plen.collector->views()) {
@@ -437,7 +474,8 @@ BoardSolution solve_board(const BoardCollection& c) {
             at_tf.rms_px = n ? std::sqrt(ss / n) : 0.0;
             used.rms_px = at_tf.rms_px / plen_scale;
             models["plenoptic"] = at_tf;
-            log_info("plenoptic: using the description's virtual pinhole (reprojection RMS " + fmt(at_tf.rms_px, 3) +
+            log_info("plenoptic: using the description's virtual pinhole (reprojection RMS " +
+                     fmt(at_tf.rms_px, 3) +
                      " px on the total-focus views; intrinsics.plenoptic_model=zhang uses Zhang's)");
         }
         quality["plenoptic.reprojection_rms_px"] = fmt(models["plenoptic"].rms_px);
@@ -454,7 +492,8 @@ BoardSolution solve_board(const BoardCollection& c) {
         if (!r) return failed("registration", r.message());
         log_info("nir_T_plenoptic: " + r->summary);
         nir_T_plen = r->a_T_b;
-        out.nir_T_plenoptic = to_registration("nir", "plenoptic", r->a_T_b, r->residual_rms_mm, r->residual_rms_rad, r->views);
+        out.nir_T_plenoptic =
+            to_registration("nir", "plenoptic", r->a_T_b, r->residual_rms_mm, r->residual_rms_rad, r->views);
         quality["nir_T_plenoptic.reprojection_rms_px"] = fmt(r->reprojection_rms_px);
         quality["nir_T_plenoptic.residual_rms_mm"] = fmt(r->residual_rms_mm);
         quality["nir_T_plenoptic.residual_rms_deg"] = fmt(r->residual_rms_rad * 180.0 / M_PI);
@@ -482,7 +521,8 @@ BoardSolution solve_board(const BoardCollection& c) {
                 DepthGrid grid = f.grid;
                 grid.virtual_depth = f.virtual_depth.data();
                 grid.confidence = f.confidence.empty() ? nullptr : f.confidence.data();
-                const auto s = board_depth_samples(grid, *plen_T_board, o.board, o.metric_margin_mm, o.metric_min_confidence);
+                const auto s = board_depth_samples(grid, *plen_T_board, o.board, o.metric_margin_mm,
+                                                   o.metric_min_confidence);
                 samples.insert(samples.end(), s.begin(), s.end());
                 ++frames;
             }
@@ -490,7 +530,8 @@ BoardSolution solve_board(const BoardCollection& c) {
         if (!o.metric_samples_file.empty()) {
             std::ofstream f(o.metric_samples_file);
             f << "virtual_depth,z_mm,confidence,edge_mm\n";
-            for (const auto& sm : samples) f << sm.v << "," << sm.z_mm << "," << sm.confidence << "," << sm.edge_mm << "\n";
+            for (const auto& sm : samples)
+                f << sm.v << "," << sm.z_mm << "," << sm.confidence << "," << sm.edge_mm << "\n";
         }
         MetricFitOptions mo;
         mo.min_z_span_mm = o.metric_min_span_mm;
@@ -502,9 +543,11 @@ BoardSolution solve_board(const BoardCollection& c) {
         nominal.gamma = desc->metric().gamma();
         auto m = fit_metric_model(samples, nominal, mo);
         if (!m) return failed("metric model", m.message() + " (" + std::to_string(frames) + " depth frames)");
-        log_info("plenoptic metric model: z = (" + fmt(m->alpha, 8) + " v + " + fmt(m->beta, 8) + ") / (" + fmt(m->gamma, 8) + " v + 1), " +
-                 std::to_string(m->samples) + " samples from " + std::to_string(frames) + " depth frames over z " + fmt(m->z_min_mm) + ".." +
-                 fmt(m->z_max_mm) + " mm, RMS " + fmt(m->rms_mm) + " mm, " + std::to_string(m->outliers) + " depth bins dropped");
+        log_info("plenoptic metric model: z = (" + fmt(m->alpha, 8) + " v + " + fmt(m->beta, 8) + ") / (" +
+                 fmt(m->gamma, 8) + " v + 1), " + std::to_string(m->samples) + " samples from " +
+                 std::to_string(frames) + " depth frames over z " + fmt(m->z_min_mm) + ".." +
+                 fmt(m->z_max_mm) + " mm, RMS " + fmt(m->rms_mm) + " mm, " + std::to_string(m->outliers) +
+                 " depth bins dropped");
         msg::PlenopticDescription d = *desc;
         d.metric().kind("rational");
         d.metric().alpha(m->alpha);
@@ -527,7 +570,8 @@ Status write_board_calibration(const BoardCalibration& cal, const std::string& d
     if (cal.plenoptic_file) {
         const auto c = to_message("plenoptic", *cal.plenoptic_file, "");
         if (Status st = calibration::write_camera_calibration(dir + "/plenoptic.yaml", c); !st) return st;
-        if (Status st = calibration::write_camera_info(dir + "/plenoptic.camera_info.yaml", c); !st) return st;
+        if (Status st = calibration::write_camera_info(dir + "/plenoptic.camera_info.yaml", c); !st)
+            return st;
     }
     if (cal.nir_file) {
         const auto c = to_message("nir", *cal.nir_file, "");
@@ -535,11 +579,13 @@ Status write_board_calibration(const BoardCalibration& cal, const std::string& d
         if (Status st = calibration::write_camera_info(dir + "/nir.camera_info.yaml", c); !st) return st;
     }
     if (cal.nir_T_plenoptic) {
-        if (Status st = calibration::write_registration(dir + "/nir_T_plenoptic.yaml", *cal.nir_T_plenoptic); !st) return st;
+        if (Status st = calibration::write_registration(dir + "/nir_T_plenoptic.yaml", *cal.nir_T_plenoptic);
+            !st)
+            return st;
     }
     if (cal.plenoptic_description) {
-        if (Status st = calibration::write_plenoptic_description(dir + "/plenoptic_description.yaml", *cal.plenoptic_description,
-                                                                 "nirtrack-calibrate");
+        if (Status st = calibration::write_plenoptic_description(
+                dir + "/plenoptic_description.yaml", *cal.plenoptic_description, "nirtrack-calibrate");
             !st)
             return st;
     }

@@ -23,18 +23,22 @@ Result<RegistrationResult> register_cameras(const BoardSpec& spec, const CameraM
                                             const std::vector<ViewPair>& views, int min_views) {
     using R = Result<RegistrationResult>;
     if (static_cast<int>(views.size()) < min_views) {
-        return R(Status::error("too few simultaneous views: " + std::to_string(views.size()) + ", at least " + std::to_string(min_views) +
+        return R(Status::error("too few simultaneous views: " + std::to_string(views.size()) + ", at least " +
+                               std::to_string(min_views) +
                                " are needed (both cameras must see the whole board at the same time)"));
     }
     std::vector<std::vector<cv::Point3f>> obj;
     std::vector<std::vector<cv::Point2f>> ia, ib;
     std::vector<cv::Point3f> board;
-    for (const auto& p : spec.object_points()) board.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()), 0.0f);
+    for (const auto& p : spec.object_points())
+        board.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()), 0.0f);
     RegistrationResult out;
     std::vector<Eigen::Isometry3d> single;
     for (const auto& v : views) {
-        if (static_cast<int>(v.a.size()) != spec.corner_count() || static_cast<int>(v.b.size()) != spec.corner_count()) {
-            return R(Status::error("a view pair does not have " + std::to_string(spec.corner_count()) + " corners in both cameras"));
+        if (static_cast<int>(v.a.size()) != spec.corner_count() ||
+            static_cast<int>(v.b.size()) != spec.corner_count()) {
+            return R(Status::error("a view pair does not have " + std::to_string(spec.corner_count()) +
+                                   " corners in both cameras"));
         }
         const BoardPose pa = board_pose(a, spec, v.a), pb = board_pose(b, spec, v.b);
         if (!pa.valid || !pb.valid) continue;
@@ -48,15 +52,16 @@ Result<RegistrationResult> register_cameras(const BoardSpec& spec, const CameraM
         single.push_back(pa.camera_T_board * pb.camera_T_board.inverse());
     }
     if (static_cast<int>(obj.size()) < min_views) {
-        return R(Status::error("only " + std::to_string(obj.size()) + " view pairs give a board pose in both cameras (" +
-                               std::to_string(min_views) + " needed)"));
+        return R(Status::error("only " + std::to_string(obj.size()) +
+                               " view pairs give a board pose in both cameras (" + std::to_string(min_views) +
+                               " needed)"));
     }
     cv::Mat Ka = camera_matrix(a), Da = distortion(a), Kb = camera_matrix(b), Db = distortion(b);
     cv::Mat Rm, T, E, F;
     try {
-        out.reprojection_rms_px = cv::stereoCalibrate(obj, ia, ib, Ka, Da, Kb, Db, cv::Size(a.width, a.height), Rm, T, E, F,
-                                                      cv::CALIB_FIX_INTRINSIC,
-                                                      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-12));
+        out.reprojection_rms_px = cv::stereoCalibrate(
+            obj, ia, ib, Ka, Da, Kb, Db, cv::Size(a.width, a.height), Rm, T, E, F, cv::CALIB_FIX_INTRINSIC,
+            cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-12));
     } catch (const cv::Exception& e) {
         return R(Status::error(std::string("stereoCalibrate failed: ") + e.what()));
     }
@@ -66,7 +71,8 @@ Result<RegistrationResult> register_cameras(const BoardSpec& spec, const CameraM
         b_T_a.translation()(r) = T.at<double>(r);
     }
     out.a_T_b = b_T_a.inverse();
-    if (!out.a_T_b.matrix().allFinite()) return R(Status::error("registration diverged (non-finite transform)"));
+    if (!out.a_T_b.matrix().allFinite())
+        return R(Status::error("registration diverged (non-finite transform)"));
     double st = 0, sr = 0;
     for (const auto& s : single) {
         st += (s.translation() - out.a_T_b.translation()).squaredNorm();
@@ -78,9 +84,9 @@ Result<RegistrationResult> register_cameras(const BoardSpec& spec, const CameraM
     out.residual_rms_rad = std::sqrt(sr / out.views);
     std::ostringstream os;
     os.precision(4);
-    os << "t = (" << out.a_T_b.translation().transpose() << ") mm over " << out.views << " views; reprojection RMS "
-       << out.reprojection_rms_px << " px; single-view spread " << out.residual_rms_mm << " mm, "
-       << out.residual_rms_rad * 180.0 / M_PI << " deg";
+    os << "t = (" << out.a_T_b.translation().transpose() << ") mm over " << out.views
+       << " views; reprojection RMS " << out.reprojection_rms_px << " px; single-view spread "
+       << out.residual_rms_mm << " mm, " << out.residual_rms_rad * 180.0 / M_PI << " deg";
     out.summary = os.str();
     return R(std::move(out));
 }
@@ -113,7 +119,8 @@ void refine_metric(const std::vector<MetricSample>& s, Eigen::Vector3d& p) {
 }
 }  // namespace
 
-Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, const MetricModel& nominal, const MetricFitOptions& o) {
+Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, const MetricModel& nominal,
+                                     const MetricFitOptions& o) {
     using R = Result<MetricModel>;
     std::vector<MetricSample> s;
     s.reserve(samples.size());
@@ -126,8 +133,9 @@ Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, c
     if (static_cast<int>(s.size()) < o.min_samples) {
         char within[64] = "";
         if (ranged) std::snprintf(within, sizeof within, " within z %.1f..%.1f mm", o.z_min_mm, o.z_max_mm);
-        return R(Status::error(std::string("too few depth samples on the board") + within + ": " + std::to_string(s.size()) + " (at least " +
-                               std::to_string(o.min_samples) + "); is the depth service running and the board in its volume?"));
+        return R(Status::error(std::string("too few depth samples on the board") + within + ": " +
+                               std::to_string(s.size()) + " (at least " + std::to_string(o.min_samples) +
+                               "); is the depth service running and the board in its volume?"));
     }
     double zmin = 1e300, zmax = -1e300;
     for (const auto& m : s) {
@@ -169,8 +177,9 @@ Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, c
         med.push_back({vm, z});
     }
     if (static_cast<int>(med.size()) < 5) {
-        return R(Status::error("too few depth bins agree with the nominal model (" + std::to_string(med.size()) + " of " +
-                               std::to_string(bins.size()) + "): is the description right, or the board out of the depth range?"));
+        return R(Status::error("too few depth bins agree with the nominal model (" +
+                               std::to_string(med.size()) + " of " + std::to_string(bins.size()) +
+                               "): is the description right, or the board out of the depth range?"));
     }
     Eigen::Vector3d p(nominal.alpha, nominal.beta, nominal.gamma);
     refine_metric(med, p);
@@ -191,7 +200,8 @@ Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, c
     m.samples = static_cast<int>(s.size());
     m.outliers = dropped;
     if (!p.allFinite() || m.z_max_mm - m.z_min_mm < o.min_z_span_mm) {
-        return R(Status::error("metric model: the usable depths span only " + std::to_string(m.z_max_mm - m.z_min_mm) + " mm"));
+        return R(Status::error("metric model: the usable depths span only " +
+                               std::to_string(m.z_max_mm - m.z_min_mm) + " mm"));
     }
     // Monotonic, no pole over the range.
     const double v0 = m.v(m.z_min_mm), v1 = m.v(m.z_max_mm);
@@ -201,12 +211,14 @@ Result<MetricModel> fit_metric_model(const std::vector<MetricSample>& samples, c
     return R(m);
 }
 
-std::vector<MetricSample> board_depth_samples(const DepthGrid& g, const Eigen::Isometry3d& camera_T_board, const BoardSpec& spec,
-                                              double margin_mm, double min_confidence) {
+std::vector<MetricSample> board_depth_samples(const DepthGrid& g, const Eigen::Isometry3d& camera_T_board,
+                                              const BoardSpec& spec, double margin_mm,
+                                              double min_confidence) {
     std::vector<MetricSample> out;
     if (!g.virtual_depth || g.width <= 0 || g.height <= 0 || !(g.fx > 0) || !(g.fy > 0)) return out;
     const Eigen::Vector3d n = camera_T_board.linear().col(2), t = camera_T_board.translation();
-    const double hx = 0.5 * (spec.cols - 1) * spec.square_mm - margin_mm, hy = 0.5 * (spec.rows - 1) * spec.square_mm - margin_mm;
+    const double hx = 0.5 * (spec.cols - 1) * spec.square_mm - margin_mm,
+                 hy = 0.5 * (spec.rows - 1) * spec.square_mm - margin_mm;
     const Eigen::Isometry3d board_T_camera = camera_T_board.inverse();
     for (int y = 0; y < g.height; ++y) {
         for (int x = 0; x < g.width; ++x) {
@@ -222,7 +234,8 @@ std::vector<MetricSample> board_depth_samples(const DepthGrid& g, const Eigen::I
             if (std::abs(q.x()) > hx || std::abs(q.y()) > hy) continue;
             const double ex = std::abs(std::remainder(q.x() - spec.corner(0, 0).x(), spec.square_mm));
             const double ey = std::abs(std::remainder(q.y() - spec.corner(0, 0).y(), spec.square_mm));
-            out.push_back({v, p.z(), g.confidence ? g.confidence[i] : 1.0f, static_cast<float>(std::min(ex, ey))});
+            out.push_back(
+                {v, p.z(), g.confidence ? g.confidence[i] : 1.0f, static_cast<float>(std::min(ex, ey))});
         }
     }
     return out;
@@ -230,17 +243,20 @@ std::vector<MetricSample> board_depth_samples(const DepthGrid& g, const Eigen::I
 
 // ---------------------------------------------------------------- robot to camera
 
-Result<RobotRegistrationResult> register_robot(const std::vector<PointPair>& pairs, const CameraModel* camera, int min_pairs) {
+Result<RobotRegistrationResult> register_robot(const std::vector<PointPair>& pairs, const CameraModel* camera,
+                                               int min_pairs) {
     using R = Result<RobotRegistrationResult>;
     std::vector<const PointPair*> use;
     for (const auto& p : pairs) {
         if (p.camera_mm.allFinite() && p.base_mm.allFinite()) use.push_back(&p);
     }
     if (static_cast<int>(use.size()) < min_pairs) {
-        return R(Status::error("too few marker/robot pairs: " + std::to_string(use.size()) + " (at least " + std::to_string(min_pairs) +
+        return R(Status::error("too few marker/robot pairs: " + std::to_string(use.size()) + " (at least " +
+                               std::to_string(min_pairs) +
                                "); are the tracker and the robot pose topic running, with 3D markers?"));
     }
-    Eigen::Matrix3Xd src(3, static_cast<Eigen::Index>(use.size())), dst(3, static_cast<Eigen::Index>(use.size()));
+    Eigen::Matrix3Xd src(3, static_cast<Eigen::Index>(use.size())),
+        dst(3, static_cast<Eigen::Index>(use.size()));
     for (size_t k = 0; k < use.size(); ++k) {
         src.col(static_cast<Eigen::Index>(k)) = use[k]->camera_mm;
         dst.col(static_cast<Eigen::Index>(k)) = use[k]->base_mm;
@@ -249,8 +265,10 @@ Result<RobotRegistrationResult> register_robot(const std::vector<PointPair>& pai
     const Eigen::JacobiSVD<Eigen::Matrix3Xd> svd(centred, Eigen::ComputeThinU);
     const Eigen::Vector3d sv = svd.singularValues() / std::sqrt(static_cast<double>(use.size()));
     if (!(sv(1) > 5.0)) {
-        return R(Status::error("degenerate robot poses: the marker positions are (nearly) collinear (spread " + std::to_string(sv(0)) + " x " +
-                               std::to_string(sv(1)) + " mm); move the fixture over an area, not along a line"));
+        return R(
+            Status::error("degenerate robot poses: the marker positions are (nearly) collinear (spread " +
+                          std::to_string(sv(0)) + " x " + std::to_string(sv(1)) +
+                          " mm); move the fixture over an area, not along a line"));
     }
     RobotRegistrationResult out;
     out.pairs = static_cast<int>(use.size());
@@ -283,8 +301,9 @@ Result<RobotRegistrationResult> register_robot(const std::vector<PointPair>& pai
             try {
                 const auto o3 = to_cv(obj);
                 const auto i2 = to_cv(img);
-                cv::solvePnPRefineLM(o3, i2, camera_matrix(*camera), distortion(*camera), rvec, tvec,
-                                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 100, 1e-12));
+                cv::solvePnPRefineLM(
+                    o3, i2, camera_matrix(*camera), distortion(*camera), rvec, tvec,
+                    cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 100, 1e-12));
                 const Eigen::Isometry3d camera_T_base = to_isometry(rvec, tvec);
                 const auto proj = project(*camera, camera_T_base, obj);
                 double ss = 0;
@@ -302,19 +321,21 @@ Result<RobotRegistrationResult> register_robot(const std::vector<PointPair>& pai
     out.residual_rms_mm = rms3d(out.base_T_camera);
     std::ostringstream os;
     os.precision(4);
-    os << "t = (" << out.base_T_camera.translation().transpose() << ") mm from " << out.pairs << " marker positions; Umeyama 3D RMS "
-       << out.umeyama_rms_mm << " mm";
+    os << "t = (" << out.base_T_camera.translation().transpose() << ") mm from " << out.pairs
+       << " marker positions; Umeyama 3D RMS " << out.umeyama_rms_mm << " mm";
     if (out.refined) {
         os << "; refined by reprojection: " << out.reprojection_rms_px << " px, moved "
-           << (out.base_T_camera.translation() - out.umeyama_base_T_camera.translation()).norm() << " mm, 3D RMS " << out.residual_rms_mm
-           << " mm";
+           << (out.base_T_camera.translation() - out.umeyama_base_T_camera.translation()).norm()
+           << " mm, 3D RMS " << out.residual_rms_mm << " mm";
     }
     out.summary = os.str();
     return R(std::move(out));
 }
 
-Result<RobotRegistrationResult> register_robot_fixture(const std::vector<FixtureSample>& samples, const std::vector<Eigen::Vector3d>& layout,
-                                                       const CameraModel* camera, double max_match_mm, int min_pairs) {
+Result<RobotRegistrationResult> register_robot_fixture(const std::vector<FixtureSample>& samples,
+                                                       const std::vector<Eigen::Vector3d>& layout,
+                                                       const CameraModel* camera, double max_match_mm,
+                                                       int min_pairs) {
     using R = Result<RobotRegistrationResult>;
     if (layout.empty()) return R(Status::error("the fixture layout has no markers"));
     Eigen::Vector3d c = Eigen::Vector3d::Zero();
@@ -351,8 +372,8 @@ Result<RobotRegistrationResult> register_robot_fixture(const std::vector<Fixture
     }
     auto fine = register_robot(pairs, camera, min_pairs);
     if (!fine) return R(Status::error("fixture markers: " + fine.message()));
-    fine->summary = "centres: Umeyama 3D RMS " + std::to_string(coarse->umeyama_rms_mm) + " mm over " + std::to_string(coarse->pairs) +
-                    " poses; markers: " + fine->summary;
+    fine->summary = "centres: Umeyama 3D RMS " + std::to_string(coarse->umeyama_rms_mm) + " mm over " +
+                    std::to_string(coarse->pairs) + " poses; markers: " + fine->summary;
     return fine;
 }
 

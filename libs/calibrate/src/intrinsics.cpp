@@ -21,14 +21,17 @@ CameraModel guess_model(int width, int height, double focal_px) {
     return m;
 }
 
-BoardPose board_pose(const CameraModel& model, const BoardSpec& spec, const std::vector<Eigen::Vector2d>& corners) {
+BoardPose board_pose(const CameraModel& model, const BoardSpec& spec,
+                     const std::vector<Eigen::Vector2d>& corners) {
     BoardPose out;
     if (static_cast<int>(corners.size()) != spec.corner_count()) return out;
     const std::vector<cv::Point3d> obj = to_cv(spec.object_points());
     const std::vector<cv::Point2d> img = to_cv(corners);
     cv::Mat rvec, tvec;
     try {
-        if (!cv::solvePnP(obj, img, camera_matrix(model), distortion(model), rvec, tvec, false, cv::SOLVEPNP_IPPE)) return out;
+        if (!cv::solvePnP(obj, img, camera_matrix(model), distortion(model), rvec, tvec, false,
+                          cv::SOLVEPNP_IPPE))
+            return out;
         cv::solvePnPRefineLM(obj, img, camera_matrix(model), distortion(model), rvec, tvec);
     } catch (const cv::Exception&) {
         return out;
@@ -56,7 +59,8 @@ std::vector<Eigen::Vector2d> project(const CameraModel& model, const Eigen::Isom
 namespace {
 // Board tilt about the camera x and y axes (0 when the board faces the camera).
 Eigen::Vector2d tilt(const Eigen::Isometry3d& camera_T_board) {
-    const Eigen::Vector3d n = camera_T_board.linear().col(2);  // board z, towards the camera: about (0, 0, -1)
+    const Eigen::Vector3d n =
+        camera_T_board.linear().col(2);  // board z, towards the camera: about (0, 0, -1)
     return {std::atan2(n.y(), -n.z()), std::atan2(n.x(), -n.z())};
 }
 
@@ -66,12 +70,13 @@ struct Solve {
     std::vector<Eigen::Isometry3d> poses;
 };
 
-Result<Solve> solve(const BoardSpec& spec, const std::vector<const std::vector<Eigen::Vector2d>*>& views, int width, int height,
-                    const IntrinsicsOptions& o) {
+Result<Solve> solve(const BoardSpec& spec, const std::vector<const std::vector<Eigen::Vector2d>*>& views,
+                    int width, int height, const IntrinsicsOptions& o) {
     std::vector<std::vector<cv::Point3f>> obj;
     std::vector<std::vector<cv::Point2f>> img;
     std::vector<cv::Point3f> board;
-    for (const auto& p : spec.object_points()) board.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()), 0.0f);
+    for (const auto& p : spec.object_points())
+        board.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()), 0.0f);
     for (const auto* v : views) {
         obj.push_back(board);
         std::vector<cv::Point2f> c;
@@ -89,11 +94,12 @@ Result<Solve> solve(const BoardSpec& spec, const std::vector<const std::vector<E
     Solve s;
     try {
         cv::Mat sd_intrinsics, sd_extrinsics, view_errors;
-        s.model.rms_px = cv::calibrateCamera(obj, img, cv::Size(width, height), K, D, rvecs, tvecs, sd_intrinsics, sd_extrinsics,
-                                             view_errors, flags,
-                                             cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-12));
+        s.model.rms_px = cv::calibrateCamera(
+            obj, img, cv::Size(width, height), K, D, rvecs, tvecs, sd_intrinsics, sd_extrinsics, view_errors,
+            flags, cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-12));
         if (sd_intrinsics.total() >= 4) {
-            for (int k = 0; k < 4; ++k) s.model.sigma_px[static_cast<size_t>(k)] = sd_intrinsics.at<double>(k);
+            for (int k = 0; k < 4; ++k)
+                s.model.sigma_px[static_cast<size_t>(k)] = sd_intrinsics.at<double>(k);
         }
     } catch (const cv::Exception& e) {
         return Result<Solve>(Status::error(std::string("calibrateCamera failed: ") + e.what()));
@@ -117,23 +123,27 @@ Result<Solve> solve(const BoardSpec& spec, const std::vector<const std::vector<E
 }
 }  // namespace
 
-Result<IntrinsicsResult> calibrate_intrinsics(const BoardSpec& spec, const std::vector<std::vector<Eigen::Vector2d>>& views,
+Result<IntrinsicsResult> calibrate_intrinsics(const BoardSpec& spec,
+                                              const std::vector<std::vector<Eigen::Vector2d>>& views,
                                               int width, int height, const IntrinsicsOptions& o) {
     using R = Result<IntrinsicsResult>;
     if (Status st = spec.validate(); !st) return R(st);
-    if (width <= 0 || height <= 0) return R(Status::error("image size " + std::to_string(width) + "x" + std::to_string(height)));
-    if (o.distortion != "plumb_bob" && o.distortion != "none") return R(Status::error("distortion model '" + o.distortion + "': plumb_bob or none"));
+    if (width <= 0 || height <= 0)
+        return R(Status::error("image size " + std::to_string(width) + "x" + std::to_string(height)));
+    if (o.distortion != "plumb_bob" && o.distortion != "none")
+        return R(Status::error("distortion model '" + o.distortion + "': plumb_bob or none"));
     if (static_cast<int>(views.size()) < o.min_views) {
-        return R(Status::error("too few views: " + std::to_string(views.size()) + ", at least " + std::to_string(o.min_views) +
-                               " are needed (show the board at more poses)"));
+        return R(Status::error("too few views: " + std::to_string(views.size()) + ", at least " +
+                               std::to_string(o.min_views) + " are needed (show the board at more poses)"));
     }
     for (size_t v = 0; v < views.size(); ++v) {
         if (static_cast<int>(views[v].size()) != spec.corner_count()) {
-            return R(Status::error("view " + std::to_string(v) + " has " + std::to_string(views[v].size()) + " corners, the board has " +
-                                   std::to_string(spec.corner_count())));
+            return R(Status::error("view " + std::to_string(v) + " has " + std::to_string(views[v].size()) +
+                                   " corners, the board has " + std::to_string(spec.corner_count())));
         }
         for (const auto& p : views[v]) {
-            if (!std::isfinite(p.x()) || !std::isfinite(p.y())) return R(Status::error("view " + std::to_string(v) + " has a NaN corner"));
+            if (!std::isfinite(p.x()) || !std::isfinite(p.y()))
+                return R(Status::error("view " + std::to_string(v) + " has a NaN corner"));
         }
     }
     // Degenerate poses: Zhang needs the board tilted differently between views.
@@ -151,8 +161,10 @@ Result<IntrinsicsResult> calibrate_intrinsics(const BoardSpec& spec, const std::
         }
         const double spread = std::max(tx1 - tx0, ty1 - ty0) * 180.0 / M_PI;
         if (!(spread >= o.min_tilt_range_deg)) {
-            return R(Status::error("degenerate poses: the board's tilt varies by only " + std::to_string(static_cast<int>(std::round(spread))) +
-                                   " degrees over the views (at least " + std::to_string(static_cast<int>(o.min_tilt_range_deg)) +
+            return R(Status::error("degenerate poses: the board's tilt varies by only " +
+                                   std::to_string(static_cast<int>(std::round(spread))) +
+                                   " degrees over the views (at least " +
+                                   std::to_string(static_cast<int>(o.min_tilt_range_deg)) +
                                    "); tilt it by 10 to 30 degrees about both axes"));
         }
     }
@@ -189,18 +201,23 @@ Result<IntrinsicsResult> calibrate_intrinsics(const BoardSpec& spec, const std::
         out.poses[static_cast<size_t>(kept[k])] = BoardPose{true, s->poses[k], s->view_rms[k]};
     }
     const CameraModel& m = out.model;
-    bool finite = std::isfinite(m.fx) && std::isfinite(m.fy) && std::isfinite(m.cx) && std::isfinite(m.cy) && std::isfinite(m.rms_px);
+    bool finite = std::isfinite(m.fx) && std::isfinite(m.fy) && std::isfinite(m.cx) && std::isfinite(m.cy) &&
+                  std::isfinite(m.rms_px);
     for (double d : m.distortion) finite = finite && std::isfinite(d);
-    if (!finite || m.fx <= 0 || m.fy <= 0) return R(Status::error("calibration diverged (non-finite or negative focal length): degenerate poses?"));
+    if (!finite || m.fx <= 0 || m.fy <= 0)
+        return R(
+            Status::error("calibration diverged (non-finite or negative focal length): degenerate poses?"));
     if (m.cx < 0 || m.cy < 0 || m.cx >= width || m.cy >= height) {
-        return R(Status::error("principal point (" + std::to_string(m.cx) + ", " + std::to_string(m.cy) +
-                               ") outside the image: degenerate poses; cover more of the image with tilted views"));
+        return R(Status::error(
+            "principal point (" + std::to_string(m.cx) + ", " + std::to_string(m.cy) +
+            ") outside the image: degenerate poses; cover more of the image with tilted views"));
     }
-    if (std::abs(m.fx / m.fy - 1.0) > 0.2) return R(Status::error("fx/fy = " + std::to_string(m.fx / m.fy) + ": degenerate poses"));
+    if (std::abs(m.fx / m.fy - 1.0) > 0.2)
+        return R(Status::error("fx/fy = " + std::to_string(m.fx / m.fy) + ": degenerate poses"));
     std::ostringstream os;
     os.precision(6);
-    os << "fx " << m.fx << " fy " << m.fy << " cx " << m.cx << " cy " << m.cy << " k1 " << m.distortion[0] << " k2 " << m.distortion[1]
-       << ", RMS " << m.rms_px << " px over " << m.views << " views";
+    os << "fx " << m.fx << " fy " << m.fy << " cx " << m.cx << " cy " << m.cy << " k1 " << m.distortion[0]
+       << " k2 " << m.distortion[1] << ", RMS " << m.rms_px << " px over " << m.views << " views";
     os.precision(2);
     os << "; std fx " << m.sigma_px[0] << " cx " << m.sigma_px[2] << " cy " << m.sigma_px[3] << " px";
     if (!out.dropped_views.empty()) os << " (" << out.dropped_views.size() << " outlier views dropped)";
@@ -211,7 +228,8 @@ Result<IntrinsicsResult> calibrate_intrinsics(const BoardSpec& spec, const std::
 ViewCollector::ViewCollector(BoardSpec spec, int width, int height, CameraModel guess, CollectOptions options)
     : spec_(spec), width_(width), height_(height), model_(guess), options_(options) {}
 
-bool ViewCollector::acceptable(const BoardDetection& d, const BoardDetection& previous, std::string* why) const {
+bool ViewCollector::acceptable(const BoardDetection& d, const BoardDetection& previous,
+                               std::string* why) const {
     auto no = [&](const std::string& w) {
         if (why) *why = w;
         return false;
@@ -220,7 +238,9 @@ bool ViewCollector::acceptable(const BoardDetection& d, const BoardDetection& pr
     if (static_cast<int>(d.corners.size()) != spec_.corner_count()) return no("wrong corner count");
     const double shift = max_corner_shift(d, previous);
     if (!(shift <= options_.still_px)) {
-        return no(std::isfinite(shift) ? "board moving (" + std::to_string(shift) + " px since the last frame)" : "waiting for a second frame (stillness)");
+        return no(std::isfinite(shift)
+                      ? "board moving (" + std::to_string(shift) + " px since the last frame)"
+                      : "waiting for a second frame (stillness)");
     }
     // New: the corners moved enough, or the board's tilt or distance
     // changed enough (a tilt barely moves the corners of a small board).
@@ -236,7 +256,9 @@ bool ViewCollector::acceptable(const BoardDetection& d, const BoardDetection& pr
             const Eigen::Vector2d dt = tilt(pose.camera_T_board) - tilt(other.camera_T_board);
             const double dz = pose.camera_T_board.translation().z() - other.camera_T_board.translation().z();
             const double z = other.camera_T_board.translation().z();
-            if (dt.cwiseAbs().maxCoeff() >= options_.min_tilt_change_rad || std::abs(dz) >= options_.min_depth_change * z) continue;
+            if (dt.cwiseAbs().maxCoeff() >= options_.min_tilt_change_rad ||
+                std::abs(dz) >= options_.min_depth_change * z)
+                continue;
         }
         return no("too close to a view already taken");
     }
@@ -311,7 +333,8 @@ ViewStats ViewCollector::stats() const {
     } else if (!principal_point_determined()) {
         std::ostringstream os;
         os.precision(2);
-        os << "the principal point is not determined yet (std " << std::max(model_.sigma_px[2], model_.sigma_px[3])
+        os << "the principal point is not determined yet (std "
+           << std::max(model_.sigma_px[2], model_.sigma_px[3])
            << " px): tilt the board 30-45 degrees, also near the image's edges";
         s.advice = os.str();
     } else {

@@ -8,7 +8,8 @@
 
 namespace nirtrack::calibrate {
 
-msg::CameraCalibration to_message(const std::string& camera, const CameraModel& m, const std::string& version) {
+msg::CameraCalibration to_message(const std::string& camera, const CameraModel& m,
+                                  const std::string& version) {
     msg::CameraCalibration c;
     c.camera(camera);
     c.header().frame_id(camera);
@@ -42,8 +43,8 @@ CameraModel from_message(const msg::CameraCalibration& c) {
     return m;
 }
 
-msg::Registration to_registration(const std::string& parent, const std::string& child, const Eigen::Isometry3d& t, double rms_mm,
-                                  double rms_rad, int views) {
+msg::Registration to_registration(const std::string& parent, const std::string& child,
+                                  const Eigen::Isometry3d& t, double rms_mm, double rms_rad, int views) {
     msg::Registration r;
     r.name(parent + "_T_" + child);
     r.header().frame_id(parent);

@@ -8,7 +8,8 @@
 
 namespace nirtrack::calibrate {
 
-int offline_command(const std::string& command, const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
+int offline_command(const std::string& command, const std::vector<std::string>& args, std::ostream& out,
+                    std::ostream& err) {
     std::string dir = "calibration";
     std::vector<std::string> rest;
     const size_t argc = args.size();
@@ -18,9 +19,10 @@ int offline_command(const std::string& command, const std::vector<std::string>& 
             dir = args[++i];
         } else if (a == "--help" || a == "-h") {
             out << "nirtrack-calibrate " << command << ":\n"
-                      << "  list [--dir DIR]           versions with time, workflow and quality; * = current\n"
-                      << "  use VERSION [--dir DIR]    make an existing version current (roll back)\n"
-                      << "  check FILE...              validate calibration files (camera, registration, camera_info, description)\n";
+                << "  list [--dir DIR]           versions with time, workflow and quality; * = current\n"
+                << "  use VERSION [--dir DIR]    make an existing version current (roll back)\n"
+                << "  check FILE...              validate calibration files (camera, registration, "
+                   "camera_info, description)\n";
             return 0;
         } else {
             rest.push_back(a);
@@ -31,7 +33,8 @@ int offline_command(const std::string& command, const std::vector<std::string>& 
         const auto versions = store.list();
         if (versions.empty()) out << "no calibration versions in " << dir << "/versions\n";
         for (const auto& v : versions) {
-            out << (v.current ? "* " : "  ") << v.version << "  " << v.created_utc << "  " << v.workflow << "\n";
+            out << (v.current ? "* " : "  ") << v.version << "  " << v.created_utc << "  " << v.workflow
+                << "\n";
             for (const auto& [k, q] : v.quality) out << "      " << k << ": " << q << "\n";
         }
         return 0;
@@ -40,9 +43,11 @@ int offline_command(const std::string& command, const std::vector<std::string>& 
         if (rest.size() != 1) return err << "usage: nirtrack-calibrate use VERSION [--dir DIR]\n", 2;
         LoadedCalibration cal = CalibrationStore::load(dir + "/versions/" + rest[0]);
         for (const auto& e : cal.errors) err << "error: " << e << "\n";
-        if (!cal.errors.empty()) return err << "not switched: version " << rest[0] << " has invalid files\n", 1;
+        if (!cal.errors.empty())
+            return err << "not switched: version " << rest[0] << " has invalid files\n", 1;
         if (Status st = store.use(rest[0]); !st) return err << "error: " << st.message() << "\n", 1;
-        out << dir << "/current -> versions/" << rest[0] << " (a running `nirtrack-calibrate serve` publishes it)\n";
+        out << dir << "/current -> versions/" << rest[0]
+            << " (a running `nirtrack-calibrate serve` publishes it)\n";
         return 0;
     }
     // check
@@ -51,7 +56,10 @@ int offline_command(const std::string& command, const std::vector<std::string>& 
     for (const auto& f : rest) {
         if (std::filesystem::path(f).filename() == "plenoptic_description.yaml") {
             auto d = calibration::read_plenoptic_description(f);
-            out << f << ": " << (d ? "ok, plenoptic description, metric " + d->metric().kind().to_string() : "ERROR " + d.message()) << "\n";
+            out << f << ": "
+                << (d ? "ok, plenoptic description, metric " + d->metric().kind().to_string()
+                      : "ERROR " + d.message())
+                << "\n";
             bad += !d;
             continue;
         }
@@ -60,12 +68,14 @@ int offline_command(const std::string& command, const std::vector<std::string>& 
             out << f << ": ERROR " << c.message() << "\n";
             ++bad;
         } else if (c->is_camera) {
-            out << f << ": ok, camera '" << c->camera.camera().to_string() << "' " << c->camera.width_px() << "x" << c->camera.height_px()
-                      << " fx " << c->camera.fx_px() << " fy " << c->camera.fy_px() << " RMS " << c->camera.reprojection_rms_px() << " px\n";
+            out << f << ": ok, camera '" << c->camera.camera().to_string() << "' " << c->camera.width_px()
+                << "x" << c->camera.height_px() << " fx " << c->camera.fx_px() << " fy " << c->camera.fy_px()
+                << " RMS " << c->camera.reprojection_rms_px() << " px\n";
         } else {
             const auto& t = c->registration.transform().translation_mm();
-            out << f << ": ok, registration '" << c->registration.name().to_string() << "' t = (" << t.x() << ", " << t.y() << ", " << t.z()
-                      << ") mm, residual " << c->registration.residual_rms_mm() << " mm\n";
+            out << f << ": ok, registration '" << c->registration.name().to_string() << "' t = (" << t.x()
+                << ", " << t.y() << ", " << t.z() << ") mm, residual " << c->registration.residual_rms_mm()
+                << " mm\n";
         }
     }
     return bad ? 1 : 0;

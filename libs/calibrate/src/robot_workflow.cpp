@@ -34,10 +34,12 @@ Result<RobotSetup> prepare_robot(const CalibrateOptions& o, const LoadedCalibrat
     return Result<RobotSetup>(std::move(setup));
 }
 
-RobotCollection::RobotCollection(const CalibrateOptions& o, tool::ToolDefinition tool) : o_(o), tool_(std::move(tool)) {
+RobotCollection::RobotCollection(const CalibrateOptions& o, tool::ToolDefinition tool)
+    : o_(o), tool_(std::move(tool)) {
     for (const auto& m : tool_.layout_mm) layout_centroid_ += m;
     layout_centroid_ /= static_cast<double>(std::max<size_t>(1, tool_.layout_mm.size()));
-    for (const auto& m : tool_.layout_mm) layout_radius_ = std::max(layout_radius_, (m - layout_centroid_).norm());
+    for (const auto& m : tool_.layout_mm)
+        layout_radius_ = std::max(layout_radius_, (m - layout_centroid_).norm());
     last_log_ = std::chrono::steady_clock::now();
 }
 
@@ -50,8 +52,9 @@ void RobotCollection::add_robot(const msg::RobotPose& p) {
 bool RobotCollection::add_markers(const msg::MarkerArray& m) {
     if (m.predicted_stamp_ns() != 0) {
         if (!refused_predicted_.exchange(true)) {
-            log_error("robot workflow: the tracker predicts its positions (track.predict_to_publish): they are "
-                      "not used; run the tracker with track.predict_to_publish=false while calibrating");
+            log_error(
+                "robot workflow: the tracker predicts its positions (track.predict_to_publish): they are "
+                "not used; run the tracker with track.predict_to_publish=false while calibrating");
         }
         return false;
     }
@@ -73,9 +76,11 @@ std::optional<Eigen::Isometry3d> RobotCollection::robot_at(int64_t stamp) const 
         const int64_t t0 = robot_[k - 1].header().stamp_ns(), t1 = robot_[k].header().stamp_ns();
         if (t0 <= stamp && stamp <= t1 && t1 - t0 < 50'000'000) {
             const double a = t1 > t0 ? static_cast<double>(stamp - t0) / static_cast<double>(t1 - t0) : 0.0;
-            const Eigen::Isometry3d A = geometry::from_msg(robot_[k - 1].base_T_tool()), B = geometry::from_msg(robot_[k].base_T_tool());
+            const Eigen::Isometry3d A = geometry::from_msg(robot_[k - 1].base_T_tool()),
+                                    B = geometry::from_msg(robot_[k].base_T_tool());
             Eigen::Isometry3d r = Eigen::Isometry3d::Identity();
-            r.linear() = Eigen::Quaterniond(A.linear()).slerp(a, Eigen::Quaterniond(B.linear())).toRotationMatrix();
+            r.linear() =
+                Eigen::Quaterniond(A.linear()).slerp(a, Eigen::Quaterniond(B.linear())).toRotationMatrix();
             r.translation() = (1 - a) * A.translation() + a * B.translation();
             return r;
         }
@@ -90,7 +95,8 @@ std::optional<msg::CalibrationProgress> RobotCollection::step() {
         if (stamp <= done_stamp_) continue;
         const auto base = robot_at(stamp);
         if (!base) {
-            if (!robot_.empty() && robot_.back().header().stamp_ns() < stamp) break;  // robot sample not here yet
+            if (!robot_.empty() && robot_.back().header().stamp_ns() < stamp)
+                break;  // robot sample not here yet
             done_stamp_ = stamp;
             continue;
         }
@@ -100,10 +106,13 @@ std::optional<msg::CalibrationProgress> RobotCollection::step() {
             if (t.tool() == tool_.name && t.valid()) pose = &t;
         }
         if (!pose || pose->markers_used() < pose->markers_expected()) continue;
-        const auto ma = std::find_if(markers_.begin(), markers_.end(), [&](const msg::MarkerArray& m) { return m.header().stamp_ns() == stamp; });
+        const auto ma = std::find_if(markers_.begin(), markers_.end(), [&](const msg::MarkerArray& m) {
+            return m.header().stamp_ns() == stamp;
+        });
         if (ma == markers_.end()) continue;
         const Eigen::Isometry3d nir_T_tool = geometry::from_msg(pose->pose());
-        if (last_position_ && (nir_T_tool.translation() - *last_position_).norm() < o_.robot_min_step_mm) continue;
+        if (last_position_ && (nir_T_tool.translation() - *last_position_).norm() < o_.robot_min_step_mm)
+            continue;
         // The fixture's tracked markers (near its centre), whatever the tracker named them.
         FixtureSample fs;
         fs.base_T_tool = *base;
@@ -119,15 +128,18 @@ std::optional<msg::CalibrationProgress> RobotCollection::step() {
         samples_.push_back(std::move(fs));
         last_position_ = nir_T_tool.translation();
     }
-    while (!tool_poses_.empty() && tool_poses_.front().header().stamp_ns() <= done_stamp_) tool_poses_.pop_front();
+    while (!tool_poses_.empty() && tool_poses_.front().header().stamp_ns() <= done_stamp_)
+        tool_poses_.pop_front();
     if (std::chrono::steady_clock::now() - last_log_ <= std::chrono::seconds(3)) return std::nullopt;
     last_log_ = std::chrono::steady_clock::now();
     const int poses = static_cast<int>(samples_.size());
     log_info("robot: " + std::to_string(poses) + "/" + std::to_string(o_.robot_samples) + " fixture poses" +
              (robot_.empty() ? "; no robot poses yet on " + o_.robot_topic : "") +
-             (markers_.empty() ? (refused_predicted_ ? "; the tracker's marker arrays are predicted (track.predict_to_publish): refused"
-                                                     : "; no tracked markers yet")
-                               : ""));
+             (markers_.empty()
+                  ? (refused_predicted_
+                         ? "; the tracker's marker arrays are predicted (track.predict_to_publish): refused"
+                         : "; no tracked markers yet")
+                  : ""));
     msg::CalibrationProgress p;
     p.header().stamp_ns(realtime_ns());
     p.camera("robot");
@@ -135,7 +147,8 @@ std::optional<msg::CalibrationProgress> RobotCollection::step() {
     p.state("collecting");
     p.views(static_cast<uint32_t>(poses));
     p.views_wanted(static_cast<uint32_t>(o_.robot_samples));
-    p.advice(robot_.empty() ? "no robot poses on " + o_.robot_topic : "move the fixture through the whole work volume");
+    p.advice(robot_.empty() ? "no robot poses on " + o_.robot_topic
+                            : "move the fixture through the whole work volume");
     return p;
 }
 
@@ -143,7 +156,8 @@ Result<RobotCalibration> solve_robot(const RobotCollection& c, const std::option
     const CalibrateOptions& o = c.options();
     const bool reprojection = o.robot_method == "reprojection";
     if (reprojection && !nir) {
-        return Result<RobotCalibration>::error("robot.method reprojection needs the NIR intrinsics (run the board workflow first)");
+        return Result<RobotCalibration>::error(
+            "robot.method reprojection needs the NIR intrinsics (run the board workflow first)");
     }
     auto r = register_robot_fixture(c.samples(), c.tool().layout_mm, reprojection ? &*nir : nullptr);
     if (!r) return Result<RobotCalibration>(r.status());
@@ -159,7 +173,8 @@ Result<RobotCalibration> solve_robot(const RobotCollection& c, const std::option
 }
 
 Status write_robot_calibration(const RobotCalibration& cal, const std::string& dir) {
-    return calibration::write_registration(dir + "/" + cal.registration.name().to_string() + ".yaml", cal.registration);
+    return calibration::write_registration(dir + "/" + cal.registration.name().to_string() + ".yaml",
+                                           cal.registration);
 }
 
 }  // namespace nirtrack::calibrate

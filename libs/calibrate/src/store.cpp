@@ -1,5 +1,6 @@
 #include "nirtrack/calibrate/store.h"
 
+#include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -7,7 +8,6 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
-#include <unistd.h>
 
 #include "nirtrack/calibration/calibration_files.h"
 #include "nirtrack/calibration/plenoptic_description_file.h"
@@ -55,8 +55,11 @@ Result<std::string> CalibrationStore::begin() const {
     if (fs::is_directory(cur)) {
         for (const auto& e : fs::directory_iterator(cur)) {
             if (!e.is_regular_file() || e.path().filename() == "report.yaml") continue;
-            fs::copy_file(e.path(), fs::path(staging) / e.path().filename(), fs::copy_options::overwrite_existing, ec);
-            if (ec) return Result<std::string>(Status::error("cannot copy " + e.path().string() + ": " + ec.message()));
+            fs::copy_file(e.path(), fs::path(staging) / e.path().filename(),
+                          fs::copy_options::overwrite_existing, ec);
+            if (ec)
+                return Result<std::string>(
+                    Status::error("cannot copy " + e.path().string() + ": " + ec.message()));
         }
     }
     return Result<std::string>(staging);
@@ -67,11 +70,13 @@ Result<std::string> CalibrationStore::commit(const std::string& staging, const s
     using R = Result<std::string>;
     std::string version = utc_now("%Y%m%dT%H%M%SZ");
     std::error_code ec;
-    for (int k = 2; fs::exists(dir_ + "/versions/" + version, ec); ++k) version = utc_now("%Y%m%dT%H%M%SZ") + "-" + std::to_string(k);
+    for (int k = 2; fs::exists(dir_ + "/versions/" + version, ec); ++k)
+        version = utc_now("%Y%m%dT%H%M%SZ") + "-" + std::to_string(k);
     {
         std::ofstream f(staging + "/report.yaml");
-        f << "# nirtrack calibration version\nversion: " << version << "\ncreated_utc: " << utc_now("%Y-%m-%dT%H:%M:%SZ")
-          << "\nworkflow: " << quote(workflow) << "\nquality:\n";
+        f << "# nirtrack calibration version\nversion: " << version
+          << "\ncreated_utc: " << utc_now("%Y-%m-%dT%H:%M:%SZ") << "\nworkflow: " << quote(workflow)
+          << "\nquality:\n";
         for (const auto& [k, v] : quality) f << "  " << k << ": " << quote(v) << "\n";
         if (!f) return R(Status::error("cannot write " + staging + "/report.yaml"));
     }
@@ -118,14 +123,16 @@ std::vector<VersionInfo> CalibrationStore::list() const {
             if (n["created_utc"]) v.created_utc = n["created_utc"].as<std::string>();
             if (n["workflow"]) v.workflow = n["workflow"].as<std::string>();
             if (n["quality"]) {
-                for (const auto& q : n["quality"]) v.quality[q.first.as<std::string>()] = q.second.as<std::string>();
+                for (const auto& q : n["quality"])
+                    v.quality[q.first.as<std::string>()] = q.second.as<std::string>();
             }
         } catch (const std::exception&) {
             v.workflow = "(no readable report.yaml)";
         }
         out.push_back(std::move(v));
     }
-    std::sort(out.begin(), out.end(), [](const VersionInfo& a, const VersionInfo& b) { return a.version < b.version; });
+    std::sort(out.begin(), out.end(),
+              [](const VersionInfo& a, const VersionInfo& b) { return a.version < b.version; });
     return out;
 }
 

@@ -1,7 +1,5 @@
 #include "nirtrack/capture/aravis_camera.h"
 
-#include "nirtrack/capture/gige_discovery.h"
-
 #include <arv.h>
 
 #include <chrono>
@@ -11,6 +9,7 @@
 #include <sstream>
 #include <thread>
 
+#include "nirtrack/capture/gige_discovery.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/tcp.h"
 
@@ -36,10 +35,12 @@ struct AravisCamera::Impl {
         heartbeat = std::thread([this, period_ms] {
             ArvDevice* device = arv_camera_get_device(camera);
             std::unique_lock<std::mutex> lock(heartbeat_mutex);
-            while (!heartbeat_wake.wait_for(lock, std::chrono::milliseconds(period_ms), [this] { return heartbeat_stop; })) {
+            while (!heartbeat_wake.wait_for(lock, std::chrono::milliseconds(period_ms),
+                                            [this] { return heartbeat_stop; })) {
                 lock.unlock();
                 guint32 value = 0;
-                arv_device_read_register(device, kControlChannelPrivilege, &value, nullptr);  // loss: Aravis signals it
+                arv_device_read_register(device, kControlChannelPrivilege, &value,
+                                         nullptr);  // loss: Aravis signals it
                 lock.lock();
             }
         });
@@ -86,8 +87,8 @@ using BoundsFn = void (*)(ArvCamera*, double*, double*, GError**);
 
 // Empty if `value` lies within the bounds the camera reports for `feature`,
 // else why not ("ExposureTime 2e+06 us is outside [10, 1e+06]").
-std::string out_of_bounds(ArvCamera* camera, BoundsFn bounds, const std::string& feature, const std::string& unit,
-                          double value) {
+std::string out_of_bounds(ArvCamera* camera, BoundsFn bounds, const std::string& feature,
+                          const std::string& unit, double value) {
     GError* error = nullptr;
     double lo = 0, hi = 0;
     bounds(camera, &lo, &hi, &error);
@@ -98,7 +99,9 @@ std::string out_of_bounds(ArvCamera* camera, BoundsFn bounds, const std::string&
     return "";
 }
 
-void on_control_lost(ArvDevice*, gpointer flag) { static_cast<std::atomic<bool>*>(flag)->store(true); }
+void on_control_lost(ArvDevice*, gpointer flag) {
+    static_cast<std::atomic<bool>*>(flag)->store(true);
+}
 
 }  // namespace
 
@@ -133,7 +136,8 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
             arv_update_device_list();
             for (unsigned i = 0; i < arv_get_n_devices(); ++i) {
                 const char* serial = arv_get_device_serial_nbr(i);
-                if (s.id != arv_get_device_id(i) && serial != nullptr && s.id == serial) open_as = arv_get_device_id(i);
+                if (s.id != arv_get_device_id(i) && serial != nullptr && s.id == serial)
+                    open_as = arv_get_device_id(i);
             }
         }
     }
@@ -141,16 +145,16 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
     if (cam->impl_->camera == nullptr) {
         std::string available;
         for (const auto& c : list_cameras()) available += (available.empty() ? "" : "; ") + c;
-        return R::error(who + ": not found (" + take_error(error) + "); cameras visible now: " +
-                        (available.empty() ? "none" : available));
+        return R::error(who + ": not found (" + take_error(error) +
+                        "); cameras visible now: " + (available.empty() ? "none" : available));
     }
     ArvCamera* c = cam->impl_->camera;
     cam->is_gige_ = arv_camera_is_gv_device(c);
     const char* vendor = arv_camera_get_vendor_name(c, nullptr);
     const char* model = arv_camera_get_model_name(c, nullptr);
     const char* serial = arv_camera_get_device_serial_number(c, nullptr);
-    cam->description_ = "camera '" + s.name + "' (" + (vendor ? vendor : "?") + " " + (model ? model : "?") + " " +
-                        (serial ? serial : "?") + ", opened as " + s.id + ")";
+    cam->description_ = "camera '" + s.name + "' (" + (vendor ? vendor : "?") + " " + (model ? model : "?") +
+                        " " + (serial ? serial : "?") + ", opened as " + s.id + ")";
     const std::string& d = cam->description_;
     auto fail = [&](const std::string& what) { return R::error(d + ": " + what); };
 
@@ -168,7 +172,8 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
     }
     g_free(formats);
     if (error != nullptr) return fail("cannot read PixelFormat: " + take_error(error));
-    if (!offered) return fail("PixelFormat " + s.pixel_format + " is not offered (camera has: " + offered_list + ")");
+    if (!offered)
+        return fail("PixelFormat " + s.pixel_format + " is not offered (camera has: " + offered_list + ")");
 
     // Region.
     gint sensor_w = 0, sensor_h = 0;
@@ -178,22 +183,26 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
     const int h = s.height_px > 0 ? s.height_px : sensor_h - s.offset_y_px;
     if (s.offset_x_px < 0 || s.offset_y_px < 0 || w <= 0 || h <= 0 || s.offset_x_px + w > sensor_w ||
         s.offset_y_px + h > sensor_h) {
-        return fail("region OffsetX " + std::to_string(s.offset_x_px) + " OffsetY " + std::to_string(s.offset_y_px) +
-                    " Width " + std::to_string(w) + " Height " + std::to_string(h) + " does not fit the " +
-                    std::to_string(sensor_w) + "x" + std::to_string(sensor_h) + " sensor");
+        return fail("region OffsetX " + std::to_string(s.offset_x_px) + " OffsetY " +
+                    std::to_string(s.offset_y_px) + " Width " + std::to_string(w) + " Height " +
+                    std::to_string(h) + " does not fit the " + std::to_string(sensor_w) + "x" +
+                    std::to_string(sensor_h) + " sensor");
     }
     // Ranges of exposure, gain, frame rate.
     if (s.exposure_us) {
-        if (auto e = out_of_bounds(c, arv_camera_get_exposure_time_bounds, "ExposureTime", " us", *s.exposure_us);
+        if (auto e =
+                out_of_bounds(c, arv_camera_get_exposure_time_bounds, "ExposureTime", " us", *s.exposure_us);
             !e.empty()) {
             return fail(e);
         }
     }
     if (s.gain) {
-        if (auto e = out_of_bounds(c, arv_camera_get_gain_bounds, "Gain", "", *s.gain); !e.empty()) return fail(e);
+        if (auto e = out_of_bounds(c, arv_camera_get_gain_bounds, "Gain", "", *s.gain); !e.empty())
+            return fail(e);
     }
     if (s.frame_rate_hz > 0) {
-        if (auto e = out_of_bounds(c, arv_camera_get_frame_rate_bounds, "AcquisitionFrameRate", " Hz", s.frame_rate_hz);
+        if (auto e = out_of_bounds(c, arv_camera_get_frame_rate_bounds, "AcquisitionFrameRate", " Hz",
+                                   s.frame_rate_hz);
             !e.empty()) {
             return fail(e);
         }
@@ -201,15 +210,18 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
     // Every value is checked (reads need no control); writing needs the camera's control.
     if (cam->is_gige_ && !arv_gv_device_is_controller(ARV_GV_DEVICE(arv_camera_get_device(c)))) {
         if (held_elsewhere != nullptr) *held_elsewhere = true;
-        return fail("another application controls the camera (one that died keeps it until the camera's heartbeat "
-                    "timeout, GevHeartbeatTimeout: the camera.heartbeat_timeout_ms that nirtrack-capture sets, "
-                    "else the camera's own, usually 3 s)");
+        return fail(
+            "another application controls the camera (one that died keeps it until the camera's heartbeat "
+            "timeout, GevHeartbeatTimeout: the camera.heartbeat_timeout_ms that nirtrack-capture sets, "
+            "else the camera's own, usually 3 s)");
     }
     // The heartbeat timeout first: from here on, a capture that dies frees the camera after it.
     if (cam->is_gige_ && s.heartbeat_timeout_ms > 0) {
         arv_device_write_register(arv_camera_get_device(c), kHeartbeatTimeoutRegister,
                                   static_cast<guint32>(s.heartbeat_timeout_ms), &error);
-        if (error != nullptr) return fail("GevHeartbeatTimeout " + std::to_string(s.heartbeat_timeout_ms) + " ms: " + take_error(error));
+        if (error != nullptr)
+            return fail("GevHeartbeatTimeout " + std::to_string(s.heartbeat_timeout_ms) +
+                        " ms: " + take_error(error));
         cam->impl_->start_heartbeat(std::max(50, s.heartbeat_timeout_ms / 4));
     }
     // Apply. Stop a stream a killed client may have left running first.
@@ -230,7 +242,8 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
     }
     if (s.trigger_mode == "on") {
         arv_camera_set_trigger(c, s.trigger_source.c_str(), &error);
-        if (error != nullptr) return fail("TriggerMode On / TriggerSource " + s.trigger_source + ": " + take_error(error));
+        if (error != nullptr)
+            return fail("TriggerMode On / TriggerSource " + s.trigger_source + ": " + take_error(error));
     } else {
         arv_camera_clear_triggers(c, &error);
         if (error != nullptr) return fail("TriggerMode Off: " + take_error(error));
@@ -252,19 +265,23 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
     cam->gain_ = arv_camera_get_gain(c, nullptr);
 
     ArvDevice* device = arv_camera_get_device(c);
-    cam->impl_->lost_handler = g_signal_connect(device, "control-lost", G_CALLBACK(on_control_lost), &cam->lost_);
+    cam->impl_->lost_handler =
+        g_signal_connect(device, "control-lost", G_CALLBACK(on_control_lost), &cam->lost_);
 
     cam->impl_->stream = arv_camera_create_stream(c, nullptr, nullptr, &error);
     if (cam->impl_->stream == nullptr) return fail("cannot create the stream: " + take_error(error));
     const guint payload = arv_camera_get_payload(c, &error);
     if (error != nullptr) return fail("PayloadSize: " + take_error(error));
-    for (int i = 0; i < s.buffer_count; ++i) arv_stream_push_buffer(cam->impl_->stream, arv_buffer_new(payload, nullptr));
+    for (int i = 0; i < s.buffer_count; ++i)
+        arv_stream_push_buffer(cam->impl_->stream, arv_buffer_new(payload, nullptr));
     return R(std::move(cam));
 }
 
 AravisCamera::~AravisCamera() = default;
 
-void AravisCamera::abandon() { impl_->acquiring = false; }
+void AravisCamera::abandon() {
+    impl_->acquiring = false;
+}
 
 Status AravisCamera::start() {
     GError* error = nullptr;
@@ -311,7 +328,8 @@ void AravisCamera::release() {
 }
 
 Status AravisCamera::set_exposure_us(double exposure_us) {
-    const std::string e = out_of_bounds(impl_->camera, arv_camera_get_exposure_time_bounds, "ExposureTime", " us", exposure_us);
+    const std::string e =
+        out_of_bounds(impl_->camera, arv_camera_get_exposure_time_bounds, "ExposureTime", " us", exposure_us);
     if (!e.empty()) return Status::error(description_ + ": " + e);
     GError* error = nullptr;
     arv_camera_set_exposure_time(impl_->camera, exposure_us, &error);

@@ -9,7 +9,8 @@ std::string AutoExposure::Options::validate() const {
     if (!(target_min_dn > 0 && target_min_dn < target_max_dn && target_max_dn <= 255)) {
         return "target band must satisfy 0 < min < max <= 255";
     }
-    if (!(min_exposure_us > 0 && min_exposure_us < max_exposure_us)) return "exposure limits must satisfy 0 < min < max";
+    if (!(min_exposure_us > 0 && min_exposure_us < max_exposure_us))
+        return "exposure limits must satisfy 0 < min < max";
     if (!(max_step > 1.0)) return "max_step must exceed 1";
     if (interval < 1) return "interval must be >= 1";
     return "";

@@ -6,17 +6,24 @@
 namespace nirtrack::capture {
 
 bool parse_clock_mode(const std::string& text, ClockMode& mode) {
-    if (text == "host_clock") mode = ClockMode::kHostClock;
-    else if (text == "estimate_offset") mode = ClockMode::kEstimateOffset;
-    else return false;
+    if (text == "host_clock")
+        mode = ClockMode::kHostClock;
+    else if (text == "estimate_offset")
+        mode = ClockMode::kEstimateOffset;
+    else
+        return false;
     return true;
 }
 
 bool parse_stamp_reference(const std::string& text, StampReference& reference) {
-    if (text == "exposure_start") reference = StampReference::kExposureStart;
-    else if (text == "exposure_middle") reference = StampReference::kExposureMiddle;
-    else if (text == "exposure_end") reference = StampReference::kExposureEnd;
-    else return false;
+    if (text == "exposure_start")
+        reference = StampReference::kExposureStart;
+    else if (text == "exposure_middle")
+        reference = StampReference::kExposureMiddle;
+    else if (text == "exposure_end")
+        reference = StampReference::kExposureEnd;
+    else
+        return false;
     return true;
 }
 
@@ -30,9 +37,12 @@ int64_t FrameClock::stamp(int64_t device_ns, int64_t arrival_ns, double exposure
     }
     const int64_t half = static_cast<int64_t>(std::llround(exposure_us * 500.0));  // us/2 in ns
     switch (options_.reference) {
-        case StampReference::kExposureStart: return host + half;
-        case StampReference::kExposureMiddle: return host;
-        case StampReference::kExposureEnd: return host - half;
+        case StampReference::kExposureStart:
+            return host + half;
+        case StampReference::kExposureMiddle:
+            return host;
+        case StampReference::kExposureEnd:
+            return host - half;
     }
     return host;
 }

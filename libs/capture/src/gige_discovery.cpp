@@ -26,7 +26,9 @@ constexpr size_t kHeader = 8, kBootstrap = 0xf8;
 constexpr size_t kMacHigh = 0x08, kMacLow = 0x0c, kCurrentIp = 0x24, kManufacturer = 0x48, kModel = 0x68,
                  kSerial = 0xd8, kUserName = 0xe8;
 
-uint16_t be16(const uint8_t* p) { return static_cast<uint16_t>(p[0] << 8 | p[1]); }
+uint16_t be16(const uint8_t* p) {
+    return static_cast<uint16_t>(p[0] << 8 | p[1]);
+}
 
 std::string text(const uint8_t* p, size_t n) {  // a NUL-padded string field
     size_t len = 0;
@@ -48,13 +50,16 @@ struct Socket {
 };
 
 int64_t now_ms() {
-    return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now().time_since_epoch())
+    return std::chrono::duration_cast<std::chrono::milliseconds>(
+               std::chrono::steady_clock::now().time_since_epoch())
         .count();
 }
 
 }  // namespace
 
-std::string GigeDevice::aravis_id() const { return manufacturer + "-" + model + "-" + serial; }
+std::string GigeDevice::aravis_id() const {
+    return manufacturer + "-" + model + "-" + serial;
+}
 
 bool GigeDevice::matches(const std::string& name) const {
     if (name.empty()) return false;
@@ -64,7 +69,8 @@ bool GigeDevice::matches(const std::string& name) const {
 
 std::optional<GigeDevice> parse_discovery_ack(const uint8_t* packet, size_t size) {
     if (packet == nullptr || size < kHeader + kBootstrap) return std::nullopt;
-    if (be16(packet + 2) != kDiscoveryAck || be16(packet) != 0) return std::nullopt;  // answer type, status success
+    if (be16(packet + 2) != kDiscoveryAck || be16(packet) != 0)
+        return std::nullopt;  // answer type, status success
     if (be16(packet + 4) < kBootstrap) return std::nullopt;
     const uint8_t* d = packet + kHeader;
     GigeDevice dev;
@@ -74,8 +80,8 @@ std::optional<GigeDevice> parse_discovery_ack(const uint8_t* packet, size_t size
     if (::inet_ntop(AF_INET, &a, ip, sizeof ip) == nullptr) return std::nullopt;
     dev.address = ip;
     char mac[18];
-    std::snprintf(mac, sizeof mac, "%02x:%02x:%02x:%02x:%02x:%02x", d[kMacHigh + 2], d[kMacHigh + 3], d[kMacLow],
-                  d[kMacLow + 1], d[kMacLow + 2], d[kMacLow + 3]);
+    std::snprintf(mac, sizeof mac, "%02x:%02x:%02x:%02x:%02x:%02x", d[kMacHigh + 2], d[kMacHigh + 3],
+                  d[kMacLow], d[kMacLow + 1], d[kMacLow + 2], d[kMacLow + 3]);
     dev.mac = mac;
     dev.manufacturer = text(d + kManufacturer, 32);
     dev.model = text(d + kModel, 32);
@@ -113,7 +119,8 @@ std::optional<GigeDevice> find_gige_device(const std::string& name, int timeout_
     ::freeifaddrs(list);
     if (sockets.empty()) return std::nullopt;
 
-    const uint8_t cmd[kHeader] = {0x42, 0x11, 0x00, 0x02, 0x00, 0x00, 0xff, 0xff};  // ack required, broadcast ack allowed
+    const uint8_t cmd[kHeader] = {0x42, 0x11, 0x00, 0x02,
+                                  0x00, 0x00, 0xff, 0xff};  // ack required, broadcast ack allowed
     static_assert(kDiscoveryCmd == 0x0002 && kRequestId == 0xffff, "the command bytes above");
     sockaddr_in all{};
     all.sin_family = AF_INET;
@@ -123,7 +130,8 @@ std::optional<GigeDevice> find_gige_device(const std::string& name, int timeout_
         for (const Socket& s : sockets) {
             if (::sendto(s.fd, cmd, sizeof cmd, 0, reinterpret_cast<const sockaddr*>(&all), sizeof all) < 0 &&
                 s.broadcast.sin_family == AF_INET) {
-                ::sendto(s.fd, cmd, sizeof cmd, 0, reinterpret_cast<const sockaddr*>(&s.broadcast), sizeof s.broadcast);
+                ::sendto(s.fd, cmd, sizeof cmd, 0, reinterpret_cast<const sockaddr*>(&s.broadcast),
+                         sizeof s.broadcast);
             }
         }
     };
@@ -144,7 +152,8 @@ std::optional<GigeDevice> find_gige_device(const std::string& name, int timeout_
             ssize_t n;
             while ((n = ::recv(p.fd, buffer, sizeof buffer, 0)) > 0) {
                 if (static_cast<size_t>(n) < kHeader || be16(buffer + 6) != kRequestId) continue;
-                if (auto dev = parse_discovery_ack(buffer, static_cast<size_t>(n)); dev && dev->matches(name)) return dev;
+                if (auto dev = parse_discovery_ack(buffer, static_cast<size_t>(n)); dev && dev->matches(name))
+                    return dev;
             }
         }
     }

@@ -6,10 +6,10 @@
 #include <cstdio>
 #include <fstream>
 
-#include "nirtrack/console/frame_encoder.h"
 #include "nirtrack/common/clock.h"
-#include "nirtrack/dds/message_json.h"
+#include "nirtrack/console/frame_encoder.h"
 #include "nirtrack/console/web_assets.h"
+#include "nirtrack/dds/message_json.h"
 
 namespace nirtrack::console {
 
@@ -28,7 +28,9 @@ struct Sent {
     int64_t sent_ns = 0;
 };
 
-double age_s(int64_t then_ns, int64_t now_ns) { return static_cast<double>(now_ns - then_ns) * 1e-9; }
+double age_s(int64_t then_ns, int64_t now_ns) {
+    return static_cast<double>(now_ns - then_ns) * 1e-9;
+}
 
 uint64_t counter_value(const msg::ServiceStatus& s, std::string_view name) {
     for (const auto& c : s.counters()) {
@@ -81,9 +83,10 @@ struct Console::Impl {
         HttpResponse r = HttpResponse::error(status, why);
         if (status == 401) {
             // RFC 6750: a missing token is a bare challenge, a wrong one says so.
-            r.headers.emplace_back("WWW-Authenticate", why == "wrong token"
-                                                           ? "Bearer realm=\"nirtrack-console\", error=\"invalid_token\""
-                                                           : "Bearer realm=\"nirtrack-console\"");
+            r.headers.emplace_back("WWW-Authenticate",
+                                   why == "wrong token"
+                                       ? "Bearer realm=\"nirtrack-console\", error=\"invalid_token\""
+                                       : "Bearer realm=\"nirtrack-console\"");
         }
         return r;
     }
@@ -94,7 +97,9 @@ struct Console::Impl {
                                             uint64_t ConsoleCounters::*counter) {
         const std::string* auth = request.header("authorization");
         if (!auth) {
-            return refuse(401, std::string(what) + " need 'Authorization: Bearer <token>' (the token is in the console's log)",
+            return refuse(401,
+                          std::string(what) +
+                              " need 'Authorization: Bearer <token>' (the token is in the console's log)",
                           counter);
         }
         constexpr std::string_view kBearer = "Bearer ";
@@ -108,14 +113,18 @@ struct Console::Impl {
     // The checks every command passes: the token, a JSON object body. Fills
     // `body`, or returns the refusal.
     std::optional<HttpResponse> authorize(const HttpRequest& request, Json& body) {
-        if (auto refused = check_token(request, "commands", &ConsoleCounters::commands_unauthorized)) return refused;
+        if (auto refused = check_token(request, "commands", &ConsoleCounters::commands_unauthorized))
+            return refused;
         const std::string* type = request.header("content-type");
         if (!type || type->rfind("application/json", 0) != 0) {
-            return refuse(415, "send the command as Content-Type: application/json", &ConsoleCounters::commands_invalid);
+            return refuse(415, "send the command as Content-Type: application/json",
+                          &ConsoleCounters::commands_invalid);
         }
         body = Json::parse(request.body, nullptr, false);
-        if (body.is_discarded()) return refuse(400, "the body is not JSON", &ConsoleCounters::commands_invalid);
-        if (!body.is_object()) return refuse(400, "the body must be a JSON object", &ConsoleCounters::commands_invalid);
+        if (body.is_discarded())
+            return refuse(400, "the body is not JSON", &ConsoleCounters::commands_invalid);
+        if (!body.is_object())
+            return refuse(400, "the body must be a JSON object", &ConsoleCounters::commands_invalid);
         return std::nullopt;
     }
 
@@ -123,7 +132,8 @@ struct Console::Impl {
     // has seen (the tracker's status reports the last id it applied).
     uint64_t next_command_id() {
         std::lock_guard<std::mutex> lock(mutex);
-        last_command_id = std::max<uint64_t>(last_command_id + 1, static_cast<uint64_t>(realtime_ns() / 1000));
+        last_command_id =
+            std::max<uint64_t>(last_command_id + 1, static_cast<uint64_t>(realtime_ns() / 1000));
         return last_command_id;
     }
 
@@ -147,7 +157,8 @@ void Console::on_image(const msg::Image& image) {
     const double min_interval_ns = impl_->options.image_max_hz > 0 ? 1e9 / impl_->options.image_max_hz : 0;
     {
         std::lock_guard<std::mutex> lock(impl_->mutex);
-        if (impl_->image && static_cast<double>(now - impl_->image_received_ns) < min_interval_ns * 0.9) return;
+        if (impl_->image && static_cast<double>(now - impl_->image_received_ns) < min_interval_ns * 0.9)
+            return;
     }
     auto copy = std::make_shared<const msg::Image>(image);  // the one copy, outside the lock
     std::lock_guard<std::mutex> lock(impl_->mutex);
@@ -173,8 +184,9 @@ void Console::on_status(const msg::ServiceStatus& status) {
     impl_->services[status.instance().to_string()] = {status, now};
     // Keep the table bounded: instances that restarted under new names leave old rows.
     while (impl_->services.size() > kMaxServices) {
-        auto oldest = std::min_element(impl_->services.begin(), impl_->services.end(),
-                                       [](const auto& a, const auto& b) { return a.second.second < b.second.second; });
+        auto oldest =
+            std::min_element(impl_->services.begin(), impl_->services.end(),
+                             [](const auto& a, const auto& b) { return a.second.second < b.second.second; });
         impl_->services.erase(oldest);
     }
 }
@@ -231,7 +243,8 @@ HttpResponse Console::handle(const HttpRequest& request) {
     const bool is_data = request.path == "/api/state" || request.path == "/api/image.jpg";
     if (is_data && !read) return only("GET, HEAD");
     if (is_data && impl_->options.reads_need_token) {
-        if (auto refused = impl_->check_token(request, "state and images", &ConsoleCounters::reads_unauthorized)) {
+        if (auto refused =
+                impl_->check_token(request, "state and images", &ConsoleCounters::reads_unauthorized)) {
             return *refused;
         }
     }
@@ -256,16 +269,23 @@ HttpResponse Console::state_json() {
     std::lock_guard<std::mutex> lock(impl_->mutex);
     const Impl& s = *impl_;
     Json out = Json::object();
-    out["console"] = {{"version", s.options.version},     {"host", s.options.host},
-                      {"now_ns", now},                     {"started_ns", s.started_ns},
-                      {"image_topic", s.options.image_topic}, {"issuer", s.options.issuer},
+    out["console"] = {{"version", s.options.version},
+                      {"host", s.options.host},
+                      {"now_ns", now},
+                      {"started_ns", s.started_ns},
+                      {"image_topic", s.options.image_topic},
+                      {"issuer", s.options.issuer},
                       {"status_stale_s", s.options.status_stale_s}};
     if (s.image) {
         const msg::Image& im = *s.image;
-        out["image"] = {{"seq", im.header().seq()},          {"stamp_ns", im.header().stamp_ns()},
-                        {"camera", im.camera().to_string()}, {"width_px", im.width_px()},
-                        {"height_px", im.height_px()},       {"encoding", im.encoding().to_string()},
-                        {"exposure_us", im.exposure_us()},   {"gain", im.gain()},
+        out["image"] = {{"seq", im.header().seq()},
+                        {"stamp_ns", im.header().stamp_ns()},
+                        {"camera", im.camera().to_string()},
+                        {"width_px", im.width_px()},
+                        {"height_px", im.height_px()},
+                        {"encoding", im.encoding().to_string()},
+                        {"exposure_us", im.exposure_us()},
+                        {"gain", im.gain()},
                         {"age_s", age_s(s.image_received_ns, now)}};
     } else {
         out["image"] = nullptr;
@@ -291,7 +311,8 @@ HttpResponse Console::state_json() {
         j["stale"] = age > s.options.status_stale_s;
         services.push_back(std::move(j));
         if (entry.first.service().to_string() == "nirtrack-track" && age <= s.options.status_stale_s) {
-            if (!tracker || counter_value(entry.first, "commands.last_id") > counter_value(*tracker, "commands.last_id")) {
+            if (!tracker || counter_value(entry.first, "commands.last_id") >
+                                counter_value(*tracker, "commands.last_id")) {
                 tracker = &entry.first;
             }
         }
@@ -342,7 +363,8 @@ HttpResponse Console::image_jpeg() {
     std::shared_ptr<const msg::Image> frame;
     {
         std::lock_guard<std::mutex> lock(impl_->mutex);
-        if (!impl_->image) return HttpResponse::error(503, "no frame from " + impl_->options.image_topic + " yet");
+        if (!impl_->image)
+            return HttpResponse::error(503, "no frame from " + impl_->options.image_topic + " yet");
         const msg::Image& latest = *impl_->image;
         // seq and stamp: a restarted camera counts from 0 again.
         if (!(impl_->jpeg_valid && impl_->jpeg_seq == latest.header().seq() &&
@@ -351,12 +373,15 @@ HttpResponse Console::image_jpeg() {
         }
     }
     if (frame) {
-        Result<std::string> jpeg = encode_jpeg(*frame, impl_->options.image_width_px, impl_->options.jpeg_quality);
+        Result<std::string> jpeg =
+            encode_jpeg(*frame, impl_->options.image_width_px, impl_->options.jpeg_quality);
         std::lock_guard<std::mutex> lock(impl_->mutex);
         if (!jpeg) {
             ++impl_->counters.frames_unusable;
-            impl_->counters.last_frame_error = "frame " + std::to_string(frame->header().seq()) + ": " + jpeg.message();
-            return HttpResponse::error(503, "the latest frame cannot be shown: " + impl_->counters.last_frame_error);
+            impl_->counters.last_frame_error =
+                "frame " + std::to_string(frame->header().seq()) + ": " + jpeg.message();
+            return HttpResponse::error(
+                503, "the latest frame cannot be shown: " + impl_->counters.last_frame_error);
         }
         ++impl_->counters.images_encoded;
         impl_->jpeg = std::move(jpeg).value();
@@ -402,7 +427,8 @@ HttpResponse Console::command(const HttpRequest& request) {
     }
     msg::TrackerCommand c;
     const auto number = [&](const char* key, double& value) -> std::optional<std::string> {
-        if (!body.contains(key) || !body[key].is_number()) return std::string("'") + key + "' (a number) is missing";
+        if (!body.contains(key) || !body[key].is_number())
+            return std::string("'") + key + "' (a number) is missing";
         value = body[key].get<double>();
         if (!std::isfinite(value)) return std::string("'") + key + "' is not finite";
         return std::nullopt;
@@ -420,7 +446,8 @@ HttpResponse Console::command(const HttpRequest& request) {
             }
         }
         if (w == 0) {
-            return refuse(409, "no frame from " + impl_->options.image_topic + " yet: a pixel cannot be checked",
+            return refuse(409,
+                          "no frame from " + impl_->options.image_topic + " yet: a pixel cannot be checked",
                           &ConsoleCounters::commands_invalid);
         }
         if (u < 0 || v < 0 || u >= w || v >= h) {
@@ -432,9 +459,10 @@ HttpResponse Console::command(const HttpRequest& request) {
         c.u_px(u);
         c.v_px(v);
     } else if (kind == "remove" || kind == "confirm") {
-        if (!body.contains("marker_id") || !body["marker_id"].is_number_integer() || body["marker_id"].get<int64_t>() < 0 ||
-            body["marker_id"].get<int64_t>() > 0xffffffffLL) {
-            return refuse(400, "'marker_id' (a marker id, an integer >= 0) is missing", &ConsoleCounters::commands_invalid);
+        if (!body.contains("marker_id") || !body["marker_id"].is_number_integer() ||
+            body["marker_id"].get<int64_t>() < 0 || body["marker_id"].get<int64_t>() > 0xffffffffLL) {
+            return refuse(400, "'marker_id' (a marker id, an integer >= 0) is missing",
+                          &ConsoleCounters::commands_invalid);
         }
         c.kind(kind == "remove" ? msg::TRACKER_REMOVE : msg::TRACKER_CONFIRM);
         c.marker_id(static_cast<uint32_t>(body["marker_id"].get<int64_t>()));
@@ -456,7 +484,8 @@ HttpResponse Console::command(const HttpRequest& request) {
     sent.marker_id = c.marker_id();
     sent.sent_ns = realtime_ns();
     if (Status s = m.sink.tracker(c); !s) {
-        return refuse(503, "the command could not be published: " + s.message(), &ConsoleCounters::commands_failed);
+        return refuse(503, "the command could not be published: " + s.message(),
+                      &ConsoleCounters::commands_failed);
     }
     m.remember(sent);
     HttpResponse r;
@@ -467,7 +496,9 @@ HttpResponse Console::command(const HttpRequest& request) {
 
 HttpResponse Console::camera(const HttpRequest& request) {
     Impl& m = *impl_;
-    const auto invalid = [&](const std::string& why) { return m.refuse(400, why, &ConsoleCounters::commands_invalid); };
+    const auto invalid = [&](const std::string& why) {
+        return m.refuse(400, why, &ConsoleCounters::commands_invalid);
+    };
     Json body;
     if (auto refused = m.authorize(request, body)) return *refused;
     for (const auto& [key, value] : body.items()) {
@@ -475,10 +506,12 @@ HttpResponse Console::camera(const HttpRequest& request) {
             return invalid("unknown field '" + key + "' (camera, exposure_us, gain, auto_exposure)");
         }
     }
-    if (!body.contains("camera") || !body["camera"].is_string()) return invalid("'camera' (a camera name) is missing");
+    if (!body.contains("camera") || !body["camera"].is_string())
+        return invalid("'camera' (a camera name) is missing");
     const std::string name = body["camera"].get<std::string>();
-    if (name.empty() || name.size() > 31 ||
-        !std::all_of(name.begin(), name.end(), [](char ch) { return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-'; })) {
+    if (name.empty() || name.size() > 31 || !std::all_of(name.begin(), name.end(), [](char ch) {
+            return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-';
+        })) {
         return invalid("camera name '" + name.substr(0, 40) + "' is not 1-31 letters, digits, '_' or '-'");
     }
     msg::CameraControl c;
@@ -526,7 +559,8 @@ HttpResponse Console::camera(const HttpRequest& request) {
     c.issuer(m.options.issuer);
     sent.sent_ns = realtime_ns();
     if (Status s = m.sink.camera(c); !s) {
-        return m.refuse(503, "the command could not be published: " + s.message(), &ConsoleCounters::commands_failed);
+        return m.refuse(503, "the command could not be published: " + s.message(),
+                        &ConsoleCounters::commands_failed);
     }
     m.remember(sent);
     HttpResponse r;

@@ -2,7 +2,6 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-
 #include <vector>
 
 namespace nirtrack::console {
@@ -10,10 +9,12 @@ namespace nirtrack::console {
 Result<std::string> encode_jpeg(const msg::Image& image, int max_width_px, int quality) {
     const std::string encoding = image.encoding().to_string();
     const int bytes_per_pixel = encoding == "mono8" ? 1 : encoding == "mono16" ? 2 : 0;
-    if (bytes_per_pixel == 0) return Result<std::string>::error("image encoding '" + encoding + "' is not mono8 or mono16");
+    if (bytes_per_pixel == 0)
+        return Result<std::string>::error("image encoding '" + encoding + "' is not mono8 or mono16");
     const uint64_t w = image.width_px(), h = image.height_px(), step = image.step_bytes();
     if (w == 0 || h == 0 || w > 65535 || h > 65535) {
-        return Result<std::string>::error("image size " + std::to_string(w) + "x" + std::to_string(h) + " is not usable");
+        return Result<std::string>::error("image size " + std::to_string(w) + "x" + std::to_string(h) +
+                                          " is not usable");
     }
     if (step < w * bytes_per_pixel) {
         return Result<std::string>::error("image step " + std::to_string(step) + " is less than a row of " +

@@ -32,7 +32,8 @@ std::optional<std::string> HttpRequest::query(std::string_view key) const {
         std::string name;
         if (!percent_decode(pair.substr(0, eq), name, true) || name != key) continue;
         std::string value;
-        if (eq != std::string_view::npos && !percent_decode(pair.substr(eq + 1), value, true)) return std::nullopt;
+        if (eq != std::string_view::npos && !percent_decode(pair.substr(eq + 1), value, true))
+            return std::nullopt;
         return value;
     }
     return std::nullopt;
@@ -62,8 +63,8 @@ HttpResponse HttpResponse::error(int status, const std::string& message) {
     HttpResponse r;
     r.status = status;
     // Messages may quote request bytes that are not UTF-8: replaced, never an exception.
-    r.body = nlohmann::json{{"error", message}, {"status", status}}.dump(-1, ' ', false,
-                                                                         nlohmann::json::error_handler_t::replace) +
+    r.body = nlohmann::json{{"error", message}, {"status", status}}.dump(
+                 -1, ' ', false, nlohmann::json::error_handler_t::replace) +
              "\n";
     return r;
 }

@@ -3,7 +3,6 @@
 // cpp-httplib (Debian's libcpp-httplib-dev, built as a library there): kept
 // out of http_server.h, so that nothing else includes it.
 #include <httplib.h>
-
 #include <sys/socket.h>
 
 #include <algorithm>
@@ -95,7 +94,7 @@ public:
         std::thread([this, fn = std::move(fn), over] {
             t_over_limit = over;
             try {
-                fn();  // reads, answers and closes the connection
+                fn();                            // reads, answers and closes the connection
             } catch (const std::exception& e) {  // never out of a detached thread (std::terminate)
                 log_error(std::string("console: connection failed: ") + e.what());
             } catch (...) {
@@ -150,7 +149,9 @@ struct HttpServer::Impl {
 };
 
 HttpServer::HttpServer() : impl_(std::make_unique<Impl>()) {}
-HttpServer::~HttpServer() { stop(); }
+HttpServer::~HttpServer() {
+    stop();
+}
 
 void HttpServer::Impl::route(const httplib::Request& in, httplib::Response& out) {
     t_answered = true;
@@ -185,7 +186,9 @@ Status HttpServer::start(const HttpServerOptions& options, HttpHandler handler) 
     Impl& d = *impl_;
     d.options = options;
     d.handler = std::move(handler);
-    d.server.new_task_queue = [&d] { return new ConnectionThreads(d.options.max_connections, d.mutex, d.stats); };
+    d.server.new_task_queue = [&d] {
+        return new ConnectionThreads(d.options.max_connections, d.mutex, d.stats);
+    };
     // A connection over the limit is answered 503 before anything is routed.
     d.server.set_pre_routing_handler([&d](const httplib::Request&, httplib::Response& out) {
         if (!t_over_limit) return httplib::Server::HandlerResponse::Unhandled;
@@ -208,20 +211,22 @@ Status HttpServer::start(const HttpServerOptions& options, HttpHandler handler) 
     // What httplib refuses itself (a request line or header that does not
     // parse, a body over the limit, a timeout while reading): a JSON error
     // with the console's headers, counted as malformed.
-    d.server.set_error_handler(httplib::Server::HandlerWithResponse([&d](const httplib::Request&, httplib::Response& out) {
-        if (t_answered) return httplib::Server::HandlerResponse::Unhandled;  // the console's own answer
-        const int status = out.status;
-        HttpResponse response = HttpResponse::error(status, status == 413   ? "the request body is too large"
-                                                            : status == 414 ? "the request target is too long"
-                                                                            : "the request could not be read");
-        to_response(response, out);
-        {
-            std::lock_guard<std::mutex> lock(d.mutex);
-            ++d.stats.malformed;
-        }
-        d.count_response(status);
-        return httplib::Server::HandlerResponse::Handled;
-    }));
+    d.server.set_error_handler(
+        httplib::Server::HandlerWithResponse([&d](const httplib::Request&, httplib::Response& out) {
+            if (t_answered) return httplib::Server::HandlerResponse::Unhandled;  // the console's own answer
+            const int status = out.status;
+            HttpResponse response =
+                HttpResponse::error(status, status == 413   ? "the request body is too large"
+                                            : status == 414 ? "the request target is too long"
+                                                            : "the request could not be read");
+            to_response(response, out);
+            {
+                std::lock_guard<std::mutex> lock(d.mutex);
+                ++d.stats.malformed;
+            }
+            d.count_response(status);
+            return httplib::Server::HandlerResponse::Handled;
+        }));
     d.server.set_exception_handler([&d](const httplib::Request&, httplib::Response& out, std::exception_ptr) {
         to_response(HttpResponse::error(500, "internal error"), out);
         d.count_response(500);
@@ -249,18 +254,21 @@ Status HttpServer::start(const HttpServerOptions& options, HttpHandler handler) 
         return Status::error("console.bind '" + options.bind + "' is not an IPv4 address");
     }
     errno = 0;
-    const int bound = options.port == 0 ? d.server.bind_to_any_port(options.bind)
-                                        : (d.server.bind_to_port(options.bind, options.port) ? options.port : -1);
+    const int bound = options.port == 0
+                          ? d.server.bind_to_any_port(options.bind)
+                          : (d.server.bind_to_port(options.bind, options.port) ? options.port : -1);
     if (bound < 0) {
         const int e = errno;
-        return Status::error("cannot listen on TCP port " + std::to_string(options.port) + " of " + options.bind +
-                             ": " + (e != 0 ? std::strerror(e) : "in use, or not an address of this host"));
+        return Status::error("cannot listen on TCP port " + std::to_string(options.port) + " of " +
+                             options.bind + ": " +
+                             (e != 0 ? std::strerror(e) : "in use, or not an address of this host"));
     }
     d.port = bound;
     d.running = true;
     d.listener = std::thread([&d] { d.server.listen_after_bind(); });
     // httplib's stop() only stops a server that is already listening: wait for that.
-    for (int i = 0; i < 1000 && !d.server.is_running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    for (int i = 0; i < 1000 && !d.server.is_running(); ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
     return Status::ok();
 }
 
@@ -271,7 +279,9 @@ void HttpServer::stop() {
     if (impl_->listener.joinable()) impl_->listener.join();
 }
 
-int HttpServer::port() const { return impl_->port; }
+int HttpServer::port() const {
+    return impl_->port;
+}
 
 HttpServerStats HttpServer::stats() const {
     std::lock_guard<std::mutex> lock(impl_->mutex);

@@ -2,8 +2,8 @@
 
 #include <algorithm>
 
-#include "nirtrack/depth/cuda_backend.h"
 #include "nirtrack/common/log.h"
+#include "nirtrack/depth/cuda_backend.h"
 
 namespace nirtrack::depth {
 
@@ -31,10 +31,12 @@ DepthEngine::DepthEngine(const MatchParams& p, int threads, const std::string& b
 
 DepthEngine::~DepthEngine() = default;
 
-void DepthEngine::set_noise_model(const PixelNoise& n) { noise_ = n; }
+void DepthEngine::set_noise_model(const PixelNoise& n) {
+    noise_ = n;
+}
 
-std::vector<LensDepth> DepthEngine::estimate(const RawView& raw, const MicroLensGrid& grid, const Vignetting& vig,
-                                             const std::vector<uint8_t>* selected) {
+std::vector<LensDepth> DepthEngine::estimate(const RawView& raw, const MicroLensGrid& grid,
+                                             const Vignetting& vig, const std::vector<uint8_t>* selected) {
     if (p_.noise_auto) {
         // Re-estimated every noise_every frames on the whole frame (a
         // targeted selection holds too few pixels for the fit); kept between.
@@ -46,7 +48,8 @@ std::vector<LensDepth> DepthEngine::estimate(const RawView& raw, const MicroLens
     }
     // The share of the expected noise the cost removes (MatchParams::noise_correction).
     const double share = noise_.valid ? p_.noise_correction : 0.0;
-    prepare_image(raw, grid, vig, image_, selected, p_.presmooth, share * noise_.dn_per_e, share * noise_.floor_dn2);
+    prepare_image(raw, grid, vig, image_, selected, p_.presmooth, share * noise_.dn_per_e,
+                  share * noise_.floor_dn2);
     // The neighbour table depends on the grid only; the selection flags are
     // rewritten in place every frame.
     const bool new_grid = grid.id() != tables_grid_id_;

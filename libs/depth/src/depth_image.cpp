@@ -25,37 +25,46 @@ Result<geometry::PlenopticGeometry> geometry_from_description(const msg::Plenopt
     g.mla_rows = static_cast<int>(d.mla_rows());
     const std::string who = "plenoptic description of '" + d.camera().to_string() + "': ";
     if (!d.odd_rows_shifted_right()) {
-        return R(Status::error(who + "odd_rows_shifted_right is false; number the rows so that odd rows are the shifted ones"));
+        return R(Status::error(
+            who + "odd_rows_shifted_right is false; number the rows so that odd rows are the shifted ones"));
     }
     if (d.lens_types().size() != 3) {
-        return R(Status::error(who + std::to_string(d.lens_types().size()) + " lens types (this service handles 3)"));
+        return R(Status::error(who + std::to_string(d.lens_types().size()) +
+                               " lens types (this service handles 3)"));
     }
     for (const auto& t : d.lens_types()) {
-        if (t.type_index() > 2) return R(Status::error(who + "lens type index " + std::to_string(t.type_index()) + " > 2"));
+        if (t.type_index() > 2)
+            return R(Status::error(who + "lens type index " + std::to_string(t.type_index()) + " > 2"));
         g.lens_focal_mm[t.type_index()] = t.focal_length_mm();
     }
-    for (double v : {g.pixel_size_mm, g.main_lens_focal_mm, g.main_lens_to_mla_mm, g.mla_to_sensor_mm, g.micro_image_pitch_px,
-                     g.micro_image_diameter_px, g.mla_rotation_rad, g.mla_offset_x_px, g.mla_offset_y_px}) {
+    for (double v : {g.pixel_size_mm, g.main_lens_focal_mm, g.main_lens_to_mla_mm, g.mla_to_sensor_mm,
+                     g.micro_image_pitch_px, g.micro_image_diameter_px, g.mla_rotation_rad, g.mla_offset_x_px,
+                     g.mla_offset_y_px}) {
         if (!std::isfinite(v)) return R(Status::error(who + "NaN or infinite geometry"));
     }
     if (const std::string why = g.validate(); !why.empty()) return R(Status::error(who + why));
-    if (d.virtual_width_px() == 0 || d.virtual_height_px() == 0 || !(d.virtual_fx_px() > 0) || !(d.virtual_fy_px() > 0)) {
+    if (d.virtual_width_px() == 0 || d.virtual_height_px() == 0 || !(d.virtual_fx_px() > 0) ||
+        !(d.virtual_fy_px() > 0)) {
         return R(Status::error(who + "virtual image grid must have a size and positive focal lengths"));
     }
     const auto& m = d.metric();
     const std::string kind = m.kind().to_string();
     if (kind != "thin_lens" && kind != "rational" && kind != "none") {
-        return R(Status::error(who + "metric model kind '" + kind + "' (thin_lens, rational, or none: virtual depth only)"));
+        return R(Status::error(who + "metric model kind '" + kind +
+                               "' (thin_lens, rational, or none: virtual depth only)"));
     }
     if (kind == "none") return R(std::move(g));
     for (double v : {m.alpha(), m.beta(), m.gamma(), m.valid_z_min_mm(), m.valid_z_max_mm()}) {
         if (!std::isfinite(v)) return R(Status::error(who + "NaN or infinite metric model"));
     }
-    if (!(m.valid_z_max_mm() > m.valid_z_min_mm())) return R(Status::error(who + "metric model valid range is empty"));
+    if (!(m.valid_z_max_mm() > m.valid_z_min_mm()))
+        return R(Status::error(who + "metric model valid range is empty"));
     return R(std::move(g));
 }
 
-bool has_metric_model(const msg::PlenopticDescription& d) { return d.metric().kind().to_string() != "none"; }
+bool has_metric_model(const msg::PlenopticDescription& d) {
+    return d.metric().kind().to_string() != "none";
+}
 
 double metric_z(const msg::MetricDepthModel& m, double v) {
     if (m.kind().to_string() == "none") return std::numeric_limits<double>::quiet_NaN();
@@ -63,7 +72,8 @@ double metric_z(const msg::MetricDepthModel& m, double v) {
     if (std::abs(den) < 1e-12) return std::numeric_limits<double>::quiet_NaN();
     const double z = (m.alpha() * v + m.beta()) / den;
     const double margin = 0.1 * (m.valid_z_max_mm() - m.valid_z_min_mm());
-    if (!(z >= m.valid_z_min_mm() - margin && z <= m.valid_z_max_mm() + margin)) return std::numeric_limits<double>::quiet_NaN();
+    if (!(z >= m.valid_z_min_mm() - margin && z <= m.valid_z_max_mm() + margin))
+        return std::numeric_limits<double>::quiet_NaN();
     return z;
 }
 
@@ -77,7 +87,8 @@ double metric_v(const msg::MetricDepthModel& m, double z) {
 
 std::string search_range_warning(const msg::PlenopticDescription& d, double v_min, double v_max) {
     if (!has_metric_model(d) || !(d.metric().valid_z_max_mm() > d.metric().valid_z_min_mm())) return {};
-    const double a = metric_v(d.metric(), d.metric().valid_z_min_mm()), b = metric_v(d.metric(), d.metric().valid_z_max_mm());
+    const double a = metric_v(d.metric(), d.metric().valid_z_min_mm()),
+                 b = metric_v(d.metric(), d.metric().valid_z_max_mm());
     if (!std::isfinite(a) || !std::isfinite(b)) return {};
     const double v_far = std::min(a, b), v_near = std::max(a, b);
     std::string why;
@@ -86,13 +97,16 @@ std::string search_range_warning(const msg::PlenopticDescription& d, double v_mi
         std::snprintf(buf, sizeof buf, "%.2f", x);
         return std::string(buf);
     };
-    if (v_far < 1.1 * v_min) why += "match.v_min " + num(v_min) + " is not 10 % below the far end's virtual depth " + num(v_far);
+    if (v_far < 1.1 * v_min)
+        why += "match.v_min " + num(v_min) + " is not 10 % below the far end's virtual depth " + num(v_far);
     if (v_near > v_max / 1.2) {
-        why += std::string(why.empty() ? "" : "; ") + "match.v_max " + num(v_max) + " is not 20 % above the near end's virtual depth " + num(v_near);
+        why += std::string(why.empty() ? "" : "; ") + "match.v_max " + num(v_max) +
+               " is not 20 % above the near end's virtual depth " + num(v_near);
     }
     if (why.empty()) return {};
-    return "virtual depth search range too narrow for the description's range z " + num(d.metric().valid_z_min_mm()) + ".." +
-           num(d.metric().valid_z_max_mm()) + " mm: " + why + " (estimates at that end pile up at the search range's end and are biased)";
+    return "virtual depth search range too narrow for the description's range z " +
+           num(d.metric().valid_z_min_mm()) + ".." + num(d.metric().valid_z_max_mm()) + " mm: " + why +
+           " (estimates at that end pile up at the search range's end and are biased)";
 }
 
 namespace {
@@ -106,7 +120,8 @@ struct VirtualGrid {
     double fx = 1, fy = 1, cx = 0, cy = 0, cell = 1;
 };
 
-VirtualGrid virtual_grid(const geometry::PlenopticGeometry& g, const msg::PlenopticDescription& d, double scale) {
+VirtualGrid virtual_grid(const geometry::PlenopticGeometry& g, const msg::PlenopticDescription& d,
+                         double scale) {
     VirtualGrid v;
     v.w = std::max(1, static_cast<int>(std::lround(d.virtual_width_px() * scale)));
     v.h = std::max(1, static_cast<int>(std::lround(d.virtual_height_px() * scale)));
@@ -139,7 +154,8 @@ void claim_cell(const VirtualGrid& vg, double u, double v, std::vector<float>& d
 }  // namespace
 
 void make_products(const MicroLensGrid& grid, const std::vector<LensDepth>& lenses, const RawView& raw,
-                   const Vignetting& vig, const msg::PlenopticDescription& d, double scale, DepthProducts& out) {
+                   const Vignetting& vig, const msg::PlenopticDescription& d, double scale,
+                   DepthProducts& out) {
     const auto& g = grid.geometry();
     const VirtualGrid vg = virtual_grid(g, d, scale);
     const int w = vg.w, h = vg.h;
@@ -176,21 +192,26 @@ void make_products(const MicroLensGrid& grid, const std::vector<LensDepth>& lens
         Eigen::Vector3d o, dir;
         g.pixel_ray(L.image_center_px, L.i, L.j, o, dir);
         if (std::abs(dir.z()) < 1e-9) continue;
-        const Eigen::Vector3d p = metric ? Eigen::Vector3d(o + dir * ((z - o.z()) / dir.z())) : Eigen::Vector3d(dir / dir.z());
+        const Eigen::Vector3d p =
+            metric ? Eigen::Vector3d(o + dir * ((z - o.z()) / dir.z())) : Eigen::Vector3d(dir / dir.z());
         // Intensity: centre of the micro-image, vignetting removed.
         double sum = 0;
         int cnt = 0;
-        for (int y = static_cast<int>(L.image_center_px.y() - r_in); y <= static_cast<int>(L.image_center_px.y() + r_in); ++y) {
-            for (int x = static_cast<int>(L.image_center_px.x() - r_in); x <= static_cast<int>(L.image_center_px.x() + r_in); ++x) {
+        for (int y = static_cast<int>(L.image_center_px.y() - r_in);
+             y <= static_cast<int>(L.image_center_px.y() + r_in); ++y) {
+            for (int x = static_cast<int>(L.image_center_px.x() - r_in);
+                 x <= static_cast<int>(L.image_center_px.x() + r_in); ++x) {
                 if (x < 0 || y < 0 || x >= raw.width || y >= raw.height) continue;
-                sum += raw.at(x, y) / vig.at(std::hypot(x - L.image_center_px.x(), y - L.image_center_px.y()));
+                sum +=
+                    raw.at(x, y) / vig.at(std::hypot(x - L.image_center_px.x(), y - L.image_center_px.y()));
                 ++cnt;
             }
         }
         const float intensity = cnt ? static_cast<float>(std::clamp(sum / cnt, 0.0, 255.0)) : 0.0f;
         ++out.valid_lenses;
         if (metric) {
-            for (float f : {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()), intensity, ld.confidence}) {
+            for (float f : {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()),
+                            intensity, ld.confidence}) {
                 out.points.data().push_back(f);
             }
         }
@@ -206,8 +227,9 @@ void make_products(const MicroLensGrid& grid, const std::vector<LensDepth>& lens
     out.points.point_count(static_cast<uint32_t>(out.points.data().size() / 5));
 }
 
-void render_total_focus(const MicroLensGrid& grid, const std::vector<LensDepth>& lenses, const PreparedImage& image,
-                        const msg::PlenopticDescription& d, double scale, msg::Image& out) {
+void render_total_focus(const MicroLensGrid& grid, const std::vector<LensDepth>& lenses,
+                        const PreparedImage& image, const msg::PlenopticDescription& d, double scale,
+                        msg::Image& out) {
     const auto& g = grid.geometry();
     const VirtualGrid vg = virtual_grid(g, d, scale);
     const int w = vg.w, h = vg.h;
@@ -224,9 +246,10 @@ void render_total_focus(const MicroLensGrid& grid, const std::vector<LensDepth>&
     // Median virtual depth of the frame: the fallback plane.
     float v_fallback = median_virtual_depth(lenses);
     if (!std::isfinite(v_fallback)) {
-        v_fallback = has_metric_model(d) ? static_cast<float>(0.5 * (g.virtual_depth_of_z(d.metric().valid_z_min_mm()) +
-                                                                      g.virtual_depth_of_z(d.metric().valid_z_max_mm())))
-                                          : 3.0f;
+        v_fallback = has_metric_model(d)
+                         ? static_cast<float>(0.5 * (g.virtual_depth_of_z(d.metric().valid_z_min_mm()) +
+                                                     g.virtual_depth_of_z(d.metric().valid_z_max_mm())))
+                         : 3.0f;
     }
     // Owner lens of every pixel: nearest micro-image-centre ray (depth-independent on this grid).
     std::vector<int> owner(static_cast<size_t>(w) * h, -1);

@@ -35,7 +35,8 @@ LensMap interpolate_lens_values(const MicroLensGrid& grid, const std::vector<flo
         ring[k].fill(-1);
         for (const LensNeighbour& nb : lenses[k].nearby) {
             if (nb.distance_pitches > 1.01) break;
-            const Eigen::Vector2d b = lenses[static_cast<size_t>(nb.index)].image_center_px - lenses[k].image_center_px;
+            const Eigen::Vector2d b =
+                lenses[static_cast<size_t>(nb.index)].image_center_px - lenses[k].image_center_px;
             const double a = std::atan2(b.y(), b.x()) - g.mla_rotation_rad;
             const int s = ((static_cast<int>(std::lround(a / (kPi / 3))) % 6) + 6) % 6;
             ring[k][static_cast<size_t>(s)] = nb.index;
@@ -76,13 +77,15 @@ LensMap interpolate_lens_values(const MicroLensGrid& grid, const std::vector<flo
                     }
                 }
             }
-            map.value[static_cast<size_t>(y) * map.width + x] = wsum > 0 ? static_cast<float>(sum / wsum) : nan;
+            map.value[static_cast<size_t>(y) * map.width + x] =
+                wsum > 0 ? static_cast<float>(sum / wsum) : nan;
         }
     }
     return map;
 }
 
-Status write_colour_map(const std::string& path, const LensMap& map, const std::string& title, double lo, double hi) {
+Status write_colour_map(const std::string& path, const LensMap& map, const std::string& title, double lo,
+                        double hi) {
     if (map.width <= 0 || map.height <= 0) return Status::error(path + ": empty map");
     if (!(lo < hi)) {
         std::vector<float> known;
@@ -108,7 +111,8 @@ Status write_colour_map(const std::string& path, const LensMap& map, const std::
                 unknown.at<uint8_t>(y, x) = 255;
                 grey.at<uint8_t>(y, x) = 0;
             } else {
-                grey.at<uint8_t>(y, x) = static_cast<uint8_t>(std::clamp((v - lo) / (hi - lo) * 255.0 + 0.5, 0.0, 255.0));
+                grey.at<uint8_t>(y, x) =
+                    static_cast<uint8_t>(std::clamp((v - lo) / (hi - lo) * 255.0 + 0.5, 0.0, 255.0));
             }
         }
     }
@@ -124,7 +128,8 @@ Status write_colour_map(const std::string& path, const LensMap& map, const std::
     cv::putText(canvas, title, cv::Point(4, 20), font, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
     const int bar_x = map.width + 12, bar_w = 18, bar_top = top + 6, bar_h = std::max(40, map.height - 12);
     cv::Mat ramp(bar_h, 1, CV_8UC1);
-    for (int r = 0; r < bar_h; ++r) ramp.at<uint8_t>(r, 0) = static_cast<uint8_t>(255 - (255 * r) / std::max(1, bar_h - 1));
+    for (int r = 0; r < bar_h; ++r)
+        ramp.at<uint8_t>(r, 0) = static_cast<uint8_t>(255 - (255 * r) / std::max(1, bar_h - 1));
     cv::Mat ramp_colour;
     cv::applyColorMap(ramp, ramp_colour, cv::COLORMAP_TURBO);
     cv::resize(ramp_colour, ramp_colour, cv::Size(bar_w, bar_h), 0, 0, cv::INTER_NEAREST);
@@ -136,7 +141,8 @@ Status write_colour_map(const std::string& path, const LensMap& map, const std::
         char label[32];
         std::snprintf(label, sizeof label, "%.3g", v);
         cv::line(canvas, cv::Point(bar_x + bar_w, yy), cv::Point(bar_x + bar_w + 4, yy), cv::Scalar(0, 0, 0));
-        cv::putText(canvas, label, cv::Point(bar_x + bar_w + 7, yy + 4), font, 0.4, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+        cv::putText(canvas, label, cv::Point(bar_x + bar_w + 7, yy + 4), font, 0.4, cv::Scalar(0, 0, 0), 1,
+                    cv::LINE_AA);
     }
     try {
         if (!cv::imwrite(path, canvas)) return Status::error(path + ": cannot write the PNG");
@@ -146,8 +152,10 @@ Status write_colour_map(const std::string& path, const LensMap& map, const std::
     return Status::ok();
 }
 
-Status write_lens_csv(const std::string& path, const MicroLensGrid& grid, const std::vector<LensDepth>& depth) {
-    if (depth.size() != grid.lenses().size()) return Status::error(path + ": estimates do not match the grid");
+Status write_lens_csv(const std::string& path, const MicroLensGrid& grid,
+                      const std::vector<LensDepth>& depth) {
+    if (depth.size() != grid.lenses().size())
+        return Status::error(path + ": estimates do not match the grid");
     std::ofstream f(path);
     if (!f) return Status::error(path + ": cannot write");
     f << "i,j,type,x_px,y_px,virtual_depth,confidence,texture_dn,neighbours_used\n";
@@ -157,8 +165,9 @@ Status write_lens_csv(const std::string& path, const MicroLensGrid& grid, const 
         const LensDepth& d = depth[k];
         char v[24] = "";
         if (std::isfinite(d.v)) std::snprintf(v, sizeof v, "%.5f", d.v);
-        std::snprintf(line, sizeof line, "%d,%d,%d,%.3f,%.3f,%s,%.4f,%.3f,%d\n", l.i, l.j, l.type, l.image_center_px.x(),
-                      l.image_center_px.y(), v, d.confidence, d.texture, d.neighbours_used);
+        std::snprintf(line, sizeof line, "%d,%d,%d,%.3f,%.3f,%s,%.4f,%.3f,%d\n", l.i, l.j, l.type,
+                      l.image_center_px.x(), l.image_center_px.y(), v, d.confidence, d.texture,
+                      d.neighbours_used);
         f << line;
     }
     f.close();

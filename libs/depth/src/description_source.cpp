@@ -4,7 +4,8 @@
 
 namespace nirtrack::depth {
 
-Result<DescriptionFile> DescriptionFile::load(const std::string& path, const calibration::RaytrixCameraOptions& optics) {
+Result<DescriptionFile> DescriptionFile::load(const std::string& path,
+                                              const calibration::RaytrixCameraOptions& optics) {
     DescriptionFile f;
     f.path_ = path;
     f.optics_ = optics;

@@ -16,16 +16,16 @@
 #include <tuple>
 #include <variant>
 
+#include "nirtrack/calibration/plenoptic_description_file.h"
+#include "nirtrack/common/pgm.h"
+#include "nirtrack/common/pixels.h"
 #include "nirtrack/depth/depth_engine.h"
-#include "nirtrack/depth/pixel_noise.h"
-#include "nirtrack/record/player.h"
 #include "nirtrack/depth/depth_image.h"
 #include "nirtrack/depth/depth_maps.h"
 #include "nirtrack/depth/description_source.h"
 #include "nirtrack/depth/lens_type_check.h"
-#include "nirtrack/calibration/plenoptic_description_file.h"
-#include "nirtrack/common/pgm.h"
-#include "nirtrack/common/pixels.h"
+#include "nirtrack/depth/pixel_noise.h"
+#include "nirtrack/record/player.h"
 
 namespace nirtrack::depth {
 
@@ -42,8 +42,8 @@ struct RecordedFrame {
 
 // Frame `index` (or, when index < 0, the one stamped `stamp`) of `topic` in a
 // recording, with the last plenoptic/description recorded before it.
-Status read_recorded_frame(const std::string& path, const std::string& topic, long long index, long long stamp,
-                           RecordedFrame& out) {
+Status read_recorded_frame(const std::string& path, const std::string& topic, long long index,
+                           long long stamp, RecordedFrame& out) {
     record::Player player;
     Status s = player.open(path);
     if (!s) return s;
@@ -96,47 +96,53 @@ Status read_recorded_frame(const std::string& path, const std::string& topic, lo
         },
         [&](const record::PlayTime&) { return !found; });
     if (!played) return played.status().with_context(path);
-    if (!error.empty()) return Status::error(path + ": " + topic + " frame " + std::to_string(out.index) + ": " + error);
+    if (!error.empty())
+        return Status::error(path + ": " + topic + " frame " + std::to_string(out.index) + ": " + error);
     if (!found)
-        return Status::error(path + ": " + topic + " has only " + std::to_string(seen) + " frames" +
-                             (index >= 0 ? "; no frame " + std::to_string(index) : "; none stamped " + std::to_string(stamp)));
+        return Status::error(
+            path + ": " + topic + " has only " + std::to_string(seen) + " frames" +
+            (index >= 0 ? "; no frame " + std::to_string(index) : "; none stamped " + std::to_string(stamp)));
     return Status::ok();
 }
 
 void usage(std::FILE* f) {
-    std::fprintf(f,
-                 "usage: nirtrack-depth export --raw FILE --description FILE --out FILE.pcd|FILE.ply\n"
-                 "       nirtrack-depth export --recording FILE.mcap [--frame N | --stamp NS] [--topic T]\n"
-                 "                             [--description FILE] --out FILE.pcd|FILE.ply\n"
-                 "  outputs:   [--total-focus FILE.pgm|.png] [--depth-map FILE.png] [--confidence-map FILE.png]\n"
-                 "             [--lenses FILE.csv] [--map-scale S] [--map-range LO,HI] [--write-description FILE.yaml]\n"
-                 "  cloud:     [--units mm|m] [--ascii] [--min-confidence C]\n"
-                 "  matching:  [--v-min V] [--v-max V] [--backend auto|cpu|cuda] [--threads N] [--noise-model off|description]\n"
-                 "  Raytrix:   [--pixel-size-mm P --main-lens-focal-mm F --main-lens-to-mla-mm D --mla-to-sensor-mm B]\n"
-                 "\n"
-                 "Estimates the depth of one raw plenoptic frame -- a binary PGM (8 or 16 bit; the bench writes one\n"
-                 "as <sim.output_dir>/plenoptic_raw.pgm) or any image OpenCV reads (PNG, TIFF, BMP; colour is\n"
-                 "converted to grey) -- or of frame N (from 0; default 0) or the frame with exposure stamp NS of\n"
-                 "topic T (default plenoptic/raw) of a recording made by nirtrack-record, with the camera\n"
-                 "description recorded before it unless --description is given.\n"
-                 "\n"
-                 "The description is a nirtrack description YAML (keys = IDL PlenopticDescription) or a Raytrix\n"
-                 "RayCalibData XML (told apart by content). A Raytrix file gives the micro-lens grid and the lens\n"
-                 "types' virtual-depth ranges (the search range unless --v-min/--v-max), not the main lens: with\n"
-                 "the four Raytrix options the cloud is metric (thin lens), without them it is in virtual space\n"
-                 "(x, y: raw-image pixels of the micro-image centre; z: virtual depth). Fields of the XML that are\n"
-                 "not used are listed on stderr.\n"
-                 "\n"
-                 "Writes the point cloud (one point per valid micro-lens: x y z, intensity 0..255) as PCD or PLY\n"
-                 "(by the extension; binary unless --ascii); optionally the total-focus image (PGM), the virtual\n"
-                 "depth and confidence maps over the raw image (colour-mapped PNG with a scale bar, at --map-scale\n"
-                 "of the raw size, default 0.5; colour range --map-range or the 2nd..98th percentile) and one CSV\n"
-                 "line per lens; and the description used, as nirtrack YAML (what a Raytrix file was mapped to).\n"
-                 "Units (metric clouds): mm (as on the DDS topics) or m. With --noise-model description and a\n"
-                 "description that gives the sensor's noise (sensor_noise), the matching cost is corrected for it\n"
-                 "at the recorded frame's gain (a raw file: the description's reference gain), as the service does\n"
-                 "with depth.noise.model description; default off, as the service.\n"
-                 "Exit code 0 on success, 1 on a bad input, 2 on usage.\n");
+    std::fprintf(
+        f,
+        "usage: nirtrack-depth export --raw FILE --description FILE --out FILE.pcd|FILE.ply\n"
+        "       nirtrack-depth export --recording FILE.mcap [--frame N | --stamp NS] [--topic T]\n"
+        "                             [--description FILE] --out FILE.pcd|FILE.ply\n"
+        "  outputs:   [--total-focus FILE.pgm|.png] [--depth-map FILE.png] [--confidence-map FILE.png]\n"
+        "             [--lenses FILE.csv] [--map-scale S] [--map-range LO,HI] [--write-description "
+        "FILE.yaml]\n"
+        "  cloud:     [--units mm|m] [--ascii] [--min-confidence C]\n"
+        "  matching:  [--v-min V] [--v-max V] [--backend auto|cpu|cuda] [--threads N] [--noise-model "
+        "off|description]\n"
+        "  Raytrix:   [--pixel-size-mm P --main-lens-focal-mm F --main-lens-to-mla-mm D --mla-to-sensor-mm "
+        "B]\n"
+        "\n"
+        "Estimates the depth of one raw plenoptic frame -- a binary PGM (8 or 16 bit; the bench writes one\n"
+        "as <sim.output_dir>/plenoptic_raw.pgm) or any image OpenCV reads (PNG, TIFF, BMP; colour is\n"
+        "converted to grey) -- or of frame N (from 0; default 0) or the frame with exposure stamp NS of\n"
+        "topic T (default plenoptic/raw) of a recording made by nirtrack-record, with the camera\n"
+        "description recorded before it unless --description is given.\n"
+        "\n"
+        "The description is a nirtrack description YAML (keys = IDL PlenopticDescription) or a Raytrix\n"
+        "RayCalibData XML (told apart by content). A Raytrix file gives the micro-lens grid and the lens\n"
+        "types' virtual-depth ranges (the search range unless --v-min/--v-max), not the main lens: with\n"
+        "the four Raytrix options the cloud is metric (thin lens), without them it is in virtual space\n"
+        "(x, y: raw-image pixels of the micro-image centre; z: virtual depth). Fields of the XML that are\n"
+        "not used are listed on stderr.\n"
+        "\n"
+        "Writes the point cloud (one point per valid micro-lens: x y z, intensity 0..255) as PCD or PLY\n"
+        "(by the extension; binary unless --ascii); optionally the total-focus image (PGM), the virtual\n"
+        "depth and confidence maps over the raw image (colour-mapped PNG with a scale bar, at --map-scale\n"
+        "of the raw size, default 0.5; colour range --map-range or the 2nd..98th percentile) and one CSV\n"
+        "line per lens; and the description used, as nirtrack YAML (what a Raytrix file was mapped to).\n"
+        "Units (metric clouds): mm (as on the DDS topics) or m. With --noise-model description and a\n"
+        "description that gives the sensor's noise (sensor_noise), the matching cost is corrected for it\n"
+        "at the recorded frame's gain (a raw file: the description's reference gain), as the service does\n"
+        "with depth.noise.model description; default off, as the service.\n"
+        "Exit code 0 on success, 1 on a bad input, 2 on usage.\n");
 }
 
 bool ends_with(const std::string& s, const std::string& suffix) {
@@ -146,7 +152,8 @@ bool ends_with(const std::string& s, const std::string& suffix) {
 }  // namespace
 
 int run_export(int argc, char** argv) {
-    std::string raw_path, description_path, out_path, focus_path, units = "mm", backend = "auto", noise_model = "off";
+    std::string raw_path, description_path, out_path, focus_path, units = "mm", backend = "auto",
+                                                                  noise_model = "off";
     std::string recording_path, raw_topic = "plenoptic/raw", frame_text, stamp_text;
     std::string depth_map_path, confidence_map_path, lenses_path, map_range, description_out;
     bool ascii = false;
@@ -191,32 +198,34 @@ int run_export(int argc, char** argv) {
             char* end = nullptr;
             const double x = std::strtod(v.c_str(), &end);
             if (end == v.c_str() || *end != '\0' || !std::isfinite(x)) {
-                std::fprintf(stderr, "nirtrack-depth export: %s: '%s' is not a number\n", a.c_str(), v.c_str());
+                std::fprintf(stderr, "nirtrack-depth export: %s: '%s' is not a number\n", a.c_str(),
+                             v.c_str());
                 return 2;
             }
             if (x < number->lo || x > number->hi) {
-                std::fprintf(stderr, "nirtrack-depth export: %s %s is outside [%g, %g]\n", a.c_str(), v.c_str(), number->lo, number->hi);
+                std::fprintf(stderr, "nirtrack-depth export: %s %s is outside [%g, %g]\n", a.c_str(),
+                             v.c_str(), number->lo, number->hi);
                 return 2;
             }
             *number->target = x;
         } else {
-            std::string* target = a == "--raw"              ? &raw_path
-                                  : a == "--recording"      ? &recording_path
-                                  : a == "--topic"          ? &raw_topic
-                                  : a == "--frame"          ? &frame_text
-                                  : a == "--stamp"          ? &stamp_text
-                                  : a == "--description"    ? &description_path
-                                  : a == "--out"            ? &out_path
-                                  : a == "--total-focus"    ? &focus_path
-                                  : a == "--depth-map"      ? &depth_map_path
-                                  : a == "--confidence-map" ? &confidence_map_path
-                                  : a == "--lenses"         ? &lenses_path
+            std::string* target = a == "--raw"                 ? &raw_path
+                                  : a == "--recording"         ? &recording_path
+                                  : a == "--topic"             ? &raw_topic
+                                  : a == "--frame"             ? &frame_text
+                                  : a == "--stamp"             ? &stamp_text
+                                  : a == "--description"       ? &description_path
+                                  : a == "--out"               ? &out_path
+                                  : a == "--total-focus"       ? &focus_path
+                                  : a == "--depth-map"         ? &depth_map_path
+                                  : a == "--confidence-map"    ? &confidence_map_path
+                                  : a == "--lenses"            ? &lenses_path
                                   : a == "--write-description" ? &description_out
-                                  : a == "--map-range"      ? &map_range
-                                  : a == "--units"          ? &units
-                                  : a == "--backend"        ? &backend
-                                  : a == "--noise-model"    ? &noise_model
-                                                            : nullptr;
+                                  : a == "--map-range"         ? &map_range
+                                  : a == "--units"             ? &units
+                                  : a == "--backend"           ? &backend
+                                  : a == "--noise-model"       ? &noise_model
+                                                               : nullptr;
             if (target) {
                 if (!value(*target)) return 2;
             } else if (a == "--ascii") {
@@ -230,13 +239,15 @@ int run_export(int argc, char** argv) {
     }
     threads = static_cast<int>(threads_d);
     if (noise_model != "off" && noise_model != "description") {
-        std::fprintf(stderr, "nirtrack-depth export: --noise-model takes off or description (not '%s')\n", noise_model.c_str());
+        std::fprintf(stderr, "nirtrack-depth export: --noise-model takes off or description (not '%s')\n",
+                     noise_model.c_str());
         return 2;
     }
     const bool noise_from_desc = noise_model == "description";
     if (recording_path.empty() ? (raw_path.empty() || description_path.empty() || out_path.empty())
                                : (!raw_path.empty() || out_path.empty())) {
-        std::fprintf(stderr, "nirtrack-depth export: give --raw and --description, or --recording; and --out\n");
+        std::fprintf(stderr,
+                     "nirtrack-depth export: give --raw and --description, or --recording; and --out\n");
         usage(stderr);
         return 2;
     }
@@ -245,17 +256,20 @@ int run_export(int argc, char** argv) {
         std::fprintf(stderr, "nirtrack-depth export: --frame and --stamp exclude each other\n");
         return 2;
     }
-    for (auto [text, target, name] : {std::tuple{&frame_text, &frame_index, "--frame"}, std::tuple{&stamp_text, &stamp_ns, "--stamp"}}) {
+    for (auto [text, target, name] :
+         {std::tuple{&frame_text, &frame_index, "--frame"}, std::tuple{&stamp_text, &stamp_ns, "--stamp"}}) {
         if (text->empty()) continue;
         char* end = nullptr;
         *target = std::strtoll(text->c_str(), &end, 10);
         if (end == text->c_str() || *end != '\0' || *target < 0) {
-            std::fprintf(stderr, "nirtrack-depth export: %s: '%s' is not a non-negative integer\n", name, text->c_str());
+            std::fprintf(stderr, "nirtrack-depth export: %s: '%s' is not a non-negative integer\n", name,
+                         text->c_str());
             return 2;
         }
     }
     if (!ends_with(out_path, ".pcd") && !ends_with(out_path, ".ply")) {
-        std::fprintf(stderr, "nirtrack-depth export: --out %s: the extension must be .pcd or .ply\n", out_path.c_str());
+        std::fprintf(stderr, "nirtrack-depth export: --out %s: the extension must be .pcd or .ply\n",
+                     out_path.c_str());
         return 2;
     }
     for (const std::string* png : {&depth_map_path, &confidence_map_path}) {
@@ -271,8 +285,10 @@ int run_export(int argc, char** argv) {
         const bool comma = end && *end == ',';
         char* end2 = nullptr;
         range_hi = comma ? std::strtod(end + 1, &end2) : 0;
-        if (!comma || !end2 || *end2 != '\0' || !std::isfinite(range_lo) || !std::isfinite(range_hi) || !(range_hi > range_lo)) {
-            std::fprintf(stderr, "nirtrack-depth export: --map-range '%s': give LO,HI with LO < HI\n", map_range.c_str());
+        if (!comma || !end2 || *end2 != '\0' || !std::isfinite(range_lo) || !std::isfinite(range_hi) ||
+            !(range_hi > range_lo)) {
+            std::fprintf(stderr, "nirtrack-depth export: --map-range '%s': give LO,HI with LO < HI\n",
+                         map_range.c_str());
             return 2;
         }
     }
@@ -284,11 +300,12 @@ int run_export(int argc, char** argv) {
         std::fprintf(stderr, "nirtrack-depth export: --backend must be auto, cpu or cuda\n");
         return 2;
     }
-    const int optics_given = (optics.pixel_size_mm > 0) + (optics.main_lens_focal_mm > 0) + (optics.main_lens_to_mla_mm > 0) +
-                             (optics.mla_to_sensor_mm > 0);
+    const int optics_given = (optics.pixel_size_mm > 0) + (optics.main_lens_focal_mm > 0) +
+                             (optics.main_lens_to_mla_mm > 0) + (optics.mla_to_sensor_mm > 0);
     if (optics_given != 0 && optics_given != 4) {
-        std::fprintf(stderr, "nirtrack-depth export: give all four of --pixel-size-mm, --main-lens-focal-mm, "
-                             "--main-lens-to-mla-mm and --mla-to-sensor-mm, or none\n");
+        std::fprintf(stderr,
+                     "nirtrack-depth export: give all four of --pixel-size-mm, --main-lens-focal-mm, "
+                     "--main-lens-to-mla-mm and --mla-to-sensor-mm, or none\n");
         return 2;
     }
 
@@ -300,17 +317,23 @@ int run_export(int argc, char** argv) {
         auto f = DescriptionFile::load(description_path, optics);
         if (!f) return std::fprintf(stderr, "nirtrack-depth export: %s\n", f.message().c_str()), 1;
         file = std::move(*f);
-        for (const std::string& u : file->unused()) std::fprintf(stderr, "nirtrack-depth export: %s: %s\n", description_path.c_str(), u.c_str());
+        for (const std::string& u : file->unused())
+            std::fprintf(stderr, "nirtrack-depth export: %s: %s\n", description_path.c_str(), u.c_str());
     }
     if (!recording_path.empty()) {
         RecordedFrame rf;
-        Status s = read_recorded_frame(recording_path, raw_topic, frame_text.empty() && !stamp_text.empty() ? -1 : frame_index,
-                                       stamp_ns, rf);
+        Status s =
+            read_recorded_frame(recording_path, raw_topic,
+                                frame_text.empty() && !stamp_text.empty() ? -1 : frame_index, stamp_ns, rf);
         if (!s) return std::fprintf(stderr, "nirtrack-depth export: %s\n", s.message().c_str()), 1;
         if (description_path.empty()) {
             if (!rf.has_description)
-                return std::fprintf(stderr, "nirtrack-depth export: %s has no plenoptic/description before that frame; "
-                                            "give --description\n", recording_path.c_str()), 1;
+                return std::fprintf(
+                           stderr,
+                           "nirtrack-depth export: %s has no plenoptic/description before that frame; "
+                           "give --description\n",
+                           recording_path.c_str()),
+                       1;
             d = rf.description;
             description_path = recording_path + " (plenoptic/description)";
         }
@@ -322,7 +345,8 @@ int run_export(int argc, char** argv) {
         std::string note;
         raw = read_image_file(raw_path, &note);
         if (!raw) return std::fprintf(stderr, "nirtrack-depth export: %s\n", raw.message().c_str()), 1;
-        if (note != "PGM") std::fprintf(stderr, "nirtrack-depth export: %s: %s\n", raw_path.c_str(), note.c_str());
+        if (note != "PGM")
+            std::fprintf(stderr, "nirtrack-depth export: %s: %s\n", raw_path.c_str(), note.c_str());
     }
     if (file) {
         auto fd = file->for_frame(static_cast<uint32_t>(raw->width), static_cast<uint32_t>(raw->height));
@@ -330,22 +354,28 @@ int run_export(int argc, char** argv) {
         d = std::move(*fd);
     }
     auto g = geometry_from_description(*d);
-    if (!g) return std::fprintf(stderr, "nirtrack-depth export: %s: %s\n", description_path.c_str(), g.message().c_str()), 1;
+    if (!g)
+        return std::fprintf(stderr, "nirtrack-depth export: %s: %s\n", description_path.c_str(),
+                            g.message().c_str()),
+               1;
     if (!description_out.empty()) {
-        if (Status st = calibration::write_plenoptic_description(description_out, *d, "nirtrack-depth export from " + description_path); !st) {
+        if (Status st = calibration::write_plenoptic_description(
+                description_out, *d, "nirtrack-depth export from " + description_path);
+            !st) {
             return std::fprintf(stderr, "nirtrack-depth export: %s\n", st.message().c_str()), 1;
         }
     }
     if (raw->width != g->sensor_width_px || raw->height != g->sensor_height_px) {
-        std::fprintf(stderr, "nirtrack-depth export: %s is %dx%d, the description's sensor is %dx%d\n", raw_path.c_str(),
-                     raw->width, raw->height, g->sensor_width_px, g->sensor_height_px);
+        std::fprintf(stderr, "nirtrack-depth export: %s is %dx%d, the description's sensor is %dx%d\n",
+                     raw_path.c_str(), raw->width, raw->height, g->sensor_width_px, g->sensor_height_px);
         return 1;
     }
     std::vector<uint8_t> mono8;
     RawView view{raw->data.data(), raw->width, raw->height, raw->width};
     if (raw->bytes_per_pixel == 2) {
         mono8.resize(static_cast<size_t>(raw->width) * raw->height);
-        mono16_high_byte(raw->data.data(), raw->width, raw->height, static_cast<uint32_t>(raw->width * 2), mono8.data());
+        mono16_high_byte(raw->data.data(), raw->width, raw->height, static_cast<uint32_t>(raw->width * 2),
+                         mono8.data());
         view.data = mono8.data();
     }
     MatchParams p;
@@ -353,13 +383,16 @@ int run_export(int argc, char** argv) {
     if (v_min > 0) p.v_min = v_min;
     if (v_max > 0) p.v_max = v_max;
     if (!(p.v_max > p.v_min)) {
-        std::fprintf(stderr, "nirtrack-depth export: virtual depth search range [%g, %g] is empty\n", p.v_min, p.v_max);
+        std::fprintf(stderr, "nirtrack-depth export: virtual depth search range [%g, %g] is empty\n", p.v_min,
+                     p.v_max);
         return 2;
     }
     const MicroLensGrid grid(*g, 1.8, p.smooth_pitches);
     if (grid.lenses().empty()) {
-        return std::fprintf(stderr, "nirtrack-depth export: %s: no whole micro-image lies on the %dx%d frame\n",
-                            description_path.c_str(), raw->width, raw->height), 1;
+        return std::fprintf(stderr,
+                            "nirtrack-depth export: %s: no whole micro-image lies on the %dx%d frame\n",
+                            description_path.c_str(), raw->width, raw->height),
+               1;
     }
     const Vignetting vig = estimate_vignetting(view, grid);
     DepthEngine engine(p, threads, backend);
@@ -367,14 +400,18 @@ int run_export(int argc, char** argv) {
     // description's sensor noise at the frame's gain.
     if (noise_from_desc) engine.set_noise_model(noise_from_description(*d, frame_gain, raw->bytes_per_pixel));
     if (engine.noise().valid) {
-        std::fprintf(stderr, "nirtrack-depth export: pixel noise model from the description: variance = %.4g DN + %.3g DN^2%s\n",
-                     engine.noise().dn_per_e, engine.noise().floor_dn2, frame_gain > 0 ? " (the frame's gain)" : " (its reference gain)");
+        std::fprintf(stderr,
+                     "nirtrack-depth export: pixel noise model from the description: variance = %.4g DN + "
+                     "%.3g DN^2%s\n",
+                     engine.noise().dn_per_e, engine.noise().floor_dn2,
+                     frame_gain > 0 ? " (the frame's gain)" : " (its reference gain)");
     }
     const auto t0 = std::chrono::steady_clock::now();
     const auto lenses = engine.estimate(view, grid, vig);
     DepthProducts prod;
     make_products(grid, lenses, view, vig, *d, 0.5, prod);
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     const bool metric = has_metric_model(*d);
 
     {
@@ -405,7 +442,8 @@ int run_export(int argc, char** argv) {
             q.x = static_cast<float>(L.image_center_px.x());
             q.y = static_cast<float>(L.image_center_px.y());
             q.z = lenses[i].v;
-            q.intensity = view.at(static_cast<int>(std::lround(L.image_center_px.x())), static_cast<int>(std::lround(L.image_center_px.y())));
+            q.intensity = view.at(static_cast<int>(std::lround(L.image_center_px.x())),
+                                  static_cast<int>(std::lround(L.image_center_px.y())));
             cloud.push_back(q);
         }
     }
@@ -415,7 +453,8 @@ int run_export(int argc, char** argv) {
     int rc = -1;
     try {
         if (ends_with(out_path, ".pcd")) {
-            rc = ascii ? pcl::io::savePCDFileASCII(out_path, cloud) : pcl::io::savePCDFileBinary(out_path, cloud);
+            rc = ascii ? pcl::io::savePCDFileASCII(out_path, cloud)
+                       : pcl::io::savePCDFileBinary(out_path, cloud);
         } else {
             rc = pcl::io::savePLYFile(out_path, cloud, !ascii);
         }
@@ -441,18 +480,23 @@ int run_export(int argc, char** argv) {
         std::vector<float> v(lenses.size()), c(lenses.size());
         for (size_t i = 0; i < lenses.size(); ++i) {
             v[i] = lenses[i].v;
-            c[i] = std::isfinite(lenses[i].v) ? lenses[i].confidence : std::numeric_limits<float>::quiet_NaN();
+            c[i] =
+                std::isfinite(lenses[i].v) ? lenses[i].confidence : std::numeric_limits<float>::quiet_NaN();
         }
         if (!depth_map_path.empty()) {
             const LensMap m = interpolate_lens_values(grid, v, map_scale);
-            if (Status st = write_colour_map(depth_map_path, m, "virtual depth (grey: none)", range_lo, range_hi); !st) {
+            if (Status st =
+                    write_colour_map(depth_map_path, m, "virtual depth (grey: none)", range_lo, range_hi);
+                !st) {
                 return std::fprintf(stderr, "nirtrack-depth export: %s\n", st.message().c_str()), 1;
             }
             written += ", depth map " + depth_map_path;
         }
         if (!confidence_map_path.empty()) {
             const LensMap m = interpolate_lens_values(grid, c, map_scale);
-            if (Status st = write_colour_map(confidence_map_path, m, "confidence (grey: no estimate)", 0.0, 1.0); !st) {
+            if (Status st =
+                    write_colour_map(confidence_map_path, m, "confidence (grey: no estimate)", 0.0, 1.0);
+                !st) {
                 return std::fprintf(stderr, "nirtrack-depth export: %s\n", st.message().c_str()), 1;
             }
             written += ", confidence map " + confidence_map_path;
@@ -464,9 +508,9 @@ int run_export(int argc, char** argv) {
         }
         written += ", lenses " + lenses_path;
     }
-    std::printf("%s: %zu points (%d of %zu lenses valid, search v %.3g..%.3g, %s, %.0f ms) -> %s\n", raw_path.c_str(),
-                cloud.size(), prod.valid_lenses, grid.lenses().size(), p.v_min, p.v_max, engine.backend().c_str(), ms,
-                written.c_str());
+    std::printf("%s: %zu points (%d of %zu lenses valid, search v %.3g..%.3g, %s, %.0f ms) -> %s\n",
+                raw_path.c_str(), cloud.size(), prod.valid_lenses, grid.lenses().size(), p.v_min, p.v_max,
+                engine.backend().c_str(), ms, written.c_str());
     return 0;
 }
 

@@ -26,9 +26,11 @@ LensTypeSharpness lens_type_sharpness(const RawView& raw, const MicroLensGrid& g
     for (size_t k = 0; k < lenses.size(); ++k) {
         if (only && (k >= only->size() || !(*only)[k])) continue;
         const Lens& L = lenses[k];
-        const int cx = static_cast<int>(std::lround(L.image_center_px.x())), cy = static_cast<int>(std::lround(L.image_center_px.y()));
+        const int cx = static_cast<int>(std::lround(L.image_center_px.x())),
+                  cy = static_cast<int>(std::lround(L.image_center_px.y()));
         const int ri = static_cast<int>(r);
-        if (cx - ri - 3 < 0 || cy - ri - 3 < 0 || cx + ri + 3 >= raw.width || cy + ri + 3 >= raw.height) continue;
+        if (cx - ri - 3 < 0 || cy - ri - 3 < 0 || cx + ri + 3 >= raw.width || cy + ri + 3 >= raw.height)
+            continue;
         double m = 0, q = 0, e = 0;
         int n = 0;
         for (int dy = -ri; dy <= ri; ++dy) {
@@ -53,8 +55,8 @@ LensTypeSharpness lens_type_sharpness(const RawView& raw, const MicroLensGrid& g
     return out;
 }
 
-std::string check_lens_types(const msg::PlenopticDescription& d, const LensTypeSharpness& s, double median_v, bool* consistent,
-                             bool* checked) {
+std::string check_lens_types(const msg::PlenopticDescription& d, const LensTypeSharpness& s, double median_v,
+                             bool* consistent, bool* checked) {
     if (consistent) *consistent = true;
     if (checked) *checked = false;
     char buf[320];
@@ -63,8 +65,8 @@ std::string check_lens_types(const msg::PlenopticDescription& d, const LensTypeS
     for (const auto& t : d.lens_types()) {
         const unsigned p = t.type_index();
         if (p > 2) continue;
-        std::snprintf(buf, sizeof buf, " type %u (v %.3g..%.3g) %.3f over %d;", p, t.virtual_depth_min(), t.virtual_depth_max(),
-                      s.sharpness[p], s.lenses[p]);
+        std::snprintf(buf, sizeof buf, " type %u (v %.3g..%.3g) %.3f over %d;", p, t.virtual_depth_min(),
+                      t.virtual_depth_max(), s.sharpness[p], s.lenses[p]);
         line += buf;
         if (median_v >= t.virtual_depth_min() && median_v <= t.virtual_depth_max()) {
             holder = static_cast<int>(p);
@@ -72,21 +74,26 @@ std::string check_lens_types(const msg::PlenopticDescription& d, const LensTypeS
         }
     }
     if (!std::isfinite(median_v) || holders != 1 || s.lenses[static_cast<size_t>(holder)] == 0) {
-        return line + " nothing to check (median virtual depth " + (std::isfinite(median_v) ? std::to_string(median_v) : "none") +
+        return line + " nothing to check (median virtual depth " +
+               (std::isfinite(median_v) ? std::to_string(median_v) : "none") +
                " is not in exactly one type's range)";
     }
     if (checked) *checked = true;
     const int sharpest = s.sharpest();
-    const bool ok = sharpest == holder || s.sharpness[static_cast<size_t>(sharpest)] <= 1.05 * s.sharpness[static_cast<size_t>(holder)];
+    const bool ok = sharpest == holder || s.sharpness[static_cast<size_t>(sharpest)] <=
+                                              1.05 * s.sharpness[static_cast<size_t>(holder)];
     if (consistent) *consistent = ok;
-    std::snprintf(buf, sizeof buf, " the median virtual depth %.3g lies in type %d's range and type %d is sharpest: %s", median_v,
-                  holder, sharpest,
-                  ok ? "consistent" : "INCONSISTENT -- the description's lens types are probably mapped onto the wrong lenses");
+    std::snprintf(
+        buf, sizeof buf, " the median virtual depth %.3g lies in type %d's range and type %d is sharpest: %s",
+        median_v, holder, sharpest,
+        ok ? "consistent"
+           : "INCONSISTENT -- the description's lens types are probably mapped onto the wrong lenses");
     return line + buf;
 }
 
-std::string check_lens_types(const msg::PlenopticDescription& d, const RawView& raw, const MicroLensGrid& grid,
-                             const std::vector<LensDepth>& depth, bool* consistent) {
+std::string check_lens_types(const msg::PlenopticDescription& d, const RawView& raw,
+                             const MicroLensGrid& grid, const std::vector<LensDepth>& depth,
+                             bool* consistent) {
     return check_lens_types(d, lens_type_sharpness(raw, grid), median_virtual_depth(depth), consistent);
 }
 

@@ -7,7 +7,7 @@ namespace nirtrack::depth {
 
 PixelNoise estimate_pixel_noise(const RawView& raw, const MicroLensGrid& grid, double radius_fraction) {
     PixelNoise out;
-    constexpr int kBin = 8;           // DN per level bin
+    constexpr int kBin = 8;  // DN per level bin
     constexpr size_t kMinPerBin = 200;
     std::vector<std::vector<std::pair<float, float>>> bins(256 / kBin + 1);  // (squared gradient, m^2)
     std::vector<double> level_sum(bins.size(), 0.0);
@@ -16,19 +16,23 @@ PixelNoise estimate_pixel_noise(const RawView& raw, const MicroLensGrid& grid, d
     const auto& all = grid.lenses();
     for (const Lens& l : all) {
         const double cx = l.image_center_px.x(), cy = l.image_center_px.y();
-        const int y0 = std::max(1, static_cast<int>(std::ceil(cy - r))), y1 = std::min(raw.height - 2, static_cast<int>(std::floor(cy + r)));
+        const int y0 = std::max(1, static_cast<int>(std::ceil(cy - r))),
+                  y1 = std::min(raw.height - 2, static_cast<int>(std::floor(cy + r)));
         for (int y = y0; y <= y1; ++y) {
             const double dy = y - cy;
             const double h2 = r2 - dy * dy;
             if (h2 < 0) continue;
             const double h = std::sqrt(h2);
-            const int x0 = std::max(1, static_cast<int>(std::ceil(cx - h))), x1 = std::min(raw.width - 2, static_cast<int>(std::floor(cx + h)));
+            const int x0 = std::max(1, static_cast<int>(std::ceil(cx - h))),
+                      x1 = std::min(raw.width - 2, static_cast<int>(std::floor(cx + h)));
             const uint8_t* a = raw.data + static_cast<size_t>(y - 1) * raw.stride;
             const uint8_t* b = a + raw.stride;
             const uint8_t* c = b + raw.stride;
             for (int x = x0; x <= x1; ++x) {
-                const int m = (a[x - 1] - 2 * a[x] + a[x + 1]) - 2 * (b[x - 1] - 2 * b[x] + b[x + 1]) + (c[x - 1] - 2 * c[x] + c[x + 1]);
-                const int sum9 = a[x - 1] + a[x] + a[x + 1] + b[x - 1] + b[x] + b[x + 1] + c[x - 1] + c[x] + c[x + 1];
+                const int m = (a[x - 1] - 2 * a[x] + a[x + 1]) - 2 * (b[x - 1] - 2 * b[x] + b[x + 1]) +
+                              (c[x - 1] - 2 * c[x] + c[x + 1]);
+                const int sum9 =
+                    a[x - 1] + a[x] + a[x + 1] + b[x - 1] + b[x] + b[x + 1] + c[x - 1] + c[x] + c[x + 1];
                 const int level = sum9 / 9;
                 if (level >= 250) continue;  // saturation clips the noise
                 // Sobel gradient: uncorrelated with m on white noise (odd

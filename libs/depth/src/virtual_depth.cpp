@@ -14,14 +14,16 @@ namespace {
 std::atomic<uint64_t> next_grid_id{0};
 }  // namespace
 
-MicroLensGrid::MicroLensGrid(const geometry::PlenopticGeometry& g, double max_ring_pitches, double filter_pitches)
+MicroLensGrid::MicroLensGrid(const geometry::PlenopticGeometry& g, double max_ring_pitches,
+                             double filter_pitches)
     : g_(g), id_(next_grid_id.fetch_add(1) + 1) {
     const double r = 0.5 * g.micro_image_diameter_px;
     index_.assign(static_cast<size_t>(g.mla_columns) * g.mla_rows, -1);
     for (int j = 0; j < g.mla_rows; ++j) {
         for (int i = 0; i < g.mla_columns; ++i) {
             const Eigen::Vector2d c = g.micro_image_center_px(i, j);
-            if (c.x() - r < 0 || c.y() - r < 0 || c.x() + r > g.sensor_width_px - 1 || c.y() + r > g.sensor_height_px - 1) {
+            if (c.x() - r < 0 || c.y() - r < 0 || c.x() + r > g.sensor_width_px - 1 ||
+                c.y() + r > g.sensor_height_px - 1) {
                 continue;
             }
             Lens l;
@@ -48,7 +50,9 @@ MicroLensGrid::MicroLensGrid(const geometry::PlenopticGeometry& g, double max_ri
                 if (dist <= filter_pitches + 1e-6) l.nearby.push_back({k, b, dist});
             }
         }
-        const auto nearest = [](const LensNeighbour& a, const LensNeighbour& b) { return a.distance_pitches < b.distance_pitches; };
+        const auto nearest = [](const LensNeighbour& a, const LensNeighbour& b) {
+            return a.distance_pitches < b.distance_pitches;
+        };
         std::sort(l.neighbours.begin(), l.neighbours.end(), nearest);
         std::sort(l.nearby.begin(), l.nearby.end(), nearest);
     }
@@ -75,8 +79,10 @@ Vignetting estimate_vignetting(const RawView& raw, const MicroLensGrid& grid) {
     const size_t bins = static_cast<size_t>(std::ceil(r / v.bin_px)) + 1;
     std::vector<double> sum(bins, 0.0), count(bins, 0.0);
     for (const Lens& l : grid.lenses()) {
-        const int x0 = static_cast<int>(std::floor(l.image_center_px.x() - r)), x1 = static_cast<int>(std::ceil(l.image_center_px.x() + r));
-        const int y0 = static_cast<int>(std::floor(l.image_center_px.y() - r)), y1 = static_cast<int>(std::ceil(l.image_center_px.y() + r));
+        const int x0 = static_cast<int>(std::floor(l.image_center_px.x() - r)),
+                  x1 = static_cast<int>(std::ceil(l.image_center_px.x() + r));
+        const int y0 = static_cast<int>(std::floor(l.image_center_px.y() - r)),
+                  y1 = static_cast<int>(std::ceil(l.image_center_px.y() + r));
         for (int y = std::max(0, y0); y <= std::min(raw.height - 1, y1); ++y) {
             for (int x = std::max(0, x0); x <= std::min(raw.width - 1, x1); ++x) {
                 const double d = std::hypot(x - l.image_center_px.x(), y - l.image_center_px.y());
@@ -98,7 +104,8 @@ Vignetting estimate_vignetting(const RawView& raw, const MicroLensGrid& grid) {
         if (count[k] < 8 && k + 1 < bins) mean[k] = mean[k + 1];
     }
     v.gain.resize(bins);
-    for (size_t k = 0; k < bins; ++k) v.gain[k] = static_cast<float>(std::max(0.05, peak > 0 ? mean[k] / peak : 1.0));
+    for (size_t k = 0; k < bins; ++k)
+        v.gain[k] = static_cast<float>(std::max(0.05, peak > 0 ? mean[k] / peak : 1.0));
     return v;
 }
 
@@ -121,7 +128,8 @@ void prepare_image(const RawView& raw, const MicroLensGrid& grid, const Vignetti
         needed.resize(grid.lenses().size(), 0);
         for (size_t k = 0; k < needed.size() && k < matched->size(); ++k) {
             if (!(*matched)[k]) continue;
-            for (const LensNeighbour& nb : grid.lenses()[k].neighbours) needed[static_cast<size_t>(nb.index)] = 1;
+            for (const LensNeighbour& nb : grid.lenses()[k].neighbours)
+                needed[static_cast<size_t>(nb.index)] = 1;
         }
     }
     const std::vector<uint8_t>* lenses = matched ? &needed : nullptr;
@@ -142,7 +150,8 @@ void prepare_image(const RawView& raw, const MicroLensGrid& grid, const Vignetti
     // Gain by squared radius: no square root per tap.
     constexpr double kBin2 = 0.02;
     std::vector<float> gain(static_cast<size_t>(r2 / kBin2) + 2);
-    for (size_t k = 0; k < gain.size(); ++k) gain[k] = vig.at(std::sqrt((static_cast<double>(k) + 0.5) * kBin2));
+    for (size_t k = 0; k < gain.size(); ++k)
+        gain[k] = vig.at(std::sqrt((static_cast<double>(k) + 0.5) * kBin2));
     // Separable [a, 1 - 2a, a] smoothing of the vignetting-corrected pixels
     // I / V inside the disc (weights renormalised at the rim): blur(I / V).
     // Not blur(I V) / blur(V): that V-weighted mean pulls the content of
@@ -157,14 +166,16 @@ void prepare_image(const RawView& raw, const MicroLensGrid& grid, const Vignetti
         if (lenses && !(*lenses)[li]) continue;
         const Lens& l = all[li];
         const double cx = l.image_center_px.x(), cy = l.image_center_px.y();
-        const int y0 = std::max(0, static_cast<int>(std::ceil(cy - r))), y1 = std::min(raw.height - 1, static_cast<int>(std::floor(cy + r)));
+        const int y0 = std::max(0, static_cast<int>(std::ceil(cy - r))),
+                  y1 = std::min(raw.height - 1, static_cast<int>(std::floor(cy + r)));
         for (int y = y0; y <= y1; ++y) {
             const double dy = y - cy;
             const double h2 = r2 - dy * dy;
             if (h2 < 0) continue;
             const double h = std::sqrt(h2);
             float* dst = out.data.data() + static_cast<size_t>(y) * raw.width;
-            const int x0 = std::max(0, static_cast<int>(std::ceil(cx - h))), x1 = std::min(raw.width - 1, static_cast<int>(std::floor(cx + h)));
+            const int x0 = std::max(0, static_cast<int>(std::ceil(cx - h))),
+                      x1 = std::min(raw.width - 1, static_cast<int>(std::floor(cx + h)));
             float* nd = noise ? out.noise.data() + static_cast<size_t>(y) * raw.width : nullptr;
             for (int x = x0; x <= x1; ++x) {
                 float num = 0, den = 0, var = 0;
@@ -188,7 +199,6 @@ void prepare_image(const RawView& raw, const MicroLensGrid& grid, const Vignetti
                 dst[x] = den > 1e-3f ? num / den : 0.0f;
                 if (nd) nd[x] = den > 1e-3f ? var / (den * den) : 0.0f;
             }
-
         }
     }
 }
@@ -203,9 +213,11 @@ MatchTables make_tables(const MicroLensGrid& grid) {
         e.cy = static_cast<float>(lenses[k].image_center_px.y());
         e.first_neighbour = static_cast<int>(t.neighbours.size());
         e.neighbour_count = static_cast<int>(lenses[k].neighbours.size());
-        for (const LensNeighbour& nb : lenses[k].neighbours) e.first_ring_count += nb.distance_pitches < 1.01 ? 1 : 0;
+        for (const LensNeighbour& nb : lenses[k].neighbours)
+            e.first_ring_count += nb.distance_pitches < 1.01 ? 1 : 0;
         for (const LensNeighbour& nb : lenses[k].neighbours) {
-            t.neighbours.push_back({nb.index, static_cast<float>(nb.baseline_px.x()), static_cast<float>(nb.baseline_px.y())});
+            t.neighbours.push_back(
+                {nb.index, static_cast<float>(nb.baseline_px.x()), static_cast<float>(nb.baseline_px.y())});
         }
     }
     return t;
@@ -250,14 +262,15 @@ std::vector<LensDepth> to_lens_depth(const std::vector<kernel::Output>& raw) {
     return out;
 }
 
-std::vector<LensDepth> match_prepared(const PreparedImage& image, const MatchTables& tables, const kernel::Config& c,
-                                      int threads) {
+std::vector<LensDepth> match_prepared(const PreparedImage& image, const MatchTables& tables,
+                                      const kernel::Config& c, int threads) {
     const size_t n = tables.lenses.size();
     std::vector<kernel::Output> raw(n);
     const kernel::Image img = image.view();
     const auto run = [&](size_t a, size_t b) {
         for (size_t k = a; k < b; ++k) {
-            raw[k] = kernel::match_lens(img, tables.lenses.data(), tables.neighbours.data(), c, static_cast<int>(k));
+            raw[k] = kernel::match_lens(img, tables.lenses.data(), tables.neighbours.data(), c,
+                                        static_cast<int>(k));
         }
     };
     threads = std::max(1, threads);
@@ -271,7 +284,8 @@ std::vector<LensDepth> match_prepared(const PreparedImage& image, const MatchTab
         std::vector<std::thread> pool;
         for (int t = 0; t < threads; ++t) {
             pool.emplace_back([&] {
-                for (size_t a = next.fetch_add(kBlock); a < n; a = next.fetch_add(kBlock)) run(a, std::min(n, a + kBlock));
+                for (size_t a = next.fetch_add(kBlock); a < n; a = next.fetch_add(kBlock))
+                    run(a, std::min(n, a + kBlock));
             });
         }
         for (auto& th : pool) th.join();
@@ -293,7 +307,8 @@ double relative_lens_noise(const MicroLensGrid& grid, const std::vector<LensDept
         for (const LensNeighbour& nb : grid.lenses()[k].nearby) {
             if (nb.distance_pitches > 1.01) break;
             const float w = d[static_cast<size_t>(nb.index)].v;
-            if (nb.index > static_cast<int>(k) && std::isfinite(w)) diffs.push_back(2.0f * std::abs(w - d[k].v) / (w + d[k].v));
+            if (nb.index > static_cast<int>(k) && std::isfinite(w))
+                diffs.push_back(2.0f * std::abs(w - d[k].v) / (w + d[k].v));
         }
     }
     if (diffs.size() < 20) return 0.0;
@@ -358,8 +373,8 @@ void filter_virtual_depth(const MicroLensGrid& grid, const MatchParams& p, std::
     if (p.median_filter) median_filter_impl(grid, p, depth);
 }
 
-std::vector<LensDepth> estimate_virtual_depth(const RawView& raw, const MicroLensGrid& grid, const MatchParams& p,
-                                              int threads, const Vignetting* vignetting,
+std::vector<LensDepth> estimate_virtual_depth(const RawView& raw, const MicroLensGrid& grid,
+                                              const MatchParams& p, int threads, const Vignetting* vignetting,
                                               const std::vector<uint8_t>* selected) {
     const Vignetting vig = vignetting ? *vignetting : estimate_vignetting(raw, grid);
     PreparedImage image;
@@ -369,7 +384,8 @@ std::vector<LensDepth> estimate_virtual_depth(const RawView& raw, const MicroLen
         k = n.valid ? n.dn_per_e : 0.0;
         f = n.valid ? n.floor_dn2 : 0.0;
     }
-    prepare_image(raw, grid, vig, image, selected, p.presmooth, p.noise_correction * k, p.noise_correction * f);
+    prepare_image(raw, grid, vig, image, selected, p.presmooth, p.noise_correction * k,
+                  p.noise_correction * f);
     MatchTables tables = make_tables(grid);
     select_lenses(tables, selected);
     std::vector<LensDepth> out = match_prepared(image, tables, kernel_config(grid, p), threads);

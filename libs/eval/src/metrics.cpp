@@ -1,10 +1,9 @@
 #include "nirtrack/eval/metrics.h"
 
-#include <algorithm>
-#include <cmath>
-
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
 
 #include "nirtrack/geometry/rigid_fit.h"
 
@@ -12,9 +11,10 @@ namespace nirtrack::eval {
 
 double student_t95(size_t dof) {
     // One-sided 95 % quantiles of Student's t (standard tables).
-    static const double kTable[] = {0.0,   6.314, 2.920, 2.353, 2.132, 2.015, 1.943, 1.895, 1.860, 1.833, 1.812,
-                                    1.796, 1.782, 1.771, 1.761, 1.753, 1.746, 1.740, 1.734, 1.729, 1.725,
-                                    1.721, 1.717, 1.714, 1.711, 1.708, 1.706, 1.703, 1.701, 1.699, 1.697};
+    static const double kTable[] = {0.0,   6.314, 2.920, 2.353, 2.132, 2.015, 1.943, 1.895,
+                                    1.860, 1.833, 1.812, 1.796, 1.782, 1.771, 1.761, 1.753,
+                                    1.746, 1.740, 1.734, 1.729, 1.725, 1.721, 1.717, 1.714,
+                                    1.711, 1.708, 1.706, 1.703, 1.701, 1.699, 1.697};
     if (dof == 0) return 0.0;
     if (dof <= 30) return kTable[dof];
     if (dof <= 40) return 1.697 + (1.684 - 1.697) * (static_cast<double>(dof) - 30.0) / 10.0;
@@ -46,7 +46,8 @@ ErrorStats error_stats(const std::vector<double>& e) {
 }
 
 const Sample& closest_in_time(const Trajectory& ref, int64_t t) {
-    auto it = std::lower_bound(ref.begin(), ref.end(), t, [](const Sample& s, int64_t v) { return s.t_ns < v; });
+    auto it =
+        std::lower_bound(ref.begin(), ref.end(), t, [](const Sample& s, int64_t v) { return s.t_ns < v; });
     if (it == ref.end()) return ref.back();
     if (it == ref.begin()) return *it;
     const auto prev = it - 1;
@@ -97,9 +98,14 @@ double spread_mm(const std::vector<Eigen::Vector3d>& pts) {
 
 }  // namespace
 
-Result<Alignment> align_to_reference(const Trajectory& measured, const Trajectory& reference, const AlignOptions& o) {
-    if (measured.size() < 3) return Result<Alignment>::error("too few measured samples to align (" + std::to_string(measured.size()) + ")");
-    if (reference.size() < 2) return Result<Alignment>::error("too few reference samples (" + std::to_string(reference.size()) + ")");
+Result<Alignment> align_to_reference(const Trajectory& measured, const Trajectory& reference,
+                                     const AlignOptions& o) {
+    if (measured.size() < 3)
+        return Result<Alignment>::error("too few measured samples to align (" +
+                                        std::to_string(measured.size()) + ")");
+    if (reference.size() < 2)
+        return Result<Alignment>::error("too few reference samples (" + std::to_string(reference.size()) +
+                                        ")");
     std::vector<Eigen::Vector3d> src, dst;
     for (const Sample& s : measured) {
         if (s.t_ns < reference.front().t_ns || s.t_ns > reference.back().t_ns) continue;
@@ -131,15 +137,17 @@ Result<Alignment> align_to_reference(const Trajectory& measured, const Trajector
             mean /= static_cast<double>(dst.size());
             Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
             for (const auto& p : dst) cov += (p - mean) * (p - mean).transpose();
-            const Eigen::Vector3d axis = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvectors().col(2);
+            const Eigen::Vector3d axis =
+                Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvectors().col(2);
             shift -= axis * axis.dot(shift);
         }
         out.reference_T_measured = Eigen::Isometry3d::Identity();
         out.reference_T_measured.translation() = shift;
         out.translation_only = true;
-        out.method = collinear && spread >= o.static_spread_mm
-                         ? (o.keep_along_line ? "translation across the line" : "translation (path along a line)")
-                         : "translation";
+        out.method =
+            collinear && spread >= o.static_spread_mm
+                ? (o.keep_along_line ? "translation across the line" : "translation (path along a line)")
+                : "translation";
     } else {
         const geometry::RigidFit fit = geometry::fit_rigid(src, dst);
         if (!fit.valid) return Result<Alignment>::error("rigid alignment: " + fit.why_invalid);
@@ -196,8 +204,9 @@ double reference_noise_mm(const Trajectory& ref) {
     return std::sqrt(var);
 }
 
-Result<TrajectoryErrors> evaluate(const Trajectory& measured, const Trajectory& reference, const AlignOptions& o,
-                                  int64_t max_gap_ns, const Eigen::Matrix3d& components_R_measured) {
+Result<TrajectoryErrors> evaluate(const Trajectory& measured, const Trajectory& reference,
+                                  const AlignOptions& o, int64_t max_gap_ns,
+                                  const Eigen::Matrix3d& components_R_measured) {
     auto al = align_to_reference(measured, reference, o);
     if (!al) return Result<TrajectoryErrors>(al.status());
     TrajectoryErrors out;
@@ -207,7 +216,8 @@ Result<TrajectoryErrors> evaluate(const Trajectory& measured, const Trajectory& 
     std::vector<double> norm, ex, ey, ez, spatial;
     double sampling_sq = 0.0;
     for (const Sample& s : measured) {
-        if (s.t_ns < reference.front().t_ns - max_gap_ns || s.t_ns > reference.back().t_ns + max_gap_ns) continue;
+        if (s.t_ns < reference.front().t_ns - max_gap_ns || s.t_ns > reference.back().t_ns + max_gap_ns)
+            continue;
         const Sample& r = closest_in_time(reference, s.t_ns);
         if (std::llabs(r.t_ns - s.t_ns) > max_gap_ns) continue;
         {
@@ -228,7 +238,8 @@ Result<TrajectoryErrors> evaluate(const Trajectory& measured, const Trajectory& 
         ez.push_back(std::abs(e.z()));
         spatial.push_back((p - closest_on_path(reference, p)).norm());
     }
-    if (norm.empty()) return Result<TrajectoryErrors>::error("no measured sample within the reference's time span");
+    if (norm.empty())
+        return Result<TrajectoryErrors>::error("no measured sample within the reference's time span");
     out.samples = norm.size();
     out.floor.noise_mm = reference_noise_mm(reference);
     out.floor.sampling_mm = std::sqrt(sampling_sq / static_cast<double>(norm.size()));

@@ -1,10 +1,9 @@
 #include "nirtrack/eval/recording_input.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <variant>
-
-#include <Eigen/Geometry>
 
 #include "nirtrack/geometry/rigid_fit.h"
 #include "nirtrack/record/player.h"
@@ -13,7 +12,9 @@ namespace nirtrack::eval {
 
 namespace {
 
-Eigen::Vector3d vec(const msg::Vector3& v) { return {v.x(), v.y(), v.z()}; }
+Eigen::Vector3d vec(const msg::Vector3& v) {
+    return {v.x(), v.y(), v.z()};
+}
 
 void sort_by_time(Trajectory& t) {
     std::stable_sort(t.begin(), t.end(), [](const Sample& a, const Sample& b) { return a.t_ns < b.t_ns; });
@@ -29,8 +30,8 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
     std::vector<std::string> topics;
     for (const auto& t : player.topics()) {
         if (t.dds_topic == "tracking/markers") have_markers = true;
-        if (t.dds_topic == "tracking/markers" || t.dds_topic == "sim/robot" || t.dds_topic == "sim/optical_tracker" ||
-            t.dds_topic == "system/status")
+        if (t.dds_topic == "tracking/markers" || t.dds_topic == "sim/robot" ||
+            t.dds_topic == "sim/optical_tracker" || t.dds_topic == "system/status")
             topics.push_back(t.dds_topic);
     }
     if (!have_markers) return Result<RecordingData>::error(path + ": no tracking/markers in the recording");
@@ -61,7 +62,8 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
                 if (first_evaluated == 0) first_evaluated = stamp;
                 // The positions' own time: the exposure middle, or where the tracker
                 // predicted them to (track.predict_to_publish).
-                const int64_t own = m->predicted_stamp_ns() != 0 ? static_cast<int64_t>(m->predicted_stamp_ns()) : stamp;
+                const int64_t own =
+                    m->predicted_stamp_ns() != 0 ? static_cast<int64_t>(m->predicted_stamp_ns()) : stamp;
                 Frame f{static_cast<int64_t>(log_time), own, {}, {}};
                 bool all_3d = true, any_tracking = false;
                 for (const auto& mk : m->markers()) {
@@ -79,8 +81,9 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
                         if (measured3d) ++sum.with_3d;
                         if (!measured3d) all_3d = false;
                     }
-                    const bool usable = o.include_predicted ? mk.depth_source() != msg::DEPTH_NONE
-                                                            : measured3d && mk.state() == msg::MARKER_TRACKING;
+                    const bool usable = o.include_predicted
+                                            ? mk.depth_source() != msg::DEPTH_NONE
+                                            : measured3d && mk.state() == msg::MARKER_TRACKING;
                     if (!usable) continue;
                     f.markers[mk.id()] = vec(mk.position_nir_mm());
                     if (mk.base_valid()) {
@@ -113,7 +116,9 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
         },
         [](const record::PlayTime&) { return true; });
     if (!played) return Result<RecordingData>(played.status().with_context(path));
-    if (frames.empty()) return Result<RecordingData>::error(path + ": no marker frame after the first " + std::to_string(o.skip_s) + " s");
+    if (frames.empty())
+        return Result<RecordingData>::error(path + ": no marker frame after the first " +
+                                            std::to_string(o.skip_s) + " s");
     out.duration_s = (last_exposure - first_exposure) / 1e9;
     out.evaluated_s = (last_exposure - first_evaluated) / 1e9;
 
@@ -128,7 +133,8 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
     bool all_base = !pair_nir.empty();
     for (const Frame& f : frames) all_base = all_base && f.markers_base.size() == f.markers.size();
     if (o.frame == "base" && !all_base)
-        return Result<RecordingData>::error(path + ": the tracker did not publish every position in the base frame "
+        return Result<RecordingData>::error(path +
+                                            ": the tracker did not publish every position in the base frame "
                                             "(no world_T_nir calibration?); use --frame nir");
     const bool use_base = o.frame == "base" || (o.frame == "auto" && all_base);
     out.frame = use_base ? "base" : "nir";
@@ -136,8 +142,9 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
         // nir_R_base from the tracker's own pairs (base = world_T_nir * nir, exactly).
         const geometry::RigidFit fit = geometry::fit_rigid(pair_base, pair_nir);
         if (!fit.valid) {
-            return Result<RecordingData>::error(path + ": cannot recover the base frame's rotation from the published positions (" +
-                                                fit.why_invalid + "); use --frame nir");
+            return Result<RecordingData>::error(
+                path + ": cannot recover the base frame's rotation from the published positions (" +
+                fit.why_invalid + "); use --frame nir");
         }
         out.nir_R_measured = fit.pose.linear();
     }

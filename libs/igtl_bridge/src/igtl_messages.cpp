@@ -28,7 +28,8 @@ Encoded packed(typename M::Pointer& m, const char* type, const std::string& devi
     return e;
 }
 
-Encoded transform(const std::string& device, const Eigen::Matrix3d& R, const Eigen::Vector3d& t, int64_t stamp_ns) {
+Encoded transform(const std::string& device, const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                  int64_t stamp_ns) {
     igtl::TransformMessage::Pointer m = igtl::TransformMessage::New();
     m->SetDeviceName(device.c_str());
     igtl::Matrix4x4 T;
@@ -51,7 +52,9 @@ bool measured_3d(const msg::Marker& m) {
 
 }  // namespace
 
-std::string device_name(const std::string& name) { return name.size() > kMaxDeviceName ? name.substr(0, kMaxDeviceName) : name; }
+std::string device_name(const std::string& name) {
+    return name.size() > kMaxDeviceName ? name.substr(0, kMaxDeviceName) : name;
+}
 
 std::string reference_name(const std::string& frame) {
     std::string r = frame;
@@ -73,7 +76,8 @@ std::vector<Encoded> encode_markers(const msg::MarkerArray& a, const BridgeOptio
         const Eigen::Vector3d t(p.x(), p.y(), p.z());
         if (!t.allFinite()) continue;  // never sent: a receiver would move to NaN
         const std::string marker = "Marker" + std::to_string(m.id());
-        out.push_back(transform(device_name(marker + "To" + reference), Eigen::Matrix3d::Identity(), t, stamp));
+        out.push_back(
+            transform(device_name(marker + "To" + reference), Eigen::Matrix3d::Identity(), t, stamp));
         if (!o.points_device.empty()) {
             igtl::PointElement::Pointer e = igtl::PointElement::New();
             e->SetName(marker.c_str());
@@ -107,7 +111,8 @@ std::vector<Encoded> encode_tools(const msg::ToolPoseArray& a, const BridgeOptio
         const Eigen::Vector3d t(tr.x(), tr.y(), tr.z());
         if (!t.allFinite() || !(std::abs(quat.norm() - 1.0) < 1e-3)) continue;
         const std::string parent = tp.pose().parent_frame().to_string();
-        const std::string reference = parent == "nir" || parent.empty() ? o.camera_reference : reference_name(parent);
+        const std::string reference =
+            parent == "nir" || parent.empty() ? o.camera_reference : reference_name(parent);
         std::string tool = tp.tool().to_string();
         if (!tool.empty()) tool[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(tool[0])));
         out.push_back(transform(device_name(tool + "To" + reference), quat.normalized().toRotationMatrix(), t,

@@ -1,7 +1,7 @@
 #include "nirtrack/igtl_bridge/igtl_server.h"
 
-#include <igtlMessageHeader.h>
 #include <arpa/inet.h>
+#include <igtlMessageHeader.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
@@ -40,7 +40,9 @@ struct Server::Impl {
 };
 
 Server::Server() : impl_(std::make_unique<Impl>()) {}
-Server::~Server() { stop(); }
+Server::~Server() {
+    stop();
+}
 
 Status Server::start(const ServerOptions& options) {
     // Plain POSIX sockets (OpenIGTLink's ServerSocket does not set SO_REUSEADDR,
@@ -114,7 +116,8 @@ void Server::accept_loop() {
             if (impl_->clients.size() >= kMaxClients) {
                 ++impl_->stats.dropped;
                 ::close(fd);
-                log_warn("OpenIGTLink: " + std::to_string(kMaxClients) + " receivers connected already; refused one");
+                log_warn("OpenIGTLink: " + std::to_string(kMaxClients) +
+                         " receivers connected already; refused one");
                 continue;
             }
         }
@@ -142,8 +145,8 @@ using SteadyTime = std::chrono::steady_clock::time_point;
 // first byte of a message), -1 closed or failed, -2 stalled: the message had
 // begun (`begun` set: here or by an earlier part) and `stall_timeout` passed
 // since without the rest.
-int read_fully(int fd, char* data, int length, const std::atomic<bool>& go_on, std::optional<SteadyTime>& begun,
-               std::chrono::milliseconds stall_timeout) {
+int read_fully(int fd, char* data, int length, const std::atomic<bool>& go_on,
+               std::optional<SteadyTime>& begun, std::chrono::milliseconds stall_timeout) {
     int done = 0;
     while (done < length) {
         const ssize_t r = ::recv(fd, data + done, static_cast<size_t>(length - done), 0);
@@ -177,14 +180,14 @@ void Server::receive_loop(std::shared_ptr<Client> c) {
     while (c->alive && impl_->running) {
         header->InitPack();
         std::optional<SteadyTime> begun;  // when this message's first byte came
-        const int r = read_fully(c->fd, static_cast<char*>(header->GetPackPointer()), header->GetPackSize(), c->alive,
-                                 begun, stall_timeout);
+        const int r = read_fully(c->fd, static_cast<char*>(header->GetPackPointer()), header->GetPackSize(),
+                                 c->alive, begun, stall_timeout);
         if (r == 0) continue;  // nothing sent
         if (r == -2) {
             stalled();
             break;
         }
-        if (r < 0) break;      // closed
+        if (r < 0) break;  // closed
         // The body size as the header says it (8 bytes, big-endian, at offset 42):
         // the library keeps it in an int, which a hostile 64-bit value would wrap.
         const auto* raw = static_cast<const unsigned char*>(header->GetPackPointer());
@@ -198,8 +201,8 @@ void Server::receive_loop(std::shared_ptr<Client> c) {
             ++(good ? impl_->stats.client_messages : impl_->stats.bad_client_messages);
         }
         if (!good) {
-            log_warn("OpenIGTLink client " + c->peer + ": malformed message header (" + std::to_string(announced) +
-                     "-byte body); closing the connection");
+            log_warn("OpenIGTLink client " + c->peer + ": malformed message header (" +
+                     std::to_string(announced) + "-byte body); closing the connection");
             break;
         }
         // Requests (GET_, STT_, ...) are not served: the markers are streamed to every client.
@@ -207,7 +210,8 @@ void Server::receive_loop(std::shared_ptr<Client> c) {
         std::string body(static_cast<size_t>(body_size), '\0');
         int rb = body.empty() ? 1 : 0;
         while (rb == 0 && c->alive) {
-            rb = read_fully(c->fd, body.data(), static_cast<int>(body.size()), c->alive, begun, stall_timeout);
+            rb =
+                read_fully(c->fd, body.data(), static_cast<int>(body.size()), c->alive, begun, stall_timeout);
         }
         if (rb == -2) {
             stalled();
@@ -228,7 +232,8 @@ void Server::broadcast(const std::vector<std::string>& messages) {
     for (auto& c : clients) {
         if (!c->alive || c->fd < 0) continue;
         // One deadline for all of this broadcast to this receiver.
-        const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(impl_->options.send_timeout_ms);
+        const auto deadline =
+            std::chrono::steady_clock::now() + std::chrono::milliseconds(impl_->options.send_timeout_ms);
         for (const std::string& m : messages) {
             if (!send_all(c->fd, m, deadline)) {
                 c->alive = false;  // reaped by the accept loop
@@ -245,7 +250,8 @@ void Server::broadcast(const std::vector<std::string>& messages) {
 int Server::port() const {
     sockaddr_in address{};
     socklen_t length = sizeof(address);
-    if (impl_->listen_fd < 0 || ::getsockname(impl_->listen_fd, reinterpret_cast<sockaddr*>(&address), &length) != 0) {
+    if (impl_->listen_fd < 0 ||
+        ::getsockname(impl_->listen_fd, reinterpret_cast<sockaddr*>(&address), &length) != 0) {
         return -1;
     }
     return ntohs(address.sin_port);

@@ -29,20 +29,23 @@ Status check_keys(const std::string& file, const YAML::Node& map, const std::str
         if (!known.count(key)) {
             std::string list;
             for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
-            return Status::error(where(file, kv.first) + ": unknown key '" + key + "' in " + what + " (known: " + list + ")");
+            return Status::error(where(file, kv.first) + ": unknown key '" + key + "' in " + what +
+                                 " (known: " + list + ")");
         }
     }
     return Status::ok();
 }
 
 Result<std::string> scalar(const std::string& file, const YAML::Node& n, const std::string& what) {
-    if (!n.IsScalar()) return Result<std::string>::error(where(file, n) + ": " + what + " must be a single value");
+    if (!n.IsScalar())
+        return Result<std::string>::error(where(file, n) + ": " + what + " must be a single value");
     Result<std::string> e = expand_variables(n.as<std::string>());
     if (!e) return Result<std::string>::error(where(file, n) + ": " + what + ": " + e.message());
     return e;
 }
 
-Result<double> number(const std::string& file, const YAML::Node& n, const std::string& what, double lo, double hi) {
+Result<double> number(const std::string& file, const YAML::Node& n, const std::string& what, double lo,
+                      double hi) {
     Result<std::string> s = scalar(file, n, what);
     if (!s) return s.status();
     char* end = nullptr;
@@ -54,7 +57,8 @@ Result<double> number(const std::string& file, const YAML::Node& n, const std::s
     return v;
 }
 
-Result<std::vector<std::string>> string_list(const std::string& file, const YAML::Node& n, const std::string& what) {
+Result<std::vector<std::string>> string_list(const std::string& file, const YAML::Node& n,
+                                             const std::string& what) {
     std::vector<std::string> out;
     if (n.IsScalar()) {
         Result<std::string> s = scalar(file, n, what);
@@ -62,7 +66,8 @@ Result<std::vector<std::string>> string_list(const std::string& file, const YAML
         out.push_back(*s);
         return out;
     }
-    if (!n.IsSequence()) return Result<std::vector<std::string>>::error(where(file, n) + ": " + what + " must be a list");
+    if (!n.IsSequence())
+        return Result<std::vector<std::string>>::error(where(file, n) + ": " + what + " must be a list");
     for (const auto& item : n) {
         Result<std::string> s = scalar(file, item, what + " item");
         if (!s) return s.status();
@@ -82,7 +87,8 @@ Status string_map(const std::string& file, const YAML::Node& n, const std::strin
     return Status::ok();
 }
 
-Status restart_options(const std::string& file, const YAML::Node& n, const std::string& what, RestartOptions& r) {
+Status restart_options(const std::string& file, const YAML::Node& n, const std::string& what,
+                       RestartOptions& r) {
     if (n.IsScalar()) {  // "restart: always" is short for the policy alone
         Result<std::string> p = scalar(file, n, what);
         if (!p) return p.status();
@@ -93,20 +99,23 @@ Status restart_options(const std::string& file, const YAML::Node& n, const std::
         } else if (*p == "never") {
             r.policy = RestartPolicy::kNever;
         } else {
-            return Status::error(where(file, n) + ": " + what + " '" + *p + "' is not always, on-failure or never");
+            return Status::error(where(file, n) + ": " + what + " '" + *p +
+                                 "' is not always, on-failure or never");
         }
         return Status::ok();
     }
     if (!n.IsMap()) return Status::error(where(file, n) + ": " + what + " must be a policy or a map");
-    if (Status s = check_keys(file, n, what, {"policy", "backoff_initial_s", "backoff_max_s", "stable_after_s"}); !s) {
+    if (Status s =
+            check_keys(file, n, what, {"policy", "backoff_initial_s", "backoff_max_s", "stable_after_s"});
+        !s) {
         return s;
     }
     if (n["policy"]) {
         if (Status s = restart_options(file, n["policy"], what + ".policy", r); !s) return s;
     }
-    for (auto [key, target] : {std::pair{"backoff_initial_s", &r.backoff_initial_s},
-                               std::pair{"backoff_max_s", &r.backoff_max_s},
-                               std::pair{"stable_after_s", &r.stable_after_s}}) {
+    for (auto [key, target] :
+         {std::pair{"backoff_initial_s", &r.backoff_initial_s}, std::pair{"backoff_max_s", &r.backoff_max_s},
+          std::pair{"stable_after_s", &r.stable_after_s}}) {
         if (!n[key]) continue;
         Result<double> v = number(file, n[key], what + "." + key, 0.0, 86400.0);
         if (!v) return v.status();
@@ -134,9 +143,12 @@ bool executable(const fs::path& p) {
 
 const char* restart_policy_name(RestartPolicy p) {
     switch (p) {
-        case RestartPolicy::kAlways: return "always";
-        case RestartPolicy::kOnFailure: return "on-failure";
-        case RestartPolicy::kNever: return "never";
+        case RestartPolicy::kAlways:
+            return "always";
+        case RestartPolicy::kOnFailure:
+            return "on-failure";
+        case RestartPolicy::kNever:
+            return "never";
     }
     return "?";
 }
@@ -153,7 +165,9 @@ Result<std::string> expand_variables(const std::string& text) {
         const std::string inner = text.substr(i + 2, close - i - 2);
         const size_t dflt = inner.find(":-");
         const std::string name = inner.substr(0, dflt);
-        if (name.empty() || !std::all_of(name.begin(), name.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; })) {
+        if (name.empty() || !std::all_of(name.begin(), name.end(), [](char c) {
+                return std::isalnum(static_cast<unsigned char>(c)) || c == '_';
+            })) {
             return Result<std::string>::error("'${" + inner + "}' does not name an environment variable");
         }
         const char* value = std::getenv(name.c_str());
@@ -162,8 +176,8 @@ Result<std::string> expand_variables(const std::string& text) {
         } else if (dflt != std::string::npos) {
             out += inner.substr(dflt + 2);
         } else {
-            return Result<std::string>::error("environment variable " + name + " is not set (write ${" + name +
-                                              ":-default} for a default)");
+            return Result<std::string>::error("environment variable " + name + " is not set (write ${" +
+                                              name + ":-default} for a default)");
         }
         i = close;
     }
@@ -218,7 +232,8 @@ Result<Deployment> load_deployment_unchecked(const std::string& file) {
     if (root["domain"]) {
         Result<double> v = number(file, root["domain"], "domain", 0, 232);
         if (!v) return R(v.status());
-        if (*v != std::floor(*v)) return R::error(where(file, root["domain"]) + ": domain must be an integer");
+        if (*v != std::floor(*v))
+            return R::error(where(file, root["domain"]) + ": domain must be an integer");
         d.domain = static_cast<int>(*v);
     }
     d.working_dir = folder;
@@ -252,11 +267,15 @@ Result<Deployment> load_deployment_unchecked(const std::string& file) {
     }
     if (root["requires"]) {
         const YAML::Node list = root["requires"];
-        if (!list.IsSequence()) return R::error(where(file, list) + ": 'requires' is a list of {path, what, setup, roles}");
+        if (!list.IsSequence())
+            return R::error(where(file, list) + ": 'requires' is a list of {path, what, setup, roles}");
         for (const auto& n : list) {
-            if (!n.IsMap()) return R::error(where(file, n) + ": each requirement is a map (path, what, setup, roles)");
-            if (Status s = check_keys(file, n, "a requirement", {"path", "what", "setup", "roles"}); !s) return R(s);
-            if (!n["path"] || !n["setup"]) return R::error(where(file, n) + ": a requirement needs 'path' and 'setup'");
+            if (!n.IsMap())
+                return R::error(where(file, n) + ": each requirement is a map (path, what, setup, roles)");
+            if (Status s = check_keys(file, n, "a requirement", {"path", "what", "setup", "roles"}); !s)
+                return R(s);
+            if (!n["path"] || !n["setup"])
+                return R::error(where(file, n) + ": a requirement needs 'path' and 'setup'");
             Requirement q;
             Result<std::string> path = scalar(file, n["path"], "requires: path");
             if (!path) return R(path.status());
@@ -291,14 +310,17 @@ Result<Deployment> load_deployment_unchecked(const std::string& file) {
         if (!name) return R(name.status());
         e.name = *name;
         const std::string what = "service '" + e.name + "'";
-        if (e.name.empty() || e.name.size() > 60 ||
-            !std::all_of(e.name.begin(), e.name.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_'; })) {
-            return R::error(where(file, n["name"]) + ": " + what + ": a name is 1-60 letters, digits, '-' or '_'");
+        if (e.name.empty() || e.name.size() > 60 || !std::all_of(e.name.begin(), e.name.end(), [](char c) {
+                return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_';
+            })) {
+            return R::error(where(file, n["name"]) + ": " + what +
+                            ": a name is 1-60 letters, digits, '-' or '_'");
         }
-        if (!names.insert(e.name).second) return R::error(where(file, n["name"]) + ": two services named '" + e.name + "'");
+        if (!names.insert(e.name).second)
+            return R::error(where(file, n["name"]) + ": two services named '" + e.name + "'");
         if (Status s = check_keys(file, n, what,
-                                  {"name", "roles", "exec", "args", "nirtrack", "env", "start_after", "start_delay_s",
-                                   "restart"});
+                                  {"name", "roles", "exec", "args", "nirtrack", "env", "start_after",
+                                   "start_delay_s", "restart"});
             !s) {
             return R(s);
         }
@@ -310,7 +332,8 @@ Result<Deployment> load_deployment_unchecked(const std::string& file) {
         if (n["nirtrack"]) {
             Result<std::string> b = scalar(file, n["nirtrack"], what + ": nirtrack");
             if (!b) return R(b.status());
-            if (*b != "true" && *b != "false") return R::error(where(file, n["nirtrack"]) + ": " + what + ": nirtrack is true or false");
+            if (*b != "true" && *b != "false")
+                return R::error(where(file, n["nirtrack"]) + ": " + what + ": nirtrack is true or false");
             e.nirtrack = *b == "true";
         }
         if (n["roles"]) {
@@ -338,7 +361,8 @@ Result<Deployment> load_deployment_unchecked(const std::string& file) {
         }
         e.restart = defaults;
         if (n["restart"]) {
-            if (Status s = restart_options(file, n["restart"], what + ": restart", e.restart); !s) return R(s);
+            if (Status s = restart_options(file, n["restart"], what + ": restart", e.restart); !s)
+                return R(s);
         }
         d.services.push_back(std::move(e));
     }
@@ -347,7 +371,9 @@ Result<Deployment> load_deployment_unchecked(const std::string& file) {
     for (const auto& e : d.services) by_name[e.name] = &e;
     for (const auto& e : d.services) {
         for (const auto& dep : e.start_after) {
-            if (!by_name.count(dep)) return R::error(file + ": service '" + e.name + "' starts after '" + dep + "', which is not in the file");
+            if (!by_name.count(dep))
+                return R::error(file + ": service '" + e.name + "' starts after '" + dep +
+                                "', which is not in the file");
         }
     }
     std::map<std::string, int> mark;  // 1 visiting, 2 done
@@ -362,7 +388,8 @@ Result<Deployment> load_deployment_unchecked(const std::string& file) {
         return true;
     };
     for (const auto& e : d.services) {
-        if (!acyclic(e)) return R::error(file + ": the start_after of service '" + e.name + "' forms a cycle");
+        if (!acyclic(e))
+            return R::error(file + ": the start_after of service '" + e.name + "' forms a cycle");
     }
     return d;
 }
@@ -372,7 +399,8 @@ Result<Deployment> load_deployment_unchecked(const std::string& file) {
 namespace {
 // Whether something with `roles` (none: every role) belongs to host role `role` ("" or "all": every one).
 bool for_role(const std::vector<std::string>& roles, const std::string& role) {
-    return role.empty() || role == "all" || roles.empty() || std::find(roles.begin(), roles.end(), role) != roles.end();
+    return role.empty() || role == "all" || roles.empty() ||
+           std::find(roles.begin(), roles.end(), role) != roles.end();
 }
 }  // namespace
 
@@ -430,12 +458,14 @@ Status resolve_executables(Deployment& d, const std::vector<const ServiceEntry*>
             const std::string dir = rest.substr(0, colon);
             rest = colon == std::string::npos ? std::string() : rest.substr(colon + 1);
             // absolute: the child changes to working_dir before it executes this
-            if (!dir.empty() && executable(fs::path(dir) / e.exec)) e.exec_path = fs::absolute(fs::path(dir) / e.exec).string();
+            if (!dir.empty() && executable(fs::path(dir) / e.exec))
+                e.exec_path = fs::absolute(fs::path(dir) / e.exec).string();
         }
         if (e.exec_path.empty()) {
             std::string list;
             for (const auto& l : looked) list += l + ", ";
-            return Status::error(d.file + ": service '" + e.name + "': '" + e.exec + "' not found in " + list + "PATH");
+            return Status::error(d.file + ": service '" + e.name + "': '" + e.exec + "' not found in " +
+                                 list + "PATH");
         }
     }
     return Status::ok();

@@ -6,8 +6,6 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
@@ -15,6 +13,7 @@
 #include <cstring>
 #include <filesystem>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <thread>
 
 #include "nirtrack/common/clock.h"
@@ -25,7 +24,9 @@ namespace nirtrack::launch {
 
 namespace {
 
-double seconds_since(int64_t mono_ns) { return static_cast<double>(monotonic_ns() - mono_ns) * 1e-9; }
+double seconds_since(int64_t mono_ns) {
+    return static_cast<double>(monotonic_ns() - mono_ns) * 1e-9;
+}
 
 std::string describe_exit(int wait_status) {
     if (WIFEXITED(wait_status)) return "exit " + std::to_string(WEXITSTATUS(wait_status));
@@ -40,12 +41,18 @@ std::string describe_exit(int wait_status) {
 
 const char* process_state_name(ProcessState s) {
     switch (s) {
-        case ProcessState::kWaiting: return "waiting";
-        case ProcessState::kRunning: return "running";
-        case ProcessState::kBackoff: return "restarting";
-        case ProcessState::kExited: return "exited";
-        case ProcessState::kFailed: return "failed";
-        case ProcessState::kStopped: return "stopped";
+        case ProcessState::kWaiting:
+            return "waiting";
+        case ProcessState::kRunning:
+            return "running";
+        case ProcessState::kBackoff:
+            return "restarting";
+        case ProcessState::kExited:
+            return "exited";
+        case ProcessState::kFailed:
+            return "failed";
+        case ProcessState::kStopped:
+            return "stopped";
     }
     return "?";
 }
@@ -70,7 +77,9 @@ Supervisor::Supervisor(const Deployment& deployment, std::vector<const ServiceEn
     }
 }
 
-Supervisor::~Supervisor() { stop(); }
+Supervisor::~Supervisor() {
+    stop();
+}
 
 Status Supervisor::prepare() {
     std::error_code ec;
@@ -158,7 +167,9 @@ bool Supervisor::start(Child& c) {
     c.status.starts += 1;
     c.status.started_ns = realtime_ns();
     c.started_mono_ns = monotonic_ns();
-    events_(e.name + ": started (pid " + std::to_string(pid) + (c.status.starts > 1 ? ", start " + std::to_string(c.status.starts) : std::string()) + "): " + command);
+    events_(e.name + ": started (pid " + std::to_string(pid) +
+            (c.status.starts > 1 ? ", start " + std::to_string(c.status.starts) : std::string()) +
+            "): " + command);
     return true;
 }
 
@@ -198,7 +209,7 @@ void Supervisor::step() {
         if (r == c.status.pid) {
             on_exit(c, ws);
         } else if (r < 0 && errno == ECHILD) {  // reaped elsewhere: gone, status unknown
-            on_exit(c, 0xff00);  // shown as "exit 255"
+            on_exit(c, 0xff00);                 // shown as "exit 255"
         } else {
             c.status.uptime_s = seconds_since(c.started_mono_ns);
         }
@@ -209,7 +220,9 @@ void Supervisor::step() {
         if (c.status.state == ProcessState::kBackoff) {
             c.status.restart_in_s = std::max(0.0, static_cast<double>(c.restart_at_mono_ns - now) * 1e-9);
             if (now >= c.restart_at_mono_ns && !start(c)) {
-                c.restart_at_mono_ns = now + static_cast<int64_t>(backoff_delay_s(c.entry->restart, c.consecutive_failures++) * 1e9);
+                c.restart_at_mono_ns =
+                    now +
+                    static_cast<int64_t>(backoff_delay_s(c.entry->restart, c.consecutive_failures++) * 1e9);
             }
             continue;
         }
@@ -239,7 +252,8 @@ void Supervisor::step() {
         }
         if (ready && !start(c)) {
             c.status.state = ProcessState::kBackoff;
-            c.restart_at_mono_ns = now + static_cast<int64_t>(backoff_delay_s(c.entry->restart, c.consecutive_failures++) * 1e9);
+            c.restart_at_mono_ns =
+                now + static_cast<int64_t>(backoff_delay_s(c.entry->restart, c.consecutive_failures++) * 1e9);
         }
     }
 }
@@ -291,8 +305,8 @@ bool Supervisor::finished() const {
 std::string Supervisor::table() const {
     std::string out;
     char line[512];
-    std::snprintf(line, sizeof line, "%-20s %-10s %8s %6s %10s  %s\n", "SERVICE", "STATE", "PID", "STARTS", "UPTIME_S",
-                  "LAST EXIT");
+    std::snprintf(line, sizeof line, "%-20s %-10s %8s %6s %10s  %s\n", "SERVICE", "STATE", "PID", "STARTS",
+                  "UPTIME_S", "LAST EXIT");
     out += line;
     for (const Child& c : children_) {
         std::string state = process_state_name(c.status.state);
@@ -301,8 +315,8 @@ std::string Supervisor::table() const {
             std::snprintf(in, sizeof in, " %.1fs", c.status.restart_in_s);
             state += in;
         }
-        std::snprintf(line, sizeof line, "%-20s %-10s %8d %6d %10.1f  %s\n", c.status.name.c_str(), state.c_str(),
-                      c.status.pid, c.status.starts, c.status.uptime_s,
+        std::snprintf(line, sizeof line, "%-20s %-10s %8d %6d %10.1f  %s\n", c.status.name.c_str(),
+                      state.c_str(), c.status.pid, c.status.starts, c.status.uptime_s,
                       c.status.last_exit.empty() ? "-" : c.status.last_exit.c_str());
         out += line;
     }

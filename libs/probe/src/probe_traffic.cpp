@@ -1,10 +1,10 @@
 #include "nirtrack/probe/probe_traffic.h"
 
-#include "nirtrack/common/percentile.h"
-
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+
+#include "nirtrack/common/percentile.h"
 
 namespace nirtrack::probe {
 

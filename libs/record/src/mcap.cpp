@@ -1,25 +1,28 @@
 #include "nirtrack/record/mcap.h"
 
 #include <fcntl.h>
+#include <lz4frame.h>
 #include <sys/stat.h>
 #include <sys/uio.h>
 #include <unistd.h>
+#include <zlib.h>
+#include <zstd.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
 
-#include <lz4frame.h>
-#include <zlib.h>
-#include <zstd.h>
-
 namespace nirtrack::record {
 
 namespace {
 
-std::string errno_text() { return std::strerror(errno); }
+std::string errno_text() {
+    return std::strerror(errno);
+}
 
-std::string hex_offset(uint64_t offset) { return "offset " + std::to_string(offset); }
+std::string hex_offset(uint64_t offset) {
+    return "offset " + std::to_string(offset);
+}
 
 // ------------------------------------------------------------ encoding
 
@@ -64,7 +67,9 @@ size_t begin_record(Out& o, Opcode op) {
     o.u64(0);
     return at;
 }
-void end_record(Out& o, size_t length_at) { o.put_u64(length_at, o.size() - length_at - 8); }
+void end_record(Out& o, size_t length_at) {
+    o.put_u64(length_at, o.size() - length_at - 8);
+}
 
 std::string schema_record(const Schema& s) {
     std::string r;
@@ -220,7 +225,8 @@ Result<ChunkBody> decode_chunk(const uint8_t* body, size_t n, bool validate_crc,
     c.compression = in.str();
     const uint8_t* data = nullptr;
     uint64_t size = 0;
-    if (!in.range64(data, size)) return Result<ChunkBody>::error("malformed Chunk record (fields run past its end)");
+    if (!in.range64(data, size))
+        return Result<ChunkBody>::error("malformed Chunk record (fields run past its end)");
     if (uncompressed_size > limits.max_uncompressed_chunk)
         return Result<ChunkBody>::error("chunk declares " + std::to_string(uncompressed_size) +
                                         " uncompressed bytes, over the limit of " +
@@ -228,8 +234,8 @@ Result<ChunkBody> decode_chunk(const uint8_t* body, size_t n, bool validate_crc,
     c.records.resize(uncompressed_size);
     if (c.compression.empty()) {
         if (size != uncompressed_size)
-            return Result<ChunkBody>::error("uncompressed chunk of " + std::to_string(size) + " bytes declares " +
-                                            std::to_string(uncompressed_size));
+            return Result<ChunkBody>::error("uncompressed chunk of " + std::to_string(size) +
+                                            " bytes declares " + std::to_string(uncompressed_size));
         if (size) std::memcpy(c.records.data(), data, size);
     } else if (c.compression == "lz4") {
         LZ4F_dctx* dctx = nullptr;
@@ -253,21 +259,25 @@ Result<ChunkBody> decode_chunk(const uint8_t* body, size_t n, bool validate_crc,
         LZ4F_freeDecompressionContext(dctx);
         if (r != 0 || out_pos != uncompressed_size)
             return Result<ChunkBody>::error("lz4 chunk decompresses to " + std::to_string(out_pos) +
-                                            " bytes (or is cut off), declared " + std::to_string(uncompressed_size));
+                                            " bytes (or is cut off), declared " +
+                                            std::to_string(uncompressed_size));
     } else if (c.compression == "zstd") {
         const size_t r = ZSTD_decompress(c.records.data(), c.records.size(), data, size);
-        if (ZSTD_isError(r)) return Result<ChunkBody>::error(std::string("zstd chunk does not decompress: ") + ZSTD_getErrorName(r));
+        if (ZSTD_isError(r))
+            return Result<ChunkBody>::error(std::string("zstd chunk does not decompress: ") +
+                                            ZSTD_getErrorName(r));
         if (r != uncompressed_size)
-            return Result<ChunkBody>::error("zstd chunk decompresses to " + std::to_string(r) + " bytes, declared " +
-                                            std::to_string(uncompressed_size));
+            return Result<ChunkBody>::error("zstd chunk decompresses to " + std::to_string(r) +
+                                            " bytes, declared " + std::to_string(uncompressed_size));
     } else {
-        return Result<ChunkBody>::error("chunk compression '" + c.compression + "' is not supported (lz4, zstd or none)");
+        return Result<ChunkBody>::error("chunk compression '" + c.compression +
+                                        "' is not supported (lz4, zstd or none)");
     }
     if (validate_crc && crc != 0) {
         const uint32_t actual = crc32_update(0, c.records.data(), c.records.size());
         if (actual != crc)
-            return Result<ChunkBody>::error("chunk CRC mismatch (stored " + std::to_string(crc) + ", computed " +
-                                            std::to_string(actual) + ")");
+            return Result<ChunkBody>::error("chunk CRC mismatch (stored " + std::to_string(crc) +
+                                            ", computed " + std::to_string(actual) + ")");
     }
     return c;
 }
@@ -345,9 +355,11 @@ bool read_head(const ByteSource& src, uint64_t offset, RecordHead& h) {
 
 Status check_magic(const ByteSource& src, uint64_t offset, const char* where) {
     uint8_t m[8];
-    if (!src.read(offset, 8, m)) return Status::error(std::string("file too short for the ") + where + " magic");
+    if (!src.read(offset, 8, m))
+        return Status::error(std::string("file too short for the ") + where + " magic");
     if (std::memcmp(m, kMcapMagic, 8) != 0)
-        return Status::error(std::string("no MCAP magic at the ") + where + " of the file (" + hex_offset(offset) + ")");
+        return Status::error(std::string("no MCAP magic at the ") + where + " of the file (" +
+                             hex_offset(offset) + ")");
     return Status::ok();
 }
 
@@ -356,7 +368,8 @@ Status read_header(const ByteSource& src, std::string& profile, std::string& lib
     if (!read_head(src, 8, h)) return Status::error("file ends before the Header record");
     if (h.opcode != static_cast<uint8_t>(Opcode::kHeader))
         return Status::error("the first record is opcode " + std::to_string(h.opcode) + ", not a Header");
-    if (h.length > (1u << 20) || h.length > src.size() - 17) return Status::error("Header record length is invalid");
+    if (h.length > (1u << 20) || h.length > src.size() - 17)
+        return Status::error("Header record length is invalid");
     std::vector<uint8_t> body(h.length);
     if (!src.read(17, body.size(), body.data())) return Status::error("Header record cut off");
     In in(body.data(), body.size());
@@ -375,18 +388,25 @@ uint32_t crc32_update(uint32_t crc, const void* data, size_t size) {
 
 const char* compression_name(Compression c) {
     switch (c) {
-        case Compression::kNone: return "";
-        case Compression::kLz4: return "lz4";
-        case Compression::kZstd: return "zstd";
+        case Compression::kNone:
+            return "";
+        case Compression::kLz4:
+            return "lz4";
+        case Compression::kZstd:
+            return "zstd";
     }
     return "";
 }
 
 bool parse_compression(std::string_view text, Compression& c) {
-    if (text == "lz4") c = Compression::kLz4;
-    else if (text == "zstd") c = Compression::kZstd;
-    else if (text == "none" || text.empty()) c = Compression::kNone;
-    else return false;
+    if (text == "lz4")
+        c = Compression::kLz4;
+    else if (text == "zstd")
+        c = Compression::kZstd;
+    else if (text == "none" || text.empty())
+        c = Compression::kNone;
+    else
+        return false;
     return true;
 }
 
@@ -450,7 +470,9 @@ struct McapWriter::Impl {
         return Status::ok();
     }
     Status write_string(const std::string& s, bool data_section = true) {
-        struct iovec iov {const_cast<char*>(s.data()), s.size()};
+        struct iovec iov {
+            const_cast<char*>(s.data()), s.size()
+        };
         return write_all(&iov, 1, data_section);
     }
 };
@@ -461,10 +483,18 @@ McapWriter::~McapWriter() {
     if (is_open()) (void)close();
 }
 
-bool McapWriter::is_open() const { return impl_->fd >= 0; }
-uint64_t McapWriter::bytes_written() const { return impl_->offset + impl_->chunk.size(); }
-uint64_t McapWriter::message_count() const { return impl_->stats.message_count; }
-const std::string& McapWriter::path() const { return impl_->path; }
+bool McapWriter::is_open() const {
+    return impl_->fd >= 0;
+}
+uint64_t McapWriter::bytes_written() const {
+    return impl_->offset + impl_->chunk.size();
+}
+uint64_t McapWriter::message_count() const {
+    return impl_->stats.message_count;
+}
+const std::string& McapWriter::path() const {
+    return impl_->path;
+}
 
 Status McapWriter::open(const std::string& path, const McapWriterOptions& options) {
     if (is_open()) return Status::error("writer already has " + impl_->path + " open");
@@ -482,7 +512,8 @@ Status McapWriter::open(const std::string& path, const McapWriterOptions& option
     return impl_->write_string(head);
 }
 
-Result<uint16_t> McapWriter::add_schema(const std::string& name, const std::string& encoding, const std::string& data) {
+Result<uint16_t> McapWriter::add_schema(const std::string& name, const std::string& encoding,
+                                        const std::string& data) {
     if (!is_open()) return Result<uint16_t>::error("add_schema: no file open");
     if (impl_->schemas.size() >= 65535) return Result<uint16_t>::error("too many schemas in one file");
     Schema s{static_cast<uint16_t>(impl_->schemas.size() + 1), name, encoding, data};
@@ -492,12 +523,15 @@ Result<uint16_t> McapWriter::add_schema(const std::string& name, const std::stri
     return s.id;
 }
 
-Result<uint16_t> McapWriter::add_channel(uint16_t schema_id, const std::string& topic, const std::string& message_encoding,
+Result<uint16_t> McapWriter::add_channel(uint16_t schema_id, const std::string& topic,
+                                         const std::string& message_encoding,
                                          const std::map<std::string, std::string>& metadata) {
     if (!is_open()) return Result<uint16_t>::error("add_channel: no file open");
-    if (schema_id > impl_->schemas.size()) return Result<uint16_t>::error("add_channel: unknown schema id " + std::to_string(schema_id));
+    if (schema_id > impl_->schemas.size())
+        return Result<uint16_t>::error("add_channel: unknown schema id " + std::to_string(schema_id));
     if (impl_->channels.size() >= 65535) return Result<uint16_t>::error("too many channels in one file");
-    Channel c{static_cast<uint16_t>(impl_->channels.size() + 1), schema_id, topic, message_encoding, metadata};
+    Channel c{static_cast<uint16_t>(impl_->channels.size() + 1), schema_id, topic, message_encoding,
+              metadata};
     Status st = impl_->write_string(channel_record(c));
     if (!st) return Result<uint16_t>(st);
     impl_->channels.push_back(c);
@@ -539,7 +573,8 @@ Status McapWriter::write(uint16_t channel_id, uint32_t sequence, uint64_t log_ti
     if (m.chunk.size() >= m.options.chunk_size) return flush_chunk();
     // Slow topics (markers, status) would otherwise sit in an open chunk for
     // minutes, and a crash would lose them all.
-    if (m.options.chunk_max_ns > 0 && m.chunk_end - m.chunk_start >= m.options.chunk_max_ns) return flush_chunk();
+    if (m.options.chunk_max_ns > 0 && m.chunk_end - m.chunk_start >= m.options.chunk_max_ns)
+        return flush_chunk();
     return Status::ok();
 }
 
@@ -556,15 +591,18 @@ Status McapWriter::flush_chunk() {
         prefs.frameInfo.blockSizeID = LZ4F_max4MB;
         prefs.compressionLevel = 0;
         m.compressed.resize(LZ4F_compressFrameBound(m.chunk.size(), &prefs));
-        const size_t r = LZ4F_compressFrame(m.compressed.data(), m.compressed.size(), m.chunk.data(), m.chunk.size(), &prefs);
-        if (LZ4F_isError(r)) return Status::error(std::string("lz4 compression failed: ") + LZ4F_getErrorName(r));
+        const size_t r = LZ4F_compressFrame(m.compressed.data(), m.compressed.size(), m.chunk.data(),
+                                            m.chunk.size(), &prefs);
+        if (LZ4F_isError(r))
+            return Status::error(std::string("lz4 compression failed: ") + LZ4F_getErrorName(r));
         payload = m.compressed.data();
         payload_size = r;
     } else if (m.options.compression == Compression::kZstd) {
         m.compressed.resize(ZSTD_compressBound(m.chunk.size()));
-        const size_t r = ZSTD_compress(m.compressed.data(), m.compressed.size(), m.chunk.data(), m.chunk.size(),
-                                       m.options.zstd_level);
-        if (ZSTD_isError(r)) return Status::error(std::string("zstd compression failed: ") + ZSTD_getErrorName(r));
+        const size_t r = ZSTD_compress(m.compressed.data(), m.compressed.size(), m.chunk.data(),
+                                       m.chunk.size(), m.options.zstd_level);
+        if (ZSTD_isError(r))
+            return Status::error(std::string("zstd compression failed: ") + ZSTD_getErrorName(r));
         payload = m.compressed.data();
         payload_size = r;
     }
@@ -612,7 +650,8 @@ Status McapWriter::flush_chunk() {
                            {indexes.data(), indexes.size()}};
     Status s = m.write_all(iov, 3, true);
     if (!s) return s;
-    if (m.options.sync_chunks && ::fdatasync(m.fd) != 0) return Status::error(m.path + ": fdatasync failed: " + errno_text());
+    if (m.options.sync_chunks && ::fdatasync(m.fd) != 0)
+        return Status::error(m.path + ": fdatasync failed: " + errno_text());
     m.chunk_indexes.push_back(std::move(ci));
     ++m.stats.chunk_count;
     m.chunk.clear();
@@ -646,7 +685,8 @@ Status McapWriter::close() {
         auto group = [&](Opcode op, auto&& body) {
             const size_t before = summary.size();
             body();
-            if (summary.size() > before) groups.push_back({op, summary_start + before, summary.size() - before});
+            if (summary.size() > before)
+                groups.push_back({op, summary_start + before, summary.size() - before});
         };
         group(Opcode::kSchema, [&] {
             for (const auto& sc : m.schemas) summary += schema_record(sc);
@@ -725,14 +765,17 @@ Result<Summary> read_summary(const ByteSource& src, const ReadLimits& limits) {
     Summary out;
     out.file_size = src.size();
     constexpr uint64_t kFooterRecord = 1 + 8 + 20;
-    if (src.size() < 8 + 9 + kFooterRecord + 8) return Result<Summary>::error("file too short to be an indexed MCAP file");
+    if (src.size() < 8 + 9 + kFooterRecord + 8)
+        return Result<Summary>::error("file too short to be an indexed MCAP file");
     Status s = check_magic(src, 0, "start");
     if (!s) return Result<Summary>(s);
     uint64_t header_end = 0;
     s = read_header(src, out.profile, out.library, header_end);
     if (!s) return Result<Summary>(s);
     s = check_magic(src, src.size() - 8, "end");
-    if (!s) return Result<Summary>(s.with_context("the file is cut off or was never closed (try: nirtrack-record recover)"));
+    if (!s)
+        return Result<Summary>(
+            s.with_context("the file is cut off or was never closed (try: nirtrack-record recover)"));
     const uint64_t footer_at = src.size() - 8 - kFooterRecord;
     uint8_t f[kFooterRecord];
     if (!src.read(footer_at, kFooterRecord, f)) return Result<Summary>::error("cannot read the footer");
@@ -745,71 +788,77 @@ Result<Summary> read_summary(const ByteSource& src, const ReadLimits& limits) {
     if (op != static_cast<uint8_t>(Opcode::kFooter) || len != 20)
         return Result<Summary>::error("no Footer record before the closing magic");
     if (summary_start == 0)
-        return Result<Summary>::error("the file has no summary section (read it linearly or run: nirtrack-record recover)");
+        return Result<Summary>::error(
+            "the file has no summary section (read it linearly or run: nirtrack-record recover)");
     if (summary_start < header_end || summary_start > footer_at)
-        return Result<Summary>::error("footer points to a summary at " + hex_offset(summary_start) + ", outside the file");
+        return Result<Summary>::error("footer points to a summary at " + hex_offset(summary_start) +
+                                      ", outside the file");
     const uint64_t summary_len = footer_at - summary_start;
     if (summary_len > limits.max_record_bytes) return Result<Summary>::error("summary section too large");
     std::vector<uint8_t> buf(summary_len + 1 + 8 + 16);
-    if (!src.read(summary_start, buf.size(), buf.data())) return Result<Summary>::error("cannot read the summary section");
+    if (!src.read(summary_start, buf.size(), buf.data()))
+        return Result<Summary>::error("cannot read the summary section");
     if (summary_crc != 0) {
         const uint32_t actual = crc32_update(0, buf.data(), buf.size());
         if (actual != summary_crc)
-            return Result<Summary>::error("summary CRC mismatch (stored " + std::to_string(summary_crc) + ", computed " +
-                                          std::to_string(actual) + ")");
+            return Result<Summary>::error("summary CRC mismatch (stored " + std::to_string(summary_crc) +
+                                          ", computed " + std::to_string(actual) + ")");
     }
-    s = for_each_record(buf.data(), summary_len, [&](uint8_t opcode, const uint8_t* body, size_t n) -> Status {
-        In in(body, n);
-        switch (static_cast<Opcode>(opcode)) {
-            case Opcode::kSchema: {
-                auto sc = parse_schema(in);
-                if (!sc) return sc.status();
-                out.schemas[sc->id] = std::move(sc.value());
-                break;
-            }
-            case Opcode::kChannel: {
-                auto c = parse_channel(in);
-                if (!c) return c.status();
-                out.channels[c->id] = std::move(c.value());
-                break;
-            }
-            case Opcode::kChunkIndex: {
-                ChunkIndex ci;
-                ci.message_start_time = in.u64();
-                ci.message_end_time = in.u64();
-                ci.chunk_start_offset = in.u64();
-                ci.chunk_length = in.u64();
-                ci.message_index_offsets = in.u16_u64_map();
-                ci.message_index_length = in.u64();
-                ci.compression = in.str();
-                ci.compressed_size = in.u64();
-                ci.uncompressed_size = in.u64();
-                if (!in.ok()) return Status::error("malformed ChunkIndex record");
-                if (ci.chunk_start_offset > src.size() || ci.chunk_length > src.size() - ci.chunk_start_offset)
-                    return Status::error("ChunkIndex points outside the file (" + hex_offset(ci.chunk_start_offset) + ")");
-                out.chunks.push_back(std::move(ci));
-                break;
-            }
-            case Opcode::kStatistics: {
-                Statistics st;
-                st.message_count = in.u64();
-                st.schema_count = in.u16();
-                st.channel_count = in.u32();
-                st.attachment_count = in.u32();
-                st.metadata_count = in.u32();
-                st.chunk_count = in.u32();
-                st.message_start_time = in.u64();
-                st.message_end_time = in.u64();
-                st.channel_message_counts = in.u16_u64_map();
-                if (!in.ok()) return Status::error("malformed Statistics record");
-                out.statistics = std::move(st);
-                break;
-            }
-            default:
-                break;  // summary offsets, attachment/metadata indexes: not needed
-        }
-        return Status::ok();
-    });
+    s = for_each_record(buf.data(), summary_len,
+                        [&](uint8_t opcode, const uint8_t* body, size_t n) -> Status {
+                            In in(body, n);
+                            switch (static_cast<Opcode>(opcode)) {
+                                case Opcode::kSchema: {
+                                    auto sc = parse_schema(in);
+                                    if (!sc) return sc.status();
+                                    out.schemas[sc->id] = std::move(sc.value());
+                                    break;
+                                }
+                                case Opcode::kChannel: {
+                                    auto c = parse_channel(in);
+                                    if (!c) return c.status();
+                                    out.channels[c->id] = std::move(c.value());
+                                    break;
+                                }
+                                case Opcode::kChunkIndex: {
+                                    ChunkIndex ci;
+                                    ci.message_start_time = in.u64();
+                                    ci.message_end_time = in.u64();
+                                    ci.chunk_start_offset = in.u64();
+                                    ci.chunk_length = in.u64();
+                                    ci.message_index_offsets = in.u16_u64_map();
+                                    ci.message_index_length = in.u64();
+                                    ci.compression = in.str();
+                                    ci.compressed_size = in.u64();
+                                    ci.uncompressed_size = in.u64();
+                                    if (!in.ok()) return Status::error("malformed ChunkIndex record");
+                                    if (ci.chunk_start_offset > src.size() ||
+                                        ci.chunk_length > src.size() - ci.chunk_start_offset)
+                                        return Status::error("ChunkIndex points outside the file (" +
+                                                             hex_offset(ci.chunk_start_offset) + ")");
+                                    out.chunks.push_back(std::move(ci));
+                                    break;
+                                }
+                                case Opcode::kStatistics: {
+                                    Statistics st;
+                                    st.message_count = in.u64();
+                                    st.schema_count = in.u16();
+                                    st.channel_count = in.u32();
+                                    st.attachment_count = in.u32();
+                                    st.metadata_count = in.u32();
+                                    st.chunk_count = in.u32();
+                                    st.message_start_time = in.u64();
+                                    st.message_end_time = in.u64();
+                                    st.channel_message_counts = in.u16_u64_map();
+                                    if (!in.ok()) return Status::error("malformed Statistics record");
+                                    out.statistics = std::move(st);
+                                    break;
+                                }
+                                default:
+                                    break;  // summary offsets, attachment/metadata indexes: not needed
+                            }
+                            return Status::ok();
+                        });
     if (!s) return Result<Summary>(s.with_context("summary section"));
     std::stable_sort(out.chunks.begin(), out.chunks.end(), [](const ChunkIndex& a, const ChunkIndex& b) {
         return a.message_start_time < b.message_start_time;
@@ -821,21 +870,20 @@ namespace {
 
 // Calls `f(message)` for every message record of a decoded chunk (or a bare
 // message record) that passes the filters.
-Status deliver_chunk_messages(const ChunkBody& chunk, const ReadOptions& options, const MessageCallback& callback,
-                              bool& stop) {
-    return for_each_record(chunk.records.data(), chunk.records.size(),
-                           [&](uint8_t op, const uint8_t* body, size_t n) -> Status {
-                               if (stop || op != static_cast<uint8_t>(Opcode::kMessage)) return Status::ok();
-                               MessageView m;
-                               if (!parse_message(body, n, m)) return Status::error("malformed Message record in a chunk");
-                               if (m.log_time < options.start_time || m.log_time > options.end_time) return Status::ok();
-                               if (!options.channels.empty() &&
-                                   std::find(options.channels.begin(), options.channels.end(), m.channel_id) ==
-                                       options.channels.end())
-                                   return Status::ok();
-                               if (!callback(m)) stop = true;
-                               return Status::ok();
-                           });
+Status deliver_chunk_messages(const ChunkBody& chunk, const ReadOptions& options,
+                              const MessageCallback& callback, bool& stop) {
+    return for_each_record(
+        chunk.records.data(), chunk.records.size(), [&](uint8_t op, const uint8_t* body, size_t n) -> Status {
+            if (stop || op != static_cast<uint8_t>(Opcode::kMessage)) return Status::ok();
+            MessageView m;
+            if (!parse_message(body, n, m)) return Status::error("malformed Message record in a chunk");
+            if (m.log_time < options.start_time || m.log_time > options.end_time) return Status::ok();
+            if (!options.channels.empty() && std::find(options.channels.begin(), options.channels.end(),
+                                                       m.channel_id) == options.channels.end())
+                return Status::ok();
+            if (!callback(m)) stop = true;
+            return Status::ok();
+        });
 }
 
 }  // namespace
@@ -878,7 +926,8 @@ Result<ScanResult> scan_mcap(const ByteSource& src, const ScanCallbacks& callbac
     uint32_t data_crc = 0;
     {
         std::vector<uint8_t> start(pos);
-        if (!src.read(0, start.size(), start.data())) return Result<ScanResult>::error("cannot read the header");
+        if (!src.read(0, start.size(), start.data()))
+            return Result<ScanResult>::error("cannot read the header");
         data_crc = crc32_update(0, start.data(), start.size());
     }
     std::vector<uint8_t> body;
@@ -965,14 +1014,16 @@ Result<ScanResult> scan_mcap(const ByteSource& src, const ScanCallbacks& callbac
                 if (!cs) return fail(cs.message());
                 // Count and deliver its messages (validated before any is delivered).
                 uint64_t count = 0;
-                Status ms = for_each_record(chunk->records.data(), chunk->records.size(),
-                                            [&](uint8_t op, const uint8_t* b, size_t n) -> Status {
-                                                if (op != static_cast<uint8_t>(Opcode::kMessage)) return Status::ok();
-                                                MessageView m;
-                                                if (!parse_message(b, n, m)) return Status::error("malformed Message record in a chunk");
-                                                ++count;
-                                                return Status::ok();
-                                            });
+                Status ms =
+                    for_each_record(chunk->records.data(), chunk->records.size(),
+                                    [&](uint8_t op, const uint8_t* b, size_t n) -> Status {
+                                        if (op != static_cast<uint8_t>(Opcode::kMessage)) return Status::ok();
+                                        MessageView m;
+                                        if (!parse_message(b, n, m))
+                                            return Status::error("malformed Message record in a chunk");
+                                        ++count;
+                                        return Status::ok();
+                                    });
                 if (!ms) return fail(ms.message());
                 if (callbacks.message) {
                     bool stop_chunk = false;
@@ -987,8 +1038,8 @@ Result<ScanResult> scan_mcap(const ByteSource& src, const ScanCallbacks& callbac
                 const uint32_t stored = in.u32();
                 if (!in.ok()) return fail("malformed DataEnd record");
                 if (validate_crcs && stored != 0 && stored != data_crc)
-                    return fail("data section CRC mismatch (stored " + std::to_string(stored) + ", computed " +
-                                std::to_string(data_crc) + ")");
+                    return fail("data section CRC mismatch (stored " + std::to_string(stored) +
+                                ", computed " + std::to_string(data_crc) + ")");
                 in_summary = true;
                 break;
             }
@@ -1014,7 +1065,8 @@ Result<ScanResult> scan_mcap(const ByteSource& src, const ScanCallbacks& callbac
     }
 }
 
-Result<RecoverReport> recover_mcap(const std::string& input, const std::string& output, const McapWriterOptions& options) {
+Result<RecoverReport> recover_mcap(const std::string& input, const std::string& output,
+                                   const McapWriterOptions& options) {
     auto src = open_file_source(input);
     if (!src) return Result<RecoverReport>(src.status());
     McapWriter writer;
@@ -1026,14 +1078,19 @@ Result<RecoverReport> recover_mcap(const std::string& input, const std::string& 
     ScanCallbacks cb;
     cb.schema = [&](const Schema& sc) {
         auto id = writer.add_schema(sc.name, sc.encoding, sc.data);
-        if (!id) failure = id.status();
-        else schema_ids[sc.id] = id.value();
+        if (!id)
+            failure = id.status();
+        else
+            schema_ids[sc.id] = id.value();
     };
     cb.channel = [&](const Channel& c) {
         const auto it = schema_ids.find(c.schema_id);
-        auto id = writer.add_channel(it == schema_ids.end() ? 0 : it->second, c.topic, c.message_encoding, c.metadata);
-        if (!id) failure = id.status();
-        else channel_ids[c.id] = id.value();
+        auto id = writer.add_channel(it == schema_ids.end() ? 0 : it->second, c.topic, c.message_encoding,
+                                     c.metadata);
+        if (!id)
+            failure = id.status();
+        else
+            channel_ids[c.id] = id.value();
     };
     cb.message = [&](const MessageView& m) {
         const auto it = channel_ids.find(m.channel_id);

@@ -1,12 +1,12 @@
 #include "nirtrack/record/message_codec.h"
 
+#include <google/protobuf/descriptor.pb.h>
+#include <google/protobuf/dynamic_message.h>
+
 #include <cmath>
 #include <cstring>
 #include <mutex>
 #include <set>
-
-#include <google/protobuf/descriptor.pb.h>
-#include <google/protobuf/dynamic_message.h>
 
 #include "foxglove/FrameTransform.pb.h"
 #include "foxglove/PointCloud.pb.h"
@@ -23,11 +23,11 @@ namespace {
 
 template <class T>
 struct MsgName;
-#define NIRTRACK_RECORD_NAME(scope, Name)                                 \
-    template <>                                                           \
-    struct MsgName<scope::Name> {                                         \
-        static constexpr const char* proto = "nirtrack.pb." #Name;       \
-        static constexpr const char* dds = #scope "::" #Name;            \
+#define NIRTRACK_RECORD_NAME(scope, Name)                          \
+    template <>                                                    \
+    struct MsgName<scope::Name> {                                  \
+        static constexpr const char* proto = "nirtrack.pb." #Name; \
+        static constexpr const char* dds = #scope "::" #Name;      \
     };
 NIRTRACK_FOR_EACH_MSG_TYPE(NIRTRACK_RECORD_NAME)
 #undef NIRTRACK_RECORD_NAME
@@ -56,7 +56,9 @@ void set_time(gp::Timestamp* t, int64_t ns) {
     t->set_nanos(static_cast<int32_t>(rem));
 }
 
-uint64_t publish_time_of(int64_t stamp_ns) { return stamp_ns > 0 ? static_cast<uint64_t>(stamp_ns) : 0; }
+uint64_t publish_time_of(int64_t stamp_ns) {
+    return stamp_ns > 0 ? static_cast<uint64_t>(stamp_ns) : 0;
+}
 
 template <class T>
 uint32_t seq_of(const T& sample) {
@@ -103,8 +105,8 @@ struct SampleEncoder::Impl {
     std::map<std::string, std::shared_ptr<const ChannelInfo>> channels;  // by MCAP topic
 
     std::shared_ptr<const ChannelInfo> channel(const std::string& mcap_topic, const std::string& dds_topic,
-                                               const char* dds_type, const std::string& schema, const char* role,
-                                               const std::string& qos, bool latched) {
+                                               const char* dds_type, const std::string& schema,
+                                               const char* role, const std::string& qos, bool latched) {
         std::lock_guard<std::mutex> lock(mutex);
         auto& slot = channels[mcap_topic];
         if (!slot) {
@@ -124,7 +126,9 @@ struct SampleEncoder::Impl {
     }
 };
 
-SampleEncoder::SampleEncoder(EncoderOptions options) : impl_(std::make_unique<Impl>()) { impl_->options = options; }
+SampleEncoder::SampleEncoder(EncoderOptions options) : impl_(std::make_unique<Impl>()) {
+    impl_->options = options;
+}
 SampleEncoder::~SampleEncoder() = default;
 
 namespace {
@@ -179,10 +183,12 @@ void SampleEncoder::encode(const std::string& topic, const std::string& qos, boo
         raw.set_encoding(sample.encoding().to_string());
         raw.set_step(sample.step_bytes());
         raw.set_data(sample.data().data(), sample.data().size());
-        push(impl_->channel(topic, topic, dds, "foxglove.RawImage", "payload", qos, latched), raw.SerializeAsString());
+        push(impl_->channel(topic, topic, dds, "foxglove.RawImage", "payload", qos, latched),
+             raw.SerializeAsString());
         return;
     } else {
-        push(impl_->channel(topic, topic, dds, MsgName<T>::proto, "full", qos, latched), full_payload(sample));
+        push(impl_->channel(topic, topic, dds, MsgName<T>::proto, "full", qos, latched),
+             full_payload(sample));
     }
     if (!impl_->options.foxglove_views) return;
     const std::string view = topic + "/foxglove";
@@ -194,7 +200,8 @@ void SampleEncoder::encode(const std::string& topic, const std::string& qos, boo
             if (m.depth_source() == msg::DEPTH_NONE) continue;
             set_pose(p.add_poses(), m.position_nir_mm(), nullptr);
         }
-        push(impl_->channel(view, topic, dds, "foxglove.PosesInFrame", "view", qos, false), p.SerializeAsString());
+        push(impl_->channel(view, topic, dds, "foxglove.PosesInFrame", "view", qos, false),
+             p.SerializeAsString());
     } else if constexpr (std::is_same_v<T, msg::ToolPoseArray>) {
         foxglove::PosesInFrame p;
         set_time(p.mutable_timestamp(), sample.header().stamp_ns());
@@ -205,7 +212,8 @@ void SampleEncoder::encode(const std::string& topic, const std::string& qos, boo
             set_pose(p.add_poses(), t.pose().translation_mm(), &t.pose().rotation());
         }
         p.set_frame_id(frame);
-        push(impl_->channel(view, topic, dds, "foxglove.PosesInFrame", "view", qos, false), p.SerializeAsString());
+        push(impl_->channel(view, topic, dds, "foxglove.PosesInFrame", "view", qos, false),
+             p.SerializeAsString());
     } else if constexpr (std::is_same_v<T, msg::Registration>) {
         foxglove::FrameTransform f;
         set_time(f.mutable_timestamp(), sample.header().stamp_ns());
@@ -219,7 +227,8 @@ void SampleEncoder::encode(const std::string& topic, const std::string& qos, boo
         f.mutable_rotation()->set_y(tr.rotation().y());
         f.mutable_rotation()->set_z(tr.rotation().z());
         f.mutable_rotation()->set_w(tr.rotation().w());
-        push(impl_->channel(view, topic, dds, "foxglove.FrameTransform", "view", qos, latched), f.SerializeAsString());
+        push(impl_->channel(view, topic, dds, "foxglove.FrameTransform", "view", qos, latched),
+             f.SerializeAsString());
     } else if constexpr (std::is_same_v<T, msg::DepthImage>) {
         // The depth map as a float image (mm, NaN invalid) that Foxglove's image panel colour-maps.
         const size_t n = static_cast<size_t>(sample.width_px()) * sample.height_px();
@@ -232,7 +241,8 @@ void SampleEncoder::encode(const std::string& topic, const std::string& qos, boo
         raw.set_encoding("32FC1");
         raw.set_step(4 * sample.width_px());
         raw.set_data(sample.depth_mm().data(), n * sizeof(float));
-        push(impl_->channel(view, topic, dds, "foxglove.RawImage", "view", qos, false), raw.SerializeAsString());
+        push(impl_->channel(view, topic, dds, "foxglove.RawImage", "view", qos, false),
+             raw.SerializeAsString());
     } else if constexpr (std::is_same_v<T, msg::PointCloud>) {
         const uint32_t fpp = sample.floats_per_point();
         if (fpp < 3 || sample.data().size() < static_cast<size_t>(fpp) * sample.point_count()) return;
@@ -248,26 +258,29 @@ void SampleEncoder::encode(const std::string& topic, const std::string& qos, boo
             f->set_offset(4 * i);
             f->set_type(foxglove::PackedElementField::FLOAT32);
         }
-        std::vector<float> data(sample.data().begin(), sample.data().begin() + static_cast<size_t>(fpp) * sample.point_count());
+        std::vector<float> data(sample.data().begin(),
+                                sample.data().begin() + static_cast<size_t>(fpp) * sample.point_count());
         for (size_t p = 0; p < sample.point_count(); ++p) {
             for (int k = 0; k < 3; ++k) data[p * fpp + k] /= 1000.0f;
         }
         pc.set_data(data.data(), data.size() * sizeof(float));
-        push(impl_->channel(view, topic, dds, "foxglove.PointCloud", "view", qos, false), pc.SerializeAsString());
+        push(impl_->channel(view, topic, dds, "foxglove.PointCloud", "view", qos, false),
+             pc.SerializeAsString());
     }
 }
 
-#define NIRTRACK_RECORD_INSTANTIATE(scope, Name)                                                                \
-    template void SampleEncoder::encode<scope::Name>(const std::string&, const std::string&, bool,           \
-                                                      const scope::Name&, uint64_t, std::vector<RecordItem>&);
+#define NIRTRACK_RECORD_INSTANTIATE(scope, Name)                                                   \
+    template void SampleEncoder::encode<scope::Name>(const std::string&, const std::string&, bool, \
+                                                     const scope::Name&, uint64_t,                 \
+                                                     std::vector<RecordItem>&);
 NIRTRACK_FOR_EACH_MSG_TYPE(NIRTRACK_RECORD_INSTANTIATE)
 #undef NIRTRACK_RECORD_INSTANTIATE
 
 bool make_sample(const std::string& dds_type, AnySample& out) {
-#define NIRTRACK_RECORD_MAKE(scope, Name)   \
+#define NIRTRACK_RECORD_MAKE(scope, Name)        \
     if (dds_type == MsgName<scope::Name>::dds) { \
-        out.emplace<scope::Name>();         \
-        return true;                        \
+        out.emplace<scope::Name>();              \
+        return true;                             \
     }
     NIRTRACK_FOR_EACH_MSG_TYPE(NIRTRACK_RECORD_MAKE)
 #undef NIRTRACK_RECORD_MAKE
@@ -346,19 +359,31 @@ SampleDecoder::SampleDecoder() : impl_(std::make_unique<Impl>()) {
     static std::once_flag once;
     std::call_once(once, [] {
         gp::SetLogHandler([](gp::LogLevel level, const char* file, int line, const std::string& message) {
-            const std::string text = std::string("libprotobuf ") + file + ":" + std::to_string(line) + ": " + message;
-            if (level >= gp::LOGLEVEL_FATAL) log_error(text);
-            else log_debug(text);
+            const std::string text =
+                std::string("libprotobuf ") + file + ":" + std::to_string(line) + ": " + message;
+            if (level >= gp::LOGLEVEL_FATAL)
+                log_error(text);
+            else
+                log_debug(text);
         });
     });
 }
 SampleDecoder::~SampleDecoder() = default;
-const std::vector<ReplayTopic>& SampleDecoder::topics() const { return impl_->topics; }
-const std::vector<std::string>& SampleDecoder::notes() const { return impl_->notes; }
-const DecodeIssues& SampleDecoder::issues() const { return impl_->issues; }
-bool SampleDecoder::wants(uint16_t id) const { return impl_->channels.count(id) > 0; }
+const std::vector<ReplayTopic>& SampleDecoder::topics() const {
+    return impl_->topics;
+}
+const std::vector<std::string>& SampleDecoder::notes() const {
+    return impl_->notes;
+}
+const DecodeIssues& SampleDecoder::issues() const {
+    return impl_->issues;
+}
+bool SampleDecoder::wants(uint16_t id) const {
+    return impl_->channels.count(id) > 0;
+}
 
-void SampleDecoder::init(const std::map<uint16_t, Schema>& schemas, const std::map<uint16_t, Channel>& channels) {
+void SampleDecoder::init(const std::map<uint16_t, Schema>& schemas,
+                         const std::map<uint16_t, Channel>& channels) {
     Impl& m = *impl_;
     for (const auto& [id, schema] : schemas) {
         if (schema.encoding != "protobuf") continue;
@@ -366,7 +391,8 @@ void SampleDecoder::init(const std::map<uint16_t, Schema>& schemas, const std::m
         pool->pool = std::make_unique<gp::DescriptorPool>();
         gp::FileDescriptorSet set;
         if (!set.ParseFromString(schema.data)) {
-            m.notes.push_back("schema " + std::to_string(id) + " (" + schema.name + "): not a FileDescriptorSet");
+            m.notes.push_back("schema " + std::to_string(id) + " (" + schema.name +
+                              "): not a FileDescriptorSet");
             continue;
         }
         std::string error;
@@ -418,9 +444,12 @@ void SampleDecoder::init(const std::map<uint16_t, Schema>& schemas, const std::m
         }
         ChannelDecoder dec;
         dec.schema = sp->second.get();
-        if (role == "full") dec.role = Role::kFull;
-        else if (role == "meta") dec.role = Role::kMeta;
-        else if (role == "payload") dec.role = Role::kPayload;
+        if (role == "full")
+            dec.role = Role::kFull;
+        else if (role == "meta")
+            dec.role = Role::kMeta;
+        else if (role == "payload")
+            dec.role = Role::kPayload;
         else {
             m.notes.push_back(name + ": unknown role '" + role + "', not replayed");
             continue;
@@ -451,7 +480,8 @@ Result<std::optional<DecodedSample>> SampleDecoder::decode(const MessageView& me
     if (it == m.channels.end()) return std::optional<DecodedSample>();
     const ChannelDecoder& ch = it->second;
     std::unique_ptr<gp::Message> pb(ch.schema->prototype->New());
-    if (message.size > static_cast<size_t>(INT32_MAX) || !pb->ParseFromArray(message.data, static_cast<int>(message.size)))
+    if (message.size > static_cast<size_t>(INT32_MAX) ||
+        !pb->ParseFromArray(message.data, static_cast<int>(message.size)))
         return Out::error("message on channel " + std::to_string(message.channel_id) + " does not parse as " +
                           pb->GetDescriptor()->full_name());
     const ReplayTopic& topic = m.topics[ch.topic_index];
@@ -467,7 +497,8 @@ Result<std::optional<DecodedSample>> SampleDecoder::decode(const MessageView& me
         make_sample(topic.dds_type, out.sample);
         std::visit(
             [&](auto& sample) {
-                if constexpr (!std::is_same_v<std::decay_t<decltype(sample)>, std::monostate>) from_proto(*pb, sample, m.issues);
+                if constexpr (!std::is_same_v<std::decay_t<decltype(sample)>, std::monostate>)
+                    from_proto(*pb, sample, m.issues);
             },
             out.sample);
         return std::optional<DecodedSample>(std::move(out));
@@ -486,22 +517,24 @@ Result<std::optional<DecodedSample>> SampleDecoder::decode(const MessageView& me
     }
     uint32_t width = 0, height = 0, step = 0;
     std::string encoding;
-    if (!get_field(*pb, "width", width) || !get_field(*pb, "height", height) || !get_field(*pb, "step", step) ||
-        !get_field(*pb, "encoding", encoding))
-        return Out::error("image payload on channel " + std::to_string(message.channel_id) + " lacks width/height/step/encoding");
+    if (!get_field(*pb, "width", width) || !get_field(*pb, "height", height) ||
+        !get_field(*pb, "step", step) || !get_field(*pb, "encoding", encoding))
+        return Out::error("image payload on channel " + std::to_string(message.channel_id) +
+                          " lacks width/height/step/encoding");
     image.width_px(width);
     image.height_px(height);
     image.step_bytes(step);
     image.encoding(encoding.substr(0, 16));
     const gp::FieldDescriptor* df = pb->GetDescriptor()->FindFieldByName("data");
     if (!df || df->cpp_type() != gp::FieldDescriptor::CPPTYPE_STRING || df->is_repeated())
-        return Out::error("image payload on channel " + std::to_string(message.channel_id) + " has no data field");
+        return Out::error("image payload on channel " + std::to_string(message.channel_id) +
+                          " has no data field");
     std::string scratch;
     const std::string& bytes = pb->GetReflection()->GetStringReference(*pb, df, &scratch);
     if (static_cast<uint64_t>(step) * height != bytes.size())
         return Out::error("image payload on channel " + std::to_string(message.channel_id) + ": " +
-                          std::to_string(bytes.size()) + " bytes for " + std::to_string(height) + " rows of " +
-                          std::to_string(step));
+                          std::to_string(bytes.size()) + " bytes for " + std::to_string(height) +
+                          " rows of " + std::to_string(step));
     image.data().assign(bytes.begin(), bytes.end());
     out.sample = std::move(image);
     return std::optional<DecodedSample>(std::move(out));

@@ -16,7 +16,8 @@ Status Player::open(const std::string& path) {
         first_log_time_ = summary_.statistics ? summary_.statistics->message_start_time : 0;
         if (!summary_.statistics) {
             for (const auto& c : summary_.chunks)
-                first_log_time_ = first_log_time_ ? std::min(first_log_time_, c.message_start_time) : c.message_start_time;
+                first_log_time_ =
+                    first_log_time_ ? std::min(first_log_time_, c.message_start_time) : c.message_start_time;
         }
     } else {
         // Not indexed: learn schemas and channels (and the first time) by reading it through once.
@@ -48,9 +49,10 @@ Result<PlayStats> Player::play(const PlayOptions& o, const Publish& publish, con
     PlayStats stats;
     std::vector<uint16_t> channels;
     for (const ReplayTopic& t : decoder_.topics()) {
-        const bool chosen = o.topics.empty() || std::find(o.topics.begin(), o.topics.end(), t.dds_topic) != o.topics.end();
-        const bool excluded =
-            std::find(o.exclude_topics.begin(), o.exclude_topics.end(), t.dds_topic) != o.exclude_topics.end();
+        const bool chosen =
+            o.topics.empty() || std::find(o.topics.begin(), o.topics.end(), t.dds_topic) != o.topics.end();
+        const bool excluded = std::find(o.exclude_topics.begin(), o.exclude_topics.end(), t.dds_topic) !=
+                              o.exclude_topics.end();
         if (chosen && !excluded) channels.insert(channels.end(), t.channels.begin(), t.channels.end());
     }
     for (const std::string& t : o.topics) {
@@ -61,7 +63,8 @@ Result<PlayStats> Player::play(const PlayOptions& o, const Publish& publish, con
     if (channels.empty()) return Result<PlayStats>::error("no topic left to replay");
     const auto to_ns = [](double s) { return static_cast<uint64_t>(std::llround(s * 1e9)); };
     const uint64_t start = first_log_time_ + (o.start_s > 0 ? to_ns(o.start_s) : 0);
-    const uint64_t end = std::isfinite(o.end_s) ? first_log_time_ + to_ns(std::max(0.0, o.end_s)) : UINT64_MAX;
+    const uint64_t end =
+        std::isfinite(o.end_s) ? first_log_time_ + to_ns(std::max(0.0, o.end_s)) : UINT64_MAX;
 
     bool stop = false;
     bool have_first = false;

@@ -4,13 +4,12 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 
-#include <nlohmann/json.hpp>
-
-#include "nirtrack/record/mcap.h"
 #include "nirtrack/common/cli.h"
 #include "nirtrack/common/clock.h"
+#include "nirtrack/record/mcap.h"
 
 namespace nirtrack::record {
 
@@ -18,10 +17,14 @@ namespace {
 
 std::string human_bytes(uint64_t n) {
     char buf[32];
-    if (n >= (1ull << 30)) std::snprintf(buf, sizeof buf, "%.2f GiB", n / double(1ull << 30));
-    else if (n >= (1ull << 20)) std::snprintf(buf, sizeof buf, "%.2f MiB", n / double(1ull << 20));
-    else if (n >= 1024) std::snprintf(buf, sizeof buf, "%.2f KiB", n / 1024.0);
-    else std::snprintf(buf, sizeof buf, "%llu B", static_cast<unsigned long long>(n));
+    if (n >= (1ull << 30))
+        std::snprintf(buf, sizeof buf, "%.2f GiB", n / double(1ull << 30));
+    else if (n >= (1ull << 20))
+        std::snprintf(buf, sizeof buf, "%.2f MiB", n / double(1ull << 20));
+    else if (n >= 1024)
+        std::snprintf(buf, sizeof buf, "%.2f KiB", n / 1024.0);
+    else
+        std::snprintf(buf, sizeof buf, "%llu B", static_cast<unsigned long long>(n));
     return buf;
 }
 
@@ -34,10 +37,11 @@ struct ChannelCount {
 int run_info(int argc, char** argv) {
     std::string path;
     bool json = false;
-    ArgParser args("nirtrack-record info",
-                   "Summarises an MCAP file: library, duration, message counts and rates per channel with their\n"
-                   "schemas, and chunk compression. A file without a summary (cut off) is read linearly instead\n"
-                   "and reported as such; `nirtrack-record recover` makes it indexed again.");
+    ArgParser args(
+        "nirtrack-record info",
+        "Summarises an MCAP file: library, duration, message counts and rates per channel with their\n"
+        "schemas, and chunk compression. A file without a summary (cut off) is read linearly instead\n"
+        "and reported as such; `nirtrack-record recover` makes it indexed again.");
     args.positional("FILE", &path, "the MCAP file");
     args.flag("--json", &json, "print JSON instead of text");
     if (auto code = args.parse_or_exit(argc, argv)) return *code;
@@ -82,12 +86,13 @@ int run_info(int argc, char** argv) {
         } else {
             std::cout << "file:        " << path << " (" << human_bytes(src.value()->size()) << ")\n"
                       << "NOT INDEXED: " << summary.message() << "\n"
-                      << "readable:    " << scan->messages << " messages in " << scan->chunks << " complete chunks ("
-                      << human_bytes(scan->good_end) << ")\n"
+                      << "readable:    " << scan->messages << " messages in " << scan->chunks
+                      << " complete chunks (" << human_bytes(scan->good_end) << ")\n"
                       << "scan ended:  " << scan->stopped_because << "\n"
                       << "channels:\n";
             for (const auto& [id, c] : scan->channels)
-                std::printf("  (%u) %-34s %8llu msgs\n", id, c.topic.c_str(), static_cast<unsigned long long>(counts[id]));
+                std::printf("  (%u) %-34s %8llu msgs\n", id, c.topic.c_str(),
+                            static_cast<unsigned long long>(counts[id]));
             std::cout << "run `nirtrack-record recover " << path << "` for an indexed copy\n";
         }
         return 1;
@@ -117,7 +122,8 @@ int run_info(int argc, char** argv) {
     out["duration_s"] = duration_s;
     nlohmann::ordered_json jc = nlohmann::ordered_json::object();
     for (const auto& [name, c] : comp)
-        jc[name] = {{"chunks", c.chunks}, {"compressed_bytes", c.compressed}, {"uncompressed_bytes", c.uncompressed}};
+        jc[name] = {
+            {"chunks", c.chunks}, {"compressed_bytes", c.compressed}, {"uncompressed_bytes", c.uncompressed}};
     out["compression"] = jc;
     nlohmann::ordered_json ch = nlohmann::ordered_json::array();
     for (const auto& [id, c] : s.channels) {
@@ -148,16 +154,19 @@ int run_info(int argc, char** argv) {
                   << "end:         " << format_utc(static_cast<int64_t>(st.message_end_time)) << "\n";
     std::cout << "compression:\n";
     for (const auto& [name, c] : comp) {
-        std::printf("  %-5s %llu chunks, %s -> %s (%.0f %%)", name.c_str(), static_cast<unsigned long long>(c.chunks),
-                    human_bytes(c.uncompressed).c_str(), human_bytes(c.compressed).c_str(),
+        std::printf("  %-5s %llu chunks, %s -> %s (%.0f %%)", name.c_str(),
+                    static_cast<unsigned long long>(c.chunks), human_bytes(c.uncompressed).c_str(),
+                    human_bytes(c.compressed).c_str(),
                     c.uncompressed ? 100.0 * c.compressed / c.uncompressed : 0.0);
-        if (duration_s > 0) std::printf(", %s/s", human_bytes(static_cast<uint64_t>(c.compressed / duration_s)).c_str());
+        if (duration_s > 0)
+            std::printf(", %s/s", human_bytes(static_cast<uint64_t>(c.compressed / duration_s)).c_str());
         std::printf("\n");
     }
     std::cout << "channels:\n";
     for (const auto& e : ch) {
         std::printf("  (%u) %-34s %8llu msgs %8.2f Hz  %s [%s]\n", e["id"].get<unsigned>(),
-                    e["topic"].get<std::string>().c_str(), static_cast<unsigned long long>(e["messages"].get<uint64_t>()),
+                    e["topic"].get<std::string>().c_str(),
+                    static_cast<unsigned long long>(e["messages"].get<uint64_t>()),
                     e["rate_hz"].get<double>(), e["schema"].get<std::string>().c_str(),
                     e["encoding"].get<std::string>().c_str());
     }
@@ -167,17 +176,20 @@ int run_info(int argc, char** argv) {
 
 int run_recover(int argc, char** argv) {
     std::string input, output, compression = "zstd";
-    ArgParser args("nirtrack-record recover",
-                   "Reads a cut-off or damaged MCAP file from its start, as far as its records are intact\n"
-                   "(every complete chunk with a good CRC), and writes what it read into a new, indexed file.\n"
-                   "The input is never modified.");
+    ArgParser args(
+        "nirtrack-record recover",
+        "Reads a cut-off or damaged MCAP file from its start, as far as its records are intact\n"
+        "(every complete chunk with a good CRC), and writes what it read into a new, indexed file.\n"
+        "The input is never modified.");
     args.positional("FILE", &input, "the damaged MCAP file");
     args.option("--out", &output, "FILE", "where to write (default: FILE with .recovered.mcap)");
-    args.option("--compression", &compression, "KIND", "chunk compression of the output: zstd (default), lz4, none");
+    args.option("--compression", &compression, "KIND",
+                "chunk compression of the output: zstd (default), lz4, none");
     if (auto code = args.parse_or_exit(argc, argv)) return *code;
     McapWriterOptions options;
     if (!parse_compression(compression, options.compression)) {
-        std::cerr << "nirtrack-record recover: --compression: '" << compression << "' is not lz4, zstd or none\n";
+        std::cerr << "nirtrack-record recover: --compression: '" << compression
+                  << "' is not lz4, zstd or none\n";
         return 2;
     }
     if (output.empty()) {
@@ -190,10 +202,11 @@ int run_recover(int argc, char** argv) {
         std::cerr << "nirtrack-record recover: " << report.message() << "\n";
         return 1;
     }
-    std::cout << "recovered " << report->messages << " messages (" << report->chunks << " chunks) from " << input
-              << " into " << output << "\n";
+    std::cout << "recovered " << report->messages << " messages (" << report->chunks << " chunks) from "
+              << input << " into " << output << "\n";
     if (!report->stopped_because.empty())
-        std::cout << "lost " << human_bytes(report->bytes_lost) << " at the end: " << report->stopped_because << "\n";
+        std::cout << "lost " << human_bytes(report->bytes_lost) << " at the end: " << report->stopped_because
+                  << "\n";
     else
         std::cout << "the input was complete; nothing lost\n";
     return 0;

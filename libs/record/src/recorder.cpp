@@ -17,13 +17,17 @@ uint64_t items_bytes(const std::vector<RecordItem>& items) {
     return n;
 }
 
-std::string mb(uint64_t bytes) { return std::to_string(bytes >> 20) + " MB"; }
+std::string mb(uint64_t bytes) {
+    return std::to_string(bytes >> 20) + " MB";
+}
 
 }  // namespace
 
 Recorder::Recorder(RecorderOptions options) : options_(std::move(options)) {}
 
-Recorder::~Recorder() { (void)stop(); }
+Recorder::~Recorder() {
+    (void)stop();
+}
 
 Status Recorder::start() {
     std::error_code ec;
@@ -145,7 +149,7 @@ std::string Recorder::next_path() {
         return (p.parent_path() / (p.stem().string() + suffix + ext)).string();
     }
     const std::time_t now = std::time(nullptr);
-    std::tm tm {};
+    std::tm tm{};
     localtime_r(&now, &tm);
     char stamp[32];
     std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", &tm);
@@ -180,11 +184,13 @@ Status Recorder::open_next_file(uint64_t log_time) {
 
 Status Recorder::check_disk() {
     struct statvfs st {};
-    if (::statvfs(dir_.c_str(), &st) != 0) return Status::error(dir_ + ": cannot query free space: " + std::strerror(errno));
+    if (::statvfs(dir_.c_str(), &st) != 0)
+        return Status::error(dir_ + ": cannot query free space: " + std::strerror(errno));
     const uint64_t free_bytes = static_cast<uint64_t>(st.f_bavail) * st.f_frsize;
     if (free_bytes < options_.min_free_bytes)
-        return Status::error("disk nearly full: " + mb(free_bytes) + " free in " + dir_ + ", below record.min_free_mb (" +
-                             mb(options_.min_free_bytes) + "); recording stopped");
+        return Status::error("disk nearly full: " + mb(free_bytes) + " free in " + dir_ +
+                             ", below record.min_free_mb (" + mb(options_.min_free_bytes) +
+                             "); recording stopped");
     return Status::ok();
 }
 
@@ -192,8 +198,9 @@ Status Recorder::write_item(const RecordItem& item) {
     const ChannelInfo& ch = *item.channel;
     if (writer_.is_open()) {
         const bool split_size = options_.split_bytes && writer_.bytes_written() >= options_.split_bytes;
-        const bool split_time = options_.split_ns && writer_.message_count() > 0 &&
-                                item.log_time >= file_start_log_time_ + static_cast<uint64_t>(options_.split_ns);
+        const bool split_time =
+            options_.split_ns && writer_.message_count() > 0 &&
+            item.log_time >= file_start_log_time_ + static_cast<uint64_t>(options_.split_ns);
         if (split_size || split_time) {
             Status s = open_next_file(item.log_time);
             if (!s) return s;
@@ -220,8 +227,8 @@ Status Recorder::write_item(const RecordItem& item) {
         if (!id) return id.status();
         cit = channel_ids_.emplace(ch.topic, id.value()).first;
     }
-    Status s = writer_.write(cit->second, item.sequence, item.log_time, item.publish_time, item.payload.data(),
-                             item.payload.size());
+    Status s = writer_.write(cit->second, item.sequence, item.log_time, item.publish_time,
+                             item.payload.data(), item.payload.size());
     if (!s) return s;
     if (ch.latched) latched_[ch.topic] = item;
     std::lock_guard<std::mutex> lock(mutex_);

@@ -50,10 +50,10 @@ std::string truth_yaml(const Rig& rig, const ScenarioOptions& s) {
     o << std::setprecision(15);
     o << "# True bench parameters (nirtrack-sim). Only tests and evaluation may read this file.\n";
     o << "seed: " << s.seed << "\n";
-    o << "nir:\n  width_px: " << rig.nir.width_px << "\n  height_px: " << rig.nir.height_px << "\n  fx_px: "
-      << rig.nir.fx_px << "\n  fy_px: " << rig.nir.fy_px << "\n  cx_px: " << rig.nir.cx_px << "\n  cy_px: "
-      << rig.nir.cy_px << "\n  distortion_plumb_bob: [" << rig.nir.k1 << ", " << rig.nir.k2 << ", " << rig.nir.p1
-      << ", " << rig.nir.p2 << ", " << rig.nir.k3 << "]\n";
+    o << "nir:\n  width_px: " << rig.nir.width_px << "\n  height_px: " << rig.nir.height_px
+      << "\n  fx_px: " << rig.nir.fx_px << "\n  fy_px: " << rig.nir.fy_px << "\n  cx_px: " << rig.nir.cx_px
+      << "\n  cy_px: " << rig.nir.cy_px << "\n  distortion_plumb_bob: [" << rig.nir.k1 << ", " << rig.nir.k2
+      << ", " << rig.nir.p1 << ", " << rig.nir.p2 << ", " << rig.nir.k3 << "]\n";
     write_matrix(o, "world_T_nir", rig.world_T_nir);
     write_matrix(o, "world_T_plenoptic", rig.world_T_plenoptic);
     write_matrix(o, "nir_T_plenoptic", rig.world_T_nir.inverse() * rig.world_T_plenoptic);
@@ -88,16 +88,21 @@ std::vector<msg::Registration> bench_registrations(const Rig& rig) {
         r.version("bench-truth");
         return r;
     };
-    return {registration("nir_T_plenoptic", rig.world_T_nir.inverse() * rig.world_T_plenoptic, "nir", "plenoptic"),
+    return {registration("nir_T_plenoptic", rig.world_T_nir.inverse() * rig.world_T_plenoptic, "nir",
+                         "plenoptic"),
             registration("world_T_nir", rig.world_T_nir, "world", "nir")};
 }
 
 Status write_bench_calibration(const std::string& dir, const Rig& rig, const ScenarioOptions& scenario) {
-    if (Status st = calibration::write_camera_calibration(dir + "/calibration/nir.yaml", bench_nir_calibration(rig)); !st) {
+    if (Status st =
+            calibration::write_camera_calibration(dir + "/calibration/nir.yaml", bench_nir_calibration(rig));
+        !st) {
         return st;
     }
     for (const msg::Registration& r : bench_registrations(rig)) {
-        if (Status st = calibration::write_registration(dir + "/calibration/" + r.name().to_string() + ".yaml", r); !st) {
+        if (Status st =
+                calibration::write_registration(dir + "/calibration/" + r.name().to_string() + ".yaml", r);
+            !st) {
             return st;
         }
     }

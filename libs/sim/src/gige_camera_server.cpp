@@ -40,9 +40,17 @@ struct GigeCameraServer::Impl {
         arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US, &period_us);
         const bool triggered = !arv_fake_camera_is_in_free_running_mode(fake);
         if (data == nullptr || w <= 0 || h <= 0) return;
-        FrameRequest request{data, w, h, static_cast<int>(ox), static_cast<int>(oy), bpp,
-                             static_cast<double>(exposure_us), static_cast<double>(gain), realtime_ns(),
-                             static_cast<double>(period_us), triggered};
+        FrameRequest request{data,
+                             w,
+                             h,
+                             static_cast<int>(ox),
+                             static_cast<int>(oy),
+                             bpp,
+                             static_cast<double>(exposure_us),
+                             static_cast<double>(gain),
+                             realtime_ns(),
+                             static_cast<double>(period_us),
+                             triggered};
         const int64_t stamp = self->render(request);
         arv_buffer_set_timestamp(buffer, static_cast<guint64>(stamp));
         arv_buffer_set_system_timestamp(buffer, static_cast<guint64>(realtime_ns()));
@@ -50,8 +58,12 @@ struct GigeCameraServer::Impl {
     }
 };
 
-const GigeCameraOptions& GigeCameraServer::options() const { return impl_->options; }
-uint64_t GigeCameraServer::frames_served() const { return impl_->frames.load(); }
+const GigeCameraOptions& GigeCameraServer::options() const {
+    return impl_->options;
+}
+uint64_t GigeCameraServer::frames_served() const {
+    return impl_->frames.load();
+}
 GigeCameraServer::GigeCameraServer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 GigeCameraServer::~GigeCameraServer() = default;
 
@@ -70,11 +82,13 @@ Result<std::unique_ptr<GigeCameraServer>> GigeCameraServer::start(const GigeCame
         out << bench_camera_genicam_xml();
         if (!out) return R::error("cannot write the GenICam description to " + impl->xml_path);
     }
-    impl->gv = arv_gv_fake_camera_new_full(options.address.c_str(), options.serial.c_str(), impl->xml_path.c_str());
+    impl->gv =
+        arv_gv_fake_camera_new_full(options.address.c_str(), options.serial.c_str(), impl->xml_path.c_str());
     if (impl->gv == nullptr || !arv_gv_fake_camera_is_running(impl->gv)) {
-        return R::error("cannot serve camera '" + options.serial + "' on " + options.address +
-                        " (is the address on a local interface? deploy/bench-network.sh adds 127.0.0.2.. to lo; "
-                        "is another bench already serving it?)");
+        return R::error(
+            "cannot serve camera '" + options.serial + "' on " + options.address +
+            " (is the address on a local interface? deploy/bench-network.sh adds 127.0.0.2.. to lo; "
+            "is another bench already serving it?)");
     }
     ArvFakeCamera* fake = arv_gv_fake_camera_get_fake_camera(impl->gv);
     auto write_string = [&](guint32 address, const std::string& text, size_t length) {
@@ -95,13 +109,15 @@ Result<std::unique_ptr<GigeCameraServer>> GigeCameraServer::start(const GigeCame
     arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_PIXEL_FORMAT, ARV_PIXEL_FORMAT_MONO_8);
     arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_EXPOSURE_TIME_US,
                                    static_cast<guint32>(options.exposure_us));
-    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_GAIN_RAW, static_cast<guint32>(options.gain));
+    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_GAIN_RAW,
+                                   static_cast<guint32>(options.gain));
     arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US,
                                    static_cast<guint32>(1e6 / options.frame_rate_hz));
     arv_fake_camera_set_trigger_frequency(fake, options.frame_rate_hz);
     arv_fake_camera_set_fill_pattern(fake, &Impl::fill, impl.get());
-    log_info("serving GigE Vision camera '" + options.serial + "' (" + std::to_string(options.sensor_width_px) +
-             "x" + std::to_string(options.sensor_height_px) + ") on " + options.address);
+    log_info("serving GigE Vision camera '" + options.serial + "' (" +
+             std::to_string(options.sensor_width_px) + "x" + std::to_string(options.sensor_height_px) +
+             ") on " + options.address);
     return R(std::unique_ptr<GigeCameraServer>(new GigeCameraServer(std::move(impl))));
 }
 

@@ -20,13 +20,16 @@ void gaussian_blur(std::vector<float>& img, std::vector<float>& tmp, std::vector
     float k[2 * 64 + 1];
     const int r = std::min(radius, 64);
     double sum = 0;
-    for (int i = -r; i <= r; ++i) sum += k[i + r] = static_cast<float>(std::exp(-0.5 * i * i / (sigma * sigma)));
+    for (int i = -r; i <= r; ++i)
+        sum += k[i + r] = static_cast<float>(std::exp(-0.5 * i * i / (sigma * sigma)));
     for (int i = 0; i <= 2 * r; ++i) k[i] = static_cast<float>(k[i] / sum);
     const int pw = w + 2 * r;
-    line.assign(static_cast<size_t>(std::max(pw, h + 2 * r)), 0.0f);  // buffers reused: no allocation per frame
+    line.assign(static_cast<size_t>(std::max(pw, h + 2 * r)),
+                0.0f);  // buffers reused: no allocation per frame
     tmp.assign(img.size(), 0.0f);
     for (int y = 0; y < h; ++y) {
-        std::copy(img.begin() + static_cast<ptrdiff_t>(y) * w, img.begin() + static_cast<ptrdiff_t>(y + 1) * w, line.begin() + r);
+        std::copy(img.begin() + static_cast<ptrdiff_t>(y) * w,
+                  img.begin() + static_cast<ptrdiff_t>(y + 1) * w, line.begin() + r);
         for (int x = 0; x < w; ++x) {
             const float* src = &line[static_cast<size_t>(x)];
             float acc = 0;
@@ -109,8 +112,8 @@ void NirRenderer::prepare_background(double exposure_us, double gain, double tra
     }
 }
 
-NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, double gain, uint64_t frame_index,
-                                  uint8_t* out, int stride) {
+NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, double gain,
+                                  uint64_t frame_index, uint8_t* out, int stride) {
     const int w = rig_.nir.width_px, h = rig_.nir.height_px;
     const double transmission = scene.layer_transmission;
     prepare_background(exposure_us, gain, transmission);
@@ -130,7 +133,8 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
     double shaft_r_px = 0;
     if (scene.shaft_present) {
         const Eigen::Vector3d p0 = nir_T_world * scene.shaft_point_world;
-        const Eigen::Vector3d p1 = nir_T_world * (scene.shaft_point_world + scene.shaft_direction_world * 40.0);
+        const Eigen::Vector3d p1 =
+            nir_T_world * (scene.shaft_point_world + scene.shaft_direction_world * 40.0);
         if (rig_.nir.project(p0, sa) && rig_.nir.project(p1, sb) && (sb - sa).norm() > 1e-6) {
             shaft = true;
             shaft_r_px = rig_.nir.fx_px * scene.shaft_radius_mm / p0.z();
@@ -154,7 +158,8 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
         for (int k = 0; k < 48; ++k) {
             const double a = 2 * 3.14159265358979323846 * k / 48;
             Eigen::Vector2d px;
-            const Eigen::Vector3d p = scene.cover_point_world + scene.cover_radius_mm * (std::cos(a) * e1 + std::sin(a) * e2);
+            const Eigen::Vector3d p =
+                scene.cover_point_world + scene.cover_radius_mm * (std::cos(a) * e1 + std::sin(a) * e2);
             if (rig_.nir.project(nir_T_world * p, px)) outline.push_back(px);
         }
     } else if (scene.cover == SceneState::Cover::kHalfPlane) {
@@ -163,14 +168,16 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
         rig_.nir.project(nir_T_world * (scene.cover_point_world + 40.0 * scene.cover_along_world), edge_b);
         rig_.nir.project(nir_T_world * (scene.cover_point_world - 10.0 * scene.cover_axis_world), inside);
         const Eigen::Vector2d d = edge_b - edge_a;
-        covered_sign = (d.x() * (inside.y() - edge_a.y()) - d.y() * (inside.x() - edge_a.x())) >= 0 ? 1.0 : -1.0;
+        covered_sign =
+            (d.x() * (inside.y() - edge_a.y()) - d.y() * (inside.x() - edge_a.x())) >= 0 ? 1.0 : -1.0;
     }
     const auto covered = [&](double x, double y) {
         if (scene.cover == SceneState::Cover::kDisc) {
             bool in = false;  // even-odd rule
             for (size_t i = 0, j = outline.size() - 1; i < outline.size(); j = i++) {
                 const Eigen::Vector2d &a = outline[i], &b = outline[j];
-                if ((a.y() > y) != (b.y() > y) && x < (b.x() - a.x()) * (y - a.y()) / (b.y() - a.y()) + a.x()) in = !in;
+                if ((a.y() > y) != (b.y() > y) && x < (b.x() - a.x()) * (y - a.y()) / (b.y() - a.y()) + a.x())
+                    in = !in;
             }
             return in && outline.size() >= 3;
         }
@@ -181,7 +188,8 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
         return false;
     };
     // Blood reflects less than tissue: the background under a splash is darker.
-    if (scene.cover == SceneState::Cover::kDisc && scene.cover_background_factor < 1.0 && outline.size() >= 3) {
+    if (scene.cover == SceneState::Cover::kDisc && scene.cover_background_factor < 1.0 &&
+        outline.size() >= 3) {
         double umin = w, umax = 0, vmin = h, vmax = 0;
         for (const Eigen::Vector2d& p : outline) {
             umin = std::min(umin, p.x());
@@ -190,8 +198,10 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
             vmax = std::max(vmax, p.y());
         }
         const float f = static_cast<float>(scene.cover_background_factor);
-        for (int y = std::max(0, static_cast<int>(vmin)); y <= std::min(h - 1, static_cast<int>(vmax) + 1); ++y) {
-            for (int x = std::max(0, static_cast<int>(umin)); x <= std::min(w - 1, static_cast<int>(umax) + 1); ++x) {
+        for (int y = std::max(0, static_cast<int>(vmin)); y <= std::min(h - 1, static_cast<int>(vmax) + 1);
+             ++y) {
+            for (int x = std::max(0, static_cast<int>(umin));
+                 x <= std::min(w - 1, static_cast<int>(umax) + 1); ++x) {
                 if (!covered(x, y)) continue;
                 uint8_t& px = out[static_cast<size_t>(y) * stride + x];
                 px = static_cast<uint8_t>(std::lround(px * f));
@@ -204,8 +214,8 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
         MarkerTruth mt;
         mt.id = m.id;
         mt.position_nir_mm = nir_T_world * m.position_world_mm;
-        mt.in_view = rig_.nir.project(mt.position_nir_mm, mt.pixel) && mt.pixel.x() >= 0 && mt.pixel.y() >= 0 &&
-                     mt.pixel.x() <= w - 1 && mt.pixel.y() <= h - 1;
+        mt.in_view = rig_.nir.project(mt.position_nir_mm, mt.pixel) && mt.pixel.x() >= 0 &&
+                     mt.pixel.y() >= 0 && mt.pixel.x() <= w - 1 && mt.pixel.y() <= h - 1;
         if (!mt.in_view) {
             mt.visibility = 0;
             truth.markers.push_back(mt);
@@ -281,7 +291,8 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
                 const bool under = cover && covered(ix, iy);
                 const double through = under ? scene.cover_transmission : 1.0;
                 const double bg = under ? scene.cover_background_factor : 1.0;
-                const float ref = static_cast<float>(background_ref_[i] * transmission * bg + amplitude * v * through);
+                const float ref =
+                    static_cast<float>(background_ref_[i] * transmission * bg + amplitude * v * through);
                 out[static_cast<size_t>(iy) * stride + ix] =
                     static_cast<uint8_t>(noisy(ref, noise_.at(marker_noise, i)));
             }
@@ -298,7 +309,8 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
             if (std::abs(d.y()) < 1e-9) {
                 if (std::abs(y - sa.y()) >= shaft_r_px) continue;
                 for (int x = 0; x < w; ++x) {
-                    out[static_cast<size_t>(y) * stride + x] = static_cast<uint8_t>(noisy(kShaftRefDn, noise_.at(shaft_noise, static_cast<size_t>(y) * w + x)));
+                    out[static_cast<size_t>(y) * stride + x] = static_cast<uint8_t>(
+                        noisy(kShaftRefDn, noise_.at(shaft_noise, static_cast<size_t>(y) * w + x)));
                 }
                 continue;
             }
@@ -309,7 +321,8 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
             const int from = std::max(0, static_cast<int>(std::ceil(xa)));
             const int to = std::min(w - 1, static_cast<int>(std::floor(xb)));
             for (int x = from; x <= to; ++x) {
-                out[static_cast<size_t>(y) * stride + x] = static_cast<uint8_t>(noisy(kShaftRefDn, noise_.at(shaft_noise, static_cast<size_t>(y) * w + x)));
+                out[static_cast<size_t>(y) * stride + x] = static_cast<uint8_t>(
+                    noisy(kShaftRefDn, noise_.at(shaft_noise, static_cast<size_t>(y) * w + x)));
             }
         }
     }
@@ -324,7 +337,8 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
         for (double sx : {-1.0, 1.0}) {
             for (double sy : {-1.0, 1.0}) {
                 Eigen::Vector2d px;
-                if (rig_.nir.project(nir_T_world * (scene.world_T_board * Eigen::Vector3d(sx * hw, sy * hh, 0)), px)) {
+                if (rig_.nir.project(
+                        nir_T_world * (scene.world_T_board * Eigen::Vector3d(sx * hw, sy * hh, 0)), px)) {
                     umin = std::min(umin, px.x());
                     umax = std::max(umax, px.x());
                     vmin = std::min(vmin, px.y());
@@ -332,8 +346,10 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
                 }
             }
         }
-        const int u0 = std::max(0, static_cast<int>(umin) - 2), u1 = std::min(w - 1, static_cast<int>(umax) + 2);
-        const int v0 = std::max(0, static_cast<int>(vmin) - 2), v1 = std::min(h - 1, static_cast<int>(vmax) + 2);
+        const int u0 = std::max(0, static_cast<int>(umin) - 2),
+                  u1 = std::min(w - 1, static_cast<int>(umax) + 2);
+        const int v0 = std::max(0, static_cast<int>(vmin) - 2),
+                  v1 = std::min(h - 1, static_cast<int>(vmax) + 2);
         const Eigen::Vector3d origin = board_T_nir.translation();
         // Rays of the 3 x 3 sub-samples from the per-pixel undistortion map
         // (bilinear between pixel centres; the distortion is smooth), not
@@ -400,7 +416,8 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
                 const size_t i = static_cast<size_t>(y) * w + x;
                 const double frac = static_cast<double>(hits) / total;
                 const double ref = 220.0 * acc / total + (1.0 - frac) * background_ref_[i];
-                out[static_cast<size_t>(y) * stride + x] = static_cast<uint8_t>(noisy(static_cast<float>(ref), noise_.at(board_noise, i)));
+                out[static_cast<size_t>(y) * stride + x] =
+                    static_cast<uint8_t>(noisy(static_cast<float>(ref), noise_.at(board_noise, i)));
             }
         }
     }

@@ -9,7 +9,7 @@ namespace nirtrack::sim {
 namespace {
 constexpr double kPlateHalfMm = 22.0;  // fixture plate / tissue patch half size
 constexpr double kTableBelowMm = 40.0;
-constexpr double kLightDn = 200.0;     // white Lambertian surface at reference settings
+constexpr double kLightDn = 200.0;  // white Lambertian surface at reference settings
 constexpr double kRefExposureUs = 20000.0;
 constexpr double kRefGain = PlenopticRenderer::kReferenceGain;
 constexpr double kDnPerE = PlenopticRenderer::kDnPerElectron;  // at the reference gain
@@ -40,21 +40,27 @@ PlenopticRenderer::PlenopticRenderer(const ScenarioOptions& scenario, const Rig&
                 r.vignette = 0;
                 continue;
             }
-            const double rho = (px - g.micro_image_center_px(i, j)).norm() / (0.5 * g.micro_image_diameter_px);
+            const double rho =
+                (px - g.micro_image_center_px(i, j)).norm() / (0.5 * g.micro_image_diameter_px);
             r.vignette = micro_vignette(rho);
             if (r.vignette == 0) continue;
             Eigen::Vector3d o, d;
             g.pixel_ray(px, i, j, o, d);
             const Eigen::Vector3d ow = rig_.world_T_plenoptic * o;
             const Eigen::Vector3d dw = rig_.world_T_plenoptic.linear() * d;
-            r = {static_cast<float>(ow.x()), static_cast<float>(ow.y()), static_cast<float>(ow.z()),
-                 static_cast<float>(dw.x()), static_cast<float>(dw.y()), static_cast<float>(dw.z()), r.vignette};
+            r = {static_cast<float>(ow.x()),
+                 static_cast<float>(ow.y()),
+                 static_cast<float>(ow.z()),
+                 static_cast<float>(dw.x()),
+                 static_cast<float>(dw.y()),
+                 static_cast<float>(dw.z()),
+                 r.vignette};
         }
     }
 }
 
-float PlenopticRenderer::shade(const SceneState& scene, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
-                               double* hit_z) const {
+float PlenopticRenderer::shade(const SceneState& scene, const Eigen::Vector3d& origin,
+                               const Eigen::Vector3d& dir, double* hit_z) const {
     double best_t = std::numeric_limits<double>::max();
     float albedo = 0.0f;
     // Shaft (cylinder along its axis direction), in front of everything.
@@ -62,7 +68,8 @@ float PlenopticRenderer::shade(const SceneState& scene, const Eigen::Vector3d& o
         const Eigen::Vector3d a = scene.shaft_direction_world.normalized();
         const Eigen::Vector3d w0 = origin - scene.shaft_point_world;
         const Eigen::Vector3d dp = dir - dir.dot(a) * a, wp = w0 - w0.dot(a) * a;
-        const double A = dp.squaredNorm(), B = 2 * dp.dot(wp), C = wp.squaredNorm() - scene.shaft_radius_mm * scene.shaft_radius_mm;
+        const double A = dp.squaredNorm(), B = 2 * dp.dot(wp),
+                     C = wp.squaredNorm() - scene.shaft_radius_mm * scene.shaft_radius_mm;
         const double disc = B * B - 4 * A * C;
         if (A > 1e-12 && disc >= 0) {
             const double t = (-B - std::sqrt(disc)) / (2 * A);
@@ -83,9 +90,10 @@ float PlenopticRenderer::shade(const SceneState& scene, const Eigen::Vector3d& o
                 best_t = t;
                 const int cx = static_cast<int>(std::floor((p.x() + 27.5) / 5.0));
                 const int cy = static_cast<int>(std::floor((p.y() + 25.0) / 5.0));
-                albedo = ((cx + cy) & 1) ? 0.06f
-                                         : 0.92f * (1.0f - static_cast<float>(scenario_.board_speckle) *
-                                                               plate_texture_.sample(p.x() + 211.0, p.y() + 97.0));
+                albedo = ((cx + cy) & 1)
+                             ? 0.06f
+                             : 0.92f * (1.0f - static_cast<float>(scenario_.board_speckle) *
+                                                   plate_texture_.sample(p.x() + 211.0, p.y() + 97.0));
             }
         }
     }
@@ -135,8 +143,9 @@ float PlenopticRenderer::shade(const SceneState& scene, const Eigen::Vector3d& o
         }
     }
     if (hit_z != nullptr) {
-        *hit_z = best_t == std::numeric_limits<double>::max() ? std::nan("")
-                                                              : (frame_.plenoptic_T_world * (origin + best_t * dir)).z();
+        *hit_z = best_t == std::numeric_limits<double>::max()
+                     ? std::nan("")
+                     : (frame_.plenoptic_T_world * (origin + best_t * dir)).z();
     }
     return albedo;
 }
@@ -149,11 +158,12 @@ void PlenopticRenderer::prepare_frame(const SceneState& scene) {
     frame_.tissue = scenario_.scene_kind == "tissue";
     frame_.surface = TissueSurface(scenario_, scene.t_s);
     frame_.markers_tool.clear();
-    for (const SceneMarker& m : scene.markers) frame_.markers_tool.push_back(frame_.tool_T_world * m.position_world_mm);
+    for (const SceneMarker& m : scene.markers)
+        frame_.markers_tool.push_back(frame_.tool_T_world * m.position_world_mm);
 }
 
-void PlenopticRenderer::render_depth(const SceneState& scene, int width, int height, double fx, double fy, double cx,
-                                     double cy, float* depth_mm, uint8_t* intensity) {
+void PlenopticRenderer::render_depth(const SceneState& scene, int width, int height, double fx, double fy,
+                                     double cx, double cy, float* depth_mm, uint8_t* intensity) {
     prepare_frame(scene);
     const Eigen::Vector3d origin = rig_.world_T_plenoptic.translation();
     const Eigen::Matrix3d R = rig_.world_T_plenoptic.linear();
@@ -200,7 +210,8 @@ void PlenopticRenderer::render(const SceneState& scene, double exposure_us, doub
                     row[x] = 0;
                     continue;
                 }
-                vignette = micro_vignette((px - g.micro_image_center_px(i, j)).norm() / (0.5 * g.micro_image_diameter_px));
+                vignette = micro_vignette((px - g.micro_image_center_px(i, j)).norm() /
+                                          (0.5 * g.micro_image_diameter_px));
                 if (vignette == 0) {
                     row[x] = 0;
                     continue;
@@ -215,7 +226,8 @@ void PlenopticRenderer::render(const SceneState& scene, double exposure_us, doub
             const double electrons = kLightDn * albedo * vignette * electrons_per_ref;
             double dn = electrons * dn_per_e;
             if (scenario_.plenoptic_noise) {
-                dn += noise_.at(off, static_cast<size_t>(y) * w + x) * std::sqrt(electrons + read2) * dn_per_e;
+                dn +=
+                    noise_.at(off, static_cast<size_t>(y) * w + x) * std::sqrt(electrons + read2) * dn_per_e;
             }
             row[x] = static_cast<uint8_t>(static_cast<int>(std::clamp(dn, 0.0, 255.0) + 0.5));
         }

@@ -36,7 +36,9 @@ Eigen::Vector3d paper_path_point(double s_mm, Eigen::Vector3d* direction) {
 }
 }  // namespace
 
-double paper_path_length_mm() { return 16.0 * kHalfVolume.norm(); }
+double paper_path_length_mm() {
+    return 16.0 * kHalfVolume.norm();
+}
 
 geometry::PlenopticGeometry plenoptic_preset(const std::string& name) {
     geometry::PlenopticGeometry g;
@@ -100,7 +102,8 @@ MotionSample motion_at(const ScenarioOptions& s, const Rig& rig, double t) {
         m.velocity_mm_s = R * dir * s.speed_mm_s;
     } else if (s.motion_path == "circle") {
         const double w = s.speed_mm_s / s.circle_radius_mm;
-        const Eigen::Vector3d p(s.circle_radius_mm * std::cos(w * t), s.circle_radius_mm * std::sin(w * t), 0);
+        const Eigen::Vector3d p(s.circle_radius_mm * std::cos(w * t), s.circle_radius_mm * std::sin(w * t),
+                                0);
         const Eigen::Vector3d v(-s.speed_mm_s * std::sin(w * t), s.speed_mm_s * std::cos(w * t), 0);
         m.offset_mm = R * p;
         m.velocity_mm_s = R * v;
@@ -137,7 +140,8 @@ std::vector<Eigen::Vector2d> marker_layout(const ScenarioOptions& s) {
     std::vector<Eigen::Vector2d> out;
     for (int k = 0; k < n; ++k) {
         const int r = k / columns, c = k % columns;
-        out.emplace_back((c - 0.5 * (columns - 1)) * s.marker_spacing_mm, (r - 0.5 * (rows - 1)) * s.marker_spacing_mm);
+        out.emplace_back((c - 0.5 * (columns - 1)) * s.marker_spacing_mm,
+                         (r - 0.5 * (rows - 1)) * s.marker_spacing_mm);
     }
     return out;
 }
@@ -262,7 +266,8 @@ SceneState scene_at(const ScenarioOptions& s, const Rig& rig, double t) {
         st.shaft_direction_world = Eigen::Vector3d(-std::sin(a), std::cos(a), 0);
         const Eigen::Vector3d across(std::cos(a), std::sin(a), 0);
         const double x = -60.0 + s.tool_pass_speed_mm_s * (t - s.tool_pass_start_s);
-        st.shaft_point_world = kWorkCenter + m.offset_mm + x * across + Eigen::Vector3d(0, 0, s.tool_pass_height_mm);
+        st.shaft_point_world =
+            kWorkCenter + m.offset_mm + x * across + Eigen::Vector3d(0, 0, s.tool_pass_height_mm);
         if (t < s.tool_pass_start_s) st.shaft_present = false;
     } else if (s.occlusion == "splash" || s.occlusion == "fold") {
         const double since = t - s.occlusion_start_s;
@@ -278,16 +283,20 @@ SceneState scene_at(const ScenarioOptions& s, const Rig& rig, double t) {
                 const double d = s.splash_thickness_mm * (1.0 - wash);
                 st.cover_transmission = std::exp(-2.0 * kBloodMuEffPerMm * d);
                 st.cover_blur_mm = 0.5 * d;  // forward scatter (g 0.989): a blur of about half the depth
-                st.cover_background_factor = 0.5 + 0.5 * std::exp(-2.0 * d);  // blood reflects less than tissue
+                st.cover_background_factor =
+                    0.5 + 0.5 * std::exp(-2.0 * d);  // blood reflects less than tissue
             }
         } else if (s.occlusion == "fold" && since >= 0) {
             // The flap's edge comes from 40 mm before the centre to fold_reach_mm past it, stays, goes back.
             const double from = -40.0, to = s.fold_reach_mm, travel = std::max(0.0, to - from);
             const double come = travel / s.fold_speed_mm_s;
             double edge = from;
-            if (since < come) edge = from + s.fold_speed_mm_s * since;
-            else if (since < come + s.occlusion_duration_s) edge = to;
-            else edge = to - s.fold_speed_mm_s * (since - come - s.occlusion_duration_s);
+            if (since < come)
+                edge = from + s.fold_speed_mm_s * since;
+            else if (since < come + s.occlusion_duration_s)
+                edge = to;
+            else
+                edge = to - s.fold_speed_mm_s * (since - come - s.occlusion_duration_s);
             if (edge > from) {
                 const double a = s.fold_angle_deg * kPi / 180.0;
                 const Eigen::Vector3d dir(std::cos(a), std::sin(a), 0);

@@ -27,7 +27,8 @@ Texture::Texture(uint64_t seed, int size, double extent_mm, double feature_mm)
                 fx = fx * fx * (3 - 2 * fx);
                 const double a = lattice[y0 * cells + x0] * (1 - fx) + lattice[y0 * cells + x1] * fx;
                 const double b = lattice[y1 * cells + x0] * (1 - fx) + lattice[y1 * cells + x1] * fx;
-                data_[static_cast<size_t>(y) * size + x] += static_cast<float>(amplitude * (a * (1 - fy) + b * fy));
+                data_[static_cast<size_t>(y) * size + x] +=
+                    static_cast<float>(amplitude * (a * (1 - fy) + b * fy));
             }
         }
         total += amplitude;

@@ -16,7 +16,8 @@ Result<std::vector<ToolDefinition>> load_tool_definitions(const std::string& pat
     } catch (const YAML::Exception& e) {
         return R(Status::error(path + ": " + e.what()));
     }
-    if (!root["tools"] || !root["tools"].IsSequence()) return R(Status::error(path + ": needs a 'tools:' list"));
+    if (!root["tools"] || !root["tools"].IsSequence())
+        return R(Status::error(path + ": needs a 'tools:' list"));
     std::vector<ToolDefinition> tools;
     int index = 0;
     for (const YAML::Node& t : root["tools"]) {
@@ -25,19 +26,23 @@ Result<std::vector<ToolDefinition>> load_tool_definitions(const std::string& pat
             ToolDefinition d;
             if (!t["name"]) return R(Status::error(where + ": missing 'name'"));
             d.name = t["name"].as<std::string>();
-            if (d.name.empty() || d.name.size() > 58) return R(Status::error(where + ": name must be 1..58 characters"));
+            if (d.name.empty() || d.name.size() > 58)
+                return R(Status::error(where + ": name must be 1..58 characters"));
             if (t["max_fit_rms_mm"]) d.max_fit_rms_mm = t["max_fit_rms_mm"].as<double>();
-            if (!(d.max_fit_rms_mm > 0)) return R(Status::error(where + " (" + d.name + "): max_fit_rms_mm must be > 0"));
+            if (!(d.max_fit_rms_mm > 0))
+                return R(Status::error(where + " (" + d.name + "): max_fit_rms_mm must be > 0"));
             d.auto_match = t["match"] && t["match"].as<std::string>() == "auto";
             if (t["match"] && !d.auto_match && t["match"].as<std::string>() != "ids") {
                 return R(Status::error(where + " (" + d.name + "): match must be 'ids' or 'auto'"));
             }
-            if (!t["markers"] || !t["markers"].IsSequence()) return R(Status::error(where + " (" + d.name + "): needs a 'markers:' list"));
+            if (!t["markers"] || !t["markers"].IsSequence())
+                return R(Status::error(where + " (" + d.name + "): needs a 'markers:' list"));
             int k = 0;
             for (const YAML::Node& m : t["markers"]) {
                 const std::string mw = where + " (" + d.name + ") markers[" + std::to_string(k++) + "]";
                 const YAML::Node p = m["position_mm"];
-                if (!p || !p.IsSequence() || p.size() != 3) return R(Status::error(mw + ": position_mm must be [x, y, z]"));
+                if (!p || !p.IsSequence() || p.size() != 3)
+                    return R(Status::error(mw + ": position_mm must be [x, y, z]"));
                 const Eigen::Vector3d v(p[0].as<double>(), p[1].as<double>(), p[2].as<double>());
                 if (!v.allFinite()) return R(Status::error(mw + ": position_mm is not finite"));
                 if (!d.auto_match) {
@@ -51,11 +56,14 @@ Result<std::vector<ToolDefinition>> load_tool_definitions(const std::string& pat
                 }
                 d.layout_mm.push_back(v);
             }
-            if (d.layout_mm.size() < 3) return R(Status::error(where + " (" + d.name + "): a tool needs >= 3 markers"));
+            if (d.layout_mm.size() < 3)
+                return R(Status::error(where + " (" + d.name + "): a tool needs >= 3 markers"));
             if (d.auto_match && d.layout_mm.size() > 8) {
-                return R(Status::error(where + " (" + d.name + "): match: auto supports up to 8 markers; give ids"));
+                return R(Status::error(where + " (" + d.name +
+                                       "): match: auto supports up to 8 markers; give ids"));
             }
-            if (!geometry::fit_rigid(d.layout_mm, d.layout_mm).valid) return R(Status::error(where + " (" + d.name + "): layout is collinear"));
+            if (!geometry::fit_rigid(d.layout_mm, d.layout_mm).valid)
+                return R(Status::error(where + " (" + d.name + "): layout is collinear"));
             tools.push_back(std::move(d));
         } catch (const YAML::Exception& e) {
             return R(Status::error(where + ": " + e.what()));

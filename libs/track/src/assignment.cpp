@@ -66,12 +66,16 @@ std::vector<int> solve_assignment(const std::vector<double>& cost, int rows, int
     const int m = cols + rows;
     std::vector<double> a(static_cast<size_t>(rows) * m);
     for (int i = 0; i < rows; ++i) {
-        for (int j = 0; j < cols; ++j) a[static_cast<size_t>(i) * m + j] = std::min(cost[static_cast<size_t>(i) * cols + j], kInfeasible);
-        for (int j = cols; j < m; ++j) a[static_cast<size_t>(i) * m + j] = (j - cols == i) ? kInfeasible * 0.5 : kInfeasible * 2;
+        for (int j = 0; j < cols; ++j)
+            a[static_cast<size_t>(i) * m + j] =
+                std::min(cost[static_cast<size_t>(i) * cols + j], kInfeasible);
+        for (int j = cols; j < m; ++j)
+            a[static_cast<size_t>(i) * m + j] = (j - cols == i) ? kInfeasible * 0.5 : kInfeasible * 2;
     }
     const std::vector<int> r = hungarian(a, rows, m);
     for (int i = 0; i < rows; ++i) {
-        if (r[i] >= 0 && r[i] < cols && cost[static_cast<size_t>(i) * cols + r[i]] < kInfeasible) result[i] = r[i];
+        if (r[i] >= 0 && r[i] < cols && cost[static_cast<size_t>(i) * cols + r[i]] < kInfeasible)
+            result[i] = r[i];
     }
     return result;
 }

@@ -35,16 +35,19 @@ void BackgroundModel::begin_frame(int width, int height) {
     }
 }
 
-void BackgroundModel::learn(const ImageView8& image, double u, double v, double r_in, double r_out, int gray_min,
-                            const std::vector<BackgroundCircle>& covered, int max_count, uint32_t max_age_frames) {
-    if (image.width != width_ || image.height != height_ || !(r_out > r_in) || !std::isfinite(u) || !std::isfinite(v)) {
+void BackgroundModel::learn(const ImageView8& image, double u, double v, double r_in, double r_out,
+                            int gray_min, const std::vector<BackgroundCircle>& covered, int max_count,
+                            uint32_t max_age_frames) {
+    if (image.width != width_ || image.height != height_ || !(r_out > r_in) || !std::isfinite(u) ||
+        !std::isfinite(v)) {
         return;
     }
     // The circles that can reach this band.
     near_.clear();
     for (const BackgroundCircle& c : covered) {
         const double d = std::hypot(c.u - u, c.v - v);
-        if (d < r_out + c.radius && !(d + c.radius <= r_in)) near_.push_back(c);  // not one wholly inside the band's hole (its own)
+        if (d < r_out + c.radius && !(d + c.radius <= r_in))
+            near_.push_back(c);  // not one wholly inside the band's hole (its own)
     }
     const int cap = std::clamp(max_count, 1, 255);
     for_annulus(u, v, r_in, r_out, width_, height_, 1, [&](int x, int y) {

@@ -1,14 +1,14 @@
 #include "nirtrack/track/blob_detector.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-
-#include <Eigen/Dense>
 
 namespace nirtrack::track {
 
 PixelRect PixelRect::clipped(int width, int height) const {
-    return {std::clamp(x0, 0, width), std::clamp(y0, 0, height), std::clamp(x1, 0, width), std::clamp(y1, 0, height)};
+    return {std::clamp(x0, 0, width), std::clamp(y0, 0, height), std::clamp(x1, 0, width),
+            std::clamp(y1, 0, height)};
 }
 
 PixelRect PixelRect::around(double u, double v, double half_w, double half_h) {
@@ -33,8 +33,8 @@ void BlobDetector::detect(PixelRect roi, const BlobParams& p, std::vector<Blob>&
     const int w = image_.width, h = image_.height;
     roi = roi.clipped(w, h);
     if (roi.empty() || !image_.data) return;
-    const PixelRect grow = PixelRect{roi.x0 - p.grow_margin_px, roi.y0 - p.grow_margin_px, roi.x1 + p.grow_margin_px,
-                                     roi.y1 + p.grow_margin_px}
+    const PixelRect grow = PixelRect{roi.x0 - p.grow_margin_px, roi.y0 - p.grow_margin_px,
+                                     roi.x1 + p.grow_margin_px, roi.y1 + p.grow_margin_px}
                                .clipped(w, h);
     const auto in_range = [&](uint8_t g) { return g >= p.gray_min && g <= p.gray_max; };
     for (int y = roi.y0; y < roi.y1; ++y) {
@@ -155,8 +155,9 @@ bool clipped_mean_rms(const Pixels& px, const Residual& residual, double& mean, 
 
 }  // namespace
 
-bool BlobDetector::model_fits(const BlobParams& p, double u, double v, double R, const std::vector<RingPixel>& ring,
-                              double ring_u, double ring_v, const double plane[3], float& offset) {
+bool BlobDetector::model_fits(const BlobParams& p, double u, double v, double R,
+                              const std::vector<RingPixel>& ring, double ring_u, double ring_v,
+                              const double plane[3], float& offset) {
     if (!model_ || model_->width() != image_.width || model_->height() != image_.height) return false;
     const int w = image_.width, h = image_.height;
     const uint32_t max_age = static_cast<uint32_t>(std::max(0, p.background_model_max_age_frames));
@@ -185,16 +186,19 @@ bool BlobDetector::model_fits(const BlobParams& p, double u, double v, double R,
     // seen a few frames ago (the leading side) would still agree.
     model_residual_.clear();
     for (const RingPixel& r : ring) {
-        const int x = static_cast<int>(std::lround(ring_u + r.dx)), y = static_cast<int>(std::lround(ring_v + r.dy));
+        const int x = static_cast<int>(std::lround(ring_u + r.dx)),
+                  y = static_cast<int>(std::lround(ring_v + r.dy));
         if (x < 0 || y < 0 || x >= w || y >= h || !model_->fresh(x, y, max_age)) continue;
         if (2.0 * model_->age(x, y) < window_age) continue;
         model_residual_.push_back({0.0f, 0.0f, r.g - model_->at(x, y), r.a});
     }
     if (model_residual_.size() < 12) return false;
     double m_mean = 0, m_rms = 0, p_mean = 0, p_rms = 0;
-    if (!clipped_mean_rms(model_residual_, [](const RingPixel& r) { return static_cast<double>(r.g); }, m_mean, m_rms) ||
-        !clipped_mean_rms(ring, [&](const RingPixel& r) { return r.g - (plane[0] + plane[1] * r.dx + plane[2] * r.dy); },
-                          p_mean, p_rms)) {
+    if (!clipped_mean_rms(
+            model_residual_, [](const RingPixel& r) { return static_cast<double>(r.g); }, m_mean, m_rms) ||
+        !clipped_mean_rms(
+            ring, [&](const RingPixel& r) { return r.g - (plane[0] + plane[1] * r.dx + plane[2] * r.dy); },
+            p_mean, p_rms)) {
         return false;
     }
     // A background that moved or changed since the model saw it leaves its
@@ -284,7 +288,8 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
     const auto fit_annulus = [&](double cu, double cv) {
         const double lo2 = (ring_in - 0.5) * (ring_in - 0.5);
         // Inside [in + 0.5, out - 0.5] the weight is 1: no square root.
-        const double full_lo2 = (ring_in + 0.5) * (ring_in + 0.5), full_hi2 = (ring_out - 0.5) * (ring_out - 0.5);
+        const double full_lo2 = (ring_in + 0.5) * (ring_in + 0.5),
+                     full_hi2 = (ring_out - 0.5) * (ring_out - 0.5);
         annulus_.clear();
         for_annulus(cu, cv, ring_in - 0.5, ring_out + 0.5, w, h, 1, [&](int x, int y) {
             const double dx = x - cu, dy = y - cv;
@@ -296,7 +301,8 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
                 const double d = std::sqrt(d2);
                 a = std::min({1.0, d - (ring_in - 0.5), (ring_out + 0.5) - d});
             }
-            annulus_.push_back({static_cast<float>(dx), static_cast<float>(dy), static_cast<float>(g), static_cast<float>(a)});
+            annulus_.push_back({static_cast<float>(dx), static_cast<float>(dy), static_cast<float>(g),
+                                static_cast<float>(a)});
         });
         if (annulus_.size() < 12) return false;
         double fit[3];
@@ -312,9 +318,11 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
     } else {
         // The box ring: a rectangle around the blob's box (background_annulus
         // off, or too little of the circle inside the image), fitted once.
-        const PixelRect inner = PixelRect{box.x0 - gap, box.y0 - gap, box.x1 + gap, box.y1 + gap}.clipped(w, h);
+        const PixelRect inner =
+            PixelRect{box.x0 - gap, box.y0 - gap, box.x1 + gap, box.y1 + gap}.clipped(w, h);
         const PixelRect ring =
-            PixelRect{inner.x0 - p.ring_px, inner.y0 - p.ring_px, inner.x1 + p.ring_px, inner.y1 + p.ring_px}.clipped(w, h);
+            PixelRect{inner.x0 - p.ring_px, inner.y0 - p.ring_px, inner.x1 + p.ring_px, inner.y1 + p.ring_px}
+                .clipped(w, h);
         ring_.clear();
         for (int y = ring.y0; y < ring.y1; ++y) {
             const bool inside_rows = y >= inner.y0 && y < inner.y1;
@@ -325,7 +333,8 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
                 }
                 const uint8_t g = image_.at(x, y);
                 if (g >= p.gray_min) continue;
-                ring_.push_back({static_cast<float>(x - mx), static_cast<float>(y - my), static_cast<float>(g), 1.0f});
+                ring_.push_back(
+                    {static_cast<float>(x - mx), static_cast<float>(y - my), static_cast<float>(g), 1.0f});
             }
         }
         take_level(ring_);
@@ -351,7 +360,8 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
     const std::vector<RingPixel>& ring_used = annulus ? annulus_ : ring_;
     double background_radius = annulus ? ring_out : 0.0;
     if (!annulus && p.background_model) {
-        for (const RingPixel& r : ring_used) background_radius = std::max(background_radius, static_cast<double>(std::hypot(r.dx, r.dy)));
+        for (const RingPixel& r : ring_used)
+            background_radius = std::max(background_radius, static_cast<double>(std::hypot(r.dx, r.dy)));
     }
     bool from_model = false;
     float model_offset = 0;
@@ -372,8 +382,10 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
     // Visits every pixel of the soft window centred at (cu, cv): f(x, y, dx, dy, a, w) with edge
     // weight a and signal weight w = a * max(0, I - b(x, y)).
     const auto for_window = [&](double cu, double cv, const auto& f) {
-        const int x0 = std::max(0, static_cast<int>(std::floor(cu - R - 1))), x1 = std::min(w, static_cast<int>(std::ceil(cu + R + 2)));
-        const int y0 = std::max(0, static_cast<int>(std::floor(cv - R - 1))), y1 = std::min(h, static_cast<int>(std::ceil(cv + R + 2)));
+        const int x0 = std::max(0, static_cast<int>(std::floor(cu - R - 1))),
+                  x1 = std::min(w, static_cast<int>(std::ceil(cu + R + 2)));
+        const int y0 = std::max(0, static_cast<int>(std::floor(cv - R - 1))),
+                  y1 = std::min(h, static_cast<int>(std::ceil(cv + R + 2)));
         for (int y = y0; y < y1; ++y) {
             const uint8_t* row = image_.data + static_cast<size_t>(y) * image_.stride;
             const double dy = y - cv;
@@ -421,12 +433,14 @@ bool BlobDetector::measure(const BlobParams& p, Blob& blob) {
         if (!recentre()) return false;
         if (iter == 0) {
             // How far the tails reach: extent_factor x the blob's rms radius.
-            background_radius = std::max(background_radius, p.background_model_extent_factor * std::sqrt(wsq / W));
+            background_radius =
+                std::max(background_radius, p.background_model_extent_factor * std::sqrt(wsq / W));
             if (p.background_model && p.centroid_iterations > 1) {
                 model_u = cu;
                 model_v = cv;
                 const double plane_at[3] = {plane(0), plane(1), plane(2)};
-                from_model = ring_used.size() >= 12 && model_fits(p, cu, cv, R, ring_used, plane_u, plane_v, plane_at, model_offset);
+                from_model = ring_used.size() >= 12 &&
+                             model_fits(p, cu, cv, R, ring_used, plane_u, plane_v, plane_at, model_offset);
             }
         }
     }

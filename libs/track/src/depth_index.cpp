@@ -1,7 +1,7 @@
 #include "nirtrack/track/depth_index.h"
 
-#include <algorithm>
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 
 namespace nirtrack::track {
@@ -92,7 +92,8 @@ void DepthIndex::build(const DepthGrid& g, const Eigen::Isometry3d& nir_T_plenop
                 const float u = nfx * (z * (c[0] + a0) + tx_) * iz + ncx;
                 const float v = nfy * (z * (c[1] + a1) + ty_) * iz + ncy;
                 if (!(u >= 0.0f && v >= 0.0f && u < umax && v < vmax)) continue;
-                const uint32_t cell = static_cast<uint32_t>(v * inv_cell) * cx_count + static_cast<uint32_t>(u * inv_cell);
+                const uint32_t cell =
+                    static_cast<uint32_t>(v * inv_cell) * cx_count + static_cast<uint32_t>(u * inv_cell);
                 // Push onto the cell's list: sequential writes, the list heads
                 // (one per 5 px cell) stay in cache.
                 nexts[n] = heads[cell];
@@ -138,12 +139,15 @@ DepthQuery DepthIndex::query(double u, double v, double radius_px, int min_point
     return q;
 }
 
-DepthQuery DepthIndex::query_ring(double u, double v, double inner_px, double outer_px, int min_points) const {
+DepthQuery DepthIndex::query_ring(double u, double v, double inner_px, double outer_px,
+                                  int min_points) const {
     DepthQuery q;
-    if (stats_.points_indexed == 0 || !std::isfinite(u) || !std::isfinite(v) || !(outer_px > inner_px)) return q;
+    if (stats_.points_indexed == 0 || !std::isfinite(u) || !std::isfinite(v) || !(outer_px > inner_px))
+        return q;
     const int span = static_cast<int>(std::ceil(outer_px / cell_));
     const int cx = static_cast<int>(std::floor(u / cell_)), cy = static_cast<int>(std::floor(v / cell_));
-    const float r_in2 = static_cast<float>(inner_px * inner_px), r_out2 = static_cast<float>(outer_px * outer_px);
+    const float r_in2 = static_cast<float>(inner_px * inner_px),
+                r_out2 = static_cast<float>(outer_px * outer_px);
     scratch_.clear();
     ring_u_.clear();
     ring_v_.clear();
@@ -158,13 +162,15 @@ DepthQuery DepthIndex::query_ring(double u, double v, double inner_px, double ou
                 scratch_.push_back(pz_[k]);
                 ring_u_.push_back(du);
                 ring_v_.push_back(dv);
-                if (std::abs(du) > 0.5f && std::abs(dv) > 0.5f) quadrants |= 1 << ((du > 0 ? 1 : 0) + (dv > 0 ? 2 : 0));
+                if (std::abs(du) > 0.5f && std::abs(dv) > 0.5f)
+                    quadrants |= 1 << ((du > 0 ? 1 : 0) + (dv > 0 ? 2 : 0));
             }
         }
     }
     const size_t n = scratch_.size();
     q.points = static_cast<int>(n);
-    if (q.points < std::max(3, min_points) || __builtin_popcount(static_cast<unsigned>(quadrants)) < 3) return q;
+    if (q.points < std::max(3, min_points) || __builtin_popcount(static_cast<unsigned>(quadrants)) < 3)
+        return q;
     // Scale the offsets to the ring so the normal equations stay well conditioned.
     const double scale = 1.0 / outer_px;
     const auto fit = [&](const std::vector<uint8_t>& use, Eigen::Vector3d& plane) {

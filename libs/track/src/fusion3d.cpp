@@ -11,7 +11,8 @@ void MarkerFilter3D::predict(Vec6& x, Mat6& P, double dt) const {
     Mat6 F = Mat6::Identity();
     Mat6 Q = Mat6::Zero();
     for (int a = 0; a < 3; ++a) {
-        const double accel = a == 2 && params_.accel_z_mm_s2 > 0 ? params_.accel_z_mm_s2 : params_.accel_mm_s2;
+        const double accel =
+            a == 2 && params_.accel_z_mm_s2 > 0 ? params_.accel_z_mm_s2 : params_.accel_mm_s2;
         const double q = accel * accel;
         F(a, a + 3) = dt;
         Q(a, a) = q * dt * dt * dt / 3;
@@ -32,7 +33,9 @@ void MarkerFilter3D::update_uv(Vec6& x, Mat6& P, const Entry& e, bool hold_z) co
     H(0, 2) = -params_.fx * px * iz * iz;
     H(1, 1) = params_.fy * iz;
     H(1, 2) = -params_.fy * py * iz * iz;
-    if (hold_z) H(0, 2) = H(1, 2) = 0;  // z is not estimated from the image (with P's z terms decoupled: K's z rows are 0)
+    if (hold_z)
+        H(0, 2) = H(1, 2) =
+            0;  // z is not estimated from the image (with P's z terms decoupled: K's z rows are 0)
     const Eigen::Matrix2d S = H * P * H.transpose() + e.uv_cov;
     const Eigen::Matrix<double, 6, 2> K = P * H.transpose() * S.inverse();
     x += K * (e.uv - h);
@@ -48,7 +51,8 @@ void MarkerFilter3D::update_z(Vec6& x, Mat6& P, double z, double var) {
     P = 0.5 * (P + P.transpose());
 }
 
-void MarkerFilter3D::add_frame(int64_t stamp_ns, const std::optional<Eigen::Vector2d>& uv, const Eigen::Matrix2d& uv_cov) {
+void MarkerFilter3D::add_frame(int64_t stamp_ns, const std::optional<Eigen::Vector2d>& uv,
+                               const Eigen::Matrix2d& uv_cov) {
     Entry e;
     e.stamp_ns = stamp_ns;
     if (uv) {
@@ -101,7 +105,8 @@ bool MarkerFilter3D::add_depth(int64_t stamp_ns, double z_mm, double sigma_mm) {
     last_outlier_ = false;
     const std::optional<Eigen::Vector2d> uv = uv_at(stamp_ns);
     if (!uv) return false;
-    auto it = std::find_if(history_.begin(), history_.end(), [&](const Entry& e) { return e.stamp_ns >= stamp_ns; });
+    auto it = std::find_if(history_.begin(), history_.end(),
+                           [&](const Entry& e) { return e.stamp_ns >= stamp_ns; });
     size_t idx = static_cast<size_t>(it - history_.begin());
     // Gate against the filter's own prediction at that time.
     if (initialised_ && idx > 0 && history_[idx - 1].posterior_valid) {
@@ -159,8 +164,8 @@ bool MarkerFilter3D::add_tool_z(int64_t stamp_ns, double z_mm, double sigma_mm) 
     return add_from_tool(stamp_ns, nullptr, nullptr, z_mm, sigma_mm);
 }
 
-bool MarkerFilter3D::add_tool_position(int64_t stamp_ns, const Eigen::Vector2d& uv, const Eigen::Matrix2d& uv_cov,
-                                       double z_mm, double sigma_mm) {
+bool MarkerFilter3D::add_tool_position(int64_t stamp_ns, const Eigen::Vector2d& uv,
+                                       const Eigen::Matrix2d& uv_cov, double z_mm, double sigma_mm) {
     if (!uv.allFinite() || !uv_cov.allFinite()) return false;
     return add_from_tool(stamp_ns, &uv, &uv_cov, z_mm, sigma_mm);
 }
@@ -168,11 +173,12 @@ bool MarkerFilter3D::add_tool_position(int64_t stamp_ns, const Eigen::Vector2d& 
 bool MarkerFilter3D::add_from_tool(int64_t stamp_ns, const Eigen::Vector2d* uv, const Eigen::Matrix2d* uv_cov,
                                    double z_mm, double sigma_mm) {
     if (!initialised_ || !(z_mm > 0) || !std::isfinite(z_mm) || !(sigma_mm > 0)) return false;
-    auto it = std::find_if(history_.begin(), history_.end(), [&](const Entry& e) { return e.stamp_ns == stamp_ns; });
+    auto it = std::find_if(history_.begin(), history_.end(),
+                           [&](const Entry& e) { return e.stamp_ns == stamp_ns; });
     if (it == history_.end() || !it->posterior_valid || (uv && it->has_uv)) return false;
     const double innovation = std::abs(z_mm - it->x(2));
-    const double gate =
-        std::max(params_.depth_gate_min_mm, params_.depth_gate_sigma * std::sqrt(it->P(2, 2) + sigma_mm * sigma_mm));
+    const double gate = std::max(params_.depth_gate_min_mm,
+                                 params_.depth_gate_sigma * std::sqrt(it->P(2, 2) + sigma_mm * sigma_mm));
     if (innovation > gate) return false;
     if (uv) {
         it->has_uv = true;
@@ -200,9 +206,11 @@ void MarkerFilter3D::refilter(size_t from) {
             x.tail<3>().setZero();
             P.block<3, 3>(0, 3).setZero();
             P.block<3, 3>(3, 0).setZero();
-            P.bottomRightCorner<3, 3>() = Eigen::Matrix3d::Identity() * std::pow(params_.initial_velocity_sigma_mm_s, 2);
+            P.bottomRightCorner<3, 3>() =
+                Eigen::Matrix3d::Identity() * std::pow(params_.initial_velocity_sigma_mm_s, 2);
         } else if (!e.has_uv && !e.has_z && params_.unseen_velocity_tau_s > 0) {
-            x.tail<3>() *= std::exp(-dt / params_.unseen_velocity_tau_s);  // a hidden marker's motion fades out
+            x.tail<3>() *=
+                std::exp(-dt / params_.unseen_velocity_tau_s);  // a hidden marker's motion fades out
         }
         // No depth for a while: hold z (the paper's hybrid) rather than let it
         // drift. Without depth, z is only weakly observable through the

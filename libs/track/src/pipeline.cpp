@@ -17,18 +17,26 @@ namespace nirtrack::track {
 namespace {
 msg::MarkerState to_msg(TrackState s) {
     switch (s) {
-        case TrackState::kTracking: return msg::MARKER_TRACKING;
-        case TrackState::kOccluded: return msg::MARKER_OCCLUDED;
-        case TrackState::kLost: return msg::MARKER_LOST;
+        case TrackState::kTracking:
+            return msg::MARKER_TRACKING;
+        case TrackState::kOccluded:
+            return msg::MARKER_OCCLUDED;
+        case TrackState::kLost:
+            return msg::MARKER_LOST;
     }
     return msg::MARKER_LOST;
 }
-std::string seq_text(const msg::Header& h) { return "seq " + std::to_string(h.seq()); }
+std::string seq_text(const msg::Header& h) {
+    return "seq " + std::to_string(h.seq());
+}
 }  // namespace
 
-TrackingPipeline::TrackingPipeline(PipelineOptions options, std::vector<tool::ToolDefinition> tools, Counter counter,
-                                   Gauge gauge)
-    : options_(std::move(options)), counter_(std::move(counter)), gauge_(std::move(gauge)), tracker_(options_.tracker),
+TrackingPipeline::TrackingPipeline(PipelineOptions options, std::vector<tool::ToolDefinition> tools,
+                                   Counter counter, Gauge gauge)
+    : options_(std::move(options)),
+      counter_(std::move(counter)),
+      gauge_(std::move(gauge)),
+      tracker_(options_.tracker),
       tools_(std::move(tools)) {
     if (options_.init != TrackInit::kAuto) auto_init_done_ = true;
 }
@@ -46,10 +54,12 @@ Status TrackingPipeline::set_camera_calibration(const msg::CameraCalibration& c)
         return Status::error(st.message() + "; previous calibration stays in force");
     }
     std::lock_guard<std::mutex> lock(mutex_);
-    if (frame_width_ > 0 && (static_cast<int>(c.width_px()) != frame_width_ || static_cast<int>(c.height_px()) != frame_height_)) {
+    if (frame_width_ > 0 && (static_cast<int>(c.width_px()) != frame_width_ ||
+                             static_cast<int>(c.height_px()) != frame_height_)) {
         count("calibration.rejected");
-        return Status::error("calibration of '" + options_.camera + "' (version " + c.version().to_string() + ") is for " +
-                             std::to_string(c.width_px()) + "x" + std::to_string(c.height_px()) + " but the camera sends " +
+        return Status::error("calibration of '" + options_.camera + "' (version " + c.version().to_string() +
+                             ") is for " + std::to_string(c.width_px()) + "x" +
+                             std::to_string(c.height_px()) + " but the camera sends " +
                              std::to_string(frame_width_) + "x" + std::to_string(frame_height_) +
                              "; previous calibration stays in force");
     }
@@ -103,7 +113,8 @@ Status TrackingPipeline::set_registration(const msg::Registration& r) {
 
 void TrackingPipeline::set_plenoptic_description(const msg::PlenopticDescription& d) {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (d.virtual_fx_px() > 0 && d.virtual_fy_px() > 0 && std::isfinite(d.virtual_cx_px()) && std::isfinite(d.virtual_cy_px())) {
+    if (d.virtual_fx_px() > 0 && d.virtual_fy_px() > 0 && std::isfinite(d.virtual_cx_px()) &&
+        std::isfinite(d.virtual_cy_px())) {
         description_ = d;
     } else {
         count("description.rejected");
@@ -143,20 +154,24 @@ std::string TrackingPipeline::calibration_summary() const {
     std::string s = "camera '" + options_.camera + "': ";
     s += camera_ ? "version " + camera_->version().to_string() : std::string("missing");
     s += resolution_mismatch_ ? " (RESOLUTION MISMATCH)" : "";
-    s += "; " + options_.plenoptic_registration + ": " + (plenoptic_reg_ ? plenoptic_reg_->version().to_string() : "missing");
+    s += "; " + options_.plenoptic_registration + ": " +
+         (plenoptic_reg_ ? plenoptic_reg_->version().to_string() : "missing");
     if (!options_.base_registration.empty()) {
-        s += "; " + options_.base_registration + ": " + (base_reg_ ? base_reg_->version().to_string() : "missing");
+        s += "; " + options_.base_registration + ": " +
+             (base_reg_ ? base_reg_->version().to_string() : "missing");
     }
     return s;
 }
 
 // Seed paper eq. 4: x = (u - cx)/fx z, y = (v - cy)/fy z, for an undistorted centre.
 Eigen::Vector3d TrackingPipeline::point_on_ray(const Eigen::Vector2d& uv, double z) const {
-    return {(uv.x() - pinhole_.cx_px) / pinhole_.fx_px * z, (uv.y() - pinhole_.cy_px) / pinhole_.fy_px * z, z};
+    return {(uv.x() - pinhole_.cx_px) / pinhole_.fx_px * z, (uv.y() - pinhole_.cy_px) / pinhole_.fy_px * z,
+            z};
 }
 
 // Covariance of that point: the centre's, scaled to mm at z, and the depth's.
-Eigen::Matrix3d TrackingPipeline::ray_covariance(double z, const Eigen::Matrix2d& uv_cov, double z_sigma_mm) const {
+Eigen::Matrix3d TrackingPipeline::ray_covariance(double z, const Eigen::Matrix2d& uv_cov,
+                                                 double z_sigma_mm) const {
     const double kx = z / pinhole_.fx_px, ky = z / pinhole_.fy_px;
     Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
     cov(0, 0) = kx * kx * uv_cov(0, 0);
@@ -182,13 +197,15 @@ void TrackingPipeline::apply_commands(const ImageView8& view, int64_t stamp, Fra
             case msg::TRACKER_ADD_AT_PIXEL: {
                 const auto a = tracker_.add_at_pixel(view, stamp, c.u_px(), c.v_px());
                 r.accepted = a.id.has_value();
-                r.message = r.accepted ? who + ": added marker " + std::to_string(*a.id) : who + ": " + a.error;
+                r.message =
+                    r.accepted ? who + ": added marker " + std::to_string(*a.id) : who + ": " + a.error;
                 break;
             }
             case msg::TRACKER_REMOVE:
                 r.accepted = tracker_.remove(c.marker_id());
                 if (r.accepted) markers_.erase(c.marker_id());
-                r.message = who + (r.accepted ? ": removed marker " : ": unknown marker id ") + std::to_string(c.marker_id());
+                r.message = who + (r.accepted ? ": removed marker " : ": unknown marker id ") +
+                            std::to_string(c.marker_id());
                 if (!r.accepted) count("commands.unknown_id");
                 break;
             case msg::TRACKER_RESET:
@@ -233,9 +250,9 @@ void TrackingPipeline::apply_commands(const ImageView8& view, int64_t stamp, Fra
     }
 }
 
-void TrackingPipeline::fill_marker(msg::Marker& m, uint32_t id, const MarkerState3D& s, const Eigen::Vector3d* p,
-                                   const Eigen::Matrix3d* cov, msg::DepthSource source, int64_t depth_stamp,
-                                   int64_t frame_stamp) const {
+void TrackingPipeline::fill_marker(msg::Marker& m, uint32_t id, const MarkerState3D& s,
+                                   const Eigen::Vector3d* p, const Eigen::Matrix3d* cov,
+                                   msg::DepthSource source, int64_t depth_stamp, int64_t frame_stamp) const {
     m.id(id);
     const bool candidate = s.state == TrackState::kTracking && !s.identity_known();
     m.state(candidate ? msg::MARKER_CANDIDATE : to_msg(s.state));
@@ -265,7 +282,8 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
     const std::string enc = image.encoding().to_string();
     const int w = static_cast<int>(image.width_px()), h = static_cast<int>(image.height_px());
     const int bpp = enc == "mono8" ? 1 : enc == "mono16" ? 2 : 0;
-    const std::string what = "NIR frame " + seq_text(image.header()) + " from '" + image.camera().to_string() + "'";
+    const std::string what =
+        "NIR frame " + seq_text(image.header()) + " from '" + image.camera().to_string() + "'";
     if (bpp == 0) {
         count("frames.rejected");
         return Status::error(what + ": encoding '" + enc + "' (expected mono8 or mono16)");
@@ -281,7 +299,8 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
     const int64_t stamp = image.header().stamp_ns();
     if (stamp <= last_frame_stamp_ns_) {
         count("frames.rejected");
-        return Status::error(what + ": stamp " + std::to_string(stamp) + " is not after the previous frame's");
+        return Status::error(what + ": stamp " + std::to_string(stamp) +
+                             " is not after the previous frame's");
     }
     ImageView8 view{image.data().data(), w, h, static_cast<int>(image.step_bytes())};
     if (bpp == 2) {  // 16-bit container: track on the high byte
@@ -292,7 +311,8 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
     if (frame_width_ != w || frame_height_ != h) {
         frame_width_ = w;
         frame_height_ = h;
-        resolution_mismatch_ = camera_ && (static_cast<int>(camera_->width_px()) != w || static_cast<int>(camera_->height_px()) != h);
+        resolution_mismatch_ = camera_ && (static_cast<int>(camera_->width_px()) != w ||
+                                           static_cast<int>(camera_->height_px()) != h);
         if (resolution_mismatch_) count("calibration.resolution_mismatch");
     }
     last_frame_stamp_ns_ = stamp;
@@ -310,7 +330,8 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
 
     // Per-marker 3D state follows the 2D tracker's markers.
     for (auto it = markers_.begin(); it != markers_.end();) {
-        const bool alive = std::any_of(obs.begin(), obs.end(), [&](const MarkerObservation& o) { return o.id == it->first; });
+        const bool alive = std::any_of(obs.begin(), obs.end(),
+                                       [&](const MarkerObservation& o) { return o.id == it->first; });
         it = alive ? std::next(it) : markers_.erase(it);
     }
     const bool ready = three_d_ready_locked();
@@ -353,7 +374,8 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
         // A partly hidden blob's centre is biased towards the visible part: 2D
         // reports it, the 3D filter does not learn from it.
         s.used_uv = o.measured && !o.partial;
-        s.filter->add_frame(stamp, s.used_uv ? std::optional<Eigen::Vector2d>(s.last_uv) : std::nullopt, s.last_cov);
+        s.filter->add_frame(stamp, s.used_uv ? std::optional<Eigen::Vector2d>(s.last_uv) : std::nullopt,
+                            s.last_cov);
         if (o.reacquired) s.filter->reset_velocity();
     }
     if (ready && options_.mode == TrackMode::kFused && options_.tool_pnp) fuse_tool_poses(stamp);
@@ -383,8 +405,8 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
                 cov = e.covariance;
                 depth_stamp = e.depth_stamp_ns;
                 source = o.state != TrackState::kTracking ? msg::DEPTH_PREDICTED
-                         : e.depth_stamp_ns == stamp     ? msg::DEPTH_FULL_3D
-                                                         : msg::DEPTH_HYBRID;
+                         : e.depth_stamp_ns == stamp      ? msg::DEPTH_FULL_3D
+                                                          : msg::DEPTH_HYBRID;
             }
         } else if (ready && s.hybrid_stamp_ns != 0) {  // hybrid (eq. 4) or full_3d between depth frames
             p = point_on_ray(s.last_uv, s.hybrid_z);
@@ -419,7 +441,8 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
     return Status::ok();
 }
 
-bool TrackingPipeline::apply_reidentification(const ReidentifyResult& r, std::vector<MarkerObservation>& obs) {
+bool TrackingPipeline::apply_reidentification(const ReidentifyResult& r,
+                                              std::vector<MarkerObservation>& obs) {
     std::map<uint32_t, uint32_t> changed;
     if (!r.relabel.empty()) {
         const auto done = tracker_.relabel(r.relabel);
@@ -473,7 +496,9 @@ void TrackingPipeline::reidentify_free(std::vector<MarkerObservation>& obs) {
     const auto remember_arrangement = [&] {
         if (free.size() < 2) return;
         for (const MarkerObservation* o : free) {
-            if (!o->measured || o->partial || o->state != TrackState::kTracking || !markers_[o->id].identity_confirmed) return;
+            if (!o->measured || o->partial || o->state != TrackState::kTracking ||
+                !markers_[o->id].identity_confirmed)
+                return;
         }
         free_arrangement_.clear();
         for (const MarkerObservation* o : free) free_arrangement_[o->id] = undistort(o->u, o->v);
@@ -493,7 +518,8 @@ void TrackingPipeline::reidentify_free(std::vector<MarkerObservation>& obs) {
     double spacing = 1e300;
     for (const auto& [id, uv] : free_arrangement_) {
         slots.push_back({id, uv});
-        for (size_t j = 0; j + 1 < slots.size(); ++j) spacing = std::min(spacing, (slots[j].predicted - uv).norm());
+        for (size_t j = 0; j + 1 < slots.size(); ++j)
+            spacing = std::min(spacing, (slots[j].predicted - uv).norm());
     }
     for (MarkerObservation* o : free) {
         const MarkerState3D& s = markers_[o->id];
@@ -530,7 +556,8 @@ void TrackingPipeline::reidentify_tools(std::vector<MarkerObservation>& obs, int
         const auto state = tool_states_.find(tool.name);
         if (state == tool_states_.end() || state->second.pose_stamp_ns == 0) continue;  // no pose yet
         const auto on_this_tool = [&](uint32_t id) {
-            return std::find(tool.marker_ids.begin(), tool.marker_ids.end(), static_cast<int>(id)) != tool.marker_ids.end();
+            return std::find(tool.marker_ids.begin(), tool.marker_ids.end(), static_cast<int>(id)) !=
+                   tool.marker_ids.end();
         };
         std::map<uint32_t, Eigen::Vector2d> measured;
         std::set<uint32_t> unconfirmed;
@@ -554,7 +581,8 @@ void TrackingPipeline::reidentify_tools(std::vector<MarkerObservation>& obs, int
             const Eigen::Vector3d p = state->second.pose * tool.layout_mm[i];
             if (p.z() <= 0) break;
             slots.push_back({static_cast<uint32_t>(tool.marker_ids[i]), p.head<2>() / p.z()});
-            for (size_t j = 0; j + 1 < slots.size(); ++j) spacing = std::min(spacing, (slots[j].predicted - slots.back().predicted).norm());
+            for (size_t j = 0; j + 1 < slots.size(); ++j)
+                spacing = std::min(spacing, (slots[j].predicted - slots.back().predicted).norm());
         }
         if (slots.size() != tool.marker_ids.size() || slots.size() < 2) continue;
         // A slot's gate is well inside half the distance to its nearest neighbour.
@@ -563,11 +591,13 @@ void TrackingPipeline::reidentify_tools(std::vector<MarkerObservation>& obs, int
         // carried on for one frame, the error is its acceleration's, a few px).
         constexpr double kCarryS = 0.11;  // a little over two NIR frames
         const double since_s = static_cast<double>(stamp - ts.image_offset_stamp_ns) * 1e-9;
-        const bool recent = ts.image_offset_stamp_ns != 0 && ts.image_offset_pose_stamp_ns == ts.pose_stamp_ns &&
-                            since_s > 0 && since_s <= kCarryS;
+        const bool recent = ts.image_offset_stamp_ns != 0 &&
+                            ts.image_offset_pose_stamp_ns == ts.pose_stamp_ns && since_s > 0 &&
+                            since_s <= kCarryS;
         std::optional<Eigen::Vector2d> carried;
         if (recent) carried = ts.image_offset + ts.image_offset_rate * since_s;
-        ReidentifyResult r = reidentify_on_layout(slots, measured, unconfirmed, 0.35 * spacing, carried ? &*carried : nullptr);
+        ReidentifyResult r =
+            reidentify_on_layout(slots, measured, unconfirmed, 0.35 * spacing, carried ? &*carried : nullptr);
         const bool offset_measured = r.offset_known;  // not carried on: only such an offset is kept
         if (!r.offset_known && carried) {  // nothing seen to anchor it: the hidden ones where it carried on
             r.offset_known = true;
@@ -580,7 +610,8 @@ void TrackingPipeline::reidentify_tools(std::vector<MarkerObservation>& obs, int
         }
         count("tracking.candidate_frames", still.size());
         if (applied && offset_measured) {
-            ts.image_offset_rate = recent ? Eigen::Vector2d((r.offset - ts.image_offset) / since_s) : Eigen::Vector2d::Zero();
+            ts.image_offset_rate =
+                recent ? Eigen::Vector2d((r.offset - ts.image_offset) / since_s) : Eigen::Vector2d::Zero();
             ts.image_offset = r.offset;
             ts.image_offset_stamp_ns = stamp;
             ts.image_offset_pose_stamp_ns = ts.pose_stamp_ns;
@@ -593,8 +624,10 @@ void TrackingPipeline::reidentify_tools(std::vector<MarkerObservation>& obs, int
             for (const MarkerObservation& o : obs) {
                 const auto sl = slot_of.find(o.id);
                 if (o.measured || sl == slot_of.end()) continue;
-                const Eigen::Vector2d d = pinhole_.has_distortion() ? pinhole_.distort(sl->second) : sl->second;
-                if (tracker_.reseed(o.id, pinhole_.fx_px * d.x() + pinhole_.cx_px, pinhole_.fy_px * d.y() + pinhole_.cy_px,
+                const Eigen::Vector2d d =
+                    pinhole_.has_distortion() ? pinhole_.distort(sl->second) : sl->second;
+                if (tracker_.reseed(o.id, pinhole_.fx_px * d.x() + pinhole_.cx_px,
+                                    pinhole_.fy_px * d.y() + pinhole_.cy_px,
                                     std::max(2.0, 0.1 * spacing * pinhole_.fx_px))) {
                     count("tracking.reseeded");
                 }
@@ -603,8 +636,8 @@ void TrackingPipeline::reidentify_tools(std::vector<MarkerObservation>& obs, int
     }
 }
 
-void TrackingPipeline::fill_tools(const std::map<uint32_t, Eigen::Vector3d>& positions, const msg::Header& header,
-                                  FrameOutputs& out) {
+void TrackingPipeline::fill_tools(const std::map<uint32_t, Eigen::Vector3d>& positions,
+                                  const msg::Header& header, FrameOutputs& out) {
     if (tools_.tools().empty()) return;
     out.publish_tools = true;
     out.tools.header().stamp_ns(header.stamp_ns());
@@ -622,19 +655,23 @@ void TrackingPipeline::fill_tools(const std::map<uint32_t, Eigen::Vector3d>& pos
 }
 
 double TrackingPipeline::region_half_mm() const {
-    return options_.depth_sample == DepthSample::kRing ? std::max(options_.depth_roi_mm, options_.depth_ring_outer_mm + 0.5)
-                                           : options_.depth_roi_mm;
+    return options_.depth_sample == DepthSample::kRing
+               ? std::max(options_.depth_roi_mm, options_.depth_ring_outer_mm + 0.5)
+               : options_.depth_roi_mm;
 }
 
 double TrackingPipeline::search_half_length_mm(double z_mm, double z_sigma_mm) const {
-    if (!(z_mm > 1.0) || !std::isfinite(z_sigma_mm)) return 0.0;  // callers skip such markers; never a bad clamp
-    return std::clamp(options_.depth_search_sigma * z_sigma_mm, 0.0, std::min(options_.depth_search_max_mm, 0.5 * z_mm));
+    if (!(z_mm > 1.0) || !std::isfinite(z_sigma_mm))
+        return 0.0;  // callers skip such markers; never a bad clamp
+    return std::clamp(options_.depth_search_sigma * z_sigma_mm, 0.0,
+                      std::min(options_.depth_search_max_mm, 0.5 * z_mm));
 }
 
 void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& positions,
                                      const std::map<uint32_t, double>& z_sigma, const msg::Header& header,
                                      FrameOutputs& out) {
-    if (!options_.depth_requests || !description_ || !plenoptic_reg_ || !camera_ || resolution_mismatch_) return;
+    if (!options_.depth_requests || !description_ || !plenoptic_reg_ || !camera_ || resolution_mismatch_)
+        return;
     out.publish_requests = true;
     out.requests.header().stamp_ns(header.stamp_ns());
     out.requests.header().frame_id("plenoptic");
@@ -643,7 +680,8 @@ void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& 
     const auto to_virtual = [&](const Eigen::Vector3d& p_nir, Eigen::Vector2d& px) {
         const Eigen::Vector3d q = plenoptic_T_nir * p_nir;
         if (q.z() <= 1.0) return false;
-        px = {d.virtual_fx_px() * q.x() / q.z() + d.virtual_cx_px(), d.virtual_fy_px() * q.y() / q.z() + d.virtual_cy_px()};
+        px = {d.virtual_fx_px() * q.x() / q.z() + d.virtual_cx_px(),
+              d.virtual_fy_px() * q.y() / q.z() + d.virtual_cy_px()};
         return px.allFinite();
     };
     for (const auto& [id, s] : markers_) {
@@ -655,12 +693,14 @@ void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& 
         const auto it = positions.find(id);
         const bool have_3d = it != positions.end();
         // No 3D yet: at the nominal distance.
-        const Eigen::Vector3d p = have_3d ? it->second : point_on_ray(s.last_uv, options_.nominal_distance_mm);
+        const Eigen::Vector3d p =
+            have_3d ? it->second : point_on_ray(s.last_uv, options_.nominal_distance_mm);
         if (!(p.z() > 1.0) || !p.allFinite()) continue;  // behind or at the camera: no ray to search along
         if (have_3d) {
             const auto sig = z_sigma.find(id);
             const double half = search_half_length_mm(p.z(), sig != z_sigma.end() ? sig->second : 0.0);
-            if (!to_virtual(p * ((p.z() - half) / p.z()), a) || !to_virtual(p * ((p.z() + half) / p.z()), b)) continue;
+            if (!to_virtual(p * ((p.z() - half) / p.z()), a) || !to_virtual(p * ((p.z() + half) / p.z()), b))
+                continue;
         } else {
             if (!to_virtual(p, a)) continue;
             b = a;
@@ -673,7 +713,8 @@ void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& 
         const double length = (b - a).norm();
         // At most 256 regions in all: every marker keeps at least one.
         const int budget = std::max(1, 256 / std::max<int>(1, static_cast<int>(markers_.size())));
-        const int n = std::min({options_.request_max_regions, budget, 1 + static_cast<int>(std::ceil(length / radius))});
+        const int n = std::min(
+            {options_.request_max_regions, budget, 1 + static_cast<int>(std::ceil(length / radius))});
         if (n > 1 && length / (n - 1) > radius) radius = length / (n - 1);  // capped count: wider regions
         for (int k = 0; k < n && out.requests.regions().size() < 256; ++k) {
             const Eigen::Vector2d c = n == 1 ? a : a + (b - a) * (static_cast<double>(k) / (n - 1));
@@ -694,7 +735,8 @@ void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& 
 // plenoptic view for 1.3 s at every near corner, and their z was up to 4 mm
 // off (docs/tracking.md, "Depth from the tool's other markers").
 void TrackingPipeline::fuse_tool_depth(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured,
-                                       const std::map<uint32_t, Eigen::Vector3d>& missed_rays, DepthOutputs& out) {
+                                       const std::map<uint32_t, Eigen::Vector3d>& missed_rays,
+                                       DepthOutputs& out) {
     const int64_t max_prior_age = static_cast<int64_t>(options_.tool_depth_prior_s * 1e9);
     for (const tool::ToolDefinition& tool : tools_.tools()) {
         if (tool.marker_ids.empty()) continue;  // auto match not made yet
@@ -709,9 +751,9 @@ void TrackingPipeline::fuse_tool_depth(int64_t stamp, const std::map<uint32_t, E
             state.prior_rotation = *r.rotation;
             state.prior_stamp_ns = stamp;
         }
-        const double sigma = std::sqrt(options_.fusion.depth_sigma_mm * options_.fusion.depth_sigma_mm +
-                                       r.rms_mm * r.rms_mm +
-                                       options_.tool_depth_sigma_mm * options_.tool_depth_sigma_mm);
+        const double sigma =
+            std::sqrt(options_.fusion.depth_sigma_mm * options_.fusion.depth_sigma_mm + r.rms_mm * r.rms_mm +
+                      options_.tool_depth_sigma_mm * options_.tool_depth_sigma_mm);
         for (const auto& [id, z] : r.z_mm) {
             const auto it = markers_.find(id);
             if (it == markers_.end() || !it->second.filter->add_depth(stamp, z, sigma)) continue;
@@ -724,8 +766,8 @@ void TrackingPipeline::fuse_tool_depth(int64_t stamp, const std::map<uint32_t, E
 }
 
 std::optional<ToolPnP> TrackingPipeline::tool_pose_at(const tool::ToolDefinition& tool,
-                                                     const std::map<uint32_t, Eigen::Vector2d>& normalized,
-                                                     int64_t stamp) {
+                                                      const std::map<uint32_t, Eigen::Vector2d>& normalized,
+                                                      int64_t stamp) {
     ToolState& track = tool_states_[tool.name];
     Eigen::Isometry3d initial = track.pose;
     if (track.pose_stamp_ns == 0 || std::llabs(stamp - track.pose_stamp_ns) > 1'000'000'000) {
@@ -772,7 +814,7 @@ std::optional<ToolPnP> TrackingPipeline::tool_pose_at(const tool::ToolDefinition
 }
 
 std::map<uint32_t, Eigen::Vector2d> TrackingPipeline::tool_centres(const tool::ToolDefinition& tool,
-                                                                  std::optional<int64_t> at) const {
+                                                                   std::optional<int64_t> at) const {
     std::map<uint32_t, Eigen::Vector2d> out;
     for (const int id : tool.marker_ids) {
         const auto it = markers_.find(static_cast<uint32_t>(id));
@@ -780,8 +822,10 @@ std::map<uint32_t, Eigen::Vector2d> TrackingPipeline::tool_centres(const tool::T
         // layout with two ids swapped fits as well, turned by 90 degrees).
         if (it == markers_.end() || !it->second.filter || !it->second.identity_known()) continue;
         std::optional<Eigen::Vector2d> uv;
-        if (at) uv = it->second.filter->uv_at(*at);
-        else if (it->second.used_uv) uv = it->second.last_uv;
+        if (at)
+            uv = it->second.filter->uv_at(*at);
+        else if (it->second.used_uv)
+            uv = it->second.last_uv;
         if (uv) out[static_cast<uint32_t>(id)] = point_on_ray(*uv, 1.0).head<2>();
     }
     return out;
@@ -809,7 +853,8 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
         ToolState& track = tool_states_[tool.name];
         if (!pnp) continue;
         // Anchored to depth: nothing fused before the offset's first sample (the IMMs still run).
-        const bool anchored = options_.tool_pnp_anchor == PoseAnchor::kCalibration || track.offset_stamp_ns != 0;
+        const bool anchored =
+            options_.tool_pnp_anchor == PoseAnchor::kCalibration || track.offset_stamp_ns != 0;
         uint64_t fused = 0, hidden = 0;
         // The tool's hidden markers are where its pose puts them (their centre as well as their z),
         // with the largest z sigma of the seen ones, and that again across the image.
@@ -824,7 +869,8 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
                 pose_sigma = pnp->z_sigma_mm.at(id);
             } else {
                 const auto m = markers_.find(id);
-                if (m == markers_.end() || !m->second.filter || m->second.measured || m->second.state == TrackState::kLost) {
+                if (m == markers_.end() || !m->second.filter || m->second.measured ||
+                    m->second.state == TrackState::kLost) {
                     continue;
                 }
                 const Eigen::Vector3d X = pnp->pose * tool.layout_mm[i];
@@ -839,7 +885,8 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
                 if (it == track.pose_z.end()) {
                     ImmParams ip;
                     ip.low_accel_mm_s2 = options_.tool_pnp_smooth_accel_mm_s2;
-                    ip.high_accel_mm_s2 = std::max(options_.tool_pnp_smooth_accel_mm_s2, options_.fusion.accel_mm_s2);
+                    ip.high_accel_mm_s2 =
+                        std::max(options_.tool_pnp_smooth_accel_mm_s2, options_.fusion.accel_mm_s2);
                     ip.switch_per_frame = options_.tool_pnp_smooth_switch;
                     it = track.pose_z.emplace(id, Imm1D(ip)).first;
                 }
@@ -854,8 +901,8 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
             MarkerFilter3D& filter = *markers_.at(id).filter;
             if (placed) {
                 const double px = std::max(0.5, pinhole_.fx_px * sigma / raw);
-                if (filter.add_tool_position(stamp, *placed, Eigen::Matrix2d::Identity() * px * px, z + track.offset_mm,
-                                             sigma)) {
+                if (filter.add_tool_position(stamp, *placed, Eigen::Matrix2d::Identity() * px * px,
+                                             z + track.offset_mm, sigma)) {
                     ++hidden;
                 }
             } else if (filter.add_tool_z(stamp, z + track.offset_mm, sigma)) {
@@ -869,7 +916,8 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
 
 // Every depth frame: the offset between the plenoptic depth of the tool's
 // markers and their z in the tool's pose at that frame's stamp, averaged.
-void TrackingPipeline::update_tool_offsets(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured) {
+void TrackingPipeline::update_tool_offsets(int64_t stamp,
+                                           const std::map<uint32_t, Eigen::Vector3d>& measured) {
     if (options_.tool_pnp_anchor == PoseAnchor::kCalibration) return;  // the offset stays 0
     for (const tool::ToolDefinition& tool : tools_.tools()) {
         if (tool.marker_ids.empty()) continue;
@@ -910,8 +958,8 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
     }
     if (!depth.confidence().empty() && depth.confidence().size() != n) {
         count("depth.rejected");
-        return Status::error(what + ": " + std::to_string(depth.confidence().size()) + " confidence values for " +
-                             std::to_string(n) + " pixels");
+        return Status::error(what + ": " + std::to_string(depth.confidence().size()) +
+                             " confidence values for " + std::to_string(n) + " pixels");
     }
     for (double v : {depth.fx_px(), depth.fy_px(), depth.cx_px(), depth.cy_px()}) {
         if (!std::isfinite(v)) {
@@ -932,11 +980,13 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
         std::lock_guard<std::mutex> lock(mutex_);
         if (!three_d_ready_locked()) {
             count("depth.no_calibration");
-            return Status::error(what + ": no usable calibration yet (" + std::string(camera_ ? "" : "camera ") +
+            return Status::error(what + ": no usable calibration yet (" +
+                                 std::string(camera_ ? "" : "camera ") +
                                  (plenoptic_reg_ ? "" : options_.plenoptic_registration + " ") +
                                  (resolution_mismatch_ ? "resolution mismatch" : "missing") + "); 2D only");
         }
-        nir = {pinhole_.width_px, pinhole_.height_px, pinhole_.fx_px, pinhole_.fy_px, pinhole_.cx_px, pinhole_.cy_px};
+        nir = {pinhole_.width_px, pinhole_.height_px, pinhole_.fx_px,
+               pinhole_.fy_px,    pinhole_.cx_px,     pinhole_.cy_px};
         nir_T_plenoptic = nir_T_plenoptic_;
         // Regions of the depth grid where the markers are expected: around
         // the 3D estimate, stretched along its ray over the z uncertainty, or
@@ -946,7 +996,8 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
         const auto to_grid = [&](const Eigen::Vector3d& p_nir, Eigen::Vector2d& px, double& mm_per_px) {
             const Eigen::Vector3d q = plenoptic_T_nir * p_nir;
             if (q.z() <= 1.0) return false;
-            px = {depth.fx_px() * q.x() / q.z() + depth.cx_px(), depth.fy_px() * q.y() / q.z() + depth.cy_px()};
+            px = {depth.fx_px() * q.x() / q.z() + depth.cx_px(),
+                  depth.fy_px() * q.y() / q.z() + depth.cy_px()};
             mm_per_px = q.z() / depth.fx_px();
             return px.allFinite();
         };
@@ -959,7 +1010,8 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
             bool ok;
             if (e.valid && options_.mode == TrackMode::kFused) {  // along the ray over the z uncertainty
                 const Eigen::Vector3d& p = e.position_mm;
-                const double half = search_half_length_mm(p.z(), std::sqrt(std::max(0.0, e.covariance(2, 2))));
+                const double half =
+                    search_half_length_mm(p.z(), std::sqrt(std::max(0.0, e.covariance(2, 2))));
                 ok = p.z() > 1.0 && to_grid(p * ((p.z() - half) / p.z()), a, mm_a) &&
                      to_grid(p * ((p.z() + half) / p.z()), b, mm_b);
             } else {
@@ -978,15 +1030,23 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
         }
     }
     const auto t0 = std::chrono::steady_clock::now();
-    const DepthGrid grid{depth.depth_mm().data(), depth.confidence().empty() ? nullptr : depth.confidence().data(), w, h,
-                         depth.fx_px(), depth.fy_px(), depth.cx_px(), depth.cy_px()};
+    const DepthGrid grid{depth.depth_mm().data(),
+                         depth.confidence().empty() ? nullptr : depth.confidence().data(),
+                         w,
+                         h,
+                         depth.fx_px(),
+                         depth.fy_px(),
+                         depth.cx_px(),
+                         depth.cy_px()};
     // Grid step: a dense depth grid has far more points within 5 NIR pixels
     // than a median needs; depth pixels per NIR pixel ~ fx_depth / fx_nir.
     int step = options_.depth_grid_step;
     if (step <= 0) {
         const double per_nir_px = depth.fx_px() / nir.fx;
-        const double per_query = M_PI * options_.depth_radius_px * options_.depth_radius_px * per_nir_px * per_nir_px;
-        step = std::max(1, static_cast<int>(std::floor(std::sqrt(per_query / std::max(1, options_.depth_target_points)))));
+        const double per_query =
+            M_PI * options_.depth_radius_px * options_.depth_radius_px * per_nir_px * per_nir_px;
+        step = std::max(1, static_cast<int>(
+                               std::floor(std::sqrt(per_query / std::max(1, options_.depth_target_points)))));
     }
     if (options_.depth_max_points > 0) {  // bound the work when markers cover much of the frame
         double area = 0;
@@ -1004,8 +1064,8 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
             step = static_cast<int>(std::ceil(std::sqrt(area / options_.depth_max_points)));
         }
     }
-    index_.build(grid, nir_T_plenoptic, nir, options_.depth_radius_px, static_cast<float>(options_.depth_min_confidence),
-                 whole_frame ? nullptr : &rois, step);
+    index_.build(grid, nir_T_plenoptic, nir, options_.depth_radius_px,
+                 static_cast<float>(options_.depth_min_confidence), whole_frame ? nullptr : &rois, step);
     out.grid_step = step;
     out.pixels_visited = index_.stats().pixels_visited;
     count("depth.frames");
@@ -1038,8 +1098,8 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
             // estimate, the held z, or the nominal distance before any).
             const Estimate3D e = s.filter->estimate();
             double z_guess = options_.mode == TrackMode::kFused && e.valid ? e.position_mm.z()
-                             : s.hybrid_stamp_ns != 0            ? s.hybrid_z
-                                                                 : options_.nominal_distance_mm;
+                             : s.hybrid_stamp_ns != 0                      ? s.hybrid_z
+                                                                           : options_.nominal_distance_mm;
             if (!(z_guess > 1.0) || !std::isfinite(z_guess)) z_guess = options_.nominal_distance_mm;
             const double px_per_mm = nir.fx / z_guess;
             q = index_.query_ring(uv->x(), uv->y(), options_.depth_ring_inner_mm * px_per_mm,
@@ -1087,7 +1147,8 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
     if (fused_mode && options_.tool_pnp) update_tool_offsets(stamp, measured);
     count("depth.marker_fused", static_cast<uint64_t>(out.fused));
     count("depth.marker_missed", static_cast<uint64_t>(out.missed));
-    out.update_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
+    out.update_ns =
+        std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
     return Status::ok();
 }
 

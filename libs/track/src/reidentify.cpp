@@ -1,11 +1,11 @@
 #include "nirtrack/track/reidentify.h"
 
-#include "nirtrack/track/assignment.h"
-
 #include <algorithm>
 #include <cmath>
 #include <functional>
 #include <optional>
+
+#include "nirtrack/track/assignment.h"
 
 namespace nirtrack::track {
 
@@ -21,7 +21,8 @@ ReidentifyResult placement_without_anchor(const std::vector<LayoutSlot>& slots,
                                           const std::vector<uint32_t>& open, double gate) {
     ReidentifyResult r;
     const size_t k = open.size();
-    if (k < 2 || k > slots.size() || slots.size() > 8) return r;  // one point fits anywhere; 8! is the most we try
+    if (k < 2 || k > slots.size() || slots.size() > 8)
+        return r;  // one point fits anywhere; 8! is the most we try
     r.checked = true;
     std::vector<size_t> pick(k), best_pick;
     std::vector<char> used(slots.size(), 0);
@@ -77,7 +78,8 @@ std::optional<Eigen::Vector2d> voted_offset(const std::vector<LayoutSlot>& slots
     if (open.size() < 3 || !(gate > 0)) return std::nullopt;
     // Slots in cells of the gate's size: a point's near slots are in its cell and the 8 around.
     const auto cell = [&](const Eigen::Vector2d& p) {
-        return std::make_pair(static_cast<int64_t>(std::floor(p.x() / gate)), static_cast<int64_t>(std::floor(p.y() / gate)));
+        return std::make_pair(static_cast<int64_t>(std::floor(p.x() / gate)),
+                              static_cast<int64_t>(std::floor(p.y() / gate)));
     };
     std::map<std::pair<int64_t, int64_t>, std::vector<size_t>> grid;
     for (size_t j = 0; j < slots.size(); ++j) grid[cell(slots[j].predicted)].push_back(j);

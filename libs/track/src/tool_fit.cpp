@@ -11,7 +11,8 @@ namespace nirtrack::track {
 namespace {
 // Best assignment of `ids` to the layout slots by fit RMS (brute force over
 // ordered choices; layouts are small).
-std::optional<std::vector<int>> best_match(const tool::ToolDefinition& d, const std::map<uint32_t, Eigen::Vector3d>& pos) {
+std::optional<std::vector<int>> best_match(const tool::ToolDefinition& d,
+                                           const std::map<uint32_t, Eigen::Vector3d>& pos) {
     std::vector<uint32_t> ids;
     for (const auto& [id, p] : pos) ids.push_back(id);
     const size_t n = d.layout_mm.size();
@@ -77,7 +78,8 @@ std::vector<ToolPoseResult> ToolEstimator::update(const std::map<uint32_t, Eigen
     return out;
 }
 
-ToolDepthResult depth_from_tool(const tool::ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector3d>& measured,
+ToolDepthResult depth_from_tool(const tool::ToolDefinition& tool,
+                                const std::map<uint32_t, Eigen::Vector3d>& measured,
                                 const std::map<uint32_t, Eigen::Vector3d>& missed_rays,
                                 const std::optional<Eigen::Matrix3d>& prior, double max_ray_distance_mm) {
     ToolDepthResult r;
@@ -129,8 +131,9 @@ struct SeenMarkers {
     std::vector<Eigen::Vector2d> seen;
     std::vector<double> weight;
 };
-SeenMarkers seen_markers(const tool::ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
-                         double sigma_normalized, const std::map<uint32_t, double>* sigma_each) {
+SeenMarkers seen_markers(const tool::ToolDefinition& tool,
+                         const std::map<uint32_t, Eigen::Vector2d>& normalized, double sigma_normalized,
+                         const std::map<uint32_t, double>* sigma_each) {
     SeenMarkers m;
     for (size_t i = 0; i < tool.marker_ids.size() && i < tool.layout_mm.size(); ++i) {
         const auto id = static_cast<uint32_t>(tool.marker_ids[i]);
@@ -235,9 +238,10 @@ ToolPnP pnp_tool(const tool::ToolDefinition& tool, const std::map<uint32_t, Eige
     return r;
 }
 
-ToolPnP pnp_tool_translation(const tool::ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
-                             const Eigen::Isometry3d& initial, double sigma_normalized, double rotation_sigma_rad,
-                             const std::map<uint32_t, double>* sigma_each) {
+ToolPnP pnp_tool_translation(const tool::ToolDefinition& tool,
+                             const std::map<uint32_t, Eigen::Vector2d>& normalized,
+                             const Eigen::Isometry3d& initial, double sigma_normalized,
+                             double rotation_sigma_rad, const std::map<uint32_t, double>* sigma_each) {
     ToolPnP r;
     const SeenMarkers found = seen_markers(tool, normalized, sigma_normalized, sigma_each);
     const std::vector<uint32_t>& ids = found.ids;
@@ -272,7 +276,9 @@ ToolPnP pnp_tool_translation(const tool::ToolDefinition& tool, const std::map<ui
         }
         return true;
     };
-    const auto damped = [&] { return Eigen::Matrix3d(JtJ + 1e-12 * JtJ.trace() * Eigen::Matrix3d::Identity()); };
+    const auto damped = [&] {
+        return Eigen::Matrix3d(JtJ + 1e-12 * JtJ.trace() * Eigen::Matrix3d::Identity());
+    };
     for (int iter = 0; iter < 20; ++iter) {
         if (!linearise()) {
             r.why_invalid = "a marker behind the camera";

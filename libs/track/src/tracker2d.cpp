@@ -11,9 +11,12 @@ namespace nirtrack::track {
 
 const char* to_string(TrackState s) {
     switch (s) {
-        case TrackState::kTracking: return "tracking";
-        case TrackState::kOccluded: return "occluded";
-        case TrackState::kLost: return "lost";
+        case TrackState::kTracking:
+            return "tracking";
+        case TrackState::kOccluded:
+            return "occluded";
+        case TrackState::kLost:
+            return "lost";
     }
     return "?";
 }
@@ -27,7 +30,9 @@ Eigen::Matrix2d blob_cov(const Blob& b) {
 }
 }  // namespace
 
-Tracker2D::Tracker2D(Tracker2DParams params) : params_(params) { detector_.set_background_model(&background_); }
+Tracker2D::Tracker2D(Tracker2DParams params) : params_(params) {
+    detector_.set_background_model(&background_);
+}
 
 void Tracker2D::start_track(const Blob& blob) {
     Track t;
@@ -43,7 +48,9 @@ void Tracker2D::start_track(const Blob& blob) {
     markers_.push_back(t);
 }
 
-double Tracker2D::lost_half(const Track& t) const { return params_.lost_search_half_px + t.radius_px; }
+double Tracker2D::lost_half(const Track& t) const {
+    return params_.lost_search_half_px + t.radius_px;
+}
 
 double Tracker2D::reacquire_half(const Track& t) const {
     return std::max(params_.search_min_half_px, 2.0 * t.radius_px) + t.radius_px;
@@ -80,16 +87,18 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
             const double half = lost_half(t);
             box = PixelRect::around(t.last_seen.x(), t.last_seen.y(), half, half);
         } else {
-            if (t.state == TrackState::kOccluded && !t.follows_neighbours) t.x.tail<2>() *= params_.occluded_velocity_decay;
+            if (t.state == TrackState::kOccluded && !t.follows_neighbours)
+                t.x.tail<2>() *= params_.occluded_velocity_decay;
             t.x = F * t.x;
             t.P = F * t.P * F.transpose() + Q;
             const double sigma = std::sqrt(std::max(t.P(0, 0), t.P(1, 1)) + 0.25);
-            const double half = std::clamp(params_.search_sigma * sigma + 1.5 * t.radius_px, params_.search_min_half_px,
-                                           params_.search_max_half_px);
+            const double half = std::clamp(params_.search_sigma * sigma + 1.5 * t.radius_px,
+                                           params_.search_min_half_px, params_.search_max_half_px);
             box = PixelRect::around(t.x(0), t.x(1), half, half);
             {  // also where it was last seen: a hidden marker, or one that stopped or turned sharply
                 const double h2 = reacquire_half(t);
-                detector_.detect(PixelRect::around(t.last_seen.x(), t.last_seen.y(), h2, h2), params_.blob, blobs_, &stats_);
+                detector_.detect(PixelRect::around(t.last_seen.x(), t.last_seen.y(), h2, h2), params_.blob,
+                                 blobs_, &stats_);
             }
         }
         detector_.detect(box, params_.blob, blobs_, &stats_);
@@ -107,7 +116,8 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
         return ratio >= low && ratio <= params_.size_ratio_max;
     };
     const auto size_matches = [&](const Track& t, const Blob& b) {
-        return size_within(t, b, t.state == TrackState::kTracking ? params_.size_ratio_min : params_.size_ratio_min_hidden);
+        return size_within(
+            t, b, t.state == TrackState::kTracking ? params_.size_ratio_min : params_.size_ratio_min_hidden);
     };
     const auto box_cost = [&](const Track& t, const Blob& b, double half) {
         const double du = (b.u - t.last_seen.x()) / half, dv = (b.v - t.last_seen.y()) / half;
@@ -169,8 +179,10 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
         std::vector<int> free_rows;
         std::vector<char> taken(static_cast<size_t>(cols), 0);
         for (int i = 0; i < rows; ++i) {
-            if (match[i] >= 0) taken[static_cast<size_t>(match[i])] = 1;
-            else if (markers_[i].state == TrackState::kTracking) free_rows.push_back(i);
+            if (match[i] >= 0)
+                taken[static_cast<size_t>(match[i])] = 1;
+            else if (markers_[i].state == TrackState::kTracking)
+                free_rows.push_back(i);
         }
         std::vector<int> free_cols;
         for (int j = 0; j < cols; ++j) {
@@ -221,7 +233,8 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
                 const double shift = (1.0 - ratio) * t.radius_px;
                 R += Eigen::Matrix2d::Identity() * shift * shift;
             }
-            const bool reacquired = t.state == TrackState::kLost || cost[static_cast<size_t>(i) * cols + match[i]] > gate2;
+            const bool reacquired =
+                t.state == TrackState::kLost || cost[static_cast<size_t>(i) * cols + match[i]] > gate2;
             if (reacquired) {
                 t.x << b.u, b.v, 0, 0;
                 t.P.setZero();
@@ -260,8 +273,9 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
         } else {
             ++t.frames_unseen;
             if (t.state != TrackState::kLost) {
-                t.state = static_cast<int>(t.frames_unseen) > params_.occluded_max_frames ? TrackState::kLost
-                                                                                         : TrackState::kOccluded;
+                t.state = static_cast<int>(t.frames_unseen) > params_.occluded_max_frames
+                              ? TrackState::kLost
+                              : TrackState::kOccluded;
                 if (t.state == TrackState::kLost) t.x.tail<2>().setZero();
             }
             const bool lost = t.state == TrackState::kLost;
@@ -286,7 +300,8 @@ void Tracker2D::follow_neighbours(double dt) {
     for (Track& t : markers_) {
         t.follows_neighbours = false;
         if (t.frames_unseen == 0 || moving_.empty()) continue;
-        const Eigen::Vector2d at = t.state == TrackState::kLost ? t.last_seen : Eigen::Vector2d(t.x(0), t.x(1));
+        const Eigen::Vector2d at =
+            t.state == TrackState::kLost ? t.last_seen : Eigen::Vector2d(t.x(0), t.x(1));
         double sum = 0;
         Eigen::Vector2d shift = Eigen::Vector2d::Zero();
         for (const auto& [from, d] : moving_) {
@@ -299,7 +314,8 @@ void Tracker2D::follow_neighbours(double dt) {
         // longer it is hidden: a marker that moved unlike the ones seen keeps its way for a while.
         const bool lost = t.state == TrackState::kLost;
         const Eigen::Vector2d own = lost ? Eigen::Vector2d::Zero() : Eigen::Vector2d(t.x.tail<2>() * dt);
-        const double w_own = lost ? 0.0 : std::pow(params_.occluded_velocity_decay, static_cast<double>(t.frames_unseen));
+        const double w_own =
+            lost ? 0.0 : std::pow(params_.occluded_velocity_decay, static_cast<double>(t.frames_unseen));
         shift = (shift + w_own * own) / (sum + w_own);
         t.last_seen += shift;
         if (!lost) {
@@ -326,7 +342,9 @@ void Tracker2D::learn_background(const ImageView8& image, double dt) {
         // then): the circular ring's outer edge for its size.
         const double r = t.background_radius_px > 0
                              ? t.background_radius_px
-                             : t.radius_px + std::max<double>(p.centroid_margin_px, p.ring_gap_factor * t.radius_px) + p.ring_px;
+                             : t.radius_px +
+                                   std::max<double>(p.centroid_margin_px, p.ring_gap_factor * t.radius_px) +
+                                   p.ring_px;
         covered.push_back({t.x(0), t.x(1), r});
         covered.push_back({t.last_seen.x(), t.last_seen.y(), r});
     }
@@ -340,8 +358,8 @@ void Tracker2D::learn_background(const ImageView8& image, double dt) {
         if (b.background_radius_px <= 0) continue;
         const double step_px = std::hypot(t.x(2), t.x(3)) * dt;
         const double band = std::max<double>(p.background_model_band_px, 2.0 * step_px + 2.0);
-        background_.learn(image, b.u, b.v, b.background_radius_px, b.background_radius_px + band, p.gray_min, covered,
-                          p.background_model_views, max_age);
+        background_.learn(image, b.u, b.v, b.background_radius_px, b.background_radius_px + band, p.gray_min,
+                          covered, p.background_model_views, max_age);
     }
 }
 
@@ -370,9 +388,10 @@ Tracker2D::AddResult Tracker2D::add_at_pixel(const ImageView8& image, int64_t st
         }
     }
     if (!best) {
-        r.error = "no untracked blob passing the tests (gray " + std::to_string(params_.blob.gray_min) + ".." +
-                  std::to_string(params_.blob.gray_max) + ") within " + std::to_string(static_cast<int>(half)) +
-                  " px of (" + std::to_string(static_cast<int>(u)) + ", " + std::to_string(static_cast<int>(v)) + ")";
+        r.error = "no untracked blob passing the tests (gray " + std::to_string(params_.blob.gray_min) +
+                  ".." + std::to_string(params_.blob.gray_max) + ") within " +
+                  std::to_string(static_cast<int>(half)) + " px of (" + std::to_string(static_cast<int>(u)) +
+                  ", " + std::to_string(static_cast<int>(v)) + ")";
         return r;
     }
     start_track(*best);
@@ -411,10 +430,12 @@ bool Tracker2D::remove(uint32_t id) {
     return true;
 }
 
-std::optional<std::map<uint32_t, uint32_t>> Tracker2D::relabel(const std::map<uint32_t, uint32_t>& new_id_of) {
+std::optional<std::map<uint32_t, uint32_t>> Tracker2D::relabel(
+    const std::map<uint32_t, uint32_t>& new_id_of) {
     std::set<uint32_t> targets;
     for (const auto& [from, to] : new_id_of) {
-        if (find_track(from) == markers_.end() || find_track(to) == markers_.end() || !targets.insert(to).second) {
+        if (find_track(from) == markers_.end() || find_track(to) == markers_.end() ||
+            !targets.insert(to).second) {
             return std::nullopt;
         }
     }
@@ -422,7 +443,7 @@ std::optional<std::map<uint32_t, uint32_t>> Tracker2D::relabel(const std::map<ui
     for (const auto& [from, to] : new_id_of) {
         if (!targets.count(from)) given_up.push_back(from);
     }
-    std::vector<Track*> displaced;   // hold a target's id and are not keys
+    std::vector<Track*> displaced;  // hold a target's id and are not keys
     for (Track& t : markers_) {
         if (targets.count(t.id) && !new_id_of.count(t.id)) displaced.push_back(&t);
     }

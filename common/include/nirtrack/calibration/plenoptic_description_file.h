@@ -19,9 +19,11 @@ Result<msg::PlenopticDescription> read_plenoptic_description(const std::string& 
 // model (kind thin_lens; the caller sets its valid range) and the virtual
 // image grid (sensor size, fx = fy = (D + d) / pixel, centred). No lens types:
 // the caller adds them with their ranges.
-msg::PlenopticDescription describe_plenoptic_geometry(const geometry::PlenopticGeometry& g, const std::string& camera);
+msg::PlenopticDescription describe_plenoptic_geometry(const geometry::PlenopticGeometry& g,
+                                                      const std::string& camera);
 std::string plenoptic_description_yaml(const msg::PlenopticDescription& d, const std::string& written_by);
 // Atomic (temporary file, then rename).
-Status write_plenoptic_description(const std::string& path, const msg::PlenopticDescription& d, const std::string& written_by);
+Status write_plenoptic_description(const std::string& path, const msg::PlenopticDescription& d,
+                                   const std::string& written_by);
 
 }  // namespace nirtrack::calibration

@@ -39,13 +39,13 @@ struct RaytrixLensType {
 };
 
 struct RaytrixCalibration {
-    std::string source;                 // file name (for messages)
-    std::string version;                // RayCalibData version attribute
-    Eigen::Vector2d offset_px{0, 0};    // origin lens from the image centre (x right, y up)
-    double diameter_px = 0;             // micro-image diameter = spacing of micro-image centres
-    double rotation_rad = 0;            // counter-clockwise on the image
-    double lens_border_px = 0;          // not usable at the rim of each micro-image
-    double tcp_virtual_depth = 0;       // total covering plane
+    std::string source;               // file name (for messages)
+    std::string version;              // RayCalibData version attribute
+    Eigen::Vector2d offset_px{0, 0};  // origin lens from the image centre (x right, y up)
+    double diameter_px = 0;           // micro-image diameter = spacing of micro-image centres
+    double rotation_rad = 0;          // counter-clockwise on the image
+    double lens_border_px = 0;        // not usable at the rim of each micro-image
+    double tcp_virtual_depth = 0;     // total covering plane
     Eigen::Vector2d lens_base_x{1, 0}, lens_base_y{0.5, -0.8660254037844386}, sub_grid_base{0, 0};
     std::string distortion_type, distortion_function;
     std::vector<double> distortion_parameters;
@@ -72,14 +72,14 @@ bool is_raytrix_calibration_file(const std::string& path);
 
 struct RaytrixCameraOptions {
     std::string camera = "plenoptic";
-    uint32_t sensor_width_px = 0;       // the raw frames' size (required)
+    uint32_t sensor_width_px = 0;  // the raw frames' size (required)
     uint32_t sensor_height_px = 0;
     // Optional: with all four, the description gets a thin-lens metric model
     // over [valid_z_min_mm, valid_z_max_mm]; otherwise metric kind "none".
     double pixel_size_mm = 0;
-    double main_lens_focal_mm = 0;      // F
-    double main_lens_to_mla_mm = 0;     // D
-    double mla_to_sensor_mm = 0;        // d (Raytrix: B)
+    double main_lens_focal_mm = 0;                  // F
+    double main_lens_to_mla_mm = 0;                 // D
+    double mla_to_sensor_mm = 0;                    // d (Raytrix: B)
     double valid_z_min_mm = 0, valid_z_max_mm = 0;  // 0, 0: the lens types' virtual-depth union mapped to z
 };
 
@@ -90,6 +90,7 @@ struct RaytrixCameraOptions {
 // lens grid basis that is not a row-aligned hexagonal grid, lens type offsets
 // that are not grid positions of three different types, a sub-grid base that
 // is not a same-type lattice vector, missing sizes, impossible optics.
-Result<msg::PlenopticDescription> description_from_raytrix(const RaytrixCalibration& c, const RaytrixCameraOptions& o);
+Result<msg::PlenopticDescription> description_from_raytrix(const RaytrixCalibration& c,
+                                                           const RaytrixCameraOptions& o);
 
 }  // namespace nirtrack::calibration

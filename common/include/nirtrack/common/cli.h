@@ -27,17 +27,14 @@ public:
     // --name VALUE
     void option(const std::string& name, std::string* target, const std::string& metavar,
                 const std::string& help);
-    void option(const std::string& name, double* target, const std::string& metavar,
-                const std::string& help);
-    void option(const std::string& name, int* target, const std::string& metavar,
-                const std::string& help);
+    void option(const std::string& name, double* target, const std::string& metavar, const std::string& help);
+    void option(const std::string& name, int* target, const std::string& metavar, const std::string& help);
     // --name VALUE, may repeat; values are appended.
-    void repeated(const std::string& name, std::vector<std::string>* target,
-                  const std::string& metavar, const std::string& help);
+    void repeated(const std::string& name, std::vector<std::string>* target, const std::string& metavar,
+                  const std::string& help);
     // --name VALUE translated into "--set key=VALUE" style assignments.
-    void alias_for_key(const std::string& name, const std::string& key,
-                       std::vector<std::string>* assignments, const std::string& metavar,
-                       const std::string& help);
+    void alias_for_key(const std::string& name, const std::string& key, std::vector<std::string>* assignments,
+                       const std::string& metavar, const std::string& help);
     // A positional argument, in order of declaration.
     void positional(const std::string& name, std::string* target, const std::string& help,
                     bool required = true);

@@ -62,15 +62,19 @@ public:
     // An enumeration: the config file, the command line and --print-config
     // use the words of `names`; the program reads the enum value.
     template <typename E, typename = std::enable_if_t<std::is_enum_v<E>>>
-    void add(const std::string& key, E* target, std::string doc, const std::vector<std::pair<std::string, E>>& names) {
+    void add(const std::string& key, E* target, std::string doc,
+             const std::vector<std::pair<std::string, E>>& names) {
         std::vector<std::string> words;
         for (const auto& n : names) words.push_back(n.first);
-        add_choice(key, std::move(doc), std::move(words), [target, names] {
-            for (size_t i = 0; i < names.size(); ++i) {
-                if (names[i].second == *target) return static_cast<int>(i);
-            }
-            return -1;
-        }, [target, names](int i) { *target = names[static_cast<size_t>(i)].second; });
+        add_choice(
+            key, std::move(doc), std::move(words),
+            [target, names] {
+                for (size_t i = 0; i < names.size(); ++i) {
+                    if (names[i].second == *target) return static_cast<int>(i);
+                }
+                return -1;
+            },
+            [target, names](int i) { *target = names[static_cast<size_t>(i)].second; });
     }
 
     // Applies `values`; the first unknown key or bad value is an error and the
@@ -96,8 +100,8 @@ private:
     };
     void add_entry(Entry entry);
     // `get`: the index of the current value in `words` (-1: none of them).
-    void add_choice(const std::string& key, std::string doc, std::vector<std::string> words, std::function<int()> get,
-                    std::function<void(int)> set);
+    void add_choice(const std::string& key, std::string doc, std::vector<std::string> words,
+                    std::function<int()> get, std::function<void(int)> set);
     std::vector<Entry> entries_;
 };
 

@@ -23,10 +23,18 @@ LogLevel log_level();
 void set_log_tag(std::string tag);
 
 void log_message(LogLevel level, std::string_view message);
-inline void log_debug(std::string_view m) { log_message(LogLevel::kDebug, m); }
-inline void log_info(std::string_view m) { log_message(LogLevel::kInfo, m); }
-inline void log_warn(std::string_view m) { log_message(LogLevel::kWarn, m); }
-inline void log_error(std::string_view m) { log_message(LogLevel::kError, m); }
+inline void log_debug(std::string_view m) {
+    log_message(LogLevel::kDebug, m);
+}
+inline void log_info(std::string_view m) {
+    log_message(LogLevel::kInfo, m);
+}
+inline void log_warn(std::string_view m) {
+    log_message(LogLevel::kWarn, m);
+}
+inline void log_error(std::string_view m) {
+    log_message(LogLevel::kError, m);
+}
 
 // Logs at most once per `period_ns`; the next line says how many were
 // suppressed in between. Thread-safe.

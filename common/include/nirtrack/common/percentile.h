@@ -13,7 +13,8 @@ namespace nirtrack {
 template <class T>
 T percentile_in_place(std::vector<T>& samples, double p) {
     std::sort(samples.begin(), samples.end());
-    const size_t i = std::min(samples.size() - 1, static_cast<size_t>(p * static_cast<double>(samples.size())));
+    const size_t i =
+        std::min(samples.size() - 1, static_cast<size_t>(p * static_cast<double>(samples.size())));
     return samples[i];
 }
 

@@ -13,8 +13,8 @@ namespace nirtrack {
 
 struct PgmImage {
     int width = 0, height = 0;
-    int bytes_per_pixel = 1;      // 1 (maxval <= 255) or 2
-    std::vector<uint8_t> data;    // width * height * bytes_per_pixel, rows packed
+    int bytes_per_pixel = 1;    // 1 (maxval <= 255) or 2
+    std::vector<uint8_t> data;  // width * height * bytes_per_pixel, rows packed
 };
 
 // Errors say what is wrong and where (not P5, bad header, truncated data).

@@ -40,7 +40,7 @@ private:
 template <class T>
 class [[nodiscard]] Result {
 public:
-    Result(T value) : value_(std::move(value)) {}  // NOLINT: implicit on purpose
+    Result(T value) : value_(std::move(value)) {}          // NOLINT: implicit on purpose
     Result(Status status) : status_(std::move(status)) {}  // NOLINT
     static Result error(std::string message) { return Result(Status::error(std::move(message))); }
 

@@ -51,9 +51,9 @@ struct ExplicitReaderQos {
 
 // Per-endpoint adjustments on top of the QoS class profile.
 struct EndpointOptions {
-    int history_depth = 0;          // > 0: override the profile's KEEP_LAST depth
-    bool assign_seq = true;         // writers: set header.seq = previous + 1
-    std::string profile_override;   // use this profile name instead of the class's
+    int history_depth = 0;                                 // > 0: override the profile's KEEP_LAST depth
+    bool assign_seq = true;                                // writers: set header.seq = previous + 1
+    std::string profile_override;                          // use this profile name instead of the class's
     std::optional<ExplicitReaderQos> explicit_reader_qos;  // readers: ignore the profile
 };
 

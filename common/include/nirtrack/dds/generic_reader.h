@@ -7,12 +7,11 @@
 #pragma once
 
 #include <cstdint>
+#include <fastdds/dds/topic/TopicDataType.hpp>
 #include <functional>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <fastdds/dds/topic/TopicDataType.hpp>
 
 #include "nirtrack/dds/endpoint.h"
 
@@ -33,10 +32,10 @@ public:
     // registry type's generated class.
     using Callback = std::function<void(const void*, const SampleMeta&)>;
 
-    static Result<std::unique_ptr<GenericReader>> create(Participant& participant,
-                                                         const std::string& topic,
-                                                         std::function<eprosima::fastdds::dds::TopicDataType*()> make_type,
-                                                         const ExplicitReaderQos& qos, Callback callback);
+    static Result<std::unique_ptr<GenericReader>> create(
+        Participant& participant, const std::string& topic,
+        std::function<eprosima::fastdds::dds::TopicDataType*()> make_type, const ExplicitReaderQos& qos,
+        Callback callback);
     ~GenericReader() override;
 
 private:

@@ -22,8 +22,8 @@ class TopicDataType;
 namespace nirtrack::dds {
 
 struct ImageView {
-    msg::Image meta;                 // every field but data (meta.data() stays empty)
-    const uint8_t* pixels = nullptr; // meta.height_px() * meta.step_bytes() bytes, borrowed
+    msg::Image meta;                  // every field but data (meta.data() stays empty)
+    const uint8_t* pixels = nullptr;  // meta.height_px() * meta.step_bytes() bytes, borrowed
     uint32_t size_bytes = 0;
 };
 
@@ -39,7 +39,8 @@ public:
     bool write(ImageView& view);
 
 private:
-    ImageViewWriter(Participant& participant, std::string topic) : WriterBase(participant, std::move(topic)) {}
+    ImageViewWriter(Participant& participant, std::string topic)
+        : WriterBase(participant, std::move(topic)) {}
     uint64_t next_seq_ = 0;
 };
 

@@ -7,10 +7,9 @@
 // JsonOptions::max_array_items is 0 (everything).
 #pragma once
 
-#include <nlohmann/json.hpp>
-
 #include <array>
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <type_traits>
 #include <vector>

@@ -34,16 +34,16 @@ namespace nirtrack::dds {
 // Counters of one endpoint; every DDS event that indicates a problem is
 // counted here and logged (rate-limited), never silently dropped.
 struct EndpointStats {
-    std::atomic<uint64_t> samples{0};          // written / received and accepted
-    std::atomic<uint64_t> bytes{0};            // payload bytes (readers: serialized size if known)
-    std::atomic<uint64_t> lost{0};             // seq gaps + on_sample_lost
-    std::atomic<uint64_t> rejected{0};         // on_sample_rejected (resource limits)
-    std::atomic<uint64_t> malformed{0};        // samples that failed validation by the service
+    std::atomic<uint64_t> samples{0};    // written / received and accepted
+    std::atomic<uint64_t> bytes{0};      // payload bytes (readers: serialized size if known)
+    std::atomic<uint64_t> lost{0};       // seq gaps + on_sample_lost
+    std::atomic<uint64_t> rejected{0};   // on_sample_rejected (resource limits)
+    std::atomic<uint64_t> malformed{0};  // samples that failed validation by the service
     std::atomic<uint64_t> deadline_missed{0};
     std::atomic<uint64_t> incompatible_qos{0};
     std::atomic<uint64_t> liveliness_lost{0};  // writers: lost; readers: a writer became not alive
     std::atomic<uint64_t> write_failures{0};
-    std::atomic<int32_t> matched{0};           // currently matched remote endpoints
+    std::atomic<int32_t> matched{0};  // currently matched remote endpoints
 };
 
 // Common part of Reader<T>/Writer<T>, for status reporting.
@@ -63,10 +63,10 @@ protected:
 };
 
 struct ParticipantOptions {
-    int domain_id = 0;                  // DDS domain, 0..232
-    std::string profiles_file;          // empty: $FASTRTPS_DEFAULT_PROFILES_FILE, then the installed file
+    int domain_id = 0;          // DDS domain, 0..232
+    std::string profiles_file;  // empty: $FASTRTPS_DEFAULT_PROFILES_FILE, then the installed file
     std::string participant_profile = "nirtrack.participant";
-    std::string name = "nirtrack";      // participant name, seen by other tools
+    std::string name = "nirtrack";  // participant name, seen by other tools
     // Keep a map of discovered endpoints (the CLI needs it; services do not).
     bool track_discovery = false;
     // Fast DDS discovery servers, "IP:PORT" each (server k has the default

@@ -37,17 +37,18 @@ namespace nirtrack::dds {
 
 // Keys every service has (docs/configuration.md, "Common keys").
 struct ServiceOptions {
-    std::string instance;                      // default: the service name
+    std::string instance;  // default: the service name
     std::string log_level = "info";
     int domain_id = 0;
-    std::string profiles_file;                 // empty: default lookup (see find_profiles_file)
+    std::string profiles_file;  // empty: default lookup (see find_profiles_file)
     std::string participant_profile = "nirtrack.participant";
-    std::vector<std::string> discovery_servers;  // "IP:PORT"; empty: $NIRTRACK_DISCOVERY_SERVERS, else multicast
-    std::vector<std::string> peers;              // unicast discovery to these hosts; empty: $NIRTRACK_DDS_PEERS
-    std::string security_dir;                    // DDS Security; empty: $NIRTRACK_SECURITY_DIR, else none
-    std::string security_identity;               // empty: $NIRTRACK_SECURITY_IDENTITY, else the instance name
-    bool data_sharing = false;                   // Fast DDS data-sharing for frames; also $NIRTRACK_DATA_SHARING=1
-    int shm_segment_mb = 0;                      // shared-memory segment; 0: the service's default, else the profile's
+    std::vector<std::string>
+        discovery_servers;           // "IP:PORT"; empty: $NIRTRACK_DISCOVERY_SERVERS, else multicast
+    std::vector<std::string> peers;  // unicast discovery to these hosts; empty: $NIRTRACK_DDS_PEERS
+    std::string security_dir;        // DDS Security; empty: $NIRTRACK_SECURITY_DIR, else none
+    std::string security_identity;   // empty: $NIRTRACK_SECURITY_IDENTITY, else the instance name
+    bool data_sharing = false;       // Fast DDS data-sharing for frames; also $NIRTRACK_DATA_SHARING=1
+    int shm_segment_mb = 0;          // shared-memory segment; 0: the service's default, else the profile's
     int status_period_ms = 1000;
 
     void declare(ConfigSchema& schema);
@@ -70,7 +71,8 @@ public:
     void report_error(const std::string& message, msg::ServiceState state = msg::SERVICE_DEGRADED);
     // A named counter of the service (malformed frames, commands, ...).
     void add_count(const std::string& name, uint64_t delta = 1);
-    void set_count(const std::string& name, uint64_t value);  // a gauge, e.g. the last acknowledged command id
+    void set_count(const std::string& name,
+                   uint64_t value);  // a gauge, e.g. the last acknowledged command id
     // Clears last_error if it is still `message` (a condition that has ended,
     // e.g. "no depth yet"); a later, different error is kept.
     void clear_error(const std::string& message);

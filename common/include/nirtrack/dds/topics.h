@@ -31,7 +31,7 @@ struct TopicInfo {
     const char* name;       // without the "nirtrack/" prefix, e.g. "nir/image"
     const char* type_name;  // DDS type name, e.g. "nirtrack::msg::Image"
     QosClass qos;
-    const char* rate;       // nominal rate, for docs and `nirtrack hz`
+    const char* rate;  // nominal rate, for docs and `nirtrack hz`
     const char* producer;
     const char* consumers;
 };

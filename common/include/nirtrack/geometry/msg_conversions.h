@@ -16,10 +16,13 @@ inline msg::Vector3 to_msg(const Eigen::Vector3d& v) {
     return m;
 }
 
-inline Eigen::Vector3d from_msg(const msg::Vector3& m) { return {m.x(), m.y(), m.z()}; }
+inline Eigen::Vector3d from_msg(const msg::Vector3& m) {
+    return {m.x(), m.y(), m.z()};
+}
 
 // parent_T_child as a RigidTransform message.
-inline msg::RigidTransform to_msg(const Eigen::Isometry3d& t, const std::string& parent, const std::string& child) {
+inline msg::RigidTransform to_msg(const Eigen::Isometry3d& t, const std::string& parent,
+                                  const std::string& child) {
     msg::RigidTransform m;
     m.parent_frame(parent);
     m.child_frame(child);

@@ -35,17 +35,18 @@ struct PlenopticGeometry {
     int sensor_width_px = 1024;
     int sensor_height_px = 768;
     double pixel_size_mm = 0.0055;
-    double main_lens_focal_mm = 50.0;      // F
-    double main_lens_to_mla_mm = 60.0;     // D
-    double mla_to_sensor_mm = 0.325;       // d (Raytrix: B)
-    double micro_image_pitch_px = 23.31;   // spacing of micro-image centres
-    double micro_image_diameter_px = 22.0; // usable part of each micro-image
+    double main_lens_focal_mm = 50.0;       // F
+    double main_lens_to_mla_mm = 60.0;      // D
+    double mla_to_sensor_mm = 0.325;        // d (Raytrix: B)
+    double micro_image_pitch_px = 23.31;    // spacing of micro-image centres
+    double micro_image_diameter_px = 22.0;  // usable part of each micro-image
     double mla_rotation_rad = 0.0;
-    double mla_offset_x_px = 11.655;       // centre of micro-image (0, 0) on the sensor
+    double mla_offset_x_px = 11.655;  // centre of micro-image (0, 0) on the sensor
     double mla_offset_y_px = 11.655;
     int mla_columns = 44;
     int mla_rows = 38;
-    std::array<double, 3> lens_focal_mm{0.578, 0.505, 0.552};  // 0: unknown (the depth service does not need them)
+    std::array<double, 3> lens_focal_mm{0.578, 0.505,
+                                        0.552};  // 0: unknown (the depth service does not need them)
 
     double sensor_center_u() const { return 0.5 * sensor_width_px - 0.5; }
     double sensor_center_v() const { return 0.5 * sensor_height_px - 0.5; }
@@ -71,7 +72,8 @@ struct PlenopticGeometry {
 
     // Where a scene point (camera frame, mm) appears on the sensor through
     // micro-lens (i, j). False if the point is behind the camera.
-    bool project_through_lens(const Eigen::Vector3d& point_mm, int i, int j, Eigen::Vector2d& sensor_px) const;
+    bool project_through_lens(const Eigen::Vector3d& point_mm, int i, int j,
+                              Eigen::Vector2d& sensor_px) const;
     // The object-space chief ray of sensor pixel `sensor_px` through micro-lens
     // (i, j): origin on the main lens (z = 0), unit direction into the scene.
     void pixel_ray(const Eigen::Vector2d& sensor_px, int i, int j, Eigen::Vector3d& origin_mm,

@@ -10,8 +10,9 @@ namespace nirtrack::depth::cuda {
 
 namespace {
 
-__global__ void match_kernel(kernel::Image img, const kernel::LensEntry* lenses, const kernel::NeighbourEntry* neighbours,
-                             kernel::Config c, int n, kernel::Output* out) {
+__global__ void match_kernel(kernel::Image img, const kernel::LensEntry* lenses,
+                             const kernel::NeighbourEntry* neighbours, kernel::Config c, int n,
+                             kernel::Output* out) {
     const int k = blockIdx.x * blockDim.x + threadIdx.x;
     if (k >= n) return;
     out[k] = kernel::match_lens(img, lenses, neighbours, c, k);
@@ -89,40 +90,48 @@ struct Matcher::Impl {
 
 Matcher::Matcher() : impl_(std::make_unique<Impl>()) {}
 Matcher::~Matcher() = default;
-double Matcher::last_kernel_ms() const { return impl_->kernel_ms; }
-double Matcher::last_total_ms() const { return impl_->total_ms; }
+double Matcher::last_kernel_ms() const {
+    return impl_->kernel_ms;
+}
+double Matcher::last_total_ms() const {
+    return impl_->total_ms;
+}
 
-bool Matcher::run(const PreparedImage& image, const MatchTables& tables, const kernel::Config& c, bool neighbours_changed,
-                  std::vector<kernel::Output>& out, std::string& error) {
+bool Matcher::run(const PreparedImage& image, const MatchTables& tables, const kernel::Config& c,
+                  bool neighbours_changed, std::vector<kernel::Output>& out, std::string& error) {
     Impl& m = *impl_;
     cudaError_t e;
     if (!m.stream) {
-        if ((e = cudaStreamCreate(&m.stream)) != cudaSuccess) return error = describe(e, "cudaStreamCreate"), false;
+        if ((e = cudaStreamCreate(&m.stream)) != cudaSuccess)
+            return error = describe(e, "cudaStreamCreate"), false;
         for (cudaEvent_t* ev : {&m.start, &m.before, &m.after, &m.end}) {
-            if ((e = cudaEventCreate(ev)) != cudaSuccess) return error = describe(e, "cudaEventCreate"), false;
+            if ((e = cudaEventCreate(ev)) != cudaSuccess)
+                return error = describe(e, "cudaEventCreate"), false;
         }
     }
     const size_t n = tables.lenses.size();
     const size_t image_bytes = image.data.size() * sizeof(float);
     if (!reserve(&m.image, &m.image_cap, image_bytes, error)) return false;
     const bool with_noise = !image.noise.empty();
-    if (with_noise && !reserve(&m.noise, &m.noise_cap, image.noise.size() * sizeof(float), error)) return false;
+    if (with_noise && !reserve(&m.noise, &m.noise_cap, image.noise.size() * sizeof(float), error))
+        return false;
     if (!reserve(&m.lenses, &m.lenses_cap, n * sizeof(kernel::LensEntry) + 1, error)) return false;
-    if ((e = cudaMemcpyAsync(m.lenses, tables.lenses.data(), n * sizeof(kernel::LensEntry), cudaMemcpyHostToDevice,
-                             m.stream)) != cudaSuccess) {
+    if ((e = cudaMemcpyAsync(m.lenses, tables.lenses.data(), n * sizeof(kernel::LensEntry),
+                             cudaMemcpyHostToDevice, m.stream)) != cudaSuccess) {
         return error = describe(e, "upload of the lens table"), false;
     }
     if (neighbours_changed || !m.neighbours) {
         const size_t bytes = tables.neighbours.size() * sizeof(kernel::NeighbourEntry);
         if (!reserve(&m.neighbours, &m.neighbours_cap, bytes + 1, error)) return false;
-        if ((e = cudaMemcpyAsync(m.neighbours, tables.neighbours.data(), bytes, cudaMemcpyHostToDevice, m.stream)) !=
-            cudaSuccess) {
+        if ((e = cudaMemcpyAsync(m.neighbours, tables.neighbours.data(), bytes, cudaMemcpyHostToDevice,
+                                 m.stream)) != cudaSuccess) {
             return error = describe(e, "upload of the neighbour table"), false;
         }
     }
     if (!reserve(&m.out, &m.out_cap, n * sizeof(kernel::Output) + 1, error)) return false;
     cudaEventRecord(m.start, m.stream);
-    if ((e = cudaMemcpyAsync(m.image, image.data.data(), image_bytes, cudaMemcpyHostToDevice, m.stream)) != cudaSuccess) {
+    if ((e = cudaMemcpyAsync(m.image, image.data.data(), image_bytes, cudaMemcpyHostToDevice, m.stream)) !=
+        cudaSuccess) {
         return error = describe(e, "upload of the prepared image"), false;
     }
     if (with_noise && (e = cudaMemcpyAsync(m.noise, image.noise.data(), image.noise.size() * sizeof(float),
@@ -135,14 +144,16 @@ bool Matcher::run(const PreparedImage& image, const MatchTables& tables, const k
     constexpr int kBlock = 128;
     const int blocks = static_cast<int>((n + kBlock - 1) / kBlock);
     if (n > 0) {
-        match_kernel<<<blocks, kBlock, 0, m.stream>>>(img, static_cast<const kernel::LensEntry*>(m.lenses),
-                                                      static_cast<const kernel::NeighbourEntry*>(m.neighbours), c,
-                                                      static_cast<int>(n), static_cast<kernel::Output*>(m.out));
+        match_kernel<<<blocks, kBlock, 0, m.stream>>>(
+            img, static_cast<const kernel::LensEntry*>(m.lenses),
+            static_cast<const kernel::NeighbourEntry*>(m.neighbours), c, static_cast<int>(n),
+            static_cast<kernel::Output*>(m.out));
         if ((e = cudaGetLastError()) != cudaSuccess) return error = describe(e, "kernel launch"), false;
     }
     cudaEventRecord(m.after, m.stream);
     out.resize(n);
-    if ((e = cudaMemcpyAsync(out.data(), m.out, n * sizeof(kernel::Output), cudaMemcpyDeviceToHost, m.stream)) != cudaSuccess) {
+    if ((e = cudaMemcpyAsync(out.data(), m.out, n * sizeof(kernel::Output), cudaMemcpyDeviceToHost,
+                             m.stream)) != cudaSuccess) {
         return error = describe(e, "download of the results"), false;
     }
     cudaEventRecord(m.end, m.stream);

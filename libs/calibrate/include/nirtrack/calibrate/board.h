@@ -22,8 +22,8 @@
 namespace nirtrack::calibrate {
 
 struct BoardSpec {
-    int cols = 10;               // inner corners along x (11 squares)
-    int rows = 9;                // inner corners along y (10 squares)
+    int cols = 10;  // inner corners along x (11 squares)
+    int rows = 9;   // inner corners along y (10 squares)
     double square_mm = 5.0;
     bool origin_square_white = true;
 

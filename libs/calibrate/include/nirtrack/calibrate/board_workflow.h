@@ -46,8 +46,9 @@ class BoardListener {
 public:
     virtual ~BoardListener() = default;
     virtual void progress(const msg::CalibrationProgress&) {}
-    virtual void frame_rejected() {}                                 // a malformed or resized image
-    virtual void views(const std::string& /*key*/, uint64_t /*n*/) {}  // views.nir, views.plenoptic, views.pairs
+    virtual void frame_rejected() {}  // a malformed or resized image
+    virtual void views(const std::string& /*key*/, uint64_t /*n*/) {
+    }  // views.nir, views.plenoptic, views.pairs
 };
 
 // A depth frame as the metric model uses it.
@@ -97,7 +98,8 @@ public:
     bool done() const;
 
     // calibration/progress of every camera that has frames.
-    void report(const std::string& workflow, const std::string& state, const std::map<std::string, double>& rms_px = {});
+    void report(const std::string& workflow, const std::string& state,
+                const std::map<std::string, double>& rms_px = {});
 
     const CalibrateOptions& options() const { return o_; }
     const CameraViews& nir() const { return nir_; }
@@ -109,12 +111,14 @@ public:
     uint64_t malformed_depth() const;
 
 private:
-    void publish_progress(const CameraViews& cam, const std::string& workflow, const std::string& state, double rms);
+    void publish_progress(const CameraViews& cam, const std::string& workflow, const std::string& state,
+                          double rms);
     void init_camera(CameraViews& cam, const msg::Image& im);
     BoardDetection handle(CameraViews& cam, const msg::Image& im, bool* kept);
     void accepted_view(CameraViews& cam);
     BoardDetection detect_nir(const msg::Image& im, bool offer);
-    void add_metric_frames(const msg::Image& p_frame, const std::optional<msg::Image>& n_sync, const BoardDetection& pd);
+    void add_metric_frames(const msg::Image& p_frame, const std::optional<msg::Image>& n_sync,
+                           const BoardDetection& pd);
 
     const CalibrateOptions& o_;
     LoadedCalibration current_;
@@ -122,10 +126,10 @@ private:
     bool want_nir_, want_plen_, do_intr_, do_reg_, do_metric_;
     CollectOptions collect_;
 
-    mutable std::mutex mutex_;                  // guards what the inputs fill
-    std::deque<msg::Image> nir_frames_;         // recent NIR frames (for the plenoptic frame of the same exposure)
-    std::deque<msg::Image> plen_frames_;        // total-focus frames not yet processed
-    std::deque<DepthFrame> depth_frames_;       // recent depth frames
+    mutable std::mutex mutex_;             // guards what the inputs fill
+    std::deque<msg::Image> nir_frames_;    // recent NIR frames (for the plenoptic frame of the same exposure)
+    std::deque<msg::Image> plen_frames_;   // total-focus frames not yet processed
+    std::deque<DepthFrame> depth_frames_;  // recent depth frames
     std::optional<msg::PlenopticDescription> description_;
     uint64_t malformed_depth_ = 0;
 
@@ -146,7 +150,7 @@ struct BoardCalibration {
     std::optional<CameraModel> plenoptic_file;  // plenoptic.yaml, on the description's full virtual grid
     std::optional<msg::Registration> nir_T_plenoptic;
     std::optional<msg::PlenopticDescription> plenoptic_description;  // with the fitted metric model
-    std::map<std::string, std::string> quality;                       // the version's quality map
+    std::map<std::string, std::string> quality;                      // the version's quality map
 };
 
 struct BoardSolution {

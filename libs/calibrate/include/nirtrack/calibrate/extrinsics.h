@@ -37,8 +37,8 @@ struct ViewPair {
 
 struct RegistrationResult {
     Eigen::Isometry3d a_T_b = Eigen::Isometry3d::Identity();
-    double reprojection_rms_px = 0;     // joint solution, both cameras
-    double residual_rms_mm = 0;         // single-view estimates against the joint one
+    double reprojection_rms_px = 0;  // joint solution, both cameras
+    double residual_rms_mm = 0;      // single-view estimates against the joint one
     double residual_rms_rad = 0;
     int views = 0;
     std::vector<Eigen::Isometry3d> a_T_board;  // per view, from camera A alone
@@ -68,9 +68,10 @@ struct MetricModel {
 
 struct MetricFitOptions {
     int min_samples = 200;
-    double min_z_span_mm = 10.0;    // samples must cover at least this depth range
-    int min_bin_samples = 50;       // with a nominal model: samples per 1 mm depth bin
-    double max_bin_deviation = 0.05;  // bins whose median v is farther from the nominal model (relative) are dropped
+    double min_z_span_mm = 10.0;  // samples must cover at least this depth range
+    int min_bin_samples = 50;     // with a nominal model: samples per 1 mm depth bin
+    double max_bin_deviation =
+        0.05;  // bins whose median v is farther from the nominal model (relative) are dropped
     // The depth range the model is for (the description's valid range); samples outside it are not
     // used (the matching saturates at its search range's ends, which lie beyond it). 0, 0: all.
     double z_min_mm = 0, z_max_mm = 0;
@@ -96,18 +97,18 @@ std::vector<MetricSample> board_depth_samples(const DepthGrid& depth, const Eige
 
 // ---------------------------------------------------------------- robot to camera
 struct PointPair {
-    Eigen::Vector3d camera_mm;   // tracked, camera frame
-    Eigen::Vector3d base_mm;     // the same marker in the robot base frame
-    Eigen::Vector2d pixel{0, 0}; // its measured (distorted) image position, for the refinement
+    Eigen::Vector3d camera_mm;    // tracked, camera frame
+    Eigen::Vector3d base_mm;      // the same marker in the robot base frame
+    Eigen::Vector2d pixel{0, 0};  // its measured (distorted) image position, for the refinement
     bool has_pixel = false;
 };
 
 struct RobotRegistrationResult {
     Eigen::Isometry3d base_T_camera = Eigen::Isometry3d::Identity();
     Eigen::Isometry3d umeyama_base_T_camera = Eigen::Isometry3d::Identity();
-    double residual_rms_mm = 0;        // 3D residual of the chosen solution
-    double umeyama_rms_mm = 0;         // 3D residual of the Umeyama fit
-    double reprojection_rms_px = 0;    // 0 unless refined
+    double residual_rms_mm = 0;      // 3D residual of the chosen solution
+    double umeyama_rms_mm = 0;       // 3D residual of the Umeyama fit
+    double reprojection_rms_px = 0;  // 0 unless refined
     bool refined = false;
     int pairs = 0;
     std::string summary;
@@ -122,9 +123,9 @@ Result<RobotRegistrationResult> register_robot(const std::vector<PointPair>& pai
 // saw of the fixture at the same instant.
 struct FixtureSample {
     Eigen::Isometry3d base_T_tool = Eigen::Isometry3d::Identity();
-    Eigen::Vector3d centroid_camera_mm{0, 0, 0};       // tracked centre of the fixture's markers
-    std::vector<Eigen::Vector3d> markers_camera_mm;   // tracked markers near the fixture
-    std::vector<Eigen::Vector2d> markers_pixel;       // their (distorted) image positions
+    Eigen::Vector3d centroid_camera_mm{0, 0, 0};     // tracked centre of the fixture's markers
+    std::vector<Eigen::Vector3d> markers_camera_mm;  // tracked markers near the fixture
+    std::vector<Eigen::Vector2d> markers_pixel;      // their (distorted) image positions
 };
 
 // Robot-to-camera registration from fixture samples and the fixture's marker
@@ -133,7 +134,9 @@ struct FixtureSample {
 // its axes ambiguous); stage 2: each tracked marker paired with the layout
 // marker that stage 1 predicts nearest (within max_match_mm), then
 // register_robot on those pairs.
-Result<RobotRegistrationResult> register_robot_fixture(const std::vector<FixtureSample>& samples, const std::vector<Eigen::Vector3d>& layout,
-                                                       const CameraModel* camera, double max_match_mm = 2.0, int min_pairs = 20);
+Result<RobotRegistrationResult> register_robot_fixture(const std::vector<FixtureSample>& samples,
+                                                       const std::vector<Eigen::Vector3d>& layout,
+                                                       const CameraModel* camera, double max_match_mm = 2.0,
+                                                       int min_pairs = 20);
 
 }  // namespace nirtrack::calibrate

@@ -37,7 +37,8 @@ struct BoardPose {
     Eigen::Isometry3d camera_T_board = Eigen::Isometry3d::Identity();
     double rms_px = 0;
 };
-BoardPose board_pose(const CameraModel& model, const BoardSpec& spec, const std::vector<Eigen::Vector2d>& corners);
+BoardPose board_pose(const CameraModel& model, const BoardSpec& spec,
+                     const std::vector<Eigen::Vector2d>& corners);
 
 // Pixels of board points seen through `model` at camera_T_board.
 std::vector<Eigen::Vector2d> project(const CameraModel& model, const Eigen::Isometry3d& camera_T_board,
@@ -50,25 +51,27 @@ struct IntrinsicsOptions {
     // Views whose own RMS exceeds this many times the median are dropped once
     // and the solution recomputed (a misdetected or blurred view).
     double outlier_view_factor = 3.0;
-    double min_tilt_range_deg = 5.0;       // poses with less tilt spread are degenerate for Zhang
+    double min_tilt_range_deg = 5.0;  // poses with less tilt spread are degenerate for Zhang
 };
 
 struct IntrinsicsResult {
     CameraModel model;
-    std::vector<BoardPose> poses;        // per input view (invalid for a dropped view)
+    std::vector<BoardPose> poses;  // per input view (invalid for a dropped view)
     std::vector<int> dropped_views;
-    std::string summary;                 // one line for logs
+    std::string summary;  // one line for logs
 };
 
 // Errors: too few views, degenerate poses (tilt spread), a solution with the
 // principal point outside the image or non-finite parameters.
-Result<IntrinsicsResult> calibrate_intrinsics(const BoardSpec& spec, const std::vector<std::vector<Eigen::Vector2d>>& views,
+Result<IntrinsicsResult> calibrate_intrinsics(const BoardSpec& spec,
+                                              const std::vector<std::vector<Eigen::Vector2d>>& views,
                                               int width, int height, const IntrinsicsOptions& options);
 
 struct CollectOptions {
     int views_wanted = 20;
-    double min_view_change = 0.02;  // mean corner displacement to every kept view, fraction of the image width
-    double still_px = 0.75;         // largest corner motion since the previous frame for a still board
+    double min_view_change =
+        0.02;                // mean corner displacement to every kept view, fraction of the image width
+    double still_px = 0.75;  // largest corner motion since the previous frame for a still board
     double min_tilt_change_rad = 0.05;  // ... or the board tilted this much more (about 3 degrees)
     double min_depth_change = 0.015;    // ... or moved this part of its distance nearer or farther
     // Complete: views_wanted views, this part of the image's cells covered,
@@ -99,7 +102,8 @@ public:
     // (stillness). Returns true if the view was kept; `why` says why not.
     bool offer(const BoardDetection& detection, const BoardDetection& previous, std::string* why = nullptr);
     // Whether a still, new detection would be kept (offer without keeping).
-    bool acceptable(const BoardDetection& detection, const BoardDetection& previous, std::string* why = nullptr) const;
+    bool acceptable(const BoardDetection& detection, const BoardDetection& previous,
+                    std::string* why = nullptr) const;
     void keep(const BoardDetection& detection);
 
     const std::vector<std::vector<Eigen::Vector2d>>& views() const { return views_; }

@@ -11,12 +11,13 @@
 
 namespace nirtrack::calibrate {
 
-msg::CameraCalibration to_message(const std::string& camera, const CameraModel& m, const std::string& version);
+msg::CameraCalibration to_message(const std::string& camera, const CameraModel& m,
+                                  const std::string& version);
 CameraModel from_message(const msg::CameraCalibration& c);
 
 // parent_T_child with its residuals and the number of views it came from.
-msg::Registration to_registration(const std::string& parent, const std::string& child, const Eigen::Isometry3d& t, double rms_mm,
-                                  double rms_rad, int views);
+msg::Registration to_registration(const std::string& parent, const std::string& child,
+                                  const Eigen::Isometry3d& t, double rms_mm, double rms_rad, int views);
 
 // The same camera on an image `factor` times the size (width x height),
 // pixel centres at integer coordinates.

@@ -12,6 +12,7 @@ namespace nirtrack::calibrate {
 
 // Runs `command` (list, use or check) with its arguments; returns the exit
 // code (0 ok, 1 invalid or failed, 2 usage).
-int offline_command(const std::string& command, const std::vector<std::string>& args, std::ostream& out, std::ostream& err);
+int offline_command(const std::string& command, const std::vector<std::string>& args, std::ostream& out,
+                    std::ostream& err);
 
 }  // namespace nirtrack::calibrate

@@ -23,21 +23,21 @@
 namespace nirtrack::capture {
 
 struct CameraSettings {
-    std::string id;                     // Aravis device id ("vendor-model-serial"), serial number or IP address
-    std::string name = "nir";           // our name for it (messages, logs)
-    std::string pixel_format = "Mono8"; // Mono8 or Mono16 (what the services understand)
+    std::string id;            // Aravis device id ("vendor-model-serial"), serial number or IP address
+    std::string name = "nir";  // our name for it (messages, logs)
+    std::string pixel_format = "Mono8";  // Mono8 or Mono16 (what the services understand)
     int offset_x_px = 0, offset_y_px = 0;
-    int width_px = 0, height_px = 0;    // 0: the full sensor
+    int width_px = 0, height_px = 0;  // 0: the full sensor
     // Unset: the camera's current value (camera ranges differ: Aravis's fake
     // camera takes gain 0..10, a Basler acA2040-90umNIR 0..24 dB). Set: checked
     // against the camera's range, then applied (the paper used 50,000 us and 40).
     std::optional<double> exposure_us;
     std::optional<double> gain;
-    double frame_rate_hz = 20.0;        // 0: leave the camera's rate alone
-    std::string trigger_mode = "off";   // off (free running) or on
+    double frame_rate_hz = 20.0;       // 0: leave the camera's rate alone
+    std::string trigger_mode = "off";  // off (free running) or on
     std::string trigger_source = "Line0";
     int buffer_count = 8;
-    int packet_size = 0;                // GigE: 0 = negotiate the largest that works
+    int packet_size = 0;  // GigE: 0 = negotiate the largest that works
     // GigE: the camera's heartbeat timeout (bootstrap register GevHeartbeatTimeout),
     // written once the capture controls the camera, with heartbeats 4 times per
     // timeout. A capture that dies leaves the camera's control held for this
@@ -58,10 +58,10 @@ struct CapturedFrame {
     int width_px = 0, height_px = 0;
     int bytes_per_pixel = 1;
     uint64_t frame_id = 0;
-    int64_t device_ns = 0;              // camera time stamp
-    int64_t arrival_ns = 0;             // host real time when popped
+    int64_t device_ns = 0;   // camera time stamp
+    int64_t arrival_ns = 0;  // host real time when popped
     bool complete = true;
-    std::string status;                 // Aravis buffer status when not complete
+    std::string status;  // Aravis buffer status when not complete
 };
 
 class AravisCamera {
@@ -70,7 +70,8 @@ public:
     // but another application controls it: a capture that died keeps a GigE
     // camera's control until the camera's heartbeat timeout, so trying again
     // shortly is the remedy.
-    static Result<std::unique_ptr<AravisCamera>> open(const CameraSettings& settings, bool* held_elsewhere = nullptr);
+    static Result<std::unique_ptr<AravisCamera>> open(const CameraSettings& settings,
+                                                      bool* held_elsewhere = nullptr);
     ~AravisCamera();
 
     Status start();

@@ -22,8 +22,8 @@ public:
         double target_max_dn = 230.0;
         double min_exposure_us = 1000.0;
         double max_exposure_us = 200000.0;
-        double max_step = 1.5;        // largest change per step (factor)
-        int interval = 4;             // observations between changes
+        double max_step = 1.5;  // largest change per step (factor)
+        int interval = 4;       // observations between changes
         std::string validate() const;
     };
     explicit AutoExposure(const Options& options) : options_(options) {}

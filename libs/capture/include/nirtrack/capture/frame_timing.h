@@ -27,7 +27,7 @@ public:
     struct Options {
         ClockMode mode = ClockMode::kHostClock;
         StampReference reference = StampReference::kExposureMiddle;
-        int window = 100;              // frames in the offset estimate
+        int window = 100;                 // frames in the offset estimate
         int64_t transfer_latency_ns = 0;  // known minimum arrival delay (estimate_offset)
     };
     explicit FrameClock(const Options& options) : options_(options) {}

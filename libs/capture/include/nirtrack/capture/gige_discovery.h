@@ -16,8 +16,8 @@ namespace nirtrack::capture {
 
 // What a camera's discovery answer says about it (its bootstrap registers).
 struct GigeDevice {
-    std::string address;       // current IPv4 address
-    std::string mac;           // "00:11:22:33:44:55"
+    std::string address;  // current IPv4 address
+    std::string mac;      // "00:11:22:33:44:55"
     std::string manufacturer, model, serial, user_name;
     // The ids Aravis knows the camera by: "manufacturer-model-serial" and
     // "manufacturer-serial".

@@ -7,8 +7,9 @@
 //   GET  /api/state        JSON: image meta, markers, tools, services, calibration progress, commands
 //   GET  /api/image.jpg    the latest NIR frame, scaled down (JPEG; X-Frame-* headers)
 //   POST /api/command      {"kind": "add", "u_px": .., "v_px": ..} | {"kind": "remove", "marker_id": N}
-//                          | {"kind": "reset"} | {"kind": "auto_detect"}; needs "Authorization: Bearer TOKEN";
-//                          an add is checked against the size of the latest frame (409 before the first)
+//                          | {"kind": "reset"} | {"kind": "auto_detect"}; needs "Authorization: Bearer
+//                          TOKEN"; an add is checked against the size of the latest frame (409 before the
+//                          first)
 //   POST /api/camera       {"camera": "nir", "exposure_us": .., "gain": .., "auto_exposure": true|false}
 //                          (any of the three settings) -> camera/control; needs the token too
 #pragma once
@@ -24,8 +25,8 @@
 #include <string_view>
 #include <vector>
 
-#include "nirtrack/console/http.h"
 #include "nirtrack/common/result.h"
+#include "nirtrack/console/http.h"
 #include "nirtrack/msg/all.h"
 
 namespace nirtrack::console {
@@ -37,11 +38,11 @@ struct ConsoleOptions {
     // script do not: they hold nothing). On whenever the console is bound
     // beyond loopback: the markers and the live image are patient data.
     bool reads_need_token = false;
-    int image_width_px = 1024;               // the live image is scaled to at most this width (0: full size)
+    int image_width_px = 1024;  // the live image is scaled to at most this width (0: full size)
     int jpeg_quality = 80;
-    double image_max_hz = 10.0;              // frames kept for the page at most this often
-    double status_stale_s = 3.0;             // a service without status for longer is shown stale
-    std::string issuer = "console";          // TrackerCommand.issuer
+    double image_max_hz = 10.0;      // frames kept for the page at most this often
+    double status_stale_s = 3.0;     // a service without status for longer is shown stale
+    std::string issuer = "console";  // TrackerCommand.issuer
     std::string version;
     std::string host;
     std::string image_topic = "nir/image";
@@ -62,7 +63,7 @@ struct ConsoleCounters {
     uint64_t commands_failed = 0;        // the sink (DDS) refused
     uint64_t wrong_host = 0;             // Host or Origin refused
     uint64_t images_encoded = 0;
-    uint64_t frames_unusable = 0;        // frames the encoder refused (size, step, encoding)
+    uint64_t frames_unusable = 0;  // frames the encoder refused (size, step, encoding)
     std::string last_frame_error;
 };
 

@@ -13,11 +13,11 @@
 namespace nirtrack::console {
 
 struct HttpRequest {
-    std::string method;        // "GET"
-    std::string target;        // "/api/state?x=1", as sent
-    std::string path;          // "/api/state", percent-decoded
-    std::string query_string;  // "x=1", raw
-    std::string version;       // "HTTP/1.1"
+    std::string method;                                        // "GET"
+    std::string target;                                        // "/api/state?x=1", as sent
+    std::string path;                                          // "/api/state", percent-decoded
+    std::string query_string;                                  // "x=1", raw
+    std::string version;                                       // "HTTP/1.1"
     std::vector<std::pair<std::string, std::string>> headers;  // names lower-case, values trimmed
     std::string body;
 

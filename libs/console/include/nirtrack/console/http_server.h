@@ -15,8 +15,8 @@
 #include <memory>
 #include <string>
 
-#include "nirtrack/console/http.h"
 #include "nirtrack/common/result.h"
+#include "nirtrack/console/http.h"
 
 namespace nirtrack::console {
 
@@ -37,7 +37,7 @@ struct HttpServerStats {
     uint64_t responses_4xx = 0;        // all 4xx sent, the parser's and the handler's
     uint64_t responses_5xx = 0;
     uint64_t handler_exceptions = 0;
-    int open = 0;                      // connections being served now
+    int open = 0;  // connections being served now
 };
 
 using HttpHandler = std::function<HttpResponse(const HttpRequest&)>;
@@ -47,7 +47,7 @@ public:
     HttpServer();
     ~HttpServer();
     Status start(const HttpServerOptions& options, HttpHandler handler);
-    void stop();  // waits for the connections being served
+    void stop();       // waits for the connections being served
     int port() const;  // the port listened on
     HttpServerStats stats() const;
 

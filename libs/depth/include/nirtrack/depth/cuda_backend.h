@@ -31,8 +31,8 @@ public:
     // the selection) is uploaded every call, the neighbour table only when
     // `neighbours_changed` (a new grid).
     // Returns false with `error` set on a CUDA error (the caller falls back).
-    bool run(const PreparedImage& image, const MatchTables& tables, const kernel::Config& c, bool neighbours_changed,
-             std::vector<kernel::Output>& out, std::string& error);
+    bool run(const PreparedImage& image, const MatchTables& tables, const kernel::Config& c,
+             bool neighbours_changed, std::vector<kernel::Output>& out, std::string& error);
     // Kernel time of the last run (ms, from CUDA events), and the upload +
     // download time around it.
     double last_kernel_ms() const;

@@ -33,7 +33,8 @@ public:
     // Per-lens virtual depth (grid order). `selected`: targeted mode. The
     // prepared image of the frame stays available in prepared() (the
     // total-focus image uses it).
-    std::vector<LensDepth> estimate(const RawView& raw, const MicroLensGrid& grid, const Vignetting& vignetting,
+    std::vector<LensDepth> estimate(const RawView& raw, const MicroLensGrid& grid,
+                                    const Vignetting& vignetting,
                                     const std::vector<uint8_t>* selected = nullptr);
     const PreparedImage& prepared() const { return image_; }
     // Kernel time of the last estimate on the GPU (0 on the CPU), ms.

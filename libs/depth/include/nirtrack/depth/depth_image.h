@@ -8,10 +8,10 @@
 #include <vector>
 
 #include "nirtrack/common/result.h"
+#include "nirtrack/depth/virtual_depth.h"
 #include "nirtrack/geometry/plenoptic_geometry.h"
 #include "nirtrack/msg/calibration.h"
 #include "nirtrack/msg/image.h"
-#include "nirtrack/depth/virtual_depth.h"
 
 namespace nirtrack::depth {
 
@@ -35,8 +35,9 @@ double metric_v(const msg::MetricDepthModel& m, double z);
 std::string search_range_warning(const msg::PlenopticDescription& d, double v_min, double v_max);
 
 struct DepthProducts {
-    msg::DepthImage image;       // depth_mm, virtual_depth, confidence, intensity on the virtual grid
-    msg::PointCloud points;      // one point per valid lens: x, y, z, intensity, confidence (none without a metric model)
+    msg::DepthImage image;  // depth_mm, virtual_depth, confidence, intensity on the virtual grid
+    msg::PointCloud
+        points;  // one point per valid lens: x, y, z, intensity, confidence (none without a metric model)
     int valid_lenses = 0;
 };
 
@@ -44,7 +45,8 @@ struct DepthProducts {
 // (0.5: half resolution), with each valid lens's depth spread over its cell
 // (nearest lens wins), and the point cloud. `raw` gives the intensity.
 void make_products(const MicroLensGrid& grid, const std::vector<LensDepth>& lenses, const RawView& raw,
-                   const Vignetting& vignetting, const msg::PlenopticDescription& d, double scale, DepthProducts& out);
+                   const Vignetting& vignetting, const msg::PlenopticDescription& d, double scale,
+                   DepthProducts& out);
 
 // Total-focus image (mono8) on the description's virtual grid scaled by
 // `scale`: each pixel's object point -- its ray at the depth of the lens it
@@ -54,7 +56,8 @@ void make_products(const MicroLensGrid& grid, const std::vector<LensDepth>& lens
 // are averaged. Sharp wherever the depth is right; what calibration detects
 // the checkerboard in and what a display shows. Fills header.frame_id,
 // camera, size and encoding; the caller sets the stamp.
-void render_total_focus(const MicroLensGrid& grid, const std::vector<LensDepth>& lenses, const PreparedImage& image,
-                        const msg::PlenopticDescription& d, double scale, msg::Image& out);
+void render_total_focus(const MicroLensGrid& grid, const std::vector<LensDepth>& lenses,
+                        const PreparedImage& image, const msg::PlenopticDescription& d, double scale,
+                        msg::Image& out);
 
 }  // namespace nirtrack::depth

@@ -29,10 +29,12 @@ LensMap interpolate_lens_values(const MicroLensGrid& grid, const std::vector<flo
 // Writes a map as a colour-mapped PNG (turbo; unknown pixels dark grey) with
 // a scale bar labelled from lo to hi and a title. lo >= hi: the 2nd..98th
 // percentile of the known values.
-Status write_colour_map(const std::string& path, const LensMap& map, const std::string& title, double lo, double hi);
+Status write_colour_map(const std::string& path, const LensMap& map, const std::string& title, double lo,
+                        double hi);
 
 // One line per lens: i, j, type, centre x, y (raw px), v, confidence, texture,
 // neighbours used (v empty when invalid).
-Status write_lens_csv(const std::string& path, const MicroLensGrid& grid, const std::vector<LensDepth>& depth);
+Status write_lens_csv(const std::string& path, const MicroLensGrid& grid,
+                      const std::vector<LensDepth>& depth);
 
 }  // namespace nirtrack::depth

@@ -124,8 +124,8 @@ private:
     std::shared_ptr<const Camera> vignetting_camera_;
     Vignetting vignetting_;
     int frames_since_vignetting_ = 0;
-    PixelNoise noise_logged_;      // the noise model last logged
-    std::vector<uint8_t> mono8_;   // Mono16 frames: their high bytes
+    PixelNoise noise_logged_;     // the noise model last logged
+    std::vector<uint8_t> mono8_;  // Mono16 frames: their high bytes
     uint64_t frames_for_focus_ = 0;
 };
 

@@ -10,8 +10,8 @@
 
 #include "nirtrack/calibration/raytrix_calibration.h"
 #include "nirtrack/common/result.h"
-#include "nirtrack/msg/calibration.h"
 #include "nirtrack/depth/virtual_depth.h"
+#include "nirtrack/msg/calibration.h"
 
 namespace nirtrack::depth {
 
@@ -19,11 +19,14 @@ class DescriptionFile {
 public:
     // `optics`: the main lens for a Raytrix file (see RaytrixCameraOptions;
     // its sensor size is ignored here); unused for YAML.
-    static Result<DescriptionFile> load(const std::string& path, const calibration::RaytrixCameraOptions& optics = {});
+    static Result<DescriptionFile> load(const std::string& path,
+                                        const calibration::RaytrixCameraOptions& optics = {});
 
     const std::string& path() const { return path_; }
     bool is_raytrix() const { return raytrix_.has_value(); }
-    std::string format() const { return is_raytrix() ? "Raytrix RayCalibData XML" : "nirtrack description YAML"; }
+    std::string format() const {
+        return is_raytrix() ? "Raytrix RayCalibData XML" : "nirtrack description YAML";
+    }
     // The description for frames of this size: the YAML one as it is (the
     // caller checks the size against the frames), the Raytrix one made for it.
     Result<msg::PlenopticDescription> for_frame(uint32_t width_px, uint32_t height_px) const;

@@ -8,12 +8,11 @@
 #pragma once
 
 #include <array>
+#include <string>
 #include <vector>
 
-#include <string>
-
-#include "nirtrack/msg/calibration.h"
 #include "nirtrack/depth/virtual_depth.h"
+#include "nirtrack/msg/calibration.h"
 
 namespace nirtrack::depth {
 
@@ -28,7 +27,8 @@ struct LensTypeSharpness {
 
 // Over the inner 60 % of the radius of every micro-image with a standard
 // deviation of at least `min_texture_dn`; `only` (optional): just those lenses.
-LensTypeSharpness lens_type_sharpness(const RawView& raw, const MicroLensGrid& grid, double min_texture_dn = 10.0,
+LensTypeSharpness lens_type_sharpness(const RawView& raw, const MicroLensGrid& grid,
+                                      double min_texture_dn = 10.0,
                                       const std::vector<uint8_t>* only = nullptr);
 
 // Compares the description's lens types with the image: the type whose
@@ -37,12 +37,13 @@ LensTypeSharpness lens_type_sharpness(const RawView& raw, const MicroLensGrid& g
 // another type is clearly sharper (by more than 5 %), true otherwise --
 // also when no single type's range holds median_v, where there is nothing to
 // check (`checked` false then).
-std::string check_lens_types(const msg::PlenopticDescription& d, const LensTypeSharpness& s, double median_v, bool* consistent,
-                             bool* checked = nullptr);
+std::string check_lens_types(const msg::PlenopticDescription& d, const LensTypeSharpness& s, double median_v,
+                             bool* consistent, bool* checked = nullptr);
 
 // The check on one frame: the sharpness of `raw`'s micro-images against the
 // median of its estimates `depth` (what the service and the export tool run).
-std::string check_lens_types(const msg::PlenopticDescription& d, const RawView& raw, const MicroLensGrid& grid,
-                             const std::vector<LensDepth>& depth, bool* consistent);
+std::string check_lens_types(const msg::PlenopticDescription& d, const RawView& raw,
+                             const MicroLensGrid& grid, const std::vector<LensDepth>& depth,
+                             bool* consistent);
 
 }  // namespace nirtrack::depth

@@ -30,29 +30,31 @@ struct Image {
 };
 
 struct LensEntry {
-    float cx = 0, cy = 0;          // micro-image centre, sensor px
-    int first_neighbour = 0;       // into the neighbour table
+    float cx = 0, cy = 0;     // micro-image centre, sensor px
+    int first_neighbour = 0;  // into the neighbour table
     int neighbour_count = 0;
-    int first_ring_count = 0;      // the first neighbours that are one pitch away (the coarse sweep's)
-    int selected = 1;              // 0: skipped (targeted mode)
+    int first_ring_count = 0;  // the first neighbours that are one pitch away (the coarse sweep's)
+    int selected = 1;          // 0: skipped (targeted mode)
 };
 
 struct NeighbourEntry {
-    int lens = 0;                  // index into the lens table
-    float bx = 0, by = 0;          // lens centre of the neighbour minus this lens's, sensor px
+    int lens = 0;          // index into the lens table
+    float bx = 0, by = 0;  // lens centre of the neighbour minus this lens's, sensor px
 };
 
 struct Config {
-    float w_min = 0, w_max = 1;    // inverse virtual depth range
-    int coarse = 16;               // samples of the coarse sweep (<= kMaxCoarse)
-    int fine = 4;                  // samples on each side of the coarse minimum (<= kMaxFine)
-    int coarse_first_ring = 1;     // 1: the coarse sweep matches the first ring only (faster)
-    float radius = 4;              // disc radius used in every micro-image, px
-    float min_texture = 2.5f;      // standard deviation of the reference disc
+    float w_min = 0, w_max = 1;  // inverse virtual depth range
+    int coarse = 16;             // samples of the coarse sweep (<= kMaxCoarse)
+    int fine = 4;                // samples on each side of the coarse minimum (<= kMaxFine)
+    int coarse_first_ring = 1;   // 1: the coarse sweep matches the first ring only (faster)
+    float radius = 4;            // disc radius used in every micro-image, px
+    float min_texture = 2.5f;    // standard deviation of the reference disc
     float min_confidence = 0.15f;
-    int min_overlap = 10;          // pixels a neighbour must share
-    int fixed_support = 1;         // 1: the fine sweep sums each neighbour over one pixel set (its overlap at both ends)
-    int edge = 1;                  // 1: the coarse sweep has one sample beyond each end; only refined estimates outside are dropped
+    int min_overlap = 10;  // pixels a neighbour must share
+    int fixed_support =
+        1;  // 1: the fine sweep sums each neighbour over one pixel set (its overlap at both ends)
+    int edge =
+        1;  // 1: the coarse sweep has one sample beyond each end; only refined estimates outside are dropped
     // The presmoothing kernel k's noise gain per axis, A = sum k^2 and
     // C = sum k(i) k(i+1): a bilinear lookup at fraction f of the prepared
     // image has A - 2 f (1 - f) (A - C) of the pixel noise (with Image::noise).
@@ -60,7 +62,7 @@ struct Config {
 };
 
 struct Output {
-    float v = 0;                   // virtual depth, NaN if invalid
+    float v = 0;  // virtual depth, NaN if invalid
     float confidence = 0;
     float texture = 0;
     int neighbours_used = 0;
@@ -74,7 +76,8 @@ constexpr int kMaxFine = 8;
 // sums keep their precision.
 struct PairSums {
     float n = 0, a = 0, b = 0, aa = 0, bb = 0, ab = 0;
-    float noise_a = 0, noise_b = 0;  // sums of Image::noise at L's pixels and at N's (nearest) ones; 0 without
+    float noise_a = 0,
+          noise_b = 0;  // sums of Image::noise at L's pixels and at N's (nearest) ones; 0 without
 };
 
 // The pixels summed ("support"): those of L's disc that N's disc covers at
@@ -82,8 +85,9 @@ struct PairSums {
 // (discs are convex). With both equal to (tx, ty): the overlap at the shift
 // itself. A fixed support over a sweep keeps the window, and with it the
 // cost's noise floor, the same at every sample of the sweep (docs/depth.md).
-NIRTRACK_HD inline PairSums pair_sums_support(const Image& img, float lx, float ly, float nx, float ny, float tx, float ty,
-                                              float ux0, float uy0, float ux1, float uy1, float r, float mean) {
+NIRTRACK_HD inline PairSums pair_sums_support(const Image& img, float lx, float ly, float nx, float ny,
+                                              float tx, float ty, float ux0, float uy0, float ux1, float uy1,
+                                              float r, float mean) {
     PairSums s;
     const float fix = floorf(tx), fiy = floorf(ty);
     const int ix = static_cast<int>(fix), iy = static_cast<int>(fiy);
@@ -160,8 +164,8 @@ NIRTRACK_HD inline PairSums pair_sums_support(const Image& img, float lx, float 
     return s;
 }
 
-NIRTRACK_HD inline PairSums pair_sums(const Image& img, float lx, float ly, float nx, float ny, float tx, float ty,
-                                      float r, float mean) {
+NIRTRACK_HD inline PairSums pair_sums(const Image& img, float lx, float ly, float nx, float ny, float tx,
+                                      float ty, float r, float mean) {
     return pair_sums_support(img, lx, ly, nx, ny, tx, ty, tx, ty, tx, ty, r, mean);
 }
 
@@ -170,8 +174,9 @@ NIRTRACK_HD inline PairSums pair_sums(const Image& img, float lx, float ly, floa
 // w_lo < w_hi (the fine sweep, Config::fixed_support): each neighbour's
 // support is its overlap at both ends of [w_lo, w_hi].
 NIRTRACK_HD inline float cost_at(const Image& img, const LensEntry& L, const LensEntry* lenses,
-                                 const NeighbourEntry* neighbours, const Config& c, float mean, float w, int* used,
-                                 int count, float w_lo = 0, float w_hi = 0, bool noise_corrected = false) {
+                                 const NeighbourEntry* neighbours, const Config& c, float mean, float w,
+                                 int* used, int count, float w_lo = 0, float w_hi = 0,
+                                 bool noise_corrected = false) {
     float num = 0, den = 0;
     int u = 0;
     const float k = 1.0f - w;
@@ -189,10 +194,12 @@ NIRTRACK_HD inline float cost_at(const Image& img, const LensEntry& L, const Len
         const bool fixed = w_hi > w_lo;
         const float ux0 = fixed ? nb.bx * (1.0f - w_lo) : tx, uy0 = fixed ? nb.by * (1.0f - w_lo) : ty;
         const float ux1 = fixed ? nb.bx * (1.0f - w_hi) : tx, uy1 = fixed ? nb.by * (1.0f - w_hi) : ty;
-        const float sx = L.cx + ux0 - N.cx, sy = L.cy + uy0 - N.cy, sx1 = L.cx + ux1 - N.cx, sy1 = L.cy + uy1 - N.cy;
+        const float sx = L.cx + ux0 - N.cx, sy = L.cy + uy0 - N.cy, sx1 = L.cx + ux1 - N.cx,
+                    sy1 = L.cy + uy1 - N.cy;
         const float far2 = fmaxf(sx * sx + sy * sy, sx1 * sx1 + sy1 * sy1);
         if (far2 > 2.56f * c.radius * c.radius) continue;
-        const PairSums s = pair_sums_support(src, L.cx, L.cy, N.cx, N.cy, tx, ty, ux0, uy0, ux1, uy1, c.radius, mean);
+        const PairSums s =
+            pair_sums_support(src, L.cx, L.cy, N.cx, N.cy, tx, ty, ux0, uy0, ux1, uy1, c.radius, mean);
         if (s.n < static_cast<float>(c.min_overlap)) continue;
         float va = s.aa - s.a * s.a / s.n, vb = s.bb - s.b * s.b / s.n;
         if (va <= 1e-6f || vb <= 1e-6f) continue;
@@ -205,8 +212,10 @@ NIRTRACK_HD inline float cost_at(const Image& img, const LensEntry& L, const Len
             // The centring removes about one white-noise pixel's worth.
             const float fx = tx - floorf(tx), fy = ty - floorf(ty);
             const float d = c.noise_a - c.noise_c, a2 = c.noise_a * c.noise_a;
-            const float gx = c.noise_a - 2.0f * fx * (1.0f - fx) * d, gy = c.noise_a - 2.0f * fy * (1.0f - fy) * d;
-            const float noise_l = s.noise_a * (1.0f - 1.0f / (s.n * a2)), noise_n = s.noise_b * (gx * gy - 1.0f / s.n) / a2;
+            const float gx = c.noise_a - 2.0f * fx * (1.0f - fx) * d,
+                        gy = c.noise_a - 2.0f * fy * (1.0f - fy) * d;
+            const float noise_l = s.noise_a * (1.0f - 1.0f / (s.n * a2)),
+                        noise_n = s.noise_b * (gx * gy - 1.0f / s.n) / a2;
             va = fmaxf(va - noise_l, 0.2f * va);
             vb = fmaxf(vb - noise_n, 0.2f * vb);
         }
@@ -223,8 +232,8 @@ NIRTRACK_HD inline float cost_at(const Image& img, const LensEntry& L, const Len
 // sweep around the coarse minimum, parabola; confidence = (median - best) /
 // median of the coarse costs. Invalid (NaN) without texture, at the range
 // edge or below min_confidence.
-NIRTRACK_HD inline Output match_lens(const Image& img, const LensEntry* lenses, const NeighbourEntry* neighbours,
-                                     const Config& c, int index) {
+NIRTRACK_HD inline Output match_lens(const Image& img, const LensEntry* lenses,
+                                     const NeighbourEntry* neighbours, const Config& c, int index) {
     Output out;
     out.v = NAN;
     const LensEntry& L = lenses[index];
@@ -266,7 +275,8 @@ NIRTRACK_HD inline Output match_lens(const Image& img, const LensEntry* lenses, 
     bool found = false;
     float best_cost = 3.0e38f;
     int used = 0;
-    const int coarse_count = c.coarse_first_ring && L.first_ring_count >= 3 ? L.first_ring_count : L.neighbour_count;
+    const int coarse_count =
+        c.coarse_first_ring && L.first_ring_count >= 3 ? L.first_ring_count : L.neighbour_count;
     // One sample beyond each end of the range (edge = 1): a minimum found on
     // the last sample inside is then refined like any other, and only an
     // estimate that ends up outside the range is dropped. Without it every
@@ -274,8 +284,8 @@ NIRTRACK_HD inline Output match_lens(const Image& img, const LensEntry* lenses, 
     // the range's ends the noise selected which lenses survived: a bias.
     const int s_first = c.edge ? -1 : 0, s_last = c.edge ? coarse : coarse - 1;
     for (int s = s_first; s <= s_last; ++s) {
-        const float v = cost_at(img, L, lenses, neighbours, c, mean, c.w_min + dw * static_cast<float>(s), nullptr,
-                                coarse_count);
+        const float v = cost_at(img, L, lenses, neighbours, c, mean, c.w_min + dw * static_cast<float>(s),
+                                nullptr, coarse_count);
         if (!(v == v)) continue;  // NaN
         costs[valid++] = v;
         if (!found || v < best_cost) {
@@ -297,7 +307,8 @@ NIRTRACK_HD inline Output match_lens(const Image& img, const LensEntry* lenses, 
     }
     const float median = costs[valid / 2];
     const float coarse_best = best_cost;
-    if (best == s_first || best == s_last) return out;  // at the (extended) range edge: outside the search range
+    if (best == s_first || best == s_last)
+        return out;  // at the (extended) range edge: outside the search range
     // The fine sweep with every neighbour (its own costs: the coarse ones
     // may have used fewer neighbours).
     float fc[2 * kMaxFine + 1];
@@ -305,8 +316,8 @@ NIRTRACK_HD inline Output match_lens(const Image& img, const LensEntry* lenses, 
     const float wc = c.w_min + dw * static_cast<float>(best);
     const float lo = c.fixed_support ? wc - dw : 0.0f, hi = c.fixed_support ? wc + dw : 0.0f;
     for (int f = -fine; f <= fine; ++f) {
-        fc[f + fine] = cost_at(img, L, lenses, neighbours, c, mean, wc + fw * static_cast<float>(f), &used, L.neighbour_count,
-                               lo, hi, true);
+        fc[f + fine] = cost_at(img, L, lenses, neighbours, c, mean, wc + fw * static_cast<float>(f), &used,
+                               L.neighbour_count, lo, hi, true);
     }
     // The minimum once every cost is there (comparing against a sample not
     // yet computed read an uninitialised value: the result depended on the stack).

@@ -19,8 +19,12 @@ namespace nirtrack::depth {
 enum class DepthMode { kDense, kTargeted };
 // depth.noise.model: the pixel noise the matching cost is corrected for.
 enum class NoiseModel { kOff, kDescription, kAuto };
-inline const char* to_string(DepthMode m) { return m == DepthMode::kDense ? "dense" : "targeted"; }
-inline const char* to_string(NoiseModel m) { return m == NoiseModel::kOff ? "off" : m == NoiseModel::kDescription ? "description" : "auto"; }
+inline const char* to_string(DepthMode m) {
+    return m == DepthMode::kDense ? "dense" : "targeted";
+}
+inline const char* to_string(NoiseModel m) {
+    return m == NoiseModel::kOff ? "off" : m == NoiseModel::kDescription ? "description" : "auto";
+}
 
 struct DepthOptions {
     std::string raw_topic = "plenoptic/raw";
@@ -45,7 +49,6 @@ struct DepthOptions {
     msg::SensorNoise noise_override;  // dn_per_e > 0: replaces the description's
     int average_still = 1;
     double average_still_ratio = 2.0;
-
 
     void declare(ConfigSchema& s);
     Status validate() const;

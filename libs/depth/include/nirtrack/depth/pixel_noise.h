@@ -6,8 +6,8 @@
 
 #include <string>
 
-#include "nirtrack/msg/calibration.h"
 #include "nirtrack/depth/virtual_depth.h"
+#include "nirtrack/msg/calibration.h"
 
 namespace nirtrack::depth {
 
@@ -17,7 +17,7 @@ struct PixelNoise {
     int levels = 0;        // intensity levels the fit used
     long samples = 0;      // pixels behind it
     bool valid = false;
-    std::string why;       // when not valid: what was missing
+    std::string why;  // when not valid: what was missing
 };
 
 // Immerkaer's operator ([1 -2 1] x [1 -2 1], 36 sigma^2 on white noise, zero

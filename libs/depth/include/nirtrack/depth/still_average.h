@@ -30,9 +30,13 @@ public:
     // valid noise model nothing is averaged: the frame itself comes back.
     RawView add(const RawView& frame, const PixelNoise& noise);
 
-    int frames() const { return median_frames_; }  // the median block's frames in its mean (1: just restarted)
+    int frames() const {
+        return median_frames_;
+    }  // the median block's frames in its mean (1: just restarted)
     double moved_share() const { return moved_share_; }  // share of the blocks the last frame restarted
-    double last_ratio() const { return ratio_; }  // over the whole frame: squared difference / the noise's (0 after a new size)
+    double last_ratio() const {
+        return ratio_;
+    }  // over the whole frame: squared difference / the noise's (0 after a new size)
     uint64_t restarts() const { return restarts_; }  // frames that restarted at least one block
 
 private:
@@ -45,8 +49,8 @@ private:
     uint64_t restarts_ = 0;
     std::vector<float> mean_;
     std::vector<uint8_t> out_;
-    std::vector<int> count_;  // per block
-    std::vector<int> sorted_;  // count_'s copy for the median, kept across frames
+    std::vector<int> count_;                // per block
+    std::vector<int> sorted_;               // count_'s copy for the median, kept across frames
     std::vector<double> diff2_, expected_;  // per block, kept across frames
 };
 

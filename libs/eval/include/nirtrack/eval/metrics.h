@@ -6,12 +6,11 @@
 // the 95 % one-sided confidence bound. No DDS, no files (docs/evaluation.md).
 #pragma once
 
+#include <Eigen/Geometry>
 #include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "nirtrack/common/result.h"
 
@@ -26,10 +25,11 @@ using Trajectory = std::vector<Sample>;  // sorted by t_ns
 // Statistics of a set of errors e_i >= 0 (norms, or absolute components).
 struct ErrorStats {
     size_t n = 0;
-    double rmse = 0.0;   // sqrt(mean(e^2))
+    double rmse = 0.0;  // sqrt(mean(e^2))
     double mean = 0.0;
-    double std = 0.0;    // sample standard deviation
-    double ci95 = 0.0;   // one-sided 95 % upper confidence bound of the mean: mean + t(0.95, n-1) std / sqrt(n)
+    double std = 0.0;  // sample standard deviation
+    double ci95 =
+        0.0;  // one-sided 95 % upper confidence bound of the mean: mean + t(0.95, n-1) std / sqrt(n)
     double max = 0.0;
 };
 ErrorStats error_stats(const std::vector<double>& errors);
@@ -48,7 +48,7 @@ struct AlignOptions {
     bool icp = true;
     double icp_max_distance_mm = 5.0;  // ICP correspondences farther than this are ignored
     int icp_iterations = 100;
-    double static_spread_mm = 1.0;     // a trajectory spanning less is aligned by translation only
+    double static_spread_mm = 1.0;  // a trajectory spanning less is aligned by translation only
     // A trajectory this close to a line (second to first principal extent) is aligned by a
     // translation across the line only: rotation about the line is not observable, and along
     // it an offset cannot be told from a lag (kept, so lag is still measured).
@@ -68,7 +68,7 @@ struct Alignment {
     double icp_rms_mm = 0.0;    // ICP's fitness (closest points) after refinement
     bool icp_converged = false;
     bool translation_only = false;
-    std::string method;         // "umeyama+icp", "umeyama", "translation"
+    std::string method;  // "umeyama+icp", "umeyama", "translation"
 };
 
 // Aligns `measured` to `reference`: Umeyama on the pairs (measured sample,
@@ -79,8 +79,9 @@ Result<Alignment> align_to_reference(const Trajectory& measured, const Trajector
 
 // ICP alone (PCL), from `initial`: the refinement step, exposed for tests.
 Result<Eigen::Isometry3d> icp_refine(const std::vector<Eigen::Vector3d>& source,
-                                     const std::vector<Eigen::Vector3d>& target, const Eigen::Isometry3d& initial,
-                                     const AlignOptions& options, double* fitness_mm, bool* converged);
+                                     const std::vector<Eigen::Vector3d>& target,
+                                     const Eigen::Isometry3d& initial, const AlignOptions& options,
+                                     double* fitness_mm, bool* converged);
 
 // The white noise of a reference trajectory, mm (the norm: the root of the
 // sum of the three axes' variances), from its own samples: second
@@ -102,9 +103,9 @@ struct ReferenceFloor {
 struct TrajectoryErrors {
     size_t samples = 0;
     ReferenceFloor floor;  // the sampling term for these samples' times, the noise of the whole reference
-    ErrorStats norm;     // |p - r(t)|, r the reference closest in time
-    ErrorStats x, y, z;  // components of that error in the measured trajectory's frame
-    ErrorStats spatial;  // distance to the closest point of the reference path
+    ErrorStats norm;       // |p - r(t)|, r the reference closest in time
+    ErrorStats x, y, z;    // components of that error in the measured trajectory's frame
+    ErrorStats spatial;    // distance to the closest point of the reference path
     Alignment alignment;
 };
 

@@ -28,16 +28,16 @@
 namespace nirtrack::igtl_bridge {
 
 struct BridgeOptions {
-    std::string frame = "nir";                  // "nir": position_nir_mm; "base": position_base_mm (when valid)
-    std::string camera_reference = "NIRCam";    // the reference name for the NIR frame
-    std::string points_device = "NIRMarkers";   // POINT message device name; empty: no POINT message
-    bool tools = true;                          // TRANSFORMs of the tool poses
+    std::string frame = "nir";                // "nir": position_nir_mm; "base": position_base_mm (when valid)
+    std::string camera_reference = "NIRCam";  // the reference name for the NIR frame
+    std::string points_device = "NIRMarkers";  // POINT message device name; empty: no POINT message
+    bool tools = true;                         // TRANSFORMs of the tool poses
 };
 
 struct Encoded {
-    std::string type;        // "TRANSFORM", "POINT"
+    std::string type;  // "TRANSFORM", "POINT"
     std::string device;
-    std::string bytes;       // the packed message
+    std::string bytes;  // the packed message
 };
 
 // "world" -> "World"; names are limited to 20 bytes by the protocol: longer

@@ -22,16 +22,17 @@
 namespace nirtrack::igtl_bridge {
 
 struct ServerStats {
-    uint64_t accepted = 0, dropped = 0, messages_sent = 0, send_failures = 0, client_messages = 0, bad_client_messages = 0;
+    uint64_t accepted = 0, dropped = 0, messages_sent = 0, send_failures = 0, client_messages = 0,
+             bad_client_messages = 0;
     uint64_t stalled_clients = 0;  // dropped because a message they began did not finish in time
     size_t clients = 0;
 };
 
 struct ServerOptions {
-    int port = 18944;                     // 0..65535; the OpenIGTLink default is 18944
+    int port = 18944;                        // 0..65535; the OpenIGTLink default is 18944
     std::string bind_address = "127.0.0.1";  // IPv4 address; "0.0.0.0": every interface
-    int send_timeout_ms = 200;            // a receiver slower than this for one broadcast is dropped
-    int stall_timeout_ms = 2000;          // a message begun but not finished within this: client dropped
+    int send_timeout_ms = 200;               // a receiver slower than this for one broadcast is dropped
+    int stall_timeout_ms = 2000;             // a message begun but not finished within this: client dropped
 };
 
 inline constexpr size_t kMaxClients = 32;

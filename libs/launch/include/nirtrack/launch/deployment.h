@@ -20,19 +20,19 @@ struct RestartOptions {
     RestartPolicy policy = RestartPolicy::kOnFailure;
     double backoff_initial_s = 0.5;  // first restart after this; doubled per quick failure
     double backoff_max_s = 30.0;
-    double stable_after_s = 30.0;    // a run this long resets the back-off
+    double stable_after_s = 30.0;  // a run this long resets the back-off
 };
 
 struct ServiceEntry {
-    std::string name;                 // instance name: --instance, log file, state table
-    std::vector<std::string> roles;   // host roles it runs on; empty: every role
-    std::string exec;                 // as written in the file
-    std::string exec_path;            // resolved (absolute) by resolve_executables()
+    std::string name;                // instance name: --instance, log file, state table
+    std::vector<std::string> roles;  // host roles it runs on; empty: every role
+    std::string exec;                // as written in the file
+    std::string exec_path;           // resolved (absolute) by resolve_executables()
     std::vector<std::string> args;
-    bool nirtrack = true;             // pass --domain D --instance NAME (nirtrack services)
+    bool nirtrack = true;  // pass --domain D --instance NAME (nirtrack services)
     std::map<std::string, std::string> env;
     std::vector<std::string> start_after;  // names that must be running first
-    double start_delay_s = 0.0;       // ... for this long
+    double start_delay_s = 0.0;            // ... for this long
     RestartOptions restart;
 };
 
@@ -40,21 +40,21 @@ struct ServiceEntry {
 // what a setup step makes (DDS Security identities, a calibration). Missing,
 // `nirtrack launch` starts nothing and prints `setup`.
 struct Requirement {
-    std::string path;                 // absolute (relative in the file: to working_dir)
-    std::string what;                 // what it is, for the message
-    std::string setup;                // the command that makes it
-    std::vector<std::string> roles;   // host roles that need it; empty: every role
+    std::string path;                // absolute (relative in the file: to working_dir)
+    std::string what;                // what it is, for the message
+    std::string setup;               // the command that makes it
+    std::vector<std::string> roles;  // host roles that need it; empty: every role
 };
 
 struct Deployment {
-    std::string file;                 // the deployment file
+    std::string file;  // the deployment file
     std::string name;
     int domain = 0;
-    std::string working_dir;          // absolute; processes run here
-    std::string log_dir;              // absolute
+    std::string working_dir;            // absolute; processes run here
+    std::string log_dir;                // absolute
     std::vector<std::string> bin_dirs;  // absolute
     std::map<std::string, std::string> env;
-    double stop_timeout_s = 5.0;      // SIGINT, then SIGKILL after this
+    double stop_timeout_s = 5.0;            // SIGINT, then SIGKILL after this
     std::vector<Requirement> requirements;  // the file's `requires`
     std::vector<ServiceEntry> services;
 };

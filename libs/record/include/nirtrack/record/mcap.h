@@ -54,7 +54,7 @@ enum class Opcode : uint8_t {
 };
 
 enum class Compression { kNone, kLz4, kZstd };
-const char* compression_name(Compression c);  // "", "lz4", "zstd"
+const char* compression_name(Compression c);                    // "", "lz4", "zstd"
 bool parse_compression(std::string_view text, Compression& c);  // also accepts "none"
 
 struct Schema {
@@ -124,8 +124,8 @@ struct McapWriterOptions {
     uint64_t chunk_size = 4 << 20;  // a chunk is closed once its records reach this many bytes
     uint64_t chunk_max_ns = 0;      // ... or span this much log time (0: no limit): what a crash can lose
     int zstd_level = 1;
-    bool sync_chunks = false;       // fdatasync after each chunk (survives power loss, costs latency)
-    std::string profile;            // MCAP profile ("" = none)
+    bool sync_chunks = false;  // fdatasync after each chunk (survives power loss, costs latency)
+    std::string profile;       // MCAP profile ("" = none)
     std::string library = "nirtrack-record";
 };
 
@@ -142,8 +142,10 @@ public:
     bool is_open() const;
 
     // Ids start at 1 (0 is "no schema" for channels). Written at once, outside chunks.
-    Result<uint16_t> add_schema(const std::string& name, const std::string& encoding, const std::string& data);
-    Result<uint16_t> add_channel(uint16_t schema_id, const std::string& topic, const std::string& message_encoding,
+    Result<uint16_t> add_schema(const std::string& name, const std::string& encoding,
+                                const std::string& data);
+    Result<uint16_t> add_channel(uint16_t schema_id, const std::string& topic,
+                                 const std::string& message_encoding,
                                  const std::map<std::string, std::string>& metadata);
 
     Status write(uint16_t channel_id, uint32_t sequence, uint64_t log_time, uint64_t publish_time,
@@ -154,7 +156,7 @@ public:
     // Writes the last chunk, DataEnd, the summary and the footer; closes the file.
     Status close();
 
-    uint64_t bytes_written() const;   // file size so far
+    uint64_t bytes_written() const;  // file size so far
     uint64_t message_count() const;
     const std::string& path() const;
 
@@ -189,9 +191,9 @@ Result<Summary> read_summary(const ByteSource& source, const ReadLimits& limits 
 
 struct ReadOptions {
     bool validate_crcs = true;
-    uint64_t start_time = 0;                  // log_time range, inclusive
+    uint64_t start_time = 0;  // log_time range, inclusive
     uint64_t end_time = UINT64_MAX;
-    std::vector<uint16_t> channels;           // empty: all
+    std::vector<uint16_t> channels;  // empty: all
 };
 using MessageCallback = std::function<bool(const MessageView&)>;  // false: stop
 
@@ -207,10 +209,10 @@ struct ScanResult {
     std::map<uint16_t, Schema> schemas;
     std::map<uint16_t, Channel> channels;
     uint64_t messages = 0;
-    uint64_t chunks = 0;             // complete, valid chunks
-    uint64_t good_end = 0;           // offset just past the last complete, valid record
-    bool complete = false;           // the file ended with a valid footer and magic
-    std::string stopped_because;     // why the scan ended early (empty if complete)
+    uint64_t chunks = 0;          // complete, valid chunks
+    uint64_t good_end = 0;        // offset just past the last complete, valid record
+    bool complete = false;        // the file ended with a valid footer and magic
+    std::string stopped_because;  // why the scan ended early (empty if complete)
 };
 struct ScanCallbacks {
     std::function<void(const Schema&)> schema;
@@ -226,7 +228,7 @@ Result<ScanResult> scan_mcap(const ByteSource& source, const ScanCallbacks& call
 struct RecoverReport {
     uint64_t messages = 0;
     uint64_t chunks = 0;
-    uint64_t bytes_lost = 0;         // input bytes after the last usable record
+    uint64_t bytes_lost = 0;  // input bytes after the last usable record
     std::string stopped_because;
 };
 // Writes every message that a linear scan of `input` can read into a new,

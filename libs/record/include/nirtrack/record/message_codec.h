@@ -26,9 +26,9 @@
 #include <variant>
 #include <vector>
 
-#include "nirtrack/record/mcap.h"
 #include "nirtrack/common/result.h"
 #include "nirtrack/msg/all.h"
+#include "nirtrack/record/mcap.h"
 #include "nirtrack/record/proto_codec.h"
 
 namespace nirtrack::record {
@@ -45,7 +45,7 @@ struct ChannelInfo {
     std::string dds_topic;    // the DDS topic it comes from (drops are counted by it)
     std::string schema_name;  // protobuf full name
     std::map<std::string, std::string> metadata;
-    bool latched = false;     // state topics: rewritten at the start of every new file
+    bool latched = false;  // state topics: rewritten at the start of every new file
 };
 
 // One MCAP message to write.
@@ -74,8 +74,8 @@ public:
     // `topic` is the logical topic ("nir/image"), `qos` its class name, `latched`
     // true for state topics.
     template <class T>
-    void encode(const std::string& topic, const std::string& qos, bool latched, const T& sample, uint64_t log_time,
-                std::vector<RecordItem>& out);
+    void encode(const std::string& topic, const std::string& qos, bool latched, const T& sample,
+                uint64_t log_time, std::vector<RecordItem>& out);
 
 private:
     struct Impl;

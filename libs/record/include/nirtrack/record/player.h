@@ -11,18 +11,18 @@
 #include <string>
 #include <vector>
 
+#include "nirtrack/common/result.h"
 #include "nirtrack/record/mcap.h"
 #include "nirtrack/record/message_codec.h"
-#include "nirtrack/common/result.h"
 
 namespace nirtrack::record {
 
 struct PlayOptions {
-    double rate = 1.0;             // 2 = twice as fast; 0 = as fast as possible
+    double rate = 1.0;  // 2 = twice as fast; 0 = as fast as possible
     bool loop = false;
-    double start_s = 0.0;          // from the first message of the file
+    double start_s = 0.0;  // from the first message of the file
     double end_s = std::numeric_limits<double>::infinity();
-    std::vector<std::string> topics;          // logical DDS topics; empty: all
+    std::vector<std::string> topics;  // logical DDS topics; empty: all
     std::vector<std::string> exclude_topics;
     // Pace by publish_time (the exposure stamps) instead of log_time (when the
     // recorder got each sample): the camera's own cadence, e.g. for a recording
@@ -32,9 +32,9 @@ struct PlayOptions {
 
 // When the next sample is due.
 struct PlayTime {
-    int64_t offset_ns = 0;     // since the first sample of this pass, already divided by the rate
-    uint64_t pass = 0;         // 1, 2, ... (loops)
-    uint64_t pass_first = 0;   // the pacing time (log or publish) of the first sample of this pass
+    int64_t offset_ns = 0;    // since the first sample of this pass, already divided by the rate
+    uint64_t pass = 0;        // 1, 2, ... (loops)
+    uint64_t pass_first = 0;  // the pacing time (log or publish) of the first sample of this pass
 };
 
 struct PlayStats {

@@ -8,16 +8,16 @@
 // kind is counted in type_mismatches and left alone.
 #pragma once
 
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/message.h>
+#include <google/protobuf/reflection.h>
+
 #include <array>
 #include <cstdint>
 #include <string>
 #include <string_view>
 #include <type_traits>
 #include <vector>
-
-#include <google/protobuf/descriptor.h>
-#include <google/protobuf/message.h>
-#include <google/protobuf/reflection.h>
 
 #include "nirtrack/msg/all.h"
 
@@ -62,30 +62,64 @@ void encode_message(const T& value, gp::Message& out);
 template <class T>
 bool set_scalar(gp::Message& m, const gp::Reflection* r, const gp::FieldDescriptor* f, const T& v) {
     switch (f->cpp_type()) {
-        case CppType::CPPTYPE_BOOL: r->SetBool(&m, f, static_cast<bool>(v)); return true;
-        case CppType::CPPTYPE_INT32: r->SetInt32(&m, f, static_cast<int32_t>(v)); return true;
-        case CppType::CPPTYPE_INT64: r->SetInt64(&m, f, static_cast<int64_t>(v)); return true;
-        case CppType::CPPTYPE_UINT32: r->SetUInt32(&m, f, static_cast<uint32_t>(v)); return true;
-        case CppType::CPPTYPE_UINT64: r->SetUInt64(&m, f, static_cast<uint64_t>(v)); return true;
-        case CppType::CPPTYPE_FLOAT: r->SetFloat(&m, f, static_cast<float>(v)); return true;
-        case CppType::CPPTYPE_DOUBLE: r->SetDouble(&m, f, static_cast<double>(v)); return true;
-        case CppType::CPPTYPE_ENUM: r->SetEnumValue(&m, f, static_cast<int>(v)); return true;
-        default: return false;
+        case CppType::CPPTYPE_BOOL:
+            r->SetBool(&m, f, static_cast<bool>(v));
+            return true;
+        case CppType::CPPTYPE_INT32:
+            r->SetInt32(&m, f, static_cast<int32_t>(v));
+            return true;
+        case CppType::CPPTYPE_INT64:
+            r->SetInt64(&m, f, static_cast<int64_t>(v));
+            return true;
+        case CppType::CPPTYPE_UINT32:
+            r->SetUInt32(&m, f, static_cast<uint32_t>(v));
+            return true;
+        case CppType::CPPTYPE_UINT64:
+            r->SetUInt64(&m, f, static_cast<uint64_t>(v));
+            return true;
+        case CppType::CPPTYPE_FLOAT:
+            r->SetFloat(&m, f, static_cast<float>(v));
+            return true;
+        case CppType::CPPTYPE_DOUBLE:
+            r->SetDouble(&m, f, static_cast<double>(v));
+            return true;
+        case CppType::CPPTYPE_ENUM:
+            r->SetEnumValue(&m, f, static_cast<int>(v));
+            return true;
+        default:
+            return false;
     }
 }
 
 template <class T>
 bool add_scalar(gp::Message& m, const gp::Reflection* r, const gp::FieldDescriptor* f, const T& v) {
     switch (f->cpp_type()) {
-        case CppType::CPPTYPE_BOOL: r->AddBool(&m, f, static_cast<bool>(v)); return true;
-        case CppType::CPPTYPE_INT32: r->AddInt32(&m, f, static_cast<int32_t>(v)); return true;
-        case CppType::CPPTYPE_INT64: r->AddInt64(&m, f, static_cast<int64_t>(v)); return true;
-        case CppType::CPPTYPE_UINT32: r->AddUInt32(&m, f, static_cast<uint32_t>(v)); return true;
-        case CppType::CPPTYPE_UINT64: r->AddUInt64(&m, f, static_cast<uint64_t>(v)); return true;
-        case CppType::CPPTYPE_FLOAT: r->AddFloat(&m, f, static_cast<float>(v)); return true;
-        case CppType::CPPTYPE_DOUBLE: r->AddDouble(&m, f, static_cast<double>(v)); return true;
-        case CppType::CPPTYPE_ENUM: r->AddEnumValue(&m, f, static_cast<int>(v)); return true;
-        default: return false;
+        case CppType::CPPTYPE_BOOL:
+            r->AddBool(&m, f, static_cast<bool>(v));
+            return true;
+        case CppType::CPPTYPE_INT32:
+            r->AddInt32(&m, f, static_cast<int32_t>(v));
+            return true;
+        case CppType::CPPTYPE_INT64:
+            r->AddInt64(&m, f, static_cast<int64_t>(v));
+            return true;
+        case CppType::CPPTYPE_UINT32:
+            r->AddUInt32(&m, f, static_cast<uint32_t>(v));
+            return true;
+        case CppType::CPPTYPE_UINT64:
+            r->AddUInt64(&m, f, static_cast<uint64_t>(v));
+            return true;
+        case CppType::CPPTYPE_FLOAT:
+            r->AddFloat(&m, f, static_cast<float>(v));
+            return true;
+        case CppType::CPPTYPE_DOUBLE:
+            r->AddDouble(&m, f, static_cast<double>(v));
+            return true;
+        case CppType::CPPTYPE_ENUM:
+            r->AddEnumValue(&m, f, static_cast<int>(v));
+            return true;
+        default:
+            return false;
     }
 }
 
@@ -179,15 +213,24 @@ template <class T>
 T scalar_at(const gp::Message& m, const gp::Reflection* r, const gp::FieldDescriptor* f, int index) {
     const bool rep = index >= 0;
     switch (f->cpp_type()) {
-        case CppType::CPPTYPE_BOOL: return static_cast<T>(rep ? r->GetRepeatedBool(m, f, index) : r->GetBool(m, f));
-        case CppType::CPPTYPE_INT32: return static_cast<T>(rep ? r->GetRepeatedInt32(m, f, index) : r->GetInt32(m, f));
-        case CppType::CPPTYPE_INT64: return static_cast<T>(rep ? r->GetRepeatedInt64(m, f, index) : r->GetInt64(m, f));
-        case CppType::CPPTYPE_UINT32: return static_cast<T>(rep ? r->GetRepeatedUInt32(m, f, index) : r->GetUInt32(m, f));
-        case CppType::CPPTYPE_UINT64: return static_cast<T>(rep ? r->GetRepeatedUInt64(m, f, index) : r->GetUInt64(m, f));
-        case CppType::CPPTYPE_FLOAT: return static_cast<T>(rep ? r->GetRepeatedFloat(m, f, index) : r->GetFloat(m, f));
-        case CppType::CPPTYPE_DOUBLE: return static_cast<T>(rep ? r->GetRepeatedDouble(m, f, index) : r->GetDouble(m, f));
-        case CppType::CPPTYPE_ENUM: return static_cast<T>(rep ? r->GetRepeatedEnumValue(m, f, index) : r->GetEnumValue(m, f));
-        default: return T{};
+        case CppType::CPPTYPE_BOOL:
+            return static_cast<T>(rep ? r->GetRepeatedBool(m, f, index) : r->GetBool(m, f));
+        case CppType::CPPTYPE_INT32:
+            return static_cast<T>(rep ? r->GetRepeatedInt32(m, f, index) : r->GetInt32(m, f));
+        case CppType::CPPTYPE_INT64:
+            return static_cast<T>(rep ? r->GetRepeatedInt64(m, f, index) : r->GetInt64(m, f));
+        case CppType::CPPTYPE_UINT32:
+            return static_cast<T>(rep ? r->GetRepeatedUInt32(m, f, index) : r->GetUInt32(m, f));
+        case CppType::CPPTYPE_UINT64:
+            return static_cast<T>(rep ? r->GetRepeatedUInt64(m, f, index) : r->GetUInt64(m, f));
+        case CppType::CPPTYPE_FLOAT:
+            return static_cast<T>(rep ? r->GetRepeatedFloat(m, f, index) : r->GetFloat(m, f));
+        case CppType::CPPTYPE_DOUBLE:
+            return static_cast<T>(rep ? r->GetRepeatedDouble(m, f, index) : r->GetDouble(m, f));
+        case CppType::CPPTYPE_ENUM:
+            return static_cast<T>(rep ? r->GetRepeatedEnumValue(m, f, index) : r->GetEnumValue(m, f));
+        default:
+            return T{};
     }
 }
 
@@ -203,8 +246,8 @@ void take_enum(int raw, E& out, DecodeIssues& issues) {
 }
 
 template <class T>
-void take_scalar(const gp::Message& m, const gp::Reflection* r, const gp::FieldDescriptor* f, int index, T& out,
-                 DecodeIssues& issues) {
+void take_scalar(const gp::Message& m, const gp::Reflection* r, const gp::FieldDescriptor* f, int index,
+                 T& out, DecodeIssues& issues) {
     if constexpr (std::is_enum_v<T>) {
         take_enum(scalar_at<int>(m, r, f, index), out, issues);
     } else {
@@ -223,7 +266,8 @@ void take_string(const std::string& text, S& out, DecodeIssues& issues) {
 }
 
 template <class T>
-void get(const gp::Message& m, const gp::Reflection* r, const gp::FieldDescriptor* f, T& out, DecodeIssues& issues) {
+void get(const gp::Message& m, const gp::Reflection* r, const gp::FieldDescriptor* f, T& out,
+         DecodeIssues& issues) {
     const CppType t = f->cpp_type();
     if constexpr (IsVector<T>::value || IsArray<T>::value) {
         using E = typename T::value_type;
@@ -260,13 +304,15 @@ void get(const gp::Message& m, const gp::Reflection* r, const gp::FieldDescripto
                 ++issues.type_mismatches;
                 return;
             }
-            for (size_t i = 0; i < count; ++i) take_string(r->GetRepeatedString(m, f, static_cast<int>(i)), out[i], issues);
+            for (size_t i = 0; i < count; ++i)
+                take_string(r->GetRepeatedString(m, f, static_cast<int>(i)), out[i], issues);
         } else {
             if (t != CppType::CPPTYPE_MESSAGE) {
                 ++issues.type_mismatches;
                 return;
             }
-            for (size_t i = 0; i < count; ++i) decode_message(r->GetRepeatedMessage(m, f, static_cast<int>(i)), out[i], issues);
+            for (size_t i = 0; i < count; ++i)
+                decode_message(r->GetRepeatedMessage(m, f, static_cast<int>(i)), out[i], issues);
         }
     } else if (f->is_repeated()) {
         ++issues.type_mismatches;

@@ -14,9 +14,9 @@
 #include <thread>
 #include <vector>
 
+#include "nirtrack/common/result.h"
 #include "nirtrack/record/mcap.h"
 #include "nirtrack/record/message_codec.h"
-#include "nirtrack/common/result.h"
 
 namespace nirtrack::record {
 
@@ -33,14 +33,14 @@ struct RecorderOptions {
 
 struct RecorderStats {
     uint64_t messages_written = 0;
-    uint64_t bytes_written = 0;            // all files
-    uint64_t dropped_queue_full = 0;       // samples refused because the queue was full
-    uint64_t dropped_stopped = 0;          // samples refused after a failure or stop
+    uint64_t bytes_written = 0;       // all files
+    uint64_t dropped_queue_full = 0;  // samples refused because the queue was full
+    uint64_t dropped_stopped = 0;     // samples refused after a failure or stop
     uint64_t queue_bytes = 0;
     uint64_t queue_peak_bytes = 0;
     std::map<std::string, uint64_t> dropped_by_topic;
     std::string current_file;
-    std::vector<std::string> files;        // every file started, in order
+    std::vector<std::string> files;  // every file started, in order
     bool failed = false;
     std::string error;
 };

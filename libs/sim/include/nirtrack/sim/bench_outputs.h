@@ -32,5 +32,4 @@ msg::CameraCalibration bench_nir_calibration(const Rig& rig);
 std::vector<msg::Registration> bench_registrations(const Rig& rig);
 Status write_bench_calibration(const std::string& dir, const Rig& rig, const ScenarioOptions& scenario);
 
-
 }  // namespace nirtrack::sim

@@ -25,23 +25,23 @@
 namespace nirtrack::sim {
 
 struct GigeCameraOptions {
-    std::string address = "127.0.0.1";   // loopback address to serve on
-    std::string serial = "NIR";          // Aravis device id: "nirtrack-<model>-<serial>"
-    std::string model = "bench-nir";     // DeviceModelName (no spaces: it is part of the id)
-    std::string info;                    // DeviceManufacturerInfo (scenario, seed)
+    std::string address = "127.0.0.1";  // loopback address to serve on
+    std::string serial = "NIR";         // Aravis device id: "nirtrack-<model>-<serial>"
+    std::string model = "bench-nir";    // DeviceModelName (no spaces: it is part of the id)
+    std::string info;                   // DeviceManufacturerInfo (scenario, seed)
     int sensor_width_px = 2048;
     int sensor_height_px = 1088;
-    double frame_rate_hz = 20.0;         // wall-clock rate (simulation rate x speed factor)
+    double frame_rate_hz = 20.0;  // wall-clock rate (simulation rate x speed factor)
     double exposure_us = 50000.0;
     double gain = 40.0;
 };
 
 // What the server needs from the bench to fill a frame.
 struct FrameRequest {
-    uint8_t* data;           // width x height pixels of `bytes_per_pixel`
+    uint8_t* data;  // width x height pixels of `bytes_per_pixel`
     int width_px, height_px;
     int offset_x_px, offset_y_px;
-    int bytes_per_pixel;     // 1 (Mono8) or 2 (Mono16, little endian)
+    int bytes_per_pixel;  // 1 (Mono8) or 2 (Mono16, little endian)
     double exposure_us;
     double gain;
     int64_t wall_ns;         // host real time when the frame was triggered
@@ -54,7 +54,8 @@ using FrameRenderer = std::function<int64_t(const FrameRequest&)>;
 
 class GigeCameraServer {
 public:
-    static Result<std::unique_ptr<GigeCameraServer>> start(const GigeCameraOptions& options, FrameRenderer render);
+    static Result<std::unique_ptr<GigeCameraServer>> start(const GigeCameraOptions& options,
+                                                           FrameRenderer render);
     ~GigeCameraServer();
     const GigeCameraOptions& options() const;
     uint64_t frames_served() const;

@@ -31,11 +31,11 @@ namespace nirtrack::sim {
 
 struct MarkerTruth {
     uint32_t id = 0;
-    Eigen::Vector2d pixel;        // true projection of the dome centre (distorted pixels)
+    Eigen::Vector2d pixel;  // true projection of the dome centre (distorted pixels)
     Eigen::Vector3d position_nir_mm;
     bool in_view = false;
-    double visibility = 1.0;      // 1 unoccluded .. 0 hidden (by the shaft)
-    double peak_dn = 0.0;         // noise-free peak of the marker in this frame
+    double visibility = 1.0;  // 1 unoccluded .. 0 hidden (by the shaft)
+    double peak_dn = 0.0;     // noise-free peak of the marker in this frame
 };
 
 struct NirFrameTruth {
@@ -61,16 +61,17 @@ private:
     ScenarioOptions scenario_;
     Rig rig_;
     NoiseTable noise_;
-    std::vector<float> background_ref_;     // S_ref of the background, DN
+    std::vector<float> background_ref_;  // S_ref of the background, DN
     // Cache of pre-noised background frames for the current settings.
     std::vector<std::vector<uint8_t>> background_frames_;
-    size_t valid_background_frames_ = 0;    // realisations made for the current settings
+    size_t valid_background_frames_ = 0;  // realisations made for the current settings
     double cached_exposure_ = -1, cached_gain_ = -1, cached_transmission_ = -1;
-    double signal_scale_ = 1.0;             // DN per reference DN (exposure x gain)
-    double electrons_per_ref_dn_ = 1.0;     // electrons per reference DN at this exposure
+    double signal_scale_ = 1.0;          // DN per reference DN (exposure x gain)
+    double electrons_per_ref_dn_ = 1.0;  // electrons per reference DN at this exposure
     double dn_per_e_ = 0.1;
     std::vector<float> window_, scratch_, line_;  // marker rendering buffers (reused)
-    std::vector<float> ray_map_;                  // undistorted (x/z, y/z) of every pixel centre, made when a board is first drawn
+    std::vector<float>
+        ray_map_;  // undistorted (x/z, y/z) of every pixel centre, made when a board is first drawn
 };
 
 }  // namespace nirtrack::sim

@@ -38,17 +38,17 @@ public:
     // (plenoptic frame, mm) and albedo (0..255) on a pinhole grid in the
     // plenoptic frame, p = ((u - cx)/fx z, (v - cy)/fy z, z) -- the convention
     // of DepthImage. NaN where the ray hits nothing.
-    void render_depth(const SceneState& scene, int width, int height, double fx, double fy, double cx, double cy,
-                      float* depth_mm, uint8_t* intensity);
+    void render_depth(const SceneState& scene, int width, int height, double fx, double fy, double cx,
+                      double cy, float* depth_mm, uint8_t* intensity);
 
     int width() const { return rig_.plenoptic.sensor_width_px; }
     int height() const { return rig_.plenoptic.sensor_height_px; }
 
 private:
     struct PixelRay {
-        float ox, oy, oz;   // origin on the main lens, world frame
-        float dx, dy, dz;   // direction, world frame
-        float vignette;     // 0 = dark pixel
+        float ox, oy, oz;  // origin on the main lens, world frame
+        float dx, dy, dz;  // direction, world frame
+        float vignette;    // 0 = dark pixel
     };
     void prepare_frame(const SceneState& scene);
     float shade(const SceneState& scene, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,

@@ -80,9 +80,9 @@ struct SceneState {
     Eigen::Vector3d cover_along_world{0, 1, 0};   // ... along the edge
     Eigen::Vector3d cover_normal_world{0, 0, 1};  // the surface's normal (the disc's plane)
     double cover_radius_mm = 0.0;
-    double cover_transmission = 1.0;              // of a marker's light under it
-    double cover_blur_mm = 0.0;                   // scatter blur of a marker under it (sigma)
-    double cover_background_factor = 1.0;         // the background under it, relative
+    double cover_transmission = 1.0;       // of a marker's light under it
+    double cover_blur_mm = 0.0;            // scatter blur of a marker under it (sigma)
+    double cover_background_factor = 1.0;  // the background under it, relative
 };
 
 // NIR effective attenuation (sqrt(3 mu_a (mu_a + mu_s'))), per mm: whole blood

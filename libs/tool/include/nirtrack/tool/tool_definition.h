@@ -25,8 +25,8 @@ struct ToolDefinition {
     std::string name;
     bool auto_match = false;
     double max_fit_rms_mm = 1.5;
-    std::vector<int> marker_ids;                 // tracker ids (auto_match: filled once matched)
-    std::vector<Eigen::Vector3d> layout_mm;      // same order
+    std::vector<int> marker_ids;             // tracker ids (auto_match: filled once matched)
+    std::vector<Eigen::Vector3d> layout_mm;  // same order
 };
 
 // Parses a fixture file; errors name the file, the tool and the field.

@@ -38,9 +38,11 @@ struct BackgroundCircle {  // a blob's centre and the radius inside which it is 
 // Calls f(x, y) for every pixel whose centre lies in the annulus
 // r_in <= d < r_out about (u, v), inside width x height; every `row_step`-th row.
 template <typename F>
-void for_annulus(double u, double v, double r_in, double r_out, int width, int height, int row_step, const F& f) {
+void for_annulus(double u, double v, double r_in, double r_out, int width, int height, int row_step,
+                 const F& f) {
     const double in2 = r_in * r_in, out2 = r_out * r_out;
-    const int y0 = std::max(0, static_cast<int>(std::ceil(v - r_out))), y1 = std::min(height - 1, static_cast<int>(std::floor(v + r_out)));
+    const int y0 = std::max(0, static_cast<int>(std::ceil(v - r_out))),
+              y1 = std::min(height - 1, static_cast<int>(std::floor(v + r_out)));
     for (int y = y0; y <= y1; y += std::max(1, row_step)) {
         const double dy = y - v, dy2 = dy * dy;
         if (dy2 >= out2) continue;
@@ -93,7 +95,7 @@ public:
 
 private:
     int width_ = 0, height_ = 0;
-    uint32_t frame_ = 0;                  // frames begun (1 for the first)
+    uint32_t frame_ = 0;  // frames begun (1 for the first)
     std::vector<float> mean_;
     std::vector<uint32_t> seen_;          // frame of the last view; 0: never
     std::vector<uint8_t> count_;          // views averaged, up to max_count

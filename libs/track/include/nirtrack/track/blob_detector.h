@@ -47,18 +47,19 @@ struct PixelRect {  // half-open [x0, x1) x [y0, y1)
 };
 
 struct BlobParams {
-    int gray_min = 100;                // seed paper / vpDot2: 100..255
+    int gray_min = 100;  // seed paper / vpDot2: 100..255
     int gray_max = 255;
     int area_min_px = 12;
     int area_max_px = 20000;
-    double ellipse_tolerance = 0.35;   // |fill - 1| <= tolerance
+    double ellipse_tolerance = 0.35;  // |fill - 1| <= tolerance
     double max_axis_ratio = 3.0;
-    int centroid_margin_px = 6;        // centroid window radius: the blob's equivalent radius plus this (tails of blurred blobs)
-    int centroid_iterations = 3;       // re-centring of the window
-    bool background_plane = true;      // background: a plane fitted to the ring (else its median)
-    double centroid_floor_sigma = 2.0; // weights max(0, I - b - k sigma_b): k
-    int ring_px = 3;                   // background ring width ...
-    double ring_gap_factor = 1.0;      // ... this many equivalent radii outside the blob's box (>= the margin)
+    int centroid_margin_px =
+        6;  // centroid window radius: the blob's equivalent radius plus this (tails of blurred blobs)
+    int centroid_iterations = 3;        // re-centring of the window
+    bool background_plane = true;       // background: a plane fitted to the ring (else its median)
+    double centroid_floor_sigma = 2.0;  // weights max(0, I - b - k sigma_b): k
+    int ring_px = 3;                    // background ring width ...
+    double ring_gap_factor = 1.0;  // ... this many equivalent radii outside the blob's box (>= the margin)
     // The plane fitted to a circular ring centred on the current centre
     // estimate (soft edges, refitted at every re-centring): a blurred blob's
     // tails then fall on it symmetrically and do not tilt the plane. Off: a
@@ -75,24 +76,26 @@ struct BlobParams {
     int background_model_max_age_frames = 600;
     int background_model_views = 32;
     double background_model_max_rms_ratio = 1.25;  // used only where its ring residual <= this x the plane's
-    double background_model_extent_factor = 4.0;   // a blob's tails reach this x its rms radius: not learned inside
-    int grow_margin_px = 64;           // how far a blob may grow beyond its search rectangle
-    double shot_noise_dn = 0.1;        // DN of variance per DN of signal (camera conversion gain)
+    double background_model_extent_factor =
+        4.0;                     // a blob's tails reach this x its rms radius: not learned inside
+    int grow_margin_px = 64;     // how far a blob may grow beyond its search rectangle
+    double shot_noise_dn = 0.1;  // DN of variance per DN of signal (camera conversion gain)
     double centre_sigma_floor_px = 0.02;
 };
 
 struct Blob {
-    double u = 0, v = 0;               // weighted centroid, image (distorted) pixels
+    double u = 0, v = 0;                                 // weighted centroid, image (distorted) pixels
     double spread_xx = 0, spread_xy = 0, spread_yy = 0;  // weighted second moments, px^2
     double cov_xx = 0, cov_xy = 0, cov_yy = 0;           // covariance of (u, v), px^2
     int area_px = 0;
-    float peak = 0, mean = 0;          // gray levels of the blob's pixels
-    float background = 0;              // ring median
-    float background_sigma = 0;        // ring noise
-    double background_radius_px = 0;   // pixels this far from the centre were taken as background (the ring's outer edge)
-    bool background_from_model = false; // the window measured against the background model, not the plane
+    float peak = 0, mean = 0;    // gray levels of the blob's pixels
+    float background = 0;        // ring median
+    float background_sigma = 0;  // ring noise
+    double background_radius_px =
+        0;  // pixels this far from the centre were taken as background (the ring's outer edge)
+    bool background_from_model = false;  // the window measured against the background model, not the plane
     PixelRect bbox;
-    double fill = 0;                   // ellipse test value (1 = filled ellipse)
+    double fill = 0;  // ellipse test value (1 = filled ellipse)
     double axis_ratio = 1;
 };
 
@@ -112,14 +115,15 @@ public:
     // The background model measure() may use (blob.background_model); null: none.
     void set_background_model(const BackgroundModel* model) { model_ = model; }
     // Appends the blobs seeded in `roi` that pass the tests.
-    void detect(PixelRect roi, const BlobParams& params, std::vector<Blob>& out, DetectionStats* stats = nullptr);
+    void detect(PixelRect roi, const BlobParams& params, std::vector<Blob>& out,
+                DetectionStats* stats = nullptr);
 
 private:
     bool measure(const BlobParams& params, Blob& blob);
 
     ImageView8 image_;
     const BackgroundModel* model_ = nullptr;
-    std::vector<uint32_t> visited_;    // == generation_: visited in this frame
+    std::vector<uint32_t> visited_;  // == generation_: visited in this frame
     uint32_t generation_ = 0;
     std::vector<int32_t> stack_, pixels_;
     struct RingPixel {
@@ -135,8 +139,8 @@ private:
     // every pixel the window can reach recently, and, shifted by one offset,
     // fits `ring` (offsets from (ring_u, ring_v)) about as well as `plane`
     // does. `offset` out: the shift.
-    bool model_fits(const BlobParams& p, double u, double v, double R, const std::vector<RingPixel>& ring, double ring_u,
-                    double ring_v, const double plane[3], float& offset);
+    bool model_fits(const BlobParams& p, double u, double v, double R, const std::vector<RingPixel>& ring,
+                    double ring_u, double ring_v, const double plane[3], float& offset);
     std::vector<RingPixel> ring_, annulus_;  // the box ring, the circular ring
     std::vector<RingPixel> model_residual_;  // background model: its residuals on the ring
 };

@@ -17,14 +17,14 @@
 
 namespace nirtrack::track {
 
-struct DepthGrid {               // an organized depth image (plenoptic frame)
-    const float* depth_mm = nullptr;  // width * height, NaN = invalid
+struct DepthGrid {                      // an organized depth image (plenoptic frame)
+    const float* depth_mm = nullptr;    // width * height, NaN = invalid
     const float* confidence = nullptr;  // optional, same size
     int width = 0, height = 0;
     double fx = 0, fy = 0, cx = 0, cy = 0;
 };
 
-struct NirPinhole {              // undistorted NIR image model
+struct NirPinhole {  // undistorted NIR image model
     int width = 0, height = 0;
     double fx = 0, fy = 0, cx = 0, cy = 0;
 };
@@ -38,8 +38,8 @@ struct DepthIndexStats {
 
 struct DepthQuery {
     bool valid = false;
-    float z_mm = 0;              // median z (NIR frame) of the points within the radius
-    float spread_mm = 0;         // median absolute deviation of those z
+    float z_mm = 0;       // median z (NIR frame) of the points within the radius
+    float spread_mm = 0;  // median absolute deviation of those z
     int points = 0;
 };
 
@@ -74,11 +74,11 @@ public:
 private:
     double cell_ = 5.0;
     int cells_x_ = 0, cells_y_ = 0;
-    std::vector<int32_t> head_;         // per cell: newest point, -1 = none
-    std::vector<int32_t> next_;         // per point: next point of the same cell
-    std::vector<float> pu_, pv_, pz_;   // points (NIR pixel, z), in projection order
-    std::vector<float> col_;            // per-column rx * R.col(0)
-    std::vector<uint8_t> tiles_;        // roi mode: tiles to visit
+    std::vector<int32_t> head_;        // per cell: newest point, -1 = none
+    std::vector<int32_t> next_;        // per point: next point of the same cell
+    std::vector<float> pu_, pv_, pz_;  // points (NIR pixel, z), in projection order
+    std::vector<float> col_;           // per-column rx * R.col(0)
+    std::vector<uint8_t> tiles_;       // roi mode: tiles to visit
     mutable std::vector<float> scratch_;
     mutable std::vector<float> ring_u_, ring_v_;
     DepthIndexStats stats_;

@@ -24,19 +24,23 @@
 namespace nirtrack::track {
 
 struct FusionParams {
-    double accel_mm_s2 = 100.0;        // white-acceleration process noise (sigma), mm/s^2
-    double accel_z_mm_s2 = 0.0;        // along z (depth) instead, if > 0 (the tracker: markers on no tool)
-    double depth_sigma_mm = 0.5;       // depth measurement noise (plus the points' spread)
+    double accel_mm_s2 = 100.0;   // white-acceleration process noise (sigma), mm/s^2
+    double accel_z_mm_s2 = 0.0;   // along z (depth) instead, if > 0 (the tracker: markers on no tool)
+    double depth_sigma_mm = 0.5;  // depth measurement noise (plus the points' spread)
     double initial_velocity_sigma_mm_s = 50.0;
-    double history_s = 2.0;            // how far back a late depth frame can still be fused
-    double uv_match_s = 0.030;         // nearest NIR measurement this close to a depth stamp is used ...
+    double history_s = 2.0;              // how far back a late depth frame can still be fused
+    double uv_match_s = 0.030;           // nearest NIR measurement this close to a depth stamp is used ...
     double uv_interpolate_gap_s = 0.12;  // ... or two around it at most this far apart, interpolated
-    double depth_gate_sigma = 5.0;     // depth innovation gate (sigmas) ...
-    double depth_gate_min_mm = 3.0;    // ... never tighter than this: larger jumps are outliers (a tool in front)
-    int depth_outlier_reset = 2;       // this many outliers in a row: the filter is wrong, restart from depth
-    double unseen_velocity_tau_s = 0.25;  // frames without a measurement: velocity fades with this time constant
-    double depth_stale_s = 0.45;       // no depth for this long (> 2 plenoptic frames): z held (no z velocity, not moved by 2D)
-    double hold_z_diffusion_mm2_s = 25.0;  // ... and its variance grows by this per second (sigma 5 mm after 1 s, 16 after 10)
+    double depth_gate_sigma = 5.0;       // depth innovation gate (sigmas) ...
+    double depth_gate_min_mm =
+        3.0;                      // ... never tighter than this: larger jumps are outliers (a tool in front)
+    int depth_outlier_reset = 2;  // this many outliers in a row: the filter is wrong, restart from depth
+    double unseen_velocity_tau_s =
+        0.25;  // frames without a measurement: velocity fades with this time constant
+    double depth_stale_s =
+        0.45;  // no depth for this long (> 2 plenoptic frames): z held (no z velocity, not moved by 2D)
+    double hold_z_diffusion_mm2_s =
+        25.0;  // ... and its variance grows by this per second (sigma 5 mm after 1 s, 16 after 10)
     double fx = 1, fy = 1, cx = 0, cy = 0;  // undistorted NIR intrinsics
 };
 
@@ -45,7 +49,7 @@ struct Estimate3D {
     Eigen::Vector3d position_mm{0, 0, 0};
     Eigen::Vector3d velocity_mm_s{0, 0, 0};
     Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-    int64_t depth_stamp_ns = 0;        // exposure stamp of the newest depth fused (0: none)
+    int64_t depth_stamp_ns = 0;  // exposure stamp of the newest depth fused (0: none)
 };
 
 class MarkerFilter3D {
@@ -78,8 +82,8 @@ public:
     // it, its undistorted centre (with that covariance) as well as its z, so a
     // hidden marker follows its tool instead of its own fading prediction.
     // False, and nothing changed, if the frame has its own centre.
-    bool add_tool_position(int64_t stamp_ns, const Eigen::Vector2d& uv, const Eigen::Matrix2d& uv_cov, double z_mm,
-                           double sigma_mm);
+    bool add_tool_position(int64_t stamp_ns, const Eigen::Vector2d& uv, const Eigen::Matrix2d& uv_cov,
+                           double z_mm, double sigma_mm);
 
     // Estimate after the newest frame, or predicted to `stamp_ns` (>= it).
     Estimate3D estimate() const;
@@ -98,12 +102,12 @@ private:
     struct Entry {
         int64_t stamp_ns = 0;
         bool has_uv = false;
-        bool uv_from_tool = false;             // add_tool_position: not seen (uv_at skips it)
+        bool uv_from_tool = false;  // add_tool_position: not seen (uv_at skips it)
         Eigen::Vector2d uv{0, 0};
         Eigen::Matrix2d uv_cov = Eigen::Matrix2d::Identity();
         bool has_z = false;
         double z_mm = 0, z_var = 0;
-        bool has_tool_z = false;               // add_tool_z
+        bool has_tool_z = false;  // add_tool_z
         double tool_z_mm = 0, tool_z_var = 0;
         bool reset_velocity = false;
         bool posterior_valid = false;
@@ -114,8 +118,8 @@ private:
     void update_uv(Vec6& x, Mat6& P, const Entry& e, bool hold_z) const;
     static void update_z(Vec6& x, Mat6& P, double z, double var);
     // add_tool_z, and add_tool_position with uv and uv_cov.
-    bool add_from_tool(int64_t stamp_ns, const Eigen::Vector2d* uv, const Eigen::Matrix2d* uv_cov, double z_mm,
-                       double sigma_mm);
+    bool add_from_tool(int64_t stamp_ns, const Eigen::Vector2d* uv, const Eigen::Matrix2d* uv_cov,
+                       double z_mm, double sigma_mm);
     // Re-filters entries [from, end) starting from the posterior of from-1.
     void refilter(size_t from);
     void trim();

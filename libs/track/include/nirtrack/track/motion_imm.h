@@ -22,13 +22,13 @@ struct ImmParams {
     double high_accel_mm_s2 = 100.0;  // manoeuvre model
     double switch_per_frame = 0.01;   // Markov probability of switching model per update
     double initial_velocity_sigma_mm_s = 50.0;
-    double max_gap_s = 0.5;           // a longer gap (or a stamp going back) restarts the filter
+    double max_gap_s = 0.5;  // a longer gap (or a stamp going back) restarts the filter
 };
 
 struct ImmEstimate {
     double position_mm = 0;
     double velocity_mm_s = 0;
-    double sigma_mm = 0;              // of the position
+    double sigma_mm = 0;  // of the position
 };
 
 class Imm1D {

@@ -19,20 +19,20 @@
 #include <deque>
 #include <functional>
 #include <map>
-#include <set>
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
-#include "nirtrack/track/depth_index.h"
-#include "nirtrack/track/fusion3d.h"
 #include "nirtrack/common/result.h"
 #include "nirtrack/geometry/pinhole_camera.h"
 #include "nirtrack/msg/calibration.h"
 #include "nirtrack/msg/image.h"
 #include "nirtrack/msg/tracking.h"
+#include "nirtrack/track/depth_index.h"
+#include "nirtrack/track/fusion3d.h"
 #include "nirtrack/track/motion_imm.h"
 #include "nirtrack/track/tool_fit.h"
 #include "nirtrack/track/tracker2d.h"
@@ -56,12 +56,16 @@ enum class DepthSample { kRing, kCentre };
 // offset, or as the NIR calibration and the layout give it.
 enum class PoseAnchor { kDepth, kCalibration };
 // The config words, for logs.
-inline const char* to_string(TrackMode m) { return m == TrackMode::kFused ? "fused" : m == TrackMode::kHybrid ? "hybrid" : "full_3d"; }
-inline const char* to_string(TrackInit i) { return i == TrackInit::kAuto ? "auto" : "command"; }
+inline const char* to_string(TrackMode m) {
+    return m == TrackMode::kFused ? "fused" : m == TrackMode::kHybrid ? "hybrid" : "full_3d";
+}
+inline const char* to_string(TrackInit i) {
+    return i == TrackInit::kAuto ? "auto" : "command";
+}
 
 struct PipelineOptions {
     Tracker2DParams tracker;
-    FusionParams fusion;                  // intrinsics are taken from the calibration
+    FusionParams fusion;  // intrinsics are taken from the calibration
     // A marker on no tool: its z is the depth's alone (5 Hz); its filter's
     // acceleration noise along z (fusion.accel_mm_s2 stays across). 0: the same.
     double free_accel_z_mm_s2 = 10.0;
@@ -69,44 +73,46 @@ struct PipelineOptions {
     // auto: a marker that reappears is re-acquired by itself (a tool's once its layout
     // confirms it); confirm: it stays a candidate until a TRACKER_CONFIRM command says who it is.
     Reacquire reacquire = Reacquire::kAuto;
-    TrackInit init = TrackInit::kAuto;    // auto: detect every blob on the first frame that has any; command
-    bool predict_to_publish = false;      // positions predicted to the publish time
+    TrackInit init = TrackInit::kAuto;  // auto: detect every blob on the first frame that has any; command
+    bool predict_to_publish = false;    // positions predicted to the publish time
     // The publish time predict_to_publish predicts to; empty: the host clock
     // (realtime_ns). Benchmarks on simulated time set their own.
     std::function<int64_t()> publish_clock;
     // predict_to_publish: a tool marker's z extrapolated with its smoothed
     // pose z's velocity (tools.pose_smooth) instead of the 3D filter's.
     bool predict_z_from_pose = true;
-    std::string camera = "nir";           // calibration/camera key of the NIR camera
+    std::string camera = "nir";  // calibration/camera key of the NIR camera
     std::string plenoptic_registration = "nir_T_plenoptic";
     std::string base_registration = "world_T_nir";  // empty: no base frame
-    double depth_radius_px = 5.0;         // paper: median of the points within 5 px
+    double depth_radius_px = 5.0;                   // paper: median of the points within 5 px
     int depth_min_points = 3;
     double depth_min_confidence = 0.5;
-    double depth_max_spread_mm = 1.5;     // points disagree more (an edge, the shaft): no depth
+    double depth_max_spread_mm = 1.5;  // points disagree more (an edge, the shaft): no depth
     // Where a marker's depth is sampled: "ring": the surface around it (a
     // plane through the depth points between the two radii, at its centre);
     // "centre": the paper's median within depth_radius_px (on the dome).
     DepthSample depth_sample = DepthSample::kRing;
-    double depth_ring_inner_mm = 2.5;     // the dome (1.25 mm radius) and the blur of its depth stay inside
-    double depth_ring_outer_mm = 4.0;     // < half the marker spacing (>= 5 mm in the paper) + the inner blur
-    double depth_ring_offset_mm = 0.0;    // "ring": the marker reference (base centre) this far behind the surface
-    int depth_ring_min_points = 12;       // "ring": fewest points (after outliers) for a plane
-    double depth_marker_offset_mm = 1.25; // "centre": marker reference point (base centre) this far behind its measured top (2.5 mm domes)
-    bool depth_roi = true;                // project only the depth pixels around the markers (else the whole frame)
-    double depth_roi_mm = 2.0;            // half size of that region around a marker with a 3D estimate, mm
-    double depth_search_sigma = 3.0;      // ... stretched along the marker's ray by this many sigmas of its z
-    double depth_search_max_mm = 30.0;    // ... at most this far each way (a held, stale z: the working depth)
-    int depth_grid_step = 0;              // project every n-th depth row/column; 0: auto, so that ~depth_target_points
-    int depth_max_points = 60000;         // more depth pixels to project than this: a larger step (bounded cost)
-    int depth_target_points = 6;          // ... points fall within depth_radius_px of a marker
-    double depth_stale_ms = 1000.0;       // older depth: flagged stale (hybrid holds the last z)
+    double depth_ring_inner_mm = 2.5;  // the dome (1.25 mm radius) and the blur of its depth stay inside
+    double depth_ring_outer_mm = 4.0;  // < half the marker spacing (>= 5 mm in the paper) + the inner blur
+    double depth_ring_offset_mm =
+        0.0;                         // "ring": the marker reference (base centre) this far behind the surface
+    int depth_ring_min_points = 12;  // "ring": fewest points (after outliers) for a plane
+    double depth_marker_offset_mm = 1.25;  // "centre": marker reference point (base centre) this far behind
+                                           // its measured top (2.5 mm domes)
+    bool depth_roi = true;      // project only the depth pixels around the markers (else the whole frame)
+    double depth_roi_mm = 2.0;  // half size of that region around a marker with a 3D estimate, mm
+    double depth_search_sigma = 3.0;    // ... stretched along the marker's ray by this many sigmas of its z
+    double depth_search_max_mm = 30.0;  // ... at most this far each way (a held, stale z: the working depth)
+    int depth_grid_step = 0;  // project every n-th depth row/column; 0: auto, so that ~depth_target_points
+    int depth_max_points = 60000;    // more depth pixels to project than this: a larger step (bounded cost)
+    int depth_target_points = 6;     // ... points fall within depth_radius_px of a marker
+    double depth_stale_ms = 1000.0;  // older depth: flagged stale (hybrid holds the last z)
     // Fused mode: a tool's marker that a depth frame missed gets its depth
     // from the tool's other markers and its layout (tool_fit.h, depth_from_tool).
     bool tool_depth = true;
-    double tool_depth_sigma_mm = 0.3;     // added (in quadrature) to fusion.depth_sigma_mm and the fit RMS
+    double tool_depth_sigma_mm = 0.3;  // added (in quadrature) to fusion.depth_sigma_mm and the fit RMS
     double tool_depth_max_ray_distance_mm = 2.0;  // the placed marker this far off its ray: no depth
-    double tool_depth_prior_s = 10.0;     // 2 measured markers: the rotation of a fit at most this old
+    double tool_depth_prior_s = 10.0;  // 2 measured markers: the rotation of a fit at most this old
     // Fused mode: each NIR frame, a tool's pose from its markers' centres
     // (tool_fit.h, pnp_tool) gives every marker a z, anchored to the
     // plenoptic depth by an offset averaged over tool_pnp_offset_tau_s.
@@ -118,8 +124,8 @@ struct PipelineOptions {
     bool free_reidentify = true;
     bool tool_pnp = true;
     int tool_pnp_min_markers = 4;
-    double tool_pnp_sigma_mm = 0.15;      // a pose's z is fused with at least this noise
-    double tool_pnp_max_rms_px = 1.0;     // reprojection RMS above this: the pose is not used
+    double tool_pnp_sigma_mm = 0.15;   // a pose's z is fused with at least this noise
+    double tool_pnp_max_rms_px = 1.0;  // reprojection RMS above this: the pose is not used
     // Fewer than tool_pnp_min_markers seen, but 2 or more: the pose's
     // translation alone, its rotation held from the last full pose if that is
     // at most this old (0: no such pose), with z sigma grown by the lever arm
@@ -136,9 +142,9 @@ struct PipelineOptions {
     double tool_pnp_smooth_accel_mm_s2 = 0.5;  // the smooth model's acceleration noise (docs/tracking.md)
     double tool_pnp_smooth_switch = 0.01;      // model switch probability per frame
     bool depth_requests = true;
-    double request_radius_px = 24.0;      // in plenoptic virtual-image pixels, plus the uncertainty
-    int request_max_regions = 8;          // per marker, along its ray (more: wider regions)
-    double nominal_distance_mm = 250.0;   // requests before any depth: along the ray at this distance
+    double request_radius_px = 24.0;     // in plenoptic virtual-image pixels, plus the uncertainty
+    int request_max_regions = 8;         // per marker, along its ray (more: wider regions)
+    double nominal_distance_mm = 250.0;  // requests before any depth: along the ray at this distance
 };
 
 struct CommandResult {
@@ -158,14 +164,14 @@ struct FrameOutputs {
 };
 
 struct DepthOutputs {
-    bool publish_markers = false;         // full_3d mode
+    bool publish_markers = false;  // full_3d mode
     msg::MarkerArray markers;
-    int fused = 0;                        // markers that got a depth measurement (from_tool included)
-    int missed = 0;                       // tracked markers without usable depth points
-    int from_tool = 0;                    // of the fused: depth from their tool's other markers
-    int64_t update_ns = 0;                // index build + all marker updates
-    int64_t pixels_visited = 0;           // depth pixels projected (roi mode: those near markers)
-    int grid_step = 1;                    // every grid_step-th row and column
+    int fused = 0;               // markers that got a depth measurement (from_tool included)
+    int missed = 0;              // tracked markers without usable depth points
+    int from_tool = 0;           // of the fused: depth from their tool's other markers
+    int64_t update_ns = 0;       // index build + all marker updates
+    int64_t pixels_visited = 0;  // depth pixels projected (roi mode: those near markers)
+    int grid_step = 1;           // every grid_step-th row and column
 };
 
 class TrackingPipeline {
@@ -189,29 +195,29 @@ public:
     // One depth frame. An error means it was not used.
     Status process_depth(const msg::DepthImage& depth, DepthOutputs& out);
 
-    bool depth_available() const;       // calibration and at least one depth frame
-    bool calibration_ready() const;     // camera + plenoptic registration, matching the frames
+    bool depth_available() const;    // calibration and at least one depth frame
+    bool calibration_ready() const;  // camera + plenoptic registration, matching the frames
     std::string calibration_summary() const;
     size_t marker_count() const;
 
 private:
     struct MarkerState3D {
         std::unique_ptr<MarkerFilter3D> filter;
-        double hybrid_z = 0;            // hybrid / full_3d: z of the latest depth frame
+        double hybrid_z = 0;  // hybrid / full_3d: z of the latest depth frame
         int64_t hybrid_stamp_ns = 0;
         Eigen::Vector2d last_uv{0, 0};  // latest undistorted centre
         Eigen::Vector2d last_uv_raw{0, 0};
         Eigen::Matrix2d last_cov = Eigen::Matrix2d::Identity();
         TrackState state = TrackState::kTracking;
         bool measured = false;
-        bool used_uv = false;           // this frame's centre went into the 3D filter
+        bool used_uv = false;  // this frame's centre went into the 3D filter
         Blob blob;
         uint32_t frames_unseen = 0;
         // The z velocity of its tool's smoothed pose z (tools.pose_smooth) at
         // pose_z_stamp_ns: what predict_to_publish extrapolates z with.
         double pose_z_velocity_mm_s = 0;
         int64_t pose_z_stamp_ns = 0;
-        bool on_tool = false;           // one of a tool's markers (its filter's z noise is fusion.accel_mm_s2)
+        bool on_tool = false;  // one of a tool's markers (its filter's z noise is fusion.accel_mm_s2)
         // A tool's marker that reappeared is not sure to be itself until its
         // tool's layout says so (reidentify.h).
         bool identity_confirmed = true;
@@ -236,7 +242,8 @@ private:
     Eigen::Vector3d point_on_ray(const Eigen::Vector2d& uv, double z) const;  // eq. 4 (locked)
     Eigen::Matrix3d ray_covariance(double z, const Eigen::Matrix2d& uv_cov, double z_sigma_mm) const;
     void fill_marker(msg::Marker& m, uint32_t id, const MarkerState3D& s, const Eigen::Vector3d* position,
-                     const Eigen::Matrix3d* cov, msg::DepthSource source, int64_t depth_stamp, int64_t frame_stamp) const;
+                     const Eigen::Matrix3d* cov, msg::DepthSource source, int64_t depth_stamp,
+                     int64_t frame_stamp) const;
     // Who is who among each tool's reappeared markers, by the tool's layout in
     // its last pose; relabels the 2D tracker and `obs` where they were wrong.
     void reidentify_tools(std::vector<MarkerObservation>& obs, int64_t stamp);
@@ -247,9 +254,11 @@ private:
     bool apply_reidentification(const ReidentifyResult& r, std::vector<MarkerObservation>& obs);
     // Markers on no tool: where each was (undistorted px) in the last frame all were seen and known.
     std::map<uint32_t, Eigen::Vector2d> free_arrangement_;
-    void fill_tools(const std::map<uint32_t, Eigen::Vector3d>& positions, const msg::Header& header, FrameOutputs& out);
-    void fill_requests(const std::map<uint32_t, Eigen::Vector3d>& positions, const std::map<uint32_t, double>& z_sigma,
-                       const msg::Header& header, FrameOutputs& out);
+    void fill_tools(const std::map<uint32_t, Eigen::Vector3d>& positions, const msg::Header& header,
+                    FrameOutputs& out);
+    void fill_requests(const std::map<uint32_t, Eigen::Vector3d>& positions,
+                       const std::map<uint32_t, double>& z_sigma, const msg::Header& header,
+                       FrameOutputs& out);
     // Half size (mm) of the depth-grid region a marker's depth sample needs.
     double region_half_mm() const;
     // Half length (mm, along the ray) of the depth search around a marker at z.
@@ -265,13 +274,14 @@ private:
     Tracker2D tracker_;
     ToolEstimator tools_;
     struct ToolState {
-        Eigen::Matrix3d prior_rotation = Eigen::Matrix3d::Identity();  // of the last depth fit with >= 3 markers
+        Eigen::Matrix3d prior_rotation =
+            Eigen::Matrix3d::Identity();  // of the last depth fit with >= 3 markers
         int64_t prior_stamp_ns = 0;
         Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // last pnp_tool pose
         int64_t pose_stamp_ns = 0;
-        int64_t full_pose_stamp_ns = 0;   // of the last pose with its rotation fitted (not held)
-        double offset_mm = 0;             // plenoptic depth - pose z, averaged
-        int64_t offset_stamp_ns = 0;      // 0: none yet
+        int64_t full_pose_stamp_ns = 0;  // of the last pose with its rotation fitted (not held)
+        double offset_mm = 0;            // plenoptic depth - pose z, averaged
+        int64_t offset_stamp_ns = 0;     // 0: none yet
         uint64_t offset_samples = 0;
         std::map<uint32_t, Imm1D> pose_z;  // by marker id: its pose z, smoothed (tool_pnp_smooth)
         // Its image motion since `pose` as the last re-identification found it (reidentify.h), and
@@ -285,12 +295,14 @@ private:
     // The tool's markers' undistorted centres in normalised coordinates: this
     // frame's (those that went into the filters), or, with `at`, where each was
     // at that stamp (interpolated by its filter). Locked.
-    std::map<uint32_t, Eigen::Vector2d> tool_centres(const tool::ToolDefinition& tool, std::optional<int64_t> at = {}) const;
+    std::map<uint32_t, Eigen::Vector2d> tool_centres(const tool::ToolDefinition& tool,
+                                                     std::optional<int64_t> at = {}) const;
     // The tool's pose from the centres `normalized` at `stamp` (initial: its
     // last pose, or a fit to the markers' 3D estimates). Locked.
-    std::optional<ToolPnP> tool_pose_at(const tool::ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
-                                        int64_t stamp);
-    std::map<uint32_t, double> centre_sigmas(const tool::ToolDefinition& tool) const;  // normalised units, from the blobs
+    std::optional<ToolPnP> tool_pose_at(const tool::ToolDefinition& tool,
+                                        const std::map<uint32_t, Eigen::Vector2d>& normalized, int64_t stamp);
+    std::map<uint32_t, double> centre_sigmas(
+        const tool::ToolDefinition& tool) const;  // normalised units, from the blobs
     void fuse_tool_poses(int64_t stamp);
     void update_tool_offsets(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured);
     std::map<uint32_t, MarkerState3D> markers_;
@@ -310,7 +322,7 @@ private:
     bool stale_reported_ = false;
     std::vector<uint8_t> mono16_scratch_;
 
-    std::mutex depth_mutex_;             // one depth frame at a time; index built outside mutex_
+    std::mutex depth_mutex_;  // one depth frame at a time; index built outside mutex_
     DepthIndex index_;
 };
 

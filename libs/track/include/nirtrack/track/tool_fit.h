@@ -45,7 +45,8 @@ struct ToolDepthResult {
 // measured: id -> 3D position (NIR frame) at the depth frame's stamp;
 // missed_rays: id -> the marker's ray at that stamp as the point at z = 1 mm
 // ((u - cx)/fx, (v - cy)/fy, 1) in the undistorted NIR image.
-ToolDepthResult depth_from_tool(const tool::ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector3d>& measured,
+ToolDepthResult depth_from_tool(const tool::ToolDefinition& tool,
+                                const std::map<uint32_t, Eigen::Vector3d>& measured,
                                 const std::map<uint32_t, Eigen::Vector3d>& missed_rays,
                                 const std::optional<Eigen::Matrix3d>& prior, double max_ray_distance_mm);
 
@@ -61,7 +62,7 @@ ToolDepthResult depth_from_tool(const tool::ToolDefinition& tool, const std::map
 struct ToolPnP {
     bool valid = false;
     Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // camera_T_tool
-    std::map<uint32_t, double> z_mm;        // each used marker's z in that pose
+    std::map<uint32_t, double> z_mm;                         // each used marker's z in that pose
     std::map<uint32_t, double> z_sigma_mm;  // ... its standard deviation from the centres' noise
     double rms = 0;                         // reprojection RMS, normalised coordinates (x fx: pixels)
     int markers = 0;
@@ -78,8 +79,10 @@ ToolPnP pnp_tool(const tool::ToolDefinition& tool, const std::map<uint32_t, Eige
 // distance). For a tool partly hidden for a moment, whose rotation is its last
 // full pose's; rotation_sigma_rad (how far it may have turned since) adds to
 // each marker's z sigma its lever arm from the seen markers' centre.
-ToolPnP pnp_tool_translation(const tool::ToolDefinition& tool, const std::map<uint32_t, Eigen::Vector2d>& normalized,
-                             const Eigen::Isometry3d& initial, double sigma_normalized, double rotation_sigma_rad,
+ToolPnP pnp_tool_translation(const tool::ToolDefinition& tool,
+                             const std::map<uint32_t, Eigen::Vector2d>& normalized,
+                             const Eigen::Isometry3d& initial, double sigma_normalized,
+                             double rotation_sigma_rad,
                              const std::map<uint32_t, double>* sigma_each = nullptr);
 
 // Tool poses from the markers' current 3D positions (id -> position).

@@ -44,25 +44,27 @@ const char* to_string(TrackState s);
 
 struct Tracker2DParams {
     BlobParams blob;
-    double gate_sigma = 4.0;              // association gate: Mahalanobis distance
-    double search_sigma = 5.0;            // search rectangle half size, in innovation sigmas ...
-    double search_min_half_px = 24.0;     // ... plus the blob radius, clamped to [min, max]
+    double gate_sigma = 4.0;           // association gate: Mahalanobis distance
+    double search_sigma = 5.0;         // search rectangle half size, in innovation sigmas ...
+    double search_min_half_px = 24.0;  // ... plus the blob radius, clamped to [min, max]
     double search_max_half_px = 160.0;
-    double lost_search_half_px = 120.0;   // LOST: box around the last seen position
-    int occluded_max_frames = 40;         // unseen frames before LOST (2 s at 20 Hz)
-    double accel_px_s2 = 400.0;           // white-acceleration process noise (sigma), px/s^2
-    double size_ratio_min = 0.3;          // size test against the marker's running area
+    double lost_search_half_px = 120.0;  // LOST: box around the last seen position
+    int occluded_max_frames = 40;        // unseen frames before LOST (2 s at 20 Hz)
+    double accel_px_s2 = 400.0;          // white-acceleration process noise (sigma), px/s^2
+    double size_ratio_min = 0.3;         // size test against the marker's running area
     double size_ratio_max = 3.0;
-    double size_ratio_min_hidden = 0.1;   // ... for an OCCLUDED or LOST marker: one coming out from under a cover is small at first
-    double partial_area_ratio = 0.8;      // smaller blobs are partly hidden: centre trusted less, area kept
-    double occluded_velocity_decay = 0.8; // per unseen frame: a hidden marker's predicted motion fades out ...
+    double size_ratio_min_hidden =
+        0.1;  // ... for an OCCLUDED or LOST marker: one coming out from under a cover is small at first
+    double partial_area_ratio = 0.8;  // smaller blobs are partly hidden: centre trusted less, area kept
+    double occluded_velocity_decay =
+        0.8;  // per unseen frame: a hidden marker's predicted motion fades out ...
     // ... unless markers are seen near it: then it moves as they do (their
     // motion in this frame, weighted by exp(-d^2 / 2 s^2) of their distance d;
     // markers on one tissue move together), blended with its own fading
     // motion (weight occluded_velocity_decay ^ frames unseen). 0: never.
     double neighbour_scale_px = 200.0;
-    double min_separation_px = 8.0;       // auto-detect / add: not on top of a tracked marker
-    double click_search_half_px = 40.0;   // add-at-pixel: search box around the click
+    double min_separation_px = 8.0;      // auto-detect / add: not on top of a tracked marker
+    double click_search_half_px = 40.0;  // add-at-pixel: search box around the click
     int max_markers = 256;
 };
 
@@ -70,16 +72,16 @@ struct Tracker2DParams {
 struct MarkerObservation {
     uint32_t id = 0;
     TrackState state = TrackState::kTracking;
-    bool measured = false;                // a blob was assigned in this frame
-    bool partial = false;                 // ... much smaller than the marker: partly hidden
-    bool reacquired = false;              // ... after being OCCLUDED or LOST (motion restarts)
+    bool measured = false;    // a blob was assigned in this frame
+    bool partial = false;     // ... much smaller than the marker: partly hidden
+    bool reacquired = false;  // ... after being OCCLUDED or LOST (motion restarts)
     // Back after a gap: the markers left without a blob in this frame that could have taken its
     // blob as well (their gate or search box holds it): who it is cannot be told from them by
     // where it is.
     std::vector<uint32_t> rivals;
-    double u = 0, v = 0;                  // measured (or predicted) centre, distorted px
+    double u = 0, v = 0;                        // measured (or predicted) centre, distorted px
     double cov_xx = 0, cov_xy = 0, cov_yy = 0;  // of (u, v): measurement if measured, else prediction
-    Blob blob;                            // valid if measured
+    Blob blob;                                  // valid if measured
     uint32_t frames_unseen = 0;
 };
 
@@ -128,9 +130,9 @@ private:
     struct Track {
         uint32_t id = 0;
         TrackState state = TrackState::kTracking;
-        Eigen::Vector4d x;                // u, v, du/dt, dv/dt (px, px/s)
+        Eigen::Vector4d x;  // u, v, du/dt, dv/dt (px, px/s)
         Eigen::Matrix4d P;
-        double area = 0;                  // running area, px
+        double area = 0;  // running area, px
         double radius_px = 5;
         double background_radius_px = 0;  // the last blob's (background model: not learned inside it)
         int blob = -1;                    // its blob in this frame's blobs_, or -1
@@ -139,20 +141,21 @@ private:
         bool follows_neighbours = false;  // hidden, moved by the markers seen near it (no fading)
     };
     void start_track(const Blob& blob);
-    void learn_background(const ImageView8& image, double dt);  // blob.background_model: after the frame's assignment
+    void learn_background(const ImageView8& image,
+                          double dt);  // blob.background_model: after the frame's assignment
     // A hidden marker moves as the markers seen near it do (params.neighbour_scale_px).
     void follow_neighbours(double dt);
     bool near_tracked(double u, double v) const;
     std::vector<Track>::iterator find_track(uint32_t id);  // markers_.end() if none
-    double reacquire_half(const Track& t) const;  // OCCLUDED: box around the last seen position
-    double lost_half(const Track& t) const;       // LOST: vpDot2's re-search box
+    double reacquire_half(const Track& t) const;           // OCCLUDED: box around the last seen position
+    double lost_half(const Track& t) const;                // LOST: vpDot2's re-search box
 
     Tracker2DParams params_;
     std::vector<Track> markers_;
     uint32_t next_id_ = 0;
     int64_t last_stamp_ns_ = 0;
     BlobDetector detector_;
-    BackgroundModel background_;      // blob.background_model
+    BackgroundModel background_;  // blob.background_model
     std::vector<BackgroundCircle> covered_;
     std::vector<Blob> blobs_;
     // This frame's tracked markers: where each was, and how far it went (follow_neighbours).
