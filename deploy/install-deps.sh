@@ -37,8 +37,8 @@ packages=(
   # small libraries: config files (YAML), JSON output, Raytrix calibration files (XML)
   libyaml-cpp-dev nlohmann-json3-dev libtinyxml2-dev
   # tests and benchmarks; Cyclone DDS: the cross-vendor interop test (a second DDS implementation);
-  # chromium (headless) and curl: the web console's end-to-end test
-  libgtest-dev libgmock-dev libbenchmark-dev cyclonedds-dev cyclonedds-tools chromium curl
+  # chromium (headless) and curl: the web console's end-to-end test; clang-format: the format check
+  libgtest-dev libgmock-dev libbenchmark-dev cyclonedds-dev cyclonedds-tools chromium curl clang-format
 )
 check_only=false
 for arg in "$@"; do

@@ -127,7 +127,10 @@ nirtrack_script_test(record_replay 31 integration)  # and domain 32 for the repl
 set_tests_properties(record_interop record_crash record_replay PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 nirtrack_script_test(eval_recording 33 integration)
 set_tests_properties(eval_recording PROPERTIES RUN_SERIAL TRUE)
-# tools/results_tables.py (docs/results/ and the targets of issue 9) on synthetic evaluations.
+# Every tracked C/C++ file is formatted (tools/format.sh; clang-format and .clang-format).
+add_test(NAME format_check COMMAND bash ${CMAKE_SOURCE_DIR}/tools/format.sh)
+set_tests_properties(format_check PROPERTIES LABELS unit TIMEOUT 120)
+# tools/results_tables.py (docs/results/) on synthetic evaluations.
 add_test(NAME results_tables COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/results_tables_test.py)
 set_tests_properties(results_tables PROPERTIES LABELS unit TIMEOUT 60)
 nirtrack_script_test(robot_client 34 integration)
