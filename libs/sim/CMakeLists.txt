@@ -6,7 +6,10 @@ add_library(nirtrack_sim STATIC
   src/nir_renderer.cpp
   src/noise.cpp
   src/plenoptic_renderer.cpp
+  src/reference_messages.cpp
   src/scenario.cpp
+  src/schedule.cpp
+  src/sim_options.cpp
   src/scene.cpp
   src/texture.cpp)
 target_include_directories(nirtrack_sim PUBLIC include)

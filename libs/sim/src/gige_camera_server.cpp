@@ -121,4 +121,21 @@ Result<std::unique_ptr<GigeCameraServer>> GigeCameraServer::start(const GigeCame
     return R(std::unique_ptr<GigeCameraServer>(new GigeCameraServer(std::move(impl))));
 }
 
+void copy_region(const std::vector<uint8_t>& full, int full_w, int full_h, const FrameRequest& r) {
+    for (int y = 0; y < r.height_px; ++y) {
+        const int sy = std::min(full_h - 1, y + r.offset_y_px);
+        const uint8_t* src = full.data() + static_cast<size_t>(sy) * full_w;
+        for (int x = 0; x < r.width_px; ++x) {
+            const int sx = std::min(full_w - 1, x + r.offset_x_px);
+            if (r.bytes_per_pixel == 1) {
+                r.data[static_cast<size_t>(y) * r.width_px + x] = src[sx];
+            } else {
+                const uint16_t v =
+                    static_cast<uint16_t>(src[sx] * 257);  // 8-bit sensor model, 16-bit container
+                std::memcpy(r.data + (static_cast<size_t>(y) * r.width_px + x) * 2, &v, 2);
+            }
+        }
+    }
+}
+
 }  // namespace nirtrack::sim

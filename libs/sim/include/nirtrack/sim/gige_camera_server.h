@@ -19,6 +19,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "nirtrack/common/result.h"
 
@@ -51,6 +52,10 @@ struct FrameRequest {
 // Fills the frame; returns the frame's exposure-middle stamp (ns) for the
 // buffer time stamp.
 using FrameRenderer = std::function<int64_t(const FrameRequest&)>;
+
+// Copies the request's region of a full 8-bit sensor image (full_w x
+// full_h) into its buffer; Mono16 as 16-bit values of the 8-bit ones (x 257).
+void copy_region(const std::vector<uint8_t>& full, int full_w, int full_h, const FrameRequest& r);
 
 class GigeCameraServer {
 public:
