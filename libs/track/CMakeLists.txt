@@ -10,7 +10,8 @@ add_library(nirtrack_track STATIC
   src/motion_imm.cpp
   src/reidentify.cpp
   src/tool_fit.cpp
-  src/tracker2d.cpp)
+  src/tracker2d.cpp
+  src/track_options.cpp)
 target_include_directories(nirtrack_track PUBLIC include)
 target_link_libraries(nirtrack_track PUBLIC Eigen3::Eigen nirtrack_common nirtrack_geometry nirtrack_msgs nirtrack_calibration_io
                       nirtrack_tool PRIVATE yaml-cpp nirtrack_warnings)

@@ -1,5 +1,7 @@
 // The bench's clock and pacing, its reference messages and the region a
 // served camera copies.
+#include "nirtrack/sim/schedule.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -9,7 +11,6 @@
 #include "nirtrack/sim/bench_outputs.h"
 #include "nirtrack/sim/gige_camera_server.h"
 #include "nirtrack/sim/reference_messages.h"
-#include "nirtrack/sim/schedule.h"
 
 using namespace nirtrack;
 using namespace nirtrack::sim;
@@ -65,7 +66,8 @@ TEST(ReferenceSchedule, StreamsInTimeOrderAtTheirRates) {
     EXPECT_EQ(tracker, 60);
     EXPECT_EQ(nir, 20);  // each once its 25 ms exposure has ended: 0.025, 0.075, ..., 0.975
     ASSERT_EQ(first.size(), 2u);
-    EXPECT_EQ(first[0], ReferenceSchedule::Event::kRobot);  // a tie at t = 0 goes to the robot, then the tracker
+    EXPECT_EQ(first[0],
+              ReferenceSchedule::Event::kRobot);  // a tie at t = 0 goes to the robot, then the tracker
     EXPECT_EQ(first[1], ReferenceSchedule::Event::kTracker);
     ReferenceSchedule none(false, 100.0, 60.0, false, 20.0, 25'000);
     EXPECT_EQ(none.next().event, ReferenceSchedule::Event::kNone);
@@ -92,7 +94,8 @@ TEST(ReferenceMessages, TheTrackerIsCoveredByBloodAndAShaftOverTheMarkers) {
     // The robot's pose: the fixture's, within its noise.
     std::mt19937_64 r(3);
     const msg::RobotPose robot = robot_pose_message(scene, 7, 0.05, r);
-    const Eigen::Vector3d t(robot.base_T_tool().translation_mm().x(), robot.base_T_tool().translation_mm().y(),
+    const Eigen::Vector3d t(robot.base_T_tool().translation_mm().x(),
+                            robot.base_T_tool().translation_mm().y(),
                             robot.base_T_tool().translation_mm().z());
     EXPECT_LT((t - scene.world_T_tool.translation()).norm(), 0.5);
     EXPECT_GT((t - scene.world_T_tool.translation()).norm(), 0.0);

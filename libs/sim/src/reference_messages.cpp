@@ -42,7 +42,8 @@ Transform noisy_pose(const Transform& pose, double rms_mm, std::mt19937_64& rng)
     return t;
 }
 
-msg::RobotPose robot_pose_message(const SceneState& scene, int64_t stamp, double noise_mm, std::mt19937_64& rng) {
+msg::RobotPose robot_pose_message(const SceneState& scene, int64_t stamp, double noise_mm,
+                                  std::mt19937_64& rng) {
     msg::RobotPose pose;
     pose.header().stamp_ns(stamp);
     pose.header().frame_id("world");
@@ -50,19 +51,21 @@ msg::RobotPose robot_pose_message(const SceneState& scene, int64_t stamp, double
     return pose;
 }
 
-msg::OpticalTrackerPose tracker_pose_message(const SceneState& scene, const ScenarioOptions& s, double min_visibility, int64_t stamp,
-                                             double rms_mm, std::mt19937_64& rng) {
+msg::OpticalTrackerPose tracker_pose_message(const SceneState& scene, const ScenarioOptions& s,
+                                             double min_visibility, int64_t stamp, double rms_mm,
+                                             std::mt19937_64& rng) {
     static const Transform tracker_T_world =
         geometry::look_at(kWorkCenter + Eigen::Vector3d(-300, 0, 600), kWorkCenter, {1, 0, 0}).inverse();
     msg::OpticalTrackerPose pose;
     pose.header().stamp_ns(stamp);
     pose.header().frame_id("optical_tracker");
     // Blood and tissue cover the tracker's markers too; a passing shaft hides them.
-    const bool covered = s.occlusion == "blood" || s.occlusion == "tissue" || (scene.shaft_present && min_visibility < 0.5);
+    const bool covered =
+        s.occlusion == "blood" || s.occlusion == "tissue" || (scene.shaft_present && min_visibility < 0.5);
     pose.visible(!covered);
     if (!covered) {
-        pose.tracker_T_tool(
-            to_msg(noisy_pose(tracker_T_world * scene.world_T_tool, rms_mm, rng), "optical_tracker", "tool/fixture"));
+        pose.tracker_T_tool(to_msg(noisy_pose(tracker_T_world * scene.world_T_tool, rms_mm, rng),
+                                   "optical_tracker", "tool/fixture"));
         pose.rms_mm(rms_mm);
     }
     return pose;
@@ -83,8 +86,8 @@ msg::Image mono8_frame(const std::string& camera, int width_px, int height_px, d
     return image;
 }
 
-OracleDepth::OracleDepth(const ScenarioOptions& s, const Rig& rig, const msg::PlenopticDescription& description, double scale,
-                         double noise_mm)
+OracleDepth::OracleDepth(const ScenarioOptions& s, const Rig& rig,
+                         const msg::PlenopticDescription& description, double scale, double noise_mm)
     : s_(s),
       rig_(rig),
       renderer_(s, rig),
@@ -109,8 +112,9 @@ OracleDepth::OracleDepth(const ScenarioOptions& s, const Rig& rig, const msg::Pl
 
 const msg::DepthImage& OracleDepth::render(uint64_t n, double te_s, int64_t stamp) {
     const int64_t begin = realtime_ns();
-    renderer_.render_depth(scene_at(s_, rig_, te_s), static_cast<int>(depth_.width_px()), static_cast<int>(depth_.height_px()),
-                           depth_.fx_px(), depth_.fy_px(), depth_.cx_px(), depth_.cy_px(), depth_.depth_mm().data(),
+    renderer_.render_depth(scene_at(s_, rig_, te_s), static_cast<int>(depth_.width_px()),
+                           static_cast<int>(depth_.height_px()), depth_.fx_px(), depth_.fy_px(),
+                           depth_.cx_px(), depth_.cy_px(), depth_.depth_mm().data(),
                            depth_.intensity().data());
     for (size_t i = 0; i < depth_.depth_mm().size(); ++i) {
         float& z = depth_.depth_mm()[i];

@@ -4,7 +4,8 @@
 
 namespace nirtrack::sim {
 
-double frame_end_time(const SimClock& clock, int64_t wall_ns, bool triggered, double frame_period_us, double exposure_us) {
+double frame_end_time(const SimClock& clock, int64_t wall_ns, bool triggered, double frame_period_us,
+                      double exposure_us) {
     const double t = clock.t_of_wall(wall_ns);
     if (triggered || frame_period_us <= 0) return t + 1e-6 * exposure_us;
     const double period_s = frame_period_us * 1e-6 * clock.speed;  // simulation seconds
@@ -19,8 +20,8 @@ uint64_t FramePacer::skip_behind(double now_s) {
     return skipped;
 }
 
-ReferenceSchedule::ReferenceSchedule(bool references, double robot_hz, double tracker_hz, bool nir_frames, double nir_hz,
-                                     double nir_exposure_us)
+ReferenceSchedule::ReferenceSchedule(bool references, double robot_hz, double tracker_hz, bool nir_frames,
+                                     double nir_hz, double nir_exposure_us)
     : references_(references),
       nir_frames_(nir_frames),
       robot_hz_(robot_hz),

@@ -21,29 +21,34 @@ namespace nirtrack::sim {
 // The truth of a rendered NIR frame (sim/ground_truth): the fixture's pose
 // and each marker's position in the world, NIR and plenoptic frames, its
 // pixel, whether it is in view and how much of its light comes through.
-msg::GroundTruth ground_truth(const Rig& rig, const SceneState& scene, const NirFrameTruth& truth, int64_t stamp, uint64_t nir_seq);
+msg::GroundTruth ground_truth(const Rig& rig, const SceneState& scene, const NirFrameTruth& truth,
+                              int64_t stamp, uint64_t nir_seq);
 
 // `pose` with isotropic Gaussian noise of `rms_mm` (3D RMS) on its translation.
 Transform noisy_pose(const Transform& pose, double rms_mm, std::mt19937_64& rng);
 
 // sim/robot: the robot's reported pose of the fixture, with its repeatability as noise.
-msg::RobotPose robot_pose_message(const SceneState& scene, int64_t stamp, double noise_mm, std::mt19937_64& rng);
+msg::RobotPose robot_pose_message(const SceneState& scene, int64_t stamp, double noise_mm,
+                                  std::mt19937_64& rng);
 
 // sim/optical_tracker: the fixture seen by an optical tracker beside the
 // rig. Blood and tissue cover its markers too, and a passing shaft that
 // hides the NIR markers (least visibility below one half) hides them; then
 // the pose is not visible and draws no noise.
-msg::OpticalTrackerPose tracker_pose_message(const SceneState& scene, const ScenarioOptions& s, double min_visibility, int64_t stamp,
-                                             double rms_mm, std::mt19937_64& rng);
+msg::OpticalTrackerPose tracker_pose_message(const SceneState& scene, const ScenarioOptions& s,
+                                             double min_visibility, int64_t stamp, double rms_mm,
+                                             std::mt19937_64& rng);
 
 // A mono8 frame message for the direct-publishing path, pixels allocated once.
-msg::Image mono8_frame(const std::string& camera, int width_px, int height_px, double exposure_us, double gain);
+msg::Image mono8_frame(const std::string& camera, int width_px, int height_px, double exposure_us,
+                       double gain);
 
 // The true scene depth on the plenoptic virtual-image grid (scaled), with
 // Gaussian noise per pixel: what a perfect depth service would publish.
 class OracleDepth {
 public:
-    OracleDepth(const ScenarioOptions& s, const Rig& rig, const msg::PlenopticDescription& description, double scale, double noise_mm);
+    OracleDepth(const ScenarioOptions& s, const Rig& rig, const msg::PlenopticDescription& description,
+                double scale, double noise_mm);
     // Depth frame `n` of the plenoptic camera, exposure middle at `te_s`,
     // stamped `stamp`; valid until the next call.
     const msg::DepthImage& render(uint64_t n, double te_s, int64_t stamp);

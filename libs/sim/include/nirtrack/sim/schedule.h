@@ -18,9 +18,15 @@ namespace nirtrack::sim {
 struct SimClock {
     int64_t start_wall_ns = 0;
     double speed = 1.0;
-    double t_of_wall(int64_t wall_ns) const { return static_cast<double>(wall_ns - start_wall_ns) * 1e-9 * speed; }
-    int64_t stamp_of_t(double t_s) const { return start_wall_ns + static_cast<int64_t>(std::llround(t_s * 1e9)); }
-    int64_t wall_of_t(double t_s) const { return start_wall_ns + static_cast<int64_t>(std::llround(t_s * 1e9 / speed)); }
+    double t_of_wall(int64_t wall_ns) const {
+        return static_cast<double>(wall_ns - start_wall_ns) * 1e-9 * speed;
+    }
+    int64_t stamp_of_t(double t_s) const {
+        return start_wall_ns + static_cast<int64_t>(std::llround(t_s * 1e9));
+    }
+    int64_t wall_of_t(double t_s) const {
+        return start_wall_ns + static_cast<int64_t>(std::llround(t_s * 1e9 / speed));
+    }
 };
 
 // When the exposure of a frame a served camera was asked for at `wall_ns`
@@ -28,7 +34,8 @@ struct SimClock {
 // when it is read out, so its exposure lies before the request: it ends on
 // the last grid point of the (wall) frame period at or before it. Triggered
 // (or without a period), the exposure starts at the request.
-double frame_end_time(const SimClock& clock, int64_t wall_ns, bool triggered, double frame_period_us, double exposure_us);
+double frame_end_time(const SimClock& clock, int64_t wall_ns, bool triggered, double frame_period_us,
+                      double exposure_us);
 
 // Frame k of a camera at `rate_hz` on the simulation clock.
 class FramePacer {
@@ -57,7 +64,8 @@ public:
         Event event = Event::kNone;
         double t_s = 0;  // when it is due (a NIR frame: its exposure's end)
     };
-    ReferenceSchedule(bool references, double robot_hz, double tracker_hz, bool nir_frames, double nir_hz, double nir_exposure_us);
+    ReferenceSchedule(bool references, double robot_hz, double tracker_hz, bool nir_frames, double nir_hz,
+                      double nir_exposure_us);
 
     Due next() const;
     double robot_time() const { return static_cast<double>(robot_k_) / robot_hz_; }

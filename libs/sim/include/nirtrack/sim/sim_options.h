@@ -33,7 +33,6 @@ struct SimOptions {
     double oracle_depth_scale = 0.5;
     std::string plenoptic_still;  // a real raw image served as the plenoptic camera's frames
 
-
     void declare(ConfigSchema& s);
     Status validate() const;
 };
