@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The C++ code's format (.clang-format, Debian's clang-format):
-#   tools/format.sh           check every tracked C/C++ file; lists the ones
-#                             clang-format would change, exit 1 if any
+#   tools/format.sh           check every C/C++ file git tracks or would add;
+#                             lists the ones clang-format would change, exit 1 if any
 #   tools/format.sh --fix     format them in place
 # The test suite runs the check (test format_check), so CI fails on a file
 # that is not formatted.
@@ -13,7 +13,7 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 formatter=$(command -v clang-format || command -v clang-format-14 || true)
 [[ -n "$formatter" ]] || { echo "format.sh: clang-format is not installed (deploy/install-deps.sh)" >&2; exit 2; }
-mapfile -t files < <(git ls-files '*.h' '*.hpp' '*.cpp' '*.cu')
+mapfile -t files < <(git ls-files --cached --others --exclude-standard '*.h' '*.hpp' '*.cpp' '*.cu')
 [[ ${#files[@]} -gt 0 ]] || { echo "format.sh: no C++ files found (not a git checkout?)" >&2; exit 2; }
 if [[ "${1:-}" == "--fix" ]]; then
   "$formatter" -i --style=file "${files[@]}"

@@ -9,11 +9,10 @@ void TrackOptions::declare(ConfigSchema& s) {
     FusionParams& f = p.fusion;
     s.add("track.image_topic", &image_topic, "NIR frames to track");
     s.add("track.depth_topic", &depth_topic, "organized depth frames (plenoptic frame)");
-    s.add(
-        "track.mode", &p.mode,
-        "fused: 3D Kalman with late depth at its exposure time; hybrid: paper eq. 4 "
-        "(latest z, x/y per frame); full_3d: markers once per depth frame",
-        {{"fused", TrackMode::kFused}, {"hybrid", TrackMode::kHybrid}, {"full_3d", TrackMode::kFull3d}});
+    s.add("track.mode", &p.mode,
+          "fused: 3D Kalman with late depth at its exposure time; hybrid: paper eq. 4 "
+          "(latest z, x/y per frame); full_3d: markers once per depth frame",
+          {{"fused", TrackMode::kFused}, {"hybrid", TrackMode::kHybrid}, {"full_3d", TrackMode::kFull3d}});
     s.add("track.reacquire", &p.reacquire,
           "auto: a marker that reappears is re-acquired by itself (a tool's once its layout confirms it, "
           "one on "
@@ -31,8 +30,7 @@ void TrackOptions::declare(ConfigSchema& s) {
           "predict_to_publish: a tool marker's z extrapolated with its smoothed pose z's velocity, not "
           "the 3D filter's");
     s.add("track.max_markers", &t.max_markers, "most markers tracked at once", 1, 256);
-    s.add("track.tool_file", &tool_file,
-          "fixture definitions (YAML, see docs/tracking.md); empty: no tools");
+    s.add("track.tool_file", &tool_file, "fixture definitions (YAML, see docs/tracking.md); empty: no tools");
     s.add("calibration.files", &calibration_files,
           "calibration files read at start (OpenCV YAML: camera intrinsics, registrations)");
     s.add("calibration.topics", &use_calibration_topics,
@@ -73,29 +71,25 @@ void TrackOptions::declare(ConfigSchema& s) {
           "exponential mean with this time constant)",
           1, 255);
     s.add("blob.background_model_max_rms_ratio", &b.background_model_max_rms_ratio,
-          "... used only where its residual on the blob's ring is at most this times the plane's", 1.0,
-          10.0);
+          "... used only where its residual on the blob's ring is at most this times the plane's", 1.0, 10.0);
     s.add("blob.background_model_extent_factor", &b.background_model_extent_factor,
-          "a blob's tails reach this many times its rms radius: the model does not learn inside", 1.0,
-          20.0);
-    s.add("blob.shot_noise_dn", &b.shot_noise_dn,
-          "pixel noise variance per DN of signal (centre covariance)", 0.0, 10.0);
+          "a blob's tails reach this many times its rms radius: the model does not learn inside", 1.0, 20.0);
+    s.add("blob.shot_noise_dn", &b.shot_noise_dn, "pixel noise variance per DN of signal (centre covariance)",
+          0.0, 10.0);
     s.add("tracker.gate_sigma", &t.gate_sigma, "association gate, Mahalanobis distance", 1.0, 50.0);
-    s.add("tracker.search_min_half_px", &t.search_min_half_px, "smallest search half size, px", 4.0,
-          1000.0);
-    s.add("tracker.search_max_half_px", &t.search_max_half_px, "largest search half size, px", 4.0,
-          2000.0);
+    s.add("tracker.search_min_half_px", &t.search_min_half_px, "smallest search half size, px", 4.0, 1000.0);
+    s.add("tracker.search_max_half_px", &t.search_max_half_px, "largest search half size, px", 4.0, 2000.0);
     s.add("tracker.lost_search_half_px", &t.lost_search_half_px,
           "LOST: re-search box half size around the last "
           "seen position, px",
           4.0, 2000.0);
-    s.add("tracker.occluded_max_frames", &t.occluded_max_frames,
-          "unseen frames before OCCLUDED becomes LOST", 0, 100000);
+    s.add("tracker.occluded_max_frames", &t.occluded_max_frames, "unseen frames before OCCLUDED becomes LOST",
+          0, 100000);
     s.add("tracker.accel_px_s2", &t.accel_px_s2, "2D motion model: acceleration noise, px/s^2", 1.0, 1e7);
-    s.add("tracker.size_ratio_min", &t.size_ratio_min, "size test: blob area / marker area lower limit",
-          0.0, 1.0);
-    s.add("tracker.size_ratio_max", &t.size_ratio_max, "size test: blob area / marker area upper limit",
-          1.0, 100.0);
+    s.add("tracker.size_ratio_min", &t.size_ratio_min, "size test: blob area / marker area lower limit", 0.0,
+          1.0);
+    s.add("tracker.size_ratio_max", &t.size_ratio_max, "size test: blob area / marker area upper limit", 1.0,
+          100.0);
     s.add("tracker.partial_area_ratio", &t.partial_area_ratio,
           "blobs below this fraction of the marker's area are "
           "partly hidden: centre trusted less",
@@ -112,8 +106,8 @@ void TrackOptions::declare(ConfigSchema& s) {
           0.0, 1.0);
     s.add("tracker.occluded_velocity_decay", &t.occluded_velocity_decay,
           "OCCLUDED: velocity factor per unseen frame", 0.0, 1.0);
-    s.add("tracker.click_search_half_px", &t.click_search_half_px, "add-at-pixel: search half size, px",
-          2.0, 500.0);
+    s.add("tracker.click_search_half_px", &t.click_search_half_px, "add-at-pixel: search half size, px", 2.0,
+          500.0);
     s.add("fusion.accel_mm_s2", &f.accel_mm_s2, "3D motion model: acceleration noise, mm/s^2", 0.1, 1e6);
     s.add("fusion.free_accel_z_mm_s2", &p.free_accel_z_mm_s2,
           "3D motion model of a marker on no tool (its z the "
@@ -122,8 +116,8 @@ void TrackOptions::declare(ConfigSchema& s) {
     s.add("fusion.depth_sigma_mm", &f.depth_sigma_mm, "depth measurement noise, mm", 0.01, 100.0);
     s.add("fusion.depth_gate_sigma", &f.depth_gate_sigma, "depth outlier gate, sigmas of the predicted z",
           1.0, 100.0);
-    s.add("fusion.depth_gate_min_mm", &f.depth_gate_min_mm,
-          "depth outlier gate never tighter than this, mm", 0.1, 1000.0);
+    s.add("fusion.depth_gate_min_mm", &f.depth_gate_min_mm, "depth outlier gate never tighter than this, mm",
+          0.1, 1000.0);
     s.add("fusion.depth_outlier_reset", &f.depth_outlier_reset,
           "this many depth outliers in a row restart the "
           "filter from the depth",
@@ -132,10 +126,10 @@ void TrackOptions::declare(ConfigSchema& s) {
           "unseen marker: velocity fades with this time "
           "constant, s (0: constant velocity)",
           0.0, 1000.0);
-    s.add("fusion.history_s", &f.history_s, "how late a depth frame may arrive and still be fused, s",
-          0.1, 30.0);
-    s.add("fusion.depth_stale_s", &f.depth_stale_s, "no depth this long: z is held (no z velocity), s",
-          0.05, 60.0);
+    s.add("fusion.history_s", &f.history_s, "how late a depth frame may arrive and still be fused, s", 0.1,
+          30.0);
+    s.add("fusion.depth_stale_s", &f.depth_stale_s, "no depth this long: z is held (no z velocity), s", 0.05,
+          60.0);
     s.add("fusion.hold_z_diffusion_mm2_s", &f.hold_z_diffusion_mm2_s,
           "a held z's variance grows by this per "
           "second (widens the depth gate and search), "
@@ -144,8 +138,8 @@ void TrackOptions::declare(ConfigSchema& s) {
     s.add("depth.radius_px", &p.depth_radius_px,
           "marker depth: median of the points within this radius (paper: 5)", 0.5, 100.0);
     s.add("depth.min_points", &p.depth_min_points, "marker depth: fewest points for a depth", 1, 100000);
-    s.add("depth.min_confidence", &p.depth_min_confidence,
-          "depth points below this confidence are ignored", 0.0, 1.0);
+    s.add("depth.min_confidence", &p.depth_min_confidence, "depth points below this confidence are ignored",
+          0.0, 1.0);
     s.add("depth.max_spread_mm", &p.depth_max_spread_mm,
           "points near a marker disagreeing more than this "
           "(median absolute deviation): no depth",
@@ -154,8 +148,8 @@ void TrackOptions::declare(ConfigSchema& s) {
           "where a marker's depth is measured: ring (a plane through the surface "
           "around it) or centre (the paper's median within depth.radius_px)",
           {{"ring", DepthSample::kRing}, {"centre", DepthSample::kCentre}});
-    s.add("depth.ring_inner_mm", &p.depth_ring_inner_mm,
-          "ring: inner radius, mm (outside the marker's dome)", 0.0, 100.0);
+    s.add("depth.ring_inner_mm", &p.depth_ring_inner_mm, "ring: inner radius, mm (outside the marker's dome)",
+          0.0, 100.0);
     s.add("depth.ring_outer_mm", &p.depth_ring_outer_mm,
           "ring: outer radius, mm (inside the neighbours' rings)", 0.1, 100.0);
     s.add("depth.ring_min_points", &p.depth_ring_min_points,
@@ -171,14 +165,13 @@ void TrackOptions::declare(ConfigSchema& s) {
     s.add("depth.roi", &p.depth_roi,
           "project only the depth pixels around the markers (false: the whole frame, "
           "as the brief's plain design)");
-    s.add("depth.roi_mm", &p.depth_roi_mm, "half size of the region around a marker's 3D estimate, mm",
-          0.5, 1000.0);
+    s.add("depth.roi_mm", &p.depth_roi_mm, "half size of the region around a marker's 3D estimate, mm", 0.5,
+          1000.0);
     s.add("depth.search_sigma", &p.depth_search_sigma,
           "depth search (region and requests) stretched along the "
           "marker's ray by this many sigmas of its z",
           0.0, 100.0);
-    s.add("depth.search_max_mm", &p.depth_search_max_mm, "... at most this far each way, mm", 0.0,
-          1000.0);
+    s.add("depth.search_max_mm", &p.depth_search_max_mm, "... at most this far each way, mm", 0.0, 1000.0);
     s.add("depth.grid_step", &p.depth_grid_step,
           "project every n-th depth row and column (0: auto from "
           "depth.target_points)",
@@ -207,11 +200,10 @@ void TrackOptions::declare(ConfigSchema& s) {
           "... with only 2 measured markers: the rotation of a fit "
           "with >= 3 at most this old, s",
           0.0, 3600.0);
-    s.add(
-        "tools.reidentify", &p.tool_reidentify,
-        "fused mode: a tool's marker that reappears after being hidden gets its identity from the tool's "
-        "layout in its last pose, and a blob the tracker gave the wrong marker is relabelled "
-        "(docs/tracking.md)");
+    s.add("tools.reidentify", &p.tool_reidentify,
+          "fused mode: a tool's marker that reappears after being hidden gets its identity from the tool's "
+          "layout in its last pose, and a blob the tracker gave the wrong marker is relabelled "
+          "(docs/tracking.md)");
     s.add("track.reidentify_free", &p.free_reidentify,
           "a marker on no tool that comes back where another hidden marker could have been is "
           "MARKER_CANDIDATE "
@@ -223,18 +215,17 @@ void TrackOptions::declare(ConfigSchema& s) {
           "(its layout's size in the image) gives each marker a z, anchored to the "
           "plenoptic depth by an averaged offset");
     s.add("tools.pose_min_markers", &p.tool_pnp_min_markers, "... fewest markers seen for a pose", 3, 64);
-    s.add("tools.pose_sigma_mm", &p.tool_pnp_sigma_mm,
-          "... a pose's z is fused with at least this noise, mm", 0.001, 100.0);
+    s.add("tools.pose_sigma_mm", &p.tool_pnp_sigma_mm, "... a pose's z is fused with at least this noise, mm",
+          0.001, 100.0);
     s.add("tools.pose_max_rms_px", &p.tool_pnp_max_rms_px,
           "... reprojection RMS above this: the pose is not used, "
           "px",
           0.01, 100.0);
-    s.add(
-        "tools.pose_hold_rotation_s", &p.tool_pnp_hold_rotation_s,
-        "... fewer markers seen than pose_min_markers but 2 or more (an instrument over the others): the "
-        "pose's translation alone, its rotation held from the last full pose if at most this old, s (0: "
-        "off)",
-        0.0, 60.0);
+    s.add("tools.pose_hold_rotation_s", &p.tool_pnp_hold_rotation_s,
+          "... fewer markers seen than pose_min_markers but 2 or more (an instrument over the others): the "
+          "pose's translation alone, its rotation held from the last full pose if at most this old, s (0: "
+          "off)",
+          0.0, 60.0);
     s.add("tools.pose_hold_rate_deg_s", &p.tool_pnp_hold_rate_deg_s,
           "... how fast the tool may turn meanwhile: each z's sigma grows by its lever arm x this x the "
           "hold's "
@@ -260,8 +251,8 @@ void TrackOptions::declare(ConfigSchema& s) {
     s.add("tools.pose_smooth_switch", &p.tool_pnp_smooth_switch,
           "... probability of switching model per frame", 0.0001, 0.5);
     s.add("requests.enabled", &p.depth_requests, "publish tracking/depth_requests around the markers");
-    s.add("requests.radius_px", &p.request_radius_px, "request radius, plenoptic virtual-image pixels",
-          1.0, 2000.0);
+    s.add("requests.radius_px", &p.request_radius_px, "request radius, plenoptic virtual-image pixels", 1.0,
+          2000.0);
     s.add("requests.max_regions", &p.request_max_regions,
           "regions per marker along its ray (more would be "
           "needed: wider ones)",
@@ -289,7 +280,6 @@ void TrackOptions::add_arguments(ArgParser& args, std::vector<std::string>& a) {
     args.alias_for_key("--mode", "track.mode", &a, "MODE", "fused, hybrid, full_3d");
     args.alias_for_key("--init", "track.init", &a, "INIT", "auto, command");
     args.alias_for_key("--tools", "track.tool_file", &a, "FILE", "fixture definitions");
-
 }
 
 }  // namespace nirtrack::track

@@ -22,7 +22,6 @@ struct TrackOptions {
     std::string tool_file;
     bool use_calibration_topics = true;
 
-
     void declare(ConfigSchema& s);
     Status validate() const;
     // The command line's shortcuts for keys (--mode, --init, --tools).
