@@ -20,7 +20,7 @@ start() {  # start NAME CMD...: background process, output in $WORK/NAME.log
   PIDS+=($!)
   eval "PID_$name=$!"
 }
-fail() { echo "FAIL: $*" >&2; for f in "$WORK"/*.log; do [[ -f "$f" ]] && { echo "== $f" >&2; tail -20 "$f" >&2; }; done; exit 1; }
+fail() { echo "FAIL: $*" >&2; for f in "$WORK"/*.log "$WORK"/logs/*.log; do [[ -f "$f" ]] && { echo "== $f" >&2; tail -20 "$f" >&2; }; done; exit 1; }
 json() {  # json FILE EXPR: python3 reads a JSON value
   python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval(sys.argv[2]))" "$1" "$2"
 }
