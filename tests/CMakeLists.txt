@@ -130,6 +130,9 @@ set_tests_properties(eval_recording PROPERTIES RUN_SERIAL TRUE)
 # Every tracked C/C++ file is formatted (tools/format.sh; clang-format and .clang-format).
 add_test(NAME format_check COMMAND bash ${CMAKE_SOURCE_DIR}/tools/format.sh)
 set_tests_properties(format_check PROPERTIES LABELS unit TIMEOUT 120)
+# Config keys and the fields they set share their names.
+add_test(NAME option_names COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/option_names_test.py)
+set_tests_properties(option_names PROPERTIES LABELS unit TIMEOUT 60)
 # tools/results_tables.py (docs/results/) on synthetic evaluations.
 add_test(NAME results_tables COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/results_tables_test.py)
 set_tests_properties(results_tables PROPERTIES LABELS unit TIMEOUT 60)

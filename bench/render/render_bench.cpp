@@ -13,7 +13,7 @@ namespace {
 void BM_NirFrame(benchmark::State& state) {
     ScenarioOptions s;
     s.marker_count = static_cast<int>(state.range(0));
-    s.occlusion = state.range(1) ? "tissue" : "none";
+    s.occlusion_kind = state.range(1) ? "tissue" : "none";
     const Rig rig = make_rig(s);
     NirRenderer r(s, rig);
     std::vector<uint8_t> frame(static_cast<size_t>(r.width()) * r.height());

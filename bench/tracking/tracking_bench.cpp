@@ -69,7 +69,7 @@ struct Frames {
 // without sensor noise; background_dn >= 0: that NIR background level.
 ScenarioOptions paper_1mm(const char* occlusion, bool noise, double background_dn) {
     ScenarioOptions s;
-    s.occlusion = occlusion;
+    s.occlusion_kind = occlusion;
     s.nir_noise = noise;
     s.motion_path = "paper";
     s.speed_mm_s = 1.0;
@@ -187,7 +187,7 @@ Result2D run_vpdot2(const Frames& f) {
 
 track::PipelineOptions pipeline_options() {
     track::PipelineOptions o;
-    o.depth_requests = false;
+    o.requests_enabled = false;
     return o;
 }
 
@@ -277,11 +277,11 @@ ToolError run_tool(const char* occlusion, bool noise, const track::BlobParams& b
         if (loaded) tools = std::move(*loaded);
     }
     track::PipelineOptions po;
-    po.depth_requests = false;
+    po.requests_enabled = false;
     po.tracker.blob = blob;
-    po.tool_pnp_smooth = c.pose_smooth;
-    if (c.pose_accel > 0) po.tool_pnp_smooth_accel_mm_s2 = c.pose_accel;
-    if (c.pose_switch > 0) po.tool_pnp_smooth_switch = c.pose_switch;
+    po.tools_pose_smooth = c.pose_smooth;
+    if (c.pose_accel > 0) po.tools_pose_smooth_accel_mm_s2 = c.pose_accel;
+    if (c.pose_switch > 0) po.tools_pose_smooth_switch = c.pose_switch;
     if (c.fusion_accel > 0) po.fusion.accel_mm_s2 = c.fusion_accel;
     const int64_t lag_ns = static_cast<int64_t>(std::llround(c.lag_ms * 1e6));
     int64_t frame_stamp = 0;

@@ -38,14 +38,14 @@ struct CaptureOptions {
     CameraSettings camera;
     std::string topic = "nir/image";
     std::string frame_id;  // default: camera.name
-    std::string clock_mode = "host_clock";
-    std::string stamp_reference = "exposure_middle";
+    std::string timestamp_clock = "host_clock";
+    std::string timestamp_reference = "exposure_middle";
     double transfer_latency_us = 0.0;
     int retry_interval_ms = 250;
     int frame_timeout_ms = 1000;
     bool wait_for_camera_at_start = false;
     int control_wait_ms = 6000;
-    bool auto_exposure = false;
+    bool auto_exposure_enabled = false;
     std::string marker_topic = "tracking/markers";
     AutoExposure::Options auto_options;
     int debug_processing_delay_ms = 0;  // tests only: slow the loop to provoke dropped frames
@@ -78,11 +78,11 @@ struct CaptureOptions {
               "dies "
               "holds the camera this long, so it bounds a restart (0: the camera's own, usually 3000)",
               0, 600000);
-        s.add("timestamp.clock", &clock_mode,
+        s.add("timestamp.clock", &timestamp_clock,
               "host_clock: camera stamps are host time (PTP, the bench); estimate_offset: map a free camera "
               "clock",
               {"host_clock", "estimate_offset"});
-        s.add("timestamp.reference", &stamp_reference, "what the camera's stamp marks",
+        s.add("timestamp.reference", &timestamp_reference, "what the camera's stamp marks",
               {"exposure_start", "exposure_middle", "exposure_end"});
         s.add("timestamp.transfer_latency_us", &transfer_latency_us,
               "estimate_offset: minimum delay from stamp to arrival, us", 0.0, 1e6);
@@ -98,7 +98,7 @@ struct CaptureOptions {
               0, 600000);
         s.add("reconnect.wait_for_camera_at_start", &wait_for_camera_at_start,
               "retry when the camera is missing at start instead of exiting");
-        s.add("auto_exposure.enabled", &auto_exposure,
+        s.add("auto_exposure.enabled", &auto_exposure_enabled,
               "keep the brightest tracked marker's peak in the band");
         s.add("auto_exposure.marker_topic", &marker_topic, "marker topic with intensity statistics");
         s.add("auto_exposure.target_min_dn", &auto_options.target_min_dn, "band low end, DN", 1.0, 255.0);
@@ -109,7 +109,8 @@ struct CaptureOptions {
               "highest exposure it may set, us", 1.0, 1e7);
         s.add("auto_exposure.max_step", &auto_options.max_step, "largest change per step (factor)", 1.01,
               10.0);
-        s.add("auto_exposure.interval_frames", &auto_options.interval, "frames between changes", 1, 1000);
+        s.add("auto_exposure.interval_frames", &auto_options.interval_frames, "frames between changes", 1,
+              1000);
         s.add("debug.processing_delay_ms", &debug_processing_delay_ms,
               "tests only: extra delay per frame to provoke drops", 0, 10000);
     }
@@ -122,7 +123,7 @@ struct CaptureOptions {
                                  " is below the 500 ms that GigE Vision allows (0: the camera's own)");
         }
         if (frame_id.empty()) frame_id = camera.name;
-        if (auto_exposure) {
+        if (auto_exposure_enabled) {
             const std::string e = auto_options.validate();
             if (!e.empty()) return Status::error("auto_exposure: " + e);
         }
@@ -158,8 +159,8 @@ bool wait_for_abandoned_cameras(std::chrono::milliseconds timeout) {
 
 int run(ServiceContext& ctx, CaptureOptions& o) {
     FrameClock::Options clock_options;
-    parse_clock_mode(o.clock_mode, clock_options.mode);
-    parse_stamp_reference(o.stamp_reference, clock_options.reference);
+    parse_clock_mode(o.timestamp_clock, clock_options.mode);
+    parse_stamp_reference(o.timestamp_reference, clock_options.reference);
     clock_options.transfer_latency_ns = static_cast<int64_t>(o.transfer_latency_us * 1000);
     FrameClock clock(clock_options);
     FrameIdTracker ids;
@@ -183,7 +184,7 @@ int run(ServiceContext& ctx, CaptureOptions& o) {
     std::mutex peaks_mutex;
     std::vector<float> latest_peaks;
     bool peaks_fresh = false;
-    std::atomic<bool> auto_enabled{o.auto_exposure};
+    std::atomic<bool> auto_enabled{o.auto_exposure_enabled};
     AutoExposure auto_exposure(o.auto_options);
     std::unique_ptr<Reader<msg::MarkerArray>> marker_reader;
     auto subscribe_markers = [&]() -> Status {
@@ -202,7 +203,7 @@ int run(ServiceContext& ctx, CaptureOptions& o) {
         marker_reader = std::move(*r);
         return Status::ok();
     };
-    if (o.auto_exposure) {
+    if (o.auto_exposure_enabled) {
         if (Status st = subscribe_markers(); !st) return log_error(st.message()), 1;
     }
 

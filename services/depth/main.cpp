@@ -64,7 +64,7 @@ int run(ServiceContext& ctx, const DepthOptions& o) {
             [&](const msg::PlenopticDescription& d, const SampleMeta&) { pipeline.offer_description(d); }))) {
         return 1;
     }
-    if (o.use_calibration &&
+    if (o.calibration_topic &&
         !keep(Reader<msg::PlenopticDescription>::create(
             ctx.participant, "calibration/plenoptic", QosClass::kState,
             [&](const msg::PlenopticDescription& d, const SampleMeta&) { pipeline.offer_calibrated(d); }))) {

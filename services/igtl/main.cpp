@@ -25,7 +25,7 @@ struct IgtlConfig {
     void declare(ConfigSchema& s) {
         s.add("igtl.port", &server.port,
               "TCP port OpenIGTLink receivers connect to (the protocol's default: 18944)", 1, 65535);
-        s.add("igtl.bind", &server.bind_address,
+        s.add("igtl.bind", &server.bind,
               "IPv4 address to listen on: 127.0.0.1 (this host only, the default), 0.0.0.0 (every "
               "interface: receivers on other hosts), or one interface's address");
         s.add("igtl.send_timeout_ms", &server.send_timeout_ms,
@@ -56,8 +56,8 @@ int run(ServiceContext& ctx) {
         ctx.status.report_error(s.message(), msg::SERVICE_ERROR);
         return 1;
     }
-    log_info("serving OpenIGTLink on " + c.server.bind_address + ":" + std::to_string(c.server.port) +
-             " (frame " + c.bridge.frame + ")");
+    log_info("serving OpenIGTLink on " + c.server.bind + ":" + std::to_string(c.server.port) + " (frame " +
+             c.bridge.frame + ")");
     const auto send = [&](std::vector<Encoded>&& encoded, int64_t stamp_ns) {
         if (encoded.empty()) return;
         std::vector<std::string> bytes;

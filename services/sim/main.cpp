@@ -192,7 +192,7 @@ int run(ServiceContext& ctx, const SimOptions& o) {
     std::vector<uint8_t> plen_full(static_cast<size_t>(rig.plenoptic.sensor_width_px) *
                                    rig.plenoptic.sensor_height_px);
     const std::string info =
-        "scenario seed " + std::to_string(s.seed) + ", " + s.motion_path + ", " + s.occlusion;
+        "scenario seed " + std::to_string(s.seed) + ", " + s.motion_path + ", " + s.occlusion_kind;
     if (has("nir")) {
         gige_nir = std::make_unique<NirRenderer>(s, rig);
         const GigeCameraOptions go =
@@ -332,7 +332,7 @@ int run(ServiceContext& ctx, const SimOptions& o) {
 
     ctx.status.set_state(msg::SERVICE_RUNNING);
     log_info("bench running: " + s.scene_kind + ", " + s.motion_path + " at " + std::to_string(s.speed_mm_s) +
-             " mm/s, occlusion " + s.occlusion + ", speed factor " + std::to_string(s.speed_factor));
+             " mm/s, occlusion " + s.occlusion_kind + ", speed factor " + std::to_string(s.speed_factor));
 
     // Reference streams (and direct NIR frames) on the simulation clock.
     std::mt19937_64 rng(static_cast<uint64_t>(s.seed) * 977 + 5);

@@ -79,7 +79,7 @@ int run(ServiceContext& ctx, TrackOptions& o) {
         readers.push_back(std::move(*result));
         return true;
     };
-    if (o.use_calibration_topics) {
+    if (o.calibration_topics) {
         if (!keep(Reader<msg::CameraCalibration>::create(
                 ctx.participant, "calibration/camera", QosClass::kState,
                 [&](const msg::CameraCalibration& c, const SampleMeta&) {

@@ -65,7 +65,7 @@ TEST(FrameIdTracker, CountsGapsButNotRestartsOrUnknownIds) {
 
 TEST(AutoExposure, RaisesDimAndLowersBrightMarkersWithinLimits) {
     AutoExposure::Options o;
-    o.interval = 1;
+    o.interval_frames = 1;
     ASSERT_EQ(o.validate(), "");
     AutoExposure ae(o);
     // Dim (under tissue): exposure grows, at most max_step per change.
@@ -93,7 +93,7 @@ TEST(AutoExposure, RaisesDimAndLowersBrightMarkersWithinLimits) {
 
 TEST(AutoExposure, WaitsIntervalFramesBetweenChanges) {
     AutoExposure::Options o;
-    o.interval = 3;
+    o.interval_frames = 3;
     AutoExposure ae(o);
     EXPECT_FALSE(ae.update({100.0f}, 50000.0));
     EXPECT_FALSE(ae.update({100.0f}, 50000.0));

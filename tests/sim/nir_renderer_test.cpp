@@ -103,8 +103,8 @@ TEST(NirRenderer, MarkersAreBrightAndBackgroundDarkAtThePapersSettings) {
 
 TEST(NirRenderer, OcclusionReducesIntensityAndWidensBlur) {
     ScenarioOptions clear = noise_free(), blood = noise_free(), tissue = noise_free();
-    blood.occlusion = "blood";
-    tissue.occlusion = "tissue";
+    blood.occlusion_kind = "blood";
+    tissue.occlusion_kind = "tissue";
     const Frame c = render(clear, 1.0), cb = render(clear, 1.0, 50000, 40, false);
     const Frame b = render(blood, 1.0), bb = render(blood, 1.0, 50000, 40, false);
     const Frame t = render(tissue, 1.0), tb = render(tissue, 1.0, 50000, 40, false);
@@ -147,7 +147,7 @@ TEST(NirRenderer, ShotNoiseGrowsWithSignalAndRunsAreDeterministic) {
 
 TEST(NirRenderer, PassingShaftHidesMarkers) {
     ScenarioOptions s = noise_free();
-    s.occlusion = "tool_pass";
+    s.occlusion_kind = "tool_pass";
     s.motion_path = "static";
     s.tool_pass_start_s = 0.0;
     s.tool_pass_speed_mm_s = 20.0;
@@ -177,7 +177,7 @@ TEST(NirRenderer, PassingShaftHidesMarkers) {
 // from -x, at 180 from +x, at 90 from -y; the markers on that side go first.
 TEST(NirRenderer, ShaftAngleSetsTheCrossingDirection) {
     ScenarioOptions s = noise_free();
-    s.occlusion = "tool_pass";
+    s.occlusion_kind = "tool_pass";
     s.motion_path = "static";
     s.tool_pass_start_s = 0.0;
     s.tool_pass_speed_mm_s = 20.0;
@@ -208,7 +208,7 @@ TEST(NirRenderer, ShaftAngleSetsTheCrossingDirection) {
 TEST(NirRenderer, BloodSplashHidesTheMarkersUnderIt) {
     ScenarioOptions s = noise_free();
     s.motion_path = "static";
-    s.occlusion = "splash";
+    s.occlusion_kind = "splash";
     s.occlusion_start_s = 1.0;
     s.occlusion_duration_s = 1.0;
     const auto layout = marker_layout(s);
@@ -245,7 +245,7 @@ TEST(NirRenderer, BloodSplashHidesTheMarkersUnderIt) {
 TEST(NirRenderer, TissueFoldCoversOneSideThenGoesBack) {
     ScenarioOptions s = noise_free();
     s.motion_path = "static";
-    s.occlusion = "fold";
+    s.occlusion_kind = "fold";
     s.occlusion_start_s = 0.0;
     s.occlusion_duration_s = 1.0;
     s.fold_angle_deg = 0.0;  // the edge comes along the fixture's +x

@@ -86,7 +86,7 @@ TEST(ReferenceMessages, TheTrackerIsCoveredByBloodAndAShaftOverTheMarkers) {
     EXPECT_EQ(p.header().stamp_ns(), 42);
     EXPECT_DOUBLE_EQ(p.rms_mm(), 0.35);
     EXPECT_NE(rng(), before());  // the noise was drawn
-    s.occlusion = "blood";
+    s.occlusion_kind = "blood";
     std::mt19937_64 a(5), b(5);
     p = tracker_pose_message(scene, s, 1.0, 43, 0.35, a);
     EXPECT_FALSE(p.visible());

@@ -335,7 +335,7 @@ TEST(Pipeline, DepthRequestsStretchAlongTheRayWhenDepthIsStale) {
     // the marker's depth is found again wherever along the ray it now is.
     Counters c;
     PipelineOptions options;
-    options.request_radius_px = 4;                // regions every 4 px along the segment ...
+    options.requests_radius_px = 4;               // regions every 4 px along the segment ...
     options.depth_sample = DepthSample::kCentre;  // ... (a ring sample would need wider ones)
     TrackingPipeline p(options, {}, c.fn());
     ASSERT_TRUE(p.set_camera_calibration(calibration(320, 240)));
@@ -396,10 +396,10 @@ TEST(Pipeline, DepthRequestsStretchAlongTheRayWhenDepthIsStale) {
 // follow the tool's depth through its other markers and its layout; without
 // that (tools.depth false) they keep their old z while the tool moves.
 TEST(Pipeline, MissedMarkersOfAToolFollowTheToolsDepth) {
-    const auto run = [](bool tool_depth, Counters& c) {
+    const auto run = [](bool tools_depth, Counters& c) {
         PipelineOptions options;
-        options.tool_depth = tool_depth;
-        options.tool_pnp = false;  // the frames do not shrink as the tool moves away: no pose z here
+        options.tools_depth = tools_depth;
+        options.tools_pose_z = false;  // the frames do not shrink as the tool moves away: no pose z here
         tool::ToolDefinition tool;
         tool.name = "square";
         tool.auto_match = true;
@@ -432,8 +432,8 @@ TEST(Pipeline, MissedMarkersOfAToolFollowTheToolsDepth) {
                         half.depth_mm()[static_cast<size_t>(row) * 320 + col] = NAN;
                 }
                 EXPECT_TRUE(p.process_depth(half, d = {}));
-                EXPECT_EQ(d.fused, tool_depth ? 4 : 2);
-                EXPECT_EQ(d.from_tool, tool_depth ? 2 : 0);
+                EXPECT_EQ(d.fused, tools_depth ? 4 : 2);
+                EXPECT_EQ(d.from_tool, tools_depth ? 2 : 0);
             }
         }
         std::map<int, double> right_z;
@@ -474,7 +474,7 @@ TestImage square_image(const tool::ToolDefinition& tool, double z) {
 
 PipelineOptions square_options() {
     PipelineOptions options;
-    options.tool_pnp_offset_tau_s = 2.0;  // the depth offset settles within the run
+    options.tools_pose_offset_tau_s = 2.0;  // the depth offset settles within the run
     return options;
 }
 
@@ -495,8 +495,8 @@ void calibrate_for_square(TrackingPipeline& p) {
 TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
     const auto run = [](bool pose_z, Counters& c, PoseAnchor anchor = PoseAnchor::kDepth) {
         PipelineOptions options = square_options();
-        options.tool_pnp = pose_z;
-        options.tool_pnp_anchor = anchor;
+        options.tools_pose_z = pose_z;
+        options.tools_pose_anchor = anchor;
         const double level =
             anchor == PoseAnchor::kDepth ? 0.4 : 0.0;  // what z is compared with, above the true z
         const tool::ToolDefinition tool = square_tool();
@@ -554,7 +554,7 @@ TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
 TEST(Pipeline, ToolPoseZIsSmoothedWhereTheMotionIsSmooth) {
     const auto run = [](bool smooth, double& mean_error) {
         PipelineOptions options = square_options();
-        options.tool_pnp_smooth = smooth;
+        options.tools_pose_smooth = smooth;
         const tool::ToolDefinition tool = square_tool();
         Counters c;
         TrackingPipeline p(options, {tool}, c.fn());

@@ -12,13 +12,13 @@ std::string AutoExposure::Options::validate() const {
     if (!(min_exposure_us > 0 && min_exposure_us < max_exposure_us))
         return "exposure limits must satisfy 0 < min < max";
     if (!(max_step > 1.0)) return "max_step must exceed 1";
-    if (interval < 1) return "interval must be >= 1";
+    if (interval_frames < 1) return "interval_frames must be >= 1";
     return "";
 }
 
 std::optional<double> AutoExposure::update(const std::vector<float>& peaks, double exposure_us) {
     if (peaks.empty()) return std::nullopt;  // nothing tracked: leave the camera alone
-    if (++since_change_ < options_.interval) return std::nullopt;
+    if (++since_change_ < options_.interval_frames) return std::nullopt;
     const double peak = *std::max_element(peaks.begin(), peaks.end());
     if (peak >= options_.target_min_dn && peak <= options_.target_max_dn && peak < 254.5) return std::nullopt;
     const double middle = 0.5 * (options_.target_min_dn + options_.target_max_dn);

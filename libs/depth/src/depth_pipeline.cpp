@@ -67,7 +67,7 @@ void DepthPipeline::set_description(const msg::PlenopticDescription& d, const st
     }
     auto cam = std::make_shared<Camera>();
     cam->description = d;
-    cam->grid = std::make_unique<MicroLensGrid>(*g, o_.max_ring, o_.match.smooth_pitches);
+    cam->grid = std::make_unique<MicroLensGrid>(*g, o_.max_ring_pitches, o_.match.smooth_pitches);
     for (const Lens& l : cam->grid->lenses()) {
         // Micro-image centre rays pass through the main-lens centre: their virtual pixel is
         // depth-independent.
@@ -118,13 +118,14 @@ Status DepthPipeline::load_description_file() {
                  std::to_string(o_.match.v_max) + " from the lens types of " + o_.description_file +
                  " (match.range_from_description)");
     }
-    if (o_.raytrix_width > 0) {
+    if (o_.raytrix_sensor_width_px > 0) {
         // Pinned size: placed now; frames of another size (a region of interest) are rejected.
-        auto d = description_file_->for_frame(static_cast<uint32_t>(o_.raytrix_width),
-                                              static_cast<uint32_t>(o_.raytrix_height));
+        auto d = description_file_->for_frame(static_cast<uint32_t>(o_.raytrix_sensor_width_px),
+                                              static_cast<uint32_t>(o_.raytrix_sensor_height_px));
         if (!d) return d.status();
         set_description(*d, o_.description_file + " (" + description_file_->format() + ", placed on " +
-                                std::to_string(o_.raytrix_width) + "x" + std::to_string(o_.raytrix_height) +
+                                std::to_string(o_.raytrix_sensor_width_px) + "x" +
+                                std::to_string(o_.raytrix_sensor_height_px) +
                                 " frames: depth.raytrix.sensor_*_px)");
     } else {
         log_info(

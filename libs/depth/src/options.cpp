@@ -8,12 +8,12 @@ void DepthOptions::declare(ConfigSchema& s) {
           "camera description: nirtrack YAML (keys = IDL PlenopticDescription fields) or a Raytrix "
           "RayCalibData XML; "
           "empty: the plenoptic/description topic");
-    s.add("depth.raytrix.sensor_width_px", &raytrix_width,
+    s.add("depth.raytrix.sensor_width_px", &raytrix_sensor_width_px,
           "Raytrix XML only: the frame size the calibration is for "
           "(its offsets are from the image centre); 0: the first raw frame's size",
           0, 100000);
-    s.add("depth.raytrix.sensor_height_px", &raytrix_height, "Raytrix XML only: see sensor_width_px", 0,
-          100000);
+    s.add("depth.raytrix.sensor_height_px", &raytrix_sensor_height_px,
+          "Raytrix XML only: see sensor_width_px", 0, 100000);
     s.add("depth.raytrix.pixel_size_mm", &raytrix.pixel_size_mm,
           "Raytrix XML only: sensor pixel size; with the three below a thin-lens metric model (0: virtual "
           "depth only)",
@@ -28,7 +28,7 @@ void DepthOptions::declare(ConfigSchema& s) {
           "a description file with lens-type virtual-depth ranges (Raytrix XML) sets the search range to "
           "their union, "
           "replacing match.v_min/v_max");
-    s.add("depth.calibration_topic", &use_calibration,
+    s.add("depth.calibration_topic", &calibration_topic,
           "use the calibrated description from calibration/plenoptic (fitted metric model) when it is for "
           "this camera");
     s.add("depth.mode", &mode, "dense: every lens; targeted: only lenses near tracking/depth_requests",
@@ -45,7 +45,7 @@ void DepthOptions::declare(ConfigSchema& s) {
           "total focus of every N-th raw frame (it costs about as much as the depth)", 1, 1000);
     s.add("depth.total_focus_scale", &total_focus_scale,
           "total-focus image size relative to the virtual image", 0.05, 1.0);
-    s.add("depth.max_ring_pitches", &max_ring,
+    s.add("depth.max_ring_pitches", &max_ring_pitches,
           "neighbours up to this many lens pitches away (multi-baseline)", 1.0, 4.0);
     s.add("depth.request_margin_px", &request_margin_px,
           "targeted: extra radius around each request, virtual px", 0.0, 1000.0);
@@ -137,7 +137,7 @@ Status DepthOptions::validate() const {
     if (noise_override.dn_per_e() > 0 && !(noise_override.reference_gain() > 0)) {
         return Status::error("depth.noise.dn_per_e needs depth.noise.reference_gain > 0");
     }
-    if ((raytrix_width > 0) != (raytrix_height > 0)) {
+    if ((raytrix_sensor_width_px > 0) != (raytrix_sensor_height_px > 0)) {
         return Status::error("depth.raytrix.sensor_width_px and sensor_height_px: give both, or neither");
     }
     return Status::ok();

@@ -48,7 +48,7 @@ Status Server::start(const ServerOptions& options) {
     // Plain POSIX sockets (OpenIGTLink's ServerSocket does not set SO_REUSEADDR,
     // so a restarted bridge could not listen again while old connections sit in
     // TIME_WAIT); the messages themselves are OpenIGTLink's.
-    Result<int> fd = listen_tcp(options.bind_address, options.port, "igtl", 8);
+    Result<int> fd = listen_tcp(options.bind, options.port, "igtl", 8);
     if (!fd) return fd.status();
     impl_->listen_fd = *fd;
     impl_->options = options;

@@ -60,8 +60,8 @@ msg::OpticalTrackerPose tracker_pose_message(const SceneState& scene, const Scen
     pose.header().stamp_ns(stamp);
     pose.header().frame_id("optical_tracker");
     // Blood and tissue cover the tracker's markers too; a passing shaft hides them.
-    const bool covered =
-        s.occlusion == "blood" || s.occlusion == "tissue" || (scene.shaft_present && min_visibility < 0.5);
+    const bool covered = s.occlusion_kind == "blood" || s.occlusion_kind == "tissue" ||
+                         (scene.shaft_present && min_visibility < 0.5);
     pose.visible(!covered);
     if (!covered) {
         pose.tracker_T_tool(to_msg(noisy_pose(tracker_T_world * scene.world_T_tool, rms_mm, rng),

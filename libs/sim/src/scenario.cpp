@@ -21,7 +21,7 @@ void ScenarioOptions::declare(ConfigSchema& s) {
           "breathing / cardiac peak-to-peak amplitude, mm", 0.0, 30.0);
     s.add("motion.breathing_period_s", &breathing_period_s, "breathing period, s", 1.0, 20.0);
     s.add("motion.cardiac_period_s", &cardiac_period_s, "cardiac period, s", 0.3, 3.0);
-    s.add("occlusion.kind", &occlusion,
+    s.add("occlusion.kind", &occlusion_kind,
           "what covers the markers: a blood film or a tissue layer over the whole view, an instrument shaft "
           "that "
           "crosses it (tool_pass), a blood splash on the surface (splash) or a fold of tissue over it "

@@ -251,13 +251,13 @@ SceneState scene_at(const ScenarioOptions& s, const Rig& rig, double t) {
         mk.brightness = brightness;
         st.markers.push_back(mk);
     }
-    if (s.occlusion == "blood") {
+    if (s.occlusion_kind == "blood") {
         st.layer_transmission = s.blood_transmission;
         st.layer_blur_mm = s.blood_blur_mm;
-    } else if (s.occlusion == "tissue") {
+    } else if (s.occlusion_kind == "tissue") {
         st.layer_transmission = s.tissue_transmission;
         st.layer_blur_mm = s.tissue_blur_mm;
-    } else if (s.occlusion == "tool_pass") {
+    } else if (s.occlusion_kind == "tool_pass") {
         // A shaft above the markers (along world y at angle 0), crossing at right angles to itself
         // (along +x at angle 0), from 60 mm before the fixture's centre.
         st.shaft_present = true;
@@ -269,11 +269,11 @@ SceneState scene_at(const ScenarioOptions& s, const Rig& rig, double t) {
         st.shaft_point_world =
             kWorkCenter + m.offset_mm + x * across + Eigen::Vector3d(0, 0, s.tool_pass_height_mm);
         if (t < s.tool_pass_start_s) st.shaft_present = false;
-    } else if (s.occlusion == "splash" || s.occlusion == "fold") {
+    } else if (s.occlusion_kind == "splash" || s.occlusion_kind == "fold") {
         const double since = t - s.occlusion_start_s;
         const Eigen::Matrix3d R = st.world_T_tool.linear();
         st.cover_normal_world = R * Eigen::Vector3d::UnitZ();
-        if (s.occlusion == "splash" && since >= 0) {
+        if (s.occlusion_kind == "splash" && since >= 0) {
             // Lands at once; washed off (irrigation) over 0.5 s after its duration: thinner, then gone.
             const double wash = std::clamp((since - s.occlusion_duration_s) / 0.5, 0.0, 1.0);
             if (wash < 1.0) {
@@ -286,7 +286,7 @@ SceneState scene_at(const ScenarioOptions& s, const Rig& rig, double t) {
                 st.cover_background_factor =
                     0.5 + 0.5 * std::exp(-2.0 * d);  // blood reflects less than tissue
             }
-        } else if (s.occlusion == "fold" && since >= 0) {
+        } else if (s.occlusion_kind == "fold" && since >= 0) {
             // The flap's edge comes from 40 mm before the centre to fold_reach_mm past it, stays, goes back.
             const double from = -40.0, to = s.fold_reach_mm, travel = std::max(0.0, to - from);
             const double come = travel / s.fold_speed_mm_s;

@@ -335,8 +335,9 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
         it = alive ? std::next(it) : markers_.erase(it);
     }
     const bool ready = three_d_ready_locked();
-    if (ready && options_.mode == TrackMode::kFused && options_.tool_reidentify) reidentify_tools(obs, stamp);
-    if (options_.free_reidentify) reidentify_free(obs);
+    if (ready && options_.mode == TrackMode::kFused && options_.tools_reidentify)
+        reidentify_tools(obs, stamp);
+    if (options_.reidentify_free) reidentify_free(obs);
     const bool depth = ready && last_depth_stamp_ns_ != 0;
     const int64_t now = options_.publish_clock ? options_.publish_clock() : realtime_ns();
     const int64_t publish_stamp = options_.predict_to_publish ? std::max(now, stamp) : stamp;
@@ -378,7 +379,7 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
                             s.last_cov);
         if (o.reacquired) s.filter->reset_velocity();
     }
-    if (ready && options_.mode == TrackMode::kFused && options_.tool_pnp) fuse_tool_poses(stamp);
+    if (ready && options_.mode == TrackMode::kFused && options_.tools_pose_z) fuse_tool_poses(stamp);
     for (const MarkerObservation& o : obs) {
         MarkerState3D& s = markers_[o.id];
         msg::Marker m;
@@ -670,7 +671,7 @@ double TrackingPipeline::search_half_length_mm(double z_mm, double z_sigma_mm) c
 void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& positions,
                                      const std::map<uint32_t, double>& z_sigma, const msg::Header& header,
                                      FrameOutputs& out) {
-    if (!options_.depth_requests || !description_ || !plenoptic_reg_ || !camera_ || resolution_mismatch_)
+    if (!options_.requests_enabled || !description_ || !plenoptic_reg_ || !camera_ || resolution_mismatch_)
         return;
     out.publish_requests = true;
     out.requests.header().stamp_ns(header.stamp_ns());
@@ -706,15 +707,15 @@ void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& 
             b = a;
         }
         // A region holds the marker's depth sample (the ring around it) ...
-        double radius = options_.request_radius_px;
+        double radius = options_.requests_radius_px;
         const double z_plenoptic = (plenoptic_T_nir * p).z();
         if (z_plenoptic > 1.0) radius = std::max(radius, region_half_mm() * d.virtual_fx_px() / z_plenoptic);
-        if (!have_3d) radius += 2 * options_.request_radius_px;  // ... wider: the distance is a guess
+        if (!have_3d) radius += 2 * options_.requests_radius_px;  // ... wider: the distance is a guess
         const double length = (b - a).norm();
         // At most 256 regions in all: every marker keeps at least one.
         const int budget = std::max(1, 256 / std::max<int>(1, static_cast<int>(markers_.size())));
         const int n = std::min(
-            {options_.request_max_regions, budget, 1 + static_cast<int>(std::ceil(length / radius))});
+            {options_.requests_max_regions, budget, 1 + static_cast<int>(std::ceil(length / radius))});
         if (n > 1 && length / (n - 1) > radius) radius = length / (n - 1);  // capped count: wider regions
         for (int k = 0; k < n && out.requests.regions().size() < 256; ++k) {
             const Eigen::Vector2d c = n == 1 ? a : a + (b - a) * (static_cast<double>(k) / (n - 1));
@@ -737,7 +738,7 @@ void TrackingPipeline::fill_requests(const std::map<uint32_t, Eigen::Vector3d>& 
 void TrackingPipeline::fuse_tool_depth(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured,
                                        const std::map<uint32_t, Eigen::Vector3d>& missed_rays,
                                        DepthOutputs& out) {
-    const int64_t max_prior_age = static_cast<int64_t>(options_.tool_depth_prior_s * 1e9);
+    const int64_t max_prior_age = static_cast<int64_t>(options_.tools_depth_prior_s * 1e9);
     for (const tool::ToolDefinition& tool : tools_.tools()) {
         if (tool.marker_ids.empty()) continue;  // auto match not made yet
         ToolState& state = tool_states_[tool.name];
@@ -746,14 +747,14 @@ void TrackingPipeline::fuse_tool_depth(int64_t stamp, const std::map<uint32_t, E
             rotation = state.prior_rotation;
         }
         const ToolDepthResult r =
-            depth_from_tool(tool, measured, missed_rays, rotation, options_.tool_depth_max_ray_distance_mm);
+            depth_from_tool(tool, measured, missed_rays, rotation, options_.tools_depth_max_ray_distance_mm);
         if (r.rotation && stamp >= state.prior_stamp_ns) {
             state.prior_rotation = *r.rotation;
             state.prior_stamp_ns = stamp;
         }
         const double sigma =
             std::sqrt(options_.fusion.depth_sigma_mm * options_.fusion.depth_sigma_mm + r.rms_mm * r.rms_mm +
-                      options_.tool_depth_sigma_mm * options_.tool_depth_sigma_mm);
+                      options_.tools_depth_sigma_mm * options_.tools_depth_sigma_mm);
         for (const auto& [id, z] : r.z_mm) {
             const auto it = markers_.find(id);
             if (it == markers_.end() || !it->second.filter->add_depth(stamp, z, sigma)) continue;
@@ -787,21 +788,22 @@ std::optional<ToolPnP> TrackingPipeline::tool_pose_at(const tool::ToolDefinition
     }
     const double sigma = 0.02 / pinhole_.fx_px;  // a typical marker centre's noise, px (docs/tracking.md)
     const std::map<uint32_t, double> each = centre_sigmas(tool);
-    const bool full = static_cast<int>(normalized.size()) >= options_.tool_pnp_min_markers;
+    const bool full = static_cast<int>(normalized.size()) >= options_.tools_pose_min_markers;
     const double held_s = static_cast<double>(stamp - track.full_pose_stamp_ns) * 1e-9;
     ToolPnP pnp;
     if (full) {
-        pnp = pnp_tool(tool, normalized, initial, sigma, options_.tool_pnp_min_markers, &each);
+        pnp = pnp_tool(tool, normalized, initial, sigma, options_.tools_pose_min_markers, &each);
     } else if (normalized.size() >= 2 && track.full_pose_stamp_ns != 0 && held_s >= 0 &&
-               held_s <= options_.tool_pnp_hold_rotation_s) {
+               held_s <= options_.tools_pose_hold_rotation_s) {
         // Partly hidden (an instrument over some of its markers): the last full pose's rotation.
-        const double rotation_sigma = options_.tool_pnp_hold_rate_deg_s * (std::acos(-1.0) / 180.0) * held_s;
+        const double rotation_sigma =
+            options_.tools_pose_hold_rate_deg_s * (std::acos(-1.0) / 180.0) * held_s;
         pnp = pnp_tool_translation(tool, normalized, initial, sigma, rotation_sigma, &each);
         if (pnp.valid) count("tools.pose_rotation_held");
     } else {
         return std::nullopt;
     }
-    if (!pnp.valid || pnp.rms * pinhole_.fx_px > options_.tool_pnp_max_rms_px) {
+    if (!pnp.valid || pnp.rms * pinhole_.fx_px > options_.tools_pose_max_rms_px) {
         count("tools.pose_rejected");
         return std::nullopt;
     }
@@ -854,7 +856,7 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
         if (!pnp) continue;
         // Anchored to depth: nothing fused before the offset's first sample (the IMMs still run).
         const bool anchored =
-            options_.tool_pnp_anchor == PoseAnchor::kCalibration || track.offset_stamp_ns != 0;
+            options_.tools_pose_anchor == PoseAnchor::kCalibration || track.offset_stamp_ns != 0;
         uint64_t fused = 0, hidden = 0;
         // The tool's hidden markers are where its pose puts them (their centre as well as their z),
         // with the largest z sigma of the seen ones, and that again across the image.
@@ -880,14 +882,14 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
                                          pinhole_.fy_px * X.y() / X.z() + pinhole_.cy_px);
             }
             double z = raw;
-            if (options_.tool_pnp_smooth) {
+            if (options_.tools_pose_smooth) {
                 auto it = track.pose_z.find(id);
                 if (it == track.pose_z.end()) {
                     ImmParams ip;
-                    ip.low_accel_mm_s2 = options_.tool_pnp_smooth_accel_mm_s2;
+                    ip.low_accel_mm_s2 = options_.tools_pose_smooth_accel_mm_s2;
                     ip.high_accel_mm_s2 =
-                        std::max(options_.tool_pnp_smooth_accel_mm_s2, options_.fusion.accel_mm_s2);
-                    ip.switch_per_frame = options_.tool_pnp_smooth_switch;
+                        std::max(options_.tools_pose_smooth_accel_mm_s2, options_.fusion.accel_mm_s2);
+                    ip.switch_per_frame = options_.tools_pose_smooth_switch;
                     it = track.pose_z.emplace(id, Imm1D(ip)).first;
                 }
                 const ImmEstimate smoothed = it->second.update(stamp, raw, std::max(1e-3, pose_sigma));
@@ -897,7 +899,7 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
                 m.pose_z_stamp_ns = stamp;
             }
             if (!anchored) continue;
-            const double sigma = std::max(options_.tool_pnp_sigma_mm, pose_sigma);
+            const double sigma = std::max(options_.tools_pose_sigma_mm, pose_sigma);
             MarkerFilter3D& filter = *markers_.at(id).filter;
             if (placed) {
                 const double px = std::max(0.5, pinhole_.fx_px * sigma / raw);
@@ -918,7 +920,7 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
 // markers and their z in the tool's pose at that frame's stamp, averaged.
 void TrackingPipeline::update_tool_offsets(int64_t stamp,
                                            const std::map<uint32_t, Eigen::Vector3d>& measured) {
-    if (options_.tool_pnp_anchor == PoseAnchor::kCalibration) return;  // the offset stays 0
+    if (options_.tools_pose_anchor == PoseAnchor::kCalibration) return;  // the offset stays 0
     for (const tool::ToolDefinition& tool : tools_.tools()) {
         if (tool.marker_ids.empty()) continue;
         const std::optional<ToolPnP> pnp = tool_pose_at(tool, tool_centres(tool, stamp), stamp);
@@ -939,8 +941,9 @@ void TrackingPipeline::update_tool_offsets(int64_t stamp,
         const double dt = track.offset_stamp_ns == 0
                               ? 0.0
                               : std::abs(static_cast<double>(stamp - track.offset_stamp_ns)) * 1e-9;
-        const double fading =
-            options_.tool_pnp_offset_tau_s > 0 ? 1.0 - std::exp(-dt / options_.tool_pnp_offset_tau_s) : 1.0;
+        const double fading = options_.tools_pose_offset_tau_s > 0
+                                  ? 1.0 - std::exp(-dt / options_.tools_pose_offset_tau_s)
+                                  : 1.0;
         const double a = std::max(1.0 / static_cast<double>(++track.offset_samples), fading);
         track.offset_mm += a * (sample - track.offset_mm);
         track.offset_stamp_ns = std::max(track.offset_stamp_ns, stamp);
@@ -1143,8 +1146,8 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
         }
     }
     // Every frame, not only when one is missed: the fit with >= 3 markers is the next frame's rotation prior.
-    if (fused_mode && options_.tool_depth) fuse_tool_depth(stamp, measured, missed_rays, out);
-    if (fused_mode && options_.tool_pnp) update_tool_offsets(stamp, measured);
+    if (fused_mode && options_.tools_depth) fuse_tool_depth(stamp, measured, missed_rays, out);
+    if (fused_mode && options_.tools_pose_z) update_tool_offsets(stamp, measured);
     count("depth.marker_fused", static_cast<uint64_t>(out.fused));
     count("depth.marker_missed", static_cast<uint64_t>(out.missed));
     out.update_ns =

@@ -33,7 +33,7 @@ void TrackOptions::declare(ConfigSchema& s) {
     s.add("track.tool_file", &tool_file, "fixture definitions (YAML, see docs/tracking.md); empty: no tools");
     s.add("calibration.files", &calibration_files,
           "calibration files read at start (OpenCV YAML: camera intrinsics, registrations)");
-    s.add("calibration.topics", &use_calibration_topics,
+    s.add("calibration.topics", &calibration_topics,
           "also take calibration from the durable calibration/* topics");
     s.add("calibration.camera", &p.camera, "calibration/camera key of the NIR camera");
     s.add("calibration.plenoptic_registration", &p.plenoptic_registration,
@@ -186,74 +186,74 @@ void TrackOptions::declare(ConfigSchema& s) {
           1, 10000);
     s.add("depth.stale_ms", &p.depth_stale_ms, "depth older than this is flagged stale in status", 10.0,
           600000.0);
-    s.add("tools.depth", &p.tool_depth,
+    s.add("tools.depth", &p.tools_depth,
           "fused mode: a tool's marker that a depth frame missed (outside the "
           "plenoptic view, unmatched surface) gets its depth from the tool's other "
           "markers and its layout");
-    s.add("tools.depth_sigma_mm", &p.tool_depth_sigma_mm,
+    s.add("tools.depth_sigma_mm", &p.tools_depth_sigma_mm,
           "... that depth's noise, added to fusion.depth_sigma_mm "
           "and the fit RMS, mm",
           0.0, 100.0);
-    s.add("tools.depth_max_ray_distance_mm", &p.tool_depth_max_ray_distance_mm,
+    s.add("tools.depth_max_ray_distance_mm", &p.tools_depth_max_ray_distance_mm,
           "... none when the placed marker is farther than this from its ray, mm", 0.01, 100.0);
-    s.add("tools.depth_prior_s", &p.tool_depth_prior_s,
+    s.add("tools.depth_prior_s", &p.tools_depth_prior_s,
           "... with only 2 measured markers: the rotation of a fit "
           "with >= 3 at most this old, s",
           0.0, 3600.0);
-    s.add("tools.reidentify", &p.tool_reidentify,
+    s.add("tools.reidentify", &p.tools_reidentify,
           "fused mode: a tool's marker that reappears after being hidden gets its identity from the tool's "
           "layout in its last pose, and a blob the tracker gave the wrong marker is relabelled "
           "(docs/tracking.md)");
-    s.add("track.reidentify_free", &p.free_reidentify,
+    s.add("track.reidentify_free", &p.reidentify_free,
           "a marker on no tool that comes back where another hidden marker could have been is "
           "MARKER_CANDIDATE "
           "until the markers' own arrangement in the last frame, or the other seen elsewhere, says who "
           "it is; a "
           "blob the tracker gave the wrong marker is relabelled (docs/tracking.md)");
-    s.add("tools.pose_z", &p.tool_pnp,
+    s.add("tools.pose_z", &p.tools_pose_z,
           "fused mode: every NIR frame, a tool's pose from its markers' centres "
           "(its layout's size in the image) gives each marker a z, anchored to the "
           "plenoptic depth by an averaged offset");
-    s.add("tools.pose_min_markers", &p.tool_pnp_min_markers, "... fewest markers seen for a pose", 3, 64);
-    s.add("tools.pose_sigma_mm", &p.tool_pnp_sigma_mm, "... a pose's z is fused with at least this noise, mm",
-          0.001, 100.0);
-    s.add("tools.pose_max_rms_px", &p.tool_pnp_max_rms_px,
+    s.add("tools.pose_min_markers", &p.tools_pose_min_markers, "... fewest markers seen for a pose", 3, 64);
+    s.add("tools.pose_sigma_mm", &p.tools_pose_sigma_mm,
+          "... a pose's z is fused with at least this noise, mm", 0.001, 100.0);
+    s.add("tools.pose_max_rms_px", &p.tools_pose_max_rms_px,
           "... reprojection RMS above this: the pose is not used, "
           "px",
           0.01, 100.0);
-    s.add("tools.pose_hold_rotation_s", &p.tool_pnp_hold_rotation_s,
+    s.add("tools.pose_hold_rotation_s", &p.tools_pose_hold_rotation_s,
           "... fewer markers seen than pose_min_markers but 2 or more (an instrument over the others): the "
           "pose's translation alone, its rotation held from the last full pose if at most this old, s (0: "
           "off)",
           0.0, 60.0);
-    s.add("tools.pose_hold_rate_deg_s", &p.tool_pnp_hold_rate_deg_s,
+    s.add("tools.pose_hold_rate_deg_s", &p.tools_pose_hold_rate_deg_s,
           "... how fast the tool may turn meanwhile: each z's sigma grows by its lever arm x this x the "
           "hold's "
           "age, degrees/s",
           0.0, 1000.0);
-    s.add("tools.pose_anchor", &p.tool_pnp_anchor,
+    s.add("tools.pose_anchor", &p.tools_pose_anchor,
           "... depth: the pose z tied to the plenoptic depth by an "
           "averaged offset; calibration: the pose z as the NIR "
           "calibration and the layout give it (no offset)",
           {{"depth", PoseAnchor::kDepth}, {"calibration", PoseAnchor::kCalibration}});
-    s.add("tools.pose_offset_tau_s", &p.tool_pnp_offset_tau_s,
+    s.add("tools.pose_offset_tau_s", &p.tools_pose_offset_tau_s,
           "... time constant of the depth - pose z offset (the "
           "mean of all until then), s (0: the last depth "
           "frame's)",
           0.0, 3600.0);
-    s.add("tools.pose_smooth", &p.tool_pnp_smooth,
+    s.add("tools.pose_smooth", &p.tools_pose_smooth,
           "... each marker's pose z through a two-model IMM before it "
           "is fused (smooth model and fusion.accel_mm_s2)");
-    s.add("tools.pose_smooth_accel_mm_s2", &p.tool_pnp_smooth_accel_mm_s2,
+    s.add("tools.pose_smooth_accel_mm_s2", &p.tools_pose_smooth_accel_mm_s2,
           "... the smooth model's acceleration "
           "noise, mm/s^2",
           0.001, 1e6);
-    s.add("tools.pose_smooth_switch", &p.tool_pnp_smooth_switch,
+    s.add("tools.pose_smooth_switch", &p.tools_pose_smooth_switch,
           "... probability of switching model per frame", 0.0001, 0.5);
-    s.add("requests.enabled", &p.depth_requests, "publish tracking/depth_requests around the markers");
-    s.add("requests.radius_px", &p.request_radius_px, "request radius, plenoptic virtual-image pixels", 1.0,
+    s.add("requests.enabled", &p.requests_enabled, "publish tracking/depth_requests around the markers");
+    s.add("requests.radius_px", &p.requests_radius_px, "request radius, plenoptic virtual-image pixels", 1.0,
           2000.0);
-    s.add("requests.max_regions", &p.request_max_regions,
+    s.add("requests.max_regions", &p.requests_max_regions,
           "regions per marker along its ray (more would be "
           "needed: wider ones)",
           1, 64);

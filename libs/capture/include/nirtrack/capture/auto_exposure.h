@@ -6,7 +6,7 @@
 // [target_min, target_max] DN: below it, exposure grows; above it (or when
 // saturating), exposure shrinks, multiplicatively by the ratio to the band's
 // middle, limited per step, within [min_exposure, max_exposure]. It acts at
-// most every `interval` observations so each change is seen before the next.
+// most every `interval_frames` observations so each change is seen before the next.
 #pragma once
 
 #include <optional>
@@ -22,8 +22,8 @@ public:
         double target_max_dn = 230.0;
         double min_exposure_us = 1000.0;
         double max_exposure_us = 200000.0;
-        double max_step = 1.5;  // largest change per step (factor)
-        int interval = 4;       // observations between changes
+        double max_step = 1.5;    // largest change per step (factor)
+        int interval_frames = 4;  // observations between changes
         std::string validate() const;
     };
     explicit AutoExposure(const Options& options) : options_(options) {}

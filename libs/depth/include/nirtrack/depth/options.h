@@ -29,12 +29,12 @@ inline const char* to_string(NoiseModel m) {
 struct DepthOptions {
     std::string raw_topic = "plenoptic/raw";
     std::string description_file;
-    bool use_calibration = true;
+    bool calibration_topic = true;
     DepthMode mode = DepthMode::kDense;
     double scale = 0.5;
     int threads = 2;
     int queue = 2;
-    double max_ring = 1.8;
+    double max_ring_pitches = 1.8;
     std::string backend = "auto";
     bool total_focus = true;
     double total_focus_scale = 0.5;
@@ -43,7 +43,7 @@ struct DepthOptions {
     double request_max_age_ms = 1000.0;
     bool range_from_description = true;
     calibration::RaytrixCameraOptions raytrix;
-    int raytrix_width = 0, raytrix_height = 0;
+    int raytrix_sensor_width_px = 0, raytrix_sensor_height_px = 0;
     MatchParams match;
     NoiseModel noise_model = NoiseModel::kOff;
     msg::SensorNoise noise_override;  // dn_per_e > 0: replaces the description's

@@ -29,10 +29,10 @@ struct ServerStats {
 };
 
 struct ServerOptions {
-    int port = 18944;                        // 0..65535; the OpenIGTLink default is 18944
-    std::string bind_address = "127.0.0.1";  // IPv4 address; "0.0.0.0": every interface
-    int send_timeout_ms = 200;               // a receiver slower than this for one broadcast is dropped
-    int stall_timeout_ms = 2000;             // a message begun but not finished within this: client dropped
+    int port = 18944;                // 0..65535; the OpenIGTLink default is 18944
+    std::string bind = "127.0.0.1";  // IPv4 address; "0.0.0.0": every interface
+    int send_timeout_ms = 200;       // a receiver slower than this for one broadcast is dropped
+    int stall_timeout_ms = 2000;     // a message begun but not finished within this: client dropped
 };
 
 inline constexpr size_t kMaxClients = 32;
@@ -41,7 +41,7 @@ class Server {
 public:
     Server();
     ~Server();
-    // Listens on options.port of options.bind_address.
+    // Listens on options.port of options.bind.
     Status start(const ServerOptions& options);
     void stop();
     // The port listened on (the one the system chose when options.port was 0).

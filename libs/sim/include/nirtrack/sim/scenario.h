@@ -34,10 +34,10 @@ struct ScenarioOptions {
     double cardiac_period_s = 0.8;
 
     // Occlusion.
-    std::string occlusion = "none";     // none, blood, tissue, tool_pass, splash, fold
-    double blood_transmission = 0.85;   // NIR transmission of the blood film (also attenuates background)
-    double blood_blur_mm = 0.15;        // scatter blur (Gaussian sigma, mm)
-    double tissue_transmission = 0.70;  // 1.3 mm porcine bowel
+    std::string occlusion_kind = "none";  // none, blood, tissue, tool_pass, splash, fold
+    double blood_transmission = 0.85;     // NIR transmission of the blood film (also attenuates background)
+    double blood_blur_mm = 0.15;          // scatter blur (Gaussian sigma, mm)
+    double tissue_transmission = 0.70;    // 1.3 mm porcine bowel
     double tissue_blur_mm = 0.45;
     double tool_pass_start_s = 2.0;  // tool_pass: when the shaft starts crossing
     double tool_pass_speed_mm_s = 20.0;

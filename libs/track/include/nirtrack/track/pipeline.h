@@ -109,41 +109,41 @@ struct PipelineOptions {
     double depth_stale_ms = 1000.0;  // older depth: flagged stale (hybrid holds the last z)
     // Fused mode: a tool's marker that a depth frame missed gets its depth
     // from the tool's other markers and its layout (tool_fit.h, depth_from_tool).
-    bool tool_depth = true;
-    double tool_depth_sigma_mm = 0.3;  // added (in quadrature) to fusion.depth_sigma_mm and the fit RMS
-    double tool_depth_max_ray_distance_mm = 2.0;  // the placed marker this far off its ray: no depth
-    double tool_depth_prior_s = 10.0;  // 2 measured markers: the rotation of a fit at most this old
+    bool tools_depth = true;
+    double tools_depth_sigma_mm = 0.3;  // added (in quadrature) to fusion.depth_sigma_mm and the fit RMS
+    double tools_depth_max_ray_distance_mm = 2.0;  // the placed marker this far off its ray: no depth
+    double tools_depth_prior_s = 10.0;  // 2 measured markers: the rotation of a fit at most this old
     // Fused mode: each NIR frame, a tool's pose from its markers' centres
     // (tool_fit.h, pnp_tool) gives every marker a z, anchored to the
-    // plenoptic depth by an offset averaged over tool_pnp_offset_tau_s.
+    // plenoptic depth by an offset averaged over tools_pose_offset_tau_s.
     // Fused mode: a tool's marker that reappears after being hidden gets its
     // identity from the tool's layout in its last pose (reidentify.h).
-    bool tool_reidentify = true;
+    bool tools_reidentify = true;
     // A marker on no tool that came back where another could have been is a candidate until
     // the markers' own arrangement (or the other seen elsewhere) says who it is.
-    bool free_reidentify = true;
-    bool tool_pnp = true;
-    int tool_pnp_min_markers = 4;
-    double tool_pnp_sigma_mm = 0.15;   // a pose's z is fused with at least this noise
-    double tool_pnp_max_rms_px = 1.0;  // reprojection RMS above this: the pose is not used
-    // Fewer than tool_pnp_min_markers seen, but 2 or more: the pose's
+    bool reidentify_free = true;
+    bool tools_pose_z = true;
+    int tools_pose_min_markers = 4;
+    double tools_pose_sigma_mm = 0.15;   // a pose's z is fused with at least this noise
+    double tools_pose_max_rms_px = 1.0;  // reprojection RMS above this: the pose is not used
+    // Fewer than tools_pose_min_markers seen, but 2 or more: the pose's
     // translation alone, its rotation held from the last full pose if that is
     // at most this old (0: no such pose), with z sigma grown by the lever arm
-    // times tool_pnp_hold_rate_deg_s x the hold's age (tool_fit.h, pnp_tool_translation).
-    double tool_pnp_hold_rotation_s = 1.0;
-    double tool_pnp_hold_rate_deg_s = 10.0;
+    // times tools_pose_hold_rate_deg_s x the hold's age (tool_fit.h, pnp_tool_translation).
+    double tools_pose_hold_rotation_s = 1.0;
+    double tools_pose_hold_rate_deg_s = 10.0;
     // depth: the pose z + an offset to the plenoptic depth (below); calibration:
     // the pose z as it is (the NIR intrinsics and the layout give its scale).
-    PoseAnchor tool_pnp_anchor = PoseAnchor::kCalibration;
-    double tool_pnp_offset_tau_s = 60.0;  // time constant of the depth - pose z offset
+    PoseAnchor tools_pose_anchor = PoseAnchor::kCalibration;
+    double tools_pose_offset_tau_s = 60.0;  // time constant of the depth - pose z offset
     // The pose z of each marker through a two-model IMM (motion_imm.h) before
     // it is fused: smooth where the motion is, fusion.accel_mm_s2 in turns.
-    bool tool_pnp_smooth = true;
-    double tool_pnp_smooth_accel_mm_s2 = 0.5;  // the smooth model's acceleration noise (docs/tracking.md)
-    double tool_pnp_smooth_switch = 0.01;      // model switch probability per frame
-    bool depth_requests = true;
-    double request_radius_px = 24.0;     // in plenoptic virtual-image pixels, plus the uncertainty
-    int request_max_regions = 8;         // per marker, along its ray (more: wider regions)
+    bool tools_pose_smooth = true;
+    double tools_pose_smooth_accel_mm_s2 = 0.5;  // the smooth model's acceleration noise (docs/tracking.md)
+    double tools_pose_smooth_switch = 0.01;      // model switch probability per frame
+    bool requests_enabled = true;
+    double requests_radius_px = 24.0;    // in plenoptic virtual-image pixels, plus the uncertainty
+    int requests_max_regions = 8;        // per marker, along its ray (more: wider regions)
     double nominal_distance_mm = 250.0;  // requests before any depth: along the ray at this distance
 };
 
@@ -283,7 +283,7 @@ private:
         double offset_mm = 0;            // plenoptic depth - pose z, averaged
         int64_t offset_stamp_ns = 0;     // 0: none yet
         uint64_t offset_samples = 0;
-        std::map<uint32_t, Imm1D> pose_z;  // by marker id: its pose z, smoothed (tool_pnp_smooth)
+        std::map<uint32_t, Imm1D> pose_z;  // by marker id: its pose z, smoothed (tools_pose_smooth)
         // Its image motion since `pose` as the last re-identification found it (reidentify.h), and
         // that motion's rate: for a frame in which none of its seen markers is confirmed.
         Eigen::Vector2d image_offset = Eigen::Vector2d::Zero();

@@ -20,7 +20,7 @@ struct TrackOptions {
     std::string depth_topic = "plenoptic/depth";
     std::vector<std::string> calibration_files;
     std::string tool_file;
-    bool use_calibration_topics = true;
+    bool calibration_topics = true;
 
     void declare(ConfigSchema& s);
     Status validate() const;
