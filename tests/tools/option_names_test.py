@@ -14,7 +14,7 @@ import sys
 root = pathlib.Path(__file__).resolve().parents[2]
 pattern = re.compile(r'\.add\(\s*"([\w.]+)",\s*&([\w.()>-]+)')
 checked, bad = 0, []
-for path in sorted(list(root.glob("libs/**/*.cpp")) + list(root.glob("services/**/*.cpp")) + list(root.glob("common/**/*.cpp"))):
+for path in sorted(p for d in ("libs", "services", "common") for ext in ("cpp", "h") for p in root.glob(f"{d}/**/*.{ext}")):
     text = path.read_text()
     for m in pattern.finditer(text):
         key, field = m.groups()
