@@ -8,7 +8,14 @@ the largest 2D (u, v) and 3D (position_nir_mm) differences -- overall and
 after the first --settle seconds -- and how many markers changed state or
 depth source (and in how many frames).
 
-usage: compare_markers.py A.jsonl B.jsonl [--settle SECONDS]
+--match-ids: B's marker ids are mapped to A's on the first frame both have
+markers in, each to the A marker at the same (u, v) (within 0.5 px), and
+kept so for the rest of the run. Two trackers that start on different frames
+may number the same free markers differently (which blob is 0 is arbitrary);
+with the mapping, any later difference is a real one. The map is reported
+(id_map).
+
+usage: compare_markers.py A.jsonl B.jsonl [--settle SECONDS] [--match-ids]
 """
 import json
 import math
@@ -38,11 +45,25 @@ def main():
         k = args.index("--settle")
         settle_s = float(args[k + 1])
         del args[k:k + 2]
+    match_ids = "--match-ids" in args
+    if match_ids:
+        args.remove("--match-ids")
     if len(args) != 2:
         print(__doc__, file=sys.stderr)
         return 2
     a, b = load(args[0]), load(args[1])
     common = sorted(set(a) & set(b))
+    id_map = None
+    with_markers = [s for s in common if a[s] and b[s]]
+    if match_ids and with_markers:
+        first_a, first_b = a[with_markers[0]], b[with_markers[0]]
+        id_map = {}
+        for ib, y in first_b.items():
+            near = [ia for ia, x in first_a.items()
+                    if math.hypot(num(x["u_px"]) - num(y["u_px"]), num(x["v_px"]) - num(y["v_px"])) < 0.5]
+            if len(near) == 1 and near[0] not in id_map.values():
+                id_map[ib] = near[0]
+        b = {s: {id_map.get(i, -1 - i): m for i, m in f.items()} for s, f in b.items()}
     settled_from = (common[0] if common else 0) + int(settle_s * 1e9)
     depth_source_frames = set()
     r = {"frames_a": len(a), "frames_b": len(b), "frames_common": len(common), "id_mismatch_frames": 0,
@@ -70,6 +91,8 @@ def main():
                 r["max_xyz_diff_mm"] = max(r["max_xyz_diff_mm"], d)
                 if s >= settled_from:
                     r["max_xyz_diff_mm_settled"] = max(r["max_xyz_diff_mm_settled"], d)
+    if id_map is not None:
+        r["id_map"] = {str(k): v for k, v in sorted(id_map.items())}
     r["depth_source_diff_frames"] = len(depth_source_frames)
     r["depth_source_diff_frames_settled"] = sum(1 for s in depth_source_frames if s >= settled_from)
     print(json.dumps(r))

@@ -11,7 +11,11 @@
 # (docs/recording.md, "Replaying"). Both trackers run without the background
 # model (blob.background_model): with it a centre depends on the frames the
 # tracker saw before, and the replayed tracker also sees the frames recorded
-# before the live one started (centres then differ by ~0.01 px).
+# before the live one started (centres then differ by ~0.01 px). The replayed
+# tracker starts on earlier frames, so it may number the same free markers
+# otherwise (two blobs of a row 0.3 px apart in v: which is 0 is arbitrary);
+# the ids are matched once, on the first common frame, by position
+# (compare_markers.py --match-ids), and must then agree in every frame.
 source "$(dirname "$0")/lib.sh"
 need_js_tools
 TRACK="$NIRTRACK_BIN/track/nirtrack-track"
@@ -49,12 +53,13 @@ kill -INT "$PID_rec2"; wait "$PID_rec2" || fail "second recorder did not stop cl
 
 node "$JS_TOOLS/mcap_dump.mjs" "$WORK/live.mcap" tracking/markers >"$WORK/live.jsonl" || fail "dump live"
 node "$JS_TOOLS/mcap_dump.mjs" "$WORK/replayed.mcap" tracking/markers >"$WORK/replayed.jsonl" || fail "dump replayed"
-python3 "$(dirname "$0")/../../tools/compare_markers.py" "$WORK/live.jsonl" "$WORK/replayed.jsonl" >"$WORK/cmp.json"
+python3 "$(dirname "$0")/../../tools/compare_markers.py" "$WORK/live.jsonl" "$WORK/replayed.jsonl" --match-ids >"$WORK/cmp.json"
 cat "$WORK/cmp.json"
 python3 - "$WORK/cmp.json" <<'PY' || fail "replayed markers differ from the live ones"
 import json, sys
 r = json.load(open(sys.argv[1]))
 assert r["frames_a"] >= 120, r                      # 8 s at 20 Hz, live
+assert len(r["id_map"]) >= 4, r                     # every marker of the first common frame matched
 assert r["frames_common"] >= r["frames_a"] - 2, r   # every live frame tracked again
 assert r["id_mismatch_frames"] <= 2, r              # at most the very first frames
 assert r["markers_compared"] >= 3 * r["frames_common"], r
