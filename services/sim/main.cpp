@@ -321,7 +321,7 @@ int run(ServiceContext& ctx, const SimOptions& o) {
             for (uint64_t n = 0; !stop_requested(); ++n) {
                 const double te = n / s.plenoptic_rate_hz + 0.5e-6 * s.plenoptic_exposure_us;
                 if (s.duration_s > 0 && te > s.duration_s) break;
-                msg::DepthImage depth = oracle.render(n, te, clock.stamp_of_t(te));
+                msg::DepthImage& depth = oracle.render(n, te, clock.stamp_of_t(te));  // no per-frame copy
                 const int64_t due = clock.wall_of_t(te) + static_cast<int64_t>(o.oracle_depth_delay_ms * 1e6);
                 if (wait_for_stop(std::chrono::nanoseconds(std::max<int64_t>(0, due - realtime_ns())))) break;
                 depth_writer->write(depth);

@@ -110,7 +110,7 @@ OracleDepth::OracleDepth(const ScenarioOptions& s, const Rig& rig,
     depth_.intensity().resize(static_cast<size_t>(w) * h);
 }
 
-const msg::DepthImage& OracleDepth::render(uint64_t n, double te_s, int64_t stamp) {
+msg::DepthImage& OracleDepth::render(uint64_t n, double te_s, int64_t stamp) {
     const int64_t begin = realtime_ns();
     renderer_.render_depth(scene_at(s_, rig_, te_s), static_cast<int>(depth_.width_px()),
                            static_cast<int>(depth_.height_px()), depth_.fx_px(), depth_.fy_px(),

@@ -51,7 +51,7 @@ public:
                 double scale, double noise_mm);
     // Depth frame `n` of the plenoptic camera, exposure middle at `te_s`,
     // stamped `stamp`; valid until the next call.
-    const msg::DepthImage& render(uint64_t n, double te_s, int64_t stamp);
+    msg::DepthImage& render(uint64_t n, double te_s, int64_t stamp);
 
 private:
     const ScenarioOptions& s_;
