@@ -397,10 +397,8 @@ BoardSolution failed(const std::string& step, const std::string& why) {
 
 BoardSolution solve_board(const BoardCollection& c) {
     const CalibrateOptions& o = c.options();
-    const bool want_nir = o.has_camera("nir"), want_plen = o.has_camera("plenoptic");
-    const bool do_intr = o.has_step("intrinsics");
-    const bool do_reg = o.has_step("registration") && want_nir && want_plen;
-    const bool do_metric = o.has_step("metric") && want_plen;
+    const bool want_nir = c.wants_nir(), want_plen = c.wants_plenoptic();
+    const bool do_intr = c.does_intrinsics(), do_reg = c.does_registration(), do_metric = c.does_metric();
     const CameraViews& nir = c.nir();
     const CameraViews& plen = c.plenoptic();
     for (const CameraViews* cam : {&nir, &plen}) {

@@ -102,6 +102,12 @@ public:
                 const std::map<std::string, double>& rms_px = {});
 
     const CalibrateOptions& options() const { return o_; }
+    // What this collection is for (board.cameras, board.steps; registration needs both cameras).
+    bool wants_nir() const { return want_nir_; }
+    bool wants_plenoptic() const { return want_plen_; }
+    bool does_intrinsics() const { return do_intr_; }
+    bool does_registration() const { return do_reg_; }
+    bool does_metric() const { return do_metric_; }
     const CameraViews& nir() const { return nir_; }
     const CameraViews& plenoptic() const { return plen_; }
     const std::vector<ViewPair>& pairs() const { return pairs_; }
