@@ -21,7 +21,7 @@ nirtrack_add_test(common_test SOURCES common/config_test.cpp common/cli_test.cpp
 nirtrack_add_test(geometry_test SOURCES geometry/pinhole_camera_test.cpp geometry/plenoptic_geometry_test.cpp
                   geometry/rigid_fit_test.cpp
                   LIBS nirtrack_geometry)
-nirtrack_add_test(sim_test SOURCES sim/nir_renderer_test.cpp sim/scene_test.cpp sim/schedule_test.cpp
+nirtrack_add_test(sim_test SOURCES sim/nir_renderer_test.cpp sim/realism_test.cpp sim/scene_test.cpp sim/schedule_test.cpp
                   LIBS nirtrack_sim nirtrack_sim_gige)
 nirtrack_add_test(capture_test SOURCES capture/capture_core_test.cpp
                   LIBS nirtrack_capture)

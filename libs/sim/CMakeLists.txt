@@ -9,6 +9,7 @@ add_library(nirtrack_sim STATIC
   src/reference_messages.cpp
   src/scenario.cpp
   src/schedule.cpp
+  src/realism.cpp
   src/sim_options.cpp
   src/scene.cpp
   src/texture.cpp)

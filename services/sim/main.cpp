@@ -404,6 +404,8 @@ int main(int argc, char** argv) {
     def.validate = [&] { return options.validate(); };
     def.add_arguments = [](ArgParser& args, std::vector<std::string>& a) {
         args.alias_for_key("--seed", "scenario.seed", &a, "N", "random seed");
+        args.alias_for_key("--preset", "scenario.preset", &a, "PRESET",
+                           "realistic (the default) or ideal (the first bench, for A/B)");
         args.alias_for_key("--path", "motion.path", &a, "PATH", "static, paper, circle, breathing, cardiac");
         args.alias_for_key("--speed", "motion.speed_mm_s", &a, "MM_S", "path speed");
         args.alias_for_key("--occlusion", "occlusion.kind", &a, "KIND", "none, blood, tissue, tool_pass");

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 
 namespace nirtrack::sim {
@@ -58,24 +59,36 @@ Blob measure(const Frame& with, const Frame& without, const Eigen::Vector2d& aro
     return b;
 }
 
+// The truth is the projection of the dome's base centre: through the rig's
+// plumb-bob camera on the ideal preset, through the lens as it is (with the
+// terms the plumb-bob model lacks) on the realistic one.
 TEST(NirRenderer, TruthIsTheAnalyticProjection) {
-    const ScenarioOptions s;
-    const Rig rig = make_rig(s);
-    const Frame f = render(s, 3.0);
-    const SceneState scene = scene_at(s, rig, 3.0);
-    ASSERT_EQ(f.truth.markers.size(), 4u);
-    for (size_t k = 0; k < 4; ++k) {
-        const Eigen::Vector3d p = rig.world_T_nir.inverse() * scene.markers[k].position_world_mm;
-        Eigen::Vector2d expected;
-        ASSERT_TRUE(rig.nir.project(p, expected));
-        EXPECT_NEAR((f.truth.markers[k].pixel - expected).norm(), 0.0, 1e-9);
-        EXPECT_TRUE(f.truth.markers[k].in_view);
-        EXPECT_NEAR(f.truth.markers[k].position_nir_mm.z(), 257, 20);
+    for (const char* preset : {"ideal", "realistic"}) {
+        SCOPED_TRACE(preset);
+        ScenarioOptions s;
+        s.preset = preset;
+        const Rig rig = make_rig(s);
+        const NirLens lens(rig.nir, s);
+        const Frame f = render(s, 3.0);
+        const SceneState scene = scene_at(s, rig, 3.0);
+        ASSERT_EQ(f.truth.markers.size(), 4u);
+        for (size_t k = 0; k < 4; ++k) {
+            const Eigen::Vector3d p = rig.world_T_nir.inverse() * scene.markers[k].position_world_mm;
+            Eigen::Vector2d expected, plumb_bob;
+            ASSERT_TRUE(rig.nir.project(p, plumb_bob));
+            ASSERT_TRUE(s.preset == "ideal" ? rig.nir.project(p, expected) : lens.project(p, expected));
+            // Near the centre the lens's extra terms move the image by less than 0.01 px.
+            EXPECT_LT((expected - plumb_bob).norm(), 0.01);
+            EXPECT_NEAR((f.truth.markers[k].pixel - expected).norm(), 0.0, 1e-9);
+            EXPECT_TRUE(f.truth.markers[k].in_view);
+            EXPECT_NEAR(f.truth.markers[k].position_nir_mm.z(), 257, 20);
+        }
     }
 }
 
 TEST(NirRenderer, NoiseFreeCentroidIsWithinFiveHundredthsOfAPixel) {
     ScenarioOptions s = noise_free();
+    s.preset = "ideal";  // the flat disc model; the realistic dome's centroid is tested below
     s.motion_path = "paper";
     s.speed_mm_s = 7.3;  // sweep sub-pixel positions
     for (double t : {0.0, 0.37, 1.1, 2.9, 5.3}) {
@@ -86,6 +99,83 @@ TEST(NirRenderer, NoiseFreeCentroidIsWithinFiveHundredthsOfAPixel) {
                 << "t=" << t << " marker " << m.id;
         }
     }
+}
+
+// Realistic: a dome seen obliquely shows the column density of a
+// hemisphere, whose centroid is the projection of the dome's volume centroid,
+// 3 r / 8 above the base along the normal (not the base centre's projection),
+// while the fixture is tilted and the camera looks from the side.
+TEST(NirRenderer, AnObliqueDomesCentroidIsItsVolumeCentroidsProjection) {
+    ScenarioOptions s = noise_free();
+    s.motion_path = "static";
+    s.realism.mount_tilt_deg = 25.0;
+    s.marker_peak_dn = 150.0;  // an oblique dome's longest chord is longer than r: keep it below saturation
+    const Rig rig = make_rig(s);
+    const NirLens lens(rig.nir, s);
+    const SceneState scene = scene_at(s, rig, 0.0);
+    const Frame with = render(s, 0.0), without = render(s, 0.0, 50000, 40, false);
+    const Transform nir_T_world = rig.world_T_nir.inverse();
+    for (const MarkerTruth& m : with.truth.markers) {
+        const SceneMarker& sm = scene.markers[m.id];
+        Eigen::Vector2d centroid;
+        ASSERT_TRUE(lens.project(
+            nir_T_world * (sm.position_world_mm + 0.375 * sm.radius_mm * sm.normal_world), centroid));
+        const Blob b = measure(with, without, m.pixel);
+        EXPECT_GT((centroid - m.pixel).norm(), 1.0) << "marker " << m.id;  // the bias is real
+        EXPECT_LT(std::hypot(b.u - centroid.x(), b.v - centroid.y()), 0.03) << "marker " << m.id;
+    }
+}
+
+// Realistic motion blur: a marker moving at 100 mm/s during a 50 ms exposure
+// is a streak. Along the motion its second moment grows by L^2 / 12 (a box of
+// the image travel L convolved with the still dome); across it does not; its
+// centroid stays at the mid-exposure position.
+TEST(NirRenderer, AMovingMarkerIsAStreakOfItsTravel) {
+    ScenarioOptions s = noise_free();
+    s.marker_count = 1;
+    s.motion_path = "paper";
+    s.speed_mm_s = 100.0;
+    s.realism.mount_tilt_deg = 0.0;
+    s.realism.tilt_amplitude_deg = 0.0;
+    s.realism.yaw_amplitude_deg = 0.0;
+    const Rig rig = make_rig(s);
+    const NirLens lens(rig.nir, s);
+    const double t = 0.1, T = 0.05;  // mid-way along the first diagonal
+    const Transform nir_T_world = rig.world_T_nir.inverse();
+    Eigen::Vector2d a, b, mid;
+    ASSERT_TRUE(lens.project(nir_T_world * scene_at(s, rig, t - T / 2).markers[0].position_world_mm, a));
+    ASSERT_TRUE(lens.project(nir_T_world * scene_at(s, rig, t + T / 2).markers[0].position_world_mm, b));
+    const SceneMarker at_mid = scene_at(s, rig, t).markers[0];
+    // The dome's volume centroid at mid-exposure (the camera looks from the side).
+    ASSERT_TRUE(lens.project(
+        nir_T_world * (at_mid.position_world_mm + 0.375 * at_mid.radius_mm * at_mid.normal_world), mid));
+    const double L = (b - a).norm();
+    ASSERT_GT(L, 40.0);
+    const Eigen::Vector2d along = (b - a) / L, across(-along.y(), along.x());
+    // The same marker still (speed 0 at the same place) for the dome's own moments.
+    auto moments = [&](const ScenarioOptions& sc, double tt, const Eigen::Vector2d& at) {
+        const Frame with = render(sc, tt), without = render(sc, tt, 50000, 40, false);
+        const Blob c = measure(with, without, at, 60);
+        double sa = 0, sx = 0, sum = 0;
+        for (int y = static_cast<int>(at.y()) - 60; y <= static_cast<int>(at.y()) + 60; ++y) {
+            for (int x = static_cast<int>(at.x()) - 60; x <= static_cast<int>(at.x()) + 60; ++x) {
+                const double d = double(with.pixels[y * 2048 + x]) - double(without.pixels[y * 2048 + x]);
+                const Eigen::Vector2d q(x - c.u, y - c.v);
+                sa += d * q.dot(along) * q.dot(along);
+                sx += d * q.dot(across) * q.dot(across);
+                sum += d;
+            }
+        }
+        return std::array<double, 4>{c.u, c.v, sa / sum, sx / sum};
+    };
+    const auto moving = moments(s, t, mid);
+    ScenarioOptions still = s;
+    still.motion_path = "static";
+    still.realism.mount_tilt_deg = 0.0;
+    const auto resting = moments(still, 0.0, render(still, 0.0).truth.markers[0].pixel);
+    EXPECT_LT(std::hypot(moving[0] - mid.x(), moving[1] - mid.y()), 0.1);
+    EXPECT_NEAR(moving[2] - resting[2], L * L / 12.0, 0.05 * L * L / 12.0);
+    EXPECT_NEAR(moving[3], resting[3], 0.1 * resting[3]);
 }
 
 TEST(NirRenderer, MarkersAreBrightAndBackgroundDarkAtThePapersSettings) {

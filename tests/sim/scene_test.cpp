@@ -50,6 +50,7 @@ TEST(Motion, CardiacReachesAbout100MmPerSecond) {
 
 TEST(Scene, MarkersAreSpacedAndAgeDecaysBrightness) {
     ScenarioOptions s;
+    s.preset = "ideal";  // exact markers (as built: realism_test)
     s.marker_count = 4;
     s.marker_age_days = 7.0;
     const Rig rig = make_rig(s);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 namespace nirtrack::sim {
 
@@ -10,6 +11,9 @@ namespace {
 constexpr int kBackgroundFrames = 16;
 constexpr double kOpticsSigmaPx = 0.5;
 constexpr float kShaftRefDn = 12.0f;
+constexpr double kPi = 3.14159265358979323846;
+constexpr int kCoarse = 8;  // px between the nodes of the coarse undistortion map
+constexpr int kNode = 3;    // px between the nodes of the moving surface's signal
 
 // Separable Gaussian blur of a w x h float image, in place; zero outside. The
 // rows are padded so the inner loops have no bounds checks.
@@ -51,16 +55,303 @@ void gaussian_blur(std::vector<float>& img, std::vector<float>& tmp, std::vector
 }  // namespace
 
 NirRenderer::NirRenderer(const ScenarioOptions& scenario, const Rig& rig)
-    : scenario_(scenario), rig_(rig), noise_(static_cast<uint64_t>(scenario.seed) * 31 + 1) {
+    : scenario_(scenario),
+      rig_(rig),
+      realistic_(realistic(scenario)),
+      lens_(rig.nir, scenario),
+      surface_texture_(static_cast<uint64_t>(scenario.seed) + 404, 1024, 64.0, 3.0),
+      slope_x_(static_cast<uint64_t>(scenario.seed) + 505, 1024, 64.0, 1.2),
+      slope_y_(static_cast<uint64_t>(scenario.seed) + 606, 1024, 64.0, 1.2),
+      noise_(static_cast<uint64_t>(scenario.seed) * 31 + 1) {
     // Static background texture in image space, mean background_dn.
     Texture tex(static_cast<uint64_t>(scenario.seed) + 101, 512, 2048.0, 300.0);
     const int w = rig_.nir.width_px, h = rig_.nir.height_px;
+    if (realistic_) {
+        pattern_ = sensor_pattern(scenario, w, h);
+        // The micro-slopes: two textures, centred and scaled to the rms slope.
+        double sum2 = 0;
+        int n = 0;
+        for (double y = -30; y < 30; y += 0.37)
+            for (double x = -30; x < 30; x += 0.37, ++n) {
+                const double a = slope_x_.sample(x, y) - 0.5, b = slope_y_.sample(x, y) - 0.5;
+                sum2 += a * a + b * b;
+            }
+        slope_scale_ = std::tan(scenario.realism.wet_slope_deg * kPi / 180.0) / std::sqrt(sum2 / n);
+        coarse_w_ = w / kCoarse + 2;
+        const int coarse_h = h / kCoarse + 2;
+        coarse_rays_.resize(static_cast<size_t>(coarse_w_) * coarse_h * 2);
+        for (int j = 0; j < coarse_h; ++j)
+            for (int i = 0; i < coarse_w_; ++i) {
+                const Eigen::Vector2d xn = lens_.normalised({i * kCoarse, j * kCoarse});
+                coarse_rays_[(static_cast<size_t>(j) * coarse_w_ + i) * 2] = static_cast<float>(xn.x());
+                coarse_rays_[(static_cast<size_t>(j) * coarse_w_ + i) * 2 + 1] = static_cast<float>(xn.y());
+            }
+        // cos^4 on a 16 px grid, bilinear between (it is smooth: < 1e-5 off).
+        constexpr int kStep = 16;
+        const int gw = w / kStep + 2, gh = h / kStep + 2;
+        std::vector<float> grid(static_cast<size_t>(gw) * gh);
+        for (int j = 0; j < gh; ++j)
+            for (int i = 0; i < gw; ++i)
+                grid[static_cast<size_t>(j) * gw + i] =
+                    static_cast<float>(lens_.vignetting(i * kStep, j * kStep));
+        vignette_.resize(static_cast<size_t>(w) * h);
+        for (int y = 0; y < h; ++y) {
+            const int j = y / kStep;
+            const float ay = static_cast<float>(y - j * kStep) / kStep;
+            for (int x = 0; x < w; ++x) {
+                const int i = x / kStep;
+                const float ax = static_cast<float>(x - i * kStep) / kStep;
+                const float* g0 = &grid[static_cast<size_t>(j) * gw + i];
+                const float* g1 = g0 + gw;
+                vignette_[static_cast<size_t>(y) * w + x] =
+                    (1 - ay) * ((1 - ax) * g0[0] + ax * g0[1]) + ay * ((1 - ax) * g1[0] + ax * g1[1]);
+            }
+        }
+    }
     background_ref_.resize(static_cast<size_t>(w) * h);
     for (int y = 0; y < h; ++y) {
         for (int x = 0; x < w; ++x) {
+            const size_t i = static_cast<size_t>(y) * w + x;
             const float t = tex.sample(x, y);
-            background_ref_[static_cast<size_t>(y) * w + x] =
-                static_cast<float>(scenario.background_dn * (0.55 + 0.9 * t));
+            background_ref_[i] = static_cast<float>(scenario.background_dn * (0.55 + 0.9 * t));
+            if (realistic_) background_ref_[i] *= vignette_[i];
+        }
+    }
+}
+
+Eigen::Vector2d NirRenderer::normalised_coarse(double x, double y) const {
+    const double gx = std::clamp(x / kCoarse, 0.0, coarse_w_ - 1.001);
+    const double gy = std::clamp(y / kCoarse, 0.0, coarse_rays_.size() / 2.0 / coarse_w_ - 1.001);
+    const int i = static_cast<int>(gx), j = static_cast<int>(gy);
+    const double ax = gx - i, ay = gy - j;
+    const float* a = &coarse_rays_[(static_cast<size_t>(j) * coarse_w_ + i) * 2];
+    const float* b = a + static_cast<size_t>(coarse_w_) * 2;
+    return {(1 - ay) * ((1 - ax) * a[0] + ax * a[2]) + ay * ((1 - ax) * b[0] + ax * b[2]),
+            (1 - ay) * ((1 - ax) * a[1] + ax * a[3]) + ay * ((1 - ax) * b[1] + ax * b[3])};
+}
+
+float NirRenderer::surface_ref(int x, int y) const {
+    const size_t i = static_cast<size_t>(y) * rig_.nir.width_px + x;
+    const int sx = x - surface_x0_, sy = y - surface_y0_;
+    if (sx >= 0 && sy >= 0 && sx < surface_w_ && sy < surface_h_) {
+        const float v = surface_ref_[static_cast<size_t>(sy) * surface_w_ + sx];
+        if (!std::isnan(v)) return v;
+    }
+    return background_ref_[i];
+}
+
+void NirRenderer::render_surface(const SceneState& scene, double exposure_us, uint64_t frame_index,
+                                 uint8_t* out, int stride) {
+    surface_w_ = surface_h_ = 0;
+    if (!realistic_ || !scenario_.realism.nir_surface) return;
+    const int w = rig_.nir.width_px, h = rig_.nir.height_px;
+    const RealismOptions& r = scenario_.realism;
+    // The surface's poses over the exposure: up to 4 of its sub-steps.
+    const double T = 1e-6 * exposure_us;
+    // (One pose while the surface moves less than ~2 px in the exposure: its texture blurs less
+    // than the node spacing.)
+    const size_t K = substeps_.size() <= 4 ? 1 : std::min<size_t>(substeps_.size(), 4);
+    std::vector<Transform> tool_T_nir(K);
+    double umin = w, umax = -1, vmin = h, vmax = -1;
+    const Transform nir_T_world = rig_.world_T_nir.inverse();
+    for (size_t k = 0; k < K; ++k) {
+        const Transform world_T_tool =
+            K == 1 ? scene.world_T_tool
+                   : scene_at(scenario_, rig_, scene.t_s + T * ((k + 0.5) / static_cast<double>(K) - 0.5))
+                         .world_T_tool;
+        tool_T_nir[k] = world_T_tool.inverse() * rig_.world_T_nir;
+        for (double sx : {-1.0, 1.0})
+            for (double sy : {-1.0, 1.0}) {
+                Eigen::Vector2d px;
+                if (!project(nir_T_world *
+                                 (world_T_tool * Eigen::Vector3d(sx * kPlateHalfMm, sy * kPlateHalfMm, 0)),
+                             px))
+                    continue;
+                umin = std::min(umin, px.x());
+                umax = std::max(umax, px.x());
+                vmin = std::min(vmin, px.y());
+                vmax = std::max(vmax, px.y());
+            }
+    }
+    // One node every kNode px (the texture's features are ~30 px, the glints' ~13 px), bilinear between.
+    const int x0 = std::max(0, static_cast<int>(umin) - 4), y0 = std::max(0, static_cast<int>(vmin) - 4);
+    const int x1 = std::min(w - 1, static_cast<int>(umax) + 4),
+              y1 = std::min(h - 1, static_cast<int>(vmax) + 4);
+    if (x1 <= x0 || y1 <= y0) return;
+    surface_x0_ = x0;
+    surface_y0_ = y0;
+    surface_w_ = x1 - x0 + 1;
+    surface_h_ = y1 - y0 + 1;
+    const int nw = surface_w_ / kNode + 2, nh = surface_h_ / kNode + 2;
+    std::vector<float> node(static_cast<size_t>(nw) * nh), cover(node.size());
+    const TissueSurface surface(scenario_, scene.t_s);
+    const double inv_2w2 = 1.0 / (2.0 * std::pow(r.glint_width_deg * kPi / 180.0, 2));
+    const double glint_cut = 12.0 / inv_2w2;  // (1 - cos) beyond which exp(-...) < 1e-5
+    for (int j = 0; j < nh; ++j) {
+        for (int i = 0; i < nw; ++i) {
+            const Eigen::Vector2d xn = normalised_coarse(x0 + kNode * i, y0 + kNode * j);
+            const Eigen::Vector3d dir(xn.x(), xn.y(), 1.0);
+            double acc = 0;
+            int on = 0;
+            for (size_t k = 0; k < K; ++k) {
+                const Eigen::Vector3d o = tool_T_nir[k].translation(), d = tool_T_nir[k].linear() * dir;
+                if (!(d.z() < -1e-9)) continue;
+                double t = -o.z() / d.z();
+                Eigen::Vector3d p = o + t * d;
+                double hx = 0, hy = 0;
+                const double height = surface.height(p.x(), p.y(), hx, hy);
+                t = (height - o.z()) / d.z();  // one step onto the height field
+                p = o + t * d;
+                if (std::abs(p.x()) > kPlateHalfMm || std::abs(p.y()) > kPlateHalfMm) continue;
+                double ref = scenario_.background_dn * (0.55 + 0.9 * surface_texture_.sample(p.x(), p.y()));
+                // Glint: the excitation ring is at the camera, so a micro-normal facing the camera mirrors
+                // it.
+                const double sx = hx + slope_scale_ * (slope_x_.sample(p.x(), p.y()) - 0.5);
+                const double sy = hy + slope_scale_ * (slope_y_.sample(p.x(), p.y()) - 0.5);
+                const Eigen::Vector3d n = Eigen::Vector3d(-sx, -sy, 1.0).normalized();
+                const double one_minus_cos = 1.0 + n.dot(d) / d.norm();
+                if (one_minus_cos < glint_cut)
+                    ref += r.glint_peak_dn * std::exp(-2.0 * one_minus_cos * inv_2w2);
+                acc += ref;
+                ++on;
+            }
+            node[static_cast<size_t>(j) * nw + i] = static_cast<float>(acc / K);
+            cover[static_cast<size_t>(j) * nw + i] = static_cast<float>(on) / static_cast<float>(K);
+        }
+    }
+    surface_ref_.assign(static_cast<size_t>(surface_w_) * surface_h_,
+                        std::numeric_limits<float>::quiet_NaN());
+    const uint64_t noise_offset = NoiseTable::offset_for(scenario_.seed, frame_index, 8);
+    const float transmission = static_cast<float>(scene.layer_transmission);
+    for (int y = y0; y <= y1; ++y) {
+        const int j = (y - y0) / kNode;
+        const float ay = static_cast<float>((y - y0) - kNode * j) / kNode;
+        for (int x = x0; x <= x1; ++x) {
+            const int i = (x - x0) / kNode;
+            const float ax = static_cast<float>((x - x0) - kNode * i) / kNode;
+            const size_t a = static_cast<size_t>(j) * nw + i, b = a + nw;
+            const float c = (1 - ay) * ((1 - ax) * cover[a] + ax * cover[a + 1]) +
+                            ay * ((1 - ax) * cover[b] + ax * cover[b + 1]);
+            if (c <= 0.0f) continue;
+            const float v = (1 - ay) * ((1 - ax) * node[a] + ax * node[a + 1]) +
+                            ay * ((1 - ax) * node[b] + ax * node[b + 1]);
+            const size_t p = static_cast<size_t>(y) * w + x;
+            // Where the surface covered the pixel only part of the exposure, the static scene the rest.
+            const float ref = (v + (1.0f - c) * background_ref_[p] / vignette_[p]) * vignette_[p];
+            surface_ref_[static_cast<size_t>(y - y0) * surface_w_ + (x - x0)] = ref;
+            out[static_cast<size_t>(y) * stride + x] =
+                static_cast<uint8_t>(noisy_at(ref * transmission, p, noise_.at(noise_offset, p)));
+        }
+    }
+}
+
+bool NirRenderer::project(const Eigen::Vector3d& p, Eigen::Vector2d& pixel) const {
+    return realistic_ ? lens_.project(p, pixel) : rig_.nir.project(p, pixel);
+}
+
+float NirRenderer::noisy_at(float ref_dn, size_t i, float n, float ambient_scale) const {
+    const RealismOptions& r = scenario_.realism;
+    const double g = pattern_.gain[i];
+    double e = std::max(0.0, static_cast<double>(ref_dn)) * electrons_per_ref_dn_ * g +
+               r.ambient_dn * ambient_scale * electrons_per_ref_dn_ * vignette_[i] * g +
+               pattern_.dark_e_s[i] * exposure_s_;
+    if (scenario_.nir_noise) e += n * std::sqrt(e + r.read_noise_e * r.read_noise_e);
+    e = std::min(e, r.full_well_e);
+    return static_cast<float>(static_cast<int>(std::clamp(e * dn_per_e_, 0.0, 255.0) + 0.5));
+}
+
+double NirRenderer::marker_image_speed(const SceneState& scene, double exposure_us) const {
+    const double T = 1e-6 * exposure_us;
+    if (!(T > 0)) return 0.0;
+    const Transform nir_T_world = rig_.world_T_nir.inverse();
+    const SceneState a = scene_at(scenario_, rig_, scene.t_s - 0.5 * T);
+    const SceneState b = scene_at(scenario_, rig_, scene.t_s + 0.5 * T);
+    double fastest = 0;
+    for (size_t k = 0; k < a.markers.size() && k < b.markers.size(); ++k) {
+        Eigen::Vector2d pa, pm, pb;
+        const SceneMarker* mid = nullptr;
+        for (const SceneMarker& m : scene.markers)
+            if (m.id == a.markers[k].id) mid = &m;
+        if (!mid || !project(nir_T_world * a.markers[k].position_world_mm, pa) ||
+            !project(nir_T_world * mid->position_world_mm, pm) ||
+            !project(nir_T_world * b.markers[k].position_world_mm, pb))
+            continue;
+        fastest = std::max(fastest, ((pm - pa).norm() + (pb - pm).norm()) / T);
+    }
+    // The surface's corners (it moves whether or not markers are on it).
+    if (scenario_.realism.nir_surface) {
+        const SceneState m = scene_at(scenario_, rig_, scene.t_s);
+        for (double sx : {-1.0, 1.0}) {
+            for (double sy : {-1.0, 1.0}) {
+                const Eigen::Vector3d corner(sx * kPlateHalfMm, sy * kPlateHalfMm, 0);
+                Eigen::Vector2d pa, pm, pb;
+                if (project(nir_T_world * (a.world_T_tool * corner), pa) &&
+                    project(nir_T_world * (m.world_T_tool * corner), pm) &&
+                    project(nir_T_world * (b.world_T_tool * corner), pb))
+                    fastest = std::max(fastest, ((pm - pa).norm() + (pb - pm).norm()) / T);
+            }
+        }
+    }
+    return fastest;
+}
+
+void NirRenderer::realistic_dome(const SceneState& scene, const SceneMarker& marker, double exposure_us,
+                                 int x0, int y0, int ww) {
+    (void)scene;
+    (void)exposure_us;
+    window_.assign(static_cast<size_t>(ww) * ww, 0.0f);
+    const Transform nir_T_world = rig_.world_T_nir.inverse();
+    const size_t steps = std::max<size_t>(1, substeps_.size());
+    const int S = steps > 4 ? 2 : 4;  // samples per pixel side (motion sub-steps also smooth)
+    const double weight = 1.0 / (static_cast<double>(steps) * S * S);
+    for (size_t k = 0; k < steps; ++k) {
+        const SceneMarker* m = &marker;
+        if (steps > 1) {
+            m = nullptr;
+            for (const SceneMarker& c : substep_markers_[k])
+                if (c.id == marker.id) m = &c;
+            if (!m) continue;
+        }
+        const Eigen::Vector3d p = nir_T_world * m->position_world_mm;
+        const Eigen::Vector3d n = (nir_T_world.linear() * m->normal_world).normalized();
+        const Eigen::Vector3d e1 = n.unitOrthogonal(), e2 = n.cross(e1);
+        Eigen::Vector2d c, ca, cb;
+        constexpr double h = 0.01;  // mm
+        if (!project(p, c) || !project(p + h * e1, ca) || !project(p + h * e2, cb)) continue;
+        Eigen::Matrix2d J;  // base-plane mm -> px, at the dome
+        J.col(0) = (ca - c) / h;
+        J.col(1) = (cb - c) / h;
+        if (std::abs(J.determinant()) < 1e-9) continue;
+        const Eigen::Matrix2d Ji = J.inverse();
+        const Eigen::Vector3d v = -p.normalized();  // towards the camera
+        const double vx = v.dot(e1), vy = v.dot(e2), vz = v.dot(n);
+        if (vz <= 1e-3) continue;  // edge-on or from behind
+        const double r = m->radius_mm, r2 = r * r, inv_r = 1.0 / r;
+        // The footprint: points of the plane whose line of sight meets the dome.
+        const double reach_px = J.norm() * r * (1.0 + std::hypot(vx, vy) / vz) + 1.0;
+        const int from_x = std::max(0, static_cast<int>(std::floor(c.x() - reach_px)) - x0);
+        const int to_x = std::min(ww - 1, static_cast<int>(std::ceil(c.x() + reach_px)) - x0);
+        const int from_y = std::max(0, static_cast<int>(std::floor(c.y() - reach_px)) - y0);
+        const int to_y = std::min(ww - 1, static_cast<int>(std::ceil(c.y() + reach_px)) - y0);
+        for (int y = from_y; y <= to_y; ++y) {
+            for (int x = from_x; x <= to_x; ++x) {
+                double acc = 0;
+                for (int sy = 0; sy < S; ++sy) {
+                    const double dy = (y0 + y) + (sy + 0.5) / S - 0.5 - c.y();
+                    for (int sx = 0; sx < S; ++sx) {
+                        const double dx = (x0 + x) + (sx + 0.5) / S - 0.5 - c.x();
+                        const double a = Ji(0, 0) * dx + Ji(0, 1) * dy, b = Ji(1, 0) * dx + Ji(1, 1) * dy;
+                        // Chord of the line (a, b, 0) + s v through the hemisphere |q| <= r, z >= 0.
+                        const double bv = a * vx + b * vy;
+                        const double disc = bv * bv - (a * a + b * b - r2);
+                        if (disc <= 0) continue;
+                        const double sq = std::sqrt(disc);
+                        const double chord = (-bv + sq) - std::max(-bv - sq, 0.0);
+                        if (chord > 0) acc += chord * inv_r;
+                    }
+                }
+                window_[static_cast<size_t>(y) * ww + x] += static_cast<float>(acc * weight);
+            }
         }
     }
 }
@@ -84,6 +375,7 @@ void NirRenderer::prepare_background(double exposure_us, double gain, double tra
         dn_per_e_ = scenario_.dn_per_e_at_gain_40 * gain / 40.0;
         electrons_per_ref_dn_ = (exposure_us / 50000.0) / scenario_.dn_per_e_at_gain_40;
         signal_scale_ = (exposure_us / 50000.0) * (gain / 40.0);
+        exposure_s_ = 1e-6 * exposure_us;
         const int frames = scenario_.nir_noise ? kBackgroundFrames : 1;
         background_frames_.resize(frames);
         valid_background_frames_ = 0;
@@ -102,6 +394,13 @@ void NirRenderer::prepare_background(double exposure_us, double gain, double tra
         const float noise_on = scenario_.nir_noise ? 1.0f : 0.0f;
         const float* noise = noise_.contiguous(NoiseTable::offset_for(scenario_.seed, f, 1), n);
         const float* ref = background_ref_.data();
+        if (realistic_) {
+            for (size_t i = 0; i < n; ++i)
+                dst[i] = static_cast<uint8_t>(
+                    noisy_at(ref[i] * static_cast<float>(cached_transmission_), i, noise[i]));
+            ++valid_background_frames_;
+            return;
+        }
         for (size_t i = 0; i < n; ++i) {
             const float e = ref[i] * e_per_ref;
             float dn = e * k + noise_on * noise[i] * std::sqrt(e + read2) * k;
@@ -126,6 +425,20 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
     }
     const Transform nir_T_world = rig_.world_T_nir.inverse();
     const uint64_t marker_noise = NoiseTable::offset_for(scenario_.seed, frame_index, 3);
+    // The DN of pixel i for a reference signal that the vignetting has not dimmed yet.
+    const auto pixel_dn = [&](float ref, size_t i, float n) {
+        return realistic_ ? noisy_at(ref * vignette_[i], i, n) : noisy(ref, n);
+    };
+    // Motion blur: the markers at each sub-step of the exposure.
+    substeps_.clear();
+    substep_markers_.clear();
+    if (realistic_) {
+        substeps_ = exposure_substeps(scenario_, scene.t_s, 1e-6 * exposure_us,
+                                      marker_image_speed(scene, exposure_us));
+        if (substeps_.size() > 1)
+            for (double ts : substeps_) substep_markers_.push_back(scene_at(scenario_, rig_, ts).markers);
+        render_surface(scene, exposure_us, frame_index, out, stride);
+    }
 
     // Shaft in the image: a line with a projected radius.
     bool shaft = false;
@@ -135,7 +448,7 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
         const Eigen::Vector3d p0 = nir_T_world * scene.shaft_point_world;
         const Eigen::Vector3d p1 =
             nir_T_world * (scene.shaft_point_world + scene.shaft_direction_world * 40.0);
-        if (rig_.nir.project(p0, sa) && rig_.nir.project(p1, sb) && (sb - sa).norm() > 1e-6) {
+        if (project(p0, sa) && project(p1, sb) && (sb - sa).norm() > 1e-6) {
             shaft = true;
             shaft_r_px = rig_.nir.fx_px * scene.shaft_radius_mm / p0.z();
         }
@@ -160,13 +473,13 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
             Eigen::Vector2d px;
             const Eigen::Vector3d p =
                 scene.cover_point_world + scene.cover_radius_mm * (std::cos(a) * e1 + std::sin(a) * e2);
-            if (rig_.nir.project(nir_T_world * p, px)) outline.push_back(px);
+            if (project(nir_T_world * p, px)) outline.push_back(px);
         }
     } else if (scene.cover == SceneState::Cover::kHalfPlane) {
         Eigen::Vector2d inside;
-        rig_.nir.project(nir_T_world * (scene.cover_point_world - 40.0 * scene.cover_along_world), edge_a);
-        rig_.nir.project(nir_T_world * (scene.cover_point_world + 40.0 * scene.cover_along_world), edge_b);
-        rig_.nir.project(nir_T_world * (scene.cover_point_world - 10.0 * scene.cover_axis_world), inside);
+        project(nir_T_world * (scene.cover_point_world - 40.0 * scene.cover_along_world), edge_a);
+        project(nir_T_world * (scene.cover_point_world + 40.0 * scene.cover_along_world), edge_b);
+        project(nir_T_world * (scene.cover_point_world - 10.0 * scene.cover_axis_world), inside);
         const Eigen::Vector2d d = edge_b - edge_a;
         covered_sign =
             (d.x() * (inside.y() - edge_a.y()) - d.y() * (inside.x() - edge_a.x())) >= 0 ? 1.0 : -1.0;
@@ -198,13 +511,20 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
             vmax = std::max(vmax, p.y());
         }
         const float f = static_cast<float>(scene.cover_background_factor);
+        const uint64_t cover_noise = NoiseTable::offset_for(scenario_.seed, frame_index, 7);
         for (int y = std::max(0, static_cast<int>(vmin)); y <= std::min(h - 1, static_cast<int>(vmax) + 1);
              ++y) {
             for (int x = std::max(0, static_cast<int>(umin));
                  x <= std::min(w - 1, static_cast<int>(umax) + 1); ++x) {
                 if (!covered(x, y)) continue;
                 uint8_t& px = out[static_cast<size_t>(y) * stride + x];
-                px = static_cast<uint8_t>(std::lround(px * f));
+                const size_t i = static_cast<size_t>(y) * w + x;
+                if (realistic_)  // the light it reflects is darker, not the dark signal
+                    px = static_cast<uint8_t>(
+                        noisy_at(surface_ref(x, y) * static_cast<float>(transmission) * f, i,
+                                 noise_.at(cover_noise, i), f));
+                else
+                    px = static_cast<uint8_t>(std::lround(px * f));
             }
         }
     }
@@ -214,15 +534,15 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
         MarkerTruth mt;
         mt.id = m.id;
         mt.position_nir_mm = nir_T_world * m.position_world_mm;
-        mt.in_view = rig_.nir.project(mt.position_nir_mm, mt.pixel) && mt.pixel.x() >= 0 &&
-                     mt.pixel.y() >= 0 && mt.pixel.x() <= w - 1 && mt.pixel.y() <= h - 1;
+        mt.in_view = project(mt.position_nir_mm, mt.pixel) && mt.pixel.x() >= 0 && mt.pixel.y() >= 0 &&
+                     mt.pixel.x() <= w - 1 && mt.pixel.y() <= h - 1;
         if (!mt.in_view) {
             mt.visibility = 0;
             truth.markers.push_back(mt);
             continue;
         }
         const double z = mt.position_nir_mm.z();
-        const double r_px = rig_.nir.fx_px * scenario_.marker_radius_mm / z;
+        const double r_px = rig_.nir.fx_px * (realistic_ ? m.radius_mm : scenario_.marker_radius_mm) / z;
         // Share of the dome's disk under the cover (golden-angle samples): its light is dimmed
         // there, per pixel, and blurred by the cover's scatter in proportion.
         double cover_share = 0;
@@ -236,17 +556,35 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
         }
         const double blur_mm = std::hypot(scene.layer_blur_mm, cover_share * scene.cover_blur_mm);
         const double blur_px = rig_.nir.fx_px * blur_mm / z;
-        const double sigma = std::sqrt(kOpticsSigmaPx * kOpticsSigmaPx + blur_px * blur_px);
-        const int half = static_cast<int>(std::ceil(r_px + 3.0 * sigma + 2.0));
+        // Depth of field (realistic): the circle of confusion as a Gaussian of
+        // the same second moment (a uniform disc of diameter c: sigma c / 4).
+        const double defocus_px = realistic_ ? 0.25 * lens_.defocus_diameter_px(z) : 0.0;
+        const double sigma =
+            std::sqrt(kOpticsSigmaPx * kOpticsSigmaPx + blur_px * blur_px + defocus_px * defocus_px);
+        // Realistic: the window also holds the streak and the oblique dome.
+        double reach_px = r_px;
+        if (realistic_) {
+            reach_px = 2.0 * r_px;  // a dome on a surface tilted by up to 60 degrees
+            for (const auto& markers : substep_markers_) {
+                for (const SceneMarker& c : markers) {
+                    Eigen::Vector2d px;
+                    if (c.id == m.id && project(nir_T_world * c.position_world_mm, px))
+                        reach_px = std::max(reach_px, (px - mt.pixel).norm() + 2.0 * r_px);
+                }
+            }
+        }
+        const int half = static_cast<int>(std::ceil(reach_px + 3.0 * sigma + 2.0));
         const int x0 = static_cast<int>(std::floor(mt.pixel.x())) - half;
         const int y0 = static_cast<int>(std::floor(mt.pixel.y())) - half;
         const int ww = 2 * half + 2;
-        window_.assign(static_cast<size_t>(ww) * ww, 0.0f);
+        if (realistic_) realistic_dome(scene, m, exposure_us, x0, y0, ww);
+        window_.resize(static_cast<size_t>(ww) * ww);
+        if (!realistic_) window_.assign(static_cast<size_t>(ww) * ww, 0.0f);
         // Pixel-integrated dome, 4 x 4 samples per pixel (only where it is).
         const double inv_r2 = 1.0 / (r_px * r_px);
         const int dome_from = std::max(0, half - static_cast<int>(std::ceil(r_px)) - 2);
         const int dome_to = std::min(ww - 1, half + static_cast<int>(std::ceil(r_px)) + 2);
-        for (int y = dome_from; y <= dome_to; ++y) {
+        for (int y = dome_from; y <= dome_to && !realistic_; ++y) {
             for (int x = dome_from; x <= dome_to; ++x) {
                 double acc = 0;
                 for (int sy = 0; sy < 4; ++sy) {
@@ -261,7 +599,8 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
             }
         }
         gaussian_blur(window_, scratch_, line_, ww, ww, sigma);
-        const double amplitude = scenario_.marker_peak_dn * m.brightness * transmission;
+        const double amplitude = scenario_.marker_peak_dn * m.brightness * transmission *
+                                 (realistic_ ? lens_.vignetting(mt.pixel.x(), mt.pixel.y()) : 1.0);
         float peak = 0;
         for (float v : window_) peak = std::max(peak, v);
         mt.peak_dn = std::min(255.0, peak * amplitude * signal_scale_);
@@ -291,10 +630,12 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
                 const bool under = cover && covered(ix, iy);
                 const double through = under ? scene.cover_transmission : 1.0;
                 const double bg = under ? scene.cover_background_factor : 1.0;
-                const float ref =
-                    static_cast<float>(background_ref_[i] * transmission * bg + amplitude * v * through);
-                out[static_cast<size_t>(iy) * stride + ix] =
-                    static_cast<uint8_t>(noisy(ref, noise_.at(marker_noise, i)));
+                const float ref = static_cast<float>((realistic_ ? surface_ref(ix, iy) : background_ref_[i]) *
+                                                         transmission * bg +
+                                                     amplitude * v * through);
+                out[static_cast<size_t>(iy) * stride + ix] = static_cast<uint8_t>(
+                    realistic_ ? noisy_at(ref, i, noise_.at(marker_noise, i), static_cast<float>(bg))
+                               : noisy(ref, noise_.at(marker_noise, i)));
             }
         }
         truth.markers.push_back(mt);
@@ -310,7 +651,8 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
                 if (std::abs(y - sa.y()) >= shaft_r_px) continue;
                 for (int x = 0; x < w; ++x) {
                     out[static_cast<size_t>(y) * stride + x] = static_cast<uint8_t>(
-                        noisy(kShaftRefDn, noise_.at(shaft_noise, static_cast<size_t>(y) * w + x)));
+                        pixel_dn(kShaftRefDn, static_cast<size_t>(y) * w + x,
+                                 noise_.at(shaft_noise, static_cast<size_t>(y) * w + x)));
                 }
                 continue;
             }
@@ -321,8 +663,9 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
             const int from = std::max(0, static_cast<int>(std::ceil(xa)));
             const int to = std::min(w - 1, static_cast<int>(std::floor(xb)));
             for (int x = from; x <= to; ++x) {
-                out[static_cast<size_t>(y) * stride + x] = static_cast<uint8_t>(
-                    noisy(kShaftRefDn, noise_.at(shaft_noise, static_cast<size_t>(y) * w + x)));
+                out[static_cast<size_t>(y) * stride + x] =
+                    static_cast<uint8_t>(pixel_dn(kShaftRefDn, static_cast<size_t>(y) * w + x,
+                                                  noise_.at(shaft_noise, static_cast<size_t>(y) * w + x)));
             }
         }
     }
@@ -337,8 +680,7 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
         for (double sx : {-1.0, 1.0}) {
             for (double sy : {-1.0, 1.0}) {
                 Eigen::Vector2d px;
-                if (rig_.nir.project(
-                        nir_T_world * (scene.world_T_board * Eigen::Vector3d(sx * hw, sy * hh, 0)), px)) {
+                if (project(nir_T_world * (scene.world_T_board * Eigen::Vector3d(sx * hw, sy * hh, 0)), px)) {
                     umin = std::min(umin, px.x());
                     umax = std::max(umax, px.x());
                     vmin = std::min(vmin, px.y());
@@ -358,9 +700,15 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
             ray_map_.resize(static_cast<size_t>(w) * h * 2);
             for (int y = 0; y < h; ++y) {
                 for (int x = 0; x < w; ++x) {
-                    const Eigen::Vector3d r = rig_.nir.ray(Eigen::Vector2d(x, y));
-                    ray_map_[(static_cast<size_t>(y) * w + x) * 2] = static_cast<float>(r.x() / r.z());
-                    ray_map_[(static_cast<size_t>(y) * w + x) * 2 + 1] = static_cast<float>(r.y() / r.z());
+                    Eigen::Vector2d xn;
+                    if (realistic_) {
+                        xn = lens_.normalised(Eigen::Vector2d(x, y));
+                    } else {
+                        const Eigen::Vector3d r = rig_.nir.ray(Eigen::Vector2d(x, y));
+                        xn = {r.x() / r.z(), r.y() / r.z()};
+                    }
+                    ray_map_[(static_cast<size_t>(y) * w + x) * 2] = static_cast<float>(xn.x());
+                    ray_map_[(static_cast<size_t>(y) * w + x) * 2 + 1] = static_cast<float>(xn.y());
                 }
             }
         }
@@ -415,10 +763,34 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
                 if (hits == 0) continue;
                 const size_t i = static_cast<size_t>(y) * w + x;
                 const double frac = static_cast<double>(hits) / total;
-                const double ref = 220.0 * acc / total + (1.0 - frac) * background_ref_[i];
-                out[static_cast<size_t>(y) * stride + x] =
-                    static_cast<uint8_t>(noisy(static_cast<float>(ref), noise_.at(board_noise, i)));
+                const double board_ref = 220.0 * acc / total * (realistic_ ? vignette_[i] : 1.0f);
+                const double ref = board_ref + (1.0 - frac) * background_ref_[i];
+                out[static_cast<size_t>(y) * stride + x] = static_cast<uint8_t>(
+                    realistic_ ? noisy_at(static_cast<float>(ref), i, noise_.at(board_noise, i))
+                               : noisy(static_cast<float>(ref), noise_.at(board_noise, i)));
             }
+        }
+    }
+
+    // Realistic: the lights' flicker (global shutter: one offset per frame)
+    // and row noise, dithered to whole DN.
+    if (realistic_) {
+        const double T = 1e-6 * exposure_us;
+        const double flicker_dn = (flicker_factor(scenario_, scene.t_s - 0.5 * T, T) - 1.0) *
+                                  scenario_.realism.ambient_dn * signal_scale_;
+        const uint64_t row_noise = NoiseTable::offset_for(scenario_.seed, frame_index, 6);
+        const double row_dn = scenario_.nir_noise ? scenario_.realism.row_noise_e * dn_per_e_ : 0.0;
+        for (int y = 0; y < h; ++y) {
+            // Uniform in [0, 1): the normal CDF of a table sample.
+            const double dither = std::min(
+                0.999999, 0.5 * std::erfc(-noise_.at(row_noise, static_cast<uint64_t>(h + y)) * 0.70710678));
+            const int offset = static_cast<int>(
+                std::floor(flicker_dn + row_dn * noise_.at(row_noise, static_cast<uint64_t>(y)) + dither));
+            if (offset == 0) continue;
+            uint8_t* row = out + static_cast<size_t>(y) * stride;
+            // A pixel at full scale was clipped by the converter after the row's offset: it stays.
+            for (int x = 0; x < w; ++x)
+                if (row[x] != 255) row[x] = static_cast<uint8_t>(std::clamp(row[x] + offset, 0, 255));
         }
     }
     return truth;

@@ -7,8 +7,9 @@
 namespace nirtrack::sim {
 
 namespace {
-constexpr double kPlateHalfMm = 22.0;  // fixture plate / tissue patch half size
 constexpr double kTableBelowMm = 40.0;
+constexpr double kBlurStepMm = 0.25;  // motion blur: sub-steps of at most this much travel
+constexpr int kMaxBlurSteps = 3;
 constexpr double kLightDn = 200.0;  // white Lambertian surface at reference settings
 constexpr double kRefExposureUs = 20000.0;
 constexpr double kRefGain = PlenopticRenderer::kReferenceGain;
@@ -104,7 +105,6 @@ float PlenopticRenderer::shade(const SceneState& scene, const Eigen::Vector3d& o
         if (d.z() < -1e-9) {
             double t = -o.z() / d.z();
             // Newton iterations on z(t) - h(x(t), y(t)) = 0 (the smooth surface; the domes below).
-            const double r = scenario_.marker_radius_mm;
             for (int it = 0; it < 4 && frame_.tissue; ++it) {
                 const Eigen::Vector3d p = o + t * d;
                 double hx = 0, hy = 0;
@@ -118,7 +118,9 @@ float PlenopticRenderer::shade(const SceneState& scene, const Eigen::Vector3d& o
             if (std::abs(p.x()) <= kPlateHalfMm && std::abs(p.y()) <= kPlateHalfMm) {
                 albedo = 0.25f + 0.5f * plate_texture_.sample(p.x(), p.y());
                 // Marker domes: sphere caps of radius r on the surface.
-                for (const Eigen::Vector3d& c : frame_.markers_tool) {
+                for (size_t k = 0; k < frame_.markers_tool.size(); ++k) {
+                    const Eigen::Vector3d& c = frame_.markers_tool[k];
+                    const double r = frame_.marker_radii_mm[k];
                     const Eigen::Vector3d oc = o - c;
                     const double b = oc.dot(d), cc = oc.squaredNorm() - r * r;
                     const double disc = b * b - cc;
@@ -150,6 +152,29 @@ float PlenopticRenderer::shade(const SceneState& scene, const Eigen::Vector3d& o
     return albedo;
 }
 
+bool PlenopticRenderer::pixel_ray(int x, int y, Eigen::Vector3d& o, Eigen::Vector3d& d,
+                                  float& vignette) const {
+    const auto& g = rig_.plenoptic;
+    if (!rays_.empty()) {
+        const PixelRay& r = rays_[static_cast<size_t>(y) * g.sensor_width_px + x];
+        vignette = r.vignette;
+        if (vignette == 0) return false;
+        o = {r.ox, r.oy, r.oz};
+        d = {r.dx, r.dy, r.dz};
+        return true;
+    }
+    int i, j;
+    const Eigen::Vector2d px(x, y);
+    if (!g.nearest_lens(px, i, j)) return false;
+    vignette =
+        micro_vignette((px - g.micro_image_center_px(i, j)).norm() / (0.5 * g.micro_image_diameter_px));
+    if (vignette == 0) return false;
+    g.pixel_ray(px, i, j, o, d);
+    o = rig_.world_T_plenoptic * o;
+    d = rig_.world_T_plenoptic.linear() * d;
+    return true;
+}
+
 // Per-frame constants of the scene, hoisted out of the per-pixel code.
 void PlenopticRenderer::prepare_frame(const SceneState& scene) {
     frame_.tool_T_world = scene.world_T_tool.inverse();
@@ -158,8 +183,11 @@ void PlenopticRenderer::prepare_frame(const SceneState& scene) {
     frame_.tissue = scenario_.scene_kind == "tissue";
     frame_.surface = TissueSurface(scenario_, scene.t_s);
     frame_.markers_tool.clear();
-    for (const SceneMarker& m : scene.markers)
+    frame_.marker_radii_mm.clear();
+    for (const SceneMarker& m : scene.markers) {
         frame_.markers_tool.push_back(frame_.tool_T_world * m.position_world_mm);
+        frame_.marker_radii_mm.push_back(m.radius_mm);
+    }
 }
 
 void PlenopticRenderer::render_depth(const SceneState& scene, int width, int height, double fx, double fy,
@@ -179,16 +207,59 @@ void PlenopticRenderer::render_depth(const SceneState& scene, int width, int hei
     }
 }
 
+std::vector<double> PlenopticRenderer::exposure_times(const SceneState& scene, double exposure_us) const {
+    if (!realistic(scenario_) || !scenario_.realism.plenoptic_motion_blur || !(exposure_us > 0))
+        return {scene.t_s};
+    // The plate's corners' travel over the exposure, mm.
+    const double T = 1e-6 * exposure_us;
+    const Transform a = scene_at(scenario_, rig_, scene.t_s - 0.5 * T).world_T_tool;
+    const Transform b = scene_at(scenario_, rig_, scene.t_s + 0.5 * T).world_T_tool;
+    double travel = 0;
+    for (double sx : {-1.0, 1.0})
+        for (double sy : {-1.0, 1.0}) {
+            const Eigen::Vector3d c(sx * kPlateHalfMm, sy * kPlateHalfMm, 0);
+            travel = std::max(travel, (b * c - a * c).norm());
+        }
+    // Sub-steps of at most kBlurStepMm (about a bench micro-image's footprint on the scene), odd
+    // so that the middle one is the exposure's middle, at most kMaxBlurSteps (the render's cost).
+    const int n = travel <= kBlurStepMm
+                      ? 1
+                      : std::min(kMaxBlurSteps,
+                                 2 * static_cast<int>(std::ceil(0.5 * (travel / kBlurStepMm - 1.0))) + 1);
+    std::vector<double> times;
+    for (int k = 0; k < n; ++k) times.push_back(scene.t_s + T * ((k + 0.5) / n - 0.5));
+    return times;
+}
+
 void PlenopticRenderer::render(const SceneState& scene, double exposure_us, double gain, uint64_t frame_index,
                                uint8_t* out, int stride, std::vector<float>* depth_mm) {
     const auto& g = rig_.plenoptic;
     const int w = g.sensor_width_px, h = g.sensor_height_px;
-    prepare_frame(scene);
     if (depth_mm) depth_mm->assign(static_cast<size_t>(w) * h, std::nanf(""));
     const double electrons_per_ref = (exposure_us / kRefExposureUs) / kDnPerE;
     const double dn_per_e = kDnPerE * gain / kRefGain;
     const uint64_t off = NoiseTable::offset_for(scenario_.seed, frame_index, 11);
     const double read2 = scenario_.read_noise_e * scenario_.read_noise_e;
+    // Motion blur (realistic): the noise-free signal averaged over the exposure's sub-steps; the
+    // middle one is the scene given (and the true depth's).
+    const std::vector<double> times = exposure_times(scene, exposure_us);
+    if (times.size() > 1) {
+        signal_.assign(static_cast<size_t>(w) * h, 0.0f);
+        for (size_t k = 0; k < times.size(); ++k) {
+            if (2 * k + 1 == times.size()) continue;
+            const SceneState sub = scene_at(scenario_, rig_, times[k]);
+            prepare_frame(sub);
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x) {
+                    Eigen::Vector3d o, d;
+                    float vignette;
+                    if (!pixel_ray(x, y, o, d, vignette)) continue;
+                    signal_[static_cast<size_t>(y) * w + x] += shade(sub, o, d, nullptr) * vignette;
+                }
+        }
+    }
+    const float share = 1.0f / static_cast<float>(times.size());
+    prepare_frame(scene);
     for (int y = 0; y < h; ++y) {
         uint8_t* row = out + static_cast<size_t>(y) * stride;
         for (int x = 0; x < w; ++x) {
@@ -221,9 +292,10 @@ void PlenopticRenderer::render(const SceneState& scene, double exposure_us, doub
                 d = rig_.world_T_plenoptic.linear() * d;
             }
             double z = 0;
-            const float albedo = shade(scene, o, d, depth_mm ? &z : nullptr);
+            float signal = shade(scene, o, d, depth_mm ? &z : nullptr) * vignette;
             if (depth_mm) (*depth_mm)[static_cast<size_t>(y) * w + x] = static_cast<float>(z);
-            const double electrons = kLightDn * albedo * vignette * electrons_per_ref;
+            if (times.size() > 1) signal = (signal + signal_[static_cast<size_t>(y) * w + x]) * share;
+            const double electrons = kLightDn * signal * electrons_per_ref;
             double dn = electrons * dn_per_e;
             if (scenario_.plenoptic_noise) {
                 dn +=

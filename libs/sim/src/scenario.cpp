@@ -5,6 +5,13 @@ namespace nirtrack::sim {
 void ScenarioOptions::declare(ConfigSchema& s) {
     s.add("scenario.seed", &seed, "seed of every random process (noise, textures); same seed, same run", 0,
           INT64_MAX);
+    s.add("scenario.preset", &preset,
+          "realistic: 6-DoF motion, motion blur, the NIR sensor's fixed pattern, dark current, row noise and "
+          "full well, vignetting, depth of field and a lens outside the plumb-bob model, markers as built, "
+          "flickering operating lights (realism.*, docs/simulation.md); ideal: the first bench, without any "
+          "of these, for A/B comparisons",
+          {"realistic", "ideal"});
+    realism.declare(s);
     s.add("scene.kind", &scene_kind, "rigid tool fixture or deforming tissue patch", {"tool", "tissue"});
     s.add("scene.marker_count", &marker_count, "NIRF markers on the fixture / patch", 1, 64);
     s.add("scene.marker_radius_mm", &marker_radius_mm, "marker dome radius, mm", 0.3, 5.0);

@@ -237,18 +237,21 @@ SceneState scene_at(const ScenarioOptions& s, const Rig& rig, double t) {
     st.t_s = t;
     const MotionSample m = motion_at(s, rig, t);
     st.world_T_tool = geometry::translation(kWorkCenter + m.offset_mm);
+    st.world_T_tool.linear() = tool_rotation(s, rig.world_T_plenoptic.linear(), t);
     const double brightness = std::pow(0.74, s.marker_age_days / 7.0);
     const auto layout = marker_layout(s);
+    const auto built = built_markers(s, static_cast<int>(layout.size()));
     const TissueSurface surface(s, t);
     for (size_t k = 0; k < layout.size(); ++k) {
         SceneMarker mk;
         mk.id = static_cast<uint32_t>(k);
-        const double x = layout[k].x(), y = layout[k].y();
+        const double x = layout[k].x() + built[k].offset_mm.x(), y = layout[k].y() + built[k].offset_mm.y();
         double hx = 0, hy = 0;
-        const double h = surface.height(x, y, hx, hy);
+        const double h = surface.height(x, y, hx, hy) + built[k].offset_mm.z();
         mk.position_world_mm = st.world_T_tool * Eigen::Vector3d(x, y, h);
         mk.normal_world = st.world_T_tool.linear() * Eigen::Vector3d(-hx, -hy, 1.0).normalized();
-        mk.brightness = brightness;
+        mk.brightness = brightness * built[k].brightness_factor;
+        mk.radius_mm = s.marker_radius_mm * built[k].radius_factor;
         st.markers.push_back(mk);
     }
     if (s.occlusion_kind == "blood") {

@@ -16,6 +16,15 @@
 // blurred by the optics (sigma 0.5 px) and by the occluding layer (blood or
 // tissue: transmission and scatter sigma in mm), so a noise-free marker's
 // intensity centroid is its projection. A tool shaft (tool_pass) is opaque.
+//
+// On the realistic preset (realism.h) the renderer adds: the dome seen
+// obliquely (the line-of-sight chord through a hemisphere on the tilted
+// surface, so that it is foreshortened and its centroid leaves the base's
+// projection), motion blur (the dome integrated over sub-steps of the
+// exposure), depth-of-field blur, cos^4 vignetting, the lens's distortion
+// outside the plumb-bob model, the sensor's fixed pattern (PRNU, DSNU, hot and
+// dead pixels), dark current, full well, row noise, and the operating lights'
+// ambient NIR with its 100 Hz flicker.
 #pragma once
 
 #include <Eigen/Core>
@@ -24,6 +33,7 @@
 #include <vector>
 
 #include "nirtrack/sim/noise.h"
+#include "nirtrack/sim/realism.h"
 #include "nirtrack/sim/scene.h"
 #include "nirtrack/sim/texture.h"
 
@@ -53,13 +63,49 @@ public:
 
     int width() const { return rig_.nir.width_px; }
     int height() const { return rig_.nir.height_px; }
+    // The sensor's fixed pattern (realistic preset; empty on the ideal one).
+    const SensorPattern& sensor() const { return pattern_; }
 
 private:
     void prepare_background(double exposure_us, double gain, double transmission);
     float noisy(float mean_dn, float noise) const;
+    // Realistic preset: the DN of pixel i for a reference signal (fixed
+    // pattern, ambient light, dark current, full well, shot and read noise).
+    // ambient_scale: the share of the lights' NIR the surface there reflects.
+    float noisy_at(float ref_dn, size_t i, float noise, float ambient_scale = 1.0f) const;
+    bool project(const Eigen::Vector3d& p_nir, Eigen::Vector2d& pixel) const;
+    // Realistic dome: fills window_ (ww x ww from pixel x0, y0) with the
+    // exposure-averaged, pixel-integrated line-of-sight chord through the
+    // dome, relative to its frontal peak.
+    void realistic_dome(const SceneState& scene, const SceneMarker& marker, double exposure_us, int x0,
+                        int y0, int ww);
+    // Realistic preset: image speed of the fastest marker or surface corner over the exposure, px/s.
+    double marker_image_speed(const SceneState& scene, double exposure_us) const;
+    // Realistic preset: the fixture / patch surface as the NIR camera sees it
+    // (its own texture and glints, moving with it, averaged over the
+    // exposure), drawn over the static background; fills surface_ref_.
+    void render_surface(const SceneState& scene, double exposure_us, uint64_t frame_index, uint8_t* out,
+                        int stride);
+    // The reference signal (vignetted) of the scene behind the markers at a pixel.
+    float surface_ref(int x, int y) const;
+    // Undistorted normalised coordinates of a pixel from a coarse map (realistic).
+    Eigen::Vector2d normalised_coarse(double x, double y) const;
 
     ScenarioOptions scenario_;
     Rig rig_;
+    bool realistic_ = false;
+    NirLens lens_;
+    SensorPattern pattern_;
+    std::vector<float> vignette_;                  // realistic: cos^4 per pixel
+    Texture surface_texture_, slope_x_, slope_y_;  // realistic: the surface's NIR texture and micro-slopes
+    double slope_scale_ = 1.0;                     // texture units -> slope (rms wet_slope_deg)
+    std::vector<float> coarse_rays_;               // normalised coordinates every kCoarse px
+    int coarse_w_ = 0;
+    int surface_x0_ = 0, surface_y0_ = 0, surface_w_ = 0, surface_h_ = 0;
+    std::vector<float> surface_ref_;  // this frame's surface, vignetted reference DN (NaN: off it)
+    double exposure_s_ = 0.05;
+    std::vector<double> substeps_;                           // this frame's sub-step times (realistic)
+    std::vector<std::vector<SceneMarker>> substep_markers_;  // ... and the markers at each
     NoiseTable noise_;
     std::vector<float> background_ref_;  // S_ref of the background, DN
     // Cache of pre-noised background frames for the current settings.

@@ -9,7 +9,9 @@
 // uniform light; micro-images are vignetted towards their rim and pixels
 // outside the usable micro-image diameter are dark. Shot and read noise as
 // for the NIR camera. Micro-lenses are pinholes: the defocus blur that differs
-// between the three lens types is not modelled (docs/simulation.md).
+// between the three lens types is not modelled (docs/simulation.md). On the
+// realistic preset a frame integrates the moving scene over its exposure
+// (motion blur, up to 3 sub-steps).
 #pragma once
 
 #include <cstdint>
@@ -51,6 +53,12 @@ private:
         float vignette;    // 0 = dark pixel
     };
     void prepare_frame(const SceneState& scene);
+    // The chief ray of a sensor pixel (world frame) and its vignetting; false for a dark pixel.
+    bool pixel_ray(int x, int y, Eigen::Vector3d& origin, Eigen::Vector3d& dir, float& vignette) const;
+    // Realistic preset: the sub-step times of an exposure centred on the scene's time (an odd
+    // number, the middle one the scene's), enough that the plate moves at most 0.25 mm between
+    // two, at most 3; one on the ideal preset or for a still scene.
+    std::vector<double> exposure_times(const SceneState& scene, double exposure_us) const;
     float shade(const SceneState& scene, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
                 double* hit_z_plenoptic) const;
 
@@ -58,12 +66,14 @@ private:
     Rig rig_;
     NoiseTable noise_;
     Texture plate_texture_, table_texture_;
+    std::vector<float> signal_;  // motion blur: the other sub-steps' signal, summed
     std::vector<PixelRay> rays_;
     struct FrameConstants {
         Transform tool_T_world, board_T_world, plenoptic_T_world;
         bool tissue = false;
         TissueSurface surface;  // the surface at the frame's time
         std::vector<Eigen::Vector3d> markers_tool;
+        std::vector<double> marker_radii_mm;  // as built
     };
     FrameConstants frame_;  // precomputed for the bench preset (empty: computed on the fly)
 };

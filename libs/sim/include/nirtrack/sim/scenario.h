@@ -10,11 +10,17 @@
 
 #include "nirtrack/common/config.h"
 #include "nirtrack/common/result.h"
+#include "nirtrack/sim/realism.h"
 
 namespace nirtrack::sim {
 
 struct ScenarioOptions {
     int64_t seed = 1;
+    // "realistic": every model of realism.h on (the default); "ideal": the
+    // first bench (translation only, no blur, shot and read noise only, exact
+    // markers and lens), kept for A/B comparisons.
+    std::string preset = "realistic";
+    RealismOptions realism;
 
     // Scene (world frame = robot base).
     std::string scene_kind = "tool";  // "tool": rigid fixture; "tissue": deforming textured patch

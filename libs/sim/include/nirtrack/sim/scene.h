@@ -25,6 +25,8 @@ namespace nirtrack::sim {
 using geometry::Transform;
 
 inline const Eigen::Vector3d kWorkCenter{500.0, 0.0, 200.0};
+// Half size of the fixture plate / tissue patch (tool frame, x and y), mm.
+constexpr double kPlateHalfMm = 22.0;
 
 struct Rig {
     Transform world_T_nir;
@@ -41,7 +43,8 @@ Rig make_rig(const ScenarioOptions& scenario);
 geometry::PlenopticGeometry plenoptic_preset(const std::string& name);
 
 // Offset of the fixture from the work centre at time t (mm, world), and its
-// velocity (mm/s). world_T_tool = translation(kWorkCenter + offset).
+// velocity (mm/s). world_T_tool = translation(kWorkCenter + offset) with
+// the rotation of tool_rotation() (the identity on the ideal preset).
 struct MotionSample {
     Eigen::Vector3d offset_mm;
     Eigen::Vector3d velocity_mm_s;
@@ -55,7 +58,8 @@ struct SceneMarker {
     uint32_t id = 0;
     Eigen::Vector3d position_world_mm;  // centre of the dome's base on the surface
     Eigen::Vector3d normal_world;       // surface normal (towards the cameras)
-    double brightness = 1.0;            // relative emission (age decay)
+    double brightness = 1.0;            // relative emission (age decay, dye load as built)
+    double radius_mm = 1.25;            // dome radius as built
 };
 
 struct SceneState {
