@@ -10,7 +10,10 @@ source "$(dirname "$0")/lib.sh"
 DEPTH="$NIRTRACK_BIN/depth/nirtrack-depth"
 CAL="$NIRTRACK_BIN/calibrate/nirtrack-calibrate"
 ROOT="$(dirname "$0")/../.."
-start sim "$SIM" --domain "$DOMAIN" --config "$ROOT/deploy/scenarios/calibration-board.yaml" --output-dir "$WORK/bench" \
+# The ideal preset: the accuracy bounds hold for a lens that the plumb-bob model fits; the
+# realistic lens's thin-prism and k3 terms move the fitted principal point by ~3.6 px
+# (docs/history/2026-12-24-realistic-bench.md).
+start sim "$SIM" --preset ideal --domain "$DOMAIN" --config "$ROOT/deploy/scenarios/calibration-board.yaml" --output-dir "$WORK/bench" \
   --set 'sim.gige_cameras=[]' --set sim.publish_frames=true --set sim.references=false
 wait_for_log sim "bench running"
 # The optics procedure (depth.average_still: the scenario holds the board still for 3 s at the

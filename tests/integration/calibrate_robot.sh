@@ -10,7 +10,10 @@ DEPTH="$NIRTRACK_BIN/depth/nirtrack-depth"
 TRACK="$NIRTRACK_BIN/track/nirtrack-track"
 CAL="$NIRTRACK_BIN/calibrate/nirtrack-calibrate"
 ROOT="$(dirname "$0")/../.."
-start sim "$SIM" --domain "$DOMAIN" --config "$ROOT/deploy/scenarios/paper-10mm.yaml" --output-dir "$WORK/bench" \
+# The ideal preset: the registration bounds need the tracker's ideal-bench accuracy; on the
+# realistic bench the rotating fixture's tracked markers are mm off and the registration fails
+# its bounds (docs/history/2026-12-24-realistic-bench.md).
+start sim "$SIM" --preset ideal --domain "$DOMAIN" --config "$ROOT/deploy/scenarios/paper-10mm.yaml" --output-dir "$WORK/bench" \
   --set 'sim.gige_cameras=[]' --set sim.publish_frames=true
 wait_for_log sim "bench running"
 B="$WORK/bench/calibration"

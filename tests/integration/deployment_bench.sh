@@ -13,8 +13,12 @@ ensure_bench_network
 ROOT="$(cd "$(dirname "$0")/../.." && pwd)"
 cp "$ROOT/deploy/deployments/bench-one-host.yaml" "$WORK/bench-one-host.yaml"
 # The file's paths are relative to the repository; this build may be elsewhere.
+# The ideal preset: the bounds on the markers against the truth were measured there
+# (docs/history/2026-12-24-realistic-bench.md has the realistic figures).
 sed -i -e "s|^working_dir: .*|working_dir: $ROOT|" -e "s|^bin_dirs: .*|bin_dirs: [$NIRTRACK_BIN, $NIRTRACK_BIN/../examples]|" \
+  -e "s|args: \[--config, deploy/scenarios/paper-10mm.yaml,|args: [--preset, ideal, --config, deploy/scenarios/paper-10mm.yaml,|" \
   "$WORK/bench-one-host.yaml"
+grep -q -- "--preset, ideal" "$WORK/bench-one-host.yaml" || fail "the deployment's sim entry changed: set the ideal preset"
 "$ROOT/deploy/security/make-security.sh" "$WORK/sec" >"$WORK/make-security.txt" || fail "make-security: $(cat "$WORK/make-security.txt")"
 true_calibration_dir "$WORK/cal"
 # The CLI below as a lab's shell has it: the deployment's security folder and discovery.

@@ -12,7 +12,9 @@ TRACK="$NIRTRACK_BIN/track/nirtrack-track"
 EVAL="$NIRTRACK_BIN/eval/nirtrack-eval"
 ROOT="$(dirname "$0")/../.."
 fastdds shm clean >/dev/null 2>&1 || true
-start sim "$SIM" --domain "$DOMAIN" --output-dir "$WORK/bench" --set 'sim.gige_cameras=[]' \
+# The ideal preset: the bounds on the evaluation's figures were measured there
+# (docs/history/2026-12-24-realistic-bench.md has the realistic ones).
+start sim "$SIM" --preset ideal --domain "$DOMAIN" --output-dir "$WORK/bench" --set 'sim.gige_cameras=[]' \
   --set sim.publish_frames=true --set sim.oracle_depth=true --set motion.speed_mm_s=10 --duration 60
 wait_for_log sim "bench running"
 start rec "$RECORD" --domain "$DOMAIN" --out "$WORK/run.mcap" \

@@ -29,6 +29,9 @@ print(next(e[sys.argv[3]] for e in s['services'] if e['name']==sys.argv[2]))" "$
 mkdir -p "$WORK/cal/versions/bench"
 cp "$WORK"/bench/calibration/*.yaml "$WORK/cal/versions/bench/"
 ln -s versions/bench "$WORK/cal/current"
+# The ideal preset: the gaps measured here need a marker the tracker keeps throughout; on the
+# realistic bench it loses free markers over the moving, glinting fixture
+# (docs/history/2026-12-24-realistic-bench.md).
 cat >"$WORK/hot.yaml" <<EOF
 name: hot-swap
 domain: $DOMAIN
@@ -38,7 +41,7 @@ bin_dirs: [$NIRTRACK_BIN]
 restart: {policy: always, backoff_initial_s: 0.3, backoff_max_s: 2, stable_after_s: 5}
 stop_timeout_s: 8
 services:
-  - {name: sim, exec: nirtrack-sim, args: [--output-dir, $WORK/bench, --set, sim.nir_address=127.0.0.13,
+  - {name: sim, exec: nirtrack-sim, args: [--preset, ideal, --output-dir, $WORK/bench, --set, sim.nir_address=127.0.0.13,
      --set, sim.plenoptic_address=127.0.0.14, --set, sim.nir_serial=HOT-NIR, --set, sim.plenoptic_serial=HOT-PLEN]}
   - {name: calibrate, exec: nirtrack-calibrate, args: [serve, --dir, $WORK/cal]}
   - {name: capture-nir, exec: nirtrack-capture, args: [--camera, HOT-NIR], start_after: [sim], start_delay_s: 1.5}

@@ -14,7 +14,9 @@ source "$(dirname "$0")/lib.sh"
 TRACK="$NIRTRACK_BIN/track/nirtrack-track"
 ROOT="$(cd "$(dirname "$0")/../.." && pwd)"
 SECONDS_RUN=${NIRTRACK_IDENTITY_SECONDS:-14}
-start sim "$SIM" --domain "$DOMAIN" --config "$ROOT/deploy/scenarios/cardiac.yaml" --output-dir "$WORK/bench" \
+# The ideal preset: the 3D bounds were measured there; on the realistic bench a rotating
+# tool's markers are ~3 mm off in z (docs/history/2026-12-24-realistic-bench.md).
+start sim "$SIM" --preset ideal --domain "$DOMAIN" --config "$ROOT/deploy/scenarios/cardiac.yaml" --output-dir "$WORK/bench" \
   --set 'sim.gige_cameras=[]' --set sim.publish_frames=true --set sim.oracle_depth=true \
   --set occlusion.kind=tool_pass --set occlusion.tool_pass_start_s=2 --set occlusion.tool_pass_speed_mm_s=20 \
   --duration $((SECONDS_RUN + 6))

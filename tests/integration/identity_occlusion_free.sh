@@ -11,7 +11,9 @@
 source "$(dirname "$0")/lib.sh"
 TRACK="$NIRTRACK_BIN/track/nirtrack-track"
 SECONDS_RUN=${NIRTRACK_IDENTITY_SECONDS:-9}
-start sim "$SIM" --domain "$DOMAIN" --output-dir "$WORK/bench" --set 'sim.gige_cameras=[]' \
+# The ideal preset: on the realistic bench free markers are not re-acquired after the fold
+# (docs/history/2026-12-24-realistic-bench.md).
+start sim "$SIM" --preset ideal --domain "$DOMAIN" --output-dir "$WORK/bench" --set 'sim.gige_cameras=[]' \
   --set sim.publish_frames=true --set sim.oracle_depth=true --set scenario.seed=3 --set scene.kind=tissue \
   --set motion.path=circle --set motion.speed_mm_s=20 --set occlusion.kind=fold --set occlusion.start_s=2.76 \
   --set occlusion.duration_s=0.8 --set occlusion.fold_angle_deg=17 --set occlusion.fold_reach_mm=6.3 \

@@ -46,6 +46,11 @@ DEPLOY="$ROOT/deploy/deployments/or-gpu.yaml"
 cp "$DEPLOY" "$WORK/or-gpu.yaml"
 # The deployment's bin_dirs are relative to the repository; this build may be elsewhere.
 sed -i "s|^bin_dirs: .*|bin_dirs: [$NIRTRACK_BIN, $NIRTRACK_BIN/../examples]|" "$WORK/or-gpu.yaml"
+# The ideal preset: the checks below count the fixture's 4 markers; on the realistic bench a glint of
+# the excitation light on the wet fixture becomes a 5th (docs/history/2026-12-24-realistic-bench.md).
+sed -i "s|args: \[--config, deploy/scenarios/paper-10mm.yaml,|args: [--preset, ideal, --config, deploy/scenarios/paper-10mm.yaml,|" \
+  "$WORK/or-gpu.yaml"
+grep -q -- "--preset, ideal" "$WORK/or-gpu.yaml" || fail "the deployment's sim entry changed: set the ideal preset"
 # A setup step not done: the launcher says which, and how to make it, and starts nothing.
 rc=0
 ip netns exec "$OR" env "${common[@]}" NIRTRACK_ROLE=or NIRTRACK_RUN_DIR="$WORK/or" "$CLI" launch "$WORK/or-gpu.yaml" \

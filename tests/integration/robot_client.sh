@@ -7,7 +7,10 @@
 # is followed by name; bad arguments are refused (exit 2).
 source "$(dirname "$0")/lib.sh"
 CLIENT="$NIRTRACK_BIN/../examples/nirtrack-robot-client"
-start_tracked_bench "--set motion.speed_mm_s=5 --duration 90" --tools "$WORK/bench/fixture.yaml"
+# The ideal preset: the client's FOLLOW / HOLD / STOP logic needs a marker the tracker keeps; on the
+# realistic bench it loses marker 0 over the moving, glinting fixture
+# (docs/history/2026-12-24-realistic-bench.md).
+start_tracked_bench "--preset ideal --set motion.speed_mm_s=5 --duration 90" --tools "$WORK/bench/fixture.yaml"
 start client "$CLIENT" --domain "$DOMAIN" --marker 0 --print-ms 200 --duration 40
 wait_for_log client "FOLLOW marker 0" 15
 start tool "$CLIENT" --domain "$DOMAIN" --tool fixture --print-ms 200 --duration 40

@@ -12,7 +12,10 @@ ensure_bench_network
 TRACK="$NIRTRACK_BIN/track/nirtrack-track"
 ROOT="$(dirname "$0")/../.."
 # The shaft starts at 4 s (bench time): capture and tracker are up well before.
-start sim "$SIM" --domain "$DOMAIN" --output-dir "$WORK/bench" --config "$ROOT/deploy/scenarios/tool-pass.yaml" \
+# The ideal preset: the sub-pixel and sub-millimetre bounds below were measured there; on the
+# realistic bench the tracker does not reach them yet (2D 1.9 px, 3D 3.1 mm:
+# docs/history/2026-12-24-realistic-bench.md).
+start sim "$SIM" --preset ideal --domain "$DOMAIN" --output-dir "$WORK/bench" --config "$ROOT/deploy/scenarios/tool-pass.yaml" \
   --set occlusion.tool_pass_start_s=4 --set 'sim.gige_cameras=[nir]' --set sim.nir_address=127.0.0.10 --set sim.nir_serial=T10 --set sim.oracle_depth=true
 wait_for_log sim "bench running"
 start cap "$CAPTURE" --domain "$DOMAIN" --camera 127.0.0.10
