@@ -27,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "nirtrack/common/config.h"
 #include "nirtrack/sim/bench_outputs.h"
 #include "nirtrack/sim/nir_renderer.h"
 #include "nirtrack/sim/plenoptic_renderer.h"
@@ -67,8 +68,32 @@ struct Frames {
 
 // The 4-marker fixture on the paper path at 1 mm/s under `occlusion`, with or
 // without sensor noise; background_dn >= 0: that NIR background level.
+// --preset, --seed: the bench every section renders.
+struct BenchScene {
+    std::string preset = "realistic";
+    int64_t seed = 1;
+    std::vector<std::string> assignments;  // --set KEY=VALUE: any scenario key (realism.*, ...)
+};
+BenchScene& bench_scene() {
+    static BenchScene b;
+    return b;
+}
+
+void apply_assignments(ScenarioOptions& s) {
+    if (bench_scene().assignments.empty()) return;
+    ConfigSchema schema;
+    s.declare(schema);
+    if (Status st = load_config(schema, "", bench_scene().assignments); !st) {
+        std::fprintf(stderr, "tracking_bench: --set: %s\n", st.message().c_str());
+        std::exit(2);
+    }
+}
+
 ScenarioOptions paper_1mm(const char* occlusion, bool noise, double background_dn) {
     ScenarioOptions s;
+    s.preset = bench_scene().preset;
+    s.seed = bench_scene().seed;
+    apply_assignments(s);
     s.occlusion_kind = occlusion;
     s.nir_noise = noise;
     s.motion_path = "paper";
@@ -369,6 +394,18 @@ int main(int argc, char** argv) {
             noise = false;
             continue;
         }
+        if (!std::strcmp(argv[i], "--preset") && i + 1 < argc) {
+            bench_scene().preset = argv[++i];
+            continue;
+        }
+        if (!std::strcmp(argv[i], "--set") && i + 1 < argc) {
+            bench_scene().assignments.push_back(argv[++i]);
+            continue;
+        }
+        if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) {
+            bench_scene().seed = std::atoll(argv[++i]);
+            continue;
+        }
         if (!std::strcmp(argv[i], "--frames") && i + 1 < argc)
             frames = std::atoi(argv[++i]);
         else if (!std::strcmp(argv[i], "--background") && i + 1 < argc)
@@ -419,7 +456,9 @@ int main(int argc, char** argv) {
             tool.predict_z_from_pose = false;
         else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
             std::printf(
-                "usage: tracking_bench [--frames N] [--quick] [--no-noise] [--background DN]\n"
+                "usage: tracking_bench [--preset realistic|ideal] [--seed N] [--set KEY=VALUE] [--frames N] "
+                "[--quick] "
+                "[--no-noise] [--background DN]\n"
                 "                      [--blob-margin PX] [--iters N] [--ring-gap F] [--ring-px N] "
                 "[--floor-sigma K]\n"
                 "                      [--centre-floor PX] [--pose-switch P]\n"
@@ -526,6 +565,9 @@ int main(int argc, char** argv) {
     std::printf("\n## Time per 2048x1088 frame, 10 markers, one core (%d frames)\n\n", frames);
     {
         ScenarioOptions s;
+        s.preset = bench_scene().preset;
+        s.seed = bench_scene().seed;
+        apply_assignments(s);
         s.marker_count = 10;
         s.motion_path = "paper";
         const Frames f = render(s, frames);
@@ -562,6 +604,9 @@ int main(int argc, char** argv) {
         "|---|---|---|---|---|---|---|---|---|\n");
     for (int n : {1, 10, 64}) {
         ScenarioOptions s;
+        s.preset = bench_scene().preset;
+        s.seed = bench_scene().seed;
+        apply_assignments(s);
         s.marker_count = n;
         s.marker_spacing_mm = n > 16 ? 6.0 : 8.0;
         s.motion_path = "static";
