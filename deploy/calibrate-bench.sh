@@ -12,10 +12,13 @@
 # The services never read the bench's true calibration. For the report only,
 # DIR/against-truth.json compares the result with it (tools/compare_calibration.py).
 #
-#   deploy/calibrate-bench.sh DIR [--domain N] [--work DIR] [--depth-set K=V]... [--board-depth-set K=V]...
+#   deploy/calibrate-bench.sh DIR [--domain N] [--work DIR] [--preset P] [--seed N] [--depth-set K=V]...
+#                             [--board-depth-set K=V]...
 #     DIR               the calibration directory (made; an existing one gets a new version)
 #     --domain N        a DDS domain of its own (default 71): nothing else may run on it
 #     --work DIR        the workflows' logs and bench files (default DIR/.bench-run)
+#     --preset P        the bench's preset: realistic (default) or ideal (docs/simulation.md)
+#     --seed N          the bench's seed (default 1)
 #     --depth-set K=V   a depth-service setting for both workflows (repeatable)
 #     --board-depth-set K=V   for the board workflow's depth service only (repeatable)
 # With $NIRTRACK_SECURITY_DIR set, every process runs with DDS Security under the identities
@@ -28,11 +31,13 @@ case "${1:-}" in
 esac
 root=$(cd "$(dirname "$0")/.." && pwd)
 caldir=$1; shift
-domain=71 work="" depth_sets=() board_sets=()
+domain=71 work="" depth_sets=() board_sets=() bench_sets=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --domain) domain=${2:?--domain N}; shift 2 ;;
     --work) work=${2:?--work DIR}; shift 2 ;;
+    --preset) bench_sets+=(--preset "${2:?--preset realistic|ideal}"); shift 2 ;;
+    --seed) bench_sets+=(--seed "${2:?--seed N}"); shift 2 ;;
     --depth-set) depth_sets+=(--set "${2:?--depth-set K=V}"); shift 2 ;;
     --board-depth-set) board_sets+=(--set "${2:?--board-depth-set K=V}"); shift 2 ;;
     *) echo "calibrate-bench: unknown argument '$1' (see --help)" >&2; exit 2 ;;
@@ -61,7 +66,7 @@ finish() {  # what exit-status log: stop the helpers; a failure ends the script
 }
 quiet=(--domain "$domain" --log-level warn)
 echo "calibrate-bench: 1/2 board workflow (bench checkerboard, ~2.5 min); logs in $work" >&2
-"$bin/sim/nirtrack-sim" "${quiet[@]}" --config "$root/deploy/scenarios/calibration-board.yaml" \
+"$bin/sim/nirtrack-sim" "${quiet[@]}" ${bench_sets[@]+"${bench_sets[@]}"} --config "$root/deploy/scenarios/calibration-board.yaml" \
   --output-dir "$work/board-bench" --set 'sim.gige_cameras=[]' --set sim.publish_frames=true \
   --set sim.references=false >"$work/board-sim.log" 2>&1 &
 pids+=($!)
@@ -76,7 +81,7 @@ finish "board workflow" "$rc" "$work/board.log"
 grep -E "RMS|nir_T_plenoptic|metric" "$work/board.log" | tail -4 | sed 's/^/  /' >&2 || true
 
 echo "calibrate-bench: 2/2 robot workflow (world_T_nir, paper path at 10 mm/s, ~1 min)" >&2
-"$bin/sim/nirtrack-sim" "${quiet[@]}" --config "$root/deploy/scenarios/paper-10mm.yaml" \
+"$bin/sim/nirtrack-sim" "${quiet[@]}" ${bench_sets[@]+"${bench_sets[@]}"} --config "$root/deploy/scenarios/paper-10mm.yaml" \
   --output-dir "$work/robot-bench" --set 'sim.gige_cameras=[]' --set sim.publish_frames=true \
   >"$work/robot-sim.log" 2>&1 &
 pids+=($!)

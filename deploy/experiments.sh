@@ -9,6 +9,9 @@
 #   deploy/experiments.sh                    every condition (~45 min on 2 cores)
 #   deploy/experiments.sh --only 1mm,10mm    some conditions (names or tables I, II, beyond, pred, F6, F7: --list)
 #   deploy/experiments.sh --seconds 30       shorter runs
+#   deploy/experiments.sh --preset ideal     the first bench instead of the realistic one (docs/simulation.md)
+#   deploy/experiments.sh --seed 4           another seed of the bench's random processes (default 1; tune
+#                                            on 1-3, report 1-5)
 #   deploy/experiments.sh --depth oracle     the bench's oracle depth instead of nirtrack-depth
 #   deploy/experiments.sh --track-set depth.sample=centre   a tracker setting for every run (repeatable)
 #   deploy/experiments.sh --depth-set depth.noise.model=off   a depth-service setting for every run and
@@ -38,6 +41,8 @@ case "${1:-}" in
 esac
 root=$(cd "$(dirname "$0")/.." && pwd)
 seconds=60
+preset=realistic
+seed=1
 only=""
 depth=service
 list=false
@@ -51,6 +56,8 @@ results=""
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --seconds) seconds=$2; shift 2 ;;
+    --preset) preset=$2; shift 2 ;;
+    --seed) seed=$2; shift 2 ;;
     --only) only=$2; shift 2 ;;
     --depth) depth=$2; shift 2 ;;
     --track-set) track_sets+=(--set "$2"); shift 2 ;;
@@ -65,6 +72,8 @@ while [[ $# -gt 0 ]]; do
   esac
 done
 [[ $depth == service || $depth == oracle ]] || { echo "experiments: --depth service|oracle" >&2; exit 2; }
+[[ $preset == realistic || $preset == ideal ]] || { echo "experiments: --preset realistic|ideal" >&2; exit 2; }
+[[ $seed =~ ^[0-9]+$ ]] || { echo "experiments: --seed N (a whole number)" >&2; exit 2; }
 [[ $calibration == service || $calibration == optics || $calibration == truth ]] ||
   { echo "experiments: --calibration service|optics|truth" >&2; exit 2; }
 board_depth_sets=()  # the board workflow's depth service only
@@ -131,6 +140,7 @@ calibrate_system() {  # nirtrack-calibrate board, then robot, on the bench, into
   for ((k = 1; k < ${#depth_sets[@]}; k += 2)); do sets+=(--depth-set "${depth_sets[k]}"); done
   for ((k = 1; k < ${#board_depth_sets[@]}; k += 2)); do sets+=(--board-depth-set "${board_depth_sets[k]}"); done
   NIRTRACK_BIN=$bin "$root/deploy/calibrate-bench.sh" "$caldir" --domain "$domain" --work "$out/calibration-run" \
+    --preset "$preset" --seed "$seed" \
     ${sets[@]+"${sets[@]}"} || exit 1
 }
 
@@ -144,7 +154,8 @@ run_condition() {  # name scenario extra seconds tracker-sets table
   for x in "${kv[@]}"; do [[ -n $x ]] && tsets+=(--set "$x"); done
   local oracle=false
   [[ $depth == oracle ]] && oracle=true
-  "$bin/sim/nirtrack-sim" --domain "$domain" --config "$root/deploy/scenarios/$scenario" "${sets[@]}" \
+  "$bin/sim/nirtrack-sim" --domain "$domain" --preset "$preset" --seed "$seed" \
+    --config "$root/deploy/scenarios/$scenario" "${sets[@]}" \
     --output-dir "$dir/bench" --set sim.nir_serial=EXP-NIR --set sim.plenoptic_serial=EXP-PLEN \
     --set sim.oracle_depth=$oracle --log-level warn >"$dir/sim.log" 2>&1 &
   local pids=($!)
@@ -236,5 +247,6 @@ for c in "${conditions[@]}"; do
   echo "experiments: === [$run/$selected, $(( $(date +%s) - started )) s so far] $name (table $table, $scenario ${extra:+$extra}${tset:+ tracker $tset}, $secs s, depth $depth)" >&2
   run_condition "$name" "$scenario" "$extra" "$secs" "$tset" "$table"
 done
-python3 "$root/tools/results_tables.py" "$out" "$results" --depth "$depth" --calibration "$calibration"
+python3 "$root/tools/results_tables.py" "$out" "$results" --depth "$depth" --calibration "$calibration" \
+  --preset "$preset" --seed "$seed"
 echo "experiments: tables and plots in $results" >&2
