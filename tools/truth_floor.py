@@ -66,6 +66,10 @@ def main(argv):
     a = ap.parse_args(argv[1:])
     robot = []
     for msg in load(a.robot):
+        if msg["base_T_tool"].get("child_frame") == "tool/flange":
+            print("truth_floor: %s: the robot reports its flange (the realistic bench), not the fixture; this "
+                  "comparison needs the fixture's pose: use the ideal preset" % a.robot, file=sys.stderr)
+            return 2
         t = msg["base_T_tool"]["translation_mm"]
         robot.append((msg["header"]["stamp_ns"], (t["x"], t["y"], t["z"])))
     robot.sort()

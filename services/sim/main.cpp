@@ -336,6 +336,8 @@ int run(ServiceContext& ctx, const SimOptions& o) {
 
     // Reference streams (and direct NIR frames) on the simulation clock.
     std::mt19937_64 rng(static_cast<uint64_t>(s.seed) * 977 + 5);
+    RobotModel robot;
+    robot_model(s, robot);  // validated with the options
     ReferenceSchedule schedule(o.references, o.robot_rate_hz, o.tracker_rate_hz, direct_nir != nullptr,
                                s.nir_rate_hz, s.nir_exposure_us);
     msg::Image nir_image;
@@ -353,9 +355,11 @@ int run(ServiceContext& ctx, const SimOptions& o) {
                 std::chrono::nanoseconds(std::max<int64_t>(0, clock.wall_of_t(due.t_s) - realtime_ns()))))
             break;
         if (due.event == ReferenceSchedule::Event::kRobot) {
-            const double t = schedule.robot_time();
+            // Published now, sampled `latency` ago, stamped by the robot's clock (realistic preset).
+            const double t = schedule.robot_time() - robot.latency_s;
             msg::RobotPose pose =
-                robot_pose_message(scene_at(s, rig, t), clock.stamp_of_t(t), o.robot_noise_mm, rng);
+                robot_pose_message(scene_at(s, rig, t), clock.stamp_of_t(t + robot.clock_offset_s),
+                                   o.robot_noise_mm, rng, robot.flange_T_fixture);
             robot_writer->write(pose);
         } else if (due.event == ReferenceSchedule::Event::kTracker) {
             const double t = schedule.tracker_time();

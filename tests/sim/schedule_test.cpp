@@ -8,6 +8,7 @@
 #include <random>
 #include <vector>
 
+#include "nirtrack/geometry/msg_conversions.h"
 #include "nirtrack/sim/bench_outputs.h"
 #include "nirtrack/sim/gige_camera_server.h"
 #include "nirtrack/sim/reference_messages.h"
@@ -99,6 +100,30 @@ TEST(ReferenceMessages, TheTrackerIsCoveredByBloodAndAShaftOverTheMarkers) {
                             robot.base_T_tool().translation_mm().z());
     EXPECT_LT((t - scene.world_T_tool.translation()).norm(), 0.5);
     EXPECT_GT((t - scene.world_T_tool.translation()).norm(), 0.0);
+    EXPECT_EQ(robot.base_T_tool().child_frame().to_string(), "tool/fixture");
+}
+
+// Realistic: the robot reports its flange; the fixture sits on it at the configured offset.
+TEST(ReferenceMessages, TheRobotReportsItsFlangeWithTheFixtureAtItsOffset) {
+    ScenarioOptions s;
+    RobotModel robot;
+    ASSERT_TRUE(robot_model(s, robot));
+    EXPECT_NEAR(robot.flange_T_fixture.translation().norm(), Eigen::Vector3d(10, -6, 42).norm(), 1e-9);
+    EXPECT_NEAR(robot.latency_s, 0.004, 1e-12);
+    const Rig rig = make_rig(s);
+    const SceneState scene = scene_at(s, rig, 3.0);
+    std::mt19937_64 r(3);
+    const msg::RobotPose pose = robot_pose_message(scene, 7, 0.0, r, robot.flange_T_fixture);
+    EXPECT_EQ(pose.base_T_tool().child_frame().to_string(), "tool/flange");
+    const Eigen::Isometry3d base_T_flange = geometry::from_msg(pose.base_T_tool());
+    EXPECT_TRUE((base_T_flange * robot.flange_T_fixture).isApprox(scene.world_T_tool, 1e-9));
+    s.realism.robot_flange_T_fixture = "1 2 3";
+    EXPECT_FALSE(robot_model(s, robot));
+    EXPECT_FALSE(s.validate());
+    s.preset = "ideal";
+    s.realism.robot_flange_T_fixture = "10 -6 42 4 -3 15";
+    ASSERT_TRUE(robot_model(s, robot));
+    EXPECT_TRUE(robot.flange_T_fixture.isApprox(Eigen::Isometry3d::Identity()));
 }
 
 TEST(ReferenceMessages, OracleDepthIsTheTrueDepthWithItsStamp) {

@@ -57,6 +57,11 @@ std::string truth_yaml(const Rig& rig, const ScenarioOptions& s) {
     write_matrix(o, "world_T_nir", rig.world_T_nir);
     write_matrix(o, "world_T_plenoptic", rig.world_T_plenoptic);
     write_matrix(o, "nir_T_plenoptic", rig.world_T_nir.inverse() * rig.world_T_plenoptic);
+    RobotModel robot;
+    robot_model(s, robot);
+    write_matrix(o, "flange_T_fixture", robot.flange_T_fixture);
+    o << "robot_latency_ms: " << 1e3 * robot.latency_s
+      << "\nrobot_clock_offset_ms: " << 1e3 * robot.clock_offset_s << "\n";
     return o.str();
 }
 

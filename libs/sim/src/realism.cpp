@@ -5,6 +5,7 @@
 #include <random>
 
 #include "nirtrack/sim/scenario.h"
+#include "nirtrack/sim/scene.h"
 
 namespace nirtrack::sim {
 
@@ -78,6 +79,15 @@ void RealismOptions::declare(ConfigSchema& s) {
           "realistic preset: angular width (sigma) of a glint of the excitation ring, degrees", 0.1, 30.0);
     s.add("realism.glint_peak_dn", &glint_peak_dn,
           "realistic preset: a glint's peak, DN at 50,000 us / gain 40", 0.0, 1000.0);
+    s.add(
+        "realism.robot_flange_T_fixture", &robot_flange_T_fixture,
+        "realistic preset: the fixture on the robot's flange, 'x y z rx ry rz' (mm, degrees; rotation Rz Ry "
+        "Rx): the robot reports the flange, the calibration's robot workflow must find this offset");
+    s.add("realism.robot_latency_ms", &robot_latency_ms,
+          "realistic preset: a robot pose is this old when it is published, ms", 0.0, 1000.0);
+    s.add("realism.robot_clock_offset_ms", &robot_clock_offset_ms,
+          "realistic preset: the robot stamps its poses with its own clock, this far ahead of the host's, ms",
+          -1000.0, 1000.0);
     s.add("realism.ambient_dn", &ambient_dn,
           "realistic preset: operating lights' NIR past the emission filter, DN at 50,000 us / gain 40", 0.0,
           100.0);
@@ -89,6 +99,17 @@ void RealismOptions::declare(ConfigSchema& s) {
 
 bool realistic(const ScenarioOptions& s) {
     return s.preset == "realistic";
+}
+
+bool robot_model(const ScenarioOptions& s, RobotModel& m) {
+    m = RobotModel{};
+    if (!realistic(s)) return true;
+    Transform pose;
+    if (!parse_pose(s.realism.robot_flange_T_fixture, pose)) return false;
+    m.flange_T_fixture = pose;
+    m.latency_s = 1e-3 * s.realism.robot_latency_ms;
+    m.clock_offset_s = 1e-3 * s.realism.robot_clock_offset_ms;
+    return true;
 }
 
 Eigen::Matrix3d tool_rotation(const ScenarioOptions& s, const Eigen::Matrix3d& world_R_plenoptic, double t) {

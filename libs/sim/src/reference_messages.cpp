@@ -43,11 +43,13 @@ Transform noisy_pose(const Transform& pose, double rms_mm, std::mt19937_64& rng)
 }
 
 msg::RobotPose robot_pose_message(const SceneState& scene, int64_t stamp, double noise_mm,
-                                  std::mt19937_64& rng) {
+                                  std::mt19937_64& rng, const Transform& flange_T_fixture) {
     msg::RobotPose pose;
     pose.header().stamp_ns(stamp);
     pose.header().frame_id("world");
-    pose.base_T_tool(to_msg(noisy_pose(scene.world_T_tool, noise_mm, rng), "world", "tool/fixture"));
+    const bool flange = !flange_T_fixture.isApprox(Transform::Identity());
+    pose.base_T_tool(to_msg(noisy_pose(scene.world_T_tool * flange_T_fixture.inverse(), noise_mm, rng),
+                            "world", flange ? "tool/flange" : "tool/fixture"));
     return pose;
 }
 

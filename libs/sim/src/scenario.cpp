@@ -1,5 +1,7 @@
 #include "nirtrack/sim/scenario.h"
 
+#include "nirtrack/sim/scene.h"
+
 namespace nirtrack::sim {
 
 void ScenarioOptions::declare(ConfigSchema& s) {
@@ -119,6 +121,10 @@ Status ScenarioOptions::validate() const {
         return Status::error("scene.marker_spacing_mm " + std::to_string(marker_spacing_mm) +
                              " is too small for markers of radius " + std::to_string(marker_radius_mm) +
                              " mm");
+    }
+    if (RobotModel unused; !robot_model(*this, unused)) {
+        return Status::error("realism.robot_flange_T_fixture: '" + realism.robot_flange_T_fixture +
+                             "' is not 'x y z rx ry rz' (mm, degrees)");
     }
     if (board_enabled && board_poses.empty()) {
         return Status::error("board.enabled is true but board.poses is empty");

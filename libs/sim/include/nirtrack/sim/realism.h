@@ -68,6 +68,12 @@ struct RealismOptions {
     double glint_width_deg = 2.0;  // the ring's angular half-size seen in a mirror normal (sigma)
     double glint_peak_dn = 90.0;   // at 50,000 us / gain 40
 
+    // The robot: the fixture sits on its flange with an offset the calibration must find, and it
+    // reports the flange's pose late and stamped by its own clock.
+    std::string robot_flange_T_fixture = "10 -6 42 4 -3 15";  // "x y z rx ry rz", mm and degrees
+    double robot_latency_ms = 4.0;                            // the pose is this old when it is published
+    double robot_clock_offset_ms = 1.5;                       // the robot's clock ahead of the host's
+
     // Operating lights: ambient NIR past the filter, flickering at 100 Hz.
     double ambient_dn = 6.0;  // at 50,000 us / gain 40
     double flicker_hz = 100.0;
@@ -78,6 +84,15 @@ struct RealismOptions {
 
 // True when the scenario's preset is the realistic one.
 bool realistic(const ScenarioOptions& scenario);
+
+// The robot as it reports (identity, 0 and 0 on the ideal preset).
+struct RobotModel {
+    Eigen::Isometry3d flange_T_fixture = Eigen::Isometry3d::Identity();
+    double latency_s = 0.0;       // a published pose was sampled this long before
+    double clock_offset_s = 0.0;  // its stamp = sample time + this
+};
+// False (and the identity) if realism.robot_flange_T_fixture does not parse.
+bool robot_model(const ScenarioOptions& scenario, RobotModel& model);
 
 // Rotation of the fixture / patch (tool frame in the world) at time t; the
 // identity on the ideal preset.

@@ -28,8 +28,11 @@ msg::GroundTruth ground_truth(const Rig& rig, const SceneState& scene, const Nir
 Transform noisy_pose(const Transform& pose, double rms_mm, std::mt19937_64& rng);
 
 // sim/robot: the robot's reported pose of the fixture, with its repeatability as noise.
+// flange_T_fixture: the fixture on the robot's flange (realistic preset): the robot reports the
+// flange's pose, scene.world_T_tool x flange_T_fixture^-1 (child frame "tool/flange").
 msg::RobotPose robot_pose_message(const SceneState& scene, int64_t stamp, double noise_mm,
-                                  std::mt19937_64& rng);
+                                  std::mt19937_64& rng,
+                                  const Transform& flange_T_fixture = Transform::Identity());
 
 // sim/optical_tracker: the fixture seen by an optical tracker beside the
 // rig. Blood and tissue cover its markers too, and a passing shaft that
