@@ -54,7 +54,7 @@ if(EXISTS "${NIRTRACK_RAYTRIX_SAMPLE}/sc2_klein.xml" AND EXISTS "${NIRTRACK_RAYT
 else()
   message(STATUS "Raytrix sample not found at ${NIRTRACK_RAYTRIX_SAMPLE}: raytrix_sample_test and depth_raytrix not registered")
 endif()
-nirtrack_add_test(calibrate_test SOURCES calibrate/calibrate_test.cpp calibrate/board_workflow_test.cpp
+nirtrack_add_test(calibrate_test SOURCES calibrate/calibrate_test.cpp calibrate/board_workflow_test.cpp calibrate/hand_eye_test.cpp
                   LIBS nirtrack_calibrate nirtrack_geometry)
 nirtrack_add_test(record_test SOURCES record/record_test.cpp
                   LIBS nirtrack_record nirtrack_dds)

@@ -377,4 +377,160 @@ Result<RobotRegistrationResult> register_robot_fixture(const std::vector<Fixture
     return fine;
 }
 
+namespace {
+double rotation_angle_deg(const Eigen::Matrix3d& R) {
+    return Eigen::AngleAxisd(R).angle() * 180.0 / 3.14159265358979323846;
+}
+Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& M) {
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+    if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) D(2, 2) = -1;
+    return svd.matrixU() * D * svd.matrixV().transpose();
+}
+}  // namespace
+
+Result<HandEyeResult> register_robot_hand_eye(const std::vector<FixtureSample>& samples,
+                                              const std::vector<Eigen::Vector3d>& layout,
+                                              double min_rotation_deg, double max_match_mm, int min_pairs) {
+    using R = Result<HandEyeResult>;
+    if (layout.empty()) return R(Status::error("the fixture layout has no markers"));
+    std::vector<const FixtureSample*> posed;
+    for (const auto& s : samples) {
+        if (!s.has_pose) continue;
+        const auto finite = [](const Eigen::Isometry3d& p) {
+            return p.linear().allFinite() && p.translation().allFinite();
+        };
+        if (!finite(s.base_T_tool) || !finite(s.camera_T_fixture))
+            return R(Status::error("a fixture sample has a non-finite pose"));
+        posed.push_back(&s);
+    }
+    HandEyeResult out;
+    out.poses = static_cast<int>(posed.size());
+    for (size_t i = 0; i < posed.size(); ++i)
+        for (size_t j = i + 1; j < posed.size(); ++j)
+            out.rotation_span_deg = std::max(out.rotation_span_deg,
+                                             rotation_angle_deg(posed[i]->base_T_tool.linear().transpose() *
+                                                                posed[j]->base_T_tool.linear()));
+    if (posed.size() < 3 || out.rotation_span_deg < min_rotation_deg) {
+        auto y = register_robot_fixture(samples, layout, nullptr, max_match_mm, min_pairs);
+        if (!y) return R(y.status());
+        out.base_T_camera = y->base_T_camera;
+        out.residual_rms_mm = y->residual_rms_mm;
+        out.pairs = y->pairs;
+        out.summary = "flange_T_fixture not estimated: the poses rotate at most " +
+                      std::to_string(out.rotation_span_deg) + " deg (fewer than " +
+                      std::to_string(min_rotation_deg) + "; turn the fixture about two axes); " + y->summary;
+        return R(std::move(out));
+    }
+    // 1. A_i X = Y B_i, from pairs (i, j) a third of the run apart (and neighbours' rotations skipped
+    //    below 5 degrees: their axes are noise).
+    const size_t n = posed.size();
+    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+    std::vector<std::pair<size_t, size_t>> pairs_ij;
+    for (size_t step : {std::max<size_t>(1, n / 3), std::max<size_t>(1, n / 5), std::max<size_t>(1, n / 7)})
+        for (size_t i = 0; i + step < n; ++i) pairs_ij.emplace_back(i, i + step);
+    std::vector<std::pair<size_t, size_t>> used;
+    for (const auto& [i, j] : pairs_ij) {
+        const Eigen::Isometry3d Aij = posed[i]->base_T_tool.inverse() * posed[j]->base_T_tool;
+        const Eigen::Isometry3d Bij = posed[i]->camera_T_fixture.inverse() * posed[j]->camera_T_fixture;
+        if (rotation_angle_deg(Aij.linear()) < 5.0) continue;
+        const Eigen::AngleAxisd a(Aij.linear()), b(Bij.linear());
+        H += (b.angle() * b.axis()) * (a.angle() * a.axis()).transpose();
+        used.emplace_back(i, j);
+    }
+    if (used.size() < 2) return R(Status::error("too few pose pairs rotate by 5 degrees or more"));
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+    if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0) D(2, 2) = -1;
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.linear() = svd.matrixV() * D * svd.matrixU().transpose();
+    Eigen::Matrix3d N = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+    for (const auto& [i, j] : used) {
+        const Eigen::Isometry3d Aij = posed[i]->base_T_tool.inverse() * posed[j]->base_T_tool;
+        const Eigen::Isometry3d Bij = posed[i]->camera_T_fixture.inverse() * posed[j]->camera_T_fixture;
+        const Eigen::Matrix3d C = Aij.linear() - Eigen::Matrix3d::Identity();
+        N += C.transpose() * C;
+        rhs += C.transpose() * (X.linear() * Bij.translation() - Aij.translation());
+    }
+    X.translation() = N.ldlt().solve(rhs);
+    Eigen::Matrix3d rotations = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d translations = Eigen::Vector3d::Zero();
+    for (const FixtureSample* s : posed) {
+        const Eigen::Isometry3d Yi = s->base_T_tool * X * s->camera_T_fixture.inverse();
+        rotations += Yi.linear();
+        translations += Yi.translation();
+    }
+    Eigen::Isometry3d Y = Eigen::Isometry3d::Identity();
+    Y.linear() = nearest_rotation(rotations);
+    Y.translation() = translations / static_cast<double>(n);
+    if (!X.linear().allFinite() || !X.translation().allFinite() || !Y.linear().allFinite() ||
+        !Y.translation().allFinite())
+        return R(Status::error("the hand-eye equations have no solution (degenerate poses)"));
+    // 2. Refined on the markers: pair, then Y given X and X given Y (each a rigid fit), until the
+    //    residual settles.
+    struct Pair {
+        const FixtureSample* sample;
+        Eigen::Vector3d layout, camera;
+    };
+    double rms = 0;
+    int count = 0;
+    for (int iteration = 0; iteration < 50; ++iteration) {
+        std::vector<Pair> pairs;
+        const Eigen::Isometry3d camera_T_base = Y.inverse();
+        double sq = 0;
+        for (const FixtureSample* s : posed) {
+            for (const auto& m : layout) {
+                const Eigen::Vector3d predicted = camera_T_base * (s->base_T_tool * (X * m));
+                int best = -1;
+                double best_d = max_match_mm;
+                for (size_t k = 0; k < s->markers_camera_mm.size(); ++k) {
+                    const double d = (s->markers_camera_mm[k] - predicted).norm();
+                    if (d < best_d) {
+                        best_d = d;
+                        best = static_cast<int>(k);
+                    }
+                }
+                if (best < 0) continue;
+                pairs.push_back({s, m, s->markers_camera_mm[static_cast<size_t>(best)]});
+                sq += best_d * best_d;
+            }
+        }
+        count = static_cast<int>(pairs.size());
+        if (count < min_pairs)
+            return R(Status::error("only " + std::to_string(count) + " tracked markers lie within " +
+                                   std::to_string(max_match_mm) +
+                                   " mm of where the hand-eye solution puts them (" +
+                                   std::to_string(min_pairs) + " needed)"));
+        const double previous = rms;
+        rms = std::sqrt(sq / count);
+        if (iteration > 0 && std::abs(previous - rms) < 1e-7) break;
+        std::vector<Eigen::Vector3d> base_pts, camera_pts;
+        for (const Pair& q : pairs) {
+            base_pts.push_back(q.sample->base_T_tool * (X * q.layout));
+            camera_pts.push_back(q.camera);
+        }
+        const geometry::RigidFit y = geometry::fit_rigid(base_pts, camera_pts);  // camera_T_base
+        if (!y.valid) return R(Status::error("base_T_camera: " + y.why_invalid));
+        Y = y.pose.inverse();
+        std::vector<Eigen::Vector3d> model, in_flange;
+        for (const Pair& q : pairs) {
+            model.push_back(q.layout);
+            in_flange.push_back(q.sample->base_T_tool.inverse() * (Y * q.camera));
+        }
+        const geometry::RigidFit x = geometry::fit_rigid(model, in_flange);  // flange_T_fixture
+        if (!x.valid) return R(Status::error("flange_T_fixture: " + x.why_invalid));
+        X = x.pose;
+    }
+    out.summary = "hand-eye over " + std::to_string(n) + " poses (rotating " +
+                  std::to_string(out.rotation_span_deg) + " deg at most): " + std::to_string(count) +
+                  " markers, 3D RMS " + std::to_string(rms) + " mm";
+    out.base_T_camera = Y;
+    out.flange_T_fixture = X;
+    out.offset_estimated = true;
+    out.residual_rms_mm = rms;
+    out.pairs = count;
+    return R(std::move(out));
+}
+
 }  // namespace nirtrack::calibrate

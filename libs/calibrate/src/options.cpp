@@ -88,6 +88,11 @@ void CalibrateOptions::declare(ConfigSchema& s) {
           "umeyama: 3D fit only; reprojection: then refine on the markers' NIR pixels",
           {"umeyama", "reprojection"});
     s.add("robot.base_frame", &base_frame, "name of the robot base frame (registration <base>_T_nir)");
+    s.add("robot.hand_eye", &robot_hand_eye,
+          "the robot reports its flange, with the fixture on it at an unknown offset: estimate that offset "
+          "(registration flange_T_fixture) with <base>_T_nir from the same poses (needs the fixture turned "
+          "about two axes by 10 degrees or more; else the robot's pose is taken as the fixture's); false: "
+          "the robot's pose is the fixture's");
     s.add("robot.samples", &robot_samples, "fixture poses to collect", 10, 100000);
     s.add("robot.timeout_s", &robot_timeout_s, "give up collecting after this long", 1.0, 86400.0);
     s.add("robot.min_step_mm", &robot_min_step_mm, "a new sample only after the fixture moved this far", 0.0,

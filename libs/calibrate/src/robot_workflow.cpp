@@ -116,6 +116,8 @@ std::optional<msg::CalibrationProgress> RobotCollection::step() {
         // The fixture's tracked markers (near its centre), whatever the tracker named them.
         FixtureSample fs;
         fs.base_T_tool = *base;
+        fs.camera_T_fixture = nir_T_tool;
+        fs.has_pose = true;
         fs.centroid_camera_mm = nir_T_tool * layout_centroid_;
         for (const auto& mk : ma->markers()) {
             if (mk.state() != msg::MARKER_TRACKING || mk.depth_source() == msg::DEPTH_NONE) continue;
@@ -159,11 +161,33 @@ Result<RobotCalibration> solve_robot(const RobotCollection& c, const std::option
         return Result<RobotCalibration>::error(
             "robot.method reprojection needs the NIR intrinsics (run the board workflow first)");
     }
-    auto r = register_robot_fixture(c.samples(), c.tool().layout_mm, reprojection ? &*nir : nullptr);
-    if (!r) return Result<RobotCalibration>(r.status());
     const int poses = static_cast<int>(c.samples().size());
     RobotCalibration out;
-    out.summary = r->summary;
+    std::string hand_eye_note;
+    if (o.robot_hand_eye) {
+        auto he = register_robot_hand_eye(c.samples(), c.tool().layout_mm);
+        if (!he) return Result<RobotCalibration>(he.status());
+        if (he->offset_estimated) {
+            out.summary = he->summary;
+            out.registration =
+                to_registration(o.base_frame, "nir", he->base_T_camera, he->residual_rms_mm, 0.0, poses);
+            out.flange_T_fixture =
+                to_registration("flange", "fixture", he->flange_T_fixture, he->residual_rms_mm, 0.0, poses);
+            const Eigen::Vector3d t = he->flange_T_fixture.translation();
+            out.quality = {
+                {o.base_frame + "_T_nir.residual_rms_mm", fmt(he->residual_rms_mm)},
+                {o.base_frame + "_T_nir.poses", std::to_string(poses)},
+                {"flange_T_fixture.translation_mm", fmt(t.x()) + " " + fmt(t.y()) + " " + fmt(t.z())},
+                {"flange_T_fixture.rotation_deg",
+                 fmt(Eigen::AngleAxisd(he->flange_T_fixture.linear()).angle() * 180.0 / 3.14159265358979)},
+                {"hand_eye.rotation_span_deg", fmt(he->rotation_span_deg)}};
+            return Result<RobotCalibration>(std::move(out));
+        }
+        hand_eye_note = he->summary.substr(0, he->summary.find(';')) + "; ";
+    }
+    auto r = register_robot_fixture(c.samples(), c.tool().layout_mm, reprojection ? &*nir : nullptr);
+    if (!r) return Result<RobotCalibration>(r.status());
+    out.summary = hand_eye_note + r->summary;
     out.registration = to_registration(o.base_frame, "nir", r->base_T_camera, r->residual_rms_mm, 0.0, poses);
     out.quality = {{o.base_frame + "_T_nir.residual_rms_mm", fmt(r->residual_rms_mm)},
                    {o.base_frame + "_T_nir.umeyama_rms_mm", fmt(r->umeyama_rms_mm)},
@@ -173,8 +197,13 @@ Result<RobotCalibration> solve_robot(const RobotCollection& c, const std::option
 }
 
 Status write_robot_calibration(const RobotCalibration& cal, const std::string& dir) {
-    return calibration::write_registration(dir + "/" + cal.registration.name().to_string() + ".yaml",
-                                           cal.registration);
+    if (Status s = calibration::write_registration(dir + "/" + cal.registration.name().to_string() + ".yaml",
+                                                   cal.registration);
+        !s)
+        return s;
+    if (!cal.flange_T_fixture) return Status::ok();
+    return calibration::write_registration(dir + "/" + cal.flange_T_fixture->name().to_string() + ".yaml",
+                                           *cal.flange_T_fixture);
 }
 
 }  // namespace nirtrack::calibrate

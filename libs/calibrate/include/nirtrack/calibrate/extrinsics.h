@@ -122,7 +122,9 @@ Result<RobotRegistrationResult> register_robot(const std::vector<PointPair>& pai
 // One fixture pose: the robot's pose of its tool frame and what the tracker
 // saw of the fixture at the same instant.
 struct FixtureSample {
-    Eigen::Isometry3d base_T_tool = Eigen::Isometry3d::Identity();
+    Eigen::Isometry3d base_T_tool = Eigen::Isometry3d::Identity();       // the robot's pose (of its flange)
+    bool has_pose = false;                                               // the tracker's pose below is set
+    Eigen::Isometry3d camera_T_fixture = Eigen::Isometry3d::Identity();  // the tracker's pose of the fixture
     Eigen::Vector3d centroid_camera_mm{0, 0, 0};     // tracked centre of the fixture's markers
     std::vector<Eigen::Vector3d> markers_camera_mm;  // tracked markers near the fixture
     std::vector<Eigen::Vector2d> markers_pixel;      // their (distorted) image positions
@@ -138,5 +140,30 @@ Result<RobotRegistrationResult> register_robot_fixture(const std::vector<Fixture
                                                        const std::vector<Eigen::Vector3d>& layout,
                                                        const CameraModel* camera, double max_match_mm = 2.0,
                                                        int min_pairs = 20);
+
+// Hand-eye: the robot reports its flange's pose A_i (FixtureSample.base_T_tool), the fixture sits on
+// the flange with an unknown flange_T_fixture X, and the camera sees the fixture's markers:
+// p_ij = base_T_camera^-1 A_i X m_j. Solves base_T_camera Y and X together:
+// 1. A_i X = Y B_i with B_i the tracker's fixture poses: X's rotation from the pairs' rotation
+//    axes (Park & Martin, "Robot sensor calibration: solving AX = XB on the Euclidean group",
+//    IEEE T-RA 10(5), 1994), its translation by least squares, Y averaged;
+// 2. refined on the markers: each tracked marker paired with the layout marker predicted nearest
+//    (within max_match_mm), then Y and X fitted in turn (rigid fits) until they settle.
+// The offset is observable only if the poses rotate about two axes: when no two poses are more than
+// min_rotation_deg apart, X stays the identity (offset_estimated false) and Y is
+// register_robot_fixture's.
+struct HandEyeResult {
+    Eigen::Isometry3d base_T_camera = Eigen::Isometry3d::Identity();
+    Eigen::Isometry3d flange_T_fixture = Eigen::Isometry3d::Identity();
+    bool offset_estimated = false;
+    double rotation_span_deg = 0;  // the largest rotation between two of the poses
+    double residual_rms_mm = 0;    // of the markers at the solution
+    int poses = 0, pairs = 0;
+    std::string summary;
+};
+Result<HandEyeResult> register_robot_hand_eye(const std::vector<FixtureSample>& samples,
+                                              const std::vector<Eigen::Vector3d>& layout,
+                                              double min_rotation_deg = 10.0, double max_match_mm = 2.0,
+                                              int min_pairs = 20);
 
 }  // namespace nirtrack::calibrate

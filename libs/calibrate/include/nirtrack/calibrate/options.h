@@ -57,6 +57,7 @@ struct CalibrateOptions {
     int robot_samples = 150;
     double robot_timeout_s = 120;
     double robot_min_step_mm = 2.0;
+    bool robot_hand_eye = true;  // also estimate the fixture on the robot's flange (flange_T_fixture)
 
     void declare(ConfigSchema& s);
     // The command line's shortcuts for keys (--dir, --views, --cameras, --timeout, --fixture, --samples).

@@ -86,7 +86,8 @@ private:
 
 // A solved robot workflow: the registration and the version's quality map.
 struct RobotCalibration {
-    msg::Registration registration;  // <base>_T_nir
+    msg::Registration registration;                     // <base>_T_nir
+    std::optional<msg::Registration> flange_T_fixture;  // robot.hand_eye, when the poses allowed it
     std::map<std::string, std::string> quality;
     std::string summary;
 };
@@ -94,7 +95,7 @@ struct RobotCalibration {
 // `nir` is needed for robot.method reprojection.
 Result<RobotCalibration> solve_robot(const RobotCollection& c, const std::optional<CameraModel>& nir);
 
-// <base>_T_nir.yaml in a calibration version's folder.
+// <base>_T_nir.yaml (and flange_T_fixture.yaml) in a calibration version's folder.
 Status write_robot_calibration(const RobotCalibration& cal, const std::string& dir);
 
 }  // namespace nirtrack::calibrate
