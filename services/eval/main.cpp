@@ -162,6 +162,12 @@ int main(int argc, char** argv) {
         std::cerr << "nirtrack-eval: " << path << ": no robot reference (sim/robot) to compare with\n";
         return 1;
     }
+    if (d.robot_reference == "flange, no flange_T_fixture")
+        std::cerr
+            << "nirtrack-eval: " << path
+            << ": the robot reports its flange, and the recording has no flange_T_fixture registration "
+               "(nirtrack-calibrate robot with robot.hand_eye): the robot's positions are the flange's, not "
+               "the fixture's\n";
     AlignOptions ao;
     ao.icp = !no_icp;
     ao.icp_max_distance_mm = icp_max;

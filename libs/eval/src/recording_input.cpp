@@ -3,8 +3,10 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <variant>
 
+#include "nirtrack/geometry/msg_conversions.h"
 #include "nirtrack/geometry/rigid_fit.h"
 #include "nirtrack/record/player.h"
 
@@ -31,7 +33,8 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
     for (const auto& t : player.topics()) {
         if (t.dds_topic == "tracking/markers") have_markers = true;
         if (t.dds_topic == "tracking/markers" || t.dds_topic == "sim/robot" ||
-            t.dds_topic == "sim/optical_tracker" || t.dds_topic == "system/status")
+            t.dds_topic == "sim/optical_tracker" || t.dds_topic == "system/status" ||
+            t.dds_topic == "calibration/registration")
             topics.push_back(t.dds_topic);
     }
     if (!have_markers) return Result<RecordingData>::error(path + ": no tracking/markers in the recording");
@@ -51,6 +54,9 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
     const int64_t skip_ns = static_cast<int64_t>(o.skip_s * 1e9);
     int64_t first_exposure = 0, first_evaluated = 0;
     int64_t last_exposure = 0;
+    std::vector<std::pair<int64_t, Eigen::Isometry3d>> robot_poses;
+    bool robot_flange = false;
+    std::optional<Eigen::Isometry3d> flange_T_fixture;
     auto played = player.play(
         po,
         [&](const record::DecodedSample& d, uint64_t log_time) {
@@ -100,7 +106,11 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
                 out.latency_ms.push_back((static_cast<double>(log_time) - static_cast<double>(stamp)) / 1e6);
                 frames.push_back(std::move(f));
             } else if (const auto* r = std::get_if<msg::RobotPose>(&d.sample)) {
-                out.robot.push_back({r->header().stamp_ns(), vec(r->base_T_tool().translation_mm())});
+                robot_poses.emplace_back(r->header().stamp_ns(), geometry::from_msg(r->base_T_tool()));
+                if (r->base_T_tool().child_frame().to_string() == "tool/flange") robot_flange = true;
+            } else if (const auto* g = std::get_if<msg::Registration>(&d.sample)) {
+                if (g->name().to_string() == "flange_T_fixture")
+                    flange_T_fixture = geometry::from_msg(g->transform());
             } else if (const auto* st = std::get_if<msg::ServiceStatus>(&d.sample)) {
                 const std::string instance = st->instance().to_string();
                 const std::string name = instance.empty() ? st->service().to_string() : instance;
@@ -171,6 +181,14 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
         out.tool.exposure.push_back({f.exposure, c});
         ++out.tool_frames;
     }
+    // The robot's reference point: the fixture's origin, through the calibrated flange offset when
+    // the robot reports its flange.
+    const Eigen::Isometry3d X = flange_T_fixture.value_or(Eigen::Isometry3d::Identity());
+    out.robot_reference = !robot_flange      ? "fixture"
+                          : flange_T_fixture ? "flange + flange_T_fixture"
+                                             : "flange, no flange_T_fixture";
+    for (const auto& [stamp, base_T_tool] : robot_poses)
+        out.robot.push_back({stamp, (robot_flange ? base_T_tool * X : base_T_tool).translation()});
     for (auto* t : {&out.tool.arrival, &out.tool.exposure, &out.robot, &out.optical}) sort_by_time(*t);
     for (auto& [id, t] : out.markers) {
         sort_by_time(t.arrival);

@@ -38,7 +38,12 @@ struct RecordingData {
     Eigen::Matrix3d nir_R_measured = Eigen::Matrix3d::Identity();  // for X/Y/Z in the NIR frame
     TimedTrajectory tool;  // average of the tool's markers, frames where all have 3D
     std::vector<uint32_t> tool_ids;
-    Trajectory robot;    // base_T_tool translation (world), robot stamps
+    Trajectory robot;  // the fixture's origin (world), robot stamps: base_T_tool's translation, or
+                       // base_T_tool x flange_T_fixture's when the robot reports its flange
+    // Where `robot` comes from: "fixture" (the robot reports the fixture), "flange + flange_T_fixture"
+    // (its flange, through the calibrated offset on calibration/registration), or "flange, no
+    // flange_T_fixture" (the positions are the flange's: the comparison is not meaningful).
+    std::string robot_reference = "fixture";
     Trajectory optical;  // tracker_T_tool translation when visible
     uint64_t marker_frames = 0, tool_frames = 0;
     uint64_t optical_frames = 0, optical_visible = 0;
