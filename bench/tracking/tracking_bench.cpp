@@ -34,6 +34,7 @@
 #include "nirtrack/sim/scene.h"
 #include "nirtrack/track/pipeline.h"
 #include "nirtrack/track/tool_fit.h"
+#include "nirtrack/track/track_options.h"
 #include "nirtrack/track/tracker2d.h"
 
 #ifdef NIRTRACK_HAVE_VISP
@@ -72,7 +73,8 @@ struct Frames {
 struct BenchScene {
     std::string preset = "realistic";
     int64_t seed = 1;
-    std::vector<std::string> assignments;  // --set KEY=VALUE: any scenario key (realism.*, ...)
+    std::vector<std::string> assignments;        // --set KEY=VALUE: any scenario key (realism.*, ...)
+    std::vector<std::string> track_assignments;  // --track-set KEY=VALUE: a tracker key (tools.*, ...)
 };
 BenchScene& bench_scene() {
     static BenchScene b;
@@ -315,6 +317,17 @@ ToolError run_tool(const char* occlusion, bool noise, const track::BlobParams& b
         po.predict_z_from_pose = c.predict_z_from_pose;
         po.publish_clock = [&frame_stamp, lag_ns] { return frame_stamp + lag_ns; };
     }
+    if (!bench_scene().track_assignments.empty()) {
+        track::TrackOptions to;
+        to.pipeline = po;
+        ConfigSchema schema;
+        to.declare(schema);
+        if (Status st = load_config(schema, "", bench_scene().track_assignments); !st) {
+            std::fprintf(stderr, "tracking_bench: --track-set: %s\n", st.message().c_str());
+            std::exit(2);
+        }
+        po = to.pipeline;
+    }
     track::TrackingPipeline p(po, tools);
     setup_calibration(p, rig);
     const msg::PlenopticDescription d = plenoptic_description(rig);
@@ -398,6 +411,10 @@ int main(int argc, char** argv) {
             bench_scene().preset = argv[++i];
             continue;
         }
+        if (!std::strcmp(argv[i], "--track-set") && i + 1 < argc) {
+            bench_scene().track_assignments.push_back(argv[++i]);
+            continue;
+        }
         if (!std::strcmp(argv[i], "--set") && i + 1 < argc) {
             bench_scene().assignments.push_back(argv[++i]);
             continue;
@@ -456,7 +473,8 @@ int main(int argc, char** argv) {
             tool.predict_z_from_pose = false;
         else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
             std::printf(
-                "usage: tracking_bench [--preset realistic|ideal] [--seed N] [--set KEY=VALUE] [--frames N] "
+                "usage: tracking_bench [--preset realistic|ideal] [--seed N] [--set KEY=VALUE] [--track-set "
+                "KEY=VALUE] [--frames N] "
                 "[--quick] "
                 "[--no-noise] [--background DN]\n"
                 "                      [--blob-margin PX] [--iters N] [--ring-gap F] [--ring-px N] "
