@@ -204,6 +204,9 @@ run_condition() {  # name scenario extra seconds tracker-sets table
   # The tissue patch's markers sit on its deforming surface, not at the robot's reference point.
   local eval_args=()
   [[ $6 == II ]] && eval_args=(--tool-offset-unknown)
+  # On the bench's true calibration files the recording carries no flange_T_fixture: the bench's own.
+  [[ $calibration == truth && -f $dir/bench/calibration/flange_T_fixture.yaml ]] &&
+    eval_args+=(--flange-offset "$dir/bench/calibration/flange_T_fixture.yaml")
   "$bin/eval/nirtrack-eval" "$dir/run.mcap" --label "$name" --skip 3 ${eval_args[@]+"${eval_args[@]}"} \
     --json "$dir/eval.json" --md "$dir/eval.md" --plot "$dir/eval.svg" >"$dir/eval.txt" 2>&1 || echo "experiments: $name: nirtrack-eval failed: $(tail -1 "$dir/eval.txt")" >&2
   if [[ $6 == II ]]; then

@@ -9,10 +9,12 @@
 #include <numeric>
 #include <sstream>
 
+#include "nirtrack/calibration/calibration_files.h"
 #include "nirtrack/common/cli.h"
 #include "nirtrack/common/text_file.h"
 #include "nirtrack/eval/metrics.h"
 #include "nirtrack/eval/recording_input.h"
+#include "nirtrack/geometry/msg_conversions.h"
 
 using namespace nirtrack;
 using namespace nirtrack::eval;
@@ -111,7 +113,7 @@ std::string plot_svg(
 }  // namespace
 
 int main(int argc, char** argv) {
-    std::string path, json_path, md_path, plot_path, label, frame = "auto";
+    std::string path, json_path, md_path, plot_path, label, frame = "auto", flange_offset;
     double skip_s = 1.0, icp_max = 5.0;
     bool include_predicted = false, no_icp = false, tool_offset_unknown = false;
     ArgParser args(
@@ -138,6 +140,9 @@ int main(int argc, char** argv) {
         "--frame", &frame, "base|nir|auto",
         "measured positions in the robot's base frame (the tracker's position_base_mm), the NIR frame, or "
         "base when available (default)");
+    args.option("--flange-offset", &flange_offset, "FILE",
+                "the fixture on the robot's flange (a flange_T_fixture registration file), for a recording "
+                "that does not carry one on calibration/registration (a run on calibration files)");
     args.option("--json", &json_path, "FILE", "write the full report as JSON");
     args.option("--md", &md_path, "FILE", "write the tables as Markdown");
     args.option("--plot", &plot_path, "FILE.svg", "write trajectories and errors as SVG");
@@ -152,6 +157,19 @@ int main(int argc, char** argv) {
         return 2;
     }
     io.frame = frame;
+    if (!flange_offset.empty()) {
+        auto f = calibration::read_calibration_file(flange_offset);
+        if (!f) {
+            std::cerr << "nirtrack-eval: --flange-offset: " << f.message() << "\n";
+            return 2;
+        }
+        if (f->is_camera || f->registration.name().to_string() != "flange_T_fixture") {
+            std::cerr << "nirtrack-eval: --flange-offset: " << flange_offset
+                      << " is not a flange_T_fixture registration\n";
+            return 2;
+        }
+        io.flange_T_fixture = geometry::from_msg(f->registration.transform());
+    }
     auto data = read_recording(path, io);
     if (!data) {
         std::cerr << "nirtrack-eval: " << data.message() << "\n";

@@ -56,7 +56,7 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
     int64_t last_exposure = 0;
     std::vector<std::pair<int64_t, Eigen::Isometry3d>> robot_poses;
     bool robot_flange = false;
-    std::optional<Eigen::Isometry3d> flange_T_fixture;
+    std::optional<Eigen::Isometry3d> flange_T_fixture;  // from the recording, else the option's
     auto played = player.play(
         po,
         [&](const record::DecodedSample& d, uint64_t log_time) {
@@ -183,6 +183,7 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
     }
     // The robot's reference point: the fixture's origin, through the calibrated flange offset when
     // the robot reports its flange.
+    if (!flange_T_fixture) flange_T_fixture = o.flange_T_fixture;
     const Eigen::Isometry3d X = flange_T_fixture.value_or(Eigen::Isometry3d::Identity());
     out.robot_reference = !robot_flange      ? "fixture"
                           : flange_T_fixture ? "flange + flange_T_fixture"

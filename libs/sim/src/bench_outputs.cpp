@@ -111,6 +111,18 @@ Status write_bench_calibration(const std::string& dir, const Rig& rig, const Sce
             return st;
         }
     }
+    // Realistic: the fixture's true offset on the robot's flange, as the robot workflow would write it
+    // (for an evaluation with the bench's true calibration: nirtrack-eval --flange-offset).
+    if (RobotModel robot; realistic(scenario) && robot_model(scenario, robot)) {
+        msg::Registration r;
+        r.header().stamp_ns(realtime_ns());
+        r.header().frame_id("flange");
+        r.name("flange_T_fixture");
+        r.transform(geometry::to_msg(robot.flange_T_fixture, "flange", "fixture"));
+        r.version("bench-truth");
+        if (Status st = calibration::write_registration(dir + "/calibration/flange_T_fixture.yaml", r); !st)
+            return st;
+    }
     if (scenario.scene_kind != "tool") return Status::ok();
     std::ostringstream o;
     o << "# Marker layout of the bench's fixture (tool frame, mm; written by nirtrack-sim).\n"

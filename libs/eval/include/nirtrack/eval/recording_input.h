@@ -3,8 +3,10 @@
 // tracker's poses. Only published data; the bench's ground truth is not read.
 #pragma once
 
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,6 +23,9 @@ struct InputOptions {
     // robot's base frame, through the calibrated world_T_nir), "nir" (position_nir_mm), or "auto"
     // (base when the tracker published it for every sample).
     std::string frame = "auto";
+    // The fixture on the robot's flange, when the recording carries no flange_T_fixture
+    // registration (a run on files, not on nirtrack-calibrate serve).
+    std::optional<Eigen::Isometry3d> flange_T_fixture;
 };
 
 // One measured trajectory twice: stamped when the sample reached the recorder
