@@ -332,6 +332,32 @@ Result<RobotRegistrationResult> register_robot(const std::vector<PointPair>& pai
     return R(std::move(out));
 }
 
+namespace {
+// The tracked marker nearest `predicted`, within max_mm (-1: none); its distance in `distance`.
+int nearest_marker(const std::vector<Eigen::Vector3d>& markers, const Eigen::Vector3d& predicted,
+                   double max_mm, double& distance) {
+    int best = -1;
+    distance = max_mm;
+    for (size_t k = 0; k < markers.size(); ++k) {
+        const double d = (markers[k] - predicted).norm();
+        if (d < distance) {
+            distance = d;
+            best = static_cast<int>(k);
+        }
+    }
+    return best;
+}
+double rotation_angle_deg(const Eigen::Matrix3d& R) {
+    return Eigen::AngleAxisd(R).angle() * 180.0 / 3.14159265358979323846;
+}
+Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& M) {
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+    if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) D(2, 2) = -1;
+    return svd.matrixU() * D * svd.matrixV().transpose();
+}
+}  // namespace
+
 Result<RobotRegistrationResult> register_robot_fixture(const std::vector<FixtureSample>& samples,
                                                        const std::vector<Eigen::Vector3d>& layout,
                                                        const CameraModel* camera, double max_match_mm,
@@ -350,15 +376,8 @@ Result<RobotRegistrationResult> register_robot_fixture(const std::vector<Fixture
     for (const auto& s : samples) {
         for (const auto& m : layout) {
             const Eigen::Vector3d predicted = camera_T_base * (s.base_T_tool * m);
-            int best = -1;
-            double best_d = max_match_mm;
-            for (size_t k = 0; k < s.markers_camera_mm.size(); ++k) {
-                const double d = (s.markers_camera_mm[k] - predicted).norm();
-                if (d < best_d) {
-                    best_d = d;
-                    best = static_cast<int>(k);
-                }
-            }
+            double best_d = 0;
+            const int best = nearest_marker(s.markers_camera_mm, predicted, max_match_mm, best_d);
             if (best < 0) continue;
             PointPair p;
             p.camera_mm = s.markers_camera_mm[static_cast<size_t>(best)];
@@ -376,18 +395,6 @@ Result<RobotRegistrationResult> register_robot_fixture(const std::vector<Fixture
                     std::to_string(coarse->pairs) + " poses; markers: " + fine->summary;
     return fine;
 }
-
-namespace {
-double rotation_angle_deg(const Eigen::Matrix3d& R) {
-    return Eigen::AngleAxisd(R).angle() * 180.0 / 3.14159265358979323846;
-}
-Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& M) {
-    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-    if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) D(2, 2) = -1;
-    return svd.matrixU() * D * svd.matrixV().transpose();
-}
-}  // namespace
 
 Result<HandEyeResult> register_robot_hand_eye(const std::vector<FixtureSample>& samples,
                                               const std::vector<Eigen::Vector3d>& layout,
@@ -482,15 +489,8 @@ Result<HandEyeResult> register_robot_hand_eye(const std::vector<FixtureSample>& 
         for (const FixtureSample* s : posed) {
             for (const auto& m : layout) {
                 const Eigen::Vector3d predicted = camera_T_base * (s->base_T_tool * (X * m));
-                int best = -1;
-                double best_d = max_match_mm;
-                for (size_t k = 0; k < s->markers_camera_mm.size(); ++k) {
-                    const double d = (s->markers_camera_mm[k] - predicted).norm();
-                    if (d < best_d) {
-                        best_d = d;
-                        best = static_cast<int>(k);
-                    }
-                }
+                double best_d = 0;
+                const int best = nearest_marker(s->markers_camera_mm, predicted, max_match_mm, best_d);
                 if (best < 0) continue;
                 pairs.push_back({s, m, s->markers_camera_mm[static_cast<size_t>(best)]});
                 sq += best_d * best_d;

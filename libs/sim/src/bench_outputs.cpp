@@ -82,17 +82,20 @@ msg::CameraCalibration bench_nir_calibration(const Rig& rig) {
     return c;
 }
 
+namespace {
+msg::Registration registration(const std::string& name, const Transform& t, const std::string& parent,
+                               const std::string& child) {
+    msg::Registration r;
+    r.header().stamp_ns(realtime_ns());
+    r.header().frame_id(parent);
+    r.name(name);
+    r.transform(geometry::to_msg(t, parent, child));
+    r.version("bench-truth");
+    return r;
+}
+}  // namespace
+
 std::vector<msg::Registration> bench_registrations(const Rig& rig) {
-    const auto registration = [&](const std::string& name, const Transform& t, const std::string& parent,
-                                  const std::string& child) {
-        msg::Registration r;
-        r.header().stamp_ns(realtime_ns());
-        r.header().frame_id(parent);
-        r.name(name);
-        r.transform(geometry::to_msg(t, parent, child));
-        r.version("bench-truth");
-        return r;
-    };
     return {registration("nir_T_plenoptic", rig.world_T_nir.inverse() * rig.world_T_plenoptic, "nir",
                          "plenoptic"),
             registration("world_T_nir", rig.world_T_nir, "world", "nir")};
@@ -114,13 +117,10 @@ Status write_bench_calibration(const std::string& dir, const Rig& rig, const Sce
     // Realistic: the fixture's true offset on the robot's flange, as the robot workflow would write it
     // (for an evaluation with the bench's true calibration: nirtrack-eval --flange-offset).
     if (RobotModel robot; realistic(scenario) && robot_model(scenario, robot)) {
-        msg::Registration r;
-        r.header().stamp_ns(realtime_ns());
-        r.header().frame_id("flange");
-        r.name("flange_T_fixture");
-        r.transform(geometry::to_msg(robot.flange_T_fixture, "flange", "fixture"));
-        r.version("bench-truth");
-        if (Status st = calibration::write_registration(dir + "/calibration/flange_T_fixture.yaml", r); !st)
+        if (Status st = calibration::write_registration(
+                dir + "/calibration/flange_T_fixture.yaml",
+                registration("flange_T_fixture", robot.flange_T_fixture, "flange", "fixture"));
+            !st)
             return st;
     }
     if (scenario.scene_kind != "tool") return Status::ok();

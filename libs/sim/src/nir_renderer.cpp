@@ -183,7 +183,10 @@ void NirRenderer::render_surface(const SceneState& scene, double exposure_us, ui
     surface_w_ = x1 - x0 + 1;
     surface_h_ = y1 - y0 + 1;
     const int nw = surface_w_ / kNode + 2, nh = surface_h_ / kNode + 2;
-    std::vector<float> node(static_cast<size_t>(nw) * nh), cover(node.size());
+    std::vector<float>& node = surface_nodes_;
+    std::vector<float>& cover = surface_cover_;
+    node.assign(static_cast<size_t>(nw) * nh, 0.0f);
+    cover.assign(node.size(), 0.0f);
     const TissueSurface surface(scenario_, scene.t_s);
     const double inv_2w2 = 1.0 / (2.0 * std::pow(r.glint_width_deg * kPi / 180.0, 2));
     const double glint_cut = 12.0 / inv_2w2;  // (1 - cos) beyond which exp(-...) < 1e-5
@@ -280,13 +283,12 @@ double NirRenderer::marker_image_speed(const SceneState& scene, double exposure_
     }
     // The surface's corners (it moves whether or not markers are on it).
     if (scenario_.realism.nir_surface) {
-        const SceneState m = scene_at(scenario_, rig_, scene.t_s);
         for (double sx : {-1.0, 1.0}) {
             for (double sy : {-1.0, 1.0}) {
                 const Eigen::Vector3d corner(sx * kPlateHalfMm, sy * kPlateHalfMm, 0);
                 Eigen::Vector2d pa, pm, pb;
                 if (project(nir_T_world * (a.world_T_tool * corner), pa) &&
-                    project(nir_T_world * (m.world_T_tool * corner), pm) &&
+                    project(nir_T_world * (scene.world_T_tool * corner), pm) &&
                     project(nir_T_world * (b.world_T_tool * corner), pb))
                     fastest = std::max(fastest, ((pm - pa).norm() + (pb - pm).norm()) / T);
             }
@@ -295,10 +297,7 @@ double NirRenderer::marker_image_speed(const SceneState& scene, double exposure_
     return fastest;
 }
 
-void NirRenderer::realistic_dome(const SceneState& scene, const SceneMarker& marker, double exposure_us,
-                                 int x0, int y0, int ww) {
-    (void)scene;
-    (void)exposure_us;
+void NirRenderer::realistic_dome(const SceneMarker& marker, int x0, int y0, int ww) {
     window_.assign(static_cast<size_t>(ww) * ww, 0.0f);
     const Transform nir_T_world = rig_.world_T_nir.inverse();
     const size_t steps = std::max<size_t>(1, substeps_.size());
@@ -577,7 +576,7 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
         const int x0 = static_cast<int>(std::floor(mt.pixel.x())) - half;
         const int y0 = static_cast<int>(std::floor(mt.pixel.y())) - half;
         const int ww = 2 * half + 2;
-        if (realistic_) realistic_dome(scene, m, exposure_us, x0, y0, ww);
+        if (realistic_) realistic_dome(m, x0, y0, ww);
         window_.resize(static_cast<size_t>(ww) * ww);
         if (!realistic_) window_.assign(static_cast<size_t>(ww) * ww, 0.0f);
         // Pixel-integrated dome, 4 x 4 samples per pixel (only where it is).

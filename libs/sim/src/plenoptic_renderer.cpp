@@ -265,31 +265,9 @@ void PlenopticRenderer::render(const SceneState& scene, double exposure_us, doub
         for (int x = 0; x < w; ++x) {
             Eigen::Vector3d o, d;
             float vignette;
-            if (!rays_.empty()) {
-                const PixelRay& r = rays_[static_cast<size_t>(y) * w + x];
-                vignette = r.vignette;
-                if (vignette == 0) {
-                    row[x] = 0;
-                    continue;
-                }
-                o = {r.ox, r.oy, r.oz};
-                d = {r.dx, r.dy, r.dz};
-            } else {
-                int i, j;
-                const Eigen::Vector2d px(x, y);
-                if (!g.nearest_lens(px, i, j)) {
-                    row[x] = 0;
-                    continue;
-                }
-                vignette = micro_vignette((px - g.micro_image_center_px(i, j)).norm() /
-                                          (0.5 * g.micro_image_diameter_px));
-                if (vignette == 0) {
-                    row[x] = 0;
-                    continue;
-                }
-                g.pixel_ray(px, i, j, o, d);
-                o = rig_.world_T_plenoptic * o;
-                d = rig_.world_T_plenoptic.linear() * d;
+            if (!pixel_ray(x, y, o, d, vignette)) {
+                row[x] = 0;
+                continue;
             }
             double z = 0;
             float signal = shade(scene, o, d, depth_mm ? &z : nullptr) * vignette;

@@ -77,8 +77,7 @@ private:
     // Realistic dome: fills window_ (ww x ww from pixel x0, y0) with the
     // exposure-averaged, pixel-integrated line-of-sight chord through the
     // dome, relative to its frontal peak.
-    void realistic_dome(const SceneState& scene, const SceneMarker& marker, double exposure_us, int x0,
-                        int y0, int ww);
+    void realistic_dome(const SceneMarker& marker, int x0, int y0, int ww);
     // Realistic preset: image speed of the fastest marker or surface corner over the exposure, px/s.
     double marker_image_speed(const SceneState& scene, double exposure_us) const;
     // Realistic preset: the fixture / patch surface as the NIR camera sees it
@@ -103,6 +102,7 @@ private:
     int coarse_w_ = 0;
     int surface_x0_ = 0, surface_y0_ = 0, surface_w_ = 0, surface_h_ = 0;
     std::vector<float> surface_ref_;  // this frame's surface, vignetted reference DN (NaN: off it)
+    std::vector<float> surface_nodes_, surface_cover_;  // its signal and coverage on the node grid (reused)
     double exposure_s_ = 0.05;
     std::vector<double> substeps_;                           // this frame's sub-step times (realistic)
     std::vector<std::vector<SceneMarker>> substep_markers_;  // ... and the markers at each
