@@ -66,6 +66,8 @@ int run(ServiceContext& ctx, CaptureOptions& o) {
     parse_clock_mode(o.timestamp_clock, clock_options.mode);
     parse_stamp_reference(o.timestamp_reference, clock_options.reference);
     clock_options.transfer_latency_ns = static_cast<int64_t>(o.transfer_latency_us * 1000);
+    clock_options.link_mbit_s = o.link_mbit_s;
+    const ClockMode configured_clock = clock_options.mode;
     FrameClock clock(clock_options);
     FrameIdTracker ids;
 
@@ -171,6 +173,15 @@ int run(ServiceContext& ctx, CaptureOptions& o) {
             ever_connected = true;
             ids.reset();
             clock.reset();
+            clock.set_mode(resolve_clock_mode(configured_clock, camera->ptp_status()));
+            clock.set_packet_size(camera->packet_size());
+            clock.set_link_mbit_s(camera->is_gige() ? o.link_mbit_s
+                                                    : 0.0);  // the transfer model is GigE Vision's
+            log_info(std::string("time stamps: ") +
+                     (clock.mode() == ClockMode::kHostClock
+                          ? "the camera's clock is host time"
+                          : "the camera's own clock, its offset estimated from the frames' arrival") +
+                     " (PtpStatus " + (camera->ptp_status().empty() ? "absent" : camera->ptp_status()) + ")");
             reported_underruns = 0;
             last_frame_ns = monotonic_ns();
             ctx.status.set_state(msg::SERVICE_RUNNING);
@@ -271,7 +282,7 @@ int run(ServiceContext& ctx, CaptureOptions& o) {
         image.exposure_us(camera->exposure_us());
         image.gain(camera->gain());
         image.device_stamp_ns(frame.device_ns);
-        image.header().stamp_ns(clock.stamp(frame.device_ns, frame.arrival_ns, camera->exposure_us()));
+        image.header().stamp_ns(clock.stamp(frame.device_ns, frame.arrival_ns, camera->exposure_us(), bytes));
         view.pixels = frame.data;
         view.size_bytes = static_cast<uint32_t>(bytes);
         const bool published = (*writer)->write(view);  // copies the pixels into the DDS payload

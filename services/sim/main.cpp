@@ -193,11 +193,24 @@ int run(ServiceContext& ctx, const SimOptions& o) {
                                    rig.plenoptic.sensor_height_px);
     const std::string info =
         "scenario seed " + std::to_string(s.seed) + ", " + s.motion_path + ", " + s.occlusion_kind;
+    // The cameras' own clocks and the link (realistic preset; PTP-synchronised and instant on the ideal one,
+    // or when the bench's clock is not the host's: a speed factor).
+    const bool own_clocks = s.speed_factor == 1.0;
+    const DeviceClock nir_clock = own_clocks ? camera_clock(s, "nir", clock.stamp_of_t(0)) : DeviceClock{};
+    const DeviceClock plenoptic_clock =
+        own_clocks ? camera_clock(s, "plenoptic", clock.stamp_of_t(0)) : DeviceClock{};
+    if (!own_clocks && realistic(s) && !s.realism.camera_ptp)
+        log_warn(
+            "clock.speed_factor is not 1: the cameras stamp frames by the bench's clock (as if "
+            "PTP-synchronised), not by their own");
+    const double link_mbit_s = realistic(s) ? s.realism.link_mbit_s : 0.0;
     if (has("nir")) {
         gige_nir = std::make_unique<NirRenderer>(s, rig);
-        const GigeCameraOptions go =
+        GigeCameraOptions go =
             camera_options(o.nir_address, o.nir_serial, "bench-nir", info, rig.nir.width_px,
                            rig.nir.height_px, s.nir_rate_hz * s.speed_factor, s.nir_exposure_us, s.nir_gain);
+        go.ptp_synchronised = nir_clock.synchronised;
+        go.link_mbit_s = link_mbit_s;
         auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
             const int64_t started = monotonic_ns();
             const double t_end =
@@ -212,30 +225,35 @@ int run(ServiceContext& ctx, const SimOptions& o) {
             const int64_t stamp = clock.stamp_of_t(t);
             nir_frame_rendered(scene, truth, stamp);
             account_render("nir", started, r, nir_overrun_warned);
-            return stamp;
+            return RenderedFrame{nir_clock.device_ns(stamp), clock.wall_of_t(t_end)};
         });
         if (!server) return log_error(server.message()), 1;
         servers.push_back(std::move(*server));
     }
     if (has("plenoptic") && !still.data.empty()) {
-        const GigeCameraOptions go = camera_options(
+        GigeCameraOptions go = camera_options(
             o.plenoptic_address, o.plenoptic_serial, "still-plenoptic", o.plenoptic_still, still.width,
             still.height, s.plenoptic_rate_hz * s.speed_factor, s.plenoptic_exposure_us, s.plenoptic_gain);
+        go.ptp_synchronised = plenoptic_clock.synchronised;
+        go.link_mbit_s = link_mbit_s;
         auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
             const double t_end =
                 frame_end_time(clock, r.wall_ns, r.triggered, r.frame_period_us, r.exposure_us);
             copy_region(still.data, still.width, still.height, r);
             ctx.status.add_count("camera.plenoptic.frames_served");
-            return clock.stamp_of_t(t_end - 0.5e-6 * r.exposure_us);
+            return RenderedFrame{plenoptic_clock.device_ns(clock.stamp_of_t(t_end - 0.5e-6 * r.exposure_us)),
+                                 clock.wall_of_t(t_end)};
         });
         if (!server) return log_error(server.message()), 1;
         servers.push_back(std::move(*server));
     } else if (has("plenoptic")) {
         gige_plenoptic = std::make_unique<PlenopticRenderer>(s, rig);
-        const GigeCameraOptions go =
+        GigeCameraOptions go =
             camera_options(o.plenoptic_address, o.plenoptic_serial, "bench-plenoptic-" + s.plenoptic_preset,
                            info, rig.plenoptic.sensor_width_px, rig.plenoptic.sensor_height_px,
                            s.plenoptic_rate_hz * s.speed_factor, s.plenoptic_exposure_us, s.plenoptic_gain);
+        go.ptp_synchronised = plenoptic_clock.synchronised;
+        go.link_mbit_s = link_mbit_s;
         auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
             const int64_t started = monotonic_ns();
             const double t_end =
@@ -247,7 +265,7 @@ int run(ServiceContext& ctx, const SimOptions& o) {
             copy_region(plen_full, rig.plenoptic.sensor_width_px, rig.plenoptic.sensor_height_px, r);
             ctx.status.add_count("camera.plenoptic.frames_served");
             account_render("plenoptic", started, r, plenoptic_overrun_warned);
-            return clock.stamp_of_t(t);
+            return RenderedFrame{plenoptic_clock.device_ns(clock.stamp_of_t(t)), clock.wall_of_t(t_end)};
         });
         if (!server) return log_error(server.message()), 1;
         servers.push_back(std::move(*server));

@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <random>
 #include <vector>
 
 #include "nirtrack/capture/auto_exposure.h"
 #include "nirtrack/capture/frame_timing.h"
 #include "nirtrack/capture/gige_discovery.h"
+#include "nirtrack/common/gige_link.h"
 
 namespace nirtrack::capture {
 namespace {
@@ -29,7 +31,7 @@ TEST(FrameClock, EstimatedOffsetConvergesToTheFastestArrival) {
     FrameClock::Options o;
     o.mode = ClockMode::kEstimateOffset;
     o.reference = StampReference::kExposureMiddle;
-    o.transfer_latency_ns = 2'000'000;  // known minimum: 2 ms
+    o.transfer_latency_ns = 2'000'000;  // known fixed delay: 2 ms
     o.window = 50;
     FrameClock clock(o);
     std::mt19937 rng(3);
@@ -38,11 +40,96 @@ TEST(FrameClock, EstimatedOffsetConvergesToTheFastestArrival) {
     int64_t last = 0;
     for (int k = 0; k < 200; ++k) {
         const int64_t device = 5'000'000'000LL + k * 50'000'000LL;
-        const int64_t arrival = device + device_to_host + 2'000'000 + static_cast<int64_t>(jitter(rng));
+        // Arrives after the second half of the exposure (25 ms) and the fixed delay.
+        const int64_t arrival =
+            device + device_to_host + 25'000'000 + 2'000'000 + static_cast<int64_t>(jitter(rng));
         last = clock.stamp(device, arrival, 50000.0) - (device + device_to_host);
     }
     EXPECT_GE(last, 0);
     EXPECT_LT(last, 200'000);  // within 0.2 ms of the truth after a window of frames
+}
+
+TEST(FrameClock, TheMinimumDelayIsTheRestOfTheExposureAndTheTransfer) {
+    // 2048 x 1088 Mono8 in 1500-byte packets on 1 GbE: 1523 packets of 1464 bytes of image, each
+    // 1538 bytes on the line: 18.73 ms.
+    EXPECT_EQ(gige_transfer_ns(2048 * 1088, 1500, 1000.0), 1523LL * 1538 * 8);
+    EXPECT_EQ(gige_transfer_ns(2048 * 1088, 0, 1000.0), gige_transfer_ns(2048 * 1088, 1500, 1000.0));
+    EXPECT_LT(gige_transfer_ns(2048 * 1088, 9000, 1000.0), gige_transfer_ns(2048 * 1088, 1500, 1000.0));
+    EXPECT_EQ(gige_transfer_ns(2048 * 1088, 1500, 0.0), 0);
+    FrameClock::Options o;
+    o.link_mbit_s = 1000.0;
+    o.packet_size = 1500;
+    o.transfer_latency_ns = 100'000;
+    const int64_t transfer = gige_transfer_ns(2048 * 1088, 1500, 1000.0);
+    o.reference = StampReference::kExposureStart;
+    EXPECT_EQ(FrameClock(o).minimum_delay_ns(50000.0, 2048 * 1088), 50'000'000 + transfer + 100'000);
+    o.reference = StampReference::kExposureMiddle;
+    EXPECT_EQ(FrameClock(o).minimum_delay_ns(50000.0, 2048 * 1088), 25'000'000 + transfer + 100'000);
+    o.reference = StampReference::kExposureEnd;
+    EXPECT_EQ(FrameClock(o).minimum_delay_ns(50000.0, 2048 * 1088), transfer + 100'000);
+}
+
+TEST(FrameClock, AFreeCameraClockThatDriftsIsMappedToTheExposureMiddle) {
+    // A camera clock 8 h into its uptime, 23 ppm fast or 17 ppm slow, stamping exposure starts;
+    // frames arrive after the exposure, the 1 GbE transfer and 0.2-1.2 ms of host jitter.
+    for (const double ppm : {23.0, -17.0}) {
+        FrameClock::Options o;
+        o.mode = ClockMode::kEstimateOffset;
+        o.reference = StampReference::kExposureStart;
+        o.link_mbit_s = 1000.0;
+        FrameClock clock(o);
+        std::mt19937 rng(5);
+        std::uniform_real_distribution<double> jitter(0.2e6, 1.2e6);
+        const int64_t host0 = 1'766'000'000'000'000'000LL, uptime = 29'817'000'000'000LL;
+        const int64_t transfer = gige_transfer_ns(2048 * 1088, 0, 1000.0);
+        double worst_ms = 0;
+        for (int k = 0; k < 2000; ++k) {  // 100 s at 20 Hz
+            const int64_t start_host = host0 + k * 50'000'000LL;
+            const int64_t device =
+                uptime + static_cast<int64_t>(std::llround((start_host - host0) * (1 + ppm * 1e-6)));
+            const int64_t arrival = start_host + 50'000'000 + transfer + static_cast<int64_t>(jitter(rng));
+            const int64_t error =
+                clock.stamp(device, arrival, 50000.0, 2048 * 1088) - (start_host + 25'000'000);
+            if (k >= 100) worst_ms = std::max(worst_ms, std::abs(error) * 1e-6);
+        }
+        // The fastest of 100 frames (jitter 0.2 ms at best) plus the drift over the window (0.1 ms).
+        EXPECT_LT(worst_ms, 0.45) << ppm << " ppm";
+        EXPECT_GT(worst_ms, 0.15) << ppm << " ppm: the estimate cannot beat the fastest arrival";
+    }
+}
+
+TEST(FrameClock, FramesInFlightWhenTheExposureGrowsDoNotBiasTheOffset) {
+    // The exposure goes from 20 to 50 ms at frame 100; the capture learns it at once, but the next
+    // two frames were exposed for 20 ms and arrive 30 ms "early" for a 50 ms exposure.
+    FrameClock::Options o;
+    o.mode = ClockMode::kEstimateOffset;
+    o.reference = StampReference::kExposureStart;
+    FrameClock clock(o);
+    const int64_t offset = 1'766'000'000'000'000'000LL;
+    int64_t worst = 0;
+    for (int k = 0; k < 200; ++k) {
+        const int64_t device = k * 50'000'000LL;
+        const double exposed_us = k < 102 ? 20000.0 : 50000.0;
+        const double setting_us = k < 100 ? 20000.0 : 50000.0;
+        const int64_t arrival = device + offset + static_cast<int64_t>(exposed_us * 1000) + 1'000'000;
+        const int64_t error = clock.stamp(device, arrival, setting_us) -
+                              (device + offset + static_cast<int64_t>(exposed_us * 500));
+        if (k >= 102) worst = std::max(worst, std::abs(error));
+    }
+    EXPECT_LE(worst, 1'000'000);  // the 1 ms fixed delay, not the 30 ms of the frames in flight
+}
+
+TEST(FrameClock, AutoTrustsOnlyAPtpLockedCamera) {
+    EXPECT_EQ(resolve_clock_mode(ClockMode::kAuto, "Slave"), ClockMode::kHostClock);
+    EXPECT_EQ(resolve_clock_mode(ClockMode::kAuto, "Disabled"), ClockMode::kEstimateOffset);
+    EXPECT_EQ(resolve_clock_mode(ClockMode::kAuto, "Listening"), ClockMode::kEstimateOffset);
+    EXPECT_EQ(resolve_clock_mode(ClockMode::kAuto, ""), ClockMode::kEstimateOffset);
+    EXPECT_EQ(resolve_clock_mode(ClockMode::kHostClock, "Disabled"), ClockMode::kHostClock);
+    EXPECT_EQ(resolve_clock_mode(ClockMode::kEstimateOffset, "Slave"), ClockMode::kEstimateOffset);
+    ClockMode m;
+    EXPECT_TRUE(parse_clock_mode("auto", m));
+    EXPECT_EQ(m, ClockMode::kAuto);
+    EXPECT_FALSE(parse_clock_mode("ptp", m));
 }
 
 TEST(FrameIdTracker, CountsGapsButNotRestartsOrUnknownIds) {

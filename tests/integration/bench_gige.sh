@@ -2,9 +2,11 @@
 # ordinary Aravis client discovers them, grabs frames of the right size and
 # format with 50 ms time stamps, changes exposure and sees the intensity
 # change, sets a region and Mono16; ground truth flows on sim/ground_truth.
+# The cameras are PTP-synchronised here (realism.camera_ptp): the trigger grid's
+# checks read the stamps as host time (capture_stream maps a free clock).
 source "$(dirname "$0")/lib.sh"
 ensure_bench_network
-start sim "$SIM" --domain "$DOMAIN" --output-dir "$WORK/bench" --set sim.nir_address=127.0.0.3 \
+start sim "$SIM" --domain "$DOMAIN" --output-dir "$WORK/bench" --set realism.camera_ptp=true --set sim.nir_address=127.0.0.3 \
   --set sim.plenoptic_address=127.0.0.4 --set sim.nir_serial=T3 --set sim.plenoptic_serial=T4
 wait_for_log sim "bench running"
 "$GRAB" --list >"$WORK/list.txt"

@@ -1,7 +1,15 @@
 # nirtrack-capture against the bench's GigE Vision NIR camera: frames of the
-# right size, format, seq and stamps (exposure middle on the 50 ms grid); a
-# camera/control command changes exposure and the image intensity; Mono16 and
-# a region from the config; every frame published (0 lost).
+# right size, format, seq and stamps; a camera/control command changes
+# exposure and the image intensity; Mono16 and a region from the config; every
+# frame published (0 lost). The camera stamps by its own clock (8 h of uptime,
+# 23 ppm fast: the realistic preset) and says PtpStatus Disabled, so the
+# capture maps its stamps from the frames' arrival after the 1 GbE transfer.
+# Whole frames (18 ms on the link in 8192-byte packets, longer than their
+# 13 ms render) must land within 12 ms of the exposure middles on the 50 ms
+# grid: the bench sends a frame in one burst at the end of its transfer time,
+# and the receiver's work on the burst (4-7 ms here in 8192-byte packets) looks like a later clock.
+# A region's frames arrive when the bench has rendered the whole sensor, so
+# theirs are not bounded.
 source "$(dirname "$0")/lib.sh"
 ensure_bench_network
 start sim "$SIM" --domain "$DOMAIN" --output-dir "$WORK/bench" --set 'sim.gige_cameras=[nir]' \
@@ -10,6 +18,8 @@ wait_for_log sim "bench running"
 start cap "$CAPTURE" --domain "$DOMAIN" --camera 127.0.0.8 --set camera.width_px=512 --set camera.height_px=256 \
   --set camera.offset_x_px=768 --set camera.offset_y_px=416
 wait_for_log cap "streaming from"
+wait_for_log cap "time stamps: the camera's own clock"
+sleep 1  # the offset estimate's window fills (it bounds from above: early frames are late)
 "$CLI" echo nir/image --domain "$DOMAIN" --count 5 --json --full --timeout 10 >"$WORK/before.jsonl" || fail "no frames"
 "$CLI" control nir --domain "$DOMAIN" --exposure 25000 >/dev/null || fail "control command"
 wait_for_log cap "exposure 25000"
@@ -24,23 +34,25 @@ for f in before:
     assert len(f["data"]) == 512 * 256
     assert f["camera"] == "nir" and f["header"]["frame_id"] == "nir"
     assert f["exposure_us"] == 50000.0 and f["gain"] == 40.0
-    assert (f["header"]["stamp_ns"] + 25_000_000) % 50_000_000 == 0, f["header"]["stamp_ns"]  # exposure middle (ends on the grid)
+    assert f["device_stamp_ns"] < 40_000 * 10**9, f["device_stamp_ns"]  # the camera's clock: hours since power-up
+def off_grid_ms(stamp, half_exposure_ns):  # from the nearest exposure middle on the 50 ms grid
+    r = (stamp + half_exposure_ns) % 50_000_000
+    return min(r, 50_000_000 - r) / 1e6
 seqs = [f["header"]["seq"] for f in before]
 assert seqs == list(range(seqs[0], seqs[0] + 5)), seqs
-# Consecutive frames are 50 ms apart. A frame the bench could not render in
-# time on a loaded host is skipped on the camera's side (sim counter
-# nir.frames_skipped), so a gap must be a whole number of periods, and the
-# stamps must advance exactly as the camera's own device stamps do.
 stamps = [f["header"]["stamp_ns"] for f in before]
+errors = [off_grid_ms(t, 25_000_000) for t in stamps]
+print("a region's mapped stamps from the exposure middles: %s ms (not bounded: render-bound)" % ", ".join("%.2f" % e for e in errors))
+# Consecutive frames are 50 ms apart on the camera's clock (23 ppm fast); a frame the bench could not
+# render in time on a loaded host is skipped on the camera's side (sim counter nir.frames_skipped), so
+# a gap is a whole number of periods.
 device = [f["device_stamp_ns"] for f in before]
-gaps = [b - a for a, b in zip(stamps, stamps[1:])]
-assert all(g > 0 and g % 50_000_000 == 0 for g in gaps), stamps
-assert gaps == [b - a for a, b in zip(device, device[1:])], (stamps, device)
-assert sum(g == 50_000_000 for g in gaps) >= 1, stamps
+gaps = [(b - a) / 50_000_000 for a, b in zip(device, device[1:])]
+assert all(abs(g - round(g)) < 1e-3 and round(g) >= 1 for g in gaps), device
+assert any(round(g) == 1 for g in gaps), device
 mean = lambda f: sum(f["data"]) / len(f["data"])
 m0, m1 = mean(before[-1]), mean(after[-1])
 assert after[-1]["exposure_us"] == 25000.0
-assert (after[-1]["header"]["stamp_ns"] + 12_500_000) % 50_000_000 == 0   # middle of the shorter exposure
 print("mean intensity at 50 ms %.2f, at 25 ms %.2f" % (m0, m1))
 assert 0.4 < m1 / m0 < 0.6, (m0, m1)
 PY
@@ -53,6 +65,24 @@ wait_for_log cap "ExposureTime 5e+06 us is outside"
   --set probe.check_pixels=false --report "$WORK/count.json" >"$WORK/probe.log" 2>&1 || fail "subscriber"
 [[ $(json "$WORK/count.json" 'd["images"]["lost"]') == 0 ]] || fail "frames lost"
 kill -INT "$PID_cap"; wait "$PID_cap" || fail "capture did not stop cleanly"
+# Whole frames: the camera's own clock mapped to within 12 ms (without the link's transfer time
+# in the model, 18 ms more; with the wrong stamp reference, 12.5 ms off the other way).
+start capfull "$CAPTURE" --domain "$DOMAIN" --camera C8 --set camera.packet_size=8192
+wait_for_log capfull "time stamps: the camera's own clock"
+sleep 2
+"$CLI" echo nir/image --domain "$DOMAIN" --count 10 --json --timeout 10 >"$WORK/full.jsonl" || fail "no whole frames"
+python3 - "$WORK/full.jsonl" <<'PY' || fail "whole frames' stamps"
+import json, sys
+frames = [json.loads(l) for l in open(sys.argv[1])]
+assert all(f["width_px"] == 2048 and f["height_px"] == 1088 for f in frames)
+errors = []
+for f in frames:  # the camera keeps the 25 ms exposure set above
+    r = (f["header"]["stamp_ns"] + int(f["exposure_us"] * 500)) % 50_000_000
+    errors.append(min(r, 50_000_000 - r) / 1e6)
+print("whole frames' mapped stamps from the exposure middles: %s ms" % ", ".join("%.2f" % e for e in errors))
+assert max(errors) < 12.0, errors
+PY
+kill -INT "$PID_capfull"; wait "$PID_capfull" || fail "capture did not stop cleanly"
 # Mono16 from the config.
 start cap16 "$CAPTURE" --domain "$DOMAIN" --camera C8 --set camera.pixel_format=Mono16
 wait_for_log cap16 "streaming from"

@@ -275,5 +275,25 @@ TEST(Realism, ExposureSubStepsAreFineEnoughForTheTravel) {
     EXPECT_EQ(exposure_substeps(s, 2.0, 0.05, 0.0).size(), 1u);
 }
 
+TEST(Realism, EachCameraStampsByItsOwnDriftingClock) {
+    ScenarioOptions s;
+    const int64_t start = 1'766'000'000'000'000'000LL;
+    const DeviceClock nir = camera_clock(s, "nir", start);
+    const DeviceClock plenoptic = camera_clock(s, "plenoptic", start);
+    EXPECT_FALSE(nir.synchronised);
+    // At the start, the camera's uptime; 1000 s later, 1000 s (1 + drift) more.
+    EXPECT_EQ(nir.device_ns(start), 29'817'000'000'000LL);
+    EXPECT_EQ(nir.device_ns(start + 1'000'000'000'000LL) - nir.device_ns(start), 1'000'023'000'000LL);
+    EXPECT_EQ(plenoptic.device_ns(start + 1'000'000'000'000LL) - plenoptic.device_ns(start),
+              999'983'000'000LL);
+    // PTP-synchronised cameras, and the ideal preset: host time.
+    s.realism.camera_ptp = true;
+    EXPECT_TRUE(camera_clock(s, "nir", start).synchronised);
+    EXPECT_EQ(camera_clock(s, "nir", start).device_ns(start + 5), start + 5);
+    s.realism.camera_ptp = false;
+    s.preset = "ideal";
+    EXPECT_EQ(camera_clock(s, "plenoptic", start).device_ns(start + 5), start + 5);
+}
+
 }  // namespace
 }  // namespace nirtrack::sim

@@ -263,6 +263,18 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
     }
     cam->exposure_us_ = arv_camera_get_exposure_time(c, nullptr);
     cam->gain_ = arv_camera_get_gain(c, nullptr);
+    // IEEE 1588 state of the camera's clock (SFNC PtpStatus; older GigE cameras: GevIEEE1588Status).
+    for (const char* feature : {"PtpStatus", "GevIEEE1588Status"}) {
+        if (!arv_camera_is_feature_available(c, feature, nullptr)) continue;
+        GError* ptp_error = nullptr;
+        const char* status = arv_camera_get_string(c, feature, &ptp_error);
+        if (ptp_error != nullptr) {
+            g_clear_error(&ptp_error);
+            continue;
+        }
+        if (status != nullptr) cam->ptp_status_ = status;
+        break;
+    }
 
     ArvDevice* device = arv_camera_get_device(c);
     cam->impl_->lost_handler =

@@ -416,6 +416,7 @@
   </IntReg>
   <Category Name="TransportLayerControl" NameSpace="Standard">
     <pFeature>PayloadSize</pFeature>
+    <pFeature>PtpStatus</pFeature>
   </Category>
   <IntSwissKnife Name="PayloadSize" NameSpace="Standard">
     <Description>Bytes per image.</Description>
@@ -424,6 +425,24 @@
     <pVariable Name="PIXELFORMAT">PixelFormat</pVariable>
     <Formula>WIDTH * HEIGHT * ((PIXELFORMAT&gt;&gt;16)&amp;0xFF) / 8</Formula>
   </IntSwissKnife>
+  <Enumeration Name="PtpStatus" NameSpace="Standard">
+    <Description>IEEE 1588 state of the camera's clock: Slave when it follows the network's PTP master (its stamps are that clock's time), Disabled when it runs free.</Description>
+    <EnumEntry Name="Disabled" NameSpace="Standard">
+      <Value>0</Value>
+    </EnumEntry>
+    <EnumEntry Name="Slave" NameSpace="Standard">
+      <Value>1</Value>
+    </EnumEntry>
+    <pValue>PtpStatusRegister</pValue>
+  </Enumeration>
+  <IntReg Name="PtpStatusRegister" NameSpace="Custom">
+    <Address>0x400</Address>
+    <Length>4</Length>
+    <AccessMode>RO</AccessMode>
+    <pPort>Device</pPort>
+    <Sign>Unsigned</Sign>
+    <Endianess>BigEndian</Endianess>
+  </IntReg>
   <Integer Name="TLParamsLocked" NameSpace="Standard">
     <Visibility>Invisible</Visibility>
     <Value>0</Value>

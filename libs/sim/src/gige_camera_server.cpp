@@ -4,14 +4,23 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
 #include "nirtrack/common/clock.h"
+#include "nirtrack/common/gige_link.h"
 #include "nirtrack/common/log.h"
 
 namespace nirtrack::sim {
+
+namespace {
+constexpr guint32 kStreamPacketSizeRegister =
+    0x0d04;                                    // GigE Vision bootstrap: GevSCPSPacketSize (low 16 bits)
+constexpr guint32 kPtpStatusRegister = 0x400;  // PtpStatus in the bench's GenICam description
+}  // namespace
 
 struct GigeCameraServer::Impl {
     GigeCameraOptions options;
@@ -51,8 +60,20 @@ struct GigeCameraServer::Impl {
                              realtime_ns(),
                              static_cast<double>(period_us),
                              triggered};
-        const int64_t stamp = self->render(request);
-        arv_buffer_set_timestamp(buffer, static_cast<guint64>(stamp));
+        const RenderedFrame rendered = self->render(request);
+        // On a modelled link the frame leaves once its payload would have crossed it after the
+        // exposure (the fake camera sends the packets when this returns).
+        if (self->options.link_mbit_s > 0) {
+            guint32 packet = 0;
+            arv_fake_camera_read_register(fake, kStreamPacketSizeRegister, &packet);
+            const int64_t leave =
+                rendered.exposure_end_wall_ns + gige_transfer_ns(static_cast<size_t>(w) * h * bpp,
+                                                                 static_cast<int>(packet & 0xffff),
+                                                                 self->options.link_mbit_s);
+            const int64_t wait = leave - realtime_ns();
+            if (wait > 0) std::this_thread::sleep_for(std::chrono::nanoseconds(wait));
+        }
+        arv_buffer_set_timestamp(buffer, static_cast<guint64>(rendered.stamp_ns));
         arv_buffer_set_system_timestamp(buffer, static_cast<guint64>(realtime_ns()));
         ++self->frames;
     }
@@ -114,6 +135,7 @@ Result<std::unique_ptr<GigeCameraServer>> GigeCameraServer::start(const GigeCame
     arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US,
                                    static_cast<guint32>(1e6 / options.frame_rate_hz));
     arv_fake_camera_set_trigger_frequency(fake, options.frame_rate_hz);
+    arv_fake_camera_write_register(fake, kPtpStatusRegister, options.ptp_synchronised ? 1 : 0);
     arv_fake_camera_set_fill_pattern(fake, &Impl::fill, impl.get());
     log_info("serving GigE Vision camera '" + options.serial + "' (" +
              std::to_string(options.sensor_width_px) + "x" + std::to_string(options.sensor_height_px) +

@@ -88,6 +88,23 @@ void RealismOptions::declare(ConfigSchema& s) {
     s.add("realism.robot_clock_offset_ms", &robot_clock_offset_ms,
           "realistic preset: the robot stamps its poses with its own clock, this far ahead of the host's, ms",
           -1000.0, 1000.0);
+    s.add("realism.camera_ptp", &camera_ptp,
+          "realistic preset: the cameras are PTP-synchronised to the host (their stamps are host time); "
+          "otherwise each stamps frames by its own clock (realism.*_clock_*)");
+    s.add("realism.nir_clock_uptime_s", &nir_clock_uptime_s,
+          "realistic preset: the NIR camera's clock when the bench starts (it counts from power-up), s", 0.0,
+          1e9);
+    s.add("realism.nir_clock_drift_ppm", &nir_clock_drift_ppm,
+          "realistic preset: the NIR camera's clock rate error against the host's, ppm", -1000.0, 1000.0);
+    s.add("realism.plenoptic_clock_uptime_s", &plenoptic_clock_uptime_s,
+          "realistic preset: the plenoptic camera's clock when the bench starts, s", 0.0, 1e9);
+    s.add("realism.plenoptic_clock_drift_ppm", &plenoptic_clock_drift_ppm,
+          "realistic preset: the plenoptic camera's clock rate error against the host's, ppm", -1000.0,
+          1000.0);
+    s.add("realism.link_mbit_s", &link_mbit_s,
+          "realistic preset: the GigE link's rate: a frame is sent when its payload would have crossed it "
+          "after the exposure (0: as soon as it is rendered), Mbit/s",
+          0.0, 1e5);
     s.add("realism.ambient_dn", &ambient_dn,
           "realistic preset: operating lights' NIR past the emission filter, DN at 50,000 us / gain 40", 0.0,
           100.0);
@@ -110,6 +127,24 @@ bool robot_model(const ScenarioOptions& s, RobotModel& m) {
     m.latency_s = 1e-3 * s.realism.robot_latency_ms;
     m.clock_offset_s = 1e-3 * s.realism.robot_clock_offset_ms;
     return true;
+}
+
+int64_t DeviceClock::device_ns(int64_t host_ns) const {
+    if (synchronised) return host_ns;
+    const double since = static_cast<double>(host_ns - host_start_ns);
+    return uptime_ns + static_cast<int64_t>(std::llround(since * (1.0 + drift)));
+}
+
+DeviceClock camera_clock(const ScenarioOptions& s, const std::string& camera, int64_t host_start_ns) {
+    DeviceClock c;
+    if (!realistic(s) || s.realism.camera_ptp) return c;
+    const bool nir = camera == "nir";
+    c.synchronised = false;
+    c.host_start_ns = host_start_ns;
+    c.uptime_ns = static_cast<int64_t>(
+        std::llround(1e9 * (nir ? s.realism.nir_clock_uptime_s : s.realism.plenoptic_clock_uptime_s)));
+    c.drift = 1e-6 * (nir ? s.realism.nir_clock_drift_ppm : s.realism.plenoptic_clock_drift_ppm);
+    return c;
 }
 
 Eigen::Matrix3d tool_rotation(const ScenarioOptions& s, const Eigen::Matrix3d& world_R_plenoptic, double t) {

@@ -95,6 +95,8 @@ public:
     // "camera 'nir' (vendor model serial at address)"
     const std::string& description() const { return description_; }
     bool is_gige() const { return is_gige_; }
+    // The camera's PtpStatus ("Slave": its clock follows the network's PTP master), "" without the feature.
+    const std::string& ptp_status() const { return ptp_status_; }
 
     struct Statistics {
         uint64_t completed = 0, failures = 0, underruns = 0;
@@ -110,6 +112,7 @@ private:
     double exposure_us_ = 0, gain_ = 0;
     int packet_size_ = 0;
     bool is_gige_ = false;
+    std::string ptp_status_;
     std::atomic<bool> lost_{false};
 };
 

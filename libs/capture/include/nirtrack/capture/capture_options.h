@@ -18,9 +18,10 @@ struct CaptureOptions {
     CameraSettings camera;
     std::string topic = "nir/image";
     std::string frame_id;  // default: camera.name
-    std::string timestamp_clock = "host_clock";
+    std::string timestamp_clock = "auto";
     std::string timestamp_reference = "exposure_middle";
     double transfer_latency_us = 0.0;
+    double link_mbit_s = 1000.0;
     int retry_interval_ms = 250;
     int frame_timeout_ms = 1000;
     bool wait_for_camera_at_start = false;
@@ -59,13 +60,20 @@ struct CaptureOptions {
               "holds the camera this long, so it bounds a restart (0: the camera's own, usually 3000)",
               0, 600000);
         s.add("timestamp.clock", &timestamp_clock,
-              "host_clock: camera stamps are host time (PTP, the bench); estimate_offset: map a free camera "
-              "clock",
-              {"host_clock", "estimate_offset"});
+              "host_clock: the camera's stamps are host time (PTP); estimate_offset: map the camera's own "
+              "clock from the frames' arrival; auto: host_clock when the camera's PtpStatus is Slave, "
+              "else estimate_offset",
+              {"auto", "host_clock", "estimate_offset"});
         s.add("timestamp.reference", &timestamp_reference, "what the camera's stamp marks",
               {"exposure_start", "exposure_middle", "exposure_end"});
         s.add("timestamp.transfer_latency_us", &transfer_latency_us,
-              "estimate_offset: minimum delay from stamp to arrival, us", 0.0, 1e6);
+              "estimate_offset: fixed delay from a frame's last packet on the link to its arrival here, us",
+              0.0, 1e6);
+        s.add(
+            "timestamp.link_mbit_s", &link_mbit_s,
+            "estimate_offset: the camera link's rate; a frame arrives no sooner than its payload crosses it "
+            "(GigE Vision packets), Mbit/s (0: not counted)",
+            0.0, 1e5);
         s.add("reconnect.retry_interval_ms", &retry_interval_ms, "time between reconnection attempts, ms", 10,
               60000);
         s.add("reconnect.frame_timeout_ms", &frame_timeout_ms, "no frame for this long = camera lost, ms",

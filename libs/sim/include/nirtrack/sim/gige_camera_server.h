@@ -35,6 +35,8 @@ struct GigeCameraOptions {
     double frame_rate_hz = 20.0;  // wall-clock rate (simulation rate x speed factor)
     double exposure_us = 50000.0;
     double gain = 40.0;
+    bool ptp_synchronised = true;  // PtpStatus Slave (stamps are host time) or Disabled (the camera's own)
+    double link_mbit_s = 0.0;      // > 0: a frame is sent once its payload would have crossed this link
 };
 
 // What the server needs from the bench to fill a frame.
@@ -49,9 +51,13 @@ struct FrameRequest {
     double frame_period_us;  // the client's AcquisitionFrameRate as a period (free running)
     bool triggered;          // TriggerMode On: the frame came from a trigger, not the period
 };
-// Fills the frame; returns the frame's exposure-middle stamp (ns) for the
-// buffer time stamp.
-using FrameRenderer = std::function<int64_t(const FrameRequest&)>;
+// What the bench says of a frame it filled.
+struct RenderedFrame {
+    int64_t stamp_ns = 0;              // the buffer's time stamp: the exposure middle, by the camera's clock
+    int64_t exposure_end_wall_ns = 0;  // host real time when its exposure ends (the link's transfer starts)
+};
+// Fills the frame.
+using FrameRenderer = std::function<RenderedFrame(const FrameRequest&)>;
 
 // Copies the request's region of a full 8-bit sensor image (full_w x
 // full_h) into its buffer; Mono16 as 16-bit values of the 8-bit ones (x 257).

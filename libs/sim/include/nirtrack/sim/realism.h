@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "nirtrack/common/config.h"
@@ -74,6 +75,16 @@ struct RealismOptions {
     double robot_latency_ms = 4.0;                            // the pose is this old when it is published
     double robot_clock_offset_ms = 1.5;                       // the robot's clock ahead of the host's
 
+    // The cameras' clocks: each camera stamps its frames by its own clock, which counts from its
+    // power-up and runs at its crystal's rate, unless it is PTP-synchronised (`camera_ptp`). A frame
+    // reaches the host once its payload has crossed the GigE link.
+    bool camera_ptp = false;
+    double nir_clock_uptime_s = 29817.0;  // the NIR camera's clock when the bench starts
+    double nir_clock_drift_ppm = 23.0;
+    double plenoptic_clock_uptime_s = 4102.0;
+    double plenoptic_clock_drift_ppm = -17.0;
+    double link_mbit_s = 1000.0;  // 0: a frame is sent as soon as it is rendered
+
     // Operating lights: ambient NIR past the filter, flickering at 100 Hz.
     double ambient_dn = 6.0;  // at 50,000 us / gain 40
     double flicker_hz = 100.0;
@@ -93,6 +104,18 @@ struct RobotModel {
 };
 // False (and the identity) if realism.robot_flange_T_fixture does not parse.
 bool robot_model(const ScenarioOptions& scenario, RobotModel& model);
+
+// A camera's clock against the host's: device = uptime + (host - host at the bench's start)
+// (1 + drift). The identity when the camera is PTP-synchronised, and on the ideal preset.
+struct DeviceClock {
+    bool synchronised = true;  // PTP: the camera's stamps are host time
+    int64_t host_start_ns = 0;
+    int64_t uptime_ns = 0;
+    double drift = 0.0;  // relative rate error (ppm * 1e-6)
+    int64_t device_ns(int64_t host_ns) const;
+};
+// `camera` is "nir" or "plenoptic"; host_start_ns the host time of the bench's t = 0.
+DeviceClock camera_clock(const ScenarioOptions& scenario, const std::string& camera, int64_t host_start_ns);
 
 // Rotation of the fixture / patch (tool frame in the world) at time t; the
 // identity on the ideal preset.
