@@ -66,7 +66,6 @@ int run(ServiceContext& ctx, CaptureOptions& o) {
     parse_clock_mode(o.timestamp_clock, clock_options.mode);
     parse_stamp_reference(o.timestamp_reference, clock_options.reference);
     clock_options.transfer_latency_ns = static_cast<int64_t>(o.transfer_latency_us * 1000);
-    clock_options.link_mbit_s = o.link_mbit_s;
     const ClockMode configured_clock = clock_options.mode;
     FrameClock clock(clock_options);
     FrameIdTracker ids;
@@ -174,9 +173,8 @@ int run(ServiceContext& ctx, CaptureOptions& o) {
             ids.reset();
             clock.reset();
             clock.set_mode(resolve_clock_mode(configured_clock, camera->ptp_status()));
-            clock.set_packet_size(camera->packet_size());
-            clock.set_link_mbit_s(camera->is_gige() ? o.link_mbit_s
-                                                    : 0.0);  // the transfer model is GigE Vision's
+            // The transfer model is GigE Vision's.
+            clock.set_link(camera->is_gige() ? o.link_mbit_s : 0.0, camera->packet_size());
             log_info(std::string("time stamps: ") +
                      (clock.mode() == ClockMode::kHostClock
                           ? "the camera's clock is host time"

@@ -48,8 +48,11 @@ public:
     // The least time from a frame's device stamp to its arrival.
     int64_t minimum_delay_ns(double exposure_us, size_t payload_bytes) const;
     void set_mode(ClockMode mode) { options_.mode = mode; }
-    void set_packet_size(int bytes) { options_.packet_size = bytes; }
-    void set_link_mbit_s(double rate) { options_.link_mbit_s = rate; }
+    // The connected camera's link: its rate (0: no transfer counted) and GVSP packet size.
+    void set_link(double mbit_s, int packet_size) {
+        options_.link_mbit_s = mbit_s;
+        options_.packet_size = packet_size;
+    }
     ClockMode mode() const { return options_.mode; }
     // Current offset estimate (host - device), ns.
     int64_t offset_ns() const { return offset_ns_; }
