@@ -92,6 +92,8 @@ nirtrack_script_test(bench_gige 17 integration)
 set_tests_properties(bench_gige PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 nirtrack_script_test(ground_truth_isolation 18 integration)
 nirtrack_script_test(bench_direct 19 integration)
+# It asserts the bench's publication rates; the realistic renders need the CPU.
+set_tests_properties(bench_direct PROPERTIES RUN_SERIAL TRUE)
 nirtrack_script_test(bench_scenarios 20 integration)
 nirtrack_script_test(capture_stream 21 integration)
 set_tests_properties(capture_stream PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
