@@ -14,6 +14,8 @@ add_library(nirtrack_sim STATIC
   src/scene.cpp
   src/texture.cpp)
 target_include_directories(nirtrack_sim PUBLIC include)
+# The renderers never read errno: without it GCC vectorises the sensor model's per-pixel sqrt.
+set_source_files_properties(src/nir_renderer.cpp src/plenoptic_renderer.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 target_link_libraries(nirtrack_sim PUBLIC nirtrack_geometry nirtrack_common nirtrack_msgs PRIVATE nirtrack_calibration_io nirtrack_warnings)
 
 find_package(PkgConfig REQUIRED)

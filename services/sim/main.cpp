@@ -161,23 +161,21 @@ int run(ServiceContext& ctx, const SimOptions& o) {
         truth_writer->write(gt);
     };
 
-    // A frame that takes longer to render than the camera's frame period
-    // delays the next: the bench then serves fewer frames than configured
-    // (the tissue patch's plenoptic image is the heaviest, ~60 ms on one core
-    // of the 2-core VM: render_bench). Counted, and warned once per camera.
-    auto account_render = [&ctx](const char* camera, int64_t started_ns, const FrameRequest& r,
-                                 std::atomic<bool>& warned) {
-        const double took_us = 1e-3 * static_cast<double>(monotonic_ns() - started_ns);
-        if (r.triggered || r.frame_period_us <= 0 || took_us <= r.frame_period_us) return;
-        ctx.status.add_count(std::string("camera.") + camera + ".render_overruns");
-        if (!warned.exchange(true)) {
+    // A GigE frame whose render and transfer take longer than the camera's frame period delays the
+    // next: the bench then serves fewer frames than configured (the tissue patch's plenoptic image is
+    // the heaviest, ~60 ms on one core of the 2-core VM: render_bench). Counted, and warned once per
+    // camera.
+    auto overrun_counter = [&ctx](const char* camera, std::atomic<bool>& warned) {
+        return [&ctx, camera, &warned](double took_us, double period_us) {
+            ctx.status.add_count(std::string("camera.") + camera + ".render_overruns");
+            if (warned.exchange(true)) return;
             log_warn(std::string(camera) + " camera: a frame took " +
                      std::to_string(std::lround(took_us / 1000)) +
-                     " ms to render, longer than its frame period of " +
-                     std::to_string(std::lround(r.frame_period_us / 1000)) +
+                     " ms to render and send, longer than its frame period of " +
+                     std::to_string(std::lround(period_us / 1000)) +
                      " ms; the bench serves fewer frames than configured (counter camera." + camera +
                      ".render_overruns; warned once)");
-        }
+        };
     };
     std::atomic<bool> nir_overrun_warned{false}, plenoptic_overrun_warned{false};
 
@@ -211,8 +209,8 @@ int run(ServiceContext& ctx, const SimOptions& o) {
                            rig.nir.height_px, s.nir_rate_hz * s.speed_factor, s.nir_exposure_us, s.nir_gain);
         go.ptp_synchronised = nir_clock.synchronised;
         go.link_mbit_s = link_mbit_s;
+        go.on_overrun = overrun_counter("nir", nir_overrun_warned);
         auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
-            const int64_t started = monotonic_ns();
             const double t_end =
                 frame_end_time(clock, r.wall_ns, r.triggered, r.frame_period_us, r.exposure_us);
             const double t = t_end - 0.5e-6 * r.exposure_us;  // exposure middle
@@ -224,7 +222,6 @@ int run(ServiceContext& ctx, const SimOptions& o) {
             ctx.status.add_count("camera.nir.frames_served");
             const int64_t stamp = clock.stamp_of_t(t);
             nir_frame_rendered(scene, truth, stamp);
-            account_render("nir", started, r, nir_overrun_warned);
             return RenderedFrame{nir_clock.device_ns(stamp), clock.wall_of_t(t_end)};
         });
         if (!server) return log_error(server.message()), 1;
@@ -254,8 +251,8 @@ int run(ServiceContext& ctx, const SimOptions& o) {
                            s.plenoptic_rate_hz * s.speed_factor, s.plenoptic_exposure_us, s.plenoptic_gain);
         go.ptp_synchronised = plenoptic_clock.synchronised;
         go.link_mbit_s = link_mbit_s;
+        go.on_overrun = overrun_counter("plenoptic", plenoptic_overrun_warned);
         auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
-            const int64_t started = monotonic_ns();
             const double t_end =
                 frame_end_time(clock, r.wall_ns, r.triggered, r.frame_period_us, r.exposure_us);
             const double t = t_end - 0.5e-6 * r.exposure_us;  // exposure middle
@@ -264,7 +261,6 @@ int run(ServiceContext& ctx, const SimOptions& o) {
                                    plen_full.data(), rig.plenoptic.sensor_width_px);
             copy_region(plen_full, rig.plenoptic.sensor_width_px, rig.plenoptic.sensor_height_px, r);
             ctx.status.add_count("camera.plenoptic.frames_served");
-            account_render("plenoptic", started, r, plenoptic_overrun_warned);
             return RenderedFrame{plenoptic_clock.device_ns(clock.stamp_of_t(t)), clock.wall_of_t(t_end)};
         });
         if (!server) return log_error(server.message()), 1;

@@ -14,10 +14,11 @@ cat "$WORK/list.txt"
 grep -q '"address":"127.0.0.3","model":"bench-nir","serial":"T3"' "$WORK/list.txt" || fail "NIR camera not discovered"
 grep -q '"address":"127.0.0.4","model":"bench-plenoptic-bench","serial":"T4"' "$WORK/list.txt" || fail "plenoptic camera not discovered"
 
-# For its first ~16 frames at a new exposure the realistic bench builds its background realisations
-# and serves every other frame (10 Hz); the rate is checked after them.
-"$GRAB" 127.0.0.3 24 ExposureTime=20000 Gain=40 >"$WORK/low.jsonl" || fail "grab NIR (20 ms)"
-"$GRAB" 127.0.0.3 3 ExposureTime=40000 Gain=40 >"$WORK/high.jsonl" || fail "grab NIR (40 ms)"
+# At a new exposure the realistic bench re-noises its background while it serves (one realisation a
+# frame); the camera keeps its 20 Hz through it. The bench's first stream misses one slot after its
+# first frame (the first send of a stream on loopback).
+"$GRAB" 127.0.0.3 8 ExposureTime=20000 Gain=40 >"$WORK/low.jsonl" || fail "grab NIR (20 ms)"
+"$GRAB" 127.0.0.3 8 ExposureTime=40000 Gain=40 >"$WORK/high.jsonl" || fail "grab NIR (40 ms)"
 python3 - "$WORK/low.jsonl" "$WORK/high.jsonl" <<'PY' || fail "NIR frames wrong"
 import json, sys
 def frames(p):
@@ -28,8 +29,10 @@ _, high = frames(sys.argv[2])
 assert info["vendor"] == "nirtrack" and abs(info["exposure_us"] - 20000) < 1, info
 for f in low + high:
     assert (f["width"], f["height"], f["bytes"]) == (2048, 1088, 2048 * 1088), f
-dt = [(b["timestamp_ns"] - a["timestamp_ns"]) / 1e6 for a, b in zip(low, low[1:])]
-assert all(abs(d - 50.0) < 0.01 for d in dt[-5:]), dt     # 20 Hz on the simulation clock (after start-up)
+def intervals(frames):
+    return [(b["timestamp_ns"] - a["timestamp_ns"]) / 1e6 for a, b in zip(frames, frames[1:])]
+assert all(abs(d - 50.0) < 0.01 for d in intervals(low)[1:]), intervals(low)  # 20 Hz on the simulation clock
+assert all(abs(d - 50.0) < 0.01 for d in intervals(high)), intervals(high)    # right after an exposure change
 ratio = high[-1]["mean"] / low[-1]["mean"]
 print("mean intensity at 20 ms %.2f, at 40 ms %.2f, ratio %.3f" % (low[-1]["mean"], high[-1]["mean"], ratio))
 assert 1.85 < ratio < 2.15, ratio                          # signal is proportional to exposure

@@ -20,6 +20,17 @@ namespace {
 constexpr guint32 kStreamPacketSizeRegister =
     0x0d04;                                    // GigE Vision bootstrap: GevSCPSPacketSize (low 16 bits)
 constexpr guint32 kPtpStatusRegister = 0x400;  // PtpStatus in the bench's GenICam description
+
+// Aravis's fake camera wakes for a frame on a multiple of its period of host real time, in whole
+// microseconds (arv_fake_camera_get_sleep_time_for_next_frame, Aravis 0.8.26). The real time of the
+// slot it woke for, not of the moment it woke: the bench's frame grid then follows the slots one for
+// one, however late the thread was scheduled.
+int64_t slot_wall_ns(uint64_t period_us) {
+    const int64_t wall = realtime_ns();
+    if (period_us == 0) return wall;
+    const uint64_t now_us = static_cast<uint64_t>(wall) / 1000;
+    return static_cast<int64_t>((now_us - now_us % period_us) * 1000);
+}
 }  // namespace
 
 struct GigeCameraServer::Impl {
@@ -37,6 +48,7 @@ struct GigeCameraServer::Impl {
     static void fill(ArvBuffer* buffer, void* self_ptr, guint32 exposure_us, guint32 gain,
                      ArvPixelFormat format) {
         auto* self = static_cast<Impl*>(self_ptr);
+        const int64_t started_ns = monotonic_ns();
         size_t size = 0;
         auto* data = static_cast<uint8_t*>(const_cast<void*>(arv_buffer_get_data(buffer, &size)));
         const int w = arv_buffer_get_image_width(buffer);
@@ -49,6 +61,8 @@ struct GigeCameraServer::Impl {
         arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US, &period_us);
         const bool triggered = !arv_fake_camera_is_in_free_running_mode(fake);
         if (data == nullptr || w <= 0 || h <= 0) return;
+        const uint64_t slot_period_us =
+            triggered ? static_cast<uint64_t>(1e6 / self->options.frame_rate_hz) : period_us;
         FrameRequest request{data,
                              w,
                              h,
@@ -57,7 +71,7 @@ struct GigeCameraServer::Impl {
                              bpp,
                              static_cast<double>(exposure_us),
                              static_cast<double>(gain),
-                             realtime_ns(),
+                             slot_wall_ns(slot_period_us),
                              static_cast<double>(period_us),
                              triggered};
         const RenderedFrame rendered = self->render(request);
@@ -73,6 +87,9 @@ struct GigeCameraServer::Impl {
             const int64_t wait = leave - realtime_ns();
             if (wait > 0) std::this_thread::sleep_for(std::chrono::nanoseconds(wait));
         }
+        const double took_us = 1e-3 * static_cast<double>(monotonic_ns() - started_ns);
+        if (!triggered && period_us > 0 && took_us > period_us && self->options.on_overrun)
+            self->options.on_overrun(took_us, static_cast<double>(period_us));
         arv_buffer_set_timestamp(buffer, static_cast<guint64>(rendered.stamp_ns));
         arv_buffer_set_system_timestamp(buffer, static_cast<guint64>(realtime_ns()));
         ++self->frames;

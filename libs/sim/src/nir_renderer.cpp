@@ -394,9 +394,26 @@ void NirRenderer::prepare_background(double exposure_us, double gain, double tra
         const float* noise = noise_.contiguous(NoiseTable::offset_for(scenario_.seed, f, 1), n);
         const float* ref = background_ref_.data();
         if (realistic_) {
-            for (size_t i = 0; i < n; ++i)
-                dst[i] = static_cast<uint8_t>(
-                    noisy_at(ref[i] * static_cast<float>(cached_transmission_), i, noise[i]));
+            // noisy_at() in float and branch-free: one realisation in ~5 ms instead of ~30, so the
+            // frames after an exposure change still fit the camera's period with their transfer.
+            const RealismOptions& r = scenario_.realism;
+            const float epr = static_cast<float>(electrons_per_ref_dn_);
+            const float tr = static_cast<float>(cached_transmission_);
+            const float ambient_e = static_cast<float>(r.ambient_dn * electrons_per_ref_dn_);
+            const float dark_s = static_cast<float>(exposure_s_);
+            const float read2_r = static_cast<float>(r.read_noise_e * r.read_noise_e);
+            const float well = static_cast<float>(r.full_well_e);
+            const float* gain_i = pattern_.gain.data();
+            const float* dark_i = pattern_.dark_e_s.data();
+            const float* vig = vignette_.data();
+            for (size_t i = 0; i < n; ++i) {
+                float e = std::max(ref[i] * tr, 0.0f) * epr * gain_i[i] + ambient_e * vig[i] * gain_i[i] +
+                          dark_i[i] * dark_s;
+                e += noise_on * noise[i] * std::sqrt(e + read2_r);
+                e = std::min(e, well);
+                const float dn = std::min(std::max(e * k, 0.0f), 255.0f);
+                dst[i] = static_cast<uint8_t>(dn + 0.5f);
+            }
             ++valid_background_frames_;
             return;
         }

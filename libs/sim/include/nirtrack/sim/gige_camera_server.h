@@ -37,6 +37,10 @@ struct GigeCameraOptions {
     double gain = 40.0;
     bool ptp_synchronised = true;  // PtpStatus Slave (stamps are host time) or Disabled (the camera's own)
     double link_mbit_s = 0.0;      // > 0: a frame is sent once its payload would have crossed this link
+    // Called when a free-running frame's render and transfer together take longer than its frame
+    // period: the camera then misses its next frame slot and serves fewer frames than the client
+    // asked for. Arguments: what the frame took and the period, in microseconds.
+    std::function<void(double took_us, double period_us)> on_overrun;
 };
 
 // What the server needs from the bench to fill a frame.
@@ -47,7 +51,7 @@ struct FrameRequest {
     int bytes_per_pixel;  // 1 (Mono8) or 2 (Mono16, little endian)
     double exposure_us;
     double gain;
-    int64_t wall_ns;         // host real time when the frame was triggered
+    int64_t wall_ns;         // host real time of the frame slot (the trigger), not of the render's start
     double frame_period_us;  // the client's AcquisitionFrameRate as a period (free running)
     bool triggered;          // TriggerMode On: the frame came from a trigger, not the period
 };
