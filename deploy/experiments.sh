@@ -16,6 +16,8 @@
 #   deploy/experiments.sh --track-set depth.sample=centre   a tracker setting for every run (repeatable)
 #   deploy/experiments.sh --depth-set depth.noise.model=off   a depth-service setting for every run and
 #                                            the calibration (repeatable)
+#   deploy/experiments.sh --sim-set realism.blood_flow_mm_s=0   a bench setting for every run (not the
+#                                            calibration; repeatable): A/B of one of the bench's models
 #   deploy/experiments.sh --nir-set camera.exposure_us=20000   an NIR capture setting for every run (not
 #                                            the calibration; repeatable): the camera's exposure and gain
 #   deploy/experiments.sh --calibration truth   the bench's true calibration files instead of nirtrack-calibrate
@@ -49,6 +51,7 @@ list=false
 track_sets=()
 depth_sets=()
 nir_sets=()
+sim_sets=()
 calibration=service
 keep_calibration=false
 out=""
@@ -63,6 +66,7 @@ while [[ $# -gt 0 ]]; do
     --track-set) track_sets+=(--set "$2"); shift 2 ;;
     --depth-set) depth_sets+=(--set "$2"); shift 2 ;;
     --nir-set) nir_sets+=(--set "$2"); shift 2 ;;
+    --sim-set) sim_sets+=(--set "$2"); shift 2 ;;
     --calibration) calibration=$2; shift 2 ;;
     --keep-calibration) keep_calibration=true; shift ;;
     --out) out=$2; shift 2 ;;
@@ -147,7 +151,7 @@ calibrate_system() {  # nirtrack-calibrate board, then robot, on the bench, into
 run_condition() {  # name scenario extra seconds tracker-sets table
   local name=$1 scenario=$2 extra=$3 secs=$4 dir=$out/$1
   rm -rf "$dir"; mkdir -p "$dir"
-  local sets=() tsets=("${track_sets[@]}")
+  local sets=(${sim_sets[@]+"${sim_sets[@]}"}) tsets=("${track_sets[@]}")
   IFS=',' read -ra kv <<<"$extra"
   for x in "${kv[@]}"; do [[ -n $x ]] && sets+=(--set "$x"); done
   IFS=',' read -ra kv <<<"$5"
