@@ -215,6 +215,102 @@ TEST(Realism, RenderedFramesCarryTheFixedPattern) {
                 0.1 * std::sqrt(2 * (row_dn * row_dn + 1.0 / 12)));
 }
 
+// The layer's thickness over the surface: mean 1 and the stated rms over a large area, its gradient
+// the derivative, carried by the flow for blood and still for tissue; uniform on the ideal preset.
+TEST(Realism, TheLayerVariesOverTheSurfaceAndBloodFlows) {
+    ScenarioOptions s;
+    s.occlusion_kind = "blood";
+    const LayerFilm film(s);
+    ASSERT_TRUE(film.active());
+    EXPECT_NEAR(film.flow_mm_s().norm(), s.realism.blood_flow_mm_s, 1e-12);
+    double sum = 0, sum2 = 0;
+    int n = 0;
+    for (double y = -300; y < 300; y += 0.73)
+        for (double x = -300; x < 300; x += 0.73, ++n) {
+            const double r = film.ratio(x, y, 0.0);
+            sum += r;
+            sum2 += r * r;
+        }
+    const double mean = sum / n, rms = std::sqrt(sum2 / n - mean * mean);
+    EXPECT_NEAR(mean, 1.0, 0.03);
+    EXPECT_NEAR(rms, s.realism.blood_thickness_variation, 0.1 * s.realism.blood_thickness_variation);
+    // The pattern moves with the flow; elsewhere it changes over time.
+    const Eigen::Vector2d v = film.flow_mm_s();
+    for (double t : {0.5, 3.0, 17.0}) {
+        EXPECT_NEAR(film.ratio(1.0 + v.x() * t, -2.0 + v.y() * t, t), film.ratio(1.0, -2.0, 0.0), 1e-9);
+    }
+    double changed = 0;
+    for (int k = 0; k < 50; ++k)
+        changed = std::max(changed, std::abs(film.ratio(1.0, -2.0, 0.1 * k) - film.ratio(1.0, -2.0, 0.0)));
+    EXPECT_GT(changed, 0.1);
+    // The gradient against central differences (away from the 0.1 floor).
+    for (double x : {-3.0, 0.4, 2.2}) {
+        Eigen::Vector2d g;
+        const double r = film.ratio(x, 1.1, 2.0, &g);
+        if (r <= 0.15) continue;
+        const double h = 1e-5;
+        EXPECT_NEAR(g.x(), (film.ratio(x + h, 1.1, 2.0) - film.ratio(x - h, 1.1, 2.0)) / (2 * h), 1e-5);
+        EXPECT_NEAR(g.y(), (film.ratio(x, 1.1 + h, 2.0) - film.ratio(x, 1.1 - h, 2.0)) / (2 * h), 1e-5);
+    }
+    // Tissue: varies, does not flow.
+    s.occlusion_kind = "tissue";
+    const LayerFilm tissue(s);
+    EXPECT_EQ(tissue.flow_mm_s().norm(), 0.0);
+    EXPECT_EQ(tissue.ratio(1.0, 2.0, 5.0), tissue.ratio(1.0, 2.0, 0.0));
+    EXPECT_NE(tissue.ratio(1.0, 2.0, 0.0), tissue.ratio(4.0, -3.0, 0.0));
+    // None without a layer, or on the ideal preset.
+    s.occlusion_kind = "none";
+    EXPECT_FALSE(LayerFilm(s).active());
+    s.occlusion_kind = "blood";
+    s.preset = "ideal";
+    EXPECT_FALSE(LayerFilm(s).active());
+    EXPECT_EQ(LayerFilm(s).ratio(1.0, 2.0, 3.0), 1.0);
+}
+
+// A still marker under flowing blood dims and brightens as the film's thickness over it changes: the
+// light it adds to the frame is T^(ratio - 1) of what it adds under a uniform film (noise-free; the
+// blur moves light, not its sum; the ramp across the marker adds its curvature, a few %).
+TEST(Realism, AMarkerUnderFlowingBloodChangesItsBrightness) {
+    ScenarioOptions s;
+    s.motion_path = "static";
+    s.occlusion_kind = "blood";
+    s.nir_noise = false;
+    s.background_dn = 0.0;
+    s.realism.ambient_dn = 0.0;
+    s.realism.row_noise_e = 0.0;
+    s.realism.nir_surface = false;
+    const Rig rig = make_rig(s);
+    ScenarioOptions uniform = s;
+    uniform.realism.blood_thickness_variation = 0.0;
+    NirRenderer r(s, rig), u(uniform, rig);
+    std::vector<uint8_t> frame(static_cast<size_t>(r.width()) * r.height());
+    const auto light = [&](NirRenderer& renderer, SceneState scene, int k) {
+        renderer.render(scene, 25000, 40, k, frame.data(), renderer.width());
+        double sum = 0;
+        for (uint8_t v : frame) sum += v;
+        scene.markers.clear();
+        renderer.render(scene, 25000, 40, k, frame.data(), renderer.width());
+        for (uint8_t v : frame) sum -= v;
+        return sum;
+    };
+    double lo = 1e9, hi = 0;
+    for (int k = 0; k < 12; ++k) {
+        const double t = 0.8 * k;
+        const SceneState scene = scene_at(s, rig, t), flat = scene_at(uniform, rig, t);
+        ASSERT_EQ(flat.markers[0].layer_ratio, 1.0);
+        // One marker alone, so its light is the frame's.
+        SceneState one = scene, one_flat = flat;
+        one.markers.resize(1);
+        one_flat.markers.resize(1);
+        const double got = light(r, one, k), ref = light(u, one_flat, k);
+        const double expected = ref * std::pow(s.blood_transmission, one.markers[0].layer_ratio - 1.0);
+        EXPECT_NEAR(got, expected, 0.06 * expected) << "t " << t << " ratio " << one.markers[0].layer_ratio;
+        lo = std::min(lo, got);
+        hi = std::max(hi, got);
+    }
+    EXPECT_GT(hi / lo, 1.05);
+}
+
 // The lights' flicker averaged over an exposure, against its integral.
 TEST(Realism, FlickerIsTheIntegralOfTheLightOverTheExposure) {
     ScenarioOptions s;

@@ -63,6 +63,7 @@ NirRenderer::NirRenderer(const ScenarioOptions& scenario, const Rig& rig)
       slope_x_(static_cast<uint64_t>(scenario.seed) + 505, 1024, 64.0, 1.2),
       slope_y_(static_cast<uint64_t>(scenario.seed) + 606, 1024, 64.0, 1.2),
       noise_(static_cast<uint64_t>(scenario.seed) * 31 + 1) {
+    film_ = LayerFilm(scenario);
     // Static background texture in image space, mean background_dn.
     Texture tex(static_cast<uint64_t>(scenario.seed) + 101, 512, 2048.0, 300.0);
     const int w = rig_.nir.width_px, h = rig_.nir.height_px;
@@ -194,7 +195,7 @@ void NirRenderer::render_surface(const SceneState& scene, double exposure_us, ui
         for (int i = 0; i < nw; ++i) {
             const Eigen::Vector2d xn = normalised_coarse(x0 + kNode * i, y0 + kNode * j);
             const Eigen::Vector3d dir(xn.x(), xn.y(), 1.0);
-            double acc = 0;
+            double acc = 0, film_factor = -1;
             int on = 0;
             for (size_t k = 0; k < K; ++k) {
                 const Eigen::Vector3d o = tool_T_nir[k].translation(), d = tool_T_nir[k].linear() * dir;
@@ -207,6 +208,14 @@ void NirRenderer::render_surface(const SceneState& scene, double exposure_us, ui
                 p = o + t * d;
                 if (std::abs(p.x()) > kPlateHalfMm || std::abs(p.y()) > kPlateHalfMm) continue;
                 double ref = scenario_.background_dn * (0.55 + 0.9 * surface_texture_.sample(p.x(), p.y()));
+                // Under a film of varying thickness (the glint is on its wet top, not under it). Its
+                // features are ~30 px: once per node, at the exposure's middle.
+                if (film_factor < 0)
+                    film_factor =
+                        film_.active() && scene.layer_transmission > 0
+                            ? std::pow(scene.layer_transmission, film_.ratio(p.x(), p.y(), scene.t_s) - 1.0)
+                            : 1.0;
+                ref *= film_factor;
                 // Glint: the excitation ring is at the camera, so a micro-normal facing the camera mirrors
                 // it.
                 const double sx = hx + slope_scale_ * (slope_x_.sample(p.x(), p.y()) - 0.5);
@@ -246,6 +255,30 @@ void NirRenderer::render_surface(const SceneState& scene, double exposure_us, ui
                 static_cast<uint8_t>(noisy_at(ref * transmission, p, noise_.at(noise_offset, p)));
         }
     }
+}
+
+void NirRenderer::layer_ramp(const SceneState& scene, const SceneMarker& m, double log_t, double dx0,
+                             double dy0, int ww) {
+    // The ratio's gradient from the tool's plane (per mm) to the image (per px): g_px = J^-T g_mm,
+    // J the image's px per mm along the tool's x and y at the marker.
+    const Transform nir_T_world = rig_.world_T_nir.inverse();
+    Eigen::Vector2d c, ax, ay;
+    const Eigen::Matrix3d R = scene.world_T_tool.linear();
+    constexpr double kStep = 0.2;  // mm
+    if (!project(nir_T_world * m.position_world_mm, c) ||
+        !project(nir_T_world * (m.position_world_mm + kStep * R.col(0)), ax) ||
+        !project(nir_T_world * (m.position_world_mm + kStep * R.col(1)), ay))
+        return;
+    Eigen::Matrix2d J;
+    J.col(0) = (ax - c) / kStep;
+    J.col(1) = (ay - c) / kStep;
+    if (std::abs(J.determinant()) < 1e-9) return;
+    const Eigen::Vector2d g = log_t * (J.inverse().transpose() * m.layer_gradient_per_mm);
+    for (int y = 0; y < ww; ++y)
+        for (int x = 0; x < ww; ++x) {
+            const double e = std::clamp(g.x() * (dx0 + x) + g.y() * (dy0 + y), -0.7, 0.7);
+            window_[static_cast<size_t>(y) * ww + x] *= static_cast<float>(std::exp(e));
+        }
 }
 
 bool NirRenderer::project(const Eigen::Vector3d& p, Eigen::Vector2d& pixel) const {
@@ -570,7 +603,8 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
             }
             cover_share = in / 64.0;
         }
-        const double blur_mm = std::hypot(scene.layer_blur_mm, cover_share * scene.cover_blur_mm);
+        const double blur_mm =
+            std::hypot(scene.layer_blur_mm * m.layer_ratio, cover_share * scene.cover_blur_mm);
         const double blur_px = rig_.nir.fx_px * blur_mm / z;
         // Depth of field (realistic): the circle of confusion as a Gaussian of
         // the same second moment (a uniform disc of diameter c: sigma c / 4).
@@ -615,7 +649,12 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
             }
         }
         gaussian_blur(window_, scratch_, line_, ww, ww, sigma);
-        const double amplitude = scenario_.marker_peak_dn * m.brightness * transmission *
+        // The layer's thickness across the marker (realistic): its light leaves through T^ratio,
+        // linearised over the window (the film's features are ~3 mm, the dome 2.5 mm).
+        if (realistic_ && transmission > 0 && transmission < 1 && m.layer_gradient_per_mm.squaredNorm() > 0)
+            layer_ramp(scene, m, std::log(transmission), x0 - mt.pixel.x(), y0 - mt.pixel.y(), ww);
+        const double amplitude = scenario_.marker_peak_dn * m.brightness *
+                                 std::pow(transmission, m.layer_ratio) *
                                  (realistic_ ? lens_.vignetting(mt.pixel.x(), mt.pixel.y()) : 1.0);
         float peak = 0;
         for (float v : window_) peak = std::max(peak, v);

@@ -105,6 +105,16 @@ void RealismOptions::declare(ConfigSchema& s) {
           "realistic preset: the GigE link's rate: a frame is sent when its payload would have crossed it "
           "after the exposure (0: as soon as it is rendered), Mbit/s",
           0.0, 1e5);
+    s.add("realism.blood_thickness_variation", &blood_thickness_variation,
+          "realistic preset: relative rms of the blood film's thickness over the surface", 0.0, 2.0);
+    s.add("realism.blood_feature_mm", &blood_feature_mm,
+          "realistic preset: typical size of the blood film's thickness variations, mm", 0.1, 100.0);
+    s.add("realism.blood_flow_mm_s", &blood_flow_mm_s,
+          "realistic preset: speed at which the blood film flows across the surface, mm/s", 0.0, 100.0);
+    s.add("realism.tissue_thickness_variation", &tissue_thickness_variation,
+          "realistic preset: relative rms of the tissue layer's thickness over the surface", 0.0, 2.0);
+    s.add("realism.tissue_feature_mm", &tissue_feature_mm,
+          "realistic preset: typical size of the tissue layer's thickness variations, mm", 0.1, 100.0);
     s.add("realism.ambient_dn", &ambient_dn,
           "realistic preset: operating lights' NIR past the emission filter, DN at 50,000 us / gain 40", 0.0,
           100.0);
@@ -269,6 +279,42 @@ SensorPattern sensor_pattern(const ScenarioOptions& s, int width, int height) {
         }
     }
     return p;
+}
+
+LayerFilm::LayerFilm(const ScenarioOptions& s) {
+    const bool blood = s.occlusion_kind == "blood", tissue = s.occlusion_kind == "tissue";
+    if (!realistic(s) || !(blood || tissue)) return;
+    const RealismOptions& r = s.realism;
+    variation_ = blood ? r.blood_thickness_variation : r.tissue_thickness_variation;
+    if (!(variation_ > 0)) return;
+    const double feature = blood ? r.blood_feature_mm : r.tissue_feature_mm;
+    std::mt19937_64 rng(static_cast<uint64_t>(s.seed) * 0x9e3779b97f4a7c15ULL + (blood ? 29 : 31));
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (int i = 0; i < 6; ++i) {
+        const double wavelength = feature * (0.7 + 0.7 * u(rng)), a = 2 * kPi * u(rng);
+        waves_.push_back(
+            {2 * kPi / wavelength * Eigen::Vector2d(std::cos(a), std::sin(a)), 2 * kPi * u(rng)});
+    }
+    const double flow_a = 2 * kPi * u(rng);
+    if (blood) flow_ = r.blood_flow_mm_s * Eigen::Vector2d(std::cos(flow_a), std::sin(flow_a));
+}
+
+double LayerFilm::ratio(double x, double y, double t, Eigen::Vector2d* gradient) const {
+    if (gradient) gradient->setZero();
+    if (waves_.empty()) return 1.0;
+    const Eigen::Vector2d p = Eigen::Vector2d(x, y) - flow_ * t;
+    const double norm = std::sqrt(2.0 / static_cast<double>(waves_.size()));
+    double f = 0;
+    Eigen::Vector2d df(0, 0);
+    for (const Wave& w : waves_) {
+        const double a = w.k.dot(p) + w.phase;
+        f += std::cos(a);
+        if (gradient) df -= std::sin(a) * w.k;
+    }
+    const double ratio = 1.0 + variation_ * norm * f;
+    if (ratio < 0.1) return 0.1;
+    if (gradient) *gradient = variation_ * norm * df;
+    return ratio;
 }
 
 double flicker_factor(const ScenarioOptions& s, double t0, double exposure_s) {

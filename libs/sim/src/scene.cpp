@@ -242,6 +242,7 @@ SceneState scene_at(const ScenarioOptions& s, const Rig& rig, double t) {
     const auto layout = marker_layout(s);
     const auto built = built_markers(s, static_cast<int>(layout.size()));
     const TissueSurface surface(s, t);
+    const LayerFilm film(s);
     for (size_t k = 0; k < layout.size(); ++k) {
         SceneMarker mk;
         mk.id = static_cast<uint32_t>(k);
@@ -252,6 +253,7 @@ SceneState scene_at(const ScenarioOptions& s, const Rig& rig, double t) {
         mk.normal_world = st.world_T_tool.linear() * Eigen::Vector3d(-hx, -hy, 1.0).normalized();
         mk.brightness = brightness * built[k].brightness_factor;
         mk.radius_mm = s.marker_radius_mm * built[k].radius_factor;
+        mk.layer_ratio = film.ratio(x, y, t, &mk.layer_gradient_per_mm);
         st.markers.push_back(mk);
     }
     if (s.occlusion_kind == "blood") {

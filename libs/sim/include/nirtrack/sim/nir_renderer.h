@@ -74,6 +74,9 @@ private:
     // ambient_scale: the share of the lights' NIR the surface there reflects.
     float noisy_at(float ref_dn, size_t i, float noise, float ambient_scale = 1.0f) const;
     bool project(const Eigen::Vector3d& p_nir, Eigen::Vector2d& pixel) const;
+    // Multiplies the marker's window by the layer's transmission relative to its value at the marker.
+    void layer_ramp(const SceneState& scene, const SceneMarker& m, double log_t, double dx0, double dy0,
+                    int ww);
     // Realistic dome: fills window_ (ww x ww from pixel x0, y0) with the
     // exposure-averaged, pixel-integrated line-of-sight chord through the
     // dome, relative to its frontal peak.
@@ -95,7 +98,8 @@ private:
     bool realistic_ = false;
     NirLens lens_;
     SensorPattern pattern_;
-    std::vector<float> vignette_;                  // realistic: cos^4 per pixel
+    LayerFilm film_;               // the occlusion layer's thickness over the surface (realistic)
+    std::vector<float> vignette_;  // realistic: cos^4 per pixel
     Texture surface_texture_, slope_x_, slope_y_;  // realistic: the surface's NIR texture and micro-slopes
     double slope_scale_ = 1.0;                     // texture units -> slope (rms wet_slope_deg)
     std::vector<float> coarse_rays_;               // normalised coordinates every kCoarse px

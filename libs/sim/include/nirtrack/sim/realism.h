@@ -85,6 +85,14 @@ struct RealismOptions {
     double plenoptic_clock_drift_ppm = -17.0;
     double link_mbit_s = 1000.0;  // 0: a frame is sent as soon as it is rendered
 
+    // The occlusion layer is not a uniform sheet: its thickness varies over the surface (a smooth
+    // random field of this relative rms and feature size), and blood flows across the surface.
+    double blood_thickness_variation = 0.4;  // relative rms of the film's thickness
+    double blood_feature_mm = 3.0;           // the field's typical wavelength
+    double blood_flow_mm_s = 1.2;            // film flow (Nusselt: rho g sin(30 deg) d^2 / 3 mu at 50 um)
+    double tissue_thickness_variation = 0.2;
+    double tissue_feature_mm = 6.0;
+
     // Operating lights: ambient NIR past the filter, flickering at 100 Hz.
     double ambient_dn = 6.0;  // at 50,000 us / gain 40
     double flicker_hz = 100.0;
@@ -164,6 +172,30 @@ struct SensorPattern {
     size_t hot = 0, dead = 0;
 };
 SensorPattern sensor_pattern(const ScenarioOptions& scenario, int width, int height);
+
+// The occlusion layer's thickness over the surface (tool frame x, y), relative to its mean: 1 + v f,
+// f a sum of 6 plane waves of the seed (unit variance; wavelengths 0.7-1.4 x the feature size, random
+// directions and phases), moving with the blood's flow (still for tissue); at least 0.1. The layer's
+// transmission there is T^ratio and its scatter blur blur x ratio. 1 everywhere on the ideal preset
+// and without a blood or tissue layer.
+class LayerFilm {
+public:
+    LayerFilm() = default;
+    explicit LayerFilm(const ScenarioOptions& scenario);
+    bool active() const { return !waves_.empty(); }
+    // The thickness ratio at (x, y) and time t, and (optionally) its gradient per mm.
+    double ratio(double x_mm, double y_mm, double t_s, Eigen::Vector2d* gradient_per_mm = nullptr) const;
+    Eigen::Vector2d flow_mm_s() const { return flow_; }
+
+private:
+    struct Wave {
+        Eigen::Vector2d k;  // rad / mm
+        double phase;
+    };
+    std::vector<Wave> waves_;
+    double variation_ = 0.0;
+    Eigen::Vector2d flow_{0, 0};
+};
 
 // Mean relative intensity of the operating lights over an exposure starting
 // at t0: 1 + m (sin(w t1) - sin(w t0)) / (w T), w = 2 pi f.

@@ -60,6 +60,10 @@ struct SceneMarker {
     Eigen::Vector3d normal_world;       // surface normal (towards the cameras)
     double brightness = 1.0;            // relative emission (age decay, dye load as built)
     double radius_mm = 1.25;            // dome radius as built
+    // The occlusion layer's thickness over the marker relative to its mean (LayerFilm), and its
+    // gradient in the tool's plane, per mm.
+    double layer_ratio = 1.0;
+    Eigen::Vector2d layer_gradient_per_mm{0, 0};
 };
 
 struct SceneState {
