@@ -4,10 +4,10 @@
 # frame published (0 lost). The camera stamps by its own clock (8 h of uptime,
 # 23 ppm fast: the realistic preset) and says PtpStatus Disabled, so the
 # capture maps its stamps from the frames' arrival after the 1 GbE transfer.
-# Whole frames (18 ms on the link in 8192-byte packets, longer than their
-# 13 ms render) must land within 12 ms of the exposure middles on the 50 ms
-# grid: the bench sends a frame in one burst at the end of its transfer time,
-# and the receiver's work on the burst (4-7 ms here in 8192-byte packets) looks like a later clock.
+# Whole frames (18 ms on the link in 8192-byte packets) must land 0-15 ms after
+# the exposure middles on the 50 ms grid: the bench sends a frame in one burst
+# at the end of its transfer time, and the receiver's work on the burst (4-13 ms
+# on this 2-core VM, depending on its load) looks like a later clock.
 # A region's frames arrive when the bench has rendered the whole sensor, so
 # theirs are not bounded.
 source "$(dirname "$0")/lib.sh"
@@ -65,8 +65,8 @@ wait_for_log cap "ExposureTime 5e+06 us is outside"
   --set probe.check_pixels=false --report "$WORK/count.json" >"$WORK/probe.log" 2>&1 || fail "subscriber"
 [[ $(json "$WORK/count.json" 'd["images"]["lost"]') == 0 ]] || fail "frames lost"
 kill -INT "$PID_cap"; wait "$PID_cap" || fail "capture did not stop cleanly"
-# Whole frames: the camera's own clock mapped to within 12 ms (without the link's transfer time
-# in the model, 18 ms more; with the wrong stamp reference, 12.5 ms off the other way).
+# Whole frames: the camera's own clock mapped to 0-15 ms late (without the link's transfer time
+# in the model, 18 ms more; with the wrong stamp reference, 12.5 ms earlier: early).
 start capfull "$CAPTURE" --domain "$DOMAIN" --camera C8 --set camera.packet_size=8192
 wait_for_log capfull "time stamps: the camera's own clock"
 sleep 2
@@ -76,11 +76,11 @@ import json, sys
 frames = [json.loads(l) for l in open(sys.argv[1])]
 assert all(f["width_px"] == 2048 and f["height_px"] == 1088 for f in frames)
 errors = []
-for f in frames:  # the camera keeps the 25 ms exposure set above
+for f in frames:  # the camera keeps the 25 ms exposure set above; > 0: the mapped stamp is late
     r = (f["header"]["stamp_ns"] + int(f["exposure_us"] * 500)) % 50_000_000
-    errors.append(min(r, 50_000_000 - r) / 1e6)
-print("whole frames' mapped stamps from the exposure middles: %s ms" % ", ".join("%.2f" % e for e in errors))
-assert max(errors) < 12.0, errors
+    errors.append((r if r < 25_000_000 else r - 50_000_000) / 1e6)
+print("whole frames' mapped stamps from the exposure middles: %s ms" % ", ".join("%+.2f" % e for e in errors))
+assert all(0 <= e < 15.0 for e in errors), errors
 PY
 kill -INT "$PID_capfull"; wait "$PID_capfull" || fail "capture did not stop cleanly"
 # Mono16 from the config.
