@@ -16,7 +16,7 @@ function(nirtrack_add_test name)
   gtest_discover_tests(${name} PROPERTIES LABELS unit TIMEOUT 60)
 endfunction()
 
-nirtrack_add_test(common_test SOURCES common/config_test.cpp common/cli_test.cpp common/result_test.cpp
+nirtrack_add_test(common_test SOURCES common/config_test.cpp common/cli_test.cpp common/result_test.cpp common/camera_pixel_formats_test.cpp
                   LIBS nirtrack_common)
 nirtrack_add_test(geometry_test SOURCES geometry/pinhole_camera_test.cpp geometry/plenoptic_geometry_test.cpp
                   geometry/rigid_fit_test.cpp

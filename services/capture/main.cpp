@@ -22,6 +22,7 @@
 #include "nirtrack/capture/auto_exposure.h"
 #include "nirtrack/capture/capture_options.h"
 #include "nirtrack/capture/frame_timing.h"
+#include "nirtrack/common/camera_pixel_formats.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/log.h"
 #include "nirtrack/common/signals.h"
@@ -113,6 +114,7 @@ int run(ServiceContext& ctx, CaptureOptions& o) {
     }
 
     ImageView view;
+    std::vector<uint16_t> mono16;  // a 12-bit frame as mono16 (reused)
     msg::Image& image = view.meta;
     image.camera(o.camera.name);
     image.header().frame_id(o.frame_id);
@@ -260,7 +262,13 @@ int run(ServiceContext& ctx, CaptureOptions& o) {
             camera->release();
             continue;
         }
-        const size_t bytes = static_cast<size_t>(frame.width_px) * frame.height_px * frame.bytes_per_pixel;
+        if (!frame.format_known) {  // the camera's format changed behind our back
+            ctx.status.add_count("frames.unsupported_format");
+            camera->release();
+            continue;
+        }
+        const size_t pixels = static_cast<size_t>(frame.width_px) * frame.height_px;
+        const size_t bytes = mono_payload_bytes(frame.format, pixels);  // on the wire
         if (frame.size_bytes < bytes) {
             ctx.status.add_count("frames.incomplete");
             camera->release();
@@ -275,14 +283,24 @@ int run(ServiceContext& ctx, CaptureOptions& o) {
         }
         image.width_px(static_cast<uint32_t>(frame.width_px));
         image.height_px(static_cast<uint32_t>(frame.height_px));
-        image.step_bytes(static_cast<uint32_t>(frame.width_px * frame.bytes_per_pixel));
-        image.encoding(frame.bytes_per_pixel == 2 ? "mono16" : "mono8");
+        // Mono8 and Mono16 as they come; the 12-bit formats as mono16, the value in the top bits.
+        const bool mono8 = frame.format == MonoFormat::kMono8;
+        const uint8_t* pixels_out = frame.data;
+        size_t out_bytes = bytes;
+        if (frame.format != MonoFormat::kMono8 && frame.format != MonoFormat::kMono16) {
+            mono16.resize(pixels);
+            mono_to_mono16(frame.format, frame.data, pixels, mono16.data());
+            pixels_out = reinterpret_cast<const uint8_t*>(mono16.data());
+            out_bytes = pixels * 2;
+        }
+        image.step_bytes(static_cast<uint32_t>(frame.width_px * (mono8 ? 1 : 2)));
+        image.encoding(mono8 ? "mono8" : "mono16");
         image.exposure_us(camera->exposure_us());
         image.gain(camera->gain());
         image.device_stamp_ns(frame.device_ns);
         image.header().stamp_ns(clock.stamp(frame.device_ns, frame.arrival_ns, camera->exposure_us(), bytes));
-        view.pixels = frame.data;
-        view.size_bytes = static_cast<uint32_t>(bytes);
+        view.pixels = pixels_out;
+        view.size_bytes = static_cast<uint32_t>(out_bytes);
         const bool published = (*writer)->write(view);  // copies the pixels into the DDS payload
         camera->release();
         if (published) ctx.status.add_count("frames.published");

@@ -187,6 +187,7 @@ int run(ServiceContext& ctx, const SimOptions& o) {
     std::unique_ptr<NirRenderer> gige_nir;
     std::unique_ptr<PlenopticRenderer> gige_plenoptic;
     std::vector<uint8_t> nir_full(static_cast<size_t>(rig.nir.width_px) * rig.nir.height_px);
+    std::vector<uint16_t> nir_full12;  // a 12-bit readout (the formats other than Mono8)
     std::vector<uint8_t> plen_full(static_cast<size_t>(rig.plenoptic.sensor_width_px) *
                                    rig.plenoptic.sensor_height_px);
     const std::string info =
@@ -215,10 +216,19 @@ int run(ServiceContext& ctx, const SimOptions& o) {
                 frame_end_time(clock, r.wall_ns, r.triggered, r.frame_period_us, r.exposure_us);
             const double t = t_end - 0.5e-6 * r.exposure_us;  // exposure middle
             const SceneState scene = scene_at(s, rig, t);
-            const NirFrameTruth truth = gige_nir->render(
-                scene, r.exposure_us, r.gain, static_cast<uint64_t>(std::llround(t_end * s.nir_rate_hz)),
-                nir_full.data(), rig.nir.width_px);
-            copy_region(nir_full, rig.nir.width_px, rig.nir.height_px, r);
+            // Mono8 is read out at 8 bits; the other formats at the converter's 12.
+            const uint64_t index = static_cast<uint64_t>(std::llround(t_end * s.nir_rate_hz));
+            NirFrameTruth truth;
+            if (r.format == MonoFormat::kMono8) {
+                truth =
+                    gige_nir->render(scene, r.exposure_us, r.gain, index, nir_full.data(), rig.nir.width_px);
+                copy_region(nir_full, rig.nir.width_px, rig.nir.height_px, r);
+            } else {
+                nir_full12.resize(nir_full.size());
+                truth = gige_nir->render12(scene, r.exposure_us, r.gain, index, nir_full12.data(),
+                                           rig.nir.width_px);
+                copy_region12(nir_full12, rig.nir.width_px, rig.nir.height_px, r);
+            }
             ctx.status.add_count("camera.nir.frames_served");
             const int64_t stamp = clock.stamp_of_t(t);
             nir_frame_rendered(scene, truth, stamp);

@@ -62,18 +62,34 @@ int main(int argc, char** argv) {
         if (arv_buffer_get_status(buffer) == ARV_BUFFER_STATUS_SUCCESS) {
             size_t size = 0;
             const auto* data = static_cast<const unsigned char*>(arv_buffer_get_data(buffer, &size));
-            const int bpp = arv_buffer_get_image_pixel_format(buffer) == ARV_PIXEL_FORMAT_MONO_16 ? 2 : 1;
+            const ArvPixelFormat format = arv_buffer_get_image_pixel_format(buffer);
+            // Mean and max on the 8-bit scale: Mono8 as it is, Mono16 its high byte, Mono12 (12 bits
+            // in the low bits of a little-endian word) / 16 with its distinct low 4-bit codes; the
+            // packed formats only their size.
+            const bool mono12 = format == ARV_PIXEL_FORMAT_MONO_12;
+            const int bpp = format == ARV_PIXEL_FORMAT_MONO_16 || mono12 ? 2 : 1;
+            const bool packed =
+                format == ARV_PIXEL_FORMAT_MONO_12_PACKED || format == 0x010c0047u;  // Mono12p
             double sum = 0;
-            unsigned max = 0;
-            for (size_t k = bpp - 1; k < size; k += bpp) {  // high byte for Mono16
-                sum += data[k];
-                if (data[k] > max) max = data[k];
+            unsigned max = 0, low_codes = 0;
+            bool seen[16] = {};
+            for (size_t k = 0; !packed && k + bpp <= size; k += bpp) {
+                unsigned v = data[k + bpp - 1];
+                if (mono12) {
+                    const unsigned code = data[k] | (data[k + 1] & 0x0f) << 8;
+                    v = code >> 4;
+                    if (!seen[code & 15]) ++low_codes;
+                    seen[code & 15] = true;
+                }
+                sum += v;
+                if (v > max) max = v;
             }
             std::printf(
-                "{\"width\":%d,\"height\":%d,\"bytes\":%zu,\"mean\":%.3f,\"max\":%u,\"timestamp_ns\":%llu,"
-                "\"frame_id\":%llu}\n",
+                "{\"width\":%d,\"height\":%d,\"bytes\":%zu,\"format\":\"%s\",\"mean\":%.3f,\"max\":%u,"
+                "\"low_codes\":%u,\"timestamp_ns\":%llu,\"frame_id\":%llu}\n",
                 arv_buffer_get_image_width(buffer), arv_buffer_get_image_height(buffer), size,
-                sum / (size / bpp), max, static_cast<unsigned long long>(arv_buffer_get_timestamp(buffer)),
+                arv_camera_get_pixel_format_as_string(camera, nullptr), packed ? -1.0 : sum / (size / bpp),
+                max, low_codes, static_cast<unsigned long long>(arv_buffer_get_timestamp(buffer)),
                 static_cast<unsigned long long>(arv_buffer_get_frame_id(buffer)));
             ++got;
         }

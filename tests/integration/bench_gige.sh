@@ -1,7 +1,7 @@
 # The virtual bench serves both cameras as GigE Vision devices on loopback: an
 # ordinary Aravis client discovers them, grabs frames of the right size and
 # format with 50 ms time stamps, changes exposure and sees the intensity
-# change, sets a region and Mono16; ground truth flows on sim/ground_truth.
+# change, sets a region, Mono16 and the 12-bit formats; ground truth flows on sim/ground_truth.
 # The cameras are PTP-synchronised here (realism.camera_ptp): the trigger grid's
 # checks read the stamps as host time (capture_stream maps a free clock).
 source "$(dirname "$0")/lib.sh"
@@ -41,6 +41,23 @@ PY
 grep -q '"width":640,"height":480,"bytes":307200' "$WORK/roi.jsonl" || fail "region not applied"
 "$GRAB" 127.0.0.3 1 OffsetX=0 OffsetY=0 Width=2048 Height=1088 PixelFormat=Mono16 >"$WORK/m16.jsonl" || fail "grab Mono16"
 grep -q '"bytes":4456448' "$WORK/m16.jsonl" || fail "Mono16 payload"
+# The NIR camera reads out at 12 bits in the 12-bit formats: Mono12's frame is the Mono8 one with
+# 16 codes for each of its codes (every low code in use), Mono12Packed and Mono12p 1.5 bytes a pixel.
+"$GRAB" 127.0.0.3 2 PixelFormat=Mono8 >"$WORK/m8.jsonl" || fail "grab Mono8"
+"$GRAB" 127.0.0.3 2 PixelFormat=Mono12 >"$WORK/m12.jsonl" || fail "grab Mono12"
+"$GRAB" 127.0.0.3 1 PixelFormat=Mono12Packed >"$WORK/m12p.jsonl" || fail "grab Mono12Packed"
+"$GRAB" 127.0.0.3 1 PixelFormat=Mono12p >"$WORK/m12pfnc.jsonl" || fail "grab Mono12p"
+python3 - "$WORK/m8.jsonl" "$WORK/m12.jsonl" "$WORK/m12p.jsonl" "$WORK/m12pfnc.jsonl" <<'PY' || fail "12-bit formats"
+import json, sys
+m8, m12, packed, pfnc = ([json.loads(l) for l in open(p)][1:] for p in sys.argv[1:])
+assert all(f["bytes"] == 2048 * 1088 * 2 and f["format"] == "Mono12" for f in m12), m12
+assert packed[0]["bytes"] == 2048 * 1088 * 3 // 2 and packed[0]["format"] == "Mono12Packed", packed
+assert pfnc[0]["bytes"] == 2048 * 1088 * 3 // 2 and pfnc[0]["format"] == "Mono12p", pfnc
+assert all(f["low_codes"] == 16 for f in m12), m12
+ratio = m12[-1]["mean"] / m8[-1]["mean"]
+print("Mono12 / 16 against Mono8: mean %.3f against %.3f" % (m12[-1]["mean"], m8[-1]["mean"]))
+assert 0.97 < ratio < 1.03, ratio  # Mono12 / 16 truncated: about 0.5 DN under
+PY
 "$GRAB" 127.0.0.3 1 PixelFormat=Mono8 >/dev/null || fail "back to Mono8"
 "$GRAB" 127.0.0.4 2 >"$WORK/plen.jsonl" || fail "grab plenoptic"
 grep -q '"width":1020,"height":767' "$WORK/plen.jsonl" || fail "plenoptic frame size"

@@ -1,6 +1,6 @@
 # nirtrack-capture against the bench's GigE Vision NIR camera: frames of the
 # right size, format, seq and stamps; a camera/control command changes
-# exposure and the image intensity; Mono16 and a region from the config; every
+# exposure and the image intensity; Mono16, Mono12Packed and a region from the config; every
 # frame published (0 lost). The camera stamps by its own clock (8 h of uptime,
 # 23 ppm fast: the realistic preset) and says PtpStatus Disabled, so the
 # capture maps its stamps from the frames' arrival after the 1 GbE transfer.
@@ -88,4 +88,26 @@ start cap16 "$CAPTURE" --domain "$DOMAIN" --camera C8 --set camera.pixel_format=
 wait_for_log cap16 "streaming from"
 "$CLI" echo nir/image --domain "$DOMAIN" --count 1 --json --timeout 10 >"$WORK/m16.json" || fail "no Mono16 frame"
 grep -q '"width_px":2048,"height_px":1088,"encoding":"mono16","step_bytes":4096' "$WORK/m16.json" || fail "Mono16 frame"
+kill -INT "$PID_cap16"; wait "$PID_cap16" || fail "capture did not stop cleanly"
+# Mono12Packed (1.5 bytes a pixel on the link) published as mono16, the 12-bit value in the top bits:
+# its high byte is the 8-bit reading, and its low 4 bits of the 12 are all in use.
+start cap12 "$CAPTURE" --domain "$DOMAIN" --camera C8 --set camera.pixel_format=Mono12Packed \
+  --set camera.width_px=512 --set camera.height_px=256 --set camera.offset_x_px=768 --set camera.offset_y_px=416
+wait_for_log cap12 "streaming from"
+"$CLI" echo nir/image --domain "$DOMAIN" --count 2 --json --full --timeout 10 >"$WORK/m12.jsonl" || fail "no Mono12Packed frame"
+python3 - "$WORK/m12.jsonl" "$WORK/after.jsonl" <<'PY' || fail "Mono12Packed frames"
+import json, sys
+f = [json.loads(l) for l in open(sys.argv[1])][-1]
+m8 = [json.loads(l) for l in open(sys.argv[2])][-1]
+assert (f["width_px"], f["height_px"], f["encoding"], f["step_bytes"]) == (512, 256, "mono16", 1024), f["encoding"]
+d = f["data"]
+v = [d[2 * i] | d[2 * i + 1] << 8 for i in range(len(d) // 2)]
+assert len(v) == 512 * 256
+assert all(x & 15 == 0 for x in v), "the 12-bit value is not in the top bits"
+assert len({(x >> 4) & 15 for x in v}) == 16, "not a 12-bit readout"
+high = sum(x >> 8 for x in v) / len(v)
+low8 = sum(m8["data"]) / len(m8["data"])
+print("Mono12Packed as mono16: high-byte mean %.2f, the Mono8 region's at the same 25 ms exposure %.2f" % (high, low8))
+assert 0.85 < high / low8 < 1.15, (high, low8)
+PY
 echo PASS

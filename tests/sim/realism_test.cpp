@@ -311,6 +311,32 @@ TEST(Realism, AMarkerUnderFlowingBloodChangesItsBrightness) {
     EXPECT_GT(hi / lo, 1.05);
 }
 
+// A 12-bit readout is the 8-bit one with 16 codes for each of its codes: the same frame (same noise)
+// within the two roundings and the row offsets' dither, and every code of the low 4 bits in use.
+TEST(Realism, ATwelveBitReadoutIsTheEightBitOneSixteenTimesFiner) {
+    ScenarioOptions s;
+    const Rig rig = make_rig(s);
+    NirRenderer r(s, rig);
+    std::vector<uint8_t> v8(static_cast<size_t>(r.width()) * r.height());
+    std::vector<uint16_t> v12(v8.size());
+    const SceneState scene = scene_at(s, rig, 1.0);
+    const NirFrameTruth a = r.render(scene, 50000, 40, 3, v8.data(), r.width());
+    const NirFrameTruth b = r.render12(scene, 50000, 40, 3, v12.data(), r.width());
+    EXPECT_EQ(a.markers[0].peak_dn, b.markers[0].peak_dn);  // the truth stays on the 8-bit scale
+    double sum8 = 0, sum12 = 0, worst = 0;
+    std::vector<int> low(16, 0);
+    for (size_t i = 0; i < v8.size(); ++i) {
+        ASSERT_LE(v12[i], 4095);
+        sum8 += v8[i];
+        sum12 += v12[i];
+        ++low[v12[i] & 15];
+        if (v8[i] < 255 && v12[i] < 4095) worst = std::max(worst, std::abs(v12[i] / 16.0 - v8[i]));
+    }
+    EXPECT_LT(worst, 1.6);
+    EXPECT_NEAR(sum12 / 16 / sum8, 1.0, 0.01);
+    for (int c = 0; c < 16; ++c) EXPECT_GT(low[c], static_cast<int>(v8.size() / 32)) << "low code " << c;
+}
+
 // The lights' flicker averaged over an exposure, against its integral.
 TEST(Realism, FlickerIsTheIntegralOfTheLightOverTheExposure) {
     ScenarioOptions s;

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "nirtrack/capture/gige_discovery.h"
+#include "nirtrack/common/camera_pixel_formats.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/tcp.h"
 
@@ -159,8 +160,9 @@ Result<std::unique_ptr<AravisCamera>> AravisCamera::open(const CameraSettings& s
     auto fail = [&](const std::string& what) { return R::error(d + ": " + what); };
 
     // Pixel format: must be one the camera offers and one we understand.
-    if (s.pixel_format != "Mono8" && s.pixel_format != "Mono16") {
-        return fail("PixelFormat " + s.pixel_format + " is not supported (Mono8, Mono16)");
+    if (!mono_format_from_name(s.pixel_format)) {
+        return fail("PixelFormat " + s.pixel_format +
+                    " is not supported (Mono8, Mono12, Mono12Packed, Mono12p, Mono16)");
     }
     guint n_formats = 0;
     const char** formats = arv_camera_dup_available_pixel_formats_as_strings(c, &n_formats, &error);
@@ -325,7 +327,10 @@ AravisCamera::Pop AravisCamera::pop(int timeout_ms, CapturedFrame& frame) {
     if (frame.complete && arv_buffer_get_payload_type(b) == ARV_BUFFER_PAYLOAD_TYPE_IMAGE) {
         frame.width_px = arv_buffer_get_image_width(b);
         frame.height_px = arv_buffer_get_image_height(b);
-        frame.bytes_per_pixel = arv_buffer_get_image_pixel_format(b) == ARV_PIXEL_FORMAT_MONO_16 ? 2 : 1;
+        const auto format =
+            mono_format_from_pfnc(static_cast<uint32_t>(arv_buffer_get_image_pixel_format(b)));
+        frame.format_known = format.has_value();
+        frame.format = format.value_or(MonoFormat::kMono8);
     } else {
         frame.width_px = frame.height_px = 0;
     }

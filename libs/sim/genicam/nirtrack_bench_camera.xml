@@ -188,6 +188,15 @@
     <EnumEntry Name="Mono8" NameSpace="Standard">
       <Value>17301505</Value>
     </EnumEntry>
+    <EnumEntry Name="Mono12" NameSpace="Standard">
+      <Value>17825797</Value>
+    </EnumEntry>
+    <EnumEntry Name="Mono12Packed" NameSpace="Standard">
+      <Value>17563654</Value>
+    </EnumEntry>
+    <EnumEntry Name="Mono12p" NameSpace="Standard">
+      <Value>17563719</Value>
+    </EnumEntry>
     <EnumEntry Name="Mono16" NameSpace="Standard">
       <Value>17825799</Value>
     </EnumEntry>

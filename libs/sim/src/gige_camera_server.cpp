@@ -10,6 +10,7 @@
 #include <fstream>
 #include <thread>
 
+#include "nirtrack/common/camera_pixel_formats.h"
 #include "nirtrack/common/clock.h"
 #include "nirtrack/common/gige_link.h"
 #include "nirtrack/common/log.h"
@@ -53,7 +54,9 @@ struct GigeCameraServer::Impl {
         auto* data = static_cast<uint8_t*>(const_cast<void*>(arv_buffer_get_data(buffer, &size)));
         const int w = arv_buffer_get_image_width(buffer);
         const int h = arv_buffer_get_image_height(buffer);
-        const int bpp = format == ARV_PIXEL_FORMAT_MONO_16 ? 2 : 1;
+        const MonoFormat mono =
+            mono_format_from_pfnc(static_cast<uint32_t>(format)).value_or(MonoFormat::kMono8);
+        const int bpp = mono == MonoFormat::kMono8 ? 1 : 2;  // (the packed formats: 1.5)
         guint32 ox = 0, oy = 0, period_us = 0;
         ArvFakeCamera* fake = arv_gv_fake_camera_get_fake_camera(self->gv);
         arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_X_OFFSET, &ox);
@@ -61,6 +64,8 @@ struct GigeCameraServer::Impl {
         arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US, &period_us);
         const bool triggered = !arv_fake_camera_is_in_free_running_mode(fake);
         if (data == nullptr || w <= 0 || h <= 0) return;
+        // (The buffer was sized for the payload by the fake camera; its received size is set after this.)
+        const size_t payload = mono_payload_bytes(mono, static_cast<size_t>(w) * h);
         const uint64_t slot_period_us =
             triggered ? static_cast<uint64_t>(1e6 / self->options.frame_rate_hz) : period_us;
         FrameRequest request{data,
@@ -73,7 +78,8 @@ struct GigeCameraServer::Impl {
                              static_cast<double>(gain),
                              slot_wall_ns(slot_period_us),
                              static_cast<double>(period_us),
-                             triggered};
+                             triggered,
+                             mono};
         const RenderedFrame rendered = self->render(request);
         // On a modelled link the frame leaves once its payload would have crossed it after the
         // exposure (the fake camera sends the packets when this returns).
@@ -81,9 +87,8 @@ struct GigeCameraServer::Impl {
             guint32 packet = 0;
             arv_fake_camera_read_register(fake, kStreamPacketSizeRegister, &packet);
             const int64_t leave =
-                rendered.exposure_end_wall_ns + gige_transfer_ns(static_cast<size_t>(w) * h * bpp,
-                                                                 static_cast<int>(packet & 0xffff),
-                                                                 self->options.link_mbit_s);
+                rendered.exposure_end_wall_ns +
+                gige_transfer_ns(payload, static_cast<int>(packet & 0xffff), self->options.link_mbit_s);
             const int64_t wait = leave - realtime_ns();
             if (wait > 0) std::this_thread::sleep_for(std::chrono::nanoseconds(wait));
         }
@@ -160,21 +165,58 @@ Result<std::unique_ptr<GigeCameraServer>> GigeCameraServer::start(const GigeCame
     return R(std::unique_ptr<GigeCameraServer>(new GigeCameraServer(std::move(impl))));
 }
 
-void copy_region(const std::vector<uint8_t>& full, int full_w, int full_h, const FrameRequest& r) {
-    for (int y = 0; y < r.height_px; ++y) {
-        const int sy = std::min(full_h - 1, y + r.offset_y_px);
-        const uint8_t* src = full.data() + static_cast<size_t>(sy) * full_w;
-        for (int x = 0; x < r.width_px; ++x) {
-            const int sx = std::min(full_w - 1, x + r.offset_x_px);
-            if (r.bytes_per_pixel == 1) {
-                r.data[static_cast<size_t>(y) * r.width_px + x] = src[sx];
-            } else {
-                const uint16_t v =
-                    static_cast<uint16_t>(src[sx] * 257);  // 8-bit sensor model, 16-bit container
-                std::memcpy(r.data + (static_cast<size_t>(y) * r.width_px + x) * 2, &v, 2);
-            }
-        }
+namespace {
+// The request's region of a full sensor image whose pixels are `bits` deep (8 or 12), in its format.
+template <typename Src>
+void store_region(const Src* full, int full_w, int full_h, int bits, const FrameRequest& r) {
+    const size_t n = static_cast<size_t>(r.width_px) * r.height_px;
+    const auto at = [&](int x, int y) {
+        return static_cast<unsigned>(
+            full[static_cast<size_t>(std::min(full_h - 1, y + r.offset_y_px)) * full_w +
+                 std::min(full_w - 1, x + r.offset_x_px)]);
+    };
+    if (r.format == MonoFormat::kMono8) {
+        for (int y = 0; y < r.height_px; ++y)
+            for (int x = 0; x < r.width_px; ++x)
+                r.data[static_cast<size_t>(y) * r.width_px + x] =
+                    static_cast<uint8_t>(bits == 8 ? at(x, y) : at(x, y) >> 4);
+        return;
     }
+    // 12-bit values first: an 8-bit sensor's code v is 16 v (its render is 8-bit).
+    thread_local std::vector<uint16_t> v12;
+    v12.resize(n);
+    for (int y = 0; y < r.height_px; ++y)
+        for (int x = 0; x < r.width_px; ++x)
+            v12[static_cast<size_t>(y) * r.width_px + x] =
+                static_cast<uint16_t>(bits == 8 ? at(x, y) << 4 : at(x, y));
+    switch (r.format) {
+        case MonoFormat::kMono12Packed:
+        case MonoFormat::kMono12p:
+            pack_mono12(r.format, v12.data(), n, r.data);
+            return;
+        case MonoFormat::kMono12:
+        case MonoFormat::kMono16:
+            for (size_t i = 0; i < n; ++i) {
+                // Mono16: the full 16-bit range (8-bit: v x 257; 12-bit: v << 4 | v >> 8).
+                const unsigned v = r.format == MonoFormat::kMono12 ? v12[i]
+                                   : bits == 8                     ? (v12[i] >> 4) * 257u
+                                                                   : (v12[i] << 4 | v12[i] >> 8);
+                r.data[2 * i] = static_cast<uint8_t>(v & 0xffu);
+                r.data[2 * i + 1] = static_cast<uint8_t>(v >> 8);
+            }
+            return;
+        default:
+            return;
+    }
+}
+}  // namespace
+
+void copy_region(const std::vector<uint8_t>& full, int full_w, int full_h, const FrameRequest& r) {
+    store_region(full.data(), full_w, full_h, 8, r);
+}
+
+void copy_region12(const std::vector<uint16_t>& full, int full_w, int full_h, const FrameRequest& r) {
+    store_region(full.data(), full_w, full_h, 12, r);
 }
 
 }  // namespace nirtrack::sim

@@ -141,8 +141,9 @@ float NirRenderer::surface_ref(int x, int y) const {
     return background_ref_[i];
 }
 
-void NirRenderer::render_surface(const SceneState& scene, double exposure_us, uint64_t frame_index,
-                                 uint8_t* out, int stride) {
+template <typename Px>
+void NirRenderer::render_surface(const SceneState& scene, double exposure_us, uint64_t frame_index, Px* out,
+                                 int stride) {
     surface_w_ = surface_h_ = 0;
     if (!realistic_ || !scenario_.realism.nir_surface) return;
     const int w = rig_.nir.width_px, h = rig_.nir.height_px;
@@ -252,7 +253,7 @@ void NirRenderer::render_surface(const SceneState& scene, double exposure_us, ui
             const float ref = (v + (1.0f - c) * background_ref_[p] / vignette_[p]) * vignette_[p];
             surface_ref_[static_cast<size_t>(y - y0) * surface_w_ + (x - x0)] = ref;
             out[static_cast<size_t>(y) * stride + x] =
-                static_cast<uint8_t>(noisy_at(ref * transmission, p, noise_.at(noise_offset, p)));
+                static_cast<Px>(noisy_at(ref * transmission, p, noise_.at(noise_offset, p)));
         }
     }
 }
@@ -293,7 +294,7 @@ float NirRenderer::noisy_at(float ref_dn, size_t i, float n, float ambient_scale
                pattern_.dark_e_s[i] * exposure_s_;
     if (scenario_.nir_noise) e += n * std::sqrt(e + r.read_noise_e * r.read_noise_e);
     e = std::min(e, r.full_well_e);
-    return static_cast<float>(static_cast<int>(std::clamp(e * dn_per_e_, 0.0, 255.0) + 0.5));
+    return static_cast<float>(static_cast<int>(std::clamp(e * dn_per_e_, 0.0, max_dn_) + 0.5));
 }
 
 double NirRenderer::marker_image_speed(const SceneState& scene, double exposure_us) const {
@@ -396,15 +397,20 @@ float NirRenderer::noisy(float mean_ref_dn, float n) const {
         const double sigma_e = std::sqrt(electrons + scenario_.read_noise_e * scenario_.read_noise_e);
         dn += n * sigma_e * dn_per_e_;
     }
-    return static_cast<float>(static_cast<int>(std::clamp(dn, 0.0, 255.0) + 0.5));
+    return static_cast<float>(static_cast<int>(std::clamp(dn, 0.0, max_dn_) + 0.5));
 }
 
-void NirRenderer::prepare_background(double exposure_us, double gain, double transmission) {
-    if (exposure_us != cached_exposure_ || gain != cached_gain_ || transmission != cached_transmission_) {
+void NirRenderer::prepare_background(double exposure_us, double gain, double transmission, int bits) {
+    if (exposure_us != cached_exposure_ || gain != cached_gain_ || transmission != cached_transmission_ ||
+        bits != cached_bits_) {
         cached_exposure_ = exposure_us;
         cached_gain_ = gain;
         cached_transmission_ = transmission;
-        dn_per_e_ = scenario_.dn_per_e_at_gain_40 * gain / 40.0;
+        cached_bits_ = bits;
+        // A 12-bit readout: the same converter, 16 codes for each of the 8-bit readout's.
+        dn_scale_ = bits == 12 ? 16.0 : 1.0;
+        max_dn_ = bits == 12 ? 4095.0 : 255.0;
+        dn_per_e_ = scenario_.dn_per_e_at_gain_40 * gain / 40.0 * dn_scale_;
         electrons_per_ref_dn_ = (exposure_us / 50000.0) / scenario_.dn_per_e_at_gain_40;
         signal_scale_ = (exposure_us / 50000.0) * (gain / 40.0);
         exposure_s_ = 1e-6 * exposure_us;
@@ -418,7 +424,8 @@ void NirRenderer::prepare_background(double exposure_us, double gain, double tra
         const size_t f = valid_background_frames_;
         const size_t n = background_ref_.size();
         background_frames_[f].resize(n);
-        uint8_t* dst = background_frames_[f].data();
+        uint16_t* dst = background_frames_[f].data();
+        const float max_dn = static_cast<float>(max_dn_);
         // Same arithmetic as noisy(), in float and branch-free so it vectorises.
         const float e_per_ref = static_cast<float>(electrons_per_ref_dn_ * cached_transmission_);
         const float k = static_cast<float>(dn_per_e_);
@@ -444,8 +451,8 @@ void NirRenderer::prepare_background(double exposure_us, double gain, double tra
                           dark_i[i] * dark_s;
                 e += noise_on * noise[i] * std::sqrt(e + read2_r);
                 e = std::min(e, well);
-                const float dn = std::min(std::max(e * k, 0.0f), 255.0f);
-                dst[i] = static_cast<uint8_t>(dn + 0.5f);
+                const float dn = std::min(std::max(e * k, 0.0f), max_dn);
+                dst[i] = static_cast<uint16_t>(dn + 0.5f);
             }
             ++valid_background_frames_;
             return;
@@ -453,8 +460,8 @@ void NirRenderer::prepare_background(double exposure_us, double gain, double tra
         for (size_t i = 0; i < n; ++i) {
             const float e = ref[i] * e_per_ref;
             float dn = e * k + noise_on * noise[i] * std::sqrt(e + read2) * k;
-            dn = std::min(std::max(dn, 0.0f), 255.0f);
-            dst[i] = static_cast<uint8_t>(dn + 0.5f);
+            dn = std::min(std::max(dn, 0.0f), max_dn);
+            dst[i] = static_cast<uint16_t>(dn + 0.5f);
         }
         ++valid_background_frames_;
     }
@@ -462,15 +469,29 @@ void NirRenderer::prepare_background(double exposure_us, double gain, double tra
 
 NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, double gain,
                                   uint64_t frame_index, uint8_t* out, int stride) {
+    return render_frame(scene, exposure_us, gain, frame_index, out, stride, 8);
+}
+
+NirFrameTruth NirRenderer::render12(const SceneState& scene, double exposure_us, double gain,
+                                    uint64_t frame_index, uint16_t* out, int stride_px) {
+    return render_frame(scene, exposure_us, gain, frame_index, out, stride_px, 12);
+}
+
+template <typename Px>
+NirFrameTruth NirRenderer::render_frame(const SceneState& scene, double exposure_us, double gain,
+                                        uint64_t frame_index, Px* out, int stride, int bits) {
     const int w = rig_.nir.width_px, h = rig_.nir.height_px;
     const double transmission = scene.layer_transmission;
-    prepare_background(exposure_us, gain, transmission);
+    prepare_background(exposure_us, gain, transmission, bits);
+    const int max_px = static_cast<int>(max_dn_);
     // Background: each row from one of the pre-noised realisations.
     const uint64_t row_seed = NoiseTable::offset_for(scenario_.seed, frame_index, 2);
     for (int y = 0; y < h; ++y) {
         const size_t f = (row_seed + static_cast<uint64_t>(y) * 0x9e3779b97f4a7c15ULL) >> 60;
-        std::memcpy(out + static_cast<size_t>(y) * stride,
-                    background_frames_[f % valid_background_frames_].data() + static_cast<size_t>(y) * w, w);
+        const uint16_t* src =
+            background_frames_[f % valid_background_frames_].data() + static_cast<size_t>(y) * w;
+        Px* dst = out + static_cast<size_t>(y) * stride;
+        for (int x = 0; x < w; ++x) dst[x] = static_cast<Px>(src[x]);
     }
     const Transform nir_T_world = rig_.world_T_nir.inverse();
     const uint64_t marker_noise = NoiseTable::offset_for(scenario_.seed, frame_index, 3);
@@ -566,14 +587,13 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
             for (int x = std::max(0, static_cast<int>(umin));
                  x <= std::min(w - 1, static_cast<int>(umax) + 1); ++x) {
                 if (!covered(x, y)) continue;
-                uint8_t& px = out[static_cast<size_t>(y) * stride + x];
+                Px& px = out[static_cast<size_t>(y) * stride + x];
                 const size_t i = static_cast<size_t>(y) * w + x;
                 if (realistic_)  // the light it reflects is darker, not the dark signal
-                    px = static_cast<uint8_t>(
-                        noisy_at(surface_ref(x, y) * static_cast<float>(transmission) * f, i,
-                                 noise_.at(cover_noise, i), f));
+                    px = static_cast<Px>(noisy_at(surface_ref(x, y) * static_cast<float>(transmission) * f, i,
+                                                  noise_.at(cover_noise, i), f));
                 else
-                    px = static_cast<uint8_t>(std::lround(px * f));
+                    px = static_cast<Px>(std::lround(px * f));
             }
         }
     }
@@ -658,7 +678,7 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
                                  (realistic_ ? lens_.vignetting(mt.pixel.x(), mt.pixel.y()) : 1.0);
         float peak = 0;
         for (float v : window_) peak = std::max(peak, v);
-        mt.peak_dn = std::min(255.0, peak * amplitude * signal_scale_);
+        mt.peak_dn = std::min(255.0, peak * amplitude * signal_scale_);  // on the 8-bit scale
         // Visibility: share of the dome's disk not under the shaft.
         if (shaft) {
             int under_shaft = 0, total = 0;
@@ -688,7 +708,7 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
                 const float ref = static_cast<float>((realistic_ ? surface_ref(ix, iy) : background_ref_[i]) *
                                                          transmission * bg +
                                                      amplitude * v * through);
-                out[static_cast<size_t>(iy) * stride + ix] = static_cast<uint8_t>(
+                out[static_cast<size_t>(iy) * stride + ix] = static_cast<Px>(
                     realistic_ ? noisy_at(ref, i, noise_.at(marker_noise, i), static_cast<float>(bg))
                                : noisy(ref, noise_.at(marker_noise, i)));
             }
@@ -705,9 +725,9 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
             if (std::abs(d.y()) < 1e-9) {
                 if (std::abs(y - sa.y()) >= shaft_r_px) continue;
                 for (int x = 0; x < w; ++x) {
-                    out[static_cast<size_t>(y) * stride + x] = static_cast<uint8_t>(
-                        pixel_dn(kShaftRefDn, static_cast<size_t>(y) * w + x,
-                                 noise_.at(shaft_noise, static_cast<size_t>(y) * w + x)));
+                    out[static_cast<size_t>(y) * stride + x] =
+                        static_cast<Px>(pixel_dn(kShaftRefDn, static_cast<size_t>(y) * w + x,
+                                                 noise_.at(shaft_noise, static_cast<size_t>(y) * w + x)));
                 }
                 continue;
             }
@@ -719,8 +739,8 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
             const int to = std::min(w - 1, static_cast<int>(std::floor(xb)));
             for (int x = from; x <= to; ++x) {
                 out[static_cast<size_t>(y) * stride + x] =
-                    static_cast<uint8_t>(pixel_dn(kShaftRefDn, static_cast<size_t>(y) * w + x,
-                                                  noise_.at(shaft_noise, static_cast<size_t>(y) * w + x)));
+                    static_cast<Px>(pixel_dn(kShaftRefDn, static_cast<size_t>(y) * w + x,
+                                             noise_.at(shaft_noise, static_cast<size_t>(y) * w + x)));
             }
         }
     }
@@ -820,7 +840,7 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
                 const double frac = static_cast<double>(hits) / total;
                 const double board_ref = 220.0 * acc / total * (realistic_ ? vignette_[i] : 1.0f);
                 const double ref = board_ref + (1.0 - frac) * background_ref_[i];
-                out[static_cast<size_t>(y) * stride + x] = static_cast<uint8_t>(
+                out[static_cast<size_t>(y) * stride + x] = static_cast<Px>(
                     realistic_ ? noisy_at(static_cast<float>(ref), i, noise_.at(board_noise, i))
                                : noisy(static_cast<float>(ref), noise_.at(board_noise, i)));
             }
@@ -832,7 +852,7 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
     if (realistic_) {
         const double T = 1e-6 * exposure_us;
         const double flicker_dn = (flicker_factor(scenario_, scene.t_s - 0.5 * T, T) - 1.0) *
-                                  scenario_.realism.ambient_dn * signal_scale_;
+                                  scenario_.realism.ambient_dn * signal_scale_ * dn_scale_;
         const uint64_t row_noise = NoiseTable::offset_for(scenario_.seed, frame_index, 6);
         const double row_dn = scenario_.nir_noise ? scenario_.realism.row_noise_e * dn_per_e_ : 0.0;
         for (int y = 0; y < h; ++y) {
@@ -842,10 +862,10 @@ NirFrameTruth NirRenderer::render(const SceneState& scene, double exposure_us, d
             const int offset = static_cast<int>(
                 std::floor(flicker_dn + row_dn * noise_.at(row_noise, static_cast<uint64_t>(y)) + dither));
             if (offset == 0) continue;
-            uint8_t* row = out + static_cast<size_t>(y) * stride;
+            Px* row = out + static_cast<size_t>(y) * stride;
             // A pixel at full scale was clipped by the converter after the row's offset: it stays.
             for (int x = 0; x < w; ++x)
-                if (row[x] != 255) row[x] = static_cast<uint8_t>(std::clamp(row[x] + offset, 0, 255));
+                if (row[x] != max_px) row[x] = static_cast<Px>(std::clamp(row[x] + offset, 0, max_px));
         }
     }
     return truth;

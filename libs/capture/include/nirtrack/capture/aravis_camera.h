@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "nirtrack/common/camera_pixel_formats.h"
 #include "nirtrack/common/result.h"
 
 namespace nirtrack::capture {
@@ -25,7 +26,8 @@ namespace nirtrack::capture {
 struct CameraSettings {
     std::string id;            // Aravis device id ("vendor-model-serial"), serial number or IP address
     std::string name = "nir";  // our name for it (messages, logs)
-    std::string pixel_format = "Mono8";  // Mono8 or Mono16 (what the services understand)
+    std::string pixel_format =
+        "Mono8";  // Mono8, Mono12, Mono12Packed, Mono12p or Mono16 (camera_pixel_formats.h)
     int offset_x_px = 0, offset_y_px = 0;
     int width_px = 0, height_px = 0;  // 0: the full sensor
     // Unset: the camera's current value (camera ranges differ: Aravis's fake
@@ -56,7 +58,8 @@ struct CapturedFrame {
     const uint8_t* data = nullptr;
     size_t size_bytes = 0;
     int width_px = 0, height_px = 0;
-    int bytes_per_pixel = 1;
+    MonoFormat format = MonoFormat::kMono8;  // its pixel format
+    bool format_known = true;                // false: a format the system does not take
     uint64_t frame_id = 0;
     int64_t device_ns = 0;   // camera time stamp
     int64_t arrival_ns = 0;  // host real time when popped

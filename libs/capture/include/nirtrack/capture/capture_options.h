@@ -36,7 +36,9 @@ struct CaptureOptions {
         s.add("camera.name", &camera.name, "our name for the camera (Image.camera, CameraControl key)");
         s.add("camera.topic", &topic, "topic to publish frames on (nir/image, plenoptic/raw)");
         s.add("camera.frame_id", &frame_id, "header.frame_id of the frames (default: camera.name)");
-        s.add("camera.pixel_format", &camera.pixel_format, "pixel format", {"Mono8", "Mono16"});
+        s.add("camera.pixel_format", &camera.pixel_format,
+              "pixel format; the 12-bit ones are published as mono16 with the value in the top bits",
+              {"Mono8", "Mono12", "Mono12Packed", "Mono12p", "Mono16"});
         s.add("camera.offset_x_px", &camera.offset_x_px, "region left edge, px", 0, 65535);
         s.add("camera.offset_y_px", &camera.offset_y_px, "region top edge, px", 0, 65535);
         s.add("camera.width_px", &camera.width_px, "region width, px (0: full sensor)", 0, 65535);

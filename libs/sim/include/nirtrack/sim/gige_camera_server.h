@@ -3,7 +3,7 @@
 // the bench's own GenICam description (genicam/nirtrack_bench_camera.xml).
 //
 // Clients (nirtrack-capture, arv-viewer, any GenICam tool) discover it and set
-// Width, Height, OffsetX/Y, PixelFormat (Mono8, Mono16), ExposureTime, Gain,
+// Width, Height, OffsetX/Y, PixelFormat (Mono8, Mono12, Mono12Packed, Mono12p, Mono16), ExposureTime, Gain,
 // AcquisitionFrameRate and TriggerMode/Source like on the real camera; each
 // frame is rendered when Aravis asks for it, with the exposure and gain the
 // client set. The frame's time stamp is the middle of its exposure on the
@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "nirtrack/common/camera_pixel_formats.h"
 #include "nirtrack/common/result.h"
 
 namespace nirtrack::sim {
@@ -48,12 +49,13 @@ struct FrameRequest {
     uint8_t* data;  // width x height pixels of `bytes_per_pixel`
     int width_px, height_px;
     int offset_x_px, offset_y_px;
-    int bytes_per_pixel;  // 1 (Mono8) or 2 (Mono16, little endian)
+    int bytes_per_pixel;  // 1 (Mono8) or 2 (Mono12, Mono16: little endian; the packed formats: 1.5)
     double exposure_us;
     double gain;
     int64_t wall_ns;         // host real time of the frame slot (the trigger), not of the render's start
     double frame_period_us;  // the client's AcquisitionFrameRate as a period (free running)
     bool triggered;          // TriggerMode On: the frame came from a trigger, not the period
+    MonoFormat format;       // the client's PixelFormat (data holds mono_payload_bytes of it)
 };
 // What the bench says of a frame it filled.
 struct RenderedFrame {
@@ -63,9 +65,12 @@ struct RenderedFrame {
 // Fills the frame.
 using FrameRenderer = std::function<RenderedFrame(const FrameRequest&)>;
 
-// Copies the request's region of a full 8-bit sensor image (full_w x
-// full_h) into its buffer; Mono16 as 16-bit values of the 8-bit ones (x 257).
+// Copies the request's region of a full 8-bit sensor image (full_w x full_h) into its buffer, in
+// its pixel format: the 12-bit formats as 16 v, Mono16 as 257 v.
 void copy_region(const std::vector<uint8_t>& full, int full_w, int full_h, const FrameRequest& r);
+// The same from a 12-bit sensor image (values 0..4095): Mono8 as its top 8 bits, Mono16 as
+// v << 4 | v >> 8.
+void copy_region12(const std::vector<uint16_t>& full, int full_w, int full_h, const FrameRequest& r);
 
 class GigeCameraServer {
 public:

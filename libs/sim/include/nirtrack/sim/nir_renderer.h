@@ -60,6 +60,11 @@ public:
     // apart). `frame_index` selects the noise realisation.
     NirFrameTruth render(const SceneState& scene, double exposure_us, double gain, uint64_t frame_index,
                          uint8_t* out, int stride);
+    // The same frame read out at 12 bits (0..4095: 16 codes for each of the 8-bit readout's, the
+    // same noise), into 16-bit pixels (rows `stride_px` pixels apart). The truth's peak_dn stays on
+    // the 8-bit scale.
+    NirFrameTruth render12(const SceneState& scene, double exposure_us, double gain, uint64_t frame_index,
+                           uint16_t* out, int stride_px);
 
     int width() const { return rig_.nir.width_px; }
     int height() const { return rig_.nir.height_px; }
@@ -67,7 +72,10 @@ public:
     const SensorPattern& sensor() const { return pattern_; }
 
 private:
-    void prepare_background(double exposure_us, double gain, double transmission);
+    template <typename Px>
+    NirFrameTruth render_frame(const SceneState& scene, double exposure_us, double gain, uint64_t frame_index,
+                               Px* out, int stride, int bits);
+    void prepare_background(double exposure_us, double gain, double transmission, int bits);
     float noisy(float mean_dn, float noise) const;
     // Realistic preset: the DN of pixel i for a reference signal (fixed
     // pattern, ambient light, dark current, full well, shot and read noise).
@@ -86,7 +94,8 @@ private:
     // Realistic preset: the fixture / patch surface as the NIR camera sees it
     // (its own texture and glints, moving with it, averaged over the
     // exposure), drawn over the static background; fills surface_ref_.
-    void render_surface(const SceneState& scene, double exposure_us, uint64_t frame_index, uint8_t* out,
+    template <typename Px>
+    void render_surface(const SceneState& scene, double exposure_us, uint64_t frame_index, Px* out,
                         int stride);
     // The reference signal (vignetted) of the scene behind the markers at a pixel.
     float surface_ref(int x, int y) const;
@@ -113,9 +122,12 @@ private:
     NoiseTable noise_;
     std::vector<float> background_ref_;  // S_ref of the background, DN
     // Cache of pre-noised background frames for the current settings.
-    std::vector<std::vector<uint8_t>> background_frames_;
-    size_t valid_background_frames_ = 0;  // realisations made for the current settings
+    std::vector<std::vector<uint16_t>> background_frames_;  // in the readout's DN (8 or 12 bits)
+    size_t valid_background_frames_ = 0;                    // realisations made for the current settings
     double cached_exposure_ = -1, cached_gain_ = -1, cached_transmission_ = -1;
+    int cached_bits_ = 0;
+    double dn_scale_ = 1.0;              // DN of this readout per DN of the 8-bit one
+    double max_dn_ = 255.0;              // its full scale
     double signal_scale_ = 1.0;          // DN per reference DN (exposure x gain)
     double electrons_per_ref_dn_ = 1.0;  // electrons per reference DN at this exposure
     double dn_per_e_ = 0.1;

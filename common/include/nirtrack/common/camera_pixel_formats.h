@@ -1,0 +1,131 @@
+// The monochrome pixel formats of GigE Vision / GenICam cameras that the
+// system takes, with their PFNC codes, their size on the wire, and their
+// conversion to the 16-bit pixels the services take as mono16 (the value in
+// the top bits, so that the high byte is the 8-bit reading). The bench packs
+// with the same layouts.
+//
+//   Mono8         0x01080001  one byte
+//   Mono12        0x01100005  12 bits in the low bits of a little-endian 16-bit word
+//   Mono12Packed  0x010C0006  GigE Vision: two pixels in 3 bytes, B0 = p0[11:4],
+//                             B1 = p0[3:0] | p1[3:0] << 4, B2 = p1[11:4]
+//   Mono12p       0x010C0047  PFNC, least significant bit first: B0 = p0[7:0],
+//                             B1 = p0[11:8] | p1[3:0] << 4, B2 = p1[11:4]
+//   Mono16        0x01100007  little-endian 16-bit word
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <optional>
+#include <string>
+
+namespace nirtrack {
+
+enum class MonoFormat { kMono8, kMono12, kMono12Packed, kMono12p, kMono16 };
+
+inline const char* mono_format_name(MonoFormat f) {
+    switch (f) {
+        case MonoFormat::kMono8:
+            return "Mono8";
+        case MonoFormat::kMono12:
+            return "Mono12";
+        case MonoFormat::kMono12Packed:
+            return "Mono12Packed";
+        case MonoFormat::kMono12p:
+            return "Mono12p";
+        case MonoFormat::kMono16:
+            return "Mono16";
+    }
+    return "?";
+}
+
+inline uint32_t mono_format_pfnc(MonoFormat f) {
+    switch (f) {
+        case MonoFormat::kMono8:
+            return 0x01080001u;
+        case MonoFormat::kMono12:
+            return 0x01100005u;
+        case MonoFormat::kMono12Packed:
+            return 0x010C0006u;
+        case MonoFormat::kMono12p:
+            return 0x010C0047u;
+        case MonoFormat::kMono16:
+            return 0x01100007u;
+    }
+    return 0;
+}
+
+inline std::optional<MonoFormat> mono_format_from_name(const std::string& name) {
+    for (MonoFormat f : {MonoFormat::kMono8, MonoFormat::kMono12, MonoFormat::kMono12Packed,
+                         MonoFormat::kMono12p, MonoFormat::kMono16})
+        if (name == mono_format_name(f)) return f;
+    return std::nullopt;
+}
+
+inline std::optional<MonoFormat> mono_format_from_pfnc(uint32_t pfnc) {
+    for (MonoFormat f : {MonoFormat::kMono8, MonoFormat::kMono12, MonoFormat::kMono12Packed,
+                         MonoFormat::kMono12p, MonoFormat::kMono16})
+        if (pfnc == mono_format_pfnc(f)) return f;
+    return std::nullopt;
+}
+
+// Significant bits of a pixel (8, 12 or 16).
+inline int mono_format_bits(MonoFormat f) {
+    return f == MonoFormat::kMono8 ? 8 : f == MonoFormat::kMono16 ? 16 : 12;
+}
+
+// Bytes of `pixels` pixels on the wire (a packed frame's odd last pixel takes 2 bytes).
+inline size_t mono_payload_bytes(MonoFormat f, size_t pixels) {
+    switch (f) {
+        case MonoFormat::kMono8:
+            return pixels;
+        case MonoFormat::kMono12Packed:
+        case MonoFormat::kMono12p:
+            return (pixels * 3 + 1) / 2;
+        default:
+            return pixels * 2;
+    }
+}
+
+// 12-bit values (0..4095, higher bits ignored) into Mono12Packed or Mono12p bytes
+// (mono_payload_bytes(f, n) of them).
+inline void pack_mono12(MonoFormat f, const uint16_t* v, size_t n, uint8_t* out) {
+    const bool gige = f == MonoFormat::kMono12Packed;
+    for (size_t i = 0; i < n; i += 2, out += 3) {
+        const unsigned a = v[i] & 0xfffu, b = i + 1 < n ? v[i + 1] & 0xfffu : 0u;
+        out[0] = static_cast<uint8_t>(gige ? a >> 4 : a & 0xffu);
+        out[1] = static_cast<uint8_t>((gige ? a & 0xfu : a >> 8) | (b & 0xfu) << 4);
+        if (i + 1 < n) out[2] = static_cast<uint8_t>(b >> 4);
+    }
+}
+
+// A frame of `pixels` pixels in format `f` (mono_payload_bytes(f, pixels) bytes) into 16-bit
+// pixels with the value in the top bits: v << 8 for Mono8, v << 4 for the 12-bit formats, v for
+// Mono16 (what the services take as mono16: the high byte is the 8-bit reading).
+inline void mono_to_mono16(MonoFormat f, const uint8_t* data, size_t pixels, uint16_t* out) {
+    switch (f) {
+        case MonoFormat::kMono8:
+            for (size_t i = 0; i < pixels; ++i) out[i] = static_cast<uint16_t>(data[i] << 8);
+            return;
+        case MonoFormat::kMono12:
+            for (size_t i = 0; i < pixels; ++i)
+                out[i] = static_cast<uint16_t>((data[2 * i] | (data[2 * i + 1] & 0x0f) << 8) << 4);
+            return;
+        case MonoFormat::kMono12Packed:
+        case MonoFormat::kMono12p: {
+            const bool gige = f == MonoFormat::kMono12Packed;
+            for (size_t i = 0; i < pixels; i += 2, data += 3) {
+                const unsigned a =
+                    gige ? (data[0] << 4 | (data[1] & 0x0fu)) : (data[0] | (data[1] & 0x0fu) << 8);
+                out[i] = static_cast<uint16_t>(a << 4);
+                if (i + 1 < pixels) out[i + 1] = static_cast<uint16_t>((data[2] << 4 | data[1] >> 4) << 4);
+            }
+            return;
+        }
+        case MonoFormat::kMono16:
+            std::memcpy(out, data, pixels * 2);
+            return;
+    }
+}
+
+}  // namespace nirtrack
