@@ -189,6 +189,11 @@ void NirRenderer::render_surface(const SceneState& scene, double exposure_us, ui
     std::vector<float>& cover = surface_cover_;
     node.assign(static_cast<size_t>(nw) * nh, 0.0f);
     cover.assign(node.size(), 0.0f);
+    std::vector<float>& glint = surface_glint_;
+    glint.assign(node.size(), 0.0f);
+    std::vector<Eigen::Vector2f>& film_at =
+        surface_points_;  // the node's point on the plate (first sub-step)
+    film_at.assign(node.size(), Eigen::Vector2f::Constant(std::numeric_limits<float>::quiet_NaN()));
     const TissueSurface surface(scenario_, scene.t_s);
     const double inv_2w2 = 1.0 / (2.0 * std::pow(r.glint_width_deg * kPi / 180.0, 2));
     const double glint_cut = 12.0 / inv_2w2;  // (1 - cos) beyond which exp(-...) < 1e-5
@@ -196,7 +201,7 @@ void NirRenderer::render_surface(const SceneState& scene, double exposure_us, ui
         for (int i = 0; i < nw; ++i) {
             const Eigen::Vector2d xn = normalised_coarse(x0 + kNode * i, y0 + kNode * j);
             const Eigen::Vector3d dir(xn.x(), xn.y(), 1.0);
-            double acc = 0, film_factor = -1;
+            double acc = 0, glint_acc = 0;
             int on = 0;
             for (size_t k = 0; k < K; ++k) {
                 const Eigen::Vector3d o = tool_T_nir[k].translation(), d = tool_T_nir[k].linear() * dir;
@@ -208,15 +213,9 @@ void NirRenderer::render_surface(const SceneState& scene, double exposure_us, ui
                 t = (height - o.z()) / d.z();  // one step onto the height field
                 p = o + t * d;
                 if (std::abs(p.x()) > kPlateHalfMm || std::abs(p.y()) > kPlateHalfMm) continue;
-                double ref = scenario_.background_dn * (0.55 + 0.9 * surface_texture_.sample(p.x(), p.y()));
-                // Under a film of varying thickness (the glint is on its wet top, not under it). Its
-                // features are ~30 px: once per node, at the exposure's middle.
-                if (film_factor < 0)
-                    film_factor =
-                        film_.active() && scene.layer_transmission > 0
-                            ? std::pow(scene.layer_transmission, film_.ratio(p.x(), p.y(), scene.t_s) - 1.0)
-                            : 1.0;
-                ref *= film_factor;
+                const double ref =
+                    scenario_.background_dn * (0.55 + 0.9 * surface_texture_.sample(p.x(), p.y()));
+                if (on == 0) film_at[static_cast<size_t>(j) * nw + i] = Eigen::Vector2f(p.x(), p.y());
                 // Glint: the excitation ring is at the camera, so a micro-normal facing the camera mirrors
                 // it.
                 const double sx = hx + slope_scale_ * (slope_x_.sample(p.x(), p.y()) - 0.5);
@@ -224,13 +223,46 @@ void NirRenderer::render_surface(const SceneState& scene, double exposure_us, ui
                 const Eigen::Vector3d n = Eigen::Vector3d(-sx, -sy, 1.0).normalized();
                 const double one_minus_cos = 1.0 + n.dot(d) / d.norm();
                 if (one_minus_cos < glint_cut)
-                    ref += r.glint_peak_dn * std::exp(-2.0 * one_minus_cos * inv_2w2);
+                    glint_acc += r.glint_peak_dn * std::exp(-2.0 * one_minus_cos * inv_2w2);
                 acc += ref;
                 ++on;
             }
             node[static_cast<size_t>(j) * nw + i] = static_cast<float>(acc / K);
+            glint[static_cast<size_t>(j) * nw + i] = static_cast<float>(glint_acc / K);
             cover[static_cast<size_t>(j) * nw + i] = static_cast<float>(on) / static_cast<float>(K);
         }
+    }
+    // Under a film of varying thickness, the surface's glow passes T^(ratio - 1) of the mean film's
+    // (its glints are on the film's wet top: they do not). The film's features are >= 2 mm, ~20 px:
+    // it is evaluated at the exposure's middle on every other node and bilinear between.
+    if (film_.active() && scene.layer_transmission > 0) {
+        const double log_t = std::log(scene.layer_transmission);
+        std::vector<float>& factor = surface_film_;
+        factor.assign(node.size(), 1.0f);
+        const auto at = [&](int i, int j) {
+            const Eigen::Vector2f& q = film_at[static_cast<size_t>(j) * nw + i];
+            return std::isnan(q.x())
+                       ? std::numeric_limits<float>::quiet_NaN()
+                       : static_cast<float>(std::exp(log_t * (film_.ratio(q.x(), q.y(), scene.t_s) - 1.0)));
+        };
+        for (int j = 0; j < nh; j += 2)
+            for (int i = 0; i < nw; i += 2) factor[static_cast<size_t>(j) * nw + i] = at(i, j);
+        for (int j = 0; j < nh; ++j)
+            for (int i = 0; i < nw; ++i) {
+                if (i % 2 == 0 && j % 2 == 0) continue;
+                const int i0 = i & ~1, j0 = j & ~1, i1 = std::min(i0 + 2, nw - 1 - (nw - 1) % 2),
+                          j1 = std::min(j0 + 2, nh - 1 - (nh - 1) % 2);
+                const float fi = i1 > i0 ? (i - i0) / 2.0f : 0.0f, fj = j1 > j0 ? (j - j0) / 2.0f : 0.0f;
+                const float a = factor[static_cast<size_t>(j0) * nw + i0],
+                            b = factor[static_cast<size_t>(j0) * nw + i1],
+                            c = factor[static_cast<size_t>(j1) * nw + i0],
+                            d = factor[static_cast<size_t>(j1) * nw + i1];
+                float v = (1 - fj) * ((1 - fi) * a + fi * b) + fj * ((1 - fi) * c + fi * d);
+                if (std::isnan(v)) v = at(i, j);  // at the plate's edge
+                factor[static_cast<size_t>(j) * nw + i] = v;
+            }
+        for (size_t n = 0; n < node.size(); ++n)
+            if (!std::isnan(factor[n])) node[n] = (node[n] - glint[n]) * factor[n] + glint[n];
     }
     surface_ref_.assign(static_cast<size_t>(surface_w_) * surface_h_,
                         std::numeric_limits<float>::quiet_NaN());

@@ -306,10 +306,14 @@ double LayerFilm::ratio(double x, double y, double t, Eigen::Vector2d* gradient)
     const double norm = std::sqrt(2.0 / static_cast<double>(waves_.size()));
     double f = 0;
     Eigen::Vector2d df(0, 0);
-    for (const Wave& w : waves_) {
-        const double a = w.k.dot(p) + w.phase;
-        f += std::cos(a);
-        if (gradient) df -= std::sin(a) * w.k;
+    if (gradient) {
+        for (const Wave& w : waves_) {
+            const double a = w.k.dot(p) + w.phase;
+            f += std::cos(a);
+            df -= std::sin(a) * w.k;
+        }
+    } else {  // (a separate loop: GCC turns a cos and a conditional sin into sincos)
+        for (const Wave& w : waves_) f += std::cos(w.k.dot(p) + w.phase);
     }
     const double ratio = 1.0 + variation_ * norm * f;
     if (ratio < 0.1) return 0.1;

@@ -116,6 +116,9 @@ private:
     int surface_x0_ = 0, surface_y0_ = 0, surface_w_ = 0, surface_h_ = 0;
     std::vector<float> surface_ref_;  // this frame's surface, vignetted reference DN (NaN: off it)
     std::vector<float> surface_nodes_, surface_cover_;  // its signal and coverage on the node grid (reused)
+    std::vector<float> surface_glint_,
+        surface_film_;                             // ... the glints' part of the signal, the film's factor
+    std::vector<Eigen::Vector2f> surface_points_;  // ... the nodes' points on the plate (tool frame, mm)
     double exposure_s_ = 0.05;
     std::vector<double> substeps_;                           // this frame's sub-step times (realistic)
     std::vector<std::vector<SceneMarker>> substep_markers_;  // ... and the markers at each
