@@ -178,6 +178,17 @@ int run(ServiceContext& ctx, const SimOptions& o) {
         };
     };
     std::atomic<bool> nir_overrun_warned{false}, plenoptic_overrun_warned{false};
+    auto missed_counter = [&ctx](const char* camera, std::atomic<bool>& warned) {
+        return [&ctx, camera, &warned](uint64_t slots) {
+            ctx.status.add_count(std::string("camera.") + camera + ".frames_missed", slots);
+            if (warned.exchange(true)) return;
+            log_warn(std::string(camera) + " camera: missed " + std::to_string(slots) +
+                     " frame slot(s): rendering and sending a frame took longer than its period on this "
+                     "host (counter camera." +
+                     camera + ".frames_missed; warned once)");
+        };
+    };
+    std::atomic<bool> nir_missed_warned{false}, plenoptic_missed_warned{false};
 
     // GigE Vision cameras.
     std::vector<std::unique_ptr<GigeCameraServer>> servers;
@@ -211,6 +222,7 @@ int run(ServiceContext& ctx, const SimOptions& o) {
         go.ptp_synchronised = nir_clock.synchronised;
         go.link_mbit_s = link_mbit_s;
         go.on_overrun = overrun_counter("nir", nir_overrun_warned);
+        go.on_missed_slots = missed_counter("nir", nir_missed_warned);
         auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
             const double t_end =
                 frame_end_time(clock, r.wall_ns, r.triggered, r.frame_period_us, r.exposure_us);
@@ -262,6 +274,7 @@ int run(ServiceContext& ctx, const SimOptions& o) {
         go.ptp_synchronised = plenoptic_clock.synchronised;
         go.link_mbit_s = link_mbit_s;
         go.on_overrun = overrun_counter("plenoptic", plenoptic_overrun_warned);
+        go.on_missed_slots = missed_counter("plenoptic", plenoptic_missed_warned);
         auto server = GigeCameraServer::start(go, [&](const FrameRequest& r) {
             const double t_end =
                 frame_end_time(clock, r.wall_ns, r.triggered, r.frame_period_us, r.exposure_us);

@@ -15,11 +15,12 @@ grep -q '"address":"127.0.0.3","model":"bench-nir","serial":"T3"' "$WORK/list.tx
 grep -q '"address":"127.0.0.4","model":"bench-plenoptic-bench","serial":"T4"' "$WORK/list.txt" || fail "plenoptic camera not discovered"
 
 # At a new exposure the realistic bench re-noises its background while it serves (one realisation a
-# frame); the camera keeps its 20 Hz through it. The bench's first stream misses one slot after its
-# first frame (the first send of a stream on loopback).
+# frame); the camera keeps its 20 Hz through it. On a loaded 2-core host a frame's render and send
+# can take longer than the period (the bench's first stream misses a slot after its first frame):
+# then the stamps skip whole periods, and every missed slot is counted (camera.nir.frames_missed).
 "$GRAB" 127.0.0.3 8 ExposureTime=20000 Gain=40 >"$WORK/low.jsonl" || fail "grab NIR (20 ms)"
 "$GRAB" 127.0.0.3 8 ExposureTime=40000 Gain=40 >"$WORK/high.jsonl" || fail "grab NIR (40 ms)"
-python3 - "$WORK/low.jsonl" "$WORK/high.jsonl" <<'PY' || fail "NIR frames wrong"
+python3 - "$WORK/low.jsonl" "$WORK/high.jsonl" "$WORK/missed.txt" <<'PY' || fail "NIR frames wrong"
 import json, sys
 def frames(p):
     lines = [json.loads(l) for l in open(p)]
@@ -31,11 +32,26 @@ for f in low + high:
     assert (f["width"], f["height"], f["bytes"]) == (2048, 1088, 2048 * 1088), f
 def intervals(frames):
     return [(b["timestamp_ns"] - a["timestamp_ns"]) / 1e6 for a, b in zip(frames, frames[1:])]
-assert all(abs(d - 50.0) < 0.01 for d in intervals(low)[1:]), intervals(low)  # 20 Hz on the simulation clock
-assert all(abs(d - 50.0) < 0.01 for d in intervals(high)), intervals(high)    # right after an exposure change
+missed = 0
+for grab in (low, high):  # 20 Hz on the simulation clock, right after an exposure change
+    d = intervals(grab)
+    assert all(abs(x - 50.0 * round(x / 50.0)) < 0.01 and round(x / 50.0) >= 1 for x in d), d
+    missed += sum(round(x / 50.0) - 1 for x in d)
+    assert sum(round(x / 50.0) - 1 for x in d) <= 2, d  # (10 Hz after the change would miss 7)
+open(sys.argv[3], "w").write(str(missed))
 ratio = high[-1]["mean"] / low[-1]["mean"]
 print("mean intensity at 20 ms %.2f, at 40 ms %.2f, ratio %.3f" % (low[-1]["mean"], high[-1]["mean"], ratio))
 assert 1.85 < ratio < 2.15, ratio                          # signal is proportional to exposure
+PY
+# A missed slot is never silent: the bench counted at least those the grabs saw.
+sleep 1.2  # (status at 1 Hz)
+"$CLI" status --domain "$DOMAIN" --json >"$WORK/status.jsonl" || fail "status"
+python3 - "$WORK/status.jsonl" "$(cat "$WORK/missed.txt")" <<'PY' || fail "missed slots not counted"
+import json, sys
+sim = next(json.loads(l) for l in open(sys.argv[1]) if json.loads(l)["service"] == "nirtrack-sim")
+counted = {c["name"]: c["value"] for c in sim["counters"]}.get("camera.nir.frames_missed", 0)
+print("missed slots seen by the grabs %s, counted by the bench %d" % (sys.argv[2], counted))
+assert counted >= int(sys.argv[2]), counted
 PY
 "$GRAB" 127.0.0.3 1 Width=640 Height=480 OffsetX=100 OffsetY=50 >"$WORK/roi.jsonl" || fail "grab region"
 grep -q '"width":640,"height":480,"bytes":307200' "$WORK/roi.jsonl" || fail "region not applied"

@@ -19,8 +19,9 @@ namespace nirtrack::sim {
 
 namespace {
 constexpr guint32 kStreamPacketSizeRegister =
-    0x0d04;                                    // GigE Vision bootstrap: GevSCPSPacketSize (low 16 bits)
-constexpr guint32 kPtpStatusRegister = 0x400;  // PtpStatus in the bench's GenICam description
+    0x0d04;                                          // GigE Vision bootstrap: GevSCPSPacketSize (low 16 bits)
+constexpr guint32 kPtpStatusRegister = 0x400;        // PtpStatus in the bench's GenICam description
+constexpr guint32 kStreamHostPortRegister = 0x0d00;  // GigE Vision bootstrap: GevSCPHostPort (low 16 bits)
 
 // Aravis's fake camera wakes for a frame on a multiple of its period of host real time, in whole
 // microseconds (arv_fake_camera_get_sleep_time_for_next_frame, Aravis 0.8.26). The real time of the
@@ -40,6 +41,11 @@ struct GigeCameraServer::Impl {
     ArvGvFakeCamera* gv = nullptr;
     std::string xml_path;
     std::atomic<uint64_t> frames{0};
+    // The last frame's slot and the stream's host port: a later frame of the same stream whose slot
+    // is more than one period on means the camera missed the slots between (its render and send
+    // took too long). A new port is a new stream (a new client or acquisition).
+    int64_t last_slot = -1;
+    guint32 last_port = 0;
 
     ~Impl() {
         if (gv != nullptr) g_object_unref(gv);
@@ -68,6 +74,17 @@ struct GigeCameraServer::Impl {
         const size_t payload = mono_payload_bytes(mono, static_cast<size_t>(w) * h);
         const uint64_t slot_period_us =
             triggered ? static_cast<uint64_t>(1e6 / self->options.frame_rate_hz) : period_us;
+        const int64_t slot_ns = slot_wall_ns(slot_period_us);
+        guint32 port = 0;
+        arv_fake_camera_read_register(fake, kStreamHostPortRegister, &port);
+        if (!triggered && slot_period_us > 0) {
+            const int64_t slot = slot_ns / (static_cast<int64_t>(slot_period_us) * 1000);
+            if (port == self->last_port && self->last_slot >= 0 && slot - self->last_slot > 1 &&
+                self->options.on_missed_slots)
+                self->options.on_missed_slots(static_cast<uint64_t>(slot - self->last_slot - 1));
+            self->last_slot = slot;
+        }
+        self->last_port = port;
         FrameRequest request{data,
                              w,
                              h,
@@ -76,7 +93,7 @@ struct GigeCameraServer::Impl {
                              bpp,
                              static_cast<double>(exposure_us),
                              static_cast<double>(gain),
-                             slot_wall_ns(slot_period_us),
+                             slot_ns,
                              static_cast<double>(period_us),
                              triggered,
                              mono};

@@ -42,6 +42,9 @@ struct GigeCameraOptions {
     // period: the camera then misses its next frame slot and serves fewer frames than the client
     // asked for. Arguments: what the frame took and the period, in microseconds.
     std::function<void(double took_us, double period_us)> on_overrun;
+    // Called when a free-running stream's frame comes more than one period after the last: the
+    // camera missed that many slots (its render, transfer and send took longer than the period).
+    std::function<void(uint64_t slots)> on_missed_slots;
 };
 
 // What the server needs from the bench to fill a frame.
