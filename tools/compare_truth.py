@@ -1,11 +1,14 @@
 #!/usr/bin/env python3
 """Compares tracked markers with the bench's ground truth (tests and benchmarks only).
 
-  compare_truth.py MARKERS.jsonl TRUTH.jsonl [--skip-s S] [--json]
+  compare_truth.py MARKERS.jsonl TRUTH.jsonl [--skip-s S] [--stamp-tolerance-ms T] [--json]
 
 Both files are `nirtrack echo --json` or `node tests/js/mcap_dump.mjs RUN.mcap
 TOPIC` output (one message per line) of tracking/markers and sim/ground_truth. Markers are paired with truth by the
-exposure stamp; tracker ids are matched to true ids once, by the nearest
+exposure stamp: the truth sample whose stamp is nearest, within T ms (default: half the truth's median
+period). A camera whose own clock the capture maps stamps its frames a few ms off the truth's host
+time; the offsets are reported (stamp_offset_ms: the marker's stamp minus the truth's). Tracker ids
+are matched to true ids once, by the nearest
 pixel in the first paired frame, and every later frame is checked against
 that match (an identity swap shows up as a large 2D error). Prints per-marker
 2D error (px) and 3D error (mm, NIR frame), RMS and max, the number of frames
@@ -18,6 +21,7 @@ Occlusions: for every episode where a true marker's visibility fell below 0.5,
 the number of frames from its first fully visible frame (visibility >= 0.99)
 until the tracker reports it TRACKING again ("recovery frames").
 """
+import bisect
 import json
 import math
 import sys
@@ -48,14 +52,27 @@ def main(argv):
         print(__doc__)
         return 0 if len(argv) > 1 else 2
     markers = load(argv[1])
-    truth = {t["header"]["stamp_ns"]: t for t in load(argv[2])}
+    truth = sorted(load(argv[2]), key=lambda t: t["header"]["stamp_ns"])
+    stamps = [t["header"]["stamp_ns"] for t in truth]
     skip_s = 0.0
     as_json = "--json" in argv
     if "--skip-s" in argv:
         skip_s = float(argv[argv.index("--skip-s") + 1])
-    paired = [(m, truth[m["header"]["stamp_ns"]]) for m in markers if m["header"]["stamp_ns"] in truth]
+    periods = sorted(b - a for a, b in zip(stamps, stamps[1:]) if b > a)
+    tolerance_ns = periods[len(periods) // 2] // 2 if periods else 0
+    if "--stamp-tolerance-ms" in argv:
+        tolerance_ns = int(float(argv[argv.index("--stamp-tolerance-ms") + 1]) * 1e6)
+    paired, offsets = [], []
+    for m in markers:
+        st = m["header"]["stamp_ns"]
+        k = bisect.bisect_left(stamps, st)
+        near = min((i for i in (k - 1, k) if 0 <= i < len(stamps)), key=lambda i: abs(stamps[i] - st), default=None)
+        if near is not None and abs(stamps[near] - st) <= tolerance_ns:
+            paired.append((m, truth[near]))
+            offsets.append((st - stamps[near]) * 1e-6)
     if not paired:
-        print(json.dumps({"error": "no tracked frame has a ground-truth sample with the same stamp"}))
+        print(json.dumps({"error": "no tracked frame has a ground-truth sample within %.1f ms of its stamp" %
+                          (tolerance_ns * 1e-6)}))
         return 1
     t0 = paired[0][0]["header"]["stamp_ns"]
     paired = [p for p in paired if (p[0]["header"]["stamp_ns"] - t0) * 1e-9 >= skip_s]
@@ -106,7 +123,9 @@ def main(argv):
                 elif g["visibility"] < 0.5:
                     s["e3h"].append(s["e3"][-1])
     rms = lambda v: math.sqrt(sum(x * x for x in v) / len(v)) if v else float("nan")
-    report = {"frames": len(paired), "swaps": swaps, "markers": []}
+    report = {"frames": len(paired), "swaps": swaps, "markers": [],
+              "stamp_offset_ms": {"mean": sum(offsets) / len(offsets), "max_abs": max(abs(o) for o in offsets),
+                                  "exact": sum(1 for o in offsets if o == 0)}}
     for mid, s in sorted(stats.items()):
         report["markers"].append({
             "id": mid, "true_id": s["true_id"], "frames": s["frames"], "states": s["states"], "sources": s["sources"],
@@ -130,6 +149,8 @@ def main(argv):
     if as_json:
         print(json.dumps(report))
     else:
+        so = report["stamp_offset_ms"]
+        print(f"stamps against the truth's: mean {so['mean']:+.2f} ms, at most {so['max_abs']:.2f} ms ({so['exact']} exact)")
         print(f"{report['frames']} frames, {swaps} identity swaps, 2D RMS {report['rms_2d_px']:.3f} px, "
               f"3D RMS {report['rms_3d_mm']:.3f} mm (fully visible and tracked {report['rms_3d_visible_mm']:.3f} mm, "
               f"hidden {report['rms_3d_hidden_mm']:.3f} mm over {report['hidden_3d_frames']} frames), {report['occlusions']} occlusions, max recovery "
