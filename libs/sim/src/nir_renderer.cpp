@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 
 namespace nirtrack::sim {
 
@@ -447,7 +448,8 @@ void NirRenderer::prepare_background(double exposure_us, double gain, double tra
         signal_scale_ = (exposure_us / 50000.0) * (gain / 40.0);
         exposure_s_ = 1e-6 * exposure_us;
         const int frames = scenario_.nir_noise ? kBackgroundFrames : 1;
-        background_frames_.resize(frames);
+        background_frames_.assign(frames, {});
+        background_frames12_.assign(frames, {});
         valid_background_frames_ = 0;
     }
     // Re-noise one realisation per call, so a change of exposure or gain (an
@@ -455,8 +457,16 @@ void NirRenderer::prepare_background(double exposure_us, double gain, double tra
     if (valid_background_frames_ < background_frames_.size()) {
         const size_t f = valid_background_frames_;
         const size_t n = background_ref_.size();
-        background_frames_[f].resize(n);
-        uint16_t* dst = background_frames_[f].data();
+        // 8-bit realisations as bytes (copied as they are into a Mono8 frame), 12-bit ones as words.
+        uint8_t* dst8 = nullptr;
+        uint16_t* dst16 = nullptr;
+        if (cached_bits_ == 8) {
+            background_frames_[f].resize(n);
+            dst8 = background_frames_[f].data();
+        } else {
+            background_frames12_[f].resize(n);
+            dst16 = background_frames12_[f].data();
+        }
         const float max_dn = static_cast<float>(max_dn_);
         // Same arithmetic as noisy(), in float and branch-free so it vectorises.
         const float e_per_ref = static_cast<float>(electrons_per_ref_dn_ * cached_transmission_);
@@ -478,23 +488,35 @@ void NirRenderer::prepare_background(double exposure_us, double gain, double tra
             const float* gain_i = pattern_.gain.data();
             const float* dark_i = pattern_.dark_e_s.data();
             const float* vig = vignette_.data();
-            for (size_t i = 0; i < n; ++i) {
-                float e = std::max(ref[i] * tr, 0.0f) * epr * gain_i[i] + ambient_e * vig[i] * gain_i[i] +
-                          dark_i[i] * dark_s;
-                e += noise_on * noise[i] * std::sqrt(e + read2_r);
-                e = std::min(e, well);
-                const float dn = std::min(std::max(e * k, 0.0f), max_dn);
-                dst[i] = static_cast<uint16_t>(dn + 0.5f);
-            }
+            const auto realise = [&](auto* dst) {
+                for (size_t i = 0; i < n; ++i) {
+                    float e = std::max(ref[i] * tr, 0.0f) * epr * gain_i[i] + ambient_e * vig[i] * gain_i[i] +
+                              dark_i[i] * dark_s;
+                    e += noise_on * noise[i] * std::sqrt(e + read2_r);
+                    e = std::min(e, well);
+                    const float dn = std::min(std::max(e * k, 0.0f), max_dn);
+                    dst[i] = static_cast<std::remove_pointer_t<decltype(dst)>>(dn + 0.5f);
+                }
+            };
+            if (dst8)
+                realise(dst8);
+            else
+                realise(dst16);
             ++valid_background_frames_;
             return;
         }
-        for (size_t i = 0; i < n; ++i) {
-            const float e = ref[i] * e_per_ref;
-            float dn = e * k + noise_on * noise[i] * std::sqrt(e + read2) * k;
-            dn = std::min(std::max(dn, 0.0f), max_dn);
-            dst[i] = static_cast<uint16_t>(dn + 0.5f);
-        }
+        const auto realise = [&](auto* dst) {
+            for (size_t i = 0; i < n; ++i) {
+                const float e = ref[i] * e_per_ref;
+                float dn = e * k + noise_on * noise[i] * std::sqrt(e + read2) * k;
+                dn = std::min(std::max(dn, 0.0f), max_dn);
+                dst[i] = static_cast<std::remove_pointer_t<decltype(dst)>>(dn + 0.5f);
+            }
+        };
+        if (dst8)
+            realise(dst8);
+        else
+            realise(dst16);
         ++valid_background_frames_;
     }
 }
@@ -520,10 +542,12 @@ NirFrameTruth NirRenderer::render_frame(const SceneState& scene, double exposure
     const uint64_t row_seed = NoiseTable::offset_for(scenario_.seed, frame_index, 2);
     for (int y = 0; y < h; ++y) {
         const size_t f = (row_seed + static_cast<uint64_t>(y) * 0x9e3779b97f4a7c15ULL) >> 60;
-        const uint16_t* src =
-            background_frames_[f % valid_background_frames_].data() + static_cast<size_t>(y) * w;
-        Px* dst = out + static_cast<size_t>(y) * stride;
-        for (int x = 0; x < w; ++x) dst[x] = static_cast<Px>(src[x]);
+        const size_t row = static_cast<size_t>(y) * w, k = f % valid_background_frames_;
+        if constexpr (std::is_same_v<Px, uint8_t>)
+            std::memcpy(out + static_cast<size_t>(y) * stride, background_frames_[k].data() + row, w);
+        else
+            std::memcpy(out + static_cast<size_t>(y) * stride, background_frames12_[k].data() + row,
+                        w * sizeof(Px));
     }
     const Transform nir_T_world = rig_.world_T_nir.inverse();
     const uint64_t marker_noise = NoiseTable::offset_for(scenario_.seed, frame_index, 3);

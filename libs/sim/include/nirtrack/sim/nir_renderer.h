@@ -125,8 +125,9 @@ private:
     NoiseTable noise_;
     std::vector<float> background_ref_;  // S_ref of the background, DN
     // Cache of pre-noised background frames for the current settings.
-    std::vector<std::vector<uint16_t>> background_frames_;  // in the readout's DN (8 or 12 bits)
-    size_t valid_background_frames_ = 0;                    // realisations made for the current settings
+    std::vector<std::vector<uint8_t>> background_frames_;     // 8-bit readout
+    std::vector<std::vector<uint16_t>> background_frames12_;  // 12-bit readout
+    size_t valid_background_frames_ = 0;                      // realisations made for the current settings
     double cached_exposure_ = -1, cached_gain_ = -1, cached_transmission_ = -1;
     int cached_bits_ = 0;
     double dn_scale_ = 1.0;              // DN of this readout per DN of the 8-bit one
