@@ -267,6 +267,34 @@ TEST(Realism, TheLayerVariesOverTheSurfaceAndBloodFlows) {
     EXPECT_EQ(LayerFilm(s).ratio(1.0, 2.0, 3.0), 1.0);
 }
 
+// The wet surface's glints add light, with or without a film over the surface (they are on its top):
+// the frame with glints minus the one without is never negative and reaches tens of DN.
+TEST(Realism, GlintsAddLightWithAndWithoutAFilm) {
+    for (const char* layer : {"none", "blood"}) {
+        ScenarioOptions s;
+        s.motion_path = "static";
+        s.occlusion_kind = layer;
+        s.nir_noise = false;
+        s.realism.mount_tilt_deg = 0.0;  // the surface faces the cameras: its micro-slopes mirror the ring
+        const Rig rig = make_rig(s);
+        ScenarioOptions dry = s;
+        dry.realism.glint_peak_dn = 0.0;
+        NirRenderer wet_r(s, rig), dry_r(dry, rig);
+        std::vector<uint8_t> wet(static_cast<size_t>(wet_r.width()) * wet_r.height()), plain = wet;
+        SceneState scene = scene_at(s, rig, 0.0);
+        scene.markers.clear();
+        wet_r.render(scene, 50000, 40, 0, wet.data(), wet_r.width());
+        dry_r.render(scene, 50000, 40, 0, plain.data(), dry_r.width());
+        int lowest = 0, highest = 0;
+        for (size_t i = 0; i < wet.size(); ++i) {
+            lowest = std::min(lowest, int(wet[i]) - int(plain[i]));
+            highest = std::max(highest, int(wet[i]) - int(plain[i]));
+        }
+        EXPECT_GE(lowest, -1) << layer;  // (rounding)
+        EXPECT_GT(highest, 20) << layer;
+    }
+}
+
 // A still marker under flowing blood dims and brightens as the film's thickness over it changes: the
 // light it adds to the frame is T^(ratio - 1) of what it adds under a uniform film (noise-free; the
 // blur moves light, not its sum; the ramp across the marker adds its curvature, a few %).

@@ -216,7 +216,9 @@ void NirRenderer::render_surface(const SceneState& scene, double exposure_us, ui
                 if (std::abs(p.x()) > kPlateHalfMm || std::abs(p.y()) > kPlateHalfMm) continue;
                 const double ref =
                     scenario_.background_dn * (0.55 + 0.9 * surface_texture_.sample(p.x(), p.y()));
-                if (on == 0) film_at[static_cast<size_t>(j) * nw + i] = Eigen::Vector2f(p.x(), p.y());
+                // The film at the plate point of the exposure's middle (the last sub-step up to it).
+                if (on == 0 || 2 * k <= K)
+                    film_at[static_cast<size_t>(j) * nw + i] = Eigen::Vector2f(p.x(), p.y());
                 // Glint: the excitation ring is at the camera, so a micro-normal facing the camera mirrors
                 // it.
                 const double sx = hx + slope_scale_ * (slope_x_.sample(p.x(), p.y()) - 0.5);
@@ -228,7 +230,8 @@ void NirRenderer::render_surface(const SceneState& scene, double exposure_us, ui
                 acc += ref;
                 ++on;
             }
-            node[static_cast<size_t>(j) * nw + i] = static_cast<float>(acc / K);
+            node[static_cast<size_t>(j) * nw + i] =
+                static_cast<float>((acc + glint_acc) / K);  // glow and glints
             glint[static_cast<size_t>(j) * nw + i] = static_cast<float>(glint_acc / K);
             cover[static_cast<size_t>(j) * nw + i] = static_cast<float>(on) / static_cast<float>(K);
         }
