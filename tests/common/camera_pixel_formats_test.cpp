@@ -19,8 +19,8 @@ TEST(CameraPixelFormats, NamesCodesAndSizes) {
                   size_t{2048} * 1088 * ((mono_format_pfnc(f) >> 16) & 0xff));
     }
     EXPECT_FALSE(mono_format_from_name("BayerRG8"));
-    EXPECT_FALSE(mono_format_from_pfnc(0x01080008));  // BayerRG8
-    EXPECT_EQ(mono_payload_bytes(MonoFormat::kMono12Packed, 3), 5u);
+    EXPECT_FALSE(mono_format_from_pfnc(0x01080008));                  // BayerRG8
+    EXPECT_EQ(mono_payload_bytes(MonoFormat::kMono12Packed, 3), 4u);  // 3 x 12 / 8, as GenICam's PayloadSize
 }
 
 TEST(CameraPixelFormats, PackedLayoutsByTheirDefinitions) {
@@ -39,12 +39,15 @@ TEST(CameraPixelFormats, PackedLayoutsByTheirDefinitions) {
         for (size_t i = 0; i < v.size(); ++i)
             EXPECT_EQ(back[i], v[i] << 4) << mono_format_name(f) << " " << i;
     }
-    // An odd pixel count: the last pixel's low nibble in B1, no B2.
-    std::vector<uint8_t> odd(2);
-    pack_mono12(MonoFormat::kMono12Packed, v.data(), 1, odd.data());
-    EXPECT_EQ(odd, (std::vector<uint8_t>{0xAB, 0x0C}));
-    mono_to_mono16(MonoFormat::kMono12Packed, odd.data(), 1, back.data());
+    // An odd pixel count: the payload is 3 n / 2 bytes rounded down, so the last pixel keeps its
+    // first byte only, and nothing is written past it.
+    std::vector<uint8_t> odd(5, 0xEE);
+    pack_mono12(MonoFormat::kMono12Packed, v.data(), 3, odd.data());
+    EXPECT_EQ(odd, (std::vector<uint8_t>{0xAB, 0x3C, 0x12, 0xFF, 0xEE}));
+    mono_to_mono16(MonoFormat::kMono12Packed, odd.data(), 3, back.data());
     EXPECT_EQ(back[0], 0xABC0);
+    EXPECT_EQ(back[1], 0x1230);
+    EXPECT_EQ(back[2], 0xFF00);  // its high 8 bits
 }
 
 TEST(CameraPixelFormats, TheOthersToMono16KeepTheReadingInTheHighByte) {

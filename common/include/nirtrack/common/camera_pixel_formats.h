@@ -74,28 +74,31 @@ inline int mono_format_bits(MonoFormat f) {
     return f == MonoFormat::kMono8 ? 8 : f == MonoFormat::kMono16 ? 16 : 12;
 }
 
-// Bytes of `pixels` pixels on the wire (a packed frame's odd last pixel takes 2 bytes).
+// Bytes of `pixels` pixels on the wire: pixels x bits / 8, rounded down, as GenICam's PayloadSize
+// and Aravis size a frame (a packed frame of an odd pixel count keeps only its last pixel's first byte).
 inline size_t mono_payload_bytes(MonoFormat f, size_t pixels) {
     switch (f) {
         case MonoFormat::kMono8:
             return pixels;
         case MonoFormat::kMono12Packed:
         case MonoFormat::kMono12p:
-            return (pixels * 3 + 1) / 2;
+            return pixels * 3 / 2;
         default:
             return pixels * 2;
     }
 }
 
-// 12-bit values (0..4095, higher bits ignored) into Mono12Packed or Mono12p bytes
-// (mono_payload_bytes(f, n) of them).
+// 12-bit values (0..4095, higher bits ignored) into Mono12Packed or Mono12p bytes, exactly
+// mono_payload_bytes(f, n) of them.
 inline void pack_mono12(MonoFormat f, const uint16_t* v, size_t n, uint8_t* out) {
     const bool gige = f == MonoFormat::kMono12Packed;
     for (size_t i = 0; i < n; i += 2, out += 3) {
-        const unsigned a = v[i] & 0xfffu, b = i + 1 < n ? v[i + 1] & 0xfffu : 0u;
+        const unsigned a = v[i] & 0xfffu;
         out[0] = static_cast<uint8_t>(gige ? a >> 4 : a & 0xffu);
+        if (i + 1 >= n) break;  // an odd last pixel: its first byte only
+        const unsigned b = v[i + 1] & 0xfffu;
         out[1] = static_cast<uint8_t>((gige ? a & 0xfu : a >> 8) | (b & 0xfu) << 4);
-        if (i + 1 < n) out[2] = static_cast<uint8_t>(b >> 4);
+        out[2] = static_cast<uint8_t>(b >> 4);
     }
 }
 
@@ -115,10 +118,14 @@ inline void mono_to_mono16(MonoFormat f, const uint8_t* data, size_t pixels, uin
         case MonoFormat::kMono12p: {
             const bool gige = f == MonoFormat::kMono12Packed;
             for (size_t i = 0; i < pixels; i += 2, data += 3) {
+                if (i + 1 >= pixels) {  // an odd last pixel: its first byte only
+                    out[i] = static_cast<uint16_t>(gige ? data[0] << 8 : data[0] << 4);
+                    break;
+                }
                 const unsigned a =
                     gige ? (data[0] << 4 | (data[1] & 0x0fu)) : (data[0] | (data[1] & 0x0fu) << 8);
                 out[i] = static_cast<uint16_t>(a << 4);
-                if (i + 1 < pixels) out[i + 1] = static_cast<uint16_t>((data[2] << 4 | data[1] >> 4) << 4);
+                out[i + 1] = static_cast<uint16_t>((data[2] << 4 | data[1] >> 4) << 4);
             }
             return;
         }
