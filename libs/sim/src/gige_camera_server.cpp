@@ -46,6 +46,7 @@ struct GigeCameraServer::Impl {
     // took too long). A new port is a new stream (a new client or acquisition).
     int64_t last_slot = -1;
     guint32 last_port = 0;
+    uint64_t last_period_us = 0;
 
     ~Impl() {
         if (gv != nullptr) g_object_unref(gv);
@@ -70,21 +71,25 @@ struct GigeCameraServer::Impl {
         arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US, &period_us);
         const bool triggered = !arv_fake_camera_is_in_free_running_mode(fake);
         if (data == nullptr || w <= 0 || h <= 0) return;
-        // (The buffer was sized for the payload by the fake camera; its received size is set after this.)
+        // (The fake camera sized the buffer by the payload, w x h x bits / 8 rounded down, as here.)
         const size_t payload = mono_payload_bytes(mono, static_cast<size_t>(w) * h);
         const uint64_t slot_period_us =
             triggered ? static_cast<uint64_t>(1e6 / self->options.frame_rate_hz) : period_us;
         const int64_t slot_ns = slot_wall_ns(slot_period_us);
         guint32 port = 0;
         arv_fake_camera_read_register(fake, kStreamHostPortRegister, &port);
+        // (A new stream, a new period or a trigger in between starts the count again.)
         if (!triggered && slot_period_us > 0) {
             const int64_t slot = slot_ns / (static_cast<int64_t>(slot_period_us) * 1000);
-            if (port == self->last_port && self->last_slot >= 0 && slot - self->last_slot > 1 &&
-                self->options.on_missed_slots)
+            if (port == self->last_port && slot_period_us == self->last_period_us && self->last_slot >= 0 &&
+                slot - self->last_slot > 1 && self->options.on_missed_slots)
                 self->options.on_missed_slots(static_cast<uint64_t>(slot - self->last_slot - 1));
             self->last_slot = slot;
+        } else {
+            self->last_slot = -1;
         }
         self->last_port = port;
+        self->last_period_us = slot_period_us;
         FrameRequest request{data,
                              w,
                              h,
