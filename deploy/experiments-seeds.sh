@@ -51,6 +51,7 @@ if ! $summary_only; then
   for preset in "${preset_list[@]}"; do
     for seed in "${seed_list[@]}"; do
       dir=$out/$preset/seed-$seed
+      rm -rf "$dir"  # no condition of an earlier run with other settings stays in the summary
       echo "experiments-seeds: === $preset, seed $seed" >&2
       "$root/deploy/experiments.sh" --preset "$preset" --seed "$seed" --only "$only" --seconds "$seconds" \
         --out "$dir" --results "$dir/results" ${pass[@]+"${pass[@]}"}

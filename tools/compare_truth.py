@@ -75,7 +75,11 @@ def main(argv):
                           (tolerance_ns * 1e-6)}))
         return 1
     t0 = paired[0][0]["header"]["stamp_ns"]
-    paired = [p for p in paired if (p[0]["header"]["stamp_ns"] - t0) * 1e-9 >= skip_s]
+    kept = [(p, o) for p, o in zip(paired, offsets) if (p[0]["header"]["stamp_ns"] - t0) * 1e-9 >= skip_s]
+    paired, offsets = [p for p, _ in kept], [o for _, o in kept]
+    if not paired:
+        print(json.dumps({"error": "no paired frame after the first %.1f s" % skip_s}))
+        return 1
     match = {}
     stats = {}
     swaps = 0

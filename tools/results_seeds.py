@@ -55,6 +55,8 @@ def main(argv):
     if len(argv) != 3:
         sys.exit(__doc__)
     root, out = pathlib.Path(argv[1]), pathlib.Path(argv[2])
+    if not root.is_dir():
+        sys.exit("results_seeds: %s is not a directory (deploy/experiments-seeds.sh writes the runs there)" % root)
     runs = {}  # preset -> seed -> condition -> eval
     metas = []
     for preset_dir in sorted(p for p in root.iterdir() if p.is_dir()):
@@ -109,7 +111,9 @@ def main(argv):
                 else:
                     delta = a[0] - b[0]
                     noise = max(a[1], b[1])
-                    row += " | %+.*f%s" % (1 if unit == "Hz" else 2, delta, "" if abs(delta) > noise else " (within the spread)")
+                    note = ("" if abs(delta) > noise else " (within the spread)") if min(a[4], b[4]) > 1 else \
+                        " (one seed: no spread)"
+                    row += " | %+.*f%s" % (1 if unit == "Hz" else 2, delta, note)
             lines.append(row + " |")
             for p, s in zip(presets, stats):
                 rows.append([title, unit, c, p] + (list(s) if s else [None] * 5))
