@@ -161,15 +161,15 @@ TEST(GigeCamera, ARegionIsCopiedAndMono16HoldsTheEightBitValues) {
     std::vector<uint8_t> full(w * h);
     for (int i = 0; i < w * h; ++i) full[i] = static_cast<uint8_t>(i);
     std::vector<uint8_t> out(3 * 2);
-    FrameRequest r{out.data(), 3, 2, 4, 3, 1, 1000, 1, 0, 0, false, MonoFormat::kMono8};
+    FrameRequest r{out.data(), 3, 2, 4, 3, 1000, 1, 0, 0, false, MonoFormat::kMono8};
     copy_region(full, w, h, r);
     EXPECT_EQ(out, (std::vector<uint8_t>{28, 29, 30, 36, 37, 38}));
     std::vector<uint8_t> wide(3 * 2 * 2);
-    FrameRequest r16{wide.data(), 3, 2, 4, 3, 2, 1000, 1, 0, 0, false, MonoFormat::kMono16};
+    FrameRequest r16{wide.data(), 3, 2, 4, 3, 1000, 1, 0, 0, false, MonoFormat::kMono16};
     copy_region(full, w, h, r16);
     EXPECT_EQ(wide[0] | (wide[1] << 8), 28 * 257);
     // A region past the sensor's edge repeats its last row and column.
-    FrameRequest edge{out.data(), 3, 2, 6, 5, 1, 1000, 1, 0, 0, false, MonoFormat::kMono8};
+    FrameRequest edge{out.data(), 3, 2, 6, 5, 1000, 1, 0, 0, false, MonoFormat::kMono8};
     copy_region(full, w, h, edge);
     EXPECT_EQ(out, (std::vector<uint8_t>{46, 47, 47, 46, 47, 47}));
 }
@@ -180,12 +180,11 @@ TEST(GigeCamera, ATwelveBitReadoutInEachFormat) {
     const int w = 4, h = 2;
     const std::vector<uint16_t> full = {0xABC, 0x123, 0xFFF, 0x000, 0x010, 0x7FF, 0x800, 0x001};
     std::vector<uint8_t> out(w * h * 2);
-    FrameRequest r{out.data(), w, h, 0, 0, 1, 1000, 1, 0, 0, false, MonoFormat::kMono8};
+    FrameRequest r{out.data(), w, h, 0, 0, 1000, 1, 0, 0, false, MonoFormat::kMono8};
     copy_region12(full, w, h, r);
     EXPECT_EQ(std::vector<uint8_t>(out.begin(), out.begin() + 8),
               (std::vector<uint8_t>{0xAB, 0x12, 0xFF, 0x00, 0x01, 0x7F, 0x80, 0x00}));
     r.format = MonoFormat::kMono12;
-    r.bytes_per_pixel = 2;
     copy_region12(full, w, h, r);
     for (int i = 0; i < w * h; ++i) EXPECT_EQ(out[2 * i] | out[2 * i + 1] << 8, full[i]);
     r.format = MonoFormat::kMono16;

@@ -63,7 +63,6 @@ struct GigeCameraServer::Impl {
         const int h = arv_buffer_get_image_height(buffer);
         const MonoFormat mono =
             mono_format_from_pfnc(static_cast<uint32_t>(format)).value_or(MonoFormat::kMono8);
-        const int bpp = mono == MonoFormat::kMono8 ? 1 : 2;  // (the packed formats: 1.5)
         guint32 ox = 0, oy = 0, period_us = 0;
         ArvFakeCamera* fake = arv_gv_fake_camera_get_fake_camera(self->gv);
         arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_X_OFFSET, &ox);
@@ -95,7 +94,6 @@ struct GigeCameraServer::Impl {
                              h,
                              static_cast<int>(ox),
                              static_cast<int>(oy),
-                             bpp,
                              static_cast<double>(exposure_us),
                              static_cast<double>(gain),
                              slot_ns,

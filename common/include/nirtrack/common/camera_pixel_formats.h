@@ -23,55 +23,39 @@ namespace nirtrack {
 
 enum class MonoFormat { kMono8, kMono12, kMono12Packed, kMono12p, kMono16 };
 
+struct MonoFormatInfo {
+    MonoFormat format;
+    const char* name;  // GenICam PixelFormat entry
+    uint32_t pfnc;
+};
+inline constexpr MonoFormatInfo kMonoFormats[] = {{MonoFormat::kMono8, "Mono8", 0x01080001u},
+                                                  {MonoFormat::kMono12, "Mono12", 0x01100005u},
+                                                  {MonoFormat::kMono12Packed, "Mono12Packed", 0x010C0006u},
+                                                  {MonoFormat::kMono12p, "Mono12p", 0x010C0047u},
+                                                  {MonoFormat::kMono16, "Mono16", 0x01100007u}};
+
 inline const char* mono_format_name(MonoFormat f) {
-    switch (f) {
-        case MonoFormat::kMono8:
-            return "Mono8";
-        case MonoFormat::kMono12:
-            return "Mono12";
-        case MonoFormat::kMono12Packed:
-            return "Mono12Packed";
-        case MonoFormat::kMono12p:
-            return "Mono12p";
-        case MonoFormat::kMono16:
-            return "Mono16";
-    }
+    for (const MonoFormatInfo& i : kMonoFormats)
+        if (i.format == f) return i.name;
     return "?";
 }
 
 inline uint32_t mono_format_pfnc(MonoFormat f) {
-    switch (f) {
-        case MonoFormat::kMono8:
-            return 0x01080001u;
-        case MonoFormat::kMono12:
-            return 0x01100005u;
-        case MonoFormat::kMono12Packed:
-            return 0x010C0006u;
-        case MonoFormat::kMono12p:
-            return 0x010C0047u;
-        case MonoFormat::kMono16:
-            return 0x01100007u;
-    }
+    for (const MonoFormatInfo& i : kMonoFormats)
+        if (i.format == f) return i.pfnc;
     return 0;
 }
 
 inline std::optional<MonoFormat> mono_format_from_name(const std::string& name) {
-    for (MonoFormat f : {MonoFormat::kMono8, MonoFormat::kMono12, MonoFormat::kMono12Packed,
-                         MonoFormat::kMono12p, MonoFormat::kMono16})
-        if (name == mono_format_name(f)) return f;
+    for (const MonoFormatInfo& i : kMonoFormats)
+        if (name == i.name) return i.format;
     return std::nullopt;
 }
 
 inline std::optional<MonoFormat> mono_format_from_pfnc(uint32_t pfnc) {
-    for (MonoFormat f : {MonoFormat::kMono8, MonoFormat::kMono12, MonoFormat::kMono12Packed,
-                         MonoFormat::kMono12p, MonoFormat::kMono16})
-        if (pfnc == mono_format_pfnc(f)) return f;
+    for (const MonoFormatInfo& i : kMonoFormats)
+        if (pfnc == i.pfnc) return i.format;
     return std::nullopt;
-}
-
-// Significant bits of a pixel (8, 12 or 16).
-inline int mono_format_bits(MonoFormat f) {
-    return f == MonoFormat::kMono8 ? 8 : f == MonoFormat::kMono16 ? 16 : 12;
 }
 
 // Bytes of `pixels` pixels on the wire: pixels x bits / 8, rounded down, as GenICam's PayloadSize

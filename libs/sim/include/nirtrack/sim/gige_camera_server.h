@@ -49,16 +49,15 @@ struct GigeCameraOptions {
 
 // What the server needs from the bench to fill a frame.
 struct FrameRequest {
-    uint8_t* data;  // width x height pixels of `bytes_per_pixel`
+    uint8_t* data;  // width x height pixels in `format` (mono_payload_bytes of them)
     int width_px, height_px;
     int offset_x_px, offset_y_px;
-    int bytes_per_pixel;  // 1 (Mono8) or 2 (Mono12, Mono16: little endian; the packed formats: 1.5)
     double exposure_us;
     double gain;
     int64_t wall_ns;         // host real time of the frame slot (the trigger), not of the render's start
     double frame_period_us;  // the client's AcquisitionFrameRate as a period (free running)
     bool triggered;          // TriggerMode On: the frame came from a trigger, not the period
-    MonoFormat format;       // the client's PixelFormat (data holds mono_payload_bytes of it)
+    MonoFormat format;       // the client's PixelFormat
 };
 // What the bench says of a frame it filled.
 struct RenderedFrame {
