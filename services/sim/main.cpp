@@ -163,31 +163,32 @@ int run(ServiceContext& ctx, const SimOptions& o) {
 
     // A GigE frame whose render and transfer take longer than the camera's frame period delays the
     // next: the bench then serves fewer frames than configured (the tissue patch's plenoptic image is
-    // the heaviest, ~60 ms on one core of the 2-core VM: render_bench). Counted, and warned once per
-    // camera.
-    auto overrun_counter = [&ctx](const char* camera, std::atomic<bool>& warned) {
-        return [&ctx, camera, &warned](double took_us, double period_us) {
-            ctx.status.add_count(std::string("camera.") + camera + ".render_overruns");
-            if (warned.exchange(true)) return;
-            log_warn(std::string(camera) + " camera: a frame took " +
-                     std::to_string(std::lround(took_us / 1000)) +
-                     " ms to render and send, longer than its frame period of " +
-                     std::to_string(std::lround(period_us / 1000)) +
-                     " ms; the bench serves fewer frames than configured (counter camera." + camera +
-                     ".render_overruns; warned once)");
+    // the heaviest, ~60 ms on one core of the 2-core VM: render_bench). Both the overrun and the
+    // slots missed for any reason are counted, each warned once per camera.
+    auto count_warned_once = [&ctx](const std::string& counter, uint64_t n, std::atomic<bool>& warned,
+                                    const std::string& what) {
+        ctx.status.add_count(counter, n);
+        if (!warned.exchange(true)) log_warn(what + " (counter " + counter + "; warned once)");
+    };
+    auto overrun_counter = [&count_warned_once](const char* camera, std::atomic<bool>& warned) {
+        return [&count_warned_once, camera, &warned](double took_us, double period_us) {
+            count_warned_once(std::string("camera.") + camera + ".render_overruns", 1, warned,
+                              std::string(camera) + " camera: a frame took " +
+                                  std::to_string(std::lround(took_us / 1000)) +
+                                  " ms to render and send, longer than its frame period of " +
+                                  std::to_string(std::lround(period_us / 1000)) +
+                                  " ms; the bench serves fewer frames than configured");
+        };
+    };
+    auto missed_counter = [&count_warned_once](const char* camera, std::atomic<bool>& warned) {
+        return [&count_warned_once, camera, &warned](uint64_t slots) {
+            count_warned_once(std::string("camera.") + camera + ".frames_missed", slots, warned,
+                              std::string(camera) + " camera: missed " + std::to_string(slots) +
+                                  " frame slot(s): rendering and sending a frame took longer than its "
+                                  "period on this host");
         };
     };
     std::atomic<bool> nir_overrun_warned{false}, plenoptic_overrun_warned{false};
-    auto missed_counter = [&ctx](const char* camera, std::atomic<bool>& warned) {
-        return [&ctx, camera, &warned](uint64_t slots) {
-            ctx.status.add_count(std::string("camera.") + camera + ".frames_missed", slots);
-            if (warned.exchange(true)) return;
-            log_warn(std::string(camera) + " camera: missed " + std::to_string(slots) +
-                     " frame slot(s): rendering and sending a frame took longer than its period on this "
-                     "host (counter camera." +
-                     camera + ".frames_missed; warned once)");
-        };
-    };
     std::atomic<bool> nir_missed_warned{false}, plenoptic_missed_warned{false};
 
     // GigE Vision cameras.
