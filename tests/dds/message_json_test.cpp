@@ -39,6 +39,16 @@ TEST(MessageJson, LongArraysAreSummarisedUnlessFull) {
     EXPECT_EQ(to_json(image, full)["data"].size(), 1000u);
 }
 
+TEST(MessageJson, ArraysOfStructuresAreWhole) {
+    msg::MarkerArray a;
+    a.markers().resize(40);  // glints and candidates can make more than 16 markers
+    a.markers()[39].id(39);
+    const Json j = to_json(a);
+    ASSERT_TRUE(j["markers"].is_array());
+    EXPECT_EQ(j["markers"].size(), 40u);
+    EXPECT_EQ(j["markers"][39]["id"], 39);
+}
+
 TEST(MessageJson, TextFormIsIndentedKeyValues) {
     msg::Header h;
     h.seq(4);

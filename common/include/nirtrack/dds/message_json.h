@@ -2,9 +2,10 @@
 // generated from the IDL (tools/idl_reflect.py). Used by `nirtrack echo`.
 //
 // Field order follows the IDL. Enums print as their names, NaN/inf as null,
-// bounded strings as strings. Long arrays (image bytes, depth values) are
-// summarised as {"length": N, "head": [first items]} unless
-// JsonOptions::max_array_items is 0 (everything).
+// bounded strings as strings. Long arrays of numbers (image bytes, depth
+// values) are summarised as {"length": N, "head": [first items]} unless
+// JsonOptions::max_array_items is 0 (everything); arrays of structures (the
+// markers of a MarkerArray, the tools of a ToolPoseArray) are always whole.
 #pragma once
 
 #include <array>
@@ -69,7 +70,9 @@ Json encode(const T& value, const JsonOptions& options) {
     } else if constexpr (IsVector<T>::value || IsStdArray<T>::value) {
         Json items = Json::array();
         const size_t n = value.size();
-        const size_t shown = options.max_array_items == 0 ? n : std::min(n, options.max_array_items);
+        constexpr bool numbers = std::is_arithmetic_v<typename T::value_type>;
+        const size_t shown =
+            !numbers || options.max_array_items == 0 ? n : std::min(n, options.max_array_items);
         for (size_t i = 0; i < shown; ++i) items.push_back(encode(value[i], options));
         if (shown == n) return items;
         Json summary = Json::object();
