@@ -30,7 +30,7 @@ import sys
 def load(path):
     out = []
     with open(path) as f:
-        for line in f:
+        for number, line in enumerate(f, 1):
             line = line.strip()
             if line.startswith("{"):
                 try:
@@ -43,6 +43,9 @@ def load(path):
                 h = m.get("header")
                 if isinstance(h, dict) and "stamp_ns" in h:
                     h["stamp_ns"] = int(h["stamp_ns"])
+                if "markers" in m and not isinstance(m["markers"], list):
+                    sys.exit("compare_truth: %s:%d: 'markers' is not a list (a summarised array: record it "
+                             "with a tool that writes every marker)" % (path, number))
                 out.append(m)
     return out
 

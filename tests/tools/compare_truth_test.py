@@ -2,7 +2,7 @@
 """tools/compare_truth.py's pairing on synthetic files: a marker frame pairs with the truth sample of
 the nearest stamp within half the truth's period (a mapped camera clock is a few ms off the truth's
 host time), the offsets are reported, and frames farther than that are left out; with no pair at
-all it says so and exits 1.
+all it says so and exits 1; a summarised markers array is an error that names its line.
 
 usage: compare_truth_test.py   (exit 0: passed; prints what failed)
 """
@@ -60,6 +60,15 @@ check(rep.get("frames") == 5 and rep.get("stamp_offset_ms", {}).get("exact") == 
 # A tolerance given: 2 ms leaves the 3 ms frames out, and nothing pairs.
 rc, rep = run(markers, truths, "--stamp-tolerance-ms", "2")
 check(rc == 1 and "within 2.0 ms" in rep.get("error", ""), "no pair within 2 ms: exit %d, %s" % (rc, rep))
+# A summarised markers array (an echo that cut it short) is an error naming the line, not a crash.
+with tempfile.TemporaryDirectory() as tmp:
+    m, t = pathlib.Path(tmp) / "m.jsonl", pathlib.Path(tmp) / "t.jsonl"
+    cut = {"header": {"stamp_ns": "0"}, "markers": {"length": 23, "head": []}}
+    m.write_text(json.dumps(marker(0, 10.0, 250.0)) + "\n" + json.dumps(cut) + "\n")
+    t.write_text("\n".join(json.dumps(x) for x in truths) + "\n")
+    r = subprocess.run([sys.executable, str(SCRIPT), str(m), str(t), "--json"], capture_output=True, text=True)
+    check(r.returncode != 0 and "m.jsonl:2" in r.stderr and "not a list" in r.stderr,
+          "summarised markers: exit %d, %s" % (r.returncode, r.stderr.strip()[-200:]))
 
 for f in failures:
     print("FAIL:", f)
