@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Compares tracked markers with the bench's ground truth (tests and benchmarks only).
 
-  compare_truth.py MARKERS.jsonl TRUTH.jsonl [--skip-s S] [--stamp-tolerance-ms T] [--json]
+  compare_truth.py MARKERS.jsonl TRUTH.jsonl [--skip-s S] [--stamp-tolerance-ms T] [--match-px P] [--json]
 
 Both files are `nirtrack echo --json` or `node tests/js/mcap_dump.mjs RUN.mcap
 TOPIC` output (one message per line) of tracking/markers and sim/ground_truth. Markers are paired with truth by the
@@ -10,7 +10,10 @@ period). A camera whose own clock the capture maps stamps its frames a few ms of
 time; the offsets are reported (stamp_offset_ms: the marker's stamp minus the truth's). Tracker ids
 are matched to true ids once, by the nearest
 pixel in the first paired frame, and every later frame is checked against
-that match (an identity swap shows up as a large 2D error). Prints per-marker
+that match (an identity swap shows up as a large 2D error). A tracker id whose
+first position is farther than P px (default 20) from every true marker tracks
+something else (a specular glint of the realistic bench): it is in no
+marker's error, and is counted (false_tracks, and their TRACKING frames). Prints per-marker
 2D error (px) and 3D error (mm, NIR frame), RMS and max, the number of frames
 per state, and swaps (TRACKING frames whose nearest true marker is not the matched one; a
 MARKER_CANDIDATE, whose identity the tracker does not claim, is neither a swap nor in the 3D error).
@@ -83,7 +86,9 @@ def main(argv):
     if not paired:
         print(json.dumps({"error": "no paired frame after the first %.1f s" % skip_s}))
         return 1
+    match_px = float(argv[argv.index("--match-px") + 1]) if "--match-px" in argv else 20.0
     match = {}
+    false_tracks = {}  # tracker id -> its TRACKING frames
     stats = {}
     swaps = 0
     for m, t in paired:
@@ -91,7 +96,12 @@ def main(argv):
         for mk in m["markers"]:
             if mk["id"] not in match:
                 best = min(tm.values(), key=lambda g: math.hypot(g["u_px"] - mk["u_px"], g["v_px"] - mk["v_px"]))
-                match[mk["id"]] = best["id"]
+                near = math.hypot(best["u_px"] - mk["u_px"], best["v_px"] - mk["v_px"]) <= match_px
+                match[mk["id"]] = best["id"] if near else None
+            if match[mk["id"]] is None:  # a track of something else (a glint): no marker's error
+                f = false_tracks.setdefault(mk["id"], 0)
+                false_tracks[mk["id"]] = f + (1 if mk["state"] == "MARKER_TRACKING" else 0)
+                continue
             g = tm.get(match[mk["id"]])
             if g is None:
                 continue
@@ -130,7 +140,8 @@ def main(argv):
                 elif g["visibility"] < 0.5:
                     s["e3h"].append(s["e3"][-1])
     rms = lambda v: math.sqrt(sum(x * x for x in v) / len(v)) if v else float("nan")
-    report = {"frames": len(paired), "swaps": swaps, "markers": [],
+    report = {"frames": len(paired), "swaps": swaps, "markers": [], "false_tracks": len(false_tracks),
+              "false_track_frames": sum(false_tracks.values()),
               "stamp_offset_ms": {"mean": sum(offsets) / len(offsets), "max_abs": max(abs(o) for o in offsets),
                                   "exact": sum(1 for o in offsets if o == 0)}}
     for mid, s in sorted(stats.items()):
@@ -161,7 +172,8 @@ def main(argv):
         print(f"{report['frames']} frames, {swaps} identity swaps, 2D RMS {report['rms_2d_px']:.3f} px, "
               f"3D RMS {report['rms_3d_mm']:.3f} mm (fully visible and tracked {report['rms_3d_visible_mm']:.3f} mm, "
               f"hidden {report['rms_3d_hidden_mm']:.3f} mm over {report['hidden_3d_frames']} frames), {report['occlusions']} occlusions, max recovery "
-              f"{report['max_recovery_frames']} frames, {report['unrecovered']} unrecovered")
+              f"{report['max_recovery_frames']} frames, {report['unrecovered']} unrecovered; "
+              f"{report['false_tracks']} tracks of no marker ({report['false_track_frames']} TRACKING frames)")
         for r in report["markers"]:
             print(f"  marker {r['id']} (true {r['true_id']}): {r['frames']} frames {r['states']} {r['sources']} "
                   f"2D rms {r['rms_2d_px']:.3f} max {r['max_2d_px']:.3f} px, 3D rms {r['rms_3d_mm']:.3f} "

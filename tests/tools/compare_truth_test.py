@@ -2,7 +2,7 @@
 """tools/compare_truth.py's pairing on synthetic files: a marker frame pairs with the truth sample of
 the nearest stamp within half the truth's period (a mapped camera clock is a few ms off the truth's
 host time), the offsets are reported, and frames farther than that are left out; with no pair at
-all it says so and exits 1; a summarised markers array is an error that names its line.
+all it says so and exits 1; a track far from every true marker is counted apart; a summarised markers array is an error that names its line.
 
 usage: compare_truth_test.py   (exit 0: passed; prints what failed)
 """
@@ -60,6 +60,17 @@ check(rep.get("frames") == 5 and rep.get("stamp_offset_ms", {}).get("exact") == 
 # A tolerance given: 2 ms leaves the 3 ms frames out, and nothing pairs.
 rc, rep = run(markers, truths, "--stamp-tolerance-ms", "2")
 check(rc == 1 and "within 2.0 ms" in rep.get("error", ""), "no pair within 2 ms: exit %d, %s" % (rc, rep))
+# A track of no marker (a glint 150 px from the only true one) is counted, and in no marker's error.
+glint = [marker(k * P, 10.0 + k, 250.0) for k in range(5)]
+for g in glint:
+    g["markers"].append({"id": 9, "state": "MARKER_TRACKING", "u_px": 160.0, "v_px": 100.0,
+                         "depth_source": "DEPTH_HYBRID", "position_nir_mm": {"x": 9.0, "y": 0.0, "z": 260.0}})
+rc, rep = run(glint, truths)
+check(rep.get("false_tracks") == 1 and rep.get("false_track_frames") == 5, "the glint's track: %s" % rep)
+check(rep.get("swaps") == 0 and abs(rep.get("rms_3d_mm", 1)) < 1e-9, "the glint in no error: %s" % rep)
+rc, rep = run(glint, truths, "--match-px", "200")
+check(rep.get("false_tracks") == 0 and rep.get("rms_3d_mm", 0) > 1, "within --match-px 200 it is matched: %s" % rep)
+
 # A summarised markers array (an echo that cut it short) is an error naming the line, not a crash.
 with tempfile.TemporaryDirectory() as tmp:
     m, t = pathlib.Path(tmp) / "m.jsonl", pathlib.Path(tmp) / "t.jsonl"
