@@ -32,7 +32,7 @@ nirtrack_add_test(tool_test SOURCES tool/tool_definition_test.cpp
                   LIBS nirtrack_tool)
 nirtrack_add_test(tracking_test SOURCES track/blob_detector_test.cpp track/motion_imm_test.cpp track/assignment_test.cpp
                   track/tracker2d_test.cpp track/background_model_test.cpp track/fusion3d_test.cpp
-                  track/depth_index_test.cpp track/tool_fit_test.cpp track/reidentify_test.cpp track/pipeline_test.cpp
+                  track/depth_index_test.cpp track/free_layout_test.cpp track/tool_fit_test.cpp track/reidentify_test.cpp track/pipeline_test.cpp
                   LIBS nirtrack_track)
 nirtrack_add_test(calibration_io_test SOURCES calibration/calibration_files_test.cpp calibration/raytrix_calibration_test.cpp
                   LIBS nirtrack_calibration_io)

@@ -5,6 +5,7 @@ add_library(nirtrack_track STATIC
   src/background_model.cpp
   src/blob_detector.cpp
   src/depth_index.cpp
+  src/free_layout.cpp
   src/fusion3d.cpp
   src/pipeline.cpp
   src/motion_imm.cpp

@@ -547,6 +547,56 @@ TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
     EXPECT_GE(calibrated.values["tools.pose_z"], with.values["tools.pose_z"]);
 }
 
+// Four markers on no tool, on one surface that breathes along the optical axis
+// (10 mm peak to peak, 4 s): depth frames at 5 Hz, 3 NIR frames late, 0.3 mm
+// noisy. With the layout learned from the depth frames (track.free_pose_z), its
+// pose in each NIR frame gives every marker a z; without, z between depth
+// frames is the motion model's, which cannot follow the breathing.
+TEST(Pipeline, FreeMarkersOnOneSurfaceGetAZInEveryFrame) {
+    const auto run = [](bool free_pose, Counters& c) {
+        PipelineOptions options;
+        options.free_pose_z = free_pose;
+        tool::ToolDefinition square = square_tool();
+        TrackingPipeline p(options, {}, c.fn());  // no tool: the square's markers are free
+        calibrate_for_square(p);
+        std::mt19937 rng(9);
+        std::normal_distribution<float> noise(0.0f, 0.3f);
+        int64_t t = 1'000'000'000;
+        std::vector<std::pair<int64_t, double>> exposures;  // stamp, true z
+        FrameOutputs out;
+        DepthOutputs d;
+        double sq = 0;
+        int n = 0;
+        for (int k = 0; k < 240; ++k) {
+            const double z = 200 + 5 * std::sin(2 * M_PI * 0.05 * k / 4.0);
+            EXPECT_TRUE(p.process_frame(frame(square_image(square, z), t += 50'000'000), 0, out = {}));
+            exposures.emplace_back(t, z);
+            if (k % 4 == 1 && k >= 3) {  // the depth frame of 3 NIR frames ago
+                const auto& [stamp, zd] = exposures[static_cast<size_t>(k - 3)];
+                EXPECT_TRUE(
+                    p.process_depth(plane(320, 240, static_cast<float>(zd) + noise(rng), stamp), d = {}));
+            }
+            if (k < 100) continue;  // the layout's average settles
+            for (const auto& m : out.markers.markers()) {
+                sq += std::pow(m.position_nir_mm().z() - z, 2);
+                ++n;
+            }
+        }
+        EXPECT_EQ(n, 4 * 140);
+        return std::sqrt(sq / std::max(1, n));
+    };
+    Counters with, without;
+    const double rms_with = run(true, with), rms_without = run(false, without);
+    std::printf(
+        "free markers on a breathing surface, z RMS: %.3f mm with the learned layout, %.3f mm without\n",
+        rms_with, rms_without);
+    EXPECT_LT(rms_with, 0.25);
+    EXPECT_LT(rms_with, 0.3 * rms_without);
+    EXPECT_GT(with.values["free.pose_z"], 4u * 140);
+    EXPECT_EQ(with.values["free.layout_started"], 1u);
+    EXPECT_EQ(without.values["free.pose_z"], 0u);
+}
+
 // The pose z of each marker goes through the two-model IMM (tools.pose_smooth)
 // before it is fused: with noisy centres and a slow, steady motion the
 // published z is much less noisy from frame to frame than without it, and it

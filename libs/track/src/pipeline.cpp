@@ -351,12 +351,13 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
     std::map<uint32_t, double> z_sigma;
     for (const MarkerObservation& o : obs) {
         MarkerState3D& s = markers_[o.id];
-        const bool on_tool = on_a_tool(o.id);
+        const bool on_tool = on_a_tool(o.id) || follows_free_pose(o.id, stamp);
         const bool back = s.back_after_gap(o);  // before this frame's state is taken in
         if (!s.filter) {
             s.filter = std::make_unique<MarkerFilter3D>(fusion_for(on_tool));
             s.on_tool = on_tool;
-        } else if (on_tool != s.on_tool) {  // a tool's match was made or forgotten
+        } else if (on_tool !=
+                   s.on_tool) {  // a tool's match was made or forgotten, a free pose began or ended
             s.filter->set_params(fusion_for(on_tool));
             s.on_tool = on_tool;
         }
@@ -380,6 +381,9 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
         if (o.reacquired) s.filter->reset_velocity();
     }
     if (ready && options_.mode == TrackMode::kFused && options_.tools_pose_z) fuse_tool_poses(stamp);
+    if (ready && options_.mode == TrackMode::kFused && options_.free_pose_z && free_tool_) {
+        fuse_pose(*free_tool_, free_state_, stamp, true, free_min_markers(), "free");
+    }
     for (const MarkerObservation& o : obs) {
         MarkerState3D& s = markers_[o.id];
         msg::Marker m;
@@ -766,10 +770,10 @@ void TrackingPipeline::fuse_tool_depth(int64_t stamp, const std::map<uint32_t, E
     count("depth.marker_from_tool", static_cast<uint64_t>(out.from_tool));
 }
 
-std::optional<ToolPnP> TrackingPipeline::tool_pose_at(const tool::ToolDefinition& tool,
+std::optional<ToolPnP> TrackingPipeline::tool_pose_at(const tool::ToolDefinition& tool, ToolState& track,
                                                       const std::map<uint32_t, Eigen::Vector2d>& normalized,
-                                                      int64_t stamp) {
-    ToolState& track = tool_states_[tool.name];
+                                                      int64_t stamp, int min_markers,
+                                                      const std::string& what) {
     Eigen::Isometry3d initial = track.pose;
     if (track.pose_stamp_ns == 0 || std::llabs(stamp - track.pose_stamp_ns) > 1'000'000'000) {
         // No recent pose: start from a fit of the layout to the markers' 3D estimates.
@@ -788,23 +792,23 @@ std::optional<ToolPnP> TrackingPipeline::tool_pose_at(const tool::ToolDefinition
     }
     const double sigma = 0.02 / pinhole_.fx_px;  // a typical marker centre's noise, px (docs/tracking.md)
     const std::map<uint32_t, double> each = centre_sigmas(tool);
-    const bool full = static_cast<int>(normalized.size()) >= options_.tools_pose_min_markers;
+    const bool full = static_cast<int>(normalized.size()) >= min_markers;
     const double held_s = static_cast<double>(stamp - track.full_pose_stamp_ns) * 1e-9;
     ToolPnP pnp;
     if (full) {
-        pnp = pnp_tool(tool, normalized, initial, sigma, options_.tools_pose_min_markers, &each);
+        pnp = pnp_tool(tool, normalized, initial, sigma, min_markers, &each);
     } else if (normalized.size() >= 2 && track.full_pose_stamp_ns != 0 && held_s >= 0 &&
                held_s <= options_.tools_pose_hold_rotation_s) {
         // Partly hidden (an instrument over some of its markers): the last full pose's rotation.
         const double rotation_sigma =
             options_.tools_pose_hold_rate_deg_s * (std::acos(-1.0) / 180.0) * held_s;
         pnp = pnp_tool_translation(tool, normalized, initial, sigma, rotation_sigma, &each);
-        if (pnp.valid) count("tools.pose_rotation_held");
+        if (pnp.valid) count(what + ".pose_rotation_held");
     } else {
         return std::nullopt;
     }
     if (!pnp.valid || pnp.rms * pinhole_.fx_px > options_.tools_pose_max_rms_px) {
-        count("tools.pose_rejected");
+        count(what + ".pose_rejected");
         return std::nullopt;
     }
     if (stamp >= track.pose_stamp_ns) {
@@ -851,69 +855,77 @@ std::map<uint32_t, double> TrackingPipeline::centre_sigmas(const tool::ToolDefin
 void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
     for (const tool::ToolDefinition& tool : tools_.tools()) {
         if (tool.marker_ids.empty()) continue;
-        const std::optional<ToolPnP> pnp = tool_pose_at(tool, tool_centres(tool), stamp);
         ToolState& track = tool_states_[tool.name];
-        if (!pnp) continue;
         // Anchored to depth: nothing fused before the offset's first sample (the IMMs still run).
         const bool anchored =
             options_.tools_pose_anchor == PoseAnchor::kCalibration || track.offset_stamp_ns != 0;
-        uint64_t fused = 0, hidden = 0;
-        // The tool's hidden markers are where its pose puts them (their centre as well as their z),
-        // with the largest z sigma of the seen ones, and that again across the image.
-        double seen_sigma = 0;
-        for (const auto& [id, sg] : pnp->z_sigma_mm) seen_sigma = std::max(seen_sigma, sg);
-        for (size_t i = 0; i < tool.marker_ids.size() && i < tool.layout_mm.size(); ++i) {
-            const auto id = static_cast<uint32_t>(tool.marker_ids[i]);
-            double raw = 0, pose_sigma = seen_sigma;
-            std::optional<Eigen::Vector2d> placed;
-            if (const auto seen = pnp->z_mm.find(id); seen != pnp->z_mm.end()) {
-                raw = seen->second;
-                pose_sigma = pnp->z_sigma_mm.at(id);
-            } else {
-                const auto m = markers_.find(id);
-                if (m == markers_.end() || !m->second.filter || m->second.measured ||
-                    m->second.state == TrackState::kLost) {
-                    continue;
-                }
-                const Eigen::Vector3d X = pnp->pose * tool.layout_mm[i];
-                if (!(X.z() > 1.0)) continue;
-                raw = X.z();
-                placed = Eigen::Vector2d(pinhole_.fx_px * X.x() / X.z() + pinhole_.cx_px,
-                                         pinhole_.fy_px * X.y() / X.z() + pinhole_.cy_px);
-            }
-            double z = raw;
-            if (options_.tools_pose_smooth) {
-                auto it = track.pose_z.find(id);
-                if (it == track.pose_z.end()) {
-                    ImmParams ip;
-                    ip.low_accel_mm_s2 = options_.tools_pose_smooth_accel_mm_s2;
-                    ip.high_accel_mm_s2 =
-                        std::max(options_.tools_pose_smooth_accel_mm_s2, options_.fusion.accel_mm_s2);
-                    ip.switch_per_frame = options_.tools_pose_smooth_switch;
-                    it = track.pose_z.emplace(id, Imm1D(ip)).first;
-                }
-                const ImmEstimate smoothed = it->second.update(stamp, raw, std::max(1e-3, pose_sigma));
-                z = smoothed.position_mm;
-                MarkerState3D& m = markers_.at(id);
-                m.pose_z_velocity_mm_s = smoothed.velocity_mm_s;
-                m.pose_z_stamp_ns = stamp;
-            }
-            if (!anchored) continue;
-            const double sigma = std::max(options_.tools_pose_sigma_mm, pose_sigma);
-            MarkerFilter3D& filter = *markers_.at(id).filter;
-            if (placed) {
-                const double px = std::max(0.5, pinhole_.fx_px * sigma / raw);
-                if (filter.add_tool_position(stamp, *placed, Eigen::Matrix2d::Identity() * px * px,
-                                             z + track.offset_mm, sigma)) {
-                    ++hidden;
-                }
-            } else if (filter.add_tool_z(stamp, z + track.offset_mm, sigma)) {
-                ++fused;
-            }
-        }
-        count("tools.pose_z", fused);
-        count("tools.hidden_placed", hidden);
+        fuse_pose(tool, track, stamp, anchored, options_.tools_pose_min_markers, "tools");
     }
+}
+
+void TrackingPipeline::fuse_pose(const tool::ToolDefinition& tool, ToolState& track, int64_t stamp,
+                                 bool anchored, int min_markers, const std::string& what) {
+    const std::optional<ToolPnP> pnp =
+        tool_pose_at(tool, track, tool_centres(tool), stamp, min_markers, what);
+    if (!pnp) return;
+    uint64_t fused = 0, hidden = 0;
+    // The tool's hidden markers are where its pose puts them (their centre as well as their z),
+    // with the largest z sigma of the seen ones, and that again across the image.
+    double seen_sigma = 0;
+    for (const auto& [id, sg] : pnp->z_sigma_mm) seen_sigma = std::max(seen_sigma, sg);
+    for (size_t i = 0; i < tool.marker_ids.size() && i < tool.layout_mm.size(); ++i) {
+        const auto id = static_cast<uint32_t>(tool.marker_ids[i]);
+        double raw = 0, pose_sigma = seen_sigma;
+        std::optional<Eigen::Vector2d> placed;
+        if (const auto seen = pnp->z_mm.find(id); seen != pnp->z_mm.end()) {
+            raw = seen->second;
+            pose_sigma = pnp->z_sigma_mm.at(id);
+        } else {
+            const auto m = markers_.find(id);
+            if (m == markers_.end() || !m->second.filter || m->second.measured ||
+                m->second.state == TrackState::kLost) {
+                continue;
+            }
+            const Eigen::Vector3d X = pnp->pose * tool.layout_mm[i];
+            if (!(X.z() > 1.0)) continue;
+            raw = X.z();
+            placed = Eigen::Vector2d(pinhole_.fx_px * X.x() / X.z() + pinhole_.cx_px,
+                                     pinhole_.fy_px * X.y() / X.z() + pinhole_.cy_px);
+        }
+        double z = raw;
+        if (options_.tools_pose_smooth) {
+            auto it = track.pose_z.find(id);
+            if (it == track.pose_z.end()) {
+                ImmParams ip;
+                ip.low_accel_mm_s2 = options_.tools_pose_smooth_accel_mm_s2;
+                ip.high_accel_mm_s2 =
+                    std::max(options_.tools_pose_smooth_accel_mm_s2, options_.fusion.accel_mm_s2);
+                ip.switch_per_frame = options_.tools_pose_smooth_switch;
+                it = track.pose_z.emplace(id, Imm1D(ip)).first;
+            }
+            const ImmEstimate smoothed = it->second.update(stamp, raw, std::max(1e-3, pose_sigma));
+            z = smoothed.position_mm;
+            MarkerState3D& m = markers_.at(id);
+            m.pose_z_velocity_mm_s = smoothed.velocity_mm_s;
+            m.pose_z_stamp_ns = stamp;
+        }
+        if (!anchored) continue;
+        const auto own = track.marker_offsets.find(id);
+        const double offset = own != track.marker_offsets.end() ? own->second.mm : track.offset_mm;
+        const double sigma = std::max(options_.tools_pose_sigma_mm, pose_sigma);
+        MarkerFilter3D& filter = *markers_.at(id).filter;
+        if (placed) {
+            const double px = std::max(0.5, pinhole_.fx_px * sigma / raw);
+            if (filter.add_tool_position(stamp, *placed, Eigen::Matrix2d::Identity() * px * px, z + offset,
+                                         sigma)) {
+                ++hidden;
+            }
+        } else if (filter.add_tool_z(stamp, z + offset, sigma)) {
+            ++fused;
+        }
+    }
+    count(what + ".pose_z", fused);
+    count(what + ".hidden_placed", hidden);
 }
 
 // Every depth frame: the offset between the plenoptic depth of the tool's
@@ -923,7 +935,9 @@ void TrackingPipeline::update_tool_offsets(int64_t stamp,
     if (options_.tools_pose_anchor == PoseAnchor::kCalibration) return;  // the offset stays 0
     for (const tool::ToolDefinition& tool : tools_.tools()) {
         if (tool.marker_ids.empty()) continue;
-        const std::optional<ToolPnP> pnp = tool_pose_at(tool, tool_centres(tool, stamp), stamp);
+        ToolState& track = tool_states_[tool.name];
+        const std::optional<ToolPnP> pnp = tool_pose_at(tool, track, tool_centres(tool, stamp), stamp,
+                                                        options_.tools_pose_min_markers, "tools");
         if (!pnp) continue;
         double sum = 0;
         int n = 0;
@@ -934,7 +948,6 @@ void TrackingPipeline::update_tool_offsets(int64_t stamp,
             }
         }
         if (n == 0) continue;
-        ToolState& track = tool_states_[tool.name];
         const double sample = sum / n;
         // The mean of all samples so far until the window is tau long, then an
         // exponential average over tau (so the first, noisy samples do not linger).
@@ -948,6 +961,71 @@ void TrackingPipeline::update_tool_offsets(int64_t stamp,
         track.offset_mm += a * (sample - track.offset_mm);
         track.offset_stamp_ns = std::max(track.offset_stamp_ns, stamp);
     }
+}
+
+int TrackingPipeline::free_min_markers() const {
+    // At least 3 seen for a pose of its own (a 2 x 2 square's 3 fix it), the tools' rule if fewer.
+    const int n = free_tool_ ? static_cast<int>(free_tool_->marker_ids.size()) : 0;
+    return std::max(3, std::min(options_.tools_pose_min_markers, n));
+}
+
+bool TrackingPipeline::follows_free_pose(uint32_t id, int64_t stamp) const {
+    if (!options_.free_pose_z || !free_tool_ || free_state_.pose_stamp_ns == 0 || !free_layout_.contains(id))
+        return false;
+    return static_cast<double>(stamp - free_state_.pose_stamp_ns) * 1e-9 <= options_.free_pose_follow_s;
+}
+
+// Every depth frame: the measured markers on no tool, whole and known, into
+// their learned layout (free_layout.h); the layout as a tool for the poses.
+void TrackingPipeline::update_free_layout(int64_t stamp,
+                                          const std::map<uint32_t, Eigen::Vector3d>& measured) {
+    std::map<uint32_t, Eigen::Vector3d> snapshot;
+    std::set<uint32_t> alive;  // tracks that go on, on no tool (a tool's match may have been made since)
+    for (const auto& [id, s] : markers_) {
+        if (!on_a_tool(id)) alive.insert(id);
+    }
+    for (const auto& [id, p] : measured) {
+        const auto it = markers_.find(id);
+        if (it == markers_.end() || on_a_tool(id) || !it->second.identity_known() ||
+            it->second.state != TrackState::kTracking)
+            continue;
+        snapshot[id] = p;
+    }
+    free_layout_.retain(alive);
+    // Each marker's depth against its z in the layout's pose at this frame's stamp, averaged: the
+    // mean of the samples until the window is tau long, then an exponential average over tau.
+    if (free_tool_ && options_.free_offset_tau_s > 0) {
+        const std::optional<ToolPnP> pnp = tool_pose_at(
+            *free_tool_, free_state_, tool_centres(*free_tool_, stamp), stamp, free_min_markers(), "free");
+        for (const auto& [id, z] : pnp ? pnp->z_mm : std::map<uint32_t, double>{}) {
+            const auto m = snapshot.find(id);
+            if (m == snapshot.end()) continue;
+            ToolState::MarkerOffset& o = free_state_.marker_offsets[id];
+            const double dt = o.samples == 0 ? 0.0 : std::abs(static_cast<double>(stamp - o.stamp_ns)) * 1e-9;
+            const double a = std::max(1.0 / static_cast<double>(++o.samples),
+                                      1.0 - std::exp(-dt / options_.free_offset_tau_s));
+            o.mm += a * (m->second.z() - z - o.mm);
+            o.stamp_ns = std::max(o.stamp_ns, stamp);
+        }
+    }
+    const uint64_t outliers = free_layout_.outliers();
+    switch (free_layout_.add_snapshot(stamp, snapshot)) {
+        case FreeLayoutUpdate::kStarted:
+            count("free.layout_started");
+            free_state_ = ToolState{};  // a new layout frame: the last pose is not of it
+            break;
+        case FreeLayoutUpdate::kUpdated:
+            count("free.layout_updates");
+            break;
+        case FreeLayoutUpdate::kRejected:
+            count("free.layout_rejected");
+            break;
+        case FreeLayoutUpdate::kTooFew:
+            break;
+    }
+    count("free.layout_outliers", free_layout_.outliers() - outliers);
+    free_tool_ = free_layout_.as_tool("free markers");
+    if (gauge_) gauge_("free.layout_markers", free_tool_ ? free_tool_->marker_ids.size() : 0);
 }
 
 Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutputs& out) {
@@ -1148,6 +1226,7 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
     // Every frame, not only when one is missed: the fit with >= 3 markers is the next frame's rotation prior.
     if (fused_mode && options_.tools_depth) fuse_tool_depth(stamp, measured, missed_rays, out);
     if (fused_mode && options_.tools_pose_z) update_tool_offsets(stamp, measured);
+    if (fused_mode && options_.free_pose_z) update_free_layout(stamp, measured);
     count("depth.marker_fused", static_cast<uint64_t>(out.fused));
     count("depth.marker_missed", static_cast<uint64_t>(out.missed));
     out.update_ns =

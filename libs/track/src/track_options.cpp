@@ -214,6 +214,33 @@ void TrackOptions::declare(ConfigSchema& s) {
           "fused mode: every NIR frame, a tool's pose from its markers' centres "
           "(its layout's size in the image) gives each marker a z, anchored to the "
           "plenoptic depth by an averaged offset");
+    s.add("free.pose_z", &p.free_pose_z,
+          "fused mode: the markers on no tool get a layout learned from the depth frames, and its pose "
+          "in every NIR frame gives each of them a z, as a tool's does (the tools.pose_* settings apply; "
+          "docs/tracking.md)");
+    s.add("free.tau_s", &p.free_layout.tau_s,
+          "... the learned layout averages its depth frames over this time constant, s (a slower "
+          "deformation is followed)",
+          0.2, 3600.0);
+    s.add("free.min_samples", &p.free_layout.min_samples,
+          "... a marker is part of the layout after this many depth frames", 1, 1000);
+    s.add("free.outlier_mm", &p.free_layout.outlier_mm,
+          "... a depth frame's marker this far from its place in the layout is not averaged in, mm", 0.1,
+          100.0);
+    s.add("free.restart_after", &p.free_layout.restart_after,
+          "... after this many such depth frames in a row, its place starts again from the latest", 1, 1000);
+    s.add("free.max_fit_rms_mm", &p.free_layout.max_fit_rms_mm,
+          "... a depth frame whose markers fit the layout worse than this (not on one surface) is "
+          "skipped, mm",
+          0.01, 100.0);
+    s.add("free.offset_tau_s", &p.free_offset_tau_s,
+          "... each marker's pose z is tied to its own plenoptic depth by an offset averaged over this time "
+          "constant, s (0: no offset)",
+          0.0, 3600.0);
+    s.add("free.pose_follow_s", &p.free_pose_follow_s,
+          "... a marker of the layout whose pose is at most this old has a tool's z noise "
+          "(fusion.accel_mm_s2), else fusion.free_accel_z_mm_s2, s",
+          0.0, 60.0);
     s.add("tools.pose_min_markers", &p.tools_pose_min_markers, "... fewest markers seen for a pose", 3, 64);
     s.add("tools.pose_sigma_mm", &p.tools_pose_sigma_mm,
           "... a pose's z is fused with at least this noise, mm", 0.001, 100.0);

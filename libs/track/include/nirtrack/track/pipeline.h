@@ -32,6 +32,7 @@
 #include "nirtrack/msg/image.h"
 #include "nirtrack/msg/tracking.h"
 #include "nirtrack/track/depth_index.h"
+#include "nirtrack/track/free_layout.h"
 #include "nirtrack/track/fusion3d.h"
 #include "nirtrack/track/motion_imm.h"
 #include "nirtrack/track/tool_fit.h"
@@ -123,6 +124,18 @@ struct PipelineOptions {
     // the markers' own arrangement (or the other seen elsewhere) says who it is.
     bool reidentify_free = true;
     bool tools_pose_z = true;
+    // Fused mode: the markers on no tool get a layout learned from the depth frames
+    // (free_layout.h), and its pose in each NIR frame gives each of them a z, as a tool's
+    // does (the tools_pose_* settings apply; no offset: the layout has the depth's scale).
+    // A marker of that layout whose pose is at most free_pose_follow_s old has a tool's
+    // z noise (fusion.accel_mm_s2) instead of free_accel_z_mm_s2.
+    bool free_pose_z = true;
+    FreeLayoutParams free_layout;
+    double free_pose_follow_s = 0.5;
+    // Each free marker's pose z is tied to its own plenoptic depth by an offset averaged over this
+    // time constant (what the layout's average and the image's centres leave: a marker's height, a
+    // tilt that changed since); 0: no offset.
+    double free_offset_tau_s = 0.5;
     int tools_pose_min_markers = 4;
     double tools_pose_sigma_mm = 0.15;   // a pose's z is fused with at least this noise
     double tools_pose_max_rms_px = 1.0;  // reprojection RMS above this: the pose is not used
@@ -283,6 +296,14 @@ private:
         double offset_mm = 0;            // plenoptic depth - pose z, averaged
         int64_t offset_stamp_ns = 0;     // 0: none yet
         uint64_t offset_samples = 0;
+        // The free layout's: each marker's own depth - pose z, averaged over free_offset_tau_s (the
+        // markers' heights and tilts differ; a tool's share one offset_mm).
+        struct MarkerOffset {
+            double mm = 0;
+            int64_t stamp_ns = 0;
+            uint64_t samples = 0;
+        };
+        std::map<uint32_t, MarkerOffset> marker_offsets;
         std::map<uint32_t, Imm1D> pose_z;  // by marker id: its pose z, smoothed (tools_pose_smooth)
         // Its image motion since `pose` as the last re-identification found it (reidentify.h), and
         // that motion's rate: for a frame in which none of its seen markers is confirmed.
@@ -292,6 +313,15 @@ private:
         int64_t image_offset_pose_stamp_ns = 0;  // the pose it is relative to
     };
     std::map<std::string, ToolState> tool_states_;  // by tool name
+    // The markers on no tool: their learned layout, as a tool (none until it has 3 points), and its state.
+    FreeLayout free_layout_;
+    std::optional<tool::ToolDefinition> free_tool_;
+    ToolState free_state_;
+    // A marker of the free layout whose pose is recent: its z follows that pose (a tool's z noise).
+    bool follows_free_pose(uint32_t id, int64_t stamp) const;
+    int free_min_markers() const;  // seen for a full pose of the free layout
+    // Every depth frame: the free markers it measured, into the learned layout.
+    void update_free_layout(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured);
     // The tool's markers' undistorted centres in normalised coordinates: this
     // frame's (those that went into the filters), or, with `at`, where each was
     // at that stamp (interpolated by its filter). Locked.
@@ -299,11 +329,16 @@ private:
                                                      std::optional<int64_t> at = {}) const;
     // The tool's pose from the centres `normalized` at `stamp` (initial: its
     // last pose, or a fit to the markers' 3D estimates). Locked.
-    std::optional<ToolPnP> tool_pose_at(const tool::ToolDefinition& tool,
-                                        const std::map<uint32_t, Eigen::Vector2d>& normalized, int64_t stamp);
+    // `what` names its counters ("tools" or "free"); min_markers: the fewest seen for a full pose.
+    std::optional<ToolPnP> tool_pose_at(const tool::ToolDefinition& tool, ToolState& track,
+                                        const std::map<uint32_t, Eigen::Vector2d>& normalized, int64_t stamp,
+                                        int min_markers, const std::string& what);
     std::map<uint32_t, double> centre_sigmas(
         const tool::ToolDefinition& tool) const;  // normalised units, from the blobs
     void fuse_tool_poses(int64_t stamp);
+    // One layout's pose in this frame fused into its markers' filters (anchored: the offset may be used).
+    void fuse_pose(const tool::ToolDefinition& tool, ToolState& track, int64_t stamp, bool anchored,
+                   int min_markers, const std::string& what);
     void update_tool_offsets(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured);
     std::map<uint32_t, MarkerState3D> markers_;
     std::deque<msg::TrackerCommand> commands_;
