@@ -13,16 +13,22 @@
 //  4. The tool's 3D error in process: the whole pipeline on the 4-marker
 //     fixture at 1 mm/s with no occlusion, blood and tissue (no robot, no
 //     DDS), as rendered and noise-free.
+//  5. Free markers on moving tissue in process: the tissue patch's markers
+//     (no layout) on the paper path, breathing and cardiac motion, each
+//     marker's 3D error against the truth and the normalised error (NEES)
+//     of the published covariance.
 //
-//   tracking_bench [--frames N] [--quick] [--tool-only] ... (--help)
+//   tracking_bench [--frames N] [--quick] [--tool-only] [--free-only] ... (--help)
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <map>
 #include <random>
 #include <string>
 #include <vector>
@@ -393,11 +399,141 @@ ToolError run_tool(const char* occlusion, bool noise, const track::BlobParams& b
     return r;
 }
 
+// Free markers on moving tissue in process: the four markers of the tissue
+// patch (no layout given), with depth frames as in the tool section (the true
+// surface + depth_noise_mm, every 4th NIR frame, fused three NIR frames late).
+// Each published TRACKING marker with a 3D position is scored against the true
+// position of the marker it was matched to (the nearest, within 3 px, when its
+// id first appeared; a glint matches none and is not scored): the 3D RMS per
+// axis, the mean error (bias) and the normalised error per axis, e^2 / sigma^2
+// with sigma from the published covariance (1: the covariance is honest).
+struct FreeError {
+    Eigen::Vector3d rms{NAN, NAN, NAN};
+    Eigen::Vector3d bias{NAN, NAN, NAN};
+    Eigen::Vector3d nees{NAN, NAN, NAN};    // mean e^2 / sigma^2 per axis
+    double norm = NAN, worst_marker = NAN;  // 3D RMS over all; of the worst marker
+    int samples = 0, frames = 0;
+};
+
+// --free-csv: every scored sample of the free-marker section (motion, free.pose_z, t, marker, error, sigma).
+std::FILE*& free_csv() {
+    static std::FILE* f = nullptr;
+    return f;
+}
+
+FreeError run_free(const std::string& motion, bool free_pose, const track::BlobParams& blob,
+                   const ToolCase& c) {
+    ScenarioOptions s = paper_1mm("none", true, c.background_dn);
+    s.scene_kind = "tissue";
+    if (motion != "paper") {
+        s.motion_path = motion;
+        s.periodic_amplitude_mm = 10.0;  // deploy/scenarios/breathing.yaml, cardiac.yaml
+    }
+    const Rig rig = make_rig(s);
+    const Transform nir_T_world = rig.world_T_nir.inverse();
+    NirRenderer nir(s, rig);
+    PlenopticRenderer pr(s, rig);
+    track::PipelineOptions po;
+    po.requests_enabled = false;
+    po.tracker.blob = blob;
+    if (!bench_scene().track_assignments.empty()) {
+        track::TrackOptions to;
+        to.pipeline = po;
+        ConfigSchema schema;
+        to.declare(schema);
+        if (Status st = load_config(schema, "", bench_scene().track_assignments); !st) {
+            std::fprintf(stderr, "tracking_bench: --track-set: %s\n", st.message().c_str());
+            std::exit(2);
+        }
+        po = to.pipeline;
+    }
+    po.free_pose_z = free_pose;
+    track::TrackingPipeline p(po, {});
+    setup_calibration(p, rig);
+    const msg::PlenopticDescription d = plenoptic_description(rig);
+    std::vector<msg::DepthImage> pending;
+    std::mt19937 rng(13);
+    std::normal_distribution<float> depth_noise(0.0f, static_cast<float>(c.depth_noise_mm));
+    Frames f;
+    f.w = rig.nir.width_px;
+    f.h = rig.nir.height_px;
+    f.images.resize(1);
+    f.stamps.resize(1);
+    f.images[0].resize(static_cast<size_t>(f.w) * f.h);
+    std::map<uint32_t, int> truth_of;                  // tracker id -> true marker index (-1: none)
+    std::map<int, std::pair<double, int>> per_marker;  // true index -> sum of squares, samples
+    Eigen::Vector3d sq(0, 0, 0), sum(0, 0, 0), nees(0, 0, 0);
+    FreeError r;
+    for (int k = 0; k < c.frames; ++k) {
+        const double t = k / s.nir_rate_hz + 0.5e-6 * s.nir_exposure_us;
+        const SceneState scene = scene_at(s, rig, t);
+        const NirFrameTruth truth = nir.render(scene, s.nir_exposure_us, s.nir_gain, static_cast<uint64_t>(k),
+                                               f.images[0].data(), f.w);
+        f.stamps[0] = 1'000'000'000LL + static_cast<int64_t>(std::llround(t * 1e9));
+        track::FrameOutputs out;
+        (void)p.process_frame(image_msg(f, 0), 0, out);
+        if (k % 4 == 0) {
+            msg::DepthImage depth = rendered_depth(pr, scene, d, 0.5);
+            depth.header().stamp_ns(f.stamps[0]);
+            for (float& z : depth.depth_mm()) z += depth_noise(rng);
+            pending.push_back(std::move(depth));
+        }
+        if (k % 4 == 3 && !pending.empty()) {
+            track::DepthOutputs dout;
+            (void)p.process_depth(pending.front(), dout);
+            pending.erase(pending.begin());
+        }
+        for (const auto& m : out.markers.markers()) {
+            if (truth_of.count(m.id())) continue;
+            int best = -1;
+            double best_px = 3.0;
+            for (size_t i = 0; i < truth.markers.size(); ++i) {
+                const double e = (truth.markers[i].pixel - Eigen::Vector2d(m.u_px(), m.v_px())).norm();
+                if (e < best_px) best_px = e, best = static_cast<int>(i);
+            }
+            truth_of[m.id()] = best;
+        }
+        if (k < 40) continue;
+        ++r.frames;
+        for (const auto& m : out.markers.markers()) {
+            const int i = truth_of[m.id()];
+            if (i < 0 || m.state() != msg::MARKER_TRACKING || m.depth_source() == msg::DEPTH_NONE) continue;
+            const Eigen::Vector3d e =
+                Eigen::Vector3d(m.position_nir_mm().x(), m.position_nir_mm().y(), m.position_nir_mm().z()) -
+                nir_T_world * scene.markers[static_cast<size_t>(i)].position_world_mm;
+            const auto& cv = m.covariance_nir_mm2();
+            const Eigen::Vector3d var(cv[0], cv[3], cv[5]);
+            sq += e.cwiseAbs2();
+            sum += e;
+            nees += e.cwiseAbs2().cwiseQuotient(var.cwiseMax(1e-12));
+            if (free_csv()) {
+                std::fprintf(free_csv(), "%s,%d,%.3f,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n", motion.c_str(),
+                             free_pose ? 1 : 0, t, i, e.x(), e.y(), e.z(), std::sqrt(std::max(0.0, var.x())),
+                             std::sqrt(std::max(0.0, var.y())), std::sqrt(std::max(0.0, var.z())));
+            }
+            per_marker[i].first += e.squaredNorm();
+            ++per_marker[i].second;
+            ++r.samples;
+        }
+    }
+    if (r.samples == 0) return r;
+    const double n = r.samples;
+    r.rms = (sq / n).cwiseSqrt();
+    r.bias = sum / n;
+    r.nees = nees / n;
+    r.norm = std::sqrt(sq.sum() / n);
+    r.worst_marker = 0;
+    for (const auto& [i, v] : per_marker)
+        r.worst_marker = std::max(r.worst_marker, std::sqrt(v.first / v.second));
+    return r;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
     int frames = 200;
-    bool quick = false, noise = true, tool_only = false;
+    bool quick = false, noise = true, tool_only = false, free_only = false;
+    int free_frames = 440;  // --free-frames: the free-marker section's NIR frames (the first 40 not scored)
     bool tool_as_rendered = false;  // --tool-as-rendered: the tool section without its noise-free rerun
     ToolCase tool;                  // the tool section's settings
     track::BlobParams blob;         // --blob-margin, --floor-sigma, --iters, --ring-gap
@@ -447,7 +583,18 @@ int main(int argc, char** argv) {
             quick = true;
         else if (!std::strcmp(argv[i], "--tool-only"))
             tool_only = true;
-        else if (!std::strcmp(argv[i], "--tool-as-rendered"))
+        else if (!std::strcmp(argv[i], "--free-only"))
+            free_only = true;
+        else if (!std::strcmp(argv[i], "--free-frames") && i + 1 < argc)
+            free_frames = std::atoi(argv[++i]);
+        else if (!std::strcmp(argv[i], "--free-csv") && i + 1 < argc) {
+            free_csv() = std::fopen(argv[++i], "w");
+            if (!free_csv()) {
+                std::fprintf(stderr, "tracking_bench: --free-csv %s: %s\n", argv[i], std::strerror(errno));
+                return 2;
+            }
+            std::fprintf(free_csv(), "motion,free_pose_z,t_s,marker,ex_mm,ey_mm,ez_mm,sx_mm,sy_mm,sz_mm\n");
+        } else if (!std::strcmp(argv[i], "--tool-as-rendered"))
             tool_as_rendered = true;
         else if (!std::strcmp(argv[i], "--pose-accel") && i + 1 < argc)
             tool.pose_accel = std::atof(argv[++i]);
@@ -477,6 +624,7 @@ int main(int argc, char** argv) {
                 "KEY=VALUE] [--frames N] "
                 "[--quick] "
                 "[--no-noise] [--background DN]\n"
+                "                      [--free-only] [--free-frames N] [--free-csv FILE]\n"
                 "                      [--blob-margin PX] [--iters N] [--ring-gap F] [--ring-px N] "
                 "[--floor-sigma K]\n"
                 "                      [--centre-floor PX] [--pose-switch P]\n"
@@ -506,7 +654,12 @@ int main(int argc, char** argv) {
                 "past each exposure middle (track.predict_to_publish) and scored against the truth then;\n"
                 "--tool-exposure-us, --tool-gain: the NIR camera's (50000, 40); --fusion-accel: "
                 "fusion.accel_mm_s2;\n"
-                "--no-predict-z-from-pose: track.predict_z_from_pose off.\n");
+                "--no-predict-z-from-pose: track.predict_z_from_pose off.\n"
+                "--free-only: only the free-marker section (the tissue patch's markers, no layout, on the "
+                "paper\n"
+                "path at 1 mm/s, breathing and cardiac motion; --free-frames NIR frames, the first 40 not "
+                "scored;\n"
+                "--free-csv: each of its scored samples, error and published sigma per axis, as CSV).\n");
             return 0;
         } else {
             std::fprintf(stderr, "tracking_bench: unknown argument '%s' (see --help)\n", argv[i]);
@@ -515,6 +668,39 @@ int main(int argc, char** argv) {
     }
     if (quick) frames = std::min(frames, 40);
     if (quick) tool.frames = std::min(tool.frames, 120);
+    if (quick) free_frames = std::min(free_frames, 200);
+
+    const auto free_section = [&] {
+        ToolCase fc = tool;
+        fc.frames = free_frames;
+        std::printf(
+            "\n## Free markers on moving tissue in process (4 markers on the tissue patch, no layout, %d "
+            "frames)\n\n"
+            "Each TRACKING marker with a 3D position against its true position (NIR frame, no mean removed); "
+            "depth frames: the true surface + %.2f mm noise, every 4th NIR frame, 3 NIR frames late. NEES: "
+            "the mean of e^2 / sigma^2 per axis, sigma from the published covariance (1: honest). "
+            "free.pose_z: the markers' layout learned from the depth frames gives each a z in every NIR "
+            "frame.\n\n"
+            "| motion | free.pose_z | X mm | Y mm | Z mm | 3D mm | worst marker mm | bias X, Y, Z mm | NEES "
+            "X, "
+            "Y, Z | samples |\n|---|---|---|---|---|---|---|---|---|---|\n",
+            free_frames - 40, fc.depth_noise_mm);
+        for (const char* motion : {"paper", "breathing", "cardiac"}) {
+            for (const bool on : {true, false}) {
+                const FreeError e = run_free(motion, on, blob, fc);
+                std::printf(
+                    "| %s | %s | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f, %.3f, %.3f | %.2f, %.2f, %.2f | %d "
+                    "|\n",
+                    motion, on ? "on" : "off", e.rms.x(), e.rms.y(), e.rms.z(), e.norm, e.worst_marker,
+                    e.bias.x(), e.bias.y(), e.bias.z(), e.nees.x(), e.nees.y(), e.nees.z(), e.samples);
+                std::fflush(stdout);
+            }
+        }
+    };
+    if (free_only) {
+        free_section();
+        return 0;
+    }
 
     const auto tool_section = [&] {
         std::printf(
@@ -677,5 +863,6 @@ int main(int argc, char** argv) {
         }
     }
     tool_section();
+    free_section();
     return 0;
 }
