@@ -2,8 +2,8 @@
 """Marker identities through occlusion while the markers move: a matrix of bench scenarios.
 
   bench/tracking/identity_scenarios.py [--seeds 1-5] [--motions paper,circle,breathing,cardiac]
-      [--occluders tool_pass,splash,fold] [--scenes tool,tissue] [--jobs 2] [--seconds S]
-      [--out DIR] [--markdown FILE] [--track-set KEY=VALUE ...]
+      [--occluders tool_pass,splash,fold] [--scenes tool,tissue] [--jobs N] [--seconds S]
+      [--out DIR] [--markdown FILE] [--track-set KEY=VALUE ...] [--preset realistic|ideal]
 
 Each run is nirtrack-sim (frames on DDS, its oracle depth, the bench's true
 calibration files: the run measures the tracking, not the calibration) and
@@ -80,7 +80,7 @@ def occluder(kind, seed, scenario):
 
 
 def run_one(job):
-    name, motion, occ, scene, seed, domain, seconds_cap, out, track_sets = job
+    name, motion, occ, scene, seed, domain, seconds_cap, out, track_sets, preset = job
     work = os.path.join(out, name)
     shutil.rmtree(work, ignore_errors=True)
     os.makedirs(work)
@@ -102,7 +102,7 @@ def run_one(job):
     motion_args = list(MOTIONS[motion])
     if motion == "paper":
         motion_args += ["--set", f"motion.speed_mm_s={PAPER_SPEEDS_MM_S[(seed - 1) % len(PAPER_SPEEDS_MM_S)]}"]
-    sim = [os.path.join(b, "sim", "nirtrack-sim"), "--domain", str(domain)] + motion_args + [
+    sim = [os.path.join(b, "sim", "nirtrack-sim"), "--preset", preset, "--domain", str(domain)] + motion_args + [
         "--output-dir", os.path.join(work, "bench"), "--set", "sim.gige_cameras=[]", "--set", "sim.publish_frames=true",
         "--set", "sim.oracle_depth=true", "--set", f"scenario.seed={seed}", "--set", f"scene.kind={scene}",
         "--duration", str(seconds + 6), "--log-level", "warn"] + occ_args
@@ -181,13 +181,17 @@ def main():
     ap.add_argument("--motions", default="paper,circle,breathing,cardiac")
     ap.add_argument("--occluders", default="tool_pass,splash,fold")
     ap.add_argument("--scenes", default="tool,tissue")
-    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--jobs", type=int, help="runs at a time (default: 1 on the realistic preset, whose render "
+                    "and tracker fill 2 cores and drop frames beside another run; 2 on the ideal one)")
     ap.add_argument("--seconds", type=float, default=12.0, help="longest run, s (a run lasts until its occluder is gone + 2.5 s)")
     ap.add_argument("--out", default=os.path.join(ROOT, "build", "identity"))
     ap.add_argument("--markdown", help="also write the table to this file")
     ap.add_argument("--domain", type=int, default=120, help="first DDS domain (one per parallel job)")
     ap.add_argument("--track-set", action="append", default=[], help="a tracker setting for every run")
+    ap.add_argument("--preset", choices=["realistic", "ideal"], default="realistic", help="the bench's preset")
     a = ap.parse_args()
+    if a.jobs is None:
+        a.jobs = 1 if a.preset == "realistic" else 2
     for tool in ("sim/nirtrack-sim", "track/nirtrack-track", "cli/nirtrack"):
         if not os.access(os.path.join(ROOT, "build", "services", tool), os.X_OK):
             sys.exit(f"identity_scenarios: build/services/{tool} is missing: run deploy/build.sh first")
@@ -211,7 +215,7 @@ def main():
             while queue and free:
                 j = queue.pop(0)
                 d = free.pop(0)
-                pending[pool.submit(run_one, j + [d, a.seconds, a.out, track_sets])] = d
+                pending[pool.submit(run_one, j + [d, a.seconds, a.out, track_sets, a.preset])] = d
             done, _ = concurrent.futures.wait(pending, return_when=concurrent.futures.FIRST_COMPLETED)
             for f in done:
                 free.append(pending.pop(f))
