@@ -4,6 +4,7 @@
   bench/tracking/identity_scenarios.py [--seeds 1-5] [--motions paper,circle,breathing,cardiac]
       [--occluders tool_pass,splash,fold] [--scenes tool,tissue] [--jobs N] [--seconds S]
       [--out DIR] [--markdown FILE] [--track-set KEY=VALUE ...] [--preset realistic|ideal]
+      [--lead-s S] [--skip-s S]
 
 Each run is nirtrack-sim (frames on DDS, its oracle depth, the bench's true
 calibration files: the run measures the tracking, not the calibration) and
@@ -46,10 +47,10 @@ MOTIONS = {
 }
 
 
-def occluder(kind, seed, scenario):
-    """The occluder's settings for this seed, and when its effect is over (s)."""
+def occluder(kind, seed, scenario, lead_s=0.0):
+    """The occluder's settings for this seed, and when its effect is over (s); lead_s later."""
     r = random.Random(f"{scenario}/{seed}")
-    start = r.uniform(1.5, 3.0)
+    start = r.uniform(1.5, 3.0) + lead_s
     if kind == "none":
         return [], start
     if kind == "tool_pass":
@@ -80,12 +81,12 @@ def occluder(kind, seed, scenario):
 
 
 def run_one(job):
-    name, motion, occ, scene, seed, domain, seconds_cap, out, track_sets, preset = job
+    name, motion, occ, scene, seed, domain, seconds_cap, out, track_sets, preset, lead_s, skip_s = job
     work = os.path.join(out, name)
     shutil.rmtree(work, ignore_errors=True)
     os.makedirs(work)
-    occ_args, end = occluder(occ, seed, f"{motion}/{occ}/{scene}")
-    seconds = min(seconds_cap, max(6.0, end + 2.5)) if occ != "none" else seconds_cap
+    occ_args, end = occluder(occ, seed, f"{motion}/{occ}/{scene}", lead_s)
+    seconds = min(seconds_cap + lead_s, max(6.0, end + 2.5)) if occ != "none" else seconds_cap + lead_s
     seconds = int(seconds + 0.999)
     b = os.path.join(ROOT, "build", "services")
     env = dict(os.environ, FASTRTPS_DEFAULT_PROFILES_FILE=os.path.join(ROOT, "deploy", "dds", "profiles.xml"))
@@ -144,7 +145,7 @@ def run_one(job):
         for f in logs:
             f.close()
     cmp = subprocess.run([sys.executable, os.path.join(ROOT, "tools", "compare_truth.py"),
-                          os.path.join(work, "markers.jsonl"), os.path.join(work, "truth.jsonl"), "--skip-s", "1",
+                          os.path.join(work, "markers.jsonl"), os.path.join(work, "truth.jsonl"), "--skip-s", str(skip_s),
                           "--json"], capture_output=True, text=True)
     try:
         r = json.loads(cmp.stdout)
@@ -189,9 +190,18 @@ def main():
     ap.add_argument("--domain", type=int, default=120, help="first DDS domain (one per parallel job)")
     ap.add_argument("--track-set", action="append", default=[], help="a tracker setting for every run")
     ap.add_argument("--preset", choices=["realistic", "ideal"], default="realistic", help="the bench's preset")
+    ap.add_argument("--lead-s", type=float, help="every occluder this much later and every run this much longer (default: "
+                    "3 s on the realistic preset, whose bench starts ~2 s slower, so that the recording, which "
+                    "begins when the tracker has 3D, holds the occluder; 0 on the ideal one)")
+    ap.add_argument("--skip-s", type=float, help="seconds of each recording not scored (default: 2 on the realistic "
+                    "preset, where the first depth frames start the filters in the first second; 1 on the ideal one)")
     a = ap.parse_args()
     if a.jobs is None:
         a.jobs = 1 if a.preset == "realistic" else 2
+    if a.lead_s is None:
+        a.lead_s = 3.0 if a.preset == "realistic" else 0.0
+    if a.skip_s is None:
+        a.skip_s = 2.0 if a.preset == "realistic" else 1.0
     for tool in ("sim/nirtrack-sim", "track/nirtrack-track", "cli/nirtrack"):
         if not os.access(os.path.join(ROOT, "build", "services", tool), os.X_OK):
             sys.exit(f"identity_scenarios: build/services/{tool} is missing: run deploy/build.sh first")
@@ -215,7 +225,7 @@ def main():
             while queue and free:
                 j = queue.pop(0)
                 d = free.pop(0)
-                pending[pool.submit(run_one, j + [d, a.seconds, a.out, track_sets, a.preset])] = d
+                pending[pool.submit(run_one, j + [d, a.seconds, a.out, track_sets, a.preset, a.lead_s, a.skip_s])] = d
             done, _ = concurrent.futures.wait(pending, return_when=concurrent.futures.FIRST_COMPLETED)
             for f in done:
                 free.append(pending.pop(f))
