@@ -159,6 +159,8 @@ endif()
 # Marker identities through an instrument crossing on cardiac motion (tools.reidentify).
 nirtrack_script_test(identity_occlusion 56 integration)
 nirtrack_script_test(identity_occlusion_free 57 integration)
+# Free markers on breathing tissue: z at the NIR rate from their learned layout (free.pose_z).
+nirtrack_script_test(free_marker_breathing 58 integration)
 # Deployment: `nirtrack launch` supervising the whole bench; every service killed and restarted.
 nirtrack_script_test(hot_swap 38 integration)
 set_tests_properties(hot_swap PROPERTIES RUN_SERIAL TRUE)
