@@ -597,6 +597,45 @@ TEST(Pipeline, FreeMarkersOnOneSurfaceGetAZInEveryFrame) {
     EXPECT_EQ(without.values["free.pose_z"], 0u);
 }
 
+// Two depth frames 2 mm nearer than the markers (an instrument over part of each
+// marker's ring: inside the filter's 3 mm gate) while the surface is still: each
+// marker's depth offset skips them (free.offset_outlier_mm, 1 mm): z moves by
+// 0.16 mm at most; without that gate the 0.5 s average takes a share of them into
+// every frame's z (1.2 mm).
+TEST(Pipeline, AFreeMarkersDepthOffsetSkipsADepthThatIsNotItsOwn) {
+    const auto worst_after = [](double outlier_mm, Counters& c) {
+        PipelineOptions options;
+        options.free_offset_outlier_mm = outlier_mm;
+        tool::ToolDefinition square = square_tool();
+        TrackingPipeline p(options, {}, c.fn());
+        calibrate_for_square(p);
+        int64_t t = 1'000'000'000;
+        FrameOutputs out;
+        DepthOutputs d;
+        double worst = 0;
+        for (int k = 0; k < 120; ++k) {
+            EXPECT_TRUE(p.process_frame(frame(square_image(square, 200.0), t += 50'000'000), 0, out = {}));
+            if (k % 4 == 1) {
+                const float z = (k == 81 || k == 85) ? 198.0f : 200.0f;
+                EXPECT_TRUE(p.process_depth(plane(320, 240, z, t), d = {}));
+            }
+            if (k < 80) continue;
+            for (const auto& m : out.markers.markers())
+                worst = std::max(worst, std::abs(m.position_nir_mm().z() - 200.0));
+        }
+        return worst;
+    };
+    Counters gated, open;
+    const double with_gate = worst_after(1.0, gated), without = worst_after(100.0, open);
+    std::printf("free markers' z after two depth frames 2 mm off: at most %.3f mm gated, %.3f mm without\n",
+                with_gate, without);
+    // What is left gated is the depth measurement's own share in the 3D filter (sigma 0.5 mm
+    // against the pose's 0.15 mm at 20 Hz).
+    EXPECT_LT(with_gate, 0.25);
+    EXPECT_GT(without, 4 * with_gate);
+    EXPECT_EQ(gated.values["free.offset_outliers"], 2u * 4);
+}
+
 // The pose z of each marker goes through the two-model IMM (tools.pose_smooth)
 // before it is fused: with noisy centres and a slow, steady motion the
 // published z is much less noisy from frame to frame than without it, and it

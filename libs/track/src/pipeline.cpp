@@ -1001,10 +1001,19 @@ void TrackingPipeline::update_free_layout(int64_t stamp,
             const auto m = snapshot.find(id);
             if (m == snapshot.end()) continue;
             ToolState::MarkerOffset& o = free_state_.marker_offsets[id];
+            const double sample = m->second.z() - z;
+            // A sample this far off the average is a depth that is not the marker's (an instrument
+            // over part of its ring); restart_after of them in a row, and the average starts again.
+            if (o.samples > 0 && std::abs(sample - o.mm) > options_.free_offset_outlier_mm) {
+                count("free.offset_outliers");
+                if (++o.outlier_streak < options_.free_layout.restart_after) continue;
+                o = ToolState::MarkerOffset{};
+            }
+            o.outlier_streak = 0;
             const double dt = o.samples == 0 ? 0.0 : std::abs(static_cast<double>(stamp - o.stamp_ns)) * 1e-9;
             const double a = std::max(1.0 / static_cast<double>(++o.samples),
                                       1.0 - std::exp(-dt / options_.free_offset_tau_s));
-            o.mm += a * (m->second.z() - z - o.mm);
+            o.mm += a * (sample - o.mm);
             o.stamp_ns = std::max(o.stamp_ns, stamp);
         }
     }

@@ -237,6 +237,10 @@ void TrackOptions::declare(ConfigSchema& s) {
           "... each marker's pose z is tied to its own plenoptic depth by an offset averaged over this time "
           "constant, s (0: no offset)",
           0.0, 3600.0);
+    s.add("free.offset_outlier_mm", &p.free_offset_outlier_mm,
+          "... a depth frame's sample this far from that average is not averaged in (after "
+          "free.restart_after in a row, the average starts again), mm",
+          0.01, 100.0);
     s.add("free.pose_follow_s", &p.free_pose_follow_s,
           "... a marker of the layout whose pose is at most this old has a tool's z noise "
           "(fusion.accel_mm_s2), else fusion.free_accel_z_mm_s2, s",

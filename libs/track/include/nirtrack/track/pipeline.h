@@ -136,6 +136,9 @@ struct PipelineOptions {
     // time constant (what the layout's average and the image's centres leave: a marker's height, a
     // tilt that changed since); 0: no offset.
     double free_offset_tau_s = 0.5;
+    // A depth - pose z sample this far from a marker's average is not averaged in (free.restart_after
+    // in a row: it starts again).
+    double free_offset_outlier_mm = 1.0;
     int tools_pose_min_markers = 4;
     double tools_pose_sigma_mm = 0.15;   // a pose's z is fused with at least this noise
     double tools_pose_max_rms_px = 1.0;  // reprojection RMS above this: the pose is not used
@@ -302,6 +305,7 @@ private:
             double mm = 0;
             int64_t stamp_ns = 0;
             uint64_t samples = 0;
+            int outlier_streak = 0;
         };
         std::map<uint32_t, MarkerOffset> marker_offsets;
         std::map<uint32_t, Imm1D> pose_z;  // by marker id: its pose z, smoothed (tools_pose_smooth)
