@@ -22,12 +22,17 @@ tracker measures) and over the frames where the marker is hidden (visibility < 0
 is the filter's prediction (rms_3d_hidden_mm: what a robot that keeps following it gets).
 Occlusions: for every episode where a true marker's visibility fell below 0.5,
 the number of frames from its first fully visible frame (visibility >= 0.99)
-until the tracker reports it TRACKING again ("recovery frames").
+until the tracker reports it TRACKING again ("recovery frames"), and its 3D error
+3 frames after that first fully visible frame, if TRACKING then
+(rms_3d_reappeared_mm, max_3d_reappeared_mm over `reappeared` episodes).
 """
 import bisect
 import json
 import math
 import sys
+
+
+kReappearFrames = 3  # rms_3d_reappeared_mm: the error this many frames after a marker is fully visible again
 
 
 def load(path):
@@ -106,8 +111,8 @@ def main(argv):
             if g is None:
                 continue
             s = stats.setdefault(mk["id"], {"true_id": g["id"], "frames": 0, "states": {}, "e2": [], "e3": [],
-                                             "ez": [], "e3v": [], "e3h": [], "sources": {}, "hidden": False,
-                                             "waiting": None,
+                                             "ez": [], "e3v": [], "e3h": [], "e3r": [], "sources": {}, "hidden": False,
+                                             "waiting": None, "since_visible": None,
                                              "recoveries": []})
             # Occlusion episodes and recovery.
             if g["visibility"] < 0.5:
@@ -116,6 +121,9 @@ def main(argv):
             elif s["hidden"] and g["visibility"] >= 0.99:
                 s["hidden"] = False
                 s["waiting"] = 0
+                s["since_visible"] = 0
+            elif s["since_visible"] is not None:
+                s["since_visible"] += 1
             if s["waiting"] is not None:
                 if mk["state"] == "MARKER_TRACKING":
                     s["recoveries"].append(s["waiting"])
@@ -135,6 +143,9 @@ def main(argv):
                 p, q = mk["position_nir_mm"], g["position_nir_mm"]
                 s["e3"].append(math.sqrt((p["x"] - q["x"]) ** 2 + (p["y"] - q["y"]) ** 2 + (p["z"] - q["z"]) ** 2))
                 s["ez"].append(p["z"] - q["z"])
+                # The 3rd frame after it is fully visible again: is its position right by then?
+                if s["since_visible"] == kReappearFrames and mk["state"] == "MARKER_TRACKING":
+                    s["e3r"].append(s["e3"][-1])
                 if mk["state"] == "MARKER_TRACKING" and g["visibility"] > 0.99:
                     s["e3v"].append(s["e3"][-1])
                 elif g["visibility"] < 0.5:
@@ -160,6 +171,10 @@ def main(argv):
     report["rms_3d_visible_mm"] = rms([e for s in stats.values() for e in s["e3v"]])
     report["rms_3d_hidden_mm"] = rms([e for s in stats.values() for e in s["e3h"]])
     report["hidden_3d_frames"] = sum(len(s["e3h"]) for s in stats.values())
+    reappeared = [e for s in stats.values() for e in s["e3r"]]
+    report["rms_3d_reappeared_mm"] = rms(reappeared)
+    report["max_3d_reappeared_mm"] = max(reappeared) if reappeared else float("nan")
+    report["reappeared"] = len(reappeared)
     rec = [f for s in stats.values() for f in s["recoveries"]]
     report["occlusions"] = sum(r["occlusions"] for r in report["markers"])
     report["max_recovery_frames"] = max(rec) if rec else None
@@ -173,7 +188,9 @@ def main(argv):
               f"3D RMS {report['rms_3d_mm']:.3f} mm (fully visible and tracked {report['rms_3d_visible_mm']:.3f} mm, "
               f"hidden {report['rms_3d_hidden_mm']:.3f} mm over {report['hidden_3d_frames']} frames), {report['occlusions']} occlusions, max recovery "
               f"{report['max_recovery_frames']} frames, {report['unrecovered']} unrecovered; "
-              f"{report['false_tracks']} tracks of no marker ({report['false_track_frames']} TRACKING frames)")
+              f"{report['false_tracks']} tracks of no marker ({report['false_track_frames']} TRACKING frames); "
+              f"3 frames after reappearing: 3D RMS {report['rms_3d_reappeared_mm']:.3f} mm, at most "
+              f"{report['max_3d_reappeared_mm']:.3f} mm over {report['reappeared']}")
         for r in report["markers"]:
             print(f"  marker {r['id']} (true {r['true_id']}): {r['frames']} frames {r['states']} {r['sources']} "
                   f"2D rms {r['rms_2d_px']:.3f} max {r['max_2d_px']:.3f} px, 3D rms {r['rms_3d_mm']:.3f} "

@@ -2,7 +2,7 @@
 """tools/compare_truth.py's pairing on synthetic files: a marker frame pairs with the truth sample of
 the nearest stamp within half the truth's period (a mapped camera clock is a few ms off the truth's
 host time), the offsets are reported, and frames farther than that are left out; with no pair at
-all it says so and exits 1; a track far from every true marker is counted apart; a summarised markers array is an error that names its line.
+all it says so and exits 1; a track far from every true marker is counted apart; the error 3 frames after a marker reappears is reported; a summarised markers array is an error that names its line.
 
 usage: compare_truth_test.py   (exit 0: passed; prints what failed)
 """
@@ -70,6 +70,15 @@ check(rep.get("false_tracks") == 1 and rep.get("false_track_frames") == 5, "the 
 check(rep.get("swaps") == 0 and abs(rep.get("rms_3d_mm", 1)) < 1e-9, "the glint in no error: %s" % rep)
 rc, rep = run(glint, truths, "--match-px", "200")
 check(rep.get("false_tracks") == 0 and rep.get("rms_3d_mm", 0) > 1, "within --match-px 200 it is matched: %s" % rep)
+
+# Hidden in frames 3-4, fully visible from frame 5: the error 3 frames later (frame 8) is the reappeared one.
+hid = [truth(k * P, 10.0 + k) for k in range(12)]
+for k in (3, 4):
+    hid[k]["markers"][0]["visibility"] = 0.2
+back = [marker(k * P, 10.0 + k, 251.5 if k == 8 else 250.0) for k in range(12)]
+rc, rep = run(back, hid)
+check(rep.get("reappeared") == 1 and abs(rep.get("rms_3d_reappeared_mm", 0) - 1.5) < 1e-9,
+      "the error 3 frames after reappearing: %s" % {k: rep.get(k) for k in ("reappeared", "rms_3d_reappeared_mm")})
 
 # A summarised markers array (an echo that cut it short) is an error naming the line, not a crash.
 with tempfile.TemporaryDirectory() as tmp:
