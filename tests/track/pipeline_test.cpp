@@ -601,7 +601,7 @@ TEST(Pipeline, FreeMarkersOnOneSurfaceGetAZInEveryFrame) {
 // marker's ring: inside the filter's 3 mm gate) while the surface is still: each
 // marker's depth offset skips them (free.offset_outlier_mm, 1 mm): z moves by
 // 0.16 mm at most; without that gate the 0.5 s average takes a share of them into
-// every frame's z (1.2 mm).
+// every frame's z (1.5 mm).
 TEST(Pipeline, AFreeMarkersDepthOffsetSkipsADepthThatIsNotItsOwn) {
     const auto worst_after = [](double outlier_mm, Counters& c) {
         PipelineOptions options;

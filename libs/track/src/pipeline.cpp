@@ -912,7 +912,8 @@ void TrackingPipeline::fuse_pose(const tool::ToolDefinition& tool, ToolState& tr
         if (!anchored) continue;
         const auto own = track.marker_offsets.find(id);
         const double offset = own != track.marker_offsets.end() ? own->second.mm : track.offset_mm;
-        const double sigma = std::max(options_.tools_pose_sigma_mm, pose_sigma);
+        const double sigma =
+            std::max({options_.tools_pose_sigma_mm, pose_sigma, track.pose_sigma_floor_mm()});
         MarkerFilter3D& filter = *markers_.at(id).filter;
         if (placed) {
             const double px = std::max(0.5, pinhole_.fx_px * sigma / raw);
@@ -994,6 +995,7 @@ void TrackingPipeline::update_free_layout(int64_t stamp,
     free_layout_.retain(alive);
     // Each marker's depth against its z in the layout's pose at this frame's stamp, averaged: the
     // mean of the samples until the window is tau long, then an exponential average over tau.
+    free_state_.sigma_from_residual = options_.free_pose_sigma_from_depth;
     if (free_tool_ && options_.free_offset_tau_s > 0) {
         const std::optional<ToolPnP> pnp = tool_pose_at(
             *free_tool_, free_state_, tool_centres(*free_tool_, stamp), stamp, free_min_markers(), "free");
@@ -1010,6 +1012,14 @@ void TrackingPipeline::update_free_layout(int64_t stamp,
                 o = ToolState::MarkerOffset{};
             }
             o.outlier_streak = 0;
+            // How far the pose z (+ its offset) and the depth disagree, squared, averaged over
+            // free.tau_s: the floor of the pose z's sigma (free.pose_sigma_from_depth).
+            if (o.samples > 0) {
+                const double r2 = (sample - o.mm) * (sample - o.mm);
+                const double w = std::max(1.0 / static_cast<double>(++free_state_.residual_samples),
+                                          1.0 - std::exp(-0.2 / std::max(0.2, options_.free_layout.tau_s)));
+                free_state_.residual_var_mm2 += w * (r2 - free_state_.residual_var_mm2);
+            }
             const double dt = o.samples == 0 ? 0.0 : std::abs(static_cast<double>(stamp - o.stamp_ns)) * 1e-9;
             const double a = std::max(1.0 / static_cast<double>(++o.samples),
                                       1.0 - std::exp(-dt / options_.free_offset_tau_s));

@@ -241,6 +241,9 @@ void TrackOptions::declare(ConfigSchema& s) {
           "... a depth frame's sample this far from that average is not averaged in (after "
           "free.restart_after in a row, the average starts again), mm",
           0.01, 100.0);
+    s.add("free.pose_sigma_from_depth", &p.free_pose_sigma_from_depth,
+          "... a pose z is fused with at least the RMS by which the layout's pose z and the depth have "
+          "disagreed over free.tau_s");
     s.add("free.pose_follow_s", &p.free_pose_follow_s,
           "... a marker of the layout whose pose is at most this old has a tool's z noise "
           "(fusion.accel_mm_s2), else fusion.free_accel_z_mm_s2, s",

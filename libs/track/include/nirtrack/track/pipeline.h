@@ -139,6 +139,9 @@ struct PipelineOptions {
     // A depth - pose z sample this far from a marker's average is not averaged in (free.restart_after
     // in a row: it starts again).
     double free_offset_outlier_mm = 1.0;
+    // A free marker's pose z is fused with at least the RMS by which the layout's pose z (+ the
+    // offset) and the depth have disagreed over free.tau_s (what the image's layout gets wrong).
+    bool free_pose_sigma_from_depth = true;
     int tools_pose_min_markers = 4;
     double tools_pose_sigma_mm = 0.15;   // a pose's z is fused with at least this noise
     double tools_pose_max_rms_px = 1.0;  // reprojection RMS above this: the pose is not used
@@ -308,6 +311,14 @@ private:
             int outlier_streak = 0;
         };
         std::map<uint32_t, MarkerOffset> marker_offsets;
+        // The free layout's: its markers' depth - (pose z + offset), squared, averaged; with
+        // free_pose_sigma_from_depth its root is the least sigma a pose z is fused with.
+        double residual_var_mm2 = 0;
+        uint64_t residual_samples = 0;
+        bool sigma_from_residual = false;
+        double pose_sigma_floor_mm() const {
+            return sigma_from_residual && residual_samples >= 10 ? std::sqrt(residual_var_mm2) : 0.0;
+        }
         std::map<uint32_t, Imm1D> pose_z;  // by marker id: its pose z, smoothed (tools_pose_smooth)
         // Its image motion since `pose` as the last re-identification found it (reidentify.h), and
         // that motion's rate: for a frame in which none of its seen markers is confirmed.
