@@ -1012,8 +1012,10 @@ void TrackingPipeline::update_free_layout(int64_t stamp,
                 o = ToolState::MarkerOffset{};
             }
             o.outlier_streak = 0;
-            // How far the pose z (+ its offset) and the depth disagree, squared, averaged over
-            // free.tau_s: the floor of the pose z's sigma (free.pose_sigma_from_depth).
+            // How far the pose z (+ its offset) and the depth disagree, squared: each marker's sample
+            // in turn, with the weight of a 0.2 s step (a 5 Hz depth frame) over free.tau_s, so with 4
+            // markers averaged over about a quarter of it. Its root is the floor of the pose z's sigma
+            // (free.pose_sigma_from_depth).
             if (o.samples > 0) {
                 const double r2 = (sample - o.mm) * (sample - o.mm);
                 const double w = std::max(1.0 / static_cast<double>(++free_state_.residual_samples),

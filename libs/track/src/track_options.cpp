@@ -243,7 +243,7 @@ void TrackOptions::declare(ConfigSchema& s) {
           0.01, 100.0);
     s.add("free.pose_sigma_from_depth", &p.free_pose_sigma_from_depth,
           "... a pose z is fused with at least the RMS by which the layout's pose z and the depth have "
-          "disagreed over free.tau_s");
+          "disagreed of late (each marker's sample weighted as a 0.2 s step over free.tau_s)");
     s.add("free.pose_follow_s", &p.free_pose_follow_s,
           "... a marker of the layout whose pose is at most this old has a tool's z noise "
           "(fusion.accel_mm_s2), else fusion.free_accel_z_mm_s2, s",
