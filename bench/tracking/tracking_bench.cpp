@@ -97,6 +97,20 @@ void apply_assignments(ScenarioOptions& s) {
     }
 }
 
+// --track-set KEY=VALUE: tracker keys (tools.*, free.*, ...) applied over `po`.
+track::PipelineOptions with_track_assignments(const track::PipelineOptions& po) {
+    if (bench_scene().track_assignments.empty()) return po;
+    track::TrackOptions to;
+    to.pipeline = po;
+    ConfigSchema schema;
+    to.declare(schema);
+    if (Status st = load_config(schema, "", bench_scene().track_assignments); !st) {
+        std::fprintf(stderr, "tracking_bench: --track-set: %s\n", st.message().c_str());
+        std::exit(2);
+    }
+    return to.pipeline;
+}
+
 ScenarioOptions paper_1mm(const char* occlusion, bool noise, double background_dn) {
     ScenarioOptions s;
     s.preset = bench_scene().preset;
@@ -323,17 +337,7 @@ ToolError run_tool(const char* occlusion, bool noise, const track::BlobParams& b
         po.predict_z_from_pose = c.predict_z_from_pose;
         po.publish_clock = [&frame_stamp, lag_ns] { return frame_stamp + lag_ns; };
     }
-    if (!bench_scene().track_assignments.empty()) {
-        track::TrackOptions to;
-        to.pipeline = po;
-        ConfigSchema schema;
-        to.declare(schema);
-        if (Status st = load_config(schema, "", bench_scene().track_assignments); !st) {
-            std::fprintf(stderr, "tracking_bench: --track-set: %s\n", st.message().c_str());
-            std::exit(2);
-        }
-        po = to.pipeline;
-    }
+    po = with_track_assignments(po);
     track::TrackingPipeline p(po, tools);
     setup_calibration(p, rig);
     const msg::PlenopticDescription d = plenoptic_description(rig);
@@ -436,17 +440,7 @@ FreeError run_free(const std::string& motion, bool free_pose, const track::BlobP
     track::PipelineOptions po;
     po.requests_enabled = false;
     po.tracker.blob = blob;
-    if (!bench_scene().track_assignments.empty()) {
-        track::TrackOptions to;
-        to.pipeline = po;
-        ConfigSchema schema;
-        to.declare(schema);
-        if (Status st = load_config(schema, "", bench_scene().track_assignments); !st) {
-            std::fprintf(stderr, "tracking_bench: --track-set: %s\n", st.message().c_str());
-            std::exit(2);
-        }
-        po = to.pipeline;
-    }
+    po = with_track_assignments(po);
     po.free_pose_z = free_pose;
     track::TrackingPipeline p(po, {});
     setup_calibration(p, rig);

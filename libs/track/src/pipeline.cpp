@@ -382,7 +382,8 @@ Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received
     }
     if (ready && options_.mode == TrackMode::kFused && options_.tools_pose_z) fuse_tool_poses(stamp);
     if (ready && options_.mode == TrackMode::kFused && options_.free_pose_z && free_tool_) {
-        fuse_pose(*free_tool_, free_state_, stamp, true, free_min_markers(), "free");
+        fuse_pose(*free_tool_, free_state_, stamp, true, free_min_markers(), "free",
+                  free_pose_sigma_floor_mm());
     }
     for (const MarkerObservation& o : obs) {
         MarkerState3D& s = markers_[o.id];
@@ -864,7 +865,8 @@ void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
 }
 
 void TrackingPipeline::fuse_pose(const tool::ToolDefinition& tool, ToolState& track, int64_t stamp,
-                                 bool anchored, int min_markers, const std::string& what) {
+                                 bool anchored, int min_markers, const std::string& what,
+                                 double sigma_floor_mm) {
     const std::optional<ToolPnP> pnp =
         tool_pose_at(tool, track, tool_centres(tool), stamp, min_markers, what);
     if (!pnp) return;
@@ -912,8 +914,7 @@ void TrackingPipeline::fuse_pose(const tool::ToolDefinition& tool, ToolState& tr
         if (!anchored) continue;
         const auto own = track.marker_offsets.find(id);
         const double offset = own != track.marker_offsets.end() ? own->second.mm : track.offset_mm;
-        const double sigma =
-            std::max({options_.tools_pose_sigma_mm, pose_sigma, track.pose_sigma_floor_mm()});
+        const double sigma = std::max({options_.tools_pose_sigma_mm, pose_sigma, sigma_floor_mm});
         MarkerFilter3D& filter = *markers_.at(id).filter;
         if (placed) {
             const double px = std::max(0.5, pinhole_.fx_px * sigma / raw);
@@ -970,6 +971,11 @@ int TrackingPipeline::free_min_markers() const {
     return std::max(3, std::min(options_.tools_pose_min_markers, n));
 }
 
+double TrackingPipeline::free_pose_sigma_floor_mm() const {
+    if (!options_.free_pose_sigma_from_depth || free_state_.residual_samples < 10) return 0.0;
+    return std::sqrt(free_state_.residual_var_mm2);
+}
+
 bool TrackingPipeline::follows_free_pose(uint32_t id, int64_t stamp) const {
     if (!options_.free_pose_z || !free_tool_ || free_state_.pose_stamp_ns == 0 || !free_layout_.contains(id))
         return false;
@@ -995,11 +1001,11 @@ void TrackingPipeline::update_free_layout(int64_t stamp,
     free_layout_.retain(alive);
     // Each marker's depth against its z in the layout's pose at this frame's stamp, averaged: the
     // mean of the samples until the window is tau long, then an exponential average over tau.
-    free_state_.sigma_from_residual = options_.free_pose_sigma_from_depth;
     if (free_tool_ && options_.free_offset_tau_s > 0) {
+        static const std::map<uint32_t, double> kNoZ;
         const std::optional<ToolPnP> pnp = tool_pose_at(
             *free_tool_, free_state_, tool_centres(*free_tool_, stamp), stamp, free_min_markers(), "free");
-        for (const auto& [id, z] : pnp ? pnp->z_mm : std::map<uint32_t, double>{}) {
+        for (const auto& [id, z] : pnp ? pnp->z_mm : kNoZ) {
             const auto m = snapshot.find(id);
             if (m == snapshot.end()) continue;
             ToolState::MarkerOffset& o = free_state_.marker_offsets[id];

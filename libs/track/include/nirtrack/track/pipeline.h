@@ -315,10 +315,6 @@ private:
         // free_pose_sigma_from_depth its root is the least sigma a pose z is fused with.
         double residual_var_mm2 = 0;
         uint64_t residual_samples = 0;
-        bool sigma_from_residual = false;
-        double pose_sigma_floor_mm() const {
-            return sigma_from_residual && residual_samples >= 10 ? std::sqrt(residual_var_mm2) : 0.0;
-        }
         std::map<uint32_t, Imm1D> pose_z;  // by marker id: its pose z, smoothed (tools_pose_smooth)
         // Its image motion since `pose` as the last re-identification found it (reidentify.h), and
         // that motion's rate: for a frame in which none of its seen markers is confirmed.
@@ -335,6 +331,8 @@ private:
     // A marker of the free layout whose pose is recent: its z follows that pose (a tool's z noise).
     bool follows_free_pose(uint32_t id, int64_t stamp) const;
     int free_min_markers() const;  // seen for a full pose of the free layout
+    // free_pose_sigma_from_depth: the root of free_state_'s residual, once it has 10 samples; else 0.
+    double free_pose_sigma_floor_mm() const;
     // Every depth frame: the free markers it measured, into the learned layout.
     void update_free_layout(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured);
     // The tool's markers' undistorted centres in normalised coordinates: this
@@ -351,9 +349,10 @@ private:
     std::map<uint32_t, double> centre_sigmas(
         const tool::ToolDefinition& tool) const;  // normalised units, from the blobs
     void fuse_tool_poses(int64_t stamp);
-    // One layout's pose in this frame fused into its markers' filters (anchored: the offset may be used).
+    // One layout's pose in this frame fused into its markers' filters (anchored: the offset may be
+    // used; sigma_floor_mm: the least sigma of its z, beside tools_pose_sigma_mm).
     void fuse_pose(const tool::ToolDefinition& tool, ToolState& track, int64_t stamp, bool anchored,
-                   int min_markers, const std::string& what);
+                   int min_markers, const std::string& what, double sigma_floor_mm = 0.0);
     void update_tool_offsets(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured);
     std::map<uint32_t, MarkerState3D> markers_;
     std::deque<msg::TrackerCommand> commands_;
