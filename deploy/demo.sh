@@ -110,11 +110,12 @@ wait $rec 2>/dev/null || echo "demo: the recorder did not stop cleanly (see $out
 kill $(jobs -p) 2>/dev/null || true
 wait 2>/dev/null || true
 echo "=== errors of this run (mode $mode, depth: $depth_from), the paper's protocol on the recording (nirtrack-eval):"
-echo "    aligned to the robot's path, RMSE to the robot point closest in time (95% one-sided CI), in the NIR frame"
+echo "    aligned to the robot's path, RMSE to the robot point closest in time (95% one-sided CI), in the NIR frame;"
+echo "    then the registered error: no fit, against where the robot and the fixture's layout put each marker"
 flange=()  # the realistic bench's robot reports its flange: the fixture's true offset on it
 [[ -f $cal/flange_T_fixture.yaml ]] && flange=(--flange-offset "$cal/flange_T_fixture.yaml")
 "$bin/eval/nirtrack-eval" "$out/run.mcap" --label "paper tool test, 10 mm/s" --json "$out/eval.json" --md "$out/eval.md" \
-  --plot "$out/eval.svg" ${flange[@]+"${flange[@]}"} || echo "demo: nirtrack-eval failed"
+  --plot "$out/eval.svg" --tools "$out/bench/fixture.yaml" ${flange[@]+"${flange[@]}"} || echo "demo: nirtrack-eval failed"
 echo "=== bench diagnostics against the bench's ground truth (not available on real hardware)"
 python3 "$root/tools/compare_truth.py" "$out/markers.jsonl" "$out/truth.jsonl" --skip-s 1
 python3 - "$out/tools.jsonl" <<'PY'

@@ -208,6 +208,8 @@ run_condition() {  # name scenario extra seconds tracker-sets table
   # The tissue patch's markers sit on its deforming surface, not at the robot's reference point.
   local eval_args=()
   [[ $6 == II ]] && eval_args=(--tool-offset-unknown)
+  # The fixture's layout: the registered error (no fit on the run) of a tool scene.
+  eval_args+=(${tools[@]+"${tools[@]}"})
   # On the bench's true calibration files the recording carries no flange_T_fixture: the bench's own.
   [[ $calibration == truth && -f $dir/bench/calibration/flange_T_fixture.yaml ]] &&
     eval_args+=(--flange-offset "$dir/bench/calibration/flange_T_fixture.yaml")

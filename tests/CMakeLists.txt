@@ -64,6 +64,8 @@ target_include_directories(fuzz_corpus_test PRIVATE fuzz)
 add_subdirectory(fuzz)
 nirtrack_add_test(eval_test SOURCES eval/eval_test.cpp
                   LIBS nirtrack_eval)
+nirtrack_add_test(registered_test SOURCES eval/registered_test.cpp
+                  LIBS nirtrack_eval)
 nirtrack_add_test(probe_test SOURCES probe/probe_traffic_test.cpp
                   LIBS nirtrack_probe)
 nirtrack_add_test(launch_test SOURCES launch/launch_test.cpp

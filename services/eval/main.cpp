@@ -14,7 +14,9 @@
 #include "nirtrack/common/text_file.h"
 #include "nirtrack/eval/metrics.h"
 #include "nirtrack/eval/recording_input.h"
+#include "nirtrack/eval/registered.h"
 #include "nirtrack/geometry/msg_conversions.h"
+#include "nirtrack/tool/tool_definition.h"
 
 using namespace nirtrack;
 using namespace nirtrack::eval;
@@ -30,6 +32,15 @@ struct Row {
 nlohmann::ordered_json stats_json(const ErrorStats& s) {
     return {
         {"rmse_mm", s.rmse}, {"ci95_mm", s.ci95}, {"mean_mm", s.mean}, {"std_mm", s.std}, {"max_mm", s.max}};
+}
+
+nlohmann::ordered_json vector_stats_json(const VectorErrorStats& s) {
+    auto v = [](const Eigen::Vector3d& x) { return nlohmann::ordered_json::array({x.x(), x.y(), x.z()}); };
+    return {{"samples", s.n},           {"rmse_mm", s.rmse},
+            {"bias_mm", v(s.bias)},     {"bias_norm_mm", s.bias.norm()},
+            {"spread_mm", v(s.spread)}, {"spread_norm_mm", s.spread_mm},
+            {"p95_mm", s.p95},          {"max_mm", s.max},
+            {"gross", s.gross},         {"gross_fraction", s.n ? static_cast<double>(s.gross) / s.n : 0.0}};
 }
 
 std::string cell(const ErrorStats& s) {
@@ -113,8 +124,8 @@ std::string plot_svg(
 }  // namespace
 
 int main(int argc, char** argv) {
-    std::string path, json_path, md_path, plot_path, label, frame = "auto", flange_offset;
-    double skip_s = 1.0, icp_max = 5.0;
+    std::string path, json_path, md_path, plot_path, label, frame = "auto", flange_offset, tools_path;
+    double skip_s = 1.0, icp_max = 5.0, robot_clock_offset_ms = 0.0, gross_mm = 1.0;
     bool include_predicted = false, no_icp = false, tool_offset_unknown = false;
     ArgParser args(
         "nirtrack-eval",
@@ -124,7 +135,16 @@ int main(int argc, char** argv) {
         "the sample reached the recorder, as the paper time-stamped: exposes lag) and at the exposure\n"
         "stamp -- its X/Y/Z components in the NIR camera frame, the error to the closest point of the\n"
         "path in space, and 95 % one-sided confidence bounds; the same for the optical tracker. Only\n"
-        "what the services published is read. See docs/evaluation.md.");
+        "what the services published is read.\n"
+        "With --tools, also the registered error: the published positions in the robot's base frame "
+        "(through\n"
+        "the calibration in force) against where the robot says each marker is (its reported pose, the\n"
+        "calibrated fixture offset and the fixture's layout), with no fit on the run, at each sample's own\n"
+        "time (the exposure, or the time the tracker predicted it to) and at arrival (what a subscriber such "
+        "as\n"
+        "the robot's controller holds then): bias, spread, RMSE, 95th percentile and gross errors, per "
+        "marker\n"
+        "and for the tool. See docs/evaluation.md.");
     args.positional("RECORDING", &path, "an MCAP recording with tracking/markers and sim/robot");
     args.option("--label", &label, "NAME", "condition name for the tables (default: the file name)");
     args.option("--skip", &skip_s, "SECONDS", "leave out the first SECONDS (default 1)");
@@ -143,6 +163,11 @@ int main(int argc, char** argv) {
     args.option("--flange-offset", &flange_offset, "FILE",
                 "the fixture on the robot's flange (a flange_T_fixture registration file), for a recording "
                 "that does not carry one on calibration/registration (a run on calibration files)");
+    args.option("--tools", &tools_path, "FILE",
+                "the fixture file the tracker used (its first tool's layout): adds the registered error");
+    args.option("--robot-clock-offset-ms", &robot_clock_offset_ms, "MS",
+                "the robot's clock runs this far ahead of the hosts' (default 0: synchronised)");
+    args.option("--gross-mm", &gross_mm, "MM", "a registered error above this is a gross error (default 1)");
     args.option("--json", &json_path, "FILE", "write the full report as JSON");
     args.option("--md", &md_path, "FILE", "write the tables as Markdown");
     args.option("--plot", &plot_path, "FILE.svg", "write trajectories and errors as SVG");
@@ -152,6 +177,23 @@ int main(int argc, char** argv) {
     InputOptions io;
     io.skip_s = skip_s;
     io.include_predicted = include_predicted;
+    io.robot_clock_offset_ms = robot_clock_offset_ms;
+    std::optional<tool::ToolDefinition> fixture;
+    if (!tools_path.empty()) {
+        auto tools = tool::load_tool_definitions(tools_path);
+        if (!tools) {
+            std::cerr << "nirtrack-eval: --tools: " << tools.message() << "\n";
+            return 2;
+        }
+        if (tools->empty() || tools->front().layout_mm.empty()) {
+            std::cerr << "nirtrack-eval: --tools: " << tools_path << " defines no tool with markers\n";
+            return 2;
+        }
+        if (tools->size() > 1)
+            std::cerr << "nirtrack-eval: --tools: " << tools_path << " defines " << tools->size()
+                      << " tools; the registered error is of the first, " << tools->front().name << "\n";
+        fixture = tools->front();
+    }
     if (frame != "auto" && frame != "base" && frame != "nir") {
         std::cerr << "nirtrack-eval: --frame must be base, nir or auto\n";
         return 2;
@@ -231,6 +273,26 @@ int main(int argc, char** argv) {
                                       static_cast<double>(d.latency_ms.size());
     const double lat_p95 = percentile(d.latency_ms, 0.95);
 
+    // The registered error: no fit on this run.
+    std::optional<RegisteredReport> registered;
+    std::string registered_why;
+    if (!fixture) {
+        registered_why = "no fixture layout (--tools)";
+    } else if (d.frame != "base") {
+        registered_why = "the positions are not in the robot's base frame (no world_T_nir calibration)";
+    } else {
+        std::map<uint32_t, size_t> ids_given;
+        for (size_t k = 0; !fixture->auto_match && k < fixture->marker_ids.size(); ++k)
+            ids_given[static_cast<uint32_t>(fixture->marker_ids[k])] = k;
+        registered = registered_report(d.markers, d.robot_poses, fixture->layout_mm, ids_given,
+                                       d.nir_R_measured, gross_mm);
+        if (registered->rows.empty()) {
+            registered_why =
+                "no measured marker lies within 5 mm of the fixture's layout where the robot puts it";
+            registered.reset();
+        }
+    }
+
     // Text
     std::printf("%s: %.1f s, %llu marker frames, tool = markers", label.c_str(), d.duration_s,
                 static_cast<unsigned long long>(d.marker_frames));
@@ -266,6 +328,31 @@ int main(int argc, char** argv) {
     if (single_n)
         std::printf("%-26s %7s  %.2f (norm), %.2f (spatial)\n", "single-marker mean", "",
                     single_sum / single_n, single_spatial / single_n);
+    if (registered) {
+        std::printf(
+            "registered error, no fit on this run (the robot's pose, %s, the layout of %s; X/Y/Z in the NIR "
+            "frame) [mm]\n",
+            d.robot_reference.c_str(), tools_path.c_str());
+        std::printf("%-34s %7s %7s  %-22s %7s %7s %7s\n", "", "samples", "RMSE", "bias X, Y, Z", "spread",
+                    "p95", ">1 mm");
+        for (const RegisteredRow& r : registered->rows)
+            for (const auto& [when, e] :
+                 {std::pair<const char*, const RegisteredErrors*>{"at exposure", &r.at_exposure},
+                  {"at arrival", &r.at_arrival}}) {
+                const VectorErrorStats& v = e->stats;
+                char bias[64];
+                std::snprintf(bias, sizeof bias, "%+.2f %+.2f %+.2f", v.bias.x(), v.bias.y(), v.bias.z());
+                std::printf("%-34s %7zu %7.3f  %-22s %7.3f %7.3f %6.1f%%\n", (r.system + ", " + when).c_str(),
+                            v.n, v.rmse, bias, v.spread_mm, v.p95, v.n ? 100.0 * v.gross / v.n : 0.0);
+            }
+        if (!registered->unmatched.empty()) {
+            std::printf("registered error: markers on no point of the layout:");
+            for (uint32_t id : registered->unmatched) std::printf(" %u", id);
+            std::printf("\n");
+        }
+    } else {
+        std::printf("registered error: not evaluated: %s\n", registered_why.c_str());
+    }
     // Mean frame interval over the evaluated span: the marker publication rate.
     const double rate_span =
         d.evaluated_s > 0 && d.marker_frames > 1 ? d.evaluated_s / (d.marker_frames - 1) : 0.0;
@@ -295,7 +382,12 @@ int main(int argc, char** argv) {
     j["tool_frames"] = d.tool_frames;
     j["tool_ids"] = d.tool_ids;
     j["frame"] = d.frame;
-    j["latency_ms"] = {{"mean", lat_mean}, {"p95", lat_p95}};
+    j["latency_ms"] = {
+        {"mean", lat_mean},
+        {"p50", percentile(d.latency_ms, 0.50)},
+        {"p95", lat_p95},
+        {"p99", percentile(d.latency_ms, 0.99)},
+        {"max", d.latency_ms.empty() ? NAN : *std::max_element(d.latency_ms.begin(), d.latency_ms.end())}};
     j["depth_sources"] = d.depth_sources;
     j["optical"] = {{"frames", d.optical_frames}, {"visible", d.optical_visible}};
     // Rates and intensities (paper Figs. 6 and 7).
@@ -307,6 +399,8 @@ int main(int argc, char** argv) {
         o["frames"] = m.frames;
         o["tracking_fraction"] = m.frames ? static_cast<double>(m.tracking) / m.frames : 0.0;
         o["with_3d_fraction"] = m.frames ? static_cast<double>(m.with_3d) / m.frames : 0.0;
+        // Availability: the share of every marker frame of the evaluated span with its measured 3D.
+        o["available_fraction"] = d.marker_frames ? static_cast<double>(m.with_3d) / d.marker_frames : 0.0;
         o["peak_intensity_mean"] = m.tracking ? m.peak_sum / m.tracking : 0.0;
         o["mean_intensity_mean"] = m.tracking ? m.mean_sum / m.tracking : 0.0;
         j["marker_summary"].push_back(o);
@@ -339,6 +433,33 @@ int main(int argc, char** argv) {
     for (const Row& r : marker_rows) j["markers"].push_back(row_json(r));
     j["single_marker_mean_mm"] =
         single_n ? nlohmann::ordered_json(single_sum / single_n) : nlohmann::ordered_json();
+    if (registered) {
+        nlohmann::ordered_json r;
+        r["layout"] = tools_path;
+        r["robot_reference"] = d.robot_reference;
+        r["robot_clock_offset_ms"] = robot_clock_offset_ms;
+        r["gross_mm"] = gross_mm;
+        r["components"] = "nir";
+        for (const RegisteredRow& row : registered->rows) {
+            nlohmann::ordered_json o;
+            o["system"] = row.system;
+            if (row.id) {
+                o["id"] = *row.id;
+                o["median_to_layout_mm"] = row.median_mm;
+            }
+            o["layout_points"] = row.points;
+            o["at_exposure"] = vector_stats_json(row.at_exposure.stats);
+            o["at_arrival"] = vector_stats_json(row.at_arrival.stats);
+            if (row.id)
+                r["markers"].push_back(o);
+            else
+                r["tool"] = o;
+        }
+        r["unmatched_ids"] = registered->unmatched;
+        j["registered"] = r;
+    } else {
+        j["registered"] = {{"error", registered_why}};
+    }
     if (!json_path.empty()) {
         if (Status s = write_text_file(json_path, j.dump(2) + "\n"); !s)
             return std::cerr << "nirtrack-eval: " << s.message() << "\n", 1;
@@ -359,6 +480,24 @@ int main(int argc, char** argv) {
                 md << "| " << r.system << " | " << e.samples << " | " << cell(e.norm) << " | " << cell(e.x)
                    << " | " << cell(e.y) << " | " << cell(e.z) << " | " << cell(e.spatial) << " |\n";
             }
+        if (registered) {
+            md << "\n| registered error, no fit (mm; X/Y/Z in the NIR frame) | samples | RMSE | bias X, Y, Z "
+                  "| "
+                  "spread | p95 | > "
+               << gross_mm << " mm |\n|---|---|---|---|---|---|---|\n";
+            for (const RegisteredRow& r : registered->rows)
+                for (const auto& [when, e] :
+                     {std::pair<const char*, const RegisteredErrors*>{"at exposure", &r.at_exposure},
+                      {"at arrival", &r.at_arrival}}) {
+                    const VectorErrorStats& v = e->stats;
+                    char b[200];
+                    std::snprintf(b, sizeof b,
+                                  "| %s, %s | %zu | %.3f | %+.3f, %+.3f, %+.3f | %.3f | %.3f | %.1f %% |\n",
+                                  r.system.c_str(), when, v.n, v.rmse, v.bias.x(), v.bias.y(), v.bias.z(),
+                                  v.spread_mm, v.p95, v.n ? 100.0 * v.gross / v.n : 0.0);
+                    md << b;
+                }
+        }
         if (Status s = write_text_file(md_path, md.str()); !s)
             return std::cerr << "nirtrack-eval: " << s.message() << "\n", 1;
     }

@@ -28,7 +28,7 @@ wait_for_log track "3D available" 20
 sleep 12
 kill -INT "$PID_rec"; wait "$PID_rec" || fail "recorder"
 "$EVAL" "$WORK/run.mcap" --label "10 mm/s" --json "$WORK/e.json" --md "$WORK/e.md" --plot "$WORK/e.svg" \
-  >"$WORK/eval.txt" || fail "nirtrack-eval: $(cat "$WORK/eval.txt")"
+  --tools "$WORK/bench/fixture.yaml" >"$WORK/eval.txt" || fail "nirtrack-eval: $(cat "$WORK/eval.txt")"
 cat "$WORK/eval.txt"
 python3 - "$WORK/e.json" "$WORK/e.md" "$WORK/e.svg" <<'PY' || fail "evaluation"
 import json, sys, xml.etree.ElementTree as ET
@@ -53,8 +53,26 @@ assert len(j["marker_summary"]) == 4, j["marker_summary"]
 for m in j["marker_summary"]:
     assert m["tracking_fraction"] > 0.9 and 100 <= m["mean_intensity_mean"] <= m["peak_intensity_mean"] <= 255, m
 assert "nirtrack-track" in j["service_latency_p50_ms"], j["service_latency_p50_ms"]
+# The registered error (no fit): the ideal bench's calibration is its truth, so at exposure it is
+# the robot's own noise, interpolated (0.04 mm measured); at arrival the ~30 ms lag at 10 mm/s.
+reg = j["registered"]
+assert reg["robot_reference"] == "fixture" and reg["unmatched_ids"] == [], reg
+assert sorted(m["id"] for m in reg["markers"]) == sorted(j["tool_ids"]), reg["markers"]
+assert sorted(m["layout_points"][0] for m in reg["markers"]) == [0, 1, 2, 3], reg["markers"]
+rt = reg["tool"]
+assert rt["at_exposure"]["samples"] > 150 and rt["at_exposure"]["rmse_mm"] < 0.1, rt["at_exposure"]
+assert rt["at_exposure"]["bias_norm_mm"] < 0.03 and rt["at_exposure"]["gross"] == 0, rt["at_exposure"]
+assert 0.15 < rt["at_arrival"]["rmse_mm"] < 0.6, rt["at_arrival"]             # lag: behind the robot
+assert rt["at_arrival"]["spread_norm_mm"] > rt["at_exposure"]["spread_norm_mm"], rt
+for m in reg["markers"]:
+    assert m["median_to_layout_mm"] < 0.1 and m["at_exposure"]["rmse_mm"] < 0.1, m
+lat = j["latency_ms"]
+assert 0 < lat["p50"] <= lat["p95"] <= lat["p99"] <= lat["max"] < 200, lat
+for m in j["marker_summary"]:
+    assert 0.9 < m["available_fraction"] <= 1.0, m
 md = open(sys.argv[2]).read()
 assert "| NIR-3D tool, at arrival |" in md and "| optical tracker |" in md, md
+assert "| NIR-3D tool, at exposure | " in md.split("registered error, no fit")[1], md
 svg = ET.parse(sys.argv[3]).getroot()
 assert svg.tag.endswith("svg") and len(svg.findall("{http://www.w3.org/2000/svg}polyline")) >= 4
 print("tool %.2f mm (CI %.2f), optical tracker %.2f mm" % (tool["norm"]["rmse_mm"], tool["norm"]["ci95_mm"], opt["norm"]["rmse_mm"]))
@@ -116,7 +134,7 @@ start rec3 "$RECORD" --domain "$DOMAIN" --instance rec3 --out "$WORK/predicted.m
 wait_for_log rec3 "recording 2 topics"
 sleep 12
 kill -INT "$PID_rec3"; wait "$PID_rec3" || fail "recorder (predicted)"
-"$EVAL" "$WORK/predicted.mcap" --json "$WORK/p.json" >"$WORK/peval.txt" || fail "nirtrack-eval (predicted): $(cat "$WORK/peval.txt")"
+"$EVAL" "$WORK/predicted.mcap" --json "$WORK/p.json" --tools "$WORK/bench/fixture.yaml" >"$WORK/peval.txt" || fail "nirtrack-eval (predicted): $(cat "$WORK/peval.txt")"
 cat "$WORK/peval.txt"
 python3 - "$WORK/e.json" "$WORK/p.json" <<'PY' || fail "evaluation of predicted positions"
 import json, sys
@@ -131,5 +149,10 @@ print("norm / X / Y at arrival: %.3f / %.3f / %.3f mm at the exposure's estimate
 for k in range(3):
     assert pred[a][k] < 0.5 * plain[a][k], (pred, plain)   # the lag mostly gone at arrival ...
     assert pred[x][k] < 0.5 * plain[a][k], (pred, plain)   # ... and the predicted stamp is the positions' time
+# The registered error, which no fit can hide: the prediction takes most of the lag at arrival away.
+reg = lambda f: json.load(open(f))["registered"]["tool"]["at_arrival"]
+rp, rl = reg(sys.argv[2]), reg(sys.argv[1])
+print("registered at arrival: %.3f mm, %.3f mm predicted" % (rl["rmse_mm"], rp["rmse_mm"]))
+assert rp["rmse_mm"] < 0.5 * rl["rmse_mm"], (rp, rl)
 PY
 echo PASS

@@ -56,6 +56,7 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
     int64_t last_exposure = 0;
     std::vector<std::pair<int64_t, Eigen::Isometry3d>> robot_poses;
     bool robot_flange = false;
+    const int64_t robot_clock_offset_ns = std::llround(o.robot_clock_offset_ms * 1e6);
     std::optional<Eigen::Isometry3d> flange_T_fixture;  // from the recording, else the option's
     auto played = player.play(
         po,
@@ -106,7 +107,8 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
                 out.latency_ms.push_back((static_cast<double>(log_time) - static_cast<double>(stamp)) / 1e6);
                 frames.push_back(std::move(f));
             } else if (const auto* r = std::get_if<msg::RobotPose>(&d.sample)) {
-                robot_poses.emplace_back(r->header().stamp_ns(), geometry::from_msg(r->base_T_tool()));
+                robot_poses.emplace_back(r->header().stamp_ns() - robot_clock_offset_ns,
+                                         geometry::from_msg(r->base_T_tool()));
                 if (r->base_T_tool().child_frame().to_string() == "tool/flange") robot_flange = true;
             } else if (const auto* g = std::get_if<msg::Registration>(&d.sample)) {
                 if (g->name().to_string() == "flange_T_fixture")
@@ -188,8 +190,13 @@ Result<RecordingData> read_recording(const std::string& path, const InputOptions
     out.robot_reference = !robot_flange      ? "fixture"
                           : flange_T_fixture ? "flange + flange_T_fixture"
                                              : "flange, no flange_T_fixture";
-    for (const auto& [stamp, base_T_tool] : robot_poses)
-        out.robot.push_back({stamp, (robot_flange ? base_T_tool * X : base_T_tool).translation()});
+    for (const auto& [stamp, base_T_tool] : robot_poses) {
+        const Eigen::Isometry3d base_T_fixture = robot_flange ? base_T_tool * X : base_T_tool;
+        out.robot.push_back({stamp, base_T_fixture.translation()});
+        out.robot_poses.push_back({stamp, base_T_fixture});
+    }
+    std::stable_sort(out.robot_poses.begin(), out.robot_poses.end(),
+                     [](const PoseSample& a, const PoseSample& b) { return a.t_ns < b.t_ns; });
     for (auto* t : {&out.tool.arrival, &out.tool.exposure, &out.robot, &out.optical}) sort_by_time(*t);
     for (auto& [id, t] : out.markers) {
         sort_by_time(t.arrival);

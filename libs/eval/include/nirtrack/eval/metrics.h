@@ -22,6 +22,15 @@ struct Sample {
 };
 using Trajectory = std::vector<Sample>;  // sorted by t_ns
 
+// One measured trajectory twice: stamped when the sample reached the recorder
+// (what a robot would act on: exposes lag, as the paper measured) and at its
+// own time: the exposure stamp (what the tracker says it measured), or the
+// time the tracker predicted it to (MarkerArray.predicted_stamp_ns).
+struct TimedTrajectory {
+    Trajectory arrival;
+    Trajectory exposure;
+};
+
 // Statistics of a set of errors e_i >= 0 (norms, or absolute components).
 struct ErrorStats {
     size_t n = 0;

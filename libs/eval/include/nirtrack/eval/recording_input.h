@@ -12,6 +12,7 @@
 
 #include "nirtrack/common/result.h"
 #include "nirtrack/eval/metrics.h"
+#include "nirtrack/eval/registered.h"
 
 namespace nirtrack::eval {
 
@@ -26,15 +27,8 @@ struct InputOptions {
     // The fixture on the robot's flange, when the recording carries no flange_T_fixture
     // registration (a run on files, not on nirtrack-calibrate serve).
     std::optional<Eigen::Isometry3d> flange_T_fixture;
-};
-
-// One measured trajectory twice: stamped when the sample reached the recorder
-// (what a robot would act on: exposes lag, as the paper measured) and at its
-// own time: the exposure stamp (what the tracker says it measured), or the
-// time the tracker predicted it to (MarkerArray.predicted_stamp_ns).
-struct TimedTrajectory {
-    Trajectory arrival;
-    Trajectory exposure;
+    // The robot's clock runs this far ahead of the hosts' (its stamps are moved back by it), ms.
+    double robot_clock_offset_ms = 0.0;
 };
 
 struct RecordingData {
@@ -49,7 +43,8 @@ struct RecordingData {
     // (its flange, through the calibrated offset on calibration/registration), or "flange, no
     // flange_T_fixture" (the positions are the flange's: the comparison is not meaningful).
     std::string robot_reference = "fixture";
-    Trajectory optical;  // tracker_T_tool translation when visible
+    PoseTrajectory robot_poses;  // the fixture's pose (base_T_fixture) at the same stamps
+    Trajectory optical;          // tracker_T_tool translation when visible
     uint64_t marker_frames = 0, tool_frames = 0;
     uint64_t optical_frames = 0, optical_visible = 0;
     std::map<std::string, uint64_t> depth_sources;  // marker samples by depth source
