@@ -13,7 +13,8 @@
 #   error table of the run by the paper's protocol (nirtrack-eval on the
 #   recording: tool and markers against the robot, as Tables I-II), bench
 #   diagnostics against the ground truth (2D px, 3D mm, identity swaps) and
-#   the tool-pose fit, and a plot (eval.svg); nirtrack-record keeps the run (every
+#   the tool-pose fit, and a plot of the registered error (plot.png, plot.svg;
+#   tools/plot_run.py); nirtrack-record keeps the run (every
 #   topic but the 12.5 MB raw plenoptic frames) in run.mcap, which Foxglove
 #   opens and nirtrack-replay replays; files stay in the printed folder.
 #   deploy/demo.sh [SECONDS]        (default 20; needs root or sudo once for
@@ -115,7 +116,9 @@ echo "    then the registered error: no fit, against where the robot and the fix
 flange=()  # the realistic bench's robot reports its flange: the fixture's true offset on it
 [[ -f $cal/flange_T_fixture.yaml ]] && flange=(--flange-offset "$cal/flange_T_fixture.yaml")
 "$bin/eval/nirtrack-eval" "$out/run.mcap" --label "paper tool test, 10 mm/s" --json "$out/eval.json" --md "$out/eval.md" \
-  --plot "$out/eval.svg" --tools "$out/bench/fixture.yaml" ${flange[@]+"${flange[@]}"} || echo "demo: nirtrack-eval failed"
+  --series "$out/series.csv" --tools "$out/bench/fixture.yaml" ${flange[@]+"${flange[@]}"} || echo "demo: nirtrack-eval failed"
+[[ -s $out/series.csv ]] && { "$root/tools/plot_run.py" "$out/series.csv" "$out/plot" --title "paper tool test, 10 mm/s" ||
+  echo "demo: tools/plot_run.py failed"; }
 echo "=== bench diagnostics against the bench's ground truth (not available on real hardware)"
 python3 "$root/tools/compare_truth.py" "$out/markers.jsonl" "$out/truth.jsonl" --skip-s 1
 python3 - "$out/tools.jsonl" <<'PY'

@@ -214,7 +214,11 @@ run_condition() {  # name scenario extra seconds tracker-sets table
   [[ $calibration == truth && -f $dir/bench/calibration/flange_T_fixture.yaml ]] &&
     eval_args+=(--flange-offset "$dir/bench/calibration/flange_T_fixture.yaml")
   "$bin/eval/nirtrack-eval" "$dir/run.mcap" --label "$name" --skip 3 ${eval_args[@]+"${eval_args[@]}"} \
-    --json "$dir/eval.json" --md "$dir/eval.md" --plot "$dir/eval.svg" >"$dir/eval.txt" 2>&1 || echo "experiments: $name: nirtrack-eval failed: $(tail -1 "$dir/eval.txt")" >&2
+    --json "$dir/eval.json" --md "$dir/eval.md" ${tools[@]+--series "$dir/series.csv"} >"$dir/eval.txt" 2>&1 ||
+    echo "experiments: $name: nirtrack-eval failed: $(tail -1 "$dir/eval.txt")" >&2
+  if [[ -s $dir/series.csv ]]; then  # the registered error over time and the trajectory (matplotlib)
+    "$root/tools/plot_run.py" "$dir/series.csv" "$dir/plot" --title "$name" >&2 || echo "experiments: $name: plot_run.py failed" >&2
+  fi
   if [[ $6 == II ]]; then
     # What a perfect measurement would score here: the patch's own deformation (from the bench's
     # ground truth, which nirtrack-eval never reads; for the results' text only).
@@ -256,6 +260,6 @@ for c in "${conditions[@]}"; do
   echo "experiments: === [$run/$selected, $(( $(date +%s) - started )) s so far] $name (table $table, $scenario ${extra:+$extra}${tset:+ tracker $tset}, $secs s, depth $depth)" >&2
   run_condition "$name" "$scenario" "$extra" "$secs" "$tset" "$table"
 done
-python3 "$root/tools/results_tables.py" "$out" "$results" --depth "$depth" --calibration "$calibration" \
+"$root/tools/results_tables.py" "$out" "$results" --depth "$depth" --calibration "$calibration" \
   --preset "$preset" --seed "$seed"
 echo "experiments: tables and plots in $results" >&2

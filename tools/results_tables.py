@@ -1,10 +1,11 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Builds docs/results/ from the evaluations deploy/experiments.sh wrote
 (EXPERIMENTS_DIR/<condition>/eval.json): Table I and Table II beside the seed
 paper's numbers (Markdown and CSV), the conditions beyond the paper, the error
-against speed for both systems (SVG), the update rate against the number of
+against speed for both systems, the update rate against the number of
 markers (paper Fig. 6) and the marker intensity over days (Fig. 7), each run's
-trajectory plot, and the targets of issue 9 checked.
+registered-error plot (tools/plot_run.py's), and the targets checked. Plots with
+matplotlib (Debian's python3-matplotlib, for /usr/bin/python3), as SVG and PNG.
 
 usage: results_tables.py EXPERIMENTS_DIR RESULTS_DIR [--depth service|oracle] [--calibration service|optics|truth]
                         [--preset realistic|ideal] [--seed N]
@@ -127,8 +128,9 @@ def main():
                     if v is not None:
                         ev[d.name][key] = v
             # Per-run plots for the accuracy conditions (the rate and intensity runs are static).
-            if (d / "eval.svg").is_file() and not d.name.startswith(("rate-", "age-")):
-                shutil.copy(d / "eval.svg", res / "plots" / (d.name + ".svg"))
+            for ext in ("svg", "png"):  # tools/plot_run.py's, of the runs with the registered error
+                if (d / ("plot." + ext)).is_file() and not d.name.startswith(("rate-", "age-")):
+                    shutil.copy(d / ("plot." + ext), res / "plots" / (d.name + "." + ext))
     md = []
     stamp = datetime.date.today().isoformat()
     md.append("# Results on the virtual bench\n")
@@ -226,7 +228,8 @@ def main():
               "predicted to its publish time), at arrival; its floor at arrival in brackets.\n")
     md.append("| condition | NIR-3D at arrival | NIR-3D at exposure | floor | NIR-3D predicted, at arrival | spatial | optical tracker | latency mean / p95 [ms] |")
     md.append("|---|---|---|---|---|---|---|---|")
-    pts = {"ours": [], "ours_exposure": [], "ours_predicted": [], "optical": [], "paper": [], "paper_polaris": []}
+    pts = {"ours": [], "ours_exposure": [], "ours_predicted": [], "optical": [], "paper": [], "paper_polaris": [],
+           "floor_arrival": [], "floor_exposure": []}
     for key, speed in SPEEDS + [("cardiac", None)]:
         e = ev.get(key)
         if not e:
@@ -247,10 +250,12 @@ def main():
             if x: pts["ours_exposure"].append((speed, x["norm"]["rmse_mm"]))
             if pr: pts["ours_predicted"].append((speed, pr["norm"]["rmse_mm"]))
             if o: pts["optical"].append((speed, o["norm"]["rmse_mm"]))
+            if t: pts["floor_arrival"].append((speed, floor_of(t)))
+            if x: pts["floor_exposure"].append((speed, floor_of(x)))
             if key in PAPER_T1:
                 pts["paper"].append((speed, PAPER_T1[key][1][0]))
                 if PAPER_T1[key][0]: pts["paper_polaris"].append((speed, PAPER_T1[key][0][0]))
-    (res / "speed.svg").write_text(speed_svg(pts))
+    speed_plot(res / "speed", pts)
     md.append("\n![error against speed](speed.svg)\n")
 
     # Fig. 6: update rate against the number of markers.
@@ -288,8 +293,8 @@ def main():
                   "hybrid, every marker in 3D": [(n, h) for n, _, h, *_ in f6 if h is not None],
                   "ours (fused), every marker in 3D": [(n, c) for n, _, _, _, c, *_ in f6 if c is not None],
                   "paper: full 3D (4 markers)": [(4, 1.9)], "paper: hybrid (4 markers)": [(4, 19.6)]}
-        (res / "rate.svg").write_text(line_svg("3D update rate against the number of markers", "markers",
-                                               "update rate [Hz]", series, [1, 2, 4, 6, 8, 10], ymin=0))
+        line_plot(res / "rate", "3D update rate against the number of markers", "markers",
+                  "update rate [Hz]", series, [1, 2, 4, 6, 8, 10], ymin=0)
         md.append("\n![update rate against markers](rate.svg)\n")
 
     # Fig. 7: intensity over days.
@@ -321,8 +326,8 @@ def main():
                   "peak intensity (ours)": [(d, p) for d, _, p, *_ in f7],
                   "paper: mean, day 0 and 7": [(0, 162.0), (7, 120.0)],
                   "threshold (blob.gray_min)": [(0, 100.0), (7, 100.0)]}
-        (res / "intensity.svg").write_text(line_svg("Marker intensity over days", "day", "intensity [0-255]", series,
-                                                    list(range(8)), ymin=0))
+        line_plot(res / "intensity", "Marker intensity over days", "day", "intensity [0-255]", series,
+                  list(range(8)), ymin=0)
         md.append("\n![intensity over days](intensity.svg)\n")
 
     # Targets
@@ -498,7 +503,8 @@ def main():
               "ray and the depth search followed the wrong z; z is now held and the search widens along the ray "
               "([tracking.md](../tracking.md#fusion-fusion3dh)), and sharp reversals at speed no longer lose "
               "markers.\n")
-    md.append("\nPer-run plots (robot path and aligned trajectories, error over time): `plots/<condition>.svg`; "
+    md.append("\nPer-run plots (the registered error over time, the spans without the tool shaded, and the "
+              "trajectory against where the robot put it): `plots/<condition>.png` and `.svg`; "
               "per-run tables, JSON and recordings: `build/experiments/<condition>/`.\n")
     (res / "README.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
@@ -509,95 +515,73 @@ def main():
     return 0
 
 
-def line_svg(title, xlabel, ylabel, series, xs, ymin=0.0):
-    """A small line plot: series = {label: [(x, y), ...]} on a linear x axis over xs."""
-    W, H, pad = 640, 400, 60
-    colours = ["#d62728", "#1f77b4", "#7f7f7f", "#2ca02c", "#9467bd", "#ff7f0e"]
-    ys = [v for pts in series.values() for _, v in pts]
-    ymax = max(ys + [1.0]) * 1.1
-    x0, x1 = min(xs), max(xs)
+def _pyplot():
+    """matplotlib's pyplot on the Agg backend (Debian's python3-matplotlib)."""
+    try:
+        import matplotlib
+    except ImportError:
+        sys.exit("results_tables: the plots need matplotlib (Debian: python3-matplotlib, deploy/install-deps.sh); "
+                 "run this with /usr/bin/python3")
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
 
-    def px(x, y):
-        return (pad + (x - x0) / max(1e-9, x1 - x0) * (W - 2 * pad),
-                H - pad - (y - ymin) / max(1e-9, ymax - ymin) * (H - 2 * pad))
 
-    o = ["<svg xmlns='http://www.w3.org/2000/svg' width='%d' height='%d' font-family='sans-serif' font-size='12'>" % (W, H),
-         "<rect width='100%' height='100%' fill='white'/>",
-         "<text x='%d' y='24' font-size='14'>%s</text>" % (pad, title),
-         "<line x1='%d' y1='%d' x2='%d' y2='%d' stroke='black'/>" % (pad, H - pad, W - pad, H - pad),
-         "<line x1='%d' y1='%d' x2='%d' y2='%d' stroke='black'/>" % (pad, pad, pad, H - pad)]
-    for x in xs:
-        u, _ = px(x, ymin)
-        o.append("<text x='%.0f' y='%d' text-anchor='middle'>%g</text>" % (u, H - pad + 16, x))
-    o.append("<text x='%d' y='%d' text-anchor='middle'>%s</text>" % (W // 2, H - 16, xlabel))
-    for k in range(6):
-        v = ymin + (ymax - ymin) * k / 5
-        _, y = px(x0, v)
-        o.append("<text x='%d' y='%.0f' text-anchor='end'>%.1f</text>" % (pad - 6, y + 4, v))
-    o.append("<text x='14' y='%d' transform='rotate(-90 14 %d)' text-anchor='middle'>%s</text>" % (H // 2, H // 2, ylabel))
-    for n, (label, pts) in enumerate(series.items()):
+def _save(fig, stem):
+    """Writes stem.svg and stem.png."""
+    for ext in ("svg", "png"):
+        fig.savefig("%s.%s" % (stem, ext), dpi=110)
+
+
+def line_plot(stem, title, xlabel, ylabel, series, xs, ymin=0.0):
+    """A line plot with markers: series = {label: [(x, y), ...]} over the ticks xs; stem.svg and stem.png."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 4.6), constrained_layout=True)
+    for label, pts in series.items():
         if not pts:
             continue
-        c = colours[n % len(colours)]
         pts = sorted(pts)
-        if len(pts) > 1:
-            o.append("<polyline fill='none' stroke='%s' stroke-width='2' points='%s'/>" %
-                     (c, " ".join("%.1f,%.1f" % px(x, y) for x, y in pts)))
-        for x, y in pts:
-            u, v = px(x, y)
-            o.append("<circle cx='%.1f' cy='%.1f' r='3.5' fill='%s'/>" % (u, v, c))
-        o.append("<text x='%d' y='%d' fill='%s'>%s</text>" % (pad + 10, pad + 10 + 16 * n, c, label))
-    o.append("</svg>")
-    return "\n".join(o) + "\n"
+        ax.plot([x for x, _ in pts], [y for _, y in pts], marker="o", linewidth=1.6, label=label)
+    ax.set_xticks(xs)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_ylim(bottom=ymin)
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    _save(fig, stem)
+    plt.close(fig)
 
 
-def speed_svg(pts):
-    W, H, pad = 640, 400, 60
-    xs = [0, 1, 5, 10, 20, 50, 100]
-    ymax = max([v for series in pts.values() for _, v in series] + [1.0]) * 1.1
+SPEED_LABELS = {"ours": "NIR-3D (ours, at arrival)", "ours_exposure": "NIR-3D (ours, at exposure)",
+                "ours_predicted": "NIR-3D (ours, predicted to publish, at arrival)",
+                "optical": "optical tracker (bench)", "paper": "NIR-3D (paper)", "paper_polaris": "Polaris (paper)",
+                "floor_arrival": "reference floor, at arrival", "floor_exposure": "reference floor, at exposure"}
 
-    def px(speed, err):
-        # x: index on a stretched axis so 0..100 mm/s stay readable
-        import bisect
-        i = bisect.bisect_left(xs, speed)
-        i = min(i, len(xs) - 1)
-        if xs[i] == speed or i == 0:
-            u = i
-        else:
-            u = i - 1 + (speed - xs[i - 1]) / (xs[i] - xs[i - 1])
-        return pad + u / (len(xs) - 1) * (W - 2 * pad), H - pad - err / ymax * (H - 2 * pad)
 
-    colours = {"ours": "#d62728", "ours_exposure": "#ff9896", "ours_predicted": "#2ca02c", "optical": "#1f77b4",
-               "paper": "#7f7f7f", "paper_polaris": "#aec7e8"}
-    labels = {"ours": "NIR-3D (ours, at arrival)", "ours_exposure": "NIR-3D (ours, at exposure)",
-              "ours_predicted": "NIR-3D (ours, predicted to publish, at arrival)",
-              "optical": "optical tracker (bench)", "paper": "NIR-3D (paper)", "paper_polaris": "Polaris (paper)"}
-    o = ["<svg xmlns='http://www.w3.org/2000/svg' width='%d' height='%d' font-family='sans-serif' font-size='12'>" % (W, H),
-         "<rect width='100%' height='100%' fill='white'/>",
-         "<text x='%d' y='24' font-size='14'>Tool error (RMSE to the robot point closest in time) against speed</text>" % pad]
-    o.append("<line x1='%d' y1='%d' x2='%d' y2='%d' stroke='black'/>" % (pad, H - pad, W - pad, H - pad))
-    o.append("<line x1='%d' y1='%d' x2='%d' y2='%d' stroke='black'/>" % (pad, pad, pad, H - pad))
-    for s in xs:
-        x, _ = px(s, 0)
-        o.append("<text x='%.0f' y='%d' text-anchor='middle'>%d</text>" % (x, H - pad + 16, s))
-    o.append("<text x='%d' y='%d' text-anchor='middle'>speed [mm/s]</text>" % (W // 2, H - 16))
-    for k in range(6):
-        v = ymax * k / 5
-        _, y = px(0, v)
-        o.append("<text x='%d' y='%.0f' text-anchor='end'>%.1f</text>" % (pad - 6, y + 4, v))
-    o.append("<text x='14' y='%d' transform='rotate(-90 14 %d)' text-anchor='middle'>error [mm]</text>" % (H // 2, H // 2))
-    for n, (key, series) in enumerate(pts.items()):
+def speed_plot(stem, pts):
+    """The tool's error against speed (log-log: 1 to 100 mm/s), with the reference's floor; stem.svg, stem.png."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 4.8), constrained_layout=True)
+    for key, series in pts.items():
+        series = sorted((s, v) for s, v in series if s and v and s > 0 and v > 0)
         if not series:
             continue
-        series = sorted(series)
-        p = " ".join("%.1f,%.1f" % px(s, v) for s, v in series)
-        o.append("<polyline fill='none' stroke='%s' stroke-width='2' points='%s'/>" % (colours[key], p))
-        for s, v in series:
-            x, y = px(s, v)
-            o.append("<circle cx='%.1f' cy='%.1f' r='3' fill='%s'/>" % (x, y, colours[key]))
-        o.append("<text x='%d' y='%d' fill='%s'>%s</text>" % (pad + 10, pad + 10 + 16 * n, colours[key], labels[key]))
-    o.append("</svg>")
-    return "\n".join(o) + "\n"
+        floor = key.startswith("floor")
+        ax.plot([s for s, _ in series], [v for _, v in series], label=SPEED_LABELS[key],
+                linestyle="--" if floor else "-", marker=None if floor else "o",
+                color="black" if floor else None, alpha=0.6 if floor else 1.0, linewidth=1.2 if floor else 1.6)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xticks([1, 5, 10, 20, 50, 100])
+    ax.get_xaxis().set_major_formatter(plt.matplotlib.ticker.ScalarFormatter())
+    ax.set_xlabel("speed [mm/s]")
+    ax.set_ylabel("tool RMSE to the robot point closest in time [mm]")
+    ax.set_title("Tool error against speed (the paper's protocol; static not shown on a log axis)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    _save(fig, stem)
+    plt.close(fig)
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iomanip>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <numeric>
@@ -55,76 +56,10 @@ double percentile(std::vector<double> v, double q) {
     return v[static_cast<size_t>(std::min<double>(v.size() - 1, std::floor(q * (v.size() - 1) + 0.5)))];
 }
 
-// A two-panel SVG: the reference path and the aligned tool trajectories seen
-// from above (x-y of the reference frame), and the error over time.
-std::string plot_svg(
-    const std::string& title, const Trajectory& robot,
-    const std::vector<std::pair<std::string, Trajectory>>& series,
-    const std::vector<std::pair<std::string, std::vector<std::pair<double, double>>>>& errors) {
-    const double W = 900, H = 420, pad = 40, pw = 400, ph = 330;
-    Eigen::Vector2d lo(1e18, 1e18), hi(-1e18, -1e18);
-    auto grow = [&](const Eigen::Vector3d& p) {
-        lo = lo.cwiseMin(p.head<2>());
-        hi = hi.cwiseMax(p.head<2>());
-    };
-    for (const auto& s : robot) grow(s.p);
-    for (const auto& [n, t] : series)
-        for (const auto& s : t) grow(s.p);
-    const double span = std::max({hi.x() - lo.x(), hi.y() - lo.y(), 1.0});
-    auto px = [&](const Eigen::Vector3d& p) {
-        return std::pair<double, double>{pad + (p.x() - lo.x()) / span * pw,
-                                         pad + ph - (p.y() - lo.y()) / span * ph};
-    };
-    static const char* kColours[] = {"#d62728", "#1f77b4", "#2ca02c", "#9467bd"};
-    std::ostringstream o;
-    o << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W << "' height='" << H
-      << "' font-family='sans-serif' font-size='12'>\n"
-      << "<rect width='100%' height='100%' fill='white'/>\n"
-      << "<text x='" << pad << "' y='20' font-size='14'>" << title << "</text>\n"
-      << "<text x='" << pad << "' y='" << H - 10 << "'>x-y of the robot frame, " << std::lround(span)
-      << " mm across</text>\n";
-    auto polyline = [&](const Trajectory& t, const char* colour, double width) {
-        o << "<polyline fill='none' stroke='" << colour << "' stroke-width='" << width << "' points='";
-        const size_t step = std::max<size_t>(1, t.size() / 2000);
-        for (size_t i = 0; i < t.size(); i += step) {
-            const auto [x, y] = px(t[i].p);
-            o << x << "," << y << " ";
-        }
-        o << "'/>\n";
-    };
-    polyline(robot, "#999999", 3);
-    for (size_t k = 0; k < series.size(); ++k) polyline(series[k].second, kColours[k % 4], 1);
-    // errors over time
-    const double ex0 = pad * 2 + pw, ey0 = pad;
-    double tmax = 1, emax = 0.5;
-    for (const auto& [n, e] : errors)
-        for (const auto& [t, v] : e) {
-            tmax = std::max(tmax, t);
-            emax = std::max(emax, v);
-        }
-    o << "<rect x='" << ex0 << "' y='" << ey0 << "' width='" << pw << "' height='" << ph
-      << "' fill='none' stroke='#ccc'/>\n";
-    for (size_t k = 0; k < errors.size(); ++k) {
-        o << "<polyline fill='none' stroke='" << kColours[k % 4] << "' stroke-width='1' points='";
-        const auto& e = errors[k].second;
-        const size_t step = std::max<size_t>(1, e.size() / 2000);
-        for (size_t i = 0; i < e.size(); i += step)
-            o << ex0 + e[i].first / tmax * pw << "," << ey0 + ph - e[i].second / emax * ph << " ";
-        o << "'/>\n";
-        o << "<text x='" << ex0 + 10 << "' y='" << ey0 + 16 + 16 * k << "' fill='" << kColours[k % 4] << "'>"
-          << errors[k].first << "</text>\n";
-    }
-    char b[96];
-    std::snprintf(b, sizeof b, "error to the robot point closest in time: 0 .. %.1f mm over %.0f s", emax,
-                  tmax);
-    o << "<text x='" << ex0 << "' y='" << H - 10 << "'>" << b << "</text>\n</svg>\n";
-    return o.str();
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
-    std::string path, json_path, md_path, plot_path, label, frame = "auto", flange_offset, tools_path;
+    std::string path, json_path, md_path, label, frame = "auto", flange_offset, tools_path, series_path;
     double skip_s = 1.0, icp_max = 5.0, robot_clock_offset_ms = 0.0, gross_mm = 1.0;
     bool include_predicted = false, no_icp = false, tool_offset_unknown = false;
     ArgParser args(
@@ -170,7 +105,9 @@ int main(int argc, char** argv) {
     args.option("--gross-mm", &gross_mm, "MM", "a registered error above this is a gross error (default 1)");
     args.option("--json", &json_path, "FILE", "write the full report as JSON");
     args.option("--md", &md_path, "FILE", "write the tables as Markdown");
-    args.option("--plot", &plot_path, "FILE.svg", "write trajectories and errors as SVG");
+    args.option(
+        "--series", &series_path, "FILE.csv",
+        "write every sample of the registered error as CSV (with --tools; tools/plot_run.py plots it)");
     if (auto code = args.parse_or_exit(argc, argv)) return *code;
     if (label.empty()) label = path.substr(path.find_last_of('/') + 1);
 
@@ -464,6 +401,28 @@ int main(int argc, char** argv) {
         if (Status s = write_text_file(json_path, j.dump(2) + "\n"); !s)
             return std::cerr << "nirtrack-eval: " << s.message() << "\n", 1;
     }
+    if (!series_path.empty()) {
+        if (!registered) {
+            std::cerr << "nirtrack-eval: --series: no registered error to write (" << registered_why << ")\n";
+            return 1;
+        }
+        const int64_t t0 = d.robot_poses.front().t_ns;
+        std::ostringstream csv;
+        csv << std::setprecision(9)
+            << "system,time_base,t_s,error_mm,error_x_mm,error_y_mm,error_z_mm,measured_x_mm,measured_y_mm,"
+               "measured_z_mm,reference_x_mm,reference_y_mm,reference_z_mm\n";
+        for (const RegisteredRow& r : registered->rows)
+            for (const auto& [when, e] :
+                 {std::pair<const char*, const RegisteredErrors*>{"exposure", &r.at_exposure},
+                  {"arrival", &r.at_arrival}})
+                for (const RegisteredSample& q : e->samples)
+                    csv << r.system << "," << when << "," << (q.t_ns - t0) * 1e-9 << "," << q.error.norm()
+                        << "," << q.error.x() << "," << q.error.y() << "," << q.error.z() << ","
+                        << q.measured.x() << "," << q.measured.y() << "," << q.measured.z() << ","
+                        << q.reference.x() << "," << q.reference.y() << "," << q.reference.z() << "\n";
+        if (Status st = write_text_file(series_path, csv.str()); !st)
+            return std::cerr << "nirtrack-eval: " << st.message() << "\n", 1;
+    }
     if (!md_path.empty()) {
         std::ostringstream md;
         md << "| " << label
@@ -499,27 +458,6 @@ int main(int argc, char** argv) {
                 }
         }
         if (Status s = write_text_file(md_path, md.str()); !s)
-            return std::cerr << "nirtrack-eval: " << s.message() << "\n", 1;
-    }
-    if (!plot_path.empty()) {
-        std::vector<std::pair<std::string, Trajectory>> series;
-        std::vector<std::pair<std::string, std::vector<std::pair<double, double>>>> errs;
-        auto add = [&](const std::string& name, const Trajectory& t, const Row& r) {
-            if (!r.errors) return;
-            const Eigen::Isometry3d T = r.errors->alignment.reference_T_measured;
-            Trajectory aligned;
-            std::vector<std::pair<double, double>> e;
-            for (const Sample& s : t) {
-                aligned.push_back({s.t_ns, T * s.p});
-                const Sample& ref = closest_in_time(d.robot, s.t_ns);
-                e.push_back({(s.t_ns - d.robot.front().t_ns) / 1e9, (T * s.p - ref.p).norm()});
-            }
-            series.push_back({name, aligned});
-            errs.push_back({name, e});
-        };
-        add("NIR-3D tool (arrival)", d.tool.arrival, rows[0]);
-        if (rows.size() > 2) add("optical tracker", d.optical, rows[2]);
-        if (Status s = write_text_file(plot_path, plot_svg(label, d.robot, series, errs)); !s)
             return std::cerr << "nirtrack-eval: " << s.message() << "\n", 1;
     }
     return rows[0].errors ? 0 : 1;

@@ -27,11 +27,13 @@ start track "$TRACK" --domain "$DOMAIN" --tools "$WORK/bench/fixture.yaml" \
 wait_for_log track "3D available" 20
 sleep 12
 kill -INT "$PID_rec"; wait "$PID_rec" || fail "recorder"
-"$EVAL" "$WORK/run.mcap" --label "10 mm/s" --json "$WORK/e.json" --md "$WORK/e.md" --plot "$WORK/e.svg" \
+"$EVAL" "$WORK/run.mcap" --label "10 mm/s" --json "$WORK/e.json" --md "$WORK/e.md" --series "$WORK/s.csv" \
   --tools "$WORK/bench/fixture.yaml" >"$WORK/eval.txt" || fail "nirtrack-eval: $(cat "$WORK/eval.txt")"
 cat "$WORK/eval.txt"
-python3 - "$WORK/e.json" "$WORK/e.md" "$WORK/e.svg" <<'PY' || fail "evaluation"
-import json, sys, xml.etree.ElementTree as ET
+# The plot of the registered error (matplotlib; Debian's python3 has it).
+"$ROOT/tools/plot_run.py" "$WORK/s.csv" "$WORK/plot" --title "10 mm/s" || fail "tools/plot_run.py"
+python3 - "$WORK/e.json" "$WORK/e.md" "$WORK/plot.svg" "$WORK/s.csv" <<'PY' || fail "evaluation"
+import csv, json, sys, xml.etree.ElementTree as ET
 j = json.load(open(sys.argv[1]))
 sysrows = {s["system"]: s for s in j["systems"]}
 tool = sysrows["NIR-3D tool, at arrival"]
@@ -74,7 +76,14 @@ md = open(sys.argv[2]).read()
 assert "| NIR-3D tool, at arrival |" in md and "| optical tracker |" in md, md
 assert "| NIR-3D tool, at exposure | " in md.split("registered error, no fit")[1], md
 svg = ET.parse(sys.argv[3]).getroot()
-assert svg.tag.endswith("svg") and len(svg.findall("{http://www.w3.org/2000/svg}polyline")) >= 4
+assert svg.tag.endswith("svg") and "registered error [mm]" in open(sys.argv[3]).read()
+# The series: every registered sample, the tool's and each marker's, at both time bases.
+rows = list(csv.DictReader(open(sys.argv[4])))
+tool_rows = [r for r in rows if r["system"] == "NIR-3D tool" and r["time_base"] == "exposure"]
+assert len(tool_rows) == rt["at_exposure"]["samples"], (len(tool_rows), rt["at_exposure"])
+rms = (sum(float(r["error_mm"]) ** 2 for r in tool_rows) / len(tool_rows)) ** 0.5
+assert abs(rms - rt["at_exposure"]["rmse_mm"]) < 1e-6, (rms, rt["at_exposure"])
+assert {r["system"] for r in rows} == {"NIR-3D tool"} | {"marker %d" % i for i in j["tool_ids"]}, {r["system"] for r in rows}
 print("tool %.2f mm (CI %.2f), optical tracker %.2f mm" % (tool["norm"]["rmse_mm"], tool["norm"]["ci95_mm"], opt["norm"]["rmse_mm"]))
 PY
 # The tool's offset from the robot's point unknown: on a line path also shifted along it (never worse).

@@ -146,9 +146,10 @@ RegisteredErrors registered_errors(const Trajectory& measured, const PoseTraject
     for (const Sample& s : measured) {
         const auto pose = pose_at(robot, s.t_ns, max_gap_ns);
         if (!pose) continue;
-        const Eigen::Vector3d err = components_R_base * (s.p - *pose * point);
+        const Eigen::Vector3d reference = *pose * point;
+        const Eigen::Vector3d err = components_R_base * (s.p - reference);
         e.push_back(err);
-        out.norm_series.emplace_back(s.t_ns, err.norm());
+        out.samples.push_back({s.t_ns, s.p, reference, err});
     }
     out.stats = vector_error_stats(e, gross_mm);
     return out;

@@ -56,9 +56,15 @@ struct LayoutMatch {
 LayoutMatch match_layout(const std::map<uint32_t, Trajectory>& markers, const PoseTrajectory& robot,
                          const std::vector<Eigen::Vector3d>& layout_mm, double max_median_mm = 5.0);
 
+struct RegisteredSample {
+    int64_t t_ns = 0;
+    Eigen::Vector3d measured = Eigen::Vector3d::Zero();   // base frame
+    Eigen::Vector3d reference = Eigen::Vector3d::Zero();  // where the robot puts it, base frame
+    Eigen::Vector3d error = Eigen::Vector3d::Zero();      // measured - reference, in the components' frame
+};
 struct RegisteredErrors {
     VectorErrorStats stats;  // components in the frame components_R_base rotates the base frame into
-    std::vector<std::pair<int64_t, double>> norm_series;  // (t, |e|) per evaluated sample
+    std::vector<RegisteredSample> samples;  // every evaluated sample
 };
 
 // The error of `measured` (base frame) against base_T_fixture(t) * point_in_fixture, the robot's
