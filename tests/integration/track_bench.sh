@@ -53,7 +53,11 @@ tools = [json.loads(l) for l in open(sys.argv[3])]
 valid = [t["tools"][0] for t in tools if t["tools"] and t["tools"][0]["valid"]]
 assert len(valid) > len(tools) // 2, (len(valid), len(tools))
 assert max(t["fit_rms_mm"] for t in valid) < 1.0
-assert any(t["markers_used"] == 3 for t in valid) or True   # 3 of 4 suffice (checked in unit tests)
+# The shaft hides two of the four at a time (a column of the square): those poses, from two markers,
+# are flagged invalid, never published valid; every valid one used three or more.
+poses = [t["tools"][0] for t in tools if t["tools"]]
+assert any(not t["valid"] and t["markers_used"] < 3 for t in poses), sorted({(t["valid"], t["markers_used"]) for t in poses})
+assert all(t["markers_used"] >= 3 for t in valid), sorted({t["markers_used"] for t in valid})
 PY
 # Commands, acknowledged in status.
 "$CLI" track remove --id 99 --domain "$DOMAIN" >/dev/null || fail "send remove"
