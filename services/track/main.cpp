@@ -8,6 +8,7 @@
 // TrackingPipeline (pipeline.h); this file moves messages.
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <thread>
 
 #include "nirtrack/calibration/calibration_files.h"
@@ -35,6 +36,17 @@ int run(ServiceContext& ctx, TrackOptions& o) {
         if (!t) return log_error(t.message()), 1;
         tools = std::move(*t);
         log_info("tools: " + std::to_string(tools.size()) + " from " + o.tool_file);
+    }
+    for (const tool::ToolDefinition& t : tools) {
+        if (t.layout_tolerance_mm <= 0 || o.pipeline.tools_pose_anchor != PoseAnchor::kAuto) continue;
+        const double rel = tool::relative_layout_tolerance(t);
+        char b[200];
+        std::snprintf(
+            b, sizeof b, "tool %s: layout known to +-%.3g mm, %.2g %% of its size: its pose z is %s",
+            t.name.c_str(), t.layout_tolerance_mm, 100 * rel,
+            rel > kAnchorRelativeTolerance ? "tied to the depth (tools.pose_anchor auto)"
+                                           : "taken as the calibration gives it (tools.pose_anchor auto)");
+        log_info(b);
     }
     StatusReporter& status = ctx.status;
     TrackingPipeline pipeline(

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <string>
 
@@ -59,4 +60,23 @@ TEST(ToolDefinition, CollinearLayoutsAndBadFieldsAreRefused) {
     r = load_text("tools:\n  - name: neg\n    max_fit_rms_mm: -1\n    markers: []\n");
     ASSERT_FALSE(r);
     EXPECT_NE(r.message().find("max_fit_rms_mm"), std::string::npos);
+    r = load_text("tools:\n  - name: tol\n    layout_tolerance_mm: -0.1\n    markers: []\n");
+    ASSERT_FALSE(r);
+    EXPECT_NE(r.message().find("tol): layout_tolerance_mm"), std::string::npos) << r.message();
+}
+
+// A layout placed by hand: its tolerance, and that as a share of the layout's size (the RMS
+// distance of its markers from their centroid: 7.07 mm for this 10 x 10 mm square).
+TEST(ToolDefinition, TheLayoutToleranceIsReadAndRelativeToTheLayoutsSize) {
+    const std::string path = ::testing::TempDir() + "/fixture_tol.yaml";
+    std::ofstream(path)
+        << "tools:\n  - name: hand\n    match: auto\n    layout_tolerance_mm: 0.1\n    markers:\n"
+           "      - {position_mm: [-5, -5, 0]}\n      - {position_mm: [5, -5, 0]}\n"
+           "      - {position_mm: [-5, 5, 0]}\n      - {position_mm: [5, 5, 0]}\n";
+    auto r = load_tool_definitions(path);
+    ASSERT_TRUE(r) << r.message();
+    EXPECT_DOUBLE_EQ((*r)[0].layout_tolerance_mm, 0.1);
+    EXPECT_NEAR(relative_layout_tolerance((*r)[0]), 0.1 / std::sqrt(50.0), 1e-12);
+    (*r)[0].layout_tolerance_mm = 0;
+    EXPECT_EQ(relative_layout_tolerance((*r)[0]), 0.0);
 }

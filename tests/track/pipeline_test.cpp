@@ -491,15 +491,18 @@ void calibrate_for_square(TrackingPipeline& p) {
 // 0.3 mm noisy; without, z is only as good as those depth frames and the
 // motion model between them. Anchored to the depth (tools.pose_anchor:
 // depth), z takes the depth's level (+0.4 mm); as the calibration and the
-// layout give it (the default), the true z.
+// layout give it, the true z. With auto (the default), a layout placed by hand
+// (its file's layout_tolerance_mm 0.1 mm: 0.4 % of the square's 25 mm) is
+// anchored to the depth, one known to 0.01 mm (0.04 %) by the calibration.
 TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
-    const auto run = [](bool pose_z, Counters& c, PoseAnchor anchor = PoseAnchor::kDepth) {
+    // level: what z is compared with, above the true z.
+    const auto run = [](bool pose_z, Counters& c, PoseAnchor anchor = PoseAnchor::kDepth, double level = 0.4,
+                        double tolerance_mm = 0.0) {
         PipelineOptions options = square_options();
         options.tools_pose_z = pose_z;
         options.tools_pose_anchor = anchor;
-        const double level =
-            anchor == PoseAnchor::kDepth ? 0.4 : 0.0;  // what z is compared with, above the true z
-        const tool::ToolDefinition tool = square_tool();
+        tool::ToolDefinition tool = square_tool();
+        tool.layout_tolerance_mm = tolerance_mm;
         TrackingPipeline p(options, {tool}, c.fn());
         calibrate_for_square(p);
         std::mt19937 rng(7);
@@ -535,7 +538,7 @@ TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
     EXPECT_LT(rms_with, 0.6 * rms_without) << "without the tool's pose: " << rms_without;
     EXPECT_GT(with.values["tools.pose_z"], 4u * 100);
     EXPECT_EQ(without.values["tools.pose_z"], 0u);
-    const double rms_calibrated = run(true, calibrated, PoseAnchor::kCalibration);
+    const double rms_calibrated = run(true, calibrated, PoseAnchor::kCalibration, 0.0);
     std::printf(
         "z RMS: anchored to the depth %.3f mm (to its level), by the calibration %.3f mm (to the truth), "
         "without the pose %.3f mm\n",
@@ -545,6 +548,10 @@ TEST(Pipeline, ToolPoseGivesEveryFrameAZ) {
     // stamp: the second one here); by the calibration it starts once the first depth frame started the
     // markers' 3D filters.
     EXPECT_GE(calibrated.values["tools.pose_z"], with.values["tools.pose_z"]);
+    Counters by_hand, machined;
+    EXPECT_LT(run(true, by_hand, PoseAnchor::kAuto, 0.4, 0.1), 0.12);    // follows the depth's level
+    EXPECT_LT(run(true, machined, PoseAnchor::kAuto, 0.0, 0.01), 0.12);  // the true z
+    EXPECT_EQ(machined.values["tools.pose_z"], calibrated.values["tools.pose_z"]);
 }
 
 // Four markers on no tool, on one surface that breathes along the optical axis

@@ -125,8 +125,14 @@ Status write_bench_calibration(const std::string& dir, const Rig& rig, const Sce
     }
     if (scenario.scene_kind != "tool") return Status::ok();
     std::ostringstream o;
-    o << "# Marker layout of the bench's fixture (tool frame, mm; written by nirtrack-sim).\n"
-         "tools:\n  - name: fixture\n    match: auto\n    max_fit_rms_mm: 2.0\n    markers:\n";
+    o << "# Marker layout of the bench's fixture (tool frame, mm; written by nirtrack-sim): the nominal "
+         "one.\n"
+         "tools:\n  - name: fixture\n    match: auto\n    max_fit_rms_mm: 2.0\n";
+    // Realistic: the markers are placed by hand within a tolerance (realism.marker_position_tolerance_mm),
+    // which the fixture's drawing states; where each one went is not written.
+    if (realistic(scenario) && scenario.realism.marker_position_tolerance_mm > 0)
+        o << "    layout_tolerance_mm: " << scenario.realism.marker_position_tolerance_mm << "\n";
+    o << "    markers:\n";
     for (const Eigen::Vector2d& p : marker_layout(scenario)) {
         o << "      - {position_mm: [" << p.x() << ", " << p.y() << ", 0]}\n";
     }

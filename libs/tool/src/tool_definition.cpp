@@ -3,10 +3,22 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cmath>
 
 #include "nirtrack/geometry/rigid_fit.h"
 
 namespace nirtrack::tool {
+
+double relative_layout_tolerance(const ToolDefinition& tool) {
+    if (tool.layout_mm.empty() || tool.layout_tolerance_mm <= 0) return 0.0;
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& p : tool.layout_mm) c += p;
+    c /= static_cast<double>(tool.layout_mm.size());
+    double sq = 0;
+    for (const Eigen::Vector3d& p : tool.layout_mm) sq += (p - c).squaredNorm();
+    const double size = std::sqrt(sq / static_cast<double>(tool.layout_mm.size()));
+    return size > 0 ? tool.layout_tolerance_mm / size : 0.0;
+}
 
 Result<std::vector<ToolDefinition>> load_tool_definitions(const std::string& path) {
     using R = Result<std::vector<ToolDefinition>>;
@@ -29,6 +41,9 @@ Result<std::vector<ToolDefinition>> load_tool_definitions(const std::string& pat
             if (d.name.empty() || d.name.size() > 58)
                 return R(Status::error(where + ": name must be 1..58 characters"));
             if (t["max_fit_rms_mm"]) d.max_fit_rms_mm = t["max_fit_rms_mm"].as<double>();
+            if (t["layout_tolerance_mm"]) d.layout_tolerance_mm = t["layout_tolerance_mm"].as<double>();
+            if (!(d.layout_tolerance_mm >= 0 && d.layout_tolerance_mm < 100))
+                return R(Status::error(where + " (" + d.name + "): layout_tolerance_mm must be in [0, 100)"));
             if (!(d.max_fit_rms_mm > 0))
                 return R(Status::error(where + " (" + d.name + "): max_fit_rms_mm must be > 0"));
             d.auto_match = t["match"] && t["match"].as<std::string>() == "auto";

@@ -853,13 +853,24 @@ std::map<uint32_t, double> TrackingPipeline::centre_sigmas(const tool::ToolDefin
 // Every NIR frame: the tool's pose from its markers' centres gives each
 // marker a z (plus the depth offset with tools.pose_anchor: depth), fused at
 // this frame.
+bool TrackingPipeline::anchored_to_depth(const tool::ToolDefinition& tool) const {
+    switch (options_.tools_pose_anchor) {
+        case PoseAnchor::kDepth:
+            return true;
+        case PoseAnchor::kCalibration:
+            return false;
+        case PoseAnchor::kAuto:
+            break;
+    }
+    return tool::relative_layout_tolerance(tool) > kAnchorRelativeTolerance;
+}
+
 void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
     for (const tool::ToolDefinition& tool : tools_.tools()) {
         if (tool.marker_ids.empty()) continue;
         ToolState& track = tool_states_[tool.name];
         // Anchored to depth: nothing fused before the offset's first sample (the IMMs still run).
-        const bool anchored =
-            options_.tools_pose_anchor == PoseAnchor::kCalibration || track.offset_stamp_ns != 0;
+        const bool anchored = !anchored_to_depth(tool) || track.offset_stamp_ns != 0;
         fuse_pose(tool, track, stamp, anchored, options_.tools_pose_min_markers, "tools");
     }
 }
@@ -934,9 +945,8 @@ void TrackingPipeline::fuse_pose(const tool::ToolDefinition& tool, ToolState& tr
 // markers and their z in the tool's pose at that frame's stamp, averaged.
 void TrackingPipeline::update_tool_offsets(int64_t stamp,
                                            const std::map<uint32_t, Eigen::Vector3d>& measured) {
-    if (options_.tools_pose_anchor == PoseAnchor::kCalibration) return;  // the offset stays 0
     for (const tool::ToolDefinition& tool : tools_.tools()) {
-        if (tool.marker_ids.empty()) continue;
+        if (tool.marker_ids.empty() || !anchored_to_depth(tool)) continue;  // else its offset stays 0
         ToolState& track = tool_states_[tool.name];
         const std::optional<ToolPnP> pnp = tool_pose_at(tool, track, tool_centres(tool, stamp), stamp,
                                                         options_.tools_pose_min_markers, "tools");

@@ -266,10 +266,13 @@ void TrackOptions::declare(ConfigSchema& s) {
           "age, degrees/s",
           0.0, 1000.0);
     s.add("tools.pose_anchor", &p.tools_pose_anchor,
-          "... depth: the pose z tied to the plenoptic depth by an "
-          "averaged offset; calibration: the pose z as the NIR "
-          "calibration and the layout give it (no offset)",
-          {{"depth", PoseAnchor::kDepth}, {"calibration", PoseAnchor::kCalibration}});
+          "... depth: the pose z tied to the plenoptic depth by an averaged offset; calibration: the pose z "
+          "as the NIR calibration and the layout give it (no offset); auto: per tool, depth when its "
+          "fixture file's layout_tolerance_mm is over 0.1 % of the layout's size (markers placed by hand), "
+          "else calibration",
+          {{"depth", PoseAnchor::kDepth},
+           {"calibration", PoseAnchor::kCalibration},
+           {"auto", PoseAnchor::kAuto}});
     s.add("tools.pose_offset_tau_s", &p.tools_pose_offset_tau_s,
           "... time constant of the depth - pose z offset (the "
           "mean of all until then), s (0: the last depth "

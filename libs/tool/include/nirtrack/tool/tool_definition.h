@@ -5,6 +5,9 @@
 //   tools:
 //     - name: fixture
 //       max_fit_rms_mm: 1.5          # poses worse than this are flagged invalid
+//       layout_tolerance_mm: 0.1     # how far a marker may sit from its position (default 0:
+//                                    # machined and measured); the tracker's tools.pose_anchor auto
+//                                    # ties such a tool's pose z to the depth
 //       markers:                      # layout in the tool frame, mm
 //         - {id: 0, position_mm: [-4, -4, 0]}
 //         - {id: 1, position_mm: [ 4, -4, 0]}
@@ -25,9 +28,14 @@ struct ToolDefinition {
     std::string name;
     bool auto_match = false;
     double max_fit_rms_mm = 1.5;
+    double layout_tolerance_mm = 0.0;        // each marker within this of its layout position (0: exact)
     std::vector<int> marker_ids;             // tracker ids (auto_match: filled once matched)
     std::vector<Eigen::Vector3d> layout_mm;  // same order
 };
+
+// The layout tolerance as a share of the layout's size (the RMS distance of its markers from their
+// centroid): what its pose's scale, and so its z, may be off by.
+double relative_layout_tolerance(const ToolDefinition& tool);
 
 // Parses a fixture file; errors name the file, the tool and the field.
 Result<std::vector<ToolDefinition>> load_tool_definitions(const std::string& path);

@@ -54,8 +54,12 @@ enum class TrackInit { kAuto, kCommand };
 // depth.sample: a marker's depth from the surface around it, or the median at its centre.
 enum class DepthSample { kRing, kCentre };
 // tools.pose_anchor: the pose z tied to the plenoptic depth by an averaged
-// offset, or as the NIR calibration and the layout give it.
-enum class PoseAnchor { kDepth, kCalibration };
+// offset, or as the NIR calibration and the layout give it, or per tool: to
+// the depth when its layout is known no better than kAnchorRelativeTolerance.
+enum class PoseAnchor { kDepth, kCalibration, kAuto };
+// auto: a layout tolerance above this share of the layout's size moves the pose z by more than the
+// NIR focal length's calibration does (0.02 %) several times over: such a tool's z is tied to the depth.
+constexpr double kAnchorRelativeTolerance = 1e-3;
 // The config words, for logs.
 inline const char* to_string(TrackMode m) {
     return m == TrackMode::kFused ? "fused" : m == TrackMode::kHybrid ? "hybrid" : "full_3d";
@@ -153,7 +157,7 @@ struct PipelineOptions {
     double tools_pose_hold_rate_deg_s = 10.0;
     // depth: the pose z + an offset to the plenoptic depth (below); calibration:
     // the pose z as it is (the NIR intrinsics and the layout give its scale).
-    PoseAnchor tools_pose_anchor = PoseAnchor::kCalibration;
+    PoseAnchor tools_pose_anchor = PoseAnchor::kAuto;
     double tools_pose_offset_tau_s = 60.0;  // time constant of the depth - pose z offset
     // The pose z of each marker through a two-model IMM (motion_imm.h) before
     // it is fused: smooth where the motion is, fusion.accel_mm_s2 in turns.
@@ -349,6 +353,8 @@ private:
     std::map<uint32_t, double> centre_sigmas(
         const tool::ToolDefinition& tool) const;  // normalised units, from the blobs
     void fuse_tool_poses(int64_t stamp);
+    // tools.pose_anchor for this tool (auto resolved by its layout_tolerance_mm).
+    bool anchored_to_depth(const tool::ToolDefinition& tool) const;
     // One layout's pose in this frame fused into its markers' filters (anchored: the offset may be
     // used; sigma_floor_mm: the least sigma of its z, beside tools_pose_sigma_mm).
     void fuse_pose(const tool::ToolDefinition& tool, ToolState& track, int64_t stamp, bool anchored,
