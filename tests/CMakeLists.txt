@@ -166,6 +166,10 @@ nirtrack_script_test(identity_occlusion 56 integration)
 nirtrack_script_test(identity_occlusion_free 57 integration)
 # Free markers on breathing tissue: z at the NIR rate from their learned layout (free.pose_z).
 nirtrack_script_test(free_marker_breathing 58 integration)
+# The registered error of the whole pipeline (nirtrack-depth, a stored nirtrack-calibrate
+# calibration) against 1.5 x docs/performance.md's figures; about 2 minutes.
+nirtrack_script_test(accuracy_regression 59 "integration;slow")
+set_tests_properties(accuracy_regression PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
 # Deployment: `nirtrack launch` supervising the whole bench; every service killed and restarted.
 nirtrack_script_test(hot_swap 38 integration)
 set_tests_properties(hot_swap PROPERTIES RUN_SERIAL TRUE)
