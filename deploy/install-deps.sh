@@ -25,6 +25,8 @@ packages=(
   build-essential cmake ninja-build ccache pkg-config git python3 iproute2 procps
   # plots (tools/plot_run.py, tools/results_tables.py)
   python3-matplotlib
+  # the isolation test traces which files the services open
+  strace
   # DDS: Fast DDS 2.9 (fastrtps), Fast CDR, the IDL code generator and CLI tools
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools default-jre-headless
   # vision, geometry, serialisation, cameras

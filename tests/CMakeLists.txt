@@ -93,6 +93,7 @@ set_tests_properties(two_process_udp PROPERTIES LABELS integration TIMEOUT 120
 nirtrack_script_test(bench_gige 17 integration)
 set_tests_properties(bench_gige PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 nirtrack_script_test(ground_truth_isolation 18 integration)
+set_tests_properties(ground_truth_isolation PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 nirtrack_script_test(bench_direct 19 integration)
 # It asserts the bench's publication rates; the realistic renders need the CPU.
 set_tests_properties(bench_direct PROPERTIES RUN_SERIAL TRUE)
