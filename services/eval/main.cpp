@@ -237,6 +237,9 @@ int main(int argc, char** argv) {
     std::printf(
         " (all measured in %llu frames, %s frame); latency exposure -> arrival mean %.1f ms, p95 %.1f ms\n",
         static_cast<unsigned long long>(d.tool_frames), d.frame.c_str(), lat_mean, lat_p95);
+    std::printf(
+        "the paper's protocol: each trajectory aligned to the robot's path on this run (Umeyama, then "
+        "ICP)\n");
     std::printf("%-26s %7s  %-14s %-14s %-14s %-14s %-14s  %s\n", "RMSE (95% CI) [mm]", "samples", "norm",
                 "X (NIR)", "Y (NIR)", "Z (NIR)", "spatial", "alignment");
     auto print_row = [](const Row& r) {
@@ -426,7 +429,9 @@ int main(int argc, char** argv) {
     if (!md_path.empty()) {
         std::ostringstream md;
         md << "| " << label
-           << " | samples | norm RMSE (CI) | X RMSE (CI) | Y RMSE (CI) | Z RMSE (CI) | spatial RMSE (CI) |\n"
+           << ", the paper's protocol (aligned on the run) | samples | norm RMSE (CI) | X RMSE (CI) | Y RMSE "
+              "(CI) | "
+              "Z RMSE (CI) | spatial RMSE (CI) |\n"
            << "|---|---|---|---|---|---|---|\n";
         for (const auto* list : {&rows, &marker_rows})
             for (const Row& r : *list) {
