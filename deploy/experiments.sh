@@ -9,6 +9,10 @@
 #   deploy/experiments.sh                    every condition (~45 min on 2 cores)
 #   deploy/experiments.sh --only 1mm,10mm    some conditions (names or tables I, II, beyond, pred, F6, F7: --list)
 #   deploy/experiments.sh --seconds 30       shorter runs
+#   deploy/experiments.sh --quick            a representative subset in under 10 minutes: the calibration,
+#                                            then static, 10 mm/s, blood, the tissue patch and 10 mm/s
+#                                            predicted, 20 s each (the same as --only
+#                                            static,10mm,blood,patch,10mm-pred --seconds 20)
 #   deploy/experiments.sh --preset ideal     the first bench instead of the realistic one (docs/simulation.md)
 #   deploy/experiments.sh --seed 4           another seed of the bench's random processes (default 1; tune
 #                                            on 1-3, report 1-5)
@@ -59,6 +63,7 @@ results=""
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --seconds) seconds=$2; shift 2 ;;
+    --quick) only=static,10mm,blood,patch,10mm-pred; seconds=20; shift ;;
     --preset) preset=$2; shift 2 ;;
     --seed) seed=$2; shift 2 ;;
     --only) only=$2; shift 2 ;;

@@ -569,7 +569,7 @@ def speed_plot(stem, pts):
             continue
         floor = key.startswith("floor")
         ax.plot([s for s, _ in series], [v for _, v in series], label=SPEED_LABELS[key],
-                linestyle="--" if floor else "-", marker=None if floor else "o",
+                linestyle=(":" if key.endswith("exposure") else "--") if floor else "-", marker=None if floor else "o",
                 color="black" if floor else None, alpha=0.6 if floor else 1.0, linewidth=1.2 if floor else 1.6)
     ax.set_xscale("log")
     ax.set_yscale("log")
