@@ -1,6 +1,7 @@
 // nirtrack-eval: the seed paper's accuracy protocol on a recording
 // (docs/evaluation.md). Reads what the services published -- markers, the
 // robot reference, the optical tracker -- never the bench's ground truth.
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -44,16 +45,15 @@ nlohmann::ordered_json vector_stats_json(const VectorErrorStats& s) {
             {"gross", s.gross},         {"gross_fraction", s.n ? static_cast<double>(s.gross) / s.n : 0.0}};
 }
 
+// A registered row's two time bases, by name ("exposure", "arrival").
+std::array<std::pair<const char*, const RegisteredErrors*>, 2> time_bases(const RegisteredRow& r) {
+    return {{{"exposure", &r.at_exposure}, {"arrival", &r.at_arrival}}};
+}
+
 std::string cell(const ErrorStats& s) {
     char b[48];
     std::snprintf(b, sizeof b, "%.2f (%.2f)", s.rmse, s.ci95);
     return b;
-}
-
-double percentile(std::vector<double> v, double q) {
-    if (v.empty()) return NAN;
-    std::sort(v.begin(), v.end());
-    return v[static_cast<size_t>(std::min<double>(v.size() - 1, std::floor(q * (v.size() - 1) + 0.5)))];
 }
 
 }  // namespace
@@ -71,15 +71,12 @@ int main(int argc, char** argv) {
         "stamp -- its X/Y/Z components in the NIR camera frame, the error to the closest point of the\n"
         "path in space, and 95 % one-sided confidence bounds; the same for the optical tracker. Only\n"
         "what the services published is read.\n"
-        "With --tools, also the registered error: the published positions in the robot's base frame "
-        "(through\n"
-        "the calibration in force) against where the robot says each marker is (its reported pose, the\n"
-        "calibrated fixture offset and the fixture's layout), with no fit on the run, at each sample's own\n"
-        "time (the exposure, or the time the tracker predicted it to) and at arrival (what a subscriber such "
-        "as\n"
-        "the robot's controller holds then): bias, spread, RMSE, 95th percentile and gross errors, per "
-        "marker\n"
-        "and for the tool. See docs/evaluation.md.");
+        "With --tools, also the registered error: the published positions in the robot's base\n"
+        "frame (through the calibration in force) against where the robot says each marker is (its\n"
+        "reported pose, the calibrated fixture offset and the fixture's layout), with no fit on the\n"
+        "run, at each sample's own time (the exposure, or the time the tracker predicted it to) and\n"
+        "at arrival (what a subscriber such as the robot's controller holds then): bias, spread,\n"
+        "RMSE, 95th percentile and gross errors, per marker and for the tool. See docs/evaluation.md.");
     args.positional("RECORDING", &path, "an MCAP recording with tracking/markers and sim/robot");
     args.option("--label", &label, "NAME", "condition name for the tables (default: the file name)");
     args.option("--skip", &skip_s, "SECONDS", "leave out the first SECONDS (default 1)");
@@ -224,8 +221,12 @@ int main(int argc, char** argv) {
         registered = registered_report(d.markers, d.robot_poses, fixture->layout_mm, ids_given,
                                        d.nir_R_measured, gross_mm);
         if (registered->rows.empty()) {
-            registered_why =
-                "no measured marker lies within 5 mm of the fixture's layout where the robot puts it";
+            char b[120];
+            std::snprintf(
+                b, sizeof b,
+                "no measured marker lies within %g mm of the fixture's layout where the robot puts it",
+                kMaxMedianToLayoutMm);
+            registered_why = b;
             registered.reset();
         }
     }
@@ -276,14 +277,13 @@ int main(int argc, char** argv) {
         std::printf("%-34s %7s %7s  %-22s %7s %7s %7s\n", "", "samples", "RMSE", "bias X, Y, Z", "spread",
                     "p95", ">1 mm");
         for (const RegisteredRow& r : registered->rows)
-            for (const auto& [when, e] :
-                 {std::pair<const char*, const RegisteredErrors*>{"at exposure", &r.at_exposure},
-                  {"at arrival", &r.at_arrival}}) {
+            for (const auto& [when, e] : time_bases(r)) {
                 const VectorErrorStats& v = e->stats;
                 char bias[64];
                 std::snprintf(bias, sizeof bias, "%+.2f %+.2f %+.2f", v.bias.x(), v.bias.y(), v.bias.z());
-                std::printf("%-34s %7zu %7.3f  %-22s %7.3f %7.3f %6.1f%%\n", (r.system + ", " + when).c_str(),
-                            v.n, v.rmse, bias, v.spread_mm, v.p95, v.n ? 100.0 * v.gross / v.n : 0.0);
+                std::printf("%-34s %7zu %7.3f  %-22s %7.3f %7.3f %6.1f%%\n",
+                            (r.system + ", at " + when).c_str(), v.n, v.rmse, bias, v.spread_mm, v.p95,
+                            v.n ? 100.0 * v.gross / v.n : 0.0);
             }
         if (!registered->unmatched.empty()) {
             std::printf("registered error: markers on no point of the layout:");
@@ -415,9 +415,7 @@ int main(int argc, char** argv) {
             << "system,time_base,t_s,error_mm,error_x_mm,error_y_mm,error_z_mm,measured_x_mm,measured_y_mm,"
                "measured_z_mm,reference_x_mm,reference_y_mm,reference_z_mm\n";
         for (const RegisteredRow& r : registered->rows)
-            for (const auto& [when, e] :
-                 {std::pair<const char*, const RegisteredErrors*>{"exposure", &r.at_exposure},
-                  {"arrival", &r.at_arrival}})
+            for (const auto& [when, e] : time_bases(r))
                 for (const RegisteredSample& q : e->samples)
                     csv << r.system << "," << when << "," << (q.t_ns - t0) * 1e-9 << "," << q.error.norm()
                         << "," << q.error.x() << "," << q.error.y() << "," << q.error.z() << ","
@@ -429,9 +427,8 @@ int main(int argc, char** argv) {
     if (!md_path.empty()) {
         std::ostringstream md;
         md << "| " << label
-           << ", the paper's protocol (aligned on the run) | samples | norm RMSE (CI) | X RMSE (CI) | Y RMSE "
-              "(CI) | "
-              "Z RMSE (CI) | spatial RMSE (CI) |\n"
+           << ", the paper's protocol (aligned on the run) | samples | norm RMSE (CI) | X RMSE (CI) | "
+              "Y RMSE (CI) | Z RMSE (CI) | spatial RMSE (CI) |\n"
            << "|---|---|---|---|---|---|---|\n";
         for (const auto* list : {&rows, &marker_rows})
             for (const Row& r : *list) {
@@ -445,20 +442,18 @@ int main(int argc, char** argv) {
                    << " | " << cell(e.y) << " | " << cell(e.z) << " | " << cell(e.spatial) << " |\n";
             }
         if (registered) {
-            md << "\n| registered error, no fit (mm; X/Y/Z in the NIR frame) | samples | RMSE | bias X, Y, Z "
-                  "| "
-                  "spread | p95 | > "
+            md << "\n| registered error, no fit (mm; X/Y/Z in the NIR frame) | samples | RMSE | "
+                  "bias X, Y, Z | spread | p95 | > "
                << gross_mm << " mm |\n|---|---|---|---|---|---|---|\n";
             for (const RegisteredRow& r : registered->rows)
-                for (const auto& [when, e] :
-                     {std::pair<const char*, const RegisteredErrors*>{"at exposure", &r.at_exposure},
-                      {"at arrival", &r.at_arrival}}) {
+                for (const auto& [when, e] : time_bases(r)) {
                     const VectorErrorStats& v = e->stats;
                     char b[200];
-                    std::snprintf(b, sizeof b,
-                                  "| %s, %s | %zu | %.3f | %+.3f, %+.3f, %+.3f | %.3f | %.3f | %.1f %% |\n",
-                                  r.system.c_str(), when, v.n, v.rmse, v.bias.x(), v.bias.y(), v.bias.z(),
-                                  v.spread_mm, v.p95, v.n ? 100.0 * v.gross / v.n : 0.0);
+                    std::snprintf(
+                        b, sizeof b,
+                        "| %s, at %s | %zu | %.3f | %+.3f, %+.3f, %+.3f | %.3f | %.3f | %.1f %% |\n",
+                        r.system.c_str(), when, v.n, v.rmse, v.bias.x(), v.bias.y(), v.bias.z(), v.spread_mm,
+                        v.p95, v.n ? 100.0 * v.gross / v.n : 0.0);
                     md << b;
                 }
         }

@@ -23,6 +23,12 @@ double student_t95(size_t dof) {
     return 1.645;
 }
 
+double percentile(std::vector<double> v, double q) {
+    if (v.empty()) return NAN;
+    std::sort(v.begin(), v.end());
+    return v[static_cast<size_t>(std::min<double>(v.size() - 1, std::floor(q * (v.size() - 1) + 0.5)))];
+}
+
 ErrorStats error_stats(const std::vector<double>& e) {
     ErrorStats s;
     s.n = e.size();

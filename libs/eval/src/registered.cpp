@@ -25,11 +25,14 @@ std::optional<Eigen::Isometry3d> pose_at(const PoseTrajectory& robot, int64_t t,
 
 namespace {
 
-double quantile(std::vector<double> v, double q) {
-    if (v.empty()) return 0.0;
-    std::sort(v.begin(), v.end());
-    const double k = q * static_cast<double>(v.size() - 1);
-    return v[static_cast<size_t>(std::floor(k + 0.5))];
+// The median distance of a marker's samples (at most about 400, evenly taken) to where the robot puts
+// `point`; infinite where the robot has no pose for any of them.
+double median_distance(const Trajectory& t, const PoseTrajectory& robot, const Eigen::Vector3d& point) {
+    const size_t step = std::max<size_t>(1, t.size() / 400);
+    std::vector<double> d;
+    for (size_t s = 0; s < t.size(); s += step)
+        if (const auto pose = pose_at(robot, t[s].t_ns)) d.push_back((t[s].p - *pose * point).norm());
+    return d.empty() ? std::numeric_limits<double>::infinity() : percentile(std::move(d), 0.5);
 }
 
 }  // namespace
@@ -56,7 +59,7 @@ VectorErrorStats vector_error_stats(const std::vector<Eigen::Vector3d>& e, doubl
     for (const Eigen::Vector3d& v : e) var += (v - s.bias).cwiseAbs2();
     s.spread_mm = std::sqrt(var.sum() / n);
     if (e.size() > 1) s.spread = (var / (n - 1.0)).cwiseSqrt();
-    s.p95 = quantile(std::move(norms), 0.95);
+    s.p95 = percentile(std::move(norms), 0.95);
     return s;
 }
 
@@ -67,29 +70,19 @@ LayoutMatch match_layout(const std::map<uint32_t, Trajectory>& markers, const Po
     for (const auto& [id, t] : markers) ids.push_back(id);
     const size_t n = ids.size(), m = layout.size();
     if (n == 0 || m == 0) return out;
-    // cost[i][k]: the median distance of marker i to layout point k (every 10th sample at most 400).
-    std::vector<std::vector<double>> cost(n, std::vector<double>(m, std::numeric_limits<double>::infinity()));
-    for (size_t i = 0; i < n; ++i) {
-        const Trajectory& t = markers.at(ids[i]);
-        const size_t step = std::max<size_t>(1, t.size() / 400);
-        std::vector<std::vector<double>> d(m);
-        for (size_t s = 0; s < t.size(); s += step) {
-            const auto pose = pose_at(robot, t[s].t_ns);
-            if (!pose) continue;
-            for (size_t k = 0; k < m; ++k) d[k].push_back((t[s].p - *pose * layout[k]).norm());
-        }
-        for (size_t k = 0; k < m; ++k)
-            if (!d[k].empty()) cost[i][k] = quantile(d[k], 0.5);
-    }
-    // The cheapest assignment of layout points to markers (each point at most one marker).
+    // cost[i][k]: the median distance of marker i to layout point k.
+    std::vector<std::vector<double>> cost(n, std::vector<double>(m));
+    for (size_t i = 0; i < n; ++i)
+        for (size_t k = 0; k < m; ++k) cost[i][k] = median_distance(markers.at(ids[i]), robot, layout[k]);
+    // The cheapest assignment of layout points to markers (each point at most one marker): every
+    // permutation while that is cheap (9! of them), else the closest pair first.
     std::vector<int> best(n, -1);
-    if (m <= 8) {
+    if (m <= 8 && n <= 9) {
         // Every injective choice of markers for the points: permute the points, pad with "none".
         std::vector<int> perm(std::max(n, m));
         std::iota(perm.begin(), perm.end(), 0);  // perm[i] >= m: marker i gets no point
         double best_cost = std::numeric_limits<double>::infinity();
         size_t best_matched = 0;
-        std::sort(perm.begin(), perm.end());
         do {
             double c = 0.0;
             size_t matched = 0;
@@ -106,10 +99,8 @@ LayoutMatch match_layout(const std::map<uint32_t, Trajectory>& markers, const Po
                     best[i] =
                         perm[i] < static_cast<int>(m) && cost[i][perm[i]] <= max_median_mm ? perm[i] : -1;
             }
-        } while (n <= 9 && std::next_permutation(perm.begin(), perm.end()));
-    }
-    if (m > 8 || n > 9) {  // greedy: the closest pair first
-        std::fill(best.begin(), best.end(), -1);
+        } while (std::next_permutation(perm.begin(), perm.end()));
+    } else {
         std::vector<bool> used(m, false);
         for (;;) {
             double c = max_median_mm;
@@ -195,11 +186,7 @@ RegisteredReport registered_report(const std::map<uint32_t, TimedTrajectory>& ma
                 continue;
             }
             match.point_of_id[id] = it->second;
-            std::vector<double> d;
-            for (const Sample& s : t)
-                if (const auto pose = pose_at(robot, s.t_ns))
-                    d.push_back((s.p - *pose * layout[it->second]).norm());
-            match.median_mm[id] = d.empty() ? NAN : quantile(d, 0.5);
+            match.median_mm[id] = median_distance(t, robot, layout[it->second]);
         }
     }
     out.unmatched = match.unmatched;

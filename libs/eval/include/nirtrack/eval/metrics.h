@@ -43,6 +43,9 @@ struct ErrorStats {
 };
 ErrorStats error_stats(const std::vector<double>& errors);
 
+// The q-th quantile (0..1) of v, nearest rank; NaN when v is empty.
+double percentile(std::vector<double> v, double q);
+
 // Student's t quantile t(0.95, dof), one-sided (1.645 for large dof).
 double student_t95(size_t dof);
 

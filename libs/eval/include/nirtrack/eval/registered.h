@@ -43,6 +43,9 @@ struct VectorErrorStats {
 };
 VectorErrorStats vector_error_stats(const std::vector<Eigen::Vector3d>& errors, double gross_mm = 1.0);
 
+// A marker further than this (median, mm) from every layout point is on none of them.
+constexpr double kMaxMedianToLayoutMm = 5.0;
+
 // Which layout point each measured marker is. Per (marker, point) pair the
 // median distance between the marker's positions and the point where the
 // robot puts it; the assignment with the smallest sum of medians (every
@@ -54,7 +57,8 @@ struct LayoutMatch {
     std::vector<uint32_t> unmatched;
 };
 LayoutMatch match_layout(const std::map<uint32_t, Trajectory>& markers, const PoseTrajectory& robot,
-                         const std::vector<Eigen::Vector3d>& layout_mm, double max_median_mm = 5.0);
+                         const std::vector<Eigen::Vector3d>& layout_mm,
+                         double max_median_mm = kMaxMedianToLayoutMm);
 
 struct RegisteredSample {
     int64_t t_ns = 0;
@@ -98,6 +102,6 @@ RegisteredReport registered_report(const std::map<uint32_t, TimedTrajectory>& ma
                                    const PoseTrajectory& robot, const std::vector<Eigen::Vector3d>& layout_mm,
                                    const std::map<uint32_t, size_t>& ids_given,
                                    const Eigen::Matrix3d& components_R_base = Eigen::Matrix3d::Identity(),
-                                   double gross_mm = 1.0, double max_median_mm = 5.0);
+                                   double gross_mm = 1.0, double max_median_mm = kMaxMedianToLayoutMm);
 
 }  // namespace nirtrack::eval
