@@ -39,13 +39,13 @@ int run(ServiceContext& ctx, TrackOptions& o) {
     }
     for (const tool::ToolDefinition& t : tools) {
         if (t.layout_tolerance_mm <= 0 || o.pipeline.tools_pose_anchor != PoseAnchor::kAuto) continue;
-        const double rel = tool::relative_layout_tolerance(t);
         char b[200];
-        std::snprintf(
-            b, sizeof b, "tool %s: layout known to +-%.3g mm, %.2g %% of its size: its pose z is %s",
-            t.name.c_str(), t.layout_tolerance_mm, 100 * rel,
-            rel > kAnchorRelativeTolerance ? "tied to the depth (tools.pose_anchor auto)"
-                                           : "taken as the calibration gives it (tools.pose_anchor auto)");
+        std::snprintf(b, sizeof b,
+                      "tool %s: layout known to +-%.3g mm, %.2g %% of its size: its pose z is %s",
+                      t.name.c_str(), t.layout_tolerance_mm, 100 * tool::relative_layout_tolerance(t),
+                      pose_z_tied_to_depth(PoseAnchor::kAuto, t)
+                          ? "tied to the depth (tools.pose_anchor auto)"
+                          : "taken as the calibration gives it (tools.pose_anchor auto)");
         log_info(b);
     }
     StatusReporter& status = ctx.status;

@@ -850,11 +850,8 @@ std::map<uint32_t, double> TrackingPipeline::centre_sigmas(const tool::ToolDefin
     return out;
 }
 
-// Every NIR frame: the tool's pose from its markers' centres gives each
-// marker a z (plus the depth offset with tools.pose_anchor: depth), fused at
-// this frame.
-bool TrackingPipeline::anchored_to_depth(const tool::ToolDefinition& tool) const {
-    switch (options_.tools_pose_anchor) {
+bool pose_z_tied_to_depth(PoseAnchor anchor, const tool::ToolDefinition& tool) {
+    switch (anchor) {
         case PoseAnchor::kDepth:
             return true;
         case PoseAnchor::kCalibration:
@@ -865,12 +862,16 @@ bool TrackingPipeline::anchored_to_depth(const tool::ToolDefinition& tool) const
     return tool::relative_layout_tolerance(tool) > kAnchorRelativeTolerance;
 }
 
+// Every NIR frame: the tool's pose from its markers' centres gives each
+// marker a z (plus the depth offset when tools.pose_anchor ties it to the
+// depth), fused at this frame.
 void TrackingPipeline::fuse_tool_poses(int64_t stamp) {
     for (const tool::ToolDefinition& tool : tools_.tools()) {
         if (tool.marker_ids.empty()) continue;
         ToolState& track = tool_states_[tool.name];
         // Anchored to depth: nothing fused before the offset's first sample (the IMMs still run).
-        const bool anchored = !anchored_to_depth(tool) || track.offset_stamp_ns != 0;
+        const bool anchored =
+            !pose_z_tied_to_depth(options_.tools_pose_anchor, tool) || track.offset_stamp_ns != 0;
         fuse_pose(tool, track, stamp, anchored, options_.tools_pose_min_markers, "tools");
     }
 }
@@ -946,7 +947,8 @@ void TrackingPipeline::fuse_pose(const tool::ToolDefinition& tool, ToolState& tr
 void TrackingPipeline::update_tool_offsets(int64_t stamp,
                                            const std::map<uint32_t, Eigen::Vector3d>& measured) {
     for (const tool::ToolDefinition& tool : tools_.tools()) {
-        if (tool.marker_ids.empty() || !anchored_to_depth(tool)) continue;  // else its offset stays 0
+        // A tool not tied to the depth keeps its offset at 0.
+        if (tool.marker_ids.empty() || !pose_z_tied_to_depth(options_.tools_pose_anchor, tool)) continue;
         ToolState& track = tool_states_[tool.name];
         const std::optional<ToolPnP> pnp = tool_pose_at(tool, track, tool_centres(tool, stamp), stamp,
                                                         options_.tools_pose_min_markers, "tools");

@@ -60,6 +60,8 @@ enum class PoseAnchor { kDepth, kCalibration, kAuto };
 // auto: a layout tolerance above this share of the layout's size moves the pose z by more than the
 // NIR focal length's calibration does (0.02 %) several times over: such a tool's z is tied to the depth.
 constexpr double kAnchorRelativeTolerance = 1e-3;
+// Whether `anchor` ties this tool's pose z to the depth (auto: by its layout_tolerance_mm).
+bool pose_z_tied_to_depth(PoseAnchor anchor, const tool::ToolDefinition& tool);
 // The config words, for logs.
 inline const char* to_string(TrackMode m) {
     return m == TrackMode::kFused ? "fused" : m == TrackMode::kHybrid ? "hybrid" : "full_3d";
@@ -353,8 +355,6 @@ private:
     std::map<uint32_t, double> centre_sigmas(
         const tool::ToolDefinition& tool) const;  // normalised units, from the blobs
     void fuse_tool_poses(int64_t stamp);
-    // tools.pose_anchor for this tool (auto resolved by its layout_tolerance_mm).
-    bool anchored_to_depth(const tool::ToolDefinition& tool) const;
     // One layout's pose in this frame fused into its markers' filters (anchored: the offset may be
     // used; sigma_floor_mm: the least sigma of its z, beside tools_pose_sigma_mm).
     void fuse_pose(const tool::ToolDefinition& tool, ToolState& track, int64_t stamp, bool anchored,
