@@ -260,8 +260,15 @@ try {
   check(rows.length === 1, `want 1 marker after the click, got ${rows.length}`);
   const [u, v] = [Number(rows[0][2]), Number(rows[0][3])];
   const off = Math.hypot(u - want.u, v - want.v);
-  check(off < 10, `tracked marker at (${u}, ${v}), clicked at (${want.u.toFixed(1)}, ${want.v.toFixed(1)}): ${off.toFixed(1)} px off`);
-  console.log(`click on a marker at (${want.u.toFixed(1)}, ${want.v.toFixed(1)}) px: tracker tracks marker ${rows[0][0]} at (${u}, ${v}), ${off.toFixed(1)} px from the click, shown ${shownAfter} ms after it`);
+  // The marker moves on between the displayed frame and the tracker's answer
+  // (the page shows ~2 frames/s, later under load), so what the click must
+  // give is that marker, not another: nearer the clicked blob than half the
+  // way to its nearest neighbour in the same displayed frame.
+  const neighbour = Math.min(...found.blobs.filter((b) => b !== target)
+    .map((b) => { const f = toFull(b); return Math.hypot(f.u - want.u, f.v - want.v); }));
+  const bound = Math.min(40, neighbour / 2);  // 40 px: the tracker's own search radius for a click
+  check(off < bound, `tracked marker at (${u}, ${v}), clicked at (${want.u.toFixed(1)}, ${want.v.toFixed(1)}): ${off.toFixed(1)} px off (bound ${bound.toFixed(1)} px, half the way to the nearest other blob)`);
+  console.log(`click on a marker at (${want.u.toFixed(1)}, ${want.v.toFixed(1)}) px: tracker tracks marker ${rows[0][0]} at (${u}, ${v}), ${off.toFixed(1)} px from the click (nearest other blob ${neighbour.toFixed(0)} px), shown ${shownAfter} ms after it`);
   await page.waitForSelector('#command-log li[data-result="applied"]', { timeout: 10000 });
   // It keeps tracking, in 3D (calibration and depth are up), and the 3D plot shows it.
   await sleep(2000);
