@@ -87,6 +87,39 @@ TextureRun run_over_texture(bool model, bool texture_moves) {
 
 }  // namespace
 
+TEST(Tracker2D, AutoDetectSkipsGlintsButNotADimMarker) {
+    // Four markers (one dim, as under blood: peak 120 over 40) and six glints
+    // of wet tissue (radius 3.5 px, peak 140): every blob passes the gray and
+    // shape tests, but the glints' signal is ~1 % of a marker's.
+    auto scene = [] {
+        TestImage img(640, 320);
+        img.dome(100, 100, 12, 190);
+        img.dome(300, 100, 12, 190);
+        img.dome(500, 100, 12, 190);
+        img.dome(300, 240, 12, 80);
+        for (int k = 0; k < 6; ++k) img.dome(60 + 100 * k, 180 + 20 * (k % 2), 3.5, 100);
+        return img;
+    };
+    const TestImage img = scene();
+    BlobDetector detector;
+    detector.begin_frame(img.view());
+    std::vector<Blob> all;
+    detector.detect(PixelRect{0, 0, img.w, img.h}, BlobParams{}, all);
+    ASSERT_EQ(all.size(), 10u) << "every glint passes the blob tests: the flux test is what rejects them";
+    Tracker2D tracker;
+    const auto ids = tracker.auto_detect(img.view(), 1'000'000'000);
+    ASSERT_EQ(ids.size(), 4u);
+    const auto obs = tracker.update(img.view(), 1'050'000'000);
+    ASSERT_EQ(obs.size(), 4u);
+    int dim = 0;
+    for (const auto& o : obs) dim += std::hypot(o.u - 300, o.v - 240) < 1.0;
+    EXPECT_EQ(dim, 1) << "the dim marker is started";
+    Tracker2DParams every;
+    every.auto_min_flux_ratio = 0;
+    Tracker2D all_blobs(every);
+    EXPECT_EQ(all_blobs.auto_detect(img.view(), 1'000'000'000).size(), 10u);
+}
+
 TEST(Tracker2D, CrossingMarkersKeepIdentities) {
     // Two markers 60 px apart (>= 5 mm at the bench's scale) moving towards
     // each other and past, one 4 px/frame, the other back: no swap.

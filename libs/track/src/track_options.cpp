@@ -30,6 +30,10 @@ void TrackOptions::declare(ConfigSchema& s) {
           "predict_to_publish: a tool marker's z extrapolated with its smoothed pose z's velocity, not "
           "the 3D filter's");
     s.add("track.max_markers", &t.max_markers, "most markers tracked at once", 1, 256);
+    s.add("track.auto_min_flux_ratio", &t.auto_min_flux_ratio,
+          "auto-detect: skip a blob whose signal above background (area x (mean - background)) is under "
+          "this fraction of the strongest blob's (glints of wet tissue); 0: start every blob",
+          0.0, 1.0);
     s.add("track.tool_file", &tool_file, "fixture definitions (YAML, see docs/tracking.md); empty: no tools");
     s.add("calibration.files", &calibration_files,
           "calibration files read at start (OpenCV YAML: camera intrinsics, registrations)");

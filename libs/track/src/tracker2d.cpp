@@ -408,9 +408,15 @@ std::vector<uint32_t> Tracker2D::auto_detect(const ImageView8& image, int64_t st
         const double ra = std::round(a.v / 16), rb = std::round(b.v / 16);  // same row band: left to right
         return ra != rb ? ra < rb : a.u < b.u;
     });
+    const auto flux = [](const Blob& b) {
+        return static_cast<double>(b.area_px) * std::max(0.0f, b.mean - b.background);
+    };
+    double strongest = 0;
+    for (const Blob& b : found) strongest = std::max(strongest, flux(b));
     std::vector<uint32_t> ids;
     for (const Blob& b : found) {
         if (static_cast<int>(markers_.size()) >= params_.max_markers) break;
+        if (flux(b) < params_.auto_min_flux_ratio * strongest) continue;
         if (near_tracked(b.u, b.v)) continue;
         start_track(b);
         ids.push_back(markers_.back().id);

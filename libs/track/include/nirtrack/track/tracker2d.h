@@ -66,6 +66,12 @@ struct Tracker2DParams {
     double min_separation_px = 8.0;      // auto-detect / add: not on top of a tracked marker
     double click_search_half_px = 40.0;  // add-at-pixel: search box around the click
     int max_markers = 256;
+    // auto-detect: a blob whose signal above its background (area x (mean -
+    // background)) is under this fraction of the strongest blob's is not
+    // started. The markers are the dominant blobs; wet tissue's glints of
+    // the excitation light are small and faint next to them (a few percent
+    // of a marker's signal) but pass the gray and shape tests. 0: every blob.
+    double auto_min_flux_ratio = 0.1;
 };
 
 // One marker's result for a frame.
@@ -102,8 +108,9 @@ public:
         std::string error;
     };
     AddResult add_at_pixel(const ImageView8& image, int64_t stamp_ns, double u, double v);
-    // Starts a marker on every blob of the whole image that passes the tests
-    // and is not a tracked marker; returns the new ids (ordered by row, then
+    // Starts a marker on every blob of the whole image that passes the tests,
+    // is not a tracked marker and has at least auto_min_flux_ratio of the
+    // strongest blob's signal; returns the new ids (ordered by row, then
     // column of the blob).
     std::vector<uint32_t> auto_detect(const ImageView8& image, int64_t stamp_ns);
     bool remove(uint32_t id);
