@@ -190,7 +190,8 @@ int run(ServiceContext& ctx) {
     }
     for (auto& w : writers) w->wait_for_acknowledgments(std::chrono::milliseconds(2000));
     log_info("published " + std::to_string(result->published) + " samples in " +
-             std::to_string(result->passes) + " pass(es); " + std::to_string(result->decode_errors) +
+             std::to_string(result->passes) + " pass(es) (" + std::to_string(result->state_at_start) +
+             " of them the state before the start); " + std::to_string(result->decode_errors) +
              " did not decode" + (result->last_error.empty() ? "" : " (last: " + result->last_error + ")") +
              ", " + std::to_string(publish_failures) + " refused by DDS");
     ctx.status.set_count("replay.decode_errors", result->decode_errors);
@@ -213,7 +214,8 @@ int main(int argc, char** argv) {
         args.positional("FILE", &g_positional_file, "the MCAP recording (or replay.file)", false);
         args.alias_for_key("--rate", "replay.rate", &a, "FACTOR", "speed factor (0: as fast as possible)");
         args.alias_for_key("--loop", "replay.loop", &a, "true|false", "start again at the end");
-        args.alias_for_key("--start", "replay.start_s", &a, "SECONDS", "skip the first SECONDS");
+        args.alias_for_key("--start", "replay.start_s", &a, "SECONDS",
+                           "skip the first SECONDS (state topics: their last sample before it first)");
         args.alias_for_key("--end", "replay.end_s", &a, "SECONDS", "stop SECONDS after the start");
         args.alias_for_key("--topics", "replay.topics", &a, "[T1,T2]", "topics to replay");
         args.alias_for_key("--exclude", "replay.exclude_topics", &a, "[T1,T2]", "topics to leave out");

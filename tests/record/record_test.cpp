@@ -756,6 +756,73 @@ TEST(Player, SelectsTopicsAndTimeRangeAndPacesByLogTime) {
     EXPECT_NE(bad.message().find("not in the recording"), std::string::npos);
 }
 
+TEST(Player, AStartAfterTheFilesStartGivesTheStateThatHeldThereFirst) {
+    // Two descriptions (state, durable: published once) at 0.5 s and 1.5 s, images at 10 Hz: a
+    // replay from 2 s gives the second description, then the images from 2 s on; from 1 s, the
+    // first description, and the second when its time comes. No state topic selected: none.
+    TempDir dir;
+    RecorderOptions ro;
+    ro.file = dir.file("s.mcap");
+    ro.min_free_bytes = 0;
+    const auto at = [](double s) { return 1'000'000'000ull + static_cast<uint64_t>(s * 1e9); };
+    {
+        Recorder rec(ro);
+        ASSERT_TRUE(rec.start());
+        SampleEncoder enc;
+        for (int i = 0; i < 40; ++i) {
+            std::vector<RecordItem> items;
+            if (i == 5 || i == 15) {
+                msg::PlenopticDescription d;
+                d.camera(i == 5 ? "first" : "second");
+                enc.encode("plenoptic/description", "state", true, d, at(i * 0.1) - 1, items);
+            }
+            msg::Image im = test_image(1000 + i, static_cast<uint64_t>(i));
+            enc.encode("nir/image", "stream", false, im, at(i * 0.1), items);
+            ASSERT_TRUE(rec.submit(items));
+        }
+        ASSERT_TRUE(rec.stop());
+    }
+    Player player;
+    ASSERT_TRUE(player.open(ro.file));
+    const auto replay = [&](double start_s, std::vector<std::string> topics) {
+        PlayOptions po;
+        po.rate = 0;
+        po.start_s = start_s;
+        po.topics = std::move(topics);
+        std::vector<std::string> got;
+        auto st = player.play(
+            po,
+            [&](const DecodedSample& d, uint64_t) {
+                if (const auto* desc = std::get_if<msg::PlenopticDescription>(&d.sample))
+                    got.push_back(desc->camera().to_string());
+                else
+                    got.push_back("image " + std::to_string(std::get<msg::Image>(d.sample).header().seq()));
+            },
+            [](const PlayTime&) { return true; });
+        EXPECT_TRUE(st) << st.message();
+        return std::make_pair(got, st ? st->state_at_start : 99u);
+    };
+    auto [from2, state2] = replay(2.0, {});
+    ASSERT_GE(from2.size(), 2u);
+    EXPECT_EQ(from2[0], "second");
+    EXPECT_EQ(from2[1], "image 20");
+    EXPECT_EQ(from2.size(), 21u);  // the description and images 20..39
+    EXPECT_EQ(state2, 1u);
+    auto [from1, state1] = replay(1.0, {});
+    ASSERT_GE(from1.size(), 8u);  // first, images 10..14, second, image 15, ...
+    EXPECT_EQ(from1[0], "first");
+    EXPECT_EQ(from1[1], "image 10");
+    EXPECT_EQ(from1[6], "second");  // at 1.5 s - 1 ns, before image 15
+    EXPECT_EQ(from1[7], "image 15");
+    EXPECT_EQ(state1, 1u);
+    auto [images, none] = replay(2.0, {"nir/image"});
+    EXPECT_EQ(images.front(), "image 20");
+    EXPECT_EQ(none, 0u);
+    auto [whole, zero] = replay(0.0, {});
+    EXPECT_EQ(whole.front(), "image 0");
+    EXPECT_EQ(zero, 0u);
+}
+
 TEST(Player, ACutOffFileIsReplayedAsFarAsItReads) {
     TempDir dir;
     RecorderOptions ro;

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <utility>
 
 namespace nirtrack::record {
 
@@ -66,6 +68,16 @@ Result<PlayStats> Player::play(const PlayOptions& o, const Publish& publish, con
     const uint64_t end =
         std::isfinite(o.end_s) ? first_log_time_ + to_ns(std::max(0.0, o.end_s)) : UINT64_MAX;
 
+    // A replay that starts after the file's start first gives the state that held there: the last
+    // sample before the start of each state topic (a description, a calibration: published once,
+    // durable), so that services replayed from the middle of a recording have it as they had live.
+    std::vector<std::pair<uint64_t, DecodedSample>> state_at_start;
+    if (start > first_log_time_) {
+        auto state = state_before(channels, start);
+        if (!state) return Result<PlayStats>(state.status());
+        state_at_start = std::move(state.value());
+    }
+
     bool stop = false;
     bool have_first = false;
     uint64_t first = 0;
@@ -80,7 +92,8 @@ Result<PlayStats> Player::play(const PlayOptions& o, const Publish& publish, con
         }
         if (!decoded->has_value()) return true;
         const uint64_t pace = o.pace_by_stamp && m.publish_time != 0 ? m.publish_time : m.log_time;
-        if (!have_first) {
+        const bool first_of_pass = !have_first;
+        if (first_of_pass) {
             first = pace;
             have_first = true;
         }
@@ -92,6 +105,14 @@ Result<PlayStats> Player::play(const PlayOptions& o, const Publish& publish, con
         if (!wait_until(when)) {
             stop = true;
             return false;
+        }
+        if (first_of_pass) {
+            for (auto& [log_time, sample] : state_at_start) {
+                DecodedSample copy = sample;  // the caller may change it; the next pass gives it again
+                publish(copy, log_time);
+                ++stats.published;
+                ++stats.state_at_start;
+            }
         }
         publish(**decoded, m.log_time);
         ++stats.published;
@@ -115,6 +136,51 @@ Result<PlayStats> Player::play(const PlayOptions& o, const Publish& publish, con
         }
     } while (o.loop && !stop && stats.published > 0);
     return stats;
+}
+
+Result<std::vector<std::pair<uint64_t, DecodedSample>>> Player::state_before(
+    const std::vector<uint16_t>& selected, uint64_t start) {
+    std::vector<uint16_t> state_channels;
+    for (const ReplayTopic& t : decoder_.topics()) {
+        if (t.qos != "state") continue;
+        for (const uint16_t c : t.channels)
+            if (std::find(selected.begin(), selected.end(), c) != selected.end()) state_channels.push_back(c);
+    }
+    std::map<std::string, std::pair<uint64_t, DecodedSample>> last;  // by topic
+    std::string error;
+    const MessageCallback keep = [&](const MessageView& m) {
+        if (m.log_time >= start) return true;
+        if (std::find(state_channels.begin(), state_channels.end(), m.channel_id) == state_channels.end())
+            return true;
+        auto decoded = decoder_.decode(m);
+        if (!decoded) {
+            error = decoded.message();
+            return false;
+        }
+        if (!decoded->has_value()) return true;
+        auto& slot = last[(*decoded)->topic->dds_topic];
+        if (slot.first <= m.log_time) slot = {m.log_time, std::move(**decoded)};
+        return true;
+    };
+    using State = std::vector<std::pair<uint64_t, DecodedSample>>;
+    if (state_channels.empty()) return State{};
+    if (indexed_) {
+        ReadOptions ro;
+        ro.start_time = first_log_time_;
+        ro.end_time = start - 1;
+        ro.channels = state_channels;
+        if (Status s = read_messages(*source_, summary_, ro, keep); !s) return Result<State>(s);
+    } else {
+        ScanCallbacks cb;
+        cb.message = keep;
+        auto scan = scan_mcap(*source_, cb, true);
+        if (!scan) return Result<State>(scan.status());
+    }
+    if (!error.empty()) return Result<State>::error("the state before the start: " + error);
+    State state;
+    for (auto& [topic, item] : last) state.push_back(std::move(item));
+    std::sort(state.begin(), state.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    return state;
 }
 
 }  // namespace nirtrack::record

@@ -9,6 +9,7 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "nirtrack/common/result.h"
@@ -20,7 +21,8 @@ namespace nirtrack::record {
 struct PlayOptions {
     double rate = 1.0;  // 2 = twice as fast; 0 = as fast as possible
     bool loop = false;
-    double start_s = 0.0;  // from the first message of the file
+    double start_s =
+        0.0;  // from the first message of the file (state topics: their last sample before it first)
     double end_s = std::numeric_limits<double>::infinity();
     std::vector<std::string> topics;  // logical DDS topics; empty: all
     std::vector<std::string> exclude_topics;
@@ -41,6 +43,7 @@ struct PlayStats {
     uint64_t published = 0;
     uint64_t decode_errors = 0;
     uint64_t passes = 0;
+    uint64_t state_at_start = 0;  // of published: state samples from before start_s, given first
     std::string last_error;
 };
 
@@ -62,6 +65,11 @@ public:
     Result<PlayStats> play(const PlayOptions& options, const Publish& publish, const WaitUntil& wait_until);
 
 private:
+    // The last sample before `start` (log time) of each state topic among the `selected` channels,
+    // in log-time order.
+    Result<std::vector<std::pair<uint64_t, DecodedSample>>> state_before(
+        const std::vector<uint16_t>& selected, uint64_t start);
+
     std::unique_ptr<ByteSource> source_;
     Summary summary_;
     bool indexed_ = false;
