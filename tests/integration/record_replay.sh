@@ -4,20 +4,18 @@
 # description -- not the markers -- go to a new tracker on another domain,
 # whose markers a second recorder keeps. Both marker streams are read back
 # with @mcap/core and compared frame by frame (tools/compare_markers.py).
-# The 2D measurements are identical in every frame. 3D is identical once the
-# filters have settled: which NIR frame first sees a depth frame depends on
-# arrival order, which the live tracker and the recorder see a few ms apart,
-# so the first seconds may differ by a fraction of a millimetre, and the free
-# markers' learned layout and depth offsets (free.pose_z), which a depth frame
-# updates when it arrives, by a few hundredths later on (docs/recording.md,
-# "Replaying"). Both trackers run without the background
-# model (blob.background_model): with it a centre depends on the frames the
-# tracker saw before, and the replayed tracker also sees the frames recorded
-# before the live one started (centres then differ by ~0.01 px). The replayed
-# tracker starts on earlier frames, so it may number the same free markers
-# otherwise (two blobs of a row 0.3 px apart in v: which is 0 is arbitrary);
-# the ids are matched once, on the first common frame, by position
-# (compare_markers.py --match-ids), and must then agree in every frame.
+# The recorder starts before the live tracker, so the replay starts where the
+# live tracker did (--start: the NIR frame of its first markers), with the
+# description that held there (replay gives a state topic's last sample
+# before the start first). Both trackers then start on the same frame with
+# the same history: the same ids, the same background model
+# (blob.background_model, on), the same 2D measurement in every frame. 3D is
+# identical once the filters have settled: which NIR frame first sees a depth
+# frame depends on arrival order, which the live tracker and the recorder see
+# a few ms apart, so the first seconds may differ by a fraction of a
+# millimetre, and the free markers' learned layout and depth offsets
+# (free.pose_z), which a depth frame updates when it arrives, by a few
+# hundredths later on (docs/recording.md, "Replaying").
 source "$(dirname "$0")/lib.sh"
 need_js_tools
 TRACK="$NIRTRACK_BIN/track/nirtrack-track"
@@ -28,12 +26,11 @@ start sim "$SIM" --domain "$LIVE" --output-dir "$WORK/bench" --set 'sim.gige_cam
 wait_for_log sim "bench running"
 C="$WORK/bench/calibration"
 CAL="calibration.files=[$C/nir.yaml,$C/nir_T_plenoptic.yaml,$C/world_T_nir.yaml]"
-NO_MODEL="blob.background_model=false"
 # The recorder first, so it sees every frame the tracker sees.
 start rec "$RECORD" --domain "$LIVE" --out "$WORK/live.mcap" \
   --set 'record.topics=[nir/image,plenoptic/depth,plenoptic/description,tracking/markers,tracking/commands]'
 wait_for_log rec "recording 5 topics"
-start track "$TRACK" --domain "$LIVE" --set "$CAL" --set "$NO_MODEL"
+start track "$TRACK" --domain "$LIVE" --set "$CAL"
 wait_for_log track "3D available" 20
 sleep 8
 kill -INT "$PID_track"; wait "$PID_track" || fail "live tracker did not stop cleanly"
@@ -41,13 +38,31 @@ sleep 0.5
 kill -INT "$PID_rec"; wait "$PID_rec" || fail "recorder did not stop cleanly"
 kill -INT "$PID_sim"; wait "$PID_sim" || true
 
-start track2 "$TRACK" --domain "$REPLAYED" --instance track-replayed --set "$CAL" --set "$NO_MODEL"
+start track2 "$TRACK" --domain "$REPLAYED" --instance track-replayed --set "$CAL"
 start rec2 "$RECORD" --domain "$REPLAYED" --instance rec-replayed --out "$WORK/replayed.mcap" \
   --set 'record.topics=[tracking/markers]'
 wait_for_log rec2 "recording 1 topics"
-"$REPLAY" --domain "$REPLAYED" "$WORK/live.mcap" --exclude '[tracking/markers]' \
+# Where the live tracker started: the log time of the NIR frame of its first
+# markers, from the file's first message.
+for t in nir/image/meta plenoptic/description plenoptic/depth tracking/markers; do
+  node "$JS_TOOLS/mcap_dump.mjs" "$WORK/live.mcap" "$t" >"$WORK/live-$(echo "$t" | tr / _).jsonl" || fail "dump $t"
+done
+START=$(python3 - "$WORK" <<'PY'
+import glob, json, sys
+w = sys.argv[1]
+rows = {f: [json.loads(l) for l in open(f) if l.strip()] for f in glob.glob(w + "/live-*.jsonl")}
+first = min(int(r["log_time"]) for rs in rows.values() for r in rs)
+stamp = rows[w + "/live-tracking_markers.jsonl"][0]["message"]["header"]["stamp_ns"]
+frame = [int(r["log_time"]) for r in rows[w + "/live-nir_image_meta.jsonl"] if r["message"]["header"]["stamp_ns"] == stamp]
+assert frame, f"no recorded NIR frame stamped {stamp}"
+print(f"{(frame[0] - first) * 1e-9 - 0.001:.6f}")   # 1 ms before it (frames are 50 ms apart)
+PY
+) || fail "where the live tracker started"
+echo "replaying from $START s (the live tracker's first frame)"
+"$REPLAY" --domain "$REPLAYED" "$WORK/live.mcap" --exclude '[tracking/markers]' --start "$START" \
   --set 'replay.wait_for_readers=[nir/image,plenoptic/depth]' >"$WORK/replay.log" 2>&1 || fail "replay"
 grep -q "0 did not decode, 0 refused" "$WORK/replay.log" || fail "replay: $(tail -1 "$WORK/replay.log")"
+grep -q "(1 of them the state before the start)" "$WORK/replay.log" || fail "replay did not give the description first: $(tail -1 "$WORK/replay.log")"
 sleep 1
 kill -INT "$PID_track2"; wait "$PID_track2" || fail "replayed tracker did not stop cleanly"
 sleep 0.5
@@ -55,15 +70,15 @@ kill -INT "$PID_rec2"; wait "$PID_rec2" || fail "second recorder did not stop cl
 
 node "$JS_TOOLS/mcap_dump.mjs" "$WORK/live.mcap" tracking/markers >"$WORK/live.jsonl" || fail "dump live"
 node "$JS_TOOLS/mcap_dump.mjs" "$WORK/replayed.mcap" tracking/markers >"$WORK/replayed.jsonl" || fail "dump replayed"
-python3 "$(dirname "$0")/../../tools/compare_markers.py" "$WORK/live.jsonl" "$WORK/replayed.jsonl" --match-ids >"$WORK/cmp.json"
+python3 "$(dirname "$0")/../../tools/compare_markers.py" "$WORK/live.jsonl" "$WORK/replayed.jsonl" >"$WORK/cmp.json"
 cat "$WORK/cmp.json"
 python3 - "$WORK/cmp.json" <<'PY' || fail "replayed markers differ from the live ones"
 import json, sys
 r = json.load(open(sys.argv[1]))
-assert r["frames_a"] >= 120, r                      # 8 s at 20 Hz, live
-assert len(r["id_map"]) >= 4, r                     # every marker of the first common frame matched
+assert r["frames_a"] >= 100, r                      # 8 s at 20 Hz, live (fewer when the bench is loaded)
+assert r["markers_compared"] >= 4 * (r["frames_common"] - 2), r   # the fixture's four, from the first frames
 assert r["frames_common"] >= r["frames_a"] - 2, r   # every live frame tracked again
-assert r["id_mismatch_frames"] <= 2, r              # at most the very first frames
+assert r["id_mismatch_frames"] == 0, r              # the same first frame: the same ids
 assert r["markers_compared"] >= 3 * r["frames_common"], r
 assert r["max_uv_diff_px"] < 1e-6, r                # the same 2D measurement
 assert r["state_diffs"] == 0 and r["depth_source_diff_frames_settled"] == 0, r   # only at the start
