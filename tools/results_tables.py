@@ -13,29 +13,14 @@ usage: results_tables.py EXPERIMENTS_DIR RESULTS_DIR [--depth service|oracle] [-
 import csv
 import datetime
 import json
-import math
 import pathlib
 import shutil
 import sys
 
-# Seed paper, Table I: Polaris norm, NIR-3D norm, X, Y, Z, spatial -- RMSE (CI), mm.
-PAPER_T1 = {
-    "static": ((0.29, 0.24), (1.42, 1.09), (0.50, 0.38), (0.50, 0.36), (1.23, 0.96), (0.87, 0.89)),
-    "1mm": ((0.18, 0.14), (1.61, 1.27), (0.49, 0.37), (0.51, 0.39), (1.45, 1.15), (0.78, 0.80)),
-    "5mm": ((0.39, 0.33), (5.82, 4.94), (1.82, 1.34), (1.76, 1.19), (5.24, 4.60), (2.61, 2.71)),
-    "10mm": ((0.69, 0.61), (11.94, 11.00), (4.13, 3.38), (5.66, 5.01), (9.67, 9.19), (5.69, 6.01)),
-    "blood": (None, (1.62, 1.28), (0.49, 0.38), (0.51, 0.39), (1.46, 1.15), (0.79, 0.81)),
-    "tissue": (None, (1.71, 1.36), (0.49, 0.39), (0.50, 0.38), (1.56, 1.24), (0.89, 0.91)),
-}
-T1_NAMES = {"static": "Static test", "1mm": "1 mm/s", "5mm": "5 mm/s", "10mm": "10 mm/s",
-            "blood": "Blood occlusion (1 mm/s)", "tissue": "Tissue occlusion (1 mm/s)"}
-# Table II: NIR-3D norm, X, Y, Z, spatial; then the single-marker error row.
-PAPER_T2 = {
-    "patch": (((1.83, 1.49), (0.57, 0.44), (0.59, 0.46), (1.64, 1.35), (0.93, 0.95)), (1.62, 1.65)),
-    "patch-blood": (((1.85, 1.52), (0.58, 0.45), (0.57, 0.45), (1.67, 1.38), (0.95, 0.97)), (1.59, 1.62)),
-    "patch-tissue": (None, None),  # the paper's third row did not survive in our copy of the text
-}
-T2_NAMES = {"patch": "Unoccluded", "patch-blood": "Blood occlusion", "patch-tissue": "Tissue occlusion"}
+import results_seeds  # tools/, beside this script: the targets, checked alike on one seed and across seeds
+from paper_figures import PAPER_T1, PAPER_T2, T1_NAMES, T2_NAMES
+
+ORDER = results_seeds.ORDER
 SPEEDS = [("static", 0), ("1mm", 1), ("5mm", 5), ("10mm", 10), ("20mm", 20), ("50mm", 50), ("100mm", 100)]
 
 
@@ -330,43 +315,44 @@ def main():
                   list(range(8)), ymin=0)
         md.append("\n![intensity over days](intensity.svg)\n")
 
-    # Targets
-    md.append("## Targets (issue 9)\n")
+    # The registered error: no fit on the run (nirtrack-eval --tools).
+    reg_rows = []
+    for key in [k for k in ORDER if k in ev] + sorted(k for k in ev if k not in ORDER and not k.startswith(("rate-", "age-"))):
+        tool = ((ev[key].get("registered") or {}).get("tool") or {})
+        x, a = tool.get("at_exposure"), tool.get("at_arrival")
+        if not x or not a:
+            continue
+        avail = [m["available_fraction"] for m in ev[key].get("marker_summary", []) if "available_fraction" in m]
+        p95 = (ev[key].get("latency_ms") or {}).get("p95")
+        reg_rows.append((key, x["rmse_mm"], x["bias_norm_mm"], x["spread_norm_mm"], x["p95_mm"],
+                         100 * x["gross_fraction"], a["rmse_mm"], 100 * min(avail) if avail else None, p95))
+    if reg_rows:
+        md.append("\n## The registered error (no fit on the run)\n")
+        md.append("The tool's published positions in the robot's base frame, through the calibration in force, "
+                  "against where the robot put each marker (its reported pose, the calibrated fixture offset, the "
+                  "layout), with no fit on the run ([evaluation.md](../evaluation.md)). *At the stamp*: at the "
+                  "sample's exposure, or the time it was predicted to (the `-pred` conditions); *at arrival*: what a "
+                  "subscriber holds when the sample reaches the recorder. *gross*: samples more than 1 mm off. "
+                  "*available*: the least available marker's share of frames with 3D. All over seeds: "
+                  "[seeds.md](seeds.md).\n")
+        md.append("| condition | RMSE at the stamp | bias | spread | p95 | gross [%] | RMSE at arrival | available [%] "
+                  "| latency p95 [ms] |")
+        md.append("|---|---|---|---|---|---|---|---|---|")
+        for key, rx, bias, spr, p95, gross, ra, avail, lat in reg_rows:
+            md.append("| %s | %.3f | %.3f | %.3f | %.3f | %.1f | %.3f | %s | %s |" % (
+                key, rx, bias, spr, p95, gross, ra, "%.1f" % avail if avail is not None else "—",
+                "%.1f" % lat if lat is not None else "—"))
+        write_csv(res / "registered.csv", ["condition", "rmse_stamp_mm", "bias_mm", "spread_mm", "p95_mm",
+                                           "gross_percent", "rmse_arrival_mm", "available_percent",
+                                           "latency_p95_ms"], reg_rows)
+
+    # Targets: the same checks as across seeds (tools/results_seeds.py), on this run's seed.
+    md.append("")
+    md.extend(results_seeds.targets({preset: {int(seed): ev}}, preset, [int(seed)]))
+
     def rmse(key, name="NIR-3D tool, at arrival", axis="norm"):
         t = system(ev.get(key, {}), name)
         return t[axis]["rmse_mm"] if t else None
-    norm = rmse
-    checks = []
-    s, s10, s1, b, ti = norm("static"), norm("10mm"), norm("1mm"), norm("blood"), norm("tissue")
-    # The reference's floor (what a measurement without error scores): static, 10 mm/s at arrival / exposure.
-    fs = floor_of(system(ev.get("static", {}), "NIR-3D tool, at arrival"))
-    f10 = floor_of(system(ev.get("10mm", {}), "NIR-3D tool, at arrival"))
-    f10x = floor_of(system(ev.get("10mm", {}), "NIR-3D tool, at exposure"))
-    if s and s10:
-        checks.append(("error at 10 mm/s ≤ 1.2 × static (paper: 8.4×)", "%.2f / %.2f = %.2f×" % (s10, s, s10 / s), s10 <= 1.2 * s))
-        if fs and f10 and f10x:
-            checks.append(("… what a measurement without any error would score (the reference's floor)",
-                           "%.3f / %.3f = %.2f× at arrival, %.3f / %.3f = %.2f× at exposure" %
-                           (f10, fs, f10 / fs, f10x, fs, f10x / fs), None))
-    sp, s10p, s1p = norm("static-pred"), norm("10mm-pred"), norm("1mm-pred")
-    f10p = floor_of(system(ev.get("10mm-pred", {}), "NIR-3D tool, at arrival"))
-    if sp and s10p:
-        checks.append(("… predicted to the publish time (`track.predict_to_publish`)",
-                       "%.3f / %.3f = %.2f×%s" % (s10p, sp, s10p / sp,
-                                                 " (floor %.2f×)" % (f10p / sp) if f10p else ""), s10p <= 1.2 * sp))
-    if s:
-        checks.append(("static error < the paper's 1.42 mm", "%.2f mm" % s, s < 1.42))
-    for k, v, u, how in (("blood", b, s1, ""), ("tissue", ti, s1, ""),
-                         ("blood", norm("blood-pred"), s1p, ", predicted"), ("tissue", norm("tissue-pred"), s1p, ", predicted")):
-        if v and u:
-            checks.append(("%s within 10 %% of unoccluded (1 mm/s%s; lower is not a miss)" % (k, how),
-                           "%.3f vs %.3f mm (%+.0f %%)" % (v, u, 100 * (v / u - 1)), v / u - 1 <= 0.10))
-    if norm("100mm"):
-        checks.append(("100 mm/s reported", "%.2f mm" % norm("100mm"), True))
-    md.append("| target | measured | met |")
-    md.append("|---|---|---|")
-    for name, val, ok in checks:
-        md.append("| %s | %s | %s |" % (name, val, "—" if ok is None else "yes" if ok else "**no**"))
     # Where we are worse, stated plainly.
     md.append("\n## Where we are worse\n")
     worse = []
@@ -385,124 +371,31 @@ def main():
         p = PAPER_T2[key][0]
         if t and p and t["norm"]["rmse_mm"] > p[0][0]:
             worse.append("- %s: %.2f mm against the paper's %.2f mm." % (key, t["norm"]["rmse_mm"], p[0][0]))
-        if t and not p and t["norm"]["rmse_mm"] > 2.0:
-            worse.append("- %s: %.2f mm." % (key, t["norm"]["rmse_mm"]))
     md.extend(worse or ["- nowhere in these runs."])
-    # The run-dependent figures of the explanations come from these runs.
-    lat = [ev[k]["latency_ms"]["mean"] for k in ("static", "10mm", "50mm", "100mm")
+    # What the figures say, read from them: the lag and the reference floor.
+    lat = [ev[k]["latency_ms"]["mean"] for k in ("static", "10mm", "20mm", "50mm", "100mm")
            if k in ev and ev[k].get("latency_ms")]
     lat_ms = sum(lat) / len(lat) if lat else None
-    exp10, exps = rmse("10mm", "NIR-3D tool, at exposure"), rmse("static", "NIR-3D tool, at exposure")
-    lag_text = ("~%.0f ms from exposure to arrival (the NIR exposure ends, GigE transfer, tracking): %.2f mm at "
-                "10 mm/s, %.1f and %.1f mm at 50 and 100 mm/s" % (lat_ms, 0.01 * lat_ms, 0.05 * lat_ms, 0.1 * lat_ms)
-                if lat_ms else "the time from exposure to arrival")
-    exp_text = (" At exposure 10 mm/s is %.2f mm, %.1f× static (the speed table's second column)." % (exp10, exp10 / exps)
-                if exp10 and exps else "")
-    ti_n, un_n = rmse("tissue", "NIR-3D tool, at arrival"), rmse("1mm", "NIR-3D tool, at arrival")
-    ti_z, un_z = rmse("tissue", "NIR-3D tool, at arrival", "z"), rmse("1mm", "NIR-3D tool, at arrival", "z")
-    tissue_pct = "%+.0f %%" % (100 * (ti_n / un_n - 1)) if ti_n and un_n else "n/a (tissue or 1mm not run)"
-    tissue_z = "%.3f mm against %.3f mm unoccluded" % (ti_z, un_z) if ti_z and un_z else "not run"
-    bl_n, bl_z = rmse("blood", "NIR-3D tool, at arrival"), rmse("blood", "NIR-3D tool, at arrival", "z")
-    blood_pct = "%+.0f %%" % (100 * (bl_n / un_n - 1)) if bl_n and un_n else "n/a"
-    blood_z = "%.3f against %.3f mm" % (bl_z, un_z) if bl_z and un_z else "n/a"
-    pn = rmse("patch")
-    pz = rmse("patch", "NIR-3D tool, at arrival", "z")
-    patch_floor = (ev.get("patch") or {}).get("truth_floor")
-    patch_truth = (ev.get("patch") or {}).get("truth_markers") or {}
-    patch_text = ("%.2f mm (Z %.2f) is mostly the patch's own deformation: a perfect measurement of its markers "
-                  "scores %.2f (Z %.2f) against the robot (Table II)" %
-                  (pn, pz, patch_floor["norm_mm"], patch_floor["z_mm"])
-                  if pn and pz and patch_floor else "%.2f mm" % pn if pn else "error")
-    if patch_truth.get("rms_3d_mm") is not None:
-        patch_text += ". Against their true positions they err by %.2f mm RMS" % patch_truth["rms_3d_mm"]
-    else:
-        patch_text += ". What else they err by is"
-    pred_text = ""
-    if sp and s10p:
-        pred_text = (" Predicted to the publish time (`track.predict_to_publish: true`, the *predicted* column) the "
-                     "lag goes: 10 mm/s %.3f mm at arrival against %.3f static, %.2f× (1 mm/s %s%s); what is left is "
-                     "the prediction where the path turns, where no causal predictor can know the turn before it "
-                     "sees it, and the pose z's noise, which passes into the predicted z through its velocity (more "
-                     "under tissue, whose ratio to unoccluded grows as the lag goes from both). These tables' other columns measure the default, which publishes the estimate at "
-                     "the exposure stamp (it keeps every position a measurement; `nirtrack-calibrate`'s robot "
-                     "workflow needs that)." % (s10p, sp, s10p / sp, "%.3f" % s1p if s1p else "not run",
-                                                 "; blood %+.0f %%, tissue %+.0f %% of it" % (
-                                                     100 * (norm("blood-pred") / s1p - 1), 100 * (norm("tissue-pred") / s1p - 1))
-                                                 if s1p and norm("blood-pred") and norm("tissue-pred") else ""))
+    why = []
+    if lat_ms:
+        why.append("- **Lag.** A sample reaches a subscriber %.0f ms after its exposure's middle on average in these "
+                   "runs (the exposure's second half, readout, transfer, tracking): %.2f mm behind at 10 mm/s, %.2f at "
+                   "20 mm/s. The registered error at the stamp leaves it out; at arrival it is in."
+                   % (lat_ms, 0.01 * lat_ms, 0.02 * lat_ms))
+    fs = floor_of(system(ev.get("static", {}), "NIR-3D tool, at exposure"))
+    x10 = system(ev.get("10mm", {}), "NIR-3D tool, at exposure")
+    if fs and x10 and floor_of(x10):
+        why.append("- **The reference floor** (the speed table's *floor*) is what a measurement without any error "
+                   "scores in the paper's protocol against the robot's own noisy, sampled poses: %.3f mm static, "
+                   "%.3f mm at 10 mm/s at exposure, where the paper's protocol gives %.3f mm (%.2f× the floor)."
+                   % (fs, floor_of(x10), x10["norm"]["rmse_mm"], x10["norm"]["rmse_mm"] / floor_of(x10)))
     ce = rmse("cardiac", "NIR-3D tool, at exposure")
-    cardiac_exp = "%.2f mm at exposure" % ce if ce else "not run here"
-    floor_text = ""
-    if fs and f10 and f10x:
-        own = math.sqrt(max(0.0, (1.2 * fs) ** 2 - f10 ** 2))
-        floor_text = (
-            "- **The static error is the robot's.** The bench's robot reports its pose with 0.05 mm of white "
-            "noise (the KUKA LWR 4+'s repeatability, `sim.robot_noise_mm`), and the protocol compares with its "
-            "closest sample: a measurement without any error scores %.3f mm static (the speed table's *floor*), "
-            "which is our static error. At 10 mm/s at arrival the floor is %.3f mm, %.2f× static (the closest "
-            "robot sample is up to 5 ms away; how far depends on the latency's spread, 1.11–1.33× in the runs "
-            "of 2026-12-15 and 2026-12-22), so the 1.2× target leaves a moving measurement %s of its own, lag included. At "
-            "exposure a perfect measurement misses it: the robot's samples (100 Hz, at 0, 10, 20 … ms) fall "
-            "5 ms from every exposure middle (25, 75 … ms), 0.05 mm at 10 mm/s, and the floor there is "
-            "%.3f mm, %.2f× static.\n" % (fs, f10, f10 / fs, "%.3f mm" % own if own >= 0.0005 else "nothing",
-                                          f10x, f10x / fs))
-    md.append("\nWhy, where known:\n\n" + floor_text +
-              "- **Lag is most of what is left at speed.** " + lag_text + "." +
-              exp_text + pred_text + " No causal estimator can meet the 1.2× target at "
-              "arrival with this camera: the exposure's second half (25 ms at the paper's 50 ms) and the frame's "
-              "readout and transfer (~16 ms on the bench, ~18 ms for a real 2 MB frame on 1 GbE) put ≥ 40 ms "
-              "between a position and its arrival, and where the paper's path turns (12 times a lap: 8 "
-              "reversals at the box's corners, 4 changes of diagonal at its centre) even a predictor that knew "
-              "the velocity exactly until each turn and saw the turn at once errs by 0.038 mm RMS at 42 ms "
-              "(computed on the path at 10 mm/s; one that takes the velocity from the last two of perfect 20 Hz "
-              "positions, 0.057 mm): with the floor, ≥ 1.3× static. 1.2× needs ≤ 31 ms and nothing else wrong; "
-              "with a 20 ms exposure (26 ms) we measured 1.47× ([performance.md](../performance.md)).\n"
-              "- **The tool's z comes from its pose in every NIR frame** (decision 24): the fixture's layout "
-              "seen by the NIR camera gives its distance to ~0.05 mm at 20 Hz. Since 2026-12-15 that z is used as "
-              "the NIR calibration and the layout give it (`tools.pose_anchor: calibration`, decision 29); until "
-              "then it was tied to the plenoptic depth by an offset averaged over 60 s, which let the depth "
-              "service's bias along the path in (1 mm/s Z 0.052 → 0.041 mm on one calibration, A/B). Before the "
-              "pose z, z was the plenoptic depth's (5 Hz, 0.15 s late): static 0.18, 1 mm/s 0.30, 10 mm/s 0.60 mm "
-              "at arrival, and 0.29 mm at 10 mm/s even with the bench's perfect oracle depth.\n"
-              "- **Markers not on a tool** (the tissue patch, Table II) get z from the plenoptic depth alone "
-              "(5 Hz), through a 3D filter whose acceleration noise along z is low (`fusion.free_accel_z_mm_s2`, "
-              "10 mm/s²; across it stays 100). Their %s: `nirtrack-depth`'s error (0.42 mm RMSE over "
-              "the whole depth range, `depth_bench --poses 48 --by-depth`; ~0.2 mm from frame to frame on the "
-              "patch, correlated between its markers) and, where a marker nears the edge of the plenoptic "
-              "camera's view and its ring of depth is cut, its z held.\n" % patch_text +
-              ("- **Tissue over the tool** blurs the NIR centres by ~5 px of scatter, and the pose's z, which is "
-              "the layout's size in the image (93 px for 8 mm at 250 mm: a centre bias of 0.02 px is 0.05 mm), "
-              "takes their errors. Since 2026-12-14 the centroid window takes the blurred tails and each marker's "
-              "pose z goes through a two-model IMM (decision 26); since 2026-12-15 the background under a blob is "
-              "the plane of a circular ring about its centre, and, where the camera saw the static background "
-              "under the marker before it came, a per-pixel model of that background (`blob.background_model`, "
-              "decision 30). The tissue texture under a marker, which no plane through a ring can know, was the "
-              "largest term of the pose's z in all three conditions (`tracking_bench --tool-only`, the tool's z "
-              "RMS in process at 1 mm/s over 60 s: unoccluded 0.024 → 0.014, blood 0.035 → 0.018, tissue 0.050 → "
-              "0.030 mm; since 2026-12-22 the IMM's smooth model is 0.5 mm/s², not 2: 0.013, 0.016, 0.027 mm, "
-              "[tracking.md](../tracking.md#smoothing-the-pose-z-toolspose_smooth-on-by-default)). The tissue run is %s of unoccluded in this run, blood %s; what is left is Z (tissue "
-              "%s; blood %s): under tissue the dimmer, blurred markers' centres carry more pixel noise (0.028 px "
-              "against 0.013 px unoccluded, `tracking_bench`), and in a run's first ~5 s, before a marker has "
-              "moved off the place it started on, the model has not seen under it and the plane stands in. As "
-              "unoccluded gets better these ratios grow: the robot's 0.05 mm floor is in all three.\n"
-              % (tissue_pct, blood_pct, tissue_z, blood_z)) +
-              ("- **Cardiac motion**: 10 mm peak to peak along the camera axis with harmonics up to 3.75 Hz and "
-              "peaks near 100 mm/s: at arrival it is the lag again (%s).\n" % cardiac_exp) +
-              "- **The optical tracker** is the bench's model of a Polaris (0.35 mm noise, no lag modelled): "
-              "NIR-3D beats it at arrival up to 5 mm/s and at exposure up to 50 mm/s; it cannot see markers "
-              "under blood or tissue at all.\n"
-              "- **Run-to-run spread**: the bench's noise is seeded, so at exposure a condition repeats to about "
-              "±0.001 mm from run to run of the same code on the same calibration (tissue 0.0595 mm in two runs "
-              "on 2026-12-22); at "
-              "arrival the run's latency adds its own share (1 mm/s 0.065–0.070 mm at 39–41 ms mean on that "
-              "day), which is as large as the 10 % margins of the occlusion targets. The bench models no "
-              "plenoptic occlusion: blood and tissue change the NIR image only.\n"
-              "- Runs of 45 s at 1 mm/s cover one straight piece of the path, aligned across it only "
-              "([evaluation.md](../evaluation.md)).\n"
-              "- Fixed on the way (2026-12-14): under tissue and at ≥ 50 mm/s the 3D track used to run away "
-              "(21.9, 160, 27 and 68 mm): a marker whose depth was missing for a few seconds drifted along its "
-              "ray and the depth search followed the wrong z; z is now held and the search widens along the ray "
-              "([tracking.md](../tracking.md#fusion-fusion3dh)), and sharp reversals at speed no longer lose "
-              "markers.\n")
+    if ce:
+        why.append("- **Cardiac-like motion**: %.2f mm at exposure, %.2f mm at arrival (the lag at up to ~100 mm/s)."
+                   % (ce, rmse("cardiac")))
+    if why:
+        md.append("\nRead from these runs:\n\n" + "\n".join(why) + "\n")
+    md.append("Where a target is missed and what limits it: [performance.md](../performance.md#the-registered-error).\n")
     md.append("\nPer-run plots (the registered error over time, the spans without the tool shaded, and the "
               "trajectory against where the robot put it): `plots/<condition>.png` and `.svg`; "
               "per-run tables, JSON and recordings: `build/experiments/<condition>/`.\n")

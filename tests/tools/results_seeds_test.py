@@ -60,6 +60,28 @@ with tempfile.TemporaryDirectory() as tmp:
     rows = (out / "seeds.csv").read_text().splitlines()
     check(rows[0] == "figure,unit,condition,preset,mean,sd,min,max,seeds", "CSV header: %s" % rows[0])
     check(len(rows) == 1 + 3 * 2 * 2, "CSV rows: %d" % len(rows))
+    # The registered error and the targets: static-pred at arrival 0.20, 0.22, 0.24 (met on every seed),
+    # 10mm-pred 0.30, 0.40, 0.50 against 0.35 (not on every seed), and a bias figure of its own.
+    reg = tmp / "reg"
+    for seed, (s, t) in enumerate(((0.20, 0.30), (0.22, 0.40), (0.24, 0.50)), start=1):
+        d = reg / "realistic" / ("seed-%d" % seed)
+        d.mkdir(parents=True)
+        (d / "meta.json").write_text(json.dumps({"preset": "realistic", "seed": seed, "seconds": 20,
+                                                 "calibration": "service", "depth": "service", "date": "2026-12-25"}))
+        for c, v in (("static-pred", s), ("10mm-pred", t)):
+            (d / c).mkdir()
+            tool = {w: {"rmse_mm": v, "bias_norm_mm": v / 2} for w in ("at_exposure", "at_arrival")}
+            (d / c / "eval.json").write_text(json.dumps({"systems": [], "registered": {"tool": tool}}))
+    r = subprocess.run([sys.executable, str(SCRIPT), str(reg), str(out)], capture_output=True, text=True)
+    check(r.returncode == 0, "registered: exit %d: %s" % (r.returncode, r.stderr))
+    md = (out / "seeds.md").read_text()
+    check("| registered error at arrival, predicted (`static-pred`) ≤ 0.25 mm | 0.220 ± 0.020 (0.200–0.240, 3) mm | yes |"
+          in md, "static-pred target: %s" % [l for l in md.splitlines() if "static-pred`) ≤" in l])
+    check("| registered error at arrival, predicted (`10mm-pred`) ≤ 0.35 mm | 0.400 ± 0.100 (0.300–0.500, 3) mm | "
+          "not on every seed |" in md, "10mm-pred target: %s" % [l for l in md.splitlines() if "10mm-pred`) ≤" in l])
+    bias = md.split("the bias's length")[1].split("##")[0] if "the bias's length" in md else ""
+    check("| static-pred | 0.110 ± 0.010 (0.100–0.120, 3) |" in bias, "the bias table: %s" % bias.splitlines()[:6])
+    check("## marker rate" not in md, "a figure no run has is left out")
     # No runs: a clear error, not an empty page.
     empty = tmp / "empty"
     empty.mkdir()

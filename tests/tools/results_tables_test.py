@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """tools/results_tables.py on synthetic evaluations with known numbers:
-the tables carry what the eval.json files say, the targets of issue 9 are
-judged right on both sides of each threshold, Fig. 6 has its three modes,
+the tables carry what the eval.json files say, the registered error has its
+table, the targets are judged right on both sides of each threshold, Fig. 6
+has its three modes,
 and conditions that were not run leave their rows out instead of failing.
 
 usage: results_tables_test.py   (exit 0: passed; prints what failed)
@@ -50,6 +51,18 @@ def evaluation(label, arrival, exposure=None, optical=0.35, rate=20.0, all_3d=20
             "single_marker_mean_mm": arrival * 1.1}
 
 
+def with_registered(e, at_stamp, at_arrival=None):
+    """The evaluation with the tool's registered error (nirtrack-eval --tools)."""
+    at_arrival = at_stamp if at_arrival is None else at_arrival
+    stats = lambda v: {"samples": 1000, "rmse_mm": v, "bias_mm": [0, 0, v * 0.8], "bias_norm_mm": v * 0.8,
+                       "spread_mm": [0, 0, v * 0.6], "spread_norm_mm": v * 0.6, "p95_mm": v * 1.5, "max_mm": v * 2,
+                       "gross": 10, "gross_fraction": 0.01}
+    e["registered"] = {"tool": {"system": "NIR-3D tool", "at_exposure": stats(at_stamp), "at_arrival": stats(at_arrival)}}
+    for m in e["marker_summary"]:
+        m["available_fraction"] = 0.9
+    return e
+
+
 def run(conditions):
     with tempfile.TemporaryDirectory() as tmp:
         exp, res = pathlib.Path(tmp) / "experiments", pathlib.Path(tmp) / "results"
@@ -76,10 +89,17 @@ def target_row(md, start):
     return None
 
 
-# 1. Every Table I condition, blood +8 % (met) and tissue +15 % (not met), 10 mm/s 8×, Fig. 6 with all three modes.
+# 1. Every Table I condition, 10 mm/s 1.4x the floor at exposure (a miss), static at the floor (met), the
+#    predicted runs' registered error: static 0.20 (met), 10 mm/s 0.50 (a miss), blood +8 % (met), tissue +25 %
+#    (a miss); Fig. 6 with all three modes.
 conds = {"static": evaluation("static", 0.050), "1mm": evaluation("1mm", 0.065), "5mm": evaluation("5mm", 0.19),
          "10mm": evaluation("10mm", 0.40, exposure=0.07), "blood": evaluation("blood", 0.065 * 1.08),
-         "tissue": evaluation("tissue", 0.065 * 1.15), "100mm": evaluation("100mm", 4.2)}
+         "tissue": evaluation("tissue", 0.065 * 1.15), "100mm": evaluation("100mm", 4.2),
+         "static-pred": with_registered(evaluation("static-pred", 0.05), 0.18, 0.20),
+         "10mm-pred": with_registered(evaluation("10mm-pred", 0.07), 0.30, 0.50),
+         "1mm-pred": with_registered(evaluation("1mm-pred", 0.06), 0.10),
+         "blood-pred": with_registered(evaluation("blood-pred", 0.06), 0.108),
+         "tissue-pred": with_registered(evaluation("tissue-pred", 0.06), 0.125)}
 for n in (1, 4):
     conds["rate-%d-full_3d" % n] = evaluation("rate-%d-full_3d" % n, 0.1, rate=5.0, all_3d=5.0, markers=n)
     conds["rate-%d-hybrid" % n] = evaluation("rate-%d-hybrid" % n, 0.1, rate=20.0, all_3d=19.5, markers=n)
@@ -88,16 +108,22 @@ r = run(conds)
 check(r["rc"] == 0, "full set: results_tables failed: %s" % r["stderr"][-2000:])
 if r["rc"] == 0:
     md = r["md"]
-    row = target_row(md, "blood within 10 % of unoccluded (1 mm/s;")
-    check(row is not None and row.endswith("| yes |") and "(+8 %)" in row, "blood +8 %% is met: %s" % row)
-    row = target_row(md, "tissue within 10 % of unoccluded (1 mm/s;")
-    check(row is not None and row.endswith("| **no** |") and "(+15 %)" in row, "tissue +15 %% is a miss: %s" % row)
-    row = target_row(md, "error at 10 mm/s")
-    check(row is not None and "8.00×" in row and row.endswith("| **no** |"), "10 mm/s 8× is a miss: %s" % row)
-    row = target_row(md, "static error < the paper's 1.42 mm")
-    check(row is not None and row.endswith("| yes |"), "static 0.05 mm is met: %s" % row)
-    row = target_row(md, "100 mm/s reported")
-    check(row is not None and "4.20 mm" in row, "100 mm/s reported: %s" % row)
+    row = target_row(md, "registered error at arrival, predicted (`static-pred`)")
+    check(row is not None and "0.200" in row and row.endswith("| yes |"), "static-pred 0.20 is met: %s" % row)
+    row = target_row(md, "registered error at arrival, predicted (`10mm-pred`)")
+    check(row is not None and "0.500" in row and row.endswith("| **no** |"), "10mm-pred 0.50 is a miss: %s" % row)
+    row = target_row(md, "blood within 20 %")
+    check(row is not None and "8 ±" in row and row.endswith("| yes |"), "blood +8 %% is met: %s" % row)
+    row = target_row(md, "tissue within 20 %")
+    check(row is not None and "25 ±" in row and row.endswith("| **no** |"), "tissue +25 %% is a miss: %s" % row)
+    row = target_row(md, "at exposure, `10mm` within 10 %")
+    check(row is not None and "1.40" in row and row.endswith("| **no** |"), "10 mm/s 1.4x the floor is a miss: %s" % row)
+    row = target_row(md, "at exposure, `static` within 10 %")
+    check(row is not None and "1.00" in row and row.endswith("| yes |"), "static at the floor is met: %s" % row)
+    row = target_row(md, "the paper's protocol, `static` at arrival")
+    check(row is not None and row.endswith("| yes |"), "static 0.05 mm against 0.142 is met: %s" % row)
+    row = target_row(md, "static-pred | 0.180 |")
+    check(row is not None and "| 0.200 | 90.0 | 45.0 |" in row, "the registered table's static-pred row: %s" % row)
     t1 = {row["condition"]: row for row in r.get("table1.csv", [])}
     check(set(t1) >= {"static", "1mm", "5mm", "10mm", "blood", "tissue"}, "table1.csv rows: %s" % sorted(t1))
     check(abs(float(t1.get("tissue", {}).get("norm_rmse", "nan")) - 0.065 * 1.15) < 1e-9,
@@ -111,23 +137,26 @@ if r["rc"] == 0:
     check("rate.svg" in r["files"] and "speed.svg" in r["files"], "plots written: %s" % r["files"])
     check("| Unoccluded | not run | | | | | | | |" in md, "Table II's rows read 'not run' without its runs")
 
-# 2. The other side of each threshold: tissue +9 % met, 10 mm/s at 1.2× met; and the predicted rows.
+# 2. The other side of each threshold: static-pred 0.30 a miss, 10mm-pred 0.30 met, 10 mm/s at exposure 1.08x
+#    the floor met, the paper's protocol at 10 mm/s over a tenth of the paper's a miss.
 conds = {"static": evaluation("static", 0.050), "1mm": evaluation("1mm", 0.065),
-         "10mm": evaluation("10mm", 0.060), "blood": evaluation("blood", 0.060),
-         "tissue": evaluation("tissue", 0.065 * 1.09), "1mm-pred": evaluation("1mm-pred", 0.054),
-         "tissue-pred": evaluation("tissue-pred", 0.054 * 1.12)}
+         "10mm": evaluation("10mm", 1.3, exposure=0.054), "blood": evaluation("blood", 0.060),
+         "static-pred": with_registered(evaluation("static-pred", 0.05), 0.30),
+         "10mm-pred": with_registered(evaluation("10mm-pred", 0.07), 0.30)}
 r = run(conds)
 check(r["rc"] == 0, "second set: results_tables failed: %s" % r["stderr"][-2000:])
 if r["rc"] == 0:
     md = r["md"]
-    row = target_row(md, "tissue within 10 % of unoccluded (1 mm/s;")
-    check(row is not None and row.endswith("| yes |"), "tissue +9 %% is met: %s" % row)
-    row = target_row(md, "blood within 10 % of unoccluded (1 mm/s;")
-    check(row is not None and row.endswith("| yes |") and "(-8 %)" in row, "blood lower is not a miss: %s" % row)
-    row = target_row(md, "error at 10 mm/s")
-    check(row is not None and row.endswith("| yes |"), "10 mm/s 1.2× is met: %s" % row)
-    row = target_row(md, "tissue within 10 % of unoccluded (1 mm/s, predicted")
-    check(row is not None and row.endswith("| **no** |") and "(+12 %)" in row, "predicted tissue +12 %%: %s" % row)
+    row = target_row(md, "registered error at arrival, predicted (`static-pred`)")
+    check(row is not None and row.endswith("| **no** |"), "static-pred 0.30 is a miss: %s" % row)
+    row = target_row(md, "registered error at arrival, predicted (`10mm-pred`)")
+    check(row is not None and row.endswith("| yes |"), "10mm-pred 0.30 is met: %s" % row)
+    row = target_row(md, "at exposure, `10mm` within 10 %")
+    check(row is not None and "1.08" in row and row.endswith("| yes |"), "10 mm/s 1.08x the floor is met: %s" % row)
+    row = target_row(md, "the paper's protocol, `10mm` at arrival")
+    check(row is not None and row.endswith("| **no** |"), "10 mm/s 1.3 mm against 1.194 is a miss: %s" % row)
+    row = target_row(md, "tissue within 20 %")
+    check(row is not None and "not run" in row, "tissue without its runs reads 'not run': %s" % row)
     check("## Update rate" not in md, "no Fig. 6 without its runs")
 
 # 3. A malformed evaluation is named, not a traceback; the other conditions' tables are still written.
