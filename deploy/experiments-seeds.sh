@@ -11,7 +11,8 @@
 # Every other argument goes to each deploy/experiments.sh (--calibration truth, --track-set ...,
 # --sim-set ...). Tune and compare on seeds 1-3; report 1-5.
 # Runs go to build/experiments-seeds/<preset>/seed-<n>/ (their own tables in results/ there); the
-# summary to docs/results/seeds.md and seeds.csv (--results DIR: elsewhere; --out DIR: the runs).
+# summary to docs/results/seeds.md and seeds.csv, and the first preset's first seed's tables and
+# plots to docs/results/README.md (--results DIR: elsewhere; --out DIR: the runs).
 set -euo pipefail
 case "${1:-}" in
   -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; exit 0 ;;
@@ -63,3 +64,14 @@ json.dump({"preset": sys.argv[2], "seed": int(sys.argv[3]), "seconds": float(sys
   done
 fi
 python3 "$root/tools/results_seeds.py" "$out" "$results"
+# docs/results/README.md and its tables and plots: the first preset's first seed, in full.
+IFS=',' read -ra preset_list <<<"$presets"
+IFS=',' read -ra seed_list <<<"$seeds"
+first=$out/${preset_list[0]}/seed-${seed_list[0]}
+if [[ -f $first/meta.json ]]; then
+  read -r m_depth m_calibration < <(python3 -c 'import json, sys; m = json.load(open(sys.argv[1]))
+print(m.get("depth", "service"), m.get("calibration", "service"))' "$first/meta.json")
+  /usr/bin/python3 "$root/tools/results_tables.py" "$first" "$results" --depth "$m_depth" \
+    --calibration "$m_calibration" --preset "${preset_list[0]}" --seed "${seed_list[0]}" >/dev/null
+  echo "experiments-seeds: $results/README.md from ${preset_list[0]} seed ${seed_list[0]}" >&2
+fi
