@@ -4,7 +4,7 @@
 usage: compare_calibration.py CALIBRATION_VERSION_DIR BENCH_OUTPUT_DIR [--json]
 
 Reads OpenCV FileStorage YAML and the plenoptic description files with the standard library only.
-Prints the errors the acceptance of issue 7 is stated in:
+Prints the errors the calibration targets are stated in:
 focal length (%), principal point (px), reprojection RMS, nir_T_plenoptic translation (mm) and
 rotation (deg), world_T_nir, and the metric depth model against the true thin-lens model over the
 30 mm volume (mm).

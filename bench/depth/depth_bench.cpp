@@ -1,4 +1,4 @@
-// Plenoptic depth benchmark (issue 6): bench-rendered raw frames (bench
+// Plenoptic depth benchmark: bench-rendered raw frames (bench
 // preset) of the textured fixture plate with its marker domes at poses along
 // the paper path, which spans the 50 x 50 x 30 mm volume. Reports the
 // virtual-depth error per lens (against the true depth at the micro-image

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Recorder benchmark (issue 8): 20 Hz 2048x1088 NIR frames (2.2 MB) plus 5 Hz
+# Recorder benchmark: 20 Hz 2048x1088 NIR frames (2.2 MB) plus 5 Hz
 # 4080x3068 raw plenoptic frames (12.5 MB), about 107 MB/s, recorded with lz4
 # for SECONDS; reports drops, what DDS lost, the recorder's CPU use, the
 # compression ratio and the write rate.

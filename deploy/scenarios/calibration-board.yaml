@@ -10,7 +10,7 @@
 # camera's wider field, tilted up to 40 degrees (NIR intrinsics and distortion). The first 19
 # (registration and the metric model) are held 3 s, the others pose_period_s: the depth service
 # averages the frames of a still board (depth.average_still, docs/calibration.md). NIR renders are
-# noise-free (the intrinsics acceptance of issue 7 is stated for those); the plenoptic camera has
+# noise-free (the intrinsics targets are stated for those); the plenoptic camera has
 # its normal sensor noise.
 nir:
   noise: false

@@ -1,4 +1,4 @@
-// Depth on the real Raytrix R42 sample (issue 12): the RayCalibData XML mapped
+// Depth on the real Raytrix R42 sample: the RayCalibData XML mapped
 // onto our description, the CPU backend on the real raw image, and the map
 // checked for plausibility -- there is no ground truth, so: valid on most
 // textured micro-images, inside the XML's virtual-depth ranges, smooth across

@@ -180,7 +180,7 @@ TEST(DepthProducts, BenchDepthImageAgainstTheTrueDepth) {
         n, in_range, 100.0 * n / in_range, rmse, err[err.size() / 2], err[err.size() * 9 / 10],
         out.valid_lenses);
     EXPECT_EQ(out.points.point_count(), static_cast<uint32_t>(out.valid_lenses));
-    EXPECT_GT(n, in_range * 9 / 10);  // issue 6: >= 90 % valid
+    EXPECT_GT(n, in_range * 9 / 10);  // the target: >= 90 % valid
     EXPECT_LT(rmse, 0.7);  // 0.43 here; the target (<= 0.5 mm over the volume) is depth_bench's figure
 }
 

@@ -2,7 +2,7 @@
 # (calibration scenario, NIR noise-free, frames on DDS), nirtrack-depth (total
 # focus and depth of every raw frame, still frames averaged) and
 # nirtrack-calibrate board. Checks the
-# result against the bench's true calibration (issue 7 acceptance), that
+# result against the bench's true calibration (the calibration targets), that
 # `serve` gives a late subscriber the calibration at once, and bad input: a
 # corrupt file is refused by `check`, a failed workflow leaves the current
 # version in force.
@@ -30,7 +30,7 @@ import json, sys
 r = json.load(open(sys.argv[1]))
 print(json.dumps(r, indent=1))
 assert abs(r["nir_fx_error_pct"]) <= 0.2 and abs(r["nir_fy_error_pct"]) <= 0.2, r
-# Principal point: within 1 px (issue 7), and within 3 of the fit's own standard deviations
+# Principal point: within 1 px (the target), and within 3 of the fit's own standard deviations
 # (the collection waits until they are <= board.max_principal_sigma_px, 0.35 px).
 sx, sy = r["nir_std_cx_px"], r["nir_std_cy_px"]
 print("principal point error %+.2f %+.2f px (std %.2f %.2f px)" % (r["nir_cx_error_px"], r["nir_cy_error_px"], sx, sy))

@@ -2,7 +2,7 @@
 # (paper path at 10 mm/s, robot poses on sim/robot), nirtrack-depth
 # (targeted), nirtrack-track (fixture file, NIR intrinsics and
 # nir_T_plenoptic) and nirtrack-calibrate robot. Checks world_T_nir against
-# the bench truth (issue 7: <= 0.3 mm) and that the tracker, given it on the
+# the bench truth (target: <= 0.3 mm) and that the tracker, given it on the
 # durable topic, publishes markers in the robot's base frame at the truth; a tracker
 # predicting its positions (track.predict_to_publish) is refused, nothing saved.
 source "$(dirname "$0")/lib.sh"

@@ -1,4 +1,4 @@
-# Cross-vendor DDS interop (issue 11): nirtrack-track publishes with Fast DDS;
+# Cross-vendor DDS interop: nirtrack-track publishes with Fast DDS;
 # a subscriber built with Eclipse Cyclone DDS (C API; types from Cyclone's
 # idlc on the same idl/*.idl) receives tracking/markers. Its samples are
 # compared, stamp by stamp, with what nirtrack's own Fast DDS reader (`nirtrack

@@ -1,4 +1,4 @@
-# Depth on a real Raytrix R42 raw image with its RayCalibData XML (issue 12),
+# Depth on a real Raytrix R42 raw image with its RayCalibData XML,
 # on the operating-room code path: the bench serves the real image as its
 # plenoptic GigE Vision camera (sim.plenoptic_still), nirtrack-capture grabs
 # it through Aravis onto plenoptic/raw, and nirtrack-depth -- given only the

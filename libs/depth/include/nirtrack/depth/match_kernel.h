@@ -6,7 +6,7 @@
 // Input is the *prepared* image: the raw frame divided by the micro-image
 // vignetting inside each micro-image disc (0 outside), as float. A pixel x of
 // lens L is seen at x + b (1 - w) in neighbour N (b = lens-centre baseline,
-// w = 1/v; REFERENCES.md), so for one (neighbour, w) every reference pixel is
+// w = 1/v; virtual_depth.h), so for one (neighbour, w) every reference pixel is
 // looked up at the same sub-pixel offset: the bilinear weights are constant
 // and each image row of the overlap is one contiguous run (vectorisable).
 #pragma once

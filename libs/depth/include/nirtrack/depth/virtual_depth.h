@@ -1,6 +1,8 @@
 // Virtual depth from a raw focused-plenoptic image, per micro-lens, by
 // matching each micro-image against its neighbours along their baselines
-// (REFERENCES.md: a point at virtual depth v seen by two lenses with
+// (the focused plenoptic camera's model: Perwass and Wietke, "Single lens
+// 3D-camera with extended depth-of-field", Proc. SPIE 8291, 2012: a point at
+// virtual depth v seen by two lenses with
 // baseline b (lens centres, px) appears at x in one micro-image and at
 // x + b (1 - 1/v) in the other, i.e. shifted by |b|/v relative to the lens
 // centres; v = k D / Delta). Multi-baseline: the 6 first-ring neighbours and

@@ -1,6 +1,6 @@
 // Raw images of a focused plenoptic camera, rendered by tracing, for every
 // sensor pixel, the chief ray through its micro-lens centre and the thin main
-// lens into the scene (comsee-research/prism's approach; REFERENCES.md).
+// lens into the scene (the approach of comsee-research/prism on GitHub).
 //
 // The scene for this camera: the textured fixture plate (or the deforming
 // tissue patch), the marker domes on it (their true height, so depth at a
