@@ -138,6 +138,13 @@ set_tests_properties(format_check PROPERTIES LABELS unit TIMEOUT 120)
 # Config keys and the fields they set share their names.
 add_test(NAME option_names COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/option_names_test.py)
 set_tests_properties(option_names PROPERTIES LABELS unit TIMEOUT 60)
+# docs/configuration.md is what the services' --print-config says (tools/config_doc.py).
+add_test(NAME config_doc COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/config_doc.py
+         ${CMAKE_BINARY_DIR}/services --check ${CMAKE_SOURCE_DIR}/docs/configuration.md)
+set_tests_properties(config_doc PROPERTIES LABELS unit TIMEOUT 120)
+# Every relative link of the Markdown names a file and a heading that exist.
+add_test(NAME doc_links COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/check_doc_links.py ${CMAKE_SOURCE_DIR})
+set_tests_properties(doc_links PROPERTIES LABELS unit TIMEOUT 60)
 # tools/results_tables.py (docs/results/) on synthetic evaluations.
 add_test(NAME results_tables COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/results_tables_test.py)
 set_tests_properties(results_tables PROPERTIES LABELS unit TIMEOUT 60)
