@@ -9,7 +9,8 @@
 #   nirtrack-calibrate (its board + robot workflows take 2-4 min;
 #   deploy/calibrate-bench.sh runs them, and deploy/deployments/bench-one-host.yaml
 #   runs the bench secured on that calibration: docs/deployment.md). The demo prints
-#   the live tracked markers (twice a second), the service table, then the
+#   the live tracked markers (twice a second: a table refreshed in place on a
+#   terminal, short rows otherwise; tools/live_markers.py), the service table, then the
 #   error table of the run by the paper's protocol (nirtrack-eval on the
 #   recording: tool and markers against the robot, as Tables I-II), bench
 #   diagnostics against the ground truth (2D px, 3D mm, identity swaps) and
@@ -88,22 +89,9 @@ truth=$!
 "$bin/cli/nirtrack" echo tracking/tools --domain "$domain" --json --count "$count" --timeout $((seconds + 10)) \
   >"$out/tools.jsonl" 2>/dev/null &
 tools=$!
-echo "--- live tracked markers (every 10th frame; position in the robot base frame 'world', mm)"
+echo "--- live tracked markers (every 10th frame: twice a second; positions in the robot's base frame)"
 "$bin/cli/nirtrack" echo tracking/markers --domain "$domain" --json --count "$count" --timeout $((seconds + 10)) \
-  2>/dev/null | tee "$out/markers.jsonl" | python3 -u -c '
-import json, sys
-for k, line in enumerate(sys.stdin):
-    if k % 10:
-        continue
-    a = json.loads(line)
-    row = []
-    for m in a["markers"]:
-        p = m["position_base_mm"]
-        src = m["depth_source"].replace("DEPTH_", "").lower()
-        row.append("%d %s (%7.2f %7.2f %7.2f) %s %3.0f ms" % (m["id"], m["state"][7:11].lower(), p["x"], p["y"], p["z"],
-                                                          src, m["depth_age_ns"] / 1e6))
-    print("frame %5d  latency %.2f ms | %s" % (a["header"]["seq"], a["processing_latency_ns"] / 1e6, " | ".join(row)))
-'
+  2>/dev/null | tee "$out/markers.jsonl" | python3 -u "$root/tools/live_markers.py" --every 10
 wait $truth $tools || true
 "$bin/cli/nirtrack" status --domain "$domain" --wait 1.5
 kill -INT $rec 2>/dev/null || true

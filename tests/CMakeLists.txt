@@ -151,6 +151,9 @@ set_tests_properties(results_tables PROPERTIES LABELS unit TIMEOUT 60)
 # tools/results_seeds.py (docs/results/seeds.md) on synthetic runs.
 add_test(NAME results_seeds COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/results_seeds_test.py)
 set_tests_properties(results_seeds PROPERTIES LABELS unit TIMEOUT 60)
+# tools/live_markers.py (the demo's live view) on synthetic marker samples.
+add_test(NAME live_markers COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/live_markers_test.py)
+set_tests_properties(live_markers PROPERTIES LABELS unit TIMEOUT 60)
 # tools/plot_run.py (matplotlib) on a synthetic registered-error series.
 add_test(NAME plot_run COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/plot_run_test.py)
 set_tests_properties(plot_run PROPERTIES LABELS unit TIMEOUT 60)
