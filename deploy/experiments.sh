@@ -228,12 +228,19 @@ run_condition() {  # name scenario extra seconds tracker-sets table
     # What a perfect measurement would score here: the patch's own deformation (from the bench's
     # ground truth, which nirtrack-eval never reads; for the results' text only).
     # And each marker's 3D error against its true position (tools/compare_truth.py).
-    node "$root/tests/js/mcap_dump.mjs" "$dir/run.mcap" sim/robot >"$dir/robot.jsonl" 2>/dev/null &&
-      node "$root/tests/js/mcap_dump.mjs" "$dir/run.mcap" sim/ground_truth >"$dir/truth.jsonl" 2>/dev/null &&
-      node "$root/tests/js/mcap_dump.mjs" "$dir/run.mcap" tracking/markers >"$dir/markers.jsonl" 2>/dev/null &&
-      python3 "$root/tools/truth_floor.py" "$dir/robot.jsonl" "$dir/truth.jsonl" --skip-s 3 --json >"$dir/truth_floor.json" &&
-      python3 "$root/tools/compare_truth.py" "$dir/markers.jsonl" "$dir/truth.jsonl" --skip-s 3 --json >"$dir/truth_markers.json" ||
-      echo "experiments: $name: no comparison with the truth (tools/truth_floor.py, compare_truth.py; node with tests/js: deploy/install-js-tools.sh)" >&2
+    # The two are independent: truth_floor.py needs the fixture's pose, which the realistic bench's
+    # robot does not report (it reports its flange); compare_truth.py needs only the markers.
+    if node "$root/tests/js/mcap_dump.mjs" "$dir/run.mcap" sim/ground_truth >"$dir/truth.jsonl" 2>/dev/null &&
+       node "$root/tests/js/mcap_dump.mjs" "$dir/run.mcap" tracking/markers >"$dir/markers.jsonl" 2>/dev/null; then
+      python3 "$root/tools/compare_truth.py" "$dir/markers.jsonl" "$dir/truth.jsonl" --skip-s 3 --json \
+        >"$dir/truth_markers.json" || echo "experiments: $name: tools/compare_truth.py failed" >&2
+      node "$root/tests/js/mcap_dump.mjs" "$dir/run.mcap" sim/robot >"$dir/robot.jsonl" 2>/dev/null &&
+        python3 "$root/tools/truth_floor.py" "$dir/robot.jsonl" "$dir/truth.jsonl" --skip-s 3 --json \
+          >"$dir/truth_floor.json" 2>"$dir/truth_floor.err" ||
+        echo "experiments: $name: no perfect-measurement floor: $(tail -1 "$dir/truth_floor.err" 2>/dev/null)" >&2
+    else
+      echo "experiments: $name: no comparison with the truth (node with tests/js: deploy/install-js-tools.sh)" >&2
+    fi
     rm -f "$dir/robot.jsonl" "$dir/truth.jsonl" "$dir/markers.jsonl"
   fi
   sed -n 2,4p "$dir/eval.txt" | sed "s/^/  $name: /" >&2
