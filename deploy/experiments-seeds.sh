@@ -54,12 +54,23 @@ if ! $summary_only; then
       dir=$out/$preset/seed-$seed
       rm -rf "$dir"  # no condition of an earlier run with other settings stays in the summary
       echo "experiments-seeds: === $preset, seed $seed" >&2
-      "$root/deploy/experiments.sh" --preset "$preset" --seed "$seed" --only "$only" --seconds "$seconds" \
-        --out "$dir" --results "$dir/results" ${pass[@]+"${pass[@]}"}
+      mkdir -p "$dir"
+      # A seed whose run fails (e.g. its calibration) is recorded as failed, with why, and the
+      # others go on: the summary lists it and leaves it out of the figures.
+      failed=""
+      if ! "$root/deploy/experiments.sh" --preset "$preset" --seed "$seed" --only "$only" --seconds "$seconds" \
+          --out "$dir" --results "$dir/results" ${pass[@]+"${pass[@]}"} 2> >(tee "$dir/experiments.err" >&2); then
+        failed=$(grep -v '^  ' "$dir/experiments.err" | tail -1)
+        failed=${failed:-experiments.sh failed}
+        echo "experiments-seeds: $preset seed $seed failed: $failed" >&2
+      fi
       python3 -c 'import json, sys, datetime
-json.dump({"preset": sys.argv[2], "seed": int(sys.argv[3]), "seconds": float(sys.argv[4]), "only": sys.argv[5],
-           "calibration": sys.argv[6], "depth": sys.argv[7], "date": datetime.date.today().isoformat()},
-          open(sys.argv[1], "w"))' "$dir/meta.json" "$preset" "$seed" "$seconds" "$only" "$calibration" "$depth"
+m = {"preset": sys.argv[2], "seed": int(sys.argv[3]), "seconds": float(sys.argv[4]), "only": sys.argv[5],
+     "calibration": sys.argv[6], "depth": sys.argv[7], "date": datetime.date.today().isoformat()}
+if sys.argv[8]:
+    m["failed"] = sys.argv[8]
+json.dump(m, open(sys.argv[1], "w"))' "$dir/meta.json" "$preset" "$seed" "$seconds" "$only" "$calibration" "$depth" \
+        "$failed"
     done
   done
 fi

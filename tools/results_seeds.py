@@ -58,6 +58,7 @@ FIGURES = [
     ("NIR-3D tool RMSE at exposure (paper's protocol)", "mm", 2, lambda e: norm(e, "NIR-3D tool, at exposure")),
     ("The paper's protocol's reference floor at exposure", "mm", 3, lambda e: floor_at(e, "NIR-3D tool, at exposure")),
     ("marker rate", "Hz", 1, lambda e: e.get("marker_rate_hz")),
+    ("Recorded run length (nirtrack-eval's duration)", "s", 1, lambda e: e.get("duration_s")),
 ]
 # The experiment set's order (deploy/experiments.sh --list); others follow alphabetically.
 ORDER = ["static", "1mm", "5mm", "10mm", "blood", "tissue", "patch", "patch-blood", "patch-tissue", "20mm",
@@ -150,13 +151,16 @@ def main(argv):
     if not root.is_dir():
         sys.exit("results_seeds: %s is not a directory (deploy/experiments-seeds.sh writes the runs there)" % root)
     runs = {}  # preset -> seed -> condition -> eval
-    metas = []
+    metas, failed = [], []  # the runs, and those that failed (listed, not counted)
     for preset_dir in sorted(p for p in root.iterdir() if p.is_dir()):
         for seed_dir in sorted(preset_dir.glob("seed-*")):
             meta_path = seed_dir / "meta.json"
             if not meta_path.exists():
                 continue
             meta = json.loads(meta_path.read_text())
+            if meta.get("failed"):
+                failed.append(meta)
+                continue
             metas.append(meta)
             for ev in sorted(seed_dir.glob("*/eval.json")):
                 try:
@@ -196,6 +200,10 @@ def main(argv):
                      ", ".join("%s" % p for p in presets),
                      "; ".join("%s %s" % (p, ",".join(str(s) for s in seeds[p])) for p in presets),
                      " / ".join(seconds), " / ".join(calibrations), " / ".join(depths)))
+    for m in failed:
+        lines.append("")
+        lines.append("**%s seed %s failed** and is left out of every figure: %s" % (
+            m.get("preset", "?"), m.get("seed", "?"), m["failed"]))
     lines.append("")
     rows = []
     lines += targets(runs, presets[0], seeds[presets[0]])

@@ -82,6 +82,20 @@ with tempfile.TemporaryDirectory() as tmp:
     bias = md.split("the bias's length")[1].split("##")[0] if "the bias's length" in md else ""
     check("| static-pred | 0.110 ± 0.010 (0.100–0.120, 3) |" in bias, "the bias table: %s" % bias.splitlines()[:6])
     check("## marker rate" not in md, "a figure no run has is left out")
+    # A seed that failed (meta.json "failed") is named in the header and left out of the figures.
+    d = reg / "realistic" / "seed-4"
+    d.mkdir(parents=True)
+    (d / "meta.json").write_text(json.dumps({"preset": "realistic", "seed": 4, "seconds": 20, "calibration": "service",
+                                             "depth": "service", "date": "2026-12-25",
+                                             "failed": "calibrate-bench: the robot workflow failed"}))
+    (d / "static-pred").mkdir()
+    (d / "static-pred" / "eval.json").write_text(json.dumps({"systems": [], "registered": {"tool": {
+        w: {"rmse_mm": 9.0} for w in ("at_exposure", "at_arrival")}}}))
+    r = subprocess.run([sys.executable, str(SCRIPT), str(reg), str(out)], capture_output=True, text=True)
+    md = (out / "seeds.md").read_text()
+    check("**realistic seed 4 failed** and is left out of every figure: calibrate-bench: the robot workflow failed"
+          in md, "the failed seed is named")
+    check("0.220 ± 0.020 (0.200–0.240, 3) mm | yes |" in md, "the failed seed's 9 mm is not counted")
     # No runs: a clear error, not an empty page.
     empty = tmp / "empty"
     empty.mkdir()
