@@ -8,7 +8,7 @@
 # The plain cases go through the shared-memory profile (nirtrack.participant.shm_udp);
 # NIRTRACK_BENCH_UDP=1 adds the same frames over UDP on loopback, which is what the
 # default profile nirtrack.participant does on one host (and what crosses between hosts). NIRTRACK_DATA_SHARING=1 measures
-# with Fast DDS data-sharing (off by default, docs/architecture.md decision 7). Prints one Markdown table row per case; raw JSON reports in $OUT (default
+# with Fast DDS data-sharing (off by default, docs/decisions/0007-data-sharing-only-when-asked.md). Prints one Markdown table row per case; raw JSON reports in $OUT (default
 # build/bench-transport).
 set -euo pipefail
 case "${1:-}" in

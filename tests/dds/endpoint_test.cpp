@@ -137,7 +137,7 @@ TEST(Endpoint, MissingProfileIsAClearError) {
 
 // Frames go by data-sharing only when asked (dds.data_sharing): with it, one
 // reader that joins a running stream badly can make every write of a reliable
-// writer fail (docs/architecture.md, decision 9). Other classes never use it.
+// writer fail (docs/decisions/0009-fast-dds-after-sigkill.md). Other classes never use it.
 TEST(Endpoint, DataSharingOnlyForStreamsAndOnlyWhenAsked) {
     ParticipantOptions o;
     o.domain_id = 49;

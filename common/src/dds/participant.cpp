@@ -358,7 +358,7 @@ Status apply_security(const ParticipantOptions& options, fdds::DomainParticipant
 // service restarted after a crash gets the id -- and the ports -- of its dead
 // predecessor, which the other participants still hold until its lease runs
 // out (3 s); with shared memory that delayed the restarted service's first
-// samples by 1.5-2.5 s (docs/architecture.md, decision 19). So the search for
+// samples by 1.5-2.5 s (docs/decisions/0019-restarted-service-matched-fast.md). So the search for
 // a free id starts at a random place: a restart lands on another id, and
 // matching takes ~0.1 s. The RTPS port mapping: metatraffic unicast
 // 7400 + 250 * domain + 10 + 2 * id, user unicast one above.

@@ -41,7 +41,8 @@ void ServiceOptions::declare(ConfigSchema& schema) {
         "dds.data_sharing", &data_sharing,
         "Fast DDS data-sharing for frames (the stream class) between processes on one host: about half the "
         "latency of a 2 MB frame, but one reader that joins a running stream badly can make every write of "
-        "a reliable writer fail (docs/architecture.md, decision 9); writer and reader must both have it. "
+        "a reliable writer fail (docs/decisions/0009-fast-dds-after-sigkill.md); writer and reader must both "
+        "have it. "
         "Also on with $NIRTRACK_DATA_SHARING=1");
     schema.add(
         "dds.shm_segment_mb", &shm_segment_mb,
