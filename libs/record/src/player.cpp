@@ -121,21 +121,25 @@ Result<PlayStats> Player::play(const PlayOptions& o, const Publish& publish, con
     do {
         have_first = false;
         ++stats.passes;
-        if (indexed_) {
-            ReadOptions ro;
-            ro.start_time = start;
-            ro.end_time = end;
-            ro.channels = channels;
-            Status s = read_messages(*source_, summary_, ro, on_message);
-            if (!s) return Result<PlayStats>(s);
-        } else {
-            ScanCallbacks cb;
-            cb.message = on_message;
-            auto scan = scan_mcap(*source_, cb, true);
-            if (!scan) return Result<PlayStats>(scan.status());
-        }
+        if (Status s = read_range(start, end, channels, on_message); !s) return Result<PlayStats>(s);
     } while (o.loop && !stop && stats.published > 0);
     return stats;
+}
+
+Status Player::read_range(uint64_t start, uint64_t end, const std::vector<uint16_t>& channels,
+                          const MessageCallback& on_message) {
+    if (indexed_) {
+        ReadOptions ro;
+        ro.start_time = start;
+        ro.end_time = end;
+        ro.channels = channels;
+        return read_messages(*source_, summary_, ro, on_message);
+    }
+    // No index: every message, in file order; on_message filters by time and channel.
+    ScanCallbacks cb;
+    cb.message = on_message;
+    auto scan = scan_mcap(*source_, cb, true);
+    return scan ? Status::ok() : scan.status();
 }
 
 Result<std::vector<std::pair<uint64_t, DecodedSample>>> Player::state_before(
@@ -164,18 +168,7 @@ Result<std::vector<std::pair<uint64_t, DecodedSample>>> Player::state_before(
     };
     using State = std::vector<std::pair<uint64_t, DecodedSample>>;
     if (state_channels.empty()) return State{};
-    if (indexed_) {
-        ReadOptions ro;
-        ro.start_time = first_log_time_;
-        ro.end_time = start - 1;
-        ro.channels = state_channels;
-        if (Status s = read_messages(*source_, summary_, ro, keep); !s) return Result<State>(s);
-    } else {
-        ScanCallbacks cb;
-        cb.message = keep;
-        auto scan = scan_mcap(*source_, cb, true);
-        if (!scan) return Result<State>(scan.status());
-    }
+    if (Status s = read_range(first_log_time_, start - 1, state_channels, keep); !s) return Result<State>(s);
     if (!error.empty()) return Result<State>::error("the state before the start: " + error);
     State state;
     for (auto& [topic, item] : last) state.push_back(std::move(item));

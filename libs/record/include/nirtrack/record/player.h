@@ -65,6 +65,10 @@ public:
     Result<PlayStats> play(const PlayOptions& options, const Publish& publish, const WaitUntil& wait_until);
 
 private:
+    // Every message of `channels` with a log time in [start, end] to on_message: by the index, or
+    // (a file without one) a linear read of all, which on_message must filter itself.
+    Status read_range(uint64_t start, uint64_t end, const std::vector<uint16_t>& channels,
+                      const MessageCallback& on_message);
     // The last sample before `start` (log time) of each state topic among the `selected` channels,
     // in log-time order.
     Result<std::vector<std::pair<uint64_t, DecodedSample>>> state_before(
