@@ -15,7 +15,12 @@ may number the same free markers differently (which blob is 0 is arbitrary);
 with the mapping, any later difference is a real one. The map is reported
 (id_map).
 
-usage: compare_markers.py A.jsonl B.jsonl [--settle SECONDS] [--match-ids]
+--until STAMP_NS: compares only the frames stamped before STAMP_NS. A tracker
+that skips a frame (its image reader keeps only the latest frame, so a busy
+tracker skips) predicts the next one from another history; from there on the
+two streams may differ by a fraction of a pixel.
+
+usage: compare_markers.py A.jsonl B.jsonl [--settle SECONDS] [--match-ids] [--until STAMP_NS]
 """
 import json
 import math
@@ -45,6 +50,11 @@ def main():
         k = args.index("--settle")
         settle_s = float(args[k + 1])
         del args[k:k + 2]
+    until = None
+    if "--until" in args:
+        k = args.index("--until")
+        until = int(args[k + 1])
+        del args[k:k + 2]
     match_ids = "--match-ids" in args
     if match_ids:
         args.remove("--match-ids")
@@ -52,7 +62,7 @@ def main():
         print(__doc__, file=sys.stderr)
         return 2
     a, b = load(args[0]), load(args[1])
-    common = sorted(set(a) & set(b))
+    common = sorted(s for s in set(a) & set(b) if until is None or s < until)
     id_map = None
     with_markers = [s for s in common if a[s] and b[s]]
     if match_ids and with_markers:

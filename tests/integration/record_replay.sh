@@ -15,7 +15,9 @@
 # a few ms apart, so the first seconds may differ by a fraction of a
 # millimetre, and the free markers' learned layout and depth offsets
 # (free.pose_z), which a depth frame updates when it arrives, by a few
-# hundredths later on (docs/recording.md, "Replaying").
+# hundredths later on (docs/recording.md, "Replaying"). A tracker that skips
+# a frame (a busy one does) has another history from there on: the streams
+# are identical up to the first frame either skipped, and close after it.
 source "$(dirname "$0")/lib.sh"
 need_js_tools
 TRACK="$NIRTRACK_BIN/track/nirtrack-track"
@@ -70,21 +72,45 @@ kill -INT "$PID_rec2"; wait "$PID_rec2" || fail "second recorder did not stop cl
 
 node "$JS_TOOLS/mcap_dump.mjs" "$WORK/live.mcap" tracking/markers >"$WORK/live.jsonl" || fail "dump live"
 node "$JS_TOOLS/mcap_dump.mjs" "$WORK/replayed.mcap" tracking/markers >"$WORK/replayed.jsonl" || fail "dump replayed"
-python3 "$(dirname "$0")/../../tools/compare_markers.py" "$WORK/live.jsonl" "$WORK/replayed.jsonl" >"$WORK/cmp.json"
-cat "$WORK/cmp.json"
-python3 - "$WORK/cmp.json" <<'PY' || fail "replayed markers differ from the live ones"
+# A tracker that skips a frame (its image reader keeps the latest only, so a
+# busy one skips) predicts the next from another history: from there on the
+# 2D measurement may differ by a fraction of a pixel. So: identical up to the
+# first frame either tracker skipped, close after it.
+CMP="$(dirname "$0")/../../tools/compare_markers.py"
+UNTIL=$(python3 - "$WORK" <<'PY'
+import json, sys
+w = sys.argv[1]
+nir = sorted(int(json.loads(l)["message"]["header"]["stamp_ns"]) for l in open(w + "/live-nir_image_meta.jsonl") if l.strip())
+skips = []
+for name in ("live", "replayed"):
+    got = {int(json.loads(l)["message"]["header"]["stamp_ns"]) for l in open(f"{w}/{name}.jsonl") if l.strip()}
+    miss = [s for s in nir if min(got) < s < max(got) and s not in got]
+    print(f"{name}: {len(got)} frames, skipped {len(miss)}", file=sys.stderr)
+    skips += miss
+print(min(skips) if skips else nir[-1] + 1)
+PY
+) || fail "which frames the trackers skipped"
+python3 "$CMP" "$WORK/live.jsonl" "$WORK/replayed.jsonl" >"$WORK/cmp.json"
+python3 "$CMP" "$WORK/live.jsonl" "$WORK/replayed.jsonl" --until "$UNTIL" >"$WORK/cmp-same.json"
+cat "$WORK/cmp.json" "$WORK/cmp-same.json"
+python3 - "$WORK/cmp.json" "$WORK/cmp-same.json" <<'PY' || fail "replayed markers differ from the live ones"
 import json, sys
 r = json.load(open(sys.argv[1]))
 assert r["frames_a"] >= 100, r                      # 8 s at 20 Hz, live (fewer when the bench is loaded)
 assert r["markers_compared"] >= 4 * (r["frames_common"] - 2), r   # the fixture's four, from the first frames
 assert r["frames_common"] >= r["frames_a"] - 2, r   # every live frame tracked again
-assert r["id_mismatch_frames"] == 0, r              # the same first frame: the same ids
 assert r["markers_compared"] >= 3 * r["frames_common"], r
-assert r["max_uv_diff_px"] < 1e-6, r                # the same 2D measurement
-assert r["state_diffs"] == 0 and r["depth_source_diff_frames_settled"] == 0, r   # only at the start
 assert r["markers_3d_compared"] > r["markers_compared"] * 0.8, r
+assert r["id_mismatch_frames"] <= 3 and r["max_uv_diff_px"] < 0.5 and r["max_xyz_diff_mm"] < 1.0, r
+# Up to the first skipped frame: the same first frame and history give the same ids and the same
+# 2D measurement in every frame.
+q = json.load(open(sys.argv[2]))
+assert q["frames_common"] >= 40, q                  # at least 2 s before any skip
+assert q["id_mismatch_frames"] == 0, q
+assert q["max_uv_diff_px"] < 1e-6, q
+assert q["state_diffs"] == 0 and q["depth_source_diff_frames_settled"] == 0, q   # only at the start
 # Settled: < 0.01 mm but for the free markers' learned layout and depth offsets, which a depth frame
 # updates when it arrives (measured 0.038 mm where the two trackers saw one on either side of a frame).
-assert r["max_xyz_diff_mm"] < 1.0 and r["max_xyz_diff_mm_settled"] < 0.1, r
+assert q["max_xyz_diff_mm"] < 1.0 and q["max_xyz_diff_mm_settled"] < 0.1, q
 PY
 echo PASS
