@@ -124,20 +124,22 @@ int run(ServiceContext& ctx, TrackOptions& o) {
     std::atomic<int64_t> last_depth_update_ns{0};
     std::atomic<int64_t> last_depth_arrival_ns{0};  // monotonic; 0 before the first depth frame
     std::atomic<bool> first_frame{false};
-    if (!keep(Reader<msg::DepthImage>::create(
-            ctx.participant, o.depth_topic, QosClass::kStream,
-            [&](const msg::DepthImage& d, const SampleMeta&) {
-                DepthOutputs out;
-                const Status st = pipeline.process_depth(d, out);
-                if (!st) {
-                    depth_log.log(LogLevel::kWarn, st.message());
-                    return;
-                }
-                last_depth_update_ns = out.update_ns;
-                last_depth_arrival_ns = monotonic_ns();
-                status.set_count("depth.update_us_last", static_cast<uint64_t>(out.update_ns / 1000));
-                if (out.publish_markers) (*markers_writer)->write(out.markers);
-            }))) {
+    const auto depth_fused = [&](DepthOutputs& out) {  // on arrival, or after the next NIR frame
+        last_depth_update_ns = out.update_ns;
+        status.set_count("depth.update_us_last", static_cast<uint64_t>(out.update_ns / 1000));
+        if (out.publish_markers) (*markers_writer)->write(out.markers);
+    };
+    if (!keep(Reader<msg::DepthImage>::create(ctx.participant, o.depth_topic, QosClass::kStream,
+                                              [&](const msg::DepthImage& d, const SampleMeta&) {
+                                                  DepthOutputs out;
+                                                  const Status st = pipeline.process_depth(d, out);
+                                                  if (!st) {
+                                                      depth_log.log(LogLevel::kWarn, st.message());
+                                                      return;
+                                                  }
+                                                  last_depth_arrival_ns = monotonic_ns();
+                                                  if (!out.deferred) depth_fused(out);
+                                              }))) {
         return 1;
     }
     if (!keep(Reader<msg::Image>::create(
@@ -146,6 +148,11 @@ int run(ServiceContext& ctx, TrackOptions& o) {
                 if (!first_frame.exchange(true)) log_info("first frame on " + o.image_topic);
                 FrameOutputs out;
                 const Status st = pipeline.process_frame(image, meta.reception_ns, out);
+                if (out.depth_processed && !out.depth_error.empty()) {
+                    depth_log.log(LogLevel::kWarn, out.depth_error);
+                } else if (out.depth_processed) {
+                    depth_fused(out.depth);
+                }
                 if (!st) {
                     frame_log.log(LogLevel::kWarn, st.message());
                     return;

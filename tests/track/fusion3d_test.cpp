@@ -126,6 +126,48 @@ TEST(Fusion3D, DepthOutliersAreGatedAndAPersistentChangeRestarts) {
     EXPECT_NEAR(f.estimate().position_mm.z(), 210, 0.5);
 }
 
+// A tool's marker gets its z from the tool's pose in every frame. Depth frames disagreeing by
+// 7 mm twice in a row restarted the filter from the depth, at its exposure, 6 ms before the newest
+// frame and its tool z: the two, both precise, a few ms apart, became a z velocity of -290 mm/s
+// that carried the marker 100 mm off in 0.4 s (the realistic bench's tissue runs). Now such a
+// marker rides out fusion.depth_outlier_reset_tool - 1 depth outliers on its tool's z; the next
+// restarts it from the depth, and the tool's z is left out (no velocity from it) until it agrees
+// with the depth again (the tool's anchor to the depth has followed).
+TEST(Fusion3D, AToolsMarkerRidesOutDepthOutliersAndARestartGivesNoVelocity) {
+    const FusionParams p = fusion_params();
+    MarkerFilter3D f(p);
+    const Eigen::Vector3d pos(30, 20, 256);
+    const Eigen::Matrix2d R = Eigen::Matrix2d::Identity() * 0.0025;
+    const int64_t dt = 50'000'000;
+    for (int k = 0; k <= 4; ++k) f.add_frame(k * dt, project(p, pos), R);
+    ASSERT_TRUE(f.add_depth(4 * dt, 256, 0.5));
+    int k = 4;
+    const auto frames = [&](int n, double tool_z, bool accepted) {
+        for (int j = 0; j < n; ++j) {
+            ++k;
+            f.add_frame(k * dt, project(p, pos), R);
+            EXPECT_EQ(f.add_tool_z(k * dt, tool_z, 0.15), accepted) << k;
+        }
+    };
+    frames(16, 256, true);
+    for (int n = 1; n < p.depth_outlier_reset_tool; ++n) {
+        EXPECT_FALSE(f.add_depth(k * dt - 6'000'000, 263, 0.5)) << n;
+        EXPECT_TRUE(f.last_depth_outlier());
+        frames(4, 256, true);
+        EXPECT_LT(std::abs(f.estimate().velocity_mm_s.z()), 5);
+        EXPECT_NEAR(f.estimate().position_mm.z(), 256, 0.5);
+    }
+    ASSERT_TRUE(f.add_depth(k * dt - 6'000'000, 263, 0.5));  // the restart
+    for (int j = 0; j < 8; ++j) {
+        frames(1, 256, false);  // the tool's old anchor: left out
+        const Estimate3D e = f.estimate();
+        EXPECT_LT(std::abs(e.velocity_mm_s.z()), 5) << j;
+        EXPECT_NEAR(e.position_mm.z(), 263, 0.5) << j;
+    }
+    frames(4, 262.5, true);  // the anchor followed: the tool's z again
+    EXPECT_NEAR(f.estimate().position_mm.z(), 262.5, 0.3);
+}
+
 TEST(Fusion3D, HiddenMarkerMotionFadesOut) {
     const FusionParams p = fusion_params();  // unseen_velocity_tau_s = 0.25
     MarkerFilter3D f(p);

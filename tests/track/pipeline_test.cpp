@@ -144,6 +144,44 @@ TEST(Pipeline, TwoDOnlyUntilCalibrationThenThreeD) {
     }
 }
 
+// A depth frame exposed 40 ms after the newest NIR frame: no marker position at its time yet (the
+// NIR frame after it is on its way). It was lost (on the realistic bench, 308 of 592 marker
+// lookups of a 30 s run). It is kept and fused right after the next NIR frame; a newer one
+// replaces a kept one.
+TEST(Pipeline, ADepthFrameAheadOfTheNirFramesIsFusedAfterTheNextOne) {
+    Counters c;
+    TrackingPipeline p({}, {}, c.fn());
+    ASSERT_TRUE(p.set_camera_calibration(calibration(320, 240)));
+    ASSERT_TRUE(p.set_registration(identity_registration("nir_T_plenoptic")));
+    int64_t t = 1'000'000'000;
+    FrameOutputs out;
+    for (int k = 0; k < 3; ++k)
+        ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
+    DepthOutputs d;
+    ASSERT_TRUE(p.process_depth(plane(320, 240, 200, t + 40'000'000), d));
+    EXPECT_TRUE(d.deferred);
+    EXPECT_EQ(d.fused + d.missed, 0);
+    EXPECT_EQ(c.values["depth.deferred"], 1u);
+    ASSERT_TRUE(p.process_depth(plane(320, 240, 210, t + 45'000'000), d = {}));  // a newer one
+    EXPECT_EQ(c.values["depth.deferred_replaced"], 1u);
+    ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
+    EXPECT_TRUE(out.depth_processed);
+    EXPECT_TRUE(out.depth_error.empty()) << out.depth_error;
+    EXPECT_EQ(out.depth.fused, 2);
+    EXPECT_FALSE(out.depth.deferred);
+    ASSERT_TRUE(p.process_frame(frame(two_markers(), t += 50'000'000), 0, out = {}));
+    EXPECT_FALSE(out.depth_processed);  // once
+    ASSERT_EQ(out.markers.markers().size(), 2u);
+    for (const auto& m : out.markers.markers()) {
+        EXPECT_EQ(m.depth_source(), msg::DEPTH_HYBRID);
+        EXPECT_NEAR(m.position_nir_mm().z(), 210, 0.05);
+    }
+    // Within fusion.uv_match_s of the newest frame: fused at once, from that frame's position.
+    ASSERT_TRUE(p.process_depth(plane(320, 240, 210, t + 20'000'000), d = {}));
+    EXPECT_FALSE(d.deferred);
+    EXPECT_EQ(d.fused, 2);
+}
+
 TEST(Pipeline, NanAndMalformedDepthNeverUsed) {
     Counters c;
     TrackingPipeline p({}, {}, c.fn());

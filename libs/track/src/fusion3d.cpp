@@ -108,6 +108,7 @@ bool MarkerFilter3D::add_depth(int64_t stamp_ns, double z_mm, double sigma_mm) {
     auto it = std::find_if(history_.begin(), history_.end(),
                            [&](const Entry& e) { return e.stamp_ns >= stamp_ns; });
     size_t idx = static_cast<size_t>(it - history_.begin());
+    bool restart = false;
     // Gate against the filter's own prediction at that time.
     if (initialised_ && idx > 0 && history_[idx - 1].posterior_valid) {
         Vec6 x = history_[idx - 1].x;
@@ -116,12 +117,20 @@ bool MarkerFilter3D::add_depth(int64_t stamp_ns, double z_mm, double sigma_mm) {
         const double innovation = std::abs(z_mm - x(2));
         const double gate = std::max(params_.depth_gate_min_mm,
                                      params_.depth_gate_sigma * std::sqrt(P(2, 2) + sigma_mm * sigma_mm));
-        if (innovation > gate && ++outlier_streak_ < params_.depth_outlier_reset) {
-            last_outlier_ = true;
-            return false;
+        // A tool's marker whose z its tool gave after this depth's exposure needs more outliers in
+        // a row: the tool's pose, anchored to the depth over many frames, rides out a depth frame or
+        // two that are off, and a restart sets the two against each other (below).
+        const bool tool_z_after =
+            std::any_of(it, history_.end(), [](const Entry& later) { return later.has_tool_z; });
+        if (innovation > gate) {
+            if (++outlier_streak_ <
+                (tool_z_after ? params_.depth_outlier_reset_tool : params_.depth_outlier_reset)) {
+                last_outlier_ = true;
+                return false;
+            }
+            restart = true;
         }
     }
-    const bool restart = outlier_streak_ >= params_.depth_outlier_reset;
     outlier_streak_ = 0;
     // Put the depth measurement in at its own time.
     if (it == history_.end() || it->stamp_ns != stamp_ns) {
@@ -152,6 +161,19 @@ bool MarkerFilter3D::add_depth(int64_t stamp_ns, double z_mm, double sigma_mm) {
         for (int a = 3; a < 6; ++a) e.P(a, a) = sv * sv;
         e.posterior_valid = true;
         for (size_t k = 0; k < idx; ++k) history_[k].posterior_valid = false;
+        if (restart) {
+            // The depth wins: a tool's z and position after it were gated against the state now
+            // declared wrong, and its next ones still carry the tool's old anchor. Put in against
+            // the new state a few ms after the depth, they would turn the disagreement into a z
+            // velocity of hundreds of mm/s and carry z off its ray; they are left out until one
+            // agrees with the depth within fusion.depth_gate_min_mm (the anchor has followed).
+            for (size_t k = idx + 1; k < history_.size(); ++k) {
+                Entry& later = history_[k];
+                later.has_tool_z = false;
+                if (later.uv_from_tool) later.has_uv = later.uv_from_tool = false;
+            }
+            tool_suspended_ = true;
+        }
         initialised_ = true;
         refilter(idx + 1);
     } else {
@@ -177,9 +199,12 @@ bool MarkerFilter3D::add_from_tool(int64_t stamp_ns, const Eigen::Vector2d* uv, 
                            [&](const Entry& e) { return e.stamp_ns == stamp_ns; });
     if (it == history_.end() || !it->posterior_valid || (uv && it->has_uv)) return false;
     const double innovation = std::abs(z_mm - it->x(2));
-    const double gate = std::max(params_.depth_gate_min_mm,
-                                 params_.depth_gate_sigma * std::sqrt(it->P(2, 2) + sigma_mm * sigma_mm));
+    const double gate =
+        tool_suspended_ ? params_.depth_gate_min_mm
+                        : std::max(params_.depth_gate_min_mm,
+                                   params_.depth_gate_sigma * std::sqrt(it->P(2, 2) + sigma_mm * sigma_mm));
     if (innovation > gate) return false;
+    tool_suspended_ = false;
     if (uv) {
         it->has_uv = true;
         it->uv_from_tool = true;

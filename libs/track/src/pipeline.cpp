@@ -279,6 +279,23 @@ void TrackingPipeline::fill_marker(msg::Marker& m, uint32_t id, const MarkerStat
 }
 
 Status TrackingPipeline::process_frame(const msg::Image& image, int64_t received_ns, FrameOutputs& out) {
+    const Status st = track_frame(image, received_ns, out);
+    std::optional<msg::DepthImage> pending;
+    {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (pending_depth_ && pending_depth_->header().stamp_ns() <= last_frame_stamp_ns_) {
+            pending = std::move(pending_depth_);
+            pending_depth_.reset();
+        }
+    }
+    if (pending) {
+        out.depth_processed = true;
+        if (const Status d = process_depth(*pending, out.depth); !d) out.depth_error = d.message();
+    }
+    return st;
+}
+
+Status TrackingPipeline::track_frame(const msg::Image& image, int64_t received_ns, FrameOutputs& out) {
     const std::string enc = image.encoding().to_string();
     const int w = static_cast<int>(image.width_px()), h = static_cast<int>(image.height_px());
     const int bpp = enc == "mono8" ? 1 : enc == "mono16" ? 2 : 0;
@@ -1104,6 +1121,18 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
                                  std::string(camera_ ? "" : "camera ") +
                                  (plenoptic_reg_ ? "" : options_.plenoptic_registration + " ") +
                                  (resolution_mismatch_ ? "resolution mismatch" : "missing") + "); 2D only");
+        }
+        // Exposed after the newest NIR frame by more than a marker's position may be taken from
+        // it: the NIR frame after it is still on its way (the depth path was the faster). Fused
+        // right after that frame instead of being lost for want of a position.
+        if (options_.mode != TrackMode::kHybrid && last_frame_stamp_ns_ != 0 &&
+            static_cast<double>(depth.header().stamp_ns() - last_frame_stamp_ns_) * 1e-9 >
+                options_.fusion.uv_match_s) {
+            if (pending_depth_) count("depth.deferred_replaced");
+            pending_depth_ = depth;
+            count("depth.deferred");
+            out.deferred = true;
+            return Status::ok();
         }
         nir = {pinhole_.width_px, pinhole_.height_px, pinhole_.fx_px,
                pinhole_.fy_px,    pinhole_.cx_px,     pinhole_.cy_px};

@@ -126,6 +126,11 @@ void TrackOptions::declare(ConfigSchema& s) {
           "this many depth outliers in a row restart the "
           "filter from the depth",
           1, 1000);
+    s.add("fusion.depth_outlier_reset_tool", &f.depth_outlier_reset_tool,
+          "... for a tool's marker, whose tool gave it a z after the depth's exposure (its pose rides out "
+          "a depth frame or two that are off; after a restart its z is left out until it agrees with "
+          "the depth within fusion.depth_gate_min_mm)",
+          1, 1000);
     s.add("fusion.unseen_velocity_tau_s", &f.unseen_velocity_tau_s,
           "unseen marker: velocity fades with this time "
           "constant, s (0: constant velocity)",

@@ -35,6 +35,7 @@ struct FusionParams {
     double depth_gate_min_mm =
         3.0;                      // ... never tighter than this: larger jumps are outliers (a tool in front)
     int depth_outlier_reset = 2;  // this many outliers in a row: the filter is wrong, restart from depth
+    int depth_outlier_reset_tool = 5;  // ... where its tool gave it a z after the depth's exposure
     double unseen_velocity_tau_s =
         0.25;  // frames without a measurement: velocity fades with this time constant
     double depth_stale_s =
@@ -130,6 +131,7 @@ private:
     int64_t depth_stamp_ns_ = 0;
     bool last_outlier_ = false;
     int outlier_streak_ = 0;
+    bool tool_suspended_ = false;  // restarted from depth: a tool's z only once it agrees again
 };
 
 }  // namespace nirtrack::track

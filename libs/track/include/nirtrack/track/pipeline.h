@@ -178,16 +178,6 @@ struct CommandResult {
     std::string message;
 };
 
-struct FrameOutputs {
-    bool publish_markers = false;
-    msg::MarkerArray markers;
-    bool publish_tools = false;
-    msg::ToolPoseArray tools;
-    bool publish_requests = false;
-    msg::DepthRequest requests;
-    std::vector<CommandResult> commands;
-};
-
 struct DepthOutputs {
     bool publish_markers = false;  // full_3d mode
     msg::MarkerArray markers;
@@ -197,6 +187,21 @@ struct DepthOutputs {
     int64_t update_ns = 0;       // index build + all marker updates
     int64_t pixels_visited = 0;  // depth pixels projected (roi mode: those near markers)
     int grid_step = 1;           // every grid_step-th row and column
+    bool deferred = false;       // exposed after the newest NIR frame: fused after the next one
+};
+
+struct FrameOutputs {
+    bool publish_markers = false;
+    msg::MarkerArray markers;
+    bool publish_tools = false;
+    msg::ToolPoseArray tools;
+    bool publish_requests = false;
+    msg::DepthRequest requests;
+    std::vector<CommandResult> commands;
+    // A depth frame that came before the NIR frame after its exposure, fused after this frame.
+    bool depth_processed = false;
+    DepthOutputs depth;
+    std::string depth_error;  // why it was not used, if it was not
 };
 
 class TrackingPipeline {
@@ -217,7 +222,10 @@ public:
 
     // One NIR frame. An error (bad encoding, size) means nothing was tracked.
     Status process_frame(const msg::Image& image, int64_t received_ns, FrameOutputs& out);
-    // One depth frame. An error means it was not used.
+    // One depth frame. An error means it was not used. A frame exposed more than
+    // fusion.uv_match_s after the newest NIR frame has no marker position at its time yet (the
+    // depth path was the faster): it is kept (out.deferred) and fused right after the next NIR
+    // frame, in process_frame (its FrameOutputs::depth). A newer one replaces it.
     Status process_depth(const msg::DepthImage& depth, DepthOutputs& out);
 
     bool depth_available() const;    // calibration and at least one depth frame
@@ -291,6 +299,7 @@ private:
     void fuse_tool_depth(int64_t stamp, const std::map<uint32_t, Eigen::Vector3d>& measured,
                          const std::map<uint32_t, Eigen::Vector3d>& missed_rays, DepthOutputs& out);
     bool three_d_ready_locked() const;
+    Status track_frame(const msg::Image& image, int64_t received_ns, FrameOutputs& out);
 
     PipelineOptions options_;
     Counter counter_;
@@ -374,6 +383,7 @@ private:
     int frame_width_ = 0, frame_height_ = 0;
     int64_t last_depth_stamp_ns_ = 0;
     int64_t last_frame_stamp_ns_ = 0;
+    std::optional<msg::DepthImage> pending_depth_;  // deferred by process_depth
     bool stale_reported_ = false;
     std::vector<uint8_t> mono16_scratch_;
 
