@@ -1,6 +1,6 @@
 # The whole pipeline on the virtual bench, on one host, under `nirtrack launch`,
 # with DDS Security and a calibration that nirtrack-calibrate made. Setup, once
-# (docs/deployment.md, "The bench on one host"):
+# (docs/deployment.md, "Layout 1: the bench on one host"):
 #   deploy/bench-network.sh                                     as root: the bench cameras' loopback addresses
 #   deploy/security/make-security.sh /etc/nirtrack/security     the CA, identities and permissions
 #   deploy/calibrate-bench.sh /var/lib/nirtrack/bench-calibration   nirtrack-calibrate's board and robot

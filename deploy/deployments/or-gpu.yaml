@@ -1,7 +1,7 @@
 # Two hosts: the OR host (cameras, tracking, calibration, recording, the example
 # robot controller) and a GPU host (plenoptic depth), with DDS Security and a
-# calibration that nirtrack-calibrate made. Setup (docs/deployment.md, "Two
-# hosts, secured"): on one machine make the security folder and copy it to both
+# calibration that nirtrack-calibrate made. Setup (docs/deployment.md, "Layout
+# 2: OR host + GPU host, secured"): on one machine make the security folder and copy it to both
 # hosts (deploy/security/make-security.sh /etc/nirtrack/security); on the OR
 # host calibrate (real cameras: nirtrack-calibrate board and robot,
 # docs/calibration.md; the bench: deploy/calibrate-bench.sh
