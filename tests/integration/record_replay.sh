@@ -7,7 +7,8 @@
 # The recorder starts before the live tracker, so the replay starts where the
 # live tracker did (--start: the NIR frame of its first markers), with the
 # description that held there (replay gives a state topic's last sample
-# before the start first). Both trackers then start on the same frame with
+# before the start first; one recorded after the start is replayed in its place, as the live
+# tracker got it). Both trackers then start on the same frame with
 # the same history: the same ids, the same background model
 # (blob.background_model, on), the same 2D measurement in every frame. 3D is
 # identical once the filters have settled: which NIR frame first sees a depth
@@ -57,14 +58,22 @@ first = min(int(r["log_time"]) for rs in rows.values() for r in rs)
 stamp = rows[w + "/live-tracking_markers.jsonl"][0]["message"]["header"]["stamp_ns"]
 frame = [int(r["log_time"]) for r in rows[w + "/live-nir_image_meta.jsonl"] if r["message"]["header"]["stamp_ns"] == stamp]
 assert frame, f"no recorded NIR frame stamped {stamp}"
-print(f"{(frame[0] - first) * 1e-9 - 0.001:.6f}")   # 1 ms before it (frames are 50 ms apart)
+start = (frame[0] - first) * 1e-9 - 0.001   # 1 ms before it (frames are 50 ms apart)
+desc = [int(r["log_time"]) for r in rows[w + "/live-plenoptic_description.jsonl"]]
+# Whether the recorder had the description before that frame (else it is replayed in its place).
+print(f"{start:.6f} {int(bool(desc) and (desc[0] - first) * 1e-9 < start)}")
 PY
 ) || fail "where the live tracker started"
+read -r START DESC_BEFORE <<<"$START"
 echo "replaying from $START s (the live tracker's first frame)"
 "$REPLAY" --domain "$REPLAYED" "$WORK/live.mcap" --exclude '[tracking/markers]' --start "$START" \
   --set 'replay.wait_for_readers=[nir/image,plenoptic/depth]' >"$WORK/replay.log" 2>&1 || fail "replay"
 grep -q "0 did not decode, 0 refused" "$WORK/replay.log" || fail "replay: $(tail -1 "$WORK/replay.log")"
-grep -q "(1 of them the state before the start)" "$WORK/replay.log" || fail "replay did not give the description first: $(tail -1 "$WORK/replay.log")"
+if [[ $DESC_BEFORE == 1 ]]; then
+  grep -q "(1 of them the state before the start)" "$WORK/replay.log" || fail "replay did not give the description first: $(tail -1 "$WORK/replay.log")"
+else
+  grep -q "(0 of them the state before the start)" "$WORK/replay.log" || fail "replay gave a state before the start that was recorded after it: $(tail -1 "$WORK/replay.log")"
+fi
 sleep 1
 kill -INT "$PID_track2"; wait "$PID_track2" || fail "replayed tracker did not stop cleanly"
 sleep 0.5
