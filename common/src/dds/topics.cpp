@@ -41,7 +41,7 @@ const std::vector<TopicInfo>& topic_catalog() {
         {"plenoptic/depth", "nirtrack::msg::DepthImage", QosClass::kStream, "5 Hz", "depth",
          "track, calibrate, record"},
         {"plenoptic/points", "nirtrack::msg::PointCloud", QosClass::kStream, "5 Hz", "depth", "record"},
-        {"plenoptic/total_focus", "nirtrack::msg::Image", QosClass::kStream, "5 Hz", "depth",
+        {"plenoptic/total_focus", "nirtrack::msg::Image", QosClass::kStream, "1 Hz", "depth",
          "calibrate, record, console (console.image_topic)"},
         {"plenoptic/description", "nirtrack::msg::PlenopticDescription", QosClass::kState, "on change",
          "sim / calibrate", "depth, calibrate, record"},
