@@ -148,10 +148,12 @@ int run(ServiceContext& ctx, TrackOptions& o) {
                 if (!first_frame.exchange(true)) log_info("first frame on " + o.image_topic);
                 FrameOutputs out;
                 const Status st = pipeline.process_frame(image, meta.reception_ns, out);
-                if (out.depth_processed && !out.depth_error.empty()) {
-                    depth_log.log(LogLevel::kWarn, out.depth_error);
-                } else if (out.depth_processed) {
-                    depth_fused(out.depth);
+                if (out.depth_processed) {
+                    if (out.depth_error.empty()) {
+                        depth_fused(out.depth);
+                    } else {
+                        depth_log.log(LogLevel::kWarn, out.depth_error);
+                    }
                 }
                 if (!st) {
                     frame_log.log(LogLevel::kWarn, st.message());

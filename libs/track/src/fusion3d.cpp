@@ -120,9 +120,9 @@ bool MarkerFilter3D::add_depth(int64_t stamp_ns, double z_mm, double sigma_mm) {
         // A tool's marker whose z its tool gave after this depth's exposure needs more outliers in
         // a row: the tool's pose, anchored to the depth over many frames, rides out a depth frame or
         // two that are off, and a restart sets the two against each other (below).
-        const bool tool_z_after =
-            std::any_of(it, history_.end(), [](const Entry& later) { return later.has_tool_z; });
         if (innovation > gate) {
+            const bool tool_z_after =
+                std::any_of(it, history_.end(), [](const Entry& later) { return later.has_tool_z; });
             if (++outlier_streak_ <
                 (tool_z_after ? params_.depth_outlier_reset_tool : params_.depth_outlier_reset)) {
                 last_outlier_ = true;
