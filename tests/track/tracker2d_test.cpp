@@ -299,6 +299,48 @@ TEST(Tracker2D, OcclusionPredictsThenRecoversSameIdentity) {
     }
 }
 
+TEST(Tracker2D, AHiddenMarkerTakesASmallBlobOnlyWhereItWentUnder) {
+    // A marker moving 2 px a frame is hidden for 6 frames; a glint of wet tissue (a fifth of its
+    // area) lies 75 px ahead of where it went under, inside its grown gate. The relaxed size test
+    // of a hidden marker holds only where it went under: it must stay hidden rather than run to
+    // the glint (where a neighbour's blob could later be taken in its place). Coming out small
+    // where it went under, it is taken at once. A tracker whose size test is as relaxed
+    // everywhere takes the glint: the gate does reach it.
+    const auto run = [](Tracker2DParams p, bool* took_glint, bool* back_small) {
+        Tracker2D tracker(p);
+        int64_t t = 1'000'000'000;
+        double u = 80;
+        const double glint_u = 80 + 2 * 20 + 75, glint_v = 100;
+        *took_glint = *back_small = false;
+        for (int k = 0; k <= 28; ++k) {
+            TestImage img(400, 200);
+            const bool hidden = k >= 20 && k < 26;
+            if (!hidden) img.dome(u, 100, k == 26 ? 6 : 12, 190);  // out from under: small at first
+            if (k >= 20) img.dome(glint_u, glint_v, 5.5, 110);
+            if (k == 0) {
+                EXPECT_EQ(tracker.auto_detect(img.view(), t).size(), 1u);
+            } else {
+                const auto obs = tracker.update(img.view(), t);
+                EXPECT_EQ(obs.size(), 1u);
+                if (hidden && obs[0].measured && std::hypot(obs[0].u - glint_u, obs[0].v - glint_v) < 2) {
+                    *took_glint = true;
+                }
+                if (k == 26) *back_small = obs[0].measured && std::abs(obs[0].u - u) < 2;
+            }
+            t += 50'000'000;
+            if (!hidden) u += 2;
+        }
+    };
+    bool took_glint = false, back_small = false;
+    run(Tracker2DParams{}, &took_glint, &back_small);
+    EXPECT_FALSE(took_glint);
+    EXPECT_TRUE(back_small);
+    Tracker2DParams everywhere;
+    everywhere.size_ratio_min = everywhere.size_ratio_min_hidden;
+    run(everywhere, &took_glint, &back_small);
+    EXPECT_TRUE(took_glint) << "the glint is inside the hidden marker's gate";
+}
+
 TEST(Tracker2D, LostMarkerIsFoundAgainInItsBox) {
     Tracker2DParams p;
     p.occluded_max_frames = 2;

@@ -105,8 +105,14 @@ void TrackOptions::declare(ConfigSchema& s) {
           0.0, 1e5);
     s.add("tracker.size_ratio_min_hidden", &t.size_ratio_min_hidden,
           "an OCCLUDED or LOST marker takes a blob down to this share of its running area (one coming "
-          "out from "
-          "under blood, tissue or an instrument is small at first)",
+          "out from under blood, tissue or an instrument is small at first), where it went under: "
+          "within its re-acquire box of where it was last seen or is predicted (farther, "
+          "tracker.size_ratio_min holds)",
+          0.0, 1.0);
+    s.add("tracker.far_contrast_ratio_min", &t.far_contrast_ratio_min,
+          "a hidden marker's blob far from where it went under (reached only by its grown gate or LOST "
+          "box) must have its mean above its background at least this share of the marker's running "
+          "one (a glint of wet tissue is as large but far dimmer; 0: off)",
           0.0, 1.0);
     s.add("tracker.occluded_velocity_decay", &t.occluded_velocity_decay,
           "OCCLUDED: velocity factor per unseen frame", 0.0, 1.0);

@@ -42,6 +42,7 @@ void Tracker2D::start_track(const Blob& blob) {
     t.P.topLeftCorner<2, 2>() = blob_cov(blob);
     t.P(2, 2) = t.P(3, 3) = kInitialVelocitySigma * kInitialVelocitySigma;
     t.area = blob.area_px;
+    t.contrast = blob.mean - blob.background;
     t.radius_px = std::sqrt(blob.area_px / M_PI);
     t.background_radius_px = blob.background_radius_px;
     t.last_seen = {blob.u, blob.v};
@@ -115,9 +116,21 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
         const double ratio = b.area_px / std::max(1.0, t.area);
         return ratio >= low && ratio <= params_.size_ratio_max;
     };
+    // The relaxed test of a hidden marker holds only where it went under (where it was last seen,
+    // or where it is predicted): a small blob far from there, which only its grown gate reaches,
+    // is something else -- a glint of wet tissue, the edge of a neighbour coming out -- and
+    // taking it sends the marker away from where it will reappear, for a neighbour to take.
+    const auto where_it_went = [&](const Track& t, const Blob& b) {
+        const double h = reacquire_half(t);
+        const auto near = [&](double u, double v) {
+            return std::abs(b.u - u) <= h && std::abs(b.v - v) <= h;
+        };
+        return near(t.last_seen.x(), t.last_seen.y()) || near(t.x(0), t.x(1));
+    };
     const auto size_matches = [&](const Track& t, const Blob& b) {
-        return size_within(
-            t, b, t.state == TrackState::kTracking ? params_.size_ratio_min : params_.size_ratio_min_hidden);
+        if (t.state == TrackState::kTracking) return size_within(t, b, params_.size_ratio_min);
+        return size_within(t, b,
+                           where_it_went(t, b) ? params_.size_ratio_min_hidden : params_.size_ratio_min);
     };
     const auto box_cost = [&](const Track& t, const Blob& b, double half) {
         const double du = (b.u - t.last_seen.x()) / half, dv = (b.v - t.last_seen.y()) / half;
@@ -144,7 +157,49 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
             cost[static_cast<size_t>(i) * cols + j] = c;
         }
     }
-    std::vector<int> match = solve_assignment(cost, rows, cols);
+    // First the pairs a marker can be sure of: a seen marker's gated blobs, a hidden one's blobs
+    // where it went under. Only then may a hidden marker take, among the blobs left, one that its
+    // grown gate (or its LOST box) reaches farther away. In one assignment, which takes the most
+    // pairs first, a marker hidden on its own blob takes a far one (a glint) so that a neighbour
+    // hidden farther away can have its blob: the whole row shifts by one marker.
+    std::vector<double> sure(cost);
+    for (int i = 0; i < rows; ++i) {
+        if (markers_[i].state == TrackState::kTracking) continue;
+        for (int j = 0; j < cols; ++j) {
+            if (!where_it_went(markers_[i], blobs_[j])) sure[static_cast<size_t>(i) * cols + j] = kInfeasible;
+        }
+    }
+    std::vector<int> match = solve_assignment(sure, rows, cols);
+    {
+        std::vector<int> free_rows, free_cols;
+        std::vector<char> taken(static_cast<size_t>(cols), 0);
+        for (int i = 0; i < rows; ++i) {
+            if (match[i] >= 0)
+                taken[static_cast<size_t>(match[i])] = 1;
+            else if (markers_[i].state != TrackState::kTracking)
+                free_rows.push_back(i);
+        }
+        for (int j = 0; j < cols; ++j) {
+            if (!taken[static_cast<size_t>(j)]) free_cols.push_back(j);
+        }
+        if (!free_rows.empty() && !free_cols.empty()) {
+            const int r2 = static_cast<int>(free_rows.size()), c2 = static_cast<int>(free_cols.size());
+            std::vector<double> far(static_cast<size_t>(r2) * c2, kInfeasible);
+            for (int a = 0; a < r2; ++a) {
+                const Track& t = markers_[free_rows[a]];
+                for (int b = 0; b < c2; ++b) {
+                    const Blob& blob = blobs_[free_cols[b]];
+                    if (blob.mean - blob.background < params_.far_contrast_ratio_min * t.contrast) continue;
+                    far[static_cast<size_t>(a) * c2 + b] =
+                        cost[static_cast<size_t>(free_rows[a]) * cols + free_cols[b]];
+                }
+            }
+            const std::vector<int> m2 = solve_assignment(far, r2, c2);
+            for (int a = 0; a < r2; ++a) {
+                if (m2[a] >= 0) match[free_rows[a]] = free_cols[m2[a]];
+            }
+        }
+    }
     // A marker seen in the last frame has the better claim on a blob near where it was than a
     // hidden one whose grown gate reaches it: a TRACKING marker left without a gated blob (it
     // turned sharply) takes such a blob back from a hidden marker. Otherwise a marker under a fold
@@ -258,6 +313,7 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
             t.background_radius_px = b.background_radius_px;
             if (!partial) {
                 t.area = 0.8 * t.area + 0.2 * b.area_px;
+                t.contrast = 0.8 * t.contrast + 0.2 * (b.mean - b.background);
                 t.radius_px = std::sqrt(t.area / M_PI);
             }
             t.last_seen = {b.u, b.v};

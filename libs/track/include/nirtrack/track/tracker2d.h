@@ -5,7 +5,10 @@
 // to look; the search rectangle grows with the prediction's uncertainty. All
 // blobs found in all rectangles are associated to all markers at once by a
 // gated minimum-cost assignment on the Mahalanobis distance of the
-// innovation (no greedy "nearest blob wins", so close markers do not swap).
+// innovation (no greedy "nearest blob wins", so close markers do not swap):
+// first the sure pairs (a seen marker's gated blobs, a hidden one's blobs where
+// it went under), then, among the blobs left, a hidden marker's far ones that
+// only its grown gate reaches and that are about as bright as the marker.
 // A blob much smaller than the marker's running area is a partly hidden
 // marker (a tool edge over it): still associated, but its centre is trusted
 // less, so the motion model does not learn the edge's motion. A TRACKING
@@ -54,7 +57,11 @@ struct Tracker2DParams {
     double size_ratio_min = 0.3;         // size test against the marker's running area
     double size_ratio_max = 3.0;
     double size_ratio_min_hidden =
-        0.1;  // ... for an OCCLUDED or LOST marker: one coming out from under a cover is small at first
+        0.1;  // ... for an OCCLUDED or LOST marker, where it went under: one coming out is small at first
+    // A hidden marker's blob far from where it went under (only its grown gate or LOST box reaches
+    // it) must look like the marker: its mean above its background at least this share of the
+    // marker's running one (a glint of wet tissue is as large as a marker but far dimmer). 0: off.
+    double far_contrast_ratio_min = 0.5;
     double partial_area_ratio = 0.8;  // smaller blobs are partly hidden: centre trusted less, area kept
     double occluded_velocity_decay =
         0.8;  // per unseen frame: a hidden marker's predicted motion fades out ...
@@ -139,7 +146,8 @@ private:
         TrackState state = TrackState::kTracking;
         Eigen::Vector4d x;  // u, v, du/dt, dv/dt (px, px/s)
         Eigen::Matrix4d P;
-        double area = 0;  // running area, px
+        double area = 0;      // running area, px
+        double contrast = 0;  // running mean above the background, gray levels
         double radius_px = 5;
         double background_radius_px = 0;  // the last blob's (background model: not learned inside it)
         int blob = -1;                    // its blob in this frame's blobs_, or -1
