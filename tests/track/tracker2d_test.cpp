@@ -341,6 +341,45 @@ TEST(Tracker2D, AHiddenMarkerTakesASmallBlobOnlyWhereItWentUnder) {
     EXPECT_TRUE(took_glint) << "the glint is inside the hidden marker's gate";
 }
 
+TEST(Tracker2D, AMarkerBackWhereItWentUnderIsPairedBeforeAnyFarMatch) {
+    // Two static markers 90 px apart, both hidden for 5 frames (their gates grow past 90 px). The
+    // left one comes back where it went under, and a blob as large as a marker appears 90 px to
+    // its left, which only the left one's grown gate reaches. In one assignment (most pairs
+    // first) the left marker took the far blob and the right one the left one's: both wrong.
+    // The sure pair comes first. A far blob as dim as a glint is not taken at all; as bright
+    // as a marker, it may be (nothing tells it from the marker moved there).
+    const auto run = [](double far_amp, bool* left_ok, bool* far_taken) {
+        Tracker2D tracker;
+        int64_t t = 1'000'000'000;
+        const auto frame = [&](bool visible, bool back) {
+            TestImage img(480, 200);
+            if (visible || back) img.dome(250, 100, 12, 190);
+            if (visible) img.dome(340, 100, 12, 190);
+            if (back) img.dome(160, 100, 12, far_amp);
+            return img;
+        };
+        TestImage img0 = frame(true, false);
+        EXPECT_EQ(tracker.auto_detect(img0.view(), t).size(), 2u);  // ids 0 (left), 1 (right)
+        std::vector<MarkerObservation> obs;
+        for (int k = 1; k <= 26; ++k) {
+            t += 50'000'000;
+            TestImage img = frame(k < 20, k == 26);
+            obs = tracker.update(img.view(), t);
+        }
+        *left_ok = obs[0].measured && std::abs(obs[0].u - 250) < 1;
+        *far_taken = (obs[0].measured && std::abs(obs[0].u - 160) < 1) ||
+                     (obs[1].measured && std::abs(obs[1].u - 160) < 1);
+        EXPECT_FALSE(obs[1].measured && std::abs(obs[1].u - 250) < 1)
+            << "the right marker took the left one's blob";
+    };
+    bool left_ok = false, far_taken = false;
+    run(190, &left_ok, &far_taken);
+    EXPECT_TRUE(left_ok);
+    run(75, &left_ok, &far_taken);  // a glint: far dimmer above its background
+    EXPECT_TRUE(left_ok);
+    EXPECT_FALSE(far_taken);
+}
+
 TEST(Tracker2D, LostMarkerIsFoundAgainInItsBox) {
     Tracker2DParams p;
     p.occluded_max_frames = 2;
