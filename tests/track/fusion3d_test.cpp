@@ -126,6 +126,54 @@ TEST(Fusion3D, DepthOutliersAreGatedAndAPersistentChangeRestarts) {
     EXPECT_NEAR(f.estimate().position_mm.z(), 210, 0.5);
 }
 
+// An instrument 15-40 mm above the tissue passes over a free marker. The NIR camera sees the
+// marker again while the depth camera, from its own viewpoint, still sees the instrument over it:
+// its depth frames read the instrument, 16 mm in front, several in a row. Two of them restarted
+// the filter there (the realistic bench's tissue runs: 16 mm off, then a z velocity); later ones,
+// once the depth was stale and z's variance had grown, passed the gate. Within
+// fusion.depth_cover_s of being hidden, a depth in front of the marker is the cover's. A marker
+// that was not hidden still restarts there; a depth behind it is not a cover's.
+TEST(Fusion3D, DepthOfTheCoverJustAfterTheMarkerWasHiddenIsRejected) {
+    FusionParams p = fusion_params();
+    p.accel_z_mm_s2 = 10;  // a marker on no tool (the tracker's fusion.free_accel_z_mm_s2)
+    const Eigen::Vector3d pos(10, -5, 256);
+    const Eigen::Matrix2d R = Eigen::Matrix2d::Identity() * 0.0025;
+    const int64_t dt = 50'000'000;
+    struct Run {
+        int covers = 0;
+        double worst_mm = 0;  // |z - 256| from the first cover frame on
+    };
+    const auto run = [&](bool hidden, double cover_z) {
+        MarkerFilter3D f(p);
+        Run r;
+        int k = 0;
+        for (; k <= 4; ++k) f.add_frame(k * dt, project(p, pos), R);
+        EXPECT_TRUE(f.add_depth(4 * dt, 256, 0.5));
+        for (; k <= 24; ++k) {  // hidden in frames 15..20 (or not)
+            const bool seen = !hidden || k < 15 || k > 20;
+            f.add_frame(k * dt, seen ? std::optional<Eigen::Vector2d>(project(p, pos)) : std::nullopt, R);
+            if (k % 4 == 0 && seen) EXPECT_TRUE(f.add_depth(k * dt, 256, 0.5)) << k;
+        }
+        // Seen again; the depth frames (5 Hz) at frames 28 to 40 read the cover, then the marker.
+        for (; k <= 50; ++k) {
+            f.add_frame(k * dt, project(p, pos), R);
+            if (k % 4 == 0) {
+                f.add_depth(k * dt, k <= 40 ? cover_z : 256, 0.5);
+                r.covers += f.last_depth_cover();
+            }
+            if (k >= 28) r.worst_mm = std::max(r.worst_mm, std::abs(f.estimate().position_mm.z() - 256));
+        }
+        return r;
+    };
+    const Run covered = run(true, 240);
+    EXPECT_EQ(covered.covers, 4) << "every depth frame of the cover is the cover's";
+    EXPECT_LT(covered.worst_mm, 0.3);
+    const Run never_hidden = run(false, 240);
+    EXPECT_EQ(never_hidden.covers, 0);
+    EXPECT_GT(never_hidden.worst_mm, 10) << "not hidden: a persistent change restarts it";
+    EXPECT_EQ(run(true, 266).covers, 0) << "behind the marker: not a cover";
+}
+
 // A tool's marker gets its z from the tool's pose in every frame. Depth frames disagreeing by
 // 7 mm twice in a row restarted the filter from the depth, at its exposure, 6 ms before the newest
 // frame and its tool z: the two, both precise, a few ms apart, became a z velocity of -290 mm/s

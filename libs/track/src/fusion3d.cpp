@@ -55,6 +55,7 @@ void MarkerFilter3D::add_frame(int64_t stamp_ns, const std::optional<Eigen::Vect
                                const Eigen::Matrix2d& uv_cov) {
     Entry e;
     e.stamp_ns = stamp_ns;
+    e.frame = true;
     if (uv) {
         e.has_uv = true;
         e.uv = *uv;
@@ -102,7 +103,7 @@ bool MarkerFilter3D::add_depth(int64_t stamp_ns, double z_mm, double sigma_mm) {
         !(sigma_mm > 0)) {
         return false;
     }
-    last_outlier_ = false;
+    last_outlier_ = last_cover_ = false;
     const std::optional<Eigen::Vector2d> uv = uv_at(stamp_ns);
     if (!uv) return false;
     auto it = std::find_if(history_.begin(), history_.end(),
@@ -115,6 +116,16 @@ bool MarkerFilter3D::add_depth(int64_t stamp_ns, double z_mm, double sigma_mm) {
         Mat6 P = history_[idx - 1].P;
         predict(x, P, static_cast<double>(stamp_ns - history_[idx - 1].stamp_ns) * 1e-9);
         const double innovation = std::abs(z_mm - x(2));
+        // Seen hidden or partly hidden a moment ago, and this depth is in front of it: the cover's.
+        const int64_t cover_from = stamp_ns - static_cast<int64_t>(params_.depth_cover_s * 1e9);
+        if (params_.depth_cover_s > 0 && z_mm < x(2) - params_.depth_gate_min_mm &&
+            std::any_of(history_.begin(), history_.end(), [&](const Entry& e) {
+                return e.frame && (!e.has_uv || e.uv_from_tool) && e.stamp_ns >= cover_from &&
+                       e.stamp_ns <= stamp_ns;
+            })) {
+            last_outlier_ = last_cover_ = true;
+            return false;
+        }
         const double gate = std::max(params_.depth_gate_min_mm,
                                      params_.depth_gate_sigma * std::sqrt(P(2, 2) + sigma_mm * sigma_mm));
         // A tool's marker whose z its tool gave after this depth's exposure needs more outliers in

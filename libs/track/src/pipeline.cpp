@@ -1273,6 +1273,7 @@ Status TrackingPipeline::process_depth(const msg::DepthImage& depth, DepthOutput
         if (!used) {
             ++out.missed;
             if (s.filter->last_depth_outlier()) count("depth.marker_outliers");
+            if (s.filter->last_depth_cover()) count("depth.marker_covered");
             continue;
         }
         ++out.fused;

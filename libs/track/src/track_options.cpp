@@ -137,6 +137,11 @@ void TrackOptions::declare(ConfigSchema& s) {
           "a depth frame or two that are off; after a restart its z is left out until it agrees with "
           "the depth within fusion.depth_gate_min_mm)",
           1, 1000);
+    s.add("fusion.depth_cover_s", &f.depth_cover_s,
+          "for this long after an NIR frame in which a marker was hidden or partly hidden, a depth more "
+          "than fusion.depth_gate_min_mm in front of it is the cover's (the depth camera, from its own "
+          "viewpoint, may still see the instrument, fold or blood over it) and is rejected, s (0: never)",
+          0.0, 10.0);
     s.add("fusion.unseen_velocity_tau_s", &f.unseen_velocity_tau_s,
           "unseen marker: velocity fades with this time "
           "constant, s (0: constant velocity)",

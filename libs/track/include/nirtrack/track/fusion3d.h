@@ -36,6 +36,12 @@ struct FusionParams {
         3.0;                      // ... never tighter than this: larger jumps are outliers (a tool in front)
     int depth_outlier_reset = 2;  // this many outliers in a row: the filter is wrong, restart from depth
     int depth_outlier_reset_tool = 5;  // ... where its tool gave it a z after the depth's exposure
+    // For this long after an NIR frame in which the marker was hidden or partly hidden, a depth
+    // more than depth_gate_min_mm in front of it is the cover's, never the marker's, and is
+    // rejected (no restart): the depth camera sees the scene from elsewhere, so the cover (an
+    // instrument above the tissue, a fold, blood) may still be over the marker in its view, for
+    // frames on end, when the NIR camera sees the marker again. Covers are in front. 0: never.
+    double depth_cover_s = 1.0;
     double unseen_velocity_tau_s =
         0.25;  // frames without a measurement: velocity fades with this time constant
     double depth_stale_s =
@@ -92,6 +98,8 @@ public:
 
     bool initialised() const { return initialised_; }
     bool last_depth_outlier() const { return last_outlier_; }
+    // ... and of those, the depth of what covered the marker a moment ago (FusionParams::depth_cover_s).
+    bool last_depth_cover() const { return last_cover_; }
     // The marker was found again after being hidden: forget its velocity.
     void reset_velocity();
     int64_t newest_stamp_ns() const { return history_.empty() ? 0 : history_.back().stamp_ns; }
@@ -102,6 +110,7 @@ private:
     using Mat6 = Eigen::Matrix<double, 6, 6>;
     struct Entry {
         int64_t stamp_ns = 0;
+        bool frame = false;  // an NIR frame (add_frame), not a depth inserted between two
         bool has_uv = false;
         bool uv_from_tool = false;  // add_tool_position: not seen (uv_at skips it)
         Eigen::Vector2d uv{0, 0};
@@ -130,6 +139,7 @@ private:
     bool initialised_ = false;
     int64_t depth_stamp_ns_ = 0;
     bool last_outlier_ = false;
+    bool last_cover_ = false;
     int outlier_streak_ = 0;
     bool tool_suspended_ = false;  // restarted from depth: a tool's z only once it agrees again
 };
