@@ -175,6 +175,11 @@ endif()
 # Marker identities through an instrument crossing on cardiac motion (tools.reidentify).
 nirtrack_script_test(identity_occlusion 56 integration)
 nirtrack_script_test(identity_occlusion_free 57 integration)
+# Free markers under a shaft on the realistic bench (glints, the depth camera's own view of the
+# shaft); its render and the tracker fill the 2 cores, and frames dropped beside another test
+# could swap identities by themselves.
+nirtrack_script_test(identity_shaft_realistic 60 integration)
+set_tests_properties(identity_shaft_realistic PROPERTIES RUN_SERIAL TRUE)
 # Free markers on breathing tissue: z at the NIR rate from their learned layout (free.pose_z).
 nirtrack_script_test(free_marker_breathing 58 integration)
 # The registered error of the whole pipeline (nirtrack-depth, a stored nirtrack-calibrate

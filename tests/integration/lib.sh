@@ -40,8 +40,9 @@ else:
     sys.exit(sys.argv[1] + " not in nirtrack status")
 ' "$1"
 }
-score_against_truth() {  # score_against_truth SECONDS: echo tracking/markers and sim/ground_truth for that long,
-  # then tools/compare_truth.py (1 s skipped) into $WORK/cmp.json and the tracker's counters into $WORK/counters.json
+score_against_truth() {  # score_against_truth SECONDS [SKIP_S]: echo tracking/markers and sim/ground_truth for that long,
+  # then tools/compare_truth.py (SKIP_S, default 1 s, skipped) into $WORK/cmp.json and the tracker's counters into
+  # $WORK/counters.json
   local n=$(($1 * 20)) m root
   root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
   "$CLI" echo tracking/markers --domain "$DOMAIN" --json --count $n --timeout $(($1 + 10)) >"$WORK/markers.jsonl" &
@@ -49,7 +50,7 @@ score_against_truth() {  # score_against_truth SECONDS: echo tracking/markers an
   "$CLI" echo sim/ground_truth --domain "$DOMAIN" --json --count $n --timeout $(($1 + 10)) >"$WORK/truth.jsonl" || fail "no truth"
   wait $m || fail "no markers"
   counters nirtrack-track >"$WORK/counters.json" || fail "the tracker's counters"
-  python3 "$root/tools/compare_truth.py" "$WORK/markers.jsonl" "$WORK/truth.jsonl" --skip-s 1 --json >"$WORK/cmp.json" ||
+  python3 "$root/tools/compare_truth.py" "$WORK/markers.jsonl" "$WORK/truth.jsonl" --skip-s "${2:-1}" --json >"$WORK/cmp.json" ||
     fail "compare_truth: $(cat "$WORK/cmp.json")"
 }
 ensure_bench_network() {
