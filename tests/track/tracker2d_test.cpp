@@ -341,21 +341,22 @@ TEST(Tracker2D, AHiddenMarkerTakesASmallBlobOnlyWhereItWentUnder) {
     EXPECT_TRUE(took_glint) << "the glint is inside the hidden marker's gate";
 }
 
-TEST(Tracker2D, AMarkerBackWhereItWentUnderIsPairedBeforeAnyFarMatch) {
+TEST(Tracker2D, AHiddenMarkerNeverTakesAFarGlintSoThatANeighbourTakesItsBlob) {
     // Two static markers 90 px apart, both hidden for 5 frames (their gates grow past 90 px). The
-    // left one comes back where it went under, and a blob as large as a marker appears 90 px to
-    // its left, which only the left one's grown gate reaches. In one assignment (most pairs
-    // first) the left marker took the far blob and the right one the left one's: both wrong.
-    // The sure pair comes first. A far blob as dim as a glint is not taken at all; as bright
-    // as a marker, it may be (nothing tells it from the marker moved there).
-    const auto run = [](double far_amp, bool* left_ok, bool* far_taken) {
-        Tracker2D tracker;
+    // left one comes back where it went under, and a glint as large as a marker but far dimmer
+    // appears 90 px to its left, which only the left one's grown gate reaches. The assignment
+    // takes the most pairs first: the left marker took the glint and the right one the left
+    // one's blob (the realistic bench's tissue under a shaft: the row shifted by one marker).
+    // A far blob must be about as bright as the marker (tracker.far_contrast_ratio_min); with
+    // the test off, the swap is there.
+    const auto run = [](Tracker2DParams p, bool* left_ok, bool* right_took_it) {
+        Tracker2D tracker(p);
         int64_t t = 1'000'000'000;
         const auto frame = [&](bool visible, bool back) {
             TestImage img(480, 200);
             if (visible || back) img.dome(250, 100, 12, 190);
             if (visible) img.dome(340, 100, 12, 190);
-            if (back) img.dome(160, 100, 12, far_amp);
+            if (back) img.dome(160, 100, 12, 75);  // the glint
             return img;
         };
         TestImage img0 = frame(true, false);
@@ -367,17 +368,17 @@ TEST(Tracker2D, AMarkerBackWhereItWentUnderIsPairedBeforeAnyFarMatch) {
             obs = tracker.update(img.view(), t);
         }
         *left_ok = obs[0].measured && std::abs(obs[0].u - 250) < 1;
-        *far_taken = (obs[0].measured && std::abs(obs[0].u - 160) < 1) ||
-                     (obs[1].measured && std::abs(obs[1].u - 160) < 1);
-        EXPECT_FALSE(obs[1].measured && std::abs(obs[1].u - 250) < 1)
-            << "the right marker took the left one's blob";
+        *right_took_it = obs[1].measured && std::abs(obs[1].u - 250) < 1;
     };
-    bool left_ok = false, far_taken = false;
-    run(190, &left_ok, &far_taken);
+    bool left_ok = false, right_took_it = false;
+    run(Tracker2DParams{}, &left_ok, &right_took_it);
     EXPECT_TRUE(left_ok);
-    run(75, &left_ok, &far_taken);  // a glint: far dimmer above its background
-    EXPECT_TRUE(left_ok);
-    EXPECT_FALSE(far_taken);
+    EXPECT_FALSE(right_took_it);
+    Tracker2DParams off;
+    off.far_contrast_ratio_min = 0;
+    run(off, &left_ok, &right_took_it);
+    EXPECT_TRUE(right_took_it)
+        << "without the test the glint is taken and the right marker has the left one's blob";
 }
 
 TEST(Tracker2D, LostMarkerIsFoundAgainInItsBox) {

@@ -157,49 +157,21 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
             cost[static_cast<size_t>(i) * cols + j] = c;
         }
     }
-    // First the pairs a marker can be sure of: a seen marker's gated blobs, a hidden one's blobs
-    // where it went under. Only then may a hidden marker take, among the blobs left, one that its
-    // grown gate (or its LOST box) reaches farther away. In one assignment, which takes the most
-    // pairs first, a marker hidden on its own blob takes a far one (a glint) so that a neighbour
-    // hidden farther away can have its blob: the whole row shifts by one marker.
-    std::vector<double> sure(cost);
+    // A hidden marker's far blob (one that only its grown gate or LOST box reaches, away from where
+    // it went under) must be about as bright above its background as the marker: a wet-tissue
+    // glint is as large as a marker but far dimmer. Taking one, a marker hidden beside its own
+    // returning blob let a neighbour hidden farther away have that blob (the assignment takes the
+    // most pairs first), and the row shifted by one marker.
     for (int i = 0; i < rows; ++i) {
-        if (markers_[i].state == TrackState::kTracking) continue;
+        const Track& t = markers_[i];
+        if (t.state == TrackState::kTracking) continue;
         for (int j = 0; j < cols; ++j) {
-            if (!where_it_went(markers_[i], blobs_[j])) sure[static_cast<size_t>(i) * cols + j] = kInfeasible;
+            const Blob& b = blobs_[j];
+            if (!where_it_went(t, b) && b.mean - b.background < params_.far_contrast_ratio_min * t.contrast)
+                cost[static_cast<size_t>(i) * cols + j] = kInfeasible;
         }
     }
-    std::vector<int> match = solve_assignment(sure, rows, cols);
-    {
-        std::vector<int> free_rows, free_cols;
-        std::vector<char> taken(static_cast<size_t>(cols), 0);
-        for (int i = 0; i < rows; ++i) {
-            if (match[i] >= 0)
-                taken[static_cast<size_t>(match[i])] = 1;
-            else if (markers_[i].state != TrackState::kTracking)
-                free_rows.push_back(i);
-        }
-        for (int j = 0; j < cols; ++j) {
-            if (!taken[static_cast<size_t>(j)]) free_cols.push_back(j);
-        }
-        if (!free_rows.empty() && !free_cols.empty()) {
-            const int r2 = static_cast<int>(free_rows.size()), c2 = static_cast<int>(free_cols.size());
-            std::vector<double> far(static_cast<size_t>(r2) * c2, kInfeasible);
-            for (int a = 0; a < r2; ++a) {
-                const Track& t = markers_[free_rows[a]];
-                for (int b = 0; b < c2; ++b) {
-                    const Blob& blob = blobs_[free_cols[b]];
-                    if (blob.mean - blob.background < params_.far_contrast_ratio_min * t.contrast) continue;
-                    far[static_cast<size_t>(a) * c2 + b] =
-                        cost[static_cast<size_t>(free_rows[a]) * cols + free_cols[b]];
-                }
-            }
-            const std::vector<int> m2 = solve_assignment(far, r2, c2);
-            for (int a = 0; a < r2; ++a) {
-                if (m2[a] >= 0) match[free_rows[a]] = free_cols[m2[a]];
-            }
-        }
-    }
+    std::vector<int> match = solve_assignment(cost, rows, cols);
     // A marker seen in the last frame has the better claim on a blob near where it was than a
     // hidden one whose grown gate reaches it: a TRACKING marker left without a gated blob (it
     // turned sharply) takes such a blob back from a hidden marker. Otherwise a marker under a fold

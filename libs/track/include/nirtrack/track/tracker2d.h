@@ -5,10 +5,9 @@
 // to look; the search rectangle grows with the prediction's uncertainty. All
 // blobs found in all rectangles are associated to all markers at once by a
 // gated minimum-cost assignment on the Mahalanobis distance of the
-// innovation (no greedy "nearest blob wins", so close markers do not swap):
-// first the sure pairs (a seen marker's gated blobs, a hidden one's blobs where
-// it went under), then, among the blobs left, a hidden marker's far ones that
-// only its grown gate reaches and that are about as bright as the marker.
+// innovation (no greedy "nearest blob wins", so close markers do not swap); a
+// hidden marker's blob far from where it went under, which only its grown gate
+// reaches, must be about as large and as bright as the marker.
 // A blob much smaller than the marker's running area is a partly hidden
 // marker (a tool edge over it): still associated, but its centre is trusted
 // less, so the motion model does not learn the edge's motion. A TRACKING
