@@ -157,14 +157,35 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
             cost[static_cast<size_t>(i) * cols + j] = c;
         }
     }
-    // A hidden marker's far blob (one that only its grown gate or LOST box reaches, away from where
-    // it went under) must be about as bright above its background as the marker: a wet-tissue
-    // glint is as large as a marker but far dimmer. Taking one, a marker hidden beside its own
+    // A hidden marker with a blob of its own where it went under may take a far one (which only its grown
+    // gate or LOST box reaches) only if that is about as bright above its background as the marker:
+    // taking a wet-tissue glint (as large as a marker, far dimmer), a marker hidden beside its own
     // returning blob let a neighbour hidden farther away have that blob (the assignment takes the
-    // most pairs first), and the row shifted by one marker.
+    // most pairs first), and the row shifted by one marker. With no blob where it went under, a
+    // dim far blob may be its own (coming out from under blood, its prediction off).
+    // (A blob a seen marker has in its gate, where it was in the last frame, is that marker's.)
+    std::vector<char> seen_ones(static_cast<size_t>(cols), 0);
+    for (int k = 0; k < rows; ++k) {
+        const Track& seen = markers_[k];
+        if (seen.state != TrackState::kTracking) continue;
+        const double h = reacquire_half(seen);
+        for (int j = 0; j < cols; ++j) {
+            const Blob& b = blobs_[j];
+            if (cost[static_cast<size_t>(k) * cols + j] <= gate2 && std::abs(b.u - seen.last_seen.x()) <= h &&
+                std::abs(b.v - seen.last_seen.y()) <= h)
+                seen_ones[static_cast<size_t>(j)] = 1;
+        }
+    }
     for (int i = 0; i < rows; ++i) {
         const Track& t = markers_[i];
         if (t.state == TrackState::kTracking) continue;
+        bool near_one = false;
+        for (int j = 0; j < cols; ++j) {
+            near_one = near_one ||
+                       (!seen_ones[static_cast<size_t>(j)] &&
+                        cost[static_cast<size_t>(i) * cols + j] < kInfeasible && where_it_went(t, blobs_[j]));
+        }
+        if (!near_one) continue;
         for (int j = 0; j < cols; ++j) {
             const Blob& b = blobs_[j];
             if (!where_it_went(t, b) && b.mean - b.background < params_.far_contrast_ratio_min * t.contrast)
