@@ -110,9 +110,10 @@ void TrackOptions::declare(ConfigSchema& s) {
           "tracker.size_ratio_min holds)",
           0.0, 1.0);
     s.add("tracker.far_contrast_ratio_min", &t.far_contrast_ratio_min,
-          "a hidden marker's blob far from where it went under (reached only by its grown gate or LOST "
-          "box) must have its mean above its background at least this share of the marker's running "
-          "one (a glint of wet tissue is as large but far dimmer; 0: off)",
+          "a hidden marker with a blob of its own where it went under (no seen marker's) takes a far "
+          "blob (reached only by its grown gate or LOST box) only if its mean above its background is "
+          "at least this share of the marker's running one (a glint of wet tissue is as large but far "
+          "dimmer; 0: off)",
           0.0, 1.0);
     s.add("tracker.occluded_velocity_decay", &t.occluded_velocity_decay,
           "OCCLUDED: velocity factor per unseen frame", 0.0, 1.0);

@@ -7,7 +7,8 @@
 // gated minimum-cost assignment on the Mahalanobis distance of the
 // innovation (no greedy "nearest blob wins", so close markers do not swap); a
 // hidden marker's blob far from where it went under, which only its grown gate
-// reaches, must be about as large and as bright as the marker.
+// reaches, must be about as large as the marker, and as bright where it has a
+// blob of its own where it went under.
 // A blob much smaller than the marker's running area is a partly hidden
 // marker (a tool edge over it): still associated, but its centre is trusted
 // less, so the motion model does not learn the edge's motion. A TRACKING
@@ -57,9 +58,10 @@ struct Tracker2DParams {
     double size_ratio_max = 3.0;
     double size_ratio_min_hidden =
         0.1;  // ... for an OCCLUDED or LOST marker, where it went under: one coming out is small at first
-    // A hidden marker's blob far from where it went under (only its grown gate or LOST box reaches
-    // it) must look like the marker: its mean above its background at least this share of the
-    // marker's running one (a glint of wet tissue is as large as a marker but far dimmer). 0: off.
+    // A hidden marker with a blob of its own where it went under (no seen marker's) takes a blob
+    // far from there (only its grown gate or LOST box reaches it) only if it looks like the marker:
+    // its mean above its background at least this share of the marker's running one (a glint of
+    // wet tissue is as large as a marker but far dimmer). 0: off.
     double far_contrast_ratio_min = 0.5;
     double partial_area_ratio = 0.8;  // smaller blobs are partly hidden: centre trusted less, area kept
     double occluded_velocity_decay =
