@@ -120,12 +120,12 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
     // or where it is predicted): a small blob far from there, which only its grown gate reaches,
     // is something else -- a glint of wet tissue, the edge of a neighbour coming out -- and
     // taking it sends the marker away from where it will reappear, for a neighbour to take.
+    const auto in_box = [](const Blob& b, double u, double v, double half) {
+        return std::abs(b.u - u) <= half && std::abs(b.v - v) <= half;
+    };
     const auto where_it_went = [&](const Track& t, const Blob& b) {
         const double h = reacquire_half(t);
-        const auto near = [&](double u, double v) {
-            return std::abs(b.u - u) <= h && std::abs(b.v - v) <= h;
-        };
-        return near(t.last_seen.x(), t.last_seen.y()) || near(t.x(0), t.x(1));
+        return in_box(b, t.last_seen.x(), t.last_seen.y(), h) || in_box(b, t.x(0), t.x(1), h);
     };
     const auto size_matches = [&](const Track& t, const Blob& b) {
         if (t.state == TrackState::kTracking) return size_within(t, b, params_.size_ratio_min);
@@ -157,23 +157,22 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
             cost[static_cast<size_t>(i) * cols + j] = c;
         }
     }
-    // A hidden marker with a blob of its own where it went under may take a far one (which only its grown
-    // gate or LOST box reaches) only if that is about as bright above its background as the marker:
-    // taking a wet-tissue glint (as large as a marker, far dimmer), a marker hidden beside its own
-    // returning blob let a neighbour hidden farther away have that blob (the assignment takes the
-    // most pairs first), and the row shifted by one marker. With no blob where it went under, a
-    // dim far blob may be its own (coming out from under blood, its prediction off).
-    // (A blob a seen marker has in its gate, where it was in the last frame, is that marker's.)
-    std::vector<char> seen_ones(static_cast<size_t>(cols), 0);
+    // A hidden marker with a blob of its own where it went under takes a far one (which only its
+    // grown gate or LOST box reaches) only if that is about as bright above its background as the
+    // marker: taking a wet-tissue glint (as large as a marker, far dimmer), a marker hidden beside
+    // its own returning blob let a neighbour hidden farther away have that blob (the assignment
+    // takes the most pairs first), and the row shifted by one marker. With no blob where it went
+    // under, a dim far blob may be its own (coming out from under blood, its prediction off). A
+    // blob a seen marker has in its gate, where it was in the last frame, is that marker's.
+    seen_blob_.assign(static_cast<size_t>(cols), 0);
     for (int k = 0; k < rows; ++k) {
         const Track& seen = markers_[k];
         if (seen.state != TrackState::kTracking) continue;
         const double h = reacquire_half(seen);
         for (int j = 0; j < cols; ++j) {
-            const Blob& b = blobs_[j];
-            if (cost[static_cast<size_t>(k) * cols + j] <= gate2 && std::abs(b.u - seen.last_seen.x()) <= h &&
-                std::abs(b.v - seen.last_seen.y()) <= h)
-                seen_ones[static_cast<size_t>(j)] = 1;
+            if (cost[static_cast<size_t>(k) * cols + j] <= gate2 &&
+                in_box(blobs_[j], seen.last_seen.x(), seen.last_seen.y(), h))
+                seen_blob_[static_cast<size_t>(j)] = 1;
         }
     }
     for (int i = 0; i < rows; ++i) {
@@ -182,7 +181,7 @@ std::vector<MarkerObservation> Tracker2D::update(const ImageView8& image, int64_
         bool near_one = false;
         for (int j = 0; j < cols; ++j) {
             near_one = near_one ||
-                       (!seen_ones[static_cast<size_t>(j)] &&
+                       (!seen_blob_[static_cast<size_t>(j)] &&
                         cost[static_cast<size_t>(i) * cols + j] < kInfeasible && where_it_went(t, blobs_[j]));
         }
         if (!near_one) continue;

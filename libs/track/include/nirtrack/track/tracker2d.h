@@ -174,6 +174,7 @@ private:
     BackgroundModel background_;  // blob.background_model
     std::vector<BackgroundCircle> covered_;
     std::vector<Blob> blobs_;
+    std::vector<char> seen_blob_;  // this frame's blobs a seen marker has where it was (update)
     // This frame's tracked markers: where each was, and how far it went (follow_neighbours).
     std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> moving_;
     DetectionStats stats_;
